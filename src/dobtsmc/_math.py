@@ -1,0 +1,41 @@
+"""Elementary functions shared by every model.
+
+``sgn`` is defined here once and used everywhere: ``sgn(0) = 0`` (the paper's
+``sign``), ``sgn(NaN) = 0`` as well (NaN compares false both ways), so a NaN
+never flips a switching term; the engine instead stops on non-finite signals.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def sgn(s):
+    """Sign with ``sgn(0) = 0`` (and ``sgn(nan) = 0``)."""
+    if s > 0.0:
+        return 1.0
+    if s < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def spow(s, a):
+    """Signed power ``|s|**a * sgn(s)``, the paper's ``|*|^a sign(*)``.
+
+    ``a == 0`` gives ``sgn(s)``; ``a == 1`` gives ``s`` exactly.
+    """
+    if a == 1.0:
+        return s
+    if s > 0.0:
+        return s**a
+    if s < 0.0:
+        return -((-s) ** a)
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def tanh(s):
+    return math.tanh(s)

@@ -1,0 +1,217 @@
+"""Validated, frozen controller parameters and the eq. (8) / (37) exponent rules."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..observers.dob import dob_coefficients
+from .core import MEM_SIZE, MODE_DOB, MODE_ESO, MODE_NONE, NSCAL, SIGN_EXACT, SIGN_REMARK3
+
+CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
+MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
+SIGN_MODES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3}
+
+
+def alpha_eq37(alpha, n):
+    """Exponents ``alpha_1..alpha_n`` of eq. (37) (eq. (8) for ``n = 2``).
+
+    ``alpha_{n+1} = 1``, ``alpha_n = alpha``,
+    ``alpha_{k-1} = alpha_k alpha_{k+1} / (2 alpha_{k+1} - alpha_k)``.
+    Accepts floats or :class:`fractions.Fraction` (then exact).
+
+    >>> [str(a) for a in alpha_eq37(Fraction(3, 5), 2)]
+    ['3/7', '3/5']
+    >>> [str(a) for a in alpha_eq37(Fraction(1, 3), 3)]
+    ['1/7', '1/5', '1/3']
+    """
+    if not (0 < alpha < 1):
+        raise ConfigError("controller.alpha_design", alpha, "must lie in (0, 1)")
+    a = [None] * (n + 2)
+    a[n + 1] = alpha * 0 + 1  # same numeric type as alpha
+    a[n] = alpha
+    for k in range(n, 1, -1):
+        a[k - 1] = a[k] * a[k + 1] / (2 * a[k + 1] - a[k])  # eq. (37)
+    return a[1:n + 1]
+
+
+def hurwitz_ok(c):
+    """True if ``p^n + c_n p^{n-1} + ... + c_2 p + c_1`` has all roots in Re < 0."""
+    coeffs = [1.0] + [float(x) for x in reversed(c)]
+    roots = np.roots(coeffs)
+    return bool(np.all(roots.real < 0))
+
+
+def _pos(key, v):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(key, v, "must be a positive number") from None
+    if not (x > 0 and math.isfinite(x)):
+        raise ConfigError(key, v, "must be a positive finite number")
+    return x
+
+
+def _poslist(key, v, length=None):
+    if not isinstance(v, (list, tuple, np.ndarray)):
+        raise ConfigError(key, v, "must be a list of positive numbers")
+    if length is not None and len(v) != length:
+        raise ConfigError(key, v, f"must be a list of {length} positive numbers")
+    return tuple(_pos(key, x) for x in v)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Parameters of one controller for an nth-order plant (frozen, validated).
+
+    Parameters
+    ----------
+    kind : {"tsmc", "esosmc", "dobtsmc"}
+    n : int
+        Plant order (>= 2).
+    c : tuple of float
+        ``c_1..c_n``; ``p^n + c_n p^(n-1) + ... + c_1`` must be Hurwitz.
+    alpha : tuple of float
+        ``alpha_1..alpha_n`` in (0, 1) (TSMC, DOBTSMC; ESOSMC uses 1, eq. 40).
+    T : float
+        Switching-filter constant (> 0), eqs. (6), (22).
+    gain : float
+        ``rho2 + kT + eta`` (> 0), eqs. (7), (23).
+    Ts : float
+        Controller sampling period (s).
+    channels : tuple of int
+        0-based indices ``i`` of mismatched channels ``x_i' = x_{i+1} + d_i`` that get an observer.
+    sign : {"remark3", "exact"}
+        How ``sgn(sigma)`` is obtained.
+    dob_L, dob_lambda, dob_mu
+        DOB parameters (eqs. 15, 34-35); ``n + 1`` lambdas and mus.
+    eso_a1, eso_a2, eso_b
+        ESO parameters (eq. 39).
+    dob_z0, eso_z0 : tuple or None
+        Observer initial state per channel; ``None`` = Remark 4 (``z_1 = x_i(0)``, rest 0).
+    """
+
+    kind: str
+    n: int
+    c: tuple
+    alpha: tuple
+    T: float
+    gain: float
+    Ts: float
+    channels: tuple = (0,)
+    sign: str = "remark3"
+    dob_L: float = 3.0
+    dob_lambda: tuple = (6.0, 11.0, 6.0)
+    dob_mu: tuple = (18.0, 6.0, 2.0)
+    eso_a1: float = 20.0
+    eso_a2: float = 14.0
+    eso_b: float = 21.0
+    dob_z0: tuple | None = None
+    eso_z0: tuple | None = None
+    _arrays: tuple = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.kind not in CONTROLLERS:
+            raise ConfigError("controller", self.kind, f"must be one of {', '.join(CONTROLLERS)}")
+        n = self.n
+        c = _poslist("controller.c", self.c, n)
+        if not hurwitz_ok(c):
+            raise ConfigError("controller.c", list(self.c),
+                              f"p^{n} + c_{n} p^{n-1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")
+        if not isinstance(self.alpha, (list, tuple)) or len(self.alpha) != n:
+            raise ConfigError("controller.alpha", self.alpha, f"must be a list of {n} numbers in (0, 1)")
+        for a in self.alpha:
+            if not (isinstance(a, (int, float)) and 0 < a < 1):
+                raise ConfigError("controller.alpha", list(self.alpha), "each alpha_k must lie in (0, 1)")
+        _pos("controller.T", self.T)
+        _pos("controller.gain", self.gain)
+        _pos("sim.dt", self.Ts)
+        if self.sign not in SIGN_MODES:
+            raise ConfigError("controller.sign", self.sign, f"must be one of {', '.join(SIGN_MODES)}")
+        for i in self.channels:
+            if not (isinstance(i, int) and 0 <= i <= n - 2):
+                raise ConfigError("plant.mismatched_channels", list(self.channels),
+                                  f"each channel must be an integer in [0, {n - 2}]")
+        _pos("observer.dob.L", self.dob_L)
+        _poslist("observer.dob.lambda", self.dob_lambda, n + 1)
+        _poslist("observer.dob.mu", self.dob_mu, n + 1)
+        for k in ("a1", "a2", "b"):
+            _pos(f"observer.eso.{k}", getattr(self, f"eso_{k}"))
+        object.__setattr__(self, "c", tuple(float(x) for x in c))
+        object.__setattr__(self, "alpha", tuple(float(x) for x in self.alpha))
+        object.__setattr__(self, "_arrays", self._build())
+
+    @property
+    def nstates(self):
+        """Number of continuous controller states (observers + Remark-3 integral)."""
+        return self._arrays[0][5]
+
+    def _build(self):
+        n = self.n
+        N = n + 1
+        mode = MODES[self.kind]
+        nch = len(self.channels) if mode != MODE_NONE else 0
+        per = N if mode == MODE_DOB else 2 if mode == MODE_ESO else 0
+        nc = nch * per + 1
+        ci = np.array([n, mode, SIGN_MODES[self.sign], nch, N, nc], dtype=np.int64)
+        alpha = np.ones(n) if mode == MODE_ESO else np.array(self.alpha)  # eq. (40): linear surface
+        fa = math.exp(-self.T * self.Ts)
+        fb = (1.0 - fa) / self.T
+        k, e, mu = dob_coefficients(self.dob_L, self.dob_lambda, self.dob_mu)
+        scal = np.array([self.T, self.gain, self.Ts, fa, fb, self.eso_a1, self.eso_a2, self.eso_b])
+        assert scal.size == NSCAL
+        cp = np.concatenate([np.array(self.c), alpha, scal, k, e, mu]).astype(np.float64)
+        chan = np.array(self.channels[:nch], dtype=np.int64)
+        return ci, cp, chan
+
+    def arrays(self):
+        """``(ci, cp, chan)`` arrays for the compiled functions (copies)."""
+        ci, cp, chan = self._arrays
+        return ci.copy(), cp.copy(), chan.copy()
+
+    def initial_state(self, xm0):
+        """Initial continuous state ``cs0`` and memory for measured canonical ``xm0``."""
+        ci, cp, chan = self._arrays
+        nc = ci[5]
+        cs = np.zeros(nc)
+        mode = ci[1]
+        N = ci[4]
+        for ch, i in enumerate(chan):
+            if mode == MODE_DOB:
+                base = ch * N
+                if self.dob_z0 is not None:
+                    z = _z0(self.dob_z0, ch, N, "observer.dob.z0")
+                    cs[base:base + N] = z
+                else:
+                    cs[base] = xm0[i]  # Remark 4: z_1(t0) = x_1(t0), others 0
+            elif mode == MODE_ESO:
+                if self.eso_z0 is not None:
+                    cs[2 * ch:2 * ch + 2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
+                else:
+                    cs[2 * ch] = xm0[i]
+        mem = np.zeros(MEM_SIZE)
+        mem[1] = xm0[self.n - 1] + cs[nc - 1]
+        return cs, mem
+
+    def state_names(self):
+        """Names of the continuous controller states, in ``cs`` order."""
+        ci, _, chan = self._arrays
+        names = []
+        for i in chan:
+            if ci[1] == MODE_DOB:
+                names += [f"z{j + 1}_ch{i + 1}" for j in range(ci[4])]
+            elif ci[1] == MODE_ESO:
+                names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
+        return names + ["h_integral"]
+
+
+def _z0(value, ch, N, key):
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.shape[-1] != N or arr.shape[0] <= ch:
+        raise ConfigError(key, list(np.ravel(value)), f"must be a list of {N} numbers (one list per observed channel)")
+    return arr[ch]

@@ -1,0 +1,141 @@
+"""Finite-time nonlinear disturbance observer (eq. 15; any order, eqs. 34-35).
+
+The observer is Levant's robust exact differentiator with added linear terms.
+For one channel ``i`` of ``x_i' = x_{i+1} + d_i`` with ``N`` observer states
+
+    z_1' = v_1 + x_{i+1},  v_1 = phi_1(z_1 - x_i) + z_2          (eq. 34)
+    z_j' = v_j,            v_j = phi_j(z_j - v_{j-1}) + z_{j+1}
+    z_N' = phi_N(z_N - v_{N-1})
+    phi_j(s) = -lambda_j L^(1/(N-j+1)) |s|^((N-j)/(N-j+1)) sgn(s) - mu_j s   (eq. 35)
+
+so that ``z_1 -> x_i``, ``z_2 -> d_i``, ``z_{j} -> d_i^{(j-2)}``.  With ``N = 3`` this is
+eq. 15 exactly; the paper's nth-order controller uses ``N = n + 1`` (eq. 34).
+Fed with ``x_{i+1} = 0`` it is a standalone differentiator: ``z_j -> f^{(j-1)}``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._math import sgn, spow
+
+
+def dob_coefficients(L, lam, mu):
+    """Precompute ``k_j = lambda_j L^(1/(N-j+1))`` and exponents of eq. 35.
+
+    Parameters
+    ----------
+    L : float
+        Lipschitz constant (> 0) of the highest estimated derivative (Assumption 2).
+    lam, mu : sequence of float
+        ``lambda_1..lambda_N`` and ``mu_1..mu_N`` (all > 0), ``N >= 2``.
+
+    Returns
+    -------
+    k, e, mu : ndarray
+        Gains, exponents ``(N-j)/(N-j+1)`` and linear gains, each of length ``N``.
+    """
+    lam = np.asarray(lam, dtype=np.float64)
+    mu = np.asarray(mu, dtype=np.float64)
+    N = lam.size
+    if N < 2 or mu.size != N:
+        raise ValueError(f"lambda and mu must have the same length >= 2, got {lam.size} and {mu.size}")
+    j = np.arange(1, N + 1)
+    k = lam * float(L) ** (1.0 / (N - j + 1))  # eq. (35)
+    e = (N - j) / (N - j + 1.0)  # eq. (35); last exponent 0 -> sgn
+    return k, e.astype(np.float64), mu.copy()
+
+
+@njit(cache=True, inline="always")
+def dob_deriv(z, base, N, xi, xnext, coef, o, dz):
+    """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
+
+    ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
+    ``xnext`` the measured ``x_{i+1}`` (0 for a plain differentiator).
+    ``coef[o:o+N]``, ``coef[o+N:o+2N]``, ``coef[o+2N:o+3N]`` hold ``k``, ``e``, ``mu``
+    of :func:`dob_coefficients` (offsets, not slices: no array views in the hot loop).
+    Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
+    """
+    s = z[base] - xi
+    vprev = -coef[o] * spow(s, coef[o + N]) - coef[o + 2 * N] * s + z[base + 1]  # v_1, eq. (35)
+    dz[base] = vprev + xnext  # eq. (34), first line
+    v1 = vprev
+    for j in range(1, N - 1):
+        s = z[base + j] - vprev
+        vj = -coef[o + j] * spow(s, coef[o + N + j]) - coef[o + 2 * N + j] * s + z[base + j + 1]  # v_j
+        dz[base + j] = vj
+        vprev = vj
+    s = z[base + N - 1] - vprev
+    dz[base + N - 1] = -coef[o + N - 1] * sgn(s) - coef[o + 3 * N - 1] * s  # phi_N: exponent 0
+    return v1
+
+
+@njit(cache=True)
+def _differentiate(f, dt, nsub, coef, z0):
+    N = z0.size
+    n = f.size
+    out = np.empty((n, N))
+    z = z0.copy()
+    k1 = np.empty(N)
+    k2 = np.empty(N)
+    k3 = np.empty(N)
+    k4 = np.empty(N)
+    zt = np.empty(N)
+    h = dt / nsub
+    for i in range(n):
+        out[i, :] = z
+        if i == n - 1:
+            break
+        for _ in range(nsub):  # signal held over the sample (ZOH)
+            dob_deriv(z, 0, N, f[i], 0.0, coef, 0, k1)
+            for j in range(N):
+                zt[j] = z[j] + 0.5 * h * k1[j]
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k2)
+            for j in range(N):
+                zt[j] = z[j] + 0.5 * h * k2[j]
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k3)
+            for j in range(N):
+                zt[j] = z[j] + h * k3[j]
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k4)
+            for j in range(N):
+                z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    return out
+
+
+def differentiate(samples, dt, *, L, lam, mu, z0=None, substeps=1):
+    """Run the observer as a robust exact differentiator over a sampled signal.
+
+    Parameters
+    ----------
+    samples : array_like
+        Signal values at ``t_k = k dt``; held between samples.
+    dt : float
+        Sampling step (> 0).
+    L, lam, mu
+        Observer parameters as in :func:`dob_coefficients`; ``N = len(lam)``.
+    z0 : array_like, optional
+        Initial observer state (default: ``[f(0), 0, ..., 0]``, Remark 4).
+    substeps : int
+        RK4 substeps per sample.
+
+    Returns
+    -------
+    ndarray, shape (len(samples), N)
+        Column ``j`` estimates the ``j``-th derivative of the signal.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 5, 1e-3)
+    >>> z = differentiate(np.sin(t), 1e-3, L=2.0, lam=[6, 11, 6], mu=[1, 1, 1])
+    >>> bool(abs(z[-1, 1] - np.cos(t[-1])) < 1e-3)
+    True
+    """
+    f = np.ascontiguousarray(samples, dtype=np.float64)
+    if not dt > 0:
+        raise ValueError(f"dt = {dt!r}: must be > 0")
+    k, e, m = dob_coefficients(L, lam, mu)
+    if z0 is None:
+        z0 = np.zeros(k.size)
+        z0[0] = f[0]
+    return _differentiate(f, float(dt), int(substeps), np.concatenate([k, e, m]), np.asarray(z0, dtype=np.float64))

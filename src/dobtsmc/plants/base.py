@@ -1,0 +1,168 @@
+"""The plant protocol.
+
+A plant is a set of small pure numba functions over explicit arrays:
+
+``rhs(t, xp, u, p, w, out)``
+    Physical state derivative; ``p`` true parameters, ``w`` disturbance inputs.
+``canonical(xp, pn, out)``
+    The controller's canonical state (eq. 1 / 33 / 46) computed with nominal ``pn``.
+``canonical_dot(xp, dxp, pn, out)``
+    Derivative of that map along ``dxp``.
+``f_nom(xc, t, pn)``, ``g_nom(xc, t, pn)``
+    The controller's model of ``x_n' = f + g u + d_n``.
+``project(xp, p)``
+    In-place physical limits after each integration step (end stops, relief valve).
+
+A *canonical* plant (the numerical example, or a user plant) is just ``f(x, t)`` and
+``g(x, t)`` of eq. (33): the adapter above is generated around them, ``w`` holds
+``d_1..d_n``.  ``PlantModel`` names where the functions live so the engine can be
+compiled and cached for them.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+
+from ..errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """Where a plant's functions live and how its signals are named.
+
+    Parameters
+    ----------
+    model_id : str
+        Versioned id, e.g. ``"numerical-v1"``; kept forever once results are published.
+    n : int
+        Order of the canonical form.
+    kind : {"canonical", "physical"}
+    module : str
+        Importable module name (built-ins) holding the functions.
+    file : str or None
+        Path of a user's Python file holding ``f`` and ``g`` (canonical plants only).
+    f, g : str
+        Names of the canonical-form functions.
+    state_names : tuple of str
+        Physical state names (``x1..xn`` for canonical plants).
+    input_names : tuple of str
+        Names of the disturbance inputs ``w`` (scenario keys under ``[disturbance]``).
+    mismatched : tuple of int
+        Default 0-based mismatched channels (``x_i' = x_{i+1} + d_i``).
+    """
+
+    model_id: str
+    n: int
+    kind: str
+    module: str
+    file: str | None = None
+    f: str = "f"
+    g: str = "g"
+    state_names: tuple = ()
+    input_names: tuple = ()
+    mismatched: tuple = (0,)
+    extra: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def nphys(self):
+        return len(self.state_names)
+
+    def import_source(self):
+        """Python source that binds the plant's functions in a generated module."""
+        if self.kind == "physical":
+            return (f"from {self.module} import rhs as plant_rhs, canonical as plant_canonical, "
+                    f"canonical_dot as plant_canonical_dot, f_nom as plant_f, g_nom as plant_g, "
+                    f"project as plant_project\n")
+        if self.file is None:
+            head = f"from {self.module} import {self.f} as _uf, {self.g} as _ug\n"
+        else:
+            head = (
+                "import importlib.util as _ilu\n"
+                f"_spec = _ilu.spec_from_file_location('dobtsmc_userplant_{self.digest()}', {self.file!r})\n"
+                "_um = _ilu.module_from_spec(_spec)\n_spec.loader.exec_module(_um)\n"
+                f"_uf = _um.{self.f}\n_ug = _um.{self.g}\n"
+            )
+        return head + _CANONICAL_ADAPTER
+
+    def digest(self):
+        """Content hash of a user file (so a changed file gets a fresh compile)."""
+        if self.file is None:
+            return "builtin"
+        with open(self.file, "rb") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()[:16]
+
+
+_CANONICAL_ADAPTER = '''
+_pf = njit(cache=True)(_uf) if not hasattr(_uf, "py_func") else _uf
+_pg = njit(cache=True)(_ug) if not hasattr(_ug, "py_func") else _ug
+
+
+@njit(cache=True, inline="always")
+def plant_rhs(t, xp, u, p, w, out):
+    n = xp.size
+    for i in range(n - 1):
+        out[i] = xp[i + 1] + w[i]  # eq. (1) / (33): x_i' = x_{i+1} + d_i
+    out[n - 1] = _pf(xp, t) + _pg(xp, t) * u + w[n - 1]  # x_n' = f + g u + d_n
+
+
+@njit(cache=True, inline="always")
+def plant_canonical(xp, pn, out):
+    for i in range(xp.size):
+        out[i] = xp[i]
+
+
+@njit(cache=True, inline="always")
+def plant_canonical_dot(xp, dxp, pn, out):
+    for i in range(xp.size):
+        out[i] = dxp[i]
+
+
+@njit(cache=True, inline="always")
+def plant_f(xc, t, pn):
+    return _pf(xc, t)
+
+
+@njit(cache=True, inline="always")
+def plant_g(xc, t, pn):
+    return _pg(xc, t)
+
+
+@njit(cache=True, inline="always")
+def plant_project(xp, p):
+    pass
+'''
+
+NUMERICAL = PlantModel(
+    model_id="numerical-v1", n=2, kind="canonical", module="dobtsmc.plants.numerical",
+    state_names=("x1", "x2"), input_names=("d1", "d2"), mismatched=(0,),
+)
+
+
+def canonical_plant(n, file, f="f", g="g", mismatched=None):
+    """A user plant in the canonical form of eq. (33) from a Python file.
+
+    Parameters
+    ----------
+    n : int
+        Order (>= 2).
+    file : str or path
+        Python file defining ``f(x, t)`` and ``g(x, t)`` (numba-compilable: use
+        ``math`` and indexing of ``x``).
+    f, g : str
+        Function names in that file.
+    mismatched : sequence of int, optional
+        0-based mismatched channels to observe (default: ``0 .. n-2``).
+    """
+    if not isinstance(n, int) or n < 2:
+        raise ConfigError("plant.n", n, "must be an integer >= 2")
+    path = os.path.abspath(os.fspath(file))
+    if not os.path.isfile(path):
+        raise ConfigError("plant.file", str(file), "must be an existing Python file defining f(x, t) and g(x, t)")
+    if mismatched is None:
+        mismatched = tuple(range(n - 1))
+    return PlantModel(
+        model_id=f"user:{os.path.basename(path)}", n=n, kind="canonical", module="",
+        file=path, f=f, g=g, state_names=tuple(f"x{i}" for i in range(1, n + 1)),
+        input_names=tuple(f"d{i}" for i in range(1, n + 1)), mismatched=tuple(mismatched),
+    )

@@ -1,0 +1,359 @@
+"""Scenarios: TOML data -> validated, frozen objects.  Configuration is data only.
+
+A scenario file is TOML.  It may name a built-in ``base`` (``"numerical"``,
+``"eha"``) whose values it overrides; every key must exist in that base (see
+``dobtsmc show NAME`` for the full list).  ``--set KEY=VALUE`` overrides one dotted
+key; VALUE is read as a TOML value, else as a string.  Expressions (disturbances)
+are checked by :mod:`dobtsmc.expr`; nothing is ever evaluated as text.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import tomli_w
+
+from .controllers.spec import CONTROLLERS, SIGN_MODES, ControllerSpec
+from .errors import ConfigError
+from .expr import compile_expression
+from .plants import registry
+
+OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign")
+OBSERVER_MODES = ("continuous", "discrete")
+NOISE_KINDS = ("std", "variance")
+
+
+def builtin_names():
+    """Names of the built-in scenarios."""
+    return sorted(p.name[:-5] for p in resources.files("dobtsmc.scenarios").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def _read_builtin(name):
+    path = resources.files("dobtsmc.scenarios") / f"{name}.toml"
+    if not path.is_file():
+        raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
+    return tomllib.loads(path.read_text())
+
+
+def parse_toml_text(text, where):
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(where, "<file>", f"is not valid TOML: {exc}") from None
+
+
+def parse_value(text):
+    """A ``--set`` value: TOML if it parses as one, else the raw string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_set(item):
+    """Split ``KEY=VALUE`` into ``(key, value)``."""
+    if "=" not in item:
+        raise ConfigError("--set", item, "must be KEY=VALUE with a dotted KEY, e.g. sim.dt=1e-4")
+    key, _, val = item.partition("=")
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ConfigError("--set", item, "must be KEY=VALUE with a dotted KEY, e.g. sim.dt=1e-4")
+    return key, parse_value(val.strip())
+
+
+def _merge(base, over, schema, prefix=""):
+    """Recursively override ``base`` with ``over``; unknown keys are errors."""
+    for k, v in over.items():
+        key = f"{prefix}{k}"
+        if k not in schema:
+            allowed = ", ".join(sorted(schema)) if isinstance(schema, dict) else "none"
+            raise ConfigError(key, v, f"is not a known key here; allowed keys: {allowed}")
+        if isinstance(schema[k], dict):
+            if not isinstance(v, dict):
+                raise ConfigError(key, v, "must be a table")
+            base.setdefault(k, {})
+            _merge(base[k], v, schema[k], key + ".")
+        else:
+            base[k] = v
+
+
+def _schema_for(base):
+    """Allowed keys: those of the base, plus the free per-controller override tables."""
+    schema = copy.deepcopy(base)
+    for name in CONTROLLERS:
+        schema["controller"][name] = {k: None for k in OVERRIDE_KEYS}
+    return schema
+
+
+def _set_dotted(tree, key, value, schema):
+    parts = key.split(".")
+    node, sch = tree, schema
+    for i, part in enumerate(parts[:-1]):
+        if not isinstance(sch, dict) or part not in sch or not isinstance(sch[part], dict):
+            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table); "
+                              "see `dobtsmc show` for the keys")
+        node = node.setdefault(part, {})
+        sch = sch[part]
+    last = parts[-1]
+    if not isinstance(sch, dict) or last not in sch:
+        raise ConfigError(key, value, "is not a known key; see `dobtsmc show` for the keys")
+    if isinstance(sch[last], dict):
+        raise ConfigError(key, value, "is a table, not a value")
+    node[last] = value
+
+
+def resolve(source, sets=()):
+    """Resolved scenario data (nested dict) from a built-in name or a TOML file.
+
+    Parameters
+    ----------
+    source : str, path or dict
+        Built-in name (:func:`builtin_names`), path to a TOML file, or a dict with
+        the same content.
+    sets : iterable of (key, value) or "KEY=VALUE"
+        Dotted-key overrides applied last.
+    """
+    if isinstance(source, dict):
+        user = copy.deepcopy(source)
+        where = "scenario"
+    elif isinstance(source, (str, os.PathLike)) and os.path.isfile(source):
+        try:
+            with open(source, "rb") as fh:
+                text = fh.read().decode()
+        except OSError as exc:
+            raise ConfigError("scenario", str(source), f"cannot be read ({exc.strerror})") from None
+        user = parse_toml_text(text, str(source))
+        where = str(source)
+        pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
+        if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
+            user["plant"]["file"] = os.path.join(os.path.dirname(os.path.abspath(source)), pf)
+    elif isinstance(source, str) and source in builtin_names():
+        user = {"base": source}
+        where = source
+    else:
+        if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
+            raise ConfigError("scenario", str(source), "no such file")
+        raise ConfigError("scenario", str(source),
+                          f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
+    base_name = user.pop("base", None)
+    if base_name is None:
+        model = user.get("plant", {}).get("model", "numerical-v1")
+        base_name = registry.base_scenario_for(model)
+    if not isinstance(base_name, str) or base_name not in builtin_names():
+        raise ConfigError("base", base_name, f"must be a built-in scenario ({', '.join(builtin_names())})")
+    data = _read_builtin(base_name)
+    data["base"] = base_name
+    model = user.get("plant", {}).get("model", data["plant"]["model"])
+    registry.adapt_defaults(data, model, user.get("plant", {}))
+    schema = _schema_for(data)
+    schema["base"] = None
+    _merge(data, user, schema)
+    for item in sets:
+        key, value = parse_set(item) if isinstance(item, str) else item
+        _set_dotted(data, key, value, schema)
+    if where != "scenario" and "name" not in user:
+        data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
+    return data
+
+
+# ----------------------------------------------------------------------------- validation
+def _num(key, v, *, positive=False, nonneg=False, integer=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(key, v, "must be a number")
+    if integer and (not isinstance(v, int) and not float(v).is_integer()):
+        raise ConfigError(key, v, "must be an integer")
+    if not math.isfinite(v):
+        raise ConfigError(key, v, "must be finite")
+    if positive and not v > 0:
+        raise ConfigError(key, v, "must be > 0")
+    if nonneg and v < 0:
+        raise ConfigError(key, v, "must be >= 0")
+    return int(v) if integer else float(v)
+
+
+def _numlist(key, v, length=None, **kw):
+    if not isinstance(v, list):
+        raise ConfigError(key, v, "must be a list of numbers")
+    if length is not None and len(v) != length:
+        raise ConfigError(key, v, f"must be a list of {length} numbers")
+    return [_num(key, x, **kw) for x in v]
+
+
+def _choice(key, v, allowed):
+    if v not in allowed:
+        raise ConfigError(key, v, f"must be one of {', '.join(map(repr, allowed))}")
+    return v
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved, validated scenario.  Build with :func:`load_scenario`.
+
+    Attributes
+    ----------
+    data : dict
+        The full resolved scenario (what ``dobtsmc show`` prints).
+    plant : PlantModel
+    controllers : tuple of str
+        The controllers to run by default.
+    """
+
+    data: dict
+    plant: object
+    controllers: tuple
+    specs: dict
+    x0: np.ndarray
+    p: np.ndarray
+    pn: np.ndarray
+    expressions: dict
+    switch_on: np.ndarray
+    noise_std: np.ndarray
+    dt: float
+    t_end: float
+    nsteps: int
+
+    @property
+    def name(self):
+        return self.data.get("name", "scenario")
+
+    def spec(self, controller):
+        """The :class:`ControllerSpec` of one controller."""
+        if controller not in self.specs:
+            raise ConfigError("--controller", controller, f"must be one of {', '.join(CONTROLLERS)}")
+        return self.specs[controller]
+
+    def to_toml(self):
+        """The full resolved scenario as TOML text (round-trips through :func:`load_scenario`)."""
+        return tomli_w.dumps(self.data)
+
+    def replace(self, sets):
+        """A new scenario with dotted-key overrides applied (e.g. for sweeps)."""
+        return load_scenario(self.data, sets)
+
+
+def load_scenario(source, sets=()):
+    """Load, resolve and validate a scenario.
+
+    Parameters
+    ----------
+    source : str, path or dict
+        Built-in name (``"numerical"``, ``"eha"``), a TOML file, or resolved data.
+    sets : iterable
+        ``"KEY=VALUE"`` strings or ``(key, value)`` pairs.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        For any value that is not allowed (the message names key, value and rule).
+
+    Examples
+    --------
+    >>> sc = load_scenario("numerical", ["sim.t_end=2"])
+    >>> sc.t_end, sc.controllers
+    (2.0, ('tsmc', 'esosmc', 'dobtsmc'))
+    """
+    data = resolve(source, sets)
+    plant_sec = data["plant"]
+    plant = registry.plant_model(plant_sec)
+    n = plant.n
+    sim = data["sim"]
+    dt = _num("sim.dt", sim["dt"], positive=True)
+    t_end = _num("sim.t_end", sim["t_end"], positive=True)
+    if t_end < dt:
+        raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
+    nsteps = int(round(t_end / dt))
+    _num("sim.substeps", sim["substeps"], positive=True, integer=True)
+    _num("sim.record_every", sim["record_every"], positive=True, integer=True)
+    _choice("sim.observer", sim["observer"], OBSERVER_MODES)
+
+    x0 = np.array(_numlist("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
+    p, pn = registry.plant_params(plant, plant_sec)
+    registry.check_x0(plant, x0, p)
+    mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
+    if not isinstance(mis, list) or not all(isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= n - 1
+                                            for i in mis) or len(set(mis)) != len(mis):
+        raise ConfigError("plant.mismatched_channels", mis, f"must be a list of distinct integers in [1, {n - 1}]")
+    channels = tuple(i - 1 for i in mis)
+
+    dist = data["disturbance"]
+    expressions = {}
+    on = []
+    for name in plant.input_names:
+        expr = dist.get(name, "0")
+        compile_expression(f"disturbance.{name}", expr, n)  # validates
+        expressions[name] = str(expr)
+        on.append(_num(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
+
+    noise = data["noise"]
+    level = np.array(_numlist("noise.level", noise["level"], plant.nphys, nonneg=True))
+    kind = _choice("noise.kind", noise["kind"], NOISE_KINDS)
+    std = np.sqrt(level) if kind == "variance" else level
+    _num("noise.seed", noise["seed"], nonneg=True, integer=True)
+
+    ctl = data["controller"]
+    run = ctl["run"]
+    if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
+        raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
+    dob = data["observer"]["dob"]
+    eso = data["observer"]["eso"]
+    specs = {}
+    for kind_ in CONTROLLERS:
+        over = ctl.get(kind_, {}) or {}
+        get = lambda k: over[k] if k in over else ctl[k]  # noqa: E731
+        pre = lambda k: f"controller.{kind_}.{k}" if k in over else f"controller.{k}"  # noqa: E731
+        c = _numlist(pre("c"), get("c"), n)
+        alpha = _numlist(pre("alpha"), get("alpha"), n)
+        _choice(pre("sign"), get("sign"), tuple(SIGN_MODES))
+        try:
+            specs[kind_] = ControllerSpec(
+                kind=kind_, n=n, c=tuple(c), alpha=tuple(alpha),
+                T=_num(pre("T"), get("T"), positive=True), gain=_num(pre("gain"), get("gain"), positive=True),
+                Ts=dt, channels=channels, sign=get("sign"),
+                dob_L=_num("observer.dob.L", dob["L"], positive=True),
+                dob_lambda=tuple(_numlist("observer.dob.lambda", dob["lambda"], n + 1, positive=True)),
+                dob_mu=tuple(_numlist("observer.dob.mu", dob["mu"], n + 1, positive=True)),
+                eso_a1=_num("observer.eso.a1", eso["a1"], positive=True),
+                eso_a2=_num("observer.eso.a2", eso["a2"], positive=True),
+                eso_b=_num("observer.eso.b", eso["b"], positive=True),
+                dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
+                eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
+            )
+        except ConfigError as exc:
+            if exc.key.startswith("controller.") and kind_ in over and exc.key.split(".")[1] in OVERRIDE_KEYS:
+                raise ConfigError(f"controller.{kind_}.{exc.key.split('.')[1]}", exc.value, exc.allowed) from None
+            raise
+
+    met = data["metrics"]
+    w = met["window"]
+    if w != []:
+        w = _numlist("metrics.window", w, 2, nonneg=True)
+        if not w[0] < w[1]:
+            raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
+    _num("metrics.settle_band", met["settle_band"], positive=True)
+    if met["settle_until"] != []:
+        _num("metrics.settle_until", met["settle_until"], positive=True)
+
+    return Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
+                    expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std,
+                    dt=dt, t_end=t_end, nsteps=nsteps)
+
+
+def _z0list(key, v, N, nch):
+    if v == []:
+        return None
+    if not isinstance(v, list):
+        raise ConfigError(key, v, f"must be [] (Remark 4) or a list of {N} numbers")
+    rows = v if v and isinstance(v[0], list) else [v]
+    if len(rows) != nch:
+        raise ConfigError(key, v, f"must hold one list of {N} numbers per observed channel ({nch})")
+    return tuple(tuple(_numlist(key, r, N)) for r in rows)

@@ -1,0 +1,108 @@
+"""The sampled-data engine: one entry point, :func:`simulate`.
+
+Discretisation (see docs/engine.md):
+
+* the controller is sampled every ``Ts = sim.dt``; its output is held (zero-order hold);
+* the plant is integrated by classical RK4 with ``sim.substeps`` steps per sample;
+* ``sim.observer = "continuous"`` (default) integrates the observer and the
+  Remark-3 integral together with the plant in the same RK4 stages (as a continuous
+  Simulink block under ODE4), fed by the held noisy measurement; ``"discrete"``
+  updates them at the samples by forward Euler, exactly as
+  :func:`dobtsmc.controllers.core.controller_step` (the embedded form) does;
+* the switching filter ``u_n' + T u_n = v`` is discretised exactly for a held ``v``;
+* measurement noise is Gaussian, drawn up front from ``numpy.random.default_rng(noise.seed)``
+  and held over each sample, so a seed gives the same numbers everywhere.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError, SimulationDiverged
+from .codegen import load_engine
+from .result import SimulationResult
+
+
+def signal_names(scenario, spec):
+    """Names of the recorded signals (after ``t``), in column order."""
+    plant = scenario.plant
+    n = plant.n
+    names = [f"x{i}" for i in range(1, n + 1)]
+    if plant.kind == "physical":
+        names += [f"plant_{s}" for s in plant.state_names]
+    names += ["u", "un", "v", "sigma", "sgn_used"]
+    names += [f"d{i}" for i in range(1, n + 1)]
+    ci = spec.arrays()[0]
+    if ci[3] > 0:
+        names += [f"d{i + 1}_hat" for i in spec.channels]
+    names += spec.state_names()
+    return names
+
+
+def make_noise(scenario, nsteps=None):
+    """The measurement-noise array ``(nsteps + 1, nphys)`` for a scenario's seed."""
+    nsteps = scenario.nsteps if nsteps is None else nsteps
+    std = scenario.noise_std
+    out = np.zeros((nsteps + 1, std.size))
+    if np.any(std > 0):
+        rng = np.random.default_rng(int(scenario.data["noise"]["seed"]))
+        out[:] = rng.standard_normal((nsteps + 1, std.size)) * std
+    return out
+
+
+def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
+    """Simulate one controller on a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`dobtsmc.load_scenario`.
+    controller : {"tsmc", "esosmc", "dobtsmc"}
+    observer : {"continuous", "discrete"}, optional
+        Overrides ``sim.observer``.
+    noise : ndarray, optional
+        Measurement noise ``(nsteps + 1, nphys)``; default from ``noise.*``.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    SimulationDiverged
+        If a state, the control or an observer state becomes NaN or infinite.
+    """
+    spec = scenario.spec(controller)
+    sim = scenario.data["sim"]
+    mode = observer or sim["observer"]
+    if mode not in ("continuous", "discrete"):
+        raise ConfigError("sim.observer", mode, "must be 'continuous' or 'discrete'")
+    eng = load_engine(scenario.plant, scenario.expressions)
+    nsteps = scenario.nsteps
+    every = int(sim["record_every"])
+    nsub = int(sim["substeps"])
+    if noise is None:
+        noise = make_noise(scenario)
+    noise = np.ascontiguousarray(noise, dtype=np.float64)
+    if noise.shape != (nsteps + 1, scenario.plant.nphys):
+        raise ConfigError("noise", noise.shape, f"must have shape {(nsteps + 1, scenario.plant.nphys)}")
+    ci, cp, chan = spec.arrays()
+    # initial measured canonical state (for the Remark-4 observer initialisation)
+    xm0 = np.empty(scenario.plant.n)
+    eng.plant_canonical(scenario.x0 + noise[0], scenario.pn, xm0)
+    cs0, mem0 = spec.initial_state(xm0)
+    names = signal_names(scenario, spec)
+    rows = nsteps // every + 1
+    rec = np.zeros((rows, 1 + len(names)))
+    status, k, which = eng.run(scenario.x0, scenario.p, scenario.pn, scenario.switch_on, ci, cp, chan,
+                               cs0, mem0, scenario.dt, nsteps, nsub, noise, mode == "discrete", rec, every)
+    if status != 0:
+        nx = scenario.plant.nphys
+        if which == -1:
+            sig = "u"
+        elif which < nx:
+            sig = f"plant state {scenario.plant.state_names[which]}"
+        else:
+            sig = f"controller state {spec.state_names()[which - nx]}"
+        raise SimulationDiverged(controller, k * scenario.dt, sig)
+    return SimulationResult(rec, names, controller, scenario.data,
+                            meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})
