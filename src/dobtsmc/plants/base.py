@@ -62,7 +62,12 @@ class PlantModel:
     state_names: tuple = ()
     input_names: tuple = ()
     mismatched: tuple = (0,)
+    labels: tuple = ()
     extra: dict = field(default_factory=dict, compare=False)
+
+    def disturbance_labels(self):
+        """Names of the lumped disturbances per canonical channel (the paper's names)."""
+        return self.labels or tuple(f"d{i}" for i in range(1, self.n + 1))
 
     @property
     def nphys(self):

@@ -13,6 +13,7 @@ from .base import NUMERICAL, PlantModel, canonical_plant
 EHA = PlantModel(
     model_id="eha-v1", n=3, kind="physical", module="dobtsmc.plants.eha",
     state_names=("x", "xdot", "P1", "P2"), input_names=("delta2", "delta31", "delta32"), mismatched=(1,),
+    labels=("d_x1", "d1", "d2"),  # eq. (46): the paper calls the channel-2 disturbance d1
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"

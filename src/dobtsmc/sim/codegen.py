@@ -45,7 +45,7 @@ def _stage(t, xp, cs, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est,
         ctrl_deriv(ci, cp, chan, cs, xm, est, dcs)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_, discrete, rec_, every):
     """Sampled-data closed loop; returns (status, k, which) -- status 1 = non-finite."""
     nx = xp0.size

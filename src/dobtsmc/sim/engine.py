@@ -30,10 +30,11 @@ def signal_names(scenario, spec):
     if plant.kind == "physical":
         names += [f"plant_{s}" for s in plant.state_names]
     names += ["u", "un", "v", "sigma", "sgn_used"]
-    names += [f"d{i}" for i in range(1, n + 1)]
+    labels = plant.disturbance_labels()
+    names += list(labels)
     ci = spec.arrays()[0]
     if ci[3] > 0:
-        names += [f"d{i + 1}_hat" for i in spec.channels]
+        names += [f"{labels[i]}_hat" for i in spec.channels]
     names += spec.state_names()
     return names
 

@@ -59,13 +59,21 @@ class SimulationResult:
         return {n: self[n] for n in ("t",) + self.names}
 
     def to_csv(self, path):
-        """Write a CSV with a header of signal names (written atomically)."""
-        _atomic(path, lambda fh: self._write_csv(fh), text=True)
+        """Write a CSV with a header of signal names (atomically; shortest round-trip floats)."""
+        import pyarrow as pa
+        import pyarrow.csv as pcsv
 
-    def _write_csv(self, fh):
-        w = csv.writer(fh)
-        w.writerow(("t",) + self.names)
-        np.savetxt(fh, self.data, delimiter=",", fmt="%.17g")
+        cols = ("t",) + self.names
+        table = pa.table({c: self.data[:, i] for i, c in enumerate(cols)})
+        _atomic_path(path, lambda tmp: pcsv.write_csv(table, tmp, pcsv.WriteOptions(quoting_style="none")))
+
+    @classmethod
+    def from_csv(cls, path, controller="", scenario=None):
+        """Read a CSV written by :meth:`to_csv`."""
+        with open(path) as fh:
+            names = next(csv.reader(fh))
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        return cls(data, names[1:], controller, scenario or {})
 
     def to_netcdf(self, path):
         """Write a NetCDF4 file (via h5netcdf): one variable per signal over dimension ``time``."""
@@ -83,25 +91,13 @@ class SimulationResult:
         _atomic_path(path, write)
 
 
-def _atomic(path, writer, text=True):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
-    try:
-        with os.fdopen(fd, "w" if text else "wb", newline="") as fh:
-            writer(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _atomic_path(path, writer):
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
     os.close(fd)
     try:
         writer(tmp)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

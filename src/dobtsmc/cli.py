@@ -1,0 +1,79 @@
+"""Command line: a thin layer over the library.  Bad input -> one message, exit code 2."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .errors import ConfigError, SimulationDiverged
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own usage errors: exit 2, no traceback
+        self.print_usage(sys.stderr)
+        print(f"dobtsmc: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def build_parser():
+    p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="simulate controllers on a scenario")
+    s.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    s.add_argument("--controller", action="append", metavar="NAME",
+                   help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+    s.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results)")
+    s.add_argument("--format", choices=("csv", "netcdf"), default="csv", help="time-series format")
+    s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
+
+    sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
+    sh.add_argument("scenario")
+    sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+
+    r = sub.add_parser("reproduce", help="reproduce the paper's figures and claims")
+    r.add_argument("study", choices=("numerical", "eha", "all"))
+    r.add_argument("--out", default="reproduction", metavar="DIR")
+    r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+
+    w = sub.add_parser("sweep", help="run a study (grid / Monte Carlo) over a scenario")
+    w.add_argument("study", help="built-in study name or a study TOML file")
+    w.add_argument("--out", required=True, metavar="DIR")
+    w.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: all cores)")
+    w.add_argument("--dask", default=None, metavar="local|ADDRESS",
+                   help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port")
+    w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
+    w.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "simulate":
+            from .runner import simulate_to_folder
+            simulate_to_folder(args.scenario, controllers=args.controller, sets=args.set, out=args.out,
+                               fmt=args.format, plots=not args.no_plots, log=print)
+        elif args.command == "show":
+            from .scenario import load_scenario
+            sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
+        elif args.command == "reproduce":
+            from .report.reproduce import reproduce
+            reproduce(args.study, args.out, quick=args.quick)
+        elif args.command == "sweep":
+            from .analysis.study import cli_sweep
+            return cli_sweep(args)
+    except ConfigError as exc:
+        print(f"dobtsmc: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationDiverged as exc:
+        print(f"dobtsmc: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("dobtsmc: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
