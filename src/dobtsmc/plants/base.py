@@ -83,9 +83,11 @@ class PlantModel:
             head = f"from {self.module} import {self.f} as _uf, {self.g} as _ug\n"
         else:
             head = (
-                "import importlib.util as _ilu\n"
-                f"_spec = _ilu.spec_from_file_location('dobtsmc_userplant_{self.digest()}', {self.file!r})\n"
-                "_um = _ilu.module_from_spec(_spec)\n_spec.loader.exec_module(_um)\n"
+                "import importlib.util as _ilu\nimport sys as _sys\n"
+                f"_name = 'dobtsmc_userplant_{self.digest()}'\n"
+                f"_spec = _ilu.spec_from_file_location(_name, {self.file!r})\n"
+                "_um = _sys.modules.get(_name) or _ilu.module_from_spec(_spec)\n"
+                "if _name not in _sys.modules:\n    _sys.modules[_name] = _um\n    _spec.loader.exec_module(_um)\n"
                 f"_uf = _um.{self.f}\n_ug = _um.{self.g}\n"
             )
         return head + _CANONICAL_ADAPTER

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 from dobtsmc._math import sgn
-from dobtsmc.controllers.core import ctrl_output, ctrl_switch, ctrl_deriv, ctrl_advance
+from dobtsmc.controllers.core import ctrl_output, ctrl_switch, ctrl_deriv, ctrl_advance, controller_step
 from dobtsmc.sim.rawview import rawf, rawi
 '''
 
@@ -31,6 +31,13 @@ ENGINE = '''
 @njit(cache=True, inline="always")
 def disturbances(t, xc, on, w):
 {dist_body}
+
+
+@njit(cache=True)
+def controller_sample(t, y, pn, ci, cp, chan, cs, mem, accel, xm, est, dcs):
+    """The embedded controller at one sample: measured physical ``y`` -> ``u``."""
+    plant_canonical(y, pn, xm)
+    return controller_step(ci, cp, chan, cs, mem, xm, plant_f(xm, t, pn), plant_g(xm, t, pn), accel, est, dcs)
 
 
 @njit(cache=True, inline="always")

@@ -65,7 +65,13 @@ class SimulationResult:
 
         cols = ("t",) + self.names
         table = pa.table({c: self.data[:, i] for i, c in enumerate(cols)})
-        _atomic_path(path, lambda tmp: pcsv.write_csv(table, tmp, pcsv.WriteOptions(quoting_style="none")))
+
+        def write(tmp):
+            with open(tmp, "wb") as fh:
+                fh.write((",".join(cols) + "\n").encode())
+                pcsv.write_csv(table, fh, pcsv.WriteOptions(include_header=False, quoting_style="none"))
+
+        _atomic_path(path, write)
 
     @classmethod
     def from_csv(cls, path, controller="", scenario=None):
