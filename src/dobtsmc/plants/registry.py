@@ -116,9 +116,10 @@ def check_x0(plant, x0, p):
     """Physical admissibility of the initial state."""
     if plant.model_id != EHA.model_id:
         return
+    shown = [float(v) for v in x0]  # plain floats in the message, not np.float64(...)
     if abs(x0[0]) > eha.STROKE:
-        raise ConfigError("plant.x0", list(x0), f"position x0[0] must lie within +-{eha.STROKE} m (stroke)")
+        raise ConfigError("plant.x0", shown, f"position x0[0] must lie within +-{eha.STROKE} m (stroke)")
     for j, nm in ((2, "P1"), (3, "P2")):
         if not (eha.P_MIN <= x0[j] <= eha.P_MAX):
-            raise ConfigError("plant.x0", list(x0),
+            raise ConfigError("plant.x0", shown,
                               f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
