@@ -45,7 +45,7 @@ def parse_toml_text(text, where):
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(where, "<file>", f"is not valid TOML: {exc}") from None
+        raise ConfigError("scenario", where, f"is not valid TOML ({exc})") from None
 
 
 def parse_value(text):
@@ -182,7 +182,10 @@ def _numlist(key, v, length=None, **kw):
         raise ConfigError(key, v, "must be a list of numbers")
     if length is not None and len(v) != length:
         raise ConfigError(key, v, f"must be a list of {length} numbers")
-    return [_num(key, x, **kw) for x in v]
+    try:
+        return [_num(key, x, **kw) for x in v]
+    except ConfigError as exc:
+        raise ConfigError(key, v, f"each element {exc.allowed}") from None
 
 
 def _choice(key, v, allowed):
@@ -329,7 +332,8 @@ def load_scenario(source, sets=()):
                 eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
             )
         except ConfigError as exc:
-            if exc.key.startswith("controller.") and kind_ in over and exc.key.split(".")[1] in OVERRIDE_KEYS:
+            field_ = exc.key.split(".")[-1]
+            if exc.key == f"controller.{field_}" and field_ in over:
                 raise ConfigError(f"controller.{kind_}.{exc.key.split('.')[1]}", exc.value, exc.allowed) from None
             raise
 

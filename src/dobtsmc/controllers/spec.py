@@ -60,7 +60,10 @@ def _poslist(key, v, length=None):
         raise ConfigError(key, v, "must be a list of positive numbers")
     if length is not None and len(v) != length:
         raise ConfigError(key, v, f"must be a list of {length} positive numbers")
-    return tuple(_pos(key, x) for x in v)
+    try:
+        return tuple(_pos(key, x) for x in v)
+    except ConfigError:
+        raise ConfigError(key, list(v), "each element must be a positive finite number") from None
 
 
 @dataclass(frozen=True)
@@ -117,7 +120,11 @@ class ControllerSpec:
         if self.kind not in CONTROLLERS:
             raise ConfigError("controller", self.kind, f"must be one of {', '.join(CONTROLLERS)}")
         n = self.n
-        c = _poslist("controller.c", self.c, n)
+        try:
+            c = _poslist("controller.c", self.c, n)
+        except ConfigError:
+            raise ConfigError("controller.c", list(self.c), f"must be {n} positive numbers with p^{n} + c_{n} p^{n-1}"
+                              " + ... + c_1 Hurwitz") from None
         if not hurwitz_ok(c):
             raise ConfigError("controller.c", list(self.c),
                               f"p^{n} + c_{n} p^{n-1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")

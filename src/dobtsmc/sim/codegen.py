@@ -147,6 +147,9 @@ def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_
                 for j in range(nc):
                     cs[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
             plant_project(xp, p)
+        for j in range(nx):
+            if not math.isfinite(xp[j]):
+                return 1, k + 1, j
         for j in range(nc):
             if not math.isfinite(cs[j]):
                 return 1, k + 1, nx + j
