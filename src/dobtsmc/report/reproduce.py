@@ -1,0 +1,95 @@
+"""``dobtsmc reproduce``: the paper's figures, ``claims.json`` and ``report.md``."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import tomllib
+from importlib import resources
+
+from ..runner import OutputFolder
+
+VERDICTS = ("reproduced", "not reproduced", "not comparable")
+
+
+def paper_claims():
+    """Claims of the paper (a copy of shared/paper/claims.toml shipped with the package)."""
+    text = (resources.files("dobtsmc.report") / "paper_claims.toml").read_text()
+    return tomllib.loads(text)
+
+
+class Progress:
+    """Step-by-step progress on stderr: step count, elapsed time, what runs now."""
+
+    def __init__(self, total, stream=sys.stderr):
+        self.total, self.n, self.t0, self.stream = total, 0, time.perf_counter(), stream
+
+    def __call__(self, msg):
+        self.n += 1
+        el = time.perf_counter() - self.t0
+        print(f"[{min(self.n, self.total):2d}/{self.total}] {el:6.1f} s  {msg}", file=self.stream, flush=True)
+
+
+def _table(claims):
+    rows = ["| id | paper | obtained | verdict | note |", "|---|---|---|---|---|"]
+    for c in claims:
+        cells = [str(c[k]).replace("|", "\\|").replace("\n", " ") for k in ("id", "paper", "obtained", "verdict", "note")]
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def reproduce(study, out, *, quick=False, workers=None):
+    """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
+
+    Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
+    ``{id, paper, obtained, verdict, note}``), ``report.md`` and the resolved scenarios.
+    Returns the list of claims.
+    """
+    if study not in ("numerical", "eha", "all"):
+        from ..errors import ConfigError
+        raise ConfigError("study", study, "must be numerical, eha or all")
+    parts = ["numerical", "eha"] if study == "all" else [study]
+    prog = Progress(total=(8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1)
+    sections = {}
+    with OutputFolder(out) as folder:
+        for part in parts:
+            sub = folder.path(part)
+            os.makedirs(sub, exist_ok=True)
+            if part == "numerical":
+                from .numerical import reproduce_numerical
+                sections[part] = reproduce_numerical(sub, prog, fig6=not quick, workers=workers)
+            else:
+                from .eha import reproduce_eha
+                sections[part] = reproduce_eha(sub, prog)
+        prog("writing claims.json and report.md")
+        order = [c["id"] for c in paper_claims()["claim"]]
+        claims = [c for s in sections.values() for c in s["claims"]]
+        for c in claims:
+            assert c["verdict"] in VERDICTS, c
+        claims.sort(key=lambda c: order.index(c["id"]) if c["id"] in order else len(order))
+        with open(folder.path("claims.json"), "w") as fh:
+            json.dump(claims, fh, indent=2, default=str)
+        with open(folder.path("report.md"), "w") as fh:
+            fh.write(render_report(sections, claims))
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
+    print(f"claims: {counts['reproduced']} reproduced, {counts['not reproduced']} not reproduced, "
+          f"{counts['not comparable']} not comparable; report: {os.path.join(os.path.abspath(out), 'report.md')}")
+    return claims
+
+
+def render_report(sections, claims):
+    titles = {"numerical": "Section 4.1: numerical example (eq. 38)", "eha": "Section 4.2: electro-hydrostatic actuator"}
+    out = ["# dobtsmc: reproduction of the paper", "",
+           "Paper: *Disturbance observer-based terminal sliding mode control* (Applied Sciences 11, 8158). "
+           "Each claim of `claims.toml` beside what we obtain; verdicts are `reproduced`, `not reproduced` "
+           "(with the reason) or `not comparable`.", "", "## Claims", "", _table(claims), ""]
+    for part, sec in sections.items():
+        out += [f"## {titles[part]}", "", "### Choices where the paper is silent (and their measured effect)", ""]
+        out += [f"- {c}" for c in sec["choices"]]
+        out += ["", "### Figures", ""]
+        out += [f"![{f}]({part}/{f})" for f in sec["figures"]]
+        if "metrics" in sec:
+            out += ["", "### Metrics", "", "```json", json.dumps(sec["metrics"], indent=1), "```"]
+        out.append("")
+    return "\n".join(out)
