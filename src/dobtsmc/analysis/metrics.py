@@ -93,3 +93,101 @@ def compute_metrics(result):
             v = result[name]
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     return out
+
+
+# ----------------------------------------------------------------------------- estimation error
+ESTIMATION_KEYS = ("est_conv_time_s", "est_peak", "est_overshoot", "est_noise_rms", "est_noise_band")
+
+
+def moving_average(x, width):
+    """Centred moving average over ``width`` samples (``width <= 1``: ``x`` itself).
+
+    The ends are averaged over the samples that exist (no zero padding).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    width = int(width)
+    if width <= 1 or x.size == 0:
+        return x
+    k = np.ones(width)
+    s = np.convolve(x, k, mode="same")
+    c = np.convolve(np.ones_like(x), k, mode="same")
+    return s / c
+
+
+def reach_time(t, x, tol, t0, t1=None):
+    """Time from ``t0`` until ``|x| <= tol`` first holds (first passage, not "reach and stay").
+
+    Under measurement noise a "reach and stay" criterion measures the noise, not the
+    convergence; the first entry into the band is the convergence time of finite-time
+    observer theory.  Returns ``nan`` if the band is not reached in ``[t0, t1]``.
+    """
+    t = np.asarray(t)
+    m = (t >= t0) & (t <= (t[-1] if t1 is None else t1))
+    inside = np.abs(np.asarray(x)[m]) <= tol
+    if not inside.any():
+        return float("nan")
+    return float(t[m][int(np.argmax(inside))] - t0)
+
+
+def estimation_error_metrics(result, *, t0=0.0, horizon=1.0, conv_band=None, band_frac=0.1, smooth_s=0.0, late=None):
+    """Transient and noise metrics of the first disturbance estimation error (Fig. 6 study).
+
+    The error is ``e = <label>_hat - <label>`` of the first observed channel.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    t0 : float
+        Start of the transient examined (s), e.g. 0 (observer initial mismatch) or a
+        disturbance switch-on time.
+    horizon : float
+        Length of the transient window ``[t0, t0 + horizon]`` (s).
+    conv_band : float, optional
+        Convergence band on ``|e|``; default ``band_frac * |e(t0)|`` (the first sample at
+        or after ``t0``).
+    band_frac : float
+        See ``conv_band``.
+    smooth_s : float
+        Width (s) of a centred moving average applied to ``e`` from ``t0`` on, before the
+        convergence test only (0: none).  Peaks and noise figures use the raw error.
+    late : [t0, t1], optional
+        Window of the noise figures; default the scenario's metrics window.
+
+    Returns
+    -------
+    dict
+        ``est_conv_time_s`` (:func:`reach_time` of the smoothed error into the band,
+        ``nan`` if never), ``est_peak`` (max ``|e|`` in the transient window, initial
+        error and noise included), ``est_overshoot`` (largest excursion of ``e`` beyond
+        zero against the sign of ``e(t0)`` in the window: the observer's own peaking),
+        ``est_noise_rms`` (RMS of ``e`` over ``late``) and ``est_noise_band``
+        (``[min, max]`` of ``e`` over ``late``).  All ``None`` for a controller without an
+        estimate (TSMC).
+    """
+    hats = [n for n in result.names if n.endswith("_hat")]
+    if not hats:
+        return {k: None for k in ESTIMATION_KEYS}
+    t = result.t
+    e = result[hats[0]] - result[hats[0][:-4]]
+    t1 = t0 + horizon
+    win = (t >= t0) & (t <= t1)
+    if not win.any():
+        raise ValueError(f"estimation window [{t0}, {t1}] holds no sample of the run [0, {float(t[-1])}]")
+    i0 = int(np.argmax(win))
+    e0 = float(e[i0])
+    b = float(conv_band) if conv_band is not None else band_frac * abs(e0)
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    # smoothed from t0 on only: samples before the transient (e.g. before a jump) do not leak in
+    es = moving_average(e[i0:], (int(round(smooth_s / dt)) | 1) if smooth_s > 0 else 1)  # odd: centred
+    lw = default_window(result.scenario, float(t[-1])) if late is None else [float(late[0]), float(late[1])]
+    lm = window_mask(t, lw)
+    if not lm.any():
+        raise ValueError(f"estimation late window {lw} holds no sample of the run [0, {float(t[-1])}]")
+    sgn0 = 1.0 if e0 >= 0 else -1.0
+    return {
+        "est_conv_time_s": reach_time(t[i0:], es, b, float(t[i0]), t1),
+        "est_peak": float(np.abs(e[win]).max()),
+        "est_overshoot": float(max(0.0, (-sgn0 * e[win]).max())),
+        "est_noise_rms": float(np.sqrt(np.mean(e[lm] ** 2))),
+        "est_noise_band": band(e, lm),
+    }
