@@ -1,0 +1,238 @@
+"""Section 4.2 of the paper (EHA, eqs. 42-51, Table 4, Figs. 8-13): the built-in
+scenario ``eha`` and the claims ``eha.*`` of claims.toml.
+
+Tolerances.  The paper's values are read off figures and depend on settings it does
+not give (T, switching gain, ESO gains, x0, noise realisation).  A quantitative claim
+counts as reproduced when our value is within a factor 2 of the paper's
+(``report.eha.TOL_FACTOR``).  Why 2: the noise seed moves our bands by < 20 %
+(checked below), while the readings the paper leaves open move them by 10x and more
+(printed alpha order, Remark-3 sign), so the factor separates "same" from "different".
+Claims our reproduction does not support are asserted as *not reproduced*, with the
+reason checked where it can be (e.g. the DOB error is the pressure noise).
+
+Runtime: one compile of the EHA engine (cached across runs), then each 30-s run takes
+~30 ms; the whole file runs in a few seconds after the compile.
+"""
+import math
+import os
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from dobtsmc import load_scenario, simulate
+from dobtsmc.cli import main
+from dobtsmc.controllers.spec import alpha_eq37
+from dobtsmc.plants import eha
+from dobtsmc.report.eha import FIGURES, PAPER_C, PRINTED_ALPHA, TOL_FACTOR, paper_claims, reproduce_eha, stats
+
+CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
+
+
+def within(obtained, paper, factor=TOL_FACTOR):
+    r = obtained / paper
+    return 1.0 / factor <= r <= factor
+
+
+@pytest.fixture(scope="module")
+def runs():
+    sc = load_scenario("eha")
+    res = {c: simulate(sc, c) for c in CONTROLLERS}
+    return sc, res, {c: stats(r) for c, r in res.items()}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eha_report")
+    msgs = []
+    rep = reproduce_eha(str(out), progress=msgs.append)
+    rep["_msgs"] = msgs
+    return rep
+
+
+def _alt(sets, controller):
+    return stats(simulate(load_scenario("eha", sets), controller))
+
+
+# ----------------------------------------------------------------------------- the scenario is the paper's
+def test_scenario_holds_the_papers_values():
+    sc = load_scenario("eha")
+    d = sc.data
+    assert sc.plant.model_id == "eha-v1" and sc.dt == 1e-3
+    assert d["controller"]["c"] == [315.6, 500.0, 270.0]
+    # eq. (37) with n = 3, alpha = 1/3 (the default order), not the printed one
+    assert np.allclose(d["controller"]["alpha"], [float(a) for a in alpha_eq37(Fraction(1, 3), 3)])
+    assert np.allclose(PRINTED_ALPHA, d["controller"]["alpha"][::-1])
+    dob = d["observer"]["dob"]
+    assert dob["L"] == 500.0 and dob["lambda"] == [30.0, 65.0, 7.5, 5.5] and dob["mu"] == [6.0, 13.0, 1.5, 1.1]
+    assert d["plant"]["mismatched_channels"] == [2]
+    assert [d["plant"]["nominal"][k] for k in eha.PARAM_NAMES] == pytest.approx(list(eha.NOMINAL), rel=1e-12)
+    assert np.allclose(sc.pn, eha.NOMINAL) and np.allclose(sc.p, eha.NOMINAL + eha.VARIANCE)  # "listed"
+    assert {k: d["disturbance"][k] for k in ("delta2", "delta31", "delta32")} == eha.default_disturbance_sources()
+    assert d["noise"]["level"] == [0.0005, 0.0, 3500.0, 3500.0] and d["noise"]["kind"] == "std"
+    assert sc.x0[0] == 0.05 and sc.x0[2] < sc.x0[3]
+
+
+# ----------------------------------------------------------------------------- Fig. 8
+def test_tsmc_fails_into_the_stroke(runs):
+    # eha.tsmc_fails: without an estimate of d1 the position is driven into the end stops
+    _, res, s = runs
+    assert s["tsmc"]["x_max"] >= eha.STROKE - 1e-9
+    assert s["tsmc"]["x1_hw"] >= 0.05  # ends farther out than it started (x0 = 50 mm)
+
+
+def test_dobtsmc_band_is_tighter_than_the_paper(runs):
+    # eha.band.dobtsmc: NOT reproduced as a value -- ours is > 2x tighter than +-0.3 mm
+    # (about +-0.05 mm).  What the paper argues from it is supported: at least the paper's
+    # precision, and at least 10x better than ESOSMC.
+    _, _, s = runs
+    hw = s["dobtsmc"]["x1_hw"]
+    assert hw < 0.3e-3 / TOL_FACTOR
+    assert s["esosmc"]["x1_hw"] / hw >= 10.0
+
+
+def test_esosmc_band_retuned_and_paper_c(runs):
+    # eha.band.esosmc: reproduced (factor 2 of +-3.5 mm) with the retuned surface; with the
+    # paper's c the linear surface fails (static gain c3/c1 = 0.86 m per m/s^2 of ESO error)
+    _, _, s = runs
+    assert within(s["esosmc"]["x1_hw"], 3.5e-3)
+    paper_c = _alt([f"controller.esosmc.c={PAPER_C}"], "esosmc")
+    assert paper_c["diverged"] or paper_c["x1_hw"] > 0.05
+
+
+def test_printed_alpha_order_does_not_converge():
+    # the printed [1/3, 1/5, 1/7] keeps x1 tens of mm away from 0 (Fig. 8 shows convergence)
+    s = _alt([f"controller.alpha={PRINTED_ALPHA}"], "dobtsmc")
+    assert s["x1_band"][0] > 0.01
+
+
+# ----------------------------------------------------------------------------- Figs. 9, 11
+def test_velocity_bands(runs):
+    # eha.vel.dobtsmc (+-2.3 mm/s), eha.vel.esosmc (+-5 mm/s, larger transient peak): reproduced
+    _, _, s = runs
+    assert within(s["dobtsmc"]["x2_hw"], 2.3e-3)
+    assert within(s["esosmc"]["x2_hw"], 5e-3)
+    assert s["esosmc"]["x2_peak"] > s["dobtsmc"]["x2_peak"]
+
+
+def test_control_voltage_bands(runs):
+    # eha.u.esosmc (+-0.5 V, larger transient peak), eha.u.dobtsmc (+-0.3 V): reproduced
+    _, _, s = runs
+    assert within(s["esosmc"]["u_hw"], 0.5)
+    assert within(s["dobtsmc"]["u_hw"], 0.3)
+    assert s["esosmc"]["u_peak"] > s["dobtsmc"]["u_peak"]
+
+
+# ----------------------------------------------------------------------------- Fig. 10
+def test_x3_mirrors_d1(runs):
+    # eha.x3_mirrors_d1: x2' = x3 + d1 with x2 ~ 0 forces x3 = -d1
+    _, _, s = runs
+    for c in ("esosmc", "dobtsmc"):
+        assert s[c]["corr_x3_d1"] < -0.9
+        assert s[c]["mirror_resid"] < 0.1
+
+
+# ----------------------------------------------------------------------------- Fig. 12
+def test_dob_error_not_reproduced_because_of_pressure_noise(runs):
+    # eha.est_err.dob: NOT reproduced -- ~+-1.8 m/s^2 instead of +-0.6 at the stated noise
+    # (3500 Pa as a standard deviation puts 0.88 m/s^2 of noise on x3 each sample).  The
+    # reason is checked: without pressure noise the DOB error is < 0.1 m/s^2.
+    _, _, s = runs
+    assert s["dobtsmc"]["err_hw"] > 0.6 * TOL_FACTOR
+    quiet = _alt(["noise.level=[0.0005, 0.0, 0.0, 0.0]"], "dobtsmc")
+    assert quiet["err_hw"] < 0.1
+
+
+def test_eso_error(runs):
+    # eha.est_err.eso: reproduced (factor 2 of +-1.2 m/s^2) with our ESO gains
+    _, _, s = runs
+    assert within(s["esosmc"]["err_hw"], 1.2)
+
+
+# ----------------------------------------------------------------------------- Fig. 13, limits
+def test_pressures_ordered_and_within_relief(runs):
+    # eha.pressures: P1 < P2 at every sample and both in [0, 150 bar]
+    _, res, s = runs
+    for c in ("esosmc", "dobtsmc"):
+        assert s[c]["p1_below_p2"]
+    for c in CONTROLLERS:
+        for k in ("plant_P1", "plant_P2"):
+            assert res[c][k].min() >= 0.0 and res[c][k].max() <= 150e5
+
+
+def test_stroke_respected(runs):
+    _, res, _ = runs
+    for c in CONTROLLERS:
+        assert np.abs(res[c]["plant_x"]).max() <= eha.STROKE + 1e-12
+
+
+def test_noise_seed_moves_bands_much_less_than_the_tolerance():
+    # justifies the factor 2: seeds 0-2 change the DOBTSMC and ESOSMC bands by < 30 %
+    for c in ("esosmc", "dobtsmc"):
+        hws = [_alt([f"noise.seed={k}"], c)["x1_hw"] for k in range(3)]
+        assert max(hws) / min(hws) < 1.3
+
+
+# ----------------------------------------------------------------------------- the report
+EXPECTED = {
+    "eha.tsmc_fails": "reproduced",
+    "eha.band.esosmc": "reproduced",
+    "eha.band.dobtsmc": "not reproduced",
+    "eha.vel.dobtsmc": "reproduced",
+    "eha.vel.esosmc": "reproduced",
+    "eha.x3_mirrors_d1": "reproduced",
+    "eha.u.esosmc": "reproduced",
+    "eha.u.dobtsmc": "reproduced",
+    "eha.est_err.dob": "not reproduced",
+    "eha.est_err.eso": "reproduced",
+    "eha.pressures": "reproduced",
+}
+
+
+def test_report_covers_every_claim(report):
+    ids = [c["id"] for c in paper_claims()]
+    got = [c["id"] for c in report["claims"]]
+    assert sorted(got) == sorted(ids) and len(got) == len(set(got))
+    assert set(ids) == set(EXPECTED)
+    for c in report["claims"]:
+        assert set(c) >= {"id", "paper", "obtained", "verdict", "note"}
+        assert c["verdict"] in ("reproduced", "not reproduced", "not comparable")
+        assert c["verdict"] == EXPECTED[c["id"]], (c["id"], c["obtained"], c["note"])
+        assert c["note"] and c["obtained"] not in ("", None)
+    notes = {c["id"]: c["note"] for c in report["claims"]}
+    assert "Printed alpha order" in notes["eha.band.dobtsmc"]
+    assert all(isinstance(s, str) and s for s in report["choices"]) and len(report["choices"]) >= 8
+    assert report["_msgs"]
+
+
+def test_report_writes_the_figures(report):
+    names = [os.path.basename(p) for p in report["figures"]]
+    assert names == list(FIGURES)
+    for p in report["figures"]:
+        assert os.path.getsize(p) > 10_000
+        with open(p, "rb") as fh:
+            assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_alternatives(report):
+    n = report["numbers"]
+    # Remark-3 sign under the pressure noise: about 10x wider than the exact-sigma default
+    assert n["remark3"]["dobtsmc"]["x1_hw"] > 5 * n["default"]["dobtsmc"]["x1_hw"]
+    # the +5 % variances of Table 4 are proportional: the listed plant behaves as the nominal one
+    assert n["variation_nominal"]["x1_hw"] == pytest.approx(n["default"]["dobtsmc"]["x1_hw"], rel=0.05)
+    assert not math.isnan(n["default"]["dobtsmc"]["settle_s"])
+
+
+# ----------------------------------------------------------------------------- bad input via the CLI
+@pytest.mark.parametrize("setting, key", [
+    ("plant.nominal.m=-1", "plant.nominal.m"),
+    ("plant.x0=[0.05, 0.0, 2.0e6, 1.6e7]", "plant.x0"),   # P2 above the 150-bar relief valve
+    ("plant.x0=[0.05, 0.0, -1.0, 3.0e6]", "plant.x0"),    # negative pressure
+    ("plant.x0=[0.05, 0.0, 2.0e6]", "plant.x0"),          # wrong length
+])
+def test_cli_rejects_bad_eha_input(tmp_path, capsys, setting, key):
+    out = tmp_path / "out"
+    rc = main(["simulate", "eha", "--set", setting, "--out", str(out), "--no-plots"])
+    assert rc == 2
+    assert not out.exists()
+    assert key in capsys.readouterr().err
