@@ -41,13 +41,13 @@ def controller_sample(t, y, pn, ci, cp, chan, cs, mem, accel, xm, est, dcs):
 
 
 @njit(cache=True, inline="always")
-def _stage(t, xp, cs, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est, dxp, dcs, with_ctrl):
+def _stage(t, xp, cs, u, p, pn, don, ci, cp, chan, noise, kn, w, xc, ym, xm, est, dxp, dcs, with_ctrl):
     plant_canonical(xp, pn, xc)
     disturbances(t, xc, don, w)
     plant_rhs(t, xp, u, p, w, dxp)
     if with_ctrl:  # observer as a continuous block fed by the (noisy) measurement
         for j in range(xp.size):
-            ym[j] = xp[j] + noise[k, j]
+            ym[j] = xp[j] + noise[kn, j]
         plant_canonical(ym, pn, xm)
         ctrl_deriv(ci, cp, chan, cs, xm, est, dcs)
 
@@ -79,15 +79,19 @@ def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_
     dcs = bc[0:nc]; k1c = bc[nc:2 * nc]; k2c = bc[2 * nc:3 * nc]; k3c = bc[3 * nc:4 * nc]
     k4c = bc[4 * nc:5 * nc]; ct = bc[5 * nc:6 * nc]
     cont = not discrete
+    noisy = noise.shape[0] > 1
     h = Ts / nsub
     row = 0
     for k in range(nsteps + 1):
         t = k * Ts
+        kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- sample: measure, control (held over [t, t + Ts): zero-order hold)
         for j in range(nx):
-            ym[j] = xp[j] + noise[k, j]
+            ym[j] = xp[j] + noise[kn, j]
         plant_canonical(ym, pn, xm)
-        u, q = ctrl_output(ci, cp, chan, cs, mem, xm, plant_f(xm, t, pn), plant_g(xm, t, pn), est)
+        fm = plant_f(xm, t, pn)
+        gm = plant_g(xm, t, pn)
+        u, q = ctrl_output(ci, cp, chan, cs, mem, xm, fm, gm, est)
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_canonical(xp, pn, xc)
         disturbances(t, xc, don, w)
@@ -112,7 +116,10 @@ def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_
             rec[row, c] = u; rec[row, c + 1] = un; rec[row, c + 2] = v; rec[row, c + 3] = sigma; rec[row, c + 4] = mem[3]; c += 5
             for j in range(n - 1):
                 rec[row, c] = cdot[j] - xc[j + 1]; c += 1  # lumped mismatched d_j seen by the model
-            rec[row, c] = cdot[n - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * u; c += 1  # matched d_n
+            if noisy:  # without noise the measured state is the true one: f, g already known
+                fm = plant_f(xc, t, pn)
+                gm = plant_g(xc, t, pn)
+            rec[row, c] = cdot[n - 1] - fm - gm * u; c += 1  # matched d_n
             for ch in range(nch):
                 rec[row, c] = est[ch, 0]; c += 1
             for j in range(nc):
@@ -125,22 +132,28 @@ def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_
         # --- plant (and continuous observer) over one sample: classical RK4, nsub substeps
         for sub in range(nsub):
             ts = t + sub * h
-            _stage(ts, xp, cs, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est, k1x, k1c, cont)
+            if sub == 0:  # first stage = the truth already evaluated at the sample
+                for j in range(nx):
+                    k1x[j] = dxp[j]
+                if cont:
+                    ctrl_deriv(ci, cp, chan, cs, xm, est, k1c)
+            else:
+                _stage(ts, xp, cs, u, p, pn, don, ci, cp, chan, noise, kn, w, xc, ym, xm, est, k1x, k1c, cont)
             for j in range(nx):
                 xt[j] = xp[j] + 0.5 * h * k1x[j]
             for j in range(nc):
                 ct[j] = cs[j] + 0.5 * h * k1c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est, k2x, k2c, cont)
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, ci, cp, chan, noise, kn, w, xc, ym, xm, est, k2x, k2c, cont)
             for j in range(nx):
                 xt[j] = xp[j] + 0.5 * h * k2x[j]
             for j in range(nc):
                 ct[j] = cs[j] + 0.5 * h * k2c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est, k3x, k3c, cont)
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, ci, cp, chan, noise, kn, w, xc, ym, xm, est, k3x, k3c, cont)
             for j in range(nx):
                 xt[j] = xp[j] + h * k3x[j]
             for j in range(nc):
                 ct[j] = cs[j] + h * k3c[j]
-            _stage(ts + h, xt, ct, u, p, pn, don, ci, cp, chan, noise, k, w, xc, ym, xm, est, k4x, k4c, cont)
+            _stage(ts + h, xt, ct, u, p, pn, don, ci, cp, chan, noise, kn, w, xc, ym, xm, est, k4x, k4c, cont)
             for j in range(nx):
                 xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
             if cont:

@@ -43,11 +43,10 @@ def make_noise(scenario, nsteps=None):
     """The measurement-noise array ``(nsteps + 1, nphys)`` for a scenario's seed."""
     nsteps = scenario.nsteps if nsteps is None else nsteps
     std = scenario.noise_std
-    out = np.zeros((nsteps + 1, std.size))
-    if np.any(std > 0):
-        rng = np.random.default_rng(int(scenario.data["noise"]["seed"]))
-        out[:] = rng.standard_normal((nsteps + 1, std.size)) * std
-    return out
+    if not np.any(std > 0):
+        return np.zeros((1, std.size))  # no noise: one row of zeros stands for every sample
+    rng = np.random.default_rng(int(scenario.data["noise"]["seed"]))
+    return rng.standard_normal((nsteps + 1, std.size)) * std
 
 
 def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
@@ -84,8 +83,11 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     if noise is None:
         noise = make_noise(scenario)
     noise = np.ascontiguousarray(noise, dtype=np.float64)
-    if noise.shape != (nsteps + 1, scenario.plant.nphys):
-        raise ConfigError("noise", noise.shape, f"must have shape {(nsteps + 1, scenario.plant.nphys)}")
+    if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
+        raise ConfigError("noise", noise.shape, f"must have shape {(nsteps + 1, scenario.plant.nphys)}"
+                          f" (or {(1, scenario.plant.nphys)} for no noise)")
+    if noise.shape[0] == 1 and np.any(noise):
+        raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
     ci, cp, chan = spec.arrays()
     # initial measured canonical state (for the Remark-4 observer initialisation)
     xm0 = np.empty(scenario.plant.n)
@@ -93,7 +95,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     cs0, mem0 = spec.initial_state(xm0)
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
-    rec = np.zeros((rows, 1 + len(names)))
+    rec = np.empty((rows, 1 + len(names)))
     status, k, which = eng.run(scenario.x0, scenario.p, scenario.pn, scenario.switch_on, ci, cp, chan,
                                cs0, mem0, scenario.dt, nsteps, nsub, noise, mode == "discrete", rec, every)
     if status != 0:
