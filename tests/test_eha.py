@@ -47,6 +47,7 @@ def report(tmp_path_factory):
     msgs = []
     rep = reproduce_eha(str(out), progress=msgs.append)
     rep["_msgs"] = msgs
+    rep["_dir"] = str(out)
     return rep
 
 
@@ -206,9 +207,9 @@ def test_report_covers_every_claim(report):
 
 
 def test_report_writes_the_figures(report):
-    names = [os.path.basename(p) for p in report["figures"]]
-    assert names == list(FIGURES)
-    for p in report["figures"]:
+    assert report["figures"] == list(FIGURES)  # file names inside out_dir
+    for name in report["figures"]:
+        p = os.path.join(report["_dir"], name)
         assert os.path.getsize(p) > 10_000
         with open(p, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"

@@ -184,10 +184,9 @@ def _figures(out_dir, runs, win):
         axes[-1].set_xlabel("t (s)")
         fig.suptitle(title, fontsize=10)
         fig.tight_layout()
-        p = os.path.join(out_dir, name)
-        fig.savefig(p)
+        fig.savefig(os.path.join(out_dir, name))
         plt.close(fig)
-        paths.append(p)
+        paths.append(name)
 
     pair = [k for k in ("esosmc", "dobtsmc") if k in d]
     # Fig. 8: position
@@ -260,8 +259,9 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     -------
     dict
         ``{"claims": [{"id", "paper", "obtained", "verdict", "note"}, ...],
-        "choices": [str, ...], "figures": [path, ...], "numbers": {...}}``; ``numbers``
-        holds the measured statistics behind the text (SI units).
+        "choices": [str, ...], "figures": [file name, ...], "numbers": {...}}``; the
+        figures are file names inside ``out_dir`` (as :mod:`.reproduce` links them);
+        ``numbers`` holds the measured statistics behind the text (SI units).
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
@@ -301,7 +301,7 @@ def reproduce_eha(out_dir, progress=None) -> dict:
                  for s in range(MC_SEEDS)]
     mc_fail = {g: sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND) for g, v in mc.items()}
 
-    say("EHA: figures")
+    say(f"EHA: figures and claims ({R.count} closed-loop runs)")
     figures = _figures(out_dir, R, win)
 
     # ------------------------------------------------------------------ numbers used below
@@ -486,7 +486,6 @@ def reproduce_eha(out_dir, progress=None) -> dict:
         f"between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band between "
         f"+-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
     ]
-    say(f"EHA: {R.count} runs done")
     numbers = {"default": S, "printed_alpha": P, "esosmc_paper_c": E_paper, "remark3": RM,
                "remark3_gain3000": RM_low, "noise_free": NF, "position_noise_only": NP,
                "pressure_noise_1000": N1000, "noise_as_variance": NVAR, "gain3000": G_low, "T": T_alt,
