@@ -399,7 +399,7 @@ class Study:
         return study
 
 
-def load_study(source, *, base_dir=None):
+def load_study(source, *, base_dir=None, check=True):
     """Load and validate a study.
 
     Parameters
@@ -409,6 +409,10 @@ def load_study(source, *, base_dir=None):
     base_dir : path, optional
         Folder that a relative ``base`` scenario file resolves against when ``source`` is a
         dict (default: the current directory; for a file: the file's folder).
+    check : bool
+        Check every grid value and a representative draw of every random axis against
+        the base scenario (default).  ``False`` skips these scenario loads; workers use it
+        for a study that was already checked.
 
     Returns
     -------
@@ -487,7 +491,7 @@ def load_study(source, *, base_dir=None):
         base_v = _get_dotted(scenario_data, key, where)
         _check_index(where, base_v, index)
         _claim(used, key, index, where)
-        for v in values:
+        for v in values if check else ():
             _check_value(scenario_data, key, index, v, where)
         grid.append(GridAxis(key, index, tuple(values)))
 
@@ -544,7 +548,8 @@ def load_study(source, *, base_dir=None):
         _claim(used, key, index, where)
         ax = RandomAxis(key, index, dist, float(a) if not integer else a, float(b) if not integer else b,
                         integer, apply)
-        _check_value(scenario_data, key, index, ax.central(elem), where)
+        if check:
+            _check_value(scenario_data, key, index, ax.central(elem), where)
         axes.append(ax)
 
     if axes and "samples" not in raw:
@@ -614,7 +619,7 @@ def load_study(source, *, base_dir=None):
         raise ConfigError("grid", study.shape, f"gives {study.n_runs} runs; at most 1e9")
     # a whole first run's values together (axes were checked one at a time above)
     values, sets = study.run_values(0)
-    if not study.random:
+    if check and not study.random:
         _check_sets(scenario_data, sets, "grid (first point)")
     return study
 
@@ -709,7 +714,7 @@ def _study_from_payload(payload):
     with _CACHE_LOCK:
         st = _STUDY_CACHE.get(text)
     if st is None:
-        st = load_study(tomllib.loads(text))
+        st = load_study(tomllib.loads(text), check=False)
         st = dataclasses.replace(st, metric_columns=tuple(payload["metric_columns"]),
                                  plant_param_names=tuple(payload["plant_param_names"]))
         with _CACHE_LOCK:
@@ -802,17 +807,25 @@ def run_chunk(payload, indices):
 
 
 def _worker_init():
-    """Pool workers: leave Ctrl-C to the parent; exit if the parent dies (e.g. SIGKILL)."""
+    """Pool workers: leave Ctrl-C to the parent; exit when the parent dies (e.g. SIGKILL).
+
+    A forkserver worker's OS parent is the fork server, which itself waits for its
+    children, so the worker watches the sweep process through multiprocessing's parent
+    sentinel instead of ``getppid``.
+    """
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    ppid = os.getppid()
+    parent = mp.parent_process()
+    if parent is None or parent.sentinel is None:  # pragma: no cover - not started by multiprocessing
+        return
 
     def watch():
-        while True:
-            time.sleep(1.0)
-            if os.getppid() != ppid:
-                os._exit(1)
+        wait([parent.sentinel])
+        os._exit(1)
 
-    threading.Thread(target=watch, daemon=True).start()
+    threading.Thread(target=watch, daemon=True, name="dobtsmc-parent-watch").start()
 
 
 # ----------------------------------------------------------------------------- executors
