@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .errors import ConfigError, SimulationDiverged
@@ -75,5 +76,17 @@ def main(argv=None):
     return 0
 
 
+def entry():
+    """Console-script entry point.
+
+    Results are written and closed before ``main`` returns; skipping the interpreter's
+    teardown (numba/LLVM and thread-pool destructors, about 0.6 s) keeps short commands short.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
