@@ -783,6 +783,9 @@ def run_one(study, index, *, series_dir=None, return_series=False):
                 _write_series(res, os.path.join(series_dir, fname), study.series_format)
             elif return_series:
                 series.append((fname, res))
+        # drop the result before the next simulation allocates its own: holding two big
+        # record arrays makes the allocator hand out fresh pages (page faults, ~1 ms each)
+        del res
     return rows, series
 
 
