@@ -236,3 +236,21 @@ def test_builtin_studies_validate():
     # the resolved study round-trips through its TOML
     import tomllib
     assert load_study(tomllib.loads(mc.to_toml())) == mc
+
+
+def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    raw = dict(SMALL, samples=2, save_series=True, controllers=["dobtsmc"])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, host="127.0.0.1", protocol="tcp",
+                                  dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+        with pytest.raises(ConfigError, match="--workers"):
+            run_study(raw, tmp_path / "x", dask=cluster.scheduler_address, workers=2, progress=False)
+        rd = run_study(raw, tmp_path / "remote", dask=cluster.scheduler_address, progress=False)
+    r1 = run_study(raw, tmp_path / "local", workers=1, progress=False)
+    assert_same_table(r1.table, rd.table)
+    names = sorted(os.listdir(tmp_path / "remote" / "series"))
+    assert names == sorted(os.listdir(tmp_path / "local" / "series")) and len(names) == 4
+    for n in names:  # written by the client from the results the workers sent back
+        assert (tmp_path / "remote" / "series" / n).read_bytes() == (tmp_path / "local" / "series" / n).read_bytes()

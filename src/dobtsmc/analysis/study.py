@@ -853,15 +853,16 @@ def _mp_context():
     return mp.get_context("spawn")
 
 
-def _run_serial(payload, chunks):
-    for c in chunks:
+def _run_serial(payload, make_chunks):
+    for c in make_chunks(1):
         yield run_chunk(payload, c)
 
 
-def _run_pool(payload, chunks, n):
+def _run_pool(payload, make_chunks, n):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ex = ProcessPoolExecutor(max_workers=n, mp_context=_mp_context(), initializer=_worker_init)
+    chunks = make_chunks(n)
+    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=_mp_context(), initializer=_worker_init)
     try:
         pending = {ex.submit(run_chunk, payload, c) for c in chunks}
         while pending:
@@ -872,11 +873,11 @@ def _run_pool(payload, chunks, n):
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_map(payload, chunks, mapper):
-    yield from mapper(functools.partial(run_chunk, payload), chunks)
+def _run_map(payload, make_chunks, mapper):
+    yield from mapper(functools.partial(run_chunk, payload), make_chunks(_cores()))
 
 
-def _run_dask(payload, chunks, address, n):
+def _run_dask(payload, make_chunks, address, n):
     try:
         import distributed
     except ImportError:
@@ -885,6 +886,7 @@ def _run_dask(payload, chunks, address, n):
 
     cluster = None
     if address == "local":
+        n = min(n, len(make_chunks(n)))
         cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                            dashboard_address=None, silence_logs=logging.WARNING)
         target = cluster
@@ -896,6 +898,8 @@ def _run_dask(payload, chunks, address, n):
         except (OSError, TimeoutError) as exc:
             raise ConfigError("--dask", address, f"cannot connect to the scheduler ({exc})") from None
         try:
+            # chunks sized for the workers the scheduler actually has (a running cluster brings its own)
+            chunks = make_chunks(sum(client.nthreads().values()) or 1)
             pl = client.scatter(payload, broadcast=True)
             futs = [client.submit(run_chunk, pl, c, pure=False) for c in chunks]
             try:
@@ -1031,6 +1035,16 @@ def _combine(tables, schema, controllers):
     return t
 
 
+def _preload_pyarrow():
+    """pyarrow imports pandas (when installed) on its first conversion: ~0.6 s, paid off the critical path."""
+    try:
+        import pyarrow as pa
+
+        pa.array([0.0])
+    except Exception:  # pragma: no cover - the real use reports it
+        pass
+
+
 def _auto_chunk(n_todo, n_workers):
     return max(1, min(MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
@@ -1064,6 +1078,7 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     SweepResult
     """
     t_start = time.perf_counter()
+    threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
     mapper = None
     if callable(workers):
@@ -1082,15 +1097,20 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     n_workers = workers or _cores()
 
     out = os.path.abspath(os.fspath(out))
-    os.makedirs(out, exist_ok=True)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ConfigError("--out", out, "is a file, not a folder")
     parts_dir = os.path.join(out, "parts")
     study_path = os.path.join(out, "study.toml")
     schema = table_schema(study)
     text = study.to_toml()
     existing = os.path.isfile(study_path)
-    if existing and not resume:
-        raise ConfigError("--out", out, "already holds a sweep (study.toml); continue it with --resume "
+    has_parts = os.path.isdir(parts_dir) and any(n.endswith(".parquet") for n in os.listdir(parts_dir))
+    if (existing or has_parts) and not resume:
+        raise ConfigError("--out", out, "already holds a sweep (study.toml, parts/); continue it with --resume "
                                         "or choose another folder")
+    if has_parts and not existing:
+        raise ConfigError("--resume", out, "has parts/ but no study.toml to check them against; use another --out")
+    os.makedirs(out, exist_ok=True)
     if existing:
         saved = load_study(tomllib.loads(open(study_path).read())).prepared()
         if saved != study:
@@ -1114,19 +1134,20 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     payload = {"study": text, "metric_columns": list(study.metric_columns),
                "plant_param_names": list(study.plant_param_names),
                "series_dir": None if remote else series_dir, "return_series": remote and study.save_series}
-    size = study.chunk or _auto_chunk(len(todo), 1 if mapper is None and dask is None and n_workers == 1
-                                      else n_workers)
-    chunks = [todo[k:k + size] for k in range(0, len(todo), size)]
-    if not chunks:
+    def make_chunks(n):  # about 4 chunks per worker for balance, at most MAX_CHUNK runs each
+        size = study.chunk or _auto_chunk(len(todo), n)
+        return [todo[k:k + size] for k in range(0, len(todo), size)]
+
+    if not todo:
         it = iter(())
     elif mapper is not None:
-        it = _run_map(payload, chunks, mapper)
+        it = _run_map(payload, make_chunks, mapper)
     elif dask is not None:
-        it = _run_dask(payload, chunks, dask, min(n_workers, len(chunks)) if dask == "local" else None)
+        it = _run_dask(payload, make_chunks, dask, n_workers)
     elif n_workers == 1:
-        it = _run_serial(payload, chunks)
+        it = _run_serial(payload, make_chunks)
     else:
-        it = _run_pool(payload, chunks, min(n_workers, len(chunks)))
+        it = _run_pool(payload, make_chunks, n_workers)
 
     from tqdm.auto import tqdm
 
@@ -1149,16 +1170,15 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
             if n_failed_new:
                 bar.set_postfix(failed=n_failed_new, refresh=False)
     except KeyboardInterrupt:
-        bar.close()
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
         print(f"dobtsmc: interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
               f"{parts_dir}; continue with --resume", file=sys.stderr)
         raise
     finally:
+        bar.close()
         close = getattr(it, "close", None)
         if close is not None:
             close()
-    bar.close()
 
     table = _combine(tables, schema, study.controllers)
     _write_parquet(table, os.path.join(out, "results.parquet"))
