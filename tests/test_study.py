@@ -254,3 +254,13 @@ def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
     assert names == sorted(os.listdir(tmp_path / "local" / "series")) and len(names) == 4
     for n in names:  # written by the client from the results the workers sent back
         assert (tmp_path / "remote" / "series" / n).read_bytes() == (tmp_path / "local" / "series" / n).read_bytes()
+
+
+def test_fig6_claim(tmp_path):
+    from dobtsmc.report.fig6 import FIGURE, fig6_claim
+
+    c = fig6_claim(str(tmp_path), workers=2, progress=False)
+    assert c["id"] == "num.L_tradeoff" and c["verdict"] in ("reproduced", "not reproduced", "not comparable")
+    assert set(c["values"]["median_per_L"]) == {"1", "3", "5"} and c["values"]["n_failed"] == 0
+    assert (tmp_path / FIGURE).is_file() and (tmp_path / "fig6" / "results.parquet").is_file()
+    assert pq.read_table(tmp_path / "fig6" / "results.parquet").num_rows == 60

@@ -12,6 +12,7 @@ import os
 import numpy as np
 
 from ..analysis.study import load_study, run_study
+from ..errors import ConfigError, SimulationDiverged
 from ..runner import OutputFolder
 from ..scenario import load_scenario
 from ..sim.engine import simulate
@@ -113,10 +114,38 @@ def fig6_claim(out_dir, workers=None, progress=True):
             f"{est.get('t0', 0) + est.get('horizon', 1):g}] s (the d1 jump of about 1.7 plus noise); overshoot: the "
             f"excursion beyond zero there. Noise RMS: RMS of e over {est.get('late')} s. Same 20 seeds for every L. "
             f"'L = 3 is the trade-off' follows from the orderings and is not judged separately.")
+    sens = _conv_sensitivity(study, Ls)
+    n_hold = sum(v["ordering_holds"] for v in sens.values())
+    note += (f" Sensitivity of the convergence-time ordering to the two choices (band x smoothing, "
+             f"{len(sens)} settings, same runs): holds in {n_hold} of {len(sens)}"
+             + (f"; fails for {', '.join(k for k, v in sens.items() if not v['ordering_holds'])} (ties at the "
+                f"0.01 s sample resolution or reversals)" if n_hold < len(sens) else "") + ".")
     _figure(study, os.path.join(out_dir, FIGURE))
     return {"id": CLAIM_ID, "paper": _paper_text(), "obtained": obtained, "verdict": verdict, "note": note,
             "values": {"median_per_L": per_L, "paired_fraction": paired, "n_seeds": study.samples,
-                       "n_failed": n_failed}}
+                       "n_failed": n_failed, "conv_time_sensitivity": sens}}
+
+
+def _conv_sensitivity(study, Ls, bands=(0.1, 0.2, 0.3), smooths=(0.0, 0.05, 0.1)):
+    """Median convergence time per L for other bands and smoothing widths (the study's runs, in-process)."""
+    from ..analysis.metrics import estimation_error_metrics
+
+    est = dict(study.estimation)
+    times = {(b, w): [[] for _ in Ls] for b in bands for w in smooths}
+    for i in range(study.n_runs):
+        values, sets = study.run_values(i)
+        k = Ls.index(float(values[study.grid[0].label]))
+        try:
+            r = simulate(load_scenario(study.scenario, sets), "dobtsmc")
+        except (SimulationDiverged, ConfigError):  # failed runs are reported by the study itself
+            continue
+        for (b, w), acc in times.items():
+            acc[k].append(estimation_error_metrics(r, **dict(est, conv_band=b, smooth_s=w))["est_conv_time_s"])
+    out = {}
+    for (b, w), acc in times.items():
+        med = [float(np.nanmedian(a)) if len(a) and np.isfinite(a).any() else float("nan") for a in acc]
+        out[f"band={b:g},smooth={w:g}s"] = {"median_per_L": med, "ordering_holds": _monotone(med, -1)}
+    return out
 
 
 def _figure(study, path):
