@@ -1170,6 +1170,7 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
             if n_failed_new:
                 bar.set_postfix(failed=n_failed_new, refresh=False)
     except KeyboardInterrupt:
+        bar.close()  # (idempotent) so the message starts on its own line
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
         print(f"dobtsmc: interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
               f"{parts_dir}; continue with --resume", file=sys.stderr)
