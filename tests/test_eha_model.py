@@ -224,3 +224,19 @@ def test_table4_values():
     # variance is ~5 % of nominal where listed (Section 4.2)
     listed = VARIANCE > 0
     np.testing.assert_allclose(VARIANCE[listed] / NOMINAL[listed], 0.05, atol=0.001)
+
+
+def test_end_stop_contact_holds_the_piston():
+    # At +STROKE at rest, a net force into the stop gives no acceleration (the stop reacts);
+    # a force away from it accelerates the piston normally.  Symmetric at -STROKE.
+    p = np.array(eha.NOMINAL)
+    w = np.zeros(3)
+    out = np.empty(4)
+    eha.rhs(0.0, np.array([eha.STROKE, 0.0, 100e5, 10e5]), 0.0, p, w, out)  # P1 A1 >> P2 A2: pushes +
+    assert out[0] == 0.0 and out[1] == 0.0
+    eha.rhs(0.0, np.array([eha.STROKE, 0.0, 10e5, 100e5]), 0.0, p, w, out)  # pushes -: leaves the stop
+    assert out[1] < 0.0
+    eha.rhs(0.0, np.array([-eha.STROKE, 0.0, 10e5, 100e5]), 0.0, p, w, out)
+    assert out[0] == 0.0 and out[1] == 0.0
+    eha.rhs(0.0, np.array([0.0, 0.0, 100e5, 10e5]), 0.0, p, w, out)  # mid-stroke: free
+    assert out[1] > 0.0

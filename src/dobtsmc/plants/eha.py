@@ -181,8 +181,13 @@ def rhs(t, xp, u, p, w, out):
     Qcv2 = xd * (A1 - A2) * sm(xd, p[I_G3])  # eq. (45)
     leak = cli * (P1 - P2)
 
+    acc = (P1 * A1 - P2 * A2 + fFr + w[0]) / m  # eq. (42)
+    # End stops (+-STROKE, Sec. 4.2): resting against a stop and pushed into it, the stop's
+    # reaction cancels the force, so the piston stays put within the step (project() clamps).
+    if (x >= STROKE and xd >= 0.0 and acc > 0.0) or (x <= -STROKE and xd <= 0.0 and acc < 0.0):
+        acc = 0.0
     out[0] = xd
-    out[1] = (P1 * A1 - P2 * A2 + fFr + w[0]) / m  # eq. (42)
+    out[1] = acc
     out[2] = (beta * (dk * u - A1 * xd - leak - Qcv1) + w[1]) / V1t  # eq. (44)
     out[3] = (beta * (-dk * u + A2 * xd + leak + Qcv2) + w[2]) / V2t  # eq. (44)
 
