@@ -11,8 +11,8 @@ controllers on one random Table-4 plant and noise seed):
   ``bare`` -- as the median of back-to-back paired differences, and directly (run_one
   with the simulation replaced by a cached result);
 * ``steady``: runs per second of :func:`run_study` on a warmed process pool of 1 and of 2
-  workers (engine already loaded; passed as a map-like ``workers``), and the ratio
-  ``rate(2) / (2 * rate(1))``;
+  workers (engine already loaded; passed as a map-like ``workers``), alternated
+  ``--repeats`` times, best of each, and the ratio ``rate(2) / (2 * rate(1))``;
 * ``end_to_end``: ``run_study(workers=1)`` (in-process) and ``run_study(workers=2)`` from
   cold (probe, pool start-up, Parquet parts, summary; plots off), and the whole-sweep
   overhead per run beyond ``bare``.
@@ -20,7 +20,7 @@ controllers on one random Table-4 plant and noise seed):
 Targets (issue 4): ratio >= 0.90 on an idle machine; overhead < 5 % of a run.  Falls back
 to the numerical scenario (and says so) when the "eha" scenario is not available.
 
-    python benchmarks/bench_sweep.py [--runs 60]
+    python benchmarks/bench_sweep.py [--runs 60] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -117,13 +117,27 @@ def in_process(study, repeats=3):
     return statistics.median(bare), statistics.median(diff), direct
 
 
-def steady_rate(study, n, tmp):
-    with ProcessPoolExecutor(n, mp_context=_mp_context()) as ex:
-        pids = set(ex.map(_warm, [study.to_toml()] * (2 * n)))
-        t0 = time.perf_counter()
-        r = run_study(study, os.path.join(tmp, f"steady{n}"), workers=ex.map, progress=False)
-        dt = time.perf_counter() - t0
-    return study.n_runs / dt, len(pids), r
+def steady_rates(study, tmp, repeats):
+    """Runs per second on warmed pools of 1 and 2 workers, alternated ``repeats`` times.
+
+    The best of the repeats is reported (the figure of an idle machine: other load only
+    ever slows a repeat down); every repeat is returned too.
+    """
+    rates = {1: [], 2: []}
+    tables = {}
+    pools = {n: ProcessPoolExecutor(n, mp_context=_mp_context()) for n in (1, 2)}
+    try:
+        seen = {n: len(set(ex.map(_warm, [study.to_toml()] * (2 * n)))) for n, ex in pools.items()}
+        for rep in range(repeats):
+            for n in (1, 2):
+                t0 = time.perf_counter()
+                r = run_study(study, os.path.join(tmp, f"steady{n}-{rep}"), workers=pools[n].map, progress=False)
+                rates[n].append(study.n_runs / (time.perf_counter() - t0))
+                tables[n] = r
+    finally:
+        for ex in pools.values():
+            ex.shutdown()
+    return rates, seen, tables
 
 
 def same_table(a, b):
@@ -147,6 +161,7 @@ def same_table(a, b):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=60)
+    ap.add_argument("--repeats", type=int, default=3, help="steady-rate repeats (best reported)")
     args = ap.parse_args()
     study, note = study_subset(args.runs)
     import pyarrow as pa
@@ -154,8 +169,9 @@ def main():
     pa.array([0.0])  # pyarrow imports pandas on first use (~0.6 s): not part of any timed sweep
     bare, paired, direct = in_process(study)
     with tempfile.TemporaryDirectory() as tmp:
-        r1, w1, res1 = steady_rate(study, 1, tmp)
-        r2, w2, res2 = steady_rate(study, 2, tmp)
+        rates, seen, tabs = steady_rates(study, tmp, args.repeats)
+        r1, r2 = max(rates[1]), max(rates[2])
+        res1, res2 = tabs[1], tabs[2]
         t0 = time.perf_counter()
         e1 = run_study(study, os.path.join(tmp, "e2e1"), workers=1, progress=False)
         t_e1 = time.perf_counter() - t0
@@ -181,7 +197,9 @@ def main():
             "runs_per_s_1_worker": round(r1, 3),
             "runs_per_s_2_workers": round(r2, 3),
             "ratio_2_over_2x1": round(ratio, 3),
-            "workers_seen": [w1, w2],
+            "repeats_1_worker": [round(x, 2) for x in rates[1]],
+            "repeats_2_workers": [round(x, 2) for x in rates[2]],
+            "workers_seen": [seen[1], seen[2]],
             "overhead_1_worker_pct": round(100 * (1 / r1 - bare) / bare, 2),
         },
         "end_to_end": {
@@ -196,7 +214,7 @@ def main():
         "failed_rows": e1.n_failed,
         "targets": {"ratio_min": 0.9, "overhead_max_pct": 5.0,
                     "ratio_met": ratio >= 0.9, "overhead_met": max(direct, paired) / bare < 0.05},
-        "note": ("steady = warmed pool (start-up excluded); end_to_end includes the probe, worker start-up "
+        "note": ("steady = warmed pool (start-up excluded), best of the repeats; end_to_end includes the probe, worker start-up "
                  "(~0.5 s) and writing parts/results/summary; on a 2-core machine the sweep's parent "
                  "process shares the cores with the 2 workers"),
     }
