@@ -9,6 +9,7 @@ are checked by :mod:`dobtsmc.expr`; nothing is ever evaluated as text.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
 import tomllib
@@ -28,13 +29,23 @@ OBSERVER_MODES = ("continuous", "discrete")
 NOISE_KINDS = ("std", "variance")
 
 
+@functools.lru_cache(maxsize=None)
+def _builtin_names():
+    return tuple(sorted(p.name[:-5] for p in resources.files("dobtsmc.scenarios").iterdir()
+                  if p.name.endswith(".toml")))
+
+
 def builtin_names():
     """Names of the built-in scenarios."""
-    return sorted(p.name[:-5] for p in resources.files("dobtsmc.scenarios").iterdir()
-                  if p.name.endswith(".toml"))
+    return list(_builtin_names())
 
 
 def _read_builtin(name):
+    return copy.deepcopy(_parse_builtin(name))
+
+
+@functools.lru_cache(maxsize=None)
+def _parse_builtin(name):
     path = resources.files("dobtsmc.scenarios") / f"{name}.toml"
     if not path.is_file():
         raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")

@@ -48,7 +48,6 @@ import os
 import re
 import signal
 import sys
-import tempfile
 import threading
 import time
 import tomllib
@@ -58,6 +57,7 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
+from .._io import atomic_write, atomic_write_text
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError, SimulationDiverged
 from ..scenario import builtin_names, load_scenario, resolve
@@ -974,24 +974,10 @@ def _grid_type(values):
     return pa.string()  # strings, and lists as JSON text
 
 
-def _atomic_write(path, writer, suffix=".tmp"):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".", suffix=suffix)
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _write_parquet(table, path):
     import pyarrow.parquet as pq
 
-    _atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp), suffix=".tmp")
 
 
 def _read_parts(parts_dir, schema):
@@ -1118,7 +1104,7 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
             raise ConfigError("--resume", out, f"out/study.toml holds a different study (differs in: "
                                                f"{', '.join(diff)}); resume with the same study or use another --out")
     else:
-        _atomic_write(study_path, lambda tmp: open(tmp, "w").write(text))
+        atomic_write_text(study_path, text)
     os.makedirs(parts_dir, exist_ok=True)
     tables = _read_parts(parts_dir, schema) if resume else []
     done = set()
@@ -1265,9 +1251,9 @@ def write_summary(summary, study, out):
     w.writeheader()
     for row in summary:
         w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-    _atomic_write(os.path.join(out, "summary.csv"), lambda tmp: open(tmp, "w").write(buf.getvalue()))
+    atomic_write_text(os.path.join(out, "summary.csv"), buf.getvalue())
     md = summary_markdown(summary, study)
-    _atomic_write(os.path.join(out, "summary.md"), lambda tmp: open(tmp, "w").write(md))
+    atomic_write_text(os.path.join(out, "summary.md"), md)
 
 
 # ----------------------------------------------------------------------------- plots

@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 
 import numpy as np
+
+from .._io import atomic_write
 
 
 class SimulationResult:
@@ -67,7 +67,7 @@ class SimulationResult:
 
         cols = ["t"] + list(self.names)
         frame = pl.DataFrame(self.data, schema=cols, orient="row")
-        _atomic_path(path, frame.write_csv)
+        atomic_write(path, frame.write_csv)
 
     @classmethod
     def from_csv(cls, path, controller="", scenario=None):
@@ -90,18 +90,5 @@ class SimulationResult:
                 v.attrs["units"] = "s"
                 for n in self.names:
                     f.create_variable(n, ("time",), float, data=self[n])
-        _atomic_path(path, write)
+        atomic_write(path, write)
 
-
-def _atomic_path(path, writer):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
-    os.close(fd)
-    try:
-        writer(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
