@@ -6,8 +6,6 @@ never flips a switching term; the engine instead stops on non-finite signals.
 """
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
 
@@ -35,7 +33,3 @@ def spow(s, a):
         return -((-s) ** a)
     return 0.0
 
-
-@njit(cache=True, inline="always")
-def tanh(s):
-    return math.tanh(s)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..errors import ConfigError
 
@@ -63,7 +63,6 @@ class PlantModel:
     input_names: tuple = ()
     mismatched: tuple = (0,)
     labels: tuple = ()
-    extra: dict = field(default_factory=dict, compare=False)
 
     def disturbance_labels(self):
         """Names of the lumped disturbances per canonical channel (the paper's names)."""

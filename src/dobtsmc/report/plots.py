@@ -36,37 +36,6 @@ def envelope(t, y, nmax=3000):
     return ts, ys
 
 
-def plot_signals(results, signal, path, *, title=None, ylabel=None, window=None, transform=None,
-                 extra=None, logy=False):
-    """One figure of ``signal`` for several results (dict name -> SimulationResult)."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 3.6), dpi=110)
-    for name, res in results.items():
-        if signal not in res and transform is None:
-            continue
-        y = transform(res) if transform else res[signal]
-        t = res.t
-        if window is not None:
-            m = (t >= window[0]) & (t <= window[1])
-            t, y = t[m], y[m]
-        ts, ys = envelope(t, np.abs(y) if logy else y)
-        ax.plot(ts, ys, lw=0.9, color=COLORS.get(name), label=LABELS.get(name, name))
-    if extra:
-        for lab, (t, y, style) in extra.items():
-            ts, ys = envelope(t, y)
-            ax.plot(ts, ys, style, lw=0.9, label=lab)
-    if logy:
-        ax.set_yscale("log")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(ylabel or signal)
-    ax.set_title(title or signal)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
 def comparison_plots(results, folder):
     """The standard figure of ``dobtsmc simulate``: x1, x2, u, sigma and estimation error.
 
