@@ -6,7 +6,7 @@ the compile / cold-start seconds and the ratio to the C reference measured in th
 same run (benchmarks/c_ref).  Not a test: the machines are shared and noisy, so
 compare ratios measured together, and quote medians.
 
-    python benchmarks/bench_sim.py [--json] [--repeats 7]
+    python benchmarks/bench_sim.py [--json] [--repeats 7] [--no-c] [--no-compile]
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def main():
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-c", action="store_true")
-    ap.add_argument("--compile", action="store_true", help="also measure a compile from an empty cache (~30 s)")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile from an empty cache (~20 s)")
     a = ap.parse_args()
 
     from dobtsmc import load_scenario, simulate
@@ -98,7 +98,7 @@ def main():
     out["cold_start_s_warm_cache"] = round(statistics.median(cold_start() for _ in range(3)), 3)
     out["cli_simulate_numerical_wall_s"] = round(statistics.median(cli_wall([]) for _ in range(3)), 3)
     out["cli_simulate_numerical_no_plots_wall_s"] = round(statistics.median(cli_wall(["--no-plots"]) for _ in range(3)), 3)
-    if a.compile:
+    if not a.no_compile:
         with tempfile.TemporaryDirectory() as d:
             out["compile_cold_cache_s"] = round(cold_start({"DOBTSMC_CACHE_DIR": d, "NUMBA_CACHE_DIR": d}), 2)
     if a.json:
