@@ -61,7 +61,7 @@ def live_in_group(pgid):
 
 
 def test_same_table_with_1_worker_2_workers_and_dask(tmp_path):
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (installed by the test extras: a missing install must fail, not skip)
     r1 = run_study(SMALL, tmp_path / "w1", workers=1, progress=False)
     r2 = run_study(SMALL, tmp_path / "w2", workers=2, progress=False)
     rd = run_study(SMALL, tmp_path / "dask", dask="local", workers=2, progress=False)
@@ -239,7 +239,7 @@ def test_builtin_studies_validate():
 
 
 def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     import logging
 
     raw = dict(SMALL, samples=2, save_series=True, controllers=["dobtsmc"])
