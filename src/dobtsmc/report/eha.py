@@ -19,15 +19,15 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
-from importlib import resources
 
 import numpy as np
 
+from ..analysis.metrics import default_window, settle_time
 from ..errors import SimulationDiverged
 from ..plants import eha as eha_plant
 from ..scenario import load_scenario
 from ..sim.engine import simulate
+from .reproduce import paper_claims
 
 TOL_FACTOR = 2.0
 PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as printed in Sec. 4.2
@@ -41,24 +41,11 @@ SEEDS = (0, 1, 2, 3, 4)  # noise seeds for the tolerance check
 FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOSMC's whole band)
 
 
-def paper_claims(prefix="eha."):
-    """The paper's claims (``report/paper_claims.toml``) whose id starts with ``prefix``."""
-    text = (resources.files("dobtsmc.report") / "paper_claims.toml").read_text()
-    return [c for c in tomllib.loads(text)["claim"] if c["id"].startswith(prefix)]
-
-
 # ----------------------------------------------------------------------------- measurement
-def window_of(result):
-    """The metrics window of a result's scenario (``[]`` = the last half of the run)."""
-    w = result.scenario["metrics"]["window"]
-    t_end = float(result.t[-1])
-    return (0.5 * t_end, t_end) if w == [] else (float(w[0]), float(w[1]))
-
-
 def stats(result):
     """The numbers the claims need, from one run (SI units; half-widths are max |.|)."""
     t = result.t
-    w0, w1 = window_of(result)
+    w0, w1 = default_window(result.scenario, float(t[-1]))
     m = (t >= w0) & (t <= w1)
     x1, x2, x3, d1, u = (result[k] for k in ("x1", "x2", "x3", "d1", "u"))
     P1, P2, xp = result["plant_P1"], result["plant_P2"], result["plant_x"]
@@ -81,7 +68,7 @@ def stats(result):
         "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
         "d1_hw": float(np.abs(d1[m]).max()),
         "err_hw": None,
-        "settle_s": _settle(t, x1, float(result.scenario["metrics"]["settle_band"])),
+        "settle_s": settle_time(t, x1, float(result.scenario["metrics"]["settle_band"])),
         "diverged": False,
     }
     if "d1_hat" in result:
@@ -89,15 +76,6 @@ def stats(result):
         s["err_hw"] = float(np.abs(e[m]).max())
         s["err_rms"] = float(np.sqrt(np.mean(e[m] ** 2)))
     return s
-
-
-def _settle(t, x, band):
-    """First time after which |x| <= band holds to the end (nan if it never does)."""
-    out = np.abs(x) > band
-    if not out.any():
-        return float(t[0])
-    last = int(np.nonzero(out)[0][-1])
-    return float("nan") if last + 1 >= t.size else float(t[last + 1])
 
 
 def _diverged_stats(exc):
@@ -309,7 +287,7 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     spread = {c: (min(s["x1_hw"] for s in v), max(s["x1_hw"] for s in v)) for c, v in SEED.items()}
     err_spread = {c: (min(s["err_hw"] for s in v), max(s["err_hw"] for s in v)) for c, v in SEED.items()}
     wtxt = f"{win[0]:g}-{win[1]:g} s"
-    claims_src = {c["id"]: c for c in paper_claims()}
+    claims_src = {c["id"]: c for c in paper_claims()["claim"] if c["id"].startswith("eha.")}
     out = []
 
     def add(cid, obtained, verdict, note):
