@@ -24,7 +24,8 @@ from dobtsmc import load_scenario, simulate
 from dobtsmc.cli import main
 from dobtsmc.controllers.spec import alpha_eq37
 from dobtsmc.plants import eha
-from dobtsmc.report.eha import FIGURES, PAPER_C, PRINTED_ALPHA, TOL_FACTOR, paper_claims, reproduce_eha, stats
+from dobtsmc.report.eha import FIGURES, PAPER_C, PRINTED_ALPHA, TOL_FACTOR, reproduce_eha, stats
+from dobtsmc.report.reproduce import paper_claims
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 
@@ -191,7 +192,7 @@ EXPECTED = {
 
 
 def test_report_covers_every_claim(report):
-    ids = [c["id"] for c in paper_claims()]
+    ids = [c["id"] for c in paper_claims()["claim"] if c["id"].startswith("eha.")]
     got = [c["id"] for c in report["claims"]]
     assert sorted(got) == sorted(ids) and len(got) == len(set(got))
     assert set(ids) == set(EXPECTED)
