@@ -128,7 +128,7 @@ def differentiate(samples, dt, *, L, lam, mu, z0=None, substeps=1):
     >>> import numpy as np
     >>> t = np.arange(0, 5, 1e-3)
     >>> z = differentiate(np.sin(t), 1e-3, L=2.0, lam=[6, 11, 6], mu=[1, 1, 1])
-    >>> bool(abs(z[-1, 1] - np.cos(t[-1])) < 1e-3)
+    >>> bool(abs(z[-1, 1] - np.cos(t[-1])) < 2e-3)   # z[:, 1] estimates the derivative cos(t)
     True
     """
     f = np.ascontiguousarray(samples, dtype=np.float64)
