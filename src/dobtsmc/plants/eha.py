@@ -312,12 +312,13 @@ def params_from_dict(d: dict) -> np.ndarray:
     return p
 
 
-_PERTURB_MODES = ("nominal", "listed", "signs", "random")
+PERTURB_MODES = ("nominal", "listed", "signs", "random")
 
 
-def perturbed(mode, signs=None, rng=None) -> np.ndarray:
+def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
     """Plant parameters off nominal by Table 4's variance.
 
+    ``nominal`` (default NOMINAL) is the parameter array the variance is added to.
     mode:
       "nominal" -> NOMINAL (copy)
       "listed"  -> NOMINAL + VARIANCE (all "+", as printed in Table 4)
@@ -325,10 +326,11 @@ def perturbed(mode, signs=None, rng=None) -> np.ndarray:
       "random"  -> NOMINAL + VARIANCE * rng.uniform(-1, 1, size) (numpy Generator)
     """
     n = len(PARAM_NAMES)
+    base = NOMINAL if nominal is None else np.asarray(nominal, dtype=np.float64)
     if mode == "nominal":
-        return np.array(NOMINAL, dtype=np.float64)
+        return np.array(base, dtype=np.float64)
     if mode == "listed":
-        return np.array(NOMINAL + VARIANCE, dtype=np.float64)
+        return np.array(base + VARIANCE, dtype=np.float64)
     if mode == "signs":
         if signs is None:
             raise ValueError('mode "signs" requires a signs array')
@@ -339,12 +341,12 @@ def perturbed(mode, signs=None, rng=None) -> np.ndarray:
             )
         if not np.all(np.isin(s, (-1.0, 0.0, 1.0))):
             raise ValueError(f"signs entries must be -1, 0 or +1, got {s.tolist()}")
-        return np.array(NOMINAL + s * VARIANCE, dtype=np.float64)
+        return np.array(base + s * VARIANCE, dtype=np.float64)
     if mode == "random":
         if rng is None:
             raise ValueError('mode "random" requires a numpy Generator rng')
-        return np.array(NOMINAL + VARIANCE * rng.uniform(-1.0, 1.0, size=n), dtype=np.float64)
-    raise ValueError(f"unknown perturbation mode {mode!r}; allowed: {', '.join(_PERTURB_MODES)}")
+        return np.array(base + VARIANCE * rng.uniform(-1.0, 1.0, size=n), dtype=np.float64)
+    raise ValueError(f"unknown perturbation mode {mode!r}; allowed: {', '.join(PERTURB_MODES)}")
 
 
 def default_disturbance_sources() -> dict:

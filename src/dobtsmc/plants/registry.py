@@ -17,7 +17,6 @@ EHA = PlantModel(
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
-VARIATIONS = ("nominal", "listed", "signs", "random")
 
 
 def base_scenario_for(model):
@@ -79,33 +78,28 @@ def plant_params(plant, section):
     if plant.model_id != EHA.model_id:
         return np.zeros(1), np.zeros(1)
     nom = section.get("nominal", {})
-    pn = np.array(eha.NOMINAL, dtype=np.float64)
-    for k, v in nom.items():
+    for k, v in nom.items():  # checked here so the message names the scenario key
         if k not in eha.PARAM_NAMES:
             raise ConfigError(f"plant.nominal.{k}", v, f"is not an EHA parameter; allowed: {', '.join(eha.PARAM_NAMES)}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ConfigError(f"plant.nominal.{k}", v, "must be a positive number (physical parameter)")
-        pn[eha.PARAM_NAMES.index(k)] = float(v)
+    pn = eha.params_from_dict(nom)
     mode = section.get("variation", "listed")
-    if mode not in VARIATIONS:
-        raise ConfigError("plant.variation", mode, f"must be one of {', '.join(VARIATIONS)}")
-    var = np.array(eha.VARIANCE, dtype=np.float64)
-    if mode == "nominal":
-        s = np.zeros_like(var)
-    elif mode == "listed":
-        s = np.ones_like(var)  # Table 4 as printed: every variance "+"
-    elif mode == "signs":
+    if mode not in eha.PERTURB_MODES:
+        raise ConfigError("plant.variation", mode, f"must be one of {', '.join(eha.PERTURB_MODES)}")
+    signs = rng = None
+    if mode == "signs":
         signs = section.get("variation_signs", [])
-        if not isinstance(signs, list) or len(signs) != var.size or any(x not in (-1, 0, 1) for x in signs):
+        n = len(eha.PARAM_NAMES)
+        if not isinstance(signs, list) or len(signs) != n or any(x not in (-1, 0, 1) for x in signs):
             raise ConfigError("plant.variation_signs", signs,
-                              f"must be a list of {var.size} values from -1, 0, 1 (order: {', '.join(eha.PARAM_NAMES)})")
-        s = np.array(signs, dtype=np.float64)
-    else:
+                              f"must be a list of {n} values from -1, 0, 1 (order: {', '.join(eha.PARAM_NAMES)})")
+    elif mode == "random":
         seed = section.get("variation_seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError("plant.variation_seed", seed, "must be a non-negative integer")
-        s = np.random.default_rng(seed).uniform(-1.0, 1.0, var.size)
-    p = pn + s * var
+        rng = np.random.default_rng(seed)
+    p = eha.perturbed(mode, signs=signs, rng=rng, nominal=pn)  # Table 4 variance ("listed": every "+")
     for i, name in enumerate(eha.PARAM_NAMES):
         if not p[i] > 0:
             raise ConfigError(f"plant.nominal.{name}", float(pn[i]), "with the variance gives a non-positive plant value")
