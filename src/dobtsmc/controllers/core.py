@@ -143,16 +143,6 @@ def ctrl_switch(ci, cp, cs, mem, xm, sigma_exact):
     return v
 
 
-@njit(cache=True)
-def ctrl_reset_memory(ci, cs, mem, xm):
-    """Initial memory: ``u_n(0) = 0``; ``h_prev = h(0)`` so that the first sign is 0."""
-    n = ci[0]
-    mem[0] = 0.0
-    mem[1] = xm[n - 1] + cs[ci[5] - 1]
-    mem[2] = 0.0
-    mem[3] = 0.0
-
-
 @njit(cache=True, inline="always")
 def ctrl_advance(ci, cp, chan, cs, xm, est, dcs):
     """Discrete-block update of the observer and integral states: forward Euler over Ts."""

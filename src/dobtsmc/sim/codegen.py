@@ -100,11 +100,8 @@ def run(xp0, p_, pn_, don_, ci_, cp_, chan_, cs0, mem0, Ts, nsteps, nsub, noise_
         sigma = cdot[n - 1] + q
         un = mem[0]
         v = ctrl_switch(ci, cp, cs, mem, xm, sigma)
-        if not math.isfinite(u):
+        if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1
-        for j in range(nx):
-            if not math.isfinite(xp[j]):
-                return 1, k, j
         if k % every == 0:
             c = 0
             rec[row, c] = t; c += 1

@@ -32,8 +32,7 @@ def signal_names(scenario, spec):
     names += ["u", "un", "v", "sigma", "sgn_used"]
     labels = plant.disturbance_labels()
     names += list(labels)
-    ci = spec.arrays()[0]
-    if ci[3] > 0:
+    if spec.kind != "tsmc":  # TSMC has no observer
         names += [f"{labels[i]}_hat" for i in spec.channels]
     names += spec.state_names()
     return names
