@@ -6,6 +6,8 @@ never flips a switching term; the engine instead stops on non-finite signals.
 """
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 
@@ -23,10 +25,19 @@ def sgn(s):
 def spow(s, a):
     """Signed power ``|s|**a * sgn(s)``, the paper's ``|*|^a sign(*)``.
 
-    ``a == 0`` gives ``sgn(s)``; ``a == 1`` gives ``s`` exactly.
+    ``a == 0`` gives ``sgn(s)``; ``a == 1`` gives ``s`` exactly; ``a == 0.5`` is computed
+    with ``sqrt`` (correctly rounded, and what a compiler makes of a constant 1/2), so the
+    simulator and the exported C take the same path whether the exponent is a constant
+    or a runtime value.
     """
     if a == 1.0:
         return s
+    if a == 0.5:
+        if s > 0.0:
+            return math.sqrt(s)
+        if s < 0.0:
+            return -math.sqrt(-s)
+        return 0.0
     if s > 0.0:
         return s**a
     if s < 0.0:

@@ -25,7 +25,7 @@ _UNOPS = (ast.UAdd, ast.USub)
 ALLOWED = "arithmetic (+ - * / ** %) on numbers, t, {states} and " + ", ".join(sorted(FUNCTIONS)) + ", pi, e"
 
 
-def compile_expression(key, text, n):
+def compile_expression(key, text, n, consts=None):
     """Check ``text`` and return numba-ready Python source for it.
 
     Parameters
@@ -36,6 +36,10 @@ def compile_expression(key, text, n):
         The expression.
     n : int
         Number of canonical states (``x1..xn`` allowed).
+    consts : list, optional
+        If given, every numeric literal is appended to it and written as ``dc[i]`` (its
+        index in the list): the compiled code then depends on the expression's structure
+        only, and changing a number never recompiles.
 
     Raises
     ------
@@ -79,7 +83,10 @@ def compile_expression(key, text, n):
         def visit_Constant(self, node):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 bad(node, f"constant {node.value!r}")
-            return ast.Constant(float(node.value))
+            if consts is None:
+                return ast.Constant(float(node.value))
+            consts.append(float(node.value))
+            return ast.Subscript(ast.Name("dc", ast.Load()), ast.Constant(len(consts) - 1), ast.Load())
 
         def visit_Name(self, node):
             if node.id == "t":

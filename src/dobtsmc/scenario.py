@@ -318,6 +318,7 @@ def load_scenario(source, sets=()):
     run = ctl["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
+    obs_sub = _num("observer.substeps", data["observer"]["substeps"], positive=True, integer=True)
     dob = data["observer"]["dob"]
     eso = data["observer"]["eso"]
     specs = {}
@@ -341,6 +342,7 @@ def load_scenario(source, sets=()):
                 eso_b=_num("observer.eso.b", eso["b"], positive=True),
                 dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
                 eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
+                ny=plant.nphys, obs_substeps=obs_sub,
             )
         except ConfigError as exc:
             field_ = exc.key.split(".")[-1]

@@ -1,4 +1,12 @@
-"""The controller family as pure functions over explicit arrays.
+"""The controller kernel: one definition of the control law, as pure functions over arrays.
+
+Every consumer runs these functions: the simulator's engine (inlined in its loop), the
+step-by-step :class:`~dobtsmc.controllers.discrete.DiscreteController`, the
+python-control wrapper, and the exported C (translated from this very file by
+:mod:`dobtsmc.export.cgen`).  They are written in that translator's restricted Python:
+scalars, 1-D float arrays indexed by the named offsets of
+:mod:`dobtsmc.controllers.layout`, ``for .. in range``, ``if``, calls of functions of
+the kernel, the observers and the plant's nominal model.
 
 One full-order terminal sliding surface serves all three controllers of the paper:
 
@@ -17,153 +25,197 @@ held ``v``; ``v = -gain sgn(sigma)`` (eqs. 7, 23), ``gain = rho2 + kT + eta``.
 ``sgn(sigma)`` comes either from the exact sigma (needs the true ``x_n'``) or from
 Remark 3: ``sgn(h(t) - h(t - Ts))`` with ``h = x_n + int q dt`` (eqs. 30-31).
 
-Array layout (built by :func:`dobtsmc.controllers.spec.ControllerSpec.arrays`):
+Arrays: ``p`` parameters (``P_*``), ``pn`` the plant's nominal parameters, ``s`` the
+controller state (``S_*``: observer block, Remark-3 integral, then the filter memory),
+``xm`` the measured canonical state, ``w`` scratch (``W_*``: estimates and ``q``), ``ds``
+the derivative of the continuous part ``s[0:S_NC]``.
 
-``ci`` (int64): ``[n, mode, sign_mode, nch, N, nc]``
-``cp`` (float64): ``c[0:n] | alpha[n:2n] | T, gain, Ts, fa, fb, a1, a2, b | k[N] | e[N] | mu[N]``
-``chan`` (int64, nch): 0-based indices ``i`` of the observed channels ``x_i' = x_{i+1} + d_i``
-continuous state ``cs`` (nc): observer states (``N`` per channel for the DOB, 2 for the
-ESO), then the Remark-3 integral ``int q dt``.
-memory ``mem`` (4): ``[u_n, h_prev, v, sgn_used]``.
+The block between ``# <layout>`` and ``# </layout>`` holds the constants of one
+structure (here the numerical example: n = 2, channel 1) and the plant's nominal
+model; :mod:`dobtsmc.controllers.kernel` generates a module for each structure with its
+own block (a test checks this one equals what layout.py writes).
 """
-from __future__ import annotations
-
-import math
+import math  # noqa: F401
 
 from numba import njit
 
-from .._math import sgn, spow
-from ..observers.dob import dob_deriv
-from ..observers.eso import eso_deriv
+from dobtsmc._math import sgn, spow
+from dobtsmc.observers.dob import dob_deriv
+from dobtsmc.observers.eso import eso_deriv, eso_rate
 
-MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
-SIGN_EXACT, SIGN_REMARK3 = 0, 1
-NSCAL = 8  # T, gain, Ts, fa, fb, a1, a2, b
-MEM_SIZE = 4
+# <layout>
+from dobtsmc.plants.canonical import canonical as plant_canonical, f_nom as plant_f, g_nom as plant_g
+N_X = 2
+N_Y = 2
+N_OBS = 3
+NCH = 1
+P_C = 0
+P_ALPHA = 2
+P_MODE = 4
+P_SIGN = 5
+P_T = 6
+P_GAIN = 7
+P_TS = 8
+P_FA = 9
+P_FB = 10
+P_OBS_SUB = 11
+P_OBS_H = 12
+P_ESO_A1 = 13
+P_ESO_A2 = 14
+P_ESO_B = 15
+P_DOB_K = 16
+P_DOB_MU = 19
+P_Z0_SET = 22
+P_Z0 = 23
+P_SIZE = 26
+S_OBS = 0
+S_INT = 3
+S_NC = 4
+S_UN = 4
+S_HPREV = 5
+S_V = 6
+S_SGN = 7
+S_SIZE = 8
+W_EST = 0
+W_Q = 2
+W_SIZE = 3
+MODE_NONE = 0
+MODE_DOB = 1
+MODE_ESO = 2
+SIGN_EXACT = 0
+SIGN_REMARK3 = 1
+CHAN = (0,)
+# </layout>
 
 
 @njit(cache=True, inline="always")
-def fill_estimates(ci, cp, chan, cs, xm, est):
-    """``est[ch, j]`` = estimate of the j-th derivative of ``d_chan[ch]``."""
-    n = ci[0]
-    mode = ci[1]
-    nch = ci[3]
-    N = ci[4]
-    for ch in range(nch):
-        for j in range(n):
-            est[ch, j] = 0.0
-    if mode == MODE_DOB:
-        for ch in range(nch):
-            base = ch * N
-            for j in range(min(n, N - 1)):
-                est[ch, j] = cs[base + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
-    elif mode == MODE_ESO:
-        o = 2 * n
-        a2 = cp[o + 6]
-        b = cp[o + 7]
-        for ch in range(nch):
-            base = 2 * ch
-            i = chan[ch]
-            est[ch, 0] = cs[base + 1]  # Z2 = dhat (eq. 39)
-            if n > 1:
-                est[ch, 1] = -a2 * math.tanh(b * (cs[base] - xm[i]))  # Z2' (eq. 39)
+def estimates(p, s, xm, w):
+    """``w[W_EST + ch N_X + j]`` = estimate of ``d_i^{(j)}`` for observed channel ``i = CHAN[ch]``."""
+    mode = p[P_MODE]
+    for ch in range(NCH):
+        b = S_OBS + ch * N_OBS
+        e = W_EST + ch * N_X
+        if mode == MODE_DOB:
+            for j in range(N_X):
+                w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
+        else:
+            for j in range(N_X):
+                w[e + j] = 0.0
+            if mode == MODE_ESO:
+                w[e] = s[b + 1]  # Z2 = dhat (eq. 39)
+                w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], p[P_ESO_A2], p[P_ESO_B])  # Z2' (eq. 39)
 
 
 @njit(cache=True, inline="always")
-def surface_q(ci, cp, chan, xm, est):
+def surface_q(p, xm, w):
     """``q``: everything in sigma except ``x_n'`` (eqs. 3, 19, 36, 40, 49)."""
-    n = ci[0]
-    nch = ci[3]
-    q = cp[0] * spow(xm[0], cp[n])  # c_1 |x_1|^alpha_1 sgn(x_1)
-    for kk in range(1, n):
-        psi = xm[kk]  # psi_k = x_k + sum_{i<k} dhat_i^{(k-1-i)}  (eq. 36)
-        for ch in range(nch):
-            i = chan[ch]
-            if i < kk:
-                psi += est[ch, kk - 1 - i]
-        q += cp[kk] * spow(psi, cp[n + kk])
-    for ch in range(nch):
-        q += est[ch, n - 1 - chan[ch]]  # chi_z (eq. 36); z_3 in eq. 19
+    q = p[P_C] * spow(xm[0], p[P_ALPHA])  # c_1 |x_1|^alpha_1 sgn(x_1)
+    for k in range(1, N_X):
+        psi = xm[k]  # psi_k = x_k + sum_{i<k} dhat_i^{(k-1-i)}  (eq. 36)
+        for ch in range(NCH):
+            i = CHAN[ch]
+            if i < k:
+                psi += w[W_EST + ch * N_X + k - 1 - i]
+        q += p[P_C + k] * spow(psi, p[P_ALPHA + k])
+    for ch in range(NCH):
+        q += w[W_EST + ch * N_X + N_X - 1 - CHAN[ch]]  # chi_z (eq. 36); z_3 in eq. 19
     return q
 
 
 @njit(cache=True, inline="always")
-def ctrl_deriv(ci, cp, chan, cs, xm, est, dcs):
-    """Derivative of the controller's continuous states (observers, Remark-3 integral)."""
-    n = ci[0]
-    mode = ci[1]
-    nch = ci[3]
-    N = ci[4]
-    nc = ci[5]
-    if mode == MODE_DOB:
-        kofs = 2 * n + 8
-        for ch in range(nch):
-            i = chan[ch]
-            dob_deriv(cs, ch * N, N, xm[i], xm[i + 1], cp, kofs, dcs)
-    elif mode == MODE_ESO:
-        o = 2 * n
-        for ch in range(nch):
-            i = chan[ch]
-            eso_deriv(cs, 2 * ch, xm[i], xm[i + 1], cp[o + 5], cp[o + 6], cp[o + 7], dcs)
-    fill_estimates(ci, cp, chan, cs, xm, est)
-    dcs[nc - 1] = surface_q(ci, cp, chan, xm, est)  # d/dt int q dt  (eq. 31)
+def deriv(p, s, xm, w, ds):
+    """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
+    mode = p[P_MODE]
+    for ch in range(NCH):
+        i = CHAN[ch]
+        b = S_OBS + ch * N_OBS
+        if mode == MODE_DOB:
+            dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], p, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
+        else:
+            for j in range(N_OBS):
+                ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
+            if mode == MODE_ESO:
+                eso_deriv(s, b, xm[i], xm[i + 1], p[P_ESO_A1], p[P_ESO_A2], p[P_ESO_B], ds)  # eq. (39)
+    estimates(p, s, xm, w)
+    ds[S_INT] = surface_q(p, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, inline="always")
-def ctrl_output(ci, cp, chan, cs, mem, xm, fval, gval, est):
-    """Control at a sample: ``u = g^-1(-f - q + u_n)`` (eqs. 4-5, 20-21, 50-51).
+def output(p, pn, s, t, y, xm, w):
+    """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
-    Returns ``(u, q)``.
+    Eqs. (4)-(5), (20)-(21), (50)-(51).  Leaves the measured canonical state in ``xm``,
+    the estimates and ``q`` in ``w``.
     """
-    fill_estimates(ci, cp, chan, cs, xm, est)
-    q = surface_q(ci, cp, chan, xm, est)
-    return (-fval - q + mem[0]) / gval, q
+    plant_canonical(y, pn, xm)
+    estimates(p, s, xm, w)
+    q = surface_q(p, xm, w)
+    w[W_Q] = q
+    return (-plant_f(xm, t, pn) - q + s[S_UN]) / plant_g(xm, t, pn)
 
 
 @njit(cache=True, inline="always")
-def ctrl_switch(ci, cp, cs, mem, xm, sigma_exact):
+def switch(p, s, xm, sigma_exact):
     """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-31).
 
-    ``sigma_exact`` is used only with ``sign_mode = exact``.  Updates ``mem`` in
-    place: ``u_n(k+1) = e^{-T Ts} u_n(k) + (1 - e^{-T Ts})/T v(k)``.
+    ``sigma_exact`` is used only with ``SIGN = exact``.  Updates ``s`` in place:
+    ``u_n(k+1) = e^{-T Ts} u_n(k) + (1 - e^{-T Ts})/T v(k)``.  Returns ``v``.
     """
-    n = ci[0]
-    nc = ci[5]
-    o = 2 * n
-    if ci[2] == SIGN_EXACT:
-        s = sgn(sigma_exact)
+    if p[P_SIGN] == SIGN_EXACT:
+        sg = sgn(sigma_exact)
     else:
-        h = xm[n - 1] + cs[nc - 1]  # h = x_n + int q dt  (eq. 31)
-        s = sgn(h - mem[1])  # eq. (30), tau = Ts
-        mem[1] = h
-    v = -cp[o + 1] * s  # eq. (7) / (23)
-    mem[0] = cp[o + 3] * mem[0] + cp[o + 4] * v  # eq. (6) / (22), exact ZOH discretisation
-    mem[2] = v
-    mem[3] = s
+        h = xm[N_X - 1] + s[S_INT]  # h = x_n + int q dt  (eq. 31)
+        sg = sgn(h - s[S_HPREV])  # eq. (30), tau = Ts
+        s[S_HPREV] = h
+    v = -p[P_GAIN] * sg  # eq. (7) / (23)
+    s[S_UN] = p[P_FA] * s[S_UN] + p[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
+    s[S_V] = v
+    s[S_SGN] = sg
     return v
 
 
 @njit(cache=True, inline="always")
-def ctrl_advance(ci, cp, chan, cs, xm, est, dcs):
-    """Discrete-block update of the observer and integral states: forward Euler over Ts."""
-    ctrl_deriv(ci, cp, chan, cs, xm, est, dcs)
-    Ts = cp[2 * ci[0] + 2]
-    for j in range(ci[5]):
-        cs[j] += Ts * dcs[j]
+def advance(p, s, xm, w, ds):
+    """Discrete-block update of the observer and integral states over one sample.
 
-
-@njit(cache=True)
-def controller_step(ci, cp, chan, cs, mem, xm, fval, gval, accel, est, dcs):
-    """One sample of the controller as a discrete block (the embedded form).
-
-    Output (``u = g^-1(-f - q + u_n)``), switching term and filter, then the
-    forward-Euler update of the observer and integral states (:func:`ctrl_advance`).
-    ``accel`` is the measured ``x_n'`` and is used only with ``sign = exact``
-    (``sigma = accel + q``); with Remark 3 pass anything, e.g. ``nan``.
-    The engine with ``sim.observer = "discrete"`` runs the same three calls.
-    Returns ``u``.
+    Forward Euler in ``OBS_SUB`` substeps of ``Ts / OBS_SUB`` over the held measurement.
     """
-    u, q = ctrl_output(ci, cp, chan, cs, mem, xm, fval, gval, est)
-    ctrl_switch(ci, cp, cs, mem, xm, accel + q)
-    ctrl_advance(ci, cp, chan, cs, xm, est, dcs)
+    h = p[P_OBS_H]
+    for _ in range(int(p[P_OBS_SUB])):
+        deriv(p, s, xm, w, ds)
+        for j in range(S_NC):
+            s[j] += h * ds[j]
+
+
+@njit(cache=True, inline="always")
+def step(p, pn, s, t, y, accel, xm, w, ds):
+    """One sample of the controller as a discrete block (the deployed form): ``y(t_k) -> u_k``.
+
+    Output, switching term and filter, then the observer update (:func:`advance`), so
+    ``s`` moves to ``t_{k+1}``.  ``accel`` is the measured ``x_n'``, used only with
+    ``SIGN = exact`` (``sigma = accel + q``).  The engine with ``sim.observer =
+    "discrete"`` runs the same three calls.  Returns ``u``.
+    """
+    u = output(p, pn, s, t, y, xm, w)
+    switch(p, s, xm, accel + w[W_Q])
+    advance(p, s, xm, w, ds)
     return u
+
+
+@njit(cache=True, inline="always")
+def init(p, pn, s, y0, xm):
+    """State at the first measurement ``y0``: observers from Remark 4 (or ``Z0``), filter at rest.
+
+    Remark 4: ``z_1(t0) = x_i(t0)``, the other observer states 0 (the ESO likewise).
+    """
+    plant_canonical(y0, pn, xm)
+    for j in range(S_SIZE):
+        s[j] = 0.0
+    for ch in range(NCH):
+        b = S_OBS + ch * N_OBS
+        if p[P_Z0_SET] == 1.0:
+            for j in range(N_OBS):
+                s[b + j] = p[P_Z0 + ch * N_OBS + j]
+        elif p[P_MODE] != MODE_NONE:
+            s[b] = xm[CHAN[ch]]
+    s[S_HPREV] = xm[N_X - 1] + s[S_INT]

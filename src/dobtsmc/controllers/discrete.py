@@ -1,8 +1,9 @@
 """The controller as a discrete block, one sample at a time (for deployment and co-simulation).
 
-It runs the very functions the engine runs with ``sim.observer = "discrete"``
-(:func:`dobtsmc.controllers.core.controller_step`), compiled with the plant's
-nominal model, so a hardware loop and the simulator compute the same numbers.
+It runs the kernel's :func:`~dobtsmc.controllers.core.step` (the very function the
+engine runs with ``sim.observer = "discrete"``), compiled for the controller's structure
+and the plant's *nominal* model only: the disturbance expressions and the true plant
+are not part of it, so changing them never rebuilds the deployed controller.
 
 Examples
 --------
@@ -21,7 +22,10 @@ import math
 
 import numpy as np
 
-from ..sim.codegen import load_engine
+from ..errors import ConfigError
+from .kernel import load_kernel
+
+NONFINITE = ("raise", "hold")
 
 
 class DiscreteController:
@@ -32,6 +36,10 @@ class DiscreteController:
     scenario : Scenario
         Gives the controller parameters, ``Ts = sim.dt`` and the plant's nominal model.
     controller : {"tsmc", "esosmc", "dobtsmc"}
+    on_nonfinite : {"raise", "hold"}
+        What :meth:`step` does with a measurement that is NaN or infinite: raise a
+        ``ValueError``, or return the last good ``u`` and leave the state as it was
+        (for a loop that must not stop).
 
     Notes
     -----
@@ -42,41 +50,63 @@ class DiscreteController:
     filter memory) is :attr:`state`; :meth:`set_state` restores it.
     """
 
-    def __init__(self, scenario, controller="dobtsmc"):
+    def __init__(self, scenario, controller: str = "dobtsmc", *, on_nonfinite: str = "raise"):
+        if on_nonfinite not in NONFINITE:
+            raise ConfigError("on_nonfinite", on_nonfinite, f"must be one of {', '.join(NONFINITE)}")
         self.spec = scenario.spec(controller)
         self.Ts = scenario.dt
-        self._eng = load_engine(scenario.plant, scenario.expressions)
-        self._ci, self._cp, self._chan = self.spec.arrays()
+        self.on_nonfinite = on_nonfinite
+        self.layout = self.spec.layout
+        self._k = load_kernel(self.layout, scenario.plant)
+        self._p = self.spec.params()
         self._pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
-        n = scenario.plant.n
-        self._xm = np.zeros(n)
-        self._est = np.zeros((max(len(self._chan), 1), n))
-        self._dcs = np.zeros(self.spec.nstates)
-        self._cs = None
-        self._mem = None
+        c = self.layout.constants()
+        self._xm = np.zeros(self.layout.n)
+        self._w = np.zeros(c["W_SIZE"])
+        self._ds = np.zeros(c["S_NC"])
+        self._s = None
+        self._u_last = 0.0
 
-    def reset(self, y0):
-        """Initialise from the first measurement (Remark 4 observer initialisation)."""
-        y0 = np.ascontiguousarray(y0, dtype=np.float64)
-        self._eng.plant_canonical(y0, self._pn, self._xm)
-        self._cs, self._mem = self.spec.initial_state(self._xm.copy())
-
-    def step(self, t, y, accel=math.nan):
-        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``."""
-        if self._cs is None:
-            self.reset(y)
-        y = np.ascontiguousarray(y, dtype=np.float64)
-        return float(self._eng.controller_sample(float(t), y, self._pn, self._ci, self._cp, self._chan,
-                                                 self._cs, self._mem, float(accel), self._xm, self._est,
-                                                 self._dcs))
+    def _measurement(self, y, name: str) -> np.ndarray:
+        arr = np.ascontiguousarray(y, dtype=np.float64)
+        if arr.shape != (self.layout.ny,):
+            raise ValueError(f"{name}: a measurement of shape {arr.shape}; this controller takes "
+                             f"{self.layout.ny} signals ({', '.join(self.spec_signal_names)})")
+        return arr
 
     @property
-    def state(self):
-        """Concatenated ``[observer/integral states, u_n, h_prev, v, sgn]`` (a copy)."""
-        return np.concatenate([self._cs, self._mem])
+    def spec_signal_names(self) -> list:
+        return [f"y[{j}]" for j in range(self.layout.ny)]
 
-    def set_state(self, state):
-        nc = self.spec.nstates
+    def reset(self, y0) -> None:
+        """Initialise from the first measurement (Remark 4 observer initialisation)."""
+        y0 = self._measurement(y0, "y0")
+        if not np.all(np.isfinite(y0)):
+            raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be finite")
+        self._s = np.zeros(self.layout.constants()["S_SIZE"])
+        self._k.init(self._p, self._pn, self._s, y0, self._xm)
+        self._u_last = 0.0
+
+    def step(self, t: float, y, accel: float = math.nan) -> float:
+        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``."""
+        y = self._measurement(y, "y")
+        if not np.all(np.isfinite(y)):
+            if self.on_nonfinite == "hold" and self._s is not None:
+                return self._u_last
+            raise ValueError(f"y = {y.tolist()}: a non-finite measurement (on_nonfinite = 'hold' keeps the last u)")
+        if self._s is None:
+            self.reset(y)
+        u = float(self._k.step(self._p, self._pn, self._s, float(t), y, float(accel), self._xm, self._w, self._ds))
+        self._u_last = u
+        return u
+
+    @property
+    def state(self) -> np.ndarray:
+        """The kernel's state vector ``s`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
+        return self._s.copy()
+
+    def set_state(self, state) -> None:
         state = np.asarray(state, dtype=np.float64)
-        self._cs = state[:nc].copy()
-        self._mem = state[nc:].copy()
+        if state.shape != (self.layout.constants()["S_SIZE"],):
+            raise ValueError(f"state of shape {state.shape}: must be ({self.layout.constants()['S_SIZE']},)")
+        self._s = state.copy()

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
-from .core import MEM_SIZE, MODE_DOB, MODE_ESO, MODE_NONE, NSCAL, SIGN_EXACT, SIGN_REMARK3
+from .layout import MODE_DOB, MODE_ESO, MODE_NONE, SIGN_EXACT, SIGN_REMARK3, Layout, build_params
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
@@ -95,6 +95,10 @@ class ControllerSpec:
         ESO parameters (eq. 39).
     dob_z0, eso_z0 : tuple or None
         Observer initial state per channel; ``None`` = Remark 4 (``z_1 = x_i(0)``, rest 0).
+    ny : int
+        Number of measured physical signals (0: ``n``, a canonical plant).
+    obs_substeps : int
+        Forward-Euler substeps of the discrete observer update per sample (``observer.substeps``).
     """
 
     kind: str
@@ -114,7 +118,9 @@ class ControllerSpec:
     eso_b: float = 21.0
     dob_z0: tuple | None = None
     eso_z0: tuple | None = None
-    _arrays: tuple = field(default=None, repr=False, compare=False)
+    ny: int = 0
+    obs_substeps: int = 1
+    _params: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         if self.kind not in CONTROLLERS:
@@ -149,70 +155,43 @@ class ControllerSpec:
             _pos(f"observer.eso.{k}", getattr(self, f"eso_{k}"))
         object.__setattr__(self, "c", tuple(float(x) for x in c))
         object.__setattr__(self, "alpha", tuple(float(x) for x in self.alpha))
-        object.__setattr__(self, "_arrays", self._build())
+        if not (isinstance(self.obs_substeps, int) and not isinstance(self.obs_substeps, bool)
+                and 1 <= self.obs_substeps <= 10_000):
+            raise ConfigError("observer.substeps", self.obs_substeps, "must be an integer in [1, 10000]")
+        object.__setattr__(self, "_params", self._build())
 
     @property
-    def nstates(self):
-        """Number of continuous controller states (observers + Remark-3 integral)."""
-        return self._arrays[0][5]
+    def mode(self) -> int:
+        return MODES[self.kind]
 
-    def _build(self):
-        n = self.n
-        N = n + 1
-        mode = MODES[self.kind]
-        nch = len(self.channels) if mode != MODE_NONE else 0
-        per = N if mode == MODE_DOB else 2 if mode == MODE_ESO else 0
-        nc = nch * per + 1
-        ci = np.array([n, mode, SIGN_MODES[self.sign], nch, N, nc], dtype=np.int64)
+    @property
+    def layout(self) -> Layout:
+        """The kernel's array layout (the structure: n, measured signals, observed channels)."""
+        return Layout(self.n, self.ny or self.n, tuple(self.channels))
+
+    def _build(self) -> np.ndarray:
+        n, mode = self.n, self.mode
         alpha = np.ones(n) if mode == MODE_ESO else np.array(self.alpha)  # eq. (40): linear surface
-        fa = math.exp(-self.T * self.Ts)
-        fb = (1.0 - fa) / self.T
-        k, e, mu = dob_coefficients(self.dob_L, self.dob_lambda, self.dob_mu)
-        scal = np.array([self.T, self.gain, self.Ts, fa, fb, self.eso_a1, self.eso_a2, self.eso_b])
-        assert scal.size == NSCAL
-        cp = np.concatenate([np.array(self.c), alpha, scal, k, e, mu]).astype(np.float64)
-        chan = np.array(self.channels[:nch], dtype=np.int64)
-        return ci, cp, chan
+        k, _, mu = dob_coefficients(self.dob_L, self.dob_lambda, self.dob_mu)
+        nch, N = len(self.channels), n + 1
+        z0 = None
+        if mode == MODE_DOB and self.dob_z0 is not None:
+            z0 = np.array([_z0(self.dob_z0, ch, N, "observer.dob.z0") for ch in range(nch)])
+        elif mode == MODE_ESO and self.eso_z0 is not None:
+            z0 = np.zeros((nch, N))
+            for ch in range(nch):
+                z0[ch, :2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
+        return build_params(self.layout, mode=mode, sign=SIGN_MODES[self.sign], c=self.c, alpha=alpha, T=self.T,
+                            gain=self.gain, Ts=self.Ts, obs_substeps=self.obs_substeps,
+                            eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0)
 
-    def arrays(self):
-        """``(ci, cp, chan)`` arrays for the compiled functions (copies)."""
-        ci, cp, chan = self._arrays
-        return ci.copy(), cp.copy(), chan.copy()
+    def params(self) -> np.ndarray:
+        """The kernel's parameter vector ``p`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
+        return self._params.copy()
 
-    def initial_state(self, xm0):
-        """Initial continuous state ``cs0`` and memory for measured canonical ``xm0``."""
-        ci, cp, chan = self._arrays
-        nc = ci[5]
-        cs = np.zeros(nc)
-        mode = ci[1]
-        N = ci[4]
-        for ch, i in enumerate(chan):
-            if mode == MODE_DOB:
-                base = ch * N
-                if self.dob_z0 is not None:
-                    z = _z0(self.dob_z0, ch, N, "observer.dob.z0")
-                    cs[base:base + N] = z
-                else:
-                    cs[base] = xm0[i]  # Remark 4: z_1(t0) = x_1(t0), others 0
-            elif mode == MODE_ESO:
-                if self.eso_z0 is not None:
-                    cs[2 * ch:2 * ch + 2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
-                else:
-                    cs[2 * ch] = xm0[i]
-        mem = np.zeros(MEM_SIZE)
-        mem[1] = xm0[self.n - 1] + cs[nc - 1]
-        return cs, mem
-
-    def state_names(self):
-        """Names of the continuous controller states, in ``cs`` order."""
-        ci, _, chan = self._arrays
-        names = []
-        for i in chan:
-            if ci[1] == MODE_DOB:
-                names += [f"z{j + 1}_ch{i + 1}" for j in range(ci[4])]
-            elif ci[1] == MODE_ESO:
-                names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
-        return names + ["h_integral"]
+    def state_names(self) -> list:
+        """Names of the recorded controller states (observer states in use, Remark-3 integral)."""
+        return self.layout.state_names(self.mode)
 
 
 def _z0(value, ch, N, key):

@@ -33,7 +33,8 @@ def dob_coefficients(L, lam, mu):
     Returns
     -------
     k, e, mu : ndarray
-        Gains, exponents ``(N-j)/(N-j+1)`` and linear gains, each of length ``N``.
+        Gains, exponents ``(N-j)/(N-j+1)`` and linear gains, each of length ``N``
+        (the kernel computes the exponents from ``N`` itself).
     """
     lam = np.asarray(lam, dtype=np.float64)
     mu = np.asarray(mu, dtype=np.float64)
@@ -47,26 +48,27 @@ def dob_coefficients(L, lam, mu):
 
 
 @njit(cache=True, inline="always")
-def dob_deriv(z, base, N, xi, xnext, coef, o, dz):
+def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
     """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
 
     ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
     ``xnext`` the measured ``x_{i+1}`` (0 for a plain differentiator).
-    ``coef[o:o+N]``, ``coef[o+N:o+2N]``, ``coef[o+2N:o+3N]`` hold ``k``, ``e``, ``mu``
-    of :func:`dob_coefficients` (offsets, not slices: no array views in the hot loop).
+    ``p[ok + j]`` holds ``k_j = lambda_j L^(1/(N-j+1))`` and ``p[om + j]`` ``mu_j`` of
+    :func:`dob_coefficients`; the exponents ``(N-j)/(N-j+1)`` of eq. (35) follow from
+    ``N`` (a compile-time constant in a kernel, so 1/2 becomes a square root).
     Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
     """
     s = z[base] - xi
-    vprev = -coef[o] * spow(s, coef[o + N]) - coef[o + 2 * N] * s + z[base + 1]  # v_1, eq. (35)
+    vprev = -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
     dz[base] = vprev + xnext  # eq. (34), first line
     v1 = vprev
     for j in range(1, N - 1):
         s = z[base + j] - vprev
-        vj = -coef[o + j] * spow(s, coef[o + N + j]) - coef[o + 2 * N + j] * s + z[base + j + 1]  # v_j
+        vj = -p[ok + j] * spow(s, (N - 1 - j) / (N - j)) - p[om + j] * s + z[base + j + 1]  # v_j, eq. (35)
         dz[base + j] = vj
         vprev = vj
     s = z[base + N - 1] - vprev
-    dz[base + N - 1] = -coef[o + N - 1] * sgn(s) - coef[o + 3 * N - 1] * s  # phi_N: exponent 0
+    dz[base + N - 1] = -p[ok + N - 1] * sgn(s) - p[om + N - 1] * s  # phi_N: exponent 0
     return v1
 
 
@@ -87,16 +89,16 @@ def _differentiate(f, dt, nsub, coef, z0):
         if i == n - 1:
             break
         for _ in range(nsub):  # signal held over the sample (ZOH)
-            dob_deriv(z, 0, N, f[i], 0.0, coef, 0, k1)
+            dob_deriv(z, 0, N, f[i], 0.0, coef, 0, N, k1)
             for j in range(N):
                 zt[j] = z[j] + 0.5 * h * k1[j]
-            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k2)
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, N, k2)
             for j in range(N):
                 zt[j] = z[j] + 0.5 * h * k2[j]
-            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k3)
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, N, k3)
             for j in range(N):
                 zt[j] = z[j] + h * k3[j]
-            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, k4)
+            dob_deriv(zt, 0, N, f[i], 0.0, coef, 0, N, k4)
             for j in range(N):
                 z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     return out
@@ -138,4 +140,4 @@ def differentiate(samples, dt, *, L, lam, mu, z0=None, substeps=1):
     if z0 is None:
         z0 = np.zeros(k.size)
         z0[0] = f[0]
-    return _differentiate(f, float(dt), int(substeps), np.concatenate([k, e, m]), np.asarray(z0, dtype=np.float64))
+    return _differentiate(f, float(dt), int(substeps), np.concatenate([k, m]), np.asarray(z0, dtype=np.float64))

@@ -14,8 +14,8 @@ A plant is a set of small pure numba functions over explicit arrays:
     In-place physical limits after each integration step (end stops, relief valve).
 
 A *canonical* plant (the numerical example, or a user plant) is just ``f(x, t)`` and
-``g(x, t)`` of eq. (33): the adapter above is generated around them, ``w`` holds
-``d_1..d_n``.  ``PlantModel`` names where the functions live so the engine can be
+``g(x, t)`` of eq. (33): the adapter of :mod:`dobtsmc.plants.canonical` is bound around
+them, ``w`` holds ``d_1..d_n``.  ``PlantModel`` names where the functions live so the engine can be
 compiled and cached for them.
 """
 from __future__ import annotations
@@ -72,14 +72,13 @@ class PlantModel:
     def nphys(self):
         return len(self.state_names)
 
-    def import_source(self):
-        """Python source that binds the plant's functions in a generated module."""
-        if self.kind == "physical":
-            return (f"from {self.module} import rhs as plant_rhs, canonical as plant_canonical, "
-                    f"canonical_dot as plant_canonical_dot, f_nom as plant_f, g_nom as plant_g, "
-                    f"project as plant_project\n")
+    def user_binding(self) -> str:
+        """Source binding ``_uf``, ``_ug`` (the canonical plant's f and g) and ``N_X``.
+
+        It replaces the ``# <plant>`` block of :mod:`dobtsmc.plants.canonical`.
+        """
         if self.file is None:
-            head = f"from {self.module} import {self.f} as _uf, {self.g} as _ug\n"
+            head = f"from {self.module} import {self.f} as _uf_py, {self.g} as _ug_py\n"
         else:
             head = (
                 "import importlib.util as _ilu\nimport sys as _sys\n"
@@ -87,9 +86,11 @@ class PlantModel:
                 f"_spec = _ilu.spec_from_file_location(_name, {self.file!r})\n"
                 "_um = _sys.modules.get(_name) or _ilu.module_from_spec(_spec)\n"
                 "if _name not in _sys.modules:\n    _sys.modules[_name] = _um\n    _spec.loader.exec_module(_um)\n"
-                f"_uf = _um.{self.f}\n_ug = _um.{self.g}\n"
+                f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
-        return head + _CANONICAL_ADAPTER
+        return (head + f"N_X = {self.n}\n"
+                "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True)(_uf_py)\n"
+                "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True)(_ug_py)\n")
 
     def digest(self):
         """Content hash of a user file (so a changed file gets a fresh compile)."""
@@ -98,46 +99,6 @@ class PlantModel:
         with open(self.file, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()[:16]
 
-
-_CANONICAL_ADAPTER = '''
-_pf = njit(cache=True)(_uf) if not hasattr(_uf, "py_func") else _uf
-_pg = njit(cache=True)(_ug) if not hasattr(_ug, "py_func") else _ug
-
-
-@njit(cache=True, inline="always")
-def plant_rhs(t, xp, u, p, w, out):
-    n = xp.size
-    for i in range(n - 1):
-        out[i] = xp[i + 1] + w[i]  # eq. (1) / (33): x_i' = x_{i+1} + d_i
-    out[n - 1] = _pf(xp, t) + _pg(xp, t) * u + w[n - 1]  # x_n' = f + g u + d_n
-
-
-@njit(cache=True, inline="always")
-def plant_canonical(xp, pn, out):
-    for i in range(xp.size):
-        out[i] = xp[i]
-
-
-@njit(cache=True, inline="always")
-def plant_canonical_dot(xp, dxp, pn, out):
-    for i in range(xp.size):
-        out[i] = dxp[i]
-
-
-@njit(cache=True, inline="always")
-def plant_f(xc, t, pn):
-    return _pf(xc, t)
-
-
-@njit(cache=True, inline="always")
-def plant_g(xc, t, pn):
-    return _pg(xc, t)
-
-
-@njit(cache=True, inline="always")
-def plant_project(xp, p):
-    pass
-'''
 
 NUMERICAL = PlantModel(
     model_id="numerical-v1", n=2, kind="canonical", module="dobtsmc.plants.numerical",

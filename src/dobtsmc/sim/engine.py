@@ -75,7 +75,8 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     mode = observer or sim["observer"]
     if mode not in ("continuous", "discrete"):
         raise ConfigError("sim.observer", mode, "must be 'continuous' or 'discrete'")
-    eng = load_engine(scenario.plant, scenario.expressions)
+    layout = spec.layout
+    eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
     nsteps = scenario.nsteps
     every = int(sim["record_every"])
     nsub = int(sim["substeps"])
@@ -87,16 +88,16 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
                           f" (or {(1, scenario.plant.nphys)} for no noise)")
     if noise.shape[0] == 1 and np.any(noise):
         raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
-    ci, cp, chan = spec.arrays()
-    # initial measured canonical state (for the Remark-4 observer initialisation)
-    xm0 = np.empty(scenario.plant.n)
-    eng.plant_canonical(scenario.x0 + noise[0], scenario.pn, xm0)
-    cs0, mem0 = spec.initial_state(xm0)
+    pc = spec.params()
+    pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
+    s0 = initial_state(eng, pc, pn, layout, scenario.x0 + noise[0])  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
-    status, k, which = eng.run(scenario.x0, scenario.p, scenario.pn, scenario.switch_on, ci, cp, chan,
-                               cs0, mem0, scenario.dt, nsteps, nsub, noise, mode == "discrete", rec, every)
+    slots = layout.state_slots(spec.mode)
+    nhat = layout.nch if spec.kind != "tsmc" else 0
+    status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
+                               nsteps, nsub, noise, mode == "discrete", rec, every, slots, nhat)
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -104,7 +105,24 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         elif which < nx:
             sig = f"plant state {scenario.plant.state_names[which]}"
         else:
-            sig = f"controller state {spec.state_names()[which - nx]}"
+            sig = f"controller state {_state_name(layout, which - nx)}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(rec, names, controller, scenario.data,
                             meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})
+
+
+def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray) -> np.ndarray:
+    """The controller state at the first measurement ``y0`` (the kernel's ``init``, Remark 4)."""
+    k = layout.constants()
+    s0 = np.zeros(k["S_SIZE"])
+    kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n))
+    return s0
+
+
+def _state_name(layout, j: int) -> str:
+    """Name of entry ``j`` of the continuous controller state (every slot, used or not)."""
+    k = layout.constants()
+    if j == k["S_INT"]:
+        return "h_integral"
+    ch, i = divmod(j, layout.N)
+    return f"observer state {i + 1} of channel {layout.channels[ch] + 1}"

@@ -1,0 +1,166 @@
+"""One schema for the controller kernel's arrays: parameters, state and scratch.
+
+The kernel (:mod:`dobtsmc.controllers.core`) reads every array through named
+offsets (``p[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
+over files.  This module is the only place that knows where each quantity lives.
+From one :class:`Layout` it writes
+
+* the Python constants a generated kernel module is compiled with
+  (:meth:`Layout.python_constants`), and
+* the C ``#define``\\ s of an exported controller (:meth:`Layout.c_constants`),
+
+so the simulator, the step API and the exported C index the same way.
+
+What is *structure* (fixed when the kernel is built, it decides array sizes and the
+DOB's exponents of eq. 35): the plant order ``n``, the number of measured signals,
+the observed channels and the observer order ``N = n + 1`` (eq. 34).  Everything else
+(gains, exponents alpha, the controller kind, the sign source, the sampling period)
+is a runtime value in ``p``: changing it never recompiles.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
+SIGN_EXACT, SIGN_REMARK3 = 0, 1
+
+# Parameter vector p: (name, size as a function of n, N and the number of channels, meaning)
+_PARAMS = (
+    ("C", lambda n, N, nch: n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
+    ("ALPHA", lambda n, N, nch: n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
+    ("MODE", lambda n, N, nch: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
+    ("SIGN", lambda n, N, nch: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30)"),
+    ("T", lambda n, N, nch: 1, "switching-filter constant T (eqs. 6, 22)"),
+    ("GAIN", lambda n, N, nch: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
+    ("TS", lambda n, N, nch: 1, "sampling period Ts (s)"),
+    ("FA", lambda n, N, nch: 1, "exp(-T Ts): exact hold discretisation of eq. (6)"),
+    ("FB", lambda n, N, nch: 1, "(1 - exp(-T Ts)) / T"),
+    ("OBS_SUB", lambda n, N, nch: 1, "forward-Euler substeps of the discrete observer update"),
+    ("OBS_H", lambda n, N, nch: 1, "Ts / OBS_SUB"),
+    ("ESO_A1", lambda n, N, nch: 1, "a1 of eq. (39)"),
+    ("ESO_A2", lambda n, N, nch: 1, "a2 of eq. (39)"),
+    ("ESO_B", lambda n, N, nch: 1, "b of eq. (39)"),
+    ("DOB_K", lambda n, N, nch: N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
+    ("DOB_MU", lambda n, N, nch: N, "mu_j of eq. (35)"),
+    ("Z0_SET", lambda n, N, nch: 1, "1: start the observers from Z0, 0: from Remark 4"),
+    ("Z0", lambda n, N, nch: nch * N, "observer initial states (sized per structure, see Layout)"),
+)
+
+
+def _offsets(entries, n, N, nch, prefix):
+    out, o = {}, 0
+    for name, size, _ in entries:
+        out[f"{prefix}{name}"] = o
+        o += size(n, N, nch)
+    out[f"{prefix}SIZE"] = o
+    return out
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Array layout of the controller kernel for one structure.
+
+    Parameters
+    ----------
+    n : int
+        Order of the canonical form (eq. 33).
+    ny : int
+        Number of measured (physical) signals ``y``.
+    channels : tuple of int
+        0-based observed mismatched channels ``i`` (``x_i' = x_{i+1} + d_i``).
+    """
+
+    n: int
+    ny: int
+    channels: tuple
+
+    @property
+    def N(self) -> int:
+        """Observer states per channel: ``n + 1`` (eq. 34); the ESO uses the first 2."""
+        return self.n + 1
+
+    @property
+    def nch(self) -> int:
+        return len(self.channels)
+
+    def constants(self) -> dict:
+        """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
+        n, N, nch = self.n, self.N, self.nch
+        c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch}
+        c.update(_offsets(_PARAMS, n, N, nch, "P_"))
+        # state s: observer block, Remark-3 integral (the continuous part, S_NC long), then memory
+        c.update(S_OBS=0, S_INT=nch * N, S_NC=nch * N + 1)
+        c.update(S_UN=c["S_NC"], S_HPREV=c["S_NC"] + 1, S_V=c["S_NC"] + 2, S_SGN=c["S_NC"] + 3,
+                 S_SIZE=c["S_NC"] + 4)
+        # scratch w: the estimates d_i^(j), n per observed channel, then q (everything in sigma but x_n')
+        c.update(W_EST=0, W_Q=nch * n, W_SIZE=nch * n + 1)
+        c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO,
+                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3)
+        return c
+
+    def python_constants(self) -> str:
+        """Module-level Python assignments (numba freezes them as compile-time constants)."""
+        lines = [f"{k} = {v}" for k, v in self.constants().items()]
+        chan = ", ".join(str(i) for i in self.channels) + ("," if self.nch == 1 else "")
+        lines.append(f"CHAN = ({chan})" if self.nch else "CHAN = (0,)  # no observed channel: unused")
+        return "\n".join(lines) + "\n"
+
+    def c_constants(self, prefix: str) -> str:
+        """The same constants as C ``#define``\\ s named ``PREFIX_NAME``."""
+        lines = [f"#define {prefix}_{k} {v}" for k, v in self.constants().items()]
+        chan = ", ".join(str(i) for i in self.channels) or "0"
+        lines.append(f"static const int {prefix}_CHAN[{max(self.nch, 1)}] = {{{chan}}};")
+        return "\n".join(lines) + "\n"
+
+    def param_names(self) -> list:
+        """Human-readable name of each entry of ``p`` (for the exported C's header comment)."""
+        names = []
+        for name, size, _ in _PARAMS:
+            k = size(self.n, self.N, self.nch)
+            names += [name.lower()] if k == 1 else [f"{name.lower()}[{j}]" for j in range(k)]
+        return names
+
+    def param_doc(self) -> list:
+        """``(NAME, meaning)`` of each parameter block."""
+        return [(name, doc) for name, _, doc in _PARAMS]
+
+    def state_names(self, mode: int) -> list:
+        """Names of the continuous states in use for a controller ``mode`` (observer, integral)."""
+        names = []
+        for i in self.channels:
+            if mode == MODE_DOB:
+                names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
+            elif mode == MODE_ESO:
+                names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
+        return names + ["h_integral"]
+
+    def state_slots(self, mode: int) -> np.ndarray:
+        """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
+        per = self.N if mode == MODE_DOB else 2 if mode == MODE_ESO else 0
+        idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
+        return np.array(idx + [self.nch * self.N], dtype=np.int64)
+
+
+def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, gain: float, Ts: float,
+                 obs_substeps: int, eso: tuple, dob_k, dob_mu, z0=None) -> np.ndarray:
+    """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
+    k = layout.constants()
+    p = np.zeros(k["P_SIZE"])
+    n, N = layout.n, layout.N
+    p[k["P_C"]:k["P_C"] + n] = c
+    p[k["P_ALPHA"]:k["P_ALPHA"] + n] = alpha
+    fa = math.exp(-T * Ts)
+    values = {"MODE": mode, "SIGN": sign, "T": T, "GAIN": gain, "TS": Ts, "FA": fa, "FB": (1.0 - fa) / T,
+              "OBS_SUB": obs_substeps, "OBS_H": Ts / obs_substeps,
+              "ESO_A1": eso[0], "ESO_A2": eso[1], "ESO_B": eso[2]}
+    for name, v in values.items():
+        p[k[f"P_{name}"]] = v
+    p[k["P_DOB_K"]:k["P_DOB_K"] + N] = dob_k
+    p[k["P_DOB_MU"]:k["P_DOB_MU"] + N] = dob_mu
+    if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
+        p[k["P_Z0_SET"]] = 1.0
+        p[k["P_Z0"]:k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()
+    return p

@@ -1,0 +1,60 @@
+"""The plant protocol for a plant given in the canonical form of eq. (33).
+
+A canonical plant (the numerical example, or a user's file) is two functions
+``f(x, t)`` and ``g(x, t)``; this adapter turns them into the protocol of
+:mod:`dobtsmc.plants.base` (``rhs``, ``canonical``, ``canonical_dot``, ``f_nom``,
+``g_nom``, ``project``).  The file is a template: the block between ``# <plant>`` and
+``# </plant>`` binds the numerical example here, and is replaced by the user's
+functions (and ``N_X``) when a kernel or engine module is generated.  It is written
+in the restricted Python that :mod:`dobtsmc.export.cgen` translates to C.
+"""
+import math  # noqa: F401  (used by the bound functions of a generated module)
+
+from numba import njit
+
+# <plant>
+from dobtsmc.plants.numerical import f as _uf_py, g as _ug_py
+
+N_X = 2
+_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True)(_uf_py)
+_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True)(_ug_py)
+# </plant>
+
+
+@njit(cache=True, inline="always")
+def rhs(t, xp, u, p, w, out):
+    """True dynamics: eq. (33), ``x_i' = x_{i+1} + d_i``, ``x_n' = f + g u + d_n``."""
+    for i in range(N_X - 1):
+        out[i] = xp[i + 1] + w[i]  # eq. (33), mismatched channels
+    out[N_X - 1] = _uf(xp, t) + _ug(xp, t) * u + w[N_X - 1]  # eq. (33), matched channel
+
+
+@njit(cache=True, inline="always")
+def canonical(xp, pn, out):
+    """The measured state *is* the canonical state."""
+    for i in range(N_X):
+        out[i] = xp[i]
+
+
+@njit(cache=True, inline="always")
+def canonical_dot(xp, dxp, pn, out):
+    for i in range(N_X):
+        out[i] = dxp[i]
+
+
+@njit(cache=True, inline="always")
+def f_nom(xc, t, pn):
+    """The controller's f of eq. (33)."""
+    return _uf(xc, t)
+
+
+@njit(cache=True, inline="always")
+def g_nom(xc, t, pn):
+    """The controller's g of eq. (33)."""
+    return _ug(xc, t)
+
+
+@njit(cache=True, inline="always")
+def project(xp, p):
+    """No physical limits."""
+    return

@@ -1,0 +1,213 @@
+"""The sampled-data closed loop: plant -> measurement -> observer -> controller -> hold -> plant.
+
+This file is the engine's template (:mod:`dobtsmc.sim.codegen`): the block between
+``# <engine>`` and ``# </engine>`` binds one kernel module (the controller, with its
+layout constants and the plant's nominal model), the true plant and the disturbance
+expressions; the rest is compiled as it stands.  Here the block binds the numerical
+example, so the file reads (and lints) as ordinary Python.
+
+Arrays (all float64 unless noted): ``xp`` true physical state; ``p`` true plant
+parameters; ``pn`` nominal parameters; ``don`` switch-on times and ``dc`` numeric
+constants of the disturbance expressions; ``pc`` controller parameters and ``s`` its
+state (:mod:`dobtsmc.controllers.layout`); ``noise`` the measurement noise per sample
+(one row of zeros for none); ``rec`` the record.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from dobtsmc.sim.rawview import rawf, rawi
+
+# <engine>
+from dobtsmc.controllers.core import *  # noqa: F403  (the kernel: constants and functions)
+from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_dot as plant_canonical_dot,  # noqa: F401
+                                      f_nom as plant_f, g_nom as plant_g, project as plant_project,
+                                      rhs as plant_rhs)
+
+REC_PHYS = False
+
+
+@njit(cache=True, inline="always")
+def disturbances(t, xc, on, dc, w):
+    w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
+    w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
+# </engine>
+
+
+@njit(cache=True, inline="always")
+def plant_deriv(t, xp, u, p, pn, don, dc, xc, w, dxp):
+    """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state."""
+    plant_canonical(xp, pn, xc)
+    disturbances(t, xc, don, dc, w)
+    plant_rhs(t, xp, u, p, w, dxp)
+
+
+@njit(cache=True, inline="always")
+def measure(xp, noise, kn, ym):
+    """Measurement: the physical state plus the noise of sample ``kn`` (held over the sample)."""
+    for j in range(N_Y):
+        ym[j] = xp[j] + noise[kn, j]
+
+
+@njit(cache=True, inline="always")
+def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
+    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, lumped d, d_hat, controller states."""
+    c = 0
+    rec[row, c] = t
+    c += 1
+    for j in range(N_X):
+        rec[row, c] = xc[j]
+        c += 1
+    if REC_PHYS:
+        for j in range(N_Y):
+            rec[row, c] = xp[j]
+            c += 1
+    rec[row, c] = u
+    rec[row, c + 1] = un
+    rec[row, c + 2] = v
+    rec[row, c + 3] = sigma
+    rec[row, c + 4] = s[S_SGN]
+    c += 5
+    for j in range(N_X - 1):
+        rec[row, c] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
+        c += 1
+    rec[row, c] = dm  # matched d_n
+    c += 1
+    for ch in range(nhat):
+        rec[row, c] = w[W_EST + ch * N_X]  # d_hat of the observed channel
+        c += 1
+    for j in range(slots.size):
+        rec[row, c] = s[slots[j]]
+        c += 1
+
+
+@njit(cache=True, nogil=True)
+def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, rec_, every, slots_, nhat):
+    """Sampled-data closed loop; returns ``(status, k, which)`` -- status 1 = non-finite.
+
+    At each sample ``t_k = k Ts``: measure, control (:func:`output`), the switching term
+    (:func:`switch`, with the exact sigma from the truth), record; then the observer
+    (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
+    ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.
+    """
+    nx = xp0.size
+    # owners (alive for the whole call) ...
+    o_xp = xp0.copy()
+    o_s = s0.copy()
+    o_w = np.zeros(max(don_.size, 1))
+    o_n = np.zeros(4 * N_X)
+    o_x = np.zeros(7 * nx)
+    o_c = np.zeros(6 * S_NC)
+    o_cw = np.zeros(W_SIZE + S_SIZE)
+    # ... and unowned views of them for the hot loop (see rawview)
+    p = rawf(p_)
+    pn = rawf(pn_)
+    don = rawf(don_)
+    dc = rawf(dc_)
+    pc = rawf(pc_)
+    noise = rawf(noise_)
+    rec = rawf(rec_)
+    slots = rawi(slots_)
+    xp = rawf(o_xp)
+    s = rawf(o_s)
+    wd = rawf(o_w)
+    bn = rawf(o_n)
+    xc = bn[0:N_X]
+    xm = bn[N_X:2 * N_X]
+    cdot = bn[2 * N_X:3 * N_X]
+    xms = bn[3 * N_X:4 * N_X]
+    bx = rawf(o_x)
+    ym = bx[0:nx]
+    dxp = bx[nx:2 * nx]
+    k1x = bx[2 * nx:3 * nx]
+    k2x = bx[3 * nx:4 * nx]
+    k3x = bx[4 * nx:5 * nx]
+    k4x = bx[5 * nx:6 * nx]
+    xt = bx[6 * nx:7 * nx]
+    bc = rawf(o_c)
+    dcs = bc[0:S_NC]
+    k1c = bc[S_NC:2 * S_NC]
+    k2c = bc[2 * S_NC:3 * S_NC]
+    k3c = bc[3 * S_NC:4 * S_NC]
+    k4c = bc[4 * S_NC:5 * S_NC]
+    bw = rawf(o_cw)
+    w = bw[0:W_SIZE]
+    ct = bw[W_SIZE:W_SIZE + S_SIZE]
+    cont = not discrete
+    noisy = noise.shape[0] > 1
+    h = Ts / nsub
+    row = 0
+    for k in range(nsteps + 1):
+        t = k * Ts
+        kn = k if noisy else 0  # a noise-free run passes one row of zeros
+        # --- measurement -> controller (held over [t, t + Ts): zero-order hold)
+        measure(xp, noise, kn, ym)
+        un = s[S_UN]
+        u = output(pc, pn, s, t, ym, xm, w)
+        # --- the truth at the sample: exact sigma and lumped disturbances
+        plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+        plant_canonical_dot(xp, dxp, pn, cdot)
+        sigma = cdot[N_X - 1] + w[W_Q]
+        v = switch(pc, s, xm, sigma)
+        if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
+            return 1, k, -1
+        if k % every == 0:
+            if noisy:  # the matched d_n as the model sees it, at the true state
+                dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * u
+            else:
+                dm = cdot[N_X - 1] - plant_f(xm, t, pn) - plant_g(xm, t, pn) * u
+            record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots)
+            row += 1
+        if k == nsteps:
+            break
+        if discrete:  # observer as a discrete block at Ts (the deployed form)
+            advance(pc, s, xm, w, dcs)
+        # --- plant (and continuous observer) over one sample: classical RK4, nsub substeps
+        for sub in range(nsub):
+            ts = t + sub * h
+            if sub == 0:  # first stage = the truth already evaluated at the sample
+                for j in range(nx):
+                    k1x[j] = dxp[j]
+                if cont:
+                    deriv(pc, s, xm, w, k1c)
+            else:
+                _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont)
+            for j in range(nx):
+                xt[j] = xp[j] + 0.5 * h * k1x[j]
+            for j in range(S_NC):
+                ct[j] = s[j] + 0.5 * h * k1c[j]
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont)
+            for j in range(nx):
+                xt[j] = xp[j] + 0.5 * h * k2x[j]
+            for j in range(S_NC):
+                ct[j] = s[j] + 0.5 * h * k2c[j]
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont)
+            for j in range(nx):
+                xt[j] = xp[j] + h * k3x[j]
+            for j in range(S_NC):
+                ct[j] = s[j] + h * k3c[j]
+            _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont)
+            for j in range(nx):
+                xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
+            if cont:
+                for j in range(S_NC):
+                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            plant_project(xp, p)
+        for j in range(nx):
+            if not math.isfinite(xp[j]):
+                return 1, k + 1, j
+        for j in range(S_NC):
+            if not math.isfinite(s[j]):
+                return 1, k + 1, nx + j
+    return 0, nsteps, 0
+
+
+@njit(cache=True, inline="always")
+def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, ds, with_ctrl):
+    """One RK4 stage: the plant, and (continuous mode) the observer fed the held-noise measurement."""
+    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+    if with_ctrl:
+        measure(xp, noise, kn, ym)
+        plant_canonical(ym, pn, xms)
+        deriv(pc, s, xms, w, ds)
