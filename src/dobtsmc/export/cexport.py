@@ -1,0 +1,134 @@
+"""``dobtsmc export``: the controller as C99 (and an FMU), with golden vectors that prove it.
+
+Writes into ``out``:
+
+* ``P.h``, ``P.c``: the controller kernel translated from its Python source
+  (:mod:`dobtsmc.export.program`, :mod:`dobtsmc.export.cgen`) with the gains of the
+  resolved scenario baked in as constants; C99 using only ``<math.h>``, ``<stdint.h>``,
+  ``<stddef.h>``; no ``malloc``, no recursion, no state outside the caller's struct.
+* ``P_vectors.csv``: ``t, y..., u`` of a closed-loop run, ``u`` from the Python kernel
+  (the step API, which equals the simulator's discrete-observer mode);
+* ``P_test.c`` replaying them, and a ``Makefile``;
+* ``P.fmu`` with ``fmu=True`` (:mod:`dobtsmc.export.fmu`).
+
+Rules of the exported step (stated in ``P.h``): ``y`` is the measured physical state at
+``t_k``; ``u_k`` is returned and should be held over ``[t_k, t_k+1)``.  A NaN in ``y``
+propagates into ``u`` (and the state): the caller checks ``isfinite(u)``.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+import numpy as np
+
+from .. import __version__
+from ..controllers.discrete import DiscreteController
+from ..errors import ConfigError
+from ..sim.engine import make_noise, simulate
+from .cgen import TranslationError, Translator
+from .program import Program
+from .templates import c_source, header, makefile, test_source
+
+PRECISIONS = {"double": "double", "single": "float"}
+
+
+def _check(scenario, controller: str, prefix: str, precision: str) -> None:
+    spec = scenario.spec(controller)
+    if spec.sign == "exact":
+        raise ConfigError("controller.sign", "exact", "needs the true acceleration x_n', which no sensor gives: "
+                          "it cannot be exported (use --set controller.sign=remark3)")
+    if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
+        raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
+    if precision not in PRECISIONS:
+        raise ConfigError("--precision", precision, f"must be one of {', '.join(PRECISIONS)}")
+
+
+def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str = "double") -> tuple:
+    """``(P.h text, P.c text)`` for one controller of a scenario."""
+    _check(scenario, controller, prefix, precision)
+    spec = scenario.spec(controller)
+    layout = spec.layout
+    try:
+        prog = Program(layout, scenario.plant, prefix)
+        tr = Translator(prefix, PRECISIONS[precision])
+        functions = [tr.function(fn) for fn in prog.order]
+    except TranslationError as exc:
+        raise ConfigError("plant.file" if scenario.plant.file else "controller", f"{exc.file}:{exc.line}",
+                          f"{exc.what} cannot be exported to C (outside the supported subset)") from None
+    names = {fn.node.name: fn.cname for fn in prog.order if fn.file == "dobtsmc/controllers/core.py"}
+    ctx = dict(prefix=prefix, real=PRECISIONS[precision], layout=layout, spec=spec, scenario=scenario,
+               version=__version__, controller=controller, tr=tr)
+    h = header(**ctx)
+    c = c_source(**ctx, defines=prog.defines, functions=functions, init=names["init"], step=names["step"])
+    return h, c
+
+
+def golden_vectors(scenario, controller: str, samples: int) -> tuple:
+    """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``.
+
+    ``y`` is what the controller measured (true physical state plus the scenario's noise).
+    Raises ``RuntimeError`` if the step API and the simulator disagree (they must be equal).
+    """
+    nsteps = min(scenario.nsteps, samples - 1)
+    sc = scenario.replace([("sim.t_end", nsteps * scenario.dt), ("sim.record_every", 1)])
+    noise = make_noise(sc)
+    res = simulate(sc, controller, observer="discrete", noise=noise)
+    cols = ([f"plant_{n}" for n in sc.plant.state_names] if sc.plant.kind == "physical"
+            else [f"x{i + 1}" for i in range(sc.plant.n)])
+    y = np.column_stack([res[c] for c in cols]) + (noise if noise.shape[0] > 1 else 0.0)
+    t = res.t
+    ctl = DiscreteController(sc, controller)
+    ctl.reset(y[0])
+    u = np.array([ctl.step(t[k], y[k]) for k in range(t.size)])
+    if not np.array_equal(u, res["u"]):
+        raise RuntimeError("the step API and the simulator disagree: report this as a bug")
+    return t, y, u
+
+
+def export_controller(scenario, controller: str, out: str, *, prefix: str = "dobtsmc",
+                      precision: str = "double", fmu: bool = False, samples: int = 20_000,
+                      overwrite: bool = False) -> list:
+    """Write the C export of one controller into ``out``; returns the file names written.
+
+    Nothing is written unless everything succeeds; an existing non-empty ``out`` is
+    refused unless ``overwrite`` (then it is replaced whole).
+    """
+    h, c = translate(scenario, controller, prefix, precision)
+    out = os.path.abspath(out or "")
+    if not os.path.basename(out):
+        raise ConfigError("--out", out, "must name a folder")
+    if os.path.exists(out) and (not os.path.isdir(out) or (os.listdir(out) and not overwrite)):
+        raise ConfigError("--out", out, "exists and is not an empty folder (use --overwrite to replace it)"
+                          if os.path.isdir(out) else "exists and is not a folder")
+    parent = os.path.dirname(out)
+    try:
+        os.makedirs(parent, exist_ok=True)
+        tmp = tempfile.mkdtemp(prefix=".dobtsmc-export-", dir=parent)
+    except OSError as exc:
+        raise ConfigError("--out", out, f"cannot be written ({exc.strerror})") from None
+    try:
+        t, y, u = golden_vectors(scenario, controller, samples)
+        names = scenario.plant.state_names
+        files = {f"{prefix}.h": h, f"{prefix}.c": c, f"{prefix}_test.c": test_source(prefix, len(names)),
+                 "Makefile": makefile(prefix)}
+        for name, text in files.items():
+            with open(os.path.join(tmp, name), "w") as fh:
+                fh.write(text)
+        with open(os.path.join(tmp, f"{prefix}_vectors.csv"), "w") as fh:
+            fh.write(",".join(["t", *names, "u"]) + "\n")
+            for k in range(t.size):
+                fh.write(",".join(repr(float(v)) for v in (t[k], *y[k], u[k])) + "\n")
+        written = sorted(files) + [f"{prefix}_vectors.csv"]
+        if fmu:
+            from .fmu import build_fmu
+            written.append(os.path.basename(build_fmu(tmp, prefix, list(names), scenario.dt,
+                                                      f"dobtsmc {controller} for {scenario.name}")))
+        if os.path.isdir(out):
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return written

@@ -1,0 +1,171 @@
+"""Gather the functions an exported controller needs, from the very files the simulator compiles.
+
+Starting from the kernel's ``init`` and ``step`` (:mod:`dobtsmc.controllers.core`), every
+call is resolved the way Python resolves it in the generated kernel module: a function
+defined in the same file, or imported into it, or (for the names the ``# <layout>`` and
+``# <plant>`` blocks bind) the plant's nominal model: :mod:`dobtsmc.plants.eha` for the
+EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a canonical
+plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
+from module-level numbers of the files.
+"""
+from __future__ import annotations
+
+import ast
+from importlib import resources
+
+from .cgen import Function, TranslationError
+
+
+def _package_file(module: str) -> str:
+    rel = module.split(".", 1)[1].replace(".", "/") + ".py"
+    return f"dobtsmc/{rel}"
+
+
+class _Module:
+    """One parsed source file: its functions, imports and numeric constants."""
+
+    def __init__(self, label: str, text: str):
+        self.label = label
+        try:
+            tree = ast.parse(text)
+        except SyntaxError as exc:
+            raise TranslationError(label, exc.lineno or 0, f"a syntax error ({exc.msg})") from None
+        self.defs, self.imports, self.consts = {}, {}, {}
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef):
+                self.defs[node.name] = node
+            elif isinstance(node, ast.ImportFrom):
+                module = _absolute(label, node)
+                if module and module.startswith("dobtsmc."):
+                    for a in node.names:
+                        self.imports[a.asname or a.name] = (module, a.name)
+            elif isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+                v = _number(node.value)
+                if v is not None:
+                    self.consts[node.targets[0].id] = v
+
+
+def _absolute(label: str, node: ast.ImportFrom):
+    """The absolute module name of an import (relative imports resolved within the package)."""
+    if node.level == 0:
+        return node.module
+    if not label.startswith("dobtsmc/"):
+        return None
+    package = label.removesuffix(".py").split("/")[:-1]
+    base = package[:len(package) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _number(node):
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        v = _number(node.operand)
+        return None if v is None else -v
+    return None
+
+
+class Program:
+    """The functions of one exported controller, callees before callers.
+
+    Parameters
+    ----------
+    layout : Layout
+    plant : PlantModel
+    prefix : str
+        C prefix: function names become ``PREFIX_k_NAME``, constants ``PREFIX_NAME``.
+    """
+
+    def __init__(self, layout, plant, prefix: str):
+        self.layout, self.plant, self.prefix = layout, plant, prefix
+        self.modules: dict = {}
+        self.functions: dict = {}  # (label, name) -> Function
+        self.order: list = []
+        self._active: set = set()
+        self.defines: dict = {}  # C name -> value
+        kc = {k: (f"{prefix}_{k}", "int") for k in layout.constants()}
+        kc["CHAN"] = (f"{prefix}_CHAN", "array")
+        self.overrides = {"dobtsmc/controllers/core.py": {"consts": kc, "calls": self._plant_calls()},
+                          "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")},
+                                                          "calls": self._user_calls()}}
+        # the plant protocol's signatures (a parameter a function ignores still has its type)
+        self.forced = {}
+        for py, (lab, nm) in self._plant_calls().items():
+            self.forced[(lab, nm)] = ({"xp": "carr", "pn": "carr", "out": "arr"} if py == "plant_canonical"
+                                      else {"xc": "carr", "t": "real", "pn": "carr"})
+        for lab, nm in self._user_calls().values():
+            args = [a.arg for a in self.module(lab).defs[nm].args.args] if nm in self.module(lab).defs else []
+            if len(args) != 2:
+                raise TranslationError(lab, 1, f"the function '{nm}' must take (x, t)")
+            self.forced[(lab, nm)] = {args[0]: "carr", args[1]: "real"}
+        for entry in ("init", "step"):
+            self.function("dobtsmc/controllers/core.py", entry)
+
+    def _plant_calls(self) -> dict:
+        if self.plant.kind == "physical":
+            mod = _package_file(self.plant.module)
+            return {"plant_canonical": (mod, "canonical"), "plant_f": (mod, "f_nom"), "plant_g": (mod, "g_nom")}
+        mod = "dobtsmc/plants/canonical.py"
+        return {"plant_canonical": (mod, "canonical"), "plant_f": (mod, "f_nom"), "plant_g": (mod, "g_nom")}
+
+    def _user_calls(self) -> dict:
+        if self.plant.kind == "physical":
+            return {}
+        label = self.plant.file or _package_file(self.plant.module)
+        return {"_uf": (label, self.plant.f), "_ug": (label, self.plant.g)}
+
+    def module(self, label: str) -> _Module:
+        if label not in self.modules:
+            if label.startswith("dobtsmc/"):
+                text = (resources.files("dobtsmc") / label.split("/", 1)[1]).read_text()
+            else:
+                with open(label, encoding="utf-8") as fh:
+                    text = fh.read()
+            self.modules[label] = _Module(label, text)
+        return self.modules[label]
+
+    def function(self, label: str, name: str) -> Function:
+        """The :class:`Function` ``name`` of file ``label``, its callees gathered first."""
+        key = (label, name)
+        if key in self.functions:
+            return self.functions[key]
+        mod = self.module(label)
+        if name not in mod.defs:
+            raise TranslationError(label, 1, f"the function '{name}' (not defined in the file)")
+        node = mod.defs[name]
+        if key in self._active:
+            raise TranslationError(label, node.lineno, f"the recursive call of '{name}'")
+        self._active.add(key)
+        fn = Function(file=label, node=node, cname=f"{self.prefix}_k_{_tag(label)}_{name}",
+                      forced=self.forced.get(key, {}))
+        over = self.overrides.get(label, {})
+        fn.consts.update(over.get("consts", {}))
+        for cname, value in mod.consts.items():
+            if cname not in fn.consts:
+                c = f"{self.prefix}_{_tag(label).upper()}_{cname}"
+                self.defines[c] = value
+                fn.consts[cname] = (c, "int" if isinstance(value, int) else "real")
+        for call in ast.walk(node):
+            if isinstance(call, ast.Call) and isinstance(call.func, ast.Name):
+                target = self._resolve(label, mod, call.func.id, over)
+                if target is not None:
+                    fn.calls[call.func.id] = self.function(*target)
+        self._active.discard(key)
+        self.functions[key] = fn
+        self.order.append(fn)
+        return fn
+
+    def _resolve(self, label, mod, name, over):
+        if name in over.get("calls", {}):
+            return over["calls"][name]
+        if name in mod.defs:
+            return (label, name)
+        if name in mod.imports:
+            module, orig = mod.imports[name]
+            return (_package_file(module), orig)
+        return None  # a builtin or math function: the translator decides
+
+
+def _tag(label: str) -> str:
+    base = label.rsplit("/", 1)[-1].removesuffix(".py")
+    return "".join(ch if ch.isalnum() else "_" for ch in base).strip("_") or "m"

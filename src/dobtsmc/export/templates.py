@@ -1,0 +1,186 @@
+"""The C glue around the translated kernel: the header, the API wrapper, the replay test, the Makefile.
+
+None of this is control math (that is translated from the kernel's Python); it is the
+interface ``P_init`` / ``P_step`` over a caller-owned ``P_state_t``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _array(values, tr) -> str:
+    return ", ".join(tr._float(float(v)) for v in values)
+
+
+def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> str:
+    P = prefix
+    k = layout.constants()
+    return f"""/* {P}.h: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
+ * Scenario: {scenario.name}.  Sample period {spec.Ts!r} s.
+ *
+ * Use: P_init once with the first measurement, then P_step once per sample:
+ *   y (measured at t_k, the plant's physical state in the order {', '.join(scenario.plant.state_names)})
+ *   -> u_k, to be held over [t_k, t_k+1).  The state struct is the caller's: two instances
+ *   run side by side.  A NaN or infinite y propagates into u and the state: check
+ *   isfinite(u) and keep the last good u (or stop) in the caller.
+ */
+#ifndef {P.upper()}_H
+#define {P.upper()}_H
+
+#include <stdint.h>
+
+typedef {real} {P}_real_t;
+#define {P}_NY {layout.ny}
+#define {P}_TS {tr._float(spec.Ts)}
+
+typedef struct {{
+    {P}_real_t s[{k["S_SIZE"]}];  /* observer block, Remark-3 integral, u_n, h(t_k-1), v, sgn */
+    int64_t k;                   /* sample counter: t_k = k * {P}_TS */
+}} {P}_state_t;
+
+void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the first measurement (Remark 4) */
+{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]);  /* y measured at t_k -> u_k; advances to t_k+1 */
+
+#endif
+"""
+
+
+def _gains_comment(spec, scenario) -> str:
+    lines = [f"kind = {spec.kind}", f"c = {list(spec.c)}", f"alpha = {list(spec.alpha)}", f"T = {spec.T!r}",
+             f"gain = {spec.gain!r}", f"Ts = {spec.Ts!r}", f"sign = {spec.sign}",
+             f"observed channels (1-based) = {[i + 1 for i in spec.channels]}",
+             f"observer.substeps = {spec.obs_substeps}"]
+    if spec.kind == "dobtsmc":
+        lines += [f"observer.dob.L = {spec.dob_L!r}", f"observer.dob.lambda = {list(spec.dob_lambda)}",
+                  f"observer.dob.mu = {list(spec.dob_mu)}"]
+    if spec.kind == "esosmc":
+        lines += [f"observer.eso a1, a2, b = {spec.eso_a1!r}, {spec.eso_a2!r}, {spec.eso_b!r}"]
+    if scenario.plant.kind == "physical":
+        lines.append(f"plant nominal parameters = {np.asarray(scenario.pn).tolist()}")
+    lines.append(f"plant model = {scenario.plant.model_id}")
+    return "\n".join(f" *   {ln}" for ln in lines)
+
+
+def c_source(*, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init,
+             step) -> str:
+    P = prefix
+    k = layout.constants()
+    pnames = layout.param_names()
+    params = spec.params()
+    pn = np.atleast_1d(np.asarray(scenario.pn, dtype=np.float64))
+    rows = "\n".join(f"    {tr._float(v)},  /* {name} */" for name, v in zip(pnames, params))
+    defs = "\n".join(f"#define {name} {tr._float(v) if isinstance(v, float) else v}" for name, v in defines.items())
+    return f"""/* {P}.c: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
+ * Translated from the kernel's Python source (dobtsmc/controllers/core.py, observers/, _math.py
+ * and the plant's nominal model), the same functions the simulator compiles.
+ * Gains baked in from the resolved scenario '{scenario.name}':
+{_gains_comment(spec, scenario)}
+ * C99; only <math.h>, <stdint.h>, <stddef.h>; no malloc, no recursion, no mutable globals.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "{P}.h"
+
+/* the kernel's array layout (dobtsmc/controllers/layout.py) */
+{layout.c_constants(P)}
+{defs}
+
+static const {P}_real_t {P}_params[{k["P_SIZE"]}] = {{
+{rows}
+}};
+static const {P}_real_t {P}_pn[{pn.size}] = {{{_array(pn, tr)}}};
+
+{chr(10).join(functions)}
+void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
+{{
+    {P}_real_t xm[{P}_N_X];
+    {init}({P}_params, {P}_pn, s->s, y0, xm);
+    s->k = 0;
+}}
+
+{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY])
+{{
+    {P}_real_t xm[{P}_N_X];
+    {P}_real_t w[{P}_W_SIZE];
+    {P}_real_t ds[{P}_S_NC];
+    const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;
+    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {tr._float(0.0)}, xm, w, ds);
+    s->k += 1;
+    return u;
+}}
+"""
+
+
+def test_source(prefix: str, ny: int) -> str:
+    P = prefix
+    return f"""/* {P}_test.c: replay {P}_vectors.csv through {P}_step; prints one JSON line.
+ * Usage: ./{P}_test [{P}_vectors.csv] [replay.csv]   (replay.csv: the u computed here, one per line)
+ * Runs two instances side by side (the second must equal the first).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "{P}.h"
+
+int main(int argc, char **argv)
+{{
+    const char *path = argc > 1 ? argv[1] : "{P}_vectors.csv";
+    FILE *f = fopen(path, "r");
+    FILE *o = argc > 2 ? fopen(argv[2], "w") : NULL;
+    char line[4096];
+    {P}_state_t a, b;
+    {P}_real_t y[{P}_NY];
+    double t, ug, maxdiff = 0.0, maxu = 0.0, v[{ny}];
+    long n = 0, twin = 0;
+    if (f == NULL || (argc > 2 && o == NULL)) {{
+        fprintf(stderr, "cannot open %s\\n", f == NULL ? path : argv[2]);
+        return 2;
+    }}
+    if (fgets(line, sizeof line, f) == NULL) return 2; /* header */
+    while (fgets(line, sizeof line, f) != NULL) {{
+        char *p = line, *e;
+        int j;
+        t = strtod(p, &e); p = e + 1;
+        for (j = 0; j < {ny}; ++j) {{ v[j] = strtod(p, &e); p = e + 1; y[j] = ({P}_real_t)v[j]; }}
+        ug = strtod(p, &e);
+        if (n == 0) {{ {P}_init(&a, y); {P}_init(&b, y); }}
+        {{
+            const double u = (double){P}_step(&a, y);
+            const double u2 = (double){P}_step(&b, y);
+            if (u != u2) ++twin;
+            if (fabs(u - ug) > maxdiff || isnan(u)) maxdiff = isnan(u) ? INFINITY : fabs(u - ug);
+            if (fabs(ug) > maxu) maxu = fabs(ug);
+            if (o != NULL) fprintf(o, "%.17g\\n", u);
+        }}
+        ++n;
+    }}
+    (void)t;
+    fclose(f);
+    if (o != NULL) fclose(o);
+    printf("{{\\"samples\\": %ld, \\"max_abs_diff\\": %.17g, \\"max_abs_u\\": %.17g, \\"twin_mismatch\\": %ld}}\\n",
+           n, maxdiff, maxu, twin);
+    return 0;
+}}
+"""
+
+
+def makefile(prefix: str) -> str:
+    P = prefix
+    return f"""# Build and replay the exported controller (ISO C99: no FMA contraction, same bits as the simulator).
+CC ?= cc
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
+
+{P}_test: {P}.c {P}_test.c {P}.h
+\t$(CC) $(CFLAGS) -o $@ {P}.c {P}_test.c -lm
+
+run: {P}_test
+\t./{P}_test {P}_vectors.csv
+
+clean:
+\trm -f {P}_test
+
+.PHONY: run clean
+"""
