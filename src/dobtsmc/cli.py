@@ -45,6 +45,16 @@ def build_parser():
                    help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port")
     w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     w.add_argument("--no-progress", action="store_true")
+    x = sub.add_parser("export", help="export a controller as C99 (and an FMU) with golden vectors")
+    x.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    x.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
+    x.add_argument("--out", required=True, metavar="DIR", help="output folder (new or empty)")
+    x.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+    x.add_argument("--prefix", default="dobtsmc", metavar="P", help="C prefix of every name (default dobtsmc)")
+    x.add_argument("--precision", choices=("double", "single"), default="double")
+    x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
+    x.add_argument("--samples", type=int, default=20_000, metavar="N", help="golden-vector samples (default 20000)")
+    x.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
     return p
 
 
@@ -61,6 +71,15 @@ def main(argv=None):
         elif args.command == "reproduce":
             from .report.reproduce import reproduce
             reproduce(args.study, args.out, quick=args.quick)
+        elif args.command == "export":
+            from .export import export_controller
+            from .scenario import load_scenario
+            if args.samples < 2:
+                raise ConfigError("--samples", args.samples, "must be an integer >= 2")
+            written = export_controller(load_scenario(args.scenario, args.set), args.controller, args.out,
+                                        prefix=args.prefix, precision=args.precision, fmu=args.fmu,
+                                        samples=args.samples, overwrite=args.overwrite)
+            print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
         elif args.command == "sweep":
             from .analysis.study import cli_sweep
             return cli_sweep(args)

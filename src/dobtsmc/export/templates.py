@@ -151,7 +151,7 @@ int main(int argc, char **argv)
             const double u = (double){P}_step(&a, y);
             const double u2 = (double){P}_step(&b, y);
             if (u != u2) ++twin;
-            if (fabs(u - ug) > maxdiff || isnan(u)) maxdiff = isnan(u) ? INFINITY : fabs(u - ug);
+            if (fabs(u - ug) > maxdiff || isnan(u)) maxdiff = isnan(u) ? HUGE_VAL : fabs(u - ug);
             if (fabs(ug) > maxu) maxu = fabs(ug);
             if (o != NULL) fprintf(o, "%.17g\\n", u);
         }}
