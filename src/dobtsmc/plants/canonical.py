@@ -14,7 +14,6 @@ from numba import njit
 
 # <plant>
 from dobtsmc.plants.numerical import f as _uf_py, g as _ug_py
-
 N_X = 2
 _uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True)(_uf_py)
 _ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True)(_ug_py)
