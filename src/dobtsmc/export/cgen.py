@@ -337,27 +337,28 @@ class Translator:
     def _call(self, node) -> str:
         if node.keywords:
             self._err(node, "a call with keyword arguments")
-        args = [self.expr(a) for a in node.args]
         f = node.func
         if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and f.value.id == "math" and f.attr in MATH:
-            return f"{self._math(f.attr)}({', '.join(args)})"
+            return f"{self._math(f.attr)}({', '.join(self.expr(a) for a in node.args)})"
         if not isinstance(f, ast.Name):
             self._err(node, f"the call of '{ast.unparse(f)[:60]}'")
-        if f.id == "abs" and len(args) == 1:
+        builtin = {"abs": 1, "min": 2, "max": 2, "int": 1, "float": 1}
+        callee = self.fn.calls.get(f.id)
+        if callee is None and builtin.get(f.id) != len(node.args):
+            self._err(node, f"the call of '{f.id}' (not a math function or a translated function)")
+        args = [self.expr(a) for a in node.args]
+        if callee is not None:
+            if len(args) != len(callee.params):
+                self._err(node, f"the call of '{f.id}' with {len(args)} arguments ({len(callee.params)} expected)")
+            return f"{callee.cname}({', '.join(args)})"
+        if f.id == "abs":
             return f"{self._math('fabs')}({args[0]})"
-        if f.id in ("min", "max") and len(args) == 2:  # Python semantics: the first unless the second wins
+        if f.id in ("min", "max"):  # Python semantics: the first unless the second wins
             op = "<" if f.id == "min" else ">"
             return f"(({args[1]}) {op} ({args[0]}) ? ({args[1]}) : ({args[0]}))"
-        if f.id == "int" and len(args) == 1:
+        if f.id == "int":
             return f"((int)({args[0]}))"
-        if f.id == "float" and len(args) == 1:
-            return f"(({self.real})({args[0]}))"
-        callee = self.fn.calls.get(f.id)
-        if callee is None:
-            self._err(node, f"the call of '{f.id}' (not a math function or a translated function)")
-        if len(args) != len(callee.params):
-            self._err(node, f"the call of '{f.id}' with {len(args)} arguments ({len(callee.params)} expected)")
-        return f"{callee.cname}({', '.join(args)})"
+        return f"(({self.real})({args[0]}))"
 
 
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.FloorDiv: "/", ast.Mod: "%", ast.Pow: "**"}
