@@ -18,7 +18,7 @@ def sp(s, a):
 
 def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), alpha=(3 / 7, 3 / 5), T=0.1,
                        beta=3.0, L=3.0, lam=(6.0, 11.0, 6.0), mu=(18.0, 6.0, 2.0), eso=(20.0, 14.0, 21.0),
-                       d1_on=5.0):
+                       d1_on=5.0, integral="sample"):
     c1, c2 = c
     a1, a2 = alpha
     k1, k2, k3 = lam[0] * L ** (1 / 3), lam[1] * L ** 0.5, lam[2] * L
@@ -40,7 +40,7 @@ def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), a
             return c2 * (x2 + dh) + c1 * x1 + ddh  # eq. (40)
         return c2 * sp(x2 + dh, a2) + c1 * sp(x1, a1) + ddh  # eqs. (3), (19)
 
-    def deriv(t, s, u):
+    def deriv(t, s, u, q_sample):
         x1, x2 = s[0], s[1]
         ds = [x2 + d1(t), -2 * x1 - x2 + math.exp(x1) + u + math.sin(2 * t), 0.0, 0.0, 0.0, 0.0]
         if kind == "dobtsmc":  # eq. (15)
@@ -51,7 +51,8 @@ def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), a
         elif kind == "esosmc":  # eq. (39)
             Z1, Z2 = s[2], s[3]
             ds[2], ds[3] = Z2 - ea1 * (Z1 - x1) + x2, -ea2 * math.tanh(eb * (Z1 - x1))
-        ds[5] = q_of(x1, x2, s)  # d/dt of the Remark-3 integral
+        # d/dt of the Remark-3 integral: q at the stage (rk4) or held at the sample's value
+        ds[5] = q_of(x1, x2, s) if integral == "rk4" else q_sample
         return ds
 
     s = [x0[0], x0[1], x0[0], 0.0, 0.0, 0.0]
@@ -72,10 +73,10 @@ def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), a
         out.append((t, x1, x2, u, un, v))
         if k == nsteps:
             break
-        k1_ = deriv(t, s, u)
-        k2_ = deriv(t + dt / 2, [a + dt / 2 * b for a, b in zip(s, k1_)], u)
-        k3_ = deriv(t + dt / 2, [a + dt / 2 * b for a, b in zip(s, k2_)], u)
-        k4_ = deriv(t + dt, [a + dt * b for a, b in zip(s, k3_)], u)
+        k1_ = deriv(t, s, u, q)
+        k2_ = deriv(t + dt / 2, [a + dt / 2 * b for a, b in zip(s, k1_)], u, q)
+        k3_ = deriv(t + dt / 2, [a + dt / 2 * b for a, b in zip(s, k2_)], u, q)
+        k4_ = deriv(t + dt, [a + dt * b for a, b in zip(s, k3_)], u, q)
         s = [a + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(s, k1_, k2_, k3_, k4_)]
         un = fa * un + fb * v
     return out

@@ -53,14 +53,15 @@ def test_differentiator_converges_on_a_sine():
     assert errs[0] > errs[1] > errs[2]  # accuracy improves as the step shrinks
 
 
+@pytest.mark.parametrize("integral", ["sample", "rk4"])
 @pytest.mark.parametrize("kind", ["tsmc", "esosmc", "dobtsmc"])
-def test_nth_order_code_with_n2_equals_independent_second_order(kind):
+def test_nth_order_code_with_n2_equals_independent_second_order(kind, integral):
     # The package runs every controller through the nth-order surface (eq. 36); with
     # n = 2 it must reproduce a direct transcription of eqs. (3)-(8), (15), (19)-(23),
     # (39)-(40).  The switch-on at 1 s exercises the observer within 2 s of run.
-    sc = load_scenario("numerical", ["sim.dt=1e-3", "sim.t_end=2", "disturbance.d1_on=1.0"])
+    sc = load_scenario("numerical", ["sim.dt=1e-3", "sim.t_end=2", "disturbance.d1_on=1.0", f"sim.integral={integral}"])
     res = simulate(sc, kind)
-    ref = np.array(simulate_reference(kind, dt=1e-3, t_end=2.0, d1_on=1.0))
+    ref = np.array(simulate_reference(kind, dt=1e-3, t_end=2.0, d1_on=1.0, integral=integral))
     np.testing.assert_allclose(res.t, ref[:, 0], rtol=0, atol=1e-12)
     for col, name in ((1, "x1"), (2, "x2"), (3, "u"), (4, "un"), (5, "v")):
         # only rounding separates the two (different operation order): 1e-9 absolute

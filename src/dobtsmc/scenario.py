@@ -26,6 +26,7 @@ from .plants import registry
 
 OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign")
 OBSERVER_MODES = ("continuous", "discrete")
+INTEGRALS = ("sample", "rk4")
 NOISE_KINDS = ("std", "variance")
 
 
@@ -289,6 +290,7 @@ def load_scenario(source, sets=()):
     _num("sim.substeps", sim["substeps"], positive=True, integer=True)
     _num("sim.record_every", sim["record_every"], positive=True, integer=True)
     _choice("sim.observer", sim["observer"], OBSERVER_MODES)
+    _choice("sim.integral", sim["integral"], INTEGRALS)
 
     x0 = np.array(_numlist("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
     p, pn = registry.plant_params(plant, plant_sec)

@@ -78,7 +78,9 @@ S_SGN = 7
 S_SIZE = 8
 W_EST = 0
 W_Q = 2
-W_SIZE = 3
+W_F = 3
+W_G = 4
+W_SIZE = 5
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
@@ -123,8 +125,8 @@ def surface_q(p, xm, w):
 
 
 @njit(cache=True, inline="always")
-def deriv(p, s, xm, w, ds):
-    """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
+def observer_deriv(p, s, xm, ds):
+    """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
     mode = p[P_MODE]
     for ch in range(NCH):
         i = CHAN[ch]
@@ -136,6 +138,12 @@ def deriv(p, s, xm, w, ds):
                 ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
             if mode == MODE_ESO:
                 eso_deriv(s, b, xm[i], xm[i + 1], p[P_ESO_A1], p[P_ESO_A2], p[P_ESO_B], ds)  # eq. (39)
+
+
+@njit(cache=True, inline="always")
+def deriv(p, s, xm, w, ds):
+    """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
+    observer_deriv(p, s, xm, ds)
     estimates(p, s, xm, w)
     ds[S_INT] = surface_q(p, xm, w)  # d/dt int q dt  (eq. 31)
 
@@ -145,13 +153,15 @@ def output(p, pn, s, t, y, xm, w):
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51).  Leaves the measured canonical state in ``xm``,
-    the estimates and ``q`` in ``w``.
+    the estimates, ``q``, ``f`` and ``g`` in ``w``.
     """
     plant_canonical(y, pn, xm)
     estimates(p, s, xm, w)
     q = surface_q(p, xm, w)
     w[W_Q] = q
-    return (-plant_f(xm, t, pn) - q + s[S_UN]) / plant_g(xm, t, pn)
+    w[W_F] = plant_f(xm, t, pn)
+    w[W_G] = plant_g(xm, t, pn)
+    return (-w[W_F] - q + s[S_UN]) / w[W_G]
 
 
 @njit(cache=True, inline="always")

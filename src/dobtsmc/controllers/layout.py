@@ -95,8 +95,8 @@ class Layout:
         c.update(S_OBS=0, S_INT=nch * N, S_NC=nch * N + 1)
         c.update(S_UN=c["S_NC"], S_HPREV=c["S_NC"] + 1, S_V=c["S_NC"] + 2, S_SGN=c["S_NC"] + 3,
                  S_SIZE=c["S_NC"] + 4)
-        # scratch w: the estimates d_i^(j), n per observed channel, then q (everything in sigma but x_n')
-        c.update(W_EST=0, W_Q=nch * n, W_SIZE=nch * n + 1)
+        # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'), f, g
+        c.update(W_EST=0, W_Q=nch * n, W_F=nch * n + 1, W_G=nch * n + 2, W_SIZE=nch * n + 3)
         c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO,
                  SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3)
         return c

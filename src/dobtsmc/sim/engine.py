@@ -75,6 +75,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     mode = observer or sim["observer"]
     if mode not in ("continuous", "discrete"):
         raise ConfigError("sim.observer", mode, "must be 'continuous' or 'discrete'")
+    integral = sim["integral"]  # validated by load_scenario
     layout = spec.layout
     eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
     nsteps = scenario.nsteps
@@ -97,7 +98,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     slots = layout.state_slots(spec.mode)
     nhat = layout.nch if spec.kind != "tsmc" else 0
     status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
-                               nsteps, nsub, noise, mode == "discrete", rec, every, slots, nhat)
+                               nsteps, nsub, noise, mode == "discrete", integral == "rk4", rec, every, slots, nhat)
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:

@@ -83,7 +83,8 @@ def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
 
 
 @njit(cache=True, nogil=True)
-def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, rec_, every, slots_, nhat):
+def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, int_rk4, rec_, every, slots_,
+        nhat):
     """Sampled-data closed loop; returns ``(status, k, which)`` -- status 1 = non-finite.
 
     At each sample ``t_k = k Ts``: measure, control (:func:`output`), the switching term
@@ -135,6 +136,7 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, re
     w = bw[0:W_SIZE]
     ct = bw[W_SIZE:W_SIZE + S_SIZE]
     cont = not discrete
+    qs = cont and not int_rk4  # the Remark-3 integral's rate held at the sample's q
     noisy = noise.shape[0] > 1
     h = Ts / nsub
     row = 0
@@ -155,8 +157,8 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, re
         if k % every == 0:
             if noisy:  # the matched d_n as the model sees it, at the true state
                 dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * u
-            else:
-                dm = cdot[N_X - 1] - plant_f(xm, t, pn) - plant_g(xm, t, pn) * u
+            else:  # without noise the measured state is the true one: f and g of the control law
+                dm = cdot[N_X - 1] - w[W_F] - w[W_G] * u
             record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots)
             row += 1
         if k == nsteps:
@@ -169,25 +171,26 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, re
             if sub == 0:  # first stage = the truth already evaluated at the sample
                 for j in range(nx):
                     k1x[j] = dxp[j]
-                if cont:
-                    deriv(pc, s, xm, w, k1c)
+                if cont:  # the observer at the sample; q of the control law is the integral's rate
+                    observer_deriv(pc, s, xm, k1c)
+                    k1c[S_INT] = w[W_Q]
             else:
-                _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont)
+                _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
             for j in range(nx):
                 xt[j] = xp[j] + 0.5 * h * k1x[j]
             for j in range(S_NC):
                 ct[j] = s[j] + 0.5 * h * k1c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont)
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
             for j in range(nx):
                 xt[j] = xp[j] + 0.5 * h * k2x[j]
             for j in range(S_NC):
                 ct[j] = s[j] + 0.5 * h * k2c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont)
+            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
             for j in range(nx):
                 xt[j] = xp[j] + h * k3x[j]
             for j in range(S_NC):
                 ct[j] = s[j] + h * k3c[j]
-            _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont)
+            _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
             for j in range(nx):
                 xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
             if cont:
@@ -204,10 +207,18 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, re
 
 
 @njit(cache=True, inline="always")
-def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, ds, with_ctrl):
-    """One RK4 stage: the plant, and (continuous mode) the observer fed the held-noise measurement."""
+def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, ds, with_ctrl, q_held):
+    """One RK4 stage: the plant, and (continuous mode) the observer fed the held-noise measurement.
+
+    With ``q_held`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
+    deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
+    """
     plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
     if with_ctrl:
         measure(xp, noise, kn, ym)
         plant_canonical(ym, pn, xms)
-        deriv(pc, s, xms, w, ds)
+        if q_held:
+            observer_deriv(pc, s, xms, ds)
+            ds[S_INT] = w[W_Q]
+        else:
+            deriv(pc, s, xms, w, ds)
