@@ -211,3 +211,56 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, 
         measure(xp, noise, kn, ym)
         plant_canonical(ym, pn, xms)
         deriv(pc, s, xms, w, ds)
+
+
+# ----------------------------------------------------------------------------- the plant alone
+# Entry points for co-simulation (dobtsmc.interop.control): the true plant over one sample,
+# called from Python once per sample.  They are not used by run() above.
+
+
+@njit(cache=True)
+def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
+    """The true plant over ``[t, t + Ts)`` under the held ``u``, in place on ``xp``.
+
+    Mirrors the plant part of :func:`run`'s sample (with ``discrete`` observer): classical
+    RK4 in ``nsub`` substeps of ``Ts / nsub``, the same stage arithmetic in the same
+    order, then :func:`plant_project` after each substep.  A change to the RK4 of
+    :func:`run` must be made here too (tests/test_control.py compares the two to 1e-9).
+    """
+    nx = xp.size
+    xc = np.zeros(N_X)
+    wd = np.zeros(max(don.size, 1))
+    bx = np.zeros(5 * nx)
+    k1x = bx[0:nx]
+    k2x = bx[nx:2 * nx]
+    k3x = bx[2 * nx:3 * nx]
+    k4x = bx[3 * nx:4 * nx]
+    xt = bx[4 * nx:5 * nx]
+    h = Ts / nsub
+    for sub in range(nsub):
+        ts = t + sub * h
+        plant_deriv(ts, xp, u, p, pn, don, dc, xc, wd, k1x)
+        for j in range(nx):
+            xt[j] = xp[j] + 0.5 * h * k1x[j]
+        plant_deriv(ts + 0.5 * h, xt, u, p, pn, don, dc, xc, wd, k2x)
+        for j in range(nx):
+            xt[j] = xp[j] + 0.5 * h * k2x[j]
+        plant_deriv(ts + 0.5 * h, xt, u, p, pn, don, dc, xc, wd, k3x)
+        for j in range(nx):
+            xt[j] = xp[j] + h * k3x[j]
+        plant_deriv(ts + h, xt, u, p, pn, don, dc, xc, wd, k4x)
+        for j in range(nx):
+            xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
+        plant_project(xp, p)
+
+
+@njit(cache=True)
+def plant_accel(t, xp, u, p, pn, don, dc):
+    """True canonical ``x_n'`` at ``(t, xp)`` under ``u``: the ``accel`` of :func:`run`'s exact sigma."""
+    xc = np.zeros(N_X)
+    wd = np.zeros(max(don.size, 1))
+    dxp = np.zeros(xp.size)
+    cdot = np.zeros(N_X)
+    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+    plant_canonical_dot(xp, dxp, pn, cdot)
+    return cdot[N_X - 1]
