@@ -7,10 +7,12 @@ The issue asks for max |dx1| <= 1e-9; on this machine the two loops agree to the
 tolerances below have a wide margin and still catch an off-by-one-sample convention
 (which moves x1 by ~1e-4 and u by the switching step).
 
-Runtime: python-control costs ~0.1 ms per sample of the interconnected loop here, so
+Runtime: python-control costs ~0.1-0.2 ms per sample of the interconnected loop here, so
 the 2-s numerical run (20 000 samples) takes ~2-3 s.
 """
 import math
+import os
+import re
 
 import control as ct
 import numpy as np
@@ -120,3 +122,11 @@ def test_non_finite_raises():
     psys, px0 = plant_iosys(sc)
     with pytest.raises(SimulationDiverged, match="non-finite plant state x1"):
         psys.dynamics(0.0, px0, [math.inf])
+
+
+def test_docs_example_runs(capsys):
+    """The runnable example of docs/deploy-control.md runs and prints what its comment says."""
+    text = open(os.path.join(os.path.dirname(__file__), "..", "docs", "deploy-control.md")).read()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "deploy-control.md", "exec"), {})
+    assert capsys.readouterr().out.split() == ["0.0", "0.0"]

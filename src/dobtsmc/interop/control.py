@@ -166,7 +166,7 @@ def plant_iosys(scenario, *, name: str = "plant") -> tuple:
     return sys, scenario.x0.copy()
 
 
-def accel_iosys(scenario, *, name: str = "accel_sensor"):
+def accel_iosys(scenario, *, name: str = "accel_sensor") -> "control.NonlinearIOSystem":
     """Static system giving ``accel``, the true canonical ``x_n'`` at ``(t_k, x_k, u_k)``.
 
     What a controller with ``sign = "exact"`` measures (the simulator's exact sigma
