@@ -121,17 +121,8 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
     bx = rawf(o_x)
     ym = bx[0:nx]
     dxp = bx[nx:2 * nx]
-    k1x = bx[2 * nx:3 * nx]
-    k2x = bx[3 * nx:4 * nx]
-    k3x = bx[4 * nx:5 * nx]
-    k4x = bx[5 * nx:6 * nx]
-    xt = bx[6 * nx:7 * nx]
     bc = rawf(o_c)
     dcs = bc[0:S_NC]
-    k1c = bc[S_NC:2 * S_NC]
-    k2c = bc[2 * S_NC:3 * S_NC]
-    k3c = bc[3 * S_NC:4 * S_NC]
-    k4c = bc[4 * S_NC:5 * S_NC]
     bw = rawf(o_cw)
     w = bw[0:W_SIZE]
     ct = bw[W_SIZE:W_SIZE + S_SIZE]
@@ -166,37 +157,7 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
         if discrete:  # observer as a discrete block at Ts (the deployed form)
             advance(pc, s, xm, w, dcs)
         # --- plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        for sub in range(nsub):
-            ts = t + sub * h
-            if sub == 0:  # first stage = the truth already evaluated at the sample
-                for j in range(nx):
-                    k1x[j] = dxp[j]
-                if cont:  # the observer at the sample; q of the control law is the integral's rate
-                    observer_deriv(pc, s, xm, k1c)
-                    k1c[S_INT] = w[W_Q]
-            else:
-                _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
-            for j in range(nx):
-                xt[j] = xp[j] + 0.5 * h * k1x[j]
-            for j in range(S_NC):
-                ct[j] = s[j] + 0.5 * h * k1c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
-            for j in range(nx):
-                xt[j] = xp[j] + 0.5 * h * k2x[j]
-            for j in range(S_NC):
-                ct[j] = s[j] + 0.5 * h * k2c[j]
-            _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
-            for j in range(nx):
-                xt[j] = xp[j] + h * k3x[j]
-            for j in range(S_NC):
-                ct[j] = s[j] + h * k3c[j]
-            _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
-            for j in range(nx):
-                xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
-            if cont:
-                for j in range(S_NC):
-                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
-            plant_project(xp, p)
+        hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct, cont, qs)
         for j in range(nx):
             if not math.isfinite(xp[j]):
                 return 1, k + 1, j
@@ -204,6 +165,58 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
             if not math.isfinite(s[j]):
                 return 1, k + 1, nx + j
     return 0, nsteps, 0
+
+
+@njit(cache=True, inline="always")
+def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct, cont,
+         qs):
+    """Hold: the plant (and, if ``cont``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
+
+    ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth
+    already evaluated at ``(t, xp)``; :func:`plant_project` after each substep.  ``bx``
+    (7 nx) and ``bc`` (5 S_NC) are scratch, ``ct`` the stage controller state.
+    """
+    nx = xp.size
+    k1x = bx[2 * nx:3 * nx]
+    k2x = bx[3 * nx:4 * nx]
+    k3x = bx[4 * nx:5 * nx]
+    k4x = bx[5 * nx:6 * nx]
+    xt = bx[6 * nx:7 * nx]
+    k1c = bc[S_NC:2 * S_NC]
+    k2c = bc[2 * S_NC:3 * S_NC]
+    k3c = bc[3 * S_NC:4 * S_NC]
+    k4c = bc[4 * S_NC:5 * S_NC]
+    for sub in range(nsub):
+        ts = t + sub * h
+        if sub == 0:  # first stage = the truth already evaluated at the sample
+            for j in range(nx):
+                k1x[j] = dxp[j]
+            if cont:  # the observer at the sample; q of the control law is the integral's rate
+                observer_deriv(pc, s, xm, k1c)
+                k1c[S_INT] = w[W_Q]
+        else:
+            _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
+        for j in range(nx):
+            xt[j] = xp[j] + 0.5 * h * k1x[j]
+        for j in range(S_NC):
+            ct[j] = s[j] + 0.5 * h * k1c[j]
+        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
+        for j in range(nx):
+            xt[j] = xp[j] + 0.5 * h * k2x[j]
+        for j in range(S_NC):
+            ct[j] = s[j] + 0.5 * h * k2c[j]
+        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
+        for j in range(nx):
+            xt[j] = xp[j] + h * k3x[j]
+        for j in range(S_NC):
+            ct[j] = s[j] + h * k3c[j]
+        _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
+        for j in range(nx):
+            xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
+        if cont:
+            for j in range(S_NC):
+                s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+        plant_project(xp, p)
 
 
 @njit(cache=True, inline="always")
@@ -222,3 +235,36 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, 
             ds[S_INT] = w[W_Q]
         else:
             deriv(pc, s, xms, w, ds)
+
+
+# ----------------------------------------------------------------------------- the plant alone
+# Entry points for co-simulation (dobtsmc.interop.control): the true plant over one sample,
+# called from Python once per sample, through the same hold() as run().
+
+
+@njit(cache=True)
+def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
+    """The true plant over ``[t, t + Ts)`` under the held ``u``, in place on ``xp`` (:func:`hold`)."""
+    nx = xp.size
+    xc = np.zeros(N_X)
+    wd = np.zeros(max(don.size, 1))
+    bx = np.zeros(7 * nx)
+    dxp = bx[nx:2 * nx]
+    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+    none = np.zeros(max(S_SIZE, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
+    bc = np.zeros(6 * S_NC)
+    noise = np.zeros((1, nx))
+    hold(t, Ts / nsub, nsub, xp, none, u, p, pn, don, dc, none, noise, 0, xc, wd, bx[0:nx], none, none, none, dxp,
+         bx, bc, none, False, False)
+
+
+@njit(cache=True)
+def plant_accel(t, xp, u, p, pn, don, dc):
+    """True canonical ``x_n'`` at ``(t, xp)`` under ``u``: the ``accel`` of :func:`run`'s exact sigma."""
+    xc = np.zeros(N_X)
+    wd = np.zeros(max(don.size, 1))
+    dxp = np.zeros(xp.size)
+    cdot = np.zeros(N_X)
+    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+    plant_canonical_dot(xp, dxp, pn, cdot)
+    return cdot[N_X - 1]
