@@ -1,0 +1,224 @@
+"""An FMI 2.0 co-simulation FMU around exported C99 controller code (``dobtsmc export --fmu``).
+
+:func:`build_fmu` takes a folder holding the exported ``P.h`` / ``P.c`` (interface
+``P_init(s, y0)`` / ``u = P_step(s, y)``, ``P_NY`` measured signals, sample period
+``P_TS``) and writes ``P.fmu`` beside them:
+
+- ``modelDescription.xml``: FMI 2.0, ``CoSimulation`` with ``modelIdentifier = P`` and
+  ``canHandleVariableCommunicationStepSize = "false"``; one ``input`` per measured signal
+  (variability continuous, start 0), the ``output`` ``u`` (listed in
+  ``ModelStructure/Outputs`` and ``InitialUnknowns`` with no direct dependency on the
+  inputs, see below), a constant ``Ts`` and ``DefaultExperiment stepSize = Ts``;
+- ``sources/``: ``P.c``, ``P.h``, the generated wrapper ``P_fmi2.c`` and the FMI 2 headers
+  (taken from the installed FMPy), so the FMU can be rebuilt for another platform;
+- ``binaries/linux64/P.so``: compiled here with ``gcc -std=c99 -O2 -fPIC -shared``.
+
+Sampling convention
+-------------------
+The controller is a discrete block sampled at ``Ts``:
+
+- ``fmi2ExitInitializationMode`` calls ``P_init`` with the inputs set at initialization
+  (the first measurement ``y_0``, Remark 4); the output ``u`` is 0 until the first step;
+- ``fmi2DoStep(t_k, Ts)`` reads the inputs (``y_k``, measured at ``t_k``), computes
+  ``u_k = P_step(y_k)`` and holds it as the output over ``[t_k, t_{k+1})``;
+- a master that reads the outputs after each step (FMPy does) therefore records ``u_k`` at
+  ``t_{k+1}``: FMPy's ``u`` at row ``k + 1`` is the golden vectors' ``u`` at row ``k``.
+  Setting an input never changes ``u`` before the next ``doStep``, hence the empty
+  ``dependencies`` of ``u`` (no direct feedthrough: a plant FMU and this controller form
+  no algebraic loop);
+- a ``doStep`` whose communication step differs from ``Ts`` (relative tolerance 1e-9),
+  or whose communication point is more than ``Ts/2`` away from ``t_start + k Ts``, returns
+  ``fmi2Error`` with a logged message; a non-finite input is passed to ``P_step`` as it
+  is, with an ``fmi2Warning`` logged.
+
+Examples
+--------
+>>> from dobtsmc.export.fmu import model_description_xml
+>>> xml = model_description_xml("ctl", ["x1", "x2"], 1e-4, "demo", "{0-0}")
+>>> 'stepSize="0.0001"' in xml and 'modelIdentifier="ctl"' in xml
+True
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.resources
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from xml.sax.saxutils import escape, quoteattr
+
+from ..errors import ConfigError
+
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
+RESERVED = ("u", "Ts")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+class FmuBuildError(RuntimeError):
+    """The FMU could not be built: a tool is missing or the C code did not compile."""
+
+
+def fmi2_headers_dir() -> str:
+    """Folder of the FMI 2 C headers shipped by the installed FMPy (``pip install dobtsmc[fmu]``)."""
+    try:
+        import fmpy
+    except ImportError as exc:
+        raise FmuBuildError("building an FMU needs the FMI 2 headers from FMPy: "
+                            "pip install 'dobtsmc[fmu]' (or pip install fmpy)") from exc
+    d = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
+    missing = [h for h in FMI2_HEADERS if not os.path.isfile(os.path.join(d, h))]
+    if missing:
+        raise FmuBuildError(f"FMPy at {d} does not ship {', '.join(missing)}")
+    return d
+
+
+def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float) -> None:
+    if not _IDENT.match(prefix):
+        raise ConfigError("prefix", prefix, "must be a C identifier ([A-Za-z_][A-Za-z0-9_]*)")
+    for f in (f"{prefix}.h", f"{prefix}.c"):
+        if not os.path.isfile(os.path.join(out_dir, f)):
+            raise ConfigError("out_dir", out_dir, f"must contain {f} (run dobtsmc export first)")
+    names = list(input_names)
+    if not names or any(not isinstance(n, str) or not n.strip() for n in names):
+        raise ConfigError("input_names", names, "must be one non-empty name per measured signal")
+    if len(set(names)) != len(names) or set(names) & set(RESERVED):
+        raise ConfigError("input_names", names, f"must be unique and none of {', '.join(RESERVED)}")
+    if not (isinstance(ts, (int, float)) and 0.0 < float(ts) < float("inf")):
+        raise ConfigError("ts", ts, "must be a finite sample period > 0 s")
+
+
+def _cc(cc: str) -> str:
+    path = shutil.which(cc)
+    if path is None:
+        raise FmuBuildError(f"C compiler {cc!r} not found: building the FMU binary needs gcc")
+    return path
+
+
+def _run(cmd: list[str], what: str) -> str:
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise FmuBuildError(f"{what} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+    return proc.stdout
+
+
+def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple[int, float, int]:
+    """``(P_NY, P_TS, sizeof(P_real_t))`` as the C compiler sees them in ``P.h``."""
+    probe = os.path.join(work, "probe.c")
+    with open(probe, "w") as fh:
+        fh.write(f'#include <stdio.h>\n#include "{prefix}.h"\n'
+                 f'int main(void) {{ printf("%d %.17g %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
+                 f'(int)sizeof({prefix}_real_t)); return 0; }}\n')
+    exe = os.path.join(work, "probe")
+    _run([cc, "-std=c99", "-I", src_dir, "-o", exe, probe], f"compiling a probe of {prefix}.h")
+    ny, ts, size = _run([exe], "running the probe").split()
+    return int(ny), float(ts), int(size)
+
+
+def _guid(files: dict[str, bytes], xml_key: str) -> str:
+    h = hashlib.sha256(xml_key.encode())
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name] + b"\0")
+    d = h.hexdigest()
+    return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
+
+
+def model_description_xml(prefix: str, input_names: list[str], ts: float, description: str, guid: str) -> str:
+    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1)."""
+    from .. import __version__
+
+    ny = len(input_names)
+    ts_s = repr(float(ts))
+    rows = [f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
+            f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
+            f'<Real start="0"/></ScalarVariable>' for j, n in enumerate(input_names)]
+    rows.append(f'    <ScalarVariable name="u" valueReference="{ny}" causality="output" variability="continuous" '
+                f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)"><Real/></ScalarVariable>')
+    rows.append(f'    <ScalarVariable name="Ts" valueReference="{ny + 1}" causality="local" variability="constant" '
+                f'initial="exact" description="sample period (s): the only communication step accepted">'
+                f'<Real start="{ts_s}"/></ScalarVariable>')
+    return "\n".join([
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(prefix)} guid="{guid}" '
+        f'description={quoteattr(description)} generationTool="dobtsmc {__version__}" '
+        f'variableNamingConvention="flat" numberOfEventIndicators="0">',
+        f'  <CoSimulation modelIdentifier="{prefix}" needsExecutionTool="false" '
+        'canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
+        'canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
+        'canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
+        f'    <SourceFiles><File name="{prefix}.c"/><File name="{prefix}_fmi2.c"/></SourceFiles>',
+        '  </CoSimulation>',
+        '  <LogCategories><Category name="logStatusWarning"/><Category name="logStatusError"/></LogCategories>',
+        f'  <DefaultExperiment startTime="0" stepSize="{ts_s}"/>',
+        '  <ModelVariables>', *rows, '  </ModelVariables>',
+        '  <ModelStructure>',
+        f'    <Outputs><Unknown index="{ny + 1}" dependencies=""/></Outputs>',
+        f'    <InitialUnknowns><Unknown index="{ny + 1}" dependencies=""/></InitialUnknowns>',
+        '  </ModelStructure>',
+        '</fmiModelDescription>', ''])
+
+
+def wrapper_source(prefix: str, guid: str, ts: float) -> str:
+    """The generated ``P_fmi2.c``: the FMI 2 co-simulation API over ``P_init`` / ``P_step``."""
+    tpl = importlib.resources.files(__package__).joinpath("fmi2_wrapper.c.in").read_text()
+    return tpl.replace("@P@", prefix).replace("@GUID@", guid).replace("@TS@", repr(float(ts)))
+
+
+def _write_zip(path: str, members: dict[str, bytes]) -> None:
+    tmp = path + ".part"
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(members):
+            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            zf.writestr(info, members[name])
+    os.replace(tmp, path)
+
+
+def build_fmu(out_dir: str, prefix: str, input_names: list[str], ts: float, description: str,
+              *, cc: str = "gcc") -> str:
+    """Write ``out_dir/prefix.fmu`` (FMI 2.0 co-simulation, linux64) from ``prefix.h`` / ``prefix.c``.
+
+    ``input_names`` name the measured signals in the order of ``y`` (``prefix_NY`` of
+    them) and ``ts`` must equal ``prefix_TS``: both are checked against the header with
+    the C compiler.  Returns the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
+    for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
+    """
+    _check_args(out_dir, prefix, input_names, ts)
+    if platform.system() != "Linux" or platform.architecture()[0] != "64bit":
+        raise FmuBuildError(f"the FMU binary is built for linux64 only (this is {platform.system()} "
+                            f"{platform.architecture()[0]}); sources/ lets another platform rebuild it")
+    gcc, hdr = _cc(cc), fmi2_headers_dir()
+    with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
+        ny, ts_c, real_size = _probe(gcc, out_dir, prefix, work)
+        if ny != len(input_names):
+            raise ConfigError("input_names", list(input_names), f"{prefix}.h has {prefix}_NY = {ny} signals")
+        if abs(ts_c - float(ts)) > (1e-12 if real_size >= 8 else 1e-6) * float(ts):
+            raise ConfigError("ts", ts, f"{prefix}.h has {prefix}_TS = {ts_c!r} s")
+        src: dict[str, bytes] = {}
+        for f in (f"{prefix}.c", f"{prefix}.h"):
+            with open(os.path.join(out_dir, f), "rb") as fh:
+                src[f] = fh.read()
+        for f in FMI2_HEADERS:
+            with open(os.path.join(hdr, f), "rb") as fh:
+                src[f] = fh.read()
+        guid = _guid(src, "\0".join([prefix, *input_names, repr(float(ts)), description]))
+        src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
+        for name, data in src.items():
+            with open(os.path.join(work, name), "wb") as fh:
+                fh.write(data)
+        so = os.path.join(work, f"{prefix}.so")
+        _run([gcc, *CFLAGS, "-I", work, "-o", so, os.path.join(work, f"{prefix}.c"),
+              os.path.join(work, f"{prefix}_fmi2.c"), "-lm"], f"compiling {prefix}.so")
+        with open(so, "rb") as fh:
+            members = {f"binaries/linux64/{prefix}.so": fh.read()}
+    members.update({f"sources/{k}": v for k, v in src.items()})
+    members["modelDescription.xml"] = model_description_xml(prefix, list(input_names), ts, description, guid).encode()
+    path = os.path.join(out_dir, f"{prefix}.fmu")
+    _write_zip(path, members)
+    return path

@@ -1,0 +1,218 @@
+"""The FMI 2.0 co-simulation FMU (dobtsmc.export.fmu) replayed through FMPy.
+
+Runs on a hand-written stand-in export (tests/standin_export.py: same C interface as
+``dobtsmc export``, a trivial law) so it does not wait for the exporter; the last test
+exports the numerical example with ``dobtsmc.export.export_controller`` once it exists.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from dobtsmc.errors import ConfigError  # noqa: E402
+from dobtsmc.export.fmu import FmuBuildError, build_fmu  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(__file__))
+import standin_export  # noqa: E402
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="building an FMU needs gcc")
+
+PREFIX = "ctl"
+REL = 1e-12
+
+
+@pytest.fixture(scope="module", params=["double", "single"])
+def standin(request, tmp_path_factory):
+    """A stand-in export (P.h, P.c, P_vectors.csv) with its FMU built: (folder, fmu path, vectors)."""
+    out = str(tmp_path_factory.mktemp(f"standin-{request.param}"))
+    standin_export.write_standin(out, PREFIX, request.param)
+    fmu = build_fmu(out, PREFIX, list(standin_export.NAMES), standin_export.TS, f"stand-in ({request.param})")
+    return out, fmu, read_vectors(os.path.join(out, f"{PREFIX}_vectors.csv"))
+
+
+def read_vectors(path: str) -> tuple[list[str], np.ndarray]:
+    with open(path) as fh:
+        header = fh.readline().strip().split(",")
+    if header[0] != "t" or header[-1] != "u":
+        raise ValueError(f"{path}: header {header} is not t,<y names...>,u")
+    return header[1:-1], np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def replay(fmu: str, names: list[str], rows: np.ndarray, ts: float, **kw) -> np.ndarray:
+    """FMPy's co-simulation of the FMU fed the golden y columns; returns the recorded u (t = 0..N Ts)."""
+    signals = np.zeros(len(rows), dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
+    signals["time"] = rows[:, 0]
+    for j, n in enumerate(names):
+        signals[n] = rows[:, 1 + j]
+    res = fmpy.simulate_fmu(fmu, start_time=0.0, stop_time=len(rows) * ts, step_size=ts, output_interval=ts,
+                            input=signals, output=["u"], **kw)
+    if len(res) != len(rows) + 1:
+        raise AssertionError(f"FMPy recorded {len(res)} points for {len(rows)} samples")
+    np.testing.assert_allclose(res["time"], np.arange(len(rows) + 1) * ts, rtol=0, atol=1e-9 * ts)
+    return res["u"]
+
+
+def rel_err(u: np.ndarray, ref: np.ndarray) -> float:
+    """max |u - ref| over max |ref| (relative to the signal's peak, not per sample)."""
+    return float(np.max(np.abs(u - ref)) / np.max(np.abs(ref)))
+
+
+def test_validate_fmu_finds_no_problem(standin):
+    _, fmu, _ = standin
+    assert validate_fmu(fmu) == []
+
+
+def test_model_description(standin):
+    _, fmu, _ = standin
+    md = fmpy.read_model_description(fmu)
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == PREFIX
+    assert md.coSimulation.canHandleVariableCommunicationStepSize is False
+    assert float(md.defaultExperiment.stepSize) == standin_export.TS
+    by_name = {v.name: v for v in md.modelVariables}
+    for n in standin_export.NAMES:
+        v = by_name[n]
+        assert (v.causality, v.variability, float(v.start)) == ("input", "continuous", 0.0)
+    assert by_name["u"].causality == "output"
+    assert [o.variable.name for o in md.outputs] == ["u"]
+    assert [o.variable.name for o in md.initialUnknowns] == ["u"]
+    assert md.outputs[0].dependencies == []          # no direct feedthrough: u changes only in doStep
+    assert float(by_name["Ts"].start) == standin_export.TS
+    with zipfile.ZipFile(fmu) as zf:
+        names = set(zf.namelist())
+    assert {f"sources/{PREFIX}.c", f"sources/{PREFIX}.h", f"sources/{PREFIX}_fmi2.c", "sources/fmi2Functions.h",
+            f"binaries/linux64/{PREFIX}.so", "modelDescription.xml"} <= names
+
+
+def test_replay_reproduces_golden_u_one_sample_late(standin):
+    """u_k computed in doStep(t_k) is recorded by FMPy at t_{k+1}: naive comparison is off by one sample."""
+    _, fmu, (names, rows) = standin
+    u = replay(fmu, names, rows, standin_export.TS)
+    golden = rows[:, -1]
+    assert u[0] == 0.0                                # nothing computed before the first doStep
+    assert rel_err(u[:-1], golden) > 1e-4             # naive, sample by sample: wrong
+    assert rel_err(u[1:], golden) <= REL              # shifted by one sample: the golden u
+
+
+def test_step_other_than_ts_is_refused_with_a_message(standin):
+    _, fmu, (names, rows) = standin
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append(message.decode() if isinstance(message, bytes) else str(message))
+
+    with pytest.raises(Exception, match="fmi2DoStep"):
+        replay(fmu, names, rows, 2 * standin_export.TS, logger=logger)
+    assert any("sampled at Ts" in m for m in messages), messages
+
+
+def _slave(unzipdir: str, name: str) -> FMU2Slave:
+    md = fmpy.read_model_description(unzipdir)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=PREFIX, instanceName=name)
+    s.instantiate()
+    return s
+
+
+def _start(s: FMU2Slave, y0) -> None:
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([0, 1], list(y0))
+    s.exitInitializationMode()
+
+
+def _run(slaves, inputs, n: int) -> list[list[float]]:
+    """Step every slave n times, interleaved; slave i is fed inputs[i][k] at step k."""
+    out = [[] for _ in slaves]
+    for k in range(n):
+        for i, s in enumerate(slaves):
+            s.setReal([0, 1], list(inputs[i][k]))
+            s.doStep(currentCommunicationPoint=k * standin_export.TS, communicationStepSize=standin_export.TS)
+            out[i].append(s.getReal([2])[0])
+    return out
+
+
+def _reference(ys: np.ndarray, precision: str) -> list[float]:
+    init, step = standin_export._law(precision)
+    st = init(ys[0])
+    return [step(st, y) for y in ys]
+
+
+def test_two_instances_do_not_interfere(standin, tmp_path):
+    out, fmu, (_, rows) = standin
+    precision = "single" if "single" in out else "double"
+    unzipdir = fmpy.extract(fmu, str(tmp_path / "fmu"))
+    n = 500
+    ya, yb = rows[:n, 1:3], -3.0 * rows[:n, 1:3][::-1].copy()
+    a, b = _slave(unzipdir, "a"), _slave(unzipdir, "b")
+    try:
+        _start(a, ya[0])
+        _start(b, yb[0])
+        ua, ub = _run([a, b], [ya, yb], n)
+        assert ua == _reference(ya, precision) and ub == _reference(yb, precision)
+        a.reset()                                      # reset restarts from a new first measurement
+        _start(a, yb[0])
+        assert _run([a], [yb], n)[0] == ub
+    finally:
+        for s in (a, b):
+            s.terminate()
+            s.freeInstance()
+
+
+def test_sources_compile_cleanly(standin, tmp_path):
+    _, fmu, _ = standin
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(tmp_path)
+    src = tmp_path / "sources"
+    proc = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
+                           "-I", str(src), str(src / f"{PREFIX}_fmi2.c"), str(src / f"{PREFIX}.c")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_build_checks_the_header(tmp_path):
+    out = standin_export.write_standin(str(tmp_path), PREFIX, "double", n=10)
+    with pytest.raises(ConfigError, match="_NY = 2"):
+        build_fmu(out, PREFIX, ["x1"], standin_export.TS, "")
+    with pytest.raises(ConfigError, match="_TS"):
+        build_fmu(out, PREFIX, ["x1", "x2"], 2 * standin_export.TS, "")
+    with pytest.raises(ConfigError, match="unique"):
+        build_fmu(out, PREFIX, ["x1", "u"], standin_export.TS, "")
+    with pytest.raises(ConfigError, match="must contain"):
+        build_fmu(out, "other", ["x1", "x2"], standin_export.TS, "")
+    with open(os.path.join(out, f"{PREFIX}.c"), "a") as fh:
+        fh.write("this is not C\n")
+    with pytest.raises(FmuBuildError, match="compiling"):
+        build_fmu(out, PREFIX, ["x1", "x2"], standin_export.TS, "")
+    assert not os.path.exists(os.path.join(out, f"{PREFIX}.fmu"))
+
+
+def _export_controller():
+    try:
+        mod = importlib.import_module("dobtsmc.export")
+    except ImportError:
+        return None
+    return getattr(mod, "export_controller", None)
+
+
+@pytest.mark.skipif(_export_controller() is None, reason="dobtsmc.export.export_controller is not there yet")
+def test_exported_numerical_example_replays_through_its_fmu(tmp_path):
+    from dobtsmc import load_scenario
+
+    sc = load_scenario("numerical", ["sim.t_end=1.0"])
+    _export_controller()(sc, "dobtsmc", str(tmp_path), prefix="dobtsmc", precision="double", fmu=True)
+    fmu = tmp_path / "dobtsmc.fmu"
+    assert fmu.is_file(), "export_controller(..., fmu=True) wrote no dobtsmc.fmu"
+    assert validate_fmu(str(fmu)) == []
+    names, rows = read_vectors(str(tmp_path / "dobtsmc_vectors.csv"))
+    u = replay(str(fmu), names, rows, sc.dt)
+    assert rel_err(u[1:], rows[:, -1]) <= REL
