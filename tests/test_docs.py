@@ -5,7 +5,7 @@ import importlib
 import pytest
 
 MODULES = ["dobtsmc.controllers.spec", "dobtsmc.observers.dob", "dobtsmc.controllers.discrete", "dobtsmc.scenario",
-           "dobtsmc.sim.result"]
+           "dobtsmc.sim.result", "dobtsmc.export.fmu"]
 
 
 @pytest.mark.parametrize("name", MODULES)
