@@ -116,6 +116,20 @@ def test_step_other_than_ts_is_refused_with_a_message(standin):
     assert any("sampled at Ts" in m for m in messages), messages
 
 
+def test_nonfinite_input_is_passed_on_with_a_warning(standin):
+    _, fmu, (names, rows) = standin
+    rows = rows[:50].copy()
+    rows[10, 1] = np.nan
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append((status, message.decode() if isinstance(message, bytes) else str(message)))
+
+    u = replay(fmu, names, rows, standin_export.TS, logger=logger, debug_logging=True)
+    assert np.isnan(u[11])                             # the stand-in law propagates NaN; P_step decides
+    assert [m for st, m in messages if "input 0 is not finite at t = 0.01" in m and st == 1], messages
+
+
 def _slave(unzipdir: str, name: str) -> FMU2Slave:
     md = fmpy.read_model_description(unzipdir)
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=PREFIX, instanceName=name)
@@ -166,6 +180,41 @@ def test_two_instances_do_not_interfere(standin, tmp_path):
         for s in (a, b):
             s.terminate()
             s.freeInstance()
+
+
+def test_closed_loop_cosimulation_reproduces_the_vectors(standin, tmp_path):
+    """Controller FMU + the stand-in's plant (double integrator, ZOH) stepped by a master: the golden run."""
+    _, fmu, (_, rows) = standin
+    ts = standin_export.TS
+    s = _slave(fmpy.extract(fmu, str(tmp_path / "fmu")), "loop")
+    x1, x2 = standin_export.X0
+    got = []
+    try:
+        _start(s, (x1, x2))
+        for k in range(len(rows)):
+            s.setReal([0, 1], [x1, x2])
+            s.doStep(currentCommunicationPoint=k * ts, communicationStepSize=ts)
+            u = s.getReal([2])[0]                      # u_k, held over [t_k, t_k+1)
+            got.append((k * ts, x1, x2, u))
+            x1, x2 = x1 + ts * x2 + 0.5 * ts * ts * u, x2 + ts * u
+    finally:
+        s.terminate()
+        s.freeInstance()
+    assert np.array_equal(np.array(got), rows)
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy.build needs cmake")
+def test_fmpy_rebuilds_the_binary_from_sources(standin, tmp_path):
+    from fmpy.build import build_platform_binary
+
+    _, fmu, (names, rows) = standin
+    unzipdir = fmpy.extract(fmu, str(tmp_path / "fmu"))
+    shutil.rmtree(os.path.join(unzipdir, "binaries"))
+    (tmp_path / "build").mkdir()
+    build_platform_binary(unzipdir, build_dir=str(tmp_path / "build"))
+    assert os.path.isfile(os.path.join(unzipdir, "binaries", "linux64", f"{PREFIX}.so"))
+    u = replay(unzipdir, names, rows, standin_export.TS)
+    assert rel_err(u[1:], rows[:, -1]) <= REL
 
 
 def test_sources_compile_cleanly(standin, tmp_path):
