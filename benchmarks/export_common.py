@@ -11,6 +11,7 @@ import importlib
 import os
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -53,9 +54,8 @@ def _describe(d: str, prefix: str, law: str) -> Export:
         raise FileNotFoundError(f"{vec}: an export folder holds P.h, P.c and P_vectors.csv")
     with open(vec) as fh:
         names = fh.readline().strip().split(",")[1:-1]
-    ny, ts, size = _probe("gcc", d, prefix, d)
-    for f in ("probe", "probe.c"):
-        os.remove(os.path.join(d, f))
+    with tempfile.TemporaryDirectory() as work:
+        ny, ts, size = _probe("gcc", d, prefix, work)
     if ny != len(names):
         raise ValueError(f"{vec}: {len(names)} y columns but {prefix}_NY = {ny}")
     return Export(d, prefix, "double" if size >= 8 else "single", names, ts, law)
