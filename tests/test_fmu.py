@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,  # noqa: E402
+                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from dobtsmc.errors import ConfigError  # noqa: E402
@@ -104,36 +105,57 @@ def test_replay_reproduces_golden_u_one_sample_late(standin):
     assert rel_err(u[1:], golden) <= REL              # shifted by one sample: the golden u
 
 
-def test_step_other_than_ts_is_refused_with_a_message(standin):
+def test_step_other_than_ts_is_refused_with_a_message(standin, tmp_path):
     _, fmu, (names, rows) = standin
-    messages = []
-
-    def logger(env, instance, status, category, message):
-        messages.append(message.decode() if isinstance(message, bytes) else str(message))
-
     with pytest.raises(Exception, match="fmi2DoStep"):
-        replay(fmu, names, rows, 2 * standin_export.TS, logger=logger)
-    assert any("sampled at Ts" in m for m in messages), messages
-
-
-def test_nonfinite_input_is_passed_on_with_a_warning(standin):
-    _, fmu, (names, rows) = standin
-    rows = rows[:50].copy()
-    rows[10, 1] = np.nan
+        replay(fmu, names, rows, 2 * standin_export.TS)
     messages = []
+    s = _slave(fmpy.extract(fmu, str(tmp_path / "fmu")), "h", messages)
+    try:
+        _start(s, rows[0, 1:3])
+        with pytest.raises(Exception):
+            s.doStep(currentCommunicationPoint=0.0, communicationStepSize=2 * standin_export.TS)
+    finally:
+        s.freeInstance()
+    assert [m for st, m in messages if st == 3 and "sampled at Ts = 0.001 s" in m], messages
 
-    def logger(env, instance, status, category, message):
-        messages.append((status, message.decode() if isinstance(message, bytes) else str(message)))
 
-    u = replay(fmu, names, rows, standin_export.TS, logger=logger, debug_logging=True)
-    assert np.isnan(u[11])                             # the stand-in law propagates NaN; P_step decides
-    assert [m for st, m in messages if "input 0 is not finite at t = 0.01" in m and st == 1], messages
+def test_nonfinite_input_is_passed_on_with_a_warning(standin, tmp_path):
+    _, fmu, (_, rows) = standin
+    ys = rows[:50, 1:3].copy()
+    ys[10, 0] = np.nan
+    messages = []
+    s = _slave(fmpy.extract(fmu, str(tmp_path / "fmu")), "nan", messages)
+    try:
+        _start(s, ys[0])
+        u = _run([s], [ys], len(ys))[0]
+    finally:
+        s.terminate()
+        s.freeInstance()
+    assert np.isnan(u[10]) and np.all(np.isfinite(u[:10]))   # the stand-in law propagates NaN: P_step decides
+    assert [m for st, m in messages if st == 1 and "input 0 is not finite at t = 0.01" in m], messages
 
 
-def _slave(unzipdir: str, name: str) -> FMU2Slave:
+def _slave(unzipdir: str, name: str, messages: list | None = None) -> FMU2Slave:
+    """An instance; with ``messages``, logging on and every (status, message) appended to it.
+
+    The callbacks are our own, not FMPy's logger proxy: the proxy has one global slot,
+    which keeps pointing at a freed callback once an instance given a logger is gone.
+    """
     md = fmpy.read_model_description(unzipdir)
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=PREFIX, instanceName=name)
-    s.instantiate()
+    if messages is None:
+        s.instantiate()
+        return s
+
+    def logger(env, instance, status, category, message):
+        messages.append((status, message.decode()))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    s.instantiate(callbacks=cb, loggingOn=True)
     return s
 
 
@@ -153,6 +175,27 @@ def _run(slaves, inputs, n: int) -> list[list[float]]:
             s.doStep(currentCommunicationPoint=k * standin_export.TS, communicationStepSize=standin_export.TS)
             out[i].append(s.getReal([2])[0])
     return out
+
+
+def test_time_grid_checks(standin, tmp_path):
+    """Rounded steps late in a long run pass; a step of 1.001 Ts or a skipped sample is refused."""
+    _, fmu, (_, rows) = standin
+    ts, t0 = standin_export.TS, 1e4
+    s = _slave(fmpy.extract(fmu, str(tmp_path / "fmu")), "grid")
+    try:
+        s.setupExperiment(startTime=t0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        for k in range(100):                           # FMPy's grid: h = (t0 + (k+1) Ts) - (t0 + k Ts)
+            s.doStep(currentCommunicationPoint=t0 + k * ts, communicationStepSize=(t0 + (k + 1) * ts) - (t0 + k * ts))
+        with pytest.raises(Exception):
+            s.doStep(currentCommunicationPoint=t0 + 100 * ts, communicationStepSize=1.001 * ts)
+        with pytest.raises(Exception):
+            s.doStep(currentCommunicationPoint=t0 + 101 * ts, communicationStepSize=ts)   # t_100 skipped
+        s.doStep(currentCommunicationPoint=t0 + 100 * ts, communicationStepSize=ts)
+    finally:
+        s.terminate()
+        s.freeInstance()
 
 
 def _reference(ys: np.ndarray, precision: str) -> list[float]:

@@ -26,7 +26,8 @@ The controller is a discrete block sampled at ``Ts``:
   Setting an input never changes ``u`` before the next ``doStep``, hence the empty
   ``dependencies`` of ``u`` (no direct feedthrough: a plant FMU and this controller form
   no algebraic loop);
-- a ``doStep`` whose communication step differs from ``Ts`` (relative tolerance 1e-9),
+- a ``doStep`` whose communication step differs from ``Ts`` (by more than 1e-9 Ts plus
+  the rounding error of ``t``),
   or whose communication point is more than ``Ts/2`` away from ``t_start + k Ts``, returns
   ``fmi2Error`` with a logged message; a non-finite input is passed to ``P_step`` as it
   is, with an ``fmi2Warning`` logged.
@@ -190,9 +191,9 @@ def build_fmu(out_dir: str, prefix: str, input_names: list[str], ts: float, desc
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
     _check_args(out_dir, prefix, input_names, ts)
-    if platform.system() != "Linux" or platform.architecture()[0] != "64bit":
-        raise FmuBuildError(f"the FMU binary is built for linux64 only (this is {platform.system()} "
-                            f"{platform.architecture()[0]}); sources/ lets another platform rebuild it")
+    if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise FmuBuildError(f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
+                            f"{platform.machine()}: build the FMU there, sources/ lets other platforms rebuild it")
     gcc, hdr = _cc(cc), fmi2_headers_dir()
     with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
         ny, ts_c, real_size = _probe(gcc, out_dir, prefix, work)
