@@ -271,6 +271,79 @@ def test_sources_compile_cleanly(standin, tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
+DRIVER = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...) {
+    (void)e; (void)n; (void)c; printf("log %d %s\n", (int)s, m);
+}
+int main(int argc, char **argv) {
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    FILE *f = fopen(argv[2], "r");
+    char line[512];
+    double t, y[2], ug, u, worst = 0.0, yb[2];
+    const fmi2ValueReference vin[2] = {0, 1}, vu = 2, bad = 99;
+    fmi2FMUstate st = NULL;
+    long k = 0;
+    fmi2Component a, b;
+    (void)argc;
+    if (fmi2Instantiate("x", fmi2CoSimulation, "{wrong}", "", &cb, 0, 1) != NULL) return 10;
+    a = fmi2Instantiate("a", fmi2CoSimulation, argv[1], "", &cb, 0, 1);
+    b = fmi2Instantiate("b", fmi2CoSimulation, argv[1], "", &cb, 0, 1);
+    if (a == NULL || b == NULL || f == NULL || fgets(line, sizeof line, f) == NULL) return 11;
+    if (fmi2DoStep(a, 0.0, 1e-3, fmi2True) != fmi2Error) return 12;           /* before initialization */
+    while (fscanf(f, "%lf,%lf,%lf,%lf", &t, &y[0], &y[1], &ug) == 4) {
+        yb[0] = -y[1]; yb[1] = 2.0 * y[0];
+        if (k == 0) {
+            fmi2SetupExperiment(a, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+            fmi2SetupExperiment(b, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+            fmi2EnterInitializationMode(a); fmi2EnterInitializationMode(b);
+            fmi2SetReal(a, vin, 2, y); fmi2SetReal(b, vin, 2, yb);
+            fmi2ExitInitializationMode(a); fmi2ExitInitializationMode(b);
+        }
+        fmi2SetReal(a, vin, 2, y); fmi2SetReal(b, vin, 2, yb);
+        if (fmi2DoStep(b, t, 1e-3, fmi2True) != fmi2OK || fmi2DoStep(a, t, 1e-3, fmi2True) != fmi2OK) return 13;
+        fmi2GetReal(a, &vu, 1, &u);
+        if (!(fabs(u - ug) <= worst)) worst = fabs(u - ug);
+        ++k;
+    }
+    if (fmi2DoStep(a, t + 1e-3, 2e-3, fmi2True) != fmi2Error) return 14;
+    if (fmi2GetReal(a, &bad, 1, &u) != fmi2Error || fmi2SetReal(a, &vu, 1, &u) != fmi2Error) return 15;
+    if (fmi2GetFMUstate(a, &st) != fmi2Error) return 16;
+    if (fmi2Reset(a) != fmi2OK || fmi2DoStep(a, 0.0, 1e-3, fmi2True) != fmi2Error) return 17;
+    fmi2Terminate(a); fmi2Terminate(b);
+    fmi2FreeInstance(a); fmi2FreeInstance(b);
+    fclose(f);
+    printf("samples %ld max_abs_diff %.17g\n", k, worst);
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="sanitizers as set up on Linux")
+def test_wrapper_under_address_and_ub_sanitizers(standin, tmp_path):
+    """The wrapper's C, driven directly (two instances, misuse) under -fsanitize=address,undefined."""
+    out, fmu, (_, rows) = standin
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(tmp_path)
+    src = tmp_path / "sources"
+    (tmp_path / "driver.c").write_text(DRIVER)
+    exe = tmp_path / "driver"
+    build = subprocess.run(["gcc", "-std=c99", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                            "-I", str(src), "-o", str(exe), str(tmp_path / "driver.c"), str(src / f"{PREFIX}_fmi2.c"),
+                            str(src / f"{PREFIX}.c"), "-lm"], capture_output=True, text=True)
+    if build.returncode != 0 and "asan" in build.stderr.lower():
+        pytest.skip(f"no sanitizer runtime: {build.stderr[-200:]}")
+    assert build.returncode == 0, build.stderr
+    guid = fmpy.read_model_description(fmu).guid
+    run = subprocess.run([str(exe), guid, os.path.join(out, f"{PREFIX}_vectors.csv")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert f"samples {len(rows)} max_abs_diff 0\n" in run.stdout
+    assert "fmuGUID does not match" in run.stdout and "sampled at Ts" in run.stdout
+
+
 def test_build_checks_the_header(tmp_path):
     out = standin_export.write_standin(str(tmp_path), PREFIX, "double", n=10)
     with pytest.raises(ConfigError, match="_NY = 2"):
