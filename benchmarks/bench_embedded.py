@@ -174,7 +174,7 @@ def main() -> int:
     return 1 if failed else 0
 
 
-def _cell(v) -> str:
+def _cell(v: object) -> str:
     return "-" if v is None else str(v)
 
 
@@ -187,7 +187,7 @@ def table(out: dict) -> str:
     m4, q = out["m4"], out["qemu"]
     if m4:
         g = lambda p, *ks: _dig(m4.get(p), ks)  # noqa: E731
-        rows += [("Cortex-M4F compiles (" + ("-Wdouble-promotion -Werror on single" ) + ")",
+        rows += [("Cortex-M4F -Os compiles (single: -Wdouble-promotion -Werror)",
                   g("double", "compiles"), g("single", "compiles")),
                  ("P.o text / data / bss (B)", _tdb(g("double", "object")), _tdb(g("single", "object"))),
                  ("P_step frame (B)", g("double", "step_frame"), g("single", "step_frame")),
@@ -211,7 +211,7 @@ def table(out: dict) -> str:
     return "\n".join(lines)
 
 
-def _dig(d, keys):
+def _dig(d: object, keys: tuple) -> object:
     for k in keys:
         if not isinstance(d, dict):
             return None
@@ -219,15 +219,15 @@ def _dig(d, keys):
     return d
 
 
-def _tdb(d) -> str | None:
+def _tdb(d: object) -> str | None:
     return None if not isinstance(d, dict) else f"{d['text']} / {d['data']} / {d['bss']}"
 
 
-def _list(v) -> str | None:
+def _list(v: list | None) -> str | None:
     return None if v is None else (", ".join(v) if v else "none")
 
 
-def _g(v) -> str | None:
+def _g(v: float | None) -> str | None:
     return None if v is None else f"{v:.3g}"
 
 

@@ -105,7 +105,7 @@ def _slave_loop(fmu: str, rows: np.ndarray, ts: float, repeats: int) -> list:
     return runs
 
 
-def md_inputs(md) -> list:
+def md_inputs(md: object) -> list:
     return [v.name for v in md.modelVariables if v.causality == "input"]
 
 

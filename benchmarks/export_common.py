@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
+from typing import Callable
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -38,7 +39,7 @@ class Export:
         return os.path.join(self.dir, f"{self.prefix}.c")
 
 
-def export_controller():
+def export_controller() -> Callable | None:
     """``dobtsmc.export.export_controller`` if the exporter is there, else None."""
     try:
         return getattr(importlib.import_module("dobtsmc.export"), "export_controller", None)
