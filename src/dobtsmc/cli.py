@@ -76,9 +76,14 @@ def main(argv=None):
             from .scenario import load_scenario
             if args.samples < 2:
                 raise ConfigError("--samples", args.samples, "must be an integer >= 2")
-            written = export_controller(load_scenario(args.scenario, args.set), args.controller, args.out,
-                                        prefix=args.prefix, precision=args.precision, fmu=args.fmu,
-                                        samples=args.samples, overwrite=args.overwrite)
+            from .export.fmu import FmuBuildError
+            try:
+                written = export_controller(load_scenario(args.scenario, args.set), args.controller, args.out,
+                                            prefix=args.prefix, precision=args.precision, fmu=args.fmu,
+                                            samples=args.samples, overwrite=args.overwrite)
+            except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
+                print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
+                return 2
             print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
         elif args.command == "sweep":
             from .analysis.study import cli_sweep

@@ -123,8 +123,8 @@ def export_controller(scenario, controller: str, out: str, *, prefix: str = "dob
         written = sorted(files) + [f"{prefix}_vectors.csv"]
         if fmu:
             from .fmu import build_fmu
-            written.append(os.path.basename(build_fmu(tmp, prefix, list(names), scenario.dt,
-                                                      f"dobtsmc {controller} for {scenario.name}")))
+            desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
+            written.append(os.path.basename(build_fmu(tmp, prefix, list(names), scenario.dt, desc)))
         if os.path.isdir(out):
             shutil.rmtree(out)
         os.replace(tmp, out)
