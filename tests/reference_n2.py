@@ -18,7 +18,7 @@ def sp(s, a):
 
 def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), alpha=(3 / 7, 3 / 5), T=0.1,
                        beta=3.0, L=3.0, lam=(6.0, 11.0, 6.0), mu=(18.0, 6.0, 2.0), eso=(20.0, 14.0, 21.0),
-                       d1_on=5.0, integral="sample"):
+                       d1_on=5.0, integral="sample", sign_lag=1):
     c1, c2 = c
     a1, a2 = alpha
     k1, k2, k3 = lam[0] * L ** (1 / 3), lam[1] * L ** 0.5, lam[2] * L
@@ -57,7 +57,7 @@ def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), a
 
     s = [x0[0], x0[1], x0[0], 0.0, 0.0, 0.0]
     un = 0.0
-    h_prev = s[1] + s[5]
+    h_hist = [s[1] + s[5]] * sign_lag  # h at t_k-m .. t_k-1; before t0 as at t0
     fa = math.exp(-T * dt)
     fb = (1 - fa) / T
     out = []
@@ -68,8 +68,8 @@ def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), a
         q = q_of(x1, x2, s)
         u = -(-2 * x1 - x2 + math.exp(x1)) - q + un  # g = 1
         h = x2 + s[5]
-        v = -beta * sgn(h - h_prev)
-        h_prev = h
+        v = -beta * sgn(h - h_hist[0])  # eq. (30) with tau = sign_lag * dt
+        h_hist = h_hist[1:] + [h]
         out.append((t, x1, x2, u, un, v))
         if k == nsteps:
             break

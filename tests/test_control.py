@@ -75,8 +75,9 @@ def test_controller_sys_signature():
     assert sys.isdtime(strict=True) and sys.dt == sc.dt == 1e-4
     assert sys.input_labels == ["x1", "x2"]
     assert sys.output_labels == ["u"]
-    assert sys.nstates == x0.size == 8
-    assert sys.state_labels[:4] == ["z1_ch1", "z2_ch1", "z3_ch1", "h_integral"]
+    k = sc.spec("dobtsmc").layout.constants()
+    assert sys.nstates == x0.size == k["S_SIZE"]  # the kernel's whole state vector
+    assert sys.state_labels[:3] == ["z1_ch1", "z2_ch1", "z3_ch1"] and sys.state_labels[k["S_INT"]] == "h_integral"
     eha = load_scenario("eha")
     esys, _ = controller_iosys(eha, "esosmc")
     assert esys.input_labels == ["x", "xdot", "P1", "P2", "accel"]  # eha uses sign = "exact"

@@ -66,6 +66,15 @@ def test_double_export_replays_golden_vectors(tmp_path, name, sets, controller):
     assert summary["twin_mismatch"] == 0
 
 
+@pytest.mark.parametrize("sets", [["controller.sign_lag=8"], ["controller.sign=observer"],
+                                  ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"]])
+def test_sensing_options_export_too(tmp_path, sets):
+    sc = load_scenario("numerical", ["sim.t_end=1", "disturbance.d1_on=0.5"] + sets)
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"))
+    vec, u_c, _, _ = build_and_replay(str(tmp_path / "c"))
+    assert agreement(vec[:, -1], u_c)[0] >= 0.999
+
+
 def test_user_plant_exports(tmp_path):
     sc = load_scenario(os.path.join(DATA, "myplant.toml"), ["sim.t_end=1"])
     export_controller(sc, "dobtsmc", str(tmp_path / "c"), prefix="myplant")

@@ -24,7 +24,7 @@ from .errors import ConfigError
 from .expr import compile_expression
 from .plants import registry
 
-OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign")
+OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched")
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
 NOISE_KINDS = ("std", "variance")
@@ -200,6 +200,12 @@ def _numlist(key, v, length=None, **kw):
         raise ConfigError(key, v, f"each element {exc.allowed}") from None
 
 
+def _bool(key, v):
+    if not isinstance(v, bool):
+        raise ConfigError(key, v, "must be true or false")
+    return v
+
+
 def _choice(key, v, allowed):
     if v not in allowed:
         raise ConfigError(key, v, f"must be one of {', '.join(map(repr, allowed))}")
@@ -229,6 +235,7 @@ class Scenario:
     expressions: dict
     switch_on: np.ndarray
     noise_std: np.ndarray
+    quantum: np.ndarray
     dt: float
     t_end: float
     nsteps: int
@@ -291,6 +298,7 @@ def load_scenario(source, sets=()):
     _num("sim.record_every", sim["record_every"], positive=True, integer=True)
     _choice("sim.observer", sim["observer"], OBSERVER_MODES)
     _choice("sim.integral", sim["integral"], INTEGRALS)
+    _num("sim.delay", sim["delay"], nonneg=True, integer=True)
 
     x0 = np.array(_numlist("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
     p, pn = registry.plant_params(plant, plant_sec)
@@ -315,6 +323,7 @@ def load_scenario(source, sets=()):
     kind = _choice("noise.kind", noise["kind"], NOISE_KINDS)
     std = np.sqrt(level) if kind == "variance" else level
     _num("noise.seed", noise["seed"], nonneg=True, integer=True)
+    quantum = np.array(_numlist("noise.quantum", noise["quantum"], plant.nphys, nonneg=True))
 
     ctl = data["controller"]
     run = ctl["run"]
@@ -322,6 +331,7 @@ def load_scenario(source, sets=()):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
     obs_sub = _num("observer.substeps", data["observer"]["substeps"], positive=True, integer=True)
     dob = data["observer"]["dob"]
+    dob2 = data["observer"]["dob2"]
     eso = data["observer"]["eso"]
     specs = {}
     for kind_ in CONTROLLERS:
@@ -345,6 +355,12 @@ def load_scenario(source, sets=()):
                 dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
                 eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
                 ny=plant.nphys, obs_substeps=obs_sub,
+                sign_lag=_num(pre("sign_lag"), get("sign_lag"), positive=True, integer=True),
+                compensate=_bool(pre("compensate_matched"), get("compensate_matched")),
+                u_limit=_num("plant.u_limit", plant_sec["u_limit"], nonneg=True),
+                dob2_L=_num("observer.dob2.L", dob2["L"], positive=True),
+                dob2_lambda=tuple(_numlist("observer.dob2.lambda", dob2["lambda"], 3, positive=True)),
+                dob2_mu=tuple(_numlist("observer.dob2.mu", dob2["mu"], 3, positive=True)),
             )
         except ConfigError as exc:
             field_ = exc.key.split(".")[-1]
@@ -363,7 +379,7 @@ def load_scenario(source, sets=()):
         _num("metrics.settle_until", met["settle_until"], positive=True)
 
     return Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
-                    expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std,
+                    expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std, quantum=quantum,
                     dt=dt, t_end=t_end, nsteps=nsteps)
 
 

@@ -54,6 +54,12 @@ def settle_until(scenario_data, t_end):
     return min(ons) if ons else t_end
 
 
+def _matched_label(result) -> str:
+    """Name of the recorded matched disturbance d_n (the last lumped disturbance column)."""
+    n = sum(1 for nm in result.names if nm[:1] == "x" and nm[1:].isdigit())  # canonical x1..xn lead
+    return result.names[result.names.index("sigma_est") + n]  # lumped d_1..d_n follow sigma_est
+
+
 def compute_metrics(result):
     """Metrics of a :class:`~dobtsmc.SimulationResult` as a JSON-ready dict.
 
@@ -61,8 +67,11 @@ def compute_metrics(result):
     checked up to :func:`settle_until`), ``x1_band``, ``x2_band``, ``d1_error_band``
     (estimate minus true value of the first observed mismatched disturbance; ``None``
     for TSMC), ``sigma_band``, ``u_band``, ``u_tv_per_s``, ``x1_peak`` (max ``|x1|`` in
-    the window), ``u_peak`` (max ``|u|`` over the run), ``window_s``; for plants with
-    physical states also ``<state>_range`` over the whole run.
+    the window), ``u_peak`` (max ``|u|`` over the run), ``window_s``, ``sign_agreement``
+    (fraction of window samples where the sign used equals the exact ``sgn(sigma)``),
+    ``dn_error_band`` (eq. 32's estimate of the matched ``d_n`` minus the true one, when
+    that observer runs); for plants with physical states also ``<state>_range`` over the
+    whole run.
     """
     data = result.scenario
     t = result.t
@@ -84,10 +93,15 @@ def compute_metrics(result):
         "u_peak": float(np.abs(result["u"]).max()),
         "window_s": win,
     }
+    if "sgn_used" in result:  # how often the deployed sign source agrees with the exact sgn(sigma)
+        out["sign_agreement"] = float(np.mean(result["sgn_used"][m] == np.sign(result["sigma"][m])))
     hats = [n for n in result.names if n.endswith("_hat")]
     if hats:
         true = hats[0][:-4]
         out["d1_error_band"] = band(result[hats[0]] - result[true], m)
+    zn = [nm for nm in result.names if nm.startswith("z5_ch")]  # eq. (32): z5 = dhat_n
+    if zn:
+        out["dn_error_band"] = band(result[zn[0]] - result[_matched_label(result)], m)
     for name in result.names:
         if name.startswith("plant_"):
             v = result[name]

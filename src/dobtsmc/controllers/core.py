@@ -40,7 +40,7 @@ import math  # noqa: F401
 from numba import njit
 
 from dobtsmc._math import sgn, spow
-from dobtsmc.observers.dob import dob_deriv
+from dobtsmc.observers.dob import dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
 # <layout>
@@ -53,40 +53,51 @@ P_C = 0
 P_ALPHA = 2
 P_MODE = 4
 P_SIGN = 5
-P_T = 6
-P_GAIN = 7
-P_TS = 8
-P_FA = 9
-P_FB = 10
-P_OBS_SUB = 11
-P_OBS_H = 12
-P_ESO_A1 = 13
-P_ESO_A2 = 14
-P_ESO_B = 15
-P_DOB_K = 16
-P_DOB_MU = 19
-P_Z0_SET = 22
-P_Z0 = 23
-P_SIZE = 26
+P_LAG = 6
+P_COMP = 7
+P_ULIM = 8
+P_T = 9
+P_GAIN = 10
+P_TS = 11
+P_FA = 12
+P_FB = 13
+P_OBS_SUB = 14
+P_OBS_H = 15
+P_ESO_A1 = 16
+P_ESO_A2 = 17
+P_ESO_B = 18
+P_DOB_K = 19
+P_DOB_MU = 22
+P_DOB2_K = 25
+P_DOB2_MU = 28
+P_Z0_SET = 31
+P_Z0 = 32
+P_SIZE = 35
 S_OBS = 0
-S_INT = 3
-S_NC = 4
-S_UN = 4
-S_HPREV = 5
-S_V = 6
-S_SGN = 7
-S_SIZE = 8
+S_OBS2 = 3
+S_INT = 6
+S_NC = 7
+S_UN = 7
+S_V = 8
+S_SGN = 9
+S_SIGEST = 10
+S_HIDX = 11
+S_HBUF = 12
 W_EST = 0
 W_Q = 2
 W_F = 3
 W_G = 4
-W_SIZE = 5
+W_U = 5
+W_SIZE = 6
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
+N_OBS2 = 3
 SIGN_EXACT = 0
 SIGN_REMARK3 = 1
+SIGN_OBSERVER = 2
 CHAN = (0,)
+
 # </layout>
 
 
@@ -141,9 +152,24 @@ def observer_deriv(p, s, xm, ds):
 
 
 @njit(cache=True, inline="always")
+def matched_deriv(p, s, xm, w, ds):
+    """Eq. (32)'s observer on the matched channel ``x_n' = f + g u + d_n`` (or at rest).
+
+    Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
+    ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
+    """
+    if p[P_SIGN] == SIGN_OBSERVER or p[P_COMP] == 1.0:
+        dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], w[W_F] + w[W_G] * w[W_U], p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
+    else:
+        for j in range(N_OBS2):
+            ds[S_OBS2 + j] = 0.0
+
+
+@njit(cache=True, inline="always")
 def deriv(p, s, xm, w, ds):
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observer_deriv(p, s, xm, ds)
+    matched_deriv(p, s, xm, w, ds)
     estimates(p, s, xm, w)
     ds[S_INT] = surface_q(p, xm, w)  # d/dt int q dt  (eq. 31)
 
@@ -152,8 +178,10 @@ def deriv(p, s, xm, w, ds):
 def output(p, pn, s, t, y, xm, w):
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
-    Eqs. (4)-(5), (20)-(21), (50)-(51).  Leaves the measured canonical state in ``xm``,
-    the estimates, ``q``, ``f`` and ``g`` in ``w``.
+    Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
+    subtracted (Remark 3's "reducing the switching gain"); with ``ULIM`` the output is
+    clipped to the actuator's range.  Leaves the measured canonical state in ``xm``, the
+    estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
     plant_canonical(y, pn, xm)
     estimates(p, s, xm, w)
@@ -161,24 +189,63 @@ def output(p, pn, s, t, y, xm, w):
     w[W_Q] = q
     w[W_F] = plant_f(xm, t, pn)
     w[W_G] = plant_g(xm, t, pn)
-    return (-w[W_F] - q + s[S_UN]) / w[W_G]
+    ueq = -w[W_F] - q
+    if p[P_COMP] == 1.0:
+        ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
+    u = (ueq + s[S_UN]) / w[W_G]
+    lim = p[P_ULIM]
+    if lim > 0.0:
+        if u > lim:
+            u = lim
+        elif u < -lim:
+            u = -lim
+    w[W_U] = u
+    return u
 
 
 @njit(cache=True, inline="always")
-def switch(p, s, xm, sigma_exact):
-    """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-31).
+def sign_estimate(p, s, xm, w, sigma_exact):
+    """``sgn(sigma)`` from the configured source; stores the sigma estimate behind it in ``s``.
+
+    Exact: the true sigma.  Remark 3 (eqs. 30-31): ``h = x_n + int q dt`` and
+    ``sgn(h(t_k) - h(t_k - LAG Ts))`` from a ring buffer of the last ``LAG`` values of h
+    (``tau = LAG Ts``; the paper's choice is ``LAG = 1``).  Observer (eq. 32):
+    ``xhat_n' = z4' = v4 + f + g u``, sigma = ``xhat_n' + q``.
+    """
+    sign = p[P_SIGN]
+    if sign == SIGN_EXACT:
+        est = sigma_exact
+    elif sign == SIGN_REMARK3:
+        h = xm[N_X - 1] + s[S_INT]  # h = x_n + int q dt  (eq. 31)
+        k = int(s[S_HIDX])
+        est = (h - s[S_HBUF + k]) / (p[P_LAG] * p[P_TS])  # eq. (30), tau = LAG Ts
+        s[S_HBUF + k] = h
+        k += 1
+        if k >= int(p[P_LAG]):
+            k = 0
+        s[S_HIDX] = k
+    else:
+        v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], p, P_DOB2_K, P_DOB2_MU)  # eq. (32)
+        est = v4 + w[W_F] + w[W_G] * w[W_U] + w[W_Q]
+    s[S_SIGEST] = est
+    return sgn(est)
+
+
+@njit(cache=True, inline="always")
+def switch(p, s, xm, w, sigma_exact):
+    """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-32).
 
     ``sigma_exact`` is used only with ``SIGN = exact``.  Updates ``s`` in place:
-    ``u_n(k+1) = e^{-T Ts} u_n(k) + (1 - e^{-T Ts})/T v(k)``.  Returns ``v``.
+    ``u_n(k+1) = e^{-T Ts} u_n(k) + (1 - e^{-T Ts})/T v(k)``, except that at the
+    actuator limit the filter holds where ``v`` would push further into it (no wind-up).
+    Returns ``v``.
     """
-    if p[P_SIGN] == SIGN_EXACT:
-        sg = sgn(sigma_exact)
-    else:
-        h = xm[N_X - 1] + s[S_INT]  # h = x_n + int q dt  (eq. 31)
-        sg = sgn(h - s[S_HPREV])  # eq. (30), tau = Ts
-        s[S_HPREV] = h
+    sg = sign_estimate(p, s, xm, w, sigma_exact)
     v = -p[P_GAIN] * sg  # eq. (7) / (23)
-    s[S_UN] = p[P_FA] * s[S_UN] + p[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
+    lim = p[P_ULIM]
+    drive = v * w[W_G]  # the direction v moves u in
+    if not (lim > 0.0 and ((w[W_U] >= lim and drive > 0.0) or (w[W_U] <= -lim and drive < 0.0))):
+        s[S_UN] = p[P_FA] * s[S_UN] + p[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
     s[S_V] = v
     s[S_SGN] = sg
     return v
@@ -207,7 +274,7 @@ def step(p, pn, s, t, y, accel, xm, w, ds):
     "discrete"`` runs the same three calls.  Returns ``u``.
     """
     u = output(p, pn, s, t, y, xm, w)
-    switch(p, s, xm, accel + w[W_Q])
+    switch(p, s, xm, w, accel + w[W_Q])
     advance(p, s, xm, w, ds)
     return u
 
@@ -219,7 +286,7 @@ def init(p, pn, s, y0, xm):
     Remark 4: ``z_1(t0) = x_i(t0)``, the other observer states 0 (the ESO likewise).
     """
     plant_canonical(y0, pn, xm)
-    for j in range(S_SIZE):
+    for j in range(S_HBUF + int(p[P_LAG])):
         s[j] = 0.0
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
@@ -228,4 +295,6 @@ def init(p, pn, s, y0, xm):
                 s[b + j] = p[P_Z0 + ch * N_OBS + j]
         elif p[P_MODE] != MODE_NONE:
             s[b] = xm[CHAN[ch]]
-    s[S_HPREV] = xm[N_X - 1] + s[S_INT]
+    s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
+    for j in range(int(p[P_LAG])):
+        s[S_HBUF + j] = xm[N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

@@ -25,14 +25,18 @@ from dataclasses import dataclass
 import numpy as np
 
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
-SIGN_EXACT, SIGN_REMARK3 = 0, 1
+SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2
+N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 
 # Parameter vector p: (name, size as a function of n, N and the number of channels, meaning)
 _PARAMS = (
     ("C", lambda n, N, nch: n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
     ("ALPHA", lambda n, N, nch: n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
     ("MODE", lambda n, N, nch: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
-    ("SIGN", lambda n, N, nch: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30)"),
+    ("SIGN", lambda n, N, nch: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30), 2 eq. (32)'s observer"),
+    ("LAG", lambda n, N, nch: 1, "Remark 3's tau in samples: sgn(h(t_k) - h(t_k - LAG Ts))"),
+    ("COMP", lambda n, N, nch: 1, "1: subtract eq. (32)'s estimate of d_n in u_eq"),
+    ("ULIM", lambda n, N, nch: 1, "actuator limit |u| <= ULIM (0: none); the filter does not wind up"),
     ("T", lambda n, N, nch: 1, "switching-filter constant T (eqs. 6, 22)"),
     ("GAIN", lambda n, N, nch: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
     ("TS", lambda n, N, nch: 1, "sampling period Ts (s)"),
@@ -45,6 +49,8 @@ _PARAMS = (
     ("ESO_B", lambda n, N, nch: 1, "b of eq. (39)"),
     ("DOB_K", lambda n, N, nch: N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
     ("DOB_MU", lambda n, N, nch: N, "mu_j of eq. (35)"),
+    ("DOB2_K", lambda n, N, nch: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
+    ("DOB2_MU", lambda n, N, nch: N_OBS2, "mu_j of eq. (32)"),
     ("Z0_SET", lambda n, N, nch: 1, "1: start the observers from Z0, 0: from Remark 4"),
     ("Z0", lambda n, N, nch: nch * N, "observer initial states (sized per structure, see Layout)"),
 )
@@ -71,11 +77,15 @@ class Layout:
         Number of measured (physical) signals ``y``.
     channels : tuple of int
         0-based observed mismatched channels ``i`` (``x_i' = x_{i+1} + d_i``).
+    lag : int
+        Remark 3's ``tau`` in samples: the length of the ring buffer of ``h`` at the end of
+        the state.  It sizes the state only (``S_SIZE``), not the compiled kernel.
     """
 
     n: int
     ny: int
     channels: tuple
+    lag: int = 1
 
     @property
     def N(self) -> int:
@@ -91,19 +101,27 @@ class Layout:
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch}
         c.update(_offsets(_PARAMS, n, N, nch, "P_"))
-        # state s: observer block, Remark-3 integral (the continuous part, S_NC long), then memory
-        c.update(S_OBS=0, S_INT=nch * N, S_NC=nch * N + 1)
-        c.update(S_UN=c["S_NC"], S_HPREV=c["S_NC"] + 1, S_V=c["S_NC"] + 2, S_SGN=c["S_NC"] + 3,
-                 S_SIZE=c["S_NC"] + 4)
-        # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'), f, g
-        c.update(W_EST=0, W_Q=nch * n, W_F=nch * n + 1, W_G=nch * n + 2, W_SIZE=nch * n + 3)
-        c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO,
-                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3)
+        # state s: observer block, eq. (32)'s observer, Remark-3 integral (the continuous part,
+        # S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind it, and the ring
+        # buffer of h (its position, then LAG values)
+        c.update(S_OBS=0, S_OBS2=nch * N, S_INT=nch * N + N_OBS2, S_NC=nch * N + N_OBS2 + 1)
+        m = c["S_NC"]
+        c.update(S_UN=m, S_V=m + 1, S_SGN=m + 2, S_SIGEST=m + 3, S_HIDX=m + 4, S_HBUF=m + 5)
+        c["S_SIZE"] = c["S_HBUF"] + self.lag
+        # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'),
+        # f, g, and the applied u (held over the sample)
+        e = nch * n
+        c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_SIZE=e + 4)
+        c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO, N_OBS2=N_OBS2,
+                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3, SIGN_OBSERVER=SIGN_OBSERVER)
         return c
 
     def python_constants(self) -> str:
-        """Module-level Python assignments (numba freezes them as compile-time constants)."""
-        lines = [f"{k} = {v}" for k, v in self.constants().items()]
+        """Module-level Python assignments (numba freezes them as compile-time constants).
+
+        ``S_SIZE`` is left out: it depends on the runtime ``LAG``, and the kernel never needs it.
+        """
+        lines = [f"{k} = {v}" for k, v in self.constants().items() if k != "S_SIZE"]
         chan = ", ".join(str(i) for i in self.channels) + ("," if self.nch == 1 else "")
         lines.append(f"CHAN = ({chan})" if self.nch else "CHAN = (0,)  # no observed channel: unused")
         return "\n".join(lines) + "\n"
@@ -127,25 +145,43 @@ class Layout:
         """``(NAME, meaning)`` of each parameter block."""
         return [(name, doc) for name, _, doc in _PARAMS]
 
-    def state_names(self, mode: int) -> list:
-        """Names of the continuous states in use for a controller ``mode`` (observer, integral)."""
+    def state_names(self, mode: int, obs2: bool = False) -> list:
+        """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, integral)."""
         names = []
         for i in self.channels:
             if mode == MODE_DOB:
                 names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
             elif mode == MODE_ESO:
                 names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
+        if obs2:
+            names += [f"z{j + 4}_ch{self.n}" for j in range(N_OBS2)]  # eq. (32): z4, z5, z6
         return names + ["h_integral"]
 
-    def state_slots(self, mode: int) -> np.ndarray:
+    def all_state_names(self, mode: int, obs2: bool = False) -> list:
+        """A name for every entry of the state ``s`` (unused observer slots included)."""
+        k = self.constants()
+        names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
+        for name, slot in zip(self.state_names(mode, obs2), self.state_slots(mode, obs2)):
+            names[int(slot)] = name
+        for key in ("UN", "V", "SGN", "SIGEST", "HIDX"):
+            names[k[f"S_{key}"]] = key.lower()
+        for j in range(self.lag):
+            names[k["S_HBUF"] + j] = f"h_buffer{j}"
+        return names
+
+    def state_slots(self, mode: int, obs2: bool = False) -> np.ndarray:
         """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
         per = self.N if mode == MODE_DOB else 2 if mode == MODE_ESO else 0
         idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
-        return np.array(idx + [self.nch * self.N], dtype=np.int64)
+        k = self.constants()
+        if obs2:
+            idx += [k["S_OBS2"] + j for j in range(N_OBS2)]
+        return np.array(idx + [k["S_INT"]], dtype=np.int64)
 
 
 def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, gain: float, Ts: float,
-                 obs_substeps: int, eso: tuple, dob_k, dob_mu, z0=None) -> np.ndarray:
+                 obs_substeps: int, eso: tuple, dob_k, dob_mu, z0=None, compensate: bool = False,
+                 u_limit: float = 0.0, dob2_k=(0.0,) * N_OBS2, dob2_mu=(0.0,) * N_OBS2) -> np.ndarray:
     """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
     k = layout.constants()
     p = np.zeros(k["P_SIZE"])
@@ -153,13 +189,15 @@ def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, ga
     p[k["P_C"]:k["P_C"] + n] = c
     p[k["P_ALPHA"]:k["P_ALPHA"] + n] = alpha
     fa = math.exp(-T * Ts)
-    values = {"MODE": mode, "SIGN": sign, "T": T, "GAIN": gain, "TS": Ts, "FA": fa, "FB": (1.0 - fa) / T,
+    values = {"MODE": mode, "SIGN": sign, "LAG": layout.lag, "COMP": float(compensate), "ULIM": u_limit, "T": T, "GAIN": gain, "TS": Ts, "FA": fa, "FB": (1.0 - fa) / T,
               "OBS_SUB": obs_substeps, "OBS_H": Ts / obs_substeps,
               "ESO_A1": eso[0], "ESO_A2": eso[1], "ESO_B": eso[2]}
     for name, v in values.items():
         p[k[f"P_{name}"]] = v
     p[k["P_DOB_K"]:k["P_DOB_K"] + N] = dob_k
     p[k["P_DOB_MU"]:k["P_DOB_MU"] + N] = dob_mu
+    p[k["P_DOB2_K"]:k["P_DOB2_K"] + N_OBS2] = dob2_k
+    p[k["P_DOB2_MU"]:k["P_DOB2_MU"] + N_OBS2] = dob2_mu
     if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
         p[k["P_Z0_SET"]] = 1.0
         p[k["P_Z0"]:k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()

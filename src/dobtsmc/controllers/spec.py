@@ -9,11 +9,11 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
-from .layout import MODE_DOB, MODE_ESO, MODE_NONE, SIGN_EXACT, SIGN_REMARK3, Layout, build_params
+from .layout import MODE_DOB, MODE_ESO, MODE_NONE, N_OBS2, SIGN_EXACT, SIGN_OBSERVER, SIGN_REMARK3, Layout, build_params
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
-SIGN_MODES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3}
+SIGN_MODES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
 
 
 def alpha_eq37(alpha, n):
@@ -99,6 +99,14 @@ class ControllerSpec:
         Number of measured physical signals (0: ``n``, a canonical plant).
     obs_substeps : int
         Forward-Euler substeps of the discrete observer update per sample (``observer.substeps``).
+    sign_lag : int
+        Remark 3's ``tau`` in samples (``controller.sign_lag``; the paper: 1).
+    compensate : bool
+        Subtract eq. (32)'s estimate of ``d_n`` in ``u_eq`` (``controller.compensate_matched``).
+    u_limit : float
+        Actuator limit ``|u| <= u_limit`` (``plant.u_limit``; 0 = none).
+    dob2_L, dob2_lambda, dob2_mu
+        Eq. (32)'s observer on the matched channel (``observer.dob2.*``; 3 lambdas and mus).
     """
 
     kind: str
@@ -120,6 +128,12 @@ class ControllerSpec:
     eso_z0: tuple | None = None
     ny: int = 0
     obs_substeps: int = 1
+    sign_lag: int = 1
+    compensate: bool = False
+    u_limit: float = 0.0
+    dob2_L: float = 5.0
+    dob2_lambda: tuple = (6.0, 11.0, 6.0)
+    dob2_mu: tuple = (18.0, 6.0, 2.0)
     _params: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -158,6 +172,16 @@ class ControllerSpec:
         if not (isinstance(self.obs_substeps, int) and not isinstance(self.obs_substeps, bool)
                 and 1 <= self.obs_substeps <= 10_000):
             raise ConfigError("observer.substeps", self.obs_substeps, "must be an integer in [1, 10000]")
+        if not (isinstance(self.sign_lag, int) and not isinstance(self.sign_lag, bool) and 1 <= self.sign_lag <= 10_000):
+            raise ConfigError("controller.sign_lag", self.sign_lag, "must be an integer in [1, 10000] (samples)")
+        if not isinstance(self.compensate, bool):
+            raise ConfigError("controller.compensate_matched", self.compensate, "must be true or false")
+        if isinstance(self.u_limit, bool) or not isinstance(self.u_limit, (int, float)) or not (
+                0 <= self.u_limit < math.inf):
+            raise ConfigError("plant.u_limit", self.u_limit, "must be a number >= 0 (0: no actuator limit)")
+        _pos("observer.dob2.L", self.dob2_L)
+        _poslist("observer.dob2.lambda", self.dob2_lambda, N_OBS2)
+        _poslist("observer.dob2.mu", self.dob2_mu, N_OBS2)
         object.__setattr__(self, "_params", self._build())
 
     @property
@@ -167,7 +191,7 @@ class ControllerSpec:
     @property
     def layout(self) -> Layout:
         """The kernel's array layout (the structure: n, measured signals, observed channels)."""
-        return Layout(self.n, self.ny or self.n, tuple(self.channels))
+        return Layout(self.n, self.ny or self.n, tuple(self.channels), self.sign_lag)
 
     def _build(self) -> np.ndarray:
         n, mode = self.n, self.mode
@@ -181,9 +205,16 @@ class ControllerSpec:
             z0 = np.zeros((nch, N))
             for ch in range(nch):
                 z0[ch, :2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
+        k2, _, mu2 = dob_coefficients(self.dob2_L, self.dob2_lambda, self.dob2_mu)  # eq. (32): the form of eq. (35)
         return build_params(self.layout, mode=mode, sign=SIGN_MODES[self.sign], c=self.c, alpha=alpha, T=self.T,
                             gain=self.gain, Ts=self.Ts, obs_substeps=self.obs_substeps,
-                            eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0)
+                            eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0,
+                            compensate=self.compensate, u_limit=float(self.u_limit), dob2_k=k2, dob2_mu=mu2)
+
+    @property
+    def uses_matched_observer(self) -> bool:
+        """Eq. (32)'s observer runs (sign from it, or matched compensation)."""
+        return self.sign == "observer" or self.compensate
 
     def params(self) -> np.ndarray:
         """The kernel's parameter vector ``p`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
@@ -191,7 +222,7 @@ class ControllerSpec:
 
     def state_names(self) -> list:
         """Names of the recorded controller states (observer states in use, Remark-3 integral)."""
-        return self.layout.state_names(self.mode)
+        return self.layout.state_names(self.mode, self.uses_matched_observer)
 
 
 def _z0(value, ch, N, key):

@@ -46,15 +46,9 @@ def _control():
     return control
 
 
-def kernel_state_names(layout, mode: int) -> list:
-    """A name for every entry of the kernel's state ``s`` (unused observer slots included)."""
-    k = layout.constants()
-    names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
-    for name, slot in zip(layout.state_names(mode), layout.state_slots(mode)):
-        names[int(slot)] = name
-    names[k["S_UN"]], names[k["S_HPREV"]] = "un", "h_prev"
-    names[k["S_V"]], names[k["S_SGN"]] = "v", "sgn_used"
-    return names
+def kernel_state_names(layout, mode: int, obs2: bool = False) -> list:
+    """A name for every entry of the kernel's state ``s`` (:meth:`Layout.all_state_names`)."""
+    return layout.all_state_names(mode, obs2)
 
 
 def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None,

@@ -48,6 +48,13 @@ def dob_coefficients(L, lam, mu):
 
 
 @njit(cache=True, inline="always")
+def dob_v1(z, base, N, xi, p, ok, om):
+    """``v_1 = phi_1(z_1 - x_i) + z_2`` of eq. (34)-(35): the estimate of ``x_i' - x_{i+1}``."""
+    s = z[base] - xi
+    return -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
+
+
+@njit(cache=True, inline="always")
 def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
     """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
 
@@ -58,8 +65,7 @@ def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
     ``N`` (a compile-time constant in a kernel, so 1/2 becomes a square root).
     Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
     """
-    s = z[base] - xi
-    vprev = -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
+    vprev = dob_v1(z, base, N, xi, p, ok, om)
     dz[base] = vprev + xnext  # eq. (34), first line
     v1 = vprev
     for j in range(1, N - 1):

@@ -41,6 +41,7 @@ def adapt_defaults(data, model, user_plant):
         dist.setdefault(f"d{i}_on", 0.0)
     if n != 2:
         data["noise"]["level"] = [0.0] * n
+        data["noise"]["quantum"] = [0.0] * n
 
 
 def plant_model(section):

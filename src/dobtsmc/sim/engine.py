@@ -29,7 +29,7 @@ def signal_names(scenario, spec):
     names = [f"x{i}" for i in range(1, n + 1)]
     if plant.kind == "physical":
         names += [f"plant_{s}" for s in plant.state_names]
-    names += ["u", "un", "v", "sigma", "sgn_used"]
+    names += ["u", "un", "v", "sigma", "sgn_used", "sigma_est"]
     labels = plant.disturbance_labels()
     names += list(labels)
     if spec.kind != "tsmc":  # TSMC has no observer
@@ -91,14 +91,18 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
     pc = spec.params()
     pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
-    s0 = initial_state(eng, pc, pn, layout, scenario.x0 + noise[0])  # Remark 4 from the first measurement
+    quant = np.ascontiguousarray(scenario.quantum, dtype=np.float64)
+    y0 = np.empty(scenario.plant.nphys)
+    eng.measure(np.ascontiguousarray(scenario.x0), noise, 0, quant, y0)  # the loop's own sensor model
+    s0 = initial_state(eng, pc, pn, layout, y0)  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
-    slots = layout.state_slots(spec.mode)
+    slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
     nhat = layout.nch if spec.kind != "tsmc" else 0
     status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
-                               nsteps, nsub, noise, mode == "discrete", integral == "rk4", rec, every, slots, nhat)
+                               nsteps, nsub, noise, quant, int(sim["delay"]), mode == "discrete", integral == "rk4",
+                               rec, every, slots, nhat)
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:

@@ -44,15 +44,21 @@ def plant_deriv(t, xp, u, p, pn, don, dc, xc, w, dxp):
 
 
 @njit(cache=True, inline="always")
-def measure(xp, noise, kn, ym):
-    """Measurement: the physical state plus the noise of sample ``kn`` (held over the sample)."""
+def measure(xp, noise, kn, quant, ym):
+    """Measurement: the physical state plus the noise of sample ``kn`` (held over the sample).
+
+    A sensor with a resolution ``quant[j] > 0`` reports the nearest multiple of it
+    (``floor(y / q + 1/2) q``: halves round up).
+    """
     for j in range(N_Y):
         ym[j] = xp[j] + noise[kn, j]
+        if quant[j] > 0.0:
+            ym[j] = quant[j] * math.floor(ym[j] / quant[j] + 0.5)
 
 
 @njit(cache=True, inline="always")
 def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
-    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, lumped d, d_hat, controller states."""
+    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states."""
     c = 0
     rec[row, c] = t
     c += 1
@@ -68,7 +74,8 @@ def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
     rec[row, c + 2] = v
     rec[row, c + 3] = sigma
     rec[row, c + 4] = s[S_SGN]
-    c += 5
+    rec[row, c + 5] = s[S_SIGEST]
+    c += 6
     for j in range(N_X - 1):
         rec[row, c] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
         c += 1
@@ -83,14 +90,15 @@ def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
 
 
 @njit(cache=True, nogil=True)
-def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, int_rk4, rec_, every, slots_,
-        nhat):
+def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, quant_, delay, discrete, int_rk4, rec_, every,
+        slots_, nhat):
     """Sampled-data closed loop; returns ``(status, k, which)`` -- status 1 = non-finite.
 
     At each sample ``t_k = k Ts``: measure, control (:func:`output`), the switching term
     (:func:`switch`, with the exact sigma from the truth), record; then the observer
     (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
-    ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.
+    ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
+    computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
     """
     nx = xp0.size
     # owners (alive for the whole call) ...
@@ -100,7 +108,8 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
     o_n = np.zeros(4 * N_X)
     o_x = np.zeros(7 * nx)
     o_c = np.zeros(6 * S_NC)
-    o_cw = np.zeros(W_SIZE + S_SIZE)
+    o_cw = np.zeros(W_SIZE + S_NC)
+    o_u = np.zeros(delay + 1)
     # ... and unowned views of them for the hot loop (see rawview)
     p = rawf(p_)
     pn = rawf(pn_)
@@ -125,7 +134,9 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
     dcs = bc[0:S_NC]
     bw = rawf(o_cw)
     w = bw[0:W_SIZE]
-    ct = bw[W_SIZE:W_SIZE + S_SIZE]
+    ct = bw[W_SIZE:W_SIZE + S_NC]
+    ubuf = rawf(o_u)
+    quant = rawf(quant_)
     cont = not discrete
     qs = cont and not int_rk4  # the Remark-3 integral's rate held at the sample's q
     noisy = noise.shape[0] > 1
@@ -135,21 +146,23 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
         t = k * Ts
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- measurement -> controller (held over [t, t + Ts): zero-order hold)
-        measure(xp, noise, kn, ym)
+        measure(xp, noise, kn, quant, ym)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
+        ubuf[k % (delay + 1)] = u
+        ua = ubuf[(k - delay) % (delay + 1)] if k >= delay else 0.0  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
-        plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+        plant_deriv(t, xp, ua, p, pn, don, dc, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
         sigma = cdot[N_X - 1] + w[W_Q]
-        v = switch(pc, s, xm, sigma)
+        v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1
         if k % every == 0:
             if noisy:  # the matched d_n as the model sees it, at the true state
-                dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * u
+                dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
             else:  # without noise the measured state is the true one: f and g of the control law
-                dm = cdot[N_X - 1] - w[W_F] - w[W_G] * u
+                dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
             record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots)
             row += 1
         if k == nsteps:
@@ -157,7 +170,8 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
         if discrete:  # observer as a discrete block at Ts (the deployed form)
             advance(pc, s, xm, w, dcs)
         # --- plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct, cont, qs)
+        hold(t, h, nsub, xp, s, ua, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct,
+             cont, qs)
         for j in range(nx):
             if not math.isfinite(xp[j]):
                 return 1, k + 1, j
@@ -168,8 +182,8 @@ def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, discrete, in
 
 
 @njit(cache=True, inline="always")
-def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct, cont,
-         qs):
+def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct,
+         cont, qs):
     """Hold: the plant (and, if ``cont``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
     ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth
@@ -193,24 +207,25 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xm
                 k1x[j] = dxp[j]
             if cont:  # the observer at the sample; q of the control law is the integral's rate
                 observer_deriv(pc, s, xm, k1c)
+                matched_deriv(pc, s, xm, w, k1c)
                 k1c[S_INT] = w[W_Q]
         else:
-            _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
+            _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
         for j in range(nx):
             xt[j] = xp[j] + 0.5 * h * k1x[j]
         for j in range(S_NC):
             ct[j] = s[j] + 0.5 * h * k1c[j]
-        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
+        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
         for j in range(nx):
             xt[j] = xp[j] + 0.5 * h * k2x[j]
         for j in range(S_NC):
             ct[j] = s[j] + 0.5 * h * k2c[j]
-        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
+        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
         for j in range(nx):
             xt[j] = xp[j] + h * k3x[j]
         for j in range(S_NC):
             ct[j] = s[j] + h * k3c[j]
-        _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
+        _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
         for j in range(nx):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if cont:
@@ -220,7 +235,7 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xm, xm
 
 
 @njit(cache=True, inline="always")
-def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, ds, with_ctrl, q_held):
+def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, dxp, ds, with_ctrl, q_held):
     """One RK4 stage: the plant, and (continuous mode) the observer fed the held-noise measurement.
 
     With ``q_held`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
@@ -228,10 +243,11 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, xc, wd, ym, xms, w, dxp, 
     """
     plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
     if with_ctrl:
-        measure(xp, noise, kn, ym)
+        measure(xp, noise, kn, quant, ym)
         plant_canonical(ym, pn, xms)
         if q_held:
             observer_deriv(pc, s, xms, ds)
+            matched_deriv(pc, s, xms, w, ds)
             ds[S_INT] = w[W_Q]
         else:
             deriv(pc, s, xms, w, ds)
@@ -251,11 +267,12 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
     bx = np.zeros(7 * nx)
     dxp = bx[nx:2 * nx]
     plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
-    none = np.zeros(max(S_SIZE, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
+    none = np.zeros(max(S_NC, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
     bc = np.zeros(6 * S_NC)
     noise = np.zeros((1, nx))
-    hold(t, Ts / nsub, nsub, xp, none, u, p, pn, don, dc, none, noise, 0, xc, wd, bx[0:nx], none, none, none, dxp,
-         bx, bc, none, False, False)
+    quant = np.zeros(nx)
+    hold(t, Ts / nsub, nsub, xp, none, u, p, pn, don, dc, none, noise, 0, quant, xc, wd, bx[0:nx], none, none, none,
+         dxp, bx, bc, none, False, False)
 
 
 @njit(cache=True)
