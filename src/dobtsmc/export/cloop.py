@@ -1,0 +1,164 @@
+"""C in the loop: the exported ``P.c`` as a shared library driving the simulator's true plant.
+
+:func:`run_c_in_loop` compiles ``DIR/P.c`` (``gcc -std=c99 -O2 -fPIC -shared``), loads it
+with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` with
+``sim.observer = "discrete"``, the exported step in place of the Python kernel:
+
+* at ``t_k = k Ts``: ``y_k`` = the true physical state + the scenario's noise of sample
+  ``k`` (:func:`dobtsmc.sim.engine.make_noise`), converted to ``P_real_t`` (``double`` or
+  ``float``, read from ``P.h``) as a C caller would;
+* ``u_k = P_step(y_k)`` (after ``P_init(y_0)``), widened to double;
+* the true plant over ``[t_k, t_k + Ts)`` under the held ``u_k``: the engine's own
+  :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).
+
+With a double export this is the simulator's discrete-observer run (tests/test_export_loop.py
+checks ``x1`` and ``u`` to 1e-12); with a single export it measures what float32 costs the
+closed loop.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+
+from ..errors import ConfigError, SimulationDiverged
+from ..sim.codegen import load_engine
+from ..sim.engine import make_noise
+
+REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
+
+
+def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
+    """``{"real": "double"|"float", "s_size": int, "ny": int, "ts": float}`` from ``DIR/P.h``."""
+    path = os.path.join(export_dir, f"{prefix}.h")
+    try:
+        with open(path) as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise ConfigError("export_dir", path, f"cannot be read ({exc.strerror}): run dobtsmc export first") from None
+    P = re.escape(prefix)
+    found = {"real": re.search(rf"typedef\s+(double|float)\s+{P}_real_t\s*;", text),
+             "s_size": re.search(rf"{P}_real_t\s+s\[(\d+)\]\s*;", text),
+             "ny": re.search(rf"#define\s+{P}_NY\s+(\d+)", text),
+             "ts": re.search(rf"#define\s+{P}_TS\s+([0-9.eE+-]+)f?", text)}
+    missing = [k for k, m in found.items() if m is None]
+    if missing:
+        raise ConfigError("export_dir", path, f"is not a dobtsmc export header with prefix {prefix!r} "
+                          f"(no {', '.join(missing)})")
+    return {"real": found["real"].group(1), "s_size": int(found["s_size"].group(1)),
+            "ny": int(found["ny"].group(1)), "ts": float(found["ts"].group(1))}
+
+
+def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ctypes.CDLL:
+    """``DIR/P.c`` compiled into ``work`` as a shared library and loaded."""
+    src = os.path.join(export_dir, f"{prefix}.c")
+    lib = os.path.join(work, f"lib{prefix}.so")
+    if shutil.which(cc) is None:
+        raise ConfigError("cc", cc, "a C compiler is needed to run the exported C in the loop")
+    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-I", export_dir, "-o", lib, src, "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+    return ctypes.CDLL(lib)
+
+
+def _bind(lib: ctypes.CDLL, prefix: str, real, s_size: int) -> tuple:
+    """``(state struct class, P_init, P_step)`` with their ctypes signatures."""
+    class State(ctypes.Structure):
+        _fields_ = [("s", real * s_size), ("k", ctypes.c_int64)]
+
+    init, step = getattr(lib, f"{prefix}_init"), getattr(lib, f"{prefix}_step")
+    init.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
+    init.restype = None
+    step.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
+    step.restype = real
+    return State, init, step
+
+
+def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dobtsmc") -> dict:
+    """Closed loop of the exported C controller (``DIR/P.c``) and the scenario's true plant.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The true plant, disturbances, noise, ``sim.t_end``, ``sim.dt`` (must equal the
+        export's ``P_TS``) and ``sim.substeps``.
+    controller : str
+        The controller the export holds (names the run and its errors).
+    export_dir, prefix
+        An export folder of ``dobtsmc export`` and its prefix.
+
+    Returns
+    -------
+    dict
+        ``t`` (nsteps + 1), ``x`` (the true physical states, nsteps + 1 by nphys), ``x1``
+        (the true canonical x1), ``u`` (as returned by ``P_step``, widened to double),
+        ``real`` (``"double"`` or ``"float"``), ``state`` (the C state ``s[]`` after the
+        last step, widened to double; layout of :mod:`dobtsmc.controllers.layout`).
+
+    Raises
+    ------
+    ConfigError
+        If the export does not fit the scenario (``P_NY``, ``P_TS``) or cannot be built.
+    SimulationDiverged
+        At the first non-finite ``u`` or plant state.
+    """
+    hd = read_header(export_dir, prefix)
+    plant = scenario.plant
+    if hd["ny"] != plant.nphys:
+        raise ConfigError("export_dir", export_dir, f"{prefix}_NY = {hd['ny']}, the plant measures {plant.nphys}")
+    if abs(hd["ts"] - scenario.dt) > 1e-6 * scenario.dt:
+        raise ConfigError("sim.dt", scenario.dt, f"must equal the export's {prefix}_TS = {hd['ts']!r}")
+    real = REAL_TYPES[hd["real"]]
+    work = tempfile.mkdtemp(prefix="dobtsmc-cloop-")
+    try:
+        lib = load_library(export_dir, prefix, work)
+        State, c_init, c_step = _bind(lib, prefix, real, hd["s_size"])
+        out = _loop(scenario, controller, State, c_init, c_step, real)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)  # the loaded library stays mapped
+    out["real"] = hd["real"]
+    return out
+
+
+def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
+    """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, hold)."""
+    plant = scenario.plant
+    eng, dc = load_engine(plant, scenario.expressions, scenario.spec(controller).layout)
+    arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    p, pn, don = arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on)
+    Ts, nsub, n = float(scenario.dt), int(scenario.data["sim"]["substeps"]), scenario.nsteps
+    noise = make_noise(scenario)
+    noisy = noise.shape[0] > 1
+    nx = plant.nphys
+    xs = np.empty((n + 1, nx))
+    x1 = np.empty(n + 1)
+    u = np.empty(n + 1)
+    xc = np.zeros(plant.n)
+    xp = arr(scenario.x0).copy()
+    y = (real * nx)()
+    state = State()
+    for k in range(n + 1):
+        t = k * Ts
+        xs[k] = xp
+        eng.plant_canonical(xp, pn, xc)
+        x1[k] = xc[0]
+        row = noise[k if noisy else 0]
+        for j in range(nx):
+            y[j] = xp[j] + row[j]
+        if k == 0:
+            c_init(ctypes.byref(state), y)
+        u[k] = uk = float(c_step(ctypes.byref(state), y))
+        if not np.isfinite(uk):
+            raise SimulationDiverged(controller, t, "u (exported C in the loop)")
+        if k == n:
+            break
+        eng.plant_sample(t, xp, uk, p, pn, don, dc, Ts, nsub)
+        if not np.all(np.isfinite(xp)):
+            raise SimulationDiverged(controller, t + Ts, "plant state (exported C in the loop)")
+    return {"t": np.arange(n + 1) * Ts, "x": xs, "x1": x1, "u": u, "state": np.array(state.s[:], dtype=np.float64)}
