@@ -68,16 +68,22 @@ def size(tool: str, path: str) -> dict:
     return {"text": text, "data": data, "bss": bss}
 
 
+def _fname(name: str) -> str:
+    """One name for a function in both files: .ci says "FILE:f.constprop.0" for a static clone, .su "f.constprop"."""
+    return re.sub(r"\.\d+$", "", name.rsplit(":", 1)[-1])
+
+
 def parse_callgraph(ci: str, su: str) -> tuple[dict, dict]:
     """(frames {function: bytes}, edges {function: set of callees}) from the .su and .ci files."""
     frames, edges = {}, {}
     with open(su) as fh:
         for line in fh:
             loc, nbytes, _ = line.rstrip("\n").split("\t")
-            frames[loc.rsplit(":", 1)[-1]] = int(nbytes)
-    with open(ci) as fh:
+            frames[_fname(loc)] = int(nbytes)
+    with open(ci) as fh:  # static functions (and their .constprop clones) are named "FILE:function" here
         for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', fh.read()):
-            edges.setdefault(m.group(1), set()).add(m.group(2))
+            src, dst = (_fname(name) for name in m.groups())
+            edges.setdefault(src, set()).add(dst)
     return frames, edges
 
 
@@ -145,9 +151,14 @@ def qemu_replay(e: ec.Export, work: str) -> dict:
         if b.returncode != 0:
             res["p_test"] = f"build failed: {b.stderr.strip()[-400:]}"
         else:
-            t = run(["qemu-arm", ptest], cwd=e.dir)
+            t = run(["qemu-arm", ptest, f"{e.prefix}_vectors.csv"], cwd=e.dir)
             lines = (t.stdout.strip() or t.stderr.strip() or "(no output)").splitlines()
-            res["p_test"] = f"exit {t.returncode}: {lines[-1]}"
+            try:  # the export's P_test prints {samples, max_abs_diff, max_abs_u, twin_mismatch}
+                j = json.loads(lines[-1])
+                res["p_test"] = (f"exit {t.returncode}: {j['samples']} samples, max |du| {j['max_abs_diff']:.3g}, "
+                                 f"twin mismatch {j['twin_mismatch']}")
+            except (ValueError, KeyError):
+                res["p_test"] = f"exit {t.returncode}: {lines[-1]}"
     return res
 
 
@@ -156,13 +167,15 @@ def main() -> int:
     ap.add_argument("--dir", help="export folder (double)")
     ap.add_argument("--dir-single", help="export folder (single)")
     ap.add_argument("--prefix", default="dobtsmc")
-    ap.add_argument("--t-end", type=float, default=None, help="numerical example length for export_controller")
+    ap.add_argument("--t-end", type=float, default=None, help="scenario length for export_controller")
+    ap.add_argument("--scenario", default="numerical", help="scenario exported when no --dir is given")
+    ap.add_argument("--set", action="append", default=[], help="scenario override (e.g. controller.sign=remark3)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     missing = {part: [t for t in tools if shutil.which(t) is None] for part, tools in TOOLS.items()}
     out = {"missing_tools": [t for ts in missing.values() for t in ts], "m4": {}, "qemu": {}}
     with tempfile.TemporaryDirectory(prefix="bench-embedded-") as work:
-        ex = ec.prepare(work, a.prefix, {"double": a.dir, "single": a.dir_single}, a.t_end)
+        ex = ec.prepare(work, a.prefix, {"double": a.dir, "single": a.dir_single}, a.t_end, a.scenario, tuple(a.set))
         out["law"] = ex["double"].law
         for p, e in ex.items():
             if not missing["m4"]:

@@ -49,15 +49,15 @@ def bench_c(e: ec.Export, work: str, total_steps: int) -> dict:
             "cflags": "-std=c99 -O2"}
 
 
-def bench_python(rows: np.ndarray, steps: int, repeats: int) -> dict:
+def bench_python(rows: np.ndarray, steps: int, repeats: int, scenario: str = "numerical", sets: tuple = ()) -> dict:
     from dobtsmc import load_scenario
     from dobtsmc.controllers.discrete import DiscreteController
 
-    sc = load_scenario("numerical")
+    sc = load_scenario(scenario, list(sets))
     ctl = DiscreteController(sc, "dobtsmc")
     ys = np.ascontiguousarray(np.resize(rows[:, 1:-1], (steps, rows.shape[1] - 2)))
     if ys.shape[1] != ctl.layout.ny:
-        raise ValueError(f"the vectors have {ys.shape[1]} y columns, the numerical controller takes {ctl.layout.ny}")
+        raise ValueError(f"the vectors have {ys.shape[1]} y columns, the {scenario} controller takes {ctl.layout.ny}")
     ctl.reset(ys[0])
     for k in range(min(steps, 1000)):       # warm-up
         ctl.step(k * sc.dt, ys[k])
@@ -69,7 +69,7 @@ def bench_python(rows: np.ndarray, steps: int, repeats: int) -> dict:
             ctl.step(k * sc.dt, ys[k])
         runs.append((time.perf_counter() - t0) / steps * 1e6)
     return {"us_per_step_median": statistics.median(runs), "us_per_step_min": min(runs), "steps": steps,
-            "repeats": repeats, "controller": "dobtsmc (numerical)"}
+            "repeats": repeats, "controller": f"dobtsmc ({scenario})"}
 
 
 def _slave_loop(fmu: str, rows: np.ndarray, ts: float, repeats: int) -> list:
@@ -139,20 +139,23 @@ def main() -> int:
     ap.add_argument("--dir", help="export folder (double)")
     ap.add_argument("--dir-single", help="export folder (single)")
     ap.add_argument("--prefix", default="dobtsmc")
-    ap.add_argument("--t-end", type=float, default=None, help="numerical example length for export_controller")
+    ap.add_argument("--t-end", type=float, default=None, help="scenario length for export_controller")
+    ap.add_argument("--scenario", default="numerical", help="scenario exported when no --dir is given")
+    ap.add_argument("--set", action="append", default=[], help="scenario override (e.g. controller.sign=remark3)")
     ap.add_argument("--c-steps", type=int, default=5_000_000, help="C steps timed in all (>= 7 replays)")
     ap.add_argument("--py-steps", type=int, default=20_000)
     ap.add_argument("--repeats", type=int, default=5, help="Python and FMU loop repeats")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-export-") as work:
-        ex = ec.prepare(work, a.prefix, {"double": a.dir, "single": a.dir_single}, a.t_end)
+        ex = ec.prepare(work, a.prefix, {"double": a.dir, "single": a.dir_single}, a.t_end, a.scenario, tuple(a.set))
         out = {"law": ex["double"].law, "ts": ex["double"].ts, "c": {}, "fmu": {}}
         for p, e in ex.items():
             rows = load_rows(e)
             out["c"][p] = bench_c(e, work, a.c_steps)
             out["fmu"][p] = bench_fmu(e, rows, work, a.repeats)
-        out["python"] = bench_python(load_rows(ex["double"]), a.py_steps, a.repeats)
+        d = ex["double"]
+        out["python"] = bench_python(load_rows(d), a.py_steps, a.repeats, d.scenario, d.sets)
     if a.json:
         print(json.dumps(out, indent=2))
     else:
@@ -162,6 +165,9 @@ def main() -> int:
 
 def report(out: dict) -> None:
     print(f"law: {out['law']}   Ts = {out['ts']:g} s")
+    print("(the golden u is the double Python kernel's: a single export replayed open loop drifts from it,\n"
+          " as float32 flips Remark-3 signs of a sigma near 0 and u_n integrates them with no feedback;\n"
+          " check single precision in closed loop: dobtsmc.export.cloop.run_c_in_loop)")
     for p in ("double", "single"):
         c, f = out["c"][p], out["fmu"][p]
         print(f"C P_step ({p}, -O2)          {c['ns_per_step_median']:10.2f} ns/call  (min {c['ns_per_step_min']:.2f}; "

@@ -1,18 +1,28 @@
 #!/usr/bin/env python3
-"""Speed of the compiled engine on the numerical example (Sec. 4.1), next to a hand-written C loop.
+"""Speed of the compiled engine on the numerical example (Sec. 4.1) against the C yardstick.
 
-Prints ns per step per controller (recording on, after warm-up, median of N runs),
-the compile / cold-start seconds and the ratio to the C reference measured in the
-same run (benchmarks/c_ref).  Not a test: the machines are shared and noisy, so
-compare ratios measured together, and quote medians.
+The yardstick is /work/shared/perf/closed_loop_ref.c (``--ref``; its README): a hand-written
+C99 loop of the same closed loop in the engine's default setting, compiled here with
+``gcc -std=c99 -O2``.  The machine is shared and its speed drifts, so the comparison is
+interleaved run by run: for each pair, one ``closed_loop_ref time CTRL 1 literal`` (its
+``median_s`` of one timed 200 000-step run after its warm-up) then one timed
+``simulate(sc, CTRL)`` in a warm worker process; the figure is the median of the per-pair
+ratios engine / C, per controller (TSMC, ESOSMC, DOBTSMC).
 
-    python benchmarks/bench_sim.py [--json] [--repeats 7] [--no-c] [--no-compile]
+Engines (``--engines``): ``new`` (this tree, defaults), ``rk4`` (this tree with
+``sim.integral=rk4``, the previous default), ``old`` (``--old-src``, the pre-change
+engine, run with its own ``DOBTSMC_CACHE_DIR``).  Each runs in its own worker subprocess
+(PYTHONPATH = its src), so all are measured the same way.  Also the bare compiled loop
+(``eng.run`` with a preallocated record) in this process.  Not a test.
+
+    python benchmarks/bench_sim.py [--pairs 7] [--engines new,rk4,old] [--json]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -20,93 +30,147 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-
-
-def cold_start(env_extra=None):
-    """Seconds for a new process to import, load the engine and run 3 controllers x 20 s."""
-    code = ("import time; t=time.perf_counter();"
-            "from dobtsmc import load_scenario, simulate;"
-            "sc=load_scenario('numerical');[simulate(sc,c) for c in sc.controllers];"
-            "print(time.perf_counter()-t)")
-    env = dict(os.environ, **(env_extra or {}))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-    return float(out.stdout.strip())
-
-
-def cli_wall(args):
+SRC = os.path.join(os.path.dirname(HERE), "src")
+REF = "/work/shared/perf/closed_loop_ref.c"
+CTRLS = {"tsmc": 0, "esosmc": 1, "dobtsmc": 2}
+WORKER = r"""
+import sys, time
+from dobtsmc import load_scenario, simulate
+sc = load_scenario("numerical", sys.argv[1:])
+for c in ("tsmc", "esosmc", "dobtsmc"):
+    simulate(sc, c)
+print("ready", flush=True)
+for line in sys.stdin:
+    c = line.strip()
     t = time.perf_counter()
-    with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out", d] + args,
-                       check=True, capture_output=True)
-    return time.perf_counter() - t
+    simulate(sc, c)
+    print(time.perf_counter() - t, flush=True)
+"""
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--no-c", action="store_true")
-    ap.add_argument("--no-compile", action="store_true", help="skip the compile from an empty cache (~20 s)")
-    a = ap.parse_args()
+class Worker:
+    """A warm Python process running ``simulate`` on request (one engine version)."""
 
-    from dobtsmc import load_scenario, simulate
+    def __init__(self, src: str, sets: list, cache: str | None):
+        env = dict(os.environ, PYTHONPATH=src)
+        if cache:
+            env["DOBTSMC_CACHE_DIR"] = cache
+        self.p = subprocess.Popen([sys.executable, "-c", WORKER, *sets], stdin=subprocess.PIPE,
+                                  stdout=subprocess.PIPE, text=True, env=env)
+        line = self.p.stdout.readline().strip()
+        if line != "ready":
+            raise RuntimeError(f"worker ({src}) did not start: {line!r}")
+
+    def time(self, ctrl: str) -> float:
+        self.p.stdin.write(ctrl + "\n")
+        self.p.stdin.flush()
+        return float(self.p.stdout.readline())
+
+    def close(self) -> None:
+        self.p.stdin.close()
+        self.p.wait(timeout=60)
+
+
+def build_ref(ref: str, work: str) -> str:
+    exe = os.path.join(work, "closed_loop_ref")
+    subprocess.run(["gcc", "-std=c99", "-O2", ref, "-o", exe, "-lm"], check=True, capture_output=True)
+    return exe
+
+
+def c_time(exe: str, ctrl: str) -> float:
+    out = subprocess.run([exe, "time", str(CTRLS[ctrl]), "1", "literal"], check=True, capture_output=True,
+                         text=True)
+    return float(json.loads(out.stdout)["median_s"])
+
+
+def interleaved(exe: str, workers: dict, pairs: int) -> dict:
+    """Per engine and controller: C and engine seconds of each pair, and the median ratio."""
+    out = {e: {c: {"c_s": [], "engine_s": []} for c in CTRLS} for e in workers}
+    for _ in range(pairs):
+        for c in CTRLS:
+            for e, w in workers.items():
+                out[e][c]["c_s"].append(c_time(exe, c))
+                out[e][c]["engine_s"].append(w.time(c))
+    for e in out:
+        for c, r in out[e].items():
+            ratios = [a / b for a, b in zip(r["engine_s"], r["c_s"])]
+            r["ratio_median"] = round(statistics.median(ratios), 3)
+            r["ratios"] = [round(x, 3) for x in ratios]
+            r["engine_ns_per_step_median"] = round(statistics.median(r["engine_s"]) / 200_000 * 1e9, 1)
+            r["c_ns_per_step_median"] = round(statistics.median(r["c_s"]) / 200_000 * 1e9, 1)
+    return out
+
+
+def bare_loop(repeats: int) -> dict:
+    """ns per step of the compiled loop alone (preallocated record), this tree, in this process."""
+    import numpy as np
+
+    from dobtsmc import load_scenario
+    from dobtsmc.sim.codegen import load_engine
+    from dobtsmc.sim.engine import initial_state, make_noise, signal_names
 
     sc = load_scenario("numerical")
-    out = {"scenario": "numerical", "steps": sc.nsteps, "repeats": a.repeats, "ns_per_step": {}, "runs_ns_per_step": {}}
-    for c in ("tsmc", "esosmc", "dobtsmc"):
-        simulate(sc, c)  # warm-up
-        runs = []
-        for _ in range(a.repeats):
-            t = time.perf_counter()
-            res = simulate(sc, c)
-            runs.append((time.perf_counter() - t) / sc.nsteps * 1e9)
-        out["ns_per_step"][c] = round(statistics.median(runs), 1)
-        out["runs_ns_per_step"][c] = [round(x, 1) for x in runs]
-        out.setdefault("signals_recorded", {})[c] = 1 + len(res.names)
-    # the bare compiled loop with a preallocated, already-touched record (what the C loop times)
-    import numpy as np
-    from dobtsmc.sim.codegen import load_engine
-    from dobtsmc.sim.engine import make_noise, signal_names
-    eng = load_engine(sc.plant, sc.expressions)
-    out["loop_ns_per_step"] = {}
-    for c in ("tsmc", "esosmc", "dobtsmc"):
+    sim = sc.data["sim"]
+    out = {}
+    for c in CTRLS:
         spec = sc.spec(c)
-        ci, cp, chan = spec.arrays()
-        cs0, mem0 = spec.initial_state(sc.x0.copy())
-        noise = make_noise(sc)
+        eng, dc = load_engine(sc.plant, sc.expressions, spec.layout)
+        pc, pn, noise = spec.params(), np.ascontiguousarray(sc.pn, dtype=np.float64), make_noise(sc)
+        s0 = initial_state(eng, pc, pn, spec.layout, sc.x0 + noise[0])
         rec = np.zeros((sc.nsteps + 1, 1 + len(signal_names(sc, spec))))
+        slots = spec.layout.state_slots(spec.mode)
+        nhat = spec.layout.nch if spec.kind != "tsmc" else 0
         runs = []
-        for _ in range(a.repeats):
+        for _ in range(repeats + 1):
             t = time.perf_counter()
-            eng.run(sc.x0, sc.p, sc.pn, sc.switch_on, ci, cp, chan, cs0, mem0, sc.dt, sc.nsteps, 1, noise,
-                    False, rec, 1)
+            eng.run(sc.x0, sc.p, pn, sc.switch_on, dc, pc, s0, sc.dt, sc.nsteps, int(sim["substeps"]), noise,
+                    False, sim["integral"] == "rk4", rec, 1, slots, nhat)
             runs.append((time.perf_counter() - t) / sc.nsteps * 1e9)
-        out["loop_ns_per_step"][c] = round(statistics.median(runs), 1)
-    if not a.no_c:
+        out[c] = round(statistics.median(runs[1:]), 1)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--pairs", type=int, default=7)
+    ap.add_argument("--engines", default="new,rk4,old")
+    ap.add_argument("--ref", default=REF)
+    ap.add_argument("--old-src", default="/work/wt-old/src")
+    ap.add_argument("--old-cache", default=None, help="DOBTSMC_CACHE_DIR of the old engine (default: a temp dir)")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    if shutil.which("gcc") is None or not os.path.isfile(a.ref):
+        print(f"gcc or the yardstick {a.ref} is missing: nothing to compare with")
+        return 0
+    engines = [e for e in a.engines.split(",") if e]
+    with tempfile.TemporaryDirectory(prefix="bench-sim-") as work:
+        exe = build_ref(a.ref, work)
+        specs = {"new": (SRC, [], None), "rk4": (SRC, ["sim.integral=rk4"], None),
+                 "old": (a.old_src, [], a.old_cache or os.path.join(work, "old-cache"))}
+        workers = {e: Worker(*specs[e]) for e in engines}
         try:
-            from benchmarks.c_ref.build_and_run import run_c_reference
-            ref = run_c_reference(repeats=a.repeats)
-        except Exception as exc:  # gcc missing etc.
-            ref = None
-            out["c_reference_error"] = str(exc)
-        if ref:
-            out["c_ns_per_step"] = {k: v["ns_per_step"] for k, v in ref.items()}
-            out["ratio_to_c"] = {k: round(out["ns_per_step"][k] / v["ns_per_step"], 3) for k, v in ref.items()}
-            out["loop_ratio_to_c"] = {k: round(out["loop_ns_per_step"][k] / v["ns_per_step"], 3)
-                                      for k, v in ref.items()}
-    out["cold_start_s_warm_cache"] = round(statistics.median(cold_start() for _ in range(3)), 3)
-    out["cli_simulate_numerical_wall_s"] = round(statistics.median(cli_wall([]) for _ in range(3)), 3)
-    out["cli_simulate_numerical_no_plots_wall_s"] = round(statistics.median(cli_wall(["--no-plots"]) for _ in range(3)), 3)
-    if not a.no_compile:
-        with tempfile.TemporaryDirectory() as d:
-            out["compile_cold_cache_s"] = round(cold_start({"DOBTSMC_CACHE_DIR": d, "NUMBA_CACHE_DIR": d}), 2)
+            res = {"pairs": a.pairs, "ref": a.ref, "interleaved": interleaved(exe, workers, a.pairs)}
+        finally:
+            for w in workers.values():
+                w.close()
+    res["bare_loop_ns_per_step"] = bare_loop(a.pairs)
     if a.json:
-        print(json.dumps(out))
+        print(json.dumps(res, indent=2))
     else:
-        for k, v in out.items():
-            print(f"{k}: {v}")
+        report(res)
+    return 0
+
+
+def report(res: dict) -> None:
+    print(f"engine / C yardstick ({res['ref']}, gcc -std=c99 -O2, literal), median of {res['pairs']} "
+          "interleaved pairs; simulate() of 200 000 steps")
+    print(f"{'engine':8} {'controller':10} {'ratio':>7} {'engine ns/step':>15} {'C ns/step':>10}")
+    for e, per in res["interleaved"].items():
+        for c, r in per.items():
+            print(f"{e:8} {c:10} {r['ratio_median']:7.3f} {r['engine_ns_per_step_median']:15.1f} "
+                  f"{r['c_ns_per_step_median']:10.1f}   ratios {r['ratios']}")
+    print(f"bare compiled loop (this tree, preallocated record), ns/step: {res['bare_loop_ns_per_step']}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

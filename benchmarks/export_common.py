@@ -29,6 +29,8 @@ class Export:
     names: list             # measured signal names, from the vectors' header
     ts: float               # P_TS
     law: str                # what the C code is: "dobtsmc (numerical)", "stand-in" or "given folder"
+    scenario: str = "numerical"
+    sets: tuple = ()
 
     @property
     def vectors(self) -> str:
@@ -62,8 +64,13 @@ def _describe(d: str, prefix: str, law: str) -> Export:
     return Export(d, prefix, "double" if size >= 8 else "single", names, ts, law)
 
 
-def prepare(work: str, prefix: str, given: dict, t_end: float | None = None) -> dict:
-    """``{precision: Export}`` for double and single; ``given`` maps precision to a folder or None."""
+def prepare(work: str, prefix: str, given: dict, t_end: float | None = None, scenario: str = "numerical",
+            sets: tuple = ()) -> dict:
+    """``{precision: Export}`` for double and single; ``given`` maps precision to a folder or None.
+
+    Without a folder, ``export_controller`` exports DOBTSMC of ``scenario`` with ``sets``
+    (e.g. ``("eha", ("controller.sign=remark3",))``; an ``exact`` sign cannot be exported).
+    """
     exp = export_controller()
     out = {}
     for precision in ("double", "single"):
@@ -75,9 +82,10 @@ def prepare(work: str, prefix: str, given: dict, t_end: float | None = None) -> 
             from dobtsmc import load_scenario
 
             d = os.path.join(work, f"export-{precision}")
-            sc = load_scenario("numerical", [f"sim.t_end={t_end}"] if t_end else [])
+            sc = load_scenario(scenario, list(sets) + ([f"sim.t_end={t_end}"] if t_end else []))
             exp(sc, "dobtsmc", d, prefix=prefix, precision=precision, fmu=False)
-            e = _describe(d, prefix, "dobtsmc (numerical)")
+            e = _describe(d, prefix, f"dobtsmc ({scenario}{'; ' + ', '.join(sets) if sets else ''})")
+            e.scenario, e.sets = scenario, tuple(sets)
         else:
             import standin_export
 
