@@ -125,8 +125,8 @@ def test_non_finite_raises():
 
 
 def test_docs_example_runs(capsys):
-    """The runnable example of docs/deploy-control.md runs and prints what its comment says."""
-    text = open(os.path.join(os.path.dirname(__file__), "..", "docs", "deploy-control.md")).read()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
-    exec(compile(code, "deploy-control.md", "exec"), {})
+    """The runnable example of docs/deploy.md (python-control) runs and prints what its comment says."""
+    text = open(os.path.join(os.path.dirname(__file__), "..", "docs", "deploy.md")).read()
+    code = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "closed_loop" in b)
+    exec(compile(code, "deploy.md", "exec"), {})
     assert capsys.readouterr().out.split() == ["0.0", "0.0"]

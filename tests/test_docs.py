@@ -1,6 +1,13 @@
 """The examples in the docstrings run and give what they say."""
+import contextlib
 import doctest
 import importlib
+import io
+import os
+import re
+import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -14,3 +21,79 @@ def test_docstring_examples(name):
     res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert res.attempted > 0, f"{name} has no examples"
     assert res.failed == 0
+
+
+# --------------------------------------------------------------------------- docs/deploy.md
+DEPLOY = os.path.join(os.path.dirname(__file__), "..", "docs", "deploy.md")
+STUBS = r"""
+#include <stdio.h>
+#include "dobtsmc.h"
+static double rows[64][dobtsmc_NY];
+static int row = 0, nan_at = -1;
+static dobtsmc_real_t last_u;
+static void read_sensors(dobtsmc_real_t *y) {
+    for (int j = 0; j < dobtsmc_NY; ++j) y[j] = (dobtsmc_real_t)(row == nan_at ? NAN : rows[row][j]);
+    ++row;
+}
+static void write_actuator(dobtsmc_real_t u) { last_u = u; }
+static void timer_start_periodic(double ts) { (void)ts; }
+static void timer_clear_flag(void) {}
+"""
+MAIN = r"""
+int main(void) {
+    FILE *f = fopen("ctl/dobtsmc_vectors.csv", "r");
+    char line[4096];
+    double ug[64];
+    if (f == NULL || fgets(line, sizeof line, f) == NULL) return 2;
+    for (int k = 0; k < 64 && fgets(line, sizeof line, f) != NULL; ++k) {
+        char *p = line, *e;
+        strtod(p, &e);
+        for (int j = 0; j < dobtsmc_NY; ++j) { p = e + 1; rows[k][j] = strtod(p, &e); }
+        ug[k] = strtod(e + 1, &e);
+    }
+    nan_at = 20;
+    control_start();
+    row = 0;                                       /* the first interrupt reads y_0 again */
+    for (int k = 0; k < 64; ++k) {
+        TIMER_IRQHandler();
+        if (k < 20 && last_u != ug[k]) { printf("mismatch at %d\n", k); return 1; }
+        if (!isfinite(last_u)) { printf("non-finite u at %d\n", k); return 1; }
+    }
+    printf("ok %.6f %.6f\n", (double)last_u, ug[63]);
+    return 0;
+}
+"""
+
+
+def _blocks(text: str) -> list:
+    return re.findall(r"```(bash|python|c)\n(.*?)```", text, re.S)
+
+
+def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
+    """Every bash, Python and C block of docs/deploy.md runs, in order, in an empty folder."""
+    pytest.importorskip("fmpy")
+    pytest.importorskip("control")
+    if shutil.which("gcc") is None or shutil.which("make") is None:
+        pytest.skip("needs gcc and make")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
+    blocks = _blocks(open(DEPLOY).read())
+    assert [k for k, _ in blocks].count("python") >= 4 and any(k == "c" for k, _ in blocks)
+    for i, (kind, code) in enumerate(blocks):
+        if kind == "bash":
+            out = subprocess.run(["bash", "-e", "-c", code], capture_output=True, text=True)
+            assert out.returncode == 0, out.stderr
+        elif kind == "python":
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf):
+                exec(compile(code, f"deploy.md block {i}", "exec"), {})
+            printed = buf.getvalue().split()
+            assert "False" not in printed, (i, printed)
+        else:
+            src = tmp_path / "isr.c"
+            src.write_text("#include <stdlib.h>\n#include <math.h>\n" + STUBS + code + MAIN)
+            exe = str(tmp_path / "isr")
+            subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", "ctl", "-o", exe,
+                            str(src), "ctl/dobtsmc.c", "-lm"], check=True, capture_output=True, text=True)
+            out = subprocess.run([exe], capture_output=True, text=True)
+            assert out.returncode == 0 and out.stdout.startswith("ok"), out.stdout
