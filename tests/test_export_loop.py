@@ -80,7 +80,7 @@ def test_numerical_single_precision_band_bounded_by_float32_resolution(numerical
     sc, runs = numerical
     spec = sc.spec("dobtsmc")
     k = spec.layout.constants()
-    h = max(abs(runs["double"]["state"][k["S_HPREV"]]), abs(runs["single"]["state"][k["S_HPREV"]]), 1.0)
+    h = max(abs(runs["double"]["state"][k["S_HBUF"]]), abs(runs["single"]["state"][k["S_HBUF"]]), 1.0)  # h (lag 1)
     d_sigma = 2.0 ** -23 * h / sc.dt
     x_q = (d_sigma / spec.c[0]) ** (1.0 / spec.alpha[0])
     bd, bs = band(runs["double"], 10.0), band(runs["single"], 10.0)
