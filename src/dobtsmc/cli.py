@@ -45,6 +45,23 @@ def build_parser():
                    help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port")
     w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     w.add_argument("--no-progress", action="store_true")
+
+    k = sub.add_parser("check", help="check a design against the paper's conditions (exit 1 if one fails)")
+    k.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
+    k.add_argument("--json", action="store_true", help="machine-readable output")
+    k.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+
+    t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
+    t.add_argument("recipe", nargs="?", help="built-in recipe name (eha-robust, numerical-noise) or a TOML file")
+    t.add_argument("--out", metavar="DIR", help="output folder (SQLite storage, best.toml, report.md)")
+    t.add_argument("--trials", type=int, default=None, metavar="N", help="total trials (default: the recipe's)")
+    t.add_argument("--workers", type=int, default=None, metavar="N", help="local processes per trial's runs")
+    t.add_argument("--dask", default=None, metavar="local|ADDRESS", help="run the trials' runs on Dask")
+    t.add_argument("--resume", action="store_true", help="continue a tuning in DIR")
+    t.add_argument("--seed", type=int, default=None, metavar="S", help="sampler seed (default: the recipe's)")
+    t.add_argument("--init", default=None, metavar="SCENARIO", help="write a starting recipe for SCENARIO to stdout")
+    t.add_argument("--no-progress", action="store_true")
     return p
 
 
@@ -64,6 +81,12 @@ def main(argv=None):
         elif args.command == "sweep":
             from .analysis.study import cli_sweep
             return cli_sweep(args)
+        elif args.command == "check":
+            from .analysis.check import cli_check
+            return cli_check(args)
+        elif args.command == "tune":
+            from .analysis.tune import cli_tune
+            return cli_tune(args)
     except ConfigError as exc:
         print(f"dobtsmc: error: {exc}", file=sys.stderr)
         return 2
