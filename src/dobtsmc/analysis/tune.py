@@ -1,0 +1,440 @@
+"""Robust tuning of a design over a robustness set (``dobtsmc tune RECIPE --out DIR``).
+
+Each trial is one design (Optuna proposes the parameters of the recipe's ``[[space]]``);
+it is scored over the recipe's robustness set, a study run through
+:func:`dobtsmc.analysis.study.run_study` -- the same runs, draws and executors as
+``dobtsmc sweep`` -- and the objective is a weighted sum of statistics of the per-run
+metrics, with constraints.  Choices (documented in docs/design.md):
+
+* trials run one after another; the runs *inside* a trial go to the executor (1 worker
+  in-process, a local process pool kept for the whole tuning, or Dask);
+* the sampler is re-seeded per trial from ``(seed, number of complete trials)``, so a
+  resumed tuning proposes what an uninterrupted one would;
+* storage is SQLite in ``DIR/tune.db`` (study name :data:`STUDY_NAME`); a trial left
+  RUNNING by a kill is marked FAIL and its parameters are re-enqueued, and only COMPLETE
+  trials count towards ``--trials``: none is lost, none counted twice;
+* a failed or diverged run, or a NaN metric (e.g. a settle time never reached), counts
+  as the worst value (+inf for terms and ``le`` bounds, -inf for ``ge`` bounds);
+  quantiles are empirical (``numpy.quantile(method="inverted_cdf")``);
+* an infeasible trial (a violated constraint or an infinite term) gets
+  ``penalty * (1 + sum of relative violations, each capped at 1e3)``.
+
+The library never prints: pass ``progress=callable`` to get one line per trial.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import os
+import time
+import tomllib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._io import atomic_write_text
+from ..errors import ConfigError
+from ..scenario import load_scenario
+from .tune_recipe import Recipe, load_recipe, metric_names
+
+STUDY_NAME = "dobtsmc-tune"
+VIOLATION_CAP = 1e3
+
+
+# ----------------------------------------------------------------------------- executors
+def _pool_init():
+    """Pool workers: leave Ctrl-C to the parent; exit when the tuning process dies (SIGKILL)."""
+    import multiprocessing as mp
+    import signal
+    import threading
+    from multiprocessing.connection import wait
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = mp.parent_process()
+    if parent is not None and parent.sentinel is not None:
+        threading.Thread(target=lambda: (wait([parent.sentinel]), os._exit(1)), daemon=True).start()
+
+
+@contextlib.contextmanager
+def executor(workers: int | None = None, dask: str | None = None):
+    """What :func:`run_study`'s ``workers`` gets, kept for the whole tuning.
+
+    ``1`` (in-process), a map over a persistent local process pool (forkserver), or a
+    map over a Dask client (``"local"``: a LocalCluster on 127.0.0.1, else an address).
+    """
+    if dask is not None:
+        with _dask_mapper(dask, workers) as m:
+            yield m
+        return
+    n = workers if workers is not None else _cores()
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError("--workers", workers, "must be an integer >= 1")
+    if n == 1:
+        yield 1
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("forkserver") if "forkserver" in mp.get_all_start_methods() else mp.get_context("spawn")
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["dobtsmc.analysis.study"])
+    ex = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_pool_init)
+    try:
+        yield lambda func, chunks: ex.map(func, list(chunks))
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _dask_mapper(address, workers):
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError("--dask", address, "needs dask.distributed: pip install 'dobtsmc[dask]'") from None
+    import logging
+
+    cluster = None
+    if address == "local":
+        cluster = distributed.LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None, silence_logs=logging.WARNING)
+    elif workers is not None:
+        raise ConfigError("--workers", workers, "applies to the local pool and --dask local only")
+    try:
+        try:
+            client = distributed.Client(cluster or address, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--dask", address, f"cannot connect to the scheduler ({exc})") from None
+
+        def mapper(func, chunks):
+            futs = client.map(func, list(chunks), pure=False)
+            return (f.result() for f in futs)
+        try:
+            yield mapper
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _cores():
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+# ----------------------------------------------------------------------------- one design over the set
+def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None):
+    """Run the robustness set for the design ``recipe.scenario + sets`` into ``out``.
+
+    Returns the :class:`~dobtsmc.analysis.study.SweepResult`.  Raises ConfigError if the
+    design is not a valid scenario.
+    """
+    from .study import run_study
+
+    sc = load_scenario(recipe.scenario, sets)
+    st = dataclasses.replace(study or recipe.study, scenario=sc.data)
+    return run_study(st, out, workers=runner, resume=True, progress=False)
+
+
+def run_values(table, controller: str) -> dict:
+    """Per-run metric values of one controller (``None`` for failed rows), derived columns included."""
+    cols = table.to_pydict()
+    idx = [i for i, c in enumerate(cols["controller"]) if c == controller]
+    ok = [cols["status"][i] == "ok" for i in idx]
+    out = {}
+    names = [k for k in cols if k not in ("run", "controller", "status", "reason")]
+    for m in metric_names(names):
+        if m in cols:
+            v = [cols[m][i] for i in idx]
+        else:
+            base = m.rsplit("_", 1)[0]
+            lo, hi = [cols[f"{base}_lo"][i] for i in idx], [cols[f"{base}_hi"][i] for i in idx]
+            v = [None if a is None or b is None else (b - a if m.endswith("_width") else max(abs(a), abs(b)))
+                 for a, b in zip(lo, hi)]
+        out[m] = [x if good else None for x, good in zip(v, ok)]
+    out["_n"] = len(idx)
+    out["_failed"] = sum(not g for g in ok)
+    return out
+
+
+def statistic(term, values: list, worst: float = math.inf) -> float:
+    """``term.stat`` of the values, a failed run or NaN counting as ``worst``."""
+    v = np.array([worst if x is None or (isinstance(x, float) and math.isnan(x)) else x for x in values], float)
+    if v.size == 0:
+        return worst
+    if term.stat == "quantile":
+        return float(np.quantile(v, term.q, method="inverted_cdf"))
+    if term.stat == "median":
+        return float(np.quantile(v, 0.5, method="inverted_cdf"))
+    return float({"mean": np.mean, "max": np.max, "min": np.min}[term.stat](v))
+
+
+def score(recipe: Recipe, values: dict, base_values: dict | None = None) -> dict:
+    """Objective value, feasibility and every term / constraint statistic of one design."""
+    terms = {t.label: statistic(t, values[t.metric]) for t in recipe.terms}
+    obj = sum(t.weight * terms[t.label] for t in recipe.terms)
+    viol, cons = 0.0, {}
+    finite = math.isfinite(obj)
+    for t in recipe.constraints:
+        op, b = t.bound
+        s = statistic(t, values[t.metric], -math.inf if op.startswith("ge") else math.inf)
+        if op.endswith("_base"):
+            bs = statistic(t, (base_values or values)[t.metric], -math.inf if op.startswith("ge") else math.inf)
+            b = b * bs
+        cons[f"{t.label} {op.split('_')[0]} {b:.4g}"] = s
+        over = (s - b) if op.startswith("le") else (b - s)
+        if over > 0 or math.isnan(over):
+            rel = over / abs(b) if b not in (0, math.inf, -math.inf) and math.isfinite(over) else VIOLATION_CAP
+            viol += min(VIOLATION_CAP, rel)
+    feasible = finite and viol == 0
+    value = obj if feasible else recipe.penalty * (1.0 + viol + (0 if finite else VIOLATION_CAP))
+    return {"value": float(value), "objective": float(obj), "feasible": bool(feasible), "terms": terms,
+            "constraints": cons, "n_runs": values["_n"], "n_failed": values["_failed"]}
+
+
+# ----------------------------------------------------------------------------- optuna
+def _optuna():
+    try:
+        import optuna
+    except ImportError:
+        raise ConfigError("tune", "optuna", "is not installed: pip install 'dobtsmc[tune]'") from None
+    return optuna
+
+
+def distributions(recipe: Recipe) -> dict:
+    optuna = _optuna()
+    out = {}
+    for e in recipe.space:
+        if e.integer:
+            out[e.label] = optuna.distributions.IntDistribution(int(e.low), int(e.high), log=e.log)
+        else:
+            out[e.label] = optuna.distributions.FloatDistribution(e.low, e.high, log=e.log)
+    return out
+
+
+def make_sampler(recipe: Recipe, k: int):
+    """The sampler for the trial after ``k`` complete ones, seeded from ``(seed, k)``."""
+    optuna = _optuna()
+    s = int(np.random.SeedSequence([recipe.seed, k]).generate_state(1)[0])
+    if recipe.sampler == "cmaes":
+        try:
+            import cmaes  # noqa: F401
+        except ImportError:
+            raise ConfigError("sampler", "cmaes", "needs the cmaes package: pip install 'dobtsmc[tune]'") from None
+        return optuna.samplers.CmaEsSampler(seed=s, n_startup_trials=recipe.startup_trials,
+                                            warn_independent_sampling=False)
+    return optuna.samplers.TPESampler(seed=s, n_startup_trials=recipe.startup_trials)
+
+
+def _sqlite_pragmas(dbapi_conn, _record):
+    # WAL with synchronous=NORMAL: a commit survives a killed process (SIGKILL), only an OS crash
+    # or power loss can lose the last commits; about 5x cheaper commits than the default (measured)
+    cur = dbapi_conn.cursor()
+    cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute("PRAGMA synchronous=NORMAL")
+    cur.close()
+
+
+def open_study(out: str):
+    """The Optuna study in ``out/tune.db`` (SQLite, WAL journal; created if missing)."""
+    optuna = _optuna()
+    from sqlalchemy import event
+
+    url = "sqlite:///" + os.path.join(os.path.abspath(out), "tune.db")
+    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+    event.listen(storage.engine, "connect", _sqlite_pragmas)
+    storage.engine.dispose()  # connections made while creating the tables get the pragmas too
+    return optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize", load_if_exists=True)
+
+
+def recover(study) -> int:
+    """Mark trials left RUNNING (a killed tuning) FAIL and re-enqueue their parameters.
+
+    Returns how many were recovered.  Their parameters run again as new trials; the FAIL
+    trials are kept in the storage and never counted.
+    """
+    optuna = _optuna()
+    n = 0
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+        if t.params:
+            study.enqueue_trial(t.params, user_attrs={"recovered_from": t.number}, skip_if_exists=False)
+        n += 1
+    return n
+
+
+def n_complete(study) -> int:
+    optuna = _optuna()
+    return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+
+
+# ----------------------------------------------------------------------------- the tuning
+@dataclass
+class TuneResult:
+    """What :func:`run_tune` returns."""
+
+    out: str
+    recipe: Recipe
+    n_complete: int
+    best: dict
+    base: dict
+    timing: dict
+    validation: dict
+
+
+def _prepare_out(recipe, out, resume):
+    out = os.path.abspath(os.fspath(out))
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ConfigError("--out", out, "is a file, not a folder")
+    rpath, db = os.path.join(out, "recipe.toml"), os.path.join(out, "tune.db")
+    exists = os.path.isfile(rpath) or os.path.isfile(db)
+    if exists and not resume:
+        raise ConfigError("--out", out, "already holds a tuning (tune.db); continue it with --resume or choose "
+                                        "another folder")
+    import tomli_w
+
+    mine = recipe.to_dict()
+    mine.pop("trials")
+    if os.path.isfile(rpath):
+        saved = tomllib.loads(open(rpath).read())
+        saved.pop("trials", None)
+        if saved != tomllib.loads(tomli_w.dumps(mine)):
+            diff = [k for k in mine if saved.get(k) != tomllib.loads(tomli_w.dumps(mine)).get(k)]
+            raise ConfigError("--resume", out, f"holds a tuning of another recipe (differs in: {', '.join(diff)})")
+    os.makedirs(os.path.join(out, "trials"), exist_ok=True)
+    atomic_write_text(rpath, tomli_w.dumps(recipe.to_dict()))
+    return out
+
+
+def run_tune(recipe, out, *, trials: int | None = None, workers=None, dask: str | None = None,
+             resume: bool = False, seed: int | None = None, progress=None) -> TuneResult:
+    """Tune ``recipe`` into ``out`` until ``trials`` COMPLETE trials exist.
+
+    Parameters
+    ----------
+    recipe : Recipe, str, path or dict
+        See :mod:`dobtsmc.analysis.tune_recipe`.
+    out : path
+        ``tune.db`` (Optuna SQLite), ``recipe.toml``, ``base/`` and ``trials/trial-NNNNN/``
+        (each a study folder), ``trials.parquet``, ``best.toml``, ``history.png``,
+        ``importance.png``, ``report.md``.
+    workers, dask
+        The executor of each trial's runs (see :func:`executor`).
+    resume : bool
+        Continue a tuning in ``out``.
+    progress : callable, optional
+        Called with one line of text per trial.
+    """
+    recipe = recipe if isinstance(recipe, Recipe) and seed is None else load_recipe(
+        recipe.to_dict() if isinstance(recipe, Recipe) else recipe, seed=seed)
+    n_req = int(trials) if trials is not None else recipe.trials
+    if n_req < 1:
+        raise ConfigError("--trials", trials, "must be an integer >= 1")
+    out = _prepare_out(recipe, out, resume)
+    say = progress or (lambda msg: None)
+    study = open_study(out)
+    rec = recover(study)
+    if rec:
+        say(f"recovered {rec} trial(s) left running by an interrupted tuning; their parameters run again")
+    timing = {"ask_s": 0.0, "eval_s": 0.0, "tell_s": 0.0, "busy_s": 0.0, "trials": 0}
+    t0 = time.perf_counter()
+    with executor(workers, dask) as runner:
+        base_res = evaluate(recipe, [], os.path.join(out, "base"), runner)
+        base_vals = run_values(base_res.table, recipe.controller)
+        t1 = time.perf_counter()
+        done = n_complete(study)
+        while done < n_req:
+            _one_trial(recipe, study, out, runner, base_vals, timing, say, (done, n_req))
+            done += 1
+        timing["loop_s"] = time.perf_counter() - t1
+        timing["wall_s"] = time.perf_counter() - t0
+        timing["workers"] = 1 if runner == 1 else (workers or _cores())
+        validation = _validate(recipe, study, out, runner) if recipe.validate else {}
+    from .tune_output import write_outputs
+
+    best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
+    return TuneResult(out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing,
+                      validation=validation)
+
+
+def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
+    optuna = _optuna()
+    k, n_req = count
+    ta = time.perf_counter()
+    study.sampler = make_sampler(recipe, k)
+    trial = study.ask(distributions(recipe))
+    tb = time.perf_counter()
+    try:
+        sets = recipe.sets(trial.params)
+        try:
+            res = evaluate(recipe, sets, os.path.join(out, "trials", f"trial-{trial.number:05d}"), runner)
+            sc = score(recipe, run_values(res.table, recipe.controller), base_vals)
+            busy = res.busy_s
+        except ConfigError as exc:  # a design the scenario refuses (e.g. a gain the spec rejects)
+            sc = {"value": recipe.penalty * (1 + 2 * VIOLATION_CAP), "objective": math.inf, "feasible": False,
+                  "terms": {}, "constraints": {}, "n_runs": 0, "n_failed": 0, "invalid": str(exc)}
+            busy = 0.0
+    except BaseException:
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)  # Ctrl-C or a bug: keep nothing half-done
+        study.enqueue_trial(trial.params, skip_if_exists=False)
+        raise
+    tc = time.perf_counter()
+    attrs = {"terms": _finite(sc["terms"]), "constraints": _finite(sc["constraints"]), "feasible": sc["feasible"],
+             "n_runs": sc["n_runs"], "n_failed": sc["n_failed"], "eval_s": tc - tb, "busy_s": busy,
+             "invalid": sc.get("invalid", "")}
+    trial.set_user_attr("score", attrs)  # one storage write
+    study.tell(trial, sc["value"])
+    td = time.perf_counter()
+    timing["ask_s"] += tb - ta
+    timing["eval_s"] += tc - tb
+    timing["tell_s"] += td - tc
+    timing["busy_s"] += busy
+    timing["trials"] += 1
+    say(f"trial {trial.number} ({k + 1}/{n_req}): value {sc['value']:.5g}{'' if sc['feasible'] else ' (infeasible)'}"
+        f", {sc['n_failed']} failed runs, {tc - tb:.2f} s")
+
+
+def _finite(d):
+    return {k: (v if math.isfinite(v) else None) for k, v in d.items()}
+
+
+def _validate(recipe, study, out, runner):
+    """Base and best on a fresh robustness set (``[validate]``: another study seed, more samples)."""
+    best = study.best_trial
+    st = dataclasses.replace(recipe.study, seed=recipe.validate["seed"], samples=recipe.validate["samples"])
+    out_v = {}
+    for name, sets in (("base", []), ("best", recipe.sets(best.params))):
+        t = time.perf_counter()
+        res = evaluate(recipe, sets, os.path.join(out, "validate", name), runner, study=st)
+        out_v[name] = {"values": run_values(res.table, recipe.controller), "wall_s": time.perf_counter() - t}
+    out_v["seed"], out_v["samples"] = st.seed, st.samples
+    return out_v
+
+
+# ----------------------------------------------------------------------------- command line
+def cli_tune(args) -> int:
+    """``dobtsmc tune RECIPE --out DIR [--trials N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
+    ``dobtsmc tune --init SCENARIO`` prints a starting recipe."""
+    import sys
+
+    if args.init is not None:
+        from .tune_recipe import init_recipe
+        sys.stdout.write(init_recipe(args.init))
+        return 0
+    if args.recipe is None:
+        raise ConfigError("recipe", None, "is required (a built-in recipe name or a TOML file), or use --init SCENARIO")
+    if args.out is None:
+        raise ConfigError("--out", None, "is required: the tuning folder")
+    if args.workers is not None and args.dask is not None and args.dask != "local":
+        raise ConfigError("--workers", args.workers, "applies to the local pool and --dask local only")
+    optuna = _optuna()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    say = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    res = run_tune(args.recipe, args.out, trials=args.trials, workers=args.workers, dask=args.dask,
+                   resume=args.resume, seed=args.seed, progress=say)
+    sys.stdout.write(open(os.path.join(res.out, "report.md")).read())
+    print(f"\nwrote {res.out}")
+    return 0

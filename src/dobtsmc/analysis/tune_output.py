@@ -1,0 +1,249 @@
+"""Outputs of a tuning: trials.parquet, best.toml, history / importance plots, report.md."""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from .._io import atomic_write, atomic_write_text
+from ..scenario import load_scenario
+from .tune import score, statistic
+from .tune_recipe import Term
+
+TIMING_COLUMNS = ("eval_s", "busy_s", "duration_s")  # differ from run to run; everything else is deterministic
+
+
+def trial_rows(recipe, study) -> list:
+    """One dict per trial: number, state, value, parameters, term / constraint statistics, timing."""
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        row = {"number": t.number, "state": t.state.name, "value": t.value}
+        for e in recipe.space:
+            row[e.label] = t.params.get(e.label)
+        ua = dict(t.user_attrs.get("score") or {}, recovered_from=t.user_attrs.get("recovered_from"))
+        row["feasible"] = ua.get("feasible")
+        row["n_failed"] = ua.get("n_failed")
+        for k, v in (ua.get("terms") or {}).items():
+            row[k] = v
+        for k, v in (ua.get("constraints") or {}).items():
+            row[f"constraint: {k}"] = v
+        row["recovered_from"] = ua.get("recovered_from")
+        row["invalid"] = ua.get("invalid", "")
+        row["eval_s"] = ua.get("eval_s")
+        row["busy_s"] = ua.get("busy_s")
+        dur = t.duration
+        row["duration_s"] = dur.total_seconds() if dur is not None else None
+        rows.append(row)
+    return rows
+
+
+def write_trials(rows, path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    cols = {k: [r.get(k) for r in rows] for k in keys}
+    table = pa.table({k: pa.array(v, type=pa.string() if k in ("state", "invalid") else None)
+                      for k, v in cols.items()})
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp), suffix=".tmp")
+    return table
+
+
+def best_scenario_text(recipe, params) -> str:
+    """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``."""
+    sc = load_scenario(recipe.scenario, recipe.sets(params))
+    head = (f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n"
+            + "".join(f"#   {k} = {v!r}\n" for k, v in params.items())
+            + "# Run as is: dobtsmc simulate best.toml --out results\n")
+    return head + sc.to_toml()
+
+
+def plot_history(rows, path):
+    from ..report.plots import _plt
+
+    plt = _plt()
+    done = [r for r in rows if r["state"] == "COMPLETE"]
+    fig, ax = plt.subplots(figsize=(6.0, 3.4), dpi=100)
+    if done:
+        x = np.array([r["number"] for r in done])
+        y = np.array([r["value"] for r in done], float)
+        feas = np.array([bool(r["feasible"]) for r in done])
+        ax.plot(x[feas], y[feas], "o", ms=4, color="tab:blue", label="feasible")
+        ax.plot(x[~feas], y[~feas], "x", ms=4, color="tab:red", label="infeasible (penalty)")
+        ax.step(x, np.minimum.accumulate(y), where="post", color="k", lw=1.2, label="best so far")
+        if np.all(y > 0):
+            ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def importances(recipe, study, rows) -> tuple:
+    """Parameter importances: ``optuna.importance`` (PED-ANOVA) on feasible trials, else |Spearman rho|.
+
+    Returns ``(method, {label: importance})``.
+    """
+    done = [r for r in rows if r["state"] == "COMPLETE" and r["feasible"]]
+    labels = [e.label for e in recipe.space]
+    if len(done) >= 4 and len(labels) > 1:
+        try:
+            import warnings
+
+            import optuna
+
+            feasible = [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"
+                        and (t.user_attrs.get("score") or {}).get("feasible")]
+            view = optuna.create_study(direction="minimize")  # in memory: the feasible trials only
+            view.add_trials(feasible)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                imp = optuna.importance.get_param_importances(
+                    view, evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+            return "optuna.importance.PedAnovaImportanceEvaluator on the feasible trials (fANOVA needs scikit-learn)", dict(imp)
+        except Exception as exc:  # noqa: BLE001 - fall back below, and say so
+            fallback = f"|Spearman rho| with log(value) (optuna.importance failed: {type(exc).__name__})"
+    else:
+        fallback = "|Spearman rho| with log(value)"
+    out = {}
+    y = np.array([r["value"] for r in done], float)
+    for lab in labels:
+        x = np.array([r[lab] for r in done], float)
+        out[lab] = _spearman(x, np.log(np.abs(y) + 1e-300)) if len(done) > 2 else float("nan")
+    return fallback, out
+
+
+def _spearman(x, y):
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    if np.std(rx) == 0 or np.std(ry) == 0:
+        return 0.0
+    return float(abs(np.corrcoef(rx, ry)[0, 1]))
+
+
+def plot_importance(method, imp, path):
+    from ..report.plots import _plt
+
+    plt = _plt()
+    labels = list(imp)
+    vals = [0.0 if not math.isfinite(imp[k]) else imp[k] for k in labels]
+    fig, ax = plt.subplots(figsize=(6.0, 0.5 * len(labels) + 1.2), dpi=100)
+    ax.barh(range(len(labels)), vals, color="tab:blue")
+    ax.set_yticks(range(len(labels)), labels, fontsize=7)
+    ax.set_title(method, fontsize=8)
+    ax.grid(alpha=0.3, axis="x")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- report
+SUMMARY = (("x1_band_abs", "median"), ("x1_band_abs", "q0.95"), ("x1_band_abs", "max"), ("u_tv_per_s", "median"))
+
+
+def _summary_stats(values):
+    out = {}
+    for metric, stat in SUMMARY:
+        if metric in values:
+            t = Term(metric, "quantile" if stat.startswith("q") else stat, float(stat[1:]) if stat[0] == "q" else 0.5, 1.0)
+            out[f"{stat}({metric})"] = statistic(t, values[metric])
+    if "x1_band_abs" in values:
+        v = [x for x in values["x1_band_abs"]]
+        out["runs with x1_band_abs > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
+    out["failed runs"] = values["_failed"]
+    out["runs"] = values["_n"]
+    return out
+
+
+def _fmt(v):
+    if v is None:
+        return "-"
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        return str(v)
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else ("nan" if math.isnan(v) else f"{v:.4g}")
+    return str(v)
+
+
+def _table(rows, head):
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(_fmt(x) for x in r) + " |" for r in rows]
+    return lines
+
+
+def write_outputs(recipe, study, out, base_vals, timing, validation):
+    """Write every output file; returns ``(best, base)`` score dicts."""
+    rows = trial_rows(recipe, study)
+    write_trials(rows, os.path.join(out, "trials.parquet"))
+    best_t = study.best_trial
+    atomic_write_text(os.path.join(out, "best.toml"), best_scenario_text(recipe, best_t.params))
+    plot_history(rows, os.path.join(out, "history.png"))
+    method, imp = importances(recipe, study, rows)
+    plot_importance(method, imp, os.path.join(out, "importance.png"))
+    from .tune import run_values
+
+    import pyarrow.parquet as pq
+
+    best_tab = pq.read_table(os.path.join(out, "trials", f"trial-{best_t.number:05d}", "results.parquet"))
+    best_vals = run_values(best_tab, recipe.controller)
+    best, base = score(recipe, best_vals, base_vals), score(recipe, base_vals, base_vals)
+    text = report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows)
+    atomic_write_text(os.path.join(out, "report.md"), text)
+    atomic_write_text(os.path.join(out, "timing.json"), json.dumps(timing, indent=2) + "\n")
+    return best, base
+
+
+def report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows):
+    n_done = sum(r["state"] == "COMPLETE" for r in rows)
+    n_fail = sum(r["state"] == "FAIL" for r in rows)
+    lines = [f"# Tuning {recipe.name}: best design vs base", "", recipe.description, "",
+             f"{n_done} complete trials ({n_fail} interrupted and re-run), sampler {recipe.sampler}, seed "
+             f"{recipe.seed}; robustness set: {recipe.study.n_runs} runs of {recipe.controller} (study seed "
+             f"{recipe.study.seed}). Best: trial {best_t.number}, value {best['value']:.5g}"
+             f" ({'feasible' if best['feasible'] else 'INFEASIBLE: no trial met every constraint'}).", "",
+             "## Parameters", ""]
+    prow = []
+    for e in recipe.space:
+        from .tune_recipe import _get
+        bv = _get(recipe.scenario, e.key)
+        bv = bv[e.index] if e.index is not None else bv
+        prow.append([e.label, "1 (x base)" if e.kind == "scale" else json.dumps(bv), best_t.params[e.label]])
+    lines += _table(prow, ["parameter", "base", "best"])
+    lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
+    orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]
+    orow += [[f"constraint {k}", base["constraints"].get(k), v] for k, v in best["constraints"].items()]
+    orow += [["objective", base["objective"], best["objective"]], ["feasible", str(base["feasible"]),
+                                                                    str(best["feasible"])]]
+    lines += _table(orow, ["", "base", "best"])
+    bs, ts = _summary_stats(base_vals), _summary_stats(best_vals)
+    lines += ["", "## Summary (robustness set)", ""] + _table([[k, bs[k], ts[k]] for k in bs], ["", "base", "best"])
+    if validation:
+        vb, vt = _summary_stats(validation["base"]["values"]), _summary_stats(validation["best"]["values"])
+        lines += ["", f"## Fresh validation set: {validation['samples']} runs, study seed {validation['seed']}", ""]
+        lines += _table([[k, vb[k], vt[k]] for k in vb], ["", "base", "best"])
+    lines += ["", "## Parameter importance", "", f"Method: {method}.", ""]
+    lines += _table([[k, v] for k, v in sorted(imp.items(), key=lambda kv: -np.nan_to_num(kv[1]))],
+                    ["parameter", "importance"])
+    lines += ["", "## Timing (this call)", ""] + _timing_lines(timing)
+    lines += ["", "Bounds and results are measured on the runs of the set; they are not proofs.", ""]
+    return "\n".join(lines)
+
+
+def _timing_lines(tm):
+    if not tm.get("trials"):
+        return ["No trial ran in this call."]
+    loop = tm["loop_s"]
+    over = tm["ask_s"] + tm["tell_s"]
+    rows = [["trials run", tm["trials"]], ["workers", tm["workers"]],
+            ["wall of the trial loop (s)", loop], ["trials per minute", 60.0 * tm["trials"] / loop],
+            ["optimiser + storage (ask + tell) / loop", over / loop],
+            ["trial evaluation (run_study: runs, parts, summary) / loop", tm["eval_s"] / loop],
+            ["worker time in runs / (workers x loop)", tm["busy_s"] / (tm["workers"] * loop)],
+            ["wall incl. the base set and executor start (s)", tm["wall_s"]]]
+    return _table(rows, ["", ""])

@@ -1,0 +1,459 @@
+"""Tuning recipes (``dobtsmc tune RECIPE``): TOML data -> a validated :class:`Recipe`.
+
+A recipe is a base scenario, a controller, a search space, a robustness set (a study as
+``dobtsmc sweep`` runs it) and an objective over that set (see docs/design.md)::
+
+    name = "my-tune"
+    base = "numerical"             # built-in scenario or a scenario file (relative to the recipe)
+    controller = "dobtsmc"
+    trials = 40                    # default number of trials (--trials overrides)
+    seed = 0                       # sampler seed (--seed overrides)
+    sampler = "tpe"                # or "cmaes"
+
+    [set]                          # fixed overrides of the base
+    "sim.t_end" = 10.0
+
+    [[space]]                      # one searched parameter
+    key = "observer.dob.L"
+    low = 0.5
+    high = 20.0
+    log = true
+
+    [[space]]
+    key = "controller.c"
+    kind = "pole"                  # c from (p + omega)^n: one number omega in [low, high]
+    low = 0.5
+    high = 5.0
+
+    [robustness]                   # a study: seed, samples, grid, [[robustness.random]], metrics
+    seed = 1
+    samples = 10
+
+    [objective]
+    terms = [{metric = "x1_band_abs", stat = "quantile", q = 0.95}]
+    constraints = [{metric = "x1_band_abs", stat = "max", le = 1e-3}]
+
+Configuration is data: nothing is evaluated.  Errors name the entry (exit code 2).
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..scenario import builtin_names, load_scenario, resolve
+from .check import pole_c
+
+RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
+               "startup_trials", "space", "robustness", "objective", "validate")
+SPACE_KEYS = ("key", "index", "kind", "low", "high", "log", "int")
+SPACE_KINDS = ("value", "pole", "scale")
+ROBUST_KEYS = ("seed", "samples", "common_draws", "grid", "random", "metrics", "chunk")
+STATS = ("quantile", "median", "mean", "max", "min")
+TERM_KEYS = ("metric", "stat", "q", "weight")
+BOUND_KEYS = ("le", "ge", "le_base", "ge_base")
+SAMPLERS = ("tpe", "cmaes")
+DEFAULT_PENALTY = 1e6  # choice: value of an infeasible trial (beyond any feasible objective; scaled by the violation)
+
+
+def builtin_recipes() -> list:
+    """Names of the built-in recipes (``src/dobtsmc/tunes/*.toml``)."""
+    return sorted(p.name[:-5] for p in resources.files("dobtsmc.tunes").iterdir() if p.name.endswith(".toml"))
+
+
+def _read(source):
+    src = os.fspath(source)
+    if os.path.isfile(src):
+        try:
+            with open(src, "rb") as fh:
+                text = fh.read().decode()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError("recipe", src, f"cannot be read ({exc})") from None
+        folder = os.path.dirname(os.path.abspath(src))
+    elif src in builtin_recipes():
+        text, folder = (resources.files("dobtsmc.tunes") / f"{src}.toml").read_text(), os.getcwd()
+    else:
+        raise ConfigError("recipe", src, f"is neither a file nor a built-in recipe ({', '.join(builtin_recipes())})")
+    try:
+        return tomllib.loads(text), folder
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("recipe", src, f"is not valid TOML ({exc})") from None
+
+
+# ----------------------------------------------------------------------------- the space
+@dataclass(frozen=True)
+class SpaceEntry:
+    """One searched parameter: ``value`` sets the key, ``scale`` multiplies the base value,
+    ``pole`` sets ``c`` from ``(p + omega)^n`` (one number ``omega``)."""
+
+    key: str
+    index: int | None
+    kind: str
+    low: float
+    high: float
+    log: bool
+    integer: bool
+
+    @property
+    def label(self) -> str:
+        lab = self.key if self.index is None else f"{self.key}[{self.index}]"
+        return lab if self.kind == "value" else f"{lab}:{self.kind}"
+
+    def sets(self, x, data: dict) -> list:
+        """The ``(key, value)`` override for the sampled number ``x`` on resolved scenario ``data``."""
+        base = _get(data, self.key)
+        if self.kind == "pole":
+            return [(self.key, pole_c(float(x), len(base)))]
+        if self.kind == "scale":
+            v = [float(b) * float(x) for b in base] if isinstance(base, list) else float(base) * float(x)
+        else:
+            v = int(round(x)) if self.integer else float(x)
+        if self.index is not None:
+            lst = copy.deepcopy(base)
+            lst[self.index] = v if self.kind == "value" else v[self.index]
+            v = lst
+        return [(self.key, v)]
+
+    def to_dict(self) -> dict:
+        d = {"key": self.key, "kind": self.kind, "low": self.low, "high": self.high, "log": self.log,
+             "int": self.integer}
+        if self.index is not None:
+            d["index"] = self.index
+        return d
+
+
+def _get(data, key):
+    node = data
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError("key", key, "is not a key of the base scenario; see `dobtsmc show <base>`")
+        node = node[part]
+    return node
+
+
+def _num(where, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(where, v, "must be a finite number")
+    return float(v)
+
+
+def _space_entry(j, e, data):
+    where = f"space[{j}]"
+    if not isinstance(e, dict):
+        raise ConfigError(where, e, "must be a table ([[space]] entry)")
+    for k in e:
+        if k not in SPACE_KEYS:
+            raise ConfigError(f"{where}.{k}", e[k], f"is not a space key; allowed: {', '.join(SPACE_KEYS)}")
+    key = e.get("key")
+    if not isinstance(key, str) or not key:
+        raise ConfigError(f"{where}.key", key, "is required: a dotted scenario key, e.g. 'observer.dob.L'")
+    where = f"space[{j}] ({key})"
+    kind = e.get("kind", "value")
+    if kind not in SPACE_KINDS:
+        raise ConfigError(f"{where}.kind", kind, f"must be one of {', '.join(SPACE_KINDS)}")
+    for k in ("low", "high"):
+        if k not in e:
+            raise ConfigError(f"{where}.{k}", None, "is required")
+    low, high = _num(f"{where}.low", e["low"]), _num(f"{where}.high", e["high"])
+    if not low < high:
+        raise ConfigError(f"{where}.high", e["high"], f"must be > low = {e['low']} (the range is empty)")
+    log, integer = e.get("log", False), e.get("int", False)
+    if not isinstance(log, bool) or not isinstance(integer, bool):
+        raise ConfigError(f"{where}.log", log, "log and int must be true or false")
+    if log and low <= 0:
+        raise ConfigError(f"{where}.low", e["low"], "must be > 0 with log = true")
+    if kind == "pole" and low <= 0:
+        raise ConfigError(f"{where}.low", e["low"], "must be > 0: omega of (p + omega)^n")
+    index = e.get("index")
+    if index is not None and (isinstance(index, bool) or not isinstance(index, int) or index < 0):
+        raise ConfigError(f"{where}.index", index, "must be an integer >= 0")
+    try:
+        base = _get(data, key)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.key", key, exc.allowed) from None
+    if kind == "pole" and not (isinstance(base, list) and index is None):
+        raise ConfigError(f"{where}.kind", kind, "pole applies to a whole list of gains c (e.g. controller.c)")
+    if index is not None and not (isinstance(base, list) and index < len(base)):
+        raise ConfigError(f"{where}.index", index, "must index an element of the key's list value")
+    entry = SpaceEntry(key, index, kind, low, high, log, integer)
+    for x in (low, high):  # both ends must give a valid scenario
+        try:
+            load_scenario(data, entry.sets(x, data))
+        except ConfigError as exc:
+            raise ConfigError(where, x, f"is not valid for the base scenario ({exc})") from None
+    return entry
+
+
+# ----------------------------------------------------------------------------- objective
+@dataclass(frozen=True)
+class Term:
+    """A statistic of one metric over the robustness set; ``bound`` for constraints.
+
+    ``bound`` is ``(op, value)`` with op ``le``/``ge`` (absolute) or ``le_base``/``ge_base``
+    (a factor times the base design's statistic on the same runs).
+    """
+
+    metric: str
+    stat: str
+    q: float
+    weight: float
+    bound: tuple = ()
+
+    @property
+    def label(self) -> str:
+        s = f"q{self.q:g}" if self.stat == "quantile" else self.stat
+        return f"{s}({self.metric})"
+
+
+def _term(where, t, constraint):
+    if not isinstance(t, dict):
+        raise ConfigError(where, t, "must be a table {metric = ..., stat = ...}")
+    allowed = TERM_KEYS + (BOUND_KEYS if constraint else ())
+    for k in t:
+        if k not in allowed or (constraint and k == "weight"):
+            raise ConfigError(f"{where}.{k}", t[k], f"is not allowed here; allowed: {', '.join(allowed)}")
+    metric = t.get("metric")
+    if not isinstance(metric, str):
+        raise ConfigError(f"{where}.metric", metric, "is required: a metric column name")
+    stat = t.get("stat", "median")
+    if stat not in STATS:
+        raise ConfigError(f"{where}.stat", stat, f"must be one of {', '.join(STATS)}")
+    q = _num(f"{where}.q", t.get("q", 0.5))
+    if not 0 <= q <= 1:
+        raise ConfigError(f"{where}.q", q, "must lie in [0, 1]")
+    weight = _num(f"{where}.weight", t.get("weight", 1.0))
+    bound = ()
+    if constraint:
+        ops = [k for k in BOUND_KEYS if k in t]
+        if len(ops) != 1:
+            raise ConfigError(where, t, f"a constraint needs exactly one of {', '.join(BOUND_KEYS)}")
+        bound = (ops[0], _num(f"{where}.{ops[0]}", t[ops[0]]))
+    return Term(metric, stat, q, weight, bound)
+
+
+def metric_names(columns) -> list:
+    """Metric columns plus the derived ``<m>_width = hi - lo`` and ``<m>_abs = max(|lo|, |hi|)``."""
+    cols = list(columns)
+    for c in columns:
+        if c.endswith("_lo") and c[:-3] + "_hi" in columns:
+            cols += [c[:-3] + "_width", c[:-3] + "_abs"]
+    return cols
+
+
+# ----------------------------------------------------------------------------- the recipe
+@dataclass(frozen=True)
+class Recipe:
+    """A validated recipe (build with :func:`load_recipe`)."""
+
+    name: str
+    description: str
+    scenario: dict
+    controller: str
+    seed: int
+    trials: int
+    sampler: str
+    startup_trials: int
+    space: tuple
+    robustness: dict
+    study: object
+    terms: tuple
+    constraints: tuple
+    penalty: float
+    validate: dict
+
+    def sets(self, params: dict) -> list:
+        """Scenario overrides for Optuna ``params`` (by :attr:`SpaceEntry.label`)."""
+        out = []
+        for e in self.space:
+            out += e.sets(params[e.label], self.scenario)
+        return out
+
+    def to_dict(self) -> dict:
+        """The resolved recipe (round-trips through :func:`load_recipe`)."""
+        obj = {"terms": [_term_dict(t) for t in self.terms], "penalty": self.penalty}
+        if self.constraints:
+            obj["constraints"] = [_term_dict(t) for t in self.constraints]
+        d = {"name": self.name, "description": self.description, "controller": self.controller, "seed": self.seed,
+             "trials": self.trials, "sampler": self.sampler, "startup_trials": self.startup_trials,
+             "space": [e.to_dict() for e in self.space], "robustness": copy.deepcopy(self.robustness),
+             "objective": obj, "scenario": copy.deepcopy(self.scenario)}
+        if self.validate:
+            d["validate"] = dict(self.validate)
+        return d
+
+
+def _term_dict(t):
+    d = {"metric": t.metric, "stat": t.stat, "q": t.q, "weight": t.weight}
+    if t.bound:
+        d[t.bound[0]] = t.bound[1]
+    return d
+
+
+def _int(where, v, minimum):
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ConfigError(where, v, f"must be an integer >= {minimum}")
+    return v
+
+
+def _base(raw, folder):
+    if "scenario" in raw:
+        if "base" in raw or "set" in raw:
+            raise ConfigError("scenario", "<table>", "is a full resolved scenario; do not combine it with base or set")
+        return raw["scenario"], []
+    base = raw.get("base")
+    if not isinstance(base, str) or not base:
+        raise ConfigError("base", base, f"must name a built-in scenario ({', '.join(builtin_names())}) or a file")
+    if base not in builtin_names():
+        base = base if os.path.isabs(base) else os.path.join(folder, base)
+        if not os.path.isfile(base):
+            raise ConfigError("base", raw["base"], f"no such scenario file ({base})")
+    sets = raw.get("set", {})
+    if not isinstance(sets, dict):
+        raise ConfigError("set", sets, "must be a table of dotted scenario keys")
+    return base, _flatten(sets)
+
+
+def _flatten(tree, prefix=""):
+    out = []
+    for k, v in tree.items():
+        out += _flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else [(f"{prefix}{k}", v)]
+    return out
+
+
+def load_recipe(source, *, seed: int | None = None) -> Recipe:
+    """Load and validate a recipe (a built-in name, a TOML file or a dict).
+
+    Runs a very short probe of the base scenario (as a study does) to learn the metric
+    columns, so an objective naming an unknown metric is an error before any trial.
+    """
+    if isinstance(source, dict):
+        raw, folder = copy.deepcopy(source), os.getcwd()
+    else:
+        raw, folder = _read(source)
+    for k in raw:
+        if k not in RECIPE_KEYS:
+            raise ConfigError(k, raw[k], f"is not a recipe key; allowed: {', '.join(RECIPE_KEYS)}")
+    base, sets = _base(raw, folder)
+    try:
+        data = load_scenario(resolve(base, sets)).data
+    except ConfigError as exc:
+        raise ConfigError(f"{'set' if sets else 'base'}: {exc.key}", exc.value, exc.allowed) from None
+    controller = raw.get("controller", "dobtsmc")
+    if controller not in ("tsmc", "esosmc", "dobtsmc"):
+        raise ConfigError("controller", controller, "must be one of tsmc, esosmc, dobtsmc")
+    space = raw.get("space", [])
+    if not isinstance(space, list) or not space:
+        raise ConfigError("space", space, "must be a non-empty array of [[space]] entries")
+    entries = tuple(_space_entry(j, e, data) for j, e in enumerate(space))
+    labels = [e.label for e in entries]
+    dup = {x for x in labels if labels.count(x) > 1}
+    if dup:
+        raise ConfigError("space", sorted(dup)[0], "is searched twice")
+    robust, study = _robustness(raw.get("robustness", {}), data, controller, raw.get("name", "tune"))
+    terms, constraints, penalty = _objective(raw.get("objective"), study)
+    sampler = raw.get("sampler", "tpe")
+    if sampler not in SAMPLERS:
+        raise ConfigError("sampler", sampler, f"must be one of {', '.join(SAMPLERS)}")
+    validate = _validate(raw.get("validate", {}))
+    name = raw.get("name", "tune" if isinstance(source, dict) else os.path.splitext(os.path.basename(str(source)))[0])
+    return Recipe(name=str(name), description=str(raw.get("description", "")), scenario=data, controller=controller,
+                  seed=_int("--seed", seed, 0) if seed is not None else _int("seed", raw.get("seed", 0), 0),
+                  trials=_int("trials", raw.get("trials", 20), 1), sampler=sampler,
+                  startup_trials=_int("startup_trials", raw.get("startup_trials", 10), 1), space=entries,
+                  robustness=robust, study=study, terms=terms, constraints=constraints, penalty=penalty,
+                  validate=validate)
+
+
+def _robustness(rob, data, controller, name):
+    from .study import load_study
+
+    if not isinstance(rob, dict):
+        raise ConfigError("robustness", rob, "must be a table (a study: seed, samples, grid, random, metrics)")
+    for k in rob:
+        if k not in ROBUST_KEYS:
+            raise ConfigError(f"robustness.{k}", rob[k], f"is not a robustness key; allowed: {', '.join(ROBUST_KEYS)}")
+    sd = copy.deepcopy(rob)
+    sd.update(name=f"{name}-set", scenario=data, controllers=[controller], plots={"enabled": False})
+    if "random" in sd and "samples" not in sd:
+        raise ConfigError("robustness.samples", None, "is required with [[robustness.random]] axes")
+    try:
+        study = load_study(sd).prepared()
+    except ConfigError as exc:
+        raise ConfigError(f"robustness.{exc.key}", exc.value, exc.allowed) from None
+    return copy.deepcopy(rob), study
+
+
+def _objective(obj, study):
+    if not isinstance(obj, dict) or not obj.get("terms"):
+        raise ConfigError("objective", obj, "must be a table with terms = [{metric = ..., stat = ...}, ...]")
+    for k in obj:
+        if k not in ("terms", "constraints", "penalty"):
+            raise ConfigError(f"objective.{k}", obj[k], "is not an objective key; allowed: terms, constraints, penalty")
+    known = metric_names(study.metric_columns)
+    out = []
+    for part, constraint in (("terms", False), ("constraints", True)):
+        lst = obj.get(part, [])
+        if not isinstance(lst, list):
+            raise ConfigError(f"objective.{part}", lst, "must be an array of tables")
+        terms = tuple(_term(f"objective.{part}[{j}]", t, constraint) for j, t in enumerate(lst))
+        for j, t in enumerate(terms):
+            if t.metric not in known:
+                raise ConfigError(f"objective.{part}[{j}].metric", t.metric, f"must be one of {', '.join(known)}")
+        out.append(terms)
+    penalty = _num("objective.penalty", obj.get("penalty", DEFAULT_PENALTY))
+    if not penalty > 0:
+        raise ConfigError("objective.penalty", penalty, "must be > 0")
+    return out[0], out[1], penalty
+
+
+def _validate(v):
+    if not isinstance(v, dict):
+        raise ConfigError("validate", v, "must be a table with seed and samples")
+    for k in v:
+        if k not in ("seed", "samples"):
+            raise ConfigError(f"validate.{k}", v[k], "is not a validate key; allowed: seed, samples")
+    if not v:
+        return {}
+    return {"seed": _int("validate.seed", v.get("seed", 1), 0), "samples": _int("validate.samples", v.get("samples", 100), 1)}
+
+
+# ----------------------------------------------------------------------------- --init
+def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
+    """A starting recipe (TOML text) for a scenario, with ranges around its current values.
+
+    Ranges (choices): switching gain, ``T`` and ``L`` each a decade either way (log);
+    ``lambda`` scaled 0.5-2; ``c`` as ``(p + omega)^n`` with ``omega`` from a fifth to five
+    times ``c_1^(1/n)``.  The robustness set draws noise seeds (if there is noise) and
+    ``x1(0)`` scaled 0.5-1.5; the objective is the 95th percentile of the x1 band (abs).
+    """
+    import tomli_w
+
+    sc = load_scenario(scenario, sets)
+    d, n = sc.data, sc.plant.n
+    ctl, dob = d["controller"], d["observer"]["dob"]
+    omega = abs(float(ctl["c"][0])) ** (1.0 / n)
+    src = os.path.abspath(scenario) if os.path.isfile(str(scenario)) else str(scenario)
+    space = [{"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
+             {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
+             {"key": "controller.c", "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True}]
+    if controller == "dobtsmc":
+        space += [{"key": "observer.dob.L", "low": dob["L"] / 10, "high": dob["L"] * 10, "log": True},
+                  {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True}]
+    rnd = [{"key": "plant.x0[0]", "distribution": "uniform", "low": 0.5, "high": 1.5, "apply": "scale"}]
+    if np.any(sc.noise_std > 0):
+        rnd.append({"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1, "integer": True})
+    rec = {"name": f"{sc.name}-tune", "description": f"starting recipe for {sc.name} (dobtsmc tune --init)",
+           "base": src, "controller": controller, "trials": 40, "seed": 0, "sampler": "tpe", "space": space,
+           "robustness": {"seed": 1, "samples": 20, "random": rnd},
+           "objective": {"terms": [{"metric": "x1_band_abs", "stat": "quantile", "q": 0.95}],
+                         "constraints": []}}
+    text = tomli_w.dumps({k: v for k, v in rec.items()})
+    head = ("# Starting recipe written by `dobtsmc tune --init`; edit the ranges, the set and the objective.\n"
+            "# Run: dobtsmc tune THIS.toml --out tune-out   (docs/design.md)\n")
+    return head + text

@@ -1,0 +1,1 @@
+"""Built-in tuning recipes (``dobtsmc tune NAME``)."""

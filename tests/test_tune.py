@@ -1,0 +1,174 @@
+"""dobtsmc tune: determinism, resume after SIGKILL, Dask = local, bad recipes, outputs.
+
+Every tuning here is tiny (numerical example, 2 s at 1 ms, 3 runs per trial, <= 8 trials).
+"""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pyarrow.parquet as pq
+import pytest
+
+optuna = pytest.importorskip("optuna")
+
+from dobtsmc import load_scenario, simulate  # noqa: E402
+from dobtsmc.analysis.tune import open_study, run_tune, statistic  # noqa: E402
+from dobtsmc.analysis.tune_output import TIMING_COLUMNS  # noqa: E402
+from dobtsmc.analysis.tune_recipe import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
+from dobtsmc.cli import main  # noqa: E402
+
+HERE = os.path.dirname(__file__)
+SMALL = os.path.join(HERE, "data", "tune-small.toml")
+
+
+def _table(out):
+    t = pq.read_table(os.path.join(out, "trials.parquet"))
+    return t.drop([c for c in TIMING_COLUMNS if c in t.column_names]).to_pylist()
+
+
+def _complete(rows):
+    keys = ("value", "observer.dob.L", "controller.gain")
+    return [tuple(r[k] for k in keys) for r in rows if r["state"] == "COMPLETE"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("tune") / "ref")
+    res = run_tune(SMALL, out, trials=6, workers=1)
+    return out, res
+
+
+def test_same_seed_same_trials_and_best(reference, tmp_path):
+    out, res = reference
+    assert res.n_complete == 6
+    again = run_tune(SMALL, str(tmp_path / "again"), trials=6, workers=1)
+    assert _table(out) == _table(again.out)
+    assert open(os.path.join(out, "best.toml")).read() == open(os.path.join(again.out, "best.toml")).read()
+    other = run_tune(SMALL, str(tmp_path / "other"), trials=6, workers=1, seed=4)
+    assert _complete(_table(other.out)) != _complete(_table(out))
+
+
+def test_outputs(reference):
+    out, res = reference
+    for f in ("tune.db", "recipe.toml", "trials.parquet", "best.toml", "history.png", "importance.png", "report.md"):
+        assert os.path.isfile(os.path.join(out, f)), f
+    rows = _table(out)
+    best = min((r for r in rows if r["state"] == "COMPLETE"), key=lambda r: r["value"])
+    sc = load_scenario(os.path.join(out, "best.toml"))  # runs as is
+    assert sc.data["observer"]["dob"]["L"] == best["observer.dob.L"]
+    assert sc.data["controller"]["gain"] == best["controller.gain"]
+    simulate(sc, "dobtsmc")
+    text = open(os.path.join(out, "report.md")).read()
+    assert "best" in text and "trials per minute" in text
+
+
+def test_dask_local_same_table_as_local(reference, tmp_path):
+    pytest.importorskip("distributed")
+    out, _ = reference
+    res = run_tune(SMALL, str(tmp_path / "dask"), trials=6, dask="local", workers=2)
+    assert _table(res.out) == _table(out)
+
+
+def test_pool_same_table_as_local(reference, tmp_path):
+    out, _ = reference
+    res = run_tune(SMALL, str(tmp_path / "pool"), trials=6, workers=2)
+    assert _table(res.out) == _table(out)
+
+
+def test_resume_after_sigkill(reference, tmp_path):
+    ref_out, _ = reference
+    out = str(tmp_path / "killed")
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "6",
+                             "--workers", "1", "--no-progress"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    trials_dir = os.path.join(out, "trials")
+    t0 = time.time()
+    while time.time() - t0 < 120:  # kill once a few trials have started
+        if os.path.isdir(trials_dir) and len(os.listdir(trials_dir)) >= 3:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = open_study(out).get_trials(deepcopy=False)
+    done_before = {t.number: t.params for t in before if t.state.name == "COMPLETE"}
+    assert 2 <= len(done_before) < 6
+    res = run_tune(SMALL, out, trials=6, workers=1, resume=True)
+    trials = open_study(out).get_trials(deepcopy=False)
+    complete = [t for t in trials if t.state.name == "COMPLETE"]
+    assert len(complete) == 6 and res.n_complete == 6
+    for n, p in done_before.items():  # nothing completed before the kill is lost or re-run
+        assert next(t for t in trials if t.number == n).params == p
+    params = [tuple(sorted(t.params.items())) for t in complete]
+    assert len(set(params)) == 6  # nothing ran twice
+    # a resumed tuning proposes what an uninterrupted one does (the sampler is seeded per trial)
+    assert _complete(_table(out)) == _complete(_table(ref_out))
+
+
+def test_running_trial_is_recovered(reference, tmp_path):
+    ref_out, _ = reference
+    out = str(tmp_path / "running")
+    run_tune(SMALL, out, trials=2, workers=1)
+    st = open_study(out)
+    ref = [r for r in _table(ref_out) if r["state"] == "COMPLETE"]
+    st.enqueue_trial({"observer.dob.L": ref[2]["observer.dob.L"], "controller.gain": ref[2]["controller.gain"]})
+    rec = load_recipe(SMALL)
+    from dobtsmc.analysis.tune import distributions
+    st.ask(distributions(rec))  # left RUNNING, as by a kill in the middle of a trial
+    res = run_tune(SMALL, out, trials=4, workers=1, resume=True)
+    states = [t.state.name for t in open_study(out).get_trials(deepcopy=False)]
+    assert states.count("FAIL") == 1 and states.count("COMPLETE") == 4 and res.n_complete == 4
+    assert _complete(_table(out)) == _complete(ref)[:4]  # recovered params re-ran as the 3rd; then as uninterrupted
+
+
+def test_bad_recipes_exit_2_naming_the_entry(tmp_path, capsys):
+    base = open(SMALL).read()
+    cases = {
+        "space[0].step": base.replace('key = "observer.dob.L"', 'key = "observer.dob.L"\nstep = 2'),
+        "space[1] (controller.gain).high": base.replace("low = 1.0\nhigh = 10.0", "low = 10.0\nhigh = 10.0"),
+        "objective.terms[0].metric": base.replace('metric = "x1_band_abs", stat = "quantile"',
+                                                  'metric = "x1_bandwidth", stat = "quantile"'),
+        "space[0] (observer.dob.Lx).key": base.replace('key = "observer.dob.L"', 'key = "observer.dob.Lx"'),
+        "iterations": "iterations = 3\n" + base,
+    }
+    for entry, text in cases.items():
+        p = tmp_path / "bad.toml"
+        p.write_text(text)
+        assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2, entry
+        err = capsys.readouterr().err
+        assert entry in err and err.count("\n") == 1, (entry, err)
+        assert not os.path.exists(tmp_path / "o")
+
+
+def test_refuses_existing_folder_and_other_recipe(reference, tmp_path, capsys):
+    out, _ = reference
+    assert main(["tune", SMALL, "--out", out, "--trials", "6"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["tune", SMALL, "--out", out, "--trials", "6", "--resume", "--seed", "9"]) == 2
+    assert "another recipe" in capsys.readouterr().err
+
+
+def test_init_writes_a_loadable_recipe(tmp_path, capsys):
+    assert main(["tune", "--init", os.path.join(HERE, "data", "myplant.toml")]) == 0
+    text = capsys.readouterr().out
+    p = tmp_path / "mine.toml"
+    p.write_text(text)
+    rec = load_recipe(str(p))
+    assert {e.label for e in rec.space} >= {"controller.gain", "controller.c:pole", "observer.dob.L"}
+    assert init_recipe("numerical").startswith("#")
+
+
+def test_statistics_and_space():
+    q = Term("m", "quantile", 0.95, 1.0)
+    assert statistic(q, [1.0, 2.0, 3.0, 4.0]) == 4.0           # empirical: smallest x with F(x) >= 0.95
+    assert statistic(Term("m", "quantile", 0.5, 1.0), [1.0, 2.0, 3.0, 4.0]) == 2.0
+    assert statistic(Term("m", "max", 0.5, 1.0), [1.0, None]) == math.inf   # a failed run is the worst
+    assert statistic(Term("m", "median", 0.5, 1.0), [1.0, float("nan"), 2.0]) == 2.0
+    data = load_scenario("numerical").data
+    pole = SpaceEntry("controller.c", None, "pole", 1.0, 5.0, False, False)
+    assert pole.sets(2.0, data) == [("controller.c", [4.0, 4.0])]         # (p + 2)^2 = p^2 + 4 p + 4
+    scale = SpaceEntry("observer.dob.lambda", None, "scale", 0.5, 2.0, True, False)
+    assert scale.sets(2.0, data) == [("observer.dob.lambda", [12.0, 22.0, 12.0])]
