@@ -194,6 +194,7 @@ def measured_bounds(result, scenario) -> dict:
 
 
 def assumption1_item(bounds: dict) -> CheckItem:
+    """Assumption 1 (eq. 2): the measured phi_i, rho_i of every channel (information)."""
     parts = [f"{k}: phi = {v['phi']:.4g}, rho = {v['rho']:.4g}" for k, v in bounds.items()]
     return CheckItem("assumption1", INFO, "measured sup|d_i| = phi_i, sup|d_i'| = rho_i (eq. 2): " + "; ".join(parts),
                      {"bounds": bounds})
@@ -331,7 +332,7 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
     return CheckReport(name, controller, items)
 
 
-def _run_checks(sc, controller, c):
+def _run_checks(sc, controller: str, c: list) -> list:
     from ..sim.engine import simulate
     from .metrics import compute_metrics
 

@@ -126,7 +126,7 @@ def _cores():
 
 
 # ----------------------------------------------------------------------------- one design over the set
-def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None):
+def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None) -> object:
     """Run the robustness set for the design ``recipe.scenario + sets`` into ``out``.
 
     Returns the :class:`~dobtsmc.analysis.study.SweepResult`.  Raises ConfigError if the
@@ -205,6 +205,7 @@ def _optuna():
 
 
 def distributions(recipe: Recipe) -> dict:
+    """Optuna distributions of the recipe's space, by :attr:`SpaceEntry.label`."""
     optuna = _optuna()
     out = {}
     for e in recipe.space:
@@ -267,6 +268,7 @@ def recover(study) -> int:
 
 
 def n_complete(study) -> int:
+    """Number of COMPLETE trials (what ``--trials`` counts)."""
     optuna = _optuna()
     return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
 
@@ -334,7 +336,16 @@ def run_tune(recipe, out, *, trials: int | None = None, workers=None, dask: str 
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
     out = _prepare_out(recipe, out, resume)
-    say = progress or (lambda msg: None)
+    optuna = _optuna()
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
+    try:
+        return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None))
+    finally:
+        optuna.logging.set_verbosity(verbosity)
+
+
+def _tune(recipe, out, n_req, workers, dask, say):
     study = open_study(out)
     rec = recover(study)
     if rec:

@@ -39,7 +39,7 @@ def trial_rows(recipe, study) -> list:
     return rows
 
 
-def write_trials(rows, path):
+def write_trials(rows: list, path: str):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -53,7 +53,7 @@ def write_trials(rows, path):
     return table
 
 
-def best_scenario_text(recipe, params) -> str:
+def best_scenario_text(recipe, params: dict) -> str:
     """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``."""
     sc = load_scenario(recipe.scenario, recipe.sets(params))
     head = (f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n"
@@ -62,7 +62,7 @@ def best_scenario_text(recipe, params) -> str:
     return head + sc.to_toml()
 
 
-def plot_history(rows, path):
+def plot_history(rows: list, path: str) -> None:
     from ..report.plots import _plt
 
     plt = _plt()
@@ -86,7 +86,7 @@ def plot_history(rows, path):
     plt.close(fig)
 
 
-def importances(recipe, study, rows) -> tuple:
+def importances(recipe, study, rows: list) -> tuple:
     """Parameter importances: ``optuna.importance`` (PED-ANOVA) on feasible trials, else |Spearman rho|.
 
     Returns ``(method, {label: importance})``.
@@ -127,7 +127,7 @@ def _spearman(x, y):
     return float(abs(np.corrcoef(rx, ry)[0, 1]))
 
 
-def plot_importance(method, imp, path):
+def plot_importance(method: str, imp: dict, path: str) -> None:
     from ..report.plots import _plt
 
     plt = _plt()
@@ -177,7 +177,7 @@ def _table(rows, head):
     return lines
 
 
-def write_outputs(recipe, study, out, base_vals, timing, validation):
+def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, validation: dict) -> tuple:
     """Write every output file; returns ``(best, base)`` score dicts."""
     rows = trial_rows(recipe, study)
     write_trials(rows, os.path.join(out, "trials.parquet"))
@@ -199,7 +199,9 @@ def write_outputs(recipe, study, out, base_vals, timing, validation):
     return best, base
 
 
-def report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows):
+def report_markdown(recipe, best_t, best: dict, base: dict, best_vals: dict, base_vals: dict, timing: dict,
+                    validation: dict, method: str, imp: dict, rows: list) -> str:
+    """The text of report.md."""
     n_done = sum(r["state"] == "COMPLETE" for r in rows)
     n_fail = sum(r["state"] == "FAIL" for r in rows)
     lines = [f"# Tuning {recipe.name}: best design vs base", "", recipe.description, "",
