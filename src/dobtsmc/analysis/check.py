@@ -356,7 +356,7 @@ def _run_checks(sc, controller: str, c: list) -> list:
 # ----------------------------------------------------------------------------- text
 def _fmt_root(r):
     r = complex(r)
-    if abs(r.imag) < 1e-12 * max(1.0, abs(r)):
+    if abs(r.imag) < 1e-6 * max(1.0, abs(r)):  # a repeated root splits by ~sqrt(eps)
         return f"{r.real:.4g}"
     return f"{r.real:.4g}{'+' if r.imag >= 0 else '-'}{abs(r.imag):.4g}j"
 

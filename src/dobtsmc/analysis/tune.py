@@ -417,10 +417,11 @@ def _validate(recipe, study, out, runner):
     best = study.best_trial
     st = dataclasses.replace(recipe.study, seed=recipe.validate["seed"], samples=recipe.validate["samples"])
     out_v = {}
-    for name, sets in (("base", []), ("best", recipe.sets(best.params))):
+    for name, sets, folder in (("base", [], "base"), ("best", recipe.sets(best.params), f"trial-{best.number:05d}")):
         t = time.perf_counter()
-        res = evaluate(recipe, sets, os.path.join(out, "validate", name), runner, study=st)
-        out_v[name] = {"values": run_values(res.table, recipe.controller), "wall_s": time.perf_counter() - t}
+        res = evaluate(recipe, sets, os.path.join(out, "validate", folder), runner, study=st)
+        out_v[name] = {"values": run_values(res.table, recipe.controller), "wall_s": time.perf_counter() - t,
+                       "folder": folder}
     out_v["seed"], out_v["samples"] = st.seed, st.samples
     return out_v
 
