@@ -172,3 +172,42 @@ def test_statistics_and_space():
     assert pole.sets(2.0, data) == [("controller.c", [4.0, 4.0])]         # (p + 2)^2 = p^2 + 4 p + 4
     scale = SpaceEntry("observer.dob.lambda", None, "scale", 0.5, 2.0, True, False)
     assert scale.sets(2.0, data) == [("observer.dob.lambda", [12.0, 22.0, 12.0])]
+
+
+def test_cmaes_sampler_is_deterministic(tmp_path):
+    pytest.importorskip("cmaes")
+    text = open(SMALL).read().replace("seed = 3\n", 'seed = 3\nsampler = "cmaes"\n').replace(
+        "startup_trials = 3", "startup_trials = 1")
+    p = tmp_path / "cma.toml"
+    p.write_text(text)
+    a = run_tune(str(p), str(tmp_path / "a"), trials=4, workers=1)
+    b = run_tune(str(p), str(tmp_path / "b"), trials=4, workers=1)
+    assert _table(a.out) == _table(b.out) and a.n_complete == 4
+
+
+@pytest.mark.parametrize("name", ["numerical-noise", "eha-robust"])
+def test_builtin_recipes_load(name):
+    rec = load_recipe(name)
+    assert rec.study.n_runs >= 20 and rec.terms and rec.constraints
+    assert all(e.low < e.high for e in rec.space)
+
+
+def test_where_selects_runs():
+    from dobtsmc.analysis.tune import selected
+    values = {"m": [1.0, 5.0, 2.0, None], "_params": {"g": ["a", "b", "a", "b"], "h": [1, 1, 2, 1]}}
+    assert selected(Term("m", "max", 0.5, 1.0, where=(("g", "a"),)), values) == [1.0, 2.0]
+    assert selected(Term("m", "max", 0.5, 1.0, where=(("g", "b"), ("h", 1))), values) == [5.0, None]
+
+
+def test_where_on_a_grid_of_the_set(tmp_path):
+    # the set: 2 grid values of the initial angle x 2 noise seeds; the term sees only x0 = 0.5
+    text = open(SMALL).read().replace("samples = 3\n", 'samples = 2\n\n[robustness.grid]\n"plant.x0[0]" = [0.5, 1.0]\n')
+    text = text.replace('terms = [{metric = "x1_band_abs", stat = "quantile", q = 0.95},',
+                        'terms = [{metric = "x1_peak", stat = "max", where = {"plant.x0[0]" = 0.5}},')
+    p = tmp_path / "where.toml"
+    p.write_text(text)
+    res = run_tune(str(p), str(tmp_path / "w"), trials=1, workers=1)
+    t = pq.read_table(os.path.join(res.out, "base", "results.parquet")).to_pylist()
+    want = max(r["x1_peak"] for r in t if r["plant.x0[0]"] == 0.5)
+    assert len(t) == 4 and want != max(r["x1_peak"] for r in t)
+    assert res.base["terms"]["max(x1_peak | plant.x0[0] = 0.5)"] == want

@@ -155,9 +155,20 @@ def run_values(table, controller: str) -> dict:
             v = [None if a is None or b is None else (b - a if m.endswith("_width") else max(abs(a), abs(b)))
                  for a, b in zip(lo, hi)]
         out[m] = [x if good else None for x, good in zip(v, ok)]
+    out["_params"] = {k: [cols[k][i] for i in idx] for k in names}  # every column, for Term.where
     out["_n"] = len(idx)
     out["_failed"] = sum(not g for g in ok)
     return out
+
+
+def selected(term, values: dict) -> list:
+    """The per-run values of ``term.metric``, only the runs matching ``term.where``."""
+    v = values[term.metric]
+    keep = [True] * len(v)
+    for k, want in term.where:
+        col = values["_params"].get(k, [None] * len(v))
+        keep = [a and c == want for a, c in zip(keep, col)]
+    return [x for x, a in zip(v, keep) if a]
 
 
 def statistic(term, values: list, worst: float = math.inf) -> float:
@@ -174,15 +185,15 @@ def statistic(term, values: list, worst: float = math.inf) -> float:
 
 def score(recipe: Recipe, values: dict, base_values: dict | None = None) -> dict:
     """Objective value, feasibility and every term / constraint statistic of one design."""
-    terms = {t.label: statistic(t, values[t.metric]) for t in recipe.terms}
+    terms = {t.label: statistic(t, selected(t, values)) for t in recipe.terms}
     obj = sum(t.weight * terms[t.label] for t in recipe.terms)
     viol, cons = 0.0, {}
     finite = math.isfinite(obj)
     for t in recipe.constraints:
         op, b = t.bound
-        s = statistic(t, values[t.metric], -math.inf if op.startswith("ge") else math.inf)
+        s = statistic(t, selected(t, values), -math.inf if op.startswith("ge") else math.inf)
         if op.endswith("_base"):
-            bs = statistic(t, (base_values or values)[t.metric], -math.inf if op.startswith("ge") else math.inf)
+            bs = statistic(t, selected(t, base_values or values), -math.inf if op.startswith("ge") else math.inf)
             b = b * bs
         cons[f"{t.label} {op.split('_')[0]} {b:.4g}"] = s
         over = (s - b) if op.startswith("le") else (b - s)

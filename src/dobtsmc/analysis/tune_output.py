@@ -9,7 +9,7 @@ import numpy as np
 
 from .._io import atomic_write, atomic_write_text
 from ..scenario import load_scenario
-from .tune import score, statistic
+from .tune import score, selected, statistic
 from .tune_recipe import Term
 
 TIMING_COLUMNS = ("eval_s", "busy_s", "duration_s")  # differ from run to run; everything else is deterministic
@@ -147,18 +147,29 @@ def plot_importance(method: str, imp: dict, path: str) -> None:
 SUMMARY = (("x1_band_abs", "median"), ("x1_band_abs", "q0.95"), ("x1_band_abs", "max"), ("u_tv_per_s", "median"))
 
 
-def _summary_stats(values):
+def _summary_stats(values, where=()):
     out = {}
     for metric, stat in SUMMARY:
         if metric in values:
-            t = Term(metric, "quantile" if stat.startswith("q") else stat, float(stat[1:]) if stat[0] == "q" else 0.5, 1.0)
-            out[f"{stat}({metric})"] = statistic(t, values[metric])
-    if "x1_band_abs" in values:
-        v = [x for x in values["x1_band_abs"]]
-        out["runs with x1_band_abs > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
-    out["failed runs"] = values["_failed"]
-    out["runs"] = values["_n"]
+            t = Term(metric, "quantile" if stat.startswith("q") else stat, float(stat[1:]) if stat[0] == "q" else 0.5,
+                     1.0, where=where)
+            out[f"{stat}({metric})"] = statistic(t, selected(t, values))
+    v = selected(Term("x1_band_abs", "max", 0.5, 1.0, where=where), values) if "x1_band_abs" in values else []
+    out["runs with x1_band_abs > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
+    out["runs"] = len(v)
     return out
+
+
+def _summary_tables(recipe, base_vals, best_vals):
+    """One base-vs-best table for the whole set, and one per grid value of the set."""
+    groups = [((), "all runs")]
+    for ax in recipe.study.grid:
+        groups += [(((ax.label, v),), f"{ax.label} = {v}") for v in ax.values]
+    lines = []
+    for where, title in groups:
+        bs, ts = _summary_stats(base_vals, where), _summary_stats(best_vals, where)
+        lines += ["", f"{title}:", ""] + _table([[k, bs[k], ts[k]] for k in bs], ["", "base", "best"])
+    return lines
 
 
 def _fmt(v):
@@ -223,12 +234,11 @@ def report_markdown(recipe, best_t, best: dict, base: dict, best_vals: dict, bas
     orow += [["objective", base["objective"], best["objective"]], ["feasible", str(base["feasible"]),
                                                                     str(best["feasible"])]]
     lines += _table(orow, ["", "base", "best"])
-    bs, ts = _summary_stats(base_vals), _summary_stats(best_vals)
-    lines += ["", "## Summary (robustness set)", ""] + _table([[k, bs[k], ts[k]] for k in bs], ["", "base", "best"])
+    lines += ["", "## Summary (robustness set)"] + _summary_tables(recipe, base_vals, best_vals)
     if validation:
-        vb, vt = _summary_stats(validation["base"]["values"]), _summary_stats(validation["best"]["values"])
-        lines += ["", f"## Fresh validation set: {validation['samples']} runs, study seed {validation['seed']}", ""]
-        lines += _table([[k, vb[k], vt[k]] for k in vb], ["", "base", "best"])
+        lines += ["", f"## Fresh validation set: {validation['samples']} samples per grid value, study seed "
+                      f"{validation['seed']}"]
+        lines += _summary_tables(recipe, validation["base"]["values"], validation["best"]["values"])
     lines += ["", "## Parameter importance", "", f"Method: {method}.", ""]
     lines += _table([[k, v] for k, v in sorted(imp.items(), key=lambda kv: -np.nan_to_num(kv[1]))],
                     ["parameter", "importance"])

@@ -56,7 +56,7 @@ SPACE_KEYS = ("key", "index", "kind", "low", "high", "log", "int")
 SPACE_KINDS = ("value", "pole", "scale")
 ROBUST_KEYS = ("seed", "samples", "common_draws", "grid", "random", "metrics", "chunk")
 STATS = ("quantile", "median", "mean", "max", "min")
-TERM_KEYS = ("metric", "stat", "q", "weight")
+TERM_KEYS = ("metric", "stat", "q", "weight", "where")
 BOUND_KEYS = ("le", "ge", "le_base", "ge_base")
 SAMPLERS = ("tpe", "cmaes")
 DEFAULT_PENALTY = 1e6  # choice: value of an infeasible trial (beyond any feasible objective; scaled by the violation)
@@ -204,11 +204,13 @@ class Term:
     q: float
     weight: float
     bound: tuple = ()
+    where: tuple = ()  # ((parameter column, value), ...): only the runs with these values
 
     @property
     def label(self) -> str:
         s = f"q{self.q:g}" if self.stat == "quantile" else self.stat
-        return f"{s}({self.metric})"
+        cond = "".join(f" | {k} = {v}" for k, v in self.where)
+        return f"{s}({self.metric}{cond})"
 
 
 def _term(where, t, constraint):
@@ -234,7 +236,10 @@ def _term(where, t, constraint):
         if len(ops) != 1:
             raise ConfigError(where, t, f"a constraint needs exactly one of {', '.join(BOUND_KEYS)}")
         bound = (ops[0], _num(f"{where}.{ops[0]}", t[ops[0]]))
-    return Term(metric, stat, q, weight, bound)
+    cond = t.get("where", {})
+    if not isinstance(cond, dict) or not all(isinstance(v, (str, int, float, bool)) for v in cond.values()):
+        raise ConfigError(f"{where}.where", cond, "must be a table {parameter = value} of varied parameters")
+    return Term(metric, stat, q, weight, bound, tuple(sorted(cond.items())))
 
 
 def metric_names(columns) -> list:
@@ -290,6 +295,8 @@ class Recipe:
 
 def _term_dict(t):
     d = {"metric": t.metric, "stat": t.stat, "q": t.q, "weight": t.weight}
+    if t.where:
+        d["where"] = dict(t.where)
     if t.bound:
         d[t.bound[0]] = t.bound[1]
     return d
@@ -405,6 +412,10 @@ def _objective(obj, study):
         for j, t in enumerate(terms):
             if t.metric not in known:
                 raise ConfigError(f"objective.{part}[{j}].metric", t.metric, f"must be one of {', '.join(known)}")
+            for k, _ in t.where:
+                if k not in study.param_labels:
+                    raise ConfigError(f"objective.{part}[{j}].where", k, "must name a varied parameter of the set "
+                                                                         f"({', '.join(study.param_labels) or 'none'})")
         out.append(terms)
     penalty = _num("objective.penalty", obj.get("penalty", DEFAULT_PENALTY))
     if not penalty > 0:
