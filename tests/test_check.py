@@ -107,3 +107,22 @@ def test_fd_derivative_drops_switch_on_stencils():
 def test_bad_input_exits_2(argv, capsys):
     assert main(argv) == 2
     assert "dobtsmc: error:" in capsys.readouterr().err
+
+
+def test_eha_default_fails_assumption2_only():
+    rep = check_design("eha")
+    st = {i.name: i.status for i in rep.items}
+    assert st["hurwitz"] == st["alpha"] == st["switching_gain"] == "pass"
+    # Ts x the fastest |root| of p^3 + 270 p^2 + 500 p + 315.6 lies in (0.1, 1]: a warning
+    fastest = np.abs(np.roots([1.0, 270.0, 500.0, 315.6])).max()
+    assert st["sampling"] == "warn" and 0.1 < 1e-3 * fastest <= 1.0
+    # the lumped d1 of the sampled loop has no bounded third derivative at this resolution:
+    # its finite-difference value depends on the spacing, and L = 500 does not bound it
+    a2 = _item(rep, "assumption2")
+    assert a2.status == "fail" and a2.measured["d1"] > 2 * a2.measured["d1_at_10h"] > 2 * 500
+    # the paper's printed alpha order (1/3, 1/5, 1/7) is not eq. (37)
+    alt = check_design("eha", ["controller.alpha=[0.3333333333333333, 0.2, 0.14285714285714285]",
+                               "sim.t_end=0.1"])
+    assert _item(alt, "alpha").status == "fail"
+    # eq. (37) from alpha_3 = 1/7: alpha_2 = (1/7) / (2 - 1/7) = 1/13, alpha_1 = (1/13)(1/7) / (2/7 - 1/13) = 1/19
+    assert _item(alt, "alpha").measured["eq37"] == pytest.approx([1 / 19, 1 / 13, 1 / 7])
