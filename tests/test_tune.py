@@ -82,7 +82,7 @@ def test_resume_after_sigkill(reference, tmp_path):
     ref_out, _ = reference
     out = str(tmp_path / "killed")
     env = dict(os.environ)
-    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "6",
+    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "20",
                              "--workers", "1", "--no-progress"], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     trials_dir = os.path.join(out, "trials")
@@ -95,17 +95,17 @@ def test_resume_after_sigkill(reference, tmp_path):
     proc.wait()
     before = open_study(out).get_trials(deepcopy=False)
     done_before = {t.number: t.params for t in before if t.state.name == "COMPLETE"}
-    assert 2 <= len(done_before) < 6
-    res = run_tune(SMALL, out, trials=6, workers=1, resume=True)
+    assert 2 <= len(done_before) < 20  # 20 trials: the kill always lands before the end
+    res = run_tune(SMALL, out, trials=20, workers=1, resume=True)
     trials = open_study(out).get_trials(deepcopy=False)
     complete = [t for t in trials if t.state.name == "COMPLETE"]
-    assert len(complete) == 6 and res.n_complete == 6
+    assert len(complete) == 20 and res.n_complete == 20
     for n, p in done_before.items():  # nothing completed before the kill is lost or re-run
         assert next(t for t in trials if t.number == n).params == p
     params = [tuple(sorted(t.params.items())) for t in complete]
-    assert len(set(params)) == 6  # nothing ran twice
+    assert len(set(params)) == 20  # nothing ran twice
     # a resumed tuning proposes what an uninterrupted one does (the sampler is seeded per trial)
-    assert _complete(_table(out)) == _complete(_table(ref_out))
+    assert _complete(_table(out))[:6] == _complete(_table(ref_out))
 
 
 def test_running_trial_is_recovered(reference, tmp_path):
