@@ -117,7 +117,9 @@ def test_simulate_writes_everything(tmp_path, capsys):
                            "--set", "metrics.window=[5.5, 6]")
     assert rc == 0, err
     files = set(os.listdir(out))
-    assert {"tsmc.csv", "esosmc.csv", "dobtsmc.csv", "metrics.json", "scenario.toml", "comparison.png"} <= files
+    # Parquet is the default time-series format (issue 11; was CSV)
+    assert {"tsmc.parquet", "esosmc.parquet", "dobtsmc.parquet", "metrics.json", "scenario.toml",
+            "comparison.png"} <= files
     m = json.loads((out / "metrics.json").read_text())
     assert set(m) == {"tsmc", "esosmc", "dobtsmc"}
     for c, v in m.items():
@@ -128,14 +130,18 @@ def test_simulate_writes_everything(tmp_path, capsys):
     # the saved scenario reproduces the run
     again = load_scenario(str(out / "scenario.toml"))
     assert again.data == load_scenario("numerical", ["sim.t_end=6", "metrics.window=[5.5, 6]"]).data | {
-        "name": again.data["name"]}
+        "name": again.data["name"], "description": again.data["description"]}
+    # the description says what differs from the base (issue 11)
+    assert "sim.t_end = 6" in again.data["description"] and "metrics.window" in again.data["description"]
 
 
 def test_controller_subset_and_netcdf(tmp_path, capsys):
     rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--controller", "dobtsmc", "--set",
                            "sim.t_end=1", "--format", "netcdf", "--no-plots")
     assert rc == 0
-    assert sorted(os.listdir(out)) == ["dobtsmc.nc", "metrics.json", "scenario.toml"]
+    # hidden .dobtsmc.json (the manifest that --overwrite checks) is not a result file (issue 11)
+    assert sorted(n for n in os.listdir(out) if not n.startswith(".")) == ["dobtsmc.nc", "metrics.json",
+                                                                           "scenario.toml"]
 
 
 def test_show_round_trips(tmp_path, capsys):

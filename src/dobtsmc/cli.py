@@ -15,8 +15,20 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
+def _studies_epilog():
+    try:
+        from .analysis.study import builtin_studies
+        names = ", ".join(builtin_studies())
+    except Exception:  # pragma: no cover - help must never fail
+        names = "?"
+    return f"built-in studies: {names} (dobtsmc sweep --list; print one with dobtsmc sweep --show NAME)"
+
+
 def build_parser():
+    from . import __version__
+
     p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
+    p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("simulate", help="simulate controllers on a scenario")
@@ -24,8 +36,12 @@ def build_parser():
     s.add_argument("--controller", action="append", metavar="NAME",
                    help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
-    s.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results)")
-    s.add_argument("--format", choices=("csv", "netcdf"), default="csv", help="time-series format")
+    s.add_argument("--out", default="results", metavar="DIR",
+                   help="output folder, new or empty (default: results)")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace DIR if it holds a previous result (only what dobtsmc wrote there)")
+    s.add_argument("--format", choices=("parquet", "csv", "netcdf", "none"), default="parquet",
+                   help="time-series format (default: parquet; none: metrics and plots only)")
     s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
 
     sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
@@ -35,11 +51,14 @@ def build_parser():
     r = sub.add_parser("reproduce", help="reproduce the paper's figures and claims")
     r.add_argument("study", choices=("numerical", "eha", "all"))
     r.add_argument("--out", default="reproduction", metavar="DIR")
+    r.add_argument("--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction")
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
 
-    w = sub.add_parser("sweep", help="run a study (grid / Monte Carlo) over a scenario")
-    w.add_argument("study", help="built-in study name or a study TOML file")
-    w.add_argument("--out", required=True, metavar="DIR")
+    w = sub.add_parser("sweep", help="run a study (grid / Monte Carlo) over a scenario", epilog=_studies_epilog())
+    w.add_argument("study", nargs="?", help="built-in study name (see --list) or a study TOML file")
+    w.add_argument("--list", action="store_true", help="list the built-in studies and exit")
+    w.add_argument("--show", action="store_true", help="print the study's TOML and exit")
+    w.add_argument("--out", default=None, metavar="DIR", help="output folder (required to run)")
     w.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: all cores)")
     w.add_argument("--dask", default=None, metavar="local|ADDRESS",
                    help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port")
@@ -54,24 +73,29 @@ def main(argv=None):
         if args.command == "simulate":
             from .runner import simulate_to_folder
             simulate_to_folder(args.scenario, controllers=args.controller, sets=args.set, out=args.out,
-                               fmt=args.format, plots=not args.no_plots, log=print)
+                               fmt=args.format, plots=not args.no_plots, overwrite=args.overwrite,
+                               log=lambda msg: print(msg, flush=True))
         elif args.command == "show":
             from .scenario import load_scenario
             sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
         elif args.command == "reproduce":
             from .report.reproduce import reproduce
-            reproduce(args.study, args.out, quick=args.quick)
+            reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite)
         elif args.command == "sweep":
             from .analysis.study import cli_sweep
             return cli_sweep(args)
     except ConfigError as exc:
         print(f"dobtsmc: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
+        print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""),
+              file=sys.stderr)
+        return 2
     except SimulationDiverged as exc:
         print(f"dobtsmc: {exc}", file=sys.stderr)
         return 3
-    except KeyboardInterrupt:
-        print("dobtsmc: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
+        print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
     return 0
 

@@ -1,15 +1,30 @@
 """Exceptions raised by dobtsmc.  The CLI maps :class:`ConfigError` to exit code 2."""
 
+MAX_SHOWN = 200  # characters of a value quoted in a message
+
+
+def shown(value, limit=MAX_SHOWN):
+    """``repr(value)``, cut to about ``limit`` characters (a 1 MB value is not echoed whole)."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text)} characters)"
+
 
 class ConfigError(ValueError):
     """A scenario, study or argument value that is not allowed.
 
-    The message names the key, the value and what is allowed.
+    The message names the key, the value (at most about 200 characters of it) and what
+    is allowed.
     """
 
     def __init__(self, key, value, allowed):
         self.key, self.value, self.allowed = key, value, allowed
-        super().__init__(f"{key} = {value!r}: {allowed}")
+        key_text = str(key) if len(str(key)) <= MAX_SHOWN else shown(str(key))
+        allowed_text = str(allowed)
+        if len(allowed_text) > 4 * MAX_SHOWN:
+            allowed_text = allowed_text[:4 * MAX_SHOWN] + "..."
+        super().__init__(f"{key_text} = {shown(value)}: {allowed_text}".replace("\n", " "))
 
 
 class SimulationDiverged(RuntimeError):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import math
+import operator
 
 from .errors import ConfigError
 
@@ -21,6 +22,13 @@ FUNCTIONS = {
 }
 CONSTANTS = {"pi": repr(math.pi), "e": repr(math.e)}
 _BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.Mod)
+# number of arguments of each function: (min, max); max None = any number
+ARITY = {name: (1, 1) for name in FUNCTIONS}
+ARITY.update({"atan2": (2, 2), "min": (2, None), "max": (2, None)})
+MAX_LENGTH = 10_000  # characters of an expression
+MAX_DEPTH = 200      # nesting of the expression tree (a 2000-term sum is 2000 deep)
+_FOLD_FUNCS = {name: getattr(math, name) for name in FUNCTIONS if hasattr(math, name)}
+_FOLD_FUNCS.update({"abs": abs, "min": min, "max": max, "sign": lambda v: (v > 0) - (v < 0)})
 _UNOPS = (ast.UAdd, ast.USub)
 ALLOWED = "arithmetic (+ - * / ** %) on numbers, t, {states} and " + ", ".join(sorted(FUNCTIONS)) + ", pi, e"
 
@@ -47,13 +55,24 @@ def compile_expression(key, text, n):
     if isinstance(text, bool) or not isinstance(text, (str, int, float)):
         raise ConfigError(key, text, "must be an expression string: " + allowed)
     src = str(text)
+    if len(src) > MAX_LENGTH:
+        raise ConfigError(key, src, f"is {len(src)} characters long; at most {MAX_LENGTH}")
+    text_ = src.strip()
     try:
-        tree = ast.parse(src.strip(), mode="eval")
+        tree = ast.parse(text_, mode="eval")
     except SyntaxError as exc:
         raise ConfigError(key, src, f"is not a valid expression ({exc.msg}); allowed: {allowed}") from None
+    except (RecursionError, MemoryError):  # too deeply nested for the parser
+        raise ConfigError(key, src, f"is nested too deeply to parse; at most {MAX_DEPTH} levels") from None
+    except ValueError as exc:  # e.g. a NUL character
+        raise ConfigError(key, src, f"is not a valid expression ({exc})") from None
+    _check_depth(key, src, tree)
 
     def bad(node, what):
         raise ConfigError(key, src, f"{what} is not allowed; allowed: {allowed}")
+
+    def fail(what):  # a constant error: the expression is well-formed but cannot be computed
+        raise ConfigError(key, src, what)
 
     class Rewrite(ast.NodeTransformer):
         def generic_visit(self, node):  # anything not handled below is refused
@@ -68,18 +87,28 @@ def compile_expression(key, text, n):
                 bad(node, f"operator '{type(node.op).__name__}'")
             node.left = self.visit(node.left)
             node.right = self.visit(node.right)
-            return node
+            right = getattr(node.right, "_const", None)
+            if isinstance(node.op, (ast.Div, ast.Mod)) and right == 0.0:
+                fail(f"'{segment(node)}' divides by zero")
+            return _fold(node, node, _BINOP_FUNCS[type(node.op)], node.left, node.right)
 
         def visit_UnaryOp(self, node):
             if not isinstance(node.op, _UNOPS):
                 bad(node, f"operator '{type(node.op).__name__}'")
             node.operand = self.visit(node.operand)
-            return node
+            sign = -1.0 if isinstance(node.op, ast.USub) else 1.0
+            return _fold(node, node, lambda v: sign * v, node.operand)
 
         def visit_Constant(self, node):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 bad(node, f"constant {node.value!r}")
-            return ast.Constant(float(node.value))
+            if isinstance(node.value, int) and abs(node.value) > 10**300:
+                fail(f"an integer literal of {len(str(abs(node.value)))} digits is too large for a float")
+            if not math.isfinite(float(node.value)):
+                fail(f"the number {segment(node)} is too large for a float")
+            out = ast.Constant(float(node.value))
+            out._const = float(node.value)
+            return out
 
         def visit_Name(self, node):
             if node.id == "t":
@@ -87,16 +116,60 @@ def compile_expression(key, text, n):
             if node.id in states:
                 return ast.Subscript(ast.Name("xc", ast.Load()), ast.Constant(int(node.id[1:]) - 1), ast.Load())
             if node.id in CONSTANTS:
-                return ast.Constant(float(CONSTANTS[node.id]))
+                out = ast.Constant(float(CONSTANTS[node.id]))
+                out._const = out.value
+                return out
             bad(node, f"name '{node.id}'")
 
         def visit_Call(self, node):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS or node.keywords:
                 name = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
                 bad(node, f"call of '{name}'")
+            lo, hi = ARITY[node.func.id]
+            if len(node.args) < lo or (hi is not None and len(node.args) > hi):
+                need = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
+                raise ConfigError(key, src, f"'{segment(node)}': {node.func.id} takes {need} argument"
+                                            f"{'' if need == '1' else 's'}, not {len(node.args)}")
             args = [self.visit(a) for a in node.args]
             fn = ast.parse(FUNCTIONS[node.func.id], mode="eval").body
-            return ast.Call(fn, args, [])
+            return _fold(ast.Call(fn, args, []), node, _FOLD_FUNCS[node.func.id], *args)
+
+    def segment(node):
+        """The source text of an original node (for messages)."""
+        return ast.get_source_segment(text_, node) or "?"
+
+    def _fold(node, orig, func, *args):
+        """Evaluate a subtree whose operands are all constants (to find constant errors at load)."""
+        values = [getattr(a, "_const", None) for a in args]
+        if any(v is None for v in values):
+            return node
+        try:
+            value = func(*values)
+        except ZeroDivisionError:
+            fail(f"'{segment(orig)}' divides by zero")
+        except OverflowError:
+            fail(f"'{segment(orig)}' overflows a float")
+        except ValueError:
+            fail(f"'{segment(orig)}' is outside the function's domain")
+        if isinstance(value, complex) or not math.isfinite(value):
+            fail(f"'{segment(orig)}' gives {value}, not a finite real number")
+        node._const = float(value)
+        return node
 
     out = Rewrite().visit(tree)
     return "(" + ast.unparse(out.body) + ")"
+
+
+_BINOP_FUNCS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+                ast.Pow: operator.pow, ast.Mod: operator.mod}
+
+
+def _check_depth(key, src, tree):
+    """Refuse trees nested deeper than :data:`MAX_DEPTH` (checked without recursion)."""
+    stack = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ConfigError(key, src, f"is nested more than {MAX_DEPTH} deep (e.g. a sum of more than "
+                                        f"{MAX_DEPTH} terms); split it or simplify it")
+        stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))

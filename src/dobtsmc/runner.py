@@ -1,92 +1,136 @@
 """Run scenarios to result folders (what ``dobtsmc simulate`` does)."""
 from __future__ import annotations
 
+import copy
 import json
 import os
-import shutil
-import tempfile
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
-from .analysis.metrics import compute_metrics
+from .analysis.metrics import compute_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
-from .errors import ConfigError
-from .scenario import load_scenario
+from .errors import ConfigError, shown
+from .outdir import OutputFolder
+from .plants import registry
+from .scenario import _read_builtin, load_scenario, suggest
 from .sim.engine import simulate
 
+FORMATS = ("parquet", "csv", "netcdf", "none")
+SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
+COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this
 
-def run_controllers(scenario, controllers=None, *, threads=2):
+
+def _first_run(scenario, name, log):
+    """The first simulation of a scenario (it may compile the engine): announced, compile errors in one line."""
+    timer = None
+    if log is not None:
+        what = scenario.plant.file or scenario.plant.model_id
+        timer = threading.Timer(COMPILE_NOTE_AFTER_S, log, args=(
+            f"compiling the engine for {what} (first run of this plant or of these disturbance expressions: "
+            "about 20-40 s; cached afterwards)",))
+        timer.daemon = True
+        timer.start()
+    try:
+        return simulate(scenario, name)
+    except Exception as exc:
+        err = registry.explain_compile_error(exc, scenario.plant)
+        if err is None:
+            raise
+        raise err from None
+    finally:
+        if timer is not None:
+            timer.cancel()
+
+
+def run_controllers(scenario, controllers=None, *, threads=2, log=None):
     """Simulate several controllers of one scenario (threads: the compiled loop releases the GIL).
 
-    Returns a dict ``{controller: SimulationResult}`` in the requested order.
+    Returns a dict ``{controller: SimulationResult}`` in the requested order.  ``log``
+    (e.g. ``print``) is told when the first run compiles.
     """
     names = list(controllers or scenario.controllers)
     for c in names:
         if c not in CONTROLLERS:
-            raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}")
-    if len(names) > 1 and threads > 1:
-        simulate(scenario, names[0])  # compile/load once before fanning out
-        with ThreadPoolExecutor(min(threads, len(names))) as ex:
-            results = list(ex.map(lambda c: simulate(scenario, c), names))
+            raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}{suggest(c, CONTROLLERS)}")
+    first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
+    rest = names[1:]
+    if len(rest) > 1 and threads > 1:
+        with ThreadPoolExecutor(min(threads, len(rest))) as ex:
+            results = list(ex.map(lambda c: simulate(scenario, c), rest))
     else:
-        results = [simulate(scenario, c) for c in names]
-    return dict(zip(names, results))
+        results = [simulate(scenario, c) for c in rest]
+    return dict(zip(names, [first] + results))
 
 
-class OutputFolder:
-    """Write into a hidden temporary folder; move into place only on success.
+# ----------------------------------------------------------------------------- the written scenario
+_DIFF_MARK = " [differs from the built-in "
 
-    Nothing half-written is left behind if anything fails.
-    """
 
-    def __init__(self, out):
-        self.out = os.path.abspath(out)
-        parent = os.path.dirname(self.out)
-        os.makedirs(parent, exist_ok=True)
-        self.tmp = tempfile.mkdtemp(prefix=".dobtsmc-", dir=parent)
-
-    def path(self, name):
-        return os.path.join(self.tmp, name)
-
-    def commit(self):
-        os.makedirs(self.out, exist_ok=True)
-        for name in os.listdir(self.tmp):
-            dst = os.path.join(self.out, name)
-            if os.path.isdir(dst) and not os.path.islink(dst):
-                shutil.rmtree(dst)
-            os.replace(os.path.join(self.tmp, name), dst)
-        os.rmdir(self.tmp)
-
-    def discard(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, et, ev, tb):
-        if et is None:
-            self.commit()
+def _flat(tree, prefix=""):
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
         else:
-            self.discard()
-        return False
+            out[f"{prefix}{k}"] = v
+    return out
 
 
-def write_results(results, scenario, folder, *, fmt="csv", plots=True):
-    """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder)."""
-    metrics = {name: compute_metrics(res) for name, res in results.items()}
+def overrides(data):
+    """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
+    base = _read_builtin(data["base"])
+    registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
+    mine, theirs = _flat(data), _flat(base)
+    skip = {"name", "description", "base"}
+    return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
+
+
+def portable_data(data, out):
+    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, a description
+    that says what differs from the built-in base."""
+    data = copy.deepcopy(data)
+    pf = data["plant"].get("file")
+    if isinstance(pf, str) and os.path.isabs(pf):
+        data["plant"]["file"] = os.path.relpath(pf, os.path.abspath(out))
+    diff = overrides(data)
+    desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
+    if diff:
+        items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
+        if len(items) > 400:
+            items = items[:400] + "..."
+        desc += f"{_DIFF_MARK}'{data['base']}' in: {items}]"
+    data["description"] = desc
+    return data
+
+
+# ----------------------------------------------------------------------------- writing
+def write_results(results, scenario, folder, *, fmt="parquet", plots=True):
+    """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder).
+
+    ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
+    ``metrics.json`` holds, per controller, the metrics and ``notes`` (why a metric is NaN).
+    """
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
+    metrics = {}
+    for name, res in results.items():
+        m = compute_metrics(res)
+        m["notes"] = explain_metrics(res, m)
+        metrics[name] = m
 
     def write_series(item):
         name, res = item
-        if fmt == "netcdf":
-            res.to_netcdf(folder.path(f"{name}.nc"))
-        else:
-            res.to_csv(folder.path(f"{name}.csv"))
+        path = folder.path(f"{name}.{SUFFIX[fmt]}")
+        {"parquet": res.to_parquet, "csv": res.to_csv, "netcdf": res.to_netcdf}[fmt](path)
+
+    import tomli_w
 
     with ThreadPoolExecutor(2) as ex:  # pyarrow writes without the GIL while we plot
-        futs = [ex.submit(write_series, item) for item in results.items()]
+        futs = [ex.submit(write_series, item) for item in results.items()] if fmt != "none" else []
         with open(folder.path("metrics.json"), "w") as fh:
             json.dump(metrics, fh, indent=2)
         with open(folder.path("scenario.toml"), "w") as fh:
-            fh.write(scenario.to_toml())
+            fh.write(tomli_w.dumps(portable_data(scenario.data, folder.out)))
         if plots:
             from .report.plots import comparison_plots
 
@@ -96,7 +140,15 @@ def write_results(results, scenario, folder, *, fmt="csv", plots=True):
     return metrics
 
 
-def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt="csv", plots=True, log=None):
+def _size(n):
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000.0
+
+
+def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt="parquet", plots=True,
+                       overwrite=False, log=None):
     """Load a scenario, simulate, and write everything to ``out``.
 
     Parameters
@@ -107,28 +159,35 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt=
         Default: the scenario's ``controller.run``.
     sets : list of "KEY=VALUE"
     out : path
-        Output folder (created; existing files of the same name are replaced).
-    fmt : {"csv", "netcdf"}
+        Output folder: new or empty; a previous result folder only with ``overwrite``
+        (see :mod:`dobtsmc.outdir`).  Checked before anything runs.
+    fmt : {"parquet", "csv", "netcdf", "none"}
     plots : bool
+    overwrite : bool
+    log : callable, optional
+        Receives one-line progress and result messages (the CLI passes ``print``).
 
     Returns
     -------
     dict
         The metrics, ``{controller: {...}}``.
     """
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
     scenario = load_scenario(source, sets)
-    if plots:  # import matplotlib while the compiled loops (which release the GIL) run
-        import threading
-
-        from .report.plots import _plt
-        pre = threading.Thread(target=_plt, daemon=True)
-        pre.start()
-    results = run_controllers(scenario, controllers)
-    with OutputFolder(out) as folder:
+    with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
+        if plots:  # import matplotlib while the compiled loops (which release the GIL) run
+            from .report.plots import _plt
+            threading.Thread(target=_plt, daemon=True).start()
+        results = run_controllers(scenario, controllers, log=log)
         metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots)
+        files = folder.files()
     if log:
         for name, m in metrics.items():
             log(f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
                 f"  u_tv {m['u_tv_per_s']:.3g}/s")
-        log(f"wrote {os.path.abspath(out)}")
+            for note in m["notes"]:
+                log(f"  note ({name}): {note}")
+        total = sum(s for _, s in files)
+        log(f"wrote {folder.out} ({_size(total)}): " + ", ".join(f"{n} {_size(s)}" for n, s in files))
     return metrics

@@ -9,6 +9,7 @@ are checked by :mod:`dobtsmc.expr`; nothing is ever evaluated as text.
 from __future__ import annotations
 
 import copy
+import difflib
 import functools
 import math
 import os
@@ -25,6 +26,7 @@ from .expr import compile_expression
 from .plants import registry
 
 OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign")
+MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
 NOISE_KINDS = ("std", "variance")
 
@@ -38,6 +40,14 @@ def _builtin_names():
 def builtin_names():
     """Names of the built-in scenarios."""
     return list(_builtin_names())
+
+
+def suggest(word, choices):
+    """``"; did you mean 'x'?"`` for the closest of ``choices`` (difflib), else ``""``."""
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, [str(c) for c in choices], n=1, cutoff=0.6)
+    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 def _read_builtin(name):
@@ -84,7 +94,8 @@ def _merge(base, over, schema, prefix=""):
         key = f"{prefix}{k}"
         if k not in schema:
             allowed = ", ".join(sorted(schema)) if isinstance(schema, dict) else "none"
-            raise ConfigError(key, v, f"is not a known key here; allowed keys: {allowed}")
+            hint = suggest(k, schema) if isinstance(schema, dict) else ""
+            raise ConfigError(key, v, f"is not a known key here{hint} (allowed keys: {allowed})")
         if isinstance(schema[k], dict):
             if not isinstance(v, dict):
                 raise ConfigError(key, v, "must be a table")
@@ -107,13 +118,17 @@ def _set_dotted(tree, key, value, schema):
     node, sch = tree, schema
     for i, part in enumerate(parts[:-1]):
         if not isinstance(sch, dict) or part not in sch or not isinstance(sch[part], dict):
-            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table); "
+            hint = suggest(part, [k for k, v in sch.items() if isinstance(v, dict)]) if isinstance(sch, dict) else ""
+            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table{hint}); "
                               "see `dobtsmc show` for the keys")
         node = node.setdefault(part, {})
         sch = sch[part]
     last = parts[-1]
     if not isinstance(sch, dict) or last not in sch:
-        raise ConfigError(key, value, "is not a known key; see `dobtsmc show` for the keys")
+        hint = suggest(last, sch) if isinstance(sch, dict) else ""
+        if hint:
+            hint = hint.replace("'", f"'{'.'.join(parts[:-1])}.", 1) if len(parts) > 1 else hint
+        raise ConfigError(key, value, f"is not a known key{hint}; see `dobtsmc show` for the keys")
     if isinstance(sch[last], dict):
         raise ConfigError(key, value, "is a table, not a value")
     node[last] = value
@@ -139,6 +154,9 @@ def resolve(source, sets=()):
                 text = fh.read().decode()
         except OSError as exc:
             raise ConfigError("scenario", str(source), f"cannot be read ({exc.strerror})") from None
+        except UnicodeDecodeError as exc:
+            raise ConfigError("scenario", str(source), f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+                                                       f"position {exc.start}); save it as UTF-8") from None
         user = parse_toml_text(text, str(source))
         where = str(source)
         pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
@@ -150,8 +168,8 @@ def resolve(source, sets=()):
     else:
         if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
             raise ConfigError("scenario", str(source), "no such file")
-        raise ConfigError("scenario", str(source),
-                          f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
+        raise ConfigError("scenario", str(source), f"is neither a file nor a built-in scenario "
+                          f"({', '.join(builtin_names())}){suggest(str(source), builtin_names())}")
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")
@@ -285,12 +303,13 @@ def load_scenario(source, sets=()):
     t_end = _num("sim.t_end", sim["t_end"], positive=True)
     if t_end < dt:
         raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
-    nsteps = int(round(t_end / dt))
-    _num("sim.substeps", sim["substeps"], positive=True, integer=True)
+    substeps = _num("sim.substeps", sim["substeps"], positive=True, integer=True)
     _num("sim.record_every", sim["record_every"], positive=True, integer=True)
     _choice("sim.observer", sim["observer"], OBSERVER_MODES)
+    nsteps = _steps(t_end, dt, substeps)
 
     x0 = np.array(_numlist("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
+    registry.check_user_plant(plant, x0)
     p, pn = registry.plant_params(plant, plant_sec)
     registry.check_x0(plant, x0, p)
     mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
@@ -354,13 +373,92 @@ def load_scenario(source, sets=()):
         w = _numlist("metrics.window", w, 2, nonneg=True)
         if not w[0] < w[1]:
             raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
+        _check_window(met["window"], w, dt, nsteps, int(sim["record_every"]))
     _num("metrics.settle_band", met["settle_band"], positive=True)
     if met["settle_until"] != []:
         _num("metrics.settle_until", met["settle_until"], positive=True)
 
-    return Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
-                    expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std,
-                    dt=dt, t_end=t_end, nsteps=nsteps)
+    sc = Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
+                  expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std,
+                  dt=dt, t_end=t_end, nsteps=nsteps)
+    check_memory(sc)
+    return sc
+
+
+# ----------------------------------------------------------------------------- size of a run
+def _steps(t_end, dt, substeps):
+    """Samples of the run: ``t_end / dt``, which must be whole and within :data:`MAX_STEPS` RK4 steps.
+
+    A ``t_end`` that is not a whole number of samples is refused (not rounded): the run
+    would end at another time than the scenario says.
+    """
+    ratio = t_end / dt
+    if not math.isfinite(ratio) or ratio * substeps > MAX_STEPS:
+        work = f"{ratio * substeps:.3g}" if math.isfinite(ratio * substeps) else "too many"
+        raise ConfigError("sim.t_end", t_end, f"with sim.dt = {dt:g} and sim.substeps = {substeps} gives {work} "
+                          f"RK4 steps per controller; at most {MAX_STEPS:.0e}: use a shorter sim.t_end, "
+                          "a larger sim.dt or fewer sim.substeps")
+    nsteps = int(round(ratio))
+    if abs(ratio - nsteps) > 1e-6:
+        lo, hi = math.floor(ratio), math.ceil(ratio)
+        options = " or ".join(f"{k * dt:.10g}" for k in (lo, hi) if k >= 1)
+        raise ConfigError("sim.t_end", t_end, f"is not a whole number of samples of sim.dt = {dt:g} "
+                          f"({ratio:.6g} samples); use {options}")
+    return nsteps
+
+
+def _check_window(given, w, dt, nsteps, every):
+    """The metrics window must hold at least one recorded sample of the run."""
+    h = every * dt
+    last = nsteps // every
+    first = max(0, math.ceil(w[0] / h - 1e-9))
+    if first > last or first * h > w[1] * (1 + 1e-12) + 1e-15:
+        raise ConfigError("metrics.window", given, f"holds no recorded sample of the run [0, {last * h:g}] s "
+                          f"(recorded every {h:g} s); choose [t0, t1] inside the run")
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation (``MemAvailable``), or ``None`` if unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def run_bytes(scenario):
+    """Estimated bytes one run allocates: the record of the widest controller and the noise array."""
+    from .sim.engine import signal_names
+
+    every = int(scenario.data["sim"]["record_every"])
+    rows = scenario.nsteps // every + 1
+    cols = 1 + max(len(signal_names(scenario, scenario.spec(c))) for c in CONTROLLERS)
+    noise = (scenario.nsteps + 1) * scenario.plant.nphys * 8 if np.any(scenario.noise_std > 0) else 0
+    return rows * cols * 8 + noise, rows, cols
+
+
+def check_memory(scenario, runs=1):
+    """Refuse, before anything is allocated, a run whose record exceeds the memory available.
+
+    ``runs``: how many results are held at once (``dobtsmc simulate`` holds one per controller).
+    """
+    need, rows, cols = run_bytes(scenario)
+    have = available_memory()
+    if have is None or need * runs <= have:
+        return
+    sim = scenario.data["sim"]
+    every = int(sim["record_every"])
+    factor = max(2, math.ceil(need * runs / (0.5 * have)))
+    held = f" x {runs} results held" if runs > 1 else ""
+    raise ConfigError("sim.t_end", sim["t_end"], f"with sim.dt = {scenario.dt:g} records {rows} samples x {cols} "
+                      f"signals = {need / 2**30:.3g} GiB{held}; this machine has {have / 2**30:.3g} GiB available: "
+                      f"set sim.record_every = {every * factor} (or more) or a shorter sim.t_end")
 
 
 def _z0list(key, v, N, nch):

@@ -191,3 +191,55 @@ def estimation_error_metrics(result, *, t0=0.0, horizon=1.0, conv_band=None, ban
         "est_noise_rms": float(np.sqrt(np.mean(e[lm] ** 2))),
         "est_noise_band": band(e, lm),
     }
+
+
+# ----------------------------------------------------------------------------- plain explanations
+def _settle_end_reason(scenario_data, t_end):
+    """Why the settle check ends where it does (the key that decided it)."""
+    s = scenario_data["metrics"]["settle_until"]
+    if s != []:
+        return f"metrics.settle_until = {float(s):g}"
+    ons = {k: float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0}
+    if ons:
+        key = min(ons, key=ons.get)
+        return (f"metrics.settle_until = [] means the first disturbance switch-on after t = 0: "
+                f"disturbance.{key} = {ons[key]:g}; switch-on times of 0 do not end it")
+    return "metrics.settle_until = [] and no disturbance switches on after t = 0: the end of the run"
+
+
+def explain_metrics(result, metrics):
+    """Plain-language notes on metrics that are NaN (which window, which switch-on time).
+
+    Parameters
+    ----------
+    result : SimulationResult
+    metrics : dict
+        What :func:`compute_metrics` returned for it.
+
+    Returns
+    -------
+    list of str
+        Empty when every metric is a number.
+    """
+    data = result.scenario
+    t = result.t
+    t_end = float(t[-1])
+    notes = []
+    st = metrics.get("settle_time_s")
+    if isinstance(st, float) and np.isnan(st):
+        until = settle_until(data, t_end)
+        band_ = float(data["metrics"]["settle_band"])
+        notes.append(f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
+                     f"where the settle check ends ({_settle_end_reason(data, t_end)}); set metrics.settle_until "
+                     "or the disturbance.dN_on switch-on times to check a longer span")
+    win = metrics.get("window_s") or default_window(data, t_end)
+    for key, value in metrics.items():
+        if key == "settle_time_s" or not isinstance(value, (float, list)):
+            continue
+        vals = value if isinstance(value, list) else [value]
+        if any(isinstance(v, float) and np.isnan(v) for v in vals):
+            n_in = int(window_mask(t, win).sum())
+            why = (f"the metrics window [{win[0]:g}, {win[1]:g}] s holds {n_in} recorded sample"
+                   f"{'' if n_in == 1 else 's'}") if n_in < 2 else "a signal is NaN in the metrics window"
+            notes.append(f"{key} is NaN: {why}")
+    return notes

@@ -1363,6 +1363,24 @@ def cli_sweep(args):
     Prints the summary (Markdown) on stdout; returns the exit code (0 when every run was
     attempted, even if some are recorded as failed).
     """
+    if args.list:
+        for name in builtin_studies():
+            raw, _ = read_study_data(name)
+            print(f"{name:18s} {raw.get('description', '')}")
+        return 0
+    if args.study is None:
+        raise ConfigError("study", None, f"is required: a built-in study ({', '.join(builtin_studies())}) "
+                                         "or a study TOML file")
+    if args.show:
+        read_study_data(args.study)  # checks it exists and parses
+        if args.study in builtin_studies() and not os.path.isfile(args.study):
+            sys.stdout.write((resources.files("dobtsmc.studies") / f"{args.study}.toml").read_text())
+        else:
+            with open(args.study, encoding="utf-8") as fh:
+                sys.stdout.write(fh.read())
+        return 0
+    if args.out is None:
+        raise ConfigError("--out", None, "is required to run a sweep: the folder for its results")
     res = run_study(args.study, args.out, workers=args.workers, dask=args.dask, resume=args.resume,
                     progress=not args.no_progress)
     sys.stdout.write(summary_markdown(res.summary, res.study))

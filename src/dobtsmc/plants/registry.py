@@ -60,17 +60,114 @@ def plant_model(section):
     raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
 
 
-def _check_user_functions(pm):
+def _user_module(pm):
+    """The user's plant file imported in plain Python (cached per file content)."""
     import importlib.util
+    key = (pm.file, pm.digest())
+    if key in _USER_MODULES:
+        return _USER_MODULES[key]
     spec = importlib.util.spec_from_file_location("dobtsmc_user_check", pm.file)
     mod = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(mod)
-    except Exception as exc:  # the user's own code: report, do not crash
-        raise ConfigError("plant.file", pm.file, f"could not be imported ({type(exc).__name__}: {exc})") from None
+    except BaseException as exc:  # the user's own code: report, do not crash
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        raise ConfigError("plant.file", _where(pm.file, exc), f"could not be imported ({_exc_text(exc)})") from None
+    _USER_MODULES.clear()
+    _USER_MODULES[key] = mod
+    return mod
+
+
+_USER_MODULES = {}
+
+
+def _exc_text(exc):
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def _where(file, exc):
+    """``file:line`` of the deepest traceback frame in ``file`` (else just the file)."""
+    import traceback
+    line = None
+    for fr in traceback.extract_tb(exc.__traceback__):
+        if os.path.abspath(fr.filename) == os.path.abspath(file):
+            line = fr.lineno
+    if line is None and isinstance(exc, SyntaxError) and exc.lineno:
+        line = exc.lineno
+    return f"{file}:{line}" if line else file
+
+
+def _check_user_functions(pm):
+    mod = _user_module(pm)
     for k, name in (("f", pm.f), ("g", pm.g)):
         if not callable(getattr(mod, name, None)):
             raise ConfigError(f"plant.{k}", name, f"must be a function defined in {pm.file}")
+
+
+def check_user_plant(pm, x0):
+    """Call the user's ``f`` and ``g`` once in plain Python at ``(x0, t = 0)``, before compiling.
+
+    Catches what numba would silently get wrong or report in a long traceback: a read
+    past the state (``x[2]`` with n = 2), a NameError, a wrong signature, a result that
+    is not a finite number, and ``g = 0`` (no control authority).
+    """
+    import inspect
+
+    import numpy as np
+    if pm.file is None:
+        return
+    mod = _user_module(pm)
+    for k, name in (("f", pm.f), ("g", pm.g)):
+        fn = getattr(mod, name)
+        try:
+            inspect.signature(fn).bind(0, 0)
+        except TypeError:
+            raise ConfigError(f"plant.{k}", f"{pm.file}:{fn.__code__.co_firstlineno}",
+                              f"{name}{inspect.signature(fn)} must take exactly two arguments (x, t)") from None
+        except ValueError:
+            pass
+        x = np.array(x0, dtype=np.float64)  # a fresh array: a plant must not rely on writing into x
+        try:
+            value = fn(x, 0.0)
+        except Exception as exc:
+            raise ConfigError(f"plant.{k}", _where(pm.file, exc),
+                              f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
+                              f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0") from None
+        _check_value(pm, k, name, fn, value)
+
+
+def _check_value(pm, k, name, fn, value):
+    import numpy as np
+    where = f"{pm.file}:{fn.__code__.co_firstlineno}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"plant.{k}", where, f"{name}(x, t) returned {type(value).__name__} "
+                          f"{str(value)[:60]!r}; it must return one number")
+    if not math.isfinite(float(value)):
+        raise ConfigError(f"plant.{k}", where, f"{name}(x0, 0) = {float(value)}; it must be a finite number")
+    if k == "g" and float(value) == 0.0:
+        raise ConfigError("plant.g", where, f"{name}(x0, 0) = 0: the control input has no effect "
+                          "(x_n' = f + g u needs g != 0)")
+
+
+def explain_compile_error(exc, pm):
+    """A one-line :class:`ConfigError` for numba failing to compile a user plant, else ``None``."""
+    import re
+    mod = type(exc).__module__ or ""
+    if pm.file is None or not mod.startswith("numba"):
+        return None
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    line = None
+    for m in re.finditer(r'File "([^"]+)", line (\d+)', text):
+        if os.path.abspath(m.group(1)) == os.path.abspath(pm.file):
+            line = int(m.group(2))
+    what = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("During:")),
+                type(exc).__name__)
+    what = re.sub(r"\s+", " ", what)[:200]
+    where = f"{pm.file}:{line}" if line else pm.file
+    return ConfigError("plant.file", where, f"numba cannot compile the plant ({type(exc).__name__}: {what}); "
+                       "use math functions, numbers and indexing of x only")
 
 
 def plant_params(plant, section):
@@ -117,3 +214,68 @@ def check_x0(plant, x0, p):
         if not (eha.P_MIN <= x0[j] <= eha.P_MAX):
             raise ConfigError("plant.x0", shown,
                               f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
+
+
+# ----------------------------------------------------------------------------- units
+# Unit of the canonical states x1..xn: (base unit, power of 1/s of x1).  Plants not listed
+# (the numerical example, user plants) are dimensionless: "1".
+_CANONICAL_BASE = {EHA.model_id: "m"}
+_PHYSICAL_UNITS = {EHA.model_id: {"x": "m", "xdot": "m/s", "P1": "Pa", "P2": "Pa"}}
+_INPUT_UNITS = {EHA.model_id: "V"}
+
+
+def _per_s(base, k):
+    if base == "1":
+        return "1" if k == 0 else ("s-1" if k == 1 else f"s-{k}")
+    return base if k == 0 else (f"{base}/s" if k == 1 else f"{base}/s^{k}")
+
+
+def signal_units(scenario_data, names):
+    """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
+
+    The numerical example and user plants are dimensionless (``"1"``: their states are in
+    whatever units the user chose); the EHA: x in m, xdot in m/s, P1/P2 in Pa, u in V,
+    canonical x3 in m/s^2 and every derived signal accordingly (a disturbance of channel
+    i in the units of x_i per second, DOB state z_j of channel i in x_i per s^(j-1)).
+    """
+    model = (scenario_data.get("plant") or {}).get("model", "")
+    base = _CANONICAL_BASE.get(model)
+    units = {"t": "s"}
+    if base is None:  # dimensionless plant: every signal "1"
+        units.update({name: "1" for name in names})
+        return units
+    n = MODELS[model].n
+    labels = MODELS[model].disturbance_labels()
+    phys = _PHYSICAL_UNITS.get(model, {})
+    uu = _INPUT_UNITS.get(model, "1")
+    for name in names:
+        units[name] = _unit_of(name, n, base, labels, phys, uu)
+    return units
+
+
+def _unit_of(name, n, base, labels, phys, uu):
+    import re
+
+    if name in ("u", "un"):
+        return uu
+    if name == "v":  # u_n' + T u_n = v
+        return f"{uu}/s"
+    if name == "sigma":
+        return _per_s(base, n)
+    if name == "h_integral":
+        return _per_s(base, n - 1)
+    if name.startswith("plant_") and name[6:] in phys:
+        return phys[name[6:]]
+    label = name[:-4] if name.endswith("_hat") else name
+    if label in labels:  # the disturbance of channel i: x_i' = x_{i+1} + d_i
+        return _per_s(base, labels.index(label) + 1)
+    m = re.fullmatch(r"x(\d+)", name)
+    if m:
+        return _per_s(base, int(m.group(1)) - 1)
+    m = re.fullmatch(r"z(\d+)_ch(\d+)", name)  # DOB: z1 ~ x_i, z2 ~ d_i, z3 ~ d_i', ...
+    if m:
+        return _per_s(base, int(m.group(2)) - 1 + int(m.group(1)) - 1)
+    m = re.fullmatch(r"Z([12])_ch(\d+)", name)  # ESO: Z1 ~ x_i, Z2 ~ d_i
+    if m:
+        return _per_s(base, int(m.group(2)) - 1 + int(m.group(1)) - 1)
+    return "1"

@@ -36,33 +36,53 @@ def envelope(t, y, nmax=3000):
     return ts, ys
 
 
-def comparison_plots(results, folder):
-    """The standard figure of ``dobtsmc simulate``: x1, x2, u, sigma and estimation error.
+def axis_label(name, unit):
+    """``"x1 (m)"``; dimensionless signals get ``"(-)"``."""
+    return f"{name} ({'-' if unit in ('1', '', None) else unit})"
 
-    One PNG (``comparison.png``) with a panel per signal; one savefig keeps it fast.
+
+def comparison_plots(results, folder):
+    """The standard figure of ``dobtsmc simulate``: |x1| (log axis), x2, u, sigma and estimation error.
+
+    One PNG (``comparison.png``) with a panel per signal, every axis labelled with its
+    units, one legend above the panels (never over a trace); fixed margins and one savefig
+    keep it fast.
     """
     import os
 
     plt = _plt()
+    first = next(iter(results.values()))
+    units = first.units
     with_hat = {k: r for k, r in results.items() if any(n.endswith("_hat") for n in r.names)}
     hats = [n for n in next(iter(with_hat.values())).names if n.endswith("_hat")] if with_hat else []
-    panels = [("x1", "x1", results, None), ("x2", "x2", results, None), ("u", "control u", results, None),
-              ("sigma", "sliding variable sigma", results, None)]
+    panels = [("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
+              ("x2", results, lambda r: r["x2"], units["x2"], False),
+              ("control u", results, lambda r: r["u"], units["u"], False),
+              ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False)]
     if hats:
         true = hats[0][:-4]
-        panels.append((hats[0], f"estimation error {true}_hat - {true}", with_hat,
-                       lambda r: r[hats[0]] - r[true]))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 * len(panels)), dpi=90, sharex=True)
-    for ax, (sig, title, res_set, tr) in zip(axes, panels):
+        panels.append((f"{true}_hat - {true}", with_hat, lambda r: r[hats[0]] - r[true], units[true], False))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.0 * len(panels) + 0.4), dpi=90, sharex=True)
+    for ax, (title, res_set, get, unit, log) in zip(axes, panels):
+        lowest = np.inf
         for name, res in res_set.items():
-            y = tr(res) if tr else res[sig]
-            ts, ys = envelope(res.t, y, nmax=600)
+            ts, ys = envelope(res.t, get(res), nmax=600)
+            if log:
+                pos = ys[ys > 0]
+                lowest = min(lowest, float(pos.min())) if pos.size else lowest
             ax.plot(ts, ys, lw=0.8, color=COLORS.get(name), label=LABELS.get(name, name), antialiased=False)
-        ax.set_title(title, fontsize=9)
+        if log:
+            ax.set_yscale("log")
+            if np.isfinite(lowest):
+                ax.set_ylim(bottom=max(lowest * 0.5, 1e-300))
+        ax.set_ylabel(axis_label(title, unit), fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
+    axes[-1].set_xlabel("t (s)", fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
+    top = 1.0 - 0.35 / (2.0 * len(panels) + 0.4)
+    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.06, top=top, hspace=0.12)
     path = os.path.join(folder, "comparison.png")
     fig.savefig(path)
     plt.close(fig)

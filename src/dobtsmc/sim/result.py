@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 
@@ -58,6 +59,67 @@ class SimulationResult:
         """Dict of every signal (views)."""
         return {n: self[n] for n in ("t",) + self.names}
 
+    @property
+    def units(self):
+        """CF-style unit of each signal (``{"t": "s", "x1": "m", ...}``; ``"1"`` = dimensionless)."""
+        from ..plants.registry import signal_units
+
+        return signal_units(self.scenario, self.names)
+
+    def equals(self, other):
+        """Same signals (bit for bit), names, controller, scenario and meta."""
+        return (isinstance(other, SimulationResult) and self.names == other.names
+                and self.controller == other.controller and self.scenario == other.scenario
+                and self.meta == other.meta and self.data.shape == other.data.shape
+                and bool(np.array_equal(self.data, other.data, equal_nan=True)))
+
+    def _attrs(self):
+        return {"controller": self.controller, "scenario": self.scenario.get("name", ""),
+                "scenario_json": json.dumps(self.scenario), "meta_json": json.dumps(self.meta)}
+
+    @classmethod
+    def _from_attrs(cls, data, names, attrs):
+        def text(v):
+            return v.decode() if isinstance(v, bytes) else str(v)
+
+        scenario = json.loads(text(attrs.get("scenario_json", "{}")))
+        meta = json.loads(text(attrs.get("meta_json", "{}")))
+        return cls(data, names, text(attrs.get("controller", "")), scenario, meta)
+
+    def to_parquet(self, path):
+        """Write a Parquet file (atomically): one float64 column per signal, ``t`` first.
+
+        zstd with byte-stream-split encoding: about 13 MB for 200 001 rows x 15 signals
+        (the same run as CSV: 50 MB).  Units are field metadata; the scenario and meta are
+        file metadata, so :meth:`from_parquet` gives back an equal result.
+        """
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        cols = ("t",) + self.names
+        units = self.units
+        fields = [pa.field(c, pa.float64(), metadata={"units": units.get(c, "1")}) for c in cols]
+        meta = {k: v.encode() for k, v in self._attrs().items()}
+        schema = pa.schema(fields, metadata=meta)
+        table = pa.table([np.ascontiguousarray(self.data[:, i]) for i in range(len(cols))], schema=schema)
+        atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd", use_dictionary=False,
+                                                      use_byte_stream_split=True))
+
+    @classmethod
+    def from_parquet(cls, path):
+        """Read a Parquet file written by :meth:`to_parquet` (equal to the original)."""
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        names = table.column_names
+        if not names or names[0] != "t":
+            raise ValueError(f"{path}: not a dobtsmc result (first column is not t)")
+        data = np.empty((table.num_rows, len(names)))
+        for i, name in enumerate(names):
+            data[:, i] = table.column(i).to_numpy()
+        attrs = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+        return cls._from_attrs(data, names[1:], attrs)
+
     def to_csv(self, path):
         """Write a CSV with a header of signal names (atomically; shortest round-trip floats).
 
@@ -78,17 +140,43 @@ class SimulationResult:
         return cls(data, names[1:], controller, scenario or {})
 
     def to_netcdf(self, path):
-        """Write a NetCDF4 file (via h5netcdf): one variable per signal over dimension ``time``."""
+        """Write a NetCDF4 file (via h5netcdf): one variable per signal over dimension ``time``.
+
+        Every variable carries a CF ``units`` attribute (``"1"``: dimensionless); the
+        global attributes hold the controller, the scenario (as JSON) and meta, so
+        :meth:`from_netcdf` gives back an equal result.
+        """
         import h5netcdf
+
+        units = self.units
 
         def write(tmp):
             with h5netcdf.File(tmp, "w") as f:
                 f.dimensions = {"time": self.data.shape[0]}
-                f.attrs["controller"] = self.controller
-                f.attrs["scenario"] = self.scenario.get("name", "")
+                for k, v in self._attrs().items():
+                    f.attrs[k] = v
+                f.attrs["signals"] = ",".join(self.names)
                 v = f.create_variable("time", ("time",), float, data=self.t)
                 v.attrs["units"] = "s"
+                v.attrs["standard_name"] = "time"
                 for n in self.names:
-                    f.create_variable(n, ("time",), float, data=self[n])
+                    var = f.create_variable(n, ("time",), float, data=self[n])
+                    var.attrs["units"] = units.get(n, "1")
         atomic_write(path, write)
+
+    @classmethod
+    def from_netcdf(cls, path):
+        """Read a NetCDF file written by :meth:`to_netcdf` (equal to the original)."""
+        import h5netcdf
+
+        with h5netcdf.File(path, "r") as f:
+            attrs = dict(f.attrs)
+            sig = attrs.get("signals", "")
+            sig = sig.decode() if isinstance(sig, bytes) else str(sig)
+            names = [n for n in sig.split(",") if n] if sig else [n for n in f.variables if n != "time"]
+            data = np.empty((f.dimensions["time"].size, 1 + len(names)))
+            data[:, 0] = f.variables["time"][...]
+            for i, n in enumerate(names):
+                data[:, i + 1] = f.variables[n][...]
+        return cls._from_attrs(data, names, attrs)
 
