@@ -50,8 +50,11 @@ def _anchor(path):
     return cur
 
 
-def check_target(out, *, overwrite=False):
-    """Check ``out`` before anything runs; returns its absolute path.  Raises ConfigError."""
+def check_path(out):
+    """Checks every result folder passes (simulate, reproduce, sweep); returns the absolute path.
+
+    Refused: ``""``, a file, a path under a file, a virtual file system, an unwritable place.
+    """
     if not isinstance(out, (str, os.PathLike)) or not os.fspath(out).strip():
         _fail(out, "must name a folder (an empty name would write into the current folder)")
     shown = os.fspath(out)
@@ -67,6 +70,13 @@ def check_target(out, *, overwrite=False):
         _fail(shown, f"is under {anchor}, which is a file, not a folder")
     if not os.access(anchor, os.W_OK | os.X_OK):
         _fail(shown, f"cannot be written ({anchor} is not writable)")
+    return path
+
+
+def check_target(out, *, overwrite=False):
+    """Check ``out`` before anything runs; returns its absolute path.  Raises ConfigError."""
+    path = check_path(out)
+    shown = os.fspath(out)
     if os.path.isdir(path):
         entries = sorted(os.listdir(path))
         if entries and not overwrite:

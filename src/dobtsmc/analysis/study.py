@@ -46,6 +46,7 @@ import json
 import math
 import os
 import re
+import shutil
 import signal
 import sys
 import threading
@@ -60,6 +61,7 @@ import tomli_w
 from .._io import atomic_write, atomic_write_text
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError, SimulationDiverged
+from ..outdir import check_path
 from ..scenario import builtin_names, load_scenario, resolve
 from ..sim.engine import simulate
 from .metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics
@@ -73,6 +75,7 @@ APPLY_MODES = ("set", "add", "scale")
 ESTIMATION_OPTIONS = ("t0", "horizon", "conv_band", "band_frac", "smooth_s", "late")
 SERIES_FORMATS = ("csv", "netcdf")
 MAX_CHUNK = 32
+MAX_RUNS = 10**9
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 
 
@@ -480,10 +483,12 @@ def load_study(source, *, base_dir=None, check=True):
     if not ctrl:
         raise ConfigError("controllers", [], f"must name at least one of {', '.join(CONTROLLERS)}")
 
-    # grid
+    # grid: its size first (a 2e9-run grid is refused before any value is checked)
+    grid_items = _flatten(raw.get("grid", {}), "grid")
+    _check_size(grid_items, raw.get("samples", 1))
     grid = []
     used = {}
-    for label, values in _flatten(raw.get("grid", {}), "grid"):
+    for label, values in grid_items:
         key, index = _split_key(f"grid.{label}", label)
         where = f"grid.{_label(key, index)}"
         if not isinstance(values, list) or not values:
@@ -615,13 +620,23 @@ def load_study(source, *, base_dir=None, check=True):
                   common_draws=common, controllers=ctrl, grid=tuple(grid), random=tuple(axes), keep=keep,
                   estimation=est, summary_by=by, plots=plots, chunk=chunk, save_series=save_series,
                   series_format=fmt, record_plant_params=rec)
-    if study.n_runs > 10**9:
-        raise ConfigError("grid", study.shape, f"gives {study.n_runs} runs; at most 1e9")
+    if study.n_runs > MAX_RUNS:
+        raise ConfigError("grid", study.shape, f"gives {study.n_runs} runs; at most {MAX_RUNS:.0e}")
     # a whole first run's values together (axes were checked one at a time above)
     values, sets = study.run_values(0)
     if check and not study.random:
         _check_sets(scenario_data, sets, "grid (first point)")
     return study
+
+
+def _check_size(grid_items, samples):
+    """Refuse a study of more than :data:`MAX_RUNS` runs from the lengths alone (before any value check)."""
+    shape = [len(v) if isinstance(v, list) else 1 for _, v in grid_items]
+    n = math.prod(shape) * (samples if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0
+                            else 1)
+    if n > MAX_RUNS:
+        raise ConfigError("grid", shape, f"with samples = {samples} gives {n:.3g} runs; at most {MAX_RUNS:.0e}: "
+                                         "use fewer grid values or samples")
 
 
 def _check_index(where, base_v, index):
@@ -686,6 +701,12 @@ def _probe_metrics(study):
                 m = compute_metrics(simulate(sc, c))
             except SimulationDiverged:
                 continue
+            except Exception as exc:  # numba cannot compile a user plant: one line naming file and line
+                from ..plants.registry import explain_compile_error
+                err = explain_compile_error(exc, sc.plant)
+                if err is None:
+                    raise
+                raise err from None
             for k, v in m.items():
                 if k not in names:
                     names.append(k)
@@ -863,14 +884,41 @@ def _run_pool(payload, make_chunks, n):
 
     chunks = make_chunks(n)
     ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=_mp_context(), initializer=_worker_init)
+    finished = False
     try:
         pending = {ex.submit(run_chunk, payload, c) for c in chunks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
                 yield f.result()
+        finished = True
     finally:
-        ex.shutdown(wait=True, cancel_futures=True)
+        if finished:
+            ex.shutdown(wait=True)
+        else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
+            _stop_pool(ex)
+
+
+POOL_STOP_S = 5.0  # at most this long to stop the workers of an interrupted sweep
+
+
+def _stop_pool(ex):
+    """Cancel what has not started, terminate the workers, join them within :data:`POOL_STOP_S`."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except (OSError, AttributeError):
+            pass
+    deadline = time.monotonic() + POOL_STOP_S
+    for p in procs:
+        try:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+        except (OSError, AttributeError, AssertionError, ValueError):
+            pass
 
 
 def _run_map(payload, make_chunks, mapper):
@@ -993,7 +1041,11 @@ def _read_parts(parts_dir, schema):
             continue
         if not name.endswith(".parquet"):
             continue
-        t = pq.read_table(path)
+        try:
+            t = pq.read_table(path)
+        except (OSError, ValueError) as exc:  # pyarrow.ArrowInvalid is a ValueError
+            raise ConfigError("--resume", path, f"is not a readable Parquet part ({str(exc)[:120]}); delete it "
+                                                "and --resume again to recompute its runs") from None
         if not t.schema.equals(schema):
             raise ConfigError("--resume", path, "was written with other columns than this study gives; "
                                                 "use another --out")
@@ -1066,6 +1118,24 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     t_start = time.perf_counter()
     threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
+    mapper, n_workers = _check_executor(workers, dask)
+    out = check_path(out)
+    created = not os.path.exists(out)
+    os.makedirs(out, exist_ok=True)
+    lock = _lock_folder(out)
+    try:
+        return _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start)
+    except BaseException:
+        if created and not _has_parts(os.path.join(out, "parts")):  # nothing to resume: leave no folder
+            lock.close()
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    finally:
+        lock.close()
+
+
+def _check_executor(workers, dask):
+    """``(mapper, n_workers)`` from the ``workers`` / ``dask`` arguments (checked)."""
     mapper = None
     if callable(workers):
         mapper, workers = workers, None
@@ -1080,25 +1150,64 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
         if dask != "local" and workers is not None:
             raise ConfigError("--workers", workers, "applies to the local pool and --dask local; "
                                                     "a running scheduler brings its own workers")
-    n_workers = workers or _cores()
+    return mapper, workers or _cores()
 
-    out = os.path.abspath(os.fspath(out))
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise ConfigError("--out", out, "is a file, not a folder")
+
+LOCK_NAME = ".lock"
+
+
+def _lock_folder(out):
+    """An exclusive lock on ``out/.lock`` for the whole sweep (released when the process ends, even
+    by SIGKILL): a second sweep or ``--resume`` of the same folder is refused while one runs."""
+    fh = open(os.path.join(out, LOCK_NAME), "a+")
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return fh
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        owner = fh.read().strip() or "?"
+        fh.close()
+        raise ConfigError("--out", out, f"is in use by another sweep (process {owner}); wait for it to finish "
+                                        "or choose another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(str(os.getpid()))
+    fh.flush()
+    return fh
+
+
+def _has_parts(parts_dir):
+    return os.path.isdir(parts_dir) and any(n.endswith(".parquet") for n in os.listdir(parts_dir))
+
+
+def _saved_study(study_path, out):
+    """The study recorded in ``out/study.toml`` (one line if it is corrupt)."""
+    try:
+        with open(study_path, "rb") as fh:
+            raw = tomllib.loads(fh.read().decode())
+        return load_study(raw).prepared()
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ConfigError, KeyError, TypeError, ValueError) as exc:
+        raise ConfigError("--resume", study_path, f"is not a readable study ({str(exc)[:150]}); it records "
+                                                  "the sweep of this folder: restore it, or start over in "
+                                                  "another --out") from None
+
+
+def _prepare_folder(study, out, resume, text):
+    """Check ``out`` against the study (new sweep or --resume); write study.toml; the finished parts."""
     parts_dir = os.path.join(out, "parts")
     study_path = os.path.join(out, "study.toml")
-    schema = table_schema(study)
-    text = study.to_toml()
     existing = os.path.isfile(study_path)
-    has_parts = os.path.isdir(parts_dir) and any(n.endswith(".parquet") for n in os.listdir(parts_dir))
+    has_parts = _has_parts(parts_dir)
     if (existing or has_parts) and not resume:
         raise ConfigError("--out", out, "already holds a sweep (study.toml, parts/); continue it with --resume "
                                         "or choose another folder")
     if has_parts and not existing:
         raise ConfigError("--resume", out, "has parts/ but no study.toml to check them against; use another --out")
-    os.makedirs(out, exist_ok=True)
     if existing:
-        saved = load_study(tomllib.loads(open(study_path).read())).prepared()
+        saved = _saved_study(study_path, out)
         if saved != study:
             diff = [k for k, v in study.to_dict().items() if saved.to_dict().get(k) != v]
             raise ConfigError("--resume", out, f"out/study.toml holds a different study (differs in: "
@@ -1106,7 +1215,13 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     else:
         atomic_write_text(study_path, text)
     os.makedirs(parts_dir, exist_ok=True)
-    tables = _read_parts(parts_dir, schema) if resume else []
+    return parts_dir, (_read_parts(parts_dir, table_schema(study)) if resume else [])
+
+
+def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start):
+    text = study.to_toml()
+    schema = table_schema(study)
+    parts_dir, tables = _prepare_folder(study, out, resume, text)
     done = set()
     for t in tables:
         done.update(t.column("run").to_pylist())
@@ -1120,6 +1235,7 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     payload = {"study": text, "metric_columns": list(study.metric_columns),
                "plant_param_names": list(study.plant_param_names),
                "series_dir": None if remote else series_dir, "return_series": remote and study.save_series}
+
     def make_chunks(n):  # about 4 chunks per worker for balance, at most MAX_CHUNK runs each
         size = study.chunk or _auto_chunk(len(todo), n)
         return [todo[k:k + size] for k in range(0, len(todo), size)]
@@ -1134,13 +1250,30 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
         it = _run_serial(payload, make_chunks)
     else:
         it = _run_pool(payload, make_chunks, n_workers)
+    busy = _collect(it, study, schema, tables, parts_dir, series_dir, len(done), progress)
 
+    table = _combine(tables, schema, study.controllers)
+    _write_parquet(table, os.path.join(out, "results.parquet"))
+    summary = summarize(table, study)
+    write_summary(summary, study, out)
+    if study.plots["enabled"]:
+        plot_study(table, study, out)
+    n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
+    return SweepResult(out=out, table=table, summary=summary, n_runs=study.n_runs, n_ran=len(todo),
+                       n_failed=n_failed, elapsed_s=time.perf_counter() - t_start, busy_s=busy, study=study)
+
+
+def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress):
+    """Write each finished chunk as a part file (and its series) as it arrives; returns the busy time.
+
+    Ctrl-C raises :class:`KeyboardInterrupt` with the message to print (the CLI prints it once).
+    """
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=study.n_runs, initial=len(done), unit="run", desc=study.name, file=sys.stderr,
-               disable=not progress, dynamic_ncols=True, smoothing=0.05)
     import pyarrow as pa
 
+    bar = tqdm(total=study.n_runs, initial=n_done0, unit="run", desc=study.name, file=sys.stderr,
+               disable=not progress, dynamic_ncols=True, smoothing=0.05)
     busy = 0.0
     n_failed_new = 0
     try:
@@ -1158,24 +1291,14 @@ def run_study(study, out, *, workers=None, dask=None, resume=False, progress=Tru
     except KeyboardInterrupt:
         bar.close()  # (idempotent) so the message starts on its own line
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
-        print(f"dobtsmc: interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
-              f"{parts_dir}; continue with --resume", file=sys.stderr)
-        raise
+        raise KeyboardInterrupt(f"interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
+                                f"{parts_dir}; continue with --resume") from None
     finally:
         bar.close()
         close = getattr(it, "close", None)
         if close is not None:
             close()
-
-    table = _combine(tables, schema, study.controllers)
-    _write_parquet(table, os.path.join(out, "results.parquet"))
-    summary = summarize(table, study)
-    write_summary(summary, study, out)
-    if study.plots["enabled"]:
-        plot_study(table, study, out)
-    n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
-    return SweepResult(out=out, table=table, summary=summary, n_runs=study.n_runs, n_ran=len(todo),
-                       n_failed=n_failed, elapsed_s=time.perf_counter() - t_start, busy_s=busy, study=study)
+    return busy
 
 
 # ----------------------------------------------------------------------------- summary

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..analysis.study import load_study, run_study
 from ..errors import ConfigError, SimulationDiverged
-from ..runner import OutputFolder
+from ..outdir import OutputFolder
 from ..scenario import load_scenario
 from ..sim.engine import simulate
 

@@ -8,7 +8,7 @@ import time
 import tomllib
 from importlib import resources
 
-from ..runner import OutputFolder
+from ..outdir import OutputFolder
 
 VERDICTS = ("reproduced", "not reproduced", "not comparable")
 
@@ -39,7 +39,7 @@ def _table(claims):
     return "\n".join(rows)
 
 
-def reproduce(study, out, *, quick=False, workers=None):
+def reproduce(study, out, *, quick=False, workers=None, overwrite=False):
     """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
 
     Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
@@ -52,7 +52,7 @@ def reproduce(study, out, *, quick=False, workers=None):
     parts = ["numerical", "eha"] if study == "all" else [study]
     prog = Progress(total=(8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1)
     sections = {}
-    with OutputFolder(out) as folder:
+    with OutputFolder(out, overwrite=overwrite) as folder:
         for part in parts:
             sub = folder.path(part)
             os.makedirs(sub, exist_ok=True)
