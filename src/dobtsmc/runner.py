@@ -12,7 +12,7 @@ from .controllers.spec import CONTROLLERS
 from .errors import ConfigError, shown
 from .outdir import OutputFolder
 from .plants import registry
-from .scenario import _read_builtin, load_scenario, suggest
+from .scenario import _read_builtin, check_memory, load_scenario, suggest
 from .sim.engine import simulate
 
 FORMATS = ("parquet", "csv", "netcdf", "none")
@@ -20,16 +20,34 @@ SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
 COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this
 
 
+def engine_is_cached(scenario):
+    """``True`` if the compiled engine of this scenario is in numba's cache, ``False`` if the first run
+    compiles it, ``None`` if that cannot be told (then the CLI says so only if the run takes long)."""
+    try:
+        from .sim.codegen import load_engine
+
+        eng = load_engine(scenario.plant, scenario.expressions)
+        if eng.run.signatures:
+            return True
+        return os.path.exists(eng.run._cache._cache_file._index_path)  # numba internals: only for the message
+    except Exception:
+        return None
+
+
 def _first_run(scenario, name, log):
     """The first simulation of a scenario (it may compile the engine): announced, compile errors in one line."""
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
-        timer = threading.Timer(COMPILE_NOTE_AFTER_S, log, args=(
-            f"compiling the engine for {what} (first run of this plant or of these disturbance expressions: "
-            "about 20-40 s; cached afterwards)",))
-        timer.daemon = True
-        timer.start()
+        note = (f"compiling the engine for {what} (first run of this plant or of these disturbance expressions: "
+                "about 20-40 s; cached afterwards)")
+        cached = engine_is_cached(scenario)
+        if cached is False:
+            log(note)
+        elif cached is None:
+            timer = threading.Timer(COMPILE_NOTE_AFTER_S, log, args=(note.replace("compiling", "probably compiling"),))
+            timer.daemon = True
+            timer.start()
     try:
         return simulate(scenario, name)
     except Exception as exc:
@@ -52,6 +70,7 @@ def run_controllers(scenario, controllers=None, *, threads=2, log=None):
     for c in names:
         if c not in CONTROLLERS:
             raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}{suggest(c, CONTROLLERS)}")
+    check_memory(scenario, runs=len(names))  # every result is held until written
     first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
     rest = names[1:]
     if len(rest) > 1 and threads > 1:

@@ -43,11 +43,11 @@ def builtin_names():
 
 
 def suggest(word, choices):
-    """``"; did you mean 'x'?"`` for the closest of ``choices`` (difflib), else ``""``."""
+    """``" (did you mean 'x'?)"`` for the closest of ``choices`` (difflib), else ``""``."""
     if not isinstance(word, str):
         return ""
     close = difflib.get_close_matches(word, [str(c) for c in choices], n=1, cutoff=0.6)
-    return f"; did you mean '{close[0]}'?" if close else ""
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def _read_builtin(name):
@@ -119,7 +119,7 @@ def _set_dotted(tree, key, value, schema):
     for i, part in enumerate(parts[:-1]):
         if not isinstance(sch, dict) or part not in sch or not isinstance(sch[part], dict):
             hint = suggest(part, [k for k, v in sch.items() if isinstance(v, dict)]) if isinstance(sch, dict) else ""
-            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table{hint}); "
+            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table){hint}; "
                               "see `dobtsmc show` for the keys")
         node = node.setdefault(part, {})
         sch = sch[part]

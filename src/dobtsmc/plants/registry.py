@@ -152,22 +152,36 @@ def _check_value(pm, k, name, fn, value):
 
 
 def explain_compile_error(exc, pm):
-    """A one-line :class:`ConfigError` for numba failing to compile a user plant, else ``None``."""
+    """A one-line :class:`ConfigError` for numba failing to compile a user plant, else ``None``.
+
+    Names the file, the line (and its code) and what numba could not type.
+    """
     import re
     mod = type(exc).__module__ or ""
     if pm.file is None or not mod.startswith("numba"):
         return None
     text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    base = os.path.basename(pm.file)
     line = None
-    for m in re.finditer(r'File "([^"]+)", line (\d+)', text):
-        if os.path.abspath(m.group(1)) == os.path.abspath(pm.file):
-            line = int(m.group(2))
-    what = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("During:")),
+    for m in re.finditer(r'File "([^"]+)", line (\d+)|at (\S+) \((\d+)\)', text):
+        name, num = (m.group(1), m.group(2)) if m.group(1) else (m.group(3), m.group(4))
+        if os.path.basename(name) == base:
+            line = int(num)
+            break
+    skip = ("Failed in", "During:", "File ", "^")
+    what = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith(skip)),
                 type(exc).__name__)
-    what = re.sub(r"\s+", " ", what)[:200]
+    what = re.sub(r"\s+", " ", re.sub(r" from '[^']*'", "", what))[:200]
     where = f"{pm.file}:{line}" if line else pm.file
-    return ConfigError("plant.file", where, f"numba cannot compile the plant ({type(exc).__name__}: {what}); "
-                       "use math functions, numbers and indexing of x only")
+    code = ""
+    if line:
+        try:
+            with open(pm.file, encoding="utf-8", errors="replace") as fh:
+                code = f" in `{fh.read().splitlines()[line - 1].strip()[:80]}`"
+        except (OSError, IndexError):
+            code = ""
+    return ConfigError("plant.file", where, f"numba cannot compile the plant{code}: {what}; use math functions, "
+                                            "numbers and indexing of x only")
 
 
 def plant_params(plant, section):
