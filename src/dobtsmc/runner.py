@@ -113,6 +113,9 @@ def portable_data(data, out):
         data["plant"]["file"] = os.path.relpath(pf, os.path.abspath(out))
     diff = overrides(data)
     desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
+    if data["plant"].get("model") != _read_builtin(data["base"])["plant"]["model"] and desc == _read_builtin(
+            data["base"]).get("description"):  # the base's description does not describe a user plant
+        desc = f"User plant {data['plant'].get('file', '')}"
     if diff:
         items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
         if len(items) > 400:
