@@ -266,7 +266,9 @@ KEYS = ["sim.dt", "sim.t_end", "sim.substeps", "sim.record_every", "sim.observer
         "observer.dob.L", "observer.dob.lambda", "observer.dob.z0", "observer.eso.a1", "noise.level", "noise.kind",
         "noise.seed", "metrics.window", "metrics.settle_band", "metrics.settle_until", "disturbance.d1",
         "disturbance.d2", "disturbance.d1_on", "controller.dobtsmc.T", "plant.model", "base", "sim", "sim.dt.x",
-        "nosuch.key"]
+        "nosuch.key", "plant.n", "plant.file", "plant.f", "plant.mismatched_channels", "plant.nominal.m",
+        "plant.variation", "plant.variation_signs", "plant.variation_seed", "disturbance.delta2",
+        "observer.eso.z0", "controller.esosmc.alpha"]
 NUMBERS = st.one_of(st.integers(min_value=-10**30, max_value=10**30), st.floats(allow_nan=True, allow_infinity=True),
                     st.sampled_from(["1e308", "1e-300", "-0.0", "nan", "inf", "1e9", "0"]))
 ATOMS = st.one_of(st.sampled_from(["t", "x1", "x2", "x3", "pi", "e", "0", "1", "2.5", "1e308", "1" * 30, "y"]),
@@ -286,13 +288,15 @@ def _expr(children):
 EXPRESSIONS = st.recursive(ATOMS, _expr, max_leaves=12)
 VALUES = st.one_of(NUMBERS.map(str), EXPRESSIONS, st.lists(NUMBERS, max_size=4).map(lambda v: "[" + ", ".join(
     str(x) for x in v) + "]"), st.text(max_size=20), st.sampled_from(['"exact"', '"remark3"', "[]", "{a = 1}", "true",
-                                                                        "[[1, 2], [3]]", '"user"']))
+                                                                        "[[1, 2], [3]]", '"user"', '"random"',
+                                                                        '"signs"', "3", '"x.py"']))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1, max_size=3))
-def test_fuzz_scenario_values_and_expressions(items):
-    args = ["show", "numerical"]
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["numerical", "eha"]), st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1,
+                                                        max_size=3))
+def test_fuzz_scenario_values_and_expressions(base, items):
+    args = ["show", base]
     for key, value in items:
         args += ["--set", f"{key}={value}"]
     rc, out, err = run_main(*args)

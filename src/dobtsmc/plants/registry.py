@@ -21,6 +21,8 @@ USER = "user"
 
 def base_scenario_for(model):
     """Built-in scenario whose keys a scenario for ``model`` may set."""
+    if not isinstance(model, str):
+        return "numerical"  # the model value itself is checked (and refused) by plant_model
     return {"numerical-v1": "numerical", "eha-v1": "eha", USER: "numerical"}.get(model, "numerical")
 
 
@@ -46,6 +48,8 @@ def adapt_defaults(data, model, user_plant):
 def plant_model(section):
     """The :class:`PlantModel` for a resolved ``[plant]`` section."""
     model = section.get("model")
+    if not isinstance(model, str):
+        raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
     if model in MODELS:
         return MODELS[model]
     if model == USER:
