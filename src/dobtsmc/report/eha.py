@@ -138,7 +138,7 @@ def _hw(s, key, unit_scale=1.0, unit=""):
 
 # ----------------------------------------------------------------------------- figures
 def _figures(out_dir, runs, win):
-    from .plots import COLORS, LABELS, _plt, envelope
+    from .plots import COLORS, LABELS, _plt, envelope, legend_outside
 
     plt = _plt()
     d = runs.kept
@@ -158,7 +158,8 @@ def _figures(out_dir, runs, win):
     def finish(fig, axes, name, title):
         for ax in axes:
             ax.grid(alpha=0.3)
-            ax.legend(loc="best", fontsize=7)
+            if ax.get_legend_handles_labels()[0]:
+                legend_outside(ax, fontsize=7)
         axes[-1].set_xlabel("t (s)")
         fig.suptitle(title, fontsize=10)
         fig.tight_layout()

@@ -177,8 +177,9 @@ def _figure(study, path):
         for ax in axes[i]:
             ax.axhline(0, color="k", lw=0.4)
             ax.grid(alpha=0.3)
-        axes[i, 0].legend(loc="upper right", fontsize=8)
-        axes[i, 0].set_ylabel("d1_hat - d1", fontsize=8)
+        axes[i, 1].legend(*axes[i, 0].get_legend_handles_labels(), loc="center left", bbox_to_anchor=(1.01, 0.5),
+                          fontsize=8, frameon=False)  # beside the panels, never over a trace
+        axes[i, 0].set_ylabel("d1_hat - d1 (-)", fontsize=8)
     axes[0, 0].set_title("Fig. 6 look-alike: DOB estimation error (noise var 5e-3, ts = 0.01 s, z2(0) = 0.5)",
                          fontsize=9)
     axes[0, 1].set_title("d1 switch-on, t = 4.8-6 s", fontsize=9)

@@ -9,7 +9,7 @@ from ..analysis.metrics import compute_metrics
 from ..runner import run_controllers
 from ..scenario import load_scenario
 from ..sim.engine import simulate
-from .plots import COLORS, LABELS, _plt, envelope
+from .plots import COLORS, LABELS, _plt, envelope, legend_outside
 
 # Tolerances (see tests/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
 # read off a plot with one significant digit -> +-25 %; stated intervals must contain ours.
@@ -139,14 +139,17 @@ def figures(res, folder):
     a.axhline(0.01, color="k", lw=0.5, ls=":")
     a.set_ylim(-2.2, 2.2)
     a.set_title("Fig. 1: x1")
-    a.legend(fontsize=8)
+    a.set_ylabel("x1 (-)")
+    a.set_xlabel("t (s)")
+    legend_outside(a)
     for k in ("esosmc", "dobtsmc"):
         m = res[k].t >= 5
         ts, ys = envelope(res[k].t[m], np.abs(res[k]["x1"][m]) + 1e-16, 2000)
         b.semilogy(ts, ys, lw=0.8, color=COLORS[k], label=LABELS[k])
     b.set_title("|x1| after t = 5 s (log scale)")
+    b.set_ylabel("|x1| (-)")
     b.set_xlabel("t (s)")
-    b.legend(fontsize=8)
+    legend_outside(b)
     save(fig, "fig1_x1.png")
 
     fig, ax = plt.subplots(figsize=(7.5, 3.5), dpi=100)
@@ -155,7 +158,8 @@ def figures(res, folder):
     for k in ("esosmc", "dobtsmc"):
         line(ax, res[k], res[k]["x2"], k, label=f"x2 {LABELS[k]}")
     ax.set_title("Fig. 2: mismatched disturbance d1 and x2")
-    ax.legend(fontsize=8)
+    ax.set_ylabel("d1, x2 (-)")
+    legend_outside(ax)
     ax.set_xlabel("t (s)")
     save(fig, "fig2_d1_x2.png")
 
@@ -163,7 +167,9 @@ def figures(res, folder):
     for k in ("esosmc", "dobtsmc"):
         line(a, res[k], res[k]["u"], k)
     a.set_title("Fig. 3a: control u")
-    a.legend(fontsize=8)
+    a.set_ylabel("u (-)")
+    a.set_xlabel("t (s)")
+    legend_outside(a)
     r = res["dobtsmc"]
     m = (r.t >= 10) & (r.t <= 10.05)
     b.step(r.t[m], r["v"][m], where="post", color="0.6", lw=0.7, label="v (DOBTSMC)")
@@ -171,8 +177,10 @@ def figures(res, folder):
     b2.plot(r.t[m], r["un"][m], color=COLORS["dobtsmc"], lw=1.2, label="u_n (DOBTSMC)")
     b.set_title("Fig. 3b: switching term v and filtered u_n (50 ms zoom)")
     b.set_xlabel("t (s)")
-    b.legend(loc="upper left", fontsize=8)
-    b2.legend(loc="upper right", fontsize=8)
+    b.set_ylabel("v (-)")
+    b2.set_ylabel("u_n (-)")
+    legend_outside(b, extra=[b2])
+    b.get_legend().set_bbox_to_anchor((1.2, 0.5))  # beyond the twin axis' labels
     save(fig, "fig3_control.png")
 
     fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6), dpi=100)
@@ -180,7 +188,9 @@ def figures(res, folder):
         rr = res[k]
         line(ax, rr, rr["d1_hat"] - rr["d1"], k)
         ax.set_title(f"Fig. 4: d1 estimation error, {LABELS[k]}")
-        ax.legend(fontsize=8)
+        ax.set_ylabel("d1_hat - d1 (-)")
+        ax.set_xlabel("t (s)")
+        legend_outside(ax)
     b.set_ylim(-2e-6, 2e-6)
     b.set_xlabel("t (s)")
     save(fig, "fig4_estimation_error.png")
@@ -191,6 +201,7 @@ def figures(res, folder):
     ax.axhline(-0.005, color="k", lw=0.5, ls=":")
     ax.set_ylim(-0.02, 0.02)
     ax.set_title("Fig. 5: sliding variable sigma (DOBTSMC)")
+    ax.set_ylabel("sigma (-)")
     ax.set_xlabel("t (s)")
     save(fig, "fig5_sigma.png")
     return names

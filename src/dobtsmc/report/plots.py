@@ -87,3 +87,14 @@ def comparison_plots(results, folder):
     fig.savefig(path)
     plt.close(fig)
     return [path]
+
+
+def legend_outside(ax, *, extra=None, fontsize=8):
+    """A legend to the right of the axes (never over a trace); ``extra``: more axes (twinx) to include."""
+    handles, labels = ax.get_legend_handles_labels()
+    for other in extra or ():
+        h, lab = other.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    return ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=fontsize,
+                     frameon=False)
