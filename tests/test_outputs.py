@@ -235,3 +235,28 @@ def test_metric_notes_say_why_settle_time_is_nan(tmp_path, capsys):
     note = m["notes"][0]
     assert "settle_time_s is NaN" in note and "t = 5 s" in note and "disturbance.d1_on = 5" in note
     assert "note (tsmc): settle_time_s is NaN" in out
+
+
+def test_comparison_figure_panels_log_x1_and_units(short_runs):
+    from dobtsmc.report.plots import axis_label, comparison_panels
+
+    panels = comparison_panels({"esosmc": short_runs["eha"]})
+    title, unit, log, lines = panels[0]
+    assert title == "|x1|" and log and unit == "m" and axis_label(title, unit) == "|x1| (m)"
+    assert all((ys >= 0).all() for _, _, ys in lines)  # absolute values on the log axis
+    assert [p[1] for p in panels[1:4]] == ["m/s", "V", "m/s^3"]
+    assert not any(p[2] for p in panels[1:])
+
+
+def test_plot_helper_failure_falls_back_to_drawing_here(tmp_path, short_runs, monkeypatch):
+    import sys as _sys
+
+    from dobtsmc.report import plots
+
+    monkeypatch.setattr(_sys, "executable", "/bin/false")  # the helper process exits at once with 1
+    helper = plots.PlotProcess()
+    try:
+        helper.draw({"dobtsmc": short_runs["num"]}, str(tmp_path))()
+    finally:
+        helper.close()
+    assert (tmp_path / "comparison.png").stat().st_size > 1000

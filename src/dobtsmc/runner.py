@@ -126,11 +126,12 @@ def portable_data(data, out):
 
 
 # ----------------------------------------------------------------------------- writing
-def write_results(results, scenario, folder, *, fmt="parquet", plots=True):
+def write_results(results, scenario, folder, *, fmt="parquet", plots=True, plotter=None):
     """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder).
 
     ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
     ``metrics.json`` holds, per controller, the metrics and ``notes`` (why a metric is NaN).
+    ``plotter``: a :class:`~dobtsmc.report.plots.PlotProcess` to draw in (else drawn here).
     """
     if fmt not in FORMATS:
         raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
@@ -147,19 +148,31 @@ def write_results(results, scenario, folder, *, fmt="parquet", plots=True):
 
     import tomli_w
 
+    wait_plot = None
+    if plots and plotter is not None:  # the helper process draws while we write
+        wait_plot = plotter.draw(results, folder.tmp)
     with ThreadPoolExecutor(2) as ex:  # pyarrow writes without the GIL while we plot
         futs = [ex.submit(write_series, item) for item in results.items()] if fmt != "none" else []
         with open(folder.path("metrics.json"), "w") as fh:
             json.dump(metrics, fh, indent=2)
         with open(folder.path("scenario.toml"), "w") as fh:
             fh.write(tomli_w.dumps(portable_data(scenario.data, folder.out)))
-        if plots:
+        if plots and plotter is None:
             from .report.plots import comparison_plots
 
             comparison_plots(results, folder.tmp)
         for f in futs:
             f.result()
+    if wait_plot is not None:
+        wait_plot()
     return metrics
+
+
+def _preload_parquet():
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:  # pragma: no cover - reported where it is used
+        pass
 
 
 def _size(n):
@@ -197,13 +210,20 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt=
     if fmt not in FORMATS:
         raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
     scenario = load_scenario(source, sets)
-    with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
-        if plots:  # import matplotlib while the compiled loops (which release the GIL) run
-            from .report.plots import _plt
-            threading.Thread(target=_plt, daemon=True).start()
-        results = run_controllers(scenario, controllers, log=log)
-        metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots)
-        files = folder.files()
+    if fmt == "parquet":  # import pyarrow (~0.2 s) while the compiled loops, which release the GIL, run
+        threading.Thread(target=_preload_parquet, daemon=True).start()
+    plotter = None
+    try:
+        with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
+            if plots:  # matplotlib is imported (and the figure drawn) in a helper process, on another core
+                from .report.plots import PlotProcess
+                plotter = PlotProcess()
+            results = run_controllers(scenario, controllers, log=log)
+            metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
+            files = folder.files()
+    finally:
+        if plotter is not None:
+            plotter.close()
     if log:
         for name, m in metrics.items():
             log(f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"

@@ -41,40 +41,56 @@ def axis_label(name, unit):
     return f"{name} ({'-' if unit in ('1', '', None) else unit})"
 
 
-def comparison_plots(results, folder):
-    """The standard figure of ``dobtsmc simulate``: |x1| (log axis), x2, u, sigma and estimation error.
+def comparison_panels(results):
+    """The data of ``comparison.png``: ``[(label, unit, log, [(controller, t, y), ...]), ...]`` (envelopes).
 
-    One PNG (``comparison.png``) with a panel per signal, every axis labelled with its
-    units, one legend above the panels (never over a trace); fixed margins and one savefig
-    keep it fast.
+    Cheap (numpy only); :func:`draw_comparison` draws it (here or in a helper process).
     """
-    import os
-
-    plt = _plt()
     first = next(iter(results.values()))
     units = first.units
     with_hat = {k: r for k, r in results.items() if any(n.endswith("_hat") for n in r.names)}
     hats = [n for n in next(iter(with_hat.values())).names if n.endswith("_hat")] if with_hat else []
-    panels = [("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
-              ("x2", results, lambda r: r["x2"], units["x2"], False),
-              ("control u", results, lambda r: r["u"], units["u"], False),
-              ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False)]
+    spec = [("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
+            ("x2", results, lambda r: r["x2"], units["x2"], False),
+            ("control u", results, lambda r: r["u"], units["u"], False),
+            ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False)]
     if hats:
         true = hats[0][:-4]
-        panels.append((f"{true}_hat - {true}", with_hat, lambda r: r[hats[0]] - r[true], units[true], False))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.0 * len(panels) + 0.4), dpi=90, sharex=True)
-    for ax, (title, res_set, get, unit, log) in zip(axes, panels):
-        lowest = np.inf
-        for name, res in res_set.items():
-            ts, ys = envelope(res.t, get(res), nmax=600)
-            if log:
-                pos = ys[ys > 0]
-                lowest = min(lowest, float(pos.min())) if pos.size else lowest
+        spec.append((f"{true}_hat - {true}", with_hat, lambda r: r[hats[0]] - r[true], units[true], False))
+    return [(title, unit, log, [(name, *envelope(res.t, get(res), nmax=600)) for name, res in res_set.items()])
+            for title, res_set, get, unit, log in spec]
+
+
+def comparison_figure(n_panels):
+    """The empty figure of ``comparison.png`` (``(fig, axes)``) for ``n_panels`` panels."""
+    return _plt().subplots(n_panels, 1, figsize=(8, 2.0 * n_panels + 0.4), dpi=90, sharex=True)
+
+
+def draw_comparison(panels, path, figure=None):
+    """Draw :func:`comparison_panels` data into the PNG ``path``.
+
+    A panel per signal, every axis labelled with its units, |x1| on a log axis, one legend
+    above the panels (never over a trace); fixed margins and one savefig keep it fast.
+    ``figure``: a ``(fig, axes)`` made beforehand by :func:`comparison_figure` (used if the
+    number of panels matches).
+    """
+    plt = _plt()
+    from matplotlib.ticker import LogLocator, NullLocator
+
+    if figure is not None and len(figure[1]) != len(panels):
+        plt.close(figure[0])
+        figure = None
+    fig, axes = figure or comparison_figure(len(panels))
+    for ax, (title, unit, log, lines) in zip(axes, panels):
+        for name, ts, ys in lines:
             ax.plot(ts, ys, lw=0.8, color=COLORS.get(name), label=LABELS.get(name, name), antialiased=False)
         if log:
+            pos = [float(ys[ys > 0].min()) for _, _, ys in lines if (ys > 0).any()]
             ax.set_yscale("log")
-            if np.isfinite(lowest):
-                ax.set_ylim(bottom=max(lowest * 0.5, 1e-300))
+            if pos:
+                ax.set_ylim(bottom=max(min(pos) * 0.5, 1e-300))
+            ax.yaxis.set_major_locator(LogLocator(numticks=6))  # few labels: text layout is the cost
+            ax.yaxis.set_minor_locator(NullLocator())
         ax.set_ylabel(axis_label(title, unit), fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -83,10 +99,85 @@ def comparison_plots(results, folder):
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
     top = 1.0 - 0.35 / (2.0 * len(panels) + 0.4)
     fig.subplots_adjust(left=0.11, right=0.98, bottom=0.06, top=top, hspace=0.12)
-    path = os.path.join(folder, "comparison.png")
     fig.savefig(path)
     plt.close(fig)
-    return [path]
+    return path
+
+
+def comparison_plots(results, folder):
+    """The standard figure of ``dobtsmc simulate`` (``comparison.png`` in ``folder``): |x1| (log
+    axis), x2, u, sigma and the estimation error.  Returns ``[path]``."""
+    import os
+
+    return [draw_comparison(comparison_panels(results), os.path.join(folder, "comparison.png"))]
+
+
+class PlotProcess:
+    """Draw ``comparison.png`` in a helper process started early, so that importing matplotlib
+    (about 0.3 s) and drawing run on another core while this process loads the engine,
+    simulates and writes the series.  Falls back to drawing here if the helper cannot run.
+    """
+
+    def __init__(self):
+        import subprocess
+        import sys
+
+        try:
+            self.proc = subprocess.Popen([sys.executable, "-c", "from dobtsmc.report.plots import _child; _child()"],
+                                         stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        except OSError:
+            self.proc = None
+
+    def draw(self, results, folder):
+        """Send the panels; returns a callable that waits for the PNG (raising if it failed)."""
+        import os
+        import pickle
+
+        panels = comparison_panels(results)
+        path = os.path.join(folder, "comparison.png")
+        if self.proc is not None:
+            import threading
+
+            def send():  # in a thread: the pipe blocks until the helper has imported matplotlib
+                try:
+                    pickle.dump((panels, path), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                    self.proc.stdin.close()
+                except (OSError, ValueError):
+                    pass
+
+            self.sender = threading.Thread(target=send, daemon=True)
+            self.sender.start()
+            return lambda: self._wait(panels, path)
+        draw_comparison(panels, path)
+        return lambda: None
+
+    def _wait(self, panels, path):
+        import os
+
+        self.sender.join()
+        self.proc.stderr.read()
+        if self.proc.wait() != 0 or not os.path.isfile(path):  # the helper failed: draw here instead
+            draw_comparison(panels, path)
+
+    def close(self):
+        """Stop the helper (e.g. when the run failed before anything was drawn)."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        self.proc = None
+
+
+def _child():
+    """The helper process of :class:`PlotProcess`: import matplotlib, then draw what the parent sends."""
+    import pickle
+    import sys
+
+    figure = comparison_figure(5)  # the usual layout, made while the parent still simulates
+    data = sys.stdin.buffer.read()
+    if not data:  # the parent gave up
+        return
+    panels, path = pickle.loads(data)  # from our own parent process only
+    draw_comparison(panels, path, figure)
 
 
 def legend_outside(ax, *, extra=None, fontsize=8):
