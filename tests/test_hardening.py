@@ -346,3 +346,23 @@ def test_fuzz_scenario_files(tmp_path):
         assert rc in (0, 2) and "Traceback" not in err, (bytes(data), err)
         if rc == 2:
             assert one_line(err), err
+
+
+def test_stopping_the_pool_does_not_wait_for_busy_workers():
+    """Closing the pool generator mid-sweep (as Ctrl-C does) terminates the workers within the bound."""
+    import dobtsmc.analysis.study as study
+
+    st_ = study.load_study({"base": "numerical", "controllers": ["dobtsmc"], "chunk": 1,
+                            "set": {"sim.t_end": 100.0, "sim.record_every": 1000},
+                            "grid": {"observer.dob.L": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]},
+                            "plots": {"enabled": False}}).prepared()
+    payload = {"study": st_.to_toml(), "metric_columns": list(st_.metric_columns), "plant_param_names": [],
+               "series_dir": None, "return_series": False}
+    it = study._run_pool(payload, lambda n: [[i] for i in range(st_.n_runs)], 2)
+    first = next(it)  # one chunk done, the others running (each takes about a second)
+    assert first["rows"][0]["status"] == "ok"
+    t0 = time.perf_counter()
+    it.close()
+    took = time.perf_counter() - t0
+    assert took < study.POOL_STOP_S + 1.0
+    assert took < 0.5 * first["busy_s"], (took, first["busy_s"])  # terminated, not waited for

@@ -73,7 +73,8 @@ RANDOM_KEYS = ("key", "index", "distribution", "low", "high", "mean", "std", "in
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 APPLY_MODES = ("set", "add", "scale")
 ESTIMATION_OPTIONS = ("t0", "horizon", "conv_band", "band_frac", "smooth_s", "late")
-SERIES_FORMATS = ("csv", "netcdf")
+SERIES_FORMATS = ("csv", "netcdf", "parquet")
+_SERIES_SUFFIX = {"csv": "csv", "netcdf": "nc", "parquet": "parquet"}
 MAX_CHUNK = 32
 MAX_RUNS = 10**9
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
@@ -799,7 +800,7 @@ def run_one(study, index, *, series_dir=None, return_series=False):
         row.update(_flat_metrics(study.keep, m))
         rows.append(dict(row, status="ok", reason=""))
         if study.save_series:
-            fname = f"run{int(index):07d}-{c}.{'nc' if study.series_format == 'netcdf' else 'csv'}"
+            fname = f"run{int(index):07d}-{c}.{_SERIES_SUFFIX[study.series_format]}"
             if series_dir is not None:
                 _write_series(res, os.path.join(series_dir, fname), study.series_format)
             elif return_series:
@@ -813,6 +814,8 @@ def run_one(study, index, *, series_dir=None, return_series=False):
 def _write_series(res, path, fmt):
     if fmt == "netcdf":
         res.to_netcdf(path)
+    elif fmt == "parquet":
+        res.to_parquet(path)
     else:
         res.to_csv(path)
 
@@ -1291,6 +1294,8 @@ def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress
     except KeyboardInterrupt:
         bar.close()  # (idempotent) so the message starts on its own line
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
+        if not n_done:
+            raise KeyboardInterrupt("interrupted before any run finished") from None
         raise KeyboardInterrupt(f"interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
                                 f"{parts_dir}; continue with --resume") from None
     finally:
