@@ -125,10 +125,12 @@ def check_user_plant(pm, x0):
     mod = _user_module(pm)
     for k, name in (("f", pm.f), ("g", pm.g)):
         fn = getattr(mod, name)
+        fn = getattr(fn, "py_func", fn)  # a function the user decorated with numba's njit: its Python code
+        first = getattr(getattr(fn, "__code__", None), "co_firstlineno", None)
         try:
             inspect.signature(fn).bind(0, 0)
         except TypeError:
-            raise ConfigError(f"plant.{k}", f"{pm.file}:{fn.__code__.co_firstlineno}",
+            raise ConfigError(f"plant.{k}", f"{pm.file}:{first}" if first else pm.file,
                               f"{name}{inspect.signature(fn)} must take exactly two arguments (x, t)") from None
         except ValueError:
             pass
@@ -144,7 +146,8 @@ def check_user_plant(pm, x0):
 
 def _check_value(pm, k, name, fn, value):
     import numpy as np
-    where = f"{pm.file}:{fn.__code__.co_firstlineno}"
+    code = getattr(fn, "__code__", None)
+    where = f"{pm.file}:{code.co_firstlineno}" if code else pm.file
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ConfigError(f"plant.{k}", where, f"{name}(x, t) returned {type(value).__name__} "
                           f"{str(value)[:60]!r}; it must return one number")
