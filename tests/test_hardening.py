@@ -68,6 +68,7 @@ def test_bad_user_plant_is_one_line_naming_file_and_line(tmp_path, case):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # a compile attempt: about 10-40 s
 def test_numba_compile_failure_is_one_line(tmp_path):
     plant = tmp_path / "numbafail.py"
     plant.write_text("import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 3)) * x[0]\n\n\n"

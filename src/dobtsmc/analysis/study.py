@@ -1474,9 +1474,11 @@ def plot_study(table, study, out):
             ax.grid(alpha=0.3)
         for ax in axes.ravel()[nm:]:
             ax.set_visible(False)
-        axes.ravel()[0].legend(fontsize=7, loc="best")
+        handles, labels = axes.ravel()[0].get_legend_handles_labels()
+        if handles:  # below the panels, never over a trace
+            fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=7, frameon=False)
         fig.suptitle(f"{study.name}: metrics against {p}", fontsize=9)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.06 if handles else 0, 1, 1))
         path = os.path.join(out, f"vs_{_safe(p)}.png")
         fig.savefig(path)
         plt.close(fig)
