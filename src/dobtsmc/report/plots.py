@@ -75,7 +75,7 @@ def draw_comparison(panels, path, figure=None):
     number of panels matches).
     """
     plt = _plt()
-    from matplotlib.ticker import LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
     if figure is not None and len(figure[1]) != len(panels):
         plt.close(figure[0])
@@ -91,15 +91,19 @@ def draw_comparison(panels, path, figure=None):
                 ax.set_ylim(bottom=max(min(pos) * 0.5, 1e-300))
             ax.yaxis.set_major_locator(LogLocator(numticks=6))  # few labels: text layout is the cost
             ax.yaxis.set_minor_locator(NullLocator())
+            ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"1e{np.log10(v):.0f}" if v > 0 else ""))
+        else:
+            ax.yaxis.set_major_locator(MaxNLocator(5))
         ax.set_ylabel(axis_label(title, unit), fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t (s)", fontsize=8)
+    axes[-1].xaxis.set_major_locator(MaxNLocator(8, steps=[1, 2, 5, 10]))
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
     top = 1.0 - 0.35 / (2.0 * len(panels) + 0.4)
     fig.subplots_adjust(left=0.11, right=0.98, bottom=0.06, top=top, hspace=0.12)
-    fig.savefig(path)
+    fig.savefig(path, pil_kwargs={"compress_level": 1})  # fast PNG compression (the file is ~1.4x larger)
     plt.close(fig)
     return path
 
@@ -119,12 +123,14 @@ class PlotProcess:
     """
 
     def __init__(self):
+        import os
         import subprocess
         import sys
 
         try:
-            self.proc = subprocess.Popen([sys.executable, "-c", "from dobtsmc.report.plots import _child; _child()"],
-                                         stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            # this file run as a script: the helper imports numpy and matplotlib only (not dobtsmc or numba)
+            self.proc = subprocess.Popen([sys.executable, os.path.abspath(__file__)], stdin=subprocess.PIPE,
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         except OSError:
             self.proc = None
 
@@ -189,3 +195,11 @@ def legend_outside(ax, *, extra=None, fontsize=8):
         labels += lab
     return ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=fontsize,
                      frameon=False)
+
+
+if __name__ == "__main__":  # the helper process of PlotProcess
+    import sys
+
+    if sys.path and sys.path[0] == __import__("os").path.dirname(__file__):
+        del sys.path[0]  # this folder's modules must not shadow any that matplotlib imports
+    _child()
