@@ -367,3 +367,15 @@ def test_stopping_the_pool_does_not_wait_for_busy_workers():
     took = time.perf_counter() - t0
     assert took < study.POOL_STOP_S + 1.0
     assert took < 0.5 * first["busy_s"], (took, first["busy_s"])  # terminated, not waited for
+
+
+def test_study_keys_get_did_you_mean(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('base = "numerical"\nsampels = 3\n')
+    rc, _, err = run_main("sweep", str(f), "--out", str(tmp_path / "o"))
+    assert rc == 2 and one_line(err) and "did you mean 'samples'" in err
+    f.write_text('base = "numerical"\n[grid]\n"observer.dob.LL" = [1.0]\n')
+    rc, _, err = run_main("sweep", str(f), "--out", str(tmp_path / "o"))
+    assert rc == 2 and one_line(err) and "did you mean 'L'" in err
+    rc, _, err = run_main("sweep", "fig7", "--out", str(tmp_path / "o"))
+    assert rc == 2 and "did you mean 'fig6'" in err and not (tmp_path / "o").exists()

@@ -62,7 +62,7 @@ from .._io import atomic_write, atomic_write_text
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError, SimulationDiverged
 from ..outdir import check_path
-from ..scenario import builtin_names, load_scenario, resolve
+from ..scenario import builtin_names, load_scenario, resolve, suggest
 from ..sim.engine import simulate
 from .metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics
 
@@ -111,7 +111,8 @@ def read_study_data(source):
         return _parse(text, src), os.getcwd()
     if src.endswith(".toml") or os.sep in src:
         raise ConfigError("study", src, "no such file")
-    raise ConfigError("study", src, f"is neither a file nor a built-in study ({', '.join(builtin_studies())})")
+    raise ConfigError("study", src, f"is neither a file nor a built-in study ({', '.join(builtin_studies())})"
+                                    f"{suggest(src, builtin_studies())}")
 
 
 def _parse(text, where):
@@ -147,7 +148,9 @@ def _get_dotted(data, key, where):
     node = data
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
-            raise ConfigError(where, key, "is not a key of the base scenario; see `dobtsmc show <base>` for the keys")
+            hint = suggest(part, node) if isinstance(node, dict) else ""
+            raise ConfigError(where, key, f"is not a key of the base scenario{hint}; see `dobtsmc show <base>` "
+                                          "for the keys")
         node = node[part]
     if isinstance(node, dict):
         raise ConfigError(where, key, "is a table of the base scenario, not a value")
@@ -437,7 +440,7 @@ def load_study(source, *, base_dir=None, check=True):
         raw, folder = read_study_data(source)
     for k in raw:
         if k not in STUDY_KEYS:
-            raise ConfigError(k, raw[k], f"is not a study key; allowed: {', '.join(STUDY_KEYS)}")
+            raise ConfigError(k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; allowed: {', '.join(STUDY_KEYS)}")
 
     # the base scenario
     if "scenario" in raw:
@@ -512,7 +515,8 @@ def load_study(source, *, base_dir=None, check=True):
         where = f"random[{j}]"
         for k in r:
             if k not in RANDOM_KEYS:
-                raise ConfigError(f"{where}.{k}", r[k], f"is not a random-axis key; allowed: {', '.join(RANDOM_KEYS)}")
+                raise ConfigError(f"{where}.{k}", r[k], f"is not a random-axis key{suggest(k, RANDOM_KEYS)}; "
+                                                        f"allowed: {', '.join(RANDOM_KEYS)}")
         if "key" not in r:
             raise ConfigError(f"{where}.key", None, "is required: the scenario key to draw, e.g. 'noise.seed'")
         key, index = _split_key(f"{where}.key", r["key"])
