@@ -3,7 +3,7 @@
 MAX_SHOWN = 200  # characters of a value quoted in a message
 
 
-def shown(value, limit=MAX_SHOWN):
+def shown(value: object, limit: int = MAX_SHOWN) -> str:
     """``repr(value)``, cut to about ``limit`` characters (a 1 MB value is not echoed whole)."""
     text = repr(value)
     if len(text) <= limit:

@@ -50,7 +50,7 @@ def _anchor(path):
     return cur
 
 
-def check_path(out):
+def check_path(out: "str | os.PathLike") -> str:
     """Checks every result folder passes (simulate, reproduce, sweep); returns the absolute path.
 
     Refused: ``""``, a file, a path under a file, a virtual file system, an unwritable place.
@@ -73,7 +73,7 @@ def check_path(out):
     return path
 
 
-def check_target(out, *, overwrite=False):
+def check_target(out: "str | os.PathLike", *, overwrite: bool = False) -> str:
     """Check ``out`` before anything runs; returns its absolute path.  Raises ConfigError."""
     path = check_path(out)
     shown = os.fspath(out)
@@ -121,7 +121,7 @@ def _pid_alive(pid):
     return True
 
 
-def clean_stale(folder):
+def clean_stale(folder: str) -> list:
     """Remove ``.dobtsmc-*`` temporary folders in ``folder`` left by runs that no longer exist."""
     try:
         names = os.listdir(folder)
@@ -158,7 +158,7 @@ class OutputFolder:
     :class:`~dobtsmc.ConfigError` (one line) if the folder cannot be put in place.
     """
 
-    def __init__(self, out, *, overwrite=False):
+    def __init__(self, out: "str | os.PathLike", *, overwrite: bool = False) -> None:
         self.shown = os.fspath(out) if isinstance(out, (str, os.PathLike)) else out
         self.out = check_target(out, overwrite=overwrite)
         self.overwrite = overwrite
@@ -169,10 +169,10 @@ class OutputFolder:
         except OSError as exc:
             _fail(self.shown, f"cannot be written ({exc.strerror or exc})")
 
-    def path(self, name):
+    def path(self, name: str) -> str:
         return os.path.join(self.tmp, name)
 
-    def files(self):
+    def files(self) -> list:
         """``[(name, bytes)]`` of what is in the folder (top level; folders summed)."""
         out = []
         for name in sorted(os.listdir(self.tmp)):
@@ -187,7 +187,7 @@ class OutputFolder:
         with open(self.path(MANIFEST), "w") as fh:
             json.dump({"written_by": "dobtsmc", "entries": entries}, fh, indent=1)
 
-    def commit(self):
+    def commit(self) -> None:
         """Move the finished folder into place (replacing an allowed previous one)."""
         try:
             self._write_manifest()
@@ -225,7 +225,7 @@ class OutputFolder:
             shutil.copytree(self.tmp, self.out)
             shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def discard(self):
+    def discard(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
     def __enter__(self):

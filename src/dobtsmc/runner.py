@@ -20,7 +20,7 @@ SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
 COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this
 
 
-def engine_is_cached(scenario):
+def engine_is_cached(scenario) -> "bool | None":
     """``True`` if the compiled engine of this scenario is in numba's cache, ``False`` if the first run
     compiles it, ``None`` if that cannot be told (then the CLI says so only if the run takes long)."""
     try:
@@ -60,7 +60,7 @@ def _first_run(scenario, name, log):
             timer.cancel()
 
 
-def run_controllers(scenario, controllers=None, *, threads=2, log=None):
+def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -> dict:
     """Simulate several controllers of one scenario (threads: the compiled loop releases the GIL).
 
     Returns a dict ``{controller: SimulationResult}`` in the requested order.  ``log``
@@ -95,7 +95,7 @@ def _flat(tree, prefix=""):
     return out
 
 
-def overrides(data):
+def overrides(data: dict) -> list:
     """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
     base = _read_builtin(data["base"])
     registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
@@ -104,7 +104,7 @@ def overrides(data):
     return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
 
 
-def portable_data(data, out):
+def portable_data(data: dict, out: str) -> dict:
     """The scenario as written into the folder ``out``: ``plant.file`` relative to it, a description
     that says what differs from the built-in base."""
     data = copy.deepcopy(data)
@@ -126,7 +126,8 @@ def portable_data(data, out):
 
 
 # ----------------------------------------------------------------------------- writing
-def write_results(results, scenario, folder, *, fmt="parquet", plots=True, plotter=None):
+def write_results(results: dict, scenario, folder: OutputFolder, *, fmt: str = "parquet", plots: bool = True,
+                  plotter=None) -> dict:
     """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder).
 
     ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
@@ -182,8 +183,8 @@ def _size(n):
         n /= 1000.0
 
 
-def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt="parquet", plots=True,
-                       overwrite=False, log=None):
+def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt: str = "parquet", plots: bool = True,
+                       overwrite: bool = False, log=None) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
     Parameters

@@ -42,7 +42,7 @@ def builtin_names():
     return list(_builtin_names())
 
 
-def suggest(word, choices):
+def suggest(word: object, choices) -> str:
     """``" (did you mean 'x'?)"`` for the closest of ``choices`` (difflib), else ``""``."""
     if not isinstance(word, str):
         return ""
@@ -417,7 +417,7 @@ def _check_window(given, w, dt, nsteps, every):
                           f"(recorded every {h:g} s); choose [t0, t1] inside the run")
 
 
-def available_memory():
+def available_memory() -> "int | None":
     """Bytes of memory available to a new allocation (``MemAvailable``), or ``None`` if unknown."""
     try:
         with open("/proc/meminfo") as fh:
@@ -432,7 +432,7 @@ def available_memory():
         return None
 
 
-def run_bytes(scenario):
+def run_bytes(scenario: "Scenario") -> tuple:
     """Estimated bytes one run allocates: the record of the widest controller and the noise array."""
     from .sim.engine import signal_names
 
@@ -443,7 +443,7 @@ def run_bytes(scenario):
     return rows * cols * 8 + noise, rows, cols
 
 
-def check_memory(scenario, runs=1):
+def check_memory(scenario: "Scenario", runs: int = 1) -> None:
     """Refuse, before anything is allocated, a run whose record exceeds the memory available.
 
     ``runs``: how many results are held at once (``dobtsmc simulate`` holds one per controller).

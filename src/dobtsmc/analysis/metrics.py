@@ -207,7 +207,7 @@ def _settle_end_reason(scenario_data, t_end):
     return "metrics.settle_until = [] and no disturbance switches on after t = 0: the end of the run"
 
 
-def explain_metrics(result, metrics):
+def explain_metrics(result, metrics: dict) -> list:
     """Plain-language notes on metrics that are NaN (which window, which switch-on time).
 
     Parameters

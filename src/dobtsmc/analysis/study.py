@@ -440,7 +440,8 @@ def load_study(source, *, base_dir=None, check=True):
         raw, folder = read_study_data(source)
     for k in raw:
         if k not in STUDY_KEYS:
-            raise ConfigError(k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; allowed: {', '.join(STUDY_KEYS)}")
+            raise ConfigError(k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; "
+                                         f"allowed: {', '.join(STUDY_KEYS)}")
 
     # the base scenario
     if "scenario" in raw:

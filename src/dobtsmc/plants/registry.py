@@ -110,7 +110,7 @@ def _check_user_functions(pm):
             raise ConfigError(f"plant.{k}", name, f"must be a function defined in {pm.file}")
 
 
-def check_user_plant(pm, x0):
+def check_user_plant(pm: PlantModel, x0) -> None:
     """Call the user's ``f`` and ``g`` once in plain Python at ``(x0, t = 0)``, before compiling.
 
     Catches what numba would silently get wrong or report in a long traceback: a read
@@ -158,7 +158,7 @@ def _check_value(pm, k, name, fn, value):
                           "(x_n' = f + g u needs g != 0)")
 
 
-def explain_compile_error(exc, pm):
+def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | None":
     """A one-line :class:`ConfigError` for numba failing to compile a user plant, else ``None``.
 
     Names the file, the line (and its code) and what numba could not type.
@@ -251,7 +251,7 @@ def _per_s(base, k):
     return base if k == 0 else (f"{base}/s" if k == 1 else f"{base}/s^{k}")
 
 
-def signal_units(scenario_data, names):
+def signal_units(scenario_data: dict, names) -> dict:
     """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
 
     The numerical example and user plants are dimensionless (``"1"``: their states are in

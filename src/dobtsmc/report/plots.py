@@ -36,12 +36,12 @@ def envelope(t, y, nmax=3000):
     return ts, ys
 
 
-def axis_label(name, unit):
+def axis_label(name: str, unit: str) -> str:
     """``"x1 (m)"``; dimensionless signals get ``"(-)"``."""
     return f"{name} ({'-' if unit in ('1', '', None) else unit})"
 
 
-def comparison_panels(results):
+def comparison_panels(results: dict) -> list:
     """The data of ``comparison.png``: ``[(label, unit, log, [(controller, t, y), ...]), ...]`` (envelopes).
 
     Cheap (numpy only); :func:`draw_comparison` draws it (here or in a helper process).
@@ -61,12 +61,12 @@ def comparison_panels(results):
             for title, res_set, get, unit, log in spec]
 
 
-def comparison_figure(n_panels):
+def comparison_figure(n_panels: int) -> tuple:
     """The empty figure of ``comparison.png`` (``(fig, axes)``) for ``n_panels`` panels."""
     return _plt().subplots(n_panels, 1, figsize=(8, 2.0 * n_panels + 0.4), dpi=90, sharex=True)
 
 
-def draw_comparison(panels, path, figure=None):
+def draw_comparison(panels: list, path: str, figure: "tuple | None" = None) -> str:
     """Draw :func:`comparison_panels` data into the PNG ``path``.
 
     A panel per signal, every axis labelled with its units, |x1| on a log axis, one legend
@@ -108,7 +108,7 @@ def draw_comparison(panels, path, figure=None):
     return path
 
 
-def comparison_plots(results, folder):
+def comparison_plots(results: dict, folder: str) -> list:
     """The standard figure of ``dobtsmc simulate`` (``comparison.png`` in ``folder``): |x1| (log
     axis), x2, u, sigma and the estimation error.  Returns ``[path]``."""
     import os
@@ -122,7 +122,7 @@ class PlotProcess:
     simulates and writes the series.  Falls back to drawing here if the helper cannot run.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         import os
         import subprocess
         import sys
@@ -134,7 +134,7 @@ class PlotProcess:
         except OSError:
             self.proc = None
 
-    def draw(self, results, folder):
+    def draw(self, results: dict, folder: str):
         """Send the panels; returns a callable that waits for the PNG (raising if it failed)."""
         import os
         import pickle
@@ -165,7 +165,7 @@ class PlotProcess:
         if self.proc.wait() != 0 or not os.path.isfile(path):  # the helper failed: draw here instead
             draw_comparison(panels, path)
 
-    def close(self):
+    def close(self) -> None:
         """Stop the helper (e.g. when the run failed before anything was drawn)."""
         if self.proc is not None and self.proc.poll() is None:
             self.proc.kill()
@@ -186,7 +186,7 @@ def _child():
     draw_comparison(panels, path, figure)
 
 
-def legend_outside(ax, *, extra=None, fontsize=8):
+def legend_outside(ax, *, extra=None, fontsize: float = 8):
     """A legend to the right of the axes (never over a trace); ``extra``: more axes (twinx) to include."""
     handles, labels = ax.get_legend_handles_labels()
     for other in extra or ():

@@ -60,13 +60,13 @@ class SimulationResult:
         return {n: self[n] for n in ("t",) + self.names}
 
     @property
-    def units(self):
+    def units(self) -> dict:
         """CF-style unit of each signal (``{"t": "s", "x1": "m", ...}``; ``"1"`` = dimensionless)."""
         from ..plants.registry import signal_units
 
         return signal_units(self.scenario, self.names)
 
-    def equals(self, other):
+    def equals(self, other: object) -> bool:
         """Same signals (bit for bit), names, controller, scenario and meta."""
         return (isinstance(other, SimulationResult) and self.names == other.names
                 and self.controller == other.controller and self.scenario == other.scenario
@@ -86,7 +86,7 @@ class SimulationResult:
         meta = json.loads(text(attrs.get("meta_json", "{}")))
         return cls(data, names, text(attrs.get("controller", "")), scenario, meta)
 
-    def to_parquet(self, path):
+    def to_parquet(self, path: str) -> None:
         """Write a Parquet file (atomically): one float64 column per signal, ``t`` first.
 
         zstd with byte-stream-split encoding: about 13 MB for 200 001 rows x 15 signals
@@ -106,7 +106,7 @@ class SimulationResult:
                                                       use_byte_stream_split=True))
 
     @classmethod
-    def from_parquet(cls, path):
+    def from_parquet(cls, path: str) -> "SimulationResult":
         """Read a Parquet file written by :meth:`to_parquet` (equal to the original)."""
         import pyarrow.parquet as pq
 
@@ -139,7 +139,7 @@ class SimulationResult:
         data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         return cls(data, names[1:], controller, scenario or {})
 
-    def to_netcdf(self, path):
+    def to_netcdf(self, path: str) -> None:
         """Write a NetCDF4 file (via h5netcdf): one variable per signal over dimension ``time``.
 
         Every variable carries a CF ``units`` attribute (``"1"``: dimensionless); the
@@ -165,7 +165,7 @@ class SimulationResult:
         atomic_write(path, write)
 
     @classmethod
-    def from_netcdf(cls, path):
+    def from_netcdf(cls, path: str) -> "SimulationResult":
         """Read a NetCDF file written by :meth:`to_netcdf` (equal to the original)."""
         import h5netcdf
 
