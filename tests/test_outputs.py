@@ -260,3 +260,17 @@ def test_plot_helper_failure_falls_back_to_drawing_here(tmp_path, short_runs, mo
     finally:
         helper.close()
     assert (tmp_path / "comparison.png").stat().st_size > 1000
+
+
+def test_reproduce_refuses_a_non_empty_folder_before_running(tmp_path, capsys):
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "mine.txt").write_text("x")
+    t0 = time.perf_counter()
+    rc = main(["reproduce", "numerical", "--quick", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and one_line_error(err) and "not empty" in err and time.perf_counter() - t0 < 2.0
+    assert os.listdir(out) == ["mine.txt"]
+    rc = main(["reproduce", "numerical", "--quick", "--overwrite", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and one_line_error(err) and "mine.txt" in err  # not ours: never deleted

@@ -167,9 +167,15 @@ class PlotProcess:
 
     def close(self) -> None:
         """Stop the helper (e.g. when the run failed before anything was drawn)."""
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait()
+            for pipe in (self.proc.stdin, self.proc.stderr):
+                try:
+                    pipe.close()
+                except (OSError, ValueError):
+                    pass
         self.proc = None
 
 
