@@ -379,3 +379,36 @@ def test_study_keys_get_did_you_mean(tmp_path):
     assert rc == 2 and one_line(err) and "did you mean 'L'" in err
     rc, _, err = run_main("sweep", "fig7", "--out", str(tmp_path / "o"))
     assert rc == 2 and "did you mean 'fig6'" in err and not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    f = tmp_path / "slow.toml"
+    f.write_text('base = "numerical"\ncontrollers = ["dobtsmc"]\nchunk = 1\n[set]\n"sim.t_end" = 40.0\n'
+                 '"sim.record_every" = 100\n[grid]\n"observer.dob.L" = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n'
+                 '[plots]\nenabled = false\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "sweep", str(f), "--out", str(out), "--workers",
+                             "2", "--no-progress"], start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    try:
+        deadline = time.time() + 90
+        while time.time() < deadline and proc.poll() is None:
+            if (out / "parts").is_dir() and any(p.suffix == ".parquet" for p in (out / "parts").iterdir()):
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        t0 = time.time()
+        rc = proc.wait(timeout=30)
+        took = time.time() - t0
+        err = proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+    assert rc == 130 and took < 10, (rc, took, err)
+    assert err.count("interrupted") == 1 and "Traceback" not in err and "--resume" in err, err
