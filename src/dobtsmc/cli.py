@@ -16,9 +16,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _studies_epilog():
-    try:
-        from .analysis.study import builtin_studies
-        names = ", ".join(builtin_studies())
+    try:  # the listing of analysis.study.builtin_studies without importing that module (startup time)
+        from importlib import resources
+        names = ", ".join(sorted(p.name[:-5] for p in resources.files("dobtsmc.studies").iterdir()
+                                 if p.name.endswith(".toml")))
     except Exception:  # pragma: no cover - help must never fail
         names = "?"
     return f"built-in studies: {names} (dobtsmc sweep --list; print one with dobtsmc sweep --show NAME)"
