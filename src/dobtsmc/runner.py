@@ -109,8 +109,11 @@ def portable_data(data: dict, out: str) -> dict:
     that says what differs from the built-in base."""
     data = copy.deepcopy(data)
     pf = data["plant"].get("file")
-    if isinstance(pf, str) and os.path.isabs(pf):
-        data["plant"]["file"] = os.path.relpath(pf, os.path.abspath(out))
+    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
+        try:
+            data["plant"]["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
+        except ValueError:  # another drive (Windows): keep it absolute
+            data["plant"]["file"] = os.path.abspath(pf)
     diff = overrides(data)
     desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
     if data["plant"].get("model") != _read_builtin(data["base"])["plant"]["model"] and desc == _read_builtin(
