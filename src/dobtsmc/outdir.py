@@ -22,6 +22,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import tempfile
 import time
 
@@ -111,6 +112,22 @@ def _foreign_entries(path, entries):
     return foreign
 
 
+def _exchange(a, b):
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return rc == 0
+
+
 def _pid_alive(pid):
     try:
         os.kill(pid, 0)
@@ -196,6 +213,10 @@ class OutputFolder:
             if os.path.isdir(self.out):
                 if os.listdir(self.out):
                     check_target(self.shown, overwrite=self.overwrite)  # filled meanwhile?
+                    os.chmod(self.tmp, 0o755)
+                    if _exchange(self.tmp, self.out):  # one atomic swap: the new folder in, the old one out
+                        shutil.rmtree(self.tmp, ignore_errors=True)
+                        return
                     old = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-old-", dir=os.path.dirname(self.out))
                     os.replace(self.out, os.path.join(old, "previous"))
                 else:
