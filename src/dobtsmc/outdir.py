@@ -6,7 +6,8 @@ Rules (``dobtsmc simulate`` / ``reproduce``):
   file system (``/proc``, ``/sys``, ``/dev``), writable.  Checked (and a temporary folder
   created beside it) before the simulation starts.
 * A new or empty folder is filled.  A non-empty one is refused unless ``overwrite``; then it
-  is replaced as a whole (no stale file of an earlier run stays), but only if it holds
+  is replaced as a whole (no stale file of an earlier run stays; one atomic swap on Linux,
+  ``renameat2(RENAME_EXCHANGE)``, else two renames), but only if it holds
   nothing except what dobtsmc wrote there (listed in its ``.dobtsmc.json`` manifest, or,
   for folders of earlier versions, the usual output file names).  Anything else in it
   (a user's file, a folder where an output file would go) refuses the overwrite: existing
