@@ -412,3 +412,16 @@ def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
         proc.stderr.close()
     assert rc == 130 and took < 10, (rc, took, err)
     assert err.count("interrupted") == 1 and "Traceback" not in err and "--resume" in err, err
+
+
+def test_sweep_series_as_parquet_read_back(tmp_path):
+    from dobtsmc import SimulationResult
+
+    f = tmp_path / "series.toml"
+    f.write_text('save_series = true\nseries_format = "parquet"\n' + TINY)
+    rc, out, err = run_main("sweep", str(f), "--out", str(tmp_path / "sw"), "--workers", "1", "--no-progress")
+    assert rc == 0, err
+    files = sorted((tmp_path / "sw" / "series").iterdir())
+    assert [p.name for p in files] == ["run0000000-tsmc.parquet", "run0000001-tsmc.parquet"]
+    res = SimulationResult.from_parquet(str(files[1]))
+    assert res.controller == "tsmc" and res.scenario["observer"]["dob"]["L"] == 2.0 and res.t[-1] == 0.01
