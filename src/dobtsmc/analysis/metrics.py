@@ -229,9 +229,12 @@ def explain_metrics(result, metrics: dict) -> list:
     if isinstance(st, float) and np.isnan(st):
         until = settle_until(data, t_end)
         band_ = float(data["metrics"]["settle_band"])
+        if until >= t_end:
+            hint = "the run ends before |x1| settles: a longer sim.t_end or a wider metrics.settle_band"
+        else:
+            hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
         notes.append(f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
-                     f"where the settle check ends ({_settle_end_reason(data, t_end)}); set metrics.settle_until "
-                     "or the disturbance.dN_on switch-on times to check a longer span")
+                     f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}")
     win = metrics.get("window_s") or default_window(data, t_end)
     for key, value in metrics.items():
         if key == "settle_time_s" or not isinstance(value, (float, list)):
