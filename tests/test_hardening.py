@@ -425,3 +425,11 @@ def test_sweep_series_as_parquet_read_back(tmp_path):
     assert [p.name for p in files] == ["run0000000-tsmc.parquet", "run0000001-tsmc.parquet"]
     res = SimulationResult.from_parquet(str(files[1]))
     assert res.controller == "tsmc" and res.scenario["observer"]["dob"]["L"] == 2.0 and res.t[-1] == 0.01
+
+
+def test_division_by_zero_during_the_run_is_one_line(tmp_path):
+    # not constant, so not found when loaded: t - 1 reaches 0 at the sample t = 1 (numba raises)
+    rc, out, err = run_main("simulate", "numerical", "--controller", "tsmc", "--set", "disturbance.d2=1/(t-1)",
+                            "--set", "sim.t_end=2", "--no-plots", "--out", str(tmp_path / "o"))
+    assert rc == 2 and one_line(err), err
+    assert "disturbance.d2 = '1/(t-1)'" in err and "divided by zero" in err and not (tmp_path / "o").exists()

@@ -49,7 +49,9 @@ def _first_run(scenario, name, log):
             timer.daemon = True
             timer.start()
     try:
-        return simulate(scenario, name)
+        return _simulate(scenario, name)
+    except ConfigError:
+        raise
     except Exception as exc:
         err = registry.explain_compile_error(exc, scenario.plant)
         if err is None:
@@ -58,6 +60,19 @@ def _first_run(scenario, name, log):
     finally:
         if timer is not None:
             timer.cancel()
+
+
+def _simulate(scenario, name):
+    """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line."""
+    try:
+        return simulate(scenario, name)
+    except ZeroDivisionError:
+        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if any(c in v for c in "/%*")}
+        if scenario.plant.file:
+            where["plant.file"] = scenario.plant.file
+        key, value = next(iter(where.items())) if len(where) == 1 else ("disturbance", where or scenario.expressions)
+        raise ConfigError(key, value, f"{name}: divided by zero during the run (a denominator reached 0); "
+                                      "guard it, e.g. 1/(t - 1) -> 1/max(abs(t - 1), 1e-9)") from None
 
 
 def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -> dict:
@@ -75,9 +90,9 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
     rest = names[1:]
     if len(rest) > 1 and threads > 1:
         with ThreadPoolExecutor(min(threads, len(rest))) as ex:
-            results = list(ex.map(lambda c: simulate(scenario, c), rest))
+            results = list(ex.map(lambda c: _simulate(scenario, c), rest))
     else:
-        results = [simulate(scenario, c) for c in rest]
+        results = [_simulate(scenario, c) for c in rest]
     return dict(zip(names, [first] + results))
 
 
