@@ -67,7 +67,7 @@ def _simulate(scenario, name):
     try:
         return simulate(scenario, name)
     except ZeroDivisionError:
-        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if any(c in v for c in "/%*")}
+        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if "/" in v or "%" in v or "**" in v}
         if scenario.plant.file:
             where["plant.file"] = scenario.plant.file
         key, value = next(iter(where.items())) if len(where) == 1 else ("disturbance", where or scenario.expressions)
