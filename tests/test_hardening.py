@@ -433,3 +433,14 @@ def test_division_by_zero_during_the_run_is_one_line(tmp_path):
                             "--set", "sim.t_end=2", "--no-plots", "--out", str(tmp_path / "o"))
     assert rc == 2 and one_line(err), err
     assert "disturbance.d2 = '1/(t-1)'" in err and "divided by zero" in err and not (tmp_path / "o").exists()
+
+
+def test_divergence_from_an_infinite_disturbance_names_it(tmp_path):
+    rc, out, err = run_main("simulate", "numerical", "--controller", "tsmc", "--set", "disturbance.d2=1e300*exp(t)",
+                            "--set", "sim.t_end=1", "--no-plots", "--out", str(tmp_path / "o"))
+    assert rc == 3 and one_line(err), err
+    assert "caused by disturbance.d2 = '1e300*exp(t)'" in err and not (tmp_path / "o").exists()
+    from dobtsmc.runner import _value_at
+
+    assert _value_at("1 + 0.3*cos(2*t) - sin(t)", 0.0) == 1.3 and _value_at("x1 + t", 1.0) is None
+    assert _value_at("exp(1000*t)", 1.0) == float("inf")

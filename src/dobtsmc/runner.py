@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from .analysis.metrics import compute_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
-from .errors import ConfigError, shown
+from .errors import ConfigError, SimulationDiverged, shown
 from .outdir import OutputFolder
 from .plants import registry
 from .scenario import _read_builtin, check_memory, load_scenario, suggest
@@ -63,16 +63,83 @@ def _first_run(scenario, name, log):
 
 
 def _simulate(scenario, name):
-    """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line."""
+    """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line, and a
+    divergence caused by a disturbance that is itself infinite named as such."""
     try:
         return simulate(scenario, name)
+    except SimulationDiverged as exc:
+        cause = infinite_disturbance(scenario, exc.t)
+        if cause is None:
+            raise
+        raise SimulationDiverged(exc.controller, exc.t, f"{exc.signal}, caused by {cause}") from None
     except ZeroDivisionError:
-        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if "/" in v or "%" in v or "**" in v}
+        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items()
+                 if "/" in v or "%" in v or "**" in v}
         if scenario.plant.file:
             where["plant.file"] = scenario.plant.file
         key, value = next(iter(where.items())) if len(where) == 1 else ("disturbance", where or scenario.expressions)
         raise ConfigError(key, value, f"{name}: divided by zero during the run (a denominator reached 0); "
                                       "guard it, e.g. 1/(t - 1) -> 1/max(abs(t - 1), 1e-9)") from None
+
+
+def _value_at(text, t):
+    """The value of a checked disturbance expression at time ``t`` if it depends on ``t`` only, else ``None``.
+
+    Interprets the syntax tree (numbers, ``t``, ``pi``, ``e``, arithmetic, the allowed math
+    functions); the text is never evaluated as code.
+    """
+    import ast
+    import math
+    import operator
+
+    from .expr import CONSTANTS
+
+    ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+           ast.Pow: operator.pow, ast.Mod: operator.mod}
+    funcs = {"abs": abs, "min": min, "max": max, "sign": lambda v: float((v > 0) - (v < 0))}
+
+    def ev(node):
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            return t if node.id == "t" else (float(CONSTANTS[node.id]) if node.id in CONSTANTS else None)
+        if isinstance(node, ast.UnaryOp):
+            v = ev(node.operand)
+            return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+        if isinstance(node, ast.BinOp):
+            a, b = ev(node.left), ev(node.right)
+            return None if a is None or b is None else ops[type(node.op)](a, b)
+        if isinstance(node, ast.Call):
+            args = [ev(a) for a in node.args]
+            fn = funcs.get(node.func.id) or getattr(math, node.func.id)
+            return None if any(a is None for a in args) else fn(*args)
+        return None
+
+    try:
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except OverflowError:
+        return math.inf
+    except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
+        return None
+    return None if value is None or isinstance(value, complex) else float(value)
+
+
+HUGE = 1e100  # a disturbance this large makes any state overflow within a step
+
+
+def infinite_disturbance(scenario, t: float) -> "str | None":
+    """``"disturbance.d2 = '...', which is inf at t = ..."`` for a switched-on disturbance of ``t`` alone
+    that is not finite (or beyond :data:`HUGE`) at ``t`` or one sample before, else ``None``."""
+    import math
+
+    for (name, text), on in zip(scenario.expressions.items(), scenario.switch_on):
+        for tt in (t, t - scenario.dt):
+            if tt < on:
+                continue
+            v = _value_at(text, tt)
+            if v is not None and not (math.isfinite(v) and abs(v) < HUGE):
+                return f"disturbance.{name} = {text!r}, which is {v:.3g} at t = {tt:.6g} s"
+    return None
 
 
 def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -> dict:
