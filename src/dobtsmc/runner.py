@@ -1,102 +1,275 @@
 """Run scenarios to result folders (what ``dobtsmc simulate`` does)."""
 from __future__ import annotations
 
+import copy
 import json
 import os
-import shutil
-import tempfile
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
-from .analysis.metrics import compute_metrics
+from .analysis.metrics import compute_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
-from .errors import ConfigError
-from .scenario import load_scenario
+from .errors import ConfigError, SimulationDiverged, shown
+from .outdir import OutputFolder
+from .plants import registry
+from .scenario import _read_builtin, check_memory, load_scenario, suggest
 from .sim.engine import simulate
 
+FORMATS = ("parquet", "csv", "netcdf", "none")
+SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
+COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this
 
-def run_controllers(scenario, controllers=None, *, threads=2):
+
+def engine_is_cached(scenario) -> "bool | None":
+    """``True`` if the compiled engine of this scenario is in numba's cache, ``False`` if the first run
+    compiles it, ``None`` if that cannot be told (then the CLI says so only if the run takes long)."""
+    try:
+        from .sim.codegen import load_engine
+
+        eng, _ = load_engine(scenario.plant, scenario.expressions, scenario.spec(scenario.controllers[0]).layout)
+        if eng.run.signatures:
+            return True
+        return os.path.exists(eng.run._cache._cache_file._index_path)  # numba internals: only for the message
+    except Exception:
+        return None
+
+
+def _first_run(scenario, name, log):
+    """The first simulation of a scenario (it may compile the engine): announced, compile errors in one line."""
+    timer = None
+    if log is not None:
+        what = scenario.plant.file or scenario.plant.model_id
+        note = (f"compiling the engine for {what} (first run of this plant or of this structure of disturbance "
+                "expressions: about 20-40 s; cached afterwards)")
+        cached = engine_is_cached(scenario)
+        if cached is False:
+            log(note)
+        elif cached is None:
+            timer = threading.Timer(COMPILE_NOTE_AFTER_S, log, args=(note.replace("compiling", "probably compiling"),))
+            timer.daemon = True
+            timer.start()
+    try:
+        return _simulate(scenario, name)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        err = registry.explain_compile_error(exc, scenario.plant)
+        if err is None:
+            raise
+        raise err from None
+    finally:
+        if timer is not None:
+            timer.cancel()
+
+
+def _simulate(scenario, name):
+    """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line, and a
+    divergence caused by a disturbance that is itself infinite named as such."""
+    try:
+        return simulate(scenario, name)
+    except SimulationDiverged as exc:
+        cause = infinite_disturbance(scenario, exc.t)
+        if cause is None:
+            raise
+        raise SimulationDiverged(exc.controller, exc.t, f"{exc.signal}, caused by {cause}") from None
+    except ZeroDivisionError:
+        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items()
+                 if "/" in v or "%" in v or "**" in v}
+        if scenario.plant.file:
+            where["plant.file"] = scenario.plant.file
+        key, value = next(iter(where.items())) if len(where) == 1 else ("disturbance", where or scenario.expressions)
+        raise ConfigError(key, value, f"{name}: divided by zero during the run (a denominator reached 0); "
+                                      "guard it, e.g. 1/(t - 1) -> 1/max(abs(t - 1), 1e-9)") from None
+
+
+def _value_at(text, t):
+    """The value of a checked disturbance expression at time ``t`` if it depends on ``t`` only, else ``None``.
+
+    Interprets the syntax tree (numbers, ``t``, ``pi``, ``e``, arithmetic, the allowed math
+    functions); the text is never evaluated as code.
+    """
+    import ast
+    import math
+    import operator
+
+    from .expr import CONSTANTS
+
+    ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
+           ast.Pow: operator.pow, ast.Mod: operator.mod}
+    funcs = {"abs": abs, "min": min, "max": max, "sign": lambda v: float((v > 0) - (v < 0))}
+
+    def ev(node):
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            return t if node.id == "t" else (float(CONSTANTS[node.id]) if node.id in CONSTANTS else None)
+        if isinstance(node, ast.UnaryOp):
+            v = ev(node.operand)
+            return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+        if isinstance(node, ast.BinOp):
+            a, b = ev(node.left), ev(node.right)
+            return None if a is None or b is None else ops[type(node.op)](a, b)
+        if isinstance(node, ast.Call):
+            args = [ev(a) for a in node.args]
+            fn = funcs.get(node.func.id) or getattr(math, node.func.id)
+            return None if any(a is None for a in args) else fn(*args)
+        return None
+
+    try:
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except OverflowError:
+        return math.inf
+    except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
+        return None
+    return None if value is None or isinstance(value, complex) else float(value)
+
+
+HUGE = 1e100  # a disturbance this large makes any state overflow within a step
+
+
+def infinite_disturbance(scenario, t: float) -> "str | None":
+    """``"disturbance.d2 = '...', which is inf at t = ..."`` for a switched-on disturbance of ``t`` alone
+    that is not finite (or beyond :data:`HUGE`) at ``t`` or one sample before, else ``None``."""
+    import math
+
+    for (name, text), on in zip(scenario.expressions.items(), scenario.switch_on):
+        for tt in (t, t - scenario.dt):
+            if tt < on:
+                continue
+            v = _value_at(text, tt)
+            if v is not None and not (math.isfinite(v) and abs(v) < HUGE):
+                return f"disturbance.{name} = {text!r}, which is {v:.3g} at t = {tt:.6g} s"
+    return None
+
+
+def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -> dict:
     """Simulate several controllers of one scenario (threads: the compiled loop releases the GIL).
 
-    Returns a dict ``{controller: SimulationResult}`` in the requested order.
+    Returns a dict ``{controller: SimulationResult}`` in the requested order.  ``log``
+    (e.g. ``print``) is told when the first run compiles.
     """
     names = list(controllers or scenario.controllers)
     for c in names:
         if c not in CONTROLLERS:
-            raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}")
-    if len(names) > 1 and threads > 1:
-        simulate(scenario, names[0])  # compile/load once before fanning out
-        with ThreadPoolExecutor(min(threads, len(names))) as ex:
-            results = list(ex.map(lambda c: simulate(scenario, c), names))
+            raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}{suggest(c, CONTROLLERS)}")
+    check_memory(scenario, runs=len(names))  # every result is held until written
+    first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
+    rest = names[1:]
+    if len(rest) > 1 and threads > 1:
+        with ThreadPoolExecutor(min(threads, len(rest))) as ex:
+            results = list(ex.map(lambda c: _simulate(scenario, c), rest))
     else:
-        results = [simulate(scenario, c) for c in names]
-    return dict(zip(names, results))
+        results = [_simulate(scenario, c) for c in rest]
+    return dict(zip(names, [first] + results))
 
 
-class OutputFolder:
-    """Write into a hidden temporary folder; move into place only on success.
+# ----------------------------------------------------------------------------- the written scenario
+_DIFF_MARK = " [differs from the built-in "
 
-    Nothing half-written is left behind if anything fails.
-    """
 
-    def __init__(self, out):
-        self.out = os.path.abspath(out)
-        parent = os.path.dirname(self.out)
-        os.makedirs(parent, exist_ok=True)
-        self.tmp = tempfile.mkdtemp(prefix=".dobtsmc-", dir=parent)
-
-    def path(self, name):
-        return os.path.join(self.tmp, name)
-
-    def commit(self):
-        os.makedirs(self.out, exist_ok=True)
-        for name in os.listdir(self.tmp):
-            dst = os.path.join(self.out, name)
-            if os.path.isdir(dst) and not os.path.islink(dst):
-                shutil.rmtree(dst)
-            os.replace(os.path.join(self.tmp, name), dst)
-        os.rmdir(self.tmp)
-
-    def discard(self):
-        shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, et, ev, tb):
-        if et is None:
-            self.commit()
+def _flat(tree, prefix=""):
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
         else:
-            self.discard()
-        return False
+            out[f"{prefix}{k}"] = v
+    return out
 
 
-def write_results(results, scenario, folder, *, fmt="csv", plots=True):
-    """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder)."""
-    metrics = {name: compute_metrics(res) for name, res in results.items()}
+def overrides(data: dict) -> list:
+    """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
+    base = _read_builtin(data["base"])
+    registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
+    mine, theirs = _flat(data), _flat(base)
+    skip = {"name", "description", "base"}
+    return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
+
+
+def portable_data(data: dict, out: str) -> dict:
+    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, a description
+    that says what differs from the built-in base."""
+    data = copy.deepcopy(data)
+    pf = data["plant"].get("file")
+    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
+        try:
+            data["plant"]["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
+        except ValueError:  # another drive (Windows): keep it absolute
+            data["plant"]["file"] = os.path.abspath(pf)
+    diff = overrides(data)
+    desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
+    if data["plant"].get("model") != _read_builtin(data["base"])["plant"]["model"] and desc == _read_builtin(
+            data["base"]).get("description"):  # the base's description does not describe a user plant
+        desc = f"User plant {data['plant'].get('file', '')}"
+    if diff:
+        items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
+        if len(items) > 400:
+            items = items[:400] + "..."
+        desc += f"{_DIFF_MARK}'{data['base']}' in: {items}]"
+    data["description"] = desc
+    return data
+
+
+# ----------------------------------------------------------------------------- writing
+def write_results(results: dict, scenario, folder: OutputFolder, *, fmt: str = "parquet", plots: bool = True,
+                  plotter=None) -> dict:
+    """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder).
+
+    ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
+    ``metrics.json`` holds, per controller, the metrics and ``notes`` (why a metric is NaN).
+    ``plotter``: a :class:`~dobtsmc.report.plots.PlotProcess` to draw in (else drawn here).
+    """
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
+    metrics = {}
+    for name, res in results.items():
+        m = compute_metrics(res)
+        m["notes"] = explain_metrics(res, m)
+        metrics[name] = m
 
     def write_series(item):
         name, res = item
-        if fmt == "netcdf":
-            res.to_netcdf(folder.path(f"{name}.nc"))
-        else:
-            res.to_csv(folder.path(f"{name}.csv"))
+        path = folder.path(f"{name}.{SUFFIX[fmt]}")
+        {"parquet": res.to_parquet, "csv": res.to_csv, "netcdf": res.to_netcdf}[fmt](path)
 
+    import tomli_w
+
+    wait_plot = None
+    if plots and plotter is not None:  # the helper process draws while we write
+        wait_plot = plotter.draw(results, folder.tmp)
     with ThreadPoolExecutor(2) as ex:  # pyarrow writes without the GIL while we plot
-        futs = [ex.submit(write_series, item) for item in results.items()]
+        futs = [ex.submit(write_series, item) for item in results.items()] if fmt != "none" else []
         with open(folder.path("metrics.json"), "w") as fh:
             json.dump(metrics, fh, indent=2)
         with open(folder.path("scenario.toml"), "w") as fh:
-            fh.write(scenario.to_toml())
-        if plots:
+            fh.write(tomli_w.dumps(portable_data(scenario.data, folder.out)))
+        if plots and plotter is None:
             from .report.plots import comparison_plots
 
             comparison_plots(results, folder.tmp)
         for f in futs:
             f.result()
+    if wait_plot is not None:
+        wait_plot()
     return metrics
 
 
-def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt="csv", plots=True, log=None):
+def _preload_parquet():
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:  # pragma: no cover - reported where it is used
+        pass
+
+
+def _size(n):
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000.0
+
+
+def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt: str = "parquet", plots: bool = True,
+                       overwrite: bool = False, log=None) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
     Parameters
@@ -107,28 +280,42 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt=
         Default: the scenario's ``controller.run``.
     sets : list of "KEY=VALUE"
     out : path
-        Output folder (created; existing files of the same name are replaced).
-    fmt : {"csv", "netcdf"}
+        Output folder: new or empty; a previous result folder only with ``overwrite``
+        (see :mod:`dobtsmc.outdir`).  Checked before anything runs.
+    fmt : {"parquet", "csv", "netcdf", "none"}
     plots : bool
+    overwrite : bool
+    log : callable, optional
+        Receives one-line progress and result messages (the CLI passes ``print``).
 
     Returns
     -------
     dict
         The metrics, ``{controller: {...}}``.
     """
+    if fmt not in FORMATS:
+        raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
     scenario = load_scenario(source, sets)
-    if plots:  # import matplotlib while the compiled loops (which release the GIL) run
-        import threading
-
-        from .report.plots import _plt
-        pre = threading.Thread(target=_plt, daemon=True)
-        pre.start()
-    results = run_controllers(scenario, controllers)
-    with OutputFolder(out) as folder:
-        metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots)
+    if fmt == "parquet":  # import pyarrow (~0.2 s) while the compiled loops, which release the GIL, run
+        threading.Thread(target=_preload_parquet, daemon=True).start()
+    plotter = None
+    try:
+        with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
+            if plots:  # matplotlib is imported (and the figure drawn) in a helper process, on another core
+                from .report.plots import PlotProcess
+                plotter = PlotProcess()
+            results = run_controllers(scenario, controllers, log=log)
+            metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
+            files = folder.files()
+    finally:
+        if plotter is not None:
+            plotter.close()
     if log:
         for name, m in metrics.items():
             log(f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
                 f"  u_tv {m['u_tv_per_s']:.3g}/s")
-        log(f"wrote {os.path.abspath(out)}")
+            for note in m["notes"]:
+                log(f"  note ({name}): {note}")
+        total = sum(s for _, s in files)
+        log(f"wrote {folder.out} ({_size(total)}): " + ", ".join(f"{n} {_size(s)}" for n, s in files))
     return metrics

@@ -97,7 +97,6 @@ SIGN_EXACT = 0
 SIGN_REMARK3 = 1
 SIGN_OBSERVER = 2
 CHAN = (0,)
-
 # </layout>
 
 
@@ -166,12 +165,18 @@ def matched_deriv(p, s, xm, w, ds):
 
 
 @njit(cache=True, inline="always")
+def integral_rate(p, s, xm, w):
+    """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
+    estimates(p, s, xm, w)
+    return surface_q(p, xm, w)
+
+
+@njit(cache=True, inline="always")
 def deriv(p, s, xm, w, ds):
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observer_deriv(p, s, xm, ds)
     matched_deriv(p, s, xm, w, ds)
-    estimates(p, s, xm, w)
-    ds[S_INT] = surface_q(p, xm, w)  # d/dt int q dt  (eq. 31)
+    ds[S_INT] = integral_rate(p, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, inline="always")

@@ -186,8 +186,9 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
          cont, qs):
     """Hold: the plant (and, if ``cont``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
-    ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth
-    already evaluated at ``(t, xp)``; :func:`plant_project` after each substep.  ``bx``
+    ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical
+    RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth already
+    evaluated at ``(t, xp)``; :func:`plant_project` after each substep.  ``bx``
     (7 nx) and ``bc`` (5 S_NC) are scratch, ``ct`` the stage controller state.
     """
     nx = xp.size
@@ -211,21 +212,16 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
                 k1c[S_INT] = w[W_Q]
         else:
             _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
-        for j in range(nx):
-            xt[j] = xp[j] + 0.5 * h * k1x[j]
-        for j in range(S_NC):
-            ct[j] = s[j] + 0.5 * h * k1c[j]
-        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k2x, k2c, cont, qs)
-        for j in range(nx):
-            xt[j] = xp[j] + 0.5 * h * k2x[j]
-        for j in range(S_NC):
-            ct[j] = s[j] + 0.5 * h * k2c[j]
-        _stage(ts + 0.5 * h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k3x, k3c, cont, qs)
-        for j in range(nx):
-            xt[j] = xp[j] + h * k3x[j]
-        for j in range(S_NC):
-            ct[j] = s[j] + h * k3c[j]
-        _stage(ts + h, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k4x, k4c, cont, qs)
+        for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
+            a = h if st == 2 else 0.5 * h
+            kx = bx[(2 + st) * nx:(3 + st) * nx]
+            kc = bc[(1 + st) * S_NC:(2 + st) * S_NC]
+            for j in range(nx):
+                xt[j] = xp[j] + a * kx[j]
+            for j in range(S_NC):
+                ct[j] = s[j] + a * kc[j]
+            _stage(ts + a, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w,
+                   bx[(3 + st) * nx:(4 + st) * nx], bc[(2 + st) * S_NC:(3 + st) * S_NC], cont, qs)
         for j in range(nx):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if cont:
@@ -245,12 +241,9 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w
     if with_ctrl:
         measure(xp, noise, kn, quant, ym)
         plant_canonical(ym, pn, xms)
-        if q_held:
-            observer_deriv(pc, s, xms, ds)
-            matched_deriv(pc, s, xms, w, ds)
-            ds[S_INT] = w[W_Q]
-        else:
-            deriv(pc, s, xms, w, ds)
+        observer_deriv(pc, s, xms, ds)
+        matched_deriv(pc, s, xms, w, ds)
+        ds[S_INT] = w[W_Q] if q_held else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
 
 # ----------------------------------------------------------------------------- the plant alone
