@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Speed of the compiled engine on the numerical example (Sec. 4.1) against the C yardstick.
 
-The yardstick is /work/shared/perf/closed_loop_ref.c (``--ref``; its README): a hand-written
+The yardstick is ../shared/perf/closed_loop_ref.c beside the checkout (``--ref``; its README): a hand-written
 C99 loop of the same closed loop in the engine's default setting, compiled here with
 ``gcc -std=c99 -O2``.  The machine is shared and its speed drifts, so the comparison is
 interleaved run by run: for each pair, one ``closed_loop_ref time CTRL 1 literal`` (its
@@ -31,7 +31,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC = os.path.join(os.path.dirname(HERE), "src")
-REF = "/work/shared/perf/closed_loop_ref.c"
+REF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "perf", "closed_loop_ref.c")
 CTRLS = {"tsmc": 0, "esosmc": 1, "dobtsmc": 2}
 WORKER = r"""
 import sys, time
