@@ -169,7 +169,9 @@ def test_version_and_study_listing():
 
 def test_docs_name_no_source_paths_and_no_machine_paths():
     root = os.path.join(os.path.dirname(__file__), "..")
-    for name in ["README.md"] + [os.path.join("docs", f) for f in os.listdir(os.path.join(root, "docs"))]:
+    docs = [os.path.join("docs", f) for f in os.listdir(os.path.join(root, "docs"))
+            if os.path.isfile(os.path.join(root, "docs", f))]
+    for name in ["README.md"] + docs:
         text = open(os.path.join(root, name)).read()
         assert "src/dobtsmc/studies" not in text and "src/dobtsmc/scenarios" not in text, name
         assert "/work/" not in text and "/home/" not in text, name
