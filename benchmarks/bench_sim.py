@@ -124,7 +124,8 @@ def bare_loop(repeats: int) -> dict:
         for _ in range(repeats + 1):
             t = time.perf_counter()
             eng.run(sc.x0, sc.p, pn, sc.switch_on, dc, pc, s0, sc.dt, sc.nsteps, int(sim["substeps"]), noise,
-                    False, sim["integral"] == "rk4", rec, 1, slots, nhat)
+                    np.ascontiguousarray(sc.quantum), int(sim["delay"]), False, sim["integral"] == "rk4", rec, 1,
+                    slots, nhat)
             runs.append((time.perf_counter() - t) / sc.nsteps * 1e9)
         out[c] = round(statistics.median(runs[1:]), 1)
     return out
