@@ -1,8 +1,29 @@
-"""Atomic file writing: nothing half-written is ever left behind."""
+"""Reading configuration files, and atomic file writing: nothing half-written is ever left behind."""
 from __future__ import annotations
 
 import os
 import tempfile
+from importlib import resources
+
+
+def read_config(source, key: str, package: str, builtins) -> "tuple[str, str] | None":
+    """``(text, folder)`` of a TOML file, or of the built-in ``source`` of ``package``; ``None`` if neither.
+
+    ``folder`` is where relative paths in it resolve (the file's folder; the current one for
+    a built-in).  A file that cannot be read or is not UTF-8 is a :class:`ConfigError` on ``key``.
+    """
+    from .errors import ConfigError
+
+    src = os.fspath(source)
+    if os.path.isfile(src):
+        try:
+            with open(src, "rb") as fh:
+                return fh.read().decode(), os.path.dirname(os.path.abspath(src))
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(key, src, f"cannot be read ({exc})") from None
+    if src in builtins:
+        return (resources.files(package) / f"{src}.toml").read_text(), os.getcwd()
+    return None
 
 
 def atomic_write(path, writer, suffix=".part"):

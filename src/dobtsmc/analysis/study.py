@@ -58,7 +58,7 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
-from .._io import atomic_write, atomic_write_text
+from .._io import atomic_write, atomic_write_text, read_config
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError, SimulationDiverged
 from ..outdir import check_path
@@ -99,16 +99,9 @@ def read_study_data(source):
     (dict, str)
     """
     src = os.fspath(source)
-    if os.path.isfile(src):
-        try:
-            with open(src, "rb") as fh:
-                text = fh.read().decode()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError("study", src, f"cannot be read ({exc})") from None
-        return _parse(text, src), os.path.dirname(os.path.abspath(src))
-    if src in builtin_studies():
-        text = (resources.files("dobtsmc.studies") / f"{src}.toml").read_text()
-        return _parse(text, src), os.getcwd()
+    found = read_config(src, "study", "dobtsmc.studies", builtin_studies())
+    if found is not None:
+        return _parse(found[0], src), found[1]
     if src.endswith(".toml") or os.sep in src:
         raise ConfigError("study", src, "no such file")
     raise ConfigError("study", src, f"is neither a file nor a built-in study ({', '.join(builtin_studies())})"

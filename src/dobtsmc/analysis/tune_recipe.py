@@ -46,6 +46,7 @@ from importlib import resources
 
 import numpy as np
 
+from .._io import read_config
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
 from .check import pole_c
@@ -69,17 +70,10 @@ def builtin_recipes() -> list:
 
 def _read(source):
     src = os.fspath(source)
-    if os.path.isfile(src):
-        try:
-            with open(src, "rb") as fh:
-                text = fh.read().decode()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError("recipe", src, f"cannot be read ({exc})") from None
-        folder = os.path.dirname(os.path.abspath(src))
-    elif src in builtin_recipes():
-        text, folder = (resources.files("dobtsmc.tunes") / f"{src}.toml").read_text(), os.getcwd()
-    else:
+    found = read_config(src, "recipe", "dobtsmc.tunes", builtin_recipes())
+    if found is None:
         raise ConfigError("recipe", src, f"is neither a file nor a built-in recipe ({', '.join(builtin_recipes())})")
+    text, folder = found
     try:
         return tomllib.loads(text), folder
     except tomllib.TOMLDecodeError as exc:
