@@ -164,12 +164,7 @@ def qemu_replay(e: ec.Export, work: str) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--dir", help="export folder (double)")
-    ap.add_argument("--dir-single", help="export folder (single)")
-    ap.add_argument("--prefix", default="dobtsmc")
-    ap.add_argument("--t-end", type=float, default=None, help="scenario length for export_controller")
-    ap.add_argument("--scenario", default="numerical", help="scenario exported when no --dir is given")
-    ap.add_argument("--set", action="append", default=[], help="scenario override (e.g. controller.sign=remark3)")
+    ec.add_export_arguments(ap)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     missing = {part: [t for t in tools if shutil.which(t) is None] for part, tools in TOOLS.items()}

@@ -136,12 +136,7 @@ def bench_fmu(e: ec.Export, rows: np.ndarray, work: str, repeats: int) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--dir", help="export folder (double)")
-    ap.add_argument("--dir-single", help="export folder (single)")
-    ap.add_argument("--prefix", default="dobtsmc")
-    ap.add_argument("--t-end", type=float, default=None, help="scenario length for export_controller")
-    ap.add_argument("--scenario", default="numerical", help="scenario exported when no --dir is given")
-    ap.add_argument("--set", action="append", default=[], help="scenario override (e.g. controller.sign=remark3)")
+    ec.add_export_arguments(ap)
     ap.add_argument("--c-steps", type=int, default=5_000_000, help="C steps timed in all (>= 7 replays)")
     ap.add_argument("--py-steps", type=int, default=20_000)
     ap.add_argument("--repeats", type=int, default=5, help="Python and FMU loop repeats")

@@ -41,6 +41,16 @@ class Export:
         return os.path.join(self.dir, f"{self.prefix}.c")
 
 
+def add_export_arguments(ap) -> None:
+    """The options both export benchmarks take: which export folders, or what to export."""
+    ap.add_argument("--dir", help="export folder (double)")
+    ap.add_argument("--dir-single", help="export folder (single)")
+    ap.add_argument("--prefix", default="dobtsmc")
+    ap.add_argument("--t-end", type=float, default=None, help="scenario length for export_controller")
+    ap.add_argument("--scenario", default="numerical", help="scenario exported when no --dir is given")
+    ap.add_argument("--set", action="append", default=[], help="scenario override (e.g. controller.sign=remark3)")
+
+
 def export_controller() -> Callable | None:
     """``dobtsmc.export.export_controller`` if the exporter is there, else None."""
     try:
