@@ -57,6 +57,7 @@ class DiscreteController:
         self.Ts = scenario.dt
         self.on_nonfinite = on_nonfinite
         self.layout = self.spec.layout
+        self._names = scenario.plant.state_names  # the measured signals, in order
         self._k = load_kernel(self.layout, scenario.plant)
         self._p = self.spec.params()
         self._pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
@@ -71,12 +72,8 @@ class DiscreteController:
         arr = np.ascontiguousarray(y, dtype=np.float64)
         if arr.shape != (self.layout.ny,):
             raise ValueError(f"{name}: a measurement of shape {arr.shape}; this controller takes "
-                             f"{self.layout.ny} signals ({', '.join(self.spec_signal_names)})")
+                             f"{self.layout.ny} signals ({', '.join(self._names)})")
         return arr
-
-    @property
-    def spec_signal_names(self) -> list:
-        return [f"y[{j}]" for j in range(self.layout.ny)]
 
     def reset(self, y0) -> None:
         """Initialise from the first measurement (Remark 4 observer initialisation)."""

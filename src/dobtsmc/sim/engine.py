@@ -110,7 +110,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         elif which < nx:
             sig = f"plant state {scenario.plant.state_names[which]}"
         else:
-            sig = f"controller state {_state_name(layout, which - nx)}"
+            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer)[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(rec, names, controller, scenario.data,
                             meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})
@@ -122,12 +122,3 @@ def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray
     s0 = np.zeros(k["S_SIZE"])
     kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n))
     return s0
-
-
-def _state_name(layout, j: int) -> str:
-    """Name of entry ``j`` of the continuous controller state (every slot, used or not)."""
-    k = layout.constants()
-    if j == k["S_INT"]:
-        return "h_integral"
-    ch, i = divmod(j, layout.N)
-    return f"observer state {i + 1} of channel {layout.channels[ch] + 1}"
