@@ -20,12 +20,12 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
-from .controllers.spec import CONTROLLERS, SIGN_MODES, ControllerSpec
+from .controllers.spec import CONTROLLERS, FEEDBACKS, SIGN_MODES, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression
 from .plants import registry
 
-OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched")
+OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback")
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
@@ -352,6 +352,7 @@ def load_scenario(source, sets=()):
     dob = data["observer"]["dob"]
     dob2 = data["observer"]["dob2"]
     eso = data["observer"]["eso"]
+    out = data["observer"]["output"]
     specs = {}
     for kind_ in CONTROLLERS:
         over = ctl.get(kind_, {}) or {}
@@ -380,6 +381,10 @@ def load_scenario(source, sets=()):
                 dob2_L=_num("observer.dob2.L", dob2["L"], positive=True),
                 dob2_lambda=tuple(_numlist("observer.dob2.lambda", dob2["lambda"], 3, positive=True)),
                 dob2_mu=tuple(_numlist("observer.dob2.mu", dob2["mu"], 3, positive=True)),
+                feedback=_choice(pre("feedback"), get("feedback"), tuple(FEEDBACKS)),
+                out_L=_num("observer.output.L", out["L"], positive=True),
+                out_lambda=tuple(_numlist("observer.output.lambda", out["lambda"], None, positive=True)),
+                out_mu=tuple(_numlist("observer.output.mu", out["mu"], None, positive=True)),
             )
         except ConfigError as exc:
             field_ = exc.key.split(".")[-1]

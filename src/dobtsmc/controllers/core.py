@@ -40,7 +40,7 @@ import math  # noqa: F401
 from numba import njit
 
 from dobtsmc._math import sgn, spow
-from dobtsmc.observers.dob import dob_deriv, dob_v1
+from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
 # <layout>
@@ -49,6 +49,7 @@ N_X = 2
 N_Y = 2
 N_OBS = 3
 NCH = 1
+N_OUT = 4
 P_C = 0
 P_ALPHA = 2
 P_MODE = 4
@@ -70,25 +71,30 @@ P_DOB_K = 19
 P_DOB_MU = 22
 P_DOB2_K = 25
 P_DOB2_MU = 28
-P_Z0_SET = 31
-P_Z0 = 32
-P_SIZE = 35
+P_FEED = 31
+P_OUT_K = 32
+P_OUT_MU = 36
+P_Z0_SET = 40
+P_Z0 = 41
+P_SIZE = 44
 S_OBS = 0
 S_OBS2 = 3
-S_INT = 6
-S_NC = 7
-S_UN = 7
-S_V = 8
-S_SGN = 9
-S_SIGEST = 10
-S_HIDX = 11
-S_HBUF = 12
+S_OUT = 6
+S_INT = 10
+S_NC = 11
+S_UN = 11
+S_V = 12
+S_SGN = 13
+S_SIGEST = 14
+S_HIDX = 15
+S_HBUF = 16
 W_EST = 0
 W_Q = 2
 W_F = 3
 W_G = 4
 W_U = 5
-W_SIZE = 6
+W_DZ = 6
+W_SIZE = 10
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
@@ -96,6 +102,8 @@ N_OBS2 = 3
 SIGN_EXACT = 0
 SIGN_REMARK3 = 1
 SIGN_OBSERVER = 2
+FEED_STATE = 0
+FEED_OUTPUT = 1
 CHAN = (0,)
 # </layout>
 
@@ -107,7 +115,7 @@ def estimates(p, s, xm, w):
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         e = W_EST + ch * N_X
-        if mode == MODE_DOB:
+        if mode == MODE_DOB and p[P_FEED] == FEED_STATE:
             for j in range(N_X):
                 w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
         else:
@@ -135,13 +143,46 @@ def surface_q(p, xm, w):
 
 
 @njit(cache=True, inline="always")
+def measured_state(p, pn, s, y, xm):
+    """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
+
+    State feedback: the canonical form of the measured physical ``y``.  Output feedback
+    (``FEED = output``): only ``x_1`` is taken from the measurement; ``xm[k]`` for ``k >= 1``
+    is the output-chain observer's ``z_{k+1}``, the estimate of ``y^{(k)}``.  On the output
+    chain the mismatched disturbances are part of the state (``y^{(k)} = psi_{k+1}`` of
+    eq. 36), so the law needs no channel estimates there.
+    """
+    plant_canonical(y, pn, xm)
+    if p[P_FEED] == FEED_OUTPUT:
+        for k in range(1, N_X):
+            xm[k] = s[S_OUT + k]
+
+
+@njit(cache=True, inline="always")
+def output_deriv(p, s, xm, w, ds):
+    """The output-chain observer (the family of eqs. 15, 34-35) fed ``y = x_1``, or at rest.
+
+    Output feedback rewrites the plant on ``y = x_1``: ``y^{(n)} = f + g u + D`` with the
+    lumped ``D`` (the matched ``d_n``, the derivatives of the mismatched ``d_i`` and what
+    evaluating the nominal ``f``, ``g`` on the output chain leaves out).  ``f + g u`` enters
+    its nth line, held over the sample as eq. (32)'s input is, so ``z_1..z_n -> y..y^{(n-1)}``,
+    ``z_{n+1} -> D`` and ``z_{n+2} -> D'``.
+    """
+    if p[P_FEED] == FEED_OUTPUT:
+        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, w[W_F] + w[W_G] * w[W_U], p, P_OUT_K, P_OUT_MU, ds, S_OUT)
+    else:
+        for j in range(N_OUT):
+            ds[S_OUT + j] = 0.0
+
+
+@njit(cache=True, inline="always")
 def observer_deriv(p, s, xm, ds):
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
     mode = p[P_MODE]
     for ch in range(NCH):
         i = CHAN[ch]
         b = S_OBS + ch * N_OBS
-        if mode == MODE_DOB:
+        if mode == MODE_DOB and p[P_FEED] == FEED_STATE:
             dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], p, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
         else:
             for j in range(N_OBS):
@@ -165,6 +206,14 @@ def matched_deriv(p, s, xm, w, ds):
 
 
 @njit(cache=True, inline="always")
+def observers_deriv(p, s, xm, w, ds):
+    """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's."""
+    observer_deriv(p, s, xm, ds)
+    matched_deriv(p, s, xm, w, ds)
+    output_deriv(p, s, xm, w, ds)
+
+
+@njit(cache=True, inline="always")
 def integral_rate(p, s, xm, w):
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
     estimates(p, s, xm, w)
@@ -174,8 +223,7 @@ def integral_rate(p, s, xm, w):
 @njit(cache=True, inline="always")
 def deriv(p, s, xm, w, ds):
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
-    observer_deriv(p, s, xm, ds)
-    matched_deriv(p, s, xm, w, ds)
+    observers_deriv(p, s, xm, w, ds)
     ds[S_INT] = integral_rate(p, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
@@ -185,10 +233,12 @@ def output(p, pn, s, t, y, xm, w):
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
     subtracted (Remark 3's "reducing the switching gain"); with ``ULIM`` the output is
-    clipped to the actuator's range.  Leaves the measured canonical state in ``xm``, the
+    clipped to the actuator's range.  With output feedback ``chi`` of eq. (36) and the
+    matched ``d_n`` are both in the output chain's lumped ``D``: its estimate ``z_{n+1}``
+    is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
-    plant_canonical(y, pn, xm)
+    measured_state(p, pn, s, y, xm)
     estimates(p, s, xm, w)
     q = surface_q(p, xm, w)
     w[W_Q] = q
@@ -197,6 +247,8 @@ def output(p, pn, s, t, y, xm, w):
     ueq = -w[W_F] - q
     if p[P_COMP] == 1.0:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
+    if p[P_FEED] == FEED_OUTPUT and p[P_MODE] == MODE_DOB:
+        ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
     u = (ueq + s[S_UN]) / w[W_G]
     lim = p[P_ULIM]
     if lim > 0.0:
@@ -215,7 +267,8 @@ def sign_estimate(p, s, xm, w, sigma_exact):
     Exact: the true sigma.  Remark 3 (eqs. 30-31): ``h = x_n + int q dt`` and
     ``sgn(h(t_k) - h(t_k - LAG Ts))`` from a ring buffer of the last ``LAG`` values of h
     (``tau = LAG Ts``; the paper's choice is ``LAG = 1``).  Observer (eq. 32):
-    ``xhat_n' = z4' = v4 + f + g u``, sigma = ``xhat_n' + q``.
+    ``xhat_n' = z4' = v4 + f + g u``, sigma = ``xhat_n' + q``; with output feedback the
+    output chain's ``z_n'`` instead.
     """
     sign = p[P_SIGN]
     if sign == SIGN_EXACT:
@@ -229,6 +282,9 @@ def sign_estimate(p, s, xm, w, sigma_exact):
         if k >= int(p[P_LAG]):
             k = 0
         s[S_HIDX] = k
+    elif p[P_FEED] == FEED_OUTPUT:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
+        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, w[W_F] + w[W_G] * w[W_U], p, P_OUT_K, P_OUT_MU, w, W_DZ)
+        est = w[W_DZ + N_X - 1] + w[W_Q]
     else:
         v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], p, P_DOB2_K, P_DOB2_MU)  # eq. (32)
         est = v4 + w[W_F] + w[W_G] * w[W_U] + w[W_Q]
@@ -290,9 +346,9 @@ def init(p, pn, s, y0, xm):
 
     Remark 4: ``z_1(t0) = x_i(t0)``, the other observer states 0 (the ESO likewise).
     """
-    plant_canonical(y0, pn, xm)
     for j in range(S_HBUF + int(p[P_LAG])):
         s[j] = 0.0
+    measured_state(p, pn, s, y0, xm)
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         if p[P_Z0_SET] == 1.0:
@@ -301,5 +357,6 @@ def init(p, pn, s, y0, xm):
         elif p[P_MODE] != MODE_NONE:
             s[b] = xm[CHAN[ch]]
     s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
+    s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
     for j in range(int(p[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

@@ -26,6 +26,7 @@ import numpy as np
 
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2
+FEED_STATE, FEED_OUTPUT = 0, 1
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 
 # Parameter vector p: (name, size as a function of n, N and the number of channels, meaning)
@@ -51,6 +52,9 @@ _PARAMS = (
     ("DOB_MU", lambda n, N, nch: N, "mu_j of eq. (35)"),
     ("DOB2_K", lambda n, N, nch: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
     ("DOB2_MU", lambda n, N, nch: N_OBS2, "mu_j of eq. (32)"),
+    ("FEED", lambda n, N, nch: 1, "0 state feedback, 1 output feedback: only x_1 is measured"),
+    ("OUT_K", lambda n, N, nch: n + 2, "lambda_j L_o^(1/(n+3-j)) of the output-chain observer"),
+    ("OUT_MU", lambda n, N, nch: n + 2, "mu_j of the output-chain observer"),
     ("Z0_SET", lambda n, N, nch: 1, "1: start the observers from Z0, 0: from Remark 4"),
     ("Z0", lambda n, N, nch: nch * N, "observer initial states (sized per structure, see Layout)"),
 )
@@ -96,24 +100,31 @@ class Layout:
     def nch(self) -> int:
         return len(self.channels)
 
+    @property
+    def n_out(self) -> int:
+        """States of the output-chain observer: ``y, y', .., y^(n-1)``, the lumped ``D`` and ``D'``."""
+        return self.n + 2
+
     def constants(self) -> dict:
         """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
         n, N, nch = self.n, self.N, self.nch
-        c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch}
+        c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out}
         c.update(_offsets(_PARAMS, n, N, nch, "P_"))
-        # state s: observer block, eq. (32)'s observer, Remark-3 integral (the continuous part,
-        # S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind it, and the ring
-        # buffer of h (its position, then LAG values)
-        c.update(S_OBS=0, S_OBS2=nch * N, S_INT=nch * N + N_OBS2, S_NC=nch * N + N_OBS2 + 1)
+        # state s: observer block, eq. (32)'s observer, the output-chain observer, Remark-3 integral
+        # (the continuous part, S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind
+        # it, and the ring buffer of h (its position, then LAG values)
+        o = nch * N + N_OBS2
+        c.update(S_OBS=0, S_OBS2=nch * N, S_OUT=o, S_INT=o + self.n_out, S_NC=o + self.n_out + 1)
         m = c["S_NC"]
         c.update(S_UN=m, S_V=m + 1, S_SGN=m + 2, S_SIGEST=m + 3, S_HIDX=m + 4, S_HBUF=m + 5)
         c["S_SIZE"] = c["S_HBUF"] + self.lag
         # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'),
-        # f, g, and the applied u (held over the sample)
+        # f, g, the applied u (held over the sample), and the output observer's rates at the sample
         e = nch * n
-        c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_SIZE=e + 4)
+        c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_DZ=e + 4, W_SIZE=e + 4 + self.n_out)
         c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO, N_OBS2=N_OBS2,
-                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3, SIGN_OBSERVER=SIGN_OBSERVER)
+                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3, SIGN_OBSERVER=SIGN_OBSERVER,
+                 FEED_STATE=FEED_STATE, FEED_OUTPUT=FEED_OUTPUT)
         return c
 
     def python_constants(self) -> str:
@@ -145,23 +156,28 @@ class Layout:
         """``(NAME, meaning)`` of each parameter block."""
         return [(name, doc) for name, _, doc in _PARAMS]
 
-    def state_names(self, mode: int, obs2: bool = False) -> list:
-        """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, integral)."""
+    def state_names(self, mode: int, obs2: bool = False, output: bool = False) -> list:
+        """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, the
+        output-chain observer if ``output``, integral)."""
         names = []
         for i in self.channels:
+            if output and mode == MODE_DOB:
+                break  # output feedback: the output-chain observer replaces the channel DOBs
             if mode == MODE_DOB:
                 names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
             elif mode == MODE_ESO:
                 names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
         if obs2:
             names += [f"z{j + 4}_ch{self.n}" for j in range(N_OBS2)]  # eq. (32): z4, z5, z6
+        if output:
+            names += [f"yhat_d{j}" for j in range(self.n)] + ["Dhat", "Dhat_d1"]
         return names + ["h_integral"]
 
-    def all_state_names(self, mode: int, obs2: bool = False) -> list:
+    def all_state_names(self, mode: int, obs2: bool = False, output: bool = False) -> list:
         """A name for every entry of the state ``s`` (unused observer slots included)."""
         k = self.constants()
         names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
-        for name, slot in zip(self.state_names(mode, obs2), self.state_slots(mode, obs2)):
+        for name, slot in zip(self.state_names(mode, obs2, output), self.state_slots(mode, obs2, output)):
             names[int(slot)] = name
         for key in ("UN", "V", "SGN", "SIGEST", "HIDX"):
             names[k[f"S_{key}"]] = key.lower()
@@ -169,19 +185,22 @@ class Layout:
             names[k["S_HBUF"] + j] = f"h_buffer{j}"
         return names
 
-    def state_slots(self, mode: int, obs2: bool = False) -> np.ndarray:
+    def state_slots(self, mode: int, obs2: bool = False, output: bool = False) -> np.ndarray:
         """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
-        per = self.N if mode == MODE_DOB else 2 if mode == MODE_ESO else 0
+        per = self.N if mode == MODE_DOB and not output else 2 if mode == MODE_ESO else 0
         idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
         k = self.constants()
         if obs2:
             idx += [k["S_OBS2"] + j for j in range(N_OBS2)]
+        if output:
+            idx += [k["S_OUT"] + j for j in range(self.n_out)]
         return np.array(idx + [k["S_INT"]], dtype=np.int64)
 
 
 def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, gain: float, Ts: float,
                  obs_substeps: int, eso: tuple, dob_k, dob_mu, z0=None, compensate: bool = False,
-                 u_limit: float = 0.0, dob2_k=(0.0,) * N_OBS2, dob2_mu=(0.0,) * N_OBS2) -> np.ndarray:
+                 u_limit: float = 0.0, dob2_k=(0.0,) * N_OBS2, dob2_mu=(0.0,) * N_OBS2,
+                 feedback: int = FEED_STATE, out_k=None, out_mu=None) -> np.ndarray:
     """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
     k = layout.constants()
     p = np.zeros(k["P_SIZE"])
@@ -190,7 +209,7 @@ def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, ga
     p[k["P_ALPHA"]:k["P_ALPHA"] + n] = alpha
     fa = math.exp(-T * Ts)
     values = {"MODE": mode, "SIGN": sign, "LAG": layout.lag, "COMP": float(compensate), "ULIM": u_limit, "T": T, "GAIN": gain, "TS": Ts, "FA": fa, "FB": (1.0 - fa) / T,
-              "OBS_SUB": obs_substeps, "OBS_H": Ts / obs_substeps,
+              "FEED": feedback, "OBS_SUB": obs_substeps, "OBS_H": Ts / obs_substeps,
               "ESO_A1": eso[0], "ESO_A2": eso[1], "ESO_B": eso[2]}
     for name, v in values.items():
         p[k[f"P_{name}"]] = v
@@ -198,6 +217,9 @@ def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, ga
     p[k["P_DOB_MU"]:k["P_DOB_MU"] + N] = dob_mu
     p[k["P_DOB2_K"]:k["P_DOB2_K"] + N_OBS2] = dob2_k
     p[k["P_DOB2_MU"]:k["P_DOB2_MU"] + N_OBS2] = dob2_mu
+    if out_k is not None:
+        p[k["P_OUT_K"]:k["P_OUT_K"] + layout.n_out] = out_k
+        p[k["P_OUT_MU"]:k["P_OUT_MU"] + layout.n_out] = out_mu
     if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
         p[k["P_Z0_SET"]] = 1.0
         p[k["P_Z0"]:k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()

@@ -9,11 +9,24 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
-from .layout import MODE_DOB, MODE_ESO, MODE_NONE, N_OBS2, SIGN_EXACT, SIGN_OBSERVER, SIGN_REMARK3, Layout, build_params
+from .layout import (FEED_OUTPUT, FEED_STATE, MODE_DOB, MODE_ESO, MODE_NONE, N_OBS2, SIGN_EXACT, SIGN_OBSERVER,
+                     SIGN_REMARK3, Layout, build_params)
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
 SIGN_MODES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
+FEEDBACKS = {"state": FEED_STATE, "output": FEED_OUTPUT}
+# Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
+# 1.1, 1.5, 2, 3, 5, 8, ...), the default of the output-chain observer with n + 2 states
+_LEVANT = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 18.0, 27.0, 40.0)
+
+
+def output_observer_defaults(n: int) -> tuple:
+    """Default ``lambda`` of the output-chain observer with ``n + 2`` states: Levant's gains, highest first."""
+    m = n + 2
+    if m > len(_LEVANT):
+        raise ConfigError("observer.output.lambda", [], f"has no default for n = {n}: give {m} values")
+    return tuple(reversed(_LEVANT[:m]))
 
 
 def alpha_eq37(alpha, n):
@@ -107,6 +120,9 @@ class ControllerSpec:
         Actuator limit ``|u| <= u_limit`` (``plant.u_limit``; 0 = none).
     dob2_L, dob2_lambda, dob2_mu
         Eq. (32)'s observer on the matched channel (``observer.dob2.*``; 3 lambdas and mus).
+    feedback : {"state", "output"}
+        ``"output"``: only ``x_1`` is measured; the output-chain observer (``observer.output.*``,
+        ``n + 2`` lambdas and mus; empty lambda = Levant's gains) supplies the rest.
     """
 
     kind: str
@@ -134,6 +150,10 @@ class ControllerSpec:
     dob2_L: float = 5.0
     dob2_lambda: tuple = (6.0, 11.0, 6.0)
     dob2_mu: tuple = (18.0, 6.0, 2.0)
+    feedback: str = "state"
+    out_L: float = 10.0
+    out_lambda: tuple = ()
+    out_mu: tuple = ()
     _params: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -182,7 +202,27 @@ class ControllerSpec:
         _pos("observer.dob2.L", self.dob2_L)
         _poslist("observer.dob2.lambda", self.dob2_lambda, N_OBS2)
         _poslist("observer.dob2.mu", self.dob2_mu, N_OBS2)
+        self._check_feedback()
         object.__setattr__(self, "_params", self._build())
+
+    def _check_feedback(self) -> None:
+        """Output feedback: its observer's gains, and the sign sources that need no state."""
+        if self.feedback not in FEEDBACKS:
+            raise ConfigError("controller.feedback", self.feedback, f"must be one of {', '.join(FEEDBACKS)}")
+        m = self.n + 2
+        lam = tuple(self.out_lambda) or output_observer_defaults(self.n)
+        object.__setattr__(self, "out_lambda", _poslist("observer.output.lambda", lam, m))
+        mu = tuple(self.out_mu) or (1.0,) * m
+        object.__setattr__(self, "out_mu", _poslist("observer.output.mu", mu, m))
+        _pos("observer.output.L", self.out_L)
+        if self.feedback != "output":
+            return
+        if self.sign == "exact":
+            raise ConfigError("controller.sign", "exact", "needs the true acceleration, which output feedback does "
+                              "not have: use 'remark3' or 'observer' with controller.feedback = 'output'")
+        if self.compensate:
+            raise ConfigError("controller.compensate_matched", True, "must be false with controller.feedback = "
+                              "'output' (the output observer's lumped estimate already carries d_n)")
 
     @property
     def mode(self) -> int:
@@ -206,10 +246,12 @@ class ControllerSpec:
             for ch in range(nch):
                 z0[ch, :2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
         k2, _, mu2 = dob_coefficients(self.dob2_L, self.dob2_lambda, self.dob2_mu)  # eq. (32): the form of eq. (35)
+        ko, _, muo = dob_coefficients(self.out_L, self.out_lambda, self.out_mu)  # the output chain: the form of eq. (35)
         return build_params(self.layout, mode=mode, sign=SIGN_MODES[self.sign], c=self.c, alpha=alpha, T=self.T,
                             gain=self.gain, Ts=self.Ts, obs_substeps=self.obs_substeps,
                             eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0,
-                            compensate=self.compensate, u_limit=float(self.u_limit), dob2_k=k2, dob2_mu=mu2)
+                            compensate=self.compensate, u_limit=float(self.u_limit), dob2_k=k2, dob2_mu=mu2,
+                            feedback=FEEDBACKS[self.feedback], out_k=ko, out_mu=muo)
 
     @property
     def uses_matched_observer(self) -> bool:
@@ -220,9 +262,14 @@ class ControllerSpec:
         """The kernel's parameter vector ``p`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
         return self._params.copy()
 
+    @property
+    def output_feedback(self) -> bool:
+        """Only ``x_1`` is measured (``controller.feedback = "output"``)."""
+        return self.feedback == "output"
+
     def state_names(self) -> list:
         """Names of the recorded controller states (observer states in use, Remark-3 integral)."""
-        return self.layout.state_names(self.mode, self.uses_matched_observer)
+        return self.layout.state_names(self.mode, self.uses_matched_observer, self.output_feedback)
 
 
 def _z0(value, ch, N, key):

@@ -55,27 +55,50 @@ def dob_v1(z, base, N, xi, p, ok, om):
 
 
 @njit(cache=True, inline="always")
-def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
-    """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
+def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase):
+    """The observer of eqs. (34)-(35) with its known input entering at line ``level``, in place.
 
-    ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
-    ``xnext`` the measured ``x_{i+1}`` (0 for a plain differentiator).
-    ``p[ok + j]`` holds ``k_j = lambda_j L^(1/(N-j+1))`` and ``p[om + j]`` ``mu_j`` of
-    :func:`dob_coefficients`; the exponents ``(N-j)/(N-j+1)`` of eq. (35) follow from
-    ``N`` (a compile-time constant in a kernel, so 1/2 becomes a square root).
-    Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
+    ``z[base:base+N]`` are the observer states, ``y`` the measured signal and ``known`` the
+    known part of the rate of line ``level`` (0-based):
+
+        z_j' = v_j (+ known if j = level),  v_j = phi_j(z_j - v_{j-1}) + z_{j+1},  v_0 = phi_1(z_1 - y) + z_2
+
+    ``level = 0`` is the DOB of one channel (eqs. 15, 34: ``known = x_{i+1}``).  On the
+    output chain ``y = x_1`` of an nth-order plant, ``level = n - 1`` and ``known = f + g u``
+    make ``z_1..z_n`` estimate ``y, y', .., y^{(n-1)}`` and ``z_{n+1}, ..`` the lumped
+    disturbance and its derivatives (the disturbance-state observer of Sec. 5's future
+    work, same family).  ``p[ok + j]`` holds ``k_j = lambda_j L^(1/(N-j+1))`` and ``p[om + j]``
+    ``mu_j`` of :func:`dob_coefficients`; the exponents ``(N-j)/(N-j+1)`` of eq. (35)
+    follow from ``N`` (a compile-time constant in a kernel, so 1/2 becomes a square root).
+    The rates go to ``dz[dbase:dbase+N]``.  Returns ``v_1`` (the estimate of ``y' - known``
+    for ``level = 0``).
     """
-    vprev = dob_v1(z, base, N, xi, p, ok, om)
-    dz[base] = vprev + xnext  # eq. (34), first line
+    vprev = dob_v1(z, base, N, y, p, ok, om)
+    dz[dbase] = vprev
+    if level == 0:
+        dz[dbase] = vprev + known  # eq. (34), first line
     v1 = vprev
     for j in range(1, N - 1):
         s = z[base + j] - vprev
         vj = -p[ok + j] * spow(s, (N - 1 - j) / (N - j)) - p[om + j] * s + z[base + j + 1]  # v_j, eq. (35)
-        dz[base + j] = vj
+        dz[dbase + j] = vj
+        if j == level:
+            dz[dbase + j] = vj + known
         vprev = vj
     s = z[base + N - 1] - vprev
-    dz[base + N - 1] = -p[ok + N - 1] * sgn(s) - p[om + N - 1] * s  # phi_N: exponent 0
+    dz[dbase + N - 1] = -p[ok + N - 1] * sgn(s) - p[om + N - 1] * s  # phi_N: exponent 0
     return v1
+
+
+@njit(cache=True, inline="always")
+def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
+    """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
+
+    ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
+    ``xnext`` the measured ``x_{i+1}`` (0 for a plain differentiator); see
+    :func:`chain_deriv` (``level = 0``).  Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
+    """
+    return chain_deriv(z, base, N, xi, 0, xnext, p, ok, om, dz, base)
 
 
 @njit(cache=True)

@@ -98,7 +98,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
-    slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
+    slots = layout.state_slots(spec.mode, spec.uses_matched_observer, spec.output_feedback)
     nhat = layout.nch if spec.kind != "tsmc" else 0
     status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
                                nsteps, nsub, noise, quant, int(sim["delay"]), mode == "discrete", integral == "rk4",
@@ -110,7 +110,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         elif which < nx:
             sig = f"plant state {scenario.plant.state_names[which]}"
         else:
-            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer)[which - nx]}"
+            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer, spec.output_feedback)[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(rec, names, controller, scenario.data,
                             meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})

@@ -207,8 +207,7 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
             for j in range(nx):
                 k1x[j] = dxp[j]
             if cont:  # the observer at the sample; q of the control law is the integral's rate
-                observer_deriv(pc, s, xm, k1c)
-                matched_deriv(pc, s, xm, w, k1c)
+                observers_deriv(pc, s, xm, w, k1c)
                 k1c[S_INT] = w[W_Q]
         else:
             _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
@@ -240,9 +239,8 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w
     plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
     if with_ctrl:
         measure(xp, noise, kn, quant, ym)
-        plant_canonical(ym, pn, xms)
-        observer_deriv(pc, s, xms, ds)
-        matched_deriv(pc, s, xms, w, ds)
+        measured_state(pc, pn, s, ym, xms)
+        observers_deriv(pc, s, xms, w, ds)
         ds[S_INT] = w[W_Q] if q_held else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
 
