@@ -67,7 +67,8 @@ def test_double_export_replays_golden_vectors(tmp_path, name, sets, controller):
 
 
 @pytest.mark.parametrize("sets", [["controller.sign_lag=8"], ["controller.sign=observer"],
-                                  ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"]])
+                                  ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"],
+                                  ["controller.feedback=output"], ["controller.feedback=output", "controller.sign=observer"]])
 def test_sensing_options_export_too(tmp_path, sets):
     sc = load_scenario("numerical", ["sim.t_end=1", "disturbance.d1_on=0.5"] + sets)
     export_controller(sc, "dobtsmc", str(tmp_path / "c"))

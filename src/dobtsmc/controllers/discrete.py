@@ -46,7 +46,9 @@ class DiscreteController:
     ``y`` is the measured *physical* state (for the EHA ``[x, xdot, P1, P2]``); the
     canonical state is computed from it with the nominal parameters.  The switching
     sign comes from Remark 3 unless the scenario asks for ``sign = "exact"``, in which
-    case pass the measured ``x_n'`` as ``accel``.  The full state (observer, integral,
+    case pass the measured ``x_n'`` as ``accel``.  With ``controller.feedback = "output"``
+    only ``x_1`` is read: pass ``[x1]`` alone (or the full vector; the other entries are
+    ignored).  The full state (observer, integral,
     filter memory) is :attr:`state`; :meth:`set_state` restores it.
     """
 
@@ -70,6 +72,10 @@ class DiscreteController:
 
     def _measurement(self, y, name: str) -> np.ndarray:
         arr = np.ascontiguousarray(y, dtype=np.float64)
+        if self.spec.output_feedback and arr.shape in ((1,), (self.layout.ny,)):
+            full = np.zeros(self.layout.ny)  # output feedback reads x1 alone; the rest is never used
+            full[0] = arr[0]
+            return full
         if arr.shape != (self.layout.ny,):
             raise ValueError(f"{name}: a measurement of shape {arr.shape}; this controller takes "
                              f"{self.layout.ny} signals ({', '.join(self._names)})")
