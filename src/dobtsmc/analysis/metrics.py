@@ -70,7 +70,10 @@ def compute_metrics(result):
     the window), ``u_peak`` (max ``|u|`` over the run), ``window_s``, ``sign_agreement``
     (fraction of window samples where the sign used equals the exact ``sgn(sigma)``),
     ``dn_error_band`` (eq. 32's estimate of the matched ``d_n`` minus the true one, when
-    that observer runs); for plants with physical states also ``<state>_range`` over the
+    that observer runs); with output feedback ``sign_agreement`` is left out (the exact
+    sigma of the output chain needs derivatives of the disturbances) and
+    ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
+    and on ``y' = x2 + d1``; for plants with physical states also ``<state>_range`` over the
     whole run.
     """
     data = result.scenario
@@ -93,7 +96,12 @@ def compute_metrics(result):
         "u_peak": float(np.abs(result["u"]).max()),
         "window_s": win,
     }
-    if "sgn_used" in result:  # how often the deployed sign source agrees with the exact sgn(sigma)
+    output = "Dhat" in result.names  # output feedback: the output-chain observer's estimates
+    if output:
+        out["yhat_error_band"] = band(result["yhat_d0"] - x1, m)
+        d1 = result[result.names[result.names.index("sigma_est") + 1]]  # channel 1's lumped d as the model sees it
+        out["ydot_error_band"] = band(result["yhat_d1"] - (result["x2"] + d1), m)
+    if "sgn_used" in result and not output:  # how often the deployed sign source agrees with the exact sgn(sigma)
         out["sign_agreement"] = float(np.mean(result["sgn_used"][m] == np.sign(result["sigma"][m])))
     hats = [n for n in result.names if n.endswith("_hat")]
     if hats:

@@ -198,7 +198,7 @@ def matched_deriv(p, s, xm, w, ds):
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if p[P_SIGN] == SIGN_OBSERVER or p[P_COMP] == 1.0:
+    if (p[P_SIGN] == SIGN_OBSERVER and p[P_FEED] == FEED_STATE) or p[P_COMP] == 1.0:
         dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], w[W_F] + w[W_G] * w[W_U], p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):

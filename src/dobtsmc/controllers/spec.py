@@ -256,7 +256,7 @@ class ControllerSpec:
     @property
     def uses_matched_observer(self) -> bool:
         """Eq. (32)'s observer runs (sign from it, or matched compensation)."""
-        return self.sign == "observer" or self.compensate
+        return (self.sign == "observer" and not self.output_feedback) or self.compensate
 
     def params(self) -> np.ndarray:
         """The kernel's parameter vector ``p`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
@@ -266,6 +266,11 @@ class ControllerSpec:
     def output_feedback(self) -> bool:
         """Only ``x_1`` is measured (``controller.feedback = "output"``)."""
         return self.feedback == "output"
+
+    @property
+    def has_channel_estimates(self) -> bool:
+        """Estimates of the mismatched channels' ``d_i`` exist (DOB or ESO; not with output feedback's DOBTSMC)."""
+        return self.kind == "esosmc" or (self.kind == "dobtsmc" and not self.output_feedback)
 
     def state_names(self) -> list:
         """Names of the recorded controller states (observer states in use, Remark-3 integral)."""

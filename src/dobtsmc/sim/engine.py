@@ -32,7 +32,7 @@ def signal_names(scenario, spec):
     names += ["u", "un", "v", "sigma", "sgn_used", "sigma_est"]
     labels = plant.disturbance_labels()
     names += list(labels)
-    if spec.kind != "tsmc":  # TSMC has no observer
+    if spec.has_channel_estimates:  # TSMC has no observer; output feedback no channel DOB
         names += [f"{labels[i]}_hat" for i in spec.channels]
     names += spec.state_names()
     return names
@@ -99,7 +99,7 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
     slots = layout.state_slots(spec.mode, spec.uses_matched_observer, spec.output_feedback)
-    nhat = layout.nch if spec.kind != "tsmc" else 0
+    nhat = layout.nch if spec.has_channel_estimates else 0
     status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
                                nsteps, nsub, noise, quant, int(sim["delay"]), mode == "discrete", integral == "rk4",
                                rec, every, slots, nhat)
