@@ -24,8 +24,8 @@ from dobtsmc import load_scenario, simulate
 from dobtsmc.cli import main
 from dobtsmc.controllers.spec import alpha_eq37
 from dobtsmc.plants import eha
+from dobtsmc.report.claims import paper_claims
 from dobtsmc.report.eha import FIGURES, PAPER_C, PRINTED_ALPHA, TOL_FACTOR, reproduce_eha, stats
-from dobtsmc.report.reproduce import paper_claims
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 

@@ -5,7 +5,8 @@ import tomllib
 
 import pytest
 
-from dobtsmc.report.reproduce import VERDICTS, paper_claims, reproduce
+from dobtsmc.report.claims import VERDICTS, paper_claims
+from dobtsmc.report.reproduce import reproduce
 
 SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "claims.toml")
 
@@ -34,3 +35,29 @@ def test_reproduce_numerical_quick(tmp_path):
     for f in ("fig1_x1.png", "fig2_d1_x2.png", "fig3_control.png", "fig4_estimation_error.png", "fig5_sigma.png",
               "scenario_numerical.toml"):
         assert (out / "numerical" / f).is_file(), f
+
+
+def test_claims_module_is_a_leaf_of_the_report():
+    # report/claims.py imports nothing of the package: the sections import it and reproduce imports the sections
+    import ast
+    import subprocess
+    import sys
+
+    import dobtsmc.report.claims as claims_mod
+
+    tree = ast.parse(open(claims_mod.__file__).read())
+    imported = ["." * n.level + (n.module or "") for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    imported += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    assert not [m for m in imported if m.startswith(("dobtsmc", "."))], imported
+    code = ("import sys, dobtsmc.report.claims; "
+            "print(sorted(m for m in sys.modules if m.startswith('dobtsmc.report.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['dobtsmc.report.claims']"
+
+
+def test_claim_refuses_an_unknown_verdict():
+    from dobtsmc.report.claims import Claim, verdict
+
+    assert [verdict(True), verdict(False), verdict(True, comparable=False)] == list(VERDICTS)
+    with pytest.raises(ValueError, match="verdict 'maybe'"):
+        Claim("num.settle.esosmc", "about 3.4 s", "3.4 s", "maybe", "")

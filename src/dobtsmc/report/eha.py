@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +29,7 @@ from ..errors import SimulationDiverged
 from ..plants import eha as eha_plant
 from ..scenario import load_scenario
 from ..sim.engine import simulate
-from .reproduce import paper_claims
+from .claims import Claim, paper_statement, verdict
 
 TOL_FACTOR = 2.0
 PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as printed in Sec. 4.2
@@ -121,9 +123,10 @@ def _ratio(obtained, paper):
 
 
 def _verdict(obtained, paper):
+    """The factor-TOL_FACTOR rule of the module docstring: (verdict, ratio ours/paper)."""
     r = _ratio(obtained, paper)
     ok = math.isfinite(r) and 1.0 / TOL_FACTOR <= r <= TOL_FACTOR
-    return ("reproduced" if ok else "not reproduced"), r
+    return verdict(ok), r
 
 
 def _tol_note(r):
@@ -224,6 +227,125 @@ def _figures(out_dir, runs, win):
 
 
 # ----------------------------------------------------------------------------- the study
+@dataclass
+class Measured:
+    """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run)."""
+
+    scenario: Any                  # the resolved ``eha`` scenario
+    gain: float                    # its switching gain rho2 + kT + eta
+    default: dict                  # controller -> stats, the scenario as built in
+    printed_alpha: dict            # tsmc, dobtsmc with the printed alpha order
+    esosmc_paper_c: dict           # ESOSMC with the paper's c
+    remark3: dict                  # esosmc, dobtsmc with Remark 3's sign
+    remark3_gain3000: dict
+    noise_free: dict
+    position_noise_only: dict
+    pressure_noise_1000: dict
+    noise_as_variance: dict
+    seeds: dict                    # controller -> [stats per noise seed in SEEDS]
+    gain3000: dict
+    T: dict                        # T -> stats
+    T10_gain3000: dict
+    eso_b5: dict
+    x0_equal_pressures: dict
+    x0_low_pressures: dict
+    variation_nominal: dict
+    observer_discrete: dict
+    mc: dict                       # gain -> [stats per random parameter variation]
+
+    @property
+    def window(self):
+        return self.default["dobtsmc"]["window"]
+
+    @property
+    def wtxt(self):
+        return f"{self.window[0]:g}-{self.window[1]:g} s"
+
+    def spread(self, key):
+        """controller -> (min, max) of ``key`` over the noise seeds."""
+        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
+
+    @property
+    def mc_fail(self):
+        """gain -> number of random variations that diverge or leave +-FAIL_BAND."""
+        return {g: sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND) for g, v in self.mc.items()}
+
+    def numbers(self):
+        """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
+        return {"default": self.default, "printed_alpha": self.printed_alpha, "esosmc_paper_c": self.esosmc_paper_c,
+                "remark3": self.remark3, "remark3_gain3000": self.remark3_gain3000, "noise_free": self.noise_free,
+                "position_noise_only": self.position_noise_only, "pressure_noise_1000": self.pressure_noise_1000,
+                "noise_as_variance": self.noise_as_variance, "gain3000": self.gain3000, "T": self.T,
+                "T10_gain3000": self.T10_gain3000, "eso_b5": self.eso_b5,
+                "x0_equal_pressures": self.x0_equal_pressures, "x0_low_pressures": self.x0_low_pressures,
+                "variation_nominal": self.variation_nominal, "observer_discrete": self.observer_discrete,
+                "mc_fail": self.mc_fail, "seed_spread_x1": self.spread("x1_hw"),
+                "seed_spread_err": self.spread("err_hw")}
+
+
+def _run_readings(runs):
+    """The readings the paper leaves open: alpha order, ESOSMC's c, the sign source."""
+    alpha_printed = f"controller.alpha=[{', '.join(repr(a) for a in PRINTED_ALPHA)}]"
+    paper_c = f"controller.esosmc.c=[{', '.join(repr(c) for c in PAPER_C)}]"
+    return {
+        "printed_alpha": {c: runs.run(c, [alpha_printed], keep=f"{c}_printed") for c in ("tsmc", "dobtsmc")},
+        "esosmc_paper_c": runs.run("esosmc", [paper_c]),
+        "remark3": {c: runs.run(c, ["controller.sign=remark3"]) for c in ("esosmc", "dobtsmc")},
+        "remark3_gain3000": runs.run("dobtsmc", ["controller.sign=remark3", "controller.gain=3000"]),
+    }
+
+
+def _run_noise(runs, default):
+    """The noise readings (none, position only, 1000 Pa, as variances) and the noise seeds."""
+    return {
+        "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
+        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"])
+                                for c in ("esosmc", "dobtsmc")},
+        "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        "noise_as_variance": {c: runs.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")},
+        "seeds": {c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]]
+                  for c in ("esosmc", "dobtsmc")},
+    }
+
+
+def _run_settings(runs):
+    """The settings the paper does not give: gain, T, ESO, initial state, variation, observer block."""
+    return {
+        "gain3000": runs.run("dobtsmc", ["controller.gain=3000"]),
+        "T": {T: runs.run("dobtsmc", [f"controller.T={T}"]) for T in (0.1, 10.0)},
+        "T10_gain3000": runs.run("dobtsmc", ["controller.T=10", "controller.gain=3000"]),
+        "eso_b5": runs.run("esosmc", ["observer.eso.b=5"]),
+        "x0_equal_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"]),
+        "x0_low_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"]),
+        "variation_nominal": runs.run("dobtsmc", ["plant.variation=nominal"]),
+        "observer_discrete": runs.run("dobtsmc", ["sim.observer=discrete"]),
+    }
+
+
+def _run_variations(runs, gain):
+    """DOBTSMC over MC_SEEDS random parameter variations at gain 3000 and at the scenario's gain."""
+    return {g: [runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}", f"controller.gain={g}"])
+                for s in range(MC_SEEDS)]
+            for g in (3000.0, gain)}
+
+
+def _measure(runs, say):
+    """Run every closed loop the claims and choices need (progress: five steps)."""
+    sc = runs.base
+    gain = float(sc.data["controller"]["gain"])
+    say("EHA: default scenario (TSMC, ESOSMC, DOBTSMC)")
+    default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
+    say("EHA: printed alpha order, ESOSMC with the paper's c, Remark-3 sign")
+    readings = _run_readings(runs)
+    say("EHA: noise readings and noise seeds")
+    noise = _run_noise(runs, default)
+    say("EHA: switching gain, T, ESO and initial-state alternatives")
+    settings = _run_settings(runs)
+    say(f"EHA: {MC_SEEDS} random parameter variations at gain 3000 and {gain:g}")
+    mc = _run_variations(runs, gain)
+    return Measured(scenario=sc, gain=gain, default=default, mc=mc, **readings, **noise, **settings)
+
+
 def reproduce_eha(out_dir, progress=None) -> dict:
     """Reproduce Section 4.2: figures into ``out_dir`` and every ``eha.*`` claim.
 
@@ -244,231 +366,240 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
-    R = _Runs(say)
-    sc = R.base
-    alpha_printed = f"controller.alpha=[{', '.join(repr(a) for a in PRINTED_ALPHA)}]"
-    paper_c = f"controller.esosmc.c=[{', '.join(repr(c) for c in PAPER_C)}]"
-    gain = float(sc.data["controller"]["gain"])
+    runs = _Runs(say)
+    m = _measure(runs, say)
+    say(f"EHA: figures and claims ({runs.count} closed-loop runs)")
+    figures = _figures(out_dir, runs, m.window)
+    claims = [make(m).as_dict() for make in CLAIMS]
+    return {"claims": claims, "choices": _choices_readings(m) + _choices_settings(m), "figures": figures,
+            "numbers": m.numbers()}
 
-    say("EHA: default scenario (TSMC, ESOSMC, DOBTSMC)")
-    S = {c: R.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
-    win = S["dobtsmc"]["window"]
-    say("EHA: printed alpha order, ESOSMC with the paper's c, Remark-3 sign")
-    P = {c: R.run(c, [alpha_printed], keep=f"{c}_printed") for c in ("tsmc", "dobtsmc")}
-    E_paper = R.run("esosmc", [paper_c])
-    RM = {c: R.run(c, ["controller.sign=remark3"]) for c in ("esosmc", "dobtsmc")}
-    RM_low = R.run("dobtsmc", ["controller.sign=remark3", "controller.gain=3000"])
-    say("EHA: noise readings and noise seeds")
-    NF = {c: R.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")}
-    NP = {c: R.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")}
-    N1000 = R.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"])
-    NVAR = {c: R.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")}
-    SEED = {c: [S[c]] + [R.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")}
-    say("EHA: switching gain, T, ESO and initial-state alternatives")
-    G_low = R.run("dobtsmc", ["controller.gain=3000"])
-    T_alt = {T: R.run("dobtsmc", [f"controller.T={T}"]) for T in (0.1, 10.0)}
-    T10_low = R.run("dobtsmc", ["controller.T=10", "controller.gain=3000"])
-    ESO_b5 = R.run("esosmc", ["observer.eso.b=5"])
-    X0_eq = R.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"])
-    X0_low = R.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"])
-    VAR_nom = R.run("dobtsmc", ["plant.variation=nominal"])
-    DISC = R.run("dobtsmc", ["sim.observer=discrete"])
-    say(f"EHA: {MC_SEEDS} random parameter variations at gain 3000 and {gain:g}")
-    mc = {}
-    for g in (3000.0, gain):
-        mc[g] = [R.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}", f"controller.gain={g}"])
-                 for s in range(MC_SEEDS)]
-    mc_fail = {g: sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND) for g, v in mc.items()}
 
-    say(f"EHA: figures and claims ({R.count} closed-loop runs)")
-    figures = _figures(out_dir, R, win)
+# ----------------------------------------------------------------------------- the claims
+def _claim(cid, obtained, judged, note):
+    return Claim(cid, paper_statement(cid), obtained, judged, note)
 
-    # ------------------------------------------------------------------ numbers used below
-    ds, es, ts = S["dobtsmc"], S["esosmc"], S["tsmc"]
-    spread = {c: (min(s["x1_hw"] for s in v), max(s["x1_hw"] for s in v)) for c, v in SEED.items()}
-    err_spread = {c: (min(s["err_hw"] for s in v), max(s["err_hw"] for s in v)) for c, v in SEED.items()}
-    wtxt = f"{win[0]:g}-{win[1]:g} s"
-    claims_src = {c["id"]: c for c in paper_claims()["claim"] if c["id"].startswith("eha.")}
-    out = []
 
-    def add(cid, obtained, verdict, note):
-        c = claims_src[cid]
-        paper = c.get("value", c["text"])
-        if "unit" in c and "value" in c:
-            paper = f"{c['value']:g} {c['unit']} ({c['text']})"
-        out.append({"id": cid, "paper": paper if isinstance(paper, str) else c["text"], "obtained": obtained,
-                    "verdict": verdict, "note": note})
-
-    # eha.tsmc_fails
+def _claim_tsmc_fails(m):
+    sc, ts, ds, pf = m.scenario, m.default["tsmc"], m.default["dobtsmc"], m.printed_alpha["tsmc"]
     fails = ts["diverged"] or ts["x1_hw"] >= float(sc.x0[0])
-    pf = P["tsmc"]
-    add("eha.tsmc_fails",
-        f"TSMC: |x1| up to {_mm(ts['x1_hw'])} in {wtxt} (stroke end {_mm(eha_plant.STROKE)}; |x| max over the run "
+    return _claim(
+        "eha.tsmc_fails",
+        f"TSMC: |x1| up to {_mm(ts['x1_hw'])} in {m.wtxt} (stroke end {_mm(eha_plant.STROKE)}; |x| max over the run "
         f"{_mm(ts['x_max'])}), DOBTSMC +-{_mm(ds['x1_hw'])}",
-        "reproduced" if fails else "not reproduced",
+        verdict(fails),
         f"criterion: not stabilised = |x1| in the window at least x(0) = {_mm(sc.x0[0])} (it ends farther out than it "
         f"started). TSMC has no estimate of d1 (eq. 14): the position is pushed into the end stops. Printed alpha "
         f"order: TSMC |x1| up to {_mm(pf['x1_hw'])}.")
 
-    # eha.band.esosmc  (3.5 mm read as the half-width +-3.5 mm: "10 times" the +-0.3 mm of DOBTSMC)
+
+def _claim_band_esosmc(m):
+    # 3.5 mm read as the half-width +-3.5 mm: "10 times" the +-0.3 mm of DOBTSMC
+    es, e_paper, spread = m.default["esosmc"], m.esosmc_paper_c, m.spread("x1_hw")
     v, r = _verdict(es["x1_hw"], 3.5e-3)
-    add("eha.band.esosmc",
-        f"ESOSMC (retuned surface c = {sc.data['controller']['esosmc']['c']}): x1 in [{_mm(es['x1_band'][0])}, "
-        f"{_mm(es['x1_band'][1])}] over {wtxt}, +-{_mm(es['x1_hw'])}; with the paper's c: "
-        + ("diverged" if E_paper["diverged"] else f"+-{_mm(E_paper['x1_hw'])}"),
+    return _claim(
+        "eha.band.esosmc",
+        f"ESOSMC (retuned surface c = {m.scenario.data['controller']['esosmc']['c']}): x1 in "
+        f"[{_mm(es['x1_band'][0])}, {_mm(es['x1_band'][1])}] over {m.wtxt}, +-{_mm(es['x1_hw'])}; with the paper's c: "
+        + ("diverged" if e_paper["diverged"] else f"+-{_mm(e_paper['x1_hw'])}"),
         v,
         f"{_tol_note(r)}; 3.5 mm read as +-3.5 mm (as a full width, ratio {es['x1_hw'] * 2 / 3.5e-3:.2g}). "
         f"The paper's c = {PAPER_C} make ESOSMC's linear surface fail (x1 reaches "
-        f"{'divergence' if E_paper['diverged'] else _mm(E_paper['x1_hw'])}: static gain c3/c1 = 0.86 m per m/s^2 of "
+        f"{'divergence' if e_paper['diverged'] else _mm(e_paper['x1_hw'])}: static gain c3/c1 = 0.86 m per m/s^2 of "
         f"ESO error); the value compared is the retuned surface's (choice). Noise seeds 0-4: "
-        f"+-{_mm(spread['esosmc'][0])} to +-{_mm(spread['esosmc'][1])}. Remark-3 sign: +-{_mm(RM['esosmc']['x1_hw'])}.")
+        f"+-{_mm(spread['esosmc'][0])} to +-{_mm(spread['esosmc'][1])}. Remark-3 sign: "
+        f"+-{_mm(m.remark3['esosmc']['x1_hw'])}.")
 
-    # eha.band.dobtsmc
+
+def _claim_band_dobtsmc(m):
+    ds, es, pd, rd = m.default["dobtsmc"], m.default["esosmc"], m.printed_alpha["dobtsmc"], m.remark3["dobtsmc"]
+    spread = m.spread("x1_hw")
     v, r = _verdict(ds["x1_hw"], 0.3e-3)
     ratio_e_d = es["x1_hw"] / ds["x1_hw"]
-    add("eha.band.dobtsmc",
-        f"+-{_mm(ds['x1_hw'])} (x1 in [{_mm(ds['x1_band'][0])}, {_mm(ds['x1_band'][1])}] over {wtxt}); "
+    return _claim(
+        "eha.band.dobtsmc",
+        f"+-{_mm(ds['x1_hw'])} (x1 in [{_mm(ds['x1_band'][0])}, {_mm(ds['x1_band'][1])}] over {m.wtxt}); "
         f"ESOSMC/DOBTSMC = {ratio_e_d:.3g}",
         v,
         f"{_tol_note(r)}. Ours is {'tighter' if r < 1 else 'wider'} than the paper's; the ranking (DOBTSMC much more "
         f"precise than ESOSMC, paper: 10 times) holds with a factor {ratio_e_d:.3g}. Noise seeds 0-4: "
         f"+-{_mm(spread['dobtsmc'][0])} to +-{_mm(spread['dobtsmc'][1])}. Printed alpha order: x1 in "
-        f"[{_mm(P['dobtsmc']['x1_band'][0])}, {_mm(P['dobtsmc']['x1_band'][1])}] (does not converge). Remark-3 sign "
-        f"(same gain): +-{_mm(RM['dobtsmc']['x1_hw'])}, {_verdict(RM['dobtsmc']['x1_hw'], 0.3e-3)[0]} by the same "
-        f"rule (ratio {RM['dobtsmc']['x1_hw'] / 0.3e-3:.3g}).")
+        f"[{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] (does not converge). Remark-3 sign "
+        f"(same gain): +-{_mm(rd['x1_hw'])}, {_verdict(rd['x1_hw'], 0.3e-3)[0]} by the same "
+        f"rule (ratio {rd['x1_hw'] / 0.3e-3:.3g}).")
 
-    # eha.vel.dobtsmc
+
+def _claim_vel_dobtsmc(m):
+    ds = m.default["dobtsmc"]
     v, r = _verdict(ds["x2_hw"], 2.3e-3)
-    add("eha.vel.dobtsmc", f"+-{ds['x2_hw'] * 1e3:.3g} mm/s over {wtxt}", v,
-        f"{_tol_note(r)}. Printed alpha order: +-{P['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s; Remark-3 sign: "
-        f"+-{RM['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.")
+    return _claim(
+        "eha.vel.dobtsmc", f"+-{ds['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}", v,
+        f"{_tol_note(r)}. Printed alpha order: +-{m.printed_alpha['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s; Remark-3 sign: "
+        f"+-{m.remark3['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.")
 
-    # eha.vel.esosmc
+
+def _claim_vel_esosmc(m):
+    es, ds = m.default["esosmc"], m.default["dobtsmc"]
     v, r = _verdict(es["x2_hw"], 5e-3)
     peak_ok = es["x2_peak"] > ds["x2_peak"]
-    add("eha.vel.esosmc",
-        f"+-{es['x2_hw'] * 1e3:.3g} mm/s over {wtxt}; transient peak |x2| ESOSMC {es['x2_peak'] * 1e3:.3g} mm/s vs "
+    return _claim(
+        "eha.vel.esosmc",
+        f"+-{es['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}; transient peak |x2| ESOSMC {es['x2_peak'] * 1e3:.3g} mm/s vs "
         f"DOBTSMC {ds['x2_peak'] * 1e3:.3g} mm/s",
-        v if peak_ok else "not reproduced",
+        v if peak_ok else verdict(False),
         f"{_tol_note(r)}; the 'larger peak in the transient' part is "
-        f"{'reproduced' if peak_ok else 'not reproduced'} (peak over the whole run from x = 50 mm). "
-        f"Remark-3 sign: +-{RM['esosmc']['x2_hw'] * 1e3:.3g} mm/s.")
+        f"{verdict(peak_ok)} (peak over the whole run from x = 50 mm). "
+        f"Remark-3 sign: +-{m.remark3['esosmc']['x2_hw'] * 1e3:.3g} mm/s.")
 
-    # eha.x3_mirrors_d1
+
+def _claim_x3_mirrors_d1(m):
+    ds, es, pd = m.default["dobtsmc"], m.default["esosmc"], m.printed_alpha["dobtsmc"]
     ok = ds["corr_x3_d1"] < MIRROR_CORR and ds["mirror_resid"] < MIRROR_RESID
-    add("eha.x3_mirrors_d1",
-        f"DOBTSMC over {wtxt}: corr(x3, d1) = {ds['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) = "
+    return _claim(
+        "eha.x3_mirrors_d1",
+        f"DOBTSMC over {m.wtxt}: corr(x3, d1) = {ds['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) = "
         f"{ds['mirror_resid']:.2e}; ESOSMC: {es['corr_x3_d1']:.4f}, {es['mirror_resid']:.2e}",
-        "reproduced" if ok else "not reproduced",
+        verdict(ok),
         f"criterion: corr < {MIRROR_CORR} and relative residual < {MIRROR_RESID}. x2' = x3 + d1 and x2 -> ~0 force "
         f"x3 = -d1 (eq. 46, as eq. 41 in Sec. 4.1); |d1| reaches {ds['d1_hw']:.3g} m/s^2. Printed alpha order: "
-        f"corr {P['dobtsmc']['corr_x3_d1']:.4f}.")
+        f"corr {pd['corr_x3_d1']:.4f}.")
 
-    # eha.u.esosmc
+
+def _claim_u_esosmc(m):
+    es, ds = m.default["esosmc"], m.default["dobtsmc"]
     v, r = _verdict(es["u_hw"], 0.5)
     upeak_ok = es["u_peak"] > ds["u_peak"]
-    add("eha.u.esosmc",
-        f"+-{es['u_hw']:.3g} V over {wtxt}; transient peak |u| ESOSMC {es['u_peak']:.3g} V vs DOBTSMC "
+    return _claim(
+        "eha.u.esosmc",
+        f"+-{es['u_hw']:.3g} V over {m.wtxt}; transient peak |u| ESOSMC {es['u_peak']:.3g} V vs DOBTSMC "
         f"{ds['u_peak']:.3g} V",
-        v if upeak_ok else "not reproduced",
-        f"{_tol_note(r)}; the 'larger transient peaking' part is {'reproduced' if upeak_ok else 'not reproduced'}. "
-        f"Remark-3 sign: +-{RM['esosmc']['u_hw']:.3g} V.")
+        v if upeak_ok else verdict(False),
+        f"{_tol_note(r)}; the 'larger transient peaking' part is {verdict(upeak_ok)}. "
+        f"Remark-3 sign: +-{m.remark3['esosmc']['u_hw']:.3g} V.")
 
-    # eha.u.dobtsmc
+
+def _claim_u_dobtsmc(m):
+    ds = m.default["dobtsmc"]
     v, r = _verdict(ds["u_hw"], 0.3)
-    add("eha.u.dobtsmc", f"+-{ds['u_hw']:.3g} V over {wtxt}", v,
-        f"{_tol_note(r)}. Printed alpha order: +-{P['dobtsmc']['u_hw']:.3g} V; Remark-3 sign: "
-        f"+-{RM['dobtsmc']['u_hw']:.3g} V.")
+    return _claim(
+        "eha.u.dobtsmc", f"+-{ds['u_hw']:.3g} V over {m.wtxt}", v,
+        f"{_tol_note(r)}. Printed alpha order: +-{m.printed_alpha['dobtsmc']['u_hw']:.3g} V; Remark-3 sign: "
+        f"+-{m.remark3['dobtsmc']['u_hw']:.3g} V.")
 
-    # eha.est_err.dob
+
+def _claim_est_err_dob(m):
+    sc, ds, es, err_spread = m.scenario, m.default["dobtsmc"], m.default["esosmc"], m.spread("err_hw")
     v, r = _verdict(ds["err_hw"], 0.6)
-    add("eha.est_err.dob",
-        f"+-{ds['err_hw']:.3g} m/s^2 over {wtxt} (rms {ds['err_rms']:.3g}); DOB/ESO = "
+    return _claim(
+        "eha.est_err.dob",
+        f"+-{ds['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {ds['err_rms']:.3g}); DOB/ESO = "
         f"{ds['err_hw'] / es['err_hw']:.2g} (paper 0.5)",
         v,
         f"{_tol_note(r)}. The error is the pressure noise: x3 = (P1 A1 - P2 A2)/m carries "
         f"{3500 * math.hypot(sc.pn[1], sc.pn[2]) / sc.pn[0]:.2f} m/s^2 of noise per sample and enters eq. (48) "
-        f"directly; without noise +-{NF['dobtsmc']['err_hw']:.2g}, with position noise only "
-        f"+-{NP['dobtsmc']['err_hw']:.2g}, with 1000 Pa pressure noise +-{N1000['err_hw']:.2g} m/s^2 (the paper's "
+        f"directly; without noise +-{m.noise_free['dobtsmc']['err_hw']:.2g}, with position noise only "
+        f"+-{m.position_noise_only['dobtsmc']['err_hw']:.2g}, with 1000 Pa pressure noise "
+        f"+-{m.pressure_noise_1000['err_hw']:.2g} m/s^2 (the paper's "
         f"0.6 fits ~1000 Pa, not 3500 Pa, as a standard deviation). Noise seeds 0-4: +-{err_spread['dobtsmc'][0]:.3g}"
         f" to +-{err_spread['dobtsmc'][1]:.3g}. The paper's 'two-fold smaller than the ESO' is not reproduced "
         f"either: our ESO (our a1, a2, b) is at +-{es['err_hw']:.3g}. Printed alpha order: "
-        f"+-{P['dobtsmc']['err_hw']:.3g}.")
+        f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.")
 
-    # eha.est_err.eso
+
+def _claim_est_err_eso(m):
+    es = m.default["esosmc"]
     v, r = _verdict(es["err_hw"], 1.2)
-    add("eha.est_err.eso", f"+-{es['err_hw']:.3g} m/s^2 over {wtxt} (rms {es['err_rms']:.3g})", v,
-        f"{_tol_note(r)}. ESO gains are our choice (not given). Without noise +-{NF['esosmc']['err_hw']:.2g} "
+    return _claim(
+        "eha.est_err.eso", f"+-{es['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {es['err_rms']:.3g})", v,
+        f"{_tol_note(r)}. ESO gains are our choice (not given). Without noise "
+        f"+-{m.noise_free['esosmc']['err_hw']:.2g} "
         f"(lag of eq. 39 behind the friction term), so the ESO error is mostly lag, the DOB error mostly noise. "
-        f"b = 5 instead of 20: +-{ESO_b5['err_hw']:.3g}.")
+        f"b = 5 instead of 20: +-{m.eso_b5['err_hw']:.3g}.")
 
-    # eha.pressures
+
+def _claim_pressures(m):
+    ds, es, x0_eq, x0_low = m.default["dobtsmc"], m.default["esosmc"], m.x0_equal_pressures, m.x0_low_pressures
     okp = ds["p1_below_p2"] and ds["pressures_in_range"]
-    add("eha.pressures",
+    return _claim(
+        "eha.pressures",
         f"DOBTSMC: P1 in [{ds['P1'][0] / 1e5:.4g}, {ds['P1'][1] / 1e5:.4g}] bar, P2 in [{ds['P2'][0] / 1e5:.4g}, "
         f"{ds['P2'][1] / 1e5:.4g}] bar, P1 < P2 at every sample: {ds['p1_below_p2']}; ESOSMC: P1 < P2 at every "
         f"sample: {es['p1_below_p2']}",
-        "reproduced" if okp else "not reproduced",
+        verdict(okp),
         "criterion: P1 < P2 at every sample and both in [0, 150 bar]. It depends on our initial pressure level "
         "(x0: P2 = 30 bar, P1 = P2 A2/A1): the loop holds x3 = -d1, |d1| <= ~130 m/s^2, i.e. |P1 A1 - P2 A2| <= "
         "~1.2 kN, so P1 < P2 follows when P2 > ~17 bar; the paper's reason (A1 > A2) alone does not imply it. "
-        f"Started from P1 = P2 = 30 bar: P1 < P2 at {100 * X0_eq.get('p1_below_p2_frac', float('nan')):.1f} % of the "
-        f"samples; from P1 = 6.4, P2 = 10 bar: {100 * X0_low.get('p1_below_p2_frac', float('nan')):.1f} %.")
+        f"Started from P1 = P2 = 30 bar: P1 < P2 at {100 * x0_eq.get('p1_below_p2_frac', float('nan')):.1f} % of the "
+        f"samples; from P1 = 6.4, P2 = 10 bar: {100 * x0_low.get('p1_below_p2_frac', float('nan')):.1f} %.")
 
-    # ------------------------------------------------------------------ choices
-    mc_mid = {g: float(np.median([s["x1_hw"] for s in v if not s["diverged"]] or [math.nan])) for g, v in mc.items()}
-    choices = [
+
+CLAIMS = (_claim_tsmc_fails, _claim_band_esosmc, _claim_band_dobtsmc, _claim_vel_dobtsmc, _claim_vel_esosmc,
+          _claim_x3_mirrors_d1, _claim_u_esosmc, _claim_u_dobtsmc, _claim_est_err_dob, _claim_est_err_eso,
+          _claim_pressures)
+
+
+# ----------------------------------------------------------------------------- the choices
+def _choices_readings(m):
+    """How we read the paper where it is ambiguous: noise, alpha, sgn(sigma)."""
+    ds, nv, pd, rm, rl = (m.default["dobtsmc"], m.noise_as_variance, m.printed_alpha["dobtsmc"], m.remark3,
+                          m.remark3_gain3000)
+    return [
         "Noise: the paper's 'covariance {0.0005 m, 3500 Pa, 3500 Pa}' is read as standard deviations; velocity is "
         f"measured noise-free. Read as variances (position std 22 mm, pressure std 59 Pa): DOBTSMC x1 in "
-        f"[{_mm(NVAR['dobtsmc']['x1_band'][0])}, {_mm(NVAR['dobtsmc']['x1_band'][1])}], ESOSMC +-"
-        f"{_mm(NVAR['esosmc']['x1_hw'])}, DOB error +-{NVAR['dobtsmc']['err_hw']:.2g} m/s^2 - no figure of the "
+        f"[{_mm(nv['dobtsmc']['x1_band'][0])}, {_mm(nv['dobtsmc']['x1_band'][1])}], ESOSMC +-"
+        f"{_mm(nv['esosmc']['x1_hw'])}, DOB error +-{nv['dobtsmc']['err_hw']:.2g} m/s^2 - no figure of the "
         "paper looks like that, so the standard-deviation reading is kept.",
         f"alpha: eq. (37) order alpha = [1/7, 1/5, 1/3] (default) instead of the printed [1/3, 1/5, 1/7]. Printed "
-        f"order: DOBTSMC x1 stays in [{_mm(P['dobtsmc']['x1_band'][0])}, {_mm(P['dobtsmc']['x1_band'][1])}] over "
-        f"{wtxt} (no convergence, against Fig. 8); eq.-37 order: +-{_mm(ds['x1_hw'])}.",
+        f"order: DOBTSMC x1 stays in [{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] over "
+        f"{m.wtxt} (no convergence, against Fig. 8); eq.-37 order: +-{_mm(ds['x1_hw'])}.",
         f"sgn(sigma): the exact sigma of eq. (49) (x3' noise-free from the simulated plant), as eqs. (50)-(51) with "
-        f"(22)-(23) state. Remark 3's sgn(h(t) - h(t - Ts)) at the same gain: DOBTSMC +-{_mm(RM['dobtsmc']['x1_hw'])},"
-        f" +-{RM['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s, +-{RM['dobtsmc']['u_hw']:.3g} V; ESOSMC "
-        f"+-{_mm(RM['esosmc']['x1_hw'])}; at gain 3000 DOBTSMC "
-        + ("diverges" if RM_low["diverged"] else f"+-{_mm(RM_low['x1_hw'])}")
+        f"(22)-(23) state. Remark 3's sgn(h(t) - h(t - Ts)) at the same gain: DOBTSMC +-{_mm(rm['dobtsmc']['x1_hw'])},"
+        f" +-{rm['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s, +-{rm['dobtsmc']['u_hw']:.3g} V; ESOSMC "
+        f"+-{_mm(rm['esosmc']['x1_hw'])}; at gain 3000 DOBTSMC "
+        + ("diverges" if rl["diverged"] else f"+-{_mm(rl['x1_hw'])}")
         + " (the pressure noise makes the increment of h mostly noise).",
+    ]
+
+
+def _choices_settings(m):
+    """The settings the paper does not give, each with its measured effect."""
+    sc, gain, ds, es = m.scenario, m.gain, m.default["dobtsmc"], m.default["esosmc"]
+    mc_fail, spread = m.mc_fail, m.spread("x1_hw")
+    mc_mid = {g: float(np.median([s["x1_hw"] for s in v if not s["diverged"]] or [math.nan])) for g, v in m.mc.items()}
+    x0_eq, x0_low, e_paper = m.x0_equal_pressures, m.x0_low_pressures, m.esosmc_paper_c
+    return [
         f"Switching gain rho2 + kT + eta = {gain:g} with T = {sc.data['controller']['T']:g}. Design rule of eq. (7) "
-        f"after the transient: >= ~2.7e3. With the listed variation gain 3000 gives +-{_mm(G_low['x1_hw'])} "
+        f"after the transient: >= ~2.7e3. With the listed variation gain 3000 gives +-{_mm(m.gain3000['x1_hw'])} "
         f"(default +-{_mm(ds['x1_hw'])}); over {MC_SEEDS} random +-5 % parameter variations "
         f"{mc_fail[3000.0]}/{MC_SEEDS} runs leave +-{_mm(FAIL_BAND)} at gain 3000 and {mc_fail[gain]}/{MC_SEEDS} at "
         f"{gain:g} (median band +-{_mm(mc_mid[3000.0])} vs +-{_mm(mc_mid[gain])}): a stiffness residual ~ dk x2 "
         "in the matched disturbance needs the larger gain in the transient.",
-        f"T = {sc.data['controller']['T']:g} (not given): T = 0.1 gives +-{_mm(T_alt[0.1]['x1_hw'])}, T = 10 gives "
-        f"+-{_mm(T_alt[10.0]['x1_hw'])} at gain {gain:g} and "
-        + ("diverges" if T10_low["diverged"] else f"+-{_mm(T10_low['x1_hw'])}")
+        f"T = {sc.data['controller']['T']:g} (not given): T = 0.1 gives +-{_mm(m.T[0.1]['x1_hw'])}, T = 10 gives "
+        f"+-{_mm(m.T[10.0]['x1_hw'])} at gain {gain:g} and "
+        + ("diverges" if m.T10_gain3000["diverged"] else f"+-{_mm(m.T10_gain3000['x1_hw'])}")
         + " at gain 3000 (kT >= T phi2 violated).",
         f"ESO (eq. 39, not given): a1 = {sc.data['observer']['eso']['a1']:g}, a2 = {sc.data['observer']['eso']['a2']:g}"
         f", b = {sc.data['observer']['eso']['b']:g} (linearised bandwidth 200 rad/s, a2 above |d1'|). Error "
-        f"+-{es['err_hw']:.3g} m/s^2; b = 5: +-{ESO_b5['err_hw']:.3g} m/s^2 and ESOSMC +-{_mm(ESO_b5['x1_hw'])}.",
+        f"+-{es['err_hw']:.3g} m/s^2; b = 5: +-{m.eso_b5['err_hw']:.3g} m/s^2 and ESOSMC +-{_mm(m.eso_b5['x1_hw'])}.",
         f"ESOSMC surface retuned to c = {sc.data['controller']['esosmc']['c']} ((p + 20)^3, a decade below the ESO): "
         f"+-{_mm(es['x1_hw'])}. The paper's c = {PAPER_C}: "
-        + ("diverged" if E_paper["diverged"] else f"+-{_mm(E_paper['x1_hw'])}, |x| max {_mm(E_paper['x_max'])}")
+        + ("diverged" if e_paper["diverged"] else f"+-{_mm(e_paper['x1_hw'])}, |x| max {_mm(e_paper['x_max'])}")
         + ".",
-        f"Initial state x0 = [50 mm, 0, {sc.x0[2] / 1e5:.4g} bar, {sc.x0[3] / 1e5:.4g} bar] (x3(0) = 0). DOBTSMC enters "
-        f"and stays in +-{_mm(float(sc.data['metrics']['settle_band']))} at t = {ds['settle_s']:.3g} s. From "
-        f"P1 = P2 = 30 bar: band +-{_mm(X0_eq['x1_hw'])}, P1 < P2 at {100 * X0_eq.get('p1_below_p2_frac', 0):.1f} % "
-        f"of the samples; from 6.4/10 bar: band +-{_mm(X0_low['x1_hw'])}, "
-        f"{100 * X0_low.get('p1_below_p2_frac', 0):.1f} %.",
-        f"Simulated time t_end = {sc.t_end:g} s, metrics over the last half ({wtxt}).",
+        f"Initial state x0 = [50 mm, 0, {sc.x0[2] / 1e5:.4g} bar, {sc.x0[3] / 1e5:.4g} bar] (x3(0) = 0). "
+        f"DOBTSMC enters and stays in +-{_mm(float(sc.data['metrics']['settle_band']))} at t = {ds['settle_s']:.3g} s. "
+        f"From "
+        f"P1 = P2 = 30 bar: band +-{_mm(x0_eq['x1_hw'])}, P1 < P2 at {100 * x0_eq.get('p1_below_p2_frac', 0):.1f} % "
+        f"of the samples; from 6.4/10 bar: band +-{_mm(x0_low['x1_hw'])}, "
+        f"{100 * x0_low.get('p1_below_p2_frac', 0):.1f} %.",
+        f"Simulated time t_end = {sc.t_end:g} s, metrics over the last half ({m.wtxt}).",
         "Parameter variation 'listed' (Table 4 as printed, every variance '+'): the listed variances are nearly "
         "proportional (A1, A2, V10, V20, m, D1 all +~5 %), so A/m, A/V and D/m change by < 0.1 % and the plant "
-        f"barely differs from the nominal model: nominal plant +-{VAR_nom['x1_hw'] * 1e3:.4g} mm vs listed "
+        f"barely differs from the nominal model: nominal plant +-{m.variation_nominal['x1_hw'] * 1e3:.4g} mm vs listed "
         f"+-{ds['x1_hw'] * 1e3:.4g} mm. Random variations are harder (see the gain choice).",
         f"Observer integrated with the plant in the RK4 stages (continuous block); as a discrete block (forward "
-        f"Euler at 1 ms): DOBTSMC +-{_mm(DISC['x1_hw'])}, DOB error +-{DISC['err_hw']:.3g} m/s^2.",
+        f"Euler at 1 ms): DOBTSMC +-{_mm(m.observer_discrete['x1_hw'])}, DOB error "
+        f"+-{m.observer_discrete['err_hw']:.3g} m/s^2.",
         f"Verdict tolerance: factor {TOL_FACTOR:g} on each quantitative value; noise seeds 0-4 move the DOBTSMC band "
         f"between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band between "
         f"+-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
     ]
-    numbers = {"default": S, "printed_alpha": P, "esosmc_paper_c": E_paper, "remark3": RM,
-               "remark3_gain3000": RM_low, "noise_free": NF, "position_noise_only": NP,
-               "pressure_noise_1000": N1000, "noise_as_variance": NVAR, "gain3000": G_low, "T": T_alt,
-               "T10_gain3000": T10_low, "eso_b5": ESO_b5, "x0_equal_pressures": X0_eq, "x0_low_pressures": X0_low,
-               "variation_nominal": VAR_nom, "observer_discrete": DISC, "mc_fail": mc_fail,
-               "seed_spread_x1": spread, "seed_spread_err": err_spread}
-    return {"claims": out, "choices": choices, "figures": figures, "numbers": numbers}

@@ -16,28 +16,14 @@ from ..errors import ConfigError, SimulationDiverged
 from ..outdir import OutputFolder
 from ..scenario import load_scenario
 from ..sim.engine import simulate
+from .claims import Claim, paper_claim, verdict
 
 CLAIM_ID = "num.L_tradeoff"
 FIGURE = "fig6_L_tradeoff.png"
-PAPER_TEXT = ("With noise variance 5e-3 on the measurements, sampling 0.01 s, z2(0) = 0.5, x1(0) = 1 and "
-              "L = 1, 3, 5: larger L converges faster but peaks more and is more sensitive to noise; "
-              "L = 3 is the trade-off")
 # (metric column, name in the claim, the paper's direction as L grows: -1 decreasing, +1 increasing)
 CRITERIA = (("est_conv_time_s", "convergence time", -1), ("est_peak", "peak", +1),
             ("est_noise_rms", "noise RMS", +1))
 EXTRA = (("est_overshoot", "overshoot", +1),)
-
-
-def _paper_text():
-    try:
-        from .reproduce import paper_claims
-
-        for c in paper_claims()["claim"]:
-            if c["id"] == CLAIM_ID:
-                return c["text"]
-    except (ImportError, OSError, KeyError):  # pragma: no cover - claims file missing
-        pass
-    return PAPER_TEXT
 
 
 def _monotone(values, direction):
@@ -92,8 +78,7 @@ def fig6_claim(out_dir, workers=None, progress=True):
 
     holds = {m: _monotone([per_L[f"{L:g}"][m] for L in Ls], sgn) for m, _, sgn in CRITERIA + EXTRA}
     comparable = n_failed == 0 and all(np.isfinite(per_L[f"{L:g}"][m]) for L in Ls for m, _, _ in CRITERIA)
-    verdict = ("not comparable" if not comparable
-               else "reproduced" if all(holds[m] for m, _, _ in CRITERIA) else "not reproduced")
+    judged = verdict(all(holds[m] for m, _, _ in CRITERIA), comparable)
 
     est = study.estimation
     obtained = "; ".join(
@@ -121,9 +106,9 @@ def fig6_claim(out_dir, workers=None, progress=True):
              + (f"; fails for {', '.join(k for k, v in sens.items() if not v['ordering_holds'])} (ties at the "
                 f"0.01 s sample resolution or reversals)" if n_hold < len(sens) else "") + ".")
     _figure(study, os.path.join(out_dir, FIGURE))
-    return {"id": CLAIM_ID, "paper": _paper_text(), "obtained": obtained, "verdict": verdict, "note": note,
-            "values": {"median_per_L": per_L, "paired_fraction": paired, "n_seeds": study.samples,
-                       "n_failed": n_failed, "conv_time_sensitivity": sens}}
+    values = {"median_per_L": per_L, "paired_fraction": paired, "n_seeds": study.samples,
+              "n_failed": n_failed, "conv_time_sensitivity": sens}
+    return Claim(CLAIM_ID, paper_claim(CLAIM_ID)["text"], obtained, judged, note, values).as_dict()
 
 
 def _conv_sensitivity(study, Ls, bands=(0.1, 0.2, 0.3), smooths=(0.0, 0.05, 0.1)):

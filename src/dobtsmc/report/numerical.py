@@ -9,6 +9,9 @@ from ..analysis.metrics import compute_metrics
 from ..runner import run_controllers
 from ..scenario import load_scenario
 from ..sim.engine import simulate
+from .claims import Claim, verdict
+from .fig6 import FIGURE as FIG6_FIGURE
+from .fig6 import fig6_claim
 from .plots import COLORS, LABELS, _plt, envelope, legend_outside
 
 # Tolerances (see tests/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
@@ -18,12 +21,7 @@ REL = 0.25
 
 
 def _claim(cid, paper, obtained, ok, note, comparable=True):
-    verdict = "not comparable" if not comparable else ("reproduced" if ok else "not reproduced")
-    return {"id": cid, "paper": paper, "obtained": obtained, "verdict": verdict, "note": note}
-
-
-def _fmt(x, d=3):
-    return f"{x:.{d}g}"
+    return Claim(cid, paper, obtained, verdict(ok, comparable), note).as_dict()
 
 
 def claims_from_runs(res, met):
@@ -225,9 +223,8 @@ def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None):
     choices = list(STATIC_CHOICES) + choice_effects(say)
     if fig6:
         say("numerical: Fig. 6 study (L = 1, 3, 5 over 20 noise seeds)")
-        from .fig6 import fig6_claim
         claims.append(fig6_claim(folder, workers=workers, progress=False))
-        figs.append("fig6_L_tradeoff.png")
+        figs.append(FIG6_FIGURE)
     else:
         claims.append(_claim("num.L_tradeoff", "larger L: faster, more peaking, more noise-sensitive; L = 3 trade-off",
                              "skipped (--quick)", False, "run without --quick for the fig6 study", comparable=False))

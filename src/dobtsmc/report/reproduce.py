@@ -5,18 +5,12 @@ import json
 import os
 import sys
 import time
-import tomllib
-from importlib import resources
 
+from ..errors import ConfigError
 from ..outdir import OutputFolder
-
-VERDICTS = ("reproduced", "not reproduced", "not comparable")
-
-
-def paper_claims():
-    """Claims of the paper (a copy of shared/paper/claims.toml shipped with the package)."""
-    text = (resources.files("dobtsmc.report") / "paper_claims.toml").read_text()
-    return tomllib.loads(text)
+from .claims import VERDICTS, sort_claims
+from .eha import reproduce_eha
+from .numerical import reproduce_numerical
 
 
 class Progress:
@@ -47,7 +41,6 @@ def reproduce(study, out, *, quick=False, workers=None, overwrite=False):
     Returns the list of claims.
     """
     if study not in ("numerical", "eha", "all"):
-        from ..errors import ConfigError
         raise ConfigError("study", study, "must be numerical, eha or all")
     parts = ["numerical", "eha"] if study == "all" else [study]
     prog = Progress(total=(8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1)
@@ -57,17 +50,11 @@ def reproduce(study, out, *, quick=False, workers=None, overwrite=False):
             sub = folder.path(part)
             os.makedirs(sub, exist_ok=True)
             if part == "numerical":
-                from .numerical import reproduce_numerical
                 sections[part] = reproduce_numerical(sub, prog, fig6=not quick, workers=workers)
             else:
-                from .eha import reproduce_eha
                 sections[part] = reproduce_eha(sub, prog)
         prog("writing claims.json and report.md")
-        order = [c["id"] for c in paper_claims()["claim"]]
-        claims = [c for s in sections.values() for c in s["claims"]]
-        for c in claims:
-            assert c["verdict"] in VERDICTS, c
-        claims.sort(key=lambda c: order.index(c["id"]) if c["id"] in order else len(order))
+        claims = sort_claims([c for s in sections.values() for c in s["claims"]])
         with open(folder.path("claims.json"), "w") as fh:
             json.dump(claims, fh, indent=2, default=str)
         with open(folder.path("report.md"), "w") as fh:
