@@ -80,8 +80,10 @@ def test_controller_sys_signature():
     assert sys.state_labels[:3] == ["z1_ch1", "z2_ch1", "z3_ch1"] and sys.state_labels[k["S_INT"]] == "h_integral"
     eha = load_scenario("eha")
     esys, _ = controller_iosys(eha, "esosmc")
-    assert esys.input_labels == ["x", "xdot", "P1", "P2", "accel"]  # eha uses sign = "exact"
+    assert esys.input_labels == ["x", "xdot", "P1", "P2"]  # the deployable default: measured signals only
     assert esys.dt == eha.dt == 1e-3
+    xsys, _ = controller_iosys(load_scenario("eha", ["controller.sign=exact"]), "esosmc")
+    assert xsys.input_labels == ["x", "xdot", "P1", "P2", "accel"]  # the exact sign also needs the true x3'
     psys, px0 = plant_iosys(eha)
     assert psys.input_labels == ["u"] and psys.output_labels == ["x", "xdot", "P1", "P2"]
     assert np.array_equal(px0, eha.x0)
