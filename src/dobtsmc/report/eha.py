@@ -17,6 +17,7 @@ exact sign: factors of 10 and more), so it separates "same result" from "differe
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -130,6 +131,7 @@ def _verdict(obtained, paper):
 
 
 def _tol_note(r):
+    """The factor rule as the notes state it."""
     return f"ratio ours/paper = {r:.2g}; tolerance: ratio in [1/{TOL_FACTOR:g}, {TOL_FACTOR:g}] (module docstring)"
 
 
@@ -140,25 +142,33 @@ def _hw(s, key, unit_scale=1.0, unit=""):
 
 
 # ----------------------------------------------------------------------------- figures
-def _figures(out_dir, runs, win):
-    from .plots import COLORS, LABELS, _plt, envelope, legend_outside
+class _Canvas:
+    """Drawing helpers shared by the Figs. 8-13 look-alikes: envelopes, zooms, one save per figure."""
 
-    plt = _plt()
-    d = runs.kept
-    paths = []
+    def __init__(self, out_dir, win):
+        from .plots import COLORS, LABELS, _plt
 
-    def line(ax, res, y, name, **kw):
+        self.plt, self.colors, self.labels = _plt(), COLORS, LABELS
+        self.out_dir, self.win, self.paths = out_dir, win, []
+
+    def line(self, ax, res, y, name, **kw):
+        from .plots import envelope
+
         ts, ys = envelope(res.t, y, nmax=1500)
-        ax.plot(ts, ys, lw=kw.pop("lw", 0.8), color=kw.pop("color", COLORS.get(name)),
-                label=kw.pop("label", LABELS.get(name, name)), **kw)
+        ax.plot(ts, ys, lw=kw.pop("lw", 0.8), color=kw.pop("color", self.colors.get(name)),
+                label=kw.pop("label", self.labels.get(name, name)), **kw)
 
-    def zoom(ax, res, y, name, **kw):
-        m = (res.t >= win[0]) & (res.t <= win[1])
+    def zoom(self, ax, res, y, name, **kw):
+        from .plots import envelope
+
+        m = (res.t >= self.win[0]) & (res.t <= self.win[1])
         ts, ys = envelope(res.t[m], y[m], nmax=1500)
-        ax.plot(ts, ys, lw=kw.pop("lw", 0.7), color=kw.pop("color", COLORS.get(name)),
-                label=kw.pop("label", LABELS.get(name, name)), **kw)
+        ax.plot(ts, ys, lw=kw.pop("lw", 0.7), color=kw.pop("color", self.colors.get(name)),
+                label=kw.pop("label", self.labels.get(name, name)), **kw)
 
-    def finish(fig, axes, name, title):
+    def finish(self, fig, axes, name, title):
+        from .plots import legend_outside
+
         for ax in axes:
             ax.grid(alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
@@ -166,84 +176,125 @@ def _figures(out_dir, runs, win):
         axes[-1].set_xlabel("t (s)")
         fig.suptitle(title, fontsize=10)
         fig.tight_layout()
-        fig.savefig(os.path.join(out_dir, name))
-        plt.close(fig)
-        paths.append(name)
+        fig.savefig(os.path.join(self.out_dir, name))
+        self.plt.close(fig)
+        self.paths.append(name)
 
-    pair = [k for k in ("esosmc", "dobtsmc") if k in d]
-    # Fig. 8: position
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), dpi=100)
+
+def _fig_position(cv, d):
+    fig, axes = cv.plt.subplots(2, 1, figsize=(8, 6), dpi=100)
     for k in ("tsmc", "esosmc", "dobtsmc"):
         if k in d:
-            line(axes[0], d[k], d[k]["x1"] * 1e3, k)
+            cv.line(axes[0], d[k], d[k]["x1"] * 1e3, k)
     if "dobtsmc_printed" in d:
-        line(axes[0], d["dobtsmc_printed"], d["dobtsmc_printed"]["x1"] * 1e3, "dobtsmc",
-             color="0.4", ls="--", label="DOBTSMC, printed alpha order")
+        cv.line(axes[0], d["dobtsmc_printed"], d["dobtsmc_printed"]["x1"] * 1e3, "dobtsmc",
+                color="0.4", ls="--", label="DOBTSMC, printed alpha order")
     axes[0].set_ylabel("x1 (mm)")
-    for k in pair:
-        zoom(axes[1], d[k], d[k]["x1"] * 1e3, k)
-    axes[1].set_ylabel(f"x1 (mm), {win[0]:g}-{win[1]:g} s")
-    finish(fig, axes, FIGURES[0], "Fig. 8 look-alike: position (stroke +-150 mm)")
-    # Fig. 9: velocity
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), dpi=100)
-    for k in pair:
-        line(axes[0], d[k], d[k]["x2"] * 1e3, k)
-        zoom(axes[1], d[k], d[k]["x2"] * 1e3, k)
-    axes[0].set_ylabel("x2 (mm/s)")
-    axes[1].set_ylabel(f"x2 (mm/s), {win[0]:g}-{win[1]:g} s")
-    finish(fig, axes, FIGURES[1], "Fig. 9 look-alike: velocity")
-    # Fig. 10: x3 and d1 (DOBTSMC)
-    fig, axes = plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
-    r = d["dobtsmc"]
-    line(axes, r, r["d1"], "d1", color="k", label="mismatched disturbance d1")
-    line(axes, r, r["x3"], "x3", color="tab:red", label="x3 (DOBTSMC)")
-    axes.set_ylabel("m/s^2")
-    finish(fig, [axes], FIGURES[2], "Fig. 10 look-alike: x3 mirrors d1")
-    # Fig. 11: control voltage
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), dpi=100)
-    for k in pair:
-        line(axes[0], d[k], d[k]["u"], k)
-        zoom(axes[1], d[k], d[k]["u"], k)
-    axes[0].set_ylabel("u (V)")
-    axes[1].set_ylabel(f"u (V), {win[0]:g}-{win[1]:g} s")
-    finish(fig, axes, FIGURES[3], "Fig. 11 look-alike: control voltage")
-    # Fig. 12: estimation error of d1, one panel per observer (they overlap otherwise)
-    fig, axes = plt.subplots(len(pair), 1, figsize=(8, 6), dpi=100, sharex=True)
-    axes = np.atleast_1d(axes)
-    for ax, k in zip(axes, pair):
-        e = d[k]["d1_hat"] - d[k]["d1"]
-        lab = {"esosmc": "ESO (ESOSMC)", "dobtsmc": "DOB (DOBTSMC)"}[k]
-        line(ax, d[k], e, k, label=lab)
+    for k in ("esosmc", "dobtsmc"):
+        cv.zoom(axes[1], d[k], d[k]["x1"] * 1e3, k)
+    if "dobtsmc_idealised" in d:
+        cv.zoom(axes[1], d["dobtsmc_idealised"], d["dobtsmc_idealised"]["x1"] * 1e3, "dobtsmc", color="k",
+                lw=0.5, label="DOBTSMC, idealised (exact sign)")
+    axes[1].set_ylabel(f"x1 (mm), {cv.win[0]:g}-{cv.win[1]:g} s")
+    cv.finish(fig, axes, FIGURES[0], "Fig. 8 look-alike: position (stroke +-150 mm), deployable default")
+
+
+def _fig_pair(cv, d, signal, scale, ylabel, name, title):
+    """Figs. 9 and 11: ESOSMC and DOBTSMC, the whole run and the window."""
+    fig, axes = cv.plt.subplots(2, 1, figsize=(8, 6), dpi=100)
+    for k in ("esosmc", "dobtsmc"):
+        cv.line(axes[0], d[k], d[k][signal] * scale, k)
+        cv.zoom(axes[1], d[k], d[k][signal] * scale, k)
+    axes[0].set_ylabel(ylabel)
+    axes[1].set_ylabel(f"{ylabel}, {cv.win[0]:g}-{cv.win[1]:g} s")
+    cv.finish(fig, axes, name, title)
+
+
+def _fig_dobtsmc_only(cv, r):
+    """Figs. 10 and 13: x3 against d1, and the chamber pressures, of DOBTSMC."""
+    fig, ax = cv.plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
+    cv.line(ax, r, r["d1"], "d1", color="k", label="mismatched disturbance d1")
+    cv.line(ax, r, r["x3"], "x3", color="tab:red", label="x3 (DOBTSMC)")
+    ax.set_ylabel("m/s^2")
+    cv.finish(fig, [ax], FIGURES[2], "Fig. 10 look-alike: x3 mirrors d1")
+    fig, ax = cv.plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
+    cv.line(ax, r, r["plant_P1"] / 1e5, "P1", color="tab:blue", label="P1 (bore side)")
+    cv.line(ax, r, r["plant_P2"] / 1e5, "P2", color="tab:orange", label="P2 (rod side)")
+    ax.set_ylabel("bar")
+    cv.finish(fig, [ax], FIGURES[5], "Fig. 13 look-alike: chamber pressures, DOBTSMC")
+
+
+def _fig_estimation_error(cv, d):
+    """Fig. 12: one panel per observer (they overlap otherwise)."""
+    pair = {"esosmc": "ESO (ESOSMC)", "dobtsmc": "DOB (DOBTSMC)"}
+    fig, axes = cv.plt.subplots(len(pair), 1, figsize=(8, 6), dpi=100, sharex=True)
+    for ax, (k, label) in zip(np.atleast_1d(axes), pair.items()):
+        cv.line(ax, d[k], d[k]["d1_hat"] - d[k]["d1"], k, label=label)
         ax.set_ylim(-5, 5)
         ax.set_ylabel("d1_hat - d1 (m/s^2)")
-    finish(fig, list(axes), FIGURES[4], "Fig. 12 look-alike: estimation error of d1 (clipped to +-5)")
-    # Fig. 13: pressures (DOBTSMC)
-    fig, axes = plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
-    line(axes, r, r["plant_P1"] / 1e5, "P1", color="tab:blue", label="P1 (bore side)")
-    line(axes, r, r["plant_P2"] / 1e5, "P2", color="tab:orange", label="P2 (rod side)")
-    axes.set_ylabel("bar")
-    finish(fig, [axes], FIGURES[5], "Fig. 13 look-alike: chamber pressures, DOBTSMC")
-    return paths
+    cv.finish(fig, list(np.atleast_1d(axes)), FIGURES[4], "Fig. 12 look-alike: estimation error of d1 (clipped to +-5)")
+
+
+def _figures(out_dir, runs, win):
+    """Figs. 8-13 look-alikes of the deployable default (kept runs) into ``out_dir``; their file names."""
+    cv, d = _Canvas(out_dir, win), runs.kept
+    _fig_position(cv, d)
+    _fig_pair(cv, d, "x2", 1e3, "x2 (mm/s)", FIGURES[1], "Fig. 9 look-alike: velocity")
+    _fig_dobtsmc_only(cv, d["dobtsmc"])
+    _fig_pair(cv, d, "u", 1.0, "u (V)", FIGURES[3], "Fig. 11 look-alike: control voltage")
+    _fig_estimation_error(cv, d)
+    order = {name: i for i, name in enumerate(FIGURES)}
+    return sorted(cv.paths, key=order.get)
 
 
 # ----------------------------------------------------------------------------- the study
+def idealised_sets(sc) -> list[str]:
+    """Settings that turn the built-in default into the idealised reference (the former default).
+
+    The exact sgn(sigma) (true x3' of the simulated plant, which no sensor gives), no
+    actuator limit, and the common switching gain ``controller.gain`` for every controller.
+    """
+    common = float(sc.data["controller"]["gain"])
+    return ["controller.sign=exact", "plant.u_limit=0"] + [f"controller.{c}.gain={common!r}"
+                                                          for c in ("tsmc", "esosmc", "dobtsmc")]
+
+
+def _remark3_tau_ts_sets(sc) -> list[str]:
+    """The idealised reference with the paper's literal Remark 3 (tau = Ts) instead of the exact sign."""
+    sets = [s for s in idealised_sets(sc) if s != "controller.sign=exact"]
+    return sets + ["controller.sign=remark3"] + [f"controller.{c}.sign_lag=1" for c in ("tsmc", "esosmc", "dobtsmc")]
+
+
+def sign_text(spec) -> str:
+    """The sign source of one controller spec in words."""
+    if spec.sign == "remark3":
+        return f"Remark 3 over tau = {spec.sign_lag} Ts"
+    return {"exact": "exact sigma", "observer": "eq. (32) observer"}.get(spec.sign, spec.sign)
+
+
 @dataclass
 class Measured:
-    """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run)."""
+    """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run).
 
-    scenario: Any                  # the resolved ``eha`` scenario
-    gain: float                    # its switching gain rho2 + kT + eta
-    default: dict                  # controller -> stats, the scenario as built in
+    ``default`` is the built-in scenario (the deployable default, the verdicts' basis);
+    ``idealised`` the same with :func:`idealised_sets`; the alternatives vary the default.
+    """
+
+    scenario: Any                  # the resolved ``eha`` scenario (deployable default)
+    default: dict                  # controller -> stats
+    idealised: dict                # controller -> stats, exact sign, no limit, common gain
+    no_limit: dict                 # esosmc, dobtsmc: the default without the actuator limit
     printed_alpha: dict            # tsmc, dobtsmc with the printed alpha order
     esosmc_paper_c: dict           # ESOSMC with the paper's c
-    remark3: dict                  # esosmc, dobtsmc with Remark 3's sign
-    remark3_gain3000: dict
+    remark3_tau_ts: dict           # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
+    remark3_tau_ts_gain3000: dict
     noise_free: dict
     position_noise_only: dict
     pressure_noise_1000: dict
     noise_as_variance: dict
     seeds: dict                    # controller -> [stats per noise seed in SEEDS]
     gain3000: dict
+    gain_common: dict              # DOBTSMC at the common gain controller.gain
     T: dict                        # T -> stats
     T10_gain3000: dict
     eso_b5: dict
@@ -251,7 +302,8 @@ class Measured:
     x0_low_pressures: dict
     variation_nominal: dict
     observer_discrete: dict
-    mc: dict                       # gain -> [stats per random parameter variation]
+    mc: dict                       # DOBTSMC gain -> [stats per random parameter variation], default sign
+    mc_idealised: list             # idealised DOBTSMC over the same variations
 
     @property
     def window(self):
@@ -261,37 +313,56 @@ class Measured:
     def wtxt(self):
         return f"{self.window[0]:g}-{self.window[1]:g} s"
 
+    def spec(self, controller):
+        return self.scenario.specs[controller]
+
+    @property
+    def gain(self):
+        """DOBTSMC's switching gain in the default."""
+        return float(self.spec("dobtsmc").gain)
+
+    @property
+    def common_gain(self):
+        return float(self.scenario.data["controller"]["gain"])
+
     def spread(self, key):
-        """controller -> (min, max) of ``key`` over the noise seeds."""
+        """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
         return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
 
     @property
     def mc_fail(self):
-        """gain -> number of random variations that diverge or leave +-FAIL_BAND."""
-        return {g: sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND) for g, v in self.mc.items()}
+        """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
+        def fails(v):
+            return sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND)
+        return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
 
     def numbers(self):
         """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
-        return {"default": self.default, "printed_alpha": self.printed_alpha, "esosmc_paper_c": self.esosmc_paper_c,
-                "remark3": self.remark3, "remark3_gain3000": self.remark3_gain3000, "noise_free": self.noise_free,
-                "position_noise_only": self.position_noise_only, "pressure_noise_1000": self.pressure_noise_1000,
-                "noise_as_variance": self.noise_as_variance, "gain3000": self.gain3000, "T": self.T,
-                "T10_gain3000": self.T10_gain3000, "eso_b5": self.eso_b5,
-                "x0_equal_pressures": self.x0_equal_pressures, "x0_low_pressures": self.x0_low_pressures,
-                "variation_nominal": self.variation_nominal, "observer_discrete": self.observer_discrete,
-                "mc_fail": self.mc_fail, "seed_spread_x1": self.spread("x1_hw"),
-                "seed_spread_err": self.spread("err_hw")}
+        skip = {"scenario", "seeds", "mc", "mc_idealised"}
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
+        out.update(mc_fail=self.mc_fail, seed_spread_x1=self.spread("x1_hw"), seed_spread_err=self.spread("err_hw"))
+        return out
+
+
+def _run_references(runs):
+    """The idealised reference, the paper's literal Remark 3 and the default without its actuator limit."""
+    sc = runs.base
+    r3 = _remark3_tau_ts_sets(sc)
+    return {
+        "idealised": {c: runs.run(c, idealised_sets(sc), keep=f"{c}_idealised") for c in ("tsmc", "esosmc", "dobtsmc")},
+        "remark3_tau_ts": {c: runs.run(c, r3) for c in ("esosmc", "dobtsmc")},
+        "remark3_tau_ts_gain3000": runs.run("dobtsmc", r3 + ["controller.dobtsmc.gain=3000"]),
+        "no_limit": {c: runs.run(c, ["plant.u_limit=0"]) for c in ("esosmc", "dobtsmc")},
+    }
 
 
 def _run_readings(runs):
-    """The readings the paper leaves open: alpha order, ESOSMC's c, the sign source."""
+    """The readings the paper leaves open: alpha order, ESOSMC's c."""
     alpha_printed = f"controller.alpha=[{', '.join(repr(a) for a in PRINTED_ALPHA)}]"
     paper_c = f"controller.esosmc.c=[{', '.join(repr(c) for c in PAPER_C)}]"
     return {
         "printed_alpha": {c: runs.run(c, [alpha_printed], keep=f"{c}_printed") for c in ("tsmc", "dobtsmc")},
         "esosmc_paper_c": runs.run("esosmc", [paper_c]),
-        "remark3": {c: runs.run(c, ["controller.sign=remark3"]) for c in ("esosmc", "dobtsmc")},
-        "remark3_gain3000": runs.run("dobtsmc", ["controller.sign=remark3", "controller.gain=3000"]),
     }
 
 
@@ -310,10 +381,12 @@ def _run_noise(runs, default):
 
 def _run_settings(runs):
     """The settings the paper does not give: gain, T, ESO, initial state, variation, observer block."""
+    common = float(runs.base.data["controller"]["gain"])
     return {
-        "gain3000": runs.run("dobtsmc", ["controller.gain=3000"]),
+        "gain3000": runs.run("dobtsmc", ["controller.dobtsmc.gain=3000"]),
+        "gain_common": runs.run("dobtsmc", [f"controller.dobtsmc.gain={common!r}"]),
         "T": {T: runs.run("dobtsmc", [f"controller.T={T}"]) for T in (0.1, 10.0)},
-        "T10_gain3000": runs.run("dobtsmc", ["controller.T=10", "controller.gain=3000"]),
+        "T10_gain3000": runs.run("dobtsmc", ["controller.T=10", "controller.dobtsmc.gain=3000"]),
         "eso_b5": runs.run("esosmc", ["observer.eso.b=5"]),
         "x0_equal_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"]),
         "x0_low_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"]),
@@ -322,28 +395,31 @@ def _run_settings(runs):
     }
 
 
-def _run_variations(runs, gain):
-    """DOBTSMC over MC_SEEDS random parameter variations at gain 3000 and at the scenario's gain."""
-    return {g: [runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}", f"controller.gain={g}"])
+def _run_variations(runs, gains):
+    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference."""
+    def over(sets):
+        return [runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets)
                 for s in range(MC_SEEDS)]
-            for g in (3000.0, gain)}
+    return {"mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
+            "mc_idealised": over(idealised_sets(runs.base))}
 
 
 def _measure(runs, say):
     """Run every closed loop the claims and choices need (progress: five steps)."""
     sc = runs.base
-    gain = float(sc.data["controller"]["gain"])
-    say("EHA: default scenario (TSMC, ESOSMC, DOBTSMC)")
+    gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
+    say("EHA: deployable default and idealised reference (TSMC, ESOSMC, DOBTSMC)")
     default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
-    say("EHA: printed alpha order, ESOSMC with the paper's c, Remark-3 sign")
+    references = _run_references(runs)
+    say("EHA: printed alpha order, ESOSMC with the paper's c")
     readings = _run_readings(runs)
     say("EHA: noise readings and noise seeds")
     noise = _run_noise(runs, default)
     say("EHA: switching gain, T, ESO and initial-state alternatives")
     settings = _run_settings(runs)
-    say(f"EHA: {MC_SEEDS} random parameter variations at gain 3000 and {gain:g}")
-    mc = _run_variations(runs, gain)
-    return Measured(scenario=sc, gain=gain, default=default, mc=mc, **readings, **noise, **settings)
+    say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
+    variations = _run_variations(runs, gains)
+    return Measured(scenario=sc, default=default, **references, **readings, **noise, **settings, **variations)
 
 
 def reproduce_eha(out_dir, progress=None) -> dict:
@@ -359,10 +435,13 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     Returns
     -------
     dict
-        ``{"claims": [{"id", "paper", "obtained", "verdict", "note"}, ...],
-        "choices": [str, ...], "figures": [file name, ...], "numbers": {...}}``; the
-        figures are file names inside ``out_dir`` (as :mod:`.reproduce` links them);
-        ``numbers`` holds the measured statistics behind the text (SI units).
+        ``{"claims": [{"id", "paper", "obtained", "verdict", "note", "values"}, ...],
+        "choices": [str, ...], "figures": [file name, ...], "summary": [str, ...],
+        "numbers": {...}}``; each claim's ``obtained`` gives the deployable default's value
+        and the idealised reference's, ``values`` both numbers and the idealised verdict;
+        the verdict is the deployable default's.  The figures are file names inside
+        ``out_dir`` (as :mod:`.reproduce` links them); ``numbers`` holds the measured
+        statistics behind the text (SI units).
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
@@ -372,23 +451,58 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     figures = _figures(out_dir, runs, m.window)
     claims = [make(m).as_dict() for make in CLAIMS]
     return {"claims": claims, "choices": _choices_readings(m) + _choices_settings(m), "figures": figures,
-            "numbers": m.numbers()}
+            "summary": _summary(m), "numbers": m.numbers()}
+
+
+def _deployable_text(m):
+    parts = [f"{LABEL[c]} {sign_text(m.spec(c))}, gain {m.spec(c).gain:g}" for c in ("dobtsmc", "esosmc", "tsmc")]
+    lim = m.spec("dobtsmc").u_limit
+    return "; ".join(parts) + (f"; |u| <= {lim:g} V" if lim else "; no actuator limit")
+
+
+def _summary(m):
+    """What the EHA verdicts are based on (a paragraph of the report)."""
+    return [
+        "Every EHA claim shows two values. **Deployable** (the built-in `eha` scenario, the verdict's basis): "
+        f"sgn(sigma) from measured signals only ({_deployable_text(m)}). **Idealised** reference (the former "
+        "default): the exact sgn(sigma) of eq. (49) with the noise-free x3' of the simulated plant, which no sensor "
+        f"gives, no actuator limit and the common gain {m.common_gain:g} for every controller "
+        f"(`{' '.join('--set ' + s for s in idealised_sets(m.scenario))}`). The verdict uses the deployable "
+        "default; the note gives the idealised verdict by the same rule.",
+    ]
 
 
 # ----------------------------------------------------------------------------- the claims
-def _claim(cid, obtained, judged, note):
-    return Claim(cid, paper_statement(cid), obtained, judged, note)
+LABEL = {"tsmc": "TSMC", "esosmc": "ESOSMC", "dobtsmc": "DOBTSMC"}
+
+
+def _claim(cid, m, text, judge, note):
+    """One claim: ``text(S)`` and ``judge(S) -> (verdict, ratio or None)`` on the deployable default and the
+    idealised reference (S: controller -> stats); the verdict is the deployable default's."""
+    v, r = judge(m.default)
+    vi, ri = judge(m.idealised)
+    ideal = f" Idealised reference: {vi}" + (f" (ratio {ri:.2g})" if ri is not None else "") + "."
+    values = {"verdict_uses": "deployable", "idealised_verdict": vi}
+    if r is not None:
+        values.update(deployable_ratio=r, idealised_ratio=ri)
+    return Claim(cid, paper_statement(cid), f"deployable: {text(m.default)} | idealised: {text(m.idealised)}",
+                 v, (_tol_note(r) + ". " if r is not None else "") + note + ideal, values)
+
+
+def _factor(key, controller, paper):
+    """judge(S): the factor-TOL_FACTOR rule on S[controller][key] against the paper's value."""
+    return lambda S: _verdict(S[controller][key], paper)
 
 
 def _claim_tsmc_fails(m):
-    sc, ts, ds, pf = m.scenario, m.default["tsmc"], m.default["dobtsmc"], m.printed_alpha["tsmc"]
-    fails = ts["diverged"] or ts["x1_hw"] >= float(sc.x0[0])
+    x0 = float(m.scenario.x0[0])
+    pf = m.printed_alpha["tsmc"]
     return _claim(
-        "eha.tsmc_fails",
-        f"TSMC: |x1| up to {_mm(ts['x1_hw'])} in {m.wtxt} (stroke end {_mm(eha_plant.STROKE)}; |x| max over the run "
-        f"{_mm(ts['x_max'])}), DOBTSMC +-{_mm(ds['x1_hw'])}",
-        verdict(fails),
-        f"criterion: not stabilised = |x1| in the window at least x(0) = {_mm(sc.x0[0])} (it ends farther out than it "
+        "eha.tsmc_fails", m,
+        lambda S: (f"TSMC: |x1| up to {_mm(S['tsmc']['x1_hw'])} in {m.wtxt} (stroke end {_mm(eha_plant.STROKE)}; "
+                   f"|x| max over the run {_mm(S['tsmc']['x_max'])}), DOBTSMC +-{_mm(S['dobtsmc']['x1_hw'])}"),
+        lambda S: (verdict(S["tsmc"]["diverged"] or S["tsmc"]["x1_hw"] >= x0), None),
+        f"criterion: not stabilised = |x1| in the window at least x(0) = {_mm(x0)} (it ends farther out than it "
         f"started). TSMC has no estimate of d1 (eq. 14): the position is pushed into the end stops. Printed alpha "
         f"order: TSMC |x1| up to {_mm(pf['x1_hw'])}.")
 
@@ -396,136 +510,134 @@ def _claim_tsmc_fails(m):
 def _claim_band_esosmc(m):
     # 3.5 mm read as the half-width +-3.5 mm: "10 times" the +-0.3 mm of DOBTSMC
     es, e_paper, spread = m.default["esosmc"], m.esosmc_paper_c, m.spread("x1_hw")
-    v, r = _verdict(es["x1_hw"], 3.5e-3)
     return _claim(
-        "eha.band.esosmc",
-        f"ESOSMC (retuned surface c = {m.scenario.data['controller']['esosmc']['c']}): x1 in "
-        f"[{_mm(es['x1_band'][0])}, {_mm(es['x1_band'][1])}] over {m.wtxt}, +-{_mm(es['x1_hw'])}; with the paper's c: "
-        + ("diverged" if e_paper["diverged"] else f"+-{_mm(e_paper['x1_hw'])}"),
-        v,
-        f"{_tol_note(r)}; 3.5 mm read as +-3.5 mm (as a full width, ratio {es['x1_hw'] * 2 / 3.5e-3:.2g}). "
-        f"The paper's c = {PAPER_C} make ESOSMC's linear surface fail (x1 reaches "
-        f"{'divergence' if e_paper['diverged'] else _mm(e_paper['x1_hw'])}: static gain c3/c1 = 0.86 m per m/s^2 of "
-        f"ESO error); the value compared is the retuned surface's (choice). Noise seeds 0-4: "
-        f"+-{_mm(spread['esosmc'][0])} to +-{_mm(spread['esosmc'][1])}. Remark-3 sign: "
-        f"+-{_mm(m.remark3['esosmc']['x1_hw'])}.")
+        "eha.band.esosmc", m,
+        lambda S: (f"ESOSMC x1 in [{_mm(S['esosmc']['x1_band'][0])}, {_mm(S['esosmc']['x1_band'][1])}] over "
+                   f"{m.wtxt}, +-{_mm(S['esosmc']['x1_hw'])}"),
+        _factor("x1_hw", "esosmc", 3.5e-3),
+        f"3.5 mm read as +-3.5 mm (as a full width, ratio {es['x1_hw'] * 2 / 3.5e-3:.2g}). Retuned surface c = "
+        f"{m.scenario.data['controller']['esosmc']['c']} (choice): the paper's c = {PAPER_C} make ESOSMC's linear "
+        f"surface fail (x1 reaches {'divergence' if e_paper['diverged'] else _mm(e_paper['x1_hw'])}: static gain "
+        f"c3/c1 = 0.86 m per m/s^2 of ESO error). Noise seeds 0-4: +-{_mm(spread['esosmc'][0])} to "
+        f"+-{_mm(spread['esosmc'][1])}. Remark 3 with the paper's tau = Ts (idealised otherwise): "
+        f"+-{_mm(m.remark3_tau_ts['esosmc']['x1_hw'])}.")
 
 
 def _claim_band_dobtsmc(m):
-    ds, es, pd, rd = m.default["dobtsmc"], m.default["esosmc"], m.printed_alpha["dobtsmc"], m.remark3["dobtsmc"]
-    spread = m.spread("x1_hw")
-    v, r = _verdict(ds["x1_hw"], 0.3e-3)
-    ratio_e_d = es["x1_hw"] / ds["x1_hw"]
+    pd, rd, spread = m.printed_alpha["dobtsmc"], m.remark3_tau_ts["dobtsmc"], m.spread("x1_hw")
+    r = m.default["dobtsmc"]["x1_hw"] / 0.3e-3
+    ratio_e_d = m.default["esosmc"]["x1_hw"] / m.default["dobtsmc"]["x1_hw"]
     return _claim(
-        "eha.band.dobtsmc",
-        f"+-{_mm(ds['x1_hw'])} (x1 in [{_mm(ds['x1_band'][0])}, {_mm(ds['x1_band'][1])}] over {m.wtxt}); "
-        f"ESOSMC/DOBTSMC = {ratio_e_d:.3g}",
-        v,
-        f"{_tol_note(r)}. Ours is {'tighter' if r < 1 else 'wider'} than the paper's; the ranking (DOBTSMC much more "
+        "eha.band.dobtsmc", m,
+        lambda S: (f"+-{_mm(S['dobtsmc']['x1_hw'])} (x1 in [{_mm(S['dobtsmc']['x1_band'][0])}, "
+                   f"{_mm(S['dobtsmc']['x1_band'][1])}] over {m.wtxt}); ESOSMC/DOBTSMC = "
+                   f"{S['esosmc']['x1_hw'] / S['dobtsmc']['x1_hw']:.3g}"),
+        _factor("x1_hw", "dobtsmc", 0.3e-3),
+        f"Ours is {'tighter' if r < 1 else 'wider'} than the paper's; the ranking (DOBTSMC much more "
         f"precise than ESOSMC, paper: 10 times) holds with a factor {ratio_e_d:.3g}. Noise seeds 0-4: "
         f"+-{_mm(spread['dobtsmc'][0])} to +-{_mm(spread['dobtsmc'][1])}. Printed alpha order: x1 in "
-        f"[{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] (does not converge). Remark-3 sign "
-        f"(same gain): +-{_mm(rd['x1_hw'])}, {_verdict(rd['x1_hw'], 0.3e-3)[0]} by the same "
+        f"[{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] (does not converge). Remark 3 with the paper's tau = Ts "
+        f"(idealised otherwise): +-{_mm(rd['x1_hw'])}, {_verdict(rd['x1_hw'], 0.3e-3)[0]} by the same "
         f"rule (ratio {rd['x1_hw'] / 0.3e-3:.3g}).")
 
 
 def _claim_vel_dobtsmc(m):
-    ds = m.default["dobtsmc"]
-    v, r = _verdict(ds["x2_hw"], 2.3e-3)
     return _claim(
-        "eha.vel.dobtsmc", f"+-{ds['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}", v,
-        f"{_tol_note(r)}. Printed alpha order: +-{m.printed_alpha['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s; Remark-3 sign: "
-        f"+-{m.remark3['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.")
+        "eha.vel.dobtsmc", m, lambda S: f"+-{S['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}",
+        _factor("x2_hw", "dobtsmc", 2.3e-3),
+        f"Printed alpha order: +-{m.printed_alpha['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s; Remark 3 with tau = Ts: "
+        f"+-{m.remark3_tau_ts['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.")
+
+
+def _judge_with_peak(key, paper, peak):
+    """The factor rule on ESOSMC's band, and ESOSMC's transient peak of ``peak`` above DOBTSMC's."""
+    def judge(S):
+        v, r = _verdict(S["esosmc"][key], paper)
+        return (v if S["esosmc"][peak] > S["dobtsmc"][peak] else verdict(False)), r
+    return judge
 
 
 def _claim_vel_esosmc(m):
     es, ds = m.default["esosmc"], m.default["dobtsmc"]
-    v, r = _verdict(es["x2_hw"], 5e-3)
-    peak_ok = es["x2_peak"] > ds["x2_peak"]
     return _claim(
-        "eha.vel.esosmc",
-        f"+-{es['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}; transient peak |x2| ESOSMC {es['x2_peak'] * 1e3:.3g} mm/s vs "
-        f"DOBTSMC {ds['x2_peak'] * 1e3:.3g} mm/s",
-        v if peak_ok else verdict(False),
-        f"{_tol_note(r)}; the 'larger peak in the transient' part is "
-        f"{verdict(peak_ok)} (peak over the whole run from x = 50 mm). "
-        f"Remark-3 sign: +-{m.remark3['esosmc']['x2_hw'] * 1e3:.3g} mm/s.")
+        "eha.vel.esosmc", m,
+        lambda S: (f"+-{S['esosmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}; transient peak |x2| ESOSMC "
+                   f"{S['esosmc']['x2_peak'] * 1e3:.3g} mm/s vs DOBTSMC {S['dobtsmc']['x2_peak'] * 1e3:.3g} mm/s"),
+        _judge_with_peak("x2_hw", 5e-3, "x2_peak"),
+        f"The 'larger peak in the transient' part is {verdict(es['x2_peak'] > ds['x2_peak'])} (peak over the whole "
+        f"run from x = 50 mm). Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['x2_hw'] * 1e3:.3g} mm/s.")
 
 
 def _claim_x3_mirrors_d1(m):
-    ds, es, pd = m.default["dobtsmc"], m.default["esosmc"], m.printed_alpha["dobtsmc"]
-    ok = ds["corr_x3_d1"] < MIRROR_CORR and ds["mirror_resid"] < MIRROR_RESID
+    ds = m.default["dobtsmc"]
     return _claim(
-        "eha.x3_mirrors_d1",
-        f"DOBTSMC over {m.wtxt}: corr(x3, d1) = {ds['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) = "
-        f"{ds['mirror_resid']:.2e}; ESOSMC: {es['corr_x3_d1']:.4f}, {es['mirror_resid']:.2e}",
-        verdict(ok),
+        "eha.x3_mirrors_d1", m,
+        lambda S: (f"DOBTSMC over {m.wtxt}: corr(x3, d1) = {S['dobtsmc']['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) "
+                   f"= {S['dobtsmc']['mirror_resid']:.2e}; ESOSMC: {S['esosmc']['corr_x3_d1']:.4f}, "
+                   f"{S['esosmc']['mirror_resid']:.2e}"),
+        lambda S: (verdict(S["dobtsmc"]["corr_x3_d1"] < MIRROR_CORR and S["dobtsmc"]["mirror_resid"] < MIRROR_RESID),
+                   None),
         f"criterion: corr < {MIRROR_CORR} and relative residual < {MIRROR_RESID}. x2' = x3 + d1 and x2 -> ~0 force "
         f"x3 = -d1 (eq. 46, as eq. 41 in Sec. 4.1); |d1| reaches {ds['d1_hw']:.3g} m/s^2. Printed alpha order: "
-        f"corr {pd['corr_x3_d1']:.4f}.")
+        f"corr {m.printed_alpha['dobtsmc']['corr_x3_d1']:.4f}.")
 
 
 def _claim_u_esosmc(m):
     es, ds = m.default["esosmc"], m.default["dobtsmc"]
-    v, r = _verdict(es["u_hw"], 0.5)
-    upeak_ok = es["u_peak"] > ds["u_peak"]
     return _claim(
-        "eha.u.esosmc",
-        f"+-{es['u_hw']:.3g} V over {m.wtxt}; transient peak |u| ESOSMC {es['u_peak']:.3g} V vs DOBTSMC "
-        f"{ds['u_peak']:.3g} V",
-        v if upeak_ok else verdict(False),
-        f"{_tol_note(r)}; the 'larger transient peaking' part is {verdict(upeak_ok)}. "
-        f"Remark-3 sign: +-{m.remark3['esosmc']['u_hw']:.3g} V.")
+        "eha.u.esosmc", m,
+        lambda S: (f"+-{S['esosmc']['u_hw']:.3g} V over {m.wtxt}; transient peak |u| ESOSMC "
+                   f"{S['esosmc']['u_peak']:.3g} V vs DOBTSMC {S['dobtsmc']['u_peak']:.3g} V"),
+        _judge_with_peak("u_hw", 0.5, "u_peak"),
+        f"The 'larger transient peaking' part is {verdict(es['u_peak'] > ds['u_peak'])}; with the "
+        f"actuator limit ESOSMC's peak is the limit itself (without it: {m.no_limit['esosmc']['u_peak']:.3g} V). "
+        f"Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['u_hw']:.3g} V.")
 
 
 def _claim_u_dobtsmc(m):
-    ds = m.default["dobtsmc"]
-    v, r = _verdict(ds["u_hw"], 0.3)
     return _claim(
-        "eha.u.dobtsmc", f"+-{ds['u_hw']:.3g} V over {m.wtxt}", v,
-        f"{_tol_note(r)}. Printed alpha order: +-{m.printed_alpha['dobtsmc']['u_hw']:.3g} V; Remark-3 sign: "
-        f"+-{m.remark3['dobtsmc']['u_hw']:.3g} V.")
+        "eha.u.dobtsmc", m, lambda S: f"+-{S['dobtsmc']['u_hw']:.3g} V over {m.wtxt}", _factor("u_hw", "dobtsmc", 0.3),
+        f"Printed alpha order: +-{m.printed_alpha['dobtsmc']['u_hw']:.3g} V; Remark 3 with tau = Ts: "
+        f"+-{m.remark3_tau_ts['dobtsmc']['u_hw']:.3g} V.")
 
 
 def _claim_est_err_dob(m):
-    sc, ds, es, err_spread = m.scenario, m.default["dobtsmc"], m.default["esosmc"], m.spread("err_hw")
-    v, r = _verdict(ds["err_hw"], 0.6)
+    sc, err_spread = m.scenario, m.spread("err_hw")
     return _claim(
-        "eha.est_err.dob",
-        f"+-{ds['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {ds['err_rms']:.3g}); DOB/ESO = "
-        f"{ds['err_hw'] / es['err_hw']:.2g} (paper 0.5)",
-        v,
-        f"{_tol_note(r)}. The error is the pressure noise: x3 = (P1 A1 - P2 A2)/m carries "
+        "eha.est_err.dob", m,
+        lambda S: (f"+-{S['dobtsmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['dobtsmc']['err_rms']:.3g}); "
+                   f"DOB/ESO = {S['dobtsmc']['err_hw'] / S['esosmc']['err_hw']:.2g} (paper 0.5)"),
+        _factor("err_hw", "dobtsmc", 0.6),
+        f"The error is the pressure noise: x3 = (P1 A1 - P2 A2)/m carries "
         f"{3500 * math.hypot(sc.pn[1], sc.pn[2]) / sc.pn[0]:.2f} m/s^2 of noise per sample and enters eq. (48) "
         f"directly; without noise +-{m.noise_free['dobtsmc']['err_hw']:.2g}, with position noise only "
         f"+-{m.position_noise_only['dobtsmc']['err_hw']:.2g}, with 1000 Pa pressure noise "
         f"+-{m.pressure_noise_1000['err_hw']:.2g} m/s^2 (the paper's "
         f"0.6 fits ~1000 Pa, not 3500 Pa, as a standard deviation). Noise seeds 0-4: +-{err_spread['dobtsmc'][0]:.3g}"
         f" to +-{err_spread['dobtsmc'][1]:.3g}. The paper's 'two-fold smaller than the ESO' is not reproduced "
-        f"either: our ESO (our a1, a2, b) is at +-{es['err_hw']:.3g}. Printed alpha order: "
+        f"either: our ESO (our a1, a2, b) is at +-{m.default['esosmc']['err_hw']:.3g}. Printed alpha order: "
         f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.")
 
 
 def _claim_est_err_eso(m):
-    es = m.default["esosmc"]
-    v, r = _verdict(es["err_hw"], 1.2)
     return _claim(
-        "eha.est_err.eso", f"+-{es['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {es['err_rms']:.3g})", v,
-        f"{_tol_note(r)}. ESO gains are our choice (not given). Without noise "
-        f"+-{m.noise_free['esosmc']['err_hw']:.2g} "
+        "eha.est_err.eso", m,
+        lambda S: f"+-{S['esosmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['esosmc']['err_rms']:.3g})",
+        _factor("err_hw", "esosmc", 1.2),
+        f"ESO gains are our choice (not given). Without noise +-{m.noise_free['esosmc']['err_hw']:.2g} "
         f"(lag of eq. 39 behind the friction term), so the ESO error is mostly lag, the DOB error mostly noise. "
         f"b = 5 instead of 20: +-{m.eso_b5['err_hw']:.3g}.")
 
 
 def _claim_pressures(m):
-    ds, es, x0_eq, x0_low = m.default["dobtsmc"], m.default["esosmc"], m.x0_equal_pressures, m.x0_low_pressures
-    okp = ds["p1_below_p2"] and ds["pressures_in_range"]
+    x0_eq, x0_low = m.x0_equal_pressures, m.x0_low_pressures
     return _claim(
-        "eha.pressures",
-        f"DOBTSMC: P1 in [{ds['P1'][0] / 1e5:.4g}, {ds['P1'][1] / 1e5:.4g}] bar, P2 in [{ds['P2'][0] / 1e5:.4g}, "
-        f"{ds['P2'][1] / 1e5:.4g}] bar, P1 < P2 at every sample: {ds['p1_below_p2']}; ESOSMC: P1 < P2 at every "
-        f"sample: {es['p1_below_p2']}",
-        verdict(okp),
+        "eha.pressures", m,
+        lambda S: (f"DOBTSMC: P1 in [{S['dobtsmc']['P1'][0] / 1e5:.4g}, {S['dobtsmc']['P1'][1] / 1e5:.4g}] bar, "
+                   f"P2 in [{S['dobtsmc']['P2'][0] / 1e5:.4g}, {S['dobtsmc']['P2'][1] / 1e5:.4g}] bar, P1 < P2 at "
+                   f"every sample: {S['dobtsmc']['p1_below_p2']}; ESOSMC: P1 < P2 at every sample: "
+                   f"{S['esosmc']['p1_below_p2']}"),
+        lambda S: (verdict(S["dobtsmc"]["p1_below_p2"] and S["dobtsmc"]["pressures_in_range"]), None),
         "criterion: P1 < P2 at every sample and both in [0, 150 bar]. It depends on our initial pressure level "
         "(x0: P2 = 30 bar, P1 = P2 A2/A1): the loop holds x3 = -d1, |d1| <= ~130 m/s^2, i.e. |P1 A1 - P2 A2| <= "
         "~1.2 kN, so P1 < P2 follows when P2 > ~17 bar; the paper's reason (A1 > A2) alone does not imply it. "
@@ -540,9 +652,10 @@ CLAIMS = (_claim_tsmc_fails, _claim_band_esosmc, _claim_band_dobtsmc, _claim_vel
 
 # ----------------------------------------------------------------------------- the choices
 def _choices_readings(m):
-    """How we read the paper where it is ambiguous: noise, alpha, sgn(sigma)."""
-    ds, nv, pd, rm, rl = (m.default["dobtsmc"], m.noise_as_variance, m.printed_alpha["dobtsmc"], m.remark3,
-                          m.remark3_gain3000)
+    """How we read the paper where it is ambiguous (noise, alpha) and the sign source."""
+    ds, di, nv, pd, rm, rl = (m.default["dobtsmc"], m.idealised["dobtsmc"], m.noise_as_variance,
+                              m.printed_alpha["dobtsmc"], m.remark3_tau_ts, m.remark3_tau_ts_gain3000)
+    es, ei = m.default["esosmc"], m.idealised["esosmc"]
     return [
         "Noise: the paper's 'covariance {0.0005 m, 3500 Pa, 3500 Pa}' is read as standard deviations; velocity is "
         f"measured noise-free. Read as variances (position std 22 mm, pressure std 59 Pa): DOBTSMC x1 in "
@@ -552,28 +665,46 @@ def _choices_readings(m):
         f"alpha: eq. (37) order alpha = [1/7, 1/5, 1/3] (default) instead of the printed [1/3, 1/5, 1/7]. Printed "
         f"order: DOBTSMC x1 stays in [{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] over "
         f"{m.wtxt} (no convergence, against Fig. 8); eq.-37 order: +-{_mm(ds['x1_hw'])}.",
-        f"sgn(sigma): the exact sigma of eq. (49) (x3' noise-free from the simulated plant), as eqs. (50)-(51) with "
-        f"(22)-(23) state. Remark 3's sgn(h(t) - h(t - Ts)) at the same gain: DOBTSMC +-{_mm(rm['dobtsmc']['x1_hw'])},"
-        f" +-{rm['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s, +-{rm['dobtsmc']['u_hw']:.3g} V; ESOSMC "
-        f"+-{_mm(rm['esosmc']['x1_hw'])}; at gain 3000 DOBTSMC "
+        f"sgn(sigma), deployable default: {_deployable_text(m)} (study eha-sensing, docs/sensing.md). DOBTSMC "
+        f"+-{_mm(ds['x1_hw'])}, +-{ds['x2_hw'] * 1e3:.3g} mm/s, +-{ds['u_hw']:.3g} V; ESOSMC +-{_mm(es['x1_hw'])}, "
+        f"+-{es['x2_hw'] * 1e3:.3g} mm/s, +-{es['u_hw']:.3g} V. Idealised reference (exact sigma of eq. 49 with "
+        f"x3' noise-free from the simulated plant, as eqs. (50)-(51) with (22)-(23) state; no limit; gain "
+        f"{m.common_gain:g}): DOBTSMC +-{_mm(di['x1_hw'])}, +-{di['x2_hw'] * 1e3:.3g} mm/s, +-{di['u_hw']:.3g} V; "
+        f"ESOSMC +-{_mm(ei['x1_hw'])}. Remark 3 with the paper's tau = Ts at gain {m.common_gain:g}: DOBTSMC "
+        f"+-{_mm(rm['dobtsmc']['x1_hw'])}, +-{rm['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s, "
+        f"+-{rm['dobtsmc']['u_hw']:.3g} V; ESOSMC +-{_mm(rm['esosmc']['x1_hw'])}; at gain 3000 DOBTSMC "
         + ("diverges" if rl["diverged"] else f"+-{_mm(rl['x1_hw'])}")
-        + " (the pressure noise makes the increment of h mostly noise).",
+        + " (the pressure noise makes the one-sample increment of h mostly noise; a lag of m samples averages it).",
     ]
+
+
+def _choice_gain(m):
+    gain, ds, mc_fail = m.gain, m.default["dobtsmc"], m.mc_fail
+    mc_mid = {g: float(np.median([s["x1_hw"] for s in v if not s["diverged"]] or [math.nan])) for g, v in m.mc.items()}
+    per_gain = ", ".join(f"{mc_fail[g]}/{MC_SEEDS} at gain {g:g} (median +-{_mm(mc_mid[g])})" for g in m.mc)
+    return (
+        f"Switching gain rho2 + kT + eta: DOBTSMC {gain:g}, ESOSMC {m.spec('esosmc').gain:g}, TSMC "
+        f"{m.spec('tsmc').gain:g} (common controller.gain) with T = {m.scenario.data['controller']['T']:g}. Design "
+        f"rule of eq. (7) after the transient: >= ~2.7e3. DOBTSMC with the listed variation: gain 3000 gives "
+        f"+-{_mm(m.gain3000['x1_hw'])}, {m.common_gain:g} gives +-{_mm(m.gain_common['x1_hw'])} (default "
+        f"+-{_mm(ds['x1_hw'])}). Over {MC_SEEDS} random +-5 % parameter variations the runs that leave "
+        f"+-{_mm(FAIL_BAND)}: {per_gain}; idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
+        "residual ~ dk x2 in the matched disturbance needs a large gain in the transient, and the deployable sign "
+        "(m samples old) is less robust to it than the exact one.")
 
 
 def _choices_settings(m):
     """The settings the paper does not give, each with its measured effect."""
     sc, gain, ds, es = m.scenario, m.gain, m.default["dobtsmc"], m.default["esosmc"]
-    mc_fail, spread = m.mc_fail, m.spread("x1_hw")
-    mc_mid = {g: float(np.median([s["x1_hw"] for s in v if not s["diverged"]] or [math.nan])) for g, v in m.mc.items()}
+    spread, nl = m.spread("x1_hw"), m.no_limit
     x0_eq, x0_low, e_paper = m.x0_equal_pressures, m.x0_low_pressures, m.esosmc_paper_c
     return [
-        f"Switching gain rho2 + kT + eta = {gain:g} with T = {sc.data['controller']['T']:g}. Design rule of eq. (7) "
-        f"after the transient: >= ~2.7e3. With the listed variation gain 3000 gives +-{_mm(m.gain3000['x1_hw'])} "
-        f"(default +-{_mm(ds['x1_hw'])}); over {MC_SEEDS} random +-5 % parameter variations "
-        f"{mc_fail[3000.0]}/{MC_SEEDS} runs leave +-{_mm(FAIL_BAND)} at gain 3000 and {mc_fail[gain]}/{MC_SEEDS} at "
-        f"{gain:g} (median band +-{_mm(mc_mid[3000.0])} vs +-{_mm(mc_mid[gain])}): a stiffness residual ~ dk x2 "
-        "in the matched disturbance needs the larger gain in the transient.",
+        f"Actuator limit |u| <= {m.spec('dobtsmc').u_limit:g} V (a servo-drive command; the paper gives none). "
+        f"DOBTSMC peaks at {ds['u_peak']:.3g} V and never reaches it (without it: band +-{_mm(nl['dobtsmc']['x1_hw'])},"
+        f" settle {nl['dobtsmc']['settle_s']:.3g} s vs {ds['settle_s']:.3g} s); ESOSMC's transient peak "
+        f"{nl['esosmc']['u_peak']:.3g} V is clipped (transient |x2| peak {nl['esosmc']['x2_peak'] * 1e3:.3g} -> "
+        f"{es['x2_peak'] * 1e3:.3g} mm/s, band +-{_mm(nl['esosmc']['x1_hw'])} -> +-{_mm(es['x1_hw'])}).",
+        _choice_gain(m),
         f"T = {sc.data['controller']['T']:g} (not given): T = 0.1 gives +-{_mm(m.T[0.1]['x1_hw'])}, T = 10 gives "
         f"+-{_mm(m.T[10.0]['x1_hw'])} at gain {gain:g} and "
         + ("diverges" if m.T10_gain3000["diverged"] else f"+-{_mm(m.T10_gain3000['x1_hw'])}")
@@ -587,10 +718,9 @@ def _choices_settings(m):
         + ".",
         f"Initial state x0 = [50 mm, 0, {sc.x0[2] / 1e5:.4g} bar, {sc.x0[3] / 1e5:.4g} bar] (x3(0) = 0). "
         f"DOBTSMC enters and stays in +-{_mm(float(sc.data['metrics']['settle_band']))} at t = {ds['settle_s']:.3g} s. "
-        f"From "
-        f"P1 = P2 = 30 bar: band +-{_mm(x0_eq['x1_hw'])}, P1 < P2 at {100 * x0_eq.get('p1_below_p2_frac', 0):.1f} % "
-        f"of the samples; from 6.4/10 bar: band +-{_mm(x0_low['x1_hw'])}, "
-        f"{100 * x0_low.get('p1_below_p2_frac', 0):.1f} %.",
+        f"From P1 = P2 = 30 bar: band +-{_mm(x0_eq['x1_hw'])}, P1 < P2 at "
+        f"{100 * x0_eq.get('p1_below_p2_frac', 0):.1f} % of the samples; from 6.4/10 bar: band "
+        f"+-{_mm(x0_low['x1_hw'])}, {100 * x0_low.get('p1_below_p2_frac', 0):.1f} %.",
         f"Simulated time t_end = {sc.t_end:g} s, metrics over the last half ({m.wtxt}).",
         "Parameter variation 'listed' (Table 4 as printed, every variance '+'): the listed variances are nearly "
         "proportional (A1, A2, V10, V20, m, D1 all +~5 %), so A/m, A/V and D/m change by < 0.1 % and the plant "
@@ -599,7 +729,7 @@ def _choices_settings(m):
         f"Observer integrated with the plant in the RK4 stages (continuous block); as a discrete block (forward "
         f"Euler at 1 ms): DOBTSMC +-{_mm(m.observer_discrete['x1_hw'])}, DOB error "
         f"+-{m.observer_discrete['err_hw']:.3g} m/s^2.",
-        f"Verdict tolerance: factor {TOL_FACTOR:g} on each quantitative value; noise seeds 0-4 move the DOBTSMC band "
-        f"between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band between "
-        f"+-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
+        f"Verdict tolerance: factor {TOL_FACTOR:g} on each quantitative value; noise seeds 0-4 move the deployable "
+        f"DOBTSMC band between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band "
+        f"between +-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
     ]

@@ -72,7 +72,9 @@ def render_report(sections, claims):
            "Each claim of `claims.toml` beside what we obtain; verdicts are `reproduced`, `not reproduced` "
            "(with the reason) or `not comparable`.", "", "## Claims", "", _table(claims), ""]
     for part, sec in sections.items():
-        out += [f"## {titles[part]}", "", "### Choices where the paper is silent (and their measured effect)", ""]
+        out += [f"## {titles[part]}", ""]
+        out += [line for para in sec.get("summary", []) for line in (para, "")]
+        out += ["### Choices where the paper is silent (and their measured effect)", ""]
         out += [f"- {c}" for c in sec["choices"]]
         out += ["", "### Figures", ""]
         out += [f"![{f}]({part}/{f})" for f in sec["figures"]]
