@@ -116,7 +116,7 @@ def test_user_plant_position_only_like_the_builtin():
 
 
 def test_eha_position_only_runs_with_the_defaults_of_the_output_observer():
-    sc = load_scenario("eha", OUT + ["controller.sign=remark3", "noise.level=[0, 0, 0, 0]", "sim.t_end=20"])
+    sc = load_scenario("eha", OUT + ["noise.level=[0, 0, 0, 0]", "sim.t_end=20"])  # the deployable default sign
     res = simulate(sc, "dobtsmc")
     assert np.abs(res["x1"][res.t >= 15]).max() < 1e-4  # 0.1 mm without noise (measured: < 1 um)
 
