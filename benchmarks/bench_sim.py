@@ -120,12 +120,15 @@ def bare_loop(repeats: int) -> dict:
         rec = np.zeros((sc.nsteps + 1, 1 + len(signal_names(sc, spec))))
         slots = spec.layout.state_slots(spec.mode)
         nhat = spec.layout.nch if spec.kind != "tsmc" else 0
+        quant = np.ascontiguousarray(sc.quantum)
+        delay = int(sim["delay"])
         runs = []
         for _ in range(repeats + 1):
+            state = eng.new_state(sc.x0, s0, len(sc.switch_on), delay)
             t = time.perf_counter()
-            eng.run(sc.x0, sc.p, pn, sc.switch_on, dc, pc, s0, sc.dt, sc.nsteps, int(sim["substeps"]), noise,
-                    np.ascontiguousarray(sc.quantum), int(sim["delay"]), False, sim["integral"] == "rk4", rec, 1,
-                    slots, nhat)
+            eng.run(state, (sc.p, pn, sc.switch_on, dc), (noise, quant), pc,
+                    (sc.dt, sc.nsteps, int(sim["substeps"]), delay), (False, sim["integral"] == "rk4"),
+                    (rec, 1, slots, nhat), 0, sc.nsteps + 1, 0)  # one piece: the loop alone
             runs.append((time.perf_counter() - t) / sc.nsteps * 1e9)
         out[c] = round(statistics.median(runs[1:]), 1)
     return out

@@ -91,6 +91,35 @@ def test_user_plant_file_compiles_like_the_builtin():
     assert np.array_equal(a.data, b.data)
 
 
+@pytest.mark.parametrize("sets", [
+    ["noise.level=[0.01, 0.02]", "sim.delay=2", "sim.record_every=3", "noise.quantum=[0.001, 0.0]"],
+    ["sim.observer=discrete", "sim.substeps=3"],
+    ["sim.integral=rk4"],
+])
+def test_a_run_in_pieces_is_the_run_in_one_piece(monkeypatch, sets):
+    # Ctrl-C needs the compiled loop to return to Python now and then (sim.engine.run_in_chunks):
+    # any piece size, even one that does not divide the run or record_every, gives the same bits.
+    from dobtsmc.sim import engine
+    sc = load_scenario("numerical", ["sim.t_end=0.5"] + sets)
+    whole = simulate(sc, "dobtsmc")
+    for chunk in (1, 7, 1000):
+        monkeypatch.setattr(engine, "CHUNK_SUBSTEPS", chunk * int(sc.data["sim"]["substeps"]))
+        assert np.array_equal(simulate(sc, "dobtsmc").data, whole.data, equal_nan=True), chunk
+
+
+def test_cancel_stops_a_run_between_pieces():
+    import threading
+    import time
+    sc = load_scenario("numerical", ["sim.t_end=2000", "sim.record_every=1000"])  # ~1 min of compiled loop
+    simulate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")  # compiled (or loaded) before timing
+    cancel = threading.Event()
+    threading.Timer(0.3, cancel.set).start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        simulate(sc, "dobtsmc", cancel=cancel)
+    assert time.perf_counter() - t0 < 0.3 + 0.5
+
+
 def test_determinism_under_a_seed():
     sets = ["noise.level=[0.01, 0.01]", "sim.t_end=3", "noise.seed=7"]
     a = simulate(load_scenario("numerical", sets), "dobtsmc")

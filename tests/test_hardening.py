@@ -416,6 +416,35 @@ def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
     assert err.count("interrupted") == 1 and "Traceback" not in err and "--resume" in err, err
 
 
+def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from dobtsmc import simulate
+
+    simulate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")  # the engine is compiled: the loop runs
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--controller", "dobtsmc",
+                             "--set", "sim.t_end=5000", "--set", "sim.record_every=1000", "--no-plots", "--out",
+                             str(out)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        time.sleep(4.0)  # imported and inside the compiled loop (5 * 10^7 samples: tens of seconds)
+        assert proc.poll() is None
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        t0 = time.time()
+        rc = proc.wait(timeout=30)
+        took = time.time() - t0
+        err = proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+    assert rc == 130 and took < 1.5, (rc, took, err)
+    assert one_line(err) and "interrupted" in err, err
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]
+
+
 def test_sweep_series_as_parquet_read_back(tmp_path):
     from dobtsmc import SimulationResult
 

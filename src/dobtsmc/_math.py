@@ -11,7 +11,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def sgn(s):
     """Sign with ``sgn(0) = 0`` (and ``sgn(nan) = 0``)."""
     if s > 0.0:
@@ -21,7 +21,7 @@ def sgn(s):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def spow(s, a):
     """Signed power ``|s|**a * sgn(s)``, the paper's ``|*|^a sign(*)``.
 

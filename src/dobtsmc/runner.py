@@ -62,11 +62,11 @@ def _first_run(scenario, name, log):
             timer.cancel()
 
 
-def _simulate(scenario, name):
+def _simulate(scenario, name, cancel=None):
     """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line, and a
     divergence caused by a disturbance that is itself infinite named as such."""
     try:
-        return simulate(scenario, name)
+        return simulate(scenario, name, cancel=cancel)
     except SimulationDiverged as exc:
         cause = infinite_disturbance(scenario, exc.t)
         if cause is None:
@@ -156,8 +156,13 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
     first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
     rest = names[1:]
     if len(rest) > 1 and threads > 1:
+        cancel = threading.Event()  # Ctrl-C reaches the main thread only: it stops the others
         with ThreadPoolExecutor(min(threads, len(rest))) as ex:
-            results = list(ex.map(lambda c: _simulate(scenario, c), rest))
+            try:
+                results = list(ex.map(lambda c: _simulate(scenario, c, cancel), rest))
+            except BaseException:
+                cancel.set()
+                raise
     else:
         results = [_simulate(scenario, c) for c in rest]
     return dict(zip(names, [first] + results))

@@ -100,7 +100,7 @@ CHAN = (0,)
 # </layout>
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def estimates(p, s, xm, w):
     """``w[W_EST + ch N_X + j]`` = estimate of ``d_i^{(j)}`` for observed channel ``i = CHAN[ch]``."""
     mode = p[P_MODE]
@@ -118,7 +118,7 @@ def estimates(p, s, xm, w):
                 w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], p[P_ESO_A2], p[P_ESO_B])  # Z2' (eq. 39)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def surface_q(p, xm, w):
     """``q``: everything in sigma except ``x_n'`` (eqs. 3, 19, 36, 40, 49)."""
     q = p[P_C] * spow(xm[0], p[P_ALPHA])  # c_1 |x_1|^alpha_1 sgn(x_1)
@@ -134,7 +134,7 @@ def surface_q(p, xm, w):
     return q
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def observer_deriv(p, s, xm, ds):
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
     mode = p[P_MODE]
@@ -150,7 +150,7 @@ def observer_deriv(p, s, xm, ds):
                 eso_deriv(s, b, xm[i], xm[i + 1], p[P_ESO_A1], p[P_ESO_A2], p[P_ESO_B], ds)  # eq. (39)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def matched_deriv(p, s, xm, w, ds):
     """Eq. (32)'s observer on the matched channel ``x_n' = f + g u + d_n`` (or at rest).
 
@@ -164,14 +164,14 @@ def matched_deriv(p, s, xm, w, ds):
             ds[S_OBS2 + j] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def integral_rate(p, s, xm, w):
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
     estimates(p, s, xm, w)
     return surface_q(p, xm, w)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def deriv(p, s, xm, w, ds):
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observer_deriv(p, s, xm, ds)
@@ -179,7 +179,7 @@ def deriv(p, s, xm, w, ds):
     ds[S_INT] = integral_rate(p, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def output(p, pn, s, t, y, xm, w):
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
@@ -208,7 +208,7 @@ def output(p, pn, s, t, y, xm, w):
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def sign_estimate(p, s, xm, w, sigma_exact):
     """``sgn(sigma)`` from the configured source; stores the sigma estimate behind it in ``s``.
 
@@ -236,7 +236,7 @@ def sign_estimate(p, s, xm, w, sigma_exact):
     return sgn(est)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def switch(p, s, xm, w, sigma_exact):
     """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-32).
 
@@ -256,7 +256,7 @@ def switch(p, s, xm, w, sigma_exact):
     return v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def advance(p, s, xm, w, ds):
     """Discrete-block update of the observer and integral states over one sample.
 
@@ -269,7 +269,7 @@ def advance(p, s, xm, w, ds):
             s[j] += h * ds[j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def step(p, pn, s, t, y, accel, xm, w, ds):
     """One sample of the controller as a discrete block (the deployed form): ``y(t_k) -> u_k``.
 
@@ -284,7 +284,7 @@ def step(p, pn, s, t, y, accel, xm, w, ds):
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def init(p, pn, s, y0, xm):
     """State at the first measurement ``y0``: observers from Remark 4 (or ``Z0``), filter at rest.
 

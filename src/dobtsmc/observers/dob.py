@@ -47,14 +47,14 @@ def dob_coefficients(L, lam, mu):
     return k, e.astype(np.float64), mu.copy()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def dob_v1(z, base, N, xi, p, ok, om):
     """``v_1 = phi_1(z_1 - x_i) + z_2`` of eq. (34)-(35): the estimate of ``x_i' - x_{i+1}``."""
     s = z[base] - xi
     return -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
     """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
 

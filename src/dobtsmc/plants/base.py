@@ -89,8 +89,8 @@ class PlantModel:
                 f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
         return (head + f"N_X = {self.n}\n"
-                "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True)(_uf_py)\n"
-                "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True)(_ug_py)\n")
+                "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)\n"
+                "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)\n")
 
     def digest(self):
         """Content hash of a user file (so a changed file gets a fresh compile)."""

@@ -15,12 +15,12 @@ from numba import njit
 # <plant>
 from dobtsmc.plants.numerical import f as _uf_py, g as _ug_py
 N_X = 2
-_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True)(_uf_py)
-_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True)(_ug_py)
+_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)
+_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)
 # </plant>
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def rhs(t, xp, u, p, w, out):
     """True dynamics: eq. (33), ``x_i' = x_{i+1} + d_i``, ``x_n' = f + g u + d_n``."""
     for i in range(N_X - 1):
@@ -28,32 +28,32 @@ def rhs(t, xp, u, p, w, out):
     out[N_X - 1] = _uf(xp, t) + _ug(xp, t) * u + w[N_X - 1]  # eq. (33), matched channel
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def canonical(xp, pn, out):
     """The measured state *is* the canonical state."""
     for i in range(N_X):
         out[i] = xp[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def canonical_dot(xp, dxp, pn, out):
     for i in range(N_X):
         out[i] = dxp[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def f_nom(xc, t, pn):
     """The controller's f of eq. (33)."""
     return _uf(xc, t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def g_nom(xc, t, pn):
     """The controller's g of eq. (33)."""
     return _ug(xc, t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def project(xp, p):
     """No physical limits."""
     return

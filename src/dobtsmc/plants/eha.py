@@ -115,7 +115,7 @@ STROKE = 0.15
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def sm(s, gamma3):
     """Check-valve switching function of eq. (45): 1/(1 + exp(-gamma3*s)).
 
@@ -129,7 +129,7 @@ def sm(s, gamma3):
     return e / (1.0 + e)  # eq. (45), same value rewritten
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def th(v, gamma2):
     """The paper's "tanh" of eq. (43): (1 - exp(-gamma2 v))/(1 + exp(-gamma2 v)).
 
@@ -145,7 +145,7 @@ def th(v, gamma2):
     return (e - 1.0) / (e + 1.0)  # eq. (43), numerator/denominator * exp(z)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def friction(xdot, p):
     """Lumped friction force of eq. (43): fFr = -b1 xdot - b2 th(xdot)."""
     return -p[I_B1] * xdot - p[I_B2] * th(xdot, p[I_G2])  # eq. (43)
@@ -156,7 +156,7 @@ def friction(xdot, p):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def rhs(t, xp, u, p, w, out):
     """Physical EHA dynamics, eqs. (42)-(45).
 
@@ -197,7 +197,7 @@ def rhs(t, xp, u, p, w, out):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def canonical(xp, pn, out):
     """Canonical state of eq. (46): [x, xdot, (P1 A1 - P2 A2)/m], nominal pn."""
     out[0] = xp[0]  # eq. (46): x1 = x
@@ -205,7 +205,7 @@ def canonical(xp, pn, out):
     out[2] = (xp[2] * pn[I_A1] - xp[3] * pn[I_A2]) / pn[I_M]  # eq. (46): x3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def canonical_dot(xp, dxp, pn, out):
     """Time derivative of the canonical map (eq. 46) for physical derivative dxp."""
     out[0] = dxp[0]
@@ -213,7 +213,7 @@ def canonical_dot(xp, dxp, pn, out):
     out[2] = (dxp[2] * pn[I_A1] - dxp[3] * pn[I_A2]) / pn[I_M]  # d/dt of eq. (46) x3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def f_nom(xc, t, pn):
     """f of eq. (47) at canonical state xc with parameter array pn."""
     x1 = xc[0]
@@ -229,7 +229,7 @@ def f_nom(xc, t, pn):
     return pn[I_BETA] / pn[I_M] * bracket * x2  # eq. (47)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def g_nom(xc, t, pn):
     """g of eq. (47) at canonical state xc with parameter array pn."""
     x1 = xc[0]
@@ -266,7 +266,7 @@ def d2_eq47(xp, p, w):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def project(xp, p):
     """Apply physical limits in place after an integration step.
 

@@ -48,7 +48,8 @@ def make_noise(scenario, nsteps=None):
     return rng.standard_normal((nsteps + 1, std.size)) * std
 
 
-def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
+def simulate(scenario, controller: str = "dobtsmc", *, observer: "str | None" = None,
+             noise: "np.ndarray | None" = None, cancel=None) -> SimulationResult:
     """Simulate one controller on a scenario.
 
     Parameters
@@ -60,6 +61,9 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         Overrides ``sim.observer``.
     noise : ndarray, optional
         Measurement noise ``(nsteps + 1, nphys)``; default from ``noise.*``.
+    cancel : threading.Event, optional
+        Checked between pieces of the run (:data:`CHUNK_SUBSTEPS`): once set, the run stops
+        and raises :class:`KeyboardInterrupt` (what a sweep's or the CLI's other threads use).
 
     Returns
     -------
@@ -69,6 +73,9 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     ------
     SimulationDiverged
         If a state, the control or an observer state becomes NaN or infinite.
+    KeyboardInterrupt
+        On Ctrl-C (within a fraction of a second: the compiled loop runs in pieces and
+        Python sees the signal between them) or when ``cancel`` is set.
     """
     spec = scenario.spec(controller)
     sim = scenario.data["sim"]
@@ -93,16 +100,18 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
     pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
     quant = np.ascontiguousarray(scenario.quantum, dtype=np.float64)
     y0 = np.empty(scenario.plant.nphys)
-    eng.measure(np.ascontiguousarray(scenario.x0), noise, 0, quant, y0)  # the loop's own sensor model
+    eng.measure(np.ascontiguousarray(scenario.x0), (noise, quant), 0, y0)  # the loop's own sensor model
     s0 = initial_state(eng, pc, pn, layout, y0)  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
     slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
     nhat = layout.nch if spec.kind != "tsmc" else 0
-    status, k, which = eng.run(scenario.x0, scenario.p, pn, scenario.switch_on, dc, pc, s0, scenario.dt,
-                               nsteps, nsub, noise, quant, int(sim["delay"]), mode == "discrete", integral == "rk4",
-                               rec, every, slots, nhat)
+    state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
+    status, k, which = run_in_chunks(
+        eng, state, (scenario.p, pn, scenario.switch_on, dc), (noise, quant), pc,
+        (float(scenario.dt), nsteps, nsub, int(sim["delay"])), (mode == "discrete", integral == "rk4"),
+        (rec, every, slots, nhat), chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -114,6 +123,27 @@ def simulate(scenario, controller="dobtsmc", *, observer=None, noise=None):
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(rec, names, controller, scenario.data,
                             meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})
+
+
+CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms): Ctrl-C acts between calls
+
+
+def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None) -> tuple:
+    """The compiled loop (:func:`dobtsmc.sim.loop.run`) over every sample, ``chunk`` samples per call.
+
+    ``state`` carries the loop from one call to the next, so any ``chunk`` gives the same
+    numbers bit for bit.  Between calls Python handles a pending Ctrl-C (the loop itself
+    cannot) and ``cancel`` is checked.  Returns ``(status, k, which)`` of :func:`run`.
+    """
+    nsteps = timing[1]
+    k = row = 0
+    while True:
+        status, k, which, row = eng.run(state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1),
+                                        row)
+        if status != 0 or k > nsteps:
+            return status, k, which
+        if cancel is not None and cancel.is_set():
+            raise KeyboardInterrupt("interrupted")
 
 
 def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray) -> np.ndarray:

@@ -6,11 +6,24 @@ layout constants and the plant's nominal model), the true plant and the disturba
 expressions; the rest is compiled as it stands.  Here the block binds the numerical
 example, so the file reads (and lints) as ordinary Python.
 
-Arrays (all float64 unless noted): ``xp`` true physical state; ``p`` true plant
-parameters; ``pn`` nominal parameters; ``don`` switch-on times and ``dc`` numeric
-constants of the disturbance expressions; ``pc`` controller parameters and ``s`` its
-state (:mod:`dobtsmc.controllers.layout`); ``noise`` the measurement noise per sample
-(one row of zeros for none); ``rec`` the record.
+The loop's inputs come in groups, in the order of the signal path (all arrays float64
+unless noted):
+
+* ``plant = (p, pn, don, dc)``: the true plant's parameters, the nominal ones (the
+  canonical map and the controller's model), the switch-on times and the numeric
+  constants of the disturbance expressions;
+* ``sensor = (noise, quant)``: the measurement noise per sample (one row of zeros for
+  none) and the sensor resolution;
+* ``pc``: the observer's and controller's parameters, ``s`` their state
+  (:mod:`dobtsmc.controllers.layout`);
+* ``timing = (Ts, nsteps, nsub, delay)`` and ``modes = (discrete, int_rk4)``: the
+  sampling, the RK4 substeps of the hold, the computation delay and the observer mode;
+* ``record = (rec, every, slots, nhat)``: the record and what goes into it;
+* ``state`` (:func:`new_state`): everything one call of :func:`run` hands to the next.
+
+Functions are compiled once per signature and inlined by LLVM (``forceinline``), not
+copied into their callers by numba (``inline="always"``): the loop runs as fast, and
+a new engine compiles in seconds instead of half a minute.
 """
 import math
 
@@ -28,37 +41,40 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 REC_PHYS = False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def disturbances(t, xc, on, dc, w):
     w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
     w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
 # </engine>
 
 
-@njit(cache=True, inline="always")
-def plant_deriv(t, xp, u, p, pn, don, dc, xc, w, dxp):
+@njit(cache=True, forceinline=True)
+def plant_deriv(t, xp, u, plant, xc, wd, dxp):
     """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state."""
+    p, pn, don, dc = plant
     plant_canonical(xp, pn, xc)
-    disturbances(t, xc, don, dc, w)
-    plant_rhs(t, xp, u, p, w, dxp)
+    disturbances(t, xc, don, dc, wd)
+    plant_rhs(t, xp, u, p, wd, dxp)
 
 
-@njit(cache=True, inline="always")
-def measure(xp, noise, kn, quant, ym):
+@njit(cache=True, forceinline=True)
+def measure(xp, sensor, kn, ym):
     """Measurement: the physical state plus the noise of sample ``kn`` (held over the sample).
 
     A sensor with a resolution ``quant[j] > 0`` reports the nearest multiple of it
     (``floor(y / q + 1/2) q``: halves round up).
     """
+    noise, quant = sensor
     for j in range(N_Y):
         ym[j] = xp[j] + noise[kn, j]
         if quant[j] > 0.0:
             ym[j] = quant[j] * math.floor(ym[j] / quant[j] + 0.5)
 
 
-@njit(cache=True, inline="always")
-def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
+@njit(cache=True, forceinline=True)
+def record_row(record, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w):
     """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states."""
+    rec, _, slots, nhat = record
     c = 0
     rec[row, c] = t
     c += 1
@@ -89,102 +105,97 @@ def record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots):
         c += 1
 
 
-@njit(cache=True, nogil=True)
-def run(xp0, p_, pn_, don_, dc_, pc_, s0, Ts, nsteps, nsub, noise_, quant_, delay, discrete, int_rk4, rec_, every,
-        slots_, nhat):
-    """Sampled-data closed loop; returns ``(status, k, which)`` -- status 1 = non-finite.
+def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
+    """The loop's state at ``k = 0``: ``(xp, s, wd, bn, bx, bc, bw, ubuf)``, carried from one call of
+    :func:`run` to the next, so that a run in pieces is the run in one piece, bit for bit.
 
+    ``xp`` the true plant state, ``s`` the controller state, ``wd`` the disturbances,
+    ``bn`` (4 N_X: the canonical state, the measured one, its derivative, a stage's
+    measured one), ``bx`` (7 nx) and ``bc`` (6 S_NC) the RK4 stages, ``bw`` the
+    controller's scratch and a stage's controller state, ``ubuf`` the delayed controls.
+    """
+    nx = xp0.size
+    return (np.array(xp0, dtype=np.float64), np.array(s0, dtype=np.float64), np.zeros(max(ndist, 1)),
+            np.zeros(4 * N_X), np.zeros(7 * nx), np.zeros(6 * S_NC), np.zeros(W_SIZE + S_NC), np.zeros(delay + 1))
+
+
+@njit(cache=True, nogil=True)
+def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
+    """Samples ``k0 <= k < k1`` of the sampled-data closed loop; returns ``(status, k, which, row)``.
+
+    ``status`` 1 = non-finite (``which``: -1 the control, else the index of the state),
+    ``k`` the next sample (or the failing one), ``row`` the next row of the record.
     At each sample ``t_k = k Ts``: measure, control (:func:`output`), the switching term
     (:func:`switch`, with the exact sigma from the truth), record; then the observer
     (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
     ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
     computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
     """
-    nx = xp0.size
-    # owners (alive for the whole call) ...
-    o_xp = xp0.copy()
-    o_s = s0.copy()
-    o_w = np.zeros(max(don_.size, 1))
-    o_n = np.zeros(4 * N_X)
-    o_x = np.zeros(7 * nx)
-    o_c = np.zeros(6 * S_NC)
-    o_cw = np.zeros(W_SIZE + S_NC)
-    o_u = np.zeros(delay + 1)
-    # ... and unowned views of them for the hot loop (see rawview)
-    p = rawf(p_)
-    pn = rawf(pn_)
-    don = rawf(don_)
-    dc = rawf(dc_)
+    Ts, nsteps, nsub, delay = timing
+    discrete, int_rk4 = modes
+    # unowned views (see rawview) of the caller's arrays, alive for the whole call
+    plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
+    pn = plant[1]
+    sensor = (rawf(sensor_[0]), rawf(sensor_[1]))
     pc = rawf(pc_)
-    noise = rawf(noise_)
-    rec = rawf(rec_)
-    slots = rawi(slots_)
-    xp = rawf(o_xp)
-    s = rawf(o_s)
-    wd = rawf(o_w)
-    bn = rawf(o_n)
+    record = (rawf(record_[0]), record_[1], rawi(record_[2]), record_[3])
+    xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
+    bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
+    nx = xp.size
     xc = bn[0:N_X]
     xm = bn[N_X:2 * N_X]
     cdot = bn[2 * N_X:3 * N_X]
-    xms = bn[3 * N_X:4 * N_X]
-    bx = rawf(o_x)
     ym = bx[0:nx]
     dxp = bx[nx:2 * nx]
-    bc = rawf(o_c)
-    dcs = bc[0:S_NC]
-    bw = rawf(o_cw)
     w = bw[0:W_SIZE]
     ct = bw[W_SIZE:W_SIZE + S_NC]
-    ubuf = rawf(o_u)
-    quant = rawf(quant_)
+    dcs = bc[0:S_NC]
+    work = (xc, wd, ym, bn[3 * N_X:4 * N_X], w)
     cont = not discrete
-    qs = cont and not int_rk4  # the Remark-3 integral's rate held at the sample's q
-    noisy = noise.shape[0] > 1
+    flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
+    noisy = sensor[0].shape[0] > 1
     h = Ts / nsub
-    row = 0
-    for k in range(nsteps + 1):
+    for k in range(k0, k1):
         t = k * Ts
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
-        # --- measurement -> controller (held over [t, t + Ts): zero-order hold)
-        measure(xp, noise, kn, quant, ym)
+        # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
+        measure(xp, sensor, kn, ym)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
         ubuf[k % (delay + 1)] = u
         ua = ubuf[(k - delay) % (delay + 1)] if k >= delay else 0.0  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
-        plant_deriv(t, xp, ua, p, pn, don, dc, xc, wd, dxp)
+        plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
         sigma = cdot[N_X - 1] + w[W_Q]
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
-            return 1, k, -1
-        if k % every == 0:
+            return 1, k, -1, row
+        if k % record[1] == 0:
             if noisy:  # the matched d_n as the model sees it, at the true state
                 dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
             else:  # without noise the measured state is the true one: f and g of the control law
                 dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
-            record(rec, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w, nhat, slots)
+            record_row(record, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w)
             row += 1
         if k == nsteps:
-            break
+            return 0, k + 1, 0, row
         if discrete:  # observer as a discrete block at Ts (the deployed form)
             advance(pc, s, xm, w, dcs)
-        # --- plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, h, nsub, xp, s, ua, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct,
-             cont, qs)
+        # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
+        hold(t, h, nsub, xp, s, ua, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags)
         for j in range(nx):
             if not math.isfinite(xp[j]):
-                return 1, k + 1, j
+                return 1, k + 1, j, row
         for j in range(S_NC):
             if not math.isfinite(s[j]):
-                return 1, k + 1, nx + j
-    return 0, nsteps, 0
+                return 1, k + 1, nx + j, row
+    return 0, k1, 0, row
 
 
-@njit(cache=True, inline="always")
-def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xm, xms, w, dxp, bx, bc, ct,
-         cont, qs):
-    """Hold: the plant (and, if ``cont``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
+@njit(cache=True, forceinline=True)
+def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags):
+    """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
     ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical
     RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth already
@@ -192,6 +203,7 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
     (7 nx) and ``bc`` (5 S_NC) are scratch, ``ct`` the stage controller state.
     """
     nx = xp.size
+    w = work[4]
     k1x = bx[2 * nx:3 * nx]
     k2x = bx[3 * nx:4 * nx]
     k3x = bx[4 * nx:5 * nx]
@@ -206,12 +218,12 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
         if sub == 0:  # first stage = the truth already evaluated at the sample
             for j in range(nx):
                 k1x[j] = dxp[j]
-            if cont:  # the observer at the sample; q of the control law is the integral's rate
+            if flags[0]:  # the observer at the sample; q of the control law is the integral's rate
                 observer_deriv(pc, s, xm, k1c)
                 matched_deriv(pc, s, xm, w, k1c)
                 k1c[S_INT] = w[W_Q]
         else:
-            _stage(ts, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, k1x, k1c, cont, qs)
+            _stage(ts, xp, s, u, plant, sensor, kn, pc, work, k1x, k1c, flags)
         for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
             a = h if st == 2 else 0.5 * h
             kx = bx[(2 + st) * nx:(3 + st) * nx]
@@ -220,30 +232,33 @@ def hold(t, h, nsub, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym,
                 xt[j] = xp[j] + a * kx[j]
             for j in range(S_NC):
                 ct[j] = s[j] + a * kc[j]
-            _stage(ts + a, xt, ct, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w,
-                   bx[(3 + st) * nx:(4 + st) * nx], bc[(2 + st) * S_NC:(3 + st) * S_NC], cont, qs)
+            _stage(ts + a, xt, ct, u, plant, sensor, kn, pc, work,
+                   bx[(3 + st) * nx:(4 + st) * nx], bc[(2 + st) * S_NC:(3 + st) * S_NC], flags)
         for j in range(nx):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
-        if cont:
+        if flags[0]:
             for j in range(S_NC):
                 s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
-        plant_project(xp, p)
+        plant_project(xp, plant[0])
 
 
-@njit(cache=True, inline="always")
-def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w, dxp, ds, with_ctrl, q_held):
-    """One RK4 stage: the plant, and (continuous mode) the observer fed the held-noise measurement.
+@njit(cache=True, forceinline=True)
+def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
+    """One RK4 stage: the plant, and (``flags[0]``: continuous mode) the observer fed the held-noise measurement.
 
-    With ``q_held`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
+    ``work = (xc, wd, ym, xms, w)``: the stage's canonical state, disturbances,
+    measurement, measured canonical state and the controller's scratch.  With
+    ``flags[1]`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
     deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
     """
-    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
-    if with_ctrl:
-        measure(xp, noise, kn, quant, ym)
-        plant_canonical(ym, pn, xms)
+    xc, wd, ym, xms, w = work
+    plant_deriv(t, xp, u, plant, xc, wd, dxp)
+    if flags[0]:
+        measure(xp, sensor, kn, ym)
+        plant_canonical(ym, plant[1], xms)
         observer_deriv(pc, s, xms, ds)
         matched_deriv(pc, s, xms, w, ds)
-        ds[S_INT] = w[W_Q] if q_held else integral_rate(pc, s, xms, w)  # the terms of deriv()
+        ds[S_INT] = w[W_Q] if flags[1] else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
 
 # ----------------------------------------------------------------------------- the plant alone
@@ -255,17 +270,15 @@ def _stage(t, xp, s, u, p, pn, don, dc, pc, noise, kn, quant, xc, wd, ym, xms, w
 def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
     """The true plant over ``[t, t + Ts)`` under the held ``u``, in place on ``xp`` (:func:`hold`)."""
     nx = xp.size
-    xc = np.zeros(N_X)
-    wd = np.zeros(max(don.size, 1))
+    plant = (p, pn, don, dc)
     bx = np.zeros(7 * nx)
     dxp = bx[nx:2 * nx]
-    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
     none = np.zeros(max(S_NC, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
-    bc = np.zeros(6 * S_NC)
-    noise = np.zeros((1, nx))
-    quant = np.zeros(nx)
-    hold(t, Ts / nsub, nsub, xp, none, u, p, pn, don, dc, none, noise, 0, quant, xc, wd, bx[0:nx], none, none, none,
-         dxp, bx, bc, none, False, False)
+    work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[0:nx], none, none)
+    plant_deriv(t, xp, u, plant, work[0], work[1], dxp)
+    sensor = (np.zeros((1, nx)), np.zeros(nx))
+    hold(t, Ts / nsub, nsub, xp, none, u, plant, sensor, 0, none, work, none, dxp, bx, np.zeros(6 * S_NC), none,
+         (False, False))
 
 
 @njit(cache=True)
@@ -275,6 +288,6 @@ def plant_accel(t, xp, u, p, pn, don, dc):
     wd = np.zeros(max(don.size, 1))
     dxp = np.zeros(xp.size)
     cdot = np.zeros(N_X)
-    plant_deriv(t, xp, u, p, pn, don, dc, xc, wd, dxp)
+    plant_deriv(t, xp, u, (p, pn, don, dc), xc, wd, dxp)
     plant_canonical_dot(xp, dxp, pn, cdot)
     return cdot[N_X - 1]
