@@ -81,6 +81,21 @@ def test_numba_compile_failure_is_one_line(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_numba_compile_failure_from_the_python_api_is_one_error(tmp_path):
+    from dobtsmc import simulate
+
+    plant = tmp_path / "numbafail_api.py"
+    plant.write_text("import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 7)) * x[0]\n\n\n"
+                     "def g(x, t):\n    return 1.0\n")
+    scen = tmp_path / "numbafail_api.toml"
+    scen.write_text(PLANT_TOML.format(file=plant.name) + "[sim]\nt_end = 0.01\n")
+    with pytest.raises(ConfigError) as info:
+        simulate(load_scenario(str(scen)), "tsmc")
+    msg = str(info.value)
+    assert info.value.__cause__ is None and info.value.__suppress_context__  # not numba's traceback
+    assert len(msg.splitlines()) == 1 and f"{plant}:5" in msg and "numba cannot compile" in msg and "Fraction" in msg
+
+
 # ----------------------------------------------------------------------------- expressions and values
 BAD_VALUES = [
     ("disturbance.d1=sin(t, 2)", "disturbance.d1", "takes 1 argument"),

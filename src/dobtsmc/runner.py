@@ -35,7 +35,7 @@ def engine_is_cached(scenario) -> "bool | None":
 
 
 def _first_run(scenario, name, log):
-    """The first simulation of a scenario (it may compile the engine): announced, compile errors in one line."""
+    """The first simulation of a scenario (it may compile the engine): announced."""
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
@@ -49,14 +49,7 @@ def _first_run(scenario, name, log):
             timer.daemon = True
             timer.start()
     try:
-        return _simulate(scenario, name)
-    except ConfigError:
-        raise
-    except Exception as exc:
-        err = registry.explain_compile_error(exc, scenario.plant)
-        if err is None:
-            raise
-        raise err from None
+        return _simulate(scenario, name)  # a compile error is one ConfigError (sim.engine.simulate)
     finally:
         if timer is not None:
             timer.cancel()

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
+from ..plants.registry import explain_compile_error
 from .codegen import load_engine
 from .result import SimulationResult
 
@@ -73,10 +74,23 @@ def simulate(scenario, controller: str = "dobtsmc", *, observer: "str | None" = 
     ------
     SimulationDiverged
         If a state, the control or an observer state becomes NaN or infinite.
+    ConfigError
+        For a bad option, or a user plant that numba cannot compile (naming the file, the
+        line and what numba could not type).
     KeyboardInterrupt
         On Ctrl-C (within a fraction of a second: the compiled loop runs in pieces and
         Python sees the signal between them) or when ``cancel`` is set.
     """
+    try:
+        return _simulate(scenario, controller, observer, noise, cancel)
+    except Exception as exc:  # numba failing to compile a user's plant: one line naming its file and line
+        err = explain_compile_error(exc, scenario.plant)
+        if err is None:
+            raise
+        raise err from None
+
+
+def _simulate(scenario, controller, observer, noise, cancel):
     spec = scenario.spec(controller)
     sim = scenario.data["sim"]
     mode = observer or sim["observer"]
