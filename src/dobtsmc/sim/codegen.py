@@ -37,6 +37,33 @@ def engine_source(kernel_module: str, plant, body: str) -> str:
 
 def load_engine(plant, expressions: dict, layout):
     """``(engine module, dc)``: the compiled loop and the expressions' numeric constants."""
+    skip_blas_probe()
     kernel = load_kernel(layout, plant)
     body, dc = expression_code(plant, expressions)
     return load_generated("engine", engine_source(kernel.__name__, plant, body), plant.digest()), dc
+
+
+def skip_blas_probe() -> None:
+    """Start numba without importing scipy.linalg (about 0.3 s of every short command).
+
+    When its CPU target starts, numba imports ``numba.np.arraymath``, which probes for a
+    BLAS by importing ``scipy.linalg.cython_blas`` (for ``np.dot``, which the engine never
+    uses).  With scipy installed the answer is known, so the probe is skipped here;
+    compiling an ``np.dot`` still imports scipy and checks it (``numba.np.linalg``).
+    """
+    import sys
+
+    if "numba.np.arraymath" in sys.modules:
+        return
+    import importlib.util
+
+    if importlib.util.find_spec("scipy") is None:  # let numba find out (and say) that there is no BLAS
+        return
+    import numba.np.linalg as linalg
+
+    real = linalg.ensure_blas
+    linalg.ensure_blas = lambda: None
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        linalg.ensure_blas = real
