@@ -40,7 +40,7 @@ def _first_run(scenario, name, log):
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
         note = (f"compiling the engine for {what} (first run of this plant or of this structure of disturbance "
-                "expressions: about 20-40 s; cached afterwards)")
+                "expressions: about 5-10 s; cached afterwards)")
         cached = engine_is_cached(scenario)
         if cached is False:
             log(note)

@@ -49,8 +49,8 @@ def make_noise(scenario, nsteps=None):
     return rng.standard_normal((nsteps + 1, std.size)) * std
 
 
-def simulate(scenario, controller: str = "dobtsmc", *, observer: "str | None" = None,
-             noise: "np.ndarray | None" = None, cancel=None) -> SimulationResult:
+def simulate(scenario, controller: str = "dobtsmc", *, observer: str | None = None,
+             noise: np.ndarray | None = None, cancel=None) -> SimulationResult:
     """Simulate one controller on a scenario.
 
     Parameters

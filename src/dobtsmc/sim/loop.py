@@ -22,8 +22,8 @@ unless noted):
 * ``state`` (:func:`new_state`): everything one call of :func:`run` hands to the next.
 
 Functions are compiled once per signature and inlined by LLVM (``forceinline``), not
-copied into their callers by numba (``inline="always"``): the loop runs as fast, and
-a new engine compiles in seconds instead of half a minute.
+copied into their callers by numba (``inline="always"``): the loop runs as fast, the
+bits are the same, and a new engine compiles in seconds instead of half a minute.
 """
 import math
 
@@ -31,6 +31,10 @@ import numpy as np
 from numba import njit
 
 from dobtsmc.sim.rawview import rawf, rawi
+
+# The loop's own pieces: inlined by LLVM into run(), never called from Python (so numba
+# builds no Python or C wrapper for them: a fifth less compile time)
+inner = njit(cache=True, forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # <engine>
 from dobtsmc.controllers.core import *  # noqa: F403  (the kernel: constants and functions)
@@ -41,14 +45,14 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 REC_PHYS = False
 
 
-@njit(cache=True, forceinline=True)
+@inner
 def disturbances(t, xc, on, dc, w):
     w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
     w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
 # </engine>
 
 
-@njit(cache=True, forceinline=True)
+@inner
 def plant_deriv(t, xp, u, plant, xc, wd, dxp):
     """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state."""
     p, pn, don, dc = plant
@@ -71,7 +75,7 @@ def measure(xp, sensor, kn, ym):
             ym[j] = quant[j] * math.floor(ym[j] / quant[j] + 0.5)
 
 
-@njit(cache=True, forceinline=True)
+@inner
 def record_row(record, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w):
     """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states."""
     rec, _, slots, nhat = record
@@ -193,7 +197,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
     return 0, k1, 0, row
 
 
-@njit(cache=True, forceinline=True)
+@inner
 def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags):
     """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
@@ -242,7 +246,7 @@ def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct,
         plant_project(xp, plant[0])
 
 
-@njit(cache=True, forceinline=True)
+@inner
 def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
     """One RK4 stage: the plant, and (``flags[0]``: continuous mode) the observer fed the held-noise measurement.
 
