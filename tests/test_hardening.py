@@ -444,7 +444,10 @@ def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
                              "--set", "sim.t_end=5000", "--set", "sim.record_every=1000", "--no-plots", "--out",
                              str(out)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        time.sleep(4.0)  # imported and inside the compiled loop (5 * 10^7 samples: tens of seconds)
+        deadline = time.time() + 60
+        while time.time() < deadline and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]:
+            time.sleep(0.02)  # the result folder is reserved just before the engine loads
+        time.sleep(1.5)  # loaded and inside the compiled loop (5 * 10^7 samples: tens of seconds)
         assert proc.poll() is None
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
         t0 = time.time()
