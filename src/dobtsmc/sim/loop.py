@@ -223,8 +223,7 @@ def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct,
             for j in range(nx):
                 k1x[j] = dxp[j]
             if flags[0]:  # the observer at the sample; q of the control law is the integral's rate
-                observer_deriv(pc, s, xm, k1c)
-                matched_deriv(pc, s, xm, w, k1c)
+                observers_deriv(pc, s, xm, w, k1c)
                 k1c[S_INT] = w[W_Q]
         else:
             _stage(ts, xp, s, u, plant, sensor, kn, pc, work, k1x, k1c, flags)
@@ -259,9 +258,8 @@ def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
     plant_deriv(t, xp, u, plant, xc, wd, dxp)
     if flags[0]:
         measure(xp, sensor, kn, ym)
-        plant_canonical(ym, plant[1], xms)
-        observer_deriv(pc, s, xms, ds)
-        matched_deriv(pc, s, xms, w, ds)
+        measured_state(pc, plant[1], s, ym, xms)
+        observers_deriv(pc, s, xms, w, ds)
         ds[S_INT] = w[W_Q] if flags[1] else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
 
