@@ -5,7 +5,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from dobtsmc import load_scenario, simulate
+from dobtsmc import ConfigError, load_scenario, simulate
 from dobtsmc._math import sgn, spow
 from dobtsmc.controllers.discrete import DiscreteController
 from dobtsmc.controllers.spec import alpha_eq37, hurwitz_ok
@@ -105,6 +105,28 @@ def test_a_run_in_pieces_is_the_run_in_one_piece(monkeypatch, sets):
     for chunk in (1, 7, 1000):
         monkeypatch.setattr(engine, "CHUNK_SUBSTEPS", chunk * int(sc.data["sim"]["substeps"]))
         assert np.array_equal(simulate(sc, "dobtsmc").data, whole.data, equal_nan=True), chunk
+
+
+RICH = ["disturbance.d1=0.3*sin(2*t) - cos(t)**2 + 0.1*tanh(x1) + 0.05*atan2(x2, 1.5) + min(0.2, abs(x1), 0.5*t)"
+        " - 0.01*floor(3*t) % 2",
+        "disturbance.d2=sqrt(1 + t)*exp(-0.1*t) + log(2 + x1*x1) - max(sign(x2), -0.5, ceil(t)/10) + pi*e*0.01"
+        " - -x2*0.001 + asin(0.5*sin(t)) + acos(0.2) + atan(x1) + sinh(0.1*x2) + cosh(0.1) + tan(0.1*t)",
+        "disturbance.d1_on=0.5", "disturbance.d2_on=0.25", "sim.t_end=1.5"]
+
+
+def test_interpreted_expressions_equal_compiled_ones_bit_for_bit(monkeypatch):
+    # A structure of expressions that no built-in scenario has is read by sim.exprvm (no compile);
+    # forced to compiled text it must give the same bits (every function, min/max of three, floor, %).
+    sc = load_scenario("numerical", RICH)
+    monkeypatch.setenv("DOBTSMC_EXPRESSIONS", "interpreted")
+    vm = simulate(sc, "dobtsmc")
+    monkeypatch.setenv("DOBTSMC_EXPRESSIONS", "compiled")
+    text = simulate(sc, "dobtsmc")
+    assert np.array_equal(vm.data, text.data) and np.all(np.isfinite(vm.data))
+    assert np.any(vm["d1"] != 0.0) and np.all(vm["d1"][vm.t < 0.5] == 0.0)  # switched on at 0.5 s
+    monkeypatch.setenv("DOBTSMC_EXPRESSIONS", "fast")
+    with pytest.raises(ConfigError, match="DOBTSMC_EXPRESSIONS"):
+        simulate(sc, "dobtsmc")
 
 
 def test_cancel_stops_a_run_between_pieces():

@@ -39,8 +39,9 @@ def _first_run(scenario, name, log):
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
-        note = (f"compiling the engine for {what} (first run of this plant or of this structure of disturbance "
-                "expressions: about 5-10 s; cached afterwards)")
+        note = (f"compiling the engine for {what} (first run of this plant and controller structure, or the first "
+                "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
+                "afterwards)")
         cached = engine_is_cached(scenario)
         if cached is False:
             log(note)

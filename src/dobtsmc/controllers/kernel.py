@@ -20,7 +20,8 @@ from .. import __version__
 from .layout import Layout
 
 _PKG_SOURCES = ("_math.py", "observers/dob.py", "observers/eso.py", "controllers/core.py",
-                "plants/canonical.py", "plants/eha.py", "plants/numerical.py", "sim/rawview.py", "sim/loop.py")
+                "plants/canonical.py", "plants/eha.py", "plants/numerical.py", "sim/rawview.py", "sim/loop.py",
+                "sim/exprvm.py")
 
 
 def package_source(rel: str) -> str:
