@@ -27,7 +27,7 @@ from .exprvm import program
 EXPRESSION_MODES = ("auto", "compiled", "interpreted")
 
 
-def expression_code(plant, expressions: dict, sources: "list | None" = None) -> tuple:
+def expression_code(plant, expressions: dict, sources: list | None = None) -> tuple:
     """``(body, constants)``: the ``disturbances`` body and the numbers it reads from ``dc``;
     ``sources``, if given, receives each expression's checked source."""
     consts: list = []
@@ -70,7 +70,7 @@ def compiled_text(plant, body: str) -> bool:
     return plant.file is None and body in builtin_bodies(plant)
 
 
-def engine_source(kernel_module: str, plant, body: "str | None") -> str:
+def engine_source(kernel_module: str, plant, body: str | None) -> str:
     """Source text of the engine module for a kernel module name, a plant and a disturbance body
     (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.sim.exprvm.vm_disturbances`)."""
     block = (f"from {kernel_module} import *  # noqa: F403\n"
