@@ -81,6 +81,21 @@ def test_numba_compile_failure_is_one_line(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_numba_compile_failure_from_the_python_api_is_one_error(tmp_path):
+    from dobtsmc import simulate
+
+    plant = tmp_path / "numbafail_api.py"
+    plant.write_text("import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 7)) * x[0]\n\n\n"
+                     "def g(x, t):\n    return 1.0\n")
+    scen = tmp_path / "numbafail_api.toml"
+    scen.write_text(PLANT_TOML.format(file=plant.name) + "[sim]\nt_end = 0.01\n")
+    with pytest.raises(ConfigError) as info:
+        simulate(load_scenario(str(scen)), "tsmc")
+    msg = str(info.value)
+    assert info.value.__cause__ is None and info.value.__suppress_context__  # not numba's traceback
+    assert len(msg.splitlines()) == 1 and f"{plant}:5" in msg and "numba cannot compile" in msg and "Fraction" in msg
+
+
 # ----------------------------------------------------------------------------- expressions and values
 BAD_VALUES = [
     ("disturbance.d1=sin(t, 2)", "disturbance.d1", "takes 1 argument"),
@@ -414,6 +429,38 @@ def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
         proc.stderr.close()
     assert rc == 130 and took < 10, (rc, took, err)
     assert err.count("interrupted") == 1 and "Traceback" not in err and "--resume" in err, err
+
+
+def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from dobtsmc import simulate
+
+    simulate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")  # the engine is compiled: the loop runs
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--controller", "dobtsmc",
+                             "--set", "sim.t_end=5000", "--set", "sim.record_every=1000", "--no-plots", "--out",
+                             str(out)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]:
+            time.sleep(0.02)  # the result folder is reserved just before the engine loads
+        time.sleep(1.5)  # loaded and inside the compiled loop (5 * 10^7 samples: tens of seconds)
+        assert proc.poll() is None
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        t0 = time.time()
+        rc = proc.wait(timeout=30)
+        took = time.time() - t0
+        err = proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+    assert rc == 130 and took < 1.5, (rc, took, err)
+    assert one_line(err) and "interrupted" in err, err
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]
 
 
 def test_sweep_series_as_parquet_read_back(tmp_path):

@@ -35,12 +35,13 @@ def engine_is_cached(scenario) -> "bool | None":
 
 
 def _first_run(scenario, name, log):
-    """The first simulation of a scenario (it may compile the engine): announced, compile errors in one line."""
+    """The first simulation of a scenario (it may compile the engine): announced."""
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
-        note = (f"compiling the engine for {what} (first run of this plant or of this structure of disturbance "
-                "expressions: about 20-40 s; cached afterwards)")
+        note = (f"compiling the engine for {what} (first run of this plant and controller structure, or the first "
+                "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
+                "afterwards)")
         cached = engine_is_cached(scenario)
         if cached is False:
             log(note)
@@ -49,24 +50,17 @@ def _first_run(scenario, name, log):
             timer.daemon = True
             timer.start()
     try:
-        return _simulate(scenario, name)
-    except ConfigError:
-        raise
-    except Exception as exc:
-        err = registry.explain_compile_error(exc, scenario.plant)
-        if err is None:
-            raise
-        raise err from None
+        return _simulate(scenario, name)  # a compile error is one ConfigError (sim.engine.simulate)
     finally:
         if timer is not None:
             timer.cancel()
 
 
-def _simulate(scenario, name):
+def _simulate(scenario, name, cancel=None):
     """``simulate`` with a division by zero inside the compiled run (numba raises it) in one line, and a
     divergence caused by a disturbance that is itself infinite named as such."""
     try:
-        return simulate(scenario, name)
+        return simulate(scenario, name, cancel=cancel)
     except SimulationDiverged as exc:
         cause = infinite_disturbance(scenario, exc.t)
         if cause is None:
@@ -156,8 +150,13 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
     first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
     rest = names[1:]
     if len(rest) > 1 and threads > 1:
+        cancel = threading.Event()  # Ctrl-C reaches the main thread only: it stops the others
         with ThreadPoolExecutor(min(threads, len(rest))) as ex:
-            results = list(ex.map(lambda c: _simulate(scenario, c), rest))
+            try:
+                results = list(ex.map(lambda c: _simulate(scenario, c, cancel), rest))
+            except BaseException:
+                cancel.set()
+                raise
     else:
         results = [_simulate(scenario, c) for c in rest]
     return dict(zip(names, [first] + results))
