@@ -172,6 +172,45 @@ def test_statistics_and_space():
     assert pole.sets(2.0, data) == [("controller.c", [4.0, 4.0])]         # (p + 2)^2 = p^2 + 4 p + 4
     scale = SpaceEntry("observer.dob.lambda", None, "scale", 0.5, 2.0, True, False)
     assert scale.sets(2.0, data) == [("observer.dob.lambda", [12.0, 22.0, 12.0])]
+    alpha = SpaceEntry("controller.alpha", None, "alpha", 0.3, 0.9, False, False)
+    (key, a), = alpha.sets(3 / 5, data)                                    # eq. (8): alpha1 = alpha/(2 - alpha)
+    assert key == "controller.alpha" and a == pytest.approx([3 / 7, 3 / 5])
+    a3 = alpha.sets(1 / 3, load_scenario("eha").data)[0][1]
+    assert a3 == pytest.approx([1 / 7, 1 / 5, 1 / 3])                      # eq. (37), n = 3: the EHA's exponents
+
+
+def test_index_entries_of_one_list_all_apply():
+    # c[0] and c[1] searched separately: both sampled values reach the design (one override of the key)
+    rec = load_recipe({"base": "numerical", "space": [
+        {"key": "controller.c", "index": 0, "low": 1.0, "high": 20.0},
+        {"key": "controller.c", "index": 1, "low": 1.0, "high": 20.0},
+        {"key": "controller.alpha", "kind": "alpha", "low": 0.2, "high": 0.9}],
+        "robustness": {}, "objective": {"terms": [{"metric": "x1_band_abs", "stat": "max"}]}})
+    sets = rec.sets({"controller.c[0]": 7.0, "controller.c[1]": 9.0, "controller.alpha:alpha": 0.5})
+    assert sets == [("controller.c", [7.0, 9.0]), ("controller.alpha", pytest.approx([1 / 3, 0.5]))]
+    assert load_scenario(rec.scenario, sets).data["controller"]["c"] == [7.0, 9.0]
+
+
+def test_alpha_kind_refuses_a_range_outside_0_1(tmp_path, capsys):
+    text = open(SMALL).read().replace('key = "controller.gain"\nlow = 1.0\nhigh = 10.0',
+                                      'key = "controller.alpha"\nkind = "alpha"\nlow = 0.5\nhigh = 1.0')
+    p = tmp_path / "alpha.toml"
+    p.write_text(text)
+    assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "space[1] (controller.alpha).high" in err and "(0, 1)" in err
+
+
+def test_eha_robust_tunes_the_deployable_dobtsmc():
+    # the recipe sets the deployable design itself (Remark 3 over 10 samples, gain 15000, |u| <= 10 V),
+    # whatever eha.toml holds, and searches DOBTSMC's own keys
+    rec = load_recipe("eha-robust")
+    spec = load_scenario(rec.scenario).spec("dobtsmc")  # what the engine runs
+    d = rec.scenario
+    assert d["controller"]["dobtsmc"]["sign"] == "remark3" and d["controller"]["dobtsmc"]["sign_lag"] == 10
+    assert d["controller"]["dobtsmc"]["gain"] == 15000.0 and d["plant"]["u_limit"] == 10.0
+    assert all(e.key.startswith(("controller.dobtsmc.", "observer.")) for e in rec.space)
+    assert (spec.sign, spec.sign_lag, spec.gain, spec.u_limit) == ("remark3", 10, 15000.0, 10.0)
 
 
 def test_cmaes_sampler_is_deterministic(tmp_path):
@@ -211,3 +250,25 @@ def test_where_on_a_grid_of_the_set(tmp_path):
     want = max(r["x1_peak"] for r in t if r["plant.x0[0]"] == 0.5)
     assert len(t) == 4 and want != max(r["x1_peak"] for r in t)
     assert res.base["terms"]["max(x1_peak | plant.x0[0] = 0.5)"] == want
+
+
+def test_start_designs_run_first_and_once(tmp_path, capsys):
+    # [[start]]: trial 0 is the given design (a warm start), the sampler takes over after it;
+    # a resumed tuning does not enqueue it again
+    text = open(SMALL).read() + '\n[[start]]\n"observer.dob.L" = 2.5\n"controller.gain" = 4.0\n'
+    p = tmp_path / "start.toml"
+    p.write_text(text)
+    out = str(tmp_path / "s")
+    run_tune(str(p), out, trials=2, workers=1)
+    run_tune(str(p), out, trials=3, workers=1, resume=True)
+    trials = open_study(out).get_trials(deepcopy=False)
+    assert [t.state.name for t in trials] == ["COMPLETE"] * 3
+    assert trials[0].params == {"observer.dob.L": 2.5, "controller.gain": 4.0}
+    assert all(t.params != trials[0].params for t in trials[1:])
+    bad = {"start[0].controller.gain": text.replace('"controller.gain" = 4.0', '"controller.gain" = 40.0'),
+           "start[0].observer.dob.Lx": text.replace('"observer.dob.L" = 2.5', '"observer.dob.Lx" = 2.5')}
+    for entry, t in bad.items():
+        p.write_text(t)
+        assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2, entry
+        err = capsys.readouterr().err
+        assert entry in err and err.count("\n") == 1, (entry, err)

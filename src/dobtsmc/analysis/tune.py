@@ -271,7 +271,8 @@ def recover(study) -> int:
     optuna = _optuna()
     n = 0
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+        # public API: Study.tell accepts a trial number, also of a trial another (killed) process asked
+        study.tell(t.number, state=optuna.trial.TrialState.FAIL)
         if t.params:
             study.enqueue_trial(t.params, user_attrs={"recovered_from": t.number}, skip_if_exists=False)
         n += 1
@@ -358,6 +359,9 @@ def run_tune(recipe, out, *, trials: int | None = None, workers=None, dask: str 
 
 def _tune(recipe, out, n_req, workers, dask, say):
     study = open_study(out)
+    if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
+        for params in recipe.start:
+            study.enqueue_trial(params, user_attrs={"start": True})
     rec = recover(study)
     if rec:
         say(f"recovered {rec} trial(s) left running by an interrupted tuning; their parameters run again")

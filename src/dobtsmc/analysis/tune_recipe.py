@@ -25,6 +25,17 @@ A recipe is a base scenario, a controller, a search space, a robustness set (a s
     low = 0.5
     high = 5.0
 
+    [[space]]
+    key = "controller.alpha"
+    kind = "alpha"                 # alpha_n = the sampled number in (0, 1), the others by eq. (37)
+    low = 0.3
+    high = 0.95
+
+    [[start]]                      # optional: designs run first (a known good one), every label
+    "observer.dob.L" = 2.0
+    "controller.c:pole" = 1.0
+    "controller.alpha:alpha" = 0.6
+
     [robustness]                   # a study: seed, samples, grid, [[robustness.random]], metrics
     seed = 1
     samples = 10
@@ -49,12 +60,13 @@ import numpy as np
 from .._io import read_config
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
+from ..controllers.spec import alpha_eq37
 from .check import pole_c
 
 RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
-               "startup_trials", "space", "robustness", "objective", "validate")
+               "startup_trials", "space", "start", "robustness", "objective", "validate")
 SPACE_KEYS = ("key", "index", "kind", "low", "high", "log", "int")
-SPACE_KINDS = ("value", "pole", "scale")
+SPACE_KINDS = ("value", "pole", "scale", "alpha")
 ROBUST_KEYS = ("seed", "samples", "common_draws", "grid", "random", "metrics", "chunk")
 STATS = ("quantile", "median", "mean", "max", "min")
 TERM_KEYS = ("metric", "stat", "q", "weight", "where")
@@ -84,7 +96,8 @@ def _read(source):
 @dataclass(frozen=True)
 class SpaceEntry:
     """One searched parameter: ``value`` sets the key, ``scale`` multiplies the base value,
-    ``pole`` sets ``c`` from ``(p + omega)^n`` (one number ``omega``)."""
+    ``pole`` sets ``c`` from ``(p + omega)^n`` (one number ``omega``), ``alpha`` sets the
+    exponents from ``alpha_n`` by eq. (37) (eq. (8) for ``n = 2``)."""
 
     key: str
     index: int | None
@@ -104,6 +117,8 @@ class SpaceEntry:
         base = _get(data, self.key)
         if self.kind == "pole":
             return [(self.key, pole_c(float(x), len(base)))]
+        if self.kind == "alpha":
+            return [(self.key, [float(a) for a in alpha_eq37(float(x), len(base))])]  # eq. (37)
         if self.kind == "scale":
             v = [float(b) * float(x) for b in base] if isinstance(base, list) else float(base) * float(x)
         else:
@@ -129,6 +144,14 @@ def _get(data, key):
             raise ConfigError("key", key, "is not a key of the base scenario; see `dobtsmc show <base>`")
         node = node[part]
     return node
+
+
+def _put(data, key, value):
+    node = data
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node[part]
+    node[parts[-1]] = copy.deepcopy(value)
 
 
 def _num(where, v):
@@ -173,6 +196,11 @@ def _space_entry(j, e, data):
         raise ConfigError(f"{where}.key", key, exc.allowed) from None
     if kind == "pole" and not (isinstance(base, list) and index is None):
         raise ConfigError(f"{where}.kind", kind, "pole applies to a whole list of gains c (e.g. controller.c)")
+    if kind == "alpha" and not (isinstance(base, list) and index is None):
+        raise ConfigError(f"{where}.kind", kind, "alpha applies to a whole list of exponents (e.g. controller.alpha)")
+    if kind == "alpha" and not (0 < low and high < 1):
+        raise ConfigError(f"{where}.{'low' if low <= 0 else 'high'}", low if low <= 0 else high,
+                          "must lie in (0, 1): alpha_n of eq. (37)")
     if index is not None and not (isinstance(base, list) and index < len(base)):
         raise ConfigError(f"{where}.index", index, "must index an element of the key's list value")
     entry = SpaceEntry(key, index, kind, low, high, log, integer)
@@ -265,13 +293,21 @@ class Recipe:
     constraints: tuple
     penalty: float
     validate: dict
+    start: tuple = ()  # designs run first ({label: value}), e.g. a known good one (Optuna enqueue_trial)
 
     def sets(self, params: dict) -> list:
-        """Scenario overrides for Optuna ``params`` (by :attr:`SpaceEntry.label`)."""
-        out = []
+        """Scenario overrides for Optuna ``params`` (by :attr:`SpaceEntry.label`).
+
+        Entries apply in order, each to the scenario as the previous ones left it, so
+        several ``index`` entries of one list (``controller.c`` [0], [1], [2]) all take
+        effect; the result has one override per key.
+        """
+        data, out = copy.deepcopy(self.scenario), {}
         for e in self.space:
-            out += e.sets(params[e.label], self.scenario)
-        return out
+            for key, value in e.sets(params[e.label], data):
+                _put(data, key, value)
+                out[key] = value
+        return list(out.items())
 
     def to_dict(self) -> dict:
         """The resolved recipe (round-trips through :func:`load_recipe`)."""
@@ -284,6 +320,8 @@ class Recipe:
              "objective": obj, "scenario": copy.deepcopy(self.scenario)}
         if self.validate:
             d["validate"] = dict(self.validate)
+        if self.start:
+            d["start"] = [dict(p) for p in self.start]
         return d
 
 
@@ -362,13 +400,14 @@ def load_recipe(source, *, seed: int | None = None) -> Recipe:
     if sampler not in SAMPLERS:
         raise ConfigError("sampler", sampler, f"must be one of {', '.join(SAMPLERS)}")
     validate = _validate(raw.get("validate", {}))
+    start = _start(raw.get("start", []), entries)
     name = raw.get("name", "tune" if isinstance(source, dict) else os.path.splitext(os.path.basename(str(source)))[0])
     return Recipe(name=str(name), description=str(raw.get("description", "")), scenario=data, controller=controller,
                   seed=_int("--seed", seed, 0) if seed is not None else _int("seed", raw.get("seed", 0), 0),
                   trials=_int("trials", raw.get("trials", 20), 1), sampler=sampler,
                   startup_trials=_int("startup_trials", raw.get("startup_trials", 10), 1), space=entries,
                   robustness=robust, study=study, terms=terms, constraints=constraints, penalty=penalty,
-                  validate=validate)
+                  validate=validate, start=start)
 
 
 def _robustness(rob, data, controller, name):
@@ -415,6 +454,28 @@ def _objective(obj, study):
     if not penalty > 0:
         raise ConfigError("objective.penalty", penalty, "must be > 0")
     return out[0], out[1], penalty
+
+
+def _start(start, entries):
+    """``start = [{label = value, ...}, ...]``: designs the tuning runs first (every label of the space)."""
+    if not isinstance(start, list) or not all(isinstance(p, dict) for p in start):
+        raise ConfigError("start", start, "must be an array of tables {space label = value, ...}")
+    by_label = {e.label: e for e in entries}
+    out = []
+    for j, p in enumerate(start):
+        for k in p:
+            if k not in by_label:
+                raise ConfigError(f"start[{j}].{k}", p[k], f"is not a space label; allowed: {', '.join(by_label)}")
+        for label, e in by_label.items():
+            if label not in p:
+                raise ConfigError(f"start[{j}].{label}", None, "is required (a start gives every searched value)")
+            x = p[label]
+            ok = (isinstance(x, int) if e.integer else isinstance(x, (int, float))) and not isinstance(x, bool)
+            if not ok or not e.low <= x <= e.high:
+                raise ConfigError(f"start[{j}].{label}", x, f"must be {'an integer' if e.integer else 'a number'} "
+                                                            f"in [{e.low:g}, {e.high:g}] (the space's range)")
+        out.append({label: (int(p[label]) if by_label[label].integer else float(p[label])) for label in by_label})
+    return tuple(out)
 
 
 def _validate(v):
