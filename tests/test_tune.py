@@ -192,8 +192,10 @@ def test_index_entries_of_one_list_all_apply():
 
 
 def test_alpha_kind_refuses_a_range_outside_0_1(tmp_path, capsys):
-    text = open(SMALL).read().replace('key = "controller.gain"\nlow = 1.0\nhigh = 10.0',
-                                      'key = "controller.alpha"\nkind = "alpha"\nlow = 0.5\nhigh = 1.0')
+    with open(SMALL) as fh:
+        text = fh.read()
+    text = text.replace('key = "controller.gain"\nlow = 1.0\nhigh = 10.0',
+                        'key = "controller.alpha"\nkind = "alpha"\nlow = 0.5\nhigh = 1.0')
     p = tmp_path / "alpha.toml"
     p.write_text(text)
     assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2
@@ -255,7 +257,8 @@ def test_where_on_a_grid_of_the_set(tmp_path):
 def test_start_designs_run_first_and_once(tmp_path, capsys):
     # [[start]]: trial 0 is the given design (a warm start), the sampler takes over after it;
     # a resumed tuning does not enqueue it again
-    text = open(SMALL).read() + '\n[[start]]\n"observer.dob.L" = 2.5\n"controller.gain" = 4.0\n'
+    with open(SMALL) as fh:
+        text = fh.read() + '\n[[start]]\n"observer.dob.L" = 2.5\n"controller.gain" = 4.0\n'
     p = tmp_path / "start.toml"
     p.write_text(text)
     out = str(tmp_path / "s")
@@ -272,3 +275,20 @@ def test_start_designs_run_first_and_once(tmp_path, capsys):
         assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2, entry
         err = capsys.readouterr().err
         assert entry in err and err.count("\n") == 1, (entry, err)
+
+
+def test_committed_eha_tuned_design():
+    # docs/examples/eha-tuned.toml is eha-robust's best.toml: the deployable DOBTSMC (Remark 3 sign,
+    # |u| <= 10 V) with the tuned values of its header; on the listed Table-4 plant it holds the issue's
+    # 0.1 mm over the metrics window [15, 30] s
+    import numpy as np
+
+    path = os.path.join(HERE, "..", "docs", "examples", "eha-tuned.toml")
+    sc = load_scenario(path)
+    spec = sc.spec("dobtsmc")
+    with open(path) as fh:
+        head = dict(line[1:].strip().split(" = ") for line in fh if line.startswith("#   controller.dobtsmc.gain"))
+    assert spec.sign == "remark3" and spec.u_limit == 10.0 and spec.gain == float(head["controller.dobtsmc.gain"])
+    res = simulate(sc, "dobtsmc")
+    x1 = res.data[:, 1 + res.names.index("x1")]
+    assert np.abs(x1[res.t >= 15.0]).max() <= 1e-4

@@ -226,7 +226,9 @@ def report_markdown(recipe, best_t, best: dict, base: dict, best_vals: dict, bas
         from .tune_recipe import _get
         bv = _get(recipe.scenario, e.key)
         bv = bv[e.index] if e.index is not None else bv
-        prow.append([e.label, "1 (x base)" if e.kind == "scale" else json.dumps(bv), best_t.params[e.label]])
+        shown = ("1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha"
+                 else json.dumps(bv))
+        prow.append([e.label, shown, best_t.params[e.label]])
     lines += _table(prow, ["parameter", "base", "best"])
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
     orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]

@@ -58,9 +58,9 @@ from importlib import resources
 import numpy as np
 
 from .._io import read_config
+from ..controllers.spec import alpha_eq37
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
-from ..controllers.spec import alpha_eq37
 from .check import pole_c
 
 RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
