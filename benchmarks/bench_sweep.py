@@ -36,7 +36,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "src"))
 
 from dobtsmc.analysis.metrics import compute_metrics  # noqa: E402
-from dobtsmc.analysis.study import _cores, _mp_context, load_study, read_study_data, run_one, run_study  # noqa: E402
+from dobtsmc.analysis.study import cores, load_study, mp_context, read_study_data, run_one, run_study  # noqa: E402
 from dobtsmc.scenario import builtin_names, load_scenario  # noqa: E402
 from dobtsmc.sim.engine import simulate  # noqa: E402
 
@@ -81,7 +81,7 @@ def in_process(study, repeats=3):
     """
     import statistics
 
-    import dobtsmc.analysis.study as S
+    import dobtsmc.analysis.study.worker as S
 
     scen = [load_scenario(study.scenario, study.run_values(i)[1]) for i in range(study.n_runs)]
     for c in study.controllers:  # warm
@@ -125,7 +125,7 @@ def steady_rates(study, tmp, repeats):
     """
     rates = {1: [], 2: []}
     tables = {}
-    pools = {n: ProcessPoolExecutor(n, mp_context=_mp_context()) for n in (1, 2)}
+    pools = {n: ProcessPoolExecutor(n, mp_context=mp_context()) for n in (1, 2)}
     try:
         seen = {n: len(set(ex.map(_warm, [study.to_toml()] * (2 * n)))) for n, ex in pools.items()}
         for rep in range(repeats):
@@ -187,7 +187,7 @@ def main():
         "runs": n,
         "controllers": list(study.controllers),
         "simulations": n * len(study.controllers),
-        "cores": _cores(),
+        "cores": cores(),
         "bare_s_per_run": round(bare, 5),
         "overhead_direct_s_per_run": round(direct, 6),
         "overhead_direct_pct": round(100 * direct / bare, 2),

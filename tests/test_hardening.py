@@ -184,7 +184,7 @@ def test_interrupt_is_printed_once(monkeypatch, tmp_path):
         raise KeyboardInterrupt
         yield  # a generator, like the real executors
 
-    monkeypatch.setattr(study, "_run_serial", interrupted)
+    monkeypatch.setattr(study.executors, "run_serial", interrupted)
     f = tmp_path / "s.toml"
     f.write_text('base = "numerical"\ncontrollers = ["tsmc"]\n[set]\n"sim.t_end" = 0.01\n[plots]\nenabled = false\n')
     rc, out, err = run_main("sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress")
@@ -361,7 +361,7 @@ def test_stopping_the_pool_does_not_wait_for_busy_workers():
                             "plots": {"enabled": False}}).prepared()
     payload = {"study": st_.to_toml(), "metric_columns": list(st_.metric_columns), "plant_param_names": [],
                "series_dir": None, "return_series": False}
-    it = study._run_pool(payload, lambda n: [[i] for i in range(st_.n_runs)], 2)
+    it = study.run_pool(payload, lambda n: [[i] for i in range(st_.n_runs)], 2)
     first = next(it)  # one chunk done, the others running (each takes about a second)
     assert first["rows"][0]["status"] == "ok"
     t0 = time.perf_counter()

@@ -124,8 +124,7 @@ def main(argv=None):
                 return 2
             print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
         elif args.command == "sweep":
-            from .analysis.study import cli_sweep
-            return cli_sweep(args)
+            return _sweep(args)
         elif args.command == "check":
             from .analysis.check import cli_check
             return cli_check(args)
@@ -145,6 +144,44 @@ def main(argv=None):
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
+    return 0
+
+
+def _sweep(args) -> int:
+    """``dobtsmc sweep STUDY --out DIR [--workers N] [--dask local|ADDRESS] [--resume]``.
+
+    Prints the summary (Markdown) on stdout; returns the exit code (0 when every run was
+    attempted, even if some are recorded as failed).
+    """
+    from .analysis.study import TqdmProgress, builtin_studies, read_study_data, run_study, summary_markdown
+
+    if args.list:
+        for name in builtin_studies():
+            raw, _ = read_study_data(name)
+            print(f"{name:18s} {raw.get('description', '')}")
+        return 0
+    if args.study is None:
+        raise ConfigError("study", None, f"is required: a built-in study ({', '.join(builtin_studies())}) "
+                                         "or a study TOML file")
+    if args.show:
+        read_study_data(args.study)  # checks it exists and parses
+        if args.study in builtin_studies() and not os.path.isfile(args.study):
+            from importlib import resources
+            sys.stdout.write((resources.files("dobtsmc.studies") / f"{args.study}.toml").read_text())
+        else:
+            with open(args.study, encoding="utf-8") as fh:
+                sys.stdout.write(fh.read())
+        return 0
+    if args.out is None:
+        raise ConfigError("--out", None, "is required to run a sweep: the folder for its results")
+    res = run_study(args.study, args.out, workers=args.workers, dask=args.dask, resume=args.resume,
+                    progress=False if args.no_progress else TqdmProgress(sys.stderr))
+    sys.stdout.write(summary_markdown(res.summary, res.study))
+    msg = (f"\n{res.n_runs} runs x {len(res.study.controllers)} controllers "
+           f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s")
+    if res.n_failed:
+        msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
+    print(msg + f"\nwrote {res.out}")
     return 0
 
 

@@ -1,0 +1,121 @@
+"""Checks of a study against its base scenario: sizes, indices, values (by loading the scenario
+with them), the metric probe and the plot names."""
+from __future__ import annotations
+
+import copy
+import importlib
+import math
+
+from ...errors import ConfigError, SimulationDiverged
+from ...scenario import load_scenario
+from ...sim.engine import simulate
+from ..metrics import compute_metrics
+from .keys import get_dotted, label
+from .model import MAX_RUNS
+
+
+def check_size(grid_items: list, samples: object) -> None:
+    """Refuse a study of more than :data:`MAX_RUNS` runs from the lengths alone (before any value check)."""
+    shape = [len(v) if isinstance(v, list) else 1 for _, v in grid_items]
+    n = math.prod(shape) * (samples if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0
+                            else 1)
+    if n > MAX_RUNS:
+        raise ConfigError("grid", shape, f"with samples = {samples} gives {n:.3g} runs; at most {MAX_RUNS:.0e}: "
+                                         "use fewer grid values or samples")
+
+
+def check_index(where: str, base_v: object, index: "int | None") -> None:
+    """``index`` (if any) is an element index of the list ``base_v``."""
+    if index is None:
+        return
+    if not isinstance(base_v, list):
+        raise ConfigError(where, base_v, f"has no elements (the base value is not a list), so [{index}] does not apply")
+    if not index < len(base_v):
+        raise ConfigError(where, index, f"must be an element index in [0, {len(base_v) - 1}]")
+
+
+def claim(used: dict, key: str, index: "int | None", where: str) -> None:
+    """Record that an axis varies ``key[index]``; refuse a second axis on the same value."""
+    prev = used.get(key)
+    if prev is not None and (index is None or None in prev or index in prev):
+        raise ConfigError(where, label(key, index), "is varied twice (by two axes)")
+    used.setdefault(key, set()).add(index)
+
+
+def check_value(data: dict, key: str, index: "int | None", value: object, where: str) -> None:
+    """The base scenario ``data`` loads with ``key[index] = value``."""
+    if index is None:
+        sets = [(key, value)]
+    else:
+        lst = copy.deepcopy(get_dotted(data, key, where))
+        lst[index] = value
+        sets = [(key, lst)]
+    check_sets(data, sets, where, value)
+
+
+def check_sets(data: dict, sets: list, where: str, value: object = None) -> None:
+    """The base scenario ``data`` loads with ``sets``; else one error on ``where``."""
+    try:
+        load_scenario(data, sets)
+    except ConfigError as exc:
+        shown = value if value is not None else dict(sets)
+        raise ConfigError(where, shown, f"is not valid for the base scenario ({exc})") from None
+
+
+def plant_param_names(scenario_data: dict) -> tuple:
+    """``PARAM_NAMES`` of the scenario's plant module (empty if it has none)."""
+    from ...plants import registry
+
+    plant = registry.plant_model(scenario_data["plant"])
+    if not plant.module:
+        return ()
+    return tuple(getattr(importlib.import_module(plant.module), "PARAM_NAMES", ()))
+
+
+def _probe_variants(study) -> list:
+    """The probe's extra sets: one per disturbance expression of a grid (each compiles its engine once)."""
+    variants = [[]]
+    for ax in study.grid:
+        if ax.key.startswith("disturbance.") and isinstance(ax.values[0], str):
+            variants = [v + [(ax.key, x)] for v in variants for x in ax.values]
+    return variants
+
+
+def probe_metrics(study) -> tuple:
+    """Metric names and list widths from very short runs of the base scenario (every controller)."""
+    from ...plants.registry import explain_compile_error
+
+    names, widths = [], {}
+    data = study.scenario
+    dt = float(data["sim"]["dt"])
+    probe_sets = [("sim.t_end", min(float(data["sim"]["t_end"]), 20 * dt)), ("sim.record_every", 1),
+                  ("metrics.window", []), ("metrics.settle_until", [])]
+    for extra in _probe_variants(study):
+        sc = load_scenario(data, probe_sets + extra)
+        for c in study.controllers:
+            try:
+                m = compute_metrics(simulate(sc, c))
+            except SimulationDiverged:
+                continue
+            except Exception as exc:  # numba cannot compile a user plant: one line naming file and line
+                err = explain_compile_error(exc, sc.plant)
+                if err is None:
+                    raise
+                raise err from None
+            for k, v in m.items():
+                if k not in names:
+                    names.append(k)
+                if isinstance(v, list):
+                    widths[k] = len(v)
+    return names, widths
+
+
+def check_plot_names(study) -> None:
+    """``plots.metrics`` are metric columns, ``plots.params`` varied parameters."""
+    for m in study.plots["metrics"]:
+        if m not in study.metric_columns:
+            raise ConfigError("plots.metrics", m, f"must be a metric column ({', '.join(study.metric_columns)})")
+    labels = study.param_labels + study.plant_param_names
+    for p in study.plots["params"]:
+        if p not in labels:
+            raise ConfigError("plots.params", p, f"must be a varied parameter ({', '.join(labels) or 'none'})")

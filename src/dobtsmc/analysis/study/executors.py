@@ -1,0 +1,165 @@
+"""Executors: where a sweep's chunks run (this process, a local pool, a map callable, Dask).
+
+Each executor is a generator ``(payload, make_chunks, ...) -> chunk results`` as they
+finish; ``make_chunks(n_workers)`` splits the runs still to do into chunks.  A new
+executor is one more such generator, chosen in :func:`~.run.run_study`'s dispatch.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import re
+import time
+
+from ... import validate as v
+from ...errors import ConfigError
+from .worker import run_chunk, worker_init
+
+POOL_STOP_S = 5.0  # at most this long to stop the workers of an interrupted sweep
+
+
+def cores() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def mp_context():
+    """forkserver (preloading the package, so a worker starts in ~0.1 s) where available, else spawn.
+
+    Plain fork is avoided: the parent may hold threads (numba, matplotlib, tqdm).
+    """
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["dobtsmc.analysis.study"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def check_executor(workers, dask) -> tuple:
+    """``(mapper, n_workers)`` from the ``workers`` / ``dask`` arguments (checked)."""
+    mapper = None
+    if callable(workers):
+        mapper, workers = workers, None
+        if dask is not None:
+            raise ConfigError("workers", "<callable>", "cannot be combined with dask")
+    elif workers is not None:
+        workers = v.integer("--workers", workers, minimum=1)
+    if dask is not None:
+        if not isinstance(dask, str) or not (dask == "local" or re.match(r"^[a-z+]+://\S+$", dask)
+                                             or re.match(r"^[\w.\-]+:\d+$", dask)):
+            raise ConfigError("--dask", dask, "must be 'local' or a scheduler address such as tcp://host:8786")
+        if dask != "local" and workers is not None:
+            raise ConfigError("--workers", workers, "applies to the local pool and --dask local; "
+                                                    "a running scheduler brings its own workers")
+    return mapper, workers or cores()
+
+
+def run_serial(payload: dict, make_chunks):
+    """Every chunk in this process."""
+    for c in make_chunks(1):
+        yield run_chunk(payload, c)
+
+
+def run_pool(payload: dict, make_chunks, n: int):
+    """A local process pool of ``n`` workers; closing the generator stops the workers."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    chunks = make_chunks(n)
+    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=mp_context(), initializer=worker_init)
+    finished = False
+    try:
+        pending = {ex.submit(run_chunk, payload, c) for c in chunks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield f.result()
+        finished = True
+    finally:
+        if finished:
+            ex.shutdown(wait=True)
+        else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
+            stop_pool(ex)
+
+
+def stop_pool(ex) -> None:
+    """Cancel what has not started, terminate the workers, join them within :data:`POOL_STOP_S`."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except (OSError, AttributeError):
+            pass
+    deadline = time.monotonic() + POOL_STOP_S
+    for p in procs:
+        try:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+        except (OSError, AttributeError, AssertionError, ValueError):
+            pass
+
+
+def run_map(payload: dict, make_chunks, mapper):
+    """A map-like callable ``mapper(func, iterable)`` (e.g. ``pool.map``) runs the chunks."""
+    yield from mapper(functools.partial(run_chunk, payload), make_chunks(cores()))
+
+
+def run_dask(payload: dict, make_chunks, address: str, n: int):
+    """A Dask LocalCluster of ``n`` workers (``address = "local"``) or a running scheduler."""
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError("--dask", address, "needs dask.distributed: pip install 'dobtsmc[dask]'") from None
+    import logging
+
+    cluster = None
+    if address == "local":
+        n = min(n, len(make_chunks(n)))
+        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                           dashboard_address=None, silence_logs=logging.WARNING)
+        target = cluster
+    else:
+        target = address
+    try:
+        yield from _dask_chunks(distributed, target, address, payload, make_chunks)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _dask_chunks(distributed, target, address, payload, make_chunks):
+    try:
+        client = distributed.Client(target, timeout="20s")
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError("--dask", address, f"cannot connect to the scheduler ({exc})") from None
+    try:
+        # chunks sized for the workers the scheduler actually has (a running cluster brings its own)
+        chunks = make_chunks(sum(client.nthreads().values()) or 1)
+        pl = client.scatter(payload, broadcast=True)
+        futs = [client.submit(run_chunk, pl, c, pure=False) for c in chunks]
+        try:
+            for f in distributed.as_completed(futs):
+                yield f.result()
+        finally:
+            client.cancel(futs)
+    finally:
+        client.close()
+
+
+def executor(payload: dict, make_chunks, mapper, dask, n_workers: int, todo: list):
+    """The generator of chunk results for the chosen executor (none if nothing is to do)."""
+    if not todo:
+        return iter(())
+    if mapper is not None:
+        return run_map(payload, make_chunks, mapper)
+    if dask is not None:
+        return run_dask(payload, make_chunks, dask, n_workers)
+    if n_workers == 1:
+        return run_serial(payload, make_chunks)
+    return run_pool(payload, make_chunks, n_workers)

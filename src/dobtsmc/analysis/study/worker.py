@@ -1,0 +1,146 @@
+"""The worker side of a sweep: run study points (one chunk) and return their table rows."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import threading
+import time
+import tomllib
+
+from ...errors import ConfigError, SimulationDiverged
+from ...scenario import load_scenario
+from ...sim.engine import simulate
+from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics
+from .loading import load_study
+from .model import SERIES_SUFFIX, Study
+
+_STUDY_CACHE = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def study_from_payload(payload: dict) -> Study:
+    """The prepared study of a chunk's payload (parsed once per worker process)."""
+    text = payload["study"]
+    with _CACHE_LOCK:
+        st = _STUDY_CACHE.get(text)
+    if st is None:
+        st = load_study(tomllib.loads(text), check=False)
+        st = dataclasses.replace(st, metric_columns=tuple(payload["metric_columns"]),
+                                 plant_param_names=tuple(payload["plant_param_names"]))
+        with _CACHE_LOCK:
+            _STUDY_CACHE.clear()
+            _STUDY_CACHE[text] = st
+    return st
+
+
+def _table_value(v):
+    return json.dumps(v) if isinstance(v, (list, dict)) else v
+
+
+def _flat_metrics(keep, values):
+    out = {}
+    for k in keep:
+        v = values.get(k)
+        if v is None:
+            continue
+        if isinstance(v, list):
+            sfx = ("_lo", "_hi") if len(v) == 2 else [f"_{i}" for i in range(len(v))]
+            for s, x in zip(sfx, v):
+                out[k + s] = None if x is None else float(x)
+        else:
+            out[k] = float(v)
+    return out
+
+
+def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False) -> tuple:
+    """Run one study point with every controller: the table rows (and series if asked).
+
+    Failures (:class:`SimulationDiverged`, an invalid draw's :class:`ConfigError`, a
+    metric that cannot be computed) become rows with ``status = "failed"`` and the reason.
+    """
+    values, sets = study.run_values(index)
+    base = {"run": int(index)}
+    base.update({k: _table_value(v) for k, v in values.items()})
+    rows, series = [], []
+    try:
+        sc = load_scenario(study.scenario, sets)
+    except ConfigError as exc:
+        return [dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}")
+                for c in study.controllers], series
+    if study.plant_param_names:
+        dev = sc.p / sc.pn - 1.0
+        base.update({n: float(x) for n, x in zip(study.plant_param_names, dev)})
+    need_std = any(k not in ESTIMATION_KEYS for k in study.keep)
+    need_est = any(k in ESTIMATION_KEYS for k in study.keep)
+    for c in study.controllers:
+        row = dict(base, controller=c)
+        try:
+            res = simulate(sc, c)
+            m = compute_metrics(res) if need_std else {}
+            if need_est:
+                m.update(estimation_error_metrics(res, **study.estimation))
+        except SimulationDiverged as exc:
+            rows.append(dict(row, status="failed", reason=str(exc)))
+            continue
+        except (ConfigError, ValueError, ArithmeticError) as exc:
+            rows.append(dict(row, status="failed", reason=f"{type(exc).__name__}: {exc}"))
+            continue
+        row.update(_flat_metrics(study.keep, m))
+        rows.append(dict(row, status="ok", reason=""))
+        if study.save_series:
+            fname = f"run{int(index):07d}-{c}.{SERIES_SUFFIX[study.series_format]}"
+            if series_dir is not None:
+                write_series(res, os.path.join(series_dir, fname), study.series_format)
+            elif return_series:
+                series.append((fname, res))
+        # drop the result before the next simulation allocates its own: holding two big
+        # record arrays makes the allocator hand out fresh pages (page faults, ~1 ms each)
+        del res
+    return rows, series
+
+
+def write_series(res, path: str, fmt: str) -> None:
+    """Write one run's time series in ``fmt`` (csv, netcdf or parquet)."""
+    if fmt == "netcdf":
+        res.to_netcdf(path)
+    elif fmt == "parquet":
+        res.to_parquet(path)
+    else:
+        res.to_csv(path)
+
+
+def run_chunk(payload: dict, indices) -> dict:
+    """Worker entry point: run the study points ``indices``; returns rows, series and timing."""
+    t0 = time.perf_counter()
+    study = study_from_payload(payload)
+    rows, series = [], []
+    for i in indices:
+        r, s = run_one(study, i, series_dir=payload.get("series_dir"), return_series=payload.get("return_series"))
+        rows += r
+        series += s
+    return {"indices": list(indices), "rows": rows, "series": series, "busy_s": time.perf_counter() - t0,
+            "pid": os.getpid()}
+
+
+def worker_init() -> None:
+    """Pool workers: leave Ctrl-C to the parent; exit when the parent dies (e.g. SIGKILL).
+
+    A forkserver worker's OS parent is the fork server, which itself waits for its
+    children, so the worker watches the sweep process through multiprocessing's parent
+    sentinel instead of ``getppid``.
+    """
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = mp.parent_process()
+    if parent is None or parent.sentinel is None:  # pragma: no cover - not started by multiprocessing
+        return
+
+    def watch():
+        wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="dobtsmc-parent-watch").start()

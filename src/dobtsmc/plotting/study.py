@@ -1,0 +1,138 @@
+"""Plots of a study's result table: ``dist_<metric>.png`` and ``vs_<param>.png``."""
+from __future__ import annotations
+
+import math
+import os
+import re
+
+import numpy as np
+
+from .comparison import COLORS, LABELS, pyplot
+from .order import display_key
+
+
+def _safe(name):
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_")
+
+
+def _is_num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def plot_study(table, study, out: str) -> list:
+    """``dist_<metric>.png`` (box plot per controller [x summary.by]) and ``vs_<param>.png``.
+
+    ``vs_<param>.png`` has one panel per plotted metric: every ok run as a dot and, for
+    a grid parameter, the median per grid value as a line, per controller.  Default
+    metrics: every metric column; default parameters: the grid axes with numeric values
+    and the non-integer random axes.  ``study``: a :class:`~dobtsmc.analysis.study.Study`.
+    Returns the paths written.
+    """
+    plt = pyplot()
+    cols = table.to_pydict()
+    metrics = study.plots["metrics"] or list(study.metric_columns)
+    params = study.plots["params"] or ([a.label for a in study.grid if all(_is_num(v) for v in a.values)]
+                                       + [a.label for a in study.random if not a.integer])
+    written = []
+    for m in metrics:
+        path = _distribution_plot(plt, cols, table.num_rows, study, m, out)
+        if path:
+            written.append(path)
+    for p in params:
+        if p in cols:
+            written.append(_parameter_plot(plt, cols, study, metrics, p, out))
+    return written
+
+
+def _column(cols, m, mask):
+    return np.array([np.nan if x is None else x for x in np.array(cols[m], dtype=object)[mask]], dtype=float)
+
+
+def _box_groups(cols, n_rows, study, m):
+    """``(groups, labels, colours)``: the finite values of metric ``m`` per controller (x summary.by)."""
+    ok = np.array([s == "ok" for s in cols["status"]], bool)
+    ctl = np.array(cols["controller"], dtype=object)
+    keys = list(study.summary_by)
+    gvals = sorted({tuple(cols[k][i] for k in keys) for i in range(n_rows)},
+                   key=lambda g: tuple(display_key(x) for x in g)) if keys else [()]
+    groups, labels, colors = [], [], []
+    for c in study.controllers:
+        for g in gvals:
+            mask = ok & (ctl == c)
+            for k, x in zip(keys, g):
+                mask &= np.array([y == x for y in cols[k]])
+            v = _column(cols, m, mask)
+            v = v[np.isfinite(v)]
+            if v.size == 0:
+                continue
+            groups.append(v)
+            labels.append(LABELS.get(c, c) + "".join(f"\n{k.split('.')[-1]}={x}" for k, x in zip(keys, g)))
+            colors.append(COLORS.get(c, "tab:gray"))
+    return groups, labels, colors
+
+
+def _distribution_plot(plt, cols, n_rows, study, m, out):
+    """``dist_<m>.png``: a box per controller (x summary.by group); ``None`` if no value is finite."""
+    groups, labels, colors = _box_groups(cols, n_rows, study, m)
+    if not groups:
+        return None
+    fig, ax = plt.subplots(figsize=(max(4.0, 0.9 * len(groups) + 1.5), 3.4), dpi=100)
+    bp = ax.boxplot(groups, patch_artist=True, widths=0.6)
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+    for patch, col in zip(bp["boxes"], colors):
+        patch.set_facecolor(col)
+        patch.set_alpha(0.45)
+    ax.set_title(f"{study.name}: {m} ({sum(len(g) for g in groups)} runs)", fontsize=9)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    path = os.path.join(out, f"dist_{_safe(m)}.png")
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _parameter_panel(ax, cols, study, pv, m, is_grid):
+    """One panel of ``vs_<param>.png``: the ok runs of metric ``m`` against the parameter values ``pv``."""
+    ok = np.array([s == "ok" for s in cols["status"]], bool)
+    ctl = np.array(cols["controller"], dtype=object)
+    for c in study.controllers:
+        mask = ok & (ctl == c)
+        x, y = pv[mask], _column(cols, m, mask)
+        fin = np.isfinite(x) & np.isfinite(y)
+        if not fin.any():
+            continue
+        col = COLORS.get(c, "tab:gray")
+        ax.plot(x[fin], y[fin], ".", ms=3, alpha=0.35, color=col)
+        if is_grid:
+            ux = np.unique(x[fin])
+            med = [np.median(y[fin][x[fin] == u]) for u in ux]
+            ax.plot(ux, med, "-o", ms=3, lw=1.2, color=col, label=LABELS.get(c, c))
+        else:
+            ax.plot([], [], ".", color=col, label=LABELS.get(c, c))
+
+
+def _parameter_plot(plt, cols, study, metrics, p, out):
+    """``vs_<p>.png``: one panel per metric."""
+    pv = np.array([np.nan if x is None else x for x in cols[p]], dtype=float)
+    is_grid = p in {a.label for a in study.grid}
+    nm = len(metrics)
+    ncol = min(3, nm)
+    nrow = math.ceil(nm / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow), dpi=90, squeeze=False)
+    for ax, m in zip(axes.ravel(), metrics):
+        _parameter_panel(ax, cols, study, pv, m, is_grid)
+        ax.set_title(m, fontsize=8)
+        ax.set_xlabel(p, fontsize=7)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[nm:]:
+        ax.set_visible(False)
+    handles, labels = axes.ravel()[0].get_legend_handles_labels()
+    if handles:  # below the panels, never over a trace
+        fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=7, frameon=False)
+    fig.suptitle(f"{study.name}: metrics against {p}", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06 if handles else 0, 1, 1))
+    path = os.path.join(out, f"vs_{_safe(p)}.png")
+    fig.savefig(path)
+    plt.close(fig)
+    return path
