@@ -12,7 +12,7 @@ from .controllers.spec import CONTROLLERS
 from .errors import ConfigError, SimulationDiverged, shown
 from .outdir import OutputFolder
 from .plants import registry
-from .scenario import _read_builtin, check_memory, load_scenario, suggest
+from .scenario import read_builtin, check_memory, load_scenario, suggest
 from .sim.engine import simulate
 
 FORMATS = ("parquet", "csv", "netcdf", "none")
@@ -179,7 +179,7 @@ def _flat(tree, prefix=""):
 
 def overrides(data: dict) -> list:
     """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
-    base = _read_builtin(data["base"])
+    base = read_builtin(data["base"])
     registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
     mine, theirs = _flat(data), _flat(base)
     skip = {"name", "description", "base"}
@@ -198,7 +198,7 @@ def portable_data(data: dict, out: str) -> dict:
             data["plant"]["file"] = os.path.abspath(pf)
     diff = overrides(data)
     desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
-    if data["plant"].get("model") != _read_builtin(data["base"])["plant"]["model"] and desc == _read_builtin(
+    if data["plant"].get("model") != read_builtin(data["base"])["plant"]["model"] and desc == read_builtin(
             data["base"]).get("description"):  # the base's description does not describe a user plant
         desc = f"User plant {data['plant'].get('file', '')}"
     if diff:
@@ -244,7 +244,7 @@ def write_results(results: dict, scenario, folder: OutputFolder, *, fmt: str = "
         with open(folder.path("scenario.toml"), "w") as fh:
             fh.write(tomli_w.dumps(portable_data(scenario.data, folder.out)))
         if plots and plotter is None:
-            from .report.plots import comparison_plots
+            from .plotting import comparison_plots
 
             comparison_plots(results, folder.tmp)
         for f in futs:
@@ -302,7 +302,7 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt:
     try:
         with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
             if plots:  # matplotlib is imported (and the figure drawn) in a helper process, on another core
-                from .report.plots import PlotProcess
+                from .plotting import PlotProcess
                 plotter = PlotProcess()
             results = run_controllers(scenario, controllers, log=log)
             metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)

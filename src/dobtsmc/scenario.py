@@ -51,7 +51,8 @@ def suggest(word: object, choices) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def _read_builtin(name):
+def read_builtin(name: str) -> dict:
+    """A fresh copy of the built-in scenario ``name`` as read (before any override)."""
     return copy.deepcopy(_parse_builtin(name))
 
 
@@ -177,7 +178,7 @@ def resolve(source, sets=()):
         base_name = registry.base_scenario_for(model)
     if not isinstance(base_name, str) or base_name not in builtin_names():
         raise ConfigError("base", base_name, f"must be a built-in scenario ({', '.join(builtin_names())})")
-    data = _read_builtin(base_name)
+    data = read_builtin(base_name)
     data["base"] = base_name
     model = user.get("plant", {}).get("model", data["plant"]["model"])
     registry.adapt_defaults(data, model, user.get("plant", {}))

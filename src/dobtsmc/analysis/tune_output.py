@@ -63,7 +63,7 @@ def best_scenario_text(recipe, params: dict) -> str:
 
 
 def plot_history(rows: list, path: str) -> None:
-    from ..report.plots import _plt
+    from ..plotting import pyplot as _plt
 
     plt = _plt()
     done = [r for r in rows if r["state"] == "COMPLETE"]
@@ -128,7 +128,7 @@ def _spearman(x, y):
 
 
 def plot_importance(method: str, imp: dict, path: str) -> None:
-    from ..report.plots import _plt
+    from ..plotting import pyplot as _plt
 
     plt = _plt()
     labels = list(imp)
