@@ -70,7 +70,10 @@ def test_scenario_holds_the_papers_values():
     assert d["plant"]["mismatched_channels"] == [2]
     assert [d["plant"]["nominal"][k] for k in eha.PARAM_NAMES] == pytest.approx(list(eha.NOMINAL), rel=1e-12)
     assert np.allclose(sc.pn, eha.NOMINAL) and np.allclose(sc.p, eha.NOMINAL + eha.VARIANCE)  # "listed"
-    assert {k: d["disturbance"][k] for k in ("delta2", "delta31", "delta32")} == eha.default_disturbance_sources()
+    # Section 4.2's disturbances, transcribed from the paper
+    assert {k: d["disturbance"][k] for k in ("delta2", "delta31", "delta32")} == {
+        "delta2": "-1000*(0.2 + 0.5*x1 + x2 + sin(t))", "delta31": "-1000*(0.1 + 3*x2 + sin(t))",
+        "delta32": "500*(0.2 + x2 + 2*sin(t))"}
     assert d["noise"]["level"] == [0.0005, 0.0, 3500.0, 3500.0] and d["noise"]["kind"] == "std"
     assert sc.x0[0] == 0.05 and sc.x0[2] < sc.x0[3]
 
@@ -191,6 +194,7 @@ EXPECTED = {
 }
 
 
+@pytest.mark.slow
 def test_report_covers_every_claim(report):
     ids = [c["id"] for c in paper_claims()["claim"] if c["id"].startswith("eha.")]
     got = [c["id"] for c in report["claims"]]
@@ -198,7 +202,6 @@ def test_report_covers_every_claim(report):
     assert set(ids) == set(EXPECTED)
     for c in report["claims"]:
         assert set(c) >= {"id", "paper", "obtained", "verdict", "note"}
-        assert c["verdict"] in ("reproduced", "not reproduced", "not comparable")
         assert c["verdict"] == EXPECTED[c["id"]], (c["id"], c["obtained"], c["note"])
         assert c["note"] and c["obtained"] not in ("", None)
     notes = {c["id"]: c["note"] for c in report["claims"]}
@@ -207,6 +210,7 @@ def test_report_covers_every_claim(report):
     assert report["_msgs"]
 
 
+@pytest.mark.slow
 def test_report_writes_the_figures(report):
     assert report["figures"] == list(FIGURES)  # file names inside out_dir
     for name in report["figures"]:
@@ -216,6 +220,7 @@ def test_report_writes_the_figures(report):
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_report_alternatives(report):
     n = report["numbers"]
     # Remark-3 sign under the pressure noise: about 10x wider than the exact-sigma default

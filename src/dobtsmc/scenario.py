@@ -20,10 +20,11 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
-from .controllers.spec import CONTROLLERS, FEEDBACKS, SIGN_MODES, ControllerSpec
+from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression
 from .plants import registry
+from .validate import choice, number, number_list
 
 OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback")
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
@@ -38,7 +39,7 @@ def _builtin_names():
                   if p.name.endswith(".toml")))
 
 
-def builtin_names():
+def builtin_names() -> list:
     """Names of the built-in scenarios."""
     return list(_builtin_names())
 
@@ -64,14 +65,14 @@ def _parse_builtin(name):
     return tomllib.loads(path.read_text())
 
 
-def parse_toml_text(text, where):
+def parse_toml_text(text, where) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("scenario", where, f"is not valid TOML ({exc})") from None
 
 
-def parse_value(text):
+def parse_value(text) -> object:
     """A ``--set`` value: TOML if it parses as one, else the raw string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -79,7 +80,7 @@ def parse_value(text):
         return text
 
 
-def parse_set(item):
+def parse_set(item) -> tuple:
     """Split ``KEY=VALUE`` into ``(key, value)``."""
     if "=" not in item:
         raise ConfigError("--set", item, "must be KEY=VALUE with a dotted KEY, e.g. sim.dt=1e-4")
@@ -136,7 +137,7 @@ def _set_dotted(tree, key, value, schema):
     node[last] = value
 
 
-def resolve(source, sets=()):
+def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
     Parameters
@@ -193,44 +194,6 @@ def resolve(source, sets=()):
     return data
 
 
-# ----------------------------------------------------------------------------- validation
-def _num(key, v, *, positive=False, nonneg=False, integer=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(key, v, "must be a number")
-    if integer and (not isinstance(v, int) and not float(v).is_integer()):
-        raise ConfigError(key, v, "must be an integer")
-    if not math.isfinite(v):
-        raise ConfigError(key, v, "must be finite")
-    if positive and not v > 0:
-        raise ConfigError(key, v, "must be > 0")
-    if nonneg and v < 0:
-        raise ConfigError(key, v, "must be >= 0")
-    return int(v) if integer else float(v)
-
-
-def _numlist(key, v, length=None, **kw):
-    if not isinstance(v, list):
-        raise ConfigError(key, v, "must be a list of numbers")
-    if length is not None and len(v) != length:
-        raise ConfigError(key, v, f"must be a list of {length} numbers")
-    try:
-        return [_num(key, x, **kw) for x in v]
-    except ConfigError as exc:
-        raise ConfigError(key, v, f"each element {exc.allowed}") from None
-
-
-def _bool(key, v):
-    if not isinstance(v, bool):
-        raise ConfigError(key, v, "must be true or false")
-    return v
-
-
-def _choice(key, v, allowed):
-    if v not in allowed:
-        raise ConfigError(key, v, f"must be one of {', '.join(map(repr, allowed))}")
-    return v
-
-
 @dataclass(frozen=True)
 class Scenario:
     """A resolved, validated scenario.  Build with :func:`load_scenario`.
@@ -260,25 +223,25 @@ class Scenario:
     nsteps: int
 
     @property
-    def name(self):
+    def name(self) -> str:
         return self.data.get("name", "scenario")
 
-    def spec(self, controller):
+    def spec(self, controller) -> ControllerSpec:
         """The :class:`ControllerSpec` of one controller."""
         if controller not in self.specs:
             raise ConfigError("--controller", controller, f"must be one of {', '.join(CONTROLLERS)}")
         return self.specs[controller]
 
-    def to_toml(self):
+    def to_toml(self) -> str:
         """The full resolved scenario as TOML text (round-trips through :func:`load_scenario`)."""
         return tomli_w.dumps(self.data)
 
-    def replace(self, sets):
+    def replace(self, sets) -> "Scenario":
         """A new scenario with dotted-key overrides applied (e.g. for sweeps)."""
         return load_scenario(self.data, sets)
 
 
-def load_scenario(source, sets=()):
+def load_scenario(source, sets=()) -> Scenario:
     """Load, resolve and validate a scenario.
 
     Parameters
@@ -308,18 +271,18 @@ def load_scenario(source, sets=()):
     plant = registry.plant_model(plant_sec)
     n = plant.n
     sim = data["sim"]
-    dt = _num("sim.dt", sim["dt"], positive=True)
-    t_end = _num("sim.t_end", sim["t_end"], positive=True)
+    dt = number("sim.dt", sim["dt"], positive=True)
+    t_end = number("sim.t_end", sim["t_end"], positive=True)
     if t_end < dt:
         raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
-    substeps = _num("sim.substeps", sim["substeps"], positive=True, integer=True)
-    _num("sim.record_every", sim["record_every"], positive=True, integer=True)
-    _choice("sim.observer", sim["observer"], OBSERVER_MODES)
-    _choice("sim.integral", sim["integral"], INTEGRALS)
-    _num("sim.delay", sim["delay"], nonneg=True, integer=True)
+    substeps = number("sim.substeps", sim["substeps"], positive=True, integer=True)
+    number("sim.record_every", sim["record_every"], positive=True, integer=True)
+    choice("sim.observer", sim["observer"], OBSERVER_MODES)
+    choice("sim.integral", sim["integral"], INTEGRALS)
+    number("sim.delay", sim["delay"], nonneg=True, integer=True)
     nsteps = _steps(t_end, dt, substeps)
 
-    x0 = np.array(_numlist("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
+    x0 = np.array(number_list("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
     registry.check_user_plant(plant, x0)
     p, pn = registry.plant_params(plant, plant_sec)
     registry.check_x0(plant, x0, p)
@@ -336,79 +299,57 @@ def load_scenario(source, sets=()):
         expr = dist.get(name, "0")
         compile_expression(f"disturbance.{name}", expr, n)  # validates
         expressions[name] = str(expr)
-        on.append(_num(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
+        on.append(number(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
 
     noise = data["noise"]
-    level = np.array(_numlist("noise.level", noise["level"], plant.nphys, nonneg=True))
-    kind = _choice("noise.kind", noise["kind"], NOISE_KINDS)
+    level = np.array(number_list("noise.level", noise["level"], plant.nphys, nonneg=True))
+    kind = choice("noise.kind", noise["kind"], NOISE_KINDS)
     std = np.sqrt(level) if kind == "variance" else level
-    _num("noise.seed", noise["seed"], nonneg=True, integer=True)
-    quantum = np.array(_numlist("noise.quantum", noise["quantum"], plant.nphys, nonneg=True))
+    number("noise.seed", noise["seed"], nonneg=True, integer=True)
+    quantum = np.array(number_list("noise.quantum", noise["quantum"], plant.nphys, nonneg=True))
 
     ctl = data["controller"]
     run = ctl["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
-    obs_sub = _num("observer.substeps", data["observer"]["substeps"], positive=True, integer=True)
-    dob = data["observer"]["dob"]
-    dob2 = data["observer"]["dob2"]
-    eso = data["observer"]["eso"]
-    out = data["observer"]["output"]
-    specs = {}
-    for kind_ in CONTROLLERS:
-        over = ctl.get(kind_, {}) or {}
-        get = lambda k: over[k] if k in over else ctl[k]  # noqa: E731
-        pre = lambda k: f"controller.{kind_}.{k}" if k in over else f"controller.{k}"  # noqa: E731
-        c = _numlist(pre("c"), get("c"), n)
-        alpha = _numlist(pre("alpha"), get("alpha"), n)
-        _choice(pre("sign"), get("sign"), tuple(SIGN_MODES))
-        try:
-            specs[kind_] = ControllerSpec(
-                kind=kind_, n=n, c=tuple(c), alpha=tuple(alpha),
-                T=_num(pre("T"), get("T"), positive=True), gain=_num(pre("gain"), get("gain"), positive=True),
-                Ts=dt, channels=channels, sign=get("sign"),
-                dob_L=_num("observer.dob.L", dob["L"], positive=True),
-                dob_lambda=tuple(_numlist("observer.dob.lambda", dob["lambda"], n + 1, positive=True)),
-                dob_mu=tuple(_numlist("observer.dob.mu", dob["mu"], n + 1, positive=True)),
-                eso_a1=_num("observer.eso.a1", eso["a1"], positive=True),
-                eso_a2=_num("observer.eso.a2", eso["a2"], positive=True),
-                eso_b=_num("observer.eso.b", eso["b"], positive=True),
-                dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
-                eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
-                ny=plant.nphys, obs_substeps=obs_sub,
-                sign_lag=_num(pre("sign_lag"), get("sign_lag"), positive=True, integer=True),
-                compensate=_bool(pre("compensate_matched"), get("compensate_matched")),
-                u_limit=_num("plant.u_limit", plant_sec["u_limit"], nonneg=True),
-                dob2_L=_num("observer.dob2.L", dob2["L"], positive=True),
-                dob2_lambda=tuple(_numlist("observer.dob2.lambda", dob2["lambda"], 3, positive=True)),
-                dob2_mu=tuple(_numlist("observer.dob2.mu", dob2["mu"], 3, positive=True)),
-                feedback=_choice(pre("feedback"), get("feedback"), tuple(FEEDBACKS)),
-                out_L=_num("observer.output.L", out["L"], positive=True),
-                out_lambda=tuple(_numlist("observer.output.lambda", out["lambda"], None, positive=True)),
-                out_mu=tuple(_numlist("observer.output.mu", out["mu"], None, positive=True)),
-            )
-        except ConfigError as exc:
-            field_ = exc.key.split(".")[-1]
-            if exc.key == f"controller.{field_}" and field_ in over:
-                raise ConfigError(f"controller.{kind_}.{exc.key.split('.')[1]}", exc.value, exc.allowed) from None
-            raise
+    specs = {kind_: _controller_spec(data, kind_, n, dt, channels, plant.nphys) for kind_ in CONTROLLERS}
 
     met = data["metrics"]
     w = met["window"]
     if w != []:
-        w = _numlist("metrics.window", w, 2, nonneg=True)
+        w = number_list("metrics.window", w, 2, nonneg=True)
         if not w[0] < w[1]:
             raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
         _check_window(met["window"], w, dt, nsteps, int(sim["record_every"]))
-    _num("metrics.settle_band", met["settle_band"], positive=True)
+    number("metrics.settle_band", met["settle_band"], positive=True)
     if met["settle_until"] != []:
-        _num("metrics.settle_until", met["settle_until"], positive=True)
+        number("metrics.settle_until", met["settle_until"], positive=True)
 
     sc = Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
                   expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std, quantum=quantum,
                   dt=dt, t_end=t_end, nsteps=nsteps)
     check_memory(sc)
     return sc
+
+
+def _controller_spec(data, kind, n, dt, channels, nphys):
+    """The :class:`ControllerSpec` of ``kind``: ``controller.<kind>.<key>`` overrides (OVERRIDE_KEYS) win
+    over ``controller.<key>``; the spec checks every value once, under the key it came from."""
+    ctl, obs = data["controller"], data["observer"]
+    over = ctl.get(kind, {}) or {}
+    value = {k: over[k] if k in over else ctl[k] for k in OVERRIDE_KEYS}
+    key = {k: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
+    dob, dob2, eso, out = obs["dob"], obs["dob2"], obs["eso"], obs["output"]
+    return ControllerSpec(
+        kind=kind, n=n, c=value["c"], alpha=value["alpha"], T=value["T"], gain=value["gain"], Ts=dt,
+        channels=channels, sign=value["sign"], sign_lag=value["sign_lag"], compensate=value["compensate_matched"],
+        dob_L=dob["L"], dob_lambda=dob["lambda"], dob_mu=dob["mu"], eso_a1=eso["a1"], eso_a2=eso["a2"],
+        eso_b=eso["b"], dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
+        eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)), ny=nphys,
+        obs_substeps=obs["substeps"], u_limit=data["plant"]["u_limit"],
+        dob2_L=dob2["L"], dob2_lambda=dob2["lambda"], dob2_mu=dob2["mu"], feedback=value["feedback"],
+        out_L=out["L"], out_lambda=out["lambda"], out_mu=out["mu"],
+        keys=tuple((k if k != "compensate_matched" else "compensate", key[k]) for k in OVERRIDE_KEYS))
 
 
 # ----------------------------------------------------------------------------- size of a run
@@ -495,4 +436,4 @@ def _z0list(key, v, N, nch):
     rows = v if v and isinstance(v[0], list) else [v]
     if len(rows) != nch:
         raise ConfigError(key, v, f"must hold one list of {N} numbers per observed channel ({nch})")
-    return tuple(tuple(_numlist(key, r, N)) for r in rows)
+    return tuple(tuple(number_list(key, r, N)) for r in rows)

@@ -6,6 +6,7 @@ Scenarios (:mod:`dobtsmc.scenario`), controller specs (:mod:`dobtsmc.controllers
 studies (:mod:`dobtsmc.analysis.study`) and tuning recipes
 (:mod:`dobtsmc.analysis.tune_recipe`) all check their values here.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,8 +19,16 @@ def is_num(v: object) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def integer(where: str, v: object, *, minimum: "int | None" = None) -> int:
-    """An integer (an integral float is accepted and converted), optionally ``>= minimum``."""
+def integer(where: str, v: object, *, minimum: "int | None" = None, strict: bool = False) -> int:
+    """An integer (an integral float is accepted and converted), optionally ``>= minimum``.
+
+    ``strict``: only an ``int`` is accepted, and every refusal says "must be an integer >=
+    minimum" (the tuning recipe's rule).
+    """
+    if strict:
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            raise ConfigError(where, v, f"must be an integer >= {minimum}")
+        return v
     if isinstance(v, bool) or not (isinstance(v, int) or (isinstance(v, float) and v.is_integer())):
         raise ConfigError(where, v, "must be an integer")
     v = int(v)
@@ -53,3 +62,39 @@ def str_list(where: str, v: object, allowed=None) -> list:
     if len(set(v)) != len(v):
         raise ConfigError(where, v, "must not repeat a name")
     return list(v)
+
+
+def number(
+    key: str, v: object, *, positive: bool = False, nonneg: bool = False, integer: bool = False
+) -> "int | float":
+    """A finite number (returned as ``float``, or ``int`` with ``integer``), optionally > 0 or >= 0."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(key, v, "must be a number")
+    if integer and (not isinstance(v, int) and not float(v).is_integer()):
+        raise ConfigError(key, v, "must be an integer")
+    if not math.isfinite(v):
+        raise ConfigError(key, v, "must be finite")
+    if positive and not v > 0:
+        raise ConfigError(key, v, "must be > 0")
+    if nonneg and v < 0:
+        raise ConfigError(key, v, "must be >= 0")
+    return int(v) if integer else float(v)
+
+
+def number_list(key: str, v: object, length: "int | None" = None, **kw) -> list:
+    """A list (or tuple) of numbers, each checked as by :func:`number` with ``kw``."""
+    if not isinstance(v, (list, tuple)):
+        raise ConfigError(key, v, "must be a list of numbers")
+    if length is not None and len(v) != length:
+        raise ConfigError(key, v, f"must be a list of {length} numbers")
+    try:
+        return [number(key, x, **kw) for x in v]
+    except ConfigError as exc:
+        raise ConfigError(key, v, f"each element {exc.allowed}") from None
+
+
+def choice(key: str, v: object, allowed) -> object:
+    """One of ``allowed`` (the message quotes them)."""
+    if v not in allowed:
+        raise ConfigError(key, v, f"must be one of {', '.join(map(repr, allowed))}")
+    return v

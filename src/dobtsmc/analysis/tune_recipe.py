@@ -38,7 +38,6 @@ Configuration is data: nothing is evaluated.  Errors name the entry (exit code 2
 from __future__ import annotations
 
 import copy
-import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -49,6 +48,7 @@ import numpy as np
 from .._io import read_config
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
+from ..validate import finite, integer
 from .check import pole_c
 
 RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
@@ -132,9 +132,7 @@ def _get(data, key):
 
 
 def _num(where, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(where, v, "must be a finite number")
-    return float(v)
+    return float(finite(where, v))
 
 
 def _space_entry(j, e, data):
@@ -297,9 +295,7 @@ def _term_dict(t):
 
 
 def _int(where, v, minimum):
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise ConfigError(where, v, f"must be an integer >= {minimum}")
-    return v
+    return integer(where, v, minimum=minimum, strict=True)
 
 
 def _base(raw, folder):

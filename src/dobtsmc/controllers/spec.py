@@ -1,12 +1,12 @@
 """Validated, frozen controller parameters and the eq. (8) / (37) exponent rules."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from fractions import Fraction
+from fractions import Fraction  # noqa: F401 (the doctests of alpha_eq37 use it)
 
 import numpy as np
 
+from .. import validate as v
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
 from .layout import (FEED_OUTPUT, FEED_STATE, MODE_DOB, MODE_ESO, MODE_NONE, N_OBS2, SIGN_EXACT, SIGN_OBSERVER,
@@ -29,7 +29,9 @@ def output_observer_defaults(n: int) -> tuple:
     return tuple(reversed(_LEVANT[:m]))
 
 
-def alpha_eq37(alpha, n):
+
+
+def alpha_eq37(alpha, n) -> list:
     """Exponents ``alpha_1..alpha_n`` of eq. (37) (eq. (8) for ``n = 2``).
 
     ``alpha_{n+1} = 1``, ``alpha_n = alpha``,
@@ -51,32 +53,91 @@ def alpha_eq37(alpha, n):
     return a[1:n + 1]
 
 
-def hurwitz_ok(c):
+def hurwitz_ok(c) -> bool:
     """True if ``p^n + c_n p^{n-1} + ... + c_2 p + c_1`` has all roots in Re < 0."""
     coeffs = [1.0] + [float(x) for x in reversed(c)]
     roots = np.roots(coeffs)
     return bool(np.all(roots.real < 0))
 
 
-def _pos(key, v):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ConfigError(key, v, "must be a positive number") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise ConfigError(key, v, "must be a positive finite number")
+# The configuration key each field is reported under (a scenario's per-controller override
+# ``controller.<kind>.<name>`` is passed in ``ControllerSpec.keys``).
+DEFAULT_KEYS = {"c": "controller.c", "alpha": "controller.alpha", "T": "controller.T", "gain": "controller.gain",
+                "Ts": "sim.dt", "sign": "controller.sign", "channels": "plant.mismatched_channels",
+                "dob_L": "observer.dob.L", "dob_lambda": "observer.dob.lambda", "dob_mu": "observer.dob.mu",
+                "eso_a1": "observer.eso.a1", "eso_a2": "observer.eso.a2", "eso_b": "observer.eso.b",
+                "obs_substeps": "observer.substeps", "sign_lag": "controller.sign_lag",
+                "compensate": "controller.compensate_matched", "u_limit": "plant.u_limit",
+                "dob2_L": "observer.dob2.L", "dob2_lambda": "observer.dob2.lambda", "dob2_mu": "observer.dob2.mu",
+                "feedback": "controller.feedback", "out_lambda": "observer.output.lambda",
+                "out_mu": "observer.output.mu", "out_L": "observer.output.L"}
+
+
+def _check_c(key, c, n):
+    c = v.number_list(key, c, n)
+    if not all(x > 0 for x in c):
+        raise ConfigError(key, c, f"must be {n} positive numbers with p^{n} + c_{n} p^{n-1} + ... + c_1 Hurwitz")
+    if not hurwitz_ok(c):
+        raise ConfigError(key, c, f"p^{n} + c_{n} p^{n-1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")
+    return tuple(c)
+
+
+def _check_alpha(key, alpha, n):
+    alpha = v.number_list(key, alpha, n)
+    if not all(0 < a < 1 for a in alpha):
+        raise ConfigError(key, alpha, "each alpha_k must lie in (0, 1)")
+    return tuple(alpha)
+
+
+def _check_channels(key, channels, n):
+    for i in channels:
+        if not (isinstance(i, int) and 0 <= i <= n - 2):
+            raise ConfigError(key, list(channels), f"each channel must be an integer in [0, {n - 2}]")
+    return tuple(channels)
+
+
+def _check_count(key, x, what):
+    x = v.number(key, x, positive=True, integer=True)
+    if x > 10_000:
+        raise ConfigError(key, x, f"must be an integer in [1, 10000]{what}")
     return x
 
 
-def _poslist(key, v, length=None):
-    if not isinstance(v, (list, tuple, np.ndarray)):
-        raise ConfigError(key, v, "must be a list of positive numbers")
-    if length is not None and len(v) != length:
-        raise ConfigError(key, v, f"must be a list of {length} positive numbers")
-    try:
-        return tuple(_pos(key, x) for x in v)
-    except ConfigError:
-        raise ConfigError(key, list(v), "each element must be a positive finite number") from None
+def _output_gains(default):
+    """The output-chain observer's n + 2 lambdas or mus (an empty list: ``default(n)``)."""
+    def check(key, x, n):
+        m = n + 2
+        gains = tuple(v.number_list(key, x, None, positive=True)) or default(n)
+        if len(gains) != m:
+            raise ConfigError(key, gains, f"must be a list of {m} positive numbers")
+        return gains
+    return check
+
+
+def _positive(key, x, n):
+    return v.number(key, x, positive=True)
+
+
+def _positive_list(length):
+    return lambda key, x, n: tuple(v.number_list(key, x, length(n), positive=True))
+
+
+# field -> check(key, value, n) -> the value as stored; in the order they are checked
+_CHECKS = {
+    "c": _check_c, "alpha": _check_alpha, "T": _positive, "gain": _positive, "Ts": _positive,
+    "sign": lambda key, x, n: v.choice(key, x, tuple(SIGN_MODES)), "channels": _check_channels,
+    "dob_L": _positive, "dob_lambda": _positive_list(lambda n: n + 1), "dob_mu": _positive_list(lambda n: n + 1),
+    "eso_a1": _positive, "eso_a2": _positive, "eso_b": _positive,
+    "obs_substeps": lambda key, x, n: _check_count(key, x, ""),
+    "sign_lag": lambda key, x, n: _check_count(key, x, " (samples)"),
+    "compensate": lambda key, x, n: v.boolean(key, x),
+    "u_limit": lambda key, x, n: v.number(key, x, nonneg=True),
+    "dob2_L": _positive, "dob2_lambda": _positive_list(lambda n: N_OBS2),
+    "dob2_mu": _positive_list(lambda n: N_OBS2),
+    "feedback": lambda key, x, n: v.choice(key, x, tuple(FEEDBACKS)),
+    "out_lambda": _output_gains(output_observer_defaults), "out_mu": _output_gains(lambda n: (1.0,) * (n + 2)),
+    "out_L": _positive,
+}
 
 
 @dataclass(frozen=True)
@@ -123,6 +184,9 @@ class ControllerSpec:
     feedback : {"state", "output"}
         ``"output"``: only ``x_1`` is measured; the output-chain observer (``observer.output.*``,
         ``n + 2`` lambdas and mus; empty lambda = Levant's gains) supplies the rest.
+    keys : tuple of (field, key) pairs
+        Configuration keys that errors name instead of :data:`DEFAULT_KEYS` (e.g. a
+        scenario's ``controller.esosmc.gain`` override).
     """
 
     kind: str
@@ -154,67 +218,21 @@ class ControllerSpec:
     out_L: float = 10.0
     out_lambda: tuple = ()
     out_mu: tuple = ()
+    keys: tuple = field(default=(), repr=False, compare=False)
     _params: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
+        """Check every field once (under its key in :attr:`keys`, else :data:`DEFAULT_KEYS`)."""
         if self.kind not in CONTROLLERS:
             raise ConfigError("controller", self.kind, f"must be one of {', '.join(CONTROLLERS)}")
-        n = self.n
-        try:
-            c = _poslist("controller.c", self.c, n)
-        except ConfigError:
-            raise ConfigError("controller.c", list(self.c), f"must be {n} positive numbers with p^{n} + c_{n} p^{n-1}"
-                              " + ... + c_1 Hurwitz") from None
-        if not hurwitz_ok(c):
-            raise ConfigError("controller.c", list(self.c),
-                              f"p^{n} + c_{n} p^{n-1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")
-        if not isinstance(self.alpha, (list, tuple)) or len(self.alpha) != n:
-            raise ConfigError("controller.alpha", self.alpha, f"must be a list of {n} numbers in (0, 1)")
-        for a in self.alpha:
-            if not (isinstance(a, (int, float)) and 0 < a < 1):
-                raise ConfigError("controller.alpha", list(self.alpha), "each alpha_k must lie in (0, 1)")
-        _pos("controller.T", self.T)
-        _pos("controller.gain", self.gain)
-        _pos("sim.dt", self.Ts)
-        if self.sign not in SIGN_MODES:
-            raise ConfigError("controller.sign", self.sign, f"must be one of {', '.join(SIGN_MODES)}")
-        for i in self.channels:
-            if not (isinstance(i, int) and 0 <= i <= n - 2):
-                raise ConfigError("plant.mismatched_channels", list(self.channels),
-                                  f"each channel must be an integer in [0, {n - 2}]")
-        _pos("observer.dob.L", self.dob_L)
-        _poslist("observer.dob.lambda", self.dob_lambda, n + 1)
-        _poslist("observer.dob.mu", self.dob_mu, n + 1)
-        for k in ("a1", "a2", "b"):
-            _pos(f"observer.eso.{k}", getattr(self, f"eso_{k}"))
-        object.__setattr__(self, "c", tuple(float(x) for x in c))
-        object.__setattr__(self, "alpha", tuple(float(x) for x in self.alpha))
-        if not (isinstance(self.obs_substeps, int) and not isinstance(self.obs_substeps, bool)
-                and 1 <= self.obs_substeps <= 10_000):
-            raise ConfigError("observer.substeps", self.obs_substeps, "must be an integer in [1, 10000]")
-        if not (isinstance(self.sign_lag, int) and not isinstance(self.sign_lag, bool) and 1 <= self.sign_lag <= 10_000):
-            raise ConfigError("controller.sign_lag", self.sign_lag, "must be an integer in [1, 10000] (samples)")
-        if not isinstance(self.compensate, bool):
-            raise ConfigError("controller.compensate_matched", self.compensate, "must be true or false")
-        if isinstance(self.u_limit, bool) or not isinstance(self.u_limit, (int, float)) or not (
-                0 <= self.u_limit < math.inf):
-            raise ConfigError("plant.u_limit", self.u_limit, "must be a number >= 0 (0: no actuator limit)")
-        _pos("observer.dob2.L", self.dob2_L)
-        _poslist("observer.dob2.lambda", self.dob2_lambda, N_OBS2)
-        _poslist("observer.dob2.mu", self.dob2_mu, N_OBS2)
+        keys = {**DEFAULT_KEYS, **dict(self.keys)}
+        for name, check in _CHECKS.items():
+            object.__setattr__(self, name, check(keys[name], getattr(self, name), self.n))
         self._check_feedback()
         object.__setattr__(self, "_params", self._build())
 
     def _check_feedback(self) -> None:
-        """Output feedback: its observer's gains, and the sign sources that need no state."""
-        if self.feedback not in FEEDBACKS:
-            raise ConfigError("controller.feedback", self.feedback, f"must be one of {', '.join(FEEDBACKS)}")
-        m = self.n + 2
-        lam = tuple(self.out_lambda) or output_observer_defaults(self.n)
-        object.__setattr__(self, "out_lambda", _poslist("observer.output.lambda", lam, m))
-        mu = tuple(self.out_mu) or (1.0,) * m
-        object.__setattr__(self, "out_mu", _poslist("observer.output.mu", mu, m))
-        _pos("observer.output.L", self.out_L)
+        """Output feedback: the sign sources and compensation that need no state."""
         if self.feedback != "output":
             return
         if self.sign == "exact":

@@ -299,16 +299,21 @@ def params_from_dict(d: dict) -> np.ndarray:
 
     Unknown names and non-positive values raise ValueError.
     """
-    p = np.array(NOMINAL, dtype=np.float64)
     for key, val in d.items():
         if key not in PARAM_NAMES:
             raise ValueError(
                 f"unknown EHA parameter {key!r}; allowed names: {', '.join(PARAM_NAMES)}"
             )
-        v = float(val)
-        if not v > 0.0:  # also rejects NaN
+        if not float(val) > 0.0:  # also rejects NaN
             raise ValueError(f"EHA parameter {key!r} = {val!r} is invalid: it must be > 0")
-        p[PARAM_NAMES.index(key)] = v
+    return params_array(d)
+
+
+def params_array(d: dict) -> np.ndarray:
+    """NOMINAL with the values of ``d`` ({name: value}, already checked: known names, > 0)."""
+    p = np.array(NOMINAL, dtype=np.float64)
+    for key, val in d.items():
+        p[PARAM_NAMES.index(key)] = float(val)
     return p
 
 
@@ -347,12 +352,3 @@ def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
             raise ValueError('mode "random" requires a numpy Generator rng')
         return np.array(base + VARIANCE * rng.uniform(-1.0, 1.0, size=n), dtype=np.float64)
     raise ValueError(f"unknown perturbation mode {mode!r}; allowed: {', '.join(PERTURB_MODES)}")
-
-
-def default_disturbance_sources() -> dict:
-    """The paper's disturbances (Section 4.2) as expression strings in t, x1, x2, x3."""
-    return {
-        "delta2": "-1000*(0.2 + 0.5*x1 + x2 + sin(t))",
-        "delta31": "-1000*(0.1 + 3*x2 + sin(t))",
-        "delta32": "500*(0.2 + x2 + 2*sin(t))",
-    }

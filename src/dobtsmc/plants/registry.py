@@ -19,14 +19,14 @@ MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
 
 
-def base_scenario_for(model):
+def base_scenario_for(model) -> str:
     """Built-in scenario whose keys a scenario for ``model`` may set."""
     if not isinstance(model, str):
         return "numerical"  # the model value itself is checked (and refused) by plant_model
     return {"numerical-v1": "numerical", "eha-v1": "eha", USER: "numerical"}.get(model, "numerical")
 
 
-def adapt_defaults(data, model, user_plant):
+def adapt_defaults(data, model, user_plant) -> None:
     """Adjust the base data for a user plant (extra keys, n-dependent defaults)."""
     if model != USER:
         return
@@ -46,7 +46,7 @@ def adapt_defaults(data, model, user_plant):
         data["noise"]["quantum"] = [0.0] * n
 
 
-def plant_model(section):
+def plant_model(section) -> PlantModel:
     """The :class:`PlantModel` for a resolved ``[plant]`` section."""
     model = section.get("model")
     if not isinstance(model, str):
@@ -192,7 +192,7 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
                                             "numbers and indexing of x only")
 
 
-def plant_params(plant, section):
+def plant_params(plant, section) -> tuple:
     """``(p, pn)``: true and nominal parameter arrays for the plant."""
     if plant.model_id != EHA.model_id:
         return np.zeros(1), np.zeros(1)
@@ -202,7 +202,7 @@ def plant_params(plant, section):
             raise ConfigError(f"plant.nominal.{k}", v, f"is not an EHA parameter; allowed: {', '.join(eha.PARAM_NAMES)}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ConfigError(f"plant.nominal.{k}", v, "must be a positive number (physical parameter)")
-    pn = eha.params_from_dict(nom)
+    pn = eha.params_array(nom)  # the values were checked just above
     mode = section.get("variation", "listed")
     if mode not in eha.PERTURB_MODES:
         raise ConfigError("plant.variation", mode, f"must be one of {', '.join(eha.PERTURB_MODES)}")
@@ -225,7 +225,7 @@ def plant_params(plant, section):
     return p, pn
 
 
-def check_x0(plant, x0, p):
+def check_x0(plant, x0, p) -> None:
     """Physical admissibility of the initial state."""
     if plant.model_id != EHA.model_id:
         return
