@@ -92,7 +92,7 @@ def interleaved(exe: str, workers: dict, pairs: int) -> dict:
                 out[e][c]["c_s"].append(c_time(exe, c))
                 out[e][c]["engine_s"].append(w.time(c))
     for e in out:
-        for c, r in out[e].items():
+        for r in out[e].values():
             ratios = [a / b for a, b in zip(r["engine_s"], r["c_s"])]
             r["ratio_median"] = round(statistics.median(ratios), 3)
             r["ratios"] = [round(x, 3) for x in ratios]

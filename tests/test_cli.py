@@ -122,7 +122,7 @@ def test_simulate_writes_everything(tmp_path, capsys):
             "comparison.png"} <= files
     m = json.loads((out / "metrics.json").read_text())
     assert set(m) == {"tsmc", "esosmc", "dobtsmc"}
-    for c, v in m.items():
+    for v in m.values():
         for k in ("settle_time_s", "x1_band", "d1_error_band", "sigma_band", "u_band", "u_tv_per_s", "window_s"):
             assert k in v
         assert v["window_s"] == [5.5, 6.0]

@@ -25,7 +25,7 @@ def _studies_epilog():
     return f"built-in studies: {names} (dobtsmc sweep --list; print one with dobtsmc sweep --show NAME)"
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
@@ -95,7 +95,7 @@ def build_parser():
     return p
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "simulate":
@@ -185,7 +185,7 @@ def _sweep(args) -> int:
     return 0
 
 
-def entry():
+def entry() -> None:
     """Console-script entry point.
 
     Results are written and closed before ``main`` returns; skipping the interpreter's

@@ -5,13 +5,37 @@
   ``dobtsmc simulate`` (drawn in a helper process by :class:`PlotProcess`).
 - :mod:`.study`: the plots of a study's result table (``dobtsmc sweep``).
 """
+
 from __future__ import annotations
 
-from .comparison import (COLORS, LABELS, PlotProcess, axis_label, comparison_figure, comparison_panels,
-                         comparison_plots, draw_comparison, envelope, legend_outside, pyplot)
+from .comparison import (
+    COLORS,
+    LABELS,
+    PlotProcess,
+    axis_label,
+    comparison_figure,
+    comparison_panels,
+    comparison_plots,
+    draw_comparison,
+    envelope,
+    legend_outside,
+    pyplot,
+)
 from .order import display_key
 from .study import plot_study
 
-__all__ = ["COLORS", "LABELS", "PlotProcess", "axis_label", "comparison_figure", "comparison_panels",
-           "comparison_plots", "display_key", "draw_comparison", "envelope", "legend_outside", "plot_study",
-           "pyplot"]
+__all__ = [
+    "COLORS",
+    "LABELS",
+    "PlotProcess",
+    "axis_label",
+    "comparison_figure",
+    "comparison_panels",
+    "comparison_plots",
+    "display_key",
+    "draw_comparison",
+    "envelope",
+    "legend_outside",
+    "plot_study",
+    "pyplot",
+]

@@ -6,13 +6,15 @@ helper process that must not import dobtsmc or numba, so the primitives live her
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 COLORS = {"tsmc": "tab:green", "esosmc": "tab:blue", "dobtsmc": "tab:red"}
 LABELS = {"tsmc": "TSMC", "esosmc": "ESOSMC", "dobtsmc": "DOBTSMC"}
 
 
-def pyplot():
+def pyplot():  # -> matplotlib.pyplot (a module)
     """``matplotlib.pyplot`` with the non-interactive Agg backend."""
     import matplotlib
 
@@ -22,7 +24,7 @@ def pyplot():
     return plt
 
 
-def envelope(t, y, nmax=3000):
+def envelope(t, y, nmax=3000) -> tuple:
     """Decimate to at most ~2*nmax points keeping each bin's min and max (chattering stays visible)."""
     t = np.asarray(t)
     y = np.asarray(y)
@@ -140,7 +142,7 @@ class PlotProcess:
         except OSError:
             self.proc = None
 
-    def draw(self, results: dict, folder: str):
+    def draw(self, results: dict, folder: str) -> Callable[[], None]:
         """Send the panels; returns a callable that waits for the PNG (raising if it failed)."""
         import os
         import pickle
@@ -198,7 +200,7 @@ def _child():
     draw_comparison(panels, path, figure)
 
 
-def legend_outside(ax, *, extra=None, fontsize: float = 8):
+def legend_outside(ax, *, extra=None, fontsize: float = 8):  # -> matplotlib Legend
     """A legend to the right of the axes (never over a trace); ``extra``: more axes (twinx) to include."""
     handles, labels = ax.get_legend_handles_labels()
     for other in extra or ():

@@ -1,4 +1,5 @@
 """Display order of table values of mixed type (numbers first, by value; then text)."""
+
 from __future__ import annotations
 
 

@@ -1,4 +1,5 @@
 """Plots of a study's result table: ``dist_<metric>.png`` and ``vs_<param>.png``."""
+
 from __future__ import annotations
 
 import math
@@ -31,8 +32,10 @@ def plot_study(table, study, out: str) -> list:
     plt = pyplot()
     cols = table.to_pydict()
     metrics = study.plots["metrics"] or list(study.metric_columns)
-    params = study.plots["params"] or ([a.label for a in study.grid if all(_is_num(v) for v in a.values)]
-                                       + [a.label for a in study.random if not a.integer])
+    params = study.plots["params"] or (
+        [a.label for a in study.grid if all(_is_num(v) for v in a.values)]
+        + [a.label for a in study.random if not a.integer]
+    )
     written = []
     for m in metrics:
         path = _distribution_plot(plt, cols, table.num_rows, study, m, out)
@@ -53,8 +56,11 @@ def _box_groups(cols, n_rows, study, m):
     ok = np.array([s == "ok" for s in cols["status"]], bool)
     ctl = np.array(cols["controller"], dtype=object)
     keys = list(study.summary_by)
-    gvals = sorted({tuple(cols[k][i] for k in keys) for i in range(n_rows)},
-                   key=lambda g: tuple(display_key(x) for x in g)) if keys else [()]
+    gvals = (
+        sorted({tuple(cols[k][i] for k in keys) for i in range(n_rows)}, key=lambda g: tuple(display_key(x) for x in g))
+        if keys
+        else [()]
+    )
     groups, labels, colors = [], [], []
     for c in study.controllers:
         for g in gvals:

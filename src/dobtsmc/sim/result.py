@@ -55,10 +55,6 @@ class SimulationResult:
     def __contains__(self, name):
         return name == "t" or name in self._index
 
-    def signals(self):
-        """Dict of every signal (views)."""
-        return {n: self[n] for n in ("t",) + self.names}
-
     @property
     def units(self) -> dict:
         """CF-style unit of each signal (``{"t": "s", "x1": "m", ...}``; ``"1"`` = dimensionless)."""
@@ -115,7 +111,7 @@ class SimulationResult:
         if not names or names[0] != "t":
             raise ValueError(f"{path}: not a dobtsmc result (first column is not t)")
         data = np.empty((table.num_rows, len(names)))
-        for i, name in enumerate(names):
+        for i in range(len(names)):
             data[:, i] = table.column(i).to_numpy()
         attrs = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
         return cls._from_attrs(data, names[1:], attrs)

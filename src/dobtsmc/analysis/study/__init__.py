@@ -42,21 +42,68 @@ chunk of runs), :mod:`.executors` (where chunks run), :mod:`.storage` (Parquet p
 folder lock, resume), :mod:`.run` (the run loop), :mod:`.summary` (median / worst).
 Plots are in :mod:`dobtsmc.plotting.study`; the command line in :mod:`dobtsmc.cli`.
 """
+
 from __future__ import annotations
 
 from .executors import POOL_STOP_S, check_executor, cores, mp_context, run_dask, run_map, run_pool, run_serial
 from .keys import flatten, get_dotted, label, split_key
 from .loading import builtin_studies, load_study, read_study_data
-from .model import (APPLY_MODES, DISTRIBUTIONS, ESTIMATION_OPTIONS, MAX_CHUNK, MAX_RUNS, RANDOM_KEYS,
-                    SERIES_FORMATS, STUDY_KEYS, GridAxis, RandomAxis, Study)
+from .model import (
+    APPLY_MODES,
+    DISTRIBUTIONS,
+    ESTIMATION_OPTIONS,
+    MAX_CHUNK,
+    MAX_RUNS,
+    RANDOM_KEYS,
+    SERIES_FORMATS,
+    STUDY_KEYS,
+    GridAxis,
+    RandomAxis,
+    Study,
+)
 from .run import SweepProgress, SweepResult, TqdmProgress, auto_chunk, run_study
 from .storage import LOCK_NAME, table_schema
 from .summary import summarize, summary_markdown, write_summary
 from .worker import run_chunk, run_one, write_series
 
-__all__ = ["APPLY_MODES", "DISTRIBUTIONS", "ESTIMATION_OPTIONS", "LOCK_NAME", "MAX_CHUNK", "MAX_RUNS", "POOL_STOP_S",
-           "RANDOM_KEYS", "SERIES_FORMATS", "STUDY_KEYS", "GridAxis", "RandomAxis", "Study", "SweepProgress",
-           "SweepResult", "TqdmProgress", "auto_chunk", "builtin_studies", "check_executor", "cores", "flatten",
-           "get_dotted", "label", "load_study", "mp_context", "read_study_data", "run_chunk", "run_dask", "run_map",
-           "run_one", "run_pool", "run_serial", "run_study", "split_key", "summarize", "summary_markdown",
-           "table_schema", "write_series", "write_summary"]
+__all__ = [
+    "APPLY_MODES",
+    "DISTRIBUTIONS",
+    "ESTIMATION_OPTIONS",
+    "LOCK_NAME",
+    "MAX_CHUNK",
+    "MAX_RUNS",
+    "POOL_STOP_S",
+    "RANDOM_KEYS",
+    "SERIES_FORMATS",
+    "STUDY_KEYS",
+    "GridAxis",
+    "RandomAxis",
+    "Study",
+    "SweepProgress",
+    "SweepResult",
+    "TqdmProgress",
+    "auto_chunk",
+    "builtin_studies",
+    "check_executor",
+    "cores",
+    "flatten",
+    "get_dotted",
+    "label",
+    "load_study",
+    "mp_context",
+    "read_study_data",
+    "run_chunk",
+    "run_dask",
+    "run_map",
+    "run_one",
+    "run_pool",
+    "run_serial",
+    "run_study",
+    "split_key",
+    "summarize",
+    "summary_markdown",
+    "table_schema",
+    "write_series",
+    "write_summary",
+]

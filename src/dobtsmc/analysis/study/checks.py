@@ -1,27 +1,16 @@
 """Checks of a study against its base scenario: sizes, indices, values (by loading the scenario
 with them), the metric probe and the plot names."""
+
 from __future__ import annotations
 
 import copy
 import importlib
-import math
 
 from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario
 from ...sim.engine import simulate
 from ..metrics import compute_metrics
 from .keys import get_dotted, label
-from .model import MAX_RUNS
-
-
-def check_size(grid_items: list, samples: object) -> None:
-    """Refuse a study of more than :data:`MAX_RUNS` runs from the lengths alone (before any value check)."""
-    shape = [len(v) if isinstance(v, list) else 1 for _, v in grid_items]
-    n = math.prod(shape) * (samples if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0
-                            else 1)
-    if n > MAX_RUNS:
-        raise ConfigError("grid", shape, f"with samples = {samples} gives {n:.3g} runs; at most {MAX_RUNS:.0e}: "
-                                         "use fewer grid values or samples")
 
 
 def check_index(where: str, base_v: object, index: "int | None") -> None:
@@ -88,8 +77,12 @@ def probe_metrics(study) -> tuple:
     names, widths = [], {}
     data = study.scenario
     dt = float(data["sim"]["dt"])
-    probe_sets = [("sim.t_end", min(float(data["sim"]["t_end"]), 20 * dt)), ("sim.record_every", 1),
-                  ("metrics.window", []), ("metrics.settle_until", [])]
+    probe_sets = [
+        ("sim.t_end", min(float(data["sim"]["t_end"]), 20 * dt)),
+        ("sim.record_every", 1),
+        ("metrics.window", []),
+        ("metrics.settle_until", []),
+    ]
     for extra in _probe_variants(study):
         sc = load_scenario(data, probe_sets + extra)
         for c in study.controllers:

@@ -4,9 +4,12 @@ Each executor is a generator ``(payload, make_chunks, ...) -> chunk results`` as
 finish; ``make_chunks(n_workers)`` splits the runs still to do into chunks.  A new
 executor is one more such generator, chosen in :func:`~.run.run_study`'s dispatch.
 """
+
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 import os
 import re
 import time
@@ -14,6 +17,9 @@ import time
 from ... import validate as v
 from ...errors import ConfigError
 from .worker import run_chunk, worker_init
+
+if TYPE_CHECKING:
+    import multiprocessing.context
 
 POOL_STOP_S = 5.0  # at most this long to stop the workers of an interrupted sweep
 
@@ -26,7 +32,7 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def mp_context():
+def mp_context() -> "multiprocessing.context.BaseContext":
     """forkserver (preloading the package, so a worker starts in ~0.1 s) where available, else spawn.
 
     Plain fork is avoided: the parent may hold threads (numba, matplotlib, tqdm).
@@ -50,22 +56,26 @@ def check_executor(workers, dask) -> tuple:
     elif workers is not None:
         workers = v.integer("--workers", workers, minimum=1)
     if dask is not None:
-        if not isinstance(dask, str) or not (dask == "local" or re.match(r"^[a-z+]+://\S+$", dask)
-                                             or re.match(r"^[\w.\-]+:\d+$", dask)):
+        if not isinstance(dask, str) or not (
+            dask == "local" or re.match(r"^[a-z+]+://\S+$", dask) or re.match(r"^[\w.\-]+:\d+$", dask)
+        ):
             raise ConfigError("--dask", dask, "must be 'local' or a scheduler address such as tcp://host:8786")
         if dask != "local" and workers is not None:
-            raise ConfigError("--workers", workers, "applies to the local pool and --dask local; "
-                                                    "a running scheduler brings its own workers")
+            raise ConfigError(
+                "--workers",
+                workers,
+                "applies to the local pool and --dask local; a running scheduler brings its own workers",
+            )
     return mapper, workers or cores()
 
 
-def run_serial(payload: dict, make_chunks):
+def run_serial(payload: dict, make_chunks) -> Iterator[dict]:
     """Every chunk in this process."""
     for c in make_chunks(1):
         yield run_chunk(payload, c)
 
 
-def run_pool(payload: dict, make_chunks, n: int):
+def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
     """A local process pool of ``n`` workers; closing the generator stops the workers."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -105,12 +115,12 @@ def stop_pool(ex) -> None:
             pass
 
 
-def run_map(payload: dict, make_chunks, mapper):
+def run_map(payload: dict, make_chunks, mapper) -> Iterator[dict]:
     """A map-like callable ``mapper(func, iterable)`` (e.g. ``pool.map``) runs the chunks."""
     yield from mapper(functools.partial(run_chunk, payload), make_chunks(cores()))
 
 
-def run_dask(payload: dict, make_chunks, address: str, n: int):
+def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]:
     """A Dask LocalCluster of ``n`` workers (``address = "local"``) or a running scheduler."""
     try:
         import distributed
@@ -121,8 +131,14 @@ def run_dask(payload: dict, make_chunks, address: str, n: int):
     cluster = None
     if address == "local":
         n = min(n, len(make_chunks(n)))
-        cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                           dashboard_address=None, silence_logs=logging.WARNING)
+        cluster = distributed.LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.WARNING,
+        )
         target = cluster
     else:
         target = address
@@ -152,7 +168,7 @@ def _dask_chunks(distributed, target, address, payload, make_chunks):
         client.close()
 
 
-def executor(payload: dict, make_chunks, mapper, dask, n_workers: int, todo: list):
+def executor(payload: dict, make_chunks, mapper, dask, n_workers: int, todo: list) -> Iterator[dict]:
     """The generator of chunk results for the chosen executor (none if nothing is to do)."""
     if not todo:
         return iter(())

@@ -1,4 +1,5 @@
 """Dotted scenario keys of a study: ``"observer.dob.L"``, ``"plant.x0[0]"``."""
+
 from __future__ import annotations
 
 import re
@@ -27,8 +28,11 @@ def split_key(where: str, key: object) -> tuple:
     """``"plant.x0[0]"`` -> ``("plant.x0", 0)``; ``"sim.dt"`` -> ``("sim.dt", None)``."""
     m = _KEY_RE.match(key) if isinstance(key, str) else None
     if not m:
-        raise ConfigError(where, key, "must be a dotted scenario key, optionally with an element index, "
-                                      "e.g. 'observer.dob.L' or 'plant.x0[0]'")
+        raise ConfigError(
+            where,
+            key,
+            "must be a dotted scenario key, optionally with an element index, e.g. 'observer.dob.L' or 'plant.x0[0]'",
+        )
     return m.group(1), (int(m.group(2)) if m.group(2) is not None else None)
 
 
@@ -38,8 +42,9 @@ def get_dotted(data: dict, key: str, where: str) -> object:
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             hint = suggest(part, node) if isinstance(node, dict) else ""
-            raise ConfigError(where, key, f"is not a key of the base scenario{hint}; see `dobtsmc show <base>` "
-                                          "for the keys")
+            raise ConfigError(
+                where, key, f"is not a key of the base scenario{hint}; see `dobtsmc show <base>` for the keys"
+            )
         node = node[part]
     if isinstance(node, dict):
         raise ConfigError(where, key, "is a table of the base scenario, not a value")

@@ -1,7 +1,9 @@
 """Reading and validating a study file (or dict) into a :class:`~.model.Study`."""
+
 from __future__ import annotations
 
 import copy
+import math
 import os
 import tomllib
 from importlib import resources
@@ -11,10 +13,20 @@ from ..._io import read_config
 from ...controllers.spec import CONTROLLERS
 from ...errors import ConfigError
 from ...scenario import builtin_names, load_scenario, resolve, suggest
-from .checks import check_index, check_sets, check_size, check_value, claim, plant_param_names
+from .checks import check_index, check_sets, check_value, claim, plant_param_names
 from .keys import flatten, get_dotted, label, split_key
-from .model import (APPLY_MODES, DISTRIBUTIONS, ESTIMATION_OPTIONS, MAX_RUNS, RANDOM_KEYS, SERIES_FORMATS,
-                    STUDY_KEYS, GridAxis, RandomAxis, Study)
+from .model import (
+    APPLY_MODES,
+    DISTRIBUTIONS,
+    ESTIMATION_OPTIONS,
+    MAX_RUNS,
+    RANDOM_KEYS,
+    SERIES_FORMATS,
+    STUDY_KEYS,
+    GridAxis,
+    RandomAxis,
+    Study,
+)
 
 
 def builtin_studies() -> list:
@@ -40,8 +52,11 @@ def read_study_data(source) -> tuple:
         return _parse(found[0], src), found[1]
     if src.endswith(".toml") or os.sep in src:
         raise ConfigError("study", src, "no such file")
-    raise ConfigError("study", src, f"is neither a file nor a built-in study ({', '.join(builtin_studies())})"
-                                    f"{suggest(src, builtin_studies())}")
+    raise ConfigError(
+        "study",
+        src,
+        f"is neither a file nor a built-in study ({', '.join(builtin_studies())}){suggest(src, builtin_studies())}",
+    )
 
 
 def _parse(text, where):
@@ -85,8 +100,9 @@ def load_study(source, *, base_dir=None, check: bool = True) -> Study:
         raw, folder = read_study_data(source)
     for k in raw:
         if k not in STUDY_KEYS:
-            raise ConfigError(k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; "
-                                         f"allowed: {', '.join(STUDY_KEYS)}")
+            raise ConfigError(
+                k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; allowed: {', '.join(STUDY_KEYS)}"
+            )
     sc = _base_scenario(raw, folder)
     head = _header(raw, source, sc.controllers)
     used = {}  # key -> indices varied by an axis
@@ -97,9 +113,18 @@ def load_study(source, *, base_dir=None, check: bool = True) -> Study:
     samples = v.integer("samples", raw.get("samples", 1), minimum=1)
     keep, est = _metrics_options(raw.get("metrics", {}))
     labels = [a.label for a in grid] + [a.label for a in axes]
-    study = Study(**head, scenario=sc.data, samples=samples, grid=tuple(grid), random=tuple(axes), keep=keep,
-                  estimation=est, summary_by=_summary_by(raw.get("summary", {}), labels),
-                  plots=_plots(raw.get("plots", {})), **_output_options(raw, sc.data))
+    study = Study(
+        **head,
+        scenario=sc.data,
+        samples=samples,
+        grid=tuple(grid),
+        random=tuple(axes),
+        keep=keep,
+        estimation=est,
+        summary_by=_summary_by(raw.get("summary", {}), labels),
+        plots=_plots(raw.get("plots", {})),
+        **_output_options(raw, sc.data),
+    )
     if study.n_runs > MAX_RUNS:
         raise ConfigError("grid", study.shape, f"gives {study.n_runs} runs; at most {MAX_RUNS:.0e}")
     if check and not study.random:  # a whole first run's values together (axes were checked one at a time)
@@ -118,8 +143,12 @@ def _base_source(raw: dict, folder: str) -> object:
         return raw["scenario"]
     base = raw.get("base")
     if not isinstance(base, str) or not base:
-        raise ConfigError("base", base, f"must name a built-in scenario ({', '.join(builtin_names())}) "
-                                        "or a scenario file (relative to the study file)")
+        raise ConfigError(
+            "base",
+            base,
+            f"must name a built-in scenario ({', '.join(builtin_names())}) "
+            "or a scenario file (relative to the study file)",
+        )
     if base.endswith(".toml") or "/" in base or os.sep in base:
         path = base if os.path.isabs(base) else os.path.join(folder, base)
         if not os.path.isfile(path):
@@ -127,8 +156,9 @@ def _base_source(raw: dict, folder: str) -> object:
         return path
     if base in builtin_names():
         return base
-    raise ConfigError("base", base, f"must name a built-in scenario ({', '.join(builtin_names())}) "
-                                    "or a scenario file ending in .toml")
+    raise ConfigError(
+        "base", base, f"must name a built-in scenario ({', '.join(builtin_names())}) or a scenario file ending in .toml"
+    )
 
 
 def _base_scenario(raw: dict, folder: str):
@@ -146,8 +176,9 @@ def _base_scenario(raw: dict, folder: str):
 
 def _header(raw: dict, source, default_controllers) -> dict:
     """name, description, seed, common_draws and controllers."""
-    name = raw.get("name", os.path.splitext(os.path.basename(os.fspath(source)))[0]
-                   if not isinstance(source, dict) else "study")
+    name = raw.get(
+        "name", os.path.splitext(os.path.basename(os.fspath(source)))[0] if not isinstance(source, dict) else "study"
+    )
     if not isinstance(name, str) or not name:
         raise ConfigError("name", name, "must be a non-empty string")
     description = raw.get("description", "")
@@ -161,10 +192,24 @@ def _header(raw: dict, source, default_controllers) -> dict:
     return {"name": name, "description": description, "seed": seed, "common_draws": common, "controllers": ctrl}
 
 
+def _check_size(grid_items: list, samples: object) -> None:
+    """Refuse a study of more than :data:`MAX_RUNS` runs from the lengths alone (before any value check)."""
+    shape = [len(v) if isinstance(v, list) else 1 for _, v in grid_items]
+    n = math.prod(shape) * (
+        samples if isinstance(samples, int) and not isinstance(samples, bool) and samples > 0 else 1
+    )
+    if n > MAX_RUNS:
+        raise ConfigError(
+            "grid",
+            shape,
+            f"with samples = {samples} gives {n:.3g} runs; at most {MAX_RUNS:.0e}: use fewer grid values or samples",
+        )
+
+
 def _grid_axes(raw: dict, data: dict, used: dict, check: bool) -> list:
     """The grid axes; their size first (a 2e9-run grid is refused before any value is checked)."""
     grid_items = flatten(raw.get("grid", {}), "grid")
-    check_size(grid_items, raw.get("samples", 1))
+    _check_size(grid_items, raw.get("samples", 1))
     grid = []
     for name, values in grid_items:
         key, index = split_key(f"grid.{name}", name)
@@ -200,8 +245,11 @@ def _random_key(where: str, r: dict) -> tuple:
     """``(key, index)`` of one random axis (keys checked; ``index`` given at most once)."""
     for k in r:
         if k not in RANDOM_KEYS:
-            raise ConfigError(f"{where}.{k}", r[k], f"is not a random-axis key{suggest(k, RANDOM_KEYS)}; "
-                                                    f"allowed: {', '.join(RANDOM_KEYS)}")
+            raise ConfigError(
+                f"{where}.{k}",
+                r[k],
+                f"is not a random-axis key{suggest(k, RANDOM_KEYS)}; allowed: {', '.join(RANDOM_KEYS)}",
+            )
     if "key" not in r:
         raise ConfigError(f"{where}.key", None, "is required: the scenario key to draw, e.g. 'noise.seed'")
     key, index = split_key(f"{where}.key", r["key"])
@@ -250,8 +298,11 @@ def _random_axis(where: str, r: dict, data: dict) -> tuple:
     check_index(f"{where}.key", base_v, index)
     elem = base_v if index is None else base_v[index]
     if not v.is_num(elem):
-        raise ConfigError(f"{where}.key", r["key"], f"must hold a number in the base scenario (it holds {elem!r}); "
-                                                    "use index for one element of a list")
+        raise ConfigError(
+            f"{where}.key",
+            r["key"],
+            f"must hold a number in the base scenario (it holds {elem!r}); use index for one element of a list",
+        )
     return RandomAxis(key, index, dist, a, b, integer, apply), elem, where
 
 
@@ -302,9 +353,11 @@ def _plots(plots: object) -> dict:
     for k in plots:
         if k not in ("enabled", "metrics", "params"):
             raise ConfigError(f"plots.{k}", plots[k], "is not a plots key; allowed: enabled, metrics, params")
-    return {"enabled": v.boolean("plots.enabled", plots.get("enabled", True)),
-            "metrics": v.str_list("plots.metrics", plots.get("metrics", [])),
-            "params": v.str_list("plots.params", plots.get("params", []))}
+    return {
+        "enabled": v.boolean("plots.enabled", plots.get("enabled", True)),
+        "metrics": v.str_list("plots.metrics", plots.get("metrics", [])),
+        "params": v.str_list("plots.params", plots.get("params", [])),
+    }
 
 
 def _output_options(raw: dict, data: dict) -> dict:

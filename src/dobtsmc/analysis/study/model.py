@@ -1,4 +1,5 @@
 """The study model: its axes, the validated :class:`Study`, and run index -> parameter values."""
+
 from __future__ import annotations
 
 import copy
@@ -11,9 +12,26 @@ import tomli_w
 from ...errors import ConfigError
 from .keys import get_dotted, label
 
-STUDY_KEYS = ("name", "description", "base", "scenario", "set", "seed", "samples", "common_draws", "controllers",
-              "grid", "random", "metrics", "summary", "plots", "chunk", "save_series", "series_format",
-              "record_plant_params")
+STUDY_KEYS = (
+    "name",
+    "description",
+    "base",
+    "scenario",
+    "set",
+    "seed",
+    "samples",
+    "common_draws",
+    "controllers",
+    "grid",
+    "random",
+    "metrics",
+    "summary",
+    "plots",
+    "chunk",
+    "save_series",
+    "series_format",
+    "record_plant_params",
+)
 RANDOM_KEYS = ("key", "index", "distribution", "low", "high", "mean", "std", "integer", "apply")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 APPLY_MODES = ("set", "add", "scale")
@@ -86,8 +104,9 @@ class RandomAxis:
         d = {"key": self.key}
         if self.index is not None:
             d["index"] = self.index
-        d.update({"distribution": self.distribution, p0: self.a, p1: self.b, "integer": self.integer,
-                  "apply": self.apply})
+        d.update(
+            {"distribution": self.distribution, p0: self.a, p1: self.b, "integer": self.integer, "apply": self.apply}
+        )
         return d
 
 
@@ -183,10 +202,17 @@ class Study:
     # -- serialisation -----------------------------------------------------------
     def to_dict(self) -> dict:
         """The resolved study (round-trips through :func:`~dobtsmc.analysis.study.load_study`)."""
-        d = {"name": self.name, "description": self.description, "seed": self.seed, "samples": self.samples,
-             "common_draws": self.common_draws, "controllers": list(self.controllers),
-             "save_series": self.save_series, "series_format": self.series_format,
-             "record_plant_params": self.record_plant_params}
+        d = {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "samples": self.samples,
+            "common_draws": self.common_draws,
+            "controllers": list(self.controllers),
+            "save_series": self.save_series,
+            "series_format": self.series_format,
+            "record_plant_params": self.record_plant_params,
+        }
         if self.chunk is not None:
             d["chunk"] = self.chunk
         d["grid"] = {a.label: list(a.values) for a in self.grid}
@@ -224,8 +250,9 @@ class Study:
         pnames = ()
         if self.record_plant_params:
             pnames = tuple(f"plant_dev.{n}" for n in plant_param_names(self.scenario))
-        study = dataclasses.replace(self, keep=tuple(keep), metric_columns=metric_columns(keep, widths),
-                                    plant_param_names=pnames)
+        study = dataclasses.replace(
+            self, keep=tuple(keep), metric_columns=metric_columns(keep, widths), plant_param_names=pnames
+        )
         check_plot_names(study)
         return study
 

@@ -1,5 +1,6 @@
 """The run loop: check the folder, split the runs still to do into chunks, hand them to an
 executor, write each finished chunk as it arrives, then the table, summary and plots."""
+
 from __future__ import annotations
 
 import contextlib
@@ -11,6 +12,7 @@ import threading
 import time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ...outdir import check_path
 from . import executors
@@ -19,6 +21,9 @@ from .model import MAX_CHUNK, Study
 from .storage import combine, folder_lock, has_parts, prepare_folder, table_schema, write_parquet
 from .summary import summarize, write_summary
 from .worker import write_series
+
+if TYPE_CHECKING:
+    import pandas
 
 
 class SweepProgress:
@@ -49,8 +54,9 @@ class TqdmProgress(SweepProgress):
     def start(self, total: int, initial: int, desc: str) -> None:
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=total, initial=initial, unit="run", desc=desc, file=self.stream,
-                        dynamic_ncols=True, smoothing=0.05)
+        self.bar = tqdm(
+            total=total, initial=initial, unit="run", desc=desc, file=self.stream, dynamic_ncols=True, smoothing=0.05
+        )
 
     def advance(self, n: int, n_failed: int) -> None:
         self.bar.update(n)
@@ -102,7 +108,7 @@ class SweepResult:
     busy_s: float
     study: Study = None
 
-    def to_pandas(self):
+    def to_pandas(self) -> "pandas.DataFrame":
         return self.table.to_pandas()
 
 
@@ -170,9 +176,13 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
 
 def _payload(study: Study, text: str, series_dir, remote: bool) -> dict:
     """What every chunk's worker receives (plain data: it crosses process and machine boundaries)."""
-    return {"study": text, "metric_columns": list(study.metric_columns),
-            "plant_param_names": list(study.plant_param_names),
-            "series_dir": None if remote else series_dir, "return_series": remote and study.save_series}
+    return {
+        "study": text,
+        "metric_columns": list(study.metric_columns),
+        "plant_param_names": list(study.plant_param_names),
+        "series_dir": None if remote else series_dir,
+        "return_series": remote and study.save_series,
+    }
 
 
 def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start):
@@ -192,7 +202,7 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
 
     def make_chunks(n):
         size = study.chunk or auto_chunk(len(todo), n)
-        return [todo[k:k + size] for k in range(0, len(todo), size)]
+        return [todo[k : k + size] for k in range(0, len(todo), size)]
 
     it = executors.executor(payload, make_chunks, mapper, dask, n_workers, todo)
     busy = _collect(it, study, schema, tables, parts_dir, series_dir, len(done), progress)
@@ -205,8 +215,17 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
 
         plot_study(table, study, out)
     n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
-    return SweepResult(out=out, table=table, summary=summary, n_runs=study.n_runs, n_ran=len(todo),
-                       n_failed=n_failed, elapsed_s=time.perf_counter() - t_start, busy_s=busy, study=study)
+    return SweepResult(
+        out=out,
+        table=table,
+        summary=summary,
+        n_runs=study.n_runs,
+        n_ran=len(todo),
+        n_failed=n_failed,
+        elapsed_s=time.perf_counter() - t_start,
+        busy_s=busy,
+        study=study,
+    )
 
 
 def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress):
@@ -234,8 +253,10 @@ def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
         if not n_done:
             raise KeyboardInterrupt("interrupted before any run finished") from None
-        raise KeyboardInterrupt(f"interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
-                                f"{parts_dir}; continue with --resume") from None
+        raise KeyboardInterrupt(
+            f"interrupted after {n_done} of {study.n_runs} runs; the finished ones are in "
+            f"{parts_dir}; continue with --resume"
+        ) from None
     finally:
         progress.close()
         close = getattr(it, "close", None)

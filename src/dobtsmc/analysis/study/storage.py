@@ -1,8 +1,11 @@
 """Storage and resume: the result table's schema, Parquet part files, the folder lock and
 ``study.toml`` (which a ``--resume`` checks the study against)."""
+
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 import os
 import tomllib
 
@@ -14,10 +17,13 @@ from ...errors import ConfigError
 from .loading import load_study
 from .model import Study
 
+if TYPE_CHECKING:
+    import pyarrow
+
 LOCK_NAME = ".lock"
 
 
-def table_schema(study: Study):
+def table_schema(study: Study) -> "pyarrow.Schema":
     """The pyarrow schema of the result table."""
     import pyarrow as pa
 
@@ -68,16 +74,21 @@ def read_parts(parts_dir: str, schema) -> list:
         try:
             t = pq.read_table(path)
         except (OSError, ValueError) as exc:  # pyarrow.ArrowInvalid is a ValueError
-            raise ConfigError("--resume", path, f"is not a readable Parquet part ({str(exc)[:120]}); delete it "
-                                                "and --resume again to recompute its runs") from None
+            raise ConfigError(
+                "--resume",
+                path,
+                f"is not a readable Parquet part ({str(exc)[:120]}); delete it "
+                "and --resume again to recompute its runs",
+            ) from None
         if not t.schema.equals(schema):
-            raise ConfigError("--resume", path, "was written with other columns than this study gives; "
-                                                "use another --out")
+            raise ConfigError(
+                "--resume", path, "was written with other columns than this study gives; use another --out"
+            )
         tables.append(t)
     return tables
 
 
-def combine(tables: list, schema, controllers, warn=None):
+def combine(tables: list, schema, controllers, warn=None) -> "pyarrow.Table":
     """One table of all parts, sorted by run and controller; duplicate rows are dropped
     (and reported through ``warn(message)`` if given)."""
     import pyarrow as pa
@@ -101,7 +112,7 @@ def combine(tables: list, schema, controllers, warn=None):
 
 
 @contextlib.contextmanager
-def folder_lock(out: str):
+def folder_lock(out: str) -> Iterator[None]:
     """An exclusive lock on ``out/.lock`` while the block runs (released when the process ends,
     even by SIGKILL): a second sweep or ``--resume`` of the same folder is refused while one runs.
 
@@ -118,8 +129,11 @@ def folder_lock(out: str):
         except OSError:
             fh.seek(0)
             owner = fh.read().strip() or "?"
-            raise ConfigError("--out", out, f"is in use by another sweep (process {owner}); wait for it to "
-                                            "finish or choose another --out") from None
+            raise ConfigError(
+                "--out",
+                out,
+                f"is in use by another sweep (process {owner}); wait for it to finish or choose another --out",
+            ) from None
         fh.seek(0)
         fh.truncate()
         fh.write(str(os.getpid()))
@@ -139,9 +153,13 @@ def _saved_study(study_path):
             raw = tomllib.loads(fh.read().decode())
         return load_study(raw).prepared()
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, ConfigError, KeyError, TypeError, ValueError) as exc:
-        raise ConfigError("--resume", study_path, f"is not a readable study ({str(exc)[:150]}); it records "
-                                                  "the sweep of this folder: restore it, or start over in "
-                                                  "another --out") from None
+        raise ConfigError(
+            "--resume",
+            study_path,
+            f"is not a readable study ({str(exc)[:150]}); it records "
+            "the sweep of this folder: restore it, or start over in "
+            "another --out",
+        ) from None
 
 
 def prepare_folder(study: Study, out: str, resume: bool, text: str) -> tuple:
@@ -154,16 +172,23 @@ def prepare_folder(study: Study, out: str, resume: bool, text: str) -> tuple:
     existing = os.path.isfile(study_path)
     parts = has_parts(parts_dir)
     if (existing or parts) and not resume:
-        raise ConfigError("--out", out, "already holds a sweep (study.toml, parts/); continue it with --resume "
-                                        "or choose another folder")
+        raise ConfigError(
+            "--out",
+            out,
+            "already holds a sweep (study.toml, parts/); continue it with --resume or choose another folder",
+        )
     if parts and not existing:
         raise ConfigError("--resume", out, "has parts/ but no study.toml to check them against; use another --out")
     if existing:
         saved = _saved_study(study_path)
         if saved != study:
             diff = [k for k, x in study.to_dict().items() if saved.to_dict().get(k) != x]
-            raise ConfigError("--resume", out, f"out/study.toml holds a different study (differs in: "
-                                               f"{', '.join(diff)}); resume with the same study or use another --out")
+            raise ConfigError(
+                "--resume",
+                out,
+                f"out/study.toml holds a different study (differs in: "
+                f"{', '.join(diff)}); resume with the same study or use another --out",
+            )
     else:
         atomic_write_text(study_path, text)
     os.makedirs(parts_dir, exist_ok=True)

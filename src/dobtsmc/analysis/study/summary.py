@@ -1,4 +1,5 @@
 """Summaries of a result table: median and worst per controller (and ``summary.by`` group)."""
+
 from __future__ import annotations
 
 import csv
@@ -43,9 +44,14 @@ def summarize(table, study: Study) -> list:
                 continue
             fin = v[~np.isnan(v)]
             row = dict(zip(keys, g))
-            row.update(metric=m, n_ok=int(v.size), n_failed=n_failed, n_nan=int(v.size - fin.size),
-                       median=float(np.median(fin)) if fin.size else float("nan"),
-                       worst=_worst(m, fin) if fin.size else float("nan"))
+            row.update(
+                metric=m,
+                n_ok=int(v.size),
+                n_failed=n_failed,
+                n_nan=int(v.size - fin.size),
+                median=float(np.median(fin)) if fin.size else float("nan"),
+                worst=_worst(m, fin) if fin.size else float("nan"),
+            )
             out.append(row)
     return out
 
@@ -66,10 +72,17 @@ def summary_markdown(summary: list, study: Study) -> str:
         if g != current:
             current = g
             head = row["controller"] + "".join(f", {k} = {row[k]}" for k in study.summary_by)
-            lines += ["", f"## {head}", "", "| metric | median | worst | n | NaN | failed |",
-                      "|---|---:|---:|---:|---:|---:|"]
-        lines.append(f"| {row['metric']} | {_fmt(row['median'])} | {_fmt(row['worst'])} | {row['n_ok']} | "
-                     f"{row['n_nan']} | {row['n_failed']} |")
+            lines += [
+                "",
+                f"## {head}",
+                "",
+                "| metric | median | worst | n | NaN | failed |",
+                "|---|---:|---:|---:|---:|---:|",
+            ]
+        lines.append(
+            f"| {row['metric']} | {_fmt(row['median'])} | {_fmt(row['worst'])} | {row['n_ok']} | "
+            f"{row['n_nan']} | {row['n_failed']} |"
+        )
     return "\n".join(lines).strip() + "\n"
 
 

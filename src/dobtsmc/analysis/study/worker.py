@@ -1,4 +1,5 @@
 """The worker side of a sweep: run study points (one chunk) and return their table rows."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -27,8 +28,9 @@ def study_from_payload(payload: dict) -> Study:
         st = _STUDY_CACHE.get(text)
     if st is None:
         st = load_study(tomllib.loads(text), check=False)
-        st = dataclasses.replace(st, metric_columns=tuple(payload["metric_columns"]),
-                                 plant_param_names=tuple(payload["plant_param_names"]))
+        st = dataclasses.replace(
+            st, metric_columns=tuple(payload["metric_columns"]), plant_param_names=tuple(payload["plant_param_names"])
+        )
         with _CACHE_LOCK:
             _STUDY_CACHE.clear()
             _STUDY_CACHE[text] = st
@@ -67,8 +69,9 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
     try:
         sc = load_scenario(study.scenario, sets)
     except ConfigError as exc:
-        return [dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}")
-                for c in study.controllers], series
+        return [
+            dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
+        ], series
     if study.plant_param_names:
         dev = sc.p / sc.pn - 1.0
         base.update({n: float(x) for n, x in zip(study.plant_param_names, dev)})
@@ -120,8 +123,13 @@ def run_chunk(payload: dict, indices) -> dict:
         r, s = run_one(study, i, series_dir=payload.get("series_dir"), return_series=payload.get("return_series"))
         rows += r
         series += s
-    return {"indices": list(indices), "rows": rows, "series": series, "busy_s": time.perf_counter() - t0,
-            "pid": os.getpid()}
+    return {
+        "indices": list(indices),
+        "rows": rows,
+        "series": series,
+        "busy_s": time.perf_counter() - t0,
+        "pid": os.getpid(),
+    }
 
 
 def worker_init() -> None:
