@@ -351,6 +351,7 @@ def test_fuzz_scenario_files(tmp_path):
             assert one_line(err), err
 
 
+@pytest.mark.slow
 def test_stopping_the_pool_does_not_wait_for_busy_workers():
     """Closing the pool generator mid-sweep (as Ctrl-C does) terminates the workers within the bound."""
     import dobtsmc.analysis.study as study
@@ -383,6 +384,7 @@ def test_study_keys_get_did_you_mean(tmp_path):
     assert rc == 2 and "did you mean 'fig6'" in err and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
     import signal
     import subprocess

@@ -11,14 +11,19 @@ SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", 
 
 
 def test_packaged_claims_match_the_shared_paper_claims():
-    # the package ships a copy (a fresh machine has no shared/); it must be the same list
-    if not os.path.isfile(SHARED):
-        pytest.skip("shared/paper/claims.toml is not beside this checkout")
-    with open(SHARED, "rb") as fh:
-        shared = tomllib.load(fh)
-    assert [c["id"] for c in paper_claims()["claim"]] == [c["id"] for c in shared["claim"]]
+    # the package ships a copy (a fresh machine has no shared/): distinct ids of both sections, each with
+    # the paper's text; beside the shared paper folder it must be the same list
+    packaged = paper_claims()["claim"]
+    ids = [c["id"] for c in packaged]
+    assert len(ids) == len(set(ids)) and {i.split(".")[0] for i in ids} == {"num", "eha"}
+    assert all(isinstance(c.get("text"), str) and c["text"] for c in packaged)
+    if os.path.isfile(SHARED):
+        with open(SHARED, "rb") as fh:
+            shared = tomllib.load(fh)
+        assert ids == [c["id"] for c in shared["claim"]]
 
 
+@pytest.mark.slow
 def test_reproduce_numerical_quick(tmp_path):
     out = tmp_path / "rep"
     claims = reproduce("numerical", str(out), quick=True)

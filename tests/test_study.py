@@ -60,6 +60,7 @@ def live_in_group(pgid):
     return live
 
 
+@pytest.mark.slow
 def test_same_table_with_1_worker_2_workers_and_dask(tmp_path):
     import distributed  # noqa: F401  (installed by the test extras: a missing install must fail, not skip)
     r1 = run_study(SMALL, tmp_path / "w1", workers=1, progress=False)
@@ -85,6 +86,7 @@ def test_same_table_with_1_worker_2_workers_and_dask(tmp_path):
     assert load_study(str(tmp_path / "w2" / "study.toml")).prepared() == r2.study
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_runs_every_index_exactly_once(tmp_path):
     study = tmp_path / "slow.toml"
     study.write_text(textwrap.dedent("""
@@ -238,6 +240,7 @@ def test_builtin_studies_validate():
     assert load_study(tomllib.loads(mc.to_toml())) == mc
 
 
+@pytest.mark.slow
 def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
     import distributed
     import logging
@@ -256,11 +259,22 @@ def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
         assert (tmp_path / "remote" / "series" / n).read_bytes() == (tmp_path / "local" / "series" / n).read_bytes()
 
 
+@pytest.mark.slow
 def test_fig6_claim(tmp_path):
     from dobtsmc.report.fig6 import FIGURE, fig6_claim
 
     c = fig6_claim(str(tmp_path), workers=2, progress=False)
-    assert c["id"] == "num.L_tradeoff" and c["verdict"] in ("reproduced", "not reproduced", "not comparable")
+    # the verdict follows from the table by the claim's rule, recomputed here from the rows: every run
+    # ran, so it is comparable; reproduced iff, over L = 1, 3, 5, the median convergence time strictly
+    # falls and the median peak and noise RMS strictly rise (the paper's ordering)
+    t = pq.read_table(tmp_path / "fig6" / "results.parquet").to_pydict()
+    medians = {m: [float(np.median([x for L_, x in zip(t["observer.dob.L"], t[m]) if L_ == L])) for L in (1, 3, 5)]
+               for m in ("est_conv_time_s", "est_peak", "est_noise_rms")}
+    assert {L: c["values"]["median_per_L"][L]["est_peak"] for L in ("1", "3", "5")} == dict(
+        zip(("1", "3", "5"), medians["est_peak"]))
+    ordered = (medians["est_conv_time_s"][0] > medians["est_conv_time_s"][1] > medians["est_conv_time_s"][2]
+               and all(medians[m][0] < medians[m][1] < medians[m][2] for m in ("est_peak", "est_noise_rms")))
+    assert c["id"] == "num.L_tradeoff" and c["verdict"] == ("reproduced" if ordered else "not reproduced")
     assert set(c["values"]["median_per_L"]) == {"1", "3", "5"} and c["values"]["n_failed"] == 0
     assert (tmp_path / FIGURE).is_file() and (tmp_path / "fig6" / "results.parquet").is_file()
     assert pq.read_table(tmp_path / "fig6" / "results.parquet").num_rows == 60
