@@ -1,0 +1,76 @@
+"""The import graph: every module imports on its own, and no two modules import each other.
+
+Each module is imported first in a fresh interpreter state (every ``dobtsmc`` module
+dropped from ``sys.modules`` before it), so an import order that a cycle would break is
+tried for every module; the static graph (benchmarks/code_shape.py) must have no cycle.
+"""
+
+import importlib.util
+import os
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+SRC = os.path.join(ROOT, "src")
+
+# Cycles through imports inside functions that other open issues remove (report: issue 10's
+# claims helper; tuning: issue 9).  A new cycle fails; one of these may go away.
+KNOWN_LAZY_CYCLES = [
+    ["dobtsmc.analysis.tune", "dobtsmc.analysis.tune_output"],
+    ["dobtsmc.report.eha", "dobtsmc.report.fig6", "dobtsmc.report.numerical", "dobtsmc.report.reproduce"],
+]
+
+
+def _shape():
+    spec = importlib.util.spec_from_file_location("code_shape", os.path.join(ROOT, "benchmarks", "code_shape.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _graphs():
+    shape = _shape()
+    mods = shape.modules(SRC)
+    top, lazy = {}, {}
+    for m, p in mods.items():
+        top[m], lazy[m] = shape.imports(m, p, mods)
+    return shape, mods, top, lazy
+
+
+def test_no_module_level_import_cycle():
+    shape, _, top, _ = _graphs()
+    assert shape.cycles(top) == []
+
+
+def test_no_new_cycle_through_lazy_imports():
+    shape, _, top, lazy = _graphs()
+    found = shape.cycles({m: top[m] | lazy[m] for m in top})
+    assert [c for c in found if c not in KNOWN_LAZY_CYCLES] == []
+
+
+def test_the_cycle_check_finds_a_cycle():
+    shape = _shape()
+    assert shape.cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert shape.cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_every_module_imports_first_on_its_own():
+    _, mods, _, _ = _graphs()
+    names = sorted(mods)
+    code = (
+        "import importlib, sys, traceback\n"
+        "bad = []\n"
+        "for name in sys.argv[1:]:\n"
+        "    for m in [m for m in sys.modules if m == 'dobtsmc' or m.startswith('dobtsmc.')]:\n"
+        "        del sys.modules[m]\n"
+        "    try:\n"
+        "        importlib.import_module(name)\n"
+        "    except Exception as exc:\n"
+        "        bad.append(f'{name}: {type(exc).__name__}: {exc}')\n"
+        "print('\\n'.join(bad))\n"
+        "sys.exit(1 if bad else 0)\n"
+    )
+    env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", code, *names], capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
