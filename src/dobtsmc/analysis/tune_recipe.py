@@ -49,7 +49,6 @@ Configuration is data: nothing is evaluated.  Errors name the entry (exit code 2
 from __future__ import annotations
 
 import copy
-import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -61,6 +60,7 @@ from .._io import read_config
 from ..controllers.spec import alpha_eq37
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
+from ..validate import finite, integer
 from .check import pole_c
 
 RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
@@ -155,9 +155,7 @@ def _put(data, key, value):
 
 
 def _num(where, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(where, v, "must be a finite number")
-    return float(v)
+    return float(finite(where, v))
 
 
 def _space_entry(j, e, data):
@@ -335,9 +333,7 @@ def _term_dict(t):
 
 
 def _int(where, v, minimum):
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise ConfigError(where, v, f"must be an integer >= {minimum}")
-    return v
+    return integer(where, v, minimum=minimum, strict=True)
 
 
 def _base(raw, folder):
