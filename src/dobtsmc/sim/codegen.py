@@ -44,18 +44,24 @@ _BUILTIN_BODIES: dict = {}
 
 
 def builtin_bodies(plant) -> set:
-    """The ``disturbances`` bodies of the built-in scenarios of this plant model (compiled as text)."""
-    if plant.model_id not in _BUILTIN_BODIES:
-        from importlib import resources
+    """The ``disturbances`` bodies of the built-in scenarios of this plant model (compiled as text).
 
-        from ..scenario import load_scenario
+    Read from the packaged TOML files themselves (``[plant].model``, ``[disturbance]``), as
+    :func:`dobtsmc.scenario.load_scenario` reads them, so the engine does not import the
+    scenario layer above it.
+    """
+    if plant.model_id not in _BUILTIN_BODIES:
+        import tomllib
+        from importlib import resources
 
         bodies = set()
         for entry in (resources.files("dobtsmc") / "scenarios").iterdir():
             if entry.name.endswith(".toml"):
-                sc = load_scenario(entry.name[:-5])
-                if sc.plant.model_id == plant.model_id:
-                    bodies.add(expression_code(sc.plant, sc.expressions)[0])
+                data = tomllib.loads(entry.read_text(encoding="utf-8"))
+                if data.get("plant", {}).get("model") == plant.model_id:
+                    dist = data.get("disturbance", {})
+                    expressions = {name: str(dist.get(name, "0")) for name in plant.input_names}
+                    bodies.add(expression_code(plant, expressions)[0])
         _BUILTIN_BODIES[plant.model_id] = bodies
     return _BUILTIN_BODIES[plant.model_id]
 
