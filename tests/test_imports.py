@@ -17,8 +17,6 @@ SRC = os.path.join(ROOT, "src")
 # Cycles through imports inside functions that other open issues remove (report: issue 10's
 # claims helper; tuning: issue 9).  A new cycle fails; one of these may go away.
 KNOWN_LAZY_CYCLES = [
-    ["dobtsmc.analysis.tune", "dobtsmc.analysis.tune_output"],
-    ["dobtsmc.report.eha", "dobtsmc.report.fig6", "dobtsmc.report.numerical", "dobtsmc.report.reproduce"],
 ]
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._io import atomic_write, atomic_write_text
 from ..scenario import load_scenario
-from .tune import score, selected, statistic
+from .tune_score import score, selected, statistic
 from .tune_recipe import Term
 
 TIMING_COLUMNS = ("eval_s", "busy_s", "duration_s")  # differ from run to run; everything else is deterministic
@@ -197,7 +197,7 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     plot_history(rows, os.path.join(out, "history.png"))
     method, imp = importances(recipe, study, rows)
     plot_importance(method, imp, os.path.join(out, "importance.png"))
-    from .tune import run_values
+    from .tune_score import run_values
 
     import pyarrow.parquet as pq
 
