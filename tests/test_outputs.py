@@ -238,7 +238,7 @@ def test_metric_notes_say_why_settle_time_is_nan(tmp_path, capsys):
 
 
 def test_comparison_figure_panels_log_x1_and_units(short_runs):
-    from dobtsmc.report.plots import axis_label, comparison_panels
+    from dobtsmc.plotting import axis_label, comparison_panels
 
     panels = comparison_panels({"esosmc": short_runs["eha"]})
     title, unit, log, lines = panels[0]
@@ -251,7 +251,7 @@ def test_comparison_figure_panels_log_x1_and_units(short_runs):
 def test_plot_helper_failure_falls_back_to_drawing_here(tmp_path, short_runs, monkeypatch):
     import sys as _sys
 
-    from dobtsmc.report import plots
+    from dobtsmc import plotting as plots
 
     monkeypatch.setattr(_sys, "executable", "/bin/false")  # the helper process exits at once with 1
     helper = plots.PlotProcess()

@@ -107,8 +107,9 @@ def main(argv=None) -> int:
             from .scenario import load_scenario
             sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
         elif args.command == "reproduce":
-            from .report.reproduce import reproduce
-            reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite)
+            from .report.reproduce import Progress, reproduce, summary_line
+            claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
+            print(summary_line(claims, args.out))
         elif args.command == "export":
             from .export import export_controller
             from .scenario import load_scenario

@@ -216,7 +216,7 @@ def write_results(results: dict, scenario, folder: OutputFolder, *, fmt: str = "
 
     ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
     ``metrics.json`` holds, per controller, the metrics and ``notes`` (why a metric is NaN).
-    ``plotter``: a :class:`~dobtsmc.report.plots.PlotProcess` to draw in (else drawn here).
+    ``plotter``: a :class:`~dobtsmc.plotting.PlotProcess` to draw in (else drawn here).
     """
     if fmt not in FORMATS:
         raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")

@@ -223,8 +223,8 @@ def report_markdown(recipe, best_t, best: dict, base: dict, best_vals: dict, bas
              "## Parameters", ""]
     prow = []
     for e in recipe.space:
-        from .tune_recipe import _get
-        bv = _get(recipe.scenario, e.key)
+        from .tune_recipe import get_key
+        bv = get_key(recipe.scenario, e.key)
         bv = bv[e.index] if e.index is not None else bv
         shown = ("1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha"
                  else json.dumps(bv))

@@ -114,7 +114,7 @@ class SpaceEntry:
 
     def sets(self, x, data: dict) -> list:
         """The ``(key, value)`` override for the sampled number ``x`` on resolved scenario ``data``."""
-        base = _get(data, self.key)
+        base = get_key(data, self.key)
         if self.kind == "pole":
             return [(self.key, pole_c(float(x), len(base)))]
         if self.kind == "alpha":
@@ -137,7 +137,7 @@ class SpaceEntry:
         return d
 
 
-def _get(data, key):
+def get_key(data, key):
     node = data
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
@@ -189,7 +189,7 @@ def _space_entry(j, e, data):
     if index is not None and (isinstance(index, bool) or not isinstance(index, int) or index < 0):
         raise ConfigError(f"{where}.index", index, "must be an integer >= 0")
     try:
-        base = _get(data, key)
+        base = get_key(data, key)
     except ConfigError as exc:
         raise ConfigError(f"{where}.key", key, exc.allowed) from None
     if kind == "pole" and not (isinstance(base, list) and index is None):

@@ -292,10 +292,10 @@ class Translator:
             return f"{self._name(node.value)}[{self.expr(node.slice)}]"
         if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "math" \
                 and node.attr in MATH_CONSTANTS:
-            return self._float(MATH_CONSTANTS[node.attr])
+            return self.float_literal(MATH_CONSTANTS[node.attr])
         self._err(node, f"the expression '{ast.unparse(node)[:60]}'")
 
-    def _float(self, v: float) -> str:
+    def float_literal(self, v: float) -> str:
         text = repr(float(v))
         if "e" not in text and "." not in text and "inf" not in text and "nan" not in text:
             text += ".0"
@@ -305,7 +305,7 @@ class Translator:
         v = node.value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self._err(node, f"the constant {v!r}")
-        return str(v) if isinstance(v, int) else self._float(v)
+        return str(v) if isinstance(v, int) else self.float_literal(v)
 
     def _name(self, node) -> str:
         if node.id in self.kinds:

@@ -9,7 +9,7 @@ import numpy as np
 
 
 def _array(values, tr) -> str:
-    return ", ".join(tr._float(float(v)) for v in values)
+    return ", ".join(tr.float_literal(float(v)) for v in values)
 
 
 def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> str:
@@ -31,7 +31,7 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
 
 typedef {real} {P}_real_t;
 #define {P}_NY {layout.ny}
-#define {P}_TS {tr._float(spec.Ts)}
+#define {P}_TS {tr.float_literal(spec.Ts)}
 
 typedef struct {{
     {P}_real_t s[{k["S_SIZE"]}];  /* observer block, Remark-3 integral, u_n, h(t_k-1), v, sgn */
@@ -68,8 +68,8 @@ def c_source(*, prefix, real, layout, spec, scenario, version, controller, tr, d
     pnames = layout.param_names()
     params = spec.params()
     pn = np.atleast_1d(np.asarray(scenario.pn, dtype=np.float64))
-    rows = "\n".join(f"    {tr._float(v)},  /* {name} */" for name, v in zip(pnames, params))
-    defs = "\n".join(f"#define {name} {tr._float(v) if isinstance(v, float) else v}" for name, v in defines.items())
+    rows = "\n".join(f"    {tr.float_literal(v)},  /* {name} */" for name, v in zip(pnames, params))
+    defs = "\n".join(f"#define {name} {tr.float_literal(v) if isinstance(v, float) else v}" for name, v in defines.items())
     return f"""/* {P}.c: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Translated from the kernel's Python source (dobtsmc/controllers/core.py, observers/, _math.py
  * and the plant's nominal model), the same functions the simulator compiles.
@@ -106,7 +106,7 @@ void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
     {P}_real_t w[{P}_W_SIZE];
     {P}_real_t ds[{P}_S_NC];
     const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;
-    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {tr._float(0.0)}, xm, w, ds);
+    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {tr.float_literal(0.0)}, xm, w, ds);
     s->k += 1;
     return u;
 }}

@@ -146,20 +146,20 @@ class _Canvas:
     """Drawing helpers shared by the Figs. 8-13 look-alikes: envelopes, zooms, one save per figure."""
 
     def __init__(self, out_dir, win):
-        from .plots import COLORS, LABELS, _plt
+        from ..plotting import COLORS, LABELS, pyplot
 
-        self.plt, self.colors, self.labels = _plt(), COLORS, LABELS
+        self.plt, self.colors, self.labels = pyplot(), COLORS, LABELS
         self.out_dir, self.win, self.paths = out_dir, win, []
 
     def line(self, ax, res, y, name, **kw):
-        from .plots import envelope
+        from ..plotting import envelope
 
         ts, ys = envelope(res.t, y, nmax=1500)
         ax.plot(ts, ys, lw=kw.pop("lw", 0.8), color=kw.pop("color", self.colors.get(name)),
                 label=kw.pop("label", self.labels.get(name, name)), **kw)
 
     def zoom(self, ax, res, y, name, **kw):
-        from .plots import envelope
+        from ..plotting import envelope
 
         m = (res.t >= self.win[0]) & (res.t <= self.win[1])
         ts, ys = envelope(res.t[m], y[m], nmax=1500)
@@ -167,7 +167,7 @@ class _Canvas:
                 label=kw.pop("label", self.labels.get(name, name)), **kw)
 
     def finish(self, fig, axes, name, title):
-        from .plots import legend_outside
+        from ..plotting import legend_outside
 
         for ax in axes:
             ax.grid(alpha=0.3)

@@ -136,9 +136,9 @@ def _conv_sensitivity(study, Ls, bands=(0.1, 0.2, 0.3), smooths=(0.0, 0.05, 0.1)
 def _figure(study, path):
     """Estimation error against t for every L, one noise seed (sample 0), with the noise-free run in black:
     the full run and the t = 5 s transient."""
-    from .plots import _plt, envelope
+    from ..plotting import envelope, pyplot
 
-    plt = _plt()
+    plt = pyplot()
     axis = study.grid[0]
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
     fig, axes = plt.subplots(len(axis.values), 2, figsize=(10, 2.0 * len(axis.values) + 0.6), dpi=100,

@@ -12,7 +12,7 @@ from ..sim.engine import simulate
 from .claims import Claim, verdict
 from .fig6 import FIGURE as FIG6_FIGURE
 from .fig6 import fig6_claim
-from .plots import COLORS, LABELS, _plt, envelope, legend_outside
+from ..plotting import COLORS, LABELS, envelope, legend_outside, pyplot
 
 # Tolerances (see tests/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
 # read off a plot with one significant digit -> +-25 %; stated intervals must contain ours.
@@ -118,7 +118,7 @@ STATIC_CHOICES = [
 
 def figures(res, folder):
     """Look-alikes of Figs. 1-5 as PNG files in ``folder``; returns their names."""
-    plt = _plt()
+    plt = pyplot()
     names = []
 
     def save(fig, name):

@@ -14,15 +14,26 @@ from .numerical import reproduce_numerical
 
 
 class Progress:
-    """Step-by-step progress on stderr: step count, elapsed time, what runs now."""
+    """Step-by-step progress: step count, elapsed time, what runs now; on ``stream`` (``None``: silent).
 
-    def __init__(self, total, stream=sys.stderr):
+    :func:`reproduce` sets :attr:`total` from the sections it runs.
+    """
+
+    def __init__(self, total: int = 0, stream=sys.stderr):
         self.total, self.n, self.t0, self.stream = total, 0, time.perf_counter(), stream
 
-    def __call__(self, msg):
+    def __call__(self, msg: str) -> None:
         self.n += 1
         el = time.perf_counter() - self.t0
-        print(f"[{min(self.n, self.total):2d}/{self.total}] {el:6.1f} s  {msg}", file=self.stream, flush=True)
+        if self.stream is not None:
+            print(f"[{min(self.n, self.total):2d}/{self.total}] {el:6.1f} s  {msg}", file=self.stream, flush=True)
+
+
+def summary_line(claims: list, out: str) -> str:
+    """One line: how many claims reproduce, and where the report is."""
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
+    return (f"claims: {counts['reproduced']} reproduced, {counts['not reproduced']} not reproduced, "
+            f"{counts['not comparable']} not comparable; report: {os.path.join(os.path.abspath(out), 'report.md')}")
 
 
 def _table(claims):
@@ -33,17 +44,20 @@ def _table(claims):
     return "\n".join(rows)
 
 
-def reproduce(study, out, *, quick=False, workers=None, overwrite=False):
+def reproduce(study: str, out: str, *, quick: bool = False, workers=None, overwrite: bool = False,
+              progress: Progress | None = None) -> list:
     """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
 
     Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
     ``{id, paper, obtained, verdict, note}``), ``report.md`` and the resolved scenarios.
-    Returns the list of claims.
+    Returns the list of claims.  Progress goes to ``progress`` (default: silent); the
+    CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.
     """
     if study not in ("numerical", "eha", "all"):
         raise ConfigError("study", study, "must be numerical, eha or all")
     parts = ["numerical", "eha"] if study == "all" else [study]
-    prog = Progress(total=(8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1)
+    prog = progress if progress is not None else Progress(stream=None)
+    prog.total = (8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1
     sections = {}
     with OutputFolder(out, overwrite=overwrite) as folder:
         for part in parts:
@@ -59,9 +73,6 @@ def reproduce(study, out, *, quick=False, workers=None, overwrite=False):
             json.dump(claims, fh, indent=2, default=str)
         with open(folder.path("report.md"), "w") as fh:
             fh.write(render_report(sections, claims))
-    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
-    print(f"claims: {counts['reproduced']} reproduced, {counts['not reproduced']} not reproduced, "
-          f"{counts['not comparable']} not comparable; report: {os.path.join(os.path.abspath(out), 'report.md')}")
     return claims
 
 
