@@ -13,6 +13,22 @@ from dobtsmc import ConfigError, load_scenario
 from dobtsmc.cli import main
 
 
+
+def ctrl_c(proc):
+    """Ctrl-C to a running CLI subprocess (its whole process group): ``(exit code, seconds to exit, stderr)``."""
+    import signal
+
+    try:
+        assert proc.poll() is None, "the command ended before the interrupt"
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        t0 = time.time()
+        rc = proc.wait(timeout=30)
+        return rc, time.time() - t0, proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
 def run_main(*args):
     """``main`` in-process: (exit code, stdout, stderr); argparse's SystemExit becomes its code."""
     out, err = io.StringIO(), io.StringIO()
@@ -401,7 +417,6 @@ def test_study_keys_get_did_you_mean(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
-    import signal
     import subprocess
     import sys
 
@@ -419,22 +434,13 @@ def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
             if (out / "parts").is_dir() and any(p.suffix == ".parquet" for p in (out / "parts").iterdir()):
                 break
             time.sleep(0.02)
-        assert proc.poll() is None
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-        t0 = time.time()
-        rc = proc.wait(timeout=30)
-        took = time.time() - t0
-        err = proc.stderr.read().decode()
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.stderr.close()
+        rc, took, err = ctrl_c(proc)
     assert rc == 130 and took < 10, (rc, took, err)
     assert err.count("interrupted") == 1 and "Traceback" not in err and "--resume" in err, err
 
 
 def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
-    import signal
     import subprocess
     import sys
 
@@ -450,16 +456,8 @@ def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
         while time.time() < deadline and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]:
             time.sleep(0.02)  # the result folder is reserved just before the engine loads
         time.sleep(1.5)  # loaded and inside the compiled loop (5 * 10^7 samples: tens of seconds)
-        assert proc.poll() is None
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
-        t0 = time.time()
-        rc = proc.wait(timeout=30)
-        took = time.time() - t0
-        err = proc.stderr.read().decode()
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.stderr.close()
+        rc, took, err = ctrl_c(proc)
     assert rc == 130 and took < 1.5, (rc, took, err)
     assert one_line(err) and "interrupted" in err, err
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]
