@@ -14,10 +14,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SRC = os.path.join(ROOT, "src")
 
-# Cycles through imports inside functions that other open issues remove (report: issue 10's
-# claims helper; tuning: issue 9).  A new cycle fails; one of these may go away.
-KNOWN_LAZY_CYCLES = [
-]
+# Cycles through imports inside functions that are tolerated for now: none (the report, tune and
+# codegen -> scenario cycles are gone).  Any cycle fails.
+KNOWN_LAZY_CYCLES = []
 
 
 def _shape():
