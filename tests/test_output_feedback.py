@@ -142,3 +142,15 @@ def test_output_feedback_refuses_what_needs_the_state(items, key, capsys):
     assert main(["show", "numerical", *sets]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0]
+
+
+@pytest.mark.parametrize("items,key", [
+    (["observer.dob.L=1e308", "observer.dob.lambda=[1e300, 1, 1]"], "observer.dob.L"),
+    (["observer.output.L=1e308", "observer.output.lambda=[1e300, 1, 1, 1]"], "observer.output.L"),
+])
+def test_observer_gains_that_overflow_exit_2_naming_l(items, key, capsys):
+    # k_j = lambda_j L^(1/(N-j+1)) of eq. (35) overflows to inf: refused when loaded, not a NaN run
+    sets = [a for item in items for a in ("--set", item)]
+    assert main(["show", "numerical", *sets]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0]

@@ -251,10 +251,21 @@ class ControllerSpec:
         """The kernel's array layout (the structure: n, measured signals, observed channels)."""
         return Layout(self.n, self.ny or self.n, tuple(self.channels), self.sign_lag)
 
+    def _gains(self, prefix: str) -> tuple:
+        """``k_j = lambda_j L^(1/(N-j+1))`` and ``mu_j`` of eq. (35) for one observer; finite, or an error naming L."""
+        L, lam, mu = (getattr(self, f"{prefix}_{f}") for f in ("L", "lambda", "mu"))
+        with np.errstate(over="ignore"):
+            k, _, m = dob_coefficients(L, lam, mu)
+        if not np.all(np.isfinite(k)):
+            key = {**DEFAULT_KEYS, **dict(self.keys)}.get(f"{prefix}_L", f"observer.{prefix}.L")
+            raise ConfigError(key, L, "with these lambdas gives an infinite gain lambda_j L^(1/(N-j+1)) (eq. 35): "
+                              "use a smaller L or lambda")
+        return k, m
+
     def _build(self) -> np.ndarray:
         n, mode = self.n, self.mode
         alpha = np.ones(n) if mode == MODE_ESO else np.array(self.alpha)  # eq. (40): linear surface
-        k, _, mu = dob_coefficients(self.dob_L, self.dob_lambda, self.dob_mu)
+        k, mu = self._gains("dob")
         nch, N = len(self.channels), n + 1
         z0 = None
         if mode == MODE_DOB and self.dob_z0 is not None:
@@ -263,8 +274,8 @@ class ControllerSpec:
             z0 = np.zeros((nch, N))
             for ch in range(nch):
                 z0[ch, :2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
-        k2, _, mu2 = dob_coefficients(self.dob2_L, self.dob2_lambda, self.dob2_mu)  # eq. (32): the form of eq. (35)
-        ko, _, muo = dob_coefficients(self.out_L, self.out_lambda, self.out_mu)  # the output chain: the form of eq. (35)
+        k2, mu2 = self._gains("dob2")  # eq. (32): the form of eq. (35)
+        ko, muo = self._gains("out")  # the output chain: the form of eq. (35)
         return build_params(self.layout, mode=mode, sign=SIGN_MODES[self.sign], c=self.c, alpha=alpha, T=self.T,
                             gain=self.gain, Ts=self.Ts, obs_substeps=self.obs_substeps,
                             eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0,
