@@ -143,6 +143,12 @@ def surface_q(p, xm, w):
 
 
 @njit(cache=True, forceinline=True)
+def held_rate(w):
+    """``f + g u`` at the sample, held over it: the known input of eq. (32)'s and the output chain's observers."""
+    return w[W_F] + w[W_G] * w[W_U]
+
+
+@njit(cache=True, forceinline=True)
 def measured_state(p, pn, s, y, xm):
     """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
 
@@ -169,7 +175,7 @@ def output_deriv(p, s, xm, w, ds):
     ``z_{n+1} -> D`` and ``z_{n+2} -> D'``.
     """
     if p[P_FEED] == FEED_OUTPUT:
-        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, w[W_F] + w[W_G] * w[W_U], p, P_OUT_K, P_OUT_MU, ds, S_OUT)
+        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, ds, S_OUT)
     else:
         for j in range(N_OUT):
             ds[S_OUT + j] = 0.0
@@ -199,7 +205,7 @@ def matched_deriv(p, s, xm, w, ds):
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
     if (p[P_SIGN] == SIGN_OBSERVER and p[P_FEED] == FEED_STATE) or p[P_COMP] == 1.0:
-        dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], w[W_F] + w[W_G] * w[W_U], p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
+        dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):
             ds[S_OBS2 + j] = 0.0
@@ -283,11 +289,11 @@ def sign_estimate(p, s, xm, w, sigma_exact):
             k = 0
         s[S_HIDX] = k
     elif p[P_FEED] == FEED_OUTPUT:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
-        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, w[W_F] + w[W_G] * w[W_U], p, P_OUT_K, P_OUT_MU, w, W_DZ)
+        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, w, W_DZ)
         est = w[W_DZ + N_X - 1] + w[W_Q]
     else:
         v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], p, P_DOB2_K, P_DOB2_MU)  # eq. (32)
-        est = v4 + w[W_F] + w[W_G] * w[W_U] + w[W_Q]
+        est = v4 + w[W_F] + w[W_G] * w[W_U] + w[W_Q]  # (this order: the bits of earlier results)
     s[S_SIGEST] = est
     return sgn(est)
 

@@ -225,21 +225,24 @@ class ControllerSpec:
         """Check every field once (under its key in :attr:`keys`, else :data:`DEFAULT_KEYS`)."""
         if self.kind not in CONTROLLERS:
             raise ConfigError("controller", self.kind, f"must be one of {', '.join(CONTROLLERS)}")
-        keys = {**DEFAULT_KEYS, **dict(self.keys)}
         for name, check in _CHECKS.items():
-            object.__setattr__(self, name, check(keys[name], getattr(self, name), self.n))
+            object.__setattr__(self, name, check(self._key(name), getattr(self, name), self.n))
         self._check_feedback()
         object.__setattr__(self, "_params", self._build())
+
+    def _key(self, name: str) -> str:
+        """The configuration key a field came from (:attr:`keys`, else :data:`DEFAULT_KEYS`)."""
+        return dict(self.keys).get(name, DEFAULT_KEYS[name])
 
     def _check_feedback(self) -> None:
         """Output feedback: the sign sources and compensation that need no state."""
         if self.feedback != "output":
             return
         if self.sign == "exact":
-            raise ConfigError("controller.sign", "exact", "needs the true acceleration, which output feedback does "
+            raise ConfigError(self._key("sign"), "exact", "needs the true acceleration, which output feedback does "
                               "not have: use 'remark3' or 'observer' with controller.feedback = 'output'")
         if self.compensate:
-            raise ConfigError("controller.compensate_matched", True, "must be false with controller.feedback = "
+            raise ConfigError(self._key("compensate"), True, "must be false with controller.feedback = "
                               "'output' (the output observer's lumped estimate already carries d_n)")
 
     @property
@@ -257,8 +260,7 @@ class ControllerSpec:
         with np.errstate(over="ignore"):
             k, _, m = dob_coefficients(L, lam, mu)
         if not np.all(np.isfinite(k)):
-            key = {**DEFAULT_KEYS, **dict(self.keys)}.get(f"{prefix}_L", f"observer.{prefix}.L")
-            raise ConfigError(key, L, "with these lambdas gives an infinite gain lambda_j L^(1/(N-j+1)) (eq. 35): "
+            raise ConfigError(self._key(f"{prefix}_L"), L, "with these lambdas gives an infinite gain lambda_j L^(1/(N-j+1)) (eq. 35): "
                               "use a smaller L or lambda")
         return k, m
 
