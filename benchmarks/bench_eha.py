@@ -15,6 +15,7 @@ the same run.
 
     python benchmarks/bench_eha.py [--repeats 7] [--t-end 30]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,9 +33,17 @@ def measure(name, t_end, repeats):
     t0 = time.perf_counter()
     simulate(sc, CONTROLLERS[0])  # compile or load the cached engine
     load_s = time.perf_counter() - t0
-    out = {"scenario": name, "dt": sc.dt, "t_end": sc.t_end, "steps": sc.nsteps,
-           "steps_per_sim_s": round(1.0 / sc.dt), "first_run_s": round(load_s, 3),
-           "ms_per_sim_s": {}, "ns_per_step": {}, "runs_s": {}}
+    out = {
+        "scenario": name,
+        "dt": sc.dt,
+        "t_end": sc.t_end,
+        "steps": sc.nsteps,
+        "steps_per_sim_s": round(1.0 / sc.dt),
+        "first_run_s": round(load_s, 3),
+        "ms_per_sim_s": {},
+        "ns_per_step": {},
+        "runs_s": {},
+    }
     for c in CONTROLLERS:
         simulate(sc, c)  # warm-up
         runs = []

@@ -21,6 +21,7 @@ missing tool is reported and its part skipped (exit 0).  Not a CI test.
 
     python benchmarks/bench_embedded.py [--dir D] [--dir-single D] [--prefix P] [--json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -105,17 +106,36 @@ def cortex_m4(e: ec.Export, work: str) -> dict:
     os.makedirs(d)
     warn = ["-Wall", "-Wextra"] + (["-Wdouble-promotion", "-Werror"] if e.precision == "single" else [])
     obj = os.path.join(d, f"{e.prefix}.o")
-    cc = run(["arm-none-eabi-gcc", *M4, *warn, "-c", "-fstack-usage", "-fcallgraph-info=su", "-I", e.dir,
-              "-o", obj, e.source])
+    cc = run(
+        [
+            "arm-none-eabi-gcc",
+            *M4,
+            *warn,
+            "-c",
+            "-fstack-usage",
+            "-fcallgraph-info=su",
+            "-I",
+            e.dir,
+            "-o",
+            obj,
+            e.source,
+        ]
+    )
     res = {"cflags": " ".join(M4 + warn), "compiles": cc.returncode == 0, "warnings": cc.stderr.strip()}
     if cc.returncode != 0:
         return res
     frames, edges = parse_callgraph(obj[:-2] + ".ci", obj[:-2] + ".su")
     step = f"{e.prefix}_step"
     worst, ext = worst_stack(step, frames, edges)
-    res.update({"object": size("arm-none-eabi-size", obj), "step_frame": frames.get(step),
-                "init_frame": frames.get(f"{e.prefix}_init"), "worst_stack_own_frames": worst,
-                "external_calls": sorted(ext)})
+    res.update(
+        {
+            "object": size("arm-none-eabi-size", obj),
+            "step_frame": frames.get(step),
+            "init_frame": frames.get(f"{e.prefix}_init"),
+            "worst_stack_own_frames": worst,
+            "external_calls": sorted(ext),
+        }
+    )
     res["linked_delta"] = linked_delta(e, d)
     return res
 
@@ -127,13 +147,30 @@ def linked_delta(e: ec.Export, d: str) -> dict | str:
     sizes = {}
     for tag, extra in (("with", ["-DWITH_LAW", e.source]), ("without", [])):
         elf = os.path.join(d, f"main-{tag}.elf")
-        out = run(["arm-none-eabi-gcc", *M4, "-ffunction-sections", "-fdata-sections", "--specs=nano.specs",
-                   "--specs=nosys.specs", "-Wl,--gc-sections", "-I", e.dir, "-o", elf, main, *extra, "-lm"])
+        out = run(
+            [
+                "arm-none-eabi-gcc",
+                *M4,
+                "-ffunction-sections",
+                "-fdata-sections",
+                "--specs=nano.specs",
+                "--specs=nosys.specs",
+                "-Wl,--gc-sections",
+                "-I",
+                e.dir,
+                "-o",
+                elf,
+                main,
+                *extra,
+                "-lm",
+            ]
+        )
         if out.returncode != 0:
             return f"link failed: {out.stderr.strip()[-400:]}"
         sizes[tag] = size("arm-none-eabi-size", elf)
     return {k: sizes["with"][k] - sizes["without"][k] for k in ("text", "data", "bss")} | {
-        "image_text": sizes["with"]["text"]}
+        "image_text": sizes["with"]["text"]
+    }
 
 
 def qemu_replay(e: ec.Export, work: str) -> dict:
@@ -141,13 +178,18 @@ def qemu_replay(e: ec.Export, work: str) -> dict:
     os.makedirs(d)
     exe = ec.build_harness("arm-linux-gnueabihf-gcc", e, os.path.join(d, "replay"), ["-O2", "-static"])
     r = ec.run_harness(["qemu-arm", exe, e.vectors, "0"])
-    res = {"cflags": "-std=c99 -O2 -static", "samples": int(r["samples"]), "max_abs_diff": r["max_abs_diff"],
-           "max_rel_diff": r["max_abs_diff"] / r["max_abs_u"] if r["max_abs_u"] else None}
+    res = {
+        "cflags": "-std=c99 -O2 -static",
+        "samples": int(r["samples"]),
+        "max_abs_diff": r["max_abs_diff"],
+        "max_rel_diff": r["max_abs_diff"] / r["max_abs_u"] if r["max_abs_u"] else None,
+    }
     test_c = os.path.join(e.dir, f"{e.prefix}_test.c")
     if os.path.isfile(test_c):
         ptest = os.path.join(d, "p_test")
-        b = run(["arm-linux-gnueabihf-gcc", "-std=c99", "-O2", "-static", "-I", e.dir, "-o", ptest,
-                 e.source, test_c, "-lm"])
+        b = run(
+            ["arm-linux-gnueabihf-gcc", "-std=c99", "-O2", "-static", "-I", e.dir, "-o", ptest, e.source, test_c, "-lm"]
+        )
         if b.returncode != 0:
             res["p_test"] = f"build failed: {b.stderr.strip()[-400:]}"
         else:
@@ -155,8 +197,10 @@ def qemu_replay(e: ec.Export, work: str) -> dict:
             lines = (t.stdout.strip() or t.stderr.strip() or "(no output)").splitlines()
             try:  # the export's P_test prints {samples, max_abs_diff, max_abs_u, twin_mismatch}
                 j = json.loads(lines[-1])
-                res["p_test"] = (f"exit {t.returncode}: {j['samples']} samples, max |du| {j['max_abs_diff']:.3g}, "
-                                 f"twin mismatch {j['twin_mismatch']}")
+                res["p_test"] = (
+                    f"exit {t.returncode}: {j['samples']} samples, max |du| {j['max_abs_diff']:.3g}, "
+                    f"twin mismatch {j['twin_mismatch']}"
+                )
             except (ValueError, KeyError):
                 res["p_test"] = f"exit {t.returncode}: {lines[-1]}"
     return res
@@ -189,27 +233,42 @@ def _cell(v: object) -> str:
 def table(out: dict) -> str:
     lines = [f"law: {out['law']}"]
     if out["missing_tools"]:
-        lines.append(f"missing: {', '.join(out['missing_tools'])} (apt-get install -y gcc-arm-none-eabi "
-                     "gcc-arm-linux-gnueabihf qemu-user); those parts skipped")
+        lines.append(
+            f"missing: {', '.join(out['missing_tools'])} (apt-get install -y gcc-arm-none-eabi "
+            "gcc-arm-linux-gnueabihf qemu-user); those parts skipped"
+        )
     rows = []
     m4, q = out["m4"], out["qemu"]
     if m4:
         g = lambda p, *ks: _dig(m4.get(p), ks)  # noqa: E731
-        rows += [("Cortex-M4F -Os compiles (single: -Wdouble-promotion -Werror)",
-                  g("double", "compiles"), g("single", "compiles")),
-                 ("P.o text / data / bss (B)", _tdb(g("double", "object")), _tdb(g("single", "object"))),
-                 ("P_step frame (B)", g("double", "step_frame"), g("single", "step_frame")),
-                 ("worst-case stack from P_step, own frames (B)", g("double", "worst_stack_own_frames"),
-                  g("single", "worst_stack_own_frames")),
-                 ("  + calls outside P.c", _list(g("double", "external_calls")), _list(g("single", "external_calls"))),
-                 ("linked: bytes added, text / data / bss", _tdb(g("double", "linked_delta")),
-                  _tdb(g("single", "linked_delta")))]
+        rows += [
+            (
+                "Cortex-M4F -Os compiles (single: -Wdouble-promotion -Werror)",
+                g("double", "compiles"),
+                g("single", "compiles"),
+            ),
+            ("P.o text / data / bss (B)", _tdb(g("double", "object")), _tdb(g("single", "object"))),
+            ("P_step frame (B)", g("double", "step_frame"), g("single", "step_frame")),
+            (
+                "worst-case stack from P_step, own frames (B)",
+                g("double", "worst_stack_own_frames"),
+                g("single", "worst_stack_own_frames"),
+            ),
+            ("  + calls outside P.c", _list(g("double", "external_calls")), _list(g("single", "external_calls"))),
+            (
+                "linked: bytes added, text / data / bss",
+                _tdb(g("double", "linked_delta")),
+                _tdb(g("single", "linked_delta")),
+            ),
+        ]
     if q:
         h = lambda p, *ks: _dig(q.get(p), ks)  # noqa: E731
-        rows += [("qemu-arm replay: samples", h("double", "samples"), h("single", "samples")),
-                 ("qemu-arm replay: max |u - u_golden|", _g(h("double", "max_abs_diff")), _g(h("single", "max_abs_diff"))),
-                 ("qemu-arm replay: max rel (to max |u|)", _g(h("double", "max_rel_diff")), _g(h("single", "max_rel_diff"))),
-                 ("qemu-arm P_test.c", h("double", "p_test"), h("single", "p_test"))]
+        rows += [
+            ("qemu-arm replay: samples", h("double", "samples"), h("single", "samples")),
+            ("qemu-arm replay: max |u - u_golden|", _g(h("double", "max_abs_diff")), _g(h("single", "max_abs_diff"))),
+            ("qemu-arm replay: max rel (to max |u|)", _g(h("double", "max_rel_diff")), _g(h("single", "max_rel_diff"))),
+            ("qemu-arm P_test.c", h("double", "p_test"), h("single", "p_test")),
+        ]
     w = max([len(r[0]) for r in rows] + [10])
     lines.append(f"{'':{w}}  {'double':>28}  {'single':>28}")
     lines += [f"{r[0]:{w}}  {_cell(r[1]):>28}  {_cell(r[2]):>28}" for r in rows]

@@ -16,6 +16,7 @@ stand-in's C law is trivial, so its C number is the call and harness floor).  No
 
     python benchmarks/bench_export.py [--dir D] [--dir-single D] [--prefix P] [--json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,9 +45,14 @@ def bench_c(e: ec.Export, work: str, total_steps: int) -> dict:
     n = sum(1 for _ in open(e.vectors)) - 1
     repeats = max(7, math.ceil(total_steps / max(n, 1)))
     r = ec.run_harness([exe, e.vectors, str(repeats)])
-    return {"ns_per_step_median": r["ns_per_step_median"], "ns_per_step_min": r["ns_per_step_min"],
-            "replay_max_abs_diff": r["max_abs_diff"], "samples": int(r["samples"]), "repeats": repeats,
-            "cflags": "-std=c99 -O2"}
+    return {
+        "ns_per_step_median": r["ns_per_step_median"],
+        "ns_per_step_min": r["ns_per_step_min"],
+        "replay_max_abs_diff": r["max_abs_diff"],
+        "samples": int(r["samples"]),
+        "repeats": repeats,
+        "cflags": "-std=c99 -O2",
+    }
 
 
 def bench_python(rows: np.ndarray, steps: int, repeats: int, scenario: str = "numerical", sets: tuple = ()) -> dict:
@@ -59,7 +65,7 @@ def bench_python(rows: np.ndarray, steps: int, repeats: int, scenario: str = "nu
     if ys.shape[1] != ctl.layout.ny:
         raise ValueError(f"the vectors have {ys.shape[1]} y columns, the {scenario} controller takes {ctl.layout.ny}")
     ctl.reset(ys[0])
-    for k in range(min(steps, 1000)):       # warm-up
+    for k in range(min(steps, 1000)):  # warm-up
         ctl.step(k * sc.dt, ys[k])
     runs = []
     for _ in range(repeats):
@@ -68,8 +74,13 @@ def bench_python(rows: np.ndarray, steps: int, repeats: int, scenario: str = "nu
         for k in range(steps):
             ctl.step(k * sc.dt, ys[k])
         runs.append((time.perf_counter() - t0) / steps * 1e6)
-    return {"us_per_step_median": statistics.median(runs), "us_per_step_min": min(runs), "steps": steps,
-            "repeats": repeats, "controller": f"dobtsmc ({scenario})"}
+    return {
+        "us_per_step_median": statistics.median(runs),
+        "us_per_step_min": min(runs),
+        "steps": steps,
+        "repeats": repeats,
+        "controller": f"dobtsmc ({scenario})",
+    }
 
 
 def _slave_loop(fmu: str, rows: np.ndarray, ts: float, repeats: int) -> list:
@@ -80,8 +91,9 @@ def _slave_loop(fmu: str, rows: np.ndarray, ts: float, repeats: int) -> list:
     md = fmpy.read_model_description(unzip)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     vin, vu = [vr[n] for n in md_inputs(md)], [vr["u"]]
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName="bench")
+    s = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench"
+    )
     s.instantiate()
     ys = [list(r) for r in rows[:, 1:-1]]
     runs = []
@@ -122,16 +134,21 @@ def bench_fmu(e: ec.Export, rows: np.ndarray, work: str, repeats: int) -> dict:
     for j, n in enumerate(e.names):
         sig[n] = rows[:, 1 + j]
     t0 = time.perf_counter()
-    res = fmpy.simulate_fmu(fmu, start_time=0.0, stop_time=len(rows) * e.ts, step_size=e.ts,
-                            output_interval=e.ts, input=sig, output=["u"])
+    res = fmpy.simulate_fmu(
+        fmu, start_time=0.0, stop_time=len(rows) * e.ts, step_size=e.ts, output_interval=e.ts, input=sig, output=["u"]
+    )
     wall = time.perf_counter() - t0
     g = rows[:, -1]
     runs = _slave_loop(fmu, rows, e.ts, repeats)
-    return {"validate_problems": validate_fmu(fmu), "loop_us_per_step_median": statistics.median(runs),
-            "loop_us_per_step_min": min(runs), "simulate_fmu_us_per_step": wall / len(rows) * 1e6,
-            "replay_max_rel_diff_shifted": float(np.max(np.abs(res["u"][1:] - g)) / np.max(np.abs(g))),
-            "replay_max_rel_diff_naive": float(np.max(np.abs(res["u"][:-1] - g)) / np.max(np.abs(g))),
-            "steps": len(rows)}
+    return {
+        "validate_problems": validate_fmu(fmu),
+        "loop_us_per_step_median": statistics.median(runs),
+        "loop_us_per_step_min": min(runs),
+        "simulate_fmu_us_per_step": wall / len(rows) * 1e6,
+        "replay_max_rel_diff_shifted": float(np.max(np.abs(res["u"][1:] - g)) / np.max(np.abs(g))),
+        "replay_max_rel_diff_naive": float(np.max(np.abs(res["u"][:-1] - g)) / np.max(np.abs(g))),
+        "steps": len(rows),
+    }
 
 
 def main() -> int:
@@ -160,22 +177,34 @@ def main() -> int:
 
 def report(out: dict) -> None:
     print(f"law: {out['law']}   Ts = {out['ts']:g} s")
-    print("(the golden u is the double Python kernel's: a single export replayed open loop drifts from it,\n"
-          " as float32 flips Remark-3 signs of a sigma near 0 and u_n integrates them with no feedback;\n"
-          " check single precision in closed loop: dobtsmc.export.cloop.run_c_in_loop)")
+    print(
+        "(the golden u is the double Python kernel's: a single export replayed open loop drifts from it,\n"
+        " as float32 flips Remark-3 signs of a sigma near 0 and u_n integrates them with no feedback;\n"
+        " check single precision in closed loop: dobtsmc.export.cloop.run_c_in_loop)"
+    )
     for p in ("double", "single"):
         c, f = out["c"][p], out["fmu"][p]
-        print(f"C P_step ({p}, -O2)          {c['ns_per_step_median']:10.2f} ns/call  (min {c['ns_per_step_min']:.2f}; "
-              f"{c['samples']} samples x {c['repeats']}; replay max |du| = {c['replay_max_abs_diff']:.3g})")
-        print(f"FMU via FMPy ({p}) loop      {f['loop_us_per_step_median']:10.2f} us/step  (setReal+doStep+getReal; "
-              f"min {f['loop_us_per_step_min']:.2f})")
-        print(f"FMU via FMPy ({p}) simulate  {f['simulate_fmu_us_per_step']:10.2f} us/step  (simulate_fmu wall / "
-              f"{f['steps']} steps)")
-        print(f"  validate_fmu problems: {len(f['validate_problems'])}; replay max rel diff: shifted "
-              f"{f['replay_max_rel_diff_shifted']:.3g}, naive {f['replay_max_rel_diff_naive']:.3g}")
+        print(
+            f"C P_step ({p}, -O2)          {c['ns_per_step_median']:10.2f} ns/call  (min {c['ns_per_step_min']:.2f}; "
+            f"{c['samples']} samples x {c['repeats']}; replay max |du| = {c['replay_max_abs_diff']:.3g})"
+        )
+        print(
+            f"FMU via FMPy ({p}) loop      {f['loop_us_per_step_median']:10.2f} us/step  (setReal+doStep+getReal; "
+            f"min {f['loop_us_per_step_min']:.2f})"
+        )
+        print(
+            f"FMU via FMPy ({p}) simulate  {f['simulate_fmu_us_per_step']:10.2f} us/step  (simulate_fmu wall / "
+            f"{f['steps']} steps)"
+        )
+        print(
+            f"  validate_fmu problems: {len(f['validate_problems'])}; replay max rel diff: shifted "
+            f"{f['replay_max_rel_diff_shifted']:.3g}, naive {f['replay_max_rel_diff_naive']:.3g}"
+        )
     py = out["python"]
-    print(f"Python DiscreteController.step {py['us_per_step_median']:8.2f} us/call  (min {py['us_per_step_min']:.2f}; "
-          f"{py['controller']}, {py['steps']} steps x {py['repeats']})")
+    print(
+        f"Python DiscreteController.step {py['us_per_step_median']:8.2f} us/call  (min {py['us_per_step_min']:.2f}; "
+        f"{py['controller']}, {py['steps']} steps x {py['repeats']})"
+    )
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ engine, run with its own ``DOBTSMC_CACHE_DIR``).  Each runs in its own worker su
 
     python benchmarks/bench_sim.py [--pairs 7] [--engines new,rk4,old] [--json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,8 +56,9 @@ class Worker:
         env = dict(os.environ, PYTHONPATH=src)
         if cache:
             env["DOBTSMC_CACHE_DIR"] = cache
-        self.p = subprocess.Popen([sys.executable, "-c", WORKER, *sets], stdin=subprocess.PIPE,
-                                  stdout=subprocess.PIPE, text=True, env=env)
+        self.p = subprocess.Popen(
+            [sys.executable, "-c", WORKER, *sets], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
+        )
         line = self.p.stdout.readline().strip()
         if line != "ready":
             raise RuntimeError(f"worker ({src}) did not start: {line!r}")
@@ -78,8 +80,7 @@ def build_ref(ref: str, work: str) -> str:
 
 
 def c_time(exe: str, ctrl: str) -> float:
-    out = subprocess.run([exe, "time", str(CTRLS[ctrl]), "1", "literal"], check=True, capture_output=True,
-                         text=True)
+    out = subprocess.run([exe, "time", str(CTRLS[ctrl]), "1", "literal"], check=True, capture_output=True, text=True)
     return float(json.loads(out.stdout)["median_s"])
 
 
@@ -126,9 +127,18 @@ def bare_loop(repeats: int) -> dict:
         for _ in range(repeats + 1):
             state = eng.new_state(sc.x0, s0, len(sc.switch_on), delay)
             t = time.perf_counter()
-            eng.run(state, (sc.p, pn, sc.switch_on, dc), (noise, quant), pc,
-                    (sc.dt, sc.nsteps, int(sim["substeps"]), delay), (False, sim["integral"] == "rk4"),
-                    (rec, 1, slots, nhat), 0, sc.nsteps + 1, 0)  # one piece: the loop alone
+            eng.run(
+                state,
+                (sc.p, pn, sc.switch_on, dc),
+                (noise, quant),
+                pc,
+                (sc.dt, sc.nsteps, int(sim["substeps"]), delay),
+                (False, sim["integral"] == "rk4"),
+                (rec, 1, slots, nhat),
+                0,
+                sc.nsteps + 1,
+                0,
+            )  # one piece: the loop alone
             runs.append((time.perf_counter() - t) / sc.nsteps * 1e9)
         out[c] = round(statistics.median(runs[1:]), 1)
     return out
@@ -149,8 +159,11 @@ def main() -> int:
     engines = [e for e in a.engines.split(",") if e]
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as work:
         exe = build_ref(a.ref, work)
-        specs = {"new": (SRC, [], None), "rk4": (SRC, ["sim.integral=rk4"], None),
-                 "old": (a.old_src, [], a.old_cache or os.path.join(work, "old-cache"))}
+        specs = {
+            "new": (SRC, [], None),
+            "rk4": (SRC, ["sim.integral=rk4"], None),
+            "old": (a.old_src, [], a.old_cache or os.path.join(work, "old-cache")),
+        }
         workers = {e: Worker(*specs[e]) for e in engines}
         try:
             res = {"pairs": a.pairs, "ref": a.ref, "interleaved": interleaved(exe, workers, a.pairs)}
@@ -166,13 +179,17 @@ def main() -> int:
 
 
 def report(res: dict) -> None:
-    print(f"engine / C yardstick ({res['ref']}, gcc -std=c99 -O2, literal), median of {res['pairs']} "
-          "interleaved pairs; simulate() of 200 000 steps")
+    print(
+        f"engine / C yardstick ({res['ref']}, gcc -std=c99 -O2, literal), median of {res['pairs']} "
+        "interleaved pairs; simulate() of 200 000 steps"
+    )
     print(f"{'engine':8} {'controller':10} {'ratio':>7} {'engine ns/step':>15} {'C ns/step':>10}")
     for e, per in res["interleaved"].items():
         for c, r in per.items():
-            print(f"{e:8} {c:10} {r['ratio_median']:7.3f} {r['engine_ns_per_step_median']:15.1f} "
-                  f"{r['c_ns_per_step_median']:10.1f}   ratios {r['ratios']}")
+            print(
+                f"{e:8} {c:10} {r['ratio_median']:7.3f} {r['engine_ns_per_step_median']:15.1f} "
+                f"{r['c_ns_per_step_median']:10.1f}   ratios {r['ratios']}"
+            )
     print(f"bare compiled loop (this tree, preallocated record), ns/step: {res['bare_loop_ns_per_step']}")
 
 

@@ -22,6 +22,7 @@ to the numerical scenario (and says so) when the "eha" scenario is not available
 
     python benchmarks/bench_sweep.py [--runs 60] [--repeats 3]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,10 +48,13 @@ def study_subset(runs):
         raw, _ = read_study_data("eha-montecarlo")
         note = "eha-montecarlo (first runs)"
     else:
-        raw = {"name": "numerical-montecarlo", "base": "numerical", "controllers": ["tsmc", "esosmc", "dobtsmc"],
-               "set": {"noise.level": [1e-3, 1e-3], "sim.t_end": 5.0},
-               "random": [{"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1,
-                           "integer": True}]}
+        raw = {
+            "name": "numerical-montecarlo",
+            "base": "numerical",
+            "controllers": ["tsmc", "esosmc", "dobtsmc"],
+            "set": {"noise.level": [1e-3, 1e-3], "sim.t_end": 5.0},
+            "random": [{"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1, "integer": True}],
+        }
         note = "FALLBACK: the eha scenario is not available; numerical scenario with random noise seeds, t_end 5 s"
     raw["samples"] = runs
     raw["plots"] = {"enabled": False}
@@ -96,7 +100,7 @@ def in_process(study, repeats=3):
     for rep in range(repeats):
         for i in range(study.n_runs):
             t = {}
-            for which in (("b", "m") if (i + rep) % 2 == 0 else ("m", "b")):
+            for which in ("b", "m") if (i + rep) % 2 == 0 else ("m", "b"):
                 t0 = time.perf_counter()
                 bare_run(i) if which == "b" else run_one(study, i)
                 t[which] = time.perf_counter() - t0
@@ -212,11 +216,17 @@ def main():
         },
         "identical_tables": same,
         "failed_rows": e1.n_failed,
-        "targets": {"ratio_min": 0.9, "overhead_max_pct": 5.0,
-                    "ratio_met": ratio >= 0.9, "overhead_met": max(direct, paired) / bare < 0.05},
-        "note": ("steady = warmed pool (start-up excluded), best of the repeats; end_to_end includes the probe, worker start-up "
-                 "(~0.5 s) and writing parts/results/summary; on a 2-core machine the sweep's parent "
-                 "process shares the cores with the 2 workers"),
+        "targets": {
+            "ratio_min": 0.9,
+            "overhead_max_pct": 5.0,
+            "ratio_met": ratio >= 0.9,
+            "overhead_met": max(direct, paired) / bare < 0.05,
+        },
+        "note": (
+            "steady = warmed pool (start-up excluded), best of the repeats; end_to_end includes the probe, worker start-up "
+            "(~0.5 s) and writing parts/results/summary; on a 2-core machine the sweep's parent "
+            "process shares the cores with the 2 workers"
+        ),
     }
     print(json.dumps(out, indent=1))
 

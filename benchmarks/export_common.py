@@ -5,6 +5,7 @@ An export comes from, in this order: a folder given on the command line (``--dir
 exists, or the hand-written stand-in of tests/standin_export.py (same interface, a
 trivial law; its numbers say what the FMU/harness costs, not what the DOBTSMC law costs).
 """
+
 from __future__ import annotations
 
 import importlib
@@ -25,10 +26,10 @@ sys.path.insert(0, os.path.join(ROOT, "tests"))
 class Export:
     dir: str
     prefix: str
-    precision: str          # "double" or "single" (from sizeof(P_real_t))
-    names: list             # measured signal names, from the vectors' header
-    ts: float               # P_TS
-    law: str                # what the C code is: "dobtsmc (numerical)", "stand-in" or "given folder"
+    precision: str  # "double" or "single" (from sizeof(P_real_t))
+    names: list  # measured signal names, from the vectors' header
+    ts: float  # P_TS
+    law: str  # what the C code is: "dobtsmc (numerical)", "stand-in" or "given folder"
     scenario: str = "numerical"
     sets: tuple = ()
 
@@ -74,8 +75,9 @@ def _describe(d: str, prefix: str, law: str) -> Export:
     return Export(d, prefix, "double" if size >= 8 else "single", names, ts, law)
 
 
-def prepare(work: str, prefix: str, given: dict, t_end: float | None = None, scenario: str = "numerical",
-            sets: tuple = ()) -> dict:
+def prepare(
+    work: str, prefix: str, given: dict, t_end: float | None = None, scenario: str = "numerical", sets: tuple = ()
+) -> dict:
     """``{precision: Export}`` for double and single; ``given`` maps precision to a folder or None.
 
     Without a folder, ``export_controller`` exports DOBTSMC of ``scenario`` with ``sets``
@@ -106,8 +108,20 @@ def prepare(work: str, prefix: str, given: dict, t_end: float | None = None, sce
 
 
 def build_harness(cc: str, e: Export, exe: str, flags: list) -> str:
-    cmd = [cc, "-std=c99", *flags, f"-DPFX={e.prefix}", f'-DPFX_HEADER="{e.prefix}.h"', "-I", e.dir,
-           "-o", exe, HARNESS, e.source, "-lm"]
+    cmd = [
+        cc,
+        "-std=c99",
+        *flags,
+        f"-DPFX={e.prefix}",
+        f'-DPFX_HEADER="{e.prefix}.h"',
+        "-I",
+        e.dir,
+        "-o",
+        exe,
+        HARNESS,
+        e.source,
+        "-lm",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")

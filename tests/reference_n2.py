@@ -5,6 +5,7 @@ surfaces eqs. (3), (19), (40), laws (4)-(7), (20)-(23), Remark 3 (eqs. 30-31) --
 scalar floats and no code shared with the package.  The package's nth-order code
 with n = 2 must agree with it.
 """
+
 import math
 
 
@@ -16,12 +17,26 @@ def sp(s, a):
     return abs(s) ** a * sgn(s)
 
 
-def simulate_reference(kind, dt=1e-3, t_end=2.0, x0=(1.0, -1.0), c=(5.0, 5.0), alpha=(3 / 7, 3 / 5), T=0.1,
-                       beta=3.0, L=3.0, lam=(6.0, 11.0, 6.0), mu=(18.0, 6.0, 2.0), eso=(20.0, 14.0, 21.0),
-                       d1_on=5.0, integral="sample", sign_lag=1):
+def simulate_reference(
+    kind,
+    dt=1e-3,
+    t_end=2.0,
+    x0=(1.0, -1.0),
+    c=(5.0, 5.0),
+    alpha=(3 / 7, 3 / 5),
+    T=0.1,
+    beta=3.0,
+    L=3.0,
+    lam=(6.0, 11.0, 6.0),
+    mu=(18.0, 6.0, 2.0),
+    eso=(20.0, 14.0, 21.0),
+    d1_on=5.0,
+    integral="sample",
+    sign_lag=1,
+):
     c1, c2 = c
     a1, a2 = alpha
-    k1, k2, k3 = lam[0] * L ** (1 / 3), lam[1] * L ** 0.5, lam[2] * L
+    k1, k2, k3 = lam[0] * L ** (1 / 3), lam[1] * L**0.5, lam[2] * L
     ea1, ea2, eb = eso
 
     def d1(t):

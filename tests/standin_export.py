@@ -12,6 +12,7 @@ The golden vectors are a closed loop with a double integrator (exact ZOH at Ts),
 evaluated in Python with the same operations in the same order (``numpy.float32`` for
 ``precision="single"``), so the C code must reproduce ``u`` to the last bit.
 """
+
 from __future__ import annotations
 
 import os
@@ -115,9 +116,11 @@ def write_standin(out: str, prefix: str = "dobtsmc", precision: str = "double", 
         raise ValueError(f"precision = {precision!r}: must be double or single")
     os.makedirs(out, exist_ok=True)
     real, gain = ("double", "0.05") if precision == "double" else ("float", "0.05f")
-    files = {f"{prefix}.h": _H.format(P=prefix, real=real, ts=TS),
-             f"{prefix}.c": _C.format(P=prefix, gain=gain),
-             f"{prefix}_test.c": _TEST.format(P=prefix)}
+    files = {
+        f"{prefix}.h": _H.format(P=prefix, real=real, ts=TS),
+        f"{prefix}.c": _C.format(P=prefix, gain=gain),
+        f"{prefix}_test.c": _TEST.format(P=prefix),
+    }
     for name, text in files.items():
         with open(os.path.join(out, name), "w") as fh:
             fh.write(text)

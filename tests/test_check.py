@@ -4,6 +4,7 @@ Expected numbers come from the disturbance expressions analytically, not from th
 for d1 = 1 + 0.3 cos 2t - sin t, d1'' = -1.2 cos 2t + sin t; for d1 = sin 3t, d1'' = -9 sin 3t;
 for d2 = sin 2t, phi2 = 1 and rho2 = 2.
 """
+
 import json
 import os
 
@@ -35,7 +36,7 @@ def test_numerical_example_passes():
     g = _item(rep, "switching_gain")
     assert g.status == "pass"
     assert g.measured["required"] == pytest.approx(2.1, rel=1e-3)
-    assert _item(rep, "hurwitz").measured["margin"] == pytest.approx((5 - 5 ** 0.5) / 2, rel=1e-9)
+    assert _item(rep, "hurwitz").measured["margin"] == pytest.approx((5 - 5**0.5) / 2, rel=1e-9)
 
 
 def test_fast_mismatched_disturbance_fails_assumption2():
@@ -101,9 +102,14 @@ def test_fd_derivative_drops_switch_on_stencils():
     assert np.abs(d).max() < 1.0  # |sin''| <= 1; the jump would give ~ sin(1) / h^2 = 8e5
 
 
-@pytest.mark.parametrize("argv", [["check", "numerical", "--controller", "pid"],
-                                  ["check", "numerical", "--set", "controller.c=[1.0]"],
-                                  ["check", "numerical", "--set", "observer.dob.q=1"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["check", "numerical", "--controller", "pid"],
+        ["check", "numerical", "--set", "controller.c=[1.0]"],
+        ["check", "numerical", "--set", "observer.dob.q=1"],
+    ],
+)
 def test_bad_input_exits_2(argv, capsys):
     assert main(argv) == 2
     assert "dobtsmc: error:" in capsys.readouterr().err
@@ -121,8 +127,7 @@ def test_eha_default_fails_assumption2_only():
     a2 = _item(rep, "assumption2")
     assert a2.status == "fail" and a2.measured["d1"] > 2 * a2.measured["d1_at_10h"] > 2 * 500
     # the paper's printed alpha order (1/3, 1/5, 1/7) is not eq. (37)
-    alt = check_design("eha", ["controller.alpha=[0.3333333333333333, 0.2, 0.14285714285714285]",
-                               "sim.t_end=0.1"])
+    alt = check_design("eha", ["controller.alpha=[0.3333333333333333, 0.2, 0.14285714285714285]", "sim.t_end=0.1"])
     assert _item(alt, "alpha").status == "fail"
     # eq. (37) from alpha_3 = 1/7: alpha_2 = (1/7) / (2 - 1/7) = 1/13, alpha_1 = (1/13)(1/7) / (2/7 - 1/13) = 1/19
     assert _item(alt, "alpha").measured["eq37"] == pytest.approx([1 / 19, 1 / 13, 1 / 7])

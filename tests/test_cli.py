@@ -1,4 +1,5 @@
 """The command line: outputs, round trips, and every kind of bad input (exit 2, no files)."""
+
 import json
 import os
 import subprocess
@@ -55,9 +56,20 @@ def test_bad_set_values(tmp_path, capsys, item, key):
 def test_hurwitz_is_checked_for_a_third_order_plant(tmp_path):
     # With n = 2 every positive c is Hurwitz; with n = 3, p^3 + p^2 + p + 10 is not.
     from dobtsmc.controllers.spec import ControllerSpec
+
     with pytest.raises(ConfigError, match="Hurwitz"):
-        ControllerSpec(kind="dobtsmc", n=3, c=(10.0, 1.0, 1.0), alpha=(0.2, 0.25, 1 / 3), T=0.1, gain=1.0,
-                       Ts=1e-3, channels=(1,), dob_lambda=(1, 1, 1, 1), dob_mu=(1, 1, 1, 1))
+        ControllerSpec(
+            kind="dobtsmc",
+            n=3,
+            c=(10.0, 1.0, 1.0),
+            alpha=(0.2, 0.25, 1 / 3),
+            T=0.1,
+            gain=1.0,
+            Ts=1e-3,
+            channels=(1,),
+            dob_lambda=(1, 1, 1, 1),
+            dob_mu=(1, 1, 1, 1),
+        )
 
 
 def test_bad_files(tmp_path, capsys):
@@ -78,8 +90,21 @@ def test_bad_files(tmp_path, capsys):
 
 
 def test_cli_exit_code_2_without_traceback_in_a_subprocess(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--set", "sim.dt=-1",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "simulate",
+            "numerical",
+            "--set",
+            "sim.dt=-1",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2
     assert "sim.dt = -1" in p.stderr and "Traceback" not in p.stderr
     p = subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate"], capture_output=True, text=True)
@@ -107,19 +132,27 @@ def test_nan_stops_the_run_at_once():
 
 
 def test_divergence_cli(tmp_path, capsys):
-    rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--set", "disturbance.d2=exp(200*t)",
-                           "--set", "sim.t_end=5")
+    rc, err, out = run_cli(
+        tmp_path, capsys, "simulate", "numerical", "--set", "disturbance.d2=exp(200*t)", "--set", "sim.t_end=5"
+    )
     assert rc == 3 and "diverged at t = " in err and not out.exists()
 
 
 def test_simulate_writes_everything(tmp_path, capsys):
-    rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--set", "sim.t_end=6",
-                           "--set", "metrics.window=[5.5, 6]")
+    rc, err, out = run_cli(
+        tmp_path, capsys, "simulate", "numerical", "--set", "sim.t_end=6", "--set", "metrics.window=[5.5, 6]"
+    )
     assert rc == 0, err
     files = set(os.listdir(out))
     # Parquet is the default time-series format (issue 11; was CSV)
-    assert {"tsmc.parquet", "esosmc.parquet", "dobtsmc.parquet", "metrics.json", "scenario.toml",
-            "comparison.png"} <= files
+    assert {
+        "tsmc.parquet",
+        "esosmc.parquet",
+        "dobtsmc.parquet",
+        "metrics.json",
+        "scenario.toml",
+        "comparison.png",
+    } <= files
     m = json.loads((out / "metrics.json").read_text())
     assert set(m) == {"tsmc", "esosmc", "dobtsmc"}
     for v in m.values():
@@ -130,18 +163,34 @@ def test_simulate_writes_everything(tmp_path, capsys):
     # the saved scenario reproduces the run
     again = load_scenario(str(out / "scenario.toml"))
     assert again.data == load_scenario("numerical", ["sim.t_end=6", "metrics.window=[5.5, 6]"]).data | {
-        "name": again.data["name"], "description": again.data["description"]}
+        "name": again.data["name"],
+        "description": again.data["description"],
+    }
     # the description says what differs from the base (issue 11)
     assert "sim.t_end = 6" in again.data["description"] and "metrics.window" in again.data["description"]
 
 
 def test_controller_subset_and_netcdf(tmp_path, capsys):
-    rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--controller", "dobtsmc", "--set",
-                           "sim.t_end=1", "--format", "netcdf", "--no-plots")
+    rc, err, out = run_cli(
+        tmp_path,
+        capsys,
+        "simulate",
+        "numerical",
+        "--controller",
+        "dobtsmc",
+        "--set",
+        "sim.t_end=1",
+        "--format",
+        "netcdf",
+        "--no-plots",
+    )
     assert rc == 0
     # hidden .dobtsmc.json (the manifest that --overwrite checks) is not a result file (issue 11)
-    assert sorted(n for n in os.listdir(out) if not n.startswith(".")) == ["dobtsmc.nc", "metrics.json",
-                                                                           "scenario.toml"]
+    assert sorted(n for n in os.listdir(out) if not n.startswith(".")) == [
+        "dobtsmc.nc",
+        "metrics.json",
+        "scenario.toml",
+    ]
 
 
 def test_show_round_trips(tmp_path, capsys):
@@ -156,6 +205,7 @@ def test_show_round_trips(tmp_path, capsys):
 
 def test_set_value_parsing():
     from dobtsmc.scenario import parse_set
+
     assert parse_set("sim.dt=1e-3") == ("sim.dt", 1e-3)
     assert parse_set("plant.x0=[1, 2]") == ("plant.x0", [1, 2])
     assert parse_set("disturbance.d1=sin(t)") == ("disturbance.d1", "sin(t)")  # not TOML -> string

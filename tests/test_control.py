@@ -10,6 +10,7 @@ tolerances below have a wide margin and still catch an off-by-one-sample convent
 Runtime: python-control costs ~0.1-0.2 ms per sample of the interconnected loop here, so
 the 2-s numerical run (20 000 samples) takes ~2-3 s.
 """
+
 import math
 import os
 import re
@@ -39,12 +40,15 @@ def maxdiff(a, b):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
 
 
-@pytest.mark.parametrize("controller, sets", [
-    ("dobtsmc", ["sim.t_end=2"]),
-    ("esosmc", ["sim.t_end=1.2"]),
-    ("tsmc", ["sim.t_end=1.2"]),
-    ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
-])
+@pytest.mark.parametrize(
+    "controller, sets",
+    [
+        ("dobtsmc", ["sim.t_end=2"]),
+        ("esosmc", ["sim.t_end=1.2"]),
+        ("tsmc", ["sim.t_end=1.2"]),
+        ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
+    ],
+)
 def test_loop_reproduces_simulate_numerical(controller, sets):
     sc = load_scenario("numerical", NUMERICAL + sets)
     out, resp = run_loop(sc, controller)

@@ -1,4 +1,5 @@
 """Building blocks: sgn, exponent rules, the observer, equivalence of implementations."""
+
 import math
 from fractions import Fraction
 
@@ -83,6 +84,7 @@ def test_step_api_equals_engine_discrete_mode():
 def test_user_plant_file_compiles_like_the_builtin():
     # tests/data/myplant.py is eq. (38) written as a user would: same numbers as the built-in.
     import os
+
     here = os.path.dirname(__file__)
     user = load_scenario(os.path.join(here, "data", "myplant.toml"))
     builtin = load_scenario("numerical", ["sim.t_end=6"])
@@ -91,15 +93,19 @@ def test_user_plant_file_compiles_like_the_builtin():
     assert np.array_equal(a.data, b.data)
 
 
-@pytest.mark.parametrize("sets", [
-    ["noise.level=[0.01, 0.02]", "sim.delay=2", "sim.record_every=3", "noise.quantum=[0.001, 0.0]"],
-    ["sim.observer=discrete", "sim.substeps=3"],
-    ["sim.integral=rk4"],
-])
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["noise.level=[0.01, 0.02]", "sim.delay=2", "sim.record_every=3", "noise.quantum=[0.001, 0.0]"],
+        ["sim.observer=discrete", "sim.substeps=3"],
+        ["sim.integral=rk4"],
+    ],
+)
 def test_a_run_in_pieces_is_the_run_in_one_piece(monkeypatch, sets):
     # Ctrl-C needs the compiled loop to return to Python now and then (sim.engine.run_in_chunks):
     # any piece size, even one that does not divide the run or record_every, gives the same bits.
     from dobtsmc.sim import engine
+
     sc = load_scenario("numerical", ["sim.t_end=0.5"] + sets)
     whole = simulate(sc, "dobtsmc")
     for chunk in (1, 7, 1000):
@@ -107,11 +113,15 @@ def test_a_run_in_pieces_is_the_run_in_one_piece(monkeypatch, sets):
         assert np.array_equal(simulate(sc, "dobtsmc").data, whole.data, equal_nan=True), chunk
 
 
-RICH = ["disturbance.d1=0.3*sin(2*t) - cos(t)**2 + 0.1*tanh(x1) + 0.05*atan2(x2, 1.5) + min(0.2, abs(x1), 0.5*t)"
-        " - 0.01*floor(3*t) % 2",
-        "disturbance.d2=sqrt(1 + t)*exp(-0.1*t) + log(2 + x1*x1) - max(sign(x2), -0.5, ceil(t)/10) + pi*e*0.01"
-        " - -x2*0.001 + asin(0.5*sin(t)) + acos(0.2) + atan(x1) + sinh(0.1*x2) + cosh(0.1) + tan(0.1*t)",
-        "disturbance.d1_on=0.5", "disturbance.d2_on=0.25", "sim.t_end=1.5"]
+RICH = [
+    "disturbance.d1=0.3*sin(2*t) - cos(t)**2 + 0.1*tanh(x1) + 0.05*atan2(x2, 1.5) + min(0.2, abs(x1), 0.5*t)"
+    " - 0.01*floor(3*t) % 2",
+    "disturbance.d2=sqrt(1 + t)*exp(-0.1*t) + log(2 + x1*x1) - max(sign(x2), -0.5, ceil(t)/10) + pi*e*0.01"
+    " - -x2*0.001 + asin(0.5*sin(t)) + acos(0.2) + atan(x1) + sinh(0.1*x2) + cosh(0.1) + tan(0.1*t)",
+    "disturbance.d1_on=0.5",
+    "disturbance.d2_on=0.25",
+    "sim.t_end=1.5",
+]
 
 
 def test_interpreted_expressions_equal_compiled_ones_bit_for_bit(monkeypatch):
@@ -132,6 +142,7 @@ def test_interpreted_expressions_equal_compiled_ones_bit_for_bit(monkeypatch):
 def test_cancel_stops_a_run_between_pieces():
     import threading
     import time
+
     sc = load_scenario("numerical", ["sim.t_end=2000", "sim.record_every=1000"])  # ~1 min of compiled loop
     simulate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")  # compiled (or loaded) before timing
     cancel = threading.Event()
@@ -154,6 +165,7 @@ def test_determinism_under_a_seed():
 def test_noise_variance_reading():
     # noise.kind = "variance" reads level as sigma^2 (Fig. 6: variance 5e-3).
     from dobtsmc.sim.engine import make_noise
+
     sc = load_scenario("numerical", ["noise.level=[5e-3, 0.0]", "noise.kind=variance", "sim.t_end=20"])
     nz = make_noise(sc)
     assert np.std(nz[:, 0]) == pytest.approx(math.sqrt(5e-3), rel=0.01)  # 200k samples: ~0.2 % sd
@@ -169,6 +181,7 @@ def test_csv_and_netcdf_roundtrip(tmp_path):
     back = type(res).from_csv(p)
     assert np.array_equal(back.data, res.data)  # shortest round-trip float text
     import h5netcdf
+
     q = tmp_path / "r.nc"
     res.to_netcdf(q)
     with h5netcdf.File(q, "r") as f:

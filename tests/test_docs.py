@@ -1,4 +1,5 @@
 """The examples in the docstrings run and give what they say."""
+
 import contextlib
 import doctest
 import importlib
@@ -11,8 +12,14 @@ import sys
 
 import pytest
 
-MODULES = ["dobtsmc.controllers.spec", "dobtsmc.observers.dob", "dobtsmc.controllers.discrete", "dobtsmc.scenario",
-           "dobtsmc.sim.result", "dobtsmc.export.fmu"]
+MODULES = [
+    "dobtsmc.controllers.spec",
+    "dobtsmc.observers.dob",
+    "dobtsmc.controllers.discrete",
+    "dobtsmc.scenario",
+    "dobtsmc.sim.result",
+    "dobtsmc.export.fmu",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -93,7 +100,25 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
             src = tmp_path / "isr.c"
             src.write_text("#include <stdlib.h>\n#include <math.h>\n" + STUBS + code + MAIN)
             exe = str(tmp_path / "isr")
-            subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I", "ctl", "-o", exe,
-                            str(src), "ctl/dobtsmc.c", "-lm"], check=True, capture_output=True, text=True)
+            subprocess.run(
+                [
+                    "gcc",
+                    "-std=c99",
+                    "-O2",
+                    "-Wall",
+                    "-Wextra",
+                    "-Werror",
+                    "-I",
+                    "ctl",
+                    "-o",
+                    exe,
+                    str(src),
+                    "ctl/dobtsmc.c",
+                    "-lm",
+                ],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
             out = subprocess.run([exe], capture_output=True, text=True)
             assert out.returncode == 0 and out.stdout.startswith("ok"), out.stdout

@@ -15,6 +15,7 @@ reason checked where it can be (e.g. the DOB error is the pressure noise).
 Runtime: one compile of the EHA engine (cached across runs), then each 30-s run takes
 ~30 ms; the whole file runs in a few seconds after the compile.
 """
+
 import math
 import os
 from fractions import Fraction
@@ -79,8 +80,10 @@ def test_scenario_holds_the_papers_values():
     assert np.allclose(sc.pn, eha.NOMINAL) and np.allclose(sc.p, eha.NOMINAL + eha.VARIANCE)  # "listed"
     # Section 4.2's disturbances, transcribed from the paper
     assert {k: d["disturbance"][k] for k in ("delta2", "delta31", "delta32")} == {
-        "delta2": "-1000*(0.2 + 0.5*x1 + x2 + sin(t))", "delta31": "-1000*(0.1 + 3*x2 + sin(t))",
-        "delta32": "500*(0.2 + x2 + 2*sin(t))"}
+        "delta2": "-1000*(0.2 + 0.5*x1 + x2 + sin(t))",
+        "delta31": "-1000*(0.1 + 3*x2 + sin(t))",
+        "delta32": "500*(0.2 + x2 + 2*sin(t))",
+    }
     assert d["noise"]["level"] == [0.0005, 0.0, 3500.0, 3500.0] and d["noise"]["kind"] == "std"
     assert sc.x0[0] == 0.05 and sc.x0[2] < sc.x0[3]
 
@@ -287,12 +290,15 @@ def test_report_alternatives(report):
 
 
 # ----------------------------------------------------------------------------- bad input via the CLI
-@pytest.mark.parametrize("setting, key", [
-    ("plant.nominal.m=-1", "plant.nominal.m"),
-    ("plant.x0=[0.05, 0.0, 2.0e6, 1.6e7]", "plant.x0"),   # P2 above the 150-bar relief valve
-    ("plant.x0=[0.05, 0.0, -1.0, 3.0e6]", "plant.x0"),    # negative pressure
-    ("plant.x0=[0.05, 0.0, 2.0e6]", "plant.x0"),          # wrong length
-])
+@pytest.mark.parametrize(
+    "setting, key",
+    [
+        ("plant.nominal.m=-1", "plant.nominal.m"),
+        ("plant.x0=[0.05, 0.0, 2.0e6, 1.6e7]", "plant.x0"),  # P2 above the 150-bar relief valve
+        ("plant.x0=[0.05, 0.0, -1.0, 3.0e6]", "plant.x0"),  # negative pressure
+        ("plant.x0=[0.05, 0.0, 2.0e6]", "plant.x0"),  # wrong length
+    ],
+)
 def test_cli_rejects_bad_eha_input(tmp_path, capsys, setting, key):
     out = tmp_path / "out"
     rc = main(["simulate", "eha", "--set", setting, "--out", str(out), "--no-plots"])

@@ -7,6 +7,7 @@ as numba; the tolerance 1e-12 max|u| is there for a compiler that reorders nothi
 rounds a libm call differently, and a Remark-3 sign tie flipped by one rounding is the
 only larger difference allowed (counted, at most 0.1 % of the samples).
 """
+
 import json
 import os
 import shutil
@@ -32,10 +33,16 @@ pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
 
 def build_and_replay(folder, prefix="dobtsmc", flags=STRICT, env=None):
     exe = os.path.join(folder, "replay")
-    subprocess.run([CC, *flags, "-o", exe, f"{prefix}.c", f"{prefix}_test.c", "-lm"], cwd=folder, check=True,
-                   capture_output=True, text=True)
-    out = subprocess.run([exe, f"{prefix}_vectors.csv", "replay.csv"], cwd=folder, check=True,
-                         capture_output=True, text=True, env=env)
+    subprocess.run(
+        [CC, *flags, "-o", exe, f"{prefix}.c", f"{prefix}_test.c", "-lm"],
+        cwd=folder,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    out = subprocess.run(
+        [exe, f"{prefix}_vectors.csv", "replay.csv"], cwd=folder, check=True, capture_output=True, text=True, env=env
+    )
     summary = json.loads(out.stdout)
     vec = np.loadtxt(os.path.join(folder, f"{prefix}_vectors.csv"), delimiter=",", skiprows=1)
     u_c = np.loadtxt(os.path.join(folder, "replay.csv"))
@@ -59,16 +66,25 @@ def test_double_export_replays_golden_vectors(tmp_path, name, sets, controller):
     export_controller(sc, controller, str(tmp_path / "c"))
     vec, u_c, summary, _ = build_and_replay(str(tmp_path / "c"))
     frac, bad = agreement(vec[:, -1], u_c)
-    print(f"{name} {controller}: {summary['samples']} samples, {bad} beyond 1e-12 max|u|, "
-          f"{int(np.sum(u_c == vec[:, -1]))} bit-identical")
+    print(
+        f"{name} {controller}: {summary['samples']} samples, {bad} beyond 1e-12 max|u|, "
+        f"{int(np.sum(u_c == vec[:, -1]))} bit-identical"
+    )
     assert summary["samples"] == min(sc.nsteps + 1, 20_000)  # the default --samples
     assert frac >= 0.999
     assert summary["twin_mismatch"] == 0
 
 
-@pytest.mark.parametrize("sets", [["controller.sign_lag=8"], ["controller.sign=observer"],
-                                  ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"],
-                                  ["controller.feedback=output"], ["controller.feedback=output", "controller.sign=observer"]])
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["controller.sign_lag=8"],
+        ["controller.sign=observer"],
+        ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"],
+        ["controller.feedback=output"],
+        ["controller.feedback=output", "controller.sign=observer"],
+    ],
+)
 def test_sensing_options_export_too(tmp_path, sets):
     sc = load_scenario("numerical", ["sim.t_end=1", "disturbance.d1_on=0.5"] + sets)
     export_controller(sc, "dobtsmc", str(tmp_path / "c"))
@@ -87,10 +103,17 @@ def test_user_plant_exports(tmp_path):
 def test_sanitizers_find_nothing(tmp_path, name, sets):
     sc = load_scenario(name, sets + ["sim.t_end=0.5"])
     export_controller(sc, "dobtsmc", str(tmp_path / "c"))
-    flags = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
-             "-fno-sanitize-recover=all"]
-    vec, u_c, _, err = build_and_replay(str(tmp_path / "c"), flags=flags,
-                                        env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1"))
+    flags = [
+        "-std=c99",
+        "-O1",
+        "-g",
+        "-fno-omit-frame-pointer",
+        "-fsanitize=address,undefined",
+        "-fno-sanitize-recover=all",
+    ]
+    vec, u_c, _, err = build_and_replay(
+        str(tmp_path / "c"), flags=flags, env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1")
+    )
     assert "runtime error" not in err and "ERROR" not in err
     assert agreement(vec[:, -1], u_c)[0] >= 0.999
 
@@ -189,10 +212,12 @@ def test_export_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, cap
 
 
 def test_unsupported_construct_in_a_user_plant_names_file_and_line(tmp_path, capsys):
-    (tmp_path / "bad.py").write_text("import math\n\n\ndef f(x, t):\n    return sum([x[0], x[1]])\n\n\n"
-                                     "def g(x, t):\n    return 1.0\n")
-    (tmp_path / "bad.toml").write_text('[plant]\nmodel = "user"\nfile = "bad.py"\nn = 2\nx0 = [1.0, -1.0]\n'
-                                       '[sim]\nt_end = 0.01\n')
+    (tmp_path / "bad.py").write_text(
+        "import math\n\n\ndef f(x, t):\n    return sum([x[0], x[1]])\n\n\ndef g(x, t):\n    return 1.0\n"
+    )
+    (tmp_path / "bad.toml").write_text(
+        '[plant]\nmodel = "user"\nfile = "bad.py"\nn = 2\nx0 = [1.0, -1.0]\n[sim]\nt_end = 0.01\n'
+    )
     out = tmp_path / "o"
     code, err = _run(["export", str(tmp_path / "bad.toml"), "--out", str(out)], capsys)
     assert code == 2 and len(err) == 1

@@ -15,6 +15,7 @@ error at Ts, which is what sets the double band of the discrete loop.  Hence the
 ``band_single <= 1.25 band_double + 2 x_q`` (25 % slack on a ~1 % effect; the drift of
 the float32 integral itself does not enter, only its per-sample differences do).
 """
+
 import math
 import shutil
 
@@ -81,7 +82,7 @@ def test_numerical_single_precision_band_bounded_by_float32_resolution(numerical
     spec = sc.spec("dobtsmc")
     k = spec.layout.constants()
     h = max(abs(runs["double"]["state"][k["S_HBUF"]]), abs(runs["single"]["state"][k["S_HBUF"]]), 1.0)  # h (lag 1)
-    d_sigma = 2.0 ** -23 * h / sc.dt
+    d_sigma = 2.0**-23 * h / sc.dt
     x_q = (d_sigma / spec.c[0]) ** (1.0 / spec.alpha[0])
     bd, bs = band(runs["double"], 10.0), band(runs["single"], 10.0)
     assert math.isfinite(bs) and np.all(np.isfinite(runs["single"]["u"]))

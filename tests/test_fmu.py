@@ -4,6 +4,7 @@ Runs on a hand-written stand-in export (tests/standin_export.py: same C interfac
 ``dobtsmc export``, a trivial law) so it does not wait for the exporter; the last test
 exports the numerical example with ``dobtsmc.export.export_controller`` once it exists.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -17,8 +18,13 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,  # noqa: E402
-                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from dobtsmc.errors import ConfigError  # noqa: E402
@@ -56,8 +62,16 @@ def replay(fmu: str, names: list[str], rows: np.ndarray, ts: float, **kw) -> np.
     signals["time"] = rows[:, 0]
     for j, n in enumerate(names):
         signals[n] = rows[:, 1 + j]
-    res = fmpy.simulate_fmu(fmu, start_time=0.0, stop_time=len(rows) * ts, step_size=ts, output_interval=ts,
-                            input=signals, output=["u"], **kw)
+    res = fmpy.simulate_fmu(
+        fmu,
+        start_time=0.0,
+        stop_time=len(rows) * ts,
+        step_size=ts,
+        output_interval=ts,
+        input=signals,
+        output=["u"],
+        **kw,
+    )
     if len(res) != len(rows) + 1:
         raise AssertionError(f"FMPy recorded {len(res)} points for {len(rows)} samples")
     np.testing.assert_allclose(res["time"], np.arange(len(rows) + 1) * ts, rtol=0, atol=1e-9 * ts)
@@ -87,12 +101,18 @@ def test_model_description(standin):
     assert by_name["u"].causality == "output"
     assert [o.variable.name for o in md.outputs] == ["u"]
     assert [o.variable.name for o in md.initialUnknowns] == ["u"]
-    assert md.outputs[0].dependencies == []          # no direct feedthrough: u changes only in doStep
+    assert md.outputs[0].dependencies == []  # no direct feedthrough: u changes only in doStep
     assert float(by_name["Ts"].start) == standin_export.TS
     with zipfile.ZipFile(fmu) as zf:
         names = set(zf.namelist())
-    assert {f"sources/{PREFIX}.c", f"sources/{PREFIX}.h", f"sources/{PREFIX}_fmi2.c", "sources/fmi2Functions.h",
-            f"binaries/linux64/{PREFIX}.so", "modelDescription.xml"} <= names
+    assert {
+        f"sources/{PREFIX}.c",
+        f"sources/{PREFIX}.h",
+        f"sources/{PREFIX}_fmi2.c",
+        "sources/fmi2Functions.h",
+        f"binaries/linux64/{PREFIX}.so",
+        "modelDescription.xml",
+    } <= names
 
 
 def test_replay_reproduces_golden_u_one_sample_late(standin):
@@ -100,9 +120,9 @@ def test_replay_reproduces_golden_u_one_sample_late(standin):
     _, fmu, (names, rows) = standin
     u = replay(fmu, names, rows, standin_export.TS)
     golden = rows[:, -1]
-    assert u[0] == 0.0                                # nothing computed before the first doStep
-    assert rel_err(u[:-1], golden) > 1e-4             # naive, sample by sample: wrong
-    assert rel_err(u[1:], golden) <= REL              # shifted by one sample: the golden u
+    assert u[0] == 0.0  # nothing computed before the first doStep
+    assert rel_err(u[:-1], golden) > 1e-4  # naive, sample by sample: wrong
+    assert rel_err(u[1:], golden) <= REL  # shifted by one sample: the golden u
 
 
 def test_step_other_than_ts_is_refused_with_a_message(standin, tmp_path):
@@ -132,7 +152,7 @@ def test_nonfinite_input_is_passed_on_with_a_warning(standin, tmp_path):
     finally:
         s.terminate()
         s.freeInstance()
-    assert np.isnan(u[10]) and np.all(np.isfinite(u[:10]))   # the stand-in law propagates NaN: P_step decides
+    assert np.isnan(u[10]) and np.all(np.isfinite(u[:10]))  # the stand-in law propagates NaN: P_step decides
     assert [m for st, m in messages if st == 1 and "input 0 is not finite at t = 0.01" in m], messages
 
 
@@ -186,12 +206,12 @@ def test_time_grid_checks(standin, tmp_path):
         s.setupExperiment(startTime=t0)
         s.enterInitializationMode()
         s.exitInitializationMode()
-        for k in range(100):                           # FMPy's grid: h = (t0 + (k+1) Ts) - (t0 + k Ts)
+        for k in range(100):  # FMPy's grid: h = (t0 + (k+1) Ts) - (t0 + k Ts)
             s.doStep(currentCommunicationPoint=t0 + k * ts, communicationStepSize=(t0 + (k + 1) * ts) - (t0 + k * ts))
         with pytest.raises(Exception):
             s.doStep(currentCommunicationPoint=t0 + 100 * ts, communicationStepSize=1.001 * ts)
         with pytest.raises(Exception):
-            s.doStep(currentCommunicationPoint=t0 + 101 * ts, communicationStepSize=ts)   # t_100 skipped
+            s.doStep(currentCommunicationPoint=t0 + 101 * ts, communicationStepSize=ts)  # t_100 skipped
         s.doStep(currentCommunicationPoint=t0 + 100 * ts, communicationStepSize=ts)
     finally:
         s.terminate()
@@ -216,7 +236,7 @@ def test_two_instances_do_not_interfere(standin, tmp_path):
         _start(b, yb[0])
         ua, ub = _run([a, b], [ya, yb], n)
         assert ua == _reference(ya, precision) and ub == _reference(yb, precision)
-        a.reset()                                      # reset restarts from a new first measurement
+        a.reset()  # reset restarts from a new first measurement
         _start(a, yb[0])
         assert _run([a], [yb], n)[0] == ub
     finally:
@@ -237,7 +257,7 @@ def test_closed_loop_cosimulation_reproduces_the_vectors(standin, tmp_path):
         for k in range(len(rows)):
             s.setReal([0, 1], [x1, x2])
             s.doStep(currentCommunicationPoint=k * ts, communicationStepSize=ts)
-            u = s.getReal([2])[0]                      # u_k, held over [t_k, t_k+1)
+            u = s.getReal([2])[0]  # u_k, held over [t_k, t_k+1)
             got.append((k * ts, x1, x2, u))
             x1, x2 = x1 + ts * x2 + 0.5 * ts * ts * u, x2 + ts * u
     finally:
@@ -265,9 +285,23 @@ def test_sources_compile_cleanly(standin, tmp_path):
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(tmp_path)
     src = tmp_path / "sources"
-    proc = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
-                           "-I", str(src), str(src / f"{PREFIX}_fmi2.c"), str(src / f"{PREFIX}.c")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            "-fsyntax-only",
+            "-I",
+            str(src),
+            str(src / f"{PREFIX}_fmi2.c"),
+            str(src / f"{PREFIX}.c"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
 
 
@@ -331,9 +365,25 @@ def test_wrapper_under_address_and_ub_sanitizers(standin, tmp_path):
     src = tmp_path / "sources"
     (tmp_path / "driver.c").write_text(DRIVER)
     exe = tmp_path / "driver"
-    build = subprocess.run(["gcc", "-std=c99", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                            "-I", str(src), "-o", str(exe), str(tmp_path / "driver.c"), str(src / f"{PREFIX}_fmi2.c"),
-                            str(src / f"{PREFIX}.c"), "-lm"], capture_output=True, text=True)
+    build = subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-g",
+            "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all",
+            "-I",
+            str(src),
+            "-o",
+            str(exe),
+            str(tmp_path / "driver.c"),
+            str(src / f"{PREFIX}_fmi2.c"),
+            str(src / f"{PREFIX}.c"),
+            "-lm",
+        ],
+        capture_output=True,
+        text=True,
+    )
     if build.returncode != 0 and "asan" in build.stderr.lower():
         pytest.skip(f"no sanitizer runtime: {build.stderr[-200:]}")
     assert build.returncode == 0, build.stderr

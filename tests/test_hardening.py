@@ -1,4 +1,5 @@
 """Issue 11: every bad input gets one line and exit 2 (130 for an interrupt), found before compiling."""
+
 import contextlib
 import io
 import os
@@ -11,7 +12,6 @@ from hypothesis import strategies as st
 
 from dobtsmc import ConfigError, load_scenario
 from dobtsmc.cli import main
-
 
 
 def ctrl_c(proc):
@@ -28,6 +28,7 @@ def ctrl_c(proc):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.stderr.close()
+
 
 def run_main(*args):
     """``main`` in-process: (exit code, stdout, stderr); argparse's SystemExit becomes its code."""
@@ -55,14 +56,26 @@ x0 = [1.0, -1.0]
 """
 
 BAD_PLANTS = {
-    "reads_past_state": ("def f(x, t):\n    return -x[0] - x[2]\n\ndef g(x, t):\n    return 1.0\n",
-                         "plant.f", 2, "IndexError"),
-    "name_error": ("def f(x, t):\n    return -x[0] - damping * x[1]\n\ndef g(x, t):\n    return 1.0\n",
-                   "plant.f", 2, "NameError"),
+    "reads_past_state": (
+        "def f(x, t):\n    return -x[0] - x[2]\n\ndef g(x, t):\n    return 1.0\n",
+        "plant.f",
+        2,
+        "IndexError",
+    ),
+    "name_error": (
+        "def f(x, t):\n    return -x[0] - damping * x[1]\n\ndef g(x, t):\n    return 1.0\n",
+        "plant.f",
+        2,
+        "NameError",
+    ),
     "wrong_signature": ("def f(x):\n    return -x[0]\n\ndef g(x, t):\n    return 1.0\n", "plant.f", 1, "(x, t)"),
     "g_zero": ("def f(x, t):\n    return -x[0]\n\n\ndef g(x, t):\n    return 0.0\n", "plant.g", 5, "g != 0"),
-    "nan": ("import math\n\ndef f(x, t):\n    return math.nan\n\ndef g(x, t):\n    return 1.0\n", "plant.f", 3,
-            "finite"),
+    "nan": (
+        "import math\n\ndef f(x, t):\n    return math.nan\n\ndef g(x, t):\n    return 1.0\n",
+        "plant.f",
+        3,
+        "finite",
+    ),
     "not_a_number": ("def f(x, t):\n    return x\n\ndef g(x, t):\n    return 1.0\n", "plant.f", 1, "one number"),
     "syntax": ("def f(x, t)\n    return 1.0\n", "plant.file", 1, "SyntaxError"),
     "raises_on_import": ("\n\nraise RuntimeError('no')\n", "plant.file", 3, "RuntimeError"),
@@ -87,8 +100,10 @@ def test_bad_user_plant_is_one_line_naming_file_and_line(tmp_path, case):
 @pytest.mark.slow  # a compile attempt: about 10-40 s
 def test_numba_compile_failure_is_one_line(tmp_path):
     plant = tmp_path / "numbafail.py"
-    plant.write_text("import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 3)) * x[0]\n\n\n"
-                     "def g(x, t):\n    return 1.0\n")
+    plant.write_text(
+        "import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 3)) * x[0]\n\n\n"
+        "def g(x, t):\n    return 1.0\n"
+    )
     scen = tmp_path / "numbafail.toml"
     scen.write_text(PLANT_TOML.format(file=plant.name) + "[sim]\nt_end = 0.01\n")
     rc, out, err = run_main("simulate", str(scen), "--controller", "tsmc", "--out", str(tmp_path / "out"))
@@ -101,8 +116,10 @@ def test_numba_compile_failure_from_the_python_api_is_one_error(tmp_path):
     from dobtsmc import simulate
 
     plant = tmp_path / "numbafail_api.py"
-    plant.write_text("import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 7)) * x[0]\n\n\n"
-                     "def g(x, t):\n    return 1.0\n")
+    plant.write_text(
+        "import fractions\n\n\ndef f(x, t):\n    return float(fractions.Fraction(1, 7)) * x[0]\n\n\n"
+        "def g(x, t):\n    return 1.0\n"
+    )
     scen = tmp_path / "numbafail_api.toml"
     scen.write_text(PLANT_TOML.format(file=plant.name) + "[sim]\nt_end = 0.01\n")
     with pytest.raises(ConfigError) as info:
@@ -200,8 +217,11 @@ def test_version_and_study_listing():
 
 def test_docs_name_no_source_paths_and_no_machine_paths():
     root = os.path.join(os.path.dirname(__file__), "..")
-    docs = [os.path.join("docs", f) for f in os.listdir(os.path.join(root, "docs"))
-            if os.path.isfile(os.path.join(root, "docs", f))]
+    docs = [
+        os.path.join("docs", f)
+        for f in os.listdir(os.path.join(root, "docs"))
+        if os.path.isfile(os.path.join(root, "docs", f))
+    ]
     for name in ["README.md"] + docs:
         text = open(os.path.join(root, name)).read()
         assert "src/dobtsmc/studies" not in text and "src/dobtsmc/scenarios" not in text, name
@@ -224,8 +244,10 @@ def test_interrupt_is_printed_once(monkeypatch, tmp_path):
 
 
 # ----------------------------------------------------------------------------- sweeps
-TINY = 'base = "numerical"\ncontrollers = ["tsmc"]\n[set]\n"sim.t_end" = 0.01\n' \
-       '[grid]\n"observer.dob.L" = [1.0, 2.0]\n[plots]\nenabled = false\n'
+TINY = (
+    'base = "numerical"\ncontrollers = ["tsmc"]\n[set]\n"sim.t_end" = 0.01\n'
+    '[grid]\n"observer.dob.L" = [1.0, 2.0]\n[plots]\nenabled = false\n'
+)
 
 
 def tiny_sweep(tmp_path, *extra):
@@ -272,8 +294,15 @@ def test_failed_dask_connection_leaves_no_folder(tmp_path, monkeypatch):
         raise OSError("Timed out trying to connect")
 
     monkeypatch.setattr(distributed, "Client", refuse)
-    rc, out, err = run_main("sweep", str(_write_tiny(tmp_path)), "--out", str(tmp_path / "sw"), "--dask",
-                            "tcp://127.0.0.1:9", "--no-progress")
+    rc, out, err = run_main(
+        "sweep",
+        str(_write_tiny(tmp_path)),
+        "--out",
+        str(tmp_path / "sw"),
+        "--dask",
+        "tcp://127.0.0.1:9",
+        "--no-progress",
+    )
     assert rc == 2 and one_line(err) and "cannot connect" in err
     assert not (tmp_path / "sw").exists()  # so the retry is not refused
 
@@ -295,40 +324,102 @@ def test_huge_grid_is_refused_by_size_first(tmp_path):
 
 
 # ----------------------------------------------------------------------------- fuzz
-KEYS = ["sim.dt", "sim.t_end", "sim.substeps", "sim.record_every", "sim.observer", "plant.x0", "controller.c",
-        "controller.alpha", "controller.T", "controller.gain", "controller.sign", "controller.run",
-        "observer.dob.L", "observer.dob.lambda", "observer.dob.z0", "observer.eso.a1", "noise.level", "noise.kind",
-        "noise.seed", "metrics.window", "metrics.settle_band", "metrics.settle_until", "disturbance.d1",
-        "disturbance.d2", "disturbance.d1_on", "controller.dobtsmc.T", "plant.model", "base", "sim", "sim.dt.x",
-        "nosuch.key", "plant.n", "plant.file", "plant.f", "plant.mismatched_channels", "plant.nominal.m",
-        "plant.variation", "plant.variation_signs", "plant.variation_seed", "disturbance.delta2",
-        "observer.eso.z0", "controller.esosmc.alpha"]
-NUMBERS = st.one_of(st.integers(min_value=-10**30, max_value=10**30), st.floats(allow_nan=True, allow_infinity=True),
-                    st.sampled_from(["1e308", "1e-300", "-0.0", "nan", "inf", "1e9", "0"]))
-ATOMS = st.one_of(st.sampled_from(["t", "x1", "x2", "x3", "pi", "e", "0", "1", "2.5", "1e308", "1" * 30, "y"]),
-                  st.integers(min_value=0, max_value=10**6).map(str))
+KEYS = [
+    "sim.dt",
+    "sim.t_end",
+    "sim.substeps",
+    "sim.record_every",
+    "sim.observer",
+    "plant.x0",
+    "controller.c",
+    "controller.alpha",
+    "controller.T",
+    "controller.gain",
+    "controller.sign",
+    "controller.run",
+    "observer.dob.L",
+    "observer.dob.lambda",
+    "observer.dob.z0",
+    "observer.eso.a1",
+    "noise.level",
+    "noise.kind",
+    "noise.seed",
+    "metrics.window",
+    "metrics.settle_band",
+    "metrics.settle_until",
+    "disturbance.d1",
+    "disturbance.d2",
+    "disturbance.d1_on",
+    "controller.dobtsmc.T",
+    "plant.model",
+    "base",
+    "sim",
+    "sim.dt.x",
+    "nosuch.key",
+    "plant.n",
+    "plant.file",
+    "plant.f",
+    "plant.mismatched_channels",
+    "plant.nominal.m",
+    "plant.variation",
+    "plant.variation_signs",
+    "plant.variation_seed",
+    "disturbance.delta2",
+    "observer.eso.z0",
+    "controller.esosmc.alpha",
+]
+NUMBERS = st.one_of(
+    st.integers(min_value=-(10**30), max_value=10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(["1e308", "1e-300", "-0.0", "nan", "inf", "1e9", "0"]),
+)
+ATOMS = st.one_of(
+    st.sampled_from(["t", "x1", "x2", "x3", "pi", "e", "0", "1", "2.5", "1e308", "1" * 30, "y"]),
+    st.integers(min_value=0, max_value=10**6).map(str),
+)
 FUNCS = ["sin", "cos", "exp", "log", "sqrt", "atan2", "min", "max", "abs", "sign", "floor", "open", "__import__"]
 
 
 def _expr(children):
     return st.one_of(
-        st.tuples(children, st.sampled_from(["+", "-", "*", "/", "**", "%", "//", "<<", " if t else "]), children)
-        .map(lambda p: f"({p[0]}{p[1]}{p[2]})"),
-        st.tuples(st.sampled_from(FUNCS), st.lists(children, min_size=0, max_size=3))
-        .map(lambda p: f"{p[0]}({', '.join(p[1])})"),
-        children.map(lambda c: f"-{c}"))
+        st.tuples(children, st.sampled_from(["+", "-", "*", "/", "**", "%", "//", "<<", " if t else "]), children).map(
+            lambda p: f"({p[0]}{p[1]}{p[2]})"
+        ),
+        st.tuples(st.sampled_from(FUNCS), st.lists(children, min_size=0, max_size=3)).map(
+            lambda p: f"{p[0]}({', '.join(p[1])})"
+        ),
+        children.map(lambda c: f"-{c}"),
+    )
 
 
 EXPRESSIONS = st.recursive(ATOMS, _expr, max_leaves=12)
-VALUES = st.one_of(NUMBERS.map(str), EXPRESSIONS, st.lists(NUMBERS, max_size=4).map(lambda v: "[" + ", ".join(
-    str(x) for x in v) + "]"), st.text(max_size=20), st.sampled_from(['"exact"', '"remark3"', "[]", "{a = 1}", "true",
-                                                                        "[[1, 2], [3]]", '"user"', '"random"',
-                                                                        '"signs"', "3", '"x.py"']))
+VALUES = st.one_of(
+    NUMBERS.map(str),
+    EXPRESSIONS,
+    st.lists(NUMBERS, max_size=4).map(lambda v: "[" + ", ".join(str(x) for x in v) + "]"),
+    st.text(max_size=20),
+    st.sampled_from(
+        [
+            '"exact"',
+            '"remark3"',
+            "[]",
+            "{a = 1}",
+            "true",
+            "[[1, 2], [3]]",
+            '"user"',
+            '"random"',
+            '"signs"',
+            "3",
+            '"x.py"',
+        ]
+    ),
+)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(["numerical", "eha"]), st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1,
-                                                        max_size=3))
+@given(
+    st.sampled_from(["numerical", "eha"]), st.lists(st.tuples(st.sampled_from(KEYS), VALUES), min_size=1, max_size=3)
+)
 def test_fuzz_scenario_values_and_expressions(base, items):
     args = ["show", base]
     for key, value in items:
@@ -373,7 +464,7 @@ def test_fuzz_scenario_files(tmp_path):
         data = bytearray(base)
         for _ in range(rng.randint(1, 6)):
             pos = rng.randrange(len(data))
-            data[pos:pos + 1] = bytes([rng.randrange(256)])
+            data[pos : pos + 1] = bytes([rng.randrange(256)])
         f = tmp_path / f"f{i}.toml"
         f.write_bytes(bytes(data))
         rc, out, err = run_main("show", str(f))
@@ -387,12 +478,23 @@ def test_stopping_the_pool_does_not_wait_for_busy_workers():
     """Closing the pool generator mid-sweep (as Ctrl-C does) terminates the workers within the bound."""
     import dobtsmc.analysis.study as study
 
-    st_ = study.load_study({"base": "numerical", "controllers": ["dobtsmc"], "chunk": 1,
-                            "set": {"sim.t_end": 100.0, "sim.record_every": 1000},
-                            "grid": {"observer.dob.L": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]},
-                            "plots": {"enabled": False}}).prepared()
-    payload = {"study": st_.to_toml(), "metric_columns": list(st_.metric_columns), "plant_param_names": [],
-               "series_dir": None, "return_series": False}
+    st_ = study.load_study(
+        {
+            "base": "numerical",
+            "controllers": ["dobtsmc"],
+            "chunk": 1,
+            "set": {"sim.t_end": 100.0, "sim.record_every": 1000},
+            "grid": {"observer.dob.L": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]},
+            "plots": {"enabled": False},
+        }
+    ).prepared()
+    payload = {
+        "study": st_.to_toml(),
+        "metric_columns": list(st_.metric_columns),
+        "plant_param_names": [],
+        "series_dir": None,
+        "return_series": False,
+    }
     it = study.run_pool(payload, lambda n: [[i] for i in range(st_.n_runs)], 2)
     first = next(it)  # one chunk done, the others running (each takes about a second)
     assert first["rows"][0]["status"] == "ok"
@@ -421,13 +523,18 @@ def test_ctrl_c_on_a_running_sweep_exits_130_printed_once(tmp_path):
     import sys
 
     f = tmp_path / "slow.toml"
-    f.write_text('base = "numerical"\ncontrollers = ["dobtsmc"]\nchunk = 1\n[set]\n"sim.t_end" = 40.0\n'
-                 '"sim.record_every" = 100\n[grid]\n"observer.dob.L" = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n'
-                 '[plots]\nenabled = false\n')
+    f.write_text(
+        'base = "numerical"\ncontrollers = ["dobtsmc"]\nchunk = 1\n[set]\n"sim.t_end" = 40.0\n'
+        '"sim.record_every" = 100\n[grid]\n"observer.dob.L" = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]\n'
+        "[plots]\nenabled = false\n"
+    )
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "sweep", str(f), "--out", str(out), "--workers",
-                             "2", "--no-progress"], start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dobtsmc.cli", "sweep", str(f), "--out", str(out), "--workers", "2", "--no-progress"],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.time() + 90
         while time.time() < deadline and proc.poll() is None:
@@ -448,9 +555,27 @@ def test_ctrl_c_inside_one_run_exits_130_within_a_second(tmp_path):
 
     simulate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")  # the engine is compiled: the loop runs
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--controller", "dobtsmc",
-                             "--set", "sim.t_end=5000", "--set", "sim.record_every=1000", "--no-plots", "--out",
-                             str(out)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "simulate",
+            "numerical",
+            "--controller",
+            "dobtsmc",
+            "--set",
+            "sim.t_end=5000",
+            "--set",
+            "sim.record_every=1000",
+            "--no-plots",
+            "--out",
+            str(out),
+        ],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.time() + 60
         while time.time() < deadline and not [p for p in tmp_path.iterdir() if p.name.startswith(".dobtsmc")]:
@@ -478,15 +603,37 @@ def test_sweep_series_as_parquet_read_back(tmp_path):
 
 def test_division_by_zero_during_the_run_is_one_line(tmp_path):
     # not constant, so not found when loaded: t - 1 reaches 0 at the sample t = 1 (numba raises)
-    rc, out, err = run_main("simulate", "numerical", "--controller", "tsmc", "--set", "disturbance.d2=1/(t-1)",
-                            "--set", "sim.t_end=2", "--no-plots", "--out", str(tmp_path / "o"))
+    rc, out, err = run_main(
+        "simulate",
+        "numerical",
+        "--controller",
+        "tsmc",
+        "--set",
+        "disturbance.d2=1/(t-1)",
+        "--set",
+        "sim.t_end=2",
+        "--no-plots",
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert rc == 2 and one_line(err), err
     assert "disturbance.d2 = '1/(t-1)'" in err and "divided by zero" in err and not (tmp_path / "o").exists()
 
 
 def test_divergence_from_an_infinite_disturbance_names_it(tmp_path):
-    rc, out, err = run_main("simulate", "numerical", "--controller", "tsmc", "--set", "disturbance.d2=1e300*exp(t)",
-                            "--set", "sim.t_end=1", "--no-plots", "--out", str(tmp_path / "o"))
+    rc, out, err = run_main(
+        "simulate",
+        "numerical",
+        "--controller",
+        "tsmc",
+        "--set",
+        "disturbance.d2=1e300*exp(t)",
+        "--set",
+        "sim.t_end=1",
+        "--no-plots",
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert rc == 3 and one_line(err), err
     assert "caused by disturbance.d2 = '1e300*exp(t)'" in err and not (tmp_path / "o").exists()
     from dobtsmc.runner import _value_at

@@ -6,6 +6,7 @@ settle times are quoted to 0.1 s ("about 3.4 s", "around 1.8 s"), so we allow
 "about X" get +-25 %: they are read off plots with one significant digit.  Bands
 the paper gives as an interval ([-2.5e-8, 1.5e-8], [-0.005, 0.005]) must contain ours.
 """
+
 import numpy as np
 import pytest
 

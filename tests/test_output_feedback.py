@@ -15,6 +15,7 @@ Reference values and why:
   held over the sample, so the slope measured must lie above 2 (better than eq. 32's second
   order) and at most about 3.
 """
+
 import os
 
 import numpy as np
@@ -121,22 +122,28 @@ def test_eha_position_only_runs_with_the_defaults_of_the_output_observer():
     assert np.abs(res["x1"][res.t >= 15]).max() < 1e-4  # 0.1 mm without noise (measured: < 1 um)
 
 
-@pytest.mark.parametrize("item,key", [
-    ("controller.feedback=velocity", "controller.feedback"),
-    ("observer.output.lambda=[1.0, 2.0]", "observer.output.lambda"),
-    ("observer.output.L=-1", "observer.output.L"),
-    ("observer.output.mu=[1, 1, 1, -1]", "observer.output.mu"),
-])
+@pytest.mark.parametrize(
+    "item,key",
+    [
+        ("controller.feedback=velocity", "controller.feedback"),
+        ("observer.output.lambda=[1.0, 2.0]", "observer.output.lambda"),
+        ("observer.output.L=-1", "observer.output.L"),
+        ("observer.output.mu=[1, 1, 1, -1]", "observer.output.mu"),
+    ],
+)
 def test_bad_output_feedback_values_exit_2_naming_the_key(item, key, capsys):
     assert main(["show", "numerical", "--set", "controller.feedback=output", "--set", item]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0]
 
 
-@pytest.mark.parametrize("items,key", [
-    (["controller.sign=exact"], "controller.sign"),
-    (["controller.compensate_matched=true"], "controller.compensate_matched"),
-])
+@pytest.mark.parametrize(
+    "items,key",
+    [
+        (["controller.sign=exact"], "controller.sign"),
+        (["controller.compensate_matched=true"], "controller.compensate_matched"),
+    ],
+)
 def test_output_feedback_refuses_what_needs_the_state(items, key, capsys):
     sets = [a for item in ["controller.feedback=output"] + items for a in ("--set", item)]
     assert main(["show", "numerical", *sets]) == 2
@@ -144,10 +151,13 @@ def test_output_feedback_refuses_what_needs_the_state(items, key, capsys):
     assert len(err) == 1 and key in err[0]
 
 
-@pytest.mark.parametrize("items,key", [
-    (["observer.dob.L=1e308", "observer.dob.lambda=[1e300, 1, 1]"], "observer.dob.L"),
-    (["observer.output.L=1e308", "observer.output.lambda=[1e300, 1, 1, 1]"], "observer.output.L"),
-])
+@pytest.mark.parametrize(
+    "items,key",
+    [
+        (["observer.dob.L=1e308", "observer.dob.lambda=[1e300, 1, 1]"], "observer.dob.L"),
+        (["observer.output.L=1e308", "observer.output.lambda=[1e300, 1, 1, 1]"], "observer.output.L"),
+    ],
+)
 def test_observer_gains_that_overflow_exit_2_naming_l(items, key, capsys):
     # k_j = lambda_j L^(1/(N-j+1)) of eq. (35) overflows to inf: refused when loaded, not a NaN run
     sets = [a for item in items for a in ("--set", item)]

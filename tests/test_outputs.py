@@ -1,4 +1,5 @@
 """Issue 11: right-sized outputs, round trips, result folders that never lose data."""
+
 import errno
 import json
 import os
@@ -56,8 +57,19 @@ def test_round_trip_detects_a_changed_sample(tmp_path, short_runs):
 def test_netcdf_units_on_every_signal(tmp_path, short_runs):
     import h5netcdf
 
-    expect = {"time": "s", "x1": "m", "x2": "m/s", "x3": "m/s^2", "plant_x": "m", "plant_xdot": "m/s",
-              "plant_P1": "Pa", "plant_P2": "Pa", "u": "V", "d1": "m/s^2", "d1_hat": "m/s^2"}
+    expect = {
+        "time": "s",
+        "x1": "m",
+        "x2": "m/s",
+        "x3": "m/s^2",
+        "plant_x": "m",
+        "plant_xdot": "m/s",
+        "plant_P1": "Pa",
+        "plant_P2": "Pa",
+        "u": "V",
+        "d1": "m/s^2",
+        "d1_hat": "m/s^2",
+    }
     res = short_runs["eha"]
     res.to_netcdf(str(tmp_path / "e.nc"))
     with h5netcdf.File(str(tmp_path / "e.nc"), "r") as f:
@@ -81,8 +93,20 @@ def test_parquet_is_smaller_than_csv(tmp_path, short_runs):
 
 # ----------------------------------------------------------------------------- the CLI's outputs
 def sim(tmp_path, capsys, *extra, out="out"):
-    rc = main(["simulate", "numerical", "--controller", "tsmc", "--set", "sim.t_end=0.5", "--no-plots",
-               "--out", str(tmp_path / out)] + list(extra))
+    rc = main(
+        [
+            "simulate",
+            "numerical",
+            "--controller",
+            "tsmc",
+            "--set",
+            "sim.t_end=0.5",
+            "--no-plots",
+            "--out",
+            str(tmp_path / out),
+        ]
+        + list(extra)
+    )
     cap = capsys.readouterr()
     return rc, cap.out, cap.err
 
@@ -97,7 +121,9 @@ def test_default_is_parquet_and_the_cli_says_what_it_wrote(tmp_path, capsys):
     assert "tsmc.parquet" in line and f"{size / 1000:.1f} kB" in line
     rc, out, err = sim(tmp_path, capsys, "--format", "none", out="none")
     assert rc == 0 and sorted(n for n in os.listdir(tmp_path / "none") if not n.startswith(".")) == [
-        "metrics.json", "scenario.toml"]
+        "metrics.json",
+        "scenario.toml",
+    ]
 
 
 def test_non_empty_out_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
@@ -159,11 +185,14 @@ def test_empty_existing_folder_is_fine(tmp_path, capsys):
 def test_bad_out_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch, case):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("x")
-    out = {"file": str(tmp_path / "afile"), "under_file": str(tmp_path / "afile" / "sub" / "out"),
-           "proc": "/proc/dobtsmc-out", "empty": ""}[case]
+    out = {
+        "file": str(tmp_path / "afile"),
+        "under_file": str(tmp_path / "afile" / "sub" / "out"),
+        "proc": "/proc/dobtsmc-out",
+        "empty": "",
+    }[case]
     before = sorted(os.listdir(tmp_path))
-    rc = main(["simulate", "numerical", "--controller", "tsmc", "--set", "sim.t_end=0.5", "--no-plots",
-               "--out", out])
+    rc = main(["simulate", "numerical", "--controller", "tsmc", "--set", "sim.t_end=0.5", "--no-plots", "--out", out])
     err = capsys.readouterr().err
     assert rc == 2 and one_line_error(err) and "--out" in err
     assert sorted(os.listdir(tmp_path)) == before  # nothing written (not even into the current folder)
@@ -210,8 +239,21 @@ def test_stale_temporaries_of_killed_runs_are_cleaned(tmp_path, capsys):
 
 
 def test_written_scenario_is_portable(tmp_path, capsys):
-    rc = main(["simulate", os.path.join(HERE, "data", "myplant.toml"), "--controller", "tsmc", "--set",
-               "sim.t_end=0.5", "--format", "none", "--no-plots", "--out", str(tmp_path / "res")])
+    rc = main(
+        [
+            "simulate",
+            os.path.join(HERE, "data", "myplant.toml"),
+            "--controller",
+            "tsmc",
+            "--set",
+            "sim.t_end=0.5",
+            "--format",
+            "none",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "res"),
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     import tomllib
 
@@ -226,8 +268,23 @@ def test_written_scenario_is_portable(tmp_path, capsys):
 
 
 def test_metric_notes_say_why_settle_time_is_nan(tmp_path, capsys):
-    rc = main(["simulate", "numerical", "--controller", "tsmc", "--set", "sim.t_end=6", "--set",
-               "metrics.settle_band=1e-9", "--no-plots", "--format", "none", "--out", str(tmp_path / "o")])
+    rc = main(
+        [
+            "simulate",
+            "numerical",
+            "--controller",
+            "tsmc",
+            "--set",
+            "sim.t_end=6",
+            "--set",
+            "metrics.settle_band=1e-9",
+            "--no-plots",
+            "--format",
+            "none",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     out = capsys.readouterr().out
     assert rc == 0
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())["tsmc"]

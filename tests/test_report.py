@@ -1,4 +1,5 @@
 """The reproduction report: claim ids, verdicts and files."""
+
 import json
 import os
 import tomllib
@@ -37,8 +38,14 @@ def test_reproduce_numerical_quick(tmp_path):
     assert sum(c["verdict"] == "reproduced" for c in claims) == len(ids) - 1
     report = (out / "report.md").read_text()
     assert "| num.est_err.dob |" in report and "sim.observer = discrete" in report
-    for f in ("fig1_x1.png", "fig2_d1_x2.png", "fig3_control.png", "fig4_estimation_error.png", "fig5_sigma.png",
-              "scenario_numerical.toml"):
+    for f in (
+        "fig1_x1.png",
+        "fig2_d1_x2.png",
+        "fig3_control.png",
+        "fig4_estimation_error.png",
+        "fig5_sigma.png",
+        "scenario_numerical.toml",
+    ):
         assert (out / "numerical" / f).is_file(), f
 
 
@@ -54,8 +61,7 @@ def test_claims_module_is_a_leaf_of_the_report():
     imported = ["." * n.level + (n.module or "") for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
     imported += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
     assert not [m for m in imported if m.startswith(("dobtsmc", "."))], imported
-    code = ("import sys, dobtsmc.report.claims; "
-            "print(sorted(m for m in sys.modules if m.startswith('dobtsmc.report.')))")
+    code = "import sys, dobtsmc.report.claims; print(sorted(m for m in sys.modules if m.startswith('dobtsmc.report.')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['dobtsmc.report.claims']"
 

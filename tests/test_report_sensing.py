@@ -4,6 +4,7 @@ A hand-made results table (the columns `dobtsmc sweep` writes) with known values
 medians and worst seeds are checked against values computed by hand here, not by the
 module.
 """
+
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -18,13 +19,28 @@ def _rows():
             for seed in (0, 1, 2):
                 # x1 half-width in mm: exact 0.05 + 0.01 seed; remark3 1/m + 0.1 seed; observer 0.2 (+ a
                 # different value at m = 4, which must be ignored: the module reads the smallest m)
-                x1 = {"exact": 0.05 + 0.01 * seed, "remark3": 1.0 / m + 0.1 * seed,
-                      "observer": 0.2 if m == 1 else 9.0}[src] * 1e-3
-                rows.append({"run": run, "controller": "dobtsmc", "controller.sign": src, "controller.sign_lag": m,
-                             "noise.seed": seed, "x1_band_lo": -x1, "x1_band_hi": 0.5 * x1,
-                             "x2_band_lo": -1e-3, "x2_band_hi": 2e-3 * (1 + seed), "u_band_lo": -0.1 * m,
-                             "u_band_hi": 0.05, "u_tv_per_s": 30.0 + seed, "sign_agreement": 0.5,
-                             "status": "ok", "reason": ""})
+                x1 = {"exact": 0.05 + 0.01 * seed, "remark3": 1.0 / m + 0.1 * seed, "observer": 0.2 if m == 1 else 9.0}[
+                    src
+                ] * 1e-3
+                rows.append(
+                    {
+                        "run": run,
+                        "controller": "dobtsmc",
+                        "controller.sign": src,
+                        "controller.sign_lag": m,
+                        "noise.seed": seed,
+                        "x1_band_lo": -x1,
+                        "x1_band_hi": 0.5 * x1,
+                        "x2_band_lo": -1e-3,
+                        "x2_band_hi": 2e-3 * (1 + seed),
+                        "u_band_lo": -0.1 * m,
+                        "u_band_hi": 0.05,
+                        "u_tv_per_s": 30.0 + seed,
+                        "sign_agreement": 0.5,
+                        "status": "ok",
+                        "reason": "",
+                    }
+                )
                 run += 1
     rows.append(dict(rows[0], run=run, status="failed", x1_band_lo=-1.0))  # a failed run is left out
     return rows

@@ -3,6 +3,7 @@
 References are independent: ``reference_n2.py`` transcribes eqs. (3)-(8), (15), (19)-(23),
 (30)-(31) in plain Python with its own history list for tau = m Ts.
 """
+
 import math
 
 import numpy as np
@@ -42,8 +43,9 @@ def test_matched_observer_estimates_d2_with_second_order_accuracy():
     # in regulation changes within a sample only through x (near 0), so the order is kept.
     errs, dts = [], [2e-3, 1e-3, 5e-4, 2.5e-4]
     for dt in dts:
-        sc = load_scenario("numerical", [f"sim.dt={dt}", "sim.t_end=6", "controller.sign=observer",
-                                         "metrics.window=[3.0, 4.9]"])
+        sc = load_scenario(
+            "numerical", [f"sim.dt={dt}", "sim.t_end=6", "controller.sign=observer", "metrics.window=[3.0, 4.9]"]
+        )
         m = compute_metrics(simulate(sc, "dobtsmc"))
         errs.append(max(abs(v) for v in m["dn_error_band"]))
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
@@ -56,8 +58,7 @@ def test_observer_sign_and_compensation_regulate():
     sc = load_scenario("numerical", ["controller.sign=observer"])
     m = compute_metrics(simulate(sc, "dobtsmc"))
     assert max(abs(v) for v in m["x1_band"]) < 1e-6
-    mc = compute_metrics(simulate(sc.replace(["controller.compensate_matched=true", "controller.gain=0.5"]),
-                                  "dobtsmc"))
+    mc = compute_metrics(simulate(sc.replace(["controller.compensate_matched=true", "controller.gain=0.5"]), "dobtsmc"))
     assert max(abs(v) for v in mc["x1_band"]) < 1e-6  # gain 0.5 < rho2 + T phi2 = 2.1 holds with compensation
 
 
@@ -80,16 +81,19 @@ def test_delay_quantum_and_limit():
     assert held.any() and np.array_equal(un[1:][held], un[:-1][held])  # the filter does not wind up
 
 
-@pytest.mark.parametrize("item,key", [
-    ("controller.sign_lag=0", "controller.sign_lag"),
-    ("controller.sign_lag=2.5", "controller.sign_lag"),
-    ("controller.sign=velocity", "controller.sign"),
-    ("observer.dob2.lambda=[1.0, 2.0]", "observer.dob2.lambda"),
-    ("sim.delay=-1", "sim.delay"),
-    ("noise.quantum=[-1.0, 0.0]", "noise.quantum"),
-    ("plant.u_limit=-2", "plant.u_limit"),
-    ("controller.compensate_matched=1", "controller.compensate_matched"),
-])
+@pytest.mark.parametrize(
+    "item,key",
+    [
+        ("controller.sign_lag=0", "controller.sign_lag"),
+        ("controller.sign_lag=2.5", "controller.sign_lag"),
+        ("controller.sign=velocity", "controller.sign"),
+        ("observer.dob2.lambda=[1.0, 2.0]", "observer.dob2.lambda"),
+        ("sim.delay=-1", "sim.delay"),
+        ("noise.quantum=[-1.0, 0.0]", "noise.quantum"),
+        ("plant.u_limit=-2", "plant.u_limit"),
+        ("controller.compensate_matched=1", "controller.compensate_matched"),
+    ],
+)
 def test_bad_sensing_values_exit_2_naming_the_key(item, key, capsys):
     assert main(["show", "numerical", "--set", item]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -98,10 +102,14 @@ def test_bad_sensing_values_exit_2_naming_the_key(item, key, capsys):
 
 def test_remark3_lag_state_layout_is_not_compiled_in():
     from dobtsmc.controllers.kernel import kernel_source
+
     a = load_scenario("numerical", ["controller.sign_lag=1"]).spec("dobtsmc")
     b = load_scenario("numerical", ["controller.sign_lag=64"]).spec("dobtsmc")
     assert a.layout != b.layout and a.layout.constants()["S_SIZE"] + 63 == b.layout.constants()["S_SIZE"]
     plant = load_scenario("numerical").plant
     assert kernel_source(a.layout, plant) == kernel_source(b.layout, plant)
-    assert math.isfinite(compute_metrics(simulate(load_scenario("numerical", ["controller.sign_lag=64",
-                                                                              "sim.t_end=2"]), "dobtsmc"))["u_peak"])
+    assert math.isfinite(
+        compute_metrics(simulate(load_scenario("numerical", ["controller.sign_lag=64", "sim.t_end=2"]), "dobtsmc"))[
+            "u_peak"
+        ]
+    )

@@ -1,4 +1,5 @@
 """The step API checks what it is given (issue: everyday use), and runs the kernel the simulator runs."""
+
 import math
 
 import numpy as np

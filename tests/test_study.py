@@ -1,4 +1,5 @@
 """Studies (issue 4): identical numbers on every executor, resume after SIGKILL, failed runs, bad input."""
+
 from __future__ import annotations
 
 import os
@@ -17,7 +18,11 @@ from dobtsmc.cli import main
 from dobtsmc.errors import ConfigError
 
 SMALL = {
-    "name": "small", "base": "numerical", "seed": 11, "samples": 3, "controllers": ["tsmc", "dobtsmc"],
+    "name": "small",
+    "base": "numerical",
+    "seed": 11,
+    "samples": 3,
+    "controllers": ["tsmc", "dobtsmc"],
     "set": {"sim.t_end": 1.0, "noise.level": [1e-3, 1e-3]},
     "grid": {"observer.dob.L": [1.0, 4.0]},
     "random": [
@@ -63,6 +68,7 @@ def live_in_group(pgid):
 @pytest.mark.slow
 def test_same_table_with_1_worker_2_workers_and_dask(tmp_path):
     import distributed  # noqa: F401  (installed by the test extras: a missing install must fail, not skip)
+
     r1 = run_study(SMALL, tmp_path / "w1", workers=1, progress=False)
     r2 = run_study(SMALL, tmp_path / "w2", workers=2, progress=False)
     rd = run_study(SMALL, tmp_path / "dask", dask="local", workers=2, progress=False)
@@ -89,7 +95,8 @@ def test_same_table_with_1_worker_2_workers_and_dask(tmp_path):
 @pytest.mark.slow
 def test_sigkill_then_resume_runs_every_index_exactly_once(tmp_path):
     study = tmp_path / "slow.toml"
-    study.write_text(textwrap.dedent("""
+    study.write_text(
+        textwrap.dedent("""
         name = "slow"
         base = "numerical"
         seed = 5
@@ -108,12 +115,27 @@ def test_sigkill_then_resume_runs_every_index_exactly_once(tmp_path):
         keep = ["x1_band", "u_tv_per_s"]
         [plots]
         enabled = false
-    """))
+    """)
+    )
     out = tmp_path / "out"
     parts = out / "parts"
-    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "sweep", str(study), "--out", str(out),
-                             "--workers", "2", "--no-progress"], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "sweep",
+            str(study),
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--no-progress",
+        ],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.time() + 60
         while time.time() < deadline and proc.poll() is None:
@@ -154,29 +176,48 @@ def test_sigkill_then_resume_runs_every_index_exactly_once(tmp_path):
 
 
 def test_diverging_run_is_recorded_as_failed(tmp_path):
-    raw = {"name": "div", "base": "numerical", "controllers": ["tsmc", "dobtsmc"], "set": {"sim.t_end": 0.5},
-           "grid": {"plant.x0": [[1.0, -1.0], [800.0, 0.0], [0.5, 0.0]]},  # exp(800) = inf in eq. (38)
-           "metrics": {"keep": ["x1_band", "u_peak"]}, "save_series": True}
+    raw = {
+        "name": "div",
+        "base": "numerical",
+        "controllers": ["tsmc", "dobtsmc"],
+        "set": {"sim.t_end": 0.5},
+        "grid": {"plant.x0": [[1.0, -1.0], [800.0, 0.0], [0.5, 0.0]]},  # exp(800) = inf in eq. (38)
+        "metrics": {"keep": ["x1_band", "u_peak"]},
+        "save_series": True,
+    }
     res = run_study(raw, tmp_path / "o", workers=1, progress=False)
     t = res.table.to_pydict()
     status = dict(zip(zip(t["run"], t["controller"]), t["status"]))
-    assert status == {(0, "tsmc"): "ok", (0, "dobtsmc"): "ok", (1, "tsmc"): "failed", (1, "dobtsmc"): "failed",
-                      (2, "tsmc"): "ok", (2, "dobtsmc"): "ok"}
+    assert status == {
+        (0, "tsmc"): "ok",
+        (0, "dobtsmc"): "ok",
+        (1, "tsmc"): "failed",
+        (1, "dobtsmc"): "failed",
+        (2, "tsmc"): "ok",
+        (2, "dobtsmc"): "ok",
+    }
     reasons = [r for r, s in zip(t["reason"], t["status"]) if s == "failed"]
     assert all("diverged" in r for r in reasons)
     assert all(v is None for v, s in zip(t["x1_band_lo"], t["status"]) if s == "failed")
     assert res.n_failed == 2
     series = sorted(os.listdir(tmp_path / "o" / "series"))
-    assert series == ["run0000000-dobtsmc.csv", "run0000000-tsmc.csv", "run0000002-dobtsmc.csv",
-                      "run0000002-tsmc.csv"]
+    assert series == ["run0000000-dobtsmc.csv", "run0000000-tsmc.csv", "run0000002-dobtsmc.csv", "run0000002-tsmc.csv"]
     for f in ("dist_x1_band_lo.png", "summary.md"):
         assert (tmp_path / "o" / f).is_file()
 
 
 def test_invalid_draw_is_recorded_as_failed(tmp_path):
-    raw = {"name": "bad-draws", "base": "numerical", "controllers": ["dobtsmc"], "seed": 1, "samples": 8,
-           "set": {"sim.t_end": 0.2}, "metrics": {"keep": ["u_peak"]}, "plots": {"enabled": False},
-           "random": [{"key": "observer.dob.L", "distribution": "normal", "mean": 0.5, "std": 1.0}]}
+    raw = {
+        "name": "bad-draws",
+        "base": "numerical",
+        "controllers": ["dobtsmc"],
+        "seed": 1,
+        "samples": 8,
+        "set": {"sim.t_end": 0.2},
+        "metrics": {"keep": ["u_peak"]},
+        "plots": {"enabled": False},
+        "random": [{"key": "observer.dob.L", "distribution": "normal", "mean": 0.5, "std": 1.0}],
+    }
     res = run_study(raw, tmp_path / "o", workers=1, progress=False)
     t = res.table.to_pydict()
     for L, s, r in zip(t["observer.dob.L"], t["status"], t["reason"]):
@@ -185,21 +226,30 @@ def test_invalid_draw_is_recorded_as_failed(tmp_path):
     assert 0 < res.n_failed < 8
 
 
-@pytest.mark.parametrize("text, where", [
-    ('base = "numerical"\n[grid]\n"observer.dob.LL" = [1.0]\n', "observer.dob.LL"),
-    ('base = "numerical"\n[grid]\n"observer.dob.L" = [1.0, -2.0]\n', "grid.observer.dob.L"),
-    ('base = "numerical"\n[grid]\n"plant.x0[5]" = [1.0]\n', "grid.plant.x0[5]"),
-    ('base = "numerical"\nsamples = 4\n[[random]]\nkey = "noise.seed"\ndistribution = "poisson"\n', "distribution"),
-    ('base = "numerical"\n[[random]]\nkey = "noise.seed"\ndistribution = "uniform"\nlow = 0\nhigh = 9\n'
-     'integer = true\n', "samples"),
-    ('base = "numerical"\nsamples = 2\n[[random]]\nkey = "noise.seed"\ndistribution = "uniform"\nlow = 0\n'
-     'high = 9\n', "noise.seed = 4.5: must be an integer"),
-    ('base = "numerical"\ncontrollers = ["pid"]\n', "controllers"),
-    ('base = "nosuch"\n', "base"),
-    ('base = "numerical"\ngird = {}\n', "gird"),
-    ('base = "numerical"\n[metrics]\nkeep = ["x9_band"]\n', "metrics.keep"),
-    ('base = "numerical"\n[grid\n', "TOML"),
-])
+@pytest.mark.parametrize(
+    "text, where",
+    [
+        ('base = "numerical"\n[grid]\n"observer.dob.LL" = [1.0]\n', "observer.dob.LL"),
+        ('base = "numerical"\n[grid]\n"observer.dob.L" = [1.0, -2.0]\n', "grid.observer.dob.L"),
+        ('base = "numerical"\n[grid]\n"plant.x0[5]" = [1.0]\n', "grid.plant.x0[5]"),
+        ('base = "numerical"\nsamples = 4\n[[random]]\nkey = "noise.seed"\ndistribution = "poisson"\n', "distribution"),
+        (
+            'base = "numerical"\n[[random]]\nkey = "noise.seed"\ndistribution = "uniform"\nlow = 0\nhigh = 9\n'
+            "integer = true\n",
+            "samples",
+        ),
+        (
+            'base = "numerical"\nsamples = 2\n[[random]]\nkey = "noise.seed"\ndistribution = "uniform"\nlow = 0\n'
+            "high = 9\n",
+            "noise.seed = 4.5: must be an integer",
+        ),
+        ('base = "numerical"\ncontrollers = ["pid"]\n', "controllers"),
+        ('base = "nosuch"\n', "base"),
+        ('base = "numerical"\ngird = {}\n', "gird"),
+        ('base = "numerical"\n[metrics]\nkeep = ["x9_band"]\n', "metrics.keep"),
+        ('base = "numerical"\n[grid\n', "TOML"),
+    ],
+)
 def test_invalid_study_is_a_clear_error_with_exit_code_2(tmp_path, capsys, text, where):
     f = tmp_path / "bad.toml"
     f.write_text(text)
@@ -237,6 +287,7 @@ def test_builtin_studies_validate():
     assert {a.key for a in mc.random} == {"plant.variation_seed", "noise.seed"}
     # the resolved study round-trips through its TOML
     import tomllib
+
     assert load_study(tomllib.loads(mc.to_toml())) == mc
 
 
@@ -246,8 +297,15 @@ def test_running_scheduler_address_returns_series_to_the_client(tmp_path):
     import logging
 
     raw = dict(SMALL, samples=2, save_series=True, controllers=["dobtsmc"])
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, host="127.0.0.1", protocol="tcp",
-                                  dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=False,
+        host="127.0.0.1",
+        protocol="tcp",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as cluster:
         with pytest.raises(ConfigError, match="--workers"):
             run_study(raw, tmp_path / "x", dask=cluster.scheduler_address, workers=2, progress=False)
         rd = run_study(raw, tmp_path / "remote", dask=cluster.scheduler_address, progress=False)
@@ -268,12 +326,16 @@ def test_fig6_claim(tmp_path):
     # ran, so it is comparable; reproduced iff, over L = 1, 3, 5, the median convergence time strictly
     # falls and the median peak and noise RMS strictly rise (the paper's ordering)
     t = pq.read_table(tmp_path / "fig6" / "results.parquet").to_pydict()
-    medians = {m: [float(np.median([x for L_, x in zip(t["observer.dob.L"], t[m]) if L_ == L])) for L in (1, 3, 5)]
-               for m in ("est_conv_time_s", "est_peak", "est_noise_rms")}
+    medians = {
+        m: [float(np.median([x for L_, x in zip(t["observer.dob.L"], t[m]) if L_ == L])) for L in (1, 3, 5)]
+        for m in ("est_conv_time_s", "est_peak", "est_noise_rms")
+    }
     assert {L: c["values"]["median_per_L"][L]["est_peak"] for L in ("1", "3", "5")} == dict(
-        zip(("1", "3", "5"), medians["est_peak"]))
-    ordered = (medians["est_conv_time_s"][0] > medians["est_conv_time_s"][1] > medians["est_conv_time_s"][2]
-               and all(medians[m][0] < medians[m][1] < medians[m][2] for m in ("est_peak", "est_noise_rms")))
+        zip(("1", "3", "5"), medians["est_peak"])
+    )
+    ordered = medians["est_conv_time_s"][0] > medians["est_conv_time_s"][1] > medians["est_conv_time_s"][2] and all(
+        medians[m][0] < medians[m][1] < medians[m][2] for m in ("est_peak", "est_noise_rms")
+    )
     assert c["id"] == "num.L_tradeoff" and c["verdict"] == ("reproduced" if ordered else "not reproduced")
     assert set(c["values"]["median_per_L"]) == {"1", "3", "5"} and c["values"]["n_failed"] == 0
     assert (tmp_path / FIGURE).is_file() and (tmp_path / "fig6" / "results.parquet").is_file()

@@ -2,6 +2,7 @@
 
 Every tuning here is tiny (numerical example, 2 s at 1 ms, 3 runs per trial, <= 8 trials).
 """
+
 import math
 import os
 import signal
@@ -82,9 +83,25 @@ def test_resume_after_sigkill(reference, tmp_path):
     ref_out, _ = reference
     out = str(tmp_path / "killed")
     env = dict(os.environ)
-    proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "20",
-                             "--workers", "1", "--no-progress"], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "tune",
+            SMALL,
+            "--out",
+            out,
+            "--trials",
+            "20",
+            "--workers",
+            "1",
+            "--no-progress",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     trials_dir = os.path.join(out, "trials")
     t0 = time.time()
     while time.time() - t0 < 120:  # kill once a few trials have started
@@ -117,6 +134,7 @@ def test_running_trial_is_recovered(reference, tmp_path):
     st.enqueue_trial({"observer.dob.L": ref[2]["observer.dob.L"], "controller.gain": ref[2]["controller.gain"]})
     rec = load_recipe(SMALL)
     from dobtsmc.analysis.tune import distributions
+
     st.ask(distributions(rec))  # left RUNNING, as by a kill in the middle of a trial
     res = run_tune(SMALL, out, trials=4, workers=1, resume=True)
     states = [t.state.name for t in open_study(out).get_trials(deepcopy=False)]
@@ -129,8 +147,9 @@ def test_bad_recipes_exit_2_naming_the_entry(tmp_path, capsys):
     cases = {
         "space[0].step": base.replace('key = "observer.dob.L"', 'key = "observer.dob.L"\nstep = 2'),
         "space[1] (controller.gain).high": base.replace("low = 1.0\nhigh = 10.0", "low = 10.0\nhigh = 10.0"),
-        "objective.terms[0].metric": base.replace('metric = "x1_band_abs", stat = "quantile"',
-                                                  'metric = "x1_bandwidth", stat = "quantile"'),
+        "objective.terms[0].metric": base.replace(
+            'metric = "x1_band_abs", stat = "quantile"', 'metric = "x1_bandwidth", stat = "quantile"'
+        ),
         "space[0] (observer.dob.Lx).key": base.replace('key = "observer.dob.L"', 'key = "observer.dob.Lx"'),
         "iterations": "iterations = 3\n" + base,
     }
@@ -163,29 +182,36 @@ def test_init_writes_a_loadable_recipe(tmp_path, capsys):
 
 def test_statistics_and_space():
     q = Term("m", "quantile", 0.95, 1.0)
-    assert statistic(q, [1.0, 2.0, 3.0, 4.0]) == 4.0           # empirical: smallest x with F(x) >= 0.95
+    assert statistic(q, [1.0, 2.0, 3.0, 4.0]) == 4.0  # empirical: smallest x with F(x) >= 0.95
     assert statistic(Term("m", "quantile", 0.5, 1.0), [1.0, 2.0, 3.0, 4.0]) == 2.0
-    assert statistic(Term("m", "max", 0.5, 1.0), [1.0, None]) == math.inf   # a failed run is the worst
+    assert statistic(Term("m", "max", 0.5, 1.0), [1.0, None]) == math.inf  # a failed run is the worst
     assert statistic(Term("m", "median", 0.5, 1.0), [1.0, float("nan"), 2.0]) == 2.0
     data = load_scenario("numerical").data
     pole = SpaceEntry("controller.c", None, "pole", 1.0, 5.0, False, False)
-    assert pole.sets(2.0, data) == [("controller.c", [4.0, 4.0])]         # (p + 2)^2 = p^2 + 4 p + 4
+    assert pole.sets(2.0, data) == [("controller.c", [4.0, 4.0])]  # (p + 2)^2 = p^2 + 4 p + 4
     scale = SpaceEntry("observer.dob.lambda", None, "scale", 0.5, 2.0, True, False)
     assert scale.sets(2.0, data) == [("observer.dob.lambda", [12.0, 22.0, 12.0])]
     alpha = SpaceEntry("controller.alpha", None, "alpha", 0.3, 0.9, False, False)
-    (key, a), = alpha.sets(3 / 5, data)                                    # eq. (8): alpha1 = alpha/(2 - alpha)
+    ((key, a),) = alpha.sets(3 / 5, data)  # eq. (8): alpha1 = alpha/(2 - alpha)
     assert key == "controller.alpha" and a == pytest.approx([3 / 7, 3 / 5])
     a3 = alpha.sets(1 / 3, load_scenario("eha").data)[0][1]
-    assert a3 == pytest.approx([1 / 7, 1 / 5, 1 / 3])                      # eq. (37), n = 3: the EHA's exponents
+    assert a3 == pytest.approx([1 / 7, 1 / 5, 1 / 3])  # eq. (37), n = 3: the EHA's exponents
 
 
 def test_index_entries_of_one_list_all_apply():
     # c[0] and c[1] searched separately: both sampled values reach the design (one override of the key)
-    rec = load_recipe({"base": "numerical", "space": [
-        {"key": "controller.c", "index": 0, "low": 1.0, "high": 20.0},
-        {"key": "controller.c", "index": 1, "low": 1.0, "high": 20.0},
-        {"key": "controller.alpha", "kind": "alpha", "low": 0.2, "high": 0.9}],
-        "robustness": {}, "objective": {"terms": [{"metric": "x1_band_abs", "stat": "max"}]}})
+    rec = load_recipe(
+        {
+            "base": "numerical",
+            "space": [
+                {"key": "controller.c", "index": 0, "low": 1.0, "high": 20.0},
+                {"key": "controller.c", "index": 1, "low": 1.0, "high": 20.0},
+                {"key": "controller.alpha", "kind": "alpha", "low": 0.2, "high": 0.9},
+            ],
+            "robustness": {},
+            "objective": {"terms": [{"metric": "x1_band_abs", "stat": "max"}]},
+        }
+    )
     sets = rec.sets({"controller.c[0]": 7.0, "controller.c[1]": 9.0, "controller.alpha:alpha": 0.5})
     assert sets == [("controller.c", [7.0, 9.0]), ("controller.alpha", pytest.approx([1 / 3, 0.5]))]
     assert load_scenario(rec.scenario, sets).data["controller"]["c"] == [7.0, 9.0]
@@ -194,8 +220,10 @@ def test_index_entries_of_one_list_all_apply():
 def test_alpha_kind_refuses_a_range_outside_0_1(tmp_path, capsys):
     with open(SMALL) as fh:
         text = fh.read()
-    text = text.replace('key = "controller.gain"\nlow = 1.0\nhigh = 10.0',
-                        'key = "controller.alpha"\nkind = "alpha"\nlow = 0.5\nhigh = 1.0')
+    text = text.replace(
+        'key = "controller.gain"\nlow = 1.0\nhigh = 10.0',
+        'key = "controller.alpha"\nkind = "alpha"\nlow = 0.5\nhigh = 1.0',
+    )
     p = tmp_path / "alpha.toml"
     p.write_text(text)
     assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2
@@ -217,8 +245,12 @@ def test_eha_robust_tunes_the_deployable_dobtsmc():
 
 def test_cmaes_sampler_is_deterministic(tmp_path):
     pytest.importorskip("cmaes")
-    text = open(SMALL).read().replace("seed = 3\n", 'seed = 3\nsampler = "cmaes"\n').replace(
-        "startup_trials = 3", "startup_trials = 1")
+    text = (
+        open(SMALL)
+        .read()
+        .replace("seed = 3\n", 'seed = 3\nsampler = "cmaes"\n')
+        .replace("startup_trials = 3", "startup_trials = 1")
+    )
     p = tmp_path / "cma.toml"
     p.write_text(text)
     a = run_tune(str(p), str(tmp_path / "a"), trials=4, workers=1)
@@ -235,6 +267,7 @@ def test_builtin_recipes_load(name):
 
 def test_where_selects_runs():
     from dobtsmc.analysis.tune import selected
+
     values = {"m": [1.0, 5.0, 2.0, None], "_params": {"g": ["a", "b", "a", "b"], "h": [1, 1, 2, 1]}}
     assert selected(Term("m", "max", 0.5, 1.0, where=(("g", "a"),)), values) == [1.0, 2.0]
     assert selected(Term("m", "max", 0.5, 1.0, where=(("g", "b"), ("h", 1))), values) == [5.0, None]
@@ -243,8 +276,10 @@ def test_where_selects_runs():
 def test_where_on_a_grid_of_the_set(tmp_path):
     # the set: 2 grid values of the initial angle x 2 noise seeds; the term sees only x0 = 0.5
     text = open(SMALL).read().replace("samples = 3\n", 'samples = 2\n\n[robustness.grid]\n"plant.x0[0]" = [0.5, 1.0]\n')
-    text = text.replace('terms = [{metric = "x1_band_abs", stat = "quantile", q = 0.95},',
-                        'terms = [{metric = "x1_peak", stat = "max", where = {"plant.x0[0]" = 0.5}},')
+    text = text.replace(
+        'terms = [{metric = "x1_band_abs", stat = "quantile", q = 0.95},',
+        'terms = [{metric = "x1_peak", stat = "max", where = {"plant.x0[0]" = 0.5}},',
+    )
     p = tmp_path / "where.toml"
     p.write_text(text)
     res = run_tune(str(p), str(tmp_path / "w"), trials=1, workers=1)
@@ -268,8 +303,10 @@ def test_start_designs_run_first_and_once(tmp_path, capsys):
     assert [t.state.name for t in trials] == ["COMPLETE"] * 3
     assert trials[0].params == {"observer.dob.L": 2.5, "controller.gain": 4.0}
     assert all(t.params != trials[0].params for t in trials[1:])
-    bad = {"start[0].controller.gain": text.replace('"controller.gain" = 4.0', '"controller.gain" = 40.0'),
-           "start[0].observer.dob.Lx": text.replace('"observer.dob.L" = 2.5', '"observer.dob.Lx" = 2.5')}
+    bad = {
+        "start[0].controller.gain": text.replace('"controller.gain" = 4.0', '"controller.gain" = 40.0'),
+        "start[0].observer.dob.Lx": text.replace('"observer.dob.L" = 2.5', '"observer.dob.Lx" = 2.5'),
+    }
     for entry, t in bad.items():
         p.write_text(t)
         assert main(["tune", str(p), "--out", str(tmp_path / "o")]) == 2, entry

@@ -15,6 +15,7 @@ Usage::
 
     python benchmarks/c_ref/build_and_run.py [--repeats N] [--build-dir DIR]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -61,8 +62,7 @@ def compiler_info(cc: str = "gcc") -> str | None:
 
 
 def run_controller(exe: Path, controller: str, repeats: int = 7) -> dict:
-    proc = subprocess.run([str(exe), controller, str(int(repeats))],
-                          capture_output=True, text=True, check=True)
+    proc = subprocess.run([str(exe), controller, str(int(repeats))], capture_output=True, text=True, check=True)
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
@@ -82,21 +82,22 @@ def sanity_checks(results: dict) -> bool:
         e = d["z2_final"] - d["d1_final"]
         report("dobtsmc |x1(20)| < 1e-7", abs(x1) < 1e-7, f"|x1| = {abs(x1):.3e}")
         report("dobtsmc |z2 - d1|(20) < 1e-5", abs(e) < 1e-5, f"|z2 - d1| = {abs(e):.3e}")
-        _err(f"     dobtsmc max |z2 - d1| over t >= 15 s = "
-             f"{d['max_abs_z2_minus_d1_after_15s']:.3e}")
+        _err(f"     dobtsmc max |z2 - d1| over t >= 15 s = {d['max_abs_z2_minus_d1_after_15s']:.3e}")
     ts = results.get("tsmc")
     if ts is not None:
         d = ts["diag"]
         x1 = ts["final"][0]
         ok = d["rms_x1_after_5s"] > 0.05 and abs(x1) > 1e-3
-        report("tsmc x1 does not converge after d1 switches on (t >= 5 s)", ok,
-               f"x1(20) = {x1:.4g}, max|x1| = {d['max_abs_x1_after_5s']:.4g}, "
-               f"rms x1 = {d['rms_x1_after_5s']:.4g} over t >= 5 s")
+        report(
+            "tsmc x1 does not converge after d1 switches on (t >= 5 s)",
+            ok,
+            f"x1(20) = {x1:.4g}, max|x1| = {d['max_abs_x1_after_5s']:.4g}, "
+            f"rms x1 = {d['rms_x1_after_5s']:.4g} over t >= 5 s",
+        )
     return ok_all
 
 
-def run_c_reference(repeats: int = 7, build_dir: Path | str | None = None,
-                    check: bool = True) -> dict | None:
+def run_c_reference(repeats: int = 7, build_dir: Path | str | None = None, check: bool = True) -> dict | None:
     """Build and run both controllers; returns {"tsmc": {...}, "dobtsmc": {...}}.
 
     Each entry is the JSON line emitted by the C program (ns_per_step is the
@@ -130,8 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     if info:
         _err(f"compiler: {info}; flags: {' '.join(CFLAGS)} -lm")
     for ctrl in CONTROLLERS:
-        _err(f"{ctrl:8s} median {res[ctrl]['ns_per_step']:.1f} ns/step "
-             f"over {len(res[ctrl]['runs_ns_per_step'])} runs")
+        _err(f"{ctrl:8s} median {res[ctrl]['ns_per_step']:.1f} ns/step over {len(res[ctrl]['runs_ns_per_step'])} runs")
     print(json.dumps(res))
     return 0
 

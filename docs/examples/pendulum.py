@@ -3,6 +3,7 @@
 x1 = angle (rad), x2 = angular rate (rad/s); m = 0.5 kg, l = 0.5 m, b = 0.1 N m s:
 x2' = -(g/l) sin x1 - b/(m l^2) x2 + u/(m l^2) + d2, and x1' = x2 + d1.
 """
+
 import math
 
 

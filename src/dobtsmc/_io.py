@@ -1,4 +1,5 @@
 """Reading configuration files, and atomic file writing: nothing half-written is ever left behind."""
+
 from __future__ import annotations
 
 import os
@@ -46,6 +47,7 @@ def atomic_write(path, writer, suffix=".part"):
 
 def atomic_write_text(path, text):
     """Write ``text`` to ``path`` atomically."""
+
     def write(tmp):
         with open(tmp, "w") as fh:
             fh.write(text)

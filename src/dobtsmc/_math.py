@@ -4,6 +4,7 @@
 ``sign``), ``sgn(NaN) = 0`` as well (NaN compares false both ways), so a NaN
 never flips a switching term; the engine instead stops on non-finite signals.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,4 +44,3 @@ def spow(s, a):
     if s < 0.0:
         return -((-s) ** a)
     return 0.0
-

@@ -1,4 +1,5 @@
 """Command line: a thin layer over the library.  Bad input -> one message, exit code 2."""
+
 from __future__ import annotations
 
 import argparse
@@ -18,8 +19,10 @@ class _Parser(argparse.ArgumentParser):
 def _studies_epilog():
     try:  # the listing of analysis.study.builtin_studies without importing that module (startup time)
         from importlib import resources
-        names = ", ".join(sorted(p.name[:-5] for p in resources.files("dobtsmc.studies").iterdir()
-                                 if p.name.endswith(".toml")))
+
+        names = ", ".join(
+            sorted(p.name[:-5] for p in resources.files("dobtsmc.studies").iterdir() if p.name.endswith(".toml"))
+        )
     except Exception:  # pragma: no cover - help must never fail
         names = "?"
     return f"built-in studies: {names} (dobtsmc sweep --list; print one with dobtsmc sweep --show NAME)"
@@ -34,15 +37,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="simulate controllers on a scenario")
     s.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
-    s.add_argument("--controller", action="append", metavar="NAME",
-                   help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)")
+    s.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)",
+    )
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
-    s.add_argument("--out", default="results", metavar="DIR",
-                   help="output folder, new or empty (default: results)")
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace DIR if it holds a previous result (only what dobtsmc wrote there)")
-    s.add_argument("--format", choices=("parquet", "csv", "netcdf", "none"), default="parquet",
-                   help="time-series format (default: parquet; none: metrics and plots only)")
+    s.add_argument("--out", default="results", metavar="DIR", help="output folder, new or empty (default: results)")
+    s.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace DIR if it holds a previous result (only what dobtsmc wrote there)",
+    )
+    s.add_argument(
+        "--format",
+        choices=("parquet", "csv", "netcdf", "none"),
+        default="parquet",
+        help="time-series format (default: parquet; none: metrics and plots only)",
+    )
     s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
 
     sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
@@ -61,8 +74,12 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--show", action="store_true", help="print the study's TOML and exit")
     w.add_argument("--out", default=None, metavar="DIR", help="output folder (required to run)")
     w.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: all cores)")
-    w.add_argument("--dask", default=None, metavar="local|ADDRESS",
-                   help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port")
+    w.add_argument(
+        "--dask",
+        default=None,
+        metavar="local|ADDRESS",
+        help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port",
+    )
     w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     w.add_argument("--no-progress", action="store_true")
     x = sub.add_parser("export", help="export a controller as C99 (and an FMU) with golden vectors")
@@ -100,26 +117,45 @@ def main(argv=None) -> int:
     try:
         if args.command == "simulate":
             from .runner import simulate_to_folder
-            simulate_to_folder(args.scenario, controllers=args.controller, sets=args.set, out=args.out,
-                               fmt=args.format, plots=not args.no_plots, overwrite=args.overwrite,
-                               log=lambda msg: print(msg, flush=True))
+
+            simulate_to_folder(
+                args.scenario,
+                controllers=args.controller,
+                sets=args.set,
+                out=args.out,
+                fmt=args.format,
+                plots=not args.no_plots,
+                overwrite=args.overwrite,
+                log=lambda msg: print(msg, flush=True),
+            )
         elif args.command == "show":
             from .scenario import load_scenario
+
             sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
         elif args.command == "reproduce":
             from .report.reproduce import Progress, reproduce, summary_line
+
             claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
             print(summary_line(claims, args.out))
         elif args.command == "export":
             from .export import export_controller
             from .scenario import load_scenario
+
             if args.samples < 2:
                 raise ConfigError("--samples", args.samples, "must be an integer >= 2")
             from .export.fmu import FmuBuildError
+
             try:
-                written = export_controller(load_scenario(args.scenario, args.set), args.controller, args.out,
-                                            prefix=args.prefix, precision=args.precision, fmu=args.fmu,
-                                            samples=args.samples, overwrite=args.overwrite)
+                written = export_controller(
+                    load_scenario(args.scenario, args.set),
+                    args.controller,
+                    args.out,
+                    prefix=args.prefix,
+                    precision=args.precision,
+                    fmu=args.fmu,
+                    samples=args.samples,
+                    overwrite=args.overwrite,
+                )
             except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
                 print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
                 return 2
@@ -128,16 +164,17 @@ def main(argv=None) -> int:
             return _sweep(args)
         elif args.command == "check":
             from .analysis.check import cli_check
+
             return cli_check(args)
         elif args.command == "tune":
             from .analysis.tune import cli_tune
+
             return cli_tune(args)
     except ConfigError as exc:
         print(f"dobtsmc: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
-        print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""),
-              file=sys.stderr)
+        print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
         return 2
     except SimulationDiverged as exc:
         print(f"dobtsmc: {exc}", file=sys.stderr)
@@ -162,12 +199,14 @@ def _sweep(args) -> int:
             print(f"{name:18s} {raw.get('description', '')}")
         return 0
     if args.study is None:
-        raise ConfigError("study", None, f"is required: a built-in study ({', '.join(builtin_studies())}) "
-                                         "or a study TOML file")
+        raise ConfigError(
+            "study", None, f"is required: a built-in study ({', '.join(builtin_studies())}) or a study TOML file"
+        )
     if args.show:
         read_study_data(args.study)  # checks it exists and parses
         if args.study in builtin_studies() and not os.path.isfile(args.study):
             from importlib import resources
+
             sys.stdout.write((resources.files("dobtsmc.studies") / f"{args.study}.toml").read_text())
         else:
             with open(args.study, encoding="utf-8") as fh:
@@ -175,11 +214,19 @@ def _sweep(args) -> int:
         return 0
     if args.out is None:
         raise ConfigError("--out", None, "is required to run a sweep: the folder for its results")
-    res = run_study(args.study, args.out, workers=args.workers, dask=args.dask, resume=args.resume,
-                    progress=False if args.no_progress else TqdmProgress(sys.stderr))
+    res = run_study(
+        args.study,
+        args.out,
+        workers=args.workers,
+        dask=args.dask,
+        resume=args.resume,
+        progress=False if args.no_progress else TqdmProgress(sys.stderr),
+    )
     sys.stdout.write(summary_markdown(res.summary, res.study))
-    msg = (f"\n{res.n_runs} runs x {len(res.study.controllers)} controllers "
-           f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s")
+    msg = (
+        f"\n{res.n_runs} runs x {len(res.study.controllers)} controllers "
+        f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s"
+    )
     if res.n_failed:
         msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
     print(msg + f"\nwrote {res.out}")

@@ -23,7 +23,7 @@ class ConfigError(ValueError):
         key_text = str(key) if len(str(key)) <= MAX_SHOWN else shown(str(key))
         allowed_text = str(allowed)
         if len(allowed_text) > 4 * MAX_SHOWN:
-            allowed_text = allowed_text[:4 * MAX_SHOWN] + "..."
+            allowed_text = allowed_text[: 4 * MAX_SHOWN] + "..."
         super().__init__(f"{key_text} = {shown(value)}: {allowed_text}".replace("\n", " "))
 
 

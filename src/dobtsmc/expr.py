@@ -5,6 +5,7 @@ numbers, ``t``, the canonical states ``x1..xn`` and the functions/constants in
 :data:`FUNCTIONS` / :data:`CONSTANTS`.  The checked tree is rewritten into numba
 source (``x1 -> xc[0]``, ``sin -> math.sin``); nothing else is ever executed.
 """
+
 from __future__ import annotations
 
 import ast
@@ -14,11 +15,25 @@ import operator
 from .errors import ConfigError
 
 FUNCTIONS = {
-    "sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "exp": "math.exp",
-    "log": "math.log", "sqrt": "math.sqrt", "tanh": "math.tanh", "sinh": "math.sinh",
-    "cosh": "math.cosh", "atan": "math.atan", "asin": "math.asin", "acos": "math.acos",
-    "atan2": "math.atan2", "abs": "abs", "min": "min", "max": "max", "sign": "sgn",
-    "floor": "math.floor", "ceil": "math.ceil",
+    "sin": "math.sin",
+    "cos": "math.cos",
+    "tan": "math.tan",
+    "exp": "math.exp",
+    "log": "math.log",
+    "sqrt": "math.sqrt",
+    "tanh": "math.tanh",
+    "sinh": "math.sinh",
+    "cosh": "math.cosh",
+    "atan": "math.atan",
+    "asin": "math.asin",
+    "acos": "math.acos",
+    "atan2": "math.atan2",
+    "abs": "abs",
+    "min": "min",
+    "max": "max",
+    "sign": "sgn",
+    "floor": "math.floor",
+    "ceil": "math.ceil",
 }
 CONSTANTS = {"pi": repr(math.pi), "e": repr(math.e)}
 _BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.Mod)
@@ -26,7 +41,7 @@ _BINOPS = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.Mod)
 ARITY = {name: (1, 1) for name in FUNCTIONS}
 ARITY.update({"atan2": (2, 2), "min": (2, None), "max": (2, None)})
 MAX_LENGTH = 10_000  # characters of an expression
-MAX_DEPTH = 200      # nesting of the expression tree (a 2000-term sum is 2000 deep)
+MAX_DEPTH = 200  # nesting of the expression tree (a 2000-term sum is 2000 deep)
 _FOLD_FUNCS = {name: getattr(math, name) for name in FUNCTIONS if hasattr(math, name)}
 _FOLD_FUNCS.update({"abs": abs, "min": min, "max": max, "sign": lambda v: (v > 0) - (v < 0)})
 _UNOPS = (ast.UAdd, ast.USub)
@@ -137,8 +152,12 @@ def compile_expression(key, text, n, consts=None):
             lo, hi = ARITY[node.func.id]
             if len(node.args) < lo or (hi is not None and len(node.args) > hi):
                 need = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
-                raise ConfigError(key, src, f"'{segment(node)}': {node.func.id} takes {need} argument"
-                                            f"{'' if need == '1' else 's'}, not {len(node.args)}")
+                raise ConfigError(
+                    key,
+                    src,
+                    f"'{segment(node)}': {node.func.id} takes {need} argument"
+                    f"{'' if need == '1' else 's'}, not {len(node.args)}",
+                )
             args = [self.visit(a) for a in node.args]
             fn = ast.parse(FUNCTIONS[node.func.id], mode="eval").body
             return _fold(ast.Call(fn, args, []), node, _FOLD_FUNCS[node.func.id], *args)
@@ -169,8 +188,14 @@ def compile_expression(key, text, n, consts=None):
     return "(" + ast.unparse(out.body) + ")"
 
 
-_BINOP_FUNCS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
-                ast.Pow: operator.pow, ast.Mod: operator.mod}
+_BINOP_FUNCS = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+    ast.Mod: operator.mod,
+}
 
 
 def _check_depth(key, src, tree):
@@ -179,6 +204,10 @@ def _check_depth(key, src, tree):
     while stack:
         node, depth = stack.pop()
         if depth > MAX_DEPTH:
-            raise ConfigError(key, src, f"is nested more than {MAX_DEPTH} deep (e.g. a sum of more than "
-                                        f"{MAX_DEPTH} terms); split it or simplify it")
+            raise ConfigError(
+                key,
+                src,
+                f"is nested more than {MAX_DEPTH} deep (e.g. a sum of more than "
+                f"{MAX_DEPTH} terms); split it or simplify it",
+            )
         stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))

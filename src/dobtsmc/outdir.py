@@ -16,6 +16,7 @@ Rules (``dobtsmc simulate`` / ``reproduce``):
   into place on success; on any failure it is removed.  Such folders whose process is
   gone (e.g. killed by SIGKILL) are removed when the next run starts there.
 """
+
 from __future__ import annotations
 
 import errno
@@ -83,13 +84,19 @@ def check_target(out: "str | os.PathLike", *, overwrite: bool = False) -> str:
         entries = sorted(os.listdir(path))
         if entries and not overwrite:
             more = f" and {len(entries) - 3} more" if len(entries) > 3 else ""
-            _fail(shown, f"is not empty (holds {', '.join(entries[:3])}{more}); use --overwrite to replace "
-                         "a previous result folder, or choose another --out")
+            _fail(
+                shown,
+                f"is not empty (holds {', '.join(entries[:3])}{more}); use --overwrite to replace "
+                "a previous result folder, or choose another --out",
+            )
         if entries:
             foreign = _foreign_entries(path, entries)
             if foreign:
-                _fail(shown, f"holds {', '.join(foreign[:3])}, which dobtsmc did not write there; --overwrite "
-                             "replaces only a previous result folder -- move it away yourself")
+                _fail(
+                    shown,
+                    f"holds {', '.join(foreign[:3])}, which dobtsmc did not write there; --overwrite "
+                    "replaces only a previous result folder -- move it away yourself",
+                )
     return path
 
 
@@ -195,8 +202,11 @@ class OutputFolder:
         out = []
         for name in sorted(os.listdir(self.tmp)):
             full = os.path.join(self.tmp, name)
-            size = os.path.getsize(full) if not os.path.isdir(full) else sum(
-                os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(full) for f in fs)
+            size = (
+                os.path.getsize(full)
+                if not os.path.isdir(full)
+                else sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(full) for f in fs)
+            )
             out.append((name, size))
         return out
 

@@ -1,4 +1,5 @@
 """Run scenarios to result folders (what ``dobtsmc simulate`` does)."""
+
 from __future__ import annotations
 
 import copy
@@ -39,9 +40,11 @@ def _first_run(scenario, name, log):
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
-        note = (f"compiling the engine for {what} (first run of this plant and controller structure, or the first "
-                "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
-                "afterwards)")
+        note = (
+            f"compiling the engine for {what} (first run of this plant and controller structure, or the first "
+            "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
+            "afterwards)"
+        )
         cached = engine_is_cached(scenario)
         if cached is False:
             log(note)
@@ -67,13 +70,16 @@ def _simulate(scenario, name, cancel=None):
             raise
         raise SimulationDiverged(exc.controller, exc.t, f"{exc.signal}, caused by {cause}") from None
     except ZeroDivisionError:
-        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items()
-                 if "/" in v or "%" in v or "**" in v}
+        where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if "/" in v or "%" in v or "**" in v}
         if scenario.plant.file:
             where["plant.file"] = scenario.plant.file
         key, value = next(iter(where.items())) if len(where) == 1 else ("disturbance", where or scenario.expressions)
-        raise ConfigError(key, value, f"{name}: divided by zero during the run (a denominator reached 0); "
-                                      "guard it, e.g. 1/(t - 1) -> 1/max(abs(t - 1), 1e-9)") from None
+        raise ConfigError(
+            key,
+            value,
+            f"{name}: divided by zero during the run (a denominator reached 0); "
+            "guard it, e.g. 1/(t - 1) -> 1/max(abs(t - 1), 1e-9)",
+        ) from None
 
 
 def _value_at(text, t):
@@ -88,8 +94,14 @@ def _value_at(text, t):
 
     from .expr import CONSTANTS
 
-    ops = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
-           ast.Pow: operator.pow, ast.Mod: operator.mod}
+    ops = {
+        ast.Add: operator.add,
+        ast.Sub: operator.sub,
+        ast.Mult: operator.mul,
+        ast.Div: operator.truediv,
+        ast.Pow: operator.pow,
+        ast.Mod: operator.mod,
+    }
     funcs = {"abs": abs, "min": min, "max": max, "sign": lambda v: float((v > 0) - (v < 0))}
 
     def ev(node):
@@ -198,7 +210,8 @@ def portable_data(data: dict, out: str) -> dict:
     diff = overrides(data)
     desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
     if data["plant"].get("model") != read_builtin(data["base"])["plant"]["model"] and desc == read_builtin(
-            data["base"]).get("description"):  # the base's description does not describe a user plant
+        data["base"]
+    ).get("description"):  # the base's description does not describe a user plant
         desc = f"User plant {data['plant'].get('file', '')}"
     if diff:
         items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
@@ -210,8 +223,9 @@ def portable_data(data: dict, out: str) -> dict:
 
 
 # ----------------------------------------------------------------------------- writing
-def write_results(results: dict, scenario, folder: OutputFolder, *, fmt: str = "parquet", plots: bool = True,
-                  plotter=None) -> dict:
+def write_results(
+    results: dict, scenario, folder: OutputFolder, *, fmt: str = "parquet", plots: bool = True, plotter=None
+) -> dict:
     """Time series, ``metrics.json``, ``scenario.toml`` and plots into ``folder`` (an OutputFolder).
 
     ``fmt``: ``"parquet"`` (default), ``"csv"``, ``"netcdf"`` or ``"none"`` (no time series).
@@ -267,8 +281,17 @@ def _size(n):
         n /= 1000.0
 
 
-def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt: str = "parquet", plots: bool = True,
-                       overwrite: bool = False, log=None) -> dict:
+def simulate_to_folder(
+    source,
+    *,
+    controllers=None,
+    sets=(),
+    out="results",
+    fmt: str = "parquet",
+    plots: bool = True,
+    overwrite: bool = False,
+    log=None,
+) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
     Parameters
@@ -302,6 +325,7 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt:
         with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
             if plots:  # matplotlib is imported (and the figure drawn) in a helper process, on another core
                 from .plotting import PlotProcess
+
                 plotter = PlotProcess()
             results = run_controllers(scenario, controllers, log=log)
             metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
@@ -311,8 +335,10 @@ def simulate_to_folder(source, *, controllers=None, sets=(), out="results", fmt:
             plotter.close()
     if log:
         for name, m in metrics.items():
-            log(f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
-                f"  u_tv {m['u_tv_per_s']:.3g}/s")
+            log(
+                f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
+                f"  u_tv {m['u_tv_per_s']:.3g}/s"
+            )
             for note in m["notes"]:
                 log(f"  note ({name}): {note}")
         total = sum(s for _, s in files)

@@ -6,6 +6,7 @@ A scenario file is TOML.  It may name a built-in ``base`` (``"numerical"``,
 key; VALUE is read as a TOML value, else as a string.  Expressions (disturbances)
 are checked by :mod:`dobtsmc.expr`; nothing is ever evaluated as text.
 """
+
 from __future__ import annotations
 
 import copy
@@ -35,8 +36,9 @@ NOISE_KINDS = ("std", "variance")
 
 @functools.lru_cache(maxsize=None)
 def _builtin_names():
-    return tuple(sorted(p.name[:-5] for p in resources.files("dobtsmc.scenarios").iterdir()
-                  if p.name.endswith(".toml")))
+    return tuple(
+        sorted(p.name[:-5] for p in resources.files("dobtsmc.scenarios").iterdir() if p.name.endswith(".toml"))
+    )
 
 
 def builtin_names() -> list:
@@ -122,8 +124,12 @@ def _set_dotted(tree, key, value, schema):
     for i, part in enumerate(parts[:-1]):
         if not isinstance(sch, dict) or part not in sch or not isinstance(sch[part], dict):
             hint = suggest(part, [k for k, v in sch.items() if isinstance(v, dict)]) if isinstance(sch, dict) else ""
-            raise ConfigError(key, value, f"is not a known key ('{'.'.join(parts[:i + 1])}' is not a table){hint}; "
-                              "see `dobtsmc show` for the keys")
+            raise ConfigError(
+                key,
+                value,
+                f"is not a known key ('{'.'.join(parts[: i + 1])}' is not a table){hint}; "
+                "see `dobtsmc show` for the keys",
+            )
         node = node.setdefault(part, {})
         sch = sch[part]
     last = parts[-1]
@@ -158,8 +164,11 @@ def resolve(source, sets=()) -> dict:
         except OSError as exc:
             raise ConfigError("scenario", str(source), f"cannot be read ({exc.strerror})") from None
         except UnicodeDecodeError as exc:
-            raise ConfigError("scenario", str(source), f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
-                                                       f"position {exc.start}); save it as UTF-8") from None
+            raise ConfigError(
+                "scenario",
+                str(source),
+                f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at position {exc.start}); save it as UTF-8",
+            ) from None
         user = parse_toml_text(text, str(source))
         where = str(source)
         pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
@@ -171,8 +180,12 @@ def resolve(source, sets=()) -> dict:
     else:
         if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
             raise ConfigError("scenario", str(source), "no such file")
-        raise ConfigError("scenario", str(source), f"is neither a file nor a built-in scenario "
-                          f"({', '.join(builtin_names())}){suggest(str(source), builtin_names())}")
+        raise ConfigError(
+            "scenario",
+            str(source),
+            f"is neither a file nor a built-in scenario "
+            f"({', '.join(builtin_names())}){suggest(str(source), builtin_names())}",
+        )
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")
@@ -287,8 +300,11 @@ def load_scenario(source, sets=()) -> Scenario:
     p, pn = registry.plant_params(plant, plant_sec)
     registry.check_x0(plant, x0, p)
     mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
-    if not isinstance(mis, list) or not all(isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= n - 1
-                                            for i in mis) or len(set(mis)) != len(mis):
+    if (
+        not isinstance(mis, list)
+        or not all(isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= n - 1 for i in mis)
+        or len(set(mis)) != len(mis)
+    ):
         raise ConfigError("plant.mismatched_channels", mis, f"must be a list of distinct integers in [1, {n - 1}]")
     channels = tuple(i - 1 for i in mis)
 
@@ -325,9 +341,22 @@ def load_scenario(source, sets=()) -> Scenario:
     if met["settle_until"] != []:
         number("metrics.settle_until", met["settle_until"], positive=True)
 
-    sc = Scenario(data=data, plant=plant, controllers=tuple(run), specs=specs, x0=x0, p=p, pn=pn,
-                  expressions=expressions, switch_on=np.array(on, dtype=np.float64), noise_std=std, quantum=quantum,
-                  dt=dt, t_end=t_end, nsteps=nsteps)
+    sc = Scenario(
+        data=data,
+        plant=plant,
+        controllers=tuple(run),
+        specs=specs,
+        x0=x0,
+        p=p,
+        pn=pn,
+        expressions=expressions,
+        switch_on=np.array(on, dtype=np.float64),
+        noise_std=std,
+        quantum=quantum,
+        dt=dt,
+        t_end=t_end,
+        nsteps=nsteps,
+    )
     check_memory(sc)
     return sc
 
@@ -341,15 +370,37 @@ def _controller_spec(data, kind, n, dt, channels, nphys):
     key = {k: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
     dob, dob2, eso, out = obs["dob"], obs["dob2"], obs["eso"], obs["output"]
     return ControllerSpec(
-        kind=kind, n=n, c=value["c"], alpha=value["alpha"], T=value["T"], gain=value["gain"], Ts=dt,
-        channels=channels, sign=value["sign"], sign_lag=value["sign_lag"], compensate=value["compensate_matched"],
-        dob_L=dob["L"], dob_lambda=dob["lambda"], dob_mu=dob["mu"], eso_a1=eso["a1"], eso_a2=eso["a2"],
-        eso_b=eso["b"], dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
-        eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)), ny=nphys,
-        obs_substeps=obs["substeps"], u_limit=data["plant"]["u_limit"],
-        dob2_L=dob2["L"], dob2_lambda=dob2["lambda"], dob2_mu=dob2["mu"], feedback=value["feedback"],
-        out_L=out["L"], out_lambda=out["lambda"], out_mu=out["mu"],
-        keys=tuple((k if k != "compensate_matched" else "compensate", key[k]) for k in OVERRIDE_KEYS))
+        kind=kind,
+        n=n,
+        c=value["c"],
+        alpha=value["alpha"],
+        T=value["T"],
+        gain=value["gain"],
+        Ts=dt,
+        channels=channels,
+        sign=value["sign"],
+        sign_lag=value["sign_lag"],
+        compensate=value["compensate_matched"],
+        dob_L=dob["L"],
+        dob_lambda=dob["lambda"],
+        dob_mu=dob["mu"],
+        eso_a1=eso["a1"],
+        eso_a2=eso["a2"],
+        eso_b=eso["b"],
+        dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
+        eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
+        ny=nphys,
+        obs_substeps=obs["substeps"],
+        u_limit=data["plant"]["u_limit"],
+        dob2_L=dob2["L"],
+        dob2_lambda=dob2["lambda"],
+        dob2_mu=dob2["mu"],
+        feedback=value["feedback"],
+        out_L=out["L"],
+        out_lambda=out["lambda"],
+        out_mu=out["mu"],
+        keys=tuple((k if k != "compensate_matched" else "compensate", key[k]) for k in OVERRIDE_KEYS),
+    )
 
 
 # ----------------------------------------------------------------------------- size of a run
@@ -362,15 +413,22 @@ def _steps(t_end, dt, substeps):
     ratio = t_end / dt
     if not math.isfinite(ratio) or ratio * substeps > MAX_STEPS:
         work = f"{ratio * substeps:.3g}" if math.isfinite(ratio * substeps) else "too many"
-        raise ConfigError("sim.t_end", t_end, f"with sim.dt = {dt:g} and sim.substeps = {substeps} gives {work} "
-                          f"RK4 steps per controller; at most {MAX_STEPS:.0e}: use a shorter sim.t_end, "
-                          "a larger sim.dt or fewer sim.substeps")
+        raise ConfigError(
+            "sim.t_end",
+            t_end,
+            f"with sim.dt = {dt:g} and sim.substeps = {substeps} gives {work} "
+            f"RK4 steps per controller; at most {MAX_STEPS:.0e}: use a shorter sim.t_end, "
+            "a larger sim.dt or fewer sim.substeps",
+        )
     nsteps = int(round(ratio))
     if abs(ratio - nsteps) > 1e-6:
         lo, hi = math.floor(ratio), math.ceil(ratio)
         options = " or ".join(f"{k * dt:.10g}" for k in (lo, hi) if k >= 1)
-        raise ConfigError("sim.t_end", t_end, f"is not a whole number of samples of sim.dt = {dt:g} "
-                          f"({ratio:.6g} samples); use {options}")
+        raise ConfigError(
+            "sim.t_end",
+            t_end,
+            f"is not a whole number of samples of sim.dt = {dt:g} ({ratio:.6g} samples); use {options}",
+        )
     return nsteps
 
 
@@ -380,8 +438,12 @@ def _check_window(given, w, dt, nsteps, every):
     last = nsteps // every
     first = max(0, math.ceil(w[0] / h - 1e-9))
     if first > last or first * h > w[1] * (1 + 1e-12) + 1e-15:
-        raise ConfigError("metrics.window", given, f"holds no recorded sample of the run [0, {last * h:g}] s "
-                          f"(recorded every {h:g} s); choose [t0, t1] inside the run")
+        raise ConfigError(
+            "metrics.window",
+            given,
+            f"holds no recorded sample of the run [0, {last * h:g}] s "
+            f"(recorded every {h:g} s); choose [t0, t1] inside the run",
+        )
 
 
 def available_memory() -> "int | None":
@@ -423,9 +485,13 @@ def check_memory(scenario: "Scenario", runs: int = 1) -> None:
     every = int(sim["record_every"])
     factor = max(2, math.ceil(need * runs / (0.5 * have)))
     held = f" x {runs} results held" if runs > 1 else ""
-    raise ConfigError("sim.t_end", sim["t_end"], f"with sim.dt = {scenario.dt:g} records {rows} samples x {cols} "
-                      f"signals = {need / 2**30:.3g} GiB{held}; this machine has {have / 2**30:.3g} GiB available: "
-                      f"set sim.record_every = {every * factor} (or more) or a shorter sim.t_end")
+    raise ConfigError(
+        "sim.t_end",
+        sim["t_end"],
+        f"with sim.dt = {scenario.dt:g} records {rows} samples x {cols} "
+        f"signals = {need / 2**30:.3g} GiB{held}; this machine has {have / 2**30:.3g} GiB available: "
+        f"set sim.record_every = {every * factor} (or more) or a shorter sim.t_end",
+    )
 
 
 def _z0list(key, v, N, nch):

@@ -1,4 +1,5 @@
 """A user plant in canonical form (eq. 33): the numerical example written by a user."""
+
 import math
 
 

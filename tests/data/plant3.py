@@ -1,4 +1,5 @@
 """A third-order user plant in the canonical form of eq. (33) (for the design-check tests)."""
+
 import math
 
 

@@ -19,6 +19,7 @@ The bounds ``phi``, ``rho`` and the derivative bound are *measured* on one simul
 bounds.  Where the paper is silent (how fast to sample) the rules below are choices,
 documented in docs/design.md.  The library never prints: :func:`format_table` gives text.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,12 +35,14 @@ from ..scenario import load_scenario, resolve
 PASS, WARN, FAIL, INFO, SKIP = "pass", "warn", "fail", "info", "skipped"
 SAMPLING_PASS = 0.1  # choice: Ts * rate <= 0.1 passes (sample at least 10x faster than the fastest rate)
 SAMPLING_FAIL = 1.0  # choice: Ts * rate > 1 fails (RK4 / Euler stability edges are 2.8 / 2); between: warn
-ALPHA_TOL = 1e-6     # choice: |alpha_k - eq.(37)_k| tolerated (rounding of printed fractions)
-COARSE = 10          # choice: the derivative is also measured at 10x the recorded spacing (smoothness test)
+ALPHA_TOL = 1e-6  # choice: |alpha_k - eq.(37)_k| tolerated (rounding of printed fractions)
+COARSE = 10  # choice: the derivative is also measured at 10x the recorded spacing (smoothness test)
 SUGGEST_MARGIN = 1.25  # choice: suggested bounds are 25 % above the measured ones
-NOTE = ("phi, rho and the derivative bound are measured on this one run (finite differences of the "
-        "recorded true disturbances); they are not proven bounds: other initial states, plants or "
-        "noise can exceed them.")
+NOTE = (
+    "phi, rho and the derivative bound are measured on this one run (finite differences of the "
+    "recorded true disturbances); they are not proven bounds: other initial states, plants or "
+    "noise can exceed them."
+)
 
 
 @dataclass
@@ -69,8 +72,13 @@ class CheckReport:
         return not any(i.status == FAIL for i in self.items)
 
     def to_dict(self) -> dict:
-        return {"scenario": self.scenario, "controller": self.controller, "ok": self.ok, "note": self.note,
-                "checks": [_jsonable(asdict(i)) for i in self.items]}
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "ok": self.ok,
+            "note": self.note,
+            "checks": [_jsonable(asdict(i)) for i in self.items],
+        }
 
 
 def _jsonable(v):
@@ -105,8 +113,11 @@ def controller_keys(data: dict, controller: str) -> dict:
 
 
 def _numbers(key, v, n):
-    if not isinstance(v, list) or len(v) != n or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+    if (
+        not isinstance(v, list)
+        or len(v) != n
+        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    ):
         raise ConfigError(key, v, f"must be a list of {n} finite numbers")
     return [float(x) for x in v]
 
@@ -119,16 +130,32 @@ def hurwitz_item(key: str, c: list) -> CheckItem:
     margin = float(-roots.real.max())
     zeta = [float(-r.real / abs(r)) if abs(r) > 0 else float("nan") for r in roots]
     shown = [_fmt_root(r) for r in roots]
-    meas = {"key": key, "c": c, "roots": shown, "damping": [round(z, 4) for z in zeta],
-            "fastest_rate": float(np.abs(roots).max()), "margin": margin}
+    meas = {
+        "key": key,
+        "c": c,
+        "roots": shown,
+        "damping": [round(z, 4) for z in zeta],
+        "fastest_rate": float(np.abs(roots).max()),
+        "margin": margin,
+    }
     if margin > 0:
-        return CheckItem("hurwitz", PASS, f"{key} = {c}: roots {', '.join(shown)} (all Re < 0; "
-                                          f"margin {margin:.4g} = -max Re)", meas, margin)
+        return CheckItem(
+            "hurwitz",
+            PASS,
+            f"{key} = {c}: roots {', '.join(shown)} (all Re < 0; margin {margin:.4g} = -max Re)",
+            meas,
+            margin,
+        )
     omega = abs(c[0]) ** (1.0 / n) if c[0] != 0 else 1.0
     sug = pole_c(omega, n)
-    return CheckItem("hurwitz", FAIL, f"{key} = {c}: roots {', '.join(shown)}; a root has Re >= 0, "
-                                      "the surface is not stable (not Hurwitz)", meas, margin,
-                     f"{key} = {_fmt_list(sug)}  ((p + {omega:.4g})^{n}: same c_1, all roots at -{omega:.4g})")
+    return CheckItem(
+        "hurwitz",
+        FAIL,
+        f"{key} = {c}: roots {', '.join(shown)}; a root has Re >= 0, the surface is not stable (not Hurwitz)",
+        meas,
+        margin,
+        f"{key} = {_fmt_list(sug)}  ((p + {omega:.4g})^{n}: same c_1, all roots at -{omega:.4g})",
+    )
 
 
 def pole_c(omega: float, n: int) -> list:
@@ -143,18 +170,36 @@ def alpha_item(key: str, alpha: list) -> CheckItem:
     bad = [a for a in alpha if not 0 < a < 1]
     meas = {"key": key, "alpha": alpha}
     if bad:
-        return CheckItem("alpha", FAIL, f"{key} = {alpha}: {bad} outside (0, 1)", meas, None,
-                         f"{key} = {_fmt_list(alpha_eq37(0.6, n))}  (eq. 37 with alpha_n = 0.6)")
+        return CheckItem(
+            "alpha",
+            FAIL,
+            f"{key} = {alpha}: {bad} outside (0, 1)",
+            meas,
+            None,
+            f"{key} = {_fmt_list(alpha_eq37(0.6, n))}  (eq. 37 with alpha_n = 0.6)",
+        )
     want = [float(a) for a in alpha_eq37(alpha[-1], n)]  # eq. (37)
     dev = max(abs(a - w) for a, w in zip(alpha, want))
     meas.update(eq37=want, deviation=dev)
     eq = "eq. (8)" if n == 2 else "eq. (37)"
     if dev <= ALPHA_TOL:
-        return CheckItem("alpha", PASS, f"{key} = {_fmt_list(alpha)} in (0, 1) and as {eq} gives from "
-                                        f"alpha_n = {alpha[-1]:.4g} (deviation {dev:.2g})", meas, ALPHA_TOL - dev)
-    return CheckItem("alpha", FAIL, f"{key} = {_fmt_list(alpha)}: {eq} from alpha_n = {alpha[-1]:.4g} gives "
-                                    f"{_fmt_list(want)} (deviation {dev:.3g})", meas, ALPHA_TOL - dev,
-                     f"{key} = {_fmt_list(want)}")
+        return CheckItem(
+            "alpha",
+            PASS,
+            f"{key} = {_fmt_list(alpha)} in (0, 1) and as {eq} gives from "
+            f"alpha_n = {alpha[-1]:.4g} (deviation {dev:.2g})",
+            meas,
+            ALPHA_TOL - dev,
+        )
+    return CheckItem(
+        "alpha",
+        FAIL,
+        f"{key} = {_fmt_list(alpha)}: {eq} from alpha_n = {alpha[-1]:.4g} gives "
+        f"{_fmt_list(want)} (deviation {dev:.3g})",
+        meas,
+        ALPHA_TOL - dev,
+        f"{key} = {_fmt_list(want)}",
+    )
 
 
 # ----------------------------------------------------------------------------- measured bounds
@@ -171,7 +216,7 @@ def fd_derivative(t: np.ndarray, x: np.ndarray, order: int, jumps=()) -> np.ndar
     if order < 1 or t.size <= order:
         return np.empty(0)
     h = (t[-1] - t[0]) / (t.size - 1)
-    d = np.diff(x, n=order) / h ** order
+    d = np.diff(x, n=order) / h**order
     keep = np.ones(d.size, bool)
     t0, t1 = t[:-order], t[order:]
     for tj in jumps:
@@ -196,8 +241,12 @@ def measured_bounds(result, scenario) -> dict:
 def assumption1_item(bounds: dict) -> CheckItem:
     """Assumption 1 (eq. 2): the measured phi_i, rho_i of every channel (information)."""
     parts = [f"{k}: phi = {v['phi']:.4g}, rho = {v['rho']:.4g}" for k, v in bounds.items()]
-    return CheckItem("assumption1", INFO, "measured sup|d_i| = phi_i, sup|d_i'| = rho_i (eq. 2): " + "; ".join(parts),
-                     {"bounds": bounds})
+    return CheckItem(
+        "assumption1",
+        INFO,
+        "measured sup|d_i| = phi_i, sup|d_i'| = rho_i (eq. 2): " + "; ".join(parts),
+        {"bounds": bounds},
+    )
 
 
 def assumption2_item(result, scenario, spec) -> CheckItem:
@@ -215,15 +264,23 @@ def assumption2_item(result, scenario, spec) -> CheckItem:
         worst = min(worst, m)
         parts.append(f"sup|{lab}^({N - 1})| = {sup:.4g}")
         if sup > 2.0 * coarse:  # a smooth signal gives about the same sup at h and 10 h
-            parts[-1] += (f" (at {COARSE}x the spacing {coarse:.3g}: the value depends on the spacing, the "
-                          f"sampled {lab} is not {N - 1} times differentiable here, e.g. steps of the held u)")
+            parts[-1] += (
+                f" (at {COARSE}x the spacing {coarse:.3g}: the value depends on the spacing, the "
+                f"sampled {lab} is not {N - 1} times differentiable here, e.g. steps of the held u)"
+            )
     txt = f"observer.dob.L = {spec.dob_L:.4g} against {', '.join(parts)} (margin L/measured - 1 = {worst:.3g})"
     if worst >= 0:
         return CheckItem("assumption2", PASS, txt, meas, worst)
     need = max(meas[labels[i]] for i in spec.channels)
-    return CheckItem("assumption2", FAIL, txt + ": L does not bound the derivative", meas, worst,
-                     f"observer.dob.L = {_round_up(SUGGEST_MARGIN * need)}  ({SUGGEST_MARGIN} x the measured bound; "
-                     "a larger L amplifies noise, see docs/design.md)")
+    return CheckItem(
+        "assumption2",
+        FAIL,
+        txt + ": L does not bound the derivative",
+        meas,
+        worst,
+        f"observer.dob.L = {_round_up(SUGGEST_MARGIN * need)}  ({SUGGEST_MARGIN} x the measured bound; "
+        "a larger L amplifies noise, see docs/design.md)",
+    )
 
 
 def gain_item(bounds: dict, scenario, spec) -> CheckItem:
@@ -233,12 +290,20 @@ def gain_item(bounds: dict, scenario, spec) -> CheckItem:
     need = rho + spec.T * phi
     margin = spec.gain / need - 1.0 if need > 0 else math.inf
     meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab}
-    txt = (f"controller gain = {spec.gain:.4g} against rho + T phi = {rho:.4g} + {spec.T:.4g} x {phi:.4g} = "
-           f"{need:.4g} of {lab} (eq. 7 / 23; margin gain/required - 1 = {margin:.3g})")
+    txt = (
+        f"controller gain = {spec.gain:.4g} against rho + T phi = {rho:.4g} + {spec.T:.4g} x {phi:.4g} = "
+        f"{need:.4g} of {lab} (eq. 7 / 23; margin gain/required - 1 = {margin:.3g})"
+    )
     if margin > 0:
         return CheckItem("switching_gain", PASS, txt, meas, margin)
-    return CheckItem("switching_gain", FAIL, txt + ": eta = gain - rho - k_T would not be > 0", meas, margin,
-                     f"controller.gain = {_round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)")
+    return CheckItem(
+        "switching_gain",
+        FAIL,
+        txt + ": eta = gain - rho - k_T would not be > 0",
+        meas,
+        margin,
+        f"controller.gain = {_round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)",
+    )
 
 
 def sampling_item(scenario, spec, c: list) -> CheckItem:
@@ -254,8 +319,10 @@ def sampling_item(scenario, spec, c: list) -> CheckItem:
     name, rate = max(rates.items(), key=lambda kv: kv[1])
     prod = Ts * rate
     meas = {"Ts": Ts, "rates": rates, "fastest": name, "Ts_x_rate": prod}
-    txt = (f"sim.dt = Ts = {Ts:.4g} s; fastest rate {rate:.4g} 1/s ({name}): Ts x rate = {prod:.3g} "
-           f"(pass <= {SAMPLING_PASS}, fail > {SAMPLING_FAIL})")
+    txt = (
+        f"sim.dt = Ts = {Ts:.4g} s; fastest rate {rate:.4g} 1/s ({name}): Ts x rate = {prod:.3g} "
+        f"(pass <= {SAMPLING_PASS}, fail > {SAMPLING_FAIL})"
+    )
     margin = SAMPLING_PASS / prod - 1.0 if prod > 0 else math.inf
     sug = f"sim.dt = {SAMPLING_PASS / rate:.3g}  (Ts x rate = {SAMPLING_PASS})"
     if prod <= SAMPLING_PASS:
@@ -272,21 +339,34 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
     until = settle_until(data, float(result.t[-1]))
     ts = metrics["settle_time_s"]
     meas = {"settle_time_s": ts, "band": band, "until": until}
-    src = ("metrics.settle_until" if data["metrics"]["settle_until"] != []
-           else "the first disturbance switch-on after t = 0" if until < float(result.t[-1]) else "t_end")
+    src = (
+        "metrics.settle_until"
+        if data["metrics"]["settle_until"] != []
+        else "the first disturbance switch-on after t = 0"
+        if until < float(result.t[-1])
+        else "t_end"
+    )
     if not math.isnan(ts):
-        return CheckItem("settle", PASS, f"|x1| <= {band:g} (metrics.settle_band) from t = {ts:.4g} s on, "
-                                         f"checked up to t = {until:.4g} s ({src})", meas)
+        return CheckItem(
+            "settle",
+            PASS,
+            f"|x1| <= {band:g} (metrics.settle_band) from t = {ts:.4g} s on, checked up to t = {until:.4g} s ({src})",
+            meas,
+        )
     m = result.t <= until
     x1 = np.abs(result["x1"][m])
     inside = x1 <= band
     last_in = float(result.t[m][inside][-1]) if inside.any() else None
     meas.update(x1_at_until=float(x1[-1]), min_abs_x1=float(x1.min()), last_inside=last_in)
-    why = (f"NaN: |x1| = {x1[-1]:.3g} > band {band:g} (metrics.settle_band) at t = {until:.4g} s, the end of "
-           f"the settle window [0, {until:.4g}] s ({src}); min |x1| there {x1.min():.3g}"
-           + (f", last inside the band at t = {last_in:.4g} s" if last_in is not None else ", never inside"))
-    sug = ("move the switch-on later, widen metrics.settle_band or set metrics.settle_until; "
-           "or make the surface faster (larger c)")
+    why = (
+        f"NaN: |x1| = {x1[-1]:.3g} > band {band:g} (metrics.settle_band) at t = {until:.4g} s, the end of "
+        f"the settle window [0, {until:.4g}] s ({src}); min |x1| there {x1.min():.3g}"
+        + (f", last inside the band at t = {last_in:.4g} s" if last_in is not None else ", never inside")
+    )
+    sug = (
+        "move the switch-on later, widen metrics.settle_band or set metrics.settle_until; "
+        "or make the surface faster (larger c)"
+    )
     return CheckItem("settle", WARN, why, meas, None, sug)
 
 
@@ -319,13 +399,17 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
     c = _numbers(keys["c"][0], keys["c"][1], n)
     alpha = _numbers(keys["alpha"][0], keys["alpha"][1], n)
     items = [hurwitz_item(keys["c"][0], c)]
-    items.append(alpha_item(keys["alpha"][0], alpha) if controller != "esosmc" else
-                 CheckItem("alpha", SKIP, "ESOSMC uses a linear surface (alpha = 1, eq. 40)"))
+    items.append(
+        alpha_item(keys["alpha"][0], alpha)
+        if controller != "esosmc"
+        else CheckItem("alpha", SKIP, "ESOSMC uses a linear surface (alpha = 1, eq. 40)")
+    )
     name = data.get("name", "scenario")
     if items[0].status == FAIL or any(not 0 < a < 1 for a in alpha):  # what ControllerSpec refuses
         why = "the simulator refuses this c / alpha, so the run-based checks are skipped"
-        items += [CheckItem(k, SKIP, why) for k in ("assumption1", "assumption2", "switching_gain", "sampling",
-                                                     "settle")]
+        items += [
+            CheckItem(k, SKIP, why) for k in ("assumption1", "assumption2", "switching_gain", "sampling", "settle")
+        ]
         return CheckReport(name, controller, items)
     sc = load_scenario(data)
     items += _run_checks(sc, controller, c)
@@ -370,7 +454,7 @@ def _round_up(x):
     if not x > 0 or not math.isfinite(x):
         return x
     e = math.floor(math.log10(x)) - 1
-    return float(math.ceil(x / 10 ** e) * 10 ** e) if e < 0 else int(math.ceil(x / 10 ** e) * 10 ** e)
+    return float(math.ceil(x / 10**e) * 10**e) if e < 0 else int(math.ceil(x / 10**e) * 10**e)
 
 
 def format_table(report: CheckReport) -> str:
@@ -382,8 +466,12 @@ def format_table(report: CheckReport) -> str:
         if i.suggestion and i.status in (FAIL, WARN):
             lines.append(f"  {'':8s} {'':{w}s}  suggest: {i.suggestion}")
     n_fail = sum(i.status == FAIL for i in report.items)
-    lines += ["", f"result: {'all checks pass' if report.ok else f'{n_fail} check(s) fail'} "
-                  "(warnings do not fail; exit code 0 pass, 1 fail, 2 bad input)", "note: " + report.note]
+    lines += [
+        "",
+        f"result: {'all checks pass' if report.ok else f'{n_fail} check(s) fail'} "
+        "(warnings do not fail; exit code 0 pass, 1 fail, 2 bad input)",
+        "note: " + report.note,
+    ]
     return "\n".join(lines) + "\n"
 
 

@@ -1,4 +1,5 @@
 """Performance metrics of one run: settle time, bands, estimation error, chattering, peaks."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -224,8 +225,10 @@ def _settle_end_reason(scenario_data, t_end):
     ons = {k: float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0}
     if ons:
         key = min(ons, key=ons.get)
-        return (f"metrics.settle_until = [] means the first disturbance switch-on after t = 0: "
-                f"disturbance.{key} = {ons[key]:g}; switch-on times of 0 do not end it")
+        return (
+            f"metrics.settle_until = [] means the first disturbance switch-on after t = 0: "
+            f"disturbance.{key} = {ons[key]:g}; switch-on times of 0 do not end it"
+        )
     return "metrics.settle_until = [] and no disturbance switches on after t = 0: the end of the run"
 
 
@@ -255,8 +258,10 @@ def explain_metrics(result, metrics: dict) -> list:
             hint = "the run ends before |x1| settles: a longer sim.t_end or a wider metrics.settle_band"
         else:
             hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
-        notes.append(f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
-                     f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}")
+        notes.append(
+            f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
+            f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
+        )
     win = metrics.get("window_s") or default_window(data, t_end)
     for key, value in metrics.items():
         if key == "settle_time_s" or not isinstance(value, (float, list)):
@@ -264,7 +269,13 @@ def explain_metrics(result, metrics: dict) -> list:
         vals = value if isinstance(value, list) else [value]
         if any(isinstance(v, float) and np.isnan(v) for v in vals):
             n_in = int(window_mask(t, win).sum())
-            why = (f"the metrics window [{win[0]:g}, {win[1]:g}] s holds {n_in} recorded sample"
-                   f"{'' if n_in == 1 else 's'}") if n_in < 2 else "a signal is NaN in the metrics window"
+            why = (
+                (
+                    f"the metrics window [{win[0]:g}, {win[1]:g}] s holds {n_in} recorded sample"
+                    f"{'' if n_in == 1 else 's'}"
+                )
+                if n_in < 2
+                else "a signal is NaN in the metrics window"
+            )
             notes.append(f"{key} is NaN: {why}")
     return notes

@@ -21,6 +21,7 @@ metrics, with constraints.  Choices (documented in docs/design.md):
 
 The library never prints: pass ``progress=callable`` to get one line per trial.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -96,8 +97,14 @@ def _dask_mapper(address, workers):
 
     cluster = None
     if address == "local":
-        cluster = distributed.LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None, silence_logs=logging.WARNING)
+        cluster = distributed.LocalCluster(
+            n_workers=workers or _cores(),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.WARNING,
+        )
     elif workers is not None:
         raise ConfigError("--workers", workers, "applies to the local pool and --dask local only")
     try:
@@ -109,6 +116,7 @@ def _dask_mapper(address, workers):
         def mapper(func, chunks):
             futs = client.map(func, list(chunks), pure=False)
             return (f.result() for f in futs)
+
         try:
             yield mapper
         finally:
@@ -168,8 +176,9 @@ def make_sampler(recipe: Recipe, k: int):
             import cmaes  # noqa: F401
         except ImportError:
             raise ConfigError("sampler", "cmaes", "needs the cmaes package: pip install 'dobtsmc[tune]'") from None
-        return optuna.samplers.CmaEsSampler(seed=s, n_startup_trials=recipe.startup_trials,
-                                            warn_independent_sampling=False)
+        return optuna.samplers.CmaEsSampler(
+            seed=s, n_startup_trials=recipe.startup_trials, warn_independent_sampling=False
+        )
     return optuna.samplers.TPESampler(seed=s, n_startup_trials=recipe.startup_trials)
 
 
@@ -238,8 +247,9 @@ def _prepare_out(recipe, out, resume):
     rpath, db = os.path.join(out, "recipe.toml"), os.path.join(out, "tune.db")
     exists = os.path.isfile(rpath) or os.path.isfile(db)
     if exists and not resume:
-        raise ConfigError("--out", out, "already holds a tuning (tune.db); continue it with --resume or choose "
-                                        "another folder")
+        raise ConfigError(
+            "--out", out, "already holds a tuning (tune.db); continue it with --resume or choose another folder"
+        )
     import tomli_w
 
     mine = recipe.to_dict()
@@ -255,8 +265,17 @@ def _prepare_out(recipe, out, resume):
     return out
 
 
-def run_tune(recipe, out, *, trials: int | None = None, workers=None, dask: str | None = None,
-             resume: bool = False, seed: int | None = None, progress=None) -> TuneResult:
+def run_tune(
+    recipe,
+    out,
+    *,
+    trials: int | None = None,
+    workers=None,
+    dask: str | None = None,
+    resume: bool = False,
+    seed: int | None = None,
+    progress=None,
+) -> TuneResult:
     """Tune ``recipe`` into ``out`` until ``trials`` COMPLETE trials exist.
 
     Parameters
@@ -274,8 +293,11 @@ def run_tune(recipe, out, *, trials: int | None = None, workers=None, dask: str 
     progress : callable, optional
         Called with one line of text per trial.
     """
-    recipe = recipe if isinstance(recipe, Recipe) and seed is None else load_recipe(
-        recipe.to_dict() if isinstance(recipe, Recipe) else recipe, seed=seed)
+    recipe = (
+        recipe
+        if isinstance(recipe, Recipe) and seed is None
+        else load_recipe(recipe.to_dict() if isinstance(recipe, Recipe) else recipe, seed=seed)
+    )
     n_req = int(trials) if trials is not None else recipe.trials
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
@@ -314,8 +336,9 @@ def _tune(recipe, out, n_req, workers, dask, say):
     from .tune_output import write_outputs
 
     best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
-    return TuneResult(out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing,
-                      validation=validation)
+    return TuneResult(
+        out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
+    )
 
 
 def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
@@ -332,17 +355,32 @@ def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
             sc = score(recipe, run_values(res.table, recipe.controller), base_vals)
             busy = res.busy_s
         except ConfigError as exc:  # a design the scenario refuses (e.g. a gain the spec rejects)
-            sc = {"value": recipe.penalty * (1 + 2 * VIOLATION_CAP), "objective": math.inf, "feasible": False,
-                  "terms": {}, "constraints": {}, "n_runs": 0, "n_failed": 0, "invalid": str(exc)}
+            sc = {
+                "value": recipe.penalty * (1 + 2 * VIOLATION_CAP),
+                "objective": math.inf,
+                "feasible": False,
+                "terms": {},
+                "constraints": {},
+                "n_runs": 0,
+                "n_failed": 0,
+                "invalid": str(exc),
+            }
             busy = 0.0
     except BaseException:
         study.tell(trial, state=optuna.trial.TrialState.FAIL)  # Ctrl-C or a bug: keep nothing half-done
         study.enqueue_trial(trial.params, skip_if_exists=False)
         raise
     tc = time.perf_counter()
-    attrs = {"terms": _finite(sc["terms"]), "constraints": _finite(sc["constraints"]), "feasible": sc["feasible"],
-             "n_runs": sc["n_runs"], "n_failed": sc["n_failed"], "eval_s": tc - tb, "busy_s": busy,
-             "invalid": sc.get("invalid", "")}
+    attrs = {
+        "terms": _finite(sc["terms"]),
+        "constraints": _finite(sc["constraints"]),
+        "feasible": sc["feasible"],
+        "n_runs": sc["n_runs"],
+        "n_failed": sc["n_failed"],
+        "eval_s": tc - tb,
+        "busy_s": busy,
+        "invalid": sc.get("invalid", ""),
+    }
     trial.set_user_attr("score", attrs)  # one storage write
     study.tell(trial, sc["value"])
     td = time.perf_counter()
@@ -351,8 +389,10 @@ def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
     timing["tell_s"] += td - tc
     timing["busy_s"] += busy
     timing["trials"] += 1
-    say(f"trial {trial.number} ({k + 1}/{n_req}): value {sc['value']:.5g}{'' if sc['feasible'] else ' (infeasible)'}"
-        f", {sc['n_failed']} failed runs, {tc - tb:.2f} s")
+    say(
+        f"trial {trial.number} ({k + 1}/{n_req}): value {sc['value']:.5g}{'' if sc['feasible'] else ' (infeasible)'}"
+        f", {sc['n_failed']} failed runs, {tc - tb:.2f} s"
+    )
 
 
 def _finite(d):
@@ -367,8 +407,11 @@ def _validate(recipe, study, out, runner):
     for name, sets, folder in (("base", [], "base"), ("best", recipe.sets(best.params), f"trial-{best.number:05d}")):
         t = time.perf_counter()
         res = evaluate(recipe, sets, os.path.join(out, "validate", folder), runner, study=st)
-        out_v[name] = {"values": run_values(res.table, recipe.controller), "wall_s": time.perf_counter() - t,
-                       "folder": folder}
+        out_v[name] = {
+            "values": run_values(res.table, recipe.controller),
+            "wall_s": time.perf_counter() - t,
+            "folder": folder,
+        }
     out_v["seed"], out_v["samples"] = st.seed, st.samples
     return out_v
 
@@ -381,6 +424,7 @@ def cli_tune(args) -> int:
 
     if args.init is not None:
         from .tune_recipe import init_recipe
+
         sys.stdout.write(init_recipe(args.init))
         return 0
     if args.recipe is None:
@@ -392,8 +436,16 @@ def cli_tune(args) -> int:
     optuna = _optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     say = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    res = run_tune(args.recipe, args.out, trials=args.trials, workers=args.workers, dask=args.dask,
-                   resume=args.resume, seed=args.seed, progress=say)
+    res = run_tune(
+        args.recipe,
+        args.out,
+        trials=args.trials,
+        workers=args.workers,
+        dask=args.dask,
+        resume=args.resume,
+        seed=args.seed,
+        progress=say,
+    )
     sys.stdout.write(open(os.path.join(res.out, "report.md")).read())
     print(f"\nwrote {res.out}")
     return 0

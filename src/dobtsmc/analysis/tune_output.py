@@ -1,4 +1,5 @@
 """Outputs of a tuning: trials.parquet, best.toml, history / importance plots, report.md."""
+
 from __future__ import annotations
 
 import json
@@ -47,8 +48,7 @@ def write_trials(rows: list, path: str):
     for r in rows:
         keys += [k for k in r if k not in keys]
     cols = {k: [r.get(k) for r in rows] for k in keys}
-    table = pa.table({k: pa.array(v, type=pa.string() if k in ("state", "invalid") else None)
-                      for k, v in cols.items()})
+    table = pa.table({k: pa.array(v, type=pa.string() if k in ("state", "invalid") else None) for k, v in cols.items()})
     atomic_write(path, lambda tmp: pq.write_table(table, tmp), suffix=".tmp")
     return table
 
@@ -56,9 +56,11 @@ def write_trials(rows: list, path: str):
 def best_scenario_text(recipe, params: dict) -> str:
     """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``."""
     sc = load_scenario(recipe.scenario, recipe.sets(params))
-    head = (f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n"
-            + "".join(f"#   {k} = {v!r}\n" for k, v in params.items())
-            + "# Run as is: dobtsmc simulate best.toml --out results\n")
+    head = (
+        f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n"
+        + "".join(f"#   {k} = {v!r}\n" for k, v in params.items())
+        + "# Run as is: dobtsmc simulate best.toml --out results\n"
+    )
     return head + sc.to_toml()
 
 
@@ -99,15 +101,22 @@ def importances(recipe, study, rows: list) -> tuple:
 
             import optuna
 
-            feasible = [t for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE"
-                        and (t.user_attrs.get("score") or {}).get("feasible")]
+            feasible = [
+                t
+                for t in study.get_trials(deepcopy=False)
+                if t.state.name == "COMPLETE" and (t.user_attrs.get("score") or {}).get("feasible")
+            ]
             view = optuna.create_study(direction="minimize")  # in memory: the feasible trials only
             view.add_trials(feasible)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 imp = optuna.importance.get_param_importances(
-                    view, evaluator=optuna.importance.PedAnovaImportanceEvaluator())
-            return "optuna.importance.PedAnovaImportanceEvaluator on the feasible trials (fANOVA needs scikit-learn)", dict(imp)
+                    view, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
+                )
+            return (
+                "optuna.importance.PedAnovaImportanceEvaluator on the feasible trials (fANOVA needs scikit-learn)",
+                dict(imp),
+            )
         except Exception as exc:  # noqa: BLE001 - fall back below, and say so
             fallback = f"|Spearman rho| with log(value) (optuna.importance failed: {type(exc).__name__})"
     else:
@@ -151,8 +160,13 @@ def _summary_stats(values, where=()):
     out = {}
     for metric, stat in SUMMARY:
         if metric in values:
-            t = Term(metric, "quantile" if stat.startswith("q") else stat, float(stat[1:]) if stat[0] == "q" else 0.5,
-                     1.0, where=where)
+            t = Term(
+                metric,
+                "quantile" if stat.startswith("q") else stat,
+                float(stat[1:]) if stat[0] == "q" else 0.5,
+                1.0,
+                where=where,
+            )
             out[f"{stat}({metric})"] = statistic(t, selected(t, values))
     v = selected(Term("x1_band_abs", "max", 0.5, 1.0, where=where), values) if "x1_band_abs" in values else []
     out["runs with x1_band_abs > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
@@ -210,40 +224,65 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     return best, base
 
 
-def report_markdown(recipe, best_t, best: dict, base: dict, best_vals: dict, base_vals: dict, timing: dict,
-                    validation: dict, method: str, imp: dict, rows: list) -> str:
+def report_markdown(
+    recipe,
+    best_t,
+    best: dict,
+    base: dict,
+    best_vals: dict,
+    base_vals: dict,
+    timing: dict,
+    validation: dict,
+    method: str,
+    imp: dict,
+    rows: list,
+) -> str:
     """The text of report.md."""
     n_done = sum(r["state"] == "COMPLETE" for r in rows)
     n_fail = sum(r["state"] == "FAIL" for r in rows)
-    lines = [f"# Tuning {recipe.name}: best design vs base", "", recipe.description, "",
-             f"{n_done} complete trials ({n_fail} interrupted and re-run), sampler {recipe.sampler}, seed "
-             f"{recipe.seed}; robustness set: {recipe.study.n_runs} runs of {recipe.controller} (study seed "
-             f"{recipe.study.seed}). Best: trial {best_t.number}, value {best['value']:.5g}"
-             f" ({'feasible' if best['feasible'] else 'INFEASIBLE: no trial met every constraint'}).", "",
-             "## Parameters", ""]
+    lines = [
+        f"# Tuning {recipe.name}: best design vs base",
+        "",
+        recipe.description,
+        "",
+        f"{n_done} complete trials ({n_fail} interrupted and re-run), sampler {recipe.sampler}, seed "
+        f"{recipe.seed}; robustness set: {recipe.study.n_runs} runs of {recipe.controller} (study seed "
+        f"{recipe.study.seed}). Best: trial {best_t.number}, value {best['value']:.5g}"
+        f" ({'feasible' if best['feasible'] else 'INFEASIBLE: no trial met every constraint'}).",
+        "",
+        "## Parameters",
+        "",
+    ]
     prow = []
     for e in recipe.space:
         from .tune_recipe import get_key
+
         bv = get_key(recipe.scenario, e.key)
         bv = bv[e.index] if e.index is not None else bv
-        shown = ("1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha"
-                 else json.dumps(bv))
+        shown = (
+            "1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha" else json.dumps(bv)
+        )
         prow.append([e.label, shown, best_t.params[e.label]])
     lines += _table(prow, ["parameter", "base", "best"])
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
     orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]
     orow += [[f"constraint {k}", base["constraints"].get(k), v] for k, v in best["constraints"].items()]
-    orow += [["objective", base["objective"], best["objective"]], ["feasible", str(base["feasible"]),
-                                                                    str(best["feasible"])]]
+    orow += [
+        ["objective", base["objective"], best["objective"]],
+        ["feasible", str(base["feasible"]), str(best["feasible"])],
+    ]
     lines += _table(orow, ["", "base", "best"])
     lines += ["", "## Summary (robustness set)"] + _summary_tables(recipe, base_vals, best_vals)
     if validation:
-        lines += ["", f"## Fresh validation set: {validation['samples']} samples per grid value, study seed "
-                      f"{validation['seed']}"]
+        lines += [
+            "",
+            f"## Fresh validation set: {validation['samples']} samples per grid value, study seed {validation['seed']}",
+        ]
         lines += _summary_tables(recipe, validation["base"]["values"], validation["best"]["values"])
     lines += ["", "## Parameter importance", "", f"Method: {method}.", ""]
-    lines += _table([[k, v] for k, v in sorted(imp.items(), key=lambda kv: -np.nan_to_num(kv[1]))],
-                    ["parameter", "importance"])
+    lines += _table(
+        [[k, v] for k, v in sorted(imp.items(), key=lambda kv: -np.nan_to_num(kv[1]))], ["parameter", "importance"]
+    )
     lines += ["", "## Timing (this call)", ""] + _timing_lines(timing)
     lines += ["", "Bounds and results are measured on the runs of the set; they are not proofs.", ""]
     return "\n".join(lines)
@@ -254,10 +293,14 @@ def _timing_lines(tm):
         return ["No trial ran in this call."]
     loop = tm["loop_s"]
     over = tm["ask_s"] + tm["tell_s"]
-    rows = [["trials run", tm["trials"]], ["workers", tm["workers"]],
-            ["wall of the trial loop (s)", loop], ["trials per minute", 60.0 * tm["trials"] / loop],
-            ["optimiser + storage (ask + tell) / loop", over / loop],
-            ["trial evaluation (run_study: runs, parts, summary) / loop", tm["eval_s"] / loop],
-            ["worker time in runs / (workers x loop)", tm["busy_s"] / (tm["workers"] * loop)],
-            ["wall incl. the base set and executor start (s)", tm["wall_s"]]]
+    rows = [
+        ["trials run", tm["trials"]],
+        ["workers", tm["workers"]],
+        ["wall of the trial loop (s)", loop],
+        ["trials per minute", 60.0 * tm["trials"] / loop],
+        ["optimiser + storage (ask + tell) / loop", over / loop],
+        ["trial evaluation (run_study: runs, parts, summary) / loop", tm["eval_s"] / loop],
+        ["worker time in runs / (workers x loop)", tm["busy_s"] / (tm["workers"] * loop)],
+        ["wall incl. the base set and executor start (s)", tm["wall_s"]],
+    ]
     return _table(rows, ["", ""])

@@ -46,6 +46,7 @@ A recipe is a base scenario, a controller, a search space, a robustness set (a s
 
 Configuration is data: nothing is evaluated.  Errors name the entry (exit code 2).
 """
+
 from __future__ import annotations
 
 import copy
@@ -63,8 +64,23 @@ from ..scenario import builtin_names, load_scenario, resolve
 from ..validate import finite, integer
 from .check import pole_c
 
-RECIPE_KEYS = ("name", "description", "base", "scenario", "set", "controller", "seed", "trials", "sampler",
-               "startup_trials", "space", "start", "robustness", "objective", "validate")
+RECIPE_KEYS = (
+    "name",
+    "description",
+    "base",
+    "scenario",
+    "set",
+    "controller",
+    "seed",
+    "trials",
+    "sampler",
+    "startup_trials",
+    "space",
+    "start",
+    "robustness",
+    "objective",
+    "validate",
+)
 SPACE_KEYS = ("key", "index", "kind", "low", "high", "log", "int")
 SPACE_KINDS = ("value", "pole", "scale", "alpha")
 ROBUST_KEYS = ("seed", "samples", "common_draws", "grid", "random", "metrics", "chunk")
@@ -130,8 +146,14 @@ class SpaceEntry:
         return [(self.key, v)]
 
     def to_dict(self) -> dict:
-        d = {"key": self.key, "kind": self.kind, "low": self.low, "high": self.high, "log": self.log,
-             "int": self.integer}
+        d = {
+            "key": self.key,
+            "kind": self.kind,
+            "low": self.low,
+            "high": self.high,
+            "log": self.log,
+            "int": self.integer,
+        }
         if self.index is not None:
             d["index"] = self.index
         return d
@@ -197,8 +219,11 @@ def _space_entry(j, e, data):
     if kind == "alpha" and not (isinstance(base, list) and index is None):
         raise ConfigError(f"{where}.kind", kind, "alpha applies to a whole list of exponents (e.g. controller.alpha)")
     if kind == "alpha" and not (0 < low and high < 1):
-        raise ConfigError(f"{where}.{'low' if low <= 0 else 'high'}", low if low <= 0 else high,
-                          "must lie in (0, 1): alpha_n of eq. (37)")
+        raise ConfigError(
+            f"{where}.{'low' if low <= 0 else 'high'}",
+            low if low <= 0 else high,
+            "must lie in (0, 1): alpha_n of eq. (37)",
+        )
     if index is not None and not (isinstance(base, list) and index < len(base)):
         raise ConfigError(f"{where}.index", index, "must index an element of the key's list value")
     entry = SpaceEntry(key, index, kind, low, high, log, integer)
@@ -312,10 +337,19 @@ class Recipe:
         obj = {"terms": [_term_dict(t) for t in self.terms], "penalty": self.penalty}
         if self.constraints:
             obj["constraints"] = [_term_dict(t) for t in self.constraints]
-        d = {"name": self.name, "description": self.description, "controller": self.controller, "seed": self.seed,
-             "trials": self.trials, "sampler": self.sampler, "startup_trials": self.startup_trials,
-             "space": [e.to_dict() for e in self.space], "robustness": copy.deepcopy(self.robustness),
-             "objective": obj, "scenario": copy.deepcopy(self.scenario)}
+        d = {
+            "name": self.name,
+            "description": self.description,
+            "controller": self.controller,
+            "seed": self.seed,
+            "trials": self.trials,
+            "sampler": self.sampler,
+            "startup_trials": self.startup_trials,
+            "space": [e.to_dict() for e in self.space],
+            "robustness": copy.deepcopy(self.robustness),
+            "objective": obj,
+            "scenario": copy.deepcopy(self.scenario),
+        }
         if self.validate:
             d["validate"] = dict(self.validate)
         if self.start:
@@ -398,12 +432,24 @@ def load_recipe(source, *, seed: int | None = None) -> Recipe:
     validate = _validate(raw.get("validate", {}))
     start = _start(raw.get("start", []), entries)
     name = raw.get("name", "tune" if isinstance(source, dict) else os.path.splitext(os.path.basename(str(source)))[0])
-    return Recipe(name=str(name), description=str(raw.get("description", "")), scenario=data, controller=controller,
-                  seed=_int("--seed", seed, 0) if seed is not None else _int("seed", raw.get("seed", 0), 0),
-                  trials=_int("trials", raw.get("trials", 20), 1), sampler=sampler,
-                  startup_trials=_int("startup_trials", raw.get("startup_trials", 10), 1), space=entries,
-                  robustness=robust, study=study, terms=terms, constraints=constraints, penalty=penalty,
-                  validate=validate, start=start)
+    return Recipe(
+        name=str(name),
+        description=str(raw.get("description", "")),
+        scenario=data,
+        controller=controller,
+        seed=_int("--seed", seed, 0) if seed is not None else _int("seed", raw.get("seed", 0), 0),
+        trials=_int("trials", raw.get("trials", 20), 1),
+        sampler=sampler,
+        startup_trials=_int("startup_trials", raw.get("startup_trials", 10), 1),
+        space=entries,
+        robustness=robust,
+        study=study,
+        terms=terms,
+        constraints=constraints,
+        penalty=penalty,
+        validate=validate,
+        start=start,
+    )
 
 
 def _robustness(rob, data, controller, name):
@@ -443,8 +489,11 @@ def _objective(obj, study):
                 raise ConfigError(f"objective.{part}[{j}].metric", t.metric, f"must be one of {', '.join(known)}")
             for k, _ in t.where:
                 if k not in study.param_labels:
-                    raise ConfigError(f"objective.{part}[{j}].where", k, "must name a varied parameter of the set "
-                                                                         f"({', '.join(study.param_labels) or 'none'})")
+                    raise ConfigError(
+                        f"objective.{part}[{j}].where",
+                        k,
+                        f"must name a varied parameter of the set ({', '.join(study.param_labels) or 'none'})",
+                    )
         out.append(terms)
     penalty = _num("objective.penalty", obj.get("penalty", DEFAULT_PENALTY))
     if not penalty > 0:
@@ -468,8 +517,12 @@ def _start(start, entries):
             x = p[label]
             ok = (isinstance(x, int) if e.integer else isinstance(x, (int, float))) and not isinstance(x, bool)
             if not ok or not e.low <= x <= e.high:
-                raise ConfigError(f"start[{j}].{label}", x, f"must be {'an integer' if e.integer else 'a number'} "
-                                                            f"in [{e.low:g}, {e.high:g}] (the space's range)")
+                raise ConfigError(
+                    f"start[{j}].{label}",
+                    x,
+                    f"must be {'an integer' if e.integer else 'a number'} "
+                    f"in [{e.low:g}, {e.high:g}] (the space's range)",
+                )
         out.append({label: (int(p[label]) if by_label[label].integer else float(p[label])) for label in by_label})
     return tuple(out)
 
@@ -482,7 +535,10 @@ def _validate(v):
             raise ConfigError(f"validate.{k}", v[k], "is not a validate key; allowed: seed, samples")
     if not v:
         return {}
-    return {"seed": _int("validate.seed", v.get("seed", 1), 0), "samples": _int("validate.samples", v.get("samples", 100), 1)}
+    return {
+        "seed": _int("validate.seed", v.get("seed", 1), 0),
+        "samples": _int("validate.samples", v.get("samples", 100), 1),
+    }
 
 
 # ----------------------------------------------------------------------------- --init
@@ -501,21 +557,34 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     ctl, dob = d["controller"], d["observer"]["dob"]
     omega = abs(float(ctl["c"][0])) ** (1.0 / n)
     src = os.path.abspath(scenario) if os.path.isfile(str(scenario)) else str(scenario)
-    space = [{"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
-             {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
-             {"key": "controller.c", "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True}]
+    space = [
+        {"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
+        {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
+        {"key": "controller.c", "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
+    ]
     if controller == "dobtsmc":
-        space += [{"key": "observer.dob.L", "low": dob["L"] / 10, "high": dob["L"] * 10, "log": True},
-                  {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True}]
+        space += [
+            {"key": "observer.dob.L", "low": dob["L"] / 10, "high": dob["L"] * 10, "log": True},
+            {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},
+        ]
     rnd = [{"key": "plant.x0[0]", "distribution": "uniform", "low": 0.5, "high": 1.5, "apply": "scale"}]
     if np.any(sc.noise_std > 0):
         rnd.append({"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1, "integer": True})
-    rec = {"name": f"{sc.name}-tune", "description": f"starting recipe for {sc.name} (dobtsmc tune --init)",
-           "base": src, "controller": controller, "trials": 40, "seed": 0, "sampler": "tpe", "space": space,
-           "robustness": {"seed": 1, "samples": 20, "random": rnd},
-           "objective": {"terms": [{"metric": "x1_band_abs", "stat": "quantile", "q": 0.95}],
-                         "constraints": []}}
+    rec = {
+        "name": f"{sc.name}-tune",
+        "description": f"starting recipe for {sc.name} (dobtsmc tune --init)",
+        "base": src,
+        "controller": controller,
+        "trials": 40,
+        "seed": 0,
+        "sampler": "tpe",
+        "space": space,
+        "robustness": {"seed": 1, "samples": 20, "random": rnd},
+        "objective": {"terms": [{"metric": "x1_band_abs", "stat": "quantile", "q": 0.95}], "constraints": []},
+    }
     text = tomli_w.dumps({k: v for k, v in rec.items()})
-    head = ("# Starting recipe written by `dobtsmc tune --init`; edit the ranges, the set and the objective.\n"
-            "# Run: dobtsmc tune THIS.toml --out tune-out   (docs/design.md)\n")
+    head = (
+        "# Starting recipe written by `dobtsmc tune --init`; edit the ranges, the set and the objective.\n"
+        "# Run: dobtsmc tune THIS.toml --out tune-out   (docs/design.md)\n"
+    )
     return head + text

@@ -3,6 +3,7 @@
 Shared by the optimiser (:mod:`dobtsmc.analysis.tune`) and its report
 (:mod:`dobtsmc.analysis.tune_output`), so neither imports the other.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,8 +28,10 @@ def run_values(table, controller: str) -> dict:
         else:
             base = m.rsplit("_", 1)[0]
             lo, hi = [cols[f"{base}_lo"][i] for i in idx], [cols[f"{base}_hi"][i] for i in idx]
-            v = [None if a is None or b is None else (b - a if m.endswith("_width") else max(abs(a), abs(b)))
-                 for a, b in zip(lo, hi)]
+            v = [
+                None if a is None or b is None else (b - a if m.endswith("_width") else max(abs(a), abs(b)))
+                for a, b in zip(lo, hi)
+            ]
         out[m] = [x if good else None for x, good in zip(v, ok)]
     out["_params"] = {k: [cols[k][i] for i in idx] for k in names}  # every column, for Term.where
     out["_n"] = len(idx)
@@ -77,8 +80,15 @@ def score(recipe: Recipe, values: dict, base_values: dict | None = None) -> dict
             viol += min(VIOLATION_CAP, rel)
     feasible = finite and viol == 0
     value = obj if feasible else recipe.penalty * (1.0 + viol + (0 if finite else VIOLATION_CAP))
-    return {"value": float(value), "objective": float(obj), "feasible": bool(feasible), "terms": terms,
-            "constraints": cons, "n_runs": values["_n"], "n_failed": values["_failed"]}
+    return {
+        "value": float(value),
+        "objective": float(obj),
+        "feasible": bool(feasible),
+        "terms": terms,
+        "constraints": cons,
+        "n_runs": values["_n"],
+        "n_failed": values["_failed"],
+    }
 
 
 # ----------------------------------------------------------------------------- optuna

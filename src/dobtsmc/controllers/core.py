@@ -35,6 +35,7 @@ structure (here the numerical example: n = 2, channel 1) and the plant's nominal
 model; :mod:`dobtsmc.controllers.kernel` generates a module for each structure with its
 own block (a test checks this one equals what layout.py writes).
 """
+
 import math  # noqa: F401
 
 from numba import njit
@@ -43,6 +44,8 @@ from dobtsmc._math import sgn, spow
 from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
+# the block below is generated, byte for byte, when a module is built from this file: not formatted
+# fmt: off
 # <layout>
 from dobtsmc.plants.canonical import canonical as plant_canonical, f_nom as plant_f, g_nom as plant_g
 N_X = 2
@@ -106,6 +109,7 @@ FEED_STATE = 0
 FEED_OUTPUT = 1
 CHAN = (0,)
 # </layout>
+# fmt: on
 
 
 @njit(cache=True, forceinline=True)

@@ -16,6 +16,7 @@ Examples
 >>> round(u, 6)
 -1.718282
 """
+
 from __future__ import annotations
 
 import math
@@ -77,8 +78,10 @@ class DiscreteController:
             full[0] = arr[0]
             return full
         if arr.shape != (self.layout.ny,):
-            raise ValueError(f"{name}: a measurement of shape {arr.shape}; this controller takes "
-                             f"{self.layout.ny} signals ({', '.join(self._names)})")
+            raise ValueError(
+                f"{name}: a measurement of shape {arr.shape}; this controller takes "
+                f"{self.layout.ny} signals ({', '.join(self._names)})"
+            )
         return arr
 
     def reset(self, y0) -> None:

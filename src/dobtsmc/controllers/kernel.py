@@ -7,6 +7,7 @@ disturbance expressions, not on the true plant's parameters, so changing either 
 rebuilds the deployable controller.  The simulator's engine imports it and inlines its
 functions; :class:`~dobtsmc.controllers.discrete.DiscreteController` calls them directly.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -19,9 +20,18 @@ from importlib import resources
 from .. import __version__
 from .layout import Layout
 
-_PKG_SOURCES = ("_math.py", "observers/dob.py", "observers/eso.py", "controllers/core.py",
-                "plants/canonical.py", "plants/eha.py", "plants/numerical.py", "sim/rawview.py", "sim/loop.py",
-                "sim/exprvm.py")
+_PKG_SOURCES = (
+    "_math.py",
+    "observers/dob.py",
+    "observers/eso.py",
+    "controllers/core.py",
+    "plants/canonical.py",
+    "plants/eha.py",
+    "plants/numerical.py",
+    "sim/rawview.py",
+    "sim/loop.py",
+    "sim/exprvm.py",
+)
 
 
 def package_source(rel: str) -> str:
@@ -58,12 +68,16 @@ def cache_dir() -> str:
 def plant_binding(plant) -> str:
     """Source binding ``plant_canonical``, ``plant_f``, ``plant_g`` (and the adapter of a canonical plant)."""
     if plant.kind == "physical":
-        return (f"from {plant.module} import canonical as plant_canonical, f_nom as plant_f, "
-                f"g_nom as plant_g, rhs as plant_rhs, canonical_dot as plant_canonical_dot, "
-                f"project as plant_project\n")
+        return (
+            f"from {plant.module} import canonical as plant_canonical, f_nom as plant_f, "
+            f"g_nom as plant_g, rhs as plant_rhs, canonical_dot as plant_canonical_dot, "
+            f"project as plant_project\n"
+        )
     adapter = replace_block(package_source("plants/canonical.py"), "plant", plant.user_binding())
-    return (adapter + "\nplant_canonical, plant_f, plant_g = canonical, f_nom, g_nom\n"
-            "plant_rhs, plant_canonical_dot, plant_project = rhs, canonical_dot, project\n")
+    return (
+        adapter + "\nplant_canonical, plant_f, plant_g = canonical, f_nom, g_nom\n"
+        "plant_rhs, plant_canonical_dot, plant_project = rhs, canonical_dot, project\n"
+    )
 
 
 def kernel_source(layout: Layout, plant) -> str:

@@ -17,6 +17,7 @@ the observed channels and the observer order ``N = n + 1`` (eq. 34).  Everything
 (gains, exponents alpha, the controller kind, the sign source, the sampling period)
 is a runtime value in ``p``: changing it never recompiles.
 """
+
 from __future__ import annotations
 
 import math
@@ -122,9 +123,17 @@ class Layout:
         # f, g, the applied u (held over the sample), and the output observer's rates at the sample
         e = nch * n
         c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_DZ=e + 4, W_SIZE=e + 4 + self.n_out)
-        c.update(MODE_NONE=MODE_NONE, MODE_DOB=MODE_DOB, MODE_ESO=MODE_ESO, N_OBS2=N_OBS2,
-                 SIGN_EXACT=SIGN_EXACT, SIGN_REMARK3=SIGN_REMARK3, SIGN_OBSERVER=SIGN_OBSERVER,
-                 FEED_STATE=FEED_STATE, FEED_OUTPUT=FEED_OUTPUT)
+        c.update(
+            MODE_NONE=MODE_NONE,
+            MODE_DOB=MODE_DOB,
+            MODE_ESO=MODE_ESO,
+            N_OBS2=N_OBS2,
+            SIGN_EXACT=SIGN_EXACT,
+            SIGN_REMARK3=SIGN_REMARK3,
+            SIGN_OBSERVER=SIGN_OBSERVER,
+            FEED_STATE=FEED_STATE,
+            FEED_OUTPUT=FEED_OUTPUT,
+        )
         return c
 
     def python_constants(self) -> str:
@@ -197,30 +206,64 @@ class Layout:
         return np.array(idx + [k["S_INT"]], dtype=np.int64)
 
 
-def build_params(layout: Layout, *, mode: int, sign: int, c, alpha, T: float, gain: float, Ts: float,
-                 obs_substeps: int, eso: tuple, dob_k, dob_mu, z0=None, compensate: bool = False,
-                 u_limit: float = 0.0, dob2_k=(0.0,) * N_OBS2, dob2_mu=(0.0,) * N_OBS2,
-                 feedback: int = FEED_STATE, out_k=None, out_mu=None) -> np.ndarray:
+def build_params(
+    layout: Layout,
+    *,
+    mode: int,
+    sign: int,
+    c,
+    alpha,
+    T: float,
+    gain: float,
+    Ts: float,
+    obs_substeps: int,
+    eso: tuple,
+    dob_k,
+    dob_mu,
+    z0=None,
+    compensate: bool = False,
+    u_limit: float = 0.0,
+    dob2_k=(0.0,) * N_OBS2,
+    dob2_mu=(0.0,) * N_OBS2,
+    feedback: int = FEED_STATE,
+    out_k=None,
+    out_mu=None,
+) -> np.ndarray:
     """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
     k = layout.constants()
     p = np.zeros(k["P_SIZE"])
     n, N = layout.n, layout.N
-    p[k["P_C"]:k["P_C"] + n] = c
-    p[k["P_ALPHA"]:k["P_ALPHA"] + n] = alpha
+    p[k["P_C"] : k["P_C"] + n] = c
+    p[k["P_ALPHA"] : k["P_ALPHA"] + n] = alpha
     fa = math.exp(-T * Ts)
-    values = {"MODE": mode, "SIGN": sign, "LAG": layout.lag, "COMP": float(compensate), "ULIM": u_limit, "T": T, "GAIN": gain, "TS": Ts, "FA": fa, "FB": (1.0 - fa) / T,
-              "FEED": feedback, "OBS_SUB": obs_substeps, "OBS_H": Ts / obs_substeps,
-              "ESO_A1": eso[0], "ESO_A2": eso[1], "ESO_B": eso[2]}
+    values = {
+        "MODE": mode,
+        "SIGN": sign,
+        "LAG": layout.lag,
+        "COMP": float(compensate),
+        "ULIM": u_limit,
+        "T": T,
+        "GAIN": gain,
+        "TS": Ts,
+        "FA": fa,
+        "FB": (1.0 - fa) / T,
+        "FEED": feedback,
+        "OBS_SUB": obs_substeps,
+        "OBS_H": Ts / obs_substeps,
+        "ESO_A1": eso[0],
+        "ESO_A2": eso[1],
+        "ESO_B": eso[2],
+    }
     for name, v in values.items():
         p[k[f"P_{name}"]] = v
-    p[k["P_DOB_K"]:k["P_DOB_K"] + N] = dob_k
-    p[k["P_DOB_MU"]:k["P_DOB_MU"] + N] = dob_mu
-    p[k["P_DOB2_K"]:k["P_DOB2_K"] + N_OBS2] = dob2_k
-    p[k["P_DOB2_MU"]:k["P_DOB2_MU"] + N_OBS2] = dob2_mu
+    p[k["P_DOB_K"] : k["P_DOB_K"] + N] = dob_k
+    p[k["P_DOB_MU"] : k["P_DOB_MU"] + N] = dob_mu
+    p[k["P_DOB2_K"] : k["P_DOB2_K"] + N_OBS2] = dob2_k
+    p[k["P_DOB2_MU"] : k["P_DOB2_MU"] + N_OBS2] = dob2_mu
     if out_k is not None:
-        p[k["P_OUT_K"]:k["P_OUT_K"] + layout.n_out] = out_k
-        p[k["P_OUT_MU"]:k["P_OUT_MU"] + layout.n_out] = out_mu
+        p[k["P_OUT_K"] : k["P_OUT_K"] + layout.n_out] = out_k
+        p[k["P_OUT_MU"] : k["P_OUT_MU"] + layout.n_out] = out_mu
     if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
         p[k["P_Z0_SET"]] = 1.0
-        p[k["P_Z0"]:k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()
+        p[k["P_Z0"] : k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()
     return p

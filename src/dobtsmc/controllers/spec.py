@@ -1,4 +1,5 @@
 """Validated, frozen controller parameters and the eq. (8) / (37) exponent rules."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -9,8 +10,19 @@ import numpy as np
 from .. import validate as v
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
-from .layout import (FEED_OUTPUT, FEED_STATE, MODE_DOB, MODE_ESO, MODE_NONE, N_OBS2, SIGN_EXACT, SIGN_OBSERVER,
-                     SIGN_REMARK3, Layout, build_params)
+from .layout import (
+    FEED_OUTPUT,
+    FEED_STATE,
+    MODE_DOB,
+    MODE_ESO,
+    MODE_NONE,
+    N_OBS2,
+    SIGN_EXACT,
+    SIGN_OBSERVER,
+    SIGN_REMARK3,
+    Layout,
+    build_params,
+)
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
@@ -27,8 +39,6 @@ def output_observer_defaults(n: int) -> tuple:
     if m > len(_LEVANT):
         raise ConfigError("observer.output.lambda", [], f"has no default for n = {n}: give {m} values")
     return tuple(reversed(_LEVANT[:m]))
-
-
 
 
 def alpha_eq37(alpha, n) -> list:
@@ -50,7 +60,7 @@ def alpha_eq37(alpha, n) -> list:
     a[n] = alpha
     for k in range(n, 1, -1):
         a[k - 1] = a[k] * a[k + 1] / (2 * a[k + 1] - a[k])  # eq. (37)
-    return a[1:n + 1]
+    return a[1 : n + 1]
 
 
 def hurwitz_ok(c) -> bool:
@@ -62,23 +72,40 @@ def hurwitz_ok(c) -> bool:
 
 # The configuration key each field is reported under (a scenario's per-controller override
 # ``controller.<kind>.<name>`` is passed in ``ControllerSpec.keys``).
-DEFAULT_KEYS = {"c": "controller.c", "alpha": "controller.alpha", "T": "controller.T", "gain": "controller.gain",
-                "Ts": "sim.dt", "sign": "controller.sign", "channels": "plant.mismatched_channels",
-                "dob_L": "observer.dob.L", "dob_lambda": "observer.dob.lambda", "dob_mu": "observer.dob.mu",
-                "eso_a1": "observer.eso.a1", "eso_a2": "observer.eso.a2", "eso_b": "observer.eso.b",
-                "obs_substeps": "observer.substeps", "sign_lag": "controller.sign_lag",
-                "compensate": "controller.compensate_matched", "u_limit": "plant.u_limit",
-                "dob2_L": "observer.dob2.L", "dob2_lambda": "observer.dob2.lambda", "dob2_mu": "observer.dob2.mu",
-                "feedback": "controller.feedback", "out_lambda": "observer.output.lambda",
-                "out_mu": "observer.output.mu", "out_L": "observer.output.L"}
+DEFAULT_KEYS = {
+    "c": "controller.c",
+    "alpha": "controller.alpha",
+    "T": "controller.T",
+    "gain": "controller.gain",
+    "Ts": "sim.dt",
+    "sign": "controller.sign",
+    "channels": "plant.mismatched_channels",
+    "dob_L": "observer.dob.L",
+    "dob_lambda": "observer.dob.lambda",
+    "dob_mu": "observer.dob.mu",
+    "eso_a1": "observer.eso.a1",
+    "eso_a2": "observer.eso.a2",
+    "eso_b": "observer.eso.b",
+    "obs_substeps": "observer.substeps",
+    "sign_lag": "controller.sign_lag",
+    "compensate": "controller.compensate_matched",
+    "u_limit": "plant.u_limit",
+    "dob2_L": "observer.dob2.L",
+    "dob2_lambda": "observer.dob2.lambda",
+    "dob2_mu": "observer.dob2.mu",
+    "feedback": "controller.feedback",
+    "out_lambda": "observer.output.lambda",
+    "out_mu": "observer.output.mu",
+    "out_L": "observer.output.L",
+}
 
 
 def _check_c(key, c, n):
     c = v.number_list(key, c, n)
     if not all(x > 0 for x in c):
-        raise ConfigError(key, c, f"must be {n} positive numbers with p^{n} + c_{n} p^{n-1} + ... + c_1 Hurwitz")
+        raise ConfigError(key, c, f"must be {n} positive numbers with p^{n} + c_{n} p^{n - 1} + ... + c_1 Hurwitz")
     if not hurwitz_ok(c):
-        raise ConfigError(key, c, f"p^{n} + c_{n} p^{n-1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")
+        raise ConfigError(key, c, f"p^{n} + c_{n} p^{n - 1} + ... + c_1 must be Hurwitz (all roots in Re < 0)")
     return tuple(c)
 
 
@@ -105,12 +132,14 @@ def _check_count(key, x, what):
 
 def _output_gains(default):
     """The output-chain observer's n + 2 lambdas or mus (an empty list: ``default(n)``)."""
+
     def check(key, x, n):
         m = n + 2
         gains = tuple(v.number_list(key, x, None, positive=True)) or default(n)
         if len(gains) != m:
             raise ConfigError(key, gains, f"must be a list of {m} positive numbers")
         return gains
+
     return check
 
 
@@ -124,18 +153,29 @@ def _positive_list(length):
 
 # field -> check(key, value, n) -> the value as stored; in the order they are checked
 _CHECKS = {
-    "c": _check_c, "alpha": _check_alpha, "T": _positive, "gain": _positive, "Ts": _positive,
-    "sign": lambda key, x, n: v.choice(key, x, tuple(SIGN_MODES)), "channels": _check_channels,
-    "dob_L": _positive, "dob_lambda": _positive_list(lambda n: n + 1), "dob_mu": _positive_list(lambda n: n + 1),
-    "eso_a1": _positive, "eso_a2": _positive, "eso_b": _positive,
+    "c": _check_c,
+    "alpha": _check_alpha,
+    "T": _positive,
+    "gain": _positive,
+    "Ts": _positive,
+    "sign": lambda key, x, n: v.choice(key, x, tuple(SIGN_MODES)),
+    "channels": _check_channels,
+    "dob_L": _positive,
+    "dob_lambda": _positive_list(lambda n: n + 1),
+    "dob_mu": _positive_list(lambda n: n + 1),
+    "eso_a1": _positive,
+    "eso_a2": _positive,
+    "eso_b": _positive,
     "obs_substeps": lambda key, x, n: _check_count(key, x, ""),
     "sign_lag": lambda key, x, n: _check_count(key, x, " (samples)"),
     "compensate": lambda key, x, n: v.boolean(key, x),
     "u_limit": lambda key, x, n: v.number(key, x, nonneg=True),
-    "dob2_L": _positive, "dob2_lambda": _positive_list(lambda n: N_OBS2),
+    "dob2_L": _positive,
+    "dob2_lambda": _positive_list(lambda n: N_OBS2),
     "dob2_mu": _positive_list(lambda n: N_OBS2),
     "feedback": lambda key, x, n: v.choice(key, x, tuple(FEEDBACKS)),
-    "out_lambda": _output_gains(output_observer_defaults), "out_mu": _output_gains(lambda n: (1.0,) * (n + 2)),
+    "out_lambda": _output_gains(output_observer_defaults),
+    "out_mu": _output_gains(lambda n: (1.0,) * (n + 2)),
     "out_L": _positive,
 }
 
@@ -239,11 +279,19 @@ class ControllerSpec:
         if self.feedback != "output":
             return
         if self.sign == "exact":
-            raise ConfigError(self._key("sign"), "exact", "needs the true acceleration, which output feedback does "
-                              "not have: use 'remark3' or 'observer' with controller.feedback = 'output'")
+            raise ConfigError(
+                self._key("sign"),
+                "exact",
+                "needs the true acceleration, which output feedback does "
+                "not have: use 'remark3' or 'observer' with controller.feedback = 'output'",
+            )
         if self.compensate:
-            raise ConfigError(self._key("compensate"), True, "must be false with controller.feedback = "
-                              "'output' (the output observer's lumped estimate already carries d_n)")
+            raise ConfigError(
+                self._key("compensate"),
+                True,
+                "must be false with controller.feedback = "
+                "'output' (the output observer's lumped estimate already carries d_n)",
+            )
 
     @property
     def mode(self) -> int:
@@ -260,8 +308,11 @@ class ControllerSpec:
         with np.errstate(over="ignore"):
             k, _, m = dob_coefficients(L, lam, mu)
         if not np.all(np.isfinite(k)):
-            raise ConfigError(self._key(f"{prefix}_L"), L, "with these lambdas gives an infinite gain lambda_j L^(1/(N-j+1)) (eq. 35): "
-                              "use a smaller L or lambda")
+            raise ConfigError(
+                self._key(f"{prefix}_L"),
+                L,
+                "with these lambdas gives an infinite gain lambda_j L^(1/(N-j+1)) (eq. 35): use a smaller L or lambda",
+            )
         return k, m
 
     def _build(self) -> np.ndarray:
@@ -278,11 +329,28 @@ class ControllerSpec:
                 z0[ch, :2] = _z0(self.eso_z0, ch, 2, "observer.eso.z0")
         k2, mu2 = self._gains("dob2")  # eq. (32): the form of eq. (35)
         ko, muo = self._gains("out")  # the output chain: the form of eq. (35)
-        return build_params(self.layout, mode=mode, sign=SIGN_MODES[self.sign], c=self.c, alpha=alpha, T=self.T,
-                            gain=self.gain, Ts=self.Ts, obs_substeps=self.obs_substeps,
-                            eso=(self.eso_a1, self.eso_a2, self.eso_b), dob_k=k, dob_mu=mu, z0=z0,
-                            compensate=self.compensate, u_limit=float(self.u_limit), dob2_k=k2, dob2_mu=mu2,
-                            feedback=FEEDBACKS[self.feedback], out_k=ko, out_mu=muo)
+        return build_params(
+            self.layout,
+            mode=mode,
+            sign=SIGN_MODES[self.sign],
+            c=self.c,
+            alpha=alpha,
+            T=self.T,
+            gain=self.gain,
+            Ts=self.Ts,
+            obs_substeps=self.obs_substeps,
+            eso=(self.eso_a1, self.eso_a2, self.eso_b),
+            dob_k=k,
+            dob_mu=mu,
+            z0=z0,
+            compensate=self.compensate,
+            u_limit=float(self.u_limit),
+            dob2_k=k2,
+            dob2_mu=mu2,
+            feedback=FEEDBACKS[self.feedback],
+            out_k=ko,
+            out_mu=muo,
+        )
 
     @property
     def uses_matched_observer(self) -> bool:

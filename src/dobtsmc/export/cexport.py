@@ -15,6 +15,7 @@ Rules of the exported step (stated in ``P.h``): ``y`` is the measured physical s
 ``t_k``; ``u_k`` is returned and should be held over ``[t_k, t_k+1)``.  A NaN in ``y``
 propagates into ``u`` (and the state): the caller checks ``isfinite(u)``.
 """
+
 from __future__ import annotations
 
 import os
@@ -37,8 +38,12 @@ PRECISIONS = {"double": "double", "single": "float"}
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
     spec = scenario.spec(controller)
     if spec.sign == "exact":
-        raise ConfigError("controller.sign", "exact", "needs the true acceleration x_n', which no sensor gives: "
-                          "it cannot be exported (use --set controller.sign=remark3)")
+        raise ConfigError(
+            "controller.sign",
+            "exact",
+            "needs the true acceleration x_n', which no sensor gives: "
+            "it cannot be exported (use --set controller.sign=remark3)",
+        )
     if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
         raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
     if precision not in PRECISIONS:
@@ -55,11 +60,22 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
         tr = Translator(prefix, PRECISIONS[precision])
         functions = [tr.function(fn) for fn in prog.order]
     except TranslationError as exc:
-        raise ConfigError("plant.file" if scenario.plant.file else "controller", f"{exc.file}:{exc.line}",
-                          f"{exc.what} cannot be exported to C (outside the supported subset)") from None
+        raise ConfigError(
+            "plant.file" if scenario.plant.file else "controller",
+            f"{exc.file}:{exc.line}",
+            f"{exc.what} cannot be exported to C (outside the supported subset)",
+        ) from None
     names = {fn.node.name: fn.cname for fn in prog.order if fn.file == "dobtsmc/controllers/core.py"}
-    ctx = dict(prefix=prefix, real=PRECISIONS[precision], layout=layout, spec=spec, scenario=scenario,
-               version=__version__, controller=controller, tr=tr)
+    ctx = dict(
+        prefix=prefix,
+        real=PRECISIONS[precision],
+        layout=layout,
+        spec=spec,
+        scenario=scenario,
+        version=__version__,
+        controller=controller,
+        tr=tr,
+    )
     h = header(**ctx)
     c = c_source(**ctx, defines=prog.defines, functions=functions, init=names["init"], step=names["step"])
     return h, c
@@ -75,8 +91,11 @@ def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     sc = scenario.replace([("sim.t_end", nsteps * scenario.dt), ("sim.record_every", 1)])
     noise = make_noise(sc)
     res = simulate(sc, controller, observer="discrete", noise=noise)
-    cols = ([f"plant_{n}" for n in sc.plant.state_names] if sc.plant.kind == "physical"
-            else [f"x{i + 1}" for i in range(sc.plant.n)])
+    cols = (
+        [f"plant_{n}" for n in sc.plant.state_names]
+        if sc.plant.kind == "physical"
+        else [f"x{i + 1}" for i in range(sc.plant.n)]
+    )
     y = np.column_stack([res[c] for c in cols]) + (noise if noise.shape[0] > 1 else 0.0)
     t = res.t
     ctl = DiscreteController(sc, controller)
@@ -87,9 +106,17 @@ def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     return t, y, u
 
 
-def export_controller(scenario, controller: str, out: str, *, prefix: str = "dobtsmc",
-                      precision: str = "double", fmu: bool = False, samples: int = 20_000,
-                      overwrite: bool = False) -> list:
+def export_controller(
+    scenario,
+    controller: str,
+    out: str,
+    *,
+    prefix: str = "dobtsmc",
+    precision: str = "double",
+    fmu: bool = False,
+    samples: int = 20_000,
+    overwrite: bool = False,
+) -> list:
     """Write the C export of one controller into ``out``; returns the file names written.
 
     Nothing is written unless everything succeeds; an existing non-empty ``out`` is
@@ -100,8 +127,13 @@ def export_controller(scenario, controller: str, out: str, *, prefix: str = "dob
     if not os.path.basename(out):
         raise ConfigError("--out", out, "must name a folder")
     if os.path.exists(out) and (not os.path.isdir(out) or (os.listdir(out) and not overwrite)):
-        raise ConfigError("--out", out, "exists and is not an empty folder (use --overwrite to replace it)"
-                          if os.path.isdir(out) else "exists and is not a folder")
+        raise ConfigError(
+            "--out",
+            out,
+            "exists and is not an empty folder (use --overwrite to replace it)"
+            if os.path.isdir(out)
+            else "exists and is not a folder",
+        )
     parent = os.path.dirname(out)
     try:
         os.makedirs(parent, exist_ok=True)
@@ -111,8 +143,12 @@ def export_controller(scenario, controller: str, out: str, *, prefix: str = "dob
     try:
         t, y, u = golden_vectors(scenario, controller, samples)
         names = scenario.plant.state_names
-        files = {f"{prefix}.h": h, f"{prefix}.c": c, f"{prefix}_test.c": test_source(prefix, len(names)),
-                 "Makefile": makefile(prefix)}
+        files = {
+            f"{prefix}.h": h,
+            f"{prefix}.c": c,
+            f"{prefix}_test.c": test_source(prefix, len(names)),
+            "Makefile": makefile(prefix),
+        }
         for name, text in files.items():
             with open(os.path.join(tmp, name), "w") as fh:
                 fh.write(text)
@@ -123,6 +159,7 @@ def export_controller(scenario, controller: str, out: str, *, prefix: str = "dob
         written = sorted(files) + [f"{prefix}_vectors.csv"]
         if fmu:
             from .fmu import build_fmu
+
             desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
             written.append(os.path.basename(build_fmu(tmp, prefix, list(names), scenario.dt, desc)))
         if os.path.isdir(out):

@@ -15,13 +15,35 @@ is true division, so ``int / int`` is written with a cast.  Expressions keep the
 evaluation order (fully parenthesised), so with the same libm calls C computes the
 same bits as the numba-compiled Python (ISO C, no FMA contraction).
 """
+
 from __future__ import annotations
 
 import ast
 from dataclasses import dataclass, field
 
-MATH = {"exp", "log", "sqrt", "sin", "cos", "tan", "tanh", "sinh", "cosh", "atan", "asin", "acos",
-        "atan2", "floor", "ceil", "fabs", "pow", "log10", "expm1", "log1p", "hypot"}
+MATH = {
+    "exp",
+    "log",
+    "sqrt",
+    "sin",
+    "cos",
+    "tan",
+    "tanh",
+    "sinh",
+    "cosh",
+    "atan",
+    "asin",
+    "acos",
+    "atan2",
+    "floor",
+    "ceil",
+    "fabs",
+    "pow",
+    "log10",
+    "expm1",
+    "log1p",
+    "hypot",
+}
 MATH_CONSTANTS = {"pi": 3.141592653589793, "e": 2.718281828459045}
 
 
@@ -144,8 +166,9 @@ class Translator:
         for name, values in tv.assigned.items():
             if name in kinds:
                 continue
-            locals_[name] = "int" if (name in local_ints or all(self._is_int(v, kinds, locals_, fn)
-                                                                    for v in values)) else "real"
+            locals_[name] = (
+                "int" if (name in local_ints or all(self._is_int(v, kinds, locals_, fn) for v in values)) else "real"
+            )
         for name in tv.ints:  # loop variables not otherwise assigned
             if name not in kinds and name not in locals_ and name not in fn.consts:
                 locals_[name] = "int"
@@ -236,9 +259,15 @@ class Translator:
     def _for(self, node, depth: int) -> list:
         pad = "    " * depth
         it = node.iter
-        if (node.orelse or not isinstance(node.target, ast.Name) or not isinstance(it, ast.Call)
-                or not isinstance(it.func, ast.Name) or it.func.id != "range" or not 1 <= len(it.args) <= 2
-                or it.keywords):
+        if (
+            node.orelse
+            or not isinstance(node.target, ast.Name)
+            or not isinstance(it, ast.Call)
+            or not isinstance(it.func, ast.Name)
+            or it.func.id != "range"
+            or not 1 <= len(it.args) <= 2
+            or it.keywords
+        ):
             self._err(node, "a loop other than 'for NAME in range(stop)' or 'range(start, stop)'")
         v = self._id(node.target.id)
         lo, hi = ("0", self.expr(it.args[0])) if len(it.args) == 1 else (self.expr(it.args[0]), self.expr(it.args[1]))
@@ -290,8 +319,12 @@ class Translator:
             if isinstance(node.slice, ast.Slice):
                 self._err(node, "a slice")
             return f"{self._name(node.value)}[{self.expr(node.slice)}]"
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "math" \
-                and node.attr in MATH_CONSTANTS:
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "math"
+            and node.attr in MATH_CONSTANTS
+        ):
             return self.float_literal(MATH_CONSTANTS[node.attr])
         self._err(node, f"the expression '{ast.unparse(node)[:60]}'")
 
@@ -323,8 +356,9 @@ class Translator:
             return f"{self._math('pow')}({a}, {b})"
         if isinstance(node.op, ast.Div) and self._is_int_expr(node.left) and self._is_int_expr(node.right):
             return f"(({self.real})({a}) / ({self.real})({b}))"  # Python's / is true division
-        if isinstance(node.op, (ast.FloorDiv, ast.Mod)) and not (self._is_int_expr(node.left)
-                                                                  and self._is_int_expr(node.right)):
+        if isinstance(node.op, (ast.FloorDiv, ast.Mod)) and not (
+            self._is_int_expr(node.left) and self._is_int_expr(node.right)
+        ):
             self._err(node, f"'{type(node.op).__name__}' on real numbers")
         op = _BINOPS.get(type(node.op))
         if op is None:
@@ -363,7 +397,43 @@ class Translator:
 
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.FloorDiv: "/", ast.Mod: "%", ast.Pow: "**"}
 _CMPOPS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
-_C_RESERVED = {"switch", "case", "default", "int", "float", "double", "char", "long", "short", "unsigned",
-               "signed", "static", "const", "struct", "union", "enum", "void", "goto", "do", "while", "register",
-               "auto", "extern", "volatile", "sizeof", "typedef", "inline", "restrict", "main", "exp", "log",
-               "sqrt", "pow", "sin", "cos", "tan", "tanh", "fabs"}
+_C_RESERVED = {
+    "switch",
+    "case",
+    "default",
+    "int",
+    "float",
+    "double",
+    "char",
+    "long",
+    "short",
+    "unsigned",
+    "signed",
+    "static",
+    "const",
+    "struct",
+    "union",
+    "enum",
+    "void",
+    "goto",
+    "do",
+    "while",
+    "register",
+    "auto",
+    "extern",
+    "volatile",
+    "sizeof",
+    "typedef",
+    "inline",
+    "restrict",
+    "main",
+    "exp",
+    "log",
+    "sqrt",
+    "pow",
+    "sin",
+    "cos",
+    "tan",
+    "tanh",
+    "fabs",
+}

@@ -15,6 +15,7 @@ With a double export this is the simulator's discrete-observer run (tests/test_e
 checks ``x1`` and ``u`` to 1e-12); with a single export it measures what float32 costs the
 closed loop.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -42,16 +43,23 @@ def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
     except OSError as exc:
         raise ConfigError("export_dir", path, f"cannot be read ({exc.strerror}): run dobtsmc export first") from None
     P = re.escape(prefix)
-    found = {"real": re.search(rf"typedef\s+(double|float)\s+{P}_real_t\s*;", text),
-             "s_size": re.search(rf"{P}_real_t\s+s\[(\d+)\]\s*;", text),
-             "ny": re.search(rf"#define\s+{P}_NY\s+(\d+)", text),
-             "ts": re.search(rf"#define\s+{P}_TS\s+([0-9.eE+-]+)f?", text)}
+    found = {
+        "real": re.search(rf"typedef\s+(double|float)\s+{P}_real_t\s*;", text),
+        "s_size": re.search(rf"{P}_real_t\s+s\[(\d+)\]\s*;", text),
+        "ny": re.search(rf"#define\s+{P}_NY\s+(\d+)", text),
+        "ts": re.search(rf"#define\s+{P}_TS\s+([0-9.eE+-]+)f?", text),
+    }
     missing = [k for k, m in found.items() if m is None]
     if missing:
-        raise ConfigError("export_dir", path, f"is not a dobtsmc export header with prefix {prefix!r} "
-                          f"(no {', '.join(missing)})")
-    return {"real": found["real"].group(1), "s_size": int(found["s_size"].group(1)),
-            "ny": int(found["ny"].group(1)), "ts": float(found["ts"].group(1))}
+        raise ConfigError(
+            "export_dir", path, f"is not a dobtsmc export header with prefix {prefix!r} (no {', '.join(missing)})"
+        )
+    return {
+        "real": found["real"].group(1),
+        "s_size": int(found["s_size"].group(1)),
+        "ny": int(found["ny"].group(1)),
+        "ts": float(found["ts"].group(1)),
+    }
 
 
 def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ctypes.CDLL:
@@ -69,6 +77,7 @@ def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ct
 
 def _bind(lib: ctypes.CDLL, prefix: str, real, s_size: int) -> tuple:
     """``(state struct class, P_init, P_step)`` with their ctypes signatures."""
+
     class State(ctypes.Structure):
         _fields_ = [("s", real * s_size), ("k", ctypes.c_int64)]
 

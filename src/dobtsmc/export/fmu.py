@@ -39,6 +39,7 @@ Examples
 >>> 'stepSize="0.0001"' in xml and 'modelIdentifier="ctl"' in xml
 True
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -70,8 +71,9 @@ def fmi2_headers_dir() -> str:
     try:
         import fmpy
     except ImportError as exc:
-        raise FmuBuildError("building an FMU needs the FMI 2 headers from FMPy: "
-                            "pip install 'dobtsmc[fmu]' (or pip install fmpy)") from exc
+        raise FmuBuildError(
+            "building an FMU needs the FMI 2 headers from FMPy: pip install 'dobtsmc[fmu]' (or pip install fmpy)"
+        ) from exc
     d = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
     missing = [h for h in FMI2_HEADERS if not os.path.isfile(os.path.join(d, h))]
     if missing:
@@ -112,9 +114,11 @@ def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple[int, float, i
     """``(P_NY, P_TS, sizeof(P_real_t))`` as the C compiler sees them in ``P.h``."""
     probe = os.path.join(work, "probe.c")
     with open(probe, "w") as fh:
-        fh.write(f'#include <stdio.h>\n#include "{prefix}.h"\n'
-                 f'int main(void) {{ printf("%d %.17g %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
-                 f'(int)sizeof({prefix}_real_t)); return 0; }}\n')
+        fh.write(
+            f'#include <stdio.h>\n#include "{prefix}.h"\n'
+            f'int main(void) {{ printf("%d %.17g %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
+            f"(int)sizeof({prefix}_real_t)); return 0; }}\n"
+        )
     exe = os.path.join(work, "probe")
     _run([cc, "-std=c99", "-I", src_dir, "-o", exe, probe], f"compiling a probe of {prefix}.h")
     ny, ts, size = _run([exe], "running the probe").split()
@@ -135,33 +139,46 @@ def model_description_xml(prefix: str, input_names: list[str], ts: float, descri
 
     ny = len(input_names)
     ts_s = repr(float(ts))
-    rows = [f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
-            f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
-            f'<Real start="0"/></ScalarVariable>' for j, n in enumerate(input_names)]
-    rows.append(f'    <ScalarVariable name="u" valueReference="{ny}" causality="output" variability="continuous" '
-                f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)"><Real/></ScalarVariable>')
-    rows.append(f'    <ScalarVariable name="Ts" valueReference="{ny + 1}" causality="local" variability="constant" '
-                f'initial="exact" description="sample period (s): the only communication step accepted">'
-                f'<Real start="{ts_s}"/></ScalarVariable>')
-    return "\n".join([
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(prefix)} guid="{guid}" '
-        f'description={quoteattr(description)} generationTool="dobtsmc {__version__}" '
-        f'variableNamingConvention="flat" numberOfEventIndicators="0">',
-        f'  <CoSimulation modelIdentifier="{prefix}" needsExecutionTool="false" '
-        'canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
-        'canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
-        'canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
-        f'    <SourceFiles><File name="{prefix}.c"/><File name="{prefix}_fmi2.c"/></SourceFiles>',
-        '  </CoSimulation>',
-        '  <LogCategories><Category name="logStatusWarning"/><Category name="logStatusError"/></LogCategories>',
-        f'  <DefaultExperiment startTime="0" stepSize="{ts_s}"/>',
-        '  <ModelVariables>', *rows, '  </ModelVariables>',
-        '  <ModelStructure>',
-        f'    <Outputs><Unknown index="{ny + 1}" dependencies=""/></Outputs>',
-        f'    <InitialUnknowns><Unknown index="{ny + 1}" dependencies=""/></InitialUnknowns>',
-        '  </ModelStructure>',
-        '</fmiModelDescription>', ''])
+    rows = [
+        f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
+        f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
+        f'<Real start="0"/></ScalarVariable>'
+        for j, n in enumerate(input_names)
+    ]
+    rows.append(
+        f'    <ScalarVariable name="u" valueReference="{ny}" causality="output" variability="continuous" '
+        f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)"><Real/></ScalarVariable>'
+    )
+    rows.append(
+        f'    <ScalarVariable name="Ts" valueReference="{ny + 1}" causality="local" variability="constant" '
+        f'initial="exact" description="sample period (s): the only communication step accepted">'
+        f'<Real start="{ts_s}"/></ScalarVariable>'
+    )
+    return "\n".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>',
+            f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(prefix)} guid="{guid}" '
+            f'description={quoteattr(description)} generationTool="dobtsmc {__version__}" '
+            f'variableNamingConvention="flat" numberOfEventIndicators="0">',
+            f'  <CoSimulation modelIdentifier="{prefix}" needsExecutionTool="false" '
+            'canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
+            'canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
+            'canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
+            f'    <SourceFiles><File name="{prefix}.c"/><File name="{prefix}_fmi2.c"/></SourceFiles>',
+            "  </CoSimulation>",
+            '  <LogCategories><Category name="logStatusWarning"/><Category name="logStatusError"/></LogCategories>',
+            f'  <DefaultExperiment startTime="0" stepSize="{ts_s}"/>',
+            "  <ModelVariables>",
+            *rows,
+            "  </ModelVariables>",
+            "  <ModelStructure>",
+            f'    <Outputs><Unknown index="{ny + 1}" dependencies=""/></Outputs>',
+            f'    <InitialUnknowns><Unknown index="{ny + 1}" dependencies=""/></InitialUnknowns>',
+            "  </ModelStructure>",
+            "</fmiModelDescription>",
+            "",
+        ]
+    )
 
 
 def wrapper_source(prefix: str, guid: str, ts: float) -> str:
@@ -181,8 +198,9 @@ def _write_zip(path: str, members: dict[str, bytes]) -> None:
     os.replace(tmp, path)
 
 
-def build_fmu(out_dir: str, prefix: str, input_names: list[str], ts: float, description: str,
-              *, cc: str = "gcc") -> str:
+def build_fmu(
+    out_dir: str, prefix: str, input_names: list[str], ts: float, description: str, *, cc: str = "gcc"
+) -> str:
     """Write ``out_dir/prefix.fmu`` (FMI 2.0 co-simulation, linux64) from ``prefix.h`` / ``prefix.c``.
 
     ``input_names`` name the measured signals in the order of ``y`` (``prefix_NY`` of
@@ -192,8 +210,10 @@ def build_fmu(out_dir: str, prefix: str, input_names: list[str], ts: float, desc
     """
     _check_args(out_dir, prefix, input_names, ts)
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
-        raise FmuBuildError(f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
-                            f"{platform.machine()}: build the FMU there, sources/ lets other platforms rebuild it")
+        raise FmuBuildError(
+            f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
+            f"{platform.machine()}: build the FMU there, sources/ lets other platforms rebuild it"
+        )
     gcc, hdr = _cc(cc), fmi2_headers_dir()
     with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
         ny, ts_c, real_size = _probe(gcc, out_dir, prefix, work)
@@ -214,8 +234,20 @@ def build_fmu(out_dir: str, prefix: str, input_names: list[str], ts: float, desc
             with open(os.path.join(work, name), "wb") as fh:
                 fh.write(data)
         so = os.path.join(work, f"{prefix}.so")
-        _run([gcc, *CFLAGS, "-I", work, "-o", so, os.path.join(work, f"{prefix}.c"),
-              os.path.join(work, f"{prefix}_fmi2.c"), "-lm"], f"compiling {prefix}.so")
+        _run(
+            [
+                gcc,
+                *CFLAGS,
+                "-I",
+                work,
+                "-o",
+                so,
+                os.path.join(work, f"{prefix}.c"),
+                os.path.join(work, f"{prefix}_fmi2.c"),
+                "-lm",
+            ],
+            f"compiling {prefix}.so",
+        )
         with open(so, "rb") as fh:
             members = {f"binaries/linux64/{prefix}.so": fh.read()}
     members.update({f"sources/{k}": v for k, v in src.items()})

@@ -8,6 +8,7 @@ EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a can
 plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
 from module-level numbers of the files.
 """
+
 from __future__ import annotations
 
 import ast
@@ -52,7 +53,7 @@ def _absolute(label: str, node: ast.ImportFrom):
     if not label.startswith("dobtsmc/"):
         return None
     package = label.removesuffix(".py").split("/")[:-1]
-    base = package[:len(package) - node.level + 1]
+    base = package[: len(package) - node.level + 1]
     return ".".join(base + ([node.module] if node.module else []))
 
 
@@ -85,14 +86,18 @@ class Program:
         self.defines: dict = {}  # C name -> value
         kc = {k: (f"{prefix}_{k}", "int") for k in layout.constants()}
         kc["CHAN"] = (f"{prefix}_CHAN", "array")
-        self.overrides = {"dobtsmc/controllers/core.py": {"consts": kc, "calls": self._plant_calls()},
-                          "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")},
-                                                          "calls": self._user_calls()}}
+        self.overrides = {
+            "dobtsmc/controllers/core.py": {"consts": kc, "calls": self._plant_calls()},
+            "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")}, "calls": self._user_calls()},
+        }
         # the plant protocol's signatures (a parameter a function ignores still has its type)
         self.forced = {}
         for py, (lab, nm) in self._plant_calls().items():
-            self.forced[(lab, nm)] = ({"xp": "carr", "pn": "carr", "out": "arr"} if py == "plant_canonical"
-                                      else {"xc": "carr", "t": "real", "pn": "carr"})
+            self.forced[(lab, nm)] = (
+                {"xp": "carr", "pn": "carr", "out": "arr"}
+                if py == "plant_canonical"
+                else {"xc": "carr", "t": "real", "pn": "carr"}
+            )
         for lab, nm in self._user_calls().values():
             args = [a.arg for a in self.module(lab).defs[nm].args.args] if nm in self.module(lab).defs else []
             if len(args) != 2:
@@ -136,8 +141,9 @@ class Program:
         if key in self._active:
             raise TranslationError(label, node.lineno, f"the recursive call of '{name}'")
         self._active.add(key)
-        fn = Function(file=label, node=node, cname=f"{self.prefix}_k_{_tag(label)}_{name}",
-                      forced=self.forced.get(key, {}))
+        fn = Function(
+            file=label, node=node, cname=f"{self.prefix}_k_{_tag(label)}_{name}", forced=self.forced.get(key, {})
+        )
         over = self.overrides.get(label, {})
         fn.consts.update(over.get("consts", {}))
         for cname, value in mod.consts.items():

@@ -3,6 +3,7 @@
 None of this is control math (that is translated from the kernel's Python); it is the
 interface ``P_init`` / ``P_step`` over a caller-owned ``P_state_t``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +20,7 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
  * Scenario: {scenario.name}.  Sample period {spec.Ts!r} s.
  *
  * Use: P_init once with the first measurement, then P_step once per sample:
- *   y (measured at t_k, the plant's physical state in the order {', '.join(scenario.plant.state_names)})
+ *   y (measured at t_k, the plant's physical state in the order {", ".join(scenario.plant.state_names)})
  *   -> u_k, to be held over [t_k, t_k+1).  The state struct is the caller's: two instances
  *   run side by side.  A NaN or infinite y propagates into u and the state: check
  *   isfinite(u) and keep the last good u (or stop) in the caller.
@@ -46,13 +47,23 @@ void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the f
 
 
 def _gains_comment(spec, scenario) -> str:
-    lines = [f"kind = {spec.kind}", f"c = {list(spec.c)}", f"alpha = {list(spec.alpha)}", f"T = {spec.T!r}",
-             f"gain = {spec.gain!r}", f"Ts = {spec.Ts!r}", f"sign = {spec.sign}",
-             f"observed channels (1-based) = {[i + 1 for i in spec.channels]}",
-             f"observer.substeps = {spec.obs_substeps}"]
+    lines = [
+        f"kind = {spec.kind}",
+        f"c = {list(spec.c)}",
+        f"alpha = {list(spec.alpha)}",
+        f"T = {spec.T!r}",
+        f"gain = {spec.gain!r}",
+        f"Ts = {spec.Ts!r}",
+        f"sign = {spec.sign}",
+        f"observed channels (1-based) = {[i + 1 for i in spec.channels]}",
+        f"observer.substeps = {spec.obs_substeps}",
+    ]
     if spec.kind == "dobtsmc":
-        lines += [f"observer.dob.L = {spec.dob_L!r}", f"observer.dob.lambda = {list(spec.dob_lambda)}",
-                  f"observer.dob.mu = {list(spec.dob_mu)}"]
+        lines += [
+            f"observer.dob.L = {spec.dob_L!r}",
+            f"observer.dob.lambda = {list(spec.dob_lambda)}",
+            f"observer.dob.mu = {list(spec.dob_mu)}",
+        ]
     if spec.kind == "esosmc":
         lines += [f"observer.eso a1, a2, b = {spec.eso_a1!r}, {spec.eso_a2!r}, {spec.eso_b!r}"]
     if scenario.plant.kind == "physical":
@@ -61,15 +72,16 @@ def _gains_comment(spec, scenario) -> str:
     return "\n".join(f" *   {ln}" for ln in lines)
 
 
-def c_source(*, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init,
-             step) -> str:
+def c_source(*, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init, step) -> str:
     P = prefix
     k = layout.constants()
     pnames = layout.param_names()
     params = spec.params()
     pn = np.atleast_1d(np.asarray(scenario.pn, dtype=np.float64))
     rows = "\n".join(f"    {tr.float_literal(v)},  /* {name} */" for name, v in zip(pnames, params))
-    defs = "\n".join(f"#define {name} {tr.float_literal(v) if isinstance(v, float) else v}" for name, v in defines.items())
+    defs = "\n".join(
+        f"#define {name} {tr.float_literal(v) if isinstance(v, float) else v}" for name, v in defines.items()
+    )
     return f"""/* {P}.c: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Translated from the kernel's Python source (dobtsmc/controllers/core.py, observers/, _math.py
  * and the plant's nominal model), the same functions the simulator compiles.

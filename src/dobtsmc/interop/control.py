@@ -24,6 +24,7 @@ Measurement noise is not part of these systems: the controller's initial state i
 taken at the scenario's first measurement (``x0 + noise[0]``), and a noisy loop needs
 the noise added to the plant's outputs by the user.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,8 +52,7 @@ def kernel_state_names(layout, mode: int, obs2: bool = False) -> list:
     return layout.all_state_names(mode, obs2)
 
 
-def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None,
-                     name: str | None = None) -> tuple:
+def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: str | None = None) -> tuple:
     """The controller as a discrete python-control system and its initial state.
 
     Parameters
@@ -103,8 +103,15 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None,
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
     inputs = list(scenario.plant.state_names) + ([ACCEL] if exact else [])
-    sys = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=["u"], states=kernel_state_names(layout, spec.mode),
-                   dt=scenario.dt, name=name or controller)
+    sys = ct.nlsys(
+        updfcn,
+        outfcn,
+        inputs=inputs,
+        outputs=["u"],
+        states=kernel_state_names(layout, spec.mode),
+        dt=scenario.dt,
+        name=name or controller,
+    )
     if y0 is None:
         y0 = scenario.x0 + make_noise(scenario, 0)[0]
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
@@ -177,8 +184,9 @@ def accel_iosys(scenario, *, name: str = "accel_sensor") -> "control.NonlinearIO
         xp = np.ascontiguousarray(u[:nx], dtype=np.float64)
         return np.array([eng.plant_accel(float(t), xp, float(u[nx]), p, pn, don, dc)])
 
-    return ct.nlsys(None, outfcn, inputs=list(scenario.plant.state_names) + ["u"], outputs=[ACCEL],
-                    dt=scenario.dt, name=name)
+    return ct.nlsys(
+        None, outfcn, inputs=list(scenario.plant.state_names) + ["u"], outputs=[ACCEL], dt=scenario.dt, name=name
+    )
 
 
 def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:

@@ -1,4 +1,5 @@
 """Observers: the finite-time DOB (any order) and the tanh ESO."""
+
 from .dob import dob_coefficients, dob_deriv, differentiate
 from .eso import eso_deriv, eso_rate
 

@@ -12,6 +12,7 @@ so that ``z_1 -> x_i``, ``z_2 -> d_i``, ``z_{j} -> d_i^{(j-2)}``.  With ``N = 3`
 eq. 15 exactly; the paper's nth-order controller uses ``N = n + 1`` (eq. 34).
 Fed with ``x_{i+1} = 0`` it is a standalone differentiator: ``z_j -> f^{(j-1)}``.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -4,6 +4,7 @@ For channel ``i``: ``Z1' = Z2 - a1 (Z1 - x_i) + x_{i+1}``, ``Z2' = -a2 tanh(b (Z
 with ``Z1 -> x_i``, ``Z2 -> d_i``.  ``Z2'`` itself is the (only) derivative estimate
 it offers; higher derivatives are taken as zero (our nth-order extension).
 """
+
 from __future__ import annotations
 
 import math

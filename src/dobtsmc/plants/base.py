@@ -18,6 +18,7 @@ A *canonical* plant (the numerical example, or a user plant) is just ``f(x, t)``
 them, ``w`` holds ``d_1..d_n``.  ``PlantModel`` names where the functions live so the engine can be
 compiled and cached for them.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -88,9 +89,11 @@ class PlantModel:
                 "if _name not in _sys.modules:\n    _sys.modules[_name] = _um\n    _spec.loader.exec_module(_um)\n"
                 f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
-        return (head + f"N_X = {self.n}\n"
-                "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)\n"
-                "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)\n")
+        return (
+            head + f"N_X = {self.n}\n"
+            "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)\n"
+            "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)\n"
+        )
 
     def digest(self):
         """Content hash of a user file (so a changed file gets a fresh compile)."""
@@ -101,8 +104,13 @@ class PlantModel:
 
 
 NUMERICAL = PlantModel(
-    model_id="numerical-v1", n=2, kind="canonical", module="dobtsmc.plants.numerical",
-    state_names=("x1", "x2"), input_names=("d1", "d2"), mismatched=(0,),
+    model_id="numerical-v1",
+    n=2,
+    kind="canonical",
+    module="dobtsmc.plants.numerical",
+    state_names=("x1", "x2"),
+    input_names=("d1", "d2"),
+    mismatched=(0,),
 )
 
 
@@ -129,7 +137,14 @@ def canonical_plant(n, file, f="f", g="g", mismatched=None):
     if mismatched is None:
         mismatched = tuple(range(n - 1))
     return PlantModel(
-        model_id=f"user:{os.path.basename(path)}", n=n, kind="canonical", module="",
-        file=path, f=f, g=g, state_names=tuple(f"x{i}" for i in range(1, n + 1)),
-        input_names=tuple(f"d{i}" for i in range(1, n + 1)), mismatched=tuple(mismatched),
+        model_id=f"user:{os.path.basename(path)}",
+        n=n,
+        kind="canonical",
+        module="",
+        file=path,
+        f=f,
+        g=g,
+        state_names=tuple(f"x{i}" for i in range(1, n + 1)),
+        input_names=tuple(f"d{i}" for i in range(1, n + 1)),
+        mismatched=tuple(mismatched),
     )

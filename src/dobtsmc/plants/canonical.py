@@ -8,16 +8,20 @@ A canonical plant (the numerical example, or a user's file) is two functions
 functions (and ``N_X``) when a kernel or engine module is generated.  It is written
 in the restricted Python that :mod:`dobtsmc.export.cgen` translates to C.
 """
+
 import math  # noqa: F401  (used by the bound functions of a generated module)
 
 from numba import njit
 
+# the block below is generated, byte for byte, when a module is built from this file: not formatted
+# fmt: off
 # <plant>
 from dobtsmc.plants.numerical import f as _uf_py, g as _ug_py
 N_X = 2
 _uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)
 _ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)
 # </plant>
+# fmt: on
 
 
 @njit(cache=True, forceinline=True)

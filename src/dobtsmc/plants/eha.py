@@ -223,9 +223,7 @@ def f_nom(xc, t, pn):
     V1t = pn[I_V10] + A1 * x1  # Table 3
     V2t = pn[I_V20] - A2 * x1  # Table 3
     g3 = pn[I_G3]
-    bracket = (A1 / V1t) * (-A1 + (A1 - A2) * sm(-x2, g3)) - (A2 / V2t) * (
-        A2 + (A1 - A2) * sm(x2, g3)
-    )  # eq. (47)
+    bracket = (A1 / V1t) * (-A1 + (A1 - A2) * sm(-x2, g3)) - (A2 / V2t) * (A2 + (A1 - A2) * sm(x2, g3))  # eq. (47)
     return pn[I_BETA] / pn[I_M] * bracket * x2  # eq. (47)
 
 
@@ -237,9 +235,7 @@ def g_nom(xc, t, pn):
     A2 = pn[I_A2]
     V1t = pn[I_V10] + A1 * x1  # Table 3
     V2t = pn[I_V20] - A2 * x1  # Table 3
-    return (
-        pn[I_BETA] * pn[I_D1] * pn[I_KDR] / pn[I_M] * (A1 / V1t + A2 / V2t)
-    )  # eq. (47)
+    return pn[I_BETA] * pn[I_D1] * pn[I_KDR] / pn[I_M] * (A1 / V1t + A2 / V2t)  # eq. (47)
 
 
 @njit(cache=True)
@@ -301,9 +297,7 @@ def params_from_dict(d: dict) -> np.ndarray:
     """
     for key, val in d.items():
         if key not in PARAM_NAMES:
-            raise ValueError(
-                f"unknown EHA parameter {key!r}; allowed names: {', '.join(PARAM_NAMES)}"
-            )
+            raise ValueError(f"unknown EHA parameter {key!r}; allowed names: {', '.join(PARAM_NAMES)}")
         if not float(val) > 0.0:  # also rejects NaN
             raise ValueError(f"EHA parameter {key!r} = {val!r} is invalid: it must be > 0")
     return params_array(d)
@@ -341,9 +335,7 @@ def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
             raise ValueError('mode "signs" requires a signs array')
         s = np.asarray(signs, dtype=np.float64)
         if s.shape != (n,):
-            raise ValueError(
-                f"signs must have length {n} (one per parameter {PARAM_NAMES}), got shape {s.shape}"
-            )
+            raise ValueError(f"signs must have length {n} (one per parameter {PARAM_NAMES}), got shape {s.shape}")
         if not np.all(np.isin(s, (-1.0, 0.0, 1.0))):
             raise ValueError(f"signs entries must be -1, 0 or +1, got {s.tolist()}")
         return np.array(base + s * VARIANCE, dtype=np.float64)

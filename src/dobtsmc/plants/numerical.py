@@ -6,6 +6,7 @@
 It is written exactly as a user plant would be: two functions ``f(x, t)`` and
 ``g(x, t)`` of the canonical form (eq. 1 / eq. 33).
 """
+
 import math
 
 

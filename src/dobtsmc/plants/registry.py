@@ -1,4 +1,5 @@
 """Plant models by id, their scenario sections and parameter arrays."""
+
 from __future__ import annotations
 
 import math
@@ -11,8 +12,13 @@ from . import eha
 from .base import NUMERICAL, PlantModel, canonical_plant
 
 EHA = PlantModel(
-    model_id="eha-v1", n=3, kind="physical", module="dobtsmc.plants.eha",
-    state_names=("x", "xdot", "P1", "P2"), input_names=("delta2", "delta31", "delta32"), mismatched=(1,),
+    model_id="eha-v1",
+    n=3,
+    kind="physical",
+    module="dobtsmc.plants.eha",
+    state_names=("x", "xdot", "P1", "P2"),
+    input_names=("delta2", "delta31", "delta32"),
+    mismatched=(1,),
     labels=("d_x1", "d1", "d2"),  # eq. (46): the paper calls the channel-2 disturbance d1
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
@@ -68,6 +74,7 @@ def plant_model(section) -> PlantModel:
 def _user_module(pm):
     """The user's plant file imported in plain Python (cached per file content)."""
     import importlib.util
+
     key = (pm.file, pm.digest())
     if key in _USER_MODULES:
         return _USER_MODULES[key]
@@ -95,6 +102,7 @@ def _exc_text(exc):
 def _where(file, exc):
     """``file:line`` of the deepest traceback frame in ``file`` (else just the file)."""
     import traceback
+
     line = None
     for fr in traceback.extract_tb(exc.__traceback__):
         if os.path.abspath(fr.filename) == os.path.abspath(file):
@@ -121,6 +129,7 @@ def check_user_plant(pm: PlantModel, x0) -> None:
     import inspect
 
     import numpy as np
+
     if pm.file is None:
         return
     mod = _user_module(pm)
@@ -131,32 +140,43 @@ def check_user_plant(pm: PlantModel, x0) -> None:
         try:
             inspect.signature(fn).bind(0, 0)
         except TypeError:
-            raise ConfigError(f"plant.{k}", f"{pm.file}:{first}" if first else pm.file,
-                              f"{name}{inspect.signature(fn)} must take exactly two arguments (x, t)") from None
+            raise ConfigError(
+                f"plant.{k}",
+                f"{pm.file}:{first}" if first else pm.file,
+                f"{name}{inspect.signature(fn)} must take exactly two arguments (x, t)",
+            ) from None
         except ValueError:
             pass
         x = np.array(x0, dtype=np.float64)  # a fresh array: a plant must not rely on writing into x
         try:
             value = fn(x, 0.0)
         except Exception as exc:
-            raise ConfigError(f"plant.{k}", _where(pm.file, exc),
-                              f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
-                              f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0") from None
+            raise ConfigError(
+                f"plant.{k}",
+                _where(pm.file, exc),
+                f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
+                f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0",
+            ) from None
         _check_value(pm, k, name, fn, value)
 
 
 def _check_value(pm, k, name, fn, value):
     import numpy as np
+
     code = getattr(fn, "__code__", None)
     where = f"{pm.file}:{code.co_firstlineno}" if code else pm.file
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"plant.{k}", where, f"{name}(x, t) returned {type(value).__name__} "
-                          f"{str(value)[:60]!r}; it must return one number")
+        raise ConfigError(
+            f"plant.{k}",
+            where,
+            f"{name}(x, t) returned {type(value).__name__} {str(value)[:60]!r}; it must return one number",
+        )
     if not math.isfinite(float(value)):
         raise ConfigError(f"plant.{k}", where, f"{name}(x0, 0) = {float(value)}; it must be a finite number")
     if k == "g" and float(value) == 0.0:
-        raise ConfigError("plant.g", where, f"{name}(x0, 0) = 0: the control input has no effect "
-                          "(x_n' = f + g u needs g != 0)")
+        raise ConfigError(
+            "plant.g", where, f"{name}(x0, 0) = 0: the control input has no effect (x_n' = f + g u needs g != 0)"
+        )
 
 
 def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | None":
@@ -165,6 +185,7 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
     Names the file, the line (and its code) and what numba could not type.
     """
     import re
+
     mod = type(exc).__module__ or ""
     if pm.file is None or not mod.startswith("numba"):
         return None
@@ -177,8 +198,9 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
             line = int(num)
             break
     skip = ("Failed in", "During:", "File ", "^")
-    what = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith(skip)),
-                type(exc).__name__)
+    what = next(
+        (ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith(skip)), type(exc).__name__
+    )
     what = re.sub(r"\s+", " ", re.sub(r" from '[^']*'", "", what))[:200]
     where = f"{pm.file}:{line}" if line else pm.file
     code = ""
@@ -188,8 +210,11 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
                 code = f" in `{fh.read().splitlines()[line - 1].strip()[:80]}`"
         except (OSError, IndexError):
             code = ""
-    return ConfigError("plant.file", where, f"numba cannot compile the plant{code}: {what}; use math functions, "
-                                            "numbers and indexing of x only")
+    return ConfigError(
+        "plant.file",
+        where,
+        f"numba cannot compile the plant{code}: {what}; use math functions, numbers and indexing of x only",
+    )
 
 
 def plant_params(plant, section) -> tuple:
@@ -199,7 +224,9 @@ def plant_params(plant, section) -> tuple:
     nom = section.get("nominal", {})
     for k, v in nom.items():  # checked here so the message names the scenario key
         if k not in eha.PARAM_NAMES:
-            raise ConfigError(f"plant.nominal.{k}", v, f"is not an EHA parameter; allowed: {', '.join(eha.PARAM_NAMES)}")
+            raise ConfigError(
+                f"plant.nominal.{k}", v, f"is not an EHA parameter; allowed: {', '.join(eha.PARAM_NAMES)}"
+            )
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
             raise ConfigError(f"plant.nominal.{k}", v, "must be a positive number (physical parameter)")
     pn = eha.params_array(nom)  # the values were checked just above
@@ -211,8 +238,11 @@ def plant_params(plant, section) -> tuple:
         signs = section.get("variation_signs", [])
         n = len(eha.PARAM_NAMES)
         if not isinstance(signs, list) or len(signs) != n or any(x not in (-1, 0, 1) for x in signs):
-            raise ConfigError("plant.variation_signs", signs,
-                              f"must be a list of {n} values from -1, 0, 1 (order: {', '.join(eha.PARAM_NAMES)})")
+            raise ConfigError(
+                "plant.variation_signs",
+                signs,
+                f"must be a list of {n} values from -1, 0, 1 (order: {', '.join(eha.PARAM_NAMES)})",
+            )
     elif mode == "random":
         seed = section.get("variation_seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -221,7 +251,9 @@ def plant_params(plant, section) -> tuple:
     p = eha.perturbed(mode, signs=signs, rng=rng, nominal=pn)  # Table 4 variance ("listed": every "+")
     for i, name in enumerate(eha.PARAM_NAMES):
         if not p[i] > 0:
-            raise ConfigError(f"plant.nominal.{name}", float(pn[i]), "with the variance gives a non-positive plant value")
+            raise ConfigError(
+                f"plant.nominal.{name}", float(pn[i]), "with the variance gives a non-positive plant value"
+            )
     return p, pn
 
 
@@ -234,8 +266,7 @@ def check_x0(plant, x0, p) -> None:
         raise ConfigError("plant.x0", shown, f"position x0[0] must lie within +-{eha.STROKE} m (stroke)")
     for j, nm in ((2, "P1"), (3, "P2")):
         if not (eha.P_MIN <= x0[j] <= eha.P_MAX):
-            raise ConfigError("plant.x0", shown,
-                              f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
+            raise ConfigError("plant.x0", shown, f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
 
 
 # ----------------------------------------------------------------------------- units

@@ -4,6 +4,7 @@ matplotlib (Agg).  Long signals are drawn as a min/max envelope.  This module im
 numpy only (matplotlib when drawing): :class:`PlotProcess` runs this file as a script in a
 helper process that must not import dobtsmc or numba, so the primitives live here.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -58,15 +59,19 @@ def comparison_panels(results: dict) -> list:
     units = first.units
     with_hat = {k: r for k, r in results.items() if any(n.endswith("_hat") for n in r.names)}
     hats = [n for n in next(iter(with_hat.values())).names if n.endswith("_hat")] if with_hat else []
-    spec = [("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
-            ("x2", results, lambda r: r["x2"], units["x2"], False),
-            ("control u", results, lambda r: r["u"], units["u"], False),
-            ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False)]
+    spec = [
+        ("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
+        ("x2", results, lambda r: r["x2"], units["x2"], False),
+        ("control u", results, lambda r: r["u"], units["u"], False),
+        ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False),
+    ]
     if hats:
         true = hats[0][:-4]
         spec.append((f"{true}_hat - {true}", with_hat, lambda r: r[hats[0]] - r[true], units[true], False))
-    return [(title, unit, log, [(name, *envelope(res.t, get(res), nmax=600)) for name, res in res_set.items()])
-            for title, res_set, get, unit, log in spec]
+    return [
+        (title, unit, log, [(name, *envelope(res.t, get(res), nmax=600)) for name, res in res_set.items()])
+        for title, res_set, get, unit, log in spec
+    ]
 
 
 def comparison_figure(n_panels: int) -> tuple:
@@ -137,8 +142,12 @@ class PlotProcess:
 
         try:
             # this file run as a script: the helper imports numpy and matplotlib only (not dobtsmc or numba)
-            self.proc = subprocess.Popen([sys.executable, os.path.abspath(__file__)], stdin=subprocess.PIPE,
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            self.proc = subprocess.Popen(
+                [sys.executable, os.path.abspath(__file__)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
         except OSError:
             self.proc = None
 
@@ -207,8 +216,7 @@ def legend_outside(ax, *, extra=None, fontsize: float = 8):  # -> matplotlib Leg
         h, lab = other.get_legend_handles_labels()
         handles += h
         labels += lab
-    return ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=fontsize,
-                     frameon=False)
+    return ax.legend(handles, labels, loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=fontsize, frameon=False)
 
 
 if __name__ == "__main__":  # the helper process of PlotProcess

@@ -13,6 +13,7 @@ imports the sections, without a cycle.
   criterion holds and ``"not reproduced"`` when it does not.  Each section states its
   criterion (a tolerance, an interval, an ordering) in the claim's note.
 """
+
 from __future__ import annotations
 
 import functools
@@ -87,8 +88,7 @@ class Claim:
 
     def as_dict(self) -> dict:
         """``{id, paper, obtained, verdict, note}`` (and ``values`` when set), as written to ``claims.json``."""
-        d = {"id": self.id, "paper": self.paper, "obtained": self.obtained, "verdict": self.verdict,
-             "note": self.note}
+        d = {"id": self.id, "paper": self.paper, "obtained": self.obtained, "verdict": self.verdict, "note": self.note}
         if self.values is not None:
             d["values"] = self.values
         return d

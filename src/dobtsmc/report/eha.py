@@ -15,6 +15,7 @@ as *reproduced* when ours is within a factor :data:`TOL_FACTOR` = 2 of the paper
 differences between the readings we compare (printed vs eq.-37 alpha order, Remark-3 vs
 exact sign: factors of 10 and more), so it separates "same result" from "different".
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -37,8 +38,14 @@ PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as p
 PAPER_C = [315.6, 500.0, 270.0]
 MIRROR_CORR = -0.9  # corr(x3, d1) must be below this ...
 MIRROR_RESID = 0.1  # ... and rms(x3 + d1) / rms(d1) below this, over the metrics window
-FIGURES = ("fig8_position.png", "fig9_velocity.png", "fig10_x3_d1.png", "fig11_control.png",
-           "fig12_estimation_error.png", "fig13_pressures.png")
+FIGURES = (
+    "fig8_position.png",
+    "fig9_velocity.png",
+    "fig10_x3_d1.png",
+    "fig11_control.png",
+    "fig12_estimation_error.png",
+    "fig13_pressures.png",
+)
 MC_SEEDS = 20  # random parameter variations for the gain choice
 SEEDS = (0, 1, 2, 3, 4)  # noise seeds for the tolerance check
 FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOSMC's whole band)
@@ -65,8 +72,12 @@ def stats(result):
         "P2": (float(P2.min()), float(P2.max())),
         "p1_below_p2": bool(np.all(P1 < P2)),
         "p1_below_p2_frac": float(np.mean(P1 < P2)),
-        "pressures_in_range": bool(P1.min() >= eha_plant.P_MIN and P2.min() >= eha_plant.P_MIN
-                                   and P1.max() <= eha_plant.P_MAX and P2.max() <= eha_plant.P_MAX),
+        "pressures_in_range": bool(
+            P1.min() >= eha_plant.P_MIN
+            and P2.min() >= eha_plant.P_MIN
+            and P1.max() <= eha_plant.P_MAX
+            and P2.max() <= eha_plant.P_MAX
+        ),
         "corr_x3_d1": float(np.corrcoef(x3[m], d1[m])[0, 1]),
         "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
         "d1_hw": float(np.abs(d1[m]).max()),
@@ -84,10 +95,29 @@ def stats(result):
 def _diverged_stats(exc):
     """Stand-in statistics of a run that diverged: every band infinite, every check failed."""
     inf, nan = math.inf, math.nan
-    return {"diverged": True, "why": str(exc), "window": (nan, nan), "x1_band": (-inf, inf), "x1_hw": inf,
-            "x2_hw": inf, "u_hw": inf, "x2_peak": inf, "u_peak": inf, "x_max": nan, "P1": (nan, nan),
-            "P2": (nan, nan), "p1_below_p2": False, "p1_below_p2_frac": nan, "pressures_in_range": False,
-            "corr_x3_d1": nan, "mirror_resid": nan, "d1_hw": nan, "err_hw": inf, "err_rms": inf, "settle_s": nan}
+    return {
+        "diverged": True,
+        "why": str(exc),
+        "window": (nan, nan),
+        "x1_band": (-inf, inf),
+        "x1_hw": inf,
+        "x2_hw": inf,
+        "u_hw": inf,
+        "x2_peak": inf,
+        "u_peak": inf,
+        "x_max": nan,
+        "P1": (nan, nan),
+        "P2": (nan, nan),
+        "p1_below_p2": False,
+        "p1_below_p2_frac": nan,
+        "pressures_in_range": False,
+        "corr_x3_d1": nan,
+        "mirror_resid": nan,
+        "d1_hw": nan,
+        "err_hw": inf,
+        "err_rms": inf,
+        "settle_s": nan,
+    }
 
 
 class _Runs:
@@ -155,16 +185,28 @@ class _Canvas:
         from ..plotting import envelope
 
         ts, ys = envelope(res.t, y, nmax=1500)
-        ax.plot(ts, ys, lw=kw.pop("lw", 0.8), color=kw.pop("color", self.colors.get(name)),
-                label=kw.pop("label", self.labels.get(name, name)), **kw)
+        ax.plot(
+            ts,
+            ys,
+            lw=kw.pop("lw", 0.8),
+            color=kw.pop("color", self.colors.get(name)),
+            label=kw.pop("label", self.labels.get(name, name)),
+            **kw,
+        )
 
     def zoom(self, ax, res, y, name, **kw):
         from ..plotting import envelope
 
         m = (res.t >= self.win[0]) & (res.t <= self.win[1])
         ts, ys = envelope(res.t[m], y[m], nmax=1500)
-        ax.plot(ts, ys, lw=kw.pop("lw", 0.7), color=kw.pop("color", self.colors.get(name)),
-                label=kw.pop("label", self.labels.get(name, name)), **kw)
+        ax.plot(
+            ts,
+            ys,
+            lw=kw.pop("lw", 0.7),
+            color=kw.pop("color", self.colors.get(name)),
+            label=kw.pop("label", self.labels.get(name, name)),
+            **kw,
+        )
 
     def finish(self, fig, axes, name, title):
         from ..plotting import legend_outside
@@ -187,14 +229,28 @@ def _fig_position(cv, d):
         if k in d:
             cv.line(axes[0], d[k], d[k]["x1"] * 1e3, k)
     if "dobtsmc_printed" in d:
-        cv.line(axes[0], d["dobtsmc_printed"], d["dobtsmc_printed"]["x1"] * 1e3, "dobtsmc",
-                color="0.4", ls="--", label="DOBTSMC, printed alpha order")
+        cv.line(
+            axes[0],
+            d["dobtsmc_printed"],
+            d["dobtsmc_printed"]["x1"] * 1e3,
+            "dobtsmc",
+            color="0.4",
+            ls="--",
+            label="DOBTSMC, printed alpha order",
+        )
     axes[0].set_ylabel("x1 (mm)")
     for k in ("esosmc", "dobtsmc"):
         cv.zoom(axes[1], d[k], d[k]["x1"] * 1e3, k)
     if "dobtsmc_idealised" in d:
-        cv.zoom(axes[1], d["dobtsmc_idealised"], d["dobtsmc_idealised"]["x1"] * 1e3, "dobtsmc", color="k",
-                lw=0.5, label="DOBTSMC, idealised (exact sign)")
+        cv.zoom(
+            axes[1],
+            d["dobtsmc_idealised"],
+            d["dobtsmc_idealised"]["x1"] * 1e3,
+            "dobtsmc",
+            color="k",
+            lw=0.5,
+            label="DOBTSMC, idealised (exact sign)",
+        )
     axes[1].set_ylabel(f"x1 (mm), {cv.win[0]:g}-{cv.win[1]:g} s")
     cv.finish(fig, axes, FIGURES[0], "Fig. 8 look-alike: position (stroke +-150 mm), deployable default")
 
@@ -255,8 +311,9 @@ def idealised_sets(sc) -> list[str]:
     actuator limit, and the common switching gain ``controller.gain`` for every controller.
     """
     common = float(sc.data["controller"]["gain"])
-    return ["controller.sign=exact", "plant.u_limit=0"] + [f"controller.{c}.gain={common!r}"
-                                                          for c in ("tsmc", "esosmc", "dobtsmc")]
+    return ["controller.sign=exact", "plant.u_limit=0"] + [
+        f"controller.{c}.gain={common!r}" for c in ("tsmc", "esosmc", "dobtsmc")
+    ]
 
 
 def _remark3_tau_ts_sets(sc) -> list[str]:
@@ -280,30 +337,30 @@ class Measured:
     ``idealised`` the same with :func:`idealised_sets`; the alternatives vary the default.
     """
 
-    scenario: Any                  # the resolved ``eha`` scenario (deployable default)
-    default: dict                  # controller -> stats
-    idealised: dict                # controller -> stats, exact sign, no limit, common gain
-    no_limit: dict                 # esosmc, dobtsmc: the default without the actuator limit
-    printed_alpha: dict            # tsmc, dobtsmc with the printed alpha order
-    esosmc_paper_c: dict           # ESOSMC with the paper's c
-    remark3_tau_ts: dict           # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
+    scenario: Any  # the resolved ``eha`` scenario (deployable default)
+    default: dict  # controller -> stats
+    idealised: dict  # controller -> stats, exact sign, no limit, common gain
+    no_limit: dict  # esosmc, dobtsmc: the default without the actuator limit
+    printed_alpha: dict  # tsmc, dobtsmc with the printed alpha order
+    esosmc_paper_c: dict  # ESOSMC with the paper's c
+    remark3_tau_ts: dict  # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
     remark3_tau_ts_gain3000: dict
     noise_free: dict
     position_noise_only: dict
     pressure_noise_1000: dict
     noise_as_variance: dict
-    seeds: dict                    # controller -> [stats per noise seed in SEEDS]
+    seeds: dict  # controller -> [stats per noise seed in SEEDS]
     gain3000: dict
-    gain_common: dict              # DOBTSMC at the common gain controller.gain
-    T: dict                        # T -> stats
+    gain_common: dict  # DOBTSMC at the common gain controller.gain
+    T: dict  # T -> stats
     T10_gain3000: dict
     eso_b5: dict
     x0_equal_pressures: dict
     x0_low_pressures: dict
     variation_nominal: dict
     observer_discrete: dict
-    mc: dict                       # DOBTSMC gain -> [stats per random parameter variation], default sign
-    mc_idealised: list             # idealised DOBTSMC over the same variations
+    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], default sign
+    mc_idealised: list  # idealised DOBTSMC over the same variations
 
     @property
     def window(self):
@@ -332,8 +389,10 @@ class Measured:
     @property
     def mc_fail(self):
         """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
+
         def fails(v):
             return sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND)
+
         return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
 
     def numbers(self):
@@ -370,12 +429,12 @@ def _run_noise(runs, default):
     """The noise readings (none, position only, 1000 Pa, as variances) and the noise seeds."""
     return {
         "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
-        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"])
-                                for c in ("esosmc", "dobtsmc")},
+        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
         "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
         "noise_as_variance": {c: runs.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")},
-        "seeds": {c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]]
-                  for c in ("esosmc", "dobtsmc")},
+        "seeds": {
+            c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
+        },
     }
 
 
@@ -397,11 +456,16 @@ def _run_settings(runs):
 
 def _run_variations(runs, gains):
     """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference."""
+
     def over(sets):
-        return [runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets)
-                for s in range(MC_SEEDS)]
-    return {"mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
-            "mc_idealised": over(idealised_sets(runs.base))}
+        return [
+            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets) for s in range(MC_SEEDS)
+        ]
+
+    return {
+        "mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
+        "mc_idealised": over(idealised_sets(runs.base)),
+    }
 
 
 def _measure(runs, say):
@@ -450,8 +514,13 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     say(f"EHA: figures and claims ({runs.count} closed-loop runs)")
     figures = _figures(out_dir, runs, m.window)
     claims = [make(m).as_dict() for make in CLAIMS]
-    return {"claims": claims, "choices": _choices_readings(m) + _choices_settings(m), "figures": figures,
-            "summary": _summary(m), "numbers": m.numbers()}
+    return {
+        "claims": claims,
+        "choices": _choices_readings(m) + _choices_settings(m),
+        "figures": figures,
+        "summary": _summary(m),
+        "numbers": m.numbers(),
+    }
 
 
 def _deployable_text(m):
@@ -485,8 +554,14 @@ def _claim(cid, m, text, judge, note):
     values = {"verdict_uses": "deployable", "idealised_verdict": vi}
     if r is not None:
         values.update(deployable_ratio=r, idealised_ratio=ri)
-    return Claim(cid, paper_statement(cid), f"deployable: {text(m.default)} | idealised: {text(m.idealised)}",
-                 v, (_tol_note(r) + ". " if r is not None else "") + note + ideal, values)
+    return Claim(
+        cid,
+        paper_statement(cid),
+        f"deployable: {text(m.default)} | idealised: {text(m.idealised)}",
+        v,
+        (_tol_note(r) + ". " if r is not None else "") + note + ideal,
+        values,
+    )
 
 
 def _factor(key, controller, paper):
@@ -498,29 +573,37 @@ def _claim_tsmc_fails(m):
     x0 = float(m.scenario.x0[0])
     pf = m.printed_alpha["tsmc"]
     return _claim(
-        "eha.tsmc_fails", m,
-        lambda S: (f"TSMC: |x1| up to {_mm(S['tsmc']['x1_hw'])} in {m.wtxt} (stroke end {_mm(eha_plant.STROKE)}; "
-                   f"|x| max over the run {_mm(S['tsmc']['x_max'])}), DOBTSMC +-{_mm(S['dobtsmc']['x1_hw'])}"),
+        "eha.tsmc_fails",
+        m,
+        lambda S: (
+            f"TSMC: |x1| up to {_mm(S['tsmc']['x1_hw'])} in {m.wtxt} (stroke end {_mm(eha_plant.STROKE)}; "
+            f"|x| max over the run {_mm(S['tsmc']['x_max'])}), DOBTSMC +-{_mm(S['dobtsmc']['x1_hw'])}"
+        ),
         lambda S: (verdict(S["tsmc"]["diverged"] or S["tsmc"]["x1_hw"] >= x0), None),
         f"criterion: not stabilised = |x1| in the window at least x(0) = {_mm(x0)} (it ends farther out than it "
         f"started). TSMC has no estimate of d1 (eq. 14): the position is pushed into the end stops. Printed alpha "
-        f"order: TSMC |x1| up to {_mm(pf['x1_hw'])}.")
+        f"order: TSMC |x1| up to {_mm(pf['x1_hw'])}.",
+    )
 
 
 def _claim_band_esosmc(m):
     # 3.5 mm read as the half-width +-3.5 mm: "10 times" the +-0.3 mm of DOBTSMC
     es, e_paper, spread = m.default["esosmc"], m.esosmc_paper_c, m.spread("x1_hw")
     return _claim(
-        "eha.band.esosmc", m,
-        lambda S: (f"ESOSMC x1 in [{_mm(S['esosmc']['x1_band'][0])}, {_mm(S['esosmc']['x1_band'][1])}] over "
-                   f"{m.wtxt}, +-{_mm(S['esosmc']['x1_hw'])}"),
+        "eha.band.esosmc",
+        m,
+        lambda S: (
+            f"ESOSMC x1 in [{_mm(S['esosmc']['x1_band'][0])}, {_mm(S['esosmc']['x1_band'][1])}] over "
+            f"{m.wtxt}, +-{_mm(S['esosmc']['x1_hw'])}"
+        ),
         _factor("x1_hw", "esosmc", 3.5e-3),
         f"3.5 mm read as +-3.5 mm (as a full width, ratio {es['x1_hw'] * 2 / 3.5e-3:.2g}). Retuned surface c = "
         f"{m.scenario.data['controller']['esosmc']['c']} (choice): the paper's c = {PAPER_C} make ESOSMC's linear "
         f"surface fail (x1 reaches {'divergence' if e_paper['diverged'] else _mm(e_paper['x1_hw'])}: static gain "
         f"c3/c1 = 0.86 m per m/s^2 of ESO error). Noise seeds 0-4: +-{_mm(spread['esosmc'][0])} to "
         f"+-{_mm(spread['esosmc'][1])}. Remark 3 with the paper's tau = Ts (idealised otherwise): "
-        f"+-{_mm(m.remark3_tau_ts['esosmc']['x1_hw'])}.")
+        f"+-{_mm(m.remark3_tau_ts['esosmc']['x1_hw'])}.",
+    )
 
 
 def _claim_band_dobtsmc(m):
@@ -528,85 +611,115 @@ def _claim_band_dobtsmc(m):
     r = m.default["dobtsmc"]["x1_hw"] / 0.3e-3
     ratio_e_d = m.default["esosmc"]["x1_hw"] / m.default["dobtsmc"]["x1_hw"]
     return _claim(
-        "eha.band.dobtsmc", m,
-        lambda S: (f"+-{_mm(S['dobtsmc']['x1_hw'])} (x1 in [{_mm(S['dobtsmc']['x1_band'][0])}, "
-                   f"{_mm(S['dobtsmc']['x1_band'][1])}] over {m.wtxt}); ESOSMC/DOBTSMC = "
-                   f"{S['esosmc']['x1_hw'] / S['dobtsmc']['x1_hw']:.3g}"),
+        "eha.band.dobtsmc",
+        m,
+        lambda S: (
+            f"+-{_mm(S['dobtsmc']['x1_hw'])} (x1 in [{_mm(S['dobtsmc']['x1_band'][0])}, "
+            f"{_mm(S['dobtsmc']['x1_band'][1])}] over {m.wtxt}); ESOSMC/DOBTSMC = "
+            f"{S['esosmc']['x1_hw'] / S['dobtsmc']['x1_hw']:.3g}"
+        ),
         _factor("x1_hw", "dobtsmc", 0.3e-3),
         f"Ours is {'tighter' if r < 1 else 'wider'} than the paper's; the ranking (DOBTSMC much more "
         f"precise than ESOSMC, paper: 10 times) holds with a factor {ratio_e_d:.3g}. Noise seeds 0-4: "
         f"+-{_mm(spread['dobtsmc'][0])} to +-{_mm(spread['dobtsmc'][1])}. Printed alpha order: x1 in "
         f"[{_mm(pd['x1_band'][0])}, {_mm(pd['x1_band'][1])}] (does not converge). Remark 3 with the paper's tau = Ts "
         f"(idealised otherwise): +-{_mm(rd['x1_hw'])}, {_verdict(rd['x1_hw'], 0.3e-3)[0]} by the same "
-        f"rule (ratio {rd['x1_hw'] / 0.3e-3:.3g}).")
+        f"rule (ratio {rd['x1_hw'] / 0.3e-3:.3g}).",
+    )
 
 
 def _claim_vel_dobtsmc(m):
     return _claim(
-        "eha.vel.dobtsmc", m, lambda S: f"+-{S['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}",
+        "eha.vel.dobtsmc",
+        m,
+        lambda S: f"+-{S['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}",
         _factor("x2_hw", "dobtsmc", 2.3e-3),
         f"Printed alpha order: +-{m.printed_alpha['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s; Remark 3 with tau = Ts: "
-        f"+-{m.remark3_tau_ts['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.")
+        f"+-{m.remark3_tau_ts['dobtsmc']['x2_hw'] * 1e3:.3g} mm/s.",
+    )
 
 
 def _judge_with_peak(key, paper, peak):
     """The factor rule on ESOSMC's band, and ESOSMC's transient peak of ``peak`` above DOBTSMC's."""
+
     def judge(S):
         v, r = _verdict(S["esosmc"][key], paper)
         return (v if S["esosmc"][peak] > S["dobtsmc"][peak] else verdict(False)), r
+
     return judge
 
 
 def _claim_vel_esosmc(m):
     es, ds = m.default["esosmc"], m.default["dobtsmc"]
     return _claim(
-        "eha.vel.esosmc", m,
-        lambda S: (f"+-{S['esosmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}; transient peak |x2| ESOSMC "
-                   f"{S['esosmc']['x2_peak'] * 1e3:.3g} mm/s vs DOBTSMC {S['dobtsmc']['x2_peak'] * 1e3:.3g} mm/s"),
+        "eha.vel.esosmc",
+        m,
+        lambda S: (
+            f"+-{S['esosmc']['x2_hw'] * 1e3:.3g} mm/s over {m.wtxt}; transient peak |x2| ESOSMC "
+            f"{S['esosmc']['x2_peak'] * 1e3:.3g} mm/s vs DOBTSMC {S['dobtsmc']['x2_peak'] * 1e3:.3g} mm/s"
+        ),
         _judge_with_peak("x2_hw", 5e-3, "x2_peak"),
         f"The 'larger peak in the transient' part is {verdict(es['x2_peak'] > ds['x2_peak'])} (peak over the whole "
-        f"run from x = 50 mm). Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['x2_hw'] * 1e3:.3g} mm/s.")
+        f"run from x = 50 mm). Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['x2_hw'] * 1e3:.3g} mm/s.",
+    )
 
 
 def _claim_x3_mirrors_d1(m):
     ds = m.default["dobtsmc"]
     return _claim(
-        "eha.x3_mirrors_d1", m,
-        lambda S: (f"DOBTSMC over {m.wtxt}: corr(x3, d1) = {S['dobtsmc']['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) "
-                   f"= {S['dobtsmc']['mirror_resid']:.2e}; ESOSMC: {S['esosmc']['corr_x3_d1']:.4f}, "
-                   f"{S['esosmc']['mirror_resid']:.2e}"),
-        lambda S: (verdict(S["dobtsmc"]["corr_x3_d1"] < MIRROR_CORR and S["dobtsmc"]["mirror_resid"] < MIRROR_RESID),
-                   None),
+        "eha.x3_mirrors_d1",
+        m,
+        lambda S: (
+            f"DOBTSMC over {m.wtxt}: corr(x3, d1) = {S['dobtsmc']['corr_x3_d1']:.4f}, rms(x3 + d1)/rms(d1) "
+            f"= {S['dobtsmc']['mirror_resid']:.2e}; ESOSMC: {S['esosmc']['corr_x3_d1']:.4f}, "
+            f"{S['esosmc']['mirror_resid']:.2e}"
+        ),
+        lambda S: (
+            verdict(S["dobtsmc"]["corr_x3_d1"] < MIRROR_CORR and S["dobtsmc"]["mirror_resid"] < MIRROR_RESID),
+            None,
+        ),
         f"criterion: corr < {MIRROR_CORR} and relative residual < {MIRROR_RESID}. x2' = x3 + d1 and x2 -> ~0 force "
         f"x3 = -d1 (eq. 46, as eq. 41 in Sec. 4.1); |d1| reaches {ds['d1_hw']:.3g} m/s^2. Printed alpha order: "
-        f"corr {m.printed_alpha['dobtsmc']['corr_x3_d1']:.4f}.")
+        f"corr {m.printed_alpha['dobtsmc']['corr_x3_d1']:.4f}.",
+    )
 
 
 def _claim_u_esosmc(m):
     es, ds = m.default["esosmc"], m.default["dobtsmc"]
     return _claim(
-        "eha.u.esosmc", m,
-        lambda S: (f"+-{S['esosmc']['u_hw']:.3g} V over {m.wtxt}; transient peak |u| ESOSMC "
-                   f"{S['esosmc']['u_peak']:.3g} V vs DOBTSMC {S['dobtsmc']['u_peak']:.3g} V"),
+        "eha.u.esosmc",
+        m,
+        lambda S: (
+            f"+-{S['esosmc']['u_hw']:.3g} V over {m.wtxt}; transient peak |u| ESOSMC "
+            f"{S['esosmc']['u_peak']:.3g} V vs DOBTSMC {S['dobtsmc']['u_peak']:.3g} V"
+        ),
         _judge_with_peak("u_hw", 0.5, "u_peak"),
         f"The 'larger transient peaking' part is {verdict(es['u_peak'] > ds['u_peak'])}; with the "
         f"actuator limit ESOSMC's peak is the limit itself (without it: {m.no_limit['esosmc']['u_peak']:.3g} V). "
-        f"Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['u_hw']:.3g} V.")
+        f"Remark 3 with tau = Ts: +-{m.remark3_tau_ts['esosmc']['u_hw']:.3g} V.",
+    )
 
 
 def _claim_u_dobtsmc(m):
     return _claim(
-        "eha.u.dobtsmc", m, lambda S: f"+-{S['dobtsmc']['u_hw']:.3g} V over {m.wtxt}", _factor("u_hw", "dobtsmc", 0.3),
+        "eha.u.dobtsmc",
+        m,
+        lambda S: f"+-{S['dobtsmc']['u_hw']:.3g} V over {m.wtxt}",
+        _factor("u_hw", "dobtsmc", 0.3),
         f"Printed alpha order: +-{m.printed_alpha['dobtsmc']['u_hw']:.3g} V; Remark 3 with tau = Ts: "
-        f"+-{m.remark3_tau_ts['dobtsmc']['u_hw']:.3g} V.")
+        f"+-{m.remark3_tau_ts['dobtsmc']['u_hw']:.3g} V.",
+    )
 
 
 def _claim_est_err_dob(m):
     sc, err_spread = m.scenario, m.spread("err_hw")
     return _claim(
-        "eha.est_err.dob", m,
-        lambda S: (f"+-{S['dobtsmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['dobtsmc']['err_rms']:.3g}); "
-                   f"DOB/ESO = {S['dobtsmc']['err_hw'] / S['esosmc']['err_hw']:.2g} (paper 0.5)"),
+        "eha.est_err.dob",
+        m,
+        lambda S: (
+            f"+-{S['dobtsmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['dobtsmc']['err_rms']:.3g}); "
+            f"DOB/ESO = {S['dobtsmc']['err_hw'] / S['esosmc']['err_hw']:.2g} (paper 0.5)"
+        ),
         _factor("err_hw", "dobtsmc", 0.6),
         f"The error is the pressure noise: x3 = (P1 A1 - P2 A2)/m carries "
         f"{3500 * math.hypot(sc.pn[1], sc.pn[2]) / sc.pn[0]:.2f} m/s^2 of noise per sample and enters eq. (48) "
@@ -616,45 +729,68 @@ def _claim_est_err_dob(m):
         f"0.6 fits ~1000 Pa, not 3500 Pa, as a standard deviation). Noise seeds 0-4: +-{err_spread['dobtsmc'][0]:.3g}"
         f" to +-{err_spread['dobtsmc'][1]:.3g}. The paper's 'two-fold smaller than the ESO' is not reproduced "
         f"either: our ESO (our a1, a2, b) is at +-{m.default['esosmc']['err_hw']:.3g}. Printed alpha order: "
-        f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.")
+        f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.",
+    )
 
 
 def _claim_est_err_eso(m):
     return _claim(
-        "eha.est_err.eso", m,
+        "eha.est_err.eso",
+        m,
         lambda S: f"+-{S['esosmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['esosmc']['err_rms']:.3g})",
         _factor("err_hw", "esosmc", 1.2),
         f"ESO gains are our choice (not given). Without noise +-{m.noise_free['esosmc']['err_hw']:.2g} "
         f"(lag of eq. 39 behind the friction term), so the ESO error is mostly lag, the DOB error mostly noise. "
-        f"b = 5 instead of 20: +-{m.eso_b5['err_hw']:.3g}.")
+        f"b = 5 instead of 20: +-{m.eso_b5['err_hw']:.3g}.",
+    )
 
 
 def _claim_pressures(m):
     x0_eq, x0_low = m.x0_equal_pressures, m.x0_low_pressures
     return _claim(
-        "eha.pressures", m,
-        lambda S: (f"DOBTSMC: P1 in [{S['dobtsmc']['P1'][0] / 1e5:.4g}, {S['dobtsmc']['P1'][1] / 1e5:.4g}] bar, "
-                   f"P2 in [{S['dobtsmc']['P2'][0] / 1e5:.4g}, {S['dobtsmc']['P2'][1] / 1e5:.4g}] bar, P1 < P2 at "
-                   f"every sample: {S['dobtsmc']['p1_below_p2']}; ESOSMC: P1 < P2 at every sample: "
-                   f"{S['esosmc']['p1_below_p2']}"),
+        "eha.pressures",
+        m,
+        lambda S: (
+            f"DOBTSMC: P1 in [{S['dobtsmc']['P1'][0] / 1e5:.4g}, {S['dobtsmc']['P1'][1] / 1e5:.4g}] bar, "
+            f"P2 in [{S['dobtsmc']['P2'][0] / 1e5:.4g}, {S['dobtsmc']['P2'][1] / 1e5:.4g}] bar, P1 < P2 at "
+            f"every sample: {S['dobtsmc']['p1_below_p2']}; ESOSMC: P1 < P2 at every sample: "
+            f"{S['esosmc']['p1_below_p2']}"
+        ),
         lambda S: (verdict(S["dobtsmc"]["p1_below_p2"] and S["dobtsmc"]["pressures_in_range"]), None),
         "criterion: P1 < P2 at every sample and both in [0, 150 bar]. It depends on our initial pressure level "
         "(x0: P2 = 30 bar, P1 = P2 A2/A1): the loop holds x3 = -d1, |d1| <= ~130 m/s^2, i.e. |P1 A1 - P2 A2| <= "
         "~1.2 kN, so P1 < P2 follows when P2 > ~17 bar; the paper's reason (A1 > A2) alone does not imply it. "
         f"Started from P1 = P2 = 30 bar: P1 < P2 at {100 * x0_eq.get('p1_below_p2_frac', float('nan')):.1f} % of the "
-        f"samples; from P1 = 6.4, P2 = 10 bar: {100 * x0_low.get('p1_below_p2_frac', float('nan')):.1f} %.")
+        f"samples; from P1 = 6.4, P2 = 10 bar: {100 * x0_low.get('p1_below_p2_frac', float('nan')):.1f} %.",
+    )
 
 
-CLAIMS = (_claim_tsmc_fails, _claim_band_esosmc, _claim_band_dobtsmc, _claim_vel_dobtsmc, _claim_vel_esosmc,
-          _claim_x3_mirrors_d1, _claim_u_esosmc, _claim_u_dobtsmc, _claim_est_err_dob, _claim_est_err_eso,
-          _claim_pressures)
+CLAIMS = (
+    _claim_tsmc_fails,
+    _claim_band_esosmc,
+    _claim_band_dobtsmc,
+    _claim_vel_dobtsmc,
+    _claim_vel_esosmc,
+    _claim_x3_mirrors_d1,
+    _claim_u_esosmc,
+    _claim_u_dobtsmc,
+    _claim_est_err_dob,
+    _claim_est_err_eso,
+    _claim_pressures,
+)
 
 
 # ----------------------------------------------------------------------------- the choices
 def _choices_readings(m):
     """How we read the paper where it is ambiguous (noise, alpha) and the sign source."""
-    ds, di, nv, pd, rm, rl = (m.default["dobtsmc"], m.idealised["dobtsmc"], m.noise_as_variance,
-                              m.printed_alpha["dobtsmc"], m.remark3_tau_ts, m.remark3_tau_ts_gain3000)
+    ds, di, nv, pd, rm, rl = (
+        m.default["dobtsmc"],
+        m.idealised["dobtsmc"],
+        m.noise_as_variance,
+        m.printed_alpha["dobtsmc"],
+        m.remark3_tau_ts,
+        m.remark3_tau_ts_gain3000,
+    )
     es, ei = m.default["esosmc"], m.idealised["esosmc"]
     return [
         "Noise: the paper's 'covariance {0.0005 m, 3500 Pa, 3500 Pa}' is read as standard deviations; velocity is "
@@ -690,7 +826,8 @@ def _choice_gain(m):
         f"+-{_mm(ds['x1_hw'])}). Over {MC_SEEDS} random +-5 % parameter variations the runs that leave "
         f"+-{_mm(FAIL_BAND)}: {per_gain}; idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
         "residual ~ dk x2 in the matched disturbance needs a large gain in the transient, and the deployable sign "
-        "(m samples old) is less robust to it than the exact one.")
+        "(m samples old) is less robust to it than the exact one."
+    )
 
 
 def _choices_settings(m):

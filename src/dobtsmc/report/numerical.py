@@ -1,4 +1,5 @@
 """Section 4.1 reproduced: Figs. 1-5 look-alikes, the claims table and the choices' effects."""
+
 from __future__ import annotations
 
 import os
@@ -28,32 +29,79 @@ def claims_from_runs(res, met):
     """The Section 4.1 claims (except num.L_tradeoff) from the three default runs."""
     c = []
     se, st, sd = (met[k]["settle_time_s"] for k in ("esosmc", "tsmc", "dobtsmc"))
-    c.append(_claim("num.settle.esosmc", "about 3.4 s", f"{se:.3f} s", abs(se - 3.4) <= T_TOL,
-                    f"|x1| <= 0.01 reached and kept until d1 switches on; tolerance +-{T_TOL} s"))
-    c.append(_claim("num.settle.tsmc_dobtsmc", "about 1.8 s", f"TSMC {st:.3f} s, DOBTSMC {sd:.3f} s",
-                    abs(st - 1.8) <= T_TOL and abs(sd - 1.8) <= T_TOL, f"tolerance +-{T_TOL} s"))
+    c.append(
+        _claim(
+            "num.settle.esosmc",
+            "about 3.4 s",
+            f"{se:.3f} s",
+            abs(se - 3.4) <= T_TOL,
+            f"|x1| <= 0.01 reached and kept until d1 switches on; tolerance +-{T_TOL} s",
+        )
+    )
+    c.append(
+        _claim(
+            "num.settle.tsmc_dobtsmc",
+            "about 1.8 s",
+            f"TSMC {st:.3f} s, DOBTSMC {sd:.3f} s",
+            abs(st - 1.8) <= T_TOL and abs(sd - 1.8) <= T_TOL,
+            f"tolerance +-{T_TOL} s",
+        )
+    )
     before = res["tsmc"].t < 5.0
     same = all(np.array_equal(res["tsmc"][s][before], res["dobtsmc"][s][before]) for s in ("x1", "x2", "u"))
     diff = float(np.abs(res["tsmc"]["x1"][before] - res["dobtsmc"]["x1"][before]).max())
-    c.append(_claim("num.nominal_preservation", "identical before t = 5 s",
-                    "bit-for-bit identical x1, x2, u for t < 5 s" if same else f"max |dx1| = {diff:.3g}", same,
-                    "Remark 4 initialisation z1(0) = x1(0), z2(0) = z3(0) = 0 keeps the observer error exactly 0"))
+    c.append(
+        _claim(
+            "num.nominal_preservation",
+            "identical before t = 5 s",
+            "bit-for-bit identical x1, x2, u for t < 5 s" if same else f"max |dx1| = {diff:.3g}",
+            same,
+            "Remark 4 initialisation z1(0) = x1(0), z2(0) = z3(0) = 0 keeps the observer error exactly 0",
+        )
+    )
     pk = met["tsmc"]["x1_peak"]
-    c.append(_claim("num.tsmc_fails", "TSMC fails after t = 5 s", f"TSMC max |x1| over the window = {pk:.3g}",
-                    pk > 0.1 and pk > 10 * met["esosmc"]["x1_peak"],
-                    "fails = leaves the 0.01 mark by more than 10x the ESOSMC band and does not return (eq. 14)"))
+    c.append(
+        _claim(
+            "num.tsmc_fails",
+            "TSMC fails after t = 5 s",
+            f"TSMC max |x1| over the window = {pk:.3g}",
+            pk > 0.1 and pk > 10 * met["esosmc"]["x1_peak"],
+            "fails = leaves the 0.01 mark by more than 10x the ESOSMC band and does not return (eq. 14)",
+        )
+    )
     lo, hi = met["esosmc"]["x1_band"]
-    c.append(_claim("num.band.esosmc", "about 0.08", f"[{lo:.3f}, {hi:.3f}]", abs(max(-lo, hi) - 0.08) <= REL * 0.08,
-                    f"max |x1| in the window vs 0.08, tolerance +-{int(REL * 100)} %"))
+    c.append(
+        _claim(
+            "num.band.esosmc",
+            "about 0.08",
+            f"[{lo:.3f}, {hi:.3f}]",
+            abs(max(-lo, hi) - 0.08) <= REL * 0.08,
+            f"max |x1| in the window vs 0.08, tolerance +-{int(REL * 100)} %",
+        )
+    )
     lo, hi = met["dobtsmc"]["x1_band"]
-    c.append(_claim("num.band.dobtsmc", "[-2.5e-8, 1.5e-8]", f"[{lo:.2g}, {hi:.2g}]", -2.5e-8 <= lo and hi <= 1.5e-8,
-                    "ours lies inside the paper's interval (it is about 3x tighter)"))
+    c.append(
+        _claim(
+            "num.band.dobtsmc",
+            "[-2.5e-8, 1.5e-8]",
+            f"[{lo:.2g}, {hi:.2g}]",
+            -2.5e-8 <= lo and hi <= 1.5e-8,
+            "ours lies inside the paper's interval (it is about 3x tighter)",
+        )
+    )
     r = res["dobtsmc"]
-    m = (r.t >= met["dobtsmc"]["window_s"][0])
+    m = r.t >= met["dobtsmc"]["window_s"][0]
     mis = float(np.abs(r["x2"][m] + r["d1"][m]).max())
     corr = float(np.corrcoef(r["x2"][m], r["d1"][m])[0, 1])
-    c.append(_claim("num.x2_mirrors_d1", "x2 + d1 -> 0", f"max |x2 + d1| = {mis:.2g}, corr(x2, d1) = {corr:.6f}",
-                    mis < 1e-3 and corr < -0.999, "DOBTSMC, metrics window"))
+    c.append(
+        _claim(
+            "num.x2_mirrors_d1",
+            "x2 + d1 -> 0",
+            f"max |x2 + d1| = {mis:.2g}, corr(x2, d1) = {corr:.6f}",
+            mis < 1e-3 and corr < -0.999,
+            "DOBTSMC, metrics window",
+        )
+    )
     tv = {}
     for k in ("esosmc", "dobtsmc"):
         rr = res[k]
@@ -63,23 +111,49 @@ def claims_from_runs(res, met):
     pe = float(np.abs(res["esosmc"]["u"][w]).max())
     pdb = float(np.abs(res["dobtsmc"]["u"][w]).max())
     ok = all(a > 1000 * b for a, b in tv.values()) and abs(pe - pdb) <= REL * max(pe, pdb)
-    c.append(_claim("num.control_smooth", "u smooth; v chatters, u_n smooth; same peaking at 5 s",
-                    f"TV(v)/TV(u_n) = {tv['esosmc'][0] / tv['esosmc'][1]:.0f} (ESOSMC), "
-                    f"{tv['dobtsmc'][0] / tv['dobtsmc'][1]:.0f} (DOBTSMC); peak |u| after 5 s: "
-                    f"{pe:.3g} vs {pdb:.3g}; u_tv: {met['esosmc']['u_tv_per_s']:.3g}/s vs "
-                    f"{met['dobtsmc']['u_tv_per_s']:.3g}/s", ok,
-                    "v switches +-3 every sample while u_n varies > 1000x less; peaks within 25 %. DOBTSMC's u "
-                    "varies more than ESOSMC's (z3 of the DOB carries the observer's switching), still smooth"))
+    c.append(
+        _claim(
+            "num.control_smooth",
+            "u smooth; v chatters, u_n smooth; same peaking at 5 s",
+            f"TV(v)/TV(u_n) = {tv['esosmc'][0] / tv['esosmc'][1]:.0f} (ESOSMC), "
+            f"{tv['dobtsmc'][0] / tv['dobtsmc'][1]:.0f} (DOBTSMC); peak |u| after 5 s: "
+            f"{pe:.3g} vs {pdb:.3g}; u_tv: {met['esosmc']['u_tv_per_s']:.3g}/s vs "
+            f"{met['dobtsmc']['u_tv_per_s']:.3g}/s",
+            ok,
+            "v switches +-3 every sample while u_n varies > 1000x less; peaks within 25 %. DOBTSMC's u "
+            "varies more than ESOSMC's (z3 of the DOB carries the observer's switching), still smooth",
+        )
+    )
     lo, hi = met["esosmc"]["d1_error_band"]
-    c.append(_claim("num.est_err.eso", "about 0.1", f"[{lo:.3f}, {hi:.3f}]", abs(max(-lo, hi) - 0.1) <= REL * 0.1,
-                    f"tolerance +-{int(REL * 100)} %"))
+    c.append(
+        _claim(
+            "num.est_err.eso",
+            "about 0.1",
+            f"[{lo:.3f}, {hi:.3f}]",
+            abs(max(-lo, hi) - 0.1) <= REL * 0.1,
+            f"tolerance +-{int(REL * 100)} %",
+        )
+    )
     lo, hi = met["dobtsmc"]["d1_error_band"]
-    c.append(_claim("num.est_err.dob", "about +-5e-7", f"[{lo:.2g}, {hi:.2g}]",
-                    abs(max(-lo, hi) - 5e-7) <= REL * 5e-7,
-                    f"tolerance +-{int(REL * 100)} %; needs the observer integrated with the plant (see choices)"))
+    c.append(
+        _claim(
+            "num.est_err.dob",
+            "about +-5e-7",
+            f"[{lo:.2g}, {hi:.2g}]",
+            abs(max(-lo, hi) - 5e-7) <= REL * 5e-7,
+            f"tolerance +-{int(REL * 100)} %; needs the observer integrated with the plant (see choices)",
+        )
+    )
     lo, hi = met["dobtsmc"]["sigma_band"]
-    c.append(_claim("num.sigma_band", "[-0.005, 0.005]", f"[{lo:.2g}, {hi:.2g}]", -0.005 <= lo and hi <= 0.005,
-                    "exact sigma (true x2') recorded while the controller uses Remark 3's sign"))
+    c.append(
+        _claim(
+            "num.sigma_band",
+            "[-0.005, 0.005]",
+            f"[{lo:.2g}, {hi:.2g}]",
+            -0.005 <= lo and hi <= 0.005,
+            "exact sigma (true x2') recorded while the controller uses Remark 3's sign",
+        )
+    )
     return c
 
 
@@ -87,7 +161,10 @@ def choice_effects(progress=None):
     """Measured effect of each option where the paper is silent (DOBTSMC, Sec. 4.1 setup)."""
     rows = []
     variants = [
-        ("default: observer integrated with the plant (sim.observer = continuous), Remark-3 sign, 1 RK4 step per sample", []),
+        (
+            "default: observer integrated with the plant (sim.observer = continuous), Remark-3 sign, 1 RK4 step per sample",
+            [],
+        ),
         ("observer as a discrete block at Ts, forward Euler (sim.observer = discrete)", ["sim.observer=discrete"]),
         ("exact sigma for the sign instead of Remark 3 (controller.sign = exact)", ["controller.sign=exact"]),
         ("4 RK4 substeps per sample (sim.substeps = 4)", ["sim.substeps=4"]),
@@ -226,6 +303,14 @@ def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None):
         claims.append(fig6_claim(folder, workers=workers, progress=False))
         figs.append(FIG6_FIGURE)
     else:
-        claims.append(_claim("num.L_tradeoff", "larger L: faster, more peaking, more noise-sensitive; L = 3 trade-off",
-                             "skipped (--quick)", False, "run without --quick for the fig6 study", comparable=False))
+        claims.append(
+            _claim(
+                "num.L_tradeoff",
+                "larger L: faster, more peaking, more noise-sensitive; L = 3 trade-off",
+                "skipped (--quick)",
+                False,
+                "run without --quick for the fig6 study",
+                comparable=False,
+            )
+        )
     return {"claims": claims, "choices": choices, "figures": figs, "metrics": met}

@@ -1,4 +1,5 @@
 """``dobtsmc reproduce``: the paper's figures, ``claims.json`` and ``report.md``."""
+
 from __future__ import annotations
 
 import json
@@ -32,20 +33,31 @@ class Progress:
 def summary_line(claims: list, out: str) -> str:
     """One line: how many claims reproduce, and where the report is."""
     counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
-    return (f"claims: {counts['reproduced']} reproduced, {counts['not reproduced']} not reproduced, "
-            f"{counts['not comparable']} not comparable; report: {os.path.join(os.path.abspath(out), 'report.md')}")
+    return (
+        f"claims: {counts['reproduced']} reproduced, {counts['not reproduced']} not reproduced, "
+        f"{counts['not comparable']} not comparable; report: {os.path.join(os.path.abspath(out), 'report.md')}"
+    )
 
 
 def _table(claims):
     rows = ["| id | paper | obtained | verdict | note |", "|---|---|---|---|---|"]
     for c in claims:
-        cells = [str(c[k]).replace("|", "\\|").replace("\n", " ") for k in ("id", "paper", "obtained", "verdict", "note")]
+        cells = [
+            str(c[k]).replace("|", "\\|").replace("\n", " ") for k in ("id", "paper", "obtained", "verdict", "note")
+        ]
         rows.append("| " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 
-def reproduce(study: str, out: str, *, quick: bool = False, workers=None, overwrite: bool = False,
-              progress: Progress | None = None) -> list:
+def reproduce(
+    study: str,
+    out: str,
+    *,
+    quick: bool = False,
+    workers=None,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+) -> list:
     """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
 
     Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
@@ -77,11 +89,22 @@ def reproduce(study: str, out: str, *, quick: bool = False, workers=None, overwr
 
 
 def render_report(sections, claims):
-    titles = {"numerical": "Section 4.1: numerical example (eq. 38)", "eha": "Section 4.2: electro-hydrostatic actuator"}
-    out = ["# dobtsmc: reproduction of the paper", "",
-           "Paper: *Disturbance observer-based terminal sliding mode control* (Applied Sciences 11, 8158). "
-           "Each claim of `claims.toml` beside what we obtain; verdicts are `reproduced`, `not reproduced` "
-           "(with the reason) or `not comparable`.", "", "## Claims", "", _table(claims), ""]
+    titles = {
+        "numerical": "Section 4.1: numerical example (eq. 38)",
+        "eha": "Section 4.2: electro-hydrostatic actuator",
+    }
+    out = [
+        "# dobtsmc: reproduction of the paper",
+        "",
+        "Paper: *Disturbance observer-based terminal sliding mode control* (Applied Sciences 11, 8158). "
+        "Each claim of `claims.toml` beside what we obtain; verdicts are `reproduced`, `not reproduced` "
+        "(with the reason) or `not comparable`.",
+        "",
+        "## Claims",
+        "",
+        _table(claims),
+        "",
+    ]
     for part, sec in sections.items():
         out += [f"## {titles[part]}", ""]
         out += [line for para in sec.get("summary", []) for line in (para, "")]

@@ -13,6 +13,7 @@ run at every m; their rows at the smallest m are read (the others are the same r
 drawn as horizontal lines.  A band is the half-width max |.| over the metrics window;
 each point is the median over the noise seeds, the shaded range reaches the worst seed.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,11 +26,16 @@ from ..errors import ConfigError
 
 SOURCE, LAG, SEED = "controller.sign", "controller.sign_lag", "noise.seed"
 # (metric prefix, axis label, scale to the plotted unit, the paper's value, the issue's target)
-BANDS = (("x1_band", "x1 band (mm)", 1e3, 0.3, 0.1),
-         ("x2_band", "x2 band (mm/s)", 1e3, None, 2.3),
-         ("u_band", "u band (V)", 1.0, None, 0.3))
-STYLE = {"exact": ("k", "exact sign (idealised)"), "remark3": ("tab:red", "Remark 3, tau = m Ts"),
-         "observer": ("tab:blue", "eq. (32) observer")}
+BANDS = (
+    ("x1_band", "x1 band (mm)", 1e3, 0.3, 0.1),
+    ("x2_band", "x2 band (mm/s)", 1e3, None, 2.3),
+    ("u_band", "u band (V)", 1.0, None, 0.3),
+)
+STYLE = {
+    "exact": ("k", "exact sign (idealised)"),
+    "remark3": ("tab:red", "Remark 3, tau = m Ts"),
+    "observer": ("tab:blue", "eq. (32) observer"),
+}
 FIGURE = "bands_vs_lag.png"
 
 
@@ -120,8 +126,9 @@ def table_markdown(table: dict) -> str:
         for m, p in pts.items():
             name = f"Remark 3, m = {m}" if src == "remark3" else STYLE.get(src, (None, src))[1]
             cells = [f"{p[k][0] * s:.3g} / {p[k][1] * s:.3g}" for k, _, s, *_ in BANDS]
-            rows.append(f"| {name} | " + " | ".join(cells)
-                        + f" | {p['u_tv_per_s'][0]:.3g} | {p['sign_agreement'][0]:.2f} |")
+            rows.append(
+                f"| {name} | " + " | ".join(cells) + f" | {p['u_tv_per_s'][0]:.3g} | {p['sign_agreement'][0]:.2f} |"
+            )
     return "\n".join(rows)
 
 
@@ -133,8 +140,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     results = os.path.join(args.sweep, "results.parquet")
     if not os.path.isfile(results):
-        print(f"error: sweep = {args.sweep!r}: has no results.parquet; run `dobtsmc sweep eha-sensing --out "
-              f"{args.sweep}` first", file=sys.stderr)
+        print(
+            f"error: sweep = {args.sweep!r}: has no results.parquet; run `dobtsmc sweep eha-sensing --out "
+            f"{args.sweep}` first",
+            file=sys.stderr,
+        )
         return 2
     try:
         table = sensing_table(results)

@@ -13,6 +13,7 @@ Discretisation (see docs/engine.md):
 * measurement noise is Gaussian, drawn up front from ``numpy.random.default_rng(noise.seed)``
   and held over each sample, so a seed gives the same numbers everywhere.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -49,8 +50,9 @@ def make_noise(scenario, nsteps=None):
     return rng.standard_normal((nsteps + 1, std.size)) * std
 
 
-def simulate(scenario, controller: str = "dobtsmc", *, observer: str | None = None,
-             noise: np.ndarray | None = None, cancel=None) -> SimulationResult:
+def simulate(
+    scenario, controller: str = "dobtsmc", *, observer: str | None = None, noise: np.ndarray | None = None, cancel=None
+) -> SimulationResult:
     """Simulate one controller on a scenario.
 
     Parameters
@@ -106,8 +108,11 @@ def _simulate(scenario, controller, observer, noise, cancel):
         noise = make_noise(scenario)
     noise = np.ascontiguousarray(noise, dtype=np.float64)
     if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
-        raise ConfigError("noise", noise.shape, f"must have shape {(nsteps + 1, scenario.plant.nphys)}"
-                          f" (or {(1, scenario.plant.nphys)} for no noise)")
+        raise ConfigError(
+            "noise",
+            noise.shape,
+            f"must have shape {(nsteps + 1, scenario.plant.nphys)} (or {(1, scenario.plant.nphys)} for no noise)",
+        )
     if noise.shape[0] == 1 and np.any(noise):
         raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
     pc = spec.params()
@@ -123,9 +128,17 @@ def _simulate(scenario, controller, observer, noise, cancel):
     nhat = layout.nch if spec.has_channel_estimates else 0
     state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
     status, k, which = run_in_chunks(
-        eng, state, (scenario.p, pn, scenario.switch_on, dc), (noise, quant), pc,
-        (float(scenario.dt), nsteps, nsub, int(sim["delay"])), (mode == "discrete", integral == "rk4"),
-        (rec, every, slots, nhat), chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
+        eng,
+        state,
+        (scenario.p, pn, scenario.switch_on, dc),
+        (noise, quant),
+        pc,
+        (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
+        (mode == "discrete", integral == "rk4"),
+        (rec, every, slots, nhat),
+        chunk=max(1, CHUNK_SUBSTEPS // nsub),
+        cancel=cancel,
+    )
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -135,8 +148,9 @@ def _simulate(scenario, controller, observer, noise, cancel):
         else:
             sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer, spec.output_feedback)[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
-    return SimulationResult(rec, names, controller, scenario.data,
-                            meta={"observer": mode, "substeps": nsub, "dt": scenario.dt})
+    return SimulationResult(
+        rec, names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}
+    )
 
 
 CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms): Ctrl-C acts between calls
@@ -152,8 +166,9 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
     nsteps = timing[1]
     k = row = 0
     while True:
-        status, k, which, row = eng.run(state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1),
-                                        row)
+        status, k, which, row = eng.run(
+            state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1), row
+        )
         if status != 0 or k > nsteps:
             return status, k, which
         if cancel is not None and cancel.is_set():

@@ -14,6 +14,7 @@ number of pairs up to the channel's ``STORE``), its postfix code, ``STORE i``; `
 after the last.  Only the checked output of :func:`dobtsmc.expr.compile_expression`
 is translated (numbers, ``t``, ``xc[j]``, ``dc[j]``, arithmetic, the allowed functions).
 """
+
 from __future__ import annotations
 
 import ast
@@ -27,9 +28,27 @@ from .._math import sgn
 END, BEGIN, STORE, CONST, STATE, TIME, LIT = 0, 1, 2, 3, 4, 5, 6
 ADD, SUB, MUL, DIV, POW, MOD, NEG = 10, 11, 12, 13, 14, 15, 16
 _BIN = {ast.Add: ADD, ast.Sub: SUB, ast.Mult: MUL, ast.Div: DIV, ast.Pow: POW, ast.Mod: MOD}
-_FUNCS = {"math.sin": 20, "math.cos": 21, "math.tan": 22, "math.exp": 23, "math.log": 24, "math.sqrt": 25,
-          "math.tanh": 26, "math.sinh": 27, "math.cosh": 28, "math.atan": 29, "math.asin": 30, "math.acos": 31,
-          "math.floor": 32, "math.ceil": 33, "abs": 34, "sgn": 35, "math.atan2": 40, "min": 41, "max": 42}
+_FUNCS = {
+    "math.sin": 20,
+    "math.cos": 21,
+    "math.tan": 22,
+    "math.exp": 23,
+    "math.log": 24,
+    "math.sqrt": 25,
+    "math.tanh": 26,
+    "math.sinh": 27,
+    "math.cosh": 28,
+    "math.atan": 29,
+    "math.asin": 30,
+    "math.acos": 31,
+    "math.floor": 32,
+    "math.ceil": 33,
+    "abs": 34,
+    "sgn": 35,
+    "math.atan2": 40,
+    "min": 41,
+    "max": 42,
+}
 
 
 def _postfix(node, out: list) -> int:
@@ -123,7 +142,7 @@ def _binary(op, a, b):
     if op == DIV:
         return a / b
     if op == POW:
-        return a ** b
+        return a**b
     if op == MOD:
         return a % b
     if op == 40:

@@ -25,6 +25,7 @@ Functions are compiled once per signature and inlined by LLVM (``forceinline``),
 copied into their callers by numba (``inline="always"``): the loop runs as fast, the
 bits are the same, and a new engine compiles in seconds instead of half a minute.
 """
+
 import math
 
 import numpy as np
@@ -36,6 +37,8 @@ from dobtsmc.sim.rawview import rawf, rawi
 # builds no Python or C wrapper for them: a fifth less compile time)
 inner = njit(cache=True, forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
+# the block below is generated, byte for byte, when a module is built from this file: not formatted
+# fmt: off
 # <engine>
 from dobtsmc.controllers.core import *  # noqa: F403  (the kernel: constants and functions)
 from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_dot as plant_canonical_dot,  # noqa: F401
@@ -50,6 +53,7 @@ def disturbances(t, xc, on, dc, w):
     w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
     w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
 # </engine>
+# fmt: on
 
 
 @inner
@@ -119,8 +123,16 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
     controller's scratch and a stage's controller state, ``ubuf`` the delayed controls.
     """
     nx = xp0.size
-    return (np.array(xp0, dtype=np.float64), np.array(s0, dtype=np.float64), np.zeros(max(ndist, 1)),
-            np.zeros(4 * N_X), np.zeros(7 * nx), np.zeros(6 * S_NC), np.zeros(W_SIZE + S_NC), np.zeros(delay + 1))
+    return (
+        np.array(xp0, dtype=np.float64),
+        np.array(s0, dtype=np.float64),
+        np.zeros(max(ndist, 1)),
+        np.zeros(4 * N_X),
+        np.zeros(7 * nx),
+        np.zeros(6 * S_NC),
+        np.zeros(W_SIZE + S_NC),
+        np.zeros(delay + 1),
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -147,14 +159,14 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
     bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
     nx = xp.size
     xc = bn[0:N_X]
-    xm = bn[N_X:2 * N_X]
-    cdot = bn[2 * N_X:3 * N_X]
+    xm = bn[N_X : 2 * N_X]
+    cdot = bn[2 * N_X : 3 * N_X]
     ym = bx[0:nx]
-    dxp = bx[nx:2 * nx]
+    dxp = bx[nx : 2 * nx]
     w = bw[0:W_SIZE]
-    ct = bw[W_SIZE:W_SIZE + S_NC]
+    ct = bw[W_SIZE : W_SIZE + S_NC]
     dcs = bc[0:S_NC]
-    work = (xc, wd, ym, bn[3 * N_X:4 * N_X], w)
+    work = (xc, wd, ym, bn[3 * N_X : 4 * N_X], w)
     cont = not discrete
     flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
     noisy = sensor[0].shape[0] > 1
@@ -208,15 +220,15 @@ def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct,
     """
     nx = xp.size
     w = work[4]
-    k1x = bx[2 * nx:3 * nx]
-    k2x = bx[3 * nx:4 * nx]
-    k3x = bx[4 * nx:5 * nx]
-    k4x = bx[5 * nx:6 * nx]
-    xt = bx[6 * nx:7 * nx]
-    k1c = bc[S_NC:2 * S_NC]
-    k2c = bc[2 * S_NC:3 * S_NC]
-    k3c = bc[3 * S_NC:4 * S_NC]
-    k4c = bc[4 * S_NC:5 * S_NC]
+    k1x = bx[2 * nx : 3 * nx]
+    k2x = bx[3 * nx : 4 * nx]
+    k3x = bx[4 * nx : 5 * nx]
+    k4x = bx[5 * nx : 6 * nx]
+    xt = bx[6 * nx : 7 * nx]
+    k1c = bc[S_NC : 2 * S_NC]
+    k2c = bc[2 * S_NC : 3 * S_NC]
+    k3c = bc[3 * S_NC : 4 * S_NC]
+    k4c = bc[4 * S_NC : 5 * S_NC]
     for sub in range(nsub):
         ts = t + sub * h
         if sub == 0:  # first stage = the truth already evaluated at the sample
@@ -229,14 +241,26 @@ def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct,
             _stage(ts, xp, s, u, plant, sensor, kn, pc, work, k1x, k1c, flags)
         for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
             a = h if st == 2 else 0.5 * h
-            kx = bx[(2 + st) * nx:(3 + st) * nx]
-            kc = bc[(1 + st) * S_NC:(2 + st) * S_NC]
+            kx = bx[(2 + st) * nx : (3 + st) * nx]
+            kc = bc[(1 + st) * S_NC : (2 + st) * S_NC]
             for j in range(nx):
                 xt[j] = xp[j] + a * kx[j]
             for j in range(S_NC):
                 ct[j] = s[j] + a * kc[j]
-            _stage(ts + a, xt, ct, u, plant, sensor, kn, pc, work,
-                   bx[(3 + st) * nx:(4 + st) * nx], bc[(2 + st) * S_NC:(3 + st) * S_NC], flags)
+            _stage(
+                ts + a,
+                xt,
+                ct,
+                u,
+                plant,
+                sensor,
+                kn,
+                pc,
+                work,
+                bx[(3 + st) * nx : (4 + st) * nx],
+                bc[(2 + st) * S_NC : (3 + st) * S_NC],
+                flags,
+            )
         for j in range(nx):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if flags[0]:
@@ -274,13 +298,30 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
     nx = xp.size
     plant = (p, pn, don, dc)
     bx = np.zeros(7 * nx)
-    dxp = bx[nx:2 * nx]
+    dxp = bx[nx : 2 * nx]
     none = np.zeros(max(S_NC, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
     work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[0:nx], none, none)
     plant_deriv(t, xp, u, plant, work[0], work[1], dxp)
     sensor = (np.zeros((1, nx)), np.zeros(nx))
-    hold(t, Ts / nsub, nsub, xp, none, u, plant, sensor, 0, none, work, none, dxp, bx, np.zeros(6 * S_NC), none,
-         (False, False))
+    hold(
+        t,
+        Ts / nsub,
+        nsub,
+        xp,
+        none,
+        u,
+        plant,
+        sensor,
+        0,
+        none,
+        work,
+        none,
+        dxp,
+        bx,
+        np.zeros(6 * S_NC),
+        none,
+        (False, False),
+    )
 
 
 @njit(cache=True)

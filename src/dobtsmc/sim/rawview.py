@@ -6,6 +6,7 @@ atomic increments dominated the run time (measured: about 45 % of a run went to
 pointer has no owner, so those operations become a null test.  The views are used
 only inside :func:`run` while the owning arrays (its arguments and locals) are alive.
 """
+
 from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic

@@ -1,4 +1,5 @@
 """One simulation result: named signals over time (like python-control's TimeResponseData)."""
+
 from __future__ import annotations
 
 import csv
@@ -64,14 +65,23 @@ class SimulationResult:
 
     def equals(self, other: object) -> bool:
         """Same signals (bit for bit), names, controller, scenario and meta."""
-        return (isinstance(other, SimulationResult) and self.names == other.names
-                and self.controller == other.controller and self.scenario == other.scenario
-                and self.meta == other.meta and self.data.shape == other.data.shape
-                and bool(np.array_equal(self.data, other.data, equal_nan=True)))
+        return (
+            isinstance(other, SimulationResult)
+            and self.names == other.names
+            and self.controller == other.controller
+            and self.scenario == other.scenario
+            and self.meta == other.meta
+            and self.data.shape == other.data.shape
+            and bool(np.array_equal(self.data, other.data, equal_nan=True))
+        )
 
     def _attrs(self):
-        return {"controller": self.controller, "scenario": self.scenario.get("name", ""),
-                "scenario_json": json.dumps(self.scenario), "meta_json": json.dumps(self.meta)}
+        return {
+            "controller": self.controller,
+            "scenario": self.scenario.get("name", ""),
+            "scenario_json": json.dumps(self.scenario),
+            "meta_json": json.dumps(self.meta),
+        }
 
     @classmethod
     def _from_attrs(cls, data, names, attrs):
@@ -98,8 +108,12 @@ class SimulationResult:
         meta = {k: v.encode() for k, v in self._attrs().items()}
         schema = pa.schema(fields, metadata=meta)
         table = pa.table([np.ascontiguousarray(self.data[:, i]) for i in range(len(cols))], schema=schema)
-        atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd", use_dictionary=False,
-                                                      use_byte_stream_split=True))
+        atomic_write(
+            path,
+            lambda tmp: pq.write_table(
+                table, tmp, compression="zstd", use_dictionary=False, use_byte_stream_split=True
+            ),
+        )
 
     @classmethod
     def from_parquet(cls, path: str) -> "SimulationResult":
@@ -158,6 +172,7 @@ class SimulationResult:
                 for n in self.names:
                     var = f.create_variable(n, ("time",), float, data=self[n])
                     var.attrs["units"] = units.get(n, "1")
+
         atomic_write(path, write)
 
     @classmethod
@@ -175,4 +190,3 @@ class SimulationResult:
             for i, n in enumerate(names):
                 data[:, i + 1] = f.variables[n][...]
         return cls._from_attrs(data, names, attrs)
-
