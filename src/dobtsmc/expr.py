@@ -48,7 +48,7 @@ _UNOPS = (ast.UAdd, ast.USub)
 ALLOWED = "arithmetic (+ - * / ** %) on numbers, t, {states} and " + ", ".join(sorted(FUNCTIONS)) + ", pi, e"
 
 
-def compile_expression(key, text, n, consts=None):
+def compile_expression(key, text, n, consts=None) -> str:
     """Check ``text`` and return numba-ready Python source for it.
 
     Parameters
@@ -71,14 +71,20 @@ def compile_expression(key, text, n, consts=None):
     """
     states = [f"x{i}" for i in range(1, n + 1)]
     allowed = ALLOWED.format(states=", ".join(states))
+    src, tree = _parse(key, text, allowed)
+    out = _Rewrite(key, src, states, allowed, consts).visit(tree)
+    return "(" + ast.unparse(out.body) + ")"
+
+
+def _parse(key, text, allowed):
+    """The source text and its checked :mod:`ast` tree (length, syntax and depth refused here)."""
     if isinstance(text, bool) or not isinstance(text, (str, int, float)):
         raise ConfigError(key, text, "must be an expression string: " + allowed)
     src = str(text)
     if len(src) > MAX_LENGTH:
         raise ConfigError(key, src, f"is {len(src)} characters long; at most {MAX_LENGTH}")
-    text_ = src.strip()
     try:
-        tree = ast.parse(text_, mode="eval")
+        tree = ast.parse(src.strip(), mode="eval")
     except SyntaxError as exc:
         raise ConfigError(key, src, f"is not a valid expression ({exc.msg}); allowed: {allowed}") from None
     except (RecursionError, MemoryError):  # too deeply nested for the parser
@@ -86,87 +92,31 @@ def compile_expression(key, text, n, consts=None):
     except ValueError as exc:  # e.g. a NUL character
         raise ConfigError(key, src, f"is not a valid expression ({exc})") from None
     _check_depth(key, src, tree)
+    return src, tree
 
-    def bad(node, what):
-        raise ConfigError(key, src, f"{what} is not allowed; allowed: {allowed}")
 
-    def fail(what):  # a constant error: the expression is well-formed but cannot be computed
-        raise ConfigError(key, src, what)
+class _Rewrite(ast.NodeTransformer):
+    """Refuse every node not handled below; rewrite the rest into numba source, folding constants.
 
-    class Rewrite(ast.NodeTransformer):
-        def generic_visit(self, node):  # anything not handled below is refused
-            bad(node, f"'{type(node).__name__}'")
+    A node whose value is known at load carries it as ``_const`` (so that constant errors, such as a
+    division by zero, are found when the scenario is loaded, not in the run).
+    """
 
-        def visit_Expression(self, node):
-            node.body = self.visit(node.body)
-            return node
+    def __init__(self, key, src, states, allowed, consts):
+        self.key, self.src, self.text = key, src, src.strip()
+        self.states, self.allowed, self.consts = states, allowed, consts
 
-        def visit_BinOp(self, node):
-            if not isinstance(node.op, _BINOPS):
-                bad(node, f"operator '{type(node.op).__name__}'")
-            node.left = self.visit(node.left)
-            node.right = self.visit(node.right)
-            right = getattr(node.right, "_const", None)
-            if isinstance(node.op, (ast.Div, ast.Mod)) and right == 0.0:
-                fail(f"'{segment(node)}' divides by zero")
-            return _fold(node, node, _BINOP_FUNCS[type(node.op)], node.left, node.right)
+    def bad(self, node, what):
+        raise ConfigError(self.key, self.src, f"{what} is not allowed; allowed: {self.allowed}")
 
-        def visit_UnaryOp(self, node):
-            if not isinstance(node.op, _UNOPS):
-                bad(node, f"operator '{type(node.op).__name__}'")
-            node.operand = self.visit(node.operand)
-            sign = -1.0 if isinstance(node.op, ast.USub) else 1.0
-            return _fold(node, node, lambda v: sign * v, node.operand)
+    def fail(self, what):  # a constant error: the expression is well-formed but cannot be computed
+        raise ConfigError(self.key, self.src, what)
 
-        def visit_Constant(self, node):
-            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-                bad(node, f"constant {node.value!r}")
-            if isinstance(node.value, int) and abs(node.value) > 10**300:
-                fail(f"an integer literal of {len(str(abs(node.value)))} digits is too large for a float")
-            if not math.isfinite(float(node.value)):
-                fail(f"the number {segment(node)} is too large for a float")
-            value = float(node.value)
-            if consts is None:
-                out = ast.Constant(value)
-            else:  # a runtime value: the compiled code depends on the expression's structure only
-                consts.append(value)
-                out = ast.Subscript(ast.Name("dc", ast.Load()), ast.Constant(len(consts) - 1), ast.Load())
-            out._const = value
-            return out
-
-        def visit_Name(self, node):
-            if node.id == "t":
-                return ast.Name("t", ast.Load())
-            if node.id in states:
-                return ast.Subscript(ast.Name("xc", ast.Load()), ast.Constant(int(node.id[1:]) - 1), ast.Load())
-            if node.id in CONSTANTS:
-                out = ast.Constant(float(CONSTANTS[node.id]))
-                out._const = out.value
-                return out
-            bad(node, f"name '{node.id}'")
-
-        def visit_Call(self, node):
-            if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS or node.keywords:
-                name = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
-                bad(node, f"call of '{name}'")
-            lo, hi = ARITY[node.func.id]
-            if len(node.args) < lo or (hi is not None and len(node.args) > hi):
-                need = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
-                raise ConfigError(
-                    key,
-                    src,
-                    f"'{segment(node)}': {node.func.id} takes {need} argument"
-                    f"{'' if need == '1' else 's'}, not {len(node.args)}",
-                )
-            args = [self.visit(a) for a in node.args]
-            fn = ast.parse(FUNCTIONS[node.func.id], mode="eval").body
-            return _fold(ast.Call(fn, args, []), node, _FOLD_FUNCS[node.func.id], *args)
-
-    def segment(node):
+    def segment(self, node):
         """The source text of an original node (for messages)."""
-        return ast.get_source_segment(text_, node) or "?"
+        return ast.get_source_segment(self.text, node) or "?"
 
-    def _fold(node, orig, func, *args):
+    def fold(self, node, orig, func, *args):
         """Evaluate a subtree whose operands are all constants (to find constant errors at load)."""
         values = [getattr(a, "_const", None) for a in args]
         if any(v is None for v in values):
@@ -174,18 +124,79 @@ def compile_expression(key, text, n, consts=None):
         try:
             value = func(*values)
         except ZeroDivisionError:
-            fail(f"'{segment(orig)}' divides by zero")
+            self.fail(f"'{self.segment(orig)}' divides by zero")
         except OverflowError:
-            fail(f"'{segment(orig)}' overflows a float")
+            self.fail(f"'{self.segment(orig)}' overflows a float")
         except ValueError:
-            fail(f"'{segment(orig)}' is outside the function's domain")
+            self.fail(f"'{self.segment(orig)}' is outside the function's domain")
         if isinstance(value, complex) or not math.isfinite(value):
-            fail(f"'{segment(orig)}' gives {value}, not a finite real number")
+            self.fail(f"'{self.segment(orig)}' gives {value}, not a finite real number")
         node._const = float(value)
         return node
 
-    out = Rewrite().visit(tree)
-    return "(" + ast.unparse(out.body) + ")"
+    def generic_visit(self, node):  # anything not handled below is refused
+        self.bad(node, f"'{type(node).__name__}'")
+
+    def visit_Expression(self, node):
+        node.body = self.visit(node.body)
+        return node
+
+    def visit_BinOp(self, node):
+        if not isinstance(node.op, _BINOPS):
+            self.bad(node, f"operator '{type(node.op).__name__}'")
+        node.left = self.visit(node.left)
+        node.right = self.visit(node.right)
+        right = getattr(node.right, "_const", None)
+        if isinstance(node.op, (ast.Div, ast.Mod)) and right == 0.0:
+            self.fail(f"'{self.segment(node)}' divides by zero")
+        return self.fold(node, node, _BINOP_FUNCS[type(node.op)], node.left, node.right)
+
+    def visit_UnaryOp(self, node):
+        if not isinstance(node.op, _UNOPS):
+            self.bad(node, f"operator '{type(node.op).__name__}'")
+        node.operand = self.visit(node.operand)
+        sign = -1.0 if isinstance(node.op, ast.USub) else 1.0
+        return self.fold(node, node, lambda v: sign * v, node.operand)
+
+    def visit_Constant(self, node):
+        if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+            self.bad(node, f"constant {node.value!r}")
+        if isinstance(node.value, int) and abs(node.value) > 10**300:
+            self.fail(f"an integer literal of {len(str(abs(node.value)))} digits is too large for a float")
+        if not math.isfinite(float(node.value)):
+            self.fail(f"the number {self.segment(node)} is too large for a float")
+        value = float(node.value)
+        if self.consts is None:
+            out = ast.Constant(value)
+        else:  # a runtime value: the compiled code depends on the expression's structure only
+            self.consts.append(value)
+            out = ast.Subscript(ast.Name("dc", ast.Load()), ast.Constant(len(self.consts) - 1), ast.Load())
+        out._const = value
+        return out
+
+    def visit_Name(self, node):
+        if node.id == "t":
+            return ast.Name("t", ast.Load())
+        if node.id in self.states:
+            return ast.Subscript(ast.Name("xc", ast.Load()), ast.Constant(int(node.id[1:]) - 1), ast.Load())
+        if node.id in CONSTANTS:
+            out = ast.Constant(float(CONSTANTS[node.id]))
+            out._const = out.value
+            return out
+        self.bad(node, f"name '{node.id}'")
+
+    def visit_Call(self, node):
+        if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS or node.keywords:
+            name = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
+            self.bad(node, f"call of '{name}'")
+        lo, hi = ARITY[node.func.id]
+        if len(node.args) < lo or (hi is not None and len(node.args) > hi):
+            need = f"{lo}" if lo == hi else (f"at least {lo}" if hi is None else f"{lo} to {hi}")
+            plural = "" if need == "1" else "s"
+            self.fail(f"'{self.segment(node)}': {node.func.id} takes {need} argument{plural}, not {len(node.args)}")
+        args = [self.visit(a) for a in node.args]
+        fn = ast.parse(FUNCTIONS[node.func.id], mode="eval").body
+        return self.fold(ast.Call(fn, args, []), node, _FOLD_FUNCS[node.func.id], *args)
 
 
 _BINOP_FUNCS = {
