@@ -25,7 +25,7 @@ from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression
 from .plants import registry
-from .validate import choice, number, number_list
+from .validate import channels as channel_list, choice, number, number_list
 
 OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback")
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
@@ -280,67 +280,16 @@ def load_scenario(source, sets=()) -> Scenario:
     (2.0, ('tsmc', 'esosmc', 'dobtsmc'))
     """
     data = resolve(source, sets)
-    plant_sec = data["plant"]
-    plant = registry.plant_model(plant_sec)
-    n = plant.n
-    sim = data["sim"]
-    dt = number("sim.dt", sim["dt"], positive=True)
-    t_end = number("sim.t_end", sim["t_end"], positive=True)
-    if t_end < dt:
-        raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
-    substeps = number("sim.substeps", sim["substeps"], positive=True, integer=True)
-    number("sim.record_every", sim["record_every"], positive=True, integer=True)
-    choice("sim.observer", sim["observer"], OBSERVER_MODES)
-    choice("sim.integral", sim["integral"], INTEGRALS)
-    number("sim.delay", sim["delay"], nonneg=True, integer=True)
-    nsteps = _steps(t_end, dt, substeps)
-
-    x0 = np.array(number_list("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
-    registry.check_user_plant(plant, x0)
-    p, pn = registry.plant_params(plant, plant_sec)
-    registry.check_x0(plant, x0, p)
-    mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
-    if (
-        not isinstance(mis, list)
-        or not all(isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= n - 1 for i in mis)
-        or len(set(mis)) != len(mis)
-    ):
-        raise ConfigError("plant.mismatched_channels", mis, f"must be a list of distinct integers in [1, {n - 1}]")
-    channels = tuple(i - 1 for i in mis)
-
-    dist = data["disturbance"]
-    expressions = {}
-    on = []
-    for name in plant.input_names:
-        expr = dist.get(name, "0")
-        compile_expression(f"disturbance.{name}", expr, n)  # validates
-        expressions[name] = str(expr)
-        on.append(number(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
-
-    noise = data["noise"]
-    level = np.array(number_list("noise.level", noise["level"], plant.nphys, nonneg=True))
-    kind = choice("noise.kind", noise["kind"], NOISE_KINDS)
-    std = np.sqrt(level) if kind == "variance" else level
-    number("noise.seed", noise["seed"], nonneg=True, integer=True)
-    quantum = np.array(number_list("noise.quantum", noise["quantum"], plant.nphys, nonneg=True))
-
-    ctl = data["controller"]
-    run = ctl["run"]
+    plant = registry.plant_model(data["plant"])
+    dt, t_end, nsteps = _sim_section(data["sim"])
+    x0, p, pn, channels = _plant_section(plant, data["plant"])
+    expressions, on = _disturbance_section(plant, data["disturbance"])
+    std, quantum = _noise_section(plant, data["noise"])
+    run = data["controller"]["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
-    specs = {kind_: _controller_spec(data, kind_, n, dt, channels, plant.nphys) for kind_ in CONTROLLERS}
-
-    met = data["metrics"]
-    w = met["window"]
-    if w != []:
-        w = number_list("metrics.window", w, 2, nonneg=True)
-        if not w[0] < w[1]:
-            raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
-        _check_window(met["window"], w, dt, nsteps, int(sim["record_every"]))
-    number("metrics.settle_band", met["settle_band"], positive=True)
-    if met["settle_until"] != []:
-        number("metrics.settle_until", met["settle_until"], positive=True)
-
+    specs = {kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys) for kind in CONTROLLERS}
+    _metrics_section(data["metrics"], dt, nsteps, int(data["sim"]["record_every"]))
     sc = Scenario(
         data=data,
         plant=plant,
@@ -359,6 +308,67 @@ def load_scenario(source, sets=()) -> Scenario:
     )
     check_memory(sc)
     return sc
+
+
+def _sim_section(sim: dict) -> tuple:
+    """``[sim]``: the sample time, the length, and the number of samples (checked here, once)."""
+    dt = number("sim.dt", sim["dt"], positive=True)
+    t_end = number("sim.t_end", sim["t_end"], positive=True)
+    if t_end < dt:
+        raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
+    substeps = number("sim.substeps", sim["substeps"], positive=True, integer=True)
+    number("sim.record_every", sim["record_every"], positive=True, integer=True)
+    choice("sim.observer", sim["observer"], OBSERVER_MODES)
+    choice("sim.integral", sim["integral"], INTEGRALS)
+    number("sim.delay", sim["delay"], nonneg=True, integer=True)
+    return dt, t_end, _steps(t_end, dt, substeps)
+
+
+def _plant_section(plant, plant_sec: dict) -> tuple:
+    """``[plant]``: the initial state, the physical and nominal parameters, the observed channels (0-based)."""
+    x0 = np.array(number_list("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
+    registry.check_user_plant(plant, x0)
+    p, pn = registry.plant_params(plant, plant_sec)
+    registry.check_x0(plant, x0, p)
+    mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
+    if not isinstance(mis, list):  # a file's value is a TOML array
+        raise ConfigError(
+            "plant.mismatched_channels", mis, f"must be a list of distinct integers in [1, {plant.n - 1}]"
+        )
+    return x0, p, pn, channel_list("plant.mismatched_channels", mis, plant.n, base=1)
+
+
+def _disturbance_section(plant, dist: dict) -> tuple:
+    """``[disturbance]``: each input's expression (checked by :mod:`dobtsmc.expr`) and its switch-on time."""
+    expressions, on = {}, []
+    for name in plant.input_names:
+        expr = dist.get(name, "0")
+        compile_expression(f"disturbance.{name}", expr, plant.n)  # validates
+        expressions[name] = str(expr)
+        on.append(number(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
+    return expressions, on
+
+
+def _noise_section(plant, noise: dict) -> tuple:
+    """``[noise]``: the standard deviation per measured signal and the quantum."""
+    level = np.array(number_list("noise.level", noise["level"], plant.nphys, nonneg=True))
+    kind = choice("noise.kind", noise["kind"], NOISE_KINDS)
+    number("noise.seed", noise["seed"], nonneg=True, integer=True)
+    quantum = np.array(number_list("noise.quantum", noise["quantum"], plant.nphys, nonneg=True))
+    return (np.sqrt(level) if kind == "variance" else level), quantum
+
+
+def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
+    """``[metrics]``: the window (inside the run, on recorded samples) and the settling band."""
+    w = met["window"]
+    if w != []:
+        w = number_list("metrics.window", w, 2, nonneg=True)
+        if not w[0] < w[1]:
+            raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
+        _check_window(met["window"], w, dt, nsteps, every)
+    number("metrics.settle_band", met["settle_band"], positive=True)
+    if met["settle_until"] != []:
+        number("metrics.settle_until", met["settle_until"], positive=True)
 
 
 def _controller_spec(data, kind, n, dt, channels, nphys):

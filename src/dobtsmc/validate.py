@@ -98,3 +98,22 @@ def choice(key: str, v: object, allowed) -> object:
     if v not in allowed:
         raise ConfigError(key, v, f"must be one of {', '.join(map(repr, allowed))}")
     return v
+
+
+def channels(key: str, v: object, n: int, *, base: int) -> tuple:
+    """Mismatched channels ``i`` (``x_i' = x_{i+1} + d_i``): distinct integers in ``[base, n - 2 + base]``.
+
+    A scenario file numbers them from 1 (``plant.mismatched_channels``), a
+    :class:`~dobtsmc.controllers.spec.ControllerSpec` from 0; returned 0-based, as a tuple.
+    """
+    if (
+        not isinstance(v, (list, tuple))
+        or not all(isinstance(i, int) and not isinstance(i, bool) and base <= i <= n - 2 + base for i in v)
+        or len(set(v)) != len(v)
+    ):
+        raise ConfigError(
+            key,
+            list(v) if isinstance(v, tuple) else v,
+            f"must be a list of distinct integers in [{base}, {n - 2 + base}]",
+        )
+    return tuple(i - base for i in v)

@@ -116,13 +116,6 @@ def _check_alpha(key, alpha, n):
     return tuple(alpha)
 
 
-def _check_channels(key, channels, n):
-    for i in channels:
-        if not (isinstance(i, int) and 0 <= i <= n - 2):
-            raise ConfigError(key, list(channels), f"each channel must be an integer in [0, {n - 2}]")
-    return tuple(channels)
-
-
 def _check_count(key, x, what):
     x = v.number(key, x, positive=True, integer=True)
     if x > 10_000:
@@ -159,7 +152,7 @@ _CHECKS = {
     "gain": _positive,
     "Ts": _positive,
     "sign": lambda key, x, n: v.choice(key, x, tuple(SIGN_MODES)),
-    "channels": _check_channels,
+    "channels": lambda key, x, n: v.channels(key, x, n, base=0),
     "dob_L": _positive,
     "dob_lambda": _positive_list(lambda n: n + 1),
     "dob_mu": _positive_list(lambda n: n + 1),
