@@ -29,12 +29,18 @@ def _studies_epilog():
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``dobtsmc`` parser: one sub-parser per command (:data:`COMMANDS`)."""
     from . import __version__
 
     p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune):
+        add(sub)
+    return p
 
+
+def _add_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="simulate controllers on a scenario")
     s.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
     s.add_argument(
@@ -58,16 +64,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
 
+
+def _add_show(sub) -> None:
     sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
     sh.add_argument("scenario")
     sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
 
+
+def _add_reproduce(sub) -> None:
     r = sub.add_parser("reproduce", help="reproduce the paper's figures and claims")
     r.add_argument("study", choices=("numerical", "eha", "all"))
     r.add_argument("--out", default="reproduction", metavar="DIR")
     r.add_argument("--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction")
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
 
+
+def _add_sweep(sub) -> None:
     w = sub.add_parser("sweep", help="run a study (grid / Monte Carlo) over a scenario", epilog=_studies_epilog())
     w.add_argument("study", nargs="?", help="built-in study name (see --list) or a study TOML file")
     w.add_argument("--list", action="store_true", help="list the built-in studies and exit")
@@ -82,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     w.add_argument("--no-progress", action="store_true")
+
+
+def _add_export(sub) -> None:
     x = sub.add_parser("export", help="export a controller as C99 (and an FMU) with golden vectors")
     x.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
     x.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
@@ -93,12 +108,16 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--samples", type=int, default=20_000, metavar="N", help="golden-vector samples (default 20000)")
     x.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
 
+
+def _add_check(sub) -> None:
     k = sub.add_parser("check", help="check a design against the paper's conditions (exit 1 if one fails)")
     k.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
     k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     k.add_argument("--json", action="store_true", help="machine-readable output")
     k.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
 
+
+def _add_tune(sub) -> None:
     t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
     t.add_argument("recipe", nargs="?", help="built-in recipe name (eha-robust, numerical-noise) or a TOML file")
     t.add_argument("--out", metavar="DIR", help="output folder (SQLite storage, best.toml, report.md)")
@@ -109,67 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=None, metavar="S", help="sampler seed (default: the recipe's)")
     t.add_argument("--init", default=None, metavar="SCENARIO", help="write a starting recipe for SCENARIO to stdout")
     t.add_argument("--no-progress", action="store_true")
-    return p
 
 
 def main(argv=None) -> int:
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 130 Ctrl-C."""
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "simulate":
-            from .runner import simulate_to_folder
-
-            simulate_to_folder(
-                args.scenario,
-                controllers=args.controller,
-                sets=args.set,
-                out=args.out,
-                fmt=args.format,
-                plots=not args.no_plots,
-                overwrite=args.overwrite,
-                log=lambda msg: print(msg, flush=True),
-            )
-        elif args.command == "show":
-            from .scenario import load_scenario
-
-            sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
-        elif args.command == "reproduce":
-            from .report.reproduce import Progress, reproduce, summary_line
-
-            claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
-            print(summary_line(claims, args.out))
-        elif args.command == "export":
-            from .export import export_controller
-            from .scenario import load_scenario
-
-            if args.samples < 2:
-                raise ConfigError("--samples", args.samples, "must be an integer >= 2")
-            from .export.fmu import FmuBuildError
-
-            try:
-                written = export_controller(
-                    load_scenario(args.scenario, args.set),
-                    args.controller,
-                    args.out,
-                    prefix=args.prefix,
-                    precision=args.precision,
-                    fmu=args.fmu,
-                    samples=args.samples,
-                    overwrite=args.overwrite,
-                )
-            except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
-                print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
-                return 2
-            print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
-        elif args.command == "sweep":
-            return _sweep(args)
-        elif args.command == "check":
-            from .analysis.check import cli_check
-
-            return cli_check(args)
-        elif args.command == "tune":
-            from .analysis.tune import cli_tune
-
-            return cli_tune(args)
+        return COMMANDS[args.command](args)
     except ConfigError as exc:
         print(f"dobtsmc: error: {exc}", file=sys.stderr)
         return 2
@@ -182,6 +147,104 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
+
+
+def _simulate(args) -> int:
+    from .runner import simulate_to_folder
+
+    simulate_to_folder(
+        args.scenario,
+        controllers=args.controller,
+        sets=args.set,
+        out=args.out,
+        fmt=args.format,
+        plots=not args.no_plots,
+        overwrite=args.overwrite,
+        log=lambda msg: print(msg, flush=True),
+    )
+    return 0
+
+
+def _show(args) -> int:
+    from .scenario import load_scenario
+
+    sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
+    return 0
+
+
+def _reproduce(args) -> int:
+    from .report.reproduce import Progress, reproduce, summary_line
+
+    claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
+    print(summary_line(claims, args.out))
+    return 0
+
+
+def _export(args) -> int:
+    from .export import export_controller
+    from .export.fmu import FmuBuildError
+    from .scenario import load_scenario
+
+    if args.samples < 2:
+        raise ConfigError("--samples", args.samples, "must be an integer >= 2")
+    try:
+        written = export_controller(
+            load_scenario(args.scenario, args.set),
+            args.controller,
+            args.out,
+            prefix=args.prefix,
+            precision=args.precision,
+            fmu=args.fmu,
+            samples=args.samples,
+            overwrite=args.overwrite,
+        )
+    except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
+        print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
+    return 0
+
+
+def _check(args) -> int:
+    """``dobtsmc check SCENARIO [--controller NAME] [--json] [--set K=V ...]``: 0 pass, 1 a check fails."""
+    import json
+
+    from .analysis.check import check_design, format_table
+
+    rep = check_design(args.scenario, args.set, args.controller)
+    sys.stdout.write(json.dumps(rep.to_dict(), indent=2) + "\n" if args.json else format_table(rep))
+    return 0 if rep.ok else 1
+
+
+def _tune(args) -> int:
+    """``dobtsmc tune RECIPE --out DIR [--trials N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
+    ``dobtsmc tune --init SCENARIO`` prints a starting recipe."""
+    if args.init is not None:
+        from .analysis.tune_recipe import init_recipe
+
+        sys.stdout.write(init_recipe(args.init))
+        return 0
+    if args.recipe is None:
+        raise ConfigError("recipe", None, "is required (a built-in recipe name or a TOML file), or use --init SCENARIO")
+    if args.out is None:
+        raise ConfigError("--out", None, "is required: the tuning folder")
+    if args.workers is not None and args.dask is not None and args.dask != "local":
+        raise ConfigError("--workers", args.workers, "applies to the local pool and --dask local only")
+    from .analysis.tune import run_tune
+
+    res = run_tune(
+        args.recipe,
+        args.out,
+        trials=args.trials,
+        workers=args.workers,
+        dask=args.dask,
+        resume=args.resume,
+        seed=args.seed,
+        progress=None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True)),
+    )
+    with open(os.path.join(res.out, "report.md"), encoding="utf-8") as fh:
+        sys.stdout.write(fh.read())
+    print(f"\nwrote {res.out}")
     return 0
 
 
@@ -244,6 +307,16 @@ def entry() -> None:
     sys.stderr.flush()
     os._exit(code)
 
+
+COMMANDS = {
+    "simulate": _simulate,
+    "show": _show,
+    "reproduce": _reproduce,
+    "sweep": _sweep,
+    "export": _export,
+    "check": _check,
+    "tune": _tune,
+}
 
 if __name__ == "__main__":
     entry()

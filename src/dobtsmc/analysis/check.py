@@ -473,16 +473,3 @@ def format_table(report: CheckReport) -> str:
         "note: " + report.note,
     ]
     return "\n".join(lines) + "\n"
-
-
-def cli_check(args) -> int:
-    """``dobtsmc check SCENARIO [--controller NAME] [--json] [--set K=V ...]``: 0 pass, 1 a check fails."""
-    import json
-    import sys
-
-    rep = check_design(args.scenario, args.set, args.controller)
-    if args.json:
-        sys.stdout.write(json.dumps(rep.to_dict(), indent=2) + "\n")
-    else:
-        sys.stdout.write(format_table(rep))
-    return 0 if rep.ok else 1

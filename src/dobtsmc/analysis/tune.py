@@ -414,38 +414,3 @@ def _validate(recipe, study, out, runner):
         }
     out_v["seed"], out_v["samples"] = st.seed, st.samples
     return out_v
-
-
-# ----------------------------------------------------------------------------- command line
-def cli_tune(args) -> int:
-    """``dobtsmc tune RECIPE --out DIR [--trials N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
-    ``dobtsmc tune --init SCENARIO`` prints a starting recipe."""
-    import sys
-
-    if args.init is not None:
-        from .tune_recipe import init_recipe
-
-        sys.stdout.write(init_recipe(args.init))
-        return 0
-    if args.recipe is None:
-        raise ConfigError("recipe", None, "is required (a built-in recipe name or a TOML file), or use --init SCENARIO")
-    if args.out is None:
-        raise ConfigError("--out", None, "is required: the tuning folder")
-    if args.workers is not None and args.dask is not None and args.dask != "local":
-        raise ConfigError("--workers", args.workers, "applies to the local pool and --dask local only")
-    optuna = _optuna()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    say = None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    res = run_tune(
-        args.recipe,
-        args.out,
-        trials=args.trials,
-        workers=args.workers,
-        dask=args.dask,
-        resume=args.resume,
-        seed=args.seed,
-        progress=say,
-    )
-    sys.stdout.write(open(os.path.join(res.out, "report.md")).read())
-    print(f"\nwrote {res.out}")
-    return 0

@@ -31,6 +31,7 @@ from ..errors import SimulationDiverged
 from ..plants import eha as eha_plant
 from ..scenario import load_scenario
 from ..sim.engine import simulate
+from ..plotting.paper import eha_figures
 from .claims import Claim, paper_statement, verdict
 
 TOL_FACTOR = 2.0
@@ -169,138 +170,6 @@ def _hw(s, key, unit_scale=1.0, unit=""):
     if s.get("diverged"):
         return "diverged"
     return f"+-{s[key] * unit_scale:.3g}{unit}"
-
-
-# ----------------------------------------------------------------------------- figures
-class _Canvas:
-    """Drawing helpers shared by the Figs. 8-13 look-alikes: envelopes, zooms, one save per figure."""
-
-    def __init__(self, out_dir, win):
-        from ..plotting import COLORS, LABELS, pyplot
-
-        self.plt, self.colors, self.labels = pyplot(), COLORS, LABELS
-        self.out_dir, self.win, self.paths = out_dir, win, []
-
-    def line(self, ax, res, y, name, **kw):
-        from ..plotting import envelope
-
-        ts, ys = envelope(res.t, y, nmax=1500)
-        ax.plot(
-            ts,
-            ys,
-            lw=kw.pop("lw", 0.8),
-            color=kw.pop("color", self.colors.get(name)),
-            label=kw.pop("label", self.labels.get(name, name)),
-            **kw,
-        )
-
-    def zoom(self, ax, res, y, name, **kw):
-        from ..plotting import envelope
-
-        m = (res.t >= self.win[0]) & (res.t <= self.win[1])
-        ts, ys = envelope(res.t[m], y[m], nmax=1500)
-        ax.plot(
-            ts,
-            ys,
-            lw=kw.pop("lw", 0.7),
-            color=kw.pop("color", self.colors.get(name)),
-            label=kw.pop("label", self.labels.get(name, name)),
-            **kw,
-        )
-
-    def finish(self, fig, axes, name, title):
-        from ..plotting import legend_outside
-
-        for ax in axes:
-            ax.grid(alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                legend_outside(ax, fontsize=7)
-        axes[-1].set_xlabel("t (s)")
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        fig.savefig(os.path.join(self.out_dir, name))
-        self.plt.close(fig)
-        self.paths.append(name)
-
-
-def _fig_position(cv, d):
-    fig, axes = cv.plt.subplots(2, 1, figsize=(8, 6), dpi=100)
-    for k in ("tsmc", "esosmc", "dobtsmc"):
-        if k in d:
-            cv.line(axes[0], d[k], d[k]["x1"] * 1e3, k)
-    if "dobtsmc_printed" in d:
-        cv.line(
-            axes[0],
-            d["dobtsmc_printed"],
-            d["dobtsmc_printed"]["x1"] * 1e3,
-            "dobtsmc",
-            color="0.4",
-            ls="--",
-            label="DOBTSMC, printed alpha order",
-        )
-    axes[0].set_ylabel("x1 (mm)")
-    for k in ("esosmc", "dobtsmc"):
-        cv.zoom(axes[1], d[k], d[k]["x1"] * 1e3, k)
-    if "dobtsmc_idealised" in d:
-        cv.zoom(
-            axes[1],
-            d["dobtsmc_idealised"],
-            d["dobtsmc_idealised"]["x1"] * 1e3,
-            "dobtsmc",
-            color="k",
-            lw=0.5,
-            label="DOBTSMC, idealised (exact sign)",
-        )
-    axes[1].set_ylabel(f"x1 (mm), {cv.win[0]:g}-{cv.win[1]:g} s")
-    cv.finish(fig, axes, FIGURES[0], "Fig. 8 look-alike: position (stroke +-150 mm), deployable default")
-
-
-def _fig_pair(cv, d, signal, scale, ylabel, name, title):
-    """Figs. 9 and 11: ESOSMC and DOBTSMC, the whole run and the window."""
-    fig, axes = cv.plt.subplots(2, 1, figsize=(8, 6), dpi=100)
-    for k in ("esosmc", "dobtsmc"):
-        cv.line(axes[0], d[k], d[k][signal] * scale, k)
-        cv.zoom(axes[1], d[k], d[k][signal] * scale, k)
-    axes[0].set_ylabel(ylabel)
-    axes[1].set_ylabel(f"{ylabel}, {cv.win[0]:g}-{cv.win[1]:g} s")
-    cv.finish(fig, axes, name, title)
-
-
-def _fig_dobtsmc_only(cv, r):
-    """Figs. 10 and 13: x3 against d1, and the chamber pressures, of DOBTSMC."""
-    fig, ax = cv.plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
-    cv.line(ax, r, r["d1"], "d1", color="k", label="mismatched disturbance d1")
-    cv.line(ax, r, r["x3"], "x3", color="tab:red", label="x3 (DOBTSMC)")
-    ax.set_ylabel("m/s^2")
-    cv.finish(fig, [ax], FIGURES[2], "Fig. 10 look-alike: x3 mirrors d1")
-    fig, ax = cv.plt.subplots(1, 1, figsize=(8, 3.6), dpi=100)
-    cv.line(ax, r, r["plant_P1"] / 1e5, "P1", color="tab:blue", label="P1 (bore side)")
-    cv.line(ax, r, r["plant_P2"] / 1e5, "P2", color="tab:orange", label="P2 (rod side)")
-    ax.set_ylabel("bar")
-    cv.finish(fig, [ax], FIGURES[5], "Fig. 13 look-alike: chamber pressures, DOBTSMC")
-
-
-def _fig_estimation_error(cv, d):
-    """Fig. 12: one panel per observer (they overlap otherwise)."""
-    pair = {"esosmc": "ESO (ESOSMC)", "dobtsmc": "DOB (DOBTSMC)"}
-    fig, axes = cv.plt.subplots(len(pair), 1, figsize=(8, 6), dpi=100, sharex=True)
-    for ax, (k, label) in zip(np.atleast_1d(axes), pair.items()):
-        cv.line(ax, d[k], d[k]["d1_hat"] - d[k]["d1"], k, label=label)
-        ax.set_ylim(-5, 5)
-        ax.set_ylabel("d1_hat - d1 (m/s^2)")
-    cv.finish(fig, list(np.atleast_1d(axes)), FIGURES[4], "Fig. 12 look-alike: estimation error of d1 (clipped to +-5)")
-
-
-def _figures(out_dir, runs, win):
-    """Figs. 8-13 look-alikes of the deployable default (kept runs) into ``out_dir``; their file names."""
-    cv, d = _Canvas(out_dir, win), runs.kept
-    _fig_position(cv, d)
-    _fig_pair(cv, d, "x2", 1e3, "x2 (mm/s)", FIGURES[1], "Fig. 9 look-alike: velocity")
-    _fig_dobtsmc_only(cv, d["dobtsmc"])
-    _fig_pair(cv, d, "u", 1.0, "u (V)", FIGURES[3], "Fig. 11 look-alike: control voltage")
-    _fig_estimation_error(cv, d)
-    order = {name: i for i, name in enumerate(FIGURES)}
-    return sorted(cv.paths, key=order.get)
 
 
 # ----------------------------------------------------------------------------- the study
@@ -512,7 +381,7 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     runs = _Runs(say)
     m = _measure(runs, say)
     say(f"EHA: figures and claims ({runs.count} closed-loop runs)")
-    figures = _figures(out_dir, runs, m.window)
+    figures = eha_figures(out_dir, runs.kept, m.window, FIGURES)
     claims = [make(m).as_dict() for make in CLAIMS]
     return {
         "claims": claims,

@@ -59,42 +59,64 @@ def fig6_claim(out_dir, workers=None, progress=True):
     cols = res.table.to_pydict()
     ok = [s == "ok" for s in cols["status"]]
     n_failed = len(ok) - sum(ok)
-
-    per_L, per_seed = {}, {}
-    for m, _, _ in CRITERIA + EXTRA:
-        arr = np.full((len(Ls), study.samples), np.nan)
-        for run, L, v, good in zip(cols["run"], cols[axis.label], cols[m], ok):
-            if good and v is not None:
-                arr[Ls.index(float(L)), run % study.samples] = v
-        per_seed[m] = arr
-    for i, L in enumerate(Ls):
-        per_L[f"{L:g}"] = {
-            m: float(np.nanmedian(per_seed[m][i])) if np.isfinite(per_seed[m][i]).any() else float("nan")
-            for m, _, _ in CRITERIA + EXTRA
-        }
-    paired = {}
-    for m, _, sgn in CRITERIA + EXTRA:
-        a = per_seed[m]
-        good = np.all(np.isfinite(a), axis=0)
-        paired[m] = float(np.mean([_monotone(a[:, s], sgn) for s in np.nonzero(good)[0]])) if good.any() else 0.0
-
+    per_seed = _per_seed(cols, ok, axis.label, Ls, study.samples)
+    per_L = {f"{L:g}": {m: _median(per_seed[m][i]) for m, _, _ in CRITERIA + EXTRA} for i, L in enumerate(Ls)}
+    paired = {m: _paired_fraction(per_seed[m], sgn) for m, _, sgn in CRITERIA + EXTRA}
     holds = {m: _monotone([per_L[f"{L:g}"][m] for L in Ls], sgn) for m, _, sgn in CRITERIA + EXTRA}
     comparable = n_failed == 0 and all(np.isfinite(per_L[f"{L:g}"][m]) for L in Ls for m, _, _ in CRITERIA)
     judged = verdict(all(holds[m] for m, _, _ in CRITERIA), comparable)
+    obtained = _obtained_text(per_L, Ls, study.samples, n_failed)
+    sens = _conv_sensitivity(study, Ls)
+    note = _note_text(study.estimation, Ls, holds, paired) + _sensitivity_text(sens)
+    _figure(study, os.path.join(out_dir, FIGURE))
+    values = {
+        "median_per_L": per_L,
+        "paired_fraction": paired,
+        "n_seeds": study.samples,
+        "n_failed": n_failed,
+        "conv_time_sensitivity": sens,
+    }
+    return Claim(CLAIM_ID, paper_claim(CLAIM_ID)["text"], obtained, judged, note, values).as_dict()
 
-    est = study.estimation
+
+def _per_seed(cols, ok, label, Ls, samples):
+    """Per metric, an (L, seed) array of the study's values (NaN for a failed run or a missing value)."""
+    out = {}
+    for m, _, _ in CRITERIA + EXTRA:
+        arr = np.full((len(Ls), samples), np.nan)
+        for run, L, v, good in zip(cols["run"], cols[label], cols[m], ok):
+            if good and v is not None:
+                arr[Ls.index(float(L)), run % samples] = v
+        out[m] = arr
+    return out
+
+
+def _median(values):
+    return float(np.nanmedian(values)) if np.isfinite(values).any() else float("nan")
+
+
+def _paired_fraction(a, direction):
+    """The fraction of seeds (with every L finite) whose values over L are ordered as the paper says."""
+    good = np.all(np.isfinite(a), axis=0)
+    return float(np.mean([_monotone(a[:, s], direction) for s in np.nonzero(good)[0]])) if good.any() else 0.0
+
+
+def _obtained_text(per_L, Ls, samples, n_failed):
     obtained = "; ".join(
         f"L={L:g}: conv {per_L[f'{L:g}']['est_conv_time_s']:.3f} s, peak {per_L[f'{L:g}']['est_peak']:.3g}, "
         f"noise RMS {per_L[f'{L:g}']['est_noise_rms']:.3g}, overshoot {per_L[f'{L:g}']['est_overshoot']:.3g}"
         for L in Ls
     )
-    obtained += f" (medians over {study.samples} noise seeds"
-    obtained += f"; {n_failed} failed runs)" if n_failed else ")"
+    obtained += f" (medians over {samples} noise seeds"
+    return obtained + (f"; {n_failed} failed runs)" if n_failed else ")")
+
+
+def _note_text(est, Ls, holds, paired):
     order_txt = ", ".join(
         f"{name} {'holds' if holds[m] else 'FAILS'} (paired: {100 * paired[m]:.0f} % of seeds)"
         for m, name, _ in CRITERIA + EXTRA
     )
-    note = (
+    return (
         f"Ordering over L = {', '.join(f'{L:g}' for L in Ls)} of the medians: {order_txt}. "
         f"Criterion: reproduced if the median convergence time strictly decreases and the median peak and "
         f"noise RMS strictly increase with L (no tolerance); the paper gives no numbers. Error e = d1_hat - d1 "
@@ -106,28 +128,17 @@ def fig6_claim(out_dir, workers=None, progress=True):
         f"excursion beyond zero there. Noise RMS: RMS of e over {est.get('late')} s. Same 20 seeds for every L. "
         f"'L = 3 is the trade-off' follows from the orderings and is not judged separately."
     )
-    sens = _conv_sensitivity(study, Ls)
+
+
+def _sensitivity_text(sens):
     n_hold = sum(v["ordering_holds"] for v in sens.values())
-    note += (
+    fails = ", ".join(k for k, v in sens.items() if not v["ordering_holds"])
+    return (
         f" Sensitivity of the convergence-time ordering to the two choices (band x smoothing, "
         f"{len(sens)} settings, same runs): holds in {n_hold} of {len(sens)}"
-        + (
-            f"; fails for {', '.join(k for k, v in sens.items() if not v['ordering_holds'])} (ties at the "
-            f"0.01 s sample resolution or reversals)"
-            if n_hold < len(sens)
-            else ""
-        )
+        + (f"; fails for {fails} (ties at the 0.01 s sample resolution or reversals)" if n_hold < len(sens) else "")
         + "."
     )
-    _figure(study, os.path.join(out_dir, FIGURE))
-    values = {
-        "median_per_L": per_L,
-        "paired_fraction": paired,
-        "n_seeds": study.samples,
-        "n_failed": n_failed,
-        "conv_time_sensitivity": sens,
-    }
-    return Claim(CLAIM_ID, paper_claim(CLAIM_ID)["text"], obtained, judged, note, values).as_dict()
 
 
 def _conv_sensitivity(study, Ls, bands=(0.1, 0.2, 0.3), smooths=(0.0, 0.05, 0.1)):
@@ -153,59 +164,15 @@ def _conv_sensitivity(study, Ls, bands=(0.1, 0.2, 0.3), smooths=(0.0, 0.05, 0.1)
 
 
 def _figure(study, path):
-    """Estimation error against t for every L, one noise seed (sample 0), with the noise-free run in black:
-    the full run and the t = 5 s transient."""
-    from ..plotting import envelope, pyplot
-
-    plt = pyplot()
-    axis = study.grid[0]
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
-    fig, axes = plt.subplots(
-        len(axis.values),
-        2,
-        figsize=(10, 2.0 * len(axis.values) + 0.6),
-        dpi=100,
-        sharex="col",
-        sharey=True,
-        gridspec_kw={"width_ratios": [2.2, 1]},
-        squeeze=False,
-    )
-    seed = None
-    for i, L in enumerate(axis.values):
+    """Estimation error against t for every L, one noise seed (sample 0), with the noise-free run."""
+    traces, seed = [], None
+    for i, L in enumerate(study.grid[0].values):
         values, sets = study.run_values(i * study.samples)  # sample 0 of grid point i: the same seed for every L
         seed = values.get("noise.seed")
         r = simulate(load_scenario(study.scenario, sets), "dobtsmc")
-        e = r["d1_hat"] - r["d1"]
-        c = colors[i % len(colors)]
-        ts, es = envelope(r.t, e, nmax=2000)
-        axes[i, 0].plot(ts, es, lw=0.6, color=c, label=f"L = {L:g}")
-        m = (r.t >= 4.8) & (r.t <= 6.0)
-        axes[i, 1].plot(r.t[m], e[m], lw=0.9, color=c)
-        clean = simulate(
-            load_scenario(study.scenario, sets + [("noise.level", [0.0] * len(r.scenario["noise"]["level"]))]),
-            "dobtsmc",
-        )
-        e0 = clean["d1_hat"] - clean["d1"]
-        for ax, mm in ((axes[i, 0], slice(None)), (axes[i, 1], m)):
-            ax.plot(clean.t[mm], e0[mm], lw=0.8, color="k", alpha=0.8, label="noise-free" if ax is axes[i, 0] else None)
-        for ax in axes[i]:
-            ax.axhline(0, color="k", lw=0.4)
-            ax.grid(alpha=0.3)
-        axes[i, 1].legend(
-            *axes[i, 0].get_legend_handles_labels(),
-            loc="center left",
-            bbox_to_anchor=(1.01, 0.5),
-            fontsize=8,
-            frameon=False,
-        )  # beside the panels, never over a trace
-        axes[i, 0].set_ylabel("d1_hat - d1 (-)", fontsize=8)
-    axes[0, 0].set_title(
-        "Fig. 6 look-alike: DOB estimation error (noise var 5e-3, ts = 0.01 s, z2(0) = 0.5)", fontsize=9
-    )
-    axes[0, 1].set_title("d1 switch-on, t = 4.8-6 s", fontsize=9)
-    axes[-1, 0].set_xlabel(f"t (s)   [noise seed {seed}]")
-    axes[-1, 1].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+        quiet = sets + [("noise.level", [0.0] * len(r.scenario["noise"]["level"]))]
+        clean = simulate(load_scenario(study.scenario, quiet), "dobtsmc")
+        traces.append((float(L), r.t, r["d1_hat"] - r["d1"], clean.t, clean["d1_hat"] - clean["d1"]))
+    from ..plotting.paper import fig6_figure
+
+    return fig6_figure(traces, seed, path)

@@ -13,7 +13,7 @@ from ..sim.engine import simulate
 from .claims import Claim, verdict
 from .fig6 import FIGURE as FIG6_FIGURE
 from .fig6 import fig6_claim
-from ..plotting import COLORS, LABELS, envelope, legend_outside, pyplot
+from ..plotting.paper import numerical_figures
 
 # Tolerances (see tests/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
 # read off a plot with one significant digit -> +-25 %; stated intervals must contain ours.
@@ -27,6 +27,17 @@ def _claim(cid, paper, obtained, ok, note, comparable=True):
 
 def claims_from_runs(res, met):
     """The Section 4.1 claims (except num.L_tradeoff) from the three default runs."""
+    return [
+        *_settle_claims(res, met),
+        *_preservation_claims(res, met),
+        *_band_claims(res, met),
+        *_control_claims(res, met),
+        *_estimation_claims(res, met),
+    ]
+
+
+def _settle_claims(res, met):
+    """Settling times (Fig. 1)."""
     c = []
     se, st, sd = (met[k]["settle_time_s"] for k in ("esosmc", "tsmc", "dobtsmc"))
     c.append(
@@ -47,6 +58,12 @@ def claims_from_runs(res, met):
             f"tolerance +-{T_TOL} s",
         )
     )
+    return c
+
+
+def _preservation_claims(res, met):
+    """Nominal performance preserved before d1 (Remark 4); TSMC fails after it."""
+    c = []
     before = res["tsmc"].t < 5.0
     same = all(np.array_equal(res["tsmc"][s][before], res["dobtsmc"][s][before]) for s in ("x1", "x2", "u"))
     diff = float(np.abs(res["tsmc"]["x1"][before] - res["dobtsmc"]["x1"][before]).max())
@@ -69,6 +86,12 @@ def claims_from_runs(res, met):
             "fails = leaves the 0.01 mark by more than 10x the ESOSMC band and does not return (eq. 14)",
         )
     )
+    return c
+
+
+def _band_claims(res, met):
+    """The x1 bands after d1 (Fig. 1) and x2 mirroring d1 (Fig. 2)."""
+    c = []
     lo, hi = met["esosmc"]["x1_band"]
     c.append(
         _claim(
@@ -102,6 +125,12 @@ def claims_from_runs(res, met):
             "DOBTSMC, metrics window",
         )
     )
+    return c
+
+
+def _control_claims(res, met):
+    """The control: u smooth, v chattering, u_n smooth, the same peaking at 5 s (Fig. 3)."""
+    c = []
     tv = {}
     for k in ("esosmc", "dobtsmc"):
         rr = res[k]
@@ -124,6 +153,12 @@ def claims_from_runs(res, met):
             "varies more than ESOSMC's (z3 of the DOB carries the observer's switching), still smooth",
         )
     )
+    return c
+
+
+def _estimation_claims(res, met):
+    """The estimation errors (Fig. 4) and the sliding band (Fig. 5)."""
+    c = []
     lo, hi = met["esosmc"]["d1_error_band"]
     c.append(
         _claim(
@@ -193,95 +228,6 @@ STATIC_CHOICES = [
 ]
 
 
-def figures(res, folder):
-    """Look-alikes of Figs. 1-5 as PNG files in ``folder``; returns their names."""
-    plt = pyplot()
-    names = []
-
-    def save(fig, name):
-        fig.tight_layout()
-        fig.savefig(os.path.join(folder, name))
-        plt.close(fig)
-        names.append(name)
-
-    def line(ax, r, y, k, **kw):
-        ts, ys = envelope(r.t, y, 2000)
-        ax.plot(ts, ys, lw=0.9, color=COLORS[k], label=kw.pop("label", LABELS[k]), **kw)
-
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6), dpi=100)
-    for k in ("tsmc", "esosmc", "dobtsmc"):
-        line(a, res[k], res[k]["x1"], k)
-    a.axhline(0.01, color="k", lw=0.5, ls=":")
-    a.set_ylim(-2.2, 2.2)
-    a.set_title("Fig. 1: x1")
-    a.set_ylabel("x1 (-)")
-    a.set_xlabel("t (s)")
-    legend_outside(a)
-    for k in ("esosmc", "dobtsmc"):
-        m = res[k].t >= 5
-        ts, ys = envelope(res[k].t[m], np.abs(res[k]["x1"][m]) + 1e-16, 2000)
-        b.semilogy(ts, ys, lw=0.8, color=COLORS[k], label=LABELS[k])
-    b.set_title("|x1| after t = 5 s (log scale)")
-    b.set_ylabel("|x1| (-)")
-    b.set_xlabel("t (s)")
-    legend_outside(b)
-    save(fig, "fig1_x1.png")
-
-    fig, ax = plt.subplots(figsize=(7.5, 3.5), dpi=100)
-    r = res["dobtsmc"]
-    ax.plot(*envelope(r.t, r["d1"], 2000), "k--", lw=0.9, label="d1")
-    for k in ("esosmc", "dobtsmc"):
-        line(ax, res[k], res[k]["x2"], k, label=f"x2 {LABELS[k]}")
-    ax.set_title("Fig. 2: mismatched disturbance d1 and x2")
-    ax.set_ylabel("d1, x2 (-)")
-    legend_outside(ax)
-    ax.set_xlabel("t (s)")
-    save(fig, "fig2_d1_x2.png")
-
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6), dpi=100)
-    for k in ("esosmc", "dobtsmc"):
-        line(a, res[k], res[k]["u"], k)
-    a.set_title("Fig. 3a: control u")
-    a.set_ylabel("u (-)")
-    a.set_xlabel("t (s)")
-    legend_outside(a)
-    r = res["dobtsmc"]
-    m = (r.t >= 10) & (r.t <= 10.05)
-    b.step(r.t[m], r["v"][m], where="post", color="0.6", lw=0.7, label="v (DOBTSMC)")
-    b2 = b.twinx()
-    b2.plot(r.t[m], r["un"][m], color=COLORS["dobtsmc"], lw=1.2, label="u_n (DOBTSMC)")
-    b.set_title("Fig. 3b: switching term v and filtered u_n (50 ms zoom)")
-    b.set_xlabel("t (s)")
-    b.set_ylabel("v (-)")
-    b2.set_ylabel("u_n (-)")
-    legend_outside(b, extra=[b2])
-    b.get_legend().set_bbox_to_anchor((1.2, 0.5))  # beyond the twin axis' labels
-    save(fig, "fig3_control.png")
-
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7.5, 6), dpi=100)
-    for ax, k in ((a, "esosmc"), (b, "dobtsmc")):
-        rr = res[k]
-        line(ax, rr, rr["d1_hat"] - rr["d1"], k)
-        ax.set_title(f"Fig. 4: d1 estimation error, {LABELS[k]}")
-        ax.set_ylabel("d1_hat - d1 (-)")
-        ax.set_xlabel("t (s)")
-        legend_outside(ax)
-    b.set_ylim(-2e-6, 2e-6)
-    b.set_xlabel("t (s)")
-    save(fig, "fig4_estimation_error.png")
-
-    fig, ax = plt.subplots(figsize=(7.5, 3.5), dpi=100)
-    line(ax, res["dobtsmc"], res["dobtsmc"]["sigma"], "dobtsmc")
-    ax.axhline(0.005, color="k", lw=0.5, ls=":")
-    ax.axhline(-0.005, color="k", lw=0.5, ls=":")
-    ax.set_ylim(-0.02, 0.02)
-    ax.set_title("Fig. 5: sliding variable sigma (DOBTSMC)")
-    ax.set_ylabel("sigma (-)")
-    ax.set_xlabel("t (s)")
-    save(fig, "fig5_sigma.png")
-    return names
-
-
 def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None):
     """Run Section 4.1 and write its figures into ``folder``.
 
@@ -295,7 +241,7 @@ def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None):
     res = run_controllers(sc)
     met = {k: compute_metrics(r) for k, r in res.items()}
     say("numerical: figures 1-5")
-    figs = figures(res, folder)
+    figs = numerical_figures(res, folder)
     claims = claims_from_runs(res, met)
     choices = list(STATIC_CHOICES) + choice_effects(say)
     if fig6:
