@@ -334,13 +334,18 @@ def simulate_to_folder(
         if plotter is not None:
             plotter.close()
     if log:
-        for name, m in metrics.items():
-            log(
-                f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
-                f"  u_tv {m['u_tv_per_s']:.3g}/s"
-            )
-            for note in m["notes"]:
-                log(f"  note ({name}): {note}")
-        total = sum(s for _, s in files)
-        log(f"wrote {folder.out} ({_size(total)}): " + ", ".join(f"{n} {_size(s)}" for n, s in files))
+        _log_summary(log, metrics, folder.out, files)
     return metrics
+
+
+def _log_summary(log, metrics: dict, out: str, files: list) -> None:
+    """One line per controller (and its notes), then what was written."""
+    for name, m in metrics.items():
+        log(
+            f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
+            f"  u_tv {m['u_tv_per_s']:.3g}/s"
+        )
+        for note in m["notes"]:
+            log(f"  note ({name}): {note}")
+    total = sum(s for _, s in files)
+    log(f"wrote {out} ({_size(total)}): " + ", ".join(f"{n} {_size(s)}" for n, s in files))

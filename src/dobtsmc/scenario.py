@@ -143,21 +143,11 @@ def _set_dotted(tree, key, value, schema):
     node[last] = value
 
 
-def resolve(source, sets=()) -> dict:
-    """Resolved scenario data (nested dict) from a built-in name or a TOML file.
-
-    Parameters
-    ----------
-    source : str, path or dict
-        Built-in name (:func:`builtin_names`), path to a TOML file, or a dict with
-        the same content.
-    sets : iterable of (key, value) or "KEY=VALUE"
-        Dotted-key overrides applied last.
-    """
+def _user_data(source) -> tuple:
+    """The user's own data (before the base is merged in) and where it came from (for messages, the name)."""
     if isinstance(source, dict):
-        user = copy.deepcopy(source)
-        where = "scenario"
-    elif isinstance(source, (str, os.PathLike)) and os.path.isfile(source):
+        return copy.deepcopy(source), "scenario"
+    if isinstance(source, (str, os.PathLike)) and os.path.isfile(source):
         try:
             with open(source, "rb") as fh:
                 text = fh.read().decode()
@@ -170,22 +160,34 @@ def resolve(source, sets=()) -> dict:
                 f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at position {exc.start}); save it as UTF-8",
             ) from None
         user = parse_toml_text(text, str(source))
-        where = str(source)
         pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
         if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
             user["plant"]["file"] = os.path.join(os.path.dirname(os.path.abspath(source)), pf)
-    elif isinstance(source, str) and source in builtin_names():
-        user = {"base": source}
-        where = source
-    else:
-        if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
-            raise ConfigError("scenario", str(source), "no such file")
-        raise ConfigError(
-            "scenario",
-            str(source),
-            f"is neither a file nor a built-in scenario "
-            f"({', '.join(builtin_names())}){suggest(str(source), builtin_names())}",
-        )
+        return user, str(source)
+    if isinstance(source, str) and source in builtin_names():
+        return {"base": source}, source
+    if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
+        raise ConfigError("scenario", str(source), "no such file")
+    raise ConfigError(
+        "scenario",
+        str(source),
+        f"is neither a file nor a built-in scenario "
+        f"({', '.join(builtin_names())}){suggest(str(source), builtin_names())}",
+    )
+
+
+def resolve(source, sets=()) -> dict:
+    """Resolved scenario data (nested dict) from a built-in name or a TOML file.
+
+    Parameters
+    ----------
+    source : str, path or dict
+        Built-in name (:func:`builtin_names`), path to a TOML file, or a dict with
+        the same content.
+    sets : iterable of (key, value) or "KEY=VALUE"
+        Dotted-key overrides applied last.
+    """
+    user, where = _user_data(source)
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")

@@ -190,9 +190,8 @@ def estimation_error_metrics(result, *, t0=0.0, horizon=1.0, conv_band=None, ban
     hats = [n for n in result.names if n.endswith("_hat")]
     if not hats:
         return {k: None for k in ESTIMATION_KEYS}
-    t = result.t
+    t, t1 = result.t, t0 + horizon
     e = result[hats[0]] - result[hats[0][:-4]]
-    t1 = t0 + horizon
     win = (t >= t0) & (t <= t1)
     if not win.any():
         raise ValueError(f"estimation window [{t0}, {t1}] holds no sample of the run [0, {float(t[-1])}]")
@@ -206,11 +205,10 @@ def estimation_error_metrics(result, *, t0=0.0, horizon=1.0, conv_band=None, ban
     lm = window_mask(t, lw)
     if not lm.any():
         raise ValueError(f"estimation late window {lw} holds no sample of the run [0, {float(t[-1])}]")
-    sgn0 = 1.0 if e0 >= 0 else -1.0
     return {
         "est_conv_time_s": reach_time(t[i0:], es, b, float(t[i0]), t1),
         "est_peak": float(np.abs(e[win]).max()),
-        "est_overshoot": float(max(0.0, (-sgn0 * e[win]).max())),
+        "est_overshoot": float(max(0.0, (-(1.0 if e0 >= 0 else -1.0) * e[win]).max())),  # against sgn e(t0)
         "est_noise_rms": float(np.sqrt(np.mean(e[lm] ** 2))),
         "est_noise_band": band(e, lm),
     }

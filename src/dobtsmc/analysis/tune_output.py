@@ -11,7 +11,7 @@ import numpy as np
 from .._io import atomic_write, atomic_write_text
 from ..scenario import load_scenario
 from .tune_score import score, selected, statistic
-from .tune_recipe import Term
+from .tune_recipe import Term, get_key
 
 TIMING_COLUMNS = ("eval_s", "busy_s", "duration_s")  # differ from run to run; everything else is deterministic
 
@@ -253,17 +253,7 @@ def report_markdown(
         "## Parameters",
         "",
     ]
-    prow = []
-    for e in recipe.space:
-        from .tune_recipe import get_key
-
-        bv = get_key(recipe.scenario, e.key)
-        bv = bv[e.index] if e.index is not None else bv
-        shown = (
-            "1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha" else json.dumps(bv)
-        )
-        prow.append([e.label, shown, best_t.params[e.label]])
-    lines += _table(prow, ["parameter", "base", "best"])
+    lines += _table(_parameter_rows(recipe, best_t), ["parameter", "base", "best"])
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
     orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]
     orow += [[f"constraint {k}", base["constraints"].get(k), v] for k, v in best["constraints"].items()]
@@ -286,6 +276,19 @@ def report_markdown(
     lines += ["", "## Timing (this call)", ""] + _timing_lines(timing)
     lines += ["", "Bounds and results are measured on the runs of the set; they are not proofs.", ""]
     return "\n".join(lines)
+
+
+def _parameter_rows(recipe, best_t) -> list:
+    """One row per searched parameter: its label, its base value (as the space reads it) and the best."""
+    rows = []
+    for e in recipe.space:
+        bv = get_key(recipe.scenario, e.key)
+        bv = bv[e.index] if e.index is not None else bv
+        shown = (
+            "1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha" else json.dumps(bv)
+        )
+        rows.append([e.label, shown, best_t.params[e.label]])
+    return rows
 
 
 def _timing_lines(tm):

@@ -98,11 +98,7 @@ def load_study(source, *, base_dir=None, check: bool = True) -> Study:
         raw, folder = copy.deepcopy(source), os.path.abspath(base_dir or os.getcwd())
     else:
         raw, folder = read_study_data(source)
-    for k in raw:
-        if k not in STUDY_KEYS:
-            raise ConfigError(
-                k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; allowed: {', '.join(STUDY_KEYS)}"
-            )
+    _refuse_unknown_keys(raw)
     sc = _base_scenario(raw, folder)
     head = _header(raw, source, sc.controllers)
     used = {}  # key -> indices varied by an axis
@@ -125,12 +121,25 @@ def load_study(source, *, base_dir=None, check: bool = True) -> Study:
         plots=_plots(raw.get("plots", {})),
         **_output_options(raw, sc.data),
     )
+    _check_whole(study, sc.data, check)
+    return study
+
+
+def _refuse_unknown_keys(raw: dict) -> None:
+    for k in raw:
+        if k not in STUDY_KEYS:
+            raise ConfigError(
+                k, raw[k], f"is not a study key{suggest(k, STUDY_KEYS)}; allowed: {', '.join(STUDY_KEYS)}"
+            )
+
+
+def _check_whole(study: Study, scenario: dict, check: bool) -> None:
+    """The study as a whole: its size, and (``check``) a whole first run's values together."""
     if study.n_runs > MAX_RUNS:
         raise ConfigError("grid", study.shape, f"gives {study.n_runs} runs; at most {MAX_RUNS:.0e}")
-    if check and not study.random:  # a whole first run's values together (axes were checked one at a time)
+    if check and not study.random:  # the axes were checked one at a time
         _, sets = study.run_values(0)
-        check_sets(sc.data, sets, "grid (first point)")
-    return study
+        check_sets(scenario, sets, "grid (first point)")
 
 
 def _base_source(raw: dict, folder: str) -> object:
