@@ -1,0 +1,310 @@
+"""Section 4.2 measured: the EHA runs behind every claim (the deployable default, the idealised
+reference, the readings the paper leaves open, noise seeds, parameter variations) and their statistics.
+
+Nothing here judges; :mod:`.eha_claims` does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..analysis.metrics import default_window, settle_time
+from ..errors import SimulationDiverged
+from ..plants import eha as eha_plant
+from ..scenario import load_scenario
+from ..sim.engine import simulate
+
+PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as printed in Sec. 4.2
+PAPER_C = [315.6, 500.0, 270.0]
+FIGURES = (
+    "fig8_position.png",
+    "fig9_velocity.png",
+    "fig10_x3_d1.png",
+    "fig11_control.png",
+    "fig12_estimation_error.png",
+    "fig13_pressures.png",
+)
+MC_SEEDS = 20  # random parameter variations for the gain choice
+SEEDS = (0, 1, 2, 3, 4)  # noise seeds for the tolerance check
+FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOSMC's whole band)
+
+
+# ----------------------------------------------------------------------------- measurement
+def stats(result):
+    """The numbers the claims need, from one run (SI units; half-widths are max |.|)."""
+    t = result.t
+    w0, w1 = default_window(result.scenario, float(t[-1]))
+    m = (t >= w0) & (t <= w1)
+    x1, x2, x3, d1, u = (result[k] for k in ("x1", "x2", "x3", "d1", "u"))
+    P1, P2, xp = result["plant_P1"], result["plant_P2"], result["plant_x"]
+    s = {
+        "window": (w0, w1),
+        "x1_band": (float(x1[m].min()), float(x1[m].max())),
+        "x1_hw": float(np.abs(x1[m]).max()),
+        "x2_hw": float(np.abs(x2[m]).max()),
+        "u_hw": float(np.abs(u[m]).max()),
+        "x2_peak": float(np.abs(x2).max()),  # whole run: the transient peak
+        "u_peak": float(np.abs(u).max()),
+        "x_max": float(np.abs(xp).max()),
+        "P1": (float(P1.min()), float(P1.max())),
+        "P2": (float(P2.min()), float(P2.max())),
+        "p1_below_p2": bool(np.all(P1 < P2)),
+        "p1_below_p2_frac": float(np.mean(P1 < P2)),
+        "pressures_in_range": bool(
+            P1.min() >= eha_plant.P_MIN
+            and P2.min() >= eha_plant.P_MIN
+            and P1.max() <= eha_plant.P_MAX
+            and P2.max() <= eha_plant.P_MAX
+        ),
+        "corr_x3_d1": float(np.corrcoef(x3[m], d1[m])[0, 1]),
+        "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
+        "d1_hw": float(np.abs(d1[m]).max()),
+        "err_hw": None,
+        "settle_s": settle_time(t, x1, float(result.scenario["metrics"]["settle_band"])),
+        "diverged": False,
+    }
+    if "d1_hat" in result:
+        e = result["d1_hat"] - d1
+        s["err_hw"] = float(np.abs(e[m]).max())
+        s["err_rms"] = float(np.sqrt(np.mean(e[m] ** 2)))
+    return s
+
+
+def _diverged_stats(exc):
+    """Stand-in statistics of a run that diverged: every band infinite, every check failed."""
+    inf, nan = math.inf, math.nan
+    return {
+        "diverged": True,
+        "why": str(exc),
+        "window": (nan, nan),
+        "x1_band": (-inf, inf),
+        "x1_hw": inf,
+        "x2_hw": inf,
+        "u_hw": inf,
+        "x2_peak": inf,
+        "u_peak": inf,
+        "x_max": nan,
+        "P1": (nan, nan),
+        "P2": (nan, nan),
+        "p1_below_p2": False,
+        "p1_below_p2_frac": nan,
+        "pressures_in_range": False,
+        "corr_x3_d1": nan,
+        "mirror_resid": nan,
+        "d1_hw": nan,
+        "err_hw": inf,
+        "err_rms": inf,
+        "settle_s": nan,
+    }
+
+
+class Runs:
+    """Run and remember (stats only, unless ``keep``) closed loops of the EHA scenario."""
+
+    def __init__(self, progress):
+        self.progress = progress or (lambda msg: None)
+        self.base = load_scenario("eha")
+        self.kept = {}
+        self.count = 0
+
+    def scenario(self, sets=()):
+        return self.base.replace(list(sets)) if sets else self.base
+
+    def run(self, controller, sets=(), keep=None):
+        sc = self.scenario(sets)
+        self.count += 1
+        try:
+            res = simulate(sc, controller)
+        except SimulationDiverged as exc:
+            return _diverged_stats(exc)
+        if keep:
+            self.kept[keep] = res
+        return stats(res)
+
+
+# ----------------------------------------------------------------------------- formatting
+def idealised_sets(sc) -> list[str]:
+    """Settings that turn the built-in default into the idealised reference (the former default).
+
+    The exact sgn(sigma) (true x3' of the simulated plant, which no sensor gives), no
+    actuator limit, and the common switching gain ``controller.gain`` for every controller.
+    """
+    common = float(sc.data["controller"]["gain"])
+    return ["controller.sign=exact", "plant.u_limit=0"] + [
+        f"controller.{c}.gain={common!r}" for c in ("tsmc", "esosmc", "dobtsmc")
+    ]
+
+
+def _remark3_tau_ts_sets(sc) -> list[str]:
+    """The idealised reference with the paper's literal Remark 3 (tau = Ts) instead of the exact sign."""
+    sets = [s for s in idealised_sets(sc) if s != "controller.sign=exact"]
+    return sets + ["controller.sign=remark3"] + [f"controller.{c}.sign_lag=1" for c in ("tsmc", "esosmc", "dobtsmc")]
+
+
+def sign_text(spec) -> str:
+    """The sign source of one controller spec in words."""
+    if spec.sign == "remark3":
+        return f"Remark 3 over tau = {spec.sign_lag} Ts"
+    return {"exact": "exact sigma", "observer": "eq. (32) observer"}.get(spec.sign, spec.sign)
+
+
+@dataclass
+class Measured:
+    """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run).
+
+    ``default`` is the built-in scenario (the deployable default, the verdicts' basis);
+    ``idealised`` the same with :func:`idealised_sets`; the alternatives vary the default.
+    """
+
+    scenario: Any  # the resolved ``eha`` scenario (deployable default)
+    default: dict  # controller -> stats
+    idealised: dict  # controller -> stats, exact sign, no limit, common gain
+    no_limit: dict  # esosmc, dobtsmc: the default without the actuator limit
+    printed_alpha: dict  # tsmc, dobtsmc with the printed alpha order
+    esosmc_paper_c: dict  # ESOSMC with the paper's c
+    remark3_tau_ts: dict  # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
+    remark3_tau_ts_gain3000: dict
+    noise_free: dict
+    position_noise_only: dict
+    pressure_noise_1000: dict
+    noise_as_variance: dict
+    seeds: dict  # controller -> [stats per noise seed in SEEDS]
+    gain3000: dict
+    gain_common: dict  # DOBTSMC at the common gain controller.gain
+    T: dict  # T -> stats
+    T10_gain3000: dict
+    eso_b5: dict
+    x0_equal_pressures: dict
+    x0_low_pressures: dict
+    variation_nominal: dict
+    observer_discrete: dict
+    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], default sign
+    mc_idealised: list  # idealised DOBTSMC over the same variations
+
+    @property
+    def window(self):
+        return self.default["dobtsmc"]["window"]
+
+    @property
+    def wtxt(self):
+        return f"{self.window[0]:g}-{self.window[1]:g} s"
+
+    def spec(self, controller):
+        return self.scenario.specs[controller]
+
+    @property
+    def gain(self):
+        """DOBTSMC's switching gain in the default."""
+        return float(self.spec("dobtsmc").gain)
+
+    @property
+    def common_gain(self):
+        return float(self.scenario.data["controller"]["gain"])
+
+    def spread(self, key):
+        """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
+        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
+
+    @property
+    def mc_fail(self):
+        """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
+
+        def fails(v):
+            return sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND)
+
+        return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
+
+    def numbers(self):
+        """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
+        skip = {"scenario", "seeds", "mc", "mc_idealised"}
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
+        out.update(mc_fail=self.mc_fail, seed_spread_x1=self.spread("x1_hw"), seed_spread_err=self.spread("err_hw"))
+        return out
+
+
+def _run_references(runs):
+    """The idealised reference, the paper's literal Remark 3 and the default without its actuator limit."""
+    sc = runs.base
+    r3 = _remark3_tau_ts_sets(sc)
+    return {
+        "idealised": {c: runs.run(c, idealised_sets(sc), keep=f"{c}_idealised") for c in ("tsmc", "esosmc", "dobtsmc")},
+        "remark3_tau_ts": {c: runs.run(c, r3) for c in ("esosmc", "dobtsmc")},
+        "remark3_tau_ts_gain3000": runs.run("dobtsmc", r3 + ["controller.dobtsmc.gain=3000"]),
+        "no_limit": {c: runs.run(c, ["plant.u_limit=0"]) for c in ("esosmc", "dobtsmc")},
+    }
+
+
+def _run_readings(runs):
+    """The readings the paper leaves open: alpha order, ESOSMC's c."""
+    alpha_printed = f"controller.alpha=[{', '.join(repr(a) for a in PRINTED_ALPHA)}]"
+    paper_c = f"controller.esosmc.c=[{', '.join(repr(c) for c in PAPER_C)}]"
+    return {
+        "printed_alpha": {c: runs.run(c, [alpha_printed], keep=f"{c}_printed") for c in ("tsmc", "dobtsmc")},
+        "esosmc_paper_c": runs.run("esosmc", [paper_c]),
+    }
+
+
+def _run_noise(runs, default):
+    """The noise readings (none, position only, 1000 Pa, as variances) and the noise seeds."""
+    return {
+        "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
+        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
+        "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        "noise_as_variance": {c: runs.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")},
+        "seeds": {
+            c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
+        },
+    }
+
+
+def _run_settings(runs):
+    """The settings the paper does not give: gain, T, ESO, initial state, variation, observer block."""
+    common = float(runs.base.data["controller"]["gain"])
+    return {
+        "gain3000": runs.run("dobtsmc", ["controller.dobtsmc.gain=3000"]),
+        "gain_common": runs.run("dobtsmc", [f"controller.dobtsmc.gain={common!r}"]),
+        "T": {T: runs.run("dobtsmc", [f"controller.T={T}"]) for T in (0.1, 10.0)},
+        "T10_gain3000": runs.run("dobtsmc", ["controller.T=10", "controller.dobtsmc.gain=3000"]),
+        "eso_b5": runs.run("esosmc", ["observer.eso.b=5"]),
+        "x0_equal_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"]),
+        "x0_low_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"]),
+        "variation_nominal": runs.run("dobtsmc", ["plant.variation=nominal"]),
+        "observer_discrete": runs.run("dobtsmc", ["sim.observer=discrete"]),
+    }
+
+
+def _run_variations(runs, gains):
+    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference."""
+
+    def over(sets):
+        return [
+            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets) for s in range(MC_SEEDS)
+        ]
+
+    return {
+        "mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
+        "mc_idealised": over(idealised_sets(runs.base)),
+    }
+
+
+def measure(runs, say):
+    """Run every closed loop the claims and choices need (progress: five steps)."""
+    sc = runs.base
+    gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
+    say("EHA: deployable default and idealised reference (TSMC, ESOSMC, DOBTSMC)")
+    default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
+    references = _run_references(runs)
+    say("EHA: printed alpha order, ESOSMC with the paper's c")
+    readings = _run_readings(runs)
+    say("EHA: noise readings and noise seeds")
+    noise = _run_noise(runs, default)
+    say("EHA: switching gain, T, ESO and initial-state alternatives")
+    settings = _run_settings(runs)
+    say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
+    variations = _run_variations(runs, gains)
+    return Measured(scenario=sc, default=default, **references, **readings, **noise, **settings, **variations)
