@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def settle_time(t, x, band, until=None):
+def settle_time(t, x, band, until=None) -> float:
     """First time after which ``|x| <= band`` holds up to ``until`` (reach *and* stay).
 
     Returns ``nan`` if ``|x| > band`` at the last sample before ``until``.
@@ -22,18 +22,18 @@ def settle_time(t, x, band, until=None):
     return float(t[last + 1])
 
 
-def window_mask(t, window):
+def window_mask(t, window) -> np.ndarray:
     """Boolean mask of ``t`` in ``[t0, t1]``."""
     return (t >= window[0]) & (t <= window[1])
 
 
-def band(x, mask):
+def band(x, mask) -> list:
     """``[min, max]`` of ``x`` over the mask."""
     v = np.asarray(x)[mask]
     return [float(v.min()), float(v.max())]
 
 
-def total_variation_per_s(t, u, mask):
+def total_variation_per_s(t, u, mask) -> float:
     """Chattering index: total variation of ``u`` per second over the mask."""
     tt = t[mask]
     uu = np.asarray(u)[mask]
@@ -41,12 +41,12 @@ def total_variation_per_s(t, u, mask):
     return float(np.abs(np.diff(uu)).sum() / dur)
 
 
-def default_window(scenario_data, t_end):
+def default_window(scenario_data, t_end) -> list:
     w = scenario_data["metrics"]["window"]
     return [0.5 * t_end, t_end] if w == [] else [float(w[0]), float(w[1])]
 
 
-def settle_until(scenario_data, t_end):
+def settle_until(scenario_data, t_end) -> float:
     """``metrics.settle_until`` or the first disturbance switch-on after 0 (else ``t_end``)."""
     s = scenario_data["metrics"]["settle_until"]
     if s != []:
@@ -61,7 +61,7 @@ def _matched_label(result) -> str:
     return result.names[result.names.index("sigma_est") + n]  # lumped d_1..d_n follow sigma_est
 
 
-def compute_metrics(result):
+def compute_metrics(result) -> dict:
     """Metrics of a :class:`~dobtsmc.SimulationResult` as a JSON-ready dict.
 
     Keys: ``settle_time_s`` (``|x1|`` within ``metrics.settle_band``, reach and stay,
@@ -122,7 +122,7 @@ def compute_metrics(result):
 ESTIMATION_KEYS = ("est_conv_time_s", "est_peak", "est_overshoot", "est_noise_rms", "est_noise_band")
 
 
-def moving_average(x, width):
+def moving_average(x, width) -> np.ndarray:
     """Centred moving average over ``width`` samples (``width <= 1``: ``x`` itself).
 
     The ends are averaged over the samples that exist (no zero padding).
@@ -137,7 +137,7 @@ def moving_average(x, width):
     return s / c
 
 
-def reach_time(t, x, tol, t0, t1=None):
+def reach_time(t, x, tol, t0, t1=None) -> float:
     """Time from ``t0`` until ``|x| <= tol`` first holds (first passage, not "reach and stay").
 
     Under measurement noise a "reach and stay" criterion measures the noise, not the
@@ -152,7 +152,9 @@ def reach_time(t, x, tol, t0, t1=None):
     return float(t[m][int(np.argmax(inside))] - t0)
 
 
-def estimation_error_metrics(result, *, t0=0.0, horizon=1.0, conv_band=None, band_frac=0.1, smooth_s=0.0, late=None):
+def estimation_error_metrics(
+    result, *, t0=0.0, horizon=1.0, conv_band=None, band_frac=0.1, smooth_s=0.0, late=None
+) -> dict:
     """Transient and noise metrics of the first disturbance estimation error (Fig. 6 study).
 
     The error is ``e = <label>_hat - <label>`` of the first observed channel.

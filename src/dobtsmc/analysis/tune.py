@@ -30,6 +30,8 @@ import math
 import os
 import time
 import tomllib
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +40,10 @@ from .._io import atomic_write_text
 from ..errors import ConfigError
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, load_recipe
+
+if TYPE_CHECKING:  # imported lazily at run time (optuna is slow to import)
+    import optuna
+
 from .tune_score import VIOLATION_CAP, run_values, score, selected, statistic  # noqa: F401  (re-exported)
 
 STUDY_NAME = "dobtsmc-tune"
@@ -58,7 +64,7 @@ def _pool_init():
 
 
 @contextlib.contextmanager
-def executor(workers: int | None = None, dask: str | None = None):
+def executor(workers: int | None = None, dask: str | None = None) -> Iterator:
     """What :func:`run_study`'s ``workers`` gets, kept for the whole tuning.
 
     ``1`` (in-process), a map over a persistent local process pool (forkserver), or a
@@ -167,7 +173,7 @@ def distributions(recipe: Recipe) -> dict:
     return out
 
 
-def make_sampler(recipe: Recipe, k: int):
+def make_sampler(recipe: Recipe, k: int) -> "optuna.samplers.BaseSampler":
     """The sampler for the trial after ``k`` complete ones, seeded from ``(seed, k)``."""
     optuna = _optuna()
     s = int(np.random.SeedSequence([recipe.seed, k]).generate_state(1)[0])
@@ -191,7 +197,7 @@ def _sqlite_pragmas(dbapi_conn, _record):
     cur.close()
 
 
-def open_study(out: str):
+def open_study(out: str) -> "optuna.Study":
     """The Optuna study in ``out/tune.db`` (SQLite, WAL journal; created if missing)."""
     optuna = _optuna()
     from sqlalchemy import event

@@ -6,12 +6,17 @@ import json
 import math
 import os
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .._io import atomic_write, atomic_write_text
 from ..scenario import load_scenario
 from .tune_score import score, selected, statistic
 from .tune_recipe import Term, get_key
+
+if TYPE_CHECKING:  # imported lazily at run time
+    import pyarrow
 
 TIMING_COLUMNS = ("eval_s", "busy_s", "duration_s")  # differ from run to run; everything else is deterministic
 
@@ -40,7 +45,7 @@ def trial_rows(recipe, study) -> list:
     return rows
 
 
-def write_trials(rows: list, path: str):
+def write_trials(rows: list, path: str) -> "pyarrow.Table":
     import pyarrow as pa
     import pyarrow.parquet as pq
 

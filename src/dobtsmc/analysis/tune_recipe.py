@@ -159,7 +159,7 @@ class SpaceEntry:
         return d
 
 
-def get_key(data, key):
+def get_key(data, key) -> object:
     node = data
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:

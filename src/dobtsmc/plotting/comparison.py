@@ -8,14 +8,19 @@ helper process that must not import dobtsmc or numba, so the primitives live her
 from __future__ import annotations
 
 from collections.abc import Callable
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # matplotlib is imported lazily (pyplot()), in the process that draws
+    import matplotlib.legend
 
 COLORS = {"tsmc": "tab:green", "esosmc": "tab:blue", "dobtsmc": "tab:red"}
 LABELS = {"tsmc": "TSMC", "esosmc": "ESOSMC", "dobtsmc": "DOBTSMC"}
 
 
-def pyplot():  # -> matplotlib.pyplot (a module)
+def pyplot() -> ModuleType:  # matplotlib.pyplot
     """``matplotlib.pyplot`` with the non-interactive Agg backend."""
     import matplotlib
 
@@ -209,7 +214,7 @@ def _child():
     draw_comparison(panels, path, figure)
 
 
-def legend_outside(ax, *, extra=None, fontsize: float = 8):  # -> matplotlib Legend
+def legend_outside(ax, *, extra=None, fontsize: float = 8) -> "matplotlib.legend.Legend":
     """A legend to the right of the axes (never over a trace); ``extra``: more axes (twinx) to include."""
     handles, labels = ax.get_legend_handles_labels()
     for other in extra or ():

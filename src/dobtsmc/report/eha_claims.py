@@ -294,7 +294,7 @@ CLAIMS = (
 
 
 # ----------------------------------------------------------------------------- the choices
-def choices_readings(m):
+def choices_readings(m) -> list:
     """How we read the paper where it is ambiguous (noise, alpha) and the sign source."""
     ds, di, nv, pd, rm, rl = (
         m.default["dobtsmc"],
@@ -343,7 +343,7 @@ def _choice_gain(m):
     )
 
 
-def choices_settings(m):
+def choices_settings(m) -> list:
     """The settings the paper does not give, each with its measured effect."""
     sc, gain, ds, es = m.scenario, m.gain, m.default["dobtsmc"], m.default["esosmc"]
     spread, nl = m.spread("x1_hw"), m.no_limit

@@ -16,7 +16,8 @@ import numpy as np
 from ..analysis.metrics import default_window, settle_time
 from ..errors import SimulationDiverged
 from ..plants import eha as eha_plant
-from ..scenario import load_scenario
+from ..controllers.spec import ControllerSpec
+from ..scenario import Scenario, load_scenario
 from ..sim.engine import simulate
 
 PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as printed in Sec. 4.2
@@ -35,7 +36,7 @@ FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOS
 
 
 # ----------------------------------------------------------------------------- measurement
-def stats(result):
+def stats(result) -> dict:
     """The numbers the claims need, from one run (SI units; half-widths are max |.|)."""
     t = result.t
     w0, w1 = default_window(result.scenario, float(t[-1]))
@@ -112,10 +113,10 @@ class Runs:
         self.kept = {}
         self.count = 0
 
-    def scenario(self, sets=()):
+    def scenario(self, sets=()) -> Scenario:
         return self.base.replace(list(sets)) if sets else self.base
 
-    def run(self, controller, sets=(), keep=None):
+    def run(self, controller, sets=(), keep=None) -> dict:
         sc = self.scenario(sets)
         self.count += 1
         try:
@@ -187,31 +188,31 @@ class Measured:
     mc_idealised: list  # idealised DOBTSMC over the same variations
 
     @property
-    def window(self):
+    def window(self) -> list:
         return self.default["dobtsmc"]["window"]
 
     @property
-    def wtxt(self):
+    def wtxt(self) -> str:
         return f"{self.window[0]:g}-{self.window[1]:g} s"
 
-    def spec(self, controller):
+    def spec(self, controller) -> ControllerSpec:
         return self.scenario.specs[controller]
 
     @property
-    def gain(self):
+    def gain(self) -> float:
         """DOBTSMC's switching gain in the default."""
         return float(self.spec("dobtsmc").gain)
 
     @property
-    def common_gain(self):
+    def common_gain(self) -> float:
         return float(self.scenario.data["controller"]["gain"])
 
-    def spread(self, key):
+    def spread(self, key) -> dict:
         """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
         return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
 
     @property
-    def mc_fail(self):
+    def mc_fail(self) -> dict:
         """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
 
         def fails(v):
@@ -219,7 +220,7 @@ class Measured:
 
         return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
 
-    def numbers(self):
+    def numbers(self) -> dict:
         """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
         skip = {"scenario", "seeds", "mc", "mc_idealised"}
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
@@ -292,7 +293,7 @@ def _run_variations(runs, gains):
     }
 
 
-def measure(runs, say):
+def measure(runs, say) -> Measured:
     """Run every closed loop the claims and choices need (progress: five steps)."""
     sc = runs.base
     gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})

@@ -31,7 +31,7 @@ def _monotone(values, direction):
     return bool(np.all(d * direction > 0))
 
 
-def fig6_claim(out_dir, workers=None, progress=True):
+def fig6_claim(out_dir, workers=None, progress=True) -> dict:
     """Run the fig6 study into ``out_dir/fig6/``, draw ``out_dir/fig6_L_tradeoff.png``, judge the claim.
 
     Parameters

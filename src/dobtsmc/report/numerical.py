@@ -25,7 +25,7 @@ def _claim(cid, paper, obtained, ok, note, comparable=True):
     return Claim(cid, paper, obtained, verdict(ok, comparable), note).as_dict()
 
 
-def claims_from_runs(res, met):
+def claims_from_runs(res, met) -> list:
     """The Section 4.1 claims (except num.L_tradeoff) from the three default runs."""
     return [
         *_settle_claims(res, met),
@@ -192,7 +192,7 @@ def _estimation_claims(res, met):
     return c
 
 
-def choice_effects(progress=None):
+def choice_effects(progress=None) -> list:
     """Measured effect of each option where the paper is silent (DOBTSMC, Sec. 4.1 setup)."""
     rows = []
     variants = [
@@ -228,7 +228,7 @@ STATIC_CHOICES = [
 ]
 
 
-def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None):
+def reproduce_numerical(folder, progress=None, *, fig6=True, workers=None) -> dict:
     """Run Section 4.1 and write its figures into ``folder``.
 
     Returns ``{"claims": [...], "choices": [...], "figures": [...], "metrics": {...}}``.

@@ -88,7 +88,7 @@ def reproduce(
     return claims
 
 
-def render_report(sections, claims):
+def render_report(sections, claims) -> str:
     titles = {
         "numerical": "Section 4.1: numerical example (eq. 38)",
         "eha": "Section 4.2: electro-hydrostatic actuator",

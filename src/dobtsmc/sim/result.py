@@ -42,7 +42,7 @@ class SimulationResult:
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
 
     @property
-    def t(self):
+    def t(self) -> np.ndarray:
         return self.data[:, 0]
 
     def __getitem__(self, name):
@@ -130,7 +130,7 @@ class SimulationResult:
         attrs = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
         return cls._from_attrs(data, names[1:], attrs)
 
-    def to_csv(self, path):
+    def to_csv(self, path) -> None:
         """Write a CSV with a header of signal names (atomically; shortest round-trip floats).
 
         Uses polars' multi-threaded writer: about 0.2 s for 200 001 rows x 15 signals.
