@@ -636,7 +636,7 @@ def test_divergence_from_an_infinite_disturbance_names_it(tmp_path):
     )
     assert rc == 3 and one_line(err), err
     assert "caused by disturbance.d2 = '1e300*exp(t)'" in err and not (tmp_path / "o").exists()
-    from dobtsmc.runner import _value_at
+    from dobtsmc.expr import value_at
 
-    assert _value_at("1 + 0.3*cos(2*t) - sin(t)", 0.0) == 1.3 and _value_at("x1 + t", 1.0) is None
-    assert _value_at("exp(1000*t)", 1.0) == float("inf")
+    assert value_at("1 + 0.3*cos(2*t) - sin(t)", 0.0) == 1.3 and value_at("x1 + t", 1.0) is None
+    assert value_at("exp(1000*t)", 1.0) == float("inf")

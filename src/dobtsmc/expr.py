@@ -43,7 +43,7 @@ ARITY.update({"atan2": (2, 2), "min": (2, None), "max": (2, None)})
 MAX_LENGTH = 10_000  # characters of an expression
 MAX_DEPTH = 200  # nesting of the expression tree (a 2000-term sum is 2000 deep)
 _FOLD_FUNCS = {name: getattr(math, name) for name in FUNCTIONS if hasattr(math, name)}
-_FOLD_FUNCS.update({"abs": abs, "min": min, "max": max, "sign": lambda v: (v > 0) - (v < 0)})
+_FOLD_FUNCS.update({"abs": abs, "min": min, "max": max, "sign": lambda v: float((v > 0) - (v < 0))})
 _UNOPS = (ast.UAdd, ast.USub)
 ALLOWED = "arithmetic (+ - * / ** %) on numbers, t, {states} and " + ", ".join(sorted(FUNCTIONS)) + ", pi, e"
 
@@ -222,3 +222,37 @@ def _check_depth(key, src, tree):
                 f"{MAX_DEPTH} terms); split it or simplify it",
             )
         stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
+
+
+def value_at(text, t: float) -> "float | None":
+    """The value of a checked expression at time ``t`` if it depends on ``t`` only, else ``None``.
+
+    Interprets the syntax tree with the same operator and function tables as the constant
+    folding of :func:`compile_expression` (numbers, ``t``, ``pi``, ``e``, arithmetic, the
+    allowed functions); the text is never evaluated as code.  An overflow gives ``inf``; a
+    domain or division error gives ``None``.
+    """
+
+    def ev(node):
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            return t if node.id == "t" else (float(CONSTANTS[node.id]) if node.id in CONSTANTS else None)
+        if isinstance(node, ast.UnaryOp):
+            v = ev(node.operand)
+            return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+        if isinstance(node, ast.BinOp):
+            a, b = ev(node.left), ev(node.right)
+            return None if a is None or b is None else _BINOP_FUNCS[type(node.op)](a, b)
+        if isinstance(node, ast.Call):
+            args = [ev(a) for a in node.args]
+            return None if any(a is None for a in args) else _FOLD_FUNCS[node.func.id](*args)
+        return None
+
+    try:
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except OverflowError:
+        return math.inf
+    except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
+        return None
+    return None if value is None or isinstance(value, complex) else float(value)

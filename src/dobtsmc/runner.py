@@ -11,6 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 from .analysis.metrics import compute_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
 from .errors import ConfigError, SimulationDiverged, shown
+from .expr import value_at
 from .outdir import OutputFolder
 from .plants import registry
 from .scenario import read_builtin, check_memory, load_scenario, suggest
@@ -82,54 +83,6 @@ def _simulate(scenario, name, cancel=None):
         ) from None
 
 
-def _value_at(text, t):
-    """The value of a checked disturbance expression at time ``t`` if it depends on ``t`` only, else ``None``.
-
-    Interprets the syntax tree (numbers, ``t``, ``pi``, ``e``, arithmetic, the allowed math
-    functions); the text is never evaluated as code.
-    """
-    import ast
-    import math
-    import operator
-
-    from .expr import CONSTANTS
-
-    ops = {
-        ast.Add: operator.add,
-        ast.Sub: operator.sub,
-        ast.Mult: operator.mul,
-        ast.Div: operator.truediv,
-        ast.Pow: operator.pow,
-        ast.Mod: operator.mod,
-    }
-    funcs = {"abs": abs, "min": min, "max": max, "sign": lambda v: float((v > 0) - (v < 0))}
-
-    def ev(node):
-        if isinstance(node, ast.Constant):
-            return float(node.value)
-        if isinstance(node, ast.Name):
-            return t if node.id == "t" else (float(CONSTANTS[node.id]) if node.id in CONSTANTS else None)
-        if isinstance(node, ast.UnaryOp):
-            v = ev(node.operand)
-            return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
-        if isinstance(node, ast.BinOp):
-            a, b = ev(node.left), ev(node.right)
-            return None if a is None or b is None else ops[type(node.op)](a, b)
-        if isinstance(node, ast.Call):
-            args = [ev(a) for a in node.args]
-            fn = funcs.get(node.func.id) or getattr(math, node.func.id)
-            return None if any(a is None for a in args) else fn(*args)
-        return None
-
-    try:
-        value = ev(ast.parse(str(text).strip(), mode="eval").body)
-    except OverflowError:
-        return math.inf
-    except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
-        return None
-    return None if value is None or isinstance(value, complex) else float(value)
-
-
 HUGE = 1e100  # a disturbance this large makes any state overflow within a step
 
 
@@ -142,7 +95,7 @@ def infinite_disturbance(scenario, t: float) -> "str | None":
         for tt in (t, t - scenario.dt):
             if tt < on:
                 continue
-            v = _value_at(text, tt)
+            v = value_at(text, tt)
             if v is not None and not (math.isfinite(v) and abs(v) < HUGE):
                 return f"disturbance.{name} = {text!r}, which is {v:.3g} at t = {tt:.6g} s"
     return None
