@@ -4,6 +4,8 @@
   :func:`envelope`, :func:`axis_label`, :func:`legend_outside`) and ``comparison.png`` of
   ``dobtsmc simulate`` (drawn in a helper process by :class:`PlotProcess`).
 - :mod:`.study`: the plots of a study's result table (``dobtsmc sweep``).
+- :mod:`.paper`: the look-alikes of the paper's Figs. 1-6 and 8-13 (``dobtsmc reproduce``).
+- :mod:`.sensing`: the eha-sensing study's bands against Remark 3's lag.
 """
 
 from __future__ import annotations
