@@ -162,11 +162,9 @@ def estimation_error_metrics(
     Parameters
     ----------
     result : SimulationResult
-    t0 : float
-        Start of the transient examined (s), e.g. 0 (observer initial mismatch) or a
-        disturbance switch-on time.
-    horizon : float
-        Length of the transient window ``[t0, t0 + horizon]`` (s).
+    t0, horizon : float
+        The transient examined is ``[t0, t0 + horizon]`` (s); ``t0`` e.g. 0 (the observer's
+        initial mismatch) or a disturbance switch-on time.
     conv_band : float, optional
         Convergence band on ``|e|``; default ``band_frac * |e(t0)|`` (the first sample at
         or after ``t0``).
