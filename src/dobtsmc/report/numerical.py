@@ -25,6 +25,13 @@ def _claim(cid, paper, obtained, ok, note, comparable=True):
     return Claim(cid, paper, obtained, verdict(ok, comparable), note).as_dict()
 
 
+def _about(cid, band, target, fmt, note, paper=None):
+    """An "about X" claim on a band ``[lo, hi]``: reproduced if max(-lo, hi) is within +-REL of X."""
+    lo, hi = band
+    paper = paper or f"about {target:g}"
+    return _claim(cid, paper, f"[{lo:{fmt}}, {hi:{fmt}}]", abs(max(-lo, hi) - target) <= REL * target, note)
+
+
 def claims_from_runs(res, met) -> list:
     """The Section 4.1 claims (except num.L_tradeoff) from the three default runs."""
     return [
@@ -92,13 +99,12 @@ def _preservation_claims(res, met):
 def _band_claims(res, met):
     """The x1 bands after d1 (Fig. 1) and x2 mirroring d1 (Fig. 2)."""
     c = []
-    lo, hi = met["esosmc"]["x1_band"]
     c.append(
-        _claim(
+        _about(
             "num.band.esosmc",
-            "about 0.08",
-            f"[{lo:.3f}, {hi:.3f}]",
-            abs(max(-lo, hi) - 0.08) <= REL * 0.08,
+            met["esosmc"]["x1_band"],
+            0.08,
+            ".3f",
             f"max |x1| in the window vs 0.08, tolerance +-{int(REL * 100)} %",
         )
     )
@@ -159,24 +165,15 @@ def _control_claims(res, met):
 def _estimation_claims(res, met):
     """The estimation errors (Fig. 4) and the sliding band (Fig. 5)."""
     c = []
-    lo, hi = met["esosmc"]["d1_error_band"]
+    c.append(_about("num.est_err.eso", met["esosmc"]["d1_error_band"], 0.1, ".3f", f"tolerance +-{int(REL * 100)} %"))
     c.append(
-        _claim(
-            "num.est_err.eso",
-            "about 0.1",
-            f"[{lo:.3f}, {hi:.3f}]",
-            abs(max(-lo, hi) - 0.1) <= REL * 0.1,
-            f"tolerance +-{int(REL * 100)} %",
-        )
-    )
-    lo, hi = met["dobtsmc"]["d1_error_band"]
-    c.append(
-        _claim(
+        _about(
             "num.est_err.dob",
-            "about +-5e-7",
-            f"[{lo:.2g}, {hi:.2g}]",
-            abs(max(-lo, hi) - 5e-7) <= REL * 5e-7,
+            met["dobtsmc"]["d1_error_band"],
+            5e-7,
+            ".2g",
             f"tolerance +-{int(REL * 100)} %; needs the observer integrated with the plant (see choices)",
+            paper="about +-5e-7",
         )
     )
     lo, hi = met["dobtsmc"]["sigma_band"]
