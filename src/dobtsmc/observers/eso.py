@@ -13,13 +13,13 @@ from numba import njit
 
 
 @njit(cache=True, forceinline=True)
-def eso_rate(z1, xi, a2, b):
+def eso_rate(z1, xi, a2, b) -> float:
     """``Z2' = -a2 tanh(b (Z1 - x_i))``: eq. (39), second line (also the estimate of ``d_i'``)."""
     return -a2 * math.tanh(b * (z1 - xi))
 
 
 @njit(cache=True, forceinline=True)
-def eso_deriv(z, base, xi, xnext, a1, a2, b, dz):
+def eso_deriv(z, base, xi, xnext, a1, a2, b, dz) -> float:
     """Right-hand side of eq. (39) for one channel, in place; returns ``Z2'``."""
     dz[base] = z[base + 1] - a1 * (z[base] - xi) + xnext  # eq. (39), first line
     dz2 = eso_rate(z[base], xi, a2, b)  # eq. (39), second line

@@ -65,12 +65,12 @@ class PlantModel:
     mismatched: tuple = (0,)
     labels: tuple = ()
 
-    def disturbance_labels(self):
+    def disturbance_labels(self) -> tuple:
         """Names of the lumped disturbances per canonical channel (the paper's names)."""
         return self.labels or tuple(f"d{i}" for i in range(1, self.n + 1))
 
     @property
-    def nphys(self):
+    def nphys(self) -> int:
         return len(self.state_names)
 
     def user_binding(self) -> str:
@@ -95,7 +95,7 @@ class PlantModel:
             "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)\n"
         )
 
-    def digest(self):
+    def digest(self) -> str:
         """Content hash of a user file (so a changed file gets a fresh compile)."""
         if self.file is None:
             return "builtin"
@@ -114,7 +114,7 @@ NUMERICAL = PlantModel(
 )
 
 
-def canonical_plant(n, file, f="f", g="g", mismatched=None):
+def canonical_plant(n, file, f="f", g="g", mismatched=None) -> PlantModel:
     """A user plant in the canonical form of eq. (33) from a Python file.
 
     Parameters

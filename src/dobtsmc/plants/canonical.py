@@ -25,7 +25,7 @@ _ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=Tru
 
 
 @njit(cache=True, forceinline=True)
-def rhs(t, xp, u, p, w, out):
+def rhs(t, xp, u, p, w, out) -> None:
     """True dynamics: eq. (33), ``x_i' = x_{i+1} + d_i``, ``x_n' = f + g u + d_n``."""
     for i in range(N_X - 1):
         out[i] = xp[i + 1] + w[i]  # eq. (33), mismatched channels
@@ -33,31 +33,31 @@ def rhs(t, xp, u, p, w, out):
 
 
 @njit(cache=True, forceinline=True)
-def canonical(xp, pn, out):
+def canonical(xp, pn, out) -> None:
     """The measured state *is* the canonical state."""
     for i in range(N_X):
         out[i] = xp[i]
 
 
 @njit(cache=True, forceinline=True)
-def canonical_dot(xp, dxp, pn, out):
+def canonical_dot(xp, dxp, pn, out) -> None:
     for i in range(N_X):
         out[i] = dxp[i]
 
 
 @njit(cache=True, forceinline=True)
-def f_nom(xc, t, pn):
+def f_nom(xc, t, pn) -> float:
     """The controller's f of eq. (33)."""
     return _uf(xc, t)
 
 
 @njit(cache=True, forceinline=True)
-def g_nom(xc, t, pn):
+def g_nom(xc, t, pn) -> float:
     """The controller's g of eq. (33)."""
     return _ug(xc, t)
 
 
 @njit(cache=True, forceinline=True)
-def project(xp, p):
+def project(xp, p) -> None:
     """No physical limits."""
     return

@@ -116,7 +116,7 @@ STROKE = 0.15
 
 
 @njit(cache=True, forceinline=True)
-def sm(s, gamma3):
+def sm(s, gamma3) -> float:
     """Check-valve switching function of eq. (45): 1/(1 + exp(-gamma3*s)).
 
     Evaluated in the form that never exponentiates a positive argument, so
@@ -130,7 +130,7 @@ def sm(s, gamma3):
 
 
 @njit(cache=True, forceinline=True)
-def th(v, gamma2):
+def th(v, gamma2) -> float:
     """The paper's "tanh" of eq. (43): (1 - exp(-gamma2 v))/(1 + exp(-gamma2 v)).
 
     Note: as literally defined in eq. (43) this equals tanh(gamma2*v/2), not
@@ -146,7 +146,7 @@ def th(v, gamma2):
 
 
 @njit(cache=True, forceinline=True)
-def friction(xdot, p):
+def friction(xdot, p) -> float:
     """Lumped friction force of eq. (43): fFr = -b1 xdot - b2 th(xdot)."""
     return -p[I_B1] * xdot - p[I_B2] * th(xdot, p[I_G2])  # eq. (43)
 
@@ -157,7 +157,7 @@ def friction(xdot, p):
 
 
 @njit(cache=True, forceinline=True)
-def rhs(t, xp, u, p, w, out):
+def rhs(t, xp, u, p, w, out) -> None:
     """Physical EHA dynamics, eqs. (42)-(45).
 
     xp = [x, xdot, P1, P2]; p = true plant parameters (PARAM_NAMES layout);
@@ -198,7 +198,7 @@ def rhs(t, xp, u, p, w, out):
 
 
 @njit(cache=True, forceinline=True)
-def canonical(xp, pn, out):
+def canonical(xp, pn, out) -> None:
     """Canonical state of eq. (46): [x, xdot, (P1 A1 - P2 A2)/m], nominal pn."""
     out[0] = xp[0]  # eq. (46): x1 = x
     out[1] = xp[1]  # eq. (46): x2 = xdot
@@ -206,7 +206,7 @@ def canonical(xp, pn, out):
 
 
 @njit(cache=True, forceinline=True)
-def canonical_dot(xp, dxp, pn, out):
+def canonical_dot(xp, dxp, pn, out) -> None:
     """Time derivative of the canonical map (eq. 46) for physical derivative dxp."""
     out[0] = dxp[0]
     out[1] = dxp[1]
@@ -214,7 +214,7 @@ def canonical_dot(xp, dxp, pn, out):
 
 
 @njit(cache=True, forceinline=True)
-def f_nom(xc, t, pn):
+def f_nom(xc, t, pn) -> float:
     """f of eq. (47) at canonical state xc with parameter array pn."""
     x1 = xc[0]
     x2 = xc[1]
@@ -228,7 +228,7 @@ def f_nom(xc, t, pn):
 
 
 @njit(cache=True, forceinline=True)
-def g_nom(xc, t, pn):
+def g_nom(xc, t, pn) -> float:
     """g of eq. (47) at canonical state xc with parameter array pn."""
     x1 = xc[0]
     A1 = pn[I_A1]
@@ -239,13 +239,13 @@ def g_nom(xc, t, pn):
 
 
 @njit(cache=True)
-def d1_eq47(xp, p, w):
+def d1_eq47(xp, p, w) -> float:
     """Mismatched disturbance d1 = (fFr + delta2)/m of eq. (47)."""
     return (friction(xp[1], p) + w[0]) / p[I_M]  # eq. (47)
 
 
 @njit(cache=True)
-def d2_eq47(xp, p, w):
+def d2_eq47(xp, p, w) -> float:
     """Matched disturbance d2 of eq. (47): leakage and delta31/delta32 terms."""
     x = xp[0]
     m = p[I_M]
@@ -263,7 +263,7 @@ def d2_eq47(xp, p, w):
 
 
 @njit(cache=True, forceinline=True)
-def project(xp, p):
+def project(xp, p) -> None:
     """Apply physical limits in place after an integration step.
 
     Relief valve: P1, P2 clamped into [P_MIN, P_MAX] (150 bar, Section 4.2).

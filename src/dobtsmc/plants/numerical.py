@@ -10,9 +10,9 @@ It is written exactly as a user plant would be: two functions ``f(x, t)`` and
 import math
 
 
-def f(x, t):
+def f(x, t) -> float:
     return -2.0 * x[0] - x[1] + math.exp(x[0])  # eq. (38)
 
 
-def g(x, t):
+def g(x, t) -> float:
     return 1.0  # eq. (38)

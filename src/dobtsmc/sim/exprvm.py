@@ -153,7 +153,7 @@ def _binary(op, a, b):
 
 
 @njit(cache=True, forceinline=True)
-def vm_disturbances(t, xc, on, dc, w):
+def vm_disturbances(t, xc, on, dc, w) -> None:
     """``w[i]`` = expression ``i`` at ``(t, xc)`` if ``t >= on[i]``, else 0 (the program in ``dc``)."""
     pc = 2 + int(dc[0])
     sp = int(dc[1])

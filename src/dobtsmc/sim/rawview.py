@@ -24,12 +24,12 @@ def _voidptr(typingctx, addr):
 
 
 @njit(cache=True, inline="always")
-def rawf(a):
+def rawf(a) -> np.ndarray:
     """Unowned view of a C-contiguous float64 array (1-D or 2-D)."""
     return carray(_voidptr(a.ctypes.data), a.shape, np.float64)
 
 
 @njit(cache=True, inline="always")
-def rawi(a):
+def rawi(a) -> np.ndarray:
     """Unowned view of a C-contiguous int64 1-D array."""
     return carray(_voidptr(a.ctypes.data), a.shape, np.int64)
