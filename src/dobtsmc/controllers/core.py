@@ -52,7 +52,8 @@ N_X = 2
 N_Y = 2
 N_OBS = 3
 NCH = 1
-N_OUT = 4
+N_OUT = 0
+OUTPUT_FB = False
 P_C = 0
 P_ALPHA = 2
 P_MODE = 4
@@ -74,30 +75,29 @@ P_DOB_K = 19
 P_DOB_MU = 22
 P_DOB2_K = 25
 P_DOB2_MU = 28
-P_FEED = 31
-P_OUT_K = 32
-P_OUT_MU = 36
-P_Z0_SET = 40
-P_Z0 = 41
-P_SIZE = 44
+P_OUT_K = 31
+P_OUT_MU = 31
+P_Z0_SET = 31
+P_Z0 = 32
+P_SIZE = 35
 S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
-S_INT = 10
-S_NC = 11
-S_UN = 11
-S_V = 12
-S_SGN = 13
-S_SIGEST = 14
-S_HIDX = 15
-S_HBUF = 16
+S_INT = 6
+S_NC = 7
+S_UN = 7
+S_V = 8
+S_SGN = 9
+S_SIGEST = 10
+S_HIDX = 11
+S_HBUF = 12
 W_EST = 0
 W_Q = 2
 W_F = 3
 W_G = 4
 W_U = 5
 W_DZ = 6
-W_SIZE = 10
+W_SIZE = 6
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
@@ -105,8 +105,6 @@ N_OBS2 = 3
 SIGN_EXACT = 0
 SIGN_REMARK3 = 1
 SIGN_OBSERVER = 2
-FEED_STATE = 0
-FEED_OUTPUT = 1
 CHAN = (0,)
 # </layout>
 # fmt: on
@@ -119,7 +117,7 @@ def estimates(p, s, xm, w):
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         e = W_EST + ch * N_X
-        if mode == MODE_DOB and p[P_FEED] == FEED_STATE:
+        if mode == MODE_DOB and not OUTPUT_FB:
             for j in range(N_X):
                 w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
         else:
@@ -157,20 +155,20 @@ def measured_state(p, pn, s, y, xm):
     """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
 
     State feedback: the canonical form of the measured physical ``y``.  Output feedback
-    (``FEED = output``): only ``x_1`` is taken from the measurement; ``xm[k]`` for ``k >= 1``
+    (the structure's ``OUTPUT_FB``): only ``x_1`` is taken from the measurement; ``xm[k]`` for ``k >= 1``
     is the output-chain observer's ``z_{k+1}``, the estimate of ``y^{(k)}``.  On the output
     chain the mismatched disturbances are part of the state (``y^{(k)} = psi_{k+1}`` of
     eq. 36), so the law needs no channel estimates there.
     """
     plant_canonical(y, pn, xm)
-    if p[P_FEED] == FEED_OUTPUT:
+    if OUTPUT_FB:
         for k in range(1, N_X):
             xm[k] = s[S_OUT + k]
 
 
 @njit(cache=True, forceinline=True)
 def output_deriv(p, s, xm, w, ds):
-    """The output-chain observer (the family of eqs. 15, 34-35) fed ``y = x_1``, or at rest.
+    """The output-chain observer (the family of eqs. 15, 34-35) fed ``y = x_1`` (output feedback only).
 
     Output feedback rewrites the plant on ``y = x_1``: ``y^{(n)} = f + g u + D`` with the
     lumped ``D`` (the matched ``d_n``, the derivatives of the mismatched ``d_i`` and what
@@ -178,11 +176,7 @@ def output_deriv(p, s, xm, w, ds):
     its nth line, held over the sample as eq. (32)'s input is, so ``z_1..z_n -> y..y^{(n-1)}``,
     ``z_{n+1} -> D`` and ``z_{n+2} -> D'``.
     """
-    if p[P_FEED] == FEED_OUTPUT:
-        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, ds, S_OUT)
-    else:
-        for j in range(N_OUT):
-            ds[S_OUT + j] = 0.0
+    chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, ds, S_OUT)
 
 
 @njit(cache=True, forceinline=True)
@@ -192,7 +186,7 @@ def observer_deriv(p, s, xm, ds):
     for ch in range(NCH):
         i = CHAN[ch]
         b = S_OBS + ch * N_OBS
-        if mode == MODE_DOB and p[P_FEED] == FEED_STATE:
+        if mode == MODE_DOB and not OUTPUT_FB:
             dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], p, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
         else:
             for j in range(N_OBS):
@@ -208,7 +202,7 @@ def matched_deriv(p, s, xm, w, ds):
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if (p[P_SIGN] == SIGN_OBSERVER and p[P_FEED] == FEED_STATE) or p[P_COMP] == 1.0:
+    if (p[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or p[P_COMP] == 1.0:
         dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):
@@ -220,7 +214,8 @@ def observers_deriv(p, s, xm, w, ds):
     """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's."""
     observer_deriv(p, s, xm, ds)
     matched_deriv(p, s, xm, w, ds)
-    output_deriv(p, s, xm, w, ds)
+    if OUTPUT_FB:
+        output_deriv(p, s, xm, w, ds)
 
 
 @njit(cache=True, forceinline=True)
@@ -257,7 +252,7 @@ def output(p, pn, s, t, y, xm, w):
     ueq = -w[W_F] - q
     if p[P_COMP] == 1.0:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
-    if p[P_FEED] == FEED_OUTPUT and p[P_MODE] == MODE_DOB:
+    if OUTPUT_FB and p[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
     u = (ueq + s[S_UN]) / w[W_G]
     lim = p[P_ULIM]
@@ -292,7 +287,7 @@ def sign_estimate(p, s, xm, w, sigma_exact):
         if k >= int(p[P_LAG]):
             k = 0
         s[S_HIDX] = k
-    elif p[P_FEED] == FEED_OUTPUT:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
+    elif OUTPUT_FB:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
         chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, w, W_DZ)
         est = w[W_DZ + N_X - 1] + w[W_Q]
     else:
@@ -367,6 +362,7 @@ def init(p, pn, s, y0, xm):
         elif p[P_MODE] != MODE_NONE:
             s[b] = xm[CHAN[ch]]
     s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
-    s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
+    if OUTPUT_FB:
+        s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
     for j in range(int(p[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

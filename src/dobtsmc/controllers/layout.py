@@ -13,7 +13,11 @@ so the simulator, the step API and the exported C index the same way.
 
 What is *structure* (fixed when the kernel is built, it decides array sizes and the
 DOB's exponents of eq. 35): the plant order ``n``, the number of measured signals,
-the observed channels and the observer order ``N = n + 1`` (eq. 34).  Everything else
+the observed channels, the observer order ``N = n + 1`` (eq. 34) and the feedback
+(state, or output: only ``x_1`` measured, with the output-chain observer).  A
+state-feedback kernel has no output-chain observer at all: its blocks are empty and
+the compile-time constant ``OUTPUT_FB = False`` removes its code (numba freezes module
+globals as constants; the C export leaves the dead branches out).  Everything else
 (gains, exponents alpha, the controller kind, the sign source, the sampling period)
 is a runtime value in ``p``: changing it never recompiles.
 """
@@ -27,45 +31,43 @@ import numpy as np
 
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2
-FEED_STATE, FEED_OUTPUT = 0, 1
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 
-# Parameter vector p: (name, size as a function of n, N and the number of channels, meaning)
+# Parameter vector p: (name, size as a function of the Layout, meaning)
 _PARAMS = (
-    ("C", lambda n, N, nch: n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
-    ("ALPHA", lambda n, N, nch: n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
-    ("MODE", lambda n, N, nch: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
-    ("SIGN", lambda n, N, nch: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30), 2 eq. (32)'s observer"),
-    ("LAG", lambda n, N, nch: 1, "Remark 3's tau in samples: sgn(h(t_k) - h(t_k - LAG Ts))"),
-    ("COMP", lambda n, N, nch: 1, "1: subtract eq. (32)'s estimate of d_n in u_eq"),
-    ("ULIM", lambda n, N, nch: 1, "actuator limit |u| <= ULIM (0: none); the filter does not wind up"),
-    ("T", lambda n, N, nch: 1, "switching-filter constant T (eqs. 6, 22)"),
-    ("GAIN", lambda n, N, nch: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
-    ("TS", lambda n, N, nch: 1, "sampling period Ts (s)"),
-    ("FA", lambda n, N, nch: 1, "exp(-T Ts): exact hold discretisation of eq. (6)"),
-    ("FB", lambda n, N, nch: 1, "(1 - exp(-T Ts)) / T"),
-    ("OBS_SUB", lambda n, N, nch: 1, "forward-Euler substeps of the discrete observer update"),
-    ("OBS_H", lambda n, N, nch: 1, "Ts / OBS_SUB"),
-    ("ESO_A1", lambda n, N, nch: 1, "a1 of eq. (39)"),
-    ("ESO_A2", lambda n, N, nch: 1, "a2 of eq. (39)"),
-    ("ESO_B", lambda n, N, nch: 1, "b of eq. (39)"),
-    ("DOB_K", lambda n, N, nch: N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
-    ("DOB_MU", lambda n, N, nch: N, "mu_j of eq. (35)"),
-    ("DOB2_K", lambda n, N, nch: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
-    ("DOB2_MU", lambda n, N, nch: N_OBS2, "mu_j of eq. (32)"),
-    ("FEED", lambda n, N, nch: 1, "0 state feedback, 1 output feedback: only x_1 is measured"),
-    ("OUT_K", lambda n, N, nch: n + 2, "lambda_j L_o^(1/(n+3-j)) of the output-chain observer"),
-    ("OUT_MU", lambda n, N, nch: n + 2, "mu_j of the output-chain observer"),
-    ("Z0_SET", lambda n, N, nch: 1, "1: start the observers from Z0, 0: from Remark 4"),
-    ("Z0", lambda n, N, nch: nch * N, "observer initial states (sized per structure, see Layout)"),
+    ("C", lambda L: L.n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
+    ("ALPHA", lambda L: L.n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
+    ("MODE", lambda L: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
+    ("SIGN", lambda L: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30), 2 eq. (32)'s observer"),
+    ("LAG", lambda L: 1, "Remark 3's tau in samples: sgn(h(t_k) - h(t_k - LAG Ts))"),
+    ("COMP", lambda L: 1, "1: subtract eq. (32)'s estimate of d_n in u_eq"),
+    ("ULIM", lambda L: 1, "actuator limit |u| <= ULIM (0: none); the filter does not wind up"),
+    ("T", lambda L: 1, "switching-filter constant T (eqs. 6, 22)"),
+    ("GAIN", lambda L: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
+    ("TS", lambda L: 1, "sampling period Ts (s)"),
+    ("FA", lambda L: 1, "exp(-T Ts): exact hold discretisation of eq. (6)"),
+    ("FB", lambda L: 1, "(1 - exp(-T Ts)) / T"),
+    ("OBS_SUB", lambda L: 1, "forward-Euler substeps of the discrete observer update"),
+    ("OBS_H", lambda L: 1, "Ts / OBS_SUB"),
+    ("ESO_A1", lambda L: 1, "a1 of eq. (39)"),
+    ("ESO_A2", lambda L: 1, "a2 of eq. (39)"),
+    ("ESO_B", lambda L: 1, "b of eq. (39)"),
+    ("DOB_K", lambda L: L.N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
+    ("DOB_MU", lambda L: L.N, "mu_j of eq. (35)"),
+    ("DOB2_K", lambda L: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
+    ("DOB2_MU", lambda L: N_OBS2, "mu_j of eq. (32)"),
+    ("OUT_K", lambda L: L.n_out, "lambda_j L_o^(1/(n+3-j)) of the output-chain observer"),
+    ("OUT_MU", lambda L: L.n_out, "mu_j of the output-chain observer"),
+    ("Z0_SET", lambda L: 1, "1: start the observers from Z0, 0: from Remark 4"),
+    ("Z0", lambda L: L.nch * L.N, "observer initial states (sized per structure, see Layout)"),
 )
 
 
-def _offsets(entries, n, N, nch, prefix):
+def _offsets(entries, layout, prefix):
     out, o = {}, 0
     for name, size, _ in entries:
         out[f"{prefix}{name}"] = o
-        o += size(n, N, nch)
+        o += size(layout)
     out[f"{prefix}SIZE"] = o
     return out
 
@@ -85,12 +87,16 @@ class Layout:
     lag : int
         Remark 3's ``tau`` in samples: the length of the ring buffer of ``h`` at the end of
         the state.  It sizes the state only (``S_SIZE``), not the compiled kernel.
+    output : bool
+        Output feedback (``controller.feedback = "output"``): the kernel carries the
+        output-chain observer (``N_OUT = n + 2`` states, gains, scratch); without it none.
     """
 
     n: int
     ny: int
     channels: tuple
     lag: int = 1
+    output: bool = False
 
     @property
     def N(self) -> int:
@@ -103,14 +109,14 @@ class Layout:
 
     @property
     def n_out(self) -> int:
-        """States of the output-chain observer: ``y, y', .., y^(n-1)``, the lumped ``D`` and ``D'``."""
-        return self.n + 2
+        """States of the output-chain observer: ``y, y', .., y^(n-1)``, the lumped ``D`` and ``D'`` (0: state feedback)."""
+        return self.n + 2 if self.output else 0
 
     def constants(self) -> dict:
         """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
         n, N, nch = self.n, self.N, self.nch
-        c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out}
-        c.update(_offsets(_PARAMS, n, N, nch, "P_"))
+        c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
+        c.update(_offsets(_PARAMS, self, "P_"))
         # state s: observer block, eq. (32)'s observer, the output-chain observer, Remark-3 integral
         # (the continuous part, S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind
         # it, and the ring buffer of h (its position, then LAG values)
@@ -131,8 +137,6 @@ class Layout:
             SIGN_EXACT=SIGN_EXACT,
             SIGN_REMARK3=SIGN_REMARK3,
             SIGN_OBSERVER=SIGN_OBSERVER,
-            FEED_STATE=FEED_STATE,
-            FEED_OUTPUT=FEED_OUTPUT,
         )
         return c
 
@@ -148,7 +152,7 @@ class Layout:
 
     def c_constants(self, prefix: str) -> str:
         """The same constants as C ``#define``\\ s named ``PREFIX_NAME``."""
-        lines = [f"#define {prefix}_{k} {v}" for k, v in self.constants().items()]
+        lines = [f"#define {prefix}_{k} {int(v)}" for k, v in self.constants().items()]
         chan = ", ".join(str(i) for i in self.channels) or "0"
         lines.append(f"static const int {prefix}_CHAN[{max(self.nch, 1)}] = {{{chan}}};")
         return "\n".join(lines) + "\n"
@@ -157,7 +161,7 @@ class Layout:
         """Human-readable name of each entry of ``p`` (for the exported C's header comment)."""
         names = []
         for name, size, _ in _PARAMS:
-            k = size(self.n, self.N, self.nch)
+            k = size(self)
             names += [name.lower()] if k == 1 else [f"{name.lower()}[{j}]" for j in range(k)]
         return names
 
@@ -165,12 +169,12 @@ class Layout:
         """``(NAME, meaning)`` of each parameter block."""
         return [(name, doc) for name, _, doc in _PARAMS]
 
-    def state_names(self, mode: int, obs2: bool = False, output: bool = False) -> list:
+    def state_names(self, mode: int, obs2: bool = False) -> list:
         """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, the
-        output-chain observer if ``output``, integral)."""
+        output-chain observer with output feedback, integral)."""
         names = []
         for i in self.channels:
-            if output and mode == MODE_DOB:
+            if self.output and mode == MODE_DOB:
                 break  # output feedback: the output-chain observer replaces the channel DOBs
             if mode == MODE_DOB:
                 names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
@@ -178,15 +182,15 @@ class Layout:
                 names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
         if obs2:
             names += [f"z{j + 4}_ch{self.n}" for j in range(N_OBS2)]  # eq. (32): z4, z5, z6
-        if output:
+        if self.output:
             names += [f"yhat_d{j}" for j in range(self.n)] + ["Dhat", "Dhat_d1"]
         return names + ["h_integral"]
 
-    def all_state_names(self, mode: int, obs2: bool = False, output: bool = False) -> list:
+    def all_state_names(self, mode: int, obs2: bool = False) -> list:
         """A name for every entry of the state ``s`` (unused observer slots included)."""
         k = self.constants()
         names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
-        for name, slot in zip(self.state_names(mode, obs2, output), self.state_slots(mode, obs2, output)):
+        for name, slot in zip(self.state_names(mode, obs2), self.state_slots(mode, obs2)):
             names[int(slot)] = name
         for key in ("UN", "V", "SGN", "SIGEST", "HIDX"):
             names[k[f"S_{key}"]] = key.lower()
@@ -194,14 +198,14 @@ class Layout:
             names[k["S_HBUF"] + j] = f"h_buffer{j}"
         return names
 
-    def state_slots(self, mode: int, obs2: bool = False, output: bool = False) -> np.ndarray:
+    def state_slots(self, mode: int, obs2: bool = False) -> np.ndarray:
         """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
-        per = self.N if mode == MODE_DOB and not output else 2 if mode == MODE_ESO else 0
+        per = self.N if mode == MODE_DOB and not self.output else 2 if mode == MODE_ESO else 0
         idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
         k = self.constants()
         if obs2:
             idx += [k["S_OBS2"] + j for j in range(N_OBS2)]
-        if output:
+        if self.output:
             idx += [k["S_OUT"] + j for j in range(self.n_out)]
         return np.array(idx + [k["S_INT"]], dtype=np.int64)
 
@@ -225,7 +229,6 @@ def build_params(
     u_limit: float = 0.0,
     dob2_k=(0.0,) * N_OBS2,
     dob2_mu=(0.0,) * N_OBS2,
-    feedback: int = FEED_STATE,
     out_k=None,
     out_mu=None,
 ) -> np.ndarray:
@@ -247,7 +250,6 @@ def build_params(
         "TS": Ts,
         "FA": fa,
         "FB": (1.0 - fa) / T,
-        "FEED": feedback,
         "OBS_SUB": obs_substeps,
         "OBS_H": Ts / obs_substeps,
         "ESO_A1": eso[0],
@@ -260,7 +262,7 @@ def build_params(
     p[k["P_DOB_MU"] : k["P_DOB_MU"] + N] = dob_mu
     p[k["P_DOB2_K"] : k["P_DOB2_K"] + N_OBS2] = dob2_k
     p[k["P_DOB2_MU"] : k["P_DOB2_MU"] + N_OBS2] = dob2_mu
-    if out_k is not None:
+    if out_k is not None and layout.output:
         p[k["P_OUT_K"] : k["P_OUT_K"] + layout.n_out] = out_k
         p[k["P_OUT_MU"] : k["P_OUT_MU"] + layout.n_out] = out_mu
     if z0 is not None:  # (nch, N): observer initial states instead of Remark 4

@@ -11,8 +11,6 @@ from .. import validate as v
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
 from .layout import (
-    FEED_OUTPUT,
-    FEED_STATE,
     MODE_DOB,
     MODE_ESO,
     MODE_NONE,
@@ -27,7 +25,7 @@ from .layout import (
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
 SIGN_MODES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
-FEEDBACKS = {"state": FEED_STATE, "output": FEED_OUTPUT}
+FEEDBACKS = ("state", "output")  # structure: output feedback builds the kernel with the output-chain observer
 # Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
 # 1.1, 1.5, 2, 3, 5, 8, ...), the default of the output-chain observer with n + 2 states
 _LEVANT = (1.1, 1.5, 2.0, 3.0, 5.0, 8.0, 12.0, 18.0, 27.0, 40.0)
@@ -173,7 +171,7 @@ _CHECKS = {
     "dob2_L": _positive,
     "dob2_lambda": _positive_list(lambda n: N_OBS2),
     "dob2_mu": _positive_list(lambda n: N_OBS2),
-    "feedback": lambda key, x, n: v.choice(key, x, tuple(FEEDBACKS)),
+    "feedback": lambda key, x, n: v.choice(key, x, FEEDBACKS),
     "out_lambda": _output_gains(output_observer_defaults),
     "out_mu": _output_gains(lambda n: (1.0,) * (n + 2)),
     "out_L": _positive,
@@ -299,8 +297,8 @@ class ControllerSpec:
 
     @property
     def layout(self) -> Layout:
-        """The kernel's array layout (the structure: n, measured signals, observed channels)."""
-        return Layout(self.n, self.ny or self.n, tuple(self.channels), self.sign_lag)
+        """The kernel's array layout (the structure: n, measured signals, observed channels, feedback)."""
+        return Layout(self.n, self.ny or self.n, tuple(self.channels), self.sign_lag, self.output_feedback)
 
     def _gains(self, prefix: str) -> tuple:
         """``k_j = lambda_j L^(1/(N-j+1))`` and ``mu_j`` of eq. (35) for one observer; finite, or an error naming L."""
@@ -347,7 +345,6 @@ class ControllerSpec:
             u_limit=float(self.u_limit),
             dob2_k=k2,
             dob2_mu=mu2,
-            feedback=FEEDBACKS[self.feedback],
             out_k=ko,
             out_mu=muo,
         )
@@ -373,7 +370,7 @@ class ControllerSpec:
 
     def state_names(self) -> list:
         """Names of the recorded controller states (observer states in use, Remark-3 integral)."""
-        return self.layout.state_names(self.mode, self.uses_matched_observer, self.output_feedback)
+        return self.layout.state_names(self.mode, self.uses_matched_observer)
 
 
 def _z0(value, ch, N, key):

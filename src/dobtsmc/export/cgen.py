@@ -14,11 +14,16 @@ integer expressions is an ``int``; everything else is the real type.  Python's `
 is true division, so ``int / int`` is written with a cast.  Expressions keep their
 evaluation order (fully parenthesised), so with the same libm calls C computes the
 same bits as the numba-compiled Python (ISO C, no FMA contraction).
+
+Structural flags (the layout's ``OUTPUT_FB``) are decided when the module is built:
+:func:`fold_flags` keeps only the branch they take, as numba's dead-branch pruning does,
+so an exported state-feedback controller carries no output-observer code.
 """
 
 from __future__ import annotations
 
 import ast
+import copy
 from dataclasses import dataclass, field
 
 MATH = {
@@ -67,14 +72,60 @@ class Function:
     params: list = field(default_factory=list)  # [(name, kind)] kind in real, int, arr, carr
     returns: bool = False
     forced: dict = field(default_factory=dict)  # parameter name -> kind, for a fixed protocol
+    source: ast.FunctionDef | None = None  # before fold_flags: its parameters' kinds are the signature's
+
+
+def fold_flags(node: ast.FunctionDef, flags: dict) -> ast.FunctionDef:
+    """A copy of ``node`` with every ``if`` (and ``x if c else y``) the build-time ``flags`` decide resolved.
+
+    ``flags`` maps names to ``True``/``False``.  A test built of them with ``not``, ``and``,
+    ``or`` keeps only the branch it takes; in a test they do not decide, the operands they
+    do decide are dropped (``a and not False`` is ``a``).  An operand is dropped only if it
+    calls nothing, so no side effect is lost.
+    """
+    return _Fold(flags).visit(copy.deepcopy(node))
+
+
+class _Fold(ast.NodeTransformer):
+    def __init__(self, flags: dict):
+        self.flags = flags
+
+    def test(self, node) -> tuple:
+        """``(True/False if the flags decide node else None, node with the decided operands dropped)``."""
+        if isinstance(node, ast.Name) and node.id in self.flags:
+            return bool(self.flags[node.id]), node
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
+            v, x = self.test(node.operand)
+            return (None if v is None else not v), ast.copy_location(ast.UnaryOp(ast.Not(), x), node)
+        if isinstance(node, ast.BoolOp):
+            wins = isinstance(node.op, ast.Or)  # the operand value that decides the whole
+            parts = [self.test(x) for x in node.values]
+            pure = all(v is not None or not any(isinstance(c, ast.Call) for c in ast.walk(x)) for v, x in parts)
+            if any(v is wins for v, _ in parts):
+                return (wins, node) if pure else (None, node)
+            rest = [x for v, x in parts if v is None]
+            if not rest:
+                return not wins, node
+            return None, rest[0] if len(rest) == 1 else ast.copy_location(ast.BoolOp(node.op, rest), node)
+        return None, node
+
+    def visit_If(self, node):
+        self.generic_visit(node)
+        v, node.test = self.test(node.test)
+        return node if v is None else node.body if v else node.orelse
+
+    def visit_IfExp(self, node):
+        self.generic_visit(node)
+        v, node.test = self.test(node.test)
+        return node if v is None else node.body if v else node.orelse
 
 
 class _Types(ast.NodeVisitor):
-    """Infers the kinds of a function's parameters and locals."""
+    """Infers the kinds of a function's parameters and locals (of ``node``, default ``fn.node``)."""
 
-    def __init__(self, fn: Function):
+    def __init__(self, fn: Function, node: ast.FunctionDef | None = None):
         self.fn = fn
-        self.args = [a.arg for a in fn.node.args.args]
+        self.args = [a.arg for a in (node or fn.node).args.args]
         self.arrays, self.written, self.ints = set(), set(), set()
         self.assigned: dict = {}
 
@@ -148,19 +199,25 @@ class Translator:
 
     # ---------------------------------------------------------------- typing
     def infer(self, fn: Function) -> dict:
-        """Kinds of the parameters (stored on ``fn``) and of the locals (returned)."""
+        """Kinds of the parameters (stored on ``fn``; from :attr:`Function.source`, so a branch
+        :func:`fold_flags` dropped still types the signature) and of the locals (returned)."""
         tv = _Types(fn)
         for stmt in fn.node.body:
             tv.visit(stmt)
+        sv = tv
+        if fn.source is not None:
+            sv = _Types(fn, fn.source)
+            for stmt in fn.source.body:
+                sv.visit(stmt)
         local_ints = {n for n in tv.ints if n not in tv.args}
         kinds = {}
-        for a in tv.args:
+        for a in sv.args:
             if a in fn.forced:
                 kinds[a] = fn.forced[a]
-            elif a in tv.arrays:
-                kinds[a] = "arr" if a in tv.written else "carr"
+            elif a in sv.arrays:
+                kinds[a] = "arr" if a in sv.written else "carr"
             else:
-                kinds[a] = "int" if a in tv.ints else "real"
+                kinds[a] = "int" if a in sv.ints else "real"
         fn.params = [(a, kinds[a]) for a in tv.args]
         locals_ = {}
         for name, values in tv.assigned.items():

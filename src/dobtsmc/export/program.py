@@ -6,7 +6,9 @@ defined in the same file, or imported into it, or (for the names the ``# <layout
 ``# <plant>`` blocks bind) the plant's nominal model: :mod:`dobtsmc.plants.eha` for the
 EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a canonical
 plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
-from module-level numbers of the files.
+from module-level numbers of the files; the layout's structural flag ``OUTPUT_FB`` is
+decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch it rules out, and
+every function called only from there, is not exported.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import ast
 from importlib import resources
 
-from .cgen import Function, TranslationError
+from .cgen import Function, TranslationError, fold_flags
 
 
 def _package_file(module: str) -> str:
@@ -87,7 +89,11 @@ class Program:
         kc = {k: (f"{prefix}_{k}", "int") for k in layout.constants()}
         kc["CHAN"] = (f"{prefix}_CHAN", "array")
         self.overrides = {
-            "dobtsmc/controllers/core.py": {"consts": kc, "calls": self._plant_calls()},
+            "dobtsmc/controllers/core.py": {
+                "consts": kc,
+                "calls": self._plant_calls(),
+                "flags": {"OUTPUT_FB": layout.output},
+            },
             "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")}, "calls": self._user_calls()},
         }
         # the plant protocol's signatures (a parameter a function ignores still has its type)
@@ -137,14 +143,19 @@ class Program:
         mod = self.module(label)
         if name not in mod.defs:
             raise TranslationError(label, 1, f"the function '{name}' (not defined in the file)")
-        node = mod.defs[name]
+        source = mod.defs[name]
         if key in self._active:
-            raise TranslationError(label, node.lineno, f"the recursive call of '{name}'")
+            raise TranslationError(label, source.lineno, f"the recursive call of '{name}'")
         self._active.add(key)
-        fn = Function(
-            file=label, node=node, cname=f"{self.prefix}_k_{_tag(label)}_{name}", forced=self.forced.get(key, {})
-        )
         over = self.overrides.get(label, {})
+        node = fold_flags(source, over["flags"]) if "flags" in over else source
+        fn = Function(
+            file=label,
+            node=node,
+            cname=f"{self.prefix}_k_{_tag(label)}_{name}",
+            forced=self.forced.get(key, {}),
+            source=source,
+        )
         fn.consts.update(over.get("consts", {}))
         for cname, value in mod.consts.items():
             if cname not in fn.consts:

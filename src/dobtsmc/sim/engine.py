@@ -124,7 +124,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
     names = signal_names(scenario, spec)
     rows = nsteps // every + 1
     rec = np.empty((rows, 1 + len(names)))
-    slots = layout.state_slots(spec.mode, spec.uses_matched_observer, spec.output_feedback)
+    slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
     nhat = layout.nch if spec.has_channel_estimates else 0
     state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
     status, k, which = run_in_chunks(
@@ -146,7 +146,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         elif which < nx:
             sig = f"plant state {scenario.plant.state_names[which]}"
         else:
-            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer, spec.output_feedback)[which - nx]}"
+            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer)[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(
         rec, names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}

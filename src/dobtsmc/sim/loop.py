@@ -80,9 +80,16 @@ def measure(xp, sensor, kn, ym):
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w):
-    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states."""
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w):
+    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states.
+
+    ``ua`` is the control the actuator applies; ``noisy``: the measurement is not the truth.
+    """
     rec, _, slots, nhat = record
+    if noisy:  # the matched d_n as the model sees it, at the true state
+        dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
+    else:  # without noise the measured state is the true one: f and g of the control law
+        dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
     c = 0
     rec[row, c] = t
     c += 1
@@ -158,14 +165,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
     xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
     bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
     nx = xp.size
-    xc = bn[0:N_X]
-    xm = bn[N_X : 2 * N_X]
-    cdot = bn[2 * N_X : 3 * N_X]
-    ym = bx[0:nx]
-    dxp = bx[nx : 2 * nx]
-    w = bw[0:W_SIZE]
-    ct = bw[W_SIZE : W_SIZE + S_NC]
-    dcs = bc[0:S_NC]
+    xc, xm, cdot = bn[0:N_X], bn[N_X : 2 * N_X], bn[2 * N_X : 3 * N_X]  # canonical, measured, its derivative
+    ym, dxp = bx[0:nx], bx[nx : 2 * nx]
+    w, ct, dcs = bw[0:W_SIZE], bw[W_SIZE : W_SIZE + S_NC], bc[0:S_NC]
     work = (xc, wd, ym, bn[3 * N_X : 4 * N_X], w)
     cont = not discrete
     flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
@@ -188,11 +190,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
         if k % record[1] == 0:
-            if noisy:  # the matched d_n as the model sees it, at the true state
-                dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
-            else:  # without noise the measured state is the true one: f and g of the control law
-                dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
-            record_row(record, row, t, xc, xp, u, s, sigma, un, v, cdot, dm, w)
+            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w)
             row += 1
         if k == nsteps:
             return 0, k + 1, 0, row
@@ -200,13 +198,23 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
             advance(pc, s, xm, w, dcs)
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
         hold(t, h, nsub, xp, s, ua, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags)
-        for j in range(nx):
-            if not math.isfinite(xp[j]):
-                return 1, k + 1, j, row
-        for j in range(S_NC):
-            if not math.isfinite(s[j]):
-                return 1, k + 1, nx + j, row
+        bad = first_nonfinite(xp, s)
+        if bad >= 0:
+            return 1, k + 1, bad, row
     return 0, k1, 0, row
+
+
+@inner
+def first_nonfinite(xp, s):
+    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``nx + j``), or -1."""
+    nx = xp.size
+    for j in range(nx):
+        if not math.isfinite(xp[j]):
+            return j
+    for j in range(S_NC):
+        if not math.isfinite(s[j]):
+            return nx + j
+    return -1
 
 
 @inner

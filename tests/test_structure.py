@@ -1,0 +1,134 @@
+"""Output feedback is structure: a state-feedback kernel (and its C) carries none of the output-chain observer."""
+
+import ast
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dobtsmc import load_scenario, simulate
+from dobtsmc.controllers.kernel import kernel_source
+from dobtsmc.controllers.layout import N_OBS2, Layout
+from dobtsmc.export.cexport import translate
+from dobtsmc.export.cgen import fold_flags
+
+
+@pytest.mark.parametrize("n, channels", [(2, (0,)), (3, (0, 1))])
+def test_state_feedback_layout_has_no_output_observer(n, channels):
+    # continuous states: n + 1 per observed channel (eq. 34), eq. (32)'s z4..z6, Remark 3's integral (eq. 31);
+    # output feedback adds the output chain's y..y^(n-1), D, D' (n + 2) with n + 2 lambdas, mus and rates
+    st, out = Layout(n, n, channels), Layout(n, n, channels, output=True)
+    ks, ko = st.constants(), out.constants()
+    assert ks["S_NC"] == len(channels) * (n + 1) + N_OBS2 + 1
+    assert ko["S_NC"] - ks["S_NC"] == n + 2
+    assert ko["P_SIZE"] - ks["P_SIZE"] == 2 * (n + 2)
+    assert ko["W_SIZE"] - ks["W_SIZE"] == n + 2
+    assert (ks["N_OUT"], ks["OUTPUT_FB"], ko["N_OUT"], ko["OUTPUT_FB"]) == (0, False, n + 2, True)
+
+
+def test_one_run_builds_one_structure_per_controller_feedback():
+    # the EHA keeps ESOSMC on state feedback when controller.feedback = "output" ([controller.esosmc])
+    sc = load_scenario("eha", ["controller.feedback=output", "sim.t_end=0.05"])
+    dob, eso = sc.spec("dobtsmc"), sc.spec("esosmc")
+    assert dob.layout.output and not eso.layout.output
+    assert "OUTPUT_FB = True\n" in kernel_source(dob.layout, sc.plant)
+    assert "OUTPUT_FB = False\n" in kernel_source(eso.layout, sc.plant)
+    assert "Dhat" in simulate(sc, "dobtsmc").names and "Dhat" not in simulate(sc, "esosmc").names
+
+
+def _function_bodies(c_text: str) -> str:
+    return "\n".join(line for line in c_text.splitlines() if not line.startswith("#define"))
+
+
+@pytest.mark.parametrize("controller", ["tsmc", "esosmc", "dobtsmc"])
+def test_state_feedback_c_export_has_no_output_observer_code(controller):
+    _, c = translate(load_scenario("numerical"), controller)
+    code = _function_bodies(c)
+    for name in ("output_deriv", "OUTPUT_FB", "S_OUT", "W_DZ", "P_OUT_K", "P_OUT_MU", "N_OUT"):
+        assert name not in code, name
+    assert not re.search(r"\[\s*0\s*\]\s*[;=]", c), "a zero-length array"
+    _, co = translate(load_scenario("numerical", ["controller.feedback=output"]), controller)
+    assert "output_deriv" in co and "OUTPUT_FB" not in _function_bodies(co)  # decided at export, not at run time
+    assert len(co) > len(c)
+
+
+def test_fold_flags_keeps_the_branch_a_flag_takes():
+    src = """
+def f(p, a):
+    if F:
+        a[0] = 1.0
+    if p[0] == 1.0 and not F:
+        a[1] = 2.0
+    elif F:
+        a[2] = 3.0
+    else:
+        a[3] = 4.0
+    x = 1.0 if F or p[1] > 0.0 else 2.0
+    if g(p) and not F:
+        a[4] = 5.0
+    return x
+"""
+    off = """
+def f(p, a):
+    if p[0] == 1.0:
+        a[1] = 2.0
+    else:
+        a[3] = 4.0
+    x = 1.0 if p[1] > 0.0 else 2.0
+    if g(p):
+        a[4] = 5.0
+    return x
+"""
+    on = """
+def f(p, a):
+    a[0] = 1.0
+    a[2] = 3.0
+    x = 1.0
+    if g(p) and not F:
+        a[4] = 5.0
+    return x
+"""  # g(p) is a call: `g(p) and False` is not folded away (the call's effects stay)
+    node = ast.parse(src).body[0]
+    for flag, want in ((False, off), (True, on)):
+        assert ast.unparse(fold_flags(node, {"F": flag})) == ast.unparse(ast.parse(want).body[0])
+    assert ast.unparse(node) == ast.unparse(ast.parse(src).body[0])  # the source is not touched
+
+
+# ----------------------------------------------------------------------------- against a tree before the change
+BASELINE = os.environ.get("DOBTSMC_BASELINE_SRC")
+CASES = [
+    ("numerical", [], "tsmc"),
+    ("numerical", [], "esosmc"),
+    ("numerical", [], "dobtsmc"),
+    ("numerical", ["controller.sign=observer", "sim.t_end=5"], "dobtsmc"),
+    ("numerical", ["noise.level=[0.001, 0.002]", "sim.t_end=5"], "esosmc"),
+    ("numerical", ["controller.feedback=output"], "dobtsmc"),
+    ("numerical", ["controller.feedback=output", "controller.sign=observer", "sim.t_end=5"], "dobtsmc"),
+    ("numerical", ["controller.feedback=output", "sim.t_end=5"], "esosmc"),
+    ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "dobtsmc"),
+    ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "esosmc"),
+]
+_WRITER = r"""
+import json, sys
+import numpy as np
+from dobtsmc import load_scenario, simulate
+for i, (name, sets, ctrl) in enumerate(json.loads(sys.argv[2])):
+    for obs in ("continuous", "discrete"):
+        np.save(f"{sys.argv[1]}/{i}-{obs}.npy", simulate(load_scenario(name, sets), ctrl, observer=obs).data)
+"""
+
+
+@pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
+def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
+    # DOBTSMC_BASELINE_SRC: a checkout from before output feedback became structure (e.g. 969fece)
+    env = dict(os.environ, PYTHONPATH=BASELINE)
+    env["DOBTSMC_CACHE_DIR"] = os.environ.get("DOBTSMC_BASELINE_CACHE", str(tmp_path / "cache"))
+    subprocess.run([sys.executable, "-c", _WRITER, str(tmp_path), json.dumps(CASES)], check=True, env=env)
+    for i, (name, sets, ctrl) in enumerate(CASES):
+        for obs in ("continuous", "discrete"):
+            rec = simulate(load_scenario(name, sets), ctrl, observer=obs).data
+            assert np.array_equal(rec, np.load(tmp_path / f"{i}-{obs}.npy")), (name, sets, ctrl, obs)
