@@ -151,7 +151,7 @@ def held_rate(w):
 
 
 @njit(cache=True, forceinline=True)
-def measured_state(p, pn, s, y, xm):
+def measured_state(pn, s, y, xm):
     """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
 
     State feedback: the canonical form of the measured physical ``y``.  Output feedback
@@ -243,7 +243,7 @@ def output(p, pn, s, t, y, xm, w):
     is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
-    measured_state(p, pn, s, y, xm)
+    measured_state(pn, s, y, xm)
     estimates(p, s, xm, w)
     q = surface_q(p, xm, w)
     w[W_Q] = q
@@ -353,7 +353,7 @@ def init(p, pn, s, y0, xm):
     """
     for j in range(S_HBUF + int(p[P_LAG])):
         s[j] = 0.0
-    measured_state(p, pn, s, y0, xm)
+    measured_state(pn, s, y0, xm)
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         if p[P_Z0_SET] == 1.0:

@@ -290,7 +290,7 @@ def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
     plant_deriv(t, xp, u, plant, xc, wd, dxp)
     if flags[0]:
         measure(xp, sensor, kn, ym)
-        measured_state(pc, plant[1], s, ym, xms)
+        measured_state(plant[1], s, ym, xms)
         observers_deriv(pc, s, xms, w, ds)
         ds[S_INT] = w[W_Q] if flags[1] else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
