@@ -21,13 +21,15 @@ SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
 COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this
 
 
-def engine_is_cached(scenario) -> "bool | None":
-    """``True`` if the compiled engine of this scenario is in numba's cache, ``False`` if the first run
-    compiles it, ``None`` if that cannot be told (then the CLI says so only if the run takes long)."""
+def engine_is_cached(scenario, controller: str | None = None) -> "bool | None":
+    """``True`` if the compiled engine of this scenario's controller (default: its first) is in numba's cache,
+    ``False`` if the first run compiles it, ``None`` if that cannot be told (then the CLI says so only if the
+    run takes long)."""
     try:
         from .sim.codegen import load_engine
 
-        eng, _ = load_engine(scenario.plant, scenario.expressions, scenario.spec(scenario.controllers[0]).layout)
+        spec = scenario.spec(controller or scenario.controllers[0])
+        eng, _ = load_engine(scenario.plant, scenario.expressions, spec.layout)
         if eng.run.signatures:
             return True
         return os.path.exists(eng.run._cache._cache_file._index_path)  # numba internals: only for the message
@@ -36,7 +38,7 @@ def engine_is_cached(scenario) -> "bool | None":
 
 
 def _first_run(scenario, name, log):
-    """The first simulation of a scenario (it may compile the engine): announced."""
+    """The first simulation of a scenario's controller structure (it may compile the engine): announced."""
     timer = None
     if log is not None:
         what = scenario.plant.file or scenario.plant.model_id
@@ -45,7 +47,7 @@ def _first_run(scenario, name, log):
             "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
             "afterwards)"
         )
-        cached = engine_is_cached(scenario)
+        cached = engine_is_cached(scenario, name)
         if cached is False:
             log(note)
         elif cached is None:
@@ -159,8 +161,13 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
         if c not in CONTROLLERS:
             raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}{suggest(c, CONTROLLERS)}")
     check_memory(scenario, runs=len(names))  # every result is held until written
-    first = _first_run(scenario, names[0], log)  # compile/load once before fanning out
-    rest = names[1:]
+    # compile/load each controller structure once before fanning out (a per-controller feedback
+    # override gives a run two: controller.feedback = "output" with [controller.esosmc] on "state")
+    kernels = {}
+    for c in names:
+        kernels.setdefault(scenario.spec(c).layout.python_constants(), c)
+    done = {c: _first_run(scenario, c, log) for c in kernels.values()}
+    rest = [c for c in names if c not in done]
     if len(rest) > 1 and threads > 1:
         cancel = threading.Event()  # Ctrl-C reaches the main thread only: it stops the others
         with ThreadPoolExecutor(min(threads, len(rest))) as ex:
@@ -171,7 +178,8 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
                 raise
     else:
         results = [_simulate(scenario, c) for c in rest]
-    return dict(zip(names, [first] + results))
+    done.update(zip(rest, results))
+    return {c: done[c] for c in names}
 
 
 # ----------------------------------------------------------------------------- the written scenario

@@ -15,6 +15,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 from importlib import resources
 
 from .. import __version__
@@ -89,6 +90,7 @@ def kernel_source(layout: Layout, plant) -> str:
 
 
 _LOADED: dict = {}
+_LOADING = threading.RLock()  # threads that load the same module share one (and numba compiles it once)
 
 
 def load_generated(prefix: str, src: str, key_extra: str = ""):
@@ -99,8 +101,12 @@ def load_generated(prefix: str, src: str, key_extra: str = ""):
     """
     key = hashlib.sha256((src + key_extra).encode()).hexdigest()[:20]
     name = f"dobtsmc_{prefix}_{key}"
-    if name in _LOADED:
-        return _LOADED[name]
+    with _LOADING:
+        return _LOADED.get(name) or _load(name, src)
+
+
+def _load(name: str, src: str):
+    """Write (once, atomically) and import the module ``name`` of source ``src``."""
     folder = cache_dir()
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, f"{name}.py")
