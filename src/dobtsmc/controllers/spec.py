@@ -221,7 +221,8 @@ class ControllerSpec:
         Eq. (32)'s observer on the matched channel (``observer.dob2.*``; 3 lambdas and mus).
     feedback : {"state", "output"}
         ``"output"``: only ``x_1`` is measured; the output-chain observer (``observer.output.*``,
-        ``n + 2`` lambdas and mus; empty lambda = Levant's gains) supplies the rest.
+        ``n + 2`` lambdas and mus; empty lambda = Levant's gains) supplies the rest.  Structure
+        (:attr:`layout`): each feedback has its own compiled kernel.
     keys : tuple of (field, key) pairs
         Configuration keys that errors name instead of :data:`DEFAULT_KEYS` (e.g. a
         scenario's ``controller.esosmc.gain`` override).

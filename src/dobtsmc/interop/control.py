@@ -122,7 +122,7 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
 
 def _plant_engine(scenario):
     """The compiled engine pieces of a scenario's true plant: ``(engine, p, pn, don, dc)``."""
-    layout = scenario.spec("dobtsmc").layout  # the structure is the scenario's, shared by every controller
+    layout = scenario.spec("dobtsmc").layout  # any controller's structure: the plant's functions use no kernel state
     eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     return eng, arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on), dc
