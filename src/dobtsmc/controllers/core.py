@@ -111,7 +111,7 @@ CHAN = (0,)
 
 
 @njit(cache=True, forceinline=True)
-def estimates(p, s, xm, w):
+def estimates(p, s, xm, w) -> None:
     """``w[W_EST + ch N_X + j]`` = estimate of ``d_i^{(j)}`` for observed channel ``i = CHAN[ch]``."""
     mode = p[P_MODE]
     for ch in range(NCH):
@@ -129,7 +129,7 @@ def estimates(p, s, xm, w):
 
 
 @njit(cache=True, forceinline=True)
-def surface_q(p, xm, w):
+def surface_q(p, xm, w) -> float:
     """``q``: everything in sigma except ``x_n'`` (eqs. 3, 19, 36, 40, 49)."""
     q = p[P_C] * spow(xm[0], p[P_ALPHA])  # c_1 |x_1|^alpha_1 sgn(x_1)
     for k in range(1, N_X):
@@ -145,13 +145,13 @@ def surface_q(p, xm, w):
 
 
 @njit(cache=True, forceinline=True)
-def held_rate(w):
+def held_rate(w) -> float:
     """``f + g u`` at the sample, held over it: the known input of eq. (32)'s and the output chain's observers."""
     return w[W_F] + w[W_G] * w[W_U]
 
 
 @njit(cache=True, forceinline=True)
-def measured_state(pn, s, y, xm):
+def measured_state(pn, s, y, xm) -> None:
     """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
 
     State feedback: the canonical form of the measured physical ``y``.  Output feedback
@@ -167,7 +167,7 @@ def measured_state(pn, s, y, xm):
 
 
 @njit(cache=True, forceinline=True)
-def output_deriv(p, s, xm, w, ds):
+def output_deriv(p, s, xm, w, ds) -> None:
     """The output-chain observer (the family of eqs. 15, 34-35) fed ``y = x_1`` (output feedback only).
 
     Output feedback rewrites the plant on ``y = x_1``: ``y^{(n)} = f + g u + D`` with the
@@ -180,7 +180,7 @@ def output_deriv(p, s, xm, w, ds):
 
 
 @njit(cache=True, forceinline=True)
-def observer_deriv(p, s, xm, ds):
+def observer_deriv(p, s, xm, ds) -> None:
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
     mode = p[P_MODE]
     for ch in range(NCH):
@@ -196,7 +196,7 @@ def observer_deriv(p, s, xm, ds):
 
 
 @njit(cache=True, forceinline=True)
-def matched_deriv(p, s, xm, w, ds):
+def matched_deriv(p, s, xm, w, ds) -> None:
     """Eq. (32)'s observer on the matched channel ``x_n' = f + g u + d_n`` (or at rest).
 
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
@@ -210,7 +210,7 @@ def matched_deriv(p, s, xm, w, ds):
 
 
 @njit(cache=True, forceinline=True)
-def observers_deriv(p, s, xm, w, ds):
+def observers_deriv(p, s, xm, w, ds) -> None:
     """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's."""
     observer_deriv(p, s, xm, ds)
     matched_deriv(p, s, xm, w, ds)
@@ -219,21 +219,21 @@ def observers_deriv(p, s, xm, w, ds):
 
 
 @njit(cache=True, forceinline=True)
-def integral_rate(p, s, xm, w):
+def integral_rate(p, s, xm, w) -> float:
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
     estimates(p, s, xm, w)
     return surface_q(p, xm, w)
 
 
 @njit(cache=True, forceinline=True)
-def deriv(p, s, xm, w, ds):
+def deriv(p, s, xm, w, ds) -> None:
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observers_deriv(p, s, xm, w, ds)
     ds[S_INT] = integral_rate(p, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, forceinline=True)
-def output(p, pn, s, t, y, xm, w):
+def output(p, pn, s, t, y, xm, w) -> float:
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
@@ -266,7 +266,7 @@ def output(p, pn, s, t, y, xm, w):
 
 
 @njit(cache=True, forceinline=True)
-def sign_estimate(p, s, xm, w, sigma_exact):
+def sign_estimate(p, s, xm, w, sigma_exact) -> float:
     """``sgn(sigma)`` from the configured source; stores the sigma estimate behind it in ``s``.
 
     Exact: the true sigma.  Remark 3 (eqs. 30-31): ``h = x_n + int q dt`` and
@@ -298,7 +298,7 @@ def sign_estimate(p, s, xm, w, sigma_exact):
 
 
 @njit(cache=True, forceinline=True)
-def switch(p, s, xm, w, sigma_exact):
+def switch(p, s, xm, w, sigma_exact) -> float:
     """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-32).
 
     ``sigma_exact`` is used only with ``SIGN = exact``.  Updates ``s`` in place:
@@ -318,7 +318,7 @@ def switch(p, s, xm, w, sigma_exact):
 
 
 @njit(cache=True, forceinline=True)
-def advance(p, s, xm, w, ds):
+def advance(p, s, xm, w, ds) -> None:
     """Discrete-block update of the observer and integral states over one sample.
 
     Forward Euler in ``OBS_SUB`` substeps of ``Ts / OBS_SUB`` over the held measurement.
@@ -331,7 +331,7 @@ def advance(p, s, xm, w, ds):
 
 
 @njit(cache=True, forceinline=True)
-def step(p, pn, s, t, y, accel, xm, w, ds):
+def step(p, pn, s, t, y, accel, xm, w, ds) -> float:
     """One sample of the controller as a discrete block (the deployed form): ``y(t_k) -> u_k``.
 
     Output, switching term and filter, then the observer update (:func:`advance`), so
@@ -346,7 +346,7 @@ def step(p, pn, s, t, y, accel, xm, w, ds):
 
 
 @njit(cache=True, forceinline=True)
-def init(p, pn, s, y0, xm):
+def init(p, pn, s, y0, xm) -> None:
     """State at the first measurement ``y0``: observers from Remark 4 (or ``Z0``), filter at rest.
 
     Remark 4: ``z_1(t0) = x_i(t0)``, the other observer states 0 (the ESO likewise).

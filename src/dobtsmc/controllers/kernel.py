@@ -17,6 +17,7 @@ import sys
 import tempfile
 import threading
 from importlib import resources
+from types import ModuleType
 
 from .. import __version__
 from .layout import Layout
@@ -93,7 +94,7 @@ _LOADED: dict = {}
 _LOADING = threading.RLock()  # threads that load the same module share one (and numba compiles it once)
 
 
-def load_generated(prefix: str, src: str, key_extra: str = ""):
+def load_generated(prefix: str, src: str, key_extra: str = "") -> ModuleType:
     """Import (writing first if needed) a generated module; returns the module.
 
     The file name is a hash of the source, so concurrent workers and later processes
@@ -123,6 +124,6 @@ def _load(name: str, src: str):
     return mod
 
 
-def load_kernel(layout: Layout, plant):
+def load_kernel(layout: Layout, plant) -> ModuleType:
     """The compiled kernel module for ``layout`` and ``plant`` (its nominal model only)."""
     return load_generated("kernel", kernel_source(layout, plant), plant.digest())

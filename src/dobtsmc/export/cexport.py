@@ -123,6 +123,27 @@ def export_controller(
     refused unless ``overwrite`` (then it is replaced whole).
     """
     h, c = translate(scenario, controller, prefix, precision)
+    out, tmp = _reserve(out, overwrite)
+    try:
+        written = _write_sources(tmp, scenario, controller, prefix, h, c, samples)
+        if fmu:
+            from .fmu import build_fmu
+
+            desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
+            names = list(scenario.plant.state_names)
+            written.append(os.path.basename(build_fmu(tmp, prefix, names, scenario.dt, desc)))
+        if os.path.isdir(out):
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return written
+
+
+def _reserve(out: str, overwrite: bool) -> tuple:
+    """The absolute ``out`` (checked: a new or empty folder, or any folder with ``overwrite``) and a
+    temporary folder beside it, where everything is written before it replaces ``out`` at once."""
     out = os.path.abspath(out or "")
     if not os.path.basename(out):
         raise ConfigError("--out", out, "must name a folder")
@@ -137,35 +158,26 @@ def export_controller(
     parent = os.path.dirname(out)
     try:
         os.makedirs(parent, exist_ok=True)
-        tmp = tempfile.mkdtemp(prefix=".dobtsmc-export-", dir=parent)
+        return out, tempfile.mkdtemp(prefix=".dobtsmc-export-", dir=parent)
     except OSError as exc:
         raise ConfigError("--out", out, f"cannot be written ({exc.strerror})") from None
-    try:
-        t, y, u = golden_vectors(scenario, controller, samples)
-        names = scenario.plant.state_names
-        files = {
-            f"{prefix}.h": h,
-            f"{prefix}.c": c,
-            f"{prefix}_test.c": test_source(prefix, len(names)),
-            "Makefile": makefile(prefix),
-        }
-        for name, text in files.items():
-            with open(os.path.join(tmp, name), "w") as fh:
-                fh.write(text)
-        with open(os.path.join(tmp, f"{prefix}_vectors.csv"), "w") as fh:
-            fh.write(",".join(["t", *names, "u"]) + "\n")
-            for k in range(t.size):
-                fh.write(",".join(repr(float(v)) for v in (t[k], *y[k], u[k])) + "\n")
-        written = sorted(files) + [f"{prefix}_vectors.csv"]
-        if fmu:
-            from .fmu import build_fmu
 
-            desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
-            written.append(os.path.basename(build_fmu(tmp, prefix, list(names), scenario.dt, desc)))
-        if os.path.isdir(out):
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return written
+
+def _write_sources(tmp: str, scenario, controller: str, prefix: str, h: str, c: str, samples: int) -> list:
+    """The header, the source, the test program, the Makefile and the golden vectors, into ``tmp``."""
+    t, y, u = golden_vectors(scenario, controller, samples)
+    names = scenario.plant.state_names
+    files = {
+        f"{prefix}.h": h,
+        f"{prefix}.c": c,
+        f"{prefix}_test.c": test_source(prefix, len(names)),
+        "Makefile": makefile(prefix),
+    }
+    for name, text in files.items():
+        with open(os.path.join(tmp, name), "w") as fh:
+            fh.write(text)
+    with open(os.path.join(tmp, f"{prefix}_vectors.csv"), "w") as fh:
+        fh.write(",".join(["t", *names, "u"]) + "\n")
+        for k in range(t.size):
+            fh.write(",".join(repr(float(v)) for v in (t[k], *y[k], u[k])) + "\n")
+    return sorted(files) + [f"{prefix}_vectors.csv"]

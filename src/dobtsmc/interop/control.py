@@ -78,7 +78,6 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     SimulationDiverged
         From the update function, if ``u`` or a controller state becomes non-finite.
     """
-    ct = _control()
     spec = scenario.spec(controller)
     layout = spec.layout
     kern = load_kernel(layout, scenario.plant)
@@ -103,7 +102,7 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
     inputs = list(scenario.plant.state_names) + ([ACCEL] if exact else [])
-    sys = ct.nlsys(
+    sys = _control().nlsys(
         updfcn,
         outfcn,
         inputs=inputs,
@@ -112,12 +111,17 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         dt=scenario.dt,
         name=name or controller,
     )
+    return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, y0, ny))
+
+
+def _first_measurement(scenario, y0, ny: int) -> np.ndarray:
+    """``y0`` checked (``ny`` finite numbers), or ``x0 + noise[0]`` as :func:`dobtsmc.simulate` measures."""
     if y0 is None:
         y0 = scenario.x0 + make_noise(scenario, 0)[0]
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
     if y0.shape != (ny,) or not np.all(np.isfinite(y0)):
         raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be {ny} finite numbers")
-    return sys, initial_state(kern, p, pn, layout, y0)
+    return y0
 
 
 def _plant_engine(scenario):

@@ -21,7 +21,7 @@ from numba import njit
 from .._math import sgn, spow
 
 
-def dob_coefficients(L, lam, mu):
+def dob_coefficients(L, lam, mu) -> tuple:
     """Precompute ``k_j = lambda_j L^(1/(N-j+1))`` and exponents of eq. 35.
 
     Parameters
@@ -49,14 +49,14 @@ def dob_coefficients(L, lam, mu):
 
 
 @njit(cache=True, forceinline=True)
-def dob_v1(z, base, N, xi, p, ok, om):
+def dob_v1(z, base, N, xi, p, ok, om) -> float:
     """``v_1 = phi_1(z_1 - x_i) + z_2`` of eq. (34)-(35): the estimate of ``x_i' - x_{i+1}``."""
     s = z[base] - xi
     return -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
 
 
 @njit(cache=True, forceinline=True)
-def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase):
+def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase) -> float:
     """The observer of eqs. (34)-(35) with its known input entering at line ``level``, in place.
 
     ``z[base:base+N]`` are the observer states, ``y`` the measured signal and ``known`` the
@@ -92,7 +92,7 @@ def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase):
 
 
 @njit(cache=True, forceinline=True)
-def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz):
+def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz) -> float:
     """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
 
     ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
@@ -134,7 +134,7 @@ def _differentiate(f, dt, nsub, coef, z0):
     return out
 
 
-def differentiate(samples, dt, *, L, lam, mu, z0=None, substeps=1):
+def differentiate(samples, dt, *, L, lam, mu, z0=None, substeps=1) -> np.ndarray:
     """Run the observer as a robust exact differentiator over a sampled signal.
 
     Parameters

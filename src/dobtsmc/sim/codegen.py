@@ -89,7 +89,7 @@ def engine_source(kernel_module: str, plant, body: str | None) -> str:
     return head + replace_block(package_source("sim/loop.py"), "engine", block)
 
 
-def load_engine(plant, expressions: dict, layout):
+def load_engine(plant, expressions: dict, layout) -> tuple:
     """``(engine module, dc)``: the compiled loop and the expressions' numeric constants."""
     skip_blas_probe()
     kernel = load_kernel(layout, plant)

@@ -24,7 +24,7 @@ from .codegen import load_engine
 from .result import SimulationResult
 
 
-def signal_names(scenario, spec):
+def signal_names(scenario, spec) -> list:
     """Names of the recorded signals (after ``t``), in column order."""
     plant = scenario.plant
     n = plant.n
@@ -40,7 +40,7 @@ def signal_names(scenario, spec):
     return names
 
 
-def make_noise(scenario, nsteps=None):
+def make_noise(scenario, nsteps=None) -> np.ndarray:
     """The measurement-noise array ``(nsteps + 1, nphys)`` for a scenario's seed."""
     nsteps = scenario.nsteps if nsteps is None else nsteps
     std = scenario.noise_std

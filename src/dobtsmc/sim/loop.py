@@ -49,7 +49,7 @@ REC_PHYS = False
 
 
 @inner
-def disturbances(t, xc, on, dc, w):
+def disturbances(t, xc, on, dc, w) -> None:
     w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
     w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
 # </engine>
@@ -57,7 +57,7 @@ def disturbances(t, xc, on, dc, w):
 
 
 @inner
-def plant_deriv(t, xp, u, plant, xc, wd, dxp):
+def plant_deriv(t, xp, u, plant, xc, wd, dxp) -> None:
     """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state."""
     p, pn, don, dc = plant
     plant_canonical(xp, pn, xc)
@@ -66,7 +66,7 @@ def plant_deriv(t, xp, u, plant, xc, wd, dxp):
 
 
 @njit(cache=True, forceinline=True)
-def measure(xp, sensor, kn, ym):
+def measure(xp, sensor, kn, ym) -> None:
     """Measurement: the physical state plus the noise of sample ``kn`` (held over the sample).
 
     A sensor with a resolution ``quant[j] > 0`` reports the nearest multiple of it
@@ -80,7 +80,7 @@ def measure(xp, sensor, kn, ym):
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w):
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w) -> None:
     """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states.
 
     ``ua`` is the control the actuator applies; ``noisy``: the measurement is not the truth.
@@ -143,7 +143,7 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
 
 
 @njit(cache=True, nogil=True)
-def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
+def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tuple:
     """Samples ``k0 <= k < k1`` of the sampled-data closed loop; returns ``(status, k, which, row)``.
 
     ``status`` 1 = non-finite (``which``: -1 the control, else the index of the state),
@@ -205,7 +205,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row):
 
 
 @inner
-def first_nonfinite(xp, s):
+def first_nonfinite(xp, s) -> int:
     """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``nx + j``), or -1."""
     nx = xp.size
     for j in range(nx):
@@ -218,7 +218,7 @@ def first_nonfinite(xp, s):
 
 
 @inner
-def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags):
+def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags) -> None:
     """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
     ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical
@@ -301,7 +301,7 @@ def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
 
 
 @njit(cache=True)
-def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
+def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub) -> None:
     """The true plant over ``[t, t + Ts)`` under the held ``u``, in place on ``xp`` (:func:`hold`)."""
     nx = xp.size
     plant = (p, pn, don, dc)
@@ -333,7 +333,7 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub):
 
 
 @njit(cache=True)
-def plant_accel(t, xp, u, p, pn, don, dc):
+def plant_accel(t, xp, u, p, pn, don, dc) -> float:
     """True canonical ``x_n'`` at ``(t, xp)`` under ``u``: the ``accel`` of :func:`run`'s exact sigma."""
     xc = np.zeros(N_X)
     wd = np.zeros(max(don.size, 1))
