@@ -71,3 +71,43 @@ def test_every_module_imports_first_on_its_own():
     env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run([sys.executable, "-c", code, *names], capture_output=True, text=True, env=env, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def _private_imports(src: str) -> list:
+    """``(module, name)`` for every ``from <dobtsmc module> import _name`` in the package source.
+
+    Modules whose own name starts with ``_`` (``_io``, ``_math``) are the package's shared
+    helpers: their names are public to the package.
+    """
+    import ast
+
+    found = []
+    for root, _, files in os.walk(os.path.join(src, "dobtsmc")):
+        for f in files:
+            if not f.endswith(".py"):
+                continue
+            path = os.path.join(root, f)
+            with open(path, encoding="utf-8") as fh:
+                tree = ast.parse(fh.read())
+            for node in ast.walk(tree):
+                dobtsmc = isinstance(node, ast.ImportFrom) and (
+                    node.level > 0 or (node.module or "").startswith("dobtsmc")
+                )
+                if dobtsmc:
+                    found += [
+                        (os.path.relpath(path, src), a.name)
+                        for a in node.names
+                        if a.name.startswith("_") and not a.name.startswith("__")
+                    ]
+    return found
+
+
+def test_no_module_imports_another_modules_private_names():
+    assert _private_imports(SRC) == []
+
+
+def test_the_private_name_check_finds_one(tmp_path):
+    pkg = tmp_path / "dobtsmc"
+    pkg.mkdir()
+    (pkg / "a.py").write_text("from .b import _hidden\n")
+    assert _private_imports(str(tmp_path)) == [(os.path.join("dobtsmc", "a.py"), "_hidden")]
