@@ -67,7 +67,8 @@ def imports(name: str, path: str, known: dict) -> tuple:
 
 def functions(path: str) -> list:
     """``[(lines, qualified name)]`` of every function in the file."""
-    tree = ast.parse(open(path, encoding="utf-8").read())
+    with open(path, encoding="utf-8") as fh:
+        tree = ast.parse(fh.read())
     out = []
 
     def visit(node, prefix):

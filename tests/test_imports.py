@@ -1,4 +1,5 @@
-"""The import graph: every module imports on its own, and no two modules import each other.
+"""The house: every module imports on its own, no two modules import each other, no module imports
+another's private names, and no function is longer than the guide's 60 lines.
 
 Each module is imported first in a fresh interpreter state (every ``dobtsmc`` module
 dropped from ``sys.modules`` before it), so an import order that a cycle would break is
@@ -111,3 +112,12 @@ def test_the_private_name_check_finds_one(tmp_path):
     pkg.mkdir()
     (pkg / "a.py").write_text("from .b import _hidden\n")
     assert _private_imports(str(tmp_path)) == [(os.path.join("dobtsmc", "a.py"), "_hidden")]
+
+
+MAX_FUNCTION_LINES = 60  # the developers' guide: "functions to about 60 lines" (docstring included)
+
+
+def test_no_function_in_the_package_is_longer_than_60_lines():
+    shape, mods, _, _ = _graphs()
+    long = [(n, f"{m}:{name}") for m, p in mods.items() for n, name in shape.functions(p) if n > MAX_FUNCTION_LINES]
+    assert long == [], f"functions over {MAX_FUNCTION_LINES} lines: {sorted(long, reverse=True)}"
