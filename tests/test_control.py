@@ -47,6 +47,7 @@ def maxdiff(a, b):
         ("esosmc", ["sim.t_end=1.2"]),
         ("tsmc", ["sim.t_end=1.2"]),
         ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
+        ("esosmc", ["sim.t_end=1.2", "controller.dobtsmc.feedback=output"]),  # the plant on esosmc's structure
     ],
 )
 def test_loop_reproduces_simulate_numerical(controller, sets):

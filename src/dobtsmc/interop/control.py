@@ -124,20 +124,27 @@ def _first_measurement(scenario, y0, ny: int) -> np.ndarray:
     return y0
 
 
-def _plant_engine(scenario):
-    """The compiled engine pieces of a scenario's true plant: ``(engine, p, pn, don, dc)``."""
-    layout = scenario.spec("dobtsmc").layout  # any controller's structure: the plant's functions use no kernel state
+def _plant_engine(scenario, controller: str):
+    """The compiled engine pieces of a scenario's true plant: ``(engine, p, pn, don, dc)``.
+
+    The engine of ``controller``'s structure: any would do (the plant's functions use no kernel
+    state), and this one is compiled already when that controller has been simulated.
+    """
+    layout = scenario.spec(controller).layout
     eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     return eng, arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on), dc
 
 
-def plant_iosys(scenario, *, name: str = "plant") -> tuple:
+def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -> tuple:
     """The true plant as a discrete python-control system at ``Ts`` and its initial state.
 
     One update is the plant's part of a sample of :func:`dobtsmc.simulate`: classical
     RK4 over ``[t_k, t_k + Ts)`` in ``sim.substeps`` substeps with the scenario's
     disturbances under the held input ``u``, then the plant's physical limits.
+
+    ``controller`` names whose compiled engine hosts the plant (the results do not depend
+    on it; :func:`closed_loop` passes its own, so one engine serves the loop).
 
     Returns
     -------
@@ -152,7 +159,7 @@ def plant_iosys(scenario, *, name: str = "plant") -> tuple:
     """
     ct = _control()
     plant = scenario.plant
-    eng, p, pn, don, dc = _plant_engine(scenario)
+    eng, p, pn, don, dc = _plant_engine(scenario, controller)
     Ts, nsub = float(scenario.dt), int(scenario.data["sim"]["substeps"])
 
     def updfcn(t, x, u, params):
@@ -171,7 +178,7 @@ def plant_iosys(scenario, *, name: str = "plant") -> tuple:
     return sys, scenario.x0.copy()
 
 
-def accel_iosys(scenario, *, name: str = "accel_sensor") -> "control.NonlinearIOSystem":
+def accel_iosys(scenario, *, name: str = "accel_sensor", controller: str = "dobtsmc") -> "control.NonlinearIOSystem":
     """Static system giving ``accel``, the true canonical ``x_n'`` at ``(t_k, x_k, u_k)``.
 
     What a controller with ``sign = "exact"`` measures (the simulator's exact sigma
@@ -181,7 +188,7 @@ def accel_iosys(scenario, *, name: str = "accel_sensor") -> "control.NonlinearIO
     interconnection solver accepts ("algebraic loop detected").
     """
     ct = _control()
-    eng, p, pn, don, dc = _plant_engine(scenario)
+    eng, p, pn, don, dc = _plant_engine(scenario, controller)
     nx = scenario.plant.nphys
 
     def outfcn(t, x, u, params):
@@ -203,8 +210,9 @@ def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     """
     ct = _control()
     csys, cx0 = controller_iosys(scenario, controller, y0=y0)
-    psys, px0 = plant_iosys(scenario)
-    parts = [psys, csys] + ([accel_iosys(scenario)] if scenario.spec(controller).sign == "exact" else [])
+    psys, px0 = plant_iosys(scenario, controller=controller)
+    exact = scenario.spec(controller).sign == "exact"
+    parts = [psys, csys] + ([accel_iosys(scenario, controller=controller)] if exact else [])
     outputs = list(scenario.plant.state_names) + ["u"]
     sys = ct.interconnect(parts, inputs=[], outputs=outputs, name=f"{controller}_loop")
     return sys, np.concatenate([px0, cx0])
