@@ -378,40 +378,32 @@ def _controller_spec(data, kind, n, dt, channels, nphys):
     over ``controller.<key>``; the spec checks every value once, under the key it came from."""
     ctl, obs = data["controller"], data["observer"]
     over = ctl.get(kind, {}) or {}
-    value = {k: over[k] if k in over else ctl[k] for k in OVERRIDE_KEYS}
-    key = {k: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
-    dob, dob2, eso, out = obs["dob"], obs["dob2"], obs["eso"], obs["output"]
+    field = {k: "compensate" if k == "compensate_matched" else k for k in OVERRIDE_KEYS}  # the spec's names
+    chosen = {field[k]: over[k] if k in over else ctl[k] for k in OVERRIDE_KEYS}
+    key = {field[k]: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
+    # the three observers of the form of eq. (35): the channel DOB, eq. (32)'s, the output chain's
+    gains = {
+        f"{f}_{g}": obs[sec][g]
+        for f, sec in (("dob", "dob"), ("dob2", "dob2"), ("out", "output"))
+        for g in ("L", "lambda", "mu")
+    }
+    eso = obs["eso"]
     return ControllerSpec(
         kind=kind,
         n=n,
-        c=value["c"],
-        alpha=value["alpha"],
-        T=value["T"],
-        gain=value["gain"],
         Ts=dt,
         channels=channels,
-        sign=value["sign"],
-        sign_lag=value["sign_lag"],
-        compensate=value["compensate_matched"],
-        dob_L=dob["L"],
-        dob_lambda=dob["lambda"],
-        dob_mu=dob["mu"],
+        **chosen,
+        **gains,
         eso_a1=eso["a1"],
         eso_a2=eso["a2"],
         eso_b=eso["b"],
-        dob_z0=_z0list("observer.dob.z0", dob["z0"], n + 1, len(channels)),
+        dob_z0=_z0list("observer.dob.z0", obs["dob"]["z0"], n + 1, len(channels)),
         eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
         ny=nphys,
         obs_substeps=obs["substeps"],
         u_limit=data["plant"]["u_limit"],
-        dob2_L=dob2["L"],
-        dob2_lambda=dob2["lambda"],
-        dob2_mu=dob2["mu"],
-        feedback=value["feedback"],
-        out_L=out["L"],
-        out_lambda=out["lambda"],
-        out_mu=out["mu"],
-        keys=tuple((k if k != "compensate_matched" else "compensate", key[k]) for k in OVERRIDE_KEYS),
+        keys=tuple(key.items()),
     )
 
 

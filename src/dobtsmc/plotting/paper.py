@@ -169,31 +169,23 @@ class _EhaCanvas:
     """Drawing helpers shared by the Figs. 8-13 look-alikes: envelopes, zooms, one save per figure."""
 
     def __init__(self, out_dir, win, names):
-        self.plt, self.colors, self.labels = pyplot(), COLORS, LABELS
+        self.plt = pyplot()
         self.out_dir, self.win, self.names, self.paths = out_dir, win, names, []
 
     def line(self, ax, res, y, name, **kw):
-        ts, ys = envelope(res.t, y, nmax=1500)
-        ax.plot(
-            ts,
-            ys,
-            lw=kw.pop("lw", 0.8),
-            color=kw.pop("color", self.colors.get(name)),
-            label=kw.pop("label", self.labels.get(name, name)),
-            **kw,
-        )
+        """The whole run's envelope of ``y``."""
+        self._draw(ax, res.t, y, name, 0.8, kw)
 
     def zoom(self, ax, res, y, name, **kw):
+        """The envelope of ``y`` over the metrics window."""
         m = (res.t >= self.win[0]) & (res.t <= self.win[1])
-        ts, ys = envelope(res.t[m], y[m], nmax=1500)
-        ax.plot(
-            ts,
-            ys,
-            lw=kw.pop("lw", 0.7),
-            color=kw.pop("color", self.colors.get(name)),
-            label=kw.pop("label", self.labels.get(name, name)),
-            **kw,
-        )
+        self._draw(ax, res.t[m], y[m], name, 0.7, kw)
+
+    def _draw(self, ax, t, y, name, lw, kw):
+        ts, ys = envelope(t, y, nmax=1500)
+        color = kw.pop("color", COLORS.get(name))
+        label = kw.pop("label", LABELS.get(name, name))
+        ax.plot(ts, ys, lw=kw.pop("lw", lw), color=color, label=label, **kw)
 
     def finish(self, fig, axes, name, title):
         for ax in axes:
