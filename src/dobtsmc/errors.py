@@ -28,8 +28,14 @@ class ConfigError(ValueError):
 
 
 class SimulationDiverged(RuntimeError):
-    """A run produced a non-finite value; says when and in which signal."""
+    """A run diverged; says when and in which signal.
 
-    def __init__(self, controller, t, signal):
+    Without ``bound`` the signal became NaN or infinite; with it, the signal's finite
+    ``value`` left its divergence bound (docs/engine.md, "Divergence").
+    """
+
+    def __init__(self, controller, t, signal, *, value=None, bound=None):
         self.controller, self.t, self.signal = controller, t, signal
-        super().__init__(f"{controller}: simulation diverged at t = {t:.6g} s (non-finite {signal})")
+        self.value, self.bound = value, bound
+        what = f"non-finite {signal}" if bound is None else f"{signal} = {value:.6g}, beyond its bound +-{bound:.3g}"
+        super().__init__(f"{controller}: simulation diverged at t = {t:.6g} s ({what})")

@@ -224,20 +224,25 @@ def _check_depth(key, src, tree):
         stack.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
 
 
-def value_at(text, t: float) -> "float | None":
-    """The value of a checked expression at time ``t`` if it depends on ``t`` only, else ``None``.
+def value_at(text, t: float, x=None) -> "float | None":
+    """The value of a checked expression at time ``t`` (and canonical state ``x``, if given), else ``None``.
 
-    Interprets the syntax tree with the same operator and function tables as the constant
-    folding of :func:`compile_expression` (numbers, ``t``, ``pi``, ``e``, arithmetic, the
+    Without ``x`` only an expression of ``t`` alone has a value.  Interprets the syntax tree
+    with the same operator and function tables as the constant folding of
+    :func:`compile_expression` (numbers, ``t``, ``x1..xn``, ``pi``, ``e``, arithmetic, the
     allowed functions); the text is never evaluated as code.  An overflow gives ``inf``; a
-    domain or division error gives ``None``.
+    domain or division error gives ``None``, or ``nan`` when ``x`` is given (what the
+    compiled loop computes there: ``log(-1)`` is NaN).
     """
+    names = {"t": t, **{k: float(v) for k, v in CONSTANTS.items()}}
+    if x is not None:
+        names.update({f"x{i + 1}": float(v) for i, v in enumerate(x)})
 
     def ev(node):
         if isinstance(node, ast.Constant):
             return float(node.value)
         if isinstance(node, ast.Name):
-            return t if node.id == "t" else (float(CONSTANTS[node.id]) if node.id in CONSTANTS else None)
+            return names.get(node.id)
         if isinstance(node, ast.UnaryOp):
             v = ev(node.operand)
             return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
@@ -249,10 +254,15 @@ def value_at(text, t: float) -> "float | None":
             return None if any(a is None for a in args) else _FOLD_FUNCS[node.func.id](*args)
         return None
 
+    domain = None if x is None else math.nan
     try:
         value = ev(ast.parse(str(text).strip(), mode="eval").body)
     except OverflowError:
         return math.inf
-    except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
+    except (ArithmeticError, ValueError):
+        return domain
+    except (TypeError, AttributeError, KeyError, RecursionError):
         return None
-    return None if value is None or isinstance(value, complex) else float(value)
+    if isinstance(value, complex):
+        return domain
+    return None if value is None else float(value)

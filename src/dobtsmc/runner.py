@@ -68,10 +68,12 @@ def _simulate(scenario, name, cancel=None):
     try:
         return simulate(scenario, name, cancel=cancel)
     except SimulationDiverged as exc:
-        cause = infinite_disturbance(scenario, exc.t)
-        if cause is None:
+        cause = None if "caused by" in exc.signal else infinite_disturbance(scenario, exc.t)
+        if cause is None:  # the engine names a disturbance that made a NaN itself
             raise
-        raise SimulationDiverged(exc.controller, exc.t, f"{exc.signal}, caused by {cause}") from None
+        raise SimulationDiverged(
+            exc.controller, exc.t, f"{exc.signal}, caused by {cause}", value=exc.value, bound=exc.bound
+        ) from None
     except ZeroDivisionError:
         where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if "/" in v or "%" in v or "**" in v}
         if scenario.plant.file:

@@ -51,6 +51,9 @@ class PlantModel:
         Names of the disturbance inputs ``w`` (scenario keys under ``[disturbance]``).
     mismatched : tuple of int
         Default 0-based mismatched channels (``x_i' = x_{i+1} + d_i``).
+    scale : tuple of float
+        A typical magnitude of each physical state; a run is divergence once a state is
+        beyond :data:`dobtsmc.sim.divergence.FACTOR` times it (empty: ``max(1, max |x0|)``).
     """
 
     model_id: str
@@ -64,6 +67,7 @@ class PlantModel:
     input_names: tuple = ()
     mismatched: tuple = (0,)
     labels: tuple = ()
+    scale: tuple = ()
 
     def disturbance_labels(self) -> tuple:
         """Names of the lumped disturbances per canonical channel (the paper's names)."""

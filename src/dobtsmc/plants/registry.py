@@ -20,6 +20,7 @@ EHA = PlantModel(
     input_names=("delta2", "delta31", "delta32"),
     mismatched=(1,),
     labels=("d_x1", "d1", "d2"),  # eq. (46): the paper calls the channel-2 disturbance d1
+    scale=(eha.STROKE, 1.0, eha.P_MAX, eha.P_MAX),  # the stroke, 1 m/s, the relief pressure (divergence)
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
@@ -67,7 +68,7 @@ def plant_model(section) -> PlantModel:
                 raise ConfigError(f"plant.{k}", section[k], "must be a Python function name")
         pm = canonical_plant(section["n"], section["file"], section["f"], section["g"])
         _check_user_functions(pm)
-        return pm
+        return _with_declared_scale(pm)
     raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
 
 
@@ -117,6 +118,24 @@ def _check_user_functions(pm):
     for k, name in (("f", pm.f), ("g", pm.g)):
         if not callable(getattr(mod, name, None)):
             raise ConfigError(f"plant.{k}", name, f"must be a function defined in {pm.file}")
+
+
+def _with_declared_scale(pm):
+    """The plant with the ``STATE_SCALE`` its file may declare (n positive numbers; divergence bound)."""
+    import dataclasses
+
+    scale = getattr(_user_module(pm), "STATE_SCALE", None)
+    if scale is None:
+        return pm
+    try:
+        values = [float(v) for v in scale]
+    except (TypeError, ValueError):
+        values = []
+    if len(values) != pm.n or not all(math.isfinite(v) and v > 0 for v in values):
+        raise ConfigError(
+            f"STATE_SCALE in {pm.file}", scale, f"must be a list of {pm.n} positive numbers (one per state x1..x{pm.n})"
+        )
+    return dataclasses.replace(pm, scale=tuple(values))
 
 
 def check_user_plant(pm: PlantModel, x0) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import ConfigError, SimulationDiverged
 from ..plants.registry import explain_compile_error
 from .codegen import load_engine
+from .divergence import Watch, disturbance_cause
 from .result import SimulationResult
 
 
@@ -75,7 +76,8 @@ def simulate(
     Raises
     ------
     SimulationDiverged
-        If a state, the control or an observer state becomes NaN or infinite.
+        If a state, the control or an observer state becomes NaN or infinite, or a plant
+        state leaves its bound (:mod:`dobtsmc.sim.divergence`).
     ConfigError
         For a bad option, or a user plant that numba cannot compile (naming the file, the
         line and what numba could not type).
@@ -127,6 +129,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
     slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
     nhat = layout.nch if spec.has_channel_estimates else 0
     state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
+    watch = Watch(scenario, controller, rec, names)  # a finite blow-up: a bound per plant state
     status, k, which = run_in_chunks(
         eng,
         state,
@@ -138,30 +141,43 @@ def _simulate(scenario, controller, observer, noise, cancel):
         (rec, every, slots, nhat),
         chunk=max(1, CHUNK_SUBSTEPS // nsub),
         cancel=cancel,
+        watch=watch,
     )
     if status != 0:
-        nx = scenario.plant.nphys
-        if which == -1:
-            sig = "u"
-        elif which < nx:
-            sig = f"plant state {scenario.plant.state_names[which]}"
-        else:
-            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer)[which - nx]}"
-        raise SimulationDiverged(controller, k * scenario.dt, sig)
+        x = rec[watch.row - 1, 1 : 1 + scenario.plant.n] if watch.row else scenario.x0[: scenario.plant.n]
+        raise nonfinite(scenario, spec, controller, k, which, x)
     return SimulationResult(
         rec, names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}
     )
 
 
+def nonfinite(scenario, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
+    """The error for the loop's status 1 at sample ``k`` (``which``: -1 ``u``, else the state's index),
+    naming the disturbance that made the NaN if one did (evaluated at the last recorded ``x``)."""
+    nx = scenario.plant.nphys
+    if which == -1:
+        sig = "u"
+    elif which < nx:
+        sig = f"plant state {scenario.plant.state_names[which]}"
+    else:
+        names = spec.layout.all_state_names(spec.mode, spec.uses_matched_observer)
+        sig = f"controller state {names[which - nx]}"
+    cause = disturbance_cause(scenario, k * scenario.dt, x)
+    return SimulationDiverged(controller, k * scenario.dt, sig + (f", caused by {cause}" if cause else ""))
+
+
 CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms): Ctrl-C acts between calls
 
 
-def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None) -> tuple:
+def run_in_chunks(
+    eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None, watch=None
+) -> tuple:
     """The compiled loop (:func:`dobtsmc.sim.loop.run`) over every sample, ``chunk`` samples per call.
 
     ``state`` carries the loop from one call to the next, so any ``chunk`` gives the same
     numbers bit for bit.  Between calls Python handles a pending Ctrl-C (the loop itself
-    cannot) and ``cancel`` is checked.  Returns ``(status, k, which)`` of :func:`run`.
+    cannot), ``cancel`` is checked and ``watch(row, k, xp, status)`` (a
+    :class:`~dobtsmc.sim.divergence.Watch`) sees the piece.  Returns ``(status, k, which)`` of :func:`run`.
     """
     nsteps = timing[1]
     k = row = 0
@@ -169,6 +185,8 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
         status, k, which, row = eng.run(
             state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1), row
         )
+        if watch is not None:
+            watch(row, k, state[0], status)
         if status != 0 or k > nsteps:
             return status, k, which
         if cancel is not None and cancel.is_set():
