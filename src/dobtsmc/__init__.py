@@ -3,8 +3,24 @@
 __version__ = "0.1.0"
 
 from .errors import ConfigError, SimulationDiverged  # noqa: E402
-from .scenario import Scenario, load_scenario  # noqa: E402
-from .sim.engine import simulate  # noqa: E402
-from .sim.result import SimulationResult  # noqa: E402
 
 __all__ = ["ConfigError", "SimulationDiverged", "Scenario", "load_scenario", "simulate", "SimulationResult"]
+
+# Imported on first use (PEP 562), so that `import dobtsmc.cli` loads no numpy: the CLI then
+# imports the library inside its handlers, where a Ctrl-C is one line and exit 130.
+_LAZY = {
+    "Scenario": ".scenario",
+    "load_scenario": ".scenario",
+    "simulate": ".sim.engine",
+    "SimulationResult": ".sim.result",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

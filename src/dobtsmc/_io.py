@@ -24,6 +24,8 @@ def read_config(source, key: str, package: str, builtins) -> "tuple[str, str] | 
             raise ConfigError(key, src, f"cannot be read ({exc})") from None
     if src in builtins:
         return (resources.files(package) / f"{src}.toml").read_text(), os.getcwd()
+    if os.path.exists(src):  # a folder, a device (/dev/zero), a pipe: never read
+        raise ConfigError(key, src, "is not a regular file: give a TOML file or a built-in name")
     return None
 
 

@@ -105,7 +105,13 @@ def _add_export(sub) -> None:
     x.add_argument("--prefix", default="dobtsmc", metavar="P", help="C prefix of every name (default dobtsmc)")
     x.add_argument("--precision", choices=("double", "single"), default="double")
     x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
-    x.add_argument("--samples", type=int, default=20_000, metavar="N", help="golden-vector samples (default 20000)")
+    x.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        metavar="N",
+        help="golden-vector samples, at most the run's (default 20000, or the whole run if shorter)",
+    )
     x.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
 
 
@@ -132,7 +138,11 @@ def _add_tune(sub) -> None:
 
 def main(argv=None) -> int:
     """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 130 Ctrl-C."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:
+        print("dobtsmc: interrupted", file=sys.stderr)
+        return 130
     try:
         return COMMANDS[args.command](args)
     except ConfigError as exc:
@@ -147,6 +157,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
+    except MemoryError:  # an allocation the memory check could not foresee (scenario.check_memory)
+        print(
+            "dobtsmc: error: out of memory: make the run smaller (a larger sim.record_every, "
+            "a shorter sim.t_end, fewer --workers)",
+            file=sys.stderr,
+        )
+        return 2
 
 
 def _simulate(args) -> int:
@@ -185,8 +202,6 @@ def _export(args) -> int:
     from .export.fmu import FmuBuildError
     from .scenario import load_scenario
 
-    if args.samples < 2:
-        raise ConfigError("--samples", args.samples, "must be an integer >= 2")
     try:
         written = export_controller(
             load_scenario(args.scenario, args.set),

@@ -14,6 +14,7 @@ import difflib
 import functools
 import math
 import os
+import sys
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -72,6 +73,8 @@ def parse_toml_text(text, where) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("scenario", where, f"is not valid TOML ({exc})") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit (sys.get_int_max_str_digits)
+        raise ConfigError("scenario", where, f"cannot be read: {str(exc).splitlines()[0]}") from None
 
 
 def parse_value(text) -> object:
@@ -80,6 +83,12 @@ def parse_value(text) -> object:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except ValueError:  # an integer of more digits than Python converts (4300 by default)
+        raise ConfigError(
+            "--set",
+            text,
+            f"holds a number of {len(text)} characters; at most {sys.get_int_max_str_digits() or 'any'} digits are read",
+        ) from None
 
 
 def parse_set(item) -> tuple:
@@ -166,6 +175,8 @@ def _user_data(source) -> tuple:
         return user, str(source)
     if isinstance(source, str) and source in builtin_names():
         return {"base": source}, source
+    if isinstance(source, (str, os.PathLike)) and os.path.exists(source):  # a folder, a device, a pipe
+        raise ConfigError("scenario", str(source), "is not a regular file: give a TOML file or a built-in name")
     if isinstance(source, str) and (source.endswith(".toml") or os.sep in source):
         raise ConfigError("scenario", str(source), "no such file")
     raise ConfigError(
@@ -319,11 +330,25 @@ def _sim_section(sim: dict) -> tuple:
     if t_end < dt:
         raise ConfigError("sim.t_end", sim["t_end"], f"must be at least sim.dt = {dt}")
     substeps = number("sim.substeps", sim["substeps"], positive=True, integer=True)
-    number("sim.record_every", sim["record_every"], positive=True, integer=True)
+    every = number("sim.record_every", sim["record_every"], positive=True, integer=True)
     choice("sim.observer", sim["observer"], OBSERVER_MODES)
     choice("sim.integral", sim["integral"], INTEGRALS)
-    number("sim.delay", sim["delay"], nonneg=True, integer=True)
-    return dt, t_end, _steps(t_end, dt, substeps)
+    delay = number("sim.delay", sim["delay"], nonneg=True, integer=True)
+    nsteps = _steps(t_end, dt, substeps)
+    if every > nsteps:  # the record would hold t = 0 alone
+        raise ConfigError(
+            "sim.record_every",
+            sim["record_every"],
+            f"must be at most the run's {nsteps} samples (sim.t_end / sim.dt): a larger value records t = 0 alone",
+        )
+    if delay >= nsteps:  # the control would never reach the plant
+        raise ConfigError(
+            "sim.delay",
+            sim["delay"],
+            f"must be less than the run's {nsteps} samples (sim.t_end / sim.dt): "
+            "a delay as long as the run means the control never reaches the plant",
+        )
+    return dt, t_end, nsteps
 
 
 def _plant_section(plant, plant_sec: dict) -> tuple:
@@ -451,18 +476,75 @@ def _check_window(given, w, dt, nsteps, every):
 
 
 def available_memory() -> "int | None":
-    """Bytes of memory available to a new allocation (``MemAvailable``), or ``None`` if unknown."""
+    """Bytes a new allocation may take: the least of :func:`memory_limits`, or ``None`` if none is known."""
+    limits = memory_limits()
+    return min(limits.values()) if limits else None
+
+
+def memory_limits() -> dict:
+    """What bounds a new allocation, in bytes, by what sets it.
+
+    The machine's ``MemAvailable``; the address-space limit (``ulimit -v``, ``RLIMIT_AS``)
+    less what the process already maps; a control group's ``memory.max`` (v2) or
+    ``memory.limit_in_bytes`` (v1) less its current use.
+    """
+    limits = {}
+    meminfo = _read_fields("/proc/meminfo")
+    if "MemAvailable" in meminfo:
+        limits["the machine's available memory"] = meminfo["MemAvailable"] * 1024
     try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            mapped = _read_fields("/proc/self/status").get("VmSize", 0) * 1024
+            limits["the address-space limit (ulimit -v)"] = max(0, soft - mapped)
+    except (ImportError, OSError, ValueError):
         pass
+    for limit, used in _cgroup_files():
+        try:
+            with open(limit) as fh:
+                cap = fh.read().strip()
+            with open(used) as fh:
+                now = int(fh.read().strip())
+        except (OSError, ValueError):
+            continue
+        if cap.isdigit() and int(cap) < 2**60:  # "max" or a huge number: no limit
+            limits["the container's memory limit (cgroup)"] = max(0, int(cap) - now)
+            break
+    return limits
+
+
+def _read_fields(path):
+    """``{name: first number}`` of a ``Name: value ...`` file such as /proc/meminfo ({} if unreadable)."""
+    out = {}
     try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
+        with open(path) as fh:
+            for line in fh:
+                name, _, rest = line.partition(":")
+                parts = rest.split()
+                if parts and parts[0].isdigit():
+                    out[name.strip()] = int(parts[0])
+    except OSError:
+        pass
+    return out
+
+
+def _cgroup_files():
+    """``(limit, usage)`` file pairs of this process's memory control group (v2, then v1)."""
+    rel = ""
+    try:
+        with open("/proc/self/cgroup") as fh:
+            for line in fh:
+                fields = line.strip().split(":", 2)
+                if len(fields) == 3 and fields[0] == "0":
+                    rel = fields[2].lstrip("/")
+    except OSError:
+        pass
+    roots = [os.path.join("/sys/fs/cgroup", rel), "/sys/fs/cgroup"]
+    pairs = [(os.path.join(r, "memory.max"), os.path.join(r, "memory.current")) for r in roots]
+    v1 = "/sys/fs/cgroup/memory"
+    return pairs + [(os.path.join(v1, "memory.limit_in_bytes"), os.path.join(v1, "memory.usage_in_bytes"))]
 
 
 def run_bytes(scenario: "Scenario") -> tuple:
@@ -473,7 +555,8 @@ def run_bytes(scenario: "Scenario") -> tuple:
     rows = scenario.nsteps // every + 1
     cols = 1 + max(len(signal_names(scenario, scenario.spec(c))) for c in CONTROLLERS)
     noise = (scenario.nsteps + 1) * scenario.plant.nphys * 8 if np.any(scenario.noise_std > 0) else 0
-    return rows * cols * 8 + noise, rows, cols
+    delayed = (int(scenario.data["sim"]["delay"]) + 1) * 8  # the loop's buffer of delayed controls
+    return rows * cols * 8 + noise + delayed, rows, cols
 
 
 def check_memory(scenario: "Scenario", runs: int = 1) -> None:
@@ -487,13 +570,14 @@ def check_memory(scenario: "Scenario", runs: int = 1) -> None:
         return
     sim = scenario.data["sim"]
     every = int(sim["record_every"])
-    factor = max(2, math.ceil(need * runs / (0.5 * have)))
+    factor = max(2, math.ceil(need * runs / (0.5 * max(have, 1))))
     held = f" x {runs} results held" if runs > 1 else ""
+    what = next((k for k, v in memory_limits().items() if v == have), "the memory available")
     raise ConfigError(
         "sim.t_end",
         sim["t_end"],
         f"with sim.dt = {scenario.dt:g} records {rows} samples x {cols} "
-        f"signals = {need / 2**30:.3g} GiB{held}; this machine has {have / 2**30:.3g} GiB available: "
+        f"signals = {need / 2**30:.3g} GiB{held}; {what} leaves {have / 2**30:.3g} GiB: "
         f"set sim.record_every = {every * factor} (or more) or a shorter sim.t_end",
     )
 

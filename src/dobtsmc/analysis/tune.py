@@ -260,8 +260,10 @@ def _prepare_out(recipe, out, resume):
 
     mine = recipe.to_dict()
     mine.pop("trials")
+    if os.path.isfile(db):
+        check_database(db)
     if os.path.isfile(rpath):
-        saved = tomllib.loads(open(rpath).read())
+        saved = _saved_recipe(rpath)
         saved.pop("trials", None)
         if saved != tomllib.loads(tomli_w.dumps(mine)):
             diff = [k for k in mine if saved.get(k) != tomllib.loads(tomli_w.dumps(mine)).get(k)]
@@ -269,6 +271,54 @@ def _prepare_out(recipe, out, resume):
     os.makedirs(os.path.join(out, "trials"), exist_ok=True)
     atomic_write_text(rpath, tomli_w.dumps(recipe.to_dict()))
     return out
+
+
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def check_database(db: str) -> None:
+    """Refuse a ``tune.db`` that is not an intact SQLite file (truncated, overwritten, not SQLite)."""
+    import sqlite3
+
+    def refuse(why):
+        raise ConfigError(
+            "--resume",
+            db,
+            f"{why}: this tuning cannot be continued; move the folder away (or restore tune.db) "
+            "and start again in a new --out",
+        )
+
+    try:
+        with open(db, "rb") as fh:
+            head = fh.read(len(SQLITE_HEADER))
+    except OSError as exc:
+        refuse(f"cannot be read ({exc.strerror})")
+    if head != SQLITE_HEADER:
+        refuse("is not an SQLite database (its header is not 'SQLite format 3')")
+    try:
+        con = sqlite3.connect(db, timeout=60)
+        try:
+            verdict = con.execute("PRAGMA quick_check").fetchone()[0]
+            con.execute("SELECT count(*) FROM trials").fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        refuse(f"is damaged ({exc})")
+    if verdict != "ok":
+        refuse(f"is damaged (SQLite quick_check: {str(verdict)[:80]})")
+
+
+def _saved_recipe(rpath):
+    """The recipe a tuning folder holds (``recipe.toml``), or a one-line error."""
+    try:
+        with open(rpath, "rb") as fh:
+            return tomllib.loads(fh.read().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(
+            "--resume",
+            rpath,
+            f"is not a readable recipe ({type(exc).__name__}: {str(exc)[:120]}); choose another --out",
+        ) from None
 
 
 def run_tune(

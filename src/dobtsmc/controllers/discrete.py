@@ -23,10 +23,23 @@ import math
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, shown
 from .kernel import load_kernel
 
 NONFINITE = ("raise", "hold")
+_REAL = "fiu"  # numpy kinds of a real number (float, signed, unsigned)
+
+
+def check_deployable(spec) -> None:
+    """Refuse ``controller.sign = "exact"``: it needs the true ``x_n'``, which no sensor gives
+    (the C export, the FMU and :class:`DiscreteController` all refuse it)."""
+    if spec.sign == "exact":
+        raise ConfigError(
+            "controller.sign",
+            "exact",
+            "needs the true acceleration x_n', which no sensor gives: "
+            "it cannot be deployed (use --set controller.sign=remark3)",
+        )
 
 
 class DiscreteController:
@@ -35,28 +48,36 @@ class DiscreteController:
     Parameters
     ----------
     scenario : Scenario
-        Gives the controller parameters, ``Ts = sim.dt`` and the plant's nominal model.
+        From :func:`dobtsmc.load_scenario`: the controller parameters, ``Ts = sim.dt`` and
+        the plant's nominal model.
     controller : {"tsmc", "esosmc", "dobtsmc"}
     on_nonfinite : {"raise", "hold"}
-        What :meth:`step` does with a measurement that is NaN or infinite: raise a
-        ``ValueError``, or return the last good ``u`` and leave the state as it was
-        (for a loop that must not stop).
+        What :meth:`step` does with a measurement that is NaN or infinite, or that gives a
+        non-finite control or state (a finite ``1e308`` overflows): raise a
+        :class:`~dobtsmc.errors.ConfigError` (a ``ValueError``), or return the last good
+        ``u``; either way the state is left as it was.
 
     Notes
     -----
     ``y`` is the measured *physical* state (for the EHA ``[x, xdot, P1, P2]``); the
     canonical state is computed from it with the nominal parameters.  The switching
-    sign comes from Remark 3 unless the scenario asks for ``sign = "exact"``, in which
-    case pass the measured ``x_n'`` as ``accel``.  With ``controller.feedback = "output"``
-    only ``x_1`` is read: pass ``[x1]`` alone (or the full vector; the other entries are
-    ignored).  The full state (observer, integral,
-    filter memory) is :attr:`state`; :meth:`set_state` restores it.
+    sign comes from Remark 3 (or eq. (32)'s observer); ``sign = "exact"`` is refused, as
+    the export refuses it.  With ``controller.feedback = "output"`` only ``x_1`` is read:
+    pass ``[x1]`` alone (or the full vector; the other entries are ignored).  The full
+    state (observer, integral, filter memory) is :attr:`state`; :meth:`set_state`
+    restores it.  Every bad argument is one :class:`~dobtsmc.errors.ConfigError` naming
+    it (docs/deploy.md, "The step API's argument policy").
     """
 
     def __init__(self, scenario, controller: str = "dobtsmc", *, on_nonfinite: str = "raise"):
+        if not (hasattr(scenario, "spec") and hasattr(scenario, "dt") and hasattr(scenario, "plant")):
+            raise ConfigError(
+                "scenario", scenario, "must be a Scenario: DiscreteController(dobtsmc.load_scenario(...), ...)"
+            )
         if on_nonfinite not in NONFINITE:
             raise ConfigError("on_nonfinite", on_nonfinite, f"must be one of {', '.join(NONFINITE)}")
         self.spec = scenario.spec(controller)
+        check_deployable(self.spec)
         self.Ts = scenario.dt
         self.on_nonfinite = on_nonfinite
         self.layout = self.spec.layout
@@ -69,18 +90,23 @@ class DiscreteController:
         self._w = np.zeros(c["W_SIZE"])
         self._ds = np.zeros(c["S_NC"])
         self._s = None
+        self._saved = np.zeros(c["S_SIZE"])
+        self._shape = (self.layout.ny,) if not self.spec.output_feedback else None
         self._u_last = 0.0
 
     def _measurement(self, y, name: str) -> np.ndarray:
-        arr = np.ascontiguousarray(y, dtype=np.float64)
+        if type(y) is np.ndarray and y.dtype == np.float64 and y.shape == self._shape and y.flags.c_contiguous:
+            return y  # the common case, checked at once
+        arr = _reals(name, y, f"{self.layout.ny} real numbers ({', '.join(self._names)})")
         if self.spec.output_feedback and arr.shape in ((1,), (self.layout.ny,)):
             full = np.zeros(self.layout.ny)  # output feedback reads x1 alone; the rest is never used
             full[0] = arr[0]
             return full
         if arr.shape != (self.layout.ny,):
-            raise ValueError(
-                f"{name}: a measurement of shape {arr.shape}; this controller takes "
-                f"{self.layout.ny} signals ({', '.join(self._names)})"
+            raise ConfigError(
+                name,
+                y,
+                f"has shape {arr.shape}; this controller takes {self.layout.ny} signals ({', '.join(self._names)})",
             )
         return arr
 
@@ -88,31 +114,74 @@ class DiscreteController:
         """Initialise from the first measurement (Remark 4 observer initialisation)."""
         y0 = self._measurement(y0, "y0")
         if not np.all(np.isfinite(y0)):
-            raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be finite")
-        self._s = np.zeros(self.layout.constants()["S_SIZE"])
-        self._k.init(self._p, self._pn, self._s, y0, self._xm)
+            raise ConfigError("y0", y0.tolist(), "the first measurement must be finite")
+        s = np.zeros(self.layout.constants()["S_SIZE"])
+        self._k.init(self._p, self._pn, s, y0, self._xm)
+        if not np.all(np.isfinite(s)):
+            raise ConfigError("y0", y0.tolist(), "gives a non-finite controller state (beyond its numeric range)")
+        self._s = s
         self._u_last = 0.0
 
-    def step(self, t: float, y, accel: float = math.nan) -> float:
-        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``."""
+    def step(self, t: float, y) -> float:
+        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``.
+
+        Before any :meth:`reset`, the first ``step`` initialises from its ``y``.
+        """
+        if (
+            type(t) is not float
+            and (isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)))
+            or not math.isfinite(t)
+        ):
+            raise ConfigError("t", t, "must be a finite real number (the sample's time in s)")
         y = self._measurement(y, "y")
-        if not np.all(np.isfinite(y)):
-            if self.on_nonfinite == "hold" and self._s is not None:
-                return self._u_last
-            raise ValueError(f"y = {y.tolist()}: a non-finite measurement (on_nonfinite = 'hold' keeps the last u)")
+        if not math.isfinite(_total(y)) and not np.all(np.isfinite(y)):
+            return self._refuse(y, "a non-finite measurement")
         if self._s is None:
             self.reset(y)
-        u = float(self._k.step(self._p, self._pn, self._s, float(t), y, float(accel), self._xm, self._w, self._ds))
+        self._saved[:] = self._s
+        u = float(self._k.step(self._p, self._pn, self._s, float(t), y, math.nan, self._xm, self._w, self._ds))
+        if not (math.isfinite(u) and math.isfinite(_total(self._s))):  # a sum beyond 1.8e308 is beyond range too
+            self._s[:] = self._saved  # a result beyond the numeric range: the state stays as it was
+            return self._refuse(y, "gives a non-finite control or state (the measurement is beyond its range)")
         self._u_last = u
         return u
+
+    def _refuse(self, y, why):
+        if self.on_nonfinite == "hold" and self._s is not None:
+            return self._u_last
+        raise ConfigError("y", y.tolist(), f"{why}; on_nonfinite = 'hold' keeps the last u")
 
     @property
     def state(self) -> np.ndarray:
         """The kernel's state vector ``s`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
+        if self._s is None:
+            raise ConfigError("state", None, "is not set before reset(y0) or the first step(t, y)")
         return self._s.copy()
 
     def set_state(self, state) -> None:
-        state = np.asarray(state, dtype=np.float64)
-        if state.shape != (self.layout.constants()["S_SIZE"],):
-            raise ValueError(f"state of shape {state.shape}: must be ({self.layout.constants()['S_SIZE']},)")
-        self._s = state.copy()
+        """Restore a state from :attr:`state` (``S_SIZE`` finite real numbers)."""
+        size = self.layout.constants()["S_SIZE"]
+        arr = _reals("state", state, f"{size} finite real numbers (a copy of .state)")
+        if arr.shape != (size,):
+            raise ConfigError("state", state, f"is a state of shape {arr.shape}: must be ({size},)")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigError("state", arr.tolist(), "must be finite (a NaN or inf would poison every later u)")
+        self._s = arr.copy()
+
+
+_total = np.add.reduce  # NaN or inf in an array makes its sum so (the cheapest check, ~1 us)
+
+
+def _reals(name: str, value, what: str) -> np.ndarray:
+    """``value`` as a 1-d float64 array, or a one-line error naming ``name`` (strings, dicts, complex)."""
+    if isinstance(value, (str, bytes, dict)):
+        raise ConfigError(name, value, f"must be {what}, not {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged lists
+        raise ConfigError(name, shown(value), f"must be {what} ({exc})") from None
+    if arr.dtype.kind not in _REAL:
+        kind = "complex" if arr.dtype.kind == "c" else f"an array of {arr.dtype}"
+        raise ConfigError(name, value, f"must be {what}, not {kind}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return arr.reshape(1) if arr.ndim == 0 else arr

@@ -25,7 +25,7 @@ import tempfile
 import numpy as np
 
 from .. import __version__
-from ..controllers.discrete import DiscreteController
+from ..controllers.discrete import DiscreteController, check_deployable
 from ..errors import ConfigError
 from ..sim.engine import make_noise, simulate
 from .cgen import TranslationError, Translator
@@ -36,14 +36,7 @@ PRECISIONS = {"double": "double", "single": "float"}
 
 
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
-    spec = scenario.spec(controller)
-    if spec.sign == "exact":
-        raise ConfigError(
-            "controller.sign",
-            "exact",
-            "needs the true acceleration x_n', which no sensor gives: "
-            "it cannot be exported (use --set controller.sign=remark3)",
-        )
+    check_deployable(scenario.spec(controller))
     if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
         raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
     if precision not in PRECISIONS:
@@ -81,6 +74,24 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
     return h, c
 
 
+DEFAULT_SAMPLES = 20_000
+
+
+def golden_samples(scenario, samples) -> int:
+    """The golden vectors' length: ``samples`` checked against the run (``None``: the default)."""
+    most = scenario.nsteps + 1
+    if samples is None:
+        return min(DEFAULT_SAMPLES, most)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= most:
+        raise ConfigError(
+            "--samples",
+            samples,
+            f"must be an integer from 2 to the run's {most} samples (sim.t_end / sim.dt + 1); "
+            "a longer sim.t_end gives more",
+        )
+    return samples
+
+
 def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``.
 
@@ -114,14 +125,17 @@ def export_controller(
     prefix: str = "dobtsmc",
     precision: str = "double",
     fmu: bool = False,
-    samples: int = 20_000,
+    samples: int | None = None,
     overwrite: bool = False,
 ) -> list:
     """Write the C export of one controller into ``out``; returns the file names written.
 
-    Nothing is written unless everything succeeds; an existing non-empty ``out`` is
-    refused unless ``overwrite`` (then it is replaced whole).
+    ``samples``: golden-vector samples, 2 to the run's ``nsteps + 1`` (default
+    :data:`DEFAULT_SAMPLES`, or the whole run if it is shorter).  Nothing is written unless
+    everything succeeds; an existing non-empty ``out`` is refused unless ``overwrite``
+    (then it is replaced whole).
     """
+    samples = golden_samples(scenario, samples)
     h, c = translate(scenario, controller, prefix, precision)
     out, tmp = _reserve(out, overwrite)
     try:

@@ -7,6 +7,7 @@ executor is one more such generator, chosen in :func:`~.run.run_study`'s dispatc
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
@@ -80,7 +81,9 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     chunks = make_chunks(n)
-    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=mp_context(), initializer=worker_init)
+    ctx = mp_context()
+    start_forkserver(ctx)
+    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=ctx, initializer=worker_init)
     finished = False
     try:
         pending = {ex.submit(run_chunk, payload, c) for c in chunks}
@@ -94,6 +97,25 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
             ex.shutdown(wait=True)
         else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
             stop_pool(ex)
+
+
+def start_forkserver(ctx) -> None:
+    """Start ``ctx``'s fork server with Ctrl-C ignored: it and every process it forks (the pool's
+    workers, Dask's) inherit that, so a Ctrl-C never prints the traceback of a worker that is
+    still importing; the parent alone handles it.  Ignored in the parent for a few
+    milliseconds only (the fork server's start does not wait for its imports)."""
+    import signal
+    import threading
+
+    if ctx.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
+        return
+    from multiprocessing import forkserver
+
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def stop_pool(ex) -> None:
@@ -131,14 +153,15 @@ def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]
     cluster = None
     if address == "local":
         n = min(n, len(make_chunks(n)))
-        cluster = distributed.LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.WARNING,
-        )
+        with _dask_forkserver():  # its workers are forked by a fork server that ignores Ctrl-C
+            cluster = distributed.LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.WARNING,
+            )
         target = cluster
     else:
         target = address
@@ -147,6 +170,20 @@ def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]
     finally:
         if cluster is not None:
             cluster.close()
+
+
+@contextlib.contextmanager
+def _dask_forkserver() -> Iterator[None]:
+    """A LocalCluster created in the block starts its workers from :func:`start_forkserver`'s server."""
+    ctx = mp_context()
+    if ctx.get_start_method() != "forkserver":
+        yield
+        return
+    import dask
+
+    start_forkserver(ctx)
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        yield
 
 
 def _dask_chunks(distributed, target, address, payload, make_chunks):
