@@ -1,0 +1,321 @@
+"""Issue 20 (items 3, 4, 5, 5a): the failure-path probe as a table.
+
+Every case is one command (or one step-API call) that once gave a traceback, a silent
+exit 0 or garbage.  Each must now end in one line naming what is wrong: exit 2 for bad
+input, 3 for a divergence, 130 for Ctrl-C; no traceback, and nothing written (a result
+folder that was there stays as it was).  The file runs against any source tree: with
+``PYTHONPATH=/work/baseline/src`` the cases that were bugs there fail.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from dobtsmc import ConfigError, load_scenario
+from dobtsmc.cli import main
+
+HERE = os.path.dirname(__file__)
+SMALL_RECIPE = os.path.join(HERE, "data", "tune-small.toml")
+FAST = ["--no-plots", "--format", "none", "--controller", "dobtsmc"]
+
+
+def run_main(*args):
+    """``main`` in-process: ``(exit code, stderr)``; argparse's SystemExit becomes its code."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in args])
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, err.getvalue()
+
+
+def assert_one_line(err, *words):
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert "Traceback" not in err, err[-2000:]
+    assert len(lines) == 1, err[-2000:]
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def snapshot(folder):
+    """Every file under ``folder`` with its bytes (``{}`` if it does not exist)."""
+    found = {}
+    for root, _, files in os.walk(folder):
+        for name in files:
+            path = os.path.join(root, name)
+            with open(path, "rb") as fh:
+                found[os.path.relpath(path, folder)] = fh.read()
+    return found
+
+
+# ----------------------------------------------------------------------------- simulate
+# (sets, exit code, words of the one line); each on the numerical example, DOBTSMC alone
+SIMULATE_CASES = {
+    # item 3: a finite blow-up is divergence (a bound per plant state, docs/engine.md)
+    "gain_1e308": (["controller.gain=1e308"], 3, ["diverged at t =", "plant state x1", "beyond its bound"]),
+    "dob_L_1e12": (["observer.dob.L=1e12"], 3, ["diverged at t =", "plant state x"]),
+    "dob_L_1e10": (["observer.dob.L=1e10"], 3, ["diverged at t =", "plant state x1", "beyond its bound"]),
+    "gain_1e200": (["controller.gain=1e200", "sim.t_end=1"], 3, ["diverged at t =", "beyond its bound"]),
+    # item 4: limits of the [sim] section
+    "record_every_1e12": (["sim.record_every=1e12"], 2, ["sim.record_every", "at most the run's 200000 samples"]),
+    "record_every_run_plus_1": (["sim.t_end=1", "sim.record_every=10001"], 2, ["sim.record_every", "10000"]),
+    "delay_1e9": (["sim.delay=1000000000"], 2, ["sim.delay", "less than the run's 200000 samples"]),
+    "delay_whole_run": (["sim.t_end=1", "sim.delay=10000"], 2, ["sim.delay", "never reaches the plant"]),
+    # item 5: a run-time NaN names the disturbance that made it
+    "log_t_nan": (['disturbance.d1="log(t - 0.1)"', "disturbance.d1_on=0"], 3, ["disturbance.d1", "nan"]),
+    "log_t_after_switch_on": (['disturbance.d1="log(t - 6)"'], 3, ["disturbance.d1", "log(t - 6)"]),
+    "sqrt_of_state": (['disturbance.d2="sqrt(x1 - 2)"'], 3, ["disturbance.d2", "sqrt(x1 - 2)"]),
+    # item 5: an integer beyond Python's digit limit in --set
+    "set_120kB_number": (["controller.gain=" + "1" * 120_000], 2, ["--set", "120000 characters"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SIMULATE_CASES))
+def test_simulate_failure_is_one_line(case, tmp_path):
+    sets, code, words = SIMULATE_CASES[case]
+    out = tmp_path / "out"
+    args = ["simulate", "numerical", "--out", out, *FAST]
+    for s in sets:
+        args += ["--set", s]
+    rc, err = run_main(*args)
+    assert rc == code, err[-2000:]
+    assert_one_line(err, *words)
+    assert not out.exists()  # nothing written
+
+
+def test_a_state_at_its_physical_limit_is_a_result(tmp_path):
+    # Sec. 4.2: TSMC drives the EHA onto its end stop (x = 0.15 m) and rests there; the paper
+    # reports that run, so the bound per state must not call it divergence.
+    rc, err = run_main("simulate", "eha", "--out", tmp_path / "eha", "--no-plots", "--format", "none",
+                       "--controller", "tsmc")  # fmt: skip
+    assert rc == 0, err
+    assert (tmp_path / "eha" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("source", ["/dev/zero", "folder"])
+def test_a_scenario_that_is_not_a_regular_file(source, tmp_path):
+    path = str(tmp_path) if source == "folder" else source
+    rc, err = run_main("simulate", path, "--out", tmp_path / "out", *FAST)
+    assert rc == 2
+    assert_one_line(err, "scenario", "not a regular file")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("samples", ["1000000000", "200002", "1"])
+def test_export_samples_beyond_the_run(samples, tmp_path):
+    rc, err = run_main("export", "numerical", "--out", tmp_path / "ctl", "--samples", samples)
+    assert rc == 2
+    assert_one_line(err, "--samples")
+    assert not (tmp_path / "ctl").exists()
+
+
+def test_memory_check_honours_the_address_space_limit(tmp_path):
+    # item 5: 3 x 2.4 GiB of records under `ulimit -v` 3 GB: refused before anything is allocated
+    import resource
+
+    limit = 3 * 10**9
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    out = tmp_path / "big"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "simulate",
+            "numerical",
+            "--set",
+            "sim.t_end=2000",
+            "--out",
+            out,
+            "--no-plots",
+            "--format",
+            "none",
+        ],  # fmt: skip
+        preexec_fn=cap,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert_one_line(proc.stderr, "sim.t_end", "ulimit -v")
+    assert not out.exists()
+
+
+def test_memory_limits_read_the_address_space_limit():
+    # what a run may allocate never exceeds the address-space limit (the machine has more free)
+    code = (
+        "import resource; resource.setrlimit(resource.RLIMIT_AS, (8 * 2**30, 8 * 2**30));"
+        "from dobtsmc import scenario; print(scenario.available_memory() <= 8 * 2**30)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.strip() == "True", proc.stderr
+
+
+# ----------------------------------------------------------------------------- tune --resume
+def _tuning_folder(folder):
+    """A tuning folder as ``tune`` leaves it: ``recipe.toml`` and an Optuna ``tune.db``."""
+    import tomli_w
+
+    from dobtsmc.analysis.tune import open_study
+    from dobtsmc.analysis.tune_recipe import load_recipe
+
+    os.makedirs(folder)
+    with open(os.path.join(folder, "recipe.toml"), "w") as fh:
+        fh.write(tomli_w.dumps(load_recipe(SMALL_RECIPE).to_dict()))
+    open_study(folder)
+    import sqlite3
+
+    con = sqlite3.connect(os.path.join(folder, "tune.db"))  # everything into the main file
+    con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    con.close()
+
+
+def _truncate(db):
+    size = os.path.getsize(db)
+    with open(db, "r+b") as fh:
+        fh.truncate(size // 3)
+
+
+def _random(db):
+    size = os.path.getsize(db)
+    with open(db, "wb") as fh:
+        fh.write(np.random.default_rng(0).bytes(size))
+
+
+def _header(db):
+    with open(db, "r+b") as fh:
+        fh.write(b"\0" * 100)
+
+
+def _recipe_latin1(folder):
+    with open(os.path.join(folder, "recipe.toml"), "ab") as fh:
+        fh.write(b"\n# r\xe9glage\n")
+
+
+CORRUPTIONS = {"truncated": _truncate, "random_bytes": _random, "header_overwritten": _header}
+
+
+@pytest.mark.parametrize("how", sorted(CORRUPTIONS) + ["recipe_not_utf8"])
+def test_tune_resume_over_a_damaged_folder(how, tmp_path):
+    folder = str(tmp_path / "tune")
+    _tuning_folder(folder)
+    if how == "recipe_not_utf8":
+        _recipe_latin1(folder)
+    else:
+        CORRUPTIONS[how](os.path.join(folder, "tune.db"))
+    before = snapshot(folder)
+    rc, err = run_main("tune", SMALL_RECIPE, "--out", folder, "--resume", "--trials", "1", "--workers", "1")
+    assert rc == 2, err[-3000:]
+    assert_one_line(err, "--resume", "recipe.toml" if how == "recipe_not_utf8" else "tune.db")
+    assert snapshot(folder) == before  # nothing written, nothing lost
+
+
+# ----------------------------------------------------------------------------- Ctrl-C
+def _interrupt(args, after, **kw):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dobtsmc.cli", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        **kw,
+    )
+    try:
+        time.sleep(after)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole process group
+        rc = proc.wait(timeout=60)
+        time.sleep(1.0)  # a worker that outlives the command would write now
+        return rc, proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.stderr.close()
+
+
+@pytest.mark.parametrize("after", [0.3, 0.8, 1.3])
+def test_ctrl_c_in_the_first_second_of_a_sweep(after, tmp_path):
+    rc, err = _interrupt(["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--workers", "2"], after)
+    assert rc == 130, err[-3000:]
+    assert_one_line(err, "dobtsmc: interrupted")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("after", [4.0, 6.0])
+def test_ctrl_c_on_dask(after, tmp_path):
+    pytest.importorskip("distributed")
+    args = ["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--dask", "local", "--workers", "1"]
+    rc, err = _interrupt(args, after)
+    assert rc == 130, err[-3000:]
+    assert "Traceback" not in err, err[-3000:]
+    mine = [ln for ln in err.splitlines() if ln.startswith("dobtsmc")]
+    assert len(mine) == 1 and mine[0].startswith("dobtsmc: interrupted"), err[-3000:]
+
+
+# ----------------------------------------------------------------------------- the step API (5a)
+@pytest.fixture(scope="module")
+def numerical():
+    return load_scenario("numerical")
+
+
+def _controller(sc, **kw):
+    from dobtsmc.controllers.discrete import DiscreteController
+
+    return DiscreteController(sc, "dobtsmc", **kw)
+
+
+def _fresh(sc):
+    ctl = _controller(sc)
+    ctl.reset(np.array([1.0, -1.0]))
+    return ctl
+
+
+STEP_CASES = {
+    "scenario_as_string": (lambda sc: _controller("numerical"), "scenario"),
+    "state_before_reset": (lambda sc: _controller(sc).state, "state"),
+    "huge_measurement": (lambda sc: _fresh(sc).step(0.0, [1e308, 0.0]), "y"),
+    "set_state_nan": (lambda sc: _fresh(sc).set_state(np.full(_fresh(sc).state.size, math.nan)), "state"),
+    "sign_exact": (lambda sc: _controller(load_scenario("numerical", ["controller.sign='exact'"])), "controller.sign"),
+    "complex_measurement": (lambda sc: _fresh(sc).step(0.0, [1 + 2j, 0.0]), "y"),
+    "dict_measurement": (lambda sc: _fresh(sc).step(0.0, {"x1": 1.0, "x2": 0.0}), "y"),
+    "string_measurement": (lambda sc: _fresh(sc).step(0.0, "1.0, 0.0"), "y"),
+    "string_time": (lambda sc: _fresh(sc).step("0", [1.0, 0.0]), "t"),
+    "nan_time": (lambda sc: _fresh(sc).step(math.nan, [1.0, 0.0]), "t"),
+    "complex_first_measurement": (lambda sc: _controller(sc).reset([1j, 0.0]), "y0"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STEP_CASES))
+def test_step_api_bad_argument_is_one_line(case, numerical):
+    call, name = STEP_CASES[case]
+    with pytest.raises(ConfigError) as info:
+        call(numerical)
+    assert info.value.key == name
+    assert "\n" not in str(info.value)
+
+
+def test_step_api_huge_measurement_leaves_the_state(numerical):
+    ctl = _fresh(numerical)
+    u0 = ctl.step(0.0, np.array([1.0, -1.0]))
+    before = ctl.state
+    with pytest.raises(ConfigError):
+        ctl.step(1e-4, np.array([1e308, 0.0]))
+    assert np.array_equal(ctl.state, before)  # refused whole: the next good sample continues
+    hold = _controller(numerical, on_nonfinite="hold")
+    hold.reset(np.array([1.0, -1.0]))
+    assert hold.step(0.0, np.array([1.0, -1.0])) == u0
+    assert hold.step(1e-4, np.array([1e308, 0.0])) == u0  # the last good u
+    assert math.isfinite(hold.step(2e-4, np.array([1.0, -1.0])))
