@@ -103,6 +103,33 @@ def test_a_state_at_its_physical_limit_is_a_result(tmp_path):
     assert (tmp_path / "eha" / "metrics.json").exists()
 
 
+def _user_plant(folder, scale_line):
+    with open(os.path.join(HERE, "data", "myplant.py")) as fh:
+        code = fh.read()
+    (folder / "plant.py").write_text(code + "\n" + scale_line + "\n")
+    (folder / "plant.toml").write_text('[plant]\nmodel = "user"\nfile = "plant.py"\nn = 2\nx0 = [1.0, -1.0]\n')
+    return str(folder / "plant.toml")
+
+
+def test_a_user_plant_declares_its_state_scale(tmp_path):
+    # The numerical example as a user plant whose states are declared 1e-7 large: the bound is
+    # 1e6 x 1e-7 = 0.1, and x1(0) = 1 is beyond it at once (the default scale, max(1, |x0|) = 1,
+    # gives the ordinary run: test_core's user-plant test).
+    from dobtsmc import SimulationDiverged, simulate
+
+    sc = load_scenario(_user_plant(tmp_path, "STATE_SCALE = [1e-7, 1e-7]"), ["sim.t_end=0.01"])
+    with pytest.raises(SimulationDiverged, match=r"at t = 0 s \(plant state x1 = 1, beyond its bound \+-0.1\)"):
+        simulate(sc, "dobtsmc")
+
+
+@pytest.mark.parametrize("line", ["STATE_SCALE = [1.0]", "STATE_SCALE = [1.0, -2.0]", "STATE_SCALE = 'big'"])
+def test_a_bad_state_scale_is_one_line(line, tmp_path):
+    rc, err = run_main("simulate", _user_plant(tmp_path, line), "--out", tmp_path / "out", *FAST)
+    assert rc == 2
+    assert_one_line(err, "STATE_SCALE", "2 positive numbers")
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("source", ["/dev/zero", "folder"])
 def test_a_scenario_that_is_not_a_regular_file(source, tmp_path):
     path = str(tmp_path) if source == "folder" else source
