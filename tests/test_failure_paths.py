@@ -139,6 +139,26 @@ def test_a_scenario_that_is_not_a_regular_file(source, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+HUGE_INT = "9" * 5000  # beyond Python's 4300-digit limit for int()
+
+
+@pytest.mark.parametrize(
+    "command,text,key",
+    [
+        ("simulate", f"[controller]\ngain = {HUGE_INT}\n", "scenario"),
+        ("sweep", f'base = "numerical"\nsamples = {HUGE_INT}\n', "study"),
+        ("tune", f'base = "numerical"\ntrials = {HUGE_INT}\n', "recipe"),
+    ],
+)
+def test_a_file_with_a_5000_digit_integer(command, text, key, tmp_path):
+    path = tmp_path / "huge.toml"
+    path.write_text(text)
+    rc, err = run_main(command, path, "--out", tmp_path / "out")
+    assert rc == 2, err[-2000:]
+    assert_one_line(err, "digit")
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("samples", ["1000000000", "200002", "1"])
 def test_export_samples_beyond_the_run(samples, tmp_path):
     rc, err = run_main("export", "numerical", "--out", tmp_path / "ctl", "--samples", samples)
@@ -233,7 +253,11 @@ def _recipe_latin1(folder):
         fh.write(b"\n# r\xe9glage\n")
 
 
-CORRUPTIONS = {"truncated": _truncate, "random_bytes": _random, "header_overwritten": _header}
+def _empty(db):
+    open(db, "wb").close()
+
+
+CORRUPTIONS = {"truncated": _truncate, "random_bytes": _random, "header_overwritten": _header, "empty": _empty}
 
 
 @pytest.mark.parametrize("how", sorted(CORRUPTIONS) + ["recipe_not_utf8"])
@@ -276,6 +300,18 @@ def _interrupt(args, after, **kw):
 @pytest.mark.parametrize("after", [0.3, 0.8, 1.3])
 def test_ctrl_c_in_the_first_second_of_a_sweep(after, tmp_path):
     rc, err = _interrupt(["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--workers", "2"], after)
+    assert rc == 130, err[-3000:]
+    assert_one_line(err, "dobtsmc: interrupted")
+
+
+@pytest.mark.parametrize("command", ["simulate", "tune", "reproduce"])
+def test_ctrl_c_while_a_command_starts(command, tmp_path):
+    args = {
+        "simulate": ["simulate", "eha", "--out", str(tmp_path / "o")],
+        "tune": ["tune", SMALL_RECIPE, "--out", str(tmp_path / "o"), "--workers", "1"],
+        "reproduce": ["reproduce", "numerical", "--out", str(tmp_path / "o"), "--quick"],
+    }[command]
+    rc, err = _interrupt(args, 0.5)
     assert rc == 130, err[-3000:]
     assert_one_line(err, "dobtsmc: interrupted")
 

@@ -313,7 +313,7 @@ def _saved_recipe(rpath):
     try:
         with open(rpath, "rb") as fh:
             return tomllib.loads(fh.read().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, not TOML, a 5000-digit integer
         raise ConfigError(
             "--resume",
             rpath,

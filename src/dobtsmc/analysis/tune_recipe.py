@@ -106,6 +106,8 @@ def _read(source):
         return tomllib.loads(text), folder
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("recipe", src, f"is not valid TOML ({exc})") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit
+        raise ConfigError("recipe", src, f"cannot be read: {str(exc).splitlines()[0]}") from None
 
 
 # ----------------------------------------------------------------------------- the space

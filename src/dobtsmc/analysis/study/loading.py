@@ -64,6 +64,8 @@ def _parse(text, where):
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(where, "<file>", f"is not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit
+        raise ConfigError(where, "<file>", f"cannot be read: {str(exc).splitlines()[0]}") from None
 
 
 def load_study(source, *, base_dir=None, check: bool = True) -> Study:
