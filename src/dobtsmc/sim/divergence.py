@@ -57,9 +57,11 @@ class Watch:
         """After a piece that recorded rows ``self.row .. row - 1`` and ended at sample ``k``."""
         first, hit = row, None
         for j, c in enumerate(self.cols):
-            over = np.flatnonzero(np.abs(self.rec[self.row : row, c]) > self.bounds[j])
-            if over.size and self.row + over[0] < first:
-                first, hit = self.row + over[0], j
+            seg, b = self.rec[self.row : row, c], self.bounds[j]
+            if seg.size and (seg.max() > b or seg.min() < -b):  # two reductions, no temporary array
+                at = self.row + int(np.flatnonzero(np.abs(seg) > b)[0])
+                if at < first:
+                    first, hit = at, j
         self.row = row
         if hit is not None:
             t = float(self.rec[first, 0])
