@@ -27,6 +27,20 @@ def read_config(source, key: str, package: str, builtins) -> "tuple[str, str] | 
     return None
 
 
+def file_mode(full: int = 0o666) -> int:
+    """``full`` masked by the process's umask: the mode ``open``/``mkdir`` give a new file/folder."""
+    try:
+        with open("/proc/self/status") as fh:  # read without changing it (os.umask sets it)
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return full & ~int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return full & ~mask
+
+
 def atomic_write(path, writer, suffix=".part"):
     """Call ``writer(tmp_path)`` on a hidden temporary file beside ``path``, then rename it into place.
 
@@ -37,7 +51,7 @@ def atomic_write(path, writer, suffix=".part"):
     os.close(fd)
     try:
         writer(tmp)
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, file_mode())  # mkstemp makes it 0600
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -1,41 +1,54 @@
-"""Result folders: checked before anything runs, filled in a hidden temporary folder, moved into place.
-
-Rules (``dobtsmc simulate`` / ``reproduce``):
+"""The one output-folder rule of every command that writes (simulate, reproduce, export, sweep, tune).
 
 * ``--out`` must name a folder: not ``""``, not a file, not under a file, not on a virtual
-  file system (``/proc``, ``/sys``, ``/dev``), writable.  Checked (and a temporary folder
-  created beside it) before the simulation starts.
-* A new or empty folder is filled.  A non-empty one is refused unless ``overwrite``; then it
-  is replaced as a whole (no stale file of an earlier run stays; one atomic swap on Linux,
-  ``renameat2(RENAME_EXCHANGE)``, else two renames), but only if it holds
-  nothing except what dobtsmc wrote there (listed in its ``.dobtsmc.json`` manifest, or,
-  for folders of earlier versions, the usual output file names).  Anything else in it
-  (a user's file, a folder where an output file would go) refuses the overwrite: existing
-  data is never deleted.
-* Everything is written into ``.dobtsmc-<pid>-<random>`` beside the target and renamed
-  into place on success; on any failure it is removed.  Such folders whose process is
-  gone (e.g. killed by SIGKILL) are removed when the next run starts there.
+  file system (``/proc``, ``/sys``, ``/dev``), writable, and **not a symbolic link** (a link
+  is refused, never followed or replaced: name its target instead; links higher up the
+  path are followed as usual).  All of this is checked before anything runs.
+* ``--out`` must be new or empty, or a folder the **same command** wrote before, known by
+  the manifest ``.dobtsmc.json`` it keeps there (``{"written_by": "dobtsmc", "command": ...,
+  "files": {path: {size, sha256}}, "dirs": [...]}``).  A non-empty folder without it (a
+  user's folder), or with another command's, is refused -- with ``--overwrite`` and
+  ``--resume`` too.
+* ``--overwrite`` (simulate, reproduce, export) replaces such a folder as a whole, only if
+  it holds nothing but what the command wrote: any other file or folder anywhere in it, a
+  changed file, a link, refuses with one line naming it.  It never replaces the current
+  folder or one holding it.
+* ``--resume`` (sweep, tune: they are resume-only, their folders hold expensive runs, so
+  deleting one is left to the user) continues only a folder the same command started.
+* simulate, reproduce and export write into a temporary folder beside ``--out`` and move it
+  into place on success (into an existing empty folder entry by entry, so the folder
+  itself, its mode and a shell inside it stay); on failure it is removed.  A temporary
+  folder is known by its own marker file inside it (:data:`TMP_MARKER`: its path, host,
+  boot and owner process), never by its name or age, and removed by a later run only when
+  that marker says it is ours and its owner process is gone.
+* Folders and files get the user's umask (no 0700 folders); a sweep's ``.lock`` is removed
+  when the sweep ends.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import hashlib
 import json
 import os
-import re
 import shutil
+import socket
 import sys
 import tempfile
-import time
+from collections.abc import Iterator
 
+from ._io import atomic_write_text, file_mode
 from .errors import ConfigError
 
 MANIFEST = ".dobtsmc.json"
+TMP_MARKER = ".dobtsmc-temporary.json"
 TMP_PREFIX = ".dobtsmc-"
+LOCK_NAME = ".lock"
 VIRTUAL_FS = ("/proc", "/sys", "/dev")
-_LEGACY_NAMES = re.compile(r"^((tsmc|esosmc|dobtsmc)\.(csv|parquet|nc)|metrics\.json|scenario\.toml|comparison\.png)$")
-_TMP_RE = re.compile(r"^\.dobtsmc-(\d+)-")
-_STALE_UNOWNED_S = 3600.0  # an old-style temporary folder (no pid in its name) this old is stale
+REPLACEABLE = ("simulate", "reproduce", "export")  # --overwrite
+RESUMABLE = ("sweep", "tune")  # --resume
+_LEGACY = "simulate or reproduce"  # a manifest of dobtsmc <= 20a8ae1 (top-level entries, no command)
 
 
 def _fail(out, why):
@@ -54,14 +67,17 @@ def _anchor(path):
 
 
 def check_path(out: "str | os.PathLike") -> str:
-    """Checks every result folder passes (simulate, reproduce, sweep); returns the absolute path.
+    """The checks every result folder passes; returns the absolute path.
 
-    Refused: ``""``, a file, a path under a file, a virtual file system, an unwritable place.
+    Refused: ``""``, a file, a symbolic link, a path under a file, a virtual file system,
+    an unwritable place.
     """
     if not isinstance(out, (str, os.PathLike)) or not os.fspath(out).strip():
         _fail(out, "must name a folder (an empty name would write into the current folder)")
     shown = os.fspath(out)
     path = os.path.abspath(shown)
+    if os.path.islink(path):
+        _fail(shown, f"is a symbolic link (to {os.readlink(path)}); name the folder itself, links are not followed")
     real = os.path.realpath(path)
     for v in VIRTUAL_FS:
         if real == v or real.startswith(v + os.sep):
@@ -76,48 +92,321 @@ def check_path(out: "str | os.PathLike") -> str:
     return path
 
 
-def check_target(out: "str | os.PathLike", *, overwrite: bool = False) -> str:
-    """Check ``out`` before anything runs; returns its absolute path.  Raises ConfigError."""
+def read_manifest(folder: str) -> "dict | None":
+    """The manifest of ``folder`` (``None``: none, unreadable, or not dobtsmc's)."""
+    full = os.path.join(folder, MANIFEST)
+    if os.path.islink(full) or not os.path.isfile(full):
+        return None
+    try:
+        with open(full, encoding="utf-8") as fh:
+            man = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return man if isinstance(man, dict) and man.get("written_by") == "dobtsmc" else None
+
+
+def written_by(folder: str) -> "str | None":
+    """Which command wrote ``folder`` (by its manifest); ``None`` if none did."""
+    man = read_manifest(folder)
+    if man is None:
+        return None
+    return man.get("command") if isinstance(man.get("command"), str) else _LEGACY
+
+
+def _listing(entries):
+    more = f" and {len(entries) - 3} more" if len(entries) > 3 else ""
+    return ", ".join(entries[:3]) + more
+
+
+def check_target(out: "str | os.PathLike", command: str, *, overwrite: bool = False, resume: bool = False) -> str:
+    """Check ``out`` for ``command`` before anything runs (the rule of this module); returns its
+    absolute path.  Raises :class:`ConfigError` (one line) if the rule refuses it."""
     path = check_path(out)
     shown = os.fspath(out)
-    if os.path.isdir(path):
-        entries = sorted(os.listdir(path))
-        if entries and not overwrite:
-            more = f" and {len(entries) - 3} more" if len(entries) > 3 else ""
-            _fail(
-                shown,
-                f"is not empty (holds {', '.join(entries[:3])}{more}); use --overwrite to replace "
-                "a previous result folder, or choose another --out",
-            )
-        if entries:
-            foreign = _foreign_entries(path, entries)
-            if foreign:
-                _fail(
-                    shown,
-                    f"holds {', '.join(foreign[:3])}, which dobtsmc did not write there; --overwrite "
-                    "replaces only a previous result folder -- move it away yourself",
-                )
-    return path
+    entries = sorted(os.listdir(path)) if os.path.isdir(path) else []
+    if not entries:
+        return path
+    who = written_by(path)
+    if who is None:
+        _fail(
+            shown,
+            f"is not empty (holds {_listing(entries)}) and is no earlier result of dobtsmc {command} "
+            f"(it has no {MANIFEST}), so neither --overwrite nor --resume may touch it; choose another --out",
+        )
+    if who != command and not (who == _LEGACY and command in _LEGACY.split(" or ")):
+        _fail(shown, f"holds a result of dobtsmc {who}, not of dobtsmc {command}; choose another --out")
+    if resume and command in RESUMABLE:
+        return path
+    if overwrite and command in REPLACEABLE:
+        _check_replaceable(path, shown)
+        return path
+    how = "continue it with --resume" if command in RESUMABLE else "use --overwrite to replace it"
+    _fail(shown, f"is not empty: it holds an earlier result of dobtsmc {command}; {how}, or choose another --out")
 
 
-def _foreign_entries(path, entries):
-    """Entries of ``path`` that are not outputs of an earlier dobtsmc run (by manifest or name)."""
-    listed = {}
-    try:
-        with open(os.path.join(path, MANIFEST)) as fh:
-            listed = json.load(fh).get("entries", {})
-    except (OSError, ValueError, AttributeError):
-        listed = {}
+def _check_replaceable(path, shown):
+    foreign = foreign_entries(path)
+    if foreign:
+        _fail(
+            shown,
+            f"holds {_listing(foreign)}, which dobtsmc did not write there (or changed since); --overwrite "
+            "replaces only an unchanged previous result folder -- move it away yourself",
+        )
+    cwd = os.path.realpath(os.getcwd())
+    real = os.path.realpath(path)
+    if cwd == real or cwd.startswith(real + os.sep):
+        _fail(shown, "is the current folder or holds it; --overwrite cannot replace it: run from elsewhere")
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def foreign_entries(folder: str) -> list:
+    """What in ``folder`` (at any depth) its manifest does not list as written by dobtsmc, or lists
+    with other contents: a user's file or folder, a changed file, a link (``name/`` for a folder)."""
+    man = read_manifest(folder) or {}
+    if "files" not in man:  # an earlier version's manifest: top-level files only
+        old = man.get("entries", {}) if isinstance(man.get("entries"), dict) else {}
+        man = {"files": {n: None for n, kind in old.items() if kind == "file"}, "dirs": []}
+    files, dirs = man.get("files") or {}, set(man.get("dirs") or [])
     foreign = []
-    for name in entries:
-        full = os.path.join(path, name)
-        kind = "dir" if os.path.isdir(full) and not os.path.islink(full) else "file"
-        if name == MANIFEST:
-            continue
-        if listed.get(name) == kind or (not listed and kind == "file" and _LEGACY_NAMES.match(name)):
-            continue
-        foreign.append(name + ("/" if kind == "dir" else ""))
-    return foreign
+    for root, subdirs, names in os.walk(folder):
+        rel = os.path.relpath(root, folder)
+        for d in list(subdirs):
+            r = os.path.normpath(os.path.join(rel, d))
+            if os.path.islink(os.path.join(root, d)) or r not in dirs:
+                foreign.append(r + ("" if os.path.islink(os.path.join(root, d)) else "/"))
+                subdirs.remove(d)
+        for n in names:
+            r, full = os.path.normpath(os.path.join(rel, n)), os.path.join(root, n)
+            if r == MANIFEST:
+                continue
+            want = files.get(r, False) if isinstance(files, dict) else False
+            if want is False or os.path.islink(full) or not os.path.isfile(full):
+                foreign.append(r)
+            elif want is not None and (
+                os.path.getsize(full) != want.get("size") or _sha256(full) != want.get("sha256")
+            ):
+                foreign.append(r)
+    return sorted(foreign)
+
+
+def write_manifest(folder: str, command: str, *, listed: bool = True) -> None:
+    """Write ``folder``'s manifest: ``command`` and (``listed``) every file in it with its size and
+    SHA-256 (the temporary marker and the manifest itself left out)."""
+    files, dirs = {}, []
+    if listed:
+        for root, subdirs, names in os.walk(folder):
+            rel = os.path.relpath(root, folder)
+            dirs += [os.path.normpath(os.path.join(rel, d)) for d in subdirs]
+            for n in names:
+                r = os.path.normpath(os.path.join(rel, n))
+                if r not in (MANIFEST, TMP_MARKER):
+                    full = os.path.join(root, n)
+                    files[r] = {"size": os.path.getsize(full), "sha256": _sha256(full)}
+    from . import __version__
+
+    man = {"written_by": "dobtsmc", "command": command, "version": __version__}
+    if listed:
+        man.update(files=files, dirs=sorted(dirs))
+    atomic_write_text(os.path.join(folder, MANIFEST), json.dumps(man, indent=1, sort_keys=True) + "\n")
+
+
+# ----------------------------------------------------------------------------- temporary folders
+def _boot_id():
+    try:
+        with open("/proc/sys/kernel/random/boot_id") as fh:
+            return fh.read().strip()
+    except OSError:
+        return None
+
+
+def _start_time(pid):
+    """The start time of process ``pid`` (clock ticks since boot; ``None`` where unknown)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return int(fh.read().rsplit(")", 1)[1].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _owner_gone(marker):
+    """The process that made a temporary folder has ended (on this machine, since this boot)."""
+    pid = marker.get("pid")
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    if marker.get("boot") is not None and _boot_id() is not None and marker["boot"] != _boot_id():
+        return True  # rebooted since: every process of then has ended
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        pass
+    start = _start_time(pid)
+    return start is not None and marker.get("start") is not None and start != marker["start"]  # pid reused
+
+
+def make_temporary(anchor: str, command: str) -> str:
+    """A new temporary folder in ``anchor`` (the user's umask), with its marker inside."""
+    tmp = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{command}-", dir=anchor)
+    os.chmod(tmp, file_mode(0o777))  # mkdtemp makes it 0700
+    marker = {
+        "dobtsmc": "temporary",
+        "command": command,
+        "path": os.path.realpath(tmp),
+        "host": socket.gethostname(),
+        "boot": _boot_id(),
+        "pid": os.getpid(),
+        "start": _start_time(os.getpid()),
+    }
+    with open(os.path.join(tmp, TMP_MARKER), "w") as fh:
+        json.dump(marker, fh)
+    return tmp
+
+
+def _stale_marker(full):
+    marker_path = os.path.join(full, TMP_MARKER)
+    if os.path.islink(full) or os.path.islink(marker_path) or not os.path.isfile(marker_path):
+        return False
+    try:
+        with open(marker_path, encoding="utf-8") as fh:
+            m = json.load(fh)
+    except (OSError, ValueError):
+        return False
+    if not isinstance(m, dict) or m.get("dobtsmc") != "temporary":
+        return False
+    ours = m.get("path") == os.path.realpath(full) and m.get("host") == socket.gethostname()
+    return ours and _owner_gone(m)
+
+
+def clean_stale(folder: str) -> list:
+    """Remove the temporary folders in ``folder`` whose marker says they are dobtsmc's, made
+    right there on this machine, by a process that has ended (e.g. killed by SIGKILL)."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return []
+    removed = []
+    for name in sorted(names):
+        full = os.path.join(folder, name)
+        if os.path.isdir(full) and _stale_marker(full):
+            shutil.rmtree(full, ignore_errors=True)
+            removed.append(full)
+    return removed
+
+
+# ----------------------------------------------------------------------------- simulate, reproduce, export
+class OutputFolder:
+    """Write into a temporary folder beside ``out``; move it into place only on success.
+
+    Parameters
+    ----------
+    out : path
+        The result folder (see the module docstring for what is refused).
+    command : str
+        The command writing it (``"simulate"``, ``"reproduce"``, ``"export"``), kept in its manifest.
+    overwrite : bool
+        Replace an unchanged previous result folder of ``command`` as a whole.
+
+    Nothing half-written is left behind if anything fails; :meth:`commit` raises
+    :class:`~dobtsmc.ConfigError` (one line) if the folder cannot be put in place.
+    """
+
+    def __init__(self, out: "str | os.PathLike", command: str, *, overwrite: bool = False) -> None:
+        self.shown = os.fspath(out) if isinstance(out, (str, os.PathLike)) else out
+        self.command = command
+        self.out = check_target(out, command, overwrite=overwrite)
+        self.overwrite = overwrite
+        self.anchor = _anchor(os.path.dirname(self.out))
+        self.cleaned = clean_stale(self.anchor)
+        try:
+            self.tmp = make_temporary(self.anchor, command)
+        except OSError as exc:
+            _fail(self.shown, f"cannot be written ({exc.strerror or exc})")
+
+    def path(self, name: str) -> str:
+        return os.path.join(self.tmp, name)
+
+    def files(self) -> list:
+        """``[(name, bytes)]`` of what is in the folder (top level; folders summed)."""
+        out = []
+        for name in sorted(os.listdir(self.tmp)):
+            full = os.path.join(self.tmp, name)
+            if name in (TMP_MARKER, MANIFEST):
+                continue
+            size = (
+                os.path.getsize(full)
+                if not os.path.isdir(full)
+                else sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(full) for f in fs)
+            )
+            out.append((name, size))
+        return out
+
+    def commit(self) -> None:
+        """Move the finished folder into place (replacing an allowed previous one)."""
+        try:
+            write_manifest(self.tmp, self.command)
+            check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
+            os.makedirs(os.path.dirname(self.out), exist_ok=True)
+            os.unlink(self.path(TMP_MARKER))  # from here on it is the result, no temporary
+            if not os.path.isdir(self.out):
+                _move(self.tmp, self.out)
+            elif not os.listdir(self.out):
+                _fill(self.tmp, self.out)
+            else:
+                _replace(self.tmp, self.out, self.command)
+        except ConfigError:
+            self.discard()
+            raise
+        except OSError as exc:
+            self.discard()
+            _fail(self.shown, f"could not be written ({exc.strerror or exc}); nothing was written")
+
+    def discard(self) -> None:
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, et, ev, tb):
+        if et is None:
+            self.commit()
+            return False
+        self.discard()
+        if isinstance(ev, OSError):  # a full disk, a vanished folder: one line, nothing half-written
+            _fail(self.shown, f"could not be written ({ev.strerror or ev}); nothing was written")
+        return False
+
+
+def _move(src, dst):
+    try:
+        os.rename(src, dst)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            raise
+        shutil.copytree(src, dst, symlinks=True)
+        shutil.rmtree(src, ignore_errors=True)
+
+
+def _fill(tmp, out):
+    """Move ``tmp``'s entries into the empty folder ``out`` (the manifest last); all moved back on failure."""
+    names = sorted(os.listdir(tmp), key=lambda n: (n == MANIFEST, n))
+    moved = []
+    try:
+        for name in names:
+            os.rename(os.path.join(tmp, name), os.path.join(out, name))
+            moved.append(name)
+    except OSError:
+        for name in moved:
+            os.rename(os.path.join(out, name), os.path.join(tmp, name))
+        raise
+    os.rmdir(tmp)
 
 
 def _exchange(a, b):
@@ -136,138 +425,75 @@ def _exchange(a, b):
     return rc == 0
 
 
-def _pid_alive(pid):
+def _replace(tmp, out, command):
+    """Replace the (checked) previous result folder ``out`` by ``tmp`` as a whole."""
+    if _exchange(tmp, out):  # one atomic swap: the new folder in, the old one out (now at ``tmp``)
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
+    old = make_temporary(os.path.dirname(out), command)
+    os.replace(out, os.path.join(old, "previous"))
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def clean_stale(folder: str) -> list:
-    """Remove ``.dobtsmc-*`` temporary folders in ``folder`` left by runs that no longer exist."""
-    try:
-        names = os.listdir(folder)
+        _move(tmp, out)
     except OSError:
-        return []
-    removed = []
-    now = time.time()
-    for name in names:
-        full = os.path.join(folder, name)
-        if not name.startswith(TMP_PREFIX) or not os.path.isdir(full) or os.path.islink(full):
-            continue
-        m = _TMP_RE.match(name)
-        try:
-            stale = (not _pid_alive(int(m.group(1)))) if m else now - os.path.getmtime(full) > _STALE_UNOWNED_S
-        except OSError:
-            continue
-        if stale:
-            shutil.rmtree(full, ignore_errors=True)
-            removed.append(full)
-    return removed
+        os.replace(os.path.join(old, "previous"), out)  # put the previous folder back
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
-class OutputFolder:
-    """Write into a hidden temporary folder; move into place only on success.
+# ----------------------------------------------------------------------------- sweep, tune
+def open_store(out: "str | os.PathLike", command: str, *, resume: bool = False) -> tuple:
+    """Check (:func:`check_target`) and open the resumable folder of ``command`` (``"sweep"``,
+    ``"tune"``), written in place; returns ``(path, created)``.
 
-    Parameters
-    ----------
-    out : path
-        The result folder (see the module docstring for what is refused).
-    overwrite : bool
-        Replace a non-empty previous result folder as a whole.
-
-    Nothing half-written is left behind if anything fails; :meth:`commit` raises
-    :class:`~dobtsmc.ConfigError` (one line) if the folder cannot be put in place.
+    A new or empty folder gets the manifest that marks it as ``command``'s; a folder holding
+    it is continued with ``resume`` only.  Raises :class:`ConfigError` (one line).
     """
+    path = check_target(out, command, resume=resume)
+    created = not os.path.lexists(path)
+    try:
+        os.makedirs(path, exist_ok=True)
+        if written_by(path) is None:
+            write_manifest(path, command, listed=False)
+    except OSError as exc:
+        _fail(os.fspath(out), f"cannot be written ({exc.strerror or exc})")
+    return path, created
 
-    def __init__(self, out: "str | os.PathLike", *, overwrite: bool = False) -> None:
-        self.shown = os.fspath(out) if isinstance(out, (str, os.PathLike)) else out
-        self.out = check_target(out, overwrite=overwrite)
-        self.overwrite = overwrite
-        self.anchor = _anchor(os.path.dirname(self.out))
-        self.cleaned = clean_stale(self.anchor)
+
+@contextlib.contextmanager
+def store_lock(folder: str, what: str = "sweep") -> Iterator[None]:
+    """An exclusive lock on ``folder/.lock`` while the block runs (released when the process ends,
+    even by SIGKILL); the file is removed when the block ends.  A second ``what`` of the same
+    folder is refused (one line) while one runs."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        yield
+        return
+    path = os.path.join(folder, LOCK_NAME)
+    for _ in range(5):
+        fh = open(path, "a+")
         try:
-            self.tmp = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-", dir=self.anchor)
-        except OSError as exc:
-            _fail(self.shown, f"cannot be written ({exc.strerror or exc})")
-
-    def path(self, name: str) -> str:
-        return os.path.join(self.tmp, name)
-
-    def files(self) -> list:
-        """``[(name, bytes)]`` of what is in the folder (top level; folders summed)."""
-        out = []
-        for name in sorted(os.listdir(self.tmp)):
-            full = os.path.join(self.tmp, name)
-            size = (
-                os.path.getsize(full)
-                if not os.path.isdir(full)
-                else sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(full) for f in fs)
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            owner = fh.read().strip() or "?"
+            fh.close()
+            _fail(
+                folder, f"is in use by another {what} (process {owner}); wait for it to finish or choose another --out"
             )
-            out.append((name, size))
-        return out
-
-    def _write_manifest(self):
-        entries = {n: ("dir" if os.path.isdir(self.path(n)) else "file") for n in os.listdir(self.tmp)}
-        with open(self.path(MANIFEST), "w") as fh:
-            json.dump({"written_by": "dobtsmc", "entries": entries}, fh, indent=1)
-
-    def commit(self) -> None:
-        """Move the finished folder into place (replacing an allowed previous one)."""
-        try:
-            self._write_manifest()
-            os.makedirs(os.path.dirname(self.out), exist_ok=True)
-            old = None
-            if os.path.isdir(self.out):
-                if os.listdir(self.out):
-                    check_target(self.shown, overwrite=self.overwrite)  # filled meanwhile?
-                    os.chmod(self.tmp, 0o755)
-                    if _exchange(self.tmp, self.out):  # one atomic swap: the new folder in, the old one out
-                        shutil.rmtree(self.tmp, ignore_errors=True)
-                        return
-                    old = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{os.getpid()}-old-", dir=os.path.dirname(self.out))
-                    os.replace(self.out, os.path.join(old, "previous"))
-                else:
-                    os.rmdir(self.out)
-            try:
-                self._move_into_place()
-            except OSError:
-                if old is not None:  # put the previous folder back
-                    os.replace(os.path.join(old, "previous"), self.out)
-                raise
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
-        except ConfigError:
-            self.discard()
-            raise
-        except OSError as exc:
-            self.discard()
-            _fail(self.shown, f"could not be written ({exc.strerror or exc}); nothing was written")
-
-    def _move_into_place(self):
-        os.chmod(self.tmp, 0o755)  # mkdtemp made it private
-        try:
-            os.rename(self.tmp, self.out)
-        except OSError as exc:
-            if exc.errno != errno.EXDEV:
-                raise
-            shutil.copytree(self.tmp, self.out)
-            shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def discard(self) -> None:
-        shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, et, ev, tb):
-        if et is None:
-            self.commit()
-            return False
-        self.discard()
-        if isinstance(ev, OSError):  # a full disk, a vanished folder: one line, nothing half-written
-            _fail(self.shown, f"could not be written ({ev.strerror or ev}); nothing was written")
-        return False
+        with contextlib.suppress(OSError):
+            if os.path.samestat(os.fstat(fh.fileno()), os.stat(path)):
+                break
+        fh.close()  # the lock file was removed by a run that just ended: take the new one
+    else:  # pragma: no cover - five runs ending in a row
+        _fail(folder, f"is in use by another {what}; try again")
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)  # still locked: nobody else holds this file
+        fh.close()

@@ -283,7 +283,7 @@ def simulate_to_folder(
         threading.Thread(target=_preload_parquet, daemon=True).start()
     plotter = None
     try:
-        with OutputFolder(out, overwrite=overwrite) as folder:  # checked (and reserved) before simulating
+        with OutputFolder(out, "simulate", overwrite=overwrite) as folder:  # checked (and reserved) before simulating
             if plots:  # matplotlib is imported (and the figure drawn) in a helper process, on another core
                 from .plotting import PlotProcess
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
+from ..outdir import open_store
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, load_recipe
 
@@ -247,15 +248,8 @@ class TuneResult:
 
 
 def _prepare_out(recipe, out, resume):
-    out = os.path.abspath(os.fspath(out))
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise ConfigError("--out", out, "is a file, not a folder")
-    rpath, db = os.path.join(out, "recipe.toml"), os.path.join(out, "tune.db")
-    exists = os.path.isfile(rpath) or os.path.isfile(db)
-    if exists and not resume:
-        raise ConfigError(
-            "--out", out, "already holds a tuning (tune.db); continue it with --resume or choose another folder"
-        )
+    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+    rpath = os.path.join(out, "recipe.toml")
     import tomli_w
 
     mine = recipe.to_dict()
@@ -289,7 +283,9 @@ def run_tune(
     recipe : Recipe, str, path or dict
         See :mod:`dobtsmc.analysis.tune_recipe`.
     out : path
-        ``tune.db`` (Optuna SQLite), ``recipe.toml``, ``base/`` and ``trials/trial-NNNNN/``
+        New or empty, or with ``resume`` a tuning folder (the rule of :mod:`dobtsmc.outdir`:
+        a user's or another command's folder is refused; never overwritten, only resumed).
+        It gets ``.dobtsmc.json``, ``tune.db`` (Optuna SQLite), ``recipe.toml``, ``base/`` and ``trials/trial-NNNNN/``
         (each a study folder), ``trials.parquet``, ``best.toml``, ``history.png``,
         ``importance.png``, ``report.md``.
     workers, dask

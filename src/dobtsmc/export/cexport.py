@@ -19,14 +19,13 @@ propagates into ``u`` (and the state): the caller checks ``isfinite(u)``.
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 
 import numpy as np
 
 from .. import __version__
 from ..controllers.discrete import DiscreteController
 from ..errors import ConfigError
+from ..outdir import OutputFolder
 from ..sim.engine import make_noise, simulate
 from .cgen import TranslationError, Translator
 from .program import Program
@@ -119,48 +118,19 @@ def export_controller(
 ) -> list:
     """Write the C export of one controller into ``out``; returns the file names written.
 
-    Nothing is written unless everything succeeds; an existing non-empty ``out`` is
-    refused unless ``overwrite`` (then it is replaced whole).
+    ``out`` follows :mod:`dobtsmc.outdir`: new or empty, or (with ``overwrite``) an unchanged
+    earlier export, replaced whole; nothing is written unless everything succeeds.
     """
     h, c = translate(scenario, controller, prefix, precision)
-    out, tmp = _reserve(out, overwrite)
-    try:
-        written = _write_sources(tmp, scenario, controller, prefix, h, c, samples)
+    with OutputFolder(out, "export", overwrite=overwrite) as folder:  # the rule of dobtsmc.outdir
+        written = _write_sources(folder.tmp, scenario, controller, prefix, h, c, samples)
         if fmu:
             from .fmu import build_fmu
 
             desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
             names = list(scenario.plant.state_names)
-            written.append(os.path.basename(build_fmu(tmp, prefix, names, scenario.dt, desc)))
-        if os.path.isdir(out):
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            written.append(os.path.basename(build_fmu(folder.tmp, prefix, names, scenario.dt, desc)))
     return written
-
-
-def _reserve(out: str, overwrite: bool) -> tuple:
-    """The absolute ``out`` (checked: a new or empty folder, or any folder with ``overwrite``) and a
-    temporary folder beside it, where everything is written before it replaces ``out`` at once."""
-    out = os.path.abspath(out or "")
-    if not os.path.basename(out):
-        raise ConfigError("--out", out, "must name a folder")
-    if os.path.exists(out) and (not os.path.isdir(out) or (os.listdir(out) and not overwrite)):
-        raise ConfigError(
-            "--out",
-            out,
-            "exists and is not an empty folder (use --overwrite to replace it)"
-            if os.path.isdir(out)
-            else "exists and is not a folder",
-        )
-    parent = os.path.dirname(out)
-    try:
-        os.makedirs(parent, exist_ok=True)
-        return out, tempfile.mkdtemp(prefix=".dobtsmc-export-", dir=parent)
-    except OSError as exc:
-        raise ConfigError("--out", out, f"cannot be written ({exc.strerror})") from None
 
 
 def _write_sources(tmp: str, scenario, controller: str, prefix: str, h: str, c: str, samples: int) -> list:

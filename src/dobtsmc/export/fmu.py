@@ -53,6 +53,7 @@ import tempfile
 import zipfile
 from xml.sax.saxutils import escape, quoteattr
 
+from .._io import atomic_write
 from ..errors import ConfigError
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -188,14 +189,15 @@ def wrapper_source(prefix: str, guid: str, ts: float) -> str:
 
 
 def _write_zip(path: str, members: dict[str, bytes]) -> None:
-    tmp = path + ".part"
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name in sorted(members):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-            zf.writestr(info, members[name])
-    os.replace(tmp, path)
+    def write(tmp):
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            for name in sorted(members):
+                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                zf.writestr(info, members[name])
+
+    atomic_write(path, write)  # a hidden temporary of its own beside it, the user's umask
 
 
 def build_fmu(

@@ -14,7 +14,6 @@ import numpy as np
 
 from ..analysis.study import load_study, run_study
 from ..errors import ConfigError, SimulationDiverged
-from ..outdir import OutputFolder
 from ..scenario import load_scenario
 from ..sim.engine import simulate
 from .claims import Claim, paper_claim, verdict
@@ -37,7 +36,7 @@ def fig6_claim(out_dir, workers=None, progress=True) -> dict:
     Parameters
     ----------
     out_dir : path
-        Existing folder; ``fig6/`` inside it is replaced.
+        Existing folder; ``fig6/`` inside it must be new (a sweep folder, see :mod:`dobtsmc.outdir`).
     workers : int or callable, optional
         As for :func:`~dobtsmc.analysis.study.run_study` (default: all cores).
     progress : bool
@@ -54,8 +53,7 @@ def fig6_claim(out_dir, workers=None, progress=True) -> dict:
     study = load_study("fig6")
     axis = study.grid[0]
     Ls = [float(v) for v in axis.values]
-    with OutputFolder(os.path.join(out_dir, "fig6")) as folder:
-        res = run_study(study, folder.tmp, workers=workers, progress=progress)
+    res = run_study(study, os.path.join(out_dir, "fig6"), workers=workers, progress=progress)
     cols = res.table.to_pydict()
     ok = [s == "ok" for s in cols["status"]]
     n_failed = len(ok) - sum(ok)

@@ -71,7 +71,7 @@ def reproduce(
     prog = progress if progress is not None else Progress(stream=None)
     prog.total = (8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1
     sections = {}
-    with OutputFolder(out, overwrite=overwrite) as folder:
+    with OutputFolder(out, "reproduce", overwrite=overwrite) as folder:
         for part in parts:
             sub = folder.path(part)
             os.makedirs(sub, exist_ok=True)

@@ -62,7 +62,8 @@ from .model import (
     Study,
 )
 from .run import SweepProgress, SweepResult, TqdmProgress, auto_chunk, run_study
-from .storage import LOCK_NAME, table_schema
+from ...outdir import LOCK_NAME
+from .storage import table_schema
 from .summary import summarize, summary_markdown, write_summary
 from .worker import run_chunk, run_one, write_series
 

@@ -14,11 +14,11 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ...outdir import check_path
+from ...outdir import open_store, store_lock
 from . import executors
 from .loading import load_study
 from .model import MAX_CHUNK, Study
-from .storage import combine, folder_lock, has_parts, prepare_folder, table_schema, write_parquet
+from .storage import combine, has_parts, prepare_folder, table_schema, write_parquet
 from .summary import summarize, write_summary
 from .worker import write_series
 
@@ -135,7 +135,9 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     study : Study, dict, str or path
         A :class:`Study` or anything :func:`load_study` takes.
     out : path
-        Output folder: ``study.toml`` (written before the first run), ``parts/`` (one
+        Output folder, new or empty, or with ``resume`` a sweep folder (the rule of
+        :mod:`dobtsmc.outdir`: a user's or another command's folder is refused; a sweep
+        folder is never overwritten, only resumed).  It gets ``.dobtsmc.json``, ``study.toml`` (written before the first run), ``parts/`` (one
         Parquet file per finished chunk, written atomically), ``results.parquet`` (all
         rows), ``summary.csv``, ``summary.md``, ``dist_<metric>.png``, ``vs_<param>.png``
         and, with ``save_series = true``, ``series/run<index>-<controller>.csv``.
@@ -146,7 +148,8 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     dask : {None, "local", "tcp://host:port"}
         Run on a Dask LocalCluster on 127.0.0.1, or on a running scheduler.
     resume : bool
-        Continue a sweep in ``out``: runs found in ``out/parts`` are kept, only the
+        Continue a sweep in ``out`` (one that ``run_study`` started: its ``.dobtsmc.json``
+        says so; a new or empty ``out`` starts afresh): runs found in ``out/parts`` are kept, only the
         missing run indices are computed (each exactly once).
     progress : bool or SweepProgress
         ``True``: a tqdm progress bar (rate and ETA) on stderr; ``False``: none; or a
@@ -160,11 +163,9 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
     mapper, n_workers = executors.check_executor(workers, dask)
-    out = check_path(out)
-    created = not os.path.exists(out)
-    os.makedirs(out, exist_ok=True)
+    out, created = open_store(out, "sweep", resume=resume)  # the rule of dobtsmc.outdir; marks a new folder
     with contextlib.ExitStack() as lock:
-        lock.enter_context(folder_lock(out))  # refused (another sweep runs here): nothing to clean up
+        lock.enter_context(store_lock(out, "sweep"))  # refused (another sweep runs here): nothing to clean up
         try:
             return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
         except BaseException:

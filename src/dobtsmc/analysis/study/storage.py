@@ -1,10 +1,9 @@
-"""Storage and resume: the result table's schema, Parquet part files, the folder lock and
-``study.toml`` (which a ``--resume`` checks the study against)."""
+"""Storage and resume: the result table's schema, Parquet part files and ``study.toml`` (which
+a ``--resume`` checks the study against).  The folder itself (which one may be used, its
+manifest, its ``.lock``) follows :mod:`dobtsmc.outdir`."""
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from typing import TYPE_CHECKING
 import os
 import tomllib
@@ -19,8 +18,6 @@ from .model import Study
 
 if TYPE_CHECKING:
     import pyarrow
-
-LOCK_NAME = ".lock"
 
 
 def table_schema(study: Study) -> "pyarrow.Schema":
@@ -66,7 +63,7 @@ def read_parts(parts_dir: str, schema) -> list:
         return tables
     for name in sorted(os.listdir(parts_dir)):
         path = os.path.join(parts_dir, name)
-        if name.startswith("."):  # an unfinished temporary of a killed sweep
+        if name.startswith(".") and name.endswith(".tmp"):  # write_parquet's unfinished temporary (killed sweep)
             os.unlink(path)
             continue
         if not name.endswith(".parquet"):
@@ -111,36 +108,6 @@ def combine(tables: list, schema, controllers, warn=None) -> "pyarrow.Table":
     return t
 
 
-@contextlib.contextmanager
-def folder_lock(out: str) -> Iterator[None]:
-    """An exclusive lock on ``out/.lock`` while the block runs (released when the process ends,
-    even by SIGKILL): a second sweep or ``--resume`` of the same folder is refused while one runs.
-
-    The lock is taken on entering; a refusal raises before the block runs.
-    """
-    with open(os.path.join(out, LOCK_NAME), "a+") as fh:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX: no lock
-            yield
-            return
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.seek(0)
-            owner = fh.read().strip() or "?"
-            raise ConfigError(
-                "--out",
-                out,
-                f"is in use by another sweep (process {owner}); wait for it to finish or choose another --out",
-            ) from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(str(os.getpid()))
-        fh.flush()
-        yield
-
-
 def has_parts(parts_dir: str) -> bool:
     """``parts_dir`` holds at least one finished part file."""
     return os.path.isdir(parts_dir) and any(n.endswith(".parquet") for n in os.listdir(parts_dir))
@@ -163,7 +130,7 @@ def _saved_study(study_path):
 
 
 def prepare_folder(study: Study, out: str, resume: bool, text: str) -> tuple:
-    """Check ``out`` against the study (new sweep or --resume); write study.toml.
+    """Check ``out`` (already opened by :func:`dobtsmc.outdir.open_store`) against the study; write study.toml.
 
     Returns ``(parts_dir, finished part tables)``.
     """
@@ -171,12 +138,6 @@ def prepare_folder(study: Study, out: str, resume: bool, text: str) -> tuple:
     study_path = os.path.join(out, "study.toml")
     existing = os.path.isfile(study_path)
     parts = has_parts(parts_dir)
-    if (existing or parts) and not resume:
-        raise ConfigError(
-            "--out",
-            out,
-            "already holds a sweep (study.toml, parts/); continue it with --resume or choose another folder",
-        )
     if parts and not existing:
         raise ConfigError("--resume", out, "has parts/ but no study.toml to check them against; use another --out")
     if existing:
