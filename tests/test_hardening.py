@@ -259,7 +259,8 @@ def tiny_sweep(tmp_path, *extra):
 def test_sweep_folder_lock_refuses_a_second_sweep(tmp_path):
     import fcntl
 
-    (tmp_path / "sw").mkdir()
+    rc, out, err = tiny_sweep(tmp_path)  # a sweep folder (its manifest says so; a user's folder is refused)
+    assert rc == 0, err
     with open(tmp_path / "sw" / ".lock", "w") as fh:
         fh.write("4242")
         fh.flush()

@@ -224,18 +224,23 @@ def test_full_disk_is_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch)
 
 
 def test_stale_temporaries_of_killed_runs_are_cleaned(tmp_path, capsys):
+    # issue 16: a temporary folder is known by its marker (not its name or age); see tests/test_outdir.py
+    from dobtsmc.outdir import TMP_MARKER, make_temporary
+
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait()  # a pid that no longer runs
-    dead = tmp_path / f".dobtsmc-{p.pid}-abc"
-    (dead / "sub").mkdir(parents=True)
-    old = tmp_path / ".dobtsmc-oldstyle"
-    old.mkdir()
-    os.utime(old, (time.time() - 2 * 86400,) * 2)
-    alive = tmp_path / f".dobtsmc-{os.getpid()}-running"  # a run still in progress: kept
-    alive.mkdir()
+    dead = make_temporary(str(tmp_path), "simulate")
+    os.makedirs(os.path.join(dead, "sub"))
+    with open(os.path.join(dead, TMP_MARKER)) as fh:
+        marker = json.load(fh)
+    with open(os.path.join(dead, TMP_MARKER), "w") as fh:
+        json.dump(dict(marker, pid=p.pid), fh)  # as a run killed by SIGKILL leaves it
+    unmarked = tmp_path / f".dobtsmc-{p.pid}-abc"  # named like one, but no marker: a user's, kept
+    unmarked.mkdir()
+    alive = make_temporary(str(tmp_path), "simulate")  # a run still in progress: kept
     rc, _, err = sim(tmp_path, capsys)
     assert rc == 0, err
-    assert not dead.exists() and not old.exists() and alive.exists()
+    assert not os.path.exists(dead) and unmarked.exists() and os.path.exists(alive)
 
 
 def test_written_scenario_is_portable(tmp_path, capsys):
