@@ -135,7 +135,9 @@ def stub_numerical(monkeypatch):
 
     monkeypatch.setattr(rep, "reproduce_numerical", section)
     real = rep.Progress
-    monkeypatch.setattr(rep, "Progress", lambda stream=None: real(stream=stream or sys.stderr))  # default bound at import
+    monkeypatch.setattr(
+        rep, "Progress", lambda stream=None: real(stream=stream or sys.stderr)
+    )  # default bound at import
 
 
 def reproduce(via, out, overwrite=False):
@@ -189,8 +191,8 @@ def test_case3_sweep_refuses_a_users_folder_and_a_simulate_folder(tmp_path, caps
     (tmp_path / "tiny-study.toml").write_text(TINY_STUDY)
     before = snapshot(tmp_path)
     for resume in (False, True):  # --resume must not start afresh over it either
-        refused(via, lambda: sweep(via, tmp_path, mine, resume), capsys, "summary.md", ".dobtsmc.json")
-        refused(via, lambda: sweep(via, tmp_path, tmp_path / "sim", resume), capsys, "dobtsmc simulate")
+        refused(via, lambda r=resume: sweep(via, tmp_path, mine, r), capsys, "summary.md", ".dobtsmc.json")
+        refused(via, lambda r=resume: sweep(via, tmp_path, tmp_path / "sim", r), capsys, "dobtsmc simulate")
     assert snapshot(tmp_path) == before
 
 
@@ -201,8 +203,8 @@ def test_case4_tune_refuses_a_users_folder_and_an_empty_out(tmp_path, capsys, mo
     monkeypatch.chdir(tmp_path)
     before = snapshot(tmp_path)
     for resume in (False, True):
-        refused(via, lambda: tune(via, mine, resume), capsys, "report.md")
-        refused(via, lambda: tune(via, "", resume), capsys, "must name a folder")
+        refused(via, lambda r=resume: tune(via, mine, r), capsys, "report.md")
+        refused(via, lambda r=resume: tune(via, "", r), capsys, "must name a folder")
     assert snapshot(tmp_path) == before  # nothing written into the current folder either
 
 

@@ -1,4 +1,6 @@
-"""Command line: a thin layer over the library.  Bad input -> one message, exit code 2."""
+"""Command line: a thin layer over the library.  Bad input -> one message, exit code 2.
+
+Every ``--out`` follows the one rule of :mod:`dobtsmc.outdir` (checked by the library call)."""
 
 from __future__ import annotations
 
@@ -54,7 +56,7 @@ def _add_simulate(sub) -> None:
     s.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace DIR if it holds a previous result (only what dobtsmc wrote there)",
+        help="replace DIR if it holds a previous simulate result and nothing else (see dobtsmc.outdir)",
     )
     s.add_argument(
         "--format",
@@ -75,7 +77,9 @@ def _add_reproduce(sub) -> None:
     r = sub.add_parser("reproduce", help="reproduce the paper's figures and claims")
     r.add_argument("study", choices=("numerical", "eha", "all"))
     r.add_argument("--out", default="reproduction", metavar="DIR")
-    r.add_argument("--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction")
+    r.add_argument(
+        "--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction and nothing else"
+    )
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
 
 
@@ -84,7 +88,7 @@ def _add_sweep(sub) -> None:
     w.add_argument("study", nargs="?", help="built-in study name (see --list) or a study TOML file")
     w.add_argument("--list", action="store_true", help="list the built-in studies and exit")
     w.add_argument("--show", action="store_true", help="print the study's TOML and exit")
-    w.add_argument("--out", default=None, metavar="DIR", help="output folder (required to run)")
+    w.add_argument("--out", default=None, metavar="DIR", help="output folder, new or empty (required to run)")
     w.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: all cores)")
     w.add_argument(
         "--dask",
@@ -92,7 +96,7 @@ def _add_sweep(sub) -> None:
         metavar="local|ADDRESS",
         help="run on a Dask LocalCluster ('local') or a scheduler at tcp://host:port",
     )
-    w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
+    w.add_argument("--resume", action="store_true", help="continue a sweep in DIR (only a folder sweep started)")
     w.add_argument("--no-progress", action="store_true")
 
 
@@ -106,7 +110,9 @@ def _add_export(sub) -> None:
     x.add_argument("--precision", choices=("double", "single"), default="double")
     x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
     x.add_argument("--samples", type=int, default=20_000, metavar="N", help="golden-vector samples (default 20000)")
-    x.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    x.add_argument(
+        "--overwrite", action="store_true", help="replace DIR if it holds a previous export and nothing else"
+    )
 
 
 def _add_check(sub) -> None:
@@ -120,11 +126,11 @@ def _add_check(sub) -> None:
 def _add_tune(sub) -> None:
     t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
     t.add_argument("recipe", nargs="?", help="built-in recipe name (eha-robust, numerical-noise) or a TOML file")
-    t.add_argument("--out", metavar="DIR", help="output folder (SQLite storage, best.toml, report.md)")
+    t.add_argument("--out", metavar="DIR", help="output folder, new or empty (SQLite storage, best.toml, report.md)")
     t.add_argument("--trials", type=int, default=None, metavar="N", help="total trials (default: the recipe's)")
     t.add_argument("--workers", type=int, default=None, metavar="N", help="local processes per trial's runs")
     t.add_argument("--dask", default=None, metavar="local|ADDRESS", help="run the trials' runs on Dask")
-    t.add_argument("--resume", action="store_true", help="continue a tuning in DIR")
+    t.add_argument("--resume", action="store_true", help="continue a tuning in DIR (only a folder tune started)")
     t.add_argument("--seed", type=int, default=None, metavar="S", help="sampler seed (default: the recipe's)")
     t.add_argument("--init", default=None, metavar="SCENARIO", help="write a starting recipe for SCENARIO to stdout")
     t.add_argument("--no-progress", action="store_true")
