@@ -335,3 +335,25 @@ def test_empty_out_is_refused_everywhere(tmp_path, capsys, monkeypatch, command,
     before = snapshot(tmp_path)
     refused("cli", call, capsys, "must name a folder")
     assert snapshot(tmp_path) == before
+
+
+def test_a_result_folder_of_an_earlier_version_is_replaced_only_if_its_manifest_lists_all(tmp_path, capsys):
+    # dobtsmc <= 20a8ae1 listed top-level entries only ({"entries": {name: "file" | "dir"}}, no command)
+    def old_folder(name, entries):
+        d = tmp_path / name
+        for n, kind in entries.items():
+            (d / n).mkdir(parents=True) if kind == "dir" else user_file(d / n, "old\n", 0o644)
+        (d / ".dobtsmc.json").write_text(json.dumps({"written_by": "dobtsmc", "entries": entries}))
+        return d
+
+    sim = old_folder("sim", {"metrics.json": "file", "tsmc.parquet": "file"})
+    assert simulate("cli", sim, overwrite=True) == 0  # only top-level files it listed: replaced
+    assert (sim / "tsmc.parquet").read_bytes() != b"old\n" and json.loads((sim / ".dobtsmc.json").read_text())["files"]
+    rep = old_folder("rep", {"claims.json": "file", "numerical": "dir"})
+    user_file(rep / "numerical" / "mine.txt")  # what the old manifest cannot vouch for
+    before = snapshot(tmp_path)
+    refused("cli", lambda: simulate("cli", rep, overwrite=True), capsys, "numerical/")
+    assert snapshot(tmp_path) == before
+    bare = tmp_path / "bare"  # no manifest at all (before issue 11): a user's folder
+    user_file(bare / "metrics.json")
+    refused("cli", lambda: simulate("cli", bare, overwrite=True), capsys, ".dobtsmc.json")
