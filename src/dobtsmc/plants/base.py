@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from dataclasses import dataclass
 
 from ..errors import ConfigError
@@ -51,6 +52,16 @@ class PlantModel:
         Names of the disturbance inputs ``w`` (scenario keys under ``[disturbance]``).
     mismatched : tuple of int
         Default 0-based mismatched channels (``x_i' = x_{i+1} + d_i``).
+    labels : tuple of str
+        The paper's names of the lumped disturbances per canonical channel (default ``d1..dn``).
+    state_units : tuple of str
+        Unit of each entry of ``state_names`` (CF/UDUNITS text, e.g. ``"m"``, ``"m/s"``,
+        ``"Pa"``); empty: every state dimensionless (``"1"``).
+    canonical_units : tuple of str
+        Unit of each canonical state ``x1..xn`` (eq. 33); empty: the same as ``state_units``
+        for a canonical plant, dimensionless otherwise.
+    input_unit : str
+        Unit of the control input ``u``.
     """
 
     model_id: str
@@ -64,6 +75,9 @@ class PlantModel:
     input_names: tuple = ()
     mismatched: tuple = (0,)
     labels: tuple = ()
+    state_units: tuple = ()
+    canonical_units: tuple = ()
+    input_unit: str = "1"
 
     def disturbance_labels(self) -> tuple:
         """Names of the lumped disturbances per canonical channel (the paper's names)."""
@@ -72,6 +86,17 @@ class PlantModel:
     @property
     def nphys(self) -> int:
         return len(self.state_names)
+
+    def state_unit(self, name: str) -> str:
+        """Unit of the physical state ``name`` (one of ``state_names``)."""
+        if not self.state_units:
+            return "1"
+        return self.state_units[self.state_names.index(name)]
+
+    def canonical_unit(self, i: int, per_s: int = 0) -> str:
+        """Unit of canonical state ``x_{i+1}`` (0-based ``i``) divided by ``s**per_s``."""
+        units = self.canonical_units or (self.state_units if self.kind == "canonical" else ())
+        return per_second(units[i] if units else "1", per_s)
 
     def user_binding(self) -> str:
         """Source binding ``_uf``, ``_ug`` (the canonical plant's f and g) and ``N_X``.
@@ -101,6 +126,20 @@ class PlantModel:
             return "builtin"
         with open(self.file, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()[:16]
+
+
+def per_second(unit: str, k: int) -> str:
+    """``unit`` divided by ``s**k`` in CF text: ``per_second("m", 2) == "m/s^2"``,
+    ``per_second("m/s", 1) == "m/s^2"``, ``per_second("1", 1) == "s-1"``."""
+    if k == 0:
+        return unit
+    if unit == "1":
+        return "s-1" if k == 1 else f"s-{k}"
+    m = re.fullmatch(r"(.+)/s(?:\^(\d+))?", unit)
+    if m:
+        base, power = m.group(1), int(m.group(2) or 1) + k
+        return f"{base}/s^{power}"
+    return f"{unit}/s" if k == 1 else f"{unit}/s^{k}"
 
 
 NUMERICAL = PlantModel(

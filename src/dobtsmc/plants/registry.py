@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from . import eha
-from .base import NUMERICAL, PlantModel, canonical_plant
+from .base import NUMERICAL, PlantModel, canonical_plant, per_second
 
 EHA = PlantModel(
     model_id="eha-v1",
@@ -20,6 +20,9 @@ EHA = PlantModel(
     input_names=("delta2", "delta31", "delta32"),
     mismatched=(1,),
     labels=("d_x1", "d1", "d2"),  # eq. (46): the paper calls the channel-2 disturbance d1
+    state_units=("m", "m/s", "Pa", "Pa"),
+    canonical_units=("m", "m/s", "m/s^2"),  # eq. (46): x1 = x, x2 = xdot, x3 = acceleration
+    input_unit="V",
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
@@ -270,65 +273,51 @@ def check_x0(plant, x0, p) -> None:
 
 
 # ----------------------------------------------------------------------------- units
-# Unit of the canonical states x1..xn: (base unit, power of 1/s of x1).  Plants not listed
-# (the numerical example, user plants) are dimensionless: "1".
-_CANONICAL_BASE = {EHA.model_id: "m"}
-_PHYSICAL_UNITS = {EHA.model_id: {"x": "m", "xdot": "m/s", "P1": "Pa", "P2": "Pa"}}
-_INPUT_UNITS = {EHA.model_id: "V"}
-
-
-def _per_s(base, k):
-    if base == "1":
-        return "1" if k == 0 else ("s-1" if k == 1 else f"s-{k}")
-    return base if k == 0 else (f"{base}/s" if k == 1 else f"{base}/s^{k}")
-
-
 def signal_units(scenario_data: dict, names) -> dict:
     """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
 
-    The numerical example and user plants are dimensionless (``"1"``: their states are in
-    whatever units the user chose); the EHA: x in m, xdot in m/s, P1/P2 in Pa, u in V,
-    canonical x3 in m/s^2 and every derived signal accordingly (a disturbance of channel
-    i in the units of x_i per second, DOB state z_j of channel i in x_i per s^(j-1)).
+    The units come from the plant model (``PlantModel.state_units``, ``canonical_units``,
+    ``input_unit``).  A plant that declares none (the numerical example, user plants) is
+    dimensionless: every signal ``"1"``.  Otherwise, e.g. the EHA: x in m, xdot in m/s,
+    P1/P2 in Pa, u in V, canonical x3 in m/s^2 and every derived signal accordingly (a
+    disturbance of channel i in the units of x_i per second, DOB state z_j of channel i in
+    x_i per s^(j-1)).
     """
     model = (scenario_data.get("plant") or {}).get("model", "")
-    base = _CANONICAL_BASE.get(model)
+    pm = MODELS.get(model)
     units = {"t": "s"}
-    if base is None:  # dimensionless plant: every signal "1"
+    if pm is None or not (pm.canonical_units or pm.state_units):  # dimensionless plant: every signal "1"
         units.update({name: "1" for name in names})
         return units
-    n = MODELS[model].n
-    labels = MODELS[model].disturbance_labels()
-    phys = _PHYSICAL_UNITS.get(model, {})
-    uu = _INPUT_UNITS.get(model, "1")
     for name in names:
-        units[name] = _unit_of(name, n, base, labels, phys, uu)
+        units[name] = _unit_of(name, pm)
     return units
 
 
-def _unit_of(name, n, base, labels, phys, uu):
+def _unit_of(name, pm):
     import re
 
+    n, labels, uu = pm.n, pm.disturbance_labels(), pm.input_unit
     if name in ("u", "un"):
         return uu
     if name == "v":  # u_n' + T u_n = v
-        return f"{uu}/s"
+        return per_second(uu, 1)
     if name == "sigma":
-        return _per_s(base, n)
+        return pm.canonical_unit(0, n)
     if name == "h_integral":
-        return _per_s(base, n - 1)
-    if name.startswith("plant_") and name[6:] in phys:
-        return phys[name[6:]]
+        return pm.canonical_unit(0, n - 1)
+    if name.startswith("plant_") and name[6:] in pm.state_names:
+        return pm.state_unit(name[6:])
     label = name[:-4] if name.endswith("_hat") else name
     if label in labels:  # the disturbance of channel i: x_i' = x_{i+1} + d_i
-        return _per_s(base, labels.index(label) + 1)
+        return pm.canonical_unit(labels.index(label), 1)
     m = re.fullmatch(r"x(\d+)", name)
     if m:
-        return _per_s(base, int(m.group(1)) - 1)
+        return pm.canonical_unit(int(m.group(1)) - 1)
     m = re.fullmatch(r"z(\d+)_ch(\d+)", name)  # DOB: z1 ~ x_i, z2 ~ d_i, z3 ~ d_i', ...
     if m:
-        return _per_s(base, int(m.group(2)) - 1 + int(m.group(1)) - 1)
+        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
     m = re.fullmatch(r"Z([12])_ch(\d+)", name)  # ESO: Z1 ~ x_i, Z2 ~ d_i
     if m:
-        return _per_s(base, int(m.group(2)) - 1 + int(m.group(1)) - 1)
+        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
     return "1"
