@@ -1,0 +1,234 @@
+"""Design of a steady-state Kalman filter for the canonical chain with disturbance states.
+
+The paper's controllers act on the canonical form (eq. 33)
+
+    x_i' = x_{i+1} + d_i   (i < n),      x_n' = f(x, t) + g(x, t) u + d_n
+
+and assume every state is measured (Sec. 2).  Its future work (Sec. 5) is an estimator
+for a plant measured by fewer sensors in a noisy environment.  This module computes, at
+design time, the gains of such an estimator (nothing of it is in the paper):
+
+* the model is eq. (33) linearised at a set-point, ``x_n' ~ a . x + b u + d_n``;
+* each modelled disturbance ``d_i`` is an *integrated random walk*
+  (``d_i' = r_i``, ``r_i' = w_i``, ``w_i`` white with spectral density ``q_i``), so a
+  ramp is followed without bias;
+* the measurement is ``y = C x + v`` with ``v`` white of covariance ``R`` (the sensors'
+  noise variances);
+* the model is sampled at ``Ts`` with the input held (zero-order hold), and the
+  process-noise covariance by Van Loan's method;
+* the gains are those of the stationary filter, from the discrete algebraic Riccati
+  equation (``scipy.linalg.solve_discrete_are``).
+
+The filter this designs runs as (``P`` the stationary *prediction* covariance)
+
+    xhat_k|k   = xhat_k|k-1 + M (y_k - C xhat_k|k-1),   M = P C^T (C P C^T + R)^-1
+    xhat_k+1|k = Phi(xhat_k|k, u_k)                      (the nominal model over Ts)
+
+which is the predictor form ``xhat_k+1|k = Ad xhat_k|k-1 + Bd u_k + L (y_k - C xhat_k|k-1)``
+with ``L = Ad M`` for the linear model: python-control's ``dlqe`` returns that ``L`` and
+that ``P`` (an independent check in the tests).
+
+Everything here is plain numpy/scipy on small matrices, computed once per scenario.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+@dataclass(frozen=True)
+class KalmanDesign:
+    """The result of :func:`design`: the sampled model and the stationary gains.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The estimator's states: ``x1..xn``, then ``d_i``, ``d_i_rate`` per modelled channel.
+    Ad, Bd, C : ndarray
+        The sampled model ``x_k+1 = Ad x_k + Bd u_k + w_k``, ``y_k = C x_k + v_k``.
+    Qd, R : ndarray
+        Covariances of ``w_k`` (Van Loan) and ``v_k``.
+    P : ndarray
+        Stationary prediction error covariance (the DARE's solution).
+    M : ndarray
+        Measurement-update gain ``P C^T (C P C^T + R)^-1``.
+    L : ndarray
+        Predictor gain ``Ad M`` (python-control's ``dlqe`` convention).
+    """
+
+    names: tuple
+    Ad: np.ndarray
+    Bd: np.ndarray
+    C: np.ndarray
+    Qd: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    M: np.ndarray
+    L: np.ndarray
+
+    @property
+    def filtered_covariance(self) -> np.ndarray:
+        """Stationary error covariance after the measurement update, ``(I - M C) P``."""
+        return (np.eye(self.P.shape[0]) - self.M @ self.C) @ self.P
+
+
+def chain_model(n: int, a: "np.ndarray | list", b: float, channels: "list | tuple") -> tuple:
+    """Continuous linear model of eq. (33) with integrated-random-walk disturbance states.
+
+    Parameters
+    ----------
+    n : int
+        Order of the canonical chain (>= 2).
+    a : sequence of n floats
+        ``d f / d x`` at the set-point (eq. 33 linearised: ``x_n' ~ a . x + b u + d_n``).
+    b : float
+        ``g`` at the set-point.
+    channels : sequence of int
+        0-based channels ``i`` whose disturbance ``d_i`` is a state (eq. 33's ``d_{i+1}``).
+
+    Returns
+    -------
+    A, B, G, names
+        ``x' = A x + B u + G w`` with one white input ``w`` per channel (it drives
+        ``d_i'' ``), and the state names.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    if a.shape != (n,):
+        raise ValueError(f"a must have n = {n} entries, got shape {a.shape}")
+    channels = tuple(channels)
+    size = n + 2 * len(channels)
+    A = np.zeros((size, size))
+    for i in range(n - 1):
+        A[i, i + 1] = 1.0  # x_i' = x_{i+1} + d_i (eq. 33)
+    A[n - 1, :n] = a  # x_n' = a . x + b u + d_n (eq. 33 linearised)
+    B = np.zeros((size, 1))
+    B[n - 1, 0] = float(b)
+    G = np.zeros((size, len(channels)))
+    names = [f"x{i + 1}" for i in range(n)]
+    for k, i in enumerate(channels):
+        d, r = n + 2 * k, n + 2 * k + 1
+        A[i, d] = 1.0  # d_i enters channel i
+        A[d, r] = 1.0  # d_i' = r_i
+        G[r, k] = 1.0  # r_i' = w_i
+        names += [f"d{i + 1}", f"d{i + 1}_rate"]
+    return A, B, G, tuple(names)
+
+
+def sample(A: np.ndarray, B: np.ndarray, G: np.ndarray, Qc: np.ndarray, Ts: float) -> tuple:
+    """Zero-order-hold ``Ad, Bd`` and Van Loan's ``Qd`` for ``x' = A x + B u + G w``.
+
+    ``Qd = int_0^Ts e^(A s) G Qc G^T e^(A^T s) ds`` is read off the exponential of Van
+    Loan's block matrix ``[[-A, G Qc G^T], [0, A^T]] Ts``.
+    """
+    from scipy.linalg import expm
+
+    size, m = A.shape[0], B.shape[1]
+    zoh = np.zeros((size + m, size + m))
+    zoh[:size, :size], zoh[:size, size:] = A, B
+    E = expm(zoh * Ts)
+    Ad, Bd = E[:size, :size], E[:size, size:]
+    van = np.zeros((2 * size, 2 * size))
+    van[:size, :size] = -A
+    van[:size, size:] = G @ Qc @ G.T
+    van[size:, size:] = A.T
+    F = expm(van * Ts)
+    Qd = Ad @ F[:size, size:]  # = F22^T F12 with F22 = Ad^T
+    return Ad, Bd, 0.5 * (Qd + Qd.T)
+
+
+def _null(M: np.ndarray, tol: float) -> np.ndarray:
+    """Orthonormal basis (columns) of the null space of ``M``."""
+    if M.shape[0] == 0:
+        return np.eye(M.shape[1])
+    _, s, vt = np.linalg.svd(M)
+    scale = max(s[0], 1.0) if s.size else 1.0
+    rank = int(np.sum(s > tol * scale))
+    return vt[rank:].T
+
+
+def unobservable(A: np.ndarray, C: np.ndarray, names: "tuple | list", tol: float = 1e-9) -> list:
+    """Names of the states that the unobservable subspace of ``(A, C)`` involves (empty: observable).
+
+    The unobservable subspace is the largest ``A``-invariant subspace inside ``ker C``:
+    ``V_0 = ker C``, ``V_k+1 = {v in V_k : A v in V_k}`` until it stops shrinking.  It is
+    computed on the *continuous* model after a diagonal balancing of ``A`` (the EHA's
+    rows span twelve decades; a diagonal scaling keeps which states a subspace involves)
+    with orthonormal bases, not from powers of ``A``.  A state is named when its unit
+    vector is not orthogonal to that subspace: it cannot be told apart from some
+    combination of the others.
+    """
+    from scipy.linalg import matrix_balance
+
+    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    Ab = A / scale[:, None] * scale[None, :]  # D^-1 A D
+    Cb = C * scale[None, :]
+    V = _null(Cb / np.maximum(np.linalg.norm(Cb, axis=1, keepdims=True), 1e-300), tol)
+    while V.shape[1]:
+        AV = Ab @ V
+        coef = _null(AV - V @ (V.T @ AV), tol)
+        if coef.shape[1] == V.shape[1]:
+            break
+        V = V @ coef if coef.shape[1] else V[:, :0]
+    share = np.linalg.norm(V, axis=1)  # |projection of each unit vector on the subspace|
+    return [nm for j, nm in enumerate(names) if share[j] > tol * 1e-1]
+
+
+def design(
+    n: int,
+    a: "np.ndarray | list",
+    b: float,
+    Ts: float,
+    measured: "list | tuple",
+    noise_variance: "list | tuple",
+    process_noise: dict,
+) -> KalmanDesign:
+    """Stationary Kalman filter for eq. (33) measured in the canonical states ``measured``.
+
+    Parameters
+    ----------
+    n, a, b
+        The linearised chain (see :func:`chain_model`).
+    Ts : float
+        Sampling period (s).
+    measured : sequence of int
+        0-based canonical states that a sensor gives (``[0]``: position only).
+    noise_variance : sequence of float
+        The measurement noise variance of each entry of ``measured`` (> 0).
+    process_noise : {channel: q}
+        Spectral density ``q >= 0`` of the white input driving ``d_i''`` for each modelled
+        0-based channel ``i``: the design knob (too low: the disturbance estimate lags;
+        too high: noisy estimates).
+
+    Raises
+    ------
+    ConfigError
+        A negative process noise, a non-positive noise variance, or a sensor set from
+        which some state is not observable (the message names the states).
+    """
+    from scipy.linalg import solve_discrete_are
+
+    for i, q in process_noise.items():
+        if not (np.isfinite(q) and q >= 0):
+            raise ConfigError(f"observer.kalman.q_d{i + 1}", q, "must be a finite number >= 0 (process noise)")
+    if len(noise_variance) != len(measured) or any(not (np.isfinite(r) and r > 0) for r in noise_variance):
+        raise ConfigError(
+            "noise.level", list(noise_variance), "must be > 0 for every measured signal (a Kalman filter needs R > 0)"
+        )
+    A, B, G, names = chain_model(n, a, b, sorted(process_noise))
+    Qc = np.diag([float(process_noise[i]) for i in sorted(process_noise)])
+    Ad, Bd, Qd = sample(A, B, G, Qc, Ts)
+    C = np.zeros((len(measured), A.shape[0]))
+    for row, i in enumerate(measured):
+        C[row, i] = 1.0
+    lost = unobservable(A, C, names)
+    if lost:
+        shown = [f"x{i + 1}" for i in measured]
+        raise ConfigError("sensors.measured", shown, f"leaves {', '.join(lost)} unobservable; measure more signals")
+    R = np.diag(np.asarray(noise_variance, dtype=np.float64))
+    P = solve_discrete_are(Ad.T, C.T, Qd, R)
+    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+    return KalmanDesign(names, Ad, Bd, C, Qd, R, P, M, Ad @ M)
