@@ -1,0 +1,93 @@
+"""The command prefilter of a step reference: a smooth ``r`` with its ``n`` derivatives.
+
+Tracking in error coordinates (not in the paper) needs ``r, r', ..., r^(n)`` bounded; a
+piecewise-constant command ``c`` (``reference.steps``) has none.  It is shaped by a
+critically damped low-pass filter of order ``N = n + 1`` and bandwidth ``w`` (rad/s):
+
+    R(s) / C(s) = w^N / (s + w)^N
+
+(unit DC gain, no overshoot for a step, every pole at ``-w``).  Its state in
+controllable canonical form is ``z = (r, r', ..., r^(n))`` itself, so the filter
+delivers the reference and every derivative the laws need:
+
+    z_k' = z_{k+1}   (k < N),     r^(N) = w^N c - sum_{k<N} binom(N, k) w^(N-k) r^(k)
+
+It runs inside the controller at the sampling period ``Ts`` with the command held over a
+sample (zero-order hold, exact: ``z <- Ad z + Bd c``), so what is deployed is what was
+simulated.  A step at a time between samples takes effect at the next sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+def check_bandwidth(bandwidth: object, Ts: float, key: str = "reference.bandwidth") -> float:
+    """``bandwidth`` (rad/s) as a float, refused unless ``0 < w < pi / Ts`` (the Nyquist rate)."""
+    nyquist = math.pi / Ts
+    if isinstance(bandwidth, bool) or not isinstance(bandwidth, (int, float)) or not (0 < bandwidth < nyquist):
+        raise ConfigError(
+            key, bandwidth, f"must be a number in (0, {nyquist:.6g}) rad/s (pi / sim.dt, the Nyquist rate)"
+        )
+    return float(bandwidth)
+
+
+def check_steps(steps: object, key: str = "reference.steps") -> list:
+    """``[[t0, v0], [t1, v1], ...]`` with finite values and strictly increasing times >= 0."""
+    ok = isinstance(steps, list) and len(steps) > 0
+    rows = []
+    for row in steps if ok else ():
+        if not (isinstance(row, list) and len(row) == 2):
+            ok = False
+            break
+        t, v = row
+        if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in row):
+            ok = False
+            break
+        rows.append((float(t), float(v)))
+    if not ok:
+        raise ConfigError(key, steps, "must be a non-empty list of [time_s, value] pairs of finite numbers")
+    times = [t for t, _ in rows]
+    if times[0] < 0 or any(b <= a for a, b in zip(times, times[1:])):
+        raise ConfigError(key, steps, "the step times must be >= 0 and strictly increasing")
+    return [list(r) for r in rows]
+
+
+def command_at(steps: list, t: float) -> float:
+    """The piecewise-constant command at time ``t``: the value of the last step at or before
+    ``t`` (0 before the first)."""
+    value = 0.0
+    for t0, v in steps:
+        if t0 <= t:
+            value = v
+        else:
+            break
+    return value
+
+
+def continuous(n: int, bandwidth: float) -> tuple:
+    """``(A, B)`` of the order-``n + 1`` filter in the state ``(r, r', ..., r^(n))``."""
+    N = n + 1
+    A = np.zeros((N, N))
+    for k in range(N - 1):
+        A[k, k + 1] = 1.0
+    A[N - 1, :] = [-math.comb(N, k) * bandwidth ** (N - k) for k in range(N)]  # (s + w)^N
+    B = np.zeros(N)
+    B[N - 1] = bandwidth**N
+    return A, B
+
+
+def design(n: int, bandwidth: float, Ts: float) -> tuple:
+    """``(Ad, Bd)``: the filter sampled at ``Ts`` with the command held (exact ZOH)."""
+    from scipy.linalg import expm
+
+    A, B = continuous(n, bandwidth)
+    N = n + 1
+    block = np.zeros((N + 1, N + 1))
+    block[:N, :N], block[:N, N] = A, B
+    E = expm(block * Ts)
+    return E[:N, :N], E[:N, N]
