@@ -220,7 +220,12 @@ def _tuning_folder(folder):
     from dobtsmc.analysis.tune import open_study
     from dobtsmc.analysis.tune_recipe import load_recipe
 
-    os.makedirs(folder)
+    try:  # the manifest that marks the folder as tune's (dobtsmc.outdir; trees before it have none)
+        from dobtsmc.outdir import open_store
+
+        open_store(folder, "tune")
+    except ImportError:
+        os.makedirs(folder)
     with open(os.path.join(folder, "recipe.toml"), "w") as fh:
         fh.write(tomli_w.dumps(load_recipe(SMALL_RECIPE).to_dict()))
     open_study(folder)
