@@ -121,12 +121,12 @@ def start_forkserver(ctx) -> None:
 def stop_pool(ex) -> None:
     """Cancel what has not started, terminate the workers, join them within :data:`POOL_STOP_S`."""
     procs = list((getattr(ex, "_processes", None) or {}).values())
-    ex.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        try:
+    for p in procs:  # before the shutdown: a worker that exits on its sentinel is replaced by a new one,
+        try:  # which would start after this process has gone (and print a traceback)
             p.terminate()
         except (OSError, AttributeError):
             pass
+    ex.shutdown(wait=False, cancel_futures=True)
     deadline = time.monotonic() + POOL_STOP_S
     for p in procs:
         try:
