@@ -67,6 +67,12 @@ SIMULATE_CASES = {
     "dob_L_1e12": (["observer.dob.L=1e12"], 3, ["diverged at t =", "plant state x"]),
     "dob_L_1e10": (["observer.dob.L=1e10"], 3, ["diverged at t =", "plant state x1", "beyond its bound"]),
     "gain_1e200": (["controller.gain=1e200", "sim.t_end=1"], 3, ["diverged at t =", "beyond its bound"]),
+    # recorded at t = 0 and 20 s only: found at the end of the loop's first piece (32768 samples)
+    "gain_1e308_sparse_record": (
+        ["controller.gain=1e308", "sim.record_every=200000"],
+        3,
+        ["diverged at t = 3.2768 s", "beyond its bound"],
+    ),
     # item 4: limits of the [sim] section
     "record_every_1e12": (["sim.record_every=1e12"], 2, ["sim.record_every", "at most the run's 200000 samples"]),
     "record_every_run_plus_1": (["sim.t_end=1", "sim.record_every=10001"], 2, ["sim.record_every", "10000"]),
