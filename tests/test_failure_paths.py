@@ -393,3 +393,15 @@ def test_step_api_huge_measurement_leaves_the_state(numerical):
     assert hold.step(0.0, np.array([1.0, -1.0])) == u0
     assert hold.step(1e-4, np.array([1e308, 0.0])) == u0  # the last good u
     assert math.isfinite(hold.step(2e-4, np.array([1.0, -1.0])))
+
+
+# ----------------------------------------------------------------------------- the loops outside the engine
+def test_python_control_loop_has_the_bound():
+    ct = pytest.importorskip("control")
+    from dobtsmc import SimulationDiverged
+    from dobtsmc.interop.control import closed_loop
+
+    sc = load_scenario("numerical", ["controller.gain=1e308", "sim.t_end=0.01", "sim.observer=discrete"])
+    sys_, x0 = closed_loop(sc, "dobtsmc")
+    with pytest.raises(SimulationDiverged, match="beyond its bound"):
+        ct.input_output_response(sys_, np.arange(sc.nsteps + 1) * sc.dt, 0, x0)

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
+from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import make_noise
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
@@ -150,6 +151,7 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
     u = np.empty(n + 1)
     xc = np.zeros(plant.n)
     xp = arr(scenario.x0).copy()
+    bounds = state_bounds(scenario)  # a finite blow-up is divergence too (docs/engine.md)
     y = (real * nx)()
     state = State()
     for k in range(n + 1):
@@ -170,4 +172,5 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
         eng.plant_sample(t, xp, uk, p, pn, don, dc, Ts, nsub)
         if not np.all(np.isfinite(xp)):
             raise SimulationDiverged(controller, t + Ts, "plant state (exported C in the loop)")
+        check_state(controller, t + Ts, xp, bounds, plant.state_names, " (exported C in the loop)")
     return {"t": np.arange(n + 1) * Ts, "x": xs, "x1": x1, "u": u, "state": np.array(state.s[:], dtype=np.float64)}

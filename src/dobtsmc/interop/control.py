@@ -34,6 +34,7 @@ import numpy as np
 from ..controllers.kernel import load_kernel
 from ..errors import SimulationDiverged
 from ..sim.codegen import load_engine
+from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import initial_state, make_noise
 
 ACCEL = "accel"
@@ -161,6 +162,7 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
     plant = scenario.plant
     eng, p, pn, don, dc = _plant_engine(scenario, controller)
     Ts, nsub = float(scenario.dt), int(scenario.data["sim"]["substeps"])
+    bounds = state_bounds(scenario)
 
     def updfcn(t, x, u, params):
         xp = np.array(x, dtype=np.float64)
@@ -168,6 +170,7 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
         bad = np.flatnonzero(~np.isfinite(xp))
         if bad.size:
             raise SimulationDiverged("plant", float(t) + Ts, f"plant state {plant.state_names[bad[0]]}")
+        check_state("plant", float(t) + Ts, xp, bounds, plant.state_names)  # a finite blow-up too
         return xp
 
     def outfcn(t, x, u, params):

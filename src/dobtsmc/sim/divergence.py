@@ -36,6 +36,21 @@ def state_scales(plant, x0) -> np.ndarray:
     return np.full(plant.nphys, size)
 
 
+def state_bounds(scenario) -> np.ndarray:
+    """``FACTOR`` times each physical state's scale (:func:`state_scales`)."""
+    return FACTOR * state_scales(scenario.plant, scenario.x0)
+
+
+def check_state(controller: str, t: float, xp: np.ndarray, bounds: np.ndarray, names, where: str = "") -> None:
+    """Raise :class:`SimulationDiverged` if a plant state ``xp[j]`` is beyond ``bounds[j]``
+    (for the loops outside the engine: python-control, the exported C in the loop)."""
+    for j in range(xp.size):
+        if abs(xp[j]) > bounds[j]:
+            raise SimulationDiverged(
+                controller, t, f"plant state {names[j]}{where}", value=float(xp[j]), bound=float(bounds[j])
+            )
+
+
 class Watch:
     """Checks the record and the carried state of each piece of a run against the bounds.
 
@@ -46,7 +61,7 @@ class Watch:
 
     def __init__(self, scenario, controller: str, rec: np.ndarray, names: list):
         plant = scenario.plant
-        self.bounds = FACTOR * state_scales(plant, scenario.x0)
+        self.bounds = state_bounds(scenario)
         prefix = "plant_" if plant.kind == "physical" else ""
         self.cols = [1 + names.index(prefix + s) for s in plant.state_names]
         self.labels = list(plant.state_names)
@@ -67,9 +82,7 @@ class Watch:
             t = float(self.rec[first, 0])
             self._raise(t, hit, float(self.rec[first, self.cols[hit]]))
         if status == 0:
-            for j in range(xp.size):
-                if abs(xp[j]) > self.bounds[j]:
-                    self._raise(min(k, self.nsteps) * self.dt, j, float(xp[j]))
+            check_state(self.controller, min(k, self.nsteps) * self.dt, xp, self.bounds, self.labels)
 
     def _raise(self, t, j, value):
         raise SimulationDiverged(
