@@ -54,8 +54,7 @@ def check_state(controller: str, t: float, xp: np.ndarray, bounds: np.ndarray, n
 class Watch:
     """Checks the record and the carried state of each piece of a run against the bounds.
 
-    ``names`` are the record's signal names (after ``t``); ``dt`` the sample time.
-    Raises :class:`SimulationDiverged` at the first recorded sample (or piece end) where
+    ``rec`` is the run's record and ``names`` its signal names (after ``t``).  Raises :class:`SimulationDiverged` at the first recorded sample (or piece end) where
     a plant state is beyond its bound.  ``row`` is the next row of the record.
     """
 
