@@ -160,7 +160,7 @@ def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address=None,
-                silence_logs=logging.WARNING,
+                silence_logs=logging.ERROR,  # a cancelled task on Ctrl-C is a WARNING: not for the user
             )
         target = cluster
     else:
