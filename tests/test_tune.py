@@ -170,7 +170,8 @@ def test_refuses_existing_folder_and_other_recipe(reference, tmp_path, capsys):
     assert "another recipe" in capsys.readouterr().err
 
 
-def test_init_writes_a_loadable_recipe(tmp_path, capsys):
+def test_init_writes_a_loadable_recipe(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the recipe is saved in the current folder (base is relative to it)
     assert main(["tune", "--init", os.path.join(HERE, "data", "myplant.toml")]) == 0
     text = capsys.readouterr().out
     p = tmp_path / "mine.toml"
@@ -329,3 +330,95 @@ def test_committed_eha_tuned_design():
     res = simulate(sc, "dobtsmc")
     x1 = res.data[:, 1 + res.names.index("x1")]
     assert np.abs(x1[res.t >= 15.0]).max() <= 1e-4
+
+
+BAD_START = '\n[[start]]\n"observer.dob.L" = 10.0\n"controller.gain" = 1.0\n'
+
+
+def test_one_trial_never_hands_back_a_worse_design(tmp_path):
+    # issue 20 item 6: with --trials 1 the only trial (a poor start design here) scores worse than
+    # the base on the same runs; best.toml is then the base design and the report says so
+    p = tmp_path / "one.toml"
+    p.write_text(open(SMALL).read() + BAD_START)
+    lines = []
+    res = run_tune(str(p), str(tmp_path / "o"), trials=1, workers=1, progress=lines.append)
+    rec = load_recipe(str(p))
+    best_sc = load_scenario(os.path.join(res.out, "best.toml"))
+    base_sc = load_scenario(rec.scenario)
+    assert res.best["value"] >= res.base["value"]  # the trial is worse: the case of the issue
+    assert best_sc.data == base_sc.data
+    text = open(os.path.join(res.out, "report.md")).read()
+    assert "No trial beat the base design" in text and "best.toml is the base design" in text
+    assert "no trial beat the base design" in open(os.path.join(res.out, "best.toml")).read()
+    warn = [m for m in lines if m.startswith("warning:")]
+    assert len(warn) == 1 and f"at least {2 * rec.startup_trials}" in warn[0]
+
+
+def test_a_better_trial_is_what_best_toml_holds(reference):
+    out, res = reference
+    assert res.best["value"] < res.base["value"] and not res.best["base_wins"]
+    assert "better than the base" in open(os.path.join(out, "report.md")).read()
+
+
+def test_progress_for_every_stage_and_interrupt_counts_trials(tmp_path, monkeypatch):
+    # issue 20 items 7 and 8: the base set, each trial, the validation and the outputs each report
+    # through the progress callable; Ctrl-C in the middle of a trial says how many trials are complete
+    p = tmp_path / "v.toml"
+    p.write_text(open(SMALL).read() + "\n[validate]\nseed = 9\nsamples = 2\n")
+    lines = []
+    run_tune(str(p), str(tmp_path / "v"), trials=2, workers=1, progress=lines.append)
+    stages = [m.split(":")[0].split(" (")[0] for m in lines]
+    for want in (
+        "base design",
+        "trial 0",
+        "trial 1",
+        "validation",
+        "writing trials.parquet, best.toml, history.png, importance.png and report.md",
+    ):
+        assert want in stages, (want, lines)
+    assert [m for m in lines if m.startswith("validation")][-1].startswith("validation: best design done")
+
+    import dobtsmc.analysis.tune as tune_mod
+
+    calls = {"n": 0}
+    real = tune_mod.evaluate
+
+    def cut(*a, **k):  # base, trial 0, trial 1 run; Ctrl-C during trial 2, as run_study reports it
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt("interrupted after 1 of 3 runs; the finished ones are in x/parts")
+        return real(*a, **k)
+
+    monkeypatch.setattr(tune_mod, "evaluate", cut)
+    with pytest.raises(KeyboardInterrupt) as exc:
+        run_tune(SMALL, str(tmp_path / "cut"), trials=4, workers=1)
+    msg = exc.value.args[0]
+    assert "2 of 4 trials complete" in msg and "--resume" in msg and "of 3 runs" not in msg
+    monkeypatch.setattr(tune_mod, "evaluate", real)
+    res = run_tune(SMALL, str(tmp_path / "cut"), trials=4, workers=1, resume=True)
+    assert res.n_complete == 4
+
+
+def test_init_and_show_write_relative_paths_and_the_users_description(tmp_path, monkeypatch, capsys):
+    # issue 20 item 9: `tune --init` and `show` print paths relative to the current folder (where their
+    # output is saved), and `show` keeps the user's own description (not the numerical example's)
+    import shutil
+
+    for f in ("myplant.toml", "myplant.py"):
+        shutil.copy(os.path.join(HERE, "data", f), tmp_path / f)
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--init", str(tmp_path / "myplant.toml")]) == 0
+    text = capsys.readouterr().out
+    assert 'base = "myplant.toml"' in text and str(tmp_path) not in text
+    (tmp_path / "mine.toml").write_text(text)
+    assert load_recipe("mine.toml").scenario["plant"]["model"] == "user"
+    numerical = load_scenario("numerical").data["description"]
+    for own in ("", 'description = "my own pendulum, 2 states"\n'):
+        (tmp_path / "own.toml").write_text(own + open("myplant.toml").read())
+        assert main(["show", "own.toml"]) == 0
+        shown = capsys.readouterr().out
+        assert 'file = "myplant.py"' in shown and str(tmp_path) not in shown
+        (tmp_path / "shown.toml").write_text(shown)
+        desc = load_scenario("shown.toml").data["description"]
+        assert desc != numerical and (not own or desc == "my own pendulum, 2 states")
+        assert load_scenario("shown.toml").plant.n == 2 and load_scenario("shown.toml").data["plant"]["model"] == "user"

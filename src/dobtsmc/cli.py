@@ -166,9 +166,14 @@ def _simulate(args) -> int:
 
 
 def _show(args) -> int:
+    import tomli_w
+
+    from .runner import portable_data
     from .scenario import load_scenario
 
-    sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
+    # plant.file relative to the current folder (where the printed scenario is saved), own description
+    data = portable_data(load_scenario(args.scenario, args.set).data, os.getcwd(), diff=False)
+    sys.stdout.write(tomli_w.dumps(data))
     return 0
 
 

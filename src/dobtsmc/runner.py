@@ -158,9 +158,10 @@ def overrides(data: dict) -> list:
     return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
 
 
-def portable_data(data: dict, out: str) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, a description
-    that says what differs from the built-in base."""
+def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
+    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
+    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
+    differs from the built-in base appended to it."""
     data = copy.deepcopy(data)
     pf = data["plant"].get("file")
     if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
@@ -168,7 +169,7 @@ def portable_data(data: dict, out: str) -> dict:
             data["plant"]["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
         except ValueError:  # another drive (Windows): keep it absolute
             data["plant"]["file"] = os.path.abspath(pf)
-    diff = overrides(data)
+    diff = overrides(data) if diff else []
     desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
     if data["plant"].get("model") != read_builtin(data["base"])["plant"]["model"] and desc == read_builtin(
         data["base"]

@@ -317,6 +317,12 @@ def run_tune(
         optuna.logging.set_verbosity(verbosity)
 
 
+def recommended_trials(recipe: Recipe) -> int:
+    """The smallest budget docs/design.md recommends: the random startup trials, then as many
+    model-guided ones (``2 x startup_trials``)."""
+    return 2 * recipe.startup_trials
+
+
 def _tune(recipe, out, n_req, workers, dask, say):
     study = open_study(out)
     if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
@@ -325,26 +331,54 @@ def _tune(recipe, out, n_req, workers, dask, say):
     rec = recover(study)
     if rec:
         say(f"recovered {rec} trial(s) left running by an interrupted tuning; their parameters run again")
+    if n_req < recommended_trials(recipe):
+        say(
+            f"warning: {n_req} trial(s) is too few to tune anything: the first {recipe.startup_trials} are random "
+            f"(startup_trials); docs/design.md recommends at least {recommended_trials(recipe)} (2 x startup_trials)"
+        )
     timing = {"ask_s": 0.0, "eval_s": 0.0, "tell_s": 0.0, "busy_s": 0.0, "trials": 0}
-    t0 = time.perf_counter()
-    with executor(workers, dask) as runner:
-        base_res = evaluate(recipe, [], os.path.join(out, "base"), runner)
-        base_vals = run_values(base_res.table, recipe.controller)
-        t1 = time.perf_counter()
-        done = n_complete(study)
-        while done < n_req:
-            _one_trial(recipe, study, out, runner, base_vals, timing, say, (done, n_req))
-            done += 1
-        timing["loop_s"] = time.perf_counter() - t1
-        timing["wall_s"] = time.perf_counter() - t0
-        timing["workers"] = 1 if runner == 1 else (workers or _cores())
-        validation = _validate(recipe, study, out, runner) if recipe.validate else {}
+    try:
+        with executor(workers, dask) as runner:
+            base_vals, validation = _search(recipe, study, out, runner, n_req, timing, say)
+            timing["workers"] = 1 if runner == 1 else (workers or _cores())
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(interrupt_message(study, n_req, out)) from None
     from .tune_output import write_outputs
 
+    say("writing trials.parquet, best.toml, history.png, importance.png and report.md")
     best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
     return TuneResult(
         out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
     )
+
+
+def interrupt_message(study, n_req: int, out: str) -> str:
+    """What the CLI prints after Ctrl-C: the trials complete (kept) and how to continue."""
+    k = n_complete(study)
+    return (
+        f"interrupted with {k} of {n_req} trials complete (kept in {os.path.join(out, 'tune.db')}; the trial "
+        f"that was running starts over); continue with the same command and --resume"
+    )
+
+
+def _search(recipe, study, out, runner, n_req, timing, say):
+    """The base design, the trials until ``n_req`` are complete, then the validation.
+
+    Returns ``(base_vals, validation)``.
+    """
+    t0 = time.perf_counter()
+    say(f"base design: {recipe.study.n_runs} runs of the robustness set")
+    base_res = evaluate(recipe, [], os.path.join(out, "base"), runner)
+    base_vals = run_values(base_res.table, recipe.controller)
+    say(f"base design: done in {time.perf_counter() - t0:.2f} s")
+    t1 = time.perf_counter()
+    done = n_complete(study)
+    while done < n_req:
+        _one_trial(recipe, study, out, runner, base_vals, timing, say, (done, n_req))
+        done += 1
+    timing["loop_s"] = time.perf_counter() - t1
+    timing["wall_s"] = time.perf_counter() - t0
+    return base_vals, (_validate(recipe, study, out, runner, say) if recipe.validate else {})
 
 
 def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
@@ -405,18 +439,20 @@ def _finite(d):
     return {k: (v if math.isfinite(v) else None) for k, v in d.items()}
 
 
-def _validate(recipe, study, out, runner):
+def _validate(recipe, study, out, runner, say):
     """Base and best on a fresh robustness set (``[validate]``: another study seed, more samples)."""
     best = study.best_trial
     st = dataclasses.replace(recipe.study, seed=recipe.validate["seed"], samples=recipe.validate["samples"])
     out_v = {}
     for name, sets, folder in (("base", [], "base"), ("best", recipe.sets(best.params), f"trial-{best.number:05d}")):
         t = time.perf_counter()
+        say(f"validation: {name} design ({folder}) on {st.n_runs} fresh runs (study seed {st.seed})")
         res = evaluate(recipe, sets, os.path.join(out, "validate", folder), runner, study=st)
         out_v[name] = {
             "values": run_values(res.table, recipe.controller),
             "wall_s": time.perf_counter() - t,
             "folder": folder,
         }
+        say(f"validation: {name} design done in {out_v[name]['wall_s']:.2f} s")
     out_v["seed"], out_v["samples"] = st.seed, st.samples
     return out_v

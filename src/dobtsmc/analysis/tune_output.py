@@ -58,15 +58,23 @@ def write_trials(rows: list, path: str) -> "pyarrow.Table":
     return table
 
 
-def best_scenario_text(recipe, params: dict) -> str:
-    """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``."""
-    sc = load_scenario(recipe.scenario, recipe.sets(params))
-    head = (
-        f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n"
-        + "".join(f"#   {k} = {v!r}\n" for k, v in params.items())
-        + "# Run as is: dobtsmc simulate best.toml --out results\n"
-    )
-    return head + sc.to_toml()
+def best_scenario_text(recipe, params: dict | None) -> str:
+    """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``.
+
+    ``params=None``: no trial beat the base design, and the text is the base design itself.
+    """
+    if params is None:
+        sc = load_scenario(recipe.scenario, [])
+        head = (
+            f"# `dobtsmc tune` (recipe {recipe.name}): no trial beat the base design on the robustness set,\n"
+            "# so this is the base design (the recipe's base and [set]), unchanged.\n"
+        )
+    else:
+        sc = load_scenario(recipe.scenario, recipe.sets(params))
+        head = f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n" + "".join(
+            f"#   {k} = {v!r}\n" for k, v in params.items()
+        )
+    return head + "# Run as is: dobtsmc simulate best.toml --out results\n" + sc.to_toml()
 
 
 def plot_history(rows: list, path: str) -> None:
@@ -212,7 +220,6 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     rows = trial_rows(recipe, study)
     write_trials(rows, os.path.join(out, "trials.parquet"))
     best_t = study.best_trial
-    atomic_write_text(os.path.join(out, "best.toml"), best_scenario_text(recipe, best_t.params))
     plot_history(rows, os.path.join(out, "history.png"))
     method, imp = importances(recipe, study, rows)
     plot_importance(method, imp, os.path.join(out, "importance.png"))
@@ -223,6 +230,9 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     best_tab = pq.read_table(os.path.join(out, "trials", f"trial-{best_t.number:05d}", "results.parquet"))
     best_vals = run_values(best_tab, recipe.controller)
     best, base = score(recipe, best_vals, base_vals), score(recipe, base_vals, base_vals)
+    best["base_wins"] = base["base_wins"] = not best["value"] < base["value"]
+    toml = best_scenario_text(recipe, None if best["base_wins"] else best_t.params)
+    atomic_write_text(os.path.join(out, "best.toml"), toml)
     text = report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows)
     atomic_write_text(os.path.join(out, "report.md"), text)
     atomic_write_text(os.path.join(out, "timing.json"), json.dumps(timing, indent=2) + "\n")
@@ -252,13 +262,12 @@ def report_markdown(
         "",
         f"{n_done} complete trials ({n_fail} interrupted and re-run), sampler {recipe.sampler}, seed "
         f"{recipe.seed}; robustness set: {recipe.study.n_runs} runs of {recipe.controller} (study seed "
-        f"{recipe.study.seed}). Best: trial {best_t.number}, value {best['value']:.5g}"
-        f" ({'feasible' if best['feasible'] else 'INFEASIBLE: no trial met every constraint'}).",
+        f"{recipe.study.seed}). {_verdict(best_t, best, base)}",
         "",
         "## Parameters",
         "",
     ]
-    lines += _table(_parameter_rows(recipe, best_t), ["parameter", "base", "best"])
+    lines += _table(_parameter_rows(recipe, best_t), ["parameter", "base", "best trial"])
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
     orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]
     orow += [[f"constraint {k}", base["constraints"].get(k), v] for k, v in best["constraints"].items()]
@@ -266,7 +275,7 @@ def report_markdown(
         ["objective", base["objective"], best["objective"]],
         ["feasible", str(base["feasible"]), str(best["feasible"])],
     ]
-    lines += _table(orow, ["", "base", "best"])
+    lines += _table(orow, ["", "base", "best trial"])
     lines += ["", "## Summary (robustness set)"] + _summary_tables(recipe, base_vals, best_vals)
     if validation:
         lines += [
@@ -281,6 +290,19 @@ def report_markdown(
     lines += ["", "## Timing (this call)", ""] + _timing_lines(timing)
     lines += ["", "Bounds and results are measured on the runs of the set; they are not proofs.", ""]
     return "\n".join(lines)
+
+
+def _verdict(best_t, best: dict, base: dict) -> str:
+    """The report's one-line answer: which design best.toml holds, and why."""
+    trial = f"trial {best_t.number}, value {best['value']:.5g}"
+    if best.get("base_wins"):
+        return (
+            f"**No trial beat the base design**: the best, {trial}, does not improve on the base's value "
+            f"{base['value']:.5g} on the same runs; best.toml is the base design, unchanged"
+            f"{'' if base['feasible'] else ' (INFEASIBLE: it violates a constraint too)'}."
+        )
+    feas = "feasible" if best["feasible"] else "INFEASIBLE: no trial met every constraint"
+    return f"Best: {trial} ({feas}), better than the base's {base['value']:.5g} on the same runs; best.toml holds it."
 
 
 def _parameter_rows(recipe, best_t) -> list:

@@ -556,7 +556,8 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     d, n = sc.data, sc.plant.n
     ctl, dob = d["controller"], d["observer"]["dob"]
     omega = abs(float(ctl["c"][0])) ** (1.0 / n)
-    src = os.path.abspath(scenario) if os.path.isfile(str(scenario)) else str(scenario)
+    # relative to the current folder, where the printed recipe is saved (base is relative to the recipe)
+    src = _relative(str(scenario)) if os.path.isfile(str(scenario)) else str(scenario)
     space = [
         {"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
         {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
@@ -586,5 +587,14 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     head = (
         "# Starting recipe written by `dobtsmc tune --init`; edit the ranges, the set and the objective.\n"
         "# Run: dobtsmc tune THIS.toml --out tune-out   (docs/design.md)\n"
+        "# base is relative to this recipe's folder: save it in the current folder, or edit base.\n"
     )
     return head + text
+
+
+def _relative(path: str) -> str:
+    """``path`` relative to the current folder (absolute if that cannot be, e.g. another drive)."""
+    try:
+        return os.path.relpath(path)
+    except ValueError:  # pragma: no cover - Windows, another drive
+        return os.path.abspath(path)
