@@ -122,3 +122,20 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
             )
             out = subprocess.run([exe], capture_output=True, text=True)
             assert out.returncode == 0 and out.stdout.startswith("ok"), out.stdout
+
+
+# --------------------------------------------------------------------------- docs/design.md's numbers
+EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "docs", "examples")
+
+
+@pytest.mark.slow
+def test_pendulum_tuning_numbers_are_what_the_script_prints(tmp_path):
+    """docs/design.md's pendulum tuning block is what docs/examples/pendulum_tune_table.py prints
+    (30 trials of 20 short runs, about 30 s on 2 workers)."""
+    pytest.importorskip("optuna")
+    sys.path.insert(0, EXAMPLES)
+    try:
+        import pendulum_tune_table as ptt
+    finally:
+        sys.path.remove(EXAMPLES)
+    assert ptt.block(str(tmp_path / "tune-pendulum"), workers=2) == ptt.documented()
