@@ -361,7 +361,7 @@ def _noise_section(plant, noise: dict) -> tuple:
 
 
 def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
-    """``[metrics]``: the window (inside the run, on recorded samples) and the settling band."""
+    """``[metrics]``: the window (inside the run, on recorded samples), the settling band and dwell."""
     w = met["window"]
     if w != []:
         w = number_list("metrics.window", w, 2, nonneg=True)
@@ -369,6 +369,7 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
             raise ConfigError("metrics.window", met["window"], "must be [t0, t1] with t0 < t1")
         _check_window(met["window"], w, dt, nsteps, every)
     number("metrics.settle_band", met["settle_band"], positive=True)
+    number("metrics.settle_dwell", met["settle_dwell"], nonneg=True)
     if met["settle_until"] != []:
         number("metrics.settle_until", met["settle_until"], positive=True)
 

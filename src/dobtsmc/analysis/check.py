@@ -330,9 +330,21 @@ def sampling_item(scenario, spec, c: list) -> CheckItem:
     return CheckItem("sampling", WARN if prod <= SAMPLING_FAIL else FAIL, txt, meas, margin, sug)
 
 
+def _settle_too_short(entry, until, band, dwell, src, meas) -> CheckItem:
+    meas.update(entry=entry, dwell=dwell)
+    why = (
+        f"NaN: |x1| <= {band:g} (metrics.settle_band) for good only from t = {entry:.4g} s, "
+        f"{until - entry:.3g} s before the check ends at t = {until:.4g} s ({src}): less than "
+        f"metrics.settle_dwell = {dwell:g} s, so it has not settled"
+    )
+    sug = "a longer check (metrics.settle_until, sim.t_end), a wider band, or a design that settles"
+    return CheckItem("settle", WARN, why, meas, None, sug)
+
+
 def settle_item(result, scenario, metrics: dict) -> CheckItem:
-    """The settle time, and why it is NaN when it is (which band, which window, which switch-on)."""
-    from .metrics import settle_until
+    """The settle time, and why it is NaN when it is (which band, which window, which switch-on, too
+    short a time in the band)."""
+    from .metrics import settle_dwell, settle_entry, settle_until
 
     data = scenario.data
     band = float(data["metrics"]["settle_band"])
@@ -353,6 +365,9 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
             f"|x1| <= {band:g} (metrics.settle_band) from t = {ts:.4g} s on, checked up to t = {until:.4g} s ({src})",
             meas,
         )
+    entry = settle_entry(result.t, result["x1"], band, until)
+    if entry == entry:  # in the band at the end of the check, but for less than metrics.settle_dwell
+        return _settle_too_short(entry, until, band, settle_dwell(data), src, meas)
     m = result.t <= until
     x1 = np.abs(result["x1"][m])
     inside = x1 <= band

@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def settle_time(t, x, band, until=None) -> float:
-    """First time after which ``|x| <= band`` holds up to ``until`` (reach *and* stay).
-
-    Returns ``nan`` if ``|x| > band`` at the last sample before ``until``.
-    """
+def settle_entry(t, x, band, until=None) -> float:
+    """First time after which ``|x| <= band`` holds up to ``until`` (reach *and* stay), with no
+    minimum time in the band; ``nan`` if ``|x| > band`` at the last sample before ``until``."""
     t = np.asarray(t)
     x = np.asarray(x)
     m = t <= (t[-1] if until is None else until)
@@ -20,6 +18,20 @@ def settle_time(t, x, band, until=None) -> float:
     if last + 1 >= m.sum():
         return float("nan")
     return float(t[last + 1])
+
+
+def settle_time(t, x, band, until=None, dwell: float = 0.0) -> float:
+    """:func:`settle_entry`, if ``|x|`` then stays in the band for at least ``dwell`` seconds
+    (``metrics.settle_dwell``) before the check ends; else ``nan``.
+
+    An oscillation that is in the band only for the last moments of the check is not settled.
+    """
+    ts = settle_entry(t, x, band, until)
+    t = np.asarray(t)
+    end = float(t[t <= (t[-1] if until is None else until)][-1])
+    if ts == ts and end - ts < dwell * (1.0 - 1e-12):  # (a relative slack for the float grid)
+        return float("nan")
+    return ts
 
 
 def window_mask(t, window) -> np.ndarray:
@@ -55,6 +67,11 @@ def settle_until(scenario_data, t_end) -> float:
     return min(ons) if ons else t_end
 
 
+def settle_dwell(scenario_data) -> float:
+    """``metrics.settle_dwell``: the least time (s) ``|x1|`` must stay in the band for a settle time."""
+    return float(scenario_data["metrics"]["settle_dwell"])
+
+
 def _matched_label(result) -> str:
     """Name of the recorded matched disturbance d_n (the last lumped disturbance column)."""
     n = sum(1 for nm in result.names if nm[:1] == "x" and nm[1:].isdigit())  # canonical x1..xn lead
@@ -86,7 +103,9 @@ def compute_metrics(result) -> dict:
         raise ValueError(f"metrics.window = {win} holds no sample of the run [0, {t_end}]")
     x1 = result["x1"]
     out = {
-        "settle_time_s": settle_time(t, x1, float(data["metrics"]["settle_band"]), settle_until(data, t_end)),
+        "settle_time_s": settle_time(
+            t, x1, float(data["metrics"]["settle_band"]), settle_until(data, t_end), settle_dwell(data)
+        ),
         "x1_band": band(x1, m),
         "x2_band": band(result["x2"], m),
         "d1_error_band": None,
@@ -250,16 +269,7 @@ def explain_metrics(result, metrics: dict) -> list:
     notes = []
     st = metrics.get("settle_time_s")
     if isinstance(st, float) and np.isnan(st):
-        until = settle_until(data, t_end)
-        band_ = float(data["metrics"]["settle_band"])
-        if until >= t_end:
-            hint = "the run ends before |x1| settles: a longer sim.t_end or a wider metrics.settle_band"
-        else:
-            hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
-        notes.append(
-            f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
-            f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
-        )
+        notes.append(_settle_note(result, data, t_end))
     win = metrics.get("window_s") or default_window(data, t_end)
     for key, value in metrics.items():
         if key == "settle_time_s" or not isinstance(value, (float, list)):
@@ -277,3 +287,26 @@ def explain_metrics(result, metrics: dict) -> list:
             )
             notes.append(f"{key} is NaN: {why}")
     return notes
+
+
+def _settle_note(result, data, t_end) -> str:
+    """Why ``settle_time_s`` is NaN: still outside the band where the check ends, or in it too briefly."""
+    until = settle_until(data, t_end)
+    band_ = float(data["metrics"]["settle_band"])
+    entry = settle_entry(result.t, result["x1"], band_, until)
+    if entry == entry:  # in the band at the end, but for less than the dwell
+        stay = float(result.t[result.t <= until][-1]) - entry
+        return (
+            f"settle_time_s is NaN: |x1| enters metrics.settle_band = {band_:g} for good only at t = {entry:.4g} s, "
+            f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(data, t_end)}), "
+            f"less than metrics.settle_dwell = {settle_dwell(data):g} s: it has not settled (e.g. it oscillates "
+            "through the band)"
+        )
+    if until >= t_end:
+        hint = "the run ends before |x1| settles: a longer sim.t_end or a wider metrics.settle_band"
+    else:
+        hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
+    return (
+        f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
+        f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
+    )

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.metrics import default_window, settle_time
+from ..analysis.metrics import default_window, settle_dwell, settle_time
 from ..errors import SimulationDiverged
 from ..plants import eha as eha_plant
 from ..controllers.spec import ControllerSpec
@@ -66,7 +66,9 @@ def stats(result) -> dict:
         "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
         "d1_hw": float(np.abs(d1[m]).max()),
         "err_hw": None,
-        "settle_s": settle_time(t, x1, float(result.scenario["metrics"]["settle_band"])),
+        "settle_s": settle_time(
+            t, x1, float(result.scenario["metrics"]["settle_band"]), dwell=settle_dwell(result.scenario)
+        ),
         "diverged": False,
     }
     if "d1_hat" in result:
