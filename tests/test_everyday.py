@@ -1,7 +1,6 @@
 """Everyday use (issue 20, items 11-14 and 21): honest metrics and figures, small fast outputs."""
 
 import math
-import os
 
 import numpy as np
 import pytest
