@@ -1,6 +1,7 @@
 """Everyday use (issue 20, items 11-14 and 21): honest metrics and figures, small fast outputs."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -47,3 +48,75 @@ def test_settle_dwell_is_checked():
     with pytest.raises(ConfigError, match="metrics.settle_dwell"):
         load_scenario("numerical", ["metrics.settle_dwell=-1"])
     assert load_scenario("numerical", ["metrics.settle_dwell=0"]).data["metrics"]["settle_dwell"] == 0
+
+
+# --------------------------------------------------------------------------- item 12: envelopes keep the end
+def test_envelope_draws_the_first_and_the_last_sample():
+    from dobtsmc.plotting import envelope
+
+    t = np.arange(10001) * 1e-3  # a 10 s EHA run at 1 ms: 10001 % 600 = 401 samples past the last bin
+    y = np.sin(3 * t)
+    y[-3] = 7.0  # a peak in the tail
+    ts, ys = envelope(t, y, nmax=600)
+    assert ts[0] == t[0] and ts[-1] == t[-1] and ys[-1] == y[-1]
+    assert ys.max() == 7.0 and ys.min() == y.min()
+    assert np.all(np.diff(ts) >= 0) and ts.size <= 2 * 600 + 4
+
+
+# --------------------------------------------------------------------------- item 13: readable figures
+@pytest.fixture(scope="module")
+def three_runs():
+    sc = load_scenario("numerical", ["sim.t_end=1.0"])
+    return {c: simulate(sc, c) for c in ("tsmc", "esosmc", "dobtsmc")}
+
+
+def test_sigma_is_one_lane_per_controller(three_runs, tmp_path):
+    from dobtsmc.plotting import COLORS, comparison_figure, comparison_panels, draw_comparison
+    from dobtsmc.plotting.comparison import panel_layout
+
+    panels = comparison_panels(three_runs)
+    layout = panel_layout(panels)
+    assert layout == (1, 1, 1, 3, 1)
+    fig, axes = comparison_figure(layout)
+    draw_comparison(panels, str(tmp_path / "c.png"), (fig, axes))
+    sigma_axes = axes[3:6]
+    from matplotlib.colors import to_hex
+
+    for ax, c in zip(sigma_axes, ("tsmc", "esosmc", "dobtsmc")):  # nothing drawn over another's trace
+        assert [to_hex(ln.get_color()) for ln in ax.get_lines()] == [to_hex(COLORS[c])]
+        assert "sigma" in ax.get_ylabel()
+    assert all(ax.get_ylabel() for ax in axes)
+
+
+def test_study_plots_label_both_axes_with_units(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    from dobtsmc.analysis.study import run_study
+
+    seen = []
+    real = matplotlib.figure.Figure.savefig
+
+    def spy(fig, path, *a, **k):
+        seen.append(
+            (os.path.basename(str(path)), [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes if ax.get_visible()])
+        )
+        return real(fig, path, *a, **k)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
+    study = {
+        "name": "units",
+        "base": "eha",
+        "seed": 1,
+        "samples": 2,
+        "controllers": ["dobtsmc"],
+        "set": {"sim.t_end": 0.5},
+        "random": [{"key": "plant.x0", "index": 0, "distribution": "uniform", "low": 0.04, "high": 0.05}],
+        "metrics": {"keep": ["settle_time_s", "x1_band", "u_tv_per_s", "d1_error_band"]},
+    }
+    run_study(study, str(tmp_path / "s"), workers=1, progress=False)
+    dist = {name: labels[0] for name, labels in seen if name.startswith("dist_")}
+    assert dist["dist_x1_band_lo.png"] == ("controller", "x1_band_lo (m)")
+    assert dist["dist_u_tv_per_s.png"][1] == "u_tv_per_s (V/s)"
+    assert dist["dist_d1_error_band_hi.png"][1] == "d1_error_band_hi (m/s^2)"
+    vs = [labels for name, labels in seen if name.startswith("vs_")]
+    assert vs and all(x and y.endswith(")") for labels in vs for x, y in labels)

@@ -31,7 +31,9 @@ def pyplot() -> ModuleType:  # matplotlib.pyplot
 
 
 def envelope(t, y, nmax=3000) -> tuple:
-    """Decimate to at most ~2*nmax points keeping each bin's min and max (chattering stays visible)."""
+    """Decimate to at most ~2*nmax + 4 points keeping each bin's min and max (chattering stays
+    visible); the samples that do not fill a whole bin form a last, shorter bin, and the first
+    and the last sample are always drawn (the line spans the whole run)."""
     t = np.asarray(t)
     y = np.asarray(y)
     if t.size <= 2 * nmax:
@@ -45,9 +47,16 @@ def envelope(t, y, nmax=3000) -> tuple:
     first = np.minimum(lo, hi)
     second = np.maximum(lo, hi)
     r = np.arange(nb)
-    ts = np.stack([tt[r, first], tt[r, second]], 1).ravel()
-    ys = np.stack([yy[r, first], yy[r, second]], 1).ravel()
-    return ts, ys
+    ts = [t[:1], np.stack([tt[r, first], tt[r, second]], 1).ravel()]
+    ys = [y[:1], np.stack([yy[r, first], yy[r, second]], 1).ravel()]
+    if nb * k < t.size:  # the rest (t.size % nmax samples): its min and max, in time order
+        tr, yr = t[nb * k :], y[nb * k :]
+        i = np.sort([int(yr.argmin()), int(yr.argmax())])
+        ts.append(tr[i])
+        ys.append(yr[i])
+    ts.append(t[-1:])
+    ys.append(y[-1:])
+    return np.concatenate(ts), np.concatenate(ys)
 
 
 def axis_label(name: str, unit: str) -> str:
@@ -79,48 +88,85 @@ def comparison_panels(results: dict) -> list:
     ]
 
 
-def comparison_figure(n_panels: int) -> tuple:
-    """The empty figure of ``comparison.png`` (``(fig, axes)``) for ``n_panels`` panels."""
-    return pyplot().subplots(n_panels, 1, figsize=(8, 2.0 * n_panels + 0.4), dpi=90, sharex=True)
+LANES = ("sliding variable sigma",)  # panels drawn as one lane per controller (their traces overlap)
+DEFAULT_LAYOUT = (1, 1, 1, 3, 1)  # |x1|, x2, u, sigma of 3 controllers, estimation error
+
+
+def panel_layout(panels: list) -> tuple:
+    """Axes per panel of :func:`comparison_panels` data: one lane per controller for :data:`LANES`."""
+    return tuple(len(lines) if title in LANES and len(lines) > 1 else 1 for title, _, _, lines in panels)
+
+
+def comparison_figure(layout) -> tuple:
+    """The empty figure of ``comparison.png`` (``(fig, axes)``): ``layout`` is a number of panels or
+    :func:`panel_layout` (a lane is 0.55 of a panel's height)."""
+    layout = (1,) * layout if isinstance(layout, int) else tuple(layout)
+    ratios = [1.0 if k == 1 else 0.55 for k in layout for _ in range(k)]
+    fig, axes = pyplot().subplots(
+        len(ratios),
+        1,
+        figsize=(8, 2.0 * sum(ratios) + 0.4),
+        dpi=90,
+        sharex=True,
+        squeeze=False,
+        gridspec_kw={"height_ratios": ratios},
+    )
+    fig.dobtsmc_layout = layout
+    return fig, list(axes[:, 0])
+
+
+def _style_axis(ax, log, lines, lane: bool) -> None:
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
+
+    if log:
+        pos = [float(ys[ys > 0].min()) for _, _, ys in lines if (ys > 0).any()]
+        ax.set_yscale("log")
+        if pos:
+            ax.set_ylim(bottom=max(min(pos) * 0.5, 1e-300))
+        ax.yaxis.set_major_locator(LogLocator(numticks=6))  # few labels: text layout is the cost
+        ax.yaxis.set_minor_locator(NullLocator())
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"1e{np.log10(v):.0f}" if v > 0 else ""))
+    else:
+        ax.yaxis.set_major_locator(MaxNLocator(3 if lane else 5))
+    ax.tick_params(labelsize=7)
+    ax.grid(alpha=0.3)
 
 
 def draw_comparison(panels: list, path: str, figure: "tuple | None" = None) -> str:
     """Draw :func:`comparison_panels` data into the PNG ``path``.
 
-    A panel per signal, every axis labelled with its units, |x1| on a log axis, one legend
-    above the panels (never over a trace); fixed margins and one savefig keep it fast.
-    ``figure``: a ``(fig, axes)`` made beforehand by :func:`comparison_figure` (used if the
-    number of panels matches).
+    A panel per signal, every axis labelled with its units, |x1| on a log axis, the sliding
+    variable as one lane per controller (their chattering bands would hide each other), one
+    legend above the panels (never over a trace); fixed margins and one savefig keep it fast.
+    ``figure``: a ``(fig, axes)`` made beforehand by :func:`comparison_figure` (used if its
+    layout matches).
     """
     plt = pyplot()
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
+    from matplotlib.ticker import MaxNLocator
 
-    if figure is not None and len(figure[1]) != len(panels):
+    layout = panel_layout(panels)
+    if figure is not None and getattr(figure[0], "dobtsmc_layout", None) != layout:
         plt.close(figure[0])
         figure = None
-    fig, axes = figure or comparison_figure(len(panels))
-    for ax, (title, unit, log, lines) in zip(axes, panels):
-        for name, ts, ys in lines:
-            ax.plot(ts, ys, lw=0.8, color=COLORS.get(name), label=LABELS.get(name, name), antialiased=False)
-        if log:
-            pos = [float(ys[ys > 0].min()) for _, _, ys in lines if (ys > 0).any()]
-            ax.set_yscale("log")
-            if pos:
-                ax.set_ylim(bottom=max(min(pos) * 0.5, 1e-300))
-            ax.yaxis.set_major_locator(LogLocator(numticks=6))  # few labels: text layout is the cost
-            ax.yaxis.set_minor_locator(NullLocator())
-            ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"1e{np.log10(v):.0f}" if v > 0 else ""))
-        else:
-            ax.yaxis.set_major_locator(MaxNLocator(5))
-        ax.set_ylabel(axis_label(title, unit), fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(alpha=0.3)
+    fig, axes = figure or comparison_figure(layout)
+    i = 0
+    for (title, unit, log, lines), k in zip(panels, layout):
+        groups = [[ln] for ln in lines] if k > 1 else [lines]
+        for group in groups:
+            ax = axes[i]
+            i += 1
+            for name, ts, ys in group:
+                ax.plot(ts, ys, lw=0.8, color=COLORS.get(name), label=LABELS.get(name, name), antialiased=False)
+            _style_axis(ax, log, group, k > 1)
+            name = LABELS.get(group[0][0], group[0][0])
+            label = axis_label(title, unit) if k == 1 else f"sigma {name}\n({'-' if unit in ('1', '') else unit})"
+            ax.set_ylabel(label, fontsize=8 if k == 1 else 7)
     axes[-1].set_xlabel("t (s)", fontsize=8)
     axes[-1].xaxis.set_major_locator(MaxNLocator(8, steps=[1, 2, 5, 10]))
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8, frameon=False)
-    top = 1.0 - 0.35 / (2.0 * len(panels) + 0.4)
-    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.06, top=top, hspace=0.12)
+    top = 1.0 - 0.35 / fig.get_figheight()
+    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.62 / fig.get_figheight(), top=top, hspace=0.12)
     fig.savefig(path, pil_kwargs={"compress_level": 1})  # fast PNG compression (the file is ~1.4x larger)
     plt.close(fig)
     return path
@@ -206,7 +252,7 @@ def _child():
     import pickle
     import sys
 
-    figure = comparison_figure(5)  # the usual layout, made while the parent still simulates
+    figure = comparison_figure(DEFAULT_LAYOUT)  # the usual layout, made while the parent still simulates
     data = sys.stdin.buffer.read()
     if not data:  # the parent gave up
         return

@@ -8,7 +8,7 @@ import re
 
 import numpy as np
 
-from .comparison import COLORS, LABELS, pyplot
+from .comparison import COLORS, LABELS, axis_label, pyplot
 from .order import display_key
 
 
@@ -18,6 +18,47 @@ def _safe(name):
 
 def _is_num(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def study_units(scenario_data: dict) -> dict:
+    """Units of the signals a study's metrics are made of (``x1..xn``, ``u``, ``sigma``, the
+    disturbances, the physical states ``plant_*``), from :func:`~dobtsmc.plants.registry.signal_units`."""
+    from ..plants.registry import MODELS, signal_units
+
+    model = MODELS.get((scenario_data.get("plant") or {}).get("model", ""))
+    n = model.n if model is not None else int((scenario_data.get("plant") or {}).get("n", 2))
+    names = [f"x{i}" for i in range(1, n + 1)] + ["u", "sigma"]
+    if model is not None:
+        names += list(model.disturbance_labels()) + [f"plant_{s}" for s in model.state_names]
+    units = signal_units(scenario_data, names)
+    if model is not None:  # d1_error_band and est_*: the first observed channel's disturbance
+        from ..scenario import load_scenario
+
+        ch = load_scenario(scenario_data).spec("dobtsmc").channels
+        units["_disturbance"] = units.get(model.disturbance_labels()[ch[0] if ch else 0], "1")
+    return units
+
+
+def metric_unit(metric: str, units: dict) -> str:
+    """The unit of a metric column (``s`` for times; the signal's unit for bands, peaks and errors;
+    the signal's unit per second for total variations; ``1`` for fractions)."""
+    m = re.sub(r"_(lo|hi|abs|width)$", "", metric)
+    if m.endswith("_tv_per_s"):
+        u = units.get(m[: -len("_tv_per_s")], "1")
+        return "s-1" if u == "1" else f"{u}/s"
+    if m.endswith("_s"):  # settle_time_s, est_conv_time_s, window_s
+        return "s"
+    if m.startswith("est_") or m == "d1_error_band":  # the first observed disturbance's estimation error
+        return units.get("_disturbance", "1")
+    if m in ("yhat_error_band", "ydot_error_band"):
+        return units.get("x1" if m.startswith("yhat") else "x2", "1")
+    if m == "dn_error_band":  # the matched d_n, in x_n per second: the unit of sigma
+        return units.get("sigma", "1")
+    for suffix in ("_error_band", "_band", "_peak", "_range"):
+        if m.endswith(suffix):
+            sig = m[: -len(suffix)]
+            return units.get(sig, units.get(f"plant_{sig}", "1"))
+    return "1"
 
 
 def plot_study(table, study, out: str) -> list:
@@ -37,13 +78,14 @@ def plot_study(table, study, out: str) -> list:
         + [a.label for a in study.random if not a.integer]
     )
     written = []
+    units = study_units(study.scenario)
     for m in metrics:
-        path = _distribution_plot(plt, cols, table.num_rows, study, m, out)
+        path = _distribution_plot(plt, cols, table.num_rows, study, m, out, units)
         if path:
             written.append(path)
     for p in params:
         if p in cols:
-            written.append(_parameter_plot(plt, cols, study, metrics, p, out))
+            written.append(_parameter_plot(plt, cols, study, metrics, p, out, units))
     return written
 
 
@@ -77,7 +119,7 @@ def _box_groups(cols, n_rows, study, m):
     return groups, labels, colors
 
 
-def _distribution_plot(plt, cols, n_rows, study, m, out):
+def _distribution_plot(plt, cols, n_rows, study, m, out, units):
     """``dist_<m>.png``: a box per controller (x summary.by group); ``None`` if no value is finite."""
     groups, labels, colors = _box_groups(cols, n_rows, study, m)
     if not groups:
@@ -89,6 +131,9 @@ def _distribution_plot(plt, cols, n_rows, study, m, out):
         patch.set_facecolor(col)
         patch.set_alpha(0.45)
     ax.set_title(f"{study.name}: {m} ({sum(len(g) for g in groups)} runs)", fontsize=9)
+    ax.set_ylabel(axis_label(m, metric_unit(m, units)), fontsize=8)
+    by = "".join(f" x {k}" for k in study.summary_by)
+    ax.set_xlabel(f"controller{by}", fontsize=8)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     path = os.path.join(out, f"dist_{_safe(m)}.png")
@@ -117,7 +162,7 @@ def _parameter_panel(ax, cols, study, pv, m, is_grid):
             ax.plot([], [], ".", color=col, label=LABELS.get(c, c))
 
 
-def _parameter_plot(plt, cols, study, metrics, p, out):
+def _parameter_plot(plt, cols, study, metrics, p, out, units):
     """``vs_<p>.png``: one panel per metric."""
     pv = np.array([np.nan if x is None else x for x in cols[p]], dtype=float)
     is_grid = p in {a.label for a in study.grid}
@@ -128,6 +173,7 @@ def _parameter_plot(plt, cols, study, metrics, p, out):
     for ax, m in zip(axes.ravel(), metrics):
         _parameter_panel(ax, cols, study, pv, m, is_grid)
         ax.set_title(m, fontsize=8)
+        ax.set_ylabel(axis_label(m, metric_unit(m, units)), fontsize=7)
         ax.set_xlabel(p, fontsize=7)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
