@@ -72,3 +72,17 @@ def test_claim_refuses_an_unknown_verdict():
     assert [verdict(True), verdict(False), verdict(True, comparable=False)] == list(VERDICTS)
     with pytest.raises(ValueError, match="verdict 'maybe'"):
         Claim("num.settle.esosmc", "about 3.4 s", "3.4 s", "maybe", "")
+
+
+def test_report_cites_the_packaged_claims_and_writes_the_tolerance_rules_out():
+    # issue 20 item 14: report.md named `claims.toml`, which is not in the package, and the EHA notes
+    # pointed at "(module docstring)" for the tolerance
+    from dobtsmc.report import eha_claims
+    from dobtsmc.report.reproduce import render_report
+
+    text = render_report({}, [])
+    assert "`dobtsmc/report/paper_claims.toml`" in text and "`claims.toml`" not in text
+    rules = text.split("## Tolerance rules", 1)[1]
+    assert f"factor {eha_claims.TOL_FACTOR:g}" in rules and "+-0.1 s" in rules and "+-25 %" in rules
+    note = eha_claims._tol_note(1.5)
+    assert "module docstring" not in note and "[1/2, 2]" in note

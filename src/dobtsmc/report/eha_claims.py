@@ -36,7 +36,7 @@ def _ratio(obtained, paper):
 
 
 def _verdict(obtained, paper):
-    """The factor-TOL_FACTOR rule of the module docstring: (verdict, ratio ours/paper)."""
+    """The factor-TOL_FACTOR rule (module docstring; written out in report.md): (verdict, ratio ours/paper)."""
     r = _ratio(obtained, paper)
     ok = math.isfinite(r) and 1.0 / TOL_FACTOR <= r <= TOL_FACTOR
     return verdict(ok), r
@@ -44,7 +44,10 @@ def _verdict(obtained, paper):
 
 def _tol_note(r):
     """The factor rule as the notes state it."""
-    return f"ratio ours/paper = {r:.2g}; tolerance: ratio in [1/{TOL_FACTOR:g}, {TOL_FACTOR:g}] (module docstring)"
+    return (
+        f"ratio ours/paper = {r:.2g}; tolerance: ratio in [1/{TOL_FACTOR:g}, {TOL_FACTOR:g}] (the paper's value "
+        "is read off a figure and depends on settings it does not give; report.md, Tolerance rules)"
+    )
 
 
 def _hw(s, key, unit_scale=1.0, unit=""):

@@ -88,6 +88,27 @@ def reproduce(
     return claims
 
 
+def tolerance_rules() -> list:
+    """The verdict rules of report.md, one Markdown bullet per kind of claim, from the sections' constants."""
+    from .eha_claims import TOL_FACTOR
+    from .numerical import REL, T_TOL
+
+    return [
+        f"- Section 4.1, times (settle times): the paper quotes them to 0.1 s, so ours must be within "
+        f"+-{T_TOL:g} s of the paper's.",
+        f'- Section 4.1, values read off a plot ("about X", one significant digit): within +-{REL * 100:.0f} % '
+        "of the paper's; an interval the paper states must contain ours.",
+        f"- Section 4.2, quantitative values (a band, a velocity, a voltage, an error): the paper's numbers are "
+        f"read off figures and depend on settings it does not give (T, switching gain, ESO gains, initial "
+        f"state, noise), so ours must be within a factor {TOL_FACTOR:g} of the paper's (ratio ours/paper in "
+        f"[1/{TOL_FACTOR:g}, {TOL_FACTOR:g}]): wider than what the noise realisation alone moves (noise seeds "
+        "0-4, measured in the report), narrower than the factors of 10 and more between the readings compared.",
+        "- Orderings and qualitative statements (e.g. Fig. 6: convergence time falls and noise RMS rises with L; "
+        "which controller is better): the ordering must hold strictly, no tolerance.",
+        "- `not comparable`: the two cannot be compared (a run skipped or diverged, or the paper gives no number).",
+    ]
+
+
 def render_report(sections, claims) -> str:
     titles = {
         "numerical": "Section 4.1: numerical example (eq. 38)",
@@ -97,12 +118,17 @@ def render_report(sections, claims) -> str:
         "# dobtsmc: reproduction of the paper",
         "",
         "Paper: *Disturbance observer-based terminal sliding mode control* (Applied Sciences 11, 8158). "
-        "Each claim of `claims.toml` beside what we obtain; verdicts are `reproduced`, `not reproduced` "
-        "(with the reason) or `not comparable`.",
+        "Each claim of the paper (`dobtsmc/report/paper_claims.toml` in the package: the paper's "
+        "checkable statements, one `[[claim]]` per id) beside what we obtain; verdicts are `reproduced`, "
+        "`not reproduced` (with the reason) or `not comparable`.",
         "",
         "## Claims",
         "",
         _table(claims),
+        "",
+        "## Tolerance rules (how a verdict is reached)",
+        "",
+        *tolerance_rules(),
         "",
     ]
     for part, sec in sections.items():
