@@ -139,3 +139,57 @@ def test_pendulum_tuning_numbers_are_what_the_script_prints(tmp_path):
     finally:
         sys.path.remove(EXAMPLES)
     assert ptt.block(str(tmp_path / "tune-pendulum"), workers=2) == ptt.documented()
+
+
+# --------------------------------------------------------------------------- docs/studies.md
+STUDIES = os.path.join(os.path.dirname(__file__), "..", "docs", "studies.md")
+
+
+def _section_blocks(path: str, heading: str) -> list:
+    text = open(path, encoding="utf-8").read()
+    part = text.split(heading, 1)[1].split("\n## ", 1)[0]
+    return [code for kind, code in _blocks(part) if kind == "python"]
+
+
+@pytest.mark.slow
+def test_studies_from_python_block_runs_as_a_script(tmp_path):
+    """docs/studies.md's "From Python" block saved as a script (process pool of 2) runs; then the
+    table-reading block of "Outputs" (pandas is not a dependency: it uses polars) reads its folder."""
+    (code,) = _section_blocks(STUDIES, "## From Python")
+    (tmp_path / "fig6_script.py").write_text(code)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    out = subprocess.run(
+        [sys.executable, "fig6_script.py"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.splitlines()[0].startswith("60 ")
+    read = [c for c in _section_blocks(STUDIES, "## Outputs") if "read_parquet" in c]
+    assert len(read) == 1 and "pandas" not in read[0]
+    buf = io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        with contextlib.redirect_stdout(buf):
+            exec(compile(read[0].replace("DIR", "out/fig6"), "studies.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
+    assert "dobtsmc" in buf.getvalue()
+
+
+def test_a_sweep_from_an_unguarded_script_says_what_happened(tmp_path):
+    script = (
+        "from dobtsmc.analysis.study import run_study\n"
+        'study = {"name": "g", "base": "numerical", "samples": 4, "set": {"sim.t_end": 0.05},\n'
+        '         "random": [{"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 9, "integer": True}],\n'
+        '         "plots": {"enabled": False}}\n'
+        'run_study(study, "out/g", workers=2, progress=False)\n'
+    )
+    (tmp_path / "noguard.py").write_text(script)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    out = subprocess.run(
+        [sys.executable, "noguard.py"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode != 0
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError:") and 'if __name__ == "__main__":' in last, out.stderr[-2000:]
+    assert "in use by another sweep" not in out.stderr

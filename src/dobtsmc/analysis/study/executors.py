@@ -46,6 +46,24 @@ def mp_context() -> "multiprocessing.context.BaseContext":
     return mp.get_context("spawn")
 
 
+GUARD = (
+    'guard the script\'s entry point with `if __name__ == "__main__":` (docs/studies.md, From Python): '
+    "each worker process of the pool imports the main script, so unguarded code runs again in every worker"
+)
+
+
+def refuse_in_worker_import() -> None:
+    """Raise a clear RuntimeError when a pool worker, importing the user's main script, reaches a sweep.
+
+    multiprocessing (forkserver, spawn) imports the main script in each worker as ``__mp_main__``;
+    a script without the ``__main__`` guard would start a sweep there too.
+    """
+    import sys
+
+    if getattr(sys.modules.get("__mp_main__"), "__name__", None) == "__mp_main__":
+        raise RuntimeError(f"a sweep was started inside a worker process of a sweep: {GUARD}")
+
+
 def check_executor(workers, dask) -> tuple:
     """``(mapper, n_workers)`` from the ``workers`` / ``dask`` arguments (checked)."""
     mapper = None
@@ -87,13 +105,25 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
-                yield f.result()
+                yield _result(f)
         finished = True
     finally:
         if finished:
             ex.shutdown(wait=True)
         else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
             stop_pool(ex)
+
+
+def _result(future) -> dict:
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise RuntimeError(
+            "a worker process of the sweep's pool died (BrokenProcessPool): it was killed (e.g. out of memory), "
+            f"or, run from a script, {GUARD}. The finished runs are kept; resume continues"
+        ) from None
 
 
 def stop_pool(ex) -> None:

@@ -109,6 +109,15 @@ class SweepResult:
     study: Study = None
 
     def to_pandas(self) -> "pandas.DataFrame":
+        """The table as a pandas DataFrame (pandas is not a dependency: ``pip install pandas``); polars,
+        a dependency, reads it with ``polars.from_arrow(res.table)``."""
+        try:
+            import pandas  # noqa: F401
+        except ImportError:
+            raise ImportError(
+                "SweepResult.to_pandas needs pandas (pip install pandas); without it use "
+                "polars.from_arrow(res.table) or res.table (pyarrow)"
+            ) from None
         return self.table.to_pandas()
 
 
@@ -156,6 +165,7 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     -------
     SweepResult
     """
+    executors.refuse_in_worker_import()
     t_start = time.perf_counter()
     threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
