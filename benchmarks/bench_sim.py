@@ -3,7 +3,9 @@
 
 The yardstick is ../shared/perf/closed_loop_ref.c beside the checkout (``--ref``; its README): a hand-written
 C99 loop of the same closed loop in the engine's default setting, compiled here with
-``gcc -std=c99 -O2``.  The machine is shared and its speed drifts, so the comparison is
+``gcc -std=c99 -O2``.  Where it is absent (a plain clone), the project's own hand-written C
+loop benchmarks/c_ref/closed_loop.c (TSMC and DOBTSMC; an older setting of the loop, so its
+ratios are not those of the shared yardstick) is the yardstick; the output says which.  The machine is shared and its speed drifts, so the comparison is
 interleaved run by run: for each pair, one ``closed_loop_ref time CTRL 1 literal`` (its
 ``median_s`` of one timed 200 000-step run after its warm-up) then one timed
 ``simulate(sc, CTRL)`` in a warm worker process; the figure is the median of the per-pair
@@ -33,6 +35,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC = os.path.join(os.path.dirname(HERE), "src")
 REF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "perf", "closed_loop_ref.c")
+OWN_REF = os.path.join(HERE, "c_ref", "closed_loop.c")  # the project's own C loop (TSMC, DOBTSMC): a clone has it
 CTRLS = {"tsmc": 0, "esosmc": 1, "dobtsmc": 2}
 WORKER = r"""
 import sys, time
@@ -80,15 +83,29 @@ def build_ref(ref: str, work: str) -> str:
 
 
 def c_time(exe: str, ctrl: str) -> float:
+    """Seconds of one timed 200 000-step run of the C loop ``exe`` (either yardstick)."""
+    if os.path.basename(exe) == "closed_loop_own":  # benchmarks/c_ref/closed_loop.c: CONTROLLER [REPEATS]
+        out = subprocess.run([exe, ctrl, "1"], check=True, capture_output=True, text=True)
+        return float(json.loads(out.stdout)["ns_per_step"]) * 200_000 * 1e-9
     out = subprocess.run([exe, "time", str(CTRLS[ctrl]), "1", "literal"], check=True, capture_output=True, text=True)
     return float(json.loads(out.stdout)["median_s"])
 
 
-def interleaved(exe: str, workers: dict, pairs: int) -> dict:
+def choose_yardstick(ref: str, work: str) -> tuple:
+    """``(exe, label, controllers)``: the shared yardstick if present, else the project's own C loop."""
+    if os.path.isfile(ref):
+        return build_ref(ref, work), f"{os.path.abspath(ref)} (the shared yardstick)", list(CTRLS)
+    exe = os.path.join(work, "closed_loop_own")
+    subprocess.run(["gcc", "-std=c99", "-O2", OWN_REF, "-o", exe, "-lm"], check=True, capture_output=True)
+    label = f"benchmarks/c_ref/closed_loop.c (the project's own C loop; {ref} is absent; TSMC and DOBTSMC only)"
+    return exe, label, ["tsmc", "dobtsmc"]
+
+
+def interleaved(exe: str, workers: dict, pairs: int, ctrls=tuple(CTRLS)) -> dict:
     """Per engine and controller: C and engine seconds of each pair, and the median ratio."""
-    out = {e: {c: {"c_s": [], "engine_s": []} for c in CTRLS} for e in workers}
+    out = {e: {c: {"c_s": [], "engine_s": []} for c in ctrls} for e in workers}
     for _ in range(pairs):
-        for c in CTRLS:
+        for c in ctrls:
             for e, w in workers.items():
                 out[e][c]["c_s"].append(c_time(exe, c))
                 out[e][c]["engine_s"].append(w.time(c))
@@ -102,7 +119,7 @@ def interleaved(exe: str, workers: dict, pairs: int) -> dict:
     return out
 
 
-def bare_loop(repeats: int) -> dict:
+def bare_loop(repeats: int, ctrls=tuple(CTRLS)) -> dict:
     """ns per step of the compiled loop alone (preallocated record), this tree, in this process."""
     import numpy as np
 
@@ -113,7 +130,7 @@ def bare_loop(repeats: int) -> dict:
     sc = load_scenario("numerical")
     sim = sc.data["sim"]
     out = {}
-    for c in CTRLS:
+    for c in ctrls:
         spec = sc.spec(c)
         eng, dc = load_engine(sc.plant, sc.expressions, spec.layout)
         pc, pn, noise = spec.params(), np.ascontiguousarray(sc.pn, dtype=np.float64), make_noise(sc)
@@ -153,12 +170,16 @@ def main() -> int:
     ap.add_argument("--old-cache", default=None, help="DOBTSMC_CACHE_DIR of the old engine (default: a temp dir)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    if shutil.which("gcc") is None or not os.path.isfile(a.ref):
-        print(f"gcc or the yardstick {a.ref} is missing: nothing to compare with")
+    if shutil.which("gcc") is None:
+        print("gcc is missing: nothing to compare with")
         return 0
     engines = [e for e in a.engines.split(",") if e]
+    if "old" in engines and not os.path.isdir(a.old_src):
+        print(f"engine 'old' skipped: --old-src {a.old_src} is not a folder", file=sys.stderr)
+        engines.remove("old")
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as work:
-        exe = build_ref(a.ref, work)
+        exe, label, ctrls = choose_yardstick(a.ref, work)
+        print(f"yardstick: {label}", file=sys.stderr)
         specs = {
             "new": (SRC, [], None),
             "rk4": (SRC, ["sim.integral=rk4"], None),
@@ -166,11 +187,11 @@ def main() -> int:
         }
         workers = {e: Worker(*specs[e]) for e in engines}
         try:
-            res = {"pairs": a.pairs, "ref": a.ref, "interleaved": interleaved(exe, workers, a.pairs)}
+            res = {"pairs": a.pairs, "ref": label, "interleaved": interleaved(exe, workers, a.pairs, ctrls)}
         finally:
             for w in workers.values():
                 w.close()
-    res["bare_loop_ns_per_step"] = bare_loop(a.pairs)
+    res["bare_loop_ns_per_step"] = bare_loop(a.pairs, ctrls)
     if a.json:
         print(json.dumps(res, indent=2))
     else:

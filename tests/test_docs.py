@@ -86,6 +86,8 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
     blocks = _blocks(open(DEPLOY).read())
     assert [k for k, _ in blocks].count("python") >= 4 and any(k == "c" for k, _ in blocks)
+    # FMPy's validator by its real name (issue 20 item 18: not `fmpy.validate_fmu`), run below
+    assert any("from fmpy.validation import validate_fmu" in c for k, c in blocks if k == "python")
     for i, (kind, code) in enumerate(blocks):
         if kind == "bash":
             out = subprocess.run(["bash", "-e", "-c", code], capture_output=True, text=True)
@@ -193,3 +195,43 @@ def test_a_sweep_from_an_unguarded_script_says_what_happened(tmp_path):
     last = out.stderr.strip().splitlines()[-1]
     assert last.startswith("RuntimeError:") and 'if __name__ == "__main__":' in last, out.stderr[-2000:]
     assert "in use by another sweep" not in out.stderr
+
+
+# --------------------------------------------------------------------------- README.md
+README = os.path.join(os.path.dirname(__file__), "..", "README.md")
+
+
+def test_readme_api_block_runs_and_its_window_shows_the_rejected_disturbance(tmp_path, monkeypatch):
+    """The README's Python API block runs as written (in an empty folder); its metrics window lies
+    after d1's switch-on, so x1's band is the rejected disturbance's (issue 20 item 20: the old window
+    [5, 10] s held the switch-on transient, x1_band [-9e-07, 0.166])."""
+    (code,) = [c for kind, c in _blocks(open(README, encoding="utf-8").read()) if kind == "python"]
+    monkeypatch.chdir(tmp_path)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(compile(code, "README.md", "exec"), {})
+    import ast
+
+    lines = buf.getvalue().splitlines()
+    lo, hi = ast.literal_eval(lines[1])
+    assert -1e-8 < lo < 0 < hi < 1e-8
+    ns = {}
+    exec(compile(code.split("res = simulate")[0], "README.md", "exec"), ns)
+    on = ns["sc"].data["disturbance"]["d1_on"]
+    assert ns["sc"].data["metrics"]["window"][0] > on
+
+
+@pytest.mark.slow
+def test_bench_sim_runs_from_the_repository_alone(tmp_path):
+    """README's `python benchmarks/bench_sim.py --pairs 1` in a clone (no ../shared/perf yardstick, no old
+    tree): it compares against the project's own C loop and says so (not a timing test)."""
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    root = os.path.join(os.path.dirname(__file__), "..")
+    cmd = [sys.executable, os.path.join(root, "benchmarks", "bench_sim.py"), "--pairs", "1", "--engines", "new,old"]
+    cmd += ["--ref", str(tmp_path / "absent.c"), "--old-src", str(tmp_path / "absent")]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "yardstick: benchmarks/c_ref/closed_loop.c (the project's own C loop" in out.stderr
+    assert "engine 'old' skipped" in out.stderr
+    assert "new      dobtsmc" in out.stdout and "new      tsmc" in out.stdout

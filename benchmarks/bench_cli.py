@@ -1,0 +1,134 @@
+"""Wall and CPU time of the everyday command, ``dobtsmc simulate numerical --no-plots``, warm caches.
+
+    python benchmarks/bench_cli.py [--rounds 7] [--other /work/baseline/src --other-cache DIR] [--phases]
+
+Each round runs the command once per tree in a fresh process (this tree, then ``--other``
+if given: interleaved A, B, A, B ...), each with its own warm ``DOBTSMC_CACHE_DIR`` (a
+first, untimed run fills it); prints the median wall time, the median CPU time of the
+process and its children (``resource.getrusage``; on a shared, loaded machine the CPU time
+is the better guide to the wall time on a quiet one), the median ratio this / other per
+round, and the size of what was written.  ``--phases`` adds an in-process breakdown
+(imports, scenario, first and further runs, metrics, Parquet), the profile issue 20 asks
+for.  Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SRC = os.path.join(os.path.dirname(HERE), "src")
+CMD = ["simulate", "numerical", "--no-plots"]
+PHASES = r"""
+import time
+t0 = time.perf_counter()
+import numpy
+t1 = time.perf_counter()
+import numba
+t2 = time.perf_counter()
+from dobtsmc.scenario import load_scenario
+from dobtsmc.sim.engine import simulate
+from dobtsmc.analysis.metrics import compute_metrics
+t3 = time.perf_counter()
+sc = load_scenario("numerical")
+t4 = time.perf_counter()
+runs = [simulate(sc, "tsmc")]
+t5 = time.perf_counter()
+runs += [simulate(sc, c) for c in ("esosmc", "dobtsmc")]
+t6 = time.perf_counter()
+for r in runs:
+    compute_metrics(r)
+t7 = time.perf_counter()
+import sys
+for i, r in enumerate(runs):
+    r.to_parquet(f"{sys.argv[1]}/{i}.parquet")
+t8 = time.perf_counter()
+print({"import numpy": t1 - t0, "import numba": t2 - t1, "import dobtsmc": t3 - t2, "load_scenario": t4 - t3,
+       "first simulate (loads numba's typing context and one engine)": t5 - t4,
+       "two more simulate (two more engines)": t6 - t5, "metrics x3": t7 - t6, "to_parquet x3 (serial)": t8 - t7})
+"""
+
+
+def run_once(src: str, cache: str, out: str) -> tuple:
+    """``(wall_s, cpu_s)`` of one CLI run in a fresh process."""
+    env = dict(os.environ, PYTHONPATH=src, DOBTSMC_CACHE_DIR=cache)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "dobtsmc.cli", *CMD, "--out", out, "--overwrite"],
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _size(folder: str) -> float:
+    return sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder)) / 1e6
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--cache", default=os.environ.get("DOBTSMC_CACHE_DIR"), help="this tree's DOBTSMC_CACHE_DIR")
+    ap.add_argument("--other", default=None, help="another tree's src (e.g. /work/baseline/src)")
+    ap.add_argument("--other-cache", default=None, help="its DOBTSMC_CACHE_DIR")
+    ap.add_argument("--phases", action="store_true", help="also an in-process breakdown of this tree")
+    a = ap.parse_args(argv)
+    trees = {"this": (SRC, a.cache)}
+    if a.other:
+        trees["other"] = (a.other, a.other_cache)
+    res = {name: {"wall_s": [], "cpu_s": []} for name in trees}
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as tmp:
+        for name, (src, cache) in trees.items():
+            trees[name] = (src, cache or os.path.join(tmp, f"cache-{name}"))
+            run_once(*trees[name], os.path.join(tmp, name))  # warm the cache (untimed)
+            res[name]["written_MB"] = round(_size(os.path.join(tmp, name)), 1)
+        for _ in range(a.rounds):  # interleaved
+            for name, (src, cache) in trees.items():
+                w, c = run_once(src, cache, os.path.join(tmp, name))
+                res[name]["wall_s"].append(round(w, 3))
+                res[name]["cpu_s"].append(round(c, 3))
+        if a.phases:
+            out = subprocess.run(
+                [sys.executable, "-c", PHASES, tmp],
+                env=dict(os.environ, PYTHONPATH=SRC, DOBTSMC_CACHE_DIR=trees["this"][1]),
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            res["phases_s"] = {k: round(v, 3) for k, v in eval_dict(out.stdout).items()}
+    for name in trees:
+        r = res[name]
+        r["wall_median_s"], r["cpu_median_s"] = statistics.median(r["wall_s"]), statistics.median(r["cpu_s"])
+    if "other" in res:
+        res["ratio_this_other_wall_median"] = round(
+            statistics.median(a / b for a, b in zip(res["this"]["wall_s"], res["other"]["wall_s"])), 3
+        )
+        res["ratio_this_other_cpu_median"] = round(
+            statistics.median(a / b for a, b in zip(res["this"]["cpu_s"], res["other"]["cpu_s"])), 3
+        )
+    res["load_average"] = os.getloadavg()
+    print(json.dumps(res, indent=2))
+    return 0
+
+
+def eval_dict(text: str) -> dict:
+    """The phases dict the helper printed (a Python literal of str -> float; parsed, never evaluated)."""
+    import ast
+
+    return ast.literal_eval(text.strip())
+
+
+if __name__ == "__main__":
+    sys.exit(main())
