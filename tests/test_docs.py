@@ -235,3 +235,17 @@ def test_bench_sim_runs_from_the_repository_alone(tmp_path):
     assert "yardstick: benchmarks/c_ref/closed_loop.c (the project's own C loop" in out.stderr
     assert "engine 'old' skipped" in out.stderr
     assert "new      dobtsmc" in out.stdout and "new      tsmc" in out.stdout
+
+
+def test_one_compile_time_figure_everywhere():
+    """Issue 20 item 19: the docs and the CLI's message gave 5-15, 10-15, 20, 20-40 and 30 s for a first
+    compile; they give one figure, measured by benchmarks/bench_compile.py (about 20 s)."""
+    root = os.path.join(os.path.dirname(__file__), "..")
+    files = [os.path.join(root, "README.md"), os.path.join(root, "src", "dobtsmc", "runner.py")]
+    files += [os.path.join(root, "docs", f) for f in os.listdir(os.path.join(root, "docs")) if f.endswith(".md")]
+    figures = {}
+    for f in files:
+        text = " ".join(open(f, encoding="utf-8").read().split())
+        for m in re.finditer(r"compil\w*[^.;]{0,250}?(?:about|~)\s?([\d.\-]+) s\b", text):
+            figures.setdefault(m.group(1), []).append(os.path.basename(f))
+    assert set(figures) == {"20"}, figures

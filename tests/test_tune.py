@@ -16,7 +16,7 @@ import pytest
 optuna = pytest.importorskip("optuna")
 
 from dobtsmc import load_scenario, simulate  # noqa: E402
-from dobtsmc.analysis.tune import open_study, run_tune, statistic  # noqa: E402
+from dobtsmc.analysis.tune import open_study, run_tune, run_values, score, statistic  # noqa: E402
 from dobtsmc.analysis.tune_output import TIMING_COLUMNS  # noqa: E402
 from dobtsmc.analysis.tune_recipe import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
 from dobtsmc.cli import main  # noqa: E402
@@ -422,3 +422,29 @@ def test_init_and_show_write_relative_paths_and_the_users_description(tmp_path, 
         desc = load_scenario("shown.toml").data["description"]
         assert desc != numerical and (not own or desc == "my own pendulum, 2 states")
         assert load_scenario("shown.toml").plant.n == 2 and load_scenario("shown.toml").data["plant"]["model"] == "user"
+
+
+def test_cli_one_trial_on_a_user_recipe_is_the_base_or_better(tmp_path, monkeypatch, capsys):
+    # issue 20, "what it must show": `tune --trials 1` on a user's recipe (here `tune --init` of a user
+    # plant): best.toml equals the base design or beats it on the tuning set
+    import shutil
+
+    for f in ("myplant.toml", "myplant.py"):
+        shutil.copy(os.path.join(HERE, "data", f), tmp_path / f)
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--init", "myplant.toml"]) == 0
+    text = capsys.readouterr().out
+    assert "samples = 20" in text
+    (tmp_path / "mine-tune.toml").write_text(text.replace("samples = 20", "samples = 4"))  # a small set
+    assert main(["tune", "mine-tune.toml", "--out", "t1", "--trials", "1", "--workers", "1"]) == 0
+    cap = capsys.readouterr()
+    assert "recommends at least 20" in cap.err and "base design: done" in cap.err
+    rec = load_recipe("mine-tune.toml")
+    best = load_scenario(os.path.join("t1", "best.toml")).data
+    rows = [r for r in _table("t1") if r["state"] == "COMPLETE"]
+    base_vals = run_values(pq.read_table(os.path.join("t1", "base", "results.parquet")), rec.controller)
+    base_value = score(rec, base_vals, base_vals)["value"]
+    if best == load_scenario(rec.scenario).data:
+        assert "No trial beat the base design" in cap.out and not rows[0]["value"] < base_value
+    else:
+        assert rows[0]["value"] < base_value and "better than the base" in cap.out

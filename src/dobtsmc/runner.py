@@ -45,7 +45,7 @@ def _first_run(scenario, name, log):
         what = scenario.plant.file or scenario.plant.model_id
         note = (
             f"compiling the engine for {what} (first run of this plant and controller structure, or the first "
-            "with disturbance expressions of another structure than the built-in ones: about 5-15 s; cached "
+            "with disturbance expressions of another structure than the built-in ones: about 20 s; cached "
             "afterwards)"
         )
         cached = engine_is_cached(scenario, name)
