@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -57,9 +58,21 @@ print({"import numpy": t1 - t0, "import numba": t2 - t1, "import dobtsmc": t3 - 
 """
 
 
+PYC = tempfile.mkdtemp(prefix="bench-cli-pyc-")  # .pyc files of the runs (removed at the end)
+
+
+def _env(src: str, cache: str) -> dict:
+    """The child's environment: its tree, its cache, and byte-code caching as in an installed package
+    (``PYTHONDONTWRITEBYTECODE`` dropped; the .pyc files go to a temporary folder, never into a tree)."""
+    pyc = os.path.join(PYC, str(abs(hash(src))))
+    env = dict(os.environ, PYTHONPATH=src, DOBTSMC_CACHE_DIR=cache, PYTHONPYCACHEPREFIX=pyc)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def run_once(src: str, cache: str, out: str) -> tuple:
     """``(wall_s, cpu_s)`` of one CLI run in a fresh process."""
-    env = dict(os.environ, PYTHONPATH=src, DOBTSMC_CACHE_DIR=cache)
+    env = _env(src, cache)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(
@@ -102,7 +115,7 @@ def main(argv=None) -> int:
         if a.phases:
             out = subprocess.run(
                 [sys.executable, "-c", PHASES, tmp],
-                env=dict(os.environ, PYTHONPATH=SRC, DOBTSMC_CACHE_DIR=trees["this"][1]),
+                env=_env(SRC, trees["this"][1]),
                 check=True,
                 capture_output=True,
                 text=True,
@@ -119,6 +132,7 @@ def main(argv=None) -> int:
             statistics.median(a / b for a, b in zip(res["this"]["cpu_s"], res["other"]["cpu_s"])), 3
         )
     res["load_average"] = os.getloadavg()
+    shutil.rmtree(PYC, ignore_errors=True)
     print(json.dumps(res, indent=2))
     return 0
 
