@@ -448,3 +448,22 @@ def test_cli_one_trial_on_a_user_recipe_is_the_base_or_better(tmp_path, monkeypa
         assert "No trial beat the base design" in cap.out and not rows[0]["value"] < base_value
     else:
         assert rows[0]["value"] < base_value and "better than the base" in cap.out
+
+
+@pytest.mark.slow
+def test_real_sigint_counts_complete_trials(tmp_path):
+    # issue 20 item 8 end to end: SIGINT (as from `timeout -s INT`) in the middle of a tuning prints one
+    # line with the number of complete trials (what tune.db holds) and that --resume continues
+    out = str(tmp_path / "int")
+    cmd = [sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "20", "--workers", "1"]
+    proc = subprocess.Popen(cmd + ["--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    trials_dir = os.path.join(out, "trials")
+    t0 = time.time()
+    while time.time() - t0 < 120 and not (os.path.isdir(trials_dir) and len(os.listdir(trials_dir)) >= 4):
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 130, err
+    done = sum(t.state.name == "COMPLETE" for t in open_study(out).get_trials(deepcopy=False))
+    assert err.strip().splitlines()[-1].startswith(f"dobtsmc: interrupted with {done} of 20 trials complete"), err
+    assert "--resume" in err and 2 <= done < 20
