@@ -350,6 +350,7 @@ def test_one_trial_never_hands_back_a_worse_design(tmp_path):
     text = open(os.path.join(res.out, "report.md")).read()
     assert "No trial beat the base design" in text and "best.toml is the base design" in text
     assert "no trial beat the base design" in open(os.path.join(res.out, "best.toml")).read()
+    assert f"recommends at least {2 * load_recipe(str(p)).startup_trials}" in text  # also with --no-progress
     warn = [m for m in lines if m.startswith("warning:")]
     assert len(warn) == 1 and f"at least {2 * rec.startup_trials}" in warn[0]
 

@@ -40,7 +40,7 @@ from .._io import atomic_write_text
 from ..errors import ConfigError
 from ..outdir import open_store
 from ..scenario import load_scenario
-from .tune_recipe import Recipe, load_recipe
+from .tune_recipe import Recipe, budget_warning, load_recipe
 
 if TYPE_CHECKING:  # imported lazily at run time (optuna is slow to import)
     import optuna
@@ -313,12 +313,6 @@ def run_tune(
         optuna.logging.set_verbosity(verbosity)
 
 
-def recommended_trials(recipe: Recipe) -> int:
-    """The smallest budget docs/design.md recommends: the random startup trials, then as many
-    model-guided ones (``2 x startup_trials``)."""
-    return 2 * recipe.startup_trials
-
-
 def _tune(recipe, out, n_req, workers, dask, say):
     study = open_study(out)
     if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
@@ -327,11 +321,8 @@ def _tune(recipe, out, n_req, workers, dask, say):
     rec = recover(study)
     if rec:
         say(f"recovered {rec} trial(s) left running by an interrupted tuning; their parameters run again")
-    if n_req < recommended_trials(recipe):
-        say(
-            f"warning: {n_req} trial(s) is too few to tune anything: the first {recipe.startup_trials} are random "
-            f"(startup_trials); docs/design.md recommends at least {recommended_trials(recipe)} (2 x startup_trials)"
-        )
+    if budget_warning(recipe, n_req):
+        say(f"warning: {budget_warning(recipe, n_req)}")
     timing = {"ask_s": 0.0, "eval_s": 0.0, "tell_s": 0.0, "busy_s": 0.0, "trials": 0}
     try:
         with executor(workers, dask) as runner:

@@ -13,7 +13,7 @@ import numpy as np
 from .._io import atomic_write, atomic_write_text
 from ..scenario import load_scenario
 from .tune_score import score, selected, statistic
-from .tune_recipe import Term, get_key
+from .tune_recipe import Term, budget_warning, get_key
 
 if TYPE_CHECKING:  # imported lazily at run time
     import pyarrow
@@ -264,6 +264,7 @@ def report_markdown(
         f"{recipe.seed}; robustness set: {recipe.study.n_runs} runs of {recipe.controller} (study seed "
         f"{recipe.study.seed}). {_verdict(best_t, best, base)}",
         "",
+        *_budget_lines(recipe, n_done),
         "## Parameters",
         "",
     ]
@@ -290,6 +291,12 @@ def report_markdown(
     lines += ["", "## Timing (this call)", ""] + _timing_lines(timing)
     lines += ["", "Bounds and results are measured on the runs of the set; they are not proofs.", ""]
     return "\n".join(lines)
+
+
+def _budget_lines(recipe, n_done: int) -> list:
+    """A warning paragraph when fewer trials ran than docs/design.md recommends."""
+    msg = budget_warning(recipe, n_done)
+    return [f"**Warning**: {msg}.", ""] if msg else []
 
 
 def _verdict(best_t, best: dict, base: dict) -> str:

@@ -598,3 +598,20 @@ def _relative(path: str) -> str:
         return os.path.relpath(path)
     except ValueError:  # pragma: no cover - Windows, another drive
         return os.path.abspath(path)
+
+
+def recommended_trials(recipe: Recipe) -> int:
+    """The smallest budget docs/design.md recommends: the random startup trials, then as many
+    model-guided ones (``2 x startup_trials``)."""
+    return 2 * recipe.startup_trials
+
+
+def budget_warning(recipe: Recipe, n_trials: int) -> str:
+    """Why ``n_trials`` is too small a budget (``""`` when it is not)."""
+    want = recommended_trials(recipe)
+    if n_trials >= want:
+        return ""
+    return (
+        f"{n_trials} trial(s) is too few to tune anything: the first {recipe.startup_trials} are random "
+        f"(startup_trials); docs/design.md recommends at least {want} (2 x startup_trials)"
+    )
