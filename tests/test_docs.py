@@ -86,6 +86,8 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
     blocks = _blocks(open(DEPLOY).read())
     assert [k for k, _ in blocks].count("python") >= 4 and any(k == "c" for k, _ in blocks)
+    # FMPy's validator by its real name (issue 20 item 18: not `fmpy.validate_fmu`), run below
+    assert any("from fmpy.validation import validate_fmu" in c for k, c in blocks if k == "python")
     for i, (kind, code) in enumerate(blocks):
         if kind == "bash":
             out = subprocess.run(["bash", "-e", "-c", code], capture_output=True, text=True)
@@ -122,3 +124,128 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
             )
             out = subprocess.run([exe], capture_output=True, text=True)
             assert out.returncode == 0 and out.stdout.startswith("ok"), out.stdout
+
+
+# --------------------------------------------------------------------------- docs/design.md's numbers
+EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "docs", "examples")
+
+
+@pytest.mark.slow
+def test_pendulum_tuning_numbers_are_what_the_script_prints(tmp_path):
+    """docs/design.md's pendulum tuning block is what docs/examples/pendulum_tune_table.py prints
+    (30 trials of 20 short runs, about 30 s on 2 workers)."""
+    pytest.importorskip("optuna")
+    sys.path.insert(0, EXAMPLES)
+    try:
+        import pendulum_tune_table as ptt
+    finally:
+        sys.path.remove(EXAMPLES)
+    assert ptt.block(str(tmp_path / "tune-pendulum"), workers=2) == ptt.documented()
+
+
+# --------------------------------------------------------------------------- docs/studies.md
+STUDIES = os.path.join(os.path.dirname(__file__), "..", "docs", "studies.md")
+
+
+def _section_blocks(path: str, heading: str) -> list:
+    text = open(path, encoding="utf-8").read()
+    part = text.split(heading, 1)[1].split("\n## ", 1)[0]
+    return [code for kind, code in _blocks(part) if kind == "python"]
+
+
+@pytest.mark.slow
+def test_studies_from_python_block_runs_as_a_script(tmp_path):
+    """docs/studies.md's "From Python" block saved as a script (process pool of 2) runs; then the
+    table-reading block of "Outputs" (pandas is not a dependency: it uses polars) reads its folder."""
+    (code,) = _section_blocks(STUDIES, "## From Python")
+    (tmp_path / "fig6_script.py").write_text(code)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    out = subprocess.run(
+        [sys.executable, "fig6_script.py"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.splitlines()[0].startswith("60 ")
+    read = [c for c in _section_blocks(STUDIES, "## Outputs") if "read_parquet" in c]
+    assert len(read) == 1 and "pandas" not in read[0]
+    buf = io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        with contextlib.redirect_stdout(buf):
+            exec(compile(read[0].replace("DIR", "out/fig6"), "studies.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
+    assert "dobtsmc" in buf.getvalue()
+
+
+def test_a_sweep_from_an_unguarded_script_says_what_happened(tmp_path):
+    script = (
+        "from dobtsmc.analysis.study import run_study\n"
+        'study = {"name": "g", "base": "numerical", "samples": 4, "set": {"sim.t_end": 0.05},\n'
+        '         "random": [{"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 9, "integer": True}],\n'
+        '         "plots": {"enabled": False}}\n'
+        'run_study(study, "out/g", workers=2, progress=False)\n'
+    )
+    (tmp_path / "noguard.py").write_text(script)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    out = subprocess.run(
+        [sys.executable, "noguard.py"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode != 0
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError:") and 'if __name__ == "__main__":' in last, out.stderr[-2000:]
+    assert "in use by another sweep" not in out.stderr
+
+
+# --------------------------------------------------------------------------- README.md
+README = os.path.join(os.path.dirname(__file__), "..", "README.md")
+
+
+def test_readme_api_block_runs_and_its_window_shows_the_rejected_disturbance(tmp_path, monkeypatch):
+    """The README's Python API block runs as written (in an empty folder); its metrics window lies
+    after d1's switch-on, so x1's band is the rejected disturbance's (issue 20 item 20: the old window
+    [5, 10] s held the switch-on transient, x1_band [-9e-07, 0.166])."""
+    (code,) = [c for kind, c in _blocks(open(README, encoding="utf-8").read()) if kind == "python"]
+    monkeypatch.chdir(tmp_path)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(compile(code, "README.md", "exec"), {})
+    import ast
+
+    lines = buf.getvalue().splitlines()
+    lo, hi = ast.literal_eval(lines[1])
+    assert -1e-8 < lo < 0 < hi < 1e-8
+    ns = {}
+    exec(compile(code.split("res = simulate")[0], "README.md", "exec"), ns)
+    on = ns["sc"].data["disturbance"]["d1_on"]
+    assert ns["sc"].data["metrics"]["window"][0] > on
+
+
+@pytest.mark.slow
+def test_bench_sim_runs_from_the_repository_alone(tmp_path):
+    """README's `python benchmarks/bench_sim.py --pairs 1` in a clone (no ../shared/perf yardstick, no old
+    tree): it compares against the project's own C loop and says so (not a timing test)."""
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    root = os.path.join(os.path.dirname(__file__), "..")
+    cmd = [sys.executable, os.path.join(root, "benchmarks", "bench_sim.py"), "--pairs", "1", "--engines", "new,old"]
+    cmd += ["--ref", str(tmp_path / "absent.c"), "--old-src", str(tmp_path / "absent")]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "yardstick: benchmarks/c_ref/closed_loop.c (the project's own C loop" in out.stderr
+    assert "engine 'old' skipped" in out.stderr
+    assert "new      dobtsmc" in out.stdout and "new      tsmc" in out.stdout
+
+
+def test_one_compile_time_figure_everywhere():
+    """Issue 20 item 19: the docs and the CLI's message gave 5-15, 10-15, 20, 20-40 and 30 s for a first
+    compile; they give one figure, measured by benchmarks/bench_compile.py (about 20 s)."""
+    root = os.path.join(os.path.dirname(__file__), "..")
+    files = [os.path.join(root, "README.md"), os.path.join(root, "src", "dobtsmc", "runner.py")]
+    files += [os.path.join(root, "docs", f) for f in os.listdir(os.path.join(root, "docs")) if f.endswith(".md")]
+    figures = {}
+    for f in files:
+        text = " ".join(open(f, encoding="utf-8").read().split())
+        for m in re.finditer(r"compil\w*[^.;]{0,250}?(?:about|~)\s?([\d.\-]+) s\b", text):
+            figures.setdefault(m.group(1), []).append(os.path.basename(f))
+    assert set(figures) == {"20"}, figures
