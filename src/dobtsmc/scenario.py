@@ -214,6 +214,10 @@ def resolve(source, sets=()) -> dict:
     _merge(data, user, schema)
     for item in sets:
         key, value = parse_set(item) if isinstance(item, str) else item
+        if key == "base" and value != base_name:  # the base was merged in already: it cannot change now
+            raise ConfigError(
+                key, value, f"is the scenario's base ({base_name!r}); choose another in the file, not with --set"
+            )
         _set_dotted(data, key, value, schema)
     if where != "scenario" and "name" not in user:
         data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
