@@ -34,6 +34,7 @@ import json
 import os
 import shutil
 import socket
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -66,11 +67,13 @@ def _anchor(path):
     return cur
 
 
-def check_path(out: "str | os.PathLike") -> str:
+def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
     """The checks every result folder passes; returns the absolute path.
 
     Refused: ``""``, a file, a symbolic link, a path under a file, a virtual file system,
-    an unwritable place.
+    an unwritable place: the folder itself if it exists and is written ``in_place`` (sweep,
+    tune), else the folder it is made in (simulate, reproduce and export write a temporary
+    folder beside it first).
     """
     if not isinstance(out, (str, os.PathLike)) or not os.fspath(out).strip():
         _fail(out, "must name a folder (an empty name would write into the current folder)")
@@ -87,22 +90,39 @@ def check_path(out: "str | os.PathLike") -> str:
     anchor = _anchor(os.path.dirname(path))
     if not os.path.isdir(anchor):
         _fail(shown, f"is under {anchor}, which is a file, not a folder")
+    if in_place and os.path.isdir(path):
+        anchor = path
     if not os.access(anchor, os.W_OK | os.X_OK):
-        _fail(shown, f"cannot be written ({anchor} is not writable)")
+        beside = "" if anchor == path or not os.path.isdir(path) else ": the result is written beside it first"
+        _fail(shown, f"cannot be written ({anchor} is not writable{beside})")
     return path
+
+
+_MANIFEST_MAX = 64 << 20  # bytes: a manifest lists file names and hashes, never this much
 
 
 def read_manifest(folder: str) -> "dict | None":
     """The manifest of ``folder`` (``None``: none, unreadable, or not dobtsmc's)."""
+    return _manifest(folder)[0]
+
+
+def _manifest(folder):
+    """``(manifest or None, why not)``: ``why`` is ``""`` when there is no manifest file at all."""
     full = os.path.join(folder, MANIFEST)
+    if not os.path.lexists(full):
+        return None, ""
     if os.path.islink(full) or not os.path.isfile(full):
-        return None
+        return None, "a link" if os.path.islink(full) else "not a file"
+    if os.path.getsize(full) > _MANIFEST_MAX:
+        return None, "too large"
     try:
         with open(full, encoding="utf-8") as fh:
             man = json.load(fh)
     except (OSError, ValueError):
-        return None
-    return man if isinstance(man, dict) and man.get("written_by") == "dobtsmc" else None
+        return None, "not valid JSON"
+    if not isinstance(man, dict) or man.get("written_by") != "dobtsmc":
+        return None, "not written by dobtsmc"
+    return man, ""
 
 
 def written_by(folder: str) -> "str | None":
@@ -121,27 +141,47 @@ def _listing(entries):
 def check_target(out: "str | os.PathLike", command: str, *, overwrite: bool = False, resume: bool = False) -> str:
     """Check ``out`` for ``command`` before anything runs (the rule of this module); returns its
     absolute path.  Raises :class:`ConfigError` (one line) if the rule refuses it."""
-    path = check_path(out)
+    path = check_path(out, in_place=command in RESUMABLE)
     shown = os.fspath(out)
     entries = sorted(os.listdir(path)) if os.path.isdir(path) else []
     if not entries:
         return path
     who = written_by(path)
     if who is None:
+        why = _manifest(path)[1]
+        why = f"its {MANIFEST} is not a readable manifest of dobtsmc: {why}" if why else f"it has no {MANIFEST}"
         _fail(
             shown,
             f"is not empty (holds {_listing(entries)}) and is no earlier result of dobtsmc {command} "
-            f"(it has no {MANIFEST}), so neither --overwrite nor --resume may touch it; choose another --out",
+            f"({why}), so neither --overwrite nor --resume may touch it; choose another --out",
         )
     if who != command and not (who == _LEGACY and command in _LEGACY.split(" or ")):
         _fail(shown, f"holds a result of dobtsmc {who}, not of dobtsmc {command}; choose another --out")
     if resume and command in RESUMABLE:
+        _check_resumable(path, shown)
         return path
     if overwrite and command in REPLACEABLE:
         _check_replaceable(path, shown)
         return path
     how = "continue it with --resume" if command in RESUMABLE else "use --overwrite to replace it"
     _fail(shown, f"is not empty: it holds an earlier result of dobtsmc {command}; {how}, or choose another --out")
+
+
+def _check_resumable(path, shown):
+    """A resumed folder is written in place: a link (or a FIFO, a device) anywhere in it would
+    make a write land in, or truncate, something else (a user's file, a user's folder)."""
+    odd = []
+    for root, subdirs, names in os.walk(path):
+        for n in subdirs + names:
+            full = os.path.join(root, n)
+            if os.path.islink(full) or not (os.path.isdir(full) or os.path.isfile(full)):
+                odd.append(os.path.relpath(full, path))
+    if odd:
+        _fail(
+            shown,
+            f"holds {_listing(sorted(odd))}, a link or special file that dobtsmc never makes; --resume writes "
+            "in place and would write through it -- replace it by the file or folder itself",
+        )
 
 
 def _check_replaceable(path, shown):
@@ -169,11 +209,7 @@ def _sha256(path):
 def foreign_entries(folder: str) -> list:
     """What in ``folder`` (at any depth) its manifest does not list as written by dobtsmc, or lists
     with other contents: a user's file or folder, a changed file, a link (``name/`` for a folder)."""
-    man = read_manifest(folder) or {}
-    if "files" not in man:  # an earlier version's manifest: top-level files only
-        old = man.get("entries", {}) if isinstance(man.get("entries"), dict) else {}
-        man = {"files": {n: None for n, kind in old.items() if kind == "file"}, "dirs": []}
-    files, dirs = man.get("files") or {}, set(man.get("dirs") or [])
+    files, dirs = _listed(read_manifest(folder) or {})
     foreign = []
     for root, subdirs, names in os.walk(folder):
         rel = os.path.relpath(root, folder)
@@ -184,16 +220,31 @@ def foreign_entries(folder: str) -> list:
                 subdirs.remove(d)
         for n in names:
             r, full = os.path.normpath(os.path.join(rel, n)), os.path.join(root, n)
-            if r == MANIFEST:
-                continue
-            want = files.get(r, False) if isinstance(files, dict) else False
-            if want is False or os.path.islink(full) or not os.path.isfile(full):
-                foreign.append(r)
-            elif want is not None and (
-                os.path.getsize(full) != want.get("size") or _sha256(full) != want.get("sha256")
-            ):
+            if r != MANIFEST and not _unchanged(full, files.get(r, False)):
                 foreign.append(r)
     return sorted(foreign)
+
+
+def _listed(man):
+    """``({path: record}, {dir})`` a manifest vouches for; a record ``None`` (unverified) only in
+    a manifest of dobtsmc <= 20a8ae1 (top-level file names, no hashes).  Whatever is malformed
+    vouches for nothing."""
+    if "files" not in man:
+        old = man.get("entries") if isinstance(man.get("entries"), dict) else {}
+        return {n: None for n, kind in old.items() if isinstance(n, str) and kind == "file"}, set()
+    files = man["files"] if isinstance(man["files"], dict) else {}
+    dirs = man.get("dirs") if isinstance(man.get("dirs"), list) else []
+    files = {n: w for n, w in files.items() if isinstance(w, dict)}
+    return files, {d for d in dirs if isinstance(d, str)}
+
+
+def _unchanged(full, want):
+    """``full`` is a plain file and, where ``want`` records it, of that size and SHA-256."""
+    if want is False or os.path.islink(full) or not os.path.isfile(full):
+        return False
+    if want is None:
+        return True
+    return os.path.getsize(full) == want.get("size") and _sha256(full) == want.get("sha256")
 
 
 def write_manifest(folder: str, command: str, *, listed: bool = True) -> None:
@@ -349,24 +400,30 @@ class OutputFolder:
         return out
 
     def commit(self) -> None:
-        """Move the finished folder into place (replacing an allowed previous one)."""
+        """Move the finished folder into place (replacing an allowed previous one).
+
+        Ctrl-C (SIGINT) and SIGTERM arriving meanwhile take effect once the folder is complete."""
         try:
-            write_manifest(self.tmp, self.command)
-            check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
-            os.makedirs(os.path.dirname(self.out), exist_ok=True)
-            os.unlink(self.path(TMP_MARKER))  # from here on it is the result, no temporary
-            if not os.path.isdir(self.out):
-                _move(self.tmp, self.out)
-            elif not os.listdir(self.out):
-                _fill(self.tmp, self.out)
-            else:
-                _replace(self.tmp, self.out, self.command)
+            with _signals_deferred():
+                write_manifest(self.tmp, self.command)
+                check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
+                os.makedirs(os.path.dirname(self.out), exist_ok=True)
+                os.unlink(self.path(TMP_MARKER))  # from here on it is the result, no temporary
+                if not os.path.isdir(self.out):
+                    _move(self.tmp, self.out)
+                elif self.overwrite and os.listdir(self.out):
+                    _replace(self.tmp, self.out, self.command)
+                else:  # empty when checked; filled by another run since: refused entry by entry
+                    _fill(self.tmp, self.out)
         except ConfigError:
             self.discard()
             raise
         except OSError as exc:
             self.discard()
             _fail(self.shown, f"could not be written ({exc.strerror or exc}); nothing was written")
+        except BaseException:
+            self.discard()
+            raise
 
     def discard(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
@@ -382,6 +439,30 @@ class OutputFolder:
         if isinstance(ev, OSError):  # a full disk, a vanished folder: one line, nothing half-written
             _fail(self.shown, f"could not be written ({ev.strerror or ev}); nothing was written")
         return False
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM held back while the block runs (in the main thread), delivered after it:
+    a folder being moved into place is never left half-moved by Ctrl-C."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught, old = [], {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if handler is not None:  # None: set outside Python, left alone
+            old[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if caught:
+            signal.raise_signal(caught[0])
 
 
 def _move(src, dst):
@@ -400,34 +481,58 @@ def _fill(tmp, out):
     moved = []
     try:
         for name in names:
-            os.rename(os.path.join(tmp, name), os.path.join(out, name))
             moved.append(name)
-    except OSError:
+            _rename_new(os.path.join(tmp, name), os.path.join(out, name))
+    except BaseException:
         for name in moved:
-            os.rename(os.path.join(out, name), os.path.join(tmp, name))
+            with contextlib.suppress(OSError):
+                if os.path.lexists(os.path.join(out, name)) and not os.path.lexists(os.path.join(tmp, name)):
+                    os.rename(os.path.join(out, name), os.path.join(tmp, name))
         raise
     os.rmdir(tmp)
 
 
-def _exchange(a, b):
-    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+def _rename_new(src, dst):
+    """Rename ``src`` to ``dst``, which must not exist (another run filling the same folder at once
+    never has its files replaced): ``renameat2(RENAME_NOREPLACE)`` on Linux."""
+    rc = _renameat2(src, dst, 1)
+    if rc is None:  # not Linux: checked, then renamed (a small window remains)
+        if os.path.lexists(dst):
+            raise FileExistsError(errno.EEXIST, os.strerror(errno.EEXIST), dst)
+        os.rename(src, dst)
+    elif rc != 0:
+        raise OSError(rc, os.strerror(rc), dst)
+
+
+def _renameat2(a, b, flags):
+    """Linux ``renameat2(a, b, flags)``: ``0``, an errno, or ``None`` where unsupported."""
     if not sys.platform.startswith("linux"):
-        return False
+        return None
     try:
         import ctypes
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        fn = libc.renameat2
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
-        return False
-    at_fdcwd, rename_exchange = -100, 2
-    rc = fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
-    return rc == 0
+        return None
+    at_fdcwd = -100
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), flags) == 0:
+        return 0
+    err = ctypes.get_errno()
+    return None if err in (errno.ENOSYS, errno.EINVAL) else err
+
+
+def _exchange(a, b):
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+    return _renameat2(a, b, 2) == 0
 
 
 def _replace(tmp, out, command):
     """Replace the (checked) previous result folder ``out`` by ``tmp`` as a whole."""
     if _exchange(tmp, out):  # one atomic swap: the new folder in, the old one out (now at ``tmp``)
+        added = foreign_entries(tmp)  # a file saved into it since it was checked
+        if added:
+            _exchange(tmp, out)  # the previous folder back, as it is
+            _fail(out, f"changed while it was being replaced ({_listing(added)}); nothing was replaced")
         shutil.rmtree(tmp, ignore_errors=True)
         return
     old = make_temporary(os.path.dirname(out), command)
@@ -459,6 +564,19 @@ def open_store(out: "str | os.PathLike", command: str, *, resume: bool = False) 
     return path, created
 
 
+def abandon_store(path: str, created: bool, made: "tuple[str, ...]" = ()) -> None:
+    """Undo :func:`open_store` for a run that left nothing to resume: remove the manifest and the
+    entries ``made`` (files; folders only if empty), then ``path`` itself if this run created it
+    and it is empty.  Nothing else is removed (a file the user saved there meanwhile stays)."""
+    for name in (*made, LOCK_NAME, MANIFEST):
+        full = os.path.join(path, name)
+        with contextlib.suppress(OSError):
+            os.rmdir(full) if os.path.isdir(full) and not os.path.islink(full) else os.unlink(full)
+    if created:
+        with contextlib.suppress(OSError):
+            os.rmdir(path)
+
+
 @contextlib.contextmanager
 def store_lock(folder: str, what: str = "sweep") -> Iterator[None]:
     """An exclusive lock on ``folder/.lock`` while the block runs (released when the process ends,
@@ -471,7 +589,14 @@ def store_lock(folder: str, what: str = "sweep") -> Iterator[None]:
         return
     path = os.path.join(folder, LOCK_NAME)
     for _ in range(5):
-        fh = open(path, "a+")
+        try:  # never through a link (it would truncate what it points to), never a FIFO or device
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, file_mode())
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                raise OSError(errno.EINVAL, "not a plain file")
+        except OSError as exc:
+            _fail(folder, f"cannot take its lock {LOCK_NAME} ({exc.strerror or exc}); remove it if no {what} runs")
+        fh = os.fdopen(fd, "r+")
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import shutil
 import sys
 import threading
 import time
@@ -14,7 +13,7 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ...outdir import open_store, store_lock
+from ...outdir import abandon_store, open_store, store_lock, written_by
 from . import executors
 from .loading import load_study
 from .model import MAX_CHUNK, Study
@@ -163,15 +162,16 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
     mapper, n_workers = executors.check_executor(workers, dask)
+    fresh = written_by(out) is None if os.path.isdir(out) else True  # new or empty (else refused below)
     out, created = open_store(out, "sweep", resume=resume)  # the rule of dobtsmc.outdir; marks a new folder
     with contextlib.ExitStack() as lock:
         lock.enter_context(store_lock(out, "sweep"))  # refused (another sweep runs here): nothing to clean up
         try:
             return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
         except BaseException:
-            if created and not has_parts(os.path.join(out, "parts")):  # nothing to resume: leave no folder
+            if fresh and not has_parts(os.path.join(out, "parts")):  # nothing to resume: as it was
                 lock.close()
-                shutil.rmtree(out, ignore_errors=True)
+                abandon_store(out, created, ("study.toml", "parts", "series"))
             raise
 
 

@@ -1,0 +1,221 @@
+"""Issue 16, adversarial review: what a user with data to lose tried against the output-folder rule.
+
+Each test is a probe that lost or changed a user's file, left a half-written ``--out``, or
+failed with a traceback or a misleading line on the first implementation (d657f41); the
+user's files must be byte-identical afterwards, or the command refused with one line.
+Every run is tiny (hundredths of a second of simulated time, one tuning trial).
+"""
+
+import json
+import os
+import signal
+
+import pytest
+from test_outdir import refused, simulate, snapshot, sweep, user_file
+
+from dobtsmc import outdir
+from dobtsmc.errors import ConfigError
+
+
+def test_resume_refuses_a_lock_that_is_a_link_to_a_users_file(tmp_path, capsys):
+    out = tmp_path / "w"
+    assert sweep("api", tmp_path, out) == 0
+    user_file(tmp_path / "thesis.txt", "chapter 1\n" * 10)
+    os.symlink(tmp_path / "thesis.txt", out / ".lock")  # was truncated to the sweep's pid
+    before = snapshot(tmp_path)
+    for via in ("cli", "api"):
+        refused(via, lambda v=via: sweep(v, tmp_path, out, resume=True), capsys, ".lock", "link")
+    assert snapshot(tmp_path) == before
+
+
+def test_the_lock_is_never_taken_through_a_link(tmp_path):
+    user_file(tmp_path / "thesis.txt", "chapter 1\n")
+    os.symlink(tmp_path / "thesis.txt", tmp_path / ".lock")
+    with pytest.raises(ConfigError, match="lock"):
+        with outdir.store_lock(str(tmp_path)):
+            pass
+    assert (tmp_path / "thesis.txt").read_text() == "chapter 1\n"
+
+
+def test_resume_refuses_a_folder_linked_to_a_users_folder(tmp_path, capsys):
+    out = tmp_path / "w"
+    assert sweep("api", tmp_path, out) == 0
+    for p in (out / "parts").iterdir():
+        p.unlink()
+    (out / "parts").rmdir()
+    user_file(tmp_path / "mine" / "keep.txt")
+    os.symlink(tmp_path / "mine", out / "parts")  # the part files were written into the user's folder
+    before = snapshot(tmp_path)
+    refused("cli", lambda: sweep("cli", tmp_path, out, resume=True), capsys, "parts", "link")
+    assert snapshot(tmp_path) == before
+
+
+def _hand_edited(tmp_path, name, edit):
+    out = tmp_path / name
+    assert simulate("api", out) == 0
+    user_file(out / "mine.txt")
+    man = json.loads((out / ".dobtsmc.json").read_text())
+    edit(man)
+    (out / ".dobtsmc.json").write_text(json.dumps(man))
+    return out
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda m: m["files"].update({"metrics.json": "not a record"}),
+        lambda m: m.update(dirs=5),
+        lambda m: m["files"].update({"mine.txt": None}),  # unverifiable: only an old manifest may say so
+        lambda m: m["files"].update({"mine.txt": {"size": 5}}),
+    ],
+    ids=["entry-not-a-record", "dirs-not-a-list", "null-entry", "no-hash"],
+)
+def test_a_hand_edited_manifest_never_gives_a_traceback_nor_a_users_file_away(tmp_path, capsys, edit):
+    out = _hand_edited(tmp_path, "s", edit)
+    before = snapshot(tmp_path)
+    for via in ("cli", "api"):
+        refused(via, lambda v=via: simulate(v, out, overwrite=True), capsys)
+    assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("kind", ["folder", "link", "corrupt"])
+def test_a_broken_manifest_is_named_as_such_not_as_missing(tmp_path, capsys, kind):
+    out = tmp_path / "s"
+    assert simulate("api", out) == 0
+    man = out / ".dobtsmc.json"
+    text = man.read_text()
+    man.unlink()
+    if kind == "folder":
+        man.mkdir()
+    elif kind == "link":
+        (tmp_path / "copy.json").write_text(text)
+        man.symlink_to(tmp_path / "copy.json")
+    else:
+        man.write_text("{not json")
+    before = snapshot(tmp_path)
+    err = refused("cli", lambda: simulate("cli", out, overwrite=True), capsys, ".dobtsmc.json")
+    assert "has no .dobtsmc.json" not in err and "not a readable" in err, err
+    assert snapshot(tmp_path) == before
+
+
+def test_interrupt_while_filling_an_empty_folder_leaves_it_empty(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    calls = []
+
+    def interrupting(real):
+        def rename(a, b):  # Ctrl-C between two entries moved into --out
+            real(a, b)
+            if os.path.dirname(os.fspath(b)) == str(out):
+                calls.append(b)
+                if len(calls) == 2:
+                    raise KeyboardInterrupt
+
+        return rename
+
+    monkeypatch.setattr(outdir.os, "rename", interrupting(os.rename))  # (the first implementation's move)
+    monkeypatch.setattr(outdir, "_rename_new", interrupting(getattr(outdir, "_rename_new", None)), raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        simulate("api", out)
+    monkeypatch.undo()
+    assert os.listdir(out) == [] and [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc-")] == []
+    assert simulate("cli", out) == 0  # and the same command may use it again
+
+
+def test_ctrl_c_during_the_commit_waits_for_the_folder_to_be_complete(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def signalling(real):
+        def rename(a, b):  # a real SIGINT arriving mid-commit
+            real(a, b)
+            if os.path.dirname(os.fspath(b)) == str(out):
+                os.kill(os.getpid(), signal.SIGINT)
+
+        return rename
+
+    monkeypatch.setattr(outdir.os, "rename", signalling(os.rename))
+    monkeypatch.setattr(outdir, "_rename_new", signalling(getattr(outdir, "_rename_new", None)), raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        simulate("api", out)
+    monkeypatch.undo()
+    assert outdir.written_by(str(out)) == "simulate" and outdir.foreign_entries(str(out)) == []
+    assert [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc-")] == []
+
+
+@pytest.mark.parametrize("existed", [False, True])
+def test_an_interrupted_sweep_removes_only_what_it_made(tmp_path, capsys, monkeypatch, existed):
+    import dobtsmc.analysis.study.run as run
+
+    out = tmp_path / "w"
+    if existed:
+        out.mkdir()
+
+    def executor(*a, **k):  # the user saves a note into the new folder, then presses Ctrl-C
+        user_file(out / "notes.md", "while it ran\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run.executors, "executor", executor)
+    with pytest.raises(KeyboardInterrupt):
+        sweep("api", tmp_path, out)
+    assert sorted(os.listdir(out)) == ["notes.md"] and (out / "notes.md").read_text() == "while it ran\n"
+    os.unlink(out / "notes.md")
+    monkeypatch.undo()
+    assert sweep("cli", tmp_path, out) == 0  # an empty folder again: the same command starts afresh
+
+
+def test_interrupted_sweep_into_an_empty_folder_can_start_again(tmp_path, capsys, monkeypatch):
+    import dobtsmc.analysis.study.run as run
+
+    out = tmp_path / "w"
+    out.mkdir()
+    monkeypatch.setattr(run.executors, "executor", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    with pytest.raises(KeyboardInterrupt):
+        sweep("api", tmp_path, out)
+    assert os.listdir(out) == []
+
+
+def test_sweep_into_a_writable_folder_under_a_read_only_parent(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "parent" / "w"
+    out.mkdir(parents=True)
+    real = os.access
+    parent = str(tmp_path / "parent")  # root ignores modes: the parent's are simulated
+    monkeypatch.setattr(outdir.os, "access", lambda p, m: False if os.fspath(p) == parent else real(p, m))
+    assert sweep("cli", tmp_path, out) == 0  # written in place: only the folder itself must be writable
+    err = refused("cli", lambda: simulate("cli", tmp_path / "parent" / "s"), capsys, "not writable")
+    assert parent in err
+
+
+def test_two_runs_filling_one_empty_folder_never_mix(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    a, b = outdir.OutputFolder(out, "simulate"), outdir.OutputFolder(out, "simulate")
+    for f, text in ((a, "a\n"), (b, "b\n")):
+        for name in ("metrics.json", "scenario.toml"):
+            with open(f.path(name), "w") as fh:
+                fh.write(text)
+    a.commit()
+    monkeypatch.setattr(outdir, "check_target", lambda *a_, **k: str(out))  # b checked before a moved
+    with pytest.raises(ConfigError):
+        b.commit()
+    assert {(out / n).read_text() for n in ("metrics.json", "scenario.toml")} == {"a\n"}
+    assert outdir.foreign_entries(str(out)) == [] and not os.path.exists(b.tmp)
+
+
+def test_a_file_saved_into_the_folder_while_it_is_replaced_is_kept(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "s"
+    assert simulate("api", out) == 0
+    real = outdir.foreign_entries
+    seen = []
+
+    def check(folder):  # the user saves a file just after the last --overwrite check (at the commit) passed
+        found = real(folder)
+        seen.append(folder)
+        if len(seen) == 2:
+            user_file(out / "late.txt", "saved meanwhile\n")
+        return found
+
+    monkeypatch.setattr(outdir, "foreign_entries", check)
+    refused("api", lambda: simulate("api", out, overwrite=True), capsys, "late.txt")
+    assert (out / "late.txt").read_text() == "saved meanwhile\n"
+    assert [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc-")] == []
