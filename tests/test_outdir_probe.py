@@ -9,6 +9,8 @@ Every run is tiny (hundredths of a second of simulated time, one tuning trial).
 import json
 import os
 import signal
+import subprocess
+import sys
 
 import pytest
 from test_outdir import refused, simulate, snapshot, sweep, user_file
@@ -219,3 +221,15 @@ def test_a_file_saved_into_the_folder_while_it_is_replaced_is_kept(tmp_path, cap
     refused("api", lambda: simulate("api", out, overwrite=True), capsys, "late.txt")
     assert (out / "late.txt").read_text() == "saved meanwhile\n"
     assert [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc-")] == []
+
+
+def test_out_inside_another_runs_temporary_folder_is_refused(tmp_path, capsys):
+    code = "import sys; from dobtsmc.outdir import make_temporary; print(make_temporary(sys.argv[1], 'simulate'))"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    stale = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, env=env)
+    stale = stale.stdout.strip()  # a run killed by SIGKILL: the next run beside it removes this folder
+    before = snapshot(tmp_path)
+    for via in ("cli", "api"):
+        refused(via, lambda v=via: simulate(v, os.path.join(stale, "result")), capsys, "temporary folder")
+        refused(via, lambda v=via: sweep(v, tmp_path, os.path.join(stale, "w")), capsys, "temporary folder")
+    assert {k: v for k, v in snapshot(tmp_path).items() if k != "tiny-study.toml"} == before

@@ -3,7 +3,8 @@
 * ``--out`` must name a folder: not ``""``, not a file, not under a file, not on a virtual
   file system (``/proc``, ``/sys``, ``/dev``), writable, and **not a symbolic link** (a link
   is refused, never followed or replaced: name its target instead; links higher up the
-  path are followed as usual).  All of this is checked before anything runs.
+  path are followed as usual), not inside another process's temporary folder (it would be
+  moved or removed with it).  All of this is checked before anything runs.
 * ``--out`` must be new or empty, or a folder the **same command** wrote before, known by
   the manifest ``.dobtsmc.json`` it keeps there (``{"written_by": "dobtsmc", "command": ...,
   "files": {path: {size, sha256}}, "dirs": [...]}``).  A non-empty folder without it (a
@@ -14,10 +15,17 @@
   changed file, a link, refuses with one line naming it.  It never replaces the current
   folder or one holding it.
 * ``--resume`` (sweep, tune: they are resume-only, their folders hold expensive runs, so
-  deleting one is left to the user) continues only a folder the same command started.
+  deleting one is left to the user) continues only a folder the same command started, and
+  none holding a link, FIFO or device anywhere: it writes in place, through it otherwise.
+  Only such a folder itself must be writable; the others need the folder they are made in.
+  A run stopped before anything worth resuming removes only what it made
+  (:func:`abandon_store`).
 * simulate, reproduce and export write into a temporary folder beside ``--out`` and move it
-  into place on success (into an existing empty folder entry by entry, so the folder
-  itself, its mode and a shell inside it stay); on failure it is removed.  A temporary
+  into place on success (into an existing empty folder entry by entry, never replacing
+  an entry another run put there meanwhile, so the folder itself, its mode and a shell
+  inside it stay); on failure it is removed.  SIGINT and SIGTERM during the move take
+  effect once it is complete; a file saved into a folder while ``--overwrite`` swaps it
+  out makes it swap back and refuse.  A temporary
   folder is known by its own marker file inside it (:data:`TMP_MARKER`: its path, host,
   boot and owner process), never by its name or age, and removed by a later run only when
   that marker says it is ours and its owner process is gone.
@@ -87,6 +95,9 @@ def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
             _fail(shown, f"is under {v}, a virtual file system; choose a folder on a disk")
     if os.path.lexists(path) and not os.path.isdir(path):
         _fail(shown, "is a file, not a folder; choose another --out")
+    held = _held_by_temporary(real)
+    if held:
+        _fail(shown, f"is inside {held}, the temporary folder of another dobtsmc run (moved or removed with it)")
     anchor = _anchor(os.path.dirname(path))
     if not os.path.isdir(anchor):
         _fail(shown, f"is under {anchor}, which is a file, not a folder")
@@ -99,6 +110,25 @@ def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
 
 
 _MANIFEST_MAX = 64 << 20  # bytes: a manifest lists file names and hashes, never this much
+
+
+def _held_by_temporary(real):
+    """The temporary folder of another process (by its marker) that holds ``real``, or ``None``.
+    (This process's own may: reproduce runs its Fig. 6 sweep inside its temporary folder.)"""
+    cur = os.path.dirname(real)
+    while True:
+        marker = os.path.join(cur, TMP_MARKER)
+        if os.path.isfile(marker) and not os.path.islink(marker):
+            try:
+                with open(marker, encoding="utf-8") as fh:
+                    m = json.load(fh)
+            except (OSError, ValueError):
+                m = None
+            if isinstance(m, dict) and m.get("dobtsmc") == "temporary" and m.get("pid") != os.getpid():
+                return cur
+        if os.path.dirname(cur) == cur:
+            return None
+        cur = os.path.dirname(cur)
 
 
 def read_manifest(folder: str) -> "dict | None":
