@@ -160,21 +160,23 @@ def test_an_interrupted_sweep_removes_only_what_it_made(tmp_path, capsys, monkey
     monkeypatch.setattr(run.executors, "executor", executor)
     with pytest.raises(KeyboardInterrupt):
         sweep("api", tmp_path, out)
-    assert sorted(os.listdir(out)) == ["notes.md"] and (out / "notes.md").read_text() == "while it ran\n"
-    os.unlink(out / "notes.md")
+    assert sorted(os.listdir(out)) == [".dobtsmc.json", "notes.md"]  # still the sweep's, to --resume
+    assert (out / "notes.md").read_text() == "while it ran\n"
     monkeypatch.undo()
-    assert sweep("cli", tmp_path, out) == 0  # an empty folder again: the same command starts afresh
+    assert sweep("cli", tmp_path, out, resume=True) == 0 and (out / "notes.md").read_text() == "while it ran\n"
 
 
-def test_interrupted_sweep_into_an_empty_folder_can_start_again(tmp_path, capsys, monkeypatch):
+def test_an_interrupted_sweep_leaves_no_trace(tmp_path, monkeypatch):
     import dobtsmc.analysis.study.run as run
 
-    out = tmp_path / "w"
-    out.mkdir()
+    (tmp_path / "empty").mkdir()
     monkeypatch.setattr(run.executors, "executor", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
-    with pytest.raises(KeyboardInterrupt):
-        sweep("api", tmp_path, out)
-    assert os.listdir(out) == []
+    for name in ("new", "empty"):
+        with pytest.raises(KeyboardInterrupt):
+            sweep("api", tmp_path, tmp_path / name)
+    assert not (tmp_path / "new").exists() and os.listdir(tmp_path / "empty") == []
+    monkeypatch.undo()
+    assert sweep("api", tmp_path, tmp_path / "empty") == 0  # an empty folder again: started afresh
 
 
 def test_sweep_into_a_writable_folder_under_a_read_only_parent(tmp_path, capsys, monkeypatch):

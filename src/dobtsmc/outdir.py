@@ -561,7 +561,9 @@ def _replace(tmp, out, command):
     if _exchange(tmp, out):  # one atomic swap: the new folder in, the old one out (now at ``tmp``)
         added = foreign_entries(tmp)  # a file saved into it since it was checked
         if added:
-            _exchange(tmp, out)  # the previous folder back, as it is
+            if not _exchange(tmp, out):  # pragma: no cover - the same swap just worked
+                os.rename(tmp, tmp + "-previous")  # never discarded with the temporary
+                _fail(out, f"changed while it was being replaced ({_listing(added)}); it is kept as {tmp}-previous")
             _fail(out, f"changed while it was being replaced ({_listing(added)}); nothing was replaced")
         shutil.rmtree(tmp, ignore_errors=True)
         return
@@ -595,16 +597,19 @@ def open_store(out: "str | os.PathLike", command: str, *, resume: bool = False) 
 
 
 def abandon_store(path: str, created: bool, made: "tuple[str, ...]" = ()) -> None:
-    """Undo :func:`open_store` for a run that left nothing to resume: remove the manifest and the
-    entries ``made`` (files; folders only if empty), then ``path`` itself if this run created it
-    and it is empty.  Nothing else is removed (a file the user saved there meanwhile stays)."""
-    for name in (*made, LOCK_NAME, MANIFEST):
+    """Undo :func:`open_store` for a run that left nothing to resume: remove the entries ``made``
+    (files; folders only if empty), then the manifest if nothing else is left, then ``path``
+    itself if this run created it.  Nothing else is removed: a file the user saved there
+    meanwhile stays (and the manifest with it, so the same command may ``--resume``)."""
+    for name in (*made, LOCK_NAME):
         full = os.path.join(path, name)
         with contextlib.suppress(OSError):
             os.rmdir(full) if os.path.isdir(full) and not os.path.islink(full) else os.unlink(full)
-    if created:
-        with contextlib.suppress(OSError):
-            os.rmdir(path)
+    with contextlib.suppress(OSError):
+        if os.listdir(path) == [MANIFEST]:
+            os.unlink(os.path.join(path, MANIFEST))
+            if created:
+                os.rmdir(path)
 
 
 @contextlib.contextmanager
