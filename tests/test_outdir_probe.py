@@ -188,6 +188,9 @@ def test_sweep_into_a_writable_folder_under_a_read_only_parent(tmp_path, capsys,
     assert sweep("cli", tmp_path, out) == 0  # written in place: only the folder itself must be writable
     err = refused("cli", lambda: simulate("cli", tmp_path / "parent" / "s"), capsys, "not writable")
     assert parent in err
+    (tmp_path / "ro").mkdir()  # an empty folder of its own that cannot be written: refused before running
+    monkeypatch.setattr(outdir.os, "access", lambda p, m: False if os.fspath(p).endswith("ro") else real(p, m))
+    refused("cli", lambda: simulate("cli", tmp_path / "ro"), capsys, "not writable")
 
 
 def test_two_runs_filling_one_empty_folder_never_mix(tmp_path, monkeypatch):

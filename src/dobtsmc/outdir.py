@@ -101,10 +101,11 @@ def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
     anchor = _anchor(os.path.dirname(path))
     if not os.path.isdir(anchor):
         _fail(shown, f"is under {anchor}, which is a file, not a folder")
-    if in_place and os.path.isdir(path):
-        anchor = path
-    if not os.access(anchor, os.W_OK | os.X_OK):
-        beside = "" if anchor == path or not os.path.isdir(path) else ": the result is written beside it first"
+    exists = os.path.isdir(path)
+    if exists and not os.access(path, os.W_OK | os.X_OK):
+        _fail(shown, "cannot be written (it is not writable)")
+    if not (in_place and exists) and not os.access(anchor, os.W_OK | os.X_OK):
+        beside = ": the result is written beside it first" if exists else ""
         _fail(shown, f"cannot be written ({anchor} is not writable{beside})")
     return path
 
