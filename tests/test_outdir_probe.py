@@ -238,3 +238,21 @@ def test_out_inside_another_runs_temporary_folder_is_refused(tmp_path, capsys):
         refused(via, lambda v=via: simulate(v, os.path.join(stale, "result")), capsys, "temporary folder")
         refused(via, lambda v=via: sweep(v, tmp_path, os.path.join(stale, "w")), capsys, "temporary folder")
     assert {k: v for k, v in snapshot(tmp_path).items() if k != "tiny-study.toml"} == before
+
+
+def test_build_fmu_never_replaces_a_users_fmu(tmp_path):
+    import shutil
+
+    import standin_export
+
+    pytest.importorskip("fmpy")
+    if shutil.which("gcc") is None:
+        pytest.skip("building an FMU needs gcc")
+    from dobtsmc.export.fmu import build_fmu
+
+    standin_export.write_standin(str(tmp_path), "ctl", "double")  # a C export of the user's own
+    user_file(tmp_path / "ctl.fmu", "my own FMU, built by hand\n")
+    before = snapshot(tmp_path)
+    with pytest.raises(ConfigError, match="ctl.fmu"):
+        build_fmu(str(tmp_path), "ctl", list(standin_export.NAMES), standin_export.TS, "mine")
+    assert snapshot(tmp_path) == before

@@ -88,6 +88,12 @@ def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float) ->
     for f in (f"{prefix}.h", f"{prefix}.c"):
         if not os.path.isfile(os.path.join(out_dir, f)):
             raise ConfigError("out_dir", out_dir, f"must contain {f} (run dobtsmc export first)")
+    if os.path.lexists(os.path.join(out_dir, f"{prefix}.fmu")):  # never replaces a file (issue 16)
+        raise ConfigError(
+            "out_dir",
+            out_dir,
+            f"already holds {prefix}.fmu: move it away (dobtsmc export --fmu --overwrite replaces its own)",
+        )
     names = list(input_names)
     if not names or any(not isinstance(n, str) or not n.strip() for n in names):
         raise ConfigError("input_names", names, "must be one non-empty name per measured signal")
@@ -207,7 +213,8 @@ def build_fmu(
 
     ``input_names`` name the measured signals in the order of ``y`` (``prefix_NY`` of
     them) and ``ts`` must equal ``prefix_TS``: both are checked against the header with
-    the C compiler.  Returns the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
+    the C compiler.  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
+    the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
     _check_args(out_dir, prefix, input_names, ts)
