@@ -256,3 +256,17 @@ def test_build_fmu_never_replaces_a_users_fmu(tmp_path):
     with pytest.raises(ConfigError, match="ctl.fmu"):
         build_fmu(str(tmp_path), "ctl", list(standin_export.NAMES), standin_export.TS, "mine")
     assert snapshot(tmp_path) == before
+
+
+def test_a_mount_point_is_refused_before_the_run_not_after(tmp_path, capsys):
+    mnt = tmp_path / "usb"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        refused("cli", lambda: simulate("cli", mnt), capsys, "mount point")  # was: runs, then EXDEV
+        assert os.listdir(mnt) == [] and [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc")] == []
+        assert simulate("cli", mnt / "results") == 0  # a folder inside it is fine
+        assert sweep("cli", tmp_path, mnt / "w") == 0
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)

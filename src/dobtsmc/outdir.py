@@ -4,7 +4,8 @@
   file system (``/proc``, ``/sys``, ``/dev``), writable, and **not a symbolic link** (a link
   is refused, never followed or replaced: name its target instead; links higher up the
   path are followed as usual), not inside another process's temporary folder (it would be
-  moved or removed with it).  All of this is checked before anything runs.
+  moved or removed with it), and for simulate, reproduce and export not a mount point (the
+  result, written beside it, could not be moved in).  All of this is checked before anything runs.
 * ``--out`` must be new or empty, or a folder the **same command** wrote before, known by
   the manifest ``.dobtsmc.json`` it keeps there (``{"written_by": "dobtsmc", "command": ...,
   "files": {path: {size, sha256}}, "dirs": [...]}``).  A non-empty folder without it (a
@@ -107,6 +108,11 @@ def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
     if not (in_place and exists) and not os.access(anchor, os.W_OK | os.X_OK):
         beside = ": the result is written beside it first" if exists else ""
         _fail(shown, f"cannot be written ({anchor} is not writable{beside})")
+    if exists and not in_place and os.stat(path).st_dev != os.stat(anchor).st_dev:
+        _fail(
+            shown,
+            "is a mount point: the result is written beside it first and cannot be moved in; name a folder inside it",
+        )
     return path
 
 
