@@ -270,3 +270,13 @@ def test_a_mount_point_is_refused_before_the_run_not_after(tmp_path, capsys):
         assert sweep("cli", tmp_path, mnt / "w") == 0
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_resume_removes_a_killed_writes_temporary_but_not_a_users_hidden_file(tmp_path, capsys):
+    out = tmp_path / "w"
+    assert sweep("api", tmp_path, out) == 0
+    user_file(out / "parts" / ".my-backup.tmp", "mine\n")  # was deleted: any ".*.tmp" counted as unfinished
+    user_file(out / "parts" / ".k3j_9x0a.tmp", "half a Parquet file")  # what a SIGKILL mid-write leaves
+    assert sweep("api", tmp_path, out, resume=True) == 0
+    assert (out / "parts" / ".my-backup.tmp").read_text() == "mine\n"
+    assert not (out / "parts" / ".k3j_9x0a.tmp").exists()

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 import os
+import re
 import tomllib
 
 import numpy as np
@@ -54,6 +55,9 @@ def write_parquet(table, path: str) -> None:
     atomic_write(path, lambda tmp: pq.write_table(table, tmp), suffix=".tmp")
 
 
+_UNFINISHED = re.compile(r"^\.[a-z0-9_]{8}\.tmp$")  # write_parquet's temporary: mkstemp(prefix=".", suffix=".tmp")
+
+
 def read_parts(parts_dir: str, schema) -> list:
     """The finished part tables of ``parts_dir`` (unfinished temporaries are removed)."""
     import pyarrow.parquet as pq
@@ -63,7 +67,7 @@ def read_parts(parts_dir: str, schema) -> list:
         return tables
     for name in sorted(os.listdir(parts_dir)):
         path = os.path.join(parts_dir, name)
-        if name.startswith(".") and name.endswith(".tmp"):  # write_parquet's unfinished temporary (killed sweep)
+        if _UNFINISHED.match(name) and os.path.isfile(path):  # write_parquet's unfinished temporary (killed sweep)
             os.unlink(path)
             continue
         if not name.endswith(".parquet"):
