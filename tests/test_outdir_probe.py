@@ -138,7 +138,7 @@ def test_ctrl_c_during_the_commit_waits_for_the_folder_to_be_complete(tmp_path, 
 
     monkeypatch.setattr(outdir.os, "rename", signalling(os.rename))
     monkeypatch.setattr(outdir, "_rename_new", signalling(getattr(outdir, "_rename_new", None)), raising=False)
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt, match="written in full"):  # and it says so
         simulate("api", out)
     monkeypatch.undo()
     assert outdir.written_by(str(out)) == "simulate" and outdir.foreign_entries(str(out)) == []

@@ -441,7 +441,7 @@ class OutputFolder:
 
         Ctrl-C (SIGINT) and SIGTERM arriving meanwhile take effect once the folder is complete."""
         try:
-            with _signals_deferred():
+            with _signals_deferred(f"interrupted after {self.shown} was written in full"):
                 write_manifest(self.tmp, self.command)
                 check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
                 os.makedirs(os.path.dirname(self.out), exist_ok=True)
@@ -479,9 +479,10 @@ class OutputFolder:
 
 
 @contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
+def _signals_deferred(done: str = "interrupted") -> Iterator[None]:
     """SIGINT and SIGTERM held back while the block runs (in the main thread), delivered after it:
-    a folder being moved into place is never left half-moved by Ctrl-C."""
+    a folder being moved into place is never left half-moved by Ctrl-C.  A Ctrl-C held back
+    over a block that succeeded raises ``KeyboardInterrupt(done)`` (saying what was finished)."""
     import signal
     import threading
 
@@ -493,11 +494,15 @@ def _signals_deferred() -> Iterator[None]:
         handler = signal.getsignal(sig)
         if handler is not None:  # None: set outside Python, left alone
             old[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+    ok = False
     try:
         yield
+        ok = True
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        if caught and ok and caught[0] == signal.SIGINT and old[caught[0]] is signal.default_int_handler:
+            raise KeyboardInterrupt(done)
         if caught:
             signal.raise_signal(caught[0])
 
