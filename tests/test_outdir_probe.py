@@ -280,3 +280,15 @@ def test_resume_removes_a_killed_writes_temporary_but_not_a_users_hidden_file(tm
     assert sweep("api", tmp_path, out, resume=True) == 0
     assert (out / "parts" / ".my-backup.tmp").read_text() == "mine\n"
     assert not (out / "parts" / ".k3j_9x0a.tmp").exists()
+
+
+def test_odd_names_are_shown_readably(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert simulate("api", out) == 0
+    with open(os.path.join(os.fsencode(out), b"\xff-mine.txt"), "w") as fh:  # not UTF-8: was shown as \udcff
+        fh.write("mine\n")
+    before = snapshot(tmp_path)
+    refused("cli", lambda: simulate("cli", out, overwrite=True), capsys, "\\xff-mine.txt")
+    os.symlink(tmp_path / "nowhere", tmp_path / "dangling")  # was: "which is a file, not a folder"
+    refused("cli", lambda: simulate("cli", tmp_path / "dangling" / "sub"), capsys, "broken symbolic link")
+    assert {k: v for k, v in snapshot(tmp_path).items() if k != "dangling"} == before

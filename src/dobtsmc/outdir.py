@@ -101,7 +101,8 @@ def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
         _fail(shown, f"is inside {held}, the temporary folder of another dobtsmc run (moved or removed with it)")
     anchor = _anchor(os.path.dirname(path))
     if not os.path.isdir(anchor):
-        _fail(shown, f"is under {anchor}, which is a file, not a folder")
+        what = "a broken symbolic link" if os.path.islink(anchor) else "a file, not a folder"
+        _fail(shown, f"is under {anchor}, which is {what}")
     exists = os.path.isdir(path)
     if exists and not os.access(path, os.W_OK | os.X_OK):
         _fail(shown, "cannot be written (it is not writable)")
@@ -171,8 +172,9 @@ def written_by(folder: str) -> "str | None":
 
 
 def _listing(entries):
+    """The first three names (bytes that are no UTF-8 shown as ``\\xff``), and how many more."""
     more = f" and {len(entries) - 3} more" if len(entries) > 3 else ""
-    return ", ".join(entries[:3]) + more
+    return ", ".join(os.fsencode(e).decode("utf-8", "backslashreplace") for e in entries[:3]) + more
 
 
 def check_target(out: "str | os.PathLike", command: str, *, overwrite: bool = False, resume: bool = False) -> str:
