@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 import pytest
-from test_outdir import refused, simulate, snapshot, sweep, user_file
+from test_outdir import refused, simulate, snapshot, sweep, tune, user_file
 
 from dobtsmc import outdir
 from dobtsmc.errors import ConfigError
@@ -292,3 +292,27 @@ def test_odd_names_are_shown_readably(tmp_path, capsys):
     os.symlink(tmp_path / "nowhere", tmp_path / "dangling")  # was: "which is a file, not a folder"
     refused("cli", lambda: simulate("cli", tmp_path / "dangling" / "sub"), capsys, "broken symbolic link")
     assert {k: v for k, v in snapshot(tmp_path).items() if k != "dangling"} == before
+
+
+def test_resume_never_rewrites_a_result_file_the_user_edited(tmp_path, capsys):
+    out = tmp_path / "w"
+    assert sweep("api", tmp_path, out) == 0
+    with open(out / "summary.md", "a") as fh:  # was rewritten by the next --resume
+        fh.write("\nMy reading of these numbers.\n")
+    before = snapshot(tmp_path)
+    for via in ("cli", "api"):
+        refused(via, lambda v=via: sweep(v, tmp_path, out, resume=True), capsys, "summary.md", "changed")
+    assert snapshot(tmp_path) == before
+    os.unlink(out / "summary.md")  # moved away: the resume writes it afresh
+    assert sweep("cli", tmp_path, out, resume=True) == 0 and (out / "summary.md").is_file()
+    assert sweep("cli", tmp_path, out, resume=True) == 0  # its own rewrite is no change
+
+
+def test_tune_resume_never_rewrites_a_report_the_user_edited(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert tune("api", out) == 0
+    with open(out / "report.md", "a") as fh:
+        fh.write("\nNotes for the meeting.\n")
+    before = snapshot(tmp_path)
+    refused("cli", lambda: tune("cli", out, resume=True), capsys, "report.md", "changed")
+    assert snapshot(tmp_path) == before

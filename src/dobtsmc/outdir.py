@@ -17,7 +17,8 @@
   folder or one holding it.
 * ``--resume`` (sweep, tune: they are resume-only, their folders hold expensive runs, so
   deleting one is left to the user) continues only a folder the same command started, and
-  none holding a link, FIFO or device anywhere: it writes in place, through it otherwise.
+  none holding a link, FIFO or device anywhere: it writes in place, through it otherwise;
+  nor one where a result it rewrites (recorded by :func:`record_outputs`) was changed since.
   Only such a folder itself must be writable; the others need the folder they are made in.
   A run stopped before anything worth resuming removes only what it made
   (:func:`abandon_store`).
@@ -221,6 +222,39 @@ def _check_resumable(path, shown):
             f"holds {_listing(sorted(odd))}, a link or special file that dobtsmc never makes; --resume writes "
             "in place and would write through it -- replace it by the file or folder itself",
         )
+    outputs = (read_manifest(path) or {}).get("outputs")
+    changed = [
+        n
+        for n, want in (outputs.items() if isinstance(outputs, dict) else ())
+        if _plain_name(n) and isinstance(want, dict) and os.path.lexists(os.path.join(path, n))
+        if not _unchanged(os.path.join(path, n), want)
+    ]
+    if changed:
+        _fail(
+            shown,
+            f"holds {_listing(sorted(changed))}, changed since dobtsmc wrote it; --resume rewrites it: move "
+            "your version away (or restore it), then --resume",
+        )
+
+
+def _plain_name(n):
+    return isinstance(n, str) and n not in ("", ".", "..") and os.sep not in n and (os.altsep or os.sep) not in n
+
+
+def record_outputs(folder: str, names) -> None:
+    """Record in ``folder``'s manifest the size and SHA-256 of the top-level files ``names`` it
+    (re)writes at the end of each run (sweep, tune), so that a later ``--resume`` refuses to
+    rewrite one changed since (a user's edits to ``report.md``); the others are not listed."""
+    man = read_manifest(folder)
+    if man is None:
+        return
+    rec = {}
+    for n in map(os.path.basename, map(os.fspath, names)):
+        full = os.path.join(folder, n)
+        if _plain_name(n) and os.path.isfile(full) and not os.path.islink(full):
+            rec[n] = {"size": os.path.getsize(full), "sha256": _sha256(full)}
+    man["outputs"] = rec
+    atomic_write_text(os.path.join(folder, MANIFEST), json.dumps(man, indent=1, sort_keys=True) + "\n")
 
 
 def _check_replaceable(path, shown):

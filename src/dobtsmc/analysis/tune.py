@@ -38,7 +38,7 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
-from ..outdir import open_store
+from ..outdir import open_store, record_outputs
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, budget_warning, load_recipe
 
@@ -334,6 +334,7 @@ def _tune(recipe, out, n_req, workers, dask, say):
 
     say("writing trials.parquet, best.toml, history.png, importance.png and report.md")
     best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
+    record_outputs(out, ["trials.parquet", "best.toml", "history.png", "importance.png", "report.md", "timing.json"])
     return TuneResult(
         out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
     )

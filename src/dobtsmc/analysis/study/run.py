@@ -13,7 +13,7 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ...outdir import abandon_store, open_store, store_lock, written_by
+from ...outdir import abandon_store, open_store, record_outputs, store_lock, written_by
 from . import executors
 from .loading import load_study
 from .model import MAX_CHUNK, Study
@@ -221,10 +221,12 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
     write_parquet(table, os.path.join(out, "results.parquet"))
     summary = summarize(table, study)
     write_summary(summary, study, out)
+    plots = []
     if study.plots["enabled"]:
         from ...plotting import plot_study
 
-        plot_study(table, study, out)
+        plots = plot_study(table, study, out)
+    record_outputs(out, ["results.parquet", "summary.csv", "summary.md", *plots])  # a --resume rewrites them
     n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
     return SweepResult(
         out=out,
