@@ -316,3 +316,14 @@ def test_tune_resume_never_rewrites_a_report_the_user_edited(tmp_path, capsys):
     before = snapshot(tmp_path)
     refused("cli", lambda: tune("cli", out, resume=True), capsys, "report.md", "changed")
     assert snapshot(tmp_path) == before
+
+
+def test_a_second_tuning_of_one_folder_is_refused_while_one_runs(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert tune("api", out) == 0
+    before = snapshot(tmp_path)
+    with outdir.store_lock(str(out), "tune"):  # a tuning still running there (its lock held)
+        # was: both ran; the second marked the first one's running trial FAIL and crashed
+        refused("cli", lambda: tune("cli", out, resume=True), capsys, "in use by another tune")
+    assert snapshot(tmp_path) == before
+    assert not (out / ".lock").exists()

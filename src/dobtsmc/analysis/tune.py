@@ -38,7 +38,7 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
-from ..outdir import open_store, record_outputs
+from ..outdir import open_store, record_outputs, store_lock
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, budget_warning, load_recipe
 
@@ -247,8 +247,8 @@ class TuneResult:
     validation: dict
 
 
-def _prepare_out(recipe, out, resume):
-    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+def _prepare_out(recipe, out):
+    """Check the opened tuning folder ``out`` against ``recipe``; write its ``recipe.toml``."""
     rpath = os.path.join(out, "recipe.toml")
     import tomli_w
 
@@ -303,14 +303,16 @@ def run_tune(
     n_req = int(trials) if trials is not None else recipe.trials
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
-    out = _prepare_out(recipe, out, resume)
-    optuna = _optuna()
-    verbosity = optuna.logging.get_verbosity()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
-    try:
-        return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None))
-    finally:
-        optuna.logging.set_verbosity(verbosity)
+    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+    with store_lock(out, "tune"):  # a second tuning of this folder is refused while one runs
+        _prepare_out(recipe, out)
+        optuna = _optuna()
+        verbosity = optuna.logging.get_verbosity()
+        optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
+        try:
+            return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None))
+        finally:
+            optuna.logging.set_verbosity(verbosity)
 
 
 def _tune(recipe, out, n_req, workers, dask, say):
