@@ -327,3 +327,22 @@ def test_a_second_tuning_of_one_folder_is_refused_while_one_runs(tmp_path, capsy
         refused("cli", lambda: tune("cli", out, resume=True), capsys, "in use by another tune")
     assert snapshot(tmp_path) == before
     assert not (out / ".lock").exists()
+
+
+def test_a_temporary_removed_midway_keeps_its_marker(tmp_path, monkeypatch):
+    folder = outdir.OutputFolder(tmp_path / "out", "simulate")
+    for n in ("a.csv", "b.csv", "c.csv"):
+        user_file(folder.path(n), "x\n")
+    real, calls = os.unlink, []
+
+    def unlink(p, *a, **k):  # the run is killed after one entry was removed
+        calls.append(p)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(p, *a, **k)
+
+    monkeypatch.setattr(outdir.os, "unlink", unlink)
+    with pytest.raises(KeyboardInterrupt):
+        folder.discard()
+    monkeypatch.undo()
+    assert os.path.isfile(folder.path(outdir.TMP_MARKER))  # still known as a temporary: removed later

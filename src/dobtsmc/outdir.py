@@ -380,6 +380,12 @@ def make_temporary(anchor: str, command: str) -> str:
     """A new temporary folder in ``anchor`` (the user's umask), with its marker inside."""
     tmp = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{command}-", dir=anchor)
     os.chmod(tmp, file_mode(0o777))  # mkdtemp makes it 0700
+    _mark(tmp, command)
+    return tmp
+
+
+def _mark(tmp, command):
+    """Write (or rewrite) the marker that makes ``tmp`` a temporary folder of this process."""
     marker = {
         "dobtsmc": "temporary",
         "command": command,
@@ -391,7 +397,27 @@ def make_temporary(anchor: str, command: str) -> str:
     }
     with open(os.path.join(tmp, TMP_MARKER), "w") as fh:
         json.dump(marker, fh)
-    return tmp
+
+
+def _remove_temporary(tmp: str, command: str = "dobtsmc") -> None:
+    """Remove the temporary folder ``tmp``, its marker last (written first if it has none): a run
+    killed midway leaves a marked folder, which a later run removes, never an unknown one."""
+    if not os.path.isdir(tmp) or os.path.islink(tmp):
+        return
+    with contextlib.suppress(OSError):
+        if not os.path.isfile(os.path.join(tmp, TMP_MARKER)):
+            _mark(tmp, command)
+    with contextlib.suppress(OSError):
+        for name in os.listdir(tmp):
+            full = os.path.join(tmp, name)
+            if name == TMP_MARKER:
+                continue
+            if os.path.isdir(full) and not os.path.islink(full):
+                shutil.rmtree(full, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(full)
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _stale_marker(full):
@@ -420,7 +446,7 @@ def clean_stale(folder: str) -> list:
     for name in sorted(names):
         full = os.path.join(folder, name)
         if os.path.isdir(full) and _stale_marker(full):
-            shutil.rmtree(full, ignore_errors=True)
+            _remove_temporary(full)
             removed.append(full)
     return removed
 
@@ -499,7 +525,7 @@ class OutputFolder:
             raise
 
     def discard(self) -> None:
-        shutil.rmtree(self.tmp, ignore_errors=True)
+        _remove_temporary(self.tmp, self.command)
 
     def __enter__(self):
         return self
@@ -613,7 +639,7 @@ def _replace(tmp, out, command):
                 os.rename(tmp, tmp + "-previous")  # never discarded with the temporary
                 _fail(out, f"changed while it was being replaced ({_listing(added)}); it is kept as {tmp}-previous")
             _fail(out, f"changed while it was being replaced ({_listing(added)}); nothing was replaced")
-        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_temporary(tmp, command)  # the previous folder, marked first
         return
     old = make_temporary(os.path.dirname(out), command)
     os.replace(out, os.path.join(old, "previous"))
@@ -622,7 +648,7 @@ def _replace(tmp, out, command):
     except OSError:
         os.replace(os.path.join(old, "previous"), out)  # put the previous folder back
         raise
-    shutil.rmtree(old, ignore_errors=True)
+    _remove_temporary(old, command)
 
 
 # ----------------------------------------------------------------------------- sweep, tune
