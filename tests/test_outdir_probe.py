@@ -346,3 +346,20 @@ def test_a_temporary_removed_midway_keeps_its_marker(tmp_path, monkeypatch):
         folder.discard()
     monkeypatch.undo()
     assert os.path.isfile(folder.path(outdir.TMP_MARKER))  # still known as a temporary: removed later
+
+
+def test_an_edited_file_in_a_result_of_an_earlier_version_is_not_replaced(tmp_path, capsys):
+    import time
+
+    old = tmp_path / "sim"  # dobtsmc <= 20a8ae1: top-level names, no hashes, the manifest written last
+    for n in ("metrics.json", "tsmc.parquet"):
+        user_file(old / n, "old\n", 0o644)
+    entries = {"metrics.json": "file", "tsmc.parquet": "file"}
+    (old / ".dobtsmc.json").write_text(json.dumps({"written_by": "dobtsmc", "entries": entries}))
+    later = time.time() + 60
+    with open(old / "metrics.json", "a") as fh:  # the user's remark, after the run: was replaced
+        fh.write("my remark\n")
+    os.utime(old / "metrics.json", (later, later))
+    before = snapshot(tmp_path)
+    refused("cli", lambda: simulate("cli", old, overwrite=True), capsys, "metrics.json")
+    assert snapshot(tmp_path) == before

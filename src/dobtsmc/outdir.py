@@ -282,7 +282,7 @@ def _sha256(path):
 def foreign_entries(folder: str) -> list:
     """What in ``folder`` (at any depth) its manifest does not list as written by dobtsmc, or lists
     with other contents: a user's file or folder, a changed file, a link (``name/`` for a folder)."""
-    files, dirs = _listed(read_manifest(folder) or {})
+    files, dirs = _listed(folder, read_manifest(folder) or {})
     foreign = []
     for root, subdirs, names in os.walk(folder):
         rel = os.path.relpath(root, folder)
@@ -298,13 +298,15 @@ def foreign_entries(folder: str) -> list:
     return sorted(foreign)
 
 
-def _listed(man):
-    """``({path: record}, {dir})`` a manifest vouches for; a record ``None`` (unverified) only in
-    a manifest of dobtsmc <= 20a8ae1 (top-level file names, no hashes).  Whatever is malformed
-    vouches for nothing."""
+def _listed(folder, man):
+    """``({path: record}, {dir})`` a manifest vouches for.  A record is ``{size, sha256}``, or, in a
+    manifest of dobtsmc <= 20a8ae1 (top-level file names, no hashes, written after them), a
+    float: the manifest's own modification time, which a file changed since is newer than.
+    Whatever is malformed vouches for nothing."""
     if "files" not in man:
         old = man.get("entries") if isinstance(man.get("entries"), dict) else {}
-        return {n: None for n, kind in old.items() if isinstance(n, str) and kind == "file"}, set()
+        when = os.path.getmtime(os.path.join(folder, MANIFEST)) if old else 0.0
+        return {n: when for n, kind in old.items() if isinstance(n, str) and kind == "file"}, set()
     files = man["files"] if isinstance(man["files"], dict) else {}
     dirs = man.get("dirs") if isinstance(man.get("dirs"), list) else []
     files = {n: w for n, w in files.items() if isinstance(w, dict)}
@@ -312,11 +314,12 @@ def _listed(man):
 
 
 def _unchanged(full, want):
-    """``full`` is a plain file and, where ``want`` records it, of that size and SHA-256."""
+    """``full`` is a plain file and of the size and SHA-256 that ``want`` records (or, from an
+    earlier version's manifest, not modified after it)."""
     if want is False or os.path.islink(full) or not os.path.isfile(full):
         return False
-    if want is None:
-        return True
+    if isinstance(want, float):
+        return os.path.getmtime(full) <= want
     return os.path.getsize(full) == want.get("size") and _sha256(full) == want.get("sha256")
 
 
