@@ -13,7 +13,7 @@ import pytest
 from dobtsmc import load_scenario, simulate
 from dobtsmc.controllers.kernel import kernel_source
 from dobtsmc.controllers.layout import N_OBS2, Layout
-from dobtsmc.export.cexport import translate
+from dobtsmc.export.cexport import golden_vectors, translate
 from dobtsmc.export.cgen import fold_flags
 
 
@@ -100,35 +100,76 @@ def f(p, a):
 
 # ----------------------------------------------------------------------------- against a tree before the change
 BASELINE = os.environ.get("DOBTSMC_BASELINE_SRC")
+# both built-in scenarios x three controllers x each sign source (exact, remark3, observer), matched
+# compensation, noise and quantisation, a computation delay, output feedback; each in both observer modes
+_N5, _E = ["sim.t_end=5"], ["sim.t_end=0.5"]
 CASES = [
-    ("numerical", [], "tsmc"),
-    ("numerical", [], "esosmc"),
-    ("numerical", [], "dobtsmc"),
-    ("numerical", ["controller.sign=observer", "sim.t_end=5"], "dobtsmc"),
-    ("numerical", ["noise.level=[0.001, 0.002]", "sim.t_end=5"], "esosmc"),
+    *(("numerical", [], c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    *(("numerical", ["controller.sign=exact", *_N5], c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    *(("numerical", ["controller.sign=observer", *_N5], c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    ("numerical", ["controller.compensate_matched=true", *_N5], "dobtsmc"),
+    ("numerical", ["noise.level=[0.001, 0.002]", *_N5], "esosmc"),
+    ("numerical", ["noise.level=[0.001, 0.001]", "noise.quantum=[0.001, 0.0]", *_N5], "dobtsmc"),
+    ("numerical", ["sim.delay=2", *_N5], "dobtsmc"),
     ("numerical", ["controller.feedback=output"], "dobtsmc"),
-    ("numerical", ["controller.feedback=output", "controller.sign=observer", "sim.t_end=5"], "dobtsmc"),
-    ("numerical", ["controller.feedback=output", "sim.t_end=5"], "esosmc"),
-    ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "dobtsmc"),
-    ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "esosmc"),
+    ("numerical", ["controller.feedback=output", "controller.sign=observer", *_N5], "dobtsmc"),
+    ("numerical", ["controller.feedback=output", *_N5], "esosmc"),
+    *(("eha", _E, c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    *(("eha", ["controller.sign=observer", *_E], c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    ("eha", ["controller.sign=exact", *_E], "dobtsmc"),
+    ("eha", ["controller.feedback=output", *_E], "dobtsmc"),
+    ("eha", ["controller.feedback=output", *_E], "esosmc"),
 ]
+# what the step API and the C export give (golden vectors: the simulator's discrete mode with the step
+# API's u; the C text, whose #defines are the kernel's constants): the exportable cases above
+_EXPORT = [i for i, (_, sets, _) in enumerate(CASES) if "controller.sign=exact" not in sets]
 _WRITER = r"""
 import json, sys
 import numpy as np
 from dobtsmc import load_scenario, simulate
-for i, (name, sets, ctrl) in enumerate(json.loads(sys.argv[2])):
+from dobtsmc.export.cexport import golden_vectors, translate
+cases, export = json.loads(sys.argv[2]), set(json.loads(sys.argv[3]))
+for i, (name, sets, ctrl) in enumerate(cases):
+    sc = load_scenario(name, sets)
     for obs in ("continuous", "discrete"):
-        np.save(f"{sys.argv[1]}/{i}-{obs}.npy", simulate(load_scenario(name, sets), ctrl, observer=obs).data)
+        res = simulate(sc, ctrl, observer=obs)
+        np.save(f"{sys.argv[1]}/{i}-{obs}.npy", res.data)
+        with open(f"{sys.argv[1]}/{i}-{obs}.json", "w") as fh:
+            json.dump(list(res.names), fh)
+    if i in export:
+        try:
+            t, y, u = golden_vectors(sc, ctrl, 3000)
+            np.save(f"{sys.argv[1]}/{i}-golden.npy", np.column_stack([t, y, u]))
+        except RuntimeError:  # the tree before issue 17 refuses some (noise.quantum, sim.delay)
+            pass
+        with open(f"{sys.argv[1]}/{i}-c.json", "w") as fh:
+            json.dump(translate(sc, ctrl), fh)
 """
+
+
+def _c_code(text: str) -> str:
+    """The C text without its comments (the parameter names and meanings written there may improve)."""
+    return re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
 
 
 @pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
 def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
-    # DOBTSMC_BASELINE_SRC: a checkout from before output feedback became structure (e.g. 969fece)
+    # DOBTSMC_BASELINE_SRC: e.g. /work/baseline/src (20a8ae1, the tree before issue 17's refactor)
     env = dict(os.environ, PYTHONPATH=BASELINE)
     env["DOBTSMC_CACHE_DIR"] = os.environ.get("DOBTSMC_BASELINE_CACHE", str(tmp_path / "cache"))
-    subprocess.run([sys.executable, "-c", _WRITER, str(tmp_path), json.dumps(CASES)], check=True, env=env)
+    args = [str(tmp_path), json.dumps(CASES), json.dumps(_EXPORT)]
+    subprocess.run([sys.executable, "-c", _WRITER, *args], check=True, env=env)
     for i, (name, sets, ctrl) in enumerate(CASES):
+        sc = load_scenario(name, sets)
         for obs in ("continuous", "discrete"):
-            rec = simulate(load_scenario(name, sets), ctrl, observer=obs).data
-            assert np.array_equal(rec, np.load(tmp_path / f"{i}-{obs}.npy")), (name, sets, ctrl, obs)
+            res = simulate(sc, ctrl, observer=obs)
+            assert np.array_equal(res.data, np.load(tmp_path / f"{i}-{obs}.npy")), (name, sets, ctrl, obs)
+            assert list(res.names) == json.loads((tmp_path / f"{i}-{obs}.json").read_text()), (name, sets, ctrl)
+        if i in _EXPORT:
+            if (tmp_path / f"{i}-golden.npy").exists():
+                t, y, u = golden_vectors(sc, ctrl, 3000)
+                golden = np.load(tmp_path / f"{i}-golden.npy")
+                assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
+            h, c = translate(sc, ctrl)
+            h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
+            assert _c_code(h) == _c_code(h0) and _c_code(c) == _c_code(c0), (name, sets, ctrl, "C")
