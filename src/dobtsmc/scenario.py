@@ -21,13 +21,14 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
+from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list
 
-OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback")
+OVERRIDE_KEYS = OVERRIDES  # the keys of a controller's own table controller.<kind> (controllers/params.py)
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
@@ -64,7 +65,7 @@ def _parse_builtin(name):
     path = resources.files("dobtsmc.scenarios") / f"{name}.toml"
     if not path.is_file():
         raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
-    return tomllib.loads(path.read_text())
+    return fill_defaults(tomllib.loads(path.read_text()))  # a controller key the file leaves out: its row's default
 
 
 def parse_toml_text(text, where) -> dict:
@@ -374,36 +375,24 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
 
 
 def _controller_spec(data, kind, n, dt, channels, nphys):
-    """The :class:`ControllerSpec` of ``kind``: ``controller.<kind>.<key>`` overrides (OVERRIDE_KEYS) win
-    over ``controller.<key>``; the spec checks every value once, under the key it came from."""
-    ctl, obs = data["controller"], data["observer"]
-    over = ctl.get(kind, {}) or {}
-    field = {k: "compensate" if k == "compensate_matched" else k for k in OVERRIDE_KEYS}  # the spec's names
-    chosen = {field[k]: over[k] if k in over else ctl[k] for k in OVERRIDE_KEYS}
-    key = {field[k]: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
-    # the three observers of the form of eq. (35): the channel DOB, eq. (32)'s, the output chain's
-    gains = {
-        f"{f}_{g}": obs[sec][g]
-        for f, sec in (("dob", "dob"), ("dob2", "dob2"), ("out", "output"))
-        for g in ("L", "lambda", "mu")
-    }
-    eso = obs["eso"]
+    """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
+    (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
+    the spec checks every value once, under the key it came from."""
+    obs = data["observer"]
+    values, keys = {}, {}
+    for p in PARAMS:
+        if p.scenario:
+            keys[p.field], values[p.field] = lookup(data, kind, p)
     return ControllerSpec(
         kind=kind,
         n=n,
         Ts=dt,
         channels=channels,
-        **chosen,
-        **gains,
-        eso_a1=eso["a1"],
-        eso_a2=eso["a2"],
-        eso_b=eso["b"],
+        **values,
         dob_z0=_z0list("observer.dob.z0", obs["dob"]["z0"], n + 1, len(channels)),
-        eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
+        eso_z0=_z0list("observer.eso.z0", obs["eso"]["z0"], 2, len(channels)),
         ny=nphys,
-        obs_substeps=obs["substeps"],
-        u_limit=data["plant"]["u_limit"],
-        keys=tuple(key.items()),
+        keys=tuple(keys.items()),
     )
 
 

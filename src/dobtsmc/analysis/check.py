@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..controllers.params import PARAMS, lookup
 from ..controllers.spec import CONTROLLERS, alpha_eq37
 from ..errors import ConfigError, SimulationDiverged
 from ..plants import registry
@@ -103,13 +104,8 @@ def controller_keys(data: dict, controller: str) -> dict:
     """
     if controller not in CONTROLLERS:
         raise ConfigError("--controller", controller, f"must be one of {', '.join(CONTROLLERS)}")
-    ctl = data["controller"]
-    over = ctl.get(controller, {}) or {}
-    out = {}
-    for k in ("c", "alpha", "T", "gain"):
-        key = f"controller.{controller}.{k}" if k in over else f"controller.{k}"
-        out[k] = (key, over.get(k, ctl[k]))
-    return out
+    rows = {p.field: p for p in PARAMS}
+    return {k: lookup(data, controller, rows[k]) for k in ("c", "alpha", "T", "gain")}
 
 
 def _numbers(key, v, n):

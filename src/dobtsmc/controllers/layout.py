@@ -1,5 +1,7 @@
 """One schema for the controller kernel's arrays: parameters, state and scratch.
 
+The parameter vector's slots are the rows of :mod:`dobtsmc.controllers.params`.
+
 The kernel (:mod:`dobtsmc.controllers.core`) reads every array through named
 offsets (``p[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
 over files.  This module is the only place that knows where each quantity lives.
@@ -24,50 +26,27 @@ is a runtime value in ``p``: changing it never recompiles.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
-SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2
-N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
-
-# Parameter vector p: (name, size as a function of the Layout, meaning)
-_PARAMS = (
-    ("C", lambda L: L.n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
-    ("ALPHA", lambda L: L.n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
-    ("MODE", lambda L: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
-    ("SIGN", lambda L: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30), 2 eq. (32)'s observer"),
-    ("LAG", lambda L: 1, "Remark 3's tau in samples: sgn(h(t_k) - h(t_k - LAG Ts))"),
-    ("COMP", lambda L: 1, "1: subtract eq. (32)'s estimate of d_n in u_eq"),
-    ("ULIM", lambda L: 1, "actuator limit |u| <= ULIM (0: none); the filter does not wind up"),
-    ("T", lambda L: 1, "switching-filter constant T (eqs. 6, 22)"),
-    ("GAIN", lambda L: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
-    ("TS", lambda L: 1, "sampling period Ts (s)"),
-    ("FA", lambda L: 1, "exp(-T Ts): exact hold discretisation of eq. (6)"),
-    ("FB", lambda L: 1, "(1 - exp(-T Ts)) / T"),
-    ("OBS_SUB", lambda L: 1, "forward-Euler substeps of the discrete observer update"),
-    ("OBS_H", lambda L: 1, "Ts / OBS_SUB"),
-    ("ESO_A1", lambda L: 1, "a1 of eq. (39)"),
-    ("ESO_A2", lambda L: 1, "a2 of eq. (39)"),
-    ("ESO_B", lambda L: 1, "b of eq. (39)"),
-    ("DOB_K", lambda L: L.N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
-    ("DOB_MU", lambda L: L.N, "mu_j of eq. (35)"),
-    ("DOB2_K", lambda L: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
-    ("DOB2_MU", lambda L: N_OBS2, "mu_j of eq. (32)"),
-    ("OUT_K", lambda L: L.n_out, "lambda_j L_o^(1/(n+3-j)) of the output-chain observer"),
-    ("OUT_MU", lambda L: L.n_out, "mu_j of the output-chain observer"),
-    ("Z0_SET", lambda L: 1, "1: start the observers from Z0, 0: from Remark 4"),
-    ("Z0", lambda L: L.nch * L.N, "observer initial states (sized per structure, see Layout)"),
+from .params import (  # noqa: F401 (the kernel's codes: imported from here by the kernel's consumers)
+    MODE_DOB,
+    MODE_ESO,
+    MODE_NONE,
+    N_OBS2,
+    SIGN_EXACT,
+    SIGN_OBSERVER,
+    SIGN_REMARK3,
+    SLOTS,
 )
 
 
 def _offsets(entries, layout, prefix):
     out, o = {}, 0
-    for name, size, _ in entries:
-        out[f"{prefix}{name}"] = o
-        o += size(layout)
+    for slot in entries:
+        out[f"{prefix}{slot.name}"] = o
+        o += slot.size(layout)
     out[f"{prefix}SIZE"] = o
     return out
 
@@ -116,7 +95,7 @@ class Layout:
         """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
-        c.update(_offsets(_PARAMS, self, "P_"))
+        c.update(_offsets(SLOTS, self, "P_"))
         # state s: observer block, eq. (32)'s observer, the output-chain observer, Remark-3 integral
         # (the continuous part, S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind
         # it, and the ring buffer of h (its position, then LAG values)
@@ -160,14 +139,14 @@ class Layout:
     def param_names(self) -> list:
         """Human-readable name of each entry of ``p`` (for the exported C's header comment)."""
         names = []
-        for name, size, _ in _PARAMS:
-            k = size(self)
-            names += [name.lower()] if k == 1 else [f"{name.lower()}[{j}]" for j in range(k)]
+        for slot in SLOTS:
+            k, name = slot.size(self), slot.name.lower()
+            names += [name] if k == 1 else [f"{name}[{j}]" for j in range(k)]
         return names
 
     def param_doc(self) -> list:
         """``(NAME, meaning)`` of each parameter block."""
-        return [(name, doc) for name, _, doc in _PARAMS]
+        return [(slot.name, slot.doc) for slot in SLOTS]
 
     def state_names(self, mode: int, obs2: bool = False) -> list:
         """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, the
@@ -208,64 +187,3 @@ class Layout:
         if self.output:
             idx += [k["S_OUT"] + j for j in range(self.n_out)]
         return np.array(idx + [k["S_INT"]], dtype=np.int64)
-
-
-def build_params(
-    layout: Layout,
-    *,
-    mode: int,
-    sign: int,
-    c,
-    alpha,
-    T: float,
-    gain: float,
-    Ts: float,
-    obs_substeps: int,
-    eso: tuple,
-    dob_k,
-    dob_mu,
-    z0=None,
-    compensate: bool = False,
-    u_limit: float = 0.0,
-    dob2_k=(0.0,) * N_OBS2,
-    dob2_mu=(0.0,) * N_OBS2,
-    out_k=None,
-    out_mu=None,
-) -> np.ndarray:
-    """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
-    k = layout.constants()
-    p = np.zeros(k["P_SIZE"])
-    n, N = layout.n, layout.N
-    p[k["P_C"] : k["P_C"] + n] = c
-    p[k["P_ALPHA"] : k["P_ALPHA"] + n] = alpha
-    fa = math.exp(-T * Ts)
-    values = {
-        "MODE": mode,
-        "SIGN": sign,
-        "LAG": layout.lag,
-        "COMP": float(compensate),
-        "ULIM": u_limit,
-        "T": T,
-        "GAIN": gain,
-        "TS": Ts,
-        "FA": fa,
-        "FB": (1.0 - fa) / T,
-        "OBS_SUB": obs_substeps,
-        "OBS_H": Ts / obs_substeps,
-        "ESO_A1": eso[0],
-        "ESO_A2": eso[1],
-        "ESO_B": eso[2],
-    }
-    for name, v in values.items():
-        p[k[f"P_{name}"]] = v
-    p[k["P_DOB_K"] : k["P_DOB_K"] + N] = dob_k
-    p[k["P_DOB_MU"] : k["P_DOB_MU"] + N] = dob_mu
-    p[k["P_DOB2_K"] : k["P_DOB2_K"] + N_OBS2] = dob2_k
-    p[k["P_DOB2_MU"] : k["P_DOB2_MU"] + N_OBS2] = dob2_mu
-    if out_k is not None and layout.output:
-        p[k["P_OUT_K"] : k["P_OUT_K"] + layout.n_out] = out_k
-        p[k["P_OUT_MU"] : k["P_OUT_MU"] + layout.n_out] = out_mu
-    if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
-        p[k["P_Z0_SET"]] = 1.0
-        p[k["P_Z0"] : k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()
-    return p

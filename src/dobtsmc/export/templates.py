@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers.params import PARAMS
+
 
 def _array(values, tr) -> str:
     return ", ".join(tr.float_literal(float(v)) for v in values)
@@ -35,7 +37,7 @@ typedef {real} {P}_real_t;
 #define {P}_TS {tr.float_literal(spec.Ts)}
 
 typedef struct {{
-    {P}_real_t s[{k["S_SIZE"]}];  /* observer block, Remark-3 integral, u_n, h(t_k-1), v, sgn */
+    {P}_real_t s[{k["S_SIZE"]}];  /* observers, Remark-3 integral, u_n, v, sgn, sigma estimate, h ring buffer */
     int64_t k;                   /* sample counter: t_k = k * {P}_TS */
 }} {P}_state_t;
 
@@ -46,26 +48,20 @@ void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the f
 """
 
 
+def _value_text(x) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    return repr(list(x)) if isinstance(x, tuple) else repr(x) if isinstance(x, float) else str(x)
+
+
 def _gains_comment(spec, scenario) -> str:
-    lines = [
-        f"kind = {spec.kind}",
-        f"c = {list(spec.c)}",
-        f"alpha = {list(spec.alpha)}",
-        f"T = {spec.T!r}",
-        f"gain = {spec.gain!r}",
-        f"Ts = {spec.Ts!r}",
-        f"sign = {spec.sign}",
-        f"observed channels (1-based) = {[i + 1 for i in spec.channels]}",
-        f"observer.substeps = {spec.obs_substeps}",
-    ]
-    if spec.kind == "dobtsmc":
-        lines += [
-            f"observer.dob.L = {spec.dob_L!r}",
-            f"observer.dob.lambda = {list(spec.dob_lambda)}",
-            f"observer.dob.mu = {list(spec.dob_mu)}",
-        ]
-    if spec.kind == "esosmc":
-        lines += [f"observer.eso a1, a2, b = {spec.eso_a1!r}, {spec.eso_a2!r}, {spec.eso_b!r}"]
+    """One line per parameter row (:data:`dobtsmc.controllers.params.PARAMS`): its key and the value baked in."""
+    lines = [f"kind = {spec.kind}"]
+    for p in PARAMS:
+        value = getattr(spec, p.field)
+        if p.field == "channels":  # stored 0-based, configured 1-based
+            value = [i + 1 for i in value]
+        lines.append(f"{p.key} = {_value_text(value)}")
     if scenario.plant.kind == "physical":
         lines.append(f"plant nominal parameters = {np.asarray(scenario.pn).tolist()}")
     lines.append(f"plant model = {scenario.plant.model_id}")

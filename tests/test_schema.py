@@ -1,0 +1,118 @@
+"""One definition of what crosses the kernel boundary (issue 17): the parameter rows of controllers/params.py."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from dobtsmc import load_scenario
+from dobtsmc.controllers.params import PARAMS, REQUIRED, SLOTS, key_table, toml_value
+from dobtsmc.controllers.spec import DEFAULT_KEYS, ControllerSpec
+from dobtsmc.errors import ConfigError
+from dobtsmc.scenario import OVERRIDE_KEYS, resolve
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _get(data, key):
+    for part in key.split("."):
+        if not isinstance(data, dict) or part not in data:
+            return None
+        data = data[part]
+    return data
+
+
+def test_the_key_table_in_the_docs_is_the_rows():
+    text = (ROOT / "docs" / "scenarios.md").read_text()
+    block = re.search(r"<!-- keys: begin -->\n\| key .*?\n\|---\|---\|---\|\n(.*?)<!-- keys: end -->", text, re.S)
+    assert block and block.group(1) == key_table(resolve("numerical", []))
+
+
+def test_the_numerical_toml_sets_each_defaulted_key_to_its_default():
+    # the base scenario may repeat a default (to carry the comment that records a choice): it must be the row's
+    data = tomllib.loads((resources.files("dobtsmc") / "scenarios" / "numerical.toml").read_text())
+    for p in PARAMS:
+        value = _get(data, p.key)
+        if p.scenario and p.default is not REQUIRED and value is not None:
+            assert value == toml_value(p.default), p.key
+
+
+def test_a_key_left_out_of_a_scenario_takes_the_row_default():
+    data = resolve("numerical", [])
+    sc = load_scenario({k: v for k, v in data.items() if k != "observer"} | {"observer": {}})
+    spec = sc.spec("dobtsmc")
+    for p in PARAMS:
+        if p.key.startswith("observer.") and p.key.count(".") == 2:
+            assert getattr(spec, p.field) == getattr(load_scenario("numerical").spec("dobtsmc"), p.field), p.key
+
+
+def test_override_keys_and_error_keys_come_from_the_rows():
+    # the rows marked override are the ones a controller's own table takes (the keys of 20a8ae1)
+    assert set(OVERRIDE_KEYS) == {"c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback"}
+    assert DEFAULT_KEYS["compensate"] == "controller.compensate_matched" and DEFAULT_KEYS["Ts"] == "sim.dt"
+    with pytest.raises(ConfigError, match=r"controller\.esosmc\.sign_lag"):
+        load_scenario("numerical", ["controller.esosmc.sign_lag=0"])
+    with pytest.raises(ConfigError, match=r"observer\.dob2\.mu"):
+        load_scenario("numerical", ["observer.dob2.mu=[1, 2]"])
+
+
+def test_every_slot_is_documented_and_every_field_checked():
+    assert len({s.name for s in SLOTS}) == len(SLOTS) and all(s.doc for s in SLOTS)
+    fields = {f for f in ControllerSpec.__dataclass_fields__}
+    assert {p.field for p in PARAMS} <= fields
+    assert all(f"``{p.key}``" in ControllerSpec.__doc__ for p in PARAMS)
+
+
+_DUMMY = """    Param("dummy", "controller.dummy", _positive, 0.5, override=True, slot="DUMMY", doc="a parameter of the test"),
+"""
+_PROBE = r"""
+import json
+from dobtsmc import load_scenario
+from dobtsmc.controllers.kernel import kernel_source
+from dobtsmc.controllers.params import key_table
+from dobtsmc.export.cexport import translate
+from dobtsmc.scenario import resolve
+sc = load_scenario("numerical", ["controller.dobtsmc.dummy=0.25"])
+spec, eso = sc.spec("dobtsmc"), sc.spec("esosmc")
+k = spec.layout.constants()
+src = kernel_source(spec.layout, sc.plant)
+print(json.dumps({
+    "spec": [spec.dummy, eso.dummy],
+    "p": spec.params()[k["P_DUMMY"]],
+    "kernel": [line for line in src.splitlines() if line.startswith("P_DUMMY")],
+    "docs": "controller.dummy" in key_table(resolve("numerical", [])),
+    "doc": "controller.dummy" in type(spec).__doc__,
+    "c": "controller.dummy = 0.25" in translate(sc, "dobtsmc")[1],
+    "size": k["P_SIZE"],
+}))
+try:
+    load_scenario("numerical", ["controller.dummy=-1"])
+except Exception as exc:
+    print(json.dumps(str(exc)))
+"""
+
+
+def test_a_new_parameter_is_one_row(tmp_path):
+    # a copy of the package with one row added to PARAMS (and nothing else): the key is accepted in the
+    # scenario (shared and per controller), checked, stored in the spec, given a kernel slot and constant,
+    # written into p, the C comment, the spec's docstring and the key table of the docs
+    pkg = tmp_path / "dobtsmc"
+    shutil.copytree(ROOT / "src" / "dobtsmc", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    params = pkg / "controllers" / "params.py"
+    text = params.read_text()
+    end = text.index(")\n# fmt: on", text.index("PARAMS = ("))
+    params.write_text(text[:end] + _DUMMY + text[end:])
+    env = {"PYTHONPATH": str(tmp_path), "DOBTSMC_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=env, check=True)
+    got, err = (json.loads(line) for line in proc.stdout.splitlines())
+    assert got["spec"] == [0.25, 0.5] and got["p"] == 0.25
+    before = load_scenario("numerical").spec("dobtsmc").layout.constants()["P_SIZE"]
+    assert got["kernel"] == [f"P_DUMMY = {before}"] and got["size"] == before + 1  # a slot after the others
+    assert got["docs"] and got["doc"] and got["c"]
+    assert "controller.dummy" in err and "-1" in err
