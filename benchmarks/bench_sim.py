@@ -108,7 +108,7 @@ def bare_loop(repeats: int) -> dict:
 
     from dobtsmc import load_scenario
     from dobtsmc.sim.codegen import load_engine
-    from dobtsmc.sim.engine import initial_state, make_noise, signal_names
+    from dobtsmc.sim.engine import initial_state, make_noise, record_arrays
 
     sc = load_scenario("numerical")
     sim = sc.data["sim"]
@@ -118,9 +118,7 @@ def bare_loop(repeats: int) -> dict:
         eng, dc = load_engine(sc.plant, sc.expressions, spec.layout)
         pc, pn, noise = spec.params(), np.ascontiguousarray(sc.pn, dtype=np.float64), make_noise(sc)
         s0 = initial_state(eng, pc, pn, spec.layout, sc.x0 + noise[0])
-        rec = np.zeros((sc.nsteps + 1, 1 + len(signal_names(sc, spec))))
-        slots = spec.layout.state_slots(spec.mode)
-        nhat = spec.layout.nch if spec.kind != "tsmc" else 0
+        record = record_arrays(sc, spec, sc.nsteps + 1, 1)
         quant = np.ascontiguousarray(sc.quantum)
         delay = int(sim["delay"])
         runs = []
@@ -134,7 +132,7 @@ def bare_loop(repeats: int) -> dict:
                 pc,
                 (sc.dt, sc.nsteps, int(sim["substeps"]), delay),
                 (False, sim["integral"] == "rk4"),
-                (rec, 1, slots, nhat),
+                record,
                 0,
                 sc.nsteps + 1,
                 0,

@@ -9,6 +9,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from dobtsmc import load_scenario
@@ -116,3 +117,65 @@ def test_a_new_parameter_is_one_row(tmp_path):
     assert got["kernel"] == [f"P_DUMMY = {before}"] and got["size"] == before + 1  # a slot after the others
     assert got["docs"] and got["doc"] and got["c"]
     assert "controller.dummy" in err and "-1" in err
+
+
+# ----------------------------------------------------------------------------- signals and units
+# The EHA's units, written from the equations (docs/architecture.md has the reasons): canonical x1..x3
+# are position, velocity, acceleration (eq. 46); d_i enters x_i' (units of x_i per s); the DOB's z_j of
+# channel i is d_i^(j-2) (z1 ~ x_i, eq. 34); eq. (32)'s z4..z6 are x3, d2, d2'; the output chain
+# estimates y = x1 and its derivatives, then D ~ y''' and D'; sigma ~ x3'; int q dt ~ x3; v ~ u per s.
+EHA_UNITS = {
+    "t": "s", "x1": "m", "x2": "m/s", "x3": "m/s^2", "plant_x": "m", "plant_xdot": "m/s", "plant_P1": "Pa",
+    "plant_P2": "Pa", "u": "V", "un": "V", "v": "V/s", "sigma": "m/s^3", "sgn_used": "1", "sigma_est": "m/s^3",
+    "d_x1": "m/s", "d1": "m/s^2", "d2": "m/s^3", "d1_hat": "m/s^2", "z1_ch2": "m/s", "z2_ch2": "m/s^2",
+    "z3_ch2": "m/s^3", "z4_ch2": "m/s^4", "Z1_ch2": "m/s", "Z2_ch2": "m/s^2", "z4_ch3": "m/s^2",
+    "z5_ch3": "m/s^3", "z6_ch3": "m/s^4", "yhat_d0": "m", "yhat_d1": "m/s", "yhat_d2": "m/s^2",
+    "Dhat": "m/s^3", "Dhat_d1": "m/s^4", "h_integral": "m/s^2",
+}  # fmt: skip
+_EHA_RUNS = [[], ["controller.sign=exact"], ["controller.sign=observer"], ["controller.compensate_matched=true"]]
+_EHA_RUNS += [["controller.feedback=output"], ["controller.feedback=output", "controller.sign=observer"]]
+
+
+def _units(scenario, controller):
+    from dobtsmc.sim.engine import signal_names
+    from dobtsmc.sim.result import SimulationResult
+
+    names = signal_names(scenario, scenario.spec(controller))
+    return SimulationResult(np.zeros((1, 1 + len(names))), names, controller, scenario.data).units
+
+
+def test_every_recorded_eha_signal_has_the_unit_of_its_equation():
+    seen = set()
+    for sets in _EHA_RUNS:
+        sc = load_scenario("eha", sets + ["controller.esosmc.feedback=state"])
+        for c in ("tsmc", "esosmc", "dobtsmc"):
+            units = _units(sc, c)
+            seen |= set(units)
+            assert units == {k: EHA_UNITS[k] for k in units}, (sets, c)
+    assert seen == set(EHA_UNITS)  # every row of the list is recorded somewhere
+
+
+def test_the_unit_table_in_the_docs_is_the_list():
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    block = text[text.index("<!-- units: begin -->") : text.index("<!-- units: end -->")]
+    documented = {}
+    for line in block.splitlines()[3:]:
+        names, units = (re.findall(r"`([^`]+)`", cell) for cell in line.split("|")[1:3])
+        documented.update(zip(names, units, strict=True))
+    assert documented == EHA_UNITS
+
+
+def test_a_plant_without_units_is_dimensionless():
+    sc = load_scenario("numerical", ["controller.sign=observer"])
+    units = _units(sc, "dobtsmc")
+    assert units.pop("t") == "s" and set(units.values()) == {"1"} and "z4_ch2" in units
+
+
+def test_python_control_names_every_state_in_use():
+    # 20a8ae1 named eq. (32)'s states s3..s5_unused there (it did not pass the second observer)
+    spec = load_scenario("numerical", ["controller.sign=observer"]).spec("dobtsmc")
+    names = spec.all_state_names()
+    assert names[:7] == ["z1_ch1", "z2_ch1", "z3_ch1", "z4_ch2", "z5_ch2", "z6_ch2", "h_integral"]
+    assert not [n for n in names if "unused" in n]
+    eso = load_scenario("numerical").spec("esosmc").all_state_names()
+    assert eso[:4] == ["Z1_ch1", "Z2_ch1", "s2_unused", "s3_unused"]  # the ESO uses 2 of the N slots

@@ -30,7 +30,7 @@ def _studies_epilog():
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``dobtsmc`` parser: one sub-parser per command (:data:`COMMANDS`)."""
-    from . import __version__
+    from ._version import __version__
 
     p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")

@@ -22,6 +22,7 @@ import numpy as np
 import tomli_w
 
 from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
+from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression
@@ -456,11 +457,10 @@ def available_memory() -> "int | None":
 
 def run_bytes(scenario: "Scenario") -> tuple:
     """Estimated bytes one run allocates: the record of the widest controller and the noise array."""
-    from .sim.engine import signal_names
 
     every = int(scenario.data["sim"]["record_every"])
     rows = scenario.nsteps // every + 1
-    cols = 1 + max(len(signal_names(scenario, scenario.spec(c))) for c in CONTROLLERS)
+    cols = max(len(record_signals(scenario.plant, scenario.spec(c))) for c in CONTROLLERS)
     noise = (scenario.nsteps + 1) * scenario.plant.nphys * 8 if np.any(scenario.noise_std > 0) else 0
     return rows * cols * 8 + noise, rows, cols
 

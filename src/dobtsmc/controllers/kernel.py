@@ -19,7 +19,7 @@ import threading
 from importlib import resources
 from types import ModuleType
 
-from .. import __version__
+from .._version import __version__
 from .layout import Layout
 
 _PKG_SOURCES = (

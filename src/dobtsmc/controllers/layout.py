@@ -28,8 +28,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from .params import (  # noqa: F401 (the kernel's codes: imported from here by the kernel's consumers)
     MODE_DOB,
     MODE_ESO,
@@ -147,43 +145,3 @@ class Layout:
     def param_doc(self) -> list:
         """``(NAME, meaning)`` of each parameter block."""
         return [(slot.name, slot.doc) for slot in SLOTS]
-
-    def state_names(self, mode: int, obs2: bool = False) -> list:
-        """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, the
-        output-chain observer with output feedback, integral)."""
-        names = []
-        for i in self.channels:
-            if self.output and mode == MODE_DOB:
-                break  # output feedback: the output-chain observer replaces the channel DOBs
-            if mode == MODE_DOB:
-                names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
-            elif mode == MODE_ESO:
-                names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
-        if obs2:
-            names += [f"z{j + 4}_ch{self.n}" for j in range(N_OBS2)]  # eq. (32): z4, z5, z6
-        if self.output:
-            names += [f"yhat_d{j}" for j in range(self.n)] + ["Dhat", "Dhat_d1"]
-        return names + ["h_integral"]
-
-    def all_state_names(self, mode: int, obs2: bool = False) -> list:
-        """A name for every entry of the state ``s`` (unused observer slots included)."""
-        k = self.constants()
-        names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
-        for name, slot in zip(self.state_names(mode, obs2), self.state_slots(mode, obs2)):
-            names[int(slot)] = name
-        for key in ("UN", "V", "SGN", "SIGEST", "HIDX"):
-            names[k[f"S_{key}"]] = key.lower()
-        for j in range(self.lag):
-            names[k["S_HBUF"] + j] = f"h_buffer{j}"
-        return names
-
-    def state_slots(self, mode: int, obs2: bool = False) -> np.ndarray:
-        """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
-        per = self.N if mode == MODE_DOB and not self.output else 2 if mode == MODE_ESO else 0
-        idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
-        k = self.constants()
-        if obs2:
-            idx += [k["S_OBS2"] + j for j in range(N_OBS2)]
-        if self.output:
-            idx += [k["S_OUT"] + j for j in range(self.n_out)]
-        return np.array(idx + [k["S_INT"]], dtype=np.int64)

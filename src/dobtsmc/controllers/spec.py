@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
 from .layout import Layout
+from .signals import all_state_signals, state_signals
 from .params import (  # noqa: F401 (output_observer_defaults, hurwitz_ok, FEEDBACKS: part of this module's API)
     FEEDBACKS,
     MODE_DOB,
@@ -186,9 +187,17 @@ class ControllerSpec:
         """Estimates of the mismatched channels' ``d_i`` exist (DOB or ESO; not with output feedback's DOBTSMC)."""
         return self.kind == "esosmc" or (self.kind == "dobtsmc" and not self.output_feedback)
 
+    def state_signals(self) -> list:
+        """The recorded controller states in use (:func:`dobtsmc.controllers.signals.state_signals`)."""
+        return state_signals(self.layout, self.mode, self.uses_matched_observer)
+
     def state_names(self) -> list:
         """Names of the recorded controller states (observer states in use, Remark-3 integral)."""
-        return self.layout.state_names(self.mode, self.uses_matched_observer)
+        return [sig.name for sig in self.state_signals()]
+
+    def all_state_names(self) -> list:
+        """A name for every entry of the kernel's state ``s`` (an observer slot not in use: ``s<j>_unused``)."""
+        return [sig.name for sig in all_state_signals(self.layout, self.mode, self.uses_matched_observer)]
 
 
 def _z0(value, ch, N, key):

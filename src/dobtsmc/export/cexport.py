@@ -24,10 +24,11 @@ import tempfile
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..controllers.discrete import DiscreteController
 from ..errors import ConfigError
-from ..sim.engine import make_noise, simulate
+from ..sim.codegen import load_engine
+from ..sim.engine import measurements, sensor_arrays, simulate
 from .cgen import TranslationError, Translator
 from .program import Program
 from .templates import c_source, header, makefile, test_source
@@ -84,19 +85,19 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
 def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``.
 
-    ``y`` is what the controller measured (true physical state plus the scenario's noise).
-    Raises ``RuntimeError`` if the step API and the simulator disagree (they must be equal).
+    ``y`` is what the controller measured: the loop's own measurement
+    (:func:`dobtsmc.sim.engine.measurements`: the true physical state plus the scenario's noise,
+    at the sensors' resolution ``noise.quantum``); with ``sim.delay`` the plant gets ``u`` later,
+    the controller's ``u`` is the same function of ``y``.  Raises ``RuntimeError`` if the step
+    API and the simulator disagree (they must be equal).
     """
     nsteps = min(scenario.nsteps, samples - 1)
     sc = scenario.replace([("sim.t_end", nsteps * scenario.dt), ("sim.record_every", 1)])
-    noise = make_noise(sc)
-    res = simulate(sc, controller, observer="discrete", noise=noise)
-    cols = (
-        [f"plant_{n}" for n in sc.plant.state_names]
-        if sc.plant.kind == "physical"
-        else [f"x{i + 1}" for i in range(sc.plant.n)]
-    )
-    y = np.column_stack([res[c] for c in cols]) + (noise if noise.shape[0] > 1 else 0.0)
+    sensor = sensor_arrays(sc)
+    res = simulate(sc, controller, observer="discrete", noise=sensor[0])
+    cols = [f"plant_{n}" for n in sc.plant.state_names] if sc.plant.kind == "physical" else sc.plant.state_names
+    eng, _ = load_engine(sc.plant, sc.expressions, sc.spec(controller).layout)
+    y = measurements(eng, sensor, np.column_stack([res[c] for c in cols]))
     t = res.t
     ctl = DiscreteController(sc, controller)
     ctl.reset(y[0])

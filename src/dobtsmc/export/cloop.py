@@ -4,11 +4,13 @@
 with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` with
 ``sim.observer = "discrete"``, the exported step in place of the Python kernel:
 
-* at ``t_k = k Ts``: ``y_k`` = the true physical state + the scenario's noise of sample
-  ``k`` (:func:`dobtsmc.sim.engine.make_noise`), converted to ``P_real_t`` (``double`` or
-  ``float``, read from ``P.h``) as a C caller would;
+* at ``t_k = k Ts``: ``y_k`` = the loop's own measurement (:func:`dobtsmc.sim.loop.measure`:
+  the true physical state + the scenario's noise of sample ``k``, at the resolution
+  ``noise.quantum``), converted to ``P_real_t`` (``double`` or ``float``, read from ``P.h``)
+  as a C caller would;
 * ``u_k = P_step(y_k)`` (after ``P_init(y_0)``), widened to double;
-* the true plant over ``[t_k, t_k + Ts)`` under the held ``u_k``: the engine's own
+* the true plant over ``[t_k, t_k + Ts)`` under the held ``u_{k - delay}`` (``sim.delay``, the
+  loop's :func:`dobtsmc.sim.loop.actuator`): the engine's own
   :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).
 
 With a double export this is the simulator's discrete-observer run (tests/test_export_loop.py
@@ -29,7 +31,7 @@ import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
-from ..sim.engine import make_noise
+from ..sim.engine import sensor_arrays
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
@@ -136,19 +138,18 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
 
 
 def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
-    """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, hold)."""
+    """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, delay, hold)."""
     plant = scenario.plant
     eng, dc = load_engine(plant, scenario.expressions, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     p, pn, don = arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on)
     Ts, nsub, n = float(scenario.dt), int(scenario.data["sim"]["substeps"]), scenario.nsteps
-    noise = make_noise(scenario)
-    noisy = noise.shape[0] > 1
+    delay = int(scenario.data["sim"]["delay"])
+    sensor = sensor_arrays(scenario)
+    noisy = sensor[0].shape[0] > 1
     nx = plant.nphys
-    xs = np.empty((n + 1, nx))
-    x1 = np.empty(n + 1)
-    u = np.empty(n + 1)
-    xc = np.zeros(plant.n)
+    xs, x1, u = np.empty((n + 1, nx)), np.empty(n + 1), np.empty(n + 1)
+    xc, ym, ubuf = np.zeros(plant.n), np.zeros(nx), np.zeros(delay + 1)
     xp = arr(scenario.x0).copy()
     y = (real * nx)()
     state = State()
@@ -157,9 +158,9 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
         xs[k] = xp
         eng.plant_canonical(xp, pn, xc)
         x1[k] = xc[0]
-        row = noise[k if noisy else 0]
+        eng.measure(xp, sensor, k if noisy else 0, ym)  # the loop's own sensor model (noise, resolution)
         for j in range(nx):
-            y[j] = xp[j] + row[j]
+            y[j] = ym[j]
         if k == 0:
             c_init(ctypes.byref(state), y)
         u[k] = uk = float(c_step(ctypes.byref(state), y))
@@ -167,7 +168,7 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
             raise SimulationDiverged(controller, t, "u (exported C in the loop)")
         if k == n:
             break
-        eng.plant_sample(t, xp, uk, p, pn, don, dc, Ts, nsub)
+        eng.plant_sample(t, xp, eng.actuator(ubuf, k, delay, uk), p, pn, don, dc, Ts, nsub)  # sim.delay
         if not np.all(np.isfinite(xp)):
             raise SimulationDiverged(controller, t + Ts, "plant state (exported C in the loop)")
     return {"t": np.arange(n + 1) * Ts, "x": xs, "x1": x1, "u": u, "state": np.array(state.s[:], dtype=np.float64)}

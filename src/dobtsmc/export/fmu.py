@@ -135,7 +135,7 @@ def _guid(files: dict[str, bytes], xml_key: str) -> str:
 
 def model_description_xml(prefix: str, input_names: list[str], ts: float, description: str, guid: str) -> str:
     """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1)."""
-    from .. import __version__
+    from .._version import __version__
 
     ny = len(input_names)
     ts_s = repr(float(ts))

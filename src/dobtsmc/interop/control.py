@@ -10,7 +10,7 @@
 * :func:`plant_iosys`: the true plant with the scenario's disturbances, RK4 over one
   sample in ``sim.substeps`` substeps (:func:`dobtsmc.sim.loop.plant_sample`), discrete
   at ``Ts`` too (python-control refuses to interconnect continuous and discrete parts).
-  Its outputs are its states (no feedthrough).  :func:`accel_iosys` gives the
+  Its outputs are its measured states (no feedthrough).  :func:`accel_iosys` gives the
   measured ``x_n'`` a controller with ``sign = "exact"`` takes.
 * :func:`closed_loop`: the two interconnected by signal name.
 
@@ -20,9 +20,13 @@ Convention (python-control, discrete time): ``outfcn(t, x, u)`` gives ``y[k]`` f
 sampled-data loop of :func:`dobtsmc.simulate` with ``sim.observer = "discrete"``: run
 on ``T = k Ts`` by :func:`control.input_output_response`, the loop reproduces it.
 
-Measurement noise is not part of these systems: the controller's initial state is
-taken at the scenario's first measurement (``x0 + noise[0]``), and a noisy loop needs
-the noise added to the plant's outputs by the user.
+The measurement is the loop's own (:func:`dobtsmc.sim.loop.measure`): the plant's outputs
+are what its sensors report (noise of the sample, ``noise.quantum``), and ``sim.delay``
+delays the plant's input as in the simulator, so :func:`closed_loop` reproduces a noisy,
+quantised or delayed run too.  The controller's initial state is taken at the scenario's
+first measurement.  With ``sign = "exact"`` the measured ``accel`` is evaluated at the
+plant's outputs: a noisy scenario with the exact sign is refused (the simulator evaluates it
+at the true state, which no sensor gives).
 """
 
 from __future__ import annotations
@@ -32,9 +36,9 @@ import math
 import numpy as np
 
 from ..controllers.kernel import load_kernel
-from ..errors import SimulationDiverged
+from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
-from ..sim.engine import initial_state, make_noise
+from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays
 
 ACCEL = "accel"
 
@@ -47,9 +51,9 @@ def _control():
     return control
 
 
-def kernel_state_names(layout, mode: int, obs2: bool = False) -> list:
-    """A name for every entry of the kernel's state ``s`` (:meth:`Layout.all_state_names`)."""
-    return layout.all_state_names(mode, obs2)
+def kernel_state_names(spec) -> list:
+    """A name for every entry of the kernel's state ``s`` (:meth:`ControllerSpec.all_state_names`)."""
+    return spec.all_state_names()
 
 
 def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: str | None = None) -> tuple:
@@ -107,17 +111,19 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         outfcn,
         inputs=inputs,
         outputs=["u"],
-        states=kernel_state_names(layout, spec.mode),
+        states=kernel_state_names(spec),
         dt=scenario.dt,
         name=name or controller,
     )
-    return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, y0, ny))
+    return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, controller, y0, ny))
 
 
-def _first_measurement(scenario, y0, ny: int) -> np.ndarray:
-    """``y0`` checked (``ny`` finite numbers), or ``x0 + noise[0]`` as :func:`dobtsmc.simulate` measures."""
+def _first_measurement(scenario, controller: str, y0, ny: int) -> np.ndarray:
+    """``y0`` checked (``ny`` finite numbers), or the first measurement as :func:`dobtsmc.simulate` takes it
+    (the loop's :func:`~dobtsmc.sim.loop.measure` of ``x0``: noise of sample 0, ``noise.quantum``)."""
     if y0 is None:
-        y0 = scenario.x0 + make_noise(scenario, 0)[0]
+        eng = _plant_engine(scenario, controller)[0]
+        y0 = measurements(eng, sensor_arrays(scenario, make_noise(scenario, 0)), scenario.x0[None, :])[0]
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
     if y0.shape != (ny,) or not np.all(np.isfinite(y0)):
         raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be {ny} finite numbers")
@@ -137,11 +143,15 @@ def _plant_engine(scenario, controller: str):
 
 
 def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -> tuple:
-    """The true plant as a discrete python-control system at ``Ts`` and its initial state.
+    """The true plant and its sensors as a discrete python-control system at ``Ts``, and its initial state.
 
-    One update is the plant's part of a sample of :func:`dobtsmc.simulate`: classical
-    RK4 over ``[t_k, t_k + Ts)`` in ``sim.substeps`` substeps with the scenario's
-    disturbances under the held input ``u``, then the plant's physical limits.
+    One update is the plant's part of a sample of :func:`dobtsmc.simulate`: the computation
+    delay (``sim.delay``: the plant gets ``u_{k - delay}``, 0 before; the loop's
+    :func:`~dobtsmc.sim.loop.actuator`), then classical RK4 over ``[t_k, t_k + Ts)`` in
+    ``sim.substeps`` substeps with the scenario's disturbances, then the plant's physical limits.
+    Its outputs are what the sensors report at ``t_k``: the loop's own measurement
+    (:func:`~dobtsmc.sim.loop.measure`: the physical state plus the noise of sample ``k``, at
+    the resolution ``noise.quantum``; without noise the state itself).
 
     ``controller`` names whose compiled engine hosts the plant (the results do not depend
     on it; :func:`closed_loop` passes its own, so one engine serves the loop).
@@ -149,8 +159,9 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
     Returns
     -------
     (control.NonlinearIOSystem, ndarray)
-        Input ``u``; outputs the physical states by name (``y = x``, no feedthrough);
-        the initial state ``plant.x0``.
+        Input ``u``; outputs the measured physical signals by name (no feedthrough); the
+        state the physical state (then, with a delay, the ``delay + 1`` controls in flight),
+        initially ``plant.x0`` (and zeros).
 
     Raises
     ------
@@ -160,22 +171,36 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
     ct = _control()
     plant = scenario.plant
     eng, p, pn, don, dc = _plant_engine(scenario, controller)
-    Ts, nsub = float(scenario.dt), int(scenario.data["sim"]["substeps"])
+    Ts, nsub, nx = float(scenario.dt), int(scenario.data["sim"]["substeps"]), plant.nphys
+    delay = int(scenario.data["sim"]["delay"])
+    sensor = sensor_arrays(scenario)
+    noisy = sensor[0].shape[0] > 1
 
     def updfcn(t, x, u, params):
-        xp = np.array(x, dtype=np.float64)
-        eng.plant_sample(float(t), xp, float(u[0]), p, pn, don, dc, Ts, nsub)
+        x = np.array(x, dtype=np.float64)
+        xp, ubuf = x[:nx], x[nx:]
+        ua = eng.actuator(ubuf, _sample(t, Ts), delay, float(u[0])) if delay else float(u[0])
+        eng.plant_sample(float(t), xp, ua, p, pn, don, dc, Ts, nsub)
         bad = np.flatnonzero(~np.isfinite(xp))
         if bad.size:
             raise SimulationDiverged("plant", float(t) + Ts, f"plant state {plant.state_names[bad[0]]}")
-        return xp
+        return x
 
     def outfcn(t, x, u, params):
-        return np.array(x, dtype=np.float64)
+        y = np.empty(nx)
+        k = _sample(t, Ts)
+        eng.measure(np.ascontiguousarray(x[:nx], dtype=np.float64), sensor, k if noisy else 0, y)
+        return y
 
     names = list(plant.state_names)
-    sys = ct.nlsys(updfcn, outfcn, inputs=["u"], outputs=names, states=names, dt=Ts, name=name)
-    return sys, scenario.x0.copy()
+    states = names + ([f"u_delayed{j}" for j in range(delay + 1)] if delay else [])
+    sys = ct.nlsys(updfcn, outfcn, inputs=["u"], outputs=names, states=states, dt=Ts, name=name)
+    return sys, np.concatenate([scenario.x0, np.zeros(delay + 1 if delay else 0)])
+
+
+def _sample(t: float, Ts: float) -> int:
+    """The sample index ``k`` of ``t = k Ts`` (python-control passes ``t``)."""
+    return int(round(float(t) / Ts))
 
 
 def accel_iosys(scenario, *, name: str = "accel_sensor", controller: str = "dobtsmc") -> "control.NonlinearIOSystem":
@@ -204,14 +229,21 @@ def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     """Plant and controller interconnected by signal name, and the joint initial state.
 
     With ``sign = "exact"`` the loop also holds :func:`accel_iosys` (stateless).
-    Outputs: the plant's physical states, then ``u``; no external input.  The state is
-    the plant's, then the controller's.  Run it with
+    Outputs: the plant's measured physical states, then ``u``; no external input.  The state
+    is the plant's (with ``sim.delay``, then the controls in flight), then the controller's.  Run it with
     ``control.input_output_response(sys, np.arange(scenario.nsteps + 1) * scenario.dt, 0, x0)``.
     """
     ct = _control()
+    exact = scenario.spec(controller).sign == "exact"
+    if exact and (np.any(scenario.noise_std > 0) or np.any(np.asarray(scenario.quantum) > 0)):
+        raise ConfigError(
+            "controller.sign",
+            "exact",
+            "with noise.level or noise.quantum set has no python-control loop (accel would be taken at the "
+            "measured state; the simulator takes the true one): use 'remark3' or 'observer'",
+        )
     csys, cx0 = controller_iosys(scenario, controller, y0=y0)
     psys, px0 = plant_iosys(scenario, controller=controller)
-    exact = scenario.spec(controller).sign == "exact"
     parts = [psys, csys] + ([accel_iosys(scenario, controller=controller)] if exact else [])
     outputs = list(scenario.plant.state_names) + ["u"]
     sys = ct.interconnect(parts, inputs=[], outputs=outputs, name=f"{controller}_loop")

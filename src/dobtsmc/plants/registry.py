@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from . import eha
-from .base import NUMERICAL, PlantModel, canonical_plant, per_second
+from .base import NUMERICAL, PlantModel, canonical_plant
 
 EHA = PlantModel(
     model_id="eha-v1",
@@ -270,54 +270,3 @@ def check_x0(plant, x0, p) -> None:
     for j, nm in ((2, "P1"), (3, "P2")):
         if not (eha.P_MIN <= x0[j] <= eha.P_MAX):
             raise ConfigError("plant.x0", shown, f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
-
-
-# ----------------------------------------------------------------------------- units
-def signal_units(scenario_data: dict, names) -> dict:
-    """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
-
-    The units come from the plant model (``PlantModel.state_units``, ``canonical_units``,
-    ``input_unit``).  A plant that declares none (the numerical example, user plants) is
-    dimensionless: every signal ``"1"``.  Otherwise, e.g. the EHA: x in m, xdot in m/s,
-    P1/P2 in Pa, u in V, canonical x3 in m/s^2 and every derived signal accordingly (a
-    disturbance of channel i in the units of x_i per second, DOB state z_j of channel i in
-    x_i per s^(j-1)).
-    """
-    model = (scenario_data.get("plant") or {}).get("model", "")
-    pm = MODELS.get(model)
-    units = {"t": "s"}
-    if pm is None or not (pm.canonical_units or pm.state_units):  # dimensionless plant: every signal "1"
-        units.update({name: "1" for name in names})
-        return units
-    for name in names:
-        units[name] = _unit_of(name, pm)
-    return units
-
-
-def _unit_of(name, pm):
-    import re
-
-    n, labels, uu = pm.n, pm.disturbance_labels(), pm.input_unit
-    if name in ("u", "un"):
-        return uu
-    if name == "v":  # u_n' + T u_n = v
-        return per_second(uu, 1)
-    if name == "sigma":
-        return pm.canonical_unit(0, n)
-    if name == "h_integral":
-        return pm.canonical_unit(0, n - 1)
-    if name.startswith("plant_") and name[6:] in pm.state_names:
-        return pm.state_unit(name[6:])
-    label = name[:-4] if name.endswith("_hat") else name
-    if label in labels:  # the disturbance of channel i: x_i' = x_{i+1} + d_i
-        return pm.canonical_unit(labels.index(label), 1)
-    m = re.fullmatch(r"x(\d+)", name)
-    if m:
-        return pm.canonical_unit(int(m.group(1)) - 1)
-    m = re.fullmatch(r"z(\d+)_ch(\d+)", name)  # DOB: z1 ~ x_i, z2 ~ d_i, z3 ~ d_i', ...
-    if m:
-        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
-    m = re.fullmatch(r"Z([12])_ch(\d+)", name)  # ESO: Z1 ~ x_i, Z2 ~ d_i
-    if m:
-        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
-    return "1"

@@ -20,6 +20,7 @@ import os
 
 import numpy as np
 
+from ..controllers.signals import record_constants
 from ..controllers.kernel import dependency_fingerprint, load_generated, load_kernel, package_source, replace_block
 from ..errors import ConfigError
 from ..expr import compile_expression
@@ -80,7 +81,8 @@ def compiled_text(plant, body: str) -> bool:
 def engine_source(kernel_module: str, plant, body: str | None) -> str:
     """Source text of the engine module for a kernel module name, a plant and a disturbance body
     (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.sim.exprvm.vm_disturbances`)."""
-    block = f"from {kernel_module} import *  # noqa: F403\nREC_PHYS = {plant.kind == 'physical'}\n\n\n" + (
+    rec = "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())  # the record's columns
+    block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n\n" + (
         f"@inner\ndef disturbances(t, xc, on, dc, w):\n{body}\n"
         if body is not None
         else "from dobtsmc.sim.exprvm import vm_disturbances as disturbances  # noqa: F401\n"

@@ -8,7 +8,7 @@ Discretisation (see docs/engine.md):
   Remark-3 integral together with the plant in the same RK4 stages (as a continuous
   Simulink block under ODE4), fed by the held noisy measurement; ``"discrete"``
   updates them at the samples by forward Euler, exactly as
-  :func:`dobtsmc.controllers.core.controller_step` (the embedded form) does;
+  :func:`dobtsmc.controllers.core.step` (the embedded form, the step API and the C export) does;
 * the switching filter ``u_n' + T u_n = v`` is discretised exactly for a held ``v``;
 * measurement noise is Gaussian, drawn up front from ``numpy.random.default_rng(noise.seed)``
   and held over each sample, so a seed gives the same numbers everywhere.
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged
 from ..plants.registry import explain_compile_error
 from .codegen import load_engine
@@ -25,19 +26,34 @@ from .result import SimulationResult
 
 
 def signal_names(scenario, spec) -> list:
-    """Names of the recorded signals (after ``t``), in column order."""
-    plant = scenario.plant
-    n = plant.n
-    names = [f"x{i}" for i in range(1, n + 1)]
-    if plant.kind == "physical":
-        names += [f"plant_{s}" for s in plant.state_names]
-    names += ["u", "un", "v", "sigma", "sgn_used", "sigma_est"]
-    labels = plant.disturbance_labels()
-    names += list(labels)
-    if spec.has_channel_estimates:  # TSMC has no observer; output feedback no channel DOB
-        names += [f"{labels[i]}_hat" for i in spec.channels]
-    names += spec.state_names()
-    return names
+    """Names of the recorded signals (after ``t``), in column order (:func:`~dobtsmc.controllers.signals.record_signals`)."""
+    return [sig.name for sig in record_signals(scenario.plant, spec)[1:]]
+
+
+def record_arrays(scenario, spec, rows: int, every: int) -> tuple:
+    """The loop's ``record = (rec, every, slots, hats)``: an empty record of ``rows`` rows, one column per
+    :func:`~dobtsmc.controllers.signals.record_signals` row, and the slots of ``s`` and ``w`` it reads."""
+    columns = record_signals(scenario.plant, spec)
+    slots, hats = (np.array([sig.slot for sig in columns if sig.array == a], dtype=np.int64) for a in ("s", "w"))
+    return np.empty((rows, len(columns))), every, slots, hats
+
+
+def sensor_arrays(scenario, noise: np.ndarray | None = None) -> tuple:
+    """The loop's ``sensor = (noise, quant)``: the noise per sample (default :func:`make_noise`; one row of
+    zeros for none) and the resolution of each measured signal (``noise.quantum``)."""
+    noise = make_noise(scenario) if noise is None else noise
+    return np.ascontiguousarray(noise, dtype=np.float64), np.ascontiguousarray(scenario.quantum, dtype=np.float64)
+
+
+def measurements(eng, sensor: tuple, xs: np.ndarray) -> np.ndarray:
+    """What the sensors report at samples ``0..len(xs) - 1`` of true physical states ``xs``: the loop's own
+    measurement (:func:`dobtsmc.sim.loop.measure`: noise of the sample, then the resolution)."""
+    xs = np.ascontiguousarray(xs, dtype=np.float64)
+    ys = np.empty_like(xs)
+    noisy = sensor[0].shape[0] > 1
+    for k in range(xs.shape[0]):  # the compiled function the loop inlines, called per sample
+        eng.measure(xs[k], sensor, k if noisy else 0, ys[k])
+    return ys
 
 
 def make_noise(scenario, nsteps=None) -> np.ndarray:
@@ -117,25 +133,21 @@ def _simulate(scenario, controller, observer, noise, cancel):
         raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
     pc = spec.params()
     pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
-    quant = np.ascontiguousarray(scenario.quantum, dtype=np.float64)
-    y0 = np.empty(scenario.plant.nphys)
-    eng.measure(np.ascontiguousarray(scenario.x0), (noise, quant), 0, y0)  # the loop's own sensor model
+    sensor = sensor_arrays(scenario, noise)
+    y0 = measurements(eng, sensor, scenario.x0[None, :])[0]  # the loop's own sensor model
     s0 = initial_state(eng, pc, pn, layout, y0)  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
-    rows = nsteps // every + 1
-    rec = np.empty((rows, 1 + len(names)))
-    slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
-    nhat = layout.nch if spec.has_channel_estimates else 0
+    record = record_arrays(scenario, spec, nsteps // every + 1, every)
     state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
     status, k, which = run_in_chunks(
         eng,
         state,
         (scenario.p, pn, scenario.switch_on, dc),
-        (noise, quant),
+        sensor,
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
         (mode == "discrete", integral == "rk4"),
-        (rec, every, slots, nhat),
+        record,
         chunk=max(1, CHUNK_SUBSTEPS // nsub),
         cancel=cancel,
     )
@@ -146,10 +158,10 @@ def _simulate(scenario, controller, observer, noise, cancel):
         elif which < nx:
             sig = f"plant state {scenario.plant.state_names[which]}"
         else:
-            sig = f"controller state {layout.all_state_names(spec.mode, spec.uses_matched_observer)[which - nx]}"
+            sig = f"controller state {spec.all_state_names()[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(
-        rec, names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}
+        record[0], names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}
     )
 
 

@@ -18,7 +18,8 @@ unless noted):
   (:mod:`dobtsmc.controllers.layout`);
 * ``timing = (Ts, nsteps, nsub, delay)`` and ``modes = (discrete, int_rk4)``: the
   sampling, the RK4 substeps of the hold, the computation delay and the observer mode;
-* ``record = (rec, every, slots, nhat)``: the record and what goes into it;
+* ``record = (rec, every, slots, hats)``: the record, every how many samples, and the slots of ``s``
+  and ``w`` its last columns read (:func:`dobtsmc.controllers.signals.record_signals`);
 * ``state`` (:func:`new_state`): everything one call of :func:`run` hands to the next.
 
 Functions are compiled once per signature and inlined by LLVM (``forceinline``), not
@@ -45,7 +46,16 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
                                       f_nom as plant_f, g_nom as plant_g, project as plant_project,
                                       rhs as plant_rhs)
 
-REC_PHYS = False
+R_X = 1
+R_PHYS = 3
+R_U = 3
+R_UN = 4
+R_V = 5
+R_SIGMA = 6
+R_SGN = 7
+R_SIGEST = 8
+R_D = 9
+R_EST = 11
 
 
 @inner
@@ -79,45 +89,46 @@ def measure(xp, sensor, kn, ym) -> None:
             ym[j] = quant[j] * math.floor(ym[j] / quant[j] + 0.5)
 
 
+@njit(cache=True, forceinline=True)
+def actuator(ubuf, k, delay, u) -> float:
+    """The computation delay: stores ``u_k`` in the ring buffer ``ubuf`` (``delay + 1`` long) and returns the
+    control the actuator applies at sample ``k``: ``u_{k - delay}`` (0 before the first arrives)."""
+    ubuf[k % (delay + 1)] = u
+    return ubuf[(k - delay) % (delay + 1)] if k >= delay else 0.0
+
+
 @inner
 def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w) -> None:
-    """One row: t, x, physical state, u, u_n, v, sigma, sgn used, its sigma, lumped d, d_hat, controller states.
+    """One row of the record: the columns ``R_*`` of :func:`dobtsmc.controllers.signals.record_signals`.
 
-    ``ua`` is the control the actuator applies; ``noisy``: the measurement is not the truth.
+    t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
+    estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
+    actuator applies; ``noisy``: the measurement is not the truth.
     """
-    rec, _, slots, nhat = record
+    rec, _, slots, hats = record
     if noisy:  # the matched d_n as the model sees it, at the true state
         dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     else:  # without noise the measured state is the true one: f and g of the control law
         dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
-    c = 0
-    rec[row, c] = t
-    c += 1
+    rec[row, 0] = t
     for j in range(N_X):
-        rec[row, c] = xc[j]
-        c += 1
-    if REC_PHYS:
-        for j in range(N_Y):
-            rec[row, c] = xp[j]
-            c += 1
-    rec[row, c] = u
-    rec[row, c + 1] = un
-    rec[row, c + 2] = v
-    rec[row, c + 3] = sigma
-    rec[row, c + 4] = s[S_SGN]
-    rec[row, c + 5] = s[S_SIGEST]
-    c += 6
+        rec[row, R_X + j] = xc[j]
+    for j in range(R_U - R_PHYS):
+        rec[row, R_PHYS + j] = xp[j]
+    rec[row, R_U] = u
+    rec[row, R_UN] = un
+    rec[row, R_V] = v
+    rec[row, R_SIGMA] = sigma
+    rec[row, R_SGN] = s[S_SGN]
+    rec[row, R_SIGEST] = s[S_SIGEST]
     for j in range(N_X - 1):
-        rec[row, c] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
-        c += 1
-    rec[row, c] = dm  # matched d_n
-    c += 1
-    for ch in range(nhat):
-        rec[row, c] = w[W_EST + ch * N_X]  # d_hat of the observed channel
-        c += 1
+        rec[row, R_D + j] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
+    rec[row, R_D + N_X - 1] = dm  # matched d_n
+    for j in range(hats.size):
+        rec[row, R_EST + j] = w[hats[j]]  # d_hat of an observed channel
+    c = R_EST + hats.size
     for j in range(slots.size):
-        rec[row, c] = s[slots[j]]
-        c += 1
+        rec[row, c + j] = s[slots[j]]
 
 
 def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
@@ -161,7 +172,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     pn = plant[1]
     sensor = (rawf(sensor_[0]), rawf(sensor_[1]))
     pc = rawf(pc_)
-    record = (rawf(record_[0]), record_[1], rawi(record_[2]), record_[3])
+    record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
     xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
     bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
     nx = xp.size
@@ -180,8 +191,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         measure(xp, sensor, kn, ym)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
-        ubuf[k % (delay + 1)] = u
-        ua = ubuf[(k - delay) % (delay + 1)] if k >= delay else 0.0  # the u the actuator applies
+        ua = actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)

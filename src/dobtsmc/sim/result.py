@@ -59,9 +59,12 @@ class SimulationResult:
     @property
     def units(self) -> dict:
         """CF-style unit of each signal (``{"t": "s", "x1": "m", ...}``; ``"1"`` = dimensionless)."""
-        from ..plants.registry import signal_units
+        from ..controllers.signals import signal_units
+        from ..scenario import load_scenario
 
-        return signal_units(self.scenario, self.names)
+        sc = load_scenario(self.scenario)  # the units follow from the plant and the controller's spec
+        units = signal_units(sc.plant, sc.spec(self.controller))
+        return {"t": "s", **{name: units.get(name, "1") for name in self.names}}
 
     def equals(self, other: object) -> bool:
         """Same signals (bit for bit), names, controller, scenario and meta."""
