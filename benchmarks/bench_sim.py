@@ -115,7 +115,7 @@ def bare_loop(repeats: int) -> dict:
     out = {}
     for c in CTRLS:
         spec = sc.spec(c)
-        eng, dc = load_engine(sc.plant, sc.expressions, spec.layout)
+        eng, dc = load_engine(sc, spec.layout)
         pc, pn, noise = spec.params(), np.ascontiguousarray(sc.pn, dtype=np.float64), make_noise(sc)
         s0 = initial_state(eng, pc, pn, spec.layout, sc.x0 + noise[0])
         record = record_arrays(sc, spec, sc.nsteps + 1, 1)

@@ -179,3 +179,42 @@ def test_python_control_names_every_state_in_use():
     assert not [n for n in names if "unused" in n]
     eso = load_scenario("numerical").spec("esosmc").all_state_names()
     assert eso[:4] == ["Z1_ch1", "Z2_ch1", "s2_unused", "s3_unused"]  # the ESO uses 2 of the N slots
+
+
+# ----------------------------------------------------------------------------- the cache key
+_KEY_PROBE = r"""
+import sys
+from dobtsmc import load_scenario
+from dobtsmc.controllers.kernel import imported_sources, kernel_source
+from dobtsmc.sim.codegen import engine_source
+sc = load_scenario("eha")
+src = kernel_source(sc.spec("dobtsmc").layout, sc.plant)
+print(src.splitlines()[0])
+print(" ".join(imported_sources(src)))
+print(engine_source("k", sc.plant, None).splitlines()[0])
+"""
+
+
+def test_the_cache_key_follows_what_the_kernel_imports(tmp_path):
+    # a new module imported by an inlined file (here _math.py) is part of the key the day it is imported;
+    # 20a8ae1 hashed a hand-kept list, so a change to such a module kept the stale compiled binary
+    pkg = tmp_path / "dobtsmc"
+    shutil.copytree(ROOT / "src" / "dobtsmc", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    (pkg / "_extra.py").write_text("SCALE = 1.0\n")
+    math_py = pkg / "_math.py"
+    math_py.write_text(
+        math_py.read_text().replace("import math\n", "import math\n\nfrom ._extra import SCALE  # noqa: F401\n", 1)
+    )
+    env = {"PYTHONPATH": str(tmp_path), "DOBTSMC_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+
+    def probe():
+        out = subprocess.run([sys.executable, "-c", _KEY_PROBE], capture_output=True, text=True, env=env, check=True)
+        return out.stdout.splitlines()
+
+    head, files, engine = probe()
+    assert "_extra.py" in files.split() and {"_math.py", "observers/dob.py", "plants/eha.py"} <= set(files.split())
+    (pkg / "_extra.py").write_text("SCALE = 2.0\n")
+    head2, _, engine2 = probe()
+    assert head2 != head and engine2 != engine  # a new key: a fresh compile, not the stale binary
+    (pkg / "report" / "claims.py").write_text((pkg / "report" / "claims.py").read_text() + "\n# an edit\n")
+    assert probe()[0] == head2  # a file the kernel does not import leaves the key alone

@@ -12,6 +12,8 @@ import ast
 import math
 import operator
 
+import numpy as np
+
 from .errors import ConfigError
 
 FUNCTIONS = {
@@ -256,3 +258,16 @@ def value_at(text, t: float) -> "float | None":
     except (ArithmeticError, ValueError, TypeError, AttributeError, KeyError, RecursionError):
         return None
     return None if value is None or isinstance(value, complex) else float(value)
+
+
+def expression_code(plant, expressions: dict, sources: list | None = None) -> tuple:
+    """``(body, constants)``: the engine's ``disturbances`` body and the numbers it reads from ``dc``;
+    ``sources``, if given, receives each expression's checked source."""
+    consts: list = []
+    lines = []
+    for i, name in enumerate(plant.input_names):
+        src = compile_expression(f"disturbance.{name}", expressions.get(name, "0"), plant.n, consts)
+        if sources is not None:
+            sources.append(src)
+        lines.append(f"    w[{i}] = {src} if t >= on[{i}] else 0.0")
+    return "\n".join(lines or ["    pass"]), np.array(consts or [0.0], dtype=np.float64)

@@ -30,7 +30,7 @@ def engine_is_cached(scenario, controller: str | None = None) -> "bool | None":
         from .sim.codegen import load_engine
 
         spec = scenario.spec(controller or scenario.controllers[0])
-        eng, _ = load_engine(scenario.plant, scenario.expressions, spec.layout)
+        eng, _ = load_engine(scenario, spec.layout)
         if eng.run.signatures:
             return True
         return os.path.exists(eng.run._cache._cache_file._index_path)  # numba internals: only for the message

@@ -25,7 +25,7 @@ from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
-from .expr import compile_expression
+from .expr import compile_expression, expression_code
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list
 
@@ -67,6 +67,22 @@ def _parse_builtin(name):
     if not path.is_file():
         raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
     return fill_defaults(tomllib.loads(path.read_text()))  # a controller key the file leaves out: its row's default
+
+
+_BODIES: dict = {}
+
+
+def builtin_bodies(plant) -> set:
+    """The engine's ``disturbances`` bodies of the built-in scenarios of ``plant``'s model (from their files)."""
+    if plant.model_id not in _BODIES:
+        bodies = set()
+        for name in builtin_names():
+            data = _parse_builtin(name)
+            if data.get("plant", {}).get("model") == plant.model_id:
+                dist = data.get("disturbance", {})
+                bodies.add(expression_code(plant, {k: str(dist.get(k, "0")) for k in plant.input_names})[0])
+        _BODIES[plant.model_id] = bodies
+    return _BODIES[plant.model_id]
 
 
 def parse_toml_text(text, where) -> dict:
@@ -242,6 +258,13 @@ class Scenario:
     @property
     def name(self) -> str:
         return self.data.get("name", "scenario")
+
+    @property
+    def builtin_expressions(self) -> bool:
+        """Whether the disturbance expressions have the structure of a built-in scenario's of this plant
+        (numbers aside): the engine compiles those into the loop as text, any other through its small machine."""
+        body = expression_code(self.plant, self.expressions)[0]
+        return self.plant.file is None and body in builtin_bodies(self.plant)
 
     def spec(self, controller) -> ControllerSpec:
         """The :class:`ControllerSpec` of one controller."""

@@ -96,7 +96,7 @@ def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     sensor = sensor_arrays(sc)
     res = simulate(sc, controller, observer="discrete", noise=sensor[0])
     cols = [f"plant_{n}" for n in sc.plant.state_names] if sc.plant.kind == "physical" else sc.plant.state_names
-    eng, _ = load_engine(sc.plant, sc.expressions, sc.spec(controller).layout)
+    eng, _ = load_engine(sc, sc.spec(controller).layout)
     y = measurements(eng, sensor, np.column_stack([res[c] for c in cols]))
     t = res.t
     ctl = DiscreteController(sc, controller)

@@ -4,7 +4,10 @@ The subset: functions of scalars and 1-D float arrays; locals; ``=``, ``+=`` and
 on names and ``a[i]``; ``if``/``elif``/``else``; ``for i in range(...)``; ``return``;
 arithmetic, comparisons, ``and``/``or``/``not``, ``x if c else y``; calls of ``math``
 functions, ``abs``/``min``/``max``/``int``/``float`` and of other translated functions;
-module-level numeric constants.  Anything else is an error naming the file, the line
+module-level numeric constants.  ``//`` and ``%`` are refused (C truncates toward zero
+where Python floors); ``min``/``max`` keep Python's rule (the first argument unless the
+second is strictly smaller/larger, so NaN as Python) and are refused on an argument that
+calls a translated function (C would evaluate it twice).  Anything else is an error naming the file, the line
 and the construct (:class:`TranslationError`).
 
 Types are inferred, not declared: a parameter that is subscripted is an array (``const``
@@ -285,7 +288,7 @@ class Translator:
             return [f"{pad}{self.target(node.targets[0])} = {self.expr(node.value)};"]
         if isinstance(node, ast.AugAssign):
             op = _BINOPS.get(type(node.op))
-            if op is None or isinstance(node.op, ast.Pow):
+            if op is None or isinstance(node.op, ast.Pow):  # //= and %= too (C truncates, Python floors)
                 self._err(node, f"the operator {type(node.op).__name__}=")
             return [f"{pad}{self.target(node.target)} {op}= {self.expr(node.value)};"]
         if isinstance(node, ast.If):
@@ -408,19 +411,28 @@ class Translator:
         return self._is_int(node, dict(self.fn.params), self.locals, self.fn)
 
     def _binop(self, node) -> str:
+        if type(node.op) in _FLOOR_OPS:
+            self._err(
+                node,
+                f"the operator '{_FLOOR_OPS[type(node.op)]}' (C truncates toward zero where Python floors: "
+                "write it with math.floor)",
+            )
         a, b = self.expr(node.left), self.expr(node.right)
         if isinstance(node.op, ast.Pow):
             return f"{self._math('pow')}({a}, {b})"
         if isinstance(node.op, ast.Div) and self._is_int_expr(node.left) and self._is_int_expr(node.right):
             return f"(({self.real})({a}) / ({self.real})({b}))"  # Python's / is true division
-        if isinstance(node.op, (ast.FloorDiv, ast.Mod)) and not (
-            self._is_int_expr(node.left) and self._is_int_expr(node.right)
-        ):
-            self._err(node, f"'{type(node.op).__name__}' on real numbers")
         op = _BINOPS.get(type(node.op))
         if op is None:
             self._err(node, f"the operator {type(node.op).__name__}")
         return f"({a} {op} {b})"
+
+    def _has_effects(self, node) -> bool:
+        """Whether an expression calls a translated function (which may write its arrays)."""
+        return any(
+            isinstance(c, ast.Call) and isinstance(c.func, ast.Name) and c.func.id in self.fn.calls
+            for c in ast.walk(node)
+        )
 
     def _math(self, name: str) -> str:
         return f"{name}f" if self.single else name
@@ -444,7 +456,9 @@ class Translator:
             return f"{callee.cname}({', '.join(args)})"
         if f.id == "abs":
             return f"{self._math('fabs')}({args[0]})"
-        if f.id in ("min", "max"):  # Python semantics: the first unless the second wins
+        if f.id in ("min", "max"):  # Python semantics: the first unless the second wins (NaN as Python)
+            if any(self._has_effects(a) for a in node.args):  # C evaluates each argument twice
+                self._err(node, f"'{f.id}' of a call of a translated function (assign the call to a local first)")
             op = "<" if f.id == "min" else ">"
             return f"(({args[1]}) {op} ({args[0]}) ? ({args[1]}) : ({args[0]}))"
         if f.id == "int":
@@ -452,7 +466,10 @@ class Translator:
         return f"(({self.real})({args[0]}))"
 
 
-_BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.FloorDiv: "/", ast.Mod: "%", ast.Pow: "**"}
+# no FloorDiv, Mod: C's / and % truncate toward zero where Python's // and % floor (-7 // 2 is -4 in
+# Python, -3 in C), so they are refused (the message says how to write them) rather than mistranslated
+_BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
+_FLOOR_OPS = {ast.FloorDiv: "//", ast.Mod: "%"}
 _CMPOPS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 _C_RESERVED = {
     "switch",

@@ -140,7 +140,7 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
 def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
     """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, delay, hold)."""
     plant = scenario.plant
-    eng, dc = load_engine(plant, scenario.expressions, scenario.spec(controller).layout)
+    eng, dc = load_engine(scenario, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     p, pn, don = arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on)
     Ts, nsub, n = float(scenario.dt), int(scenario.data["sim"]["substeps"]), scenario.nsteps

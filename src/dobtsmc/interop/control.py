@@ -137,7 +137,7 @@ def _plant_engine(scenario, controller: str):
     state), and this one is compiled already when that controller has been simulated.
     """
     layout = scenario.spec(controller).layout
-    eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
+    eng, dc = load_engine(scenario, layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     return eng, arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on), dc
 

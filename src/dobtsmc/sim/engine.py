@@ -116,7 +116,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         raise ConfigError("sim.observer", mode, "must be 'continuous' or 'discrete'")
     integral = sim["integral"]  # validated by load_scenario
     layout = spec.layout
-    eng, dc = load_engine(scenario.plant, scenario.expressions, layout)
+    eng, dc = load_engine(scenario, layout)
     nsteps = scenario.nsteps
     every = int(sim["record_every"])
     nsub = int(sim["substeps"])
