@@ -11,6 +11,7 @@ functions; :class:`~dobtsmc.controllers.discrete.DiscreteController` calls them 
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.util
 import os
@@ -62,8 +63,14 @@ def _imported_modules(src: str, rel: str | None) -> set:
     return found
 
 
-def imported_sources(src: str) -> list:
-    """Every package file a module source imports, directly or through the files it imports (sorted)."""
+@functools.lru_cache(maxsize=64)
+def imported_sources(src: str) -> tuple:
+    """Every package file a module source imports, directly or through the files it imports (sorted).
+
+    Cached by the text (each simulate builds the same kernel and engine source: parsing them
+    every time would cost a run tens of milliseconds); the package's files do not change
+    under a running process (an edit takes a new process, and a new key).
+    """
     seen, todo = set(), [(src, None)]
     while todo:
         text, rel = todo.pop()
@@ -72,9 +79,10 @@ def imported_sources(src: str) -> list:
             if path is not None and path not in seen:
                 seen.add(path)
                 todo.append((package_source(path), path))
-    return sorted(seen)
+    return tuple(sorted(seen))
 
 
+@functools.lru_cache(maxsize=64)
 def dependency_fingerprint(src: str) -> str:
     """Hash of every package source that the generated module ``src`` imports (transitively).
 

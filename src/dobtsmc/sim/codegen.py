@@ -44,7 +44,7 @@ def compiled_text(scenario) -> bool:
 def engine_source(kernel_module: str, plant, body: str | None) -> str:
     """Source text of the engine module for a kernel module name, a plant and a disturbance body
     (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.sim.exprvm.vm_disturbances`)."""
-    rec = "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())  # the record's columns
+    rec = f"N_P = {plant.nphys}\n" + "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n\n" + (
         f"@inner\ndef disturbances(t, xc, on, dc, w):\n{body}\n"
         if body is not None

@@ -46,6 +46,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
                                       f_nom as plant_f, g_nom as plant_g, project as plant_project,
                                       rhs as plant_rhs)
 
+N_P = 2
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -64,6 +65,25 @@ def disturbances(t, xc, on, dc, w) -> None:
     w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
 # </engine>
 # fmt: on
+
+
+def blocks(*sizes) -> tuple:
+    """Offsets of consecutive blocks of the given sizes, then the total: ``blocks(2, 3) == (0, 2, 5)``."""
+    out, o = [], 0
+    for size in sizes:
+        out.append(o)
+        o += size
+    return (*out, o)
+
+
+# The loop's scratch (new_state allocates it; run, hold and _stage take views at these offsets): the
+# canonical state, the measured one, its derivative, a stage's measured one; the measurement, the plant's
+# derivative, the RK4 stages of the plant and its stage state; the observer's derivative and RK4 stages;
+# the controller's scratch and a stage's controller state.  N_P: the plant's physical states.
+BN_XC, BN_XM, BN_CDOT, BN_XMS, BN_SIZE = blocks(N_X, N_X, N_X, N_X)
+BX_YM, BX_DXP, BX_K1, BX_K2, BX_K3, BX_K4, BX_XT, BX_SIZE = blocks(N_P, N_P, N_P, N_P, N_P, N_P, N_P)
+BC_DS, BC_K1, BC_K2, BC_K3, BC_K4, BC_SIZE = blocks(S_NC, S_NC, S_NC, S_NC, S_NC)
+BW_W, BW_CT, BW_SIZE = blocks(W_SIZE, S_NC)
 
 
 @inner
@@ -135,20 +155,18 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
     """The loop's state at ``k = 0``: ``(xp, s, wd, bn, bx, bc, bw, ubuf)``, carried from one call of
     :func:`run` to the next, so that a run in pieces is the run in one piece, bit for bit.
 
-    ``xp`` the true plant state, ``s`` the controller state, ``wd`` the disturbances,
-    ``bn`` (4 N_X: the canonical state, the measured one, its derivative, a stage's
-    measured one), ``bx`` (7 nx) and ``bc`` (6 S_NC) the RK4 stages, ``bw`` the
-    controller's scratch and a stage's controller state, ``ubuf`` the delayed controls.
+    ``xp`` the true plant state, ``s`` the controller state, ``wd`` the disturbances, the
+    scratch ``bn``, ``bx``, ``bc``, ``bw`` (the blocks ``BN_*``, ``BX_*``, ``BC_*``, ``BW_*``
+    above) and ``ubuf`` the delayed controls.
     """
-    nx = xp0.size
     return (
         np.array(xp0, dtype=np.float64),
         np.array(s0, dtype=np.float64),
         np.zeros(max(ndist, 1)),
-        np.zeros(4 * N_X),
-        np.zeros(7 * nx),
-        np.zeros(6 * S_NC),
-        np.zeros(W_SIZE + S_NC),
+        np.zeros(BN_SIZE),
+        np.zeros(BX_SIZE),
+        np.zeros(BC_SIZE),
+        np.zeros(BW_SIZE),
         np.zeros(delay + 1),
     )
 
@@ -175,11 +193,11 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
     xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
     bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
-    nx = xp.size
-    xc, xm, cdot = bn[0:N_X], bn[N_X : 2 * N_X], bn[2 * N_X : 3 * N_X]  # canonical, measured, its derivative
-    ym, dxp = bx[0:nx], bx[nx : 2 * nx]
-    w, ct, dcs = bw[0:W_SIZE], bw[W_SIZE : W_SIZE + S_NC], bc[0:S_NC]
-    work = (xc, wd, ym, bn[3 * N_X : 4 * N_X], w)
+    xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
+    ym, dxp = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1]
+    w, ct, dcs = bw[BW_W:BW_CT], bw[BW_CT:BW_SIZE], bc[BC_DS:BC_K1]
+    work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
+    model = (plant, sensor, pc)
     cont = not discrete
     flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
     noisy = sensor[0].shape[0] > 1
@@ -207,7 +225,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if discrete:  # observer as a discrete block at Ts (the deployed form)
             advance(pc, s, xm, w, dcs)
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, h, nsub, xp, s, ua, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags)
+        hold(t, h, nsub, xp, s, ua, model, kn, work, (bx, bc, ct, xm), flags)
         bad = first_nonfinite(xp, s)
         if bad >= 0:
             return 1, k + 1, bad, row
@@ -216,79 +234,63 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
 
 @inner
 def first_nonfinite(xp, s) -> int:
-    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``nx + j``), or -1."""
-    nx = xp.size
-    for j in range(nx):
+    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``N_P + j``), or -1."""
+    for j in range(N_P):
         if not math.isfinite(xp[j]):
             return j
     for j in range(S_NC):
         if not math.isfinite(s[j]):
-            return nx + j
+            return N_P + j
     return -1
 
 
 @inner
-def hold(t, h, nsub, xp, s, u, plant, sensor, kn, pc, work, xm, dxp, bx, bc, ct, flags) -> None:
+def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
-    ``xm`` is the sample's measured canonical state (the observer's first stage).  Classical
-    RK4 in ``nsub`` substeps of ``h``; the first stage is ``dxp``, the truth already
-    evaluated at ``(t, xp)``; :func:`plant_project` after each substep.  ``bx``
-    (7 nx) and ``bc`` (5 S_NC) are scratch, ``ct`` the stage controller state.
+    ``model = (plant, sensor, pc)``, ``kn`` the sample's row of the noise, ``work`` the stage's
+    arrays (:func:`_stage`), ``bufs = (bx, bc, ct, xm)``: the RK4 stages of the plant
+    (``BX_*``, the first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of
+    the observer (``BC_*``), the stage controller state and the sample's measured canonical
+    state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``;
+    :func:`plant_project` after each substep.
     """
-    nx = xp.size
-    w = work[4]
-    k1x = bx[2 * nx : 3 * nx]
-    k2x = bx[3 * nx : 4 * nx]
-    k3x = bx[4 * nx : 5 * nx]
-    k4x = bx[5 * nx : 6 * nx]
-    xt = bx[6 * nx : 7 * nx]
-    k1c = bc[S_NC : 2 * S_NC]
-    k2c = bc[2 * S_NC : 3 * S_NC]
-    k3c = bc[3 * S_NC : 4 * S_NC]
-    k4c = bc[4 * S_NC : 5 * S_NC]
+    bx, bc, ct, xm = bufs
+    pc, w = model[2], work[4]
+    dxp, xt = bx[BX_DXP:BX_K1], bx[BX_XT:BX_SIZE]
+    k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
+    k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
     for sub in range(nsub):
         ts = t + sub * h
         if sub == 0:  # first stage = the truth already evaluated at the sample
-            for j in range(nx):
+            for j in range(N_P):
                 k1x[j] = dxp[j]
             if flags[0]:  # the observer at the sample; q of the control law is the integral's rate
                 observers_deriv(pc, s, xm, w, k1c)
                 k1c[S_INT] = w[W_Q]
         else:
-            _stage(ts, xp, s, u, plant, sensor, kn, pc, work, k1x, k1c, flags)
+            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags)
         for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
             a = h if st == 2 else 0.5 * h
-            kx = bx[(2 + st) * nx : (3 + st) * nx]
-            kc = bc[(1 + st) * S_NC : (2 + st) * S_NC]
-            for j in range(nx):
+            kx = bx[BX_K1 + st * N_P : BX_K2 + st * N_P]
+            kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
+            for j in range(N_P):
                 xt[j] = xp[j] + a * kx[j]
             for j in range(S_NC):
                 ct[j] = s[j] + a * kc[j]
-            _stage(
-                ts + a,
-                xt,
-                ct,
-                u,
-                plant,
-                sensor,
-                kn,
-                pc,
-                work,
-                bx[(3 + st) * nx : (4 + st) * nx],
-                bc[(2 + st) * S_NC : (3 + st) * S_NC],
-                flags,
-            )
-        for j in range(nx):
+            out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
+            out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
+            _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags)
+        for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if flags[0]:
             for j in range(S_NC):
                 s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
-        plant_project(xp, plant[0])
+        plant_project(xp, model[0][0])
 
 
 @inner
-def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
+def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags):
     """One RK4 stage: the plant, and (``flags[0]``: continuous mode) the observer fed the held-noise measurement.
 
     ``work = (xc, wd, ym, xms, w)``: the stage's canonical state, disturbances,
@@ -296,6 +298,7 @@ def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
     ``flags[1]`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
     deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
     """
+    plant, sensor, pc = model
     xc, wd, ym, xms, w = work
     plant_deriv(t, xp, u, plant, xc, wd, dxp)
     if flags[0]:
@@ -313,33 +316,14 @@ def _stage(t, xp, s, u, plant, sensor, kn, pc, work, dxp, ds, flags):
 @njit(cache=True)
 def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub) -> None:
     """The true plant over ``[t, t + Ts)`` under the held ``u``, in place on ``xp`` (:func:`hold`)."""
-    nx = xp.size
     plant = (p, pn, don, dc)
-    bx = np.zeros(7 * nx)
-    dxp = bx[nx : 2 * nx]
+    bx = np.zeros(BX_SIZE)
     none = np.zeros(max(S_NC, W_SIZE, P_SIZE))  # the controller's arrays, unused (no observer)
-    work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[0:nx], none, none)
-    plant_deriv(t, xp, u, plant, work[0], work[1], dxp)
-    sensor = (np.zeros((1, nx)), np.zeros(nx))
-    hold(
-        t,
-        Ts / nsub,
-        nsub,
-        xp,
-        none,
-        u,
-        plant,
-        sensor,
-        0,
-        none,
-        work,
-        none,
-        dxp,
-        bx,
-        np.zeros(6 * S_NC),
-        none,
-        (False, False),
-    )
+    work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[BX_YM:BX_DXP], none, none)
+    plant_deriv(t, xp, u, plant, work[0], work[1], bx[BX_DXP:BX_K1])
+    sensor = (np.zeros((1, N_P)), np.zeros(N_P))
+    bufs = (bx, np.zeros(BC_SIZE), none, none)
+    hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False))
 
 
 @njit(cache=True)
