@@ -111,9 +111,9 @@ def simulate(
 def _simulate(scenario, controller, observer, noise, cancel):
     spec = scenario.spec(controller)
     sim = scenario.data["sim"]
-    mode = observer or sim["observer"]
-    if mode not in ("continuous", "discrete"):
-        raise ConfigError("sim.observer", mode, "must be 'continuous' or 'discrete'")
+    observer_mode = observer or sim["observer"]  # (not the controller's MODE_*, nor $DOBTSMC_EXPRESSIONS)
+    if observer_mode not in ("continuous", "discrete"):
+        raise ConfigError("sim.observer", observer_mode, "must be 'continuous' or 'discrete'")
     integral = sim["integral"]  # validated by load_scenario
     layout = spec.layout
     eng, dc = load_engine(scenario, layout)
@@ -146,7 +146,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         sensor,
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
-        (mode == "discrete", integral == "rk4"),
+        (observer_mode == "discrete", integral == "rk4"),
         record,
         chunk=max(1, CHUNK_SUBSTEPS // nsub),
         cancel=cancel,
@@ -161,7 +161,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
             sig = f"controller state {spec.all_state_names()[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(
-        record[0], names, controller, scenario.data, meta={"observer": mode, "substeps": nsub, "dt": scenario.dt}
+        record[0], names, controller, scenario.data, meta={"observer": observer_mode, "substeps": nsub, "dt": scenario.dt}
     )
 
 
