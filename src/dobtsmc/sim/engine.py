@@ -161,7 +161,11 @@ def _simulate(scenario, controller, observer, noise, cancel):
             sig = f"controller state {spec.all_state_names()[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
     return SimulationResult(
-        record[0], names, controller, scenario.data, meta={"observer": observer_mode, "substeps": nsub, "dt": scenario.dt}
+        record[0],
+        names,
+        controller,
+        scenario.data,
+        meta={"observer": observer_mode, "substeps": nsub, "dt": scenario.dt},
     )
 
 
