@@ -22,20 +22,16 @@ def _is_num(v):
 
 def study_units(scenario_data: dict) -> dict:
     """Units of the signals a study's metrics are made of (``x1..xn``, ``u``, ``sigma``, the
-    disturbances, the physical states ``plant_*``), from :func:`~dobtsmc.plants.registry.signal_units`."""
-    from ..plants.registry import MODELS, signal_units
+    disturbances, the physical states ``plant_*``): the signal table's
+    (:func:`dobtsmc.controllers.signals.signal_units`, DOBTSMC's record)."""
+    from ..controllers.signals import signal_units
+    from ..scenario import load_scenario
 
-    model = MODELS.get((scenario_data.get("plant") or {}).get("model", ""))
-    n = model.n if model is not None else int((scenario_data.get("plant") or {}).get("n", 2))
-    names = [f"x{i}" for i in range(1, n + 1)] + ["u", "sigma"]
-    if model is not None:
-        names += list(model.disturbance_labels()) + [f"plant_{s}" for s in model.state_names]
-    units = signal_units(scenario_data, names)
-    if model is not None:  # d1_error_band and est_*: the first observed channel's disturbance
-        from ..scenario import load_scenario
-
-        ch = load_scenario(scenario_data).spec("dobtsmc").channels
-        units["_disturbance"] = units.get(model.disturbance_labels()[ch[0] if ch else 0], "1")
+    sc = load_scenario(scenario_data)
+    spec = sc.spec("dobtsmc")
+    units = signal_units(sc.plant, spec)
+    ch = spec.channels  # d1_error_band and est_*: the first observed channel's disturbance
+    units["_disturbance"] = units.get(sc.plant.disturbance_labels()[ch[0] if ch else 0], "1")
     return units
 
 
