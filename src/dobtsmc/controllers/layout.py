@@ -27,6 +27,7 @@ is a runtime value in ``p``: changing it never recompiles.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
 from .params import (  # noqa: F401 (the kernel's codes: imported from here by the kernel's consumers)
     MODE_DOB,
@@ -40,13 +41,44 @@ from .params import (  # noqa: F401 (the kernel's codes: imported from here by t
 )
 
 
-def _offsets(entries, layout, prefix):
-    out, o = {}, 0
-    for slot in entries:
-        out[f"{prefix}{slot.name}"] = o
-        o += slot.size(layout)
-    out[f"{prefix}SIZE"] = o
+class Block(NamedTuple):
+    """One named block of an array: ``<prefix><name>`` is its offset, ``size(layout)`` its length."""
+
+    name: str
+    size: Callable
+
+
+def _offsets(entries, layout, prefix, end="SIZE", start=0):
+    """The offsets of consecutive blocks (a :class:`Block` or a parameter ``Slot``), then ``<prefix><end>``."""
+    out, o = {}, start
+    for block in entries:
+        out[f"{prefix}{block.name}"] = o
+        o += block.size(layout)
+    out[f"{prefix}{end}"] = o
     return out
+
+
+def _one(layout) -> int:
+    return 1
+
+
+# state s: the continuous part (S_NC long: the channel observers, eq. (32)'s observer, the output-chain
+# observer, Remark 3's integral), then the memory (u_n, v, the sgn used and the sigma estimate behind it,
+# the ring buffer of h: its position, then LAG values)
+STATE = (
+    Block("OBS", lambda L: L.nch * L.N),
+    Block("OBS2", lambda L: N_OBS2),
+    Block("OUT", lambda L: L.n_out),
+    Block("INT", _one),
+)
+MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (Block("HBUF", lambda L: L.lag),)
+# scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
+# applied u (held over the sample), and the output observer's rates at the sample
+SCRATCH = (
+    Block("EST", lambda L: L.nch * L.n),
+    *(Block(name, _one) for name in ("Q", "F", "G", "U")),
+    Block("DZ", lambda L: L.n_out),
+)
 
 
 @dataclass(frozen=True)
@@ -94,18 +126,9 @@ class Layout:
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
         c.update(_offsets(SLOTS, self, "P_"))
-        # state s: observer block, eq. (32)'s observer, the output-chain observer, Remark-3 integral
-        # (the continuous part, S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind
-        # it, and the ring buffer of h (its position, then LAG values)
-        o = nch * N + N_OBS2
-        c.update(S_OBS=0, S_OBS2=nch * N, S_OUT=o, S_INT=o + self.n_out, S_NC=o + self.n_out + 1)
-        m = c["S_NC"]
-        c.update(S_UN=m, S_V=m + 1, S_SGN=m + 2, S_SIGEST=m + 3, S_HIDX=m + 4, S_HBUF=m + 5)
-        c["S_SIZE"] = c["S_HBUF"] + self.lag
-        # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'),
-        # f, g, the applied u (held over the sample), and the output observer's rates at the sample
-        e = nch * n
-        c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_DZ=e + 4, W_SIZE=e + 4 + self.n_out)
+        c.update(_offsets(STATE, self, "S_", end="NC"))
+        c.update(_offsets(MEMORY, self, "S_", start=c["S_NC"]))
+        c.update(_offsets(SCRATCH, self, "W_"))
         c.update(
             MODE_NONE=MODE_NONE,
             MODE_DOB=MODE_DOB,
