@@ -147,9 +147,16 @@ for i, (name, sets, ctrl) in enumerate(cases):
 """
 
 
-def _c_code(text: str) -> str:
-    """The C text without its comments (the parameter names and meanings written there may improve)."""
-    return re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
+RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (issue 17: the kernel's p is the controller's pc)
+
+
+def _c_code(text: str, renamed: dict | None = None) -> str:
+    """The C text without its comments (the parameter names and meanings written there may improve), with
+    ``renamed`` identifiers put back."""
+    text = re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
+    for new, old in (renamed or {}).items():
+        text = re.sub(rf"\b{new}\b", old, text)
+    return text
 
 
 @pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
@@ -172,4 +179,4 @@ def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
                 assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
             h, c = translate(sc, ctrl)
             h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
-            assert _c_code(h) == _c_code(h0) and _c_code(c) == _c_code(c0), (name, sets, ctrl, "C")
+            assert _c_code(h, RENAMED) == _c_code(h0) and _c_code(c, RENAMED) == _c_code(c0), (name, sets, ctrl, "C")

@@ -25,8 +25,8 @@ held ``v``; ``v = -gain sgn(sigma)`` (eqs. 7, 23), ``gain = rho2 + kT + eta``.
 ``sgn(sigma)`` comes either from the exact sigma (needs the true ``x_n'``) or from
 Remark 3: ``sgn(h(t) - h(t - Ts))`` with ``h = x_n + int q dt`` (eqs. 30-31).
 
-Arrays: ``p`` parameters (``P_*``), ``pn`` the plant's nominal parameters, ``s`` the
-controller state (``S_*``: observer block, Remark-3 integral, then the filter memory),
+Arrays: ``pc`` the controller's parameters (``P_*``; ``p`` is the true plant's, in plants/
+and the loop), ``pn`` the plant's nominal parameters, ``s`` the controller state (``S_*``: observer block, Remark-3 integral, then the filter memory),
 ``xm`` the measured canonical state, ``w`` scratch (``W_*``: estimates and ``q``), ``ds``
 the derivative of the continuous part ``s[0:S_NC]``.
 
@@ -111,9 +111,9 @@ CHAN = (0,)
 
 
 @njit(cache=True, forceinline=True)
-def estimates(p, s, xm, w) -> None:
+def estimates(pc, s, xm, w) -> None:
     """``w[W_EST + ch N_X + j]`` = estimate of ``d_i^{(j)}`` for observed channel ``i = CHAN[ch]``."""
-    mode = p[P_MODE]
+    mode = pc[P_MODE]
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         e = W_EST + ch * N_X
@@ -125,20 +125,20 @@ def estimates(p, s, xm, w) -> None:
                 w[e + j] = 0.0
             if mode == MODE_ESO:
                 w[e] = s[b + 1]  # Z2 = dhat (eq. 39)
-                w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], p[P_ESO_A2], p[P_ESO_B])  # Z2' (eq. 39)
+                w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], pc[P_ESO_A2], pc[P_ESO_B])  # Z2' (eq. 39)
 
 
 @njit(cache=True, forceinline=True)
-def surface_q(p, xm, w) -> float:
+def surface_q(pc, xm, w) -> float:
     """``q``: everything in sigma except ``x_n'`` (eqs. 3, 19, 36, 40, 49)."""
-    q = p[P_C] * spow(xm[0], p[P_ALPHA])  # c_1 |x_1|^alpha_1 sgn(x_1)
+    q = pc[P_C] * spow(xm[0], pc[P_ALPHA])  # c_1 |x_1|^alpha_1 sgn(x_1)
     for k in range(1, N_X):
         psi = xm[k]  # psi_k = x_k + sum_{i<k} dhat_i^{(k-1-i)}  (eq. 36)
         for ch in range(NCH):
             i = CHAN[ch]
             if i < k:
                 psi += w[W_EST + ch * N_X + k - 1 - i]
-        q += p[P_C + k] * spow(psi, p[P_ALPHA + k])
+        q += pc[P_C + k] * spow(psi, pc[P_ALPHA + k])
     for ch in range(NCH):
         q += w[W_EST + ch * N_X + N_X - 1 - CHAN[ch]]  # chi_z (eq. 36); z_3 in eq. 19
     return q
@@ -167,7 +167,7 @@ def measured_state(pn, s, y, xm) -> None:
 
 
 @njit(cache=True, forceinline=True)
-def output_deriv(p, s, xm, w, ds) -> None:
+def output_deriv(pc, s, xm, w, ds) -> None:
     """The output-chain observer (the family of eqs. 15, 34-35) fed ``y = x_1`` (output feedback only).
 
     Output feedback rewrites the plant on ``y = x_1``: ``y^{(n)} = f + g u + D`` with the
@@ -176,64 +176,64 @@ def output_deriv(p, s, xm, w, ds) -> None:
     its nth line, held over the sample as eq. (32)'s input is, so ``z_1..z_n -> y..y^{(n-1)}``,
     ``z_{n+1} -> D`` and ``z_{n+2} -> D'``.
     """
-    chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, ds, S_OUT)
+    chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), pc, P_OUT_K, P_OUT_MU, ds, S_OUT)
 
 
 @njit(cache=True, forceinline=True)
-def observer_deriv(p, s, xm, ds) -> None:
+def observer_deriv(pc, s, xm, ds) -> None:
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
-    mode = p[P_MODE]
+    mode = pc[P_MODE]
     for ch in range(NCH):
         i = CHAN[ch]
         b = S_OBS + ch * N_OBS
         if mode == MODE_DOB and not OUTPUT_FB:
-            dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], p, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
+            dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], pc, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
         else:
             for j in range(N_OBS):
                 ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
             if mode == MODE_ESO:
-                eso_deriv(s, b, xm[i], xm[i + 1], p[P_ESO_A1], p[P_ESO_A2], p[P_ESO_B], ds)  # eq. (39)
+                eso_deriv(s, b, xm[i], xm[i + 1], pc[P_ESO_A1], pc[P_ESO_A2], pc[P_ESO_B], ds)  # eq. (39)
 
 
 @njit(cache=True, forceinline=True)
-def matched_deriv(p, s, xm, w, ds) -> None:
+def matched_deriv(pc, s, xm, w, ds) -> None:
     """Eq. (32)'s observer on the matched channel ``x_n' = f + g u + d_n`` (or at rest).
 
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if (p[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or p[P_COMP] == 1.0:
-        dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), p, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
+    if (pc[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or pc[P_COMP] == 1.0:
+        dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), pc, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):
             ds[S_OBS2 + j] = 0.0
 
 
 @njit(cache=True, forceinline=True)
-def observers_deriv(p, s, xm, w, ds) -> None:
+def observers_deriv(pc, s, xm, w, ds) -> None:
     """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's."""
-    observer_deriv(p, s, xm, ds)
-    matched_deriv(p, s, xm, w, ds)
+    observer_deriv(pc, s, xm, ds)
+    matched_deriv(pc, s, xm, w, ds)
     if OUTPUT_FB:
-        output_deriv(p, s, xm, w, ds)
+        output_deriv(pc, s, xm, w, ds)
 
 
 @njit(cache=True, forceinline=True)
-def integral_rate(p, s, xm, w) -> float:
+def integral_rate(pc, s, xm, w) -> float:
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
-    estimates(p, s, xm, w)
-    return surface_q(p, xm, w)
+    estimates(pc, s, xm, w)
+    return surface_q(pc, xm, w)
 
 
 @njit(cache=True, forceinline=True)
-def deriv(p, s, xm, w, ds) -> None:
+def deriv(pc, s, xm, w, ds) -> None:
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
-    observers_deriv(p, s, xm, w, ds)
-    ds[S_INT] = integral_rate(p, s, xm, w)  # d/dt int q dt  (eq. 31)
+    observers_deriv(pc, s, xm, w, ds)
+    ds[S_INT] = integral_rate(pc, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, forceinline=True)
-def output(p, pn, s, t, y, xm, w) -> float:
+def output(pc, pn, s, t, y, xm, w) -> float:
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
@@ -244,18 +244,18 @@ def output(p, pn, s, t, y, xm, w) -> float:
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
     measured_state(pn, s, y, xm)
-    estimates(p, s, xm, w)
-    q = surface_q(p, xm, w)
+    estimates(pc, s, xm, w)
+    q = surface_q(pc, xm, w)
     w[W_Q] = q
     w[W_F] = plant_f(xm, t, pn)
     w[W_G] = plant_g(xm, t, pn)
     ueq = -w[W_F] - q
-    if p[P_COMP] == 1.0:
+    if pc[P_COMP] == 1.0:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
-    if OUTPUT_FB and p[P_MODE] == MODE_DOB:
+    if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
     u = (ueq + s[S_UN]) / w[W_G]
-    lim = p[P_ULIM]
+    lim = pc[P_ULIM]
     if lim > 0.0:
         if u > lim:
             u = lim
@@ -266,7 +266,7 @@ def output(p, pn, s, t, y, xm, w) -> float:
 
 
 @njit(cache=True, forceinline=True)
-def sign_estimate(p, s, xm, w, sigma_exact) -> float:
+def sign_estimate(pc, s, xm, w, sigma_exact) -> float:
     """``sgn(sigma)`` from the configured source; stores the sigma estimate behind it in ``s``.
 
     Exact: the true sigma.  Remark 3 (eqs. 30-31): ``h = x_n + int q dt`` and
@@ -275,30 +275,30 @@ def sign_estimate(p, s, xm, w, sigma_exact) -> float:
     ``xhat_n' = z4' = v4 + f + g u``, sigma = ``xhat_n' + q``; with output feedback the
     output chain's ``z_n'`` instead.
     """
-    sign = p[P_SIGN]
+    sign = pc[P_SIGN]
     if sign == SIGN_EXACT:
         est = sigma_exact
     elif sign == SIGN_REMARK3:
         h = xm[N_X - 1] + s[S_INT]  # h = x_n + int q dt  (eq. 31)
         k = int(s[S_HIDX])
-        est = (h - s[S_HBUF + k]) / (p[P_LAG] * p[P_TS])  # eq. (30), tau = LAG Ts
+        est = (h - s[S_HBUF + k]) / (pc[P_LAG] * pc[P_TS])  # eq. (30), tau = LAG Ts
         s[S_HBUF + k] = h
         k += 1
-        if k >= int(p[P_LAG]):
+        if k >= int(pc[P_LAG]):
             k = 0
         s[S_HIDX] = k
     elif OUTPUT_FB:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
-        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), p, P_OUT_K, P_OUT_MU, w, W_DZ)
+        chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), pc, P_OUT_K, P_OUT_MU, w, W_DZ)
         est = w[W_DZ + N_X - 1] + w[W_Q]
     else:
-        v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], p, P_DOB2_K, P_DOB2_MU)  # eq. (32)
+        v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], pc, P_DOB2_K, P_DOB2_MU)  # eq. (32)
         est = v4 + w[W_F] + w[W_G] * w[W_U] + w[W_Q]  # (this order: the bits of earlier results)
     s[S_SIGEST] = est
     return sgn(est)
 
 
 @njit(cache=True, forceinline=True)
-def switch(p, s, xm, w, sigma_exact) -> float:
+def switch(pc, s, xm, w, sigma_exact) -> float:
     """Switching term at a sample, then the exact filter update (eqs. 6-7, 22-23, 30-32).
 
     ``sigma_exact`` is used only with ``SIGN = exact``.  Updates ``s`` in place:
@@ -306,32 +306,32 @@ def switch(p, s, xm, w, sigma_exact) -> float:
     actuator limit the filter holds where ``v`` would push further into it (no wind-up).
     Returns ``v``.
     """
-    sg = sign_estimate(p, s, xm, w, sigma_exact)
-    v = -p[P_GAIN] * sg  # eq. (7) / (23)
-    lim = p[P_ULIM]
+    sg = sign_estimate(pc, s, xm, w, sigma_exact)
+    v = -pc[P_GAIN] * sg  # eq. (7) / (23)
+    lim = pc[P_ULIM]
     drive = v * w[W_G]  # the direction v moves u in
     if not (lim > 0.0 and ((w[W_U] >= lim and drive > 0.0) or (w[W_U] <= -lim and drive < 0.0))):
-        s[S_UN] = p[P_FA] * s[S_UN] + p[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
+        s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
     s[S_V] = v
     s[S_SGN] = sg
     return v
 
 
 @njit(cache=True, forceinline=True)
-def advance(p, s, xm, w, ds) -> None:
+def advance(pc, s, xm, w, ds) -> None:
     """Discrete-block update of the observer and integral states over one sample.
 
     Forward Euler in ``OBS_SUB`` substeps of ``Ts / OBS_SUB`` over the held measurement.
     """
-    h = p[P_OBS_H]
-    for _ in range(int(p[P_OBS_SUB])):
-        deriv(p, s, xm, w, ds)
+    h = pc[P_OBS_H]
+    for _ in range(int(pc[P_OBS_SUB])):
+        deriv(pc, s, xm, w, ds)
         for j in range(S_NC):
             s[j] += h * ds[j]
 
 
 @njit(cache=True, forceinline=True)
-def step(p, pn, s, t, y, accel, xm, w, ds) -> float:
+def step(pc, pn, s, t, y, accel, xm, w, ds) -> float:
     """One sample of the controller as a discrete block (the deployed form): ``y(t_k) -> u_k``.
 
     Output, switching term and filter, then the observer update (:func:`advance`), so
@@ -339,30 +339,30 @@ def step(p, pn, s, t, y, accel, xm, w, ds) -> float:
     ``SIGN = exact`` (``sigma = accel + q``).  The engine with ``sim.observer =
     "discrete"`` runs the same three calls.  Returns ``u``.
     """
-    u = output(p, pn, s, t, y, xm, w)
-    switch(p, s, xm, w, accel + w[W_Q])
-    advance(p, s, xm, w, ds)
+    u = output(pc, pn, s, t, y, xm, w)
+    switch(pc, s, xm, w, accel + w[W_Q])
+    advance(pc, s, xm, w, ds)
     return u
 
 
 @njit(cache=True, forceinline=True)
-def init(p, pn, s, y0, xm) -> None:
+def init(pc, pn, s, y0, xm) -> None:
     """State at the first measurement ``y0``: observers from Remark 4 (or ``Z0``), filter at rest.
 
     Remark 4: ``z_1(t0) = x_i(t0)``, the other observer states 0 (the ESO likewise).
     """
-    for j in range(S_HBUF + int(p[P_LAG])):
+    for j in range(S_HBUF + int(pc[P_LAG])):
         s[j] = 0.0
     measured_state(pn, s, y0, xm)
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
-        if p[P_Z0_SET] == 1.0:
+        if pc[P_Z0_SET] == 1.0:
             for j in range(N_OBS):
-                s[b + j] = p[P_Z0 + ch * N_OBS + j]
-        elif p[P_MODE] != MODE_NONE:
+                s[b + j] = pc[P_Z0 + ch * N_OBS + j]
+        elif pc[P_MODE] != MODE_NONE:
             s[b] = xm[CHAN[ch]]
     s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
     if OUTPUT_FB:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
-    for j in range(int(p[P_LAG])):
+    for j in range(int(pc[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

@@ -3,7 +3,7 @@
 The parameter vector's slots are the rows of :mod:`dobtsmc.controllers.params`.
 
 The kernel (:mod:`dobtsmc.controllers.core`) reads every array through named
-offsets (``p[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
+offsets (``pc[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
 over files.  This module is the only place that knows where each quantity lives.
 From one :class:`Layout` it writes
 

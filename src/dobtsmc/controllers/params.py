@@ -17,7 +17,7 @@ loops over these rows:
   docs/scenarios.md (:func:`key_table`).
 
 A new controller parameter is one row here, and its use in
-:mod:`dobtsmc.controllers.core` (``p[P_NAME]``); a built-in TOML may set it to its
+:mod:`dobtsmc.controllers.core` (``pc[P_NAME]``); a built-in TOML may set it to its
 default to carry a comment (tests/test_schema.py checks such values against the row).
 """
 
@@ -65,7 +65,7 @@ class Param:
     """One configured value of a controller.
 
     ``check(key, value, n)`` returns the value as stored (or raises ``ConfigError`` naming
-    ``key``).  ``slot``: the kernel reads the value at ``p[P_<slot>]`` (``size(layout)``
+    ``key``).  ``slot``: the kernel reads the value at ``pc[P_<slot>]`` (``size(layout)``
     entries, ``kernel(spec)`` the value written there; default the field itself).
     ``scenario``: the scenario reads ``key`` itself (``False``: it passes a converted value,
     e.g. the 0-based channels of ``plant.mismatched_channels``).

@@ -49,14 +49,14 @@ def dob_coefficients(L, lam, mu) -> tuple:
 
 
 @njit(cache=True, forceinline=True)
-def dob_v1(z, base, N, xi, p, ok, om) -> float:
+def dob_v1(z, base, N, xi, pc, ok, om) -> float:
     """``v_1 = phi_1(z_1 - x_i) + z_2`` of eq. (34)-(35): the estimate of ``x_i' - x_{i+1}``."""
     s = z[base] - xi
-    return -p[ok] * spow(s, (N - 1) / N) - p[om] * s + z[base + 1]  # v_1, eq. (35)
+    return -pc[ok] * spow(s, (N - 1) / N) - pc[om] * s + z[base + 1]  # v_1, eq. (35)
 
 
 @njit(cache=True, forceinline=True)
-def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase) -> float:
+def chain_deriv(z, base, N, y, level, known, pc, ok, om, dz, dbase) -> float:
     """The observer of eqs. (34)-(35) with its known input entering at line ``level``, in place.
 
     ``z[base:base+N]`` are the observer states, ``y`` the measured signal and ``known`` the
@@ -68,38 +68,38 @@ def chain_deriv(z, base, N, y, level, known, p, ok, om, dz, dbase) -> float:
     output chain ``y = x_1`` of an nth-order plant, ``level = n - 1`` and ``known = f + g u``
     make ``z_1..z_n`` estimate ``y, y', .., y^{(n-1)}`` and ``z_{n+1}, ..`` the lumped
     disturbance and its derivatives (the disturbance-state observer of Sec. 5's future
-    work, same family).  ``p[ok + j]`` holds ``k_j = lambda_j L^(1/(N-j+1))`` and ``p[om + j]``
+    work, same family).  ``pc[ok + j]`` holds ``k_j = lambda_j L^(1/(N-j+1))`` and ``pc[om + j]``
     ``mu_j`` of :func:`dob_coefficients`; the exponents ``(N-j)/(N-j+1)`` of eq. (35)
     follow from ``N`` (a compile-time constant in a kernel, so 1/2 becomes a square root).
     The rates go to ``dz[dbase:dbase+N]``.  Returns ``v_1`` (the estimate of ``y' - known``
     for ``level = 0``).
     """
-    vprev = dob_v1(z, base, N, y, p, ok, om)
+    vprev = dob_v1(z, base, N, y, pc, ok, om)
     dz[dbase] = vprev
     if level == 0:
         dz[dbase] = vprev + known  # eq. (34), first line
     v1 = vprev
     for j in range(1, N - 1):
         s = z[base + j] - vprev
-        vj = -p[ok + j] * spow(s, (N - 1 - j) / (N - j)) - p[om + j] * s + z[base + j + 1]  # v_j, eq. (35)
+        vj = -pc[ok + j] * spow(s, (N - 1 - j) / (N - j)) - pc[om + j] * s + z[base + j + 1]  # v_j, eq. (35)
         dz[dbase + j] = vj
         if j == level:
             dz[dbase + j] = vj + known
         vprev = vj
     s = z[base + N - 1] - vprev
-    dz[dbase + N - 1] = -p[ok + N - 1] * sgn(s) - p[om + N - 1] * s  # phi_N: exponent 0
+    dz[dbase + N - 1] = -pc[ok + N - 1] * sgn(s) - pc[om + N - 1] * s  # phi_N: exponent 0
     return v1
 
 
 @njit(cache=True, forceinline=True)
-def dob_deriv(z, base, N, xi, xnext, p, ok, om, dz) -> float:
+def dob_deriv(z, base, N, xi, xnext, pc, ok, om, dz) -> float:
     """Right-hand side of one observer channel (eqs. 15 / 34-35), in place.
 
     ``z[base:base+N]`` are the observer states, ``xi`` the measured ``x_i``,
     ``xnext`` the measured ``x_{i+1}`` (0 for a plain differentiator); see
     :func:`chain_deriv` (``level = 0``).  Returns ``v_1`` (the estimate of ``x_i' - x_{i+1}``).
     """
-    return chain_deriv(z, base, N, xi, 0, xnext, p, ok, om, dz, base)
+    return chain_deriv(z, base, N, xi, 0, xnext, pc, ok, om, dz, base)
 
 
 @njit(cache=True)
