@@ -1,10 +1,17 @@
 """dobtsmc: disturbance-observer-based terminal sliding mode control."""
 
-__version__ = "0.1.0"
+from ._version import __version__
+from .errors import ConfigError, SimulationDiverged
 
-from .errors import ConfigError, SimulationDiverged  # noqa: E402
-
-__all__ = ["ConfigError", "SimulationDiverged", "Scenario", "load_scenario", "simulate", "SimulationResult"]
+__all__ = [
+    "__version__",
+    "ConfigError",
+    "SimulationDiverged",
+    "Scenario",
+    "load_scenario",
+    "simulate",
+    "SimulationResult",
+]
 
 # Imported on first use (PEP 562), so that `import dobtsmc.cli` loads no numpy: the CLI then
 # imports the library inside its handlers, where a Ctrl-C is one line and exit 130.

@@ -3,7 +3,9 @@
 * ``--out`` must name a folder: not ``""``, not a file, not under a file, not on a virtual
   file system (``/proc``, ``/sys``, ``/dev``), writable, and **not a symbolic link** (a link
   is refused, never followed or replaced: name its target instead; links higher up the
-  path are followed as usual).  All of this is checked before anything runs.
+  path are followed as usual), not inside another process's temporary folder (it would be
+  moved or removed with it), and for simulate, reproduce and export not a mount point (the
+  result, written beside it, could not be moved in).  All of this is checked before anything runs.
 * ``--out`` must be new or empty, or a folder the **same command** wrote before, known by
   the manifest ``.dobtsmc.json`` it keeps there (``{"written_by": "dobtsmc", "command": ...,
   "files": {path: {size, sha256}}, "dirs": [...]}``).  A non-empty folder without it (a
@@ -14,10 +16,18 @@
   changed file, a link, refuses with one line naming it.  It never replaces the current
   folder or one holding it.
 * ``--resume`` (sweep, tune: they are resume-only, their folders hold expensive runs, so
-  deleting one is left to the user) continues only a folder the same command started.
+  deleting one is left to the user) continues only a folder the same command started, and
+  none holding a link, FIFO or device anywhere: it writes in place, through it otherwise;
+  nor one where a result it rewrites (recorded by :func:`record_outputs`) was changed since.
+  Only such a folder itself must be writable; the others need the folder they are made in.
+  A run stopped before anything worth resuming removes only what it made
+  (:func:`abandon_store`).
 * simulate, reproduce and export write into a temporary folder beside ``--out`` and move it
-  into place on success (into an existing empty folder entry by entry, so the folder
-  itself, its mode and a shell inside it stay); on failure it is removed.  A temporary
+  into place on success (into an existing empty folder entry by entry, never replacing
+  an entry another run put there meanwhile, so the folder itself, its mode and a shell
+  inside it stay); on failure it is removed.  SIGINT and SIGTERM during the move take
+  effect once it is complete; a file saved into a folder while ``--overwrite`` swaps it
+  out makes it swap back and refuse.  A temporary
   folder is known by its own marker file inside it (:data:`TMP_MARKER`: its path, host,
   boot and owner process), never by its name or age, and removed by a later run only when
   that marker says it is ours and its owner process is gone.
@@ -34,6 +44,7 @@ import json
 import os
 import shutil
 import socket
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -66,11 +77,13 @@ def _anchor(path):
     return cur
 
 
-def check_path(out: "str | os.PathLike") -> str:
+def check_path(out: "str | os.PathLike", *, in_place: bool = False) -> str:
     """The checks every result folder passes; returns the absolute path.
 
     Refused: ``""``, a file, a symbolic link, a path under a file, a virtual file system,
-    an unwritable place.
+    an unwritable place: the folder itself if it exists and is written ``in_place`` (sweep,
+    tune), else the folder it is made in (simulate, reproduce and export write a temporary
+    folder beside it first).
     """
     if not isinstance(out, (str, os.PathLike)) or not os.fspath(out).strip():
         _fail(out, "must name a folder (an empty name would write into the current folder)")
@@ -84,25 +97,71 @@ def check_path(out: "str | os.PathLike") -> str:
             _fail(shown, f"is under {v}, a virtual file system; choose a folder on a disk")
     if os.path.lexists(path) and not os.path.isdir(path):
         _fail(shown, "is a file, not a folder; choose another --out")
+    held = _held_by_temporary(real)
+    if held:
+        _fail(shown, f"is inside {held}, the temporary folder of another dobtsmc run (moved or removed with it)")
     anchor = _anchor(os.path.dirname(path))
     if not os.path.isdir(anchor):
-        _fail(shown, f"is under {anchor}, which is a file, not a folder")
-    if not os.access(anchor, os.W_OK | os.X_OK):
-        _fail(shown, f"cannot be written ({anchor} is not writable)")
+        what = "a broken symbolic link" if os.path.islink(anchor) else "a file, not a folder"
+        _fail(shown, f"is under {anchor}, which is {what}")
+    exists = os.path.isdir(path)
+    if exists and not os.access(path, os.W_OK | os.X_OK):
+        _fail(shown, "cannot be written (it is not writable)")
+    if not (in_place and exists) and not os.access(anchor, os.W_OK | os.X_OK):
+        beside = ": the result is written beside it first" if exists else ""
+        _fail(shown, f"cannot be written ({anchor} is not writable{beside})")
+    if exists and not in_place and os.stat(path).st_dev != os.stat(anchor).st_dev:
+        _fail(
+            shown,
+            "is a mount point: the result is written beside it first and cannot be moved in; name a folder inside it",
+        )
     return path
+
+
+_MANIFEST_MAX = 64 << 20  # bytes: a manifest lists file names and hashes, never this much
+
+
+def _held_by_temporary(real):
+    """The temporary folder of another process (by its marker) that holds ``real``, or ``None``.
+    (This process's own may: reproduce runs its Fig. 6 sweep inside its temporary folder.)"""
+    cur = os.path.dirname(real)
+    while True:
+        marker = os.path.join(cur, TMP_MARKER)
+        if os.path.isfile(marker) and not os.path.islink(marker):
+            try:
+                with open(marker, encoding="utf-8") as fh:
+                    m = json.load(fh)
+            except (OSError, ValueError):
+                m = None
+            if isinstance(m, dict) and m.get("dobtsmc") == "temporary" and m.get("pid") != os.getpid():
+                return cur
+        if os.path.dirname(cur) == cur:
+            return None
+        cur = os.path.dirname(cur)
 
 
 def read_manifest(folder: str) -> "dict | None":
     """The manifest of ``folder`` (``None``: none, unreadable, or not dobtsmc's)."""
+    return _manifest(folder)[0]
+
+
+def _manifest(folder):
+    """``(manifest or None, why not)``: ``why`` is ``""`` when there is no manifest file at all."""
     full = os.path.join(folder, MANIFEST)
+    if not os.path.lexists(full):
+        return None, ""
     if os.path.islink(full) or not os.path.isfile(full):
-        return None
+        return None, "a link" if os.path.islink(full) else "not a file"
+    if os.path.getsize(full) > _MANIFEST_MAX:
+        return None, "too large"
     try:
         with open(full, encoding="utf-8") as fh:
             man = json.load(fh)
     except (OSError, ValueError):
-        return None
-    return man if isinstance(man, dict) and man.get("written_by") == "dobtsmc" else None
+        return None, "not valid JSON"
+    if not isinstance(man, dict) or man.get("written_by") != "dobtsmc":
+        return None, "not written by dobtsmc"
+    return man, ""
 
 
 def written_by(folder: str) -> "str | None":
@@ -114,34 +173,88 @@ def written_by(folder: str) -> "str | None":
 
 
 def _listing(entries):
+    """The first three names (bytes that are no UTF-8 shown as ``\\xff``), and how many more."""
     more = f" and {len(entries) - 3} more" if len(entries) > 3 else ""
-    return ", ".join(entries[:3]) + more
+    return ", ".join(os.fsencode(e).decode("utf-8", "backslashreplace") for e in entries[:3]) + more
 
 
 def check_target(out: "str | os.PathLike", command: str, *, overwrite: bool = False, resume: bool = False) -> str:
     """Check ``out`` for ``command`` before anything runs (the rule of this module); returns its
     absolute path.  Raises :class:`ConfigError` (one line) if the rule refuses it."""
-    path = check_path(out)
+    path = check_path(out, in_place=command in RESUMABLE)
     shown = os.fspath(out)
     entries = sorted(os.listdir(path)) if os.path.isdir(path) else []
     if not entries:
         return path
     who = written_by(path)
     if who is None:
+        why = _manifest(path)[1]
+        why = f"its {MANIFEST} is not a readable manifest of dobtsmc: {why}" if why else f"it has no {MANIFEST}"
         _fail(
             shown,
             f"is not empty (holds {_listing(entries)}) and is no earlier result of dobtsmc {command} "
-            f"(it has no {MANIFEST}), so neither --overwrite nor --resume may touch it; choose another --out",
+            f"({why}), so neither --overwrite nor --resume may touch it; choose another --out",
         )
     if who != command and not (who == _LEGACY and command in _LEGACY.split(" or ")):
         _fail(shown, f"holds a result of dobtsmc {who}, not of dobtsmc {command}; choose another --out")
     if resume and command in RESUMABLE:
+        _check_resumable(path, shown)
         return path
     if overwrite and command in REPLACEABLE:
         _check_replaceable(path, shown)
         return path
     how = "continue it with --resume" if command in RESUMABLE else "use --overwrite to replace it"
     _fail(shown, f"is not empty: it holds an earlier result of dobtsmc {command}; {how}, or choose another --out")
+
+
+def _check_resumable(path, shown):
+    """A resumed folder is written in place: a link (or a FIFO, a device) anywhere in it would
+    make a write land in, or truncate, something else (a user's file, a user's folder)."""
+    odd = []
+    for root, subdirs, names in os.walk(path):
+        for n in subdirs + names:
+            full = os.path.join(root, n)
+            if os.path.islink(full) or not (os.path.isdir(full) or os.path.isfile(full)):
+                odd.append(os.path.relpath(full, path))
+    if odd:
+        _fail(
+            shown,
+            f"holds {_listing(sorted(odd))}, a link or special file that dobtsmc never makes; --resume writes "
+            "in place and would write through it -- replace it by the file or folder itself",
+        )
+    outputs = (read_manifest(path) or {}).get("outputs")
+    changed = [
+        n
+        for n, want in (outputs.items() if isinstance(outputs, dict) else ())
+        if _plain_name(n) and isinstance(want, dict) and os.path.lexists(os.path.join(path, n))
+        if not _unchanged(os.path.join(path, n), want)
+    ]
+    if changed:
+        _fail(
+            shown,
+            f"holds {_listing(sorted(changed))}, changed since dobtsmc wrote it; --resume rewrites it: move "
+            "your version away (or restore it), then --resume",
+        )
+
+
+def _plain_name(n):
+    return isinstance(n, str) and n not in ("", ".", "..") and os.sep not in n and (os.altsep or os.sep) not in n
+
+
+def record_outputs(folder: str, names) -> None:
+    """Record in ``folder``'s manifest the size and SHA-256 of the top-level files ``names`` it
+    (re)writes at the end of each run (sweep, tune), so that a later ``--resume`` refuses to
+    rewrite one changed since (a user's edits to ``report.md``); the others are not listed."""
+    man = read_manifest(folder)
+    if man is None:
+        return
+    rec = {}
+    for n in map(os.path.basename, map(os.fspath, names)):
+        full = os.path.join(folder, n)
+        if _plain_name(n) and os.path.isfile(full) and not os.path.islink(full):
+            rec[n] = {"size": os.path.getsize(full), "sha256": _sha256(full)}
+    man["outputs"] = rec
+    atomic_write_text(os.path.join(folder, MANIFEST), json.dumps(man, indent=1, sort_keys=True) + "\n")
 
 
 def _check_replaceable(path, shown):
@@ -169,11 +282,7 @@ def _sha256(path):
 def foreign_entries(folder: str) -> list:
     """What in ``folder`` (at any depth) its manifest does not list as written by dobtsmc, or lists
     with other contents: a user's file or folder, a changed file, a link (``name/`` for a folder)."""
-    man = read_manifest(folder) or {}
-    if "files" not in man:  # an earlier version's manifest: top-level files only
-        old = man.get("entries", {}) if isinstance(man.get("entries"), dict) else {}
-        man = {"files": {n: None for n, kind in old.items() if kind == "file"}, "dirs": []}
-    files, dirs = man.get("files") or {}, set(man.get("dirs") or [])
+    files, dirs = _listed(folder, read_manifest(folder) or {})
     foreign = []
     for root, subdirs, names in os.walk(folder):
         rel = os.path.relpath(root, folder)
@@ -184,16 +293,34 @@ def foreign_entries(folder: str) -> list:
                 subdirs.remove(d)
         for n in names:
             r, full = os.path.normpath(os.path.join(rel, n)), os.path.join(root, n)
-            if r == MANIFEST:
-                continue
-            want = files.get(r, False) if isinstance(files, dict) else False
-            if want is False or os.path.islink(full) or not os.path.isfile(full):
-                foreign.append(r)
-            elif want is not None and (
-                os.path.getsize(full) != want.get("size") or _sha256(full) != want.get("sha256")
-            ):
+            if r != MANIFEST and not _unchanged(full, files.get(r, False)):
                 foreign.append(r)
     return sorted(foreign)
+
+
+def _listed(folder, man):
+    """``({path: record}, {dir})`` a manifest vouches for.  A record is ``{size, sha256}``, or, in a
+    manifest of dobtsmc <= 20a8ae1 (top-level file names, no hashes, written after them), a
+    float: the manifest's own modification time, which a file changed since is newer than.
+    Whatever is malformed vouches for nothing."""
+    if "files" not in man:
+        old = man.get("entries") if isinstance(man.get("entries"), dict) else {}
+        when = os.path.getmtime(os.path.join(folder, MANIFEST)) if old else 0.0
+        return {n: when for n, kind in old.items() if isinstance(n, str) and kind == "file"}, set()
+    files = man["files"] if isinstance(man["files"], dict) else {}
+    dirs = man.get("dirs") if isinstance(man.get("dirs"), list) else []
+    files = {n: w for n, w in files.items() if isinstance(w, dict)}
+    return files, {d for d in dirs if isinstance(d, str)}
+
+
+def _unchanged(full, want):
+    """``full`` is a plain file and of the size and SHA-256 that ``want`` records (or, from an
+    earlier version's manifest, not modified after it)."""
+    if want is False or os.path.islink(full) or not os.path.isfile(full):
+        return False
+    if isinstance(want, float):
+        return os.path.getmtime(full) <= want
+    return os.path.getsize(full) == want.get("size") and _sha256(full) == want.get("sha256")
 
 
 def write_manifest(folder: str, command: str, *, listed: bool = True) -> None:
@@ -256,6 +383,12 @@ def make_temporary(anchor: str, command: str) -> str:
     """A new temporary folder in ``anchor`` (the user's umask), with its marker inside."""
     tmp = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{command}-", dir=anchor)
     os.chmod(tmp, file_mode(0o777))  # mkdtemp makes it 0700
+    _mark(tmp, command)
+    return tmp
+
+
+def _mark(tmp, command):
+    """Write (or rewrite) the marker that makes ``tmp`` a temporary folder of this process."""
     marker = {
         "dobtsmc": "temporary",
         "command": command,
@@ -267,7 +400,27 @@ def make_temporary(anchor: str, command: str) -> str:
     }
     with open(os.path.join(tmp, TMP_MARKER), "w") as fh:
         json.dump(marker, fh)
-    return tmp
+
+
+def _remove_temporary(tmp: str, command: str = "dobtsmc") -> None:
+    """Remove the temporary folder ``tmp``, its marker last (written first if it has none): a run
+    killed midway leaves a marked folder, which a later run removes, never an unknown one."""
+    if not os.path.isdir(tmp) or os.path.islink(tmp):
+        return
+    with contextlib.suppress(OSError):
+        if not os.path.isfile(os.path.join(tmp, TMP_MARKER)):
+            _mark(tmp, command)
+    with contextlib.suppress(OSError):
+        for name in os.listdir(tmp):
+            full = os.path.join(tmp, name)
+            if name == TMP_MARKER:
+                continue
+            if os.path.isdir(full) and not os.path.islink(full):
+                shutil.rmtree(full, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(full)
+    shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _stale_marker(full):
@@ -296,7 +449,7 @@ def clean_stale(folder: str) -> list:
     for name in sorted(names):
         full = os.path.join(folder, name)
         if os.path.isdir(full) and _stale_marker(full):
-            shutil.rmtree(full, ignore_errors=True)
+            _remove_temporary(full)
             removed.append(full)
     return removed
 
@@ -349,27 +502,33 @@ class OutputFolder:
         return out
 
     def commit(self) -> None:
-        """Move the finished folder into place (replacing an allowed previous one)."""
+        """Move the finished folder into place (replacing an allowed previous one).
+
+        Ctrl-C (SIGINT) and SIGTERM arriving meanwhile take effect once the folder is complete."""
         try:
-            write_manifest(self.tmp, self.command)
-            check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
-            os.makedirs(os.path.dirname(self.out), exist_ok=True)
-            os.unlink(self.path(TMP_MARKER))  # from here on it is the result, no temporary
-            if not os.path.isdir(self.out):
-                _move(self.tmp, self.out)
-            elif not os.listdir(self.out):
-                _fill(self.tmp, self.out)
-            else:
-                _replace(self.tmp, self.out, self.command)
+            with _signals_deferred(f"interrupted after {self.shown} was written in full"):
+                write_manifest(self.tmp, self.command)
+                check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
+                os.makedirs(os.path.dirname(self.out), exist_ok=True)
+                os.unlink(self.path(TMP_MARKER))  # from here on it is the result, no temporary
+                if not os.path.isdir(self.out):
+                    _move(self.tmp, self.out)
+                elif self.overwrite and os.listdir(self.out):
+                    _replace(self.tmp, self.out, self.command)
+                else:  # empty when checked; filled by another run since: refused entry by entry
+                    _fill(self.tmp, self.out)
         except ConfigError:
             self.discard()
             raise
         except OSError as exc:
             self.discard()
             _fail(self.shown, f"could not be written ({exc.strerror or exc}); nothing was written")
+        except BaseException:
+            self.discard()
+            raise
 
     def discard(self) -> None:
-        shutil.rmtree(self.tmp, ignore_errors=True)
+        _remove_temporary(self.tmp, self.command)
 
     def __enter__(self):
         return self
@@ -382,6 +541,35 @@ class OutputFolder:
         if isinstance(ev, OSError):  # a full disk, a vanished folder: one line, nothing half-written
             _fail(self.shown, f"could not be written ({ev.strerror or ev}); nothing was written")
         return False
+
+
+@contextlib.contextmanager
+def _signals_deferred(done: str = "interrupted") -> Iterator[None]:
+    """SIGINT and SIGTERM held back while the block runs (in the main thread), delivered after it:
+    a folder being moved into place is never left half-moved by Ctrl-C.  A Ctrl-C held back
+    over a block that succeeded raises ``KeyboardInterrupt(done)`` (saying what was finished)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught, old = [], {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if handler is not None:  # None: set outside Python, left alone
+            old[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+    ok = False
+    try:
+        yield
+        ok = True
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if caught and ok and caught[0] == signal.SIGINT and old[caught[0]] is signal.default_int_handler:
+            raise KeyboardInterrupt(done)
+        if caught:
+            signal.raise_signal(caught[0])
 
 
 def _move(src, dst):
@@ -400,35 +588,61 @@ def _fill(tmp, out):
     moved = []
     try:
         for name in names:
-            os.rename(os.path.join(tmp, name), os.path.join(out, name))
             moved.append(name)
-    except OSError:
+            _rename_new(os.path.join(tmp, name), os.path.join(out, name))
+    except BaseException:
         for name in moved:
-            os.rename(os.path.join(out, name), os.path.join(tmp, name))
+            with contextlib.suppress(OSError):
+                if os.path.lexists(os.path.join(out, name)) and not os.path.lexists(os.path.join(tmp, name)):
+                    os.rename(os.path.join(out, name), os.path.join(tmp, name))
         raise
     os.rmdir(tmp)
 
 
-def _exchange(a, b):
-    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+def _rename_new(src, dst):
+    """Rename ``src`` to ``dst``, which must not exist (another run filling the same folder at once
+    never has its files replaced): ``renameat2(RENAME_NOREPLACE)`` on Linux."""
+    rc = _renameat2(src, dst, 1)
+    if rc is None:  # not Linux: checked, then renamed (a small window remains)
+        if os.path.lexists(dst):
+            raise FileExistsError(errno.EEXIST, os.strerror(errno.EEXIST), dst)
+        os.rename(src, dst)
+    elif rc != 0:
+        raise OSError(rc, os.strerror(rc), dst)
+
+
+def _renameat2(a, b, flags):
+    """Linux ``renameat2(a, b, flags)``: ``0``, an errno, or ``None`` where unsupported."""
     if not sys.platform.startswith("linux"):
-        return False
+        return None
     try:
         import ctypes
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        fn = libc.renameat2
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
-        return False
-    at_fdcwd, rename_exchange = -100, 2
-    rc = fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
-    return rc == 0
+        return None
+    at_fdcwd = -100
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), flags) == 0:
+        return 0
+    err = ctypes.get_errno()
+    return None if err in (errno.ENOSYS, errno.EINVAL) else err
+
+
+def _exchange(a, b):
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); ``False`` where unsupported."""
+    return _renameat2(a, b, 2) == 0
 
 
 def _replace(tmp, out, command):
     """Replace the (checked) previous result folder ``out`` by ``tmp`` as a whole."""
     if _exchange(tmp, out):  # one atomic swap: the new folder in, the old one out (now at ``tmp``)
-        shutil.rmtree(tmp, ignore_errors=True)
+        added = foreign_entries(tmp)  # a file saved into it since it was checked
+        if added:
+            if not _exchange(tmp, out):  # pragma: no cover - the same swap just worked
+                os.rename(tmp, tmp + "-previous")  # never discarded with the temporary
+                _fail(out, f"changed while it was being replaced ({_listing(added)}); it is kept as {tmp}-previous")
+            _fail(out, f"changed while it was being replaced ({_listing(added)}); nothing was replaced")
+        _remove_temporary(tmp, command)  # the previous folder, marked first
         return
     old = make_temporary(os.path.dirname(out), command)
     os.replace(out, os.path.join(old, "previous"))
@@ -437,7 +651,7 @@ def _replace(tmp, out, command):
     except OSError:
         os.replace(os.path.join(old, "previous"), out)  # put the previous folder back
         raise
-    shutil.rmtree(old, ignore_errors=True)
+    _remove_temporary(old, command)
 
 
 # ----------------------------------------------------------------------------- sweep, tune
@@ -459,6 +673,22 @@ def open_store(out: "str | os.PathLike", command: str, *, resume: bool = False) 
     return path, created
 
 
+def abandon_store(path: str, created: bool, made: "tuple[str, ...]" = ()) -> None:
+    """Undo :func:`open_store` for a run that left nothing to resume: remove the entries ``made``
+    (files; folders only if empty), then the manifest if nothing else is left, then ``path``
+    itself if this run created it.  Nothing else is removed: a file the user saved there
+    meanwhile stays (and the manifest with it, so the same command may ``--resume``)."""
+    for name in (*made, LOCK_NAME):
+        full = os.path.join(path, name)
+        with contextlib.suppress(OSError):
+            os.rmdir(full) if os.path.isdir(full) and not os.path.islink(full) else os.unlink(full)
+    with contextlib.suppress(OSError):
+        if os.listdir(path) == [MANIFEST]:
+            os.unlink(os.path.join(path, MANIFEST))
+            if created:
+                os.rmdir(path)
+
+
 @contextlib.contextmanager
 def store_lock(folder: str, what: str = "sweep") -> Iterator[None]:
     """An exclusive lock on ``folder/.lock`` while the block runs (released when the process ends,
@@ -471,7 +701,14 @@ def store_lock(folder: str, what: str = "sweep") -> Iterator[None]:
         return
     path = os.path.join(folder, LOCK_NAME)
     for _ in range(5):
-        fh = open(path, "a+")
+        try:  # never through a link (it would truncate what it points to), never a FIFO or device
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, file_mode())
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                raise OSError(errno.EINVAL, "not a plain file")
+        except OSError as exc:
+            _fail(folder, f"cannot take its lock {LOCK_NAME} ({exc.strerror or exc}); remove it if no {what} runs")
+        fh = os.fdopen(fd, "r+")
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
