@@ -98,7 +98,7 @@ def _merge(base, over, schema, prefix=""):
     for k, v in over.items():
         key = f"{prefix}{k}"
         if k not in schema:
-            allowed = ", ".join(sorted(schema)) if isinstance(schema, dict) else "none"
+            allowed = (", ".join(sorted(schema)) if isinstance(schema, dict) else "") or "none"
             hint = suggest(k, schema) if isinstance(schema, dict) else ""
             raise ConfigError(key, v, f"is not a known key here{hint} (allowed keys: {allowed})")
         if isinstance(schema[k], dict):
@@ -113,6 +113,9 @@ def _merge(base, over, schema, prefix=""):
 def _schema_for(base):
     """Allowed keys: those of the base, plus the free per-controller override tables."""
     schema = copy.deepcopy(base)
+    names = list(base["plant"].get("nominal", {}))  # the plant's declared parameters
+    for table in registry.param_tables():
+        schema["plant"][table] = {k: None for k in names}
     for name in CONTROLLERS:
         schema["controller"][name] = {k: None for k in OVERRIDE_KEYS}
     return schema
@@ -329,8 +332,8 @@ def _sim_section(sim: dict) -> tuple:
 def _plant_section(plant, plant_sec: dict) -> tuple:
     """``[plant]``: the initial state, the physical and nominal parameters, the observed channels (0-based)."""
     x0 = np.array(number_list("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
-    registry.check_user_plant(plant, x0)
     p, pn = registry.plant_params(plant, plant_sec)
+    registry.check_user_plant(plant, x0, p, pn)
     registry.check_x0(plant, x0, p)
     mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
     if not isinstance(mis, list):  # a file's value is a TOML array

@@ -56,7 +56,7 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
     spec = scenario.spec(controller)
     layout = spec.layout
     try:
-        prog = Program(layout, scenario.plant, prefix)
+        prog = Program(layout, scenario.plant, prefix, scenario.pn)
         tr = Translator(prefix, PRECISIONS[precision])
         functions = [tr.function(fn) for fn in prog.order]
     except TranslationError as exc:

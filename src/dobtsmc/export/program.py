@@ -16,6 +16,8 @@ from __future__ import annotations
 import ast
 from importlib import resources
 
+import numpy as np
+
 from .cgen import Function, TranslationError, fold_flags
 
 
@@ -77,10 +79,15 @@ class Program:
     plant : PlantModel
     prefix : str
         C prefix: function names become ``PREFIX_k_NAME``, constants ``PREFIX_NAME``.
+    pn : array, optional
+        The nominal parameters (``plant.params`` order) a canonical plant's ``f`` and ``g``
+        read: baked in as constants ``PREFIX_PLANT_<name>`` (:attr:`plant_constants`).
     """
 
-    def __init__(self, layout, plant, prefix: str):
+    def __init__(self, layout, plant, prefix: str, pn=None):
         self.layout, self.plant, self.prefix = layout, plant, prefix
+        self.plant_constants: dict = {}  # parameter name -> (C name, nominal value)
+        self._nodes: dict = {}  # (label, name) -> the user's function with its parameters as constants
         self.modules: dict = {}
         self.functions: dict = {}  # (label, name) -> Function
         self.order: list = []
@@ -105,12 +112,34 @@ class Program:
                 else {"xc": "carr", "t": "real", "pn": "carr"}
             )
         for lab, nm in self._user_calls().values():
-            args = [a.arg for a in self.module(lab).defs[nm].args.args] if nm in self.module(lab).defs else []
-            if len(args) != 2:
-                raise TranslationError(lab, 1, f"the function '{nm}' must take (x, t)")
-            self.forced[(lab, nm)] = {args[0]: "carr", args[1]: "real"}
+            self._bake_params(lab, nm, pn)
         for entry in ("init", "step"):
             self.function("dobtsmc/controllers/core.py", entry)
+
+    def _bake_params(self, lab, nm, pn) -> None:
+        """The user's ``nm(x, t, **params)`` as ``nm(x, t, pn)`` whose parameters are the nominal constants."""
+        import copy
+
+        node = self.module(lab).defs.get(nm)
+        args = [a.arg for a in node.args.args] if node is not None else []
+        own = args[2:]
+        if len(args) < 2 or any(q not in self.plant.param_names for q in own):
+            raise TranslationError(lab, 1, f"the function '{nm}' must take (x, t, **params)")
+        values = np.zeros(len(self.plant.params)) if pn is None else np.atleast_1d(np.asarray(pn, dtype=float))
+        for q in own:
+            c = f"{self.prefix}_PLANT_{q}"
+            self.plant_constants[q] = (c, float(values[self.plant.param_names.index(q)]))
+            self.defines[c] = self.plant_constants[q][1]
+        new = copy.deepcopy(node)
+        new.args = ast.arguments(
+            posonlyargs=[],
+            args=[ast.arg(a) for a in args[:2]] + [ast.arg("_pn")],
+            kwonlyargs=[],
+            kw_defaults=[],
+            defaults=[],
+        )
+        self._nodes[(lab, nm)] = new
+        self.forced[(lab, nm)] = {args[0]: "carr", args[1]: "real", "_pn": "carr"}
 
     def _plant_calls(self) -> dict:
         if self.plant.kind == "physical":
@@ -143,7 +172,7 @@ class Program:
         mod = self.module(label)
         if name not in mod.defs:
             raise TranslationError(label, 1, f"the function '{name}' (not defined in the file)")
-        source = mod.defs[name]
+        source = self._nodes.get(key, mod.defs[name])
         if key in self._active:
             raise TranslationError(label, source.lineno, f"the recursive call of '{name}'")
         self._active.add(key)
@@ -157,6 +186,9 @@ class Program:
             source=source,
         )
         fn.consts.update(over.get("consts", {}))
+        for q, (c, _) in self.plant_constants.items():
+            if key in self._nodes:
+                fn.consts[q] = (c, "real")
         for cname, value in mod.consts.items():
             if cname not in fn.consts:
                 c = f"{self.prefix}_{_tag(label).upper()}_{cname}"

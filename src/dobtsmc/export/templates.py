@@ -68,6 +68,15 @@ def _gains_comment(spec, scenario) -> str:
         lines += [f"observer.eso a1, a2, b = {spec.eso_a1!r}, {spec.eso_a2!r}, {spec.eso_b!r}"]
     if scenario.plant.kind == "physical":
         lines.append(f"plant nominal parameters = {np.asarray(scenario.pn).tolist()}")
+    elif scenario.plant.params:  # a canonical plant's f and g read them as the constants PREFIX_PLANT_<name>
+        pn = np.atleast_1d(np.asarray(scenario.pn, dtype=np.float64))
+        lines.append(
+            "plant nominal parameters (the model f and g use) = "
+            + ", ".join(
+                f"{q.name} = {float(v)!r}{'' if q.unit == '1' else ' ' + q.unit}"
+                for q, v in zip(scenario.plant.params, pn)
+            )
+        )
     lines.append(f"plant model = {scenario.plant.model_id}")
     return "\n".join(f" *   {ln}" for ln in lines)
 

@@ -13,9 +13,13 @@ A plant is a set of small pure numba functions over explicit arrays:
 ``project(xp, p)``
     In-place physical limits after each integration step (end stops, relief valve).
 
-A *canonical* plant (the numerical example, or a user plant) is just ``f(x, t)`` and
-``g(x, t)`` of eq. (33): the adapter of :mod:`dobtsmc.plants.canonical` is bound around
-them, ``w`` holds ``d_1..d_n``.  ``PlantModel`` names where the functions live so the engine can be
+A *canonical* plant (the numerical example, or a user plant) is just ``f(x, t, **params)``
+and ``g(x, t, **params)`` of eq. (33), the plant's parameters keyword arguments with their
+nominal values as defaults: the adapter of :mod:`dobtsmc.plants.canonical` is bound around
+them (the true plant calls them with ``p``, the controller's model with ``pn``, both passed
+at run time, so a changed value never compiles), ``w`` holds ``d_1..d_n``.  Every plant
+declares its parameters as :class:`Param` (name, nominal default, unit, default variance);
+``p`` and ``pn`` follow that order.  ``PlantModel`` names where the functions live so the engine can be
 compiled and cached for them.
 """
 
@@ -26,7 +30,44 @@ import os
 import re
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared plant parameter: its name, nominal (default) value, unit and default variance."""
+
+    name: str
+    value: float
+    unit: str = "1"
+    variance: float = 0.0
+    positive: bool = False  # a physical magnitude (mass, area): the true and nominal values must be > 0
+
+
+VARIATION_MODES = ("nominal", "listed", "signs", "random")
+
+
+def perturb(mode: str, base, variance, signs=None, rng=None) -> np.ndarray:
+    """The simulated plant's parameters: ``base`` (``plant.params``) moved by ``variance``.
+
+    ``"nominal"``: ``base``; ``"listed"``: ``base + variance`` (every variance "+", as Table 4
+    prints the EHA's); ``"signs"``: ``base + signs * variance``, ``signs`` in {-1, 0, 1} per
+    parameter; ``"random"``: ``base + variance * rng.uniform(-1, 1, n)``, one draw per
+    parameter in the declared order (``PlantModel.params``) from the numpy Generator ``rng``.
+    """
+    base = np.asarray(base, dtype=np.float64)
+    variance = np.asarray(variance, dtype=np.float64)
+    if mode == "nominal":
+        return np.array(base, dtype=np.float64)
+    if mode == "listed":
+        return np.array(base + variance, dtype=np.float64)
+    if mode == "signs":
+        return np.array(base + np.asarray(signs, dtype=np.float64) * variance, dtype=np.float64)
+    if mode == "random":
+        return np.array(base + variance * rng.uniform(-1.0, 1.0, size=base.size), dtype=np.float64)
+    raise ValueError(f"unknown variation mode {mode!r}; allowed: {', '.join(VARIATION_MODES)}")
 
 
 @dataclass(frozen=True)
@@ -62,6 +103,15 @@ class PlantModel:
         for a canonical plant, dimensionless otherwise.
     input_unit : str
         Unit of the control input ``u``.
+    state_labels : tuple of str
+        Display names of ``state_names`` (figures, metadata, report; ``plant.state_names``);
+        empty: the names themselves.  Record columns keep ``state_names``.
+    params : tuple of Param
+        The plant's parameters in their fixed order (the order of ``p``, ``pn`` and of the
+        random variation's draws): a canonical plant's keyword arguments of ``f``, then
+        those of ``g`` that ``f`` has not.
+    f_params, g_params : tuple of str
+        The parameter names ``f`` and ``g`` take (canonical plants), in their own order.
     """
 
     model_id: str
@@ -78,6 +128,14 @@ class PlantModel:
     state_units: tuple = ()
     canonical_units: tuple = ()
     input_unit: str = "1"
+    state_labels: tuple = ()
+    params: tuple = ()
+    f_params: tuple = ()
+    g_params: tuple = ()
+
+    @property
+    def param_names(self) -> tuple:
+        return tuple(q.name for q in self.params)
 
     def disturbance_labels(self) -> tuple:
         """Names of the lumped disturbances per canonical channel (the paper's names)."""
@@ -86,6 +144,10 @@ class PlantModel:
     @property
     def nphys(self) -> int:
         return len(self.state_names)
+
+    def state_label(self, i: int) -> str:
+        """Display name of state ``i`` (0-based) of ``state_names``."""
+        return self.state_labels[i] if self.state_labels else self.state_names[i]
 
     def state_unit(self, name: str) -> str:
         """Unit of the physical state ``name`` (one of ``state_names``)."""
@@ -99,12 +161,17 @@ class PlantModel:
         return per_second(units[i] if units else "1", per_s)
 
     def user_binding(self) -> str:
-        """Source binding ``_uf``, ``_ug`` (the canonical plant's f and g) and ``N_X``.
+        """Source binding ``_uf(x, t, p)``, ``_ug(x, t, p)`` (the canonical plant's f and g) and ``N_X``.
 
-        It replaces the ``# <plant>`` block of :mod:`dobtsmc.plants.canonical`.
+        It replaces the ``# <plant>`` block of :mod:`dobtsmc.plants.canonical`.  ``p`` is a
+        parameter array in :attr:`params` order; each function gets its own parameters by
+        position.  A user's functions are compiled with bounds-checked indexing and without
+        numba's on-disk cache (which keys on a file's size and time, not its content: the
+        generated module, named by the content's hash, is the cache).
         """
         if self.file is None:
             head = f"from {self.module} import {self.f} as _uf_py, {self.g} as _ug_py\n"
+            opts = "forceinline=True"
         else:
             head = (
                 "import importlib.util as _ilu\nimport sys as _sys\n"
@@ -114,11 +181,16 @@ class PlantModel:
                 "if _name not in _sys.modules:\n    _sys.modules[_name] = _um\n    _spec.loader.exec_module(_um)\n"
                 f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
-        return (
-            head + f"N_X = {self.n}\n"
-            "_uf = _uf_py if hasattr(_uf_py, 'py_func') else njit(cache=True, forceinline=True)(_uf_py)\n"
-            "_ug = _ug_py if hasattr(_ug_py, 'py_func') else njit(cache=True, forceinline=True)(_ug_py)\n"
-        )
+            opts = "forceinline=True, boundscheck=True"
+        names = self.param_names
+        out = head + f"N_X = {self.n}\n"
+        for fn, own in (("_uf", self.f_params), ("_ug", self.g_params)):
+            args = "".join(f", p[{names.index(q)}]" for q in own)
+            out += (
+                f"{fn}_j = njit({opts})(getattr({fn}_py, 'py_func', {fn}_py))\n\n\n"
+                f"@njit(cache=True, forceinline=True)\ndef {fn}(x, t, p):\n    return {fn}_j(x, t{args})\n\n\n"
+            )
+        return out
 
     def digest(self) -> str:
         """Content hash of a user file (so a changed file gets a fresh compile)."""
@@ -153,7 +225,7 @@ NUMERICAL = PlantModel(
 )
 
 
-def canonical_plant(n, file, f="f", g="g", mismatched=None) -> PlantModel:
+def canonical_plant(n, file, f="f", g="g", mismatched=None, **labels) -> PlantModel:
     """A user plant in the canonical form of eq. (33) from a Python file.
 
     Parameters
@@ -167,6 +239,9 @@ def canonical_plant(n, file, f="f", g="g", mismatched=None) -> PlantModel:
         Function names in that file.
     mismatched : sequence of int, optional
         0-based mismatched channels to observe (default: ``0 .. n-2``).
+    labels
+        Further :class:`PlantModel` fields: ``params``, ``f_params``, ``g_params``,
+        ``state_names``, ``state_units``, ``input_unit``.
     """
     if not isinstance(n, int) or n < 2:
         raise ConfigError("plant.n", n, "must be an integer >= 2")
@@ -186,4 +261,5 @@ def canonical_plant(n, file, f="f", g="g", mismatched=None) -> PlantModel:
         state_names=tuple(f"x{i}" for i in range(1, n + 1)),
         input_names=tuple(f"d{i}" for i in range(1, n + 1)),
         mismatched=tuple(mismatched),
+        **labels,
     )

@@ -313,9 +313,12 @@ def params_array(d: dict) -> np.ndarray:
 
 PERTURB_MODES = ("nominal", "listed", "signs", "random")
 
+# Units of PARAM_NAMES (Table 4), for the declared parameters of the EHA's PlantModel
+PARAM_UNITS = ("kg", "m^2", "m^2", "m^3", "m^3", "Pa", "rad/(s V)", "m^3/rad", "m^3/(s Pa)", "N s/m", "N", "1", "1")
+
 
 def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
-    """Plant parameters off nominal by Table 4's variance.
+    """Plant parameters off nominal by Table 4's variance (:func:`dobtsmc.plants.base.perturb`).
 
     ``nominal`` (default NOMINAL) is the parameter array the variance is added to.
     mode:
@@ -324,12 +327,10 @@ def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
       "signs"   -> NOMINAL + signs * VARIANCE, signs in {-1, 0, +1} per parameter
       "random"  -> NOMINAL + VARIANCE * rng.uniform(-1, 1, size) (numpy Generator)
     """
+    from .base import perturb
+
     n = len(PARAM_NAMES)
     base = NOMINAL if nominal is None else np.asarray(nominal, dtype=np.float64)
-    if mode == "nominal":
-        return np.array(base, dtype=np.float64)
-    if mode == "listed":
-        return np.array(base + VARIANCE, dtype=np.float64)
     if mode == "signs":
         if signs is None:
             raise ValueError('mode "signs" requires a signs array')
@@ -338,9 +339,8 @@ def perturbed(mode, signs=None, rng=None, nominal=None) -> np.ndarray:
             raise ValueError(f"signs must have length {n} (one per parameter {PARAM_NAMES}), got shape {s.shape}")
         if not np.all(np.isin(s, (-1.0, 0.0, 1.0))):
             raise ValueError(f"signs entries must be -1, 0 or +1, got {s.tolist()}")
-        return np.array(base + s * VARIANCE, dtype=np.float64)
-    if mode == "random":
-        if rng is None:
-            raise ValueError('mode "random" requires a numpy Generator rng')
-        return np.array(base + VARIANCE * rng.uniform(-1.0, 1.0, size=n), dtype=np.float64)
-    raise ValueError(f"unknown perturbation mode {mode!r}; allowed: {', '.join(PERTURB_MODES)}")
+    if mode == "random" and rng is None:
+        raise ValueError('mode "random" requires a numpy Generator rng')
+    if mode not in PERTURB_MODES:
+        raise ValueError(f"unknown perturbation mode {mode!r}; allowed: {', '.join(PERTURB_MODES)}")
+    return perturb(mode, base, VARIANCE, signs=signs, rng=rng)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from . import eha
-from .base import NUMERICAL, PlantModel, canonical_plant, per_second
+from .base import NUMERICAL, VARIATION_MODES, Param, PlantModel, canonical_plant, per_second, perturb
 
 EHA = PlantModel(
     model_id="eha-v1",
@@ -23,6 +24,10 @@ EHA = PlantModel(
     state_units=("m", "m/s", "Pa", "Pa"),
     canonical_units=("m", "m/s", "m/s^2"),  # eq. (46): x1 = x, x2 = xdot, x3 = acceleration
     input_unit="V",
+    params=tuple(
+        Param(name, float(eha.NOMINAL[i]), eha.PARAM_UNITS[i], float(eha.VARIANCE[i]), positive=True)
+        for i, name in enumerate(eha.PARAM_NAMES)
+    ),
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
@@ -36,9 +41,38 @@ def base_scenario_for(model) -> str:
 
 
 def adapt_defaults(data, model, user_plant) -> None:
-    """Adjust the base data for a user plant (extra keys, n-dependent defaults)."""
-    if model != USER:
-        return
+    """Adjust the base data for the plant (a user plant's extra keys and n-dependent defaults) and
+    fill its parameter tables: ``plant.nominal`` (the declared values), ``plant.variance``
+    (the declared variances), ``plant.param_units``; ``plant.params`` starts empty (each
+    value defaults to the nominal one)."""
+    pl = data["plant"]
+    if model == USER:
+        _user_defaults(data, user_plant)
+        params = declared_params(user_plant.get("file"), user_plant.get("f", "f"), user_plant.get("g", "g"))[0]
+    else:
+        params = MODELS[model].params if model in MODELS else ()
+    pl["nominal"] = {q.name: pl.get("nominal", {}).get(q.name, q.value) for q in params}
+    pl["params"] = {}
+    pl["variance"] = {q.name: pl.get("variance", {}).get(q.name, q.variance) for q in params}
+    pl["param_units"] = {q.name: q.unit for q in params}
+    pl.setdefault("variation", "nominal")
+    pl.setdefault("variation_signs", [])
+    pl.setdefault("variation_seed", 0)
+    pm = MODELS.get(model)
+    n = pl["n"] if model == USER else (pm.nphys if pm else 2)
+    names = pm.state_names if pm and pm.kind == "physical" else tuple(f"x{i}" for i in range(1, n + 1))
+    units = pm.state_units if pm and pm.state_units else ("1",) * len(names)
+    pl.setdefault("state_names", list(names))
+    pl.setdefault("state_units", list(units))
+    pl.setdefault("input_unit", pm.input_unit if pm else "1")
+
+
+def param_tables() -> tuple:
+    """The ``[plant]`` tables keyed by parameter name (their allowed keys: the plant's parameters)."""
+    return ("nominal", "params", "variance", "param_units")
+
+
+def _user_defaults(data, user_plant):
     n = user_plant.get("n", 2)
     if not isinstance(n, int) or isinstance(n, bool) or n < 2:
         raise ConfigError("plant.n", n, "must be an integer >= 2")
@@ -55,13 +89,77 @@ def adapt_defaults(data, model, user_plant) -> None:
         data["noise"]["quantum"] = [0.0] * n
 
 
+def declared_params(file, f="f", g="g") -> tuple:
+    """``(params, f_params, g_params)`` a user plant file declares: the keyword arguments of ``f`` and
+    ``g`` after ``(x, t)``, each with its nominal value as the default (one default per name).
+
+    ``params`` is in the fixed order of the plant (``f``'s, then ``g``'s that ``f`` has not).
+    A file that is not there yet declares none (:func:`plant_model` reports it).
+    """
+    if not isinstance(file, str) or not file or not os.path.isfile(file):
+        return (), (), ()
+    file = os.path.abspath(file)
+    if not all(isinstance(k, str) and k.isidentifier() for k in (f, g)):
+        return (), (), ()
+    mod = _import_user(file)
+    values, own = {}, {}
+    for k, name in (("f", f), ("g", g)):
+        fn = getattr(mod, name, None)
+        if not callable(fn):
+            raise ConfigError(f"plant.{k}", name, f"must be a function defined in {file}")
+        own[k] = _own_params(file, k, name, getattr(fn, "py_func", fn), values)
+    params = tuple(Param(q, values[q]) for q in dict.fromkeys(own["f"] + own["g"]))
+    return params, own["f"], own["g"]
+
+
+def _own_params(file, k, name, fn, values):
+    """The parameter names of ``fn(x, t, name=default, ...)``, their defaults checked into ``values``."""
+    import inspect
+
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return ()
+    code = getattr(fn, "__code__", None)
+    where = f"{file}:{code.co_firstlineno}" if code else file
+    args = list(sig.parameters.values())
+    shape = f"{name}{sig}"
+    if len(args) < 2 or any(a.kind not in (a.POSITIONAL_ONLY, a.POSITIONAL_OR_KEYWORD) for a in args[:2]):
+        raise ConfigError(f"plant.{k}", where, f"{shape} must take (x, t) and then the plant's parameters")
+    if any(a.default is not a.empty for a in args[:2]):
+        raise ConfigError(f"plant.{k}", where, f"{shape}: x and t take no default")
+    own = []
+    for a in args[2:]:
+        if a.kind != a.POSITIONAL_OR_KEYWORD:
+            raise ConfigError(f"plant.{k}", where, f"{shape}: parameter '{a.name}' must be a plain keyword argument")
+        d = a.default
+        if d is a.empty:
+            raise ConfigError(
+                f"plant.{k}",
+                where,
+                f"{shape}: parameter '{a.name}' has no default (its nominal value, e.g. {a.name}=0.5)",
+            )
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d):
+            raise ConfigError(f"plant.{k}", where, f"{shape}: the default of '{a.name}' must be a finite number")
+        if a.name in values and float(values[a.name]) != float(d):
+            raise ConfigError(
+                f"plant.{k}",
+                where,
+                f"{shape}: '{a.name}' = {d!r} conflicts with its default {values[a.name]!r} in the other function "
+                "(a parameter has one nominal value)",
+            )
+        values[a.name] = float(d)
+        own.append(a.name)
+    return tuple(own)
+
+
 def plant_model(section) -> PlantModel:
     """The :class:`PlantModel` for a resolved ``[plant]`` section."""
     model = section.get("model")
     if not isinstance(model, str):
         raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
     if model in MODELS:
-        return MODELS[model]
+        return _labelled(MODELS[model], section)
     if model == USER:
         if not section.get("file"):
             raise ConfigError("plant.file", section.get("file"), "must name a Python file defining f(x, t) and g(x, t)")
@@ -70,25 +168,55 @@ def plant_model(section) -> PlantModel:
                 raise ConfigError(f"plant.{k}", section[k], "must be a Python function name")
         pm = canonical_plant(section["n"], section["file"], section["f"], section["g"])
         _check_user_functions(pm)
-        return pm
+        params, fp, gp = declared_params(pm.file, pm.f, pm.g)
+        pm = dataclasses.replace(pm, params=params, f_params=fp, g_params=gp)
+        return _labelled(pm, section)
     raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
+
+
+def _labelled(pm, section):
+    """``pm`` with the scenario's names and units: ``plant.state_names``, ``.state_units``, ``.input_unit``,
+    ``.param_units`` (record columns keep ``pm.state_names``)."""
+    n = len(pm.state_names)
+    names = section.get("state_names", list(pm.state_names))
+    units = section.get("state_units", list(pm.state_units) or ["1"] * n)
+    for key, v in (("plant.state_names", names), ("plant.state_units", units)):
+        if not isinstance(v, list) or len(v) != n or any(not isinstance(x, str) or not x.strip() for x in v):
+            raise ConfigError(
+                key, v, f"must be a list of {n} non-empty strings (one per state: {', '.join(pm.state_names)})"
+            )
+    iu = section.get("input_unit", pm.input_unit)
+    if not isinstance(iu, str) or not iu.strip():
+        raise ConfigError("plant.input_unit", iu, "must be a non-empty string (CF/UDUNITS text, e.g. 'V', 'N m')")
+    pu = section.get("param_units", {})
+    for k, v in pu.items():
+        if not isinstance(v, str) or not v.strip():
+            raise ConfigError(f"plant.param_units.{k}", v, "must be a non-empty unit string")
+    params = tuple(dataclasses.replace(q, unit=pu.get(q.name, q.unit)) for q in pm.params)
+    return dataclasses.replace(pm, state_labels=tuple(names), state_units=tuple(units), input_unit=iu, params=params)
 
 
 def _user_module(pm):
     """The user's plant file imported in plain Python (cached per file content)."""
+    return _import_user(pm.file)
+
+
+def _import_user(file):
+    import hashlib
     import importlib.util
 
-    key = (pm.file, pm.digest())
+    with open(file, "rb") as fh:
+        key = (file, hashlib.sha256(fh.read()).hexdigest())
     if key in _USER_MODULES:
         return _USER_MODULES[key]
-    spec = importlib.util.spec_from_file_location("dobtsmc_user_check", pm.file)
+    spec = importlib.util.spec_from_file_location("dobtsmc_user_check", file)
     mod = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(mod)
     except BaseException as exc:  # the user's own code: report, do not crash
         if isinstance(exc, KeyboardInterrupt):
             raise
-        raise ConfigError("plant.file", _where(pm.file, exc), f"could not be imported ({_exc_text(exc)})") from None
+        raise ConfigError("plant.file", _where(file, exc), f"could not be imported ({_exc_text(exc)})") from None
     _USER_MODULES.clear()
     _USER_MODULES[key] = mod
     return mod
@@ -122,50 +250,56 @@ def _check_user_functions(pm):
             raise ConfigError(f"plant.{k}", name, f"must be a function defined in {pm.file}")
 
 
-def check_user_plant(pm: PlantModel, x0) -> None:
-    """Call the user's ``f`` and ``g`` once in plain Python at ``(x0, t = 0)``, before compiling.
+def check_user_plant(pm: PlantModel, x0, p=None, pn=None) -> None:
+    """Call the user's ``f`` and ``g`` in plain Python at ``(x0, t = 0)``, before compiling: once with
+    the nominal parameters ``pn`` (the controller's model) and once with the true ones ``p``.
 
     Catches what numba would silently get wrong or report in a long traceback: a read
     past the state (``x[2]`` with n = 2), a NameError, a wrong signature, a result that
     is not a finite number, and ``g = 0`` (no control authority).
     """
-    import inspect
-
-    import numpy as np
-
     if pm.file is None:
         return
     mod = _user_module(pm)
-    for k, name in (("f", pm.f), ("g", pm.g)):
-        fn = getattr(mod, name)
-        fn = getattr(fn, "py_func", fn)  # a function the user decorated with numba's njit: its Python code
-        first = getattr(getattr(fn, "__code__", None), "co_firstlineno", None)
-        try:
-            inspect.signature(fn).bind(0, 0)
-        except TypeError:
-            raise ConfigError(
-                f"plant.{k}",
-                f"{pm.file}:{first}" if first else pm.file,
-                f"{name}{inspect.signature(fn)} must take exactly two arguments (x, t)",
-            ) from None
-        except ValueError:
-            pass
-        x = np.array(x0, dtype=np.float64)  # a fresh array: a plant must not rely on writing into x
-        try:
-            value = fn(x, 0.0)
-        except Exception as exc:
-            raise ConfigError(
-                f"plant.{k}",
-                _where(pm.file, exc),
-                f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
-                f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0",
-            ) from None
-        _check_value(pm, k, name, fn, value)
+    sets = [("nominal", pn)] + ([("true", p)] if p is not None and pn is not None and not np.array_equal(p, pn) else [])
+    for which, arr in sets:
+        for k, name, own in (("f", pm.f, pm.f_params), ("g", pm.g, pm.g_params)):
+            fn = getattr(mod, name)
+            fn = getattr(fn, "py_func", fn)  # a function the user decorated with numba's njit: its Python code
+            kw = {q: float(arr[pm.param_names.index(q)]) for q in own} if arr is not None else {}
+            _call_once(pm, k, name, fn, x0, kw, which)
 
 
-def _check_value(pm, k, name, fn, value):
-    import numpy as np
+def _call_once(pm, k, name, fn, x0, kw, which):
+    import inspect
 
+    first = getattr(getattr(fn, "__code__", None), "co_firstlineno", None)
+    try:
+        inspect.signature(fn).bind(0, 0, **kw)
+    except TypeError:
+        raise ConfigError(
+            f"plant.{k}",
+            f"{pm.file}:{first}" if first else pm.file,
+            f"{name}{inspect.signature(fn)} must take (x, t) and then the plant's parameters with defaults",
+        ) from None
+    except ValueError:
+        pass
+    x = np.array(x0, dtype=np.float64)  # a fresh array: a plant must not rely on writing into x
+    shown = ", ".join(f"{q} = {v:g}" for q, v in kw.items())
+    params = f" and the {which} parameters ({shown})" if kw else ""
+    try:
+        value = fn(x, 0.0, **kw)
+    except Exception as exc:
+        raise ConfigError(
+            f"plant.{k}",
+            _where(pm.file, exc),
+            f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
+            f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0{params}",
+        ) from None
+    _check_value(pm, k, name, fn, value, params)
+
+
+def _check_value(pm, k, name, fn, value, params=""):
     code = getattr(fn, "__code__", None)
     where = f"{pm.file}:{code.co_firstlineno}" if code else pm.file
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -175,10 +309,12 @@ def _check_value(pm, k, name, fn, value):
             f"{name}(x, t) returned {type(value).__name__} {str(value)[:60]!r}; it must return one number",
         )
     if not math.isfinite(float(value)):
-        raise ConfigError(f"plant.{k}", where, f"{name}(x0, 0) = {float(value)}; it must be a finite number")
+        raise ConfigError(f"plant.{k}", where, f"{name}(x0, 0) = {float(value)}{params}; it must be a finite number")
     if k == "g" and float(value) == 0.0:
         raise ConfigError(
-            "plant.g", where, f"{name}(x0, 0) = 0: the control input has no effect (x_n' = f + g u needs g != 0)"
+            "plant.g",
+            where,
+            f"{name}(x0, 0) = 0{params}: the control input has no effect (x_n' = f + g u needs g != 0)",
         )
 
 
@@ -220,44 +356,139 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
     )
 
 
+def explain_runtime_error(exc: BaseException, pm: PlantModel, k, xp, scenario, nsub: int) -> ConfigError:
+    """One line for a user plant that raised inside the compiled loop (a read past the state under
+    bounds checks, a division by zero, its own ``raise``): the file, the line and ``t``.
+
+    The compiled code does not know the line: ``f`` and ``g`` are called in plain Python at the
+    failing sample's state ``xp`` and its RK4 stage times, with the true and the nominal
+    parameters, to find it.
+    """
+    what = _exc_text(exc)
+    if k is None:
+        return ConfigError("plant.file", pm.file, f"the plant raised {what} during the run")
+    dt = scenario.dt
+    h = dt / nsub
+    times = [k * dt + (j + a) * h for j in range(nsub) for a in (0.0, 0.5, 1.0)]
+    mod = _user_module(pm)
+    for t in times:
+        for arr in (scenario.p, scenario.pn):
+            for name, own in ((pm.f, pm.f_params), (pm.g, pm.g_params)):
+                fn = getattr(mod, name)
+                fn = getattr(fn, "py_func", fn)
+                kw = {q: float(arr[pm.param_names.index(q)]) for q in own}
+                try:
+                    fn(np.array(xp, dtype=np.float64), t, **kw)
+                except Exception as err:
+                    return ConfigError(
+                        "plant.file",
+                        _where(pm.file, err),
+                        f"{name}(x, t) raised {_exc_text(err)} at t = {t:.6g} s during the run "
+                        f"(x = {[float(v) for v in xp]})",
+                    )
+    return ConfigError(
+        "plant.file", pm.file, f"the plant raised {what} in the sample at t = {k * dt:.6g} s during the run"
+    )
+
+
 def plant_params(plant, section) -> tuple:
-    """``(p, pn)``: true and nominal parameter arrays for the plant."""
-    if plant.model_id != EHA.model_id:
+    """``(p, pn)``: the simulated plant's and the nominal model's parameter arrays (``plant.params`` order).
+
+    ``pn``: ``plant.nominal.NAME`` (default: the declared value).  The simulated plant:
+    ``plant.params.NAME`` (default: the nominal value), moved by ``plant.variation``
+    (:func:`dobtsmc.plants.base.perturb`) with ``plant.variance.NAME`` (an amount in the
+    parameter's unit, or ``"10%"``: a fraction of the ``plant.params`` value).  A plant
+    without parameters gets one unused zero each.
+    """
+    names = plant.param_names
+    mode = section.get("variation", "nominal")
+    if not isinstance(mode, str) or mode not in VARIATION_MODES:
+        raise ConfigError("plant.variation", mode, f"must be one of {', '.join(VARIATION_MODES)}")
+    signs = _signs(section, names, mode)
+    seed = section.get("variation_seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("plant.variation_seed", seed, "must be a non-negative integer")
+    if not names:
+        for t in ("nominal", "params", "variance"):
+            for k, v in (section.get(t) or {}).items():
+                raise ConfigError(f"plant.{t}.{k}", v, "is not a parameter: this plant declares none")
         return np.zeros(1), np.zeros(1)
-    nom = section.get("nominal", {})
-    for k, v in nom.items():  # checked here so the message names the scenario key
-        if k not in eha.PARAM_NAMES:
+    pn = _table(plant, section, "nominal", {q.name: q.value for q in plant.params})
+    base = _table(plant, section, "params", dict(zip(names, pn)))
+    var = np.array(
+        [
+            _variance(q, (section.get("variance") or {}).get(q.name, q.variance), base[i])
+            for i, q in enumerate(plant.params)
+        ]
+    )
+    rng = np.random.default_rng(seed) if mode == "random" else None
+    p = perturb(mode, base, var, signs=signs, rng=rng)
+    for i, q in enumerate(plant.params):
+        if not math.isfinite(p[i]) or (q.positive and not p[i] > 0):
+            key = f"plant.params.{q.name}" if q.name in (section.get("params") or {}) else f"plant.nominal.{q.name}"
             raise ConfigError(
-                f"plant.nominal.{k}", v, f"is not an EHA parameter; allowed: {', '.join(eha.PARAM_NAMES)}"
+                key, float(base[i]), f"with the variance {var[i]:g} gives a non-positive plant value {p[i]:g}"
             )
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
-            raise ConfigError(f"plant.nominal.{k}", v, "must be a positive number (physical parameter)")
-    pn = eha.params_array(nom)  # the values were checked just above
-    mode = section.get("variation", "listed")
-    if mode not in eha.PERTURB_MODES:
-        raise ConfigError("plant.variation", mode, f"must be one of {', '.join(eha.PERTURB_MODES)}")
-    signs = rng = None
-    if mode == "signs":
-        signs = section.get("variation_signs", [])
-        n = len(eha.PARAM_NAMES)
-        if not isinstance(signs, list) or len(signs) != n or any(x not in (-1, 0, 1) for x in signs):
+    return p, pn
+
+
+def _signs(section, names, mode):
+    """``plant.variation_signs``: checked whenever given (a list that is not used is still refused if wrong)."""
+    signs = section.get("variation_signs", [])
+    n = len(names)
+    if mode == "signs" or signs != []:
+        if (
+            not isinstance(signs, list)
+            or len(signs) != n
+            or any(isinstance(x, bool) or x not in (-1, 0, 1) for x in signs)
+        ):
             raise ConfigError(
                 "plant.variation_signs",
                 signs,
-                f"must be a list of {n} values from -1, 0, 1 (order: {', '.join(eha.PARAM_NAMES)})",
+                f"must be a list of {n} values from -1, 0, 1 (order: {', '.join(names) or 'no parameters'})",
             )
-    elif mode == "random":
-        seed = section.get("variation_seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError("plant.variation_seed", seed, "must be a non-negative integer")
-        rng = np.random.default_rng(seed)
-    p = eha.perturbed(mode, signs=signs, rng=rng, nominal=pn)  # Table 4 variance ("listed": every "+")
-    for i, name in enumerate(eha.PARAM_NAMES):
-        if not p[i] > 0:
+    return signs if mode == "signs" else None
+
+
+def _table(plant, section, table, default):
+    """The values of ``plant.<table>.NAME`` over the plant's parameters (``default`` for those not set)."""
+    given = section.get(table) or {}
+    if not isinstance(given, dict):
+        raise ConfigError(f"plant.{table}", given, "must be a table of parameter values")
+    names = plant.param_names
+    for k, v in given.items():  # checked here so the message names the scenario key
+        if k not in names:
+            raise ConfigError(f"plant.{table}.{k}", v, f"is not a parameter of this plant; allowed: {', '.join(names)}")
+    out = np.empty(len(names))
+    for i, q in enumerate(plant.params):
+        v = given.get(q.name, default[q.name])
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v):
+            raise ConfigError(f"plant.{table}.{q.name}", v, "must be a finite number")
+        if q.positive and not v > 0:
+            raise ConfigError(f"plant.{table}.{q.name}", v, "must be a positive number (physical parameter)")
+        out[i] = float(v)
+    return out
+
+
+def _variance(q, v, base) -> float:
+    """``plant.variance.NAME``: an amount >= 0 in the parameter's unit, or ``"X%"`` with 0 <= X < 100 of ``base``."""
+    key = f"plant.variance.{q.name}"
+    if isinstance(v, str):
+        text = v.strip()
+        try:
+            pct = float(text[:-1]) if text.endswith("%") else math.nan
+        except ValueError:
+            pct = math.nan
+        if not (0.0 <= pct < 100.0):
             raise ConfigError(
-                f"plant.nominal.{name}", float(pn[i]), "with the variance gives a non-positive plant value"
+                key, v, "must be an amount >= 0 in the parameter's unit or a percentage in [0%, 100%), e.g. '10%'"
             )
-    return p, pn
+        return pct / 100.0 * abs(float(base))
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+        raise ConfigError(
+            key, v, "must be an amount >= 0 in the parameter's unit or a percentage in [0%, 100%), e.g. '10%'"
+        )
+    return float(v)
 
 
 def check_x0(plant, x0, p) -> None:

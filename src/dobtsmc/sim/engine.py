@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
-from ..plants.registry import explain_compile_error
+from ..plants.registry import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
 from .result import SimulationResult
 
@@ -127,18 +127,22 @@ def _simulate(scenario, controller, observer, noise, cancel):
     slots = layout.state_slots(spec.mode, spec.uses_matched_observer)
     nhat = layout.nch if spec.has_channel_estimates else 0
     state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
-    status, k, which = run_in_chunks(
-        eng,
-        state,
+    args = (
         (scenario.p, pn, scenario.switch_on, dc),
         (noise, quant),
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
         (mode == "discrete", integral == "rk4"),
         (rec, every, slots, nhat),
-        chunk=max(1, CHUNK_SUBSTEPS // nsub),
-        cancel=cancel,
     )
+    try:
+        status, k, which = run_in_chunks(eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
+    except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
+        if scenario.plant.file is None:
+            raise
+        fresh = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
+        kf, xp = locate_failure(eng, fresh, args)
+        raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, nsub) from None
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -173,6 +177,23 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
             return status, k, which
         if cancel is not None and cancel.is_set():
             raise KeyboardInterrupt("interrupted")
+
+
+def locate_failure(eng, state, args) -> tuple:
+    """``(k, xp)``: the sample at which the loop raises, replayed one sample per call from ``state``
+    (the start of the run), and the plant state at its start; ``(None, None)`` if it does not."""
+    nsteps = args[3][1]
+    k = row = 0
+    while k <= nsteps:
+        xp = state[0].copy()
+        try:
+            status, k2, _, row = eng.run(state, *args, k, k + 1, row)
+        except Exception:
+            return k, xp
+        if status != 0:
+            break
+        k = k2
+    return None, None
 
 
 def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray) -> np.ndarray:
