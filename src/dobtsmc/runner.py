@@ -199,6 +199,9 @@ def write_results(
     for name, res in results.items():
         m = compute_metrics(res)
         m["notes"] = explain_metrics(res, m)
+        units, labels = res.units, res.labels
+        m["units"] = metric_units(m, units)
+        m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
         metrics[name] = m
 
     def write_series(item):
@@ -226,6 +229,26 @@ def write_results(
     if wait_plot is not None:
         wait_plot()
     return metrics
+
+
+def metric_units(metrics: dict, units: dict) -> dict:
+    """The unit of each metric of ``metrics`` (``x1_band``: the unit of ``x1``; ``u_tv_per_s``: u per
+    second; times in s), from the signals' ``units``; metric keys keep their names."""
+    from .plants.base import per_second
+
+    out = {}
+    for key, value in metrics.items():
+        if key in ("notes", "units", "signals") or isinstance(value, str):
+            continue
+        if key.endswith("_s") and not key.endswith("_per_s"):
+            out[key] = "s"
+            continue
+        sig = key.removesuffix("_per_s")
+        for suffix in ("_error_band", "_band", "_peak", "_tv", "_rms"):
+            sig = sig.removesuffix(suffix)
+        unit = units.get(sig, "1")
+        out[key] = per_second(unit, 1) if key.endswith("_per_s") else unit
+    return out
 
 
 def _preload_parquet():
@@ -299,12 +322,19 @@ def simulate_to_folder(
     return metrics
 
 
+def _unit_text(unit, dimensionless=""):
+    return dimensionless if unit in ("1", "s-1") else f" {unit}"
+
+
 def _log_summary(log, metrics: dict, out: str, files: list) -> None:
     """One line per controller (and its notes), then what was written."""
     for name, m in metrics.items():
+        u = m.get("units", {})
+        x1 = m.get("signals", {}).get("x1", {}).get("name", "x1")
+        x1 = "x1" if x1 == "x1" else f"x1 ({x1})"
         log(
-            f"{name:8s} settle {m['settle_time_s']:.4g} s  x1 in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
-            f"  u_tv {m['u_tv_per_s']:.3g}/s"
+            f"{name:8s} settle {m['settle_time_s']:.4g} s  {x1} in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
+            f"{_unit_text(u.get('x1_band', '1'))}  u_tv {m['u_tv_per_s']:.3g}{_unit_text(u.get('u_tv_per_s', 's-1'), '/s')}"
         )
         for note in m["notes"]:
             log(f"  note ({name}): {note}")

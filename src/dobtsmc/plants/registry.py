@@ -508,21 +508,59 @@ def signal_units(scenario_data: dict, names) -> dict:
     """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
 
     The units come from the plant model (``PlantModel.state_units``, ``canonical_units``,
-    ``input_unit``).  A plant that declares none (the numerical example, user plants) is
+    ``input_unit``) as the scenario gives them (``plant.state_units``, ``plant.input_unit``).
+    A plant that declares none (the numerical example, a user plant without those keys) is
     dimensionless: every signal ``"1"``.  Otherwise, e.g. the EHA: x in m, xdot in m/s,
     P1/P2 in Pa, u in V, canonical x3 in m/s^2 and every derived signal accordingly (a
     disturbance of channel i in the units of x_i per second, DOB state z_j of channel i in
     x_i per s^(j-1)).
     """
-    model = (scenario_data.get("plant") or {}).get("model", "")
-    pm = MODELS.get(model)
+    pm = _units_model(scenario_data)
     units = {"t": "s"}
-    if pm is None or not (pm.canonical_units or pm.state_units):  # dimensionless plant: every signal "1"
-        units.update({name: "1" for name in names})
+    if pm is None or (set(pm.state_units) <= {"1"} and set(pm.canonical_units) <= {"1"} and pm.input_unit == "1"):
+        units.update({name: "1" for name in names})  # dimensionless plant: every signal "1"
         return units
     for name in names:
         units[name] = _unit_of(name, pm)
     return units
+
+
+def signal_labels(scenario_data: dict, names) -> dict:
+    """Display name of every recorded signal: a canonical plant's ``x_i`` is its ``plant.state_names``
+    entry, ``plant_<s>`` the name of physical state ``s``; any other signal its column name."""
+    pm = _units_model(scenario_data)
+    out = {"t": "t"}
+    for name in names:
+        out[name] = name
+        if pm is None:
+            continue
+        if name.startswith("plant_") and name[6:] in pm.state_names:
+            out[name] = pm.state_label(pm.state_names.index(name[6:]))
+        elif pm.kind == "canonical" and name[:1] == "x" and name[1:].isdigit() and 1 <= int(name[1:]) <= pm.n:
+            out[name] = pm.state_label(int(name[1:]) - 1)
+    return out
+
+
+def _units_model(scenario_data):
+    """The plant model with the scenario's names and units (``None`` for a section that is not one)."""
+    section = scenario_data.get("plant") or {}
+    model = section.get("model", "")
+    if model in MODELS:
+        pm = MODELS[model]
+    elif model == USER and isinstance(section.get("n"), int):
+        pm = PlantModel(
+            model_id="user",
+            n=section["n"],
+            kind="canonical",
+            module="",
+            state_names=tuple(f"x{i}" for i in range(1, section["n"] + 1)),
+        )
+    else:
+        return None
+    try:
+        return _labelled(pm, section)
+    except ConfigError:
+        return pm
 
 
 def _unit_of(name, pm):

@@ -61,12 +61,19 @@ def comparison_panels(results: dict) -> list:
     Cheap (numpy only); :func:`draw_comparison` draws it (here or in a helper process).
     """
     first = next(iter(results.values()))
-    units = first.units
+    units, lab = first.units, first.labels
+    named = {k: f"{k}, {v}" if v != k else k for k, v in lab.items()}  # "x1, angle": the state's own name too
     with_hat = {k: r for k, r in results.items() if any(n.endswith("_hat") for n in r.names)}
     hats = [n for n in next(iter(with_hat.values())).names if n.endswith("_hat")] if with_hat else []
     spec = [
-        ("|x1|", results, lambda r: np.abs(r["x1"]), units["x1"], True),
-        ("x2", results, lambda r: r["x2"], units["x2"], False),
+        (
+            "|" + named["x1"].replace(", ", "|, ", 1) + ("" if "," in named["x1"] else "|"),
+            results,
+            lambda r: np.abs(r["x1"]),
+            units["x1"],
+            True,
+        ),
+        (named["x2"], results, lambda r: r["x2"], units["x2"], False),
         ("control u", results, lambda r: r["u"], units["u"], False),
         ("sliding variable sigma", results, lambda r: r["sigma"], units["sigma"], False),
     ]

@@ -63,6 +63,13 @@ class SimulationResult:
 
         return signal_units(self.scenario, self.names)
 
+    @property
+    def labels(self) -> dict:
+        """Display name of each signal (``plant.state_names``: ``{"x1": "angle", ...}``)."""
+        from ..plants.registry import signal_labels
+
+        return signal_labels(self.scenario, self.names)
+
     def equals(self, other: object) -> bool:
         """Same signals (bit for bit), names, controller, scenario and meta."""
         return (
@@ -103,8 +110,10 @@ class SimulationResult:
         import pyarrow.parquet as pq
 
         cols = ("t",) + self.names
-        units = self.units
-        fields = [pa.field(c, pa.float64(), metadata={"units": units.get(c, "1")}) for c in cols]
+        units, labels = self.units, self.labels
+        fields = [
+            pa.field(c, pa.float64(), metadata={"units": units.get(c, "1"), "name": labels.get(c, c)}) for c in cols
+        ]
         meta = {k: v.encode() for k, v in self._attrs().items()}
         schema = pa.schema(fields, metadata=meta)
         table = pa.table([np.ascontiguousarray(self.data[:, i]) for i in range(len(cols))], schema=schema)
