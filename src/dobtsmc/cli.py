@@ -168,7 +168,8 @@ def _simulate(args) -> int:
 def _show(args) -> int:
     from .scenario import load_scenario
 
-    sys.stdout.write(load_scenario(args.scenario, args.set).to_toml())
+    sc = load_scenario(args.scenario, args.set)
+    sys.stdout.write(sc.parameter_table() + "\n" + sc.to_toml())
     return 0
 
 

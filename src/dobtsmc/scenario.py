@@ -254,6 +254,24 @@ class Scenario:
         """The full resolved scenario as TOML text (round-trips through :func:`load_scenario`)."""
         return tomli_w.dumps(self.data)
 
+    def parameter_table(self) -> str:
+        """The plant's parameters as TOML comment lines: name, nominal value (the controller's model),
+        the simulated plant's value and the unit (what ``dobtsmc show`` prints first)."""
+        params = self.plant.params
+        if not params:
+            return "# the plant declares no parameters\n"
+        w = max(len(q.name) for q in params)
+        lines = [
+            f"# plant parameters ({len(params)}, in their fixed order): nominal = plant.nominal (the controller's "
+            "model), plant = the simulated plant (plant.params, plant.variation)"
+        ]
+        for i, q in enumerate(params):
+            mark = "" if float(self.p[i]) == float(self.pn[i]) else "  (differs)"
+            lines.append(
+                f"#   {q.name:{w}s}  nominal {float(self.pn[i]):<12.6g} plant {float(self.p[i]):<12.6g} {q.unit}{mark}"
+            )
+        return "\n".join(lines) + "\n"
+
     def replace(self, sets) -> "Scenario":
         """A new scenario with dotted-key overrides applied (e.g. for sweeps)."""
         return load_scenario(self.data, sets)

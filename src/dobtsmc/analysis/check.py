@@ -238,6 +238,33 @@ def measured_bounds(result, scenario) -> dict:
     return out
 
 
+def model_item(sc) -> CheckItem:
+    """The nominal model (``plant.nominal``: what the controller, its observers and these checks use)
+    against the simulated plant (``plant.params`` and ``plant.variation``), parameter by parameter."""
+    params = sc.plant.params
+    if not params:
+        return CheckItem("model", INFO, "the plant declares no parameters: the controller's model is the plant")
+    diff = {
+        q.name: {"nominal": float(sc.pn[i]), "plant": float(sc.p[i])}
+        for i, q in enumerate(params)
+        if float(sc.p[i]) != float(sc.pn[i])
+    }
+    if not diff:
+        return CheckItem("model", INFO, "the simulated plant's parameters equal the nominal model (plant.nominal)")
+    parts = []
+    for name, v in diff.items():
+        rel = f" ({(v['plant'] / v['nominal'] - 1) * 100:+.3g} %)" if v["nominal"] else ""
+        parts.append(f"{name} = {v['plant']:.6g} vs {v['nominal']:.6g}{rel}")
+    return CheckItem(
+        "model",
+        INFO,
+        f"the simulated plant differs from the nominal model the controller uses in {len(diff)} of "
+        f"{len(params)} parameters: {', '.join(parts)}; the mismatch is part of the measured lumped "
+        "disturbances below",
+        {"differ": diff},
+    )
+
+
 def assumption1_item(bounds: dict) -> CheckItem:
     """Assumption 1 (eq. 2): the measured phi_i, rho_i of every channel (information)."""
     parts = [f"{k}: phi = {v['phi']:.4g}, rho = {v['rho']:.4g}" for k, v in bounds.items()]
@@ -424,9 +451,9 @@ def _run_checks(sc, controller: str, c: list) -> list:
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        return [CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
+        return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
     bounds = measured_bounds(res, sc)
-    items = [assumption1_item(bounds)]
+    items = [model_item(sc), assumption1_item(bounds)]
     if controller == "dobtsmc":
         items.append(assumption2_item(res, sc, spec))
     else:

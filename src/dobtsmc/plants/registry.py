@@ -432,6 +432,21 @@ def plant_params(plant, section) -> tuple:
     return p, pn
 
 
+def effective_data(data: dict, key: str) -> dict:
+    """``data`` itself, or (for ``plant.params.NAME`` not set) a copy with the value it defaults to
+    filled in: the nominal one.  What a study axis or a tuning variable over the key starts from."""
+    parts = key.split(".")
+    pl = data.get("plant") if isinstance(data, dict) else None
+    if len(parts) != 3 or parts[:2] != ["plant", "params"] or not isinstance(pl, dict):
+        return data
+    nominal, params = pl.get("nominal") or {}, pl.get("params") or {}
+    if parts[2] in params or parts[2] not in nominal:
+        return data
+    out = dict(data)
+    out["plant"] = dict(pl, params=dict(params, **{parts[2]: nominal[parts[2]]}))
+    return out
+
+
 def _signs(section, names, mode):
     """``plant.variation_signs``: checked whenever given (a list that is not used is still refused if wrong)."""
     signs = section.get("variation_signs", [])

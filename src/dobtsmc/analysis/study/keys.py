@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 from ...errors import ConfigError
+from ...plants import registry
 from ...scenario import suggest
 
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
@@ -37,8 +38,9 @@ def split_key(where: str, key: object) -> tuple:
 
 
 def get_dotted(data: dict, key: str, where: str) -> object:
-    """The value at dotted ``key`` of the scenario ``data`` (a value, not a table)."""
-    node = data
+    """The value at dotted ``key`` of the scenario ``data`` (a value, not a table; ``plant.params.NAME``
+    not set: the nominal value it defaults to)."""
+    node = registry.effective_data(data, key)
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             hint = suggest(part, node) if isinstance(node, dict) else ""
