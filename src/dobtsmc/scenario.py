@@ -97,6 +97,8 @@ def _merge(base, over, schema, prefix=""):
     """Recursively override ``base`` with ``over``; unknown keys are errors."""
     for k, v in over.items():
         key = f"{prefix}{k}"
+        if k not in schema and prefix in tuple(f"plant.{t}." for t in registry.param_tables()):
+            raise ConfigError(key, v, _not_a_parameter(schema))
         if k not in schema:
             allowed = (", ".join(sorted(schema)) if isinstance(schema, dict) else "") or "none"
             hint = suggest(k, schema) if isinstance(schema, dict) else ""
@@ -136,6 +138,8 @@ def _set_dotted(tree, key, value, schema):
         node = node.setdefault(part, {})
         sch = sch[part]
     last = parts[-1]
+    if isinstance(sch, dict) and last not in sch and parts[:-1] in (["plant", t] for t in registry.param_tables()):
+        raise ConfigError(key, value, _not_a_parameter(sch))
     if not isinstance(sch, dict) or last not in sch:
         hint = suggest(last, sch) if isinstance(sch, dict) else ""
         if hint:
@@ -144,6 +148,11 @@ def _set_dotted(tree, key, value, schema):
     if isinstance(sch[last], dict):
         raise ConfigError(key, value, "is a table, not a value")
     node[last] = value
+
+
+def _not_a_parameter(names) -> str:
+    """The rule for an unknown parameter name: the plant's parameters, in their order."""
+    return f"is not a parameter of this plant; its parameters: {', '.join(names) or 'none'}"
 
 
 def _user_data(source) -> tuple:

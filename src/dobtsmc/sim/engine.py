@@ -138,8 +138,8 @@ def _simulate(scenario, controller, observer, noise, cancel):
     try:
         status, k, which = run_in_chunks(eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
-        if scenario.plant.file is None:
-            raise
+        if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+            raise  # a built-in plant's error, or numba failing to compile (simulate() explains that)
         fresh = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
         kf, xp = locate_failure(eng, fresh, args)
         raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, nsub) from None

@@ -1,0 +1,262 @@
+"""A plant's named parameters: declared by the plant, nominal model apart from the simulated plant,
+variation for any plant, names and units (issue 22), and the compiled plant's safety (issue 20,
+items 1, 2 and 4's ``variation_signs``)."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dobtsmc import load_scenario
+from dobtsmc.errors import ConfigError
+from dobtsmc.plants import eha
+from dobtsmc.plants.registry import declared_params
+
+DATA = os.path.join(os.path.dirname(__file__), "data")
+ARM = os.path.join(DATA, "arm.toml")
+
+
+def _cli(*args, cwd=None):
+    env = dict(os.environ)
+    return subprocess.run(
+        [sys.executable, "-m", "dobtsmc.cli", *args], capture_output=True, text=True, env=env, cwd=cwd
+    )
+
+
+def _one_line(err):
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    return len(lines) == 1 and lines[0].startswith("dobtsmc: error:")
+
+
+def _plant(tmp_path, body, name="p.py"):
+    (tmp_path / name).write_text(body)
+    (tmp_path / "p.toml").write_text(f'[plant]\nmodel = "user"\nfile = "{name}"\nx0 = [0.5, 0.0]\n')
+    return str(tmp_path / "p.toml")
+
+
+# ----------------------------------------------------------------------------- declaration
+def test_parameters_are_the_keyword_defaults_in_a_fixed_order():
+    params, fp, gp = declared_params(os.path.join(DATA, "arm.py"))
+    assert [(q.name, q.value) for q in params] == [("m", 0.5), ("l", 0.5), ("b", 0.1)]  # f's, then g's new ones
+    assert fp == ("m", "l", "b") and gp == ("m", "l")
+    sc = load_scenario(ARM)
+    assert [q.unit for q in sc.plant.params] == ["kg", "m", "N m s"]  # plant.param_units
+    np.testing.assert_array_equal(sc.pn, [0.5, 0.5, 0.1])
+    np.testing.assert_array_equal(sc.p, sc.pn)
+
+
+def test_nominal_moves_both_params_only_the_plant():
+    sc = load_scenario(ARM, ["plant.nominal.m=0.7"])
+    assert sc.pn[0] == 0.7 and sc.p[0] == 0.7  # plant.params defaults to the nominal value
+    sc = load_scenario(ARM, ["plant.params.m=0.6"])
+    assert sc.pn[0] == 0.5 and sc.p[0] == 0.6  # a model mismatch
+    sc = load_scenario(ARM, ["plant.params.m=0.6", "plant.nominal.m=0.7"])
+    assert sc.pn[0] == 0.7 and sc.p[0] == 0.6
+
+
+def test_eha_declares_table4_and_keeps_its_listed_default():
+    sc = load_scenario("eha")
+    assert sc.plant.param_names == eha.PARAM_NAMES
+    np.testing.assert_array_equal(sc.pn, eha.NOMINAL)
+    np.testing.assert_array_equal(sc.p, eha.NOMINAL + eha.VARIANCE)  # Table 4 as printed: every variance "+"
+    signs = [1, -1, 0, 1, -1, 0, 0, 1, 0, 0, 0, 0, -1]
+    sc = load_scenario("eha", ["plant.variation=signs", f"plant.variation_signs={signs}"])
+    np.testing.assert_array_equal(sc.p, eha.NOMINAL + np.array(signs, dtype=float) * eha.VARIANCE)
+    sc = load_scenario("eha", ["plant.params.m=10.0", "plant.variation=nominal"])
+    assert sc.p[0] == 10.0 and sc.pn[0] == eha.NOMINAL[0]
+
+
+def test_random_variation_of_a_user_plant_is_uniform_within_the_variance_in_the_declared_order():
+    sets = ["plant.variation=random", "plant.variation_seed=11", 'plant.variance.m="10%"', "plant.variance.b=0.02"]
+    sc = load_scenario(ARM, sets)
+    draw = np.random.default_rng(11).uniform(-1.0, 1.0, size=3)  # one draw per parameter: m, l, b
+    np.testing.assert_array_equal(sc.p, np.array([0.5, 0.5, 0.1]) + np.array([0.05, 0.0, 0.02]) * draw)
+    ps = np.array([load_scenario(ARM, sets[:1] + [f"plant.variation_seed={s}"] + sets[2:]).p for s in range(200)])
+    assert np.all(np.abs(ps[:, 0] - 0.5) <= 0.05) and np.all(ps[:, 1] == 0.5) and np.all(np.abs(ps[:, 2] - 0.1) <= 0.02)
+    assert ps[:, 0].min() < 0.46 and ps[:, 0].max() > 0.54  # it does spread over the band
+    listed = load_scenario(ARM, ["plant.variation=listed", 'plant.variance.l="10%"', "plant.params.l=0.4"])
+    assert listed.p[1] == pytest.approx(0.44, rel=0, abs=1e-15) and listed.pn[1] == 0.5  # around plant.params
+
+
+# ----------------------------------------------------------------------------- bad input: one line each
+@pytest.mark.parametrize(
+    "sets, key",
+    [
+        (["plant.params.mass=0.6"], "plant.params.mass"),
+        (["plant.nominal.q=1"], "plant.nominal.q"),
+        (["plant.variance.m=-0.1"], "plant.variance.m"),
+        (['plant.variance.m="-5%"'], "plant.variance.m"),
+        (['plant.variance.m="100%"'], "plant.variance.m"),
+        (['plant.variance.m="ten%"'], "plant.variance.m"),
+        (['plant.params.m="heavy"'], "plant.params.m"),
+        (["plant.variation=sometimes"], "plant.variation"),
+        (["plant.variation=signs", "plant.variation_signs=[1, 0]"], "plant.variation_signs"),
+        (["plant.params.l=0"], "plant.f"),  # 9.81 / l: a ZeroDivisionError at x0
+        (['plant.state_units=["rad"]'], "plant.state_units"),
+    ],
+)
+def test_bad_parameter_input_is_refused_naming_the_key(sets, key):
+    with pytest.raises(ConfigError) as e:
+        load_scenario(ARM, sets)
+    assert e.value.key == key
+    text = str(e.value)
+    if "mass" in key:
+        assert "its parameters: m, l, b" in text  # lists the plant's parameters
+
+
+def test_eha_signs_that_are_not_used_are_still_checked():
+    # issue 20 item 4: `plant.variation_signs = [2]` ran with exit 0 (the listed mode ignored it)
+    with pytest.raises(ConfigError) as e:
+        load_scenario("eha", ["plant.variation_signs=[2]"])
+    assert e.value.key == "plant.variation_signs" and "13 values from -1, 0, 1" in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "body, words",
+    [
+        ("def f(x, t, m=0.5):\n    return -x[0]\n\n\ndef g(x, t, m):\n    return 1.0 / m\n", "has no default"),
+        ("def f(x, t, m=0.5):\n    return -x[0]\n\n\ndef g(x, t, m=0.6):\n    return 1.0 / m\n", "conflicts"),
+        ("def f(x, t, m='a'):\n    return -x[0]\n\n\ndef g(x, t):\n    return 1.0\n", "finite number"),
+        (
+            "import math\n\n\ndef f(x, t, m=-1.0):\n    return math.sqrt(m)\n\n\ndef g(x, t):\n    return 1.0\n",
+            "math domain",
+        ),
+        ("def f(x, t, k=1e308):\n    return k * 10.0\n\n\ndef g(x, t):\n    return 1.0\n", "finite"),
+    ],
+)
+def test_bad_declarations_are_one_line_exit_2_nothing_written(tmp_path, body, words):
+    scen = _plant(tmp_path, body)
+    out = tmp_path / "out"
+    r = _cli("simulate", scen, "--out", str(out), "--no-plots")
+    assert r.returncode == 2 and _one_line(r.stderr), r.stderr
+    assert words in r.stderr and "p.py:" in r.stderr
+    assert not out.exists()
+
+
+def test_show_lists_the_parameters_with_values_and_units():
+    r = _cli("show", ARM, "--set", "plant.params.m=0.6")
+    assert r.returncode == 0, r.stderr
+    head = r.stdout.split("\n\n", 1)[0]
+    assert "m  nominal 0.5" in head and "plant 0.6" in head and "kg  (differs)" in head and "N m s" in head
+
+
+def test_check_says_the_plant_differs_from_the_nominal_model():
+    from dobtsmc.analysis.check import model_item
+
+    item = model_item(load_scenario(ARM, ["plant.params.m=0.6"]))
+    assert "1 of 3" in item.summary and "m = 0.6 vs 0.5 (+20 %)" in item.summary
+    assert "equal the nominal model" in model_item(load_scenario(ARM)).summary
+
+
+def test_study_and_tuning_read_an_unset_param_as_its_nominal_value():
+    from dobtsmc.analysis.study.keys import get_dotted
+    from dobtsmc.analysis.tune_recipe import get_key
+    from dobtsmc.scenario import resolve
+
+    data = resolve(ARM, ["plant.nominal.b=0.2"])
+    assert get_dotted(data, "plant.params.b", "grid") == 0.2 == get_key(data, "plant.params.b")
+    assert get_dotted(data, "plant.variance.b", "grid") == 0.0
+
+
+# ----------------------------------------------------------------------------- compiled (slow)
+@pytest.mark.slow
+def test_a_changed_parameter_changes_the_record_without_a_compile(tmp_path):
+    from dobtsmc.controllers.kernel import cache_dir
+    from dobtsmc.sim.engine import simulate
+
+    a = simulate(load_scenario(ARM), "dobtsmc")
+    files = sorted(os.listdir(cache_dir()))
+    stamps = {f: os.stat(os.path.join(cache_dir(), f)).st_mtime_ns for f in files}
+    b = simulate(load_scenario(ARM, ["plant.params.m=0.6"]), "dobtsmc")
+    c = simulate(load_scenario(ARM, ["plant.nominal.m=0.6"]), "dobtsmc")
+    assert sorted(os.listdir(cache_dir())) == files  # nothing generated, nothing compiled
+    assert {f: os.stat(os.path.join(cache_dir(), f)).st_mtime_ns for f in files} == stamps
+    assert not np.array_equal(a.data, b.data) and not np.array_equal(b.data, c.data)
+
+
+@pytest.mark.slow
+def test_parameters_at_their_defaults_are_the_literal_plant_bit_for_bit(tmp_path):
+    # arm.py at m = l = 0.5, b = 0.1 is pendulum.py's -19.62 sin x1 - 0.8 x2 + 8 u, exactly in floating point
+    from dobtsmc.sim.engine import simulate
+
+    shutil.copy(os.path.join(os.path.dirname(DATA), "..", "docs", "examples", "pendulum.py"), tmp_path / "lit.py")
+    text = open(ARM).read().replace('file = "arm.py"', f'file = "{tmp_path / "lit.py"}"')
+    text = text.split("[plant.param_units]")[0] + "[disturbance]" + text.split("[disturbance]")[1]
+    (tmp_path / "lit.toml").write_text(text)
+    for ctrl in ("esosmc", "dobtsmc"):
+        a = simulate(load_scenario(ARM), ctrl).data
+        b = simulate(load_scenario(str(tmp_path / "lit.toml")), ctrl).data
+        assert np.array_equal(a, b), ctrl
+
+
+_STALE = r"""
+import sys
+from dobtsmc import load_scenario, simulate
+print(repr(float(simulate(load_scenario(sys.argv[1], ["sim.t_end=0.2"]), "tsmc")["x1"][-1])))
+"""
+
+
+@pytest.mark.slow
+def test_a_plant_file_edited_at_the_same_size_and_time_compiles_afresh(tmp_path):
+    # issue 20 item 1: numba's own cache keys on a file's size and time, not its content
+    src = "def f(x, t):\n    return -2.0 * x[0]\n\n\ndef g(x, t):\n    return 1.0\n"
+    scen = _plant(tmp_path, src)
+    path = tmp_path / "p.py"
+    env = dict(os.environ, DOBTSMC_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run():
+        return subprocess.run(
+            [sys.executable, "-c", _STALE, scen], capture_output=True, text=True, env=env, check=True
+        ).stdout
+
+    first = run()
+    st = os.stat(path)
+    path.write_text(src.replace("-2.0", "-9.0"))  # same size
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))  # same time
+    assert os.stat(path).st_size == st.st_size
+    assert run() != first
+
+
+@pytest.mark.slow
+def test_a_plant_reading_past_its_state_later_is_one_line_naming_file_line_and_t(tmp_path):
+    # issue 20 item 2: `x[2]` with n = 2 behind `if t > 0.1` ran with exit 0 on garbage
+    body = "def f(x, t):\n    if t > 0.1:\n        return x[2]\n    return -x[0]\n\n\ndef g(x, t):\n    return 1.0\n"
+    scen = _plant(tmp_path, body)
+    (tmp_path / "p.toml").write_text(open(scen).read() + "[sim]\nt_end = 0.3\n")
+    r = _cli("simulate", scen, "--out", str(tmp_path / "out"), "--no-plots", "--controller", "tsmc")
+    assert r.returncode == 2 and _one_line(r.stderr), r.stderr
+    assert "p.py:3" in r.stderr and "IndexError" in r.stderr and "t = 0.1" in r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_plant_raising_later_is_one_line(tmp_path):
+    body = (
+        "def f(x, t, m=1.0):\n    if t > 0.05:\n        raise ValueError('too late')\n    return -x[0] / m\n\n\n"
+        "def g(x, t):\n    return 1.0\n"
+    )
+    scen = _plant(tmp_path, body)
+    (tmp_path / "p.toml").write_text(open(scen).read() + "[sim]\nt_end = 0.2\n")
+    r = _cli("simulate", scen, "--out", str(tmp_path / "out"), "--no-plots", "--controller", "tsmc")
+    assert r.returncode == 2 and _one_line(r.stderr), r.stderr
+    assert "p.py:3" in r.stderr and "too late" in r.stderr and "t = 0.05" in r.stderr
+
+
+@pytest.mark.slow
+def test_names_and_units_reach_parquet_and_metrics(tmp_path):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "out"
+    r = _cli("simulate", ARM, "--out", str(out), "--no-plots", "--controller", "dobtsmc")
+    assert r.returncode == 0, r.stderr
+    schema = pq.read_schema(out / "dobtsmc.parquet")
+    assert schema.field("x1").metadata == {b"units": b"rad", b"name": b"angle"}
+    assert schema.field("x2").metadata[b"units"] == b"rad/s" and schema.field("u").metadata[b"units"] == b"N m"
+    m = json.loads((out / "metrics.json").read_text())["dobtsmc"]
+    assert m["units"]["x1_band"] == "rad" and m["units"]["u_tv_per_s"] == "N m/s" and m["settle_time_s"] is not None
+    assert m["signals"]["x1"] == {"name": "angle", "unit": "rad"}
+    assert "x1 (angle) in [" in r.stdout and "] rad" in r.stdout
