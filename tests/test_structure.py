@@ -111,6 +111,15 @@ CASES = [
     ("numerical", ["controller.feedback=output", "sim.t_end=5"], "esosmc"),
     ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "dobtsmc"),
     ("eha", ["controller.feedback=output", "sim.t_end=0.5"], "esosmc"),
+    # the EHA on the plant-parameter mechanism: the listed default, random and signed variations, a nominal change
+    ("eha", ["sim.t_end=0.5"], "dobtsmc"),
+    ("eha", ["sim.t_end=0.5", "plant.variation=random", "plant.variation_seed=7"], "dobtsmc"),
+    (
+        "eha",
+        ["sim.t_end=0.5", "plant.variation=signs", "plant.variation_signs=[1,-1,0,1,-1,0,0,1,0,0,0,0,-1]"],
+        "esosmc",
+    ),
+    ("eha", ["sim.t_end=0.5", "plant.nominal.m=9.5", "plant.variation=nominal"], "tsmc"),
 ]
 _WRITER = r"""
 import json, sys
