@@ -260,3 +260,39 @@ def test_names_and_units_reach_parquet_and_metrics(tmp_path):
     assert m["units"]["x1_band"] == "rad" and m["units"]["u_tv_per_s"] == "N m/s" and m["settle_time_s"] is not None
     assert m["signals"]["x1"] == {"name": "angle", "unit": "rad"}
     assert "x1 (angle) in [" in r.stdout and "] rad" in r.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc")
+def test_c_export_and_fmu_bake_in_the_nominal_values_and_replay_bit_for_bit(tmp_path):
+    from dobtsmc.export import export_controller
+    from dobtsmc.export.cloop import run_c_in_loop
+    from dobtsmc.sim.engine import simulate
+
+    sc = load_scenario(ARM, ["plant.nominal.l=0.45", "plant.params.m=0.6", "sim.t_end=1"])
+    out = str(tmp_path / "c")
+    export_controller(sc, "dobtsmc", out, fmu=True, samples=1000)
+    text = open(os.path.join(out, "dobtsmc.c")).read()
+    head = text.split("*/", 1)[0]
+    assert "plant nominal parameters (the model f and g use) = m = 0.5 kg, l = 0.45 m, b = 0.1 N m s" in head
+    assert "#define dobtsmc_PLANT_l 0.45" in text and "#define dobtsmc_PLANT_m 0.5" in text  # nominal, not 0.6
+    c = run_c_in_loop(sc, "dobtsmc", out)
+    ref = simulate(sc, "dobtsmc", observer="discrete")  # the nominal model in the controller, m = 0.6 in the plant
+    assert np.array_equal(c["x1"], ref["x1"]) and np.array_equal(c["u"], ref["u"])
+    fmpy = pytest.importorskip("fmpy")
+    rows = np.loadtxt(os.path.join(out, "dobtsmc_vectors.csv"), delimiter=",", skiprows=1, ndmin=2)
+    names = list(sc.plant.state_names)
+    signals = np.zeros(len(rows), dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
+    signals["time"] = rows[:, 0]
+    for j, n in enumerate(names):
+        signals[n] = rows[:, 1 + j]
+    res = fmpy.simulate_fmu(
+        os.path.join(out, "dobtsmc.fmu"),
+        start_time=0.0,
+        stop_time=len(rows) * sc.dt,
+        step_size=sc.dt,
+        output_interval=sc.dt,
+        input=signals,
+        output=["u"],
+    )
+    assert np.array_equal(res["u"][1:], rows[:, -1])  # u_k recorded one sample late, bit for bit

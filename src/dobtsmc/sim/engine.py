@@ -138,11 +138,8 @@ def _simulate(scenario, controller, observer, noise, cancel):
     try:
         status, k, which = run_in_chunks(eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
-        if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
-            raise  # a built-in plant's error, or numba failing to compile (simulate() explains that)
-        fresh = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
-        kf, xp = locate_failure(eng, fresh, args)
-        raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, nsub) from None
+        plant_failure(exc, eng, scenario, s0, args)
+        raise
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -177,6 +174,17 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
             return status, k, which
         if cancel is not None and cancel.is_set():
             raise KeyboardInterrupt("interrupted")
+
+
+def plant_failure(exc, eng, scenario, s0, args) -> None:
+    """Raise the one-line :class:`ConfigError` for a user plant's error ``exc`` inside the compiled loop
+    (replayed from the start to find the sample); return for anything else (a built-in plant's
+    error, numba failing to compile: :func:`simulate` explains that)."""
+    if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+        return
+    fresh = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(args[3][3]))
+    kf, xp = locate_failure(eng, fresh, args)
+    raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, int(args[3][2])) from None
 
 
 def locate_failure(eng, state, args) -> tuple:
