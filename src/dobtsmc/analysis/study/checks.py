@@ -4,7 +4,6 @@ with them), the metric probe and the plot names."""
 from __future__ import annotations
 
 import copy
-import importlib
 
 from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario
@@ -52,13 +51,10 @@ def check_sets(data: dict, sets: list, where: str, value: object = None) -> None
 
 
 def plant_param_names(scenario_data: dict) -> tuple:
-    """``PARAM_NAMES`` of the scenario's plant module (empty if it has none)."""
+    """The parameters the scenario's plant declares, in their order (empty if it has none)."""
     from ...plants import registry
 
-    plant = registry.plant_model(scenario_data["plant"])
-    if not plant.module:
-        return ()
-    return tuple(getattr(importlib.import_module(plant.module), "PARAM_NAMES", ()))
+    return registry.plant_model(scenario_data["plant"]).param_names
 
 
 def _probe_variants(study) -> list:
