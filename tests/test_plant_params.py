@@ -202,11 +202,13 @@ print(repr(float(simulate(load_scenario(sys.argv[1], ["sim.t_end=0.2"]), "tsmc")
 
 @pytest.mark.slow
 def test_a_plant_file_edited_at_the_same_size_and_time_compiles_afresh(tmp_path):
-    # issue 20 item 1: numba's own cache keys on a file's size and time, not its content
+    # issue 20 item 1: Python's .pyc (and numba's index) trust a file whose size and time are unchanged;
+    # on the starting tree the second run printed the first one's number
     src = "def f(x, t):\n    return -2.0 * x[0]\n\n\ndef g(x, t):\n    return 1.0\n"
     scen = _plant(tmp_path, src)
     path = tmp_path / "p.py"
     env = dict(os.environ, DOBTSMC_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # Python's .pyc is trusted on an unchanged size and time too
 
     def run():
         return subprocess.run(

@@ -26,8 +26,12 @@ compiled and cached for them.
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
 import re
+import sys
+import types
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,11 +178,8 @@ class PlantModel:
             opts = "forceinline=True"
         else:
             head = (
-                "import importlib.util as _ilu\nimport sys as _sys\n"
-                f"_name = 'dobtsmc_userplant_{self.digest()}'\n"
-                f"_spec = _ilu.spec_from_file_location(_name, {self.file!r})\n"
-                "_um = _sys.modules.get(_name) or _ilu.module_from_spec(_spec)\n"
-                "if _name not in _sys.modules:\n    _sys.modules[_name] = _um\n    _spec.loader.exec_module(_um)\n"
+                "from dobtsmc.plants.base import load_user_module as _load_user\n"
+                f"_um = _load_user('dobtsmc_userplant_{self.digest()}', {self.file!r})\n"
                 f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
             opts = "forceinline=True, boundscheck=True"
@@ -198,6 +199,33 @@ class PlantModel:
             return "builtin"
         with open(self.file, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()[:16]
+
+
+class _SourceOnly(importlib.machinery.SourceFileLoader):
+    """A loader that compiles the file's text every time: never a ``.pyc``, which Python trusts
+    when the file's size and modification time are unchanged (an edit keeping both would run the
+    old code)."""
+
+    def get_code(self, fullname):  # noqa: ANN201 (importlib's protocol)
+        return self.source_to_code(self.get_data(self.path), self.path)
+
+
+def load_user_module(name: str, file: str, register: bool = True) -> types.ModuleType:
+    """The user's plant file ``file`` imported as module ``name`` from its source text
+    (``register``: kept in ``sys.modules``, so every generated module shares one)."""
+    if register and name in sys.modules:
+        return sys.modules[name]
+    loader = _SourceOnly(name, file)
+    spec = importlib.util.spec_from_file_location(name, file, loader=loader)
+    mod = importlib.util.module_from_spec(spec)
+    if register:
+        sys.modules[name] = mod
+    try:
+        loader.exec_module(mod)
+    except BaseException:
+        sys.modules.pop(name, None) if register else None
+        raise
+    return mod
 
 
 def per_second(unit: str, k: int) -> str:

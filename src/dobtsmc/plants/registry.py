@@ -10,7 +10,16 @@ import numpy as np
 
 from ..errors import ConfigError
 from . import eha
-from .base import NUMERICAL, VARIATION_MODES, Param, PlantModel, canonical_plant, per_second, perturb
+from .base import (
+    NUMERICAL,
+    VARIATION_MODES,
+    Param,
+    PlantModel,
+    canonical_plant,
+    load_user_module,
+    per_second,
+    perturb,
+)
 
 EHA = PlantModel(
     model_id="eha-v1",
@@ -203,16 +212,13 @@ def _user_module(pm):
 
 def _import_user(file):
     import hashlib
-    import importlib.util
 
     with open(file, "rb") as fh:
         key = (file, hashlib.sha256(fh.read()).hexdigest())
     if key in _USER_MODULES:
         return _USER_MODULES[key]
-    spec = importlib.util.spec_from_file_location("dobtsmc_user_check", file)
-    mod = importlib.util.module_from_spec(spec)
     try:
-        spec.loader.exec_module(mod)
+        mod = load_user_module("dobtsmc_user_check", file, register=False)  # from its text, never a .pyc
     except BaseException as exc:  # the user's own code: report, do not crash
         if isinstance(exc, KeyboardInterrupt):
             raise
