@@ -1,12 +1,13 @@
 """The servo arm's x1 bands: the nominal model equal to the plant, and +-10 % on every parameter.
 
-    python docs/examples/servo_mismatch.py [--figure docs/figures/servo_mismatch.png]
+    python docs/examples/servo_mismatch.py [--figure docs/figures/servo_mismatch.png] [--tuned]
 
 prints the table of docs/user_plant.md ("A worked example") and draws its figure.  The
 controller always uses the nominal model (``plant.nominal``: the declared values); the
 simulated plant is the nominal one, every parameter 10 % above it (``plant.variation =
 "listed"`` with ``plant.variance.* = "10%"``) or every one 10 % below (``"signs"``, all -1).
-The band is ``max |x1|`` over the metrics window [5, 10] s (rad).
+The band is ``max |x1|`` over the metrics window [5, 10] s (rad); above 1 rad the run has
+run away ("diverges").  ``--tuned``: with the design servo-tune.toml found (:data:`TUNED`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ CASES = {
     "plant -10 % (every parameter)": ["plant.variation=signs", f"plant.variation_signs={[-1] * len(NAMES)}"] + TEN,
 }
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
+# `dobtsmc tune docs/examples/servo-tune.toml` (12 trials, seed 0): best trial 1, rounded to 4 digits
+TUNED = ["controller.gain=1768", "controller.T=0.05301", "observer.dob.L=183.9"]
 
 
 def bands(sets=()) -> dict:
@@ -42,11 +45,15 @@ def table(b: dict) -> str:
     """The Markdown table of :func:`bands`."""
     rows = ["| simulated plant | TSMC | ESOSMC | DOBTSMC |", "|---|---|---|---|"]
     for case, v in b.items():
-        rows.append(f"| {case} | " + " | ".join(f"{v[c]:.3g}" for c in CONTROLLERS) + " |")
+        rows.append(f"| {case} | " + " | ".join(_cell(v[c]) for c in CONTROLLERS) + " |")
     return "\n".join(rows)
 
 
-def figure(b: dict, path: str) -> str:
+def _cell(v: float) -> str:
+    return f"{v:.3g}" if v <= 1.0 else f"diverges ({v:.1e})"
+
+
+def figure(b: dict, path: str, tuned: bool = False) -> str:
     """Grouped bars of the bands (log axis), one group per case."""
     import matplotlib
 
@@ -58,11 +65,17 @@ def figure(b: dict, path: str) -> str:
     x = np.arange(len(b))
     colors = {"tsmc": "tab:green", "esosmc": "tab:blue", "dobtsmc": "tab:red"}
     for j, c in enumerate(CONTROLLERS):
-        ax.bar(x + (j - 1) * 0.27, [v[c] for v in b.values()], 0.27, label=c.upper(), color=colors[c])
+        ys = [min(v[c], 1.0) for v in b.values()]  # a run away is drawn at 1 rad and marked
+        ax.bar(x + (j - 1) * 0.27, ys, 0.27, label=c.upper(), color=colors[c])
+        for i, v in enumerate(b.values()):
+            if v[c] > 1.0:
+                ax.text(x[i] + (j - 1) * 0.27, 1.1, "diverges", rotation=90, ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, list(b), fontsize=8)
     ax.set_yscale("log")
+    ax.set_ylim(1e-4, 30.0)
     ax.set_ylabel("max |x1| (angle), t in [5, 10] s (rad)", fontsize=8)
-    ax.set_title("servo arm: controllers on the nominal model, plant at and 10 % off it", fontsize=9)
+    design = "tuned design (servo-tune.toml)" if tuned else "first design (servo.toml)"
+    ax.set_title(f"servo arm, {design}: nominal model, plant at and 10 % off it", fontsize=9)
     ax.legend(fontsize=8, frameon=False)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
@@ -74,8 +87,9 @@ def figure(b: dict, path: str) -> str:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--figure", default=None, help="PNG to draw (default: none)")
+    ap.add_argument("--tuned", action="store_true", help="the tuned design (TUNED) instead of servo.toml's")
     args = ap.parse_args()
-    b = bands()
+    b = bands(TUNED if args.tuned else ())
     print(table(b))
     if args.figure:
-        print(f"wrote {figure(b, args.figure)}")
+        print(f"wrote {figure(b, args.figure, args.tuned)}")
