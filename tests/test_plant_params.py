@@ -298,3 +298,50 @@ def test_c_export_and_fmu_bake_in_the_nominal_values_and_replay_bit_for_bit(tmp_
         output=["u"],
     )
     assert np.array_equal(res["u"][1:], rows[:, -1])  # u_k recorded one sample late, bit for bit
+
+
+def _mismatch_module():
+    import importlib.util
+
+    path = os.path.join(os.path.dirname(DATA), "..", "docs", "examples", "servo_mismatch.py")
+    spec = importlib.util.spec_from_file_location("servo_mismatch", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_the_worked_examples_tables_are_what_its_script_prints():
+    doc = open(os.path.join(os.path.dirname(DATA), "..", "docs", "user_plant.md")).read()
+    mod = _mismatch_module()
+    assert mod.table(mod.bands()) in doc
+    assert mod.table(mod.bands(mod.TUNED)) in doc
+
+
+@pytest.mark.slow
+def test_a_monte_carlo_over_a_user_plants_parameters_is_the_same_on_1_and_2_workers_and_dask(tmp_path):
+    import pyarrow.parquet as pq
+
+    study = os.path.join(os.path.dirname(DATA), "..", "docs", "examples", "servo-montecarlo.toml")
+    text = open(study).read().replace("samples = 300", "samples = 12").replace('base = "servo.toml"', 'base = "s.toml"')
+    shutil.copy(os.path.join(os.path.dirname(study), "servo.py"), tmp_path / "servo.py")
+    base = open(os.path.join(os.path.dirname(study), "servo.toml")).read().replace("t_end = 10.0", "t_end = 6.0")
+    (tmp_path / "s.toml").write_text(base)
+    (tmp_path / "mc.toml").write_text(text)
+    tables = []
+    for name, how in (("w1", ["--workers", "1"]), ("w2", ["--workers", "2"]), ("dask", ["--dask", "local"])):
+        if name == "dask":
+            pytest.importorskip("distributed")
+        r = _cli("sweep", str(tmp_path / "mc.toml"), "--out", str(tmp_path / name), "--no-progress", *how)
+        assert r.returncode == 0, r.stderr
+        tables.append(pq.read_table(tmp_path / name / "results.parquet"))
+    first = tables[0]
+    assert first.num_rows == 36 and {f"plant_dev.{q}" for q in ("J", "b", "K", "R", "L", "mgl")} <= set(
+        first.column_names
+    )
+    dev = first["plant_dev.J"].to_numpy()
+    assert np.all(np.abs(dev) <= 0.1 + 1e-12) and np.unique(dev).size == 12  # 12 plants within +-10 %
+    for other in tables[1:]:
+        for c in first.column_names:
+            a, b = first[c].to_numpy(zero_copy_only=False), other[c].to_numpy(zero_copy_only=False)
+            assert np.array_equal(a, b, equal_nan=True) if a.dtype.kind == "f" else (a == b).all(), c
