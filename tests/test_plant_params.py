@@ -345,3 +345,22 @@ def test_a_monte_carlo_over_a_user_plants_parameters_is_the_same_on_1_and_2_work
         for c in first.column_names:
             a, b = first[c].to_numpy(zero_copy_only=False), other[c].to_numpy(zero_copy_only=False)
             assert np.array_equal(a, b, equal_nan=True) if a.dtype.kind == "f" else (a == b).all(), c
+
+
+def test_parameters_as_study_grid_and_random_axes(tmp_path):
+    from dobtsmc.analysis.study import load_study
+
+    shutil.copy(os.path.join(DATA, "arm.py"), tmp_path / "arm.py")
+    shutil.copy(ARM, tmp_path / "arm.toml")
+    (tmp_path / "st.toml").write_text(
+        'name = "g"\nbase = "arm.toml"\nseed = 1\nsamples = 2\ncontrollers = ["dobtsmc"]\n'
+        '[grid]\n"plant.params.m" = [0.4, 0.6]\n'
+        '[[random]]\nkey = "plant.nominal.b"\ndistribution = "uniform"\nlow = 0.9\nhigh = 1.1\napply = "scale"\n'
+    )
+    st = load_study(str(tmp_path / "st.toml"))
+    for i, m in enumerate((0.4, 0.4, 0.6, 0.6)):
+        values, sets = st.run_values(i)
+        sc = load_scenario(st.scenario, sets)
+        b = values["plant.nominal.b"]
+        assert sc.p[0] == m and sc.pn[0] == 0.5  # the grid moves the plant only
+        assert sc.pn[2] == sc.p[2] == b and 0.09 <= b <= 0.11  # the nominal b moves both, scaled around 0.1
