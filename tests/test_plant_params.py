@@ -364,3 +364,21 @@ def test_parameters_as_study_grid_and_random_axes(tmp_path):
         b = values["plant.nominal.b"]
         assert sc.p[0] == m and sc.pn[0] == 0.5  # the grid moves the plant only
         assert sc.pn[2] == sc.p[2] == b and 0.09 <= b <= 0.11  # the nominal b moves both, scaled around 0.1
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["plant.params.mass=0.6"],
+        ['plant.variance.m="-5%"'],
+        ['plant.variance.b="100%"'],
+        ["plant.variance.l=-0.01"],
+        ["plant.params.l=0"],
+    ],
+)
+def test_bad_parameter_values_from_the_command_line_are_one_line_exit_2_nothing_written(tmp_path, sets):
+    out = tmp_path / "out"
+    args = [a for s in sets for a in ("--set", s)]
+    r = _cli("simulate", ARM, "--out", str(out), "--no-plots", *args)
+    assert r.returncode == 2 and _one_line(r.stderr), r.stderr
+    assert not out.exists()
