@@ -382,3 +382,25 @@ def test_bad_parameter_values_from_the_command_line_are_one_line_exit_2_nothing_
     r = _cli("simulate", ARM, "--out", str(out), "--no-plots", *args)
     assert r.returncode == 2 and _one_line(r.stderr), r.stderr
     assert not out.exists()
+
+
+@pytest.mark.slow  # loading a recipe checks its base design with a run
+def test_parameters_as_tuning_variables(tmp_path):
+    from dobtsmc.analysis.tune_recipe import load_recipe
+
+    shutil.copy(os.path.join(DATA, "arm.py"), tmp_path / "arm.py")
+    shutil.copy(ARM, tmp_path / "arm.toml")
+    (tmp_path / "r.toml").write_text(
+        'name = "r"\nbase = "arm.toml"\ncontroller = "dobtsmc"\ntrials = 2\n'
+        '[[space]]\nkey = "plant.params.m"\nkind = "scale"\nlow = 0.8\nhigh = 1.2\n'
+        '[[space]]\nkey = "plant.nominal.l"\nlow = 0.4\nhigh = 0.6\n'
+        '[[space]]\nkey = "plant.variance.b"\nlow = 0.0\nhigh = 0.05\n'
+        "[robustness]\nsamples = 1\n"
+        '[objective]\nterms = [{ metric = "x1_band_abs", stat = "max" }]\n'
+    )
+    rec = load_recipe(str(tmp_path / "r.toml"))
+    sets = dict(rec.sets({"plant.params.m:scale": 1.2, "plant.nominal.l": 0.45, "plant.variance.b": 0.01}))
+    assert sets == {"plant.params.m": pytest.approx(0.6, abs=1e-15), "plant.nominal.l": 0.45, "plant.variance.b": 0.01}
+    sc = load_scenario(rec.scenario, list(sets.items()) + ["plant.variation=listed"])
+    np.testing.assert_allclose(sc.p, [0.6, 0.45, 0.11], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(sc.pn, [0.5, 0.45, 0.1])
