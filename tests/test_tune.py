@@ -16,7 +16,7 @@ import pytest
 optuna = pytest.importorskip("optuna")
 
 from dobtsmc import load_scenario, simulate  # noqa: E402
-from dobtsmc.analysis.tune import open_study, run_tune, statistic  # noqa: E402
+from dobtsmc.analysis.tune import open_study, run_tune, run_values, score, statistic  # noqa: E402
 from dobtsmc.analysis.tune_output import TIMING_COLUMNS  # noqa: E402
 from dobtsmc.analysis.tune_recipe import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
 from dobtsmc.cli import main  # noqa: E402
@@ -170,7 +170,8 @@ def test_refuses_existing_folder_and_other_recipe(reference, tmp_path, capsys):
     assert "another recipe" in capsys.readouterr().err
 
 
-def test_init_writes_a_loadable_recipe(tmp_path, capsys):
+def test_init_writes_a_loadable_recipe(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the recipe is saved in the current folder (base is relative to it)
     assert main(["tune", "--init", os.path.join(HERE, "data", "myplant.toml")]) == 0
     text = capsys.readouterr().out
     p = tmp_path / "mine.toml"
@@ -329,3 +330,141 @@ def test_committed_eha_tuned_design():
     res = simulate(sc, "dobtsmc")
     x1 = res.data[:, 1 + res.names.index("x1")]
     assert np.abs(x1[res.t >= 15.0]).max() <= 1e-4
+
+
+BAD_START = '\n[[start]]\n"observer.dob.L" = 10.0\n"controller.gain" = 1.0\n'
+
+
+def test_one_trial_never_hands_back_a_worse_design(tmp_path):
+    # issue 20 item 6: with --trials 1 the only trial (a poor start design here) scores worse than
+    # the base on the same runs; best.toml is then the base design and the report says so
+    p = tmp_path / "one.toml"
+    p.write_text(open(SMALL).read() + BAD_START)
+    lines = []
+    res = run_tune(str(p), str(tmp_path / "o"), trials=1, workers=1, progress=lines.append)
+    rec = load_recipe(str(p))
+    best_sc = load_scenario(os.path.join(res.out, "best.toml"))
+    base_sc = load_scenario(rec.scenario)
+    assert res.best["value"] >= res.base["value"]  # the trial is worse: the case of the issue
+    assert best_sc.data == base_sc.data
+    text = open(os.path.join(res.out, "report.md")).read()
+    assert "No trial beat the base design" in text and "best.toml is the base design" in text
+    assert "no trial beat the base design" in open(os.path.join(res.out, "best.toml")).read()
+    assert f"recommends at least {2 * load_recipe(str(p)).startup_trials}" in text  # also with --no-progress
+    warn = [m for m in lines if m.startswith("warning:")]
+    assert len(warn) == 1 and f"at least {2 * rec.startup_trials}" in warn[0]
+
+
+def test_a_better_trial_is_what_best_toml_holds(reference):
+    out, res = reference
+    assert res.best["value"] < res.base["value"] and not res.best["base_wins"]
+    assert "better than the base" in open(os.path.join(out, "report.md")).read()
+
+
+def test_progress_for_every_stage_and_interrupt_counts_trials(tmp_path, monkeypatch):
+    # issue 20 items 7 and 8: the base set, each trial, the validation and the outputs each report
+    # through the progress callable; Ctrl-C in the middle of a trial says how many trials are complete
+    p = tmp_path / "v.toml"
+    p.write_text(open(SMALL).read() + "\n[validate]\nseed = 9\nsamples = 2\n")
+    lines = []
+    run_tune(str(p), str(tmp_path / "v"), trials=2, workers=1, progress=lines.append)
+    stages = [m.split(":")[0].split(" (")[0] for m in lines]
+    for want in (
+        "base design",
+        "trial 0",
+        "trial 1",
+        "validation",
+        "writing trials.parquet, best.toml, history.png, importance.png and report.md",
+    ):
+        assert want in stages, (want, lines)
+    assert [m for m in lines if m.startswith("validation")][-1].startswith("validation: best design done")
+
+    import dobtsmc.analysis.tune as tune_mod
+
+    calls = {"n": 0}
+    real = tune_mod.evaluate
+
+    def cut(*a, **k):  # base, trial 0, trial 1 run; Ctrl-C during trial 2, as run_study reports it
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt("interrupted after 1 of 3 runs; the finished ones are in x/parts")
+        return real(*a, **k)
+
+    monkeypatch.setattr(tune_mod, "evaluate", cut)
+    with pytest.raises(KeyboardInterrupt) as exc:
+        run_tune(SMALL, str(tmp_path / "cut"), trials=4, workers=1)
+    msg = exc.value.args[0]
+    assert "2 of 4 trials complete" in msg and "--resume" in msg and "of 3 runs" not in msg
+    monkeypatch.setattr(tune_mod, "evaluate", real)
+    res = run_tune(SMALL, str(tmp_path / "cut"), trials=4, workers=1, resume=True)
+    assert res.n_complete == 4
+
+
+def test_init_and_show_write_relative_paths_and_the_users_description(tmp_path, monkeypatch, capsys):
+    # issue 20 item 9: `tune --init` and `show` print paths relative to the current folder (where their
+    # output is saved), and `show` keeps the user's own description (not the numerical example's)
+    import shutil
+
+    for f in ("myplant.toml", "myplant.py"):
+        shutil.copy(os.path.join(HERE, "data", f), tmp_path / f)
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--init", str(tmp_path / "myplant.toml")]) == 0
+    text = capsys.readouterr().out
+    assert 'base = "myplant.toml"' in text and str(tmp_path) not in text
+    (tmp_path / "mine.toml").write_text(text)
+    assert load_recipe("mine.toml").scenario["plant"]["model"] == "user"
+    numerical = load_scenario("numerical").data["description"]
+    for own in ("", 'description = "my own pendulum, 2 states"\n'):
+        (tmp_path / "own.toml").write_text(own + open("myplant.toml").read())
+        assert main(["show", "own.toml"]) == 0
+        shown = capsys.readouterr().out
+        assert 'file = "myplant.py"' in shown and str(tmp_path) not in shown
+        (tmp_path / "shown.toml").write_text(shown)
+        desc = load_scenario("shown.toml").data["description"]
+        assert desc != numerical and (not own or desc == "my own pendulum, 2 states")
+        assert load_scenario("shown.toml").plant.n == 2 and load_scenario("shown.toml").data["plant"]["model"] == "user"
+
+
+def test_cli_one_trial_on_a_user_recipe_is_the_base_or_better(tmp_path, monkeypatch, capsys):
+    # issue 20, "what it must show": `tune --trials 1` on a user's recipe (here `tune --init` of a user
+    # plant): best.toml equals the base design or beats it on the tuning set
+    import shutil
+
+    for f in ("myplant.toml", "myplant.py"):
+        shutil.copy(os.path.join(HERE, "data", f), tmp_path / f)
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--init", "myplant.toml"]) == 0
+    text = capsys.readouterr().out
+    assert "samples = 20" in text
+    (tmp_path / "mine-tune.toml").write_text(text.replace("samples = 20", "samples = 4"))  # a small set
+    assert main(["tune", "mine-tune.toml", "--out", "t1", "--trials", "1", "--workers", "1"]) == 0
+    cap = capsys.readouterr()
+    assert "recommends at least 20" in cap.err and "base design: done" in cap.err
+    rec = load_recipe("mine-tune.toml")
+    best = load_scenario(os.path.join("t1", "best.toml")).data
+    rows = [r for r in _table("t1") if r["state"] == "COMPLETE"]
+    base_vals = run_values(pq.read_table(os.path.join("t1", "base", "results.parquet")), rec.controller)
+    base_value = score(rec, base_vals, base_vals)["value"]
+    if best == load_scenario(rec.scenario).data:
+        assert "No trial beat the base design" in cap.out and not rows[0]["value"] < base_value
+    else:
+        assert rows[0]["value"] < base_value and "better than the base" in cap.out
+
+
+@pytest.mark.slow
+def test_real_sigint_counts_complete_trials(tmp_path):
+    # issue 20 item 8 end to end: SIGINT (as from `timeout -s INT`) in the middle of a tuning prints one
+    # line with the number of complete trials (what tune.db holds) and that --resume continues
+    out = str(tmp_path / "int")
+    cmd = [sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "20", "--workers", "1"]
+    proc = subprocess.Popen(cmd + ["--no-progress"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    trials_dir = os.path.join(out, "trials")
+    t0 = time.time()
+    while time.time() - t0 < 120 and not (os.path.isdir(trials_dir) and len(os.listdir(trials_dir)) >= 4):
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 130, err
+    done = sum(t.state.name == "COMPLETE" for t in open_study(out).get_trials(deepcopy=False))
+    assert err.strip().splitlines()[-1].startswith(f"dobtsmc: interrupted with {done} of 20 trials complete"), err
+    assert "--resume" in err and 2 <= done < 20

@@ -172,10 +172,16 @@ def _simulate(args) -> int:
 
 
 def _show(args) -> int:
+    import tomli_w
+
+    from .runner import portable_data
     from .scenario import load_scenario
 
+    # plant.file relative to the current folder (where the printed scenario is saved), own description;
+    # the plant's parameters (nominal and simulated values, units) first, as TOML comments
     sc = load_scenario(args.scenario, args.set)
-    sys.stdout.write(sc.parameter_table() + "\n" + sc.to_toml())
+    data = portable_data(sc.data, os.getcwd(), diff=False)
+    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
     return 0
 
 
