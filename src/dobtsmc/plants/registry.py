@@ -17,7 +17,6 @@ from .base import (
     PlantModel,
     canonical_plant,
     load_user_module,
-    per_second,
     perturb,
 )
 
@@ -202,6 +201,8 @@ def _labelled(pm, section):
         if not isinstance(v, str) or not v.strip():
             raise ConfigError(f"plant.param_units.{k}", v, "must be a non-empty unit string")
     params = tuple(dataclasses.replace(q, unit=pu.get(q.name, q.unit)) for q in pm.params)
+    if set(units) == {"1"} and iu == "1":  # a dimensionless plant: every signal "1" (no "s-1" derivatives)
+        units = list(pm.state_units)
     return dataclasses.replace(pm, state_labels=tuple(names), state_units=tuple(units), input_unit=iu, params=params)
 
 
@@ -524,90 +525,16 @@ def check_x0(plant, x0, p) -> None:
             raise ConfigError("plant.x0", shown, f"{nm} = x0[{j}] must lie within [0, {eha.P_MAX:g}] Pa (relief valve)")
 
 
-# ----------------------------------------------------------------------------- units
-def signal_units(scenario_data: dict, names) -> dict:
-    """CF-style ``units`` of every recorded signal (and ``t``) of a run of this scenario.
-
-    The units come from the plant model (``PlantModel.state_units``, ``canonical_units``,
-    ``input_unit``) as the scenario gives them (``plant.state_units``, ``plant.input_unit``).
-    A plant that declares none (the numerical example, a user plant without those keys) is
-    dimensionless: every signal ``"1"``.  Otherwise, e.g. the EHA: x in m, xdot in m/s,
-    P1/P2 in Pa, u in V, canonical x3 in m/s^2 and every derived signal accordingly (a
-    disturbance of channel i in the units of x_i per second, DOB state z_j of channel i in
-    x_i per s^(j-1)).
-    """
-    pm = _units_model(scenario_data)
-    units = {"t": "s"}
-    if pm is None or (set(pm.state_units) <= {"1"} and set(pm.canonical_units) <= {"1"} and pm.input_unit == "1"):
-        units.update({name: "1" for name in names})  # dimensionless plant: every signal "1"
-        return units
-    for name in names:
-        units[name] = _unit_of(name, pm)
-    return units
-
-
-def signal_labels(scenario_data: dict, names) -> dict:
-    """Display name of every recorded signal: a canonical plant's ``x_i`` is its ``plant.state_names``
-    entry, ``plant_<s>`` the name of physical state ``s``; any other signal its column name."""
-    pm = _units_model(scenario_data)
+# ----------------------------------------------------------------------------- names
+def signal_labels(pm: PlantModel, names) -> dict:
+    """Display name of every recorded signal of plant ``pm`` (as the scenario labels it,
+    :func:`plant_model`): a canonical plant's ``x_i`` is its ``plant.state_names`` entry,
+    ``plant_<s>`` the name of physical state ``s``; any other signal its column name."""
     out = {"t": "t"}
     for name in names:
         out[name] = name
-        if pm is None:
-            continue
         if name.startswith("plant_") and name[6:] in pm.state_names:
             out[name] = pm.state_label(pm.state_names.index(name[6:]))
         elif pm.kind == "canonical" and name[:1] == "x" and name[1:].isdigit() and 1 <= int(name[1:]) <= pm.n:
             out[name] = pm.state_label(int(name[1:]) - 1)
     return out
-
-
-def _units_model(scenario_data):
-    """The plant model with the scenario's names and units (``None`` for a section that is not one)."""
-    section = scenario_data.get("plant") or {}
-    model = section.get("model", "")
-    if model in MODELS:
-        pm = MODELS[model]
-    elif model == USER and isinstance(section.get("n"), int):
-        pm = PlantModel(
-            model_id="user",
-            n=section["n"],
-            kind="canonical",
-            module="",
-            state_names=tuple(f"x{i}" for i in range(1, section["n"] + 1)),
-        )
-    else:
-        return None
-    try:
-        return _labelled(pm, section)
-    except ConfigError:
-        return pm
-
-
-def _unit_of(name, pm):
-    import re
-
-    n, labels, uu = pm.n, pm.disturbance_labels(), pm.input_unit
-    if name in ("u", "un"):
-        return uu
-    if name == "v":  # u_n' + T u_n = v
-        return per_second(uu, 1)
-    if name == "sigma":
-        return pm.canonical_unit(0, n)
-    if name == "h_integral":
-        return pm.canonical_unit(0, n - 1)
-    if name.startswith("plant_") and name[6:] in pm.state_names:
-        return pm.state_unit(name[6:])
-    label = name[:-4] if name.endswith("_hat") else name
-    if label in labels:  # the disturbance of channel i: x_i' = x_{i+1} + d_i
-        return pm.canonical_unit(labels.index(label), 1)
-    m = re.fullmatch(r"x(\d+)", name)
-    if m:
-        return pm.canonical_unit(int(m.group(1)) - 1)
-    m = re.fullmatch(r"z(\d+)_ch(\d+)", name)  # DOB: z1 ~ x_i, z2 ~ d_i, z3 ~ d_i', ...
-    if m:
-        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
-    m = re.fullmatch(r"Z([12])_ch(\d+)", name)  # ESO: Z1 ~ x_i, Z2 ~ d_i
-    if m:
-        return pm.canonical_unit(int(m.group(2)) - 1, int(m.group(1)) - 1)
-    return "1"
