@@ -87,6 +87,7 @@ class Program:
     def __init__(self, layout, plant, prefix: str, pn=None):
         self.layout, self.plant, self.prefix = layout, plant, prefix
         self.plant_constants: dict = {}  # parameter name -> (C name, nominal value)
+        self._no_params: set = set()  # "_uf"/"_ug" whose function takes no parameter: called as (x, t)
         self._nodes: dict = {}  # (label, name) -> the user's function with its parameters as constants
         self.modules: dict = {}
         self.functions: dict = {}  # (label, name) -> Function
@@ -111,13 +112,14 @@ class Program:
                 if py == "plant_canonical"
                 else {"xc": "carr", "t": "real", "pn": "carr"}
             )
-        for lab, nm in self._user_calls().values():
-            self._bake_params(lab, nm, pn)
+        for py, (lab, nm) in self._user_calls().items():
+            self._bake_params(lab, nm, pn, py)
         for entry in ("init", "step"):
             self.function("dobtsmc/controllers/core.py", entry)
 
-    def _bake_params(self, lab, nm, pn) -> None:
-        """The user's ``nm(x, t, **params)`` as ``nm(x, t, pn)`` whose parameters are the nominal constants."""
+    def _bake_params(self, lab, nm, pn, py) -> None:
+        """The user's ``nm(x, t, **params)`` as ``nm(x, t, pn)`` whose parameters are the nominal constants
+        (a function without parameters stays ``nm(x, t)``, and its calls drop ``pn``: the C of before)."""
         import copy
 
         node = self.module(lab).defs.get(nm)
@@ -125,6 +127,10 @@ class Program:
         own = args[2:]
         if len(args) < 2 or any(q not in self.plant.param_names for q in own):
             raise TranslationError(lab, 1, f"the function '{nm}' must take (x, t, **params)")
+        if not own:
+            self._no_params.add(py)
+            self.forced[(lab, nm)] = {args[0]: "carr", args[1]: "real"}
+            return
         values = np.zeros(len(self.plant.params)) if pn is None else np.atleast_1d(np.asarray(pn, dtype=float))
         for q in own:
             c = f"{self.prefix}_PLANT_{q}"
@@ -173,6 +179,8 @@ class Program:
         if name not in mod.defs:
             raise TranslationError(label, 1, f"the function '{name}' (not defined in the file)")
         source = self._nodes.get(key, mod.defs[name])
+        if label == "dobtsmc/plants/canonical.py" and self._no_params:
+            source = _drop_third_argument(source, self._no_params)
         if key in self._active:
             raise TranslationError(label, source.lineno, f"the recursive call of '{name}'")
         self._active.add(key)
@@ -213,6 +221,17 @@ class Program:
             module, orig = mod.imports[name]
             return (_package_file(module), orig)
         return None  # a builtin or math function: the translator decides
+
+
+def _drop_third_argument(node: ast.FunctionDef, names: set) -> ast.FunctionDef:
+    """A copy of ``node`` whose calls ``name(x, t, p)`` of ``names`` are ``name(x, t)``."""
+    import copy
+
+    new = copy.deepcopy(node)
+    for call in ast.walk(new):
+        if isinstance(call, ast.Call) and isinstance(call.func, ast.Name) and call.func.id in names:
+            call.args = call.args[:2]
+    return new
 
 
 def _tag(label: str) -> str:
