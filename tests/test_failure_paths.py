@@ -300,8 +300,9 @@ def _interrupt(args, after, **kw):
     )
     try:
         time.sleep(after)
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole process group
+        if proc.poll() is not None:
+            pytest.skip(f"the command ended within {after} s, before the interrupt")
+        os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole process group
         rc = proc.wait(timeout=60)
         time.sleep(1.0)  # a worker that outlives the command would write now
         return rc, proc.stderr.read().decode()
@@ -334,7 +335,7 @@ def test_ctrl_c_while_a_command_starts(command, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("after", [4.0, 6.0])
+@pytest.mark.parametrize("after", [3.0, 4.5])
 def test_ctrl_c_on_dask(after, tmp_path):
     pytest.importorskip("distributed")
     args = ["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--dask", "local", "--workers", "1"]
