@@ -1,0 +1,140 @@
+"""One self-contained HTML page: Bokeh's script inlined, no request of any kind when opened.
+
+The pieces every report uses: :func:`available` (is Bokeh installed), :func:`write_page`
+(sections of HTML text and Bokeh models into one file, written atomically), and the small
+HTML helpers (:func:`esc`, :func:`table`, :func:`details`, :func:`num`).
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import html
+import json
+import math
+import os
+
+import numpy as np
+
+from ..._io import atomic_write
+from ..comparison import COLORS, LABELS
+
+MISSING = "report.html skipped: Bokeh is not installed (pip install 'dobtsmc[report]')"
+HEX = {"tab:green": "#2ca02c", "tab:blue": "#1f77b4", "tab:red": "#d62728"}
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.2em 2em;color:#222;max-width:1500px}
+h1{font-size:1.45em} h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ddd}
+table{border-collapse:collapse;font-size:13px;margin:.4em 0} td,th{border:1px solid #ccc;padding:2px 7px;
+vertical-align:top} th{background:#f3f3f3;position:sticky;top:0} td.n{text-align:right;font-variant-numeric:
+tabular-nums} tr.hide{display:none} details{margin:.4em 0} summary{cursor:pointer;color:#035}
+pre{background:#f7f7f7;padding:.6em;overflow:auto;max-height:40em;font-size:12px}
+.note{color:#555;font-size:13px} .ctl{margin-right:1.2em;font-weight:600} .bad{color:#b00}
+.ok{color:#070} .nc{color:#777} label{cursor:pointer}
+"""
+
+
+def available() -> bool:
+    """``True`` when Bokeh (the ``report`` extra) can be imported."""
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@functools.lru_cache(maxsize=1)
+def bokeh_script() -> str:
+    """BokehJS (the core bundle only: no widgets, tables or MathJax), as ``<script>`` elements."""
+    from bokeh.resources import Resources
+
+    return Resources(mode="inline", components=["bokeh"]).render_js()
+
+
+def color(controller: str) -> str:
+    """The controller's colour of the PNG figures, as hex."""
+    return HEX.get(COLORS.get(controller, ""), "#444444")
+
+
+def label(controller: str) -> str:
+    return LABELS.get(controller, controller)
+
+
+def esc(x) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def num(v) -> str:
+    """A number in 4 significant digits (``-`` for ``None``), anything else as text."""
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else f"{float(v):.4g}"
+    if isinstance(v, (list, tuple)) and all(isinstance(x, (int, float)) or x is None for x in v):
+        return "[" + ", ".join(num(x) for x in v) + "]"
+    return str(v)
+
+
+def _cell(v) -> str:
+    if isinstance(v, tuple) and len(v) == 2 and v[0] == "html":
+        return f"<td>{v[1]}</td>"
+    numeric = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+    return f'<td class="n">{esc(num(v))}</td>' if numeric else f"<td>{esc(num(v))}</td>"
+
+
+def table(head, rows, *, row_attrs=None, table_id: str = "") -> str:
+    """An HTML table; a cell ``("html", text)`` is inserted as is, anything else escaped (numbers right-aligned)."""
+    ident = f' id="{esc(table_id)}"' if table_id else ""
+    out = [f"<table{ident}><thead><tr>" + "".join(f"<th>{esc(h)}</th>" for h in head) + "</tr></thead><tbody>"]
+    for i, r in enumerate(rows):
+        attrs = row_attrs[i] if row_attrs else ""
+        out.append(f"<tr{attrs}>" + "".join(_cell(v) for v in r) + "</tr>")
+    return "".join(out) + "</tbody></table>"
+
+
+def details(summary: str, inner: str, *, open_: bool = False) -> str:
+    """A collapsible block (``summary`` is escaped, ``inner`` is HTML)."""
+    return f"<details{' open' if open_ else ''}><summary>{esc(summary)}</summary>{inner}</details>"
+
+
+def b64(values) -> str:
+    """``float32`` values as base64 (the compact form the browser decodes into a Float32Array)."""
+    return base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii")
+
+
+def data_script(element_id: str, data) -> str:
+    """``data`` as JSON in a non-executed ``<script type="application/json">`` (``</`` escaped)."""
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    return f'<script type="application/json" id="{esc(element_id)}">{text}</script>'
+
+
+def render(title: str, parts: list, *, head_js: str = "") -> str:
+    """The page: ``parts`` are HTML strings or Bokeh models (placed where they are listed)."""
+    from bokeh.embed import components
+
+    models = [p for p in parts if not isinstance(p, str)]
+    script, divs = components(models) if models else ("", [])
+    divs = iter(divs)
+    body = "\n".join(p if isinstance(p, str) else next(divs) for p in parts)
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1"><title>{esc(title)}</title>'
+        f"<style>{CSS}</style>{bokeh_script()}"
+        f"{head_js}</head><body>\n{body}\n{script}\n</body></html>\n"
+    )
+
+
+def write_page(path: str, title: str, parts: list, *, head_js: str = "") -> int:
+    """Write the page to ``path`` atomically (UTF-8); returns its size in bytes."""
+    text = render(title, parts, head_js=head_js).encode("utf-8")
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(text)
+
+    atomic_write(path, write)
+    return os.path.getsize(path)
