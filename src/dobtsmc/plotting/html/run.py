@@ -16,7 +16,7 @@ import numpy as np
 from ..comparison import axis_label
 from . import lod
 from .lodjs import LOD_JS, RANGE_CODE, READY_CODE, TOGGLE_JS
-from .page import b64, bokeh_script, color, data_script, details, esc, label, num, table, write_page
+from .page import b64, bokeh_script, color, data_script, details, esc, label, table, write_page
 
 BUDGET = 5_000_000  # bytes for the whole report.html (BokehJS included)
 PAGE_RESERVE = 150_000  # what the tables, the scenario and the Bokeh document take besides the traces
