@@ -63,6 +63,16 @@ def _add_simulate(sub) -> None:
         help="time-series format (default: parquet; none: metrics and plots only)",
     )
     s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
+    _add_report_flag(s)
+    s.add_argument(
+        "--report-full-rate",
+        action="store_true",
+        help="report.html with every sample (no envelope; large files) instead of the 5 MB budget",
+    )
+
+
+def _add_report_flag(p) -> None:
+    p.add_argument("--no-report", action="store_true", help="skip report.html (the interactive HTML report)")
 
 
 def _add_show(sub) -> None:
@@ -77,6 +87,7 @@ def _add_reproduce(sub) -> None:
     r.add_argument("--out", default="reproduction", metavar="DIR")
     r.add_argument("--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction")
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+    _add_report_flag(r)
 
 
 def _add_sweep(sub) -> None:
@@ -94,6 +105,7 @@ def _add_sweep(sub) -> None:
     )
     w.add_argument("--resume", action="store_true", help="continue an interrupted sweep in DIR")
     w.add_argument("--no-progress", action="store_true")
+    _add_report_flag(w)
 
 
 def _add_export(sub) -> None:
@@ -128,6 +140,7 @@ def _add_tune(sub) -> None:
     t.add_argument("--seed", type=int, default=None, metavar="S", help="sampler seed (default: the recipe's)")
     t.add_argument("--init", default=None, metavar="SCENARIO", help="write a starting recipe for SCENARIO to stdout")
     t.add_argument("--no-progress", action="store_true")
+    _add_report_flag(t)
 
 
 def main(argv=None) -> int:
@@ -161,6 +174,8 @@ def _simulate(args) -> int:
         plots=not args.no_plots,
         overwrite=args.overwrite,
         log=lambda msg: print(msg, flush=True),
+        report=not args.no_report,
+        report_full_rate=args.report_full_rate,
     )
     return 0
 
@@ -175,7 +190,9 @@ def _show(args) -> int:
 def _reproduce(args) -> int:
     from .report.reproduce import Progress, reproduce, summary_line
 
-    claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
+    claims = reproduce(
+        args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress(), report=not args.no_report
+    )
     print(summary_line(claims, args.out))
     return 0
 
@@ -241,6 +258,7 @@ def _tune(args) -> int:
         resume=args.resume,
         seed=args.seed,
         progress=None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True)),
+        report=not args.no_report,
     )
     with open(os.path.join(res.out, "report.md"), encoding="utf-8") as fh:
         sys.stdout.write(fh.read())
@@ -284,6 +302,7 @@ def _sweep(args) -> int:
         dask=args.dask,
         resume=args.resume,
         progress=False if args.no_progress else TqdmProgress(sys.stderr),
+        report=not args.no_report,
     )
     sys.stdout.write(summary_markdown(res.summary, res.study))
     msg = (

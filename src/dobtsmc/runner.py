@@ -252,6 +252,8 @@ def simulate_to_folder(
     plots: bool = True,
     overwrite: bool = False,
     log=None,
+    report: bool = True,
+    report_full_rate: bool = False,
 ) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
@@ -270,6 +272,9 @@ def simulate_to_folder(
     overwrite : bool
     log : callable, optional
         Receives one-line progress and result messages (the CLI passes ``print``).
+    report, report_full_rate : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.run`; skipped with a note without Bokeh),
+        its traces as envelopes within the file budget or, with ``report_full_rate``, every sample.
 
     Returns
     -------
@@ -290,6 +295,10 @@ def simulate_to_folder(
                 plotter = PlotProcess()
             results = run_controllers(scenario, controllers, log=log)
             metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
+            if report:
+                from .plotting.html.run import run_report
+
+                run_report(results, metrics, folder.path("report.html"), full_rate=report_full_rate, log=log)
             files = folder.files()
     finally:
         if plotter is not None:

@@ -150,7 +150,7 @@ def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None) -> object
 
     sc = load_scenario(recipe.scenario, sets)
     st = dataclasses.replace(study or recipe.study, scenario=sc.data)
-    return run_study(st, out, workers=runner, resume=True, progress=False)
+    return run_study(st, out, workers=runner, resume=True, progress=False, report=False)
 
 
 def _optuna():
@@ -281,6 +281,7 @@ def run_tune(
     resume: bool = False,
     seed: int | None = None,
     progress=None,
+    report: bool = True,
 ) -> TuneResult:
     """Tune ``recipe`` into ``out`` until ``trials`` COMPLETE trials exist.
 
@@ -298,6 +299,8 @@ def run_tune(
         Continue a tuning in ``out``.
     progress : callable, optional
         Called with one line of text per trial.
+    report : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.tune`; without Bokeh ``progress`` is told).
     """
     recipe = (
         recipe
@@ -312,12 +315,12 @@ def run_tune(
     verbosity = optuna.logging.get_verbosity()
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
     try:
-        return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None))
+        return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
     finally:
         optuna.logging.set_verbosity(verbosity)
 
 
-def _tune(recipe, out, n_req, workers, dask, say):
+def _tune(recipe, out, n_req, workers, dask, say, report=True):
     study = open_study(out)
     if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
         for params in recipe.start:
@@ -341,7 +344,7 @@ def _tune(recipe, out, n_req, workers, dask, say):
         validation = _validate(recipe, study, out, runner) if recipe.validate else {}
     from .tune_output import write_outputs
 
-    best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
+    best, base = write_outputs(recipe, study, out, base_vals, timing, validation, report=say if report else None)
     return TuneResult(
         out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
     )

@@ -207,8 +207,9 @@ def _table(rows, head):
     return lines
 
 
-def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, validation: dict) -> tuple:
-    """Write every output file; returns ``(best, base)`` score dicts."""
+def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, validation: dict, report=None) -> tuple:
+    """Write every output file; returns ``(best, base)`` score dicts.  ``report``: a callable (told if Bokeh
+    is missing) to also write ``report.html`` (:mod:`dobtsmc.plotting.html.tune`), ``None`` to skip it."""
     rows = trial_rows(recipe, study)
     write_trials(rows, os.path.join(out, "trials.parquet"))
     best_t = study.best_trial
@@ -226,6 +227,10 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     text = report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows)
     atomic_write_text(os.path.join(out, "report.md"), text)
     atomic_write_text(os.path.join(out, "timing.json"), json.dumps(timing, indent=2) + "\n")
+    if report is not None:
+        from ..plotting.html.tune import tune_report
+
+        tune_report(recipe.name, rows, (method, imp), (best, base), _parameter_rows(recipe, best_t), out, log=report)
     return best, base
 
 

@@ -55,7 +55,7 @@ def fig6_claim(out_dir, workers=None, progress=True) -> dict:
     axis = study.grid[0]
     Ls = [float(v) for v in axis.values]
     with OutputFolder(os.path.join(out_dir, "fig6")) as folder:
-        res = run_study(study, folder.tmp, workers=workers, progress=progress)
+        res = run_study(study, folder.tmp, workers=workers, progress=progress, report=False)
     cols = res.table.to_pydict()
     ok = [s == "ok" for s in cols["status"]]
     n_failed = len(ok) - sum(ok)

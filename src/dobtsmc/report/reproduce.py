@@ -9,7 +9,7 @@ import time
 
 from ..errors import ConfigError
 from ..outdir import OutputFolder
-from .claims import VERDICTS, sort_claims
+from .claims import VERDICTS, paper_claims, sort_claims
 from .eha import reproduce_eha
 from .numerical import reproduce_numerical
 
@@ -57,13 +57,15 @@ def reproduce(
     workers=None,
     overwrite: bool = False,
     progress: Progress | None = None,
+    report: bool = True,
 ) -> list:
     """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
 
     Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
     ``{id, paper, obtained, verdict, note}``), ``report.md`` and the resolved scenarios.
     Returns the list of claims.  Progress goes to ``progress`` (default: silent); the
-    CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.
+    CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.  ``report``: also write
+    ``report.html`` (:mod:`dobtsmc.plotting.html.claims`; without Bokeh ``progress`` is told).
     """
     if study not in ("numerical", "eha", "all"):
         raise ConfigError("study", study, "must be numerical, eha or all")
@@ -85,6 +87,11 @@ def reproduce(
             json.dump(claims, fh, indent=2, default=str)
         with open(folder.path("report.md"), "w") as fh:
             fh.write(render_report(sections, claims))
+        if report:
+            from ..plotting.html.claims import claims_report
+
+            where = {p["id"]: p.get("where", "") for p in paper_claims()["claim"]}
+            claims_report(claims, sections, where, folder.tmp, log=prog)
     return claims
 
 

@@ -127,7 +127,9 @@ def auto_chunk(n_todo: int, n_workers: int) -> int:
     return max(1, min(MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
 
-def run_study(study, out, *, workers=None, dask=None, resume: bool = False, progress=True) -> SweepResult:
+def run_study(
+    study, out, *, workers=None, dask=None, resume: bool = False, progress=True, report: bool = True
+) -> SweepResult:
     """Run a study into the folder ``out``.
 
     Parameters
@@ -151,6 +153,8 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     progress : bool or SweepProgress
         ``True``: a tqdm progress bar (rate and ETA) on stderr; ``False``: none; or a
         :class:`SweepProgress` that receives the progress and warnings.
+    report : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.study`; without Bokeh a warning says it was skipped).
 
     Returns
     -------
@@ -166,7 +170,12 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     with contextlib.ExitStack() as lock:
         lock.enter_context(folder_lock(out))  # refused (another sweep runs here): nothing to clean up
         try:
-            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
+            run = _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
+            if report:
+                from ...plotting.html.study import study_report
+
+                study_report(run.table, study, run.summary, out, warn=as_progress(progress).warn)
+            return run
         except BaseException:
             if created and not has_parts(os.path.join(out, "parts")):  # nothing to resume: leave no folder
                 lock.close()

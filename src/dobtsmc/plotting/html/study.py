@@ -1,0 +1,200 @@
+"""``report.html`` of ``dobtsmc sweep``: the summary, a distribution per metric and group, a scatter of
+any metric against any swept parameter, and every run with a link to its saved series."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from ..order import display_key
+from .page import MISSING, available, color, details, esc, label, table, write_page
+from .units import metric_unit, with_unit
+
+SCATTER_JS = r"""<script>
+function dobtsmcScatter() {
+  const x = document.getElementById("dobtsmc-sx").value, y = document.getElementById("dobtsmc-sy").value;
+  const labels = JSON.parse(document.getElementById("dobtsmc-labels").textContent);
+  for (const d of Bokeh.documents) {
+    const f = d.get_model_by_name("dobtsmc-scatter");
+    if (!f) continue;
+    for (const r of f.renderers) { r.glyph.x = {field: x}; r.glyph.y = {field: y}; }
+    f.xaxis[0].axis_label = labels[x]; f.yaxis[0].axis_label = labels[y];
+  }
+}
+</script>"""
+
+
+def _column(cols, name) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in cols[name]], dtype=float)
+
+
+def _groups(cols, n, study) -> list:
+    """``[(label, row mask)]``: per controller (x summary.by values), ok rows only."""
+    ok = np.array([s == "ok" for s in cols["status"]])
+    ctl = np.array(cols["controller"], dtype=object)
+    keys = list(study.summary_by)
+    vals = sorted({tuple(cols[k][i] for k in keys) for i in range(n)}, key=lambda g: tuple(map(display_key, g)))
+    out = []
+    for c in study.controllers:
+        for g in vals if keys else [()]:
+            mask = ok & (ctl == c)
+            for k, v in zip(keys, g):
+                mask &= np.array([x == v for x in cols[k]])
+            tail = "".join(f", {k}={v}" for k, v in zip(keys, g))
+            out.append((label(c) + tail, c, mask))
+    return out
+
+
+def _distribution(cols, groups, metric, unit):
+    """Box (quartiles, median; whiskers at min / max) and every value as a dot, per group."""
+    from bokeh.plotting import figure
+
+    names = [g[0] for g in groups]
+    fig = figure(x_range=names, height=300, width=460, title=metric, tools="pan,box_zoom,wheel_zoom,reset,save")
+    fig.yaxis.axis_label = with_unit(metric, unit)
+    fig.xaxis.axis_label = "controller" + ("" if len(names) == len({g[1] for g in groups}) else " and group")
+    fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
+    v = _column(cols, metric)
+    rng = np.random.default_rng(0)  # the dots' horizontal jitter only
+    for name, ctl, mask in groups:
+        x = v[mask]
+        x = x[np.isfinite(x)]
+        if not x.size:
+            continue
+        q1, q2, q3 = np.quantile(x, [0.25, 0.5, 0.75])
+        fig.segment([name], [x.min()], [name], [x.max()], color="#555")
+        fig.vbar([name], 0.6, [q3], [q1], fill_color=color(ctl), fill_alpha=0.25, line_color=color(ctl))
+        fig.scatter([(name, 0.0)], [q2], marker="dash", size=26, color="black")
+        jit = rng.uniform(-0.25, 0.25, x.size)
+        fig.scatter([(name, float(j)) for j in jit], x, size=3, color=color(ctl), alpha=0.5)
+    return fig
+
+
+def _scatter(cols, study, metrics, params, labels):
+    """One metric against one parameter (chosen above the plot), a dot per ok run and controller."""
+    from bokeh.models import CDSView, ColumnDataSource, GroupFilter
+    from bokeh.plotting import figure
+
+    data = {k: _column(cols, k) for k in metrics + params}
+    data["controller"] = list(cols["controller"])
+    data["run"] = list(cols["run"])
+    ok = np.array([s == "ok" for s in cols["status"]])
+    src = ColumnDataSource(
+        {
+            k: (np.asarray(v)[ok] if k not in ("controller", "run") else [x for x, o in zip(v, ok) if o])
+            for k, v in data.items()
+        }
+    )
+    fig = figure(
+        height=380,
+        sizing_mode="stretch_width",
+        name="dobtsmc-scatter",
+        tools="pan,box_zoom,wheel_zoom,reset,save,hover",
+    )
+    fig.hover.tooltips = [("run", "@run"), ("controller", "@controller"), ("x", "$x"), ("y", "$y")]
+    for c in study.controllers:
+        view = CDSView(filter=GroupFilter(column_name="controller", group=c))
+        fig.scatter(
+            params[0], metrics[0], source=src, view=view, size=5, alpha=0.6, color=color(c), legend_label=label(c)
+        )
+    fig.legend.click_policy = "hide"
+    fig.xaxis.axis_label = labels[params[0]]
+    fig.yaxis.axis_label = labels[metrics[0]]
+    return fig
+
+
+def _select(ident, options, labels, chosen) -> str:
+    opts = "".join(
+        f"<option value='{esc(o)}'{' selected' if o == chosen else ''}>{esc(labels[o])}</option>" for o in options
+    )
+    return f"<select id='{ident}' onchange='dobtsmcScatter()'>{opts}</select>"
+
+
+def _summary_table(summary, study, units) -> str:
+    keys = list(study.summary_by)
+    head = ["controller"] + keys + ["metric", "unit", "median", "worst", "n", "NaN", "failed"]
+    rows = [
+        [label(r["controller"])]
+        + [r[k] for k in keys]
+        + [r["metric"], units.get(r["metric"]) or "", r["median"], r["worst"], r["n_ok"], r["n_nan"], r["n_failed"]]
+        for r in summary
+    ]
+    return table(head, rows)
+
+
+def _runs_table(cols, n, study, metrics, out) -> str:
+    """Every row: run, controller, status, parameters, the plotted metrics, the link to its series."""
+    sdir = os.path.join(out, "series")
+    saved = {f.split(".")[0]: f for f in os.listdir(sdir)} if os.path.isdir(sdir) else {}
+    params = [p for p in study.param_labels if p in cols]
+    head = ["run", "controller", "status"] + params + metrics + ["series"]
+    rows = []
+    for i in range(n):
+        key = f"run{int(cols['run'][i]):07d}-{cols['controller'][i]}"
+        link = ("html", f"<a href='series/{esc(saved[key])}'>{esc(saved[key])}</a>") if key in saved else "-"
+        status = (
+            cols["status"][i]
+            if cols["status"][i] == "ok"
+            else (
+                "html",
+                f"<span title='{esc(cols.get('reason', [''] * n)[i])}' class='bad'>{esc(cols['status'][i])}</span>",
+            )
+        )
+        rows.append(
+            [cols["run"][i], cols["controller"][i], status]
+            + [cols[p][i] for p in params]
+            + [cols[m][i] for m in metrics]
+            + [link]
+        )
+    note = (
+        "" if saved else "<p class='note'>No series were saved (set save_series = true in the study to keep them).</p>"
+    )
+    return note + table(head, rows)
+
+
+def write_study_report(table_, study, summary: list, out: str, path: str) -> int:
+    """Write the report of one study (its result table, :class:`Study` and summary rows) into ``path``;
+    ``out`` is the study folder (for the links to ``series/``).  Returns the size in bytes."""
+    from bokeh.layouts import gridplot
+
+    cols = table_.to_pydict()
+    n = table_.num_rows
+    metrics = [m for m in (study.plots["metrics"] or list(study.metric_columns)) if m in cols]
+    units = {m: metric_unit(m, study.scenario) for m in study.metric_columns}
+    groups = _groups(cols, n, study)
+    params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
+    params = [p for p in dict.fromkeys(params) if np.isfinite(_column(cols, p)).any()] if params else []
+    drawn = [m for m in metrics if np.isfinite(_column(cols, m)).any()]
+    dists = [_distribution(cols, groups, m, units.get(m)) for m in drawn]
+    skipped = sorted(set(metrics) - set(drawn))
+    none = f" No finite value (not drawn): {', '.join(skipped)}." if skipped else ""
+    parts = [
+        f"<h1>{esc(study.name)}: {study.n_runs} runs x {len(study.controllers)} controllers</h1>",
+        f"<p>{esc(study.description)}</p>",
+        "<h2>Summary</h2>",
+        details("median and worst per controller and metric", _summary_table(summary, study, units), open_=True),
+        "<h2>Distributions</h2><p class='note'>Box: quartiles and median, whiskers at the minimum and maximum; a dot per run."
+        f"{esc(none)}</p>",
+        gridplot(dists, ncols=3, toolbar_location="right") if dists else "<p>No metric to plot.</p>",
+    ]
+    labels = {m: with_unit(m, units.get(m)) for m in drawn} | {p: p for p in params}
+    if params and drawn:
+        parts += [
+            "<h2>Metric against parameter</h2>",
+            f"<p>y: {_select('dobtsmc-sy', drawn, labels, drawn[0])} x: {_select('dobtsmc-sx', params, labels, params[0])}</p>",
+            f"<script type='application/json' id='dobtsmc-labels'>{json.dumps(labels)}</script>",
+            _scatter(cols, study, drawn, params, labels),
+        ]
+    parts += ["<h2>Runs</h2>", details(f"{n} rows (run x controller)", _runs_table(cols, n, study, metrics, out))]
+    return write_page(path, f"dobtsmc sweep: {study.name}", parts, head_js=SCATTER_JS)
+
+
+def study_report(table_, study, summary: list, out: str, *, warn=None) -> "int | None":
+    """:func:`write_study_report` into ``out/report.html`` if Bokeh is installed, else ``warn`` once."""
+    if not available():
+        if warn is not None:
+            warn(MISSING)
+        return None
+    return write_study_report(table_, study, summary, out, os.path.join(out, "report.html"))
