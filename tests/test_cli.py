@@ -183,6 +183,7 @@ def test_controller_subset_and_netcdf(tmp_path, capsys):
         "--format",
         "netcdf",
         "--no-plots",
+        "--no-report",
     )
     assert rc == 0
     # hidden .dobtsmc.json (the manifest that --overwrite checks) is not a result file (issue 11)

@@ -102,6 +102,7 @@ def sim(tmp_path, capsys, *extra, out="out"):
             "--set",
             "sim.t_end=0.5",
             "--no-plots",
+            "--no-report",
             "--out",
             str(tmp_path / out),
         ]
