@@ -85,8 +85,11 @@ def _zoom(page) -> dict:
     return {"before": before, "after": page.evaluate(XRANGE_JS), "bins": (bins_before, page.evaluate(BINS_JS))}
 
 
-def probe(path: str, *, zoom: bool = False, screenshot: "str | None" = None, full_page: bool = False) -> dict:
-    """Load ``path`` from ``file://`` with the network blocked; returns load time, requests, errors, figures."""
+def probe(
+    path: str, *, zoom: bool = False, screenshot: "str | None" = None, full_page: bool = False, then=None
+) -> dict:
+    """Load ``path`` from ``file://`` with the network blocked; returns load time, requests, errors, figures
+    (and ``then(page)``'s result as ``"then"``)."""
     from playwright.sync_api import sync_playwright
 
     url = "file://" + os.path.abspath(path)
@@ -110,6 +113,8 @@ def probe(path: str, *, zoom: bool = False, screenshot: "str | None" = None, ful
                 out["zoom"] = _zoom(page)
             if screenshot:
                 page.screenshot(path=screenshot, full_page=full_page)
+            if then is not None:
+                out["then"] = then(page)
         finally:
             browser.close()
     return out
