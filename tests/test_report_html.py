@@ -154,3 +154,15 @@ def test_the_cli_has_the_report_flags():
     for cmd in (["simulate", "numerical"], ["sweep", "fig6"], ["tune", "numerical-noise"], ["reproduce", "all"]):
         assert p.parse_args(cmd + ["--no-report"]).no_report is True
     assert p.parse_args(["simulate", "numerical", "--report-full-rate"]).report_full_rate is True
+
+
+def test_coarse_levels_derived_from_finer_ones_equal_levels_from_the_samples():
+    rng = np.random.default_rng(3)
+    y = rng.standard_normal(N)
+    y[rng.integers(0, N, 50)] = np.nan
+    y[1000:1500] = np.nan  # whole bins of NaN
+    y[5000:5200] = 2.0  # ties: the first sample of the tie is the extreme's time
+    levels = [1000, 4000, 16000, N]
+    for (nb, got), want in zip(lod.trace_levels(y, levels), levels):
+        assert nb == want
+        assert np.array_equal(got, lod.envelope_level(y, nb), equal_nan=True), nb

@@ -29,14 +29,10 @@ def bin_edges(n: int, nb: int) -> np.ndarray:
     return (np.arange(nb + 1, dtype=np.int64) * n) // nb
 
 
-def envelope_level(y: np.ndarray, nb: int) -> np.ndarray:
-    """The level of ``nb`` bins of ``y``: ``float32`` values, two per bin (its extremes in time order),
-    or ``y`` itself (one per sample) when ``nb == len(y)``.  NaN samples are ignored (an all-NaN bin is NaN)."""
-    y = np.asarray(y, dtype=np.float64)
+def _extremes(y: np.ndarray, nb: int) -> tuple:
+    """Per bin: minimum, maximum and the index of the first sample at each (``n`` for an all-NaN bin)."""
     n = y.size
     edges = bin_edges(n, nb)
-    if nb == n:
-        return y.astype(np.float32)
     starts = edges[:-1]
     with np.errstate(invalid="ignore"):
         lo = np.fmin.reduceat(y, starts)
@@ -45,11 +41,35 @@ def envelope_level(y: np.ndarray, nb: int) -> np.ndarray:
     idx = np.arange(n)
     first_lo = np.minimum.reduceat(np.where(y == np.repeat(lo, sizes), idx, n), starts)
     first_hi = np.minimum.reduceat(np.where(y == np.repeat(hi, sizes), idx, n), starts)
+    return lo, hi, first_lo, first_hi
+
+
+def _coarsen(ext: tuple, m: int, n: int) -> tuple:
+    """The extremes of bins of ``m`` consecutive bins (the levels nest: ``bin_edges(n, nb)[m * i] ==
+    bin_edges(n, nb // m)[i]``), without another pass over the samples."""
+    lo, hi, first_lo, first_hi = (a.reshape(-1, m) for a in ext)
+    with np.errstate(invalid="ignore"):
+        clo, chi = np.fmin.reduce(lo, axis=1), np.fmax.reduce(hi, axis=1)
+    flo = np.where(lo == clo[:, None], first_lo, n).min(axis=1)
+    fhi = np.where(hi == chi[:, None], first_hi, n).min(axis=1)
+    return clo, chi, flo, fhi
+
+
+def _pack(ext: tuple) -> np.ndarray:
+    lo, hi, first_lo, first_hi = ext
     lo_first = first_lo <= first_hi
-    out = np.empty((nb, 2), dtype=np.float32)
+    out = np.empty((lo.size, 2), dtype=np.float32)
     out[:, 0] = np.where(lo_first, lo, hi)
     out[:, 1] = np.where(lo_first, hi, lo)
     return out.ravel()
+
+
+def envelope_level(y: np.ndarray, nb: int) -> np.ndarray:
+    """The level of ``nb`` bins of ``y``: ``float32`` values, two per bin (its extremes in time order),
+    or ``y`` itself (one per sample) when ``nb == len(y)``.  NaN samples are ignored (an all-NaN bin is NaN)."""
+    y = np.asarray(y, dtype=np.float64)
+    bin_edges(y.size, nb)  # checks nb
+    return y.astype(np.float32) if nb == y.size else _pack(_extremes(y, nb))
 
 
 def level_points(values: np.ndarray, nb: int, n: int, t0: float, dt: float) -> tuple:
@@ -89,5 +109,16 @@ def plan_levels(n: int, n_traces: int, data_budget: float, full_rate: bool = Fal
 
 
 def trace_levels(y: np.ndarray, levels: list) -> list:
-    """``[(nb, values)]`` of :func:`envelope_level` for every bin count in ``levels``."""
-    return [(nb, envelope_level(y, nb)) for nb in levels]
+    """``[(nb, values)]`` of :func:`envelope_level` for every bin count in ``levels`` (coarse to fine): the
+    finest envelope from the samples, each coarser one from the next finer when it divides it."""
+    y = np.asarray(y, dtype=np.float64)
+    n = y.size
+    out, ext, prev = {}, None, None
+    for nb in sorted(levels, reverse=True):
+        if nb == n:
+            out[nb] = y.astype(np.float32)
+            continue
+        ext = _coarsen(ext, prev // nb, n) if ext is not None and prev % nb == 0 else _extremes(y, nb)
+        prev = nb
+        out[nb] = _pack(ext)
+    return [(nb, out[nb]) for nb in levels]
