@@ -149,17 +149,15 @@ def write_run_report(
 ) -> int:
     """Write the report of one ``simulate`` call (``{controller: SimulationResult}`` and its metrics);
     returns the file size in bytes."""
-    from bokeh.layouts import column
-
     first = next(iter(results.values()))
     names = _signals(results)
     store = trace_store(results, budget=budget, full_rate=full_rate)
     figs, ready = _figures(results, names)
-    layout = column(*figs, sizing_mode="stretch_width")
     from bokeh.document import Document
 
     doc = Document()
-    doc.add_root(layout)
+    for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
+        doc.add_root(fig)
     doc.js_on_event("document_ready", ready)
     toggles = "".join(
         f"<label class='ctl' style='color:{color(c)}'><input type='checkbox' checked "
@@ -172,7 +170,7 @@ def write_run_report(
         f"<p>{esc(sc.get('description', ''))}</p>",
         f"<p>Controllers (switch on/off in every plot): {toggles}</p>",
         _lod_note(store, first),
-        layout,
+        *figs,
         "<h2>Metrics</h2>",
         _metrics_table(metrics),
         "<h2>Notes</h2>",
