@@ -52,7 +52,7 @@ def _distribution(cols, groups, metric, unit):
     from bokeh.plotting import figure
 
     names = [g[0] for g in groups]
-    fig = figure(x_range=names, height=300, width=460, title=metric, tools="pan,box_zoom,wheel_zoom,reset,save")
+    fig = figure(x_range=names, height=300, width=420, title=metric, tools="pan,box_zoom,wheel_zoom,reset,save")
     fig.yaxis.axis_label = with_unit(metric, unit)
     fig.xaxis.axis_label = "controller" + ("" if len(names) == len({g[1] for g in groups}) else " and group")
     fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
