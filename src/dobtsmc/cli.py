@@ -174,8 +174,7 @@ def _simulate(args) -> int:
         plots=not args.no_plots,
         overwrite=args.overwrite,
         log=lambda msg: print(msg, flush=True),
-        report=not args.no_report,
-        report_full_rate=args.report_full_rate,
+        report=False if args.no_report else "full" if args.report_full_rate else True,
     )
     return 0
 

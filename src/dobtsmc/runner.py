@@ -252,8 +252,7 @@ def simulate_to_folder(
     plots: bool = True,
     overwrite: bool = False,
     log=None,
-    report: bool = True,
-    report_full_rate: bool = False,
+    report: "bool | str" = True,
 ) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
@@ -272,9 +271,8 @@ def simulate_to_folder(
     overwrite : bool
     log : callable, optional
         Receives one-line progress and result messages (the CLI passes ``print``).
-    report, report_full_rate : bool
-        Write ``report.html`` (:mod:`dobtsmc.plotting.html.run`; skipped with a note without Bokeh),
-        its traces as envelopes within the file budget or, with ``report_full_rate``, every sample.
+    report : bool or "full"
+        ``report.html`` (:mod:`dobtsmc.plotting.html.run`) within its file budget, or at full rate; ``False``: none.
 
     Returns
     -------
@@ -295,10 +293,8 @@ def simulate_to_folder(
                 plotter = PlotProcess()
             results = run_controllers(scenario, controllers, log=log)
             metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
-            if report:
-                from .plotting.html.run import run_report
-
-                run_report(results, metrics, folder.path("report.html"), full_rate=report_full_rate, log=log)
+            if report:  # skipped with a note (log) without Bokeh
+                _report(results, metrics, folder.path("report.html"), full_rate=report == "full", log=log)
             files = folder.files()
     finally:
         if plotter is not None:
@@ -306,6 +302,12 @@ def simulate_to_folder(
     if log:
         _log_summary(log, metrics, folder.out, files)
     return metrics
+
+
+def _report(results: dict, metrics: dict, path: str, **kw) -> None:
+    from .plotting.html.run import run_report  # imported here: Bokeh only when a report is written
+
+    run_report(results, metrics, path, **kw)
 
 
 def _log_summary(log, metrics: dict, out: str, files: list) -> None:
