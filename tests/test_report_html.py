@@ -129,10 +129,10 @@ def test_simulate_lists_report_html_in_the_manifest_and_overwrite_replaces_it(tm
 
 
 def test_without_bokeh_the_report_is_skipped_with_one_note(tmp_path, monkeypatch):
-    from dobtsmc.plotting.html import run as run_html
+    from dobtsmc.plotting.html import page
     from dobtsmc.runner import simulate_to_folder
 
-    monkeypatch.setattr(run_html, "available", lambda: False)
+    monkeypatch.setattr(page, "available", lambda: False)
     said = []
     simulate_to_folder(
         "numerical",
@@ -143,7 +143,7 @@ def test_without_bokeh_the_report_is_skipped_with_one_note(tmp_path, monkeypatch
         fmt="none",
         log=said.append,
     )
-    assert [m for m in said if "report.html" in m] == [run_html.MISSING]
+    assert [m for m in said if "report.html" in m] == [page.MISSING]
     assert not (tmp_path / "o" / "report.html").exists()
 
 
@@ -166,3 +166,20 @@ def test_coarse_levels_derived_from_finer_ones_equal_levels_from_the_samples():
     for (nb, got), want in zip(lod.trace_levels(y, levels), levels):
         assert nb == want
         assert np.array_equal(got, lod.envelope_level(y, nb), equal_nan=True), nb
+
+
+def test_a_failing_report_is_told_and_the_results_are_kept(tmp_path, monkeypatch):
+    from dobtsmc.plotting.html import run as run_html
+    from dobtsmc.runner import simulate_to_folder
+
+    def broken(*a, **k):
+        raise TypeError("boom")
+
+    monkeypatch.setattr(run_html, "write_run_report", broken)
+    said = []
+    out = tmp_path / "o"
+    simulate_to_folder(
+        "numerical", controllers=["tsmc"], sets=["sim.t_end=0.2"], out=str(out), plots=False, log=said.append
+    )
+    assert "report.html not written: TypeError: boom" in said
+    assert (out / "tsmc.parquet").exists() and (out / "metrics.json").exists()  # the run is not lost

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import re
 
-from .page import MISSING, available, details, esc, table, write_page
+from .page import details, guarded, esc, table, write_page
 
 VERDICTS = ("reproduced", "not reproduced", "not comparable")  # as report.claims.VERDICTS (a layer above)
 CLASS = {"reproduced": "ok", "not reproduced": "bad", "not comparable": "nc"}
@@ -112,9 +112,5 @@ def write_claims_report(claims: list, sections: dict, where: dict, path: str) ->
 
 
 def claims_report(claims: list, sections: dict, where: dict, out: str, *, log=None) -> "int | None":
-    """:func:`write_claims_report` into ``out/report.html`` if Bokeh is installed, else ``log`` is told once."""
-    if not available():
-        if log is not None:
-            log(MISSING)
-        return None
-    return write_claims_report(claims, sections, where, os.path.join(out, "report.html"))
+    """:func:`write_claims_report` into ``out/report.html`` (:func:`.page.guarded`: without Bokeh ``log`` is told)."""
+    return guarded(write_claims_report, log, claims, sections, where, os.path.join(out, "report.html"))

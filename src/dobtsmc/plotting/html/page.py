@@ -128,6 +128,23 @@ def render(title: str, parts: list, *, head_js: str = "") -> str:
     )
 
 
+def guarded(write, log, *args, **kw) -> "int | None":
+    """``write(*args, **kw)`` (a report writer; returns its size) if Bokeh is installed, else ``log`` is told
+    :data:`MISSING` once.  A failure of the report is told in one line, not raised: the command's results
+    are written by then and must not be lost for their report.  ``log=None``: :func:`warnings.warn`."""
+    import warnings
+
+    say = log if log is not None else (lambda msg: warnings.warn(f"dobtsmc: {msg}", stacklevel=3))
+    if not available():
+        say(MISSING)
+        return None
+    try:
+        return write(*args, **kw)
+    except Exception as exc:  # noqa: BLE001 - told, see above
+        say(f"report.html not written: {type(exc).__name__}: {exc}")
+        return None
+
+
 def write_page(path: str, title: str, parts: list, *, head_js: str = "") -> int:
     """Write the page to ``path`` atomically (UTF-8); returns its size in bytes."""
     text = render(title, parts, head_js=head_js).encode("utf-8")

@@ -16,7 +16,7 @@ import numpy as np
 from ..comparison import axis_label
 from . import lod
 from .lodjs import LOD_JS, RANGE_CODE, READY_CODE, TOGGLE_JS
-from .page import MISSING, available, b64, bokeh_script, color, data_script, details, esc, label, table, write_page
+from .page import b64, guarded, bokeh_script, color, data_script, details, esc, label, table, write_page
 
 BUDGET = 5_000_000  # bytes for the whole report.html (BokehJS included)
 PAGE_RESERVE = 150_000  # what the tables, the scenario and the Bokeh document take besides the traces
@@ -185,10 +185,5 @@ def write_run_report(
 
 
 def run_report(results: dict, metrics: dict, path: str, *, full_rate: bool = False, log=None) -> "int | None":
-    """:func:`write_run_report` if Bokeh is installed (returns the size), else ``log`` is told once and
-    nothing is written (returns ``None``)."""
-    if not available():
-        if log is not None:
-            log(MISSING)
-        return None
-    return write_run_report(results, metrics, path, full_rate=full_rate)
+    """:func:`write_run_report` (:func:`.page.guarded`: without Bokeh ``log`` is told, nothing is written)."""
+    return guarded(write_run_report, log, results, metrics, path, full_rate=full_rate)

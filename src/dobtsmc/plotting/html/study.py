@@ -9,7 +9,7 @@ import os
 import numpy as np
 
 from ..order import display_key
-from .page import MISSING, available, color, details, esc, label, table, write_page
+from .page import color, guarded, details, esc, label, table, write_page
 from .units import metric_unit, with_unit
 
 SCATTER_JS = r"""<script>
@@ -28,6 +28,12 @@ function dobtsmcScatter() {
 
 def _column(cols, name) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in cols[name]], dtype=float)
+
+
+def _numeric(cols, name) -> bool:
+    """A column of numbers (None allowed) with at least one finite value: one that can be plotted."""
+    vals = [v for v in cols[name] if v is not None]
+    return all(isinstance(v, (int, float)) for v in vals) and bool(np.isfinite(_column(cols, name)).any())
 
 
 def _groups(cols, n, study) -> list:
@@ -165,8 +171,8 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
     units = {m: metric_unit(m, study.scenario) for m in study.metric_columns}
     groups = _groups(cols, n, study)
     params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
-    params = [p for p in dict.fromkeys(params) if np.isfinite(_column(cols, p)).any()] if params else []
-    drawn = [m for m in metrics if np.isfinite(_column(cols, m)).any()]
+    params = [p for p in dict.fromkeys(params) if _numeric(cols, p)]
+    drawn = [m for m in metrics if _numeric(cols, m)]
     dists = [_distribution(cols, groups, m, units.get(m)) for m in drawn]
     skipped = sorted(set(metrics) - set(drawn))
     none = f" No finite value (not drawn): {', '.join(skipped)}." if skipped else ""
@@ -192,9 +198,5 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
 
 
 def study_report(table_, study, summary: list, out: str, *, warn=None) -> "int | None":
-    """:func:`write_study_report` into ``out/report.html`` if Bokeh is installed, else ``warn`` once."""
-    if not available():
-        if warn is not None:
-            warn(MISSING)
-        return None
-    return write_study_report(table_, study, summary, out, os.path.join(out, "report.html"))
+    """:func:`write_study_report` into ``out/report.html`` (:func:`.page.guarded`: without Bokeh ``warn`` is told)."""
+    return guarded(write_study_report, warn, table_, study, summary, out, os.path.join(out, "report.html"))

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from .page import MISSING, available, details, esc, num, table, write_page
+from .page import details, guarded, esc, num, table, write_page
 
 MIN_TRIALS_FOR_IMPORTANCE = 4  # as analysis.tune_output.importances: fewer feasible trials give no ranking
 
@@ -133,9 +133,5 @@ def write_tune_report(name: str, rows: list, importance: tuple, scores: tuple, p
 def tune_report(
     name: str, rows: list, importance: tuple, scores: tuple, params: list, out: str, *, log=None
 ) -> "int | None":
-    """:func:`write_tune_report` into ``out/report.html`` if Bokeh is installed, else ``log`` is told once."""
-    if not available():
-        if log is not None:
-            log(MISSING)
-        return None
-    return write_tune_report(name, rows, importance, scores, params, os.path.join(out, "report.html"))
+    """:func:`write_tune_report` into ``out/report.html`` (:func:`.page.guarded`: without Bokeh ``log`` is told)."""
+    return guarded(write_tune_report, log, name, rows, importance, scores, params, os.path.join(out, "report.html"))
