@@ -43,9 +43,19 @@ def test_run_report_in_chromium(tmp_path):
     results = {c: SimulationResult.from_parquet(str(out / f"{c}.parquet")) for c in ("tsmc", "esosmc", "dobtsmc")}
     names = list(dict.fromkeys(n for r in results.values() for n in r.names))
     expected = [sum(n in r for r in results.values()) for n in names]  # one line per controller with the signal
-    r = probe(str(out / "report.html"), zoom=True)
+    hidden = """() => { const out = {};
+        for (const m of Bokeh.documents[0].all_models) if (m.type === "GlyphRenderer" && !m.visible)
+            out[m.data_source.name.split("/")[0]] = (out[m.data_source.name.split("/")[0]] || 0) + 1;
+        return out; }"""
+
+    def switch_off_tsmc(page):
+        page.uncheck("input[onchange*='\"tsmc\"']")
+        return page.evaluate(hidden)
+
+    r = probe(str(out / "report.html"), zoom=True, then=switch_off_tsmc)
     _clean(r)
     _drawn(r, expected)
+    assert r["then"] == {"tsmc": len(results["tsmc"].names)}  # every TSMC line, in every plot, and only those
     (a0, b0), (a1, b1) = r["zoom"]["before"], r["zoom"]["after"]
     assert (a0, b0) == pytest.approx((0.0, 0.5))
     assert a0 < a1 < b1 < b0 and (b1 - a1) < 0.5 * (b0 - a0)  # the dragged span is now the visible range
@@ -65,8 +75,18 @@ def test_study_report_in_chromium(tmp_path):
     from dobtsmc.analysis.study import run_study
 
     res = run_study(str(_small_study(tmp_path)), str(tmp_path / "sw"), workers=1, progress=False)
-    r = probe(os.path.join(res.out, "report.html"))
+    fields = """() => { const f = Bokeh.documents[0].get_model_by_name("dobtsmc-scatter");
+        return [f.renderers[0].glyph.y.field, f.left[0].axis_label]; }"""
+
+    def choose(page):  # pick another metric for the scatter's y axis
+        before = page.evaluate(fields)
+        page.select_option("#dobtsmc-sy", index=2)
+        return before, page.evaluate(fields), page.eval_on_selector("#dobtsmc-sy", "(e) => e.value")
+
+    r = probe(os.path.join(res.out, "report.html"), then=choose)
     _clean(r)
+    before, after, chosen = r["then"]
+    assert after[0] == chosen != before[0] and after[1].startswith(chosen)  # the plot and its label follow
     cols = res.table.to_pydict()
     import math
 

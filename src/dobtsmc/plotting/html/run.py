@@ -79,7 +79,7 @@ def _figures(results: dict, names: list) -> list:
                 continue
             y = res[s][[0, -1]]  # the first and last sample until the page fills in the levels (no empty range)
             src = ColumnDataSource({"x": np.array([t0, t1]), "y": np.where(np.isfinite(y), y, 0.0)}, name=f"{ctl}/{s}")
-            g = fig.line("x", "y", source=src, color=color(ctl), line_width=1.3, alpha=0.85, tags=[f"ctl:{ctl}"])
+            g = fig.line("x", "y", source=src, color=color(ctl), line_width=1.3, alpha=0.85)
             srcs.append(src)
             ids.append(f"{ctl}/{s}")
             rends.append(g)

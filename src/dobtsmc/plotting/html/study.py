@@ -20,7 +20,7 @@ function dobtsmcScatter() {
     const f = d.get_model_by_name("dobtsmc-scatter");
     if (!f) continue;
     for (const r of f.renderers) { r.glyph.x = {field: x}; r.glyph.y = {field: y}; }
-    f.xaxis[0].axis_label = labels[x]; f.yaxis[0].axis_label = labels[y];
+    f.below[0].axis_label = labels[x]; f.left[0].axis_label = labels[y];
   }
 }
 </script>"""
