@@ -56,8 +56,9 @@ def trace_store(results: dict, *, budget: float = BUDGET, full_rate: bool = Fals
     return {"visible": lod.VISIBLE_BINS, "traces": traces, "plan": plan}
 
 
-def _figures(results: dict, names: list) -> list:
-    """One Bokeh figure per signal, x ranges linked; the JS callbacks fill and refill the sources."""
+def _figures(results: dict, names: list) -> tuple:
+    """``(figures, ready callback)``: one Bokeh figure per signal, x ranges linked (zoom down to one sample);
+    the JS callbacks fill and refill the sources."""
     from bokeh.models import ColumnDataSource, CustomJS, Range1d
     from bokeh.plotting import figure
 
@@ -65,10 +66,10 @@ def _figures(results: dict, names: list) -> list:
     n, t0, dt = _grid(first)
     t1 = t0 + dt * (n - 1)
     xr = Range1d(t0, t1, bounds=(t0, t1), min_interval=dt)
-    units = first.units
+    units = {c: r.units for c, r in results.items()}  # SimulationResult.units: from the plant registry
     srcs, ids, rends, ctls, figs = [], [], [], [], []
     for s in names:
-        unit = next((r.units.get(s) for r in results.values() if s in r), units.get(s, "1"))
+        unit = next(units[c][s] for c, r in results.items() if s in r)
         tools, box = _tools(s, unit)
         fig = figure(height=150, sizing_mode="stretch_width", x_range=xr, tools=tools, active_drag=box)
         fig.yaxis.axis_label = axis_label(s, unit)
