@@ -119,9 +119,11 @@ def test_simulate_lists_report_html_in_the_manifest_and_overwrite_replaces_it(tm
     out = tmp_path / "o"
     args = dict(controllers=["tsmc"], sets=["sim.t_end=0.2"], out=str(out), plots=False, fmt="none")
     simulate_to_folder("numerical", **args)
+    import hashlib
+
     manifest = json.loads((out / ".dobtsmc.json").read_text())
-    assert manifest["entries"]["report.html"] == "file"
     first = (out / "report.html").read_bytes()
+    assert manifest["files"]["report.html"]["sha256"] == hashlib.sha256(first).hexdigest()  # listed as written
     simulate_to_folder("numerical", **dict(args, sets=["sim.t_end=0.25"]), overwrite=True)
     assert (out / "report.html").read_bytes() != first
     simulate_to_folder("numerical", **args, overwrite=True, report=False)

@@ -38,8 +38,9 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
+from ..outdir import open_store
 from ..scenario import load_scenario
-from .tune_recipe import Recipe, load_recipe
+from .tune_recipe import Recipe, budget_warning, load_recipe
 
 if TYPE_CHECKING:  # imported lazily at run time (optuna is slow to import)
     import optuna
@@ -247,15 +248,8 @@ class TuneResult:
 
 
 def _prepare_out(recipe, out, resume):
-    out = os.path.abspath(os.fspath(out))
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise ConfigError("--out", out, "is a file, not a folder")
-    rpath, db = os.path.join(out, "recipe.toml"), os.path.join(out, "tune.db")
-    exists = os.path.isfile(rpath) or os.path.isfile(db)
-    if exists and not resume:
-        raise ConfigError(
-            "--out", out, "already holds a tuning (tune.db); continue it with --resume or choose another folder"
-        )
+    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+    rpath = os.path.join(out, "recipe.toml")
     import tomli_w
 
     mine = recipe.to_dict()
@@ -290,7 +284,9 @@ def run_tune(
     recipe : Recipe, str, path or dict
         See :mod:`dobtsmc.analysis.tune_recipe`.
     out : path
-        ``tune.db`` (Optuna SQLite), ``recipe.toml``, ``base/`` and ``trials/trial-NNNNN/``
+        New or empty, or with ``resume`` a tuning folder (the rule of :mod:`dobtsmc.outdir`:
+        a user's or another command's folder is refused; never overwritten, only resumed).
+        It gets ``.dobtsmc.json``, ``tune.db`` (Optuna SQLite), ``recipe.toml``, ``base/`` and ``trials/trial-NNNNN/``
         (each a study folder), ``trials.parquet``, ``best.toml``, ``history.png``,
         ``importance.png``, ``report.md``.
     workers, dask
@@ -328,26 +324,51 @@ def _tune(recipe, out, n_req, workers, dask, say, report=True):
     rec = recover(study)
     if rec:
         say(f"recovered {rec} trial(s) left running by an interrupted tuning; their parameters run again")
+    if budget_warning(recipe, n_req):
+        say(f"warning: {budget_warning(recipe, n_req)}")
     timing = {"ask_s": 0.0, "eval_s": 0.0, "tell_s": 0.0, "busy_s": 0.0, "trials": 0}
-    t0 = time.perf_counter()
-    with executor(workers, dask) as runner:
-        base_res = evaluate(recipe, [], os.path.join(out, "base"), runner)
-        base_vals = run_values(base_res.table, recipe.controller)
-        t1 = time.perf_counter()
-        done = n_complete(study)
-        while done < n_req:
-            _one_trial(recipe, study, out, runner, base_vals, timing, say, (done, n_req))
-            done += 1
-        timing["loop_s"] = time.perf_counter() - t1
-        timing["wall_s"] = time.perf_counter() - t0
-        timing["workers"] = 1 if runner == 1 else (workers or _cores())
-        validation = _validate(recipe, study, out, runner) if recipe.validate else {}
+    try:
+        with executor(workers, dask) as runner:
+            base_vals, validation = _search(recipe, study, out, runner, n_req, timing, say)
+            timing["workers"] = 1 if runner == 1 else (workers or _cores())
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(interrupt_message(study, n_req, out)) from None
     from .tune_output import write_outputs
 
+    say("writing trials.parquet, best.toml, history.png, importance.png and report.md")
     best, base = write_outputs(recipe, study, out, base_vals, timing, validation, report=say if report else None)
     return TuneResult(
         out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
     )
+
+
+def interrupt_message(study, n_req: int, out: str) -> str:
+    """What the CLI prints after Ctrl-C: the trials complete (kept) and how to continue."""
+    k = n_complete(study)
+    return (
+        f"interrupted with {k} of {n_req} trials complete (kept in {os.path.join(out, 'tune.db')}; the trial "
+        f"that was running starts over); continue with the same command and --resume"
+    )
+
+
+def _search(recipe, study, out, runner, n_req, timing, say):
+    """The base design, the trials until ``n_req`` are complete, then the validation.
+
+    Returns ``(base_vals, validation)``.
+    """
+    t0 = time.perf_counter()
+    say(f"base design: {recipe.study.n_runs} runs of the robustness set")
+    base_res = evaluate(recipe, [], os.path.join(out, "base"), runner)
+    base_vals = run_values(base_res.table, recipe.controller)
+    say(f"base design: done in {time.perf_counter() - t0:.2f} s")
+    t1 = time.perf_counter()
+    done = n_complete(study)
+    while done < n_req:
+        _one_trial(recipe, study, out, runner, base_vals, timing, say, (done, n_req))
+        done += 1
+    timing["loop_s"] = time.perf_counter() - t1
+    timing["wall_s"] = time.perf_counter() - t0
+    return base_vals, (_validate(recipe, study, out, runner, say) if recipe.validate else {})
 
 
 def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
@@ -408,18 +429,20 @@ def _finite(d):
     return {k: (v if math.isfinite(v) else None) for k, v in d.items()}
 
 
-def _validate(recipe, study, out, runner):
+def _validate(recipe, study, out, runner, say):
     """Base and best on a fresh robustness set (``[validate]``: another study seed, more samples)."""
     best = study.best_trial
     st = dataclasses.replace(recipe.study, seed=recipe.validate["seed"], samples=recipe.validate["samples"])
     out_v = {}
     for name, sets, folder in (("base", [], "base"), ("best", recipe.sets(best.params), f"trial-{best.number:05d}")):
         t = time.perf_counter()
+        say(f"validation: {name} design ({folder}) on {st.n_runs} fresh runs (study seed {st.seed})")
         res = evaluate(recipe, sets, os.path.join(out, "validate", folder), runner, study=st)
         out_v[name] = {
             "values": run_values(res.table, recipe.controller),
             "wall_s": time.perf_counter() - t,
             "folder": folder,
         }
+        say(f"validation: {name} design done in {out_v[name]['wall_s']:.2f} s")
     out_v["seed"], out_v["samples"] = st.seed, st.samples
     return out_v

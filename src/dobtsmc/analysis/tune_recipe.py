@@ -556,7 +556,8 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     d, n = sc.data, sc.plant.n
     ctl, dob = d["controller"], d["observer"]["dob"]
     omega = abs(float(ctl["c"][0])) ** (1.0 / n)
-    src = os.path.abspath(scenario) if os.path.isfile(str(scenario)) else str(scenario)
+    # relative to the current folder, where the printed recipe is saved (base is relative to the recipe)
+    src = _relative(str(scenario)) if os.path.isfile(str(scenario)) else str(scenario)
     space = [
         {"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
         {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
@@ -586,5 +587,31 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     head = (
         "# Starting recipe written by `dobtsmc tune --init`; edit the ranges, the set and the objective.\n"
         "# Run: dobtsmc tune THIS.toml --out tune-out   (docs/design.md)\n"
+        "# base is relative to this recipe's folder: save it in the current folder, or edit base.\n"
     )
     return head + text
+
+
+def _relative(path: str) -> str:
+    """``path`` relative to the current folder (absolute if that cannot be, e.g. another drive)."""
+    try:
+        return os.path.relpath(path)
+    except ValueError:  # pragma: no cover - Windows, another drive
+        return os.path.abspath(path)
+
+
+def recommended_trials(recipe: Recipe) -> int:
+    """The smallest budget docs/design.md recommends: the random startup trials, then as many
+    model-guided ones (``2 x startup_trials``)."""
+    return 2 * recipe.startup_trials
+
+
+def budget_warning(recipe: Recipe, n_trials: int) -> str:
+    """Why ``n_trials`` is too small a budget (``""`` when it is not)."""
+    want = recommended_trials(recipe)
+    if n_trials >= want:
+        return ""
+    return (
+        f"{n_trials} trial(s) is too few to tune anything: the first {recipe.startup_trials} are random "
+        f"(startup_trials); docs/design.md recommends at least {want} (2 x startup_trials)"
+    )

@@ -68,9 +68,10 @@ def _counts_figure(claims: list):
     return fig
 
 
-def write_claims_report(claims: list, sections: dict, where: dict, path: str) -> int:
+def write_claims_report(claims: list, sections: dict, where: dict, path: str, rules=()) -> int:
     """Write the reproduction report: ``claims`` (``claims.json``'s list), ``sections`` (``{part: {"figures",
-    "choices", ...}}``), ``where`` (claim id -> where the paper states it).  Returns the size in bytes."""
+    "choices", ...}}``), ``where`` (claim id -> where the paper states it), ``rules`` (the verdict rules, one
+    Markdown bullet each, as report.md lists them).  Returns the size in bytes."""
     filt = "".join(
         f"<label class='ctl {CLASS[v]}'><input type='checkbox' class='verdict' value='{esc(v)}' checked "
         f"onchange='dobtsmcFilter()'> {esc(v)} ({sum(c['verdict'] == v for c in claims)})</label>"
@@ -105,12 +106,15 @@ def write_claims_report(claims: list, sections: dict, where: dict, path: str) ->
             table_id="claims",
         ),
     ]
+    if rules:
+        items = "".join(f"<li>{esc(r.removeprefix('- ').replace('`', ''))}</li>" for r in rules)
+        parts.append(f"<h2>Tolerance rules (how a verdict is reached)</h2><ul class='note'>{items}</ul>")
     for part, sec in sections.items():
         choices = "".join(f"<li>{esc(x)}</li>" for x in sec.get("choices", []))
         parts.append(details(f"{part}: choices where the paper is silent", f"<ul class='note'>{choices}</ul>"))
     return write_page(path, "dobtsmc reproduce", parts, head_js=FILTER_JS)
 
 
-def claims_report(claims: list, sections: dict, where: dict, out: str, *, log=None) -> "int | None":
+def claims_report(claims: list, sections: dict, where: dict, out: str, *, rules=(), log=None) -> "int | None":
     """:func:`write_claims_report` into ``out/report.html`` (:func:`.page.guarded`: without Bokeh ``log`` is told)."""
-    return guarded(write_claims_report, log, claims, sections, where, os.path.join(out, "report.html"))
+    return guarded(write_claims_report, log, claims, sections, where, os.path.join(out, "report.html"), rules)
