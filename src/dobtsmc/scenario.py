@@ -21,13 +21,15 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
+from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
+from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
-from .expr import compile_expression
+from .expr import compile_expression, expression_code
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list
 
-OVERRIDE_KEYS = ("c", "alpha", "T", "gain", "sign", "sign_lag", "compensate_matched", "feedback")
+OVERRIDE_KEYS = OVERRIDES  # the keys of a controller's own table controller.<kind> (controllers/params.py)
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
@@ -64,7 +66,23 @@ def _parse_builtin(name):
     path = resources.files("dobtsmc.scenarios") / f"{name}.toml"
     if not path.is_file():
         raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
-    return tomllib.loads(path.read_text())
+    return fill_defaults(tomllib.loads(path.read_text()))  # a controller key the file leaves out: its row's default
+
+
+_BODIES: dict = {}
+
+
+def builtin_bodies(plant) -> set:
+    """The engine's ``disturbances`` bodies of the built-in scenarios of ``plant``'s model (from their files)."""
+    if plant.model_id not in _BODIES:
+        bodies = set()
+        for name in builtin_names():
+            data = _parse_builtin(name)
+            if data.get("plant", {}).get("model") == plant.model_id:
+                dist = data.get("disturbance", {})
+                bodies.add(expression_code(plant, {k: str(dist.get(k, "0")) for k in plant.input_names})[0])
+        _BODIES[plant.model_id] = bodies
+    return _BODIES[plant.model_id]
 
 
 def parse_toml_text(text, where) -> dict:
@@ -241,6 +259,13 @@ class Scenario:
     def name(self) -> str:
         return self.data.get("name", "scenario")
 
+    @property
+    def builtin_expressions(self) -> bool:
+        """Whether the disturbance expressions have the structure of a built-in scenario's of this plant
+        (numbers aside): the engine compiles those into the loop as text, any other through its small machine."""
+        body = expression_code(self.plant, self.expressions)[0]
+        return self.plant.file is None and body in builtin_bodies(self.plant)
+
     def spec(self, controller) -> ControllerSpec:
         """The :class:`ControllerSpec` of one controller."""
         if controller not in self.specs:
@@ -375,36 +400,24 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
 
 
 def _controller_spec(data, kind, n, dt, channels, nphys):
-    """The :class:`ControllerSpec` of ``kind``: ``controller.<kind>.<key>`` overrides (OVERRIDE_KEYS) win
-    over ``controller.<key>``; the spec checks every value once, under the key it came from."""
-    ctl, obs = data["controller"], data["observer"]
-    over = ctl.get(kind, {}) or {}
-    field = {k: "compensate" if k == "compensate_matched" else k for k in OVERRIDE_KEYS}  # the spec's names
-    chosen = {field[k]: over[k] if k in over else ctl[k] for k in OVERRIDE_KEYS}
-    key = {field[k]: f"controller.{kind}.{k}" if k in over else f"controller.{k}" for k in OVERRIDE_KEYS}
-    # the three observers of the form of eq. (35): the channel DOB, eq. (32)'s, the output chain's
-    gains = {
-        f"{f}_{g}": obs[sec][g]
-        for f, sec in (("dob", "dob"), ("dob2", "dob2"), ("out", "output"))
-        for g in ("L", "lambda", "mu")
-    }
-    eso = obs["eso"]
+    """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
+    (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
+    the spec checks every value once, under the key it came from."""
+    obs = data["observer"]
+    values, keys = {}, {}
+    for p in PARAMS:
+        if p.scenario:
+            keys[p.field], values[p.field] = lookup(data, kind, p)
     return ControllerSpec(
         kind=kind,
         n=n,
         Ts=dt,
         channels=channels,
-        **chosen,
-        **gains,
-        eso_a1=eso["a1"],
-        eso_a2=eso["a2"],
-        eso_b=eso["b"],
+        **values,
         dob_z0=_z0list("observer.dob.z0", obs["dob"]["z0"], n + 1, len(channels)),
-        eso_z0=_z0list("observer.eso.z0", eso["z0"], 2, len(channels)),
+        eso_z0=_z0list("observer.eso.z0", obs["eso"]["z0"], 2, len(channels)),
         ny=nphys,
-        obs_substeps=obs["substeps"],
-        u_limit=data["plant"]["u_limit"],
-        keys=tuple(key.items()),
+        keys=tuple(keys.items()),
     )
 
 
@@ -468,11 +481,10 @@ def available_memory() -> "int | None":
 
 def run_bytes(scenario: "Scenario") -> tuple:
     """Estimated bytes one run allocates: the record of the widest controller and the noise array."""
-    from .sim.engine import signal_names
 
     every = int(scenario.data["sim"]["record_every"])
     rows = scenario.nsteps // every + 1
-    cols = 1 + max(len(signal_names(scenario, scenario.spec(c))) for c in CONTROLLERS)
+    cols = max(len(record_signals(scenario.plant, scenario.spec(c))) for c in CONTROLLERS)
     noise = (scenario.nsteps + 1) * scenario.plant.nphys * 8 if np.any(scenario.noise_std > 0) else 0
     return rows * cols * 8 + noise, rows, cols
 

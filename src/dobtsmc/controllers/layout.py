@@ -1,7 +1,9 @@
 """One schema for the controller kernel's arrays: parameters, state and scratch.
 
+The parameter vector's slots are the rows of :mod:`dobtsmc.controllers.params`.
+
 The kernel (:mod:`dobtsmc.controllers.core`) reads every array through named
-offsets (``p[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
+offsets (``pc[P_GAIN]``, ``s[S_UN]``), never through arithmetic on positions spread
 over files.  This module is the only place that knows where each quantity lives.
 From one :class:`Layout` it writes
 
@@ -24,52 +26,59 @@ is a runtime value in ``p``: changing it never recompiles.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
-import numpy as np
-
-MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2
-SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2
-N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
-
-# Parameter vector p: (name, size as a function of the Layout, meaning)
-_PARAMS = (
-    ("C", lambda L: L.n, "c_1..c_n of the surface (eqs. 3, 19, 36)"),
-    ("ALPHA", lambda L: L.n, "alpha_1..alpha_n (eqs. 8, 37); 1 for ESOSMC (eq. 40)"),
-    ("MODE", lambda L: 1, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
-    ("SIGN", lambda L: 1, "0 exact sgn(sigma), 1 Remark 3 (eq. 30), 2 eq. (32)'s observer"),
-    ("LAG", lambda L: 1, "Remark 3's tau in samples: sgn(h(t_k) - h(t_k - LAG Ts))"),
-    ("COMP", lambda L: 1, "1: subtract eq. (32)'s estimate of d_n in u_eq"),
-    ("ULIM", lambda L: 1, "actuator limit |u| <= ULIM (0: none); the filter does not wind up"),
-    ("T", lambda L: 1, "switching-filter constant T (eqs. 6, 22)"),
-    ("GAIN", lambda L: 1, "switching gain rho2 + kT + eta (eqs. 7, 23)"),
-    ("TS", lambda L: 1, "sampling period Ts (s)"),
-    ("FA", lambda L: 1, "exp(-T Ts): exact hold discretisation of eq. (6)"),
-    ("FB", lambda L: 1, "(1 - exp(-T Ts)) / T"),
-    ("OBS_SUB", lambda L: 1, "forward-Euler substeps of the discrete observer update"),
-    ("OBS_H", lambda L: 1, "Ts / OBS_SUB"),
-    ("ESO_A1", lambda L: 1, "a1 of eq. (39)"),
-    ("ESO_A2", lambda L: 1, "a2 of eq. (39)"),
-    ("ESO_B", lambda L: 1, "b of eq. (39)"),
-    ("DOB_K", lambda L: L.N, "lambda_j L^(1/(N-j+1)) of eq. (35)"),
-    ("DOB_MU", lambda L: L.N, "mu_j of eq. (35)"),
-    ("DOB2_K", lambda L: N_OBS2, "lambda_j L2^(1/(4-j)) of eq. (32)"),
-    ("DOB2_MU", lambda L: N_OBS2, "mu_j of eq. (32)"),
-    ("OUT_K", lambda L: L.n_out, "lambda_j L_o^(1/(n+3-j)) of the output-chain observer"),
-    ("OUT_MU", lambda L: L.n_out, "mu_j of the output-chain observer"),
-    ("Z0_SET", lambda L: 1, "1: start the observers from Z0, 0: from Remark 4"),
-    ("Z0", lambda L: L.nch * L.N, "observer initial states (sized per structure, see Layout)"),
+from .params import (  # noqa: F401 (the kernel's codes: imported from here by the kernel's consumers)
+    MODE_DOB,
+    MODE_ESO,
+    MODE_NONE,
+    N_OBS2,
+    SIGN_EXACT,
+    SIGN_OBSERVER,
+    SIGN_REMARK3,
+    SLOTS,
 )
 
 
-def _offsets(entries, layout, prefix):
-    out, o = {}, 0
-    for name, size, _ in entries:
-        out[f"{prefix}{name}"] = o
-        o += size(layout)
-    out[f"{prefix}SIZE"] = o
+class Block(NamedTuple):
+    """One named block of an array: ``<prefix><name>`` is its offset, ``size(layout)`` its length."""
+
+    name: str
+    size: Callable
+
+
+def _offsets(entries, layout, prefix, end="SIZE", start=0):
+    """The offsets of consecutive blocks (a :class:`Block` or a parameter ``Slot``), then ``<prefix><end>``."""
+    out, o = {}, start
+    for block in entries:
+        out[f"{prefix}{block.name}"] = o
+        o += block.size(layout)
+    out[f"{prefix}{end}"] = o
     return out
+
+
+def _one(layout) -> int:
+    return 1
+
+
+# state s: the continuous part (S_NC long: the channel observers, eq. (32)'s observer, the output-chain
+# observer, Remark 3's integral), then the memory (u_n, v, the sgn used and the sigma estimate behind it,
+# the ring buffer of h: its position, then LAG values)
+STATE = (
+    Block("OBS", lambda L: L.nch * L.N),
+    Block("OBS2", lambda L: N_OBS2),
+    Block("OUT", lambda L: L.n_out),
+    Block("INT", _one),
+)
+MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (Block("HBUF", lambda L: L.lag),)
+# scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
+# applied u (held over the sample), and the output observer's rates at the sample
+SCRATCH = (
+    Block("EST", lambda L: L.nch * L.n),
+    *(Block(name, _one) for name in ("Q", "F", "G", "U")),
+    Block("DZ", lambda L: L.n_out),
+)
 
 
 @dataclass(frozen=True)
@@ -116,19 +125,10 @@ class Layout:
         """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
-        c.update(_offsets(_PARAMS, self, "P_"))
-        # state s: observer block, eq. (32)'s observer, the output-chain observer, Remark-3 integral
-        # (the continuous part, S_NC long), then memory: u_n, v, sgn used, the sigma estimate behind
-        # it, and the ring buffer of h (its position, then LAG values)
-        o = nch * N + N_OBS2
-        c.update(S_OBS=0, S_OBS2=nch * N, S_OUT=o, S_INT=o + self.n_out, S_NC=o + self.n_out + 1)
-        m = c["S_NC"]
-        c.update(S_UN=m, S_V=m + 1, S_SGN=m + 2, S_SIGEST=m + 3, S_HIDX=m + 4, S_HBUF=m + 5)
-        c["S_SIZE"] = c["S_HBUF"] + self.lag
-        # scratch w: the estimates d_i^(j), n per observed channel, q (everything in sigma but x_n'),
-        # f, g, the applied u (held over the sample), and the output observer's rates at the sample
-        e = nch * n
-        c.update(W_EST=0, W_Q=e, W_F=e + 1, W_G=e + 2, W_U=e + 3, W_DZ=e + 4, W_SIZE=e + 4 + self.n_out)
+        c.update(_offsets(SLOTS, self, "P_"))
+        c.update(_offsets(STATE, self, "S_", end="NC"))
+        c.update(_offsets(MEMORY, self, "S_", start=c["S_NC"]))
+        c.update(_offsets(SCRATCH, self, "W_"))
         c.update(
             MODE_NONE=MODE_NONE,
             MODE_DOB=MODE_DOB,
@@ -160,112 +160,11 @@ class Layout:
     def param_names(self) -> list:
         """Human-readable name of each entry of ``p`` (for the exported C's header comment)."""
         names = []
-        for name, size, _ in _PARAMS:
-            k = size(self)
-            names += [name.lower()] if k == 1 else [f"{name.lower()}[{j}]" for j in range(k)]
+        for slot in SLOTS:
+            k, name = slot.size(self), slot.name.lower()
+            names += [name] if k == 1 else [f"{name}[{j}]" for j in range(k)]
         return names
 
     def param_doc(self) -> list:
         """``(NAME, meaning)`` of each parameter block."""
-        return [(name, doc) for name, _, doc in _PARAMS]
-
-    def state_names(self, mode: int, obs2: bool = False) -> list:
-        """Names of the continuous states in use (observers, eq. 32's observer if ``obs2``, the
-        output-chain observer with output feedback, integral)."""
-        names = []
-        for i in self.channels:
-            if self.output and mode == MODE_DOB:
-                break  # output feedback: the output-chain observer replaces the channel DOBs
-            if mode == MODE_DOB:
-                names += [f"z{j + 1}_ch{i + 1}" for j in range(self.N)]
-            elif mode == MODE_ESO:
-                names += [f"Z1_ch{i + 1}", f"Z2_ch{i + 1}"]
-        if obs2:
-            names += [f"z{j + 4}_ch{self.n}" for j in range(N_OBS2)]  # eq. (32): z4, z5, z6
-        if self.output:
-            names += [f"yhat_d{j}" for j in range(self.n)] + ["Dhat", "Dhat_d1"]
-        return names + ["h_integral"]
-
-    def all_state_names(self, mode: int, obs2: bool = False) -> list:
-        """A name for every entry of the state ``s`` (unused observer slots included)."""
-        k = self.constants()
-        names = [f"s{j}_unused" for j in range(k["S_SIZE"])]
-        for name, slot in zip(self.state_names(mode, obs2), self.state_slots(mode, obs2)):
-            names[int(slot)] = name
-        for key in ("UN", "V", "SGN", "SIGEST", "HIDX"):
-            names[k[f"S_{key}"]] = key.lower()
-        for j in range(self.lag):
-            names[k["S_HBUF"] + j] = f"h_buffer{j}"
-        return names
-
-    def state_slots(self, mode: int, obs2: bool = False) -> np.ndarray:
-        """Indices into ``s`` of :meth:`state_names` (TSMC leaves the observer block at rest)."""
-        per = self.N if mode == MODE_DOB and not self.output else 2 if mode == MODE_ESO else 0
-        idx = [ch * self.N + j for ch in range(self.nch) for j in range(per)]
-        k = self.constants()
-        if obs2:
-            idx += [k["S_OBS2"] + j for j in range(N_OBS2)]
-        if self.output:
-            idx += [k["S_OUT"] + j for j in range(self.n_out)]
-        return np.array(idx + [k["S_INT"]], dtype=np.int64)
-
-
-def build_params(
-    layout: Layout,
-    *,
-    mode: int,
-    sign: int,
-    c,
-    alpha,
-    T: float,
-    gain: float,
-    Ts: float,
-    obs_substeps: int,
-    eso: tuple,
-    dob_k,
-    dob_mu,
-    z0=None,
-    compensate: bool = False,
-    u_limit: float = 0.0,
-    dob2_k=(0.0,) * N_OBS2,
-    dob2_mu=(0.0,) * N_OBS2,
-    out_k=None,
-    out_mu=None,
-) -> np.ndarray:
-    """The parameter vector ``p`` in :data:`_PARAMS` order (named, not positional, at the call)."""
-    k = layout.constants()
-    p = np.zeros(k["P_SIZE"])
-    n, N = layout.n, layout.N
-    p[k["P_C"] : k["P_C"] + n] = c
-    p[k["P_ALPHA"] : k["P_ALPHA"] + n] = alpha
-    fa = math.exp(-T * Ts)
-    values = {
-        "MODE": mode,
-        "SIGN": sign,
-        "LAG": layout.lag,
-        "COMP": float(compensate),
-        "ULIM": u_limit,
-        "T": T,
-        "GAIN": gain,
-        "TS": Ts,
-        "FA": fa,
-        "FB": (1.0 - fa) / T,
-        "OBS_SUB": obs_substeps,
-        "OBS_H": Ts / obs_substeps,
-        "ESO_A1": eso[0],
-        "ESO_A2": eso[1],
-        "ESO_B": eso[2],
-    }
-    for name, v in values.items():
-        p[k[f"P_{name}"]] = v
-    p[k["P_DOB_K"] : k["P_DOB_K"] + N] = dob_k
-    p[k["P_DOB_MU"] : k["P_DOB_MU"] + N] = dob_mu
-    p[k["P_DOB2_K"] : k["P_DOB2_K"] + N_OBS2] = dob2_k
-    p[k["P_DOB2_MU"] : k["P_DOB2_MU"] + N_OBS2] = dob2_mu
-    if out_k is not None and layout.output:
-        p[k["P_OUT_K"] : k["P_OUT_K"] + layout.n_out] = out_k
-        p[k["P_OUT_MU"] : k["P_OUT_MU"] + layout.n_out] = out_mu
-    if z0 is not None:  # (nch, N): observer initial states instead of Remark 4
-        p[k["P_Z0_SET"]] = 1.0
-        p[k["P_Z0"] : k["P_Z0"] + layout.nch * N] = np.asarray(z0, dtype=np.float64).ravel()
-    return p
+        return [(slot.name, slot.doc) for slot in SLOTS]
