@@ -70,23 +70,6 @@ def test_the_levels_fit_the_budget_and_full_rate_is_one_flag_away():
     assert lod.plan_levels(1500, 3, 0.0) == [1500]  # short traces are stored as they are
 
 
-def test_metric_units_come_from_the_signal_units():
-    from dobtsmc.plants.registry import signal_units
-    from dobtsmc.plotting.html.units import metric_unit, with_unit
-    from dobtsmc.scenario import load_scenario
-
-    eha = load_scenario("eha").data
-    sig = signal_units(eha, ["x1", "u", "d1", "plant_P1"])
-    assert sig["x1"] == "m" and sig["u"] == "V"  # the EHA's units (registry docstring: x in m, u in V)
-    assert metric_unit("x1_band_hi", eha) == sig["x1"]
-    assert metric_unit("d1_error_band_lo", eha) == sig["d1"]
-    assert metric_unit("u_tv_per_s", eha) == "V/s"
-    assert metric_unit("settle_time_s", eha) == "s"
-    assert metric_unit("P1_range_lo", eha) == sig["plant_P1"] == "Pa"
-    assert metric_unit("est_noise_rms", eha) is None and with_unit("est_noise_rms", None) == "est_noise_rms"
-    assert with_unit("x1_band_hi", "1") == "x1_band_hi (-)"
-
-
 def _short_results(t_end=0.3):
     from dobtsmc import load_scenario
     from dobtsmc.analysis.metrics import compute_metrics, explain_metrics

@@ -66,7 +66,7 @@ def _figures(results: dict, names: list) -> tuple:
     n, t0, dt = _grid(first)
     t1 = t0 + dt * (n - 1)
     xr = Range1d(t0, t1, bounds=(t0, t1), min_interval=dt)
-    units = {c: r.units for c, r in results.items()}  # SimulationResult.units: from the plant registry
+    units = {c: r.units for c, r in results.items()}  # SimulationResult.units: the signal table
     srcs, ids, rends, ctls, figs = [], [], [], [], []
     for s in names:
         unit = next(units[c][s] for c, r in results.items() if s in r)

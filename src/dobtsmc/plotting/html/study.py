@@ -8,9 +8,10 @@ import os
 
 import numpy as np
 
+from ..comparison import axis_label
 from ..order import display_key
+from ..study import metric_unit, study_units
 from .page import color, guarded, details, esc, label, table, write_page
-from .units import metric_unit, with_unit
 
 SCATTER_JS = r"""<script>
 function dobtsmcScatter() {
@@ -59,7 +60,7 @@ def _distribution(cols, groups, metric, unit):
 
     names = [g[0] for g in groups]
     fig = figure(x_range=names, height=300, width=420, title=metric, tools="pan,box_zoom,wheel_zoom,reset,save")
-    fig.yaxis.axis_label = with_unit(metric, unit)
+    fig.yaxis.axis_label = axis_label(metric, unit)
     fig.xaxis.axis_label = "controller" + ("" if len(names) == len({g[1] for g in groups}) else " and group")
     fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
     v = _column(cols, metric)
@@ -168,7 +169,8 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
     cols = table_.to_pydict()
     n = table_.num_rows
     metrics = [m for m in (study.plots["metrics"] or list(study.metric_columns)) if m in cols]
-    units = {m: metric_unit(m, study.scenario) for m in study.metric_columns}
+    signal_units = study_units(study.scenario)  # the PNG plots' units (plotting.study)
+    units = {m: metric_unit(m, signal_units) for m in study.metric_columns}
     groups = _groups(cols, n, study)
     params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
     params = [p for p in dict.fromkeys(params) if _numeric(cols, p)]
@@ -185,7 +187,7 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
         f"{esc(none)}</p>",
         gridplot(dists, ncols=3, toolbar_location="right") if dists else "<p>No metric to plot.</p>",
     ]
-    labels = {m: with_unit(m, units.get(m)) for m in drawn} | {p: p for p in params}
+    labels = {m: axis_label(m, units.get(m)) for m in drawn} | {p: p for p in params}
     if params and drawn:
         parts += [
             "<h2>Metric against parameter</h2>",
