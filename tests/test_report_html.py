@@ -168,3 +168,15 @@ def test_a_failing_report_is_told_and_the_results_are_kept(tmp_path, monkeypatch
     )
     assert "report.html not written: TypeError: boom" in said
     assert (out / "tsmc.parquet").exists() and (out / "metrics.json").exists()  # the run is not lost
+
+
+def test_a_sweep_records_its_report_and_resumes_over_it(tmp_path):
+    from dobtsmc.analysis.study import run_study
+
+    study = {"name": "s", "base": "numerical", "samples": 2, "controllers": ["tsmc"], "set": {"sim.t_end": 0.2}}
+    out = tmp_path / "sw"
+    run_study(study, str(out), workers=1, progress=False)
+    outputs = json.loads((out / ".dobtsmc.json").read_text())["outputs"]
+    assert "report.html" in outputs  # recorded as an output a --resume rewrites (not a user's file)
+    run_study(study, str(out), workers=1, progress=False, resume=True)  # not refused
+    assert (out / "report.html").exists()
