@@ -191,9 +191,11 @@ def _show(args) -> int:
     from .runner import portable_data
     from .scenario import load_scenario
 
-    # plant.file relative to the current folder (where the printed scenario is saved), own description
-    data = portable_data(load_scenario(args.scenario, args.set).data, os.getcwd(), diff=False)
-    sys.stdout.write(tomli_w.dumps(data))
+    # plant.file relative to the current folder (where the printed scenario is saved), own description;
+    # the plant's parameters (nominal and simulated values, units) first, as TOML comments
+    sc = load_scenario(args.scenario, args.set)
+    data = portable_data(sc.data, os.getcwd(), diff=False)
+    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
     return 0
 
 

@@ -115,11 +115,14 @@ def _scenario_text(sc: dict) -> str:
 
 
 def _metrics_table(metrics: dict) -> str:
+    """One row per metric (its unit where metrics.json gives one), one column per controller; the
+    nested entries of metrics.json (notes, units, signal names) are not metrics."""
     keys = []
     for m in metrics.values():
-        keys += [k for k in m if k not in keys and k != "notes"]
-    rows = [[k] + [m.get(k) for m in metrics.values()] for k in keys]
-    return table(["metric"] + [label(c) for c in metrics], rows)
+        keys += [k for k, v in m.items() if k not in keys and k != "notes" and not isinstance(v, dict)]
+    unit = {k: u for m in metrics.values() for k, u in (m.get("units") or {}).items() if isinstance(u, str)}
+    rows = [[k, unit.get(k, "")] + [m.get(k) for m in metrics.values()] for k in keys]
+    return table(["metric", "unit"] + [label(c) for c in metrics], rows)
 
 
 def _notes(metrics: dict) -> str:
