@@ -278,6 +278,7 @@ def simulate_to_folder(
     plots: bool = True,
     overwrite: bool = False,
     log=None,
+    report: "bool | str" = True,
 ) -> dict:
     """Load a scenario, simulate, and write everything to ``out``.
 
@@ -296,6 +297,8 @@ def simulate_to_folder(
     overwrite : bool
     log : callable, optional
         Receives one-line progress and result messages (the CLI passes ``print``).
+    report : bool or "full"
+        ``report.html`` (:mod:`dobtsmc.plotting.html.run`) within its file budget, or at full rate; ``False``: none.
 
     Returns
     -------
@@ -316,6 +319,8 @@ def simulate_to_folder(
                 plotter = PlotProcess()
             results = run_controllers(scenario, controllers, log=log)
             metrics = write_results(results, scenario, folder, fmt=fmt, plots=plots, plotter=plotter)
+            if report:  # skipped with a note (log) without Bokeh
+                _report(results, metrics, folder.path("report.html"), full_rate=report == "full", log=log)
             files = folder.files()
     finally:
         if plotter is not None:
@@ -323,6 +328,12 @@ def simulate_to_folder(
     if log:
         _log_summary(log, metrics, folder.out, files)
     return metrics
+
+
+def _report(results: dict, metrics: dict, path: str, **kw) -> None:
+    from .plotting.html.run import run_report  # imported here: Bokeh only when a report is written
+
+    run_report(results, metrics, path, **kw)
 
 
 def _unit_text(unit, dimensionless=""):

@@ -135,7 +135,9 @@ def auto_chunk(n_todo: int, n_workers: int) -> int:
     return max(1, min(MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
 
-def run_study(study, out, *, workers=None, dask=None, resume: bool = False, progress=True) -> SweepResult:
+def run_study(
+    study, out, *, workers=None, dask=None, resume: bool = False, progress=True, report: bool = True
+) -> SweepResult:
     """Run a study into the folder ``out``.
 
     Parameters
@@ -162,6 +164,8 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     progress : bool or SweepProgress
         ``True``: a tqdm progress bar (rate and ETA) on stderr; ``False``: none; or a
         :class:`SweepProgress` that receives the progress and warnings.
+    report : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.study`; without Bokeh a warning says it was skipped).
 
     Returns
     -------
@@ -177,7 +181,7 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     with contextlib.ExitStack() as lock:
         lock.enter_context(store_lock(out, "sweep"))  # refused (another sweep runs here): nothing to clean up
         try:
-            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
+            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start, report)
         except BaseException:
             if fresh and not has_parts(os.path.join(out, "parts")):  # nothing to resume: as it was
                 lock.close()
@@ -196,7 +200,7 @@ def _payload(study: Study, text: str, series_dir, remote: bool) -> dict:
     }
 
 
-def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start):
+def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start, report=True):
     text = study.to_toml()
     schema = table_schema(study)
     parts_dir, tables = prepare_folder(study, out, resume, text)
@@ -226,7 +230,12 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
         from ...plotting import plot_study
 
         plots = plot_study(table, study, out)
-    record_outputs(out, ["results.parquet", "summary.csv", "summary.md", *plots])  # a --resume rewrites them
+    if report:  # report.html (without Bokeh: one warning)
+        from ...plotting.html.study import study_report
+
+        study_report(table, study, summary, out, warn=progress.warn)
+    outputs = ["results.parquet", "summary.csv", "summary.md", *plots, "report.html"]  # (report.html if written)
+    record_outputs(out, outputs)  # a --resume rewrites them
     n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
     return SweepResult(
         out=out,
