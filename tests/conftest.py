@@ -1,10 +1,19 @@
 import os
+import signal
 
 import pytest
 
 from dobtsmc import load_scenario, simulate
 
 HERE = os.path.dirname(__file__)
+
+# A test suite started in the background by a non-interactive shell (`cmd &`, nohup) inherits
+# SIGINT *ignored*, and Python then installs no KeyboardInterrupt handler, neither here nor in
+# the subprocesses the Ctrl-C tests start (an ignored signal stays ignored across exec).  Those
+# tests are about how dobtsmc answers Ctrl-C, so give this process Python's own handler: a
+# handled signal is reset to the default in every child on exec.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")

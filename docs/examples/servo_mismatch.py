@@ -6,8 +6,8 @@ prints the table of docs/user_plant.md ("A worked example") and draws its figure
 controller always uses the nominal model (``plant.nominal``: the declared values); the
 simulated plant is the nominal one, every parameter 10 % above it (``plant.variation =
 "listed"`` with ``plant.variance.* = "10%"``) or every one 10 % below (``"signs"``, all -1).
-The band is ``max |x1|`` over the metrics window [5, 10] s (rad); above 1 rad the run has
-run away ("diverges").  ``--tuned``: with the design servo-tune.toml found (:data:`TUNED`).
+The band is ``max |x1|`` over the metrics window [5, 10] s (rad); a run that leaves a
+state's divergence bound (docs/engine.md, "Divergence") is reported as "diverges at t = ...".  ``--tuned``: with the design servo-tune.toml found (:data:`TUNED`).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import os
 
 from dobtsmc import load_scenario, simulate
 from dobtsmc.analysis.metrics import compute_metrics
+from dobtsmc.errors import SimulationDiverged
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENARIO = os.path.join(HERE, "servo.toml")
@@ -33,12 +34,19 @@ TUNED = ["controller.gain=1768", "controller.T=0.05301", "observer.dob.L=183.9"]
 
 
 def bands(sets=()) -> dict:
-    """``{case: {controller: max |x1| over the window}}``."""
+    """``{case: {controller: max |x1| over the window, or "diverges at t = ..." }}``."""
     out = {}
     for case, extra in CASES.items():
         sc = load_scenario(SCENARIO, list(sets) + extra)
-        out[case] = {c: compute_metrics(simulate(sc, c))["x1_peak"] for c in CONTROLLERS}
+        out[case] = {c: _band(sc, c) for c in CONTROLLERS}
     return out
+
+
+def _band(sc, controller):
+    try:
+        return compute_metrics(simulate(sc, controller))["x1_peak"]
+    except SimulationDiverged as e:  # a state left its bound (docs/engine.md, "Divergence")
+        return f"diverges at t = {e.t:.3g} s"
 
 
 def table(b: dict) -> str:
@@ -49,8 +57,8 @@ def table(b: dict) -> str:
     return "\n".join(rows)
 
 
-def _cell(v: float) -> str:
-    return f"{v:.3g}" if v <= 1.0 else f"diverges ({v:.1e})"
+def _cell(v: "float | str") -> str:
+    return v if isinstance(v, str) else f"{v:.3g}"
 
 
 def figure(b: dict, path: str, tuned: bool = False) -> str:
@@ -65,10 +73,10 @@ def figure(b: dict, path: str, tuned: bool = False) -> str:
     x = np.arange(len(b))
     colors = {"tsmc": "tab:green", "esosmc": "tab:blue", "dobtsmc": "tab:red"}
     for j, c in enumerate(CONTROLLERS):
-        ys = [min(v[c], 1.0) for v in b.values()]  # a run away is drawn at 1 rad and marked
+        ys = [1.0 if isinstance(v[c], str) else v[c] for v in b.values()]  # a run away: drawn at 1 rad, marked
         ax.bar(x + (j - 1) * 0.27, ys, 0.27, label=c.upper(), color=colors[c])
         for i, v in enumerate(b.values()):
-            if v[c] > 1.0:
+            if isinstance(v[c], str):
                 ax.text(x[i] + (j - 1) * 0.27, 1.1, "diverges", rotation=90, ha="center", va="bottom", fontsize=7)
     ax.set_xticks(x, list(b), fontsize=8)
     ax.set_yscale("log")
