@@ -147,6 +147,10 @@ for i, (name, sets, ctrl) in enumerate(cases):
 """
 
 
+# Since issue 18 the kernel reads the reference r..r^(n) from w[W_REF:] (zeros: regulation), so its C
+# differs from 20a8ae1's by those terms; what it computes is checked by the golden vectors above and by
+# the C replays of tests/test_export.py (bit for bit).  Set to False to compare with a tree that has them.
+TRACKING_IN_C = True
 RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (issue 17: the kernel's p is the controller's pc)
 
 
@@ -177,6 +181,7 @@ def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
                 t, y, u = golden_vectors(sc, ctrl, 3000)
                 golden = np.load(tmp_path / f"{i}-golden.npy")
                 assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
-            h, c = translate(sc, ctrl)
-            h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
-            assert _c_code(h, RENAMED) == _c_code(h0) and _c_code(c, RENAMED) == _c_code(c0), (name, sets, ctrl, "C")
+            if not TRACKING_IN_C:  # the baseline's C has no reference terms (issue 18 adds them by design)
+                h, c = translate(sc, ctrl)
+                h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
+                assert _c_code(h, RENAMED) == _c_code(h0) and _c_code(c, RENAMED) == _c_code(c0), (name, sets, ctrl)

@@ -260,13 +260,19 @@ def value_at(text, t: float) -> "float | None":
     return None if value is None or isinstance(value, complex) else float(value)
 
 
-def expression_code(plant, expressions: dict, sources: list | None = None) -> tuple:
+def expression_code(plant, expressions: dict, sources: list | None = None, reference: tuple = ()) -> tuple:
     """``(body, constants)``: the engine's ``disturbances`` body and the numbers it reads from ``dc``;
-    ``sources``, if given, receives each expression's checked source."""
+    ``sources``, if given, receives each expression's checked source.
+
+    ``reference``: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr_diff.derivatives`),
+    written after the disturbances (``w[len(plant.input_names) + k]``, their switch-on times ``-inf``).
+    """
     consts: list = []
     lines = []
-    for i, name in enumerate(plant.input_names):
-        src = compile_expression(f"disturbance.{name}", expressions.get(name, "0"), plant.n, consts)
+    items = [(f"disturbance.{name}", expressions.get(name, "0")) for name in plant.input_names]
+    items += [("reference.r", text) for text in reference]
+    for i, (key, text) in enumerate(items):
+        src = compile_expression(key, text, plant.n, consts)
         if sources is not None:
             sources.append(src)
         lines.append(f"    w[{i}] = {src} if t >= on[{i}] else 0.0")

@@ -25,10 +25,12 @@ from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
-from .expr import compile_expression, expression_code
+from .expr import compile_expression, expression_code, value_at
+from .expr_diff import derivatives
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list
 
+REFERENCE_KEYS = ("r",)  # [reference]: r = "expression of t" (absent: regulation, r = 0)
 OVERRIDE_KEYS = OVERRIDES  # the keys of a controller's own table controller.<kind> (controllers/params.py)
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
@@ -133,6 +135,7 @@ def _schema_for(base):
     schema = copy.deepcopy(base)
     for name in CONTROLLERS:
         schema["controller"][name] = {k: None for k in OVERRIDE_KEYS}
+    schema.setdefault("reference", {k: None for k in REFERENCE_KEYS})  # absent: regulation (r = 0)
     return schema
 
 
@@ -254,6 +257,7 @@ class Scenario:
     dt: float
     t_end: float
     nsteps: int
+    reference: tuple = ()
 
     @property
     def name(self) -> str:
@@ -311,11 +315,14 @@ def load_scenario(source, sets=()) -> Scenario:
     dt, t_end, nsteps = _sim_section(data["sim"])
     x0, p, pn, channels = _plant_section(plant, data["plant"])
     expressions, on = _disturbance_section(plant, data["disturbance"])
+    reference = _reference_section(plant, data.get("reference", {}))
     std, quantum = _noise_section(plant, data["noise"])
     run = data["controller"]["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
-    specs = {kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys) for kind in CONTROLLERS}
+    specs = {
+        kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys, bool(reference)) for kind in CONTROLLERS
+    }
     _metrics_section(data["metrics"], dt, nsteps, int(data["sim"]["record_every"]))
     sc = Scenario(
         data=data,
@@ -332,6 +339,7 @@ def load_scenario(source, sets=()) -> Scenario:
         dt=dt,
         t_end=t_end,
         nsteps=nsteps,
+        reference=reference,
     )
     check_memory(sc)
     return sc
@@ -376,6 +384,20 @@ def _disturbance_section(plant, dist: dict) -> tuple:
     return expressions, on
 
 
+def _reference_section(plant, ref: dict) -> tuple:
+    """``[reference]``: the texts of ``r, r', ..., r^(n)`` of ``reference.r`` (:mod:`dobtsmc.expr_diff`),
+    each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``()`` without a reference."""
+    if "r" not in ref:
+        return ()
+    texts = tuple(derivatives("reference.r", ref["r"], plant.n))
+    for k, text in enumerate(texts):
+        compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
+        value = value_at(text, 0.0)
+        if value is None or not math.isfinite(value):
+            raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}) is not)")
+    return texts
+
+
 def _noise_section(plant, noise: dict) -> tuple:
     """``[noise]``: the standard deviation per measured signal and the quantum."""
     level = np.array(number_list("noise.level", noise["level"], plant.nphys, nonneg=True))
@@ -399,7 +421,7 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
         number("metrics.settle_until", met["settle_until"], positive=True)
 
 
-def _controller_spec(data, kind, n, dt, channels, nphys):
+def _controller_spec(data, kind, n, dt, channels, nphys, tracking=False):
     """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
     (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
     the spec checks every value once, under the key it came from."""
@@ -417,6 +439,7 @@ def _controller_spec(data, kind, n, dt, channels, nphys):
         dob_z0=_z0list("observer.dob.z0", obs["dob"]["z0"], n + 1, len(channels)),
         eso_z0=_z0list("observer.eso.z0", obs["eso"]["z0"], 2, len(channels)),
         ny=nphys,
+        tracking=tracking,
         keys=tuple(keys.items()),
     )
 

@@ -92,7 +92,7 @@ def compute_metrics(result) -> dict:
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
     and on ``y' = x2 + d1``; for plants with physical states also ``<state>_range`` over the
-    whole run.
+    whole run; with a reference (``[reference]``) ``e1_band`` and ``e1_rms`` (:func:`tracking_metrics`).
     """
     data = result.scenario
     t = result.t
@@ -134,7 +134,16 @@ def compute_metrics(result) -> dict:
         if name.startswith("plant_"):
             v = result[name]
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
+    if "e1" in result.names:
+        out.update(tracking_metrics(result["e1"], m))
     return out
+
+
+def tracking_metrics(e1, mask) -> dict:
+    """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window, as ``x1_band`` is of
+    ``x1``) and ``e1_rms`` (its root mean square there)."""
+    e = e1[mask]
+    return {"e1_band": band(e1, mask), "e1_rms": float(np.sqrt(np.mean(e * e)))}
 
 
 # ----------------------------------------------------------------------------- estimation error

@@ -90,7 +90,7 @@ class DiscreteController:
         if not np.all(np.isfinite(y0)):
             raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be finite")
         self._s = np.zeros(self.layout.constants()["S_SIZE"])
-        self._k.init(self._p, self._pn, self._s, y0, self._xm)
+        self._k.init(self._p, self._pn, self._s, y0, self._xm, self._w)
         self._u_last = 0.0
 
     def step(self, t: float, y, accel: float = math.nan) -> float:

@@ -73,11 +73,13 @@ STATE = (
 )
 MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (Block("HBUF", lambda L: L.lag),)
 # scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
-# applied u (held over the sample), and the output observer's rates at the sample
+# applied u (held over the sample), the output observer's rates at the sample, and the reference
+# r, r', ..., r^(n) at the sample (written by the caller; zeros: regulation, r = 0)
 SCRATCH = (
     Block("EST", lambda L: L.nch * L.n),
     *(Block(name, _one) for name in ("Q", "F", "G", "U")),
     Block("DZ", lambda L: L.n_out),
+    Block("REF", lambda L: L.n + 1),
 )
 
 

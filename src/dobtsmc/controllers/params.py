@@ -225,6 +225,8 @@ PARAMS = (
     Param("feedback", "controller.feedback", lambda key, x, n: v.choice(key, x, FEEDBACKS), "state", override=True,
           annotation="str", doc="'state', or 'output': only x1 measured, the output-chain observer gives the rest"),
     *_observer("out", "observer.output", 30.0, (), (), "output-chain observer (n + 2 states)", None),
+    Param("tracking", "reference", lambda key, x, n: v.boolean(key, x), False, annotation="bool", scenario=False,
+          doc="a reference r for x1 is followed (the scenario's [reference]): e_i = x_i - r^(i-1)"),
 )
 # fmt: on
 

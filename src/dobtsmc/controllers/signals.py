@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from ..plants.base import per_second
 from .params import MODE_DOB, MODE_ESO, N_OBS2
 
-S, W, LOOP = "s", "w", "loop"  # where a value lives: the controller's state, its scratch, the loop itself
+S, W, LOOP, POST = "s", "w", "loop", "post"  # where a value lives: the controller's state, its scratch,
+# the loop itself, or the record after the run (computed from its other columns)
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,12 @@ def record_signals(plant, spec) -> list:
     if spec.has_channel_estimates:  # TSMC has no observer; output feedback no channel DOB
         w_est = spec.layout.constants()["W_EST"]
         rows += [Signal(f"{labels[i]}_hat", ("x", i, 1), W, w_est + ch * n) for ch, i in enumerate(spec.channels)]
-    return rows + state_signals(spec.layout, spec.mode, spec.uses_matched_observer)
+    if spec.tracking:  # the reference at the sample, as the law used it
+        rows.append(Signal("r", ("x", 0, 0), W, spec.layout.constants()["W_REF"]))
+    rows += state_signals(spec.layout, spec.mode, spec.uses_matched_observer)
+    if spec.tracking:  # the tracking error of the true x1: the record's x1 - r, after the run
+        rows.append(Signal("e1", ("x", 0, 0), POST, 0))
+    return rows
 
 
 def unit_text(unit: tuple, plant) -> str:

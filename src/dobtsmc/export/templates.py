@@ -104,14 +104,15 @@ static const {P}_real_t {P}_pn[{pn.size}] = {{{_array(pn, tr)}}};
 void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
 {{
     {P}_real_t xm[{P}_N_X];
-    {init}({P}_params, {P}_pn, s->s, y0, xm);
+    {P}_real_t w[{P}_W_SIZE] = {{0}};  /* the reference r..r^(n) at t0: none (regulation) */
+    {init}({P}_params, {P}_pn, s->s, y0, xm, w);
     s->k = 0;
 }}
 
 {P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY])
 {{
     {P}_real_t xm[{P}_N_X];
-    {P}_real_t w[{P}_W_SIZE];
+    {P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference: none (regulation) */
     {P}_real_t ds[{P}_S_NC];
     const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;
     const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {tr.float_literal(0.0)}, xm, w, ds);

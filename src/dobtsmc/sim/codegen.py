@@ -41,10 +41,15 @@ def compiled_text(scenario) -> bool:
     return scenario.builtin_expressions
 
 
-def engine_source(kernel_module: str, plant, body: str | None) -> str:
+def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = False) -> str:
     """Source text of the engine module for a kernel module name, a plant and a disturbance body
-    (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.sim.exprvm.vm_disturbances`)."""
-    rec = f"N_P = {plant.nphys}\n" + "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
+    (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.sim.exprvm.vm_disturbances`).
+
+    ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
+    (``HAS_REF``; without it the loop is today's, the reference code compiled out)."""
+    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\n" + "".join(
+        f"{k} = {v}\n" for k, v in record_constants(plant).items()
+    )
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n\n" + (
         f"@inner\ndef disturbances(t, xc, on, dc, w):\n{body}\n"
         if body is not None
@@ -61,10 +66,11 @@ def load_engine(scenario, layout) -> tuple:
     plant = scenario.plant
     kernel = load_kernel(layout, plant)
     sources: list = []
-    body, dc = expression_code(plant, scenario.expressions, sources)
+    body, dc = expression_code(plant, scenario.expressions, sources, scenario.reference)
     if not compiled_text(scenario):
         body, dc = None, program(sources, list(dc))
-    return load_generated("engine", engine_source(kernel.__name__, plant, body), plant.digest()), dc
+    source = engine_source(kernel.__name__, plant, body, bool(scenario.reference))
+    return load_generated("engine", source, plant.digest()), dc
 
 
 def skip_blas_probe() -> None:

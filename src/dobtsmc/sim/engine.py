@@ -20,6 +20,7 @@ import numpy as np
 
 from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged
+from ..expr import value_at
 from ..plants.registry import explain_compile_error
 from .codegen import load_engine
 from .result import SimulationResult
@@ -120,29 +121,20 @@ def _simulate(scenario, controller, observer, noise, cancel):
     nsteps = scenario.nsteps
     every = int(sim["record_every"])
     nsub = int(sim["substeps"])
-    if noise is None:
-        noise = make_noise(scenario)
-    noise = np.ascontiguousarray(noise, dtype=np.float64)
-    if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
-        raise ConfigError(
-            "noise",
-            noise.shape,
-            f"must have shape {(nsteps + 1, scenario.plant.nphys)} (or {(1, scenario.plant.nphys)} for no noise)",
-        )
-    if noise.shape[0] == 1 and np.any(noise):
-        raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
+    noise = checked_noise(scenario, noise)
     pc = spec.params()
     pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
     sensor = sensor_arrays(scenario, noise)
     y0 = measurements(eng, sensor, scenario.x0[None, :])[0]  # the loop's own sensor model
-    s0 = initial_state(eng, pc, pn, layout, y0)  # Remark 4 from the first measurement
+    s0 = initial_state(eng, pc, pn, layout, y0, reference_at(scenario, 0.0))  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
     record = record_arrays(scenario, spec, nsteps // every + 1, every)
-    state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
+    on = switch_on_times(scenario)
+    state = eng.new_state(scenario.x0, s0, len(on), int(sim["delay"]))
     status, k, which = run_in_chunks(
         eng,
         state,
-        (scenario.p, pn, scenario.switch_on, dc),
+        (scenario.p, pn, on, dc),
         sensor,
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
@@ -160,6 +152,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         else:
             sig = f"controller state {spec.all_state_names()[which - nx]}"
         raise SimulationDiverged(controller, k * scenario.dt, sig)
+    fill_post_columns(record[0], names)
     return SimulationResult(
         record[0],
         names,
@@ -191,9 +184,50 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
             raise KeyboardInterrupt("interrupted")
 
 
-def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray) -> np.ndarray:
-    """The controller state at the first measurement ``y0`` (the kernel's ``init``, Remark 4)."""
+def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray, ref=None) -> np.ndarray:
+    """The controller state at the first measurement ``y0`` (the kernel's ``init``, Remark 4);
+    ``ref``: ``r, r', ..., r^(n)`` at ``t0`` (``None``: no reference)."""
     k = layout.constants()
     s0 = np.zeros(k["S_SIZE"])
-    kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n))
+    w = np.zeros(k["W_SIZE"])
+    if ref is not None:
+        w[k["W_REF"] : k["W_REF"] + layout.n + 1] = ref
+    kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n), w)
     return s0
+
+
+def checked_noise(scenario, noise) -> np.ndarray:
+    """The measurement noise of a run (``None``: the scenario's, :func:`make_noise`), its shape checked."""
+    nsteps = scenario.nsteps
+    if noise is None:
+        noise = make_noise(scenario)
+    noise = np.ascontiguousarray(noise, dtype=np.float64)
+    if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
+        raise ConfigError(
+            "noise",
+            noise.shape,
+            f"must have shape {(nsteps + 1, scenario.plant.nphys)} (or {(1, scenario.plant.nphys)} for no noise)",
+        )
+    if noise.shape[0] == 1 and np.any(noise):
+        raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
+    return noise
+
+
+def switch_on_times(scenario) -> np.ndarray:
+    """The ``on`` of the loop's expressions: the disturbances' switch-on times, then ``-inf`` for each of
+    ``r..r^(n)`` (always on)."""
+    return np.concatenate([scenario.switch_on, np.full(len(scenario.reference), -np.inf)])
+
+
+def reference_at(scenario, t: float) -> "np.ndarray | None":
+    """``r, r', ..., r^(n)`` of the scenario's reference at ``t`` (``None``: no reference)."""
+    if not scenario.reference:
+        return None
+    return np.array([value_at(text, t) for text in scenario.reference], dtype=np.float64)
+
+
+def fill_post_columns(rec: np.ndarray, names: list) -> None:
+    """The record's columns computed after the run (:data:`dobtsmc.controllers.signals.POST`): ``e1 = x1 - r``."""
+    if "e1" in names:
+        col = {name: j + 1 for j, name in enumerate(names)}  # names start after t
+        rec[:, col["e1"]] = rec[:, col["x1"]] - rec[:, col["r"]]

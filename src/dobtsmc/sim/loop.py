@@ -47,6 +47,8 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
                                       rhs as plant_rhs)
 
 N_P = 2
+N_D = 2
+HAS_REF = False
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -207,13 +209,15 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
         measure(xp, sensor, kn, ym)
+        if HAS_REF:
+            reference(t, xp, plant, xc, wd, w)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
         ua = actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
-        sigma = cdot[N_X - 1] + w[W_Q]
+        sigma = cdot[N_X - 1] - w[W_REF + N_X] + w[W_Q]  # e_n' + q (eq. 36 in error coordinates)
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
@@ -230,6 +234,16 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if bad >= 0:
             return 1, k + 1, bad, row
     return 0, k1, 0, row
+
+
+@inner
+def reference(t, xp, plant, xc, wd, w) -> None:
+    """The reference ``r..r^(n)`` at the sample into ``w[W_REF:]`` (the expressions after the ``N_D``
+    disturbances, evaluated at the true state as :func:`plant_deriv` does), for the law in error coordinates."""
+    plant_canonical(xp, plant[1], xc)
+    disturbances(t, xc, plant[2], plant[3], wd)
+    for j in range(N_X + 1):
+        w[W_REF + j] = wd[N_D + j]
 
 
 @inner
@@ -302,6 +316,9 @@ def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags):
     xc, wd, ym, xms, w = work
     plant_deriv(t, xp, u, plant, xc, wd, dxp)
     if flags[0]:
+        if HAS_REF and not flags[1]:  # a continuous integrator of q: the reference at the stage
+            for j in range(N_X + 1):
+                w[W_REF + j] = wd[N_D + j]
         measure(xp, sensor, kn, ym)
         measured_state(plant[1], s, ym, xms)
         observers_deriv(pc, s, xms, w, ds)

@@ -1,0 +1,134 @@
+"""Tracking a reference in error coordinates (issue 18): e_1 = x_1 - r, e_i = x_i - r^(i-1).
+
+The errors obey the chain of eq. (33) with the same d_i (e_i' = e_(i+1) + d_i,
+e_n' = f + g u + d_n - r^(n)), so for a plant whose f, g and d do not depend on the state
+(the numerical example) the error trajectory under tracking *is* the regulation trajectory
+started from x0 - (r(0), r'(0)), up to the reference's highest derivative being held over a
+sample.  That, zero-reference bit-identity and the issue's bounds are the checks here.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dobtsmc import load_scenario, simulate
+from dobtsmc.analysis.metrics import compute_metrics
+from dobtsmc.errors import ConfigError
+
+CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
+SINE = 'reference.r="0.5*sin(t)"'
+
+# regulation and r = "0": same columns bit for bit, for each controller, sign source, output feedback, both
+# observer modes, and the EHA (n = 3)
+ZERO_CASES = [
+    *(("numerical", ["sim.t_end=3"], c) for c in CONTROLLERS),
+    *(("numerical", ["sim.t_end=3", "controller.sign=observer"], c) for c in CONTROLLERS),
+    ("numerical", ["sim.t_end=3", "controller.sign=exact"], "dobtsmc"),
+    ("numerical", ["sim.t_end=3", "controller.compensate_matched=true"], "dobtsmc"),
+    ("numerical", ["sim.t_end=3", "controller.feedback=output"], "dobtsmc"),
+    ("numerical", ["sim.t_end=3", "controller.feedback=output", "controller.sign=observer"], "esosmc"),
+    ("eha", ["sim.t_end=0.2"], "dobtsmc"),
+    ("eha", ["sim.t_end=0.2", "controller.sign=observer"], "esosmc"),
+]
+
+
+@pytest.mark.parametrize("name,sets,controller", ZERO_CASES)
+@pytest.mark.parametrize("observer", ["continuous", "discrete"])
+def test_a_zero_reference_gives_the_regulation_record_bit_for_bit(name, sets, controller, observer):
+    base = simulate(load_scenario(name, sets), controller, observer=observer)
+    zero = simulate(load_scenario(name, [*sets, 'reference.r="0"']), controller, observer=observer)
+    assert "r" not in base.names and "e1" not in base.names
+    assert set(zero.names) == set(base.names) | {"r", "e1"}
+    for col in base.names:
+        assert np.array_equal(zero[col], base[col]), col
+    assert np.array_equal(zero["r"], np.zeros_like(zero["r"]))
+    assert np.array_equal(zero["e1"], zero["x1"])
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_error_follows_the_regulation_trajectory_from_the_shifted_start(controller):
+    # numerical example: f, g, d depend on t only, so e(t) under r = 0.5 sin t equals x(t) of regulation
+    # from x0 - (r(0), r'(0)) = (1, -1.5).  What differs is r'' held over each sample (zero-order hold):
+    # a matched input of at most Ts max|r'''| = 1e-4 * 0.5 = 5e-5, which moves e1 by far less (measured
+    # 4.5e-7 for each controller).  1e-5 bounds that with margin; a sign error in e or a missing r'' in
+    # u_eq moves e1 by O(0.1).
+    tr = simulate(load_scenario("numerical", [SINE, "sim.t_end=10"]), controller)
+    rg = simulate(load_scenario("numerical", ["plant.x0=[1.0, -1.5]", "sim.t_end=10"]), controller)
+    assert np.abs(tr["e1"] - rg["x1"]).max() < 1e-5
+    assert np.abs(tr["x2"] - 0.5 * np.cos(tr.t) - rg["x2"]).max() < 1e-4  # e2 = x2 - r' likewise
+    assert np.array_equal(tr["e1"], tr["x1"] - tr["r"])
+    assert np.allclose(tr["r"], 0.5 * np.sin(tr.t), rtol=0, atol=1e-15)
+
+
+def _bands(sets, observer="continuous") -> dict:
+    sc = load_scenario("numerical", sets)
+    return {c: compute_metrics(simulate(sc, c, observer=observer)) for c in CONTROLLERS}
+
+
+def _width(band) -> float:
+    return max(abs(band[0]), abs(band[1]))
+
+
+@pytest.mark.slow
+def test_numerical_tracking_meets_the_issue_bounds():
+    # issue 18: DOBTSMC |e1| <= 1e-8 over [10, 20] s following 0.5 sin t (regulation: 2.9e-9, measured
+    # here 3.0e-9), and the controllers' e1 bands in the order of their x1 bands in regulation
+    track, reg = _bands([SINE]), _bands([])
+    assert track["dobtsmc"]["window_s"] == [10.0, 20.0]
+    assert _width(track["dobtsmc"]["e1_band"]) <= 1e-8
+    order = sorted(CONTROLLERS, key=lambda c: _width(reg[c]["x1_band"]))
+    assert sorted(CONTROLLERS, key=lambda c: _width(track[c]["e1_band"])) == order == ["dobtsmc", "esosmc", "tsmc"]
+    for c in CONTROLLERS:
+        e1 = track[c]["e1_band"]
+        assert track[c]["e1_rms"] <= _width(e1)
+        assert math.isfinite(track[c]["e1_rms"])
+
+
+def test_eha_tracks_a_smooth_profile_in_error_coordinates():
+    # n = 3: r and three derivatives enter; +-20 mm at 0.5 Hz from x1(0) = 50 mm, the deployed (discrete)
+    # loop with the scenario's noise (seed 0): the issue's 0.3 mm over [10, 15] s, within the 10 V limit
+    sets = ['reference.r="0.02*sin(pi*t)"', "sim.t_end=15", 'sim.observer="discrete"']
+    res = simulate(load_scenario("eha", sets), "dobtsmc")
+    t = res.t
+    late = t >= 10.0
+    assert np.abs(res["e1"][late]).max() <= 3e-4
+    assert np.abs(res["u"]).max() <= 10.0
+    assert np.abs(res["r"] - 0.02 * np.sin(np.pi * t)).max() < 1e-15
+    assert res.units["r"] == "m" and res.units["e1"] == "m"
+
+
+@pytest.mark.parametrize(
+    "text,why",
+    [("abs(sin(t))", "reference.steps"), ("sign(t)", "reference.steps"), ("x1 + t", "reference.r"), ("1/", "")],
+)
+def test_a_reference_the_package_cannot_differentiate_is_one_line(text, why):
+    with pytest.raises(ConfigError) as err:
+        load_scenario("numerical", [("reference.r", text)])
+    assert err.value.key == "reference.r"
+    assert why in str(err.value)
+
+
+def test_a_reference_not_finite_at_the_start_is_refused():
+    with pytest.raises(ConfigError, match="finite at t = 0"):
+        load_scenario("numerical", [("reference.r", "log(t)")])
+
+
+def test_an_unknown_reference_key_is_refused():
+    with pytest.raises(ConfigError, match="reference.rr"):
+        load_scenario("numerical", [("reference.rr", "t")])
+
+
+def test_the_cli_says_one_line_and_exits_2():
+    out = subprocess.run(
+        [sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--set", 'reference.r="floor(t)"'],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2
+    assert "reference.r" in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
