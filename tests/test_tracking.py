@@ -132,3 +132,73 @@ def test_the_cli_says_one_line_and_exits_2():
     assert out.returncode == 2
     assert "reference.r" in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+# ----------------------------------------------------------------------------- steps through the prefilter
+STEPS = ["reference.steps=[[0.5, 0.4], [3.0, -0.2]]", "reference.bandwidth=4.0", "sim.t_end=6"]
+
+
+def _step_response(tau, w, N):
+    # w^N / (s + w)^N to a unit step at tau = 0: 1 - exp(-w tau) sum_{k<N} (w tau)^k / k!
+    tau = np.maximum(tau, 0.0)
+    return 1.0 - np.exp(-w * tau) * sum((w * tau) ** k / math.factorial(k) for k in range(N))
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_prefilter_in_the_kernel_is_its_transfer_function_at_the_samples(controller):
+    # numerical example, n = 2: the order-3 prefilter run inside the controller (exact ZOH of a command
+    # held over each sample) gives r at t_k = the continuous step response at t_k, to rounding (1e-12)
+    res = simulate(load_scenario("numerical", STEPS), controller)
+    t = res.t
+    expected = 0.4 * _step_response(t - 0.5, 4.0, 3) - 0.6 * _step_response(t - 3.0, 4.0, 3)
+    assert np.abs(res["r"] - expected).max() < 1e-12
+    assert np.array_equal(res["e1"], res["x1"] - res["r"])
+
+
+def test_a_steps_reference_is_followed_and_its_steps_are_measured():
+    # steps after the numerical example's transients (regulation settles by 1.8 s, d1 switches on at 5 s):
+    # DOBTSMC keeps regulation's 1e-8 over [10, 20] s (r'' of the order-3 prefilter is continuous)
+    sets = ["reference.steps=[[12.0, 0.4], [15.0, -0.2]]", "reference.bandwidth=4.0"]
+    res = simulate(load_scenario("numerical", sets), "dobtsmc")
+    m = compute_metrics(res)
+    assert _width(m["e1_band"]) <= 1e-8
+    steps = m["steps"]
+    assert [s["t"] for s in steps] == [12.0, 15.0] and [s["value"] for s in steps] == [0.4, -0.2]
+    for s in steps:
+        assert 0.0 <= s["overshoot"] < 1e-8  # the prefilter has no overshoot; e1 stays below 1e-8
+        assert s["settle_time_s"] == 0.0  # e1 in the 0.01 band from the start
+    # x1 - command needs the prefilter's rise: 1 - e^-x (1 + x + x^2/2) <= 0.01 / |step| (0.4: 2.5 %, 0.6:
+    # 1.67 %) at x = w t = 7.22 and 7.75, i.e. 1.805 s and 1.94 s at 4 rad/s (x1 follows r to 1e-8)
+    assert [round(s["settle_command_s"], 2) for s in steps] == [1.81, 1.94]
+
+
+@pytest.mark.parametrize(
+    "sets,key",
+    [
+        (["reference.steps=[[2.0, 0.1], [1.0, 0.0]]", "reference.bandwidth=4.0"], "reference.steps"),
+        (["reference.steps=[[1.0, 0.1]]", "reference.bandwidth=0"], "reference.bandwidth"),
+        (["reference.steps=[[1.0, 0.1]]", "reference.bandwidth=-3"], "reference.bandwidth"),
+        (["reference.steps=[[1.0, 0.1]]", "reference.bandwidth=40000"], "reference.bandwidth"),  # pi/1e-4 = 31416
+        (["reference.steps=[[1.0, 0.1]]"], "reference.bandwidth"),
+        (['reference.r="t"', "reference.steps=[[1.0, 0.1]]", "reference.bandwidth=4.0"], "reference"),
+        (['reference.r="t"', "reference.bandwidth=4.0"], "reference.bandwidth"),
+    ],
+)
+def test_bad_step_references_are_one_line(sets, key):
+    with pytest.raises(ConfigError) as err:
+        load_scenario("numerical", sets)
+    assert err.value.key == key
+
+
+@pytest.mark.parametrize(
+    "sets,key",
+    [
+        (['reference.r="0.2*sin(t)"'], "reference.r"),
+        (["reference.steps=[[1.0, 0.1], [2.0, -0.16]]", "reference.bandwidth=4.0"], "reference.steps"),
+    ],
+)
+def test_a_reference_leaving_the_eha_stroke_is_refused(sets, key):
+    with pytest.raises(ConfigError, match=r"stroke \+-0.15") as err:
+        load_scenario("eha", sets)
+    assert err.value.key == key
+    load_scenario("eha", [sets[0].replace("0.2", "0.1").replace("-0.16", "-0.15"), *sets[1:]])  # inside: fine

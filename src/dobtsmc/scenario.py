@@ -26,11 +26,14 @@ from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
 from .expr import compile_expression, expression_code, value_at
+from .controllers.prefilter import check_bandwidth, check_steps
 from .expr_diff import derivatives
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list
 
-REFERENCE_KEYS = ("r",)  # [reference]: r = "expression of t" (absent: regulation, r = 0)
+# [reference]: r = "expression of t", or steps = [[t0, v0], ...] with bandwidth (rad/s) through the prefilter;
+# absent: regulation (r = 0)
+REFERENCE_KEYS = ("r", "steps", "bandwidth")
 OVERRIDE_KEYS = OVERRIDES  # the keys of a controller's own table controller.<kind> (controllers/params.py)
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 OBSERVER_MODES = ("continuous", "discrete")
@@ -315,13 +318,14 @@ def load_scenario(source, sets=()) -> Scenario:
     dt, t_end, nsteps = _sim_section(data["sim"])
     x0, p, pn, channels = _plant_section(plant, data["plant"])
     expressions, on = _disturbance_section(plant, data["disturbance"])
-    reference = _reference_section(plant, data.get("reference", {}))
+    ref_kind, reference, bandwidth = _reference_section(plant, data.get("reference", {}), dt, t_end)
     std, quantum = _noise_section(plant, data["noise"])
     run = data["controller"]["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
     specs = {
-        kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys, bool(reference)) for kind in CONTROLLERS
+        kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys, (ref_kind, bandwidth))
+        for kind in CONTROLLERS
     }
     _metrics_section(data["metrics"], dt, nsteps, int(data["sim"]["record_every"]))
     sc = Scenario(
@@ -384,18 +388,56 @@ def _disturbance_section(plant, dist: dict) -> tuple:
     return expressions, on
 
 
-def _reference_section(plant, ref: dict) -> tuple:
-    """``[reference]``: the texts of ``r, r', ..., r^(n)`` of ``reference.r`` (:mod:`dobtsmc.expr_diff`),
-    each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``()`` without a reference."""
-    if "r" not in ref:
-        return ()
-    texts = tuple(derivatives("reference.r", ref["r"], plant.n))
-    for k, text in enumerate(texts):
-        compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
-        value = value_at(text, 0.0)
-        if value is None or not math.isfinite(value):
-            raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}) is not)")
-    return texts
+def _reference_section(plant, ref: dict, dt: float, t_end: float) -> tuple:
+    """``[reference]``: ``(kind, texts, bandwidth)``.  ``reference.r``: the texts of ``r, r', ..., r^(n)``
+    (:mod:`dobtsmc.expr_diff`), each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``;
+    ``reference.steps`` with ``reference.bandwidth`` (``0 < w < pi / dt``): the prefilter's command.
+    A plant with a stroke (the EHA) refuses a reference that leaves it."""
+    if not ref:
+        return "none", (), 0.0
+    if ("r" in ref) == ("steps" in ref):
+        raise ConfigError("reference", ref, "must set exactly one of reference.r (an expression) and reference.steps")
+    if "r" in ref:
+        if "bandwidth" in ref:
+            raise ConfigError("reference.bandwidth", ref["bandwidth"], "is for reference.steps (the prefilter) only")
+        texts = tuple(derivatives("reference.r", ref["r"], plant.n))
+        for k, text in enumerate(texts):
+            compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
+            value = value_at(text, 0.0)
+            if value is None or not math.isfinite(value):
+                raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}))")
+        _check_stroke(plant, "reference.r", ref["r"], _sampled(texts[0], t_end))
+        return "expression", texts, 0.0
+    steps = check_steps(ref["steps"])
+    if "bandwidth" not in ref:
+        raise ConfigError("reference.bandwidth", None, "must be given with reference.steps (rad/s, the prefilter's)")
+    bandwidth = check_bandwidth(ref["bandwidth"], dt)
+    _check_stroke(plant, "reference.steps", ref["steps"], [v for _, v in steps])
+    return "steps", (), bandwidth
+
+
+def _sampled(text: str, t_end: float, count: int = 4001) -> list:
+    """``text`` at ``count`` evenly spaced times of ``[0, t_end]`` (``nan`` where it cannot be computed)."""
+    return [value_at(text, t) for t in np.linspace(0.0, t_end, count)]
+
+
+def _check_stroke(plant, key: str, given, values) -> None:
+    """A reference for ``x1`` within the plant's stroke (``PlantModel.x1_limit``; none: any).  The prefilter
+    has no overshoot (every pole at ``-w``), so a step reference stays within its commands and 0."""
+    limit = stroke_of(plant)
+    if limit is None:
+        return
+    if any(v is None or not abs(v) <= limit for v in values):
+        raise ConfigError(key, given, f"must stay within the stroke +-{limit:g} of x1 (plants/eha.py STROKE)")
+
+
+def stroke_of(plant) -> "float | None":
+    """The end stops of ``x1`` of a built-in plant (the EHA's ``STROKE``), else ``None``."""
+    if plant.model_id == "eha-v1":
+        from .plants.eha import STROKE
+
+        return float(STROKE)
+    return None
 
 
 def _noise_section(plant, noise: dict) -> tuple:
@@ -421,7 +463,7 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
         number("metrics.settle_until", met["settle_until"], positive=True)
 
 
-def _controller_spec(data, kind, n, dt, channels, nphys, tracking=False):
+def _controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0)):
     """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
     (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
     the spec checks every value once, under the key it came from."""
@@ -439,7 +481,8 @@ def _controller_spec(data, kind, n, dt, channels, nphys, tracking=False):
         dob_z0=_z0list("observer.dob.z0", obs["dob"]["z0"], n + 1, len(channels)),
         eso_z0=_z0list("observer.eso.z0", obs["eso"]["z0"], 2, len(channels)),
         ny=nphys,
-        tracking=tracking,
+        reference=reference[0],
+        ref_bandwidth=reference[1],
         keys=tuple(keys.items()),
     )
 

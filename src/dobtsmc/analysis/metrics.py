@@ -91,11 +91,9 @@ def compute_metrics(result) -> dict:
     that observer runs); with output feedback ``sign_agreement`` is left out (the exact
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; for plants with physical states also ``<state>_range`` over the
-    whole run; with a reference (``[reference]``) ``e1_band`` and ``e1_rms`` (:func:`tracking_metrics`).
+    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`.
     """
-    data = result.scenario
-    t = result.t
+    data, t = result.scenario, result.t
     t_end = float(t[-1])
     win = default_window(data, t_end)
     m = window_mask(t, win)
@@ -136,6 +134,45 @@ def compute_metrics(result) -> dict:
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     if "e1" in result.names:
         out.update(tracking_metrics(result["e1"], m))
+        steps = data.get("reference", {}).get("steps")
+        if steps:
+            out["steps"] = step_metrics(result, steps)
+    return out
+
+
+def step_metrics(result, steps: list) -> list:
+    """Per step ``[t_i, v_i]`` of a steps reference, over ``[t_i, t_(i+1))`` (the last: to the end):
+
+    ``overshoot`` (how far ``x1`` goes past ``v_i`` in the step's direction, in x1's unit, >= 0) and
+    ``overshoot_pct`` (of the step ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``settle_time_s``, from
+    ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into ``metrics.settle_band`` by the rule of
+    :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell`` before the step's end), and
+    ``settle_command_s`` the same of ``x1 - v_i`` (the command itself).
+    """
+    data, t = result.scenario, result.t
+    band, dwell = float(data["metrics"]["settle_band"]), settle_dwell(data)
+    x1, e1 = result["x1"], result["e1"]
+    out, prev = [], 0.0
+    for i, (t0, v) in enumerate(steps):
+        t1 = steps[i + 1][0] if i + 1 < len(steps) else np.inf
+        m = (t >= t0) & (t < t1)
+        if not m.any():
+            break
+        size = float(v) - prev
+        past = (x1[m] - v) * (1.0 if size >= 0 else -1.0)
+        over = max(0.0, float(past.max()))
+        tr = t[m] - t0
+        out.append(
+            {
+                "t": float(t0),
+                "value": float(v),
+                "overshoot": over,
+                "overshoot_pct": 100.0 * over / abs(size) if size else None,
+                "settle_time_s": settle_time(tr, e1[m], band, None, dwell),
+                "settle_command_s": settle_time(tr, x1[m] - v, band, None, dwell),
+            }
+        )
+        prev = float(v)
     return out
 
 

@@ -61,6 +61,7 @@ N_OBS = 3
 NCH = 1
 N_OUT = 0
 OUTPUT_FB = False
+PREFILTER = False
 P_C = 0
 P_ALPHA = 2
 P_MODE = 4
@@ -86,6 +87,8 @@ P_OUT_K = 31
 P_OUT_MU = 31
 P_Z0_SET = 31
 P_Z0 = 32
+P_PRE_AD = 35
+P_PRE_BD = 35
 P_SIZE = 35
 S_OBS = 0
 S_OBS2 = 3
@@ -97,6 +100,7 @@ S_V = 8
 S_SGN = 9
 S_SIGEST = 10
 S_HIDX = 11
+S_PRE = 12
 S_HBUF = 12
 W_EST = 0
 W_Q = 2
@@ -105,6 +109,7 @@ W_G = 4
 W_U = 5
 W_DZ = 6
 W_REF = 6
+W_CMD = 9
 W_SIZE = 9
 MODE_NONE = 0
 MODE_DOB = 1
@@ -256,6 +261,9 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
     measured_state(pn, s, y, xm)
+    if PREFILTER:  # a steps reference: r..r^(n) is the prefilter's state at the sample
+        for j in range(N_X + 1):
+            w[W_REF + j] = s[S_PRE + j]
     estimates(pc, s, xm, w)
     q = surface_q(pc, xm, w)
     w[W_Q] = q
@@ -326,7 +334,20 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
         s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
     s[S_V] = v
     s[S_SGN] = sg
+    if PREFILTER:
+        prefilter_update(pc, s, w)
     return v
+
+
+@njit(cache=True, forceinline=True)
+def prefilter_update(pc, s, w) -> None:
+    """The command prefilter over one sample: ``z <- Ad z + Bd c`` with ``c = w[W_CMD]`` held (exact ZOH of
+    ``w^(n+1) / (s + w)^(n+1)``, :mod:`dobtsmc.controllers.prefilter`); ``w[W_REF:]`` holds the old ``z``."""
+    for i in range(N_X + 1):
+        acc = pc[P_PRE_BD + i] * w[W_CMD]
+        for j in range(N_X + 1):
+            acc += pc[P_PRE_AD + i * (N_X + 1) + j] * w[W_REF + j]
+        s[S_PRE + i] = acc
 
 
 @njit(cache=True, forceinline=True)

@@ -71,7 +71,12 @@ STATE = (
     Block("OUT", lambda L: L.n_out),
     Block("INT", _one),
 )
-MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (Block("HBUF", lambda L: L.lag),)
+# the command prefilter's state (r, r', ..., r^(n); a steps reference only) sits before the ring buffer, whose
+# length is the runtime LAG
+MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (
+    Block("PRE", lambda L: L.n + 1 if L.prefilter else 0),
+    Block("HBUF", lambda L: L.lag),
+)
 # scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
 # applied u (held over the sample), the output observer's rates at the sample, and the reference
 # r, r', ..., r^(n) at the sample (written by the caller; zeros: regulation, r = 0)
@@ -80,6 +85,7 @@ SCRATCH = (
     *(Block(name, _one) for name in ("Q", "F", "G", "U")),
     Block("DZ", lambda L: L.n_out),
     Block("REF", lambda L: L.n + 1),
+    Block("CMD", lambda L: 1 if L.prefilter else 0),  # the step command c_k (a steps reference only)
 )
 
 
@@ -101,6 +107,10 @@ class Layout:
     output : bool
         Output feedback (``controller.feedback = "output"``): the kernel carries the
         output-chain observer (``N_OUT = n + 2`` states, gains, scratch); without it none.
+    prefilter : bool
+        A steps reference (``reference.steps``): the kernel carries the command prefilter
+        (:mod:`dobtsmc.controllers.prefilter`; its state ``S_PRE``, ``n + 1`` long, and the
+        command ``w[W_CMD]``); without it none.
     """
 
     n: int
@@ -108,6 +118,7 @@ class Layout:
     channels: tuple
     lag: int = 1
     output: bool = False
+    prefilter: bool = False
 
     @property
     def N(self) -> int:
@@ -127,6 +138,7 @@ class Layout:
         """Every named constant: structure, ``P_*`` (params), ``S_*`` (state), ``W_*`` (scratch)."""
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
+        c["PREFILTER"] = self.prefilter
         c.update(_offsets(SLOTS, self, "P_"))
         c.update(_offsets(STATE, self, "S_", end="NC"))
         c.update(_offsets(MEMORY, self, "S_", start=c["S_NC"]))

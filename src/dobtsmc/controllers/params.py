@@ -35,6 +35,7 @@ from ..errors import ConfigError
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
+REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
 FEEDBACKS = ("state", "output")  # structure: output feedback builds the kernel with the output-chain observer
 # Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
@@ -225,8 +226,11 @@ PARAMS = (
     Param("feedback", "controller.feedback", lambda key, x, n: v.choice(key, x, FEEDBACKS), "state", override=True,
           annotation="str", doc="'state', or 'output': only x1 measured, the output-chain observer gives the rest"),
     *_observer("out", "observer.output", 30.0, (), (), "output-chain observer (n + 2 states)", None),
-    Param("tracking", "reference", lambda key, x, n: v.boolean(key, x), False, annotation="bool", scenario=False,
-          doc="a reference r for x1 is followed (the scenario's [reference]): e_i = x_i - r^(i-1)"),
+    Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
+          scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
+          "(r = 0), 'expression' (reference.r) or 'steps' (reference.steps through the prefilter)"),
+    Param("ref_bandwidth", "reference.bandwidth", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
+          scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
 # fmt: on
 
@@ -253,7 +257,23 @@ DERIVED = (
     Slot("OUT_MU", lambda L: L.n_out, lambda s: s.observer_gains("out")[1], "mu_j of the output-chain observer"),
     Slot("Z0_SET", _one, lambda s: None if _z0(s) is None else 1.0, "1: start the observers from Z0, 0: Remark 4"),
     Slot("Z0", lambda L: L.nch * L.N, _z0, "observer initial states (nch x N; Remark 4 without them)"),
+    Slot(
+        "PRE_AD",
+        lambda L: (L.n + 1) ** 2 if L.prefilter else 0,
+        lambda s: _prefilter(s, 0),
+        "the command prefilter's Ad (row-major): exact ZOH of w^(n+1) / (s + w)^(n+1)",
+    ),
+    Slot("PRE_BD", lambda L: L.n + 1 if L.prefilter else 0, lambda s: _prefilter(s, 1), "its Bd"),
 )
+
+
+def _prefilter(s, which: int):
+    """``Ad`` or ``Bd`` of the command prefilter of a steps reference (``None``: no prefilter)."""
+    if s.reference != "steps":
+        return None
+    from .prefilter import design
+
+    return design(s.n, s.ref_bandwidth, s.Ts)[which]
 
 
 def _param_slots() -> dict:
@@ -269,7 +289,7 @@ def _field(name: str) -> Callable:
 # fmt: off
 KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
-                "Z0_SET", "Z0")
+                "Z0_SET", "Z0", "PRE_AD", "PRE_BD")
 # fmt: on
 
 

@@ -136,7 +136,19 @@ class ControllerSpec:
     @property
     def layout(self) -> Layout:
         """The kernel's array layout (the structure: n, measured signals, observed channels, feedback)."""
-        return Layout(self.n, self.ny or self.n, tuple(self.channels), self.sign_lag, self.output_feedback)
+        return Layout(
+            self.n, self.ny or self.n, tuple(self.channels), self.sign_lag, self.output_feedback, self.prefilter
+        )
+
+    @property
+    def tracking(self) -> bool:
+        """A reference is followed (``[reference]``): the laws act on ``e_i = x_i - r^(i-1)``."""
+        return self.reference != "none"
+
+    @property
+    def prefilter(self) -> bool:
+        """A steps reference: the command prefilter runs in the kernel."""
+        return self.reference == "steps"
 
     def observer_gains(self, prefix: str) -> tuple:
         """``k_j = lambda_j L^(1/(N-j+1))`` and ``mu_j`` of eq. (35) for one observer; finite, or an error naming L."""

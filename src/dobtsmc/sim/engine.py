@@ -135,7 +135,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         eng,
         state,
         (scenario.p, pn, on, dc),
-        sensor,
+        (*sensor, commands(scenario, spec)),
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
         (observer_mode == "discrete", integral == "rk4"),
@@ -211,6 +211,18 @@ def checked_noise(scenario, noise) -> np.ndarray:
     if noise.shape[0] == 1 and np.any(noise):
         raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
     return noise
+
+
+def commands(scenario, spec) -> np.ndarray:
+    """The step command at each sample ``t_k = k Ts`` (a steps reference: the last step at or before ``t_k``;
+    else one 0): the input of the controller's prefilter."""
+    if not spec.prefilter:
+        return np.zeros(1)
+    steps = scenario.data["reference"]["steps"]
+    t = np.arange(scenario.nsteps + 1) * scenario.dt
+    times = np.array([row[0] for row in steps], dtype=np.float64)
+    values = np.array([0.0] + [float(row[1]) for row in steps])
+    return values[np.searchsorted(times, t, side="right")]
 
 
 def switch_on_times(scenario) -> np.ndarray:

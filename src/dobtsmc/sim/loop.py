@@ -12,8 +12,8 @@ unless noted):
 * ``plant = (p, pn, don, dc)``: the true plant's parameters, the nominal ones (the
   canonical map and the controller's model), the switch-on times and the numeric
   constants of the disturbance expressions;
-* ``sensor = (noise, quant)``: the measurement noise per sample (one row of zeros for
-  none) and the sensor resolution;
+* ``sensor = (noise, quant, cmd)``: the measurement noise per sample (one row of zeros for
+  none), the sensor resolution and the step command per sample (a steps reference; else one 0);
 * ``pc``: the observer's and controller's parameters, ``s`` their state
   (:mod:`dobtsmc.controllers.layout`);
 * ``timing = (Ts, nsteps, nsub, delay)`` and ``modes = (discrete, int_rk4)``: the
@@ -209,8 +209,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
         measure(xp, sensor, kn, ym)
-        if HAS_REF:
-            reference(t, xp, plant, xc, wd, w)
+        if HAS_REF or PREFILTER:
+            reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
         ua = actuator(ubuf, k, delay, u)  # the u the actuator applies
@@ -237,13 +237,18 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
 
 
 @inner
-def reference(t, xp, plant, xc, wd, w) -> None:
-    """The reference ``r..r^(n)`` at the sample into ``w[W_REF:]`` (the expressions after the ``N_D``
-    disturbances, evaluated at the true state as :func:`plant_deriv` does), for the law in error coordinates."""
-    plant_canonical(xp, plant[1], xc)
-    disturbances(t, xc, plant[2], plant[3], wd)
-    for j in range(N_X + 1):
-        w[W_REF + j] = wd[N_D + j]
+def reference(t, xp, plant, c, xc, wd, w) -> None:
+    """The reference at the sample, for the law in error coordinates: an expression's ``r..r^(n)`` into
+    ``w[W_REF:]`` (the expressions after the ``N_D`` disturbances, evaluated at the true state as
+    :func:`plant_deriv` does), or a steps reference's command ``c`` into ``w[W_CMD]`` (the controller's
+    prefilter makes ``r..r^(n)`` of it)."""
+    if HAS_REF:
+        plant_canonical(xp, plant[1], xc)
+        disturbances(t, xc, plant[2], plant[3], wd)
+        for j in range(N_X + 1):
+            w[W_REF + j] = wd[N_D + j]
+    if PREFILTER:
+        w[W_CMD] = c
 
 
 @inner
