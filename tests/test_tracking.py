@@ -202,3 +202,36 @@ def test_a_reference_leaving_the_eha_stroke_is_refused(sets, key):
         load_scenario("eha", sets)
     assert err.value.key == key
     load_scenario("eha", [sets[0].replace("0.2", "0.1").replace("-0.16", "-0.15"), *sets[1:]])  # inside: fine
+
+
+# ----------------------------------------------------------------------------- the built-in tracking scenarios
+def test_numerical_tracking_is_the_numerical_example_with_a_reference():
+    sc, base = load_scenario("numerical-tracking"), load_scenario("numerical")
+    assert sc.data["reference"] == {"r": "0.5*sin(t)"}
+    for section in ("plant", "disturbance", "controller", "observer", "sim", "noise", "metrics"):
+        assert sc.data[section] == base.data[section], section
+    assert load_scenario("numerical", [SINE]).reference == sc.reference
+
+
+def test_eha_tracking_meets_the_issue_bound_as_deployed_for_ten_noise_seeds():
+    # issue 18: discrete observer, noise seeds 0-9, 15-30 s: DOBTSMC |e1| <= 0.3 mm (median and worst) and
+    # |u| within the 10 V limit.  Measured: median 0.127 mm, worst 0.192 mm, |u| <= 8.07 V.
+    worst, peaks, u = [], [], []
+    for seed in range(10):
+        sc = load_scenario("eha-tracking", [f"noise.seed={seed}"])
+        assert sc.data["sim"]["observer"] == "discrete" and sc.data["metrics"]["window"] == [15.0, 30.0]
+        m = compute_metrics(simulate(sc, "dobtsmc"))
+        peaks.append(_width(m["e1_band"]))
+        u.append(m["u_peak"])
+    assert np.median(peaks) <= 3e-4 and max(peaks) <= 3e-4
+    assert max(u) <= float(sc.data["plant"]["u_limit"])
+
+
+def test_eha_steps_reports_each_step():
+    m = compute_metrics(simulate(load_scenario("eha-steps"), "dobtsmc"))
+    steps = m["steps"]
+    assert [s["value"] for s in steps] == [0.05, -0.05, 0.0, 0.05]
+    for s in steps:  # the prefilter has no overshoot; x1 follows r to about 0.1 mm
+        assert 0.0 <= s["overshoot"] < 1e-3
+        assert math.isfinite(s["settle_command_s"]) and math.isfinite(s["settle_time_s"])
+    assert m["u_peak"] <= 10.0

@@ -71,7 +71,20 @@ def _parse_builtin(name):
     path = resources.files("dobtsmc.scenarios") / f"{name}.toml"
     if not path.is_file():
         raise ConfigError("scenario", name, f"is neither a file nor a built-in scenario ({', '.join(builtin_names())})")
-    return fill_defaults(tomllib.loads(path.read_text()))  # a controller key the file leaves out: its row's default
+    data = tomllib.loads(path.read_text())
+    if "base" in data:  # a built-in variant (numerical-tracking): its keys over another built-in's
+        data = _overlay(read_builtin(data.pop("base")), data)
+    return fill_defaults(data)  # a controller key the file leaves out: its row's default
+
+
+def _overlay(base: dict, over: dict) -> dict:
+    """``base`` with ``over``'s keys set (tables merged key by key), in place."""
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            _overlay(base[k], v)
+        else:
+            base[k] = v
+    return base
 
 
 _BODIES: dict = {}
