@@ -18,7 +18,9 @@ import pytest
 
 from dobtsmc import load_scenario, simulate
 from dobtsmc.analysis.metrics import compute_metrics
+from dobtsmc.controllers.discrete import DiscreteController
 from dobtsmc.errors import ConfigError
+from dobtsmc.export.cexport import golden_vectors
 
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 SINE = 'reference.r="0.5*sin(t)"'
@@ -216,15 +218,47 @@ def test_numerical_tracking_is_the_numerical_example_with_a_reference():
 def test_eha_tracking_meets_the_issue_bound_as_deployed_for_ten_noise_seeds():
     # issue 18: discrete observer, noise seeds 0-9, 15-30 s: DOBTSMC |e1| <= 0.3 mm (median and worst) and
     # |u| within the 10 V limit.  Measured: median 0.127 mm, worst 0.192 mm, |u| <= 8.07 V.
-    worst, peaks, u = [], [], []
+    peaks, u = [], []
     for seed in range(10):
         sc = load_scenario("eha-tracking", [f"noise.seed={seed}"])
-        assert sc.data["sim"]["observer"] == "discrete" and sc.data["metrics"]["window"] == [15.0, 30.0]
+        assert sc.data["sim"]["observer"] == "discrete"
         m = compute_metrics(simulate(sc, "dobtsmc"))
+        assert m["window_s"] == [15.0, 30.0]
         peaks.append(_width(m["e1_band"]))
         u.append(m["u_peak"])
     assert np.median(peaks) <= 3e-4 and max(peaks) <= 3e-4
     assert max(u) <= float(sc.data["plant"]["u_limit"])
+
+
+@pytest.mark.parametrize(
+    "name,sets",
+    [
+        ("numerical-tracking", []),
+        ("numerical", ["reference.steps=[[0.1, 0.4], [0.2, -0.2]]", "reference.bandwidth=40.0"]),
+        ("eha-tracking", []),
+        ("eha-steps", ["reference.steps=[[0.1, 0.05]]"]),
+    ],
+)
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_step_api_tracks_as_the_simulator_bit_for_bit(name, sets, controller):
+    # golden_vectors raises unless DiscreteController.step (the expression computed from t, the steps'
+    # command through the kernel's prefilter) gives the simulator's u bit for bit
+    t, y, u = golden_vectors(load_scenario(name, sets), controller, 3000)
+    assert t.size == 3000 and np.all(np.isfinite(u))
+
+
+def test_the_step_api_takes_a_command_only_with_a_steps_reference():
+    steps = ["reference.steps=[[0.1, 0.4]]", "reference.bandwidth=40.0", "sim.t_end=0.3"]
+    sc = load_scenario("numerical", steps)
+    a, b = DiscreteController(sc, "dobtsmc"), DiscreteController(sc, "dobtsmc")
+    y = np.array([1.0, -1.0])
+    a.reset(y), b.reset(y)
+    for k in range(3000):  # the scenario's steps, or the same command given as r: the same u
+        t = k * sc.dt
+        assert a.step(t, y) == b.step(t, y, r=0.4 if t >= 0.1 else 0.0)
+    for name in ("numerical", "numerical-tracking"):
+        with pytest.raises(ValueError, match="steps reference"):
+            DiscreteController(load_scenario(name), "dobtsmc").step(0.0, y, r=0.1)
 
 
 def test_eha_steps_reports_each_step():

@@ -24,7 +24,9 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
+from ..expr import value_at
 from .kernel import load_kernel
+from .prefilter import command_at
 
 NONFINITE = ("raise", "hold")
 
@@ -70,6 +72,10 @@ class DiscreteController:
         self._ds = np.zeros(c["S_NC"])
         self._s = None
         self._u_last = 0.0
+        self._reference = scenario.reference  # r..r^(n) texts of an expression reference
+        self._steps = scenario.data["reference"]["steps"] if self.spec.prefilter else None
+        self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
+        self._cmd = c["W_CMD"]
 
     def _measurement(self, y, name: str) -> np.ndarray:
         arr = np.ascontiguousarray(y, dtype=np.float64)
@@ -84,24 +90,53 @@ class DiscreteController:
             )
         return arr
 
-    def reset(self, y0) -> None:
-        """Initialise from the first measurement (Remark 4 observer initialisation)."""
+    def reset(self, y0, t0: float = 0.0) -> None:
+        """Initialise from the first measurement, taken at ``t0`` (Remark 4 observer initialisation;
+        an expression reference at ``t0``, a steps reference's prefilter at rest at 0)."""
         y0 = self._measurement(y0, "y0")
         if not np.all(np.isfinite(y0)):
             raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be finite")
         self._s = np.zeros(self.layout.constants()["S_SIZE"])
+        self._w[:] = 0.0
+        if self._reference:
+            self._set_reference(float(t0))
         self._k.init(self._p, self._pn, self._s, y0, self._xm, self._w)
         self._u_last = 0.0
 
-    def step(self, t: float, y, accel: float = math.nan) -> float:
-        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``."""
+    def _set_reference(self, t: float) -> None:
+        """The expression reference ``r..r^(n)`` at ``t`` into the kernel's ``w[W_REF:]``."""
+        self._w[self._ref] = [value_at(text, t) for text in self._reference]
+
+    def _set_command(self, t: float, r) -> None:
+        """The kernel's reference input at ``t``: an expression's ``r..r^(n)`` (computed here), or a steps
+        reference's command ``r`` (``None``: the scenario's steps at ``t``) for the prefilter."""
+        if r is not None and self._steps is None:
+            raise ValueError(
+                f"r = {r!r}: this controller takes a command only with a steps reference (reference.steps); "
+                + ("its expression reference is computed from t" if self._reference else "it has no reference")
+            )
+        if self._reference:
+            self._set_reference(t)
+        elif self._steps is not None:
+            c = command_at(self._steps, t) if r is None else float(r)
+            if not math.isfinite(c):
+                raise ValueError(f"r = {r!r}: the command must be finite")
+            self._w[self._cmd] = c
+
+    def step(self, t: float, y, accel: float = math.nan, r: float | None = None) -> float:
+        """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``.
+
+        ``r``: the command of a steps reference (``None``: the scenario's ``reference.steps`` at ``t``),
+        run through the controller's prefilter; an expression reference is computed from ``t`` here.
+        """
         y = self._measurement(y, "y")
         if not np.all(np.isfinite(y)):
             if self.on_nonfinite == "hold" and self._s is not None:
                 return self._u_last
             raise ValueError(f"y = {y.tolist()}: a non-finite measurement (on_nonfinite = 'hold' keeps the last u)")
         if self._s is None:
-            self.reset(y)
+            self.reset(y, t)
+        self._set_command(float(t), r)
         u = float(self._k.step(self._p, self._pn, self._s, float(t), y, float(accel), self._xm, self._w, self._ds))
         self._u_last = u
         return u
