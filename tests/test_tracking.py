@@ -269,3 +269,33 @@ def test_eha_steps_reports_each_step():
         assert 0.0 <= s["overshoot"] < 1e-3
         assert math.isfinite(s["settle_command_s"]) and math.isfinite(s["settle_time_s"])
     assert m["u_peak"] <= 10.0
+
+
+@pytest.mark.parametrize(
+    "name,sets",
+    [
+        ("numerical-tracking", ["sim.t_end=1.2", 'sim.observer="discrete"']),
+        ("numerical", ["reference.steps=[[0.3, 0.4]]", "reference.bandwidth=20.0", "sim.t_end=1.2"]),
+    ],
+)
+def test_the_python_control_loop_tracks_as_the_simulator(name, sets):
+    ct = pytest.importorskip("control")
+    from dobtsmc.interop.control import closed_loop
+
+    sc = load_scenario(name, [*sets, 'sim.observer="discrete"'])
+    sys, x0 = closed_loop(sc, "dobtsmc")
+    T = np.arange(sc.nsteps + 1) * sc.dt
+    U = np.where(T >= 0.3, 0.4, 0.0) if sc.spec("dobtsmc").prefilter else 0
+    resp = ct.input_output_response(sys, T, U, x0)
+    out = {name: resp.outputs[i] for i, name in enumerate(resp.output_labels)}
+    ref = simulate(sc, "dobtsmc")
+    assert np.abs(out["x1"] - ref["x1"]).max() <= 1e-9  # tests/test_control.py's tolerance
+    assert np.abs(out["u"] - ref["u"]).max() <= 1e-9
+    assert np.ptp(ref["r"]) > 0.3  # a moving reference (0.5 sin t, or the step to 0.4) is what is compared
+
+
+def test_the_c_export_refuses_a_reference_in_one_line():
+    from dobtsmc.export.cexport import translate
+
+    with pytest.raises(ConfigError, match="not in the C export"):
+        translate(load_scenario("numerical-tracking"), "dobtsmc")

@@ -44,6 +44,13 @@ def _check(scenario, controller: str, prefix: str, precision: str) -> None:
             "needs the true acceleration x_n', which no sensor gives: "
             "it cannot be exported (use --set controller.sign=remark3)",
         )
+    if spec.tracking:
+        raise ConfigError(
+            "reference",
+            spec.reference,
+            "is not in the C export or the FMU yet (issue 18): export the controller of a scenario without "
+            "[reference], or use the step API (DiscreteController.step(t, y, r=...)) or python-control",
+        )
     if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
         raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
     if precision not in PRECISIONS:

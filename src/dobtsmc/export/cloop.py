@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
-from ..sim.engine import sensor_arrays
+from ..sim.engine import sensor_arrays, switch_on_times
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
@@ -142,7 +142,7 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
     plant = scenario.plant
     eng, dc = load_engine(scenario, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    p, pn, don = arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on)
+    p, pn, don = arr(scenario.p), arr(scenario.pn), arr(switch_on_times(scenario))
     Ts, nsub, n = float(scenario.dt), int(scenario.data["sim"]["substeps"]), scenario.nsteps
     delay = int(scenario.data["sim"]["delay"])
     sensor = sensor_arrays(scenario)

@@ -38,7 +38,8 @@ import numpy as np
 from ..controllers.kernel import load_kernel
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
-from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays
+from ..expr import value_at
+from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays, switch_on_times
 
 ACCEL = "accel"
 
@@ -85,16 +86,16 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     spec = scenario.spec(controller)
     layout = spec.layout
     kern = load_kernel(layout, scenario.plant)
-    p = spec.params()
-    pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
-    xm, w = np.zeros(layout.n), np.zeros(layout.constants()["W_SIZE"])
-    ds = np.zeros(layout.constants()["S_NC"])
+    p, pn = spec.params(), np.ascontiguousarray(scenario.pn, dtype=np.float64)
     ny, exact = layout.ny, spec.sign == "exact"
+    xm, w, ds = np.zeros(layout.n), np.zeros(layout.constants()["W_SIZE"]), np.zeros(layout.constants()["S_NC"])
+    reference = _reference_input(scenario, spec, w, ny + exact)
 
     def updfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)
         y = np.ascontiguousarray(u[:ny], dtype=np.float64)
         accel = float(u[ny]) if exact else math.nan
+        reference(t, u)
         uk = kern.step(p, pn, s, float(t), y, accel, xm, w, ds)
         if not (math.isfinite(uk) and np.all(np.isfinite(s))):
             raise SimulationDiverged(controller, float(t), "u or a controller state (python-control loop)")
@@ -103,19 +104,36 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     def outfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)  # a copy: the output never touches the state
         y = np.ascontiguousarray(u[:ny], dtype=np.float64)
+        reference(t, u)
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
-    inputs = list(scenario.plant.state_names) + ([ACCEL] if exact else [])
-    sys = _control().nlsys(
-        updfcn,
-        outfcn,
-        inputs=inputs,
-        outputs=["u"],
-        states=kernel_state_names(spec),
-        dt=scenario.dt,
-        name=name or controller,
-    )
-    return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, controller, y0, ny))
+    inputs = list(scenario.plant.state_names) + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
+    states, name = kernel_state_names(spec), name or controller
+    sys = _control().nlsys(updfcn, outfcn, inputs=inputs, outputs=["u"], states=states, dt=scenario.dt, name=name)
+    y0, r0 = _first_measurement(scenario, controller, y0, ny), w[_ref_slots(layout)] if scenario.reference else None
+    return sys, initial_state(kern, p, pn, layout, y0, r0)
+
+
+def _ref_slots(layout) -> slice:
+    k = layout.constants()
+    return slice(k["W_REF"], k["W_REF"] + layout.n + 1)
+
+
+def _reference_input(scenario, spec, w: np.ndarray, col: int):
+    """``set(t, u)``: the kernel's reference at ``t`` into ``w``: an expression's ``r..r^(n)`` computed
+    here (as :class:`~dobtsmc.controllers.discrete.DiscreteController` does), or a steps reference's
+    command from the input ``r`` (column ``col``) for the kernel's prefilter; nothing without a reference."""
+    texts, ref, cmd = scenario.reference, _ref_slots(spec.layout), spec.layout.constants()["W_CMD"]
+
+    def set_reference(t, u) -> None:
+        if texts:
+            w[ref] = [value_at(text, float(t)) for text in texts]
+        elif spec.prefilter:
+            w[cmd] = float(u[col])
+
+    if texts:
+        set_reference(0.0, None)  # the reference at t0 for the initial state
+    return set_reference
 
 
 def _first_measurement(scenario, controller: str, y0, ny: int) -> np.ndarray:
@@ -139,7 +157,7 @@ def _plant_engine(scenario, controller: str):
     layout = scenario.spec(controller).layout
     eng, dc = load_engine(scenario, layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return eng, arr(scenario.p), arr(scenario.pn), arr(scenario.switch_on), dc
+    return eng, arr(scenario.p), arr(scenario.pn), arr(switch_on_times(scenario)), dc
 
 
 def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -> tuple:
@@ -229,7 +247,9 @@ def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     """Plant and controller interconnected by signal name, and the joint initial state.
 
     With ``sign = "exact"`` the loop also holds :func:`accel_iosys` (stateless).
-    Outputs: the plant's measured physical states, then ``u``; no external input.  The state
+    Outputs: the plant's measured physical states, then ``u``; no external input but, with a steps
+    reference, the command ``r`` (pass the command per sample as ``U``; an expression reference is
+    computed from ``t``).  The state
     is the plant's (with ``sim.delay``, then the controls in flight), then the controller's.  Run it with
     ``control.input_output_response(sys, np.arange(scenario.nsteps + 1) * scenario.dt, 0, x0)``.
     """
@@ -246,5 +266,6 @@ def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     psys, px0 = plant_iosys(scenario, controller=controller)
     parts = [psys, csys] + ([accel_iosys(scenario, controller=controller)] if exact else [])
     outputs = list(scenario.plant.state_names) + ["u"]
-    sys = ct.interconnect(parts, inputs=[], outputs=outputs, name=f"{controller}_loop")
+    inputs = ["r"] if scenario.spec(controller).prefilter else []  # a steps reference: the command comes in
+    sys = ct.interconnect(parts, inputs=inputs, outputs=outputs, name=f"{controller}_loop")
     return sys, np.concatenate([px0, cx0])
