@@ -299,3 +299,17 @@ def test_the_c_export_refuses_a_reference_in_one_line():
 
     with pytest.raises(ConfigError, match="not in the C export"):
         translate(load_scenario("numerical-tracking"), "dobtsmc")
+
+
+def test_check_counts_the_held_reference_derivative_in_the_matched_term():
+    # u_eq holds r'' over a sample, so the matched channel also sees r''(t) - r''(t_k): at most
+    # Ts sup|r'''| with derivative sup|r'''| = 0.5 for r = 0.5 sin t (finite differences: within 2 %)
+    from dobtsmc.analysis.check import check_design
+
+    items = {i.name: i for i in check_design("numerical-tracking", ["sim.t_end=8"]).items}
+    held = items["assumption1"].measured["bounds"]["r_held"]
+    assert abs(held["rho"] - 0.5) < 0.01 and abs(held["phi"] - 0.5e-4) < 1e-6
+    gain = items["switching_gain"].measured
+    plain = {i.name: i for i in check_design("numerical", ["sim.t_end=8"]).items}["switching_gain"].measured
+    assert gain["required"] == pytest.approx(plain["required"] + held["rho"] + gain["T"] * held["phi"], rel=1e-12)
+    assert "held r^(2)" in items["switching_gain"].summary

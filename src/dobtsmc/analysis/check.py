@@ -231,7 +231,21 @@ def measured_bounds(result, scenario) -> dict:
     for lab in scenario.plant.disturbance_labels():
         x = result[lab]
         out[lab] = {"phi": _sup(x), "rho": _sup(fd_derivative(result.t, x, 1, jumps))}
+    if "r" in result.names:  # tracking: the part of r^(n) the law's held u_eq leaves in the matched channel
+        out[REF_HELD] = reference_bounds(result, scenario)
     return out
+
+
+REF_HELD = "r_held"  # the bounds entry of a reference's held r^(n)
+
+
+def reference_bounds(result, scenario) -> dict:
+    """Tracking (not in the paper): ``u_eq`` carries ``r^(n)`` at the sample, held over it, so the matched
+    channel also sees ``r^(n)(t) - r^(n)(t_k)``: at most ``phi = Ts sup|r^(n+1)|`` with derivative
+    ``rho = sup|r^(n+1)|`` (``r^(n+1)`` by finite differences of the recorded ``r``).  Bounded
+    ``|r^(n+1)|`` is part of the gain condition (eq. 7 / 23)."""
+    rn1 = _sup(fd_derivative(result.t, result["r"], scenario.plant.n + 1))
+    return {"phi": scenario.dt * rn1, "rho": rn1}
 
 
 def assumption1_item(bounds: dict) -> CheckItem:
@@ -282,7 +296,10 @@ def assumption2_item(result, scenario, spec) -> CheckItem:
 def gain_item(bounds: dict, scenario, spec) -> CheckItem:
     """Eq. (7) / (23): ``gain = rho_n + k_T + eta`` with ``k_T >= T phi_n``, ``eta > 0``."""
     lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
-    phi, rho = bounds[lab]["phi"], bounds[lab]["rho"]
+    held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})  # a reference's held r^(n) (reference_bounds)
+    phi, rho = bounds[lab]["phi"] + held["phi"], bounds[lab]["rho"] + held["rho"]
+    if REF_HELD in bounds:
+        lab += f" + the held r^({scenario.plant.n}) of the reference"
     need = rho + spec.T * phi
     margin = spec.gain / need - 1.0 if need > 0 else math.inf
     meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab}
