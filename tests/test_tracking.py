@@ -313,3 +313,19 @@ def test_check_counts_the_held_reference_derivative_in_the_matched_term():
     plain = {i.name: i for i in check_design("numerical", ["sim.t_end=8"]).items}["switching_gain"].measured
     assert gain["required"] == pytest.approx(plain["required"] + held["rho"] + gain["T"] * held["phi"], rel=1e-12)
     assert "held r^(2)" in items["switching_gain"].summary
+
+
+def test_simulate_writes_the_tracking_figure_and_metrics(tmp_path):
+    import json
+
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical-tracking", "--set", "sim.t_end=2", "--out", out],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert (out / "tracking.png").stat().st_size > 10_000
+    m = json.loads((out / "metrics.json").read_text())
+    for c in CONTROLLERS:
+        assert len(m[c]["e1_band"]) == 2 and m[c]["e1_rms"] >= 0.0

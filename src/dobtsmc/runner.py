@@ -226,6 +226,10 @@ def write_results(
             f.result()
     if wait_plot is not None:
         wait_plot()
+    if plots:  # with a reference: x1 and r together, |e1| zoomed (docs/tracking.md)
+        from .plotting.tracking import tracking_plot
+
+        tracking_plot(results, folder.tmp)
     return metrics
 
 

@@ -6,6 +6,7 @@
 - :mod:`.study`: the plots of a study's result table (``dobtsmc sweep``).
 - :mod:`.paper`: the look-alikes of the paper's Figs. 1-6 and 8-13 (``dobtsmc reproduce``).
 - :mod:`.sensing`: the eha-sensing study's bands against Remark 3's lag.
+- :mod:`.tracking`: ``tracking.png`` of a run with a reference (x1 and r, |e1| zoomed).
 """
 
 from __future__ import annotations
