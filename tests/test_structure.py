@@ -119,6 +119,10 @@ CASES = [
     ("eha", ["controller.sign=exact", *_E], "dobtsmc"),
     ("eha", ["controller.feedback=output", *_E], "dobtsmc"),
     ("eha", ["controller.feedback=output", *_E], "esosmc"),
+    # the EHA on the plant-parameter mechanism: random and signed variations, a nominal change
+    ("eha", ["plant.variation=random", "plant.variation_seed=7", *_E], "dobtsmc"),
+    ("eha", ["plant.variation=signs", "plant.variation_signs=[1,-1,0,1,-1,0,0,1,0,0,0,0,-1]", *_E], "esosmc"),
+    ("eha", ["plant.nominal.m=9.5", "plant.variation=nominal", *_E], "tsmc"),
 ]
 # what the step API and the C export give (golden vectors: the simulator's discrete mode with the step
 # API's u; the C text, whose #defines are the kernel's constants): the exportable cases above

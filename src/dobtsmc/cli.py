@@ -65,6 +65,16 @@ def _add_simulate(sub) -> None:
         help="time-series format (default: parquet; none: metrics and plots only)",
     )
     s.add_argument("--no-plots", action="store_true", help="skip the comparison plots")
+    _add_report_flag(s)
+    s.add_argument(
+        "--report-full-rate",
+        action="store_true",
+        help="report.html with every sample (no envelope; large files) instead of the 5 MB budget",
+    )
+
+
+def _add_report_flag(p) -> None:
+    p.add_argument("--no-report", action="store_true", help="skip report.html (the interactive HTML report)")
 
 
 def _add_show(sub) -> None:
@@ -81,6 +91,7 @@ def _add_reproduce(sub) -> None:
         "--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction and nothing else"
     )
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+    _add_report_flag(r)
 
 
 def _add_sweep(sub) -> None:
@@ -98,6 +109,7 @@ def _add_sweep(sub) -> None:
     )
     w.add_argument("--resume", action="store_true", help="continue a sweep in DIR (only a folder sweep started)")
     w.add_argument("--no-progress", action="store_true")
+    _add_report_flag(w)
 
 
 def _add_export(sub) -> None:
@@ -134,6 +146,7 @@ def _add_tune(sub) -> None:
     t.add_argument("--seed", type=int, default=None, metavar="S", help="sampler seed (default: the recipe's)")
     t.add_argument("--init", default=None, metavar="SCENARIO", help="write a starting recipe for SCENARIO to stdout")
     t.add_argument("--no-progress", action="store_true")
+    _add_report_flag(t)
 
 
 def main(argv=None) -> int:
@@ -167,6 +180,7 @@ def _simulate(args) -> int:
         plots=not args.no_plots,
         overwrite=args.overwrite,
         log=lambda msg: print(msg, flush=True),
+        report=False if args.no_report else "full" if args.report_full_rate else True,
     )
     return 0
 
@@ -177,16 +191,20 @@ def _show(args) -> int:
     from .runner import portable_data
     from .scenario import load_scenario
 
-    # plant.file relative to the current folder (where the printed scenario is saved), own description
-    data = portable_data(load_scenario(args.scenario, args.set).data, os.getcwd(), diff=False)
-    sys.stdout.write(tomli_w.dumps(data))
+    # plant.file relative to the current folder (where the printed scenario is saved), own description;
+    # the plant's parameters (nominal and simulated values, units) first, as TOML comments
+    sc = load_scenario(args.scenario, args.set)
+    data = portable_data(sc.data, os.getcwd(), diff=False)
+    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
     return 0
 
 
 def _reproduce(args) -> int:
     from .report.reproduce import Progress, reproduce, summary_line
 
-    claims = reproduce(args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress())
+    claims = reproduce(
+        args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress(), report=not args.no_report
+    )
     print(summary_line(claims, args.out))
     return 0
 
@@ -252,6 +270,7 @@ def _tune(args) -> int:
         resume=args.resume,
         seed=args.seed,
         progress=None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True)),
+        report=not args.no_report,
     )
     with open(os.path.join(res.out, "report.md"), encoding="utf-8") as fh:
         sys.stdout.write(fh.read())
@@ -295,6 +314,7 @@ def _sweep(args) -> int:
         dask=args.dask,
         resume=args.resume,
         progress=False if args.no_progress else TqdmProgress(sys.stderr),
+        report=not args.no_report,
     )
     sys.stdout.write(summary_markdown(res.summary, res.study))
     msg = (

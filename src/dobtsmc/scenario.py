@@ -133,8 +133,10 @@ def _merge(base, over, schema, prefix=""):
     """Recursively override ``base`` with ``over``; unknown keys are errors."""
     for k, v in over.items():
         key = f"{prefix}{k}"
+        if k not in schema and prefix in tuple(f"plant.{t}." for t in registry.param_tables()):
+            raise ConfigError(key, v, _not_a_parameter(schema))
         if k not in schema:
-            allowed = ", ".join(sorted(schema)) if isinstance(schema, dict) else "none"
+            allowed = (", ".join(sorted(schema)) if isinstance(schema, dict) else "") or "none"
             hint = suggest(k, schema) if isinstance(schema, dict) else ""
             raise ConfigError(key, v, f"is not a known key here{hint} (allowed keys: {allowed})")
         if isinstance(schema[k], dict):
@@ -149,6 +151,9 @@ def _merge(base, over, schema, prefix=""):
 def _schema_for(base):
     """Allowed keys: those of the base, plus the free per-controller override tables."""
     schema = copy.deepcopy(base)
+    names = list(base["plant"].get("nominal", {}))  # the plant's declared parameters
+    for table in registry.param_tables():
+        schema["plant"][table] = {k: None for k in names}
     for name in CONTROLLERS:
         schema["controller"][name] = {k: None for k in OVERRIDE_KEYS}
     schema.setdefault("reference", {k: None for k in REFERENCE_KEYS})  # absent: regulation (r = 0)
@@ -170,6 +175,8 @@ def _set_dotted(tree, key, value, schema):
         node = node.setdefault(part, {})
         sch = sch[part]
     last = parts[-1]
+    if isinstance(sch, dict) and last not in sch and parts[:-1] in (["plant", t] for t in registry.param_tables()):
+        raise ConfigError(key, value, _not_a_parameter(sch))
     if not isinstance(sch, dict) or last not in sch:
         hint = suggest(last, sch) if isinstance(sch, dict) else ""
         if hint:
@@ -178,6 +185,11 @@ def _set_dotted(tree, key, value, schema):
     if isinstance(sch[last], dict):
         raise ConfigError(key, value, "is a table, not a value")
     node[last] = value
+
+
+def _not_a_parameter(names) -> str:
+    """The rule for an unknown parameter name: the plant's parameters, in their order."""
+    return f"is not a parameter of this plant; its parameters: {', '.join(names) or 'none'}"
 
 
 def _user_data(source) -> tuple:
@@ -296,6 +308,24 @@ class Scenario:
         """The full resolved scenario as TOML text (round-trips through :func:`load_scenario`)."""
         return tomli_w.dumps(self.data)
 
+    def parameter_table(self) -> str:
+        """The plant's parameters as TOML comment lines: name, nominal value (the controller's model),
+        the simulated plant's value and the unit (what ``dobtsmc show`` prints first)."""
+        params = self.plant.params
+        if not params:
+            return "# the plant declares no parameters\n"
+        w = max(len(q.name) for q in params)
+        lines = [
+            f"# plant parameters ({len(params)}, in their fixed order): nominal = plant.nominal (the controller's "
+            "model), plant = the simulated plant (plant.params, plant.variation)"
+        ]
+        for i, q in enumerate(params):
+            mark = "" if float(self.p[i]) == float(self.pn[i]) else "  (differs)"
+            lines.append(
+                f"#   {q.name:{w}s}  nominal {float(self.pn[i]):<12.6g} plant {float(self.p[i]):<12.6g} {q.unit}{mark}"
+            )
+        return "\n".join(lines) + "\n"
+
     def replace(self, sets) -> "Scenario":
         """A new scenario with dotted-key overrides applied (e.g. for sweeps)."""
         return load_scenario(self.data, sets)
@@ -379,8 +409,8 @@ def _sim_section(sim: dict) -> tuple:
 def _plant_section(plant, plant_sec: dict) -> tuple:
     """``[plant]``: the initial state, the physical and nominal parameters, the observed channels (0-based)."""
     x0 = np.array(number_list("plant.x0", plant_sec["x0"], plant.nphys), dtype=np.float64)
-    registry.check_user_plant(plant, x0)
     p, pn = registry.plant_params(plant, plant_sec)
+    registry.check_user_plant(plant, x0, p, pn)
     registry.check_x0(plant, x0, p)
     mis = plant_sec.get("mismatched_channels", [i + 1 for i in plant.mismatched])
     if not isinstance(mis, list):  # a file's value is a TOML array

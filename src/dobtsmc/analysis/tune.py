@@ -38,7 +38,7 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
-from ..outdir import open_store
+from ..outdir import open_store, record_outputs, store_lock
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, budget_warning, load_recipe
 
@@ -151,7 +151,7 @@ def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None) -> object
 
     sc = load_scenario(recipe.scenario, sets)
     st = dataclasses.replace(study or recipe.study, scenario=sc.data)
-    return run_study(st, out, workers=runner, resume=True, progress=False)
+    return run_study(st, out, workers=runner, resume=True, progress=False, report=False)
 
 
 def _optuna():
@@ -247,8 +247,8 @@ class TuneResult:
     validation: dict
 
 
-def _prepare_out(recipe, out, resume):
-    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+def _prepare_out(recipe, out):
+    """Check the opened tuning folder ``out`` against ``recipe``; write its ``recipe.toml``."""
     rpath = os.path.join(out, "recipe.toml")
     import tomli_w
 
@@ -275,6 +275,7 @@ def run_tune(
     resume: bool = False,
     seed: int | None = None,
     progress=None,
+    report: bool = True,
 ) -> TuneResult:
     """Tune ``recipe`` into ``out`` until ``trials`` COMPLETE trials exist.
 
@@ -294,6 +295,8 @@ def run_tune(
         Continue a tuning in ``out``.
     progress : callable, optional
         Called with one line of text per trial.
+    report : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.tune`; without Bokeh ``progress`` is told).
     """
     recipe = (
         recipe
@@ -303,17 +306,19 @@ def run_tune(
     n_req = int(trials) if trials is not None else recipe.trials
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
-    out = _prepare_out(recipe, out, resume)
-    optuna = _optuna()
-    verbosity = optuna.logging.get_verbosity()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
-    try:
-        return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None))
-    finally:
-        optuna.logging.set_verbosity(verbosity)
+    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+    with store_lock(out, "tune"):  # a second tuning of this folder is refused while one runs
+        _prepare_out(recipe, out)
+        optuna = _optuna()
+        verbosity = optuna.logging.get_verbosity()
+        optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
+        try:
+            return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
+        finally:
+            optuna.logging.set_verbosity(verbosity)
 
 
-def _tune(recipe, out, n_req, workers, dask, say):
+def _tune(recipe, out, n_req, workers, dask, say, report=True):
     study = open_study(out)
     if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
         for params in recipe.start:
@@ -333,7 +338,17 @@ def _tune(recipe, out, n_req, workers, dask, say):
     from .tune_output import write_outputs
 
     say("writing trials.parquet, best.toml, history.png, importance.png and report.md")
-    best, base = write_outputs(recipe, study, out, base_vals, timing, validation)
+    best, base = write_outputs(recipe, study, out, base_vals, timing, validation, report=say if report else None)
+    outputs = [
+        "trials.parquet",
+        "best.toml",
+        "history.png",
+        "importance.png",
+        "report.md",
+        "timing.json",
+        "report.html",
+    ]
+    record_outputs(out, outputs)  # (report.html only if written)
     return TuneResult(
         out=out, recipe=recipe, n_complete=n_complete(study), best=best, base=base, timing=timing, validation=validation
     )

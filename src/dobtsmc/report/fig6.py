@@ -53,7 +53,7 @@ def fig6_claim(out_dir, workers=None, progress=True) -> dict:
     study = load_study("fig6")
     axis = study.grid[0]
     Ls = [float(v) for v in axis.values]
-    res = run_study(study, os.path.join(out_dir, "fig6"), workers=workers, progress=progress)
+    res = run_study(study, os.path.join(out_dir, "fig6"), workers=workers, progress=progress, report=False)
     cols = res.table.to_pydict()
     ok = [s == "ok" for s in cols["status"]]
     n_failed = len(ok) - sum(ok)

@@ -21,7 +21,7 @@ import numpy as np
 from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged
 from ..expr import value_at
-from ..plants.registry import explain_compile_error
+from ..plants.registry import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
 from .result import SimulationResult
 
@@ -131,18 +131,19 @@ def _simulate(scenario, controller, observer, noise, cancel):
     record = record_arrays(scenario, spec, nsteps // every + 1, every)
     on = switch_on_times(scenario)
     state = eng.new_state(scenario.x0, s0, len(on), int(sim["delay"]))
-    status, k, which = run_in_chunks(
-        eng,
-        state,
+    args = (
         (scenario.p, pn, on, dc),
         (*sensor, commands(scenario, spec)),
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
         (observer_mode == "discrete", integral == "rk4"),
         record,
-        chunk=max(1, CHUNK_SUBSTEPS // nsub),
-        cancel=cancel,
     )
+    try:
+        status, k, which = run_in_chunks(eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
+    except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
+        plant_failure(exc, eng, scenario, s0, args)
+        raise
     if status != 0:
         nx = scenario.plant.nphys
         if which == -1:
@@ -182,6 +183,34 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
             return status, k, which
         if cancel is not None and cancel.is_set():
             raise KeyboardInterrupt("interrupted")
+
+
+def plant_failure(exc, eng, scenario, s0, args) -> None:
+    """Raise the one-line :class:`ConfigError` for a user plant's error ``exc`` inside the compiled loop
+    (replayed from the start to find the sample); return for anything else (a built-in plant's
+    error, numba failing to compile: :func:`simulate` explains that)."""
+    if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+        return
+    fresh = eng.new_state(scenario.x0, s0, len(args[0][2]), int(args[3][3]))
+    kf, xp = locate_failure(eng, fresh, args)
+    raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, int(args[3][2])) from None
+
+
+def locate_failure(eng, state, args) -> tuple:
+    """``(k, xp)``: the sample at which the loop raises, replayed one sample per call from ``state``
+    (the start of the run), and the plant state at its start; ``(None, None)`` if it does not."""
+    nsteps = args[3][1]
+    k = row = 0
+    while k <= nsteps:
+        xp = state[0].copy()
+        try:
+            status, k2, _, row = eng.run(state, *args, k, k + 1, row)
+        except Exception:
+            return k, xp
+        if status != 0:
+            break
+        k = k2
+    return None, None
 
 
 def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray, ref=None) -> np.ndarray:

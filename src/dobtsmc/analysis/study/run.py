@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import shutil
 import sys
 import threading
 import time
@@ -14,7 +13,7 @@ import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ...outdir import open_store, store_lock
+from ...outdir import abandon_store, open_store, record_outputs, store_lock, written_by
 from . import executors
 from .loading import load_study
 from .model import MAX_CHUNK, Study
@@ -136,7 +135,9 @@ def auto_chunk(n_todo: int, n_workers: int) -> int:
     return max(1, min(MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
 
-def run_study(study, out, *, workers=None, dask=None, resume: bool = False, progress=True) -> SweepResult:
+def run_study(
+    study, out, *, workers=None, dask=None, resume: bool = False, progress=True, report: bool = True
+) -> SweepResult:
     """Run a study into the folder ``out``.
 
     Parameters
@@ -163,6 +164,8 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     progress : bool or SweepProgress
         ``True``: a tqdm progress bar (rate and ETA) on stderr; ``False``: none; or a
         :class:`SweepProgress` that receives the progress and warnings.
+    report : bool
+        Write ``report.html`` (:mod:`dobtsmc.plotting.html.study`; without Bokeh a warning says it was skipped).
 
     Returns
     -------
@@ -173,15 +176,16 @@ def run_study(study, out, *, workers=None, dask=None, resume: bool = False, prog
     threading.Thread(target=_preload_pyarrow, daemon=True).start()  # overlaps the probe below
     study = load_study(study).prepared()
     mapper, n_workers = executors.check_executor(workers, dask)
+    fresh = written_by(out) is None if os.path.isdir(out) else True  # new or empty (else refused below)
     out, created = open_store(out, "sweep", resume=resume)  # the rule of dobtsmc.outdir; marks a new folder
     with contextlib.ExitStack() as lock:
         lock.enter_context(store_lock(out, "sweep"))  # refused (another sweep runs here): nothing to clean up
         try:
-            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start)
+            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start, report)
         except BaseException:
-            if created and not has_parts(os.path.join(out, "parts")):  # nothing to resume: leave no folder
+            if fresh and not has_parts(os.path.join(out, "parts")):  # nothing to resume: as it was
                 lock.close()
-                shutil.rmtree(out, ignore_errors=True)
+                abandon_store(out, created, ("study.toml", "parts", "series"))
             raise
 
 
@@ -196,7 +200,7 @@ def _payload(study: Study, text: str, series_dir, remote: bool) -> dict:
     }
 
 
-def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start):
+def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start, report=True):
     text = study.to_toml()
     schema = table_schema(study)
     parts_dir, tables = prepare_folder(study, out, resume, text)
@@ -221,10 +225,17 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
     write_parquet(table, os.path.join(out, "results.parquet"))
     summary = summarize(table, study)
     write_summary(summary, study, out)
+    plots = []
     if study.plots["enabled"]:
         from ...plotting import plot_study
 
-        plot_study(table, study, out)
+        plots = plot_study(table, study, out)
+    if report:  # report.html (without Bokeh: one warning)
+        from ...plotting.html.study import study_report
+
+        study_report(table, study, summary, out, warn=progress.warn)
+    outputs = ["results.parquet", "summary.csv", "summary.md", *plots, "report.html"]  # (report.html if written)
+    record_outputs(out, outputs)  # a --resume rewrites them
     n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
     return SweepResult(
         out=out,
