@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from .._version import __version__
-from ..controllers.discrete import DiscreteController
+from ..controllers.discrete import DiscreteController, check_deployable
 from ..errors import ConfigError
 from ..outdir import OutputFolder
 from ..sim.codegen import load_engine
@@ -37,13 +37,7 @@ PRECISIONS = {"double": "double", "single": "float"}
 
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
     spec = scenario.spec(controller)
-    if spec.sign == "exact":
-        raise ConfigError(
-            "controller.sign",
-            "exact",
-            "needs the true acceleration x_n', which no sensor gives: "
-            "it cannot be exported (use --set controller.sign=remark3)",
-        )
+    check_deployable(spec)
     if spec.tracking:
         raise ConfigError(
             "reference",
@@ -88,6 +82,24 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
     return h, c
 
 
+DEFAULT_SAMPLES = 20_000
+
+
+def golden_samples(scenario, samples) -> int:
+    """The golden vectors' length: ``samples`` checked against the run (``None``: the default)."""
+    most = scenario.nsteps + 1
+    if samples is None:
+        return min(DEFAULT_SAMPLES, most)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= most:
+        raise ConfigError(
+            "--samples",
+            samples,
+            f"must be an integer from 2 to the run's {most} samples (sim.t_end / sim.dt + 1); "
+            "a longer sim.t_end gives more",
+        )
+    return samples
+
+
 def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``.
 
@@ -121,14 +133,17 @@ def export_controller(
     prefix: str = "dobtsmc",
     precision: str = "double",
     fmu: bool = False,
-    samples: int = 20_000,
+    samples: int | None = None,
     overwrite: bool = False,
 ) -> list:
     """Write the C export of one controller into ``out``; returns the file names written.
 
-    ``out`` follows :mod:`dobtsmc.outdir`: new or empty, or (with ``overwrite``) an unchanged
-    earlier export, replaced whole; nothing is written unless everything succeeds.
+    ``samples``: golden-vector samples, 2 to the run's ``nsteps + 1`` (default
+    :data:`DEFAULT_SAMPLES`, or the whole run if it is shorter).  ``out`` follows
+    :mod:`dobtsmc.outdir`: new or empty, or (with ``overwrite``) an unchanged earlier
+    export, replaced whole; nothing is written unless everything succeeds.
     """
+    samples = golden_samples(scenario, samples)
     h, c = translate(scenario, controller, prefix, precision)
     with OutputFolder(out, "export", overwrite=overwrite) as folder:  # the rule of dobtsmc.outdir
         written = _write_sources(folder.tmp, scenario, controller, prefix, h, c, samples)

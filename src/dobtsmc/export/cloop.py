@@ -31,6 +31,7 @@ import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
+from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import sensor_arrays, switch_on_times
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
@@ -151,6 +152,7 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
     xs, x1, u = np.empty((n + 1, nx)), np.empty(n + 1), np.empty(n + 1)
     xc, ym, ubuf = np.zeros(plant.n), np.zeros(nx), np.zeros(delay + 1)
     xp = arr(scenario.x0).copy()
+    bounds = state_bounds(scenario)  # a finite blow-up is divergence too (docs/engine.md)
     y = (real * nx)()
     state = State()
     for k in range(n + 1):
@@ -171,4 +173,5 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
         eng.plant_sample(t, xp, eng.actuator(ubuf, k, delay, uk), p, pn, don, dc, Ts, nsub)  # sim.delay
         if not np.all(np.isfinite(xp)):
             raise SimulationDiverged(controller, t + Ts, "plant state (exported C in the loop)")
+        check_state(controller, t + Ts, xp, bounds, plant.state_names, " (exported C in the loop)")
     return {"t": np.arange(n + 1) * Ts, "x": xs, "x1": x1, "u": u, "state": np.array(state.s[:], dtype=np.float64)}

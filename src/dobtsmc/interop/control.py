@@ -39,6 +39,7 @@ from ..controllers.kernel import load_kernel
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
 from ..expr import value_at
+from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays, switch_on_times
 
 ACCEL = "accel"
@@ -193,6 +194,7 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
     delay = int(scenario.data["sim"]["delay"])
     sensor = sensor_arrays(scenario)
     noisy = sensor[0].shape[0] > 1
+    bounds = state_bounds(scenario)
 
     def updfcn(t, x, u, params):
         x = np.array(x, dtype=np.float64)
@@ -202,6 +204,7 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
         bad = np.flatnonzero(~np.isfinite(xp))
         if bad.size:
             raise SimulationDiverged("plant", float(t) + Ts, f"plant state {plant.state_names[bad[0]]}")
+        check_state("plant", float(t) + Ts, xp, bounds, plant.state_names)  # a finite blow-up too
         return x
 
     def outfcn(t, x, u, params):

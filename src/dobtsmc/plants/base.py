@@ -116,6 +116,9 @@ class PlantModel:
         those of ``g`` that ``f`` has not.
     f_params, g_params : tuple of str
         The parameter names ``f`` and ``g`` take (canonical plants), in their own order.
+    scale : tuple of float
+        A typical magnitude of each physical state; a run is divergence once a state is
+        beyond :data:`dobtsmc.sim.divergence.FACTOR` times it (empty: ``max(1, max |x0|)``).
     """
 
     model_id: str
@@ -136,6 +139,7 @@ class PlantModel:
     params: tuple = ()
     f_params: tuple = ()
     g_params: tuple = ()
+    scale: tuple = ()
 
     @property
     def param_names(self) -> tuple:

@@ -36,6 +36,7 @@ EHA = PlantModel(
         Param(name, float(eha.NOMINAL[i]), eha.PARAM_UNITS[i], float(eha.VARIANCE[i]), positive=True)
         for i, name in enumerate(eha.PARAM_NAMES)
     ),
+    scale=(eha.STROKE, 1.0, eha.P_MAX, eha.P_MAX),  # the stroke, 1 m/s, the relief pressure (divergence)
 )
 MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
 USER = "user"
@@ -178,7 +179,7 @@ def plant_model(section) -> PlantModel:
         _check_user_functions(pm)
         params, fp, gp = declared_params(pm.file, pm.f, pm.g)
         pm = dataclasses.replace(pm, params=params, f_params=fp, g_params=gp)
-        return _labelled(pm, section)
+        return _with_declared_scale(_labelled(pm, section))
     raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
 
 
@@ -255,6 +256,22 @@ def _check_user_functions(pm):
     for k, name in (("f", pm.f), ("g", pm.g)):
         if not callable(getattr(mod, name, None)):
             raise ConfigError(f"plant.{k}", name, f"must be a function defined in {pm.file}")
+
+
+def _with_declared_scale(pm):
+    """The plant with the ``STATE_SCALE`` its file may declare (n positive numbers; divergence bound)."""
+    scale = getattr(_user_module(pm), "STATE_SCALE", None)
+    if scale is None:
+        return pm
+    try:
+        values = [float(v) for v in scale]
+    except (TypeError, ValueError):
+        values = []
+    if len(values) != pm.n or not all(math.isfinite(v) and v > 0 for v in values):
+        raise ConfigError(
+            f"STATE_SCALE in {pm.file}", scale, f"must be a list of {pm.n} positive numbers (one per state x1..x{pm.n})"
+        )
+    return dataclasses.replace(pm, scale=tuple(values))
 
 
 def check_user_plant(pm: PlantModel, x0, p=None, pn=None) -> None:

@@ -23,6 +23,7 @@ from ..errors import ConfigError, SimulationDiverged
 from ..expr import value_at
 from ..plants.registry import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
+from .divergence import Watch, disturbance_cause
 from .result import SimulationResult
 
 
@@ -92,7 +93,8 @@ def simulate(
     Raises
     ------
     SimulationDiverged
-        If a state, the control or an observer state becomes NaN or infinite.
+        If a state, the control or an observer state becomes NaN or infinite, or a plant
+        state leaves its bound (:mod:`dobtsmc.sim.divergence`).
     ConfigError
         For a bad option, or a user plant that numba cannot compile (naming the file, the
         line and what numba could not type).
@@ -131,6 +133,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
     record = record_arrays(scenario, spec, nsteps // every + 1, every)
     on = switch_on_times(scenario)
     state = eng.new_state(scenario.x0, s0, len(on), int(sim["delay"]))
+    watch = Watch(scenario, controller, record[0], names)  # a finite blow-up: a bound per plant state
     args = (
         (scenario.p, pn, on, dc),
         (*sensor, commands(scenario, spec)),
@@ -140,19 +143,18 @@ def _simulate(scenario, controller, observer, noise, cancel):
         record,
     )
     try:
-        status, k, which = run_in_chunks(eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel)
+        status, k, which = run_in_chunks(
+            eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel, watch=watch
+        )
+    except SimulationDiverged:  # a plant state beyond its bound (divergence.Watch)
+        raise
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
         plant_failure(exc, eng, scenario, s0, args)
         raise
     if status != 0:
-        nx = scenario.plant.nphys
-        if which == -1:
-            sig = "u"
-        elif which < nx:
-            sig = f"plant state {scenario.plant.state_names[which]}"
-        else:
-            sig = f"controller state {spec.all_state_names()[which - nx]}"
-        raise SimulationDiverged(controller, k * scenario.dt, sig)
+        rec = record[0]
+        x = rec[watch.row - 1, 1 : 1 + scenario.plant.n] if watch.row else scenario.x0[: scenario.plant.n]
+        raise nonfinite(scenario, spec, controller, k, which, x)
     fill_post_columns(record[0], names)
     return SimulationResult(
         record[0],
@@ -163,15 +165,32 @@ def _simulate(scenario, controller, observer, noise, cancel):
     )
 
 
+def nonfinite(scenario, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
+    """The error for the loop's status 1 at sample ``k`` (``which``: -1 ``u``, else the state's index),
+    naming the disturbance that made the NaN if one did (evaluated at the last recorded ``x``)."""
+    nx = scenario.plant.nphys
+    if which == -1:
+        sig = "u"
+    elif which < nx:
+        sig = f"plant state {scenario.plant.state_names[which]}"
+    else:
+        sig = f"controller state {spec.all_state_names()[which - nx]}"
+    cause = disturbance_cause(scenario, k * scenario.dt, x)
+    return SimulationDiverged(controller, k * scenario.dt, sig + (f", caused by {cause}" if cause else ""))
+
+
 CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms): Ctrl-C acts between calls
 
 
-def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None) -> tuple:
+def run_in_chunks(
+    eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None, watch=None
+) -> tuple:
     """The compiled loop (:func:`dobtsmc.sim.loop.run`) over every sample, ``chunk`` samples per call.
 
     ``state`` carries the loop from one call to the next, so any ``chunk`` gives the same
     numbers bit for bit.  Between calls Python handles a pending Ctrl-C (the loop itself
-    cannot) and ``cancel`` is checked.  Returns ``(status, k, which)`` of :func:`run`.
+    cannot), ``cancel`` is checked and ``watch(row, k, xp, status)`` (a
+    :class:`~dobtsmc.sim.divergence.Watch`) sees the piece.  Returns ``(status, k, which)`` of :func:`run`.
     """
     nsteps = timing[1]
     k = row = 0
@@ -179,6 +198,8 @@ def run_in_chunks(eng, state, plant, sensor, pc, timing, modes, record, *, chunk
         status, k, which, row = eng.run(
             state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1), row
         )
+        if watch is not None:
+            watch(row, k, state[0], status)
         if status != 0 or k > nsteps:
             return status, k, which
         if cancel is not None and cancel.is_set():

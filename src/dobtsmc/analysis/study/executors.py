@@ -7,6 +7,7 @@ executor is one more such generator, chosen in :func:`~.run.run_study`'s dispatc
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
@@ -98,7 +99,9 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     chunks = make_chunks(n)
-    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=mp_context(), initializer=worker_init)
+    ctx = mp_context()
+    start_forkserver(ctx)
+    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=ctx, initializer=worker_init)
     finished = False
     try:
         pending = {ex.submit(run_chunk, payload, c) for c in chunks}
@@ -112,6 +115,25 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
             ex.shutdown(wait=True)
         else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
             stop_pool(ex)
+
+
+def start_forkserver(ctx) -> None:
+    """Start ``ctx``'s fork server with Ctrl-C ignored: it and every process it forks (the pool's
+    workers, Dask's) inherit that, so a Ctrl-C never prints the traceback of a worker that is
+    still importing; the parent alone handles it.  Ignored in the parent for a few
+    milliseconds only (the fork server's start does not wait for its imports)."""
+    import signal
+    import threading
+
+    if ctx.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
+        return
+    from multiprocessing import forkserver
+
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _result(future) -> dict:
@@ -129,12 +151,12 @@ def _result(future) -> dict:
 def stop_pool(ex) -> None:
     """Cancel what has not started, terminate the workers, join them within :data:`POOL_STOP_S`."""
     procs = list((getattr(ex, "_processes", None) or {}).values())
-    ex.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        try:
+    for p in procs:  # before the shutdown: a worker that exits on its sentinel is replaced by a new one,
+        try:  # which would start after this process has gone (and print a traceback)
             p.terminate()
         except (OSError, AttributeError):
             pass
+    ex.shutdown(wait=False, cancel_futures=True)
     deadline = time.monotonic() + POOL_STOP_S
     for p in procs:
         try:
@@ -161,14 +183,15 @@ def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]
     cluster = None
     if address == "local":
         n = min(n, len(make_chunks(n)))
-        cluster = distributed.LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.WARNING,
-        )
+        with _dask_forkserver():  # its workers are forked by a fork server that ignores Ctrl-C
+            cluster = distributed.LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,  # a cancelled task on Ctrl-C is a WARNING: not for the user
+            )
         target = cluster
     else:
         target = address
@@ -177,6 +200,20 @@ def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]
     finally:
         if cluster is not None:
             cluster.close()
+
+
+@contextlib.contextmanager
+def _dask_forkserver() -> Iterator[None]:
+    """A LocalCluster created in the block starts its workers from :func:`start_forkserver`'s server."""
+    ctx = mp_context()
+    if ctx.get_start_method() != "forkserver":
+        yield
+        return
+    import dask
+
+    start_forkserver(ctx)
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        yield
 
 
 def _dask_chunks(distributed, target, address, payload, make_chunks):
