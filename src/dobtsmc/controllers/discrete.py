@@ -24,7 +24,9 @@ import math
 import numpy as np
 
 from ..errors import ConfigError, shown
+from ..expr import value_at
 from .kernel import load_kernel
+from .prefilter import command_at
 
 NONFINITE = ("raise", "hold")
 _REAL = "fiu"  # numpy kinds of a real number (float, signed, unsigned)
@@ -93,6 +95,10 @@ class DiscreteController:
         self._saved = np.zeros(c["S_SIZE"])
         self._shape = (self.layout.ny,) if not self.spec.output_feedback else None
         self._u_last = 0.0
+        self._reference = scenario.reference  # r..r^(n) texts of an expression reference
+        self._steps = scenario.data["reference"]["steps"] if self.spec.prefilter else None
+        self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
+        self._cmd = c["W_CMD"]
 
     def _measurement(self, y, name: str) -> np.ndarray:
         if type(y) is np.ndarray and y.dtype == np.float64 and y.shape == self._shape and y.flags.c_contiguous:
@@ -110,22 +116,48 @@ class DiscreteController:
             )
         return arr
 
-    def reset(self, y0) -> None:
-        """Initialise from the first measurement (Remark 4 observer initialisation)."""
+    def reset(self, y0, t0: float = 0.0) -> None:
+        """Initialise from the first measurement, taken at ``t0`` (Remark 4 observer initialisation;
+        an expression reference at ``t0``, a steps reference's prefilter at rest at 0)."""
         y0 = self._measurement(y0, "y0")
         if not np.all(np.isfinite(y0)):
             raise ConfigError("y0", y0.tolist(), "the first measurement must be finite")
         s = np.zeros(self.layout.constants()["S_SIZE"])
-        self._k.init(self._p, self._pn, s, y0, self._xm)
+        self._w[:] = 0.0
+        if self._reference:
+            self._set_reference(float(t0))
+        self._k.init(self._p, self._pn, s, y0, self._xm, self._w)
         if not np.all(np.isfinite(s)):
             raise ConfigError("y0", y0.tolist(), "gives a non-finite controller state (beyond its numeric range)")
         self._s = s
         self._u_last = 0.0
 
-    def step(self, t: float, y) -> float:
+    def _set_reference(self, t: float) -> None:
+        """The expression reference ``r..r^(n)`` at ``t`` into the kernel's ``w[W_REF:]``."""
+        self._w[self._ref] = [value_at(text, t) for text in self._reference]
+
+    def _set_command(self, t: float, r) -> None:
+        """The kernel's reference input at ``t``: an expression's ``r..r^(n)`` (computed here), or a steps
+        reference's command ``r`` (``None``: the scenario's steps at ``t``) for the prefilter."""
+        if r is not None and self._steps is None:
+            raise ValueError(
+                f"r = {r!r}: this controller takes a command only with a steps reference (reference.steps); "
+                + ("its expression reference is computed from t" if self._reference else "it has no reference")
+            )
+        if self._reference:
+            self._set_reference(t)
+        elif self._steps is not None:
+            c = command_at(self._steps, t) if r is None else float(r)
+            if not math.isfinite(c):
+                raise ValueError(f"r = {r!r}: the command must be finite")
+            self._w[self._cmd] = c
+
+    def step(self, t: float, y, r: float | None = None) -> float:
         """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``.
 
-        Before any :meth:`reset`, the first ``step`` initialises from its ``y``.
+        Before any :meth:`reset`, the first ``step`` initialises from its ``y``.  ``r``: the command of a
+        steps reference (``None``: the scenario's ``reference.steps`` at ``t``), run through the
+        controller's prefilter; an expression reference is computed from ``t`` here.
         """
         if (
             type(t) is not float
@@ -137,8 +169,9 @@ class DiscreteController:
         if not math.isfinite(_total(y)) and not np.all(np.isfinite(y)):
             return self._refuse(y, "a non-finite measurement")
         if self._s is None:
-            self.reset(y)
+            self.reset(y, t)
         self._saved[:] = self._s
+        self._set_command(float(t), r)
         u = float(self._k.step(self._p, self._pn, self._s, float(t), y, math.nan, self._xm, self._w, self._ds))
         if not (math.isfinite(u) and math.isfinite(_total(self._s))):  # a sum beyond 1.8e308 is beyond range too
             self._s[:] = self._saved  # a result beyond the numeric range: the state stays as it was

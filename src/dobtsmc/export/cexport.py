@@ -36,7 +36,15 @@ PRECISIONS = {"double": "double", "single": "float"}
 
 
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
-    check_deployable(scenario.spec(controller))
+    spec = scenario.spec(controller)
+    check_deployable(spec)
+    if spec.tracking:
+        raise ConfigError(
+            "reference",
+            spec.reference,
+            "is not in the C export or the FMU yet (issue 18): export the controller of a scenario without "
+            "[reference], or use the step API (DiscreteController.step(t, y, r=...)) or python-control",
+        )
     if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
         raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
     if precision not in PRECISIONS:

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged
+from ..expr import value_at
 from ..plants.registry import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
 from .divergence import Watch, disturbance_cause
@@ -122,29 +123,20 @@ def _simulate(scenario, controller, observer, noise, cancel):
     nsteps = scenario.nsteps
     every = int(sim["record_every"])
     nsub = int(sim["substeps"])
-    if noise is None:
-        noise = make_noise(scenario)
-    noise = np.ascontiguousarray(noise, dtype=np.float64)
-    if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
-        raise ConfigError(
-            "noise",
-            noise.shape,
-            f"must have shape {(nsteps + 1, scenario.plant.nphys)} (or {(1, scenario.plant.nphys)} for no noise)",
-        )
-    if noise.shape[0] == 1 and np.any(noise):
-        raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
+    noise = checked_noise(scenario, noise)
     pc = spec.params()
     pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
     sensor = sensor_arrays(scenario, noise)
     y0 = measurements(eng, sensor, scenario.x0[None, :])[0]  # the loop's own sensor model
-    s0 = initial_state(eng, pc, pn, layout, y0)  # Remark 4 from the first measurement
+    s0 = initial_state(eng, pc, pn, layout, y0, reference_at(scenario, 0.0))  # Remark 4 from the first measurement
     names = signal_names(scenario, spec)
     record = record_arrays(scenario, spec, nsteps // every + 1, every)
-    state = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(sim["delay"]))
+    on = switch_on_times(scenario)
+    state = eng.new_state(scenario.x0, s0, len(on), int(sim["delay"]))
     watch = Watch(scenario, controller, record[0], names)  # a finite blow-up: a bound per plant state
     args = (
-        (scenario.p, pn, scenario.switch_on, dc),
-        sensor,
+        (scenario.p, pn, on, dc),
+        (*sensor, commands(scenario, spec)),
         pc,
         (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
         (observer_mode == "discrete", integral == "rk4"),
@@ -163,6 +155,7 @@ def _simulate(scenario, controller, observer, noise, cancel):
         rec = record[0]
         x = rec[watch.row - 1, 1 : 1 + scenario.plant.n] if watch.row else scenario.x0[: scenario.plant.n]
         raise nonfinite(scenario, spec, controller, k, which, x)
+    fill_post_columns(record[0], names)
     return SimulationResult(
         record[0],
         names,
@@ -219,7 +212,7 @@ def plant_failure(exc, eng, scenario, s0, args) -> None:
     error, numba failing to compile: :func:`simulate` explains that)."""
     if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
         return
-    fresh = eng.new_state(scenario.x0, s0, len(scenario.switch_on), int(args[3][3]))
+    fresh = eng.new_state(scenario.x0, s0, len(args[0][2]), int(args[3][3]))
     kf, xp = locate_failure(eng, fresh, args)
     raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, int(args[3][2])) from None
 
@@ -241,9 +234,62 @@ def locate_failure(eng, state, args) -> tuple:
     return None, None
 
 
-def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray) -> np.ndarray:
-    """The controller state at the first measurement ``y0`` (the kernel's ``init``, Remark 4)."""
+def initial_state(kernel, pc: np.ndarray, pn: np.ndarray, layout, y0: np.ndarray, ref=None) -> np.ndarray:
+    """The controller state at the first measurement ``y0`` (the kernel's ``init``, Remark 4);
+    ``ref``: ``r, r', ..., r^(n)`` at ``t0`` (``None``: no reference)."""
     k = layout.constants()
     s0 = np.zeros(k["S_SIZE"])
-    kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n))
+    w = np.zeros(k["W_SIZE"])
+    if ref is not None:
+        w[k["W_REF"] : k["W_REF"] + layout.n + 1] = ref
+    kernel.init(pc, pn, s0, np.ascontiguousarray(y0, dtype=np.float64), np.zeros(layout.n), w)
     return s0
+
+
+def checked_noise(scenario, noise) -> np.ndarray:
+    """The measurement noise of a run (``None``: the scenario's, :func:`make_noise`), its shape checked."""
+    nsteps = scenario.nsteps
+    if noise is None:
+        noise = make_noise(scenario)
+    noise = np.ascontiguousarray(noise, dtype=np.float64)
+    if noise.shape not in ((nsteps + 1, scenario.plant.nphys), (1, scenario.plant.nphys)):
+        raise ConfigError(
+            "noise",
+            noise.shape,
+            f"must have shape {(nsteps + 1, scenario.plant.nphys)} (or {(1, scenario.plant.nphys)} for no noise)",
+        )
+    if noise.shape[0] == 1 and np.any(noise):
+        raise ConfigError("noise", "one non-zero row", "a single row must be zeros (no noise)")
+    return noise
+
+
+def commands(scenario, spec) -> np.ndarray:
+    """The step command at each sample ``t_k = k Ts`` (a steps reference: the last step at or before ``t_k``;
+    else one 0): the input of the controller's prefilter."""
+    if not spec.prefilter:
+        return np.zeros(1)
+    steps = scenario.data["reference"]["steps"]
+    t = np.arange(scenario.nsteps + 1) * scenario.dt
+    times = np.array([row[0] for row in steps], dtype=np.float64)
+    values = np.array([0.0] + [float(row[1]) for row in steps])
+    return values[np.searchsorted(times, t, side="right")]
+
+
+def switch_on_times(scenario) -> np.ndarray:
+    """The ``on`` of the loop's expressions: the disturbances' switch-on times, then ``-inf`` for each of
+    ``r..r^(n)`` (always on)."""
+    return np.concatenate([scenario.switch_on, np.full(len(scenario.reference), -np.inf)])
+
+
+def reference_at(scenario, t: float) -> "np.ndarray | None":
+    """``r, r', ..., r^(n)`` of the scenario's reference at ``t`` (``None``: no reference)."""
+    if not scenario.reference:
+        return None
+    return np.array([value_at(text, t) for text in scenario.reference], dtype=np.float64)
+
+
+def fill_post_columns(rec: np.ndarray, names: list) -> None:
+    """The record's columns computed after the run (:data:`dobtsmc.controllers.signals.POST`): ``e1 = x1 - r``."""
+    if "e1" in names:
+        col = {name: j + 1 for j, name in enumerate(names)}  # names start after t
+        rec[:, col["e1"]] = rec[:, col["x1"]] - rec[:, col["r"]]
