@@ -338,6 +338,9 @@ def test_ctrl_c_while_a_command_starts(command, tmp_path):
     }[command]
     rc, err = _interrupt(args, 0.5)
     assert rc == 130, err[-3000:]
+    # reproduce has no --no-progress: on a quiet machine its first progress line ("[ 1/9] ...")
+    # is out before 0.5 s; what is checked is that the interrupt itself adds one line, no traceback
+    err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("[")) if command == "reproduce" else err
     assert_one_line(err, "dobtsmc: interrupted")
 
 
