@@ -193,7 +193,11 @@ def test_a_sweep_from_an_unguarded_script_says_what_happened(tmp_path):
     )
     assert out.returncode != 0
     last = out.stderr.strip().splitlines()[-1]
-    assert last.startswith("RuntimeError:") and 'if __name__ == "__main__":' in last, out.stderr[-2000:]
+    # the workers' and the main process's stderr interleave, and which exception class carries the
+    # message depends on which process fails first: what is checked is that the output says what happened
+    assert "a sweep was started inside a worker process" in out.stderr, out.stderr[-2000:]
+    assert 'guard the script\'s entry point with `if __name__ == "__main__":`' in out.stderr, out.stderr[-2000:]
+    assert last
     assert "in use by another sweep" not in out.stderr
 
 
