@@ -1,15 +1,20 @@
-"""Wall and CPU time of the everyday command, ``dobtsmc simulate numerical --no-plots``, warm caches.
+"""Wall and CPU time of the everyday command, ``dobtsmc simulate numerical --no-plots --no-report``, warm caches.
 
     python benchmarks/bench_cli.py [--rounds 7] [--other /work/baseline/src --other-cache DIR] [--phases]
+                                   [--overwrite]
 
 Each round runs the command once per tree in a fresh process (this tree, then ``--other``
 if given: interleaved A, B, A, B ...), each with its own warm ``DOBTSMC_CACHE_DIR`` (a
-first, untimed run fills it); prints the median wall time, the median CPU time of the
-process and its children (``resource.getrusage``; on a shared, loaded machine the CPU time
-is the better guide to the wall time on a quiet one), the median ratio this / other per
-round, and the size of what was written.  ``--phases`` adds an in-process breakdown
-(imports, scenario, first and further runs, metrics, Parquet), the profile issue 20 asks
-for.  Not a test.
+first, untimed run fills it), into a new ``--out`` folder (removed, untimed, before each
+run: the command as a user types it; ``--overwrite`` instead reruns into the previous
+folder with ``--overwrite``, which adds the check of the old folder's files).
+``--no-report`` is passed to a tree that has it (older trees write no report).  Prints the
+median wall time, the median CPU time of the process and its children
+(``resource.getrusage``; on a shared, loaded machine the CPU time is the better guide to
+the wall time on a quiet one), the median ratio this / other per round, and the size of
+what was written.  ``--phases`` adds an in-process breakdown of this tree (wall and CPU of
+the imports, scenario, engine load, first and further runs, metrics, Parquet), the profile
+issue 20 asks for.  Not a test.
 """
 
 from __future__ import annotations
@@ -29,32 +34,36 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SRC = os.path.join(os.path.dirname(HERE), "src")
 CMD = ["simulate", "numerical", "--no-plots"]
 PHASES = r"""
-import time
-t0 = time.perf_counter()
+import sys, time
+marks = [("start", time.perf_counter(), time.process_time())]
+def mark(name):
+    marks.append((name, time.perf_counter(), time.process_time()))
 import numpy
-t1 = time.perf_counter()
+mark("import numpy")
 import numba
-t2 = time.perf_counter()
+mark("import numba")
 from dobtsmc.scenario import load_scenario
 from dobtsmc.sim.engine import simulate
-from dobtsmc.analysis.metrics import compute_metrics
-t3 = time.perf_counter()
+from dobtsmc.sim.codegen import load_engine
+from dobtsmc.analysis.metrics import compute_metrics, explain_metrics
+mark("import dobtsmc")
 sc = load_scenario("numerical")
-t4 = time.perf_counter()
+mark("load_scenario")
+load_engine(sc, sc.spec("tsmc").layout)
+mark("load_engine (generated modules)")
 runs = [simulate(sc, "tsmc")]
-t5 = time.perf_counter()
+mark("first simulate (loads the cached machine code)")
 runs += [simulate(sc, c) for c in ("esosmc", "dobtsmc")]
-t6 = time.perf_counter()
+mark("two more simulate")
 for r in runs:
-    compute_metrics(r)
-t7 = time.perf_counter()
-import sys
+    explain_metrics(r, compute_metrics(r))
+mark("metrics x3")
+import pyarrow.parquet
+mark("import pyarrow.parquet")
 for i, r in enumerate(runs):
     r.to_parquet(f"{sys.argv[1]}/{i}.parquet")
-t8 = time.perf_counter()
-print({"import numpy": t1 - t0, "import numba": t2 - t1, "import dobtsmc": t3 - t2, "load_scenario": t4 - t3,
-       "first simulate (loads numba's typing context and one engine)": t5 - t4,
-       "two more simulate (two more engines)": t6 - t5, "metrics x3": t7 - t6, "to_parquet x3 (serial)": t8 - t7})
+mark("to_parquet x3 (serial)")
+print({b[0]: (b[1] - a[1], b[2] - a[2]) for a, b in zip(marks, marks[1:])})
 """
 
 
@@ -70,13 +79,21 @@ def _env(src: str, cache: str) -> dict:
     return env
 
 
-def run_once(src: str, cache: str, out: str) -> tuple:
-    """``(wall_s, cpu_s)`` of one CLI run in a fresh process."""
+def command(src: str) -> list:
+    """The command for a tree: ``--no-report`` where the tree has it."""
+    with open(os.path.join(src, "dobtsmc", "cli.py")) as fh:
+        return CMD + (["--no-report"] if "--no-report" in fh.read() else [])
+
+
+def run_once(src: str, cache: str, out: str, overwrite: bool = False) -> tuple:
+    """``(wall_s, cpu_s)`` of one CLI run in a fresh process (into a new ``out``, or over it with ``overwrite``)."""
     env = _env(src, cache)
+    if not overwrite:
+        shutil.rmtree(out, ignore_errors=True)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "dobtsmc.cli", *CMD, "--out", out, "--overwrite"],
+        [sys.executable, "-m", "dobtsmc.cli", *command(src), "--out", out, *(["--overwrite"] if overwrite else [])],
         env=env,
         check=True,
         capture_output=True,
@@ -97,6 +114,7 @@ def main(argv=None) -> int:
     ap.add_argument("--other", default=None, help="another tree's src (e.g. /work/baseline/src)")
     ap.add_argument("--other-cache", default=None, help="its DOBTSMC_CACHE_DIR")
     ap.add_argument("--phases", action="store_true", help="also an in-process breakdown of this tree")
+    ap.add_argument("--overwrite", action="store_true", help="rerun into the previous folder with --overwrite")
     a = ap.parse_args(argv)
     trees = {"this": (SRC, a.cache)}
     if a.other:
@@ -109,7 +127,7 @@ def main(argv=None) -> int:
             res[name]["written_MB"] = round(_size(os.path.join(tmp, name)), 1)
         for _ in range(a.rounds):  # interleaved
             for name, (src, cache) in trees.items():
-                w, c = run_once(src, cache, os.path.join(tmp, name))
+                w, c = run_once(src, cache, os.path.join(tmp, name), a.overwrite)
                 res[name]["wall_s"].append(round(w, 3))
                 res[name]["cpu_s"].append(round(c, 3))
         if a.phases:
@@ -120,7 +138,7 @@ def main(argv=None) -> int:
                 capture_output=True,
                 text=True,
             )
-            res["phases_s"] = {k: round(v, 3) for k, v in eval_dict(out.stdout).items()}
+            res["phases_wall_cpu_s"] = {k: [round(w, 3), round(c, 3)] for k, (w, c) in eval_dict(out.stdout).items()}
     for name in trees:
         r = res[name]
         r["wall_median_s"], r["cpu_median_s"] = statistics.median(r["wall_s"]), statistics.median(r["cpu_s"])
@@ -138,7 +156,7 @@ def main(argv=None) -> int:
 
 
 def eval_dict(text: str) -> dict:
-    """The phases dict the helper printed (a Python literal of str -> float; parsed, never evaluated)."""
+    """The phases dict the helper printed (a Python literal of str -> (wall, cpu); parsed, never evaluated)."""
     import ast
 
     return ast.literal_eval(text.strip())

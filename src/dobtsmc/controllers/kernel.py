@@ -43,10 +43,24 @@ def _module_file(module: str):
     return rel if (resources.files("dobtsmc") / rel).is_file() else None
 
 
-def _imported_modules(src: str, rel: str | None) -> set:
+def _statements(tree: ast.AST):
+    """Every statement of a parsed module, at any depth (imports are statements: the expressions, most of
+    the tree, are never visited)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            block = getattr(node, field, None)
+            if isinstance(block, list):
+                todo.extend(block)
+
+
+@functools.lru_cache(maxsize=256)
+def _imported_modules(src: str, rel: str | None) -> frozenset:
     """Absolute names of the modules a source imports (``rel``: its package path, for relative imports)."""
     found = set()
-    for node in ast.walk(ast.parse(src)):
+    for node in _statements(ast.parse(src)):
         if isinstance(node, ast.Import):
             found |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
@@ -60,7 +74,7 @@ def _imported_modules(src: str, rel: str | None) -> set:
                 module = node.module or ""
             found.add(module)
             found |= {f"{module}.{a.name}" for a in node.names}  # `from pkg import module`
-    return found
+    return frozenset(found)
 
 
 @functools.lru_cache(maxsize=64)
@@ -163,8 +177,63 @@ def _load(name: str, src: str):
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
+    light_cache_loads(mod)
     _LOADED[name] = mod
     return mod
+
+
+def light_cache_loads(mod: ModuleType) -> None:
+    """Load the cached machine code of ``mod``'s compiled functions without numba's context refresh.
+
+    numba's ``load_overload`` first refreshes its target and typing contexts: it imports and
+    installs every registry of implementations (numpy's, unicode, typed containers...), about
+    0.25 s of CPU in every short command, although a cached function needs none of them (they
+    serve the typing and lowering of a *compile*, and a compile refreshes the contexts itself).
+    Here a cache load only starts numba's runtime (NRT, whose symbols the loaded code links
+    against) and reads the cache; a cache miss (a compile follows) first skips the BLAS probe
+    (:func:`skip_blas_probe`).  Any other numba object is left as numba made it.
+    """
+    try:
+        from numba.core.caching import FunctionCache
+        from numba.core.registry import CPUDispatcher
+        from numba.core.runtime import rtsys
+    except ImportError:  # pragma: no cover - another numba layout: keep numba's own path
+        return
+
+    def light(cache, sig, target_context):
+        rtsys.initialize(target_context)
+        data = cache._load_overload(sig, target_context)
+        if data is None:  # a compile follows
+            skip_blas_probe()
+        return data
+
+    for obj in vars(mod).values():
+        c = getattr(obj, "_cache", None) if isinstance(obj, CPUDispatcher) else None
+        if type(c) is FunctionCache and "load_overload" not in vars(c):
+            c.load_overload = functools.partial(light, c)
+
+
+def skip_blas_probe() -> None:
+    """Start numba's array support without importing scipy.linalg (about 0.3 s of a compile).
+
+    When its array implementations load (numba's context refresh, before any compile), numba
+    imports ``numba.np.arraymath``, which probes for a BLAS by importing
+    ``scipy.linalg.cython_blas`` (for ``np.dot``, which the engine never uses).  With scipy
+    installed the answer is known, so the probe is skipped here; compiling an ``np.dot``
+    still imports scipy and checks it (``numba.np.linalg``).
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return
+    if importlib.util.find_spec("scipy") is None:  # let numba find out (and say) that there is no BLAS
+        return
+    from numba.np import linalg
+
+    real = linalg.ensure_blas
+    linalg.ensure_blas = lambda: None
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        linalg.ensure_blas = real
 
 
 def load_kernel(layout: Layout, plant) -> ModuleType:

@@ -62,7 +62,6 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
 def load_engine(scenario, layout) -> tuple:
     """``(engine module, dc)``: the compiled loop for a scenario's plant and expressions and a kernel
     structure, and the expressions' numeric constants."""
-    skip_blas_probe()
     plant = scenario.plant
     kernel = load_kernel(layout, plant)
     sources: list = []
@@ -72,28 +71,3 @@ def load_engine(scenario, layout) -> tuple:
     source = engine_source(kernel.__name__, plant, body, bool(scenario.reference))
     return load_generated("engine", source, plant.digest()), dc
 
-
-def skip_blas_probe() -> None:
-    """Start numba without importing scipy.linalg (about 0.3 s of every short command).
-
-    When its CPU target starts, numba imports ``numba.np.arraymath``, which probes for a
-    BLAS by importing ``scipy.linalg.cython_blas`` (for ``np.dot``, which the engine never
-    uses).  With scipy installed the answer is known, so the probe is skipped here;
-    compiling an ``np.dot`` still imports scipy and checks it (``numba.np.linalg``).
-    """
-    import sys
-
-    if "numba.np.arraymath" in sys.modules:
-        return
-    import importlib.util
-
-    if importlib.util.find_spec("scipy") is None:  # let numba find out (and say) that there is no BLAS
-        return
-    from numba.np import linalg
-
-    real = linalg.ensure_blas
-    linalg.ensure_blas = lambda: None
-    try:
-        import numba.np.arraymath  # noqa: F401
-    finally:
-        linalg.ensure_blas = real

@@ -119,7 +119,8 @@ class SimulationResult:
         ]
         meta = {k: v.encode() for k, v in self._attrs().items()}
         schema = pa.schema(fields, metadata=meta)
-        table = pa.table([np.ascontiguousarray(self.data[:, i]) for i in range(len(cols))], schema=schema)
+        columns = np.ascontiguousarray(self.data.T)  # one transposing copy (a strided copy per column: 2-3x the time)
+        table = pa.table(list(columns), schema=schema)
         atomic_write(
             path,
             lambda tmp: pq.write_table(
