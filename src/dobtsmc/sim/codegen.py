@@ -70,4 +70,3 @@ def load_engine(scenario, layout) -> tuple:
         body, dc = None, program(sources, list(dc))
     source = engine_source(kernel.__name__, plant, body, bool(scenario.reference))
     return load_generated("engine", source, plant.digest()), dc
-
