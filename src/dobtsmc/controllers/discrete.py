@@ -119,6 +119,7 @@ class DiscreteController:
     def reset(self, y0, t0: float = 0.0) -> None:
         """Initialise from the first measurement, taken at ``t0`` (Remark 4 observer initialisation;
         an expression reference at ``t0``, a steps reference's prefilter at rest at 0)."""
+        t0 = _time("t0", t0)
         y0 = self._measurement(y0, "y0")
         if not np.all(np.isfinite(y0)):
             raise ConfigError("y0", y0.tolist(), "the first measurement must be finite")
@@ -140,16 +141,16 @@ class DiscreteController:
         """The kernel's reference input at ``t``: an expression's ``r..r^(n)`` (computed here), or a steps
         reference's command ``r`` (``None``: the scenario's steps at ``t``) for the prefilter."""
         if r is not None and self._steps is None:
-            raise ValueError(
-                f"r = {r!r}: this controller takes a command only with a steps reference (reference.steps); "
-                + ("its expression reference is computed from t" if self._reference else "it has no reference")
+            raise ConfigError(
+                "r",
+                r,
+                "this controller takes a command only with a steps reference (reference.steps); "
+                + ("its expression reference is computed from t" if self._reference else "it has no reference"),
             )
         if self._reference:
             self._set_reference(t)
         elif self._steps is not None:
-            c = command_at(self._steps, t) if r is None else float(r)
-            if not math.isfinite(c):
-                raise ValueError(f"r = {r!r}: the command must be finite")
+            c = command_at(self._steps, t) if r is None else _time("r", r, "the command must be a finite real number")
             self._w[self._cmd] = c
 
     def step(self, t: float, y, r: float | None = None) -> float:
@@ -159,12 +160,8 @@ class DiscreteController:
         steps reference (``None``: the scenario's ``reference.steps`` at ``t``), run through the
         controller's prefilter; an expression reference is computed from ``t`` here.
         """
-        if (
-            type(t) is not float
-            and (isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)))
-            or not math.isfinite(t)
-        ):
-            raise ConfigError("t", t, "must be a finite real number (the sample's time in s)")
+        if type(t) is not float or not math.isfinite(t):
+            t = _time("t", t)
         y = self._measurement(y, "y")
         if not math.isfinite(_total(y)) and not np.all(np.isfinite(y)):
             return self._refuse(y, "a non-finite measurement")
@@ -199,7 +196,19 @@ class DiscreteController:
             raise ConfigError("state", state, f"is a state of shape {arr.shape}: must be ({size},)")
         if not np.all(np.isfinite(arr)):
             raise ConfigError("state", arr.tolist(), "must be finite (a NaN or inf would poison every later u)")
+        k, lag = arr[self.layout.constants()["S_HIDX"]], self.layout.lag
+        if not (0 <= k < lag and k == int(k)):  # the kernel indexes its ring buffer with it: never out of range
+            raise ConfigError(
+                "state", shown(arr.tolist()), f"slot S_HIDX (the ring buffer's position) = {k:g}: must be 0..{lag - 1}"
+            )
         self._s = arr.copy()
+
+
+def _time(name: str, t, what: str = "must be a finite real number (the sample's time in s)") -> float:
+    """``t`` as a finite float, or a one-line error naming ``name`` (a string, bool, complex, NaN or inf)."""
+    if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not math.isfinite(t):
+        raise ConfigError(name, t, what)
+    return float(t)
 
 
 _total = np.add.reduce  # NaN or inf in an array makes its sum so (the cheapest check, ~1 us)

@@ -102,6 +102,8 @@ def simulate(
         On Ctrl-C (within a fraction of a second: the compiled loop runs in pieces and
         Python sees the signal between them) or when ``cancel`` is set.
     """
+    if not hasattr(scenario, "spec"):  # a name or a dict: one line, not an AttributeError from inside
+        raise ConfigError("scenario", scenario, "must be a Scenario: simulate(load_scenario(...), ...)")
     try:
         return _simulate(scenario, controller, observer, noise, cancel)
     except Exception as exc:  # numba failing to compile a user's plant: one line naming its file and line
