@@ -397,7 +397,28 @@ STEP_CASES = {
     "string_time": (lambda sc: _fresh(sc).step("0", [1.0, 0.0]), "t"),
     "nan_time": (lambda sc: _fresh(sc).step(math.nan, [1.0, 0.0]), "t"),
     "complex_first_measurement": (lambda sc: _controller(sc).reset([1j, 0.0]), "y0"),
+    # the rerun probe (benchmarks/probe_failure_paths.py): a state whose ring-buffer position is out of range
+    # made the kernel write past the state (heap corruption, a crash at random later); t0, r; a name for simulate
+    "set_state_ring_position_huge": (lambda sc: _with_ring_position(sc, 1e308), "state"),
+    "set_state_ring_position_fraction": (lambda sc: _with_ring_position(sc, 0.5), "state"),
+    "set_state_ring_position_negative": (lambda sc: _with_ring_position(sc, -1.0), "state"),
+    "reset_t0_nan": (lambda sc: _controller(sc).reset([1.0, -1.0], math.nan), "t0"),
+    "r_without_a_reference": (lambda sc: _fresh(sc).step(0.0, [1.0, -1.0], r=0.5), "r"),
+    "simulate_a_name": (lambda sc: _simulate_name(), "scenario"),
 }
+
+
+def _with_ring_position(sc, k):
+    ctl = _fresh(sc)
+    state = ctl.state
+    state[ctl.layout.constants()["S_HIDX"]] = k
+    ctl.set_state(state)
+
+
+def _simulate_name():
+    from dobtsmc import simulate
+
+    simulate("numerical", "dobtsmc")
 
 
 @pytest.mark.parametrize("case", sorted(STEP_CASES))

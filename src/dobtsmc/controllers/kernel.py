@@ -14,6 +14,7 @@ import ast
 import functools
 import hashlib
 import importlib.util
+import json
 import os
 import sys
 import tempfile
@@ -85,6 +86,9 @@ def imported_sources(src: str) -> tuple:
     every time would cost a run tens of milliseconds); the package's files do not change
     under a running process (an edit takes a new process, and a new key).
     """
+    stored = _stored_closure(src)
+    if stored is not None:
+        return stored
     seen, todo = set(), [(src, None)]
     while todo:
         text, rel = todo.pop()
@@ -93,7 +97,56 @@ def imported_sources(src: str) -> tuple:
             if path is not None and path not in seen:
                 seen.add(path)
                 todo.append((package_source(path), path))
-    return tuple(sorted(seen))
+    found = tuple(sorted(seen))
+    _store_closure(src, found)
+    return found
+
+
+def _closure_path(src: str) -> str:
+    return os.path.join(cache_dir(), "closures", hashlib.sha256(src.encode()).hexdigest()[:24] + ".json")
+
+
+def _stored_closure(src: str) -> "tuple | None":
+    """The import closure of ``src`` found by an earlier process, if none of its files changed since.
+
+    The closure is fixed by the texts of ``src`` and of the files in it (nothing else is read to
+    find it), so while their hash is the one stored with it, it is still the closure; otherwise
+    (or if the record is missing or unreadable) ``None``, and the sources are parsed again.
+    Parsing them costs every short command about 40 ms.
+    """
+    try:
+        with open(_closure_path(src)) as fh:
+            rec = json.load(fh)
+        files = tuple(rec["files"])
+        if all(isinstance(f, str) for f in files) and _hash_files(files) == rec["hash"]:
+            return files
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    return None
+
+
+def _store_closure(src: str, files: tuple) -> None:
+    path = _closure_path(src)
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump({"files": list(files), "hash": _hash_files(files)}, fh)
+        os.replace(tmp, path)
+    except (OSError, ValueError):  # a read-only cache: parsed again next time
+        pass
+
+
+def _hash_files(files: tuple) -> str:
+    """Hash of the package files ``files``: their paths and texts (a missing file: its path alone)."""
+    h = hashlib.sha256()
+    for rel in files:
+        try:
+            text = package_source(rel)
+        except OSError:
+            text = "\0missing"
+        h.update(rel.encode() + b"\0" + text.encode())
+    return h.hexdigest()
 
 
 @functools.lru_cache(maxsize=64)

@@ -59,12 +59,16 @@ class SimulationResult:
     @property
     def units(self) -> dict:
         """CF-style unit of each signal (``{"t": "s", "x1": "m", ...}``; ``"1"`` = dimensionless)."""
-        from ..controllers.signals import signal_units
-        from ..scenario import load_scenario
+        key = (id(self.scenario), self.controller, self.names)  # resolving the scenario costs ~6 ms: once
+        if getattr(self, "_units_for", None) != key:
+            from ..controllers.signals import signal_units
+            from ..scenario import load_scenario
 
-        sc = load_scenario(self.scenario)  # the units follow from the plant and the controller's spec
-        units = signal_units(sc.plant, sc.spec(self.controller))
-        return {"t": "s", **{name: units.get(name, "1") for name in self.names}}
+            sc = load_scenario(self.scenario)  # the units follow from the plant and the controller's spec
+            units = signal_units(sc.plant, sc.spec(self.controller))
+            self._units = {"t": "s", **{name: units.get(name, "1") for name in self.names}}
+            self._units_for = key
+        return dict(self._units)
 
     @property
     def labels(self) -> dict:
