@@ -289,6 +289,23 @@ def test_tune_resume_over_a_damaged_folder(how, tmp_path):
     assert snapshot(folder) == before  # nothing written, nothing lost
 
 
+def test_tune_resume_over_a_damaged_database_leaves_its_journal(tmp_path):
+    # the rerun probe: a refused --resume opened tune.db read-write, so closing it checkpointed the WAL
+    # (tune.db-wal, where SQLite keeps the latest trials) into the damaged file and deleted it
+    folder = str(tmp_path / "tune")
+    args = [SMALL_RECIPE, "--out", folder, "--trials", "1", "--workers", "1", "--no-progress", "--no-report"]
+    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "tune", *args], check=True, capture_output=True)
+    db = os.path.join(folder, "tune.db")
+    if not os.path.exists(db + "-wal"):
+        pytest.skip("this SQLite left no WAL behind")
+    _truncate(db)
+    before = {k: v for k, v in snapshot(folder).items() if not k.endswith("-shm")}  # -shm: SQLite's own index
+    rc, err = run_main("tune", *args[:3], "--resume", "--trials", "2", "--workers", "1", "--no-progress")
+    assert rc == 2, err[-3000:]
+    assert_one_line(err, "--resume", "tune.db")
+    assert {k: v for k, v in snapshot(folder).items() if not k.endswith("-shm")} == before
+
+
 # ----------------------------------------------------------------------------- Ctrl-C
 def _interrupt(args, after, **kw):
     proc = subprocess.Popen(

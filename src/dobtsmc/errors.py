@@ -5,7 +5,10 @@ MAX_SHOWN = 200  # characters of a value quoted in a message
 
 def shown(value: object, limit: int = MAX_SHOWN) -> str:
     """``repr(value)``, cut to about ``limit`` characters (a 1 MB value is not echoed whole)."""
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:  # a table or array nested thousands deep
+        return f"<a {type(value).__name__} nested too deeply to show>"
     if len(text) <= limit:
         return text
     return f"{text[:limit]}... ({len(text)} characters)"

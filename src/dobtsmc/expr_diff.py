@@ -20,9 +20,8 @@ from .errors import ConfigError
 from .expr import CONSTANTS, FUNCTIONS, MAX_DEPTH, MAX_LENGTH
 
 NOT_SMOOTH = ("abs", "sign", "min", "max", "floor", "ceil")
-ALLOWED = "a smooth expression of t: arithmetic (+ - * / **) on numbers, t and " + ", ".join(
-    sorted(set(FUNCTIONS) - set(NOT_SMOOTH))
-)
+SMOOTH = tuple(sorted(set(FUNCTIONS) - set(NOT_SMOOTH)))  # the functions a reference may use
+ALLOWED = "a smooth expression of t: arithmetic (+ - * / **) on numbers, t and " + ", ".join(SMOOTH)
 
 
 def _num(v: float) -> ast.expr:
@@ -151,6 +150,11 @@ class _Derivative:
     def _call(self, name: str, args: list) -> ast.expr:
         if name in NOT_SMOOTH:
             raise self.refuse(f"{name}()")
+        if name not in SMOOTH:
+            raise ConfigError(self.key, self.text, f"{name}() is not allowed: {ALLOWED}")
+        arity = 2 if name == "atan2" else 1
+        if len(args) != arity:  # open('x', 'w'), sin(t, t), atan2(t): one line, not an unpacking error
+            raise ConfigError(self.key, self.text, f"{name}() with {len(args)} arguments is not allowed: {ALLOWED}")
         if name == "atan2":  # atan2(y, x)' = (x y' - y x') / (x^2 + y^2)
             y, x = args
             return _div(_sub(_mul(x, self.d(y)), _mul(y, self.d(x))), _add(_pow(x, 2.0), _pow(y, 2.0)))

@@ -506,7 +506,7 @@ class OutputFolder:
 
         Ctrl-C (SIGINT) and SIGTERM arriving meanwhile take effect once the folder is complete."""
         try:
-            with _signals_deferred(f"interrupted after {self.shown} was written in full"):
+            with signals_deferred(f"interrupted after {self.shown} was written in full"):
                 write_manifest(self.tmp, self.command)
                 check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
                 os.makedirs(os.path.dirname(self.out), exist_ok=True)
@@ -544,9 +544,10 @@ class OutputFolder:
 
 
 @contextlib.contextmanager
-def _signals_deferred(done: str = "interrupted") -> Iterator[None]:
+def signals_deferred(done: str = "interrupted") -> Iterator[None]:
     """SIGINT and SIGTERM held back while the block runs (in the main thread), delivered after it:
-    a folder being moved into place is never left half-moved by Ctrl-C.  A Ctrl-C held back
+    a folder being moved into place is never left half-moved by Ctrl-C (and a pool being started
+    never has a worker that nobody stops, :func:`dobtsmc.analysis.study.executors.run_pool`).  A Ctrl-C held back
     over a block that succeeded raises ``KeyboardInterrupt(done)`` (saying what was finished)."""
     import signal
     import threading

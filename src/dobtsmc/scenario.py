@@ -104,6 +104,9 @@ def builtin_bodies(plant) -> set:
     return _BODIES[plant.model_id]
 
 
+NESTED = "arrays or tables nested too deeply (Python's recursion limit)"
+
+
 def parse_toml_text(text, where) -> dict:
     try:
         return tomllib.loads(text)
@@ -111,13 +114,15 @@ def parse_toml_text(text, where) -> dict:
         raise ConfigError("scenario", where, f"is not valid TOML ({exc})") from None
     except ValueError as exc:  # an integer beyond Python's digit limit (sys.get_int_max_str_digits)
         raise ConfigError("scenario", where, f"cannot be read: {str(exc).splitlines()[0]}") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise ConfigError("scenario", where, f"cannot be read: {NESTED}") from None
 
 
 def parse_value(text) -> object:
     """A ``--set`` value: TOML if it parses as one, else the raw string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):  # not TOML (or nested thousands deep): the raw string
         return text
     except ValueError:  # an integer of more digits than Python converts (4300 by default)
         raise ConfigError(

@@ -274,6 +274,7 @@ SQLITE_HEADER = b"SQLite format 3\x00"
 def check_database(db: str) -> None:
     """Refuse a ``tune.db`` that is not an intact SQLite file (truncated, overwritten, not SQLite)."""
     import sqlite3
+    import urllib.parse
 
     def refuse(why):
         raise ConfigError(
@@ -291,7 +292,9 @@ def check_database(db: str) -> None:
     if head != SQLITE_HEADER:
         refuse("is not an SQLite database (its header is not 'SQLite format 3')")
     try:
-        con = sqlite3.connect(db, timeout=60)
+        # read-only: a read-write connection checkpoints the WAL (tune.db-wal) into the damaged file and
+        # deletes it on close, so a refused resume would have changed what the user is told to restore
+        con = sqlite3.connect(f"file:{urllib.parse.quote(os.path.abspath(db))}?mode=ro", uri=True, timeout=60)
         try:
             verdict = con.execute("PRAGMA quick_check").fetchone()[0]
             con.execute("SELECT count(*) FROM trials").fetchone()
@@ -308,7 +311,7 @@ def _saved_recipe(rpath):
     try:
         with open(rpath, "rb") as fh:
             return tomllib.loads(fh.read().decode("utf-8"))
-    except (OSError, ValueError) as exc:  # unreadable, not UTF-8, not TOML, a 5000-digit integer
+    except (OSError, ValueError, RecursionError) as exc:  # unreadable, not UTF-8, not TOML, 5000 digits, deep
         raise ConfigError(
             "--resume",
             rpath,

@@ -109,6 +109,8 @@ def _read(source):
         raise ConfigError("recipe", src, f"is not valid TOML ({exc})") from None
     except ValueError as exc:  # an integer beyond Python's digit limit
         raise ConfigError("recipe", src, f"cannot be read: {str(exc).splitlines()[0]}") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise ConfigError("recipe", src, "cannot be read: arrays or tables nested too deeply") from None
 
 
 # ----------------------------------------------------------------------------- the space

@@ -17,6 +17,7 @@ import time
 
 from ... import validate as v
 from ...errors import ConfigError
+from ...outdir import signals_deferred
 from .worker import run_chunk, worker_init
 
 if TYPE_CHECKING:
@@ -104,7 +105,12 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
     ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=ctx, initializer=worker_init)
     finished = False
     try:
-        pending = {ex.submit(run_chunk, payload, c) for c in chunks}
+        # Ctrl-C held back while the workers start: one that landed inside a worker's start (forked by the
+        # fork server, not yet registered in the pool) left that worker to nobody, and after this process
+        # had gone it printed a FileNotFoundError traceback (its semaphores were gone); after the block
+        # every worker is the pool's, and stop_pool stops them all
+        with signals_deferred():
+            pending = {ex.submit(run_chunk, payload, c) for c in chunks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:

@@ -66,6 +66,8 @@ def _parse(text, where):
         raise ConfigError(where, "<file>", f"is not valid TOML: {exc}") from None
     except ValueError as exc:  # an integer beyond Python's digit limit
         raise ConfigError(where, "<file>", f"cannot be read: {str(exc).splitlines()[0]}") from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise ConfigError(where, "<file>", "cannot be read: arrays or tables nested too deeply") from None
 
 
 def load_study(source, *, base_dir=None, check: bool = True) -> Study:

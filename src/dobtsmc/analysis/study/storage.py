@@ -123,7 +123,15 @@ def _saved_study(study_path):
         with open(study_path, "rb") as fh:
             raw = tomllib.loads(fh.read().decode())
         return load_study(raw).prepared()
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ConfigError, KeyError, TypeError, ValueError) as exc:
+    except (
+        tomllib.TOMLDecodeError,
+        UnicodeDecodeError,
+        ConfigError,
+        KeyError,
+        TypeError,
+        ValueError,
+        RecursionError,
+    ) as exc:
         raise ConfigError(
             "--resume",
             study_path,
