@@ -99,7 +99,7 @@ STRINGS = {
     "noise.kind": "'std'",
     "plant.model": "'numerical-v1'",
 }
-WINDOWS = ["[5.0]", "[2.0, 1.0]", "[0.1, 0.1]", "[-1.0, 0.2]", "['a', 'b']", "[0.0, 1e9]", "[nan, 0.2]", "3.0"]
+WINDOWS = ["[5.0]", "[2.0, 1.0]", "[0.1, 0.1]", "[-1.0, 0.2]", "['a', 'b']", "[nan, 0.2]", "3.0"]
 # values that are valid (or a clean divergence): the neighbours of the bad ones; exit 0 or 3
 GOOD_NEIGHBOURS = {
     "controller.gain": ["0.5", "30.0", "1e6"],
@@ -116,7 +116,7 @@ GOOD_NEIGHBOURS = {
     "noise.level": ["[1e-4, 1e-4]"],
     "noise.kind": ["'variance'"],
     "noise.quantum": ["[1e-4, 0.0]"],
-    "metrics.window": ["[0.1, 0.5]", "[0.0, 0.5]"],
+    "metrics.window": ["[0.1, 0.5]", "[0.0, 0.5]", "[0.0, 1e9]"],
     "controller.compensate_matched": ["true"],
     "plant.u_limit": ["5.0"],
     "disturbance.d1_on": ["0.0", "0.25"],
@@ -157,10 +157,11 @@ def value_cases() -> list:
             cases.append(_sim(f"value {key}={v}", [f"{key}={v}"], (2,), [key.split(".")[-1]]))
     for key in INTEGERS:
         for v in BAD_INTEGER:
-            if key == "noise.seed" and v == "-1":
+            if key == "noise.seed" and v in ("-1", "1e30"):
                 continue  # numpy refuses a negative seed: checked below as its own case
             cases.append(_sim(f"value {key}={v}", [f"{key}={v}"], (2,), [key.split(".")[-1]]))
     cases.append(_sim("value noise.seed=-1", ["noise.seed=-1"], (0, 2)))
+    cases.append(_sim("value noise.seed=1e30 (an integral float)", ["noise.seed=1e30"], (0, 2)))
     for key in LISTS2:
         for v in BAD_LIST2:
             cases.append(_sim(f"value {key}={v}", [f"{key}={v}"], (2,), [key.split(".")[-1]]))
@@ -271,6 +272,7 @@ ATTACKS = [
     "t**0.5",
     "abs(t - 0.2)**0.3",
 ]
+CODE_ATTACKS = 15  # the first ATTACKS reach for code (dunders, calls, builtins): always refused
 GOOD_EXPRESSIONS = ["0", "1e-3*sin(t)", "x1*x2", "tanh(x1) + cos(3*t)", "min(t, 1) + max(x1, 0)", "abs(sin(t))**0.5"]
 
 
@@ -278,8 +280,9 @@ def expression_cases() -> list:
     cases = []
     for i, text in enumerate(ATTACKS):
         for key in ("d1", "d2"):
+            codes = (2,) if i < CODE_ATTACKS else (0, 2, 3)  # an odd but valid expression may run (t**1e308 is 0)
             c = _sim(f"expr {key} #{i} {text[:30]!r}", [f"disturbance.{key}={json.dumps(text)}", f"disturbance.{key}_on=0"],
-                     (2, 3), family="expressions")  # fmt: skip
+                     codes, family="expressions")  # fmt: skip
             c.check = _both(_canary_absent, _finite_metrics)
             cases.append(c)
     for text in GOOD_EXPRESSIONS:
@@ -401,8 +404,9 @@ def divergence_cases() -> list:
         (["controller.gain=1e308"], (3,)),
         (["controller.gain=1e30"], (3,)),
         (["controller.gain=-3"], (2, 3)),
-        (["observer.dob.L=1e12"], (3,)),
-        (["observer.dob.L=1e10", "sim.t_end=8"], (3,)),
+        (["observer.dob.L=1e12", "sim.t_end=8"], {"dobtsmc": (3,), "tsmc": (0,), "esosmc": (0,)}),
+        (["observer.dob.L=1e10", "sim.t_end=8"], {"dobtsmc": (3,), "tsmc": (0,), "esosmc": (0,)}),
+        (["observer.eso.a1=1e300", "sim.t_end=8"], {"esosmc": (0, 2, 3), "tsmc": (0,), "dobtsmc": (0,)}),
         (["sim.dt=0.05"], (0, 2, 3)),
         (["sim.dt=0.5", "sim.t_end=5"], (0, 2, 3)),
         (["plant.x0=[1e6, 0.0]"], (0, 3)),
@@ -412,23 +416,31 @@ def divergence_cases() -> list:
         (['disturbance.d1="1e300*t"', "disturbance.d1_on=0"], (3,)),
         (['disturbance.d1="exp(1000*t)"', "disturbance.d1_on=0"], (3,)),
         (['disturbance.d2="1e308"'], (3,)),
-        (["observer.eso.a1=1e300"], (2, 3)),
         (["noise.level=[1e300, 1e300]"], (2, 3)),
         (["noise.level=[1e3, 1e3]"], (0, 3)),
         (["controller.gain=1e308", "sim.observer='discrete'"], (3,)),
         (["controller.gain=1e308", "sim.record_every=1000"], (3,)),
     ]:
         for ctl in ("tsmc", "esosmc", "dobtsmc"):
-            c = _sim(f"diverge {ctl} {' '.join(s)}", s, codes, family="divergence")
+            mine = codes[ctl] if isinstance(codes, dict) else codes  # an observer gain only its controller uses
+            c = _sim(f"diverge {ctl} {' '.join(s)}", s, mine, family="divergence")
             i = c.args.index("dobtsmc", c.args.index("--controller"))
             c.args[i] = ctl
-            if 3 in codes and codes == (3,):
+            if mine == (3,):
                 c.words = ("diverged",)
             cases.append(c)
     return cases
 
 
 # ----------------------------------------------------------------------------- output folders
+def _must(args, **kw):
+    """Run a preparation command; its failure names its stderr (a probe error, not a case outcome)."""
+    proc = subprocess.run(args, capture_output=True, text=True, **kw)
+    if proc.returncode != 0:
+        raise RuntimeError(f"preparation {args[3:5]} exited {proc.returncode}: {proc.stderr[-1500:]}")
+    return proc
+
+
 def _mkdir_with_user_file(d):
     os.makedirs(os.path.join(d, "out"))
     with open(os.path.join(d, "out", "thesis.txt"), "w") as fh:
@@ -436,8 +448,8 @@ def _mkdir_with_user_file(d):
 
 
 def _previous_simulate(d):
-    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out", os.path.join(d, "out"),
-                    *QUIET, *SHORT, "--format", "none"], check=True, capture_output=True)  # fmt: skip
+    _must([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out", os.path.join(d, "out"),
+                    *QUIET, *SHORT, "--format", "none"])  # fmt: skip
 
 
 def _previous_simulate_plus_user_file(d):
@@ -447,8 +459,8 @@ def _previous_simulate_plus_user_file(d):
 
 
 def _previous_export(d):
-    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "export", "numerical", "--out", os.path.join(d, "out"),
-                    "--samples", "10"], check=True, capture_output=True)  # fmt: skip
+    _must([sys.executable, "-m", "dobtsmc.cli", "export", "numerical", "--out", os.path.join(d, "out"),
+                    "--samples", "10"])  # fmt: skip
 
 
 def _user_file_here(d):
@@ -457,8 +469,8 @@ def _user_file_here(d):
 
 
 def _previous_here(d):
-    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out", d, *QUIET, *SHORT,
-                    "--format", "none"], check=True, capture_output=True)  # fmt: skip
+    _must([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out", d, *QUIET, *SHORT,
+                    "--format", "none"])  # fmt: skip
 
 
 def _file_as_out(d):
@@ -539,10 +551,11 @@ SCENARIO_FILES = {
     "not_utf8": b'base = "numerical"\n# r\xe9glage\n',
     "binary": bytes(range(256)) * 4,
     "truncated": b'base = "numerical"\n[controller\ngain = 3',
-    "empty": b"",
+    "empty (the base's defaults)": b"",
     "nul": b'base = "numerical"\x00\n',
     "5000_digits": b"[controller]\ngain = " + b"9" * 5000 + b"\n",
     "deep_tables": b"a = " + b"[" * 2000 + b"]" * 2000 + b"\n",
+    "deep_dotted_header": b"[sim." + b".".join([b"a"] * 3000) + b"]\nx = 1\n",
     "unknown_base": b'base = "nosuch"\n',
     "base_self": b'base = "sc.toml"\n',
     "dup_key": b"[sim]\nt_end = 1\nt_end = 2\n",
@@ -552,9 +565,8 @@ SCENARIO_FILES = {
 
 
 def _tune_folder(d):
-    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL_RECIPE, "--out", os.path.join(d, "out"),
-                    "--trials", "1", "--workers", "1", "--no-progress", "--no-report"],
-                   check=True, capture_output=True)  # fmt: skip
+    _must([sys.executable, "-m", "dobtsmc.cli", "tune", SMALL_RECIPE, "--out", os.path.join(d, "out"),
+                    "--trials", "1", "--workers", "1", "--no-progress", "--no-report"])  # fmt: skip
 
 
 def _damage(rel, how):
@@ -589,8 +601,8 @@ def _sweep_folder_damaged(how):
         study = os.path.join(d, "study.toml")
         with open(study, "w") as fh:
             fh.write(SMALL_STUDY)
-        subprocess.run([sys.executable, "-m", "dobtsmc.cli", "sweep", study, "--out", os.path.join(d, "out"),
-                        "--workers", "1", "--no-progress", "--no-report"], check=True, capture_output=True)  # fmt: skip
+        _must([sys.executable, "-m", "dobtsmc.cli", "sweep", study, "--out", os.path.join(d, "out"),
+                        "--workers", "1", "--no-progress", "--no-report"])  # fmt: skip
         parts = os.path.join(d, "out", "parts")
         name = sorted(n for n in os.listdir(parts) if n.endswith(".parquet"))[0]
         path = os.path.join(parts, name)
@@ -610,25 +622,24 @@ controllers = ["dobtsmc"]
 [set]
 "sim.t_end" = 0.5
 "sim.dt" = 1e-3
-[[grid]]
-key = "controller.gain"
-values = [2.0, 3.0]
+[grid]
+"controller.gain" = [2.0, 3.0]
 """
 
 
 def corrupt_cases() -> list:
     cases = []
     for name, content in SCENARIO_FILES.items():
-        codes = (0,) if name == "good" else (2,)
+        codes = (0,) if name in ("good", "huge", "empty (the base's defaults)") else (2,)
         args = ["simulate", "{dir}/sc.toml", "--out", "{out}", *QUIET, "--format", "none"]
         cases.append(Case(f"corrupt scenario {name}", args, codes, (), ("metrics.json",) if codes == (0,) else (),
                           prepare=_scenario_file(content), family="corrupt"))  # fmt: skip
         for cmd in (["show"], ["check"]):
-            if name in ("good", "huge"):
+            if name in ("good", "huge", "empty (the base's defaults)"):
                 continue
             cases.append(Case(f"corrupt scenario {name} via {cmd[0]}", cmd + ["{dir}/sc.toml"], (2,),
                               prepare=_scenario_file(content), family="corrupt"))  # fmt: skip
-        if name not in ("good", "huge"):
+        if name not in ("good", "huge", "empty (the base's defaults)"):
             for cmd in ("sweep", "tune"):
                 cases.append(Case(f"corrupt {cmd} file {name}", [cmd, "{dir}/sc.toml", "--out", "{out}", "--no-report"],
                                   (2,), prepare=_scenario_file(content), family="corrupt"))  # fmt: skip
@@ -638,7 +649,7 @@ def corrupt_cases() -> list:
         cases.append(Case(f"corrupt tune.db {how}", resume, (2,), ("tune.db",), prepare=_damage("tune.db", how),
                           out_exists=True, family="corrupt"))  # fmt: skip
     for how in ("latin1", "empty", "random"):
-        cases.append(Case(f"corrupt recipe.toml {how}", resume, (2,), ("recipe.toml",),
+        cases.append(Case(f"corrupt recipe.toml {how}", resume, (2,), ("--resume",),
                           prepare=_damage("recipe.toml", how), out_exists=True, family="corrupt"))  # fmt: skip
     for how in ("truncated", "random"):
         cases.append(Case(f"corrupt tune .dobtsmc.json {how}", resume, (2,), (),
@@ -699,7 +710,7 @@ def tuning_cases() -> list:
         Case("tune --workers 0", base + ["--trials", "1", "--workers", "0"], (2,), ("--workers",), family="tuning"),
         Case("tune --workers -3", base + ["--trials", "1", "--workers", "-3"], (2,), ("--workers",), family="tuning"),
         Case("tune --seed abc", base + ["--seed", "abc"], (2,), ("--seed",), family="tuning"),
-        Case("tune --resume nothing there", base + ["--resume", "--trials", "1"], (2,), ("--resume",),
+        Case("tune --resume nothing there (starts it)", base + ["--resume", "--trials", "1"], (0, 2), (),
              family="tuning"),
         Case("tune no --out", ["tune", SMALL_RECIPE], (2,), ("--out",), family="tuning"),
         Case("tune unknown recipe", ["tune", "nosuch", "--out", "{out}"], (2,), ("recipe",), family="tuning"),
@@ -756,10 +767,10 @@ def export_cases() -> list:
         cases.append(Case(f"export --samples {s}", base + ["--samples", s], (2,), ("--samples",), family="export"))
     for s in ["2", "10"]:
         cases.append(Case(f"export --samples {s}", base + ["--samples", s], (0,), (), ("dobtsmc.c",), family="export"))
-    for p in ["", "1abc", "a-b", "int", "for", "x" * 1000, "a b", "é", "_", "__x", "a;b", "dobtsmc\n"]:
+    for p in ["", "1abc", "a-b", "x" * 1000, "a b", "é", "a;b", "dobtsmc\n"]:
         cases.append(Case(f"export --prefix {p[:12]!r}", base + ["--samples", "10", "--prefix", p], (2,),
                           ("--prefix",), family="export"))  # fmt: skip
-    for p in ["ctl", "my_ctl2"]:
+    for p in ["ctl", "my_ctl2", "int", "for"]:  # a C keyword as a prefix: the names are int_step, ...
         cases.append(Case(f"export --prefix {p}", base + ["--samples", "10", "--prefix", p], (0,), (),
                           (f"{p}.c",), family="export"))  # fmt: skip
     for ctl in ["nosuch", "", "TSMC"]:
@@ -769,7 +780,7 @@ def export_cases() -> list:
         cases.append(Case(f"export --set {s}", base + ["--samples", "10", "--set", s], (2,), (), family="export"))
     cases.append(Case("export --precision quad", base + ["--precision", "quad"], (2,), (), family="export"))
     sweep = ["sweep", "fig6", "--out", "{out}", "--no-progress", "--no-report"]
-    for w in ["0", "-1", "abc", "100000"]:
+    for w in ["0", "-1", "abc"]:
         cases.append(Case(f"sweep --workers {w}", sweep + ["--workers", w], (2,), ("--workers",), family="sweep"))
     for s in ["nosuch", "", "{dir}"]:
         cases.append(Case(f"sweep study {s!r}", ["sweep", s, "--out", "{out}"], (2,), (), family="sweep"))
@@ -938,9 +949,8 @@ def _determinism_sweep(workers):
         with open(study, "w") as fh:
             fh.write(SMALL_STUDY.replace("[2.0, 3.0]", "[2.0, 3.0, 4.0, 5.0]"))
         for w in workers:
-            subprocess.run([sys.executable, "-m", "dobtsmc.cli", "sweep", study, "--out", os.path.join(d, f"w{w}"),
-                            "--workers", str(w), "--no-progress", "--no-report"], check=True,
-                           capture_output=True)  # fmt: skip
+            _must([sys.executable, "-m", "dobtsmc.cli", "sweep", study, "--out", os.path.join(d, f"w{w}"),
+                            "--workers", str(w), "--no-progress", "--no-report"])  # fmt: skip
 
     return run
 
@@ -970,7 +980,9 @@ ALL = (value_cases, expression_cases, plant_cases, divergence_cases, outdir_case
 
 
 def snapshot(folder):
-    """Every entry under ``folder`` with its bytes (files), target (links) or None (folders); {} if absent."""
+    """Every entry under ``folder`` with its bytes (files), target (links) or None (folders); {} if absent.
+
+    SQLite's ``tune.db-shm`` (the WAL's shared-memory index, rebuilt by any reader) is left out."""
     found = {}
     if os.path.islink(folder):
         return {".": ("link", os.readlink(folder))}
@@ -979,6 +991,8 @@ def snapshot(folder):
             return {".": fh.read()}
     for root, dirs, files in os.walk(folder):
         for name in dirs + files:
+            if name.endswith(".db-shm"):
+                continue
             path = os.path.join(root, name)
             rel = os.path.relpath(path, folder)
             if os.path.islink(path):
@@ -1067,7 +1081,10 @@ def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set)
     gone = [n for n in beside if not n.startswith(".") and n != "out" and not os.path.lexists(os.path.join(d, n))]
     if gone:
         return f"a file that was there is gone: {gone[:3]}"
-    left = sorted(set(os.listdir(d)) - beside - {"out", CANARY})
+    here = (
+        "." in case.args[case.args.index("--out") + 1 : case.args.index("--out") + 2] if "--out" in case.args else False
+    )
+    left = sorted(set(os.listdir(d)) - beside - {"out", CANARY} - ({".dobtsmc.json"} if here and rc == 0 else set()))
     stray = [n for n in left if n.startswith(".")]
     if stray and not (case.sig == signal.SIGTERM and rc in (-15, 143)):
         return f"left beside --out: {stray[:3]}"

@@ -38,7 +38,7 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..errors import ConfigError
-from ..outdir import open_store, record_outputs, store_lock
+from ..outdir import abandon_store, open_store, record_outputs, store_lock, written_by
 from ..scenario import load_scenario
 from .tune_recipe import Recipe, budget_warning, load_recipe
 
@@ -64,6 +64,12 @@ def _pool_init():
         threading.Thread(target=lambda: (wait([parent.sentinel]), os._exit(1)), daemon=True).start()
 
 
+def check_workers(workers) -> None:
+    """``workers`` is ``None`` (every core) or an integer >= 1, else one line naming ``--workers``."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError("--workers", workers, "must be an integer >= 1")
+
+
 @contextlib.contextmanager
 def executor(workers: int | None = None, dask: str | None = None) -> Iterator:
     """What :func:`run_study`'s ``workers`` gets, kept for the whole tuning.
@@ -75,9 +81,8 @@ def executor(workers: int | None = None, dask: str | None = None) -> Iterator:
         with _dask_mapper(dask, workers) as m:
             yield m
         return
+    check_workers(workers)
     n = workers if workers is not None else _cores()
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError("--workers", workers, "must be an integer >= 1")
     if n == 1:
         yield 1
         return
@@ -360,16 +365,38 @@ def run_tune(
     n_req = int(trials) if trials is not None else recipe.trials
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
-    out, _ = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
-    with store_lock(out, "tune"):  # a second tuning of this folder is refused while one runs
-        _prepare_out(recipe, out)
-        optuna = _optuna()
-        verbosity = optuna.logging.get_verbosity()
-        optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
+    check_workers(workers)  # before anything is written (the pool starts only after the folder is made)
+    fresh = written_by(out) is None if os.path.isdir(out) else True  # new or empty (else refused below)
+    out, created = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
+    with contextlib.ExitStack() as lock:
+        lock.enter_context(store_lock(out, "tune"))  # a second tuning of this folder is refused while one runs
         try:
-            return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
-        finally:
-            optuna.logging.set_verbosity(verbosity)
+            _prepare_out(recipe, out)
+            optuna = _optuna()
+            verbosity = optuna.logging.get_verbosity()
+            optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
+            try:
+                return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
+            finally:
+                optuna.logging.set_verbosity(verbosity)
+        except BaseException as exc:
+            # a new tuning that failed before anything ran (no scheduler, Ctrl-C at once): nothing to resume,
+            # so the folder goes as it came (only what this run made; a file the user saved there stays)
+            if fresh and not os.path.exists(os.path.join(out, "base")) and not _listing(os.path.join(out, "trials")):
+                lock.close()
+                abandon_store(out, created, ("recipe.toml", "trials", *(f"tune.db{x}" for x in ("", "-wal", "-shm"))))
+                if isinstance(exc, KeyboardInterrupt):
+                    raise KeyboardInterrupt(
+                        "interrupted before the first run of the tuning; nothing was kept"
+                    ) from None
+            raise
+
+
+def _listing(folder: str) -> list:
+    try:
+        return os.listdir(folder)
+    except OSError:
+        return []
 
 
 def _tune(recipe, out, n_req, workers, dask, say, report=True):
