@@ -307,7 +307,7 @@ def test_tune_resume_over_a_damaged_database_leaves_its_journal(tmp_path):
 
 
 # ----------------------------------------------------------------------------- Ctrl-C
-def _interrupt(args, after, **kw):
+def _interrupt(args, after, sig=signal.SIGINT, **kw):
     proc = subprocess.Popen(
         [sys.executable, "-m", "dobtsmc.cli", *args],
         stdout=subprocess.DEVNULL,
@@ -319,7 +319,7 @@ def _interrupt(args, after, **kw):
         time.sleep(after)
         if proc.poll() is not None:
             pytest.skip(f"the command ended within {after} s, before the interrupt")
-        os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole process group
+        os.killpg(proc.pid, sig)  # a terminal's Ctrl-C reaches the whole process group
         rc = proc.wait(timeout=60)
         time.sleep(1.0)  # a worker that outlives the command would write now
         return rc, proc.stderr.read().decode()
@@ -364,6 +364,21 @@ def test_ctrl_c_while_a_command_starts(command, tmp_path):
     # is out before 0.5 s; what is checked is that the interrupt itself adds one line, no traceback
     err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("[")) if command == "reproduce" else err
     assert_one_line(err, "dobtsmc: interrupted")
+
+
+@pytest.mark.parametrize("command", ["simulate", "sweep"])
+def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
+    # the rerun probe: SIGTERM (a service manager, `timeout`, `kill`) killed the command outright: the sweep's
+    # pool semaphores were left to the resource tracker's warning; now the cleanup of a Ctrl-C, exit 143
+    out = tmp_path / "o"
+    args = {
+        "simulate": ["simulate", "eha", "--out", str(out), "--no-plots", "--no-report"],
+        "sweep": ["sweep", "fig6", "--out", str(out), "--no-progress", "--workers", "2", "--no-report"],
+    }[command]
+    rc, err = _interrupt(args, 2.5, sig=signal.SIGTERM, cwd=str(tmp_path))
+    assert rc == 143, err[-3000:]
+    assert_one_line(err, "dobtsmc: ")
+    assert sorted(os.listdir(tmp_path)) == []  # no --out, no temporary beside it
 
 
 @pytest.mark.slow

@@ -175,7 +175,7 @@ def main(argv=None) -> int:
         return 3
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
-        return 130
+        return 143 if _TERMINATED else 130
     except MemoryError:  # an allocation the memory check could not foresee (scenario.check_memory)
         print(
             "dobtsmc: error: out of memory: make the run smaller (a larger sim.record_every, "
@@ -342,12 +342,26 @@ def _sweep(args) -> int:
     return 0
 
 
+_TERMINATED: list = []  # a SIGTERM arrived (main's exit code is then 143)
+
+
+def _terminate(signum, frame):
+    """SIGTERM as a Ctrl-C: the same cleanup (pools stopped, temporaries removed, nothing half-written)
+    and one line, instead of a death that leaves the pool's semaphores to the resource tracker's warning."""
+    _TERMINATED.append(signum)
+    raise KeyboardInterrupt("terminated")
+
+
 def entry() -> None:
     """Console-script entry point.
 
     Results are written and closed before ``main`` returns; skipping the interpreter's
     teardown (numba/LLVM and thread-pool destructors, about 0.6 s) keeps short commands short.
     """
+    import signal
+
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a parent that chose otherwise keeps its choice
+        signal.signal(signal.SIGTERM, _terminate)
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()
