@@ -381,6 +381,31 @@ def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
     assert sorted(os.listdir(tmp_path)) == []  # no --out, no temporary beside it
 
 
+def test_ctrl_c_inside_an_llvmlite_callback_is_delivered_again(monkeypatch):
+    # NUMBA_SWALLOWED above: a KeyboardInterrupt raised inside llvmlite's ctypes callback (numba compiling)
+    # is printed as "Exception ignored" and lost; the CLI's handler sends the signal again once it has returned
+    from dobtsmc import cli
+
+    sent = []
+    monkeypatch.setattr(os, "kill", lambda pid, sig: sent.append(sig))
+    monkeypatch.setattr(cli, "REDELIVER_S", 0.0)
+
+    def callback(handler):
+        return handler(signal.SIGINT, sys._getframe())
+
+    callback.__code__ = callback.__code__.replace(
+        co_name="_raw_object_cache_notify", co_filename="/site-packages/llvmlite/binding/executionengine.py"
+    )
+    assert callback(cli._interrupt) is None  # not raised where ctypes would swallow it
+    for _ in range(100):
+        if sent:
+            break
+        time.sleep(0.01)
+    assert sent == [signal.SIGINT]
+    with pytest.raises(KeyboardInterrupt):  # anywhere else: at once, as Python's own handler
+        cli._interrupt(signal.SIGINT, sys._getframe())
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("after", [3.0, 4.5])
 def test_ctrl_c_on_dask(after, tmp_path):

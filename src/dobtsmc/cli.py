@@ -352,6 +352,31 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt("terminated")
 
 
+# numba's compiler calls back into Python from LLVM through these ctypes callbacks (llvmlite's object
+# cache); a KeyboardInterrupt raised inside one is printed as "Exception ignored" and lost (the command ran on)
+_CTYPES_CALLBACKS = ("_raw_object_cache_notify", "_raw_object_cache_getbuffer")
+REDELIVER_S = 0.05
+
+
+def _interrupt(signum, frame):
+    """Ctrl-C: ``KeyboardInterrupt``, or, when it lands inside one of llvmlite's ctypes callbacks (where it
+    would be swallowed), the same signal again :data:`REDELIVER_S` later, once the callback has returned."""
+    f = frame
+    while f is not None:
+        if f.f_code.co_name in _CTYPES_CALLBACKS and "llvmlite" in f.f_code.co_filename:
+            import threading
+
+            t = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum))
+            t.daemon = True
+            t.start()
+            return
+        f = f.f_back
+    raise KeyboardInterrupt
+
+
+_interrupt.like_default = True  # raises KeyboardInterrupt as Python's own handler does (dobtsmc.outdir)
+
+
 def entry() -> None:
     """Console-script entry point.
 
@@ -362,6 +387,8 @@ def entry() -> None:
 
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a parent that chose otherwise keeps its choice
         signal.signal(signal.SIGTERM, _terminate)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt)
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()
