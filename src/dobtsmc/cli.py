@@ -348,6 +348,8 @@ _TERMINATED: list = []  # a SIGTERM arrived (main's exit code is then 143)
 def _terminate(signum, frame):
     """SIGTERM as a Ctrl-C: the same cleanup (pools stopped, temporaries removed, nothing half-written)
     and one line, instead of a death that leaves the pool's semaphores to the resource tracker's warning."""
+    if _redelivered(signum, frame):
+        return
     _TERMINATED.append(signum)
     raise KeyboardInterrupt("terminated")
 
@@ -361,6 +363,13 @@ REDELIVER_S = 0.05
 def _interrupt(signum, frame):
     """Ctrl-C: ``KeyboardInterrupt``, or, when it lands inside one of llvmlite's ctypes callbacks (where it
     would be swallowed), the same signal again :data:`REDELIVER_S` later, once the callback has returned."""
+    if _redelivered(signum, frame):
+        return
+    raise KeyboardInterrupt
+
+
+def _redelivered(signum, frame) -> bool:
+    """If ``frame`` runs inside one of llvmlite's ctypes callbacks: send ``signum`` again later; ``True``."""
     f = frame
     while f is not None:
         if f.f_code.co_name in _CTYPES_CALLBACKS and "llvmlite" in f.f_code.co_filename:
@@ -369,9 +378,9 @@ def _interrupt(signum, frame):
             t = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum))
             t.daemon = True
             t.start()
-            return
+            return True
         f = f.f_back
-    raise KeyboardInterrupt
+    return False
 
 
 _interrupt.like_default = True  # raises KeyboardInterrupt as Python's own handler does (dobtsmc.outdir)
