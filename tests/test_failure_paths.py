@@ -330,13 +330,15 @@ def _interrupt(args, after, sig=signal.SIGINT, **kw):
 
 
 # While the interpreter imports the package (the first ~1.2 s on a loaded machine, less on a quiet
-# one).  Later, as the pool's workers start, a worker forked just before the interrupt can still
-# print a FileNotFoundError from multiprocessing's fork server after the sweep has gone (about 1 in
-# 10 tries at 2 s): a known race, open in issue 20's note.  That one signature is an expected
-# failure; every other outcome is checked as strictly as before.
+# one).  Later, as the pool's workers start, a worker forked just before the interrupt could print a
+# FileNotFoundError from multiprocessing's fork server after the sweep had gone (about 1 in 10 tries
+# at 2 s).  The cause, a Ctrl-C inside the pool's start leaving a forked worker unregistered, is
+# fixed at the source (executors.run_pool holds Ctrl-C while the workers start); the signature stays
+# an expected failure in case another window shows it, and every other outcome is checked strictly.
 FORKSERVER_RACE = ("multiprocessing/forkserver.py", "SemLock._rebuild", "FileNotFoundError")
 # With an empty engine cache the interrupt can land in a numba compile, inside llvmlite's ctypes
-# callback, which prints "Exception ignored" and swallows it (the sweep then runs on): also open.
+# callback, which prints "Exception ignored" and swallows it (the sweep then ran on).  The CLI's
+# handler now sends the signal again once the callback has returned (test below); kept as a guard.
 NUMBA_SWALLOWED = ("Exception ignored on calling ctypes callback", "KeyboardInterrupt")
 
 
