@@ -13,11 +13,25 @@ from __future__ import annotations
 import os
 
 from ..plotting.paper import eha_figures
-from .eha_claims import CLAIMS, TOL_FACTOR, choices_readings, choices_settings, deployable_text
-from .eha_runs import FIGURES, PAPER_C, PRINTED_ALPHA, Runs, idealised_sets, measure, stats
+from .eha_claims import CLAIMS, MODES, TOL_FACTOR, VERDICT_BASIS, choices_readings, choices_settings, deployable_text
+from .eha_runs import CONTINUOUS_SETS, DEPLOYED_SETS, FIGURES, PAPER_C, PRINTED_ALPHA, Runs, idealised_sets
+from .eha_runs import measure, stats
 
 # the names tests and users import from here (the constants of the reading, the statistics of one run)
-__all__ = ["FIGURES", "PAPER_C", "PRINTED_ALPHA", "TOL_FACTOR", "idealised_sets", "reproduce_eha", "stats"]
+__all__ = [
+    "CONTINUOUS_SETS",
+    "DEPLOYED_SETS",
+    "FIGURES",
+    "MODES",
+    "PAPER_C",
+    "PRINTED_ALPHA",
+    "TOL_FACTOR",
+    "VERDICT_BASIS",
+    "idealised_sets",
+    "mode_rule",
+    "reproduce_eha",
+    "stats",
+]
 
 
 def reproduce_eha(out_dir, progress=None) -> dict:
@@ -36,9 +50,11 @@ def reproduce_eha(out_dir, progress=None) -> dict:
         ``{"claims": [{"id", "paper", "obtained", "verdict", "note", "values"}, ...],
         "choices": [str, ...], "figures": [file name, ...], "summary": [str, ...],
         "numbers": {...}}``; each claim's ``obtained`` gives the deployable default's value
-        and the idealised reference's, ``values`` both numbers and the idealised verdict;
-        the verdict is the deployable default's.  The figures are file names inside
-        ``out_dir`` (as :mod:`.reproduce` links them); ``numbers`` holds the measured
+        (``sim.observer = "discrete"``, as deployed), the continuous mode's (the paper's
+        Simulink block, the scenario's default) and the idealised reference's; ``values``
+        holds each as ``<mode>_value``, the ratios and the two other verdicts; the verdict is
+        the deployable default's.  The figures (of the deployable default) are file names
+        inside ``out_dir`` (as :mod:`.reproduce` links them); ``numbers`` holds the measured
         statistics behind the text (SI units).
     """
     say = progress or (lambda msg: None)
@@ -57,13 +73,29 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     }
 
 
+def mode_rule() -> str:
+    """The rule of which observer mode each EHA value comes from (report.md's tolerance rules and summary)."""
+    return (
+        "Every EHA value called deployable, and every EHA verdict, comes from the deployed mode "
+        f"(`{' '.join('--set ' + s for s in DEPLOYED_SETS)}`: each observer updated at the samples from the held "
+        "measurement, as the step API, the exported C and the FMU run it). Beside it each claim gives the "
+        f"continuous mode's value and verdict (`{' '.join('--set ' + s for s in CONTINUOUS_SETS)}`, the built-in "
+        "scenario's default, kept for the paper's reproduction: the observer integrated with the plant in the "
+        "RK4 stages, as the paper's Simulink block) and the idealised reference's."
+    )
+
+
 def _summary(m):
     """What the EHA verdicts are based on (a paragraph of the report)."""
     return [
-        "Every EHA claim shows two values. **Deployable** (the built-in `eha` scenario, the verdict's basis): "
-        f"sgn(sigma) from measured signals only ({deployable_text(m)}). **Idealised** reference (the former "
-        "default): the exact sgn(sigma) of eq. (49) with the noise-free x3' of the simulated plant, which no sensor "
-        f"gives, no actuator limit and the common gain {m.common_gain:g} for every controller "
-        f"(`{' '.join('--set ' + s for s in idealised_sets(m.scenario))}`). The verdict uses the deployable "
-        "default; the note gives the idealised verdict by the same rule.",
+        "Every EHA claim shows three values. **Deployable** (the verdict's basis): the built-in `eha` scenario in "
+        f"the deployed mode (`{' '.join('--set ' + s for s in DEPLOYED_SETS)}`), sgn(sigma) from measured signals "
+        f"only ({deployable_text(m)}). **Continuous**: the same with the built-in scenario's default "
+        '`sim.observer = "continuous"` (the observer integrated with the plant, the paper\'s Simulink block). '
+        "**Idealised** reference (the former default): the exact sgn(sigma) of eq. (49) with the noise-free x3' "
+        f"of the simulated plant, which no sensor gives, no actuator limit and the common gain {m.common_gain:g} "
+        f"for every controller, continuous observer (`{' '.join('--set ' + s for s in idealised_sets(m.scenario))}`). "
+        f"The verdict uses the {VERDICT_BASIS} default; the note gives the other two verdicts by the same rule. "
+        "The figures show the deployable default.",
+        mode_rule(),
     ]

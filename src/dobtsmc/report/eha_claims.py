@@ -5,8 +5,10 @@ Verdict rule for the quantitative claims (a band, a velocity, a voltage, an erro
 the paper's numbers are read off figures and depend on settings it does not give
 (T, switching gain, ESO gains, initial state, noise realisation), so a value counts
 as *reproduced* when ours is within a factor :data:`TOL_FACTOR` = 2 of the paper's
-(ratio in [1/2, 2]).  The factor is wider than what the noise realisation alone moves
-(the report measures the spread over noise seeds 0-4) and much narrower than the
+(ratio in [1/2, 2]).  The factor is wider than what the noise realisation alone moves a
+value from the middle of noise seeds 0-4 (the report measures the spread; the deployable
+DOBTSMC band, the most seed-sensitive, spans a factor ~2.1 between its extreme seeds, i.e.
+each seed within ~1.5 of their geometric middle) and much narrower than the
 differences between the readings we compare (printed vs eq.-37 alpha order, Remark-3 vs
 exact sign: factors of 10 and more), so it separates "same result" from "different".
 """
@@ -23,6 +25,17 @@ from .claims import Claim, paper_statement, verdict
 from .eha_runs import FAIL_BAND, MC_SEEDS, PAPER_C, sign_text
 
 TOL_FACTOR = 2.0
+# The three runs each claim shows, in the order printed (:mod:`.eha_runs`): the deployable default (built-in
+# eha, sim.observer = "discrete": the mode the step API, C and FMU run), the same in the continuous mode (the
+# paper's Simulink block, the scenario's default) and the idealised reference.  The verdict is the deployable
+# one's (issue 19: judged as deployed); the other two verdicts, by the same rule, are given beside it.
+MODES = ("deployable", "continuous", "idealised")
+VERDICT_BASIS = "deployable"
+MODE_LABEL = {
+    "deployable": "Deployable (discrete observer)",
+    "continuous": "Continuous observer (the paper's Simulink block)",
+    "idealised": "Idealised reference",
+}
 MIRROR_CORR = -0.9  # corr(x3, d1) must be below this ...
 MIRROR_RESID = 0.1  # ... and rms(x3 + d1) / rms(d1) below this, over the metrics window
 
@@ -62,20 +75,26 @@ LABEL = {"tsmc": "TSMC", "esosmc": "ESOSMC", "dobtsmc": "DOBTSMC"}
 
 
 def _claim(cid, m, text, judge, note):
-    """One claim: ``text(S)`` and ``judge(S) -> (verdict, ratio or None)`` on the deployable default and the
-    idealised reference (S: controller -> stats); the verdict is the deployable default's."""
-    v, r = judge(m.default)
-    vi, ri = judge(m.idealised)
-    ideal = f" Idealised reference: {vi}" + (f" (ratio {ri:.2g})" if ri is not None else "") + "."
-    values = {"verdict_uses": "deployable", "idealised_verdict": vi}
-    if r is not None:
-        values.update(deployable_ratio=r, idealised_ratio=ri)
+    """One claim: ``text(S)`` and ``judge(S) -> (verdict, ratio or None)`` on each of :data:`MODES` (S: controller
+    -> stats); the verdict is that of :data:`VERDICT_BASIS`, the others' verdicts are in the note and ``values``."""
+    judged = {mode: judge(getattr(m, mode)) for mode in MODES}
+    v, r = judged[VERDICT_BASIS]
+    others = []
+    values = {"verdict_uses": VERDICT_BASIS}
+    for mode in MODES:
+        vm, rm = judged[mode]
+        values[f"{mode}_value"] = text(getattr(m, mode))
+        if mode != VERDICT_BASIS:
+            values[f"{mode}_verdict"] = vm
+            others.append(f"{MODE_LABEL[mode]}: {vm}" + (f" (ratio {rm:.2g})" if rm is not None else ""))
+        if rm is not None:
+            values[f"{mode}_ratio"] = rm
     return Claim(
         cid,
         paper_statement(cid),
-        f"deployable: {text(m.default)} | idealised: {text(m.idealised)}",
+        " | ".join(f"{mode}: {values[f'{mode}_value']}" for mode in MODES),
         v,
-        (_tol_note(r) + ". " if r is not None else "") + note + ideal,
+        (_tol_note(r) + ". " if r is not None else "") + note + " " + "; ".join(others) + ".",
         values,
     )
 
@@ -104,7 +123,7 @@ def _claim_tsmc_fails(m):
 
 def _claim_band_esosmc(m):
     # 3.5 mm read as the half-width +-3.5 mm: "10 times" the +-0.3 mm of DOBTSMC
-    es, e_paper, spread = m.default["esosmc"], m.esosmc_paper_c, m.spread("x1_hw")
+    es, e_paper, spread = m.deployable["esosmc"], m.esosmc_paper_c, m.spread("x1_hw")
     return _claim(
         "eha.band.esosmc",
         m,
@@ -124,8 +143,8 @@ def _claim_band_esosmc(m):
 
 def _claim_band_dobtsmc(m):
     pd, rd, spread = m.printed_alpha["dobtsmc"], m.remark3_tau_ts["dobtsmc"], m.spread("x1_hw")
-    r = m.default["dobtsmc"]["x1_hw"] / 0.3e-3
-    ratio_e_d = m.default["esosmc"]["x1_hw"] / m.default["dobtsmc"]["x1_hw"]
+    r = m.deployable["dobtsmc"]["x1_hw"] / 0.3e-3
+    ratio_e_d = m.deployable["esosmc"]["x1_hw"] / m.deployable["dobtsmc"]["x1_hw"]
     return _claim(
         "eha.band.dobtsmc",
         m,
@@ -166,7 +185,7 @@ def _judge_with_peak(key, paper, peak):
 
 
 def _claim_vel_esosmc(m):
-    es, ds = m.default["esosmc"], m.default["dobtsmc"]
+    es, ds = m.deployable["esosmc"], m.deployable["dobtsmc"]
     return _claim(
         "eha.vel.esosmc",
         m,
@@ -181,7 +200,7 @@ def _claim_vel_esosmc(m):
 
 
 def _claim_x3_mirrors_d1(m):
-    ds = m.default["dobtsmc"]
+    ds = m.deployable["dobtsmc"]
     return _claim(
         "eha.x3_mirrors_d1",
         m,
@@ -201,7 +220,7 @@ def _claim_x3_mirrors_d1(m):
 
 
 def _claim_u_esosmc(m):
-    es, ds = m.default["esosmc"], m.default["dobtsmc"]
+    es, ds = m.deployable["esosmc"], m.deployable["dobtsmc"]
     return _claim(
         "eha.u.esosmc",
         m,
@@ -228,7 +247,7 @@ def _claim_u_dobtsmc(m):
 
 
 def _claim_est_err_dob(m):
-    sc, err_spread = m.scenario, m.spread("err_hw")
+    sc, err_spread, nd = m.scenario, m.spread("err_hw"), m.noise_deployable
     return _claim(
         "eha.est_err.dob",
         m,
@@ -239,12 +258,16 @@ def _claim_est_err_dob(m):
         _factor("err_hw", "dobtsmc", 0.6),
         f"The error is the pressure noise: x3 = (P1 A1 - P2 A2)/m carries "
         f"{3500 * math.hypot(sc.pn[1], sc.pn[2]) / sc.pn[0]:.2f} m/s^2 of noise per sample and enters eq. (48) "
-        f"directly; without noise +-{m.noise_free['dobtsmc']['err_hw']:.2g}, with position noise only "
+        f"directly. In the paper's setting (continuous observer, the Simulink block) without noise "
+        f"+-{m.noise_free['dobtsmc']['err_hw']:.2g}, with position noise only "
         f"+-{m.position_noise_only['dobtsmc']['err_hw']:.2g}, with 1000 Pa pressure noise "
-        f"+-{m.pressure_noise_1000['err_hw']:.2g} m/s^2 (the paper's "
-        f"0.6 fits ~1000 Pa, not 3500 Pa, as a standard deviation). Noise seeds 0-4: +-{err_spread['dobtsmc'][0]:.3g}"
+        f"+-{m.pressure_noise_1000['err_hw']:.2g} m/s^2 (the paper's 0.6 fits ~1000 Pa, not 3500 Pa, as a standard "
+        f"deviation). Deployed (discrete observer): without noise +-{nd['noise_free']['dobtsmc']['err_hw']:.2g} (the "
+        f"forward-Euler update at Ts itself), position noise only "
+        f"+-{nd['position_noise_only']['dobtsmc']['err_hw']:.2g}, 1000 Pa +-{nd['pressure_noise_1000']['err_hw']:.2g} "
+        f"m/s^2. Noise seeds 0-4 (deployable): +-{err_spread['dobtsmc'][0]:.3g}"
         f" to +-{err_spread['dobtsmc'][1]:.3g}. The paper's 'two-fold smaller than the ESO' is not reproduced "
-        f"either: our ESO (our a1, a2, b) is at +-{m.default['esosmc']['err_hw']:.3g}. Printed alpha order: "
+        f"either: our ESO (our a1, a2, b) is at +-{m.deployable['esosmc']['err_hw']:.3g}. Printed alpha order: "
         f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.",
     )
 
@@ -255,8 +278,9 @@ def _claim_est_err_eso(m):
         m,
         lambda S: f"+-{S['esosmc']['err_hw']:.3g} m/s^2 over {m.wtxt} (rms {S['esosmc']['err_rms']:.3g})",
         _factor("err_hw", "esosmc", 1.2),
-        f"ESO gains are our choice (not given). Without noise +-{m.noise_free['esosmc']['err_hw']:.2g} "
-        f"(lag of eq. 39 behind the friction term), so the ESO error is mostly lag, the DOB error mostly noise. "
+        f"ESO gains are our choice (not given). Without noise +-{m.noise_free['esosmc']['err_hw']:.2g} (continuous "
+        f"observer; discrete +-{m.noise_deployable['noise_free']['esosmc']['err_hw']:.2g}: the lag of eq. 39 behind "
+        f"the friction term), so the ESO error is mostly lag, the DOB error mostly noise. "
         f"b = 5 instead of 20: +-{m.eso_b5['err_hw']:.3g}.",
     )
 
@@ -300,17 +324,19 @@ CLAIMS = (
 def choices_readings(m) -> list:
     """How we read the paper where it is ambiguous (noise, alpha) and the sign source."""
     ds, di, nv, pd, rm, rl = (
-        m.default["dobtsmc"],
+        m.deployable["dobtsmc"],
         m.idealised["dobtsmc"],
         m.noise_as_variance,
         m.printed_alpha["dobtsmc"],
         m.remark3_tau_ts,
         m.remark3_tau_ts_gain3000,
     )
-    es, ei = m.default["esosmc"], m.idealised["esosmc"]
+    es, ei = m.deployable["esosmc"], m.idealised["esosmc"]
+    dc, ec = m.continuous["dobtsmc"], m.continuous["esosmc"]
     return [
         "Noise: the paper's 'covariance {0.0005 m, 3500 Pa, 3500 Pa}' is read as standard deviations; velocity is "
-        f"measured noise-free. Read as variances (position std 22 mm, pressure std 59 Pa): DOBTSMC x1 in "
+        f"measured noise-free. Read as variances (position std 22 mm, pressure std 59 Pa; continuous observer, the "
+        f"paper's setting, as the paper's figures are compared): DOBTSMC x1 in "
         f"[{_mm(nv['dobtsmc']['x1_band'][0])}, {_mm(nv['dobtsmc']['x1_band'][1])}], ESOSMC +-"
         f"{_mm(nv['esosmc']['x1_hw'])}, DOB error +-{nv['dobtsmc']['err_hw']:.2g} m/s^2 - no figure of the "
         "paper looks like that, so the standard-deviation reading is kept.",
@@ -319,7 +345,9 @@ def choices_readings(m) -> list:
         f"{m.wtxt} (no convergence, against Fig. 8); eq.-37 order: +-{_mm(ds['x1_hw'])}.",
         f"sgn(sigma), deployable default: {deployable_text(m)} (study eha-sensing, docs/sensing.md). DOBTSMC "
         f"+-{_mm(ds['x1_hw'])}, +-{ds['x2_hw'] * 1e3:.3g} mm/s, +-{ds['u_hw']:.3g} V; ESOSMC +-{_mm(es['x1_hw'])}, "
-        f"+-{es['x2_hw'] * 1e3:.3g} mm/s, +-{es['u_hw']:.3g} V. Idealised reference (exact sigma of eq. 49 with "
+        f"+-{es['x2_hw'] * 1e3:.3g} mm/s, +-{es['u_hw']:.3g} V (continuous observer: DOBTSMC +-{_mm(dc['x1_hw'])}, "
+        f"+-{dc['x2_hw'] * 1e3:.3g} mm/s, +-{dc['u_hw']:.3g} V; ESOSMC +-{_mm(ec['x1_hw'])}, "
+        f"+-{ec['x2_hw'] * 1e3:.3g} mm/s, +-{ec['u_hw']:.3g} V). Idealised reference (exact sigma of eq. 49 with "
         f"x3' noise-free from the simulated plant, as eqs. (50)-(51) with (22)-(23) state; no limit; gain "
         f"{m.common_gain:g}): DOBTSMC +-{_mm(di['x1_hw'])}, +-{di['x2_hw'] * 1e3:.3g} mm/s, +-{di['u_hw']:.3g} V; "
         f"ESOSMC +-{_mm(ei['x1_hw'])}. Remark 3 with the paper's tau = Ts at gain {m.common_gain:g}: DOBTSMC "
@@ -331,7 +359,7 @@ def choices_readings(m) -> list:
 
 
 def _choice_gain(m):
-    gain, ds, mc_fail = m.gain, m.default["dobtsmc"], m.mc_fail
+    gain, ds, mc_fail = m.gain, m.deployable["dobtsmc"], m.mc_fail
     mc_mid = {g: float(np.median([s["x1_hw"] for s in v if not s["diverged"]] or [math.nan])) for g, v in m.mc.items()}
     per_gain = ", ".join(f"{mc_fail[g]}/{MC_SEEDS} at gain {g:g} (median +-{_mm(mc_mid[g])})" for g in m.mc)
     return (
@@ -340,7 +368,8 @@ def _choice_gain(m):
         f"rule of eq. (7) after the transient: >= ~2.7e3. DOBTSMC with the listed variation: gain 3000 gives "
         f"+-{_mm(m.gain3000['x1_hw'])}, {m.common_gain:g} gives +-{_mm(m.gain_common['x1_hw'])} (default "
         f"+-{_mm(ds['x1_hw'])}). Over {MC_SEEDS} random +-5 % parameter variations the runs that leave "
-        f"+-{_mm(FAIL_BAND)}: {per_gain}; idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
+        f"+-{_mm(FAIL_BAND)}: {per_gain}; continuous observer at gain {gain:g} {mc_fail['continuous']}/{MC_SEEDS}; "
+        f"idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
         "residual ~ dk x2 in the matched disturbance needs a large gain in the transient, and the deployable sign "
         "(m samples old) is less robust to it than the exact one."
     )
@@ -348,8 +377,8 @@ def _choice_gain(m):
 
 def choices_settings(m) -> list:
     """The settings the paper does not give, each with its measured effect."""
-    sc, gain, ds, es = m.scenario, m.gain, m.default["dobtsmc"], m.default["esosmc"]
-    spread, nl = m.spread("x1_hw"), m.no_limit
+    sc, gain, ds, es = m.scenario, m.gain, m.deployable["dobtsmc"], m.deployable["esosmc"]
+    spread, spread_c, nl = m.spread("x1_hw"), m.spread("x1_hw", "continuous"), m.no_limit
     x0_eq, x0_low, e_paper = m.x0_equal_pressures, m.x0_low_pressures, m.esosmc_paper_c
     return [
         f"Actuator limit |u| <= {m.spec('dobtsmc').u_limit:g} V (a servo-drive command; the paper gives none). "
@@ -379,13 +408,30 @@ def choices_settings(m) -> list:
         "proportional (A1, A2, V10, V20, m, D1 all +~5 %), so A/m, A/V and D/m change by < 0.1 % and the plant "
         f"barely differs from the nominal model: nominal plant +-{m.variation_nominal['x1_hw'] * 1e3:.4g} mm vs listed "
         f"+-{ds['x1_hw'] * 1e3:.4g} mm. Random variations are harder (see the gain choice).",
-        f"Observer integrated with the plant in the RK4 stages (continuous block); as a discrete block (forward "
-        f"Euler at 1 ms): DOBTSMC +-{_mm(m.observer_discrete['x1_hw'])}, DOB error "
-        f"+-{m.observer_discrete['err_hw']:.3g} m/s^2.",
+        _choice_observer(m),
         f"Verdict tolerance: factor {TOL_FACTOR:g} on each quantitative value; noise seeds 0-4 move the deployable "
         f"DOBTSMC band between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band "
-        f"between +-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
+        f"between +-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])} (continuous observer: DOBTSMC "
+        f"+-{_mm(spread_c['dobtsmc'][0])} to +-{_mm(spread_c['dobtsmc'][1])}, ESOSMC +-{_mm(spread_c['esosmc'][0])} "
+        f"to +-{_mm(spread_c['esosmc'][1])}).",
     ]
+
+
+def _choice_observer(m):
+    """The observer's mode: the deployable values are the discrete block's, the continuous ones beside them."""
+    dd, dc = m.deployable["dobtsmc"], m.continuous["dobtsmc"]
+    ed, ec = m.deployable["esosmc"], m.continuous["esosmc"]
+    return (
+        "Observer mode (the paper's Simulink model integrates it with the plant; a deployed controller cannot): "
+        'the deployable values and every EHA verdict use `sim.observer = "discrete"` (each observer updated at '
+        "the samples by forward Euler at 1 ms from the held measurement, as the step API, the exported C and the "
+        'FMU run it); the built-in scenario keeps `"continuous"` (integrated with the plant in the RK4 stages, '
+        f"the paper's Simulink block) for the paper's reproduction, and each claim shows that value beside. "
+        f"Discrete / continuous at seed 0: DOBTSMC +-{_mm(dd['x1_hw'])} / +-{_mm(dc['x1_hw'])}, "
+        f"+-{dd['x2_hw'] * 1e3:.3g} / +-{dc['x2_hw'] * 1e3:.3g} mm/s, DOB error +-{dd['err_hw']:.3g} / "
+        f"+-{dc['err_hw']:.3g} m/s^2; ESOSMC +-{_mm(ed['x1_hw'])} / +-{_mm(ec['x1_hw'])}, ESO error "
+        f"+-{ed['err_hw']:.3g} / +-{ec['err_hw']:.3g} m/s^2."
+    )
 
 
 def deployable_text(m) -> str:

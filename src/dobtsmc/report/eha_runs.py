@@ -1,5 +1,14 @@
-"""Section 4.2 measured: the EHA runs behind every claim (the deployable default, the idealised
-reference, the readings the paper leaves open, noise seeds, parameter variations) and their statistics.
+"""Section 4.2 measured: the EHA runs behind every claim (the deployable default, the same in the
+continuous mode, the idealised reference, the readings the paper leaves open, noise seeds, parameter
+variations) and their statistics.
+
+Which mode (issue 19, "judged as deployed"): the **deployable** runs are the built-in ``eha``
+scenario with :data:`DEPLOYED_SETS` (``sim.observer = "discrete"``: the observer updated at the
+samples from the held measurement, as the step API, the exported C and the FMU run it); every
+alternative below varies that.  The **continuous** runs are the built-in scenario as shipped
+(the observer integrated with the plant in the RK4 stages, the paper's Simulink block: the
+scenario's default, kept for the paper's reproduction), measured beside the deployable ones.
+The **idealised** reference (the former default: exact sign, no limit, common gain) is continuous.
 
 Nothing here judges; :mod:`.eha_claims` does.
 """
@@ -33,6 +42,8 @@ FIGURES = (
 MC_SEEDS = 20  # random parameter variations for the gain choice
 SEEDS = (0, 1, 2, 3, 4)  # noise seeds for the tolerance check
 FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOSMC's whole band)
+DEPLOYED_SETS = ("sim.observer=discrete",)  # the built-in eha -> the deployable default (the mode C and FMU run)
+CONTINUOUS_SETS = ("sim.observer=continuous",)  # back to the scenario's default mode (the paper's Simulink block)
 
 
 # ----------------------------------------------------------------------------- measurement
@@ -111,7 +122,7 @@ class Runs:
 
     def __init__(self, progress):
         self.progress = progress or (lambda msg: None)
-        self.base = load_scenario("eha")
+        self.base = load_scenario("eha", list(DEPLOYED_SETS))  # the deployable default: every ``sets`` vary it
         self.kept = {}
         self.count = 0
 
@@ -132,13 +143,14 @@ class Runs:
 
 # ----------------------------------------------------------------------------- formatting
 def idealised_sets(sc) -> list[str]:
-    """Settings that turn the built-in default into the idealised reference (the former default).
+    """Settings that turn the built-in or the deployable default into the idealised reference (the former default).
 
     The exact sgn(sigma) (true x3' of the simulated plant, which no sensor gives), no
-    actuator limit, and the common switching gain ``controller.gain`` for every controller.
+    actuator limit, the common switching gain ``controller.gain`` for every controller, and
+    the continuous observer (the scenario's default mode, the paper's Simulink block).
     """
     common = float(sc.data["controller"]["gain"])
-    return ["controller.sign=exact", "plant.u_limit=0"] + [
+    return [*CONTINUOUS_SETS, "controller.sign=exact", "plant.u_limit=0"] + [
         f"controller.{c}.gain={common!r}" for c in ("tsmc", "esosmc", "dobtsmc")
     ]
 
@@ -160,23 +172,28 @@ def sign_text(spec) -> str:
 class Measured:
     """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run).
 
-    ``default`` is the built-in scenario (the deployable default, the verdicts' basis);
-    ``idealised`` the same with :func:`idealised_sets`; the alternatives vary the default.
+    ``deployable`` is the built-in scenario in the deployed mode (:data:`DEPLOYED_SETS`, the
+    verdicts' basis); ``continuous`` the built-in scenario as shipped (the paper's Simulink
+    block); ``idealised`` the reference of :func:`idealised_sets`; the alternatives vary the
+    deployable default.
     """
 
-    scenario: Any  # the resolved ``eha`` scenario (deployable default)
-    default: dict  # controller -> stats
-    idealised: dict  # controller -> stats, exact sign, no limit, common gain
+    scenario: Any  # the resolved deployable default (``eha`` + DEPLOYED_SETS)
+    deployable: dict  # controller -> stats
+    continuous: dict  # controller -> stats, the built-in scenario (continuous observer)
+    idealised: dict  # controller -> stats, exact sign, no limit, common gain (continuous)
     no_limit: dict  # esosmc, dobtsmc: the default without the actuator limit
     printed_alpha: dict  # tsmc, dobtsmc with the printed alpha order
     esosmc_paper_c: dict  # ESOSMC with the paper's c
     remark3_tau_ts: dict  # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
     remark3_tau_ts_gain3000: dict
-    noise_free: dict
+    noise_free: dict  # the noise readings: continuous mode (they explain the paper's Simulink figures) ...
     position_noise_only: dict
     pressure_noise_1000: dict
     noise_as_variance: dict
-    seeds: dict  # controller -> [stats per noise seed in SEEDS]
+    noise_deployable: dict  # ... and the same four in the deployed mode: reading -> the field's value
+    seeds: dict  # controller -> [stats per noise seed in SEEDS] (deployable)
+    seeds_continuous: dict  # the same in the continuous mode
     gain3000: dict
     gain_common: dict  # DOBTSMC at the common gain controller.gain
     T: dict  # T -> stats
@@ -185,13 +202,13 @@ class Measured:
     x0_equal_pressures: dict
     x0_low_pressures: dict
     variation_nominal: dict
-    observer_discrete: dict
-    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], default sign
+    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], deployable default otherwise
+    mc_continuous: list  # the default gain over the same variations, continuous mode
     mc_idealised: list  # idealised DOBTSMC over the same variations
 
     @property
     def window(self) -> list:
-        return self.default["dobtsmc"]["window"]
+        return self.deployable["dobtsmc"]["window"]
 
     @property
     def wtxt(self) -> str:
@@ -209,32 +226,42 @@ class Measured:
     def common_gain(self) -> float:
         return float(self.scenario.data["controller"]["gain"])
 
-    def spread(self, key) -> dict:
-        """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
-        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
+    def spread(self, key, mode="deployable") -> dict:
+        """controller -> (min, max) of ``key`` over the noise seeds (``mode``: deployable or continuous)."""
+        seeds = self.seeds if mode == "deployable" else self.seeds_continuous
+        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in seeds.items()}
 
     @property
     def mc_fail(self) -> dict:
-        """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
+        """gain -> random variations that diverge or leave +-FAIL_BAND (``"continuous"``: the default gain in the
+        continuous mode; ``"idealised"``: the reference)."""
 
         def fails(v):
             return sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND)
 
-        return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
+        out = {g: fails(v) for g, v in self.mc.items()}
+        return {**out, "continuous": fails(self.mc_continuous), "idealised": fails(self.mc_idealised)}
 
     def numbers(self) -> dict:
         """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
-        skip = {"scenario", "seeds", "mc", "mc_idealised"}
+        skip = {"scenario", "seeds", "seeds_continuous", "mc", "mc_continuous", "mc_idealised"}
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
-        out.update(mc_fail=self.mc_fail, seed_spread_x1=self.spread("x1_hw"), seed_spread_err=self.spread("err_hw"))
+        out.update(
+            mc_fail=self.mc_fail,
+            seed_spread_x1=self.spread("x1_hw"),
+            seed_spread_err=self.spread("err_hw"),
+            seed_spread_x1_continuous=self.spread("x1_hw", "continuous"),
+        )
         return out
 
 
 def _run_references(runs):
-    """The idealised reference, the paper's literal Remark 3 and the default without its actuator limit."""
+    """The continuous mode, the idealised reference, the paper's literal Remark 3 and the default without its
+    actuator limit."""
     sc = runs.base
     r3 = _remark3_tau_ts_sets(sc)
     return {
+        "continuous": {c: runs.run(c, CONTINUOUS_SETS) for c in ("tsmc", "esosmc", "dobtsmc")},
         "idealised": {c: runs.run(c, idealised_sets(sc), keep=f"{c}_idealised") for c in ("tsmc", "esosmc", "dobtsmc")},
         "remark3_tau_ts": {c: runs.run(c, r3) for c in ("esosmc", "dobtsmc")},
         "remark3_tau_ts_gain3000": runs.run("dobtsmc", r3 + ["controller.dobtsmc.gain=3000"]),
@@ -252,21 +279,33 @@ def _run_readings(runs):
     }
 
 
-def _run_noise(runs, default):
-    """The noise readings (none, position only, 1000 Pa, as variances) and the noise seeds."""
+def _noise_readings(runs, mode_sets):
+    """The noise readings (none, position only, 1000 Pa, as variances) in the mode ``mode_sets`` selects."""
+    both, ms = ("esosmc", "dobtsmc"), list(mode_sets)
     return {
-        "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
-        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
-        "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
-        "noise_as_variance": {c: runs.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")},
+        "noise_free": {c: runs.run(c, ms + ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in both},
+        "position_noise_only": {c: runs.run(c, ms + ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in both},
+        "pressure_noise_1000": runs.run("dobtsmc", ms + ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        "noise_as_variance": {c: runs.run(c, ms + ["noise.kind=variance"]) for c in both},
+    }
+
+
+def _run_noise(runs, default):
+    """The noise readings (continuous mode, the paper's setting, and deployed) and the noise seeds (both modes)."""
+    return {
+        **_noise_readings(runs, CONTINUOUS_SETS),
+        "noise_deployable": _noise_readings(runs, ()),
         "seeds": {
             c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
+        },
+        "seeds_continuous": {
+            c: [runs.run(c, [*CONTINUOUS_SETS, f"noise.seed={s}"]) for s in SEEDS] for c in ("esosmc", "dobtsmc")
         },
     }
 
 
 def _run_settings(runs):
-    """The settings the paper does not give: gain, T, ESO, initial state, variation, observer block."""
+    """The settings the paper does not give: gain, T, ESO, initial state, variation."""
     common = float(runs.base.data["controller"]["gain"])
     return {
         "gain3000": runs.run("dobtsmc", ["controller.dobtsmc.gain=3000"]),
@@ -277,12 +316,12 @@ def _run_settings(runs):
         "x0_equal_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"]),
         "x0_low_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"]),
         "variation_nominal": runs.run("dobtsmc", ["plant.variation=nominal"]),
-        "observer_discrete": runs.run("dobtsmc", ["sim.observer=discrete"]),
     }
 
 
 def _run_variations(runs, gains):
-    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference."""
+    """DOBTSMC over MC_SEEDS random parameter variations at each gain, the default gain in the continuous mode,
+    and the idealised reference."""
 
     def over(sets):
         return [
@@ -291,6 +330,7 @@ def _run_variations(runs, gains):
 
     return {
         "mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
+        "mc_continuous": over(list(CONTINUOUS_SETS)),
         "mc_idealised": over(idealised_sets(runs.base)),
     }
 
@@ -299,7 +339,7 @@ def measure(runs, say) -> Measured:
     """Run every closed loop the claims and choices need (progress: five steps)."""
     sc = runs.base
     gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
-    say("EHA: deployable default and idealised reference (TSMC, ESOSMC, DOBTSMC)")
+    say("EHA: deployable default (discrete observer), continuous mode and idealised reference (TSMC, ESOSMC, DOBTSMC)")
     default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
     references = _run_references(runs)
     say("EHA: printed alpha order, ESOSMC with the paper's c")
@@ -310,4 +350,4 @@ def measure(runs, say) -> Measured:
     settings = _run_settings(runs)
     say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
     variations = _run_variations(runs, gains)
-    return Measured(scenario=sc, default=default, **references, **readings, **noise, **settings, **variations)
+    return Measured(scenario=sc, deployable=default, **references, **readings, **noise, **settings, **variations)

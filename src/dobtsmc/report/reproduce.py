@@ -97,6 +97,7 @@ def reproduce(
 
 def tolerance_rules() -> list:
     """The verdict rules of report.md, one Markdown bullet per kind of claim, from the sections' constants."""
+    from .eha import mode_rule
     from .eha_claims import TOL_FACTOR
     from .numerical import REL, T_TOL
 
@@ -108,11 +109,18 @@ def tolerance_rules() -> list:
         f"- Section 4.2, quantitative values (a band, a velocity, a voltage, an error): the paper's numbers are "
         f"read off figures and depend on settings it does not give (T, switching gain, ESO gains, initial "
         f"state, noise), so ours must be within a factor {TOL_FACTOR:g} of the paper's (ratio ours/paper in "
-        f"[1/{TOL_FACTOR:g}, {TOL_FACTOR:g}]): wider than what the noise realisation alone moves (noise seeds "
-        "0-4, measured in the report), narrower than the factors of 10 and more between the readings compared.",
+        f"[1/{TOL_FACTOR:g}, {TOL_FACTOR:g}]): wider than what the noise realisation alone moves a value from "
+        "the middle of noise seeds 0-4 (measured in the report: the deployable DOBTSMC band, the most "
+        "seed-sensitive, spans a factor of about 2 between its extreme seeds, so each seed lies within a factor "
+        "1.5 of their geometric middle), narrower than the factors of 10 and more between the readings compared.",
         "- Orderings and qualitative statements (e.g. Fig. 6: convergence time falls and noise RMS rises with L; "
         "which controller is better): the ordering must hold strictly, no tolerance.",
         "- `not comparable`: the two cannot be compared (a run skipped or diverged, or the paper gives no number).",
+        f"- Which observer mode, Section 4.2: {mode_rule()}",
+        "- Which observer mode, Section 4.1 (and its Fig. 6 study): its claims reproduce the paper's own "
+        "figures in the paper's Simulink setting, so they use the scenario's default `sim.observer = "
+        '"continuous"` (the observer integrated with the plant); the section\'s choices give the discrete '
+        "block's effect.",
     ]
 
 
