@@ -86,3 +86,17 @@ def test_report_cites_the_packaged_claims_and_writes_the_tolerance_rules_out():
     assert f"factor {eha_claims.TOL_FACTOR:g}" in rules and "+-0.1 s" in rules and "+-25 %" in rules
     note = eha_claims._tol_note(1.5)
     assert "module docstring" not in note and "[1/2, 2]" in note
+
+
+def test_report_states_which_observer_mode_each_section_uses():
+    # issue 19 item 4: the EHA's deployable values and verdicts come from the deployed (discrete) mode, the
+    # continuous (the paper's Simulink block) value beside them; Section 4.1 reproduces the paper's own figures
+    # in its Simulink setting (continuous) and says so
+    from dobtsmc.report.reproduce import render_report
+
+    rules = render_report({}, []).split("## Tolerance rules", 1)[1]
+    sec42 = next(line for line in rules.splitlines() if line.startswith("- Which observer mode, Section 4.2"))
+    assert "`--set sim.observer=discrete`" in sec42 and "`--set sim.observer=continuous`" in sec42
+    assert "every EHA verdict" in sec42 and "Simulink" in sec42
+    sec41 = next(line for line in rules.splitlines() if line.startswith("- Which observer mode, Section 4.1"))
+    assert 'sim.observer = "continuous"' in sec41 and "Simulink" in sec41

@@ -44,6 +44,7 @@ NOISE_SEEDS = tuple(range(10))
 CONTROLLER = "dobtsmc"
 # (metric of compute_metrics, column header, scale to the unit shown)
 CELLS = (("x1_band", "x1 (mm)", 1e3), ("x2_band", "x2 (mm/s)", 1e3), ("u_band", "u (V)", 1.0))
+X1_LIMIT = 0.3e-3  # the paper's +-0.3 mm (Fig. 8) and issue 19's bound on random plants: runs above it are counted
 
 
 @dataclass(frozen=True)
@@ -88,12 +89,15 @@ def row_study(row: Row, noise_seeds=NOISE_SEEDS, plant_seeds=None) -> dict:
 
 
 def row_stats(cols: dict) -> dict:
-    """``{metric: (median, worst)}`` of the half-widths max(|lo|, |hi|) over the ok runs, ``n``, ``failed``."""
+    """``{metric: (median, worst)}`` of the half-widths max(|lo|, |hi|) over the ok runs; ``n`` runs, ``failed``
+    (diverged or refused) and ``above`` (failed, or x1 beyond :data:`X1_LIMIT`)."""
     ok = [i for i, s in enumerate(cols["status"]) if s == "ok"]
     out = {"n": len(cols["status"]), "failed": len(cols["status"]) - len(ok)}
     for m, _, _ in CELLS:
         hw = np.array([max(abs(cols[f"{m}_lo"][i]), abs(cols[f"{m}_hi"][i])) for i in ok], dtype=float)
         out[m] = (float(np.median(hw)), float(np.max(hw))) if hw.size else (float("nan"), float("nan"))
+        if m == "x1_band":
+            out["above"] = int(np.sum(hw > X1_LIMIT)) + out["failed"]
     return out
 
 
@@ -117,15 +121,15 @@ def measure_rows(
 
 def table_markdown(results: list[dict]) -> str:
     """The markdown table: one line per row, ``median / worst`` per cell (``diverged`` if a run failed)."""
-    head = "| sensors and estimator | " + " | ".join(h for _, h, _ in CELLS) + " | runs |"
-    lines = [head, "|---|" + "---|" * len(CELLS) + "---|"]
+    head = "| sensors and estimator | " + " | ".join(h for _, h, _ in CELLS) + f" | x1 > {X1_LIMIT * 1e3:g} mm | runs |"
+    lines = [head, "|---|" + "---|" * len(CELLS) + "---|---|"]
     for r in results:
         cells = []
         for m, _, scale in CELLS:
             med, worst = r[m]
             cells.append(f"{med * scale:.3g} / " + ("diverged" if r["failed"] else f"{worst * scale:.3g}"))
         runs = f"{r['n']}" + (f" ({r['failed']} failed)" if r["failed"] else "")
-        lines.append(f"| {r['name']} | " + " | ".join(cells) + f" | {runs} |")
+        lines.append(f"| {r['name']} | " + " | ".join(cells) + f" | {r['above']} | {runs} |")
     return "\n".join(lines)
 
 
