@@ -91,3 +91,18 @@ def test_deployed_full_state_row_matches_issue_19(tmp_path, capsys):
     assert med == pytest.approx(0.076, rel=0.05) and worst == pytest.approx(0.114, rel=0.05)
     assert line.endswith("| 0 | 10 |")  # no run above 0.3 mm, 10 runs
     assert (tmp_path / "t" / "table.md").is_file() and (tmp_path / "t" / "row0" / "results.parquet").is_file()
+
+
+def test_docs_table_is_the_generators_for_the_default_rows():
+    # docs/sensing.md "Sensor sets": the block between the markers has the generator's header and one line per
+    # row of DEFAULT_ROWS, in order, and the doc names the command that regenerates it
+    import os
+
+    path = os.path.join(os.path.dirname(__file__), "..", "docs", "sensing.md")
+    text = open(path).read()
+    assert "python benchmarks/sensor_table.py --workers 2" in text
+    block = text.split("<!-- sensor-table: begin", 1)[1].split("<!-- sensor-table: end -->", 1)[0]
+    lines = [ln for ln in block.splitlines()[1:] if ln.strip()]
+    assert lines[:2] == table_markdown([]).splitlines()
+    assert [ln.split(" | ")[0][2:] for ln in lines[2:]] == [r.name for r in DEFAULT_ROWS]
+    assert all(ln.count("|") == lines[0].count("|") for ln in lines)
