@@ -1,9 +1,11 @@
 """Section 4.2 of the paper: the EHA study, Figs. 8-13 look-alikes and every ``eha.*`` claim.
 
-:func:`reproduce_eha` runs the built-in scenario ``eha`` (our default reading) and the
-alternatives the paper leaves open, writes ``fig8_position.png`` ... ``fig13_pressures.png``
-and returns the claims (paper value, our value, verdict, why) and the choices made
-where the paper is silent, each with its measured effect.  Every number in the
+:func:`reproduce_eha` runs the built-in scenario ``eha`` (our default reading) in the deployed
+mode (``sim.observer = "discrete"``, as the step API, C and FMU run it; the verdicts' basis), the
+same in the scenario's continuous mode (the paper's Simulink block) and the idealised reference,
+and the alternatives the paper leaves open; writes ``fig8_position.png`` ... ``fig13_pressures.png``
+(of the deployed runs) and returns the claims (paper value, our three values, verdict, why) and
+the choices made where the paper is silent, each with its measured effect.  Every number in the
 returned text is measured by this run; nothing is copied from a previous run.
 The verdict rule is in :mod:`.eha_claims`.
 """
