@@ -70,7 +70,9 @@ def runs(request):
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("eha_report")
     msgs = []
-    rep = reproduce_eha(str(out), progress=msgs.append)
+    # on a pool of 2: the queued runs (e.g. the continuous mode's) come back from worker processes, and
+    # test_report_verdicts_use_the_deployable_default compares them with runs made here, to 1e-12
+    rep = reproduce_eha(str(out), progress=msgs.append, workers=2)
     rep["_msgs"] = msgs
     rep["_dir"] = str(out)
     return rep

@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 
-def reproduce_eha(out_dir, progress=None) -> dict:
+def reproduce_eha(out_dir, progress=None, *, workers=1) -> dict:
     """Reproduce Section 4.2: figures into ``out_dir`` and every ``eha.*`` claim.
 
     Parameters
@@ -45,6 +45,10 @@ def reproduce_eha(out_dir, progress=None) -> dict:
         Folder for ``fig8_position.png`` ... ``fig13_pressures.png`` (created).
     progress : callable(str), optional
         Called with a short message at each step.
+    workers : int, None or callable, optional
+        Processes for the closed loops (default 1: this process; ``None``: the usable cores,
+        which needs the ``if __name__ == "__main__":`` guard in a script, as a sweep does), or
+        a map-like callable ``workers(func, iterable)``; the results do not depend on it.
 
     Returns
     -------
@@ -61,7 +65,7 @@ def reproduce_eha(out_dir, progress=None) -> dict:
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
-    runs = Runs(say)
+    runs = Runs(say, workers)
     m = measure(runs, say)
     say(f"EHA: figures and claims ({runs.count} closed-loop runs)")
     figures = eha_figures(out_dir, runs.kept, m.window, FIGURES)

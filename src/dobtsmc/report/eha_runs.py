@@ -16,6 +16,7 @@ Nothing here judges; :mod:`.eha_claims` does.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -117,28 +118,95 @@ def _diverged_stats(exc):
     }
 
 
-class Runs:
-    """Run and remember (stats only, unless ``keep``) closed loops of the EHA scenario."""
+@functools.lru_cache(maxsize=1)
+def _deployed_base() -> Scenario:
+    """The deployable default (``eha`` + DEPLOYED_SETS), loaded once per process."""
+    return load_scenario("eha", list(DEPLOYED_SETS))
 
-    def __init__(self, progress):
+
+def _stats_job(job) -> dict:
+    """One closed loop ``(controller, sets)`` varying the deployable default -> its :func:`stats` (a pool job)."""
+    controller, sets = job
+    base = _deployed_base()
+    try:
+        return stats(simulate(base.replace(list(sets)) if sets else base, controller))
+    except SimulationDiverged as exc:
+        return _diverged_stats(exc)
+
+
+class _Pending:
+    """A run queued by :meth:`Runs.run`: the index of its job, replaced by its stats in :meth:`Runs.resolve`."""
+
+    def __init__(self, index: int):
+        self.index = index
+
+
+class Runs:
+    """Closed loops of the EHA scenario: ``keep`` runs now (the figures need the whole result), every other run
+    is queued and returns a placeholder until :meth:`resolve` runs the queue (on ``workers`` processes)."""
+
+    def __init__(self, progress, workers=None):
         self.progress = progress or (lambda msg: None)
-        self.base = load_scenario("eha", list(DEPLOYED_SETS))  # the deployable default: every ``sets`` vary it
+        self.base = _deployed_base()  # the deployable default: every ``sets`` vary it
+        self.workers = workers
         self.kept = {}
+        self.jobs = []
         self.count = 0
 
     def scenario(self, sets=()) -> Scenario:
         return self.base.replace(list(sets)) if sets else self.base
 
-    def run(self, controller, sets=(), keep=None) -> dict:
-        sc = self.scenario(sets)
+    def run(self, controller, sets=(), keep=None) -> "dict | _Pending":
         self.count += 1
+        if not keep:
+            self.jobs.append((controller, tuple(sets)))
+            return _Pending(len(self.jobs) - 1)
         try:
-            res = simulate(sc, controller)
+            res = simulate(self.scenario(sets), controller)
         except SimulationDiverged as exc:
             return _diverged_stats(exc)
-        if keep:
-            self.kept[keep] = res
+        self.kept[keep] = res
         return stats(res)
+
+    def resolve(self, tree: dict) -> dict:
+        """Run the queued jobs and return ``tree`` (dicts and lists of stats) with every placeholder filled."""
+        results = _execute(self.jobs, self.workers)
+        self.jobs = []
+
+        def fill(x):
+            if isinstance(x, _Pending):
+                return results[x.index]
+            if isinstance(x, dict):
+                return {k: fill(v) for k, v in x.items()}
+            return [fill(v) for v in x] if isinstance(x, list) else x
+
+        return fill(tree)
+
+
+def _execute(jobs: list, workers) -> list:
+    """:func:`_stats_job` of every job, in order: here (``workers`` 1), with a map-like callable, or on a local
+    process pool (default: the usable cores; the studies' pool set-up, so Ctrl-C stops it cleanly)."""
+    from ..analysis.study.executors import cores, mp_context, refuse_in_worker_import, start_forkserver, stop_pool
+    from ..analysis.study.worker import worker_init
+
+    if callable(workers):
+        return list(workers(_stats_job, jobs))
+    n = min(cores() if workers is None else int(workers), len(jobs))
+    if n <= 1:
+        return [_stats_job(j) for j in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+
+    refuse_in_worker_import()  # an unguarded script run again by a worker: one clear error, as for sweeps
+    ctx = mp_context()
+    start_forkserver(ctx)
+    ex = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init)
+    try:
+        out = list(ex.map(_stats_job, jobs, chunksize=max(1, len(jobs) // (4 * n))))
+    except BaseException:  # Ctrl-C or an error: never wait on busy workers
+        stop_pool(ex)
+        raise
+    ex.shutdown(wait=True)
+    return out
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -290,7 +358,7 @@ def _noise_readings(runs, mode_sets):
     }
 
 
-def _run_noise(runs, default):
+def _run_noise(runs, default, continuous):
     """The noise readings (continuous mode, the paper's setting, and deployed) and the noise seeds (both modes)."""
     return {
         **_noise_readings(runs, CONTINUOUS_SETS),
@@ -298,8 +366,9 @@ def _run_noise(runs, default):
         "seeds": {
             c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
         },
-        "seeds_continuous": {
-            c: [runs.run(c, [*CONTINUOUS_SETS, f"noise.seed={s}"]) for s in SEEDS] for c in ("esosmc", "dobtsmc")
+        "seeds_continuous": {  # seed 0 is the continuous run of _run_references
+            c: [continuous[c]] + [runs.run(c, [*CONTINUOUS_SETS, f"noise.seed={s}"]) for s in SEEDS[1:]]
+            for c in ("esosmc", "dobtsmc")
         },
     }
 
@@ -336,7 +405,11 @@ def _run_variations(runs, gains):
 
 
 def measure(runs, say) -> Measured:
-    """Run every closed loop the claims and choices need (progress: five steps)."""
+    """Run every closed loop the claims and choices need (progress: five steps).
+
+    The runs the figures keep go first, here; the others are queued and run together at the end
+    (:meth:`Runs.resolve`, on ``runs.workers`` processes), each exactly as it would run alone.
+    """
     sc = runs.base
     gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
     say("EHA: deployable default (discrete observer), continuous mode and idealised reference (TSMC, ESOSMC, DOBTSMC)")
@@ -344,10 +417,11 @@ def measure(runs, say) -> Measured:
     references = _run_references(runs)
     say("EHA: printed alpha order, ESOSMC with the paper's c")
     readings = _run_readings(runs)
-    say("EHA: noise readings and noise seeds")
-    noise = _run_noise(runs, default)
-    say("EHA: switching gain, T, ESO and initial-state alternatives")
+    say("EHA: noise readings, noise seeds, switching gain, T, ESO and initial-state alternatives")
+    noise = _run_noise(runs, default, references["continuous"])
     settings = _run_settings(runs)
     say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
     variations = _run_variations(runs, gains)
-    return Measured(scenario=sc, deployable=default, **references, **readings, **noise, **settings, **variations)
+    say(f"EHA: {len(runs.jobs)} closed-loop runs" + ("" if runs.workers == 1 else " on the process pool"))
+    queued = runs.resolve({**references, **readings, **noise, **settings, **variations})
+    return Measured(scenario=sc, deployable=default, **queued)
