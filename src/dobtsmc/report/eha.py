@@ -17,7 +17,7 @@ import os
 from ..plotting.paper import eha_figures
 from .eha_claims import CLAIMS, MODES, TOL_FACTOR, VERDICT_BASIS, choices_readings, choices_settings, deployable_text
 from .eha_runs import CONTINUOUS_SETS, DEPLOYED_SETS, FIGURES, PAPER_C, PRINTED_ALPHA, Runs, idealised_sets
-from .eha_runs import measure, stats
+from .eha_runs import declare, measured, stats
 
 # the names tests and users import from here (the constants of the reading, the statistics of one run)
 __all__ = [
@@ -65,10 +65,13 @@ def reproduce_eha(out_dir, progress=None, *, workers=1) -> dict:
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
-    runs = Runs(say, workers)
-    m = measure(runs, say)
-    say(f"EHA: figures and claims ({runs.count} closed-loop runs)")
-    figures = eha_figures(out_dir, runs.kept, m.window, FIGURES)
+    with Runs(say, workers) as runs:
+        tree = declare(runs, say)
+        queued = len(runs.jobs)
+        say(f"EHA: figures, and {queued} closed-loop runs" + (" on the process pool" if runs.futures else ""))
+        figures = eha_figures(out_dir, runs.kept, tree["deployable"]["dobtsmc"]["window"], FIGURES)  # pool works
+        m = measured(runs, tree)
+    say(f"EHA: claims ({runs.count} closed-loop runs)")
     claims = [make(m).as_dict() for make in CLAIMS]
     return {
         "claims": claims,

@@ -142,16 +142,31 @@ class _Pending:
 
 
 class Runs:
-    """Closed loops of the EHA scenario: ``keep`` runs now (the figures need the whole result), every other run
-    is queued and returns a placeholder until :meth:`resolve` runs the queue (on ``workers`` processes)."""
+    """Closed loops of the EHA scenario: ``keep`` runs now, here (the figures need the whole result); every
+    other run is queued and returns a placeholder that :meth:`resolve` fills.
 
-    def __init__(self, progress, workers=None):
+    ``workers``: 1 runs the queue here at :meth:`resolve`; ``None`` (the usable cores) or N > 1 starts a
+    process pool at the first queued run and submits each run at once, so the pool works while this process
+    does the kept runs and draws the figures; a map-like callable ``workers(func, iterable)`` runs the queue at
+    :meth:`resolve`.  Use it as a context manager: leaving on an exception (Ctrl-C) stops the pool at once.
+    The numbers do not depend on ``workers``.
+    """
+
+    def __init__(self, progress, workers=1):
         self.progress = progress or (lambda msg: None)
         self.base = _deployed_base()  # the deployable default: every ``sets`` vary it
         self.workers = workers
         self.kept = {}
         self.jobs = []
+        self.futures = []
         self.count = 0
+        self._pool = None
+
+    def __enter__(self) -> "Runs":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        self.close(abort=kind is not None)
 
     def scenario(self, sets=()) -> Scenario:
         return self.base.replace(list(sets)) if sets else self.base
@@ -159,7 +174,11 @@ class Runs:
     def run(self, controller, sets=(), keep=None) -> "dict | _Pending":
         self.count += 1
         if not keep:
-            self.jobs.append((controller, tuple(sets)))
+            job = (controller, tuple(sets))
+            self.jobs.append(job)
+            pool = self._executor()
+            if pool is not None:
+                self.futures.append(pool.submit(_stats_job, job))
             return _Pending(len(self.jobs) - 1)
         try:
             res = simulate(self.scenario(sets), controller)
@@ -168,10 +187,32 @@ class Runs:
         self.kept[keep] = res
         return stats(res)
 
+    def _executor(self):
+        """The process pool (started at the first queued run), or None when the queue runs at :meth:`resolve`."""
+        if self._pool is None and not callable(self.workers):
+            from ..analysis.study.executors import cores, mp_context, refuse_in_worker_import, start_forkserver
+            from ..analysis.study.worker import worker_init
+
+            if (cores() if self.workers is None else int(self.workers)) > 1:
+                from concurrent.futures import ProcessPoolExecutor
+
+                refuse_in_worker_import()  # an unguarded script run again by a worker: one clear error, as for sweeps
+                ctx = mp_context()
+                start_forkserver(ctx)
+                n = cores() if self.workers is None else int(self.workers)
+                self._pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init)
+        return self._pool
+
     def resolve(self, tree: dict) -> dict:
-        """Run the queued jobs and return ``tree`` (dicts and lists of stats) with every placeholder filled."""
-        results = _execute(self.jobs, self.workers)
-        self.jobs = []
+        """Wait for (or run) the queued jobs and return ``tree`` (dicts and lists) with every placeholder filled."""
+        if self.futures:
+            results = [f.result() for f in self.futures]
+        elif callable(self.workers):
+            results = list(self.workers(_stats_job, self.jobs))
+        else:
+            results = [_stats_job(j) for j in self.jobs]
+        self.close()
+        self.jobs, self.futures = [], []
 
         def fill(x):
             if isinstance(x, _Pending):
@@ -182,31 +223,19 @@ class Runs:
 
         return fill(tree)
 
+    def close(self, abort: bool = False) -> None:
+        """Shut the pool down (``abort``: Ctrl-C or an error; never wait on busy workers)."""
+        if self._pool is not None:
+            from ..analysis.study.executors import POOL_STOP_S, stop_pool
 
-def _execute(jobs: list, workers) -> list:
-    """:func:`_stats_job` of every job, in order: here (``workers`` 1), with a map-like callable, or on a local
-    process pool (default: the usable cores; the studies' pool set-up, so Ctrl-C stops it cleanly)."""
-    from ..analysis.study.executors import cores, mp_context, refuse_in_worker_import, start_forkserver, stop_pool
-    from ..analysis.study.worker import worker_init
-
-    if callable(workers):
-        return list(workers(_stats_job, jobs))
-    n = min(cores() if workers is None else int(workers), len(jobs))
-    if n <= 1:
-        return [_stats_job(j) for j in jobs]
-    from concurrent.futures import ProcessPoolExecutor
-
-    refuse_in_worker_import()  # an unguarded script run again by a worker: one clear error, as for sweeps
-    ctx = mp_context()
-    start_forkserver(ctx)
-    ex = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init)
-    try:
-        out = list(ex.map(_stats_job, jobs, chunksize=max(1, len(jobs) // (4 * n))))
-    except BaseException:  # Ctrl-C or an error: never wait on busy workers
-        stop_pool(ex)
-        raise
-    ex.shutdown(wait=True)
-    return out
+            pool, self._pool = self._pool, None
+            if abort:
+                stop_pool(pool)  # the workers terminated (killed after POOL_STOP_S) ...
+                manager = getattr(pool, "_executor_manager_thread", None)
+                if manager is not None:  # ... then its manager thread sees them gone and releases the queues
+                    manager.join(POOL_STOP_S)
+            else:
+                pool.shutdown(wait=True)
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -404,12 +433,9 @@ def _run_variations(runs, gains):
     }
 
 
-def measure(runs, say) -> Measured:
-    """Run every closed loop the claims and choices need (progress: five steps).
-
-    The runs the figures keep go first, here; the others are queued and run together at the end
-    (:meth:`Runs.resolve`, on ``runs.workers`` processes), each exactly as it would run alone.
-    """
+def declare(runs, say) -> dict:
+    """Every closed loop the claims and choices need (progress: four steps): the kept runs (the figures') now,
+    the others queued on ``runs``; the tree of their stats and placeholders (:func:`measured` fills it)."""
     sc = runs.base
     gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
     say("EHA: deployable default (discrete observer), continuous mode and idealised reference (TSMC, ESOSMC, DOBTSMC)")
@@ -422,6 +448,14 @@ def measure(runs, say) -> Measured:
     settings = _run_settings(runs)
     say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
     variations = _run_variations(runs, gains)
-    say(f"EHA: {len(runs.jobs)} closed-loop runs" + ("" if runs.workers == 1 else " on the process pool"))
-    queued = runs.resolve({**references, **readings, **noise, **settings, **variations})
-    return Measured(scenario=sc, deployable=default, **queued)
+    return {"deployable": default, **references, **readings, **noise, **settings, **variations}
+
+
+def measured(runs, tree: dict) -> Measured:
+    """The :class:`Measured` of a :func:`declare` tree, once the queued runs are done (:meth:`Runs.resolve`)."""
+    return Measured(scenario=runs.base, **runs.resolve(tree))
+
+
+def measure(runs, say) -> Measured:
+    """:func:`declare` and :func:`measured` in one (progress: four steps)."""
+    return measured(runs, declare(runs, say))
