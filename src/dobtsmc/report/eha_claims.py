@@ -263,9 +263,7 @@ def _claim_est_err_dob(m):
         f"+-{m.position_noise_only['dobtsmc']['err_hw']:.2g}, with 1000 Pa pressure noise "
         f"+-{m.pressure_noise_1000['err_hw']:.2g} m/s^2 (the paper's 0.6 fits ~1000 Pa, not 3500 Pa, as a standard "
         f"deviation). Deployed (discrete observer): without noise +-{nd['noise_free']['dobtsmc']['err_hw']:.2g} (the "
-        f"forward-Euler update at Ts itself), position noise only "
-        f"+-{nd['position_noise_only']['dobtsmc']['err_hw']:.2g}, 1000 Pa +-{nd['pressure_noise_1000']['err_hw']:.2g} "
-        f"m/s^2. Noise seeds 0-4 (deployable): +-{err_spread['dobtsmc'][0]:.3g}"
+        f"forward-Euler update at Ts itself), 1000 Pa +-{nd['pressure_noise_1000']['err_hw']:.2g} m/s^2. Noise seeds 0-4 (deployable): +-{err_spread['dobtsmc'][0]:.3g}"
         f" to +-{err_spread['dobtsmc'][1]:.3g}. The paper's 'two-fold smaller than the ESO' is not reproduced "
         f"either: our ESO (our a1, a2, b) is at +-{m.deployable['esosmc']['err_hw']:.3g}. Printed alpha order: "
         f"+-{m.printed_alpha['dobtsmc']['err_hw']:.3g}.",
@@ -368,8 +366,7 @@ def _choice_gain(m):
         f"rule of eq. (7) after the transient: >= ~2.7e3. DOBTSMC with the listed variation: gain 3000 gives "
         f"+-{_mm(m.gain3000['x1_hw'])}, {m.common_gain:g} gives +-{_mm(m.gain_common['x1_hw'])} (default "
         f"+-{_mm(ds['x1_hw'])}). Over {MC_SEEDS} random +-5 % parameter variations the runs that leave "
-        f"+-{_mm(FAIL_BAND)}: {per_gain}; continuous observer at gain {gain:g} {mc_fail['continuous']}/{MC_SEEDS}; "
-        f"idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
+        f"+-{_mm(FAIL_BAND)}: {per_gain}; idealised reference {mc_fail['idealised']}/{MC_SEEDS}. A stiffness "
         "residual ~ dk x2 in the matched disturbance needs a large gain in the transient, and the deployable sign "
         "(m samples old) is less robust to it than the exact one."
     )
@@ -378,7 +375,7 @@ def _choice_gain(m):
 def choices_settings(m) -> list:
     """The settings the paper does not give, each with its measured effect."""
     sc, gain, ds, es = m.scenario, m.gain, m.deployable["dobtsmc"], m.deployable["esosmc"]
-    spread, spread_c, nl = m.spread("x1_hw"), m.spread("x1_hw", "continuous"), m.no_limit
+    spread, nl = m.spread("x1_hw"), m.no_limit
     x0_eq, x0_low, e_paper = m.x0_equal_pressures, m.x0_low_pressures, m.esosmc_paper_c
     return [
         f"Actuator limit |u| <= {m.spec('dobtsmc').u_limit:g} V (a servo-drive command; the paper gives none). "
@@ -411,9 +408,7 @@ def choices_settings(m) -> list:
         _choice_observer(m),
         f"Verdict tolerance: factor {TOL_FACTOR:g} on each quantitative value; noise seeds 0-4 move the deployable "
         f"DOBTSMC band between +-{_mm(spread['dobtsmc'][0])} and +-{_mm(spread['dobtsmc'][1])}, the ESOSMC band "
-        f"between +-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])} (continuous observer: DOBTSMC "
-        f"+-{_mm(spread_c['dobtsmc'][0])} to +-{_mm(spread_c['dobtsmc'][1])}, ESOSMC +-{_mm(spread_c['esosmc'][0])} "
-        f"to +-{_mm(spread_c['esosmc'][1])}).",
+        f"between +-{_mm(spread['esosmc'][0])} and +-{_mm(spread['esosmc'][1])}.",
     ]
 
 

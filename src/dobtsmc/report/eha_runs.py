@@ -90,6 +90,14 @@ def stats(result) -> dict:
     return s
 
 
+def band_stats(result) -> dict:
+    """The part of :func:`stats` the parameter variations need: the x1 half-width over the window (and the flag)."""
+    t = result.t
+    w0, w1 = default_window(result.scenario, float(t[-1]))
+    m = (t >= w0) & (t <= w1)
+    return {"window": (w0, w1), "x1_hw": float(np.abs(result["x1"][m]).max()), "diverged": False}
+
+
 def _diverged_stats(exc):
     """Stand-in statistics of a run that diverged: every band infinite, every check failed."""
     inf, nan = math.inf, math.nan
@@ -125,13 +133,15 @@ def _deployed_base() -> Scenario:
 
 
 def _stats_job(job) -> dict:
-    """One closed loop ``(controller, sets)`` varying the deployable default -> its :func:`stats` (a pool job)."""
-    controller, sets = job
+    """One closed loop ``(controller, sets, light)`` varying the deployable default -> its :func:`stats`
+    (``light``: :func:`band_stats`); a pool job."""
+    controller, sets, light = job
     base = _deployed_base()
     try:
-        return stats(simulate(base.replace(list(sets)) if sets else base, controller))
+        res = simulate(base.replace(list(sets)) if sets else base, controller)
     except SimulationDiverged as exc:
         return _diverged_stats(exc)
+    return band_stats(res) if light else stats(res)
 
 
 class _Pending:
@@ -171,10 +181,11 @@ class Runs:
     def scenario(self, sets=()) -> Scenario:
         return self.base.replace(list(sets)) if sets else self.base
 
-    def run(self, controller, sets=(), keep=None) -> "dict | _Pending":
+    def run(self, controller, sets=(), keep=None, light=False) -> "dict | _Pending":
+        """One closed loop: its :func:`stats` (``light``: :func:`band_stats`), or a placeholder if queued."""
         self.count += 1
         if not keep:
-            job = (controller, tuple(sets))
+            job = (controller, tuple(sets), light)
             self.jobs.append(job)
             pool = self._executor()
             if pool is not None:
@@ -288,9 +299,8 @@ class Measured:
     position_noise_only: dict
     pressure_noise_1000: dict
     noise_as_variance: dict
-    noise_deployable: dict  # ... and the same four in the deployed mode: reading -> the field's value
+    noise_deployable: dict  # ... and in the deployed mode: no noise (esosmc, dobtsmc), 1000 Pa (dobtsmc)
     seeds: dict  # controller -> [stats per noise seed in SEEDS] (deployable)
-    seeds_continuous: dict  # the same in the continuous mode
     gain3000: dict
     gain_common: dict  # DOBTSMC at the common gain controller.gain
     T: dict  # T -> stats
@@ -300,7 +310,6 @@ class Measured:
     x0_low_pressures: dict
     variation_nominal: dict
     mc: dict  # DOBTSMC gain -> [stats per random parameter variation], deployable default otherwise
-    mc_continuous: list  # the default gain over the same variations, continuous mode
     mc_idealised: list  # idealised DOBTSMC over the same variations
 
     @property
@@ -323,31 +332,27 @@ class Measured:
     def common_gain(self) -> float:
         return float(self.scenario.data["controller"]["gain"])
 
-    def spread(self, key, mode="deployable") -> dict:
-        """controller -> (min, max) of ``key`` over the noise seeds (``mode``: deployable or continuous)."""
-        seeds = self.seeds if mode == "deployable" else self.seeds_continuous
-        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in seeds.items()}
+    def spread(self, key) -> dict:
+        """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
+        return {c: (min(s[key] for s in v), max(s[key] for s in v)) for c, v in self.seeds.items()}
 
     @property
     def mc_fail(self) -> dict:
-        """gain -> random variations that diverge or leave +-FAIL_BAND (``"continuous"``: the default gain in the
-        continuous mode; ``"idealised"``: the reference)."""
+        """gain -> random variations that diverge or leave +-FAIL_BAND (``"idealised"``: the reference)."""
 
         def fails(v):
             return sum(1 for s in v if s["diverged"] or s["x1_hw"] > FAIL_BAND)
 
-        out = {g: fails(v) for g, v in self.mc.items()}
-        return {**out, "continuous": fails(self.mc_continuous), "idealised": fails(self.mc_idealised)}
+        return {**{g: fails(v) for g, v in self.mc.items()}, "idealised": fails(self.mc_idealised)}
 
     def numbers(self) -> dict:
         """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
-        skip = {"scenario", "seeds", "seeds_continuous", "mc", "mc_continuous", "mc_idealised"}
+        skip = {"scenario", "seeds", "mc", "mc_idealised"}
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
         out.update(
             mc_fail=self.mc_fail,
             seed_spread_x1=self.spread("x1_hw"),
             seed_spread_err=self.spread("err_hw"),
-            seed_spread_x1_continuous=self.spread("x1_hw", "continuous"),
         )
         return out
 
@@ -387,17 +392,16 @@ def _noise_readings(runs, mode_sets):
     }
 
 
-def _run_noise(runs, default, continuous):
-    """The noise readings (continuous mode, the paper's setting, and deployed) and the noise seeds (both modes)."""
+def _run_noise(runs, default):
+    """The noise readings (continuous mode, the paper's setting; the deployed DOB error's parts) and the noise seeds."""
     return {
         **_noise_readings(runs, CONTINUOUS_SETS),
-        "noise_deployable": _noise_readings(runs, ()),
+        "noise_deployable": {  # what the deployed DOB's error is made of (the est_err notes)
+            "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
+            "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        },
         "seeds": {
             c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
-        },
-        "seeds_continuous": {  # seed 0 is the continuous run of _run_references
-            c: [continuous[c]] + [runs.run(c, [*CONTINUOUS_SETS, f"noise.seed={s}"]) for s in SEEDS[1:]]
-            for c in ("esosmc", "dobtsmc")
         },
     }
 
@@ -418,17 +422,17 @@ def _run_settings(runs):
 
 
 def _run_variations(runs, gains):
-    """DOBTSMC over MC_SEEDS random parameter variations at each gain, the default gain in the continuous mode,
-    and the idealised reference."""
+    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference (band only:
+    :func:`band_stats`).  The same plants in the continuous mode: ``benchmarks/sensor_table.py --plants 20``."""
 
     def over(sets):
         return [
-            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets) for s in range(MC_SEEDS)
+            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets, light=True)
+            for s in range(MC_SEEDS)
         ]
 
     return {
         "mc": {g: over([f"controller.dobtsmc.gain={g!r}"]) for g in gains},
-        "mc_continuous": over(list(CONTINUOUS_SETS)),
         "mc_idealised": over(idealised_sets(runs.base)),
     }
 
@@ -444,7 +448,7 @@ def declare(runs, say) -> dict:
     say("EHA: printed alpha order, ESOSMC with the paper's c")
     readings = _run_readings(runs)
     say("EHA: noise readings, noise seeds, switching gain, T, ESO and initial-state alternatives")
-    noise = _run_noise(runs, default, references["continuous"])
+    noise = _run_noise(runs, default)
     settings = _run_settings(runs)
     say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
     variations = _run_variations(runs, gains)

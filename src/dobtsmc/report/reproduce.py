@@ -65,8 +65,9 @@ def reproduce(
     ``{id, paper, obtained, verdict, note}``), ``report.md`` and the resolved scenarios.
     Returns the list of claims.  Progress goes to ``progress`` (default: silent); the
     CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.  ``workers``: processes for
-    the Fig. 6 study and the EHA's closed loops (default: the usable cores; from a script, guard its entry
-    point with ``if __name__ == "__main__":``, as for a sweep; 1 runs everything here).  ``report``: also write
+    the Fig. 6 study (default: the usable cores; from a script, guard its entry point with
+    ``if __name__ == "__main__":``, as for a sweep) and, when given, for the EHA's closed loops (default: in
+    this process: a pool's start costs about what it saves on those ~130 short runs on a busy 2-core machine).  ``report``: also write
     ``report.html`` (:mod:`dobtsmc.plotting.html.claims`; without Bokeh ``progress`` is told).
     """
     if study not in ("numerical", "eha", "all"):
@@ -82,7 +83,7 @@ def reproduce(
             if part == "numerical":
                 sections[part] = reproduce_numerical(sub, prog, fig6=not quick, workers=workers)
             else:
-                sections[part] = reproduce_eha(sub, prog, workers=workers)
+                sections[part] = reproduce_eha(sub, prog, workers=1 if workers is None else workers)
         prog("writing claims.json and report.md")
         claims = sort_claims([c for s in sections.values() for c in s["claims"]])
         with open(folder.path("claims.json"), "w") as fh:
