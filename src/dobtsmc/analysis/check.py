@@ -22,6 +22,7 @@ documented in docs/design.md.  The library never prints: :func:`format_table` gi
 
 from __future__ import annotations
 
+import ast
 import math
 from dataclasses import asdict, dataclass, field
 
@@ -237,15 +238,88 @@ def measured_bounds(result, scenario) -> dict:
 
 
 REF_HELD = "r_held"  # the bounds entry of a reference's held r^(n)
+_GRID_FUNCS = {
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "exp": np.exp,
+    "log": np.log,
+    "sqrt": np.sqrt,
+    "tanh": np.tanh,
+    "sinh": np.sinh,
+    "cosh": np.cosh,
+    "atan": np.arctan,
+    "asin": np.arcsin,
+    "acos": np.arccos,
+    "atan2": np.arctan2,
+}  # the smooth functions of dobtsmc.expr (a reference's derivative has no other: expr_diff refuses them)
+_GRID_OPS = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.divide, ast.Pow: np.power}
+
+
+def expression_on_grid(text: str, t: np.ndarray) -> np.ndarray:
+    """A checked expression of ``t`` (a reference or one of its derivatives, :mod:`dobtsmc.expr_diff`) at
+    every ``t`` at once: its syntax tree interpreted with numpy (the text is never evaluated as code;
+    :func:`dobtsmc.expr.value_at` is the one-point form)."""
+    t = np.asarray(t, dtype=np.float64)
+    names = {"t": t, "pi": math.pi, "e": math.e}
+
+    def ev(node):
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.Name):
+            return names[node.id]
+        if isinstance(node, ast.UnaryOp):
+            v = ev(node.operand)
+            return -v if isinstance(node.op, ast.USub) else v
+        if isinstance(node, ast.BinOp):
+            return _GRID_OPS[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.Call):
+            return _GRID_FUNCS[node.func.id](*[ev(a) for a in node.args])
+        raise ConfigError("reference.r", text, "is not an expression of t the check can evaluate")
+
+    with np.errstate(all="ignore"):
+        return np.broadcast_to(np.asarray(ev(ast.parse(str(text).strip(), mode="eval").body), float), t.shape)
+
+
+def prefilter_derivative(steps: list, w: float, n: int, dt: float, t: np.ndarray, k: int) -> np.ndarray:
+    """``r^(k)`` (``1 <= k <= n + 1``) of a steps reference through the prefilter ``w^N / (s + w)^N``,
+    ``N = n + 1`` (docs/tracking.md), in closed form: the unit step response's ``k``-th derivative is
+    ``w^k (k-1)!/n! x^(N-k) e^(-x) L_(k-1)^(N-k)(x)``, ``x = w tau`` (Rodrigues' formula of the generalised
+    Laguerre polynomials; ``k = N``: ``w^N e^(-x) L_n(x)``, ``w^N`` right after the step), summed over the
+    steps, each acting from the first sample at or after its time (as the kernel's prefilter does)."""
+    from scipy.special import eval_genlaguerre
+
+    N = n + 1
+    t = np.asarray(t, dtype=np.float64)
+    out, prev = np.zeros_like(t), 0.0
+    for t0, v in steps:
+        on = math.ceil(t0 / dt - 1e-9) * dt  # the first sample at or after t0
+        x = w * np.maximum(t - on, 0.0)
+        shape = w**k * math.factorial(k - 1) / math.factorial(n) * x ** (N - k) * np.exp(-x)
+        out += np.where(t >= on - 1e-12 * dt, (v - prev) * shape * eval_genlaguerre(k - 1, N - k, x), 0.0)
+        prev = v
+    return out
+
+
+def reference_derivative(result, scenario, k: int) -> np.ndarray:
+    """``r^(k)`` of the scenario's reference at the recorded times, exactly (not by finite differences,
+    whose rounding grows as ``h^-k``): an expression's symbolic derivative, or the prefilter's closed form."""
+    from ..expr_diff import derivatives
+
+    ref = scenario.data.get("reference") or {}
+    if ref.get("steps"):
+        return prefilter_derivative(ref["steps"], float(ref["bandwidth"]), scenario.plant.n, scenario.dt, result.t, k)
+    return expression_on_grid(derivatives("reference.r", ref["r"], k)[k], result.t)
 
 
 def reference_bounds(result, scenario) -> dict:
     """Tracking (not in the paper): ``u_eq`` carries ``r^(n)`` at the sample, held over it, so the matched
     channel also sees ``r^(n)(t) - r^(n)(t_k)``: at most ``phi = Ts sup|r^(n+1)|`` with derivative
-    ``rho = sup|r^(n+1)|`` (``r^(n+1)`` by finite differences of the recorded ``r``).  Bounded
-    ``|r^(n+1)|`` is part of the gain condition (eq. 7 / 23)."""
-    rn1 = _sup(fd_derivative(result.t, result["r"], scenario.plant.n + 1))
-    return {"phi": scenario.dt * rn1, "rho": rn1}
+    ``rho = sup|r^(n+1)|``.  Bounded ``|r^(n+1)|`` (and ``|r^(n)|``, what ``u_eq`` carries: ``r_n``) is
+    part of the gain condition (eq. 7 / 23).  Exact values (:func:`reference_derivative`) over the run."""
+    n = scenario.plant.n
+    rn1 = _sup(reference_derivative(result, scenario, n + 1))
+    return {"phi": scenario.dt * rn1, "rho": rn1, "r_n": _sup(reference_derivative(result, scenario, n))}
 
 
 def model_item(sc) -> CheckItem:
@@ -325,17 +399,33 @@ def gain_item(bounds: dict, scenario, spec) -> CheckItem:
     lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
     held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})  # a reference's held r^(n) (reference_bounds)
     phi, rho = bounds[lab]["phi"] + held["phi"], bounds[lab]["rho"] + held["rho"]
-    if REF_HELD in bounds:
-        lab += f" + the held r^({scenario.plant.n}) of the reference"
+    n = scenario.plant.n
+    if REF_HELD in bounds:  # u_eq carries r^(n) (sup |r^(n)| = r_n); held over a sample it leaves the rest
+        lab += f" + the held r^({n}) of the reference (|r^({n})| <= {held['r_n']:.4g} in u_eq)"
     need = rho + spec.T * phi
     margin = spec.gain / need - 1.0 if need > 0 else math.inf
     meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab}
+    if REF_HELD in bounds:
+        meas["reference"] = dict(held)
     txt = (
         f"controller gain = {spec.gain:.4g} against rho + T phi = {rho:.4g} + {spec.T:.4g} x {phi:.4g} = "
         f"{need:.4g} of {lab} (eq. 7 / 23; margin gain/required - 1 = {margin:.3g})"
     )
     if margin > 0:
         return CheckItem("switching_gain", PASS, txt, meas, margin)
+    paper = bounds[scenario.plant.disturbance_labels()[-1]]  # d_n alone: the paper's condition
+    if REF_HELD in bounds and spec.gain > paper["rho"] + spec.T * paper["phi"]:  # (a choice: warn, not fail)
+        return CheckItem(
+            "switching_gain",
+            WARN,
+            txt + f": only the reference's held r^({n}) breaks it (d_n alone needs {paper['rho'] + spec.T * paper['phi']:.4g},"
+            f" which the gain meets); that residual is at most Ts sup|r^({n + 1})| = {held['phi']:.3g}, reset to 0"
+            " at every sample",
+            meas,
+            margin,
+            f"controller.gain = {_round_up(SUGGEST_MARGIN * need)}, or a smoother reference (a lower "
+            "reference.bandwidth: sup|r^(n+1)| of a step is |step| x bandwidth^(n+1))",
+        )
     return CheckItem(
         "switching_gain",
         FAIL,
@@ -370,10 +460,10 @@ def sampling_item(scenario, spec, c: list) -> CheckItem:
     return CheckItem("sampling", WARN if prod <= SAMPLING_FAIL else FAIL, txt, meas, margin, sug)
 
 
-def _settle_too_short(entry, until, band, dwell, src, meas) -> CheckItem:
+def _settle_too_short(entry, until, band, dwell, src, meas, sig="x1") -> CheckItem:
     meas.update(entry=entry, dwell=dwell)
     why = (
-        f"NaN: |x1| <= {band:g} (metrics.settle_band) for good only from t = {entry:.4g} s, "
+        f"NaN: |{sig}| <= {band:g} (metrics.settle_band) for good only from t = {entry:.4g} s, "
         f"{until - entry:.3g} s before the check ends at t = {until:.4g} s ({src}): less than "
         f"metrics.settle_dwell = {dwell:g} s, so it has not settled"
     )
@@ -383,14 +473,20 @@ def _settle_too_short(entry, until, band, dwell, src, meas) -> CheckItem:
 
 def settle_item(result, scenario, metrics: dict) -> CheckItem:
     """The settle time, and why it is NaN when it is (which band, which window, which switch-on, too
-    short a time in the band)."""
+    short a time in the band).  Regulation judges ``x1`` (``metrics["settle_time_s"]``); with a reference
+    (not in the paper) the tracking error ``e1 = x1 - r`` (``metrics["e1_settle_time_s"]``, the same rule
+    :func:`~.metrics.settle_time`: reach, stay, at least ``metrics.settle_dwell``): ``x1`` follows ``r``."""
     from .metrics import settle_dwell, settle_entry, settle_until
 
     data = scenario.data
     band = float(data["metrics"]["settle_band"])
     until = settle_until(data, float(result.t[-1]))
-    ts = metrics["settle_time_s"]
-    meas = {"settle_time_s": ts, "band": band, "until": until}
+    sig = "e1" if "e1" in result.names else "x1"  # tracking: the error, not x1
+    x = result[sig]
+    ts = metrics["settle_time_s" if sig == "x1" else "e1_settle_time_s"]
+    meas = {"signal": sig, "settle_time_s": ts, "band": band, "until": until}
+    if metrics.get("steps"):  # a steps reference: each step's e1 settle time (metrics.step_metrics)
+        meas["steps_settle_time_s"] = [st["settle_time_s"] for st in metrics["steps"]]
     src = (
         "metrics.settle_until"
         if data["metrics"]["settle_until"] != []
@@ -402,20 +498,21 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
         return CheckItem(
             "settle",
             PASS,
-            f"|x1| <= {band:g} (metrics.settle_band) from t = {ts:.4g} s on, checked up to t = {until:.4g} s ({src})",
+            f"|{sig}| <= {band:g} (metrics.settle_band) from t = {ts:.4g} s on, checked up to t = {until:.4g} s "
+            f"({src})" + (" (e1 = x1 - r: the reference's tracking error)" if sig == "e1" else ""),
             meas,
         )
-    entry = settle_entry(result.t, result["x1"], band, until)
+    entry = settle_entry(result.t, x, band, until)
     if entry == entry:  # in the band at the end of the check, but for less than metrics.settle_dwell
-        return _settle_too_short(entry, until, band, settle_dwell(data), src, meas)
+        return _settle_too_short(entry, until, band, settle_dwell(data), src, meas, sig)
     m = result.t <= until
-    x1 = np.abs(result["x1"][m])
-    inside = x1 <= band
+    ax = np.abs(x[m])
+    inside = ax <= band
     last_in = float(result.t[m][inside][-1]) if inside.any() else None
-    meas.update(x1_at_until=float(x1[-1]), min_abs_x1=float(x1.min()), last_inside=last_in)
+    meas.update({f"{sig}_at_until": float(ax[-1]), f"min_abs_{sig}": float(ax.min()), "last_inside": last_in})
     why = (
-        f"NaN: |x1| = {x1[-1]:.3g} > band {band:g} (metrics.settle_band) at t = {until:.4g} s, the end of "
-        f"the settle window [0, {until:.4g}] s ({src}); min |x1| there {x1.min():.3g}"
+        f"NaN: |{sig}| = {ax[-1]:.3g} > band {band:g} (metrics.settle_band) at t = {until:.4g} s, the end of "
+        f"the settle window [0, {until:.4g}] s ({src}); min |{sig}| there {ax.min():.3g}"
         + (f", last inside the band at t = {last_in:.4g} s" if last_in is not None else ", never inside")
     )
     sug = (

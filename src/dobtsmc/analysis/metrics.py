@@ -91,7 +91,9 @@ def compute_metrics(result) -> dict:
     that observer runs); with output feedback ``sign_agreement`` is left out (the exact
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`.
+    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`
+    and ``e1_settle_time_s`` (the rule of ``settle_time_s`` on ``e1 = x1 - r``), a steps reference ``steps``
+    (:func:`step_metrics`).
     """
     data, t = result.scenario, result.t
     t_end = float(t[-1])
@@ -134,6 +136,9 @@ def compute_metrics(result) -> dict:
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     if "e1" in result.names:
         out.update(tracking_metrics(result["e1"], m))
+        out["e1_settle_time_s"] = settle_time(  # the rule of settle_time_s, on the tracking error
+            t, result["e1"], float(data["metrics"]["settle_band"]), settle_until(data, t_end), settle_dwell(data)
+        )
         steps = data.get("reference", {}).get("steps")
         if steps:
             out["steps"] = step_metrics(result, steps)
@@ -173,6 +178,25 @@ def step_metrics(result, steps: list) -> list:
             }
         )
         prev = float(v)
+    return out
+
+
+STEP_FIELDS = ("overshoot", "overshoot_pct", "settle_time_s", "settle_command_s")  # per step: its table columns
+
+
+def step_columns(count: int) -> tuple:
+    """The flat names of :func:`step_metrics` for ``count`` steps: ``steps_<i>_<field>`` (``i`` the index
+    in ``reference.steps``, from 0; ``field`` one of :data:`STEP_FIELDS`), as a study's table holds them."""
+    return tuple(f"steps_{i}_{f}" for i in range(count) for f in STEP_FIELDS)
+
+
+def flat_steps(steps: list, count: int) -> dict:
+    """:func:`step_metrics`' list as :func:`step_columns` (``None`` for a step the run did not reach, and
+    for ``overshoot_pct`` of a step of size 0)."""
+    out = dict.fromkeys(step_columns(count))
+    for i, s in enumerate(steps[:count]):
+        for f in STEP_FIELDS:
+            out[f"steps_{i}_{f}"] = None if s[f] is None else float(s[f])
     return out
 
 
@@ -313,12 +337,13 @@ def explain_metrics(result, metrics: dict) -> list:
     t = result.t
     t_end = float(t[-1])
     notes = []
-    st = metrics.get("settle_time_s")
-    if isinstance(st, float) and np.isnan(st):
-        notes.append(_settle_note(result, data, t_end))
+    for key, sig in (("settle_time_s", "x1"), ("e1_settle_time_s", "e1")):
+        st = metrics.get(key)
+        if isinstance(st, float) and np.isnan(st):
+            notes.append(_settle_note(result, data, t_end, sig))
     win = metrics.get("window_s") or default_window(data, t_end)
     for key, value in metrics.items():
-        if key == "settle_time_s" or not isinstance(value, (float, list)):
+        if key in ("settle_time_s", "e1_settle_time_s") or not isinstance(value, (float, list)):
             continue
         vals = value if isinstance(value, list) else [value]
         if any(isinstance(v, float) and np.isnan(v) for v in vals):
@@ -335,24 +360,26 @@ def explain_metrics(result, metrics: dict) -> list:
     return notes
 
 
-def _settle_note(result, data, t_end) -> str:
-    """Why ``settle_time_s`` is NaN: still outside the band where the check ends, or in it too briefly."""
+def _settle_note(result, data, t_end, sig: str = "x1") -> str:
+    """Why the settle time of ``sig`` (``x1``: ``settle_time_s``, ``e1``: ``e1_settle_time_s``) is NaN: still
+    outside the band where the check ends, or in it too briefly."""
     until = settle_until(data, t_end)
     band_ = float(data["metrics"]["settle_band"])
-    entry = settle_entry(result.t, result["x1"], band_, until)
+    key = "settle_time_s" if sig == "x1" else f"{sig}_settle_time_s"
+    entry = settle_entry(result.t, result[sig], band_, until)
     if entry == entry:  # in the band at the end, but for less than the dwell
         stay = float(result.t[result.t <= until][-1]) - entry
         return (
-            f"settle_time_s is NaN: |x1| enters metrics.settle_band = {band_:g} for good only at t = {entry:.4g} s, "
+            f"{key} is NaN: |{sig}| enters metrics.settle_band = {band_:g} for good only at t = {entry:.4g} s, "
             f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(data, t_end)}), "
             f"less than metrics.settle_dwell = {settle_dwell(data):g} s: it has not settled (e.g. it oscillates "
             "through the band)"
         )
     if until >= t_end:
-        hint = "the run ends before |x1| settles: a longer sim.t_end or a wider metrics.settle_band"
+        hint = f"the run ends before |{sig}| settles: a longer sim.t_end or a wider metrics.settle_band"
     else:
         hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
     return (
-        f"settle_time_s is NaN: |x1| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
+        f"{key} is NaN: |{sig}| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
         f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
     )

@@ -42,8 +42,10 @@ def metric_unit(metric: str, units: dict) -> str:
     if m.endswith("_tv_per_s"):
         u = units.get(m[: -len("_tv_per_s")], "1")
         return "s-1" if u == "1" else f"{u}/s"
-    if m.endswith("_s"):  # settle_time_s, est_conv_time_s, window_s
+    if m.endswith("_s"):  # settle_time_s, est_conv_time_s, window_s, steps_<i>_settle_time_s
         return "s"
+    if re.fullmatch(r"steps_\d+_overshoot(_pct)?", m):  # a steps reference's per-step overshoot
+        return "%" if m.endswith("_pct") else units.get("x1", "1")
     if m.startswith("est_") or m == "d1_error_band":  # the first observed disturbance's estimation error
         return units.get("_disturbance", "1")
     if m in ("yhat_error_band", "ydot_error_band"):

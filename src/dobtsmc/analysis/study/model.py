@@ -10,6 +10,7 @@ import numpy as np
 import tomli_w
 
 from ...errors import ConfigError
+from ..metrics import step_columns
 from .keys import get_dotted, label
 
 STUDY_KEYS = (
@@ -161,6 +162,14 @@ class Study:
         return self.n_points * self.samples
 
     @property
+    def n_steps(self) -> int:
+        """The most steps a run's ``reference.steps`` has (the base's, or a grid's values; 0: no steps
+        reference): the per-step metric ``steps`` gets columns for that many (the rest of a shorter run null)."""
+        counts = [len((self.scenario.get("reference") or {}).get("steps") or [])]
+        counts += [len(v) for a in self.grid if a.key == "reference.steps" and a.index is None for v in a.values]
+        return max(counts)
+
+    @property
     def param_labels(self) -> tuple:
         """Column names of the varied parameters, grid axes first."""
         return tuple(a.label for a in self.grid) + tuple(a.label for a in self.random)
@@ -242,6 +251,9 @@ class Study:
         if self.metric_columns:
             return self
         names, widths = probe_metrics(self)
+        if self.n_steps:  # the probe's short run may end before the first step: the count is the study's
+            names += [] if "steps" in names else ["steps"]
+            widths["steps"] = self.n_steps
         keep = self.keep or tuple(n for n in names if n != "window_s" and n not in ESTIMATION_KEYS)
         known = tuple(names) + ESTIMATION_KEYS
         for k in keep:
@@ -261,6 +273,9 @@ def metric_columns(keep, widths: dict) -> tuple:
     """Table columns of the kept metrics: a list-valued metric of width 2 gives ``_lo``/``_hi``."""
     cols = []
     for k in keep:
+        if k == "steps":  # the per-step metric of a steps reference: steps_<i>_<field>
+            cols += step_columns(widths.get(k, 0))
+            continue
         w = widths.get(k, 2 if k.endswith(("_band", "_range")) or k == "window_s" else 1)
         cols += [k] if w == 1 else ([f"{k}_lo", f"{k}_hi"] if w == 2 else [f"{k}_{i}" for i in range(w)])
     return tuple(cols)
