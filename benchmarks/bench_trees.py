@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
-"""Two or more source trees against each other on the numerical example (Sec. 4.1), interleaved.
+"""Two or more source trees against each other on a built-in scenario (default the numerical example
+of Sec. 4.1; ``--scenario eha``: Sec. 4.2), interleaved.
 
 Each tree runs in its own warm worker process (``PYTHONPATH`` = its ``src``, its own
 ``DOBTSMC_CACHE_DIR``).  A round asks every worker in turn for the best of 3 timed
-``simulate(numerical, CTRL)`` runs (200 000 steps), per controller; the figure is the median
+``simulate(SCENARIO, CTRL)`` runs (numerical: 200 000 steps; eha: 30 000), per controller; the figure is the median
 over the rounds of the per-round ratio tree B / tree A (and the ratio of the best times).
 Interleaving makes the machine's drift (2x within a minute on shared cores) hit both trees
 alike.  Unlike ``bench_sim.py`` there is no C yardstick: it answers "did this change make the
 engine faster or slower", not "how far from C".  Not a test.
 
-    python benchmarks/bench_trees.py ROUNDS SRC_A:CACHE_A SRC_B:CACHE_B
+    python benchmarks/bench_trees.py ROUNDS [--scenario NAME] SRC_A:CACHE_A SRC_B:CACHE_B
     e.g. git worktree add --detach /tmp/base main~3
          python benchmarks/bench_trees.py 9 /tmp/base/src:/tmp/cache-base src:/tmp/cache-new
 """
@@ -24,7 +25,7 @@ import sys
 WORKER = r"""
 import sys, time
 from dobtsmc import load_scenario, simulate
-sc = load_scenario("numerical", [])
+sc = load_scenario(sys.argv[1], [])
 for c in ("tsmc", "esosmc", "dobtsmc"):
     simulate(sc, c)
 print("ready", flush=True)
@@ -39,10 +40,10 @@ for line in sys.stdin:
 CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
 
 
-def _worker(src: str, cache: str) -> subprocess.Popen:
+def _worker(src: str, cache: str, scenario: str = "numerical") -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=os.path.abspath(src), DOBTSMC_CACHE_DIR=os.path.abspath(cache))
     p = subprocess.Popen(
-        [sys.executable, "-c", WORKER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
+        [sys.executable, "-c", WORKER, scenario], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
     )
     if p.stdout.readline().strip() != "ready":
         raise RuntimeError(f"the worker for {src} did not start")
@@ -50,12 +51,17 @@ def _worker(src: str, cache: str) -> subprocess.Popen:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    argv = list(sys.argv[1:] if argv is None else argv)
+    scenario = "numerical"
+    if "--scenario" in argv[:-1]:
+        i = argv.index("--scenario")
+        scenario = argv[i + 1]
+        del argv[i : i + 2]
     if len(argv) < 3 or not argv[0].isdigit() or any(":" not in a for a in argv[1:]):
         print(__doc__.strip().splitlines()[-3], file=sys.stderr)
         return 2
     rounds, trees = int(argv[0]), [a.split(":", 1) for a in argv[1:]]
-    procs = [_worker(src, cache) for src, cache in trees]
+    procs = [_worker(src, cache, scenario) for src, cache in trees]
     times = {c: [[] for _ in trees] for c in CONTROLLERS}
     for _ in range(rounds):
         for c in CONTROLLERS:
@@ -66,7 +72,7 @@ def main(argv=None) -> int:
     for p in procs:
         p.stdin.close()
         p.wait()
-    print(f"best of 3 per round, {rounds} interleaved rounds; trees: " + ", ".join(src for src, _ in trees))
+    print(f"{scenario}: best of 3 per round, {rounds} interleaved rounds; trees: " + ", ".join(src for src, _ in trees))
     for c, v in times.items():
         best = [min(x) * 1e3 for x in v]
         ratios = [

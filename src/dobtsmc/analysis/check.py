@@ -418,7 +418,8 @@ def gain_item(bounds: dict, scenario, spec) -> CheckItem:
         return CheckItem(
             "switching_gain",
             WARN,
-            txt + f": only the reference's held r^({n}) breaks it (d_n alone needs {paper['rho'] + spec.T * paper['phi']:.4g},"
+            txt
+            + f": only the reference's held r^({n}) breaks it (d_n alone needs {paper['rho'] + spec.T * paper['phi']:.4g},"
             f" which the gain meets); that residual is at most Ts sup|r^({n + 1})| = {held['phi']:.3g}, reset to 0"
             " at every sample",
             meas,

@@ -171,7 +171,9 @@ SUMMARY = (("x1_band_abs", "median"), ("x1_band_abs", "q0.95"), ("x1_band_abs", 
 
 def _summary_stats(values, where=()):
     out = {}
+    band = "e1_band_abs" if "e1_band_abs" in values else "x1_band_abs"  # a reference: the tracking error's band
     for metric, stat in SUMMARY:
+        metric = band if metric == "x1_band_abs" else metric
         if metric in values:
             t = Term(
                 metric,
@@ -181,8 +183,8 @@ def _summary_stats(values, where=()):
                 where=where,
             )
             out[f"{stat}({metric})"] = statistic(t, selected(t, values))
-    v = selected(Term("x1_band_abs", "max", 0.5, 1.0, where=where), values) if "x1_band_abs" in values else []
-    out["runs with x1_band_abs > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
+    v = selected(Term(band, "max", 0.5, 1.0, where=where), values) if band in values else []
+    out[f"runs with {band} > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
     out["runs"] = len(v)
     return out
 

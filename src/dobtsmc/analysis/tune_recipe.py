@@ -552,7 +552,8 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     Ranges (choices): switching gain, ``T`` and ``L`` each a decade either way (log);
     ``lambda`` scaled 0.5-2; ``c`` as ``(p + omega)^n`` with ``omega`` from a fifth to five
     times ``c_1^(1/n)``.  The robustness set draws noise seeds (if there is noise) and
-    ``x1(0)`` scaled 0.5-1.5; the objective is the 95th percentile of the x1 band (abs).
+    ``x1(0)`` scaled 0.5-1.5; the objective is the 95th percentile of the x1 band (abs), with a reference
+    (``[reference]``, docs/tracking.md) of the tracking error's band ``e1_band`` (abs).
     """
     import tomli_w
 
@@ -573,6 +574,7 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
             {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},
         ]
     rnd = [{"key": "plant.x0[0]", "distribution": "uniform", "low": 0.5, "high": 1.5, "apply": "scale"}]
+    band = "e1_band_abs" if d.get("reference") else "x1_band_abs"  # tracking: the error e1 = x1 - r
     if np.any(sc.noise_std > 0):
         rnd.append({"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1, "integer": True})
     rec = {
@@ -585,7 +587,7 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
         "sampler": "tpe",
         "space": space,
         "robustness": {"seed": 1, "samples": 20, "random": rnd},
-        "objective": {"terms": [{"metric": "x1_band_abs", "stat": "quantile", "q": 0.95}], "constraints": []},
+        "objective": {"terms": [{"metric": band, "stat": "quantile", "q": 0.95}], "constraints": []},
     }
     text = tomli_w.dumps({k: v for k, v in rec.items()})
     head = (
