@@ -236,3 +236,21 @@ def test_bad_reference_input_is_one_line_and_exit_2(name, bad, key, command, tmp
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and key in err and "Traceback" not in err, err
+
+
+def test_a_study_grids_over_a_reference_its_base_does_not_have(tmp_path):
+    # base "numerical" has no [reference]: a grid over reference.r is still a valid axis, and the probe sees a
+    # reference, so the tracking metrics are columns; r = "0" is regulation bit for bit (e1 = x1)
+    study = {
+        "base": "numerical",
+        "controllers": ["dobtsmc"],
+        "set": {"sim.t_end": 3.0},
+        "grid": {"reference.r": ["0", "0.5*sin(t)"]},
+        "plots": {"enabled": False},
+    }
+    run_study(study, tmp_path / "out", workers=1, progress=False, report=False)
+    cols = pq.read_table(tmp_path / "out" / "results.parquet").to_pydict()
+    assert cols["reference.r"] == ["0", "0.5*sin(t)"]
+    assert cols["e1_band_lo"][0] == cols["x1_band_lo"][0] and cols["e1_band_hi"][0] == cols["x1_band_hi"][0]
+    assert cols["x1_band_hi"][1] > 0.4  # x1 follows 0.5 sin t over the window [1.5, 3] s
+    assert max(abs(cols["e1_band_lo"][1]), abs(cols["e1_band_hi"][1])) < 0.01

@@ -58,12 +58,15 @@ def plant_param_names(scenario_data: dict) -> tuple:
 
 
 def _probe_variants(study) -> list:
-    """The probe's extra sets: one per disturbance expression of a grid (each compiles its engine once)."""
+    """The probe's extra sets: one per disturbance expression of a grid (each compiles its engine once), each
+    with the first value of every ``[grid]`` axis over a ``reference.*`` key (a base without ``[reference]``
+    gets the tracking metrics of its runs)."""
     variants = [[]]
     for ax in study.grid:
         if ax.key.startswith("disturbance.") and isinstance(ax.values[0], str):
             variants = [v + [(ax.key, x)] for v in variants for x in ax.values]
-    return variants
+    ref = [(ax.key, ax.values[0]) for ax in study.grid if ax.key.startswith("reference.") and ax.index is None]
+    return [v + ref for v in variants]
 
 
 def probe_metrics(study) -> tuple:
