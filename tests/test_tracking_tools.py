@@ -64,8 +64,10 @@ def test_metrics_give_the_settle_time_of_e1_and_explain_a_nan():
     res = simulate(load_scenario("numerical-tracking", ["sim.t_end=2", "metrics.settle_until=1.0"]), "dobtsmc")
     m = compute_metrics(res)
     assert math.isnan(m["e1_settle_time_s"])
-    notes = [n for n in explain_metrics(res, m) if n.startswith("e1_settle_time_s")]
-    assert len(notes) == 1 and "|e1|" in notes[0] and "metrics.settle_until = 1" in notes[0]
+    assert math.isnan(m["settle_time_s"])  # x1 follows the sine: not explained (it need not settle)
+    notes = explain_metrics(res, m)
+    assert len(notes) == 1 and notes[0].startswith("e1_settle_time_s is NaN: |e1|"), notes
+    assert "metrics.settle_until = 1" in notes[0]
     assert "e1_settle_time_s" not in compute_metrics(simulate(load_scenario("numerical", ["sim.t_end=2"]), "dobtsmc"))
 
 
@@ -254,3 +256,23 @@ def test_a_study_grids_over_a_reference_its_base_does_not_have(tmp_path):
     assert cols["e1_band_lo"][0] == cols["x1_band_lo"][0] and cols["e1_band_hi"][0] == cols["x1_band_hi"][0]
     assert cols["x1_band_hi"][1] > 0.4  # x1 follows 0.5 sin t over the window [1.5, 3] s
     assert max(abs(cols["e1_band_lo"][1]), abs(cols["e1_band_hi"][1])) < 0.01
+
+
+@pytest.mark.slow
+def test_judged_as_deployed_the_e1_bands_keep_the_order_of_regulation():
+    # docs/tracking.md's table with sim.observer = "discrete" (the deployed block): following 0.5 sin t the
+    # three e1 bands over [10, 20] s come in the order of regulation's x1 bands, as with the continuous
+    # observer (tests/test_tracking.py); DOBTSMC's grows from 1.1e-7 (regulation) to 8.1e-7: the forward-Euler
+    # observer update errs with how fast x2 moves (here it follows 0.5 cos t)
+    def widths(name):
+        sc = load_scenario(name)
+        out = {}
+        for c in ("tsmc", "esosmc", "dobtsmc"):
+            m = compute_metrics(simulate(sc, c, observer="discrete"))
+            b = m["e1_band"] if "e1_band" in m else m["x1_band"]
+            out[c] = max(abs(b[0]), abs(b[1]))
+        return out
+
+    track, reg = widths("numerical-tracking"), widths("numerical")
+    assert sorted(track, key=track.get) == sorted(reg, key=reg.get) == ["dobtsmc", "esosmc", "tsmc"]
+    assert track["dobtsmc"] <= 1e-6 and reg["dobtsmc"] <= 2e-7

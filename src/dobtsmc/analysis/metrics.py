@@ -337,7 +337,9 @@ def explain_metrics(result, metrics: dict) -> list:
     t = result.t
     t_end = float(t[-1])
     notes = []
-    for key, sig in (("settle_time_s", "x1"), ("e1_settle_time_s", "e1")):
+    # with a reference x1 follows r and need not settle: only e1's settle time is explained (a choice)
+    pairs = (("e1_settle_time_s", "e1"),) if "e1_settle_time_s" in metrics else (("settle_time_s", "x1"),)
+    for key, sig in pairs:
         st = metrics.get(key)
         if isinstance(st, float) and np.isnan(st):
             notes.append(_settle_note(result, data, t_end, sig))
