@@ -110,6 +110,7 @@ def test_the_held_reference_term_of_steps_is_the_prefilter_jump():
     # a failure; the simulated run follows the steps with |e1| < 1e-8 (tests/test_tracking.py)
     g = _item(rep, "switching_gain")
     assert g.status == "warn" and rep.ok and "only the reference" in g.summary
+    assert _item(rep, "settle").measured["steps_settle_time_s"] == [0.0, 0.0]  # e1 in the band at each step
     assert _item(check_design("numerical", [*STEPS, "controller.gain=1"]), "switching_gain").status == "fail"
 
 
@@ -205,10 +206,15 @@ def test_a_bandwidth_space_beyond_nyquist_is_one_line(tmp_path, capsys):
 
 
 def test_init_on_a_tracking_scenario_targets_e1():
-    from dobtsmc.analysis.tune_recipe import init_recipe
+    import tomllib
 
-    assert 'metric = "e1_band_abs"' in init_recipe("numerical-tracking")
-    assert 'metric = "x1_band_abs"' in init_recipe("numerical")
+    from dobtsmc.analysis.tune_recipe import init_recipe, load_recipe
+
+    text = init_recipe("numerical-tracking")
+    assert 'metric = "e1_band_abs"' in text and 'metric = "x1_band_abs"' in init_recipe("numerical")
+    recipe = load_recipe(tomllib.loads(text))  # a recipe over the built-in tracking scenario loads (its probe
+    assert recipe.scenario["reference"] == {"r": "0.5*sin(t)"}  # knows the e1 metrics)
+    assert [t.metric for t in recipe.terms] == ["e1_band_abs"]
 
 
 # ----------------------------------------------------------------------------- bad input: one line, exit 2
