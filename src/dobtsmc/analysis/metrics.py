@@ -91,9 +91,7 @@ def compute_metrics(result) -> dict:
     that observer runs); with output feedback ``sign_agreement`` is left out (the exact
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`
-    and ``e1_settle_time_s`` (the rule of ``settle_time_s`` on ``e1 = x1 - r``), a steps reference ``steps``
-    (:func:`step_metrics`).
+    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`.
     """
     data, t = result.scenario, result.t
     t_end = float(t[-1])
@@ -135,13 +133,7 @@ def compute_metrics(result) -> dict:
             v = result[name]
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     if "e1" in result.names:
-        out.update(tracking_metrics(result["e1"], m))
-        out["e1_settle_time_s"] = settle_time(  # the rule of settle_time_s, on the tracking error
-            t, result["e1"], float(data["metrics"]["settle_band"]), settle_until(data, t_end), settle_dwell(data)
-        )
-        steps = data.get("reference", {}).get("steps")
-        if steps:
-            out["steps"] = step_metrics(result, steps)
+        out.update(tracking_metrics(result, m))
     return out
 
 
@@ -200,11 +192,22 @@ def flat_steps(steps: list, count: int) -> dict:
     return out
 
 
-def tracking_metrics(e1, mask) -> dict:
-    """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window, as ``x1_band`` is of
-    ``x1``) and ``e1_rms`` (its root mean square there)."""
-    e = e1[mask]
-    return {"e1_band": band(e1, mask), "e1_rms": float(np.sqrt(np.mean(e * e)))}
+def tracking_metrics(result, mask) -> dict:
+    """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window ``mask``, as ``x1_band``
+    is of ``x1``), ``e1_rms`` (its root mean square there), ``e1_settle_time_s`` (the rule of
+    ``settle_time_s`` on ``e1``) and with a steps reference ``steps`` (:func:`step_metrics`)."""
+    data, e1 = result.scenario, result["e1"]
+    e, t_end = e1[mask], float(result.t[-1])
+    band_ = float(data["metrics"]["settle_band"])
+    out = {
+        "e1_band": band(e1, mask),
+        "e1_rms": float(np.sqrt(np.mean(e * e))),
+        "e1_settle_time_s": settle_time(result.t, e1, band_, settle_until(data, t_end), settle_dwell(data)),
+    }
+    steps = (data.get("reference") or {}).get("steps")
+    if steps:
+        out["steps"] = step_metrics(result, steps)
+    return out
 
 
 # ----------------------------------------------------------------------------- estimation error

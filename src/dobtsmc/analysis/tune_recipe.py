@@ -60,7 +60,6 @@ import numpy as np
 from .._io import read_config
 from ..controllers.spec import alpha_eq37
 from ..errors import ConfigError
-from ..plants import registry
 from ..scenario import builtin_names, load_scenario, resolve
 from ..validate import finite, integer
 from .check import pole_c
@@ -163,8 +162,11 @@ class SpaceEntry:
 
 
 def get_key(data, key) -> object:
-    """The value at dotted ``key`` (``plant.params.NAME`` not set: the nominal value it defaults to)."""
-    node = registry.effective_data(data, key)
+    """The value at dotted ``key`` (``plant.params.NAME`` not set: the nominal value it defaults to;
+    ``reference.*`` not set: ``None``)."""
+    from .study.keys import effective_data
+
+    node = effective_data(data, key)
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             raise ConfigError("key", key, "is not a key of the base scenario; see `dobtsmc show <base>`")

@@ -458,16 +458,8 @@ def plant_params(plant, section) -> tuple:
 
 def effective_data(data: dict, key: str) -> dict:
     """``data`` itself, or (for ``plant.params.NAME`` not set) a copy with the value it defaults to
-    filled in: the nominal one; for a ``reference.*`` key the scenario does not set (no ``[reference]``:
-    regulation), ``None``.  What a study axis or a tuning variable over the key starts from."""
+    filled in: the nominal one.  What a study axis or a tuning variable over the key starts from."""
     parts = key.split(".")
-    if len(parts) == 2 and parts[0] == "reference" and isinstance(data, dict):
-        from ..scenario import REFERENCE_KEYS
-
-        ref = data.get("reference") or {}
-        if parts[1] in REFERENCE_KEYS and parts[1] not in ref:
-            return dict(data, reference=dict(ref, **{parts[1]: None}))
-        return data
     pl = data.get("plant") if isinstance(data, dict) else None
     if len(parts) != 3 or parts[:2] != ["plant", "params"] or not isinstance(pl, dict):
         return data

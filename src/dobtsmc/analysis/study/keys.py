@@ -6,7 +6,7 @@ import re
 
 from ...errors import ConfigError
 from ...plants import registry
-from ...scenario import suggest
+from ...scenario import REFERENCE_KEYS, suggest
 
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 
@@ -37,10 +37,23 @@ def split_key(where: str, key: object) -> tuple:
     return m.group(1), (int(m.group(2)) if m.group(2) is not None else None)
 
 
+def effective_data(data: dict, key: str) -> dict:
+    """:func:`~dobtsmc.plants.registry.effective_data` (``plant.params.NAME`` not set: its nominal value), and
+    for a ``reference.*`` key the scenario does not set (no ``[reference]``: regulation) ``None``: what a study
+    axis or a tuning variable over the key starts from."""
+    out = registry.effective_data(data, key)
+    parts = key.split(".")
+    if len(parts) == 2 and parts[0] == "reference" and parts[1] in REFERENCE_KEYS and isinstance(out, dict):
+        ref = out.get("reference") or {}
+        if parts[1] not in ref:
+            out = dict(out, reference=dict(ref, **{parts[1]: None}))
+    return out
+
+
 def get_dotted(data: dict, key: str, where: str) -> object:
     """The value at dotted ``key`` of the scenario ``data`` (a value, not a table; ``plant.params.NAME``
-    not set: the nominal value it defaults to)."""
-    node = registry.effective_data(data, key)
+    not set: the nominal value it defaults to; ``reference.*`` not set: ``None``)."""
+    node = effective_data(data, key)
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             hint = suggest(part, node) if isinstance(node, dict) else ""
