@@ -27,24 +27,19 @@ from ..controllers.discrete import DiscreteController, check_deployable
 from ..errors import ConfigError
 from ..outdir import OutputFolder
 from ..sim.codegen import load_engine
-from ..sim.engine import measurements, sensor_arrays, simulate
+from ..sim.engine import commands, measurements, sensor_arrays, simulate
 from .cgen import TranslationError, Translator
+from .expr_c import reference_function
 from .program import Program
 from .templates import c_source, header, makefile, test_source
 
 PRECISIONS = {"double": "double", "single": "float"}
+COMMAND = "r_cmd"  # the name of a steps reference's command: golden-vector column and FMU input
 
 
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
     spec = scenario.spec(controller)
     check_deployable(spec)
-    if spec.tracking:
-        raise ConfigError(
-            "reference",
-            spec.reference,
-            "is not in the C export or the FMU yet (issue 18): export the controller of a scenario without "
-            "[reference], or use the step API (DiscreteController.step(t, y, r=...)) or python-control",
-        )
     if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
         raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
     if precision not in PRECISIONS:
@@ -57,7 +52,7 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
     spec = scenario.spec(controller)
     layout = spec.layout
     try:
-        prog = Program(layout, scenario.plant, prefix, scenario.pn)
+        prog = Program(layout, scenario.plant, prefix, scenario.pn, reference=spec.tracking)
         tr = Translator(prefix, PRECISIONS[precision])
         functions = [tr.function(fn) for fn in prog.order]
     except TranslationError as exc:
@@ -77,8 +72,13 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
         controller=controller,
         tr=tr,
     )
+    reference = None
+    if spec.reference == "expression":  # r..r^(n) as C (export/expr_c.py); refused in one line if it cannot be
+        reference = reference_function(scenario.reference, f"{prefix}_k_reference", prefix, real=PRECISIONS[precision])
     h = header(**ctx)
-    c = c_source(**ctx, defines=prog.defines, functions=functions, init=names["init"], step=names["step"])
+    c = c_source(
+        **ctx, defines=prog.defines, functions=functions, init=names["init"], step=names["step"], reference=reference
+    )
     return h, c
 
 
@@ -100,14 +100,17 @@ def golden_samples(scenario, samples) -> int:
     return samples
 
 
-def golden_vectors(scenario, controller: str, samples: int) -> tuple:
-    """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``.
+def golden_vectors(scenario, controller: str, samples: int, with_command: bool = False) -> tuple:
+    """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``
+    (``with_command``: ``(t, y, u, c)``, ``c`` the step command of each sample, ``None`` without a steps reference).
 
     ``y`` is what the controller measured: the loop's own measurement
     (:func:`dobtsmc.sim.engine.measurements`: the true physical state plus the scenario's noise,
     at the sensors' resolution ``noise.quantum``); with ``sim.delay`` the plant gets ``u`` later,
-    the controller's ``u`` is the same function of ``y``.  Raises ``RuntimeError`` if the step
-    API and the simulator disagree (they must be equal).
+    the controller's ``u`` is the same function of ``y``.  With a steps reference the step API is
+    given the command ``c_k`` of the simulator's run (:func:`dobtsmc.sim.engine.commands`); an
+    expression reference it computes itself.  Raises ``RuntimeError`` if the step API and the
+    simulator disagree (they must be equal).
     """
     nsteps = min(scenario.nsteps, samples - 1)
     sc = scenario.replace([("sim.t_end", nsteps * scenario.dt), ("sim.record_every", 1)])
@@ -119,10 +122,12 @@ def golden_vectors(scenario, controller: str, samples: int) -> tuple:
     t = res.t
     ctl = DiscreteController(sc, controller)
     ctl.reset(y[0])
-    u = np.array([ctl.step(t[k], y[k]) for k in range(t.size)])
+    spec = sc.spec(controller)
+    cmd = commands(sc, spec)[: t.size] if spec.prefilter else None
+    u = np.array([ctl.step(t[k], y[k], None if cmd is None else float(cmd[k])) for k in range(t.size)])
     if not np.array_equal(u, res["u"]):
         raise RuntimeError("the step API and the simulator disagree: report this as a bug")
-    return t, y, u
+    return (t, y, u, cmd) if with_command else (t, y, u)
 
 
 def export_controller(
@@ -152,25 +157,29 @@ def export_controller(
 
             desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
             names = list(scenario.plant.state_names)
-            written.append(os.path.basename(build_fmu(folder.tmp, prefix, names, scenario.dt, desc)))
+            command = COMMAND if scenario.spec(controller).prefilter else None
+            path = build_fmu(folder.tmp, prefix, names, scenario.dt, desc, command=command)
+            written.append(os.path.basename(path))
     return written
 
 
 def _write_sources(tmp: str, scenario, controller: str, prefix: str, h: str, c: str, samples: int) -> list:
     """The header, the source, the test program, the Makefile and the golden vectors, into ``tmp``."""
-    t, y, u = golden_vectors(scenario, controller, samples)
+    t, y, u, cmd = golden_vectors(scenario, controller, samples, with_command=True)
     names = scenario.plant.state_names
     files = {
         f"{prefix}.h": h,
         f"{prefix}.c": c,
-        f"{prefix}_test.c": test_source(prefix, len(names)),
+        f"{prefix}_test.c": test_source(prefix, len(names), command=cmd is not None),
         "Makefile": makefile(prefix),
     }
     for name, text in files.items():
         with open(os.path.join(tmp, name), "w") as fh:
             fh.write(text)
+    extra = [] if cmd is None else [COMMAND]  # a steps reference: the command, the C's P_set_command input
     with open(os.path.join(tmp, f"{prefix}_vectors.csv"), "w") as fh:
-        fh.write(",".join(["t", *names, "u"]) + "\n")
+        fh.write(",".join(["t", *names, *extra, "u"]) + "\n")
         for k in range(t.size):
-            fh.write(",".join(repr(float(v)) for v in (t[k], *y[k], u[k])) + "\n")
+            row = (t[k], *y[k], *([] if cmd is None else [cmd[k]]), u[k])
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
     return sorted(files) + [f"{prefix}_vectors.csv"]

@@ -89,6 +89,40 @@ def fold_flags(node: ast.FunctionDef, flags: dict) -> ast.FunctionDef:
     return _Fold(flags).visit(copy.deepcopy(node))
 
 
+def fold_reference(node: ast.FunctionDef, index: str = "W_REF") -> ast.FunctionDef:
+    """A copy of ``node`` for a controller without a reference (regulation): every read of an array
+    element whose index names ``index`` (the kernel's ``w[W_REF + k]``, ``r^(k)``) is ``0.0``, and
+    ``a - 0.0``, ``a + 0.0``, ``0.0 + a`` are ``a``.
+
+    So the exported regulation C is the kernel's C of before tracking (issue 18), as
+    :func:`fold_flags` leaves out the output observer.  ``a - 0.0`` is ``a`` exactly in IEEE
+    arithmetic; ``a + 0.0`` is ``a`` except that ``-0.0 + 0.0`` is ``+0.0`` (a zero's sign, which
+    compares equal).  Writes (``w[W_REF + j] = ...``) are left as they are.
+    """
+    return _FoldReference(index).visit(copy.deepcopy(node))
+
+
+class _FoldReference(ast.NodeTransformer):
+    def __init__(self, index: str):
+        self.index = index
+
+    def visit_Subscript(self, node):
+        self.generic_visit(node)
+        names = {n.id for n in ast.walk(node.slice) if isinstance(n, ast.Name)}
+        if isinstance(node.ctx, ast.Load) and self.index in names:
+            return ast.copy_location(ast.Constant(0.0), node)
+        return node
+
+    def visit_BinOp(self, node):
+        self.generic_visit(node)
+        zero = lambda x: isinstance(x, ast.Constant) and x.value == 0.0 and not isinstance(x.value, bool)  # noqa: E731
+        if isinstance(node.op, (ast.Add, ast.Sub)) and zero(node.right):
+            return node.left
+        if isinstance(node.op, ast.Add) and zero(node.left):
+            return node.right
+        return node
+
+
 class _Fold(ast.NodeTransformer):
     def __init__(self, flags: dict):
         self.flags = flags

@@ -32,13 +32,14 @@ import numpy as np
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
 from ..sim.divergence import check_state, state_bounds
-from ..sim.engine import sensor_arrays, switch_on_times
+from ..sim.engine import commands, sensor_arrays, switch_on_times
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
 
 def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
-    """``{"real": "double"|"float", "s_size": int, "ny": int, "ts": float}`` from ``DIR/P.h``."""
+    """``{"real": "double"|"float", "s_size": int, "ny": int, "ts": float, "command": bool}`` from ``DIR/P.h``
+    (``command``: a steps reference's command input, ``P_set_command``)."""
     path = os.path.join(export_dir, f"{prefix}.h")
     try:
         with open(path) as fh:
@@ -62,6 +63,7 @@ def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
         "s_size": int(found["s_size"].group(1)),
         "ny": int(found["ny"].group(1)),
         "ts": float(found["ts"].group(1)),
+        "command": re.search(rf"#define\s+{P}_HAS_COMMAND\s+1\b", text) is not None,
     }
 
 
@@ -78,18 +80,24 @@ def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ct
     return ctypes.CDLL(lib)
 
 
-def _bind(lib: ctypes.CDLL, prefix: str, real, s_size: int) -> tuple:
-    """``(state struct class, P_init, P_step)`` with their ctypes signatures."""
+def _bind(lib: ctypes.CDLL, prefix: str, real, s_size: int, command: bool = False) -> tuple:
+    """``(state struct class, P_init, P_step, P_set_command or None)`` with their ctypes signatures."""
+    fields = [("s", real * s_size), ("k", ctypes.c_int64)] + ([("cmd", real)] if command else [])
 
     class State(ctypes.Structure):
-        _fields_ = [("s", real * s_size), ("k", ctypes.c_int64)]
+        _fields_ = fields
 
     init, step = getattr(lib, f"{prefix}_init"), getattr(lib, f"{prefix}_step")
     init.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
     init.restype = None
     step.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
     step.restype = real
-    return State, init, step
+    set_command = None
+    if command:
+        set_command = getattr(lib, f"{prefix}_set_command")
+        set_command.argtypes = [ctypes.POINTER(State), real]
+        set_command.restype = None
+    return State, init, step, set_command
 
 
 def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dobtsmc") -> dict:
@@ -126,20 +134,32 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
         raise ConfigError("export_dir", export_dir, f"{prefix}_NY = {hd['ny']}, the plant measures {plant.nphys}")
     if abs(hd["ts"] - scenario.dt) > 1e-6 * scenario.dt:
         raise ConfigError("sim.dt", scenario.dt, f"must equal the export's {prefix}_TS = {hd['ts']!r}")
+    steps = scenario.spec(controller).prefilter
+    if hd["command"] != steps:
+        raise ConfigError(
+            "export_dir",
+            export_dir,
+            f"{prefix}.h {'has' if hd['command'] else 'has no'} step-command input ({prefix}_set_command), "
+            f"the scenario {'has' if steps else 'has no'} reference.steps: export this scenario",
+        )
     real = REAL_TYPES[hd["real"]]
     work = tempfile.mkdtemp(prefix="dobtsmc-cloop-")
     try:
         lib = load_library(export_dir, prefix, work)
-        State, c_init, c_step = _bind(lib, prefix, real, hd["s_size"])
-        out = _loop(scenario, controller, State, c_init, c_step, real)
+        State, c_init, c_step, c_cmd = _bind(lib, prefix, real, hd["s_size"], hd["command"])
+        out = _loop(scenario, controller, State, c_init, (c_step, c_cmd), real)
     finally:
         shutil.rmtree(work, ignore_errors=True)  # the loaded library stays mapped
     out["real"] = hd["real"]
     return out
 
 
-def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
-    """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, delay, hold)."""
+def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
+    """The sample loop of :func:`run_c_in_loop` (the engine's order: measure, control, delay, hold);
+    ``c_steps = (P_step, P_set_command or None)``: with a steps reference the command of each sample
+    (:func:`dobtsmc.sim.engine.commands`, as the simulator's) is set before the step."""
+    c_step, c_cmd = c_steps
+    cmds = commands(scenario, scenario.spec(controller))
     plant = scenario.plant
     eng, dc = load_engine(scenario, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
@@ -165,6 +185,8 @@ def _loop(scenario, controller: str, State, c_init, c_step, real) -> dict:
             y[j] = ym[j]
         if k == 0:
             c_init(ctypes.byref(state), y)
+        if c_cmd is not None:
+            c_cmd(ctypes.byref(state), float(cmds[k]))
         u[k] = uk = float(c_step(ctypes.byref(state), y))
         if not np.isfinite(uk):
             raise SimulationDiverged(controller, t, "u (exported C in the loop)")

@@ -82,7 +82,7 @@ def fmi2_headers_dir() -> str:
     return d
 
 
-def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float) -> None:
+def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float, command: str | None = None) -> None:
     if not _IDENT.match(prefix):
         raise ConfigError("prefix", prefix, "must be a C identifier ([A-Za-z_][A-Za-z0-9_]*)")
     for f in (f"{prefix}.h", f"{prefix}.c"):
@@ -99,6 +99,8 @@ def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float) ->
         raise ConfigError("input_names", names, "must be one non-empty name per measured signal")
     if len(set(names)) != len(names) or set(names) & set(RESERVED):
         raise ConfigError("input_names", names, f"must be unique and none of {', '.join(RESERVED)}")
+    if command is not None and (not isinstance(command, str) or not command.strip() or command in (*names, *RESERVED)):
+        raise ConfigError("command", command, "must be a name other than the measured signals', u and Ts")
     if not (isinstance(ts, (int, float)) and 0.0 < float(ts) < float("inf")):
         raise ConfigError("ts", ts, "must be a finite sample period > 0 s")
 
@@ -117,19 +119,20 @@ def _run(cmd: list[str], what: str) -> str:
     return proc.stdout
 
 
-def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple[int, float, int]:
-    """``(P_NY, P_TS, sizeof(P_real_t))`` as the C compiler sees them in ``P.h``."""
+def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple[int, float, int, int]:
+    """``(P_NY, P_TS, sizeof(P_real_t), P_HAS_COMMAND or 0)`` as the C compiler sees them in ``P.h``."""
     probe = os.path.join(work, "probe.c")
     with open(probe, "w") as fh:
         fh.write(
             f'#include <stdio.h>\n#include "{prefix}.h"\n'
-            f'int main(void) {{ printf("%d %.17g %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
-            f"(int)sizeof({prefix}_real_t)); return 0; }}\n"
+            f"#ifndef {prefix}_HAS_COMMAND\n#define {prefix}_HAS_COMMAND 0\n#endif\n"
+            f'int main(void) {{ printf("%d %.17g %d %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
+            f"(int)sizeof({prefix}_real_t), (int)({prefix}_HAS_COMMAND)); return 0; }}\n"
         )
     exe = os.path.join(work, "probe")
     _run([cc, "-std=c99", "-I", src_dir, "-o", exe, probe], f"compiling a probe of {prefix}.h")
-    ny, ts, size = _run([exe], "running the probe").split()
-    return int(ny), float(ts), int(size)
+    ny, ts, size, cmd = _run([exe], "running the probe").split()
+    return int(ny), float(ts), int(size), int(cmd)
 
 
 def _guid(files: dict[str, bytes], xml_key: str) -> str:
@@ -140,8 +143,11 @@ def _guid(files: dict[str, bytes], xml_key: str) -> str:
     return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
 
 
-def model_description_xml(prefix: str, input_names: list[str], ts: float, description: str, guid: str) -> str:
-    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1)."""
+def model_description_xml(
+    prefix: str, input_names: list[str], ts: float, description: str, guid: str, command: str | None = None
+) -> str:
+    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1, and with a
+    steps reference the ``command`` input NY+2)."""
     from .._version import __version__
 
     ny = len(input_names)
@@ -161,6 +167,12 @@ def model_description_xml(prefix: str, input_names: list[str], ts: float, descri
         f'initial="exact" description="sample period (s): the only communication step accepted">'
         f'<Real start="{ts_s}"/></ScalarVariable>'
     )
+    if command is not None:
+        rows.append(
+            f'    <ScalarVariable name={quoteattr(command)} valueReference="{ny + 2}" causality="input" '
+            f'variability="continuous" description="step command c_k of the reference, read at each communication '
+            f'point and run through the prefilter ({escape(prefix)}_set_command)"><Real start="0"/></ScalarVariable>'
+        )
     return "\n".join(
         [
             '<?xml version="1.0" encoding="UTF-8"?>',
@@ -207,17 +219,26 @@ def _write_zip(path: str, members: dict[str, bytes]) -> None:
 
 
 def build_fmu(
-    out_dir: str, prefix: str, input_names: list[str], ts: float, description: str, *, cc: str = "gcc"
+    out_dir: str,
+    prefix: str,
+    input_names: list[str],
+    ts: float,
+    description: str,
+    *,
+    cc: str = "gcc",
+    command: str | None = None,
 ) -> str:
     """Write ``out_dir/prefix.fmu`` (FMI 2.0 co-simulation, linux64) from ``prefix.h`` / ``prefix.c``.
 
     ``input_names`` name the measured signals in the order of ``y`` (``prefix_NY`` of
     them) and ``ts`` must equal ``prefix_TS``: both are checked against the header with
-    the C compiler.  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
+    the C compiler.  ``command``: the name of the step-command input of an export with a steps
+    reference (``prefix_HAS_COMMAND``, ``prefix_set_command``; ``dobtsmc export`` names it
+    ``r_cmd``), which the header must declare; ``None``: the header must not.  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
     the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
-    _check_args(out_dir, prefix, input_names, ts)
+    _check_args(out_dir, prefix, input_names, ts, command)
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuBuildError(
             f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
@@ -225,7 +246,14 @@ def build_fmu(
         )
     gcc, hdr = _cc(cc), fmi2_headers_dir()
     with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
-        ny, ts_c, real_size = _probe(gcc, out_dir, prefix, work)
+        ny, ts_c, real_size, has_cmd = _probe(gcc, out_dir, prefix, work)
+        if bool(has_cmd) != (command is not None):
+            raise ConfigError(
+                "command",
+                command,
+                f"{prefix}.h {'has' if has_cmd else 'has no'} step-command input ({prefix}_HAS_COMMAND): "
+                + ("name it (command='r_cmd')" if has_cmd else "pass command=None"),
+            )
         if ny != len(input_names):
             raise ConfigError("input_names", list(input_names), f"{prefix}.h has {prefix}_NY = {ny} signals")
         if abs(ts_c - float(ts)) > (1e-12 if real_size >= 8 else 1e-6) * float(ts):
@@ -237,7 +265,7 @@ def build_fmu(
         for f in FMI2_HEADERS:
             with open(os.path.join(hdr, f), "rb") as fh:
                 src[f] = fh.read()
-        guid = _guid(src, "\0".join([prefix, *input_names, repr(float(ts)), description]))
+        guid = _guid(src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])]))
         src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
         for name, data in src.items():
             with open(os.path.join(work, name), "wb") as fh:
@@ -260,7 +288,8 @@ def build_fmu(
         with open(so, "rb") as fh:
             members = {f"binaries/linux64/{prefix}.so": fh.read()}
     members.update({f"sources/{k}": v for k, v in src.items()})
-    members["modelDescription.xml"] = model_description_xml(prefix, list(input_names), ts, description, guid).encode()
+    xml = model_description_xml(prefix, list(input_names), ts, description, guid, command)
+    members["modelDescription.xml"] = xml.encode()
     path = os.path.join(out_dir, f"{prefix}.fmu")
     _write_zip(path, members)
     return path

@@ -18,7 +18,7 @@ from importlib import resources
 
 import numpy as np
 
-from .cgen import Function, TranslationError, fold_flags
+from .cgen import Function, TranslationError, fold_flags, fold_reference
 
 
 def _package_file(module: str) -> str:
@@ -82,10 +82,15 @@ class Program:
     pn : array, optional
         The nominal parameters (``plant.params`` order) a canonical plant's ``f`` and ``g``
         read: baked in as constants ``PREFIX_PLANT_<name>`` (:attr:`plant_constants`).
+    reference : bool
+        The controller follows a reference (``[reference]``): the kernel's reads of
+        ``w[W_REF:]`` stay.  Without one (regulation, ``r = 0``) they are folded away
+        (:func:`~dobtsmc.export.cgen.fold_reference`): the C of before tracking.
     """
 
-    def __init__(self, layout, plant, prefix: str, pn=None):
+    def __init__(self, layout, plant, prefix: str, pn=None, reference: bool = False):
         self.layout, self.plant, self.prefix = layout, plant, prefix
+        self.reference = reference
         self.plant_constants: dict = {}  # parameter name -> (C name, nominal value)
         self._no_params: set = set()  # "_uf"/"_ug" whose function takes no parameter: called as (x, t)
         self._nodes: dict = {}  # (label, name) -> the user's function with its parameters as constants
@@ -100,7 +105,7 @@ class Program:
             "dobtsmc/controllers/core.py": {
                 "consts": kc,
                 "calls": self._plant_calls(),
-                "flags": {"OUTPUT_FB": layout.output},
+                "flags": {"OUTPUT_FB": layout.output, "PREFILTER": layout.prefilter},
             },
             "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")}, "calls": self._user_calls()},
         }
@@ -186,6 +191,8 @@ class Program:
         self._active.add(key)
         over = self.overrides.get(label, {})
         node = fold_flags(source, over["flags"]) if "flags" in over else source
+        if label == "dobtsmc/controllers/core.py" and not self.reference:
+            node = fold_reference(node)
         fn = Function(
             file=label,
             node=node,

@@ -18,6 +18,7 @@ def _array(values, tr) -> str:
 def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> str:
     P = prefix
     k = layout.constants()
+    cmd = spec.prefilter
     return f"""/* {P}.h: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Scenario: {scenario.name}.  Sample period {spec.Ts!r} s.
  *
@@ -26,7 +27,7 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
  *   -> u_k, to be held over [t_k, t_k+1).  The state struct is the caller's: two instances
  *   run side by side.  A NaN or infinite y propagates into u and the state: check
  *   isfinite(u) and keep the last good u (or stop) in the caller.
- */
+{_reference_note(P, spec, scenario)} */
 #ifndef {P.upper()}_H
 #define {P.upper()}_H
 
@@ -35,17 +36,34 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
 typedef {real} {P}_real_t;
 #define {P}_NY {layout.ny}
 #define {P}_TS {tr.float_literal(spec.Ts)}
-
+{f"#define {P}_HAS_COMMAND 1  /* a steps reference: the command input of {P}_set_command */{chr(10)}" if cmd else ""}
 typedef struct {{
-    {P}_real_t s[{k["S_SIZE"]}];  /* observers, Remark-3 integral, u_n, v, sgn, sigma estimate, h ring buffer */
+    {P}_real_t s[{k["S_SIZE"]}];  /* observers, Remark-3 integral, u_n, v, sgn, sigma estimate, {"prefilter, " if cmd else ""}h ring buffer */
     int64_t k;                   /* sample counter: t_k = k * {P}_TS */
-}} {P}_state_t;
+{f"    {P}_real_t cmd;              /* the step command c, held (0 after {P}_init) */{chr(10)}" if cmd else ""}}} {P}_state_t;
 
 void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the first measurement (Remark 4) */
 {P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]);  /* y measured at t_k -> u_k; advances to t_k+1 */
-
+{f"void {P}_set_command({P}_state_t *s, {P}_real_t cmd);  /* the command from the next {P}_step on (held) */{chr(10)}" if cmd else ""}
 #endif
 """
+
+
+def _reference_note(P: str, spec, scenario) -> str:
+    """The header's lines on the reference (none: nothing, the header of a regulation export as before)."""
+    if spec.reference == "expression":
+        r = str(scenario.data["reference"]["r"]).replace("*/", "* /")
+        return (
+            f" *\n * Reference (tracking, e_i = x_i - r^(i-1)): r(t) = {r} (reference.r) with its {spec.n} derivatives,\n"
+            f" *   computed inside at t_k = k * {P}_TS (t = 0 at {P}_init); nothing to pass.\n"
+        )
+    if spec.reference == "steps":
+        return (
+            f" *\n * Reference (tracking, e_i = x_i - r^(i-1)): a step command c through the order-{spec.n + 1} prefilter\n"
+            f" *   w^{spec.n + 1} / (s + w)^{spec.n + 1}, w = {spec.ref_bandwidth!r} rad/s, run inside: call {P}_set_command(s, c)\n"
+            f" *   whenever c changes (before the {P}_step of the sample it applies to); c = 0 after {P}_init.\n"
+        )
+    return ""
 
 
 def _value_text(x) -> str:
@@ -77,7 +95,9 @@ def _gains_comment(spec, scenario) -> str:
     return "\n".join(f" *   {ln}" for ln in lines)
 
 
-def c_source(*, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init, step) -> str:
+def c_source(
+    *, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init, step, reference=None
+) -> str:
     P = prefix
     k = layout.constants()
     pnames = layout.param_names()
@@ -110,29 +130,63 @@ static const {P}_real_t {P}_params[{k["P_SIZE"]}] = {{
 static const {P}_real_t {P}_pn[{pn.size}] = {{{_array(pn, tr)}}};
 
 {chr(10).join(functions)}
-void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
+{reference or ""}{_entry_points(P, spec, tr, init, step)}"""
+
+
+def _entry_points(P: str, spec, tr, init: str, step: str) -> str:
+    """``P_init``, ``P_step`` (and ``P_set_command``): the kernel's ``init`` and ``step`` with the reference.
+
+    Regulation: ``w[W_REF:]`` is never read (:func:`~dobtsmc.export.cgen.fold_reference`).  An expression
+    reference: ``P_k_reference`` writes ``r..r^(n)`` at ``t`` (0 at init, ``k Ts`` at a step) into
+    ``w[W_REF:]`` as the step API does.  A steps reference: the held command goes to ``w[W_CMD]``; the
+    kernel's prefilter (state ``S_PRE``, at rest at 0 after init) makes ``r..r^(n)`` of it.
+    """
+    zero = tr.float_literal(0.0)
+    at_init = at_step = ""
+    if spec.reference == "expression":
+        at_init = f"\n    {P}_k_reference({zero}, w);  /* r..r^(n) at t0 = 0 */"
+        at_step = f"\n    {P}_k_reference(t, w);  /* r..r^(n) at t_k */"
+    elif spec.reference == "steps":
+        at_init = "  /* the prefilter at rest: r..r^(n) = 0 */"
+        at_step = f"\n    w[{P}_W_CMD] = s->cmd;  /* the prefilter's input */"
+    w_step = f"{P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference r..r^(n) */"
+    if not spec.tracking:
+        w_step = f"{P}_real_t w[{P}_W_SIZE];"
+    out = f"""void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
 {{
     {P}_real_t xm[{P}_N_X];
-    {P}_real_t w[{P}_W_SIZE] = {{0}};  /* the reference r..r^(n) at t0: none (regulation) */
+    {P}_real_t w[{P}_W_SIZE] = {{0}};{at_init if spec.tracking else "  /* no reference (regulation): not read */"}
     {init}({P}_params, {P}_pn, s->s, y0, xm, w);
-    s->k = 0;
+    s->k = 0;{f"{chr(10)}    s->cmd = {zero};" if spec.prefilter else ""}
 }}
 
 {P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY])
 {{
     {P}_real_t xm[{P}_N_X];
-    {P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference: none (regulation) */
+    {w_step}
     {P}_real_t ds[{P}_S_NC];
-    const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;
-    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {tr.float_literal(0.0)}, xm, w, ds);
+    const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;{at_step}
+    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {zero}, xm, w, ds);
     s->k += 1;
     return u;
 }}
 """
+    if spec.prefilter:
+        out += f"""
+void {P}_set_command({P}_state_t *s, {P}_real_t cmd)
+{{
+    s->cmd = cmd;
+}}
+"""
+    return out
 
 
-def test_source(prefix: str, ny: int) -> str:
+def test_source(prefix: str, ny: int, command: bool = False) -> str:
+    """The replay program; ``command``: the vectors carry the step command (column ``r_cmd`` before ``u``),
+    given to ``P_set_command`` before each ``P_step``."""
     P = prefix
+    read_cmd = "cmd = strtod(p, &e); p = e + 1; " if command else ""
+    set_cmd = f"\n            {P}_set_command(&a, ({P}_real_t)cmd); {P}_set_command(&b, ({P}_real_t)cmd);" if command else ""
     return f"""/* {P}_test.c: replay {P}_vectors.csv through {P}_step; prints one JSON line.
  * Usage: ./{P}_test [{P}_vectors.csv] [replay.csv]   (replay.csv: the u computed here, one per line)
  * Runs two instances side by side (the second must equal the first).
@@ -151,7 +205,7 @@ int main(int argc, char **argv)
     char line[4096];
     {P}_state_t a, b;
     {P}_real_t y[{P}_NY];
-    double t, ug, maxdiff = 0.0, maxu = 0.0, v[{ny}];
+    double t, ug, {"cmd, " if command else ""}maxdiff = 0.0, maxu = 0.0, v[{ny}];
     long n = 0, twin = 0;
     if (f == NULL || (argc > 2 && o == NULL)) {{
         fprintf(stderr, "cannot open %s\\n", f == NULL ? path : argv[2]);
@@ -163,9 +217,9 @@ int main(int argc, char **argv)
         int j;
         t = strtod(p, &e); p = e + 1;
         for (j = 0; j < {ny}; ++j) {{ v[j] = strtod(p, &e); p = e + 1; y[j] = ({P}_real_t)v[j]; }}
-        ug = strtod(p, &e);
+        {read_cmd}ug = strtod(p, &e);
         if (n == 0) {{ {P}_init(&a, y); {P}_init(&b, y); }}
-        {{
+        {{{set_cmd}
             const double u = (double){P}_step(&a, y);
             const double u2 = (double){P}_step(&b, y);
             if (u != u2) ++twin;
