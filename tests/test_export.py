@@ -222,3 +222,91 @@ def test_unsupported_construct_in_a_user_plant_names_file_and_line(tmp_path, cap
     code, err = _run(["export", str(tmp_path / "bad.toml"), "--out", str(out)], capsys)
     assert code == 2 and len(err) == 1
     assert "bad.py:5" in err[0] and "sum" in err[0] and not out.exists()
+
+
+# ----------------------------------------------------------------------------- with a reference (issue 18)
+STEPS = ["reference.steps=[[0.1, 0.4], [1.0, -0.2]]", "reference.bandwidth=8.0", "sim.t_end=2"]
+REFERENCE_CASES = [
+    *(("numerical-tracking", ["sim.t_end=2"], c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    ("numerical-tracking", ["sim.t_end=1", "controller.feedback=output", "controller.sign=observer"], "dobtsmc"),
+    ("numerical", STEPS, "dobtsmc"),
+    ("numerical", [*STEPS, "controller.sign=observer"], "esosmc"),
+    ("eha-tracking", ["sim.t_end=2"], "dobtsmc"),
+    ("eha-steps", ["sim.t_end=3"], "dobtsmc"),
+    ("eha-steps", ["sim.t_end=3"], "tsmc"),
+]
+
+
+@pytest.mark.parametrize("name,sets,controller", REFERENCE_CASES)
+def test_reference_export_replays_golden_vectors_bit_for_bit(tmp_path, name, sets, controller):
+    """An expression reference computed in C, a steps command through the C prefilter: the step API's u,
+    every sample to the last bit (glibc's sin/cos/pow in both; the rule of the regulation test holds too)."""
+    sc = load_scenario(name, sets)
+    export_controller(sc, controller, str(tmp_path / "c"))
+    vec, u_c, summary, _ = build_and_replay(str(tmp_path / "c"))
+    header = (tmp_path / "c" / "dobtsmc_vectors.csv").read_text().splitlines()[0].split(",")
+    assert header == ["t", *sc.plant.state_names, *(["r_cmd"] if "steps" in sc.data["reference"] else []), "u"]
+    assert agreement(vec[:, -1], u_c)[0] >= 0.999 and summary["twin_mismatch"] == 0
+    assert np.array_equal(u_c, vec[:, -1]), f"{int(np.sum(u_c != vec[:, -1]))} of {u_c.size} samples differ"
+    assert summary["samples"] == min(sc.nsteps + 1, 20_000) and np.ptp(vec[:, -1]) > 0
+
+
+def test_the_command_column_is_the_scenarios_steps(tmp_path):
+    sc = load_scenario("numerical", STEPS)
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"), samples=2001)
+    vec = np.loadtxt(tmp_path / "c" / "dobtsmc_vectors.csv", delimiter=",", skiprows=1)
+    t, cmd = vec[:, 0], vec[:, -2]
+    want = np.where(t >= 1.0, -0.2, np.where(t >= 0.1, 0.4, 0.0))  # [[0.1, 0.4], [1.0, -0.2]] by hand
+    assert np.array_equal(cmd, want)
+
+
+def test_the_c_command_input_is_the_step_apis_r(tmp_path):
+    """Any command sequence (not the scenario's): P_set_command + P_step equals DiscreteController.step(t, y, r)."""
+    sc = load_scenario("numerical", STEPS)
+    folder = tmp_path / "c"
+    export_controller(sc, "dobtsmc", str(folder), samples=3000)
+    vec = np.loadtxt(folder / "dobtsmc_vectors.csv", delimiter=",", skiprows=1)
+    u_scenario = vec[:, -1].copy()
+    rng = np.random.default_rng(5)
+    cmd = np.repeat(rng.uniform(-0.5, 0.5, 30), 100)  # a new command every 100 samples
+    vec[:, -2] = cmd
+    ctl = DiscreteController(sc, "dobtsmc")
+    ctl.reset(vec[0, 1:3])
+    vec[:, -1] = [ctl.step(vec[k, 0], vec[k, 1:3], cmd[k]) for k in range(len(vec))]
+    with open(folder / "dobtsmc_vectors.csv", "w") as fh:
+        fh.write("t,x1,x2,r_cmd,u\n")
+        for row in vec:
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+    _, u_c, _, _ = build_and_replay(str(folder))
+    assert np.array_equal(u_c, vec[:, -1])
+    assert np.max(np.abs(u_c - u_scenario)) > 1e-3  # the command input is what the C used
+
+
+def test_regulation_c_carries_no_reference_and_tracking_c_does():
+    from dobtsmc.export import translate
+
+    h, c = translate(load_scenario("numerical", ["sim.t_end=0.01"]), "dobtsmc")
+    assert "W_REF]" not in c and "W_REF +" not in c and "prefilter" not in c and "set_command" not in h + c
+    h, c = translate(load_scenario("numerical-tracking", ["sim.t_end=0.01"]), "dobtsmc")
+    assert "dobtsmc_k_reference(t, w);" in c and "sin(t)" in c and "prefilter_update" not in c
+    assert "r(t) = 0.5*sin(t)" in h and "HAS_COMMAND" not in h
+    h, c = translate(load_scenario("numerical", STEPS), "dobtsmc")
+    assert "prefilter_update" in c and "void dobtsmc_set_command(dobtsmc_state_t *s, dobtsmc_real_t cmd);" in h
+    assert "#define dobtsmc_HAS_COMMAND 1" in h and "k_reference" not in c
+
+
+@pytest.mark.parametrize("name,sets", [("numerical-tracking", ["sim.t_end=0.5"]), ("eha-steps", ["sim.t_end=1.5"])])
+def test_reference_single_precision_compiles_without_hidden_double(tmp_path, name, sets):
+    sc = load_scenario(name, sets)
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"), precision="single")
+    vec, u_c, _, _ = build_and_replay(str(tmp_path / "c"), flags=STRICT + ["-Wdouble-promotion"])
+    assert np.all(np.isfinite(u_c)) and abs(u_c[0] - vec[0, -1]) <= 1e-5 * max(1.0, abs(vec[0, -1]))
+
+
+@pytest.mark.parametrize("name", ["numerical-tracking", "eha-steps"])
+def test_reference_sanitizers_find_nothing(tmp_path, name):
+    sc = load_scenario(name, ["sim.t_end=1.2"])
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"))
+    flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+    vec, u_c, _, err = build_and_replay(str(tmp_path / "c"), flags=flags)
+    assert "runtime error" not in err and "ERROR" not in err and np.array_equal(u_c, vec[:, -1])
