@@ -97,3 +97,33 @@ def test_header_and_mismatch_are_checked(numerical, tmp_path):
         run_c_in_loop(sc.replace([("sim.dt", 2e-4), ("sim.t_end", 0.01)]), "dobtsmc", runs["single"]["dir"])
     with pytest.raises(ConfigError, match="export"):
         run_c_in_loop(sc, "dobtsmc", str(tmp_path))
+
+
+# ----------------------------------------------------------------------------- with a reference (issue 18)
+@pytest.mark.parametrize(
+    "name,sets",
+    [
+        ("numerical-tracking", ["sim.t_end=3", 'sim.observer="discrete"']),  # the expression reference, in C
+        ("eha-steps", ["sim.t_end=10"]),  # steps at 1 s and 8 s: the command input through the C prefilter
+    ],
+)
+def test_double_c_loop_with_a_reference_is_the_discrete_simulator(name, sets, tmp_path):
+    sc = load_scenario(name, sets)
+    d = str(tmp_path / "c")
+    export_controller(sc, "dobtsmc", d, samples=2000)
+    c = run_c_in_loop(sc, "dobtsmc", d)
+    ref = simulate(sc, "dobtsmc", observer="discrete")
+    assert np.array_equal(c["x1"], ref["x1"]) and np.array_equal(c["u"], ref["u"])  # bit for bit here
+    e1 = c["x1"] - ref["r"]
+    assert np.max(np.abs(ref["r"])) > 0.04 and np.max(np.abs(e1[c["t"] >= 0.6 * sc.t_end])) < 0.01  # it follows
+
+
+def test_an_export_and_a_scenario_that_disagree_on_the_command_are_refused(numerical, tmp_path):
+    sc, runs = numerical
+    steps = load_scenario("numerical", ["reference.steps=[[0.1, 0.4]]", "reference.bandwidth=8.0", "sim.t_end=0.2"])
+    with pytest.raises(ConfigError, match="step-command"):
+        run_c_in_loop(steps, "dobtsmc", runs["double"]["dir"])  # a regulation export, a steps scenario
+    export_controller(steps, "dobtsmc", str(tmp_path / "s"), samples=100)
+    assert read_header(str(tmp_path / "s"))["command"] and not read_header(runs["double"]["dir"])["command"]
+    with pytest.raises(ConfigError, match="step-command"):
+        run_c_in_loop(sc.replace([("sim.t_end", 0.01)]), "dobtsmc", str(tmp_path / "s"))

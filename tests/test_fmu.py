@@ -431,3 +431,51 @@ def test_exported_numerical_example_replays_through_its_fmu(tmp_path):
     names, rows = read_vectors(str(tmp_path / "dobtsmc_vectors.csv"))
     u = replay(str(fmu), names, rows, sc.dt)
     assert rel_err(u[1:], rows[:, -1]) <= REL
+
+
+# ----------------------------------------------------------------------------- with a reference (issue 18)
+@pytest.mark.skipif(_export_controller() is None, reason="dobtsmc.export.export_controller is not there yet")
+@pytest.mark.parametrize(
+    "name,sets,inputs",
+    [
+        ("eha-steps", ["sim.t_end=2.5"], ["x", "xdot", "P1", "P2", "r_cmd"]),  # the command input r_cmd
+        ("numerical-tracking", ["sim.t_end=1.0"], ["x1", "x2"]),  # the expression reference: computed inside
+    ],
+)
+def test_an_fmu_with_a_reference_replays_its_vectors(tmp_path, name, sets, inputs):
+    from dobtsmc import load_scenario
+
+    sc = load_scenario(name, sets)
+    _export_controller()(sc, "dobtsmc", str(tmp_path), fmu=True)
+    fmu = str(tmp_path / "dobtsmc.fmu")
+    assert validate_fmu(fmu) == []
+    md = fmpy.read_model_description(fmu)
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == inputs
+    names, rows = read_vectors(str(tmp_path / "dobtsmc_vectors.csv"))
+    assert names == inputs
+    u = replay(fmu, names, rows, sc.dt)
+    assert np.array_equal(u[1:], rows[:, -1])  # u_k at t_{k+1}, to the last bit
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(tmp_path / "unzipped")
+    src = tmp_path / "unzipped" / "sources"
+    strict = ["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only", "-I", str(src)]
+    proc = subprocess.run([*strict, str(src / "dobtsmc_fmi2.c"), str(src / "dobtsmc.c")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    if "r_cmd" in names:  # the command matters: held at 0 instead, the FMU computes another u
+        rows0 = rows.copy()
+        rows0[:, names.index("r_cmd") + 1] = 0.0
+        assert not np.array_equal(replay(fmu, names, rows0, sc.dt)[1:], rows[:, -1])
+
+
+def test_the_command_input_must_match_the_header(tmp_path):
+    out = standin_export.write_standin(str(tmp_path), PREFIX, "double")
+    with pytest.raises(ConfigError, match="has no step-command input"):
+        build_fmu(out, PREFIX, list(standin_export.NAMES), standin_export.TS, "", command="r_cmd")
+    with pytest.raises(ConfigError, match="command"):
+        build_fmu(out, PREFIX, list(standin_export.NAMES), standin_export.TS, "", command="x1")
+    header = os.path.join(out, f"{PREFIX}.h")
+    text = open(header).read().replace("#include <stdint.h>", "#include <stdint.h>\n#define ctl_HAS_COMMAND 1")
+    with open(header, "w") as fh:
+        fh.write(text)
+    with pytest.raises(ConfigError, match="has step-command input"):
+        build_fmu(out, PREFIX, list(standin_export.NAMES), standin_export.TS, "")
