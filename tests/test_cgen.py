@@ -56,3 +56,34 @@ def test_min_of_a_translated_call_is_refused(tmp_path):
     body = "    return min(h(x), 1.0)\n\n\ndef h(x):\n    return x[0]"
     with pytest.raises(ConfigError, match="assign the call to a local first"):
         translate(_user_plant(tmp_path, body), "dobtsmc")
+
+
+def test_fold_reference_drops_the_zero_reference_exactly():
+    """Regulation (no reference): the reads of w[W_REF + k] are 0.0 and `a - 0.0`, `a + 0.0` are `a`; writes stay."""
+    import ast
+
+    from dobtsmc.export.cgen import fold_reference
+
+    src = """
+def f(w, x):
+    a = x[0] - w[W_REF]
+    b = -w[W_F] - a + w[W_REF + N_X]
+    c = x[1] * w[W_REF + 1]
+    w[W_REF + 2] = a
+    return a + b + c
+"""
+    want = """
+def f(w, x):
+    a = x[0]
+    b = -w[W_F] - a
+    c = x[1] * 0.0
+    w[W_REF + 2] = a
+    return a + b + c
+"""
+    node = ast.parse(src).body[0]
+    assert ast.unparse(fold_reference(node)) == ast.unparse(ast.parse(want).body[0])
+    assert ast.unparse(node) == ast.unparse(ast.parse(src).body[0])  # the source is not touched
+    import math
+
+    for x in (-0.0, 0.0, 1.5, -2.25, math.inf, -math.inf, 5e-324):  # `a - 0.0` is `a` bit for bit
+        assert math.copysign(1.0, x - 0.0) == math.copysign(1.0, x) and (x - 0.0) == x

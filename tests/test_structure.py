@@ -151,10 +151,12 @@ for i, (name, sets, ctrl) in enumerate(cases):
 """
 
 
-# Since issue 18 the kernel reads the reference r..r^(n) from w[W_REF:] (zeros: regulation), so its C
-# differs from 20a8ae1's by those terms; what it computes is checked by the golden vectors above and by
-# the C replays of tests/test_export.py (bit for bit).  Set to False to compare with a tree that has them.
-TRACKING_IN_C = True
+# Since issue 18 the kernel reads the reference r..r^(n) from w[W_REF:]; a regulation export folds those reads
+# away (dobtsmc.export.cgen.fold_reference: `a - 0.0` is `a`, the PREFILTER branches are dropped), so its C is the
+# C of before tracking except for what tracking adds by design, which _by_design takes out of the new text: the
+# layout's new constants (PREFILTER, the empty blocks P_PRE_AD, P_PRE_BD, S_PRE, W_CMD; W_REF and the scratch's
+# W_SIZE grown by the n + 1 entries of r..r^(n), unused here) and the kernel's init taking w (the reference at
+# t0: unused, `(void)w`), with the zeroed w P_init passes it.  Everything else must be the baseline's text.
 RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (issue 17: the kernel's p is the controller's pc)
 
 
@@ -165,6 +167,21 @@ def _c_code(text: str, renamed: dict | None = None) -> str:
     for new, old in (renamed or {}).items():
         text = re.sub(rf"\b{new}\b", old, text)
     return text
+
+
+def _by_design(code: str, n: int) -> str:
+    """A regulation export's C (comments stripped) without what tracking adds to it by design (above)."""
+    code = re.sub(r"#define (\w+)_(PREFILTER|P_PRE_AD|P_PRE_BD|S_PRE|W_CMD) \d+\n", "", code)
+    ref = re.search(r"#define (\w+)_W_REF (\d+)\n#define \w+_W_SIZE (\d+)\n", code)
+    if ref is None or int(ref.group(3)) != int(ref.group(2)) + n + 1:
+        raise AssertionError("W_REF, then W_SIZE = W_REF + n + 1 (the reference block last in the scratch)")
+    code = code.replace(ref.group(0), f"#define {ref.group(1)}_W_SIZE {ref.group(2)}\n")
+    init = re.search(r"static void \w+_k_core_init\([^)]*\)\n\{\n(?:    [^\n]*;\n)*?    \(void\)w;\n", code)
+    if init is None:
+        raise AssertionError("the kernel's init with its w unused")
+    code = code.replace(init.group(0), re.sub(r", const (?:double|float) \*w\)", ")", init.group(0))[: -len("    (void)w;\n")])
+    code = re.sub(r"\n    \w+_real_t w\[\w+_W_SIZE\] = \{0\}; *\n(    \w+_k_core_init\([^;]*), w\);", r"\n\1);", code)
+    return code
 
 
 @pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
@@ -185,7 +202,18 @@ def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
                 t, y, u = golden_vectors(sc, ctrl, 3000)
                 golden = np.load(tmp_path / f"{i}-golden.npy")
                 assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
-            if not TRACKING_IN_C:  # the baseline's C has no reference terms (issue 18 adds them by design)
-                h, c = translate(sc, ctrl)
-                h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
-                assert _c_code(h, RENAMED) == _c_code(h0) and _c_code(c, RENAMED) == _c_code(c0), (name, sets, ctrl)
+            h, c = translate(sc, ctrl)  # the C text: the baseline's, but for what tracking adds by design
+            h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
+            assert _c_code(h, RENAMED) == _c_code(h0), (name, sets, ctrl)
+            assert _by_design(_c_code(c, RENAMED), sc.plant.n) == _c_code(c0), (name, sets, ctrl)
+
+
+@pytest.mark.parametrize("name,ctrl", [("numerical", "dobtsmc"), ("eha", "esosmc")])
+def test_a_regulation_exports_reference_plumbing_is_only_what_is_by_design(name, ctrl):
+    """Without the baseline tree: what _by_design takes out is there, and after it nothing of the reference is."""
+    sc = load_scenario(name, ["sim.t_end=0.01"])
+    _, c = translate(sc, ctrl)
+    code = _by_design(_c_code(c), sc.plant.n)
+    assert "W_REF" not in code and "W_CMD" not in code and "PREFILTER" not in code and "(void)w;" not in code
+    _, c = translate(load_scenario(name + "-tracking", ["sim.t_end=0.01"]), ctrl)  # with a reference: all there
+    assert c.count("W_REF") > 8 and "(void)w;" not in c
