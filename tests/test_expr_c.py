@@ -136,3 +136,12 @@ def test_every_scenario_reference_translates():
         sc = load_scenario(name)
         exprs, _ = translate_texts(sc.reference, "c")
         assert len(exprs) == sc.plant.n + 1
+
+
+def test_the_module_example_runs():
+    import doctest
+
+    from dobtsmc.export import expr_c
+
+    res = doctest.testmod(expr_c)
+    assert res.attempted > 0 and res.failed == 0

@@ -459,7 +459,9 @@ def test_an_fmu_with_a_reference_replays_its_vectors(tmp_path, name, sets, input
         zf.extractall(tmp_path / "unzipped")
     src = tmp_path / "unzipped" / "sources"
     strict = ["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only", "-I", str(src)]
-    proc = subprocess.run([*strict, str(src / "dobtsmc_fmi2.c"), str(src / "dobtsmc.c")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [*strict, str(src / "dobtsmc_fmi2.c"), str(src / "dobtsmc.c")], capture_output=True, text=True
+    )
     assert proc.returncode == 0, proc.stderr
     if "r_cmd" in names:  # the command matters: held at 0 instead, the FMU computes another u
         rows0 = rows.copy()

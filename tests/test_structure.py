@@ -179,7 +179,9 @@ def _by_design(code: str, n: int) -> str:
     init = re.search(r"static void \w+_k_core_init\([^)]*\)\n\{\n(?:    [^\n]*;\n)*?    \(void\)w;\n", code)
     if init is None:
         raise AssertionError("the kernel's init with its w unused")
-    code = code.replace(init.group(0), re.sub(r", const (?:double|float) \*w\)", ")", init.group(0))[: -len("    (void)w;\n")])
+    code = code.replace(
+        init.group(0), re.sub(r", const (?:double|float) \*w\)", ")", init.group(0))[: -len("    (void)w;\n")]
+    )
     code = re.sub(r"\n    \w+_real_t w\[\w+_W_SIZE\] = \{0\}; *\n(    \w+_k_core_init\([^;]*), w\);", r"\n\1);", code)
     return code
 

@@ -7,13 +7,21 @@ Writes into ``out``:
   resolved scenario baked in as constants; C99 using only ``<math.h>``, ``<stdint.h>``,
   ``<stddef.h>``; no ``malloc``, no recursion, no state outside the caller's struct.
 * ``P_vectors.csv``: ``t, y..., u`` of a closed-loop run, ``u`` from the Python kernel
-  (the step API, which equals the simulator's discrete-observer mode);
+  (the step API, which equals the simulator's discrete-observer mode); with a steps
+  reference ``t, y..., r_cmd, u`` (the command of each sample);
 * ``P_test.c`` replaying them, and a ``Makefile``;
 * ``P.fmu`` with ``fmu=True`` (:mod:`dobtsmc.export.fmu`).
 
 Rules of the exported step (stated in ``P.h``): ``y`` is the measured physical state at
 ``t_k``; ``u_k`` is returned and should be held over ``[t_k, t_k+1)``.  A NaN in ``y``
 propagates into ``u`` (and the state): the caller checks ``isfinite(u)``.
+
+A reference (``[reference]``, tracking in error coordinates; issue 18, not in the paper): an
+expression ``reference.r`` and its derivatives are translated to C (:mod:`dobtsmc.export.expr_c`)
+and computed inside at ``t_k = k Ts``; a steps reference's command enters through
+``P_set_command(s, c)`` (held, 0 after ``P_init``) into the kernel's prefilter, translated with
+the rest of the kernel.  ``P_init`` and ``P_step`` keep their signatures.  Without a reference the
+kernel's reads of ``w[W_REF:]`` are folded away (:func:`dobtsmc.export.cgen.fold_reference`).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ is true division, so ``int / int`` is written with a cast.  Expressions keep the
 evaluation order (fully parenthesised), so with the same libm calls C computes the
 same bits as the numba-compiled Python (ISO C, no FMA contraction).
 
-Structural flags (the layout's ``OUTPUT_FB``) are decided when the module is built:
+Structural flags (the layout's ``OUTPUT_FB``, ``PREFILTER``) are decided when the module is built:
 :func:`fold_flags` keeps only the branch they take, as numba's dead-branch pruning does,
 so an exported state-feedback controller carries no output-observer code.
 """

@@ -8,7 +8,9 @@ with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` wi
   the true physical state + the scenario's noise of sample ``k``, at the resolution
   ``noise.quantum``), converted to ``P_real_t`` (``double`` or ``float``, read from ``P.h``)
   as a C caller would;
-* ``u_k = P_step(y_k)`` (after ``P_init(y_0)``), widened to double;
+* ``u_k = P_step(y_k)`` (after ``P_init(y_0)``), widened to double; with a steps reference
+  ``P_set_command(c_k)`` first, ``c_k`` the simulator's command of the sample
+  (:func:`dobtsmc.sim.engine.commands`); an expression reference the C computes itself;
 * the true plant over ``[t_k, t_k + Ts)`` under the held ``u_{k - delay}`` (``sim.delay``, the
   loop's :func:`dobtsmc.sim.loop.actuator`): the engine's own
   :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).

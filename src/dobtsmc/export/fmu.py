@@ -8,7 +8,9 @@
   ``canHandleVariableCommunicationStepSize = "false"``; one ``input`` per measured signal
   (variability continuous, start 0), the ``output`` ``u`` (listed in
   ``ModelStructure/Outputs`` and ``InitialUnknowns`` with no direct dependency on the
-  inputs, see below), a constant ``Ts`` and ``DefaultExperiment stepSize = Ts``;
+  inputs, see below), a constant ``Ts`` and ``DefaultExperiment stepSize = Ts``; with a
+  steps reference (``P_HAS_COMMAND``) one more ``input``, the command ``r_cmd`` (value
+  reference ``NY + 2``), given to ``P_set_command`` before each ``P_step``;
 - ``sources/``: ``P.c``, ``P.h``, the generated wrapper ``P_fmi2.c`` and the FMI 2 headers
   (taken from the installed FMPy), so the FMU can be rebuilt for another platform;
 - ``binaries/linux64/P.so``: compiled here with ``gcc -std=c99 -O2 -fPIC -shared``.
@@ -265,7 +267,9 @@ def build_fmu(
         for f in FMI2_HEADERS:
             with open(os.path.join(hdr, f), "rb") as fh:
                 src[f] = fh.read()
-        guid = _guid(src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])]))
+        guid = _guid(
+            src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])])
+        )
         src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
         for name, data in src.items():
             with open(os.path.join(work, name), "wb") as fh:

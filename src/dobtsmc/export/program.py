@@ -6,9 +6,10 @@ defined in the same file, or imported into it, or (for the names the ``# <layout
 ``# <plant>`` blocks bind) the plant's nominal model: :mod:`dobtsmc.plants.eha` for the
 EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a canonical
 plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
-from module-level numbers of the files; the layout's structural flag ``OUTPUT_FB`` is
-decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch it rules out, and
-every function called only from there, is not exported.
+from module-level numbers of the files; the layout's structural flags ``OUTPUT_FB`` and
+``PREFILTER`` are decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch they
+rule out, and every function called only from there, is not exported.  Without a reference
+the kernel's reads of ``w[W_REF:]`` are folded away too (:func:`~dobtsmc.export.cgen.fold_reference`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """The C glue around the translated kernel: the header, the API wrapper, the replay test, the Makefile.
 
 None of this is control math (that is translated from the kernel's Python); it is the
-interface ``P_init`` / ``P_step`` over a caller-owned ``P_state_t``.
+interface ``P_init`` / ``P_step`` (and, with a steps reference, ``P_set_command``) over a
+caller-owned ``P_state_t``; an expression reference's C comes from :mod:`dobtsmc.export.expr_c`.
 """
 
 from __future__ import annotations
@@ -186,7 +187,9 @@ def test_source(prefix: str, ny: int, command: bool = False) -> str:
     given to ``P_set_command`` before each ``P_step``."""
     P = prefix
     read_cmd = "cmd = strtod(p, &e); p = e + 1; " if command else ""
-    set_cmd = f"\n            {P}_set_command(&a, ({P}_real_t)cmd); {P}_set_command(&b, ({P}_real_t)cmd);" if command else ""
+    set_cmd = (
+        f"\n            {P}_set_command(&a, ({P}_real_t)cmd); {P}_set_command(&b, ({P}_real_t)cmd);" if command else ""
+    )
     return f"""/* {P}_test.c: replay {P}_vectors.csv through {P}_step; prints one JSON line.
  * Usage: ./{P}_test [{P}_vectors.csv] [replay.csv]   (replay.csv: the u computed here, one per line)
  * Runs two instances side by side (the second must equal the first).
