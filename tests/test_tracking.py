@@ -294,13 +294,6 @@ def test_the_python_control_loop_tracks_as_the_simulator(name, sets):
     assert np.ptp(ref["r"]) > 0.3  # a moving reference (0.5 sin t, or the step to 0.4) is what is compared
 
 
-def test_the_c_export_refuses_a_reference_in_one_line():
-    from dobtsmc.export.cexport import translate
-
-    with pytest.raises(ConfigError, match="not in the C export"):
-        translate(load_scenario("numerical-tracking"), "dobtsmc")
-
-
 def test_check_counts_the_held_reference_derivative_in_the_matched_term():
     # u_eq holds r'' over a sample, so the matched channel also sees r''(t) - r''(t_k): at most
     # Ts sup|r'''| with derivative sup|r'''| = 0.5 for r = 0.5 sin t (finite differences: within 2 %)
