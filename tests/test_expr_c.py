@@ -107,6 +107,7 @@ def test_without_volatile_the_compiler_folds_and_the_bits_part(tmp_path):
         ("t if t else 1", "'IfExp'"),
         ("'t'", "constant 't'"),
         ("1/", "not an expression"),
+        ("1" + "0" * 400 + "*t", "too large"),
     ],
 )
 def test_what_cannot_be_translated_is_one_line_naming_the_key(text, what):

@@ -69,6 +69,8 @@ class _ToC:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise self.refuse(f"the constant {node.value!r}")
+            if isinstance(node.value, int) and abs(node.value) > 10**300:
+                raise self.refuse("an integer too large for a float")
             return self.number(float(node.value))
         if isinstance(node, ast.Name):
             if node.id == "t":
