@@ -24,8 +24,7 @@ Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1
 chain of eq. (33) with the same ``d_i``.  So the observers are unchanged (they estimate
 ``d_i`` from the states), the surface, Remark 3's ``h`` and eq. (32)'s sigma act on ``e``
 and ``r^{(n)}`` enters ``u_eq``.  The caller writes ``r, r', ..., r^{(n)}`` at the sample
-into ``w[W_REF:]``; zeros give the same bits as ``x`` itself.  Only a structure with a reference
-(the layout's ``TRACKING``) compiles these terms (:func:`tracking_error`): a regulation kernel has none.
+into ``w[W_REF:]``; zeros (regulation) give the same bits as ``x`` itself.
 
 The control law is ``u = g^-1 (u_eq + u_n)`` with ``u_eq = -f - q`` (eqs. 4-5, 20-21,
 50-51), ``q`` the sum above; ``u_n' + T u_n = v`` (eqs. 6, 22) discretised exactly for a
@@ -63,7 +62,6 @@ NCH = 1
 N_OUT = 0
 OUTPUT_FB = False
 PREFILTER = False
-TRACKING = False
 P_C = 0
 P_ALPHA = 2
 P_MODE = 4
@@ -144,26 +142,15 @@ def estimates(pc, s, xm, w) -> None:
 
 
 @njit(cache=True, forceinline=True)
-def tracking_error(x, w, k) -> float:
-    """``x - r^{(k)}`` with the reference in ``w[W_REF:]``: ``e_{k+1}`` from ``x_{k+1}`` (and ``e_n'`` from
-    ``x_n'`` at ``k = n``).  Without a reference (the structure's ``TRACKING``) ``x`` itself: regulation
-    kernels carry no reference code (``x - 0.0`` is ``x``, so the bits are the same either way)."""
-    e = x
-    if TRACKING:
-        e = x - w[W_REF + k]
-    return e
-
-
-@njit(cache=True, forceinline=True)
 def surface_q(pc, xm, w) -> float:
     """``q``: everything in sigma except ``e_n'`` (eqs. 3, 19, 36, 40, 49), in error coordinates.
 
     ``e_k = x_k - r^{(k-1)}`` with the reference in ``w[W_REF:]`` (zeros: ``e = x``, regulation):
     the errors obey the chain of eq. (33) with the same ``d_i``, so the surface acts on ``e``.
     """
-    q = pc[P_C] * spow(tracking_error(xm[0], w, 0), pc[P_ALPHA])  # c_1 |e_1|^alpha_1 sgn(e_1)
+    q = pc[P_C] * spow(xm[0] - w[W_REF], pc[P_ALPHA])  # c_1 |e_1|^alpha_1 sgn(e_1)
     for k in range(1, N_X):
-        psi = tracking_error(xm[k], w, k)  # psi_k = e_k + sum_{i<k} dhat_i^{(k-1-i)}  (eq. 36)
+        psi = xm[k] - w[W_REF + k]  # psi_k = e_k + sum_{i<k} dhat_i^{(k-1-i)}  (eq. 36)
         for ch in range(NCH):
             i = CHAN[ch]
             if i < k:
@@ -282,9 +269,7 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     w[W_Q] = q
     w[W_F] = plant_f(xm, t, pn)
     w[W_G] = plant_g(xm, t, pn)
-    ueq = -w[W_F] - q
-    if TRACKING:
-        ueq += w[W_REF + N_X]  # + r^(n): e_n' = f + g u + d_n - r^(n)
+    ueq = -w[W_F] - q + w[W_REF + N_X]  # + r^(n): e_n' = f + g u + d_n - r^(n)
     if pc[P_COMP] == 1.0:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
@@ -314,7 +299,7 @@ def sign_estimate(pc, s, xm, w, sigma_exact) -> float:
     if sign == SIGN_EXACT:
         est = sigma_exact
     elif sign == SIGN_REMARK3:
-        h = tracking_error(xm[N_X - 1], w, N_X - 1) + s[S_INT]  # h = e_n + int q dt  (eq. 31)
+        h = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h = e_n + int q dt  (eq. 31)
         k = int(s[S_HIDX])
         est = (h - s[S_HBUF + k]) / (pc[P_LAG] * pc[P_TS])  # eq. (30), tau = LAG Ts
         s[S_HBUF + k] = h
@@ -324,10 +309,10 @@ def sign_estimate(pc, s, xm, w, sigma_exact) -> float:
         s[S_HIDX] = k
     elif OUTPUT_FB:  # the output chain's estimate of y^(n): z_n' = v_n + f + g u
         chain_deriv(s, S_OUT, N_OUT, xm[0], N_X - 1, held_rate(w), pc, P_OUT_K, P_OUT_MU, w, W_DZ)
-        est = tracking_error(w[W_DZ + N_X - 1], w, N_X) + w[W_Q]  # e_n' = y^(n) - r^(n)
+        est = w[W_DZ + N_X - 1] - w[W_REF + N_X] + w[W_Q]  # e_n' = y^(n) - r^(n)
     else:
         v4 = dob_v1(s, S_OBS2, N_OBS2, xm[N_X - 1], pc, P_DOB2_K, P_DOB2_MU)  # eq. (32)
-        est = tracking_error(v4 + w[W_F] + w[W_G] * w[W_U], w, N_X) + w[W_Q]  # (this order: earlier results' bits)
+        est = v4 + w[W_F] + w[W_G] * w[W_U] - w[W_REF + N_X] + w[W_Q]  # (this order: the bits of earlier results)
     s[S_SIGEST] = est
     return sgn(est)
 
@@ -388,7 +373,7 @@ def step(pc, pn, s, t, y, accel, xm, w, ds) -> float:
     "discrete"`` runs the same three calls.  Returns ``u``.
     """
     u = output(pc, pn, s, t, y, xm, w)
-    switch(pc, s, xm, w, tracking_error(accel, w, N_X) + w[W_Q])
+    switch(pc, s, xm, w, accel - w[W_REF + N_X] + w[W_Q])
     advance(pc, s, xm, w, ds)
     return u
 
@@ -415,4 +400,4 @@ def init(pc, pn, s, y0, xm, w) -> None:
     if OUTPUT_FB:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
     for j in range(int(pc[P_LAG])):
-        s[S_HBUF + j] = tracking_error(xm[N_X - 1], w, N_X - 1) + s[S_INT]  # h before t0: as at t0 (first sign 0)
+        s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

@@ -111,9 +111,6 @@ class Layout:
         A steps reference (``reference.steps``): the kernel carries the command prefilter
         (:mod:`dobtsmc.controllers.prefilter`; its state ``S_PRE``, ``n + 1`` long, and the
         command ``w[W_CMD]``); without it none.
-    tracking : bool
-        A reference (``[reference]``, an expression or steps): the kernel acts on ``e_i = x_i - r^(i-1)``
-        (``TRACKING``); without it the reference terms are not compiled (regulation).
     """
 
     n: int
@@ -122,7 +119,6 @@ class Layout:
     lag: int = 1
     output: bool = False
     prefilter: bool = False
-    tracking: bool = False
 
     @property
     def N(self) -> int:
@@ -143,7 +139,6 @@ class Layout:
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
         c["PREFILTER"] = self.prefilter
-        c["TRACKING"] = self.tracking
         c.update(_offsets(SLOTS, self, "P_"))
         c.update(_offsets(STATE, self, "S_", end="NC"))
         c.update(_offsets(MEMORY, self, "S_", start=c["S_NC"]))

@@ -137,13 +137,7 @@ class ControllerSpec:
     def layout(self) -> Layout:
         """The kernel's array layout (the structure: n, measured signals, observed channels, feedback)."""
         return Layout(
-            self.n,
-            self.ny or self.n,
-            tuple(self.channels),
-            self.sign_lag,
-            self.output_feedback,
-            self.prefilter,
-            self.tracking,
+            self.n, self.ny or self.n, tuple(self.channels), self.sign_lag, self.output_feedback, self.prefilter
         )
 
     @property

@@ -217,7 +217,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
-        sigma = tracking_error(cdot[N_X - 1], w, N_X) + w[W_Q]  # e_n' + q (eq. 36 in error coordinates)
+        sigma = cdot[N_X - 1] - w[W_REF + N_X] + w[W_Q]  # e_n' + q (eq. 36 in error coordinates)
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
