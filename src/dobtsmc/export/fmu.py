@@ -220,6 +220,53 @@ def _write_zip(path: str, members: dict[str, bytes]) -> None:
     atomic_write(path, write)  # a hidden temporary of its own beside it, the user's umask
 
 
+def _check_header(probe: tuple, prefix: str, input_names: list, ts: float, command: "str | None") -> None:
+    """The header's ``NY``, ``TS`` and step-command input (``_probe``'s result) against the arguments."""
+    ny, ts_c, real_size, has_cmd = probe
+    if bool(has_cmd) != (command is not None):
+        raise ConfigError(
+            "command",
+            command,
+            f"{prefix}.h {'has' if has_cmd else 'has no'} step-command input ({prefix}_HAS_COMMAND): "
+            + ("name it (command='r_cmd')" if has_cmd else "pass command=None"),
+        )
+    if ny != len(input_names):
+        raise ConfigError("input_names", list(input_names), f"{prefix}.h has {prefix}_NY = {ny} signals")
+    if abs(ts_c - float(ts)) > (1e-12 if real_size >= 8 else 1e-6) * float(ts):
+        raise ConfigError("ts", ts, f"{prefix}.h has {prefix}_TS = {ts_c!r} s")
+
+
+def _sources(out_dir: str, prefix: str) -> dict:
+    """The export's ``prefix.c`` / ``prefix.h`` and the FMI 2.0 headers, by file name."""
+    src: dict[str, bytes] = {}
+    hdr = fmi2_headers_dir()
+    for name, folder in [(f"{prefix}.c", out_dir), (f"{prefix}.h", out_dir), *((f, hdr) for f in FMI2_HEADERS)]:
+        with open(os.path.join(folder, name), "rb") as fh:
+            src[name] = fh.read()
+    return src
+
+
+def _compile_so(gcc: str, work: str, prefix: str, src: dict) -> bytes:
+    """The FMU's shared object, compiled in ``work`` from ``src``."""
+    for name, data in src.items():
+        with open(os.path.join(work, name), "wb") as fh:
+            fh.write(data)
+    so = os.path.join(work, f"{prefix}.so")
+    args = [
+        gcc,
+        *CFLAGS,
+        "-I",
+        work,
+        "-o",
+        so,
+        os.path.join(work, f"{prefix}.c"),
+        os.path.join(work, f"{prefix}_fmi2.c"),
+    ]
+    _run([*args, "-lm"], f"compiling {prefix}.so")
+    with open(so, "rb") as fh:
+        return fh.read()
+
+
 def build_fmu(
     out_dir: str,
     prefix: str,
@@ -246,51 +293,15 @@ def build_fmu(
             f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
             f"{platform.machine()}: build the FMU there, sources/ lets other platforms rebuild it"
         )
-    gcc, hdr = _cc(cc), fmi2_headers_dir()
+    gcc = _cc(cc)
     with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
-        ny, ts_c, real_size, has_cmd = _probe(gcc, out_dir, prefix, work)
-        if bool(has_cmd) != (command is not None):
-            raise ConfigError(
-                "command",
-                command,
-                f"{prefix}.h {'has' if has_cmd else 'has no'} step-command input ({prefix}_HAS_COMMAND): "
-                + ("name it (command='r_cmd')" if has_cmd else "pass command=None"),
-            )
-        if ny != len(input_names):
-            raise ConfigError("input_names", list(input_names), f"{prefix}.h has {prefix}_NY = {ny} signals")
-        if abs(ts_c - float(ts)) > (1e-12 if real_size >= 8 else 1e-6) * float(ts):
-            raise ConfigError("ts", ts, f"{prefix}.h has {prefix}_TS = {ts_c!r} s")
-        src: dict[str, bytes] = {}
-        for f in (f"{prefix}.c", f"{prefix}.h"):
-            with open(os.path.join(out_dir, f), "rb") as fh:
-                src[f] = fh.read()
-        for f in FMI2_HEADERS:
-            with open(os.path.join(hdr, f), "rb") as fh:
-                src[f] = fh.read()
+        _check_header(_probe(gcc, out_dir, prefix, work), prefix, input_names, ts, command)
+        src = _sources(out_dir, prefix)
         guid = _guid(
             src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])])
         )
         src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
-        for name, data in src.items():
-            with open(os.path.join(work, name), "wb") as fh:
-                fh.write(data)
-        so = os.path.join(work, f"{prefix}.so")
-        _run(
-            [
-                gcc,
-                *CFLAGS,
-                "-I",
-                work,
-                "-o",
-                so,
-                os.path.join(work, f"{prefix}.c"),
-                os.path.join(work, f"{prefix}_fmi2.c"),
-                "-lm",
-            ],
-            f"compiling {prefix}.so",
-        )
-        with open(so, "rb") as fh:
-            members = {f"binaries/linux64/{prefix}.so": fh.read()}
+        members = {f"binaries/linux64/{prefix}.so": _compile_so(gcc, work, prefix, src)}
     members.update({f"sources/{k}": v for k, v in src.items()})
     xml = model_description_xml(prefix, list(input_names), ts, description, guid, command)
     members["modelDescription.xml"] = xml.encode()
