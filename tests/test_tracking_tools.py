@@ -282,3 +282,24 @@ def test_judged_as_deployed_the_e1_bands_keep_the_order_of_regulation():
     track, reg = widths("numerical-tracking"), widths("numerical")
     assert sorted(track, key=track.get) == sorted(reg, key=reg.get) == ["dobtsmc", "esosmc", "tsmc"]
     assert track["dobtsmc"] <= 1e-6 and reg["dobtsmc"] <= 2e-7
+
+
+def test_simulate_summary_and_units_speak_of_e1_with_a_reference(tmp_path, capsys):
+    """With a reference the summary line gives e1's settle time and band; metrics.json gives each step field's unit."""
+    import json
+
+    from dobtsmc.cli import main
+
+    out = tmp_path / "o"
+    args = ["simulate", "eha-steps", "--controller", "dobtsmc", "--no-plots", "--no-report", "--set", "sim.t_end=3"]
+    assert main(args + ["--out", str(out)]) == 0
+    cap = capsys.readouterr()
+    line = [ln for ln in (cap.err + cap.out).splitlines() if ln.startswith("dobtsmc ")]
+    m = json.loads((out / "metrics.json").read_text())["dobtsmc"]
+    assert m["units"]["steps"] == {
+        "overshoot": "m",
+        "overshoot_pct": "%",
+        "settle_time_s": "s",
+        "settle_command_s": "s",
+    }
+    assert line and " e1 in [" in line[0] and f"settle {m['e1_settle_time_s']:.4g} s" in line[0]

@@ -247,6 +247,10 @@ def metric_units(metrics: dict, units: dict) -> dict:
     for key, value in metrics.items():
         if key in ("notes", "units", "signals") or isinstance(value, str):
             continue
+        if key == "steps":  # per step of a steps reference: overshoot in x1's unit, its percentage, times
+            x1 = units.get("x1", "1")
+            out[key] = {"overshoot": x1, "overshoot_pct": "%", "settle_time_s": "s", "settle_command_s": "s"}
+            continue
         if key.endswith("_s") and not key.endswith("_per_s"):
             out[key] = "s"
             continue
@@ -350,8 +354,10 @@ def _log_summary(log, metrics: dict, out: str, files: list) -> None:
         u = m.get("units", {})
         x1 = m.get("signals", {}).get("x1", {}).get("name", "x1")
         x1 = "x1" if x1 == "x1" else f"x1 ({x1})"
+        sig, settle = ("e1", "e1_settle_time_s") if "e1_band" in m else (x1, "settle_time_s")  # a reference: e1
+        band = m[f"{sig}_band"] if sig == "e1" else m["x1_band"]
         log(
-            f"{name:8s} settle {m['settle_time_s']:.4g} s  {x1} in [{m['x1_band'][0]:.3g}, {m['x1_band'][1]:.3g}]"
+            f"{name:8s} settle {m[settle]:.4g} s  {sig} in [{band[0]:.3g}, {band[1]:.3g}]"
             f"{_unit_text(u.get('x1_band', '1'))}  u_tv {m['u_tv_per_s']:.3g}{_unit_text(u.get('u_tv_per_s', 's-1'), '/s')}"
         )
         for note in m["notes"]:
