@@ -1020,12 +1020,19 @@ def error_lines(err: str) -> list:
     return lines
 
 
+def _default_sigint():
+    """In the child: Ctrl-C's default action, so that Python installs its handler (a probe started in the
+    background, ``nice ... &``, has SIGINT ignored, and a child would inherit that and never see Ctrl-C)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def run_cli(case: Case, d: str) -> tuple:
     out = os.path.join(d, "out")
     args = [a.replace("{out}", out).replace("{dir}", d) for a in case.args]
     env = dict(os.environ, PYTHONWARNINGS="default")
     proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", *args], cwd=d, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True, env=env)  # fmt: skip
+                            stderr=subprocess.PIPE, start_new_session=True, env=env,
+                            preexec_fn=_default_sigint)  # fmt: skip
     try:
         if case.signal_after is not None:
             try:
