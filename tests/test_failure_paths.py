@@ -338,7 +338,7 @@ def _interrupt(args, after, sig=signal.SIGINT, **kw):
 FORKSERVER_RACE = ("multiprocessing/forkserver.py", "SemLock._rebuild", "FileNotFoundError")
 # With an empty engine cache the interrupt can land in a numba compile, inside llvmlite's ctypes
 # callback, which prints "Exception ignored" and swallows it (the sweep then ran on).  The CLI's
-# handler now sends the signal again once the callback has returned (test below); kept as a guard.
+# unraisable hook now sends the signal again once the callback has returned (test below); a guard.
 NUMBA_SWALLOWED = ("Exception ignored on calling ctypes callback", "KeyboardInterrupt")
 
 
@@ -374,7 +374,7 @@ def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
     # pool semaphores were left to the resource tracker's warning; now the cleanup of a Ctrl-C, exit 143
     out = tmp_path / "o"
     args = {
-        "simulate": ["simulate", "eha", "--out", str(out), "--no-plots", "--no-report"],
+        "simulate": ["simulate", "eha", "--set", "sim.t_end=200", "--out", str(out), "--no-plots", "--no-report"],
         "sweep": ["sweep", "fig6", "--out", str(out), "--no-progress", "--workers", "2", "--no-report"],
     }[command]
     rc, err = _interrupt(args, 2.5, sig=signal.SIGTERM, cwd=str(tmp_path))
@@ -383,29 +383,31 @@ def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
     assert sorted(os.listdir(tmp_path)) == []  # no --out, no temporary beside it
 
 
-def test_ctrl_c_inside_an_llvmlite_callback_is_delivered_again(monkeypatch):
-    # NUMBA_SWALLOWED above: a KeyboardInterrupt raised inside llvmlite's ctypes callback (numba compiling)
-    # is printed as "Exception ignored" and lost; the CLI's handler sends the signal again once it has returned
-    from dobtsmc import cli
-
-    sent = []
-    monkeypatch.setattr(os, "kill", lambda pid, sig: sent.append(sig))
-    monkeypatch.setattr(cli, "REDELIVER_S", 0.0)
-
-    def callback(handler):
-        return handler(signal.SIGINT, sys._getframe())
-
-    callback.__code__ = callback.__code__.replace(
-        co_name="_raw_object_cache_notify", co_filename="/site-packages/llvmlite/binding/executionengine.py"
-    )
-    assert callback(cli._interrupt) is None  # not raised where ctypes would swallow it
-    for _ in range(100):
-        if sent:
-            break
+SWALLOWED_CTRL_C = """
+import signal, sys, time, weakref
+from dobtsmc import cli
+sys.unraisablehook = cli._unraisable  # what cli.entry installs
+class Thing:
+    pass
+thing = Thing()
+ref = weakref.ref(thing, lambda _: signal.raise_signal(signal.SIGINT))  # Ctrl-C lands in a weakref callback
+try:
+    del thing
+    for _ in range(200):
         time.sleep(0.01)
-    assert sent == [signal.SIGINT]
-    with pytest.raises(KeyboardInterrupt):  # anywhere else: at once, as Python's own handler
-        cli._interrupt(signal.SIGINT, sys._getframe())
+    print("ran on")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_a_ctrl_c_python_cannot_raise_is_delivered_again():
+    # the rerun probe: Ctrl-C at 4 s in `tune` landed in SQLAlchemy's weakref callback (and NUMBA_SWALLOWED
+    # above: in llvmlite's ctypes callback while numba compiles); Python prints "Exception ignored" and
+    # the command ran on.  The CLI's unraisable hook sends the signal again once that code has returned.
+    proc = subprocess.run([sys.executable, "-c", SWALLOWED_CTRL_C], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.strip() == "interrupted", proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr
 
 
 @pytest.mark.slow

@@ -348,42 +348,30 @@ _TERMINATED: list = []  # a SIGTERM arrived (main's exit code is then 143)
 def _terminate(signum, frame):
     """SIGTERM as a Ctrl-C: the same cleanup (pools stopped, temporaries removed, nothing half-written)
     and one line, instead of a death that leaves the pool's semaphores to the resource tracker's warning."""
-    if _redelivered(signum, frame):
-        return
     _TERMINATED.append(signum)
     raise KeyboardInterrupt("terminated")
 
 
-# numba's compiler calls back into Python from LLVM through these ctypes callbacks (llvmlite's object
-# cache); a KeyboardInterrupt raised inside one is printed as "Exception ignored" and lost (the command ran on)
-_CTYPES_CALLBACKS = ("_raw_object_cache_notify", "_raw_object_cache_getbuffer")
-REDELIVER_S = 0.05
+REDELIVER_S = 0.05  # a swallowed interrupt is sent again this much later
 
 
-def _interrupt(signum, frame):
-    """Ctrl-C: ``KeyboardInterrupt``, or, when it lands inside one of llvmlite's ctypes callbacks (where it
-    would be swallowed), the same signal again :data:`REDELIVER_S` later, once the callback has returned."""
-    if _redelivered(signum, frame):
+def _unraisable(unraisable) -> None:
+    """``sys.unraisablehook``: a Ctrl-C (or SIGTERM) that landed where Python cannot raise (a ctypes callback
+    of llvmlite while numba compiles, a weakref callback, a ``__del__``) was printed as "Exception ignored"
+    and lost, and the command ran on; now the same signal is sent again once that code has returned.
+    Anything else goes to the hook as before."""
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        import signal
+        import threading
+
+        t = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signal.SIGTERM if _TERMINATED else signal.SIGINT))
+        t.daemon = True
+        t.start()
         return
-    raise KeyboardInterrupt
+    _PREVIOUS_HOOK(unraisable)
 
 
-def _redelivered(signum, frame) -> bool:
-    """If ``frame`` runs inside one of llvmlite's ctypes callbacks: send ``signum`` again later; ``True``."""
-    f = frame
-    while f is not None:
-        if f.f_code.co_name in _CTYPES_CALLBACKS and "llvmlite" in f.f_code.co_filename:
-            import threading
-
-            t = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum))
-            t.daemon = True
-            t.start()
-            return True
-        f = f.f_back
-    return False
-
-
-_interrupt.like_default = True  # raises KeyboardInterrupt as Python's own handler does (dobtsmc.outdir)
+_PREVIOUS_HOOK = sys.unraisablehook
 
 
 def entry() -> None:
@@ -396,8 +384,7 @@ def entry() -> None:
 
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a parent that chose otherwise keeps its choice
         signal.signal(signal.SIGTERM, _terminate)
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        signal.signal(signal.SIGINT, _interrupt)
+    sys.unraisablehook = _unraisable
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()

@@ -567,13 +567,7 @@ def signals_deferred(done: str = "interrupted") -> Iterator[None]:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
-        first = old.get(caught[0]) if caught else None  # Python's handler, or one that acts like it (the CLI's)
-        if (
-            caught
-            and ok
-            and caught[0] == signal.SIGINT
-            and getattr(first, "like_default", first is signal.default_int_handler)
-        ):
+        if caught and ok and caught[0] == signal.SIGINT and old[caught[0]] is signal.default_int_handler:
             raise KeyboardInterrupt(done)
         if caught:
             signal.raise_signal(caught[0])
