@@ -87,6 +87,11 @@ SIMULATE_CASES = {
     # found by test_hardening's fuzzing: the base cannot change once merged in
     "set_base": (["base=[]"], 2, ["base = []", "the scenario's base"]),
     "set_base_eha": (["base='eha'"], 2, ["base = 'eha'", "the scenario's base"]),
+    # the rerun probe: a reference calling a function with the wrong arguments was an unpacking traceback
+    "reference_open_two_args": (["reference.r=\"open('x', 'w')\""], 2, ["reference.r", "open() is not allowed"]),
+    "reference_atan2_one_arg": (['reference.r="atan2(t)"'], 2, ["reference.r", "atan2() with 1 arguments"]),
+    # ... and a value nested thousands deep a RecursionError (repr of it, in the message)
+    "set_nested_deep": (["a=" + "[" * 3000 + "]" * 3000], 2, ["a = "]),
 }
 
 
@@ -165,6 +170,36 @@ def test_a_file_with_a_5000_digit_integer(command, text, key, tmp_path):
     rc, err = run_main(command, path, "--out", tmp_path / "out")
     assert rc == 2, err[-2000:]
     assert_one_line(err, "digit")
+    assert not (tmp_path / "out").exists()
+
+
+DEEP = "a = " + "[" * 3000 + "]" * 3000 + "\n"
+
+
+@pytest.mark.parametrize(
+    "command,text,key",
+    [
+        ("simulate", DEEP, "scenario"),
+        ("show", "[sim." + ".".join(["a"] * 3000) + "]\nx = 1\n", "sim.a"),
+        ("sweep", DEEP, "nested too deeply"),
+        ("tune", DEEP, "recipe"),
+    ],
+)
+def test_a_file_nested_thousands_deep(command, text, key, tmp_path):
+    # the rerun probe: a RecursionError traceback from tomllib (or from the message's repr of the value)
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    rc, err = run_main(command, path, *([] if command == "show" else ["--out", tmp_path / "out"]))
+    assert rc == 2, err[-2000:]
+    assert_one_line(err, key)
+    assert not (tmp_path / "out").exists()
+
+
+def test_tune_refuses_bad_workers_before_writing(tmp_path):
+    # the rerun probe: --workers 0 was refused only after tune.db, recipe.toml and trials/ had been made
+    rc, err = run_main("tune", SMALL_RECIPE, "--out", tmp_path / "out", "--workers", "0", "--no-progress")
+    assert rc == 2, err[-2000:]
+    assert_one_line(err, "--workers")
     assert not (tmp_path / "out").exists()
 
 
