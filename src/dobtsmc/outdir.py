@@ -478,10 +478,16 @@ class OutputFolder:
         self.overwrite = overwrite
         self.anchor = _anchor(os.path.dirname(self.out))
         self.cleaned = clean_stale(self.anchor)
+        self.tmp = None
         try:
-            self.tmp = make_temporary(self.anchor, command)
+            with signals_deferred():  # a Ctrl-C while it is made takes effect once self.tmp names it
+                self.tmp = make_temporary(self.anchor, command)
         except OSError as exc:
             _fail(self.shown, f"cannot be written ({exc.strerror or exc})")
+        except KeyboardInterrupt:  # before the `with` block: nobody else would remove it
+            if self.tmp is not None:
+                self.discard()
+            raise
 
     def path(self, name: str) -> str:
         return os.path.join(self.tmp, name)
@@ -528,7 +534,8 @@ class OutputFolder:
             raise
 
     def discard(self) -> None:
-        _remove_temporary(self.tmp, self.command)
+        with signals_deferred():  # a second Ctrl-C never leaves half a temporary behind
+            _remove_temporary(self.tmp, self.command)
 
     def __enter__(self):
         return self
