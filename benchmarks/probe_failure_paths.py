@@ -1029,7 +1029,7 @@ def _default_sigint():
 def run_cli(case: Case, d: str) -> tuple:
     out = os.path.join(d, "out")
     args = [a.replace("{out}", out).replace("{dir}", d) for a in case.args]
-    env = dict(os.environ, PYTHONWARNINGS="default")
+    env = dict(os.environ, PYTHONWARNINGS="default,ignore::ResourceWarning")  # ResourceWarning: hidden by default
     proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", *args], cwd=d, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True, env=env,
                             preexec_fn=_default_sigint)  # fmt: skip
