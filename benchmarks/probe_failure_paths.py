@@ -776,8 +776,11 @@ def export_cases() -> list:
     for ctl in ["nosuch", "", "TSMC"]:
         cases.append(Case(f"export --controller {ctl!r}", base + ["--controller", ctl], (2,), ("controller",),
                           family="export"))  # fmt: skip
-    for s in ["controller.sign='exact'", "reference.r='sin(t)'", "sim.dt=abc"]:
+    for s in ["controller.sign='exact'", "sim.dt=abc"]:
         cases.append(Case(f"export --set {s}", base + ["--samples", "10", "--set", s], (2,), (), family="export"))
+    cases.append(Case("export --set reference.r='sin(t)' (exported since issue 18)",
+                      base + ["--samples", "10", "--set", "reference.r='sin(t)'"], (0,), (), ("dobtsmc.c",),
+                      family="export"))  # fmt: skip
     cases.append(Case("export --precision quad", base + ["--precision", "quad"], (2,), (), family="export"))
     sweep = ["sweep", "fig6", "--out", "{out}", "--no-progress", "--no-report"]
     for w in ["0", "-1", "abc"]:
