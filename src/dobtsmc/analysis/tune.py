@@ -372,24 +372,31 @@ def run_tune(
         lock.enter_context(store_lock(out, "tune"))  # a second tuning of this folder is refused while one runs
         try:
             _prepare_out(recipe, out)
-            optuna = _optuna()
-            verbosity = optuna.logging.get_verbosity()
-            optuna.logging.set_verbosity(optuna.logging.WARNING)  # the library does not print; restored below
-            try:
-                return _tune(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
-            finally:
-                optuna.logging.set_verbosity(verbosity)
+            return _tune_quietly(recipe, out, n_req, workers, dask, progress or (lambda msg: None), report)
         except BaseException as exc:
-            # a new tuning that failed before anything ran (no scheduler, Ctrl-C at once): nothing to resume,
-            # so the folder goes as it came (only what this run made; a file the user saved there stays)
             if fresh and not os.path.exists(os.path.join(out, "base")) and not _listing(os.path.join(out, "trials")):
                 lock.close()
-                abandon_store(out, created, ("recipe.toml", "trials", *(f"tune.db{x}" for x in ("", "-wal", "-shm"))))
-                if isinstance(exc, KeyboardInterrupt):
-                    raise KeyboardInterrupt(
-                        "interrupted before the first run of the tuning; nothing was kept"
-                    ) from None
+                _abandon(out, created, exc)
             raise
+
+
+def _tune_quietly(recipe, out, n_req, workers, dask, say, report):
+    """:func:`_tune` with Optuna's logging at WARNING (the library does not print; restored after)."""
+    optuna = _optuna()
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        return _tune(recipe, out, n_req, workers, dask, say, report)
+    finally:
+        optuna.logging.set_verbosity(verbosity)
+
+
+def _abandon(out: str, created: bool, exc: BaseException) -> None:
+    """A new tuning that failed before anything ran (no scheduler, Ctrl-C at once): nothing to resume, so
+    the folder goes as it came (only what this run made; a file the user saved there stays)."""
+    abandon_store(out, created, ("recipe.toml", "trials", *(f"tune.db{x}" for x in ("", "-wal", "-shm"))))
+    if isinstance(exc, KeyboardInterrupt):
+        raise KeyboardInterrupt("interrupted before the first run of the tuning; nothing was kept") from None
 
 
 def _listing(folder: str) -> list:
