@@ -16,13 +16,14 @@ import math
 import os
 import sys
 import tomllib
+import types
 from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
 import tomli_w
 
-from .controllers.params import OVERRIDES, PARAMS, fill_defaults, lookup
+from .controllers.params import ESTIMATORS, OVERRIDES, PARAMS, fill_defaults, lookup
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
@@ -30,7 +31,7 @@ from .expr import compile_expression, expression_code, value_at
 from .controllers.prefilter import check_bandwidth, check_steps
 from .expr_diff import derivatives
 from .plants import registry
-from .validate import channels as channel_list, choice, number, number_list
+from .validate import channels as channel_list, choice, number, number_list, str_list
 
 # [reference]: r = "expression of t", or steps = [[t0, v0], ...] with bandwidth (rad/s) through the prefilter;
 # absent: regulation (r = 0)
@@ -381,8 +382,9 @@ def load_scenario(source, sets=()) -> Scenario:
     run = data["controller"]["run"]
     if not isinstance(run, list) or not run or any(r not in CONTROLLERS for r in run):
         raise ConfigError("controller.run", run, f"must be a non-empty list of {', '.join(CONTROLLERS)}")
+    sensing = (plant, x0, pn, std)
     specs = {
-        kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys, (ref_kind, bandwidth))
+        kind: _controller_spec(data, kind, plant.n, dt, channels, plant.nphys, (ref_kind, bandwidth), sensing)
         for kind in CONTROLLERS
     }
     _metrics_section(data["metrics"], dt, nsteps, int(data["sim"]["record_every"]))
@@ -535,15 +537,17 @@ def _metrics_section(met: dict, dt: float, nsteps: int, every: int) -> None:
         number("metrics.settle_until", met["settle_until"], positive=True)
 
 
-def _controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0)):
+def _controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0), sensing=None):
     """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
     (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
-    the spec checks every value once, under the key it came from."""
+    the spec checks every value once, under the key it came from.  ``sensing = (plant, x0, pn, std)``: the
+    sensor set (:mod:`dobtsmc.sensors`) and, when it leaves states out, the estimator's design."""
     obs = data["observer"]
     values, keys = {}, {}
     for p in PARAMS:
         if p.scenario:
             keys[p.field], values[p.field] = lookup(data, kind, p)
+    values.update(_estimator(values, n, dt, channels, sensing))
     return ControllerSpec(
         kind=kind,
         n=n,
@@ -557,6 +561,42 @@ def _controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0)
         ref_bandwidth=reference[1],
         keys=tuple(keys.items()),
     )
+
+
+def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
+    """The spec's sensor-set fields: the output chain for ``levant``; the Kalman design's ``kf_*`` for ``kalman``."""
+    from . import sensors
+
+    names = tuple(str_list("sensors.measured", values["measured"]))
+    estimator = choice("observer.estimator", values["estimator"], ESTIMATORS)
+    q = values["kalman_q"]
+    if sensing is None or (not names and values["feedback"] != "output"):
+        if estimator == "kalman":
+            raise ConfigError("observer.estimator", estimator, "needs sensors.measured to leave a state out")
+        return {}
+    plant, x0, pn, std = sensing
+    model = _nominal_model(plant, n, channels)
+    sset = sensors.resolve(plant, names, estimator, values["feedback"], x0, pn, model)
+    if sset.estimator == "levant":
+        return {"feedback": "output"}
+    if sset.complete:
+        if estimator == "kalman":
+            raise ConfigError("observer.estimator", estimator, "needs sensors.measured to leave a state out")
+        return {}
+    kq = tuple(float(x) for x in q)
+    like = types.SimpleNamespace(
+        n=n, Ts=dt, channels=channels, kalman_r=values["kalman_r"], kalman_bw=values["kalman_bw"]
+    )
+    est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq)
+    return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}
+
+
+def _nominal_model(plant, n: int, channels):
+    """The kernel module of a plain state-feedback structure: its ``plant_canonical``, ``plant_f``, ``plant_g``."""
+    from .controllers.kernel import load_kernel
+    from .controllers.layout import Layout
+
+    return load_kernel(Layout(n, plant.nphys, tuple(channels)), plant)
 
 
 # ----------------------------------------------------------------------------- size of a run

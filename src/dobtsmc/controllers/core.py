@@ -62,6 +62,10 @@ NCH = 1
 N_OUT = 0
 OUTPUT_FB = False
 PREFILTER = False
+KALMAN = False
+N_KF = 0
+N_KM = 0
+N_KC = 0
 P_C = 0
 P_ALPHA = 2
 P_MODE = 4
@@ -89,6 +93,7 @@ P_Z0_SET = 31
 P_Z0 = 32
 P_PRE_AD = 35
 P_PRE_BD = 35
+P_KF_M = 35
 P_SIZE = 35
 S_OBS = 0
 S_OBS2 = 3
@@ -101,6 +106,9 @@ S_SGN = 9
 S_SIGEST = 10
 S_HIDX = 11
 S_PRE = 12
+S_KF = 12
+S_KFU = 12
+S_KFN = 12
 S_HBUF = 12
 W_EST = 0
 W_Q = 2
@@ -110,6 +118,10 @@ W_U = 5
 W_DZ = 6
 W_REF = 6
 W_CMD = 9
+W_KFX = 9
+W_KFK = 9
+W_KFT = 9
+W_KFI = 9
 W_SIZE = 9
 MODE_NONE = 0
 MODE_DOB = 1
@@ -119,6 +131,8 @@ SIGN_EXACT = 0
 SIGN_REMARK3 = 1
 SIGN_OBSERVER = 2
 CHAN = (0,)
+KF_MEAS = (0,)
+KF_CHAN = (0,)
 # </layout>
 # fmt: on
 
@@ -168,19 +182,82 @@ def held_rate(w) -> float:
 
 
 @njit(cache=True, forceinline=True)
-def measured_state(pn, s, y, xm) -> None:
-    """The canonical state the law works on, into ``xm``: measured, or (output feedback) estimated.
+def measured_state(pn, s, y, xm, w) -> None:
+    """The canonical state the law works on, into ``xm``: measured, or estimated.
 
     State feedback: the canonical form of the measured physical ``y``.  Output feedback
     (the structure's ``OUTPUT_FB``): only ``x_1`` is taken from the measurement; ``xm[k]`` for ``k >= 1``
     is the output-chain observer's ``z_{k+1}``, the estimate of ``y^{(k)}``.  On the output
     chain the mismatched disturbances are part of the state (``y^{(k)} = psi_{k+1}`` of
-    eq. 36), so the law needs no channel estimates there.
+    eq. 36), so the law needs no channel estimates there.  The Kalman estimator (``KALMAN``):
+    every state is its estimate at the sample ``w[W_KFX:]`` (:func:`kf_update`; measured ones
+    filtered too), held over the sample.
     """
     plant_canonical(y, pn, xm)
     if OUTPUT_FB:
         for k in range(1, N_X):
             xm[k] = s[S_OUT + k]
+    if KALMAN:
+        for k in range(N_X):
+            xm[k] = w[W_KFX + k]
+
+
+@njit(cache=True, forceinline=True)
+def kf_rate(pn, t, x, b, u, xm, dx, o) -> None:
+    """The Kalman estimator's model (:mod:`dobtsmc.observers.kalman`): eq. (33) under the held ``u`` with each
+    modelled ``d_i`` an integrated random walk.  The derivative of the estimate ``x[b:b + N_KF]`` at ``t`` into
+    ``dx[o:]``; ``xm`` is scratch (the argument of the nominal ``f``, ``g``)."""
+    for k in range(N_X):
+        xm[k] = x[b + k]
+    for k in range(N_X - 1):
+        dx[o + k] = x[b + k + 1]  # x_i' = x_{i+1} + d_i (eq. 33)
+    dx[o + N_X - 1] = plant_f(xm, t, pn) + plant_g(xm, t, pn) * u  # x_n' = f + g u + d_n (eq. 33)
+    for c in range(N_KC):
+        d = N_X + 2 * c
+        dx[o + KF_CHAN[c]] += x[b + d]  # + d_i
+        dx[o + d] = x[b + d + 1]  # d_i' = r_i
+        dx[o + d + 1] = 0.0  # r_i' = white noise (the design's process noise), 0 in the prediction
+
+
+@njit(cache=True, forceinline=True)
+def kf_predict(pc, pn, s, t, xm, w) -> None:
+    """``xhat_k|k-1`` into ``w[W_KFX:]``: the nominal model over ``[t - Ts, t)`` from ``xhat_k-1|k-1``
+    (``s[S_KF:]``) under the ``u`` then applied (``s[S_KFU]``), one classical RK4 step."""
+    h = pc[P_TS]
+    t0 = t - h
+    u = s[S_KFU]
+    kf_rate(pn, t0, s, S_KF, u, xm, w, W_KFK)
+    for st in range(3):  # stages 2-4 from stages 1-3
+        a = h if st == 2 else 0.5 * h
+        for j in range(N_KF):
+            w[W_KFT + j] = s[S_KF + j] + a * w[W_KFK + st * N_KF + j]
+        kf_rate(pn, t0 + a, w, W_KFT, u, xm, w, W_KFK + (st + 1) * N_KF)
+    for j in range(N_KF):
+        k1, k2 = w[W_KFK + j], w[W_KFK + N_KF + j]
+        k3, k4 = w[W_KFK + 2 * N_KF + j], w[W_KFK + 3 * N_KF + j]
+        w[W_KFX + j] = s[S_KF + j] + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@njit(cache=True, forceinline=True)
+def kf_update(pc, pn, s, t, y, xm, w) -> None:
+    """The Kalman estimator at a sample: predict (from the second sample on), then the measurement update
+    ``xhat_k|k = xhat_k|k-1 + M (z_k - C xhat_k|k-1)`` with the constant gain ``M`` (``P_KF_M``) and ``z_k``
+    the measured canonical states ``KF_MEAS`` of ``y``.  Into ``s[S_KF:]`` and ``w[W_KFX:]``."""
+    if s[S_KFN] == 1.0:
+        kf_predict(pc, pn, s, t, xm, w)
+    else:  # the first sample: the prediction is the initial estimate (init)
+        for j in range(N_KF):
+            w[W_KFX + j] = s[S_KF + j]
+    plant_canonical(y, pn, xm)
+    for r in range(N_KM):
+        w[W_KFI + r] = xm[KF_MEAS[r]] - w[W_KFX + KF_MEAS[r]]  # the innovation z - C xhat_k|k-1
+    for i in range(N_KF):
+        acc = w[W_KFX + i]
+        for r in range(N_KM):
+            acc += pc[P_KF_M + i * N_KM + r] * w[W_KFI + r]
+        s[S_KF + i] = acc
+        w[W_KFX + i] = acc
+    s[S_KFN] = 1.0
 
 
 @njit(cache=True, forceinline=True)
@@ -260,7 +337,9 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
     """
-    measured_state(pn, s, y, xm)
+    if KALMAN:  # the estimate of every state at the sample, from the measured ones
+        kf_update(pc, pn, s, t, y, xm, w)
+    measured_state(pn, s, y, xm, w)
     if PREFILTER:  # a steps reference: r..r^(n) is the prefilter's state at the sample
         for j in range(N_X + 1):
             w[W_REF + j] = s[S_PRE + j]
@@ -282,6 +361,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         elif u < -lim:
             u = -lim
     w[W_U] = u
+    if KALMAN:
+        s[S_KFU] = u  # the estimator's predictor runs under the u applied
     return u
 
 
@@ -388,7 +469,13 @@ def init(pc, pn, s, y0, xm, w) -> None:
     """
     for j in range(S_HBUF + int(pc[P_LAG])):
         s[j] = 0.0
-    measured_state(pn, s, y0, xm)
+    if KALMAN:  # the initial estimate: the measured states as measured, the others and every d_i 0
+        plant_canonical(y0, pn, xm)
+        for r in range(N_KM):
+            s[S_KF + KF_MEAS[r]] = xm[KF_MEAS[r]]
+        for j in range(N_KF):
+            w[W_KFX + j] = s[S_KF + j]
+    measured_state(pn, s, y0, xm, w)
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         if pc[P_Z0_SET] == 1.0:

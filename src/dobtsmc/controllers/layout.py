@@ -75,6 +75,12 @@ STATE = (
 # length is the runtime LAG
 MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (
     Block("PRE", lambda L: L.n + 1 if L.prefilter else 0),
+    # the Kalman estimator (observers/kalman.py; a sensor set that leaves states out): its filtered estimate
+    # xhat_k|k (chain, then d_i, d_i' per modelled channel), the u it was applied with, and 0 until the first
+    # measurement update (then 1: the next sample predicts first)
+    Block("KF", lambda L: L.n_kf),
+    Block("KFU", lambda L: 1 if L.kalman else 0),
+    Block("KFN", lambda L: 1 if L.kalman else 0),
     Block("HBUF", lambda L: L.lag),
 )
 # scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
@@ -86,7 +92,21 @@ SCRATCH = (
     Block("DZ", lambda L: L.n_out),
     Block("REF", lambda L: L.n + 1),
     Block("CMD", lambda L: 1 if L.prefilter else 0),  # the step command c_k (a steps reference only)
+    # the Kalman estimator's scratch: the estimate at the sample (the law's states: read by every RK4 stage of
+    # the continuous mode), the predictor's four RK4 stages and its stage state, the innovations
+    Block("KFX", lambda L: L.n_kf),
+    Block("KFK", lambda L: 4 * L.n_kf),
+    Block("KFT", lambda L: L.n_kf),
+    Block("KFI", lambda L: len(L.kf_meas)),
 )
+
+
+KF_TUPLES = ("KF_MEAS", "KF_CHAN")  # the Kalman estimator's index tuples (compile-time, like CHAN; (0,): none)
+
+
+def _tuple(values) -> str:
+    """A Python tuple literal of ints: ``(1,)``, ``(0, 2)``."""
+    return "(" + ", ".join(str(i) for i in values) + ("," if len(values) == 1 else "") + ")"
 
 
 @dataclass(frozen=True)
@@ -111,6 +131,13 @@ class Layout:
         A steps reference (``reference.steps``): the kernel carries the command prefilter
         (:mod:`dobtsmc.controllers.prefilter`; its state ``S_PRE``, ``n + 1`` long, and the
         command ``w[W_CMD]``); without it none.
+    kf_meas : tuple of int
+        The Kalman estimator's measured canonical states (0-based; ``sensors.measured`` with
+        ``observer.estimator = "kalman"``); empty: no estimator (every state measured, or the
+        output-chain observer).
+    kf_chan : tuple of int
+        The 0-based channels whose disturbance ``d_i`` is a state of the estimator (an
+        integrated random walk, :mod:`dobtsmc.observers.kalman`).
     """
 
     n: int
@@ -119,6 +146,18 @@ class Layout:
     lag: int = 1
     output: bool = False
     prefilter: bool = False
+    kf_meas: tuple = ()
+    kf_chan: tuple = ()
+
+    @property
+    def kalman(self) -> bool:
+        """The kernel carries the Kalman estimator (a sensor set that leaves states out)."""
+        return bool(self.kf_meas)
+
+    @property
+    def n_kf(self) -> int:
+        """States of the Kalman estimator: ``x1..xn``, then ``d_i``, ``d_i'`` per modelled channel (0: none)."""
+        return self.n + 2 * len(self.kf_chan) if self.kalman else 0
 
     @property
     def N(self) -> int:
@@ -139,6 +178,7 @@ class Layout:
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
         c["PREFILTER"] = self.prefilter
+        c.update(KALMAN=self.kalman, N_KF=self.n_kf, N_KM=len(self.kf_meas), N_KC=len(self.kf_chan))
         c.update(_offsets(SLOTS, self, "P_"))
         c.update(_offsets(STATE, self, "S_", end="NC"))
         c.update(_offsets(MEMORY, self, "S_", start=c["S_NC"]))
@@ -160,15 +200,16 @@ class Layout:
         ``S_SIZE`` is left out: it depends on the runtime ``LAG``, and the kernel never needs it.
         """
         lines = [f"{k} = {v}" for k, v in self.constants().items() if k != "S_SIZE"]
-        chan = ", ".join(str(i) for i in self.channels) + ("," if self.nch == 1 else "")
-        lines.append(f"CHAN = ({chan})" if self.nch else "CHAN = (0,)  # no observed channel: unused")
+        lines.append(f"CHAN = {_tuple(self.channels)}" if self.nch else "CHAN = (0,)  # no observed channel: unused")
+        lines += [f"{name} = {_tuple(getattr(self, name.lower()) or (0,))}" for name in KF_TUPLES]
         return "\n".join(lines) + "\n"
 
     def c_constants(self, prefix: str) -> str:
         """The same constants as C ``#define``\\ s named ``PREFIX_NAME``."""
         lines = [f"#define {prefix}_{k} {int(v)}" for k, v in self.constants().items()]
-        chan = ", ".join(str(i) for i in self.channels) or "0"
-        lines.append(f"static const int {prefix}_CHAN[{max(self.nch, 1)}] = {{{chan}}};")
+        for name, values in (("CHAN", self.channels), *((k, getattr(self, k.lower())) for k in KF_TUPLES)):
+            text = ", ".join(str(i) for i in values) or "0"
+            lines.append(f"static const int {prefix}_{name}[{max(len(values), 1)}] = {{{text}}};")
         return "\n".join(lines) + "\n"
 
     def param_names(self) -> list:

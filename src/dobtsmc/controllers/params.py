@@ -37,6 +37,7 @@ SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
+ESTIMATORS = ("auto", "kalman", "levant")  # what gives the states sensors.measured leaves out
 FEEDBACKS = ("state", "output")  # structure: output feedback builds the kernel with the output-chain observer
 # Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
 # 1.1, 1.5, 2, 3, 5, 8, ...), the default of the output-chain observer with n + 2 states
@@ -226,6 +227,20 @@ PARAMS = (
     Param("feedback", "controller.feedback", lambda key, x, n: v.choice(key, x, FEEDBACKS), "state", override=True,
           annotation="str", doc="'state', or 'output': only x1 measured, the output-chain observer gives the rest"),
     *_observer("out", "observer.output", 30.0, (), (), "output-chain observer (n + 2 states)", None),
+    Param("measured", "sensors.measured", lambda key, x, n: tuple(v.str_list(key, list(x) if isinstance(x, tuple) else x)), (), annotation="tuple",
+          doc="the measured signals by name (a physical plant's state names, x1..xn for a canonical plant); "
+          "[] = every state"),
+    Param("estimator", "observer.estimator", lambda key, x, n: v.choice(key, x, ESTIMATORS), "auto",
+          annotation="str", doc="what estimates the states sensors.measured leaves out: 'kalman' (observers/kalman.py)"
+          ", 'levant' (the output-chain observer; x1 only) or 'auto' (kalman when a state is left out)"),
+    Param("kalman_q", "observer.kalman.q", lambda key, x, n: _kalman_q(key, x, n), (), annotation="tuple",
+          doc="process noise q_i >= 0 of each channel's disturbance d_1..d_n (its d_i'' is white of density q_i; "
+          "[] = from observer.kalman.bandwidth): low lags the disturbance, high passes noise"),
+    Param("kalman_bw", "observer.kalman.bandwidth", _positive, 20.0,
+          doc="the Kalman design's disturbance bandwidth w (rad/s) that sets the default observer.kalman.q"),
+    Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-6,
+          doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
+          "sensor is designed as this noisy)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
           "(r = 0), 'expression' (reference.r) or 'steps' (reference.steps through the prefilter)"),
@@ -233,6 +248,14 @@ PARAMS = (
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
 # fmt: on
+
+
+def _kalman_q(key, x, n):
+    """``observer.kalman.q``: ``[]`` (defaults) or ``n`` numbers ``>= 0``, one per channel ``d_1..d_n``."""
+    q = tuple(v.number_list(key, x, None, nonneg=True))
+    if q and len(q) != n:
+        raise ConfigError(key, list(q), f"must be [] (the defaults) or {n} numbers >= 0, one per d_1..d_{n}")
+    return q
 
 
 def _fa(s) -> float:
@@ -264,6 +287,12 @@ DERIVED = (
         "the command prefilter's Ad (row-major): exact ZOH of w^(n+1) / (s + w)^(n+1)",
     ),
     Slot("PRE_BD", lambda L: L.n + 1 if L.prefilter else 0, lambda s: _prefilter(s, 1), "its Bd"),
+    Slot(
+        "KF_M",
+        lambda L: L.n_kf * len(L.kf_meas),
+        lambda s: s.kf_gain,
+        "the Kalman estimator's measurement-update gain M (N_KF x N_KM, row-major; observers/kalman.py)",
+    ),
 )
 
 
@@ -289,7 +318,7 @@ def _field(name: str) -> Callable:
 # fmt: off
 KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
-                "Z0_SET", "Z0", "PRE_AD", "PRE_BD")
+                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M")
 # fmt: on
 
 

@@ -84,6 +84,10 @@ class ControllerSpec:
         Observer initial state per channel; ``None`` = Remark 4 (``z_1 = x_i(0)``, rest 0).
     ny : int
         Number of measured physical signals (0: ``n``, a canonical plant).
+    kf_meas, kf_chan, kf_gain : tuple
+        The Kalman estimator (:mod:`dobtsmc.observers.kalman`, designed by the scenario from the plant, its
+        sensors and their noise): the measured canonical states, the modelled disturbance channels and
+        the gain ``M`` (row-major); empty: no estimator.
     keys : tuple of (field, key) pairs
         Configuration keys that errors name instead of :data:`DEFAULT_KEYS` (e.g. a
         scenario's ``controller.esosmc.gain`` override).
@@ -94,6 +98,9 @@ class ControllerSpec:
     dob_z0: tuple | None = None
     eso_z0: tuple | None = None
     ny: int = 0
+    kf_meas: tuple = ()
+    kf_chan: tuple = ()
+    kf_gain: tuple | None = None
     keys: tuple = field(default=(), repr=False, compare=False)
     _params: np.ndarray = field(default=None, repr=False, compare=False)
 
@@ -137,8 +144,20 @@ class ControllerSpec:
     def layout(self) -> Layout:
         """The kernel's array layout (the structure: n, measured signals, observed channels, feedback)."""
         return Layout(
-            self.n, self.ny or self.n, tuple(self.channels), self.sign_lag, self.output_feedback, self.prefilter
+            self.n,
+            self.ny or self.n,
+            tuple(self.channels),
+            self.sign_lag,
+            self.output_feedback,
+            self.prefilter,
+            tuple(self.kf_meas),
+            tuple(self.kf_chan),
         )
+
+    @property
+    def kalman(self) -> bool:
+        """The Kalman estimator gives the law the states (a sensor set that leaves states out)."""
+        return bool(self.kf_meas)
 
     @property
     def tracking(self) -> bool:

@@ -196,8 +196,8 @@ def design(
         Sampling period (s).
     measured : sequence of int
         0-based canonical states that a sensor gives (``[0]``: position only).
-    noise_variance : sequence of float
-        The measurement noise variance of each entry of ``measured`` (> 0).
+    noise_variance : sequence of float, or a matrix
+        The measurement noise variance of each entry of ``measured`` (> 0), or their covariance.
     process_noise : {channel: q}
         Spectral density ``q >= 0`` of the white input driving ``d_i''`` for each modelled
         0-based channel ``i``: the design knob (too low: the disturbance estimate lags;
@@ -214,9 +214,12 @@ def design(
     for i, q in process_noise.items():
         if not (np.isfinite(q) and q >= 0):
             raise ConfigError(f"observer.kalman.q_d{i + 1}", q, "must be a finite number >= 0 (process noise)")
-    if len(noise_variance) != len(measured) or any(not (np.isfinite(r) and r > 0) for r in noise_variance):
+    R = np.asarray(noise_variance, dtype=np.float64)
+    R = np.diag(R) if R.ndim == 1 else R  # variances, or a full covariance (a canonical state of several sensors)
+    if R.shape != (len(measured), len(measured)) or not np.all(np.isfinite(R)) or np.any(np.diag(R) <= 0):
         raise ConfigError(
-            "noise.level", list(noise_variance), "must be > 0 for every measured signal (a Kalman filter needs R > 0)"
+            "noise.level", np.diag(R).tolist() if R.ndim == 2 else list(noise_variance),
+            "must be > 0 for every measured signal (a Kalman filter needs R > 0)",
         )
     A, B, G, names = chain_model(n, a, b, sorted(process_noise))
     Qc = np.diag([float(process_noise[i]) for i in sorted(process_noise)])
@@ -228,7 +231,6 @@ def design(
     if lost:
         shown = [f"x{i + 1}" for i in measured]
         raise ConfigError("sensors.measured", shown, f"leaves {', '.join(lost)} unobservable; measure more signals")
-    R = np.diag(np.asarray(noise_variance, dtype=np.float64))
     P = solve_discrete_are(Ad.T, C.T, Qd, R)
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     return KalmanDesign(names, Ad, Bd, C, Qd, R, P, M, Ad @ M)
