@@ -83,6 +83,8 @@ def test_double_export_replays_golden_vectors(tmp_path, name, sets, controller):
         ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"],
         ["controller.feedback=output"],
         ["controller.feedback=output", "controller.sign=observer"],
+        ['sensors.measured=["x1"]'],  # the Kalman estimator (issue 19)
+        ['sensors.measured=["x1"]', "controller.sign=observer", "noise.level=[0.01, 0.01]"],
     ],
 )
 def test_sensing_options_export_too(tmp_path, sets):
@@ -90,6 +92,15 @@ def test_sensing_options_export_too(tmp_path, sets):
     export_controller(sc, "dobtsmc", str(tmp_path / "c"))
     vec, u_c, _, _ = build_and_replay(str(tmp_path / "c"))
     assert agreement(vec[:, -1], u_c)[0] >= 0.999
+
+
+@pytest.mark.parametrize("measured", ['["x"]', '["x", "P1", "P2"]'])
+def test_eha_sensor_sets_export_bit_for_bit(tmp_path, measured):
+    """The estimator's C (matrix-vector code, constant gains) replays the step API's golden vectors exactly."""
+    sc = load_scenario("eha", ["sim.t_end=1", f"sensors.measured={measured}"])
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"))
+    vec, u_c, summary, _ = build_and_replay(str(tmp_path / "c"))
+    assert summary["max_abs_diff"] == 0 and summary["twin_mismatch"] == 0
 
 
 def test_user_plant_exports(tmp_path):

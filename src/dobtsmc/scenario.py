@@ -23,7 +23,7 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
-from .controllers.params import ESTIMATORS, OVERRIDES, PARAMS, fill_defaults, lookup
+from .controllers.params import ESTIMATORS, OVERRIDES, PARAMS, fill_defaults, kalman_q, lookup
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
@@ -569,7 +569,7 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
 
     names = tuple(str_list("sensors.measured", values["measured"]))
     estimator = choice("observer.estimator", values["estimator"], ESTIMATORS)
-    q = values["kalman_q"]
+    q = kalman_q("observer.kalman.q", values["kalman_q"], n)
     if sensing is None or (not names and values["feedback"] != "output"):
         if estimator == "kalman":
             raise ConfigError("observer.estimator", estimator, "needs sensors.measured to leave a state out")

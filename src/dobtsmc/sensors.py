@@ -34,6 +34,9 @@ from .errors import ConfigError
 from .observers.kalman import chain_model, design, unobservable
 
 KEY = "sensors.measured"
+# choice: the default disturbance bandwidth with noisy sensors (rad/s): the EHA's position-only sweep (discrete loop,
+# seeds 0-9, worst x1) is flat from 16 to 20 (0.154 .. 0.170 mm), the numerical example's Fig. 6 noise from 5 to 20
+AUTO_BANDWIDTH = 20.0
 
 
 def suggest(word: str, choices) -> str:
@@ -151,7 +154,7 @@ def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray
     zero = np.zeros(n)
     a = jacobian(plant, model.plant_f, zero, 1, pn, t=0.0)[0]
     b = float(model.plant_g(zero, 0.0, pn))
-    wanted = sorted(set(spec_like.channels) | {n - 1})
+    wanted = [n - 1] + sorted(set(spec_like.channels) - {n - 1})  # the matched d_n first: u_eq needs it
     C = np.zeros((len(sensors.canonical), n))
     for row, k in enumerate(sensors.canonical):
         C[row, k] = 1.0
@@ -163,11 +166,13 @@ def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray
             f"leaves {', '.join(lost)} of the chain (eq. 33) unobservable: measure more signals",
         )
     chan, folded = [], []
-    for i in wanted:  # the matched d_n last: with it, a mismatched d_i that cannot be told apart is folded
+    for i in wanted:  # a mismatched d_i that cannot be told apart from the chain (and d_n) is folded
         A, _, _, names = chain_model(n, a, b, chan + [i])
         Cx = np.hstack([C, np.zeros((C.shape[0], A.shape[0] - n))])
         (folded if unobservable(A, Cx, names) else chan).append(i)
-    qs = {i: float(q[i]) for i in chan} if q else default_q(chan, sensors.canonical, R, spec_like.kalman_bw)
+    chan.sort()
+    bw = spec_like.kalman_bw or (AUTO_BANDWIDTH if np.any(std[list(sensors.physical)] > 0) else np.pi / (10 * Ts))
+    qs = {i: float(q[i]) for i in chan} if q else default_q(chan, sensors.canonical, R, bw)
     d = design(n, a, b, Ts, list(sensors.canonical), R, qs)
     return Estimator(tuple(sensors.canonical), tuple(chan), tuple(d.M.ravel()), tuple(folded), d)
 

@@ -233,8 +233,10 @@ def kf_predict(pc, pn, s, t, xm, w) -> None:
             w[W_KFT + j] = s[S_KF + j] + a * w[W_KFK + st * N_KF + j]
         kf_rate(pn, t0 + a, w, W_KFT, u, xm, w, W_KFK + (st + 1) * N_KF)
     for j in range(N_KF):
-        k1, k2 = w[W_KFK + j], w[W_KFK + N_KF + j]
-        k3, k4 = w[W_KFK + 2 * N_KF + j], w[W_KFK + 3 * N_KF + j]
+        k1 = w[W_KFK + j]
+        k2 = w[W_KFK + N_KF + j]
+        k3 = w[W_KFK + 2 * N_KF + j]
+        k4 = w[W_KFK + 3 * N_KF + j]
         w[W_KFX + j] = s[S_KF + j] + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 

@@ -93,7 +93,8 @@ class DiscreteController:
         self._ds = np.zeros(c["S_NC"])
         self._s = None
         self._saved = np.zeros(c["S_SIZE"])
-        self._shape = (self.layout.ny,) if not self.spec.output_feedback else None
+        self._meas = _measured(self.spec, self._names)  # the measured signals' indices (None: every signal)
+        self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
         self._steps = scenario.data["reference"]["steps"] if self.spec.prefilter else None
@@ -104,9 +105,10 @@ class DiscreteController:
         if type(y) is np.ndarray and y.dtype == np.float64 and y.shape == self._shape and y.flags.c_contiguous:
             return y  # the common case, checked at once
         arr = _reals(name, y, f"{self.layout.ny} real numbers ({', '.join(self._names)})")
-        if self.spec.output_feedback and arr.shape in ((1,), (self.layout.ny,)):
-            full = np.zeros(self.layout.ny)  # output feedback reads x1 alone; the rest is never used
-            full[0] = arr[0]
+        meas = self._meas
+        if meas is not None and arr.shape in ((len(meas),), (self.layout.ny,)):
+            full = np.zeros(self.layout.ny)  # a sensor set reads its signals alone; the rest is never used
+            full[list(meas)] = arr if arr.shape == (len(meas),) else arr[list(meas)]
             return full
         if arr.shape != (self.layout.ny,):
             raise ConfigError(
@@ -203,6 +205,15 @@ class DiscreteController:
 
 
 _total = np.add.reduce  # NaN or inf in an array makes its sum so (the cheapest check, ~1 us)
+
+
+def _measured(spec, names) -> "tuple | None":
+    """The indices of the measured signals in ``names`` (output feedback: ``x1``; ``None``: every signal)."""
+    if spec.output_feedback:
+        return (0,)
+    if spec.kalman:
+        return tuple(sorted(names.index(nm) for nm in spec.measured))
+    return None
 
 
 def _reals(name: str, value, what: str) -> np.ndarray:

@@ -207,7 +207,8 @@ class Layout:
     def c_constants(self, prefix: str) -> str:
         """The same constants as C ``#define``\\ s named ``PREFIX_NAME``."""
         lines = [f"#define {prefix}_{k} {int(v)}" for k, v in self.constants().items()]
-        for name, values in (("CHAN", self.channels), *((k, getattr(self, k.lower())) for k in KF_TUPLES)):
+        kf = tuple((k, getattr(self, k.lower())) for k in KF_TUPLES) if self.kalman else ()  # (C warns on unused)
+        for name, values in (("CHAN", self.channels), *kf):
             text = ", ".join(str(i) for i in values) or "0"
             lines.append(f"static const int {prefix}_{name}[{max(len(values), 1)}] = {{{text}}};")
         return "\n".join(lines) + "\n"

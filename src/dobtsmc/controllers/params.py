@@ -233,12 +233,13 @@ PARAMS = (
     Param("estimator", "observer.estimator", lambda key, x, n: v.choice(key, x, ESTIMATORS), "auto",
           annotation="str", doc="what estimates the states sensors.measured leaves out: 'kalman' (observers/kalman.py)"
           ", 'levant' (the output-chain observer; x1 only) or 'auto' (kalman when a state is left out)"),
-    Param("kalman_q", "observer.kalman.q", lambda key, x, n: _kalman_q(key, x, n), (), annotation="tuple",
+    Param("kalman_q", "observer.kalman.q", lambda key, x, n: kalman_q(key, x, n), (), annotation="tuple",
           doc="process noise q_i >= 0 of each channel's disturbance d_1..d_n (its d_i'' is white of density q_i; "
           "[] = from observer.kalman.bandwidth): low lags the disturbance, high passes noise"),
-    Param("kalman_bw", "observer.kalman.bandwidth", _positive, 20.0,
-          doc="the Kalman design's disturbance bandwidth w (rad/s) that sets the default observer.kalman.q"),
-    Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-6,
+    Param("kalman_bw", "observer.kalman.bandwidth", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
+          doc="the Kalman design's disturbance bandwidth w (rad/s) that sets the default observer.kalman.q; 0 = "
+          "auto: 20 rad/s with a noisy sensor, pi / (10 Ts) with noise-free ones"),
+    Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
           doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
           "sensor is designed as this noisy)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
@@ -250,7 +251,7 @@ PARAMS = (
 # fmt: on
 
 
-def _kalman_q(key, x, n):
+def kalman_q(key, x, n):
     """``observer.kalman.q``: ``[]`` (defaults) or ``n`` numbers ``>= 0``, one per channel ``d_1..d_n``."""
     q = tuple(v.number_list(key, x, None, nonneg=True))
     if q and len(q) != n:

@@ -58,6 +58,13 @@ def _state_rows(layout, k: dict) -> list:
     for j, name in enumerate(chain):  # the output chain: y^(j), then D ~ y^(n) and D'
         rows.append((Signal(name, ("x", 0, j), S, k["S_OUT"] + j), lambda mode, obs2: True))
     rows.append((Signal("h_integral", ("x", n - 1, 0), S, k["S_INT"]), lambda mode, obs2: True))  # int q dt (eq. 31)
+    if layout.kalman:  # the Kalman estimator's xhat_k|k (observers/kalman.py): x1..xn, then d_i, d_i' per channel
+        kf = [(f"kf_x{j + 1}", ("x", j, 0)) for j in range(n)]
+        for i in layout.kf_chan:
+            kf += [(f"kf_d{i + 1}", ("x", i, 1)), (f"kf_d{i + 1}_rate", ("x", i, 2))]
+        for j, (name, unit) in enumerate(kf):
+            rows.append((Signal(name, unit, S, k["S_KF"] + j), lambda mode, obs2: True))
+        rows += [(Signal("kf_u", ("u", 0), S, k["S_KFU"]), None), (Signal("kf_started", ("1",), S, k["S_KFN"]), None)]
     memory = [("un", ("u", 0)), ("v", ("u", 1)), ("sgn", ("1",)), ("sigest", ("x", n - 1, 1)), ("hidx", ("1",))]
     for name, unit in memory:  # the filter memory, the sign used and the sigma behind it, the ring buffer of h
         rows.append((Signal(name, unit, S, k[f"S_{name.upper()}"]), None))

@@ -18,6 +18,7 @@ from importlib import resources
 
 import numpy as np
 
+from ..controllers.layout import KF_TUPLES
 from .cgen import Function, TranslationError, fold_flags
 
 
@@ -95,12 +96,13 @@ class Program:
         self._active: set = set()
         self.defines: dict = {}  # C name -> value
         kc = {k: (f"{prefix}_{k}", "int") for k in layout.constants()}
-        kc["CHAN"] = (f"{prefix}_CHAN", "array")
+        for name in ("CHAN", *KF_TUPLES):
+            kc[name] = (f"{prefix}_{name}", "array")
         self.overrides = {
             "dobtsmc/controllers/core.py": {
                 "consts": kc,
                 "calls": self._plant_calls(),
-                "flags": {"OUTPUT_FB": layout.output},
+                "flags": {"OUTPUT_FB": layout.output, "KALMAN": layout.kalman},
             },
             "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")}, "calls": self._user_calls()},
         }

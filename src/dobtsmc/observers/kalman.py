@@ -177,6 +177,23 @@ def unobservable(A: np.ndarray, C: np.ndarray, names: "tuple | list", tol: float
     return [nm for j, nm in enumerate(names) if share[j] > tol * 1e-1]
 
 
+def _dare(Ad: np.ndarray, C: np.ndarray, Qd: np.ndarray, R: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """The stationary prediction covariance: ``solve_discrete_are(Ad^T, C^T, Qd, R)`` in balanced coordinates.
+
+    The EHA's states span many decades (m, m/s, m/s^2, and disturbances of m/s^3): the
+    Riccati solver fails on the raw matrices.  With ``x = D xt`` (``D`` the diagonal
+    balancing of the continuous ``A``, as :func:`unobservable` uses) the same equation reads
+    ``Adt = D^-1 Ad D``, ``Ct = C D``, ``Qt = D^-1 Qd D^-1``, and ``P = D Pt D``.
+    """
+    from scipy.linalg import matrix_balance, solve_discrete_are
+
+    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    Di = 1.0 / scale
+    Pt = solve_discrete_are((Ad * Di[:, None] * scale[None, :]).T, (C * scale[None, :]).T, Qd * Di[:, None] * Di[None, :], R)
+    P = Pt * scale[:, None] * scale[None, :]
+    return 0.5 * (P + P.T)
+
+
 def design(
     n: int,
     a: "np.ndarray | list",
@@ -209,8 +226,6 @@ def design(
         A negative process noise, a non-positive noise variance, or a sensor set from
         which some state is not observable (the message names the states).
     """
-    from scipy.linalg import solve_discrete_are
-
     for i, q in process_noise.items():
         if not (np.isfinite(q) and q >= 0):
             raise ConfigError(f"observer.kalman.q_d{i + 1}", q, "must be a finite number >= 0 (process noise)")
@@ -231,6 +246,6 @@ def design(
     if lost:
         shown = [f"x{i + 1}" for i in measured]
         raise ConfigError("sensors.measured", shown, f"leaves {', '.join(lost)} unobservable; measure more signals")
-    P = solve_discrete_are(Ad.T, C.T, Qd, R)
+    P = _dare(Ad, C, Qd, R, A)
     M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
     return KalmanDesign(names, Ad, Bd, C, Qd, R, P, M, Ad @ M)
