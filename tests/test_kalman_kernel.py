@@ -64,8 +64,9 @@ def test_kernel_filter_equals_the_designs_linear_filter(tmp_path):
 
     sc = load_scenario(_linear_plant(tmp_path))
     sp = sc.spec("dobtsmc")
-    assert sp.kf_chan == (1,)  # position only: x1' = x2 + d1 cannot tell d1 from x2, so d1 is folded
-    d = design(2, [-2.0, -3.0], 1.5, 0.01, [0], [0.01**2], {1: 10.0})
+    # position only: d1 and d2 cannot both be states; a noisy sensor keeps the mismatched d1 (observer.kalman.keep)
+    assert sp.kf_chan == (0,)
+    d = design(2, [-2.0, -3.0], 1.5, 0.01, [0], [0.01**2], {0: 1.0})
     assert np.allclose(np.array(sp.kf_gain), d.M.ravel(), rtol=1e-6)  # the Jacobian by differences is exact here
     M = np.array(sp.kf_gain)  # the kernel's (from the Jacobian by differences); the design's within 1e-6 above
     ctl = DiscreteController(sc, "dobtsmc")
@@ -110,6 +111,14 @@ def test_bad_sensor_sets_are_one_line_exit_2(tmp_path, capsys, sets, message):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in lines[0]
     assert not os.path.exists(tmp_path / "o")
+
+
+def test_which_disturbance_is_kept_when_they_cannot_both_be_states():
+    noisy = ['sensors.measured=["x1"]', "noise.level=[0.01, 0.01]"]
+    assert load_scenario("numerical", noisy).spec("dobtsmc").kf_chan == (0,)  # auto, noisy: the mismatched d1
+    assert load_scenario("numerical", noisy[:1]).spec("dobtsmc").kf_chan == (1,)  # auto, noise-free: the matched d2
+    kept = load_scenario("numerical", noisy + ["observer.kalman.keep=matched"]).spec("dobtsmc").kf_chan
+    assert kept == (1,)
 
 
 def test_numerical_position_only_without_noise_regulates_to_1e9():

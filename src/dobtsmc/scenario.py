@@ -23,7 +23,7 @@ from importlib import resources
 import numpy as np
 import tomli_w
 
-from .controllers.params import ESTIMATORS, OVERRIDES, PARAMS, fill_defaults, kalman_q, lookup
+from .controllers.params import ESTIMATORS, KEEPS, OVERRIDES, PARAMS, fill_defaults, kalman_q, lookup
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
@@ -585,7 +585,12 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
         return {}
     kq = tuple(float(x) for x in q)
     like = types.SimpleNamespace(
-        n=n, Ts=dt, channels=channels, kalman_r=values["kalman_r"], kalman_bw=values["kalman_bw"]
+        n=n,
+        Ts=dt,
+        channels=channels,
+        kalman_r=values["kalman_r"],
+        kalman_bw=values["kalman_bw"],
+        kalman_keep=choice("observer.kalman.keep", values["kalman_keep"], KEEPS),
     )
     est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq)
     return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}

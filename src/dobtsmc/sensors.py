@@ -17,9 +17,14 @@ come from the estimator (``observer.estimator``):
 * ``"levant"``: the output-chain observer (``controller.feedback = "output"``: ``x1`` only).
 
 The modelled disturbances are the observed mismatched channels and the matched ``d_n``.  A
-mismatched ``d_i`` that the sensors cannot tell from the state (the EHA measured in position
-only: a constant force is an offset of ``x3``) is *folded*: not a state of the estimator
-(its effect enters the chain's estimate; the channel DOB still estimates it).  A sensor set
+``d_i`` that the sensors cannot tell from the chain and the channels before it (the EHA measured in
+position only: a constant force is an offset of ``x3``) is *folded*: not a state of the estimator
+(its effect enters the chain's estimate; the channel DOB still estimates it).  When a mismatched
+``d_i`` and the matched ``d_n`` cannot both be states (the numerical example in position only),
+``observer.kalman.keep`` says which stays: ``"mismatched"`` (channel order) or ``"matched"``;
+``"auto"`` (choice, measured on the numerical example, position only): ``"mismatched"`` with
+noisy sensors (Fig. 6 noise, median band 0.215 against 0.461 keeping d2), ``"matched"`` with
+noise-free ones (max abs x1 over [10, 20] s 4.7e-10 against 1.1e-5 keeping d1).  A sensor set
 that leaves a state of the chain itself unobservable is refused, naming the states.
 """
 
@@ -154,7 +159,6 @@ def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray
     zero = np.zeros(n)
     a = jacobian(plant, model.plant_f, zero, 1, pn, t=0.0)[0]
     b = float(model.plant_g(zero, 0.0, pn))
-    wanted = [n - 1] + sorted(set(spec_like.channels) - {n - 1})  # the matched d_n first: u_eq needs it
     C = np.zeros((len(sensors.canonical), n))
     for row, k in enumerate(sensors.canonical):
         C[row, k] = 1.0
@@ -165,13 +169,18 @@ def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray
             KEY, [plant.state_names[j] for j in sensors.physical],
             f"leaves {', '.join(lost)} of the chain (eq. 33) unobservable: measure more signals",
         )
+    noisy = bool(np.any(std[list(sensors.physical)] > 0))
+    keep = spec_like.kalman_keep if spec_like.kalman_keep != "auto" else ("mismatched" if noisy else "matched")
+    order = sorted(set(spec_like.channels) | {n - 1})
+    if keep == "matched":
+        order = [n - 1] + order[:-1] if order[-1] == n - 1 else order
     chan, folded = [], []
-    for i in wanted:  # a mismatched d_i that cannot be told apart from the chain (and d_n) is folded
+    for i in order:  # a d_i that cannot be told apart from the chain and the d_j kept before it is folded
         A, _, _, names = chain_model(n, a, b, chan + [i])
         Cx = np.hstack([C, np.zeros((C.shape[0], A.shape[0] - n))])
         (folded if unobservable(A, Cx, names) else chan).append(i)
     chan.sort()
-    bw = spec_like.kalman_bw or (AUTO_BANDWIDTH if np.any(std[list(sensors.physical)] > 0) else np.pi / (10 * Ts))
+    bw = spec_like.kalman_bw or (AUTO_BANDWIDTH if noisy else np.pi / (10 * Ts))
     qs = {i: float(q[i]) for i in chan} if q else default_q(chan, sensors.canonical, R, bw)
     d = design(n, a, b, Ts, list(sensors.canonical), R, qs)
     return Estimator(tuple(sensors.canonical), tuple(chan), tuple(d.M.ravel()), tuple(folded), d)

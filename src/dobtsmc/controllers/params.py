@@ -37,7 +37,8 @@ SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
-ESTIMATORS = ("auto", "kalman", "levant")  # what gives the states sensors.measured leaves out
+ESTIMATORS = ("auto", "kalman", "levant")
+KEEPS = ("auto", "mismatched", "matched")  # observer.kalman.keep (dobtsmc.sensors)  # what gives the states sensors.measured leaves out
 FEEDBACKS = ("state", "output")  # structure: output feedback builds the kernel with the output-chain observer
 # Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
 # 1.1, 1.5, 2, 3, 5, 8, ...), the default of the output-chain observer with n + 2 states
@@ -239,6 +240,9 @@ PARAMS = (
     Param("kalman_bw", "observer.kalman.bandwidth", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
           doc="the Kalman design's disturbance bandwidth w (rad/s) that sets the default observer.kalman.q; 0 = "
           "auto: 20 rad/s with a noisy sensor, pi / (10 Ts) with noise-free ones"),
+    Param("kalman_keep", "observer.kalman.keep", lambda key, x, n: v.choice(key, x, KEEPS), "auto", annotation="str",
+          doc="the disturbance the estimator keeps as a state when the sensors cannot tell a mismatched d_i from "
+          "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy sensors, matched with noise-free ones)"),
     Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
           doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
           "sensor is designed as this noisy)"),
