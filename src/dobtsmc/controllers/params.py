@@ -37,8 +37,8 @@ SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
-ESTIMATORS = ("auto", "kalman", "levant")
-KEEPS = ("auto", "mismatched", "matched")  # observer.kalman.keep (dobtsmc.sensors)  # what gives the states sensors.measured leaves out
+ESTIMATORS = ("auto", "kalman", "levant")  # what gives the states sensors.measured leaves out
+KEEPS = ("auto", "mismatched", "matched")  # observer.kalman.keep (dobtsmc.sensors)
 FEEDBACKS = ("state", "output")  # structure: output feedback builds the kernel with the output-chain observer
 # Levant's recursive differentiator gains lambda_k..lambda_0 (Levant 2003, Int. J. Control 76, sec. 4:
 # 1.1, 1.5, 2, 3, 5, 8, ...), the default of the output-chain observer with n + 2 states
