@@ -184,7 +184,7 @@ def _num(where, v):
     return float(finite(where, v))
 
 
-def _space_entry(j, e, data):
+def _space_entry(j, e, data, controller):
     where = f"space[{j}]"
     if not isinstance(e, dict):
         raise ConfigError(where, e, "must be a table ([[space]] entry)")
@@ -228,15 +228,40 @@ def _space_entry(j, e, data):
             low if low <= 0 else high,
             "must lie in (0, 1): alpha_n of eq. (37)",
         )
+    if index is not None and isinstance(base, list) and not base:
+        raise ConfigError(
+            f"{where}.index",
+            index,
+            f"indexes {key} = [] (its default): give the whole list in [set] first, e.g. observer.kalman.q "
+            "with one number per channel d_1..d_n",
+        )
     if index is not None and not (isinstance(base, list) and index < len(base)):
         raise ConfigError(f"{where}.index", index, "must index an element of the key's list value")
     entry = SpaceEntry(key, index, kind, low, high, log, integer)
+    ends = []
     for x in (low, high):  # both ends must give a valid scenario
         try:
-            load_scenario(data, entry.sets(x, data))
+            ends.append(load_scenario(data, entry.sets(x, data)))
         except ConfigError as exc:
             raise ConfigError(where, x, f"is not valid for the base scenario ({exc})") from None
+    _check_effect(where, entry, ends, controller)
     return entry
+
+
+def _check_effect(where, entry, ends, controller):
+    """A controller or estimator key whose two ends give the same kernel parameters is a dead dimension:
+    another controller's key, or an ``observer.kalman.q`` entry of a channel the estimator does not model
+    (folded, or no disturbance state there; ``dobtsmc.sensors``)."""
+    if not entry.key.startswith(("controller.", "observer.", "sensors.")):
+        return
+    a, b = (sc.spec(controller) for sc in ends)
+    if a.layout == b.layout and np.array_equal(a.params(), b.params(), equal_nan=True):
+        raise ConfigError(
+            where,
+            [entry.low, entry.high],
+            f"changes nothing that {controller} runs between low and high (another controller's key, or a "
+            "process noise of a disturbance the estimator does not model)",
+        )
 
 
 # ----------------------------------------------------------------------------- objective
@@ -423,7 +448,7 @@ def load_recipe(source, *, seed: int | None = None) -> Recipe:
     space = raw.get("space", [])
     if not isinstance(space, list) or not space:
         raise ConfigError("space", space, "must be a non-empty array of [[space]] entries")
-    entries = tuple(_space_entry(j, e, data) for j, e in enumerate(space))
+    entries = tuple(_space_entry(j, e, data, controller) for j, e in enumerate(space))
     labels = [e.label for e in entries]
     dup = {x for x in labels if labels.count(x) > 1}
     if dup:
