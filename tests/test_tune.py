@@ -259,7 +259,7 @@ def test_cmaes_sampler_is_deterministic(tmp_path):
     assert _table(a.out) == _table(b.out) and a.n_complete == 4
 
 
-@pytest.mark.parametrize("name", ["numerical-noise", "eha-robust"])
+@pytest.mark.parametrize("name", ["numerical-noise", "eha-robust", "eha-sensors"])
 def test_builtin_recipes_load(name):
     rec = load_recipe(name)
     assert rec.study.n_runs >= 20 and rec.terms and rec.constraints
