@@ -49,8 +49,8 @@ def _small_recipe(tmp_path) -> str:
     return str(p)
 
 
-@pytest.mark.slow  # about 40 s on the shared 2 cores (2 runs of 2 s, the tuner's outputs)
 def test_one_trial_on_the_recipe_runs(tmp_path):
+    # 2 runs of 2 s and the tuner's outputs: 12 s measured (38 s under a load of 4 on 2 cores)
     res = run_tune(_small_recipe(tmp_path), str(tmp_path / "o"), trials=1, workers=1)
     assert res.n_complete == 1
     best = load_scenario(os.path.join(res.out, "best.toml"))
