@@ -48,6 +48,7 @@ def maxdiff(a, b):
         ("tsmc", ["sim.t_end=1.2"]),
         ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
         ("esosmc", ["sim.t_end=1.2", "controller.dobtsmc.feedback=output"]),  # the plant on esosmc's structure
+        ("dobtsmc", ["sim.t_end=1.2", 'sensors.measured=["x1"]']),  # the Kalman estimator (issue 19)
     ],
 )
 def test_loop_reproduces_simulate_numerical(controller, sets):
@@ -63,9 +64,10 @@ def test_loop_reproduces_simulate_numerical(controller, sets):
     assert maxdiff(out["u"][1:], ref["u"][:-1]) > 1e3 * TOL
 
 
-def test_loop_reproduces_simulate_eha():
+@pytest.mark.parametrize("sets", [[], ['sensors.measured=["x"]']])
+def test_loop_reproduces_simulate_eha(sets):
     """A physical plant (4 states, nominal != true parameters, limits, exact sign via accel)."""
-    sc = load_scenario("eha", ["sim.t_end=0.2", "sim.observer=discrete", "noise.level=[0.0, 0.0, 0.0, 0.0]"])
+    sc = load_scenario("eha", ["sim.t_end=0.2", "sim.observer=discrete", "noise.level=[0.0, 0.0, 0.0, 0.0]"] + sets)
     out, _ = run_loop(sc, "dobtsmc")
     ref = simulate(sc, "dobtsmc", observer="discrete")
     for name in sc.plant.state_names:

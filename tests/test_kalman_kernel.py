@@ -145,3 +145,21 @@ def test_user_plant_of_order_3_position_only_runs_with_defaults(tmp_path):
     t = r["t"]
     assert np.all(np.isfinite(r["x1"]))
     assert np.max(np.abs(r["x1"][t >= 10])) < 0.05  # from 0.5: regulated, with d2 and d3 acting
+
+
+def test_fmu_runs_the_estimator(tmp_path):
+    """The FMU (the same C) fed the golden measurements gives the golden u, one sample late (FMPy records u_k at t_k+1)."""
+    pytest.importorskip("fmpy")
+    import sys
+
+    sys.path.insert(0, os.path.dirname(__file__))
+    from test_fmu import read_vectors, rel_err, replay
+
+    from dobtsmc.export import export_controller
+
+    sc = load_scenario("eha", ["sim.t_end=0.5"] + POSITION)
+    export_controller(sc, "dobtsmc", str(tmp_path / "c"), fmu=True)
+    names, rows = read_vectors(str(tmp_path / "c" / "dobtsmc_vectors.csv"))
+    fmu = [f for f in os.listdir(tmp_path / "c") if f.endswith(".fmu")][0]
+    u = replay(str(tmp_path / "c" / fmu), names, rows, sc.dt)
+    assert rel_err(u[1:], rows[:, -1]) <= 1e-12
