@@ -94,7 +94,8 @@ P_Z0 = 32
 P_PRE_AD = 35
 P_PRE_BD = 35
 P_KF_M = 35
-P_SIZE = 35
+P_KF_DOB = 35
+P_SIZE = 36
 S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
@@ -153,6 +154,13 @@ def estimates(pc, s, xm, w) -> None:
             if mode == MODE_ESO:
                 w[e] = s[b + 1]  # Z2 = dhat (eq. 39)
                 w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], pc[P_ESO_A2], pc[P_ESO_B])  # Z2' (eq. 39)
+        if KALMAN and mode == MODE_DOB and pc[P_KF_DOB] == 1.0:  # the estimator's d_i, d_i' in place of the DOB's
+            for c in range(N_KC):
+                if KF_CHAN[c] == CHAN[ch]:
+                    for j in range(N_X):
+                        w[e + j] = 0.0
+                    w[e] = s[S_KF + N_X + 2 * c]
+                    w[e + 1] = s[S_KF + N_X + 2 * c + 1]
 
 
 @njit(cache=True, forceinline=True)

@@ -243,6 +243,10 @@ PARAMS = (
     Param("kalman_keep", "observer.kalman.keep", lambda key, x, n: v.choice(key, x, KEEPS), "auto", annotation="str",
           doc="the disturbance the estimator keeps as a state when the sensors cannot tell a mismatched d_i from "
           "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy sensors, matched with noise-free ones)"),
+    Param("kalman_dob", "observer.kalman.replace_dob", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
+          slot="KF_DOB", kernel=lambda s: float(s.kalman_dob),
+          doc="DOBTSMC takes the estimator's d_i, d_i' of a modelled mismatched channel in place of its DOB's "
+          "(an option to measure; default: its own DOB, fed the estimates)"),
     Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
           doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
           "sensor is designed as this noisy)"),
@@ -323,7 +327,7 @@ def _field(name: str) -> Callable:
 # fmt: off
 KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
-                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M")
+                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB")
 # fmt: on
 
 
