@@ -130,7 +130,9 @@ def test_numerical_position_only_without_noise_regulates_to_1e9():
 
 def test_user_plant_of_order_3_position_only_runs_with_defaults(tmp_path):
     plant = tmp_path / "p3.py"
-    plant.write_text("def f(x, t, a=1.0):\n    return -a * x[2] - 2.0 * x[1] + 0.5 * x[0] ** 2\n\n\ndef g(x, t):\n    return 2.0\n")
+    plant.write_text(
+        "def f(x, t, a=1.0):\n    return -a * x[2] - 2.0 * x[1] + 0.5 * x[0] ** 2\n\n\ndef g(x, t):\n    return 2.0\n"
+    )
     toml = tmp_path / "p3.toml"
     toml.write_text(
         '[plant]\nmodel = "user"\nn = 3\nfile = "p3.py"\nx0 = [0.5, 0.0, 0.0]\nmismatched_channels = [2]\n'

@@ -98,13 +98,17 @@ def resolve(plant, names: tuple, estimator: str, feedback: str, x0: np.ndarray, 
     every = tuple(plant.state_names)
     for name in names:
         if name not in every:
-            raise ConfigError(KEY, name, f"is not a signal of this plant{suggest(name, every)} (signals: {', '.join(every)})")
+            raise ConfigError(
+                KEY, name, f"is not a signal of this plant{suggest(name, every)} (signals: {', '.join(every)})"
+            )
     physical = tuple(sorted(every.index(nm) for nm in names)) if names else tuple(range(len(every)))
     if feedback == "output":
         if estimator == "kalman":
             raise ConfigError(
-                "observer.estimator", "kalman", "is not for controller.feedback = 'output' (the Levant chain): "
-                "use sensors.measured without controller.feedback"
+                "observer.estimator",
+                "kalman",
+                "is not for controller.feedback = 'output' (the Levant chain): "
+                "use sensors.measured without controller.feedback",
             )
         return SensorSet((0,), (0,), "levant")
     J = jacobian(plant, model.plant_canonical, x0, plant.n, pn)
@@ -119,8 +123,10 @@ def resolve(plant, names: tuple, estimator: str, feedback: str, x0: np.ndarray, 
     kind = "kalman" if estimator in ("auto", "kalman") else "levant"
     if kind == "levant" and canonical != (0,):
         raise ConfigError(
-            "observer.estimator", "levant", f"needs x1 alone measured (the output chain); this set measures "
-            f"{', '.join(f'x{k + 1}' for k in canonical)}: use 'kalman'"
+            "observer.estimator",
+            "levant",
+            f"needs x1 alone measured (the output chain); this set measures "
+            f"{', '.join(f'x{k + 1}' for k in canonical)}: use 'kalman'",
         )
     return SensorSet(physical, canonical, kind)
 
@@ -143,7 +149,9 @@ def _scale(plant, x0: np.ndarray) -> np.ndarray:
     return np.maximum(1.0, np.abs(np.asarray(x0, dtype=np.float64)))
 
 
-def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray, pn: np.ndarray, model, q) -> Estimator:
+def kalman(
+    plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray, pn: np.ndarray, model, q
+) -> Estimator:
     """Design the Kalman estimator for ``sensors`` (``spec_like``: ``n``, ``Ts``, ``channels``, ``kalman_r``).
 
     ``q``: the process noise per channel ``d_1..d_n`` (``observer.kalman.q``).  The noise
@@ -166,7 +174,8 @@ def kalman(plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray
     lost = unobservable(A0, C, names0)
     if lost:
         raise ConfigError(
-            KEY, [plant.state_names[j] for j in sensors.physical],
+            KEY,
+            [plant.state_names[j] for j in sensors.physical],
             f"leaves {', '.join(lost)} of the chain (eq. 33) unobservable: measure more signals",
         )
     noisy = bool(np.any(std[list(sensors.physical)] > 0))

@@ -189,7 +189,9 @@ def _dare(Ad: np.ndarray, C: np.ndarray, Qd: np.ndarray, R: np.ndarray, A: np.nd
 
     _, (scale, _) = matrix_balance(A, permute=False, separate=True)
     Di = 1.0 / scale
-    Pt = solve_discrete_are((Ad * Di[:, None] * scale[None, :]).T, (C * scale[None, :]).T, Qd * Di[:, None] * Di[None, :], R)
+    Pt = solve_discrete_are(
+        (Ad * Di[:, None] * scale[None, :]).T, (C * scale[None, :]).T, Qd * Di[:, None] * Di[None, :], R
+    )
     P = Pt * scale[:, None] * scale[None, :]
     return 0.5 * (P + P.T)
 
@@ -233,7 +235,8 @@ def design(
     R = np.diag(R) if R.ndim == 1 else R  # variances, or a full covariance (a canonical state of several sensors)
     if R.shape != (len(measured), len(measured)) or not np.all(np.isfinite(R)) or np.any(np.diag(R) <= 0):
         raise ConfigError(
-            "noise.level", np.diag(R).tolist() if R.ndim == 2 else list(noise_variance),
+            "noise.level",
+            np.diag(R).tolist() if R.ndim == 2 else list(noise_variance),
             "must be > 0 for every measured signal (a Kalman filter needs R > 0)",
         )
     A, B, G, names = chain_model(n, a, b, sorted(process_noise))
