@@ -259,7 +259,7 @@ PARAMS = (
 # fmt: on
 
 
-def kalman_q(key, x, n):
+def kalman_q(key: str, x: object, n: int) -> tuple:
     """``observer.kalman.q``: ``[]`` (defaults) or ``n`` numbers ``>= 0``, one per channel ``d_1..d_n``."""
     q = tuple(v.number_list(key, x, None, nonneg=True))
     if q and len(q) != n:
