@@ -575,6 +575,12 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
             raise ConfigError("observer.estimator", estimator, "needs sensors.measured to leave a state out")
         return {}
     plant, x0, pn, std = sensing
+    if values["feedback"] == "output" and not names:  # today's output feedback: the Levant chain, nothing to design
+        if estimator == "kalman":
+            raise ConfigError(
+                "observer.estimator", estimator, "is not for controller.feedback = 'output' (the Levant chain)"
+            )
+        return {}
     model = _nominal_model(plant, n, channels)
     sset = sensors.resolve(plant, names, estimator, values["feedback"], x0, pn, model)
     if sset.estimator == "levant":
