@@ -244,7 +244,7 @@ PARAMS = (
           doc="the disturbance the estimator keeps as a state when the sensors cannot tell a mismatched d_i from "
           "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy sensors, matched with noise-free ones)"),
     Param("kalman_dob", "observer.kalman.replace_dob", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
-          slot="KF_DOB", kernel=lambda s: float(s.kalman_dob),
+          slot="KF_DOB", size=lambda L: 1 if L.kalman else 0, kernel=lambda s: float(s.kalman_dob),
           doc="DOBTSMC takes the estimator's d_i, d_i' of a modelled mismatched channel in place of its DOB's "
           "(an option to measure; default: its own DOB, fed the estimates)"),
     Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,

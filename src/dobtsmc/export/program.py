@@ -6,9 +6,10 @@ defined in the same file, or imported into it, or (for the names the ``# <layout
 ``# <plant>`` blocks bind) the plant's nominal model: :mod:`dobtsmc.plants.eha` for the
 EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a canonical
 plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
-from module-level numbers of the files; the layout's structural flag ``OUTPUT_FB`` is
-decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch it rules out, and
-every function called only from there, is not exported.
+from module-level numbers of the files; the layout's structural flags ``OUTPUT_FB`` and
+``PREFILTER`` are decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch they
+rule out, and every function called only from there, is not exported.  Without a reference
+the kernel's reads of ``w[W_REF:]`` are folded away too (:func:`~dobtsmc.export.cgen.fold_reference`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from importlib import resources
 import numpy as np
 
 from ..controllers.layout import KF_TUPLES
-from .cgen import Function, TranslationError, fold_flags
+from .cgen import Function, TranslationError, fold_flags, fold_reference
 
 
 def _package_file(module: str) -> str:
@@ -83,10 +84,15 @@ class Program:
     pn : array, optional
         The nominal parameters (``plant.params`` order) a canonical plant's ``f`` and ``g``
         read: baked in as constants ``PREFIX_PLANT_<name>`` (:attr:`plant_constants`).
+    reference : bool
+        The controller follows a reference (``[reference]``): the kernel's reads of
+        ``w[W_REF:]`` stay.  Without one (regulation, ``r = 0``) they are folded away
+        (:func:`~dobtsmc.export.cgen.fold_reference`): the C of before tracking.
     """
 
-    def __init__(self, layout, plant, prefix: str, pn=None):
+    def __init__(self, layout, plant, prefix: str, pn=None, reference: bool = False):
         self.layout, self.plant, self.prefix = layout, plant, prefix
+        self.reference = reference
         self.plant_constants: dict = {}  # parameter name -> (C name, nominal value)
         self._no_params: set = set()  # "_uf"/"_ug" whose function takes no parameter: called as (x, t)
         self._nodes: dict = {}  # (label, name) -> the user's function with its parameters as constants
@@ -102,7 +108,7 @@ class Program:
             "dobtsmc/controllers/core.py": {
                 "consts": kc,
                 "calls": self._plant_calls(),
-                "flags": {"OUTPUT_FB": layout.output, "KALMAN": layout.kalman},
+                "flags": {"OUTPUT_FB": layout.output, "PREFILTER": layout.prefilter, "KALMAN": layout.kalman},
             },
             "dobtsmc/plants/canonical.py": {"consts": {"N_X": (f"{prefix}_N_X", "int")}, "calls": self._user_calls()},
         }
@@ -188,6 +194,8 @@ class Program:
         self._active.add(key)
         over = self.overrides.get(label, {})
         node = fold_flags(source, over["flags"]) if "flags" in over else source
+        if label == "dobtsmc/controllers/core.py" and not self.reference:
+            node = fold_reference(node)
         fn = Function(
             file=label,
             node=node,
