@@ -175,6 +175,12 @@ def _by_design(code: str, n: int) -> str:
     code = re.sub(r"#define (\w+)_(PREFILTER|P_PRE_AD|P_PRE_BD|S_PRE|W_CMD) \d+\n", "", code)
     # the Kalman estimator's constants (issue 19), its blocks empty without a sensor set
     code = re.sub(r"#define (\w+)_(KALMAN|N_KF|N_KM|N_KC|P_KF_M|P_KF_DOB|S_KF|S_KFU|S_KFN|W_KF[XKTI]) \d+\n", "", code)
+    # ... and output's s no longer const (the estimator's update writes it; a signature is the unfolded source's)
+    code = re.sub(
+        r"(_k_core_output\(const (double|float) \*pc, const (?:double|float) \*pn, )((?:double|float) \*s,)",
+        r"\1const \3",
+        code,
+    )
     ref = re.search(r"#define (\w+)_W_REF (\d+)\n#define \w+_W_SIZE (\d+)\n", code)
     if ref is None or int(ref.group(3)) != int(ref.group(2)) + n + 1:
         raise AssertionError("W_REF, then W_SIZE = W_REF + n + 1 (the reference block last in the scratch)")

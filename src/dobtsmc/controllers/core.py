@@ -100,6 +100,7 @@ S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
 S_INT = 6
+S_KF = 7
 S_NC = 7
 S_UN = 7
 S_V = 8
@@ -107,7 +108,6 @@ S_SGN = 9
 S_SIGEST = 10
 S_HIDX = 11
 S_PRE = 12
-S_KF = 12
 S_KFU = 12
 S_KFN = 12
 S_HBUF = 12
@@ -190,7 +190,7 @@ def held_rate(w) -> float:
 
 
 @njit(cache=True, forceinline=True)
-def measured_state(pn, s, y, xm, w) -> None:
+def measured_state(pn, s, y, xm) -> None:
     """The canonical state the law works on, into ``xm``: measured, or estimated.
 
     State feedback: the canonical form of the measured physical ``y``.  Output feedback
@@ -198,7 +198,7 @@ def measured_state(pn, s, y, xm, w) -> None:
     is the output-chain observer's ``z_{k+1}``, the estimate of ``y^{(k)}``.  On the output
     chain the mismatched disturbances are part of the state (``y^{(k)} = psi_{k+1}`` of
     eq. 36), so the law needs no channel estimates there.  The Kalman estimator (``KALMAN``):
-    every state is its estimate at the sample ``w[W_KFX:]`` (:func:`kf_update`; measured ones
+    every state is its filtered estimate ``s[S_KF:]`` (:func:`kf_update`; measured ones
     filtered too), held over the sample.
     """
     plant_canonical(y, pn, xm)
@@ -207,7 +207,7 @@ def measured_state(pn, s, y, xm, w) -> None:
             xm[k] = s[S_OUT + k]
     if KALMAN:
         for k in range(N_X):
-            xm[k] = w[W_KFX + k]
+            xm[k] = s[S_KF + k]
 
 
 @njit(cache=True, forceinline=True)
@@ -250,9 +250,9 @@ def kf_predict(pc, pn, s, t, xm, w) -> None:
 
 @njit(cache=True, forceinline=True)
 def kf_update(pc, pn, s, t, y, xm, w) -> None:
-    """The Kalman estimator at a sample: predict (from the second sample on), then the measurement update
-    ``xhat_k|k = xhat_k|k-1 + M (z_k - C xhat_k|k-1)`` with the constant gain ``M`` (``P_KF_M``) and ``z_k``
-    the measured canonical states ``KF_MEAS`` of ``y``.  Into ``s[S_KF:]`` and ``w[W_KFX:]``."""
+    """The Kalman estimator at a sample: predict (from the second sample on; into ``w[W_KFX:]``), then the
+    measurement update ``xhat_k|k = xhat_k|k-1 + M (z_k - C xhat_k|k-1)`` with the constant gain ``M``
+    (``P_KF_M``) and ``z_k`` the measured canonical states ``KF_MEAS`` of ``y``, into ``s[S_KF:]``."""
     if s[S_KFN] == 1.0:
         kf_predict(pc, pn, s, t, xm, w)
     else:  # the first sample: the prediction is the initial estimate (init)
@@ -266,7 +266,6 @@ def kf_update(pc, pn, s, t, y, xm, w) -> None:
         for r in range(N_KM):
             acc += pc[P_KF_M + i * N_KM + r] * w[W_KFI + r]
         s[S_KF + i] = acc
-        w[W_KFX + i] = acc
     s[S_KFN] = 1.0
 
 
@@ -315,11 +314,15 @@ def matched_deriv(pc, s, xm, w, ds) -> None:
 
 @njit(cache=True, forceinline=True)
 def observers_deriv(pc, s, xm, w, ds) -> None:
-    """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's."""
+    """Derivative of every observer in the state: the channel DOBs or ESO, eq. (32)'s, the output chain's (and
+    the Kalman estimate's, zero)."""
     observer_deriv(pc, s, xm, ds)
     matched_deriv(pc, s, xm, w, ds)
     if OUTPUT_FB:
         output_deriv(pc, s, xm, w, ds)
+    if KALMAN:  # the estimator is a discrete filter: its estimate is held over the sample
+        for j in range(N_KF):
+            ds[S_KF + j] = 0.0
 
 
 @njit(cache=True, forceinline=True)
@@ -349,7 +352,7 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     """
     if KALMAN:  # the estimate of every state at the sample, from the measured ones
         kf_update(pc, pn, s, t, y, xm, w)
-    measured_state(pn, s, y, xm, w)
+    measured_state(pn, s, y, xm)
     if PREFILTER:  # a steps reference: r..r^(n) is the prefilter's state at the sample
         for j in range(N_X + 1):
             w[W_REF + j] = s[S_PRE + j]
@@ -483,9 +486,7 @@ def init(pc, pn, s, y0, xm, w) -> None:
         plant_canonical(y0, pn, xm)
         for r in range(N_KM):
             s[S_KF + KF_MEAS[r]] = xm[KF_MEAS[r]]
-        for j in range(N_KF):
-            w[W_KFX + j] = s[S_KF + j]
-    measured_state(pn, s, y0, xm, w)
+    measured_state(pn, s, y0, xm)
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         if pc[P_Z0_SET] == 1.0:

@@ -70,15 +70,16 @@ STATE = (
     Block("OBS2", lambda L: N_OBS2),
     Block("OUT", lambda L: L.n_out),
     Block("INT", _one),
+    # the Kalman estimator's filtered estimate xhat_k|k (chain, then d_i, d_i' per modelled channel; a sensor set
+    # that leaves states out): in the continuous part with a zero rate, so every RK4 stage reads it held
+    Block("KF", lambda L: L.n_kf),
 )
 # the command prefilter's state (r, r', ..., r^(n); a steps reference only) sits before the ring buffer, whose
 # length is the runtime LAG
 MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX")) + (
     Block("PRE", lambda L: L.n + 1 if L.prefilter else 0),
-    # the Kalman estimator (observers/kalman.py; a sensor set that leaves states out): its filtered estimate
-    # xhat_k|k (chain, then d_i, d_i' per modelled channel), the u it was applied with, and 0 until the first
-    # measurement update (then 1: the next sample predicts first)
-    Block("KF", lambda L: L.n_kf),
+    # the Kalman estimator's u it predicts with (the u last applied), and 0 until the first measurement update
+    # (then 1: the next sample predicts first)
     Block("KFU", lambda L: 1 if L.kalman else 0),
     Block("KFN", lambda L: 1 if L.kalman else 0),
     Block("HBUF", lambda L: L.lag),
@@ -92,8 +93,8 @@ SCRATCH = (
     Block("DZ", lambda L: L.n_out),
     Block("REF", lambda L: L.n + 1),
     Block("CMD", lambda L: 1 if L.prefilter else 0),  # the step command c_k (a steps reference only)
-    # the Kalman estimator's scratch: the estimate at the sample (the law's states: read by every RK4 stage of
-    # the continuous mode), the predictor's four RK4 stages and its stage state, the innovations
+    # the Kalman estimator's scratch: the prediction xhat_k|k-1, the predictor's four RK4 stages and its stage
+    # state, the innovations
     Block("KFX", lambda L: L.n_kf),
     Block("KFK", lambda L: 4 * L.n_kf),
     Block("KFT", lambda L: L.n_kf),

@@ -325,7 +325,7 @@ def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags):
             for j in range(N_X + 1):
                 w[W_REF + j] = wd[N_D + j]
         measure(xp, sensor, kn, ym)
-        measured_state(plant[1], s, ym, xms, w)
+        measured_state(plant[1], s, ym, xms)
         observers_deriv(pc, s, xms, w, ds)
         ds[S_INT] = w[W_Q] if flags[1] else integral_rate(pc, s, xms, w)  # the terms of deriv()
 
