@@ -1,5 +1,14 @@
-"""Section 4.2 measured: the EHA runs behind every claim (the deployable default, the idealised
-reference, the readings the paper leaves open, noise seeds, parameter variations) and their statistics.
+"""Section 4.2 measured: the EHA runs behind every claim (the deployable default, the same in the
+continuous mode, the idealised reference, the readings the paper leaves open, noise seeds, parameter
+variations) and their statistics.
+
+Which mode (issue 19, "judged as deployed"): the **deployable** runs are the built-in ``eha``
+scenario with :data:`DEPLOYED_SETS` (``sim.observer = "discrete"``: the observer updated at the
+samples from the held measurement, as the step API, the exported C and the FMU run it); every
+alternative below varies that.  The **continuous** runs are the built-in scenario as shipped
+(the observer integrated with the plant in the RK4 stages, the paper's Simulink block: the
+scenario's default, kept for the paper's reproduction), measured beside the deployable ones.
+The **idealised** reference (the former default: exact sign, no limit, common gain) is continuous.
 
 Nothing here judges; :mod:`.eha_claims` does.
 """
@@ -7,6 +16,7 @@ Nothing here judges; :mod:`.eha_claims` does.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +43,8 @@ FIGURES = (
 MC_SEEDS = 20  # random parameter variations for the gain choice
 SEEDS = (0, 1, 2, 3, 4)  # noise seeds for the tolerance check
 FAIL_BAND = 5e-3  # a run "leaves the band" if |x1| > 5 mm in the window (> ESOSMC's whole band)
+DEPLOYED_SETS = ("sim.observer=discrete",)  # the built-in eha -> the deployable default (the mode C and FMU run)
+CONTINUOUS_SETS = ("sim.observer=continuous",)  # back to the scenario's default mode (the paper's Simulink block)
 
 
 # ----------------------------------------------------------------------------- measurement
@@ -78,6 +90,14 @@ def stats(result) -> dict:
     return s
 
 
+def band_stats(result) -> dict:
+    """The part of :func:`stats` the parameter variations need: the x1 half-width over the window (and the flag)."""
+    t = result.t
+    w0, w1 = default_window(result.scenario, float(t[-1]))
+    m = (t >= w0) & (t <= w1)
+    return {"window": (w0, w1), "x1_hw": float(np.abs(result["x1"][m]).max()), "diverged": False}
+
+
 def _diverged_stats(exc):
     """Stand-in statistics of a run that diverged: every band infinite, every check failed."""
     inf, nan = math.inf, math.nan
@@ -106,39 +126,139 @@ def _diverged_stats(exc):
     }
 
 
-class Runs:
-    """Run and remember (stats only, unless ``keep``) closed loops of the EHA scenario."""
+@functools.lru_cache(maxsize=1)
+def _deployed_base() -> Scenario:
+    """The deployable default (``eha`` + DEPLOYED_SETS), loaded once per process."""
+    return load_scenario("eha", list(DEPLOYED_SETS))
 
-    def __init__(self, progress):
+
+def _stats_job(job) -> dict:
+    """One closed loop ``(controller, sets, light)`` varying the deployable default -> its :func:`stats`
+    (``light``: :func:`band_stats`); a pool job."""
+    controller, sets, light = job
+    base = _deployed_base()
+    try:
+        res = simulate(base.replace(list(sets)) if sets else base, controller)
+    except SimulationDiverged as exc:
+        return _diverged_stats(exc)
+    return band_stats(res) if light else stats(res)
+
+
+class _Pending:
+    """A run queued by :meth:`Runs.run`: the index of its job, replaced by its stats in :meth:`Runs.resolve`."""
+
+    def __init__(self, index: int):
+        self.index = index
+
+
+class Runs:
+    """Closed loops of the EHA scenario: ``keep`` runs now, here (the figures need the whole result); every
+    other run is queued and returns a placeholder that :meth:`resolve` fills.
+
+    ``workers``: 1 runs the queue here at :meth:`resolve`; ``None`` (the usable cores) or N > 1 starts a
+    process pool at the first queued run and submits each run at once, so the pool works while this process
+    does the kept runs and draws the figures; a map-like callable ``workers(func, iterable)`` runs the queue at
+    :meth:`resolve`.  Use it as a context manager: leaving on an exception (Ctrl-C) stops the pool at once.
+    The numbers do not depend on ``workers``.
+    """
+
+    def __init__(self, progress, workers=1):
         self.progress = progress or (lambda msg: None)
-        self.base = load_scenario("eha")
+        self.base = _deployed_base()  # the deployable default: every ``sets`` vary it
+        self.workers = workers
         self.kept = {}
+        self.jobs = []
+        self.futures = []
         self.count = 0
+        self._pool = None
+
+    def __enter__(self) -> "Runs":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        self.close(abort=kind is not None)
 
     def scenario(self, sets=()) -> Scenario:
         return self.base.replace(list(sets)) if sets else self.base
 
-    def run(self, controller, sets=(), keep=None) -> dict:
-        sc = self.scenario(sets)
+    def run(self, controller, sets=(), keep=None, light=False) -> "dict | _Pending":
+        """One closed loop: its :func:`stats` (``light``: :func:`band_stats`), or a placeholder if queued."""
         self.count += 1
+        if not keep:
+            job = (controller, tuple(sets), light)
+            self.jobs.append(job)
+            pool = self._executor()
+            if pool is not None:
+                self.futures.append(pool.submit(_stats_job, job))
+            return _Pending(len(self.jobs) - 1)
         try:
-            res = simulate(sc, controller)
+            res = simulate(self.scenario(sets), controller)
         except SimulationDiverged as exc:
             return _diverged_stats(exc)
-        if keep:
-            self.kept[keep] = res
+        self.kept[keep] = res
         return stats(res)
+
+    def _executor(self):
+        """The process pool (started at the first queued run), or None when the queue runs at :meth:`resolve`."""
+        if self._pool is None and not callable(self.workers):
+            from ..analysis.study.executors import cores, mp_context, refuse_in_worker_import, start_forkserver
+            from ..analysis.study.worker import worker_init
+
+            if (cores() if self.workers is None else int(self.workers)) > 1:
+                from concurrent.futures import ProcessPoolExecutor
+
+                refuse_in_worker_import()  # an unguarded script run again by a worker: one clear error, as for sweeps
+                ctx = mp_context()
+                start_forkserver(ctx)
+                n = cores() if self.workers is None else int(self.workers)
+                self._pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init)
+        return self._pool
+
+    def resolve(self, tree: dict) -> dict:
+        """Wait for (or run) the queued jobs and return ``tree`` (dicts and lists) with every placeholder filled."""
+        if self.futures:
+            results = [f.result() for f in self.futures]
+        elif callable(self.workers):
+            results = list(self.workers(_stats_job, self.jobs))
+        else:
+            results = [_stats_job(j) for j in self.jobs]
+        self.close()
+        self.jobs, self.futures = [], []
+
+        def fill(x):
+            if isinstance(x, _Pending):
+                return results[x.index]
+            if isinstance(x, dict):
+                return {k: fill(v) for k, v in x.items()}
+            return [fill(v) for v in x] if isinstance(x, list) else x
+
+        return fill(tree)
+
+    def close(self, abort: bool = False) -> None:
+        """Shut the pool down (``abort``: Ctrl-C or an error; never wait on busy workers)."""
+        if self._pool is not None:
+            from ..analysis.study.executors import POOL_STOP_S, stop_pool
+
+            pool, self._pool = self._pool, None
+            if abort:
+                stop_pool(pool)  # the workers terminated (killed after POOL_STOP_S) ...
+                manager = getattr(pool, "_executor_manager_thread", None)
+                if manager is not None:  # ... then its manager thread sees them gone and releases the queues
+                    manager.join(POOL_STOP_S)
+            else:
+                pool.shutdown(wait=True)
 
 
 # ----------------------------------------------------------------------------- formatting
 def idealised_sets(sc) -> list[str]:
-    """Settings that turn the built-in default into the idealised reference (the former default).
+    """Settings that turn the built-in or the deployable default into the idealised reference (the former default).
 
     The exact sgn(sigma) (true x3' of the simulated plant, which no sensor gives), no
-    actuator limit, and the common switching gain ``controller.gain`` for every controller.
+    actuator limit, the common switching gain ``controller.gain`` for every controller, and
+    the continuous observer (the scenario's default mode, the paper's Simulink block).
     """
     common = float(sc.data["controller"]["gain"])
-    return ["controller.sign=exact", "plant.u_limit=0"] + [
+    return [*CONTINUOUS_SETS, "controller.sign=exact", "plant.u_limit=0"] + [
         f"controller.{c}.gain={common!r}" for c in ("tsmc", "esosmc", "dobtsmc")
     ]
 
@@ -160,23 +280,27 @@ def sign_text(spec) -> str:
 class Measured:
     """Every closed-loop statistic the claims and choices quote (one :func:`stats` dict per run).
 
-    ``default`` is the built-in scenario (the deployable default, the verdicts' basis);
-    ``idealised`` the same with :func:`idealised_sets`; the alternatives vary the default.
+    ``deployable`` is the built-in scenario in the deployed mode (:data:`DEPLOYED_SETS`, the
+    verdicts' basis); ``continuous`` the built-in scenario as shipped (the paper's Simulink
+    block); ``idealised`` the reference of :func:`idealised_sets`; the alternatives vary the
+    deployable default.
     """
 
-    scenario: Any  # the resolved ``eha`` scenario (deployable default)
-    default: dict  # controller -> stats
-    idealised: dict  # controller -> stats, exact sign, no limit, common gain
+    scenario: Any  # the resolved deployable default (``eha`` + DEPLOYED_SETS)
+    deployable: dict  # controller -> stats
+    continuous: dict  # controller -> stats, the built-in scenario (continuous observer)
+    idealised: dict  # controller -> stats, exact sign, no limit, common gain (continuous)
     no_limit: dict  # esosmc, dobtsmc: the default without the actuator limit
     printed_alpha: dict  # tsmc, dobtsmc with the printed alpha order
     esosmc_paper_c: dict  # ESOSMC with the paper's c
     remark3_tau_ts: dict  # esosmc, dobtsmc: idealised but Remark 3 with tau = Ts (the paper's)
     remark3_tau_ts_gain3000: dict
-    noise_free: dict
+    noise_free: dict  # the noise readings: continuous mode (they explain the paper's Simulink figures) ...
     position_noise_only: dict
     pressure_noise_1000: dict
     noise_as_variance: dict
-    seeds: dict  # controller -> [stats per noise seed in SEEDS]
+    noise_deployable: dict  # ... and in the deployed mode: no noise (esosmc, dobtsmc), 1000 Pa (dobtsmc)
+    seeds: dict  # controller -> [stats per noise seed in SEEDS] (deployable)
     gain3000: dict
     gain_common: dict  # DOBTSMC at the common gain controller.gain
     T: dict  # T -> stats
@@ -185,13 +309,12 @@ class Measured:
     x0_equal_pressures: dict
     x0_low_pressures: dict
     variation_nominal: dict
-    observer_discrete: dict
-    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], default sign
+    mc: dict  # DOBTSMC gain -> [stats per random parameter variation], deployable default otherwise
     mc_idealised: list  # idealised DOBTSMC over the same variations
 
     @property
     def window(self) -> list:
-        return self.default["dobtsmc"]["window"]
+        return self.deployable["dobtsmc"]["window"]
 
     @property
     def wtxt(self) -> str:
@@ -226,15 +349,21 @@ class Measured:
         """The statistics behind the text, as ``reproduce_eha`` returns them (SI units)."""
         skip = {"scenario", "seeds", "mc", "mc_idealised"}
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip}
-        out.update(mc_fail=self.mc_fail, seed_spread_x1=self.spread("x1_hw"), seed_spread_err=self.spread("err_hw"))
+        out.update(
+            mc_fail=self.mc_fail,
+            seed_spread_x1=self.spread("x1_hw"),
+            seed_spread_err=self.spread("err_hw"),
+        )
         return out
 
 
 def _run_references(runs):
-    """The idealised reference, the paper's literal Remark 3 and the default without its actuator limit."""
+    """The continuous mode, the idealised reference, the paper's literal Remark 3 and the default without its
+    actuator limit."""
     sc = runs.base
     r3 = _remark3_tau_ts_sets(sc)
     return {
+        "continuous": {c: runs.run(c, CONTINUOUS_SETS) for c in ("tsmc", "esosmc", "dobtsmc")},
         "idealised": {c: runs.run(c, idealised_sets(sc), keep=f"{c}_idealised") for c in ("tsmc", "esosmc", "dobtsmc")},
         "remark3_tau_ts": {c: runs.run(c, r3) for c in ("esosmc", "dobtsmc")},
         "remark3_tau_ts_gain3000": runs.run("dobtsmc", r3 + ["controller.dobtsmc.gain=3000"]),
@@ -252,13 +381,25 @@ def _run_readings(runs):
     }
 
 
-def _run_noise(runs, default):
-    """The noise readings (none, position only, 1000 Pa, as variances) and the noise seeds."""
+def _noise_readings(runs, mode_sets):
+    """The noise readings (none, position only, 1000 Pa, as variances) in the mode ``mode_sets`` selects."""
+    both, ms = ("esosmc", "dobtsmc"), list(mode_sets)
     return {
-        "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
-        "position_noise_only": {c: runs.run(c, ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
-        "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
-        "noise_as_variance": {c: runs.run(c, ["noise.kind=variance"]) for c in ("esosmc", "dobtsmc")},
+        "noise_free": {c: runs.run(c, ms + ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in both},
+        "position_noise_only": {c: runs.run(c, ms + ["noise.level=[0.0005, 0.0, 0.0, 0.0]"]) for c in both},
+        "pressure_noise_1000": runs.run("dobtsmc", ms + ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        "noise_as_variance": {c: runs.run(c, ms + ["noise.kind=variance"]) for c in both},
+    }
+
+
+def _run_noise(runs, default):
+    """The noise readings (continuous mode, the paper's setting; the deployed DOB error's parts) and the noise seeds."""
+    return {
+        **_noise_readings(runs, CONTINUOUS_SETS),
+        "noise_deployable": {  # what the deployed DOB's error is made of (the est_err notes)
+            "noise_free": {c: runs.run(c, ["noise.level=[0.0, 0.0, 0.0, 0.0]"]) for c in ("esosmc", "dobtsmc")},
+            "pressure_noise_1000": runs.run("dobtsmc", ["noise.level=[0.0005, 0.0, 1000.0, 1000.0]"]),
+        },
         "seeds": {
             c: [default[c]] + [runs.run(c, [f"noise.seed={s}"]) for s in SEEDS[1:]] for c in ("esosmc", "dobtsmc")
         },
@@ -266,7 +407,7 @@ def _run_noise(runs, default):
 
 
 def _run_settings(runs):
-    """The settings the paper does not give: gain, T, ESO, initial state, variation, observer block."""
+    """The settings the paper does not give: gain, T, ESO, initial state, variation."""
     common = float(runs.base.data["controller"]["gain"])
     return {
         "gain3000": runs.run("dobtsmc", ["controller.dobtsmc.gain=3000"]),
@@ -277,16 +418,17 @@ def _run_settings(runs):
         "x0_equal_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 3.0e6, 3.0e6]"]),
         "x0_low_pressures": runs.run("dobtsmc", ["plant.x0=[0.05, 0.0, 6.4e5, 1.0e6]"]),
         "variation_nominal": runs.run("dobtsmc", ["plant.variation=nominal"]),
-        "observer_discrete": runs.run("dobtsmc", ["sim.observer=discrete"]),
     }
 
 
 def _run_variations(runs, gains):
-    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference."""
+    """DOBTSMC over MC_SEEDS random parameter variations at each gain, and the idealised reference (band only:
+    :func:`band_stats`).  The same plants in the continuous mode: ``benchmarks/sensor_table.py --plants 20``."""
 
     def over(sets):
         return [
-            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets) for s in range(MC_SEEDS)
+            runs.run("dobtsmc", ["plant.variation=random", f"plant.variation_seed={s}"] + sets, light=True)
+            for s in range(MC_SEEDS)
         ]
 
     return {
@@ -295,19 +437,29 @@ def _run_variations(runs, gains):
     }
 
 
-def measure(runs, say) -> Measured:
-    """Run every closed loop the claims and choices need (progress: five steps)."""
+def declare(runs, say) -> dict:
+    """Every closed loop the claims and choices need (progress: four steps): the kept runs (the figures') now,
+    the others queued on ``runs``; the tree of their stats and placeholders (:func:`measured` fills it)."""
     sc = runs.base
     gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
-    say("EHA: deployable default and idealised reference (TSMC, ESOSMC, DOBTSMC)")
+    say("EHA: deployable default (discrete observer), continuous mode and idealised reference (TSMC, ESOSMC, DOBTSMC)")
     default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
     references = _run_references(runs)
     say("EHA: printed alpha order, ESOSMC with the paper's c")
     readings = _run_readings(runs)
-    say("EHA: noise readings and noise seeds")
+    say("EHA: noise readings, noise seeds, switching gain, T, ESO and initial-state alternatives")
     noise = _run_noise(runs, default)
-    say("EHA: switching gain, T, ESO and initial-state alternatives")
     settings = _run_settings(runs)
     say(f"EHA: {MC_SEEDS} random parameter variations at DOBTSMC gain {', '.join(f'{g:g}' for g in gains)}")
     variations = _run_variations(runs, gains)
-    return Measured(scenario=sc, default=default, **references, **readings, **noise, **settings, **variations)
+    return {"deployable": default, **references, **readings, **noise, **settings, **variations}
+
+
+def measured(runs, tree: dict) -> Measured:
+    """The :class:`Measured` of a :func:`declare` tree, once the queued runs are done (:meth:`Runs.resolve`)."""
+    return Measured(scenario=runs.base, **runs.resolve(tree))
+
+
+def measure(runs, say) -> Measured:
+    """:func:`declare` and :func:`measured` in one (progress: four steps)."""
+    return measured(runs, declare(runs, say))
