@@ -64,6 +64,12 @@ DEFAULT_ROWS = (
     Row("full state (x, true xdot, P1, P2), discrete observer (deployed)", ()),
     Row("position only: output feedback, L = 3e4 (default), observer sign", _OUTPUT),
     Row("position only: output feedback, L = 3e3, observer sign", _OUTPUT + ("observer.output.L=3e3",)),
+    Row("position + P1 + P2 (the paper's sensors): Kalman estimator", ('sensors.measured=["x", "P1", "P2"]',)),
+    Row("position only: Kalman estimator", ('sensors.measured=["x"]',)),
+    Row(
+        "position + P1 + P2: Kalman estimator, its d2 in place of the DOB's (observer.kalman.replace_dob)",
+        ('sensors.measured=["x", "P1", "P2"]', "observer.kalman.replace_dob=true"),
+    ),
 )
 
 
