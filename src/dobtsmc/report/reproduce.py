@@ -64,7 +64,10 @@ def reproduce(
     Writes figure PNGs (``numerical/``, ``eha/``), ``claims.json`` (a list of
     ``{id, paper, obtained, verdict, note}``), ``report.md`` and the resolved scenarios.
     Returns the list of claims.  Progress goes to ``progress`` (default: silent); the
-    CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.  ``report``: also write
+    CLI passes a :class:`Progress` on stderr and prints :func:`summary_line`.  ``workers``: processes for
+    the Fig. 6 study (default: the usable cores; from a script, guard its entry point with
+    ``if __name__ == "__main__":``, as for a sweep) and, when given, for the EHA's closed loops (default: in
+    this process: a pool's start costs about what it saves on those ~130 short runs on a busy 2-core machine).  ``report``: also write
     ``report.html`` (:mod:`dobtsmc.plotting.html.claims`; without Bokeh ``progress`` is told).
     """
     if study not in ("numerical", "eha", "all"):
@@ -80,7 +83,7 @@ def reproduce(
             if part == "numerical":
                 sections[part] = reproduce_numerical(sub, prog, fig6=not quick, workers=workers)
             else:
-                sections[part] = reproduce_eha(sub, prog)
+                sections[part] = reproduce_eha(sub, prog, workers=1 if workers is None else workers)
         prog("writing claims.json and report.md")
         claims = sort_claims([c for s in sections.values() for c in s["claims"]])
         with open(folder.path("claims.json"), "w") as fh:
@@ -97,6 +100,7 @@ def reproduce(
 
 def tolerance_rules() -> list:
     """The verdict rules of report.md, one Markdown bullet per kind of claim, from the sections' constants."""
+    from .eha import mode_rule
     from .eha_claims import TOL_FACTOR
     from .numerical import REL, T_TOL
 
@@ -108,11 +112,18 @@ def tolerance_rules() -> list:
         f"- Section 4.2, quantitative values (a band, a velocity, a voltage, an error): the paper's numbers are "
         f"read off figures and depend on settings it does not give (T, switching gain, ESO gains, initial "
         f"state, noise), so ours must be within a factor {TOL_FACTOR:g} of the paper's (ratio ours/paper in "
-        f"[1/{TOL_FACTOR:g}, {TOL_FACTOR:g}]): wider than what the noise realisation alone moves (noise seeds "
-        "0-4, measured in the report), narrower than the factors of 10 and more between the readings compared.",
+        f"[1/{TOL_FACTOR:g}, {TOL_FACTOR:g}]): wider than what the noise realisation alone moves a value from "
+        "the middle of noise seeds 0-4 (measured in the report: the deployable DOBTSMC band, the most "
+        "seed-sensitive, spans a factor of about 2 between its extreme seeds, so each seed lies within a factor "
+        "1.5 of their geometric middle), narrower than the factors of 10 and more between the readings compared.",
         "- Orderings and qualitative statements (e.g. Fig. 6: convergence time falls and noise RMS rises with L; "
         "which controller is better): the ordering must hold strictly, no tolerance.",
         "- `not comparable`: the two cannot be compared (a run skipped or diverged, or the paper gives no number).",
+        f"- Which observer mode, Section 4.2: {mode_rule()}",
+        "- Which observer mode, Section 4.1 (and its Fig. 6 study): its claims reproduce the paper's own "
+        "figures in the paper's Simulink setting, so they use the scenario's default `sim.observer = "
+        '"continuous"` (the observer integrated with the plant); the section\'s choices give the discrete '
+        "block's effect.",
     ]
 
 
