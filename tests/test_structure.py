@@ -177,7 +177,7 @@ def _by_design(code: str, n: int) -> str:
     code = re.sub(r"#define (\w+)_(KALMAN|N_KF|N_KM|N_KC|P_KF_M|P_KF_DOB|S_KF|S_KFU|S_KFN|W_KF[XKTI]) \d+\n", "", code)
     # ... and output's s no longer const (the estimator's update writes it; a signature is the unfolded source's)
     code = re.sub(
-        r"(_k_core_output\(const (double|float) \*pc, const (?:double|float) \*pn, )((?:double|float) \*s,)",
+        r"(_k_core_output\(const (double|float) \*pc?, const (?:double|float) \*pn, )((?:double|float) \*s,)",
         r"\1const \3",
         code,
     )
