@@ -220,6 +220,20 @@ def _space_entry(j, e, data, controller):
         base = get_key(data, key)
     except ConfigError as exc:
         raise ConfigError(f"{where}.key", key, exc.allowed) from None
+    _check_target(where, key, kind, index, base, low, high)
+    entry = SpaceEntry(key, index, kind, low, high, log, integer)
+    ends = []
+    for x in (low, high):  # both ends must give a valid scenario
+        try:
+            ends.append(load_scenario(data, entry.sets(x, data)))
+        except ConfigError as exc:
+            raise ConfigError(where, x, f"is not valid for the base scenario ({exc})") from None
+    _check_effect(where, entry, ends, controller)
+    return entry
+
+
+def _check_target(where: str, key: str, kind: str, index, base, low: float, high: float) -> None:
+    """A kind that applies to a whole list, alpha's range, and an index into the key's list value."""
     if kind == "pole" and not (isinstance(base, list) and index is None):
         raise ConfigError(f"{where}.kind", kind, "pole applies to a whole list of gains c (e.g. controller.c)")
     if kind == "alpha" and not (isinstance(base, list) and index is None):
@@ -239,15 +253,6 @@ def _space_entry(j, e, data, controller):
         )
     if index is not None and not (isinstance(base, list) and index < len(base)):
         raise ConfigError(f"{where}.index", index, "must index an element of the key's list value")
-    entry = SpaceEntry(key, index, kind, low, high, log, integer)
-    ends = []
-    for x in (low, high):  # both ends must give a valid scenario
-        try:
-            ends.append(load_scenario(data, entry.sets(x, data)))
-        except ConfigError as exc:
-            raise ConfigError(where, x, f"is not valid for the base scenario ({exc})") from None
-    _check_effect(where, entry, ends, controller)
-    return entry
 
 
 def _check_effect(where, entry, ends, controller):
