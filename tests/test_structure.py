@@ -156,7 +156,8 @@ for i, (name, sets, ctrl) in enumerate(cases):
 # C of before tracking except for what tracking adds by design, which _by_design takes out of the new text: the
 # layout's new constants (PREFILTER, the empty blocks P_PRE_AD, P_PRE_BD, S_PRE, W_CMD; W_REF and the scratch's
 # W_SIZE grown by the n + 1 entries of r..r^(n), unused here) and the kernel's init taking w (the reference at
-# t0: unused, `(void)w`), with the zeroed w P_init passes it.  Everything else must be the baseline's text.
+# t0: unused, `(void)w`), with the zeroed w P_init passes it; and issue 19's Kalman constants (KALMAN, N_KF, ...,
+# the empty blocks P_KF_M, S_KF, W_KFX, ...).  Everything else must be the baseline's text.
 RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (issue 17: the kernel's p is the controller's pc)
 
 
@@ -172,6 +173,14 @@ def _c_code(text: str, renamed: dict | None = None) -> str:
 def _by_design(code: str, n: int) -> str:
     """A regulation export's C (comments stripped) without what tracking adds to it by design (above)."""
     code = re.sub(r"#define (\w+)_(PREFILTER|P_PRE_AD|P_PRE_BD|S_PRE|W_CMD) \d+\n", "", code)
+    # the Kalman estimator's constants (issue 19), its blocks empty without a sensor set
+    code = re.sub(r"#define (\w+)_(KALMAN|N_KF|N_KM|N_KC|P_KF_M|P_KF_DOB|S_KF|S_KFU|S_KFN|W_KF[XKTI]) \d+\n", "", code)
+    # ... and output's s no longer const (the estimator's update writes it; a signature is the unfolded source's)
+    code = re.sub(
+        r"(_k_core_output\(const (double|float) \*pc?, const (?:double|float) \*pn, )((?:double|float) \*s,)",
+        r"\1const \3",
+        code,
+    )
     ref = re.search(r"#define (\w+)_W_REF (\d+)\n#define \w+_W_SIZE (\d+)\n", code)
     if ref is None or int(ref.group(3)) != int(ref.group(2)) + n + 1:
         raise AssertionError("W_REF, then W_SIZE = W_REF + n + 1 (the reference block last in the scratch)")
