@@ -415,7 +415,8 @@ def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
     rc, err = _interrupt(args, 2.5, sig=signal.SIGTERM, cwd=str(tmp_path))
     assert rc == 143, err[-3000:]
     assert_one_line(err, "dobtsmc: ")
-    assert sorted(os.listdir(tmp_path)) == []  # no --out, no temporary beside it
+    left = sorted(os.listdir(tmp_path))  # no temporary beside --out; --out absent, or complete (a quiet
+    assert left == [] or (left == ["o"] and (out / ".dobtsmc.json").exists())  # machine's sweep ends by 2.5 s)
 
 
 SWALLOWED_CTRL_C = """
