@@ -412,7 +412,7 @@ def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
         "simulate": ["simulate", "eha", "--set", "sim.t_end=200", "--out", str(out), "--no-plots", "--no-report"],
         "sweep": ["sweep", "fig6", "--out", str(out), "--no-progress", "--workers", "2", "--no-report"],
     }[command]
-    rc, err = _interrupt(args, 2.5, sig=signal.SIGTERM, cwd=str(tmp_path))
+    rc, err = _interrupt(args, {"simulate": 1.2, "sweep": 2.5}[command], sig=signal.SIGTERM, cwd=str(tmp_path))
     assert rc == 143, err[-3000:]
     assert_one_line(err, "dobtsmc: ")
     left = sorted(os.listdir(tmp_path))  # no temporary beside --out; --out absent, or complete (a quiet
