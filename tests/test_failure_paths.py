@@ -87,6 +87,11 @@ SIMULATE_CASES = {
     # found by test_hardening's fuzzing: the base cannot change once merged in
     "set_base": (["base=[]"], 2, ["base = []", "the scenario's base"]),
     "set_base_eha": (["base='eha'"], 2, ["base = 'eha'", "the scenario's base"]),
+    # the rerun probe: a reference calling a function with the wrong arguments was an unpacking traceback
+    "reference_open_two_args": (["reference.r=\"open('x', 'w')\""], 2, ["reference.r", "open() is not allowed"]),
+    "reference_atan2_one_arg": (['reference.r="atan2(t)"'], 2, ["reference.r", "atan2() with 1 arguments"]),
+    # ... and a value nested thousands deep a RecursionError (repr of it, in the message)
+    "set_nested_deep": (["a=" + "[" * 3000 + "]" * 3000], 2, ["a = "]),
 }
 
 
@@ -165,6 +170,36 @@ def test_a_file_with_a_5000_digit_integer(command, text, key, tmp_path):
     rc, err = run_main(command, path, "--out", tmp_path / "out")
     assert rc == 2, err[-2000:]
     assert_one_line(err, "digit")
+    assert not (tmp_path / "out").exists()
+
+
+DEEP = "a = " + "[" * 3000 + "]" * 3000 + "\n"
+
+
+@pytest.mark.parametrize(
+    "command,text,key",
+    [
+        ("simulate", DEEP, "scenario"),
+        ("show", "[sim." + ".".join(["a"] * 3000) + "]\nx = 1\n", "sim.a"),
+        ("sweep", DEEP, "nested too deeply"),
+        ("tune", DEEP, "recipe"),
+    ],
+)
+def test_a_file_nested_thousands_deep(command, text, key, tmp_path):
+    # the rerun probe: a RecursionError traceback from tomllib (or from the message's repr of the value)
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    rc, err = run_main(command, path, *([] if command == "show" else ["--out", tmp_path / "out"]))
+    assert rc == 2, err[-2000:]
+    assert_one_line(err, key)
+    assert not (tmp_path / "out").exists()
+
+
+def test_tune_refuses_bad_workers_before_writing(tmp_path):
+    # the rerun probe: --workers 0 was refused only after tune.db, recipe.toml and trials/ had been made
+    rc, err = run_main("tune", SMALL_RECIPE, "--out", tmp_path / "out", "--workers", "0", "--no-progress")
+    assert rc == 2, err[-2000:]
+    assert_one_line(err, "--workers")
     assert not (tmp_path / "out").exists()
 
 
@@ -289,8 +324,25 @@ def test_tune_resume_over_a_damaged_folder(how, tmp_path):
     assert snapshot(folder) == before  # nothing written, nothing lost
 
 
+def test_tune_resume_over_a_damaged_database_leaves_its_journal(tmp_path):
+    # the rerun probe: a refused --resume opened tune.db read-write, so closing it checkpointed the WAL
+    # (tune.db-wal, where SQLite keeps the latest trials) into the damaged file and deleted it
+    folder = str(tmp_path / "tune")
+    args = [SMALL_RECIPE, "--out", folder, "--trials", "1", "--workers", "1", "--no-progress", "--no-report"]
+    subprocess.run([sys.executable, "-m", "dobtsmc.cli", "tune", *args], check=True, capture_output=True)
+    db = os.path.join(folder, "tune.db")
+    if not os.path.exists(db + "-wal"):
+        pytest.skip("this SQLite left no WAL behind")
+    _truncate(db)
+    before = {k: v for k, v in snapshot(folder).items() if not k.endswith("-shm")}  # -shm: SQLite's own index
+    rc, err = run_main("tune", *args[:3], "--resume", "--trials", "2", "--workers", "1", "--no-progress")
+    assert rc == 2, err[-3000:]
+    assert_one_line(err, "--resume", "tune.db")
+    assert {k: v for k, v in snapshot(folder).items() if not k.endswith("-shm")} == before
+
+
 # ----------------------------------------------------------------------------- Ctrl-C
-def _interrupt(args, after, **kw):
+def _interrupt(args, after, sig=signal.SIGINT, **kw):
     proc = subprocess.Popen(
         [sys.executable, "-m", "dobtsmc.cli", *args],
         stdout=subprocess.DEVNULL,
@@ -302,7 +354,7 @@ def _interrupt(args, after, **kw):
         time.sleep(after)
         if proc.poll() is not None:
             pytest.skip(f"the command ended within {after} s, before the interrupt")
-        os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the whole process group
+        os.killpg(proc.pid, sig)  # a terminal's Ctrl-C reaches the whole process group
         rc = proc.wait(timeout=60)
         time.sleep(1.0)  # a worker that outlives the command would write now
         return rc, proc.stderr.read().decode()
@@ -313,13 +365,15 @@ def _interrupt(args, after, **kw):
 
 
 # While the interpreter imports the package (the first ~1.2 s on a loaded machine, less on a quiet
-# one).  Later, as the pool's workers start, a worker forked just before the interrupt can still
-# print a FileNotFoundError from multiprocessing's fork server after the sweep has gone (about 1 in
-# 10 tries at 2 s): a known race, open in issue 20's note.  That one signature is an expected
-# failure; every other outcome is checked as strictly as before.
+# one).  Later, as the pool's workers start, a worker forked just before the interrupt could print a
+# FileNotFoundError from multiprocessing's fork server after the sweep had gone (about 1 in 10 tries
+# at 2 s).  The cause, a Ctrl-C inside the pool's start leaving a forked worker unregistered, is
+# fixed at the source (executors.run_pool holds Ctrl-C while the workers start); the signature stays
+# an expected failure in case another window shows it, and every other outcome is checked strictly.
 FORKSERVER_RACE = ("multiprocessing/forkserver.py", "SemLock._rebuild", "FileNotFoundError")
 # With an empty engine cache the interrupt can land in a numba compile, inside llvmlite's ctypes
-# callback, which prints "Exception ignored" and swallows it (the sweep then runs on): also open.
+# callback, which prints "Exception ignored" and swallows it (the sweep then ran on).  The CLI's
+# unraisable hook now sends the signal again once the callback has returned (test below); a guard.
 NUMBA_SWALLOWED = ("Exception ignored on calling ctypes callback", "KeyboardInterrupt")
 
 
@@ -347,6 +401,49 @@ def test_ctrl_c_while_a_command_starts(command, tmp_path):
     # is out before 0.5 s; what is checked is that the interrupt itself adds one line, no traceback
     err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("[")) if command == "reproduce" else err
     assert_one_line(err, "dobtsmc: interrupted")
+
+
+@pytest.mark.parametrize("command", ["simulate", "sweep"])
+def test_sigterm_cleans_up_as_ctrl_c_does(command, tmp_path):
+    # the rerun probe: SIGTERM (a service manager, `timeout`, `kill`) killed the command outright: the sweep's
+    # pool semaphores were left to the resource tracker's warning; now the cleanup of a Ctrl-C, exit 143
+    out = tmp_path / "o"
+    args = {
+        "simulate": ["simulate", "eha", "--set", "sim.t_end=200", "--out", str(out), "--no-plots", "--no-report"],
+        "sweep": ["sweep", "fig6", "--out", str(out), "--no-progress", "--workers", "2", "--no-report"],
+    }[command]
+    rc, err = _interrupt(args, {"simulate": 1.2, "sweep": 2.5}[command], sig=signal.SIGTERM, cwd=str(tmp_path))
+    assert rc == 143, err[-3000:]
+    assert_one_line(err, "dobtsmc: ")
+    left = sorted(os.listdir(tmp_path))  # no temporary beside --out; --out absent, or complete (a quiet
+    assert left == [] or (left == ["o"] and (out / ".dobtsmc.json").exists())  # machine's sweep ends by 2.5 s)
+
+
+SWALLOWED_CTRL_C = """
+import signal, sys, time, weakref
+from dobtsmc import cli
+sys.unraisablehook = cli._unraisable  # what cli.entry installs
+class Thing:
+    pass
+thing = Thing()
+ref = weakref.ref(thing, lambda _: signal.raise_signal(signal.SIGINT))  # Ctrl-C lands in a weakref callback
+try:
+    del thing
+    for _ in range(200):
+        time.sleep(0.01)
+    print("ran on")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+def test_a_ctrl_c_python_cannot_raise_is_delivered_again():
+    # the rerun probe: Ctrl-C at 4 s in `tune` landed in SQLAlchemy's weakref callback (and NUMBA_SWALLOWED
+    # above: in llvmlite's ctypes callback while numba compiles); Python prints "Exception ignored" and
+    # the command ran on.  The CLI's unraisable hook sends the signal again once that code has returned.
+    proc = subprocess.run([sys.executable, "-c", SWALLOWED_CTRL_C], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.strip() == "interrupted", proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr
 
 
 @pytest.mark.slow
@@ -397,7 +494,28 @@ STEP_CASES = {
     "string_time": (lambda sc: _fresh(sc).step("0", [1.0, 0.0]), "t"),
     "nan_time": (lambda sc: _fresh(sc).step(math.nan, [1.0, 0.0]), "t"),
     "complex_first_measurement": (lambda sc: _controller(sc).reset([1j, 0.0]), "y0"),
+    # the rerun probe (benchmarks/probe_failure_paths.py): a state whose ring-buffer position is out of range
+    # made the kernel write past the state (heap corruption, a crash at random later); t0, r; a name for simulate
+    "set_state_ring_position_huge": (lambda sc: _with_ring_position(sc, 1e308), "state"),
+    "set_state_ring_position_fraction": (lambda sc: _with_ring_position(sc, 0.5), "state"),
+    "set_state_ring_position_negative": (lambda sc: _with_ring_position(sc, -1.0), "state"),
+    "reset_t0_nan": (lambda sc: _controller(sc).reset([1.0, -1.0], math.nan), "t0"),
+    "r_without_a_reference": (lambda sc: _fresh(sc).step(0.0, [1.0, -1.0], r=0.5), "r"),
+    "simulate_a_name": (lambda sc: _simulate_name(), "scenario"),
 }
+
+
+def _with_ring_position(sc, k):
+    ctl = _fresh(sc)
+    state = ctl.state
+    state[ctl.layout.constants()["S_HIDX"]] = k
+    ctl.set_state(state)
+
+
+def _simulate_name():
+    from dobtsmc import simulate
+
+    simulate("numerical", "dobtsmc")
 
 
 @pytest.mark.parametrize("case", sorted(STEP_CASES))

@@ -478,10 +478,16 @@ class OutputFolder:
         self.overwrite = overwrite
         self.anchor = _anchor(os.path.dirname(self.out))
         self.cleaned = clean_stale(self.anchor)
+        self.tmp = None
         try:
-            self.tmp = make_temporary(self.anchor, command)
+            with signals_deferred():  # a Ctrl-C while it is made takes effect once self.tmp names it
+                self.tmp = make_temporary(self.anchor, command)
         except OSError as exc:
             _fail(self.shown, f"cannot be written ({exc.strerror or exc})")
+        except KeyboardInterrupt:  # before the `with` block: nobody else would remove it
+            if self.tmp is not None:
+                self.discard()
+            raise
 
     def path(self, name: str) -> str:
         return os.path.join(self.tmp, name)
@@ -506,7 +512,7 @@ class OutputFolder:
 
         Ctrl-C (SIGINT) and SIGTERM arriving meanwhile take effect once the folder is complete."""
         try:
-            with _signals_deferred(f"interrupted after {self.shown} was written in full"):
+            with signals_deferred(f"interrupted after {self.shown} was written in full"):
                 write_manifest(self.tmp, self.command)
                 check_target(self.shown, self.command, overwrite=self.overwrite)  # filled meanwhile?
                 os.makedirs(os.path.dirname(self.out), exist_ok=True)
@@ -528,7 +534,8 @@ class OutputFolder:
             raise
 
     def discard(self) -> None:
-        _remove_temporary(self.tmp, self.command)
+        with signals_deferred():  # a second Ctrl-C never leaves half a temporary behind
+            _remove_temporary(self.tmp, self.command)
 
     def __enter__(self):
         return self
@@ -544,9 +551,10 @@ class OutputFolder:
 
 
 @contextlib.contextmanager
-def _signals_deferred(done: str = "interrupted") -> Iterator[None]:
+def signals_deferred(done: str = "interrupted") -> Iterator[None]:
     """SIGINT and SIGTERM held back while the block runs (in the main thread), delivered after it:
-    a folder being moved into place is never left half-moved by Ctrl-C.  A Ctrl-C held back
+    a folder being moved into place is never left half-moved by Ctrl-C (and a pool being started
+    never has a worker that nobody stops, :func:`dobtsmc.analysis.study.executors.run_pool`).  A Ctrl-C held back
     over a block that succeeded raises ``KeyboardInterrupt(done)`` (saying what was finished)."""
     import signal
     import threading
