@@ -10,8 +10,10 @@ the ``volatile`` stays measured).
 """
 
 import math
+import os
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -22,21 +24,12 @@ from dobtsmc.expr import value_at
 from dobtsmc.expr_diff import derivatives
 from dobtsmc.export.expr_c import reference_function, translate_texts
 
+sys.path.insert(0, os.path.dirname(__file__))
+import test_expr_diff  # noqa: E402
+
 CC = shutil.which("gcc")
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-SMOOTH = [
-    "0.5*sin(t)",
-    "0.02*sin(2*pi*0.5*t) + 0.01*cos(t)**2",
-    "exp(-t/3)*(1 - t)",
-    "t**3/6 - 2*t",
-    "log(2 + t) + sqrt(1 + t**2)",
-    "tanh(t - 1) + atan(t) + atan2(1 + t, 2)",
-    "sinh(t/4) / cosh(t/5) + tan(t/10)",
-    "(1 + t)**(0.5 + t/10)",
-    "asin(0.1*t) + acos(0.05*t)",
-    "3",
-    "-(+t) + e**2 + sin(1.0)",
-]
+SMOOTH = [*test_expr_diff.SMOOTH, "-(+t) + e**2 + sin(1.0)"]  # the derivative tests' expressions, and one more
 TIMES = np.linspace(0.0, 9.5, 2001)
 
 _MAIN = r"""
