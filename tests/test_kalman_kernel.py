@@ -98,6 +98,7 @@ def test_kernel_filter_equals_the_designs_linear_filter(tmp_path):
         (['sensors.measured=["x"]', "observer.kalman.q=[1, 2]"], "observer.kalman.q"),
         (["observer.estimator=kalman"], "needs sensors.measured to leave a state out"),
         (['sensors.measured=["x", "P1", "P2"]', "observer.estimator=levant"], "needs x1 alone measured"),
+        (['sensors.measured=["x", "P1", "P2"]', "controller.feedback=output"], "must be x1 alone"),
     ],
 )
 def test_bad_sensor_sets_are_one_line_exit_2(tmp_path, capsys, sets, message):

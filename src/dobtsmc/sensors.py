@@ -73,7 +73,7 @@ class SensorSet:
         return self.estimator == "none"
 
 
-def jacobian(plant, fn, point: np.ndarray, rows: int, pn: np.ndarray, t: "float | None" = None) -> np.ndarray:
+def jacobian(fn, point: np.ndarray, rows: int, pn: np.ndarray, t: "float | None" = None) -> np.ndarray:
     """Central-difference Jacobian of ``fn(x, pn, out)`` (``t`` given: ``fn(x, t, pn)``, a scalar) at ``point``."""
     point = np.asarray(point, dtype=np.float64)
     J = np.zeros((rows, point.size))
@@ -102,20 +102,20 @@ def resolve(plant, names: tuple, estimator: str, feedback: str, x0: np.ndarray, 
                 KEY, name, f"is not a signal of this plant{suggest(name, every)} (signals: {', '.join(every)})"
             )
     physical = tuple(sorted(every.index(nm) for nm in names)) if names else tuple(range(len(every)))
-    if feedback == "output":
-        if estimator == "kalman":
-            raise ConfigError(
-                "observer.estimator",
-                "kalman",
-                "is not for controller.feedback = 'output' (the Levant chain): "
-                "use sensors.measured without controller.feedback",
-            )
-        return SensorSet((0,), (0,), "levant")
-    J = jacobian(plant, model.plant_canonical, x0, plant.n, pn)
+    J = jacobian(model.plant_canonical, x0, plant.n, pn)
     unmeasured = [j for j in range(len(every)) if j not in physical]
     canonical = tuple(
         k for k in range(plant.n) if np.any(J[k, list(physical)] != 0.0) and np.all(J[k, unmeasured] == 0.0)
     )
+    if feedback == "output":  # the Levant chain reads x1 alone: a set that gives more is a contradiction
+        if estimator == "kalman" or canonical != (0,):
+            raise ConfigError(
+                "observer.estimator" if estimator == "kalman" else KEY,
+                estimator if estimator == "kalman" else list(names),
+                "with controller.feedback = 'output' (the Levant chain on x1 alone) must be x1 alone: "
+                "use sensors.measured without controller.feedback",
+            )
+        return SensorSet(physical, canonical, "levant")
     if len(canonical) == plant.n:
         return SensorSet(physical, canonical, "none")
     if not canonical:
@@ -159,13 +159,13 @@ def kalman(
     noise-free one at ``kalman_r`` times its scale) through the canonical map's Jacobian.
     """
     n, Ts = plant.n, spec_like.Ts
-    J = jacobian(plant, model.plant_canonical, x0, n, pn)
+    J = jacobian(model.plant_canonical, x0, n, pn)
     floor = spec_like.kalman_r * _scale(plant, x0)
     sd = np.where(std > 0, std, floor)
     Jm = J[list(sensors.canonical)][:, list(sensors.physical)]
     R = Jm @ np.diag(sd[list(sensors.physical)] ** 2) @ Jm.T
     zero = np.zeros(n)
-    a = jacobian(plant, model.plant_f, zero, 1, pn, t=0.0)[0]
+    a = jacobian(model.plant_f, zero, 1, pn, t=0.0)[0]
     b = float(model.plant_g(zero, 0.0, pn))
     C = np.zeros((len(sensors.canonical), n))
     for row, k in enumerate(sensors.canonical):
