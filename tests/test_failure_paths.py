@@ -261,7 +261,7 @@ def _tuning_folder(folder):
     """A tuning folder as ``tune`` leaves it: ``recipe.toml`` and an Optuna ``tune.db``."""
     import tomli_w
 
-    from dobtsmc.analysis.tune import open_study
+    from dobtsmc.analysis.tune import opened_study
     from dobtsmc.analysis.tune_recipe import load_recipe
 
     try:  # the manifest that marks the folder as tune's (dobtsmc.outdir; trees before it have none)
@@ -272,7 +272,8 @@ def _tuning_folder(folder):
         os.makedirs(folder)
     with open(os.path.join(folder, "recipe.toml"), "w") as fh:
         fh.write(tomli_w.dumps(load_recipe(SMALL_RECIPE).to_dict()))
-    open_study(folder)
+    with opened_study(folder):
+        pass
     import sqlite3
 
     con = sqlite3.connect(os.path.join(folder, "tune.db"))  # everything into the main file
@@ -331,8 +332,14 @@ def test_tune_resume_over_a_damaged_database_leaves_its_journal(tmp_path):
     args = [SMALL_RECIPE, "--out", folder, "--trials", "1", "--workers", "1", "--no-progress", "--no-report"]
     subprocess.run([sys.executable, "-m", "dobtsmc.cli", "tune", *args], check=True, capture_output=True)
     db = os.path.join(folder, "tune.db")
-    if not os.path.exists(db + "-wal"):
-        pytest.skip("this SQLite left no WAL behind")
+    # a finished tuning closes tune.db (no WAL left); a killed one leaves its last commits in tune.db-wal:
+    # a writer that dies without closing (os._exit) leaves the same
+    killed = (
+        "import os, sqlite3; con = sqlite3.connect(%r); con.execute('PRAGMA journal_mode=WAL'); "
+        "con.execute('CREATE TABLE last_commit (x)'); con.commit(); os._exit(0)" % db
+    )
+    subprocess.run([sys.executable, "-c", killed], check=True)
+    assert os.path.getsize(db + "-wal") > 0
     _truncate(db)
     before = {k: v for k, v in snapshot(folder).items() if not k.endswith("-shm")}  # -shm: SQLite's own index
     rc, err = run_main("tune", *args[:3], "--resume", "--trials", "2", "--workers", "1", "--no-progress")

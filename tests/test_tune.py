@@ -16,7 +16,7 @@ import pytest
 optuna = pytest.importorskip("optuna")
 
 from dobtsmc import load_scenario, simulate  # noqa: E402
-from dobtsmc.analysis.tune import open_study, run_tune, run_values, score, statistic  # noqa: E402
+from dobtsmc.analysis.tune import opened_study, run_tune, stored_trials, run_values, score, statistic  # noqa: E402
 from dobtsmc.analysis.tune_output import TIMING_COLUMNS  # noqa: E402
 from dobtsmc.analysis.tune_recipe import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
 from dobtsmc.cli import main  # noqa: E402
@@ -110,11 +110,11 @@ def test_resume_after_sigkill(reference, tmp_path):
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    before = open_study(out).get_trials(deepcopy=False)
+    before = stored_trials(out)
     done_before = {t.number: t.params for t in before if t.state.name == "COMPLETE"}
     assert 2 <= len(done_before) < 20  # 20 trials: the kill always lands before the end
     res = run_tune(SMALL, out, trials=20, workers=1, resume=True)
-    trials = open_study(out).get_trials(deepcopy=False)
+    trials = stored_trials(out)
     complete = [t for t in trials if t.state.name == "COMPLETE"]
     assert len(complete) == 20 and res.n_complete == 20
     for n, p in done_before.items():  # nothing completed before the kill is lost or re-run
@@ -129,15 +129,15 @@ def test_running_trial_is_recovered(reference, tmp_path):
     ref_out, _ = reference
     out = str(tmp_path / "running")
     run_tune(SMALL, out, trials=2, workers=1)
-    st = open_study(out)
     ref = [r for r in _table(ref_out) if r["state"] == "COMPLETE"]
-    st.enqueue_trial({"observer.dob.L": ref[2]["observer.dob.L"], "controller.gain": ref[2]["controller.gain"]})
     rec = load_recipe(SMALL)
     from dobtsmc.analysis.tune import distributions
 
-    st.ask(distributions(rec))  # left RUNNING, as by a kill in the middle of a trial
+    with opened_study(out) as st:
+        st.enqueue_trial({"observer.dob.L": ref[2]["observer.dob.L"], "controller.gain": ref[2]["controller.gain"]})
+        st.ask(distributions(rec))  # left RUNNING, as by a kill in the middle of a trial
     res = run_tune(SMALL, out, trials=4, workers=1, resume=True)
-    states = [t.state.name for t in open_study(out).get_trials(deepcopy=False)]
+    states = [t.state.name for t in stored_trials(out)]
     assert states.count("FAIL") == 1 and states.count("COMPLETE") == 4 and res.n_complete == 4
     assert _complete(_table(out)) == _complete(ref)[:4]  # recovered params re-ran as the 3rd; then as uninterrupted
 
@@ -300,7 +300,7 @@ def test_start_designs_run_first_and_once(tmp_path, capsys):
     out = str(tmp_path / "s")
     run_tune(str(p), out, trials=2, workers=1)
     run_tune(str(p), out, trials=3, workers=1, resume=True)
-    trials = open_study(out).get_trials(deepcopy=False)
+    trials = stored_trials(out)
     assert [t.state.name for t in trials] == ["COMPLETE"] * 3
     assert trials[0].params == {"observer.dob.L": 2.5, "controller.gain": 4.0}
     assert all(t.params != trials[0].params for t in trials[1:])
@@ -465,6 +465,6 @@ def test_real_sigint_counts_complete_trials(tmp_path):
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=120)[1]
     assert proc.returncode == 130, err
-    done = sum(t.state.name == "COMPLETE" for t in open_study(out).get_trials(deepcopy=False))
+    done = sum(t.state.name == "COMPLETE" for t in stored_trials(out))
     assert err.strip().splitlines()[-1].startswith(f"dobtsmc: interrupted with {done} of 20 trials complete"), err
     assert "--resume" in err and 2 <= done < 20

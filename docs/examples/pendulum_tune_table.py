@@ -45,13 +45,14 @@ def block(out: str, workers: int = 2) -> str:
 
     from dobtsmc import load_scenario
     from dobtsmc.analysis.check import check_design
-    from dobtsmc.analysis.tune import open_study, run_tune, run_values
+    from dobtsmc.analysis.tune import opened_study, run_tune, run_values
 
     import optuna
 
     res = run_tune(RECIPE, out, workers=workers)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    best_t = open_study(out).best_trial
+    with opened_study(out) as study:
+        best_t = study.best_trial
     rec = res.recipe
     base_sc = load_scenario(rec.scenario)
     best_sc = load_scenario(os.path.join(out, "best.toml"))

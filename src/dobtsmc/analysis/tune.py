@@ -203,8 +203,14 @@ def _sqlite_pragmas(dbapi_conn, _record):
     cur.close()
 
 
-def open_study(out: str) -> "optuna.Study":
-    """The Optuna study in ``out/tune.db`` (SQLite, WAL journal; created if missing)."""
+@contextlib.contextmanager
+def opened_study(out: str) -> "Iterator[optuna.Study]":
+    """The Optuna study in ``out/tune.db`` (SQLite, WAL journal; created if missing), closed on exit.
+
+    Closing the last connection is what makes SQLite checkpoint ``tune.db-wal`` into ``tune.db`` and
+    delete it and ``tune.db-shm``: a finished (or interrupted) tuning leaves one file, not three, and
+    nothing of the folder changes later when the garbage collector happens to close the connection.
+    """
     optuna = _optuna()
     from sqlalchemy import event
 
@@ -212,7 +218,17 @@ def open_study(out: str) -> "optuna.Study":
     storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
     event.listen(storage.engine, "connect", _sqlite_pragmas)
     storage.engine.dispose()  # connections made while creating the tables get the pragmas too
-    return optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize", load_if_exists=True)
+    try:
+        yield optuna.create_study(study_name=STUDY_NAME, storage=storage, direction="minimize", load_if_exists=True)
+    finally:
+        storage.remove_session()
+        storage.engine.dispose()
+
+
+def stored_trials(out: str) -> list:
+    """Every trial kept in ``out/tune.db`` (Optuna ``FrozenTrial``), read and closed again."""
+    with opened_study(out) as study:
+        return study.get_trials(deepcopy=False)
 
 
 def recover(study) -> int:
@@ -299,7 +315,10 @@ def check_database(db: str) -> None:
     try:
         # read-only: a read-write connection checkpoints the WAL (tune.db-wal) into the damaged file and
         # deletes it on close, so a refused resume would have changed what the user is told to restore
-        con = sqlite3.connect(f"file:{urllib.parse.quote(os.path.abspath(db))}?mode=ro", uri=True, timeout=60)
+        # and with no journal beside it, immutable: a read-only connection to a WAL database otherwise
+        # creates tune.db-wal and tune.db-shm, files a refused resume would leave in the user's folder
+        mode = "mode=ro" if os.path.exists(db + "-wal") else "mode=ro&immutable=1"
+        con = sqlite3.connect(f"file:{urllib.parse.quote(os.path.abspath(db))}?{mode}", uri=True, timeout=60)
         try:
             verdict = con.execute("PRAGMA quick_check").fetchone()[0]
             con.execute("SELECT count(*) FROM trials").fetchone()
@@ -407,7 +426,11 @@ def _listing(folder: str) -> list:
 
 
 def _tune(recipe, out, n_req, workers, dask, say, report=True):
-    study = open_study(out)
+    with opened_study(out) as study:
+        return _tune_in(study, recipe, out, n_req, workers, dask, say, report)
+
+
+def _tune_in(study, recipe, out, n_req, workers, dask, say, report):
     if recipe.start and not study.get_trials(deepcopy=False):  # a new tuning: the recipe's start designs first
         for params in recipe.start:
             study.enqueue_trial(params, user_attrs={"start": True})
