@@ -21,6 +21,7 @@ from dobtsmc.cli import main
 from dobtsmc.controllers.discrete import DiscreteController
 from dobtsmc.controllers.kernel import kernel_source, package_source
 from dobtsmc.controllers.layout import Layout
+from dobtsmc.errors import ConfigError
 from dobtsmc.export import export_controller
 from dobtsmc.plants.base import NUMERICAL
 from dobtsmc.sim.codegen import expression_code
@@ -220,6 +221,18 @@ def test_export_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, cap
     (tmp_path / "full" / "keep.txt").write_text("mine")
     code, err = _run(["export", "numerical", "--out", str(tmp_path / "full"), "--set", "sim.t_end=0.01"], capsys)
     assert code == 2 and "--overwrite" in err[0] and (tmp_path / "full" / "keep.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("prefix", ["_ctl", "__x", "_X", "9lives", "my-plant", "a" * 41, "pr\u00e9fixe"])
+def test_export_refuses_a_prefix_c_reserves_or_cannot_spell(tmp_path, capsys, prefix):
+    # C99 7.1.3: an identifier beginning with _ is reserved at file scope, where every exported name is
+    out = tmp_path / "x"
+    code, err = _run(["export", "numerical", "--prefix", prefix, "--out", str(out)], capsys)
+    assert code == 2 and len(err) == 1 and "--prefix" in err[0] and not out.exists(), err
+    from dobtsmc.export.fmu import build_fmu
+
+    with pytest.raises(ConfigError, match="prefix"):
+        build_fmu(str(tmp_path), prefix, ["x1", "x2"], 0.01, "d")
 
 
 def test_unsupported_construct_in_a_user_plant_names_file_and_line(tmp_path, capsys):

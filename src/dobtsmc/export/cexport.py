@@ -38,6 +38,7 @@ from ..sim.codegen import load_engine
 from ..sim.engine import commands, measurements, sensor_arrays, simulate
 from .cgen import TranslationError, Translator
 from .expr_c import reference_function
+from .prefix import check_prefix
 from .program import Program
 from .templates import c_source, header, makefile, test_source
 
@@ -48,8 +49,7 @@ COMMAND = "r_cmd"  # the name of a steps reference's command: golden-vector colu
 def _check(scenario, controller: str, prefix: str, precision: str) -> None:
     spec = scenario.spec(controller)
     check_deployable(spec)
-    if not (prefix.isidentifier() and prefix.isascii() and len(prefix) <= 40):
-        raise ConfigError("--prefix", prefix, "must be a C identifier (letters, digits, _; not starting with a digit)")
+    check_prefix(prefix)
     if precision not in PRECISIONS:
         raise ConfigError("--precision", precision, f"must be one of {', '.join(PRECISIONS)}")
 

@@ -48,7 +48,6 @@ import hashlib
 import importlib.resources
 import os
 import platform
-import re
 import shutil
 import subprocess
 import tempfile
@@ -57,11 +56,11 @@ from xml.sax.saxutils import escape, quoteattr
 
 from .._io import atomic_write
 from ..errors import ConfigError
+from .prefix import check_prefix
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 RESERVED = ("u", "Ts")
-_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
@@ -85,8 +84,7 @@ def fmi2_headers_dir() -> str:
 
 
 def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float, command: str | None = None) -> None:
-    if not _IDENT.match(prefix):
-        raise ConfigError("prefix", prefix, "must be a C identifier ([A-Za-z_][A-Za-z0-9_]*)")
+    check_prefix(prefix, "prefix")
     for f in (f"{prefix}.h", f"{prefix}.c"):
         if not os.path.isfile(os.path.join(out_dir, f)):
             raise ConfigError("out_dir", out_dir, f"must contain {f} (run dobtsmc export first)")
