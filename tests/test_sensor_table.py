@@ -69,8 +69,17 @@ def test_rows_file_is_read_and_bad_ones_are_refused(tmp_path, capsys):
     good = tmp_path / "rows.toml"
     good.write_text('[[row]]\nname = "Kalman"\nset = ["observer.output.L=3e3"]\n')
     assert read_rows(str(good)) == (Row("Kalman", ("observer.output.L=3e3",)),)
+    good.write_text('[[row]]\nname = "design"\nbase = "eha-position"\n')
+    assert read_rows(str(good)) == (Row("design", (), "eha-position"),)
+    assert row_study(read_rows(str(good))[0], range(1))["base"] == "eha-position"
     bad = tmp_path / "bad.toml"
-    for text in ('[[row]]\nname = ""\n', '[[row]]\nname = "a"\nset = ["no equals sign"]\n', "x = 1\n", "[[row"):
+    for text in (
+        '[[row]]\nname = ""\n',
+        '[[row]]\nname = "a"\nbase = 3\n',
+        '[[row]]\nname = "a"\nset = ["no equals sign"]\n',
+        "x = 1\n",
+        "[[row",
+    ):
         bad.write_text(text)
         with pytest.raises(ConfigError):
             read_rows(str(bad))

@@ -2,8 +2,8 @@
 
 Each row is a name and a list of scenario overrides (``KEY=VALUE``, as ``--set`` takes them)
 applied on top of :data:`BASE_SETS`: the built-in ``eha`` scenario (Sec. 4.2: Table 4's listed
-variation, the paper's noise read as standard deviations, the default DOBTSMC law) in the
-**deployed** mode, ``sim.observer = "discrete"`` (the observer updated at the samples from the
+variation, the paper's noise read as standard deviations, the default DOBTSMC law), or the
+row's own ``base`` (e.g. ``eha-position``), in the **deployed** mode, ``sim.observer = "discrete"`` (the observer updated at the samples from the
 held measurement, as the step API, the exported C and the FMU run it), window 15-30 s.
 DOBTSMC is run over noise seeds 0-9 (``noise.seed``), and optionally over random +-5 % plants
 (``plant.variation = "random"``, ``plant.variation_seed`` = 0 .. P-1, every plant with every
@@ -53,6 +53,7 @@ class Row:
 
     name: str
     sets: tuple = ()
+    base: str = BASE  # the built-in scenario (or TOML file) the overrides apply to
 
 
 _OUTPUT = ("controller.feedback=output", "controller.sign=observer")
@@ -70,6 +71,12 @@ DEFAULT_ROWS = (
         "position + P1 + P2: Kalman estimator, its d2 in place of the DOB's (observer.kalman.replace_dob)",
         ('sensors.measured=["x", "P1", "P2"]', "observer.kalman.replace_dob=true"),
     ),
+    Row("position only: the eha-position design (gain 25000, sign lag 8, Kalman bandwidth 16)", (), "eha-position"),
+    Row(
+        "position + P1 + P2: the eha-position design",
+        ('sensors.measured=["x", "P1", "P2"]',),
+        "eha-position",
+    ),
 )
 
 
@@ -85,7 +92,7 @@ def row_study(row: Row, noise_seeds=NOISE_SEEDS, plant_seeds=None) -> dict:
     return {
         "name": "sensor-table",
         "description": row.name,
-        "base": BASE,
+        "base": row.base,
         "controllers": [CONTROLLER],
         "set": sets,
         "grid": grid,
@@ -153,14 +160,16 @@ def read_rows(path: str) -> tuple:
         raise ConfigError("--rows", path, "must hold [[row]] tables with name = '...' and set = ['KEY=VALUE', ...]")
     out = []
     for i, r in enumerate(rows):
-        name, sets = r.get("name"), r.get("set", [])
+        name, sets, base = r.get("name"), r.get("set", []), r.get("base", BASE)
         if not isinstance(name, str) or not name:
             raise ConfigError(f"row[{i}].name", name, "must be a non-empty string")
         if not isinstance(sets, list) or not all(isinstance(s, str) for s in sets):
             raise ConfigError(f"row[{i}].set", sets, "must be a list of 'KEY=VALUE' strings")
+        if not isinstance(base, str) or not base:
+            raise ConfigError(f"row[{i}].base", base, "must be a built-in scenario's name or a TOML file")
         for s in sets:
             parse_set(s)
-        out.append(Row(name, tuple(sets)))
+        out.append(Row(name, tuple(sets), base))
     return tuple(out)
 
 
