@@ -382,6 +382,9 @@ def entry() -> None:
     """
     import signal
 
+    # one OpenBLAS thread unless the user chose otherwise: nothing a command runs needs threaded BLAS (the
+    # matrices are the Kalman design's, n + 2 rows), and its thread pool costs 0.07 s of CPU at numpy's import
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a parent that chose otherwise keeps its choice
         signal.signal(signal.SIGTERM, _terminate)
     sys.unraisablehook = _unraisable

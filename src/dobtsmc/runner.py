@@ -105,7 +105,7 @@ def infinite_disturbance(scenario, t: float) -> "str | None":
     return None
 
 
-def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -> dict:
+def run_controllers(scenario, controllers=None, *, threads: int = 3, log=None) -> dict:
     """Simulate several controllers of one scenario (threads: the compiled loop releases the GIL).
 
     Returns a dict ``{controller: SimulationResult}`` in the requested order.  ``log``
@@ -116,12 +116,15 @@ def run_controllers(scenario, controllers=None, *, threads: int = 2, log=None) -
         if c not in CONTROLLERS:
             raise ConfigError("--controller", c, f"must be one of {', '.join(CONTROLLERS)}{suggest(c, CONTROLLERS)}")
     check_memory(scenario, runs=len(names))  # every result is held until written
-    # compile/load each controller structure once before fanning out (a per-controller feedback
-    # override gives a run two: controller.feedback = "output" with [controller.esosmc] on "state")
+    # each controller structure (a per-controller feedback override gives a run two: controller.feedback =
+    # "output" with [controller.esosmc] on "state") compiles in the main thread, where Ctrl-C stops it at
+    # once, before fanning out; cached, every run goes to the threads (numba loads the code once, under its
+    # compiler lock) and the loading overlaps the other runs
     kernels = {}
     for c in names:
         kernels.setdefault(scenario.spec(c).layout.python_constants(), c)
-    done = {c: _first_run(scenario, c, log) for c in kernels.values()}
+    cached = threads > 1 and all(engine_is_cached(scenario, c) is True for c in kernels.values())
+    done = {} if cached else {c: _first_run(scenario, c, log) for c in kernels.values()}
     rest = [c for c in names if c not in done]
     if len(rest) > 1 and threads > 1:
         cancel = threading.Event()  # Ctrl-C reaches the main thread only: it stops the others
@@ -198,14 +201,6 @@ def write_results(
     """
     if fmt not in FORMATS:
         raise ConfigError("--format", fmt, f"must be one of {', '.join(FORMATS)}")
-    metrics = {}
-    for name, res in results.items():
-        m = compute_metrics(res)
-        m["notes"] = explain_metrics(res, m)
-        units, labels = res.units, res.labels
-        m["units"] = metric_units(m, units)
-        m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
-        metrics[name] = m
 
     def write_series(item):
         name, res = item
@@ -217,8 +212,9 @@ def write_results(
     wait_plot = None
     if plots and plotter is not None:  # the helper process draws while we write
         wait_plot = plotter.draw(results, folder.tmp)
-    with ThreadPoolExecutor(2) as ex:  # pyarrow writes without the GIL while we plot
+    with ThreadPoolExecutor(2) as ex:  # pyarrow writes without the GIL while we compute the metrics and plot
         futs = [ex.submit(write_series, item) for item in results.items()] if fmt != "none" else []
+        metrics = {name: run_metrics(res) for name, res in results.items()}
         with open(folder.path("metrics.json"), "w") as fh:
             json.dump(metrics, fh, indent=2)
         with open(folder.path("scenario.toml"), "w") as fh:
@@ -236,6 +232,16 @@ def write_results(
 
         tracking_plot(results, folder.tmp)
     return metrics
+
+
+def run_metrics(res) -> dict:
+    """The metrics of one run as ``metrics.json`` holds them: with their ``notes``, ``units`` and ``signals``."""
+    m = compute_metrics(res)
+    m["notes"] = explain_metrics(res, m)
+    units, labels = res.units, res.labels
+    m["units"] = metric_units(m, units)
+    m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
+    return m
 
 
 def metric_units(metrics: dict, units: dict) -> dict:
