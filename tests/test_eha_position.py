@@ -5,7 +5,9 @@ The bounds are issue 19's "What it must show", quoted: "EHA, discrete mode, nois
 seeds 0-9, 15-30 s, worst seed: position only DOBTSMC x1 <= 0.15 mm, x2 <= 2.7 mm/s, u <= 0.3 V;
 position + pressures x1 <= 0.16 mm, x2 <= 3.0 mm/s, u <= 0.3 V", and "the same on 20 random +-5 %
 plants (plant.variation = "random"): no run above 0.3 mm".  The design's margins at seeds 0-9 are
-thin (worst x1 0.148 mm against 0.15 in position only; docs/sensing.md): over seeds 0-29 the worst
+thin (worst x1 0.148 mm against 0.15 in position only; docs/sensing.md), but they hold against the
+last bits a sliding loop amplifies: with the initial position moved by 0-15 ulps the worst seed stays
+at 0.139-0.148 mm (position only) and 0.140-0.158 mm (with pressures).  Over seeds 0-29 the worst
 seed is 0.19 mm for this design and for every other one swept, which the docs say beside the table.
 """
 
