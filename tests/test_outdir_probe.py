@@ -321,6 +321,9 @@ def test_tune_resume_never_rewrites_a_report_the_user_edited(tmp_path, capsys):
 def test_a_second_tuning_of_one_folder_is_refused_while_one_runs(tmp_path, capsys):
     out = tmp_path / "t"
     assert tune("api", out) == 0
+    # tune closed tune.db: no journal left for the garbage collector to fold in between two snapshots later
+    # (the last stop's CI failure: the folder changed under a test that compared it)
+    assert not (out / "tune.db-wal").exists() and not (out / "tune.db-shm").exists()
     before = snapshot(tmp_path)
     with outdir.store_lock(str(out), "tune"):  # a tuning still running there (its lock held)
         # was: both ran; the second marked the first one's running trial FAIL and crashed
