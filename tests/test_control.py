@@ -91,6 +91,10 @@ def test_controller_sys_signature():
     assert esys.dt == eha.dt == 1e-3
     xsys, _ = controller_iosys(load_scenario("eha", ["controller.sign=exact"]), "esosmc")
     assert xsys.input_labels == ["x", "xdot", "P1", "P2", "accel"]  # the exact sign also needs the true x3'
+    pos, _ = controller_iosys(load_scenario("eha", ['sensors.measured=["x"]']), "dobtsmc")
+    assert pos.input_labels == ["x"]  # a sensor set: its measured signals alone
+    out, _ = controller_iosys(load_scenario("numerical", ["controller.feedback=output"]), "dobtsmc")
+    assert out.input_labels == ["x1"]  # output feedback reads x1 alone
     psys, px0 = plant_iosys(eha)
     assert psys.input_labels == ["u"] and psys.output_labels == ["x", "xdot", "P1", "P2"]
     assert np.array_equal(px0, eha.x0)

@@ -97,11 +97,22 @@ def test_sensing_options_export_too(tmp_path, sets):
 
 @pytest.mark.parametrize("measured", ['["x"]', '["x", "P1", "P2"]'])
 def test_eha_sensor_sets_export_bit_for_bit(tmp_path, measured):
-    """The estimator's C (matrix-vector code, constant gains) replays the step API's golden vectors exactly."""
+    """The estimator's C (matrix-vector code, constant gains) replays the step API's golden vectors exactly,
+    taking the measured signals alone (a position-only controller is not asked for a velocity it never reads)."""
     sc = load_scenario("eha", ["sim.t_end=1", f"sensors.measured={measured}"])
     export_controller(sc, "dobtsmc", str(tmp_path / "c"))
     vec, u_c, summary, _ = build_and_replay(str(tmp_path / "c"))
     assert summary["max_abs_diff"] == 0 and summary["twin_mismatch"] == 0
+    names = json.loads(measured)
+    assert (tmp_path / "c" / "dobtsmc_vectors.csv").read_text().splitlines()[0] == ",".join(["t", *names, "u"])
+    assert f"#define dobtsmc_NY {len(names)}\n" in (tmp_path / "c" / "dobtsmc.h").read_text()
+    assert (
+        f"only the measured signals, in this order: {', '.join(names)})" in (tmp_path / "c" / "dobtsmc.h").read_text()
+    )
+    # the step API takes the same vector (the measured signals alone) and gives the same u
+    ctl = DiscreteController(sc, "dobtsmc")
+    ctl.reset(vec[0, 1:-1])
+    assert np.array_equal([ctl.step(t, y) for t, y in zip(vec[:, 0], vec[:, 1:-1])], vec[:, -1])
 
 
 def test_user_plant_exports(tmp_path):
@@ -269,7 +280,8 @@ def test_reference_export_replays_golden_vectors_bit_for_bit(tmp_path, name, set
     export_controller(sc, controller, str(tmp_path / "c"))
     vec, u_c, summary, _ = build_and_replay(str(tmp_path / "c"))
     header = (tmp_path / "c" / "dobtsmc_vectors.csv").read_text().splitlines()[0].split(",")
-    assert header == ["t", *sc.plant.state_names, *(["r_cmd"] if "steps" in sc.data["reference"] else []), "u"]
+    measured = ["x1"] if "controller.feedback=output" in sets else list(sc.plant.state_names)  # what P_step takes
+    assert header == ["t", *measured, *(["r_cmd"] if "steps" in sc.data["reference"] else []), "u"]
     assert agreement(vec[:, -1], u_c)[0] >= 0.999 and summary["twin_mismatch"] == 0
     assert np.array_equal(u_c, vec[:, -1]), f"{int(np.sum(u_c != vec[:, -1]))} of {u_c.size} samples differ"
     assert summary["samples"] == min(sc.nsteps + 1, 20_000) and np.ptp(vec[:, -1]) > 0

@@ -164,5 +164,11 @@ def test_fmu_runs_the_estimator(tmp_path):
     export_controller(sc, "dobtsmc", str(tmp_path / "c"), fmu=True)
     names, rows = read_vectors(str(tmp_path / "c" / "dobtsmc_vectors.csv"))
     fmu = [f for f in os.listdir(tmp_path / "c") if f.endswith(".fmu")][0]
+    from fmpy import read_model_description
+
+    inputs = [
+        v.name for v in read_model_description(str(tmp_path / "c" / fmu)).modelVariables if v.causality == "input"
+    ]
+    assert inputs == ["x"] == list(names)  # the position sensor alone: no velocity or pressure inputs
     u = replay(str(tmp_path / "c" / fmu), names, rows, sc.dt)
     assert rel_err(u[1:], rows[:, -1]) <= 1e-12

@@ -195,6 +195,20 @@ def _by_design(code: str, n: int) -> str:
     return code
 
 
+def _measured_by_design(h: str, c: str, sc, ctrl: str) -> tuple:
+    """Header and C (comments stripped) of a controller that reads fewer signals than the plant has (output
+    feedback: x1) with what that adds by design taken out: since issue 19 the exported ``P_step`` takes the
+    measured signals alone (``P_NY`` of them) and puts them into the kernel's zero-filled full vector ``yp``."""
+    spec = sc.spec(ctrl)
+    read, ny = spec.read_signals(sc.plant.state_names), spec.layout.ny
+    if len(read) == ny:
+        return h, c
+    h = re.sub(rf"(#define \w+_NY) {len(read)}\n", rf"\1 {ny}\n", h)
+    c = re.sub(r"\n    \w+_real_t yp\[\d+\] = \{0\}; *(\n    yp\[\d+\] = y0?\[\d+\];)+", "", c)
+    c = c.replace("s->s, yp, xm, w);", "s->s, y0, xm, w);", 1).replace("t, yp, ", "t, y, ", 1)
+    return h, c
+
+
 @pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
 def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
     # DOBTSMC_BASELINE_SRC: e.g. /work/baseline/src (20a8ae1, the tree before issue 17's refactor)
@@ -215,8 +229,9 @@ def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
                 assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
             h, c = translate(sc, ctrl)  # the C text: the baseline's, but for what tracking adds by design
             h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
-            assert _c_code(h, RENAMED) == _c_code(h0), (name, sets, ctrl)
-            assert _by_design(_c_code(c, RENAMED), sc.plant.n) == _c_code(c0), (name, sets, ctrl)
+            h, c = _measured_by_design(_c_code(h, RENAMED), _c_code(c, RENAMED), sc, ctrl)
+            assert h == _c_code(h0), (name, sets, ctrl)
+            assert _by_design(c, sc.plant.n) == _c_code(c0), (name, sets, ctrl)
 
 
 @pytest.mark.parametrize("name,ctrl", [("numerical", "dobtsmc"), ("eha", "esosmc")])

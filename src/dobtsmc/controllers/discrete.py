@@ -93,7 +93,8 @@ class DiscreteController:
         self._ds = np.zeros(c["S_NC"])
         self._s = None
         self._saved = np.zeros(c["S_SIZE"])
-        self._meas = _measured(self.spec, self._names)  # the measured signals' indices (None: every signal)
+        read = self.spec.read_signals(self._names)  # the measured signals' indices (None: every signal)
+        self._meas = None if len(read) == self.layout.ny else read
         self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
@@ -214,15 +215,6 @@ def _time(name: str, t, what: str = "must be a finite real number (the sample's 
 
 
 _total = np.add.reduce  # NaN or inf in an array makes its sum so (the cheapest check, ~1 us)
-
-
-def _measured(spec, names) -> "tuple | None":
-    """The indices of the measured signals in ``names`` (output feedback: ``x1``; ``None``: every signal)."""
-    if spec.output_feedback:
-        return (0,)
-    if spec.kalman:
-        return tuple(sorted(names.index(nm) for nm in spec.measured))
-    return None
 
 
 def _reals(name: str, value, what: str) -> np.ndarray:

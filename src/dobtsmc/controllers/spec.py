@@ -208,6 +208,18 @@ class ControllerSpec:
         """The kernel's parameter vector ``p`` (a copy; layout in :mod:`dobtsmc.controllers.layout`)."""
         return self._params.copy()
 
+    def read_signals(self, names: tuple) -> tuple:
+        """The indices into ``names`` (the plant's physical signals, in order) of the signals this controller
+        reads: ``x1`` with output feedback, a sensor set's measured signals, otherwise every signal.  The
+        measurement ``y`` every deployed form takes (step API, C export, FMU, python-control) is these
+        signals alone, in this order; the kernel is given them in a zero-filled full vector (the rest is
+        never read)."""
+        if self.output_feedback:
+            return (0,)
+        if self.kalman:
+            return tuple(sorted(names.index(nm) for nm in self.measured))
+        return tuple(range(len(names)))
+
     @property
     def output_feedback(self) -> bool:
         """Only ``x_1`` is measured (``controller.feedback = "output"``)."""

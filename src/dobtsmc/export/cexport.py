@@ -12,9 +12,11 @@ Writes into ``out``:
 * ``P_test.c`` replaying them, and a ``Makefile``;
 * ``P.fmu`` with ``fmu=True`` (:mod:`dobtsmc.export.fmu`).
 
-Rules of the exported step (stated in ``P.h``): ``y`` is the measured physical state at
-``t_k``; ``u_k`` is returned and should be held over ``[t_k, t_k+1)``.  A NaN in ``y``
-propagates into ``u`` (and the state): the caller checks ``isfinite(u)``.
+Rules of the exported step (stated in ``P.h``): ``y`` is what the sensors measure at ``t_k``:
+the physical state, or with a sensor set (``sensors.measured``) or output feedback the measured
+signals alone, in the plant's order (:func:`measured_names`); ``u_k`` is returned and should be
+held over ``[t_k, t_k+1)``.  A NaN in ``y`` propagates into ``u`` (and the state): the caller
+checks ``isfinite(u)``.
 
 A reference (``[reference]``, tracking in error coordinates; issue 18, not in the paper): an
 expression ``reference.r`` and its derivatives are translated to C (:mod:`dobtsmc.export.expr_c`)
@@ -108,6 +110,13 @@ def golden_samples(scenario, samples) -> int:
     return samples
 
 
+def measured_names(scenario, controller: str) -> tuple:
+    """The names of the signals the exported controller takes as ``y`` (``P_NY`` of them, in order): the
+    measured ones (:meth:`~dobtsmc.controllers.spec.ControllerSpec.read_signals`)."""
+    names = scenario.plant.state_names
+    return tuple(names[i] for i in scenario.spec(controller).read_signals(names))
+
+
 def golden_vectors(scenario, controller: str, samples: int, with_command: bool = False) -> tuple:
     """``(t, y, u)`` of a closed loop: the simulator (discrete observer) with the step API's ``u``
     (``with_command``: ``(t, y, u, c)``, ``c`` the step command of each sample, ``None`` without a steps reference).
@@ -164,7 +173,7 @@ def export_controller(
             from .fmu import build_fmu
 
             desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
-            names = list(scenario.plant.state_names)
+            names = list(measured_names(scenario, controller))
             command = COMMAND if scenario.spec(controller).prefilter else None
             path = build_fmu(folder.tmp, prefix, names, scenario.dt, desc, command=command)
             written.append(os.path.basename(path))
@@ -174,7 +183,8 @@ def export_controller(
 def _write_sources(tmp: str, scenario, controller: str, prefix: str, h: str, c: str, samples: int) -> list:
     """The header, the source, the test program, the Makefile and the golden vectors, into ``tmp``."""
     t, y, u, cmd = golden_vectors(scenario, controller, samples, with_command=True)
-    names = scenario.plant.state_names
+    names = measured_names(scenario, controller)
+    y = y[:, list(scenario.spec(controller).read_signals(scenario.plant.state_names))]  # what P_step takes
     files = {
         f"{prefix}.h": h,
         f"{prefix}.c": c,

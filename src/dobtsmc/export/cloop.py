@@ -132,8 +132,11 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
     """
     hd = read_header(export_dir, prefix)
     plant = scenario.plant
-    if hd["ny"] != plant.nphys:
-        raise ConfigError("export_dir", export_dir, f"{prefix}_NY = {hd['ny']}, the plant measures {plant.nphys}")
+    read = scenario.spec(controller).read_signals(plant.state_names)
+    if hd["ny"] != len(read):
+        raise ConfigError(
+            "export_dir", export_dir, f"{prefix}_NY = {hd['ny']}, the scenario's {controller} reads {len(read)} signals"
+        )
     if abs(hd["ts"] - scenario.dt) > 1e-6 * scenario.dt:
         raise ConfigError("sim.dt", scenario.dt, f"must equal the export's {prefix}_TS = {hd['ts']!r}")
     steps = scenario.spec(controller).prefilter
@@ -175,7 +178,8 @@ def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
     xc, ym, ubuf = np.zeros(plant.n), np.zeros(nx), np.zeros(delay + 1)
     xp = arr(scenario.x0).copy()
     bounds = state_bounds(scenario)  # a finite blow-up is divergence too (docs/engine.md)
-    y = (real * nx)()
+    read = scenario.spec(controller).read_signals(plant.state_names)  # what P_step takes: the measured signals
+    y = (real * len(read))()
     state = State()
     for k in range(n + 1):
         t = k * Ts
@@ -183,8 +187,8 @@ def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
         eng.plant_canonical(xp, pn, xc)
         x1[k] = xc[0]
         eng.measure(xp, sensor, k if noisy else 0, ym)  # the loop's own sensor model (noise, resolution)
-        for j in range(nx):
-            y[j] = ym[j]
+        for j, i in enumerate(read):
+            y[j] = ym[i]
         if k == 0:
             c_init(ctypes.byref(state), y)
         if c_cmd is not None:

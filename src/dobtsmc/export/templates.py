@@ -20,11 +20,18 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
     P = prefix
     k = layout.constants()
     cmd = spec.prefilter
+    names = scenario.plant.state_names
+    read = spec.read_signals(names)
+    what = (
+        f"the plant's physical state in the order {', '.join(names)}"
+        if len(read) == len(names)
+        else f"only the measured signals, in this order: {', '.join(names[i] for i in read)}"
+    )
     return f"""/* {P}.h: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Scenario: {scenario.name}.  Sample period {spec.Ts!r} s.
  *
  * Use: P_init once with the first measurement, then P_step once per sample:
- *   y (measured at t_k, the plant's physical state in the order {", ".join(scenario.plant.state_names)})
+ *   y (measured at t_k, {what})
  *   -> u_k, to be held over [t_k, t_k+1).  The state struct is the caller's: two instances
  *   run side by side.  A NaN or infinite y propagates into u and the state: check
  *   isfinite(u) and keep the last good u (or stop) in the caller.
@@ -35,7 +42,7 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
 #include <stdint.h>
 
 typedef {real} {P}_real_t;
-#define {P}_NY {layout.ny}
+#define {P}_NY {len(read)}
 #define {P}_TS {tr.float_literal(spec.Ts)}
 {f"#define {P}_HAS_COMMAND 1  /* a steps reference: the command input of {P}_set_command */{chr(10)}" if cmd else ""}
 typedef struct {{
@@ -131,10 +138,23 @@ static const {P}_real_t {P}_params[{k["P_SIZE"]}] = {{
 static const {P}_real_t {P}_pn[{pn.size}] = {{{_array(pn, tr)}}};
 
 {chr(10).join(functions)}
-{reference or ""}{_entry_points(P, spec, tr, init, step)}"""
+{reference or ""}{_entry_points(P, spec, tr, init, step, spec.read_signals(scenario.plant.state_names), layout.ny)}"""
 
 
-def _entry_points(P: str, spec, tr, init: str, step: str) -> str:
+def _full_measurement(P: str, y: str, read: tuple, ny: int) -> tuple:
+    """``(declaration, name)``: the kernel takes the plant's ``ny`` physical signals; a controller that reads
+    fewer (a sensor set, output feedback) is given its ``P_NY`` measured ones, put in a zero-filled full vector
+    (the rest is never read, as the step API does).  Every signal read: ``y`` itself, no code."""
+    if len(read) == ny:
+        return "", y
+    fill = "".join(f"\n    yp[{i}] = {y}[{j}];" for j, i in enumerate(read))
+    return (
+        f"\n    {P}_real_t yp[{ny}] = {{0}};  /* the kernel's full measurement; unmeasured entries never read */{fill}",
+        "yp",
+    )
+
+
+def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int) -> str:
     """``P_init``, ``P_step`` (and ``P_set_command``): the kernel's ``init`` and ``step`` with the reference.
 
     Regulation: ``w[W_REF:]`` is never read (:func:`~dobtsmc.export.cgen.fold_reference`).  An expression
@@ -153,11 +173,13 @@ def _entry_points(P: str, spec, tr, init: str, step: str) -> str:
     w_step = f"{P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference r..r^(n) */"
     if not spec.tracking:
         w_step = f"{P}_real_t w[{P}_W_SIZE];"
+    full0, y0 = _full_measurement(P, "y0", read, ny)
+    full, y = _full_measurement(P, "y", read, ny)
     out = f"""void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
 {{
     {P}_real_t xm[{P}_N_X];
-    {P}_real_t w[{P}_W_SIZE] = {{0}};{at_init if spec.tracking else "  /* no reference (regulation): not read */"}
-    {init}({P}_params, {P}_pn, s->s, y0, xm, w);
+    {P}_real_t w[{P}_W_SIZE] = {{0}};{at_init if spec.tracking else "  /* no reference (regulation): not read */"}{full0}
+    {init}({P}_params, {P}_pn, s->s, {y0}, xm, w);
     s->k = 0;{f"{chr(10)}    s->cmd = {zero};" if spec.prefilter else ""}
 }}
 
@@ -165,9 +187,9 @@ def _entry_points(P: str, spec, tr, init: str, step: str) -> str:
 {{
     {P}_real_t xm[{P}_N_X];
     {w_step}
-    {P}_real_t ds[{P}_S_NC];
+    {P}_real_t ds[{P}_S_NC];{full}
     const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;{at_step}
-    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, y, {zero}, xm, w, ds);
+    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, {y}, {zero}, xm, w, ds);
     s->k += 1;
     return u;
 }}

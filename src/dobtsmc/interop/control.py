@@ -67,7 +67,7 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         Gives the controller parameters, ``Ts = sim.dt`` and the plant's nominal model.
     controller : {"tsmc", "esosmc", "dobtsmc"}
     y0 : array_like, optional
-        First measurement (physical signals); default ``x0 + noise[0]`` as in
+        First measurement (the signals the controller reads, or every physical signal); default ``x0 + noise[0]`` as in
         :func:`dobtsmc.simulate`.
     name : str, optional
         System name (default: the controller's name).
@@ -75,7 +75,8 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     Returns
     -------
     (control.NonlinearIOSystem, ndarray)
-        The system (``dt = Ts``; inputs the measured signals by name, plus ``accel``
+        The system (``dt = Ts``; inputs the measured signals by name (with a sensor set or output feedback
+        only those: :meth:`~dobtsmc.controllers.spec.ControllerSpec.read_signals`), plus ``accel``
         (the measured canonical ``x_n'``) when the controller's sign is ``"exact"``;
         output ``u``) and its state at ``y0`` (the kernel's ``init``, Remark 4).
 
@@ -89,13 +90,23 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     kern = load_kernel(layout, scenario.plant)
     p, pn = spec.params(), np.ascontiguousarray(scenario.pn, dtype=np.float64)
     ny, exact = layout.ny, spec.sign == "exact"
+    names = scenario.plant.state_names
+    read = list(spec.read_signals(names))  # the inputs: the measured signals alone
+    nr = len(read)
     xm, w, ds = np.zeros(layout.n), np.zeros(layout.constants()["W_SIZE"]), np.zeros(layout.constants()["S_NC"])
-    reference = _reference_input(scenario, spec, w, ny + exact)
+    reference = _reference_input(scenario, spec, w, nr + exact)
+    full = np.zeros(ny)  # the kernel's full measurement; the unmeasured entries are never read
+
+    def measured(u) -> np.ndarray:
+        if nr == ny:
+            return np.ascontiguousarray(u[:ny], dtype=np.float64)
+        full[read] = u[:nr]
+        return full
 
     def updfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)
-        y = np.ascontiguousarray(u[:ny], dtype=np.float64)
-        accel = float(u[ny]) if exact else math.nan
+        y = measured(u)
+        accel = float(u[nr]) if exact else math.nan
         reference(t, u)
         uk = kern.step(p, pn, s, float(t), y, accel, xm, w, ds)
         if not (math.isfinite(uk) and np.all(np.isfinite(s))):
@@ -104,14 +115,17 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
 
     def outfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)  # a copy: the output never touches the state
-        y = np.ascontiguousarray(u[:ny], dtype=np.float64)
+        y = measured(u)
         reference(t, u)
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
-    inputs = list(scenario.plant.state_names) + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
+    inputs = [names[i] for i in read] + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
     states, name = kernel_state_names(spec), name or controller
     sys = _control().nlsys(updfcn, outfcn, inputs=inputs, outputs=["u"], states=states, dt=scenario.dt, name=name)
-    y0, r0 = _first_measurement(scenario, controller, y0, ny), w[_ref_slots(layout)] if scenario.reference else None
+    y0, r0 = (
+        _first_measurement(scenario, controller, y0, ny, read),
+        w[_ref_slots(layout)] if scenario.reference else None,
+    )
     return sys, initial_state(kern, p, pn, layout, y0, r0)
 
 
@@ -137,16 +151,19 @@ def _reference_input(scenario, spec, w: np.ndarray, col: int):
     return set_reference
 
 
-def _first_measurement(scenario, controller: str, y0, ny: int) -> np.ndarray:
-    """``y0`` checked (``ny`` finite numbers), or the first measurement as :func:`dobtsmc.simulate` takes it
-    (the loop's :func:`~dobtsmc.sim.loop.measure` of ``x0``: noise of sample 0, ``noise.quantum``)."""
+def _first_measurement(scenario, controller: str, y0, ny: int, read: list) -> np.ndarray:
+    """The kernel's full first measurement (``ny`` numbers) from ``y0`` (the measured signals ``read``, or all
+    ``ny``), checked, or as :func:`dobtsmc.simulate` takes it (the loop's :func:`~dobtsmc.sim.loop.measure` of
+    ``x0``: noise of sample 0, ``noise.quantum``)."""
     if y0 is None:
         eng = _plant_engine(scenario, controller)[0]
         y0 = measurements(eng, sensor_arrays(scenario, make_noise(scenario, 0)), scenario.x0[None, :])[0]
     y0 = np.ascontiguousarray(y0, dtype=np.float64)
-    if y0.shape != (ny,) or not np.all(np.isfinite(y0)):
-        raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be {ny} finite numbers")
-    return y0
+    if y0.shape not in ((len(read),), (ny,)) or not np.all(np.isfinite(y0)):
+        raise ValueError(f"y0 = {y0.tolist()}: the first measurement must be {len(read)} finite numbers")
+    full = np.zeros(ny)  # the measured entries; the rest is never read
+    full[read] = y0 if y0.shape == (len(read),) else y0[read]
+    return full
 
 
 def _plant_engine(scenario, controller: str):
