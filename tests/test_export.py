@@ -213,6 +213,15 @@ def test_changing_a_number_in_an_expression_keeps_the_compiled_structure():
     assert list(dc_a[:3]) == [1.0, 0.3, 2.0] and list(dc_b[:3]) == [2.5, 0.1, 3.0]
 
 
+def test_export_says_what_the_step_takes(tmp_path, capsys):
+    """The CLI names the measured signals P_step takes, with units (the EHA measured in position only: x alone)."""
+    assert main(["export", "eha-position", "--out", str(tmp_path / "c"), "--set", "sim.t_end=0.05"]) == 0
+    assert (
+        capsys.readouterr().out.splitlines()[-1]
+        == "dobtsmc_step(s, y) takes y = [x (m)] measured at t_k; returns u (V)"
+    )
+
+
 # ----------------------------------------------------------------------------- bad input
 def _run(argv, capsys):
     code = main(argv)

@@ -228,12 +228,14 @@ def _reproduce(args) -> int:
 
 def _export(args) -> int:
     from .export import export_controller
+    from .export.cexport import measured_names
     from .export.fmu import FmuBuildError
     from .scenario import load_scenario
 
     try:
+        sc = load_scenario(args.scenario, args.set)
         written = export_controller(
-            load_scenario(args.scenario, args.set),
+            sc,
             args.controller,
             args.out,
             prefix=args.prefix,
@@ -246,6 +248,12 @@ def _export(args) -> int:
         print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
+    unit = "" if sc.plant.input_unit in ("", "1") else f" ({sc.plant.input_unit})"
+    signals = [
+        nm if sc.plant.state_unit(nm) == "1" else f"{nm} ({sc.plant.state_unit(nm)})"
+        for nm in measured_names(sc, args.controller)
+    ]
+    print(f"{args.prefix}_step(s, y) takes y = [{', '.join(signals)}] measured at t_k; returns u{unit}")
     return 0
 
 
