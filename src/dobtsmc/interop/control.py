@@ -92,16 +92,9 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     ny, exact = layout.ny, spec.sign == "exact"
     names = scenario.plant.state_names
     read = list(spec.read_signals(names))  # the inputs: the measured signals alone
-    nr = len(read)
+    nr, measured = len(read), _measured_input(read, ny)
     xm, w, ds = np.zeros(layout.n), np.zeros(layout.constants()["W_SIZE"]), np.zeros(layout.constants()["S_NC"])
     reference = _reference_input(scenario, spec, w, nr + exact)
-    full = np.zeros(ny)  # the kernel's full measurement; the unmeasured entries are never read
-
-    def measured(u) -> np.ndarray:
-        if nr == ny:
-            return np.ascontiguousarray(u[:ny], dtype=np.float64)
-        full[read] = u[:nr]
-        return full
 
     def updfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)
@@ -122,11 +115,22 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     inputs = [names[i] for i in read] + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
     states, name = kernel_state_names(spec), name or controller
     sys = _control().nlsys(updfcn, outfcn, inputs=inputs, outputs=["u"], states=states, dt=scenario.dt, name=name)
-    y0, r0 = (
-        _first_measurement(scenario, controller, y0, ny, read),
-        w[_ref_slots(layout)] if scenario.reference else None,
-    )
-    return sys, initial_state(kern, p, pn, layout, y0, r0)
+    r0 = w[_ref_slots(layout)] if scenario.reference else None
+    return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, controller, y0, ny, read), r0)
+
+
+def _measured_input(read: list, ny: int):
+    """``measured(u)``: the kernel's full measurement (``ny`` signals) from the system's input ``u``, whose first
+    ``len(read)`` entries are the measured signals ``read``; the unmeasured entries stay 0 and are never read."""
+    full = np.zeros(ny)
+
+    def measured(u) -> np.ndarray:
+        if len(read) == ny:
+            return np.ascontiguousarray(u[:ny], dtype=np.float64)
+        full[read] = u[: len(read)]
+        return full
+
+    return measured
 
 
 def _ref_slots(layout) -> slice:
