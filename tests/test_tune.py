@@ -181,6 +181,18 @@ def test_init_writes_a_loadable_recipe(tmp_path, capsys, monkeypatch):
     assert init_recipe("numerical").startswith("#")
 
 
+@pytest.mark.parametrize("name", ["numerical", "eha", "eha-position", "eha-steps"])
+def test_init_recipe_of_a_builtin_scenario_loads(name):
+    """Every searched key changes what the controller runs: where the scenario sets a key per controller (the
+    EHA's [controller.dobtsmc] gain), the recipe searches that key, not the shared one it would not change."""
+    import tomllib
+
+    text = init_recipe(name)
+    recipe = load_recipe(tomllib.loads(text))  # refuses a dead dimension (_check_effect)
+    want = "controller.gain" if name == "numerical" else "controller.dobtsmc.gain"
+    assert recipe.space[0].key == want
+
+
 def test_statistics_and_space():
     q = Term("m", "quantile", 0.95, 1.0)
     assert statistic(q, [1.0, 2.0, 3.0, 4.0]) == 4.0  # empirical: smallest x with F(x) >= 0.95

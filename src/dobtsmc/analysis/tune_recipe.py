@@ -62,7 +62,7 @@ from ..controllers.spec import alpha_eq37
 from ..errors import ConfigError
 from ..scenario import builtin_names, load_scenario, resolve
 from ..validate import finite, integer
-from .check import pole_c
+from .check import controller_keys, pole_c
 
 RECIPE_KEYS = (
     "name",
@@ -583,7 +583,8 @@ def _validate(v):
 def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     """A starting recipe (TOML text) for a scenario, with ranges around its current values.
 
-    Ranges (choices): switching gain, ``T`` and ``L`` each a decade either way (log);
+    Ranges (choices): switching gain, ``T`` and ``L`` each a decade either way (log; ``c``, ``T`` and the gain
+    under the controller's own key where the scenario sets one, ``controller.<name>.gain``);
     ``lambda`` scaled 0.5-2; ``c`` as ``(p + omega)^n`` with ``omega`` from a fifth to five
     times ``c_1^(1/n)``.  The robustness set draws noise seeds (if there is noise) and
     ``x1(0)`` scaled 0.5-1.5; the objective is the 95th percentile of the x1 band (abs), with a reference
@@ -593,14 +594,17 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
 
     sc = load_scenario(scenario, sets)
     d, n = sc.data, sc.plant.n
-    ctl, dob = d["controller"], d["observer"]["dob"]
-    omega = abs(float(ctl["c"][0])) ** (1.0 / n)
+    dob = d["observer"]["dob"]
+    # the controller's own keys and values: a per-controller table (eha's [controller.dobtsmc] gain) wins
+    law = controller_keys(d, controller)
+    (c_key, c), (t_key, T), (g_key, gain) = law["c"], law["T"], law["gain"]
+    omega = abs(float(c[0])) ** (1.0 / n)
     # relative to the current folder, where the printed recipe is saved (base is relative to the recipe)
     src = _relative(str(scenario)) if os.path.isfile(str(scenario)) else str(scenario)
     space = [
-        {"key": "controller.gain", "low": ctl["gain"] / 10, "high": ctl["gain"] * 10, "log": True},
-        {"key": "controller.T", "low": ctl["T"] / 10, "high": ctl["T"] * 10, "log": True},
-        {"key": "controller.c", "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
+        {"key": g_key, "low": gain / 10, "high": gain * 10, "log": True},
+        {"key": t_key, "low": T / 10, "high": T * 10, "log": True},
+        {"key": c_key, "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
     ]
     if controller == "dobtsmc":
         space += [
