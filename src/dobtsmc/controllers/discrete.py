@@ -64,8 +64,9 @@ class DiscreteController:
     ``y`` is the measured *physical* state (for the EHA ``[x, xdot, P1, P2]``); the
     canonical state is computed from it with the nominal parameters.  The switching
     sign comes from Remark 3 (or eq. (32)'s observer); ``sign = "exact"`` is refused, as
-    the export refuses it.  With ``controller.feedback = "output"`` only ``x_1`` is read:
-    pass ``[x1]`` alone (or the full vector; the other entries are ignored).  The full
+    the export refuses it.  With ``controller.feedback = "output"`` only ``x_1`` is read, with a
+    sensor set (``sensors.measured``) only its measured signals: pass those alone, in the plant's
+    order, as the exported C and the FMU take them (or the full vector; the rest is ignored).  The full
     state (observer, integral, filter memory) is :attr:`state`; :meth:`set_state`
     restores it.  Every bad argument is one :class:`~dobtsmc.errors.ConfigError` naming
     it (docs/deploy.md, "The step API's argument policy").
