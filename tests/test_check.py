@@ -39,6 +39,22 @@ def test_numerical_example_passes():
     assert _item(rep, "hurwitz").measured["margin"] == pytest.approx((5 - 5**0.5) / 2, rel=1e-9)
 
 
+def test_a_sensor_set_says_which_disturbances_its_estimator_leaves_out():
+    """The EHA in position only: the estimator models the matched d2 alone (the mismatched d1 cannot be told
+    from x3 by position; docs/sensing.md), and the item says what that does; with the pressures both are states."""
+    item = {i.name: i for i in check_design("eha-position", ["sim.t_end=1"]).items}["estimator"]
+    assert item.status == "info" and item.measured == {
+        "measured": ["x1"],
+        "disturbance_states": ["d2"],
+        "left_out": ["d1"],
+    }
+    assert "a channel DOB fed the estimates sees almost none of it" in item.summary
+    sets = ["sim.t_end=1", 'sensors.measured=["x", "P1", "P2"]']
+    item = {i.name: i for i in check_design("eha-position", sets).items}["estimator"]
+    assert item.measured["disturbance_states"] == ["d1", "d2"] and item.measured["left_out"] == []
+    assert "estimator" not in {i.name for i in check_design("numerical", ["sim.t_end=1"]).items}  # every state measured
+
+
 def test_fast_mismatched_disturbance_fails_assumption2():
     rep = check_design("numerical", ['disturbance.d1="sin(3*t)"', "sim.t_end=8"])
     a2 = _item(rep, "assumption2")

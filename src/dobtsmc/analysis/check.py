@@ -349,6 +349,29 @@ def model_item(sc) -> CheckItem:
     )
 
 
+def estimator_item(sc, spec) -> CheckItem:
+    """INFO with a sensor set's Kalman estimator (docs/sensing.md): what it measures, which disturbances are its
+    states and which it leaves out.  A left-out one ends up in the estimate of the chain state it enters (the
+    EHA in position only: x3's estimate is x3 + d, the output's x1''), so a channel DOB fed the estimates sees
+    almost none of it and TSMC runs on the output's derivatives: say so, it changes what a comparison means."""
+    labels = sc.plant.disturbance_labels()
+    states = [f"x{i + 1}" for i in spec.kf_meas]
+    kept = [labels[i] for i in spec.kf_chan]
+    left = [labels[i] for i in sorted({*spec.channels, spec.n - 1} - set(spec.kf_chan))]
+    txt = (
+        f"sensors.measured = {list(spec.measured)}: the Kalman estimator measures {', '.join(states)} of the chain "
+        f"and models {', '.join(kept) or 'no disturbance'} as {'disturbance states' if len(kept) > 1 else 'a disturbance state'}"
+    )
+    if left:
+        txt += (
+            f"; {', '.join(left)} {'is' if len(left) == 1 else 'are'} not, so its effect is in the estimate of the "
+            "chain state it "
+            "enters: a channel DOB fed the estimates sees almost none of it, and TSMC acts on the output's "
+            "derivatives (docs/sensing.md, 'What the estimator's states are in position only')"
+        )
+    return CheckItem("estimator", INFO, txt, {"measured": states, "disturbance_states": kept, "left_out": left})
+
+
 def assumption1_item(bounds: dict) -> CheckItem:
     """Assumption 1 (eq. 2): the measured phi_i, rho_i of every channel (information)."""
     parts = [f"{k}: phi = {v['phi']:.4g}, rho = {v['rho']:.4g}" for k, v in bounds.items()]
@@ -579,7 +602,7 @@ def _run_checks(sc, controller: str, c: list) -> list:
     except SimulationDiverged as exc:
         return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc), assumption1_item(bounds)]
+    items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controller == "dobtsmc":
         items.append(assumption2_item(res, sc, spec))
     else:
