@@ -94,8 +94,8 @@ class DiscreteController:
         self._ds = np.zeros(c["S_NC"])
         self._s = None
         self._saved = np.zeros(c["S_SIZE"])
-        read = self.spec.read_signals(self._names)  # the measured signals' indices (None: every signal)
-        self._meas = None if len(read) == self.layout.ny else read
+        read = self.spec.read_signals(self._names)
+        self._meas = None if len(read) == self.layout.ny else read  # the measured signals' indices (None: every signal)
         self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
