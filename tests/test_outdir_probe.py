@@ -16,6 +16,7 @@ import pytest
 from test_outdir import refused, simulate, snapshot, sweep, tune, user_file
 
 from dobtsmc import outdir
+from dobtsmc.outdir import manifest, moves, target
 from dobtsmc.errors import ConfigError
 
 
@@ -115,8 +116,8 @@ def test_interrupt_while_filling_an_empty_folder_leaves_it_empty(tmp_path, capsy
 
         return rename
 
-    monkeypatch.setattr(outdir.os, "rename", interrupting(os.rename))  # (the first implementation's move)
-    monkeypatch.setattr(outdir, "_rename_new", interrupting(getattr(outdir, "_rename_new", None)), raising=False)
+    monkeypatch.setattr(os, "rename", interrupting(os.rename))  # (the first implementation's move)
+    monkeypatch.setattr(moves, "rename_new", interrupting(moves.rename_new))
     with pytest.raises(KeyboardInterrupt):
         simulate("api", out)
     monkeypatch.undo()
@@ -136,8 +137,8 @@ def test_ctrl_c_during_the_commit_waits_for_the_folder_to_be_complete(tmp_path, 
 
         return rename
 
-    monkeypatch.setattr(outdir.os, "rename", signalling(os.rename))
-    monkeypatch.setattr(outdir, "_rename_new", signalling(getattr(outdir, "_rename_new", None)), raising=False)
+    monkeypatch.setattr(os, "rename", signalling(os.rename))
+    monkeypatch.setattr(moves, "rename_new", signalling(moves.rename_new))
     with pytest.raises(KeyboardInterrupt, match="written in full"):  # and it says so
         simulate("api", out)
     monkeypatch.undo()
@@ -184,12 +185,12 @@ def test_sweep_into_a_writable_folder_under_a_read_only_parent(tmp_path, capsys,
     out.mkdir(parents=True)
     real = os.access
     parent = str(tmp_path / "parent")  # root ignores modes: the parent's are simulated
-    monkeypatch.setattr(outdir.os, "access", lambda p, m: False if os.fspath(p) == parent else real(p, m))
+    monkeypatch.setattr(os, "access", lambda p, m: False if os.fspath(p) == parent else real(p, m))
     assert sweep("cli", tmp_path, out) == 0  # written in place: only the folder itself must be writable
     err = refused("cli", lambda: simulate("cli", tmp_path / "parent" / "s"), capsys, "not writable")
     assert parent in err
     (tmp_path / "ro").mkdir()  # an empty folder of its own that cannot be written: refused before running
-    monkeypatch.setattr(outdir.os, "access", lambda p, m: False if os.fspath(p).endswith("ro") else real(p, m))
+    monkeypatch.setattr(os, "access", lambda p, m: False if os.fspath(p).endswith("ro") else real(p, m))
     refused("cli", lambda: simulate("cli", tmp_path / "ro"), capsys, "not writable")
 
 
@@ -202,7 +203,7 @@ def test_two_runs_filling_one_empty_folder_never_mix(tmp_path, monkeypatch):
             with open(f.path(name), "w") as fh:
                 fh.write(text)
     a.commit()
-    monkeypatch.setattr(outdir, "check_target", lambda *a_, **k: str(out))  # b checked before a moved
+    monkeypatch.setattr(target, "check_target", lambda *a_, **k: str(out))  # b checked before a moved
     with pytest.raises(ConfigError):
         b.commit()
     assert {(out / n).read_text() for n in ("metrics.json", "scenario.toml")} == {"a\n"}
@@ -212,7 +213,7 @@ def test_two_runs_filling_one_empty_folder_never_mix(tmp_path, monkeypatch):
 def test_a_file_saved_into_the_folder_while_it_is_replaced_is_kept(tmp_path, capsys, monkeypatch):
     out = tmp_path / "s"
     assert simulate("api", out) == 0
-    real = outdir.foreign_entries
+    real = manifest.foreign_entries
     seen = []
 
     def check(folder):  # the user saves a file just after the last --overwrite check (at the commit) passed
@@ -222,7 +223,7 @@ def test_a_file_saved_into_the_folder_while_it_is_replaced_is_kept(tmp_path, cap
             user_file(out / "late.txt", "saved meanwhile\n")
         return found
 
-    monkeypatch.setattr(outdir, "foreign_entries", check)
+    monkeypatch.setattr(manifest, "foreign_entries", check)
     refused("api", lambda: simulate("api", out, overwrite=True), capsys, "late.txt")
     assert (out / "late.txt").read_text() == "saved meanwhile\n"
     assert [n for n in os.listdir(tmp_path) if n.startswith(".dobtsmc-")] == []
@@ -344,7 +345,7 @@ def test_a_temporary_removed_midway_keeps_its_marker(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(p, *a, **k)
 
-    monkeypatch.setattr(outdir.os, "unlink", unlink)
+    monkeypatch.setattr(os, "unlink", unlink)
     with pytest.raises(KeyboardInterrupt):
         folder.discard()
     monkeypatch.undo()
