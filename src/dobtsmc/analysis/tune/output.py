@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._io import atomic_write, atomic_write_text
-from ..scenario import load_scenario
-from .tune_score import score, selected, statistic
-from .tune_recipe import Term, budget_warning, get_key
+from ..._io import atomic_write, atomic_write_text
+from ...scenario import load_scenario
+from .score import score, selected, statistic
+from .recipe import Term, budget_warning, get_key
 
 if TYPE_CHECKING:  # imported lazily at run time
     import pyarrow
@@ -78,7 +78,7 @@ def best_scenario_text(recipe, params: dict | None) -> str:
 
 
 def plot_history(rows: list, path: str) -> None:
-    from ..plotting import pyplot as _plt
+    from ...plotting import pyplot as _plt
 
     plt = _plt()
     done = [r for r in rows if r["state"] == "COMPLETE"]
@@ -150,7 +150,7 @@ def _spearman(x, y):
 
 
 def plot_importance(method: str, imp: dict, path: str) -> None:
-    from ..plotting import pyplot as _plt
+    from ...plotting import pyplot as _plt
 
     plt = _plt()
     labels = list(imp)
@@ -226,7 +226,7 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     plot_history(rows, os.path.join(out, "history.png"))
     method, imp = importances(recipe, study, rows)
     plot_importance(method, imp, os.path.join(out, "importance.png"))
-    from .tune_score import run_values
+    from .score import run_values
 
     import pyarrow.parquet as pq
 
@@ -240,7 +240,7 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     atomic_write_text(os.path.join(out, "report.md"), text)
     atomic_write_text(os.path.join(out, "timing.json"), json.dumps(timing, indent=2) + "\n")
     if report is not None:
-        from ..plotting.html.tune import tune_report
+        from ...plotting.html.tune import tune_report
 
         tune_report(recipe.name, rows, (method, imp), (best, base), _parameter_rows(recipe, best_t), out, log=report)
     return best, base
