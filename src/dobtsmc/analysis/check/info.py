@@ -1,0 +1,58 @@
+"""What a check's run rests on, for information: the nominal model the controller uses against the
+simulated plant, and what a sensor set's Kalman estimator measures and models."""
+
+from __future__ import annotations
+
+from .report import INFO, CheckItem
+
+__all__ = ["estimator_item", "model_item"]
+
+
+def model_item(sc) -> CheckItem:
+    """The nominal model (``plant.nominal``: what the controller, its observers and these checks use)
+    against the simulated plant (``plant.params`` and ``plant.variation``), parameter by parameter."""
+    params = sc.plant.params
+    if not params:
+        return CheckItem("model", INFO, "the plant declares no parameters: the controller's model is the plant")
+    diff = {
+        q.name: {"nominal": float(sc.pn[i]), "plant": float(sc.p[i])}
+        for i, q in enumerate(params)
+        if float(sc.p[i]) != float(sc.pn[i])
+    }
+    if not diff:
+        return CheckItem("model", INFO, "the simulated plant's parameters equal the nominal model (plant.nominal)")
+    parts = []
+    for name, v in diff.items():
+        rel = f" ({(v['plant'] / v['nominal'] - 1) * 100:+.3g} %)" if v["nominal"] else ""
+        parts.append(f"{name} = {v['plant']:.6g} vs {v['nominal']:.6g}{rel}")
+    return CheckItem(
+        "model",
+        INFO,
+        f"the simulated plant differs from the nominal model the controller uses in {len(diff)} of "
+        f"{len(params)} parameters: {', '.join(parts)}; the mismatch is part of the measured lumped "
+        "disturbances below",
+        {"differ": diff},
+    )
+
+
+def estimator_item(sc, spec) -> CheckItem:
+    """INFO with a sensor set's Kalman estimator (docs/sensing.md): what it measures, which disturbances are its
+    states and which it leaves out.  A left-out one ends up in the estimate of the chain state it enters (the
+    EHA in position only: x3's estimate is x3 + d, the output's x1''), so a channel DOB fed the estimates sees
+    almost none of it and TSMC runs on the output's derivatives: say so, it changes what a comparison means."""
+    labels = sc.plant.disturbance_labels()
+    states = [f"x{i + 1}" for i in spec.kf_meas]
+    kept = [labels[i] for i in spec.kf_chan]
+    left = [labels[i] for i in sorted({*spec.channels, spec.n - 1} - set(spec.kf_chan))]
+    txt = (
+        f"sensors.measured = {list(spec.measured)}: the Kalman estimator measures {', '.join(states)} of the chain "
+        f"and models {', '.join(kept) or 'no disturbance'} as {'disturbance states' if len(kept) > 1 else 'a disturbance state'}"
+    )
+    if left:
+        txt += (
+            f"; {', '.join(left)} {'is' if len(left) == 1 else 'are'} not, so its effect is in the estimate of the "
+            "chain state it "
+            "enters: a channel DOB fed the estimates sees almost none of it, and TSMC acts on the output's "
+            "derivatives (docs/sensing.md, 'What the estimator's states are in position only')"
+        )
+    return CheckItem("estimator", INFO, txt, {"measured": states, "disturbance_states": kept, "left_out": left})

@@ -1,0 +1,84 @@
+"""The whole check of one scenario and controller: the static conditions, then one run and the
+checks on it (:func:`check_design`)."""
+
+from __future__ import annotations
+
+from ...errors import SimulationDiverged
+from ...plants import registry
+from ...scenario import load_scenario, resolve
+from .assumptions import assumption1_item, assumption2_item, gain_item
+from .bounds import measured_bounds
+from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
+from .info import estimator_item, model_item
+from .report import FAIL, SKIP, CheckItem, CheckReport
+from .sampling import sampling_item
+from .settle import settle_item
+
+__all__ = ["check_design", "run_checks"]
+
+
+def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
+    """Check a scenario's design against the paper's conditions (see the module docstring).
+
+    Parameters
+    ----------
+    source : str, path or dict
+        As for :func:`~dobtsmc.load_scenario`.
+    sets : iterable
+        ``"KEY=VALUE"`` overrides.
+    controller : {"tsmc", "esosmc", "dobtsmc"}
+
+    Returns
+    -------
+    CheckReport
+        ``ok`` is False if any check failed.  A non-Hurwitz ``c`` or alpha out of (0, 1)
+        is reported (the simulator refuses it), and the checks that need a run are skipped.
+
+    Raises
+    ------
+    ConfigError
+        For input that is not a design question (unknown keys, wrong lengths, ...).
+    """
+    data = resolve(source, sets)
+    n = registry.plant_model(data["plant"]).n
+    keys = controller_keys(data, controller)
+    c = numbers(keys["c"][0], keys["c"][1], n)
+    alpha = numbers(keys["alpha"][0], keys["alpha"][1], n)
+    items = [hurwitz_item(keys["c"][0], c)]
+    items.append(
+        alpha_item(keys["alpha"][0], alpha)
+        if controller != "esosmc"
+        else CheckItem("alpha", SKIP, "ESOSMC uses a linear surface (alpha = 1, eq. 40)")
+    )
+    name = data.get("name", "scenario")
+    if items[0].status == FAIL or any(not 0 < a < 1 for a in alpha):  # what ControllerSpec refuses
+        why = "the simulator refuses this c / alpha, so the run-based checks are skipped"
+        items += [
+            CheckItem(k, SKIP, why) for k in ("assumption1", "assumption2", "switching_gain", "sampling", "settle")
+        ]
+        return CheckReport(name, controller, items)
+    sc = load_scenario(data)
+    items += run_checks(sc, controller, c)
+    return CheckReport(name, controller, items)
+
+
+def run_checks(sc, controller: str, c: list) -> list:
+    """The checks that need a run: one simulation of ``controller`` on the loaded scenario ``sc``."""
+    from ...sim.engine import simulate
+    from ..metrics import compute_metrics
+
+    spec = sc.spec(controller)
+    try:
+        res = simulate(sc, controller)
+    except SimulationDiverged as exc:
+        return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
+    bounds = measured_bounds(res, sc)
+    items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
+    if controller == "dobtsmc":
+        items.append(assumption2_item(res, sc, spec))
+    else:
+        items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
+    items.append(gain_item(bounds, sc, spec))
+    items.append(sampling_item(sc, spec, c))
+    items.append(settle_item(res, sc, compute_metrics(res)))
+    return items
