@@ -10,7 +10,7 @@ pytest.importorskip("optuna")
 
 from dobtsmc import load_scenario  # noqa: E402
 from dobtsmc.analysis.tune import run_tune  # noqa: E402
-from dobtsmc.analysis.tune_recipe import load_recipe  # noqa: E402
+from dobtsmc.analysis.tune import load_recipe  # noqa: E402
 from dobtsmc.cli import main  # noqa: E402
 from dobtsmc.errors import ConfigError  # noqa: E402
 

@@ -262,7 +262,7 @@ def _tuning_folder(folder):
     import tomli_w
 
     from dobtsmc.analysis.tune import opened_study
-    from dobtsmc.analysis.tune_recipe import load_recipe
+    from dobtsmc.analysis.tune import load_recipe
 
     try:  # the manifest that marks the folder as tune's (dobtsmc.outdir; trees before it have none)
         from dobtsmc.outdir import open_store

@@ -154,7 +154,7 @@ def test_check_says_the_plant_differs_from_the_nominal_model():
 
 def test_study_and_tuning_read_an_unset_param_as_its_nominal_value():
     from dobtsmc.analysis.study.keys import get_dotted
-    from dobtsmc.analysis.tune_recipe import get_key
+    from dobtsmc.analysis.tune import get_key
     from dobtsmc.scenario import resolve
 
     data = resolve(ARM, ["plant.nominal.b=0.2"])
@@ -386,7 +386,7 @@ def test_bad_parameter_values_from_the_command_line_are_one_line_exit_2_nothing_
 
 @pytest.mark.slow  # loading a recipe checks its base design with a run
 def test_parameters_as_tuning_variables(tmp_path):
-    from dobtsmc.analysis.tune_recipe import load_recipe
+    from dobtsmc.analysis.tune import load_recipe
 
     shutil.copy(os.path.join(DATA, "arm.py"), tmp_path / "arm.py")
     shutil.copy(ARM, tmp_path / "arm.toml")

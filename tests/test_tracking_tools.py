@@ -208,7 +208,7 @@ def test_a_bandwidth_space_beyond_nyquist_is_one_line(tmp_path, capsys):
 def test_init_on_a_tracking_scenario_targets_e1():
     import tomllib
 
-    from dobtsmc.analysis.tune_recipe import init_recipe, load_recipe
+    from dobtsmc.analysis.tune import init_recipe, load_recipe
 
     text = init_recipe("numerical-tracking")
     assert 'metric = "e1_band_abs"' in text and 'metric = "x1_band_abs"' in init_recipe("numerical")

@@ -17,8 +17,8 @@ optuna = pytest.importorskip("optuna")
 
 from dobtsmc import load_scenario, simulate  # noqa: E402
 from dobtsmc.analysis.tune import opened_study, run_tune, stored_trials, run_values, score, statistic  # noqa: E402
-from dobtsmc.analysis.tune_output import TIMING_COLUMNS  # noqa: E402
-from dobtsmc.analysis.tune_recipe import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
+from dobtsmc.analysis.tune.output import TIMING_COLUMNS  # noqa: E402
+from dobtsmc.analysis.tune import SpaceEntry, Term, init_recipe, load_recipe  # noqa: E402
 from dobtsmc.cli import main  # noqa: E402
 
 HERE = os.path.dirname(__file__)
@@ -391,7 +391,7 @@ def test_progress_for_every_stage_and_interrupt_counts_trials(tmp_path, monkeypa
         assert want in stages, (want, lines)
     assert [m for m in lines if m.startswith("validation")][-1].startswith("validation: best design done")
 
-    import dobtsmc.analysis.tune as tune_mod
+    import dobtsmc.analysis.tune.run as tune_mod
 
     calls = {"n": 0}
     real = tune_mod.evaluate

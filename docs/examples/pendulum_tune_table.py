@@ -29,7 +29,7 @@ def _g(v: float) -> str:
 
 def _stats(values: dict) -> tuple:
     from dobtsmc.analysis.tune import selected, statistic
-    from dobtsmc.analysis.tune_recipe import Term
+    from dobtsmc.analysis.tune import Term
 
     def st(metric, stat, q=0.5):
         t = Term(metric, stat, q, 1.0)

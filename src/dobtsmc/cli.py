@@ -272,7 +272,7 @@ def _tune(args) -> int:
     """``dobtsmc tune RECIPE --out DIR [--trials N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
     ``dobtsmc tune --init SCENARIO`` prints a starting recipe."""
     if args.init is not None:
-        from .analysis.tune_recipe import init_recipe
+        from .analysis.tune import init_recipe
 
         sys.stdout.write(init_recipe(args.init))
         return 0

@@ -4,7 +4,7 @@ Each function checks one value and returns it (converted where stated), or raise
 :class:`~dobtsmc.errors.ConfigError` naming the key, the value and what is allowed.
 Scenarios (:mod:`dobtsmc.scenario`), controller specs (:mod:`dobtsmc.controllers.spec`),
 studies (:mod:`dobtsmc.analysis.study`) and tuning recipes
-(:mod:`dobtsmc.analysis.tune_recipe`) all check their values here.
+(:mod:`dobtsmc.analysis.tune.recipe`) all check their values here.
 """
 
 from __future__ import annotations

@@ -45,7 +45,18 @@ Plots are in :mod:`dobtsmc.plotting.study`; the command line in :mod:`dobtsmc.cl
 
 from __future__ import annotations
 
-from .executors import POOL_STOP_S, check_executor, cores, mp_context, run_dask, run_map, run_pool, run_serial
+from .executors import (
+    POOL_STOP_S,
+    Executor,
+    check_executor,
+    cores,
+    mp_context,
+    open_executor,
+    run_dask,
+    run_map,
+    run_pool,
+    run_serial,
+)
 from .keys import flatten, get_dotted, label, split_key
 from .loading import builtin_studies, load_study, read_study_data
 from .model import (
@@ -71,6 +82,7 @@ __all__ = [
     "APPLY_MODES",
     "DISTRIBUTIONS",
     "ESTIMATION_OPTIONS",
+    "Executor",
     "LOCK_NAME",
     "MAX_CHUNK",
     "MAX_RUNS",
@@ -93,6 +105,7 @@ __all__ = [
     "label",
     "load_study",
     "mp_context",
+    "open_executor",
     "read_study_data",
     "run_chunk",
     "run_dask",

@@ -1,8 +1,11 @@
 """Executors: where a sweep's chunks run (this process, a local pool, a map callable, Dask).
 
-Each executor is a generator ``(payload, make_chunks, ...) -> chunk results`` as they
-finish; ``make_chunks(n_workers)`` splits the runs still to do into chunks.  A new
-executor is one more such generator, chosen in :func:`~.run.run_study`'s dispatch.
+An :class:`Executor` runs batches: :meth:`Executor.run` ``(payload, make_chunks)`` yields the
+chunk results as they finish; ``make_chunks(n_workers)`` splits the runs still to do into
+chunks.  A sweep makes one for itself (:func:`batch_executor`); a tuning opens one for all its
+trials (:func:`open_executor`): one pool, one Ctrl-C path for both.  A new executor is one more
+branch of :meth:`Executor.run` (a generator of chunk results), its argument checked in
+:func:`check_executor`.
 """
 
 from __future__ import annotations
@@ -67,7 +70,12 @@ def refuse_in_worker_import() -> None:
 
 
 def check_executor(workers, dask) -> tuple:
-    """``(mapper, n_workers)`` from the ``workers`` / ``dask`` arguments (checked)."""
+    """``(mapper, n_workers)`` from the ``workers`` / ``dask`` arguments (checked); an open
+    :class:`Executor` as ``workers`` is the mapper itself."""
+    if isinstance(workers, Executor):
+        if dask is not None:
+            raise ConfigError("dask", dask, "cannot be combined with an open Executor (it has its own workers)")
+        return workers, workers.n_workers
     mapper = None
     if callable(workers):
         mapper, workers = workers, None
@@ -96,31 +104,12 @@ def run_serial(payload: dict, make_chunks) -> Iterator[dict]:
 
 
 def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
-    """A local process pool of ``n`` workers; closing the generator stops the workers."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    chunks = make_chunks(n)
-    ctx = mp_context()
-    start_forkserver(ctx)
-    ex = ProcessPoolExecutor(max_workers=min(n, len(chunks)), mp_context=ctx, initializer=worker_init)
-    finished = False
+    """A local process pool of ``n`` workers for this one batch; closing the generator stops the workers."""
+    ex = Executor(n_workers=n)
     try:
-        # Ctrl-C held back while the workers start: one that landed inside a worker's start (forked by the
-        # fork server, not yet registered in the pool) left that worker to nobody, and after this process
-        # had gone it printed a FileNotFoundError traceback (its semaphores were gone); after the block
-        # every worker is the pool's, and stop_pool stops them all
-        with signals_deferred():
-            pending = {ex.submit(run_chunk, payload, c) for c in chunks}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
-                yield _result(f)
-        finished = True
+        yield from ex.run(payload, make_chunks)
     finally:
-        if finished:
-            ex.shutdown(wait=True)
-        else:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
-            stop_pool(ex)
+        ex.close()
 
 
 def start_forkserver(ctx) -> None:
@@ -179,33 +168,12 @@ def run_map(payload: dict, make_chunks, mapper) -> Iterator[dict]:
 
 
 def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]:
-    """A Dask LocalCluster of ``n`` workers (``address = "local"``) or a running scheduler."""
+    """A Dask LocalCluster of ``n`` workers (``address = "local"``) or a running scheduler, for this one batch."""
+    ex = Executor(dask=address, n_workers=n)
     try:
-        import distributed
-    except ImportError:
-        raise ConfigError("--dask", address, "needs dask.distributed: pip install 'dobtsmc[dask]'") from None
-    import logging
-
-    cluster = None
-    if address == "local":
-        n = min(n, len(make_chunks(n)))
-        with _dask_forkserver():  # its workers are forked by a fork server that ignores Ctrl-C
-            cluster = distributed.LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                silence_logs=logging.ERROR,  # a cancelled task on Ctrl-C is a WARNING: not for the user
-            )
-        target = cluster
-    else:
-        target = address
-    try:
-        yield from _dask_chunks(distributed, target, address, payload, make_chunks)
+        yield from ex.run(payload, make_chunks)
     finally:
-        if cluster is not None:
-            cluster.close()
+        ex.close()
 
 
 @contextlib.contextmanager
@@ -222,33 +190,165 @@ def _dask_forkserver() -> Iterator[None]:
         yield
 
 
-def _dask_chunks(distributed, target, address, payload, make_chunks):
+def _distributed(address):
     try:
-        client = distributed.Client(target, timeout="20s")
-    except (OSError, TimeoutError) as exc:
-        raise ConfigError("--dask", address, f"cannot connect to the scheduler ({exc})") from None
+        import distributed
+    except ImportError:
+        raise ConfigError("--dask", address, "needs dask.distributed: pip install 'dobtsmc[dask]'") from None
+    return distributed
+
+
+def _local_cluster(distributed, n: int):
+    """A Dask LocalCluster of ``n`` single-threaded worker processes on 127.0.0.1, forked by a fork server
+    that ignores Ctrl-C."""
+    import logging
+
+    with _dask_forkserver():
+        return distributed.LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,  # a cancelled task on Ctrl-C is a WARNING: not for the user
+        )
+
+
+def _dask_chunks(distributed, client, payload, make_chunks):
+    """The chunks on ``client``'s workers, as they finish; the ones not finished are cancelled on exit."""
+    # chunks sized for the workers the scheduler actually has (a running cluster brings its own)
+    chunks = make_chunks(sum(client.nthreads().values()) or 1)
+    pl = client.scatter(payload, broadcast=True)
+    futs = [client.submit(run_chunk, pl, c, pure=False) for c in chunks]
     try:
-        # chunks sized for the workers the scheduler actually has (a running cluster brings its own)
-        chunks = make_chunks(sum(client.nthreads().values()) or 1)
-        pl = client.scatter(payload, broadcast=True)
-        futs = [client.submit(run_chunk, pl, c, pure=False) for c in chunks]
-        try:
-            for f in distributed.as_completed(futs):
-                yield f.result()
-        finally:
-            client.cancel(futs)
+        for f in distributed.as_completed(futs):
+            yield f.result()
     finally:
-        client.close()
+        client.cancel(futs)
 
 
-def executor(payload: dict, make_chunks, mapper, dask, n_workers: int, todo: list) -> Iterator[dict]:
-    """The generator of chunk results for the chosen executor (none if nothing is to do)."""
+class Executor:
+    """Where a sweep's chunks run: this process, a local process pool, a map callable or Dask.
+
+    :meth:`run` yields the chunk results of one batch (a sweep, or one trial of a tuning) as they
+    finish.  The pool or Dask cluster is started at the first batch and kept for the next ones until
+    :meth:`close` (a tuning runs every trial on one pool, its compiled engines warm); a batch cut
+    short (Ctrl-C, an error, the generator closed) stops it at once (:func:`stop_pool`), never
+    waiting on busy workers, and a later batch starts a new one.  ``persistent``: the pool is sized
+    ``n_workers`` (else the first batch's chunks, at most ``n_workers``: no idle processes).
+    """
+
+    def __init__(self, mapper=None, dask: "str | None" = None, n_workers: int = 1, *, persistent: bool = False):
+        self.mapper, self.dask, self.n_workers, self.persistent = mapper, dask, n_workers, persistent
+        self._pool = None  # ProcessPoolExecutor
+        self._cluster = self._client = None  # Dask
+
+    @property
+    def remote(self) -> bool:
+        """The workers may be on other machines: series travel back with the results instead of being
+        written by the workers."""
+        return self.mapper is not None or (self.dask is not None and self.dask != "local")
+
+    def run(self, payload: dict, make_chunks) -> Iterator[dict]:
+        """The chunk results of one batch (``make_chunks(n)`` splits its runs into chunks for ``n`` workers)."""
+        if self.mapper is not None:
+            return run_map(payload, make_chunks, self.mapper)
+        if self.dask is not None:
+            return self._run_dask(payload, make_chunks)
+        if self.n_workers == 1:
+            return run_serial(payload, make_chunks)
+        return self._run_pool(payload, make_chunks)
+
+    def _size(self, n_chunks: int) -> int:
+        """How many workers to start: ``n_workers``, or for one batch no more than it has chunks."""
+        return self.n_workers if self.persistent else min(self.n_workers, n_chunks)
+
+    def _run_pool(self, payload, make_chunks):
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+        chunks = make_chunks(self.n_workers)
+        if self._pool is None:
+            ctx = mp_context()
+            start_forkserver(ctx)
+            n = self._size(len(chunks))
+            self._pool = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=worker_init)
+        finished = False
+        try:
+            # Ctrl-C held back while the workers start: one that landed inside a worker's start (forked by the
+            # fork server, not yet registered in the pool) left that worker to nobody, and after this process
+            # had gone it printed a FileNotFoundError traceback (its semaphores were gone); after the block
+            # every worker is the pool's, and stop_pool stops them all
+            with signals_deferred():
+                pending = {self._pool.submit(run_chunk, payload, c) for c in chunks}
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield _result(f)
+            finished = True
+        finally:
+            if not finished:  # Ctrl-C or an error: never wait on busy workers (a shutdown could hang)
+                pool, self._pool = self._pool, None
+                stop_pool(pool)
+
+    def _run_dask(self, payload, make_chunks):
+        distributed = _distributed(self.dask)
+        finished = False
+        try:
+            if self._client is None:
+                if self.dask == "local":
+                    self._cluster = _local_cluster(distributed, self._size(len(make_chunks(self.n_workers))))
+                try:
+                    self._client = distributed.Client(self._cluster or self.dask, timeout="20s")
+                except (OSError, TimeoutError) as exc:
+                    raise ConfigError("--dask", self.dask, f"cannot connect to the scheduler ({exc})") from None
+            yield from _dask_chunks(distributed, self._client, payload, make_chunks)
+            finished = True
+        finally:
+            if not finished:
+                self.close()
+
+    def close(self) -> None:
+        """Stop what this executor started: the pool's workers once idle, the Dask client and cluster."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True)
+        client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
+        try:
+            if client is not None:
+                client.close()
+        finally:
+            if cluster is not None:
+                cluster.close()
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False
+
+
+def open_executor(workers=None, dask: "str | None" = None) -> Executor:
+    """An :class:`Executor` for many batches (a tuning's trials), from ``workers`` and ``dask`` as
+    :func:`~.run.run_study` takes them (checked: :func:`check_executor`); use it as a context manager
+    and pass it to :func:`~.run.run_study` as ``workers``."""
+    mapper, n = check_executor(workers, dask)
+    return Executor(mapper, dask, n, persistent=True)
+
+
+@contextlib.contextmanager
+def batch_executor(mapper, dask, n_workers: int) -> Iterator[Executor]:
+    """The executor of one sweep: ``mapper`` itself if it is an open :class:`Executor` (its owner closes
+    it), else one made for this sweep and closed after it."""
+    if isinstance(mapper, Executor):
+        yield mapper
+        return
+    with Executor(mapper, dask, n_workers) as ex:
+        yield ex
+
+
+def executor(ex: Executor, payload: dict, make_chunks, todo: list) -> Iterator[dict]:
+    """The generator of chunk results of one sweep on ``ex`` (none if nothing is to do)."""
     if not todo:
         return iter(())
-    if mapper is not None:
-        return run_map(payload, make_chunks, mapper)
-    if dask is not None:
-        return run_dask(payload, make_chunks, dask, n_workers)
-    if n_workers == 1:
-        return run_serial(payload, make_chunks)
-    return run_pool(payload, make_chunks, n_workers)
+    return ex.run(payload, make_chunks)

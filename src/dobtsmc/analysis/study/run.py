@@ -151,10 +151,12 @@ def run_study(
         Parquet file per finished chunk, written atomically), ``results.parquet`` (all
         rows), ``summary.csv``, ``summary.md``, ``dist_<metric>.png``, ``vs_<param>.png``
         and, with ``save_series = true``, ``series/run<index>-<controller>.csv``.
-    workers : int or callable, optional
+    workers : int, callable or Executor, optional
         Local processes (default: the usable cores; 1 runs in this process), the number of
-        Dask LocalCluster workers with ``dask="local"``, or a map-like callable
-        ``workers(func, iterable)`` (scipy style, e.g. ``pool.map``) that runs the chunks.
+        Dask LocalCluster workers with ``dask="local"``, a map-like callable
+        ``workers(func, iterable)`` (scipy style, e.g. ``pool.map``) that runs the chunks, or
+        an open :class:`~.executors.Executor` (:func:`~.executors.open_executor`: its pool is
+        kept for the caller's next sweep; a tuning's trials).
     dask : {None, "local", "tcp://host:port"}
         Run on a Dask LocalCluster on 127.0.0.1, or on a running scheduler.
     resume : bool
@@ -212,15 +214,15 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
     if study.save_series:
         series_dir = os.path.join(out, "series")
         os.makedirs(series_dir, exist_ok=True)
-    remote = mapper is not None or (dask is not None and dask != "local")
-    payload = _payload(study, text, series_dir, remote)
 
     def make_chunks(n):
         size = study.chunk or auto_chunk(len(todo), n)
         return [todo[k : k + size] for k in range(0, len(todo), size)]
 
-    it = executors.executor(payload, make_chunks, mapper, dask, n_workers, todo)
-    busy = _collect(it, study, schema, tables, parts_dir, series_dir, len(done), progress)
+    with executors.batch_executor(mapper, dask, n_workers) as ex:
+        payload = _payload(study, text, series_dir, ex.remote)
+        it = executors.executor(ex, payload, make_chunks, todo)
+        busy = _collect(it, study, schema, tables, parts_dir, series_dir, len(done), progress)
     table = combine(tables, schema, study.controllers, warn=progress.warn)
     write_parquet(table, os.path.join(out, "results.parquet"))
     summary = summarize(table, study)

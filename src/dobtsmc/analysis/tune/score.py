@@ -1,16 +1,21 @@
 """The objective of a tuning: statistics of a robustness set's per-run metrics, and the score of a design.
 
-Shared by the optimiser (:mod:`dobtsmc.analysis.tune`) and its report
-(:mod:`dobtsmc.analysis.tune_output`), so neither imports the other.
+Shared by the optimiser (:mod:`.run`) and its report (:mod:`.output`), so neither imports the other.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .tune_recipe import Recipe, metric_names
+from .objective import metric_names
+
+if TYPE_CHECKING:
+    from .recipe import Recipe
+
+__all__ = ["VIOLATION_CAP", "run_values", "score", "selected", "statistic"]
 
 VIOLATION_CAP = 1e3  # a constraint violation counts at most this much (relative); a failed design 2x it
 
@@ -89,6 +94,3 @@ def score(recipe: Recipe, values: dict, base_values: dict | None = None) -> dict
         "n_runs": values["_n"],
         "n_failed": values["_failed"],
     }
-
-
-# ----------------------------------------------------------------------------- optuna
