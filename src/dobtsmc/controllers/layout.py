@@ -221,7 +221,3 @@ class Layout:
             k, name = slot.size(self), slot.name.lower()
             names += [name] if k == 1 else [f"{name}[{j}]" for j in range(k)]
         return names
-
-    def param_doc(self) -> list:
-        """``(NAME, meaning)`` of each parameter block."""
-        return [(slot.name, slot.doc) for slot in SLOTS]

@@ -9,24 +9,21 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..observers.dob import dob_coefficients
+from . import registry
 from .layout import Layout
 from .signals import all_state_signals, state_signals
 from .params import (  # noqa: F401 (output_observer_defaults, hurwitz_ok, FEEDBACKS: part of this module's API)
     FEEDBACKS,
     MODE_DOB,
     MODE_ESO,
-    MODE_NONE,
     PARAMS,
     REQUIRED,
-    SIGN_SOURCES,
     build_params,
     hurwitz_ok,
     output_observer_defaults,
 )
 
-CONTROLLERS = ("tsmc", "esosmc", "dobtsmc")
-MODES = {"tsmc": MODE_NONE, "esosmc": MODE_ESO, "dobtsmc": MODE_DOB}
-SIGN_MODES = SIGN_SOURCES
+CONTROLLERS = registry.NAMES  # the controllers that exist (controllers/registry.py: one row each)
 
 
 def alpha_eq37(alpha, n) -> list:
@@ -76,7 +73,8 @@ class ControllerSpec:
 
     Parameters
     ----------
-    kind : {"tsmc", "esosmc", "dobtsmc"}
+    kind : str
+        A controller of :data:`~dobtsmc.controllers.registry.KINDS` (``"tsmc"``, ``"esosmc"``, ``"dobtsmc"``).
     n : int
         Plant order (>= 2).
     <params>
@@ -106,8 +104,7 @@ class ControllerSpec:
 
     def __post_init__(self):
         """Check every field once (under its key in :attr:`keys`, else :data:`DEFAULT_KEYS`)."""
-        if self.kind not in CONTROLLERS:
-            raise ConfigError("controller", self.kind, f"must be one of {', '.join(CONTROLLERS)}")
+        registry.kind(self.kind)  # one line naming "controller" if there is no such controller
         for p in PARAMS:
             object.__setattr__(self, p.field, p.check(self._key(p.field), getattr(self, p.field), self.n))
         self._check_feedback()
@@ -138,7 +135,8 @@ class ControllerSpec:
 
     @property
     def mode(self) -> int:
-        return MODES[self.kind]
+        """The kernel's mode: which law :mod:`dobtsmc.controllers.core` runs (the kind's row)."""
+        return registry.kind(self.kind).mode
 
     @property
     def layout(self) -> Layout:
@@ -228,7 +226,8 @@ class ControllerSpec:
     @property
     def has_channel_estimates(self) -> bool:
         """Estimates of the mismatched channels' ``d_i`` exist (DOB or ESO; not with output feedback's DOBTSMC)."""
-        return self.kind == "esosmc" or (self.kind == "dobtsmc" and not self.output_feedback)
+        observer = registry.kind(self.kind).observer
+        return observer == "eso" or (observer == "dob" and not self.output_feedback)
 
     def state_signals(self) -> list:
         """The recorded controller states in use (:func:`dobtsmc.controllers.signals.state_signals`)."""

@@ -63,12 +63,6 @@ def _tol_note(r):
     )
 
 
-def _hw(s, key, unit_scale=1.0, unit=""):
-    if s.get("diverged"):
-        return "diverged"
-    return f"+-{s[key] * unit_scale:.3g}{unit}"
-
-
 # ----------------------------------------------------------------------------- the study
 # ----------------------------------------------------------------------------- the claims
 LABEL = {"tsmc": "TSMC", "esosmc": "ESOSMC", "dobtsmc": "DOBTSMC"}

@@ -8,7 +8,8 @@ import math
 import numpy as np
 
 from ...controllers.params import PARAMS, lookup
-from ...controllers.spec import CONTROLLERS, alpha_eq37
+from ...controllers import registry
+from ...controllers.spec import alpha_eq37
 from ...errors import ConfigError
 from . import suggestions as suggest
 from .report import FAIL, PASS, CheckItem
@@ -26,8 +27,7 @@ def controller_keys(data: dict, controller: str) -> dict:
     refuses a non-Hurwitz ``c``), so the check can report such a ``c`` with its roots.
     Per-controller tables (``controller.<name>.c``) override the shared keys.
     """
-    if controller not in CONTROLLERS:
-        raise ConfigError("--controller", controller, f"must be one of {', '.join(CONTROLLERS)}")
+    registry.kind(controller, "--controller")
     rows = {p.field: p for p in PARAMS}
     return {k: lookup(data, controller, rows[k]) for k in ("c", "alpha", "T", "gain")}
 

@@ -3,6 +3,7 @@ checks on it (:func:`check_design`)."""
 
 from __future__ import annotations
 
+from ...controllers import registry as controllers
 from ...errors import SimulationDiverged
 from ...plants import registry
 from ...scenario import load_scenario, resolve
@@ -26,7 +27,8 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         As for :func:`~dobtsmc.load_scenario`.
     sets : iterable
         ``"KEY=VALUE"`` overrides.
-    controller : {"tsmc", "esosmc", "dobtsmc"}
+    controller : str
+        A controller of :data:`dobtsmc.controllers.registry.NAMES`.
 
     Returns
     -------
@@ -45,10 +47,11 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
     c = numbers(keys["c"][0], keys["c"][1], n)
     alpha = numbers(keys["alpha"][0], keys["alpha"][1], n)
     items = [hurwitz_item(keys["c"][0], c)]
+    kind = controllers.kind(controller)
     items.append(
         alpha_item(keys["alpha"][0], alpha)
-        if controller != "esosmc"
-        else CheckItem("alpha", SKIP, "ESOSMC uses a linear surface (alpha = 1, eq. 40)")
+        if "alpha" in controllers.reads(controller)
+        else CheckItem("alpha", SKIP, f"{kind.label} uses a {kind.surface}")
     )
     name = data.get("name", "scenario")
     if items[0].status == FAIL or any(not 0 < a < 1 for a in alpha):  # what ControllerSpec refuses
@@ -74,7 +77,7 @@ def run_checks(sc, controller: str, c: list) -> list:
         return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
     bounds = measured_bounds(res, sc)
     items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
-    if controller == "dobtsmc":
+    if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))

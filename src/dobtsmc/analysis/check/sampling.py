@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ...controllers import registry
 from . import suggestions as suggest
 from .report import FAIL, PASS, WARN, CheckItem
 
@@ -19,11 +20,12 @@ def sampling_item(scenario, spec, c: list) -> CheckItem:
     """Ts against the fastest rates: the surface's (|roots| of c) and the observer's (a choice)."""
     Ts = scenario.dt
     rates = {"surface |root|max": float(np.abs(np.roots([1.0] + list(reversed(c)))).max())}
-    if spec.kind == "dobtsmc":
+    observer = registry.kind(spec.kind).observer
+    if observer == "dob":
         N = scenario.plant.n + 1
         rates["observer lambda_1 L^(1/N)"] = float(spec.dob_lambda[0] * spec.dob_L ** (1.0 / N))  # eq. (35), j = 1
         rates["observer max mu_j"] = float(max(spec.dob_mu))
-    elif spec.kind == "esosmc":
+    elif observer == "eso":
         rates["ESO sqrt(a2 b)"] = float(math.sqrt(spec.eso_a2 * spec.eso_b))
     name, rate = max(rates.items(), key=lambda kv: kv[1])
     prod = Ts * rate

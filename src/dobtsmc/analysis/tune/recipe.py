@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from importlib import resources
 
 from ..._io import read_config
+from ...controllers import registry
 from ...errors import ConfigError
 from ...scenario import builtin_names, load_scenario, resolve
 from ...validate import integer
@@ -228,8 +229,7 @@ def load_recipe(source, *, seed: int | None = None) -> Recipe:
     except ConfigError as exc:
         raise ConfigError(f"{'set' if sets else 'base'}: {exc.key}", exc.value, exc.allowed) from None
     controller = raw.get("controller", "dobtsmc")
-    if controller not in ("tsmc", "esosmc", "dobtsmc"):
-        raise ConfigError("controller", controller, "must be one of tsmc, esosmc, dobtsmc")
+    registry.kind(controller, "controller")
     space = raw.get("space", [])
     if not isinstance(space, list) or not space:
         raise ConfigError("space", space, "must be a non-empty array of [[space]] entries")

@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from ...controllers import registry
 from ...scenario import load_scenario
 from ..check import controller_keys
 
@@ -39,7 +40,7 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
         {"key": t_key, "low": T / 10, "high": T * 10, "log": True},
         {"key": c_key, "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
     ]
-    if controller == "dobtsmc":
+    if registry.kind(controller).observer == "dob":  # its DOB's L and lambda too
         space += [
             {"key": "observer.dob.L", "low": dob["L"] / 10, "high": dob["L"] * 10, "log": True},
             {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},

@@ -21,7 +21,6 @@ from ..comparison import COLORS, LABELS
 
 MISSING = "report.html skipped: Bokeh is not installed (pip install 'dobtsmc[report]')"
 HEX = {"tab:green": "#2ca02c", "tab:blue": "#1f77b4", "tab:red": "#d62728"}
-PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.2em 2em;color:#222;max-width:1500px}
 h1{font-size:1.45em} h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ddd}

@@ -1,0 +1,92 @@
+"""The controller registry: one row per controller, held to the runs.
+
+A row of controllers/params.py that a controller kind does not list in its ``reads`` must change
+nothing in that controller's run (bit for bit), and the rows only some kinds read must change
+theirs; the registry refuses a kind that reads an unknown row and a row no kind reads; the
+consumers (the spec, the scenario, ``dobtsmc check``, studies, recipes) take their names from it.
+"""
+
+import numpy as np
+import pytest
+
+from dobtsmc import load_scenario, simulate
+from dobtsmc.controllers import registry
+from dobtsmc.controllers.params import PARAMS
+from dobtsmc.errors import ConfigError
+
+# a valid value other than the numerical scenario's, for each row some kinds do not read
+OTHER = {
+    "alpha": "controller.alpha=[0.4, 0.7]",
+    "dob_L": "observer.dob.L=7.0",
+    "dob_lambda": "observer.dob.lambda=[4.0, 9.0, 5.0]",
+    "dob_mu": "observer.dob.mu=[12.0, 5.0, 1.5]",
+    "kalman_dob": "observer.kalman.replace_dob=true",
+    "eso_a1": "observer.eso.a1=25.0",
+    "eso_a2": "observer.eso.a2=10.0",
+    "eso_b": "observer.eso.b=15.0",
+}
+BASE = ["sim.t_end=5.5"]  # past the mismatched disturbance's switch-on at 5 s
+
+
+def _run(name, extra=()):
+    res = simulate(load_scenario("numerical", BASE + list(extra)), name)
+    return res.names, res.data
+
+
+def _same(a, b):
+    return a[0] == b[0] and np.array_equal(a[1], b[1], equal_nan=True)
+
+
+# the rows every controller reads: the loop around the law (written out here, not derived)
+LOOP = {
+    "Ts", "obs_substeps", "u_limit", "feedback", "out_L", "out_lambda", "out_mu", "measured", "estimator",
+    "kalman_q", "kalman_bw", "kalman_keep", "kalman_r", "reference", "ref_bandwidth",
+}  # fmt: skip
+
+
+def test_the_rows_each_controller_reads():
+    assert set(registry.common()) == LOOP
+    smc = LOOP | {"c", "T", "gain", "sign", "sign_lag", "compensate", "dob2_L", "dob2_lambda", "dob2_mu"}
+    assert set(registry.reads("tsmc")) == smc | {"alpha"}
+    assert set(registry.reads("esosmc")) == smc | {"channels", "eso_a1", "eso_a2", "eso_b"}
+    assert set(registry.reads("dobtsmc")) == smc | {"alpha", "channels", "dob_L", "dob_lambda", "dob_mu", "kalman_dob"}
+    assert sorted({f for k in registry.KINDS for f in registry.reads(k.name)}) == sorted(p.field for p in PARAMS)
+    assert set(OTHER) == {p.field for p in PARAMS} - set.intersection(
+        *map(set, map(registry.reads, registry.NAMES))
+    ) - {"channels"}
+
+
+@pytest.mark.parametrize("name", registry.NAMES)
+def test_a_row_a_controller_does_not_read_changes_nothing_in_its_run_and_its_own_rows_do(name):
+    base = _run(name)
+    reads = registry.reads(name)
+    for field, setting in OTHER.items():
+        changed = not _same(_run(name, [setting]), base)
+        if field not in reads:
+            assert not changed, (name, field)
+        elif field != "kalman_dob":  # (it acts only with a sensor set's estimator)
+            assert changed, (name, field)
+
+
+def test_the_kernel_mode_and_the_names_come_from_the_registry():
+    sc = load_scenario("numerical")
+    assert tuple(sc.specs) == registry.NAMES
+    for k in registry.KINDS:
+        assert sc.spec(k.name).mode == k.mode
+    with pytest.raises(ConfigError, match="must be one of tsmc, esosmc, dobtsmc"):
+        registry.kind("pid")
+    from dobtsmc.analysis.check import check_design
+
+    skipped = {i.name: i for i in check_design("numerical", ["sim.t_end=0.1"], "esosmc").items}["alpha"]
+    assert skipped.status == "skipped" and "linear surface" in skipped.summary
+
+
+def test_the_registry_refuses_an_unknown_row_and_a_shared_mode(monkeypatch):
+    bad = registry.ControllerKind("pi", "PI", 9, "none", "no surface", ("kp",))
+    monkeypatch.setattr(registry, "KINDS", registry.KINDS + (bad,))
+    with pytest.raises(ValueError, match="unknown rows"):
+        registry._check_rows()
+    twin = registry.ControllerKind("pi", "PI", registry.KINDS[0].mode, "none", "no surface", ())
+    monkeypatch.setattr(registry, "KINDS", registry.KINDS[:3] + (twin,))
+    with pytest.raises(ValueError, match="kernel mode"):
+        registry._check_rows()
