@@ -19,7 +19,7 @@ __all__ = ["check_design", "run_checks"]
 
 
 def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
-    """Check a scenario's design against the paper's conditions (see the module docstring).
+    """Check a scenario's design against the paper's conditions (see :mod:`dobtsmc.analysis.check`).
 
     Parameters
     ----------
