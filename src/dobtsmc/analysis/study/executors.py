@@ -26,6 +26,24 @@ from .worker import run_chunk, worker_init
 if TYPE_CHECKING:
     import multiprocessing.context
 
+__all__ = [
+    "GUARD",
+    "POOL_STOP_S",
+    "Executor",
+    "batch_executor",
+    "check_executor",
+    "cores",
+    "executor",
+    "mp_context",
+    "open_executor",
+    "refuse_in_worker_import",
+    "run_map",
+    "run_pool",
+    "run_serial",
+    "start_forkserver",
+    "stop_pool",
+]
+
 POOL_STOP_S = 5.0  # at most this long to stop the workers of an interrupted sweep
 
 
@@ -165,15 +183,6 @@ def stop_pool(ex) -> None:
 def run_map(payload: dict, make_chunks, mapper) -> Iterator[dict]:
     """A map-like callable ``mapper(func, iterable)`` (e.g. ``pool.map``) runs the chunks."""
     yield from mapper(functools.partial(run_chunk, payload), make_chunks(cores()))
-
-
-def run_dask(payload: dict, make_chunks, address: str, n: int) -> Iterator[dict]:
-    """A Dask LocalCluster of ``n`` workers (``address = "local"``) or a running scheduler, for this one batch."""
-    ex = Executor(dask=address, n_workers=n)
-    try:
-        yield from ex.run(payload, make_chunks)
-    finally:
-        ex.close()
 
 
 @contextlib.contextmanager
