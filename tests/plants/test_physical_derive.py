@@ -1,0 +1,655 @@
+"""The chain form derived from a physical plant file (plants/physical), checked against independent references.
+
+References: hand derivations (the DC motor's map, f, g and channels; the maglev's), the EHA's hand-written
+eq. (47) in plants/eha.py, scipy's transfer-function zeros of a linear plant, the identities of the chain
+along a trajectory integrated from the file's own Python (finite differences, no Jacobian of ours), numba's
+own integer power, and gcc's compile of cgen's translation of the generated module.
+"""
+
+import ast
+import ctypes
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import sympy
+
+from dobtsmc.errors import ConfigError
+from dobtsmc.plants import eha
+from dobtsmc.plants.physical import (
+    check_singular,
+    choose_branch,
+    derive,
+    describe,
+    emit_module,
+    zero_dynamics,
+)
+from dobtsmc.plants.physical.derive import clear_memory, derive_traced
+from dobtsmc.plants.physical.emit import Printer
+from dobtsmc.plants.physical.names import reserved
+from dobtsmc.plants.physical.numeric import evaluator
+from dobtsmc.plants.physical.trace import load_plain, trace
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+EXAMPLES = os.path.join(ROOT, "docs", "examples")
+DATA = os.path.join(ROOT, "tests", "data", "physical")
+DC, MAGLEV, EHA = (os.path.join(EXAMPLES, f"{n}.py") for n in ("dc_motor", "maglev", "eha_physical"))
+R = lambda *names: [sympy.Symbol(n, real=True) for n in names]  # noqa: E731  (the chain form's symbols are real)
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("DOBTSMC_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+def _load_module(src, folder, name):
+    path = os.path.join(folder, f"{name}.py")
+    with open(path, "w") as fh:
+        fh.write(src)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory):
+    """The generated plant module of each example, imported (numba) once."""
+    folder = str(tmp_path_factory.mktemp("gen"))
+    out = {}
+    for name, file in (("dc", DC), ("maglev", MAGLEV), ("eha", EHA)):
+        chain = derive(file)
+        x0 = {"dc": [0.0, 0.0, 0.0], "maglev": [0.01, 0.0, 0.7], "eha": [0.0, 0.0, 3e6, 4.69e6]}[name]
+        branch = choose_branch(chain, x0, chain.nominal)
+        src = emit_module(chain, branch)
+        out[name] = (chain, src, _load_module(src, folder, f"gen_{name}_{chain.digest[:8]}"))
+    return out
+
+
+# ------------------------------------------------------------------ the DC motor (hand derivation)
+
+
+def _dc_hand():
+    J, b, Kt, Ke, Rr, L = R("J", "b", "Kt", "Ke", "R", "L")
+    theta, omega, i, tau, v = R("theta", "omega", "i", "tau_load", "v_off")
+    x3 = (Kt * i - b * omega) / J
+    # x3' = (Kt/J) i' - (b/J) omega' with i' = (V - R i - Ke omega)/L and omega' = x3 (nominal)
+    f = Kt / (J * L) * (-Rr * i - Ke * omega) - b / J * x3
+    g = Kt / (J * L)
+    d = [0, -tau / J, Kt * v / (J * L) + b * tau / J**2]  # the issue's hand derivation
+    return [theta, omega, x3], f, g, d, (tau, v)
+
+
+def test_dc_motor_is_the_hand_derivation():
+    t0 = time.perf_counter()
+    chain = derive_traced(trace(DC))
+    print(f"\nDC motor: derived in {time.perf_counter() - t0:.3f} s (r = {chain.r})")
+    zmap, f, g, d, w = _dc_hand()
+    assert chain.r == 3 and chain.internal == 0 and chain.mismatched == (1,)
+    for got, want in zip(chain.map, zmap):
+        assert sympy.simplify(got - want) == 0
+    assert sympy.simplify(chain.f - f) == 0 and sympy.simplify(chain.g - g) == 0
+    for k in range(3):
+        lumped = sum((c * wj for c, wj in zip(chain.channels[k], w)), sympy.Integer(0))
+        assert sympy.simplify(lumped - d[k]) == 0
+    # numerically at random states (the hand formulas evaluated on their own)
+    args = (*chain.x, *w, *chain.p)
+    ours = evaluator(args, [*chain.map, chain.f, chain.g, *(sum(c * v for c, v in zip(r, w)) for r in chain.channels)])
+    hand = evaluator(args, [*zmap, f, g, *d])
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        pt = (*rng.uniform(-5, 5, 3), *rng.uniform(-1, 1, 2), *(chain.nominal * rng.uniform(0.8, 1.2, 6)))
+        np.testing.assert_allclose(ours(*pt), hand(*pt), rtol=1e-12, atol=1e-300)
+
+
+def test_dc_motor_in_the_chain_state_is_the_hand_canonical_file(compiled):
+    chain, _, mod = compiled["dc"]
+    canon = load_plain(os.path.join(EXAMPLES, "dc_motor_canonical.py"))
+    assert chain.in_chain[0].available and len(chain.in_chain) == 1
+    rng = np.random.default_rng(4)
+    pn = chain.nominal
+    for _ in range(100):
+        xc = rng.uniform(-1, 1, 3) * [1.0, 50.0, 5e3]
+        assert mod.f_nom(xc, 0.0, pn) == pytest.approx(canon.f(xc, 0.0), rel=1e-12, abs=1e-9)
+        assert mod.g_nom(xc, 0.0, pn) == pytest.approx(canon.g(xc, 0.0), rel=1e-13)
+
+
+def test_describe_prints_the_hand_formulas():
+    text = describe(derive(DC))
+    zmap, f, g, d, w = _dc_hand()
+    lines = text.splitlines()
+    assert "x3 = " + sympy.sstr(zmap[2]) in lines
+    assert "d2 = " + sympy.sstr(d[1]) in lines and "d3 = " + sympy.sstr(d[2]) in lines
+    assert "g = " + sympy.sstr(g) in lines and "# mismatched channels (observed by default): 2" in lines
+    assert "relative degree r = 3" in lines[0]
+
+
+# ------------------------------------------------------------------ the maglev: a nonlinear map
+
+
+def test_maglev_nonlinear_map_and_its_branches(compiled):
+    chain, _, mod = compiled["maglev"]
+    m, k, Rr, L, g0 = R("m", "k", "R", "L", "g0")
+    x, xdot, i, f_ext, v_off = R("x", "xdot", "i", "f_ext", "v_off")
+    assert chain.r == 3 and chain.mismatched == (1,)
+    assert sympy.simplify(chain.map[2] - (g0 - (k / m) * i**2 / x**2)) == 0
+    f_hand = 2 * k * i**2 * xdot / (m * x**3) + 2 * k * Rr * i**2 / (m * L * x**2)
+    assert sympy.simplify(chain.f - f_hand) == 0
+    assert sympy.simplify(chain.g - (-2 * k * i / (m * L * x**2))) == 0
+    assert sympy.simplify(chain.channels[1][0] - 1 / m) == 0
+    assert sympy.simplify(chain.channels[2][1] - (-2 * k * i / (m * L * x**2))) == 0
+    # two roots for i; x0 with i > 0 picks the one the hand file (maglev_canonical.py) uses
+    assert len(chain.in_chain) == 2
+    b = choose_branch(chain, [0.01, 0.0, 0.7], chain.nominal)
+    assert choose_branch(chain, [0.01, 0.0, -0.7], chain.nominal) == 1 - b
+    canon = load_plain(os.path.join(EXAMPLES, "maglev_canonical.py"))
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        xc = np.array([rng.uniform(0.003, 0.03), rng.uniform(-1, 1), rng.uniform(-20, 9.0)])
+        assert mod.f_nom(xc, 0.0, chain.nominal) == pytest.approx(canon.f(xc, 0.0), rel=1e-12)
+        assert mod.g_nom(xc, 0.0, chain.nominal) == pytest.approx(canon.g(xc, 0.0), rel=1e-12)
+
+
+def test_maglev_at_zero_current_is_singular():
+    chain = derive(MAGLEV)
+    check_singular(chain, [0.01, 0.0, 0.7], chain.nominal)
+    with pytest.raises(ConfigError, match=r"plant\.x0 = .*singular there: g = L_b x3 = 0") as err:
+        check_singular(chain, [0.01, 0.0, 0.0], chain.nominal)
+    assert "\n" not in str(err.value)
+
+
+# ------------------------------------------------------------------ the EHA written as physics (eqs. 42-47)
+
+
+def _eha_states(rng, n):
+    return np.column_stack(
+        [rng.uniform(-0.14, 0.14, n), rng.uniform(-0.5, 0.5, n), rng.uniform(1e5, 1.4e7, n), rng.uniform(1e5, 1.4e7, n)]
+    )
+
+
+def test_eha_physical_gives_eq47(compiled):
+    chain, _, mod = compiled["eha"]
+    assert chain.param_names == eha.PARAM_NAMES and np.array_equal(chain.nominal, eha.NOMINAL)
+    assert chain.r == 3 and chain.internal == 1 and chain.mismatched == (1,)
+    assert chain.labels == ("d_x1", "d1", "d2") and chain.in_chain[0].available
+    rng = np.random.default_rng(6)
+    xc, xe = np.zeros(3), np.zeros(3)
+    for xp in _eha_states(rng, 200):
+        pn = eha.perturbed("random", rng=rng)
+        mod.canonical(xp, pn, xc)
+        eha.canonical(xp, pn, xe)
+        np.testing.assert_allclose(xc, xe, rtol=1e-14)
+        assert mod.f_nom(xc, 0.0, pn) == pytest.approx(eha.f_nom(xe, 0.0, pn), rel=1e-12)
+        assert mod.g_nom(xc, 0.0, pn) == pytest.approx(eha.g_nom(xe, 0.0, pn), rel=1e-12)
+        assert mod.f_phys(xp, 0.0, pn) == pytest.approx(eha.f_nom(xe, 0.0, pn), rel=1e-12)
+        # the channels: d1 = (fFr + delta2)/m, d2 = leakage + delta31, delta32 terms (eq. 47)
+        w_e = rng.uniform(-1e3, 1e3, 3)
+        w_p = np.array([eha.friction(xp[1], pn), w_e[0], pn[eha.I_CLI] * (xp[2] - xp[3]), w_e[1], w_e[2]])
+        c = np.zeros(15)
+        mod.channels(xp, 0.3, 0.0, pn, c)
+        d = c.reshape(3, 5) @ w_p
+        assert d[0] == 0.0
+        assert d[1] == pytest.approx(eha.d1_eq47(xp, pn, w_e), rel=1e-12)
+        assert d[2] == pytest.approx(eha.d2_eq47(xp, pn, w_e), rel=1e-12)
+
+
+def test_eha_emitted_rhs_map_and_limits_agree_with_eha_py(compiled):
+    _, _, mod = compiled["eha"]
+    rng = np.random.default_rng(7)
+    a, b, da, db = np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(3)
+    states = _eha_states(rng, 300)
+    states[:40, 0] = 0.15 * rng.choice([-1.0, 1.0], 40)  # on an end stop, pushed either way
+    for xp in states:
+        p = eha.perturbed("random", rng=rng)
+        u, t = rng.uniform(-10, 10), rng.uniform(0, 30)
+        w_e = rng.uniform(-2e3, 2e3, 3)
+        w_p = np.array([eha.friction(xp[1], p), w_e[0], p[eha.I_CLI] * (xp[2] - xp[3]), w_e[1], w_e[2]])
+        mod.rhs(t, xp, u, p, w_p, a)
+        eha.rhs(t, xp, u, p, w_e, b)
+        scale = np.array([1.0, (abs(xp[2] * p[1]) + abs(xp[3] * p[2]) + 3e3) / p[0], 1.0, 1.0])
+        scale[2:] = p[eha.I_BETA] * (abs(p[6] * p[7] * u) + p[1] * abs(xp[1]) + 1e-8) / (p[3] - p[2] * 0.15)
+        assert np.all(np.abs(a - b) <= 1e-13 * scale + 1e-12 * np.abs(b)), (xp, a, b)
+        assert (a[1] == 0.0) == (b[1] == 0.0)  # the end stop's gate: the same decision
+        dxp = rng.standard_normal(4) * [0.1, 1.0, 1e6, 1e6]
+        mod.canonical_dot(xp, dxp, p, da)
+        eha.canonical_dot(xp, dxp, p, db)
+        np.testing.assert_allclose(da, db, rtol=1e-13, atol=1e-13 * np.max(np.abs(db)))
+    for _ in range(200):  # limits: clamping is exact
+        xp = rng.uniform(-1, 1, 4) * [0.3, 2.0, 3e7, 3e7]
+        ya, yb = xp.copy(), xp.copy()
+        mod.project(ya, eha.NOMINAL)
+        eha.project(yb, eha.NOMINAL)
+        assert np.array_equal(ya, yb)
+
+
+def test_eha_zero_dynamics_is_one_integrator():
+    chain = derive(EHA)
+    zd = zero_dynamics(chain, eha.NOMINAL, 0.05, [0.0, 0.0, 3e6, 4e6])
+    assert zd.status == "marginal" and len(zd.eigenvalues) == 1
+    assert abs(zd.eigenvalues[0]) <= 1e-9 * zd.scale and zd.scale > 100.0  # the hydraulic mode sets the scale
+    x, xdot, P1, P2 = zd.x_eq
+    A1, A2 = eha.NOMINAL[eha.I_A1], eha.NOMINAL[eha.I_A2]
+    assert x == pytest.approx(0.05, abs=1e-12) and abs(xdot) < 1e-12 and zd.u_eq == pytest.approx(0.0, abs=1e-9)
+    assert P1 * A1 == pytest.approx(P2 * A2, rel=1e-10)  # x3 = 0: a pressure level, free: the integrator
+    assert "marginal" in zd.message and "\n" not in zd.message
+
+
+# ------------------------------------------------------------------ zero dynamics against scipy, non-minimum phase
+
+
+def test_linear_plant_zeros_are_its_transfer_function_zeros():
+    from scipy.signal import ss2tf
+
+    chain = derive(os.path.join(DATA, "linear4.py"))
+    assert chain.r == 2 and chain.internal == 2
+    a, c = 0.5, 0.3
+    A = np.array([[-1, a, 1, 0], [c, -2, 0, 1], [0, 0, -1, 1], [0, 1, -0.2, -3]], dtype=float)
+    B = np.array([[0.0], [0.0], [1.0], [0.5]])
+    num, _ = ss2tf(A, B, np.array([[1.0, 0, 0, 0]]), np.zeros((1, 1)))
+    zeros = np.roots(np.trim_zeros(np.round(num[0], 12), "f"))
+    zd = zero_dynamics(chain, chain.nominal, 0.3, [0.0, 0.0, 0.0, 0.0])
+    assert zd.status == "ok" and np.all(zeros.real < 0)
+    np.testing.assert_allclose(np.sort_complex(np.array(zd.eigenvalues)), np.sort_complex(zeros), rtol=1e-9)
+
+
+def test_non_minimum_phase_plant_fails():
+    chain = derive(os.path.join(DATA, "nonminphase.py"))
+    zd = zero_dynamics(chain, chain.nominal, 1.0, [0.0, 0.0, 0.0])
+    assert zd.status == "fail" and "FAIL: non-minimum phase" in zd.message
+    assert zd.eigenvalues[0] == pytest.approx(2.0, rel=1e-12)  # the zero s = c of the file's docstring
+    assert zd.x_eq[2] == pytest.approx(-0.5)  # q' = c q + p = 0 at p = y = 1: q = -1/c
+    ok = zero_dynamics(chain, [2.0, 3.0, -2.0], 1.0, [0.0, 0.0, 0.0])  # c = -2: minimum phase
+    assert ok.status == "ok" and ok.eigenvalues[0] == pytest.approx(-2.0)
+    assert zero_dynamics(derive(DC), derive(DC).nominal, 1.0, [0, 0, 0]).status == "none"
+
+
+# ------------------------------------------------------------------ bad input: one line each
+
+
+def _refused(file, *patterns):
+    with pytest.raises(ConfigError) as err:
+        derive(file)
+    text = str(err.value)
+    assert "\n" not in text, text
+    for p in patterns:
+        assert p in text, text
+    return text
+
+
+@pytest.mark.parametrize(
+    "name, patterns",
+    [
+        ("reldeg1.py", ["relative degree from F to the output is 1", "reldeg1.py:"]),
+        ("unreachable.py", ["never reaches the output", "undefined"]),
+        ("nonaffine_u.py", ["not affine in the input F", "equation of pdot"]),
+        ("nonaffine_w.py", ["not affine in the disturbance input gust", "gust^2"]),
+        ("branch.py", ["branch.py:7", "branches on a symbolic value", "`if pdot > 0.0:`", "tanh", "sqrt"]),
+        ("hidden_branch.py", ["differs from its Python value", "branches on a value"]),
+    ],
+)
+def test_bad_plants_are_refused(name, patterns):
+    _refused(os.path.join(DATA, name), *patterns)
+
+
+GOOD = 'STATES = {"p": "m", "q": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"w1": "N"}\n'
+BODY = "def dynamics(x, u, w, t, k=1.0):\n    p, q = x\n    (w1,) = w\n    return [q, -k * p + u + w1]\n\n\ndef output(x, t):\n    return x[0]\n"
+
+
+@pytest.mark.parametrize(
+    "text, patterns",
+    [
+        (GOOD.replace('STATES = {"p": "m", "q": "m/s"}\n', "") + BODY, ["must define STATES"]),
+        (GOOD.replace('DISTURBANCES = {"w1": "N"}\n', "") + BODY, ["must define DISTURBANCES"]),
+        (GOOD.replace('"F": "N"', '"F": "N", "G": "N"') + BODY, ["exactly one input"]),
+        (GOOD.replace('"p": "m"', '"sigma": "m"').replace("p, q = x", "sigma, q = x").replace("k * p", "k * sigma")
+         + BODY.replace("p, q = x", "sigma, q = x").replace("k * p", "k * sigma"), ["'sigma'", "collides with a record column"]),
+        (GOOD.replace('"p": "m"', '"x1": "m"') + BODY.replace("p, q = x", "x1, q = x").replace("k * p", "k * x1"),
+         ["'x1'", "collides"]),
+        (GOOD + BODY.replace("p, q = x", "q, p = x"), ["unpacks x as (q, p) but STATES declares (p, q)", ":5"]),
+        (GOOD + BODY.replace("return [q, -k * p + u + w1]", "return [q]"), ["must return a list of 2 derivatives"]),
+        (GOOD + BODY.replace("p, q = x", "p, q, r2 = x"), ["unpacks x as (p, q, r2)"]),
+        (GOOD + BODY.replace("k=1.0", "k"), ["parameter 'k' must be a keyword argument with its nominal value"]),
+        (GOOD + BODY.replace("k=1.0", "t2=1.0, sigma=2.0").replace("k * p", "t2 * p"), ["'sigma'", "collides"]),
+        ("import math\n" + GOOD + BODY.replace("-k * p", "-k * math.floor(p)"), ["math.floor is not differentiable"]),
+        ("import numpy as np\n" + GOOD + BODY.replace("-k * p", "-k * np.sin(p)"), ["turns a symbolic value into a number"]),
+        (GOOD + "LABELS = ('a', 'b', 'c')\n" + BODY, ["must name the 2 chain channels"]),
+        (GOOD + "LIMITS = {'z': (0, 1)}\n" + BODY, ["is not a state"]),
+        (GOOD + "LIMITS = {'p': (1, 0)}\n" + BODY, ["lo < hi"]),
+        (GOOD + "STATE_SCALE = [1.0]\n" + BODY, ["2 positive numbers"]),
+        (GOOD + BODY.replace("return [q, -k * p + u + w1]", "return [q, -k * p + u * w1 * w1]"), ["not affine in the disturbance input w1"]),
+        (GOOD + BODY + "\ndef dynamics2(:\n", ["is not valid Python"]),
+    ],
+)  # fmt: skip
+def test_bad_declarations_are_refused(tmp_path, text, patterns):
+    file = tmp_path / "plant.py"
+    file.write_text(text)
+    _refused(str(file), *patterns)
+
+
+def test_a_missing_file_is_refused(tmp_path):
+    _refused(str(tmp_path / "nope.py"), "plant.file", "must be an existing Python file")
+
+
+# ------------------------------------------------------------------ what the trace accepts
+
+
+def test_trace_rebinds_math_names_numba_helpers_and_float_powers(tmp_path):
+    file = tmp_path / "forms.py"
+    file.write_text(
+        "import math as m\nfrom math import sin, pi\nfrom numba import njit\n\n"
+        'STATES = {"p": "m", "q": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {}\n\n\n'
+        "@njit\ndef spring(p, k):\n    return -k * p**3.0 - m.pow(p, 2) * 0.0 + sin(pi * p) * 0.1\n\n\n"
+        "@njit\ndef dynamics(x, u, w, t, k=1.0):\n    p, q = x\n    return [q, spring(p, k) + m.sqrt(1.0 + q**2) * 0.0 + u * abs(1.0 + p * p)**0.5]\n\n\n"
+        "def output(x, t):\n    return x[0]\n"
+    )
+    chain = derive(str(file))
+    p, q, F, k = R("p", "q", "F", "k")
+    assert chain.F[1] == -k * p**3 + sympy.Float(0.1) * sympy.sin(sympy.pi * p) + F * sympy.sqrt(1 + p**2)
+    assert chain.r == 2
+
+
+def test_time_in_the_output_and_a_u_times_w_term(compiled):
+    chain = derive(os.path.join(DATA, "timed.py"))
+    p, pdot, F, g_err, t, k = R("p", "pdot", "F", "gain_err", "t", "k")
+    assert chain.r == 2 and chain.time_varying
+    assert chain.map[1] == pdot - sympy.Float(0.1)  # z2 = L_a z1 + dz1/dt
+    assert sympy.simplify(chain.f - (-k * p + sympy.sin(3 * t) / 2)) == 0 and chain.g == 1
+    assert chain.channels[1][0] == F and chain.mismatched == ()  # the coefficient of gain_err is u: allowed
+    with pytest.raises(ConfigError, match="the chain map depends on t"):
+        emit_module(chain)
+    assert "def rhs(" in emit_module(chain, strict=False)
+
+
+# ------------------------------------------------------------------ the chain identities along a trajectory
+
+
+def _rk4(dyn, x0, u_of_t, kw, h, steps, nw):
+    xs, x = [np.array(x0, dtype=float)], np.array(x0, dtype=float)
+    w = [0.0] * nw
+    F = lambda t, x: np.array(dyn(list(x), u_of_t(t), w, t, **kw), dtype=float)  # noqa: E731
+    for k in range(steps):
+        t = k * h
+        k1 = F(t, x)
+        k2 = F(t + h / 2, x + h / 2 * k1)
+        k3 = F(t + h / 2, x + h / 2 * k2)
+        k4 = F(t + h, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs.append(x)
+    return np.array(xs)
+
+
+@pytest.mark.parametrize(
+    "name, x0, u, h, steps",
+    [
+        ("dc", [0.0, 0.0, 0.0], lambda t: 1.0 + 2.0 * np.sin(500.0 * t), 2e-6, 2000),
+        ("maglev", [0.01, 0.0, 0.7], lambda t: 7.0 + 2.0 * np.sin(300.0 * t), 2e-6, 2000),
+        ("eha", [0.0, 0.0, 3e6, 3e6 * 1.9635e-3 / 1.2566e-3], lambda t: 2.0 * np.sin(60.0 * t), 1e-6, 3000),
+    ],
+)
+def test_chain_identities_along_the_physics(compiled, name, x0, u, h, steps):
+    """z_k' = z_(k+1) (k < r) and z_r' = f + g u on a trajectory of the file's own dynamics (nominal = true, w = 0)."""
+    chain, _, mod = compiled[name]
+    plain = load_plain(chain.file)
+    pn = chain.nominal
+    xs = _rk4(getattr(plain.dynamics, "py_func", plain.dynamics), x0, u, dict(zip(chain.param_names, pn)), h, steps,
+              len(chain.w))  # fmt: skip
+    z = np.zeros((len(xs), chain.r))
+    for k, xp in enumerate(xs):
+        mod.canonical(xp, pn, z[k])
+    dz = (z[2:] - z[:-2]) / (2 * h)  # central differences at the inner samples
+    inner = xs[1:-1]
+    t = np.arange(1, len(xs) - 1) * h
+    for k in range(chain.r - 1):
+        err = np.max(np.abs(dz[:, k] - z[1:-1, k + 1]))
+        assert err <= 1e-6 * np.max(np.abs(z[1:-1, k + 1])), (k, err)
+    model = np.array([mod.f_nom(zc, tt, pn) + mod.g_nom(zc, tt, pn) * u(tt) for zc, tt in zip(z[1:-1], t)])
+    phys = np.array([mod.f_phys(xp, tt, pn) + mod.g_phys(xp, tt, pn) * u(tt) for xp, tt in zip(inner, t)])
+    assert np.max(np.abs(dz[:, -1] - model)) <= 1e-5 * np.max(np.abs(model))
+    np.testing.assert_allclose(model, phys, rtol=1e-10, atol=1e-12 * np.max(np.abs(phys)))
+
+
+# ------------------------------------------------------------------ integer powers: numba's order
+
+
+def test_integer_powers_are_numbas_products(tmp_path):
+    x = sympy.Symbol("x", real=True)
+    pr = Printer({x: "x"})
+    ns = [-5, -3, -2, -1, 1, 2, 3, 4, 5, 6, 7, 8, 11]
+    assert pr.doprint(x**3) == "(x * (x * x))" and pr.doprint(x**-2) == "(1.0 / (x * x))"
+    assert pr.doprint(sympy.sqrt(x)) == "math.sqrt(x)" and "pow" not in pr.doprint(x**4)
+    src = "import math\nfrom numba import njit\n\n"
+    for n in ns:
+        tag = f"m{-n}" if n < 0 else str(n)
+        src += f"@njit\ndef ours_{tag}(x):\n    return {pr.doprint(x**n)}\n\n@njit\ndef numba_{tag}(x):\n    return x ** {n}\n\n"
+    mod = _load_module(src, str(tmp_path), "powers")
+    v = np.random.default_rng(8).uniform(-3, 3, 3000) * 10.0 ** np.random.default_rng(9).uniform(-5, 5, 3000)
+    for n in ns:
+        tag = f"m{-n}" if n < 0 else str(n)
+        a = np.array([getattr(mod, f"ours_{tag}")(q) for q in v])
+        b = np.array([getattr(mod, f"numba_{tag}")(q) for q in v])
+        assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), n
+
+
+# ------------------------------------------------------------------ C through cgen: compiles strictly, same bits
+
+ARRAYS = {"xp", "dxp", "p", "pn", "w", "xc", "out"}
+
+
+def _translate(src):
+    from dobtsmc.export.cgen import Function, Translator
+
+    tree = ast.parse(src)
+    consts = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Name):
+            v = ast.literal_eval(node.value)
+            consts[node.targets[0].id] = (
+                repr(v) if isinstance(v, float) else str(v),
+                "real" if isinstance(v, float) else "int",
+            )
+    tr, fns, parts = Translator("gen"), [], []
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef):
+            written = {
+                s.value.id for s in ast.walk(node) if isinstance(s, ast.Subscript) and isinstance(s.ctx, ast.Store)
+            }
+            forced = {a.arg: ("arr" if a.arg in written else "carr") for a in node.args.args if a.arg in ARRAYS}
+            fn = Function(file="gen.py", node=node, cname=f"gen_{node.name}", consts=dict(consts), forced=forced)
+            parts.append(tr.function(fn))
+            fns.append(fn)
+    ctype = {"real": "double", "int": "int", "arr": "double *", "carr": "const double *"}
+    wrappers = []
+    for fn in fns:
+        args = ", ".join(f"{ctype[k]} {a}" for a, k in fn.params)
+        ret = "double" if fn.returns else "void"
+        call = f"gen_{fn.node.name}({', '.join(a for a, _ in fn.params)})"
+        wrappers.append(
+            f"{ret} ext_{fn.node.name}({args});\n{ret} ext_{fn.node.name}({args}) {{ {'return ' if fn.returns else ''}{call}; }}\n"
+        )
+    return "#include <math.h>\n\n" + "\n".join(parts) + "\n" + "\n".join(wrappers), fns
+
+
+def _c_library(src, folder):
+    c, fns = _translate(src)
+    path = os.path.join(folder, "gen.c")
+    with open(path, "w") as fh:
+        fh.write(c)
+    lib = os.path.join(folder, "gen.so")
+    cmd = [
+        "gcc",
+        "-std=c99",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-pedantic",
+        "-O2",
+        "-fPIC",
+        "-shared",
+        "-o",
+        lib,
+        path,
+        "-lm",
+    ]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    so = ctypes.CDLL(lib)
+    types = {"real": ctypes.c_double, "int": ctypes.c_int, "arr": ctypes.c_void_p, "carr": ctypes.c_void_p}
+    for fn in fns:
+        f = getattr(so, f"ext_{fn.node.name}")
+        f.argtypes = [types[k] for _, k in fn.params]
+        f.restype = ctypes.c_double if fn.returns else None
+    return so, {fn.node.name: fn for fn in fns}
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+@pytest.mark.parametrize("name", ["dc", "maglev", "eha"])
+def test_generated_c_compiles_strictly_and_gives_numbas_bits(compiled, tmp_path, name):
+    chain, src, mod = compiled[name]
+    so, fns = _c_library(src, str(tmp_path))
+    rng = np.random.default_rng(10)
+    n, r, m, npar = len(chain.x), chain.r, len(chain.w), len(chain.p)
+    sizes = {
+        "out": {
+            "rhs": n,
+            "canonical": r,
+            "canonical_dot": r,
+            "canonical_jacobian": r * n,
+            "channels": r * m,
+            "channels_nom": r * m,
+        }
+    }
+    lo = {"dc": [-1, -50, -5], "maglev": [0.003, -1, 0.1], "eha": [-0.16, -0.5, 1e5, 1e5]}[name]
+    hi = {"dc": [1, 50, 5], "maglev": [0.03, 1, 2.0], "eha": [0.16, 0.5, 1.4e7, 1.4e7]}[name]
+    for _ in range(200):
+        xp = rng.uniform(lo, hi)
+        zc = np.zeros(r)
+        mod.canonical(xp, chain.nominal, zc)
+        vals = {"t": rng.uniform(0, 10), "u": rng.uniform(-5, 5), "xp": xp, "dxp": rng.standard_normal(n) * np.abs(xp),
+                "p": chain.nominal * rng.uniform(0.9, 1.1, npar), "pn": chain.nominal, "w": rng.standard_normal(m), "xc": zc}  # fmt: skip
+        for fname, fn in fns.items():
+            py_args, c_args, outs = [], [], []
+            for a, kind in fn.params:
+                if a == "out":
+                    v = np.zeros(sizes["out"][fname])
+                    outs = [v, np.zeros_like(v)]
+                    py_args.append(outs[0])
+                    c_args.append(outs[1].ctypes.data)
+                elif a == "xp" and fname == "project":
+                    v = xp * rng.uniform(0.5, 3.0, n)
+                    outs = [v.copy(), v.copy()]
+                    py_args.append(outs[0])
+                    c_args.append(outs[1].ctypes.data)
+                else:
+                    v = vals[a]
+                    py_args.append(v)
+                    c_args.append(
+                        np.ascontiguousarray(v, dtype=np.float64).ctypes.data if kind in ("arr", "carr") else v
+                    )
+            got_py = getattr(mod, fname)(*py_args)
+            got_c = getattr(so, f"ext_{fname}")(*c_args)
+            if fn.returns:
+                assert np.float64(got_py).view(np.uint64) == np.float64(got_c).view(np.uint64), fname
+            else:
+                assert np.array_equal(outs[0].view(np.uint64), outs[1].view(np.uint64)), fname
+
+
+# ------------------------------------------------------------------ cache, determinism, import cost
+
+
+def test_the_derivation_is_cached_in_memory_and_on_disk(tmp_path, monkeypatch):
+    monkeypatch.setenv("DOBTSMC_CACHE_DIR", str(tmp_path / "cache"))
+    clear_memory()
+    for file in (DC, MAGLEV, EHA):
+        t0 = time.perf_counter()
+        first = derive(file)
+        t1 = time.perf_counter()
+        assert first.origin == "derived" and derive(file) is first  # memory
+        clear_memory()
+        t2 = time.perf_counter()
+        again = derive(file)  # as a new process would: from the disk
+        t3 = time.perf_counter()
+        assert again.origin == "disk" and again.r == first.r and again.f == first.f
+        print(f"\n{os.path.basename(file)}: first load {t1 - t0:.3f} s (derivation {first.seconds:.3f} s), "
+              f"from the disk cache {t3 - t2:.3f} s")  # fmt: skip
+    code = f"from dobtsmc.plants.physical import derive; print(derive({EHA!r}).origin)"
+    env = {**os.environ, "DOBTSMC_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "disk"
+
+
+def test_the_generated_module_does_not_depend_on_the_hash_seed(tmp_path):
+    code = (
+        "import sys\nfrom dobtsmc.plants.physical import derive, emit_module, choose_branch\n"
+        f"c = derive({MAGLEV!r}); sys.stdout.write(emit_module(c, choose_branch(c, [0.01, 0, 0.7], c.nominal)))\n"
+        f"sys.stdout.write(emit_module(derive({EHA!r})))\n"
+    )
+    texts = []
+    for seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "DOBTSMC_CACHE_DIR": str(tmp_path / f"cache{seed}")}
+        texts.append(
+            subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        )
+    assert texts[0] == texts[1] and "def f_nom(" in texts[0]
+
+
+def test_import_dobtsmc_and_the_cli_load_no_sympy():
+    code = "import sys, dobtsmc, dobtsmc.cli\nprint('sympy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_reserved_names_cover_every_record_column():
+    """Every column of the records of the built-in plants (each controller, feedback, sign, estimator, reference)
+    is a reserved name, a physical state's plant_<name> or a chain disturbance's label (and its estimate)."""
+    from dobtsmc import load_scenario
+    from dobtsmc.controllers.signals import record_signals
+
+    variants = [[], ["controller.feedback=output"], ["controller.sign=observer"], ['reference.r="0.05*sin(t)"']]
+    eha_only = [['sensors.measured=["x"]', "observer.estimator=kalman"], ['sensors.measured=["x", "P1", "P2"]']]
+    for name, extra in (("numerical", []), ("eha", eha_only)):
+        for sets in variants + extra:
+            sc = load_scenario(name, sets)
+            labels = set(sc.plant.disturbance_labels())
+            for controller in ("tsmc", "esosmc", "dobtsmc"):
+                for sig in record_signals(sc.plant, sc.spec(controller)):
+                    col = sig.name
+                    ok = (
+                        reserved(col) or col.startswith("plant_") or col in labels or col.removesuffix("_hat") in labels
+                    )
+                    assert ok, (name, sets, controller, col)
+
+
+# ------------------------------------------------------------------ what the chain state gives, and what it does not
+
+
+def test_f_through_a_combination_the_chain_state_gives():
+    """z3 = a1 - a2 recovers neither a1 nor a2, but f = -2 (a1 - a2) = -2 x3 (eliminated through z3's equation)."""
+    chain = derive(os.path.join(DATA, "combination.py"))
+    (x3,) = R("x3")
+    br = chain.in_chain[0]
+    assert chain.r == 3 and chain.internal == 1 and [i for i, _ in br.recovered] == [0, 1]
+    assert br.available and br.f == -2 * x3 and br.g == 2 and br.missing == ""
+    zd = zero_dynamics(chain, chain.nominal, 0.5, [0.0, 0.0, 1.0, 1.0])
+    assert zd.status == "marginal"  # a1 + a2 is conserved: (a1 + a2)' = 0
+
+
+def test_f_of_an_internal_state_is_only_physical(tmp_path):
+    """The EHA with its leakage in the nominal model: f depends on P1 - P2, which x3 = (A1 P1 - A2 P2)/m does not give."""
+    text = open(EHA).read().replace("- q_leak - Qcv1", "- CLi * (P1 - P2) - q_leak - Qcv1")
+    text = text.replace("+ q_leak + Qcv2", "+ CLi * (P1 - P2) + q_leak + Qcv2")
+    file = tmp_path / "eha_leak.py"
+    file.write_text(text)
+    chain = derive(str(file))
+    br = chain.in_chain[0]
+    assert br.f is None and br.g is not None and not br.available
+    assert br.missing == "f depends on P1, P2, which the chain state does not determine"
+    with pytest.raises(ConfigError, match="f and g cannot be computed from the chain state: f depends on P1, P2"):
+        emit_module(chain)
+    src = emit_module(chain, strict=False)
+    assert "def f_phys(" in src and "def f_nom(" not in src and "def g_nom(" in src
+    assert "# not in the chain state: f depends on P1, P2" in describe(chain)
