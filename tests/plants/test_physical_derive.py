@@ -364,6 +364,16 @@ def test_time_in_the_output_and_a_u_times_w_term(compiled):
     with pytest.raises(ConfigError, match="the chain map depends on t"):
         emit_module(chain)
     assert "def rhs(" in emit_module(chain, strict=False)
+    # the identities hold with the time derivative in: z1' = z2, z2' = f + g u along the file's own dynamics
+    plain, h = load_plain(chain.file), 1e-4
+    u = lambda t: np.cos(7.0 * t)  # noqa: E731
+    xs = _rk4(plain.dynamics, [0.2, -0.1], u, {"k": 2.0}, h, 2000, 1)
+    ts = np.arange(len(xs)) * h
+    zf = evaluator((*chain.x, chain.t, *chain.p), [*chain.map, chain.f, chain.g])
+    z = np.array([zf(*xp, tt, 2.0) for xp, tt in zip(xs, ts)])
+    dz = (z[2:, :2] - z[:-2, :2]) / (2 * h)
+    assert np.max(np.abs(dz[:, 0] - z[1:-1, 1])) <= 1e-6
+    assert np.max(np.abs(dz[:, 1] - (z[1:-1, 2] + z[1:-1, 3] * u(ts[1:-1])))) <= 1e-6
 
 
 # ------------------------------------------------------------------ the chain identities along a trajectory

@@ -139,14 +139,27 @@ def _name_bases(expr, new, memo, fresh):
     return visit(expr)
 
 
+def _index_key(text: str) -> tuple:
+    array, index = text.rstrip("]").split("[")
+    return array, int(index)
+
+
 def body(exprs, names: dict, pad: str = "    ") -> tuple:
-    """``(assignment lines, texts of exprs)``: the shared subexpressions as locals ``tmpK``, then each expression."""
+    """``(assignment lines, texts of exprs)``: the array entries read as locals (``xp_0 = xp[0]``: read before any
+    write, so the compiler need not assume an output aliases an input), the shared subexpressions as locals
+    ``tmpK``, then each expression."""
     cse_names = (sympy.Symbol(f"tmp{k}", real=True) for k in itertools.count())
     fresh = (sympy.Symbol(f"pw{k}", real=True) for k in itertools.count())
-    reps, reduced = sympy.cse(list(exprs), symbols=cse_names, order="canonical")
+    exprs = [sympy.sympify(e) for e in exprs]
+    reps, reduced = sympy.cse(exprs, symbols=cse_names, order="canonical")
+    used = set().union(*(e.free_symbols for e in exprs)) if exprs else set()
+    reads = sorted(((names[s], s) for s in used if "[" in names.get(s, "")), key=lambda r: _index_key(r[0]))
     names = dict(names)
-    printer = Printer(names)
     lines, memo = [], {}
+    for text, s in reads:  # every array entry read once, into a local, before any write
+        names[s] = text.replace("[", "_").rstrip("]")
+        lines.append(f"{pad}{names[s]} = {text}")
+    printer = Printer(names)
     for sym, e in reps:
         new = []
         e = _name_bases(e, new, memo, fresh)

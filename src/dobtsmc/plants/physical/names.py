@@ -13,6 +13,9 @@ from __future__ import annotations
 import keyword
 import re
 
+from ...expr import CONSTANTS as EXPR_CONSTANTS
+from ...expr import FUNCTIONS as EXPR_FUNCTIONS
+
 # columns of the record (controllers/signals.py: the loop's own, the controller's memory, the observers)
 RESERVED = (
     "t",
@@ -48,8 +51,8 @@ RESERVED_PATTERNS = (
     r"s\d+_unused",
 )
 _PATTERN = re.compile("|".join(f"(?:{p})" for p in RESERVED_PATTERNS))
-# what the expression language (disturbances, references) and the generated code also call by name
-FUNCTIONS = ("sin", "cos", "tan", "exp", "log", "sqrt", "tanh", "abs", "pi", "e", "math", "min", "max")
+# what the expression language (disturbances, references) calls by name, and the generated code's module
+FUNCTIONS = (*EXPR_FUNCTIONS, *EXPR_CONSTANTS, "math")
 
 
 def reserved(name: str) -> bool:

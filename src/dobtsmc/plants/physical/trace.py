@@ -420,6 +420,8 @@ def _trace_error(exc, path, what) -> ConfigError:
 
 def _expressions(values, n, path, lines, what, sym) -> list:
     where = f"{path}:{lines.get(what, 0)}"
+    if what == "dynamics" and type(values).__name__ == "ndarray":
+        values = list(values)
     if what == "dynamics" and (not isinstance(values, (list, tuple)) or len(values) != n):
         got = len(values) if isinstance(values, (list, tuple)) else type(values).__name__
         raise ConfigError(
