@@ -71,6 +71,7 @@ def derive_traced(tr: Traced) -> ChainForm:
         tuple(sum((row[i] * dfdw[i][j] for i in range(len(tr.x))), sympy.Integer(0)) for j in range(len(tr.w)))
         for row in jac
     )
+    _check_smooth(tr, [*zs, f, g, *(c for row in channels for c in row)])
     mismatched = tuple(k for k in range(r - 1) if any(not zt.vanishes(c) for c in channels[k]))
     labels = tr.labels or tuple(f"d{k}" for k in range(1, r + 1))
     if len(labels) != r:
@@ -133,6 +134,19 @@ def _chain(tr, a, b, zt) -> tuple:
         tr.where("output"),
         f"the input {tr.input} never reaches the output (L_b L_a^(k-1) h = 0 for k = 1..{n}): the relative degree is undefined",
     )
+
+
+def _check_smooth(tr, exprs) -> None:
+    """No derivative of a non-smooth function (abs differentiated twice: a DiracDelta) in what the chain needs."""
+    bad = (sympy.DiracDelta, sympy.Heaviside, sympy.Derivative, sympy.Subs)
+    for e in exprs:
+        if e.has(*bad):
+            raise ConfigError(
+                KEY,
+                tr.where("dynamics"),
+                "the chain form differentiates a non-smooth function (abs or a sign, differentiated to a step or an "
+                f"impulse) in the first r derivatives of the output; {SMOOTH_HINT}",
+            )
 
 
 def _check_affine(tr, zt) -> None:
