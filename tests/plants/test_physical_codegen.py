@@ -209,3 +209,48 @@ def test_the_generated_module_does_not_depend_on_the_hash_seed(tmp_path):
             subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
         )
     assert texts[0] == texts[1] and "def f_nom(" in texts[0]
+
+
+def test_eha_run_with_end_stops_reproduces_eha_py(compiled):
+    """30 s open loop (RK4, 1 ms, the paper's state-dependent deltas), pushed onto both end stops for about a third
+    of the run: the generated rhs and project give plants/eha.py's trajectory to round-off."""
+    from numba import njit
+
+    _, _, mod = compiled["eha"]
+    prhs, pproj, erhs, eproj, friction = mod.rhs, mod.project, eha.rhs, eha.project, eha.friction
+
+    @njit
+    def deriv(which, t, x, u, p, out):
+        d = np.array([-1000.0 * (0.2 + 0.5 * x[0] + x[1] + np.sin(t)), -1000.0 * (0.1 + 3.0 * x[1] + np.sin(t)),
+                      500.0 * (0.2 + x[1] + 2.0 * np.sin(t))])  # fmt: skip
+        if which == 0:
+            erhs(t, x, u, p, d, out)
+        else:
+            w = np.array([friction(x[1], p), d[0], p[8] * (x[2] - x[3]), d[1], d[2]])
+            prhs(t, x, u, p, w, out)
+
+    @njit
+    def run(which, n, h, p):
+        x = np.array([0.0, 0.0, 3e6, 3e6 * p[1] / p[2]])
+        traj = np.zeros((n, 4))
+        k1, k2, k3, k4 = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+        for k in range(n):
+            t = k * h
+            u = 8.0 * np.sin(0.5 * t) + 0.3 * np.sin(11.0 * t)
+            deriv(which, t, x, u, p, k1)
+            deriv(which, t + h / 2, x + h / 2 * k1, u, p, k2)
+            deriv(which, t + h / 2, x + h / 2 * k2, u, p, k3)
+            deriv(which, t + h, x + h * k3, u, p, k4)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if which == 0:
+                eproj(x, p)
+            else:
+                pproj(x, p)
+            traj[k] = x
+        return traj
+
+    p = eha.perturbed("listed")
+    a, b = run(0, 30000, 1e-3, p), run(1, 30000, 1e-3, p)
+    assert np.sum(np.abs(a[:, 0]) >= eha.STROKE) > 5000  # seconds on the stops: the limits are exercised
+    assert np.max(np.abs(a[:, 0] - b[:, 0])) <= 1e-12
+    assert np.max(np.abs(a[:, 2:] - b[:, 2:])) <= 1e-9 * eha.P_MAX

@@ -15,6 +15,7 @@ cache folder (:func:`dobtsmc.controllers.kernel.cache_dir`), so a second process
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import pickle
@@ -231,7 +232,9 @@ def _in_chain(tr, z, zs, f, g, channels) -> tuple:
 # ---------------------------------------------------------------------------- the cache
 
 
+@functools.lru_cache(maxsize=1)
 def _code_version() -> str:
+    """The derivation's own code and SymPy's version: part of the cache key (a changed derivation derives again)."""
     h = hashlib.sha256(sympy.__version__.encode())
     pkg = resources.files("dobtsmc.plants.physical")
     for name in _CODE_FILES:
