@@ -234,7 +234,7 @@ BODY = "def dynamics(x, u, w, t, k=1.0):\n    p, q = x\n    (w1,) = w\n    retur
         (GOOD + BODY.replace("return [q, -k * p + u + w1]", "return [q]"), ["must return a list of 2 derivatives"]),
         (GOOD + BODY.replace("p, q = x", "p, q, r2 = x"), ["unpacks x as (p, q, r2)"]),
         (GOOD + BODY.replace("k=1.0", "k"), ["parameter 'k' must be a keyword argument with its nominal value"]),
-        (GOOD + BODY.replace("k=1.0", "t2=1.0, sigma=2.0").replace("k * p", "t2 * p"), ["'sigma'", "collides"]),
+        (GOOD + BODY.replace("k=1.0", "sigma=1.0, e=2.0").replace("k * p", "sigma * p"), ["'e'", "collides with a name of the expressions"]),
         ("import math\n" + GOOD + BODY.replace("-k * p", "-k * math.floor(p)"), ["math.floor is not differentiable"]),
         ("import numpy as np\n" + GOOD + BODY.replace("-k * p", "-k * np.sin(p)"), ["turns a symbolic value into a number"]),
         (GOOD + "LABELS = ('a', 'b', 'c')\n" + BODY, ["must name the 2 chain channels"]),

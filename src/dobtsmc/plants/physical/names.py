@@ -73,3 +73,12 @@ def bad_name(name) -> str:
     if reserved(name):
         return f"collides with a record column or an expression name (reserved: {reserved_text()})"
     return ""
+
+
+def bad_param_name(name) -> str:
+    """Why ``name`` cannot name a parameter ("" when it can): the expressions' names, ``t`` and the chain's ``x1..xn``."""
+    if not isinstance(name, str) or not name.isidentifier() or keyword.iskeyword(name):
+        return "must be a Python identifier (letters, digits, underscore; not a keyword)"
+    if name == "t" or name in FUNCTIONS or re.fullmatch(r"x\d+", name):
+        return f"collides with a name of the expressions or the chain state (t, x1..xn, {', '.join(FUNCTIONS)})"
+    return ""

@@ -28,7 +28,7 @@ from sympy.codegen.cfunctions import expm1, log1p
 
 from ...errors import ConfigError
 from ..base import Param, load_user_module
-from .names import bad_name
+from .names import bad_name, bad_param_name
 
 KEY = "plant.file"
 SMOOTH_HINT = "write it in a smooth form, such as tanh(k*x) for a sign, sqrt(x*x + eps) for an abs, or a logistic 1/(1 + exp(-k*x)) for a step"
@@ -316,7 +316,7 @@ def _params(path, lines, fns, decl) -> tuple:
                 )
             if _finite(d) is False:
                 raise ConfigError(KEY, where, f"{shape}: the default of '{a.name}' must be a finite number")
-            why = bad_name(a.name)
+            why = bad_param_name(a.name)
             if not why and a.name in decl["states"] + decl["disturbances"] + (decl["input"],):
                 why = "is also a state, input or disturbance name"
             if why:
