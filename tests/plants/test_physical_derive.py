@@ -74,6 +74,27 @@ def test_dc_motor_in_the_chain_state_is_the_hand_canonical_file(compiled):
         assert mod.g_nom(xc, 0.0, pn) == pytest.approx(canon.g(xc, 0.0), rel=1e-13)
 
 
+def test_dc_motor_physical_and_hand_canonical_runs_agree():
+    """RK4 is affine-covariant: with a linear map, the physics and the hand-derived chain form integrate to the same
+    trajectory up to round-off (the premise of comparing a physical plant with its canonical file)."""
+    plain = load_plain(DC)
+    canon = load_plain(os.path.join(EXAMPLES, "dc_motor_canonical.py"))
+    u = lambda t: 2.0 * np.sin(10.0 * t) + 0.5  # noqa: E731
+    h, steps = 1e-4, 5000
+    xs = _rk4(plain.dynamics, [0.1, -2.0, 0.3], u, {}, h, steps, 2)
+
+    def chain_rhs(xc, uu, w, t):
+        return [xc[1], xc[2], canon.f(np.array(xc), t) + canon.g(np.array(xc), t) * uu]
+
+    J, b, Kt = 2e-4, 1e-4, 0.05
+    zs = _rk4(chain_rhs, [0.1, -2.0, (Kt * 0.3 - b * -2.0) / J], u, {}, h, steps, 0)
+    assert np.max(np.abs(xs[:, 0])) > 0.5  # it moved
+    assert np.max(np.abs(xs[:, 0] - zs[:, 0])) <= 1e-9
+    np.testing.assert_allclose(
+        (Kt * xs[:, 2] - b * xs[:, 1]) / J, zs[:, 2], rtol=1e-9, atol=1e-9 * np.max(np.abs(zs[:, 2]))
+    )
+
+
 def test_describe_prints_the_hand_formulas():
     text = describe(derive(DC))
     zmap, f, g, d, w = _dc_hand()
