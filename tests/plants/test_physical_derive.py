@@ -147,6 +147,7 @@ def test_eha_physical_gives_eq47(compiled):
     assert chain.param_names == eha.PARAM_NAMES and np.array_equal(chain.nominal, eha.NOMINAL)
     assert chain.r == 3 and chain.internal == 1 and chain.mismatched == (1,)
     assert chain.labels == ("d_x1", "d1", "d2") and chain.in_chain[0].available
+    assert chain.chain_units == ("m", "m/s", "m/s^2")  # eq. (46): position, velocity, acceleration
     rng = np.random.default_rng(6)
     xc, xe = np.zeros(3), np.zeros(3)
     for xp in eha_states(rng, 200):

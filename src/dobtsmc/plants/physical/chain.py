@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..base import per_second
+
 
 @dataclass(frozen=True, eq=False)
 class InChain:
@@ -114,6 +116,15 @@ class ChainForm:
     def nominal(self) -> np.ndarray:
         """The declared (nominal) parameter values, in the order of ``p``."""
         return np.array([q.value for q in self.params], dtype=np.float64)
+
+    @property
+    def chain_units(self) -> tuple:
+        """Units of ``x1..xr`` when the output is a state (its unit, per second k - 1 times: ``m, m/s, m/s^2``);
+        ``()`` (dimensionless) for an output that is an expression."""
+        if self.h not in self.x:
+            return ()
+        unit = self.state_units[self.x.index(self.h)]
+        return tuple(per_second(unit, k) for k in range(self.r))
 
     def where(self, name: str) -> str:
         """``file:line`` of a top-level name of the file (the file alone if it has none)."""

@@ -23,6 +23,7 @@ from .numeric import evaluator, values
 
 MAX_SOLVE_OPS = 200  # sympy.solve only on an equation this small (it can be slow on large ones)
 MAX_BRANCHES = 8
+MAX_TIDY_OPS = 60  # a small linear root over one denominator (i = (J x3 + b x2)/Kt): cheap, and reads as by hand
 
 
 def solve_states(x, z, phi) -> list:
@@ -54,7 +55,10 @@ def _roots(e, s) -> list:
     d = sympy.diff(e, s)
     if s not in d.free_symbols:  # linear in s: e = d*s + rest
         rest = e.xreplace({s: 0})
-        return [-rest / d] if d != 0 and s not in rest.free_symbols else []
+        if d == 0 or s in rest.free_symbols:
+            return []
+        root = -rest / d
+        return [sympy.together(root) if sympy.count_ops(root) <= MAX_TIDY_OPS else root]
     if sympy.count_ops(e) > MAX_SOLVE_OPS:
         return []
     try:

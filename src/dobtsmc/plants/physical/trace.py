@@ -113,6 +113,7 @@ class Traced:
 
 
 def file_digest(text: bytes) -> str:
+    """The sha256 of a file's bytes (the derivation's cache key starts from it)."""
     return hashlib.sha256(text).hexdigest()
 
 
