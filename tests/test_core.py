@@ -125,7 +125,7 @@ RICH = [
 
 
 def test_interpreted_expressions_equal_compiled_ones_bit_for_bit(monkeypatch):
-    # A structure of expressions that no built-in scenario has is read by sim.exprvm (no compile);
+    # A structure of expressions that no built-in scenario has is read by expr.vm (no compile);
     # forced to compiled text it must give the same bits (every function, min/max of three, floor, %).
     sc = load_scenario("numerical", RICH)
     monkeypatch.setenv("DOBTSMC_EXPRESSIONS", "interpreted")

@@ -24,7 +24,7 @@ from dobtsmc.controllers.layout import Layout
 from dobtsmc.errors import ConfigError
 from dobtsmc.export import export_controller
 from dobtsmc.plants.base import NUMERICAL
-from dobtsmc.sim.codegen import expression_code
+from dobtsmc.expr import expression_code
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]

@@ -1,12 +1,12 @@
-"""An expression reference and its derivatives in C (dobtsmc.export.expr_c) compute the step API's bits.
+"""An expression reference and its derivatives in C (dobtsmc.expr.c) compute the step API's bits.
 
 The reference values are the step API's own interpreter (``expr.value_at``, Python floats and
 the same glibc calls), plus closed forms that do not come from the package at all
 (``0.5 sin t`` has ``r' = 0.5 cos t``, ``r'' = -0.5 sin t``).  The C function is compiled with the
 export's strict flags and run over 2001 times; each value is compared to the last bit.  The
-numbers are read through ``volatile``: without it GCC folds ``pow(x, 2.0)`` into ``x*x`` and
-constant calls with its own arithmetic, and the bits part (checked here too, so the reason for
-the ``volatile`` stays measured).
+numbers are read through ``volatile``: without it GCC computes constant calls with its own
+arithmetic, and the bits part (checked here too, so the reason for the ``volatile`` stays
+measured).  An integer power is numba's product in C as in Python (``expr.power``).
 """
 
 import math
@@ -20,9 +20,8 @@ import pytest
 
 from dobtsmc import load_scenario
 from dobtsmc.errors import ConfigError
-from dobtsmc.expr import value_at
-from dobtsmc.expr_diff import derivatives
-from dobtsmc.export.expr_c import reference_function, translate_texts
+from dobtsmc.expr import derivatives, value_at
+from dobtsmc.expr.c import reference_function, translate_texts
 
 sys.path.insert(0, os.path.dirname(__file__))
 import test_expr_diff  # noqa: E402
@@ -35,7 +34,7 @@ TIMES = np.linspace(0.0, 9.5, 2001)
 _MAIN = r"""
 #include <stdio.h>
 int main(void) {
-    P_real_t t, w[8];
+    P_real_t t, w[NR];
     int j;
     while (scanf("%lf", &t) == 1) {
         P_reference(t, w);
@@ -79,27 +78,45 @@ def test_c_reference_has_the_closed_form_derivatives(tmp_path):
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_without_volatile_the_compiler_folds_and_the_bits_part(tmp_path):
-    """The reason for the volatile table: pow(x, 2.0) folded into x*x (glibc's pow differs from x*x
-    in about 0.09 % of x), so a reference with squares parts from the step API somewhere on 2001 times."""
-    texts = derivatives("reference.r", "log(2 + t) + sqrt(1 + t**2)", 3)
+    """The reason for the volatile table: GCC computes a call of known arguments with its own correctly
+    rounded arithmetic, glibc's is not always correctly rounded (3.39**2.5 and sin(2.569) are an ulp off
+    the correctly rounded value: found against mpmath at 200 bits), so such a reference parts from the
+    step API."""
+    texts = ["t + 3.39**2.5", "sin(2.569)*t"]
     rows = run_c(texts, tmp_path, volatile=False)
-    bad = sum(row[k] != value_at(texts[k], t) for t, row in zip(TIMES.tolist(), rows) for k in range(4))
-    assert bad > 0
+    for k in range(2):
+        assert all(row[k] != value_at(texts[k], t) for t, row in zip(TIMES[1:5].tolist(), rows[1:5])), texts[k]
+    rows = run_c(texts, tmp_path)
+    assert all(row[k] == value_at(texts[k], t) for t, row in zip(TIMES.tolist(), rows) for k in range(2))
+
+
+NOT_SMOOTH = ["abs(t - 3)", "sign(t - 3) + floor(t) - ceil(t/2)", "min(t, 3, t*t/4) - max(1, t % 2.5)", "(-t) % 1.5"]
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+@pytest.mark.parametrize("text", NOT_SMOOTH + ["t**3 - (1 + t)**-2 + (1 + t)**7 + t**70000 + t**2.0", "(t - 4)**0.5"])
+def test_every_function_and_operator_in_c_is_the_python_value_bit_for_bit(text, tmp_path):
+    """What a reference cannot use (no derivative) still has a C form from the table: min/max/% with
+    Python's rules, integer powers as numba's products (72 % of t**3 are not glibc's pow)."""
+    rows = run_c([text], tmp_path)
+    bad = [t for t, row in zip(TIMES.tolist(), rows) if not _same(row[0], value_at(text, t))]
+    assert bad == [], (text, len(bad), bad[:3])
+
+
+def _same(a, b):
+    return a == b or (b is None and math.isnan(a)) or (math.isnan(a) and b is not None and math.isnan(b))
 
 
 @pytest.mark.parametrize(
     "text,what",
     [
-        ("t % 2", "Mod"),
-        ("abs(t)", "abs()"),
-        ("floor(t)", "floor()"),
-        ("x1 + t", "'x1'"),
-        ("q", "'q'"),
-        ("sin(t, 2)", "2 arguments"),
+        ("x1 + t", "name 'x1' is not allowed"),
+        ("q", "name 'q' is not allowed"),
+        ("sin(t, 2)", "calls sin() with 2 arguments"),
         ("[t]", "'List'"),
         ("t if t else 1", "'IfExp'"),
         ("'t'", "constant 't'"),
-        ("1/", "not an expression"),
+        ("1/", "not a valid expression"),
         ("1" + "0" * 400 + "*t", "too large"),
     ],
 )
@@ -110,15 +127,15 @@ def test_what_cannot_be_translated_is_one_line_naming_the_key(text, what):
 
 
 def test_numbers_are_a_table_and_single_precision_uses_float_functions():
-    exprs, numbers = translate_texts(["0.5*sin(pi*t) + 2**t"], "P_refc", single=True)
-    assert exprs == ["((P_refc[0] * sinf((P_refc[1] * t))) + powf(P_refc[2], t))"]
-    assert numbers == [0.5, math.pi, 2.0]
+    exprs, numbers, helpers = translate_texts(["0.5*sin(pi*t) + 2**t + t**3"], "P_refc", single=True)
+    assert exprs == ["(((P_refc[0] * sinf((P_refc[1] * t))) + powf(P_refc[2], t)) + P_refc_ipow(t, 3))"]
+    assert numbers == [0.5, math.pi, 2.0] and "static float P_refc_ipow(const float a, const int n)" in helpers
     src = reference_function(["0.5*sin(t)"], "P_reference", "P", real="float")
     assert "static const volatile P_real_t P_refc[1] = {0.5f};" in src
 
 
 def test_a_comment_close_in_the_text_cannot_end_the_c_comment():
-    from dobtsmc.export.expr_c import _comment
+    from dobtsmc.expr.c import _comment
 
     assert "*/" not in _comment("a*/b")  # ('*/' is no valid expression text; defused all the same)
     assert _comment("t" * 400).endswith("...") and len(_comment("t" * 400)) == 160
@@ -128,14 +145,14 @@ def test_every_scenario_reference_translates():
     """What the scenario loader accepts (expr_diff's derivatives) is always in the translatable subset."""
     for name in ("numerical-tracking", "eha-tracking"):
         sc = load_scenario(name)
-        exprs, _ = translate_texts(sc.reference, "c")
+        exprs, _, _ = translate_texts(sc.reference, "c")
         assert len(exprs) == sc.plant.n + 1
 
 
 def test_the_module_example_runs():
     import doctest
 
-    from dobtsmc.export import expr_c
+    from dobtsmc.expr import c
 
-    res = doctest.testmod(expr_c)
+    res = doctest.testmod(c)
     assert res.attempted > 0 and res.failed == 0

@@ -12,8 +12,7 @@ import math
 import pytest
 
 from dobtsmc.errors import ConfigError
-from dobtsmc.expr import compile_expression, value_at
-from dobtsmc.expr_diff import derivatives
+from dobtsmc.expr import compile_expression, derivatives, value_at
 
 SMOOTH = [
     "0.5*sin(t)",

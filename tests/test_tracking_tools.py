@@ -87,7 +87,7 @@ def test_the_held_reference_term_is_exact_for_an_expression():
 
 
 def test_expression_on_grid_is_the_closed_form():
-    from dobtsmc.expr_diff import derivatives
+    from dobtsmc.expr import derivatives
 
     text = derivatives("reference.r", "0.02*sin(pi*t) + 0.01*exp(-t)*cos(3*t)", 4)[4]
     t = np.linspace(0.0, 5.0, 5001)

@@ -27,9 +27,8 @@ from .controllers.params import ESTIMATORS, KEEPS, OVERRIDES, PARAMS, fill_defau
 from .controllers.signals import record_signals
 from .controllers.spec import CONTROLLERS, ControllerSpec
 from .errors import ConfigError
-from .expr import compile_expression, expression_code, value_at
+from .expr import compile_expression, derivatives, expression_code, value_at
 from .controllers.prefilter import check_bandwidth, check_steps
-from .expr_diff import derivatives
 from .plants import registry
 from .validate import channels as channel_list, choice, number, number_list, str_list
 
@@ -461,7 +460,7 @@ def _disturbance_section(plant, dist: dict) -> tuple:
     expressions, on = {}, []
     for name in plant.input_names:
         expr = dist.get(name, "0")
-        compile_expression(f"disturbance.{name}", expr, plant.n)  # validates
+        compile_expression(f"disturbance.{name}", expr, names=plant.expression_names())  # validates
         expressions[name] = str(expr)
         on.append(number(f"disturbance.{name}_on", dist.get(f"{name}_on", 0.0)))
     return expressions, on
@@ -469,7 +468,7 @@ def _disturbance_section(plant, dist: dict) -> tuple:
 
 def _reference_section(plant, ref: dict, dt: float, t_end: float) -> tuple:
     """``[reference]``: ``(kind, texts, bandwidth)``.  ``reference.r``: the texts of ``r, r', ..., r^(n)``
-    (:mod:`dobtsmc.expr_diff`), each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``;
+    (:func:`dobtsmc.expr.derivatives`), each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``;
     ``reference.steps`` with ``reference.bandwidth`` (``0 < w < pi / dt``): the prefilter's command.
     A plant with a stroke (the EHA) refuses a reference that leaves it."""
     if not ref:

@@ -22,7 +22,6 @@ documented in docs/design.md.  The library never prints: :func:`format_table` gi
 
 from __future__ import annotations
 
-import ast
 import math
 from dataclasses import asdict, dataclass, field
 
@@ -31,6 +30,7 @@ import numpy as np
 from ..controllers.params import PARAMS, lookup
 from ..controllers.spec import CONTROLLERS, alpha_eq37
 from ..errors import ConfigError, SimulationDiverged
+from ..expr import on_grid
 from ..plants import registry
 from ..scenario import load_scenario, resolve
 
@@ -238,47 +238,11 @@ def measured_bounds(result, scenario) -> dict:
 
 
 REF_HELD = "r_held"  # the bounds entry of a reference's held r^(n)
-_GRID_FUNCS = {
-    "sin": np.sin,
-    "cos": np.cos,
-    "tan": np.tan,
-    "exp": np.exp,
-    "log": np.log,
-    "sqrt": np.sqrt,
-    "tanh": np.tanh,
-    "sinh": np.sinh,
-    "cosh": np.cosh,
-    "atan": np.arctan,
-    "asin": np.arcsin,
-    "acos": np.arccos,
-    "atan2": np.arctan2,
-}  # the smooth functions of dobtsmc.expr (a reference's derivative has no other: expr_diff refuses them)
-_GRID_OPS = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.divide, ast.Pow: np.power}
 
 
 def expression_on_grid(text: str, t: np.ndarray) -> np.ndarray:
-    """A checked expression of ``t`` (a reference or one of its derivatives, :mod:`dobtsmc.expr_diff`) at
-    every ``t`` at once: its syntax tree interpreted with numpy (the text is never evaluated as code;
-    :func:`dobtsmc.expr.value_at` is the one-point form)."""
-    t = np.asarray(t, dtype=np.float64)
-    names = {"t": t, "pi": math.pi, "e": math.e}
-
-    def ev(node):
-        if isinstance(node, ast.Constant):
-            return float(node.value)
-        if isinstance(node, ast.Name):
-            return names[node.id]
-        if isinstance(node, ast.UnaryOp):
-            v = ev(node.operand)
-            return -v if isinstance(node.op, ast.USub) else v
-        if isinstance(node, ast.BinOp):
-            return _GRID_OPS[type(node.op)](ev(node.left), ev(node.right))
-        if isinstance(node, ast.Call):
-            return _GRID_FUNCS[node.func.id](*[ev(a) for a in node.args])
-        raise ConfigError("reference.r", text, "is not an expression of t the check can evaluate")
-
-    with np.errstate(all="ignore"):
-        return np.broadcast_to(np.asarray(ev(ast.parse(str(text).strip(), mode="eval").body), float), t.shape)
+    """A reference (or one of its derivatives) at every ``t`` at once (:func:`dobtsmc.expr.on_grid`)."""
+    return on_grid(text, t)
 
 
 def prefilter_derivative(steps: list, w: float, n: int, dt: float, t: np.ndarray, k: int) -> np.ndarray:
@@ -304,7 +268,7 @@ def prefilter_derivative(steps: list, w: float, n: int, dt: float, t: np.ndarray
 def reference_derivative(result, scenario, k: int) -> np.ndarray:
     """``r^(k)`` of the scenario's reference at the recorded times, exactly (not by finite differences,
     whose rounding grows as ``h^-k``): an expression's symbolic derivative, or the prefilter's closed form."""
-    from ..expr_diff import derivatives
+    from ..expr import derivatives
 
     ref = scenario.data.get("reference") or {}
     if ref.get("steps"):

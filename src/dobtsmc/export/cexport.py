@@ -19,7 +19,7 @@ held over ``[t_k, t_k+1)``.  A NaN in ``y`` propagates into ``u`` (and the state
 checks ``isfinite(u)``.
 
 A reference (``[reference]``, tracking in error coordinates; issue 18, not in the paper): an
-expression ``reference.r`` and its derivatives are translated to C (:mod:`dobtsmc.export.expr_c`)
+expression ``reference.r`` and its derivatives are translated to C (:mod:`dobtsmc.expr.c`)
 and computed inside at ``t_k = k Ts``; a steps reference's command enters through
 ``P_set_command(s, c)`` (held, 0 after ``P_init``) into the kernel's prefilter, translated with
 the rest of the kernel.  ``P_init`` and ``P_step`` keep their signatures.  Without a reference the
@@ -35,11 +35,11 @@ import numpy as np
 from .._version import __version__
 from ..controllers.discrete import DiscreteController, check_deployable
 from ..errors import ConfigError
+from ..expr.c import reference_function
 from ..outdir import OutputFolder
 from ..sim.codegen import load_engine
 from ..sim.engine import commands, measurements, sensor_arrays, simulate
 from .cgen import TranslationError, Translator
-from .expr_c import reference_function
 from .prefix import check_prefix
 from .program import Program
 from .templates import c_source, header, makefile, test_source
@@ -83,7 +83,7 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
         tr=tr,
     )
     reference = None
-    if spec.reference == "expression":  # r..r^(n) as C (export/expr_c.py); refused in one line if it cannot be
+    if spec.reference == "expression":  # r..r^(n) as C (expr/c.py); refused in one line if it cannot be
         reference = reference_function(scenario.reference, f"{prefix}_k_reference", prefix, real=PRECISIONS[precision])
     h = header(**ctx)
     c = c_source(

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
+from ..expr.names import Names, canonical_names
 
 
 @dataclass(frozen=True)
@@ -144,6 +145,14 @@ class PlantModel:
     @property
     def param_names(self) -> tuple:
         return tuple(q.name for q in self.params)
+
+    def expression_names(self) -> Names:
+        """The name space of this plant's disturbance expressions (:mod:`dobtsmc.expr.names`): ``t`` and
+        the canonical states ``x1..xn``; for a canonical plant also the held input ``u`` and the
+        parameters (their true values, ``plant.params``, so a Monte Carlo over one moves them)."""
+        if self.kind != "canonical":
+            return canonical_names(self.n)
+        return canonical_names(self.n, self.param_names, with_input=True)
 
     def disturbance_labels(self) -> tuple:
         """Names of the lumped disturbances per canonical channel (the paper's names)."""

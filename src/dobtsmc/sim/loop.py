@@ -59,12 +59,13 @@ R_SGN = 7
 R_SIGEST = 8
 R_D = 9
 R_EST = 11
+from dobtsmc._math import sgn  # noqa: E402, F401
 
 
 @inner
-def disturbances(t, xc, on, dc, w) -> None:
-    w[0] = (dc[0] + dc[1] * math.cos(dc[2] * t) - math.sin(t)) if t >= on[0] else 0.0
-    w[1] = math.sin(dc[3] * t) if t >= on[1] else 0.0
+def disturbances(t, xp, xc, u, p, on, dc, w) -> None:
+    w[0] = ((dc[0] + (dc[1] * math.cos((dc[2] * t)))) - math.sin(t)) if t >= on[0] else 0.0
+    w[1] = math.sin((dc[3] * t)) if t >= on[1] else 0.0
 # </engine>
 # fmt: on
 
@@ -90,10 +91,11 @@ BW_W, BW_CT, BW_SIZE = blocks(W_SIZE, S_NC)
 
 @inner
 def plant_deriv(t, xp, u, plant, xc, wd, dxp) -> None:
-    """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state."""
+    """True plant derivative ``dxp`` at ``(t, xp)`` under the held ``u``; ``xc`` its canonical state.  The
+    disturbance expressions may read ``t``, both states, ``u`` and the true parameters ``p``."""
     p, pn, don, dc = plant
     plant_canonical(xp, pn, xc)
-    disturbances(t, xc, don, dc, wd)
+    disturbances(t, xp, xc, u, p, don, dc, wd)
     plant_rhs(t, xp, u, p, wd, dxp)
 
 
@@ -241,10 +243,11 @@ def reference(t, xp, plant, c, xc, wd, w) -> None:
     """The reference at the sample, for the law in error coordinates: an expression's ``r..r^(n)`` into
     ``w[W_REF:]`` (the expressions after the ``N_D`` disturbances, evaluated at the true state as
     :func:`plant_deriv` does), or a steps reference's command ``c`` into ``w[W_CMD]`` (the controller's
-    prefilter makes ``r..r^(n)`` of it)."""
+    prefilter makes ``r..r^(n)`` of it).  The disturbances written here are not read (:func:`plant_deriv`
+    computes them again under the held ``u``, unknown yet: NaN here, so that nothing raises)."""
     if HAS_REF:
         plant_canonical(xp, plant[1], xc)
-        disturbances(t, xc, plant[2], plant[3], wd)
+        disturbances(t, xp, xc, math.nan, plant[0], plant[2], plant[3], wd)
         for j in range(N_X + 1):
             w[W_REF + j] = wd[N_D + j]
     if PREFILTER:
