@@ -65,6 +65,7 @@ def translate(scenario, controller: str, prefix: str = "dobtsmc", precision: str
         prog = Program(layout, scenario.plant, prefix, scenario.pn, reference=spec.tracking)
         tr = Translator(prefix, PRECISIONS[precision])
         functions = [tr.function(fn) for fn in prog.order]
+        functions = tr.helper_functions() + functions  # integer powers as numba's products (expr/power.py)
     except TranslationError as exc:
         raise ConfigError(
             "plant.file" if scenario.plant.file else "controller",

@@ -3,8 +3,11 @@
 The subset: functions of scalars and 1-D float arrays; locals; ``=``, ``+=`` and friends
 on names and ``a[i]``; ``if``/``elif``/``else``; ``for i in range(...)``; ``return``;
 arithmetic, comparisons, ``and``/``or``/``not``, ``x if c else y``; calls of ``math``
-functions, ``abs``/``min``/``max``/``int``/``float`` and of other translated functions;
-module-level numeric constants.  ``//`` and ``%`` are refused (C truncates toward zero
+functions (those of the expression language's table, :mod:`dobtsmc.expr.table`, by their
+``math`` name, and ``math.pow``), ``abs``/``min``/``max``/``int``/``float`` and of other
+translated functions; module-level numeric constants.  A power is computed as numba computes
+it (:func:`dobtsmc.expr.power.plant_form`): an integer exponent is numba's product (a static
+helper), ``** 2.0``, ``** -1.0`` and ``** 0.5`` are LLVM's rewrites, any other is ``pow``.  ``//`` and ``%`` are refused (C truncates toward zero
 where Python floors); ``min``/``max`` keep Python's rule (the first argument unless the
 second is strictly smaller/larger, so NaN as Python) and are refused on an argument that
 calls a translated function (C would evaluate it twice).  Anything else is an error naming the file, the line
@@ -29,30 +32,9 @@ import ast
 import copy
 from dataclasses import dataclass, field
 
-MATH = {
-    "exp",
-    "log",
-    "sqrt",
-    "sin",
-    "cos",
-    "tan",
-    "tanh",
-    "sinh",
-    "cosh",
-    "atan",
-    "asin",
-    "acos",
-    "atan2",
-    "floor",
-    "ceil",
-    "fabs",
-    "pow",
-    "log10",
-    "expm1",
-    "log1p",
-    "hypot",
-}
-MATH_CONSTANTS = {"pi": 3.141592653589793, "e": 2.718281828459045}
+from ..expr.power import C_IPOW, C_SQRT, MAX_INT_POWER, plant_form
+from ..expr.table import CONSTANTS as MATH_CONSTANTS
+from ..expr.table import by_math_name
 
 
 class TranslationError(ValueError):
@@ -233,6 +215,17 @@ class Translator:
     def __init__(self, prefix: str, real: str = "double"):
         self.prefix, self.real = prefix, real
         self.single = real == "float"
+        self.helpers: dict = {}  # C name -> definition of the static helpers the translated code calls
+
+    def helper_functions(self) -> list:
+        """The C text of the helpers the functions translated so far call (to be written before them)."""
+        return list(self.helpers.values())
+
+    def _helper(self, name: str, template: str) -> str:
+        cname = f"{self.prefix}_k_{name}"
+        if cname not in self.helpers:
+            self.helpers[cname] = template.format(name=cname, real=self.real, f="f" if self.single else "")
+        return cname
 
     # ---------------------------------------------------------------- typing
     def infer(self, fn: Function) -> dict:
@@ -451,15 +444,31 @@ class Translator:
                 f"the operator '{_FLOOR_OPS[type(node.op)]}' (C truncates toward zero where Python floors: "
                 "write it with math.floor)",
             )
-        a, b = self.expr(node.left), self.expr(node.right)
         if isinstance(node.op, ast.Pow):
-            return f"{self._math('pow')}({a}, {b})"
+            return self._power(node.left, node.right, fold=True)
+        a, b = self.expr(node.left), self.expr(node.right)
         if isinstance(node.op, ast.Div) and self._is_int_expr(node.left) and self._is_int_expr(node.right):
             return f"(({self.real})({a}) / ({self.real})({b}))"  # Python's / is true division
         op = _BINOPS.get(type(node.op))
         if op is None:
             self._err(node, f"the operator {type(node.op).__name__}")
         return f"({a} {op} {b})"
+
+    def _power(self, base, exponent, fold: bool) -> str:
+        """``base ** exponent`` (or ``math.pow``) as numba computes it (:func:`~dobtsmc.expr.power.plant_form`)."""
+        b, e = _number(base), _number(exponent)
+        if fold and b is not None and e is not None:  # CPython folds a power of constants before numba sees it
+            v = b**e
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) < 2**31:
+                return str(v) if isinstance(v, int) else self.float_literal(v)
+        a = self.expr(base)
+        form = plant_form(e, self._is_int_expr(exponent))
+        if form[0] == "ipow" and (form[1] is None or abs(form[1]) <= MAX_INT_POWER):
+            n = self.expr(exponent) if form[1] is None else str(form[1])
+            return f"{self._helper('ipow', C_IPOW)}({a}, {n})"
+        if form[0] == "sqrt":
+            return f"{self._helper('sqrtpow', C_SQRT)}({a})"
+        return f"{self._math('pow')}({a}, {self.float_literal(e) if e is not None else self.expr(exponent)})"
 
     def _has_effects(self, node) -> bool:
         """Whether an expression calls a translated function (which may write its arrays)."""
@@ -475,8 +484,13 @@ class Translator:
         if node.keywords:
             self._err(node, "a call with keyword arguments")
         f = node.func
-        if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and f.value.id == "math" and f.attr in MATH:
-            return f"{self._math(f.attr)}({', '.join(self.expr(a) for a in node.args)})"
+        if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name) and f.value.id == "math":
+            if f.attr == "pow" and len(node.args) == 2:
+                return self._power(node.args[0], node.args[1], fold=False)
+            row = by_math_name().get(f.attr)
+            if row is not None and len(node.args) == row.arity[0] == row.arity[1]:
+                name = self._helper(row.c, row.c_helper) if row.c_helper else row.c.format(f="f" if self.single else "")
+                return f"{name}({', '.join(self.expr(a) for a in node.args)})"
         if not isinstance(f, ast.Name):
             self._err(node, f"the call of '{ast.unparse(f)[:60]}'")
         builtin = {"abs": 1, "min": 2, "max": 2, "int": 1, "float": 1}
@@ -504,6 +518,16 @@ class Translator:
 # Python, -3 in C), so they are refused (the message says how to write them) rather than mistranslated
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 _FLOOR_OPS = {ast.FloorDiv: "//", ast.Mod: "%"}
+
+
+def _number(node) -> "int | float | None":
+    """The value of a numeric literal, maybe signed (as CPython folds ``-3`` into a constant), else ``None``."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        v = _number(node.operand)
+        return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+    return None
 _CMPOPS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 _C_RESERVED = {
     "switch",
