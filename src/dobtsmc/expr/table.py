@@ -81,7 +81,7 @@ def _one_over(f):
 
 
 def _sign(v: float) -> float:
-    return float((v > 0) - (v < 0))
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
 def _floor(v: float) -> float:  # as numpy's (and C's) floor: a float, inf and nan pass
