@@ -29,7 +29,10 @@ from dobtsmc.expr.tree import call, mul, neg, num, power
 sys.path.insert(0, os.path.dirname(__file__))
 from test_export import CC, build_and_replay  # noqa: E402
 
-ARGS = {1: [(v,) for v in np.linspace(-0.95, 0.95, 41).tolist()], 2: [(a, b) for a in (-1.5, 0.3, 2.0) for b in (-0.7, 0.4, 3.0)]}
+ARGS = {
+    1: [(v,) for v in np.linspace(-0.95, 0.95, 41).tolist()],
+    2: [(a, b) for a in (-1.5, 0.3, 2.0) for b in (-0.7, 0.4, 3.0)],
+}
 
 
 @pytest.mark.parametrize("name", sorted(table.FUNCTIONS))

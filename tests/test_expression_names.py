@@ -16,14 +16,14 @@ from dobtsmc.expr import Names, Symbol, compile_expression, value_at
 from dobtsmc.expr.names import canonical_names
 
 # a second-order plant in canonical form (eq. 33), a converter's voltage loop scaled to order 1
-PLANT = '''
+PLANT = """
 def f(x, t, L=1.0, C=0.5, R=2.0):
     return -x[0] / (L * C) - x[1] / (R * C)
 
 
 def g(x, t, L=1.0, C=0.5, Vin=2.0):
     return Vin / (L * C)
-'''
+"""
 
 
 def _scenario(tmp_path, *sets):

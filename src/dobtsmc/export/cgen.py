@@ -528,6 +528,8 @@ def _number(node) -> "int | float | None":
         v = _number(node.operand)
         return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
     return None
+
+
 _CMPOPS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 _C_RESERVED = {
     "switch",
