@@ -142,7 +142,7 @@ def test_a_comment_close_in_the_text_cannot_end_the_c_comment():
 
 
 def test_every_scenario_reference_translates():
-    """What the scenario loader accepts (expr_diff's derivatives) is always in the translatable subset."""
+    """What the scenario loader accepts (expr.derivatives) is always in the translatable subset."""
     for name in ("numerical-tracking", "eha-tracking"):
         sc = load_scenario(name)
         exprs, _, _ = translate_texts(sc.reference, "c")

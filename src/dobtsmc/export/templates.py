@@ -2,7 +2,7 @@
 
 None of this is control math (that is translated from the kernel's Python); it is the
 interface ``P_init`` / ``P_step`` (and, with a steps reference, ``P_set_command``) over a
-caller-owned ``P_state_t``; an expression reference's C comes from :mod:`dobtsmc.export.expr_c`.
+caller-owned ``P_state_t``; an expression reference's C comes from :mod:`dobtsmc.expr.c`.
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ def disturbance_cause(scenario, t: float, x) -> "str | None":
         for tt in times:
             if tt < on:
                 continue
-            v = value_at(text, tt, x)
+            v = value_at(text, tt, x, names=scenario.plant.expression_names(), p=scenario.p)  # u unknown: None
             if v is not None and not (math.isfinite(v) and abs(v) < HUGE):
                 return f"disturbance.{name} = {text!r}, which is {v:.3g} at t = {tt:.6g} s"
     return None
