@@ -561,13 +561,5 @@ _C_RESERVED = {
     "inline",
     "restrict",
     "main",
-    "exp",
-    "log",
-    "sqrt",
     "pow",
-    "sin",
-    "cos",
-    "tan",
-    "tanh",
-    "fabs",
-}
+} | {row.c.format(f="") for row in by_math_name().values() if not row.c_helper}  # <math.h>'s names of the table

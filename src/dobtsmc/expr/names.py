@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .table import CONSTANTS
+
 # argument of the compiled function -> what it holds (arrays are indexed by Symbol.index)
 SOURCES = {
     "t": "time",
@@ -65,8 +67,6 @@ class Names:
     def of(cls, *groups, reserved: dict | None = None) -> "Names":
         """The symbols of ``groups`` (iterables of :class:`Symbol`) in order; a name given twice, or one of
         ``reserved`` (name -> what it is, e.g. the constants), is ambiguous and left out."""
-        from .table import CONSTANTS
-
         taken = {name: f"the constant {name}" for name in CONSTANTS} | dict(reserved or {})
         seen: dict = {}
         clash: dict = {}
