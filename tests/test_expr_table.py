@@ -134,3 +134,24 @@ def test_a_function_without_a_derivative_is_refused_in_a_reference_with_one_line
         msg = str(err.value)
         assert msg.startswith("reference.r = ") and "has no derivative everywhere" in msg and "\n" not in msg
         assert "reference.steps" in msg and "magnitude" not in msg.split("allowed here:")[1]
+
+
+def test_a_sympy_formula_becomes_an_expression_of_the_language():
+    """The way a chain form derived with SymPy gets every form of the language: its tree, with the
+    names of the caller's name space; the values agree with SymPy's own evaluation."""
+    import sympy
+
+    from dobtsmc.expr import text
+    from dobtsmc.expr.names import canonical_names
+    from dobtsmc.expr.sympy_form import from_sympy
+
+    names = canonical_names(2, ("J", "b"), with_input=True)
+    x1, x2, J, b, u = sympy.symbols("x1 x2 J b u", real=True)
+    formula = (0.05 * x2 - b * x1) / J + sympy.sqrt(x1**2 + 1) - sympy.sin(x1) ** 3 + sympy.Rational(3, 7) * u
+    formula += sympy.pi * sympy.exp(-x2) + sympy.Abs(x1) + sympy.atan2(x2, 2)
+    tree = from_sympy(formula, names)
+    at = {x1: 0.3, x2: -1.2, J: 2e-4, b: 1e-4, u: 0.7}
+    got = value_at(text(tree), 0.0, names=names, xc=[0.3, -1.2], p=[2e-4, 1e-4], u=0.7)
+    assert got == pytest.approx(float(formula.subs(at).evalf(30)), rel=1e-14)
+    with pytest.raises(ValueError, match="'q' is not one of"):
+        from_sympy(sympy.Symbol("q") + 1, names)

@@ -53,3 +53,62 @@ def to_sympy(node, symbols: dict | None = None) -> object:
         fn = sympy_function(table.FUNCTIONS[node.name].sympy)
         return fn(*(to_sympy(a, symbols) for a in node.args))
     raise TypeError(f"not an expression node: {node!r}")
+
+
+def from_sympy(expr, names) -> object:
+    """The checked tree of a SymPy expression, its symbols named in ``names`` (a
+    :class:`~dobtsmc.expr.names.Names`): the way a derived formula (a chain form traced with SymPy)
+    becomes an expression of the language, compiled, interpreted and written in C like any other.
+
+    Sums and products are folded left in SymPy's order; ``x**(1/2)`` is ``sqrt(x)``, an integer power
+    stays an integer power (a product), a rational number ``p/q`` is ``p / q``.  Raises ``ValueError``
+    for a symbol ``names`` lacks or a SymPy function the table has no row for.
+    """
+    import sympy
+
+    from .tree import Bin, Call, Const, Neg, Num, Sym, num
+
+    def number(v):
+        if isinstance(v, sympy.Rational) and not isinstance(v, sympy.Integer):
+            return Bin("/", num(float(v.p)), num(float(v.q)))
+        return num(float(v))
+
+    def fold(op, args):
+        out = tree(args[0])
+        for a in args[1:]:
+            out = Bin(op, out, tree(a))
+        return out
+
+    reverse = {table.FUNCTIONS[n].sympy.rsplit(".", 1)[-1]: n for n in table.FUNCTIONS}
+    constants = {v: k for k, v in table.SYMPY_CONSTANTS.items()}
+
+    def tree(e):
+        if e.is_Number:
+            return number(e)
+        if e.is_Symbol:
+            sym = names.get(e.name)
+            if sym is None:
+                raise ValueError(f"the symbol {e.name!r} is not one of {', '.join(names.names)}")
+            return Sym(sym)
+        if isinstance(e, sympy.NumberSymbol) and type(e).__name__ in ("Pi", "Exp1"):
+            name = constants["pi" if type(e).__name__ == "Pi" else "E"]
+            return Const(name, table.CONSTANTS[name])
+        if e.is_Add:
+            return fold("+", e.args)
+        if e.is_Mul:
+            if e.args[0] == -1:
+                return Neg(fold("*", e.args[1:]) if len(e.args) > 2 else tree(e.args[1]))
+            return fold("*", e.args)
+        if e.is_Pow:
+            base, exp = e.args
+            if exp == sympy.Rational(1, 2):
+                return Call("sqrt", (tree(base),))
+            return Bin("**", tree(base), number(exp) if exp.is_Integer else tree(exp))
+        if isinstance(e, sympy.Mod):
+            return Bin("%", tree(e.args[0]), tree(e.args[1]))
+        name = reverse.get(type(e).__name__)
+        if name is None:
+            raise ValueError(f"{type(e).__name__} has no row in the function table")
+        return Call(name, tuple(tree(a) for a in e.args))
+
+    return tree(sympy.sympify(expr))
