@@ -66,7 +66,7 @@ def from_sympy(expr, names) -> object:
     """
     import sympy
 
-    from .tree import Bin, Call, Const, Neg, Num, Sym, num
+    from .tree import Sym, num
 
     def number(v):
         if isinstance(v, sympy.Rational) and not isinstance(v, sympy.Integer):
