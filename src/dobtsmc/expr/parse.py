@@ -166,7 +166,9 @@ class _Check:
         name = node.func.id
         fn = table.FUNCTIONS.get(name)
         if fn is None or node.keywords:
-            self.bad(f"{name}()" + ("" if fn is None else " with keywords"), suggest(name, table.FUNCTIONS))
+            if fn is None:
+                self.bad(f"{name}()", suggest(name, table.FUNCTIONS))
+            self.bad(f"{name}() with keyword arguments")
         lo, hi = fn.arity
         if len(node.args) < lo or (hi is not None and len(node.args) > hi):
             need = table.arity_text(fn)
