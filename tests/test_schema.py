@@ -126,7 +126,7 @@ def test_a_new_parameter_is_one_row(tmp_path):
 # estimates y = x1 and its derivatives, then D ~ y''' and D'; sigma ~ x3'; int q dt ~ x3; v ~ u per s.
 EHA_UNITS = {
     "t": "s", "x1": "m", "x2": "m/s", "x3": "m/s^2", "plant_x": "m", "plant_xdot": "m/s", "plant_P1": "Pa",
-    "plant_P2": "Pa", "u": "V", "un": "V", "v": "V/s", "sigma": "m/s^3", "sgn_used": "1", "sigma_est": "m/s^3",
+    "plant_P2": "Pa", "u": "V", "un": "m/s^3", "v": "m/s^4", "sigma": "m/s^3", "sgn_used": "1", "sigma_est": "m/s^3",
     "d_x1": "m/s", "d1": "m/s^2", "d2": "m/s^3", "d1_hat": "m/s^2", "z1_ch2": "m/s", "z2_ch2": "m/s^2",
     "z3_ch2": "m/s^3", "z4_ch2": "m/s^4", "Z1_ch2": "m/s", "Z2_ch2": "m/s^2", "z4_ch3": "m/s^2",
     "z5_ch3": "m/s^3", "z6_ch3": "m/s^4", "yhat_d0": "m", "yhat_d1": "m/s", "yhat_d2": "m/s^2",

@@ -8,7 +8,7 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
-from .analysis.metrics import compute_metrics, explain_metrics
+from .analysis.metrics import compute_metrics, event_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
 from .errors import ConfigError, SimulationDiverged, shown
 from .expr import value_at
@@ -235,37 +235,20 @@ def write_results(
 
 
 def run_metrics(res) -> dict:
-    """The metrics of one run as ``metrics.json`` holds them: with their ``notes``, ``units`` and ``signals``."""
+    """The metrics of one run as ``metrics.json`` holds them: the metrics, ``events`` (the disturbance
+    responses, :func:`~dobtsmc.analysis.metrics.event_metrics`, when a disturbance switches on during the
+    run), ``notes``, ``units`` (from the metric table, :mod:`dobtsmc.analysis.metric_table`) and ``signals``."""
+    from .analysis.metric_table import context_of, json_units
+
     m = compute_metrics(res)
+    events = event_metrics(res)
+    if events:
+        m["events"] = events
     m["notes"] = explain_metrics(res, m)
     units, labels = res.units, res.labels
-    m["units"] = metric_units(m, units)
+    m["units"] = json_units(m, context_of(res))
     m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
     return m
-
-
-def metric_units(metrics: dict, units: dict) -> dict:
-    """The unit of each metric of ``metrics`` (``x1_band``: the unit of ``x1``; ``u_tv_per_s``: u per
-    second; times in s), from the signals' ``units``; metric keys keep their names."""
-    from .plants.base import per_second
-
-    out = {}
-    for key, value in metrics.items():
-        if key in ("notes", "units", "signals") or isinstance(value, str):
-            continue
-        if key == "steps":  # per step of a steps reference: overshoot in x1's unit, its percentage, times
-            x1 = units.get("x1", "1")
-            out[key] = {"overshoot": x1, "overshoot_pct": "%", "settle_time_s": "s", "settle_command_s": "s"}
-            continue
-        if key.endswith("_s") and not key.endswith("_per_s"):
-            out[key] = "s"
-            continue
-        sig = key.removesuffix("_per_s")
-        for suffix in ("_error_band", "_band", "_peak", "_tv", "_rms"):
-            sig = sig.removesuffix(suffix)
-        unit = units.get(sig, "1")
-        out[key] = per_second(unit, 1) if key.endswith("_per_s") else unit
-    return out
 
 
 def _preload_parquet():

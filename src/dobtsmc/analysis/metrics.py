@@ -1,8 +1,11 @@
-"""Performance metrics of one run: settle time, bands, estimation error, chattering, peaks."""
+"""Performance metrics of one run: settle time, bands, estimation error, chattering, peaks, the step and
+disturbance responses (:mod:`.response`).  Each metric is a row of :mod:`.metric_table` (unit, meaning)."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from . import response
 
 
 def settle_entry(t, x, band, until=None) -> float:
@@ -91,7 +94,9 @@ def compute_metrics(result) -> dict:
     that observer runs); with output feedback ``sign_agreement`` is left out (the exact
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`.
+    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`;
+    and the whole run's responses, :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial
+    response).  Units and meanings: :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
     """
     data, t = result.scenario, result.t
     t_end = float(t[-1])
@@ -134,46 +139,80 @@ def compute_metrics(result) -> dict:
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     if "e1" in result.names:
         out.update(tracking_metrics(result, m))
+    out.update(run_response_metrics(result))
     return out
 
 
-def step_metrics(result, steps: list) -> list:
-    """Per step ``[t_i, v_i]`` of a steps reference, over ``[t_i, t_(i+1))`` (the last: to the end):
+def step_band(data: dict, size: float) -> float:
+    """The settle band of a step of ``size``: ``metrics.step_settle_fraction`` of ``|size|`` when it is set
+    (> 0), else ``metrics.settle_band`` (absolute, in x1's unit)."""
+    frac = float(data["metrics"].get("step_settle_fraction", 0.0))
+    if frac < 0 or not np.isfinite(frac):
+        from ..errors import ConfigError
 
-    ``overshoot`` (how far ``x1`` goes past ``v_i`` in the step's direction, in x1's unit, >= 0) and
-    ``overshoot_pct`` (of the step ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``settle_time_s``, from
-    ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into ``metrics.settle_band`` by the rule of
-    :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell`` before the step's end), and
-    ``settle_command_s`` the same of ``x1 - v_i`` (the command itself).
+        raise ConfigError("metrics.step_settle_fraction", frac, "must be a number >= 0 (0: metrics.settle_band)")
+    return frac * abs(size) if frac > 0 and size != 0 else float(data["metrics"]["settle_band"])
+
+
+def step_metrics(result, steps: list) -> list:
+    """Per step ``[t_i, v_i]`` of a steps reference, from ``t_i`` up to the next event (the next step or a
+    disturbance switch-on, whichever comes first; :func:`~.response.event_times`), the last to the end:
+
+    ``t``, ``value``, ``t_end`` (where the step's metrics end); ``overshoot`` (how far ``x1`` goes past
+    ``v_i`` in the step's direction, in x1's unit, >= 0) and ``overshoot_pct`` (of the step
+    ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``rise_time_s`` (10-90 % of the way from ``v_(i-1)`` to ``v_i``);
+    ``settle_time_s``, from ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into the step's band
+    (:func:`step_band`) by the rule of :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell``
+    before the step's end), and ``settle_command_s`` the same of ``x1 - v_i`` (the command itself);
+    ``iae``, ``ise``, ``itae`` of ``x1 - v_i`` and ``u_energy`` (``int u^2 dt``) over the step.
     """
     data, t = result.scenario, result.t
-    band, dwell = float(data["metrics"]["settle_band"]), settle_dwell(data)
-    x1, e1 = result["x1"], result["e1"]
+    dwell = settle_dwell(data)
+    x1, e1, u = result["x1"], result["e1"], result["u"]
+    t_run = float(t[-1])
+    events = response.event_times(data, t_run)
     out, prev = [], 0.0
-    for i, (t0, v) in enumerate(steps):
-        t1 = steps[i + 1][0] if i + 1 < len(steps) else np.inf
+    for t0, v in steps:
+        t1 = response.next_event(events, float(t0))
         m = (t >= t0) & (t < t1)
         if not m.any():
             break
         size = float(v) - prev
-        past = (x1[m] - v) * (1.0 if size >= 0 else -1.0)
-        over = max(0.0, float(past.max()))
-        tr = t[m] - t0
+        over = response.overshoot(x1[m], float(v), size)
+        band_ = step_band(data, size)
+        tr, err = t[m], x1[m] - float(v)
         out.append(
             {
                 "t": float(t0),
                 "value": float(v),
+                "t_end": min(float(t1), t_run),
                 "overshoot": over,
                 "overshoot_pct": 100.0 * over / abs(size) if size else None,
-                "settle_time_s": settle_time(tr, e1[m], band, None, dwell),
-                "settle_command_s": settle_time(tr, x1[m] - v, band, None, dwell),
+                "rise_time_s": response.rise_time(tr, x1[m], prev, float(v)),
+                "settle_time_s": settle_time(tr - t0, e1[m], band_, None, dwell),
+                "settle_command_s": settle_time(tr - t0, err, band_, None, dwell),
+                "iae": response.iae(tr, err),
+                "ise": response.ise(tr, err),
+                "itae": response.itae(tr, err, float(t0)),
+                "u_energy": response.control_energy(tr, u[m], min(float(t1), t_run)),
             }
         )
         prev = float(v)
     return out
 
 
-STEP_FIELDS = ("overshoot", "overshoot_pct", "settle_time_s", "settle_command_s")  # per step: its table columns
+# per step: the study table's columns (steps_<i>_<field>), the first four as they have always been
+STEP_FIELDS = (
+    "overshoot",
+    "overshoot_pct",
+    "settle_time_s",
+    "settle_command_s",
+    "rise_time_s",
+    "iae",
+    "ise",
+    "itae",
+    "u_energy",
+)
 
 
 def step_columns(count: int) -> tuple:
@@ -188,7 +227,68 @@ def flat_steps(steps: list, count: int) -> dict:
     out = dict.fromkeys(step_columns(count))
     for i, s in enumerate(steps[:count]):
         for f in STEP_FIELDS:
-            out[f"steps_{i}_{f}"] = None if s[f] is None else float(s[f])
+            out[f"steps_{i}_{f}"] = None if s.get(f) is None else float(s[f])
+    return out
+
+
+def _tracked_error(result) -> np.ndarray:
+    """The error a response is judged on: ``e1`` with a reference, else ``x1`` (regulation to 0)."""
+    return result["e1"] if "e1" in result.names else result["x1"]
+
+
+def event_metrics(result) -> list:
+    """Per disturbance switch-on during the run (:func:`~.response.switch_ons`), up to the next event: ``t``,
+    ``input``, ``t_end``, ``peak`` (max ``|error|``, the error of :func:`_tracked_error`), ``peak_time_s``
+    (from the switch-on), ``recovery_time_s`` (from the switch-on, ``|error|`` back within
+    ``metrics.settle_band`` by the rule of :func:`settle_time`) and ``iae`` (``int |error| dt``)."""
+    data, t = result.scenario, result.t
+    t_run = float(t[-1])
+    events = response.event_times(data, t_run)
+    err = _tracked_error(result)
+    band_, dwell = float(data["metrics"]["settle_band"]), settle_dwell(data)
+    out = []
+    for t0, name in response.switch_ons(data, t_run):
+        t1 = response.next_event(events, t0)
+        m = (t >= t0) & (t < t1)
+        if not m.any():
+            continue
+        tr, e = t[m], err[m]
+        k = int(np.nanargmax(np.abs(e))) if np.isfinite(e).any() else 0
+        out.append(
+            {
+                "t": t0,
+                "input": name,
+                "t_end": min(float(t1), t_run),
+                "peak": float(np.abs(e[k])),
+                "peak_time_s": float(tr[k] - t0),
+                "recovery_time_s": settle_time(tr - t0, e, band_, None, dwell),
+                "iae": response.iae(tr, e),
+            }
+        )
+    return out
+
+
+def run_response_metrics(result) -> dict:
+    """Over the whole run: IAE, ISE, ITAE of ``x1`` (regulation) or ``e1`` (a reference) and the control
+    energy ``u_energy``; in regulation from ``x1(0) != 0`` the initial response up to the first event:
+    ``x1_rise_time_s`` (from 90 % to 10 % of ``x1(0)``), ``x1_overshoot`` (past 0) and ``x1_overshoot_pct``."""
+    t = result.t
+    sig = "e1" if "e1" in result.names else "x1"
+    e = result[sig]
+    out = {
+        f"{sig}_iae": response.iae(t, e),
+        f"{sig}_ise": response.ise(t, e),
+        f"{sig}_itae": response.itae(t, e, float(t[0])),
+        "u_energy": response.control_energy(t, result["u"]),
+    }
+    x0 = float(e[0])
+    if sig == "x1" and x0 != 0.0 and np.isfinite(x0):
+        t1 = response.next_event(response.event_times(result.scenario, float(t[-1])), float(t[0]))
+        m = t < t1
+        over = response.overshoot(e[m], 0.0, -x0)
+        out["x1_rise_time_s"] = response.rise_time(t[m], e[m], x0, 0.0)
+        out["x1_overshoot"] = over
+        out["x1_overshoot_pct"] = 100.0 * over / abs(x0)
     return out
 
 

@@ -169,7 +169,22 @@ def plot_importance(method: str, imp: dict, path: str) -> None:
 SUMMARY = (("x1_band_abs", "median"), ("x1_band_abs", "q0.95"), ("x1_band_abs", "max"), ("u_tv_per_s", "median"))
 
 
-def _summary_stats(values, where=()):
+def band_threshold(recipe, band: str) -> tuple:
+    """``(threshold, where it comes from)`` for counting the runs whose ``band`` is too wide: the bound of the
+    recipe's constraint ``max(band) <= b`` when it has one, else the scenario's ``metrics.settle_band``."""
+    for t in recipe.constraints:
+        if t.metric == band and t.stat == "max" and t.bound and t.bound[0] == "le" and not t.where:
+            return float(t.bound[1]), f"the constraint max({band}) <= {t.bound[1]:g}"
+    b = float(recipe.scenario["metrics"]["settle_band"])
+    return b, f"metrics.settle_band = {b:g}"
+
+
+def _summary_stats(values, where=(), threshold=None):
+    """The summary rows of one group of runs: ``{label: statistic}`` (``"n/a: ..."`` where fewer than half of
+    the runs have a finite value: no median, quantile or worst of the few), the count of runs beyond
+    ``threshold = (value, source)`` and the runs."""
+    from .study.summary import not_counted
+
     out = {}
     band = "e1_band_abs" if "e1_band_abs" in values else "x1_band_abs"  # a reference: the tracking error's band
     for metric, stat in SUMMARY:
@@ -182,10 +197,36 @@ def _summary_stats(values, where=()):
                 1.0,
                 where=where,
             )
-            out[f"{stat}({metric})"] = statistic(t, selected(t, values))
+            v = selected(t, values)
+            n_fin = sum(1 for x in v if x is not None and math.isfinite(x))
+            n_failed = sum(1 for x in v if x is None)
+            na = not_counted(len(v), n_fin, len(v) - n_fin - n_failed, n_failed)
+            out[f"{stat}({metric})"] = na or statistic(t, v)
     v = selected(Term(band, "max", 0.5, 1.0, where=where), values) if band in values else []
-    out[f"runs with {band} > 1e-3 (or failed)"] = sum(1 for x in v if x is None or not x <= 1e-3)
+    if threshold is not None:
+        b, source = threshold
+        out[f"runs with {band} > {b:g} ({source}) or failed"] = sum(1 for x in v if x is None or not x <= b)
     out["runs"] = len(v)
+    return out
+
+
+def _context(recipe):
+    from .metric_table import scenario_context
+
+    return scenario_context(recipe.scenario, recipe.controller)
+
+
+def term_units(recipe, best: dict) -> dict:
+    """The unit of every objective term and constraint of ``best`` (its labels), from the metric table."""
+    from .metric_table import column_unit
+
+    ctx = _context(recipe)
+    out = {t.label: column_unit(t.metric, ctx) for t in recipe.terms}
+    labels = {t.label: t.metric for t in recipe.constraints}
+    for key in best["constraints"]:
+        label = key.rsplit(" ", 2)[0]
+        if label in labels:
+            out[key] = column_unit(labels[label], ctx)
     return out
 
 
@@ -194,11 +235,24 @@ def _summary_tables(recipe, base_vals, best_vals):
     groups = [((), "all runs")]
     for ax in recipe.study.grid:
         groups += [(((ax.label, v),), f"{ax.label} = {v}") for v in ax.values]
+    band = "e1_band_abs" if "e1_band_abs" in best_vals else "x1_band_abs"
+    threshold = band_threshold(recipe, band)
+    from .metric_table import column_unit
+
+    ctx = _context(recipe)
     lines = []
     for where, title in groups:
-        bs, ts = _summary_stats(base_vals, where), _summary_stats(best_vals, where)
-        lines += ["", f"{title}:", ""] + _table([[k, bs[k], ts[k]] for k in bs], ["", "base", "best"])
+        bs, ts = _summary_stats(base_vals, where, threshold), _summary_stats(best_vals, where, threshold)
+        rows = [[k, _stat_unit(k, ctx, column_unit), bs[k], ts[k]] for k in bs]
+        lines += ["", f"{title}:", ""] + _table(rows, ["", "unit", "base", "best"])
     return lines
+
+
+def _stat_unit(label: str, ctx, column_unit) -> str:
+    """The unit of a summary row ``stat(metric)`` (counts have none)."""
+    if "(" not in label or label.startswith("runs"):
+        return ""
+    return column_unit(label[label.index("(") + 1 : label.index(")")], ctx)
 
 
 def _fmt(v):
@@ -242,7 +296,16 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     if report is not None:
         from ..plotting.html.tune import tune_report
 
-        tune_report(recipe.name, rows, (method, imp), (best, base), _parameter_rows(recipe, best_t), out, log=report)
+        tune_report(
+            recipe.name,
+            rows,
+            (method, imp),
+            (best, base),
+            _parameter_rows(recipe, best_t),
+            out,
+            log=report,
+            units=term_units(recipe, best),
+        )
     return best, base
 
 
@@ -275,15 +338,16 @@ def report_markdown(
         "## Parameters",
         "",
     ]
-    lines += _table(_parameter_rows(recipe, best_t), ["parameter", "base", "best trial"])
+    lines += _table(_parameter_rows(recipe, best_t), ["parameter", "base", "best trial", "searched (range)"])
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
-    orow = [[f"term {k}", base["terms"][k], best["terms"][k]] for k in best["terms"]]
-    orow += [[f"constraint {k}", base["constraints"].get(k), v] for k, v in best["constraints"].items()]
+    units = term_units(recipe, best)
+    orow = [[f"term {k}", units.get(k, ""), base["terms"][k], best["terms"][k]] for k in best["terms"]]
+    orow += [[f"constraint {k}", units.get(k, ""), base["constraints"].get(k), v] for k, v in best["constraints"].items()]
     orow += [
-        ["objective", base["objective"], best["objective"]],
-        ["feasible", str(base["feasible"]), str(best["feasible"])],
+        ["objective", "", base["objective"], best["objective"]],
+        ["feasible", "", str(base["feasible"]), str(best["feasible"])],
     ]
-    lines += _table(orow, ["", "base", "best trial"])
+    lines += _table(orow, ["", "unit", "base", "best trial"])
     lines += ["", "## Summary (robustness set)"] + _summary_tables(recipe, base_vals, best_vals)
     if validation:
         lines += [
@@ -319,16 +383,52 @@ def _verdict(best_t, best: dict, base: dict) -> str:
     return f"Best: {trial} ({feas}), better than the base's {base['value']:.5g} on the same runs; best.toml holds it."
 
 
+BOUND_NEAR = 0.02  # a best value this close to a search bound (fraction of the range, log-scaled if searched so)
+
+
+def near_bound(entry, x: float) -> "str | None":
+    """``"at the lower bound 0.01"`` when ``x`` lies within :data:`BOUND_NEAR` of the width of ``entry``'s
+    search range from one of its ends (in log space for a ``log`` entry), else ``None``: the search may
+    have wanted to go further."""
+    lo, hi, x = float(entry.low), float(entry.high), float(x)
+    if entry.log and lo > 0 and x > 0:
+        lo, hi, x = math.log(lo), math.log(hi), math.log(x)
+    width = hi - lo
+    if not width > 0:
+        return None
+    if x - lo <= BOUND_NEAR * width:
+        return f"at the lower bound {entry.low:g}"
+    if hi - x <= BOUND_NEAR * width:
+        return f"at the upper bound {entry.high:g}"
+    return None
+
+
+def _shown(v) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(_shown(x) for x in v) + "]"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return json.dumps(v)
+
+
 def _parameter_rows(recipe, best_t) -> list:
-    """One row per searched parameter: its label, its base value (as the space reads it) and the best."""
-    rows = []
+    """One row per searched parameter: its label, the base's and the best's value of the key it sets (the
+    same form: a ``pole`` entry's ``c`` list for both), and the searched number with its range, flagged when
+    it lies at a bound (:func:`near_bound`)."""
+    import copy
+
+    rows, data = [], copy.deepcopy(recipe.scenario)
     for e in recipe.space:
         bv = get_key(recipe.scenario, e.key)
-        bv = bv[e.index] if e.index is not None else bv
-        shown = (
-            "1 (x base)" if e.kind == "scale" else f"{bv[-1]:.4g} (alpha_n)" if e.kind == "alpha" else json.dumps(bv)
-        )
-        rows.append([e.label, shown, best_t.params[e.label]])
+        x = best_t.params[e.label]
+        ((_, best_value),) = e.sets(x, data)
+        if e.index is not None:
+            bv, best_value = bv[e.index], best_value[e.index]
+        flag = near_bound(e, x)
+        searched = f"{_shown(float(x))} in [{e.low:g}, {e.high:g}]" + (f" ({flag})" if flag else "")
+        if e.kind == "scale":
+            searched = f"x {searched}"
+        rows.append([e.label, _shown(bv), _shown(best_value), searched])
     return rows
 
 

@@ -16,7 +16,11 @@ They follow from the equations, never from a name's spelling:
 * channel ``i``'s DOB (eq. 34): ``z_j ~ d_i^{(j-2)}``, ``z_1 ~ x_i``: ``("x", i, j - 1)``;
 * eq. (32)'s observer on ``x_n' = f + g u + d_n``: ``z4 ~ x_n``, ``z5 ~ d_n``, ``z6 ~ d_n'``;
 * the output chain on ``y = x_1``: ``yhat_dj ~ y^{(j)}``, ``Dhat ~ y^{(n)}``, ``Dhat_d1 ~ y^{(n+1)}``;
-* ``sigma`` and its estimate ~ ``x_n'`` (eq. 36); Remark 3's ``int q dt`` and ``h`` ~ ``x_n``.
+* ``sigma`` and its estimate ~ ``x_n'`` (eq. 36); Remark 3's ``int q dt`` and ``h`` ~ ``x_n``;
+* the switching part ``u_n`` ~ ``x_n'``: the law is ``u = g^-1 (u_eq + u_n)`` (eqs. 4, 20; 50-51 for the EHA), ``u_eq``
+  and ``u_n`` add to ``x_n'`` and ``g^-1`` turns the sum into the input's unit; ``v`` (``u_n' + T u_n = v``,
+  eqs. 6, 22) ~ ``x_n'`` per second; the sign used ``sgn_used`` is a pure number;
+* channel ``i``'s lumped disturbance ``d_i`` (``x_i' = x_(i+1) + d_i``) and its estimate ~ ``x_i'``.
 """
 
 from __future__ import annotations
@@ -65,7 +69,8 @@ def _state_rows(layout, k: dict) -> list:
         for j, (name, unit) in enumerate(kf):
             rows.append((Signal(name, unit, S, k["S_KF"] + j), lambda mode, obs2: True))
         rows += [(Signal("kf_u", ("u", 0), S, k["S_KFU"]), None), (Signal("kf_started", ("1",), S, k["S_KFN"]), None)]
-    memory = [("un", ("u", 0)), ("v", ("u", 1)), ("sgn", ("1",)), ("sigest", ("x", n - 1, 1)), ("hidx", ("1",))]
+    xn1 = ("x", n - 1, 1)  # x_n': u = g^-1 (u_eq + u_n) (eqs. 4, 20) adds u_n to x_n', so u_n and sigma are in its units
+    memory = [("un", xn1), ("v", ("x", n - 1, 2)), ("sgn", ("1",)), ("sigest", xn1), ("hidx", ("1",))]
     for name, unit in memory:  # the filter memory, the sign used and the sigma behind it, the ring buffer of h
         rows.append((Signal(name, unit, S, k[f"S_{name.upper()}"]), None))
     for j in range(layout.lag):
@@ -97,10 +102,10 @@ def _loop_rows(plant) -> list:
         rows += [Signal(f"plant_{s}", ("phys", s), LOOP, 0) for s in plant.state_names]
     rows += [
         Signal("u", ("u", 0), LOOP, 0),
-        Signal("un", ("u", 0), LOOP, 0),  # u_n' + T u_n = v (eqs. 6, 22)
-        Signal("v", ("u", 1), LOOP, 0),
+        Signal("un", ("x", n - 1, 1), LOOP, 0),  # u = g^-1 (u_eq + u_n) (eqs. 4, 20): u_n adds to x_n'
+        Signal("v", ("x", n - 1, 2), LOOP, 0),  # u_n' + T u_n = v (eqs. 6, 22): x_n' per second
         Signal("sigma", ("x", n - 1, 1), LOOP, 0),  # eq. (36): x_n' + q
-        Signal("sgn_used", ("1",), LOOP, 0),
+        Signal("sgn_used", ("1",), LOOP, 0),  # the sign of sigma: a pure number
         Signal("sigma_est", ("x", n - 1, 1), LOOP, 0),
     ]
     return rows + [Signal(d, ("x", i, 1), LOOP, 0) for i, d in enumerate(plant.disturbance_labels())]

@@ -1,7 +1,8 @@
 """The plotting layer (matplotlib, Agg): below runner, analysis and report; imports none of them.
 
-- :mod:`.comparison`: the primitives (``COLORS``, ``LABELS``, :func:`pyplot`,
-  :func:`envelope`, :func:`axis_label`, :func:`legend_outside`) and ``comparison.png`` of
+- :mod:`.comparison`: the primitives (``COLORS``, ``LABELS``, :func:`pyplot`, :func:`decimate` (the one
+  min/max decimation of every PNG and of report.html's levels of detail), :func:`envelope`,
+  :func:`axis_label`, :func:`legend_outside`) and ``comparison.png`` of
   ``dobtsmc simulate`` (drawn in a helper process by :class:`PlotProcess`).
 - :mod:`.study`: the plots of a study's result table (``dobtsmc sweep``).
 - :mod:`.paper`: the look-alikes of the paper's Figs. 1-6 and 8-13 (``dobtsmc reproduce``).
@@ -19,6 +20,7 @@ from .comparison import (
     comparison_figure,
     comparison_panels,
     comparison_plots,
+    decimate,
     draw_comparison,
     envelope,
     legend_outside,
@@ -35,6 +37,7 @@ __all__ = [
     "comparison_figure",
     "comparison_panels",
     "comparison_plots",
+    "decimate",
     "display_key",
     "draw_comparison",
     "envelope",

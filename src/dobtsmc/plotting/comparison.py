@@ -30,38 +30,128 @@ def pyplot() -> ModuleType:  # matplotlib.pyplot
     return plt
 
 
+def _bin_index(t: np.ndarray, nbins: int) -> np.ndarray:
+    """The bin of each sample among ``nbins`` bins of equal width in time over ``[t[0], t[-1]]`` (bin ``i``:
+    ``t[0] + i w <= t < t[0] + (i + 1) w``, ``w = (t[-1] - t[0]) / nbins``; the last sample in the last bin)."""
+    span = float(t[-1] - t[0])
+    if not span > 0:
+        return np.zeros(t.size, dtype=np.int64)
+    idx = np.floor((t - t[0]) * (nbins / span)).astype(np.int64)
+    return np.clip(idx, 0, nbins - 1)
+
+
+def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
+    """The min/max decimation of a trace to at most ``nmax + 2`` points: ``(t_out, y_min, y_max)``.
+
+    ``t_out[0] = t[0]`` and ``t_out[-1] = t[-1]`` are the first and the last samples themselves
+    (``y_min = y_max =`` their values); between them one point per bin of ``nmax`` bins of equal
+    width in time over the whole run, at the bin's centre, with the minimum and the maximum of the
+    samples in the bin (NaN samples ignored; a bin without samples is left out, or with ``keep_empty`` kept
+    as NaN, so that bin ``i`` is point ``i + 1``).  Every sample is in
+    one bin, the last one included, so no extreme is dropped anywhere in the run.  A trace of at most
+    ``nmax + 2`` samples is returned as it is (``y_min = y_max = y``).  ``t`` must be non-decreasing.
+
+    >>> t = np.linspace(0.0, 8.0, 8001); y = np.zeros_like(t); y[-2] = 5.0
+    >>> tt, lo, hi = decimate(t, y, 3000)
+    >>> tt.size, tt[0], tt[-1], hi.max()
+    (3002, 0.0, 8.0, 5.0)
+    """
+    t = np.asarray(t, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if t.shape != y.shape or t.ndim != 1:
+        raise ValueError(f"t and y must be 1-D of the same length (got {t.shape} and {y.shape})")
+    nmax = int(nmax)
+    if nmax < 1:
+        raise ValueError(f"nmax must be at least 1 (got {nmax})")
+    if t.size <= nmax + 2:
+        return t.copy(), y.copy(), y.copy()
+    idx, starts = _bins(t, nmax)
+    with np.errstate(invalid="ignore"):
+        lo = np.fmin.reduceat(y, starts)
+        hi = np.fmax.reduceat(y, starts)
+    centre = bin_centres(float(t[0]), float(t[-1]), nmax)
+    if keep_empty:
+        lo, hi = _spread(lo, idx[starts], nmax), _spread(hi, idx[starts], nmax)
+    else:
+        centre = centre[idx[starts]]
+    return np.r_[t[0], centre, t[-1]], np.r_[y[0], lo, y[-1]], np.r_[y[0], hi, y[-1]]
+
+
+def _bins(t: np.ndarray, nbins: int) -> tuple:
+    """``(bin of each sample, first sample of each non-empty bin)`` of :func:`_bin_index`."""
+    idx = _bin_index(t, nbins)
+    return idx, np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])
+
+
+def _spread(values: np.ndarray, bins: np.ndarray, nbins: int) -> np.ndarray:
+    out = np.full(nbins, np.nan)
+    out[bins] = values
+    return out
+
+
+def bin_centres(t0: float, t1: float, nbins: int) -> np.ndarray:
+    """The centres of :func:`decimate`'s ``nbins`` bins over ``[t0, t1]`` (report.html computes the same)."""
+    return t0 + (np.arange(nbins) + 0.5) * ((t1 - t0) / nbins)
+
+
+def bin_means(t, y, nmax: int) -> "tuple[np.ndarray, np.ndarray]":
+    """``(t_out, y_mean)`` over the bins of :func:`decimate` (same points, every bin kept, NaN where empty):
+    the step density of a sign lane (the mean of ``sgn`` per bin, -1 to +1)."""
+    t = np.asarray(t, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if t.size <= int(nmax) + 2:
+        return t.copy(), y.copy()
+    idx, starts = _bins(t, int(nmax))
+    sums = np.add.reduceat(np.nan_to_num(y), starts)
+    counts = np.add.reduceat(np.isfinite(y).astype(np.float64), starts)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = _spread(sums / counts, idx[starts], int(nmax))
+    return np.r_[t[0], bin_centres(float(t[0]), float(t[-1]), int(nmax)), t[-1]], np.r_[y[0], mean, y[-1]]
+
+
+def envelope_order(y_min: np.ndarray, y_max: np.ndarray) -> np.ndarray:
+    """``True`` where a bin of :func:`decimate` is drawn minimum first (the trace rises through it: the next
+    bin's middle is above the previous one's), so a line through the bins' extremes follows the trace."""
+    mid = 0.5 * (np.asarray(y_min) + np.asarray(y_max))
+    if mid.size < 2:
+        return np.ones(mid.size, dtype=bool)
+    ahead = np.r_[mid[1:], mid[-1]]
+    behind = np.r_[mid[0], mid[:-1]]
+    return ~(ahead < behind)
+
+
+def envelope_line(t_out, y_min, y_max) -> tuple:
+    """The points ``(x, y)`` of a line through :func:`decimate`'s output: the first and the last sample,
+    and per bin its minimum and maximum at the bin's centre (in the order of :func:`envelope_order`), so
+    the line spans every bin's band."""
+    t_out, y_min, y_max = (np.asarray(a, dtype=np.float64) for a in (t_out, y_min, y_max))
+    if t_out.size <= 2:
+        return t_out, y_min
+    lo, hi = y_min[1:-1], y_max[1:-1]
+    first = envelope_order(lo, hi)
+    pairs = np.empty((lo.size, 2))
+    pairs[:, 0] = np.where(first, lo, hi)
+    pairs[:, 1] = np.where(first, hi, lo)
+    x = np.r_[t_out[0], np.repeat(t_out[1:-1], 2), t_out[-1]]
+    return x, np.r_[y_min[0], pairs.ravel(), y_min[-1]]
+
+
 def envelope(t, y, nmax=3000) -> tuple:
-    """Decimate to at most ~2*nmax + 4 points keeping each bin's min and max (chattering stays
-    visible); the samples that do not fill a whole bin form a last, shorter bin, and the first
-    and the last sample are always drawn (the line spans the whole run)."""
+    """The points ``(x, y)`` that draw ``y(t)`` as a line: the samples themselves when there are at most
+    ``2 * nmax + 2``, else :func:`envelope_line` of :func:`decimate` with ``nmax`` bins (chattering stays
+    visible as its band, a single-sample spike anywhere is drawn, and the line spans the whole run)."""
     t = np.asarray(t)
     y = np.asarray(y)
-    if t.size <= 2 * nmax:
+    if t.size <= 2 * nmax + 2:
         return t, y
-    nb = nmax
-    k = t.size // nb
-    tt = t[: nb * k].reshape(nb, k)
-    yy = y[: nb * k].reshape(nb, k)
-    lo = yy.argmin(1)
-    hi = yy.argmax(1)
-    first = np.minimum(lo, hi)
-    second = np.maximum(lo, hi)
-    r = np.arange(nb)
-    ts = [t[:1], np.stack([tt[r, first], tt[r, second]], 1).ravel()]
-    ys = [y[:1], np.stack([yy[r, first], yy[r, second]], 1).ravel()]
-    if nb * k < t.size:  # the rest (t.size % nmax samples): its min and max, in time order
-        tr, yr = t[nb * k :], y[nb * k :]
-        i = np.sort([int(yr.argmin()), int(yr.argmax())])
-        ts.append(tr[i])
-        ys.append(yr[i])
-    ts.append(t[-1:])
-    ys.append(y[-1:])
-    return np.concatenate(ts), np.concatenate(ys)
+    return envelope_line(*decimate(t, y, nmax))
 
 
-def axis_label(name: str, unit: str) -> str:
-    """``"x1 (m)"``; dimensionless signals get ``"(-)"``."""
-    return f"{name} ({'-' if unit in ('1', '', None) else unit})"
+def axis_label(name: str, unit: "str | None") -> str:
+    """``"x1 (m)"``; a pure number (unit ``"1"``) gets ``"(-)"``, no unit (``""`` or ``None``) no brackets."""
+    if unit in ("", None):
+        return name
+    return f"{name} ({'-' if unit == '1' else unit})"
 
 
 def comparison_panels(results: dict) -> list:

@@ -1,4 +1,7 @@
-"""Plots of a study's result table: ``dist_<metric>.png`` and ``vs_<param>.png``."""
+"""Plots of a study's result table: ``dist_<metric>.png`` and ``vs_<param>.png``.
+
+The units on the axes are the metric table's (:mod:`dobtsmc.analysis.metric_table`, the one place that
+knows a metric's unit)."""
 
 from __future__ import annotations
 
@@ -20,43 +23,12 @@ def _is_num(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def study_units(scenario_data: dict) -> dict:
-    """Units of the signals a study's metrics are made of (``x1..xn``, ``u``, ``sigma``, the
-    disturbances, the physical states ``plant_*``): the signal table's
-    (:func:`dobtsmc.controllers.signals.signal_units`, DOBTSMC's record)."""
-    from ..controllers.signals import signal_units
-    from ..scenario import load_scenario
+def study_units(study) -> dict:
+    """``{column: unit}`` of a study's metric columns, from the metric table
+    (:func:`dobtsmc.analysis.metric_table.column_units`, resolved on DOBTSMC's record of the base scenario)."""
+    from ..analysis.metric_table import column_units, scenario_context
 
-    sc = load_scenario(scenario_data)
-    spec = sc.spec("dobtsmc")
-    units = signal_units(sc.plant, spec)
-    ch = spec.channels  # d1_error_band and est_*: the first observed channel's disturbance
-    units["_disturbance"] = units.get(sc.plant.disturbance_labels()[ch[0] if ch else 0], "1")
-    return units
-
-
-def metric_unit(metric: str, units: dict) -> str:
-    """The unit of a metric column (``s`` for times; the signal's unit for bands, peaks and errors;
-    the signal's unit per second for total variations; ``1`` for fractions)."""
-    m = re.sub(r"_(lo|hi|abs|width)$", "", metric)
-    if m.endswith("_tv_per_s"):
-        u = units.get(m[: -len("_tv_per_s")], "1")
-        return "s-1" if u == "1" else f"{u}/s"
-    if m.endswith("_s"):  # settle_time_s, est_conv_time_s, window_s, steps_<i>_settle_time_s
-        return "s"
-    if re.fullmatch(r"steps_\d+_overshoot(_pct)?", m):  # a steps reference's per-step overshoot
-        return "%" if m.endswith("_pct") else units.get("x1", "1")
-    if m.startswith("est_") or m == "d1_error_band":  # the first observed disturbance's estimation error
-        return units.get("_disturbance", "1")
-    if m in ("yhat_error_band", "ydot_error_band"):
-        return units.get("x1" if m.startswith("yhat") else "x2", "1")
-    if m == "dn_error_band":  # the matched d_n, in x_n per second: the unit of sigma
-        return units.get("sigma", "1")
-    for suffix in ("_error_band", "_band", "_peak", "_range"):
-        if m.endswith(suffix):
-            sig = m[: -len(suffix)]
-            return units.get(sig, units.get(f"plant_{sig}", "1"))
-    return "1"
+    return column_units(study.metric_columns, scenario_context(study.scenario))
 
 
 def plot_study(table, study, out: str) -> list:
@@ -76,7 +48,7 @@ def plot_study(table, study, out: str) -> list:
         + [a.label for a in study.random if not a.integer]
     )
     written = []
-    units = study_units(study.scenario)
+    units = study_units(study)
     for m in metrics:
         path = _distribution_plot(plt, cols, table.num_rows, study, m, out, units)
         if path:
@@ -92,7 +64,8 @@ def _column(cols, m, mask):
 
 
 def _box_groups(cols, n_rows, study, m):
-    """``(groups, labels, colours)``: the finite values of metric ``m`` per controller (x summary.by)."""
+    """``(groups, labels, colours)``: the finite values of metric ``m`` per controller (x summary.by); a group
+    where fewer than half of the runs (failed ones included) have a finite value is left out."""
     ok = np.array([s == "ok" for s in cols["status"]], bool)
     ctl = np.array(cols["controller"], dtype=object)
     keys = list(study.summary_by)
@@ -104,12 +77,12 @@ def _box_groups(cols, n_rows, study, m):
     groups, labels, colors = [], [], []
     for c in study.controllers:
         for g in gvals:
-            mask = ok & (ctl == c)
+            rows = ctl == c
             for k, x in zip(keys, g):
-                mask &= np.array([y == x for y in cols[k]])
-            v = _column(cols, m, mask)
+                rows &= np.array([y == x for y in cols[k]])
+            v = _column(cols, m, ok & rows)
             v = v[np.isfinite(v)]
-            if v.size == 0:
+            if v.size == 0 or 2 * v.size < rows.sum():  # a box over fewer than half of the runs describes the few, not the runs
                 continue
             groups.append(v)
             labels.append(LABELS.get(c, c) + "".join(f"\n{k.split('.')[-1]}={x}" for k, x in zip(keys, g)))
@@ -118,7 +91,8 @@ def _box_groups(cols, n_rows, study, m):
 
 
 def _distribution_plot(plt, cols, n_rows, study, m, out, units):
-    """``dist_<m>.png``: a box per controller (x summary.by group); ``None`` if no value is finite."""
+    """``dist_<m>.png``: a box per controller (x summary.by group); ``None`` if no group has a finite value in at
+    least half of its runs."""
     groups, labels, colors = _box_groups(cols, n_rows, study, m)
     if not groups:
         return None
@@ -129,7 +103,7 @@ def _distribution_plot(plt, cols, n_rows, study, m, out, units):
         patch.set_facecolor(col)
         patch.set_alpha(0.45)
     ax.set_title(f"{study.name}: {m} ({sum(len(g) for g in groups)} runs)", fontsize=9)
-    ax.set_ylabel(axis_label(m, metric_unit(m, units)), fontsize=8)
+    ax.set_ylabel(axis_label(m, units.get(m, "")), fontsize=8)
     by = "".join(f" x {k}" for k in study.summary_by)
     ax.set_xlabel(f"controller{by}", fontsize=8)
     ax.grid(alpha=0.3, axis="y")
@@ -171,7 +145,7 @@ def _parameter_plot(plt, cols, study, metrics, p, out, units):
     for ax, m in zip(axes.ravel(), metrics):
         _parameter_panel(ax, cols, study, pv, m, is_grid)
         ax.set_title(m, fontsize=8)
-        ax.set_ylabel(axis_label(m, metric_unit(m, units)), fontsize=7)
+        ax.set_ylabel(axis_label(m, units.get(m, "")), fontsize=7)
         ax.set_xlabel(p, fontsize=7)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)

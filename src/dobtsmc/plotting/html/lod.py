@@ -1,87 +1,102 @@
-"""Min/max envelopes of a uniformly sampled trace, in levels of detail (numpy only).
+"""A trace in levels of detail for report.html (numpy only): each level is :func:`~dobtsmc.plotting.decimate`.
 
-A level splits the ``n`` samples into ``nb`` consecutive bins (bin ``i`` holds samples
-``edges[i] .. edges[i+1] - 1`` with ``edges = (arange(nb + 1) * n) // nb``: every sample is
-in exactly one bin, the last one included) and keeps each bin's minimum and maximum, in
-the order they occur, so a line through them passes through every extreme: no sample
-that sets a bin's band is dropped.  A level with ``nb == n`` is the trace itself.
+A level of ``nb`` bins is :func:`~dobtsmc.plotting.decimate` of the trace with ``nmax = nb``: the first
+and the last sample, and between them one point per bin of equal width in time at the bin's centre
+with the bin's minimum and maximum, so no extreme is dropped anywhere in the run (the last sample
+included).  A level with ``nb == n`` is the trace itself.  How a level is drawn (:data:`STYLES`):
 
-The report draws the coarsest level that still has about :data:`VISIBLE_BINS` bins in
-the visible time span, so zooming in shows finer envelopes, down to the finest level the
-file budget allows (:func:`plan_levels`).  The browser rebuilds the points exactly as
-:func:`level_points` does.
+- ``"line"``: a line through each bin's two extremes (:func:`~dobtsmc.plotting.comparison.envelope_order`);
+- ``"band"``: the band between each bin's minimum and maximum, filled (a signal whose chattering fills
+  its whole range, such as ``v``: a line through its extremes would be a block of solid colour);
+- ``"density"``: the mean per bin (:func:`~dobtsmc.plotting.comparison.bin_means`): the step density of a
+  sign lane (``sgn_used``: the mean sign, from -1 to +1);
+- ``"absmax"``: the largest ``|y|`` per bin, for a view on a log axis.
+
+The report draws the coarsest level that still has about :data:`VISIBLE_BINS` bins in the visible
+time span, so zooming in shows finer envelopes, down to the finest level the file budget allows
+(:func:`plan_levels`).  The browser places the points exactly as :func:`level_points` does.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..comparison import bin_centres, bin_means, decimate, envelope_order
+
 BASE_BINS = 1000  # the coarsest level: the whole run on a plot about 1000 px wide
 FACTOR = 4  # each level has FACTOR times the bins of the previous one
 VISIBLE_BINS = 800  # the browser picks the coarsest level with at least this many bins in view
 BYTES_PER_VALUE = 4 * 4 / 3  # float32, base64
+STYLES = ("line", "band", "density", "absmax")
+SOLID = 0.1  # a trace whose median bin band (coarsest level) spans more than this fraction of its range is solid
 
 
-def bin_edges(n: int, nb: int) -> np.ndarray:
-    """``nb + 1`` sample indices: bin ``i`` is ``edges[i] <= k < edges[i+1]`` (all ``n`` samples covered)."""
-    if n < 1 or not 1 <= nb <= n:
-        raise ValueError(f"need 1 <= bins ({nb}) <= samples ({n})")
-    return (np.arange(nb + 1, dtype=np.int64) * n) // nb
+def values_per_level(nb: int, n: int, style: str = "line") -> int:
+    """How many values a level of ``nb`` bins stores (the trace itself: ``n``)."""
+    if nb >= n:
+        return n
+    return 2 * nb + 2 if style in ("line", "band") else nb + 2
 
 
-def _extremes(y: np.ndarray, nb: int) -> tuple:
-    """Per bin: minimum, maximum and the index of the first sample at each (``n`` for an all-NaN bin)."""
-    n = y.size
-    edges = bin_edges(n, nb)
-    starts = edges[:-1]
-    with np.errstate(invalid="ignore"):
-        lo = np.fmin.reduceat(y, starts)
-        hi = np.fmax.reduceat(y, starts)
-    sizes = np.diff(edges)
-    idx = np.arange(n)
-    first_lo = np.minimum.reduceat(np.where(y == np.repeat(lo, sizes), idx, n), starts)
-    first_hi = np.minimum.reduceat(np.where(y == np.repeat(hi, sizes), idx, n), starts)
-    return lo, hi, first_lo, first_hi
+def level_values(t: np.ndarray, y: np.ndarray, nb: int, style: str = "line") -> np.ndarray:
+    """The stored ``float32`` values of the level of ``nb`` bins: the first sample, the bins, the last sample.
 
-
-def _coarsen(ext: tuple, m: int, n: int) -> tuple:
-    """The extremes of bins of ``m`` consecutive bins (the levels nest: ``bin_edges(n, nb)[m * i] ==
-    bin_edges(n, nb // m)[i]``), without another pass over the samples."""
-    lo, hi, first_lo, first_hi = (a.reshape(-1, m) for a in ext)
-    with np.errstate(invalid="ignore"):
-        clo, chi = np.fmin.reduce(lo, axis=1), np.fmax.reduce(hi, axis=1)
-    flo = np.where(lo == clo[:, None], first_lo, n).min(axis=1)
-    fhi = np.where(hi == chi[:, None], first_hi, n).min(axis=1)
-    return clo, chi, flo, fhi
-
-
-def _pack(ext: tuple) -> np.ndarray:
-    lo, hi, first_lo, first_hi = ext
-    lo_first = first_lo <= first_hi
-    out = np.empty((lo.size, 2), dtype=np.float32)
-    out[:, 0] = np.where(lo_first, lo, hi)
-    out[:, 1] = np.where(lo_first, hi, lo)
-    return out.ravel()
-
-
-def envelope_level(y: np.ndarray, nb: int) -> np.ndarray:
-    """The level of ``nb`` bins of ``y``: ``float32`` values, two per bin (its extremes in time order),
-    or ``y`` itself (one per sample) when ``nb == len(y)``.  NaN samples are ignored (an all-NaN bin is NaN)."""
+    ``line`` / ``band``: two per bin, its extremes in the order a line draws them; ``density``: the mean
+    per bin; ``absmax``: the largest ``|y|`` per bin.  ``nb == len(y)``: the samples (``|y|`` for ``absmax``).
+    """
+    t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
-    bin_edges(y.size, nb)  # checks nb
-    return y.astype(np.float32) if nb == y.size else _pack(_extremes(y, nb))
+    if style not in STYLES:
+        raise ValueError(f"style must be one of {', '.join(STYLES)} (got {style!r})")
+    if not 1 <= nb <= y.size:
+        raise ValueError(f"need 1 <= bins ({nb}) <= samples ({y.size})")
+    if style == "absmax":
+        y = np.abs(y)
+    if nb == y.size:
+        return y.astype(np.float32)
+    if style == "density":
+        return bin_means(t, y, nb)[1].astype(np.float32)
+    _, lo, hi = decimate(t, y, nb, keep_empty=True)
+    if style == "absmax":
+        return hi.astype(np.float32)
+    first = envelope_order(lo[1:-1], hi[1:-1])
+    pairs = np.empty((nb, 2))
+    pairs[:, 0] = np.where(first, lo[1:-1], hi[1:-1])
+    pairs[:, 1] = np.where(first, hi[1:-1], lo[1:-1])
+    return np.r_[y[0], pairs.ravel(), y[-1]].astype(np.float32)
 
 
-def level_points(values: np.ndarray, nb: int, n: int, t0: float, dt: float) -> tuple:
-    """The drawn points ``(x, y)`` of a level: a bin's first extreme at its first sample's time, its
-    second at its last sample's time (one point per sample when ``nb == n``)."""
-    edges = bin_edges(n, nb)
-    if nb == n:
-        return t0 + dt * np.arange(n), np.asarray(values, dtype=np.float64)
-    x = np.empty(2 * nb)
-    x[0::2] = t0 + dt * edges[:-1]
-    x[1::2] = t0 + dt * (edges[1:] - 1)
-    return x, np.asarray(values, dtype=np.float64)
+def level_points(values: np.ndarray, nb: int, n: int, t0: float, t1: float) -> tuple:
+    """The drawn points ``(x, y)`` of a stored level: the first sample at ``t0``, each bin's values at its
+    centre, the last sample at ``t1`` (every sample at its time when ``nb == n``)."""
+    values = np.asarray(values, dtype=np.float64)
+    if nb >= n:
+        return (t0 + (t1 - t0) / (n - 1) * np.arange(n) if n > 1 else np.array([t0])), values
+    per_bin = (values.size - 2) // nb
+    x = np.r_[t0, np.repeat(bin_centres(t0, t1, nb), per_bin), t1]
+    return x, values
+
+
+def is_solid(t: np.ndarray, y: np.ndarray) -> bool:
+    """Whether a line through the extremes of :data:`BASE_BINS` bins fills its plot: the median bin's band
+    spans more than :data:`SOLID` of the trace's range (a chattering switching signal)."""
+    y = np.asarray(y, dtype=np.float64)
+    fin = y[np.isfinite(y)]
+    if y.size <= 2 * BASE_BINS or fin.size == 0:
+        return False
+    span = float(fin.max() - fin.min())
+    if not span > 0:
+        return False
+    _, lo, hi = decimate(t, y, BASE_BINS)
+    with np.errstate(invalid="ignore"):
+        width = np.nanmedian(hi[1:-1] - lo[1:-1])
+    return bool(width > SOLID * span)
+
+
+def is_sign(y: np.ndarray) -> bool:
+    """A sign lane: every finite value is -1, 0 or +1."""
+    fin = np.asarray(y)[np.isfinite(y)]
+    return fin.size > 0 and bool(np.all((fin == 1.0) | (fin == -1.0) | (fin == 0.0)))
 
 
 def plan_levels(n: int, n_traces: int, data_budget: float, full_rate: bool = False) -> list:
@@ -94,11 +109,11 @@ def plan_levels(n: int, n_traces: int, data_budget: float, full_rate: bool = Fal
         return [n]
     per_trace = data_budget / max(1, n_traces) / BYTES_PER_VALUE  # values each trace may use
     levels, used, nb = [], 0, BASE_BINS
-    while 2 * nb < n:  # an envelope of nb bins is cheaper than the trace itself
-        if levels and used + 2 * nb > per_trace:
+    while 2 * nb + 2 < n:  # an envelope of nb bins is cheaper than the trace itself
+        if levels and used + 2 * nb + 2 > per_trace:
             break
         levels.append(nb)
-        used += 2 * nb
+        used += 2 * nb + 2
         nb *= FACTOR
     else:
         if used + n <= per_trace:  # the next level would be the trace itself, and it fits
@@ -108,17 +123,6 @@ def plan_levels(n: int, n_traces: int, data_budget: float, full_rate: bool = Fal
     return levels
 
 
-def trace_levels(y: np.ndarray, levels: list) -> list:
-    """``[(nb, values)]`` of :func:`envelope_level` for every bin count in ``levels`` (coarse to fine): the
-    finest envelope from the samples, each coarser one from the next finer when it divides it."""
-    y = np.asarray(y, dtype=np.float64)
-    n = y.size
-    out, ext, prev = {}, None, None
-    for nb in sorted(levels, reverse=True):
-        if nb == n:
-            out[nb] = y.astype(np.float32)
-            continue
-        ext = _coarsen(ext, prev // nb, n) if ext is not None and prev % nb == 0 else _extremes(y, nb)
-        prev = nb
-        out[nb] = _pack(ext)
-    return [(nb, out[nb]) for nb in levels]
+def trace_levels(t: np.ndarray, y: np.ndarray, levels: list, style: str = "line") -> list:
+    """``[(nb, values)]`` of :func:`level_values` for every bin count in ``levels`` (coarse to fine)."""
+    return [(nb, level_values(t, y, nb, style)) for nb in levels]

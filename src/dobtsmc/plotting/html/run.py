@@ -38,9 +38,18 @@ def _signals(results: dict) -> list:
     return names
 
 
+def _style(res, s: str) -> str:
+    """How trace ``s`` of ``res`` is drawn (:data:`.lod.STYLES`): a sign lane that fills its plot as its step
+    density, another signal that does as its band, the rest as a line."""
+    if not lod.is_solid(res.t, res[s]):
+        return "line"
+    return "density" if lod.is_sign(res[s]) else "band"
+
+
 def trace_store(results: dict, *, budget: float = BUDGET, full_rate: bool = False) -> dict:
-    """The JSON the page decodes: ``{"visible", "traces": {"<controller>/<signal>": {n, t0, dt, levels}}}``
-    (``levels``: ``[[bins, base64 float32], ...]`` coarse to fine) and ``"plan"``, the bins per level."""
+    """The JSON the page decodes: ``{"visible", "traces": {"<controller>/<signal>": {n, t0, t1, dt, style,
+    levels}}}`` (``levels``: ``[[bins, base64 float32], ...]`` coarse to fine, :func:`.lod.level_values`) and
+    ``"plan"``, the bins per level."""
     names = _signals(results)
     n_traces = sum(1 for r in results.values() for s in names if s in r)
     data_budget = max(0.0, budget - len(bokeh_script()) - PAGE_RESERVE)
@@ -51,42 +60,78 @@ def trace_store(results: dict, *, budget: float = BUDGET, full_rate: bool = Fals
         plan[ctl] = levels
         for s in names:
             if s in res:
-                lv = lod.trace_levels(res[s], levels)
-                traces[f"{ctl}/{s}"] = {"n": n, "t0": t0, "dt": dt, "levels": [[nb, b64(v)] for nb, v in lv]}
+                style = _style(res, s)
+                lv = lod.trace_levels(res.t, res[s], levels, style)
+                traces[f"{ctl}/{s}"] = {
+                    "n": n,
+                    "t0": t0,
+                    "t1": float(res.t[-1]),
+                    "dt": dt,
+                    "style": style,
+                    "levels": [[nb, b64(v)] for nb, v in lv],
+                }
     return {"visible": lod.VISIBLE_BINS, "traces": traces, "plan": plan}
 
 
-def _figures(results: dict, names: list) -> tuple:
-    """``(figures, ready callback)``: one Bokeh figure per signal, x ranges linked (zoom down to one sample);
-    the JS callbacks fill and refill the sources."""
-    from bokeh.models import ColumnDataSource, CustomJS, Range1d
+def _answer(names: list) -> list:
+    """The signals the report opens with: the tracking error ``e1`` (a reference) or ``x1``, then ``u``."""
+    return [s for s in ("e1" if "e1" in names else "x1", "u") if s in names]
+
+
+def _figure(s: str, unit: str, view: str, xr, last: bool):
     from bokeh.plotting import figure
+
+    tools, box = _tools(s, unit)
+    log = view == "abs"
+    fig = figure(
+        height=190 if s in ("e1", "x1", "u") else 150,
+        sizing_mode="stretch_width",
+        x_range=xr,
+        tools=tools,
+        active_drag=box,
+        y_axis_type="log" if log else "linear",
+    )
+    fig.yaxis.axis_label = axis_label(f"|{s}|" if log else s, unit) + (", log" if log else "")
+    fig.xaxis.axis_label = "t (s)" if last else None
+    fig.min_border_left = 80
+    return fig
+
+
+def _figures(results: dict, panels: list, store: dict) -> tuple:
+    """``(figures, ready callback)``: one Bokeh figure per ``(signal, view)`` of ``panels`` (``"y"``: linear,
+    ``"abs"``: ``|y|`` on a log axis), x ranges linked (zoom down to one sample); the JS callbacks fill and
+    refill the sources."""
+    from bokeh.models import ColumnDataSource, CustomJS, Range1d
 
     first = next(iter(results.values()))
     n, t0, dt = _grid(first)
-    t1 = t0 + dt * (n - 1)
+    t1 = float(first.t[-1])
     xr = Range1d(t0, t1, bounds=(t0, t1), min_interval=dt)
-    units = {c: r.units for c, r in results.items()}  # SimulationResult.units: the signal table
-    srcs, ids, rends, ctls, figs = [], [], [], [], []
-    for s in names:
-        unit = next(units[c][s] for c, r in results.items() if s in r)
-        tools, box = _tools(s, unit)
-        fig = figure(height=150, sizing_mode="stretch_width", x_range=xr, tools=tools, active_drag=box)
-        fig.yaxis.axis_label = axis_label(s, unit)
-        fig.xaxis.axis_label = "t (s)" if s == names[-1] else None
-        fig.min_border_left = 80
+    srcs, ids, views, rends, ctls, figs = [], [], [], [], [], []
+    for j, (s, view) in enumerate(panels):
+        unit = next(r.units[s] for r in results.values() if s in r)  # SimulationResult.units: the signal table
+        fig = _figure(s, unit, view, xr, j == len(panels) - 1)
         for ctl, res in results.items():
             if s not in res:
                 continue
+            ident = f"{ctl}/{s}"
             y = res[s][[0, -1]]  # the first and last sample until the page fills in the levels (no empty range)
-            src = ColumnDataSource({"x": np.array([t0, t1]), "y": np.where(np.isfinite(y), y, 0.0)}, name=f"{ctl}/{s}")
-            g = fig.line("x", "y", source=src, color=color(ctl), line_width=1.3, alpha=0.85)
+            y = np.abs(y) if view == "abs" else y
+            y = np.where(np.isfinite(y) & ((y > 0) | (view != "abs")), y, np.nan if view == "abs" else 0.0)
+            x = np.array([t0, t1])
+            if view == "y" and store["traces"][ident]["style"] == "band":
+                src = ColumnDataSource({"x": x, "y1": y, "y2": y}, name=ident)
+                g = fig.varea("x", "y1", "y2", source=src, fill_color=color(ctl), fill_alpha=0.35)
+            else:
+                src = ColumnDataSource({"x": x, "y": y}, name=ident)
+                g = fig.line("x", "y", source=src, color=color(ctl), line_width=1.3, alpha=0.85)
             srcs.append(src)
-            ids.append(f"{ctl}/{s}")
+            ids.append(ident)
+            views.append(view)
             rends.append(g)
             ctls.append(ctl)
         figs.append(fig)
-    args = {"srcs": srcs, "ids": ids, "xr": xr}
+    args = {"srcs": srcs, "ids": ids, "views": views, "xr": xr}
     cb = CustomJS(args=args, code=RANGE_CODE)
     xr.js_on_change("start", cb)
     xr.js_on_change("end", cb)
@@ -115,14 +160,41 @@ def _scenario_text(sc: dict) -> str:
 
 
 def _metrics_table(metrics: dict) -> str:
-    """One row per metric (its unit where metrics.json gives one), one column per controller; the
-    nested entries of metrics.json (notes, units, signal names) are not metrics."""
+    """One row per metric with its unit (metrics.json's ``units``: the metric table's), one column per
+    controller; the per-step and per-event lists have their own tables (:func:`_rows_table`), and the
+    other nested entries of metrics.json (notes, units, signal names) are not metrics."""
     keys = []
     for m in metrics.values():
-        keys += [k for k, v in m.items() if k not in keys and k != "notes" and not isinstance(v, dict)]
+        keys += [k for k, v in m.items() if k not in keys and k != "notes" and not isinstance(v, (dict, list))]
+        keys += [k for k, v in m.items() if k not in keys and k != "notes" and isinstance(v, list) and not _is_rows(v)]
     unit = {k: u for m in metrics.values() for k, u in (m.get("units") or {}).items() if isinstance(u, str)}
     rows = [[k, unit.get(k, "")] + [m.get(k) for m in metrics.values()] for k in keys]
     return table(["metric", "unit"] + [label(c) for c in metrics], rows)
+
+
+def _is_rows(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
+def _rows_table(metrics: dict, key: str) -> str:
+    """The per-step (``steps``) or per-event (``events``) rows of every controller as one table: a row per
+    step and controller, a column per field with its unit in the header; ``""`` if no controller has any."""
+    fields, units = [], {}
+    for m in metrics.values():
+        for r in m.get(key) or []:
+            fields += [f for f in r if f not in fields]
+        units.update((m.get("units") or {}).get(key) or {})
+    if not fields:
+        return ""
+    head = ["#", "controller"] + [f"{f} ({units[f]})" if units.get(f) not in (None, "", "1") else f for f in fields]
+    rows = []
+    count = max(len(m.get(key) or []) for m in metrics.values())
+    for i in range(count):
+        for c, m in metrics.items():
+            items = m.get(key) or []
+            if i < len(items):
+                rows.append([i, label(c)] + [items[i].get(f) for f in fields])
+    return table(head, rows)
 
 
 def _notes(metrics: dict) -> str:
@@ -148,38 +220,66 @@ def _lod_note(store: dict, first) -> str:
     )
 
 
+def _toggles(results: dict) -> str:
+    return "".join(
+        f"<label class='ctl' style='color:{color(c)}'><input type='checkbox' checked "
+        f"onchange='dobtsmcToggle({json.dumps(c)}, this.checked)'> {esc(label(c))}</label>"
+        for c in results
+    )
+
+
+def _tables(metrics: dict) -> list:
+    """The metrics table, then the steps' and the disturbance events' tables (where there are any)."""
+    parts = ["<h2>Metrics</h2>", _metrics_table(metrics)]
+    steps, events = _rows_table(metrics, "steps"), _rows_table(metrics, "events")
+    if steps:
+        parts += [
+            "<h3>Steps</h3><p class='note'>Each step's metrics run from its time up to the next event (the next "
+            "step or a disturbance switch-on, t_end).</p>",
+            steps,
+        ]
+    if events:
+        parts += ["<h3>Disturbance responses</h3><p class='note'>From each switch-on up to the next event.</p>", events]
+    return parts
+
+
 def write_run_report(
     results: dict, metrics: dict, path: str, *, budget: float = BUDGET, full_rate: bool = False
 ) -> int:
     """Write the report of one ``simulate`` call (``{controller: SimulationResult}`` and its metrics);
-    returns the file size in bytes."""
+    returns the file size in bytes.
+
+    It opens with the answer: ``e1`` (a reference) or ``x1`` and ``u``, each on a linear axis and as ``|.|``
+    on a log axis; then the metrics (the steps and the disturbance responses as tables) and the notes;
+    every other recorded signal and the resolved scenario are folded."""
     first = next(iter(results.values()))
     names = _signals(results)
     store = trace_store(results, budget=budget, full_rate=full_rate)
-    figs, ready = _figures(results, names)
+    lead = [(s, view) for s in _answer(names) for view in ("y", "abs")]
+    rest = [(s, "y") for s in names if s not in _answer(names)]
+    figs, ready = _figures(results, lead + rest, store)
     from bokeh.document import Document
 
     doc = Document()
     for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
         doc.add_root(fig)
     doc.js_on_event("document_ready", ready)
-    toggles = "".join(
-        f"<label class='ctl' style='color:{color(c)}'><input type='checkbox' checked "
-        f"onchange='dobtsmcToggle({json.dumps(c)}, this.checked)'> {esc(label(c))}</label>"
-        for c in results
-    )
     sc = first.scenario
+    what = "tracking error e1" if lead and lead[0][0] == "e1" else "x1"
     parts = [
         f"<h1>{esc(sc.get('name', 'run'))}: {esc(', '.join(label(c) for c in results))}</h1>",
         f"<p>{esc(sc.get('description', ''))}</p>",
-        f"<p>Controllers (switch on/off in every plot): {toggles}</p>",
-        _lod_note(store, first),
-        *figs,
-        "<h2>Metrics</h2>",
-        _metrics_table(metrics),
+        f"<p>Controllers (switch on/off in every plot): {_toggles(results)}</p>",
+        f"<h2>{esc(what)} and the control u</h2>",
+        *figs[: len(lead)],
+        *_tables(metrics),
         "<h2>Notes</h2>",
         _notes(metrics),
-        "<h2>Scenario</h2>",
+        "<h2>Every recorded signal</h2>",
+        _lod_note(store, first),
+        f"<details><summary>{len(rest)} more plots (one per recorded signal)</summary>",
+        *figs[len(lead) :],
+        "</details>",
         details("resolved scenario (TOML)", f"<pre>{esc(_scenario_text(sc))}</pre>"),
     ]
     del store["plan"]

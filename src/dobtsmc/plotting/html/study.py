@@ -10,7 +10,7 @@ import numpy as np
 
 from ..comparison import axis_label
 from ..order import display_key
-from ..study import metric_unit, study_units
+from ..study import study_units
 from .page import color, guarded, details, esc, label, table, write_page
 
 SCATTER_JS = r"""<script>
@@ -38,7 +38,8 @@ def _numeric(cols, name) -> bool:
 
 
 def _groups(cols, n, study) -> list:
-    """``[(label, row mask)]``: per controller (x summary.by values), ok rows only."""
+    """``[(label, controller, row mask, runs)]``: per controller (x summary.by values), ok rows only; ``runs``
+    counts the group's rows, failed ones included."""
     ok = np.array([s == "ok" for s in cols["status"]])
     ctl = np.array(cols["controller"], dtype=object)
     keys = list(study.summary_by)
@@ -46,11 +47,11 @@ def _groups(cols, n, study) -> list:
     out = []
     for c in study.controllers:
         for g in vals if keys else [()]:
-            mask = ok & (ctl == c)
+            rows = ctl == c
             for k, v in zip(keys, g):
-                mask &= np.array([x == v for x in cols[k]])
+                rows &= np.array([x == v for x in cols[k]])
             tail = "".join(f", {k}={v}" for k, v in zip(keys, g))
-            out.append((label(c) + tail, c, mask))
+            out.append((label(c) + tail, c, ok & rows, int(rows.sum())))
     return out
 
 
@@ -65,15 +66,16 @@ def _distribution(cols, groups, metric, unit):
     fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
     v = _column(cols, metric)
     rng = np.random.default_rng(0)  # the dots' horizontal jitter only
-    for name, ctl, mask in groups:
+    for name, ctl, mask, runs in groups:
         x = v[mask]
         x = x[np.isfinite(x)]
         if not x.size:
             continue
-        q1, q2, q3 = np.quantile(x, [0.25, 0.5, 0.75])
-        fig.segment([name], [x.min()], [name], [x.max()], color="#555")
-        fig.vbar([name], 0.6, [q3], [q1], fill_color=color(ctl), fill_alpha=0.25, line_color=color(ctl))
-        fig.scatter([(name, 0.0)], [q2], marker="dash", size=26, color="black")
+        if 2 * x.size >= runs:  # a box over fewer than half of the runs would describe the few, not the runs
+            q1, q2, q3 = np.quantile(x, [0.25, 0.5, 0.75])
+            fig.segment([name], [x.min()], [name], [x.max()], color="#555")
+            fig.vbar([name], 0.6, [q3], [q1], fill_color=color(ctl), fill_alpha=0.25, line_color=color(ctl))
+            fig.scatter([(name, 0.0)], [q2], marker="dash", size=26, color="black")
         jit = rng.uniform(-0.25, 0.25, x.size)
         fig.scatter([(name, float(j)) for j in jit], x, size=3, color=color(ctl), alpha=0.5)
     return fig
@@ -122,12 +124,15 @@ def _select(ident, options, labels, chosen) -> str:
 def _summary_table(summary, study, units) -> str:
     keys = list(study.summary_by)
     head = ["controller"] + keys + ["metric", "unit", "median", "worst", "n", "NaN", "failed"]
-    rows = [
-        [label(r["controller"])]
-        + [r[k] for k in keys]
-        + [r["metric"], units.get(r["metric"]) or "", r["median"], r["worst"], r["n_ok"], r["n_nan"], r["n_failed"]]
-        for r in summary
-    ]
+    rows = []
+    for r in summary:
+        stats = [("html", f"<span class='nc'>{esc(r['na'])}</span>"), ""] if r.get("na") else [r["median"], r["worst"]]
+        unit = r.get("unit", units.get(r["metric"], ""))
+        rows.append(
+            [label(r["controller"])]
+            + [r[k] for k in keys]
+            + [r["metric"], unit, *stats, r["n_ok"], r["n_nan"], r["n_failed"]]
+        )
     return table(head, rows)
 
 
@@ -169,8 +174,7 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
     cols = table_.to_pydict()
     n = table_.num_rows
     metrics = [m for m in (study.plots["metrics"] or list(study.metric_columns)) if m in cols]
-    signal_units = study_units(study.scenario)  # the PNG plots' units (plotting.study)
-    units = {m: metric_unit(m, signal_units) for m in study.metric_columns}
+    units = study_units(study)  # the metric table's, as the PNG plots' (plotting.study)
     groups = _groups(cols, n, study)
     params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
     params = [p for p in dict.fromkeys(params) if _numeric(cols, p)]
@@ -182,8 +186,13 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
         f"<h1>{esc(study.name)}: {study.n_runs} runs x {len(study.controllers)} controllers</h1>",
         f"<p>{esc(study.description)}</p>",
         "<h2>Summary</h2>",
-        details("median and worst per controller and metric", _summary_table(summary, study, units), open_=True),
-        "<h2>Distributions</h2><p class='note'>Box: quartiles and median, whiskers at the minimum and maximum; a dot per run."
+        details(
+            "median and worst per controller and metric (n/a: fewer than half of the runs have a value)",
+            _summary_table(summary, study, units),
+            open_=True,
+        ),
+        "<h2>Distributions</h2><p class='note'>Box: quartiles and median, whiskers at the minimum and maximum; a dot per run. "
+        "A group where fewer than half of the runs have a value shows its dots only."
         f"{esc(none)}</p>",
         gridplot(dists, ncols=3, toolbar_location="right") if dists else "<p>No metric to plot.</p>",
     ]

@@ -54,7 +54,7 @@ def _history(rows: list):
         "x", "y", source=ColumnDataSource({"x": x, "y": best}), mode="after", color="black", legend_label="best so far"
     )
     fig.xaxis.axis_label = "trial"
-    fig.yaxis.axis_label = "objective (-)" + (", log scale" if log else "")
+    fig.yaxis.axis_label = "objective (the weighted sum of the terms)" + (", log scale" if log else "")
     fig.legend.click_policy = "hide"
     return fig
 
@@ -78,22 +78,28 @@ def _importance(method: str, imp: dict):
     return fig
 
 
-def _constraint_rows(best: dict, base: dict) -> list:
-    """``[name, bound, base, best, margin of best, met]``; margin > 0: inside the bound."""
+def _constraint_rows(best: dict, base: dict, units: dict) -> list:
+    """``[name, unit, bound, base, best, margin of best, met]``; margin > 0: inside the bound."""
     rows = []
     for key, v in best["constraints"].items():
         name, op, bound = key.rsplit(" ", 2)
         b = float(bound)
         margin = (b - v if op == "le" else v - b) if v is not None and math.isfinite(v) else float("nan")
         met = ("html", "<span class='ok'>met</span>") if margin >= 0 else ("html", "<span class='bad'>violated</span>")
-        rows.append([name, f"{'<=' if op == 'le' else '>='} {bound}", base["constraints"].get(key), v, margin, met])
+        bound_text = f"{'<=' if op == 'le' else '>='} {bound}"
+        rows.append([name, units.get(key, ""), bound_text, base["constraints"].get(key), v, margin, met])
     return rows
 
 
-def write_tune_report(name: str, rows: list, importance: tuple, scores: tuple, params: list, path: str) -> int:
+def write_tune_report(
+    name: str, rows: list, importance: tuple, scores: tuple, params: list, path: str, *, units: "dict | None" = None
+) -> int:
     """Write the tuning report: ``rows`` (one per trial, ``tune_output.trial_rows``), ``importance``
     ``(method, {label: value})``, ``scores`` ``(best, base)`` (``tune_score.score``), ``params``
-    ``[[label, base, best], ...]``.  Returns the size in bytes."""
+    ``[[label, base, best, searched], ...]`` (``tune_output._parameter_rows``: the key's value for both, the
+    searched number with its range and a flag at a bound), ``units`` ``{term or constraint label: unit}``.
+    Returns the size in bytes."""
+    units = units or {}
     method, imp = importance
     best, base = scores
     n_done = sum(r["state"] == "COMPLETE" for r in rows)
@@ -103,15 +109,15 @@ def write_tune_report(name: str, rows: list, importance: tuple, scores: tuple, p
         f"<p>{n_done} complete trials, {n_feas} feasible; best value {num(best['value'])} "
         f"({'feasible' if best['feasible'] else '<b class=bad>infeasible: no trial met every constraint</b>'}).</p>",
         "<h2>Best design beside the base</h2>",
-        table(["parameter", "base", "best"], params),
+        table(["parameter", "base", "best", "searched (range)"][: max((len(r) for r in params), default=3)], params),
         "<h3>Objective terms</h3>",
         table(
-            ["term", "base", "best"],
-            [[k, base["terms"][k], v] for k, v in best["terms"].items()]
-            + [["objective", base["objective"], best["objective"]]],
+            ["term", "unit", "base", "best"],
+            [[k, units.get(k, ""), base["terms"][k], v] for k, v in best["terms"].items()]
+            + [["objective", "", base["objective"], best["objective"]]],
         ),
         "<h3>Constraints (margin: how far inside the bound the best design is)</h3>",
-        table(["constraint", "bound", "base", "best", "margin (best)", ""], _constraint_rows(best, base))
+        table(["constraint", "unit", "bound", "base", "best", "margin (best)", ""], _constraint_rows(best, base, units))
         if best["constraints"]
         else "<p>No constraints.</p>",
         "<h2>Optimisation history</h2>",
@@ -131,7 +137,8 @@ def write_tune_report(name: str, rows: list, importance: tuple, scores: tuple, p
 
 
 def tune_report(
-    name: str, rows: list, importance: tuple, scores: tuple, params: list, out: str, *, log=None
+    name: str, rows: list, importance: tuple, scores: tuple, params: list, out: str, *, log=None, units=None
 ) -> "int | None":
     """:func:`write_tune_report` into ``out/report.html`` (:func:`.page.guarded`: without Bokeh ``log`` is told)."""
-    return guarded(write_tune_report, log, name, rows, importance, scores, params, os.path.join(out, "report.html"))
+    path = os.path.join(out, "report.html")
+    return guarded(write_tune_report, log, name, rows, importance, scores, params, path, units=units)
