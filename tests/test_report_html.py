@@ -34,40 +34,71 @@ def test_a_single_sample_spike_is_in_every_level_of_a_200001_sample_trace(where)
     levels = _all_levels(N)
     assert len(levels) >= 2 and levels[-1] < N  # decimated: the spike cannot survive by luck of a full-rate copy
     for nb in levels:
-        x, v = lod.level_points(lod.envelope_level(y, nb), nb, N, 0.0, DT)
+        x, v = lod.level_points(lod.level_values(t, y, nb), nb, N, 0.0, t[-1])
         hit = np.flatnonzero(v == np.float32(5.0))
-        assert hit.size == 1, (nb, hit)
-        bin_ = np.searchsorted(lod.bin_edges(N, nb), where, side="right") - 1
-        lo, hi = lod.bin_edges(N, nb)[bin_], lod.bin_edges(N, nb)[bin_ + 1] - 1
-        assert t[lo] - 1e-12 <= x[hit[0]] <= t[hi] + 1e-12  # drawn inside the bin that holds the spike
-        assert x[-1] == pytest.approx(t[-1])  # the last sample's bin is drawn, up to t_end
+        assert hit.size >= 1, nb
+        w = t[-1] / nb  # bins of equal width in time: the spike's bin has its centre within w / 2 of it
+        assert np.all(np.abs(x[hit] - t[where]) <= 0.5 * w + 1e-12), (nb, x[hit], t[where])
+        assert x[0] == 0.0 and x[-1] == t[-1]  # the first and the last sample are drawn, at their own times
 
 
-def test_every_bin_keeps_its_minimum_and_maximum_in_time_order():
+def test_every_bin_keeps_its_minimum_and_maximum():
     rng = np.random.default_rng(7)
-    n = 10_007  # not a multiple of the bin count: uneven bins
+    n = 10_007  # not a multiple of the bin count
+    t = 0.25 + 1e-3 * np.arange(n)
     y = rng.standard_normal(n)
     y[[10, 500, 9_000]] = np.nan  # a NaN sample is skipped, not spread
     for nb in (1, 7, 1000, 3333):
-        v = lod.envelope_level(y, nb).reshape(nb, 2)
-        e = lod.bin_edges(n, nb)
+        v = lod.level_values(t, y, nb)
+        assert v.size == 2 * nb + 2 and v[0] == np.float32(y[0]) and v[-1] == np.float32(y[-1])
+        pairs = v[1:-1].reshape(nb, 2)
+        edges = t[0] + (t[-1] - t[0]) * np.arange(nb + 1) / nb  # bin i: edges[i] <= t < edges[i + 1], the last closed
         for i in range(nb):
-            seg = y[e[i] : e[i + 1]]
-            a, b = np.nanargmin(seg), np.nanargmax(seg)
-            first, second = (seg[a], seg[b]) if a <= b else (seg[b], seg[a])
-            assert (v[i, 0], v[i, 1]) == (np.float32(first), np.float32(second))
-    assert np.array_equal(lod.envelope_level(y, n), y.astype(np.float32), equal_nan=True)  # full rate: the trace
+            inside = (t >= edges[i]) & ((t < edges[i + 1]) | (i == nb - 1))
+            seg = y[inside]
+            assert {float(pairs[i].min()), float(pairs[i].max())} == {
+                float(np.float32(np.nanmin(seg))),
+                float(np.float32(np.nanmax(seg))),
+            }, (nb, i)
+    assert np.array_equal(lod.level_values(t, y, n), y.astype(np.float32), equal_nan=True)  # full rate: the trace
 
 
 def test_the_levels_fit_the_budget_and_full_rate_is_one_flag_away():
     budget = 3.5e6
     for n, traces in ((N, 45), (N, 66), (30_001, 66), (2_001, 45)):
         levels = lod.plan_levels(n, traces, budget)
-        cost = sum(2 * nb if nb < n else n for nb in levels) * traces * lod.BYTES_PER_VALUE
+        cost = sum(lod.values_per_level(nb, n) for nb in levels) * traces * lod.BYTES_PER_VALUE
         assert cost <= budget or len(levels) == 1
         assert levels == sorted(levels) and all(b == a * lod.FACTOR for a, b in zip(levels, levels[1:]) if b < n)
         assert lod.plan_levels(n, traces, budget, full_rate=True)[-1] == n
     assert lod.plan_levels(1500, 3, 0.0) == [1500]  # short traces are stored as they are
+
+
+def test_a_level_is_the_decimation_of_the_pngs():
+    # one decimation: report.html's levels and every PNG's envelope are dobtsmc.plotting.decimate
+    from dobtsmc.plotting import decimate
+
+    rng = np.random.default_rng(3)
+    t = DT * np.arange(N)
+    y = rng.standard_normal(N)
+    for nb in (1000, 4000):
+        tt, lo, hi = decimate(t, y, nb)
+        x, v = lod.level_points(lod.level_values(t, y, nb), nb, N, t[0], t[-1])
+        assert np.array_equal(np.unique(x), np.unique(tt))
+        pairs = v[1:-1].reshape(nb, 2)
+        assert np.array_equal(pairs.min(axis=1), lo[1:-1].astype(np.float32))
+        assert np.array_equal(pairs.max(axis=1), hi[1:-1].astype(np.float32))
+        absmax = decimate(t, np.abs(y), nb)[2]
+        assert np.array_equal(lod.level_values(t, y, nb, "absmax"), absmax.astype(np.float32))
+
+
+def test_a_chattering_signal_is_drawn_as_its_band_and_a_sign_lane_as_its_density():
+    t = DT * np.arange(N)
+    sign = np.where(np.arange(N) % 2 == 0, 1.0, -1.0)  # solid colour as a line through its extremes
+    smooth = np.sin(t)
+    assert lod.is_solid(t, sign) and lod.is_sign(sign) and not lod.is_solid(t, smooth)
+    v = lod.level_values(t, sign, 1000, "density")
+    assert v.size == 1002 and np.allclose(v[1:-1], 0.0, atol=0.01)  # the mean sign per bin: 0 when it alternates
 
 
 def _short_results(t_end=0.3):
@@ -139,18 +170,6 @@ def test_the_cli_has_the_report_flags():
     for cmd in (["simulate", "numerical"], ["sweep", "fig6"], ["tune", "numerical-noise"], ["reproduce", "all"]):
         assert p.parse_args(cmd + ["--no-report"]).no_report is True
     assert p.parse_args(["simulate", "numerical", "--report-full-rate"]).report_full_rate is True
-
-
-def test_coarse_levels_derived_from_finer_ones_equal_levels_from_the_samples():
-    rng = np.random.default_rng(3)
-    y = rng.standard_normal(N)
-    y[rng.integers(0, N, 50)] = np.nan
-    y[1000:1500] = np.nan  # whole bins of NaN
-    y[5000:5200] = 2.0  # ties: the first sample of the tie is the extreme's time
-    levels = [1000, 4000, 16000, N]
-    for (nb, got), want in zip(lod.trace_levels(y, levels), levels):
-        assert nb == want
-        assert np.array_equal(got, lod.envelope_level(y, nb), equal_nan=True), nb
 
 
 def test_a_failing_report_is_told_and_the_results_are_kept(tmp_path, monkeypatch):

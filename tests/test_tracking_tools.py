@@ -24,11 +24,11 @@ from dobtsmc.analysis.check import (
     expression_on_grid,
     prefilter_derivative,
 )
-from dobtsmc.analysis.metrics import compute_metrics, explain_metrics, step_columns
+from dobtsmc.analysis.metrics import STEP_FIELDS, compute_metrics, explain_metrics, step_columns
 from dobtsmc.analysis.study import load_study, run_study
 from dobtsmc.cli import main
 from dobtsmc.errors import ConfigError
-from dobtsmc.plotting.study import metric_unit
+from dobtsmc.analysis.metric_table import UnitContext, column_unit
 
 HERE = os.path.dirname(__file__)
 TRACK_TUNE = os.path.join(HERE, "data", "tune-tracking.toml")
@@ -157,7 +157,7 @@ def test_a_study_keeps_the_per_step_metric_as_columns(tmp_path):
             assert cols[f"steps_{j}_settle_time_s"][i] == 0.0  # e1 within the 0.01 band throughout
             assert 0.0 <= cols[f"steps_{j}_overshoot"][i] < 1e-8  # no overshoot (every pole at -w)
             assert cols[f"steps_{j}_overshoot_pct"][i] == pytest.approx(100 * cols[f"steps_{j}_overshoot"][i] / size)
-        assert all(cols[c][i] is None for c in step_columns(3)[8:])  # the third step: after the run
+        assert all(cols[c][i] is None for c in step_columns(3)[2 * len(STEP_FIELDS) :])  # the third: after the run
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "steps_1_settle_command_s" in summary and "steps_2_" not in summary
 
@@ -169,10 +169,12 @@ def test_a_study_keeping_steps_without_a_steps_reference_is_refused():
 
 
 def test_the_per_step_columns_have_units():
-    units = {"x1": "m"}
-    assert metric_unit("steps_0_overshoot", units) == "m"
-    assert metric_unit("steps_3_overshoot_pct", units) == "%"
-    assert metric_unit("steps_1_settle_time_s", units) == "s" == metric_unit("steps_1_settle_command_s", units)
+    ctx = UnitContext({"x1": "m", "u": "V"})
+    assert column_unit("steps_0_overshoot", ctx) == "m"
+    assert column_unit("steps_3_overshoot_pct", ctx) == "%"
+    assert column_unit("steps_1_settle_time_s", ctx) == "s" == column_unit("steps_1_settle_command_s", ctx)
+    assert column_unit("steps_1_iae", ctx) == "m s" and column_unit("steps_1_itae", ctx) == "m s^2"
+    assert column_unit("steps_0_ise", ctx) == "m^2 s" and column_unit("steps_0_u_energy", ctx) == "V^2 s"
 
 
 # ----------------------------------------------------------------------------- tuning over reference.* keys
@@ -297,9 +299,18 @@ def test_simulate_summary_and_units_speak_of_e1_with_a_reference(tmp_path, capsy
     line = [ln for ln in (cap.err + cap.out).splitlines() if ln.startswith("dobtsmc ")]
     m = json.loads((out / "metrics.json").read_text())["dobtsmc"]
     assert m["units"]["steps"] == {
+        "t": "s",
+        "value": "m",
+        "t_end": "s",
         "overshoot": "m",
         "overshoot_pct": "%",
+        "rise_time_s": "s",
         "settle_time_s": "s",
         "settle_command_s": "s",
+        "iae": "m s",
+        "ise": "m^2 s",
+        "itae": "m s^2",
+        "u_energy": "V^2 s",
     }
+    assert set(m["steps"][0]) == set(m["units"]["steps"])  # a unit for every field of a step
     assert line and " e1 in [" in line[0] and f"settle {m['e1_settle_time_s']:.4g} s" in line[0]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import re
 
-from .page import details, guarded, esc, table, write_page
+from .page import deterministic, details, guarded, esc, table, write_page
 
 VERDICTS = ("reproduced", "not reproduced", "not comparable")  # as report.claims.VERDICTS (a layer above)
 CLASS = {"reproduced": "ok", "not reproduced": "bad", "not comparable": "nc"}
@@ -68,6 +68,7 @@ def _counts_figure(claims: list):
     return fig
 
 
+@deterministic
 def write_claims_report(claims: list, sections: dict, where: dict, path: str, rules=()) -> int:
     """Write the reproduction report: ``claims`` (``claims.json``'s list), ``sections`` (``{part: {"figures",
     "choices", ...}}``), ``where`` (claim id -> where the paper states it), ``rules`` (the verdict rules, one

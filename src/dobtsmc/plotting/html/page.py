@@ -1,25 +1,31 @@
 """One self-contained HTML page: Bokeh's script inlined, no request of any kind when opened.
 
 The pieces every report uses: :func:`available` (is Bokeh installed), :func:`write_page`
-(sections of HTML text and Bokeh models into one file, written atomically), and the small
-HTML helpers (:func:`esc`, :func:`table`, :func:`details`, :func:`num`).
+(sections of HTML text and Bokeh models into one file, written atomically), :func:`deterministic`
+(the same inputs write the same bytes: Bokeh's model and element ids from a seed, not a
+process-wide counter and random UUIDs), and the small HTML helpers (:func:`esc`, :func:`table`,
+:func:`details`, :func:`num`).
 """
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import functools
+import hashlib
 import html
+import itertools
 import json
 import math
 import os
+import threading
 
 import numpy as np
 
 from ..._io import atomic_write
 from ..comparison import COLORS, LABELS
 
-MISSING = "report.html skipped: Bokeh is not installed (pip install 'dobtsmc[report]')"
+MISSING = "report.html skipped: Bokeh is not installed (it is a dependency of dobtsmc: pip install bokeh)"
 HEX = {"tab:green": "#2ca02c", "tab:blue": "#1f77b4", "tab:red": "#d62728"}
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
 CSS = """
@@ -32,6 +38,61 @@ pre{background:#f7f7f7;padding:.6em;overflow:auto;max-height:40em;font-size:12px
 .note{color:#555;font-size:13px} .ctl{margin-right:1.2em;font-weight:600} .bad{color:#b00}
 .ok{color:#070} .nc{color:#777} label{cursor:pointer}
 """
+
+
+_IDS_LOCK = threading.Lock()
+FIRST_ID = 1000  # Bokeh's own first simple id (p1000)
+
+
+@contextlib.contextmanager
+def deterministic_ids(seed: str):
+    """Inside: Bokeh's model ids count from ``p1000`` again (not from wherever this process's earlier models
+    left the counter) and its document and element ids are hashes of ``seed`` and a counter (not
+    ``uuid4``), so the same models in the same order make the same page byte for byte."""
+    import bokeh.embed.elements as elements
+    import bokeh.embed.util as embed_util
+    import bokeh.util.serialization as ser
+
+    counter = itertools.count()
+
+    def unique():
+        h = hashlib.sha256(f"{seed}#{next(counter)}".encode()).hexdigest()
+        return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
+
+    def css_safe():
+        return "bk-" + unique()
+
+    patched = [
+        (embed_util, "make_globally_unique_id", unique),
+        (embed_util, "make_globally_unique_css_safe_id", css_safe),
+        (elements, "make_globally_unique_css_safe_id", css_safe),
+        (ser, "make_globally_unique_id", unique),
+    ]
+    with _IDS_LOCK:
+        saved = [(mod, name, getattr(mod, name)) for mod, name, _ in patched]
+        with ser._simple_id_lock:
+            before = ser._simple_id
+            ser._simple_id = FIRST_ID - 1
+        for mod, name, fn in patched:
+            setattr(mod, name, fn)
+        try:
+            yield
+        finally:
+            for mod, name, fn in saved:
+                setattr(mod, name, fn)
+            with ser._simple_id_lock:  # models made later in this process keep ids of their own
+                ser._simple_id = max(before, ser._simple_id)
+
+
+def deterministic(write):
+    """A report writer that makes its Bokeh models inside :func:`deterministic_ids` (seeded by its name)."""
+
+    @functools.wraps(write)
+    def wrapper(*args, **kw):
+        with deterministic_ids(f"dobtsmc.{write.__name__}"):
+            return write(*args, **kw)
+
+    return wrapper
 
 
 def available() -> bool:

@@ -11,7 +11,7 @@ import numpy as np
 from ..comparison import axis_label
 from ..order import display_key
 from ..study import study_units
-from .page import color, guarded, details, esc, label, table, write_page
+from .page import deterministic, color, guarded, details, esc, label, table, write_page
 
 SCATTER_JS = r"""<script>
 function dobtsmcScatter() {
@@ -166,6 +166,7 @@ def _runs_table(cols, n, study, metrics, out) -> str:
     return note + table(head, rows)
 
 
+@deterministic
 def write_study_report(table_, study, summary: list, out: str, path: str) -> int:
     """Write the report of one study (its result table, :class:`Study` and summary rows) into ``path``;
     ``out`` is the study folder (for the links to ``series/``).  Returns the size in bytes."""

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from .page import details, guarded, esc, num, table, write_page
+from .page import deterministic, details, guarded, esc, num, table, write_page
 
 MIN_TRIALS_FOR_IMPORTANCE = 4  # as analysis.tune_output.importances: fewer feasible trials give no ranking
 
@@ -91,6 +91,7 @@ def _constraint_rows(best: dict, base: dict, units: dict) -> list:
     return rows
 
 
+@deterministic
 def write_tune_report(
     name: str, rows: list, importance: tuple, scores: tuple, params: list, path: str, *, units: "dict | None" = None
 ) -> int:
