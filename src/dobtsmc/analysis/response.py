@@ -86,12 +86,22 @@ def overshoot(y, target: float, size: float) -> float:
 # ----------------------------------------------------------------------------- events
 def switch_ons(data: dict, t_end: float) -> list:
     """``[(t_on, input)]`` of the disturbances that switch on during the run (``disturbance.<input>_on`` in
-    ``(0, t_end)``; one on from ``t = 0`` is no event), in time order."""
+    ``(0, t_end)``; one on from ``t = 0`` is no event, nor one whose expression is the number 0), in time
+    order."""
+    dist = data["disturbance"]
     out = []
-    for k, v in data["disturbance"].items():
-        if k.endswith("_on") and 0.0 < float(v) < t_end:
-            out.append((float(v), k[: -len("_on")]))
+    for k, v in dist.items():
+        name = k[: -len("_on")]
+        if k.endswith("_on") and 0.0 < float(v) < t_end and not _is_zero(dist.get(name)):
+            out.append((float(v), name))
     return sorted(out)
+
+
+def _is_zero(expr) -> bool:
+    try:
+        return float(expr) == 0.0
+    except (TypeError, ValueError):
+        return False
 
 
 def event_times(data: dict, t_end: float) -> list:
