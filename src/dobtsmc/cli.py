@@ -30,21 +30,73 @@ def _studies_epilog():
     return f"built-in studies: {names} (dobtsmc sweep --list; print one with dobtsmc sweep --show NAME)"
 
 
+KINDS = (  # what `dobtsmc list` prints: (heading, package of the TOML files, how to use one)
+    ("scenarios", "dobtsmc.scenarios", "dobtsmc simulate NAME --out DIR; dobtsmc show NAME prints one"),
+    ("tuning recipes", "dobtsmc.tunes", "dobtsmc tune NAME --out DIR; dobtsmc tune --init SCENARIO starts one"),
+    ("studies", "dobtsmc.studies", "dobtsmc sweep NAME --out DIR; dobtsmc sweep --show NAME prints one"),
+)
+WHERE = (
+    "Built-in scenarios, tuning recipes and studies: `dobtsmc list` prints every one with its description "
+    "(the TOML files in the installed package's scenarios/, tunes/ and studies/ folders). A command takes a "
+    "built-in name or a TOML file of your own."
+)
+
+
+def builtins() -> list:
+    """``[(heading, usage, [(name, description), ...]), ...]`` of :data:`KINDS`: every TOML file the package ships,
+    its ``description`` (read here, without importing the package's modules: help stays fast)."""
+    import tomllib
+    from importlib import resources
+
+    out = []
+    for heading, package, usage in KINDS:
+        items = []
+        for path in sorted(resources.files(package).iterdir(), key=lambda q: q.name.removesuffix(".toml")):
+            if path.name.endswith(".toml"):
+                try:
+                    desc = str(tomllib.loads(path.read_text(encoding="utf-8")).get("description", ""))
+                except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError) as exc:  # never for the package's own
+                    desc = f"(unreadable: {exc})"
+                items.append((path.name[:-5], desc))
+        out.append((heading, usage, items))
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``dobtsmc`` parser: one sub-parser per command (:data:`COMMANDS`)."""
     from ._version import __version__
 
-    p = _Parser(prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit")
+    p = _Parser(
+        prog="dobtsmc", description="Disturbance-observer-based terminal sliding mode control toolkit", epilog=WHERE
+    )
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune):
+    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune, _add_list):
         add(sub)
     return p
 
 
+def _add_list(sub) -> None:
+    sub.add_parser(
+        "list",
+        help="print every built-in scenario, tuning recipe and study with its description",
+        description=WHERE,
+    )
+
+
+def _list(args) -> int:
+    for heading, usage, items in builtins():
+        print(f"{heading} ({usage}):")
+        w = max((len(n) for n, _ in items), default=0)
+        for name, desc in items:
+            print(f"  {name:{w}s}  {desc}")
+        print()
+    return 0
+
+
 def _add_simulate(sub) -> None:
     s = sub.add_parser("simulate", help="simulate controllers on a scenario")
-    s.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    s.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
     s.add_argument(
         "--controller",
         action="append",
@@ -79,7 +131,7 @@ def _add_report_flag(p) -> None:
 
 def _add_show(sub) -> None:
     sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
-    sh.add_argument("scenario")
+    sh.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
     sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
 
 
@@ -114,7 +166,7 @@ def _add_sweep(sub) -> None:
 
 def _add_export(sub) -> None:
     x = sub.add_parser("export", help="export a controller as C99 (and an FMU) with golden vectors")
-    x.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    x.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
     x.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     x.add_argument("--out", required=True, metavar="DIR", help="output folder (new or empty)")
     x.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
@@ -135,7 +187,7 @@ def _add_export(sub) -> None:
 
 def _add_check(sub) -> None:
     k = sub.add_parser("check", help="check a design against the paper's conditions (exit 1 if one fails)")
-    k.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
+    k.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
     k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     k.add_argument("--json", action="store_true", help="machine-readable output")
     k.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
@@ -143,7 +195,7 @@ def _add_check(sub) -> None:
 
 def _add_tune(sub) -> None:
     t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
-    t.add_argument("recipe", nargs="?", help="built-in recipe name (eha-robust, numerical-noise) or a TOML file")
+    t.add_argument("recipe", nargs="?", help="built-in recipe name (dobtsmc list) or a TOML file")
     t.add_argument("--out", metavar="DIR", help="output folder, new or empty (SQLite storage, best.toml, report.md)")
     t.add_argument("--trials", type=int, default=None, metavar="N", help="total trials (default: the recipe's)")
     t.add_argument("--workers", type=int, default=None, metavar="N", help="local processes per trial's runs")
@@ -410,6 +462,7 @@ COMMANDS = {
     "export": _export,
     "check": _check,
     "tune": _tune,
+    "list": _list,
 }
 
 if __name__ == "__main__":
