@@ -2,13 +2,15 @@
 
 Shared by tests/test_report_html_browser.py and benchmarks/bench_report_html.py.  The network
 is blocked (offline context, every http(s)/ws request aborted); every request the page makes
-besides its own file is recorded, as is every console error and uncaught exception.
+besides its own file is recorded, as is every console error and uncaught exception.  The browser
+runs with a temporary home, configuration and cache folder (:func:`browser_env`, removed afterwards).
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 import time
 
 CHROMIUM = os.environ.get("DOBTSMC_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
@@ -54,6 +56,18 @@ BINS_JS = """() => {
 }"""
 
 
+def browser_env(home: str) -> dict:
+    """The browser's environment: its home, configuration, cache and data folders inside ``home`` (a temporary
+    folder), so that it writes nothing to the user's ``~/.config/chromium``, ``~/.cache/dconf`` or ``~/.pki``."""
+    env = dict(os.environ, HOME=home)
+    for var, sub in (("XDG_CONFIG_HOME", "config"), ("XDG_CACHE_HOME", "cache"), ("XDG_DATA_HOME", "data")):
+        env[var] = os.path.join(home, sub)
+        os.makedirs(env[var], exist_ok=True)
+    env["XDG_RUNTIME_DIR"] = os.path.join(home, "runtime")
+    os.makedirs(env["XDG_RUNTIME_DIR"], mode=0o700, exist_ok=True)
+    return env
+
+
 def browser_missing() -> "str | None":
     """Why the browser checks cannot run here (``None`` when they can)."""
     try:
@@ -94,8 +108,8 @@ def probe(
 
     url = "file://" + os.path.abspath(path)
     out = {"requests": [], "errors": [], "idle_s": None}
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+    with tempfile.TemporaryDirectory(prefix="dobtsmc-chromium-") as home, sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, env=browser_env(home))
         try:
             ctx = browser.new_context(offline=True, viewport={"width": 1400, "height": 900})
             ctx.route("**/*", lambda route: route.abort() if route.request.url != url else route.continue_())

@@ -42,7 +42,9 @@ def test_run_report_in_chromium(tmp_path):
 
     results = {c: SimulationResult.from_parquet(str(out / f"{c}.parquet")) for c in ("tsmc", "esosmc", "dobtsmc")}
     names = list(dict.fromkeys(n for r in results.values() for n in r.names))
-    expected = [sum(n in r for r in results.values()) for n in names]  # one line per controller with the signal
+    # the answer first: x1 and u, each linear and |.| on a log axis; then every other signal (folded)
+    panels = ["x1", "x1", "u", "u"] + [n for n in names if n not in ("x1", "u")]
+    expected = [sum(n in r for r in results.values()) for n in panels]  # one trace per controller with the signal
     hidden = """() => { const out = {};
         for (const m of Bokeh.documents[0].all_models) if (m.type === "GlyphRenderer" && !m.visible)
             out[m.data_source.name.split("/")[0]] = (out[m.data_source.name.split("/")[0]] || 0) + 1;
@@ -55,10 +57,33 @@ def test_run_report_in_chromium(tmp_path):
     r = probe(str(out / "report.html"), zoom=True, then=switch_off_tsmc)
     _clean(r)
     _drawn(r, expected)
-    assert r["then"] == {"tsmc": len(results["tsmc"].names)}  # every TSMC line, in every plot, and only those
+    assert r["then"] == {"tsmc": len(results["tsmc"].names) + 2}  # every TSMC trace, in every plot, and only those
     (a0, b0), (a1, b1) = r["zoom"]["before"], r["zoom"]["after"]
     assert (a0, b0) == pytest.approx((0.0, 0.5))
     assert a0 < a1 < b1 < b0 and (b1 - a1) < 0.5 * (b0 - a0)  # the dragged span is now the visible range
+
+
+def test_the_browser_writes_nothing_outside_its_temporary_folders(tmp_path):
+    from dobtsmc.plotting.html.tune import write_tune_report
+
+    watched = [os.path.expanduser(p) for p in ("~/.config/chromium", "~/.cache/dconf", "~/.pki")]
+
+    def state():
+        out = {}
+        for top in watched:
+            for root, _dirs, files in os.walk(top):
+                for f in files:
+                    full = os.path.join(root, f)
+                    out[full] = os.stat(full).st_mtime_ns
+        return out
+
+    before = state()
+    path = tmp_path / "report.html"
+    rows = [{"number": 0, "state": "COMPLETE", "value": 1.0, "feasible": True}]
+    score = {"value": 1.0, "objective": 1.0, "feasible": True, "terms": {}, "constraints": {}}
+    write_tune_report("demo", rows, ("-", {}), (score, score), [], str(path))
+    _clean(probe(str(path)))
+    assert state() == before  # no file added or changed under the user's chromium, dconf or NSS folders
 
 
 def _small_study(tmp_path):
