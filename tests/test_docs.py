@@ -13,6 +13,7 @@ import sys
 import pytest
 
 MODULES = [
+    "dobtsmc.plotting.comparison",
     "dobtsmc.controllers.spec",
     "dobtsmc.observers.dob",
     "dobtsmc.controllers.discrete",
@@ -253,3 +254,192 @@ def test_one_compile_time_figure_everywhere():
         for m in re.finditer(r"compil\w*[^.;]{0,250}?(?:about|~)\s?([\d.\-]+) s\b", text):
             figures.setdefault(m.group(1), []).append(os.path.basename(f))
     assert set(figures) == {"20"}, figures
+
+
+# --------------------------------------------------------------------------- every command of the README and docs
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+GENERATED = ("scenarios.md",)  # written by code (its own test); it shows no commands
+MARK = re.compile(r"<!-- commands: (slow|not run)(?::\s*(.*?))?\s*-->\s*$")
+# what the test environment itself is: the package installed with the test extra, and CI's own lint step
+ENVIRONMENT = ("pip install", "python -m pytest", "ruff ")
+PLACEHOLDER = re.compile(r"\.\.\.|\b[A-Z][A-Z_]{1,}\b|\[--")  # synopsis text: NAME, DIR, [--trials N], ...
+
+
+def _doc_files() -> list:
+    docs = sorted(f for f in os.listdir(os.path.join(ROOT, "docs")) if f.endswith(".md") and f not in GENERATED)
+    return ["README.md"] + [os.path.join("docs", f) for f in docs]
+
+
+def command_blocks(rel: str) -> list:
+    """``[(marker, [command, ...])]`` of the bash (or sh) blocks of ``rel`` (relative to the repository), lines
+    joined at a trailing backslash; ``marker`` is ``"slow"`` or ``"not run"`` when the line before the block
+    is ``<!-- commands: slow -->`` or ``<!-- commands: not run: why -->``, else ``""``."""
+    lines = open(os.path.join(ROOT, rel), encoding="utf-8").read().splitlines()
+    out, i = [], 0
+    while i < len(lines):
+        if lines[i].strip() in ("```bash", "```sh"):
+            prev = next((ln for ln in reversed(lines[:i]) if ln.strip()), "")
+            m = MARK.search(prev)
+            body, i = [], i + 1
+            while lines[i].strip() != "```":
+                body.append(lines[i])
+                i += 1
+            text = "\n".join(body).replace("\\\n", " ")
+            cmds = [c.strip() for c in text.splitlines() if c.strip() and not c.strip().startswith("#")]
+            out.append((m.group(1) if m else "", cmds))
+        i += 1
+    return out
+
+
+def _strip_comment(cmd: str) -> str:
+    import shlex
+
+    lex = shlex.shlex(cmd, posix=True, punctuation_chars=False)
+    lex.whitespace_split = True
+    lex.commenters = "#"
+    return " ".join(shlex.quote(t) for t in lex)
+
+
+def _inline_commands(rel: str) -> list:
+    text = open(os.path.join(ROOT, rel), encoding="utf-8").read()
+    return [c for c in re.findall(r"`(dobtsmc [^`]+)`", text) if len(c.split()) > 2 and not PLACEHOLDER.search(c)]
+
+
+def _check_command(cmd: str, made: set) -> "str | None":
+    """Why ``cmd`` would not run as written from the repository's root (``None``: it would): its arguments
+    parse, and the scenario, recipe, study or script it names exists (or an earlier command made it)."""
+    import shlex
+
+    from dobtsmc.cli import build_parser
+    from dobtsmc.scenario import builtin_names
+
+    words = shlex.split(_strip_comment(cmd))
+    if ">" in words:  # `dobtsmc show eha > my_eha.toml`: the redirection makes a file
+        made.add(words[words.index(">") + 1])
+        words = words[: words.index(">")]
+    if words[0] == "make":
+        target = words[words.index("-C") + 1]
+        return None if target in made else f"make -C {target}: no earlier command writes {target}"
+    if words[0] == "python":
+        script = words[1] if words[1] != "-m" else None
+        return None if script is None or os.path.isfile(os.path.join(ROOT, script)) else f"{script}: no such file"
+    if words[0] != "dobtsmc":
+        return None
+    try:
+        args = build_parser().parse_args(words[1:])
+    except SystemExit as exc:  # --version and --help exit 0
+        return None if exc.code == 0 else "its arguments do not parse"
+    if getattr(args, "out", None):
+        made.add(args.out)
+    named = getattr(args, "scenario", None) or getattr(args, "recipe", None) or getattr(args, "study", None)
+    if named and not (named.endswith(".toml") or named in builtin_names()):
+        from dobtsmc.analysis.study import builtin_studies
+        from dobtsmc.analysis.tune_recipe import builtin_recipes
+
+        if named not in builtin_studies() + builtin_recipes() and args.command not in ("reproduce",):
+            return f"{named}: no such built-in"
+    if named and named.endswith(".toml"):
+        if not (os.path.isfile(os.path.join(ROOT, named)) or named in made or os.path.dirname(named) in made):
+            return f"{named}: no such file, and no earlier command writes it"
+    if args.command in ("simulate", "show", "export", "check") and os.path.isfile(os.path.join(ROOT, named)) | (
+        named in builtin_names()
+    ):
+        from dobtsmc import load_scenario
+        from dobtsmc.errors import ConfigError
+
+        try:
+            load_scenario(os.path.join(ROOT, named) if named.endswith(".toml") else named, args.set)
+        except ConfigError as exc:
+            return f"the scenario does not load: {exc}"
+    return None
+
+
+@pytest.mark.parametrize("rel", _doc_files())
+def test_every_documented_command_parses_and_names_what_exists(rel):
+    """Each command of a bash block (and each complete ``dobtsmc ...`` in backticks) of the README and docs: its
+    arguments parse, the built-in or file it names exists (or an earlier command of the page writes it) and
+    its scenario with its ``--set`` loads.  Running them all is the slow test below."""
+    made, bad = set(), []
+    for marker, cmds in command_blocks(rel):
+        if marker == "not run":
+            continue
+        for cmd in cmds:
+            for part in cmd.split(" && "):
+                if not part.startswith(ENVIRONMENT):
+                    why = _check_command(part, made)
+                    if why:
+                        bad.append(f"{part}: {why}")
+    for cmd in _inline_commands(rel):
+        why = _check_command(cmd, set(made) | {"tune-pendulum", "tune-eha", "DIR"})
+        if why and "no earlier command" not in why:
+            bad.append(f"`{cmd}`: {why}")
+    assert not bad, "\n".join(bad)
+
+
+def test_every_bash_block_is_run_or_says_why_not():
+    """A block that cannot run in a test (a Dask cluster, the test suite itself) says so in its marker."""
+    for rel in _doc_files():
+        text = open(os.path.join(ROOT, rel), encoding="utf-8").read()
+        for m in re.finditer(r"<!-- commands: not run(?::\s*(.*?))?\s*-->", text):
+            assert m.group(1), f"{rel}: a 'not run' block says why"
+
+
+def _run_page(rel: str, tmp_path, markers=("", "slow")) -> None:
+    """Run every command of ``rel``'s blocks in order, in a fresh folder that holds the repository's docs/ and
+    benchmarks/ (as a clone does): each must exit 0, or the code its comment states (``# ...: exit 1``)."""
+    work = tmp_path / "clone"
+    work.mkdir()
+    for d in ("docs", "benchmarks"):
+        os.symlink(os.path.join(ROOT, d), work / d)
+    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
+    for marker, cmds in command_blocks(rel):
+        if marker not in markers:
+            continue
+        for cmd in cmds:
+            if cmd.startswith(ENVIRONMENT):
+                continue
+            said = re.search(r"#.*:\s*exit (\d+)\b", cmd)  # "# two checks fail: exit 1"
+            want = int(said.group(1)) if said else 0
+            out = subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True)
+            assert out.returncode == want, f"{rel}: {cmd}\n{out.stderr[-3000:]}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rel", _doc_files())
+def test_every_documented_command_runs_as_written(rel, tmp_path):
+    """Every command of the README's and the docs' bash blocks, run as written from a clone's root (the long
+    jobs are written shortened, e.g. ``--trials 2``; a block that cannot run here is marked ``not run``)."""
+    _run_page(rel, tmp_path)
+
+
+def test_the_quick_start_writes_report_html(tmp_path):
+    """The README's quick start (its first block, after the install) writes results with report.html."""
+    (marker, cmds), *_ = command_blocks("README.md")
+    sim = [c for c in cmds if c.startswith("dobtsmc simulate")]
+    assert marker == "" and sim, cmds
+    out = subprocess.run(["bash", "-c", sim[0]], cwd=tmp_path, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    words = sim[0].split()
+    folder = tmp_path / words[words.index("--out") + 1]
+    assert (folder / "report.html").is_file() and "skipped" not in out.stdout + out.stderr
+
+
+def test_dobtsmc_list_names_every_file_the_package_ships():
+    from importlib import resources
+
+    out = subprocess.run(
+        [sys.executable, "-c", "from dobtsmc.cli import main; raise SystemExit(main(['list']))"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    for package in ("dobtsmc.scenarios", "dobtsmc.tunes", "dobtsmc.studies"):
+        for p in resources.files(package).iterdir():
+            if p.name.endswith(".toml"):
+                import tomllib
+
+                desc = tomllib.loads(p.read_text(encoding="utf-8"))["description"]
+                assert re.search(rf"^  {re.escape(p.name[:-5])} +{re.escape(desc)}$", out.stdout, re.M), p.name
+    from dobtsmc.cli import build_parser
+
+    assert "dobtsmc list" in build_parser().format_help()

@@ -86,7 +86,8 @@ STEP_FIELDS = (
     Metric("t_end", ("s",), "value", "where its metrics end: the next event, or the end of the run"),
     Metric("overshoot", ("of", "x1"), "value", f"how far x1 goes past the value in the step's direction, {_STEP}"),
     Metric("overshoot_pct", ("%",), "value", "overshoot in % of the step's size (None for a step of size 0)"),
-    Metric("rise_time_s", ("s",), "value", "x1 from 10 % to 90 % of the way to the value (NaN if not reached)"),
+    Metric("rise_time_s", ("s",), "value", "x1 from 10 % to 90 % of the way from where the step finds it to the "
+           "value (NaN if not reached)"),
     Metric("settle_time_s", ("s",), "value", "from t, e1 = x1 - r (the prefiltered reference) into the step's "
            "band (metrics.settle_band, or metrics.step_settle_fraction of the step), reach and stay"),
     Metric("settle_command_s", ("s",), "value", "the same of x1 - value (the command itself)"),

@@ -160,7 +160,8 @@ def step_metrics(result, steps: list) -> list:
 
     ``t``, ``value``, ``t_end`` (where the step's metrics end); ``overshoot`` (how far ``x1`` goes past
     ``v_i`` in the step's direction, in x1's unit, >= 0) and ``overshoot_pct`` (of the step
-    ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``rise_time_s`` (10-90 % of the way from ``v_(i-1)`` to ``v_i``);
+    ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``rise_time_s`` (10-90 % of the way from ``x1(t_i)``, where the
+    step finds it, to ``v_i``);
     ``settle_time_s``, from ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into the step's band
     (:func:`step_band`) by the rule of :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell``
     before the step's end), and ``settle_command_s`` the same of ``x1 - v_i`` (the command itself);
@@ -188,7 +189,7 @@ def step_metrics(result, steps: list) -> list:
                 "t_end": min(float(t1), t_run),
                 "overshoot": over,
                 "overshoot_pct": 100.0 * over / abs(size) if size else None,
-                "rise_time_s": response.rise_time(tr, x1[m], prev, float(v)),
+                "rise_time_s": response.rise_time(tr, x1[m], float(x1[m][0]), float(v)),
                 "settle_time_s": settle_time(tr - t0, e1[m], band_, None, dwell),
                 "settle_command_s": settle_time(tr - t0, err, band_, None, dwell),
                 "iae": response.iae(tr, err),

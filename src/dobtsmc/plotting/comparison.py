@@ -53,8 +53,8 @@ def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray,
 
     >>> t = np.linspace(0.0, 8.0, 8001); y = np.zeros_like(t); y[-2] = 5.0
     >>> tt, lo, hi = decimate(t, y, 3000)
-    >>> tt.size, tt[0], tt[-1], hi.max()
-    (3002, 0.0, 8.0, 5.0)
+    >>> print(tt.size, tt[0], tt[-1], hi.max())
+    3002 0.0 8.0 5.0
     """
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
