@@ -342,7 +342,9 @@ def report_markdown(
     lines += ["", "## Objective and constraints over the robustness set (same runs)", ""]
     units = term_units(recipe, best)
     orow = [[f"term {k}", units.get(k, ""), base["terms"][k], best["terms"][k]] for k in best["terms"]]
-    orow += [[f"constraint {k}", units.get(k, ""), base["constraints"].get(k), v] for k, v in best["constraints"].items()]
+    orow += [
+        [f"constraint {k}", units.get(k, ""), base["constraints"].get(k), v] for k, v in best["constraints"].items()
+    ]
     orow += [
         ["objective", "", base["objective"], best["objective"]],
         ["feasible", "", str(base["feasible"]), str(best["feasible"])],

@@ -69,7 +69,11 @@ def _state_rows(layout, k: dict) -> list:
         for j, (name, unit) in enumerate(kf):
             rows.append((Signal(name, unit, S, k["S_KF"] + j), lambda mode, obs2: True))
         rows += [(Signal("kf_u", ("u", 0), S, k["S_KFU"]), None), (Signal("kf_started", ("1",), S, k["S_KFN"]), None)]
-    xn1 = ("x", n - 1, 1)  # x_n': u = g^-1 (u_eq + u_n) (eqs. 4, 20) adds u_n to x_n', so u_n and sigma are in its units
+    xn1 = (
+        "x",
+        n - 1,
+        1,
+    )  # x_n': u = g^-1 (u_eq + u_n) (eqs. 4, 20) adds u_n to x_n', so u_n and sigma are in its units
     memory = [("un", xn1), ("v", ("x", n - 1, 2)), ("sgn", ("1",)), ("sigest", xn1), ("hidx", ("1",))]
     for name, unit in memory:  # the filter memory, the sign used and the sigma behind it, the ring buffer of h
         rows.append((Signal(name, unit, S, k[f"S_{name.upper()}"]), None))

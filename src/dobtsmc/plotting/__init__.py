@@ -1,4 +1,5 @@
-"""The plotting layer (matplotlib, Agg): below runner, analysis and report; imports none of them.
+"""The plotting layer (matplotlib, Agg): below runner and report; of analysis it imports only the metric
+table (:mod:`dobtsmc.analysis.metric_table`: every metric's unit on an axis).
 
 - :mod:`.comparison`: the primitives (``COLORS``, ``LABELS``, :func:`pyplot`, :func:`decimate` (the one
   min/max decimation of every PNG and of report.html's levels of detail), :func:`envelope`,

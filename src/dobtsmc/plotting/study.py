@@ -82,7 +82,7 @@ def _box_groups(cols, n_rows, study, m):
                 rows &= np.array([y == x for y in cols[k]])
             v = _column(cols, m, ok & rows)
             v = v[np.isfinite(v)]
-            if v.size == 0 or 2 * v.size < rows.sum():  # a box over fewer than half of the runs describes the few, not the runs
+            if v.size == 0 or 2 * v.size < rows.sum():  # a box of fewer than half the runs: not the runs
                 continue
             groups.append(v)
             labels.append(LABELS.get(c, c) + "".join(f"\n{k.split('.')[-1]}={x}" for k, x in zip(keys, g)))

@@ -116,7 +116,11 @@ def summary_markdown(summary: list, study: Study) -> str:
 
 def write_summary(summary: list, study: Study, out: str) -> None:
     """``summary.csv`` (long format) and ``summary.md``."""
-    keys = ["controller"] + list(study.summary_by) + ["metric", "unit", "n_ok", "n_failed", "n_nan", "median", "worst", "na"]
+    keys = (
+        ["controller"]
+        + list(study.summary_by)
+        + ["metric", "unit", "n_ok", "n_failed", "n_nan", "median", "worst", "na"]
+    )
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
     w.writeheader()

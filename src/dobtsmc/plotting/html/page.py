@@ -20,6 +20,8 @@ import math
 import os
 import threading
 
+from collections.abc import Callable, Iterator
+
 import numpy as np
 
 from ..._io import atomic_write
@@ -45,7 +47,7 @@ FIRST_ID = 1000  # Bokeh's own first simple id (p1000)
 
 
 @contextlib.contextmanager
-def deterministic_ids(seed: str):
+def deterministic_ids(seed: str) -> "Iterator[None]":
     """Inside: Bokeh's model ids count from ``p1000`` again (not from wherever this process's earlier models
     left the counter) and its document and element ids are hashes of ``seed`` and a counter (not
     ``uuid4``), so the same models in the same order make the same page byte for byte."""
@@ -84,7 +86,7 @@ def deterministic_ids(seed: str):
                 ser._simple_id = max(before, ser._simple_id)
 
 
-def deterministic(write):
+def deterministic(write: "Callable") -> "Callable":
     """A report writer that makes its Bokeh models inside :func:`deterministic_ids` (seeded by its name)."""
 
     @functools.wraps(write)
