@@ -447,9 +447,10 @@ def explain_metrics(result, metrics: dict) -> list:
         st = metrics.get(key)
         if isinstance(st, float) and np.isnan(st):
             notes.append(_settle_note(result, data, t_end, sig))
+    notes += _response_notes(data, t_end, metrics)
     win = metrics.get("window_s") or default_window(data, t_end)
     for key, value in metrics.items():
-        if key in ("settle_time_s", "e1_settle_time_s") or not isinstance(value, (float, list)):
+        if key in ("settle_time_s", "e1_settle_time_s", "x1_rise_time_s") or not isinstance(value, (float, list)):
             continue
         vals = value if isinstance(value, list) else [value]
         if any(isinstance(v, float) and np.isnan(v) for v in vals):
@@ -463,6 +464,26 @@ def explain_metrics(result, metrics: dict) -> list:
                 else "a signal is NaN in the metrics window"
             )
             notes.append(f"{key} is NaN: {why}")
+    return notes
+
+
+def _response_notes(data, t_end: float, metrics: dict) -> list:
+    """Why a response metric is NaN: the initial response's rise time, a disturbance event's recovery."""
+    notes = []
+    first = response.next_event(response.event_times(data, t_end), 0.0)
+    end = f"the first event at t = {first:g} s" if first < t_end else "the end of the run"
+    rise = metrics.get("x1_rise_time_s")
+    if isinstance(rise, float) and np.isnan(rise):
+        notes.append(f"x1_rise_time_s is NaN: x1 does not get from 90 % to 10 % of x1(0) before {end}")
+    for i, ev in enumerate(metrics.get("events") or []):
+        rec = ev.get("recovery_time_s")
+        if isinstance(rec, float) and np.isnan(rec):
+            notes.append(
+                f"events[{i}].recovery_time_s is NaN: after {ev['input']} switches on at t = {ev['t']:g} s the error "
+                f"is not back within metrics.settle_band = {float(data['metrics']['settle_band']):g} for at least "
+                f"metrics.settle_dwell = {settle_dwell(data):g} s before t = {ev['t_end']:g} s (the next event or "
+                "the end of the run)"
+            )
     return notes
 
 
