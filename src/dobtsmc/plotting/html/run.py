@@ -130,6 +130,7 @@ def _figures(results: dict, panels: list, store: dict) -> tuple:
             views.append(view)
             rends.append(g)
             ctls.append(ctl)
+        _hover_bands(fig, s, unit)
         figs.append(fig)
     args = {"srcs": srcs, "ids": ids, "views": views, "xr": xr}
     cb = CustomJS(args=args, code=RANGE_CODE)
@@ -148,6 +149,26 @@ def _tools(name: str, unit: str) -> tuple:
         formatters={"@x": "printf", "@y": "printf"},
     )
     return [box, PanTool(dimensions="width"), WheelZoomTool(dimensions="width"), ResetTool(), SaveTool(), hover], box
+
+
+def _hover_bands(fig, name: str, unit: str) -> None:
+    """A band trace has no single value to read out: its own hover tool gives the bin's minimum and maximum."""
+    from bokeh.models import GlyphRenderer, HoverTool, VArea
+
+    bands = [r for r in fig.renderers if isinstance(r, GlyphRenderer) and isinstance(r.glyph, VArea)]
+    if not bands:
+        return
+    lines = [r for r in fig.renderers if isinstance(r, GlyphRenderer) and not isinstance(r.glyph, VArea)]
+    u = "" if unit == "1" else " " + unit
+    for tool in fig.select(HoverTool):
+        tool.renderers = lines or []
+    fig.add_tools(
+        HoverTool(
+            renderers=bands,
+            tooltips=[("t", "@x{%.6g} s"), (f"{name} min", "@y1{%.6g}" + u), (f"{name} max", "@y2{%.6g}" + u)],
+            formatters={"@x": "printf", "@y1": "printf", "@y2": "printf"},
+        )
+    )
 
 
 def _scenario_text(sc: dict) -> str:
