@@ -267,7 +267,7 @@ def _fmt(v):
 
 def _table(rows, head):
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(_fmt(x) for x in r) + " |" for r in rows]
+    lines += ["| " + " | ".join(_fmt(x).replace("|", "\\|") for x in r) + " |" for r in rows]  # a label's "|"
     return lines
 
 
