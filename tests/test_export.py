@@ -23,7 +23,7 @@ from dobtsmc.controllers.kernel import kernel_source, package_source
 from dobtsmc.controllers.layout import Layout
 from dobtsmc.errors import ConfigError
 from dobtsmc.export import export_controller
-from dobtsmc.plants.base import NUMERICAL
+from dobtsmc.plants.numerical_model import NUMERICAL
 from dobtsmc.sim.codegen import expression_code
 
 DATA = os.path.join(os.path.dirname(__file__), "data")

@@ -172,9 +172,9 @@ def test_many_steps_with_record_every_are_refused():
 
 
 def test_memory_is_checked_before_allocating(monkeypatch):
-    import dobtsmc.scenario as scenario
+    import dobtsmc.scenario.memory as memory
 
-    monkeypatch.setattr(scenario, "available_memory", lambda: 100 * 2**20)  # 100 MiB
+    monkeypatch.setattr(memory, "available_memory", lambda: 100 * 2**20)  # 100 MiB
     with pytest.raises(ConfigError) as exc:
         load_scenario("numerical", ["sim.t_end=100"])  # 1e6 samples x 15 columns = 114 MiB
     msg = str(exc.value)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 import threading
@@ -10,11 +9,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 from .analysis.metrics import compute_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
-from .errors import ConfigError, SimulationDiverged, shown
+from .errors import ConfigError, SimulationDiverged
 from .expr import value_at
 from .outdir import OutputFolder
-from .plants import registry
-from .scenario import read_builtin, check_memory, load_scenario, suggest
+from .scenario import check_memory, load_scenario, portable_data, suggest
+from .scenario import overrides  # noqa: F401 (the written scenario's differences: importable here too)
 from .sim.engine import simulate
 
 FORMATS = ("parquet", "csv", "netcdf", "none")
@@ -138,55 +137,6 @@ def run_controllers(scenario, controllers=None, *, threads: int = 3, log=None) -
         results = [_simulate(scenario, c) for c in rest]
     done.update(zip(rest, results))
     return {c: done[c] for c in names}
-
-
-# ----------------------------------------------------------------------------- the written scenario
-_DIFF_MARK = " [differs from the built-in "
-
-
-def _flat(tree, prefix=""):
-    out = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-def overrides(data: dict) -> list:
-    """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
-    base = read_builtin(data["base"])
-    registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
-    mine, theirs = _flat(data), _flat(base)
-    skip = {"name", "description", "base"}
-    return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
-
-
-def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
-    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
-    differs from the built-in base appended to it."""
-    data = copy.deepcopy(data)
-    pf = data["plant"].get("file")
-    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
-        try:
-            data["plant"]["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
-        except ValueError:  # another drive (Windows): keep it absolute
-            data["plant"]["file"] = os.path.abspath(pf)
-    diff = overrides(data) if diff else []
-    desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
-    if data["plant"].get("model") != read_builtin(data["base"])["plant"]["model"] and desc == read_builtin(
-        data["base"]
-    ).get("description"):  # the base's description does not describe a user plant
-        desc = f"User plant {data['plant'].get('file', '')}"
-    if diff:
-        items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
-        if len(items) > 400:
-            items = items[:400] + "..."
-        desc += f"{_DIFF_MARK}'{data['base']}' in: {items}]"
-    data["description"] = desc
-    return data
 
 
 # ----------------------------------------------------------------------------- writing

@@ -99,7 +99,7 @@ class DiscreteController:
         self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
-        self._steps = scenario.data["reference"]["steps"] if self.spec.prefilter else None
+        self._steps = scenario.sections.reference.steps if self.spec.prefilter else None
         self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
         self._cmd = c["W_CMD"]
 

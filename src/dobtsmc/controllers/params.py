@@ -364,13 +364,22 @@ def _get(data: dict, key: str):
     return node
 
 
+def own_key(kind: str, param: Param) -> str:
+    """The key of controller ``kind``'s own value of an overridable row: ``controller.<kind>.<name>``."""
+    return f"{param.key.rsplit('.', 1)[0]}.{kind}.{param.name}"
+
+
 def lookup(data: dict, kind: str, param: Param) -> tuple:
     """``(key, value)`` of one parameter for controller ``kind`` in resolved scenario data:
     ``controller.<kind>.<name>`` if that table sets it (overridable rows only), else ``param.key``."""
     if param.override:
-        over = data["controller"].get(kind, {}) or {}
-        if param.name in over:
-            return f"controller.{kind}.{param.name}", over[param.name]
+        key = own_key(kind, param)
+        *table, name = key.split(".")
+        node = data
+        for part in table:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and name in node:
+            return key, node[name]
     return param.key, _get(data, param.key)
 
 

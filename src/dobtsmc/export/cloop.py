@@ -169,8 +169,8 @@ def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
     eng, dc = load_engine(scenario, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
     p, pn, don = arr(scenario.p), arr(scenario.pn), arr(switch_on_times(scenario))
-    Ts, nsub, n = float(scenario.dt), int(scenario.data["sim"]["substeps"]), scenario.nsteps
-    delay = int(scenario.data["sim"]["delay"])
+    Ts, nsub, n = float(scenario.dt), scenario.sections.sim.substeps, scenario.nsteps
+    delay = scenario.sections.sim.delay
     sensor = sensor_arrays(scenario)
     noisy = sensor[0].shape[0] > 1
     nx = plant.nphys

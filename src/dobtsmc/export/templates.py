@@ -60,7 +60,7 @@ void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the f
 def _reference_note(P: str, spec, scenario) -> str:
     """The header's lines on the reference (none: nothing, the header of a regulation export as before)."""
     if spec.reference == "expression":
-        r = str(scenario.data["reference"]["r"]).replace("*/", "* /")
+        r = scenario.sections.reference.r.replace("*/", "* /")
         return (
             f" *\n * Reference (tracking, e_i = x_i - r^(i-1)): r(t) = {r} (reference.r) with its {spec.n} derivatives,\n"
             f" *   computed inside at t_k = k * {P}_TS (t = 0 at {P}_init); nothing to pass.\n"

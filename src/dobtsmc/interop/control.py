@@ -211,8 +211,8 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
     ct = _control()
     plant = scenario.plant
     eng, p, pn, don, dc = _plant_engine(scenario, controller)
-    Ts, nsub, nx = float(scenario.dt), int(scenario.data["sim"]["substeps"]), plant.nphys
-    delay = int(scenario.data["sim"]["delay"])
+    Ts, nsub, nx = float(scenario.dt), scenario.sections.sim.substeps, plant.nphys
+    delay = scenario.sections.sim.delay
     sensor = sensor_arrays(scenario)
     noisy = sensor[0].shape[0] > 1
     bounds = state_bounds(scenario)

@@ -50,6 +50,29 @@ class Param:
     positive: bool = False  # a physical magnitude (mass, area): the true and nominal values must be > 0
 
 
+@dataclass(frozen=True)
+class Limit:
+    """A physical limit of one state: ``low <= x <= high`` (the EHA's end stops, its relief valve).
+
+    ``what`` names it in messages (``"stroke"``, ``"relief valve"``).
+    """
+
+    state: str
+    low: float
+    high: float
+    what: str = "limit"
+
+    def holds(self, value: float) -> bool:
+        return self.low <= value <= self.high
+
+    def text(self, unit: str = "") -> str:
+        """``"+-0.15 m"`` (a symmetric limit) or ``"[0, 1.5e+07] Pa"``."""
+        unit = f" {unit}" if unit and unit != "1" else ""
+        if self.low == -self.high:
+            return f"+-{self.high:g}{unit}"
+        return f"[{self.low:g}, {self.high:g}]{unit}"
+
+
 VARIATION_MODES = ("nominal", "listed", "signs", "random")
 
 
@@ -119,6 +142,10 @@ class PlantModel:
     scale : tuple of float
         A typical magnitude of each physical state; a run is divergence once a state is
         beyond :data:`dobtsmc.sim.divergence.FACTOR` times it (empty: ``max(1, max |x0|)``).
+    limits : tuple of Limit
+        The physical limits of states by name (the EHA's stroke and relief valve): ``plant.x0``
+        must lie within them, and a limit on the first state (the canonical ``x1``) bounds the
+        reference.  Empty: none.
     """
 
     model_id: str
@@ -140,6 +167,7 @@ class PlantModel:
     f_params: tuple = ()
     g_params: tuple = ()
     scale: tuple = ()
+    limits: tuple = ()
 
     @property
     def param_names(self) -> tuple:
@@ -156,6 +184,10 @@ class PlantModel:
     def state_label(self, i: int) -> str:
         """Display name of state ``i`` (0-based) of ``state_names``."""
         return self.state_labels[i] if self.state_labels else self.state_names[i]
+
+    def limit(self, name: str) -> "Limit | None":
+        """The declared :class:`Limit` of state ``name`` (one of ``state_names``), else ``None``."""
+        return next((lim for lim in self.limits if lim.state == name), None)
 
     def state_unit(self, name: str) -> str:
         """Unit of the physical state ``name`` (one of ``state_names``)."""
@@ -244,17 +276,6 @@ def per_second(unit: str, k: int) -> str:
         base, power = m.group(1), int(m.group(2) or 1) + k
         return f"{base}/s^{power}"
     return f"{unit}/s" if k == 1 else f"{unit}/s^{k}"
-
-
-NUMERICAL = PlantModel(
-    model_id="numerical-v1",
-    n=2,
-    kind="canonical",
-    module="dobtsmc.plants.numerical",
-    state_names=("x1", "x2"),
-    input_names=("d1", "d2"),
-    mismatched=(0,),
-)
 
 
 def canonical_plant(n, file, f="f", g="g", mismatched=None, **labels) -> PlantModel:

@@ -133,7 +133,7 @@ def _claim_band_esosmc(m):
         ),
         _factor("x1_hw", "esosmc", 3.5e-3),
         f"3.5 mm read as +-3.5 mm (as a full width, ratio {es['x1_hw'] * 2 / 3.5e-3:.2g}). Retuned surface c = "
-        f"{m.scenario.data['controller']['esosmc']['c']} (choice): the paper's c = {PAPER_C} make ESOSMC's linear "
+        f"{m.scenario.sections.controller.value('controller.c', 'esosmc')} (choice): the paper's c = {PAPER_C} make ESOSMC's linear "
         f"surface fail (x1 reaches {'divergence' if e_paper['diverged'] else _mm(e_paper['x1_hw'])}: static gain "
         f"c3/c1 = 0.86 m per m/s^2 of ESO error). Noise seeds 0-4: +-{_mm(spread['esosmc'][0])} to "
         f"+-{_mm(spread['esosmc'][1])}. Remark 3 with the paper's tau = Ts (idealised otherwise): "
@@ -362,7 +362,7 @@ def _choice_gain(m):
     per_gain = ", ".join(f"{mc_fail[g]}/{MC_SEEDS} at gain {g:g} (median +-{_mm(mc_mid[g])})" for g in m.mc)
     return (
         f"Switching gain rho2 + kT + eta: DOBTSMC {gain:g}, ESOSMC {m.spec('esosmc').gain:g}, TSMC "
-        f"{m.spec('tsmc').gain:g} (common controller.gain) with T = {m.scenario.data['controller']['T']:g}. Design "
+        f"{m.spec('tsmc').gain:g} (common controller.gain) with T = {m.scenario.sections.controller.value('controller.T'):g}. Design "
         f"rule of eq. (7) after the transient: >= ~2.7e3. DOBTSMC with the listed variation: gain 3000 gives "
         f"+-{_mm(m.gain3000['x1_hw'])}, {m.common_gain:g} gives +-{_mm(m.gain_common['x1_hw'])} (default "
         f"+-{_mm(ds['x1_hw'])}). Over {MC_SEEDS} random +-5 % parameter variations the runs that leave "
@@ -375,6 +375,7 @@ def _choice_gain(m):
 def choices_settings(m) -> list:
     """The settings the paper does not give, each with its measured effect."""
     sc, gain, ds, es = m.scenario, m.gain, m.deployable["dobtsmc"], m.deployable["esosmc"]
+    ctl = sc.sections.controller
     spread, nl = m.spread("x1_hw"), m.no_limit
     x0_eq, x0_low, e_paper = m.x0_equal_pressures, m.x0_low_pressures, m.esosmc_paper_c
     return [
@@ -384,19 +385,19 @@ def choices_settings(m) -> list:
         f"{nl['esosmc']['u_peak']:.3g} V is clipped (transient |x2| peak {nl['esosmc']['x2_peak'] * 1e3:.3g} -> "
         f"{es['x2_peak'] * 1e3:.3g} mm/s, band +-{_mm(nl['esosmc']['x1_hw'])} -> +-{_mm(es['x1_hw'])}).",
         _choice_gain(m),
-        f"T = {sc.data['controller']['T']:g} (not given): T = 0.1 gives +-{_mm(m.T[0.1]['x1_hw'])}, T = 10 gives "
+        f"T = {ctl.value('controller.T'):g} (not given): T = 0.1 gives +-{_mm(m.T[0.1]['x1_hw'])}, T = 10 gives "
         f"+-{_mm(m.T[10.0]['x1_hw'])} at gain {gain:g} and "
         + ("diverges" if m.T10_gain3000["diverged"] else f"+-{_mm(m.T10_gain3000['x1_hw'])}")
         + " at gain 3000 (kT >= T phi2 violated).",
-        f"ESO (eq. 39, not given): a1 = {sc.data['observer']['eso']['a1']:g}, a2 = {sc.data['observer']['eso']['a2']:g}"
-        f", b = {sc.data['observer']['eso']['b']:g} (linearised bandwidth 200 rad/s, a2 above |d1'|). Error "
+        f"ESO (eq. 39, not given): a1 = {ctl.value('observer.eso.a1'):g}, a2 = {ctl.value('observer.eso.a2'):g}"
+        f", b = {ctl.value('observer.eso.b'):g} (linearised bandwidth 200 rad/s, a2 above |d1'|). Error "
         f"+-{es['err_hw']:.3g} m/s^2; b = 5: +-{m.eso_b5['err_hw']:.3g} m/s^2 and ESOSMC +-{_mm(m.eso_b5['x1_hw'])}.",
-        f"ESOSMC surface retuned to c = {sc.data['controller']['esosmc']['c']} ((p + 20)^3, a decade below the ESO): "
+        f"ESOSMC surface retuned to c = {ctl.value('controller.c', 'esosmc')} ((p + 20)^3, a decade below the ESO): "
         f"+-{_mm(es['x1_hw'])}. The paper's c = {PAPER_C}: "
         + ("diverged" if e_paper["diverged"] else f"+-{_mm(e_paper['x1_hw'])}, |x| max {_mm(e_paper['x_max'])}")
         + ".",
         f"Initial state x0 = [50 mm, 0, {sc.x0[2] / 1e5:.4g} bar, {sc.x0[3] / 1e5:.4g} bar] (x3(0) = 0). "
-        f"DOBTSMC enters and stays in +-{_mm(float(sc.data['metrics']['settle_band']))} at t = {ds['settle_s']:.3g} s. "
+        f"DOBTSMC enters and stays in +-{_mm(sc.sections.metrics.settle_band)} at t = {ds['settle_s']:.3g} s. "
         f"From P1 = P2 = 30 bar: band +-{_mm(x0_eq['x1_hw'])}, P1 < P2 at "
         f"{100 * x0_eq.get('p1_below_p2_frac', 0):.1f} % of the samples; from 6.4/10 bar: band "
         f"+-{_mm(x0_low['x1_hw'])}, {100 * x0_low.get('p1_below_p2_frac', 0):.1f} %.",

@@ -78,9 +78,7 @@ def stats(result) -> dict:
         "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
         "d1_hw": float(np.abs(d1[m]).max()),
         "err_hw": None,
-        "settle_s": settle_time(
-            t, x1, float(result.scenario["metrics"]["settle_band"]), dwell=settle_dwell(result.scenario)
-        ),
+        "settle_s": settle_time(t, x1, result.sections.metrics.settle_band, dwell=settle_dwell(result.scenario)),
         "diverged": False,
     }
     if "d1_hat" in result:
@@ -257,7 +255,7 @@ def idealised_sets(sc) -> list[str]:
     actuator limit, the common switching gain ``controller.gain`` for every controller, and
     the continuous observer (the scenario's default mode, the paper's Simulink block).
     """
-    common = float(sc.data["controller"]["gain"])
+    common = float(sc.sections.controller.value("controller.gain"))
     return [*CONTINUOUS_SETS, "controller.sign=exact", "plant.u_limit=0"] + [
         f"controller.{c}.gain={common!r}" for c in ("tsmc", "esosmc", "dobtsmc")
     ]
@@ -330,7 +328,7 @@ class Measured:
 
     @property
     def common_gain(self) -> float:
-        return float(self.scenario.data["controller"]["gain"])
+        return float(self.scenario.sections.controller.value("controller.gain"))
 
     def spread(self, key) -> dict:
         """controller -> (min, max) of ``key`` over the noise seeds (deployable default)."""
@@ -408,7 +406,7 @@ def _run_noise(runs, default):
 
 def _run_settings(runs):
     """The settings the paper does not give: gain, T, ESO, initial state, variation."""
-    common = float(runs.base.data["controller"]["gain"])
+    common = float(runs.base.sections.controller.value("controller.gain"))
     return {
         "gain3000": runs.run("dobtsmc", ["controller.dobtsmc.gain=3000"]),
         "gain_common": runs.run("dobtsmc", [f"controller.dobtsmc.gain={common!r}"]),
@@ -441,7 +439,7 @@ def declare(runs, say) -> dict:
     """Every closed loop the claims and choices need (progress: four steps): the kept runs (the figures') now,
     the others queued on ``runs``; the tree of their stats and placeholders (:func:`measured` fills it)."""
     sc = runs.base
-    gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.data["controller"]["gain"])})
+    gains = sorted({3000.0, float(sc.specs["dobtsmc"].gain), float(sc.sections.controller.value("controller.gain"))})
     say("EHA: deployable default (discrete observer), continuous mode and idealised reference (TSMC, ESOSMC, DOBTSMC)")
     default = {c: runs.run(c, keep=c) for c in ("tsmc", "esosmc", "dobtsmc")}
     references = _run_references(runs)

@@ -168,7 +168,7 @@ def _figure(study, path):
         values, sets = study.run_values(i * study.samples)  # sample 0 of grid point i: the same seed for every L
         seed = values.get("noise.seed")
         r = simulate(load_scenario(study.scenario, sets), "dobtsmc")
-        quiet = sets + [("noise.level", [0.0] * len(r.scenario["noise"]["level"]))]
+        quiet = sets + [("noise.level", [0.0] * len(r.sections.noise.level))]
         clean = simulate(load_scenario(study.scenario, quiet), "dobtsmc")
         traces.append((float(L), r.t, r["d1_hat"] - r["d1"], clean.t, clean["d1_hat"] - clean["d1"]))
     from ..plotting.paper import fig6_figure

@@ -54,18 +54,17 @@ def check_state(controller: str, t: float, xp: np.ndarray, bounds: np.ndarray, n
 class Watch:
     """Checks the record and the carried state of each piece of a run against the bounds.
 
-    ``rec`` is the run's record and ``names`` its signal names (after ``t``).  Raises :class:`SimulationDiverged` at the first recorded sample (or piece end) where
-    a plant state is beyond its bound.  ``row`` is the next row of the record.
+    ``plan`` is the run's :class:`~dobtsmc.sim.plan.RunPlan` (its ``bounds`` and their record columns
+    ``bound_cols``) and ``rec`` its record.  Raises :class:`SimulationDiverged` at the first recorded sample
+    (or piece end) where a plant state is beyond its bound.  ``row`` is the next row of the record.
     """
 
-    def __init__(self, scenario, controller: str, rec: np.ndarray, names: list):
-        plant = scenario.plant
-        self.bounds = state_bounds(scenario)
-        prefix = "plant_" if plant.kind == "physical" else ""
-        self.cols = [1 + names.index(prefix + s) for s in plant.state_names]
-        self.labels = list(plant.state_names)
-        self.controller, self.rec, self.row = controller, rec, 0
-        self.dt, self.nsteps = float(scenario.dt), scenario.nsteps
+    def __init__(self, plan, rec: np.ndarray):
+        self.bounds = plan.bounds
+        self.cols = list(plan.bound_cols)
+        self.labels = list(plan.plant.state_names)
+        self.controller, self.rec, self.row = plan.controller, rec, 0
+        self.dt, self.nsteps = plan.dt, plan.nsteps
 
     def __call__(self, row: int, k: int, xp: np.ndarray, status: int) -> None:
         """After a piece that recorded rows ``self.row .. row - 1`` and ended at sample ``k``."""
@@ -89,14 +88,13 @@ class Watch:
         )
 
 
-def disturbance_cause(scenario, t: float, x) -> "str | None":
+def disturbance_cause(plan, t: float, x) -> "str | None":
     """``"disturbance.d1 = '...', which is nan at t = ..."`` for a switched-on disturbance that is
     not finite (or beyond :data:`HUGE`) in the sample ending at ``t``, evaluated at the canonical
-    state ``x`` (the last one recorded), else ``None``."""
-    dt = float(scenario.dt)
-    nsub = int(scenario.data["sim"]["substeps"])
+    state ``x`` (the last one recorded), else ``None``.  ``plan``: the run's :class:`~dobtsmc.sim.plan.RunPlan`."""
+    dt, nsub = plan.dt, plan.substeps
     times = [max(0.0, t - dt) + j * dt / (2 * nsub) for j in range(2 * nsub + 1)]
-    for (name, text), on in zip(scenario.expressions.items(), scenario.switch_on):
+    for (name, text), on in zip(plan.expressions.items(), plan.switch_on):
         for tt in times:
             if tt < on:
                 continue

@@ -21,9 +21,10 @@ import numpy as np
 from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged
 from ..expr import value_at
-from ..plants.registry import explain_compile_error, explain_runtime_error
+from ..plants.user import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
 from .divergence import Watch, disturbance_cause
+from .plan import RunPlan, run_plan, step_commands
 from .result import SimulationResult
 
 
@@ -42,7 +43,8 @@ def record_arrays(scenario, spec, rows: int, every: int) -> tuple:
 
 def sensor_arrays(scenario, noise: np.ndarray | None = None) -> tuple:
     """The loop's ``sensor = (noise, quant)``: the noise per sample (default :func:`make_noise`; one row of
-    zeros for none) and the resolution of each measured signal (``noise.quantum``)."""
+    zeros for none) and the resolution of each measured signal (``noise.quantum``).  ``scenario``: a
+    :class:`~dobtsmc.scenario.Scenario` or a :class:`~dobtsmc.sim.plan.RunPlan`."""
     noise = make_noise(scenario) if noise is None else noise
     return np.ascontiguousarray(noise, dtype=np.float64), np.ascontiguousarray(scenario.quantum, dtype=np.float64)
 
@@ -59,12 +61,12 @@ def measurements(eng, sensor: tuple, xs: np.ndarray) -> np.ndarray:
 
 
 def make_noise(scenario, nsteps=None) -> np.ndarray:
-    """The measurement-noise array ``(nsteps + 1, nphys)`` for a scenario's seed."""
+    """The measurement-noise array ``(nsteps + 1, nphys)`` for a scenario's (or a run plan's) seed."""
     nsteps = scenario.nsteps if nsteps is None else nsteps
     std = scenario.noise_std
     if not np.any(std > 0):
         return np.zeros((1, std.size))  # no noise: one row of zeros stands for every sample
-    rng = np.random.default_rng(int(scenario.data["noise"]["seed"]))
+    rng = np.random.default_rng(scenario.sections.noise.seed)
     return rng.standard_normal((nsteps + 1, std.size)) * std
 
 
@@ -114,71 +116,66 @@ def simulate(
 
 
 def _simulate(scenario, controller, observer, noise, cancel):
-    spec = scenario.spec(controller)
-    sim = scenario.data["sim"]
-    observer_mode = observer or sim["observer"]  # (not the controller's MODE_*, nor $DOBTSMC_EXPRESSIONS)
-    if observer_mode not in ("continuous", "discrete"):
-        raise ConfigError("sim.observer", observer_mode, "must be 'continuous' or 'discrete'")
-    integral = sim["integral"]  # validated by load_scenario
-    layout = spec.layout
-    eng, dc = load_engine(scenario, layout)
-    nsteps = scenario.nsteps
-    every = int(sim["record_every"])
-    nsub = int(sim["substeps"])
-    noise = checked_noise(scenario, noise)
-    pc = spec.params()
-    pn = np.ascontiguousarray(scenario.pn, dtype=np.float64)
-    sensor = sensor_arrays(scenario, noise)
-    y0 = measurements(eng, sensor, scenario.x0[None, :])[0]  # the loop's own sensor model
-    s0 = initial_state(eng, pc, pn, layout, y0, reference_at(scenario, 0.0))  # Remark 4 from the first measurement
-    names = signal_names(scenario, spec)
-    record = record_arrays(scenario, spec, nsteps // every + 1, every)
-    on = switch_on_times(scenario)
-    state = eng.new_state(scenario.x0, s0, len(on), int(sim["delay"]))
-    watch = Watch(scenario, controller, record[0], names)  # a finite blow-up: a bound per plant state
+    plan = run_plan(scenario, controller, observer)  # everything the run reads, resolved once
+    return run(plan, noise, cancel)
+
+
+def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> SimulationResult:
+    """One run of a :class:`~dobtsmc.sim.plan.RunPlan` (what :func:`simulate` does after planning)."""
+    layout = plan.spec.layout
+    eng, dc = load_engine(plan, layout)
+    noise = checked_noise(plan, noise)
+    sensor = sensor_arrays(plan, noise)
+    y0 = measurements(eng, sensor, plan.x0[None, :])[0]  # the loop's own sensor model
+    s0 = initial_state(
+        eng, plan.pc, plan.pn, layout, y0, reference_at(plan, 0.0)
+    )  # Remark 4 from the first measurement
+    record = (np.empty((plan.rows, 1 + len(plan.names))), plan.every, plan.slots, plan.hats)
+    state = eng.new_state(plan.x0, s0, len(plan.on), plan.delay)
+    watch = Watch(plan, record[0])  # a finite blow-up: a bound per plant state
     args = (
-        (scenario.p, pn, on, dc),
-        (*sensor, commands(scenario, spec)),
-        pc,
-        (float(scenario.dt), nsteps, nsub, int(sim["delay"])),
-        (observer_mode == "discrete", integral == "rk4"),
+        (plan.p, plan.pn, plan.on, dc),
+        (*sensor, plan.commands),
+        plan.pc,
+        (plan.dt, plan.nsteps, plan.substeps, plan.delay),
+        (plan.discrete, plan.rk4_integral),
         record,
     )
     try:
         status, k, which = run_in_chunks(
-            eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // nsub), cancel=cancel, watch=watch
+            eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // plan.substeps), cancel=cancel, watch=watch
         )
     except SimulationDiverged:  # a plant state beyond its bound (divergence.Watch)
         raise
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
-        plant_failure(exc, eng, scenario, s0, args)
+        plant_failure(exc, eng, plan, s0, args)
         raise
     if status != 0:
         rec = record[0]
-        x = rec[watch.row - 1, 1 : 1 + scenario.plant.n] if watch.row else scenario.x0[: scenario.plant.n]
-        raise nonfinite(scenario, spec, controller, k, which, x)
-    fill_post_columns(record[0], names)
+        x = rec[watch.row - 1, 1 : 1 + plan.plant.n] if watch.row else plan.x0[: plan.plant.n]
+        raise nonfinite(plan, plan.spec, plan.controller, k, which, x)
+    fill_post_columns(record[0], plan.names)
     return SimulationResult(
         record[0],
-        names,
-        controller,
-        scenario.data,
-        meta={"observer": observer_mode, "substeps": nsub, "dt": scenario.dt},
+        plan.names,
+        plan.controller,
+        plan.data,
+        meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
     )
 
 
-def nonfinite(scenario, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
+def nonfinite(plan, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
     """The error for the loop's status 1 at sample ``k`` (``which``: -1 ``u``, else the state's index),
     naming the disturbance that made the NaN if one did (evaluated at the last recorded ``x``)."""
-    nx = scenario.plant.nphys
+    nx = plan.plant.nphys
     if which == -1:
         sig = "u"
     elif which < nx:
-        sig = f"plant state {scenario.plant.state_names[which]}"
+        sig = f"plant state {plan.plant.state_names[which]}"
     else:
         sig = f"controller state {spec.all_state_names()[which - nx]}"
-    cause = disturbance_cause(scenario, k * scenario.dt, x)
-    return SimulationDiverged(controller, k * scenario.dt, sig + (f", caused by {cause}" if cause else ""))
+    cause = disturbance_cause(plan, k * plan.dt, x)
+    return SimulationDiverged(controller, k * plan.dt, sig + (f", caused by {cause}" if cause else ""))
 
 
 CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms): Ctrl-C acts between calls
@@ -208,15 +205,15 @@ def run_in_chunks(
             raise KeyboardInterrupt("interrupted")
 
 
-def plant_failure(exc, eng, scenario, s0, args) -> None:
+def plant_failure(exc, eng, plan, s0, args) -> None:
     """Raise the one-line :class:`ConfigError` for a user plant's error ``exc`` inside the compiled loop
     (replayed from the start to find the sample); return for anything else (a built-in plant's
     error, numba failing to compile: :func:`simulate` explains that)."""
-    if scenario.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+    if plan.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
         return
-    fresh = eng.new_state(scenario.x0, s0, len(args[0][2]), int(args[3][3]))
+    fresh = eng.new_state(plan.x0, s0, len(args[0][2]), int(args[3][3]))
     kf, xp = locate_failure(eng, fresh, args)
-    raise explain_runtime_error(exc, scenario.plant, kf, xp, scenario, int(args[3][2])) from None
+    raise explain_runtime_error(exc, plan.plant, kf, xp, plan, int(args[3][2])) from None
 
 
 def locate_failure(eng, state, args) -> tuple:
@@ -267,14 +264,9 @@ def checked_noise(scenario, noise) -> np.ndarray:
 
 def commands(scenario, spec) -> np.ndarray:
     """The step command at each sample ``t_k = k Ts`` (a steps reference: the last step at or before ``t_k``;
-    else one 0): the input of the controller's prefilter."""
-    if not spec.prefilter:
-        return np.zeros(1)
-    steps = scenario.data["reference"]["steps"]
-    t = np.arange(scenario.nsteps + 1) * scenario.dt
-    times = np.array([row[0] for row in steps], dtype=np.float64)
-    values = np.array([0.0] + [float(row[1]) for row in steps])
-    return values[np.searchsorted(times, t, side="right")]
+    else one 0): the input of the controller's prefilter (:func:`dobtsmc.sim.plan.step_commands`)."""
+    steps = scenario.sections.reference.steps if spec.prefilter else None
+    return step_commands(steps, scenario.nsteps, scenario.dt)
 
 
 def switch_on_times(scenario) -> np.ndarray:
@@ -284,7 +276,7 @@ def switch_on_times(scenario) -> np.ndarray:
 
 
 def reference_at(scenario, t: float) -> "np.ndarray | None":
-    """``r, r', ..., r^(n)`` of the scenario's reference at ``t`` (``None``: no reference)."""
+    """``r, r', ..., r^(n)`` of the scenario's (or a run plan's) reference at ``t`` (``None``: no reference)."""
     if not scenario.reference:
         return None
     return np.array([value_at(text, t) for text in scenario.reference], dtype=np.float64)

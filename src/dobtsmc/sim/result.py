@@ -5,9 +5,14 @@ from __future__ import annotations
 import csv
 import json
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .._io import atomic_write
+
+if TYPE_CHECKING:
+    from ..scenario import Sections
 
 
 class SimulationResult:
@@ -23,7 +28,7 @@ class SimulationResult:
         Column 0 is ``t``.
     controller : str
     scenario : dict
-        The resolved scenario that produced it.
+        The resolved scenario that produced it (typed: :attr:`sections`).
 
     Examples
     --------
@@ -73,9 +78,21 @@ class SimulationResult:
     @property
     def labels(self) -> dict:
         """Display name of each signal (``plant.state_names``: ``{"x1": "angle", ...}``)."""
-        from ..plants.registry import plant_model, signal_labels
+        from ..plants.registry import signal_labels
+        from ..scenario import plant_of
 
-        return signal_labels(plant_model(self.scenario["plant"]), self.names)
+        return signal_labels(plant_of(self.scenario), self.names)
+
+    @property
+    def sections(self) -> "Sections":
+        """The typed sections of the scenario that produced the result (:class:`dobtsmc.scenario.Sections`:
+        ``result.sections.metrics.settle_band``, ``result.sections.reference.steps``, ...)."""
+        if getattr(self, "_sections_for", None) is not self.scenario:
+            from ..scenario import read_sections
+
+            self._sections = read_sections(self.scenario)
+            self._sections_for = self.scenario
+        return self._sections
 
     def equals(self, other: object) -> bool:
         """Same signals (bit for bit), names, controller, scenario and meta."""

@@ -6,7 +6,7 @@ from __future__ import annotations
 import copy
 
 from ...errors import ConfigError, SimulationDiverged
-from ...scenario import load_scenario
+from ...scenario import load_scenario, read_sections
 from ...sim.engine import simulate
 from ..metrics import compute_metrics
 from .keys import get_dotted, label
@@ -52,9 +52,7 @@ def check_sets(data: dict, sets: list, where: str, value: object = None) -> None
 
 def plant_param_names(scenario_data: dict) -> tuple:
     """The parameters the scenario's plant declares, in their order (empty if it has none)."""
-    from ...plants import registry
-
-    return registry.plant_model(scenario_data["plant"]).param_names
+    return tuple(read_sections(scenario_data).plant.nominal)
 
 
 def _probe_variants(study) -> list:
@@ -75,9 +73,9 @@ def probe_metrics(study) -> tuple:
 
     names, widths = [], {}
     data = study.scenario
-    dt = float(data["sim"]["dt"])
+    sim = read_sections(data).sim
     probe_sets = [
-        ("sim.t_end", min(float(data["sim"]["t_end"]), 20 * dt)),
+        ("sim.t_end", min(sim.t_end, 20 * sim.dt)),
         ("sim.record_every", 1),
         ("metrics.window", []),
         ("metrics.settle_until", []),

@@ -5,8 +5,7 @@ from __future__ import annotations
 import re
 
 from ...errors import ConfigError
-from ...plants import registry
-from ...scenario import REFERENCE_KEYS, suggest
+from ...scenario import effective_data as _effective, suggest
 
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 
@@ -38,16 +37,10 @@ def split_key(where: str, key: object) -> tuple:
 
 
 def effective_data(data: dict, key: str) -> dict:
-    """:func:`~dobtsmc.plants.registry.effective_data` (``plant.params.NAME`` not set: its nominal value), and
-    for a ``reference.*`` key the scenario does not set (no ``[reference]``: regulation) ``None``: what a study
-    axis or a tuning variable over the key starts from."""
-    out = registry.effective_data(data, key)
-    parts = key.split(".")
-    if len(parts) == 2 and parts[0] == "reference" and parts[1] in REFERENCE_KEYS and isinstance(out, dict):
-        ref = out.get("reference") or {}
-        if parts[1] not in ref:
-            out = dict(out, reference=dict(ref, **{parts[1]: None}))
-    return out
+    """:func:`dobtsmc.scenario.effective_data`: ``data``, or a copy with the value a key the scenario leaves out
+    stands for (``plant.params.NAME``: its nominal value; ``reference.*``: ``None``), what a study axis or a
+    tuning variable over the key starts from."""
+    return _effective(data, key)
 
 
 def get_dotted(data: dict, key: str, where: str) -> object:

@@ -12,7 +12,7 @@ from ... import validate as v
 from ..._io import read_config
 from ...controllers.spec import CONTROLLERS
 from ...errors import ConfigError
-from ...scenario import builtin_names, load_scenario, resolve, suggest
+from ...scenario import builtin_names, load_scenario, read_sections, resolve, suggest
 from .checks import check_index, check_sets, check_value, claim, plant_param_names
 from .keys import flatten, get_dotted, label, split_key
 from .model import (
@@ -384,5 +384,7 @@ def _output_options(raw: dict, data: dict) -> dict:
         raise ConfigError("series_format", fmt, f"must be one of {', '.join(SERIES_FORMATS)}")
     rec = v.boolean("record_plant_params", raw.get("record_plant_params", False))
     if rec and not plant_param_names(data):
-        raise ConfigError("record_plant_params", True, f"the plant {data['plant']['model']!r} has no parameters")
+        raise ConfigError(
+            "record_plant_params", True, f"the plant {read_sections(data).plant.model!r} has no parameters"
+        )
     return {"chunk": chunk, "save_series": save_series, "series_format": fmt, "record_plant_params": rec}

@@ -10,6 +10,7 @@ import numpy as np
 import tomli_w
 
 from ...errors import ConfigError
+from ...scenario import read_sections
 from ..metrics import step_columns
 from .keys import get_dotted, label
 
@@ -165,7 +166,7 @@ class Study:
     def n_steps(self) -> int:
         """The most steps a run's ``reference.steps`` has (the base's, or a grid's values; 0: no steps
         reference): the per-step metric ``steps`` gets columns for that many (the rest of a shorter run null)."""
-        counts = [len((self.scenario.get("reference") or {}).get("steps") or [])]
+        counts = [len(read_sections(self.scenario).reference.steps)]
         counts += [len(v) for a in self.grid if a.key == "reference.steps" and a.index is None for v in a.values]
         return max(counts)
 

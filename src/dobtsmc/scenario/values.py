@@ -1,0 +1,26 @@
+"""Values of dotted keys that a scenario leaves out but means: what a study axis or a tuning variable over
+such a key starts from."""
+
+from __future__ import annotations
+
+from .rows import REFERENCE_KEYS
+
+
+def effective_data(data: dict, key: str) -> dict:
+    """``data`` itself, or a copy with the value the key ``key`` stands for filled in when the scenario does not
+    set it: ``plant.params.NAME`` its nominal value (``plant.nominal.NAME``), ``reference.r``, ``.steps``,
+    ``.bandwidth`` ``None`` (no reference: regulation)."""
+    parts = key.split(".")
+    if not isinstance(data, dict):
+        return data
+    if len(parts) == 3 and parts[:2] == ["plant", "params"] and isinstance(data.get("plant"), dict):
+        pl = data["plant"]
+        nominal, params = pl.get("nominal") or {}, pl.get("params") or {}
+        if parts[2] in params or parts[2] not in nominal:
+            return data
+        return dict(data, plant=dict(pl, params=dict(params, **{parts[2]: nominal[parts[2]]})))
+    if len(parts) == 2 and parts[0] == "reference" and parts[1] in REFERENCE_KEYS:
+        ref = data.get("reference") or {}
+        if parts[1] not in ref:
+            return dict(data, reference=dict(ref, **{parts[1]: None}))
+    return data
