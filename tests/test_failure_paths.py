@@ -83,7 +83,7 @@ SIMULATE_CASES = {
     "log_t_after_switch_on": (['disturbance.d1="log(t - 6)"'], 3, ["disturbance.d1", "log(t - 6)"]),
     "sqrt_of_state": (['disturbance.d2="sqrt(x1 - 2)"'], 3, ["disturbance.d2", "sqrt(x1 - 2)"]),
     # item 5: an integer beyond Python's digit limit in --set
-    "set_120kB_number": (["controller.gain=" + "1" * 120_000], 2, ["--set", "120000 characters"]),
+    "set_120kB_number": (["controller.gain=" + "1" * 120_000], 2, ["controller.gain = ", "120000 characters"]),
     # found by test_hardening's fuzzing: the base cannot change once merged in
     "set_base": (["base=[]"], 2, ["base = []", "the scenario's base"]),
     "set_base_eha": (["base='eha'"], 2, ["base = 'eha'", "the scenario's base"]),

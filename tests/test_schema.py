@@ -1,4 +1,4 @@
-"""One definition of what crosses the kernel boundary (issue 17): the parameter rows of controllers/params.py."""
+"""One definition of what crosses the kernel boundary: the parameter rows of controllers/params.py."""
 
 import json
 import re
@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from dobtsmc import load_scenario
-from dobtsmc.controllers.params import PARAMS, REQUIRED, SLOTS, key_table, toml_value
+from dobtsmc.controllers.params import PARAMS, REQUIRED, SLOTS, toml_value
 from dobtsmc.controllers.spec import DEFAULT_KEYS, ControllerSpec
 from dobtsmc.errors import ConfigError
 from dobtsmc.scenario import OVERRIDE_KEYS, resolve
+from dobtsmc.scenario.docs import key_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,10 +30,14 @@ def _get(data, key):
     return data
 
 
-def test_the_key_table_in_the_docs_is_the_rows():
+def test_the_key_tables_in_the_docs_are_the_rows():
+    # every key of docs/scenarios.md, the controller's rows among them, is written from the rows
     text = (ROOT / "docs" / "scenarios.md").read_text()
-    block = re.search(r"<!-- keys: begin -->\n\| key .*?\n\|---\|---\|---\|\n(.*?)<!-- keys: end -->", text, re.S)
-    assert block and block.group(1) == key_table(resolve("numerical", []))
+    block = re.search(r"<!-- keys: begin -->\n(.*?)<!-- keys: end -->", text, re.S)
+    assert block and block.group(1) == key_tables(resolve("numerical", []))
+    for p in PARAMS:
+        if p.scenario:
+            assert f"| `{p.key}` |" in block.group(1) and p.doc in block.group(1), p.key
 
 
 def test_the_numerical_toml_sets_each_defaulted_key_to_its_default():
@@ -76,9 +81,9 @@ _PROBE = r"""
 import json
 from dobtsmc import load_scenario
 from dobtsmc.controllers.kernel import kernel_source
-from dobtsmc.controllers.params import key_table
 from dobtsmc.export.cexport import translate
 from dobtsmc.scenario import resolve
+from dobtsmc.scenario.docs import key_tables
 sc = load_scenario("numerical", ["controller.dobtsmc.dummy=0.25"])
 spec, eso = sc.spec("dobtsmc"), sc.spec("esosmc")
 k = spec.layout.constants()
@@ -87,7 +92,7 @@ print(json.dumps({
     "spec": [spec.dummy, eso.dummy],
     "p": spec.params()[k["P_DUMMY"]],
     "kernel": [line for line in src.splitlines() if line.startswith("P_DUMMY")],
-    "docs": "controller.dummy" in key_table(resolve("numerical", [])),
+    "docs": "| `controller.dummy` |" in key_tables(resolve("numerical", [])),
     "doc": "controller.dummy" in type(spec).__doc__,
     "c": "controller.dummy = 0.25" in translate(sc, "dobtsmc")[1],
     "size": k["P_SIZE"],

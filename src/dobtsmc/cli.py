@@ -18,6 +18,29 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
+class _Unset(argparse.Action):
+    """``--unset KEY``: appends ``(KEY, UNSET)`` to the ``--set`` list, so sets and unsets apply in the order given."""
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN204 (argparse's protocol)
+        from .scenario.merge import UNSET
+
+        items = list(getattr(namespace, self.dest, None) or [])
+        items.append((values.strip(), UNSET))
+        setattr(namespace, self.dest, items)
+
+
+def _add_set_flags(p, help_set: "str | None" = "override a dotted key") -> None:
+    """``--set KEY=VALUE`` and ``--unset KEY`` (one list, in the order given; docs/scenarios.md)."""
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=help_set)
+    p.add_argument(
+        "--unset",
+        action=_Unset,
+        dest="set",
+        metavar="KEY",
+        help="remove a dotted key (its default, or left out; e.g. reference.steps)",
+    )
+
+
 def _studies_epilog():
     try:  # the listing of analysis.study.builtin_studies without importing that module (startup time)
         from importlib import resources
@@ -51,7 +74,7 @@ def _add_simulate(sub) -> None:
         metavar="NAME",
         help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)",
     )
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+    _add_set_flags(s)
     s.add_argument("--out", default="results", metavar="DIR", help="output folder, new or empty (default: results)")
     s.add_argument(
         "--overwrite",
@@ -80,7 +103,7 @@ def _add_report_flag(p) -> None:
 def _add_show(sub) -> None:
     sh = sub.add_parser("show", help="print the full resolved scenario as TOML")
     sh.add_argument("scenario")
-    sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    _add_set_flags(sh, None)
 
 
 def _add_reproduce(sub) -> None:
@@ -117,7 +140,7 @@ def _add_export(sub) -> None:
     x.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
     x.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     x.add_argument("--out", required=True, metavar="DIR", help="output folder (new or empty)")
-    x.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+    _add_set_flags(x)
     x.add_argument("--prefix", default="dobtsmc", metavar="P", help="C prefix of every name (default dobtsmc)")
     x.add_argument("--precision", choices=("double", "single"), default="double")
     x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
@@ -138,7 +161,7 @@ def _add_check(sub) -> None:
     k.add_argument("scenario", help="built-in name (numerical, eha) or a TOML file")
     k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     k.add_argument("--json", action="store_true", help="machine-readable output")
-    k.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a dotted key")
+    _add_set_flags(k)
 
 
 def _add_tune(sub) -> None:

@@ -13,8 +13,8 @@ loops over these rows:
 * the scenario's defaults, the override tables and the per-controller lookup
   (:func:`lookup`, used by the scenario and by ``dobtsmc check``);
 * the kernel's ``P_*`` offsets (:data:`SLOTS`, in the order of :data:`KERNEL_ORDER`), the
-  vector ``p`` (:func:`build_params`), its C comments, and the table of keys in
-  docs/scenarios.md (:func:`key_table`).
+  vector ``p`` (:func:`build_params`), its C comments, and (as rows of the scenario's schema,
+  :mod:`dobtsmc.scenario.rows`) the key tables of docs/scenarios.md.
 
 A new controller parameter is one row here, and its use in
 :mod:`dobtsmc.controllers.core` (``pc[P_NAME]``); a built-in TOML may set it to its
@@ -398,27 +398,3 @@ def fill_defaults(data: dict) -> dict:
                 node = node.setdefault(part, {})
             node.setdefault(last, toml_value(p.default))
     return data
-
-
-def key_table(example: dict) -> str:
-    """The Markdown rows of the controllers' keys (docs/scenarios.md): key, default, meaning.
-
-    A required key shows ``example``'s value (the numerical scenario's).
-    """
-    rows = []
-    for p in (p for p in PARAMS if p.scenario):
-        default = _get(example, p.key) if p.default is REQUIRED else toml_value(p.default)
-        text = f"`{_toml(default)}`" + (" (required)" if p.default is REQUIRED else "")
-        over = " (per controller)" if p.override else ""
-        rows.append(f"| `{p.key}` | {text} | {p.doc}{over} |")
-    return "\n".join(rows) + "\n"
-
-
-def _toml(x) -> str:
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, str):
-        return f'"{x}"'
-    if isinstance(x, list):
-        return "[" + ", ".join(_toml(e) for e in x) + "]"
-    return repr(x)

@@ -23,15 +23,8 @@ from .user import (  # noqa: F401 (public here)
     check_user_functions,
 )
 
-MODELS = {"numerical-v1": NUMERICAL, "eha-v1": EHA}
+MODELS = {pm.model_id: pm for pm in (NUMERICAL, EHA)}  # the built-in plant models by id
 USER = "user"
-
-
-def base_scenario_for(model) -> str:
-    """Built-in scenario whose keys a scenario for ``model`` may set."""
-    if not isinstance(model, str):
-        return "numerical"  # the model value itself is checked (and refused) by plant_model
-    return {"numerical-v1": "numerical", "eha-v1": "eha", USER: "numerical"}.get(model, "numerical")
 
 
 def plant_model(section) -> PlantModel:

@@ -27,7 +27,7 @@ from a result (its stored scenario data) ``result.sections``; from resolved data
 from ..controllers.params import OVERRIDES as OVERRIDE_KEYS  # the keys of a controller's own table
 from .load import NESTED, builtin_names, parse_toml_text, read_builtin, suggest
 from .memory import available_memory, check_memory, memory_limits, run_bytes
-from .merge import UNSET, adapt_defaults, parse_set, parse_value, resolve
+from .merge import UNSET, parse_set, parse_value, resolve
 from .portable import overrides, portable_data
 from .build import Scenario, builtin_bodies, load_scenario, plant_of, read_sections
 from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES, REFERENCE_KEYS, ROWS
@@ -47,7 +47,6 @@ __all__ = [
     "UNSET",
     "Scenario",
     "Sections",
-    "adapt_defaults",
     "available_memory",
     "builtin_bodies",
     "builtin_names",

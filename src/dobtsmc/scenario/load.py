@@ -42,6 +42,12 @@ def suggest(word: object, choices) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+@functools.lru_cache(maxsize=None)
+def builtin_file(name: str) -> dict:
+    """The built-in scenario file ``name`` as written (its own keys, its ``base`` not read; cached: not to change)."""
+    return tomllib.loads((resources.files("dobtsmc.scenarios") / f"{name}.toml").read_text())
+
+
 def read_builtin(name: str) -> dict:
     """A fresh copy of the built-in scenario ``name`` as read (before any override)."""
     return copy.deepcopy(builtin_data(name))

@@ -17,7 +17,7 @@ import tomllib
 from ..errors import ConfigError
 from ..plants import registry
 from . import rows
-from .load import builtin_names, read_builtin, suggest, user_data
+from .load import builtin_file, builtin_names, read_builtin, suggest, user_data
 
 
 class _Unset:
@@ -39,7 +39,7 @@ def parse_value(text, key: str = "--set") -> object:
     except ValueError:  # an integer of more digits than Python converts (4300 by default)
         raise ConfigError(
             key,
-            text,
+            f"{text[:40]}..." if len(text) > 40 else text,
             f"holds a number of {len(text)} characters; at most {sys.get_int_max_str_digits() or 'any'} digits are read",
         ) from None
 
@@ -220,6 +220,16 @@ def _prune(tree: dict, key: str) -> None:
 
 
 # ----------------------------------------------------------------------------- resolving
+def base_scenario_for(model) -> str:
+    """The built-in scenario whose keys a scenario of plant ``model`` may set: the built-in of that model that
+    builds on no other (``numerical`` for a user plant, and for a value :func:`plant_model` refuses)."""
+    for name in builtin_names():
+        data = builtin_file(name)
+        if "base" not in data and data.get("plant", {}).get("model") == model:
+            return name
+    return "numerical"
+
+
 def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
@@ -235,7 +245,7 @@ def resolve(source, sets=()) -> dict:
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")
-        base_name = registry.base_scenario_for(model)
+        base_name = base_scenario_for(model)
     if not isinstance(base_name, str) or base_name not in builtin_names():
         raise ConfigError(
             "base", base_name, f"must be a built-in scenario ({', '.join(builtin_names())}) or a TOML file"

@@ -24,6 +24,7 @@ from typing import Any, Callable
 from ..controllers.params import OVERRIDES, PARAMS, REQUIRED, toml_value
 from ..controllers.spec import CONTROLLERS
 from ..plants.base import VARIATION_MODES
+from ..plants.registry import MODELS
 
 
 class _Absent:
@@ -114,7 +115,7 @@ SCENARIO_ROWS = (
         "a built-in scenario or an existing .toml file; a chain of files must not return to a file"),
     # [plant]
     Key("plant.model", "str", "numerical-v1", "-", "the plant: a built-in model or 'user' (your f, g)",
-        "'numerical-v1', 'eha-v1' or 'user' (plants/registry.py MODELS)", "model"),
+        ", ".join(repr(m) for m in MODELS) + " or 'user' (plants/registry.py MODELS)", "model"),
     Key("plant.file", "str", REQUIRED, "-", "the Python file defining f(x, t) and g(x, t) (relative to the scenario)",
         "an existing Python file (plants/user.py checks f and g)", "model", user=True),
     Key("plant.n", "int", 2, "-", "order n of the canonical form x_n' = f + g u", "an integer >= 2", "model",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 from ...errors import ConfigError
-from ...scenario import effective_data as _effective, suggest
+from ...scenario import effective_data as scenario_effective_data, suggest
 
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 
@@ -40,7 +40,7 @@ def effective_data(data: dict, key: str) -> dict:
     """:func:`dobtsmc.scenario.effective_data`: ``data``, or a copy with the value a key the scenario leaves out
     stands for (``plant.params.NAME``: its nominal value; ``reference.*``: ``None``), what a study axis or a
     tuning variable over the key starts from."""
-    return _effective(data, key)
+    return scenario_effective_data(data, key)
 
 
 def get_dotted(data: dict, key: str, where: str) -> object:
