@@ -160,7 +160,7 @@ SCENARIO_ROWS = (
     Key("plant.input_unit", "str", Derived("the model's, else '1'", lambda p: p.input_unit), "-",
         "CF/UDUNITS unit of the control u", "a non-empty string", "model"),
     # [disturbance]
-    Key("disturbance.<input>", "expression", "0", "its channel's: x_i' for a canonical plant",
+    Key("disturbance.<input>", "expression", "0", "x_i/s of the channel it enters (a canonical plant's d_i)",
         "the disturbance input as an expression of t and x1..xn (docs below: the language)",
         "an expression the package parses itself (dobtsmc.expr), never evaluated as text", "disturbance"),
     Key("disturbance.<input>_on", "float", 0.0, "s", "switch-on time; 0 before (the first after 0 ends the settle "
