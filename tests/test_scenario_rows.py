@@ -201,3 +201,44 @@ def test_the_section_check_finds_a_read(tmp_path):
         (2, "res.scenario.get('plant', {})"),
         (3, "row['controller']"),
     ]
+
+
+_ROW = """    Key("sim.dummy", "float", 0.5, "s", "a key of the test", "> 0", "sim"),
+"""
+_PROBE = r"""
+import json
+from dobtsmc import load_scenario
+from dobtsmc.errors import ConfigError
+from dobtsmc.scenario import UNSET, resolve
+from dobtsmc.scenario.docs import key_tables
+out = {"default": resolve("eha")["sim"]["dummy"], "set": resolve("numerical", ["sim.dummy=2"])["sim"]["dummy"]}
+out["unset"] = resolve("numerical", ["sim.dummy=2", ("sim.dummy", UNSET)])["sim"]["dummy"]
+out["docs"] = "| `sim.dummy` | float | `0.5` | s | a key of the test; > 0 |" in key_tables(resolve("numerical"))
+try:
+    resolve("numerical", ["sim.dumy=1"])
+except ConfigError as exc:
+    out["hint"] = str(exc)
+out["loads"] = load_scenario("numerical").data["sim"]["dummy"]
+print(json.dumps(out))
+"""
+
+
+def test_a_new_key_is_one_row(tmp_path):
+    # a copy of the package with one row added (nothing else): every scenario has the key at its default, a
+    # file, --set and --unset may name it, a typo is pointed to it, the docs' table lists it
+    import json
+    import shutil
+    import subprocess
+    import sys
+
+    pkg = tmp_path / "dobtsmc"
+    shutil.copytree(SRC, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    path = pkg / "scenario" / "rows.py"
+    text = path.read_text()
+    at = text.index('    Key("sim.substeps"')
+    path.write_text(text[:at] + _ROW + text[at:])
+    env = {"PYTHONPATH": str(tmp_path), "DOBTSMC_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=env, check=True)
+    got = json.loads(proc.stdout)
+    assert got["default"] == 0.5 and got["set"] == 2 and got["unset"] == 0.5 and got["loads"] == 0.5
+    assert got["docs"] and "did you mean 'sim.dummy'" in got["hint"]

@@ -188,9 +188,10 @@ def plant_of(data: dict) -> object:
 
 
 def read_sections(data: dict) -> Sections:
-    """The typed sections of resolved scenario data (a result's stored scenario, ``result.scenario``), each
-    key checked as :func:`load_scenario` checks it (but no controller spec is built: fast)."""
-    return _parts(data, {}, full=False)["sections"]
+    """The typed sections of resolved scenario data (a result's stored scenario, ``result.scenario``; resolved
+    again, so data written before a key existed read it at its default), each key checked as
+    :func:`load_scenario` checks it (but no controller spec is built: fast)."""
+    return _parts(resolve(data), {}, full=False)["sections"]
 
 
 def _scenario(data: dict, keep: dict) -> Scenario:

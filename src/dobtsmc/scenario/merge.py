@@ -108,6 +108,20 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
         pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
 
 
+def fill_defaults(data: dict, ctx) -> None:
+    """Every key of the plant's rows that ``data`` (the base) leaves out, at its row's default (a key with
+    none stays out): a key added as a row is in every resolved scenario without a line in the built-ins."""
+    for name in rows.expand(ctx):
+        default = rows.default_of(name, ctx) if not name.startswith("plant.x0.") else rows.ABSENT
+        if default is rows.ABSENT or default is rows.REQUIRED:
+            continue
+        *head, last = name.split(".")
+        node = data
+        for part in head:
+            node = node.setdefault(part, {})
+        node.setdefault(last, default)
+
+
 # ----------------------------------------------------------------------------- merging
 def _not_a_parameter(names) -> str:
     """The rule for an unknown parameter name: the plant's parameters, in their order."""
@@ -255,6 +269,7 @@ def resolve(source, sets=()) -> dict:
     model = user.get("plant", {}).get("model", data["plant"]["model"])
     ctx = context(model, user.get("plant", {}))
     adapt_defaults(data, ctx)
+    fill_defaults(data, ctx)
     schema = rows.key_tree(ctx)
     merge(data, user, schema)
     for item in sets:
