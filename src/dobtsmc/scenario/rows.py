@@ -217,6 +217,8 @@ SCENARIO_ROWS = (
         "NaN)", ">= 0", "metrics"),
     Key("metrics.settle_until", "float | []", [], "s", "the settle check's end; [] = the first disturbance "
         "switch-on after 0, else the end of the run", "[] or > 0", "metrics"),
+    Key("metrics.step_settle_fraction", "float", 0.0, "1", "a steps reference's per-step settle band as a "
+        "fraction of the step's size; 0 = metrics.settle_band", ">= 0", "metrics"),
 )
 # fmt: on
 

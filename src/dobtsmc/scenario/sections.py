@@ -145,6 +145,7 @@ class MetricsSection:
     settle_band: float
     settle_dwell: float
     settle_until: "float | None"
+    step_settle_fraction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -337,7 +338,8 @@ def read_metrics(met: dict, sim: SimSection) -> MetricsSection:
     until = None
     if met["settle_until"] != []:
         until = number("metrics.settle_until", met["settle_until"], positive=True)
-    return MetricsSection(tuple(w), band, dwell, until)
+    frac = number("metrics.step_settle_fraction", met["step_settle_fraction"], nonneg=True)
+    return MetricsSection(tuple(w), band, dwell, until, frac)
 
 
 def _check_window(given, w, dt, nsteps, every):
