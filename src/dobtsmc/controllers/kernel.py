@@ -178,8 +178,19 @@ def cache_dir() -> str:
     return os.path.join(base, f"engine-{__version__}")
 
 
+# the names a physical plant file's generated module (plants/physical/emit.py) is bound under in the kernel
+PHYSICAL_ALIASES = (
+    "plant_canonical, plant_f, plant_g = canonical, f_nom, g_nom\n"
+    "plant_rhs, plant_canonical_dot, plant_project = rhs, canonical_dot, project\n"
+    "plant_jacobian, plant_f_phys, plant_g_phys = canonical_jacobian, f_phys, g_phys\n"
+)
+
+
 def plant_binding(plant) -> str:
-    """Source binding ``plant_canonical``, ``plant_f``, ``plant_g`` (and the adapter of a canonical plant)."""
+    """Source binding ``plant_canonical``, ``plant_f``, ``plant_g`` (and the adapter of a canonical plant, or the
+    generated module of a physical plant file, as text: the module's functions are compiled with the kernel)."""
+    if getattr(plant, "derived", False):
+        return plant.source + "\n" + PHYSICAL_ALIASES
     if plant.kind == "physical":
         return (
             f"from {plant.module} import canonical as plant_canonical, f_nom as plant_f, "

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
-from ..expr.names import Names, canonical_names
+from ..expr.names import INPUT, TIME, Names, Symbol, canonical_names
 
 
 @dataclass(frozen=True)
@@ -147,6 +147,12 @@ class PlantModel:
         The physical limits of states by name (the EHA's stroke and relief valve): ``plant.x0``
         must lie within them, and a limit on the first state (the canonical ``x1``) bounds the
         reference.  Empty: none.
+    source : str
+        A physical plant file's generated plant module (:func:`dobtsmc.plants.physical.emit_module`: the
+        protocol's functions from its derived chain form), bound into the kernel as text; ``""`` for the
+        built-ins and canonical plants.
+    branch : int
+        The branch of the chain map's inverse ``source`` was generated for (:func:`~dobtsmc.plants.physical.choose_branch`).
     """
 
     model_id: str
@@ -169,15 +175,28 @@ class PlantModel:
     g_params: tuple = ()
     scale: tuple = ()
     limits: tuple = ()
+    source: str = ""
+    branch: int = 0
 
     @property
     def param_names(self) -> tuple:
         return tuple(q.name for q in self.params)
 
+    @property
+    def derived(self) -> bool:
+        """A physical plant file (``plant.model = "physical"``): its chain form derived, its module generated."""
+        return self.kind == "physical" and bool(self.source)
+
     def expression_names(self) -> Names:
         """The name space of this plant's disturbance expressions (:mod:`dobtsmc.expr.names`): ``t`` and
         the canonical states ``x1..xn``; for a canonical plant also the held input ``u`` and the
-        parameters (their true values, ``plant.params``, so a Monte Carlo over one moves them)."""
+        parameters (their true values, ``plant.params``, so a Monte Carlo over one moves them); for a
+        physical plant file also its physical states by name (the true state)."""
+        if self.derived:
+            states = [Symbol(s, "xp", i) for i, s in enumerate(self.state_names)]
+            chain = [Symbol(f"x{k + 1}", "xc", k) for k in range(self.n)]
+            params = [Symbol(q, "p", i) for i, q in enumerate(self.param_names)]
+            return Names.of([TIME], states, chain, [INPUT], params)
         if self.kind != "canonical":
             return canonical_names(self.n)
         return canonical_names(self.n, self.param_names, with_input=True)
@@ -242,6 +261,8 @@ class PlantModel:
         """Content hash of a user file (so a changed file gets a fresh compile)."""
         if self.file is None:
             return "builtin"
+        if self.derived:  # the generated module: the derivation's code and the branch are in it too
+            return hashlib.sha256(self.source.encode()).hexdigest()[:16]
         with open(self.file, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()[:16]
 

@@ -24,14 +24,24 @@ from .user import (  # noqa: F401 (public here)
 )
 
 MODELS = {pm.model_id: pm for pm in (NUMERICAL, EHA)}  # the built-in plant models by id
-USER = "user"
+USER = "user"  # a plant file in the canonical form of eq. (33): f(x, t), g(x, t)
+PHYSICAL = "physical"  # a plant file of physics: STATES, INPUT, DISTURBANCES, dynamics, output (plants/physical)
+KINDS = (USER, PHYSICAL)
+
+
+def _allowed() -> str:
+    return ", ".join(list(MODELS) + list(KINDS))
 
 
 def plant_model(section) -> PlantModel:
     """The :class:`PlantModel` for a resolved ``[plant]`` section."""
     model = section.get("model")
     if not isinstance(model, str):
-        raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
+        raise ConfigError("plant.model", model, f"must be one of {_allowed()}")
+    if model == PHYSICAL:  # SymPy is imported here, for a physical plant only
+        from .physical.model import physical_model
+
+        return _labelled(physical_model(section), section)
     if model in MODELS:
         return _labelled(MODELS[model], section)
     if model == USER:
@@ -45,7 +55,7 @@ def plant_model(section) -> PlantModel:
         params, fp, gp = declared_params(pm.file, pm.f, pm.g)
         pm = dataclasses.replace(pm, params=params, f_params=fp, g_params=gp)
         return with_declared_scale(_labelled(pm, section))
-    raise ConfigError("plant.model", model, f"must be one of {', '.join(list(MODELS) + [USER])}")
+    raise ConfigError("plant.model", model, f"must be one of {_allowed()}")
 
 
 def _labelled(pm, section):
@@ -72,9 +82,10 @@ def _labelled(pm, section):
     return dataclasses.replace(pm, state_labels=tuple(names), state_units=tuple(units), input_unit=iu, params=params)
 
 
-def check_x0(plant, x0, p=None) -> None:
+def check_x0(plant, x0, p=None, pn=None) -> None:
     """The initial state within the plant's declared limits (:attr:`PlantModel.limits`: the EHA's stroke and
-    relief valve); a plant that declares none takes any finite ``x0``."""
+    relief valve); a plant that declares none takes any finite ``x0``.  A physical plant file's chain form must
+    not be singular there (:func:`dobtsmc.plants.physical.model.check_physical`)."""
     shown = [float(v) for v in x0]  # plain floats in the message, not np.float64(...)
     for lim in plant.limits:
         j = plant.state_names.index(lim.state)
@@ -84,6 +95,10 @@ def check_x0(plant, x0, p=None) -> None:
                 shown,
                 f"{lim.state} = x0[{j}] must lie within {lim.text(plant.state_unit(lim.state))} ({lim.what})",
             )
+    if plant.derived and p is not None and pn is not None:
+        from .physical.model import check_physical
+
+        check_physical(plant, x0, p, pn)
 
 
 # ----------------------------------------------------------------------------- names

@@ -152,7 +152,7 @@ def check_user_plant(pm: PlantModel, x0, p=None, pn=None) -> None:
     past the state (``x[2]`` with n = 2), a NameError, a wrong signature, a result that
     is not a finite number, and ``g = 0`` (no control authority).
     """
-    if pm.file is None:
+    if pm.file is None or pm.kind != "canonical":  # a physical plant file: plants/physical/model.check_physical
         return
     mod = user_module(pm)
     sets = [("nominal", pn)] + ([("true", p)] if p is not None and pn is not None and not np.array_equal(p, pn) else [])
@@ -220,7 +220,7 @@ def explain_compile_error(exc: BaseException, pm: PlantModel) -> "ConfigError | 
     import re
 
     mod = type(exc).__module__ or ""
-    if pm.file is None or not mod.startswith("numba"):
+    if pm.file is None or pm.kind != "canonical" or not mod.startswith("numba"):
         return None
     text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
     base = os.path.basename(pm.file)

@@ -57,7 +57,23 @@ def parse_set(item) -> tuple:
 
 # ----------------------------------------------------------------------------- the plant's keys
 def context(model, user_plant: dict) -> rows.Context:
-    """What the keys depend on for plant ``model`` (a user plant: its ``n`` and the parameters its file declares)."""
+    """What the keys depend on for plant ``model`` (a user plant: its ``n`` and the parameters its file declares; a
+    physical plant file: what its file declares and its derived relative degree)."""
+    if model == registry.PHYSICAL:
+        from ..plants.physical.model import context as physical_context  # SymPy: a physical plant only
+
+        info = physical_context(user_plant.get("file"))
+        return rows.Context(
+            params=info.get("params", ()),
+            input_names=info.get("input_names", ()),
+            state_names=info.get("state_names", ()),
+            state_units=info.get("state_units", ()),
+            input_unit=info.get("input_unit", "1"),
+            mismatched=info.get("mismatched", ()),
+            user=True,
+            physical=True,
+            n=info.get("n", 0),
+        )
     if model == registry.USER:
         n = user_plant.get("n", 2)
         if not isinstance(n, int) or isinstance(n, bool) or n < 2:
@@ -89,7 +105,9 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
     the parameter tables (``plant.nominal``, ``plant.variance``: the declared values; ``plant.params`` empty,
     each value defaulting to the nominal one; ``plant.param_units``), the names and units of the states."""
     pl = data["plant"]
-    if ctx.user:
+    if ctx.physical:
+        _adapt_physical(data, ctx)
+    elif ctx.user:
         n = len(ctx.state_names)
         pl.update({"model": registry.USER, "file": "", "n": n, "f": "f", "g": "g"})
         pl["x0"] = [0.0] * n
@@ -100,12 +118,70 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
         if n != 2:
             data["noise"]["level"] = [0.0] * n
             data["noise"]["quantum"] = [0.0] * n
+        sized_defaults(data, n)
     pl["nominal"] = {q.name: pl.get("nominal", {}).get(q.name, q.value) for q in ctx.params}
     pl["params"] = {}
     pl["variance"] = {q.name: pl.get("variance", {}).get(q.name, q.variance) for q in ctx.params}
     pl["param_units"] = {q.name: q.unit for q in ctx.params}
     for key in ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit"):
-        pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
+        if not (ctx.physical and f"plant.{key}" in rows.PHYSICAL_REFUSED):
+            pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
+
+
+def _adapt_physical(data: dict, ctx: rows.Context) -> None:
+    """The base data made a scenario of a physical plant file: its keys (no ``plant.n``, ``f``, ``g``,
+    ``state_names``, ``state_units``), its disturbance inputs (the base's others dropped), and the base's values
+    that fit it kept (``plant.x0``, ``noise.level``, ``noise.quantum`` of one entry per state; the gains of ``r``
+    entries), the rest sized for it."""
+    pl, N = data["plant"], ctx.nphys
+    for key in rows.PHYSICAL_REFUSED:
+        pl.pop(key.split(".", 1)[1], None)
+    pl.update({"model": registry.PHYSICAL, "file": ""})
+    if not (isinstance(pl.get("x0"), list) and len(pl["x0"]) == N):
+        pl["x0"] = [0.0] * N
+    pl["mismatched_channels"] = [i + 1 for i in ctx.mismatched]
+    dist = data["disturbance"]
+    for key in list(dist):
+        if key.removesuffix("_on") not in ctx.input_names:
+            del dist[key]
+    for name in ctx.input_names:
+        dist.setdefault(name, "0")
+        dist.setdefault(f"{name}_on", 0.0)
+    for key in ("level", "quantum"):
+        if not (isinstance(data["noise"].get(key), list) and len(data["noise"][key]) == N):
+            data["noise"][key] = [0.0] * N
+    sized_defaults(data, ctx.order)
+
+
+def sized_defaults(data: dict, n: int) -> None:
+    """The base's ``controller.c``, ``controller.alpha`` and ``observer.dob.lambda``/``mu`` (shared and per controller)
+    sized for a plant of order ``n`` where their length does not fit it: ``c`` of ``(p + 1)(p + 2)..(p + n)``,
+    eq. (37)'s alphas from ``alpha_n = 3/5`` (eq. 8's for ``n = 2``), the DOB's ``N = n + 1`` gains
+    ``lambda = 6, 11, 6, 3, 3, ..``, ``mu = 18, 6, 2, 1, 1, ..`` (choice: the numerical example's for ``n = 2``,
+    then the pattern of the third-order examples)."""
+    if not isinstance(n, int) or n < 2:
+        return
+    import numpy as np
+
+    from ..controllers.spec import alpha_eq37
+
+    c = [float(v) for v in reversed(np.poly(-np.arange(1.0, n + 1.0))[1:])]
+    sized = {
+        "c": (n, c),
+        "alpha": (n, [float(a) for a in alpha_eq37(0.6, n)]),
+        "lambda": (n + 1, [6.0, 11.0, 6.0] + [3.0] * (n - 2)),
+        "mu": (n + 1, [18.0, 6.0, 2.0] + [1.0] * (n - 2)),
+    }
+    ctl, dob = data.get("controller", {}), data.get("observer", {}).get("dob", {})
+    for table, keys in ((ctl, ("c", "alpha")), (dob, ("lambda", "mu"))):
+        for key in keys:
+            length, value = sized[key]
+            if key in table and not (isinstance(table[key], list) and len(table[key]) == length):
+                table[key] = value
+    for own in (v for v in ctl.values() if isinstance(v, dict)):  # a controller's own value that does not fit: dropped
+        for key in ("c", "alpha"):
+            if key in own and not (isinstance(own[key], list) and len(own[key]) == n):
+                del own[key]
 
 
 def fill_defaults(data: dict, ctx) -> None:
@@ -266,14 +342,19 @@ def resolve(source, sets=()) -> dict:
         )
     data = read_builtin(base_name)
     data["base"] = base_name
-    model = user.get("plant", {}).get("model", data["plant"]["model"])
-    ctx = context(model, user.get("plant", {}))
+    sets = [_absolute_file(*(parse_set(item) if isinstance(item, str) else item)) for item in sets]
+    plant = _plant_of(user, sets)  # a --set plant.model (and plant.file) decides the keys the scenario has
+    model = plant.get("model", data["plant"]["model"])
+    ctx = context(model, plant)
+    if ctx.physical:
+        _refuse_physical(user.get("plant", {}).items(), "plant.")
     adapt_defaults(data, ctx)
     fill_defaults(data, ctx)
     schema = rows.key_tree(ctx)
     merge(data, user, schema)
-    for item in sets:
-        key, value = parse_set(item) if isinstance(item, str) else item
+    for key, value in sets:
+        if ctx.physical:
+            _refuse_physical([(key, value)], "")
         if key == "base" and value not in (base_name, UNSET):  # the base was merged in already: it cannot change
             raise ConfigError(
                 key, value, f"is the scenario's base ({base_name!r}); choose another in the file, not with --set"
@@ -282,3 +363,31 @@ def resolve(source, sets=()) -> dict:
     if where != "scenario" and "name" not in user:
         data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
     return data
+
+
+def _absolute_file(key: str, value) -> tuple:
+    """A ``--set plant.file=PATH`` relative to the current folder, made absolute (as a file's is made relative to it)."""
+    if key == "plant.file" and isinstance(value, str) and value and not os.path.isabs(value):
+        return key, os.path.abspath(value)
+    return key, value
+
+
+def _plant_of(user: dict, sets: list) -> dict:
+    """The user's ``[plant]`` with the ``--set plant.model`` and ``plant.file`` values applied."""
+    plant = dict(user.get("plant", {})) if isinstance(user.get("plant"), dict) else {}
+    for key, value in sets:
+        if key in ("plant.model", "plant.file") and value is not UNSET:
+            plant[key.split(".", 1)[1]] = value
+    return plant
+
+
+def _refuse_physical(items, prefix: str) -> None:
+    """``plant.n``, ``plant.f``, ``plant.g``, ``plant.state_names``, ``plant.state_units`` refused for a physical plant file."""
+    for key, value in items:
+        if f"{prefix}{key}" in rows.PHYSICAL_REFUSED:
+            raise ConfigError(
+                f"{prefix}{key}",
+                value,
+                "is not a key of a physical plant (plant.model = 'physical'): STATES in plant.file names the states "
+                "and their units, and the order is the chain form's derived relative degree",
+            )

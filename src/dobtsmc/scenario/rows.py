@@ -114,10 +114,12 @@ SCENARIO_ROWS = (
         "the scenario this one builds on: a built-in name or a TOML file (relative to this file)",
         "a built-in scenario or an existing .toml file; a chain of files must not return to a file"),
     # [plant]
-    Key("plant.model", "str", "numerical-v1", "-", "the plant: a built-in model or 'user' (your f, g)",
-        ", ".join(repr(m) for m in MODELS) + " or 'user' (plants/registry.py MODELS)", "model"),
-    Key("plant.file", "str", REQUIRED, "-", "the Python file defining f(x, t) and g(x, t) (relative to the scenario)",
-        "an existing Python file (plants/user.py checks f and g)", "model", user=True),
+    Key("plant.model", "str", "numerical-v1", "-", "the plant: a built-in model, 'physical' (your physics: "
+        "dynamics, output) or 'user' (your f, g of eq. 33)", ", ".join(repr(m) for m in MODELS) + ", 'physical' or "
+        "'user' (plants/registry.py MODELS)", "model"),
+    Key("plant.file", "str", REQUIRED, "-", "the Python file of the plant (relative to the scenario): 'physical': "
+        "STATES, INPUT, DISTURBANCES, dynamics, output; 'user': f(x, t) and g(x, t)", "an existing Python file "
+        "(plants/physical checks a physical one, plants/user.py f and g)", "model", user=True),
     Key("plant.n", "int", 2, "-", "order n of the canonical form x_n' = f + g u", "an integer >= 2", "model",
         user=True),
     Key("plant.f", "str", "f", "-", "the name of f in plant.file", "a function defined in plant.file", "model",
@@ -263,16 +265,29 @@ def row(name: str) -> Key:
     return _BY_NAME[name]
 
 
+# the keys of a canonical plant file that a physical plant file (plant.model = "physical") does not take: its STATES
+# name the states and their units, its chain form's relative degree r is the order
+PHYSICAL_REFUSED = ("plant.n", "plant.f", "plant.g", "plant.state_names", "plant.state_units")
+
+
+def is_physical(plant) -> bool:
+    """A physical plant file's model or :class:`Context` (``plant.model = "physical"``)."""
+    return bool(getattr(plant, "physical", False) or getattr(plant, "derived", False))
+
+
 def expand(plant) -> dict:
     """See :func:`_expand` (cached per plant: resolving a scenario asks for it a few times)."""
     user = bool(getattr(plant, "user", False) or getattr(plant, "file", None))
-    names = (tuple(plant.params), tuple(plant.input_names), tuple(plant.state_names), user)
+    names = (tuple(plant.params), tuple(plant.input_names), tuple(plant.state_names), user, is_physical(plant))
     return _expanded(*names)
 
 
 @functools.lru_cache(maxsize=64)
-def _expanded(params: tuple, input_names: tuple, state_names: tuple, user: bool) -> dict:
-    return _expand(types.SimpleNamespace(params=params, input_names=input_names, state_names=state_names, user=user))
+def _expanded(params: tuple, input_names: tuple, state_names: tuple, user: bool, physical: bool = False) -> dict:
+    plant = types.SimpleNamespace(
+        params=params, input_names=input_names, state_names=state_names, user=user, physical=physical
+    )
+    return _expand(plant)
 
 
 def _expand(plant) -> dict:
@@ -288,7 +303,7 @@ def _expand(plant) -> dict:
     }
     out = {}
     for k in ROWS:
-        if k.user and not plant.user:
+        if (k.user and not plant.user) or (is_physical(plant) and k.name in PHYSICAL_REFUSED):
             continue
         names = [k.name]
         for part, values in fill.items():
@@ -350,7 +365,13 @@ class Context:
     input_unit: str
     mismatched: tuple
     user: bool = False
+    physical: bool = False  # a physical plant file (plant.model = "physical")
+    n: int = 0  # the order of eq. (33) (a physical plant file's relative degree); 0: the number of states
 
     @property
     def nphys(self) -> int:
         return len(self.state_names)
+
+    @property
+    def order(self) -> int:
+        return self.n or len(self.state_names)

@@ -245,6 +245,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         )
     channels = channel_list("plant.mismatched_channels", mis, plant.n, base=1)
     user = plant.file is not None
+    canonical = user and plant.kind == "canonical"
     return PlantSection(
         model=pl["model"],
         x0=x0,
@@ -260,7 +261,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         state_units=tuple(plant.state_units),
         input_unit=plant.input_unit,
         file=plant.file if user else None,
-        n=plant.n if user else None,
+        n=plant.n if canonical else None,
         f=plant.f,
         g=plant.g,
     )

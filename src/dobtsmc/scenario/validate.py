@@ -14,7 +14,7 @@ from ..plants import registry
 def check_plant(plant, x0: np.ndarray, p: np.ndarray, pn: np.ndarray) -> None:
     """A user plant's ``f`` and ``g`` called at ``x0`` with both parameter sets, and ``x0`` within the limits."""
     registry.check_user_plant(plant, x0, p, pn)
-    registry.check_x0(plant, x0, p)
+    registry.check_x0(plant, x0, p, pn)
 
 
 def x1_limit(plant) -> object:

@@ -209,7 +209,7 @@ def plant_failure(exc, eng, plan, s0, args) -> None:
     """Raise the one-line :class:`ConfigError` for a user plant's error ``exc`` inside the compiled loop
     (replayed from the start to find the sample); return for anything else (a built-in plant's
     error, numba failing to compile: :func:`simulate` explains that)."""
-    if plan.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+    if plan.plant.file is None or plan.plant.derived or (type(exc).__module__ or "").startswith("numba"):
         return
     fresh = eng.new_state(plan.x0, s0, len(args[0][2]), int(args[3][3]))
     kf, xp = locate_failure(eng, fresh, args)

@@ -49,6 +49,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 N_P = 2
 N_D = 2
 HAS_REF = False
+TRUE_D = False
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -127,10 +128,12 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
-    actuator applies; ``noisy``: the measurement is not the truth.
+    actuator applies; ``noisy``: the measurement is not the truth.  ``TRUE_D`` (a physical plant file): ``d_n`` on
+    the true state always (the nominal map of the true physical state, not the controller's measured or estimated
+    one).
     """
     rec, _, slots, hats = record
-    if noisy:  # the matched d_n as the model sees it, at the true state
+    if noisy or TRUE_D:  # the matched d_n as the model sees it, at the true state
         dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     else:  # without noise the measured state is the true one: f and g of the control law
         dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
