@@ -7,12 +7,13 @@ and may change.
 """
 
 from ._version import __version__
-from .errors import ConfigError, SimulationDiverged
+from .errors import ConfigError, SimulationDiverged, SimulationSingular
 
 __all__ = [
     "__version__",
     "ConfigError",
     "SimulationDiverged",
+    "SimulationSingular",
     "Scenario",
     "load_scenario",
     "simulate",

@@ -8,7 +8,7 @@ import argparse
 import os
 import sys
 
-from .errors import ConfigError, SimulationDiverged
+from .errors import ConfigError, SimulationDiverged, SimulationSingular
 
 
 class _Parser(argparse.ArgumentParser):
@@ -231,7 +231,8 @@ def _add_tune(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 130 Ctrl-C."""
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 5 a run reached a
+    singular chain form (a physical plant at g = 0), 130 Ctrl-C."""
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
@@ -245,6 +246,9 @@ def main(argv=None) -> int:
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
         print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
         return 2
+    except SimulationSingular as exc:  # before SimulationDiverged, of which it is a kind
+        print(f"dobtsmc: {exc}", file=sys.stderr)
+        return 5
     except SimulationDiverged as exc:
         print(f"dobtsmc: {exc}", file=sys.stderr)
         return 3
@@ -287,7 +291,12 @@ def _show(args) -> int:
     # the plant's parameters (nominal and simulated values, units) first, as TOML comments
     sc = load_scenario(args.scenario, args.set)
     data = portable_data(sc.data, os.getcwd(), diff=False)
-    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
+    chain = ""
+    if sc.plant.derived:  # a physical plant file: its derived chain form, to check against one's own derivation
+        from .plants.physical.model import chain_text
+
+        chain = chain_text(sc.plant) + "\n"
+    sys.stdout.write(sc.parameter_table() + "\n" + chain + tomli_w.dumps(data))
     return 0
 
 

@@ -93,6 +93,33 @@ def jacobian(fn, point: np.ndarray, rows: int, pn: np.ndarray, t: "float | None"
     return J
 
 
+def map_jacobian(model, x0: np.ndarray, rows: int, pn: np.ndarray) -> np.ndarray:
+    """``d Phi / dx`` of the canonical map at ``x0``: a physical plant file's exact one (its generated
+    ``canonical_jacobian``, bound as ``plant_jacobian``), else central differences of ``plant_canonical``."""
+    exact = getattr(model, "plant_jacobian", None)
+    if exact is None:
+        return jacobian(model.plant_canonical, x0, rows, pn)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    out = np.zeros(rows * x0.size)
+    exact(x0, pn, out)
+    return out.reshape(rows, x0.size)
+
+
+def set_point(model, n: int, pn: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """The chain state the estimator's model is linearised at: ``x = 0``, or, where the nominal f, g are not finite
+    there (a maglev's gap), the output of ``x0`` at rest (``x1 = Phi_1(x0)``, the rest 0)."""
+    zero = np.zeros(n)
+    try:
+        if np.isfinite(model.plant_f(zero, 0.0, pn)) and np.isfinite(model.plant_g(zero, 0.0, pn)):
+            return zero
+    except ArithmeticError:
+        pass
+    z = np.zeros(n)
+    model.plant_canonical(np.ascontiguousarray(x0, dtype=np.float64), pn, z)
+    zero[0] = z[0]
+    return zero
+
+
 def resolve(plant, names: tuple, estimator: str, feedback: str, x0: np.ndarray, pn: np.ndarray, model) -> SensorSet:
     """The :class:`SensorSet` of ``sensors.measured = names`` (``model``: the kernel module with the plant's
     ``plant_canonical``).  Errors name ``sensors.measured`` or ``observer.estimator``."""
@@ -103,7 +130,7 @@ def resolve(plant, names: tuple, estimator: str, feedback: str, x0: np.ndarray, 
                 KEY, name, f"is not a signal of this plant{suggest(name, every)} (signals: {', '.join(every)})"
             )
     physical = tuple(sorted(every.index(nm) for nm in names)) if names else tuple(range(len(every)))
-    J = jacobian(model.plant_canonical, x0, plant.n, pn)
+    J = map_jacobian(model, x0, plant.n, pn)
     unmeasured = [j for j in range(len(every)) if j not in physical]
     canonical = tuple(
         k for k in range(plant.n) if np.any(J[k, list(physical)] != 0.0) and np.all(J[k, unmeasured] == 0.0)
@@ -160,12 +187,12 @@ def kalman(
     noise-free one at ``kalman_r`` times its scale) through the canonical map's Jacobian.
     """
     n, Ts = plant.n, spec_like.Ts
-    J = jacobian(model.plant_canonical, x0, n, pn)
+    J = map_jacobian(model, x0, n, pn)
     floor = spec_like.kalman_r * _scale(plant, x0)
     sd = np.where(std > 0, std, floor)
     Jm = J[list(sensors.canonical)][:, list(sensors.physical)]
     R = Jm @ np.diag(sd[list(sensors.physical)] ** 2) @ Jm.T
-    zero = np.zeros(n)
+    zero = set_point(model, n, pn, x0)
     a = jacobian(model.plant_f, zero, 1, pn, t=0.0)[0]
     b = float(model.plant_g(zero, 0.0, pn))
     C = np.zeros((len(sensors.canonical), n))

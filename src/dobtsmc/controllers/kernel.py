@@ -183,6 +183,10 @@ PHYSICAL_ALIASES = (
     "plant_canonical, plant_f, plant_g = canonical, f_nom, g_nom\n"
     "plant_rhs, plant_canonical_dot, plant_project = rhs, canonical_dot, project\n"
     "plant_jacobian, plant_f_phys, plant_g_phys = canonical_jacobian, f_phys, g_phys\n"
+    "\n\n@njit(cache=True)\n"
+    "def plant_g_along(xs, ts, pn, out):  # g of the physical states xs[k] at ts[k] (a run's singularity check)\n"
+    "    for k in range(xs.shape[0]):\n"
+    "        out[k] = g_phys(xs[k], ts[k], pn)\n"
 )
 
 

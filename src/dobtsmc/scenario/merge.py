@@ -122,7 +122,7 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
     pl["nominal"] = {q.name: pl.get("nominal", {}).get(q.name, q.value) for q in ctx.params}
     pl["params"] = {}
     pl["variance"] = {q.name: pl.get("variance", {}).get(q.name, q.variance) for q in ctx.params}
-    pl["param_units"] = {q.name: q.unit for q in ctx.params}
+    pl["param_units"] = {q.name: pl.get("param_units", {}).get(q.name, q.unit) for q in ctx.params}
     for key in ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit"):
         if not (ctx.physical and f"plant.{key}" in rows.PHYSICAL_REFUSED):
             pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.signals import record_signals
-from ..errors import ConfigError, SimulationDiverged
+from ..errors import ConfigError, SimulationDiverged, SimulationSingular
 from ..expr import value_at
 from ..plants.user import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
@@ -146,14 +146,17 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
             eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // plan.substeps), cancel=cancel, watch=watch
         )
     except SimulationDiverged:  # a plant state beyond its bound (divergence.Watch)
+        singular(plan, eng, record[0], watch.row)
         raise
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
         plant_failure(exc, eng, plan, s0, args)
         raise
     if status != 0:
+        singular(plan, eng, record[0], watch.row)
         rec = record[0]
         x = rec[watch.row - 1, 1 : 1 + plan.plant.n] if watch.row else plan.x0[: plan.plant.n]
         raise nonfinite(plan, plan.spec, plan.controller, k, which, x)
+    singular(plan, eng, record[0], watch.row)  # a physical plant that went through g = 0 and came out finite
     fill_post_columns(record[0], plan.names)
     return SimulationResult(
         record[0],
@@ -162,6 +165,18 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
         plan.data,
         meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
     )
+
+
+def singular(plan, eng, rec: np.ndarray, rows: int) -> None:
+    """Raise :class:`SimulationSingular` for a physical plant file's run that stopped because it reached ``g = 0``
+    (:func:`dobtsmc.plants.physical.model.singular_time` on the rows recorded); return otherwise."""
+    if not plan.plant.derived:
+        return
+    from ..plants.physical.model import singular_time
+
+    t = singular_time(plan.plant, eng, rec[: max(rows, 1)], plan.names, plan.pn)
+    if t is not None:
+        raise SimulationSingular(plan.controller, t) from None
 
 
 def nonfinite(plan, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:

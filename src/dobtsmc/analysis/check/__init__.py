@@ -24,7 +24,7 @@ The package, one job per module: :mod:`.report` (:class:`CheckItem`, :class:`Che
 :mod:`.bounds` (the bounds measured on the run), :mod:`.assumptions` (Assumptions 1 and 2 and
 the switching gain against them), :mod:`.sampling` (the sampling period against the design's
 rates), :mod:`.settle` (the settle time and why it is NaN), :mod:`.info` (the model and the
-estimator the run rests on), :mod:`.suggestions` (what a failing check suggests), :mod:`.runs`
+estimator the run rests on), :mod:`.internal` (a physical plant's internal and zero dynamics), :mod:`.suggestions` (what a failing check suggests), :mod:`.runs`
 (:func:`check_design`: the order of the checks, the run), :mod:`.text` (:func:`format_table`).
 A new check is an item function in the module of its kind (or a new one), called from
 :func:`.runs.check_design` / :func:`.runs.run_checks`, its suggestion in :mod:`.suggestions`.
@@ -44,6 +44,7 @@ from .bounds import (
 )
 from .conditions import ALPHA_TOL, alpha_item, controller_keys, hurwitz_item
 from .info import estimator_item, model_item
+from .internal import held_output, internal_item
 from .report import FAIL, INFO, NOTE, PASS, SKIP, WARN, CheckItem, CheckReport
 from .runs import check_design, run_checks
 from .sampling import SAMPLING_FAIL, SAMPLING_PASS, sampling_item
@@ -76,7 +77,9 @@ __all__ = [
     "fd_derivative",
     "format_table",
     "gain_item",
+    "held_output",
     "hurwitz_item",
+    "internal_item",
     "measured_bounds",
     "model_item",
     "pole_c",

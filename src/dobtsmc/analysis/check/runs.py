@@ -4,13 +4,14 @@ checks on it (:func:`check_design`)."""
 from __future__ import annotations
 
 from ...controllers import registry as controllers
-from ...errors import SimulationDiverged
+from ...errors import SimulationDiverged, SimulationSingular
 from ...plants import registry
 from ...scenario import load_scenario, resolve
 from .assumptions import assumption1_item, assumption2_item, gain_item
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
 from .info import estimator_item, model_item
+from .internal import internal_item
 from .report import FAIL, SKIP, CheckItem, CheckReport
 from .sampling import sampling_item
 from .settle import settle_item
@@ -71,12 +72,15 @@ def run_checks(sc, controller: str, c: list) -> list:
     from ..metrics import compute_metrics
 
     spec = sc.spec(controller)
+    internal = [item for item in (internal_item(sc),) if item is not None]  # a physical plant file's
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
+        run = CheckItem("run", FAIL, f"the run {'stopped' if isinstance(exc, SimulationSingular) else 'diverged'}: {exc}")
+        return [model_item(sc), *internal, run, sampling_item(sc, spec, c)]
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
+    items = [model_item(sc), *internal] + ([estimator_item(sc, spec)] if spec.kalman else [])
+    items.append(assumption1_item(bounds))
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
     else:

@@ -132,8 +132,8 @@ def singular_time(pm, eng, rec: np.ndarray, names, pn) -> "float | None":
     if not pm.derived or rec.shape[0] == 0:
         return None
     cols = [1 + list(names).index(f"plant_{s}") for s in pm.state_names]
-    rows = np.ascontiguousarray(rec[:, cols])
-    g = np.array([eng.g_phys(rows[k], float(rec[k, 0]), pn) for k in range(rows.shape[0])])
+    g = np.empty(rec.shape[0])
+    eng.plant_g_along(np.ascontiguousarray(rec[:, cols]), np.ascontiguousarray(rec[:, 0]), pn, g)
     g0 = g[0]
     if not math.isfinite(g0) or g0 == 0.0:
         return float(rec[0, 0])
@@ -157,3 +157,13 @@ def context(file) -> dict:
         "mismatched": pm.mismatched,
         "n": pm.n,
     }
+
+
+def chain_text(pm) -> str:
+    """The derived chain form of a physical plant model as TOML comment lines (``dobtsmc show``): the map, f and g,
+    each disturbance's channel coefficients and f, g in the chain state on the plant's branch
+    (:func:`~dobtsmc.plants.physical.describe`)."""
+    from .describe import describe
+
+    lines = describe(chain_of(pm), pm.branch).splitlines()
+    return "".join((line if line.startswith("#") else f"#   {line}") + "\n" for line in lines)
