@@ -166,6 +166,13 @@ def _add_reproduce(sub) -> None:
         "--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction and nothing else"
     )
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+    r.add_argument(
+        "--scenario",
+        default="eha",
+        metavar="FILE",
+        help="the EHA section's scenario: the built-in eha (default) or a file building on it, e.g. "
+        "docs/examples/eha_physical.toml (the EHA written as physics)",
+    )
     _add_report_flag(r)
 
 
@@ -304,7 +311,13 @@ def _reproduce(args) -> int:
     from .report.reproduce import Progress, reproduce, summary_line
 
     claims = reproduce(
-        args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress(), report=not args.no_report
+        args.study,
+        args.out,
+        quick=args.quick,
+        overwrite=args.overwrite,
+        progress=Progress(),
+        report=not args.no_report,
+        eha_scenario=args.scenario,
     )
     print(summary_line(claims, args.out))
     return 0

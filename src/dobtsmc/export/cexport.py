@@ -176,7 +176,17 @@ def export_controller(
             desc = f"{scenario.name}: {controller} ({precision}), dobtsmc {__version__}"
             names = list(measured_names(scenario, controller))
             command = COMMAND if scenario.spec(controller).prefilter else None
-            path = build_fmu(folder.tmp, prefix, names, scenario.dt, desc, command=command)
+            units = [scenario.plant.state_unit(nm) for nm in names]  # the plant model's (physical signals: STATES)
+            path = build_fmu(
+                folder.tmp,
+                prefix,
+                names,
+                scenario.dt,
+                desc,
+                command=command,
+                input_units=units,
+                output_unit=scenario.plant.input_unit,
+            )
             written.append(os.path.basename(path))
     return written
 

@@ -143,29 +143,54 @@ def _guid(files: dict[str, bytes], xml_key: str) -> str:
     return "{" + f"{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}" + "}"
 
 
+def _unit_attr(unit) -> str:
+    """`` unit="m"`` for a unit of the model's ``UnitDefinitions``; nothing for none (``None``, ``""``, ``"1"``)."""
+    return f" unit={quoteattr(unit)}" if unit and unit != "1" else ""
+
+
+def _unit_definitions(units) -> list:
+    """``<UnitDefinitions>`` of every distinct unit used (none: no element, the XML of a dimensionless plant)."""
+    used = sorted({u for u in units if u and u != "1"})
+    if not used:
+        return []
+    return ["  <UnitDefinitions>", *(f"    <Unit name={quoteattr(u)}/>" for u in used), "  </UnitDefinitions>"]
+
+
 def model_description_xml(
-    prefix: str, input_names: list[str], ts: float, description: str, guid: str, command: str | None = None
+    prefix: str,
+    input_names: list[str],
+    ts: float,
+    description: str,
+    guid: str,
+    command: str | None = None,
+    input_units: "list[str] | None" = None,
+    output_unit: "str | None" = None,
 ) -> str:
     """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1, and with a
-    steps reference the ``command`` input NY+2)."""
+    steps reference the ``command`` input NY+2).  ``input_units``: the unit of each measured signal and
+    ``output_unit`` the control's (CF/UDUNITS text; ``"1"`` or none: dimensionless, no unit given), declared
+    in ``UnitDefinitions``; ``Ts`` is in ``s``."""
     from .._version import __version__
 
     ny = len(input_names)
     ts_s = repr(float(ts))
+    units = list(input_units) if input_units is not None else [None] * ny
+    seconds = "s" if any(u and u != "1" for u in [*units, output_unit]) else None  # Ts's unit, with any other
     rows = [
         f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
         f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
-        f'<Real start="0"/></ScalarVariable>'
+        f'<Real start="0"{_unit_attr(units[j])}/></ScalarVariable>'
         for j, n in enumerate(input_names)
     ]
     rows.append(
         f'    <ScalarVariable name="u" valueReference="{ny}" causality="output" variability="continuous" '
-        f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)"><Real/></ScalarVariable>'
+        f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)">'
+        f"<Real{_unit_attr(output_unit)}/></ScalarVariable>"
     )
     rows.append(
         f'    <ScalarVariable name="Ts" valueReference="{ny + 1}" causality="local" variability="constant" '
         f'initial="exact" description="sample period (s): the only communication step accepted">'
-        f'<Real start="{ts_s}"/></ScalarVariable>'
+        f'<Real start="{ts_s}"{_unit_attr(seconds)}/></ScalarVariable>'
     )
     if command is not None:
         rows.append(
@@ -185,6 +210,7 @@ def model_description_xml(
             'canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
             f'    <SourceFiles><File name="{prefix}.c"/><File name="{prefix}_fmi2.c"/></SourceFiles>',
             "  </CoSimulation>",
+            *_unit_definitions([*units, output_unit, seconds]),
             '  <LogCategories><Category name="logStatusWarning"/><Category name="logStatusError"/></LogCategories>',
             f'  <DefaultExperiment startTime="0" stepSize="{ts_s}"/>',
             "  <ModelVariables>",
@@ -274,6 +300,8 @@ def build_fmu(
     *,
     cc: str = "gcc",
     command: str | None = None,
+    input_units: "list[str] | None" = None,
+    output_unit: "str | None" = None,
 ) -> str:
     """Write ``out_dir/prefix.fmu`` (FMI 2.0 co-simulation, linux64) from ``prefix.h`` / ``prefix.c``.
 
@@ -282,10 +310,13 @@ def build_fmu(
     the C compiler.  ``command``: the name of the step-command input of an export with a steps
     reference (``prefix_HAS_COMMAND``, ``prefix_set_command``; ``dobtsmc export`` names it
     ``r_cmd``), which the header must declare; ``None``: the header must not.  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
-    the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
+    the FMU's path.  ``input_units``, ``output_unit``: the units of the measured signals and of ``u``
+    (:func:`model_description_xml`; ``dobtsmc export`` gives the plant's).  Raises :class:`~dobtsmc.errors.ConfigError`
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
     _check_args(out_dir, prefix, input_names, ts, command)
+    if input_units is not None and (len(input_units) != len(input_names) or not all(isinstance(u, str) for u in input_units)):
+        raise ConfigError("input_units", input_units, f"must be one unit text per measured signal ({len(input_names)})")
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuBuildError(
             f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
@@ -296,12 +327,16 @@ def build_fmu(
         _check_header(_probe(gcc, out_dir, prefix, work), prefix, input_names, ts, command)
         src = _sources(out_dir, prefix)
         guid = _guid(
-            src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])])
+            src,
+            "\0".join(
+                [prefix, *input_names, repr(float(ts)), description, *([command] if command else [])]
+                + ([*input_units, str(output_unit)] if input_units is not None else [])
+            ),
         )
         src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
         members = {f"binaries/linux64/{prefix}.so": _compile_so(gcc, work, prefix, src)}
     members.update({f"sources/{k}": v for k, v in src.items()})
-    xml = model_description_xml(prefix, list(input_names), ts, description, guid, command)
+    xml = model_description_xml(prefix, list(input_names), ts, description, guid, command, input_units, output_unit)
     members["modelDescription.xml"] = xml.encode()
     path = os.path.join(out_dir, f"{prefix}.fmu")
     _write_zip(path, members)

@@ -5,7 +5,7 @@ call is resolved the way Python resolves it in the generated kernel module: a fu
 defined in the same file, or imported into it, or (for the names the ``# <layout>`` and
 ``# <plant>`` blocks bind) the plant's nominal model: :mod:`dobtsmc.plants.eha` for the
 EHA, :mod:`dobtsmc.plants.canonical` around the user's ``f`` and ``g`` for a canonical
-plant.  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
+plant, the generated module of a physical plant file (its text, ``PlantModel.source``).  Constants come from the kernel's :class:`~dobtsmc.controllers.layout.Layout` and
 from module-level numbers of the files; the layout's structural flags ``OUTPUT_FB`` and
 ``PREFILTER`` are decided here (:func:`~dobtsmc.export.cgen.fold_flags`), so a branch they
 rule out, and every function called only from there, is not exported.  Without a reference
@@ -156,6 +156,9 @@ class Program:
         self.forced[(lab, nm)] = {args[0]: "carr", args[1]: "real", "_pn": "carr"}
 
     def _plant_calls(self) -> dict:
+        if self.plant.derived:  # a physical plant file: its generated module (plants/physical/emit.py)
+            mod = self.plant.source_label
+            return {"plant_canonical": (mod, "canonical"), "plant_f": (mod, "f_nom"), "plant_g": (mod, "g_nom")}
         if self.plant.kind == "physical":
             mod = _package_file(self.plant.module)
             return {"plant_canonical": (mod, "canonical"), "plant_f": (mod, "f_nom"), "plant_g": (mod, "g_nom")}
@@ -170,7 +173,9 @@ class Program:
 
     def module(self, label: str) -> _Module:
         if label not in self.modules:
-            if label.startswith("dobtsmc/"):
+            if self.plant.derived and label == self.plant.source_label:
+                text = self.plant.source
+            elif label.startswith("dobtsmc/"):
                 text = (resources.files("dobtsmc") / label.split("/", 1)[1]).read_text()
             else:
                 with open(label, encoding="utf-8") as fh:

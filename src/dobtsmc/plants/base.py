@@ -187,6 +187,11 @@ class PlantModel:
         """A physical plant file (``plant.model = "physical"``): its chain form derived, its module generated."""
         return self.kind == "physical" and bool(self.source)
 
+    @property
+    def source_label(self) -> str:
+        """The name a physical plant file's generated module goes by in messages and the exported C (``maglev_chain.py``)."""
+        return f"{os.path.splitext(os.path.basename(self.file or 'plant'))[0]}_chain.py"
+
     def expression_names(self) -> Names:
         """The name space of this plant's disturbance expressions (:mod:`dobtsmc.expr.names`): ``t`` and
         the canonical states ``x1..xn``; for a canonical plant also the held input ``u`` and the

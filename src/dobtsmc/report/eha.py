@@ -36,7 +36,7 @@ __all__ = [
 ]
 
 
-def reproduce_eha(out_dir, progress=None, *, workers=1) -> dict:
+def reproduce_eha(out_dir, progress=None, *, workers=1, scenario: str = "eha") -> dict:
     """Reproduce Section 4.2: figures into ``out_dir`` and every ``eha.*`` claim.
 
     Parameters
@@ -49,6 +49,9 @@ def reproduce_eha(out_dir, progress=None, *, workers=1) -> dict:
         Processes for the closed loops (default 1: this process; ``None``: the usable cores,
         which needs the ``if __name__ == "__main__":`` guard in a script, as a sweep does), or
         a map-like callable ``workers(func, iterable)``; the results do not depend on it.
+    scenario : str, optional
+        The scenario the section runs: the built-in ``eha`` (default) or a file building on it, such as
+        docs/examples/eha_physical.toml (the EHA written as physics, its chain form derived).
 
     Returns
     -------
@@ -65,7 +68,7 @@ def reproduce_eha(out_dir, progress=None, *, workers=1) -> dict:
     """
     say = progress or (lambda msg: None)
     os.makedirs(out_dir, exist_ok=True)
-    with Runs(say, workers) as runs:
+    with Runs(say, workers, scenario) as runs:
         tree = declare(runs, say)
         queued = len(runs.jobs)
         say(f"EHA: figures, and {queued} closed-loop runs" + (" on the process pool" if runs.futures else ""))

@@ -124,17 +124,18 @@ def _diverged_stats(exc):
     }
 
 
-@functools.lru_cache(maxsize=1)
-def _deployed_base() -> Scenario:
-    """The deployable default (``eha`` + DEPLOYED_SETS), loaded once per process."""
-    return load_scenario("eha", list(DEPLOYED_SETS))
+@functools.lru_cache(maxsize=4)
+def _deployed_base(source: str = "eha") -> Scenario:
+    """The deployable default (``source``, the built-in ``eha`` or a scenario building on it, + DEPLOYED_SETS), loaded
+    once per process."""
+    return load_scenario(source, list(DEPLOYED_SETS))
 
 
 def _stats_job(job) -> dict:
-    """One closed loop ``(controller, sets, light)`` varying the deployable default -> its :func:`stats`
-    (``light``: :func:`band_stats`); a pool job."""
-    controller, sets, light = job
-    base = _deployed_base()
+    """One closed loop ``(controller, sets, light, source)`` varying the deployable default of ``source`` -> its
+    :func:`stats` (``light``: :func:`band_stats`); a pool job."""
+    controller, sets, light, source = job
+    base = _deployed_base(source)
     try:
         res = simulate(base.replace(list(sets)) if sets else base, controller)
     except SimulationDiverged as exc:
@@ -160,9 +161,10 @@ class Runs:
     The numbers do not depend on ``workers``.
     """
 
-    def __init__(self, progress, workers=1):
+    def __init__(self, progress, workers=1, source: str = "eha"):
         self.progress = progress or (lambda msg: None)
-        self.base = _deployed_base()  # the deployable default: every ``sets`` vary it
+        self.source = source
+        self.base = _deployed_base(source)  # the deployable default: every ``sets`` vary it
         self.workers = workers
         self.kept = {}
         self.jobs = []
@@ -183,7 +185,7 @@ class Runs:
         """One closed loop: its :func:`stats` (``light``: :func:`band_stats`), or a placeholder if queued."""
         self.count += 1
         if not keep:
-            job = (controller, tuple(sets), light)
+            job = (controller, tuple(sets), light, self.source)
             self.jobs.append(job)
             pool = self._executor()
             if pool is not None:

@@ -58,6 +58,7 @@ def reproduce(
     overwrite: bool = False,
     progress: Progress | None = None,
     report: bool = True,
+    eha_scenario: str = "eha",
 ) -> list:
     """Reproduce Section 4.1 (``"numerical"``), 4.2 (``"eha"``) or both (``"all"``) into ``out``.
 
@@ -68,10 +69,18 @@ def reproduce(
     the Fig. 6 study (default: the usable cores; from a script, guard its entry point with
     ``if __name__ == "__main__":``, as for a sweep) and, when given, for the EHA's closed loops (default: in
     this process: a pool's start costs about what it saves on those ~130 short runs on a busy 2-core machine).  ``report``: also write
-    ``report.html`` (:mod:`dobtsmc.plotting.html.claims`; without Bokeh ``progress`` is told).
+    ``report.html`` (:mod:`dobtsmc.plotting.html.claims`; without Bokeh ``progress`` is told).  ``eha_scenario``:
+    the scenario of Section 4.2 (the built-in ``eha``, or a file building on it: docs/examples/eha_physical.toml
+    runs the claims on the EHA written as physics).
     """
     if study not in ("numerical", "eha", "all"):
         raise ConfigError("study", study, "must be numerical, eha or all")
+    if eha_scenario != "eha":
+        if study == "numerical":
+            raise ConfigError("--scenario", eha_scenario, "is the EHA section's scenario: use it with eha or all")
+        from ..scenario import load_scenario
+
+        load_scenario(eha_scenario)  # bad input: one line before anything is written
     parts = ["numerical", "eha"] if study == "all" else [study]
     prog = progress if progress is not None else Progress(stream=None)
     prog.total = (8 if "numerical" in parts else 0) + (6 if "eha" in parts else 0) + 1
@@ -83,7 +92,9 @@ def reproduce(
             if part == "numerical":
                 sections[part] = reproduce_numerical(sub, prog, fig6=not quick, workers=workers)
             else:
-                sections[part] = reproduce_eha(sub, prog, workers=1 if workers is None else workers)
+                sections[part] = reproduce_eha(
+                    sub, prog, workers=1 if workers is None else workers, scenario=eha_scenario
+                )
         prog("writing claims.json and report.md")
         claims = sort_claims([c for s in sections.values() for c in s["claims"]])
         with open(folder.path("claims.json"), "w") as fh:
