@@ -105,6 +105,7 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
     the parameter tables (``plant.nominal``, ``plant.variance``: the declared values; ``plant.params`` empty,
     each value defaulting to the nominal one; ``plant.param_units``), the names and units of the states."""
     pl = data["plant"]
+    base = {q.name: q for q in getattr(registry.MODELS.get(pl.get("model")), "params", ())}  # the base model's
     if ctx.physical:
         _adapt_physical(data, ctx)
     elif ctx.user:
@@ -121,8 +122,10 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
         sized_defaults(data, n)
     pl["nominal"] = {q.name: pl.get("nominal", {}).get(q.name, q.value) for q in ctx.params}
     pl["params"] = {}
-    pl["variance"] = {q.name: pl.get("variance", {}).get(q.name, q.variance) for q in ctx.params}
-    pl["param_units"] = {q.name: pl.get("param_units", {}).get(q.name, q.unit) for q in ctx.params}
+    # a parameter the base's model declares too (a physical EHA on the built-in eha): its variance and unit
+    own = {q.name: base.get(q.name, q) for q in ctx.params}
+    pl["variance"] = {k: pl.get("variance", {}).get(k, q.variance) for k, q in own.items()}
+    pl["param_units"] = {k: pl.get("param_units", {}).get(k, q.unit) for k, q in own.items()}
     for key in ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit"):
         if not (ctx.physical and f"plant.{key}" in rows.PHYSICAL_REFUSED):
             pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
