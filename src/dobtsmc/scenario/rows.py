@@ -329,6 +329,7 @@ def key_tree(plant) -> dict:
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node.setdefault(parts[-1], None)
+    tree.setdefault("disturbance", {})  # a plant without disturbance inputs (a physical plant file may have none)
     for table in PARAM_TABLES:
         tree["plant"].setdefault(table, {})
     for kind in CONTROLLERS:
