@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import linalg as la
 from .errors import ConfigError
 from .observers.kalman import chain_model, design, unobservable
 
@@ -164,7 +165,7 @@ def kalman(
     floor = spec_like.kalman_r * _scale(plant, x0)
     sd = np.where(std > 0, std, floor)
     Jm = J[list(sensors.canonical)][:, list(sensors.physical)]
-    R = Jm @ np.diag(sd[list(sensors.physical)] ** 2) @ Jm.T
+    R = la.matmul(la.matmul(Jm, np.diag(sd[list(sensors.physical)] ** 2)), Jm.T)  # fixed order: no BLAS
     zero = np.zeros(n)
     a = jacobian(model.plant_f, zero, 1, pn, t=0.0)[0]
     b = float(model.plant_g(zero, 0.0, pn))
@@ -203,10 +204,11 @@ def default_q(chan, measured, R: np.ndarray, bandwidth: float) -> dict:
     through ``m_ik = i - k + 3`` integrators (``r_i``, ``d_i``, ``x_i``, ..., ``x_k``), and
     the stationary filter of such a chain measured with noise ``R_kk`` has the bandwidth
     ``(q / R_kk)^(1 / (2 m_ik))``: this ``q`` puts the disturbance estimate's bandwidth at
-    ``w = observer.kalman.bandwidth`` (rad/s) as seen from the most direct sensor.
+    ``w = observer.kalman.bandwidth`` (rad/s) as seen from the most direct sensor.  The power is
+    a product (:func:`dobtsmc.linalg.ipow`), not libm's ``pow``, so ``q`` has the same bits everywhere.
     """
     out = {}
     for i in chan:
-        reach = [R[row, row] * bandwidth ** (2 * (i - k + 3)) for row, k in enumerate(measured) if k <= i]
-        out[i] = float(min(reach)) if reach else float(R[0, 0] * bandwidth**6)
+        reach = [R[row, row] * la.ipow(bandwidth, 2 * (i - k + 3)) for row, k in enumerate(measured) if k <= i]
+        out[i] = float(min(reach)) if reach else float(R[0, 0] * la.ipow(bandwidth, 6))
     return out

@@ -22,6 +22,7 @@ import threading
 from importlib import resources
 from types import ModuleType
 
+from .. import linalg as design_linalg
 from .._version import __version__
 from .layout import Layout
 
@@ -264,6 +265,9 @@ def light_cache_loads(mod: ModuleType) -> None:
         c = getattr(obj, "_cache", None) if isinstance(obj, CPUDispatcher) else None
         if type(c) is FunctionCache and "load_overload" not in vars(c):
             c.load_overload = functools.partial(light, c)
+
+
+light_cache_loads(design_linalg)  # the design's linear algebra (Kalman estimator, prefilter) loads the same way
 
 
 def skip_blas_probe() -> None:

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from .. import linalg as la
 from ..errors import ConfigError
 
 
@@ -75,19 +76,21 @@ def continuous(n: int, bandwidth: float) -> tuple:
     A = np.zeros((N, N))
     for k in range(N - 1):
         A[k, k + 1] = 1.0
-    A[N - 1, :] = [-math.comb(N, k) * bandwidth ** (N - k) for k in range(N)]  # (s + w)^N
+    A[N - 1, :] = [-math.comb(N, k) * la.ipow(bandwidth, N - k) for k in range(N)]  # (s + w)^N
     B = np.zeros(N)
-    B[N - 1] = bandwidth**N
+    B[N - 1] = la.ipow(bandwidth, N)  # powers by multiplication, not libm's pow: the same bits everywhere
     return A, B
 
 
 def design(n: int, bandwidth: float, Ts: float) -> tuple:
-    """``(Ad, Bd)``: the filter sampled at ``Ts`` with the command held (exact ZOH)."""
-    from scipy.linalg import expm
+    """``(Ad, Bd)``: the filter sampled at ``Ts`` with the command held (exact ZOH).
 
+    ``e^([[A, B], [0, 0]] Ts)`` by :func:`dobtsmc.linalg.expm` (fixed order of operations, no BLAS), so
+    the matrices the kernel and the exported C hold are the same bits on every CPU.
+    """
     A, B = continuous(n, bandwidth)
     N = n + 1
     block = np.zeros((N + 1, N + 1))
     block[:N, :N], block[:N, N] = A, B
-    E = expm(block * Ts)
-    return E[:N, :N], E[:N, N]
+    E = la.expm(block * Ts)
+    return E[:N, :N].copy(), E[:N, N].copy()

@@ -15,9 +15,9 @@ design time, the gains of such an estimator (nothing of it is in the paper):
 * the measurement is ``y = C x + v`` with ``v`` white of covariance ``R`` (the sensors'
   noise variances);
 * the model is sampled at ``Ts`` with the input held (zero-order hold), and the
-  process-noise covariance by Van Loan's method;
+  process-noise covariance is Van Loan's integral;
 * the gains are those of the stationary filter, from the discrete algebraic Riccati
-  equation (``scipy.linalg.solve_discrete_are``).
+  equation (the structured doubling algorithm).
 
 The filter this designs runs as (``P`` the stationary *prediction* covariance)
 
@@ -28,7 +28,10 @@ which is the predictor form ``xhat_k+1|k = Ad xhat_k|k-1 + Bd u_k + L (y_k - C x
 with ``L = Ad M`` for the linear model: python-control's ``dlqe`` returns that ``L`` and
 that ``P`` (an independent check in the tests).
 
-Everything here is plain numpy/scipy on small matrices, computed once per scenario.
+Every number that reaches the gain is computed by :mod:`dobtsmc.linalg` (fixed order of
+operations, no BLAS, LAPACK or libm), so a design gives the same bits on every CPU; a sliding
+loop would turn a last-bit difference into another trajectory.  The tests check it against
+scipy's ``expm`` and ``solve_discrete_are``, python-control's ``dlqe`` and a 50-digit solution.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import linalg as la
 from ..errors import ConfigError
 
 
@@ -73,7 +77,7 @@ class KalmanDesign:
     @property
     def filtered_covariance(self) -> np.ndarray:
         """Stationary error covariance after the measurement update, ``(I - M C) P``."""
-        return (np.eye(self.P.shape[0]) - self.M @ self.C) @ self.P
+        return la.matmul(np.eye(self.P.shape[0]) - la.matmul(self.M, self.C), self.P)
 
 
 def chain_model(n: int, a: "np.ndarray | list", b: float, channels: "list | tuple") -> tuple:
@@ -119,35 +123,23 @@ def chain_model(n: int, a: "np.ndarray | list", b: float, channels: "list | tupl
 
 
 def sample(A: np.ndarray, B: np.ndarray, G: np.ndarray, Qc: np.ndarray, Ts: float) -> tuple:
-    """Zero-order-hold ``Ad, Bd`` and Van Loan's ``Qd`` for ``x' = A x + B u + G w``.
+    """Zero-order-hold ``Ad, Bd`` and the sampled process noise ``Qd`` for ``x' = A x + B u + G w``.
 
-    ``Qd = int_0^Ts e^(A s) G Qc G^T e^(A^T s) ds`` is read off the exponential of Van
-    Loan's block matrix ``[[-A, G Qc G^T], [0, A^T]] Ts``.
+    ``[[Ad, Bd], [0, I]] = e^([[A, B], [0, 0]] Ts)``, and ``Qd = int_0^Ts e^(A s) G Qc G^T e^(A^T s) ds``
+    (the integral of Van Loan's method), each in balanced coordinates (:mod:`dobtsmc.linalg`).
     """
-    from scipy.linalg import expm
-
     size, m = A.shape[0], B.shape[1]
     zoh = np.zeros((size + m, size + m))
     zoh[:size, :size], zoh[:size, size:] = A, B
-    E = expm(zoh * Ts)
-    Ad, Bd = E[:size, :size], E[:size, size:]
-    van = np.zeros((2 * size, 2 * size))
-    van[:size, :size] = -A
-    van[:size, size:] = G @ Qc @ G.T
-    van[size:, size:] = A.T
-    F = expm(van * Ts)
-    Qd = Ad @ F[:size, size:]  # = F22^T F12 with F22 = Ad^T
-    return Ad, Bd, 0.5 * (Qd + Qd.T)
+    E = la.expm(zoh * Ts)
+    Ad, Bd = E[:size, :size].copy(), E[:size, size:].copy()
+    Qd = la.noise_integral(A, la.matmul(la.matmul(G, Qc), G.T), Ts)
+    return Ad, Bd, Qd
 
 
-def _null(M: np.ndarray, tol: float) -> np.ndarray:
-    """Orthonormal basis (columns) of the null space of ``M``."""
-    if M.shape[0] == 0:
-        return np.eye(M.shape[1])
-    _, s, vt = np.linalg.svd(M)
-    scale = max(s[0], 1.0) if s.size else 1.0
-    rank = int(np.sum(s > tol * scale))
-    return vt[rank:].T
+def _row_norms(M: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row, summed in column order."""
+    return np.sqrt(la.matmul(M * M, np.ones(M.shape[1])))
 
 
 def unobservable(A: np.ndarray, C: np.ndarray, names: "tuple | list", tol: float = 1e-9) -> list:
@@ -161,37 +153,32 @@ def unobservable(A: np.ndarray, C: np.ndarray, names: "tuple | list", tol: float
     vector is not orthogonal to that subspace: it cannot be told apart from some
     combination of the others.
     """
-    from scipy.linalg import matrix_balance
-
-    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    scale = la.balance(A)
     Ab = A / scale[:, None] * scale[None, :]  # D^-1 A D
     Cb = C * scale[None, :]
-    V = _null(Cb / np.maximum(np.linalg.norm(Cb, axis=1, keepdims=True), 1e-300), tol)
+    V = la.null_space(Cb / np.maximum(_row_norms(Cb), 1e-300)[:, None], tol)
     while V.shape[1]:
-        AV = Ab @ V
-        coef = _null(AV - V @ (V.T @ AV), tol)
+        AV = la.matmul(Ab, V)
+        coef = la.null_space(AV - la.matmul(V, la.matmul(V.T, AV)), tol)
         if coef.shape[1] == V.shape[1]:
             break
-        V = V @ coef if coef.shape[1] else V[:, :0]
-    share = np.linalg.norm(V, axis=1)  # |projection of each unit vector on the subspace|
+        V = la.matmul(V, coef) if coef.shape[1] else V[:, :0]
+    share = _row_norms(V) if V.shape[1] else np.zeros(A.shape[0])  # |projection of each unit vector on it|
     return [nm for j, nm in enumerate(names) if share[j] > tol * 1e-1]
 
 
 def _dare(Ad: np.ndarray, C: np.ndarray, Qd: np.ndarray, R: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """The stationary prediction covariance: ``solve_discrete_are(Ad^T, C^T, Qd, R)`` in balanced coordinates.
+    """The stationary prediction covariance ``P = Ad P Ad^T - Ad P C^T (C P C^T + R)^-1 C P Ad^T + Qd``.
 
-    The EHA's states span many decades (m, m/s, m/s^2, and disturbances of m/s^3): the
-    Riccati solver fails on the raw matrices.  With ``x = D xt`` (``D`` the diagonal
-    balancing of the continuous ``A``, as :func:`unobservable` uses) the same equation reads
+    scipy's ``solve_discrete_are(Ad^T, C^T, Qd, R)``, by the structured doubling algorithm, in
+    balanced coordinates: with ``x = D xt`` (``D`` the diagonal balancing of the continuous
+    ``A``, powers of two, as :func:`unobservable` uses) the same equation reads
     ``Adt = D^-1 Ad D``, ``Ct = C D``, ``Qt = D^-1 Qd D^-1``, and ``P = D Pt D``.
     """
-    from scipy.linalg import matrix_balance, solve_discrete_are
-
-    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    scale = la.balance(A)
     Di = 1.0 / scale
-    Pt = solve_discrete_are(
-        (Ad * Di[:, None] * scale[None, :]).T, (C * scale[None, :]).T, Qd * Di[:, None] * Di[None, :], R
-    )
+    Adt = Ad * Di[:, None] * scale[None, :]
+    Pt = la.dare(Adt.T, (C * scale[None, :]).T, Qd * Di[:, None] * Di[None, :], R)
     P = Pt * scale[:, None] * scale[None, :]
     return 0.5 * (P + P.T)
 
@@ -250,5 +237,6 @@ def design(
         shown = [f"x{i + 1}" for i in measured]
         raise ConfigError("sensors.measured", shown, f"leaves {', '.join(lost)} unobservable; measure more signals")
     P = _dare(Ad, C, Qd, R, A)
-    M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-    return KalmanDesign(names, Ad, Bd, C, Qd, R, P, M, Ad @ M)
+    S = la.matmul(la.matmul(C, P), C.T) + R
+    M = la.solve(S, la.matmul(C, P)).T.copy()  # P C^T S^-1, S symmetric
+    return KalmanDesign(names, Ad, Bd, C, Qd, R, P, M, la.matmul(Ad, M))
