@@ -331,8 +331,9 @@ def _dare(A, G, H, tol, maxit):
     ``A_k+1 = A_k W^-1 A_k``, ``G_k+1 = G_k + A_k W^-1 G_k A_k^T``, ``H_k+1 = H_k + A_k^T H_k W^-1 A_k``
     with ``W = I + G_k H_k``; ``H_k`` converges quadratically to the stabilising ``X``.  It stops when no
     entry changed by more than ``tol`` relative to ``sqrt(X_ii X_jj)``, or when the change, below 1e-10,
-    no longer shrinks (the rounding level).  Returns ``(X, iterations)``; ``iterations = -1``: no
-    convergence within ``maxit``.
+    no longer shrinks (the rounding level).  Returns ``(X, iterations, |A_k|_1)``; ``iterations = -1``:
+    no convergence within ``maxit``.  ``A_k`` is the closed loop's power ``2^k``: near zero for the
+    stabilising solution.
     """
     n = A.shape[0]
     Ak = A.copy()
@@ -358,16 +359,16 @@ def _dare(A, G, H, tol, maxit):
         for i in range(n):
             for j in range(n):
                 if not np.isfinite(Hn[i, j]):
-                    return Hn, -1
+                    return Hn, -1, np.inf
                 den = max(np.sqrt(abs(Hn[i, i] * Hn[j, j])), 1e-300)
                 r = abs(Hn[i, j] - Hk[i, j]) / den
                 if r > change:
                     change = r
         Hk = Hn
         if change <= tol or (change < 1e-10 and change >= last):  # converged, or at the rounding level
-            return Hk, it
+            return Hk, it, _norm1(Ak)
         last = change
-    return Hk, -1
+    return Hk, -1, _norm1(Ak)
 
 
 @njit(cache=True)
@@ -492,8 +493,8 @@ def dare(A, B, Q, R, *, tol: float = 1e-14, maxit: int = 100) -> np.ndarray:
     A, B, Q, R = _mat(A), _mat(B), _mat(Q), _mat(R)
     G = _matmul(B, _solve(R, B.T.copy()))
     G = 0.5 * (G + G.T)
-    X, its = _dare(A, G, 0.5 * (Q + Q.T), float(tol), int(maxit))
-    if its < 0 or not np.all(np.isfinite(X)):
+    X, its, rest = _dare(A, G, 0.5 * (Q + Q.T), float(tol), int(maxit))
+    if its < 0 or not np.all(np.isfinite(X)) or not rest <= 1e-6 * (1.0 + _norm1(A)):
         raise np.linalg.LinAlgError("the Riccati equation's doubling did not converge (no stabilising solution)")
     return X
 
