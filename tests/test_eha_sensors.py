@@ -115,12 +115,24 @@ def test_committed_tuned_design_is_the_recipes():
     assert [float(head[f"controller.dobtsmc.c[{i}]"]) for i in range(3)] == c == list(spec.c)
 
 
+# the spread of this block's numbers when only the last bits of the runs change (docs/engine.md, "Reproducibility"):
+# 0.197 over OpenBLAS's 8 kernels before the design was CPU-independent (the worst seed's x2 of "default, L = 1000":
+# 2.32 against 2.90 mm/s), 0.131 with glibc's libm without FMA, 0 with numpy 1.26.4 / scipy 1.11.1 / numba 0.68.0;
+# the margin makes it 0.25
+REL = 0.25
+
+
 @pytest.mark.slow
 def test_documented_numbers_are_what_the_script_prints():
-    """docs/design.md's eha-sensors block is what docs/examples/eha_sensors_table.py prints (60 runs of 30 s)."""
+    """docs/design.md's eha-sensors block is what docs/examples/eha_sensors_table.py prints (210 runs of 30 s):
+    the same numbers under the lock (tests/documented.py), within the measured spread elsewhere."""
     sys.path.insert(0, EXAMPLES)
+    sys.path.insert(0, HERE)
     try:
+        import documented
         import eha_sensors_table as est
     finally:
         sys.path.remove(EXAMPLES)
-    assert est.block() == est.documented()
+        sys.path.remove(HERE)
+    diff = documented.differences(est.block(), est.documented(), rel=REL)
+    assert diff == [], "\n".join(diff)

@@ -115,3 +115,31 @@ def test_docs_table_is_the_generators_for_the_default_rows():
     assert lines[:2] == table_markdown([]).splitlines()
     assert [ln.split(" | ")[0][2:] for ln in lines[2:]] == [r.name for r in DEFAULT_ROWS]
     assert all(ln.count("|") == lines[0].count("|") for ln in lines)
+
+
+# the spread of the table's numbers when only the last bits of the runs change (docs/engine.md, "Reproducibility"):
+# 0.074 over OpenBLAS's 8 kernels before the design was CPU-independent, 0.067 with glibc's libm without FMA, 0 with
+# numpy 2.2.6 / scipy 1.13.1 / numba 0.68.0; the margin makes it 0.10
+REL = 0.10
+
+
+@pytest.mark.slow
+def test_documented_table_is_what_the_script_prints(tmp_path, capsys):
+    # docs/sensing.md "Sensor sets": DEFAULT_ROWS over noise seeds 0-9 (90 runs of 30 s, about a minute on 2 workers),
+    # the same numbers under the lock (tests/documented.py), within REL elsewhere
+    import os
+    import sys
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    sys.path.insert(0, here)
+    try:
+        import documented
+    finally:
+        sys.path.remove(here)
+    assert main(["--workers", "2", "--out", str(tmp_path / "t")]) == 0
+    printed = "\n".join(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("|"))
+    text = open(os.path.join(here, "..", "docs", "sensing.md"), encoding="utf-8").read()
+    block = text.split("<!-- sensor-table: begin", 1)[1].split("<!-- sensor-table: end -->", 1)[0]
+    doc = "\n".join(ln for ln in block.splitlines() if ln.startswith("|"))
+    diff = documented.differences(printed, doc, rel=REL)
+    assert diff == [], "\n".join(diff)
