@@ -42,7 +42,7 @@ from .observers.kalman import chain_model, design, unobservable
 
 KEY = "sensors.measured"
 # choice: the default disturbance bandwidth with noisy sensors (rad/s): the EHA's position-only sweep (discrete loop,
-# seeds 0-9, worst x1) is flat from 16 to 20 (0.154 .. 0.170 mm), the numerical example's Fig. 6 noise from 5 to 20
+# seeds 0-9, worst x1) is flat from 16 to 20 (0.150 .. 0.169 mm), the numerical example's Fig. 6 noise from 5 to 20
 AUTO_BANDWIDTH = 20.0
 
 
