@@ -42,7 +42,10 @@ def _flags() -> set:
 
 def _numpy_simd_off() -> str:
     """Every SIMD feature numpy dispatches to on this CPU (beyond its baseline), for NPY_DISABLE_CPU_FEATURES."""
-    from numpy._core import _multiarray_umath as mu
+    try:
+        from numpy._core import _multiarray_umath as mu
+    except ImportError:  # numpy < 2
+        from numpy.core import _multiarray_umath as mu
 
     return " ".join(f for f in mu.__cpu_dispatch__ if mu.__cpu_features__.get(f))
 

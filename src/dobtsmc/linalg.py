@@ -14,7 +14,7 @@ the host or for a generic CPU (tests/test_cpu_independence.py).  For the matrice
 * :func:`matmul`, :func:`solve` (Gaussian elimination, partial pivoting), :func:`balance`
   (diagonal scaling by powers of two, LAPACK's ``gebal`` without permutations: exact);
 * :func:`expm`: scaling and squaring with Pade approximants of degree 3 to 13 (Higham 2005,
-  the algorithm scipy's ``expm`` had before 1.9), after balancing;
+  Algorithm 2.3), after balancing;
 * :func:`noise_integral`: the sampled process noise (the integral of Van Loan's method) by a series and
   doubling;
 * :func:`dare`: the stabilising solution of the discrete algebraic Riccati equation by the
@@ -522,7 +522,7 @@ def null_space(M, tol: float) -> np.ndarray:
 
 
 def ipow(x: float, k: int) -> float:
-    """``x**k`` for an integer ``k >= 0`` by multiplication, lowest power first (libm's ``pow`` is not used)."""
+    """``x**k`` for an integer ``k >= 0`` as ``((x * x) * x) ...`` (libm's ``pow``, whose last bit varies, is not used)."""
     if isinstance(k, bool) or int(k) != k or k < 0:
         raise ValueError(f"ipow: the exponent must be an integer >= 0, got {k!r}")
     out = 1.0
