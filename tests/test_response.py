@@ -70,8 +70,14 @@ def test_the_integrals_of_an_exponential_are_its_closed_forms():
 
 
 def test_events_end_a_response():
-    dist = {"d1": "sin(t)", "d2": "1", "d3": "0", "d1_on": 2.5, "d2_on": 0.0, "d3_on": 3.0}
-    data = {"reference": {"steps": [[1.0, 0.5], [4.0, 0.0]]}, "disturbance": dist}
+    import dataclasses
+
+    from dobtsmc import load_scenario
+    from dobtsmc.scenario.sections import DisturbanceSection, ReferenceSection
+
+    dist = DisturbanceSection({"d1": "sin(t)", "d2": "1", "d3": "0"}, {"d1": 2.5, "d2": 0.0, "d3": 3.0})
+    ref = ReferenceSection("steps", steps=((1.0, 0.5), (4.0, 0.0)), bandwidth=5.0)
+    data = dataclasses.replace(load_scenario("numerical").sections, disturbance=dist, reference=ref)
     assert response.switch_ons(data, 10.0) == [(2.5, "d1")]  # d2 is on from the start, d3 is 0
     times = response.event_times(data, 10.0)
     assert times == [1.0, 2.5, 4.0]

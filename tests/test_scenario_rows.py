@@ -152,12 +152,6 @@ def test_read_sections_gives_the_typed_sections_of_stored_data():
 
 # ----------------------------------------------------------------------------- no raw tables outside
 SECTIONS = set(rows.SECTIONS)
-ALLOWED = {  # being restructured in other branches now: converted after they merge
-    "analysis/metrics.py",
-    "analysis/check.py",
-    *(str(p.relative_to(SRC)) for p in (SRC / "analysis").glob("tune*.py")),
-    *(str(p.relative_to(SRC)) for p in (SRC / "plotting").rglob("*.py")),
-}
 NOT_SCENARIO = {  # dicts keyed by the same words that are not a scenario's
     ("report/reproduce.py", "sec"),  # a report section
     ("sim/result.py", "attrs"),  # a result file's attributes
@@ -165,6 +159,14 @@ NOT_SCENARIO = {  # dicts keyed by the same words that are not a scenario's
     ("analysis/study/loading.py", "raw"),  # a study file
     ("analysis/study/loading.py", "plots"),  # a study's [plots]
     ("analysis/study/checks.py", "study.plots"),
+    ("plotting/study.py", "study.plots"),
+    ("plotting/html/study.py", "study.plots"),
+    ("plotting/study.py", "cols"),  # a study table's columns (its "controller" column)
+    ("plotting/html/study.py", "cols"),
+    ("analysis/tune/score.py", "cols"),
+    ("plotting/html/study.py", "r"),  # a summary row
+    ("analysis/tune/recipe.py", "raw"),  # a tuning recipe file (its "controller" key)
+    ("analysis/check/info.py", "v"),  # a check's nominal-against-plant values of one parameter
 }
 
 
@@ -186,7 +188,7 @@ def test_no_module_outside_the_scenario_package_reads_a_section_by_name():
     bad = {}
     for path in SRC.rglob("*.py"):
         rel = str(path.relative_to(SRC))
-        if rel.startswith("scenario/") or rel in ALLOWED:
+        if rel.startswith("scenario/"):
             continue
         if found := section_reads(path, rel):
             bad[rel] = found

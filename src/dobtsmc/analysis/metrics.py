@@ -56,23 +56,25 @@ def total_variation_per_s(t, u, mask) -> float:
     return float(np.abs(np.diff(uu)).sum() / dur)
 
 
-def default_window(scenario_data, t_end) -> list:
-    w = scenario_data["metrics"]["window"]
-    return [0.5 * t_end, t_end] if w == [] else [float(w[0]), float(w[1])]
+def default_window(sec, t_end) -> list:
+    """``metrics.window`` of the scenario's sections ``sec`` (:class:`~dobtsmc.scenario.Sections`), or the last
+    half of the run."""
+    w = sec.metrics.window
+    return [0.5 * t_end, t_end] if not w else [float(w[0]), float(w[1])]
 
 
-def settle_until(scenario_data, t_end) -> float:
+def settle_until(sec, t_end) -> float:
     """``metrics.settle_until`` or the first disturbance switch-on after 0 (else ``t_end``)."""
-    s = scenario_data["metrics"]["settle_until"]
-    if s != []:
+    s = sec.metrics.settle_until
+    if s is not None:
         return float(s)
-    ons = [float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0]
+    ons = [float(v) for v in sec.disturbance.on.values() if float(v) > 0]
     return min(ons) if ons else t_end
 
 
-def settle_dwell(scenario_data) -> float:
+def settle_dwell(sec) -> float:
     """``metrics.settle_dwell``: the least time (s) ``|x1|`` must stay in the band for a settle time."""
-    return float(scenario_data["metrics"]["settle_dwell"])
+    return float(sec.metrics.settle_dwell)
 
 
 def _matched_label(result) -> str:
@@ -98,16 +100,16 @@ def compute_metrics(result) -> dict:
     and the whole run's responses, :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial
     response).  Units and meanings: :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
     """
-    data, t = result.scenario, result.t
+    sec, t = result.sections, result.t
     t_end = float(t[-1])
-    win = default_window(data, t_end)
+    win = default_window(sec, t_end)
     m = window_mask(t, win)
     if not m.any():
         raise ValueError(f"metrics.window = {win} holds no sample of the run [0, {t_end}]")
     x1 = result["x1"]
     out = {
         "settle_time_s": settle_time(
-            t, x1, float(data["metrics"]["settle_band"]), settle_until(data, t_end), settle_dwell(data)
+            t, x1, float(sec.metrics.settle_band), settle_until(sec, t_end), settle_dwell(sec)
         ),
         "x1_band": band(x1, m),
         "x2_band": band(result["x2"], m),
@@ -143,15 +145,12 @@ def compute_metrics(result) -> dict:
     return out
 
 
-def step_band(data: dict, size: float) -> float:
+def step_band(sec, size: float) -> float:
     """The settle band of a step of ``size``: ``metrics.step_settle_fraction`` of ``|size|`` when it is set
-    (> 0), else ``metrics.settle_band`` (absolute, in x1's unit)."""
-    frac = float(data["metrics"].get("step_settle_fraction", 0.0))
-    if frac < 0 or not np.isfinite(frac):
-        from ..errors import ConfigError
-
-        raise ConfigError("metrics.step_settle_fraction", frac, "must be a number >= 0 (0: metrics.settle_band)")
-    return frac * abs(size) if frac > 0 and size != 0 else float(data["metrics"]["settle_band"])
+    (> 0), else ``metrics.settle_band`` (absolute, in x1's unit); ``sec``: the scenario's sections (checked
+    there: a finite number >= 0)."""
+    frac = float(sec.metrics.step_settle_fraction)
+    return frac * abs(size) if frac > 0 and size != 0 else float(sec.metrics.settle_band)
 
 
 def step_metrics(result, steps: list) -> list:
@@ -167,11 +166,11 @@ def step_metrics(result, steps: list) -> list:
     before the step's end), and ``settle_command_s`` the same of ``x1 - v_i`` (the command itself);
     ``iae``, ``ise``, ``itae`` of ``x1 - v_i`` and ``u_energy`` (``int u^2 dt``) over the step.
     """
-    data, t = result.scenario, result.t
-    dwell = settle_dwell(data)
+    sec, t = result.sections, result.t
+    dwell = settle_dwell(sec)
     x1, e1, u = result["x1"], result["e1"], result["u"]
     t_run = float(t[-1])
-    events = response.event_times(data, t_run)
+    events = response.event_times(sec, t_run)
     out, prev = [], 0.0
     for t0, v in steps:
         t1 = response.next_event(events, float(t0))
@@ -180,7 +179,7 @@ def step_metrics(result, steps: list) -> list:
             break
         size = float(v) - prev
         over = response.overshoot(x1[m], float(v), size)
-        band_ = step_band(data, size)
+        band_ = step_band(sec, size)
         tr, err = t[m], x1[m] - float(v)
         out.append(
             {
@@ -242,13 +241,13 @@ def event_metrics(result) -> list:
     ``input``, ``t_end``, ``peak`` (max ``|error|``, the error of :func:`_tracked_error`), ``peak_time_s``
     (from the switch-on), ``recovery_time_s`` (from the switch-on, ``|error|`` back within
     ``metrics.settle_band`` by the rule of :func:`settle_time`) and ``iae`` (``int |error| dt``)."""
-    data, t = result.scenario, result.t
+    sec, t = result.sections, result.t
     t_run = float(t[-1])
-    events = response.event_times(data, t_run)
+    events = response.event_times(sec, t_run)
     err = _tracked_error(result)
-    band_, dwell = float(data["metrics"]["settle_band"]), settle_dwell(data)
+    band_, dwell = float(sec.metrics.settle_band), settle_dwell(sec)
     out = []
-    for t0, name in response.switch_ons(data, t_run):
+    for t0, name in response.switch_ons(sec, t_run):
         t1 = response.next_event(events, t0)
         m = (t >= t0) & (t < t1)
         if not m.any():
@@ -284,7 +283,7 @@ def run_response_metrics(result) -> dict:
     }
     x0 = float(e[0])
     if sig == "x1" and x0 != 0.0 and np.isfinite(x0):
-        t1 = response.next_event(response.event_times(result.scenario, float(t[-1])), float(t[0]))
+        t1 = response.next_event(response.event_times(result.sections, float(t[-1])), float(t[0]))
         m = t < t1
         over = response.overshoot(e[m], 0.0, -x0)
         out["x1_rise_time_s"] = response.rise_time(t[m], e[m], x0, 0.0)
@@ -297,15 +296,15 @@ def tracking_metrics(result, mask) -> dict:
     """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window ``mask``, as ``x1_band``
     is of ``x1``), ``e1_rms`` (its root mean square there), ``e1_settle_time_s`` (the rule of
     ``settle_time_s`` on ``e1``) and with a steps reference ``steps`` (:func:`step_metrics`)."""
-    data, e1 = result.scenario, result["e1"]
+    sec, e1 = result.sections, result["e1"]
     e, t_end = e1[mask], float(result.t[-1])
-    band_ = float(data["metrics"]["settle_band"])
+    band_ = float(sec.metrics.settle_band)
     out = {
         "e1_band": band(e1, mask),
         "e1_rms": float(np.sqrt(np.mean(e * e))),
-        "e1_settle_time_s": settle_time(result.t, e1, band_, settle_until(data, t_end), settle_dwell(data)),
+        "e1_settle_time_s": settle_time(result.t, e1, band_, settle_until(sec, t_end), settle_dwell(sec)),
     }
-    steps = (data.get("reference") or {}).get("steps")
+    steps = sec.reference.steps
     if steps:
         out["steps"] = step_metrics(result, steps)
     return out
@@ -394,7 +393,7 @@ def estimation_error_metrics(
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0
     # smoothed from t0 on only: samples before the transient (e.g. before a jump) do not leak in
     es = moving_average(e[i0:], (int(round(smooth_s / dt)) | 1) if smooth_s > 0 else 1)  # odd: centred
-    lw = default_window(result.scenario, float(t[-1])) if late is None else [float(late[0]), float(late[1])]
+    lw = default_window(result.sections, float(t[-1])) if late is None else [float(late[0]), float(late[1])]
     lm = window_mask(t, lw)
     if not lm.any():
         raise ValueError(f"estimation late window {lw} holds no sample of the run [0, {float(t[-1])}]")
@@ -408,12 +407,12 @@ def estimation_error_metrics(
 
 
 # ----------------------------------------------------------------------------- plain explanations
-def _settle_end_reason(scenario_data, t_end):
+def _settle_end_reason(sec, t_end):
     """Why the settle check ends where it does (the key that decided it)."""
-    s = scenario_data["metrics"]["settle_until"]
-    if s != []:
+    s = sec.metrics.settle_until
+    if s is not None:
         return f"metrics.settle_until = {float(s):g}"
-    ons = {k: float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0}
+    ons = {f"{name}_on": float(v) for name, v in sec.disturbance.on.items() if float(v) > 0}
     if ons:
         key = min(ons, key=ons.get)
         return (
@@ -437,7 +436,7 @@ def explain_metrics(result, metrics: dict) -> list:
     list of str
         Empty when every metric is a number.
     """
-    data = result.scenario
+    sec = result.sections
     t = result.t
     t_end = float(t[-1])
     notes = []
@@ -446,9 +445,9 @@ def explain_metrics(result, metrics: dict) -> list:
     for key, sig in pairs:
         st = metrics.get(key)
         if isinstance(st, float) and np.isnan(st):
-            notes.append(_settle_note(result, data, t_end, sig))
-    notes += _response_notes(data, t_end, metrics)
-    win = metrics.get("window_s") or default_window(data, t_end)
+            notes.append(_settle_note(result, sec, t_end, sig))
+    notes += _response_notes(sec, t_end, metrics)
+    win = metrics.get("window_s") or default_window(sec, t_end)
     for key, value in metrics.items():
         if key in ("settle_time_s", "e1_settle_time_s", "x1_rise_time_s") or not isinstance(value, (float, list)):
             continue
@@ -467,10 +466,10 @@ def explain_metrics(result, metrics: dict) -> list:
     return notes
 
 
-def _response_notes(data, t_end: float, metrics: dict) -> list:
+def _response_notes(sec, t_end: float, metrics: dict) -> list:
     """Why a response metric is NaN: the initial response's rise time, a disturbance event's recovery."""
     notes = []
-    first = response.next_event(response.event_times(data, t_end), 0.0)
+    first = response.next_event(response.event_times(sec, t_end), 0.0)
     end = f"the first event at t = {first:g} s" if first < t_end else "the end of the run"
     rise = metrics.get("x1_rise_time_s")
     if isinstance(rise, float) and np.isnan(rise):
@@ -480,26 +479,26 @@ def _response_notes(data, t_end: float, metrics: dict) -> list:
         if isinstance(rec, float) and np.isnan(rec):
             notes.append(
                 f"events[{i}].recovery_time_s is NaN: after {ev['input']} switches on at t = {ev['t']:g} s the error "
-                f"is not back within metrics.settle_band = {float(data['metrics']['settle_band']):g} for at least "
-                f"metrics.settle_dwell = {settle_dwell(data):g} s before t = {ev['t_end']:g} s (the next event or "
+                f"is not back within metrics.settle_band = {float(sec.metrics.settle_band):g} for at least "
+                f"metrics.settle_dwell = {settle_dwell(sec):g} s before t = {ev['t_end']:g} s (the next event or "
                 "the end of the run)"
             )
     return notes
 
 
-def _settle_note(result, data, t_end, sig: str = "x1") -> str:
+def _settle_note(result, sec, t_end, sig: str = "x1") -> str:
     """Why the settle time of ``sig`` (``x1``: ``settle_time_s``, ``e1``: ``e1_settle_time_s``) is NaN: still
     outside the band where the check ends, or in it too briefly."""
-    until = settle_until(data, t_end)
-    band_ = float(data["metrics"]["settle_band"])
+    until = settle_until(sec, t_end)
+    band_ = float(sec.metrics.settle_band)
     key = "settle_time_s" if sig == "x1" else f"{sig}_settle_time_s"
     entry = settle_entry(result.t, result[sig], band_, until)
     if entry == entry:  # in the band at the end, but for less than the dwell
         stay = float(result.t[result.t <= until][-1]) - entry
         return (
             f"{key} is NaN: |{sig}| enters metrics.settle_band = {band_:g} for good only at t = {entry:.4g} s, "
-            f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(data, t_end)}), "
-            f"less than metrics.settle_dwell = {settle_dwell(data):g} s: it has not settled (e.g. it oscillates "
+            f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(sec, t_end)}), "
+            f"less than metrics.settle_dwell = {settle_dwell(sec):g} s: it has not settled (e.g. it oscillates "
             "through the band)"
         )
     if until >= t_end:
@@ -508,5 +507,5 @@ def _settle_note(result, data, t_end, sig: str = "x1") -> str:
         hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
     return (
         f"{key} is NaN: |{sig}| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
-        f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
+        f"where the settle check ends ({_settle_end_reason(sec, t_end)}); {hint}"
     )

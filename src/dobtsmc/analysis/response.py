@@ -84,15 +84,14 @@ def overshoot(y, target: float, size: float) -> float:
 
 
 # ----------------------------------------------------------------------------- events
-def switch_ons(data: dict, t_end: float) -> list:
+def switch_ons(sec, t_end: float) -> list:
     """``[(t_on, input)]`` of the disturbances that switch on during the run (``disturbance.<input>_on`` in
     ``(0, t_end)``; one on from ``t = 0`` is no event, nor one whose expression is the number 0), in time
-    order."""
-    dist = data["disturbance"]
+    order; ``sec``: the scenario's sections (:class:`~dobtsmc.scenario.Sections`)."""
+    dist = sec.disturbance
     out = []
-    for k, v in dist.items():
-        name = k[: -len("_on")]
-        if k.endswith("_on") and 0.0 < float(v) < t_end and not _is_zero(dist.get(name)):
+    for name, v in dist.on.items():
+        if 0.0 < float(v) < t_end and not _is_zero(dist.expressions[name]):
             out.append((float(v), name))
     return sorted(out)
 
@@ -104,10 +103,10 @@ def _is_zero(expr) -> bool:
         return False
 
 
-def event_times(data: dict, t_end: float) -> list:
+def event_times(sec, t_end: float) -> list:
     """Every time a response starts: the steps of a steps reference and the disturbance switch-ons."""
-    steps = (data.get("reference") or {}).get("steps") or []
-    return sorted({float(s[0]) for s in steps} | {t for t, _ in switch_ons(data, t_end)})
+    steps = sec.reference.steps
+    return sorted({float(s[0]) for s in steps} | {t for t, _ in switch_ons(sec, t_end)})
 
 
 def next_event(times: list, t0: float) -> float:

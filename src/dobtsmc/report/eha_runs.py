@@ -51,7 +51,7 @@ CONTINUOUS_SETS = ("sim.observer=continuous",)  # back to the scenario's default
 def stats(result) -> dict:
     """The numbers the claims need, from one run (SI units; half-widths are max |.|)."""
     t = result.t
-    w0, w1 = default_window(result.scenario, float(t[-1]))
+    w0, w1 = default_window(result.sections, float(t[-1]))
     m = (t >= w0) & (t <= w1)
     x1, x2, x3, d1, u = (result[k] for k in ("x1", "x2", "x3", "d1", "u"))
     P1, P2, xp = result["plant_P1"], result["plant_P2"], result["plant_x"]
@@ -78,7 +78,7 @@ def stats(result) -> dict:
         "mirror_resid": float(np.sqrt(np.mean((x3[m] + d1[m]) ** 2)) / np.sqrt(np.mean(d1[m] ** 2))),
         "d1_hw": float(np.abs(d1[m]).max()),
         "err_hw": None,
-        "settle_s": settle_time(t, x1, result.sections.metrics.settle_band, dwell=settle_dwell(result.scenario)),
+        "settle_s": settle_time(t, x1, result.sections.metrics.settle_band, dwell=settle_dwell(result.sections)),
         "diverged": False,
     }
     if "d1_hat" in result:
@@ -91,7 +91,7 @@ def stats(result) -> dict:
 def band_stats(result) -> dict:
     """The part of :func:`stats` the parameter variations need: the x1 half-width over the window (and the flag)."""
     t = result.t
-    w0, w1 = default_window(result.scenario, float(t[-1]))
+    w0, w1 = default_window(result.sections, float(t[-1]))
     m = (t >= w0) & (t <= w1)
     return {"window": (w0, w1), "x1_hw": float(np.abs(result["x1"][m]).max()), "diverged": False}
 

@@ -93,10 +93,10 @@ def reference_derivative(result, scenario, k: int) -> np.ndarray:
     whose rounding grows as ``h^-k``): an expression's symbolic derivative, or the prefilter's closed form."""
     from ...expr import derivatives
 
-    ref = scenario.data.get("reference") or {}
-    if ref.get("steps"):
-        return prefilter_derivative(ref["steps"], float(ref["bandwidth"]), scenario.plant.n, scenario.dt, result.t, k)
-    return expression_on_grid(derivatives("reference.r", ref["r"], k)[k], result.t)
+    ref = scenario.sections.reference
+    if ref.steps:
+        return prefilter_derivative(ref.steps, float(ref.bandwidth), scenario.plant.n, scenario.dt, result.t, k)
+    return expression_on_grid(derivatives("reference.r", ref.r, k)[k], result.t)
 
 
 def reference_bounds(result, scenario) -> dict:

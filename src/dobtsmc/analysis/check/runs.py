@@ -5,8 +5,7 @@ from __future__ import annotations
 
 from ...controllers import registry as controllers
 from ...errors import SimulationDiverged
-from ...plants import registry
-from ...scenario import load_scenario, resolve
+from ...scenario import load_scenario, plant_of, resolve
 from .assumptions import assumption1_item, assumption2_item, gain_item
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
@@ -42,7 +41,7 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         For input that is not a design question (unknown keys, wrong lengths, ...).
     """
     data = resolve(source, sets)
-    n = registry.plant_model(data["plant"]).n
+    n = plant_of(data).n
     keys = controller_keys(data, controller)
     c = numbers(keys["c"][0], keys["c"][1], n)
     alpha = numbers(keys["alpha"][0], keys["alpha"][1], n)

@@ -29,9 +29,9 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
     :func:`~.metrics.settle_time`: reach, stay, at least ``metrics.settle_dwell``): ``x1`` follows ``r``."""
     from ..metrics import settle_dwell, settle_entry, settle_until
 
-    data = scenario.data
-    band = float(data["metrics"]["settle_band"])
-    until = settle_until(data, float(result.t[-1]))
+    sec = scenario.sections
+    band = float(sec.metrics.settle_band)
+    until = settle_until(sec, float(result.t[-1]))
     sig = "e1" if "e1" in result.names else "x1"  # tracking: the error, not x1
     x = result[sig]
     ts = metrics["settle_time_s" if sig == "x1" else "e1_settle_time_s"]
@@ -40,7 +40,7 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
         meas["steps_settle_time_s"] = [st["settle_time_s"] for st in metrics["steps"]]
     src = (
         "metrics.settle_until"
-        if data["metrics"]["settle_until"] != []
+        if sec.metrics.settle_until is not None
         else "the first disturbance switch-on after t = 0"
         if until < float(result.t[-1])
         else "t_end"
@@ -55,7 +55,7 @@ def settle_item(result, scenario, metrics: dict) -> CheckItem:
         )
     entry = settle_entry(result.t, x, band, until)
     if entry == entry:  # in the band at the end of the check, but for less than metrics.settle_dwell
-        return _settle_too_short(entry, until, band, settle_dwell(data), src, meas, sig)
+        return _settle_too_short(entry, until, band, settle_dwell(sec), src, meas, sig)
     m = result.t <= until
     ax = np.abs(x[m])
     inside = ax <= band

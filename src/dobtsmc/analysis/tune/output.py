@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..._io import atomic_write, atomic_write_text
-from ...scenario import load_scenario
+from ...scenario import load_scenario, read_sections
 from .score import score, selected, statistic
 from .recipe import Term, budget_warning, get_key
 
@@ -175,7 +175,7 @@ def band_threshold(recipe, band: str) -> tuple:
     for t in recipe.constraints:
         if t.metric == band and t.stat == "max" and t.bound and t.bound[0] == "le" and not t.where:
             return float(t.bound[1]), f"the constraint max({band}) <= {t.bound[1]:g}"
-    b = float(recipe.scenario["metrics"]["settle_band"])
+    b = float(read_sections(recipe.scenario).metrics.settle_band)
     return b, f"metrics.settle_band = {b:g}"
 
 

@@ -28,7 +28,7 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
 
     sc = load_scenario(scenario, sets)
     d, n = sc.data, sc.plant.n
-    dob = d["observer"]["dob"]
+    L = sc.sections.controller.value("observer.dob.L")  # the shared DOB's, as written
     # the controller's own keys and values: a per-controller table (eha's [controller.dobtsmc] gain) wins
     law = controller_keys(d, controller)
     (c_key, c), (t_key, T), (g_key, gain) = law["c"], law["T"], law["gain"]
@@ -42,11 +42,11 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     ]
     if registry.kind(controller).observer == "dob":  # its DOB's L and lambda too
         space += [
-            {"key": "observer.dob.L", "low": dob["L"] / 10, "high": dob["L"] * 10, "log": True},
+            {"key": "observer.dob.L", "low": L / 10, "high": L * 10, "log": True},
             {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},
         ]
     rnd = [{"key": "plant.x0[0]", "distribution": "uniform", "low": 0.5, "high": 1.5, "apply": "scale"}]
-    band = "e1_band_abs" if d.get("reference") else "x1_band_abs"  # tracking: the error e1 = x1 - r
+    band = "e1_band_abs" if sc.sections.reference.kind != "none" else "x1_band_abs"  # tracking: the error e1 = x1 - r
     if np.any(sc.noise_std > 0):
         rnd.append({"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 2**31 - 1, "integer": True})
     rec = {
