@@ -14,7 +14,7 @@ median wall time, the median CPU time of the process and its children
 the wall time on a quiet one), the median ratio this / other per round, and the size of
 what was written.  ``--phases`` adds an in-process breakdown of this tree (wall and CPU of
 the imports, scenario, engine load, first and further runs, metrics, Parquet), the profile
-issue 20 asks for.  Not a test.
+the CLI is held to.  Not a test.
 """
 
 from __future__ import annotations

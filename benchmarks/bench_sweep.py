@@ -17,7 +17,7 @@ controllers on one random Table-4 plant and noise seed):
   cold (probe, pool start-up, Parquet parts, summary; plots off), and the whole-sweep
   overhead per run beyond ``bare``.
 
-Targets (issue 4): ratio >= 0.90 on an idle machine; overhead < 5 % of a run.  Falls back
+Targets: ratio >= 0.90 on an idle machine; overhead < 5 % of a run.  Falls back
 to the numerical scenario (and says so) when the "eha" scenario is not available.
 
     python benchmarks/bench_sweep.py [--runs 60] [--repeats 3]

@@ -1,4 +1,4 @@
-"""Issue 20's failure-path probe, rerun: several hundred cases from tables, through the CLI and the Python API.
+"""The failure-path probe: several hundred cases from tables, through the CLI and the Python API.
 
     nice -n 10 python benchmarks/probe_failure_paths.py [--jobs 2] [--only SUBSTRING] [--list] [--json FILE]
 
@@ -778,7 +778,7 @@ def export_cases() -> list:
                           family="export"))  # fmt: skip
     for s in ["controller.sign='exact'", "sim.dt=abc"]:
         cases.append(Case(f"export --set {s}", base + ["--samples", "10", "--set", s], (2,), (), family="export"))
-    cases.append(Case("export --set reference.r='sin(t)' (exported since issue 18)",
+    cases.append(Case("export --set reference.r='sin(t)' (an exported reference)",
                       base + ["--samples", "10", "--set", "reference.r='sin(t)'"], (0,), (), ("dobtsmc.c",),
                       family="export"))  # fmt: skip
     cases.append(Case("export --precision quad", base + ["--precision", "quad"], (2,), (), family="export"))

@@ -1,4 +1,4 @@
-"""The C translator's subset, checked in CI without a C compiler (issue 17, item 6).
+"""The C translator's subset, checked in CI without a C compiler.
 
 Every kernel source the export translates (the kernel, the observers, the plants' nominal models) must stay
 in the restricted subset for every structure: translated here for both built-in plants, each feedback and

@@ -144,7 +144,7 @@ def test_simulate_writes_everything(tmp_path, capsys):
     )
     assert rc == 0, err
     files = set(os.listdir(out))
-    # Parquet is the default time-series format (issue 11; was CSV)
+    # Parquet is the default time-series format (was CSV)
     assert {
         "tsmc.parquet",
         "esosmc.parquet",
@@ -166,7 +166,7 @@ def test_simulate_writes_everything(tmp_path, capsys):
         "name": again.data["name"],
         "description": again.data["description"],
     }
-    # the description says what differs from the base (issue 11)
+    # the description says what differs from the base
     assert "sim.t_end = 6" in again.data["description"] and "metrics.window" in again.data["description"]
 
 
@@ -186,7 +186,7 @@ def test_controller_subset_and_netcdf(tmp_path, capsys):
         "--no-report",
     )
     assert rc == 0
-    # hidden .dobtsmc.json (the manifest that --overwrite checks) is not a result file (issue 11)
+    # hidden .dobtsmc.json (the manifest that --overwrite checks) is not a result file
     assert sorted(n for n in os.listdir(out) if not n.startswith(".")) == [
         "dobtsmc.nc",
         "metrics.json",

@@ -48,7 +48,7 @@ def maxdiff(a, b):
         ("tsmc", ["sim.t_end=1.2"]),
         ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
         ("esosmc", ["sim.t_end=1.2", "controller.dobtsmc.feedback=output"]),  # the plant on esosmc's structure
-        ("dobtsmc", ["sim.t_end=1.2", 'sensors.measured=["x1"]']),  # the Kalman estimator (issue 19)
+        ("dobtsmc", ["sim.t_end=1.2", 'sensors.measured=["x1"]']),  # the Kalman estimator
     ],
 )
 def test_loop_reproduces_simulate_numerical(controller, sets):

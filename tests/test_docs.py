@@ -87,7 +87,7 @@ def test_deploy_doc_blocks_run(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
     blocks = _blocks(open(DEPLOY).read())
     assert [k for k, _ in blocks].count("python") >= 4 and any(k == "c" for k, _ in blocks)
-    # FMPy's validator by its real name (issue 20 item 18: not `fmpy.validate_fmu`), run below
+    # FMPy's validator by its real name (not `fmpy.validate_fmu`), run below
     assert any("from fmpy.validation import validate_fmu" in c for k, c in blocks if k == "python")
     for i, (kind, code) in enumerate(blocks):
         if kind == "bash":
@@ -219,7 +219,7 @@ README = os.path.join(os.path.dirname(__file__), "..", "README.md")
 
 def test_readme_api_block_runs_and_its_window_shows_the_rejected_disturbance(tmp_path, monkeypatch):
     """The README's Python API block runs as written (in an empty folder); its metrics window lies
-    after d1's switch-on, so x1's band is the rejected disturbance's (issue 20 item 20: the old window
+    after d1's switch-on, so x1's band is the rejected disturbance's (the old window
     [5, 10] s held the switch-on transient, x1_band [-9e-07, 0.166])."""
     (code,) = [c for kind, c in _blocks(open(README, encoding="utf-8").read()) if kind == "python"]
     monkeypatch.chdir(tmp_path)
@@ -254,7 +254,7 @@ def test_bench_sim_runs_from_the_repository_alone(tmp_path):
 
 
 def test_one_compile_time_figure_everywhere():
-    """Issue 20 item 19: the docs and the CLI's message gave 5-15, 10-15, 20, 20-40 and 30 s for a first
+    """The docs and the CLI's message gave 5-15, 10-15, 20, 20-40 and 30 s for a first
     compile; they give one figure, measured by benchmarks/bench_compile.py (about 20 s)."""
     root = os.path.join(os.path.dirname(__file__), "..")
     files = [os.path.join(root, "README.md"), os.path.join(root, "src", "dobtsmc", "runner.py")]

@@ -137,16 +137,16 @@ def test_default_uses_only_measured_signals_and_idealised_is_the_former_default(
 
 def test_deployable_dobtsmc_meets_the_papers_figures_for_every_noise_seed(seed_runs):
     # the paper's figures, 15-30 s, at every noise seed 0-9: x1 <= 0.3 mm (Fig. 8), x2 <= 2.3 mm/s (Fig. 9),
-    # u <= 0.3 V (Fig. 11) in the deployed mode; the continuous mode (where issue 8 set it) also meets
-    # issue 8's tighter x1 <= 0.1 mm, which the deployed mode misses at its worst seed (0.114 mm)
+    # u <= 0.3 V (Fig. 11) in the deployed mode; the continuous mode (where the
+    # first EHA study set it) also meets its tighter x1 <= 0.1 mm, which the deployed mode misses at its worst seed (0.114 mm)
     for s in seed_runs["deployable"]:
         assert s["x1_hw"] <= 0.3e-3 and s["x2_hw"] <= 2.3e-3 and s["u_hw"] <= 0.3
     for s in seed_runs["continuous"]:
         assert s["x1_hw"] <= 0.1e-3 and s["x2_hw"] <= 2.3e-3 and s["u_hw"] <= 0.3
 
 
-def test_both_modes_match_the_outside_measurement_of_issue_19(seed_runs):
-    # issue 19 / shared/notes/estimation-notes.md, measured outside the project with the same law:
+def test_both_modes_match_the_outside_measurement(seed_runs):
+    # shared/notes/estimation-notes.md, measured outside the project with the same law:
     # max |x1| over 15-30 s, median / worst of noise seeds 0-9: discrete (deployed) 0.076 / 0.114 mm,
     # continuous 0.0715 / 0.084 mm.  5 %: the project reproduces them to three figures; the margin is
     # for the last bits of libm on another machine, which a sliding loop amplifies over 15 s

@@ -1,7 +1,7 @@
-"""The built-in ``eha-position`` design (issue 19): the EHA measured in position only, or with the paper's
+"""The built-in ``eha-position`` design: the EHA measured in position only, or with the paper's
 position + pressures, Kalman estimator, judged as deployed (``sim.observer = "discrete"``).
 
-The bounds are issue 19's "What it must show", quoted: "EHA, discrete mode, noise as the paper states,
+The bounds are the design's requirements, quoted: "EHA, discrete mode, noise as the paper states,
 seeds 0-9, 15-30 s, worst seed: position only DOBTSMC x1 <= 0.15 mm, x2 <= 2.7 mm/s, u <= 0.3 V;
 position + pressures x1 <= 0.16 mm, x2 <= 3.0 mm/s, u <= 0.3 V", and "the same on 20 random +-5 %
 plants (plant.variation = "random"): no run above 0.3 mm".  The design's margins at seeds 0-9 are
@@ -41,7 +41,7 @@ def test_the_design_is_the_eha_measured_in_position_only_and_deployed():
 
 
 @pytest.mark.parametrize("sensors", sorted(BOUNDS))
-def test_worst_noise_seed_within_issue_19s_bounds(sensors):
+def test_worst_noise_seed_within_the_required_bounds(sensors):
     runs = np.array([_half_widths([*SETS[sensors], f"noise.seed={k}"]) for k in range(10)])
     worst = runs.max(axis=0)
     assert np.all(worst <= np.array(BOUNDS[sensors])), (sensors, worst)

@@ -1,4 +1,4 @@
-"""The eha-sensors recipe (issue 19 item 5): the position-only EHA tuned as deployed, its searchable
+"""The eha-sensors recipe: the position-only EHA tuned as deployed, its searchable
 estimator keys, the committed tuned design and the numbers of docs/design.md ("eha-sensors")."""
 
 import os

@@ -1,4 +1,4 @@
-"""Everyday use (issue 20, items 11-14 and 21): honest metrics and figures, small fast outputs."""
+"""Everyday use: honest metrics and figures, small fast outputs."""
 
 import math
 import os
@@ -15,7 +15,7 @@ from dobtsmc.errors import ConfigError
 def test_settle_needs_a_dwell_in_the_band():
     t = np.arange(0.0, 10.0 + 1e-9, 1e-3)
     x = 5.0 * np.cos(2 * np.pi * t)  # never settles ...
-    x[t >= 9.98] = 0.0  # ... but is in the band for the last 20 ms (the EHA's ESOSMC of issue 20)
+    x[t >= 9.98] = 0.0  # ... but is in the band for the last 20 ms (the EHA's ESOSMC once did)
     assert settle_time(t, x, 0.5, 10.0) == pytest.approx(9.98)  # no dwell: the old answer
     assert math.isnan(settle_time(t, x, 0.5, 10.0, dwell=1.0))
     y = np.where(t < 4.0, 1.0, 0.0)

@@ -84,7 +84,7 @@ def test_double_export_replays_golden_vectors(tmp_path, name, sets, controller):
         ["controller.compensate_matched=true", "plant.u_limit=1.6", "sim.delay=1"],
         ["controller.feedback=output"],
         ["controller.feedback=output", "controller.sign=observer"],
-        ['sensors.measured=["x1"]'],  # the Kalman estimator (issue 19)
+        ['sensors.measured=["x1"]'],  # the Kalman estimator
         ['sensors.measured=["x1"]', "controller.sign=observer", "noise.level=[0.01, 0.01]"],
     ],
 )
@@ -268,7 +268,7 @@ def test_unsupported_construct_in_a_user_plant_names_file_and_line(tmp_path, cap
     assert "bad.py:5" in err[0] and "sum" in err[0] and not out.exists()
 
 
-# ----------------------------------------------------------------------------- with a reference (issue 18)
+# ----------------------------------------------------------------------------- with a reference
 STEPS = ["reference.steps=[[0.1, 0.4], [1.0, -0.2]]", "reference.bandwidth=8.0", "sim.t_end=2"]
 REFERENCE_CASES = [
     *(("numerical-tracking", ["sim.t_end=2"], c) for c in ("tsmc", "esosmc", "dobtsmc")),

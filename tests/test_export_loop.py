@@ -99,7 +99,7 @@ def test_header_and_mismatch_are_checked(numerical, tmp_path):
         run_c_in_loop(sc, "dobtsmc", str(tmp_path))
 
 
-# ----------------------------------------------------------------------------- with a reference (issue 18)
+# ----------------------------------------------------------------------------- with a reference
 @pytest.mark.parametrize(
     "name,sets",
     [

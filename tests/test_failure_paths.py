@@ -1,4 +1,4 @@
-"""Issue 20 (items 3, 4, 5, 5a): the failure-path probe as a table.
+"""The failure-path probe as a table.
 
 Every case is one command (or one step-API call) that once gave a traceback, a silent
 exit 0 or garbage.  Each must now end in one line naming what is wrong: exit 2 for bad
@@ -458,7 +458,7 @@ def test_a_ctrl_c_python_cannot_raise_is_delivered_again():
 def test_ctrl_c_on_dask(after, tmp_path):
     pytest.importorskip("distributed")
     # Where the signal lands among Dask's starting processes varies from run to run (a known residual
-    # race, issue 20's note): up to 3 attempts; a deterministic regression still fails all three.
+    # race): up to 3 attempts; a deterministic regression still fails all three.
     failures = []
     for attempt in range(3):
         args = ["sweep", "fig6", "--out", str(tmp_path / f"sw{attempt}"), "--no-progress", "--dask", "local"]

@@ -433,7 +433,7 @@ def test_exported_numerical_example_replays_through_its_fmu(tmp_path):
     assert rel_err(u[1:], rows[:, -1]) <= REL
 
 
-# ----------------------------------------------------------------------------- with a reference (issue 18)
+# ----------------------------------------------------------------------------- with a reference
 @pytest.mark.skipif(_export_controller() is None, reason="dobtsmc.export.export_controller is not there yet")
 @pytest.mark.parametrize(
     "name,sets,inputs",

@@ -1,4 +1,4 @@
-"""Issue 11: every bad input gets one line and exit 2 (130 for an interrupt), found before compiling."""
+"""Every bad input gets one line and exit 2 (130 for an interrupt), found before compiling."""
 
 import contextlib
 import io

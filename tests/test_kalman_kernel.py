@@ -1,4 +1,4 @@
-"""The Kalman estimator in the one kernel (issue 19): structure, equivalence, no leak, bad input, numbers.
+"""The Kalman estimator in the one kernel: structure, equivalence, no leak, bad input, numbers.
 
 Independent references: the design's own linear filter written out in numpy (the kernel's
 nonlinear RK4 predictor on a *linear* plant is the exact discretisation up to RK4's

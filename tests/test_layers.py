@@ -1,4 +1,4 @@
-"""The layers of docs/architecture.md, enforced: no module imports one of a higher layer (issue 17).
+"""The layers of docs/architecture.md, enforced: no module imports one of a higher layer.
 
 The graph is the static one of tests/test_imports.py (benchmarks/code_shape.py), module-level and lazy
 imports both.  Inside a layer any import is allowed (test_imports forbids the cycles).  A package's

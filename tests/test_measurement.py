@@ -1,4 +1,4 @@
-"""The measurement is one function of the loop (issue 17): golden vectors, C in the loop and python-control
+"""The measurement is one function of the loop: golden vectors, C in the loop and python-control
 call the loop's own sensor model (noise, resolution ``noise.quantum``) and its delay, so a noisy, quantised
 or delayed scenario exports, runs in C and in python-control as the simulator runs it."""
 

@@ -1,4 +1,4 @@
-"""Issue 16: one output-folder rule for every command that writes; a user's files are never lost.
+"""One output-folder rule for every command that writes; a user's files are never lost.
 
 One test per numbered case of the issue, each run through the command line (``main``) and
 through the Python entry point (``via="api"``).  Each asserts that the user's files are
@@ -354,6 +354,6 @@ def test_a_result_folder_of_an_earlier_version_is_replaced_only_if_its_manifest_
     before = snapshot(tmp_path)
     refused("cli", lambda: simulate("cli", rep, overwrite=True), capsys, "numerical/")
     assert snapshot(tmp_path) == before
-    bare = tmp_path / "bare"  # no manifest at all (before issue 11): a user's folder
+    bare = tmp_path / "bare"  # no manifest at all (as folders written before manifests were): a user's folder
     user_file(bare / "metrics.json")
     refused("cli", lambda: simulate("cli", bare, overwrite=True), capsys, ".dobtsmc.json")

@@ -1,4 +1,4 @@
-"""Issue 16, adversarial review: what a user with data to lose tried against the output-folder rule.
+"""An adversarial review: what a user with data to lose tried against the output-folder rule.
 
 Each test is a probe that lost or changed a user's file, left a half-written ``--out``, or
 failed with a traceback or a misleading line on the first implementation (d657f41); the

@@ -1,4 +1,4 @@
-"""Issue 11: right-sized outputs, round trips, result folders that never lose data."""
+"""Right-sized outputs, round trips, result folders that never lose data."""
 
 import errno
 import json
@@ -225,7 +225,7 @@ def test_full_disk_is_one_line_and_leaves_nothing(tmp_path, capsys, monkeypatch)
 
 
 def test_stale_temporaries_of_killed_runs_are_cleaned(tmp_path, capsys):
-    # issue 16: a temporary folder is known by its marker (not its name or age); see tests/test_outdir.py
+    # a temporary folder is known by its marker (not its name or age); see tests/test_outdir.py
     from dobtsmc.outdir import TMP_MARKER, make_temporary
 
     p = subprocess.Popen([sys.executable, "-c", "pass"])

@@ -1,6 +1,6 @@
 """A plant's named parameters: declared by the plant, nominal model apart from the simulated plant,
-variation for any plant, names and units (issue 22), and the compiled plant's safety (issue 20,
-items 1, 2 and 4's ``variation_signs``)."""
+variation for any plant, names and units, and the compiled plant's safety (stale
+compiled files, out-of-range indices, ``variation_signs``)."""
 
 import json
 import os
@@ -109,7 +109,7 @@ def test_bad_parameter_input_is_refused_naming_the_key(sets, key):
 
 
 def test_eha_signs_that_are_not_used_are_still_checked():
-    # issue 20 item 4: `plant.variation_signs = [2]` ran with exit 0 (the listed mode ignored it)
+    # `plant.variation_signs = [2]` ran with exit 0 (the listed mode ignored it)
     with pytest.raises(ConfigError) as e:
         load_scenario("eha", ["plant.variation_signs=[2]"])
     assert e.value.key == "plant.variation_signs" and "13 values from -1, 0, 1" in str(e.value)
@@ -202,7 +202,7 @@ print(repr(float(simulate(load_scenario(sys.argv[1], ["sim.t_end=0.2"]), "tsmc")
 
 @pytest.mark.slow
 def test_a_plant_file_edited_at_the_same_size_and_time_compiles_afresh(tmp_path):
-    # issue 20 item 1: Python's .pyc (and numba's index) trust a file whose size and time are unchanged;
+    # Python's .pyc (and numba's index) trust a file whose size and time are unchanged;
     # on the starting tree the second run printed the first one's number
     src = "def f(x, t):\n    return -2.0 * x[0]\n\n\ndef g(x, t):\n    return 1.0\n"
     scen = _plant(tmp_path, src)
@@ -225,7 +225,7 @@ def test_a_plant_file_edited_at_the_same_size_and_time_compiles_afresh(tmp_path)
 
 @pytest.mark.slow
 def test_a_plant_reading_past_its_state_later_is_one_line_naming_file_line_and_t(tmp_path):
-    # issue 20 item 2: `x[2]` with n = 2 behind `if t > 0.1` ran with exit 0 on garbage
+    # `x[2]` with n = 2 behind `if t > 0.1` ran with exit 0 on garbage
     body = "def f(x, t):\n    if t > 0.1:\n        return x[2]\n    return -x[0]\n\n\ndef g(x, t):\n    return 1.0\n"
     scen = _plant(tmp_path, body)
     (tmp_path / "p.toml").write_text(open(scen).read() + "[sim]\nt_end = 0.3\n")

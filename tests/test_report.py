@@ -75,7 +75,7 @@ def test_claim_refuses_an_unknown_verdict():
 
 
 def test_report_cites_the_packaged_claims_and_writes_the_tolerance_rules_out():
-    # issue 20 item 14: report.md named `claims.toml`, which is not in the package, and the EHA notes
+    # report.md named `claims.toml`, which is not in the package, and the EHA notes
     # pointed at "(module docstring)" for the tolerance
     from dobtsmc.report import eha_claims
     from dobtsmc.report.reproduce import render_report
@@ -89,7 +89,7 @@ def test_report_cites_the_packaged_claims_and_writes_the_tolerance_rules_out():
 
 
 def test_report_states_which_observer_mode_each_section_uses():
-    # issue 19 item 4: the EHA's deployable values and verdicts come from the deployed (discrete) mode, the
+    # the EHA's deployable values and verdicts come from the deployed (discrete) mode, the
     # continuous (the paper's Simulink block) value beside them; Section 4.1 reproduces the paper's own figures
     # in its Simulink setting (continuous) and says so
     from dobtsmc.report.reproduce import render_report

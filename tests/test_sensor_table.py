@@ -2,7 +2,7 @@
 
 The statistics and the formatting are checked on hand-made result columns (values worked out
 here, not by the module); one end-to-end run of a row checks the deployed full-state figures
-against issue 19's measurement made outside the project (median / worst 0.076 / 0.114 mm).
+against the measurement made outside the project (median / worst 0.076 / 0.114 mm).
 """
 
 import pytest
@@ -88,8 +88,8 @@ def test_rows_file_is_read_and_bad_ones_are_refused(tmp_path, capsys):
     assert err.count("\n") == 1 and err.startswith("error: ")
 
 
-def test_deployed_full_state_row_matches_issue_19(tmp_path, capsys):
-    # issue 19 (measured outside the project, the same law): deployed full state, seeds 0-9, 15-30 s,
+def test_deployed_full_state_row_matches_the_outside_measurement(tmp_path, capsys):
+    # (measured outside the project, the same law): deployed full state, seeds 0-9, 15-30 s,
     # max |x1| median / worst 0.076 / 0.114 mm.  5 %: reproduced to three figures; the margin is for the
     # last bits of libm on another machine, which the sliding loop amplifies over 15 s
     rows = tmp_path / "rows.toml"

@@ -144,21 +144,21 @@ for i, (name, sets, ctrl) in enumerate(cases):
         try:
             t, y, u = golden_vectors(sc, ctrl, 3000)
             np.save(f"{sys.argv[1]}/{i}-golden.npy", np.column_stack([t, y, u]))
-        except RuntimeError:  # the tree before issue 17 refuses some (noise.quantum, sim.delay)
+        except RuntimeError:  # the tree before the kernel refactor refuses some (noise.quantum, sim.delay)
             pass
         with open(f"{sys.argv[1]}/{i}-c.json", "w") as fh:
             json.dump(translate(sc, ctrl), fh)
 """
 
 
-# Since issue 18 the kernel reads the reference r..r^(n) from w[W_REF:]; a regulation export folds those reads
+# With tracking the kernel reads the reference r..r^(n) from w[W_REF:]; a regulation export folds those reads
 # away (dobtsmc.export.cgen.fold_reference: `a - 0.0` is `a`, the PREFILTER branches are dropped), so its C is the
 # C of before tracking except for what tracking adds by design, which _by_design takes out of the new text: the
 # layout's new constants (PREFILTER, the empty blocks P_PRE_AD, P_PRE_BD, S_PRE, W_CMD; W_REF and the scratch's
 # W_SIZE grown by the n + 1 entries of r..r^(n), unused here) and the kernel's init taking w (the reference at
-# t0: unused, `(void)w`), with the zeroed w P_init passes it; and issue 19's Kalman constants (KALMAN, N_KF, ...,
+# t0: unused, `(void)w`), with the zeroed w P_init passes it; and the Kalman estimator's constants (KALMAN, N_KF, ...,
 # the empty blocks P_KF_M, S_KF, W_KFX, ...).  Everything else must be the baseline's text.
-RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (issue 17: the kernel's p is the controller's pc)
+RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (the kernel's p is the controller's pc)
 
 
 def _c_code(text: str, renamed: dict | None = None) -> str:
@@ -173,7 +173,7 @@ def _c_code(text: str, renamed: dict | None = None) -> str:
 def _by_design(code: str, n: int) -> str:
     """A regulation export's C (comments stripped) without what tracking adds to it by design (above)."""
     code = re.sub(r"#define (\w+)_(PREFILTER|P_PRE_AD|P_PRE_BD|S_PRE|W_CMD) \d+\n", "", code)
-    # the Kalman estimator's constants (issue 19), its blocks empty without a sensor set
+    # the Kalman estimator's constants, its blocks empty without a sensor set
     code = re.sub(r"#define (\w+)_(KALMAN|N_KF|N_KM|N_KC|P_KF_M|P_KF_DOB|S_KF|S_KFU|S_KFN|W_KF[XKTI]) \d+\n", "", code)
     # ... and output's s no longer const (the estimator's update writes it; a signature is the unfolded source's)
     code = re.sub(
@@ -197,7 +197,7 @@ def _by_design(code: str, n: int) -> str:
 
 def _measured_by_design(h: str, c: str, sc, ctrl: str) -> tuple:
     """Header and C (comments stripped) of a controller that reads fewer signals than the plant has (output
-    feedback: x1) with what that adds by design taken out: since issue 19 the exported ``P_step`` takes the
+    feedback: x1) with what that adds by design taken out: with the Kalman estimator the exported ``P_step`` takes the
     measured signals alone (``P_NY`` of them) and puts them into the kernel's zero-filled full vector ``yp``."""
     spec = sc.spec(ctrl)
     read, ny = spec.read_signals(sc.plant.state_names), spec.layout.ny
@@ -211,7 +211,7 @@ def _measured_by_design(h: str, c: str, sc, ctrl: str) -> tuple:
 
 @pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
 def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
-    # DOBTSMC_BASELINE_SRC: e.g. /work/baseline/src (20a8ae1, the tree before issue 17's refactor)
+    # DOBTSMC_BASELINE_SRC: e.g. /work/baseline/src (20a8ae1, the tree before the kernel refactor)
     env = dict(os.environ, PYTHONPATH=BASELINE)
     env["DOBTSMC_CACHE_DIR"] = os.environ.get("DOBTSMC_BASELINE_CACHE", str(tmp_path / "cache"))
     args = [str(tmp_path), json.dumps(CASES), json.dumps(_EXPORT)]

@@ -1,4 +1,4 @@
-"""Studies (issue 4): identical numbers on every executor, resume after SIGKILL, failed runs, bad input."""
+"""Studies: identical numbers on every executor, resume after SIGKILL, failed runs, bad input."""
 
 from __future__ import annotations
 

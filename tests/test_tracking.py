@@ -1,4 +1,4 @@
-"""Tracking a reference in error coordinates (issue 18): e_1 = x_1 - r, e_i = x_i - r^(i-1).
+"""Tracking a reference in error coordinates: e_1 = x_1 - r, e_i = x_i - r^(i-1).
 
 The errors obey the chain of eq. (33) with the same d_i (e_i' = e_(i+1) + d_i,
 e_n' = f + g u + d_n - r^(n)), so for a plant whose f, g and d do not depend on the state
@@ -78,7 +78,7 @@ def _width(band) -> float:
 
 @pytest.mark.slow
 def test_numerical_tracking_meets_the_issue_bounds():
-    # issue 18: DOBTSMC |e1| <= 1e-8 over [10, 20] s following 0.5 sin t (regulation: 2.9e-9, measured
+    # DOBTSMC |e1| <= 1e-8 over [10, 20] s following 0.5 sin t (regulation: 2.9e-9, measured
     # here 3.0e-9), and the controllers' e1 bands in the order of their x1 bands in regulation
     track, reg = _bands([SINE]), _bands([])
     assert track["dobtsmc"]["window_s"] == [10.0, 20.0]
@@ -216,7 +216,7 @@ def test_numerical_tracking_is_the_numerical_example_with_a_reference():
 
 
 def test_eha_tracking_meets_the_issue_bound_as_deployed_for_ten_noise_seeds():
-    # issue 18: discrete observer, noise seeds 0-9, 15-30 s: DOBTSMC |e1| <= 0.3 mm (median and worst) and
+    # discrete observer, noise seeds 0-9, 15-30 s: DOBTSMC |e1| <= 0.3 mm (median and worst) and
     # |u| within the 10 V limit.  Measured: median 0.127 mm, worst 0.192 mm, |u| <= 8.07 V.
     peaks, u = [], []
     for seed in range(10):

@@ -1,4 +1,4 @@
-"""The tools around tracking (issue 18): ``dobtsmc check`` with a reference, studies keeping the per-step
+"""The tools around tracking: ``dobtsmc check`` with a reference, studies keeping the per-step
 metric, tuning over ``reference.*`` keys, and bad reference input on the command line.
 
 Expected numbers come from closed forms, not from the code: the prefilter ``w^N / (s + w)^N`` has the

@@ -348,7 +348,7 @@ BAD_START = '\n[[start]]\n"observer.dob.L" = 10.0\n"controller.gain" = 1.0\n'
 
 
 def test_one_trial_never_hands_back_a_worse_design(tmp_path):
-    # issue 20 item 6: with --trials 1 the only trial (a poor start design here) scores worse than
+    # with --trials 1 the only trial (a poor start design here) scores worse than
     # the base on the same runs; best.toml is then the base design and the report says so
     p = tmp_path / "one.toml"
     p.write_text(open(SMALL).read() + BAD_START)
@@ -374,7 +374,7 @@ def test_a_better_trial_is_what_best_toml_holds(reference):
 
 
 def test_progress_for_every_stage_and_interrupt_counts_trials(tmp_path, monkeypatch):
-    # issue 20 items 7 and 8: the base set, each trial, the validation and the outputs each report
+    # the base set, each trial, the validation and the outputs each report
     # through the progress callable; Ctrl-C in the middle of a trial says how many trials are complete
     p = tmp_path / "v.toml"
     p.write_text(open(SMALL).read() + "\n[validate]\nseed = 9\nsamples = 2\n")
@@ -413,7 +413,7 @@ def test_progress_for_every_stage_and_interrupt_counts_trials(tmp_path, monkeypa
 
 
 def test_init_and_show_write_relative_paths_and_the_users_description(tmp_path, monkeypatch, capsys):
-    # issue 20 item 9: `tune --init` and `show` print paths relative to the current folder (where their
+    # `tune --init` and `show` print paths relative to the current folder (where their
     # output is saved), and `show` keeps the user's own description (not the numerical example's)
     import shutil
 
@@ -438,7 +438,7 @@ def test_init_and_show_write_relative_paths_and_the_users_description(tmp_path, 
 
 
 def test_cli_one_trial_on_a_user_recipe_is_the_base_or_better(tmp_path, monkeypatch, capsys):
-    # issue 20, "what it must show": `tune --trials 1` on a user's recipe (here `tune --init` of a user
+    # `tune --trials 1` on a user's recipe (here `tune --init` of a user
     # plant): best.toml equals the base design or beats it on the tuning set
     import shutil
 
@@ -465,7 +465,7 @@ def test_cli_one_trial_on_a_user_recipe_is_the_base_or_better(tmp_path, monkeypa
 
 @pytest.mark.slow
 def test_real_sigint_counts_complete_trials(tmp_path):
-    # issue 20 item 8 end to end: SIGINT (as from `timeout -s INT`) in the middle of a tuning prints one
+    # SIGINT (as from `timeout -s INT`) in the middle of a tuning prints one
     # line with the number of complete trials (what tune.db holds) and that --resume continues
     out = str(tmp_path / "int")
     cmd = [sys.executable, "-m", "dobtsmc.cli", "tune", SMALL, "--out", out, "--trials", "20", "--workers", "1"]

@@ -11,7 +11,7 @@ untuned default (eha.toml's values) and the tuned design ``docs/examples/eha-sen
 * 20 random +-5 % Table-4 plants (``plant.variation = "random"``, ``plant.variation_seed = k``,
   ``noise.seed = k``, k = 0..19),
 
-the numbers of issue 19: max |x1| (mm), max |x2| (mm/s) and max |u| (V) over the window
+the sensor-set table's numbers: max |x1| (mm), max |x2| (mm/s) and max |u| (V) over the window
 [15, 30] s of each run, median / worst over the runs.  Neither set is the tuning's training
 set (its study seed 19 draws other plants and noise seeds).  A second table is the floor the
 estimator sets: the error of its position estimate, e = kf_x1 - x1, on the listed plant under

@@ -18,7 +18,7 @@ signals alone, in the plant's order (:func:`measured_names`); ``u_k`` is returne
 held over ``[t_k, t_k+1)``.  A NaN in ``y`` propagates into ``u`` (and the state): the caller
 checks ``isfinite(u)``.
 
-A reference (``[reference]``, tracking in error coordinates; issue 18, not in the paper): an
+A reference (``[reference]``, tracking in error coordinates; not in the paper): an
 expression ``reference.r`` and its derivatives are translated to C (:mod:`dobtsmc.expr.c`)
 and computed inside at ``t_k = k Ts``; a steps reference's command enters through
 ``P_set_command(s, c)`` (held, 0 after ``P_init``) into the kernel's prefilter, translated with

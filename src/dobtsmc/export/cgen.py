@@ -76,7 +76,7 @@ def fold_reference(node: ast.FunctionDef, index: str = "W_REF") -> ast.FunctionD
     element whose index names ``index`` (the kernel's ``w[W_REF + k]``, ``r^(k)``) is ``0.0``, and
     ``a - 0.0``, ``a + 0.0``, ``0.0 + a`` are ``a``.
 
-    So the exported regulation C is the kernel's C of before tracking (issue 18), as
+    So the exported regulation C is the kernel's C of a kernel without tracking, as
     :func:`fold_flags` leaves out the output observer.  ``a - 0.0`` is ``a`` exactly in IEEE
     arithmetic; ``a + 0.0`` is ``a`` except that ``-0.0 + 0.0`` is ``+0.0`` (a zero's sign, which
     compares equal).  Writes (``w[W_REF + j] = ...``) are left as they are.

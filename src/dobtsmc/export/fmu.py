@@ -88,7 +88,7 @@ def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float, co
     for f in (f"{prefix}.h", f"{prefix}.c"):
         if not os.path.isfile(os.path.join(out_dir, f)):
             raise ConfigError("out_dir", out_dir, f"must contain {f} (run dobtsmc export first)")
-    if os.path.lexists(os.path.join(out_dir, f"{prefix}.fmu")):  # never replaces a file (issue 16)
+    if os.path.lexists(os.path.join(out_dir, f"{prefix}.fmu")):  # never replaces a file
         raise ConfigError(
             "out_dir",
             out_dir,

@@ -35,7 +35,7 @@ def sensing_figure(table: dict, path: str, bands: tuple, style: dict) -> str:
                 ax.axhline(worst[0], color=color, lw=0.8, ls="--", label=f"{name} (worst seed)")
         if paper is not None:
             ax.axhline(paper, color="0.3", lw=0.8, ls=":", label=f"the paper's +-{paper:g}")
-        ax.axhline(target, color="tab:green", lw=0.8, ls="-.", label=f"target {target:g} (issue 8)")
+        ax.axhline(target, color="tab:green", lw=0.8, ls="-.", label=f"target {target:g}")
         ax.set_yscale("log")
         ax.yaxis.set_major_formatter(plain)
         ax.yaxis.set_minor_formatter(sparse)

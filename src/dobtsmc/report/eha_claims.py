@@ -28,7 +28,7 @@ TOL_FACTOR = 2.0
 # The three runs each claim shows, in the order printed (:mod:`.eha_runs`): the deployable default (built-in
 # eha, sim.observer = "discrete": the mode the step API, C and FMU run), the same in the continuous mode (the
 # paper's Simulink block, the scenario's default) and the idealised reference.  The verdict is the deployable
-# one's (issue 19: judged as deployed); the other two verdicts, by the same rule, are given beside it.
+# one's (judged as deployed); the other two verdicts, by the same rule, are given beside it.
 MODES = ("deployable", "continuous", "idealised")
 VERDICT_BASIS = "deployable"
 MODE_LABEL = {

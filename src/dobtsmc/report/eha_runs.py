@@ -2,7 +2,7 @@
 continuous mode, the idealised reference, the readings the paper leaves open, noise seeds, parameter
 variations) and their statistics.
 
-Which mode (issue 19, "judged as deployed"): the **deployable** runs are the built-in ``eha``
+Which mode ("judged as deployed"): the **deployable** runs are the built-in ``eha``
 scenario with :data:`DEPLOYED_SETS` (``sim.observer = "discrete"``: the observer updated at the
 samples from the held measurement, as the step API, the exported C and the FMU run it); every
 alternative below varies that.  The **continuous** runs are the built-in scenario as shipped

@@ -1,4 +1,4 @@
-"""The EHA sensor-set table (issue 19, docs/sensing.md "Sensor sets"): one row per configuration.
+"""The EHA sensor-set table (docs/sensing.md "Sensor sets"): one row per configuration.
 
 Each row is a name and a list of scenario overrides (``KEY=VALUE``, as ``--set`` takes them)
 applied on top of :data:`BASE_SETS`: the built-in ``eha`` scenario (Sec. 4.2: Table 4's listed
@@ -44,7 +44,9 @@ NOISE_SEEDS = tuple(range(10))
 CONTROLLER = "dobtsmc"
 # (metric of compute_metrics, column header, scale to the unit shown)
 CELLS = (("x1_band", "x1 (mm)", 1e3), ("x2_band", "x2 (mm/s)", 1e3), ("u_band", "u (V)", 1.0))
-X1_LIMIT = 0.3e-3  # the paper's +-0.3 mm (Fig. 8) and issue 19's bound on random plants: runs above it are counted
+X1_LIMIT = (
+    0.3e-3  # the paper's +-0.3 mm (Fig. 8) and the sensor-set table's bound on random plants: runs above it are counted
+)
 
 
 @dataclass(frozen=True)
