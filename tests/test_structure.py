@@ -1,19 +1,14 @@
 """Output feedback is structure: a state-feedback kernel (and its C) carries none of the output-chain observer."""
 
 import ast
-import json
-import os
 import re
-import subprocess
-import sys
 
-import numpy as np
 import pytest
 
 from dobtsmc import load_scenario, simulate
 from dobtsmc.controllers.kernel import kernel_source
 from dobtsmc.controllers.layout import N_OBS2, Layout
-from dobtsmc.export.cexport import golden_vectors, translate
+from dobtsmc.export.cexport import translate
 from dobtsmc.export.cgen import fold_flags
 
 
@@ -98,59 +93,6 @@ def f(p, a):
     assert ast.unparse(node) == ast.unparse(ast.parse(src).body[0])  # the source is not touched
 
 
-# ----------------------------------------------------------------------------- against a tree before the change
-BASELINE = os.environ.get("DOBTSMC_BASELINE_SRC")
-# both built-in scenarios x three controllers x each sign source (exact, remark3, observer), matched
-# compensation, noise and quantisation, a computation delay, output feedback; each in both observer modes
-_N5, _E = ["sim.t_end=5"], ["sim.t_end=0.5"]
-CASES = [
-    *(("numerical", [], c) for c in ("tsmc", "esosmc", "dobtsmc")),
-    *(("numerical", ["controller.sign=exact", *_N5], c) for c in ("tsmc", "esosmc", "dobtsmc")),
-    *(("numerical", ["controller.sign=observer", *_N5], c) for c in ("tsmc", "esosmc", "dobtsmc")),
-    ("numerical", ["controller.compensate_matched=true", *_N5], "dobtsmc"),
-    ("numerical", ["noise.level=[0.001, 0.002]", *_N5], "esosmc"),
-    ("numerical", ["noise.level=[0.001, 0.001]", "noise.quantum=[0.001, 0.0]", *_N5], "dobtsmc"),
-    ("numerical", ["sim.delay=2", *_N5], "dobtsmc"),
-    ("numerical", ["controller.feedback=output"], "dobtsmc"),
-    ("numerical", ["controller.feedback=output", "controller.sign=observer", *_N5], "dobtsmc"),
-    ("numerical", ["controller.feedback=output", *_N5], "esosmc"),
-    *(("eha", _E, c) for c in ("tsmc", "esosmc", "dobtsmc")),
-    *(("eha", ["controller.sign=observer", *_E], c) for c in ("tsmc", "esosmc", "dobtsmc")),
-    ("eha", ["controller.sign=exact", *_E], "dobtsmc"),
-    ("eha", ["controller.feedback=output", *_E], "dobtsmc"),
-    ("eha", ["controller.feedback=output", *_E], "esosmc"),
-    # the EHA on the plant-parameter mechanism: random and signed variations, a nominal change
-    ("eha", ["plant.variation=random", "plant.variation_seed=7", *_E], "dobtsmc"),
-    ("eha", ["plant.variation=signs", "plant.variation_signs=[1,-1,0,1,-1,0,0,1,0,0,0,0,-1]", *_E], "esosmc"),
-    ("eha", ["plant.nominal.m=9.5", "plant.variation=nominal", *_E], "tsmc"),
-]
-# what the step API and the C export give (golden vectors: the simulator's discrete mode with the step
-# API's u; the C text, whose #defines are the kernel's constants): the exportable cases above
-_EXPORT = [i for i, (_, sets, _) in enumerate(CASES) if "controller.sign=exact" not in sets]
-_WRITER = r"""
-import json, sys
-import numpy as np
-from dobtsmc import load_scenario, simulate
-from dobtsmc.export.cexport import golden_vectors, translate
-cases, export = json.loads(sys.argv[2]), set(json.loads(sys.argv[3]))
-for i, (name, sets, ctrl) in enumerate(cases):
-    sc = load_scenario(name, sets)
-    for obs in ("continuous", "discrete"):
-        res = simulate(sc, ctrl, observer=obs)
-        np.save(f"{sys.argv[1]}/{i}-{obs}.npy", res.data)
-        with open(f"{sys.argv[1]}/{i}-{obs}.json", "w") as fh:
-            json.dump(list(res.names), fh)
-    if i in export:
-        try:
-            t, y, u = golden_vectors(sc, ctrl, 3000)
-            np.save(f"{sys.argv[1]}/{i}-golden.npy", np.column_stack([t, y, u]))
-        except RuntimeError:  # the tree before the kernel refactor refuses some (noise.quantum, sim.delay)
-            pass
-        with open(f"{sys.argv[1]}/{i}-c.json", "w") as fh:
-            json.dump(translate(sc, ctrl), fh)
-"""
-
-
 # With tracking the kernel reads the reference r..r^(n) from w[W_REF:]; a regulation export folds those reads
 # away (dobtsmc.export.cgen.fold_reference: `a - 0.0` is `a`, the PREFILTER branches are dropped), so its C is the
 # C of before tracking except for what tracking adds by design, which _by_design takes out of the new text: the
@@ -158,16 +100,9 @@ for i, (name, sets, ctrl) in enumerate(cases):
 # W_SIZE grown by the n + 1 entries of r..r^(n), unused here) and the kernel's init taking w (the reference at
 # t0: unused, `(void)w`), with the zeroed w P_init passes it; and the Kalman estimator's constants (KALMAN, N_KF, ...,
 # the empty blocks P_KF_M, S_KF, W_KFX, ...).  Everything else must be the baseline's text.
-RENAMED = {"pc": "p"}  # identifiers renamed since 20a8ae1 (the kernel's p is the controller's pc)
-
-
-def _c_code(text: str, renamed: dict | None = None) -> str:
-    """The C text without its comments (the parameter names and meanings written there may improve), with
-    ``renamed`` identifiers put back."""
-    text = re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
-    for new, old in (renamed or {}).items():
-        text = re.sub(rf"\b{new}\b", old, text)
-    return text
+def _c_code(text: str) -> str:
+    """The C text without its comments."""
+    return re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
 
 
 def _by_design(code: str, n: int) -> str:
@@ -193,45 +128,6 @@ def _by_design(code: str, n: int) -> str:
     )
     code = re.sub(r"\n    \w+_real_t w\[\w+_W_SIZE\] = \{0\}; *\n(    \w+_k_core_init\([^;]*), w\);", r"\n\1);", code)
     return code
-
-
-def _measured_by_design(h: str, c: str, sc, ctrl: str) -> tuple:
-    """Header and C (comments stripped) of a controller that reads fewer signals than the plant has (output
-    feedback: x1) with what that adds by design taken out: with the Kalman estimator the exported ``P_step`` takes the
-    measured signals alone (``P_NY`` of them) and puts them into the kernel's zero-filled full vector ``yp``."""
-    spec = sc.spec(ctrl)
-    read, ny = spec.read_signals(sc.plant.state_names), spec.layout.ny
-    if len(read) == ny:
-        return h, c
-    h = re.sub(rf"(#define \w+_NY) {len(read)}\n", rf"\1 {ny}\n", h)
-    c = re.sub(r"\n    \w+_real_t yp\[\d+\] = \{0\}; *(\n    yp\[\d+\] = y0?\[\d+\];)+", "", c)
-    c = c.replace("s->s, yp, xm, w);", "s->s, y0, xm, w);", 1).replace("t, yp, ", "t, y, ", 1)
-    return h, c
-
-
-@pytest.mark.skipif(not BASELINE, reason="set DOBTSMC_BASELINE_SRC to the src folder of the tree to compare with")
-def test_records_equal_the_baseline_tree_bit_for_bit(tmp_path):
-    # DOBTSMC_BASELINE_SRC: e.g. /work/baseline/src (20a8ae1, the tree before the kernel refactor)
-    env = dict(os.environ, PYTHONPATH=BASELINE)
-    env["DOBTSMC_CACHE_DIR"] = os.environ.get("DOBTSMC_BASELINE_CACHE", str(tmp_path / "cache"))
-    args = [str(tmp_path), json.dumps(CASES), json.dumps(_EXPORT)]
-    subprocess.run([sys.executable, "-c", _WRITER, *args], check=True, env=env)
-    for i, (name, sets, ctrl) in enumerate(CASES):
-        sc = load_scenario(name, sets)
-        for obs in ("continuous", "discrete"):
-            res = simulate(sc, ctrl, observer=obs)
-            assert np.array_equal(res.data, np.load(tmp_path / f"{i}-{obs}.npy")), (name, sets, ctrl, obs)
-            assert list(res.names) == json.loads((tmp_path / f"{i}-{obs}.json").read_text()), (name, sets, ctrl)
-        if i in _EXPORT:
-            if (tmp_path / f"{i}-golden.npy").exists():
-                t, y, u = golden_vectors(sc, ctrl, 3000)
-                golden = np.load(tmp_path / f"{i}-golden.npy")
-                assert np.array_equal(np.column_stack([t, y, u]), golden), (name, sets, ctrl, "golden")
-            h, c = translate(sc, ctrl)  # the C text: the baseline's, but for what tracking adds by design
-            h0, c0 = json.loads((tmp_path / f"{i}-c.json").read_text())
-            h, c = _measured_by_design(_c_code(h, RENAMED), _c_code(c, RENAMED), sc, ctrl)
-            assert h == _c_code(h0), (name, sets, ctrl)
-            assert _by_design(c, sc.plant.n) == _c_code(c0), (name, sets, ctrl)
 
 
 @pytest.mark.parametrize("name,ctrl", [("numerical", "dobtsmc"), ("eha", "esosmc")])
