@@ -67,7 +67,10 @@ def _step_times(pairs: int, env_mode: str) -> dict:
     os.environ["DOBTSMC_EXPRESSIONS"] = env_mode
     from dobtsmc import load_scenario, simulate
 
-    scenarios = {"built-in": load_scenario("eha"), "physical": load_scenario(os.path.join(EXAMPLES, "eha_physical.toml"))}
+    scenarios = {
+        "built-in": load_scenario("eha"),
+        "physical": load_scenario(os.path.join(EXAMPLES, "eha_physical.toml")),
+    }
     out = {}
     for c in CONTROLLERS:
         for sc in scenarios.values():

@@ -128,7 +128,7 @@ def test_recorded_d3_is_the_lumped_disturbance_on_the_true_state_with_a_heavier_
     res = simulate(sc, "dobtsmc")
     Jn, Jt = DC["J"], 2.4e-4
     b, Kt, Ke, R, L = (DC[k] for k in ("b", "Kt", "Ke", "R", "L"))
-    t, th, w, i, u = res.t, res["plant_theta"], res["plant_omega"], res["plant_i"], res["u"]
+    t, w, i, u = res.t, res["plant_omega"], res["plant_i"], res["u"]
     tau = np.where(t >= 2.0, 0.02, 0.0)
     v = 0.3 * np.sin(0.5 * t)
     wdot = (Kt * i - b * w - tau) / Jt  # the true plant
@@ -148,7 +148,7 @@ def test_recorded_d3_is_the_lumped_disturbance_on_the_true_state_with_a_heavier_
 def test_disturbance_expressions_read_physical_states_and_true_parameters():
     """tau_load named by the true J (a Monte Carlo over J moves it) and a physical state: the recorded d2 is -tau/J_true
     plus the mismatch, as by hand."""
-    sets = ["disturbance.tau_load=\"0.5*J*(1 + omega)\"", "disturbance.tau_load_on=0", "plant.params.J=2.4e-4"]
+    sets = ['disturbance.tau_load="0.5*J*(1 + omega)"', "disturbance.tau_load_on=0", "plant.params.J=2.4e-4"]
     res = simulate(load_scenario(DC_TOML, sets + ["sim.t_end=1"]), "tsmc")
     Jn, Jt, b, Kt = DC["J"], 2.4e-4, DC["b"], DC["Kt"]
     w, i = res["plant_omega"], res["plant_i"]
@@ -176,7 +176,7 @@ def test_maglev_reaching_zero_current_stops_the_run_as_singular():
     """Asked to drop 18 mm at once, TSMC drives the current through 0: g = -2 k i/(m L x^2) = 0 there."""
     from dobtsmc.errors import SimulationDiverged, SimulationSingular
 
-    sets = ["reference.r=\"0.028\"", "controller.c=[8000.0, 1200.0, 60.0]", "controller.gain=50.0"]
+    sets = ['reference.r="0.028"', "controller.c=[8000.0, 1200.0, 60.0]", "controller.gain=50.0"]
     sets += ["controller.alpha=[0.3333333333333333, 0.42857142857142855, 0.6]"]
     sc = load_scenario(MAGLEV_TOML, sets)
     with pytest.raises(SimulationSingular) as err:
@@ -190,7 +190,7 @@ def test_maglev_reaching_zero_current_stops_the_run_as_singular():
 
 def test_sensors_name_physical_signals_and_the_estimator_runs_through_the_map():
     """The DC motor measured by its angle alone: the Kalman estimator estimates x2, x3 through the map's Jacobian."""
-    sc = load_scenario(DC_TOML, ["sensors.measured=[\"theta\"]", "disturbance.tau_load_on=0", "sim.t_end=3"])
+    sc = load_scenario(DC_TOML, ['sensors.measured=["theta"]', "disturbance.tau_load_on=0", "sim.t_end=3"])
     spec = sc.spec("dobtsmc")
     assert spec.kalman and spec.kf_meas == (0,)
     res = simulate(sc, "dobtsmc")

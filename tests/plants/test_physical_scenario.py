@@ -16,7 +16,6 @@ from physical_common import DATA, EXAMPLES
 from dobtsmc import load_scenario
 from dobtsmc.cli import main
 from dobtsmc.controllers.spec import alpha_eq37
-from dobtsmc.errors import ConfigError
 
 DC_TOML = os.path.join(EXAMPLES, "dc_motor.toml")
 EHA_TOML = os.path.join(EXAMPLES, "eha_physical.toml")
@@ -117,20 +116,26 @@ def test_a_singular_initial_state_is_one_line(capsys, tmp_path):
 
 
 def test_a_disturbance_naming_an_unknown_signal_is_one_line(capsys, tmp_path):
-    _refused(capsys, tmp_path, ["simulate", DC_TOML, "--set", 'disturbance.tau_load="0.1*omgea"'], "disturbance.tau_load")
+    _refused(
+        capsys, tmp_path, ["simulate", DC_TOML, "--set", 'disturbance.tau_load="0.1*omgea"'], "disturbance.tau_load"
+    )
 
 
 def test_states_not_matching_what_dynamics_unpacks_is_one_line(capsys, tmp_path):
     plant = tmp_path / "wrong.py"
     src = open(os.path.join(EXAMPLES, "dc_motor.py")).read()
-    plant.write_text(src.replace('STATES = {"theta": "rad", "omega": "rad/s", "i": "A"}', 'STATES = {"theta": "rad", "i": "A"}'))
+    plant.write_text(
+        src.replace('STATES = {"theta": "rad", "omega": "rad/s", "i": "A"}', 'STATES = {"theta": "rad", "i": "A"}')
+    )
     path = _scenario(str(tmp_path), str(plant), "[0.0, 0.0]")
     _refused(capsys, tmp_path, ["simulate", path], "plant.file", "unpacks")
 
 
 def test_a_state_named_like_a_record_column_is_one_line(capsys, tmp_path):
     plant = tmp_path / "clash.py"
-    plant.write_text(open(os.path.join(EXAMPLES, "dc_motor.py")).read().replace('"omega"', '"sigma"').replace("omega", "sigma"))
+    plant.write_text(
+        open(os.path.join(EXAMPLES, "dc_motor.py")).read().replace('"omega"', '"sigma"').replace("omega", "sigma")
+    )
     path = _scenario(str(tmp_path), str(plant), "[0.0, 0.0, 0.0]")
     _refused(capsys, tmp_path, ["simulate", path], "sigma", "record column")
 

@@ -315,7 +315,9 @@ def build_fmu(
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
     _check_args(out_dir, prefix, input_names, ts, command)
-    if input_units is not None and (len(input_units) != len(input_names) or not all(isinstance(u, str) for u in input_units)):
+    if input_units is not None and (
+        len(input_units) != len(input_names) or not all(isinstance(u, str) for u in input_units)
+    ):
         raise ConfigError("input_units", input_units, f"must be one unit text per measured signal ({len(input_names)})")
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuBuildError(

@@ -50,9 +50,7 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
     ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
     (``HAS_REF``; without it the loop is today's, the reference code compiled out)."""
     rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nTRUE_D = {plant.derived}\n"
-    rec += "".join(
-        f"{k} = {v}\n" for k, v in record_constants(plant).items()
-    )
+    rec += "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n" + (
         disturbances_source(body)
         if body is not None

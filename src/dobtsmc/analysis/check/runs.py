@@ -75,7 +75,9 @@ def run_checks(sc, controller: str, c: list) -> list:
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        run = CheckItem("run", FAIL, f"the run {'stopped' if isinstance(exc, SimulationSingular) else 'diverged'}: {exc}")
+        run = CheckItem(
+            "run", FAIL, f"the run {'stopped' if isinstance(exc, SimulationSingular) else 'diverged'}: {exc}"
+        )
         return [model_item(sc), *internal, run, sampling_item(sc, spec, c)]
     bounds = measured_bounds(res, sc)
     items = [model_item(sc), *internal] + ([estimator_item(sc, spec)] if spec.kalman else [])

@@ -19,7 +19,7 @@ import itertools
 import sympy
 
 from ...errors import ConfigError
-from .numeric import evaluator, values
+from .numeric import cached_evaluator, values
 
 MAX_SOLVE_OPS = 200  # sympy.solve only on an equation this small (it can be slow on large ones)
 MAX_BRANCHES = 8
@@ -127,13 +127,13 @@ def choose_branch(chain, x0, pn, t: float = 0.0) -> int:
         return 0
     x0 = [float(v) for v in x0]
     pn = [float(v) for v in pn]
-    z0 = values(evaluator((*chain.x, chain.t, *chain.p), chain.map), (*x0, t, *pn))
+    z0 = values(cached_evaluator((*chain.x, chain.t, *chain.p), chain.map), (*x0, t, *pn))
     best = None
     for k, br in enumerate(chain.in_chain):
         if z0 is None:
             break
         idx = [i for i, _ in br.recovered]
-        got = values(evaluator((*chain.z, chain.t, *chain.p), [e for _, e in br.recovered]), (*z0, t, *pn))
+        got = values(cached_evaluator((*chain.z, chain.t, *chain.p), [e for _, e in br.recovered]), (*z0, t, *pn))
         if got is None:
             continue
         err = max((abs(g - x0[i]) / (1.0 + abs(x0[i])) for g, i in zip(got, idx)), default=0.0)

@@ -23,18 +23,20 @@ import numpy as np
 from ...errors import ConfigError
 from ..arrays import plant_params
 from ..base import Limit, PlantModel
+from .chain import ChainForm
 from .derive import derive
 from .emit import emit_module
 from .inverse import choose_branch
-from .numeric import evaluator, values
+from .numeric import cached_evaluator, values
 from .trace import KEY
 from .zero import check_singular
 
 MODEL = "physical"  # the plant.model value
 SINGULAR_REL = 1e-9  # |g| at or below this times |g(x0)|: the chain form is singular there
+_MODULES: dict = {}  # (file digest, file, branch) -> the generated module's text (about 0.2 s of SymPy printing each)
 
 
-def chain_of(plant):
+def chain_of(plant) -> "ChainForm":
     """The :class:`~dobtsmc.plants.physical.ChainForm` of a physical plant model (derived once per file text)."""
     return derive(plant.file)
 
@@ -79,7 +81,16 @@ def physical_model(section) -> PlantModel:
     if x0 is not None and len(chain.in_chain) > 1:
         _, pn = plant_params(pm, section)
         branch = choose_branch(chain, x0, pn)
-    return dataclasses.replace(pm, source=emit_module(chain, branch, strict=True), branch=branch)
+    return dataclasses.replace(pm, source=_module(chain, branch), branch=branch)
+
+
+def _module(chain, branch: int) -> str:
+    """:func:`emit_module` of ``chain`` on ``branch``, generated once per file text and branch in this process (a
+    study or a tuning loads the scenario again for every run)."""
+    key = (chain.digest, chain.file, branch)
+    if key not in _MODULES:
+        _MODULES[key] = emit_module(chain, branch, strict=True)
+    return _MODULES[key]
 
 
 def _initial(pm, x0):
@@ -102,7 +113,7 @@ def check_physical(pm, x0, p, pn) -> None:
     chain = chain_of(pm)
     x0 = [float(v) for v in x0]
     shown = ", ".join(f"{s} = {v:g}" for s, v in zip(pm.state_names, x0))
-    F = evaluator((*chain.x, chain.u, *chain.w, chain.t, *chain.p), chain.F)
+    F = cached_evaluator((*chain.x, chain.u, *chain.w, chain.t, *chain.p), chain.F)
     zero = [0.0] * (1 + len(chain.w))
     for which, arr in (("nominal", pn), ("true", p)):
         got = values(F, (*x0, *zero, 0.0, *(float(v) for v in arr)))

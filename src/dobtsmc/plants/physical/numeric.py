@@ -25,6 +25,20 @@ def evaluator(args, exprs) -> Callable:
     return sympy.lambdify(args, list(exprs), modules="math", dummify=True, cse=True)
 
 
+_EVALUATORS: dict = {}
+
+
+def cached_evaluator(args, exprs) -> Callable:
+    """:func:`evaluator`, built once per ``(args, exprs)`` in this process: for the checks every scenario load runs on
+    the derived chain form (its expressions are the same objects from the chain form's cache; lambdify costs about
+    0.1 s on the EHA's)."""
+    key = (tuple(args), tuple(exprs))
+    fn = _EVALUATORS.get(key)
+    if fn is None:
+        fn = _EVALUATORS[key] = evaluator(args, exprs)
+    return fn
+
+
 def values(fn, point) -> list | None:
     """``fn(*point)`` as floats, or None where the point is outside the expressions' domain."""
     try:

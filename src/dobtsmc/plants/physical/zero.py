@@ -25,7 +25,7 @@ import numpy as np
 import sympy
 
 from ...errors import ConfigError
-from .numeric import evaluator
+from .numeric import cached_evaluator, evaluator
 
 TOL = 1e-9  # relative: Re(lambda) > TOL |lambda|max is unstable, |lambda| <= TOL |lambda|max is a zero at 0
 MAX_ITER = 60
@@ -176,7 +176,7 @@ def check_singular(chain, x0, pn, t: float = 0.0) -> None:
     ``g`` is judged against its size at states near ``x0`` (10 % of each state's scale away):
     ``|g(x0)| <= 1e-12`` of that, or not finite, is singular (the maglev at zero current).
     """
-    fn = evaluator((*chain.x, chain.t, *chain.p), [chain.g])
+    fn = cached_evaluator((*chain.x, chain.t, *chain.p), [chain.g])
     pn = [float(v) for v in pn]
     x0 = [float(v) for v in x0]
     g0 = _value(fn, (*x0, t, *pn))
