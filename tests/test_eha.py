@@ -315,6 +315,26 @@ def test_report_covers_every_claim(report):
     assert "verdict uses the deployable default" in summary and "--set sim.observer=discrete" in summary
 
 
+@pytest.mark.slow
+def test_the_eha_written_as_physics_gives_the_same_claims(report, tmp_path):
+    """Section 4.2 on docs/examples/eha_physical.toml (eqs. 42-45 as a physical plant file, its chain form derived):
+    every claim's verdict in the three modes is the built-in's, and every ratio behind a factor-2 verdict agrees to
+    1e-9 relative (the two plant modules differ only in the order of their floating-point operations; measured:
+    6e-13)."""
+    physical = os.path.join(os.path.dirname(__file__), "..", "docs", "examples", "eha_physical.toml")
+    rep = reproduce_eha(str(tmp_path / "physical"), workers=2, scenario=physical)
+    built = {c["id"]: c for c in report["claims"]}
+    assert sorted(c["id"] for c in rep["claims"]) == sorted(built)
+    for c in rep["claims"]:
+        b = built[c["id"]]
+        assert c["verdict"] == b["verdict"] == EXPECTED[c["id"]], c["id"]
+        for mode in ("continuous", "idealised"):
+            assert c["values"][f"{mode}_verdict"] == b["values"][f"{mode}_verdict"], (c["id"], mode)
+        for key, value in b["values"].items():
+            if key.endswith("_ratio"):
+                assert c["values"][key] == pytest.approx(value, rel=1e-9), (c["id"], key)
+
+
 def test_report_verdicts_use_the_deployable_default(report, runs):
     # the ratio behind each factor-2 verdict is that of the run (deployable or idealised) it names
     sc, _, s = runs

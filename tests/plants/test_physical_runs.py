@@ -156,6 +156,45 @@ def test_disturbance_expressions_read_physical_states_and_true_parameters():
     assert np.max(np.abs(res["d2"] - d2)) <= 1e-9 * (1 + np.max(np.abs(d2)))
 
 
+def test_a_random_draw_of_j_moves_the_simulated_physics_and_the_disturbance_that_names_j():
+    """plant.variation = "random" over J (a Monte Carlo's draw): the plant integrates omega' with the drawn J (the
+    recorded omega's rate is the true physics', far from the nominal J's), and tau_load = 0.5 J names the drawn J, so
+    the recorded d2 is -0.5 + the mismatch, computed here by hand."""
+    sets = ["plant.variation=random", 'plant.variance.J="20%"', 'disturbance.tau_load="0.5*J"']
+    sets += ["disturbance.tau_load_on=0", "sim.t_end=1"]
+    Jn, b, Kt = DC["J"], DC["b"], DC["Kt"]
+    drawn = []
+    for seed in (1, 2):
+        sc = load_scenario(DC_TOML, [*sets, f"plant.variation_seed={seed}"])
+        Jt = float(sc.p[0])
+        drawn.append(Jt)
+        assert float(sc.pn[0]) == Jn and 0.0 < abs(Jt / Jn - 1.0) <= 0.2
+        res = simulate(sc, "tsmc")
+        t, w, i = res.t, res["plant_omega"], res["plant_i"]
+        wdot = (Kt * i - b * w - 0.5 * Jt) / Jt
+        d2 = wdot - (Kt * i - b * w) / Jn
+        assert np.max(np.abs(res["d2"] - d2)) <= 1e-9 * np.max(np.abs(d2))
+        # the integrated rate (central differences, O(dt^2)) follows the drawn J, not the nominal one
+        fd = np.gradient(w, t)[1:-1]
+        true_err = np.max(np.abs(fd - wdot[1:-1]))
+        nominal_err = np.max(np.abs(fd - ((Kt * i - b * w - 0.5 * Jt) / Jn)[1:-1]))
+        assert true_err < 0.05 * nominal_err, (true_err, nominal_err)  # measured: 0.014
+    assert drawn[0] != drawn[1]
+
+
+def test_noise_of_an_unmeasured_state_is_not_used():
+    """Measuring the angle alone, noise.level and noise.quantum keep one entry per state; the unmeasured entries change
+    nothing, bit for bit (the measured one does)."""
+    base = ['sensors.measured=["theta"]', "sim.t_end=0.5", "disturbance.tau_load_on=0.2"]
+    quiet = simulate(load_scenario(DC_TOML, [*base, "noise.level=[1e-5, 0, 0]"]), "dobtsmc")
+    loud = ["noise.level=[1e-5, 5.0, 5.0]", "noise.quantum=[0, 0.1, 0.1]"]
+    other = simulate(load_scenario(DC_TOML, [*base, *loud]), "dobtsmc")
+    clean = simulate(load_scenario(DC_TOML, [*base, "noise.level=[0, 0, 0]"]), "dobtsmc")
+    assert quiet.names == other.names
+    assert all(np.array_equal(quiet[n], other[n], equal_nan=True) for n in quiet.names)
+    assert not np.array_equal(quiet["u"], clean["u"])
+
+
 # ------------------------------------------------------------------ the maglev: a nonlinear map
 
 
