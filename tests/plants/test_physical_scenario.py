@@ -223,3 +223,50 @@ def test_a_second_run_derives_and_compiles_nothing(tmp_path):
     assert json.loads(second.stdout.splitlines()[-1]) == "disk", second.stderr
     assert json.loads(first.stdout.splitlines()[-1]) in ("disk", "derived")
     assert files() == before
+
+
+def test_a_changed_parameter_or_disturbance_number_compiles_nothing(tmp_path):
+    """A third process with other nominal and true parameters and other disturbance numbers (the same structure) on
+    the same cache: the same engine and plant module, no file written to the cache."""
+    cache = os.environ["DOBTSMC_CACHE_DIR"]
+    code = (
+        "import sys\nfrom dobtsmc import load_scenario, simulate\n"
+        f"sc = load_scenario({DC_TOML!r}, ['sim.t_end=0.01'] + sys.argv[1:])\nsimulate(sc, 'dobtsmc')\n"
+    )
+    subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    before = {os.path.join(d, f) for d, _, fs in os.walk(cache) for f in fs}
+    sets = ["plant.nominal.J=2.2e-4", "plant.params.b=1.3e-4", 'disturbance.tau_load="0.05"']
+    sets += ['disturbance.v_off="0.7*sin(0.25*t)"', "disturbance.tau_load_on=0.005"]
+    out = subprocess.run([sys.executable, "-c", code, *sets], capture_output=True, text=True, check=True)
+    assert "compiling" not in out.stderr + out.stdout
+    assert {os.path.join(d, f) for d, _, fs in os.walk(cache) for f in fs} == before
+
+
+# ------------------------------------------------------------------ the docs' example runs as written
+
+
+def _block(text, lang, after):
+    """The first ``lang`` code block of ``text`` after the line ``after``."""
+    import re
+
+    return re.search(rf"```{lang}\n(.*?)```", text.split(after, 1)[1], re.S).group(1)
+
+
+def test_the_user_plant_docs_motor_is_the_example_file(tmp_path):
+    """docs/user_plant.md's DC motor file and scenario blocks, written to a folder and loaded as they stand: the
+    chain form of docs/examples/dc_motor.py (r = 3, the same map, f, g and channels) with the block's x0 and inputs."""
+    import sympy
+
+    from dobtsmc.plants.physical import derive
+
+    text = open(os.path.join(EXAMPLES, "..", "user_plant.md")).read()
+    head = "## A physical plant file: a DC motor position servo"
+    (tmp_path / "dc_motor.py").write_text(_block(text, "python", head))
+    (tmp_path / "dc_motor.toml").write_text(_block(text, "toml", head))
+    sc = load_scenario(str(tmp_path / "dc_motor.toml"))
+    assert sc.plant.n == 3 and sc.plant.state_names == ("theta", "omega", "i") and list(sc.x0) == [0.5, 0.0, 0.0]
+    assert set(sc.expressions) == {"tau_load", "v_off"}
+    doc, ex = derive(str(tmp_path / "dc_motor.py")), derive(os.path.join(EXAMPLES, "dc_motor.py"))
+    pairs = [*zip(doc.map, ex.map), (doc.f, ex.f), (doc.g, ex.g)]
+    pairs += [(a, b) for ra, rb in zip(doc.channels, ex.channels) for a, b in zip(ra, rb)]
+    assert all(sympy.simplify(a - b) == 0 for a, b in pairs)
