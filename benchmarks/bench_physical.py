@@ -5,10 +5,10 @@
 * **step**: the EHA of Sec. 4.2 built in (``eha``, plants/eha.py) against the same plant written as physics
   (docs/examples/eha_physical.toml: its chain form derived, its module generated), the paper's 30 s run,
   each controller, warm caches, interleaved A, B, A, B, ...; prints the median time per step of each and the
-  median of the per-pair ratios B/A.  Both are run with the scenario's expressions as the engine takes them
-  by default (a physical plant's, which no built-in scenario has, through the expression machine; the
-  built-in's compiled as text) and, as a second figure, both compiled as text
-  (``DOBTSMC_EXPRESSIONS=compiled``).
+  median of the per-pair ratios B/A.  First as shipped (eha_physical.toml compiles its friction and leakage
+  expressions into the loop, ``sim.expressions = "compiled"``, as the built-in's plant code is), then, as a
+  second figure, the physical plant with ``sim.expressions = "auto"`` (its expressions read by the
+  expression machine, as any plant file's by default).
 * **first**: the first run of a new plant in an empty cache (a fresh process: import, derive, compile, run
   0.1 s), the DC motor written as physics (docs/examples/dc_motor.toml) against the same motor in the
   canonical form (docs/examples/dc_motor_canonical.py); prints the median wall and CPU seconds of each and
@@ -63,13 +63,13 @@ print(json.dumps({"wall": time.perf_counter() - t0, "origin": origin}))
 """
 
 
-def _step_times(pairs: int, env_mode: str) -> dict:
-    os.environ["DOBTSMC_EXPRESSIONS"] = env_mode
+def _step_times(pairs: int, physical_sets: list) -> dict:
+    os.environ.pop("DOBTSMC_EXPRESSIONS", None)
     from dobtsmc import load_scenario, simulate
 
     scenarios = {
         "built-in": load_scenario("eha"),
-        "physical": load_scenario(os.path.join(EXAMPLES, "eha_physical.toml")),
+        "physical": load_scenario(os.path.join(EXAMPLES, "eha_physical.toml"), physical_sets),
     }
     out = {}
     for c in CONTROLLERS:
@@ -136,8 +136,8 @@ def main(argv=None) -> int:
     res = {}
     if not args.skip_first:
         res["first_load"] = _first_times(args.first)
-    res["step_default_expressions"] = _step_times(args.pairs, "auto")
-    res["step_compiled_expressions"] = _step_times(args.pairs, "compiled")
+    res["step_as_shipped"] = _step_times(args.pairs, [])
+    res["step_physical_expressions_interpreted"] = _step_times(args.pairs, ["sim.expressions=auto"])
     print(json.dumps(res, indent=1))
     return 0
 

@@ -139,6 +139,28 @@ def test_interpreted_expressions_equal_compiled_ones_bit_for_bit(monkeypatch):
         simulate(sc, "dobtsmc")
 
 
+def test_sim_expressions_chooses_the_way_and_the_environment_wins(monkeypatch):
+    # sim.expressions = "compiled" compiles a structure no built-in scenario has into the loop (the engine's own
+    # source holds no call of the machine), "interpreted" reads even a built-in one with the machine; the same bits
+    from dobtsmc.sim.codegen import compiled_text, load_engine
+    from dobtsmc.sim.plan import run_plan
+
+    monkeypatch.delenv("DOBTSMC_EXPRESSIONS", raising=False)
+    auto, comp = load_scenario("numerical", RICH), load_scenario("numerical", RICH + ["sim.expressions=compiled"])
+    assert not compiled_text(auto) and compiled_text(comp) and compiled_text(run_plan(comp, "dobtsmc"))
+    assert compiled_text(load_scenario("numerical")) and not compiled_text(
+        load_scenario("numerical", ["sim.expressions=interpreted"])
+    )
+    layout = comp.spec("dobtsmc").layout
+    assert "vm_disturbances" in open(load_engine(auto, layout)[0].__file__).read()
+    assert "vm_disturbances" not in open(load_engine(comp, layout)[0].__file__).read()
+    assert np.array_equal(simulate(auto, "dobtsmc").data, simulate(comp, "dobtsmc").data)
+    monkeypatch.setenv("DOBTSMC_EXPRESSIONS", "interpreted")
+    assert not compiled_text(comp)
+    with pytest.raises(ConfigError, match="sim.expressions"):
+        load_scenario("numerical", ["sim.expressions=fast"])
+
+
 def test_cancel_stops_a_run_between_pieces():
     import threading
     import time

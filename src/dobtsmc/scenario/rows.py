@@ -38,6 +38,7 @@ ABSENT = _Absent()
 
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
+EXPRESSION_MODES = ("auto", "compiled", "interpreted")  # sim.expressions (and $DOBTSMC_EXPRESSIONS)
 NOISE_KINDS = ("std", "variance")
 REFERENCE_KEYS = ("r", "steps", "bandwidth")
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
@@ -197,6 +198,11 @@ SCENARIO_ROWS = (
         "the record must fit in the memory available", "sim"),
     Key("sim.delay", "int", 0, "samples", "computation delay: u_k reaches the plant at t_(k+delay)",
         "an integer >= 0, less than the run's samples", "sim"),
+    Key("sim.expressions", "str", "auto", "-", "how the engine runs the disturbance expressions: 'auto' compiles "
+        "a built-in scenario's structure into the loop and reads any other with the expression machine (a new "
+        "structure compiles nothing); 'compiled' compiles this scenario's structure into the loop (fastest per "
+        "step, one compile per new structure); 'interpreted' always the machine; the same numbers bit for bit; "
+        "$DOBTSMC_EXPRESSIONS, when set, wins", "'auto', 'compiled' or 'interpreted'", "sim"),
     # [controller] (the parameters: controllers/params.py)
     Key("controller.run", "list[str]", list(CONTROLLERS), "-", "the controllers simulate runs by default",
         "a non-empty list of " + ", ".join(CONTROLLERS), "run"),

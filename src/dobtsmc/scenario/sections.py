@@ -26,7 +26,7 @@ from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
 from ..expr import compile_expression, derivatives, value_at
 from ..validate import channels as channel_list, choice, number, number_list
-from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES
+from .rows import EXPRESSION_MODES, INTEGRALS, NOISE_KINDS, OBSERVER_MODES
 
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 
@@ -47,6 +47,7 @@ class SimSection:
     record_every: int
     delay: int
     nsteps: int  # samples of the run: t_end / dt (whole)
+    expressions: str = "auto"  # how the engine runs the disturbance expressions (sim/codegen.py compiled_text)
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,8 @@ def read_sim(sim: dict) -> SimSection:
             f"must be less than the run's {nsteps} samples (sim.t_end / sim.dt): "
             "a delay as long as the run means the control never reaches the plant",
         )
-    return SimSection(dt, t_end, substeps, observer, integral, every, delay, nsteps)
+    expressions = choice("sim.expressions", sim.get("expressions", "auto"), EXPRESSION_MODES)
+    return SimSection(dt, t_end, substeps, observer, integral, every, delay, nsteps, expressions)
 
 
 def run_samples(t_end: float, dt: float, substeps: int) -> int:

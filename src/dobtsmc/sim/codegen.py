@@ -13,8 +13,9 @@ Any other structure is read by the small machine of :mod:`dobtsmc.expr.vm` insid
 loop compiled per plant and controller, so a new structure compiles nothing and gives the
 same numbers bit for bit.  Both are written from the expression package's function table
 (:mod:`dobtsmc.expr.table`); a table that differs from the one the machine's file was
-generated from (a function added at run time) gets a machine generated from it.  ``$DOBTSMC_EXPRESSIONS`` = ``compiled`` or ``interpreted``
-forces one way (default ``auto``).
+generated from (a function added at run time) gets a machine generated from it.  A scenario's ``sim.expressions`` =
+``compiled`` or ``interpreted`` chooses one way for its own structure (default ``auto``: as above), and
+``$DOBTSMC_EXPRESSIONS`` = ``compiled`` or ``interpreted``, when set, forces one way for every scenario.
 """
 
 from __future__ import annotations
@@ -25,19 +26,21 @@ import os
 from ..controllers.signals import record_constants
 from ..controllers.kernel import dependency_fingerprint, load_generated, load_kernel, package_source, replace_block
 from ..errors import ConfigError
+from ..scenario.rows import EXPRESSION_MODES
 from ..expr import loop_code, vm
 from ..expr.compile import disturbances_source
 
-EXPRESSION_MODES = ("auto", "compiled", "interpreted")
-
 
 def compiled_text(scenario) -> bool:
-    """Whether the expressions are compiled into the loop as text (else read by :mod:`dobtsmc.expr.vm`): those with
-    the structure of a built-in scenario's (:attr:`Scenario.builtin_expressions`), unless
-    ``$DOBTSMC_EXPRESSIONS`` says otherwise."""
+    """Whether the expressions are compiled into the loop as text (else read by :mod:`dobtsmc.expr.vm`):
+    ``$DOBTSMC_EXPRESSIONS`` when set to ``compiled`` or ``interpreted``, else the scenario's ``sim.expressions``;
+    ``auto``: those with the structure of a built-in scenario's (:attr:`Scenario.builtin_expressions`)."""
     mode = os.environ.get("DOBTSMC_EXPRESSIONS", "auto")
     if mode not in EXPRESSION_MODES:
         raise ConfigError("DOBTSMC_EXPRESSIONS", mode, f"must be one of {', '.join(EXPRESSION_MODES)}")
+    if mode == "auto":
+        sections = getattr(scenario, "sections", None)
+        mode = sections.sim.expressions if sections is not None else "auto"
     if mode != "auto":
         return mode == "compiled"
     return scenario.builtin_expressions
