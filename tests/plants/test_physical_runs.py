@@ -118,6 +118,8 @@ def test_dc_motor_records_x3_of_the_physical_states():
     x3 = (Kt * res["plant_i"] - b * res["plant_omega"]) / J
     np.testing.assert_allclose(res["x3"], x3, rtol=1e-12, atol=1e-12 * np.max(np.abs(x3)))
     assert np.array_equal(res["x1"], res["plant_theta"]) and np.array_equal(res["x2"], res["plant_omega"])
+    units = {"plant_theta": "rad", "plant_omega": "rad/s", "plant_i": "A", "x3": "rad/s^2", "u": "V", "d3": "rad/s^3"}
+    assert {k: res.units[k] for k in units} == units  # STATES' and INPUT's units, the chain's derived from them
 
 
 def test_recorded_d3_is_the_lumped_disturbance_on_the_true_state_with_a_heavier_rotor():
