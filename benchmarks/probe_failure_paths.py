@@ -40,6 +40,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
+import probe_cases_more
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 DATA = os.path.join(REPO, "tests", "data")
@@ -66,6 +68,7 @@ class Case:
     timeout: float = 600.0
     api: "str | None" = None  # Python source of an API case (run in a child): prints a JSON verdict
     family: str = ""
+    fsize: "int | None" = None  # RLIMIT_FSIZE of the command (bytes per file): a disk that fills up
 
 
 # ----------------------------------------------------------------------------- scenario key families
@@ -1029,13 +1032,27 @@ def _default_sigint():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+def _child_setup(fsize):
+    """preexec_fn of a case's command: Ctrl-C's default action and, with ``fsize``, the file-size limit (a write
+    past it fails with EFBIG, as one on a full disk fails with ENOSPC; Python ignores SIGXFSZ)."""
+
+    def setup():
+        _default_sigint()
+        if fsize is not None:
+            import resource
+
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+
+    return setup
+
+
 def run_cli(case: Case, d: str) -> tuple:
     out = os.path.join(d, "out")
     args = [a.replace("{out}", out).replace("{dir}", d) for a in case.args]
     env = dict(os.environ, PYTHONWARNINGS="default,ignore::ResourceWarning")  # ResourceWarning: hidden by default
     proc = subprocess.Popen([sys.executable, "-m", "dobtsmc.cli", *args], cwd=d, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True, env=env,
-                            preexec_fn=_default_sigint)  # fmt: skip
+                            preexec_fn=_child_setup(case.fsize))  # fmt: skip
     try:
         if case.signal_after is not None:
             try:
@@ -1133,7 +1150,7 @@ def all_cases() -> list:
     cases = []
     for make in ALL:
         cases += make()
-    return cases
+    return cases + probe_cases_more.all_families(Case)
 
 
 def main(argv=None) -> int:

@@ -246,6 +246,33 @@ def test_memory_check_honours_the_address_space_limit(tmp_path):
     assert not out.exists()
 
 
+SIMULATE_SHORT = ["simulate", "numerical", "--set", "sim.t_end=0.2", "--no-plots", "--no-report"]
+SWEEP_FIG6 = ["sweep", "fig6", "--workers", "1", "--no-progress", "--no-report"]
+
+
+@pytest.mark.parametrize(
+    "limit, command", [(0, SIMULATE_SHORT), (4096, SIMULATE_SHORT), (0, SWEEP_FIG6), (4096, SWEEP_FIG6)]
+)
+def test_a_full_disk_leaves_nothing_behind(limit, command, tmp_path):
+    # a file-size limit (RLIMIT_FSIZE) makes every write past `limit` bytes fail with EFBIG, as a full disk
+    # fails with ENOSPC (Python ignores SIGXFSZ): at 0 B the temporary folder's marker itself cannot be
+    # written, which once left an unmarked temporary folder beside --out that no later run removes (simulate) or
+    # the new folder itself (sweep); at 4 kB a sweep's Parquet part fails, which once named neither --out nor a file
+    import resource
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    out = tmp_path / "out"
+    args = [*command, "--out", out]
+    proc = subprocess.run(
+        [sys.executable, "-m", "dobtsmc.cli", *map(str, args)], preexec_fn=cap, capture_output=True, text=True
+    )
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert_one_line(proc.stderr, "--out", "File too large")
+    assert sorted(os.listdir(tmp_path)) == [], os.listdir(tmp_path)
+
+
 def test_memory_limits_read_the_address_space_limit():
     # what a run may allocate never exceeds the address-space limit (the machine has more free)
     code = (

@@ -243,7 +243,7 @@ def main(argv=None) -> int:
         print(f"dobtsmc: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
-        print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
+        print(f"dobtsmc: error: {_os_error(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
     except SimulationDiverged as exc:
         print(f"dobtsmc: {exc}", file=sys.stderr)
@@ -376,6 +376,18 @@ def _tune(args) -> int:
     return 0
 
 
+def _warning_lines():
+    """``--no-progress``: no bar, but the sweep's warnings (a report not written, rows dropped) as lines on
+    stderr, as the bar's are, not as Python warnings."""
+    from .analysis.study import SweepProgress
+
+    class Warnings(SweepProgress):
+        def warn(self, message: str) -> None:
+            print(f"dobtsmc: warning: {message}", file=sys.stderr)
+
+    return Warnings()
+
+
 def _sweep(args) -> int:
     """``dobtsmc sweep STUDY --out DIR [--workers N] [--dask local|ADDRESS] [--resume]``.
 
@@ -411,7 +423,7 @@ def _sweep(args) -> int:
         workers=args.workers,
         dask=args.dask,
         resume=args.resume,
-        progress=False if args.no_progress else TqdmProgress(sys.stderr),
+        progress=_warning_lines() if args.no_progress else TqdmProgress(sys.stderr),
         report=not args.no_report,
     )
     sys.stdout.write(summary_markdown(res.summary, res.study))
@@ -423,6 +435,16 @@ def _sweep(args) -> int:
         msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
     print(msg + f"\nwrote {res.out}")
     return 0
+
+
+def _os_error(exc: OSError, out) -> str:
+    """One line for an OS error that reached the command: the output folder it was writing (``--out``) named
+    when there is one, the file when the error names one outside it, and the system's reason."""
+    reason = exc.strerror or str(exc)
+    where = f" ({exc.filename})" if exc.filename and not (out and str(exc.filename).startswith(str(out))) else ""
+    if out:
+        return f"--out = {str(out)!r}: could not be written ({reason}){where}"
+    return f"{reason}{where}"
 
 
 _TERMINATED: list = []  # a SIGTERM arrived (main's exit code is then 143)

@@ -33,7 +33,12 @@ def open_store(out: "str | os.PathLike", command: str, *, resume: bool = False) 
         os.makedirs(path, exist_ok=True)
         if written_by(path) is None:
             write_manifest(path, command, listed=False)
-    except OSError as exc:
+    except OSError as exc:  # (a full disk) a folder made here goes again, with what was begun in it
+        if created:
+            with contextlib.suppress(OSError):
+                for name in os.listdir(path):
+                    os.unlink(os.path.join(path, name))
+                os.rmdir(path)
         fail(os.fspath(out), f"cannot be written ({exc.strerror or exc})")
     return path, created
 

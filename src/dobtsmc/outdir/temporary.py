@@ -91,8 +91,12 @@ def _owner_gone(marker):
 def make_temporary(anchor: str, command: str) -> str:
     """A new temporary folder in ``anchor`` (the user's umask), with its marker inside."""
     tmp = tempfile.mkdtemp(prefix=f"{TMP_PREFIX}{command}-", dir=anchor)
-    os.chmod(tmp, file_mode(0o777))  # mkdtemp makes it 0700
-    mark(tmp, command)
+    try:
+        os.chmod(tmp, file_mode(0o777))  # mkdtemp makes it 0700
+        mark(tmp, command)
+    except OSError:  # a full disk: the marker could not be written; nothing of this process may stay behind
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     return tmp
 
 
