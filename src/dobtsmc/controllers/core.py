@@ -145,7 +145,7 @@ def estimates(pc, s, xm, w) -> None:
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         e = W_EST + ch * N_X
-        if mode == MODE_DOB and not OUTPUT_FB:
+        if channel_dob(pc) == 1.0:
             for j in range(N_X):
                 w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
         else:
@@ -283,18 +283,46 @@ def output_deriv(pc, s, xm, w, ds) -> None:
 
 
 @njit(cache=True, forceinline=True)
+def channel_dob(pc) -> float:
+    """1.0 if the channel DOBs run (eqs. 15, 34): DOBTSMC on state feedback (with output feedback the output
+    chain's observer estimates instead); else 0.0."""
+    if OUTPUT_FB:
+        return 0.0
+    return 1.0 if pc[P_MODE] == MODE_DOB else 0.0
+
+
+@njit(cache=True, forceinline=True)
+def channel_moves(pc) -> float:
+    """1.0 if the channel observer block ``s[S_OBS:S_OBS2]`` has a rate (:func:`observer_deriv`): the channel
+    DOBs or the ESO (eq. 39); else 0.0, the block at rest (TSMC, Remark 4) and read by nothing."""
+    if pc[P_MODE] == MODE_ESO:
+        return 1.0
+    return channel_dob(pc)
+
+
+@njit(cache=True, forceinline=True)
+def matched_observer(pc) -> float:
+    """1.0 if eq. (32)'s observer runs: it gives ``dhat_n`` (``COMP``) or the sign (``SIGN = observer``, state
+    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing."""
+    if pc[P_COMP] == 1.0:
+        return 1.0
+    if OUTPUT_FB:
+        return 0.0
+    return 1.0 if pc[P_SIGN] == SIGN_OBSERVER else 0.0
+
+
+@njit(cache=True, forceinline=True)
 def observer_deriv(pc, s, xm, ds) -> None:
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
-    mode = pc[P_MODE]
     for ch in range(NCH):
         i = CHAN[ch]
         b = S_OBS + ch * N_OBS
-        if mode == MODE_DOB and not OUTPUT_FB:
+        if channel_dob(pc) == 1.0:
             dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], pc, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
         else:
             for j in range(N_OBS):
                 ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
-            if mode == MODE_ESO:
+            if pc[P_MODE] == MODE_ESO:
                 eso_deriv(s, b, xm[i], xm[i + 1], pc[P_ESO_A1], pc[P_ESO_A2], pc[P_ESO_B], ds)  # eq. (39)
 
 
@@ -305,7 +333,7 @@ def matched_deriv(pc, s, xm, w, ds) -> None:
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if (pc[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or pc[P_COMP] == 1.0:
+    if matched_observer(pc) == 1.0:
         dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), pc, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):

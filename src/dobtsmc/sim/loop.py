@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from dobtsmc.sim.rawview import rawf, rawi
+from dobtsmc.sim.rawview import block, rawf, rawi
 
 # The loop's own pieces: inlined by LLVM into run(), never called from Python (so numba
 # builds no Python or C wrapper for them: a fifth less compile time)
@@ -86,6 +86,12 @@ BN_XC, BN_XM, BN_CDOT, BN_XMS, BN_SIZE = blocks(N_X, N_X, N_X, N_X)
 BX_YM, BX_DXP, BX_K1, BX_K2, BX_K3, BX_K4, BX_XT, BX_SIZE = blocks(N_P, N_P, N_P, N_P, N_P, N_P, N_P)
 BC_DS, BC_K1, BC_K2, BC_K3, BC_K4, BC_SIZE = blocks(S_NC, S_NC, S_NC, S_NC, S_NC)
 BW_W, BW_CT, BW_SIZE = blocks(W_SIZE, S_NC)
+# The loop's arena: one array for the plant state, the disturbances, the scratch blocks above, the copies of the
+# controller's parameters and the sensors' resolutions run() makes, then the controller state (last: its length
+# depends on the runtime LAG).  run() views it at these constant offsets, so the optimiser knows that two
+# views never overlap and keeps values in registers across stores (instead of reloading them after each).
+N_W = max(N_D + (N_X + 1 if HAS_REF else 0), 1)  # the disturbances, then the reference r..r^(n)
+A_XP, A_WD, A_BN, A_BX, A_BC, A_BW, A_PC, A_QU, A_S = blocks(N_P, N_W, BN_SIZE, BX_SIZE, BC_SIZE, BW_SIZE, P_SIZE, N_Y)
 
 
 @inner
@@ -154,23 +160,19 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
 
 
 def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
-    """The loop's state at ``k = 0``: ``(xp, s, wd, bn, bx, bc, bw, ubuf)``, carried from one call of
-    :func:`run` to the next, so that a run in pieces is the run in one piece, bit for bit.
+    """The loop's state at ``k = 0``: ``(xp, s, ubuf, arena)``, carried from one call of :func:`run` to the
+    next, so that a run in pieces is the run in one piece, bit for bit.
 
-    ``xp`` the true plant state, ``s`` the controller state, ``wd`` the disturbances, the
-    scratch ``bn``, ``bx``, ``bc``, ``bw`` (the blocks ``BN_*``, ``BX_*``, ``BC_*``, ``BW_*``
-    above) and ``ubuf`` the delayed controls.
+    ``arena`` holds everything at the offsets ``A_*`` above: the true plant state (``xp`` is
+    its view), the ``ndist`` disturbances, the scratch blocks ``BN_*``, ``BX_*``, ``BC_*``,
+    ``BW_*`` and the controller state (``s``); ``ubuf`` holds the delayed controls.
     """
-    return (
-        np.array(xp0, dtype=np.float64),
-        np.array(s0, dtype=np.float64),
-        np.zeros(max(ndist, 1)),
-        np.zeros(BN_SIZE),
-        np.zeros(BX_SIZE),
-        np.zeros(BC_SIZE),
-        np.zeros(BW_SIZE),
-        np.zeros(delay + 1),
-    )
+    if ndist > N_W:
+        raise ValueError(f"ndist = {ndist}: the engine was built for at most {N_W} expressions")
+    arena = np.zeros(A_S + len(s0))
+    arena[A_XP : A_XP + N_P] = xp0
+    arena[A_S:] = s0
+    return arena[A_XP : A_XP + N_P], arena[A_S:], np.zeros(delay + 1), arena
 
 
 @njit(cache=True, nogil=True)
@@ -190,11 +192,22 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     # unowned views (see rawview) of the caller's arrays, alive for the whole call
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
     pn = plant[1]
-    sensor = (rawf(sensor_[0]), rawf(sensor_[1]))
-    pc = rawf(pc_)
+    arena, ubuf = state[3], rawf(state[2])
+    pc, quant = block(arena, A_PC, P_SIZE), block(arena, A_QU, N_Y)
+    for j in range(P_SIZE):
+        pc[j] = pc_[j]
+    for j in range(N_Y):
+        quant[j] = sensor_[1][j]
+    sensor = (rawf(sensor_[0]), quant)
     record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
-    xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
-    bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
+    xp, wd = block(arena, A_XP, N_P), block(arena, A_WD, N_W)
+    s = block(arena, A_S, arena.size - A_S)
+    bn, bx, bc, bw = (
+        block(arena, A_BN, BN_SIZE),
+        block(arena, A_BX, BX_SIZE),
+        block(arena, A_BC, BC_SIZE),
+        block(arena, A_BW, BW_SIZE),
+    )
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
     ym, dxp = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1]
     w, ct, dcs = bw[BW_W:BW_CT], bw[BW_CT:BW_SIZE], bc[BC_DS:BC_K1]
@@ -204,6 +217,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
     noisy = sensor[0].shape[0] > 1
     h = Ts / nsub
+    every = record[1]
+    krec = (k0 + every - 1) // every * every  # the next recorded sample
     for k in range(k0, k1):
         t = k * Ts
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
@@ -213,7 +228,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
-        ua = actuator(ubuf, k, delay, u)  # the u the actuator applies
+        ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
@@ -221,9 +236,10 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
-        if k % record[1] == 0:
+        if k == krec:
             record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w)
             row += 1
+            krec += every
         if k == nsteps:
             return 0, k + 1, 0, row
         if discrete:  # observer as a discrete block at Ts (the deployed form)
@@ -279,6 +295,8 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     dxp, xt = bx[BX_DXP:BX_K1], bx[BX_XT:BX_SIZE]
     k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
     k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
+    # the continuous controller states that move: a block at rest (its rate 0, read by nothing) is left alone
+    moving = (channel_moves(pc) == 1.0, matched_observer(pc) == 1.0)
     for sub in range(nsub):
         ts = t + sub * h
         if sub == 0:  # first stage = the truth already evaluated at the sample
@@ -295,17 +313,44 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
             kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
             for j in range(N_P):
                 xt[j] = xp[j] + a * kx[j]
-            for j in range(S_NC):
-                ct[j] = s[j] + a * kc[j]
+            if flags[0]:
+                stage_state(ct, s, a, kc, moving)
             out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
             out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
             _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags)
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if flags[0]:
-            for j in range(S_NC):
-                s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            rk4_update(s, h, (k1c, k2c, k3c, k4c), moving)
         plant_project(xp, model[0][0])
+
+
+@inner
+def stage_state(ct, s, a, kc, moving) -> None:
+    """The controller state of an RK4 stage, ``ct = s + a kc``, over the blocks that move (``moving``: the channel
+    observers', eq. (32)'s; the rest always).  A block at rest has rate 0 and is read by nothing: left alone."""
+    if moving[0]:
+        for j in range(S_OBS, S_OBS2):
+            ct[j] = s[j] + a * kc[j]
+    if moving[1]:
+        for j in range(S_OBS2, S_OUT):
+            ct[j] = s[j] + a * kc[j]
+    for j in range(S_OUT, S_NC):
+        ct[j] = s[j] + a * kc[j]
+
+
+@inner
+def rk4_update(s, h, k, moving) -> None:
+    """Classical RK4's step of the controller state over the blocks that move (:func:`stage_state`)."""
+    k1, k2, k3, k4 = k
+    if moving[0]:
+        for j in range(S_OBS, S_OBS2):
+            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    if moving[1]:
+        for j in range(S_OBS2, S_OUT):
+            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    for j in range(S_OUT, S_NC):
+        s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 @inner

@@ -33,3 +33,26 @@ def rawf(a) -> np.ndarray:
 def rawi(a) -> np.ndarray:
     """Unowned view of a C-contiguous int64 1-D array."""
     return carray(_voidptr(a.ctypes.data), a.shape, np.int64)
+
+
+@intrinsic
+def _element(typingctx, a, off):
+    sig = types.voidptr(a, off)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.bitcast(cgutils.gep_inbounds(builder, ary.data, args[1]), cgutils.voidptr_t)
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def block(a, off, size) -> np.ndarray:
+    """Unowned view of ``a[off:off + size]`` of a C-contiguous float64 array ``a``.
+
+    The view's data is ``a``'s pointer plus ``off`` (an address computation the optimiser
+    sees), so with constant offsets it knows which element two accesses touch: views of
+    one array at constant offsets are known not to overlap, and values stored through
+    one stay in registers across stores through the others.
+    """
+    return carray(_element(a, off), (size,), np.float64)
