@@ -47,9 +47,11 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
 
     ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
     (``HAS_REF``; without it the loop is today's, the reference code compiled out)."""
-    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\n" + "".join(
-        f"{k} = {v}\n" for k, v in record_constants(plant).items()
-    )
+    # the expressions read no state (compiled text without x1..xn): at the same time within a sample (u is held)
+    # they have the same values, so RK4's third stage reuses the second's
+    time_only = body is not None and "xc[" not in body
+    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nD_TIME_ONLY = {time_only}\n"
+    rec += "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n\n" + (
         f"@inner\ndef disturbances(t, xc, on, dc, w):\n{body}\n"
         if body is not None

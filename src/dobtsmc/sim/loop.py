@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-from dobtsmc.sim.rawview import block, rawf, rawi
+from dobtsmc.sim.rawview import copy, local, local_row, rawf, rawi
 
 # The loop's own pieces: inlined by LLVM into run(), never called from Python (so numba
 # builds no Python or C wrapper for them: a fifth less compile time)
@@ -49,6 +49,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 N_P = 2
 N_D = 2
 HAS_REF = False
+D_TIME_ONLY = True
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -78,20 +79,14 @@ def blocks(*sizes) -> tuple:
     return (*out, o)
 
 
-# The loop's scratch (new_state allocates it; run, hold and _stage take views at these offsets): the
-# canonical state, the measured one, its derivative, a stage's measured one; the measurement, the plant's
-# derivative, the RK4 stages of the plant and its stage state; the observer's derivative and RK4 stages;
-# the controller's scratch and a stage's controller state.  N_P: the plant's physical states.
+# The loop's scratch, local to each call of run() (rawview.local: on its stack, where the optimiser keeps it in
+# registers), at these offsets: the canonical state, the measured one, its derivative, a stage's measured one;
+# the measurement, the plant's derivative, the RK4 stages of the plant and its stage state; the observer's
+# derivative and RK4 stages.  N_P: the plant's physical states; N_W: the disturbances, then r..r^(n).
 BN_XC, BN_XM, BN_CDOT, BN_XMS, BN_SIZE = blocks(N_X, N_X, N_X, N_X)
 BX_YM, BX_DXP, BX_K1, BX_K2, BX_K3, BX_K4, BX_XT, BX_SIZE = blocks(N_P, N_P, N_P, N_P, N_P, N_P, N_P)
 BC_DS, BC_K1, BC_K2, BC_K3, BC_K4, BC_SIZE = blocks(S_NC, S_NC, S_NC, S_NC, S_NC)
-BW_W, BW_CT, BW_SIZE = blocks(W_SIZE, S_NC)
-# The loop's arena: one array for the plant state, the disturbances, the scratch blocks above, the copies of the
-# controller's parameters and the sensors' resolutions run() makes, then the controller state (last: its length
-# depends on the runtime LAG).  run() views it at these constant offsets, so the optimiser knows that two
-# views never overlap and keeps values in registers across stores (instead of reloading them after each).
-N_W = max(N_D + (N_X + 1 if HAS_REF else 0), 1)  # the disturbances, then the reference r..r^(n)
-A_XP, A_WD, A_BN, A_BX, A_BC, A_BW, A_PC, A_QU, A_S = blocks(N_P, N_W, BN_SIZE, BX_SIZE, BC_SIZE, BW_SIZE, P_SIZE, N_Y)
+N_W = max(N_D + (N_X + 1 if HAS_REF else 0), 1)
 
 
 @inner
@@ -160,19 +155,12 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
 
 
 def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
-    """The loop's state at ``k = 0``: ``(xp, s, ubuf, arena)``, carried from one call of :func:`run` to the
-    next, so that a run in pieces is the run in one piece, bit for bit.
-
-    ``arena`` holds everything at the offsets ``A_*`` above: the true plant state (``xp`` is
-    its view), the ``ndist`` disturbances, the scratch blocks ``BN_*``, ``BX_*``, ``BC_*``,
-    ``BW_*`` and the controller state (``s``); ``ubuf`` holds the delayed controls.
-    """
+    """The loop's state at ``k = 0``: ``(xp, s, ubuf)``, carried from one call of :func:`run` to the next, so
+    that a run in pieces is the run in one piece, bit for bit: the true plant state, the controller state and
+    the delayed controls.  ``ndist``: the expressions (at most ``N_W``, the loop's room for them)."""
     if ndist > N_W:
         raise ValueError(f"ndist = {ndist}: the engine was built for at most {N_W} expressions")
-    arena = np.zeros(A_S + len(s0))
-    arena[A_XP : A_XP + N_P] = xp0
-    arena[A_S:] = s0
-    return arena[A_XP : A_XP + N_P], arena[A_S:], np.zeros(delay + 1), arena
+    return np.array(xp0, dtype=np.float64), np.array(s0, dtype=np.float64), np.zeros(delay + 1)
 
 
 @njit(cache=True, nogil=True)
@@ -186,48 +174,69 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
     ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
     computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
+
+    The parameters, the sensors' resolutions, the plant state and all scratch are local
+    to the call (:func:`dobtsmc.sim.rawview.local`), copied in here, the plant state
+    copied back at the end: only the controller state and the record stay in memory.
     """
+    pc, quant, xp = local(P_SIZE), local(N_Y), local(N_P)
+    copy(pc, rawf(pc_), P_SIZE)
+    copy(quant, rawf(sensor_[1]), N_Y)
+    copy(xp, rawf(state[0]), N_P)
+    scratch = (local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE), local(S_NC), local(N_W))
+    out = samples(
+        (xp, rawf(state[1]), rawf(state[2])),
+        plant_,
+        sensor_,
+        (pc, quant),
+        timing,
+        modes,
+        record_,
+        (k0, k1, row),
+        scratch,
+    )
+    copy(rawf(state[0]), xp, N_P)
+    return out
+
+
+@inner
+def samples(state, plant_, sensor_, params, timing, modes, record_, span, scratch) -> tuple:
+    """:func:`run`'s loop over the samples ``span = (k0, k1, row)``: ``state = (xp, s, ubuf)``, ``params = (pc,
+    quant)`` and ``scratch = (w, bn, bx, bc, ct, wd)`` its local arrays."""
     Ts, nsteps, nsub, delay = timing
     discrete, int_rk4 = modes
+    k0, k1, row = span
+    xp, s, ubuf = state
+    pc, quant = params
+    w, bn, bx, bc, ct, wd = scratch
     # unowned views (see rawview) of the caller's arrays, alive for the whole call
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
-    pn = plant[1]
-    arena, ubuf = state[3], rawf(state[2])
-    pc, quant = block(arena, A_PC, P_SIZE), block(arena, A_QU, N_Y)
-    for j in range(P_SIZE):
-        pc[j] = pc_[j]
-    for j in range(N_Y):
-        quant[j] = sensor_[1][j]
-    sensor = (rawf(sensor_[0]), quant)
+    pn, noise = plant[1], rawf(sensor_[0])
     record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
-    xp, wd = block(arena, A_XP, N_P), block(arena, A_WD, N_W)
-    s = block(arena, A_S, arena.size - A_S)
-    bn, bx, bc, bw = (
-        block(arena, A_BN, BN_SIZE),
-        block(arena, A_BX, BX_SIZE),
-        block(arena, A_BC, BC_SIZE),
-        block(arena, A_BW, BW_SIZE),
-    )
+    nrow = local_row(N_Y)  # the sample's noise, held over it
+    sensor = (nrow, quant)
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
-    ym, dxp = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1]
-    w, ct, dcs = bw[BW_W:BW_CT], bw[BW_CT:BW_SIZE], bc[BC_DS:BC_K1]
+    ym, dxp, k1c = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1], bc[BC_K1:BC_K2]
     work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
     model = (plant, sensor, pc)
     cont = not discrete
     flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
-    noisy = sensor[0].shape[0] > 1
-    h = Ts / nsub
+    noisy = noise.shape[0] > 1
     every = record[1]
     krec = (k0 + every - 1) // every * every  # the next recorded sample
     for k in range(k0, k1):
         t = k * Ts
-        kn = k if noisy else 0  # a noise-free run passes one row of zeros
+        for j in range(N_Y):
+            nrow[0, j] = noise[k if noisy else 0, j]  # a noise-free run passes one row of zeros
         # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
-        measure(xp, sensor, kn, ym)
+        measure(xp, sensor, 0, ym)
         if HAS_REF or PREFILTER:
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
+        if cont:  # the observer's rate at the sample (the first RK4 stage), before anything writes s
+            observers_deriv(pc, s, xm, w, k1c)
+            k1c[S_INT] = w[W_Q]  # q of the control law is the integral's rate
         ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
@@ -243,9 +252,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if k == nsteps:
             return 0, k + 1, 0, row
         if discrete:  # observer as a discrete block at Ts (the deployed form)
-            advance(pc, s, xm, w, dcs)
+            advance(pc, s, xm, w, bc[BC_DS:BC_K1])
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, h, nsub, xp, s, ua, model, kn, work, (bx, bc, ct, xm), flags)
+        hold(t, Ts / nsub, nsub, xp, s, ua, model, 0, work, (bx, bc, ct), flags)
         bad = first_nonfinite(xp, s)
         if bad >= 0:
             return 1, k + 1, bad, row
@@ -284,45 +293,52 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
     ``model = (plant, sensor, pc)``, ``kn`` the sample's row of the noise, ``work`` the stage's
-    arrays (:func:`_stage`), ``bufs = (bx, bc, ct, xm)``: the RK4 stages of the plant
-    (``BX_*``, the first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of
-    the observer (``BC_*``), the stage controller state and the sample's measured canonical
-    state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``;
-    :func:`plant_project` after each substep.
+    arrays (:func:`_stage`), ``bufs = (bx, bc, ct)``: the RK4 stages of the plant (``BX_*``, the
+    first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of the observer
+    (``BC_*``, the first of them, if ``flags[0]``, already evaluated at the sample by
+    :func:`samples`) and the stage controller state.  Classical RK4 in ``nsub`` substeps of
+    ``h``; :func:`plant_project` after each substep.
     """
-    bx, bc, ct, xm = bufs
-    pc, w = model[2], work[4]
-    dxp, xt = bx[BX_DXP:BX_K1], bx[BX_XT:BX_SIZE]
+    bx, bc, ct = bufs
+    pc = model[2]
+    dxp = bx[BX_DXP:BX_K1]
     k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
     k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
     # the continuous controller states that move: a block at rest (its rate 0, read by nothing) is left alone
     moving = (channel_moves(pc) == 1.0, matched_observer(pc) == 1.0)
     for sub in range(nsub):
         ts = t + sub * h
-        if sub == 0:  # first stage = the truth already evaluated at the sample
+        if sub == 0:  # first stage = the truth already evaluated at the sample (and the observer's rate, k1c)
             for j in range(N_P):
                 k1x[j] = dxp[j]
-            if flags[0]:  # the observer at the sample; q of the control law is the integral's rate
-                observers_deriv(pc, s, xm, w, k1c)
-                k1c[S_INT] = w[W_Q]
         else:
-            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags)
-        for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
-            a = h if st == 2 else 0.5 * h
-            kx = bx[BX_K1 + st * N_P : BX_K2 + st * N_P]
-            kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
-            for j in range(N_P):
-                xt[j] = xp[j] + a * kx[j]
-            if flags[0]:
-                stage_state(ct, s, a, kc, moving)
-            out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
-            out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
-            _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags)
+            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags, False)
+        state = (xp, s, u, kn, moving)
+        next_stage(0, ts, 0.5 * h, state, model, work, bufs, flags)
+        next_stage(1, ts, 0.5 * h, state, model, work, bufs, flags)
+        next_stage(2, ts, h, state, model, work, bufs, flags)
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if flags[0]:
             rk4_update(s, h, (k1c, k2c, k3c, k4c), moving)
         plant_project(xp, model[0][0])
+
+
+@inner
+def next_stage(st, ts, a, state, model, work, bufs, flags) -> None:
+    """RK4 stage ``st + 2`` at ``ts + a`` from stage ``st + 1`` (:func:`hold`'s arrays)."""
+    xp, s, u, kn, moving = state
+    bx, bc, ct = bufs[0], bufs[1], bufs[2]
+    xt = bx[BX_XT:BX_SIZE]
+    kx = bx[BX_K1 + st * N_P : BX_K2 + st * N_P]
+    kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
+    for j in range(N_P):
+        xt[j] = xp[j] + a * kx[j]
+    if flags[0]:
+        stage_state(ct, s, a, kc, moving)
+    out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
+    out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
+    _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags, st == 1)
 
 
 @inner
@@ -354,17 +370,21 @@ def rk4_update(s, h, k, moving) -> None:
 
 
 @inner
-def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags):
+def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags, again):
     """One RK4 stage: the plant, and (``flags[0]``: continuous mode) the observer fed the held-noise measurement.
 
     ``work = (xc, wd, ym, xms, w)``: the stage's canonical state, disturbances,
-    measurement, measured canonical state and the controller's scratch.  With
+    measurement, measured canonical state and the controller's scratch.  ``again``: the
+    stage is at the time of the one before (RK4's third), whose disturbances ``wd`` still holds.  With
     ``flags[1]`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
     deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
     """
     plant, sensor, pc = model
     xc, wd, ym, xms, w = work
-    plant_deriv(t, xp, u, plant, xc, wd, dxp)
+    if again and D_TIME_ONLY:  # the third stage, at the second's time: its disturbances (they read no state)
+        plant_rhs(t, xp, u, plant[0], wd, dxp)
+    else:
+        plant_deriv(t, xp, u, plant, xc, wd, dxp)
     if flags[0]:
         if HAS_REF and not flags[1]:  # a continuous integrator of q: the reference at the stage
             for j in range(N_X + 1):
@@ -389,7 +409,7 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub) -> None:
     work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[BX_YM:BX_DXP], none, none)
     plant_deriv(t, xp, u, plant, work[0], work[1], bx[BX_DXP:BX_K1])
     sensor = (np.zeros((1, N_P)), np.zeros(N_P))
-    bufs = (bx, np.zeros(BC_SIZE), none, none)
+    bufs = (bx, np.zeros(BC_SIZE), none)
     hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False))
 
 
