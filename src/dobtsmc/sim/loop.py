@@ -32,11 +32,11 @@ import math
 import numpy as np
 from numba import njit
 
-from dobtsmc.sim.rawview import copy, local, local_row, rawf, rawi
+from dobtsmc.sim.rawview import copy, local, rawf, rawi
 
 # The loop's own pieces: inlined by LLVM into run(), never called from Python (so numba
 # builds no Python or C wrapper for them: a fifth less compile time)
-inner = njit(cache=True, forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+inner = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
 # fmt: off
@@ -175,46 +175,21 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
     computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
 
-    The parameters, the sensors' resolutions, the plant state and all scratch are local
-    to the call (:func:`dobtsmc.sim.rawview.local`), copied in here, the plant state
-    copied back at the end: only the controller state and the record stay in memory.
+    The parameters, the sensors' resolutions and all scratch are local to the call
+    (:func:`dobtsmc.sim.rawview.local`: on its stack, in registers), the first two copied in.
     """
-    pc, quant, xp = local(P_SIZE), local(N_Y), local(N_P)
-    copy(pc, rawf(pc_), P_SIZE)
-    copy(quant, rawf(sensor_[1]), N_Y)
-    copy(xp, rawf(state[0]), N_P)
-    scratch = (local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE), local(S_NC), local(N_W))
-    out = samples(
-        (xp, rawf(state[1]), rawf(state[2])),
-        plant_,
-        sensor_,
-        (pc, quant),
-        timing,
-        modes,
-        record_,
-        (k0, k1, row),
-        scratch,
-    )
-    copy(rawf(state[0]), xp, N_P)
-    return out
-
-
-@inner
-def samples(state, plant_, sensor_, params, timing, modes, record_, span, scratch) -> tuple:
-    """:func:`run`'s loop over the samples ``span = (k0, k1, row)``: ``state = (xp, s, ubuf)``, ``params = (pc,
-    quant)`` and ``scratch = (w, bn, bx, bc, ct, wd)`` its local arrays."""
     Ts, nsteps, nsub, delay = timing
     discrete, int_rk4 = modes
-    k0, k1, row = span
-    xp, s, ubuf = state
-    pc, quant = params
-    w, bn, bx, bc, ct, wd = scratch
+    pc, quant = local(P_SIZE), local(N_Y)
+    copy(pc, rawf(pc_), P_SIZE)
+    copy(quant, rawf(sensor_[1]), N_Y)
+    w, bn, bx, bc, ct, wd = local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE), local(S_NC), local(N_W)
     # unowned views (see rawview) of the caller's arrays, alive for the whole call
+    xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
     pn, noise = plant[1], rawf(sensor_[0])
     record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
-    nrow = local_row(N_Y)  # the sample's noise, held over it
-    sensor = (nrow, quant)
+    sensor = (noise, quant)
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
     ym, dxp, k1c = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1], bc[BC_K1:BC_K2]
     work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
@@ -226,10 +201,9 @@ def samples(state, plant_, sensor_, params, timing, modes, record_, span, scratc
     krec = (k0 + every - 1) // every * every  # the next recorded sample
     for k in range(k0, k1):
         t = k * Ts
-        for j in range(N_Y):
-            nrow[0, j] = noise[k if noisy else 0, j]  # a noise-free run passes one row of zeros
+        kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
-        measure(xp, sensor, 0, ym)
+        measure(xp, sensor, kn, ym)
         if HAS_REF or PREFILTER:
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
@@ -254,7 +228,7 @@ def samples(state, plant_, sensor_, params, timing, modes, record_, span, scratc
         if discrete:  # observer as a discrete block at Ts (the deployed form)
             advance(pc, s, xm, w, bc[BC_DS:BC_K1])
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, Ts / nsub, nsub, xp, s, ua, model, 0, work, (bx, bc, ct), flags)
+        hold(t, Ts / nsub, nsub, xp, s, ua, model, kn, work, (bx, bc, ct), flags)
         bad = first_nonfinite(xp, s)
         if bad >= 0:
             return 1, k + 1, bad, row
@@ -296,77 +270,53 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     arrays (:func:`_stage`), ``bufs = (bx, bc, ct)``: the RK4 stages of the plant (``BX_*``, the
     first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of the observer
     (``BC_*``, the first of them, if ``flags[0]``, already evaluated at the sample by
-    :func:`samples`) and the stage controller state.  Classical RK4 in ``nsub`` substeps of
+    :func:`run`) and the stage controller state.  Classical RK4 in ``nsub`` substeps of
     ``h``; :func:`plant_project` after each substep.
     """
     bx, bc, ct = bufs
     pc = model[2]
-    dxp = bx[BX_DXP:BX_K1]
+    dxp, xt = bx[BX_DXP:BX_K1], bx[BX_XT:BX_SIZE]
     k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
     k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
     # the continuous controller states that move: a block at rest (its rate 0, read by nothing) is left alone
     moving = (channel_moves(pc) == 1.0, matched_observer(pc) == 1.0)
+    stage = (xp, s, u, kn, moving, xt)
+    tw = t  # the time of the disturbances in work (the truth at the sample)
     for sub in range(nsub):
         ts = t + sub * h
         if sub == 0:  # first stage = the truth already evaluated at the sample (and the observer's rate, k1c)
             for j in range(N_P):
                 k1x[j] = dxp[j]
         else:
-            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags, False)
-        state = (xp, s, u, kn, moving)
-        next_stage(0, ts, 0.5 * h, state, model, work, bufs, flags)
-        next_stage(1, ts, 0.5 * h, state, model, work, bufs, flags)
-        next_stage(2, ts, h, state, model, work, bufs, flags)
+            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags, ts == tw)
+        # stages 2-4 from stages 1-3, written out (constant offsets: the stages' scratch stays in registers)
+        tb = ts + 0.5 * h
+        next_stage(ts, 0.5 * h, ts, (k1x, k1c), (k2x, k2c), stage, model, work, ct, flags)
+        next_stage(ts, 0.5 * h, tb, (k2x, k2c), (k3x, k3c), stage, model, work, ct, flags)
+        next_stage(ts, h, tb, (k3x, k3c), (k4x, k4c), stage, model, work, ct, flags)
+        tw = ts + h
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
-        if flags[0]:
-            rk4_update(s, h, (k1c, k2c, k3c, k4c), moving)
+        for j in range(S_NC):
+            if flags[0] and (j >= S_OUT or (moving[0] if j < S_OBS2 else moving[1])):
+                s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
         plant_project(xp, model[0][0])
 
 
 @inner
-def next_stage(st, ts, a, state, model, work, bufs, flags) -> None:
-    """RK4 stage ``st + 2`` at ``ts + a`` from stage ``st + 1`` (:func:`hold`'s arrays)."""
-    xp, s, u, kn, moving = state
-    bx, bc, ct = bufs[0], bufs[1], bufs[2]
-    xt = bx[BX_XT:BX_SIZE]
-    kx = bx[BX_K1 + st * N_P : BX_K2 + st * N_P]
-    kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
+def next_stage(ts, a, tw, kin, kout, stage, model, work, ct, flags) -> None:
+    """The RK4 stage at ``ts + a`` from the stage ``kin`` before it, into ``kout`` (plant, controller).
+
+    ``tw``: the time of the disturbances in ``work`` (the stage before's).  ``stage = (xp, s,
+    u, kn, moving, xt)``: only the controller states that move (:func:`hold`) get a stage state.
+    """
+    xp, s, u, kn, moving, xt = stage
     for j in range(N_P):
-        xt[j] = xp[j] + a * kx[j]
-    if flags[0]:
-        stage_state(ct, s, a, kc, moving)
-    out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
-    out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
-    _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags, st == 1)
-
-
-@inner
-def stage_state(ct, s, a, kc, moving) -> None:
-    """The controller state of an RK4 stage, ``ct = s + a kc``, over the blocks that move (``moving``: the channel
-    observers', eq. (32)'s; the rest always).  A block at rest has rate 0 and is read by nothing: left alone."""
-    if moving[0]:
-        for j in range(S_OBS, S_OBS2):
-            ct[j] = s[j] + a * kc[j]
-    if moving[1]:
-        for j in range(S_OBS2, S_OUT):
-            ct[j] = s[j] + a * kc[j]
-    for j in range(S_OUT, S_NC):
-        ct[j] = s[j] + a * kc[j]
-
-
-@inner
-def rk4_update(s, h, k, moving) -> None:
-    """Classical RK4's step of the controller state over the blocks that move (:func:`stage_state`)."""
-    k1, k2, k3, k4 = k
-    if moving[0]:
-        for j in range(S_OBS, S_OBS2):
-            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    if moving[1]:
-        for j in range(S_OBS2, S_OUT):
-            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-    for j in range(S_OUT, S_NC):
-        s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        xt[j] = xp[j] + a * kin[0][j]
+    for j in range(S_NC):
+        if flags[0] and (j >= S_OUT or (moving[0] if j < S_OBS2 else moving[1])):
+            ct[j] = s[j] + a * kin[1][j]
+    _stage(ts + a, xt, ct, u, model, kn, work, kout[0], kout[1], flags, ts + a == tw)
 
 
 @inner
@@ -375,13 +325,13 @@ def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags, again):
 
     ``work = (xc, wd, ym, xms, w)``: the stage's canonical state, disturbances,
     measurement, measured canonical state and the controller's scratch.  ``again``: the
-    stage is at the time of the one before (RK4's third), whose disturbances ``wd`` still holds.  With
+    stage is at the time of the disturbances ``wd`` still holds (RK4's third stage is at the second's).  With
     ``flags[1]`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
     deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
     """
     plant, sensor, pc = model
     xc, wd, ym, xms, w = work
-    if again and D_TIME_ONLY:  # the third stage, at the second's time: its disturbances (they read no state)
+    if again and D_TIME_ONLY:  # the disturbances at this time: they read no state, and u is held
         plant_rhs(t, xp, u, plant[0], wd, dxp)
     else:
         plant_deriv(t, xp, u, plant, xc, wd, dxp)

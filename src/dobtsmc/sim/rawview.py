@@ -11,6 +11,7 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
+from numba.np.arrayobj import populate_array
 import numpy as np
 
 
@@ -60,20 +61,34 @@ def block(a, off, size) -> np.ndarray:
 
 
 @intrinsic
-def _stack(typingctx, n):
+def local(typingctx, n):
+    """A float64 array of ``n`` zeros (``n`` a compile-time constant) on the stack of the function it is lowered in.
+
+    It lives as long as that function runs and no other code sees it, so the optimiser
+    keeps its elements in registers where every access has a constant index (after
+    inlining): scratch that costs no memory traffic.
+    """
     if not isinstance(n, types.IntegerLiteral):
         return None
     size = n.literal_value
+    aryty = types.Array(types.float64, 1, "C")
 
     def codegen(context, builder, signature, args):
-        ptr = cgutils.alloca_once(builder, ir.ArrayType(ir.DoubleType(), size))  # zero-filled at the entry
-        return builder.bitcast(ptr, cgutils.voidptr_t)
+        double = context.get_data_type(types.float64)
+        ptr = cgutils.alloca_once(builder, ir.ArrayType(double, size))  # zero-filled at the function's entry
+        ary = context.make_array(aryty)(context, builder)
+        item = cgutils.intp_t(context.get_abi_sizeof(double))
+        data = builder.bitcast(ptr, double.as_pointer())
+        populate_array(ary, data=data, shape=[cgutils.intp_t(size)], strides=[item], itemsize=item, meminfo=None)
+        return ary._getvalue()
 
-    return types.voidptr(n), codegen
+    return aryty(n), codegen
 
 
 @intrinsic
-def _memcpy(typingctx, dst, src, n):
+def copy(typingctx, dst, src, n):
+    """``dst[:n] = src[:n]`` for float64 arrays (``n`` a compile-time constant, both at least ``n`` long): one
+    block copy, which the optimiser splits into the elements of a :func:`local` array."""
     if not isinstance(n, types.IntegerLiteral):
         return None
     count = n.literal_value
@@ -85,29 +100,3 @@ def _memcpy(typingctx, dst, src, n):
         return context.get_dummy_value()
 
     return types.none(dst, src, n), codegen
-
-
-@njit(cache=True, inline="always")
-def copy(dst, src, n) -> None:
-    """``dst[:n] = src[:n]`` (float64, ``n`` a compile-time constant): one block copy, which the optimiser
-    splits into the elements of a :func:`local` array."""
-    if dst.size < n or src.size < n:
-        raise ValueError("copy: an array is shorter than the block")
-    _memcpy(dst, src, n)
-
-
-@njit(cache=True, inline="always")
-def local_row(n) -> np.ndarray:
-    """:func:`local`, as a ``(1, n)`` array."""
-    return carray(_stack(n), (1, n), np.float64)
-
-
-@njit(cache=True, inline="always")
-def local(n) -> np.ndarray:
-    """A float64 array of ``n`` zeros (``n`` a compile-time constant) on the stack of the function that calls this.
-
-    It lives as long as that function runs and no other code sees it, so the optimiser
-    keeps its elements in registers where every access has a constant index (after
-    inlining and unrolling): scratch that costs no memory traffic at all.
-    """
-    return carray(_stack(n), (n,), np.float64)
