@@ -148,12 +148,15 @@ def estimates(pc, s, xm, w) -> None:
         if channel_dob(pc) == 1.0:
             for j in range(N_X):
                 w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
-        else:
-            for j in range(N_X):
-                w[e + j] = 0.0
+        else:  # (both branches end writing the same slots, which keeps the optimiser's stores at fixed offsets)
             if mode == MODE_ESO:
                 w[e] = s[b + 1]  # Z2 = dhat (eq. 39)
                 w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], pc[P_ESO_A2], pc[P_ESO_B])  # Z2' (eq. 39)
+            else:
+                w[e] = 0.0
+                w[e + 1] = 0.0
+            for j in range(2, N_X):
+                w[e + j] = 0.0
         if KALMAN and mode == MODE_DOB and pc[P_KF_DOB] == 1.0:  # the estimator's d_i, d_i' in place of the DOB's
             for c in range(N_KC):
                 if KF_CHAN[c] == CHAN[ch]:
@@ -319,11 +322,14 @@ def observer_deriv(pc, s, xm, ds) -> None:
         b = S_OBS + ch * N_OBS
         if channel_dob(pc) == 1.0:
             dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], pc, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
-        else:
-            for j in range(N_OBS):
-                ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
+        else:  # (both branches end writing the same slots, which keeps the optimiser's stores at fixed offsets)
             if pc[P_MODE] == MODE_ESO:
                 eso_deriv(s, b, xm[i], xm[i + 1], pc[P_ESO_A1], pc[P_ESO_A2], pc[P_ESO_B], ds)  # eq. (39)
+            else:
+                ds[b] = 0.0  # TSMC: the observer at rest (Remark 4)
+                ds[b + 1] = 0.0
+            for j in range(2, N_OBS):
+                ds[b + j] = 0.0  # (the ESO has two states)
 
 
 @njit(cache=True, forceinline=True)

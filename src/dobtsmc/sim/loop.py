@@ -183,7 +183,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     pc, quant = local(P_SIZE), local(N_Y)
     copy(pc, rawf(pc_), P_SIZE)
     copy(quant, rawf(sensor_[1]), N_Y)
-    w, bn, bx, bc, ct, wd = local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE), local(S_NC), local(N_W)
+    w, wr, bn, bx, bc = local(W_SIZE), local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE)
+    ct, wd = local(S_NC), local(N_W)
     # unowned views (see rawview) of the caller's arrays, alive for the whole call
     xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
@@ -220,7 +221,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
         if k == krec:
-            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w)
+            copy(wr, w, W_SIZE)  # the record reads w at run-time slots: from a copy, so w itself stays in registers
+            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, wr)
             row += 1
             krec += every
         if k == nsteps:
@@ -297,8 +299,14 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
         tw = ts + h
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
-        for j in range(S_NC):
-            if flags[0] and (j >= S_OUT or (moving[0] if j < S_OBS2 else moving[1])):
+        if flags[0]:  # block by block: the optimiser keeps each at constant offsets
+            if moving[0]:
+                for j in range(S_OBS, S_OBS2):
+                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            if moving[1]:
+                for j in range(S_OBS2, S_OUT):
+                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            for j in range(S_OUT, S_NC):
                 s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
         plant_project(xp, model[0][0])
 
@@ -313,9 +321,16 @@ def next_stage(ts, a, tw, kin, kout, stage, model, work, ct, flags) -> None:
     xp, s, u, kn, moving, xt = stage
     for j in range(N_P):
         xt[j] = xp[j] + a * kin[0][j]
-    for j in range(S_NC):
-        if flags[0] and (j >= S_OUT or (moving[0] if j < S_OBS2 else moving[1])):
-            ct[j] = s[j] + a * kin[1][j]
+    kc = kin[1]
+    if flags[0]:  # block by block (as in hold)
+        if moving[0]:
+            for j in range(S_OBS, S_OBS2):
+                ct[j] = s[j] + a * kc[j]
+        if moving[1]:
+            for j in range(S_OBS2, S_OUT):
+                ct[j] = s[j] + a * kc[j]
+        for j in range(S_OUT, S_NC):
+            ct[j] = s[j] + a * kc[j]
     _stage(ts + a, xt, ct, u, model, kn, work, kout[0], kout[1], flags, ts + a == tw)
 
 
