@@ -295,12 +295,13 @@ def channel_dob(pc) -> float:
 
 
 @njit(cache=True, forceinline=True)
-def channel_moves(pc) -> float:
-    """1.0 if the channel observer block ``s[S_OBS:S_OBS2]`` has a rate (:func:`observer_deriv`): the channel
-    DOBs or the ESO (eq. 39); else 0.0, the block at rest (TSMC, Remark 4) and read by nothing."""
-    if pc[P_MODE] == MODE_ESO:
-        return 1.0
-    return channel_dob(pc)
+def channel_rates(pc) -> int:
+    """How many states of each channel observer block ``s[S_OBS:S_OBS2]`` have a rate (:func:`observer_deriv`):
+    all ``N_OBS`` for the channel DOBs, the first 2 for the ESO (eq. 39), none at rest (TSMC, Remark 4).  The
+    others keep their initial value and are read by nothing."""
+    if channel_dob(pc) == 1.0:
+        return N_OBS
+    return 2 if pc[P_MODE] == MODE_ESO else 0
 
 
 @njit(cache=True, forceinline=True)

@@ -121,14 +121,16 @@ def actuator(ubuf, k, delay, u) -> float:
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w) -> None:
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, ws) -> None:
     """One row of the record: the columns ``R_*`` of :func:`dobtsmc.controllers.signals.record_signals`.
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
-    actuator applies; ``noisy``: the measurement is not the truth.
+    actuator applies; ``noisy``: the measurement is not the truth.  ``ws = (w, wr)``: the controller's
+    scratch and the copy of it the estimates are read from (at run-time slots: see :func:`run`).
     """
     rec, _, slots, hats = record
+    w, wr = ws
     if noisy:  # the matched d_n as the model sees it, at the true state
         dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     else:  # without noise the measured state is the true one: f and g of the control law
@@ -148,7 +150,7 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
         rec[row, R_D + j] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
     rec[row, R_D + N_X - 1] = dm  # matched d_n
     for j in range(hats.size):
-        rec[row, R_EST + j] = w[hats[j]]  # d_hat of an observed channel
+        rec[row, R_EST + j] = wr[hats[j]]  # d_hat of an observed channel
     c = R_EST + hats.size
     for j in range(slots.size):
         rec[row, c + j] = s[slots[j]]
@@ -221,8 +223,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
         if k == krec:
-            copy(wr, w, W_SIZE)  # the record reads w at run-time slots: from a copy, so w itself stays in registers
-            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, wr)
+            if record[3].size > 0:  # the record reads w at run-time slots: from a copy, so w itself stays in registers
+                copy(wr, w, W_SIZE)
+            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, (w, wr))
             row += 1
             krec += every
         if k == nsteps:
@@ -231,7 +234,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
             advance(pc, s, xm, w, bc[BC_DS:BC_K1])
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
         hold(t, Ts / nsub, nsub, xp, s, ua, model, kn, work, (bx, bc, ct), flags)
-        bad = first_nonfinite(xp, s)
+        bad = first_nonfinite(xp, s, pc)
         if bad >= 0:
             return 1, k + 1, bad, row
     return 0, k1, 0, row
@@ -253,12 +256,22 @@ def reference(t, xp, plant, c, xc, wd, w) -> None:
 
 
 @inner
-def first_nonfinite(xp, s) -> int:
-    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``N_P + j``), or -1."""
+def first_nonfinite(xp, s, pc) -> int:
+    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``N_P + j``), or -1.
+
+    An observer block at rest (:func:`hold`) keeps its finite initial value: it is not checked."""
     for j in range(N_P):
         if not math.isfinite(xp[j]):
             return j
-    for j in range(S_NC):
+    nmov = channel_rates(pc)
+    for j in range(S_OBS, S_OBS2):
+        if (j - S_OBS) % N_OBS < nmov and not math.isfinite(s[j]):
+            return N_P + j
+    if matched_observer(pc) == 1.0:
+        for j in range(S_OBS2, S_OUT):
+            if not math.isfinite(s[j]):
+                return N_P + j
+    for j in range(S_OUT, S_NC):
         if not math.isfinite(s[j]):
             return N_P + j
     return -1
@@ -281,7 +294,7 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
     k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
     # the continuous controller states that move: a block at rest (its rate 0, read by nothing) is left alone
-    moving = (channel_moves(pc) == 1.0, matched_observer(pc) == 1.0)
+    moving = (channel_rates(pc), matched_observer(pc) == 1.0)
     stage = (xp, s, u, kn, moving, xt)
     tw = t  # the time of the disturbances in work (the truth at the sample)
     for sub in range(nsub):
@@ -300,8 +313,8 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
         if flags[0]:  # block by block: the optimiser keeps each at constant offsets
-            if moving[0]:
-                for j in range(S_OBS, S_OBS2):
+            for j in range(S_OBS, S_OBS2):
+                if (j - S_OBS) % N_OBS < moving[0]:
                     s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
             if moving[1]:
                 for j in range(S_OBS2, S_OUT):
@@ -323,8 +336,8 @@ def next_stage(ts, a, tw, kin, kout, stage, model, work, ct, flags) -> None:
         xt[j] = xp[j] + a * kin[0][j]
     kc = kin[1]
     if flags[0]:  # block by block (as in hold)
-        if moving[0]:
-            for j in range(S_OBS, S_OBS2):
+        for j in range(S_OBS, S_OBS2):
+            if (j - S_OBS) % N_OBS < moving[0]:
                 ct[j] = s[j] + a * kc[j]
         if moving[1]:
             for j in range(S_OBS2, S_OUT):
