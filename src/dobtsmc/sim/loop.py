@@ -210,10 +210,10 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if HAS_REF or PREFILTER:
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
-        u = output(pc, pn, s, t, ym, xm, w)
-        if cont:  # the observer's rate at the sample (the first RK4 stage), before anything writes s
-            observers_deriv(pc, s, xm, w, k1c)
-            k1c[S_INT] = w[W_Q]  # q of the control law is the integral's rate
+        if pc[P_MODE] == MODE_ESO:  # (the same calls: with the kind known the ESO's rate is computed once for both)
+            u = law(pc, pn, s, t, ym, xm, w, k1c, cont)
+        else:
+            u = law(pc, pn, s, t, ym, xm, w, k1c, cont)
         ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
@@ -238,6 +238,17 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if bad >= 0:
             return 1, k + 1, bad, row
     return 0, k1, 0, row
+
+
+@inner
+def law(pc, pn, s, t, ym, xm, w, k1c, cont) -> float:
+    """The control at the sample (:func:`output`) and, if ``cont``, the observers' rate there (the first RK4 stage)
+    into ``k1c``, before anything writes ``s``."""
+    u = output(pc, pn, s, t, ym, xm, w)
+    if cont:
+        observers_deriv(pc, s, xm, w, k1c)
+        k1c[S_INT] = w[W_Q]  # q of the control law is the integral's rate
+    return u
 
 
 @inner
