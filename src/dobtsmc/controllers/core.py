@@ -305,6 +305,18 @@ def channel_rates(pc) -> int:
 
 
 @njit(cache=True, forceinline=True)
+def observers_move(pc) -> float:
+    """1.0 if an observer of the state has a rate (:func:`observers_deriv`): the channel block
+    (:func:`channel_rates`), eq. (32)'s (:func:`matched_observer`) or the output chain; else 0.0 (TSMC on state
+    feedback: every observer at rest, and the Kalman estimate held)."""
+    if OUTPUT_FB:
+        return 1.0
+    if channel_rates(pc) > 0:
+        return 1.0
+    return matched_observer(pc)
+
+
+@njit(cache=True, forceinline=True)
 def matched_observer(pc) -> float:
     """1.0 if eq. (32)'s observer runs: it gives ``dhat_n`` (``COMP``) or the sign (``SIGN = observer``, state
     feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing."""

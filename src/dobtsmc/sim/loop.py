@@ -198,7 +198,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
     model = (plant, sensor, pc)
     cont = not discrete
-    flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
+    # the observer in the stages; the Remark-3 integral's rate held; and then, with every observer at rest (TSMC),
+    # no stage measurement: the observers' rates are zeros nobody reads
+    flags = (cont, cont and not int_rk4, cont and not int_rk4 and observers_move(pc) != 1.0)
     noisy = noise.shape[0] > 1
     every = record[1]
     krec = (k0 + every - 1) // every * every  # the next recorded sample
@@ -211,9 +213,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
         if pc[P_MODE] == MODE_ESO:  # (the same calls: with the kind known the ESO's rate is computed once for both)
-            u = law(pc, pn, s, t, ym, xm, w, k1c, cont)
+            u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
         else:
-            u = law(pc, pn, s, t, ym, xm, w, k1c, cont)
+            u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
         ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
@@ -241,12 +243,13 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
 
 
 @inner
-def law(pc, pn, s, t, ym, xm, w, k1c, cont) -> float:
-    """The control at the sample (:func:`output`) and, if ``cont``, the observers' rate there (the first RK4 stage)
-    into ``k1c``, before anything writes ``s``."""
+def law(pc, pn, s, t, ym, xm, w, k1c, flags) -> float:
+    """The control at the sample (:func:`output`) and, in continuous mode (``flags``: :func:`run`'s), the observers'
+    rate there (the first RK4 stage) into ``k1c``, before anything writes ``s``."""
     u = output(pc, pn, s, t, ym, xm, w)
-    if cont:
-        observers_deriv(pc, s, xm, w, k1c)
+    if flags[0]:
+        if not flags[2]:  # (else their rates are zeros nobody reads)
+            observers_deriv(pc, s, xm, w, k1c)
         k1c[S_INT] = w[W_Q]  # q of the control law is the integral's rate
     return u
 
@@ -374,7 +377,9 @@ def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags, again):
         plant_rhs(t, xp, u, plant[0], wd, dxp)
     else:
         plant_deriv(t, xp, u, plant, xc, wd, dxp)
-    if flags[0]:
+    if flags[2]:  # every observer at rest, the integral's rate held: no measurement needed
+        ds[S_INT] = w[W_Q]
+    elif flags[0]:
         if HAS_REF and not flags[1]:  # a continuous integrator of q: the reference at the stage
             for j in range(N_X + 1):
                 w[W_REF + j] = wd[N_D + j]
@@ -399,7 +404,7 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub) -> None:
     plant_deriv(t, xp, u, plant, work[0], work[1], bx[BX_DXP:BX_K1])
     sensor = (np.zeros((1, N_P)), np.zeros(N_P))
     bufs = (bx, np.zeros(BC_SIZE), none)
-    hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False))
+    hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False, False))
 
 
 @njit(cache=True)
