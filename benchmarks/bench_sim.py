@@ -9,7 +9,9 @@ ratios are not those of the shared yardstick) is the yardstick; the output says 
 interleaved run by run: for each pair, one ``closed_loop_ref time CTRL 1 literal`` (its
 ``median_s`` of one timed 200 000-step run after its warm-up) then one timed
 ``simulate(sc, CTRL)`` in a warm worker process; the figure is the median of the per-pair
-ratios engine / C, per controller (TSMC, ESOSMC, DOBTSMC).
+ratios engine / C, per controller (TSMC, ESOSMC, DOBTSMC).  Both sides read the same clock (``--clock``):
+CPU time by default (the process's own, which the other jobs of a shared machine move least; the yardstick is
+built from a copy whose timer reads CLOCK_PROCESS_CPUTIME_ID), or wall time.  The load average is printed.
 
 Engines (``--engines``): ``new`` (this tree, defaults), ``rk4`` (this tree with
 ``sim.integral=rk4``, the previous default), ``old`` (``--old-src``, the pre-change
@@ -34,33 +36,40 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SRC = os.path.join(os.path.dirname(HERE), "src")
-REF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "perf", "closed_loop_ref.c")
+# the shared yardstick beside the main checkout (benchmarks/../../shared) or a worktree's (one folder deeper)
+REFS = [os.path.join(HERE, *[".."] * k, "shared", "perf", "closed_loop_ref.c") for k in (2, 3)]
+REF = next((r for r in REFS if os.path.isfile(r)), REFS[0])
 OWN_REF = os.path.join(HERE, "c_ref", "closed_loop.c")  # the project's own C loop (TSMC, DOBTSMC): a clone has it
 CTRLS = {"tsmc": 0, "esosmc": 1, "dobtsmc": 2}
 WORKER = r"""
 import sys, time
 from dobtsmc import load_scenario, simulate
-sc = load_scenario("numerical", sys.argv[1:])
+clock = time.process_time if sys.argv[1] == "cpu" else time.perf_counter
+sc = load_scenario("numerical", sys.argv[2:])
 for c in ("tsmc", "esosmc", "dobtsmc"):
     simulate(sc, c)
 print("ready", flush=True)
 for line in sys.stdin:
     c = line.strip()
-    t = time.perf_counter()
+    t = clock()
     simulate(sc, c)
-    print(time.perf_counter() - t, flush=True)
+    print(clock() - t, flush=True)
 """
 
 
 class Worker:
     """A warm Python process running ``simulate`` on request (one engine version)."""
 
-    def __init__(self, src: str, sets: list, cache: str | None):
+    def __init__(self, src: str, sets: list, cache: str | None, clock: str = "cpu"):
         env = dict(os.environ, PYTHONPATH=src)
         if cache:
             env["DOBTSMC_CACHE_DIR"] = cache
         self.p = subprocess.Popen(
-            [sys.executable, "-c", WORKER, *sets], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env
+            [sys.executable, "-c", WORKER, clock, *sets],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
         )
         line = self.p.stdout.readline().strip()
         if line != "ready":
@@ -76,8 +85,18 @@ class Worker:
         self.p.wait(timeout=60)
 
 
-def build_ref(ref: str, work: str) -> str:
+def build_ref(ref: str, work: str, clock: str = "cpu") -> str:
+    """The yardstick built with gcc -std=c99 -O2; with ``clock`` "cpu" its timer reads the process's CPU time
+    (a copy of the file with CLOCK_MONOTONIC replaced by CLOCK_PROCESS_CPUTIME_ID: the loop's code is the same)."""
     exe = os.path.join(work, "closed_loop_ref")
+    if clock == "cpu":
+        with open(ref) as f:
+            text = f.read()
+        if "CLOCK_MONOTONIC" not in text:
+            raise RuntimeError(f"{ref}: no CLOCK_MONOTONIC timer to switch to CPU time")
+        ref = os.path.join(work, "closed_loop_ref_cpu.c")
+        with open(ref, "w") as f:
+            f.write(text.replace("CLOCK_MONOTONIC", "CLOCK_PROCESS_CPUTIME_ID"))
     subprocess.run(["gcc", "-std=c99", "-O2", ref, "-o", exe, "-lm"], check=True, capture_output=True)
     return exe
 
@@ -91,13 +110,13 @@ def c_time(exe: str, ctrl: str) -> float:
     return float(json.loads(out.stdout)["median_s"])
 
 
-def choose_yardstick(ref: str, work: str) -> tuple:
+def choose_yardstick(ref: str, work: str, clock: str = "cpu") -> tuple:
     """``(exe, label, controllers)``: the shared yardstick if present, else the project's own C loop."""
     if os.path.isfile(ref):
-        return build_ref(ref, work), f"{os.path.abspath(ref)} (the shared yardstick)", list(CTRLS)
+        return build_ref(ref, work, clock), f"{os.path.abspath(ref)} (the shared yardstick)", list(CTRLS)
     exe = os.path.join(work, "closed_loop_own")
     subprocess.run(["gcc", "-std=c99", "-O2", OWN_REF, "-o", exe, "-lm"], check=True, capture_output=True)
-    label = f"benchmarks/c_ref/closed_loop.c (the project's own C loop; {ref} is absent; TSMC and DOBTSMC only)"
+    label = f"benchmarks/c_ref/closed_loop.c (the project's own C loop; {ref} is absent; TSMC and DOBTSMC only; its own wall-time timer)"
     return exe, label, ["tsmc", "dobtsmc"]
 
 
@@ -166,6 +185,12 @@ def main() -> int:
     ap.add_argument("--ref", default=REF)
     ap.add_argument("--old-src", default="/work/wt-old/src")
     ap.add_argument("--old-cache", default=None, help="DOBTSMC_CACHE_DIR of the old engine (default: a temp dir)")
+    ap.add_argument(
+        "--clock",
+        choices=("cpu", "wall"),
+        default="cpu",
+        help="CPU time (default: the shared machine's load moves it least) or wall time, the same for both sides",
+    )
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     if shutil.which("gcc") is None:
@@ -176,16 +201,23 @@ def main() -> int:
         print(f"engine 'old' skipped: --old-src {a.old_src} is not a folder", file=sys.stderr)
         engines.remove("old")
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as work:
-        exe, label, ctrls = choose_yardstick(a.ref, work)
+        exe, label, ctrls = choose_yardstick(a.ref, work, a.clock)
         print(f"yardstick: {label}", file=sys.stderr)
         specs = {
             "new": (SRC, [], None),
             "rk4": (SRC, ["sim.integral=rk4"], None),
             "old": (a.old_src, [], a.old_cache or os.path.join(work, "old-cache")),
         }
-        workers = {e: Worker(*specs[e]) for e in engines}
+        workers = {e: Worker(*specs[e], clock=a.clock) for e in engines}
+        load = os.getloadavg()[0]
         try:
-            res = {"pairs": a.pairs, "ref": label, "interleaved": interleaved(exe, workers, a.pairs, ctrls)}
+            res = {
+                "pairs": a.pairs,
+                "ref": label,
+                "clock": a.clock,
+                "interleaved": interleaved(exe, workers, a.pairs, ctrls),
+            }
+            res["load"] = [round(load, 1), round(os.getloadavg()[0], 1)]
         finally:
             for w in workers.values():
                 w.close()
@@ -200,7 +232,8 @@ def main() -> int:
 def report(res: dict) -> None:
     print(
         f"engine / C yardstick ({res['ref']}, gcc -std=c99 -O2, literal), median of {res['pairs']} "
-        "interleaved pairs; simulate() of 200 000 steps"
+        f"interleaved pairs; simulate() of 200 000 steps; {res['clock']} time; load average "
+        f"{res['load'][0]} at the start, {res['load'][1]} at the end ({os.cpu_count()} cores)"
     )
     print(f"{'engine':8} {'controller':10} {'ratio':>7} {'engine ns/step':>15} {'C ns/step':>10}")
     for e, per in res["interleaved"].items():
