@@ -1,4 +1,4 @@
-"""Issue 20 (items 3, 4, 5, 5a): the failure-path probe as a table.
+"""The failure-path probe as a table.
 
 Every case is one command (or one step-API call) that once gave a traceback, a silent
 exit 0 or garbage.  Each must now end in one line naming what is wrong: exit 2 for bad
@@ -83,7 +83,7 @@ SIMULATE_CASES = {
     "log_t_after_switch_on": (['disturbance.d1="log(t - 6)"'], 3, ["disturbance.d1", "log(t - 6)"]),
     "sqrt_of_state": (['disturbance.d2="sqrt(x1 - 2)"'], 3, ["disturbance.d2", "sqrt(x1 - 2)"]),
     # item 5: an integer beyond Python's digit limit in --set
-    "set_120kB_number": (["controller.gain=" + "1" * 120_000], 2, ["--set", "120000 characters"]),
+    "set_120kB_number": (["controller.gain=" + "1" * 120_000], 2, ["controller.gain = ", "120000 characters"]),
     # found by test_hardening's fuzzing: the base cannot change once merged in
     "set_base": (["base=[]"], 2, ["base = []", "the scenario's base"]),
     "set_base_eha": (["base='eha'"], 2, ["base = 'eha'", "the scenario's base"]),
@@ -262,7 +262,7 @@ def _tuning_folder(folder):
     import tomli_w
 
     from dobtsmc.analysis.tune import opened_study
-    from dobtsmc.analysis.tune_recipe import load_recipe
+    from dobtsmc.analysis.tune import load_recipe
 
     try:  # the manifest that marks the folder as tune's (dobtsmc.outdir; trees before it have none)
         from dobtsmc.outdir import open_store
@@ -458,7 +458,7 @@ def test_a_ctrl_c_python_cannot_raise_is_delivered_again():
 def test_ctrl_c_on_dask(after, tmp_path):
     pytest.importorskip("distributed")
     # Where the signal lands among Dask's starting processes varies from run to run (a known residual
-    # race, issue 20's note): up to 3 attempts; a deterministic regression still fails all three.
+    # race): up to 3 attempts; a deterministic regression still fails all three.
     failures = []
     for attempt in range(3):
         args = ["sweep", "fig6", "--out", str(tmp_path / f"sw{attempt}"), "--no-progress", "--dask", "local"]

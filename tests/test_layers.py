@@ -1,4 +1,4 @@
-"""The layers of docs/architecture.md, enforced: no module imports one of a higher layer (issue 17).
+"""The layers of docs/architecture.md, enforced: no module imports one of a higher layer.
 
 The graph is the static one of tests/test_imports.py (benchmarks/code_shape.py), module-level and lazy
 imports both.  Inside a layer any import is allowed (test_imports forbids the cycles).  A package's
@@ -17,7 +17,7 @@ import test_imports  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {  # module prefix -> layer (docs/architecture.md, "Layers")
     "dobtsmc.errors": 1, "dobtsmc.validate": 1, "dobtsmc._io": 1, "dobtsmc._math": 1, "dobtsmc.expr": 1,
-    "dobtsmc._version": 1, "dobtsmc.outdir": 1, "dobtsmc.expr_diff": 1,
+    "dobtsmc._version": 1, "dobtsmc.outdir": 1, "dobtsmc.linalg": 1,
     "dobtsmc.plants": 2, "dobtsmc.observers": 2, "dobtsmc.controllers": 2, "dobtsmc.sensors": 2,
     "dobtsmc.scenario": 3, "dobtsmc.scenarios": 3,
     "dobtsmc.sim": 4,

@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
-from .analysis.metrics import compute_metrics, explain_metrics
+from .analysis.metrics import compute_metrics, event_metrics, explain_metrics
 from .controllers.spec import CONTROLLERS
-from .errors import ConfigError, SimulationDiverged, shown
+from .errors import ConfigError, SimulationDiverged
 from .expr import value_at
 from .outdir import OutputFolder
-from .plants import registry
-from .scenario import read_builtin, check_memory, load_scenario, suggest
+from .scenario import check_memory, load_scenario, portable_data, suggest
+from .scenario import overrides  # noqa: F401 (the written scenario's differences: importable here too)
 from .sim.engine import simulate
 
 FORMATS = ("parquet", "csv", "netcdf", "none")
@@ -140,55 +139,6 @@ def run_controllers(scenario, controllers=None, *, threads: int = 3, log=None) -
     return {c: done[c] for c in names}
 
 
-# ----------------------------------------------------------------------------- the written scenario
-_DIFF_MARK = " [differs from the built-in "
-
-
-def _flat(tree, prefix=""):
-    out = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-def overrides(data: dict) -> list:
-    """``[(key, value)]`` where resolved scenario data differ from their built-in base."""
-    base = read_builtin(data["base"])
-    registry.adapt_defaults(base, data["plant"].get("model"), {"n": data["plant"].get("n", 2)})
-    mine, theirs = _flat(data), _flat(base)
-    skip = {"name", "description", "base"}
-    return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
-
-
-def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
-    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
-    differs from the built-in base appended to it."""
-    data = copy.deepcopy(data)
-    pf = data["plant"].get("file")
-    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
-        try:
-            data["plant"]["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
-        except ValueError:  # another drive (Windows): keep it absolute
-            data["plant"]["file"] = os.path.abspath(pf)
-    diff = overrides(data) if diff else []
-    desc = str(data.get("description", "")).split(_DIFF_MARK)[0]
-    if data["plant"].get("model") != read_builtin(data["base"])["plant"]["model"] and desc == read_builtin(
-        data["base"]
-    ).get("description"):  # the base's description does not describe a user plant
-        desc = f"User plant {data['plant'].get('file', '')}"
-    if diff:
-        items = ", ".join(f"{k} = {shown(v, 60)}" for k, v in diff)
-        if len(items) > 400:
-            items = items[:400] + "..."
-        desc += f"{_DIFF_MARK}'{data['base']}' in: {items}]"
-    data["description"] = desc
-    return data
-
-
 # ----------------------------------------------------------------------------- writing
 def write_results(
     results: dict, scenario, folder: OutputFolder, *, fmt: str = "parquet", plots: bool = True, plotter=None
@@ -235,37 +185,20 @@ def write_results(
 
 
 def run_metrics(res) -> dict:
-    """The metrics of one run as ``metrics.json`` holds them: with their ``notes``, ``units`` and ``signals``."""
+    """The metrics of one run as ``metrics.json`` holds them: the metrics, ``events`` (the disturbance
+    responses, :func:`~dobtsmc.analysis.metrics.event_metrics`, when a disturbance switches on during the
+    run), ``notes``, ``units`` (from the metric table, :mod:`dobtsmc.analysis.metric_table`) and ``signals``."""
+    from .analysis.metric_table import context_of, json_units
+
     m = compute_metrics(res)
+    events = event_metrics(res)
+    if events:
+        m["events"] = events
     m["notes"] = explain_metrics(res, m)
     units, labels = res.units, res.labels
-    m["units"] = metric_units(m, units)
+    m["units"] = json_units(m, context_of(res))
     m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
     return m
-
-
-def metric_units(metrics: dict, units: dict) -> dict:
-    """The unit of each metric of ``metrics`` (``x1_band``: the unit of ``x1``; ``u_tv_per_s``: u per
-    second; times in s), from the signals' ``units``; metric keys keep their names."""
-    from .plants.base import per_second
-
-    out = {}
-    for key, value in metrics.items():
-        if key in ("notes", "units", "signals") or isinstance(value, str):
-            continue
-        if key == "steps":  # per step of a steps reference: overshoot in x1's unit, its percentage, times
-            x1 = units.get("x1", "1")
-            out[key] = {"overshoot": x1, "overshoot_pct": "%", "settle_time_s": "s", "settle_command_s": "s"}
-            continue
-        if key.endswith("_s") and not key.endswith("_per_s"):
-            out[key] = "s"
-            continue
-        sig = key.removesuffix("_per_s")
-        for suffix in ("_error_band", "_band", "_peak", "_tv", "_rms"):
-            sig = sig.removesuffix(suffix)
-        unit = units.get(sig, "1")
-        out[key] = per_second(unit, 1) if key.endswith("_per_s") else unit
-    return out
 
 
 def _preload_parquet():

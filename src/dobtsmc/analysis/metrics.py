@@ -1,8 +1,11 @@
-"""Performance metrics of one run: settle time, bands, estimation error, chattering, peaks."""
+"""Performance metrics of one run: settle time, bands, estimation error, chattering, peaks, the step and
+disturbance responses (:mod:`.response`).  Each metric is a row of :mod:`.metric_table` (unit, meaning)."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from . import response
 
 
 def settle_entry(t, x, band, until=None) -> float:
@@ -53,23 +56,25 @@ def total_variation_per_s(t, u, mask) -> float:
     return float(np.abs(np.diff(uu)).sum() / dur)
 
 
-def default_window(scenario_data, t_end) -> list:
-    w = scenario_data["metrics"]["window"]
-    return [0.5 * t_end, t_end] if w == [] else [float(w[0]), float(w[1])]
+def default_window(sec, t_end) -> list:
+    """``metrics.window`` of the scenario's sections ``sec`` (:class:`~dobtsmc.scenario.Sections`), or the last
+    half of the run."""
+    w = sec.metrics.window
+    return [0.5 * t_end, t_end] if not w else [float(w[0]), float(w[1])]
 
 
-def settle_until(scenario_data, t_end) -> float:
+def settle_until(sec, t_end) -> float:
     """``metrics.settle_until`` or the first disturbance switch-on after 0 (else ``t_end``)."""
-    s = scenario_data["metrics"]["settle_until"]
-    if s != []:
+    s = sec.metrics.settle_until
+    if s is not None:
         return float(s)
-    ons = [float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0]
+    ons = [float(v) for v in sec.disturbance.on.values() if float(v) > 0]
     return min(ons) if ons else t_end
 
 
-def settle_dwell(scenario_data) -> float:
+def settle_dwell(sec) -> float:
     """``metrics.settle_dwell``: the least time (s) ``|x1|`` must stay in the band for a settle time."""
-    return float(scenario_data["metrics"]["settle_dwell"])
+    return float(sec.metrics.settle_dwell)
 
 
 def _matched_label(result) -> str:
@@ -91,18 +96,20 @@ def compute_metrics(result) -> dict:
     that observer runs); with output feedback ``sign_agreement`` is left out (the exact
     sigma of the output chain needs derivatives of the disturbances) and
     ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`.
+    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`;
+    and the whole run's responses, :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial
+    response).  Units and meanings: :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
     """
-    data, t = result.scenario, result.t
+    sec, t = result.sections, result.t
     t_end = float(t[-1])
-    win = default_window(data, t_end)
+    win = default_window(sec, t_end)
     m = window_mask(t, win)
     if not m.any():
         raise ValueError(f"metrics.window = {win} holds no sample of the run [0, {t_end}]")
     x1 = result["x1"]
     out = {
         "settle_time_s": settle_time(
-            t, x1, float(data["metrics"]["settle_band"]), settle_until(data, t_end), settle_dwell(data)
+            t, x1, float(sec.metrics.settle_band), settle_until(sec, t_end), settle_dwell(sec)
         ),
         "x1_band": band(x1, m),
         "x2_band": band(result["x2"], m),
@@ -134,46 +141,78 @@ def compute_metrics(result) -> dict:
             out[f"{name[6:]}_range"] = [float(v.min()), float(v.max())]
     if "e1" in result.names:
         out.update(tracking_metrics(result, m))
+    out.update(run_response_metrics(result))
     return out
 
 
-def step_metrics(result, steps: list) -> list:
-    """Per step ``[t_i, v_i]`` of a steps reference, over ``[t_i, t_(i+1))`` (the last: to the end):
+def step_band(sec, size: float) -> float:
+    """The settle band of a step of ``size``: ``metrics.step_settle_fraction`` of ``|size|`` when it is set
+    (> 0), else ``metrics.settle_band`` (absolute, in x1's unit); ``sec``: the scenario's sections (checked
+    there: a finite number >= 0)."""
+    frac = float(sec.metrics.step_settle_fraction)
+    return frac * abs(size) if frac > 0 and size != 0 else float(sec.metrics.settle_band)
 
-    ``overshoot`` (how far ``x1`` goes past ``v_i`` in the step's direction, in x1's unit, >= 0) and
-    ``overshoot_pct`` (of the step ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``settle_time_s``, from
-    ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into ``metrics.settle_band`` by the rule of
-    :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell`` before the step's end), and
-    ``settle_command_s`` the same of ``x1 - v_i`` (the command itself).
+
+def step_metrics(result, steps: list) -> list:
+    """Per step ``[t_i, v_i]`` of a steps reference, from ``t_i`` up to the next event (the next step or a
+    disturbance switch-on, whichever comes first; :func:`~.response.event_times`), the last to the end:
+
+    ``t``, ``value``, ``t_end`` (where the step's metrics end); ``overshoot`` (how far ``x1`` goes past
+    ``v_i`` in the step's direction, in x1's unit, >= 0) and ``overshoot_pct`` (of the step
+    ``|v_i - v_(i-1)|``, ``v_(-1) = 0``); ``rise_time_s`` (10-90 % of the way from ``x1(t_i)``, where the
+    step finds it, to ``v_i``);
+    ``settle_time_s``, from ``t_i``, of ``e1 = x1 - r`` (the prefiltered reference) into the step's band
+    (:func:`step_band`) by the rule of :func:`settle_time` (reach, stay, at least ``metrics.settle_dwell``
+    before the step's end), and ``settle_command_s`` the same of ``x1 - v_i`` (the command itself);
+    ``iae``, ``ise``, ``itae`` of ``x1 - v_i`` and ``u_energy`` (``int u^2 dt``) over the step.
     """
-    data, t = result.scenario, result.t
-    band, dwell = float(data["metrics"]["settle_band"]), settle_dwell(data)
-    x1, e1 = result["x1"], result["e1"]
+    sec, t = result.sections, result.t
+    dwell = settle_dwell(sec)
+    x1, e1, u = result["x1"], result["e1"], result["u"]
+    t_run = float(t[-1])
+    events = response.event_times(sec, t_run)
     out, prev = [], 0.0
-    for i, (t0, v) in enumerate(steps):
-        t1 = steps[i + 1][0] if i + 1 < len(steps) else np.inf
+    for t0, v in steps:
+        t1 = response.next_event(events, float(t0))
         m = (t >= t0) & (t < t1)
         if not m.any():
             break
         size = float(v) - prev
-        past = (x1[m] - v) * (1.0 if size >= 0 else -1.0)
-        over = max(0.0, float(past.max()))
-        tr = t[m] - t0
+        over = response.overshoot(x1[m], float(v), size)
+        band_ = step_band(sec, size)
+        tr, err = t[m], x1[m] - float(v)
         out.append(
             {
                 "t": float(t0),
                 "value": float(v),
+                "t_end": min(float(t1), t_run),
                 "overshoot": over,
                 "overshoot_pct": 100.0 * over / abs(size) if size else None,
-                "settle_time_s": settle_time(tr, e1[m], band, None, dwell),
-                "settle_command_s": settle_time(tr, x1[m] - v, band, None, dwell),
+                "rise_time_s": response.rise_time(tr, x1[m], float(x1[m][0]), float(v)),
+                "settle_time_s": settle_time(tr - t0, e1[m], band_, None, dwell),
+                "settle_command_s": settle_time(tr - t0, err, band_, None, dwell),
+                "iae": response.iae(tr, err),
+                "ise": response.ise(tr, err),
+                "itae": response.itae(tr, err, float(t0)),
+                "u_energy": response.control_energy(tr, u[m], min(float(t1), t_run)),
             }
         )
         prev = float(v)
     return out
 
 
-STEP_FIELDS = ("overshoot", "overshoot_pct", "settle_time_s", "settle_command_s")  # per step: its table columns
+# per step: the study table's columns (steps_<i>_<field>), the first four as they have always been
+STEP_FIELDS = (
+    "overshoot",
+    "overshoot_pct",
+    "settle_time_s",
+    "settle_command_s",
+    "rise_time_s",
+    "iae",
+    "ise",
+    "itae",
+    "u_energy",
+)
 
 
 def step_columns(count: int) -> tuple:
@@ -188,7 +227,68 @@ def flat_steps(steps: list, count: int) -> dict:
     out = dict.fromkeys(step_columns(count))
     for i, s in enumerate(steps[:count]):
         for f in STEP_FIELDS:
-            out[f"steps_{i}_{f}"] = None if s[f] is None else float(s[f])
+            out[f"steps_{i}_{f}"] = None if s.get(f) is None else float(s[f])
+    return out
+
+
+def _tracked_error(result) -> np.ndarray:
+    """The error a response is judged on: ``e1`` with a reference, else ``x1`` (regulation to 0)."""
+    return result["e1"] if "e1" in result.names else result["x1"]
+
+
+def event_metrics(result) -> list:
+    """Per disturbance switch-on during the run (:func:`~.response.switch_ons`), up to the next event: ``t``,
+    ``input``, ``t_end``, ``peak`` (max ``|error|``, the error of :func:`_tracked_error`), ``peak_time_s``
+    (from the switch-on), ``recovery_time_s`` (from the switch-on, ``|error|`` back within
+    ``metrics.settle_band`` by the rule of :func:`settle_time`) and ``iae`` (``int |error| dt``)."""
+    sec, t = result.sections, result.t
+    t_run = float(t[-1])
+    events = response.event_times(sec, t_run)
+    err = _tracked_error(result)
+    band_, dwell = float(sec.metrics.settle_band), settle_dwell(sec)
+    out = []
+    for t0, name in response.switch_ons(sec, t_run):
+        t1 = response.next_event(events, t0)
+        m = (t >= t0) & (t < t1)
+        if not m.any():
+            continue
+        tr, e = t[m], err[m]
+        k = int(np.nanargmax(np.abs(e))) if np.isfinite(e).any() else 0
+        out.append(
+            {
+                "t": t0,
+                "input": name,
+                "t_end": min(float(t1), t_run),
+                "peak": float(np.abs(e[k])),
+                "peak_time_s": float(tr[k] - t0),
+                "recovery_time_s": settle_time(tr - t0, e, band_, None, dwell),
+                "iae": response.iae(tr, e),
+            }
+        )
+    return out
+
+
+def run_response_metrics(result) -> dict:
+    """Over the whole run: IAE, ISE, ITAE of ``x1`` (regulation) or ``e1`` (a reference) and the control
+    energy ``u_energy``; in regulation from ``x1(0) != 0`` the initial response up to the first event:
+    ``x1_rise_time_s`` (from 90 % to 10 % of ``x1(0)``), ``x1_overshoot`` (past 0) and ``x1_overshoot_pct``."""
+    t = result.t
+    sig = "e1" if "e1" in result.names else "x1"
+    e = result[sig]
+    out = {
+        f"{sig}_iae": response.iae(t, e),
+        f"{sig}_ise": response.ise(t, e),
+        f"{sig}_itae": response.itae(t, e, float(t[0])),
+        "u_energy": response.control_energy(t, result["u"]),
+    }
+    x0 = float(e[0])
+    if sig == "x1" and x0 != 0.0 and np.isfinite(x0):
+        t1 = response.next_event(response.event_times(result.sections, float(t[-1])), float(t[0]))
+        m = t < t1
+        over = response.overshoot(e[m], 0.0, -x0)
+        out["x1_rise_time_s"] = response.rise_time(t[m], e[m], x0, 0.0)
+        out["x1_overshoot"] = over
+        out["x1_overshoot_pct"] = 100.0 * over / abs(x0)
     return out
 
 
@@ -196,15 +296,15 @@ def tracking_metrics(result, mask) -> dict:
     """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window ``mask``, as ``x1_band``
     is of ``x1``), ``e1_rms`` (its root mean square there), ``e1_settle_time_s`` (the rule of
     ``settle_time_s`` on ``e1``) and with a steps reference ``steps`` (:func:`step_metrics`)."""
-    data, e1 = result.scenario, result["e1"]
+    sec, e1 = result.sections, result["e1"]
     e, t_end = e1[mask], float(result.t[-1])
-    band_ = float(data["metrics"]["settle_band"])
+    band_ = float(sec.metrics.settle_band)
     out = {
         "e1_band": band(e1, mask),
         "e1_rms": float(np.sqrt(np.mean(e * e))),
-        "e1_settle_time_s": settle_time(result.t, e1, band_, settle_until(data, t_end), settle_dwell(data)),
+        "e1_settle_time_s": settle_time(result.t, e1, band_, settle_until(sec, t_end), settle_dwell(sec)),
     }
-    steps = (data.get("reference") or {}).get("steps")
+    steps = sec.reference.steps
     if steps:
         out["steps"] = step_metrics(result, steps)
     return out
@@ -293,7 +393,7 @@ def estimation_error_metrics(
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0
     # smoothed from t0 on only: samples before the transient (e.g. before a jump) do not leak in
     es = moving_average(e[i0:], (int(round(smooth_s / dt)) | 1) if smooth_s > 0 else 1)  # odd: centred
-    lw = default_window(result.scenario, float(t[-1])) if late is None else [float(late[0]), float(late[1])]
+    lw = default_window(result.sections, float(t[-1])) if late is None else [float(late[0]), float(late[1])]
     lm = window_mask(t, lw)
     if not lm.any():
         raise ValueError(f"estimation late window {lw} holds no sample of the run [0, {float(t[-1])}]")
@@ -307,12 +407,12 @@ def estimation_error_metrics(
 
 
 # ----------------------------------------------------------------------------- plain explanations
-def _settle_end_reason(scenario_data, t_end):
+def _settle_end_reason(sec, t_end):
     """Why the settle check ends where it does (the key that decided it)."""
-    s = scenario_data["metrics"]["settle_until"]
-    if s != []:
+    s = sec.metrics.settle_until
+    if s is not None:
         return f"metrics.settle_until = {float(s):g}"
-    ons = {k: float(v) for k, v in scenario_data["disturbance"].items() if k.endswith("_on") and float(v) > 0}
+    ons = {f"{name}_on": float(v) for name, v in sec.disturbance.on.items() if float(v) > 0}
     if ons:
         key = min(ons, key=ons.get)
         return (
@@ -336,7 +436,7 @@ def explain_metrics(result, metrics: dict) -> list:
     list of str
         Empty when every metric is a number.
     """
-    data = result.scenario
+    sec = result.sections
     t = result.t
     t_end = float(t[-1])
     notes = []
@@ -345,10 +445,11 @@ def explain_metrics(result, metrics: dict) -> list:
     for key, sig in pairs:
         st = metrics.get(key)
         if isinstance(st, float) and np.isnan(st):
-            notes.append(_settle_note(result, data, t_end, sig))
-    win = metrics.get("window_s") or default_window(data, t_end)
+            notes.append(_settle_note(result, sec, t_end, sig))
+    notes += _response_notes(sec, t_end, metrics)
+    win = metrics.get("window_s") or default_window(sec, t_end)
     for key, value in metrics.items():
-        if key in ("settle_time_s", "e1_settle_time_s") or not isinstance(value, (float, list)):
+        if key in ("settle_time_s", "e1_settle_time_s", "x1_rise_time_s") or not isinstance(value, (float, list)):
             continue
         vals = value if isinstance(value, list) else [value]
         if any(isinstance(v, float) and np.isnan(v) for v in vals):
@@ -365,19 +466,39 @@ def explain_metrics(result, metrics: dict) -> list:
     return notes
 
 
-def _settle_note(result, data, t_end, sig: str = "x1") -> str:
+def _response_notes(sec, t_end: float, metrics: dict) -> list:
+    """Why a response metric is NaN: the initial response's rise time, a disturbance event's recovery."""
+    notes = []
+    first = response.next_event(response.event_times(sec, t_end), 0.0)
+    end = f"the first event at t = {first:g} s" if first < t_end else "the end of the run"
+    rise = metrics.get("x1_rise_time_s")
+    if isinstance(rise, float) and np.isnan(rise):
+        notes.append(f"x1_rise_time_s is NaN: x1 does not get from 90 % to 10 % of x1(0) before {end}")
+    for i, ev in enumerate(metrics.get("events") or []):
+        rec = ev.get("recovery_time_s")
+        if isinstance(rec, float) and np.isnan(rec):
+            notes.append(
+                f"events[{i}].recovery_time_s is NaN: after {ev['input']} switches on at t = {ev['t']:g} s the error "
+                f"is not back within metrics.settle_band = {float(sec.metrics.settle_band):g} for at least "
+                f"metrics.settle_dwell = {settle_dwell(sec):g} s before t = {ev['t_end']:g} s (the next event or "
+                "the end of the run)"
+            )
+    return notes
+
+
+def _settle_note(result, sec, t_end, sig: str = "x1") -> str:
     """Why the settle time of ``sig`` (``x1``: ``settle_time_s``, ``e1``: ``e1_settle_time_s``) is NaN: still
     outside the band where the check ends, or in it too briefly."""
-    until = settle_until(data, t_end)
-    band_ = float(data["metrics"]["settle_band"])
+    until = settle_until(sec, t_end)
+    band_ = float(sec.metrics.settle_band)
     key = "settle_time_s" if sig == "x1" else f"{sig}_settle_time_s"
     entry = settle_entry(result.t, result[sig], band_, until)
     if entry == entry:  # in the band at the end, but for less than the dwell
         stay = float(result.t[result.t <= until][-1]) - entry
         return (
             f"{key} is NaN: |{sig}| enters metrics.settle_band = {band_:g} for good only at t = {entry:.4g} s, "
-            f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(data, t_end)}), "
-            f"less than metrics.settle_dwell = {settle_dwell(data):g} s: it has not settled (e.g. it oscillates "
+            f"{stay:.3g} s before the settle check ends at t = {until:g} s ({_settle_end_reason(sec, t_end)}), "
+            f"less than metrics.settle_dwell = {settle_dwell(sec):g} s: it has not settled (e.g. it oscillates "
             "through the band)"
         )
     if until >= t_end:
@@ -386,5 +507,5 @@ def _settle_note(result, data, t_end, sig: str = "x1") -> str:
         hint = "set metrics.settle_until (or the disturbance.*_on switch-on times) to check a longer span"
     return (
         f"{key} is NaN: |{sig}| is still above metrics.settle_band = {band_:g} at t = {until:g} s, "
-        f"where the settle check ends ({_settle_end_reason(data, t_end)}); {hint}"
+        f"where the settle check ends ({_settle_end_reason(sec, t_end)}); {hint}"
     )

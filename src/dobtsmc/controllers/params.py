@@ -13,8 +13,8 @@ loops over these rows:
 * the scenario's defaults, the override tables and the per-controller lookup
   (:func:`lookup`, used by the scenario and by ``dobtsmc check``);
 * the kernel's ``P_*`` offsets (:data:`SLOTS`, in the order of :data:`KERNEL_ORDER`), the
-  vector ``p`` (:func:`build_params`), its C comments, and the table of keys in
-  docs/scenarios.md (:func:`key_table`).
+  vector ``p`` (:func:`build_params`), its C comments, and (as rows of the scenario's schema,
+  :mod:`dobtsmc.scenario.rows`) the key tables of docs/scenarios.md.
 
 A new controller parameter is one row here, and its use in
 :mod:`dobtsmc.controllers.core` (``pc[P_NAME]``); a built-in TOML may set it to its
@@ -364,13 +364,22 @@ def _get(data: dict, key: str):
     return node
 
 
+def own_key(kind: str, param: Param) -> str:
+    """The key of controller ``kind``'s own value of an overridable row: ``controller.<kind>.<name>``."""
+    return f"{param.key.rsplit('.', 1)[0]}.{kind}.{param.name}"
+
+
 def lookup(data: dict, kind: str, param: Param) -> tuple:
     """``(key, value)`` of one parameter for controller ``kind`` in resolved scenario data:
     ``controller.<kind>.<name>`` if that table sets it (overridable rows only), else ``param.key``."""
     if param.override:
-        over = data["controller"].get(kind, {}) or {}
-        if param.name in over:
-            return f"controller.{kind}.{param.name}", over[param.name]
+        key = own_key(kind, param)
+        *table, name = key.split(".")
+        node = data
+        for part in table:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and name in node:
+            return key, node[name]
     return param.key, _get(data, param.key)
 
 
@@ -389,27 +398,3 @@ def fill_defaults(data: dict) -> dict:
                 node = node.setdefault(part, {})
             node.setdefault(last, toml_value(p.default))
     return data
-
-
-def key_table(example: dict) -> str:
-    """The Markdown rows of the controllers' keys (docs/scenarios.md): key, default, meaning.
-
-    A required key shows ``example``'s value (the numerical scenario's).
-    """
-    rows = []
-    for p in (p for p in PARAMS if p.scenario):
-        default = _get(example, p.key) if p.default is REQUIRED else toml_value(p.default)
-        text = f"`{_toml(default)}`" + (" (required)" if p.default is REQUIRED else "")
-        over = " (per controller)" if p.override else ""
-        rows.append(f"| `{p.key}` | {text} | {p.doc}{over} |")
-    return "\n".join(rows) + "\n"
-
-
-def _toml(x) -> str:
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, str):
-        return f'"{x}"'
-    if isinstance(x, list):
-        return "[" + ", ".join(_toml(e) for e in x) + "]"
-    return repr(x)
