@@ -61,7 +61,7 @@ def block(a, off, size) -> np.ndarray:
 
 
 @intrinsic
-def local(typingctx, n):
+def local(typingctx, n) -> "tuple | None":
     """A float64 array of ``n`` zeros (``n`` a compile-time constant) on the stack of the function it is lowered in.
 
     It lives as long as that function runs and no other code sees it, so the optimiser
@@ -86,7 +86,7 @@ def local(typingctx, n):
 
 
 @intrinsic
-def copy(typingctx, dst, src, n):
+def copy(typingctx, dst, src, n) -> "tuple | None":
     """``dst[:n] = src[:n]`` for float64 arrays (``n`` a compile-time constant, both at least ``n`` long): one
     block copy, which the optimiser splits into the elements of a :func:`local` array."""
     if not isinstance(n, types.IntegerLiteral):
