@@ -24,6 +24,8 @@ import numpy as np
 # both built-in scenarios x three controllers x each sign source (exact, remark3, observer), matched
 # compensation, noise and quantisation, a computation delay, output feedback; each in both observer modes
 _N5, _E = ["sim.t_end=5"], ["sim.t_end=0.5"]
+_ROOT = Path(__file__).resolve().parents[1]
+_USER = ("docs/examples/pendulum.toml", "docs/examples/servo.toml", "tests/data/plant3.toml")
 CASES = [
     *(("numerical", [], c) for c in ("tsmc", "esosmc", "dobtsmc")),
     *(("numerical", ["controller.sign=exact", *_N5], c) for c in ("tsmc", "esosmc", "dobtsmc")),
@@ -44,6 +46,11 @@ CASES = [
     ("eha", ["plant.variation=random", "plant.variation_seed=7", *_E], "dobtsmc"),
     ("eha", ["plant.variation=signs", "plant.variation_signs=[1,-1,0,1,-1,0,0,1,0,0,0,0,-1]", *_E], "esosmc"),
     ("eha", ["plant.nominal.m=9.5", "plant.variation=nominal", *_E], "tsmc"),
+    # tracking (the reference in the disturbances' body), the other built-in scenarios, user plants (their
+    # expressions read by the stack machine) of second and third order
+    *(("numerical-tracking", _N5, c) for c in ("tsmc", "esosmc", "dobtsmc")),
+    *((name, _E, "dobtsmc") for name in ("eha-tracking", "eha-position", "eha-steps")),
+    *((str(_ROOT / f), [*_E, "metrics.window=[0.2, 0.5]"], c) for f in _USER for c in ("tsmc", "dobtsmc")),
 ]
 # the step API's golden vectors for the exportable cases
 EXPORT = [i for i, (_, sets, _) in enumerate(CASES) if "controller.sign=exact" not in sets]
@@ -64,7 +71,7 @@ for i, (name, sets, ctrl) in enumerate(cases):
         try:
             t, y, u = golden_vectors(sc, ctrl, 3000)
             np.save(f"{out}/{i}-golden.npy", np.column_stack([t, y, u]))
-        except RuntimeError:  # an older tree may refuse some
+        except Exception:  # an older tree may refuse some (then "missing in one tree")
             pass
 """
 
@@ -106,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
             for key in keys:
                 verdict = _compare(mine, other, key)
                 differ += verdict != "equal"
-                print(f"{name:10s} {ctrl:8s} {key.split('-')[1]:10s} {' '.join(sets):60s} {verdict}")
+                print(f"{Path(name).name:18s} {ctrl:8s} {key.split('-')[1]:10s} {' '.join(sets):60s} {verdict}")
     print(f"{differ} of the records differ")
     return 1 if differ else 0
 
