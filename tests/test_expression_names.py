@@ -122,3 +122,26 @@ def test_a_name_space_is_data_the_caller_gives():
     assert value_at("0.02*theta/J", 1.0, names=names) is None  # no value for theta: unknown
     with pytest.raises(ValueError, match="source"):
         Symbol("q", "qq")
+
+
+def test_expressions_of_time_u_and_parameters_reused_within_a_sample_give_the_machines_bits(tmp_path, monkeypatch):
+    """Compiled text that reads no state lets RK4's third stage reuse the second's disturbances (same time, u
+    held); the stack machine computes them at every stage: the records are the same bits."""
+    sc = _scenario(tmp_path, 'disturbance.d1="0.1*sin(3*t)*R + 0.01*u"')
+    runs = {}
+    for mode in ("interpreted", "compiled"):
+        monkeypatch.setenv("DOBTSMC_EXPRESSIONS", mode)
+        runs[mode] = simulate(sc, "dobtsmc").data
+    assert np.array_equal(runs["interpreted"], runs["compiled"]) and np.all(np.isfinite(runs["compiled"]))
+
+
+def test_a_body_that_reads_a_state_is_not_reused_within_a_sample():
+    """The loop reuses a stage's disturbances only when the compiled body reads neither state array."""
+    from dobtsmc.sim.codegen import engine_source
+
+    plant = load_scenario("numerical").plant
+    flag = {}
+    for name, body in {"t": "    w[0] = t", "xc": "    w[0] = xc[0]", "xp": "    w[0] = xp[1] * u"}.items():
+        flag[name] = "\nD_TIME_ONLY = True\n" in engine_source("dobtsmc.controllers.core", plant, body)
+    assert flag == {"t": True, "xc": False, "xp": False}
+    assert "\nD_TIME_ONLY = False\n" in engine_source("dobtsmc.controllers.core", plant, None)
