@@ -202,6 +202,8 @@ def main() -> int:
         engines.remove("old")
     with tempfile.TemporaryDirectory(prefix="bench-sim-") as work:
         exe, label, ctrls = choose_yardstick(a.ref, work, a.clock)
+        if os.path.basename(exe) == "closed_loop_own":
+            a.clock = "wall"  # the project's own C loop times itself in wall time: the engine the same
         print(f"yardstick: {label}", file=sys.stderr)
         specs = {
             "new": (SRC, [], None),
