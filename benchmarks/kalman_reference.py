@@ -8,7 +8,7 @@ as exact: the zero-order hold ``Ad, Bd`` (``mpmath.expm`` of the block matrix), 
 (``F22^T F12`` of the exponential of ``[[-A, G Qc G^T], [0, A^T]] Ts``), the stationary prediction
 covariance ``P`` (the Riccati recursion's doubling, iterated until no entry changes by 1e-40
 relative to ``sqrt(P_ii P_jj)``), ``S = C P C^T + R`` and the gain ``M = P C^T S^-1``.  Each number
-is stored as a decimal string of 20 digits.  tests/test_kalman_design.py compares the double
+is stored as a decimal string of 20 digits.  tests/observers/test_kalman_design.py compares the double
 precision design with it (and scipy's and python-control's with both).  Independent of dobtsmc's
 own numerics: only ``chain_model`` (the matrices of eq. 33 with the disturbance states, exact
 zeros and ones and the linearised row) is taken from the package.
@@ -23,7 +23,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 OUT = os.path.join(HERE, "..", "tests", "data", "kalman_reference.json")
-# scenario cases (the design sensors.kalman makes for them) and two given designs of tests/test_kalman_design.py
+# scenario cases (the design sensors.kalman makes for them) and two given designs of tests/observers/test_kalman_design.py
 SCENARIOS = {
     "eha-position": ("eha-position", []),
     "eha-position, x + P1 + P2": ("eha-position", ['sensors.measured=["x", "P1", "P2"]']),

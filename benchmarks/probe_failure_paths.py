@@ -21,7 +21,7 @@ broken user plants, divergence, output folders, corrupt files, signals, tuning, 
 the step API and determinism.  CLI cases run ``python -m dobtsmc.cli`` in a fresh process
 each; API cases run in one child process per family.  Prints one line per case that is not
 clean and the count clean / total; ``--json`` writes every case's outcome.  Not a test
-(it takes minutes); tests/test_failure_paths.py holds one representative case per fix.
+(it takes minutes); tests/cli/test_failure_paths.py holds one representative case per fix.
 """
 
 from __future__ import annotations

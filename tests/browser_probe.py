@@ -1,6 +1,6 @@
 """Open a report.html in headless Chromium (Debian's ``chromium``, driven by Playwright) and measure it.
 
-Shared by tests/test_report_html_browser.py and benchmarks/bench_report_html.py.  The network
+Shared by tests/plotting/test_report_html_browser.py and benchmarks/bench_report_html.py.  The network
 is blocked (offline context, every http(s)/ws request aborted); every request the page makes
 besides its own file is recorded, as is every console error and uncaught exception.  The browser
 runs with a temporary home, configuration and cache folder (:func:`browser_env`, removed afterwards).

@@ -1,4 +1,4 @@
-"""Run by tests/test_cpu_independence.py in a subprocess: print, as JSON, hashes of what a run computes.
+"""Run by tests/sim/test_cpu_independence.py in a subprocess: print, as JSON, hashes of what a run computes.
 
     python tests/cpu_probe.py records    # one short DOBTSMC run of every case: the record, the kernel parameters
     python tests/cpu_probe.py designs    # the Kalman designs of tests/data/kalman_reference.json, prefilters,

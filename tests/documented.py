@@ -6,7 +6,7 @@ prints as text with every number taken out, then number by number:
 - **exactly** when this environment is the lock's (:func:`locked`: every package of constraints.txt
   installed at its pinned version, the Python, machine and C library its header names, and a CPU
   on which glibc's libm takes its FMA variants), where the records are the same bits on any such CPU
-  (tests/test_cpu_independence.py);
+  (tests/sim/test_cpu_independence.py);
 - otherwise within a relative tolerance the caller gives, measured as the spread the same script
   shows when only the last bits of a run change (docs/engine.md, "Reproducibility": another libm,
   other BLAS kernels before the design was made CPU-independent), plus half a unit of the last

@@ -1,6 +1,6 @@
 """A hand-written stand-in for the output of ``dobtsmc export`` (same C interface, trivial law).
 
-Used by tests/test_fmu.py (as a fixture) and by benchmarks/bench_export.py and
+Used by tests/export/test_fmu.py (as a fixture) and by benchmarks/bench_export.py and
 bench_embedded.py when ``dobtsmc.export.export_controller`` is not there yet.  Writes
 ``P.h``, ``P.c``, ``P_vectors.csv`` (header ``t,x1,x2,u``, ``%.17g``) and ``P_test.c``
 into a folder, with the interface of the real export::

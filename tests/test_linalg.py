@@ -6,7 +6,7 @@
 - bits against itself: every compiled function gives the same bits as its own source run by the
   Python interpreter (``py_func``, IEEE double arithmetic one operation at a time), so the compiled
   code neither reorders nor fuses operations (no FMA, no vectorised sums): what it computes is
-  what the source says, on any CPU numba compiles for (tests/test_cpu_independence.py checks the
+  what the source says, on any CPU numba compiles for (tests/sim/test_cpu_independence.py checks the
   records across CPUs);
 - the balancing is exact: powers of two.
 """

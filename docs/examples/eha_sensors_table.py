@@ -18,7 +18,7 @@ estimator sets: the error of its position estimate, e = kf_x1 - x1, on the liste
 noise seeds 0-9 at three bandwidths (``observer.kalman.bandwidth``), for both designs; a
 third, the probes behind the recipe's ranges (:data:`PROBES`, one change each).  Prints the Markdown block that
 docs/design.md holds between ``<!-- eha-sensors: begin -->`` and ``<!-- eha-sensors: end -->``;
-``--write`` replaces that block.  tests/test_eha_sensors.py (slow) checks the block is what
+``--write`` replaces that block.  tests/report/test_eha_sensors.py (slow) checks the block is what
 this script prints, so the numbers in the docs are the numbers the code gives.
 """
 

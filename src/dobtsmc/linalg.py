@@ -8,7 +8,7 @@ numpy's ``@`` calls them too.  Everything here is written out in loops with one 
 additions and multiplications and no fused multiply-add (numba does not contract without
 ``fastmath``), using only ``+ - * /``, ``abs`` and ``sqrt`` (correctly rounded by IEEE 754):
 no BLAS, no libm, so the results are the same on any IEEE-754 CPU, with numba compiled for
-the host or for a generic CPU (tests/test_cpu_independence.py).  For the matrices of a design
+the host or for a generic CPU (tests/sim/test_cpu_independence.py).  For the matrices of a design
 (at most a few dozen rows) speed is not the point; each function is compiled once and cached.
 
 * :func:`matmul`, :func:`solve` (Gaussian elimination, partial pivoting), :func:`balance`

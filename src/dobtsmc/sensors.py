@@ -20,7 +20,7 @@ The modelled disturbances are the observed mismatched channels and the matched `
 ``d_i`` that the sensors cannot tell from the chain and the channels before it (the EHA measured in
 position only: a constant force is an offset of ``x3``) is *folded*: not a state of the estimator
 (its effect enters the chain's estimate: the EHA's x3 estimate is x3 + d, the output's x1'', so the
-channel DOB fed the estimates sees almost none of it; tests/test_folded_disturbance.py).  When a mismatched
+channel DOB fed the estimates sees almost none of it; tests/observers/test_folded_disturbance.py).  When a mismatched
 ``d_i`` and the matched ``d_n`` cannot both be states (the numerical example in position only),
 ``observer.kalman.keep`` says which stays: ``"mismatched"`` (channel order) or ``"matched"``;
 ``"auto"`` (choice, measured on the numerical example, position only): ``"mismatched"`` with

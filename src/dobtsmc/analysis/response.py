@@ -2,7 +2,7 @@
 (reference steps, disturbance switch-ons) a run's per-step metrics end at.
 
 The primitives take sampled arrays (``t`` increasing) and are checked against closed forms in
-tests/test_response.py (a second-order step's overshoot and rise time, an exponential's integrals).
+tests/analysis/test_response.py (a second-order step's overshoot and rise time, an exponential's integrals).
 The integrals of a state error use the trapezoidal rule (the state is continuous); the control energy
 sums ``u_k^2 (t_(k+1) - t_k)``, exact for the input held over each sample.
 """

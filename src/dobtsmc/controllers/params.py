@@ -18,7 +18,7 @@ loops over these rows:
 
 A new controller parameter is one row here, and its use in
 :mod:`dobtsmc.controllers.core` (``pc[P_NAME]``); a built-in TOML may set it to its
-default to carry a comment (tests/test_schema.py checks such values against the row).
+default to carry a comment (tests/controllers/test_schema.py checks such values against the row).
 """
 
 from __future__ import annotations

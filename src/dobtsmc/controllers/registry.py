@@ -9,7 +9,7 @@ sliding-mode law, its surface, its observer; a row no kind lists is read by all 
 Everything that loops over the controllers reads :data:`KINDS` / :data:`NAMES`: the spec's
 check and mode, the scenario's
 specs and per-controller override tables, ``dobtsmc check`` (which items apply), the tuning
-recipe's controller and the study's ``controllers``.  tests/test_registry.py holds the rows to
+recipe's controller and the study's ``controllers``.  tests/controllers/test_registry.py holds the rows to
 the runs: a row a kind does not read changes nothing in its run, bit for bit.
 """
 

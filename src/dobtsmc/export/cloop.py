@@ -15,7 +15,7 @@ with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` wi
   loop's :func:`dobtsmc.sim.loop.actuator`): the engine's own
   :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).
 
-With a double export this is the simulator's discrete-observer run (tests/test_export_loop.py
+With a double export this is the simulator's discrete-observer run (tests/export/test_export_loop.py
 checks ``x1`` and ``u`` to 1e-12); with a single export it measures what float32 costs the
 closed loop.
 """

@@ -1,7 +1,7 @@
 """The one rule for powers: an integer power is a product, in numba, in C and in Python alike.
 
 What numba does (measured with numba 0.61 / LLVM on this machine, 220 000 arguments each;
-``tests/test_power_rule.py`` keeps measuring it):
+``tests/expr/test_power_rule.py`` keeps measuring it):
 
 * ``x ** n`` for an integer ``n`` (a literal such as ``3`` or ``-2``, or an integer variable)
   is numba's integer power: binary exponentiation, ``r = 1; while e: if e & 1: r *= x;

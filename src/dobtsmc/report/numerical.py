@@ -15,7 +15,7 @@ from .fig6 import FIGURE as FIG6_FIGURE
 from .fig6 import fig6_claim
 from ..plotting.paper import numerical_figures
 
-# Tolerances (see tests/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
+# Tolerances (see tests/report/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
 # read off a plot with one significant digit -> +-25 %; stated intervals must contain ours.
 T_TOL = 0.1
 REL = 0.25

@@ -1,6 +1,6 @@
 """The key tables of docs/scenarios.md, written from the rows (:mod:`dobtsmc.scenario.rows`).
 
-tests/test_schema.py fails when the file's block differs from :func:`key_tables`; after adding or
+tests/controllers/test_schema.py fails when the file's block differs from :func:`key_tables`; after adding or
 changing a row, rewrite it with ``python -c "from dobtsmc.scenario.docs import write_docs;
 write_docs('docs/scenarios.md')"``.
 """

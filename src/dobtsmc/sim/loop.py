@@ -169,42 +169,30 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
 
 @njit(cache=True, nogil=True)
 def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tuple:
-    """Samples ``k0 <= k < k1`` of the sampled-data closed loop; returns ``(status, k, which, row)``.
-
-    ``status`` 1 = non-finite (``which``: -1 the control, else the index of the state),
-    ``k`` the next sample (or the failing one), ``row`` the next row of the record.
-    At each sample ``t_k = k Ts``: measure, control (:func:`output`), the switching term
-    (:func:`switch`, with the exact sigma from the truth), record; then the observer
-    (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
-    ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
-    computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
-
-    The parameters, the sensors' resolutions and all scratch are local to the call
-    (:func:`dobtsmc.sim.rawview.local`: on its stack, in registers), the first two copied in.
-    """
-    Ts, nsteps, nsub, delay = timing
-    discrete, int_rk4 = modes
+    """Samples ``k0 <= k < k1`` of the closed loop; ``(status, k, which, row)``: status 1 = non-finite (``which``
+    -1 the control, else the state's index), ``k`` the next (or failing) sample, ``row`` the record's next row.
+    Each sample ``t_k = k Ts``: measure, control (:func:`output`), switching term (:func:`switch`, exact sigma from
+    the truth), record; then the observer (discrete: :func:`advance`; continuous: in the RK4 stages) and the plant
+    over ``[t_k, t_k + Ts)`` under the held ``u`` (RK4, ``nsub`` substeps; with ``delay``, ``u_{k - delay}``).
+    Parameters, resolutions and scratch are local to the call (:func:`dobtsmc.sim.rawview.local`: in registers)."""
+    (Ts, nsteps, nsub, delay), (discrete, int_rk4) = timing, modes
     pc, quant = local(P_SIZE), local(N_Y)
     copy(pc, rawf(pc_), P_SIZE)
     copy(quant, rawf(sensor_[1]), N_Y)
     w, wr, bn, bx, bc = local(W_SIZE), local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE)
     ct, wd = local(S_NC), local(N_W)
-    # unowned views (see rawview) of the caller's arrays, alive for the whole call
-    xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])
+    xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])  # unowned views (rawview), alive for the call
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
     pn, noise = plant[1], rawf(sensor_[0])
-    record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
-    sensor = (noise, quant)
+    record, sensor = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3])), (noise, quant)
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
     ym, dxp, k1c = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1], bc[BC_K1:BC_K2]
     work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
     model = (plant, sensor, pc)
     cont = not discrete
-    # the observer in the stages; the Remark-3 integral's rate held; and then, with every observer at rest (TSMC),
-    # no stage measurement: the observers' rates are zeros nobody reads
+    # observer in the stages; Remark 3's integral's rate held; every observer at rest (TSMC): no stage measurement
     flags = (cont, cont and not int_rk4, cont and not int_rk4 and observers_move(pc) != 1.0)
-    noisy = noise.shape[0] > 1
-    every = record[1]
+    noisy, every = noise.shape[0] > 1, record[1]
     krec = (k0 + every - 1) // every * every  # the next recorded sample
     for k in range(k0, k1):
         t = k * Ts
@@ -219,10 +207,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         else:
             u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
         ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
-        # --- the truth at the sample: exact sigma and lumped disturbances
-        plant_deriv(t, xp, ua, plant, xc, wd, dxp)
-        plant_canonical_dot(xp, dxp, pn, cdot)
-        sigma = cdot[N_X - 1] - w[W_REF + N_X] + w[W_Q]  # e_n' + q (eq. 36 in error coordinates)
+        sigma = truth(t, xp, ua, plant, xc, wd, dxp, cdot, w)  # the exact sigma at the sample, from the true state
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
@@ -242,6 +227,15 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if bad >= 0:
             return 1, k + 1, bad, row
     return 0, k1, 0, row
+
+
+@inner
+def truth(t, xp, ua, plant, xc, wd, dxp, cdot, w) -> float:
+    """The truth at the sample: the plant's rate under ``ua`` (``dxp``), the canonical state's derivative
+    (``cdot``, the lumped disturbances' source) and the exact ``sigma = e_n' + q`` (eq. 36 in error coordinates)."""
+    plant_deriv(t, xp, ua, plant, xc, wd, dxp)
+    plant_canonical_dot(xp, dxp, plant[1], cdot)
+    return cdot[N_X - 1] - w[W_REF + N_X] + w[W_Q]
 
 
 @inner
