@@ -6,6 +6,8 @@ import os
 import tempfile
 from importlib import resources
 
+__all__ = ["read_config", "file_mode", "atomic_write", "atomic_write_text"]
+
 
 def read_config(source, key: str, package: str, builtins) -> "tuple[str, str] | None":
     """``(text, folder)`` of a TOML file, or of the built-in ``source`` of ``package``; ``None`` if neither.

@@ -11,6 +11,8 @@ import math
 
 from numba import njit
 
+__all__ = ["sgn", "spow"]
+
 
 @njit(cache=True, forceinline=True)
 def sgn(s):

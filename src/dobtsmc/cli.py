@@ -10,6 +10,8 @@ import sys
 
 from .errors import ConfigError, SimulationDiverged
 
+__all__ = ["KINDS", "WHERE", "builtins", "build_parser", "main", "REDELIVER_S", "entry", "COMMANDS"]
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own usage errors: exit 2, no traceback

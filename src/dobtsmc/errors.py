@@ -1,5 +1,7 @@
 """Exceptions raised by dobtsmc.  The CLI maps :class:`ConfigError` to exit code 2."""
 
+__all__ = ["MAX_SHOWN", "shown", "ConfigError", "SimulationDiverged"]
+
 MAX_SHOWN = 200  # characters of a value quoted in a message
 
 

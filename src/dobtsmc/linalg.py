@@ -31,6 +31,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+__all__ = ["matmul", "solve", "balance", "expm", "dare", "noise_integral", "null_space", "ipow"]
+
 # Higham (2005), Table 2.3 / 10.2: the largest 1-norm for which the [m/m] Pade approximant of degree m
 # reaches double precision's unit roundoff (m = 3, 5, 7, 9, 13), and the coefficients b_0..b_m
 _THETA = (1.495585217958292e-2, 2.539398330063230e-1, 9.504178996162932e-1, 2.097847961257068e0, 5.371920351148152e0)

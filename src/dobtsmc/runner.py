@@ -16,6 +16,19 @@ from .scenario import check_memory, load_scenario, portable_data, suggest
 from .scenario import overrides  # noqa: F401 (the written scenario's differences: importable here too)
 from .sim.engine import simulate
 
+__all__ = [
+    "FORMATS",
+    "SUFFIX",
+    "COMPILE_NOTE_AFTER_S",
+    "engine_is_cached",
+    "HUGE",
+    "infinite_disturbance",
+    "run_controllers",
+    "write_results",
+    "run_metrics",
+    "simulate_to_folder",
+]
+
 FORMATS = ("parquet", "csv", "netcdf", "none")
 SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
 COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this

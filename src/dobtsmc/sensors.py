@@ -40,6 +40,8 @@ from . import linalg as la
 from .errors import ConfigError
 from .observers.kalman import chain_model, design, unobservable
 
+__all__ = ["KEY", "AUTO_BANDWIDTH", "suggest", "SensorSet", "jacobian", "resolve", "Estimator", "kalman", "default_q"]
+
 KEY = "sensors.measured"
 # choice: the default disturbance bandwidth with noisy sensors (rad/s): the EHA's position-only sweep (discrete loop,
 # seeds 0-9, worst x1) is flat from 16 to 20 (0.150 .. 0.169 mm), the numerical example's Fig. 6 noise from 5 to 20

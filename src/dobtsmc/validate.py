@@ -13,6 +13,8 @@ import math
 
 from .errors import ConfigError
 
+__all__ = ["is_num", "integer", "finite", "boolean", "str_list", "number", "number_list", "choice", "channels"]
+
 
 def is_num(v: object) -> bool:
     """A real number (``int`` or ``float``, not ``bool``)."""

@@ -23,6 +23,26 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+__all__ = [
+    "Metric",
+    "METRICS",
+    "STEP_FIELDS",
+    "EVENT_FIELDS",
+    "row",
+    "times_seconds",
+    "squared",
+    "UnitContext",
+    "context_of",
+    "scenario_context",
+    "metric_unit",
+    "field_units",
+    "json_units",
+    "column_metric",
+    "column_unit",
+    "column_units",
+    "meaning",
+]
+
 
 @dataclass(frozen=True)
 class Metric:

@@ -7,6 +7,31 @@ import numpy as np
 
 from . import response
 
+__all__ = [
+    "settle_entry",
+    "settle_time",
+    "window_mask",
+    "band",
+    "total_variation_per_s",
+    "default_window",
+    "settle_until",
+    "settle_dwell",
+    "compute_metrics",
+    "step_band",
+    "step_metrics",
+    "STEP_FIELDS",
+    "step_columns",
+    "flat_steps",
+    "event_metrics",
+    "run_response_metrics",
+    "tracking_metrics",
+    "ESTIMATION_KEYS",
+    "moving_average",
+    "reach_time",
+    "estimation_error_metrics",
+    "explain_metrics",
+]
+
 
 def settle_entry(t, x, band, until=None) -> float:
     """First time after which ``|x| <= band`` holds up to ``until`` (reach *and* stay), with no

@@ -11,6 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = [
+    "RISE_FROM",
+    "RISE_TO",
+    "iae",
+    "ise",
+    "itae",
+    "control_energy",
+    "first_crossing",
+    "rise_time",
+    "overshoot",
+    "switch_ons",
+    "event_times",
+    "next_event",
+]
+
 RISE_FROM, RISE_TO = 0.1, 0.9  # the rise time runs from 10 % to 90 % of the way
 
 

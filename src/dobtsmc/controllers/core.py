@@ -52,6 +52,33 @@ from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
+__all__ = [
+    "estimates",
+    "surface_q",
+    "held_rate",
+    "measured_state",
+    "kf_rate",
+    "kf_predict",
+    "kf_update",
+    "output_deriv",
+    "channel_dob",
+    "channel_rates",
+    "observers_move",
+    "matched_observer",
+    "observer_deriv",
+    "matched_deriv",
+    "observers_deriv",
+    "integral_rate",
+    "deriv",
+    "output",
+    "sign_estimate",
+    "switch",
+    "prefilter_update",
+    "advance",
+    "step",
+    "init",
+]  # the functions (the generated block's constants vary per build)
+
 # fmt: off
 # <layout>
 from dobtsmc.plants.canonical import canonical as plant_canonical, f_nom as plant_f, g_nom as plant_g

@@ -28,6 +28,8 @@ from ..expr import value_at
 from .kernel import load_kernel
 from .prefilter import command_at
 
+__all__ = ["NONFINITE", "check_deployable", "DiscreteController"]
+
 NONFINITE = ("raise", "hold")
 _REAL = "fiu"  # numpy kinds of a real number (float, signed, unsigned)
 

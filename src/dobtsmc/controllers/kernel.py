@@ -26,6 +26,20 @@ from .. import linalg as design_linalg
 from .._version import __version__
 from .layout import Layout
 
+__all__ = [
+    "package_source",
+    "imported_sources",
+    "dependency_fingerprint",
+    "replace_block",
+    "cache_dir",
+    "plant_binding",
+    "kernel_source",
+    "load_generated",
+    "light_cache_loads",
+    "skip_blas_probe",
+    "load_kernel",
+]
+
 
 def package_source(rel: str) -> str:
     """Text of one of the package's own source files."""

@@ -40,6 +40,8 @@ from .params import (  # noqa: F401 (the kernel's codes: imported from here by t
     SLOTS,
 )
 
+__all__ = ["Block", "STATE", "MEMORY", "SCRATCH", "KF_TUPLES", "Layout"]
+
 
 class Block(NamedTuple):
     """One named block of an array: ``<prefix><name>`` is its offset, ``size(layout)`` its length."""

@@ -32,6 +32,37 @@ import numpy as np
 from .. import validate as v
 from ..errors import ConfigError
 
+__all__ = [
+    "MODE_NONE",
+    "MODE_DOB",
+    "MODE_ESO",
+    "SIGN_EXACT",
+    "SIGN_REMARK3",
+    "SIGN_OBSERVER",
+    "N_OBS2",
+    "REFERENCES",
+    "SIGN_SOURCES",
+    "ESTIMATORS",
+    "KEEPS",
+    "FEEDBACKS",
+    "REQUIRED",
+    "Param",
+    "Slot",
+    "output_observer_defaults",
+    "hurwitz_ok",
+    "PARAMS",
+    "kalman_q",
+    "DERIVED",
+    "KERNEL_ORDER",
+    "SLOTS",
+    "OVERRIDES",
+    "build_params",
+    "own_key",
+    "lookup",
+    "toml_value",
+    "fill_defaults",
+]
+
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)

@@ -26,6 +26,8 @@ import numpy as np
 from .. import linalg as la
 from ..errors import ConfigError
 
+__all__ = ["check_bandwidth", "check_steps", "command_at", "continuous", "design"]
+
 
 def check_bandwidth(bandwidth: object, Ts: float, key: str = "reference.bandwidth") -> float:
     """``bandwidth`` (rad/s) as a float, refused unless ``0 < w < pi / Ts`` (the Nyquist rate)."""

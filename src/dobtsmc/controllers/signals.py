@@ -30,6 +30,21 @@ from dataclasses import dataclass
 from ..plants.base import per_second
 from .params import MODE_DOB, MODE_ESO, N_OBS2
 
+__all__ = [
+    "S",
+    "W",
+    "LOOP",
+    "POST",
+    "Signal",
+    "state_signals",
+    "all_state_signals",
+    "RECORD_GROUPS",
+    "record_constants",
+    "record_signals",
+    "unit_text",
+    "signal_units",
+]
+
 S, W, LOOP, POST = "s", "w", "loop", "post"  # where a value lives: the controller's state, its scratch,
 # the loop itself, or the record after the run (computed from its other columns)
 

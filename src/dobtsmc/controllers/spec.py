@@ -23,6 +23,8 @@ from .params import (  # noqa: F401 (output_observer_defaults, hurwitz_ok, FEEDB
     output_observer_defaults,
 )
 
+__all__ = ["CONTROLLERS", "alpha_eq37", "DEFAULT_KEYS", "ControllerSpec"]
+
 CONTROLLERS = registry.NAMES  # the controllers that exist (controllers/registry.py: one row each)
 
 

@@ -44,6 +44,17 @@ from .prefix import check_prefix
 from .program import Program
 from .templates import c_source, header, makefile, test_source
 
+__all__ = [
+    "PRECISIONS",
+    "COMMAND",
+    "translate",
+    "DEFAULT_SAMPLES",
+    "golden_samples",
+    "measured_names",
+    "golden_vectors",
+    "export_controller",
+]
+
 PRECISIONS = {"double": "double", "single": "float"}
 COMMAND = "r_cmd"  # the name of a steps reference's command: golden-vector column and FMU input
 

@@ -36,6 +36,8 @@ from ..expr.power import C_IPOW, C_SQRT, MAX_INT_POWER, plant_form
 from ..expr.table import CONSTANTS as MATH_CONSTANTS
 from ..expr.table import by_math_name
 
+__all__ = ["TranslationError", "Function", "fold_flags", "fold_reference", "Translator"]
+
 
 class TranslationError(ValueError):
     """A construct outside the translatable subset; names the file, the line and the construct."""

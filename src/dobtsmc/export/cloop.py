@@ -36,6 +36,8 @@ from ..sim.codegen import load_engine
 from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import commands, sensor_arrays, switch_on_times
 
+__all__ = ["REAL_TYPES", "read_header", "load_library", "run_c_in_loop"]
+
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
 

@@ -58,6 +58,17 @@ from .._io import atomic_write
 from ..errors import ConfigError
 from .prefix import check_prefix
 
+__all__ = [
+    "FMI2_HEADERS",
+    "CFLAGS",
+    "RESERVED",
+    "FmuBuildError",
+    "fmi2_headers_dir",
+    "model_description_xml",
+    "wrapper_source",
+    "build_fmu",
+]
+
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 RESERVED = ("u", "Ts")

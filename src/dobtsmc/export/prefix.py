@@ -6,6 +6,8 @@ import re
 
 from ..errors import ConfigError
 
+__all__ = ["check_prefix"]
+
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
 
 

@@ -22,6 +22,8 @@ import numpy as np
 from ..controllers.layout import KF_TUPLES
 from .cgen import Function, TranslationError, fold_flags, fold_reference
 
+__all__ = ["Program"]
+
 
 def _package_file(module: str) -> str:
     rel = module.split(".", 1)[1].replace(".", "/") + ".py"

@@ -11,6 +11,8 @@ import numpy as np
 
 from ..controllers.params import PARAMS
 
+__all__ = ["header", "c_source", "test_source", "makefile"]
+
 
 def _array(values, tr) -> str:
     return ", ".join(tr.float_literal(float(v)) for v in values)

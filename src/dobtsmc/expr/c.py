@@ -39,6 +39,8 @@ from .parse import parse
 from .power import C_IPOW
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = ["translate_texts", "reference_function"]
+
 
 class _ToC:
     """C text of checked trees; numbers go to :attr:`numbers` (C names ``TABLE[i]``), helpers to :attr:`helpers`."""

@@ -20,6 +20,16 @@ from .names import Names, canonical_names, time_names
 from .parse import parse
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = [
+    "ARGUMENTS",
+    "numba_source",
+    "compile_expression",
+    "LoopCode",
+    "loop_code",
+    "expression_code",
+    "disturbances_source",
+]
+
 ARGUMENTS = "t, xp, xc, u, p, on, dc, w"  # of the loop's disturbances(): names.SOURCES, then on, dc, w
 
 

@@ -20,6 +20,8 @@ from .names import time_names
 from .parse import parse
 from .tree import Bin, Call, Const, Neg, Sym, add, call, div, has_symbol, mul, neg, num, power, sub, text, value
 
+__all__ = ["allowed", "derivatives"]
+
 
 def allowed() -> str:
     """What a reference may contain (the end of its messages)."""

@@ -20,6 +20,8 @@ from .parse import parse
 from .power import ipow, ipow_array
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = ["evaluate", "value_at", "grid", "on_grid"]
+
 
 def evaluate(node, values: dict) -> "float | None":
     """The value of a checked tree; ``values`` maps each argument (:data:`~dobtsmc.expr.names.SOURCES`) to

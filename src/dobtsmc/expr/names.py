@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 from .table import CONSTANTS
 
+__all__ = ["SOURCES", "ARRAYS", "Symbol", "Names", "describe", "TIME", "INPUT", "time_names", "canonical_names"]
+
 # argument of the compiled function -> what it holds (arrays are indexed by Symbol.index)
 SOURCES = {
     "t": "time",

@@ -21,6 +21,8 @@ from .names import Names
 from .power import ipow
 from .tree import Bin, Call, Const, Neg, Node, Num, Sym, int_exponent
 
+__all__ = ["allowed_text", "suggest", "parse"]
+
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**", ast.Mod: "%"}
 
 

@@ -29,6 +29,8 @@ import numpy as np
 
 from .tree import MAX_INT_POWER
 
+__all__ = ["ipow", "ipow_array", "C_IPOW", "C_SQRT", "plant_form"]
+
 
 def ipow(a: float, n: int) -> float:
     """``a ** n`` for an integer ``n``, as numba computes it (the bits of the compiled code).

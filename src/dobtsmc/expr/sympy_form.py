@@ -13,6 +13,8 @@ import importlib
 from . import table
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = ["sympy_function", "to_sympy", "from_sympy"]
+
 
 def sympy_function(path: str) -> object:
     """The SymPy object of a row's form: ``"sin"`` is ``sympy.sin``, ``"a.b.c"`` is ``c`` of module ``a.b``."""

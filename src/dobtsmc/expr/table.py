@@ -28,6 +28,24 @@ import numpy as np
 
 from .tree import add, call, div, mul, neg, num, power, sub, value
 
+__all__ = [
+    "MAX_LENGTH",
+    "MAX_DEPTH",
+    "MAX_ARGS",
+    "Function",
+    "chain",
+    "FUNCTIONS",
+    "CONSTANTS",
+    "SYMPY_CONSTANTS",
+    "Operator",
+    "OPERATORS",
+    "C_MOD",
+    "smooth",
+    "by_math_name",
+    "numba_imports",
+    "arity_text",
+]
+
 MAX_LENGTH = 10_000  # characters of an expression
 MAX_DEPTH = 200  # nesting of the expression tree (a 2000-term sum is 2000 deep)
 MAX_ARGS = 3  # arguments of a function of fixed arity (the interpreter's dispatch)

@@ -17,6 +17,31 @@ import ast
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+__all__ = [
+    "Num",
+    "Const",
+    "Sym",
+    "Neg",
+    "Bin",
+    "Call",
+    "Node",
+    "MAX_INT_POWER",
+    "int_exponent",
+    "value",
+    "walk",
+    "to_ast",
+    "text",
+    "num",
+    "add",
+    "neg",
+    "sub",
+    "mul",
+    "div",
+    "power",
+    "call",
+    "has_symbol",
+]
+
 
 @dataclass(frozen=True, eq=False)
 class Num:

@@ -26,6 +26,31 @@ from dobtsmc.expr import table
 from dobtsmc.expr.names import SOURCES
 from dobtsmc.expr.tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = [
+    "END",
+    "BEGIN",
+    "STORE",
+    "CONST",
+    "LIT",
+    "NEG",
+    "IPOW",
+    "ADD",
+    "SUB",
+    "MUL",
+    "DIV",
+    "MOD",
+    "POW",
+    "TIME",
+    "PHYS",
+    "STATE",
+    "INPUT",
+    "PARAM",
+    "FUNC",
+    "program",
+    "dispatch_source",
+    "vm_disturbances",
+]
+
 END, BEGIN, STORE, CONST, LIT, NEG, IPOW = 0, 1, 2, 3, 4, 5, 6
 ADD, SUB, MUL, DIV, MOD, POW = 10, 11, 12, 13, 14, 15
 TIME, PHYS, STATE, INPUT, PARAM = 20, 21, 22, 23, 24  # the arguments of names.SOURCES, in order

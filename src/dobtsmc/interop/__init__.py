@@ -3,3 +3,5 @@
 * :mod:`dobtsmc.interop.control`: the controller and the plant as discrete
   python-control systems (``pip install dobtsmc[control]``).
 """
+
+__all__ = []

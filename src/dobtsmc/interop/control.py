@@ -42,6 +42,8 @@ from ..expr import value_at
 from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays, switch_on_times
 
+__all__ = ["ACCEL", "kernel_state_names", "controller_iosys", "plant_iosys", "accel_iosys", "closed_loop"]
+
 ACCEL = "accel"
 
 

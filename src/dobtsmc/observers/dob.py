@@ -22,6 +22,8 @@ from numba import njit
 
 from .._math import sgn, spow
 
+__all__ = ["dob_coefficients", "dob_v1", "chain_deriv", "dob_deriv", "differentiate"]
+
 
 def dob_coefficients(L, lam, mu) -> tuple:
     """Precompute ``k_j = lambda_j L^(1/(N-j+1))`` and exponents of eq. 35.

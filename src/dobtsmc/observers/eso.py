@@ -11,6 +11,8 @@ import math
 
 from numba import njit
 
+__all__ = ["eso_rate", "eso_deriv"]
+
 
 @njit(cache=True, forceinline=True)
 def eso_rate(z1, xi, a2, b) -> float:

@@ -43,6 +43,8 @@ import numpy as np
 from .. import linalg as la
 from ..errors import ConfigError
 
+__all__ = ["KalmanDesign", "chain_model", "sample", "unobservable", "design"]
+
 
 @dataclass(frozen=True)
 class KalmanDesign:

@@ -10,6 +10,8 @@ import numpy as np
 from ..errors import ConfigError
 from .base import VARIATION_MODES, perturb
 
+__all__ = ["plant_params"]
+
 
 def plant_params(plant, section) -> tuple:
     """``(p, pn)``: the simulated plant's and the nominal model's parameter arrays (``plant.params`` order).

@@ -39,6 +39,17 @@ import numpy as np
 from ..errors import ConfigError
 from ..expr.names import Names, canonical_names
 
+__all__ = [
+    "Param",
+    "Limit",
+    "VARIATION_MODES",
+    "perturb",
+    "PlantModel",
+    "load_user_module",
+    "per_second",
+    "canonical_plant",
+]
+
 
 @dataclass(frozen=True)
 class Param:

@@ -15,6 +15,15 @@ import math  # noqa: F401  (used by the bound functions of a generated module)
 from numba import njit
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
+__all__ = [
+    "rhs",
+    "canonical",
+    "canonical_dot",
+    "f_nom",
+    "g_nom",
+    "project",
+]  # the functions (the generated block's constants vary per build)
+
 # fmt: off
 # <plant>
 from dobtsmc.plants.numerical import f as _uf_py, g as _ug_py

@@ -23,6 +23,44 @@ import math
 import numpy as np
 from numba import njit
 
+__all__ = [
+    "PARAM_NAMES",
+    "I_M",
+    "I_A1",
+    "I_A2",
+    "I_V10",
+    "I_V20",
+    "I_BETA",
+    "I_KDR",
+    "I_D1",
+    "I_CLI",
+    "I_B1",
+    "I_B2",
+    "I_G2",
+    "I_G3",
+    "NOMINAL",
+    "VARIANCE",
+    "P_MAX",
+    "P_MIN",
+    "STROKE",
+    "sm",
+    "th",
+    "friction",
+    "rhs",
+    "canonical",
+    "canonical_dot",
+    "f_nom",
+    "g_nom",
+    "d1_eq47",
+    "d2_eq47",
+    "project",
+    "params_from_dict",
+    "params_array",
+    "PERTURB_MODES",
+    "PARAM_UNITS",
+    "perturbed",
+]
+
 # ---------------------------------------------------------------------------
 # Parameters (Table 4)
 # ---------------------------------------------------------------------------

@@ -6,6 +6,8 @@ from __future__ import annotations
 from . import eha
 from .base import Limit, Param, PlantModel
 
+__all__ = ["EHA"]
+
 EHA = PlantModel(
     model_id="eha-v1",
     n=3,

@@ -9,6 +9,8 @@ It is written exactly as a user plant would be: two functions ``f(x, t)`` and
 
 import math
 
+__all__ = ["f", "g"]
+
 
 def f(x, t) -> float:
     return -2.0 * x[0] - x[1] + math.exp(x[0])  # eq. (38)

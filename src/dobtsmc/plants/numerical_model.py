@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from .base import PlantModel
 
+__all__ = ["NUMERICAL"]
+
 NUMERICAL = PlantModel(
     model_id="numerical-v1",
     n=2,

@@ -23,6 +23,8 @@ from .user import (  # noqa: F401 (public here)
     check_user_functions,
 )
 
+__all__ = ["MODELS", "USER", "plant_model", "check_x0", "signal_labels"]
+
 MODELS = {pm.model_id: pm for pm in (NUMERICAL, EHA)}  # the built-in plant models by id
 USER = "user"
 

@@ -12,6 +12,16 @@ import numpy as np
 from ..errors import ConfigError
 from .base import Param, PlantModel, load_user_module
 
+__all__ = [
+    "declared_params",
+    "user_module",
+    "check_user_functions",
+    "with_declared_scale",
+    "check_user_plant",
+    "explain_compile_error",
+    "explain_runtime_error",
+]
+
 
 def declared_params(file, f="f", g="g") -> tuple:
     """``(params, f_params, g_params)`` a user plant file declares: the keyword arguments of ``f`` and

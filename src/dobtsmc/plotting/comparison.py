@@ -13,6 +13,28 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+__all__ = [
+    "COLORS",
+    "LABELS",
+    "pyplot",
+    "decimate",
+    "bin_centres",
+    "bin_means",
+    "envelope_order",
+    "envelope_line",
+    "envelope",
+    "axis_label",
+    "comparison_panels",
+    "LANES",
+    "DEFAULT_LAYOUT",
+    "panel_layout",
+    "comparison_figure",
+    "draw_comparison",
+    "comparison_plots",
+    "PlotProcess",
+    "legend_outside",
+]
+
 if TYPE_CHECKING:  # matplotlib is imported lazily (pyplot()), in the process that draws
     import matplotlib.legend
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["display_key"]
+
 
 def display_key(x: object) -> tuple:
     """Sort key: numbers (not bools) by value, then everything else by its text."""

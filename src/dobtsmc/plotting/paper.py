@@ -12,6 +12,8 @@ import numpy as np
 
 from .comparison import COLORS, LABELS, envelope, legend_outside, pyplot
 
+__all__ = ["numerical_figures", "fig6_figure", "eha_figures"]
+
 
 # ----------------------------------------------------------------------------- Sec. 4.1, Figs. 1-6
 def numerical_figures(res: dict, folder: str) -> list:

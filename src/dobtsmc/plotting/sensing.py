@@ -6,6 +6,8 @@ import numpy as np
 
 from .comparison import pyplot
 
+__all__ = ["sensing_figure"]
+
 
 def sensing_figure(table: dict, path: str, bands: tuple, style: dict) -> str:
     """Three panels (the x1, x2 and u bands) against Remark 3's lag m on a log axis; returns ``path``.

@@ -14,6 +14,8 @@ import numpy as np
 from .comparison import COLORS, LABELS, axis_label, pyplot
 from .order import display_key
 
+__all__ = ["study_units", "plot_study"]
+
 
 def _safe(name):
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_")

@@ -12,6 +12,8 @@ import numpy as np
 
 from .comparison import COLORS, LABELS, envelope, legend_outside, pyplot
 
+__all__ = ["tracking_plot"]
+
 
 def tracking_plot(results: dict, folder: str) -> list:
     """``tracking.png`` in ``folder``: ``x1`` of each controller over ``r`` (top), ``|e1| = |x1 - r|`` on a

@@ -22,6 +22,17 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
+__all__ = [
+    "VERDICTS",
+    "paper_claims",
+    "paper_claim",
+    "paper_statement",
+    "claim_order",
+    "verdict",
+    "Claim",
+    "sort_claims",
+]
+
 VERDICTS = ("reproduced", "not reproduced", "not comparable")
 
 

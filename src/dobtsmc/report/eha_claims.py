@@ -24,6 +24,20 @@ from .claims import Claim, paper_statement, verdict
 
 from .eha_runs import FAIL_BAND, MC_SEEDS, PAPER_C, sign_text
 
+__all__ = [
+    "TOL_FACTOR",
+    "MODES",
+    "VERDICT_BASIS",
+    "MODE_LABEL",
+    "MIRROR_CORR",
+    "MIRROR_RESID",
+    "LABEL",
+    "CLAIMS",
+    "choices_readings",
+    "choices_settings",
+    "deployable_text",
+]
+
 TOL_FACTOR = 2.0
 # The three runs each claim shows, in the order printed (:mod:`.eha_runs`): the deployable default (built-in
 # eha, sim.observer = "discrete": the mode the step API, C and FMU run), the same in the continuous mode (the

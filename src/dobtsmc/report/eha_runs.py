@@ -30,6 +30,26 @@ from ..controllers.spec import ControllerSpec
 from ..scenario import Scenario, load_scenario
 from ..sim.engine import simulate
 
+__all__ = [
+    "PRINTED_ALPHA",
+    "PAPER_C",
+    "FIGURES",
+    "MC_SEEDS",
+    "SEEDS",
+    "FAIL_BAND",
+    "DEPLOYED_SETS",
+    "CONTINUOUS_SETS",
+    "stats",
+    "band_stats",
+    "Runs",
+    "idealised_sets",
+    "sign_text",
+    "Measured",
+    "declare",
+    "measured",
+    "measure",
+]
+
 PRINTED_ALPHA = [1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0]  # alpha1, alpha2, alpha3 as printed in Sec. 4.2
 PAPER_C = [315.6, 500.0, 270.0]
 FIGURES = (

@@ -18,6 +18,8 @@ from ..scenario import load_scenario
 from ..sim.engine import simulate
 from .claims import Claim, paper_claim, verdict
 
+__all__ = ["CLAIM_ID", "FIGURE", "CRITERIA", "EXTRA", "fig6_claim"]
+
 CLAIM_ID = "num.L_tradeoff"
 FIGURE = "fig6_L_tradeoff.png"
 # (metric column, name in the claim, the paper's direction as L grows: -1 decreasing, +1 increasing)

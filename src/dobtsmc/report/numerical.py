@@ -15,6 +15,8 @@ from .fig6 import FIGURE as FIG6_FIGURE
 from .fig6 import fig6_claim
 from ..plotting.paper import numerical_figures
 
+__all__ = ["T_TOL", "REL", "claims_from_runs", "choice_effects", "STATIC_CHOICES", "reproduce_numerical"]
+
 # Tolerances (see tests/report/test_numerical.py): times quoted to 0.1 s -> +-0.1 s; "about X"
 # read off a plot with one significant digit -> +-25 %; stated intervals must contain ours.
 T_TOL = 0.1

@@ -13,6 +13,8 @@ from .claims import VERDICTS, paper_claims, sort_claims
 from .eha import reproduce_eha
 from .numerical import reproduce_numerical
 
+__all__ = ["Progress", "summary_line", "reproduce", "tolerance_rules", "render_report"]
+
 
 class Progress:
     """Step-by-step progress: step count, elapsed time, what runs now; on ``stream`` (``None``: silent).

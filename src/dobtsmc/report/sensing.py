@@ -24,6 +24,19 @@ import numpy as np
 
 from ..errors import ConfigError
 
+__all__ = [
+    "SOURCE",
+    "LAG",
+    "SEED",
+    "BANDS",
+    "STYLE",
+    "FIGURE",
+    "sensing_table",
+    "plot_sensing",
+    "table_markdown",
+    "main",
+]
+
 SOURCE, LAG, SEED = "controller.sign", "controller.sign_lag", "noise.seed"
 # (metric prefix, axis label, scale to the plotted unit, the paper's value, the target)
 BANDS = (

@@ -38,6 +38,24 @@ import numpy as np
 from ..errors import ConfigError
 from ..scenario import parse_set
 
+__all__ = [
+    "BASE",
+    "BASE_SETS",
+    "NOISE_SEEDS",
+    "CONTROLLER",
+    "CELLS",
+    "X1_LIMIT",
+    "Row",
+    "DEFAULT_ROWS",
+    "row_study",
+    "row_stats",
+    "measure_rows",
+    "table_markdown",
+    "read_rows",
+    "caption",
+    "main",
+]
+
 BASE = "eha"
 BASE_SETS = ("sim.observer=discrete", "metrics.window=[15.0, 30.0]")
 NOISE_SEEDS = tuple(range(10))

@@ -11,6 +11,8 @@ import re
 
 from .rows import ABSENT, PATTERNS, REQUIRED, ROWS, SECTIONS, Derived
 
+__all__ = ["BEGIN", "END", "toml_text", "key_tables", "replace_block", "write_docs"]
+
 BEGIN, END = "<!-- keys: begin -->", "<!-- keys: end -->"
 _TITLES = {
     "": "Top level",

@@ -19,6 +19,20 @@ from importlib import resources
 from ..controllers.params import fill_defaults
 from ..errors import ConfigError
 
+__all__ = [
+    "NESTED",
+    "builtin_names",
+    "suggest",
+    "builtin_file",
+    "read_builtin",
+    "builtin_data",
+    "overlay",
+    "parse_toml_text",
+    "is_file_base",
+    "read_chain",
+    "user_data",
+]
+
 NESTED = "arrays or tables nested too deeply (Python's recursion limit)"
 
 

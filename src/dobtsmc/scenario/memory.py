@@ -12,6 +12,8 @@ from ..controllers.signals import record_signals
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
 
+__all__ = ["available_memory", "memory_limits", "run_bytes", "check_memory"]
+
 
 def available_memory() -> "int | None":
     """Bytes a new allocation may take: the least of :func:`memory_limits`, or ``None`` if none is known."""

@@ -19,6 +19,20 @@ from ..plants import registry
 from . import rows
 from .load import builtin_file, builtin_names, read_builtin, suggest, user_data
 
+__all__ = [
+    "UNSET",
+    "parse_value",
+    "parse_set",
+    "context",
+    "adapt_defaults",
+    "fill_defaults",
+    "merge",
+    "set_dotted",
+    "unset",
+    "base_scenario_for",
+    "resolve",
+]
+
 
 class _Unset:
     """The value of a ``(key, UNSET)`` item of ``sets``: remove ``key`` (``--unset KEY``)."""

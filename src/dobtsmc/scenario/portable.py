@@ -13,6 +13,8 @@ from ..errors import shown
 from .load import read_builtin
 from .merge import adapt_defaults, context
 
+__all__ = ["DIFF_MARK", "overrides", "portable_data"]
+
 DIFF_MARK = " [differs from the built-in "
 
 

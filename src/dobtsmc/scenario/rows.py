@@ -26,6 +26,29 @@ from ..controllers.spec import CONTROLLERS
 from ..plants.base import VARIATION_MODES
 from ..plants.registry import MODELS
 
+__all__ = [
+    "ABSENT",
+    "OBSERVER_MODES",
+    "INTEGRALS",
+    "NOISE_KINDS",
+    "REFERENCE_KEYS",
+    "PARAM_TABLES",
+    "PATTERNS",
+    "Derived",
+    "Key",
+    "STAGES",
+    "SCENARIO_ROWS",
+    "CONTROLLER_ROWS",
+    "ROWS",
+    "SECTIONS",
+    "row",
+    "expand",
+    "find",
+    "key_tree",
+    "default_of",
+    "Context",
+]
+
 
 class _Absent:
     """The default of an optional key that has none: left out, it is not there (``reference.r``)."""

@@ -28,6 +28,27 @@ from ..expr import compile_expression, derivatives, value_at
 from ..validate import channels as channel_list, choice, number, number_list
 from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES
 
+__all__ = [
+    "MAX_STEPS",
+    "SimSection",
+    "PlantSection",
+    "DisturbanceSection",
+    "ReferenceSection",
+    "NoiseSection",
+    "ControllerSection",
+    "MetricsSection",
+    "Sections",
+    "read_sim",
+    "run_samples",
+    "initial_state",
+    "read_plant",
+    "read_disturbance",
+    "read_reference",
+    "read_noise",
+    "read_controller",
+    "read_metrics",
+]
+
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 
 

@@ -13,6 +13,8 @@ from ..controllers.spec import CONTROLLERS, ControllerSpec
 from ..errors import ConfigError
 from ..validate import choice, number_list, str_list
 
+__all__ = ["controller_specs", "controller_spec", "z0_list"]
+
 
 def controller_specs(data: dict, plant, dt: float, channels, reference, sensing) -> dict:
     """``{kind: ControllerSpec}`` for every controller; ``reference = (kind, bandwidth)``, ``sensing = (plant, x0,

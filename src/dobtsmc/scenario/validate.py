@@ -10,6 +10,8 @@ from ..errors import ConfigError
 from ..expr import value_at
 from ..plants import registry
 
+__all__ = ["check_plant", "x1_limit", "stroke_of", "check_reference", "sampled"]
+
 
 def check_plant(plant, x0: np.ndarray, p: np.ndarray, pn: np.ndarray) -> None:
     """A user plant's ``f`` and ``g`` called at ``x0`` with both parameter sets, and ``x0`` within the limits."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from .rows import REFERENCE_KEYS
 
+__all__ = ["effective_data"]
+
 
 def effective_data(data: dict, key: str) -> dict:
     """``data`` itself, or a copy with the value the key ``key`` stands for filled in when the scenario does not

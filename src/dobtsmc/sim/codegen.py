@@ -28,6 +28,8 @@ from ..errors import ConfigError
 from ..expr import loop_code, vm
 from ..expr.compile import disturbances_source
 
+__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "load_engine"]
+
 EXPRESSION_MODES = ("auto", "compiled", "interpreted")
 
 

@@ -24,6 +24,8 @@ import numpy as np
 from ..errors import SimulationDiverged
 from ..expr import value_at
 
+__all__ = ["FACTOR", "HUGE", "state_scales", "state_bounds", "check_state", "Watch", "disturbance_cause"]
+
 FACTOR = 1e6  # bound = FACTOR x the state's scale (docs/engine.md: why a million)
 HUGE = 1e100  # a disturbance this large makes any state overflow within a step
 

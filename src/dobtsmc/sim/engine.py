@@ -27,6 +27,27 @@ from .divergence import Watch, disturbance_cause
 from .plan import RunPlan, run_plan, step_commands
 from .result import SimulationResult
 
+__all__ = [
+    "signal_names",
+    "record_arrays",
+    "sensor_arrays",
+    "measurements",
+    "make_noise",
+    "simulate",
+    "run",
+    "nonfinite",
+    "CHUNK_SUBSTEPS",
+    "run_in_chunks",
+    "plant_failure",
+    "locate_failure",
+    "initial_state",
+    "checked_noise",
+    "commands",
+    "switch_on_times",
+    "reference_at",
+    "fill_post_columns",
+]
+
 
 def signal_names(scenario, spec) -> list:
     """Names of the recorded signals (after ``t``), in column order (:func:`~dobtsmc.controllers.signals.record_signals`)."""

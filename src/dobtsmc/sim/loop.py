@@ -39,6 +39,25 @@ from dobtsmc.sim.rawview import copy, local, rawf, rawi
 inner = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
+__all__ = [
+    "disturbances",
+    "blocks",
+    "plant_deriv",
+    "measure",
+    "actuator",
+    "record_row",
+    "new_state",
+    "run",
+    "truth",
+    "law",
+    "reference",
+    "first_nonfinite",
+    "hold",
+    "next_stage",
+    "plant_sample",
+    "plant_accel",
+]  # the functions (the generated block's constants vary per build)
+
 # fmt: off
 # <engine>
 from dobtsmc.controllers.core import *  # noqa: F403  (the kernel: constants and functions)

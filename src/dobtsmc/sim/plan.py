@@ -17,6 +17,8 @@ from ..controllers.signals import record_signals
 from ..errors import ConfigError
 from .divergence import state_bounds
 
+__all__ = ["OBSERVER_MODES", "RunPlan", "run_plan", "step_commands"]
+
 OBSERVER_MODES = ("continuous", "discrete")
 
 

@@ -14,6 +14,8 @@ from numba.extending import intrinsic
 from numba.np.arrayobj import populate_array
 import numpy as np
 
+__all__ = ["rawf", "rawi", "block", "local", "copy"]
+
 
 @intrinsic
 def _voidptr(typingctx, addr):

@@ -11,6 +11,8 @@ import numpy as np
 
 from .._io import atomic_write
 
+__all__ = ["SimulationResult"]
+
 if TYPE_CHECKING:
     from ..scenario import Sections
 

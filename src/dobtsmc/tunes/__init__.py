@@ -1,1 +1,3 @@
 """Built-in tuning recipes (``dobtsmc tune NAME``)."""
+
+__all__ = []

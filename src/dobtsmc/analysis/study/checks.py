@@ -11,6 +11,16 @@ from ...sim.engine import simulate
 from ..metrics import compute_metrics
 from .keys import get_dotted, label
 
+__all__ = [
+    "check_index",
+    "claim",
+    "check_value",
+    "check_sets",
+    "plant_param_names",
+    "probe_metrics",
+    "check_plot_names",
+]
+
 
 def check_index(where: str, base_v: object, index: "int | None") -> None:
     """``index`` (if any) is an element index of the list ``base_v``."""

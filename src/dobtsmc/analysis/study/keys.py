@@ -7,6 +7,8 @@ import re
 from ...errors import ConfigError
 from ...scenario import effective_data as scenario_effective_data, suggest
 
+__all__ = ["flatten", "split_key", "effective_data", "get_dotted", "label"]
+
 _KEY_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 
 

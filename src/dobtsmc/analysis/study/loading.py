@@ -28,6 +28,8 @@ from .model import (
     Study,
 )
 
+__all__ = ["builtin_studies", "read_study_data", "load_study"]
+
 
 def builtin_studies() -> list:
     """Names of the built-in studies (``src/dobtsmc/studies/*.toml``)."""

@@ -14,6 +14,22 @@ from ...scenario import read_sections
 from ..metrics import step_columns
 from .keys import get_dotted, label
 
+__all__ = [
+    "STUDY_KEYS",
+    "RANDOM_KEYS",
+    "DISTRIBUTIONS",
+    "APPLY_MODES",
+    "ESTIMATION_OPTIONS",
+    "SERIES_FORMATS",
+    "SERIES_SUFFIX",
+    "MAX_CHUNK",
+    "MAX_RUNS",
+    "GridAxis",
+    "RandomAxis",
+    "Study",
+    "metric_columns",
+]
+
 STUDY_KEYS = (
     "name",
     "description",

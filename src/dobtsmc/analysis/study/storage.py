@@ -17,6 +17,8 @@ from ...errors import ConfigError
 from .loading import load_study
 from .model import Study
 
+__all__ = ["table_schema", "write_parquet", "read_parts", "combine", "has_parts", "prepare_folder"]
+
 if TYPE_CHECKING:
     import pyarrow
 

@@ -14,6 +14,8 @@ from ..._io import atomic_write_text
 from ...plotting.order import display_key
 from .model import Study
 
+__all__ = ["not_counted", "summarize", "summary_markdown", "write_summary"]
+
 
 def _worst(metric, v):
     """``min`` for lower band edges (``*_lo``), else ``max``: the direction that is worse."""

@@ -17,6 +17,8 @@ from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics
 from .loading import load_study
 from .model import SERIES_SUFFIX, Study
 
+__all__ = ["study_from_payload", "run_one", "write_series", "run_chunk", "worker_init"]
+
 _STUDY_CACHE = {}
 _CACHE_LOCK = threading.Lock()
 

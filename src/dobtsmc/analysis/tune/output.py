@@ -15,6 +15,23 @@ from ...scenario import load_scenario, read_sections
 from .score import score, selected, statistic
 from .recipe import Term, budget_warning, get_key
 
+__all__ = [
+    "TIMING_COLUMNS",
+    "trial_rows",
+    "write_trials",
+    "best_scenario_text",
+    "plot_history",
+    "importances",
+    "plot_importance",
+    "SUMMARY",
+    "band_threshold",
+    "term_units",
+    "write_outputs",
+    "report_markdown",
+    "BOUND_NEAR",
+    "near_bound",
+]
+
 if TYPE_CHECKING:  # imported lazily at run time
     import pyarrow
 

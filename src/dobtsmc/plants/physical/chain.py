@@ -8,6 +8,8 @@ import numpy as np
 
 from ..base import per_second
 
+__all__ = ["InChain", "ChainForm"]
+
 
 @dataclass(frozen=True, eq=False)
 class InChain:

@@ -31,6 +31,8 @@ from .chain import ChainForm, InChain
 from .numeric import ZeroTest, evaluator, values
 from .trace import KEY, SMOOTH_HINT, Traced, file_digest, load_plain, trace
 
+__all__ = ["derive", "derive_traced", "clear_memory"]
+
 _MEMORY: dict = {}
 _CODE_FILES = ("trace.py", "derive.py", "inverse.py", "chain.py", "numeric.py", "names.py")
 

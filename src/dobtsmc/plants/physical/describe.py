@@ -6,6 +6,8 @@ import os
 
 import sympy
 
+__all__ = ["describe"]
+
 
 def _text(e) -> str:
     return "0" if e == 0 else sympy.sstr(e)

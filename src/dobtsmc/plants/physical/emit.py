@@ -39,6 +39,8 @@ from sympy.printing.pycode import PythonCodePrinter
 from ...errors import ConfigError
 from .trace import KEY
 
+__all__ = ["DECORATOR", "power_text", "float_text", "Printer", "body", "emit_module"]
+
 DECORATOR = "@njit(cache=True, forceinline=True)"
 
 

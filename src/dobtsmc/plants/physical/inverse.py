@@ -21,6 +21,8 @@ import sympy
 from ...errors import ConfigError
 from .numeric import evaluator, values
 
+__all__ = ["MAX_SOLVE_OPS", "MAX_BRANCHES", "MAX_TIDY_OPS", "solve_states", "in_z", "choose_branch"]
+
 MAX_SOLVE_OPS = 200  # sympy.solve only on an equation this small (it can be slow on large ones)
 MAX_BRANCHES = 8
 MAX_TIDY_OPS = 60  # a small linear root over one denominator (i = (J x3 + b x2)/Kt): cheap, and reads as by hand

@@ -16,6 +16,8 @@ import re
 from ...expr import CONSTANTS as EXPR_CONSTANTS
 from ...expr import FUNCTIONS as EXPR_FUNCTIONS
 
+__all__ = ["RESERVED", "RESERVED_PATTERNS", "FUNCTIONS", "reserved", "reserved_text", "bad_name", "bad_param_name"]
+
 # columns of the record (controllers/signals.py: the loop's own, the controller's memory, the observers)
 RESERVED = (
     "t",

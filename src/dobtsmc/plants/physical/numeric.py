@@ -16,6 +16,8 @@ from collections.abc import Callable
 import numpy as np
 import sympy
 
+__all__ = ["SAMPLES", "REL_ZERO", "evaluator", "values", "sample_points", "ZeroTest"]
+
 SAMPLES = 6
 REL_ZERO = 1e-10  # |value| below this times the magnitude of its terms: round-off of a zero
 

@@ -30,6 +30,8 @@ from ...errors import ConfigError
 from ..base import Param, load_user_module
 from .names import bad_name, bad_param_name
 
+__all__ = ["KEY", "SMOOTH_HINT", "NotSmooth", "MATH", "Traced", "file_digest", "trace", "load_plain"]
+
 KEY = "plant.file"
 SMOOTH_HINT = "write it in a smooth form, such as tanh(k*x) for a sign, sqrt(x*x + eps) for an abs, or a logistic 1/(1 + exp(-k*x)) for a step"
 

@@ -27,6 +27,8 @@ import sympy
 from ...errors import ConfigError
 from .numeric import evaluator
 
+__all__ = ["TOL", "MAX_ITER", "ZeroDynamics", "zero_dynamics", "check_singular"]
+
 TOL = 1e-9  # relative: Re(lambda) > TOL |lambda|max is unstable, |lambda| <= TOL |lambda|max is a zero at 0
 MAX_ITER = 60
 

@@ -8,6 +8,18 @@ import re
 
 from .page import deterministic, details, guarded, esc, table, write_page
 
+__all__ = [
+    "VERDICTS",
+    "CLASS",
+    "SHORT",
+    "FILTER_JS",
+    "short",
+    "rule",
+    "figure_links",
+    "write_claims_report",
+    "claims_report",
+]
+
 VERDICTS = ("reproduced", "not reproduced", "not comparable")  # as report.claims.VERDICTS (a layer above)
 CLASS = {"reproduced": "ok", "not reproduced": "bad", "not comparable": "nc"}
 SHORT = 110  # characters of a cell before the rest is folded away

@@ -23,6 +23,22 @@ import numpy as np
 
 from ..comparison import bin_centres, bin_means, decimate, envelope_order
 
+__all__ = [
+    "BASE_BINS",
+    "FACTOR",
+    "VISIBLE_BINS",
+    "BYTES_PER_VALUE",
+    "STYLES",
+    "SOLID",
+    "values_per_level",
+    "level_values",
+    "level_points",
+    "is_solid",
+    "is_sign",
+    "plan_levels",
+    "trace_levels",
+]
+
 BASE_BINS = 1000  # the coarsest level: the whole run on a plot about 1000 px wide
 FACTOR = 4  # each level has FACTOR times the bins of the previous one
 VISIBLE_BINS = 800  # the browser picks the coarsest level with at least this many bins in view

@@ -10,6 +10,8 @@ figure on or off (the check boxes above the figures).
 
 from __future__ import annotations
 
+__all__ = ["LOD_JS", "TOGGLE_JS", "READY_CODE", "RANGE_CODE"]
+
 LOD_JS = r"""<script>
 window.dobtsmcLod = (function () {
   let store = null; const cache = {};

@@ -27,6 +27,28 @@ import numpy as np
 from ..._io import atomic_write
 from ..comparison import COLORS, LABELS
 
+__all__ = [
+    "MISSING",
+    "HEX",
+    "CSS",
+    "FIRST_ID",
+    "deterministic_ids",
+    "deterministic",
+    "available",
+    "bokeh_script",
+    "color",
+    "label",
+    "esc",
+    "num",
+    "table",
+    "details",
+    "b64",
+    "data_script",
+    "render",
+    "guarded",
+    "write_page",
+]
+
 MISSING = "report.html skipped: Bokeh is not installed (it is a dependency of dobtsmc: pip install bokeh)"
 HEX = {"tab:green": "#2ca02c", "tab:blue": "#1f77b4", "tab:red": "#d62728"}
 CSS = """

@@ -18,6 +18,8 @@ from . import lod
 from .lodjs import LOD_JS, RANGE_CODE, READY_CODE, TOGGLE_JS
 from .page import deterministic, b64, guarded, bokeh_script, color, data_script, details, esc, label, table, write_page
 
+__all__ = ["BUDGET", "PAGE_RESERVE", "trace_store", "write_run_report", "run_report"]
+
 BUDGET = 5_000_000  # bytes for the whole report.html (BokehJS included)
 PAGE_RESERVE = 150_000  # what the tables, the scenario and the Bokeh document take besides the traces
 

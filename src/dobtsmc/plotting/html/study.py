@@ -13,6 +13,8 @@ from ..order import display_key
 from ..study import study_units
 from .page import deterministic, color, guarded, details, esc, label, table, write_page
 
+__all__ = ["SCATTER_JS", "write_study_report", "study_report"]
+
 SCATTER_JS = r"""<script>
 function dobtsmcScatter() {
   const x = document.getElementById("dobtsmc-sx").value, y = document.getElementById("dobtsmc-sy").value;

@@ -10,6 +10,8 @@ import numpy as np
 
 from .page import deterministic, details, guarded, esc, num, table, write_page
 
+__all__ = ["MIN_TRIALS_FOR_IMPORTANCE", "write_tune_report", "tune_report"]
+
 MIN_TRIALS_FOR_IMPORTANCE = 4  # as analysis.tune.output.importances: fewer feasible trials give no ranking
 
 
