@@ -52,33 +52,6 @@ from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
-__all__ = [
-    "estimates",
-    "surface_q",
-    "held_rate",
-    "measured_state",
-    "kf_rate",
-    "kf_predict",
-    "kf_update",
-    "output_deriv",
-    "channel_dob",
-    "channel_rates",
-    "observers_move",
-    "matched_observer",
-    "observer_deriv",
-    "matched_deriv",
-    "observers_deriv",
-    "integral_rate",
-    "deriv",
-    "output",
-    "sign_estimate",
-    "switch",
-    "prefilter_update",
-    "advance",
-    "step",
-    "init",
-]  # the functions (the generated block's constants vary per build)
-
 # fmt: off
 # <layout>
 from dobtsmc.plants.canonical import canonical as plant_canonical, f_nom as plant_f, g_nom as plant_g
@@ -573,3 +546,8 @@ def init(pc, pn, s, y0, xm, w) -> None:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
     for j in range(int(pc[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)
+
+
+# every public name, the layout's constants included: each compiled engine star-imports its kernel (built from this
+# file), whose constants differ per build
+__all__ = [name for name in list(globals()) if not name.startswith("_")]
