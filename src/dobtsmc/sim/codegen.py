@@ -30,6 +30,8 @@ from ..scenario.rows import EXPRESSION_MODES
 from ..expr import loop_code, vm
 from ..expr.compile import disturbances_source
 
+__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "load_engine"]
+
 
 def compiled_text(scenario) -> bool:
     """Whether the expressions are compiled into the loop as text (else read by :mod:`dobtsmc.expr.vm`):
@@ -52,7 +54,11 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
 
     ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
     (``HAS_REF``; without it the loop is today's, the reference code compiled out)."""
-    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nTRUE_D = {plant.derived}\n"
+    # the expressions read neither state (compiled text without x1..xn or a physical state): at one time within a
+    # sample (u is held, p constant) they have the same values, so RK4's third stage reuses the second's
+    time_only = body is not None and "xc[" not in body and "xp[" not in body
+    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nD_TIME_ONLY = {time_only}\n"
+    rec += f"TRUE_D = {plant.derived}\n"
     rec += "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n" + (
         disturbances_source(body)
