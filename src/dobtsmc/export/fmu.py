@@ -167,26 +167,10 @@ def _unit_definitions(units) -> list:
     return ["  <UnitDefinitions>", *(f"    <Unit name={quoteattr(u)}/>" for u in used), "  </UnitDefinitions>"]
 
 
-def model_description_xml(
-    prefix: str,
-    input_names: list[str],
-    ts: float,
-    description: str,
-    guid: str,
-    command: str | None = None,
-    input_units: "list[str] | None" = None,
-    output_unit: "str | None" = None,
-) -> str:
-    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1, and with a
-    steps reference the ``command`` input NY+2).  ``input_units``: the unit of each measured signal and
-    ``output_unit`` the control's (CF/UDUNITS text; ``"1"`` or none: dimensionless, no unit given), declared
-    in ``UnitDefinitions``; ``Ts`` is in ``s``."""
-    from .._version import __version__
-
+def _variable_rows(prefix, input_names, units, output_unit, ts_s, seconds, command) -> list:
+    """The ``ScalarVariable`` lines of :func:`model_description_xml`: the measured signals, ``u``, ``Ts`` and the
+    optional command input."""
     ny = len(input_names)
-    ts_s = repr(float(ts))
-    units = list(input_units) if input_units is not None else [None] * ny
-    seconds = "s" if any(u and u != "1" for u in [*units, output_unit]) else None  # Ts's unit, with any other
     rows = [
         f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
         f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
@@ -209,6 +193,30 @@ def model_description_xml(
             f'variability="continuous" description="step command c_k of the reference, read at each communication '
             f'point and run through the prefilter ({escape(prefix)}_set_command)"><Real start="0"/></ScalarVariable>'
         )
+    return rows
+
+
+def model_description_xml(
+    prefix: str,
+    input_names: list[str],
+    ts: float,
+    description: str,
+    guid: str,
+    command: str | None = None,
+    input_units: "list[str] | None" = None,
+    output_unit: "str | None" = None,
+) -> str:
+    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1, and with a
+    steps reference the ``command`` input NY+2).  ``input_units``: the unit of each measured signal and
+    ``output_unit`` the control's (CF/UDUNITS text; ``"1"`` or none: dimensionless, no unit given), declared
+    in ``UnitDefinitions``; ``Ts`` is in ``s``."""
+    from .._version import __version__
+
+    ny = len(input_names)
+    ts_s = repr(float(ts))
+    units = list(input_units) if input_units is not None else [None] * ny
+    seconds = "s" if any(u and u != "1" for u in [*units, output_unit]) else None  # Ts's unit, with any other
+    rows = _variable_rows(prefix, input_names, units, output_unit, ts_s, seconds, command)
     return "\n".join(
         [
             '<?xml version="1.0" encoding="UTF-8"?>',

@@ -31,6 +31,18 @@ from .numeric import cached_evaluator, values
 from .trace import KEY
 from .zero import check_singular
 
+__all__ = [
+    "MODEL",
+    "SINGULAR_REL",
+    "chain_of",
+    "chain_text",
+    "check_physical",
+    "context",
+    "declared_model",
+    "physical_model",
+    "singular_time",
+]
+
 MODEL = "physical"  # the plant.model value
 SINGULAR_REL = 1e-9  # |g| at or below this times |g(x0)|: the chain form is singular there
 _MODULES: dict = {}  # (file digest, file, branch) -> the generated module's text (about 0.2 s of SymPy printing each)
