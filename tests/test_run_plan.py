@@ -1,6 +1,8 @@
 """simulate() reads a run plan resolved once; a resolved scenario takes drawn values as a typed override."""
 
 import inspect
+import json
+import os
 
 import numpy as np
 import pytest
@@ -48,6 +50,9 @@ VALUES = [
     {"plant.nominal.m": 9.0},
     {"observer.kalman.bandwidth": 12.0},
     {"reference.r": "0.01*sin(t)"},
+    {"sim.record_every": 2, "metrics.settle_band": 1e-3},
+    {"plant.x0": [0.001, 0.0, 0.0, 0.0], "noise.level": [1e-6, 0.0, 1.0, 1.0]},
+    {"controller.run": ["tsmc"], "description": "drawn"},
 ]
 
 
@@ -55,6 +60,37 @@ VALUES = [
 def test_with_values_is_replace(values):
     sc = load_scenario("eha-position")
     new, full = sc.with_values(values), sc.replace(list(values.items()))
+    _same_scenario(new, full)
+
+
+SERVO = os.path.join(os.path.dirname(__file__), "..", "docs", "examples", "servo.toml")
+USER_VALUES = [
+    {"plant.variation_seed": 7, "noise.seed": 4},
+    {"plant.params.J": 0.011, "disturbance.d3_on": 1.0},
+    {"plant.x0": [0.2, 0.0, 0.0]},
+    {"plant.nominal.K": 0.25},
+]
+
+
+@pytest.mark.parametrize("values", USER_VALUES)
+def test_with_values_is_replace_for_a_user_plant(values):
+    sc = load_scenario(SERVO, [("plant.variation", "random"), ("plant.variance.J", "10%")])
+    _same_scenario(sc.with_values(values), sc.replace(list(values.items())))
+
+
+def test_with_values_refuses_what_replace_refuses_with_the_same_message():
+    sc = load_scenario(SERVO, [("plant.variation", "random")])
+    for values in ({"plant.x0": [1.0, 2.0]}, {"noise.seed": 1.5}, {"plant.params.J": "x"}, {"plant.Jj": 1.0}):
+        with pytest.raises(ConfigError) as fast:
+            sc.with_values(values)
+        with pytest.raises(ConfigError) as full:
+            sc.replace(list(values.items()))
+        assert str(fast.value) == str(full.value)
+
+
+def _same_scenario(new, full):
+    """Equal scenarios, the data in the same key order (a result stores them as JSON)."""
+    assert json.dumps(new.data) == json.dumps(full.data)
     assert new.data == full.data and new.sections == full.sections and new.plant == full.plant
     for field in ("x0", "p", "pn", "switch_on", "noise_std", "quantum"):
         assert np.array_equal(getattr(new, field), getattr(full, field)), field
@@ -68,6 +104,9 @@ def test_with_values_redoes_only_what_the_keys_feed():
     sc = load_scenario("eha-position")
     drawn = sc.with_values({"plant.variation": "random", "plant.variation_seed": 3, "noise.seed": 9})
     assert drawn.specs is sc.specs and drawn.plant is sc.plant  # the Kalman design and the model kept
+    for kept in ("sim", "disturbance", "reference", "controller", "metrics"):  # sections the keys do not feed
+        assert getattr(drawn.sections, kept) is getattr(sc.sections, kept), kept
+    assert drawn.sections.plant is not sc.sections.plant and drawn.sections.noise is not sc.sections.noise
     assert not np.array_equal(drawn.p, sc.p) and np.array_equal(drawn.pn, sc.pn)
     assert drawn.sections.noise.seed == 9
     gain = sc.with_values({"controller.dobtsmc.gain": 20000.0})
@@ -76,3 +115,11 @@ def test_with_values_redoes_only_what_the_keys_feed():
         sc.with_values({"noise.sed": 1})
     with pytest.raises(ConfigError, match=r"noise\.seed = -1"):
         sc.with_values({"noise.seed": -1})
+
+
+def test_a_result_carries_the_sections_of_its_run():
+    from dobtsmc.scenario import read_sections
+
+    sc = load_scenario(SERVO, [("sim.t_end", 0.5)]).with_values({"noise.seed": 2, "metrics.settle_band": 0.01})
+    res = simulate(sc, "dobtsmc")
+    assert res.sections is sc.sections and res.sections == read_sections(res.scenario)

@@ -11,6 +11,7 @@ plant variations keeps the plant model and the specs.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -24,7 +25,7 @@ from ..plants import registry
 from . import rows
 from .load import builtin_data, builtin_names
 from .memory import check_memory
-from .merge import resolve
+from .merge import UNSET, context, override, resolve
 from .sections import (
     Sections,
     initial_state,
@@ -41,6 +42,18 @@ from .validate import check_plant, check_reference
 
 SPEC_STAGES = {"model", "initial", "nominal", "sim", "reference", "noise", "specs"}  # what the specs are built from
 LIMIT_STAGES = {"model", "sim", "reference"}  # what the reference's limit check reads
+# what Scenario.with_values reads and checks again for a key of each stage (the rest is the previous scenario's):
+# the plant (x0, the parameter arrays, a user plant's f and g at x0, its section), each section, the memory check
+REDO = {
+    "plant": {"initial", "nominal", "true"},
+    "sim": {"sim"},
+    "disturbance": {"disturbance"},
+    "reference": {"reference", "sim"},
+    "noise": {"noise", "seed"},
+    "controller": {"run", "specs"},
+    "metrics": {"metrics", "sim"},
+    "memory": SPEC_STAGES,  # the record's width follows the specs, its length the run, the noise array the noise
+}
 
 
 @dataclass(frozen=True)
@@ -132,26 +145,37 @@ class Scenario:
 
     def with_values(self, values: Mapping) -> "Scenario":
         """This scenario with the dotted keys of ``values`` set (``{"noise.seed": 3, "plant.variation_seed": 7}``),
-        checked as :meth:`replace` checks them, redoing only the work the keys feed: the plant model only for a
-        ``plant.model``-stage key, the controller specs (and a Kalman design) only for a key they are built
-        from, the reference's limit check only for the reference, the run or the plant.  The same scenario
-        as ``replace(values.items())``, bit for bit."""
+        checked as :meth:`replace` checks them, redoing only the work the keys feed (each key's row names its
+        stage, :data:`~dobtsmc.scenario.rows.STAGES`; :data:`REDO`): the values are set on a copy of the resolved
+        data (each key checked against the plant's rows, not a new resolution), and only the sections the
+        stages feed are read and checked again -- the plant's (its parameter arrays and a user plant's f and g
+        at x0) for a plant value, the noise for a noise seed -- the controller specs (and a Kalman design) only
+        for a key they are built from, the reference's limit check only for the reference, the run or the
+        plant, the memory check only for what the record's size follows.  A ``plant.model``-stage key (or ``base``, or an unset)
+        resolves anew.  The same scenario as ``replace(values.items())``, bit for bit."""
         items = list(values.items())
-        data = resolve(self.data, items)
         stages = {_stage(key, self.plant) for key, _ in items}
-        keep = {}
-        if "model" not in stages:
-            keep["plant"] = self.plant
-        if not stages & SPEC_STAGES:
+        if "model" in stages or any(key == "base" or value is UNSET for key, value in items):
+            data = resolve(self.data, items)
+            keep = {"plant": self.plant} if "model" not in stages else {}
+        else:
+            data = override(self.data, items, self._context)
+            keep = {"plant": self.plant, "previous": self, "stages": stages}
+        if "model" not in stages and not stages & SPEC_STAGES:
             keep["specs"] = self.specs
-        if not stages & LIMIT_STAGES:
+        if "model" not in stages and not stages & LIMIT_STAGES:
             keep["reference_checked"] = True
         return _scenario(data, keep)
+
+    @functools.cached_property
+    def _context(self) -> object:
+        """What the keys of this scenario depend on (:func:`~dobtsmc.scenario.merge.context`), computed once."""
+        return context(self.data["plant"]["model"], self.data["plant"])
 
 
 def _stage(key: str, plant) -> str:
     found = rows.find(key, plant)
-    return found.stage if found is not None else "model"  # (resolve refused an unknown key already)
+    return found.stage if found is not None else "model"  # (resolve refuses an unknown key)
 
 
 def load_scenario(source, sets=()) -> Scenario:
@@ -215,30 +239,41 @@ def _scenario(data: dict, keep: dict) -> Scenario:
         reference=sec.reference.texts,
         sections=sec,
     )
-    check_memory(sc)
+    if parts["memory"]:
+        check_memory(sc)
     return sc
 
 
 def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     """Every section read and checked, in the order the messages expect, and (``full``) the work that depends on
-    them; ``keep``: parts of an earlier resolution still valid (``plant``, ``specs``, ``reference_checked``)."""
+    them; ``keep``: parts of an earlier resolution still valid (``plant``, ``specs``, ``reference_checked``; and
+    ``previous``, a scenario whose parts the ``stages`` of the changed keys do not feed, :data:`REDO`)."""
+    prev, stages = keep.get("previous"), keep.get("stages", set())
+
+    def redo(part: str) -> bool:
+        return prev is None or bool(stages & REDO[part])
+
     plant = keep.get("plant") or registry.plant_model(data["plant"])
-    sim = read_sim(data["sim"])
-    x0 = np.array(initial_state(plant, data["plant"]["x0"]), dtype=np.float64)
-    p, pn = registry.plant_params(plant, data["plant"])
-    check_plant(plant, x0, p, pn)
-    plant_sec = read_plant(plant, data["plant"])
-    dist = read_disturbance(plant, data["disturbance"])
-    ref = read_reference(plant, data.get("reference", {}), sim.dt)
+    old = prev.sections if prev is not None else None
+    sim = read_sim(data["sim"]) if redo("sim") else old.sim
+    if redo("plant"):
+        x0 = np.array(initial_state(plant, data["plant"]["x0"]), dtype=np.float64)
+        p, pn = registry.plant_params(plant, data["plant"])
+        check_plant(plant, x0, p, pn)
+        plant_sec = read_plant(plant, data["plant"])
+    else:
+        x0, p, pn, plant_sec = prev.x0, prev.p, prev.pn, old.plant
+    dist = read_disturbance(plant, data["disturbance"]) if redo("disturbance") else old.disturbance
+    ref = read_reference(plant, data.get("reference", {}), sim.dt) if redo("reference") else old.reference
     if full and not keep.get("reference_checked"):
         check_reference(plant, data.get("reference", {}), ref, sim.t_end)
-    noise = read_noise(plant, data["noise"])
-    ctl = read_controller(data)
+    noise = read_noise(plant, data["noise"]) if redo("noise") else old.noise
+    ctl = read_controller(data) if redo("controller") else old.controller
     specs = keep.get("specs")
     if full and specs is None:
         sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64))
         specs = controller_specs(data, plant, sim.dt, plant_sec.channels, (ref.kind, ref.bandwidth), sensing)
-    metrics = read_metrics(data["metrics"], sim)
+    metrics = read_metrics(data["metrics"], sim) if redo("metrics") else old.metrics
     sections = Sections(
         name=str(data.get("name", "scenario")),
         description=str(data.get("description", "")),
@@ -251,7 +286,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
         controller=ctl,
         metrics=metrics,
     )
-    return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections}
+    return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections, "memory": redo("memory")}
 
 
 _BODIES: dict = {}

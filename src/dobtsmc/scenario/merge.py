@@ -10,6 +10,7 @@ a required key (``sim.dt``) is refused; a table is unset key by key.
 
 from __future__ import annotations
 
+import copy
 import os
 import sys
 import tomllib
@@ -242,6 +243,20 @@ def base_scenario_for(model) -> str:
         if "base" not in data and data.get("plant", {}).get("model") == model:
             return name
     return "numerical"
+
+
+def override(data: dict, sets, ctx) -> dict:
+    """Resolved ``data`` with the ``(key, value)`` items of ``sets`` set, each key checked against the rows of the
+    plant ``ctx`` (:func:`context`): what :func:`resolve` gives for resolved data and these items, without
+    resolving again (resolving resolved data gives the same data; ``base`` and :data:`UNSET` are
+    :func:`resolve`'s alone)."""
+    out = copy.deepcopy(data)
+    schema = rows.key_tree(ctx)
+    for key, value in sets:
+        if key == "base" or value is UNSET:
+            raise ValueError(f"override() sets values; {key!r} needs resolve()")
+        set_dotted(out, key, value, schema, ctx)
+    return out
 
 
 def resolve(source, sets=()) -> dict:

@@ -161,6 +161,7 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
         plan.controller,
         plan.data,
         meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
+        sections=plan.sections,
     )
 
 

@@ -38,13 +38,15 @@ class SimulationResult:
     True
     """
 
-    def __init__(self, data, names, controller, scenario, meta=None):
+    def __init__(self, data, names, controller, scenario, meta=None, *, sections=None):
         self.data = data
         self.names = tuple(names)
         self.controller = controller
         self.scenario = scenario
         self.meta = dict(meta or {})
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
+        if sections is not None:  # the typed sections of ``scenario`` (the run's own: not resolved again)
+            self._sections, self._sections_for = sections, scenario
 
     @property
     def t(self) -> np.ndarray:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 import tomli_w
 
 from ...errors import ConfigError
-from ...scenario import read_sections
+from ...scenario import load_scenario, read_sections
 from ..metrics import step_columns
 from .keys import get_dotted, label
 
@@ -162,13 +163,19 @@ class Study:
     def n_runs(self) -> int:
         return self.n_points * self.samples
 
-    @property
+    @functools.cached_property
     def n_steps(self) -> int:
         """The most steps a run's ``reference.steps`` has (the base's, or a grid's values; 0: no steps
         reference): the per-step metric ``steps`` gets columns for that many (the rest of a shorter run null)."""
         counts = [len(read_sections(self.scenario).reference.steps)]
         counts += [len(v) for a in self.grid if a.key == "reference.steps" and a.index is None for v in a.values]
         return max(counts)
+
+    @functools.cached_property
+    def base_scenario(self) -> object:
+        """The resolved base scenario (:class:`~dobtsmc.scenario.Scenario`), resolved and checked once: a run
+        applies its values to it (:meth:`~dobtsmc.scenario.Scenario.with_values`)."""
+        return load_scenario(self.scenario)
 
     @property
     def param_labels(self) -> tuple:

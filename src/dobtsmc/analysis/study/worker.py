@@ -11,7 +11,6 @@ import time
 import tomllib
 
 from ...errors import ConfigError, SimulationDiverged
-from ...scenario import load_scenario
 from ...sim.engine import simulate
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
@@ -70,7 +69,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
     base.update({k: _table_value(v) for k, v in values.items()})
     rows, series = [], []
     try:
-        sc = load_scenario(study.scenario, sets)
+        sc = study.base_scenario.with_values(dict(sets))  # the base resolved once, the run's values over it
     except ConfigError as exc:
         return [
             dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
