@@ -120,6 +120,8 @@ def test_with_values_redoes_only_what_the_keys_feed():
 def test_a_result_carries_the_sections_of_its_run():
     from dobtsmc.scenario import read_sections
 
-    sc = load_scenario(SERVO, [("sim.t_end", 0.5)]).with_values({"noise.seed": 2, "metrics.settle_band": 0.01})
+    sc = load_scenario(SERVO, [("sim.t_end", 0.5), ("metrics.window", [])]).with_values(
+        {"noise.seed": 2, "metrics.settle_band": 0.01}
+    )
     res = simulate(sc, "dobtsmc")
     assert res.sections is sc.sections and res.sections == read_sections(res.scenario)
