@@ -102,23 +102,39 @@ def test_study_report_in_chromium(tmp_path):
     res = run_study(str(_small_study(tmp_path)), str(tmp_path / "sw"), workers=1, progress=False)
     fields = """() => { const f = Bokeh.documents[0].get_model_by_name("dobtsmc-scatter");
         return [f.renderers[0].glyph.y.field, f.left[0].axis_label]; }"""
+    dist = """() => { const d = Bokeh.documents.find((x) => x.get_model_by_name("dobtsmc-distribution"));
+        return [d.get_model_by_name("dobtsmc-distribution").title.text, d.get_model_by_name("dobtsmc-dots").data.y]; }"""
 
-    def choose(page):  # pick another metric for the scatter's y axis
+    def choose(page):  # pick another metric for the scatter's y axis, and another distribution
         before = page.evaluate(fields)
         page.select_option("#dobtsmc-sy", index=2)
-        return before, page.evaluate(fields), page.eval_on_selector("#dobtsmc-sy", "(e) => e.value")
+        d0 = page.evaluate(dist)
+        page.select_option("#dobtsmc-dm", index=1)
+        chosen_d = page.eval_on_selector("#dobtsmc-dm", "(e) => e.value")
+        return (
+            before,
+            page.evaluate(fields),
+            page.eval_on_selector("#dobtsmc-sy", "(e) => e.value"),
+            d0,
+            page.evaluate(dist),
+            chosen_d,
+        )
 
     r = probe(os.path.join(res.out, "report.html"), then=choose)
     _clean(r)
-    before, after, chosen = r["then"]
+    before, after, chosen, d0, d1, chosen_d = r["then"]
     assert after[0] == chosen != before[0] and after[1].startswith(chosen)  # the plot and its label follow
     cols = res.table.to_pydict()
     import math
 
     metrics = [m for m in res.study.metric_columns if any(v is not None and math.isfinite(v) for v in cols[m])]
     n_groups = len(res.study.controllers)
-    # per drawn metric and group: whisker, box, median, dots (4 renderers); the scatter: one per controller
-    _drawn(r, [4 * n_groups] * len(metrics) + [n_groups])
+    # the distributions: whiskers, boxes, medians, dots (4 renderers, every group); the scatter: one per controller
+    _drawn(r, [4, n_groups])
+    assert d0[0] == metrics[0] and d1[0] == chosen_d == metrics[1]  # the menu loads the metric's boxes and dots
+    ok = [s == "ok" for s in cols["status"]]
+    finite = sorted(v for v, o in zip(cols[metrics[1]], ok) if o and v is not None and math.isfinite(v))
+    assert sorted(d1[1]) == pytest.approx(finite)  # every ok run's value, as a dot
     text = open(os.path.join(res.out, "report.html"), encoding="utf-8").read()
     assert "href='series/run0000000-esosmc.csv'" in text  # a link per run to its saved series
 

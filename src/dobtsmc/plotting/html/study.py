@@ -1,5 +1,7 @@
-"""``report.html`` of ``dobtsmc sweep``: the summary, a distribution per metric and group, a scatter of
-any metric against any swept parameter, and every run with a link to its saved series."""
+"""``report.html`` of ``dobtsmc sweep``: the summary, the distribution of any metric per group (one figure, the
+metric chosen in a menu: every metric's boxes and dots are data of the page, so the page builds two Bokeh figures
+however many metrics the study keeps), a scatter of any metric against any swept parameter, and every run with a
+link to its saved series."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import numpy as np
 from ..comparison import axis_label
 from ..order import display_key
 from ..study import study_units
-from .page import deterministic, color, guarded, details, esc, label, table, write_page
+from .page import data_script, deterministic, color, guarded, details, esc, label, table, write_page
 
 SCATTER_JS = r"""<script>
 function dobtsmcScatter() {
@@ -22,6 +24,17 @@ function dobtsmcScatter() {
     if (!f) continue;
     for (const r of f.renderers) { r.glyph.x = {field: x}; r.glyph.y = {field: y}; }
     f.below[0].axis_label = labels[x]; f.left[0].axis_label = labels[y];
+  }
+}
+function dobtsmcDistribution() {
+  const m = document.getElementById("dobtsmc-dm").value;
+  const store = JSON.parse(document.getElementById("dobtsmc-dists").textContent)[m];
+  for (const d of Bokeh.documents) {
+    const f = d.get_model_by_name("dobtsmc-distribution");
+    if (!f) continue;
+    d.get_model_by_name("dobtsmc-boxes").data = store.boxes;
+    d.get_model_by_name("dobtsmc-dots").data = store.dots;
+    f.left[0].axis_label = store.label; f.title.text = store.title;
   }
 }
 </script>"""
@@ -55,17 +68,13 @@ def _groups(cols, n, study) -> list:
     return out
 
 
-def _distribution(cols, groups, metric, unit):
-    """Box (quartiles, median; whiskers at min / max) and every value as a dot, per group."""
-    from bokeh.plotting import figure
-
-    names = [g[0] for g in groups]
-    fig = figure(x_range=names, height=300, width=420, title=metric, tools="pan,box_zoom,wheel_zoom,reset,save")
-    fig.yaxis.axis_label = axis_label(metric, unit)
-    fig.xaxis.axis_label = "controller" + ("" if len(names) == len({g[1] for g in groups}) else " and group")
-    fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
+def _distribution_data(cols, groups, metric) -> dict:
+    """One metric's boxes (quartiles and median, whiskers at min / max; a group where fewer than half of the runs
+    have a value gets none) and dots (every value, jittered), per group: the two sources' columns."""
     v = _column(cols, metric)
     rng = np.random.default_rng(0)  # the dots' horizontal jitter only
+    boxes = {k: [] for k in ("x", "lo", "hi", "q1", "q2", "q3", "dash", "color")}
+    dots = {"x": [], "y": [], "color": []}
     for name, ctl, mask, runs in groups:
         x = v[mask]
         x = x[np.isfinite(x)]
@@ -73,11 +82,42 @@ def _distribution(cols, groups, metric, unit):
             continue
         if 2 * x.size >= runs:  # a box over fewer than half of the runs would describe the few, not the runs
             q1, q2, q3 = np.quantile(x, [0.25, 0.5, 0.75])
-            fig.segment([name], [x.min()], [name], [x.max()], color="#555")
-            fig.vbar([name], 0.6, [q3], [q1], fill_color=color(ctl), fill_alpha=0.25, line_color=color(ctl))
-            fig.scatter([(name, 0.0)], [q2], marker="dash", size=26, color="black")
+            row = {"x": name, "lo": x.min(), "hi": x.max(), "q1": q1, "q2": q2, "q3": q3, "dash": [name, 0.0]}
+            for k, val in row.items():
+                boxes[k].append(val if k in ("x", "dash") else float(val))
+            boxes["color"].append(color(ctl))
         jit = rng.uniform(-0.25, 0.25, x.size)
-        fig.scatter([(name, float(j)) for j in jit], x, size=3, color=color(ctl), alpha=0.5)
+        dots["x"] += [[name, float(j)] for j in jit]
+        dots["y"] += [float(y) for y in x]
+        dots["color"] += [color(ctl)] * x.size
+    return {"boxes": boxes, "dots": dots}
+
+
+def _distributions(groups, store, first):
+    """One figure of the distributions, the metric ``first`` shown; the menu above it loads another from ``store``
+    (:func:`_distribution_data` per metric, with its axis label and title)."""
+    from bokeh.models import ColumnDataSource
+    from bokeh.plotting import figure
+
+    names = [g[0] for g in groups]
+    width = max(420, 110 * len(names) + 120)
+    fig = figure(
+        x_range=names,
+        height=340,
+        width=width,
+        title=store[first]["title"],
+        name="dobtsmc-distribution",
+        tools="pan,box_zoom,wheel_zoom,reset,save",
+    )
+    fig.yaxis.axis_label = store[first]["label"]
+    fig.xaxis.axis_label = "controller" + ("" if len(names) == len({g[1] for g in groups}) else " and group")
+    fig.xaxis.major_label_orientation = 0.6 if len(names) > 3 else 0
+    boxes = ColumnDataSource(store[first]["boxes"], name="dobtsmc-boxes")
+    dots = ColumnDataSource(store[first]["dots"], name="dobtsmc-dots")
+    fig.segment("x", "lo", "x", "hi", source=boxes, color="#555")
+    fig.vbar("x", 0.6, "q3", "q1", source=boxes, fill_color="color", fill_alpha=0.25, line_color="color")
+    fig.scatter("dash", "q2", source=boxes, marker="dash", size=26, color="black")
+    fig.scatter("x", "y", source=dots, size=3, color="color", alpha=0.5)
     return fig
 
 
@@ -114,11 +154,11 @@ def _scatter(cols, study, metrics, params, labels):
     return fig
 
 
-def _select(ident, options, labels, chosen) -> str:
+def _select(ident, options, labels, chosen, onchange="dobtsmcScatter()") -> str:
     opts = "".join(
         f"<option value='{esc(o)}'{' selected' if o == chosen else ''}>{esc(labels[o])}</option>" for o in options
     )
-    return f"<select id='{ident}' onchange='dobtsmcScatter()'>{opts}</select>"
+    return f"<select id='{ident}' onchange='{onchange}'>{opts}</select>"
 
 
 def _summary_table(summary, study, units) -> str:
@@ -170,8 +210,6 @@ def _runs_table(cols, n, study, metrics, out) -> str:
 def write_study_report(table_, study, summary: list, out: str, path: str) -> int:
     """Write the report of one study (its result table, :class:`Study` and summary rows) into ``path``;
     ``out`` is the study folder (for the links to ``series/``).  Returns the size in bytes."""
-    from bokeh.layouts import gridplot
-
     cols = table_.to_pydict()
     n = table_.num_rows
     metrics = [m for m in (study.plots["metrics"] or list(study.metric_columns)) if m in cols]
@@ -180,7 +218,7 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
     params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
     params = [p for p in dict.fromkeys(params) if _numeric(cols, p)]
     drawn = [m for m in metrics if _numeric(cols, m)]
-    dists = [_distribution(cols, groups, m, units.get(m)) for m in drawn]
+    store = {m: dict(_distribution_data(cols, groups, m), label=axis_label(m, units.get(m)), title=m) for m in drawn}
     skipped = sorted(set(metrics) - set(drawn))
     none = f" No finite value (not drawn): {', '.join(skipped)}." if skipped else ""
     parts = [
@@ -195,9 +233,16 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
         "<h2>Distributions</h2><p class='note'>Box: quartiles and median, whiskers at the minimum and maximum; a dot per run. "
         "A group where fewer than half of the runs have a value shows its dots only."
         f"{esc(none)}</p>",
-        gridplot(dists, ncols=3, toolbar_location="right") if dists else "<p>No metric to plot.</p>",
     ]
     labels = {m: axis_label(m, units.get(m)) for m in drawn} | {p: p for p in params}
+    if drawn:
+        parts += [
+            f"<p>metric: {_select('dobtsmc-dm', drawn, labels, drawn[0], 'dobtsmcDistribution()')}</p>",
+            data_script("dobtsmc-dists", store),
+            _distributions(groups, store, drawn[0]),
+        ]
+    else:
+        parts.append("<p>No metric to plot.</p>")
     if params and drawn:
         parts += [
             "<h2>Metric against parameter</h2>",
