@@ -249,6 +249,8 @@ class Executor:
 
     def __init__(self, mapper=None, dask: "str | None" = None, n_workers: int = 1, *, persistent: bool = False):
         self.mapper, self.dask, self.n_workers, self.persistent = mapper, dask, n_workers, persistent
+        # a sweep: about 4 chunks per worker (balance); a tuning's trial, a batch of equal runs: one per worker
+        self.chunks_per_worker = 1 if persistent else 4
         self._pool = None  # ProcessPoolExecutor
         self._cluster = self._client = None  # Dask
 

@@ -241,11 +241,25 @@ class Study:
         return d
 
     def to_toml(self) -> str:
-        """The resolved study as TOML, including the full resolved base scenario."""
+        """The resolved study as TOML, including the full resolved base scenario (written once per study)."""
+        return self._toml
+
+    @functools.cached_property
+    def _toml(self) -> str:
         d = self.to_dict()
         if not d["random"]:
             del d["random"]  # TOML has no empty array of tables
         return tomli_w.dumps(d)
+
+    def with_design(self, sets) -> "Study":
+        """This study over its base scenario with the dotted-key values ``sets`` (``[(key, value), ...]``: a tuning
+        trial's design) applied by :meth:`~dobtsmc.scenario.Scenario.with_values` (checked; a
+        :class:`~dobtsmc.errors.ConfigError` names a value the scenario refuses): the same study as one loaded
+        with ``scenario = load_scenario(self.scenario, sets).data``, its base scenario already resolved."""
+        sc = self.base_scenario.with_values(dict(sets))
+        study = dataclasses.replace(self, scenario=sc.data)
+        study.__dict__["base_scenario"] = sc  # (the cached property's value: resolved here once)
+        return study
 
     def prepared(self) -> "Study":
         """Probe the base scenario (short runs of every controller) to fix the metric columns.

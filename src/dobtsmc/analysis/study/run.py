@@ -130,13 +130,14 @@ def _preload_pyarrow():
         pass
 
 
-def auto_chunk(n_todo: int, n_workers: int) -> int:
-    """About 4 chunks per worker for balance, at most :data:`MAX_CHUNK` runs each."""
-    return max(1, min(MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
+def auto_chunk(n_todo: int, n_workers: int, per_worker: int = 4) -> int:
+    """About ``per_worker`` chunks per worker (4: for balance; a tuning trial's batch: 1), at most
+    :data:`MAX_CHUNK` runs each."""
+    return max(1, min(MAX_CHUNK, math.ceil(n_todo / (per_worker * max(1, n_workers)))))
 
 
 def run_study(
-    study, out, *, workers=None, dask=None, resume: bool = False, progress=True, report: bool = True
+    study, out, *, workers=None, dask=None, resume: bool = False, progress=True, report: bool = True, design=None
 ) -> SweepResult:
     """Run a study into the folder ``out``.
 
@@ -168,6 +169,9 @@ def run_study(
         :class:`SweepProgress` that receives the progress and warnings.
     report : bool
         Write ``report.html`` (:mod:`dobtsmc.plotting.html.study`; without Bokeh a warning says it was skipped).
+    design : (Study, list), optional
+        ``study`` is ``base.with_design(sets)`` (:meth:`Study.with_design`: a tuning trial): the workers get
+        ``base`` (parsed once per worker for every trial) and ``sets``, not a new study each.
 
     Returns
     -------
@@ -183,7 +187,9 @@ def run_study(
     with contextlib.ExitStack() as lock:
         lock.enter_context(store_lock(out, "sweep"))  # refused (another sweep runs here): nothing to clean up
         try:
-            return _run_in_folder(study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start, report)
+            return _run_in_folder(
+                study, out, mapper, dask, n_workers, resume, as_progress(progress), t_start, report, design
+            )
         except BaseException:
             if fresh and not has_parts(os.path.join(out, "parts")):  # nothing to resume: as it was
                 lock.close()
@@ -191,10 +197,12 @@ def run_study(
             raise
 
 
-def _payload(study: Study, text: str, series_dir, remote: bool) -> dict:
-    """What every chunk's worker receives (plain data: it crosses process and machine boundaries)."""
+def _payload(study: Study, text: str, series_dir, remote: bool, design=None) -> dict:
+    """What every chunk's worker receives (plain data: it crosses process and machine boundaries); with a
+    ``design`` ``(base, sets)`` the base study's text and the design's values (:func:`run_study`)."""
     return {
-        "study": text,
+        "study": text if design is None else design[0].to_toml(),
+        "design": None if design is None else [list(kv) for kv in design[1]],
         "metric_columns": list(study.metric_columns),
         "plant_param_names": list(study.plant_param_names),
         "series_dir": None if remote else series_dir,
@@ -202,7 +210,7 @@ def _payload(study: Study, text: str, series_dir, remote: bool) -> dict:
     }
 
 
-def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start, report=True):
+def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_start, report=True, design=None):
     text = study.to_toml()
     schema = table_schema(study)
     parts_dir, tables = prepare_folder(study, out, resume, text)
@@ -215,12 +223,13 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
         series_dir = os.path.join(out, "series")
         os.makedirs(series_dir, exist_ok=True)
 
-    def make_chunks(n):
-        size = study.chunk or auto_chunk(len(todo), n)
-        return [todo[k : k + size] for k in range(0, len(todo), size)]
-
     with executors.batch_executor(mapper, dask, n_workers) as ex:
-        payload = _payload(study, text, series_dir, ex.remote)
+
+        def make_chunks(n):
+            size = study.chunk or auto_chunk(len(todo), n, ex.chunks_per_worker)
+            return [todo[k : k + size] for k in range(0, len(todo), size)]
+
+        payload = _payload(study, text, series_dir, ex.remote, design)
         it = executors.executor(ex, payload, make_chunks, todo)
         busy = _collect(it, study, schema, tables, parts_dir, series_dir, len(done), progress)
     table = combine(tables, schema, study.controllers, warn=progress.warn)
@@ -252,26 +261,34 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
     )
 
 
+FLUSH_S = 1.0  # after the first, finished chunks are written as one part file at most this often (and at the end)
+
+
 def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress):
-    """Write each finished chunk as a part file (and its series) as it arrives; returns the busy time.
+    """Write the finished chunks as part files (and their series): the first as it arrives, then those finished
+    within :data:`FLUSH_S` of each other as one part; returns the busy time.
 
-    Ctrl-C raises :class:`KeyboardInterrupt` with the message to print (the CLI prints it once).
+    Ctrl-C raises :class:`KeyboardInterrupt` with the message to print (the CLI prints it once); the chunks
+    finished by then are written first.
     """
-    import pyarrow as pa
-
     progress.start(study.n_runs, n_done0, study.name)
     busy = 0.0
     n_failed_new = 0
+    pending, last = [], -math.inf  # the first chunk is written at once, then batches
     try:
-        for res in it:
-            for fname, sres in res["series"]:
-                write_series(sres, os.path.join(series_dir, fname), study.series_format)
-            t = pa.Table.from_pylist(res["rows"], schema=schema)
-            write_parquet(t, os.path.join(parts_dir, f"part-{min(res['indices']):07d}.parquet"))
-            tables.append(t)
-            busy += res["busy_s"]
-            n_failed_new += sum(r["status"] != "ok" for r in res["rows"])
-            progress.advance(len(res["indices"]), n_failed_new)
+        try:
+            for res in it:
+                for fname, sres in res["series"]:
+                    write_series(sres, os.path.join(series_dir, fname), study.series_format)
+                pending.append(res)
+                if time.monotonic() - last >= FLUSH_S:
+                    _write_part(pending, schema, tables, parts_dir)
+                    last = time.monotonic()
+                busy += res["busy_s"]
+                n_failed_new += sum(r["status"] != "ok" for r in res["rows"])
+                progress.advance(len(res["indices"]), n_failed_new)
+        finally:
+            _write_part(pending, schema, tables, parts_dir)  # what finished is kept, whatever stopped the sweep
     except KeyboardInterrupt:
         progress.close()  # (idempotent) so the message starts on its own line
         n_done = sum(t.num_rows for t in tables) // max(1, len(study.controllers))
@@ -287,3 +304,16 @@ def _collect(it, study, schema, tables, parts_dir, series_dir, n_done0, progress
         if close is not None:
             close()
     return busy
+
+
+def _write_part(pending: list, schema, tables: list, parts_dir: str) -> None:
+    """The chunk results ``pending`` as one part file (named by their first run), atomically; empties ``pending``."""
+    if not pending:
+        return
+    import pyarrow as pa
+
+    rows = [r for res in pending for r in res["rows"]]
+    t = pa.Table.from_pylist(rows, schema=schema)
+    write_parquet(t, os.path.join(parts_dir, f"part-{min(min(res['indices']) for res in pending):07d}.parquet"))
+    tables.append(t)
+    pending.clear()

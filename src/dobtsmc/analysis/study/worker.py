@@ -17,11 +17,14 @@ from .loading import load_study
 from .model import SERIES_SUFFIX, Study
 
 _STUDY_CACHE = {}
+_DESIGN_CACHE = {}
 _CACHE_LOCK = threading.Lock()
+DESIGNS_KEPT = 4  # a worker keeps the studies of this many designs (a tuning's trials come one after another)
 
 
 def study_from_payload(payload: dict) -> Study:
-    """The prepared study of a chunk's payload (parsed once per worker process)."""
+    """The prepared study of a chunk's payload, parsed once per worker process; with a ``design`` (a tuning
+    trial's values) the study of that design over the parsed one (:meth:`Study.with_design`, once per design)."""
     text = payload["study"]
     with _CACHE_LOCK:
         st = _STUDY_CACHE.get(text)
@@ -32,8 +35,21 @@ def study_from_payload(payload: dict) -> Study:
         )
         with _CACHE_LOCK:
             _STUDY_CACHE.clear()
+            _DESIGN_CACHE.clear()
             _STUDY_CACHE[text] = st
-    return st
+    design = payload.get("design")
+    if not design:
+        return st
+    key = json.dumps(design)
+    with _CACHE_LOCK:
+        found = _DESIGN_CACHE.get(key)
+    if found is None:
+        found = st.with_design(design)
+        with _CACHE_LOCK:
+            while len(_DESIGN_CACHE) >= DESIGNS_KEPT:
+                _DESIGN_CACHE.pop(next(iter(_DESIGN_CACHE)))
+            _DESIGN_CACHE[key] = found
+    return found
 
 
 def _table_value(v):

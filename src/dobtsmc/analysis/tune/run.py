@@ -18,7 +18,6 @@ from ... import validate as v
 from ..._io import atomic_write_text
 from ...errors import ConfigError
 from ...outdir import abandon_store, open_store, record_outputs, store_lock, written_by
-from ...scenario import load_scenario
 from ..study.executors import open_executor
 from .recipe import Recipe, budget_warning, load_recipe
 from .score import VIOLATION_CAP, run_values, score
@@ -36,9 +35,9 @@ def evaluate(recipe: Recipe, sets: list, out: str, runner, study=None) -> object
     """
     from ..study import run_study
 
-    sc = load_scenario(recipe.scenario, sets)
-    st = dataclasses.replace(study or recipe.study, scenario=sc.data)
-    return run_study(st, out, workers=runner, resume=True, progress=False, report=False)
+    base = study or recipe.study  # its scenario is the recipe's: the design applied over it, resolved once
+    st = base.with_design(sets)
+    return run_study(st, out, workers=runner, resume=True, progress=False, report=False, design=(base, sets))
 
 
 # ----------------------------------------------------------------------------- the tuning
