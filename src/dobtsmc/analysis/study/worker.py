@@ -14,6 +14,7 @@ from ...errors import ConfigError, SimulationDiverged
 from ...sim.engine import simulate
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
+from ..reduced import reduced_metrics, reducible
 from .model import SERIES_SUFFIX, Study
 
 _STUDY_CACHE = {}
@@ -74,11 +75,14 @@ def _flat_metrics(keep, values, n_steps=0):
     return out
 
 
-def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False) -> tuple:
+def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = True) -> tuple:
     """Run one study point with every controller: the table rows (and series if asked).
 
     Failures (:class:`SimulationDiverged`, an invalid draw's :class:`ConfigError`, a
     metric that cannot be computed) become rows with ``status = "failed"`` and the reason.
+    A study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`) computes
+    just those, in one compiled pass over the record (``reduce=False``: every metric from the full series,
+    :func:`~dobtsmc.analysis.metrics.compute_metrics`, the path the reductions are tested against).
     """
     values, sets = study.run_values(index)
     base = {"run": int(index)}
@@ -95,11 +99,15 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         base.update({n: float(x) for n, x in zip(study.plant_param_names, dev)})
     need_std = any(k not in ESTIMATION_KEYS for k in study.keep)
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
+    reduced = reduce and not study.save_series and not need_est and reducible(study.keep, sc.sections)
     for c in study.controllers:
         row = dict(base, controller=c)
         try:
             res = simulate(sc, c)
-            m = compute_metrics(res) if need_std else {}
+            if reduced and "Dhat" not in res.names:  # (an output-feedback run: every metric, from its series)
+                m = reduced_metrics(study.keep, res)
+            else:
+                m = compute_metrics(res) if need_std else {}
             if need_est:
                 m.update(estimation_error_metrics(res, **study.estimation))
         except SimulationDiverged as exc:
