@@ -11,6 +11,7 @@ from dobtsmc.analysis import reduced
 from dobtsmc.analysis.metrics import compute_metrics
 from dobtsmc.analysis.study import load_study, run_one
 from dobtsmc.analysis.study import worker
+from dobtsmc.sim import engine
 
 EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "docs", "examples")
 SUMS = {"u_tv_per_s", "e1_rms"}  # sums: numpy adds pairwise, the pass in row order (the last bits differ)
@@ -52,6 +53,23 @@ def test_the_reductions_are_the_full_series_metrics(name, sets):
         assert set(got) == set(keep)  # only what is kept, and every kept metric
         for k in keep:
             _same(k, got[k], full[k])
+
+
+@pytest.mark.parametrize("name,sets", CASES[:3])
+def test_a_run_that_keeps_no_series_records_one_piece_and_gives_the_same_metrics(name, sets, monkeypatch):
+    sc = load_scenario(name, sets)
+    rows = []
+    real = engine._loop
+    monkeypatch.setattr(engine, "_loop", lambda plan, *a: rows.append(a[2]) or real(plan, *a))
+    monkeypatch.setattr(engine, "CHUNK_SUBSTEPS", 1000)  # pieces of 1000 samples
+    for c in ("tsmc", "dobtsmc"):
+        res = simulate(sc, c)
+        keep, _ = _keep(res)
+        got = reduced.run_metrics(sc, c, keep)
+        want = reduced.reduced_metrics(keep, res)
+        for k in keep:
+            _same(k, got[k], want[k])
+        assert rows[-1] <= 1000 // sc.sections.sim.record_every + 3 < res.data.shape[0]  # the record: one piece
 
 
 def test_a_window_without_samples_fails_as_the_full_series_path_does():
@@ -100,3 +118,19 @@ def test_what_is_not_a_reduction_takes_the_full_series_path():
     assert not reduced.reducible(("x1_band",), load_scenario("eha-steps").sections)  # per-step metrics come along
     assert not reduced.reducible((), sec)
     np.testing.assert_array_equal(reduced._plan(("x1_band",), ("x1", "u"))[0][:, 0], [3, 0])  # the window count
+
+
+def test_failed_rows_stay_what_they_are():
+    raw = {
+        "name": "div",
+        "base": "numerical",
+        "controllers": ["tsmc", "dobtsmc"],
+        "set": {"sim.t_end": 0.5},
+        "grid": {"plant.x0": [[1.0, -1.0], [800.0, 0.0], [0.5, 0.0]], "controller.gain": [3.0, 1e308]},
+        "metrics": {"keep": ["x1_band", "u_peak"]},
+    }
+    study = load_study(raw).prepared()
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
+    full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
+    assert sum(r["status"] == "failed" for r in fast) >= 2  # a NaN (exp(800)) and a bound (gain 1e308)
+    assert repr(fast) == repr(full)

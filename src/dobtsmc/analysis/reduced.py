@@ -5,7 +5,8 @@ mean square, the settle time (reach and stay) and the sign agreement -- with the
 :mod:`.metrics` (the window, the settle check's end and dwell, the first observed channel's estimate).
 
 :func:`reducible` says whether a study's kept metrics are all reductions (and the run has no steps
-reference, no output-feedback observer); :func:`reduced_metrics` gives them, the dict
+reference, no output-feedback observer); :func:`run_metrics` runs a controller keeping just them (the loop's
+record reduced piece by piece, one piece long), :func:`reduced_metrics` reduces a result's record; both give the dict
 :func:`~dobtsmc.analysis.metrics.compute_metrics` gives for those keys: bands, peaks, ranges, settle times
 and the sign agreement the same numbers, the total variation and the rms the same to the last bits of a sum
 in another order (tests/test_reduced.py).
@@ -89,15 +90,43 @@ class _Names:
 def reduced_metrics(keep, result) -> dict:
     """The kept metrics of ``result`` (a :class:`~dobtsmc.SimulationResult`) by one compiled pass over its record:
     what :func:`~dobtsmc.analysis.metrics.compute_metrics` gives for the keys of ``keep`` (:func:`reducible`)."""
-    ops, metrics = _plan(tuple(keep), tuple(result.names))
     sec, rec = result.sections, result.data
-    t_end = float(rec[-1, 0])
+    red = reduction(keep, result.names, sec, float(rec[-1, 0]))
+    R.reduce_rows(rec, 0, rec.shape[0], *red)
+    return finish(keep, result.names, sec, float(rec[-1, 0]), red[3])
+
+
+def run_metrics(scenario, controller: str, keep) -> "dict | None":
+    """The kept metrics of one run that records no series: the loop's record reduced piece by piece as the run
+    goes (:func:`dobtsmc.sim.engine.run_reduced`); ``None`` for a run whose metrics are not reductions (output
+    feedback).  The same numbers as :func:`reduced_metrics` of :func:`~dobtsmc.simulate`'s result."""
+    from ..sim.engine import simulate_reduced
+
+    done = {}
+
+    def plan_reduction(plan):
+        if "Dhat" in plan.names:
+            return None
+        done["names"], done["t_end"] = plan.names, (plan.nsteps // plan.every * plan.every) * plan.dt  # the loop's t
+        return reduction(keep, plan.names, plan.sections, done["t_end"])
+
+    acc = simulate_reduced(scenario, controller, plan_reduction)
+    return None if acc is None else finish(keep, done["names"], scenario.sections, done["t_end"], acc)
+
+
+def reduction(keep, names, sec, t_end: float) -> tuple:
+    """``(ops, opf, prm, acc)`` of :func:`dobtsmc.sim.reduce.reduce_rows` for the kept metrics of a run whose record
+    has the columns ``t, *names`` and ends at ``t_end``, ``sec`` its scenario's sections."""
+    ops, _ = _plan(tuple(keep), tuple(names))
     win = default_window(sec, t_end)
-    until = settle_until(sec, t_end)
-    band = float(sec.metrics.settle_band)
-    opf = np.full(ops.shape[0], band)
-    acc = R.new_accumulators(ops)
-    R.reduce_rows(rec, 0, rec.shape[0], ops, opf, np.array([win[0], win[1], until]), acc)
+    prm = np.array([win[0], win[1], settle_until(sec, t_end)])
+    return ops, np.full(ops.shape[0], float(sec.metrics.settle_band)), prm, R.new_accumulators(ops)
+
+
+def finish(keep, names, sec, t_end: float, acc: np.ndarray) -> dict:
+    """The metrics from the accumulators of :func:`reduction` after every row (the rules of :mod:`.metrics`)."""
+    ops, metrics = _plan(tuple(keep), tuple(names))
+    win = default_window(sec, t_end)
     if acc[1] == 0:  # compute_metrics' own check, in its words
         raise ValueError(f"metrics.window = {win} holds no sample of the run [0, {t_end}]")
     dwell = settle_dwell(sec)

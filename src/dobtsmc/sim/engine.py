@@ -106,8 +106,21 @@ def simulate(
     """
     if not hasattr(scenario, "spec"):  # a name or a dict: one line, not an AttributeError from inside
         raise ConfigError("scenario", scenario, "must be a Scenario: simulate(load_scenario(...), ...)")
+    return _explained(scenario, lambda: run(run_plan(scenario, controller, observer), noise, cancel))
+
+
+def simulate_reduced(scenario, controller: str, reduction) -> "np.ndarray | None":
+    """:func:`simulate` keeping no series: ``reduction(plan)`` gives the run's ``(ops, opf, prm, acc)``
+    (:func:`run_reduced`; ``None``: the run is not one to reduce, and ``None`` is returned), else ``acc``
+    after the run."""
+    plan = run_plan(scenario, controller)  # everything the run reads, resolved once
+    red = reduction(plan)
+    return None if red is None else _explained(scenario, lambda: run_reduced(plan, red))
+
+
+def _explained(scenario, call):
     try:
-        return _simulate(scenario, controller, observer, noise, cancel)
+        return call()
     except Exception as exc:  # numba failing to compile a user's plant: one line naming its file and line
         err = explain_compile_error(exc, scenario.plant)
         if err is None:
@@ -115,13 +128,53 @@ def simulate(
         raise err from None
 
 
-def _simulate(scenario, controller, observer, noise, cancel):
-    plan = run_plan(scenario, controller, observer)  # everything the run reads, resolved once
-    return run(plan, noise, cancel)
-
-
 def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> SimulationResult:
     """One run of a :class:`~dobtsmc.sim.plan.RunPlan` (what :func:`simulate` does after planning)."""
+    record = _loop(plan, noise, cancel, plan.rows, None)
+    fill_post_columns(record, plan.names)
+    return SimulationResult(
+        record,
+        plan.names,
+        plan.controller,
+        plan.data,
+        meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
+        sections=plan.sections,
+    )
+
+
+def run_reduced(plan: RunPlan, reduction: tuple, noise: np.ndarray | None = None, cancel=None) -> np.ndarray:
+    """One run of ``plan`` that keeps no series: each piece of the loop's record is reduced as the run goes
+    (:func:`dobtsmc.sim.reduce.reduce_rows`; ``reduction = (ops, opf, prm, acc)``) and its rows are reused by
+    the next piece, so the record is one piece long, whatever the run's length.  Returns ``acc``.  The same
+    samples, checks and failures as :func:`run` (the divergence check reads each piece before it is reduced)."""
+    piece = max(1, CHUNK_SUBSTEPS // plan.substeps) // plan.every + 3  # a piece's rows and the one carried over
+    _loop(plan, noise, cancel, min(plan.rows, piece), Pieces(*reduction))
+    return reduction[3]
+
+
+class Pieces:
+    """Reduces the rows a piece of the loop recorded and starts the next piece at row 1, over the piece's
+    last row (kept in row 0: the last recorded state, which a non-finite run's message reads)."""
+
+    def __init__(self, ops, opf, prm, acc) -> None:
+        from .reduce import reduce_rows
+
+        self.reduce, self.args, self.start = reduce_rows, (ops, opf, prm, acc), 0
+
+    def __call__(self, rec: np.ndarray, row: int, watch) -> int:
+        """After a piece that recorded rows ``self.start .. row - 1``: the row the next piece records first."""
+        if row > self.start:
+            self.reduce(rec, self.start, row, *self.args)
+            rec[0] = rec[row - 1]
+            row = self.start = 1
+            if watch is not None:
+                watch.row = row
+        return row
+
+
+def _loop(plan: RunPlan, noise, cancel, rows: int, pieces) -> np.ndarray:
+    """The compiled loop over ``plan`` into a record of ``rows`` rows (``pieces``: a :class:`Pieces` that reduces
+    and reuses them); returns the record, or raises the run's failure."""
     layout = plan.spec.layout
     eng, dc = load_engine(plan, layout)
     noise = checked_noise(plan, noise)
@@ -130,7 +183,7 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
     s0 = initial_state(
         eng, plan.pc, plan.pn, layout, y0, reference_at(plan, 0.0)
     )  # Remark 4 from the first measurement
-    record = (np.empty((plan.rows, 1 + len(plan.names))), plan.every, plan.slots, plan.hats)
+    record = (np.empty((rows, 1 + len(plan.names))), plan.every, plan.slots, plan.hats)
     state = eng.new_state(plan.x0, s0, len(plan.on), plan.delay)
     watch = Watch(plan, record[0])  # a finite blow-up: a bound per plant state
     args = (
@@ -143,26 +196,25 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
     )
     try:
         status, k, which = run_in_chunks(
-            eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // plan.substeps), cancel=cancel, watch=watch
+            eng,
+            state,
+            *args,
+            chunk=max(1, CHUNK_SUBSTEPS // plan.substeps),
+            cancel=cancel,
+            watch=watch,
+            pieces=pieces,
         )
     except SimulationDiverged:  # a plant state beyond its bound (divergence.Watch)
         raise
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
-        plant_failure(exc, eng, plan, s0, args)
+        full = (np.empty((plan.rows, record[0].shape[1])), *record[1:])  # the replay records every sample
+        plant_failure(exc, eng, plan, s0, (*args[:-1], full))
         raise
     if status != 0:
         rec = record[0]
         x = rec[watch.row - 1, 1 : 1 + plan.plant.n] if watch.row else plan.x0[: plan.plant.n]
         raise nonfinite(plan, plan.spec, plan.controller, k, which, x)
-    fill_post_columns(record[0], plan.names)
-    return SimulationResult(
-        record[0],
-        plan.names,
-        plan.controller,
-        plan.data,
-        meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
-        sections=plan.sections,
-    )
+    return record[0]
 
 
 def nonfinite(plan, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
@@ -183,14 +235,15 @@ CHUNK_SUBSTEPS = 1 << 15  # RK4 substeps per call of the compiled loop (~10 ms):
 
 
 def run_in_chunks(
-    eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None, watch=None
+    eng, state, plant, sensor, pc, timing, modes, record, *, chunk: int, cancel=None, watch=None, pieces=None
 ) -> tuple:
     """The compiled loop (:func:`dobtsmc.sim.loop.run`) over every sample, ``chunk`` samples per call.
 
     ``state`` carries the loop from one call to the next, so any ``chunk`` gives the same
     numbers bit for bit.  Between calls Python handles a pending Ctrl-C (the loop itself
     cannot), ``cancel`` is checked and ``watch(row, k, xp, status)`` (a
-    :class:`~dobtsmc.sim.divergence.Watch`) sees the piece.  Returns ``(status, k, which)`` of :func:`run`.
+    :class:`~dobtsmc.sim.divergence.Watch`) sees the piece, then ``pieces(rec, row, watch)`` (a :class:`Pieces`)
+    reduces it and says which row the next piece records first.  Returns ``(status, k, which)`` of :func:`run`.
     """
     nsteps = timing[1]
     k = row = 0
@@ -200,6 +253,8 @@ def run_in_chunks(
         )
         if watch is not None:
             watch(row, k, state[0], status)
+        if pieces is not None and status == 0:
+            row = pieces(record[0], row, watch)
         if status != 0 or k > nsteps:
             return status, k, which
         if cancel is not None and cancel.is_set():

@@ -14,7 +14,7 @@ from ...errors import ConfigError, SimulationDiverged
 from ...sim.engine import simulate
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
-from ..reduced import reduced_metrics, reducible
+from ..reduced import reducible, run_metrics
 from .model import SERIES_SUFFIX, Study
 
 _STUDY_CACHE = {}
@@ -103,10 +103,9 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
     for c in study.controllers:
         row = dict(base, controller=c)
         try:
-            res = simulate(sc, c)
-            if reduced and "Dhat" not in res.names:  # (an output-feedback run: every metric, from its series)
-                m = reduced_metrics(study.keep, res)
-            else:
+            m = run_metrics(sc, c, study.keep) if reduced else None  # (None: output feedback, not reductions)
+            if m is None:
+                res = simulate(sc, c)
                 m = compute_metrics(res) if need_std else {}
             if need_est:
                 m.update(estimation_error_metrics(res, **study.estimation))
@@ -126,7 +125,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
                 series.append((fname, res))
         # drop the result before the next simulation allocates its own: holding two big
         # record arrays makes the allocator hand out fresh pages (page faults, ~1 ms each)
-        del res
+        res = None
     return rows, series
 
 
