@@ -20,6 +20,10 @@ per-round ratios is quoted, the machine being shared):
   with ``--trials`` of the two counts, the marginal cost per trial, and the trial's kernel: its
   robustness runs x the in-process ``simulate()`` of the base design, divided by the workers.
 
+Every figure comes as wall time and as CPU time (``*_cpu``: the command's process and its workers against
+the in-process kernel's CPU time, not divided by the workers): on a shared, loaded machine the CPU time
+is the better guide to the wall time on a quiet one.
+
 A study whose size is a grid (no ``samples`` to set) runs at its own size only (no marginal cost).
 Targets (docs/engine.md, "Studies and tuning"): marginal <= 1.15 x simulate() per run; a 20-plant
 sweep within 1.5 s of its kernel; a trial within 1.3 x its kernel / workers.  Not a test.
@@ -30,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -63,29 +68,34 @@ def study_file(source: str, samples: "int | None", folder: str) -> str:
     return path
 
 
-def kernel_per_run(study, runs: int) -> float:
-    """Median seconds of one in-process ``simulate()`` (scenario built beforehand) over the first ``runs`` runs
-    x every controller; a run that fails (diverges) is left out."""
+def kernel_per_run(study, runs: int) -> tuple:
+    """``(wall, cpu)``: median seconds of one in-process ``simulate()`` (scenario built beforehand) over the first
+    ``runs`` runs x every controller; a run that fails (diverges) is left out."""
     base = study.base_scenario
     scen = [base.with_values(dict(study.run_values(i)[1])) for i in range(min(runs, study.n_runs))]
-    times = []
+    walls, cpus = [], []
     for sc in scen:
         for c in study.controllers:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 simulate(sc, c)
             except Exception:  # noqa: BLE001 - a diverged run is not a kernel figure
                 continue
-            times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+    return statistics.median(walls), statistics.median(cpus)
 
 
-def wall(cmd: list, out: str) -> float:
-    """Wall seconds of ``dobtsmc <cmd> --out out`` in a new process (``out`` removed first, untimed)."""
+def wall(cmd: list, out: str) -> tuple:
+    """``(wall, cpu)`` seconds of ``dobtsmc <cmd> --out out`` in a new process (``out`` removed first, untimed):
+    its wall time and the CPU time of it and its children (its workers)."""
     shutil.rmtree(out, ignore_errors=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "dobtsmc.cli", *cmd, "--out", out], check=True, capture_output=True)
-    return time.perf_counter() - t0
+    t = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return t, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def sweep_round(files: dict, workers: list, tmp: str, report: bool) -> dict:
@@ -105,8 +115,13 @@ def tune_round(recipe: str, trials: list, w: int, tmp: str) -> dict:
     }
 
 
-def sweep_figures(rounds: list, kernels: list, sizes: list, workers: list, n_ctl: int) -> dict:
-    """Per worker count: marginal and fixed cost, the ratio to simulate(), each size beyond its kernel (medians)."""
+def sweep_figures(rounds: list, kernels: list, sizes: list, workers: list, n_ctl: int, cpu: bool = False) -> dict:
+    """Per worker count: marginal and fixed cost, the ratio to simulate(), each size beyond its kernel (medians);
+    ``cpu``: of the CPU times (the sweep's process and its workers; the kernel's in-process CPU time), where a
+    worker count's kernel is not divided by the workers."""
+    j = int(cpu)
+    rounds = [{key: v[j] for key, v in r.items()} for r in rounds]
+    kernels = [k[j] for k in kernels]
     out = {}
     for w in workers:
         fig = {"wall_s": {n: [round(r[(w, n)], 3) for r in rounds] for n in sizes}}
@@ -127,7 +142,13 @@ def sweep_figures(rounds: list, kernels: list, sizes: list, workers: list, n_ctl
     return out
 
 
-def tune_figures(rounds: list, kernels: list, trials: list, n_runs: int, w: int) -> dict:
+def tune_figures(rounds: list, kernels: list, trials: list, n_runs: int, w: int, cpu: bool = False) -> dict:
+    """The marginal cost per trial and its ratio to the trial's kernel / workers (``cpu``: CPU times, the kernel
+    not divided)."""
+    j = int(cpu)
+    rounds = [{key: v[j] for key, v in r.items()} for r in rounds]
+    kernels = [k[j] for k in kernels]
+    w = 1 if cpu else w
     a, b = trials[0], trials[-1]
     per = [(r[b] - r[a]) / (b - a) for r in rounds]
     kernel = [n_runs * k / w for k in kernels]
@@ -179,14 +200,17 @@ def main(argv=None) -> int:
             "controllers": list(study.controllers),
             "samples_per_run": study.base_scenario.nsteps + 1,
             "report": not a.no_report,
-            "simulate_s_per_run": [round(k, 6) for k in kernels],
-            "sweep": sweep_figures(rounds, kernels, sizes, a.workers, n_ctl),
+            "simulate_s_per_run_wall_cpu": [[round(x, 6) for x in k] for k in kernels],
+            "sweep_wall": sweep_figures(rounds, kernels, sizes, a.workers, n_ctl),
+            "sweep_cpu": sweep_figures(rounds, kernels, sizes, a.workers, n_ctl, cpu=True),
         }
     )
     if recipe_study is not None:
-        res["tune"] = tune_figures(t_rounds, t_kernels, a.trials, recipe_study.n_runs, a.tune_workers)
-        res["tune"]["recipe"] = os.path.relpath(a.recipe)
-        res["tune"]["simulate_s_per_run"] = [round(k, 6) for k in t_kernels]
+        n = recipe_study.n_runs
+        res["tune_wall"] = tune_figures(t_rounds, t_kernels, a.trials, n, a.tune_workers)
+        res["tune_cpu"] = tune_figures(t_rounds, t_kernels, a.trials, n, a.tune_workers, cpu=True)
+        res["tune_recipe"] = os.path.relpath(a.recipe)
+        res["tune_simulate_s_per_run_wall_cpu"] = [[round(x, 6) for x in k] for k in t_kernels]
     res["load_average"] = [round(x, 2) for x in os.getloadavg()]
     print(json.dumps(res, indent=1))
     return 0

@@ -176,9 +176,17 @@ def data_script(element_id: str, data) -> str:
 
 def render(title: str, parts: list, *, head_js: str = "") -> str:
     """The page: ``parts`` are HTML strings or Bokeh models (placed where they are listed)."""
+    from bokeh.document import Document
     from bokeh.embed import components
 
     models = [p for p in parts if not isinstance(p, str)]
+    if models and all(m.document is None for m in models):
+        # every root added under one freeze: Bokeh recomputes the document's models once, not after each root
+        # (components() adding them one by one costs the square of the roots: 19 plots, half the report)
+        doc = Document()
+        with doc.models.freeze():
+            for m in models:
+                doc.add_root(m)
     script, divs = components(models) if models else ("", [])
     divs = iter(divs)
     body = "\n".join(p if isinstance(p, str) else next(divs) for p in parts)

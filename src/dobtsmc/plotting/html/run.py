@@ -283,8 +283,9 @@ def write_run_report(
     from bokeh.document import Document
 
     doc = Document()
-    for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
-        doc.add_root(fig)
+    with doc.models.freeze():  # the document's models recomputed once, not after each root (the square of them)
+        for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
+            doc.add_root(fig)
     doc.js_on_event("document_ready", ready)
     sc = first.scenario
     what = "tracking error e1" if lead and lead[0][0] == "e1" else "x1"
