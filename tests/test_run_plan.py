@@ -109,6 +109,15 @@ def test_with_values_redoes_only_what_the_keys_feed():
     assert drawn.sections.plant is not sc.sections.plant and drawn.sections.noise is not sc.sections.noise
     assert not np.array_equal(drawn.p, sc.p) and np.array_equal(drawn.pn, sc.pn)
     assert drawn.sections.noise.seed == 9
+    plain = load_scenario("numerical")
+    moved = plain.with_values({"plant.x0": [0.5, 0.1], "noise.level": [1e-3, 1e-3]})
+    assert moved.specs is plain.specs  # no sensor set: x0 and the noise feed no spec
+    _same_scenario(moved, plain.replace([("plant.x0", [0.5, 0.1]), ("noise.level", [1e-3, 1e-3])]))
+    sensed = load_scenario("eha-position")
+    assert any(s.measured for s in sensed.specs.values())
+    assert sensed.with_values({"plant.x0": [0.01, 0.0, 0.0, 0.0]}).specs is not sensed.specs  # the estimator's design
+    channels = plain.with_values({"plant.mismatched_channels": []})
+    assert channels.specs is not plain.specs
     gain = sc.with_values({"controller.dobtsmc.gain": 20000.0})
     assert gain.specs is not sc.specs and gain.plant is sc.plant and gain.spec("dobtsmc").gain == 20000.0
     with pytest.raises(ConfigError, match=r"noise\.sed.*did you mean 'noise\.seed'"):

@@ -43,7 +43,7 @@ from .validate import check_plant, check_reference
 SPEC_STAGES = {"model", "initial", "nominal", "sim", "reference", "noise", "specs"}  # what the specs are built from
 LIMIT_STAGES = {"model", "sim", "reference"}  # what the reference's limit check reads
 # what Scenario.with_values reads and checks again for a key of each stage (the rest is the previous scenario's):
-# the plant (x0, the parameter arrays, a user plant's f and g at x0, its section), each section, the memory check
+# the plant (x0, the parameter arrays, a user plant's f and g at x0, its section), each section
 REDO = {
     "plant": {"initial", "nominal", "true"},
     "sim": {"sim"},
@@ -52,7 +52,6 @@ REDO = {
     "noise": {"noise", "seed"},
     "controller": {"run", "specs"},
     "metrics": {"metrics", "sim"},
-    "memory": SPEC_STAGES,  # the record's width follows the specs, its length the run, the noise array the noise
 }
 
 
@@ -150,8 +149,9 @@ class Scenario:
         data (each key checked against the plant's rows, not a new resolution), and only the sections the
         stages feed are read and checked again -- the plant's (its parameter arrays and a user plant's f and g
         at x0) for a plant value, the noise for a noise seed -- the controller specs (and a Kalman design) only
-        for a key they are built from, the reference's limit check only for the reference, the run or the
-        plant, the memory check only for what the record's size follows.  A ``plant.model``-stage key (or ``base``, or an unset)
+        for a key they are built from (the initial state and the noise only with a sensor set's estimator), the
+        reference's limit check only for the reference, the run or the plant, the memory check only for new
+        specs, the run or the noise (what the record's size follows).  A ``plant.model``-stage key (or ``base``, or an unset)
         resolves anew.  The same scenario as ``replace(values.items())``, bit for bit."""
         items = list(values.items())
         stages = {_stage(key, self.plant) for key, _ in items}
@@ -161,11 +161,23 @@ class Scenario:
         else:
             data = override(self.data, items, self._context)
             keep = {"plant": self.plant, "previous": self, "stages": stages}
-        if "model" not in stages and not stages & SPEC_STAGES:
+        if "model" not in stages and (not stages & SPEC_STAGES or self._specs_unaffected(items, stages)):
             keep["specs"] = self.specs
+            if not stages & {"sim", "noise"}:  # the record's rows, columns and noise array: as they were
+                keep["memory_checked"] = True
         if "model" not in stages and not stages & LIMIT_STAGES:
             keep["reference_checked"] = True
         return _scenario(data, keep)
+
+    def _specs_unaffected(self, items, stages) -> bool:
+        """Whether keys of the spec stages change no spec: the initial state (``plant.x0``) and the noise enter
+        the specs only through a sensor set's estimator design (a spec that measures a subset of the states,
+        or output feedback)."""
+        if not stages & SPEC_STAGES <= {"initial", "noise"}:
+            return False
+        if any(_stage(k, self.plant) == "initial" and k.split(".")[:2] != ["plant", "x0"] for k, _ in items):
+            return False  # (plant.mismatched_channels: the observers)
+        return not any(s.measured or s.feedback == "output" for s in self.specs.values())
 
     @functools.cached_property
     def _context(self) -> object:
@@ -239,7 +251,7 @@ def _scenario(data: dict, keep: dict) -> Scenario:
         reference=sec.reference.texts,
         sections=sec,
     )
-    if parts["memory"]:
+    if not keep.get("memory_checked"):
         check_memory(sc)
     return sc
 
@@ -286,7 +298,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
         controller=ctl,
         metrics=metrics,
     )
-    return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections, "memory": redo("memory")}
+    return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections}
 
 
 _BODIES: dict = {}
