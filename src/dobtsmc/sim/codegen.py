@@ -71,18 +71,18 @@ def vm_module() -> str:
     return load_generated("exprvm", source, dependency_fingerprint(source)).__name__
 
 
-_LOADED: dict = {}  # (plant, layout, expressions, reference, mode) -> (plant, layout, module, dc)
+_LOADED: dict = {}  # (plant, layout, expressions, reference, mode, functions) -> (plant, module, dc)
 LOADED_KEPT = 32
 
 
 def load_engine(scenario, layout) -> tuple:
     """``(engine module, dc)``: the compiled loop for a scenario's plant and expressions and a kernel
-    structure, and the expressions' numeric constants.  Kept per plant and kernel object, expression texts,
+    structure, and the expressions' numeric constants.  Kept per plant object, kernel structure, expression texts,
     plant file content and function table (a study's runs share them: the sources are read and hashed once)."""
     plant = scenario.plant
     key = (
         id(plant),
-        id(layout),
+        layout,  # (a frozen dataclass: the structure, by value)
         plant.digest(),
         tuple(sorted(scenario.expressions.items())),
         tuple(scenario.reference),
@@ -90,12 +90,12 @@ def load_engine(scenario, layout) -> tuple:
         tuple((name, fn.numba) for name, fn in vm.table.FUNCTIONS.items()),  # (a function added at run time)
     )
     found = _LOADED.get(key)
-    if found is not None and found[0] is plant and found[1] is layout:
-        return found[2], found[3]
+    if found is not None and found[0] is plant:
+        return found[1], found[2]
     module, dc = _load_engine(scenario, layout)
     if len(_LOADED) >= LOADED_KEPT:
         _LOADED.pop(next(iter(_LOADED)))
-    _LOADED[key] = (plant, layout, module, dc)
+    _LOADED[key] = (plant, module, dc)
     return module, dc
 
 
