@@ -1,7 +1,9 @@
 """Wall and CPU time of the everyday command, ``dobtsmc simulate numerical --no-plots --no-report``, warm caches.
 
     python benchmarks/bench_cli.py [--rounds 7] [--other /work/baseline/src --other-cache DIR] [--phases]
-                                   [--overwrite]
+                                   [--overwrite] [--outputs]
+
+``--outputs``: the command with its plots and report.html (``dobtsmc simulate numerical``), as a user types it.
 
 Each round runs the command once per tree in a fresh process (this tree, then ``--other``
 if given: interleaved A, B, A, B ...), each with its own warm ``DOBTSMC_CACHE_DIR`` (a
@@ -79,8 +81,13 @@ def _env(src: str, cache: str) -> dict:
     return env
 
 
+OUTPUTS = False  # --outputs: with the plots and report.html
+
+
 def command(src: str) -> list:
-    """The command for a tree: ``--no-report`` where the tree has it."""
+    """The command for a tree: ``--no-report`` where the tree has it (none of the two with ``--outputs``)."""
+    if OUTPUTS:
+        return CMD[:2]
     with open(os.path.join(src, "dobtsmc", "cli.py")) as fh:
         return CMD + (["--no-report"] if "--no-report" in fh.read() else [])
 
@@ -115,7 +122,10 @@ def main(argv=None) -> int:
     ap.add_argument("--other-cache", default=None, help="its DOBTSMC_CACHE_DIR")
     ap.add_argument("--phases", action="store_true", help="also an in-process breakdown of this tree")
     ap.add_argument("--overwrite", action="store_true", help="rerun into the previous folder with --overwrite")
+    ap.add_argument("--outputs", action="store_true", help="with the plots and report.html")
     a = ap.parse_args(argv)
+    global OUTPUTS
+    OUTPUTS = a.outputs
     trees = {"this": (SRC, a.cache)}
     if a.other:
         trees["other"] = (a.other, a.other_cache)

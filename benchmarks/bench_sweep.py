@@ -109,10 +109,15 @@ def sweep_round(files: dict, workers: list, tmp: str, report: bool) -> dict:
 
 
 def tune_round(recipe: str, trials: list, w: int, tmp: str) -> dict:
-    return {
+    out = {
         t: wall(["tune", recipe, "--trials", str(t), "--workers", str(w), "--no-progress"], os.path.join(tmp, f"tu{t}"))
         for t in trials
     }
+    with open(os.path.join(tmp, f"tu{trials[-1]}", "timing.json")) as fh:  # the tuning's own per-trial figures
+        timing = json.load(fh)
+    n = max(1, timing["trials"])
+    out["timing"] = {k: timing[k] / n for k in ("loop_s", "eval_s", "busy_s", "ask_s", "tell_s")}
+    return out
 
 
 def sweep_figures(rounds: list, kernels: list, sizes: list, workers: list, n_ctl: int, cpu: bool = False) -> dict:
@@ -146,7 +151,8 @@ def tune_figures(rounds: list, kernels: list, trials: list, n_runs: int, w: int,
     """The marginal cost per trial and its ratio to the trial's kernel / workers (``cpu``: CPU times, the kernel
     not divided)."""
     j = int(cpu)
-    rounds = [{key: v[j] for key, v in r.items()} for r in rounds]
+    timing = [r["timing"] for r in rounds]
+    rounds = [{key: v[j] for key, v in r.items() if key != "timing"} for r in rounds]
     kernels = [k[j] for k in kernels]
     w = 1 if cpu else w
     a, b = trials[0], trials[-1]
@@ -159,6 +165,9 @@ def tune_figures(rounds: list, kernels: list, trials: list, n_runs: int, w: int,
         "marginal_s_per_trial": round(statistics.median(per), 4),
         "trial_kernel_s": round(statistics.median(kernel), 4),
         "trial_over_kernel_median": round(statistics.median(p / k for p, k in zip(per, kernel)), 3),
+        # timing.json of the larger tuning, per trial: the loop's wall, run_study's, the workers' time in runs,
+        # the optimiser's ask and tell (SQLite)
+        "timing_per_trial_s": {k: round(statistics.median(t[k] for t in timing), 4) for k in timing[0]},
     }
 
 
