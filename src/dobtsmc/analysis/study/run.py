@@ -149,7 +149,7 @@ def run_study(
         Output folder, new or empty, or with ``resume`` a sweep folder (the rule of
         :mod:`dobtsmc.outdir`: a user's or another command's folder is refused; a sweep
         folder is never overwritten, only resumed).  It gets ``.dobtsmc.json``, ``study.toml`` (written before the first run), ``parts/`` (one
-        Parquet file per finished chunk, written atomically), ``results.parquet`` (all
+        Parquet file of the chunks finished within a second, written atomically), ``results.parquet`` (all
         rows), ``summary.csv``, ``summary.md``, ``dist_<metric>.png``, ``vs_<param>.png``
         and, with ``save_series = true``, ``series/run<index>-<controller>.csv``.
     workers : int, callable or Executor, optional
