@@ -77,10 +77,10 @@ def settle_dwell(sec) -> float:
     return float(sec.metrics.settle_dwell)
 
 
-def _matched_label(result) -> str:
-    """Name of the recorded matched disturbance d_n (the last lumped disturbance column)."""
-    n = sum(1 for nm in result.names if nm[:1] == "x" and nm[1:].isdigit())  # canonical x1..xn lead
-    return result.names[result.names.index("sigma_est") + n]  # lumped d_1..d_n follow sigma_est
+def matched_label(names) -> str:
+    """Name of the recorded matched disturbance d_n (the last lumped disturbance column) among a record's ``names``."""
+    n = sum(1 for nm in names if nm[:1] == "x" and nm[1:].isdigit())  # canonical x1..xn lead
+    return names[names.index("sigma_est") + n]  # lumped d_1..d_n follow sigma_est
 
 
 def compute_metrics(result) -> dict:
@@ -134,7 +134,7 @@ def compute_metrics(result) -> dict:
         out["d1_error_band"] = band(result[hats[0]] - result[true], m)
     zn = [nm for nm in result.names if nm.startswith("z5_ch")]  # eq. (32): z5 = dhat_n
     if zn:
-        out["dn_error_band"] = band(result[zn[0]] - result[_matched_label(result)], m)
+        out["dn_error_band"] = band(result[zn[0]] - result[matched_label(result.names)], m)
     for name in result.names:
         if name.startswith("plant_"):
             v = result[name]

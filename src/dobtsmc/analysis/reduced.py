@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ..sim import reduce as R
-from .metrics import _matched_label, default_window, settle_dwell, settle_until
+from .metrics import default_window, matched_label, settle_dwell, settle_until
 
 BANDS = {"x1_band": "x1", "x2_band": "x2", "sigma_band": "sigma", "u_band": "u"}
 REDUCIBLE = (*BANDS, "d1_error_band", "dn_error_band", "x1_peak", "u_peak", "u_tv_per_s", "settle_time_s")
@@ -59,7 +59,7 @@ def _plan(keep: tuple, names: tuple) -> tuple:
         elif k == "d1_error_band":
             metrics.append((k, op(R.MINMAX, hats[0], hats[0][:-4]) if hats else None))
         elif k == "dn_error_band" and zn:
-            metrics.append((k, op(R.MINMAX, zn[0], _matched_label(_Names(names)))))
+            metrics.append((k, op(R.MINMAX, zn[0], matched_label(names))))
         elif k == "x1_peak":
             metrics.append((k, op(R.ABSMAX, "x1")))
         elif k == "u_peak":
@@ -78,13 +78,6 @@ def _plan(keep: tuple, names: tuple) -> tuple:
         elif k == "window_s":
             metrics.append((k, -1))
     return np.array(ops, dtype=np.int64), tuple(metrics)
-
-
-class _Names:
-    """What :func:`~dobtsmc.analysis.metrics._matched_label` reads of a result: its names."""
-
-    def __init__(self, names):
-        self.names = names
 
 
 def reduced_metrics(keep, result) -> dict:
