@@ -546,3 +546,8 @@ def init(pc, pn, s, y0, xm, w) -> None:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
     for j in range(int(pc[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)
+
+
+# every public name, the layout's constants included: each compiled engine star-imports its kernel (built from this
+# file), whose constants differ per build
+__all__ = [name for name in list(globals()) if not name.startswith("_")]
