@@ -7,6 +7,8 @@ import os
 import numpy as np
 import pytest
 
+import where  # tests/where.py: the tests folder and the repository
+
 from dobtsmc import load_scenario, simulate
 from dobtsmc.errors import ConfigError
 from dobtsmc.sim import engine
@@ -63,7 +65,7 @@ def test_with_values_is_replace(values):
     _same_scenario(new, full)
 
 
-SERVO = os.path.join(os.path.dirname(__file__), "..", "docs", "examples", "servo.toml")
+SERVO = os.path.join(where.ROOT, "docs", "examples", "servo.toml")
 USER_VALUES = [
     {"plant.variation_seed": 7, "noise.seed": 4},
     {"plant.params.J": 0.011, "disturbance.d3_on": 1.0},

@@ -16,6 +16,7 @@ __all__ = [
     "default_window",
     "settle_until",
     "settle_dwell",
+    "matched_label",
     "compute_metrics",
     "step_band",
     "step_metrics",

@@ -9,7 +9,7 @@ reference, no output-feedback observer); :func:`run_metrics` runs a controller k
 record reduced piece by piece, one piece long), :func:`reduced_metrics` reduces a result's record; both give the dict
 :func:`~dobtsmc.analysis.metrics.compute_metrics` gives for those keys: bands, peaks, ranges, settle times
 and the sign agreement the same numbers, the total variation and the rms the same to the last bits of a sum
-in another order (tests/test_reduced.py).
+in another order (tests/analysis/test_reduced.py).
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ import numpy as np
 
 from ..sim import reduce as R
 from .metrics import default_window, matched_label, settle_dwell, settle_until
+
+__all__ = ["BANDS", "REDUCIBLE", "reducible", "reduced_metrics", "run_metrics", "reduction", "finish"]
 
 BANDS = {"x1_band": "x1", "x2_band": "x2", "sigma_band": "sigma", "u_band": "u"}
 REDUCIBLE = (*BANDS, "d1_error_band", "dn_error_band", "x1_peak", "u_peak", "u_tv_per_s", "settle_time_s")

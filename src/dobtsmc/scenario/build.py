@@ -40,7 +40,16 @@ from .sections import (
 from .specs import controller_specs
 from .validate import check_plant, check_reference
 
-__all__ = ["SPEC_STAGES", "LIMIT_STAGES", "Scenario", "load_scenario", "plant_of", "read_sections", "builtin_bodies"]
+__all__ = [
+    "SPEC_STAGES",
+    "LIMIT_STAGES",
+    "REDO",
+    "Scenario",
+    "load_scenario",
+    "plant_of",
+    "read_sections",
+    "builtin_bodies",
+]
 
 SPEC_STAGES = {"model", "initial", "nominal", "sim", "reference", "noise", "specs"}  # what the specs are built from
 LIMIT_STAGES = {"model", "sim", "reference"}  # what the reference's limit check reads

@@ -31,6 +31,7 @@ __all__ = [
     "set_dotted",
     "unset",
     "base_scenario_for",
+    "override",
     "resolve",
 ]
 

@@ -28,7 +28,7 @@ from ..errors import ConfigError
 from ..expr import loop_code, vm
 from ..expr.compile import disturbances_source
 
-__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "load_engine"]
+__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "LOADED_KEPT", "load_engine"]
 
 EXPRESSION_MODES = ("auto", "compiled", "interpreted")
 

@@ -28,6 +28,21 @@ import math
 import numpy as np
 from numba import njit
 
+__all__ = [
+    "MINMAX",
+    "ABSMAX",
+    "TV",
+    "SUMSQ",
+    "SETTLE",
+    "AGREE",
+    "RUN",
+    "WINDOW",
+    "UNTIL",
+    "WIDTH",
+    "new_accumulators",
+    "reduce_rows",
+]
+
 MINMAX, ABSMAX, TV, SUMSQ, SETTLE, AGREE = range(6)
 RUN, WINDOW, UNTIL = range(3)  # which rows an operation reads
 WIDTH = {MINMAX: 3, ABSMAX: 2, TV: 5, SUMSQ: 2, SETTLE: 5, AGREE: 2}  # accumulator slots per operation

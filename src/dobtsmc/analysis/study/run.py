@@ -21,7 +21,7 @@ from .storage import combine, has_parts, prepare_folder, table_schema, write_par
 from .summary import summarize, write_summary
 from .worker import write_series
 
-__all__ = ["SweepProgress", "TqdmProgress", "as_progress", "SweepResult", "auto_chunk", "run_study"]
+__all__ = ["SweepProgress", "TqdmProgress", "as_progress", "SweepResult", "auto_chunk", "run_study", "FLUSH_S"]
 
 if TYPE_CHECKING:
     import pandas

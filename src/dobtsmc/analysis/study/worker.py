@@ -17,7 +17,7 @@ from .loading import load_study
 from ..reduced import reducible, run_metrics
 from .model import SERIES_SUFFIX, Study
 
-__all__ = ["study_from_payload", "run_one", "write_series", "run_chunk", "worker_init"]
+__all__ = ["DESIGNS_KEPT", "study_from_payload", "run_one", "write_series", "run_chunk", "worker_init"]
 
 _STUDY_CACHE = {}
 _DESIGN_CACHE = {}

@@ -6,6 +6,8 @@ import os
 import numpy as np
 import pytest
 
+import where  # tests/where.py: the tests folder and the repository
+
 from dobtsmc import load_scenario, simulate
 from dobtsmc.analysis import reduced
 from dobtsmc.analysis.metrics import compute_metrics
@@ -13,7 +15,7 @@ from dobtsmc.analysis.study import load_study, run_one
 from dobtsmc.analysis.study import worker
 from dobtsmc.sim import engine
 
-EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "docs", "examples")
+EXAMPLES = os.path.join(where.ROOT, "docs", "examples")
 SUMS = {"u_tv_per_s", "e1_rms"}  # sums: numpy adds pairwise, the pass in row order (the last bits differ)
 CASES = [
     ("numerical", ["sim.t_end=2", "noise.level=[1e-3, 1e-3]", "noise.seed=4", "metrics.window=[1, 2]"]),
