@@ -8,7 +8,7 @@ import argparse
 import os
 import sys
 
-from .errors import ConfigError, SimulationDiverged
+from .errors import ConfigError, SimulationDiverged, SimulationSingular
 
 
 class _Parser(argparse.ArgumentParser):
@@ -231,7 +231,8 @@ def _add_tune(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 130 Ctrl-C."""
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 4 a run lost
+    tracking, 5 a run reached a singular chain form (:mod:`dobtsmc.status`: the worst run's), 130 Ctrl-C."""
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
@@ -245,9 +246,9 @@ def main(argv=None) -> int:
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
         print(f"dobtsmc: error: {exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""), file=sys.stderr)
         return 2
-    except SimulationDiverged as exc:
+    except SimulationDiverged as exc:  # (a singular one is a kind of it: exit code 5) a command that stops at one
         print(f"dobtsmc: {exc}", file=sys.stderr)
-        return 3
+        return 5 if isinstance(exc, SimulationSingular) else 3
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 143 if _TERMINATED else 130
@@ -262,8 +263,9 @@ def main(argv=None) -> int:
 
 def _simulate(args) -> int:
     from .runner import simulate_to_folder
+    from .status import exit_code
 
-    simulate_to_folder(
+    metrics = simulate_to_folder(
         args.scenario,
         controllers=args.controller,
         sets=args.set,
@@ -274,7 +276,10 @@ def _simulate(args) -> int:
         log=lambda msg: print(msg, flush=True),
         report=False if args.no_report else "full" if args.report_full_rate else True,
     )
-    return 0
+    for name, m in metrics.items():  # every run that is not ok: one line on stderr (its record is written)
+        if m["status"] != "ok":
+            print(f"dobtsmc: {name}: {m['status']}: {m.get('status_reason', '')}", file=sys.stderr)
+    return exit_code(m["status"] for m in metrics.values())  # 0 all ok, else the worst run's (dobtsmc.status)
 
 
 def _show(args) -> int:
@@ -420,7 +425,8 @@ def _sweep(args) -> int:
         f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s"
     )
     if res.n_failed:
-        msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
+        ended = ", ".join(f"{n} {s}" for s, n in (res.statuses or {}).items() if n and s != "ok")
+        msg += f"; {res.n_failed} rows not ok: {ended} (status/reason in results.parquet)"
     print(msg + f"\nwrote {res.out}")
     return 0
 

@@ -42,3 +42,21 @@ class SimulationDiverged(RuntimeError):
         self.value, self.bound = value, bound
         what = f"non-finite {signal}" if bound is None else f"{signal} = {value:.6g}, beyond its bound +-{bound:.3g}"
         super().__init__(f"{controller}: simulation diverged at t = {t:.6g} s ({what})")
+
+
+class SimulationSingular(SimulationDiverged):
+    """A run of a physical plant reached a state where its chain form is singular (``g = L_b x_n = 0``: the input no
+    longer acts on ``x_n'``, as a maglev at zero current): that controller's run stops there.
+
+    A kind of :class:`SimulationDiverged` (a run that did not finish: a sweep records it as failed with its
+    reason); the CLI's exit code is 5.
+    """
+
+    def __init__(self, controller, t, signal="g = 0"):
+        RuntimeError.__init__(
+            self,
+            f"{controller}: the chain form became singular at t = {t:.6g} s ({signal}: the input no longer acts on "
+            "the chain's last state, the control law u = g^-1 (...) is undefined there)",
+        )
+        self.controller, self.t, self.signal = controller, t, signal
+        self.value, self.bound = None, None

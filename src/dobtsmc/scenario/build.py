@@ -29,6 +29,7 @@ from .sections import (
     Sections,
     initial_state,
     read_controller,
+    read_design,
     read_disturbance,
     read_metrics,
     read_noise,
@@ -250,6 +251,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
         sim=sim,
         controller=ctl,
         metrics=metrics,
+        design=read_design(data["design"]),
     )
     return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections}
 

@@ -13,6 +13,7 @@ import tomllib
 from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario
 from ...sim.engine import simulate
+from ...status import FAILED, of_error
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
 from .model import SERIES_SUFFIX, Study
@@ -62,8 +63,9 @@ def _flat_metrics(keep, values, n_steps=0):
 def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False) -> tuple:
     """Run one study point with every controller: the table rows (and series if asked).
 
-    Failures (:class:`SimulationDiverged`, an invalid draw's :class:`ConfigError`, a
-    metric that cannot be computed) become rows with ``status = "failed"`` and the reason.
+    Each row's ``status`` is the run's (:mod:`dobtsmc.status`): ``ok``, ``lost tracking`` (the run finished:
+    its metrics are in the row), ``diverged`` or ``singular`` (:class:`SimulationDiverged`: no metrics), or
+    ``failed`` (an invalid draw's :class:`ConfigError`, a metric that cannot be computed); ``reason`` says why.
     """
     values, sets = study.run_values(index)
     base = {"run": int(index)}
@@ -73,7 +75,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         sc = load_scenario(study.scenario, sets)
     except ConfigError as exc:
         return [
-            dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
+            dict(base, controller=c, status=FAILED, reason=f"invalid draw: {exc}") for c in study.controllers
         ], series
     if study.plant_param_names:
         dev = sc.p / sc.pn - 1.0
@@ -87,14 +89,14 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
             m = compute_metrics(res) if need_std else {}
             if need_est:
                 m.update(estimation_error_metrics(res, **study.estimation))
-        except SimulationDiverged as exc:
-            rows.append(dict(row, status="failed", reason=str(exc)))
+        except SimulationDiverged as exc:  # diverged or singular (dobtsmc.status): the run stopped
+            rows.append(dict(row, status=of_error(exc), reason=str(exc)))
             continue
         except (ConfigError, ValueError, ArithmeticError) as exc:
-            rows.append(dict(row, status="failed", reason=f"{type(exc).__name__}: {exc}"))
+            rows.append(dict(row, status=FAILED, reason=f"{type(exc).__name__}: {exc}"))
             continue
         row.update(_flat_metrics(study.keep, m, study.n_steps))
-        rows.append(dict(row, status="ok", reason=""))
+        rows.append(dict(row, status=res.status, reason=res.status_reason))  # ok, or lost tracking (its metrics)
         if study.save_series:
             fname = f"run{int(index):07d}-{c}.{SERIES_SUFFIX[study.series_format]}"
             if series_dir is not None:
