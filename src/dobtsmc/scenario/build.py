@@ -237,7 +237,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     ctl = read_controller(data)
     specs = keep.get("specs")
     if full and specs is None:
-        sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64))
+        sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64), np.array(noise.quantum, dtype=np.float64))
         specs = controller_specs(data, plant, sim.dt, plant_sec.channels, (ref.kind, ref.bandwidth), sensing)
     metrics = read_metrics(data["metrics"], sim)
     sections = Sections(

@@ -244,6 +244,30 @@ def base_scenario_for(model) -> str:
     return "numerical"
 
 
+# keys that existed once: in stored data (a result's scenario) they are dropped, in a file or --set refused with why
+RETIRED = {
+    "observer.kalman.r_floor": "was removed: it had no effect with the default process noise (q scales with R); "
+    "the Kalman design takes each sensor's noise.level and noise.quantum (q^2 / 12) as its noise (docs/sensing.md)",
+}
+
+
+def _retire(user: dict, where: str, sets) -> None:
+    """Drop a :data:`RETIRED` key from stored data (``where == "scenario"``: a resolved dict), refuse it elsewhere."""
+    for key, why in RETIRED.items():
+        table, node = None, user
+        for part in key.split(".")[:-1]:
+            table, node = node, node.get(part) if isinstance(node, dict) else None
+        last = key.rsplit(".", 1)[1]
+        if isinstance(node, dict) and last in node:
+            if where != "scenario":
+                raise ConfigError(key, node[last], why)
+            del node[last]
+    for item in sets:
+        k, v = parse_set(item) if isinstance(item, str) else item
+        if k in RETIRED:
+            raise ConfigError(k, v, RETIRED[k])
+
+
 def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
@@ -256,6 +280,7 @@ def resolve(source, sets=()) -> dict:
         Dotted-key overrides applied last, in order; ``(key, UNSET)`` removes a key (``--unset``).
     """
     user, where = user_data(source)
+    _retire(user, where, sets)
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")

@@ -243,7 +243,6 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "controller.sign_lag": "samples",
     "observer.substeps": "-",
     "observer.kalman.bandwidth": "rad/s",
-    "observer.kalman.r_floor": "1",
     "plant.u_limit": "plant.input_unit",
 }
 
