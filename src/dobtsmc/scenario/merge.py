@@ -94,9 +94,10 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
         pl.update({"model": registry.USER, "file": "", "n": n, "f": "f", "g": "g"})
         pl["x0"] = [0.0] * n
         pl["mismatched_channels"] = list(range(1, n))
+        data["disturbance"] = {}  # not the base's (the numerical example's d1, d2): none unless the file gives one
         for name in ctx.input_names:
-            data["disturbance"].setdefault(name, "0")
-            data["disturbance"].setdefault(f"{name}_on", 0.0)
+            data["disturbance"][name] = "0"
+            data["disturbance"][f"{name}_on"] = 0.0
         if n != 2:
             data["noise"]["level"] = [0.0] * n
             data["noise"]["quantum"] = [0.0] * n
@@ -304,6 +305,9 @@ def resolve(source, sets=()) -> dict:
                 key, value, f"is the scenario's base ({base_name!r}); choose another in the file, not with --set"
             )
         set_dotted(data, key, value, schema, ctx)
+    from .defaults import fill_design_defaults, given_keys  # (it reads the plant: after every key is in place)
+
+    fill_design_defaults(data, given_keys(user, sets))  # a user or physical plant's design keys it leaves out
     if where != "scenario" and "name" not in user:
         data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
     return data
