@@ -94,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune, _add_list):
+    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_design, _add_tune, _add_list):
         add(sub)
     return p
 
@@ -214,6 +214,16 @@ def _add_check(sub) -> None:
     k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
     k.add_argument("--json", action="store_true", help="machine-readable output")
     _add_set_flags(k)
+
+
+def _add_design(sub) -> None:
+    d = sub.add_parser(
+        "design", help="propose a design for a plant and verify it by runs (writes DIR/design.toml, DIR/design.md)"
+    )
+    d.add_argument("scenario", help="a TOML file of a user or physical plant (or a built-in name)")
+    d.add_argument("--out", required=True, metavar="DIR", help="output folder, new or empty")
+    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    _add_set_flags(d)
 
 
 def _add_tune(sub) -> None:
@@ -346,6 +356,27 @@ def _check(args) -> int:
     rep = check_design(args.scenario, args.set, args.controller)
     sys.stdout.write(json.dumps(rep.to_dict(), indent=2) + "\n" if args.json else format_table(rep))
     return 0 if rep.ok else 1
+
+
+def _design(args) -> int:
+    """``dobtsmc design SCENARIO --out DIR [--set K=V ...]``: 0 every verification run is ok and sliding, else the
+    worst run's status code (4 when every run finished but one does not slide: dobtsmc.status)."""
+    from .analysis.design import design_scenario
+    from .status import LOST, exit_code
+
+    log = None if args.quiet else (lambda msg: print(msg, flush=True))
+    res = design_scenario(args.scenario, args.set, args.out, log=log)
+    c = res.candidate
+    print(
+        f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
+        f"{sum(r.status == 'ok' for r in res.rows)} of {len(res.rows)} verification runs ok; wrote {res.out} "
+        f"(design.toml, design.md) in {res.seconds:.0f} s"
+    )
+    for r in res.rows:
+        if r.status != "ok":
+            print(f"dobtsmc: {r.controller} on {r.plant}: {r.status}: {r.reason}", file=sys.stderr)
+    code = exit_code(r.status for r in res.rows)
+    return code if code or res.ok else exit_code([LOST])
 
 
 def _tune(args) -> int:
@@ -490,6 +521,7 @@ COMMANDS = {
     "sweep": _sweep,
     "export": _export,
     "check": _check,
+    "design": _design,
     "tune": _tune,
     "list": _list,
 }

@@ -9,7 +9,7 @@ from . import suggestions as suggest
 from .bounds import REF_HELD, fd_derivative, sup
 from .report import FAIL, INFO, PASS, WARN, CheckItem
 
-__all__ = ["COARSE", "assumption1_item", "assumption2_item", "gain_item"]
+__all__ = ["COARSE", "assumption1_item", "assumption2_item", "gain_item", "required_gain"]
 
 COARSE = 10  # choice: the derivative is also measured at 10x the recorded spacing (smoothness test)
 
@@ -58,15 +58,23 @@ def assumption2_item(result, scenario, spec) -> CheckItem:
     )
 
 
-def gain_item(bounds: dict, scenario, spec) -> CheckItem:
-    """Eq. (7) / (23): ``gain = rho_n + k_T + eta`` with ``k_T >= T phi_n``, ``eta > 0``."""
+def required_gain(bounds: dict, scenario, T: float) -> tuple:
+    """``(rho + T phi, phi, rho)`` of eq. (7) / (23) from measured ``bounds`` (:func:`.bounds.measured_bounds`): the
+    matched true-state ``d_n`` plus a reference's held ``r^(n)``; what the switching gain must exceed."""
     lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
     held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})  # a reference's held r^(n) (reference_bounds)
     phi, rho = bounds[lab]["phi"] + held["phi"], bounds[lab]["rho"] + held["rho"]
+    return rho + T * phi, phi, rho
+
+
+def gain_item(bounds: dict, scenario, spec) -> CheckItem:
+    """Eq. (7) / (23): ``gain = rho_n + k_T + eta`` with ``k_T >= T phi_n``, ``eta > 0``."""
+    lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
+    held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})
+    need, phi, rho = required_gain(bounds, scenario, spec.T)
     n = scenario.plant.n
     if REF_HELD in bounds:  # u_eq carries r^(n) (sup |r^(n)| = r_n); held over a sample it leaves the rest
         lab += f" + the held r^({n}) of the reference (|r^({n})| <= {held['r_n']:.4g} in u_eq)"
-    need = rho + spec.T * phi
     margin = spec.gain / need - 1.0 if need > 0 else math.inf
     meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab}
     if REF_HELD in bounds:
