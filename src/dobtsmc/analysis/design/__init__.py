@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from .propose import Candidate, propose
 from .runs import Row, acceptable, robust_plants
 
-__all__ = ["DesignResult", "design_scenario", "limits_of"]
+__all__ = ["Candidate", "DesignResult", "Row", "acceptable", "design_scenario", "limits_of", "robust_plants"]
 
 
 @dataclass
@@ -72,13 +72,11 @@ def limits_of(sc, rows: list, cand: Candidate) -> list:
     err = min((r.window for r in rows if r.controller == "dobtsmc"), default=float("nan"))
     q = float(sc.quantum[0]) if len(sc.quantum) else 0.0
     if q > 0:
-        out.append(f"sensor resolution: x1's quantum {q:.4g} against the DOBTSMC window error {err:.4g} "
-                   f"({err / q:.2g} quanta)")
+        out.append(
+            f"sensor resolution: x1's quantum {q:.4g} against the DOBTSMC window error {err:.4g} ({err / q:.2g} quanta)"
+        )
     lim = float(sc.spec("dobtsmc").u_limit)
     out.append(f"actuator: plant.u_limit = {lim:.4g}" if lim > 0 else "actuator: no input limit declared")
     ws = bw.sampling_limit(sc.dt)
     out.append(f"sampling: w = {cand.omega:.4g} rad/s against 0.1 / Ts = {ws:.4g} rad/s ({cand.omega / ws:.2g})")
     return out
-
-
-Row = Row

@@ -79,7 +79,7 @@ def run_row(sc, controller: str, label: str = "scenario") -> Row:
     sign = float(m.get("sign_agreement", math.nan))
     return Row(label, controller, res.status, res.status_reason, err if np.isfinite(err) else math.inf, need, sign)
 
-    
+
 def acceptable(row: Row) -> bool:
     """A run a design may rest on: ok, and sliding (``sign_agreement`` at least :data:`SIGN_FLOOR`, or none)."""
     from ...status import OK
