@@ -15,6 +15,7 @@ from .outdir import OutputFolder
 from .scenario import check_memory, load_scenario, portable_data, suggest
 from .scenario import overrides  # noqa: F401 (the written scenario's differences: importable here too)
 from .sim.engine import simulate
+from .sim.result import SimulationResult  # noqa: F401 (the annotation of run_or_partial)
 
 FORMATS = ("parquet", "csv", "netcdf", "none")
 SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
@@ -37,7 +38,7 @@ def engine_is_cached(scenario, controller: str | None = None) -> "bool | None":
         return None
 
 
-def run_or_partial(scenario, name, cancel=None):
+def run_or_partial(scenario, name, cancel=None) -> "SimulationResult":
     """One controller's run as a result whatever its status (:mod:`dobtsmc.status`): a run that diverged (or
     became singular) is its partial record, ``result.status`` says which; every other error propagates."""
     try:

@@ -215,7 +215,9 @@ def kalman(
             f"leaves {', '.join(lost)} of the chain (eq. 33) unobservable: measure more signals",
         )
     qm = np.zeros_like(std) if quantum is None else np.asarray(quantum, dtype=np.float64)
-    noisy = bool(np.any(std[list(sensors.physical)] > 0) or np.any(qm[list(sensors.physical)] > 0))  # noise or a quantum
+    noisy = bool(
+        np.any(std[list(sensors.physical)] > 0) or np.any(qm[list(sensors.physical)] > 0)
+    )  # noise or a quantum
     keep = spec_like.kalman_keep if spec_like.kalman_keep != "auto" else ("mismatched" if noisy else "matched")
     order = sorted(set(spec_like.channels) | {n - 1})
     if keep == "matched":

@@ -129,4 +129,3 @@ def tracking_status(t: np.ndarray, e1: np.ndarray, bound: float) -> tuple:
         f"|e1| = {a[k]:.4g} beyond the tracking bound {bound:.4g} first at t = {float(t[k]):.6g} s "
         f"(max |e1| = {a[worst_k]:.4g} at t = {float(t[worst_k]):.6g} s)"
     )
-

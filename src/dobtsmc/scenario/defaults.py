@@ -27,7 +27,15 @@ from ..errors import ConfigError
 from ..plants import registry
 from .merge import UNSET, parse_set
 
-__all__ = ["DESIGN_KEYS", "design_inputs", "design_defaults", "fill_design_defaults", "given_keys", "is_designed"]
+__all__ = [
+    "DESIGN_KEYS",
+    "design_inputs",
+    "design_defaults",
+    "fill_design_defaults",
+    "given_keys",
+    "is_designed",
+    "jacobian_rates",
+]
 
 DESIGN_KEYS = (
     "controller.c",
@@ -171,6 +179,33 @@ def _jacobian(plant, x0, pn, channels) -> tuple:
     model.plant_canonical(np.ascontiguousarray(x0, dtype=np.float64), pn, xc0)
     a = jacobian(model.plant_f, xc0, 1, pn, t=0.0)[0]
     return np.asarray(a, dtype=np.float64), xc0
+
+
+def jacobian_rates(sc, points) -> list:
+    """The largest ``|eigenvalue|`` of the nominal model's Jacobian (the chain's companion matrix,
+    :func:`dobtsmc.controllers.bandwidth.plant_rates`) at each canonical state of ``points`` of the loaded
+    scenario ``sc`` (``None``: at ``x0``)."""
+    from ..controllers.kernel import load_kernel
+    from ..controllers.layout import Layout
+    from ..sensors import jacobian
+
+    plant = sc.plant
+    model = load_kernel(Layout(plant.n, plant.nphys, tuple(sc.sections.plant.channels)), plant)
+    pn = np.ascontiguousarray(sc.pn, dtype=np.float64)
+    out = []
+    for pt in points:
+        if pt is None:
+            xc = np.zeros(plant.n)
+            model.plant_canonical(np.ascontiguousarray(sc.x0, dtype=np.float64), pn, xc)
+        else:
+            xc = np.asarray(pt, dtype=np.float64)
+        try:
+            a = jacobian(model.plant_f, xc, 1, pn, t=0.0)[0]
+            r = bw.plant_rates(np.asarray(a, dtype=np.float64))
+            out.append(float(r.max()) if r.size and np.all(np.isfinite(r)) else float("nan"))
+        except (ArithmeticError, ValueError):
+            out.append(float("nan"))
+    return out
 
 
 def _reference_range(ref, t_end: float) -> tuple:

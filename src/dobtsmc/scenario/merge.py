@@ -255,9 +255,9 @@ RETIRED = {
 def _retire(user: dict, where: str, sets) -> None:
     """Drop a :data:`RETIRED` key from stored data (``where == "scenario"``: a resolved dict), refuse it elsewhere."""
     for key, why in RETIRED.items():
-        table, node = None, user
+        node = user
         for part in key.split(".")[:-1]:
-            table, node = node, node.get(part) if isinstance(node, dict) else None
+            node = node.get(part) if isinstance(node, dict) else None
         last = key.rsplit(".", 1)[1]
         if isinstance(node, dict) and last in node:
             if where != "scenario":

@@ -1,23 +1,30 @@
-"""The whole check of one scenario and controller: the static conditions, then one run and the
-checks on it (:func:`check_design`)."""
+"""The whole check of one scenario and controller: the static conditions, then the runs (the scenario's own
+and the robustness set's) and the checks on them (:func:`check_design`), and every suggestion verified by
+checking again with it applied (:func:`verify_suggestions`)."""
 
 from __future__ import annotations
 
+import math
+
 from ...controllers import registry as controllers
-from ...errors import SimulationDiverged
+from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario, plant_of, resolve
-from .assumptions import assumption1_item, assumption2_item, gain_item
+from ...status import OK, of_error
+from .assumptions import assumption1_item, assumption2_item, gain_item, required_gain
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
 from .info import estimator_item, model_item
-from .report import FAIL, SKIP, CheckItem, CheckReport
-from .sampling import sampling_item
+from .report import FAIL, PASS, SKIP, WARN, CheckItem, CheckReport
+from .sampling import integration_item, sampling_item
 from .settle import settle_item
 
-__all__ = ["check_design", "run_checks"]
+__all__ = ["SIGN_FLOOR", "check_design", "robust_needs", "run_checks", "run_item", "verify_suggestions"]
+
+SIGN_FLOOR = 0.5  # choice: a sign_agreement below this (the sign used wrong more often than right) never slides
+VERIFY_ROUNDS = 3  # a suggested gain is raised to its own run's bound at most this many times
 
 
-def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
+def check_design(source, sets=(), controller: str = "dobtsmc", *, verify: bool = True) -> CheckReport:
     """Check a scenario's design against the paper's conditions (see :mod:`dobtsmc.analysis.check`).
 
     Parameters
@@ -28,6 +35,8 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         ``"KEY=VALUE"`` overrides.
     controller : str
         A controller of :data:`dobtsmc.controllers.registry.NAMES`.
+    verify : bool
+        Check again with the suggestions applied and print only those that make their check pass.
 
     Returns
     -------
@@ -61,11 +70,51 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         return CheckReport(name, controller, items)
     sc = load_scenario(data)
     items += run_checks(sc, controller, c)
+    if verify:
+        verify_suggestions(data, controller, items, keys)
     return CheckReport(name, controller, items)
 
 
+def run_item(res, sc, metrics: dict) -> CheckItem:
+    """The run itself: FAIL when it lost tracking (``|e1|`` beyond the tracking bound, :mod:`dobtsmc.status`) or
+    never slides (``sign_agreement`` below :data:`SIGN_FLOOR`), else PASS."""
+    if res.status != OK:
+        return CheckItem("run", FAIL, f"the run {res.status}: {res.status_reason}", {"status": res.status})
+    sign = metrics.get("sign_agreement")
+    if sign is not None and sign < SIGN_FLOOR:
+        return CheckItem(
+            "run",
+            FAIL,
+            f"the run never slides: sign_agreement = {sign:.4g} < {SIGN_FLOOR} (the sign the law uses is wrong "
+            "more often than right over the window)",
+            {"status": res.status, "sign_agreement": sign},
+        )
+    txt = "the run is ok (every state inside its divergence bound, |e1| inside the tracking bound)"
+    if sign is not None:
+        txt += f"; sign_agreement = {sign:.3g} (>= {SIGN_FLOOR})"
+    return CheckItem("run", PASS, txt, {"status": res.status, "sign_agreement": sign})
+
+
+def robust_needs(sc, controller: str) -> list:
+    """``[(label, rho + T phi)]`` of the true-state matched bound (eq. 7 / 23) on the robustness set's random
+    plants (:func:`dobtsmc.analysis.design.robust_plants`, beside the scenario's own); NaN for a run that fails."""
+    from ...sim.engine import simulate
+    from ..design.runs import robust_plants
+
+    out = []
+    for label, plant_sets in robust_plants(sc.sections)[1:]:
+        try:
+            sck = load_scenario(sc.data, plant_sets)
+            res = simulate(sck, controller)
+            out.append((label, float(required_gain(measured_bounds(res, sck), sck, sck.spec(controller).T)[0])))
+        except (SimulationDiverged, ConfigError) as exc:
+            out.append((label, math.nan, of_error(exc)))
+    return out
+
+
 def run_checks(sc, controller: str, c: list) -> list:
-    """The checks that need a run: one simulation of ``controller`` on the loaded scenario ``sc``."""
+    """The checks that need runs: one simulation of ``controller`` on the loaded scenario ``sc`` (and, for the
+    switching gain, one per random plant of the robustness set)."""
     from ...sim.engine import simulate
     from ..metrics import compute_metrics
 
@@ -73,14 +122,81 @@ def run_checks(sc, controller: str, c: list) -> list:
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
+        part = getattr(exc, "result", None)
+        states = _states(part, sc.plant.n) if part is not None else None
+        run = CheckItem("run", FAIL, f"the run {of_error(exc)}: {exc}", {"status": of_error(exc)})
+        return [model_item(sc), run, sampling_item(sc, spec, c), integration_item(sc, states)]
+    metrics = compute_metrics(res)
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
+    items = [model_item(sc), run_item(res, sc, metrics)]
+    items += ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
-    items.append(gain_item(bounds, sc, spec))
+    items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller)))
     items.append(sampling_item(sc, spec, c))
-    items.append(settle_item(res, sc, compute_metrics(res)))
+    items.append(integration_item(sc, _states(res, sc.plant.n)))
+    items.append(settle_item(res, sc, metrics))
     return items
+
+
+def _shown(v) -> str:
+    from .text import fmt_list
+
+    return fmt_list(v) if isinstance(v, (list, tuple)) else f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def _states(res, n: int):
+    import numpy as np
+
+    if res is None or not len(res.t):
+        return None
+    return np.column_stack([res[f"x{i + 1}"] for i in range(n)])
+
+
+def verify_suggestions(data: dict, controller: str, items: list, keys: dict) -> None:
+    """Check again with every suggested ``(key, value)`` applied (a suggested gain raised to its own run's
+    bound up to :data:`VERIFY_ROUNDS` times); a suggestion is kept (marked verified) when its check then
+    passes, else replaced by what was tried.  ``items`` are changed in place."""
+    from .suggestions import failing_run
+
+    todo = [i for i in items if i.status in (FAIL, WARN) and i.sets]
+    run = next((i for i in items if i.name == "run" and i.status == FAIL), None)
+    if run is not None and not run.sets:
+        failing_run(run, data, controller, keys)
+        if run.sets:
+            todo.append(run)
+    if not todo:
+        return
+    if run is not None and run.sets:  # the failed run's bounds are not a working loop's: its fix first, then the gain
+        todo = [i for i in todo if i.name != "switching_gain"] + [i for i in todo if i.name == "switching_gain"]
+        applied = dict(run.sets)
+    else:
+        applied = {k: v for i in todo for k, v in i.sets}
+    again = None
+    for _ in range(VERIFY_ROUNDS + 1):
+        try:
+            again = {i.name: i for i in check_design(data, list(applied.items()), controller, verify=False).items}
+        except (ConfigError, SimulationDiverged) as exc:
+            again = {"error": CheckItem("error", FAIL, str(exc))}
+            break
+        gain = again.get("switching_gain")
+        if gain is None or gain.status != FAIL or not gain.sets:
+            break
+        applied.update(gain.sets)
+    for item in todo:
+        chk = again.get(item.name)
+        shown = ", ".join(f"{k} = {_shown(v)}" for k, v in applied.items())
+        if chk is not None and chk.status == PASS and all(i.status != FAIL for i in again.values()):
+            item.suggestion = f"{shown}  (verified: checked again with it applied, every check passes)"
+            item.sets = list(applied.items())
+        elif chk is not None and chk.status == PASS:
+            item.suggestion = f"{shown}  (verified for this check; another still fails with it: see dobtsmc design)"
+            item.sets = list(applied.items())
+        else:
+            why = chk.summary if chk is not None else next(iter(again.values())).summary
+            item.suggestion = (
+                f"no verified suggestion: with {shown} applied this check still fails ({why}); try dobtsmc design"
+            )
+            item.sets = []
