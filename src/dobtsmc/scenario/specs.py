@@ -84,7 +84,14 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
         kalman_bw=values["kalman_bw"],
         kalman_keep=choice("observer.kalman.keep", values["kalman_keep"], KEEPS),
     )
-    est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq, quantum)
+    try:
+        est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq, quantum)
+    except np.linalg.LinAlgError as exc:  # the Riccati equation has no stabilising solution at these numbers
+        raise ConfigError(
+            "observer.kalman.bandwidth",
+            values["kalman_bw"],
+            f"gives no Kalman design at sim.dt = {dt:g} ({exc}): a lower bandwidth or an explicit observer.kalman.q",
+        ) from None
     return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}
 
 

@@ -96,11 +96,12 @@ def gain_item(bounds: dict, scenario, spec, robust=()) -> CheckItem:
     if robust:
         txt += f"; over the robustness set (this plant and {len(robust)} random ones) at most {need:.4g} ({where})"
     txt += f" (margin gain/required - 1 = {margin:.3g})"
-    sets = [("controller.gain", suggest.round_up(suggest.SUGGEST_MARGIN * need))]
+    key = dict(spec.keys).get("gain", "controller.gain")  # the key the gain came from (a controller's own table)
+    sets = [(key, suggest.round_up(suggest.SUGGEST_MARGIN * need))]
     if failed:
         names = ", ".join(f"{r[0]} ({r[2] if len(r) > 2 else 'no bound'})" for r in failed)
         return CheckItem("switching_gain", FAIL, txt + f"; the runs of {names} failed", meas, margin,
-                         suggest.gain(need), sets)  # fmt: skip
+                         suggest.gain(need, key), sets)  # fmt: skip
     if margin > 0:
         return CheckItem("switching_gain", PASS, txt, meas, margin)
     paper = bounds[scenario.plant.disturbance_labels()[-1]]  # d_n alone: the paper's condition
@@ -123,6 +124,6 @@ def gain_item(bounds: dict, scenario, spec, robust=()) -> CheckItem:
         txt + ": eta = gain - rho - k_T would not be > 0",
         meas,
         margin,
-        suggest.gain(need),
+        suggest.gain(need, key),
         sets,
     )

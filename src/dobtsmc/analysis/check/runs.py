@@ -20,11 +20,15 @@ from .settle import settle_item
 
 __all__ = ["SIGN_FLOOR", "check_design", "robust_needs", "run_checks", "run_item", "verify_suggestions"]
 
-SIGN_FLOOR = 0.5  # choice: a sign_agreement below this (the sign used wrong more often than right) never slides
+# choice: a sign_agreement below this never slides (the sign the law uses is wrong 70 % of the time); a loop
+# chattering in its sliding mode agrees about half the time (measured 0.50-0.76: a DC motor, a buck converter)
+SIGN_FLOOR = 0.3
 VERIFY_ROUNDS = 3  # a suggested gain is raised to its own run's bound at most this many times
 
 
-def check_design(source, sets=(), controller: str = "dobtsmc", *, verify: bool = True) -> CheckReport:
+def check_design(
+    source, sets=(), controller: str = "dobtsmc", *, verify: bool = True, robust: bool = True
+) -> CheckReport:
     """Check a scenario's design against the paper's conditions (see :mod:`dobtsmc.analysis.check`).
 
     Parameters
@@ -36,7 +40,9 @@ def check_design(source, sets=(), controller: str = "dobtsmc", *, verify: bool =
     controller : str
         A controller of :data:`dobtsmc.controllers.registry.NAMES`.
     verify : bool
-        Check again with the suggestions applied and print only those that make their check pass.
+        Check again with each suggestion applied and print only those that make their check pass.
+    robust : bool
+        Judge the switching gain over the robustness set (``design.robust_samples``), not this run alone.
 
     Returns
     -------
@@ -69,9 +75,9 @@ def check_design(source, sets=(), controller: str = "dobtsmc", *, verify: bool =
         ]
         return CheckReport(name, controller, items)
     sc = load_scenario(data)
-    items += run_checks(sc, controller, c)
+    items += run_checks(sc, controller, c, robust=robust)
     if verify:
-        verify_suggestions(data, controller, items, keys)
+        verify_suggestions(source, sets, controller, items, keys)
     return CheckReport(name, controller, items)
 
 
@@ -86,7 +92,7 @@ def run_item(res, sc, metrics: dict) -> CheckItem:
             "run",
             FAIL,
             f"the run never slides: sign_agreement = {sign:.4g} < {SIGN_FLOOR} (the sign the law uses is wrong "
-            "more often than right over the window)",
+            f"{100 * (1 - SIGN_FLOOR):.0f} % of the window or more)",
             {"status": res.status, "sign_agreement": sign},
         )
     txt = "the run is ok (every state inside its divergence bound, |e1| inside the tracking bound)"
@@ -112,7 +118,7 @@ def robust_needs(sc, controller: str) -> list:
     return out
 
 
-def run_checks(sc, controller: str, c: list) -> list:
+def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
     """The checks that need runs: one simulation of ``controller`` on the loaded scenario ``sc`` (and, for the
     switching gain, one per random plant of the robustness set)."""
     from ...sim.engine import simulate
@@ -134,7 +140,7 @@ def run_checks(sc, controller: str, c: list) -> list:
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
-    items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller)))
+    items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller) if robust else ()))
     items.append(sampling_item(sc, spec, c))
     items.append(integration_item(sc, _states(res, sc.plant.n)))
     items.append(settle_item(res, sc, metrics))
@@ -155,48 +161,55 @@ def _states(res, n: int):
     return np.column_stack([res[f"x{i + 1}"] for i in range(n)])
 
 
-def verify_suggestions(data: dict, controller: str, items: list, keys: dict) -> None:
-    """Check again with every suggested ``(key, value)`` applied (a suggested gain raised to its own run's
-    bound up to :data:`VERIFY_ROUNDS` times); a suggestion is kept (marked verified) when its check then
-    passes, else replaced by what was tried.  ``items`` are changed in place."""
+def verify_suggestions(source, sets, controller: str, items: list, keys: dict) -> None:
+    """Check again with each suggestion's ``(key, value)`` applied, one suggestion at a time (a suggested gain,
+    and the gain with a failed run's fix, raised to its own runs' bound up to :data:`VERIFY_ROUNDS` times); a
+    suggestion is kept (marked verified) when its own check then passes, else replaced by what was tried.
+    Applied as the user would: ``source`` with ``sets`` and the suggestion (a user plant's design defaults follow
+    a suggested ``sim.dt``).  ``items`` are changed in place."""
+    from ...scenario import parse_set
+
+    sets = [parse_set(s) if isinstance(s, str) else tuple(s) for s in sets]
+    data = resolve(source, sets)
     from .suggestions import failing_run
 
-    todo = [i for i in items if i.status in (FAIL, WARN) and i.sets]
     run = next((i for i in items if i.name == "run" and i.status == FAIL), None)
     if run is not None and not run.sets:
         failing_run(run, data, controller, keys)
-        if run.sets:
-            todo.append(run)
-    if not todo:
-        return
-    if run is not None and run.sets:  # the failed run's bounds are not a working loop's: its fix first, then the gain
-        todo = [i for i in todo if i.name != "switching_gain"] + [i for i in todo if i.name == "switching_gain"]
-        applied = dict(run.sets)
-    else:
-        applied = {k: v for i in todo for k, v in i.sets}
-    again = None
+    for item in [i for i in items if i.status in (FAIL, WARN) and i.sets]:
+        _verify_one(source, sets, controller, item, run)
+
+
+def _verify_one(source, sets: list, controller: str, item: CheckItem, run) -> None:
+    gainlike = item.name in ("run", "switching_gain")
+    applied = dict(run.sets) if gainlike and run is not None and run.sets else {}
+    applied.update(item.sets if item.name != "switching_gain" or not applied else [])
+    again = {}
     for _ in range(VERIFY_ROUNDS + 1):
         try:
-            again = {i.name: i for i in check_design(data, list(applied.items()), controller, verify=False).items}
+            rep = check_design(source, sets + list(applied.items()), controller, verify=False, robust=gainlike)
         except (ConfigError, SimulationDiverged) as exc:
             again = {"error": CheckItem("error", FAIL, str(exc))}
             break
+        again = {i.name: i for i in rep.items}
         gain = again.get("switching_gain")
-        if gain is None or gain.status != FAIL or not gain.sets:
+        own = again.get(item.name)
+        if own is not None and own.status == PASS and (not gainlike or gain is None or gain.status != FAIL):
+            break
+        if not gainlike or gain is None or gain.status != FAIL or not gain.sets:
             break
         applied.update(gain.sets)
-    for item in todo:
-        chk = again.get(item.name)
-        shown = ", ".join(f"{k} = {_shown(v)}" for k, v in applied.items())
-        if chk is not None and chk.status == PASS and all(i.status != FAIL for i in again.values()):
-            item.suggestion = f"{shown}  (verified: checked again with it applied, every check passes)"
-            item.sets = list(applied.items())
-        elif chk is not None and chk.status == PASS:
-            item.suggestion = f"{shown}  (verified for this check; another still fails with it: see dobtsmc design)"
-            item.sets = list(applied.items())
-        else:
-            why = chk.summary if chk is not None else next(iter(again.values())).summary
-            item.suggestion = (
-                f"no verified suggestion: with {shown} applied this check still fails ({why}); try dobtsmc design"
-            )
-            item.sets = []
+    chk = again.get(item.name)
+    shown = ", ".join(f"{k} = {_shown(v)}" for k, v in applied.items())
+    gain = again.get("switching_gain")
+    if chk is not None and chk.status == PASS and (not gainlike or gain is None or gain.status != FAIL):
+        others = [i.name for i in again.values() if i.status == FAIL]
+        tail = f"; {', '.join(others)} still fail(s) with it" if others else ", every check passes"
+        item.suggestion = f"{shown}  (verified: checked again with it applied, this check passes{tail})"
+        item.sets = list(applied.items())
+    else:
+        why = chk.summary if chk is not None else next(iter(again.values())).summary if again else "?"
+        item.suggestion = (
+            f"no verified suggestion: with {shown} applied this check still fails ({why}); try dobtsmc design"
+        )
+        item.sets = []

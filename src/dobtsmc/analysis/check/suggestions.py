@@ -68,9 +68,9 @@ def dob_L(need: float) -> str:
     )
 
 
-def gain(need: float) -> str:
+def gain(need: float, key: str = "controller.gain") -> str:
     """A switching gain above ``rho + T phi``, with :data:`SUGGEST_MARGIN`."""
-    return f"controller.gain = {round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)"
+    return f"{key} = {round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)"
 
 
 def gain_or_reference(need: float) -> str:

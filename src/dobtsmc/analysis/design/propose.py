@@ -19,6 +19,7 @@ ALPHAS = (0.8, 0.9)  # choice: alpha_n tried beside the sampling rule's (bandwid
 T_FACTORS = (0.01, 0.1)  # choice: T = w x these (eq. 22's filter; bandwidth.design_values takes 0.01)
 GAIN_ITERATIONS = 3  # gain <- GAIN_MARGIN x (rho + T phi) of its own run, from the formula's gain
 CONTROLLERS = ("dobtsmc", "tsmc", "esosmc")
+GAIN_FLOOR = 0.01  # choice: the gain never below 1 % of the formula's (a run without disturbance bounds nothing)
 
 
 @dataclass
@@ -30,6 +31,7 @@ class Candidate:
     alpha_n: float
     t_factor: float
     values: dict
+    floor: float = 0.0
     score: float = math.inf
     rows: list = field(default_factory=list)
     why: str = ""
@@ -91,7 +93,7 @@ def _fix_gain(source, sets, cand: Candidate) -> Candidate:
             return cand
         if "controller.gain" in {k for k, _ in sets}:
             break
-        cand.values["controller.gain"] = float(bw.GAIN_MARGIN * row.need)
+        cand.values["controller.gain"] = max(float(bw.GAIN_MARGIN * row.need), cand.floor)
     sc = load(source, sets, cand.values)
     row = run_row(sc, "dobtsmc")
     cand.rows = [row]
@@ -120,7 +122,9 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
 
     tried = []
     for omega, a, tf in candidates(inp, wished):
-        cand = Candidate(omega, a, tf, values_of(data, omega, a, tf))
+        vals = values_of(data, omega, a, tf)
+        floor = GAIN_FLOOR * vals["controller.gain"] or GAIN_FLOOR * inp["X"] * omega ** (inp["n"] + 1)
+        cand = Candidate(omega, a, tf, vals, floor)
         tried.append(fix_gain(source, sets, cand))
         if log:
             log(f"  w = {omega:.4g} rad/s, alpha_n = {a:.3g}, T = {tf:g} w: window max |e1| = {cand.score:.4g}")
@@ -131,7 +135,7 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
         rows = verify(source, sets, cand, plants)
         need = max((r.need for r in rows if r.controller == "dobtsmc" and math.isfinite(r.need)), default=0.0)
         if "controller.gain" not in pinned and need >= cand.values["controller.gain"]:
-            cand.values["controller.gain"] = float(bw.GAIN_MARGIN * need)
+            cand.values["controller.gain"] = max(float(bw.GAIN_MARGIN * need), cand.floor)
             rows = verify(source, sets, cand, plants)
         if best is None:
             best = (cand, rows)

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..check.runs import SIGN_FLOOR  # a sign_agreement below it never slides (one threshold for check and design)
+
 __all__ = ["AUTO_SAMPLES", "SIGN_FLOOR", "Row", "acceptable", "robust_plants", "run_row", "window_error"]
 
 AUTO_SAMPLES = 8  # design.robust_samples = "auto": 8 random plants when a variance is declared (else none)
-SIGN_FLOOR = 0.5  # choice: a sign_agreement below this (the sign used wrong more often than right) never slides
 
 
 @dataclass
