@@ -2,6 +2,7 @@
 repository): a DC motor servo sampled at 1 kHz with a 12-bit encoder, the Kalman estimator and a plant off its
 nominal model, and a buck converter four orders of magnitude faster."""
 
+import json
 import math
 
 import numpy as np
@@ -131,10 +132,14 @@ def test_integration_fails_where_rk4_is_unstable(motor):
 
 
 def test_a_drift_without_the_bound_exits_lost_tracking(motor, tmp_path, capsys):
-    code = main(["simulate", str(motor), "--out", str(tmp_path / "r"), "--no-plots", "--no-report",
-                 "--controller", "dobtsmc", "--set", f"controller.alpha={EQ37_06}"])  # fmt: skip
+    # DOBTSMC alone with the alpha_n = 0.6 exponents: it drifts, the others run on and are written ok
+    out = tmp_path / "r"
+    code = main(["simulate", str(motor), "--out", str(out), "--no-plots", "--no-report",
+                 "--set", f"controller.dobtsmc.alpha={EQ37_06}"])  # fmt: skip
     err = capsys.readouterr().err
-    assert code == 4 and "lost tracking" in err
+    assert code == 4 and "dobtsmc: lost tracking" in err
+    m = json.loads((out / "metrics.json").read_text())
+    assert {k: v["status"] for k, v in m.items()} == {"tsmc": OK, "esosmc": OK, "dobtsmc": LOST}
     res = simulate(load_scenario(motor, [f"controller.alpha={EQ37_06}"]), "dobtsmc")
     assert res.status == LOST and 10 < np.nanmax(np.abs(res["e1"])) < 1e3  # tens of radians, far below the bound
 
