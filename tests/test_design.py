@@ -231,3 +231,23 @@ def test_design_proposes_a_working_converter(buck, tmp_path):
     res = design_scenario(buck, [], tmp_path / "d")
     assert res.ok, [(r.plant, r.controller, r.status, r.reason) for r in res.rows if r.status != OK]
     assert len({r.plant for r in res.rows}) == 9  # the converter's plant and 8 draws over its variances
+
+
+def test_tune_init_takes_the_design_robustness_set_and_searches_alpha_and_the_estimator(motor, buck, tmp_path):
+    import tomllib
+
+    from dobtsmc.analysis.tune import init_recipe, load_recipe
+
+    # the motor: x0 = 0 and no variance or noise, so no 20 identical runs; alpha and the Kalman bandwidth searched
+    rec = tomllib.loads(init_recipe(motor))
+    assert rec["robustness"]["samples"] == 1 and rec["robustness"]["random"] == []
+    kinds = {(e["key"], e.get("kind", "value")) for e in rec["space"]}
+    assert ("controller.alpha", "alpha") in kinds and ("observer.kalman.bandwidth", "value") in kinds
+    # the converter's variances: design's 8 random plants
+    text = init_recipe(buck)
+    rec = tomllib.loads(text)
+    assert rec["robustness"]["samples"] == 8 and rec["set"]["plant"]["variation"] == "random"
+    assert [r["key"] for r in rec["robustness"]["random"]] == ["plant.variation_seed"]
+    path = buck.parent / "rec.toml"
+    path.write_text(text.replace(f'base = "{rec["base"]}"', f'base = "{buck.name}"'))
+    assert [e.label for e in load_recipe(path).space][:3] == ["controller.gain", "controller.T", "controller.c:pole"]

@@ -12,7 +12,8 @@ Every formula is a choice (the paper has none); docs/design.md lists them with w
   for a chain of integrators); a wished settle time ``t_s`` gives ``w = x_n / t_s`` (:func:`settle_bandwidth`);
 * the surface (eqs. 36-37): ``c`` from ``(p + w)^n`` (all roots at ``-w``), ``alpha_n`` from the sampling
   (:func:`sampled_alpha`), the other exponents by eq. (37);
-* the switching filter (eqs. 22-23): ``T = w / 100``; the gain ``1.25 (rho_n + T phi_n + 0.2 delta X w^(n+1))``:
+* the switching filter (eqs. 22-23): ``T = w / 100``; the gain ``1.25 (rho_n + T phi_n + 0.2 delta X w^(n+1))``
+  (at least ``0.01 X w^(n+1)``):
   ``rho_n``, ``phi_n`` of the matched disturbance's expression, ``delta`` the largest relative model error the
   scenario declares (``|p - pn| + variance`` over ``|pn|``), ``X`` the position scale (:func:`design_values`);
 * every observer's linear part with all poles at ``w_o = min(3 w, w_s)``: the channel DOB's ``mu_j`` (eq. 35)
@@ -31,6 +32,7 @@ import numpy as np
 
 __all__ = [
     "ALPHA_FLOOR",
+    "GAIN_FLOOR",
     "GAIN_MARGIN",
     "GAIN_MODEL",
     "OBSERVER_FACTOR",
@@ -40,6 +42,7 @@ __all__ = [
     "binomial_mu",
     "default_bandwidth",
     "design_values",
+    "gain_floor",
     "observer_bandwidth",
     "plant_rates",
     "pole_c",
@@ -55,6 +58,7 @@ GAIN_MARGIN = 1.25  # eta = 0.25 x the bound (as dobtsmc check suggests)
 # the matched lumped disturbance's rate a model error delta makes, over delta X w^(n+1): measured at the default
 # bandwidth as the true-state bound rho + T phi of runs (DC motor 1 kHz, n = 3: 0.20; buck converter 50 kHz, n = 2: 0.17)
 GAIN_MODEL = 0.2
+GAIN_FLOOR = 0.01  # the gain never below 1 % of X w^(n+1) (a plant without disturbance or model error needs > 0)
 SUBSTEP_TARGET = 0.5  # |lambda| h of one RK4 step: relative error of the mode 3e-4 per step
 ALPHA_KNEE = 0.0015  # 1 - alpha_n = ALPHA_KNEE / (w Ts): measured, docs/design.md ("Terminal exponents")
 ALPHA_FLOOR = {2: 0.6, 3: 0.8}  # the smallest alpha_n: the paper's 0.6 for n = 2; 0.8 measured for n >= 3
@@ -65,6 +69,11 @@ SETTLE_BAND = 0.02  # the settle time of a wish is the 2 % time of (p + w)^n's s
 def pole_c(omega: float, n: int) -> list:
     """``c_1..c_n`` of ``(p + omega)^n = p^n + c_n p^(n-1) + ... + c_1`` (all roots at ``-omega``)."""
     return [math.comb(n, k - 1) * omega ** (n - k + 1) for k in range(1, n + 1)]
+
+
+def gain_floor(X: float, omega: float, n: int) -> float:
+    """The smallest default switching gain: ``GAIN_FLOOR X w^(n+1)`` (the matched channel's rate scale)."""
+    return GAIN_FLOOR * X * omega ** (n + 1)
 
 
 def sampling_limit(Ts: float) -> float:
@@ -156,7 +165,7 @@ def design_values(n: int, omega: float, Ts: float, *, X: float, delta: float, ma
     wo = observer_bandwidth(omega, Ts)
     T = omega / 100.0
     phi, rho, dd = matched
-    gain = GAIN_MARGIN * (rho + T * phi + GAIN_MODEL * delta * X * omega ** (n + 1))
+    gain = max(GAIN_MARGIN * (rho + T * phi + GAIN_MODEL * delta * X * omega ** (n + 1)), gain_floor(X, omega, n))
     scale = X * omega**n  # the size of the matched channel's signals (x1 / s^n)
     L = max([GAIN_MARGIN * v[1] for v in observed.values()] + [1e-6 * X * omega ** (N + 1)])
     L2 = max(GAIN_MARGIN * dd + delta * scale * wo * wo, 1e-6 * scale * wo * wo)

@@ -19,7 +19,6 @@ ALPHAS = (0.8, 0.9)  # choice: alpha_n tried beside the sampling rule's (bandwid
 T_FACTORS = (0.01, 0.1)  # choice: T = w x these (eq. 22's filter; bandwidth.design_values takes 0.01)
 GAIN_ITERATIONS = 3  # gain <- GAIN_MARGIN x (rho + T phi) of its own run, from the formula's gain
 CONTROLLERS = ("dobtsmc", "tsmc", "esosmc")
-GAIN_FLOOR = 0.01  # choice: the gain never below 1 % of the formula's (a run without disturbance bounds nothing)
 
 
 @dataclass
@@ -123,8 +122,7 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
     tried = []
     for omega, a, tf in candidates(inp, wished):
         vals = values_of(data, omega, a, tf)
-        floor = GAIN_FLOOR * vals["controller.gain"] or GAIN_FLOOR * inp["X"] * omega ** (inp["n"] + 1)
-        cand = Candidate(omega, a, tf, vals, floor)
+        cand = Candidate(omega, a, tf, vals, bw.gain_floor(inp["X"], omega, inp["n"]))
         tried.append(fix_gain(source, sets, cand))
         if log:
             log(f"  w = {omega:.4g} rad/s, alpha_n = {a:.3g}, T = {tf:g} w: window max |e1| = {cand.score:.4g}")
