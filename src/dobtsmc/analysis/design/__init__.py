@@ -77,6 +77,14 @@ def limits_of(sc, rows: list, cand: Candidate) -> list:
         )
     lim = float(sc.spec("dobtsmc").u_limit)
     out.append(f"actuator: plant.u_limit = {lim:.4g}" if lim > 0 else "actuator: no input limit declared")
+    gain = float(cand.values["controller.gain"])
+    short = [r.plant for r in rows if r.controller == "dobtsmc" and r.need > gain]
+    if short:
+        out.append(
+            f"switching gain: {gain:.4g} is below the true-state rho + T phi on {len(short)} of "
+            f"{sum(r.controller == 'dobtsmc' for r in rows)} plants ({', '.join(short)}): raising it to cover them "
+            "made the worst window error larger (the sampled bound grows with the gain on a plant off its model)"
+        )
     ws = bw.sampling_limit(sc.dt)
     out.append(f"sampling: w = {cand.omega:.4g} rad/s against 0.1 / Ts = {ws:.4g} rad/s ({cand.omega / ws:.2g})")
     return out

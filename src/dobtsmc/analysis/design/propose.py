@@ -5,12 +5,13 @@ the robustness set for all three controllers (:func:`propose`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ...controllers import bandwidth as bw
 from ...errors import ConfigError
+from .runs import Row
 
 __all__ = ["ALPHAS", "BANDWIDTH_FACTORS", "GAIN_ITERATIONS", "T_FACTORS", "Candidate", "candidates", "propose"]
 
@@ -18,6 +19,7 @@ BANDWIDTH_FACTORS = (0.5, 0.7, 1.0, 1.4)  # choice: w0 x these, when no bandwidt
 ALPHAS = (0.8, 0.9)  # choice: alpha_n tried beside the sampling rule's (bandwidth.alpha_rule)
 T_FACTORS = (0.01, 0.1)  # choice: T = w x these (eq. 22's filter; bandwidth.design_values takes 0.01)
 GAIN_ITERATIONS = 3  # gain <- GAIN_MARGIN x (rho + T phi) of its own run, from the formula's gain
+ROBUST_TRIED = 4  # the best candidates on the scenario's plant judged over the robustness set
 CONTROLLERS = ("dobtsmc", "tsmc", "esosmc")
 
 
@@ -34,6 +36,7 @@ class Candidate:
     score: float = math.inf
     rows: list = field(default_factory=list)
     why: str = ""
+    robust: float = math.inf  # the worst DOBTSMC window over the robustness set (when judged)
 
 
 def candidates(inp: dict, wished: bool) -> list:
@@ -102,23 +105,49 @@ def _fix_gain(source, sets, cand: Candidate) -> Candidate:
     return cand
 
 
-def verify(source, sets, cand: Candidate, plants: list) -> list:
-    """Every controller on every plant of the robustness set: the rows (:class:`.runs.Row`)."""
+def verify(source, sets, cand: Candidate, plants: list, controllers=CONTROLLERS) -> list:
+    """``controllers`` on every plant of the robustness set: the rows (:class:`.runs.Row`)."""
     from .runs import run_row
 
     rows = []
     for label, plant_sets in plants:
-        sc = load(source, sets, cand.values, plant_sets)
-        rows += [run_row(sc, c, label) for c in CONTROLLERS if c in sc.controllers]
+        try:
+            sc = load(source, sets, cand.values, plant_sets)
+        except (ConfigError, np.linalg.LinAlgError) as exc:
+            rows += [Row(label, c, "failed", str(exc), math.inf, math.nan, math.nan) for c in controllers]
+            continue
+        rows += [run_row(sc, c, label) for c in controllers if c in sc.controllers]
     return rows
 
 
-def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log=None) -> tuple:
-    """``(chosen Candidate, its verification rows, every candidate tried)``: the candidates by score, the first
-    whose verification over ``plants`` is acceptable for every controller after its gain is raised to cover the
-    largest DOBTSMC bound of the set (at most three verified; the best tried when none holds)."""
+def worst_window(rows: list) -> float:
+    """The largest DOBTSMC window error of ``rows`` (inf when one is not acceptable)."""
     from .runs import acceptable
 
+    dob = [r for r in rows if r.controller == "dobtsmc"]
+    if not dob or not all(acceptable(r) for r in dob):
+        return math.inf
+    return max(r.window for r in dob)
+
+
+def robust_gain(source, sets, cand: Candidate, plants: list) -> tuple:
+    """``(candidate, DOBTSMC rows)`` over the robustness set: the gain raised to ``GAIN_MARGIN x`` the set's largest
+    true-state bound when that is not worse there (the sampled bound grows with the gain on a plant off its
+    model: raising it can make it worse), else as it was."""
+    rows = verify(source, sets, cand, plants, ("dobtsmc",))
+    need = max((r.need for r in rows if math.isfinite(r.need)), default=0.0)
+    if "controller.gain" in {k for k, _ in sets} or need < cand.values["controller.gain"]:
+        return cand, rows
+    trial = replace(cand, values=dict(cand.values))
+    trial.values["controller.gain"] = max(float(bw.GAIN_MARGIN * need), cand.floor)
+    rows2 = verify(source, sets, trial, plants, ("dobtsmc",))
+    return (trial, rows2) if worst_window(rows2) <= worst_window(rows) else (cand, rows)
+
+
+def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log=None) -> tuple:
+    """``(chosen Candidate, its verification rows, every candidate tried)``: the candidates by their DOBTSMC
+    window error on the scenario's plant; the best :data:`ROBUST_TRIED` of them judged by their worst DOBTSMC
+    window over the robustness set (:func:`robust_gain`), the best of those verified for all three controllers."""
     tried = []
     for omega, a, tf in candidates(inp, wished):
         vals = values_of(data, omega, a, tf)
@@ -127,19 +156,15 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
         if log:
             log(f"  w = {omega:.4g} rad/s, alpha_n = {a:.3g}, T = {tf:g} w: window max |e1| = {cand.score:.4g}")
     order = sorted(tried, key=lambda c: c.score)
-    pinned = {k for k, _ in sets}
-    best = None
-    for cand in [c for c in order if math.isfinite(c.score)][:3]:
-        rows = verify(source, sets, cand, plants)
-        need = max((r.need for r in rows if r.controller == "dobtsmc" and math.isfinite(r.need)), default=0.0)
-        if "controller.gain" not in pinned and need >= cand.values["controller.gain"]:
-            cand.values["controller.gain"] = max(float(bw.GAIN_MARGIN * need), cand.floor)
-            rows = verify(source, sets, cand, plants)
-        if best is None:
-            best = (cand, rows)
-        if all(acceptable(r) for r in rows):
-            return cand, rows, tried
-    if best is None:
-        cand = order[0]
-        return cand, verify(source, sets, cand, plants), tried
-    return best[0], best[1], tried
+    finalists = [c for c in order if math.isfinite(c.score)][:ROBUST_TRIED] or order[:1]
+    judged = []
+    for cand in finalists:
+        chosen, rows = robust_gain(source, sets, cand, plants) if len(plants) > 1 else (cand, [])
+        cand.robust = worst_window(rows) if rows else cand.score
+        judged.append((cand.robust, chosen))
+        if log and len(plants) > 1:
+            log(
+                f"  robustness set of w = {cand.omega:.4g}, alpha_n = {cand.alpha_n:.3g}: worst window {cand.robust:.4g}"
+            )
+    best = min(judged, key=lambda jc: jc[0])[1]
+    return best, verify(source, sets, best, plants), tried
