@@ -115,3 +115,20 @@ def test_default_bandwidth_between_the_plant_and_the_sampling():
     assert bw.default_bandwidth(1e-3, [1313.0, 7.26, 0.0]) == pytest.approx(math.sqrt(7.26 * 100.0))
     assert bw.default_bandwidth(1e-3, [0.0, 0.0]) == pytest.approx(math.sqrt(10.0 * 100.0))  # integrators
     assert bw.default_bandwidth(1e-3, [1e6]) == ws  # never above the sampling limit
+
+
+# ----------------------------------------------------------------------------- check's sampling coverage
+def test_the_sampling_check_covers_every_observer_and_filter_the_controller_runs():
+    from dobtsmc.analysis.check import design_rates
+
+    num = load_scenario("numerical", ["controller.compensate_matched=true", "sim.t_end=1"])
+    rates = design_rates(num.spec("dobtsmc"), 2)
+    # eq. (32)'s second DOB: lambda_1 L^(1/3) with L = 5, lambda_1 = 6; max mu_j = 18
+    assert rates["eq. (32) DOB lambda_1 L^(1/3)"] == pytest.approx(6 * 5 ** (1 / 3))
+    assert rates["eq. (32) DOB max mu_j"] == 18.0
+    eso = design_rates(num.spec("esosmc"), 2)
+    assert eso["ESO sqrt(a2 b)"] == pytest.approx(math.sqrt(14 * 21)) and eso["ESO a1"] == 20.0
+    pos = load_scenario("eha-position", ["sim.t_end=0.1"])
+    assert design_rates(pos.spec("dobtsmc"), 3)["Kalman bandwidth"] == 16.0
+    steps = load_scenario("eha-steps", ["sim.t_end=0.1"])
+    assert design_rates(steps.spec("dobtsmc"), 3)["prefilter bandwidth"] == 5.0

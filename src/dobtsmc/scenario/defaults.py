@@ -177,7 +177,8 @@ def _jacobian(plant, x0, pn, channels) -> tuple:
     model = load_kernel(Layout(plant.n, plant.nphys, tuple(channels)), plant)
     xc0 = np.zeros(plant.n)
     model.plant_canonical(np.ascontiguousarray(x0, dtype=np.float64), pn, xc0)
-    a = jacobian(model.plant_f, xc0, 1, pn, t=0.0)[0]
+    with np.errstate(all="ignore"):  # a plant non-finite at x0 is refused by the plant's own check, in one line
+        a = jacobian(model.plant_f, xc0, 1, pn, t=0.0)[0]
     return np.asarray(a, dtype=np.float64), xc0
 
 
@@ -200,7 +201,8 @@ def jacobian_rates(sc, points) -> list:
         else:
             xc = np.asarray(pt, dtype=np.float64)
         try:
-            a = jacobian(model.plant_f, xc, 1, pn, t=0.0)[0]
+            with np.errstate(all="ignore"):
+                a = jacobian(model.plant_f, xc, 1, pn, t=0.0)[0]
             r = bw.plant_rates(np.asarray(a, dtype=np.float64))
             out.append(float(r.max()) if r.size and np.all(np.isfinite(r)) else float("nan"))
         except (ArithmeticError, ValueError):
