@@ -92,7 +92,7 @@ def fill_design_defaults(data: dict, given: set) -> None:
         return
     try:
         values = design_defaults(data)
-    except (ConfigError, KeyError, TypeError, ValueError, ArithmeticError):
+    except Exception:  # noqa: BLE001 (any failure: a plant that does not compile or evaluate is refused later)
         return
     for key in want:
         *head, last = key.split(".")
