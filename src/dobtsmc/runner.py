@@ -17,6 +17,19 @@ from .scenario import overrides  # noqa: F401 (the written scenario's difference
 from .sim.engine import simulate
 from .sim.result import SimulationResult  # noqa: F401 (the annotation of run_or_partial)
 
+__all__ = [
+    "FORMATS",
+    "SUFFIX",
+    "COMPILE_NOTE_AFTER_S",
+    "engine_is_cached",
+    "HUGE",
+    "infinite_disturbance",
+    "run_controllers",
+    "write_results",
+    "run_metrics",
+    "simulate_to_folder",
+]
+
 FORMATS = ("parquet", "csv", "netcdf", "none")
 SUFFIX = {"parquet": "parquet", "csv": "csv", "netcdf": "nc"}
 COMPILE_NOTE_AFTER_S = 1.5  # say "compiling" if the first run takes longer than this

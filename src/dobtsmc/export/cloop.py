@@ -15,7 +15,7 @@ with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` wi
   loop's :func:`dobtsmc.sim.loop.actuator`): the engine's own
   :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).
 
-With a double export this is the simulator's discrete-observer run (tests/test_export_loop.py
+With a double export this is the simulator's discrete-observer run (tests/export/test_export_loop.py
 checks ``x1`` and ``u`` to 1e-12); with a single export it measures what float32 costs the
 closed loop.
 """
@@ -35,6 +35,8 @@ from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
 from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import commands, sensor_arrays, switch_on_times
+
+__all__ = ["REAL_TYPES", "read_header", "load_library", "run_c_in_loop"]
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 

@@ -22,6 +22,8 @@ from ...status import OK, counts
 from .summary import summarize, write_summary
 from .worker import write_series
 
+__all__ = ["SweepProgress", "TqdmProgress", "as_progress", "SweepResult", "auto_chunk", "run_study"]
+
 if TYPE_CHECKING:
     import pandas
 

@@ -18,6 +18,24 @@ from .recipe import Term, budget_warning, get_key
 
 STATUS_NAMES = tuple(st.name for st in STATUSES)
 
+__all__ = [
+    "TIMING_COLUMNS",
+    "trial_rows",
+    "write_trials",
+    "best_scenario_text",
+    "plot_history",
+    "importances",
+    "plot_importance",
+    "SUMMARY",
+    "band_threshold",
+    "term_units",
+    "write_outputs",
+    "report_markdown",
+    "BOUND_NEAR",
+    "near_bound",
+    "STATUS_NAMES",
+]
+
 if TYPE_CHECKING:  # imported lazily at run time
     import pyarrow
 
