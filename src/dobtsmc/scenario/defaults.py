@@ -91,6 +91,7 @@ def fill_design_defaults(data: dict, given: set) -> None:
     if not want:
         return
     try:
+        _plant_evaluates(data)  # a plant its own check refuses is never compiled here (that check names it)
         values = design_defaults(data)
     except Exception:  # noqa: BLE001 (any failure: a plant that does not compile or evaluate is refused later)
         return
@@ -100,6 +101,18 @@ def fill_design_defaults(data: dict, given: set) -> None:
         for part in head:
             node = node.setdefault(part, {})
         node[last] = values[key]
+
+
+def _plant_evaluates(data: dict) -> None:
+    """The plant's own load check (``f`` and ``g`` in Python at ``x0``, :func:`.validate.check_plant`): raises
+    what it refuses, before the nominal model is compiled for its Jacobian."""
+    from .sections import initial_state
+    from .validate import check_plant
+
+    plant = registry.plant_model(data["plant"])
+    x0 = np.array(initial_state(plant, data["plant"]["x0"]), dtype=np.float64)
+    p, pn = registry.plant_params(plant, data["plant"])
+    check_plant(plant, x0, p, pn)
 
 
 def design_defaults(data: dict, omega: "float | None" = None) -> dict:
