@@ -178,6 +178,13 @@ def _add_reproduce(sub) -> None:
         "--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction and nothing else"
     )
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+    r.add_argument(
+        "--scenario",
+        default="eha",
+        metavar="FILE",
+        help="the EHA section's scenario: the built-in eha (default) or a file building on it, e.g. "
+        "docs/examples/eha_physical.toml (the EHA written as physics)",
+    )
     _add_report_flag(r)
 
 
@@ -314,7 +321,12 @@ def _show(args) -> int:
     # the plant's parameters (nominal and simulated values, units) first, as TOML comments
     sc = load_scenario(args.scenario, args.set)
     data = portable_data(sc.data, os.getcwd(), diff=False)
-    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
+    chain = ""
+    if sc.plant.derived:  # a physical plant file: its derived chain form, to check against one's own derivation
+        from .plants.physical.model import chain_text
+
+        chain = chain_text(sc.plant) + "\n"
+    sys.stdout.write(sc.parameter_table() + "\n" + chain + tomli_w.dumps(data))
     return 0
 
 
@@ -322,7 +334,13 @@ def _reproduce(args) -> int:
     from .report.reproduce import Progress, reproduce, summary_line
 
     claims = reproduce(
-        args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress(), report=not args.no_report
+        args.study,
+        args.out,
+        quick=args.quick,
+        overwrite=args.overwrite,
+        progress=Progress(),
+        report=not args.no_report,
+        eha_scenario=args.scenario,
     )
     print(summary_line(claims, args.out))
     return 0

@@ -61,6 +61,7 @@ ABSENT = _Absent()
 
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
+EXPRESSION_MODES = ("auto", "compiled", "interpreted")  # sim.expressions (and $DOBTSMC_EXPRESSIONS)
 NOISE_KINDS = ("std", "variance")
 REFERENCE_KEYS = ("r", "steps", "bandwidth")
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
@@ -137,10 +138,12 @@ SCENARIO_ROWS = (
         "the scenario this one builds on: a built-in name or a TOML file (relative to this file)",
         "a built-in scenario or an existing .toml file; a chain of files must not return to a file"),
     # [plant]
-    Key("plant.model", "str", "numerical-v1", "-", "the plant: a built-in model or 'user' (your f, g)",
-        ", ".join(repr(m) for m in MODELS) + " or 'user' (plants/registry.py MODELS)", "model"),
-    Key("plant.file", "str", REQUIRED, "-", "the Python file defining f(x, t) and g(x, t) (relative to the scenario)",
-        "an existing Python file (plants/user.py checks f and g)", "model", user=True),
+    Key("plant.model", "str", "numerical-v1", "-", "the plant: a built-in model, 'physical' (your physics: "
+        "dynamics, output) or 'user' (your f, g of eq. 33)", ", ".join(repr(m) for m in MODELS) + ", 'physical' or "
+        "'user' (plants/registry.py MODELS)", "model"),
+    Key("plant.file", "str", REQUIRED, "-", "the Python file of the plant (relative to the scenario): 'physical': "
+        "STATES, INPUT, DISTURBANCES, dynamics, output; 'user': f(x, t) and g(x, t)", "an existing Python file "
+        "(plants/physical checks a physical one, plants/user.py f and g)", "model", user=True),
     Key("plant.n", "int", 2, "-", "order n of the canonical form x_n' = f + g u", "an integer >= 2", "model",
         user=True),
     Key("plant.f", "str", "f", "-", "the name of f in plant.file", "a function defined in plant.file", "model",
@@ -218,6 +221,11 @@ SCENARIO_ROWS = (
         "the record must fit in the memory available", "sim"),
     Key("sim.delay", "int", 0, "samples", "computation delay: u_k reaches the plant at t_(k+delay)",
         "an integer >= 0, less than the run's samples", "sim"),
+    Key("sim.expressions", "str", "auto", "-", "how the engine runs the disturbance expressions: 'auto' compiles "
+        "a built-in scenario's structure into the loop and reads any other with the expression machine (a new "
+        "structure compiles nothing); 'compiled' compiles this scenario's structure into the loop (fastest per "
+        "step, one compile per new structure); 'interpreted' always the machine; the same numbers bit for bit; "
+        "$DOBTSMC_EXPRESSIONS, when set, wins", "'auto', 'compiled' or 'interpreted'", "sim"),
     # [controller] (the parameters: controllers/params.py)
     Key("controller.run", "list[str]", list(CONTROLLERS), "-", "the controllers simulate runs by default",
         "a non-empty list of " + ", ".join(CONTROLLERS), "run"),
@@ -301,16 +309,29 @@ def row(name: str) -> Key:
     return _BY_NAME[name]
 
 
+# the keys of a canonical plant file that a physical plant file (plant.model = "physical") does not take: its STATES
+# name the states and their units, its chain form's relative degree r is the order
+PHYSICAL_REFUSED = ("plant.n", "plant.f", "plant.g", "plant.state_names", "plant.state_units")
+
+
+def is_physical(plant) -> bool:
+    """A physical plant file's model or :class:`Context` (``plant.model = "physical"``)."""
+    return bool(getattr(plant, "physical", False) or getattr(plant, "derived", False))
+
+
 def expand(plant) -> dict:
     """See :func:`_expand` (cached per plant: resolving a scenario asks for it a few times)."""
     user = bool(getattr(plant, "user", False) or getattr(plant, "file", None))
-    names = (tuple(plant.params), tuple(plant.input_names), tuple(plant.state_names), user)
+    names = (tuple(plant.params), tuple(plant.input_names), tuple(plant.state_names), user, is_physical(plant))
     return _expanded(*names)
 
 
 @functools.lru_cache(maxsize=64)
-def _expanded(params: tuple, input_names: tuple, state_names: tuple, user: bool) -> dict:
-    return _expand(types.SimpleNamespace(params=params, input_names=input_names, state_names=state_names, user=user))
+def _expanded(params: tuple, input_names: tuple, state_names: tuple, user: bool, physical: bool = False) -> dict:
+    plant = types.SimpleNamespace(
+        params=params, input_names=input_names, state_names=state_names, user=user, physical=physical
+    )
+    return _expand(plant)
 
 
 def _expand(plant) -> dict:
@@ -326,7 +347,7 @@ def _expand(plant) -> dict:
     }
     out = {}
     for k in ROWS:
-        if k.user and not plant.user:
+        if (k.user and not plant.user) or (is_physical(plant) and k.name in PHYSICAL_REFUSED):
             continue
         names = [k.name]
         for part, values in fill.items():
@@ -352,6 +373,7 @@ def key_tree(plant) -> dict:
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node.setdefault(parts[-1], None)
+    tree.setdefault("disturbance", {})  # a plant without disturbance inputs (a physical plant file may have none)
     for table in PARAM_TABLES:
         tree["plant"].setdefault(table, {})
     for kind in CONTROLLERS:
@@ -388,7 +410,13 @@ class Context:
     input_unit: str
     mismatched: tuple
     user: bool = False
+    physical: bool = False  # a physical plant file (plant.model = "physical")
+    n: int = 0  # the order of eq. (33) (a physical plant file's relative degree); 0: the number of states
 
     @property
     def nphys(self) -> int:
         return len(self.state_names)
+
+    @property
+    def order(self) -> int:
+        return self.n or len(self.state_names)

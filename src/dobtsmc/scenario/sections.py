@@ -26,7 +26,7 @@ from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
 from ..expr import compile_expression, derivatives, value_at
 from ..validate import channels as channel_list, choice, number, number_list
-from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES
+from .rows import EXPRESSION_MODES, INTEGRALS, NOISE_KINDS, OBSERVER_MODES
 
 __all__ = [
     "MAX_STEPS",
@@ -68,6 +68,7 @@ class SimSection:
     record_every: int
     delay: int
     nsteps: int  # samples of the run: t_end / dt (whole)
+    expressions: str = "auto"  # how the engine runs the disturbance expressions (sim/codegen.py compiled_text)
 
 
 @dataclass(frozen=True)
@@ -225,7 +226,8 @@ def read_sim(sim: dict) -> SimSection:
             f"must be less than the run's {nsteps} samples (sim.t_end / sim.dt): "
             "a delay as long as the run means the control never reaches the plant",
         )
-    return SimSection(dt, t_end, substeps, observer, integral, every, delay, nsteps)
+    expressions = choice("sim.expressions", sim.get("expressions", "auto"), EXPRESSION_MODES)
+    return SimSection(dt, t_end, substeps, observer, integral, every, delay, nsteps, expressions)
 
 
 def run_samples(t_end: float, dt: float, substeps: int) -> int:
@@ -280,6 +282,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         )
     channels = channel_list("plant.mismatched_channels", mis, plant.n, base=1)
     user = plant.file is not None
+    canonical = user and plant.kind == "canonical"
     return PlantSection(
         model=pl["model"],
         x0=x0,
@@ -295,7 +298,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         state_units=tuple(plant.state_units),
         input_unit=plant.input_unit,
         file=plant.file if user else None,
-        n=plant.n if user else None,
+        n=plant.n if canonical else None,
         f=plant.f,
         g=plant.g,
     )

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.signals import record_signals
-from ..errors import ConfigError, SimulationDiverged
+from ..errors import ConfigError, SimulationDiverged, SimulationSingular
 from ..status import of_error, tracking_bound, tracking_status
 from ..expr import value_at
 from ..plants.user import explain_compile_error, explain_runtime_error
@@ -168,15 +168,26 @@ def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> Simulati
             eng, state, *args, chunk=max(1, CHUNK_SUBSTEPS // plan.substeps), cancel=cancel, watch=watch
         )
     except SimulationDiverged as exc:  # a plant state beyond its bound (divergence.Watch)
+        stop_if_singular(plan, eng, record[0], watch.row)
         raise with_partial(exc, plan, record[0], watch.row) from None
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
         plant_failure(exc, eng, plan, s0, args)
         raise
     if status != 0:
+        stop_if_singular(plan, eng, record[0], watch.row)
         rec = record[0]
         x = rec[watch.row - 1, 1 : 1 + plan.plant.n] if watch.row else plan.x0[: plan.plant.n]
         raise with_partial(nonfinite(plan, plan.spec, plan.controller, k, which, x), plan, rec, watch.row)
+    stop_if_singular(plan, eng, record[0], watch.row)  # a physical plant that went through g = 0, came out finite
     return finished(plan, record[0])
+
+
+def stop_if_singular(plan, eng, rec: np.ndarray, rows: int) -> None:
+    """:func:`singular`'s :class:`SimulationSingular` with the partial record (``exc.result``, status singular)."""
+    try:
+        singular(plan, eng, rec, rows)
+    except SimulationSingular as exc:
+        raise with_partial(exc, plan, rec, rows) from None
 
 
 def _result(plan: RunPlan, rec: np.ndarray, status: str, reason: str) -> SimulationResult:
@@ -213,6 +224,18 @@ def with_partial(exc: SimulationDiverged, plan: RunPlan, rec: np.ndarray, rows: 
     fill_post_columns(part, plan.names)
     exc.result = _result(plan, part, of_error(exc), str(exc))
     return exc
+
+
+def singular(plan, eng, rec: np.ndarray, rows: int) -> None:
+    """Raise :class:`SimulationSingular` for a physical plant file's run that stopped because it reached ``g = 0``
+    (:func:`dobtsmc.plants.physical.model.singular_time` on the rows recorded); return otherwise."""
+    if not plan.plant.derived:
+        return
+    from ..plants.physical.model import singular_time
+
+    t = singular_time(plan.plant, eng, rec[: max(rows, 1)], plan.names, plan.pn)
+    if t is not None:
+        raise SimulationSingular(plan.controller, t) from None
 
 
 def nonfinite(plan, spec, controller: str, k: int, which: int, x) -> SimulationDiverged:
@@ -260,7 +283,7 @@ def plant_failure(exc, eng, plan, s0, args) -> None:
     """Raise the one-line :class:`ConfigError` for a user plant's error ``exc`` inside the compiled loop
     (replayed from the start to find the sample); return for anything else (a built-in plant's
     error, numba failing to compile: :func:`simulate` explains that)."""
-    if plan.plant.file is None or (type(exc).__module__ or "").startswith("numba"):
+    if plan.plant.file is None or plan.plant.derived or (type(exc).__module__ or "").startswith("numba"):
         return
     fresh = eng.new_state(plan.x0, s0, len(args[0][2]), int(args[3][3]))
     kf, xp = locate_failure(eng, fresh, args)

@@ -68,6 +68,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 N_P = 2
 N_D = 2
 HAS_REF = False
+TRUE_D = False
 D_TIME_ONLY = True
 R_X = 1
 R_PHYS = 3

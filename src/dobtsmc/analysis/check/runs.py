@@ -14,6 +14,7 @@ from .assumptions import assumption1_item, assumption2_item, gain_item, required
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
 from .info import estimator_item, model_item
+from .internal import internal_item
 from .report import FAIL, PASS, SKIP, WARN, CheckItem, CheckReport
 from .sampling import integration_item, sampling_item
 from .settle import settle_item
@@ -125,16 +126,17 @@ def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
     from ..metrics import compute_metrics
 
     spec = sc.spec(controller)
+    internal = [item for item in (internal_item(sc),) if item is not None]  # a physical plant file's
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
         part = getattr(exc, "result", None)
         states = _states(part, sc.plant.n) if part is not None else None
         run = CheckItem("run", FAIL, f"the run {of_error(exc)}: {exc}", {"status": of_error(exc)})
-        return [model_item(sc), run, sampling_item(sc, spec, c), integration_item(sc, states)]
+        return [model_item(sc), *internal, run, sampling_item(sc, spec, c), integration_item(sc, states)]
     metrics = compute_metrics(res)
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc), run_item(res, sc, metrics)]
+    items = [model_item(sc), *internal, run_item(res, sc, metrics)]
     items += ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
