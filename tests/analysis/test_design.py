@@ -251,3 +251,12 @@ def test_tune_init_takes_the_design_robustness_set_and_searches_alpha_and_the_es
     path = buck.parent / "rec.toml"
     path.write_text(text.replace(f'base = "{rec["base"]}"', f'base = "{buck.name}"'))
     assert [e.label for e in load_recipe(path).space][:3] == ["controller.gain", "controller.T", "controller.c:pole"]
+
+
+def test_design_runs_on_a_physical_plant_file(tmp_path):
+    import os
+
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "examples", "dc_motor.toml")
+    res = design_scenario(path, [], tmp_path / "d")
+    assert res.ok and {r.controller for r in res.rows} == {"dobtsmc", "tsmc", "esosmc"}
+    assert run_row(load_scenario(tmp_path / "d" / "design.toml"), "dobtsmc").status == OK
