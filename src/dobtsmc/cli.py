@@ -197,6 +197,11 @@ def _add_export(sub) -> None:
     x.add_argument("--precision", choices=("double", "single"), default="double")
     x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
     x.add_argument(
+        "--fmu-feedthrough",
+        action="store_true",
+        help="the FMU's u at a communication point from the inputs at that point (default: from the previous point's)",
+    )
+    x.add_argument(
         "--samples",
         type=int,
         default=None,
@@ -303,8 +308,8 @@ def _reproduce(args) -> int:
 
 def _export(args) -> int:
     from .export import export_controller
-    from .export.cexport import measured_names
     from .export.fmu import FmuBuildError
+    from .export.names import signals
     from .scenario import load_scenario
 
     try:
@@ -318,17 +323,17 @@ def _export(args) -> int:
             fmu=args.fmu,
             samples=args.samples,
             overwrite=args.overwrite,
+            feedthrough=args.fmu_feedthrough,
         )
     except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
         print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
-    unit = "" if sc.plant.input_unit in ("", "1") else f" ({sc.plant.input_unit})"
-    signals = [
-        nm if sc.plant.state_unit(nm) == "1" else f"{nm} ({sc.plant.state_unit(nm)})"
-        for nm in measured_names(sc, args.controller)
-    ]
-    print(f"{args.prefix}_step(s, y) takes y = [{', '.join(signals)}] measured at t_k; returns u{unit}")
+    sig = signals(sc, args.controller)
+    shown = lambda xs: ", ".join(x.name if x.unit == "1" else f"{x.name} ({x.unit})" for x in xs)  # noqa: E731
+    ref = f", ref = [{shown(sig.ref)}] at t_k" if sig.ref else ""
+    call = f"{args.prefix}_step(s, y{', ref' if sig.ref else ''})"
+    print(f"{call} takes y = [{shown(sig.y)}] measured at t_k{ref}; returns {shown([sig.u])}")
     return 0
 
 

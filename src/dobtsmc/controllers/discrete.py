@@ -99,7 +99,10 @@ class DiscreteController:
         self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
-        self._steps = scenario.sections.reference.steps if self.spec.prefilter else None
+        ref = scenario.sections.reference
+        self._table = ref.table_data if ref.kind == "table" else None  # a table reference (its rule at t)
+        self._external = ref.external  # reference.source = "input": step(t, y, ref=...) takes r..r^(n)
+        self._steps = ref.steps if self.spec.prefilter else None
         self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
         self._cmd = c["W_CMD"]
 
@@ -120,16 +123,19 @@ class DiscreteController:
             )
         return arr
 
-    def reset(self, y0, t0: float = 0.0) -> None:
+    def reset(self, y0, t0: float = 0.0, *, ref=None) -> None:
         """Initialise from the first measurement, taken at ``t0`` (Remark 4 observer initialisation;
-        an expression reference at ``t0``, a steps reference's prefilter at rest at 0)."""
+        an expression or table reference at ``t0``, a steps reference's prefilter at rest at 0).  ``ref``: with
+        ``reference.source = "input"``, ``r, r', ..., r^(n)`` at ``t0`` (``None``: the scenario's reference there)."""
         t0 = _time("t0", t0)
         y0 = self._measurement(y0, "y0")
         if not np.all(np.isfinite(y0)):
             raise ConfigError("y0", y0.tolist(), "the first measurement must be finite")
         s = np.zeros(self.layout.constants()["S_SIZE"])
         self._w[:] = 0.0
-        if self._reference:
+        if ref is not None:
+            self._w[self._ref] = self._given(ref, "ref")
+        elif self._reference or self._table is not None:
             self._set_reference(float(t0))
         self._k.init(self._p, self._pn, s, y0, self._xm, self._w)
         if not np.all(np.isfinite(s)):
@@ -138,31 +144,60 @@ class DiscreteController:
         self._u_last = 0.0
 
     def _set_reference(self, t: float) -> None:
-        """The expression reference ``r..r^(n)`` at ``t`` into the kernel's ``w[W_REF:]``."""
-        self._w[self._ref] = [value_at(text, t) for text in self._reference]
+        """The scenario's reference ``r..r^(n)`` at ``t`` into the kernel's ``w[W_REF:]``: an expression's values,
+        or a table's by its rule (:mod:`dobtsmc.scenario.reftable`)."""
+        if self._table is not None:
+            self._w[self._ref] = self._table.at(np.array([t]))[0]
+        else:
+            self._w[self._ref] = [value_at(text, t) for text in self._reference]
 
-    def _set_command(self, t: float, r) -> None:
-        """The kernel's reference input at ``t``: an expression's ``r..r^(n)`` (computed here), or a steps
-        reference's command ``r`` (``None``: the scenario's steps at ``t``) for the prefilter."""
+    def _set_command(self, t: float, r, ref=None) -> None:
+        """The kernel's reference input at ``t``: ``ref`` (``r..r^(n)``, the reference as an input), an
+        expression's or a table's ``r..r^(n)`` (computed here), or a steps reference's command ``r`` (``None``:
+        the scenario's steps at ``t``) for the prefilter."""
         if r is not None and self._steps is None:
             raise ConfigError(
                 "r",
                 r,
                 "this controller takes a command only with a steps reference (reference.steps); "
-                + ("its expression reference is computed from t" if self._reference else "it has no reference"),
+                + ("its reference is computed from t" if self._reference or self._table else "it has no reference"),
             )
-        if self._reference:
+        if ref is not None:
+            self._w[self._ref] = self._given(ref, "ref")
+        elif self._reference or self._table is not None:
             self._set_reference(t)
         elif self._steps is not None:
             c = command_at(self._steps, t) if r is None else _time("r", r, "the command must be a finite real number")
             self._w[self._cmd] = c
 
-    def step(self, t: float, y, r: float | None = None) -> float:
+    def _given(self, ref, name: str) -> np.ndarray:
+        """``ref`` checked: ``n + 1`` finite real numbers ``r, r', ..., r^(n)``, only with ``reference.source = "input"``."""
+        n1 = self.layout.n + 1
+        if not self._external:
+            raise ConfigError(
+                name,
+                shown(ref),
+                "is for reference.source = 'input' (the reference as an input); this controller's reference is "
+                + (
+                    "computed from t"
+                    if self._reference or self._table is not None
+                    else "a steps command (r)"
+                    if self._steps
+                    else "none"
+                ),
+            )
+        arr = _reals(name, ref, f"{n1} finite real numbers r, r', ..., r^({n1 - 1})")
+        if arr.shape != (n1,) or not np.all(np.isfinite(arr)):
+            raise ConfigError(name, shown(ref), f"must be {n1} finite real numbers r, r', ..., r^({n1 - 1})")
+        return arr
+
+    def step(self, t: float, y, r: float | None = None, *, ref=None) -> float:
         """Control for the measurement ``y`` taken at time ``t``; advances the state by ``Ts``.
 
-        Before any :meth:`reset`, the first ``step`` initialises from its ``y``.  ``r``: the command of a
-        steps reference (``None``: the scenario's ``reference.steps`` at ``t``), run through the
-        controller's prefilter; an expression reference is computed from ``t`` here.
+        Before any :meth:`reset`, the first ``step`` initialises from its ``y`` (and ``ref``).  ``r``: the
+        command of a steps reference (``None``: the scenario's ``reference.steps`` at ``t``), run through the
+        controller's prefilter; an expression or table reference is computed from ``t`` here.  ``ref``: with
+        ``reference.source = "input"``, ``r, r', ..., r^(n)`` at ``t`` (``None``: the scenario's reference at ``t``).
         """
         if type(t) is not float or not math.isfinite(t):
             t = _time("t", t)
@@ -170,9 +205,9 @@ class DiscreteController:
         if not math.isfinite(_total(y)) and not np.all(np.isfinite(y)):
             return self._refuse(y, "a non-finite measurement")
         if self._s is None:
-            self.reset(y, t)
+            self.reset(y, t, ref=ref)
         self._saved[:] = self._s
-        self._set_command(float(t), r)
+        self._set_command(float(t), r, ref)
         u = float(self._k.step(self._p, self._pn, self._s, float(t), y, math.nan, self._xm, self._w, self._ds))
         if not (math.isfinite(u) and math.isfinite(_total(self._s))):  # a sum beyond 1.8e308 is beyond range too
             self._s[:] = self._saved  # a result beyond the numeric range: the state stays as it was

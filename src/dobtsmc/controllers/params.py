@@ -23,7 +23,6 @@ default to carry a comment (tests/test_schema.py checks such values against the 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -31,11 +30,12 @@ import numpy as np
 
 from .. import validate as v
 from ..errors import ConfigError
+from .tuning import filter_gain, filter_pole
 
 MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
-REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
+REFERENCES = ("none", "expression", "steps", "table")  # where r comes from (steps: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
 ESTIMATORS = ("auto", "kalman", "levant")  # what gives the states sensors.measured leaves out
 KEEPS = ("auto", "mismatched", "matched")  # observer.kalman.keep (dobtsmc.sensors)
@@ -252,7 +252,8 @@ PARAMS = (
           "sensor is designed as this noisy)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
-          "(r = 0), 'expression' (reference.r) or 'steps' (reference.steps through the prefilter)"),
+          "(r = 0), 'expression' (reference.r), 'steps' (reference.steps through the prefilter) or 'table' "
+          "(reference.table)"),
     Param("ref_bandwidth", "reference.bandwidth", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
@@ -268,7 +269,7 @@ def kalman_q(key: str, x: object, n: int) -> tuple:
 
 
 def _fa(s) -> float:
-    return math.exp(-s.T * s.Ts)
+    return filter_pole(s.T, s.Ts)
 
 
 def _z0(s):
@@ -279,7 +280,7 @@ def _z0(s):
 DERIVED = (
     Slot("MODE", _one, lambda s: s.mode, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
     Slot("FA", _one, _fa, "exp(-T Ts): exact hold discretisation of eq. (6)"),
-    Slot("FB", _one, lambda s: (1.0 - _fa(s)) / s.T, "(1 - exp(-T Ts)) / T"),
+    Slot("FB", _one, lambda s: filter_gain(s.T, s.Ts), "(1 - exp(-T Ts)) / T"),
     Slot("OBS_H", _one, lambda s: s.Ts / s.obs_substeps, "Ts / OBS_SUB"),
     Slot("DOB_K", lambda L: L.N, lambda s: s.observer_gains("dob")[0], "lambda_j L^(1/(N-j+1)) of eq. (35)"),
     Slot("DOB_MU", lambda L: L.N, lambda s: s.observer_gains("dob")[1], "mu_j of eq. (35)"),

@@ -10,7 +10,9 @@ with :mod:`ctypes` and runs the sampled-data loop of :func:`dobtsmc.simulate` wi
   as a C caller would;
 * ``u_k = P_step(y_k)`` (after ``P_init(y_0)``), widened to double; with a steps reference
   ``P_set_command(c_k)`` first, ``c_k`` the simulator's command of the sample
-  (:func:`dobtsmc.sim.engine.commands`); an expression reference the C computes itself;
+  (:func:`dobtsmc.sim.engine.commands`); with the reference as an input ``P_step(y_k, ref_k)``, ``ref_k`` the
+  reference the simulator uses at ``t_k`` (:func:`dobtsmc.sim.engine.reference_at`); an expression reference
+  the C otherwise computes itself;
 * the true plant over ``[t_k, t_k + Ts)`` under the held ``u_{k - delay}`` (``sim.delay``, the
   loop's :func:`dobtsmc.sim.loop.actuator`): the engine's own
   :func:`dobtsmc.sim.loop.plant_sample` (RK4 in ``sim.substeps`` substeps, then the limits).
@@ -34,14 +36,15 @@ import numpy as np
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
 from ..sim.divergence import check_state, state_bounds
-from ..sim.engine import commands, sensor_arrays, switch_on_times
+from ..sim.engine import commands, reference_at, sensor_arrays, switch_on_times
 
 REAL_TYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 
 
 def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
-    """``{"real": "double"|"float", "s_size": int, "ny": int, "ts": float, "command": bool}`` from ``DIR/P.h``
-    (``command``: a steps reference's command input, ``P_set_command``)."""
+    """``{"real": "double"|"float", "s_size": int, "ny": int, "ts": float, "command": bool, "nref": int,
+    "p_size": int}`` from ``DIR/P.h`` (``command``: a steps reference's command input, ``P_set_command``; ``nref``:
+    ``P_NREF``, the reference as an input, 0 without; ``p_size``: the state's parameter vector, 0 without one)."""
     path = os.path.join(export_dir, f"{prefix}.h")
     try:
         with open(path) as fh:
@@ -66,6 +69,8 @@ def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
         "ny": int(found["ny"].group(1)),
         "ts": float(found["ts"].group(1)),
         "command": re.search(rf"#define\s+{P}_HAS_COMMAND\s+1\b", text) is not None,
+        "nref": int(m.group(1)) if (m := re.search(rf"#define\s+{P}_NREF\s+(\d+)", text)) else 0,
+        "p_size": int(m.group(1)) if (m := re.search(rf"{P}_real_t\s+p\[(\d+)\]\s*;", text)) else 0,
     }
 
 
@@ -82,17 +87,21 @@ def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ct
     return ctypes.CDLL(lib)
 
 
-def _bind(lib: ctypes.CDLL, prefix: str, real, s_size: int, command: bool = False) -> tuple:
-    """``(state struct class, P_init, P_step, P_set_command or None)`` with their ctypes signatures."""
-    fields = [("s", real * s_size), ("k", ctypes.c_int64)] + ([("cmd", real)] if command else [])
+def _bind(lib: ctypes.CDLL, prefix: str, real, hd: dict) -> tuple:
+    """``(state struct class, P_init, P_step, P_set_command or None)`` with their ctypes signatures (``hd``:
+    :func:`read_header`'s; with the reference as an input ``P_init`` and ``P_step`` take ``ref`` last)."""
+    command = hd["command"]
+    fields = [("s", real * hd["s_size"]), ("k", ctypes.c_int64)] + ([("cmd", real)] if command else [])
+    fields += [("p", real * hd["p_size"])] if hd["p_size"] else []
 
     class State(ctypes.Structure):
         _fields_ = fields
 
     init, step = getattr(lib, f"{prefix}_init"), getattr(lib, f"{prefix}_step")
-    init.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
+    ref = [ctypes.POINTER(real)] if hd["nref"] else []
+    init.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real), *ref]
     init.restype = None
-    step.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real)]
+    step.argtypes = [ctypes.POINTER(State), ctypes.POINTER(real), *ref]
     step.restype = real
     set_command = None
     if command:
@@ -147,11 +156,19 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
             f"{prefix}.h {'has' if hd['command'] else 'has no'} step-command input ({prefix}_set_command), "
             f"the scenario {'has' if steps else 'has no'} reference.steps: export this scenario",
         )
+    external = scenario.sections.reference.external
+    if bool(hd["nref"]) != external:
+        raise ConfigError(
+            "export_dir",
+            export_dir,
+            f"{prefix}.h {'takes' if hd['nref'] else 'does not take'} the reference as an input ({prefix}_NREF), "
+            f"the scenario's reference.source is {scenario.sections.reference.source!r}: export this scenario",
+        )
     real = REAL_TYPES[hd["real"]]
     work = tempfile.mkdtemp(prefix="dobtsmc-cloop-")
     try:
         lib = load_library(export_dir, prefix, work)
-        State, c_init, c_step, c_cmd = _bind(lib, prefix, real, hd["s_size"], hd["command"])
+        State, c_init, c_step, c_cmd = _bind(lib, prefix, real, hd)
         out = _loop(scenario, controller, State, c_init, (c_step, c_cmd), real)
     finally:
         shutil.rmtree(work, ignore_errors=True)  # the loaded library stays mapped
@@ -165,6 +182,9 @@ def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
     (:func:`dobtsmc.sim.engine.commands`, as the simulator's) is set before the step."""
     c_step, c_cmd = c_steps
     cmds = commands(scenario, scenario.spec(controller))
+    external = scenario.sections.reference.external
+    nref = scenario.plant.n + 1
+    ref = (real * nref)() if external else None
     plant = scenario.plant
     eng, dc = load_engine(scenario, scenario.spec(controller).layout)
     arr = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
@@ -189,11 +209,15 @@ def _loop(scenario, controller: str, State, c_init, c_steps, real) -> dict:
         eng.measure(xp, sensor, k if noisy else 0, ym)  # the loop's own sensor model (noise, resolution)
         for j, i in enumerate(read):
             y[j] = ym[i]
+        args = (y,)
+        if external:  # the reference the simulator uses at t_k, passed in (reference_at)
+            ref[:nref] = [float(v) for v in reference_at(scenario, t)]
+            args = (y, ref)
         if k == 0:
-            c_init(ctypes.byref(state), y)
+            c_init(ctypes.byref(state), *args)
         if c_cmd is not None:
             c_cmd(ctypes.byref(state), float(cmds[k]))
-        u[k] = uk = float(c_step(ctypes.byref(state), y))
+        u[k] = uk = float(c_step(ctypes.byref(state), *args))
         if not np.isfinite(uk):
             raise SimulationDiverged(controller, t, "u (exported C in the loop)")
         if k == n:

@@ -52,10 +52,10 @@ import shutil
 import subprocess
 import tempfile
 import zipfile
-from xml.sax.saxutils import escape, quoteattr
 
 from .._io import atomic_write
 from ..errors import ConfigError
+from .fmu_xml import description_xml, plain_interface
 from .prefix import check_prefix
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -83,7 +83,9 @@ def fmi2_headers_dir() -> str:
     return d
 
 
-def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float, command: str | None = None) -> None:
+def _check_args(
+    out_dir: str, prefix: str, input_names: list[str], ts: float, command: str | None = None, face=None
+) -> None:
     check_prefix(prefix, "prefix")
     for f in (f"{prefix}.h", f"{prefix}.c"):
         if not os.path.isfile(os.path.join(out_dir, f)):
@@ -101,6 +103,10 @@ def _check_args(out_dir: str, prefix: str, input_names: list[str], ts: float, co
         raise ConfigError("input_names", names, f"must be unique and none of {', '.join(RESERVED)}")
     if command is not None and (not isinstance(command, str) or not command.strip() or command in (*names, *RESERVED)):
         raise ConfigError("command", command, "must be a name other than the measured signals', u and Ts")
+    if face is not None:
+        every = [x.name for x in (*face.signals.inputs, face.signals.u)] + ["Ts"] + [p[1] for p in face.params()]
+        if [x.name for x in face.signals.y] != names or len(set(every)) != len(every):
+            raise ConfigError("interface", every, "must name y as input_names, and every variable once")
     if not (isinstance(ts, (int, float)) and 0.0 < float(ts) < float("inf")):
         raise ConfigError("ts", ts, "must be a finite sample period > 0 s")
 
@@ -119,20 +125,24 @@ def _run(cmd: list[str], what: str) -> str:
     return proc.stdout
 
 
-def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple[int, float, int, int]:
-    """``(P_NY, P_TS, sizeof(P_real_t), P_HAS_COMMAND or 0)`` as the C compiler sees them in ``P.h``."""
+def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple:
+    """``(P_NY, P_TS, sizeof(P_real_t), P_HAS_COMMAND or 0, P_NREF or 0, P_HAS_PARAMS or 0)`` as the C compiler
+    sees them in ``P.h``."""
     probe = os.path.join(work, "probe.c")
+    opt = "".join(
+        f"#ifndef {prefix}_{m}\n#define {prefix}_{m} 0\n#endif\n" for m in ("HAS_COMMAND", "NREF", "HAS_PARAMS")
+    )
     with open(probe, "w") as fh:
         fh.write(
-            f'#include <stdio.h>\n#include "{prefix}.h"\n'
-            f"#ifndef {prefix}_HAS_COMMAND\n#define {prefix}_HAS_COMMAND 0\n#endif\n"
-            f'int main(void) {{ printf("%d %.17g %d %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
-            f"(int)sizeof({prefix}_real_t), (int)({prefix}_HAS_COMMAND)); return 0; }}\n"
+            f'#include <stdio.h>\n#include "{prefix}.h"\n{opt}'
+            f'int main(void) {{ printf("%d %.17g %d %d %d %d\\n", (int)({prefix}_NY), (double)({prefix}_TS), '
+            f"(int)sizeof({prefix}_real_t), (int)({prefix}_HAS_COMMAND), (int)({prefix}_NREF), "
+            f"(int)({prefix}_HAS_PARAMS)); return 0; }}\n"
         )
     exe = os.path.join(work, "probe")
     _run([cc, "-std=c99", "-I", src_dir, "-o", exe, probe], f"compiling a probe of {prefix}.h")
-    ny, ts, size, cmd = _run([exe], "running the probe").split()
-    return int(ny), float(ts), int(size), int(cmd)
+    ny, ts, size, cmd, nref, params = _run([exe], "running the probe").split()
+    return int(ny), float(ts), int(size), int(cmd), int(nref), int(params)
 
 
 def _guid(files: dict[str, bytes], xml_key: str) -> str:
@@ -144,66 +154,77 @@ def _guid(files: dict[str, bytes], xml_key: str) -> str:
 
 
 def model_description_xml(
-    prefix: str, input_names: list[str], ts: float, description: str, guid: str, command: str | None = None
+    prefix: str,
+    input_names: list[str],
+    ts: float,
+    description: str,
+    guid: str,
+    command: str | None = None,
+    *,
+    interface=None,
+    feedthrough: bool = False,
 ) -> str:
-    """The ``modelDescription.xml`` text (value references: inputs 0..NY-1, ``u`` NY, ``Ts`` NY+1, and with a
-    steps reference the ``command`` input NY+2)."""
-    from .._version import __version__
+    """The ``modelDescription.xml`` text (:func:`dobtsmc.export.fmu_xml.description_xml`; value references:
+    inputs 0..NY-1, the output NY, ``Ts`` NY+1, a steps reference's ``command`` input or the reference NY+2..,
+    then the parameters).  ``interface``: the names, units and parameters (default: ``input_names`` alone)."""
+    face = interface if interface is not None else plain_interface(input_names, command)
+    return description_xml(prefix, face, ts, description, guid, feedthrough)
 
-    ny = len(input_names)
-    ts_s = repr(float(ts))
-    rows = [
-        f'    <ScalarVariable name={quoteattr(n)} valueReference="{j}" causality="input" '
-        f'variability="continuous" description="measured signal y[{j}], read at each communication point">'
-        f'<Real start="0"/></ScalarVariable>'
-        for j, n in enumerate(input_names)
-    ]
-    rows.append(
-        f'    <ScalarVariable name="u" valueReference="{ny}" causality="output" variability="continuous" '
-        f'description="control u_k = {escape(prefix)}_step(y_k), held over [t_k, t_k + Ts)"><Real/></ScalarVariable>'
-    )
-    rows.append(
-        f'    <ScalarVariable name="Ts" valueReference="{ny + 1}" causality="local" variability="constant" '
-        f'initial="exact" description="sample period (s): the only communication step accepted">'
-        f'<Real start="{ts_s}"/></ScalarVariable>'
-    )
-    if command is not None:
-        rows.append(
-            f'    <ScalarVariable name={quoteattr(command)} valueReference="{ny + 2}" causality="input" '
-            f'variability="continuous" description="step command c_k of the reference, read at each communication '
-            f'point and run through the prefilter ({escape(prefix)}_set_command)"><Real start="0"/></ScalarVariable>'
-        )
-    return "\n".join(
+
+def wrapper_source(prefix: str, guid: str, ts: float, interface=None, feedthrough: bool = False) -> str:
+    """The generated ``P_fmi2.c``: the FMI 2 co-simulation API over ``P_init`` / ``P_step`` (and, with an
+    ``interface`` that has them, the reference inputs and the parameters, ``P_init_params`` / ``P_set_params``)."""
+    face = interface if interface is not None else plain_interface([], None)
+    params = face.params()
+    tunable = [(vr, name, field) for vr, name, field, _, _ in params if field is not None]
+    nref = len(face.signals.ref)
+    config = "\n".join(
         [
-            '<?xml version="1.0" encoding="UTF-8"?>',
-            f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(prefix)} guid="{guid}" '
-            f'description={quoteattr(description)} generationTool="dobtsmc {__version__}" '
-            f'variableNamingConvention="flat" numberOfEventIndicators="0">',
-            f'  <CoSimulation modelIdentifier="{prefix}" needsExecutionTool="false" '
-            'canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" '
-            'canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="false" '
-            'canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
-            f'    <SourceFiles><File name="{prefix}.c"/><File name="{prefix}_fmi2.c"/></SourceFiles>',
-            "  </CoSimulation>",
-            '  <LogCategories><Category name="logStatusWarning"/><Category name="logStatusError"/></LogCategories>',
-            f'  <DefaultExperiment startTime="0" stepSize="{ts_s}"/>',
-            "  <ModelVariables>",
-            *rows,
-            "  </ModelVariables>",
-            "  <ModelStructure>",
-            f'    <Outputs><Unknown index="{ny + 1}" dependencies=""/></Outputs>',
-            f'    <InitialUnknowns><Unknown index="{ny + 1}" dependencies=""/></InitialUnknowns>',
-            "  </ModelStructure>",
-            "</fmiModelDescription>",
-            "",
+            f"#define NREF {nref}",
+            f"#define FEEDTHROUGH {int(bool(feedthrough))}",
+            f"#define HAS_PARAMS {int(bool(tunable))}",
+            f"#define VR_PAR0 ((fmi2ValueReference){face.first_param})",
+            f"#define N_PAR {len(tunable)}",
+            f"#define N_FIXED {len(params) - len(tunable)}",
+            "#if NREF > 0",
+            "#define REF_ARG c->ref,",
+            "#define REF_ARG_LAST , c->ref",
+            "#else",
+            "#define REF_ARG",
+            "#define REF_ARG_LAST",
+            "#endif",
         ]
     )
-
-
-def wrapper_source(prefix: str, guid: str, ts: float) -> str:
-    """The generated ``P_fmi2.c``: the FMI 2 co-simulation API over ``P_init`` / ``P_step``."""
     tpl = importlib.resources.files(__package__).joinpath("fmi2_wrapper.c.in").read_text()
-    return tpl.replace("@P@", prefix).replace("@GUID@", guid).replace("@TS@", repr(float(ts)))
+    out = tpl.replace("@CONFIG@", config).replace("@PARAMS@", _param_functions(prefix, params) if tunable else "")
+    return out.replace("@P@", prefix).replace("@GUID@", guid).replace("@TS@", repr(float(ts)))
+
+
+def _param_functions(prefix: str, params: list) -> str:
+    """The wrapper's ``param_field`` (a tunable parameter's field of ``P_params_t``), ``fixed_value`` and
+    ``param_name``, by value reference."""
+    fields = "".join(f"    case {vr}: return &q->{field};\n" for vr, _, field, _, _ in params if field is not None)
+    first = next(field for _, _, field, _, _ in params if field is not None)
+    fixed = "".join(f"    case {vr}: return {value!r};\n" for vr, _, field, value, _ in params if field is None)
+    names = "".join(f'    case {vr}: return "{name}";\n' for vr, name, _, _, _ in params)
+    return f"""static {prefix}_real_t *param_field({prefix}_params_t *q, fmi2ValueReference vr) {{
+    switch (vr) {{
+{fields}    default: return &q->{first}; /* not reached: IS_PAR(vr) is checked first */
+    }}
+}}
+
+static fmi2Real fixed_value(fmi2ValueReference vr) {{
+    switch (vr) {{
+{fixed}    default: return 0.0;
+    }}
+}}
+
+static const char *param_name(fmi2ValueReference vr) {{
+    switch (vr) {{
+{names}    default: return "?";
+    }}
+}}
+"""
 
 
 def _write_zip(path: str, members: dict[str, bytes]) -> None:
@@ -218,9 +239,14 @@ def _write_zip(path: str, members: dict[str, bytes]) -> None:
     atomic_write(path, write)  # a hidden temporary of its own beside it, the user's umask
 
 
-def _check_header(probe: tuple, prefix: str, input_names: list, ts: float, command: "str | None") -> None:
-    """The header's ``NY``, ``TS`` and step-command input (``_probe``'s result) against the arguments."""
-    ny, ts_c, real_size, has_cmd = probe
+def _check_header(probe: tuple, prefix: str, input_names: list, ts: float, command: "str | None", face=None) -> None:
+    """The header's ``NY``, ``TS``, step-command and reference inputs and parameters (``_probe``'s result) against
+    the arguments."""
+    ny, ts_c, real_size, has_cmd, nref, has_params = probe
+    if face is not None and nref != len(face.signals.ref):
+        raise ConfigError("interface", [x.name for x in face.signals.ref], f"{prefix}.h has {prefix}_NREF = {nref}")
+    if face is not None and bool(has_params) != bool(face.tunable):
+        raise ConfigError("interface", [c.key for c in face.tunable], f"{prefix}.h: {prefix}_HAS_PARAMS = {has_params}")
     if bool(has_cmd) != (command is not None):
         raise ConfigError(
             "command",
@@ -274,6 +300,8 @@ def build_fmu(
     *,
     cc: str = "gcc",
     command: str | None = None,
+    interface=None,
+    feedthrough: bool = False,
 ) -> str:
     """Write ``out_dir/prefix.fmu`` (FMI 2.0 co-simulation, linux64) from ``prefix.h`` / ``prefix.c``.
 
@@ -281,27 +309,37 @@ def build_fmu(
     them) and ``ts`` must equal ``prefix_TS``: both are checked against the header with
     the C compiler.  ``command``: the name of the step-command input of an export with a steps
     reference (``prefix_HAS_COMMAND``, ``prefix_set_command``; ``dobtsmc export`` names it
-    ``r_cmd``), which the header must declare; ``None``: the header must not.  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
+    ``r_cmd``), which the header must declare; ``None``: the header must not.  ``interface``: the
+    signals' names and units, the reference inputs and the parameters (:func:`dobtsmc.export.fmu_xml.interface`,
+    what ``dobtsmc export --fmu`` passes; its command replaces ``command``); ``None``: ``input_names`` alone, no
+    units, no parameters, output ``u``.  ``feedthrough``: ``u`` at a communication point from the inputs at that
+    point (declared in ``ModelStructure``).  An existing ``out_dir/prefix.fmu`` is never replaced (refused).  Returns
     the FMU's path.  Raises :class:`~dobtsmc.errors.ConfigError`
     for a bad argument and :class:`FmuBuildError` when a tool is missing or the build fails.
     """
-    _check_args(out_dir, prefix, input_names, ts, command)
+    if interface is not None:
+        command = interface.signals.command.name if interface.signals.command else None
+    _check_args(out_dir, prefix, input_names, ts, command, interface)
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuBuildError(
             f"the FMU binary is built for linux64 (x86_64) only, this is {platform.system()} "
             f"{platform.machine()}: build the FMU there, sources/ lets other platforms rebuild it"
         )
     gcc = _cc(cc)
+    face = interface if interface is not None else plain_interface(list(input_names), command)
     with tempfile.TemporaryDirectory(prefix="dobtsmc-fmu-") as work:
-        _check_header(_probe(gcc, out_dir, prefix, work), prefix, input_names, ts, command)
+        _check_header(_probe(gcc, out_dir, prefix, work), prefix, input_names, ts, command, interface)
         src = _sources(out_dir, prefix)
-        guid = _guid(
-            src, "\0".join([prefix, *input_names, repr(float(ts)), description, *([command] if command else [])])
-        )
-        src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts).encode()
+        key = [prefix, *input_names, repr(float(ts)), description, *([command] if command else [])]
+        if interface is not None or feedthrough:  # (the key of an FMU from names alone: as before)
+            key += [repr(face), str(bool(feedthrough))]
+        guid = _guid(src, "\0".join(key))
+        src[f"{prefix}_fmi2.c"] = wrapper_source(prefix, guid, ts, face, feedthrough).encode()
         members = {f"binaries/linux64/{prefix}.so": _compile_so(gcc, work, prefix, src)}
     members.update({f"sources/{k}": v for k, v in src.items()})
-    xml = model_description_xml(prefix, list(input_names), ts, description, guid, command)
+    xml = model_description_xml(
+        prefix, list(input_names), ts, description, guid, interface=face, feedthrough=feedthrough
+    )
     members["modelDescription.xml"] = xml.encode()
     path = os.path.join(out_dir, f"{prefix}.fmu")
     _write_zip(path, members)

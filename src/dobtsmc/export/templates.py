@@ -10,23 +10,27 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.params import PARAMS
+from .tunables import c_text as tunables_c
+from .tunables import header_text as tunables_header
 
 
 def _array(values, tr) -> str:
     return ", ".join(tr.float_literal(float(v)) for v in values)
 
 
-def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> str:
+def header(*, prefix, real, layout, spec, scenario, version, controller, tr, sig=None, tunable=()) -> str:
     P = prefix
     k = layout.constants()
     cmd = spec.prefilter
     names = scenario.plant.state_names
     read = spec.read_signals(names)
+    ref = bool(sig is not None and sig.ref)
     what = (
         f"the plant's physical state in the order {', '.join(names)}"
         if len(read) == len(names)
         else f"only the measured signals, in this order: {', '.join(names[i] for i in read)}"
     )
+    ref0, refk = (f", const {P}_real_t ref0[{P}_NREF]", f", const {P}_real_t ref[{P}_NREF]") if ref else ("", "")
     return f"""/* {P}.h: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Scenario: {scenario.name}.  Sample period {spec.Ts!r} s.
  *
@@ -35,7 +39,7 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
  *   -> u_k, to be held over [t_k, t_k+1).  The state struct is the caller's: two instances
  *   run side by side.  A NaN or infinite y propagates into u and the state: check
  *   isfinite(u) and keep the last good u (or stop) in the caller.
-{_reference_note(P, spec, scenario)} */
+{_signals_note(sig)}{_reference_note(P, spec, scenario, ref)} */
 #ifndef {P.upper()}_H
 #define {P.upper()}_H
 
@@ -44,21 +48,45 @@ def header(*, prefix, real, layout, spec, scenario, version, controller, tr) -> 
 typedef {real} {P}_real_t;
 #define {P}_NY {len(read)}
 #define {P}_TS {tr.float_literal(spec.Ts)}
-{f"#define {P}_HAS_COMMAND 1  /* a steps reference: the command input of {P}_set_command */{chr(10)}" if cmd else ""}
+{_index_macros(P, sig)}{f"#define {P}_NREF {spec.n + 1}  /* ref = r, r', ..., r^({spec.n}) of x1 at t_k (reference.source = input) */{chr(10)}" if ref else ""}{f"#define {P}_HAS_COMMAND 1  /* a steps reference: the command input of {P}_set_command */{chr(10)}" if cmd else ""}
 typedef struct {{
     {P}_real_t s[{k["S_SIZE"]}];  /* observers, Remark-3 integral, u_n, v, sgn, sigma estimate, {"prefilter, " if cmd else ""}h ring buffer */
     int64_t k;                   /* sample counter: t_k = k * {P}_TS */
-{f"    {P}_real_t cmd;              /* the step command c, held (0 after {P}_init) */{chr(10)}" if cmd else ""}}} {P}_state_t;
+{f"    {P}_real_t cmd;              /* the step command c, held (0 after {P}_init) */{chr(10)}" if cmd else ""}    {P}_real_t p[{k["P_SIZE"]}];  /* the kernel's parameters: the exported ones ({P}_init) or tuned ({P}_init_params) */
+}} {P}_state_t;
 
-void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]);  /* start from the first measurement (Remark 4) */
-{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]);  /* y measured at t_k -> u_k; advances to t_k+1 */
-{f"void {P}_set_command({P}_state_t *s, {P}_real_t cmd);  /* the command from the next {P}_step on (held) */{chr(10)}" if cmd else ""}
+void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0});  /* start from the first measurement (Remark 4) */
+{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]{refk});  /* y measured at t_k -> u_k; advances to t_k+1 */
+{f"void {P}_set_command({P}_state_t *s, {P}_real_t cmd);  /* the command from the next {P}_step on (held) */{chr(10)}" if cmd else ""}{tunables_header(P, tr, tunable, ref) if tunable else ""}
 #endif
 """
 
 
-def _reference_note(P: str, spec, scenario) -> str:
+def _signals_note(sig) -> str:
+    """The header's lines naming the signals by the plant's names, with their units (none: nothing)."""
+    if sig is None:
+        return ""
+    ys = ", ".join(f"{x.name} [{x.unit}]" for x in sig.y)
+    out = f" *\n * Signals (the plant's names, docs/deploy.md): y = {ys}; u = {sig.u.name} [{sig.u.unit}]\n"
+    if sig.ref:
+        out += " *   ref = " + ", ".join(f"{x.name} [{x.unit}]" for x in sig.ref) + "\n"
+    return out
+
+
+def _index_macros(P: str, sig) -> str:
+    """``#define P_Y_<name> <index>`` for each measured signal (none without the names)."""
+    if sig is None:
+        return ""
+    return "".join(f"#define {P}_Y_{x.name} {j}  /* {x.label} [{x.unit}] */\n" for j, x in enumerate(sig.y))
+
+
+def _reference_note(P: str, spec, scenario, external: bool = False) -> str:
     """The header's lines on the reference (none: nothing, the header of a regulation export as before)."""
+    if external:
+        return (
+            f" *\n * Reference (tracking, e_i = x_i - r^(i-1)) as an input: ref[0..{spec.n}] = r, r', ..., r^({spec.n}) of x1\n"
+            f" *   at t_k, passed to every {P}_step (and its value at t_0 to {P}_init).\n"
+        )
     if spec.reference == "expression":
         r = scenario.sections.reference.r.replace("*/", "* /")
         return (
@@ -104,7 +132,24 @@ def _gains_comment(spec, scenario) -> str:
 
 
 def c_source(
-    *, prefix, real, layout, spec, scenario, version, controller, tr, defines, functions, init, step, reference=None
+    *,
+    prefix,
+    real,
+    layout,
+    spec,
+    scenario,
+    version,
+    controller,
+    tr,
+    defines,
+    functions,
+    init,
+    step,
+    reference=None,
+    sig=None,
+    tunable=(),
+    fixed=(),
+    helpers=None,
 ) -> str:
     P = prefix
     k = layout.constants()
@@ -115,6 +160,9 @@ def c_source(
     defs = "\n".join(
         f"#define {name} {tr.float_literal(v) if isinstance(v, float) else v}" for name, v in defines.items()
     )
+    external = bool(sig is not None and sig.ref)
+    tuned = tunables_c(P, tr, spec, tunable, fixed, helpers or {}) if tunable else ""
+    read = spec.read_signals(scenario.plant.state_names)
     return f"""/* {P}.c: {controller.upper()} controller exported by dobtsmc {version}; do not edit (re-export instead).
  * Translated from the kernel's Python source (dobtsmc/controllers/core.py, observers/, _math.py
  * and the plant's nominal model), the same functions the simulator compiles.
@@ -138,7 +186,7 @@ static const {P}_real_t {P}_params[{k["P_SIZE"]}] = {{
 static const {P}_real_t {P}_pn[{pn.size}] = {{{_array(pn, tr)}}};
 
 {chr(10).join(functions)}
-{reference or ""}{_entry_points(P, spec, tr, init, step, spec.read_signals(scenario.plant.state_names), layout.ny)}"""
+{reference or ""}{tuned}{_entry_points(P, spec, tr, init, step, read, layout.ny, external, bool(tunable))}"""
 
 
 def _full_measurement(P: str, y: str, read: tuple, ny: int) -> tuple:
@@ -154,17 +202,24 @@ def _full_measurement(P: str, y: str, read: tuple, ny: int) -> tuple:
     )
 
 
-def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int) -> str:
-    """``P_init``, ``P_step`` (and ``P_set_command``): the kernel's ``init`` and ``step`` with the reference.
+def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int, external: bool, tuned: bool) -> str:
+    """``P_init``, ``P_step`` (and ``P_set_command``, ``P_init_params``, ``P_set_params``): the kernel's ``init``
+    and ``step`` with the reference, on the parameters ``s->p``.
 
     Regulation: ``w[W_REF:]`` is never read (:func:`~dobtsmc.export.cgen.fold_reference`).  An expression
     reference: ``P_k_reference`` writes ``r..r^(n)`` at ``t`` (0 at init, ``k Ts`` at a step) into
-    ``w[W_REF:]`` as the step API does.  A steps reference: the held command goes to ``w[W_CMD]``; the
-    kernel's prefilter (state ``S_PRE``, at rest at 0 after init) makes ``r..r^(n)`` of it.
+    ``w[W_REF:]`` as the step API does.  The reference as an input (``external``): the caller's ``ref0`` /
+    ``ref`` go there.  A steps reference: the held command goes to ``w[W_CMD]``; the kernel's prefilter (state
+    ``S_PRE``, at rest at 0 after init) makes ``r..r^(n)`` of it.
     """
     zero = tr.float_literal(0.0)
     at_init = at_step = ""
-    if spec.reference == "expression":
+    ref0 = ref = ""
+    if external:
+        ref0, ref = f", const {P}_real_t ref0[{P}_NREF]", f", const {P}_real_t ref[{P}_NREF]"
+        at_init = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref0[j];  /* r..r^(n) at t0, given */"
+        at_step = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref[j];  /* r..r^(n) at t_k, given */"
+    elif spec.reference == "expression":
         at_init = f"\n    {P}_k_reference({zero}, w);  /* r..r^(n) at t0 = 0 */"
         at_step = f"\n    {P}_k_reference(t, w);  /* r..r^(n) at t_k */"
     elif spec.reference == "steps":
@@ -173,23 +228,56 @@ def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int) 
     w_step = f"{P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference r..r^(n) */"
     if not spec.tracking:
         w_step = f"{P}_real_t w[{P}_W_SIZE];"
+    jdecl = "\n    int j;" if external else ""
     full0, y0 = _full_measurement(P, "y0", read, ny)
     full, y = _full_measurement(P, "y", read, ny)
-    out = f"""void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY])
+    args0 = ", ref0" if external else ""
+    out = f"""static void {P}_k_start({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0})
 {{
     {P}_real_t xm[{P}_N_X];
-    {P}_real_t w[{P}_W_SIZE] = {{0}};{at_init if spec.tracking else "  /* no reference (regulation): not read */"}{full0}
-    {init}({P}_params, {P}_pn, s->s, {y0}, xm, w);
+    {P}_real_t w[{P}_W_SIZE] = {{0}};{jdecl}{at_init if spec.tracking else "  /* no reference (regulation): not read */"}{full0}
+    {init}(s->p, {P}_pn, s->s, {y0}, xm, w);
     s->k = 0;{f"{chr(10)}    s->cmd = {zero};" if spec.prefilter else ""}
 }}
 
-{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY])
+void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0})
+{{
+    int i;
+    for (i = 0; i < {P}_P_SIZE; ++i) s->p[i] = {P}_params[i];  /* the exported parameters */
+    {P}_k_start(s, y0{args0});
+}}
+"""
+    if tuned:
+        out += f"""
+int {P}_init_params({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0}, const {P}_params_t *params)
+{{
+    {P}_real_t p[{P}_P_SIZE];
+    int i;
+    const int bad = {P}_k_tune(params, p);
+    if (bad != 0) return bad;  /* refused: s as it was */
+    for (i = 0; i < {P}_P_SIZE; ++i) s->p[i] = p[i];
+    {P}_k_start(s, y0{args0});
+    return 0;
+}}
+
+int {P}_set_params({P}_state_t *s, const {P}_params_t *params)
+{{
+    {P}_real_t p[{P}_P_SIZE];
+    int i;
+    const int bad = {P}_k_tune(params, p);
+    if (bad != 0) return bad;  /* refused: s as it was */
+    for (i = 0; i < {P}_P_SIZE; ++i) s->p[i] = p[i];  /* from the next step on */
+    return 0;
+}}
+"""
+    out += f"""
+{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]{ref})
 {{
     {P}_real_t xm[{P}_N_X];
     {w_step}
-    {P}_real_t ds[{P}_S_NC];{full}
+    {P}_real_t ds[{P}_S_NC];{jdecl}{full}
     const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;{at_step}
-    const {P}_real_t u = {step}({P}_params, {P}_pn, s->s, t, {y}, {zero}, xm, w, ds);
+    const {P}_real_t u = {step}(s->p, {P}_pn, s->s, t, {y}, {zero}, xm, w, ds);
     s->k += 1;
     return u;
 }}
@@ -204,11 +292,15 @@ void {P}_set_command({P}_state_t *s, {P}_real_t cmd)
     return out
 
 
-def test_source(prefix: str, ny: int, command: bool = False) -> str:
+def test_source(prefix: str, ny: int, command: bool = False, nref: int = 0) -> str:
     """The replay program; ``command``: the vectors carry the step command (column ``r_cmd`` before ``u``),
-    given to ``P_set_command`` before each ``P_step``."""
+    given to ``P_set_command`` before each ``P_step``; ``nref``: they carry ``r..r^(n)`` (``nref`` columns before
+    ``u``), given to ``P_init`` and each ``P_step`` (the reference as an input)."""
     P = prefix
     read_cmd = "cmd = strtod(p, &e); p = e + 1; " if command else ""
+    if nref:
+        read_cmd += f"for (j = 0; j < {nref}; ++j) {{ rv[j] = strtod(p, &e); p = e + 1; ref[j] = ({P}_real_t)rv[j]; }}\n        "
+    arg = ", ref" if nref else ""
     set_cmd = (
         f"\n            {P}_set_command(&a, ({P}_real_t)cmd); {P}_set_command(&b, ({P}_real_t)cmd);" if command else ""
     )
@@ -229,7 +321,7 @@ int main(int argc, char **argv)
     FILE *o = argc > 2 ? fopen(argv[2], "w") : NULL;
     char line[4096];
     {P}_state_t a, b;
-    {P}_real_t y[{P}_NY];
+    {P}_real_t y[{P}_NY];{f"{chr(10)}    {P}_real_t ref[{nref}];{chr(10)}    double rv[{nref}];" if nref else ""}
     double t, ug, {"cmd, " if command else ""}maxdiff = 0.0, maxu = 0.0, v[{ny}];
     long n = 0, twin = 0;
     if (f == NULL || (argc > 2 && o == NULL)) {{
@@ -243,10 +335,10 @@ int main(int argc, char **argv)
         t = strtod(p, &e); p = e + 1;
         for (j = 0; j < {ny}; ++j) {{ v[j] = strtod(p, &e); p = e + 1; y[j] = ({P}_real_t)v[j]; }}
         {read_cmd}ug = strtod(p, &e);
-        if (n == 0) {{ {P}_init(&a, y); {P}_init(&b, y); }}
+        if (n == 0) {{ {P}_init(&a, y{arg}); {P}_init(&b, y{arg}); }}
         {{{set_cmd}
-            const double u = (double){P}_step(&a, y);
-            const double u2 = (double){P}_step(&b, y);
+            const double u = (double){P}_step(&a, y{arg});
+            const double u2 = (double){P}_step(&b, y{arg});
             if (u != u2) ++twin;
             if (fabs(u - ug) > maxdiff || isnan(u)) maxdiff = isnan(u) ? HUGE_VAL : fabs(u - ug);
             if (fabs(ug) > maxu) maxu = fabs(ug);

@@ -15,12 +15,12 @@ Fed with ``x_{i+1} = 0`` it is a standalone differentiator: ``z_j -> f^{(j-1)}``
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit
 
 from .._math import sgn, spow
+from ..controllers.tuning import observer_gain
 
 
 def dob_coefficients(L, lam, mu) -> tuple:
@@ -45,8 +45,8 @@ def dob_coefficients(L, lam, mu) -> tuple:
     if N < 2 or mu.size != N:
         raise ValueError(f"lambda and mu must have the same length >= 2, got {lam.size} and {mu.size}")
     j = np.arange(1, N + 1)
-    # eq. (35); math.pow per gain: numpy's power on arrays uses SVML on AVX-512 CPUs, whose last bits differ from libm's
-    k = lam * np.array([math.pow(float(L), 1.0 / (N - jj + 1)) for jj in range(1, N + 1)])
+    # eq. (35), controllers/tuning.observer_gain (math.pow per gain): numpy's power on arrays uses SVML on AVX-512 CPUs, whose last bits differ from libm's
+    k = np.array([observer_gain(float(lam[jj - 1]), float(L), N, jj) for jj in range(1, N + 1)])
     e = (N - j) / (N - j + 1.0)  # eq. (35); last exponent 0 -> sgn
     return k, e.astype(np.float64), mu.copy()
 

@@ -131,6 +131,9 @@ class PlantModel:
         for a canonical plant, dimensionless otherwise.
     input_unit : str
         Unit of the control input ``u``.
+    input_name : str
+        Name of the control input (``plant.input_name``; default ``u``): the exports' output (C header,
+        golden vectors, FMU, python-control) carry it; a physical plant's model may declare its own.
     state_labels : tuple of str
         Display names of ``state_names`` (figures, metadata, report; ``plant.state_names``);
         empty: the names themselves.  Record columns keep ``state_names``.
@@ -163,6 +166,7 @@ class PlantModel:
     state_units: tuple = ()
     canonical_units: tuple = ()
     input_unit: str = "1"
+    input_name: str = "u"
     state_labels: tuple = ()
     params: tuple = ()
     f_params: tuple = ()
@@ -303,7 +307,7 @@ def canonical_plant(n, file, f="f", g="g", mismatched=None, **labels) -> PlantMo
         0-based mismatched channels to observe (default: ``0 .. n-2``).
     labels
         Further :class:`PlantModel` fields: ``params``, ``f_params``, ``g_params``,
-        ``state_names``, ``state_units``, ``input_unit``.
+        ``state_names``, ``state_units``, ``input_unit``, ``input_name``.
     """
     if not isinstance(n, int) or n < 2:
         raise ConfigError("plant.n", n, "must be an integer >= 2")

@@ -50,7 +50,7 @@ def plant_model(section) -> PlantModel:
 
 def _labelled(pm, section):
     """``pm`` with the scenario's names and units: ``plant.state_names``, ``.state_units``, ``.input_unit``,
-    ``.param_units`` (record columns keep ``pm.state_names``)."""
+    ``.input_name``, ``.param_units`` (record columns keep ``pm.state_names``)."""
     n = len(pm.state_names)
     names = section.get("state_names", list(pm.state_names))
     units = section.get("state_units", list(pm.state_units) or ["1"] * n)
@@ -62,6 +62,9 @@ def _labelled(pm, section):
     iu = section.get("input_unit", pm.input_unit)
     if not isinstance(iu, str) or not iu.strip():
         raise ConfigError("plant.input_unit", iu, "must be a non-empty string (CF/UDUNITS text, e.g. 'V', 'N m')")
+    name = section.get("input_name", pm.input_name)
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError("plant.input_name", name, "must be a non-empty string (the control's name, e.g. 'V')")
     pu = section.get("param_units", {})
     for k, v in pu.items():
         if not isinstance(v, str) or not v.strip():
@@ -69,7 +72,9 @@ def _labelled(pm, section):
     params = tuple(dataclasses.replace(q, unit=pu.get(q.name, q.unit)) for q in pm.params)
     if set(units) == {"1"} and iu == "1":  # a dimensionless plant: every signal "1" (no "s-1" derivatives)
         units = list(pm.state_units)
-    return dataclasses.replace(pm, state_labels=tuple(names), state_units=tuple(units), input_unit=iu, params=params)
+    return dataclasses.replace(
+        pm, state_labels=tuple(names), state_units=tuple(units), input_unit=iu, input_name=name, params=params
+    )
 
 
 def check_x0(plant, x0, p=None) -> None:

@@ -229,7 +229,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     check_plant(plant, x0, p, pn)
     plant_sec = read_plant(plant, data["plant"])
     dist = read_disturbance(plant, data["disturbance"])
-    ref = read_reference(plant, data.get("reference", {}), sim.dt)
+    ref = read_reference(plant, data.get("reference", {}), sim.dt, sim.t_end)
     if full and not keep.get("reference_checked"):
         check_reference(plant, data.get("reference", {}), ref, sim.t_end)
     noise = read_noise(plant, data["noise"])

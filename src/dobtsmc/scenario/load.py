@@ -88,7 +88,7 @@ def parse_toml_text(text, where) -> dict:
 
 
 def _read_file(path: str) -> dict:
-    """One scenario file's own data, ``plant.file`` made relative to the current folder."""
+    """One scenario file's own data, ``plant.file`` and ``reference.table`` made relative to the current folder."""
     try:
         with open(path, "rb") as fh:
             text = fh.read().decode()
@@ -101,9 +101,10 @@ def _read_file(path: str) -> dict:
             f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at position {exc.start}); save it as UTF-8",
         ) from None
     user = parse_toml_text(text, str(path))
-    pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
-    if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
-        user["plant"]["file"] = os.path.join(os.path.dirname(os.path.abspath(path)), pf)
+    for table, key in (("plant", "file"), ("reference", "table")):
+        pf = user.get(table, {}).get(key) if isinstance(user.get(table), dict) else None
+        if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
+            user[table][key] = os.path.join(os.path.dirname(os.path.abspath(path)), pf)
     return user
 
 

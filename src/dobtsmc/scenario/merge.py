@@ -81,6 +81,7 @@ def context(model, user_plant: dict) -> rows.Context:
         state_units=pm.state_units or ("1",) * pm.nphys,
         input_unit=pm.input_unit,
         mismatched=pm.mismatched,
+        input_name=pm.input_name,
     )
 
 
@@ -104,7 +105,15 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
     pl["params"] = {}
     pl["variance"] = {q.name: pl.get("variance", {}).get(q.name, q.variance) for q in ctx.params}
     pl["param_units"] = {q.name: q.unit for q in ctx.params}
-    for key in ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit"):
+    for key in (
+        "variation",
+        "variation_signs",
+        "variation_seed",
+        "state_names",
+        "state_units",
+        "input_unit",
+        "input_name",
+    ):
         pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
 
 

@@ -1,7 +1,7 @@
 """The scenario a command writes beside its results (``scenario.toml``): complete and self-contained.
 
 Every key resolved (no ``base`` file left to read: its ``base`` is the built-in the keys come from),
-``plant.file`` relative to the folder (move the two together and it still loads), and the description
+``plant.file`` and ``reference.table`` relative to the folder (move the two together and it still loads), and the description
 ending with what differs from the built-in base."""
 
 from __future__ import annotations
@@ -42,12 +42,14 @@ def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
     differs from the built-in base appended to it."""
     data = copy.deepcopy(data)
     plant = data["plant"]
-    pf = plant.get("file")
-    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
-        try:
-            plant["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
-        except ValueError:  # another drive (Windows): keep it absolute
-            plant["file"] = os.path.abspath(pf)
+    for table, key in (("plant", "file"), ("reference", "table")):
+        node = data.get(table)
+        pf = node.get(key) if isinstance(node, dict) else None
+        if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as it was loaded)
+            try:
+                node[key] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
+            except ValueError:  # another drive (Windows): keep it absolute
+                node[key] = os.path.abspath(pf)
     diff = overrides(data) if diff else []
     desc = str(data.get("description", "")).split(DIFF_MARK)[0]
     base = read_builtin(data["base"])

@@ -39,7 +39,8 @@ ABSENT = _Absent()
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
 NOISE_KINDS = ("std", "variance")
-REFERENCE_KEYS = ("r", "steps", "bandwidth")
+REFERENCE_KEYS = ("r", "steps", "bandwidth", "table", "source")
+REFERENCE_SOURCES = ("scenario", "input")  # reference.source: the exports compute r themselves, or take it in
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
 PATTERNS = {  # a pattern part -> what fills it in
     "<param>": "each parameter the plant declares (PlantModel.params; a user plant: its f and g keywords)",
@@ -159,6 +160,9 @@ SCENARIO_ROWS = (
         "model"),
     Key("plant.input_unit", "str", Derived("the model's, else '1'", lambda p: p.input_unit), "-",
         "CF/UDUNITS unit of the control u", "a non-empty string", "model"),
+    Key("plant.input_name", "str", Derived("the model's, else 'u'", lambda p: p.input_name), "-",
+        "the control's name in the exports (C header, golden vectors, FMU output, python-control)",
+        "a non-empty string (made a C identifier by the exports' rule, docs/deploy.md)", "model"),
     # [disturbance]
     Key("disturbance.<input>", "expression", "0", "x_i/s of the channel it enters (a canonical plant's d_i)",
         "the disturbance input as an expression of t and x1..xn (docs below: the language)",
@@ -174,6 +178,13 @@ SCENARIO_ROWS = (
         "times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
     Key("reference.bandwidth", "float", ABSENT, "rad/s", "the prefilter's w: w^(n+1) / (s + w)^(n+1) (with "
         "reference.steps)", "0 < w < pi / sim.dt, given with reference.steps only", "reference"),
+    Key("reference.table", "str", ABSENT, "-", "instead of reference.r: a CSV file (relative to the scenario) of "
+        "columns t, r and optionally r_d1..r_d<n>; a missing derivative from the column below it (docs/tracking.md)",
+        "an existing CSV file, t strictly increasing and covering [0, sim.t_end], finite values within a limit "
+        "of x1", "reference"),
+    Key("reference.source", "str", ABSENT, "-", "where the exported controller gets r..r^(n): 'scenario' (absent: "
+        "computes reference.r itself) or 'input' (P_step(s, y, ref), FMU inputs r, r_d1.., step(t, y, ref=...))",
+        "'scenario' or 'input'; 'input' needs reference.r or reference.table", "reference"),
     # [noise]
     Key("noise.level", "list[float]", Derived("0 per state", _zeros), _PER_STATE,
         "measurement noise per measured physical state", "one number >= 0 per state", "noise"),
@@ -350,6 +361,7 @@ class Context:
     input_unit: str
     mismatched: tuple
     user: bool = False
+    input_name: str = "u"
 
     @property
     def nphys(self) -> int:

@@ -26,7 +26,8 @@ from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
 from ..expr import compile_expression, derivatives, value_at
 from ..validate import channels as channel_list, choice, number, number_list
-from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES
+from .reftable import read_table
+from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES, REFERENCE_SOURCES
 
 MAX_STEPS = 2 * 10**8  # RK4 steps per run (sim.t_end / sim.dt x sim.substeps): minutes per controller
 
@@ -70,6 +71,7 @@ class PlantSection:
     n: "int | None" = None
     f: str = "f"
     g: str = "g"
+    input_name: str = "u"
 
     @property
     def channels(self) -> tuple:
@@ -92,13 +94,23 @@ class DisturbanceSection:
 @dataclass(frozen=True)
 class ReferenceSection:
     """``[reference]``: ``kind`` ``"none"`` (regulation), ``"expression"`` (``r`` and the texts of
-    ``r, r', ..., r^(n)``) or ``"steps"`` (``steps`` as ``(t, v)`` pairs through the prefilter of ``bandwidth``)."""
+    ``r, r', ..., r^(n)``), ``"steps"`` (``steps`` as ``(t, v)`` pairs through the prefilter of ``bandwidth``) or
+    ``"table"`` (``table`` a CSV file, its values ``table_data``, :mod:`dobtsmc.scenario.reftable`).  ``source``:
+    where the exported controller gets ``r..r^(n)``: ``"scenario"`` (computed inside) or ``"input"`` (passed in)."""
 
     kind: str = "none"
     r: "str | None" = None
     texts: tuple = ()
     steps: tuple = ()
     bandwidth: float = 0.0
+    source: str = "scenario"
+    table: "str | None" = None
+    table_data: object = field(default=None, compare=False, repr=False)
+
+    @property
+    def external(self) -> bool:
+        """``r..r^(n)`` is an input of the exported controller (``reference.source = "input"``)."""
+        return self.source == "input"
 
 
 @dataclass(frozen=True)
@@ -259,6 +271,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         state_names=tuple(plant.state_labels or plant.state_names),
         state_units=tuple(plant.state_units),
         input_unit=plant.input_unit,
+        input_name=plant.input_name,
         file=plant.file if user else None,
         n=plant.n if user else None,
         f=plant.f,
@@ -277,24 +290,46 @@ def read_disturbance(plant, dist: dict) -> DisturbanceSection:
     return DisturbanceSection(_frozen(expressions), _frozen(on))
 
 
-def read_reference(plant, ref: dict, dt: float) -> ReferenceSection:
+def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> ReferenceSection:
     """``[reference]``.  ``reference.r``: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`), each
     checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.steps`` with ``reference.bandwidth``
-    (``0 < w < pi / dt``): the prefilter's command.  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
+    (``0 < w < pi / dt``): the prefilter's command; ``reference.table``: a CSV file covering ``[0, t_end]``
+    (:func:`dobtsmc.scenario.reftable.read_table`); ``reference.source``: ``"scenario"`` or ``"input"`` (an
+    expression or a table only).  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
     if not ref:
         return ReferenceSection()
-    if ("r" in ref) == ("steps" in ref):
-        raise ConfigError("reference", ref, "must set exactly one of reference.r (an expression) and reference.steps")
+    source = choice("reference.source", ref.get("source", "scenario"), REFERENCE_SOURCES)
+    given = [k for k in ("r", "steps", "table") if k in ref]
+    if len(given) != 1:
+        if not given and source == "input":
+            raise ConfigError(
+                "reference.source",
+                source,
+                "'input' needs the reference simulate and the golden vectors use: reference.r or reference.table",
+            )
+        raise ConfigError(
+            "reference", ref, "must set exactly one of reference.r (an expression), reference.steps, reference.table"
+        )
+    if "bandwidth" in ref and "steps" not in ref:
+        raise ConfigError("reference.bandwidth", ref["bandwidth"], "is for reference.steps (the prefilter) only")
     if "r" in ref:
-        if "bandwidth" in ref:
-            raise ConfigError("reference.bandwidth", ref["bandwidth"], "is for reference.steps (the prefilter) only")
         texts = tuple(derivatives("reference.r", ref["r"], plant.n))
         for k, text in enumerate(texts):
             compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
             value = value_at(text, 0.0)
             if value is None or not math.isfinite(value):
                 raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}))")
-        return ReferenceSection("expression", str(ref["r"]), texts)
+        return ReferenceSection("expression", str(ref["r"]), texts, source=source)
+    if "table" in ref:
+        table = read_table(ref["table"], plant.n, t_end)
+        return ReferenceSection("table", source=source, table=str(ref["table"]), table_data=table)
+    if source == "input":
+        raise ConfigError(
+            "reference.source",
+            source,
+            "is for reference.r or reference.table: reference.steps is the filtered form, whose command is already "
+            "an input (P_set_command, the FMU's r_cmd)",
+        )
     steps = check_steps(ref["steps"])
     if "bandwidth" not in ref:
         raise ConfigError("reference.bandwidth", None, "must be given with reference.steps (rad/s, the prefilter's)")

@@ -37,6 +37,8 @@ def check_reference(plant, ref: dict, section, t_end: float) -> None:
         return
     if section.kind == "expression":
         _within(plant, "reference.r", ref["r"], sampled(section.texts[0], t_end))
+    elif section.kind == "table":
+        _within(plant, "reference.table", ref["table"], [float(v) for v in section.table_data.values[:, 0]])
     else:
         _within(plant, "reference.steps", ref["steps"], [v for _, v in section.steps])
 

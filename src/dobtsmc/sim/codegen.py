@@ -43,13 +43,14 @@ def compiled_text(scenario) -> bool:
     return scenario.builtin_expressions
 
 
-def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = False) -> str:
+def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = False, table: bool = False) -> str:
     """Source text of the engine module for a kernel module name, a plant and a disturbance body
     (``None``: the expressions are read from ``dc`` by :func:`dobtsmc.expr.vm.vm_disturbances`).
 
     ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
-    (``HAS_REF``; without it the loop is today's, the reference code compiled out)."""
-    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\n" + "".join(
+    (``HAS_REF``; without it the loop is today's, the reference code compiled out).  ``table``: the loop reads
+    ``r..r^(n)`` of each sample from its per-sample input (``REF_TABLE``, a table reference)."""
+    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nREF_TABLE = {table}\n" + "".join(
         f"{k} = {v}\n" for k, v in record_constants(plant).items()
     )
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n" + (
@@ -80,5 +81,6 @@ def load_engine(scenario, layout) -> tuple:
     body, dc = code.body, code.dc
     if not compiled_text(scenario):
         body, dc = None, vm.program(code.trees, code.consts)
-    source = engine_source(kernel.__name__, plant, body, bool(scenario.reference))
+    table = scenario.sections.reference.kind == "table"
+    source = engine_source(kernel.__name__, plant, body, bool(scenario.reference), table)
     return load_generated("engine", source, plant.digest()), dc

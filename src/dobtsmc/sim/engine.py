@@ -276,7 +276,11 @@ def switch_on_times(scenario) -> np.ndarray:
 
 
 def reference_at(scenario, t: float) -> "np.ndarray | None":
-    """``r, r', ..., r^(n)`` of the scenario's (or a run plan's) reference at ``t`` (``None``: no reference)."""
+    """``r, r', ..., r^(n)`` of the scenario's (or a run plan's) reference at ``t`` (``None``: no reference, or a
+    steps reference: its prefilter's state); a table's by its rule (:mod:`dobtsmc.scenario.reftable`)."""
+    ref = scenario.sections.reference
+    if ref.kind == "table":
+        return ref.table_data.at(np.array([float(t)]))[0]
     if not scenario.reference:
         return None
     return np.array([value_at(text, t) for text in scenario.reference], dtype=np.float64)

@@ -13,7 +13,8 @@ unless noted):
   canonical map and the controller's model), the switch-on times and the numeric
   constants of the disturbance expressions;
 * ``sensor = (noise, quant, cmd)``: the measurement noise per sample (one row of zeros for
-  none), the sensor resolution and the step command per sample (a steps reference; else one 0);
+  none), the sensor resolution and the step command per sample (a steps reference; a table reference:
+  ``r..r^(n)`` of each sample, ``N_X + 1`` per sample; else one 0);
 * ``pc``: the observer's and controller's parameters, ``s`` their state
   (:mod:`dobtsmc.controllers.layout`);
 * ``timing = (Ts, nsteps, nsub, delay)`` and ``modes = (discrete, int_rk4)``: the
@@ -49,6 +50,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 N_P = 2
 N_D = 2
 HAS_REF = False
+REF_TABLE = False
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -213,6 +215,9 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         measure(xp, sensor, kn, ym)
         if HAS_REF or PREFILTER:
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
+        if REF_TABLE:  # a table reference: r..r^(n) of the sample, N_X + 1 per sample in the sensor's 3rd
+            for j in range(N_X + 1):
+                w[W_REF + j] = sensor_[2][k * (N_X + 1) + j]
         un = s[S_UN]
         u = output(pc, pn, s, t, ym, xm, w)
         ua = actuator(ubuf, k, delay, u)  # the u the actuator applies

@@ -25,7 +25,8 @@ class RunPlan:
     """What one run reads (built by :func:`run_plan`).
 
     ``on``: the loop's switch-on times, the disturbances' (``switch_on``) then ``-inf`` for each of
-    ``r..r^(n)``; ``commands``: the steps reference's command per sample (one 0 without one); ``slots``,
+    ``r..r^(n)``; ``commands``: the steps reference's command per sample (one 0 without one; a table
+    reference: ``r..r^(n)`` of every sample, ``n + 1`` per sample, :func:`reference_commands`); ``slots``,
     ``hats``: the slots of ``s`` and ``w`` the record reads, ``names`` its columns after ``t``;
     ``bounds``: the divergence bound per physical state, ``bound_cols`` their columns in the record.
     """
@@ -108,13 +109,22 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
         noise_std=scenario.noise_std,
         noise_seed=sec.noise.seed,
         quantum=scenario.quantum,
-        commands=step_commands(sec.reference.steps if spec.prefilter else None, scenario.nsteps, scenario.dt),
+        commands=reference_commands(sec.reference, spec.prefilter, scenario.nsteps, scenario.dt),
         names=names,
         slots=slots,
         hats=hats,
         bounds=state_bounds(scenario),
         bound_cols=tuple(1 + names.index(prefix + s) for s in plant.state_names),
     )
+
+
+def reference_commands(ref, prefilter: bool, nsteps: int, dt: float) -> np.ndarray:
+    """The loop's per-sample reference input: a steps reference's command per sample (:func:`step_commands`), a
+    table reference's ``r..r^(n)`` at every sample flattened (``n + 1`` per sample, sample after sample: the
+    loop's ``REF_TABLE``), else one 0."""
+    if ref.kind == "table":
+        return np.ascontiguousarray(ref.table_data.samples(nsteps, dt).ravel())
+    return step_commands(ref.steps if prefilter else None, nsteps, dt)
 
 
 def step_commands(steps, nsteps: int, dt: float) -> np.ndarray:
