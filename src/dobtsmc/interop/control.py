@@ -2,9 +2,11 @@
 
 * :func:`controller_iosys`: the deployed controller as a discrete
   :class:`control.NonlinearIOSystem` at ``dt = Ts``.  Its inputs are the measured
-  physical signals by name (``scenario.plant.state_names``: ``x1, x2`` for a canonical
-  plant, ``x, xdot, P1, P2`` for the EHA; plus ``accel`` with ``sign = "exact"``), its
-  output is ``u``, its state the kernel's state vector ``s``.  Its update and output
+  physical signals by the plant's names, made identifiers (:mod:`dobtsmc.export.names`:
+  ``x1, x2`` for a canonical plant unless ``plant.state_names`` labels them, ``x, xdot, P1, P2``
+  for the EHA; plus ``accel`` with ``sign = "exact"``; with ``reference.source = "input"`` an input
+  per reference signal, ``r, r_d1, ..., r_d<n>``), its output the control (``plant.input_name``,
+  default ``u``), its state the kernel's state vector ``s``.  Its update and output
   functions call the compiled kernel (:mod:`dobtsmc.controllers.core`): the control law
   is not written again here.
 * :func:`plant_iosys`: the true plant with the scenario's disturbances, RK4 over one
@@ -38,9 +40,9 @@ import numpy as np
 from ..controllers.kernel import load_kernel
 from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
-from ..expr import value_at
 from ..sim.divergence import check_state, state_bounds
-from ..sim.engine import initial_state, make_noise, measurements, sensor_arrays, switch_on_times
+from ..sim.engine import initial_state, make_noise, measurements, reference_at, sensor_arrays, switch_on_times
+from ..export.names import plant_signals, signals
 
 ACCEL = "accel"
 
@@ -95,6 +97,7 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     nr, measured = len(read), _measured_input(read, ny)
     xm, w, ds = np.zeros(layout.n), np.zeros(layout.constants()["W_SIZE"]), np.zeros(layout.constants()["S_NC"])
     reference = _reference_input(scenario, spec, w, nr + exact)
+    sig = signals(scenario, controller)
 
     def updfcn(t, x, u, params):
         s = np.array(x, dtype=np.float64)
@@ -112,10 +115,13 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         reference(t, u)
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
-    inputs = [names[i] for i in read] + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
+    inputs = [x.name for x in sig.y] + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
+    inputs += [x.name for x in sig.ref]
     states, name = kernel_state_names(spec), name or controller
-    sys = _control().nlsys(updfcn, outfcn, inputs=inputs, outputs=["u"], states=states, dt=scenario.dt, name=name)
-    r0 = w[_ref_slots(layout)] if scenario.reference else None
+    sys = _control().nlsys(
+        updfcn, outfcn, inputs=inputs, outputs=[sig.u.name], states=states, dt=scenario.dt, name=name
+    )
+    r0 = w[_ref_slots(layout)].copy() if spec.tracking and not spec.prefilter else None
     return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, controller, y0, ny, read), r0)
 
 
@@ -139,19 +145,25 @@ def _ref_slots(layout) -> slice:
 
 
 def _reference_input(scenario, spec, w: np.ndarray, col: int):
-    """``set(t, u)``: the kernel's reference at ``t`` into ``w``: an expression's ``r..r^(n)`` computed
-    here (as :class:`~dobtsmc.controllers.discrete.DiscreteController` does), or a steps reference's
-    command from the input ``r`` (column ``col``) for the kernel's prefilter; nothing without a reference."""
-    texts, ref, cmd = scenario.reference, _ref_slots(spec.layout), spec.layout.constants()["W_CMD"]
+    """``set(t, u)``: the kernel's reference at ``t`` into ``w``: with ``reference.source = "input"`` the
+    inputs ``r..r^(n)`` (columns ``col`` on), else an expression's or a table's ``r..r^(n)`` computed here (as
+    :class:`~dobtsmc.controllers.discrete.DiscreteController` does), or a steps reference's command from the
+    input ``r`` (column ``col``) for the kernel's prefilter; nothing without a reference.  The state's ``x0``
+    takes the scenario's reference at ``t0 = 0``."""
+    sec = scenario.sections.reference
+    ref, cmd, n1 = _ref_slots(spec.layout), spec.layout.constants()["W_CMD"], spec.n + 1
+    own = spec.tracking and not spec.prefilter  # r..r^(n) from the scenario (an expression or a table)
 
     def set_reference(t, u) -> None:
-        if texts:
-            w[ref] = [value_at(text, float(t)) for text in texts]
+        if sec.external:
+            w[ref] = np.asarray(u[col : col + n1], dtype=np.float64)
+        elif own:
+            w[ref] = reference_at(scenario, float(t))
         elif spec.prefilter:
             w[cmd] = float(u[col])
 
-    if texts:
-        set_reference(0.0, None)  # the reference at t0 for the initial state
+    if own or sec.external:
+        w[ref] = reference_at(scenario, 0.0)  # the scenario's reference at t0 for the initial state
     return set_reference
 
 
@@ -234,9 +246,10 @@ def plant_iosys(scenario, *, name: str = "plant", controller: str = "dobtsmc") -
         eng.measure(np.ascontiguousarray(x[:nx], dtype=np.float64), sensor, k if noisy else 0, y)
         return y
 
-    names = list(plant.state_names)
+    ys, u = plant_signals(plant)  # the plant's names, made identifiers (dobtsmc.export.names)
+    names = [x.name for x in ys]
     states = names + ([f"u_delayed{j}" for j in range(delay + 1)] if delay else [])
-    sys = ct.nlsys(updfcn, outfcn, inputs=["u"], outputs=names, states=states, dt=Ts, name=name)
+    sys = ct.nlsys(updfcn, outfcn, inputs=[u.name], outputs=names, states=states, dt=Ts, name=name)
     return sys, np.concatenate([scenario.x0, np.zeros(delay + 1 if delay else 0)])
 
 
@@ -262,18 +275,18 @@ def accel_iosys(scenario, *, name: str = "accel_sensor", controller: str = "dobt
         xp = np.ascontiguousarray(u[:nx], dtype=np.float64)
         return np.array([eng.plant_accel(float(t), xp, float(u[nx]), p, pn, don, dc)])
 
-    return ct.nlsys(
-        None, outfcn, inputs=list(scenario.plant.state_names) + ["u"], outputs=[ACCEL], dt=scenario.dt, name=name
-    )
+    ys, u = plant_signals(scenario.plant)
+    return ct.nlsys(None, outfcn, inputs=[x.name for x in ys] + [u.name], outputs=[ACCEL], dt=scenario.dt, name=name)
 
 
 def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     """Plant and controller interconnected by signal name, and the joint initial state.
 
     With ``sign = "exact"`` the loop also holds :func:`accel_iosys` (stateless).
-    Outputs: the plant's measured physical states, then ``u``; no external input but, with a steps
-    reference, the command ``r`` (pass the command per sample as ``U``; an expression reference is
-    computed from ``t``).  The state
+    Outputs: the plant's measured physical states, then the control (by the plant's names); no external input
+    but, with a steps reference, the command ``r`` (pass the command per sample as ``U``), and with
+    ``reference.source = "input"`` the reference ``r, r_d1, ..., r_d<n>`` (one row of ``U`` each; an expression or
+    table reference is otherwise computed from ``t``).  The state
     is the plant's (with ``sim.delay``, then the controls in flight), then the controller's.  Run it with
     ``control.input_output_response(sys, np.arange(scenario.nsteps + 1) * scenario.dt, 0, x0)``.
     """
@@ -289,7 +302,9 @@ def closed_loop(scenario, controller: str = "dobtsmc", *, y0=None) -> tuple:
     csys, cx0 = controller_iosys(scenario, controller, y0=y0)
     psys, px0 = plant_iosys(scenario, controller=controller)
     parts = [psys, csys] + ([accel_iosys(scenario, controller=controller)] if exact else [])
-    outputs = list(scenario.plant.state_names) + ["u"]
+    ys, u = plant_signals(scenario.plant)
+    outputs = [x.name for x in ys] + [u.name]
     inputs = ["r"] if scenario.spec(controller).prefilter else []  # a steps reference: the command comes in
+    inputs += [x.name for x in signals(scenario, controller).ref]  # the reference as an input: r..r^(n)
     sys = ct.interconnect(parts, inputs=inputs, outputs=outputs, name=f"{controller}_loop")
     return sys, np.concatenate([px0, cx0])
