@@ -137,3 +137,61 @@ class Exported:
         else:
             self.init(ys[0], r0)
         return np.array([self.step(ys[k], None if refs is None else refs[k]) for k in range(len(ys))])
+
+
+class Fmu:
+    """An exported FMU driven sample by sample through FMPy's ``FMU2Slave`` (as a master would): ``start(y0,
+    ref0, **params)`` sets the inputs (and parameters by name) in initialisation mode; ``step(y, ref)`` sets the
+    inputs at ``t_k`` and returns ``u_k``: read after ``doStep(t_k)`` by default, before it with feedthrough."""
+
+    def __init__(self, path: str, work: str, feedthrough: bool = False):
+        import fmpy
+        from fmpy.fmi2 import FMU2Slave
+
+        md = fmpy.read_model_description(path)
+        self.md, self.feedthrough = md, feedthrough
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+        self.u = next(v.valueReference for v in md.modelVariables if v.causality == "output")
+        self.ts = float(md.defaultExperiment.stepSize)
+        self.slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=fmpy.extract(path, work),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="ctl",
+        )
+        self.slave.instantiate()
+        self.k = 0
+
+    def set(self, **values) -> None:
+        """Parameters by name (``controller.gain`` or ``controller_gain``: dots written as ``_`` pass too)."""
+        names = {n.replace(".", "_").replace("[", "_").replace("]", ""): n for n in self.vr}
+        refs = [self.vr.get(n, self.vr.get(names.get(n, ""), -1)) for n in values]
+        self.slave.setReal(refs, [float(v) for v in values.values()])
+
+    def start(self, y0, ref0=(), **params) -> None:
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        if params:
+            self.set(**params)
+        self.slave.setReal(self.inputs, [float(v) for v in (*y0, *ref0)])
+        self.slave.exitInitializationMode()
+
+    def step(self, y, ref=()) -> float:
+        self.slave.setReal(self.inputs, [float(v) for v in (*y, *ref)])
+        if self.feedthrough:
+            u = self.slave.getReal([self.u])[0]
+        self.slave.doStep(currentCommunicationPoint=self.k * self.ts, communicationStepSize=self.ts)
+        if not self.feedthrough:
+            u = self.slave.getReal([self.u])[0]
+        self.k += 1
+        return u
+
+    def run(self, ys, refs=None, **params) -> np.ndarray:
+        refs = [()] * len(ys) if refs is None else refs
+        self.start(ys[0], refs[0], **params)
+        return np.array([self.step(ys[k], refs[k]) for k in range(len(ys))])
+
+    def close(self) -> None:
+        self.slave.terminate()
+        self.slave.freeInstance()
