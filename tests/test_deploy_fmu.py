@@ -215,3 +215,14 @@ def test_with_feedthrough_u_at_a_point_is_computed_from_y_at_that_point(motor, t
     finally:
         g.close()
     assert np.array_equal(np.array(twice), np.column_stack([motor["res"]["u"][:200]] * 2))
+
+
+def test_the_timing_line_opens_the_fmu_section_of_the_docs():
+    from dobtsmc.export.fmu_xml import timing_line
+
+    text = open(os.path.join(os.path.dirname(__file__), "..", "docs", "deploy.md")).read()
+    section = text.split("## 5. The FMU in a co-simulation\n", 1)[1].lstrip("\n")
+    first = section.splitlines()[0]
+    assert first == f"{timing_line('P', False)}. With `--fmu-feedthrough`: {timing_line('P', True)}. " + (
+        "The same line opens the FMU's `description`."
+    )
