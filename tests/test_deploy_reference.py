@@ -226,3 +226,39 @@ def test_an_expression_reference_as_an_input_exports_too(tmp_path):
     res = simulate(sc, "dobtsmc", observer="discrete")
     rows = np.loadtxt(tmp_path / "ctl" / "dobtsmc_vectors.csv", delimiter=",", skiprows=1)
     assert np.array_equal(rows[:, 3], res["r"]) and np.array_equal(rows[:, -1], res["u"])
+
+
+# --------------------------------------------------------------------------- every tunable, other structures
+
+
+@pytest.mark.parametrize(
+    "controller,sets,tuned",
+    [
+        (
+            "esosmc",
+            [],
+            {"observer.eso.a1": 25.0, "observer.eso.a2": 9.0, "observer.eso.b": 30.0, "controller.c": [4.0, 6.0]},
+        ),
+        ("dobtsmc", ["controller.sign=observer"], {"observer.dob2.L": 8.0, "observer.dob.L": 2.0}),
+        ("dobtsmc", ["controller.feedback=output"], {"observer.output.L": 45.0, "controller.alpha": [0.5, 0.65]}),
+        ("tsmc", [], {"controller.T": 0.3, "controller.gain": 4.0}),
+    ],
+)
+def test_a_regulation_export_takes_its_tunables_before_init_as_simulate_set(tmp_path, controller, sets, tuned):
+    base = ["sim.t_end=0.3", *sets]
+    sc = load_scenario("numerical", base)
+    export_controller(sc, controller, str(tmp_path / "ctl"), prefix="reg")
+    res = simulate(
+        load_scenario("numerical", [*base, *(f"{k}={v}" for k, v in tuned.items())]), controller, observer="discrete"
+    )
+    assert not np.array_equal(res["u"], simulate(sc, controller, observer="discrete")["u"])  # the values matter
+    c = dh.Exported(str(tmp_path / "ctl"), "reg", str(tmp_path), nref=0)
+    field = {"observer.eso.": "eso_", "observer.dob2.": "dob2_", "observer.dob.": "dob_", "observer.output.": "output_"}
+    fields = {}
+    for key, v in tuned.items():
+        name = key.removeprefix("controller.")
+        for pre, short in field.items():
+            name = name.replace(pre, short)
+        fields[name] = v
+    y = res["x1"][:, None] if "controller.feedback=output" in sets else np.column_stack([res["x1"], res["x2"]])
+    assert np.array_equal(c.run(y, **fields), res["u"])
