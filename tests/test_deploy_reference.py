@@ -262,3 +262,19 @@ def test_a_regulation_export_takes_its_tunables_before_init_as_simulate_set(tmp_
         fields[name] = v
     y = res["x1"][:, None] if "controller.feedback=output" in sets else np.column_stack([res["x1"], res["x2"]])
     assert np.array_equal(c.run(y, **fields), res["u"])
+
+
+def test_the_cli_names_the_call_and_refuses_feedthrough_without_an_fmu(tmp_path, capsys):
+    from dobtsmc.cli import main
+
+    out = tmp_path / "x"
+    code = main(["export", "numerical-tracking", "--out", str(out), "--fmu-feedthrough", "--set", "sim.t_end=0.01"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--fmu-feedthrough" in err[0] and not out.exists()
+    sets = ["--set", "sim.t_end=0.01", "--set", "reference.source=input"]
+    assert main(["export", "numerical-tracking", "--out", str(out), *sets]) == 0
+    said = capsys.readouterr().out.strip().splitlines()[-1]
+    assert (
+        said
+        == "dobtsmc_step(s, y, ref) takes y = [x1, x2] measured at t_k, ref = [r, r_d1 (s-1), r_d2 (s-2)] at t_k; returns u"
+    )
