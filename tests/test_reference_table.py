@@ -69,3 +69,16 @@ def test_a_table_is_relative_to_its_scenario_file(tmp_path):
     (tmp_path / "sub" / "s.toml").write_text('base = "numerical"\n[reference]\ntable = "r.csv"\n')
     sc = load_scenario(str(tmp_path / "sub" / "s.toml"), ["sim.t_end=1"])
     assert reference_at(sc, 0.5)[0] == 0.25
+
+
+def test_the_naming_rule_of_the_exports_by_its_documented_examples():
+    # docs/deploy.md, "Names and units": the rule applied by hand to each example
+    from dobtsmc.export.names import signals
+
+    names = '["omega dot", "i (A)"]'
+    sc = load_scenario("numerical", [f"plant.state_names={names}", "plant.input_name=omega dot"])
+    sig = signals(sc, "dobtsmc")
+    assert [x.name for x in sig.y] + [sig.u.name] == ["omega_dot", "i__A_", "omega_dot_2"]
+    sc = load_scenario("numerical", ['plant.state_names=["2nd", "int"]', "plant.input_name=r"])
+    sig = signals(sc, "dobtsmc")
+    assert [x.name for x in sig.y] + [sig.u.name] == ["s_2nd", "int_", "r_"]
