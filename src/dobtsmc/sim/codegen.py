@@ -50,9 +50,12 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
     ``tracking``: the body also writes the reference ``r..r^(n)`` after the ``N_D`` disturbances
     (``HAS_REF``; without it the loop is today's, the reference code compiled out).  ``table``: the loop reads
     ``r..r^(n)`` of each sample from its per-sample input (``REF_TABLE``, a table reference)."""
-    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nREF_TABLE = {table}\n" + "".join(
-        f"{k} = {v}\n" for k, v in record_constants(plant).items()
-    )
+    # the expressions read neither state (compiled text without x1..xn or a physical state): at one time within a
+    # sample (u is held, p constant) they have the same values, so RK4's third stage reuses the second's
+    time_only = body is not None and "xc[" not in body and "xp[" not in body
+    rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nD_TIME_ONLY = {time_only}\n"
+    rec += f"REF_TABLE = {table}\n"
+    rec += "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n" + (
         disturbances_source(body)
         if body is not None
