@@ -10,7 +10,8 @@ import subprocess
 
 import numpy as np
 
-HERE = os.path.dirname(__file__)
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
 MOTOR = os.path.join(HERE, "data", "motor3.toml")
 T_END = 1.5
 DT = 1e-3

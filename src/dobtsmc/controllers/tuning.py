@@ -11,6 +11,8 @@ Restricted Python of the translator's subset: scalars only.
 
 import math
 
+__all__ = ["filter_pole", "filter_gain", "observer_gain"]
+
 
 def filter_pole(T, Ts) -> float:
     """``exp(-T Ts)``: the pole of ``u_n' + T u_n = v`` (eqs. 6, 22) sampled at ``Ts`` with ``v`` held."""

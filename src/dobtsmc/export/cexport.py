@@ -46,6 +46,17 @@ from .program import Program
 from .templates import c_source, header, makefile, test_source
 from .tunables import TUNING, constants, helpers
 
+__all__ = [
+    "PRECISIONS",
+    "COMMAND",
+    "translate",
+    "DEFAULT_SAMPLES",
+    "golden_samples",
+    "measured_names",
+    "golden_vectors",
+    "export_controller",
+]
+
 PRECISIONS = {"double": "double", "single": "float"}
 
 

@@ -19,6 +19,8 @@ from xml.sax.saxutils import quoteattr
 from .names import Signal, Signals, signals
 from .tunables import constants
 
+__all__ = ["Interface", "base_unit", "description_xml", "interface", "plain_interface", "timing_line"]
+
 # SI base-unit exponents (m, kg, s, A, K, mol, cd, rad) of the unit names the plants use; anything else: no BaseUnit
 _SI = {
     "m": (1, 0, 0, 0, 0, 0, 0, 0),

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 from ..plants.base import per_second
 
+__all__ = ["COMMAND", "Signal", "Signals", "identifier", "plant_signals", "reference_signals", "signals", "unit_of"]
+
 COMMAND = "r_cmd"  # a steps reference's command: golden-vector column and FMU input
 _KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "

@@ -13,6 +13,8 @@ from ..controllers.params import PARAMS
 from .tunables import c_text as tunables_c
 from .tunables import header_text as tunables_header
 
+__all__ = ["header", "c_source", "test_source", "makefile"]
+
 
 def _array(values, tr) -> str:
     return ", ".join(tr.float_literal(float(v)) for v in values)

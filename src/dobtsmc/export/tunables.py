@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 from ..controllers.params import MODE_DOB, MODE_ESO, N_OBS2
 
+__all__ = ["TUNING", "Constant", "c_text", "constants", "header_text", "helpers"]
+
 TUNING = "dobtsmc/controllers/tuning.py"  # the closed forms, translated to C
 
 

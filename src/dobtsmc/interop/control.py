@@ -44,6 +44,8 @@ from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import initial_state, make_noise, measurements, reference_at, sensor_arrays, switch_on_times
 from ..export.names import plant_signals, signals
 
+__all__ = ["ACCEL", "kernel_state_names", "controller_iosys", "plant_iosys", "accel_iosys", "closed_loop"]
+
 ACCEL = "accel"
 
 

@@ -27,6 +27,8 @@ import numpy as np
 from ..errors import ConfigError
 from .load import suggest
 
+__all__ = ["KEY", "ReferenceTable", "column_names", "read_table"]
+
 KEY = "reference.table"
 
 
