@@ -204,6 +204,31 @@ def _full_measurement(P: str, y: str, read: tuple, ny: int) -> tuple:
     )
 
 
+def _reference_code(P: str, spec, zero: str, external: bool) -> tuple:
+    """``(ref0, ref, at_init, at_step)``: the reference's parameters of ``P_init`` / ``P_step`` and the code that
+    writes it into ``w`` at init and at a step (see :func:`_entry_points`)."""
+    if external:
+        ref0, ref = f", const {P}_real_t ref0[{P}_NREF]", f", const {P}_real_t ref[{P}_NREF]"
+        at_init = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref0[j];  /* r..r^(n) at t0, given */"
+        at_step = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref[j];  /* r..r^(n) at t_k, given */"
+        return ref0, ref, at_init, at_step
+    if spec.reference == "expression":
+        return (
+            "",
+            "",
+            f"\n    {P}_k_reference({zero}, w);  /* r..r^(n) at t0 = 0 */",
+            f"\n    {P}_k_reference(t, w);  /* r..r^(n) at t_k */",
+        )
+    if spec.reference == "steps":
+        return (
+            "",
+            "",
+            "  /* the prefilter at rest: r..r^(n) = 0 */",
+            f"\n    w[{P}_W_CMD] = s->cmd;  /* the prefilter's input */",
+        )
+    return "", "", "", ""
+
+
 def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int, external: bool, tuned: bool) -> str:
     """``P_init``, ``P_step`` (and ``P_set_command``, ``P_init_params``, ``P_set_params``): the kernel's ``init``
     and ``step`` with the reference, on the parameters ``s->p``.
@@ -215,18 +240,7 @@ def _entry_points(P: str, spec, tr, init: str, step: str, read: tuple, ny: int, 
     ``S_PRE``, at rest at 0 after init) makes ``r..r^(n)`` of it.
     """
     zero = tr.float_literal(0.0)
-    at_init = at_step = ""
-    ref0 = ref = ""
-    if external:
-        ref0, ref = f", const {P}_real_t ref0[{P}_NREF]", f", const {P}_real_t ref[{P}_NREF]"
-        at_init = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref0[j];  /* r..r^(n) at t0, given */"
-        at_step = f"\n    for (j = 0; j < {P}_NREF; ++j) w[{P}_W_REF + j] = ref[j];  /* r..r^(n) at t_k, given */"
-    elif spec.reference == "expression":
-        at_init = f"\n    {P}_k_reference({zero}, w);  /* r..r^(n) at t0 = 0 */"
-        at_step = f"\n    {P}_k_reference(t, w);  /* r..r^(n) at t_k */"
-    elif spec.reference == "steps":
-        at_init = "  /* the prefilter at rest: r..r^(n) = 0 */"
-        at_step = f"\n    w[{P}_W_CMD] = s->cmd;  /* the prefilter's input */"
+    ref0, ref, at_init, at_step = _reference_code(P, spec, zero, external)
     w_step = f"{P}_real_t w[{P}_W_SIZE] = {{0}};  /* scratch; w[W_REF:] the reference r..r^(n) */"
     if not spec.tracking:
         w_step = f"{P}_real_t w[{P}_W_SIZE];"
@@ -250,7 +264,33 @@ void {P}_init({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0})
 }}
 """
     if tuned:
+        out += _tuning_entry_points(P, ref0, args0)
+    out += f"""
+{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]{ref})
+{{
+    {P}_real_t xm[{P}_N_X];
+    {w_step}
+    {P}_real_t ds[{P}_S_NC];{jdecl}{full}
+    const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;{at_step}
+    const {P}_real_t u = {step}(s->p, {P}_pn, s->s, t, {y}, {zero}, xm, w, ds);
+    s->k += 1;
+    return u;
+}}
+"""
+    if spec.prefilter:
         out += f"""
+void {P}_set_command({P}_state_t *s, {P}_real_t cmd)
+{{
+    s->cmd = cmd;
+}}
+"""
+    return out
+
+
+def _tuning_entry_points(P: str, ref0: str, args0: str) -> str:
+    """``P_init_params`` and ``P_set_params``: the tuned parameters (``P_k_tune``) into ``s->p``, or the code of
+    the first refused value with ``s`` as it was."""
+    return f"""
 int {P}_init_params({P}_state_t *s, const {P}_real_t y0[{P}_NY]{ref0}, const {P}_params_t *params)
 {{
     {P}_real_t p[{P}_P_SIZE];
@@ -272,26 +312,6 @@ int {P}_set_params({P}_state_t *s, const {P}_params_t *params)
     return 0;
 }}
 """
-    out += f"""
-{P}_real_t {P}_step({P}_state_t *s, const {P}_real_t y[{P}_NY]{ref})
-{{
-    {P}_real_t xm[{P}_N_X];
-    {w_step}
-    {P}_real_t ds[{P}_S_NC];{jdecl}{full}
-    const {P}_real_t t = ({P}_real_t)s->k * {P}_TS;{at_step}
-    const {P}_real_t u = {step}(s->p, {P}_pn, s->s, t, {y}, {zero}, xm, w, ds);
-    s->k += 1;
-    return u;
-}}
-"""
-    if spec.prefilter:
-        out += f"""
-void {P}_set_command({P}_state_t *s, {P}_real_t cmd)
-{{
-    s->cmd = cmd;
-}}
-"""
-    return out
 
 
 def test_source(prefix: str, ny: int, command: bool = False, nref: int = 0) -> str:

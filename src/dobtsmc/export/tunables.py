@@ -123,6 +123,11 @@ def constants(scenario, controller: str) -> tuple:
         for name, doc in (("a1", "a1"), ("a2", "a2"), ("b", "b")):
             out.append(Constant(f"observer.eso.{name}", f"eso_{name}", (float(getattr(spec, f"eso_{name}")),), "",
                                 f"{doc} of the ESO (eq. 39)", _POSITIVE))  # fmt: skip
+    return tuple(out), _fixed(spec)
+
+
+def _fixed(spec) -> tuple:
+    """The design constants baked in at export (no closed form the C could compute): read-only in the FMU."""
     fixed = []
     if spec.prefilter:
         fixed.append(
@@ -146,7 +151,7 @@ def constants(scenario, controller: str) -> tuple:
                 reason="fixed: the Kalman gain comes from a Riccati solution at export; re-export to change it",
             )
         )
-    return tuple(out), tuple(fixed)
+    return tuple(fixed)
 
 
 def helpers(tunable: tuple) -> tuple:
