@@ -119,12 +119,9 @@ def run_c_in_loop(scenario, controller: str, export_dir: str, prefix: str = "dob
     Parameters
     ----------
     scenario : Scenario
-        The true plant, disturbances, noise, ``sim.t_end``, ``sim.dt`` (must equal the
-        export's ``P_TS``) and ``sim.substeps``.
-    controller : str
-        The controller the export holds (names the run and its errors).
-    export_dir, prefix
-        An export folder of ``dobtsmc export`` and its prefix.
+        The true plant, disturbances, noise, ``sim.t_end``, ``sim.dt`` (must equal the export's ``P_TS``), ``sim.substeps``.
+    controller, export_dir, prefix
+        The controller the export holds (names the run and its errors), the export folder and its prefix.
 
     Returns
     -------

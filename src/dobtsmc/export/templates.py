@@ -315,11 +315,9 @@ int {P}_set_params({P}_state_t *s, const {P}_params_t *params)
 
 
 def test_source(prefix: str, ny: int, command: bool = False, nref: int = 0) -> str:
-    """The replay program; ``command``: the vectors carry the step command (column ``r_cmd`` before ``u``),
-    given to ``P_set_command`` before each ``P_step``; ``nref``: they carry ``r..r^(n)`` (``nref`` columns before
-    ``u``), given to ``P_init`` and each ``P_step`` (the reference as an input)."""
-    P = prefix
-    read_cmd = "cmd = strtod(p, &e); p = e + 1; " if command else ""
+    """The replay program; ``command``: the vectors' ``r_cmd`` (before ``u``) to ``P_set_command`` before each
+    ``P_step``; ``nref``: their ``r..r^(n)`` (``nref`` columns before ``u``) to ``P_init`` and each ``P_step``."""
+    P, read_cmd = prefix, "cmd = strtod(p, &e); p = e + 1; " if command else ""
     if nref:
         read_cmd += f"for (j = 0; j < {nref}; ++j) {{ rv[j] = strtod(p, &e); p = e + 1; ref[j] = ({P}_real_t)rv[j]; }}\n        "
     arg = ", ref" if nref else ""

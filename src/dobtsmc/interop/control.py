@@ -79,10 +79,8 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
     Returns
     -------
     (control.NonlinearIOSystem, ndarray)
-        The system (``dt = Ts``; inputs the measured signals by name (with a sensor set or output feedback
-        only those: :meth:`~dobtsmc.controllers.spec.ControllerSpec.read_signals`), plus ``accel``
-        (the measured canonical ``x_n'``) when the controller's sign is ``"exact"``;
-        output ``u``) and its state at ``y0`` (the kernel's ``init``, Remark 4).
+        The system (``dt = Ts``; its inputs and output by the plant's names, as the module's docstring lists
+        them) and its state at ``y0`` (the kernel's ``init``, Remark 4).
 
     Raises
     ------
@@ -117,12 +115,10 @@ def controller_iosys(scenario, controller: str = "dobtsmc", *, y0=None, name: st
         reference(t, u)
         return np.array([kern.output(p, pn, s, float(t), y, xm, w)])
 
-    inputs = [x.name for x in sig.y] + ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
-    inputs += [x.name for x in sig.ref]
-    states, name = kernel_state_names(spec), name or controller
-    sys = _control().nlsys(
-        updfcn, outfcn, inputs=inputs, outputs=[sig.u.name], states=states, dt=scenario.dt, name=name
-    )
+    inputs = [x.name for x in (*sig.y, *sig.ref)]  # the measured signals, then accel, r (a command), r..r^(n)
+    inputs[len(sig.y) : len(sig.y)] = ([ACCEL] if exact else []) + (["r"] if spec.prefilter else [])
+    sys = _control().nlsys(updfcn, outfcn, inputs=inputs, outputs=[sig.u.name], states=kernel_state_names(spec),
+                           dt=scenario.dt, name=name or controller)  # fmt: skip
     r0 = w[_ref_slots(layout)].copy() if spec.tracking and not spec.prefilter else None
     return sys, initial_state(kern, p, pn, layout, _first_measurement(scenario, controller, y0, ny, read), r0)
 
