@@ -13,8 +13,9 @@ Any other structure is read by the small machine of :mod:`dobtsmc.expr.vm` insid
 loop compiled per plant and controller, so a new structure compiles nothing and gives the
 same numbers bit for bit.  Both are written from the expression package's function table
 (:mod:`dobtsmc.expr.table`); a table that differs from the one the machine's file was
-generated from (a function added at run time) gets a machine generated from it.  ``$DOBTSMC_EXPRESSIONS`` = ``compiled`` or ``interpreted``
-forces one way (default ``auto``).
+generated from (a function added at run time) gets a machine generated from it.  A scenario's ``sim.expressions`` =
+``compiled`` or ``interpreted`` chooses one way for its own structure (default ``auto``: as above), and
+``$DOBTSMC_EXPRESSIONS`` = ``compiled`` or ``interpreted``, when set, forces one way for every scenario.
 """
 
 from __future__ import annotations
@@ -25,21 +26,23 @@ import os
 from ..controllers.signals import record_constants
 from ..controllers.kernel import dependency_fingerprint, load_generated, load_kernel, package_source, replace_block
 from ..errors import ConfigError
+from ..scenario.rows import EXPRESSION_MODES
 from ..expr import loop_code, vm
 from ..expr.compile import disturbances_source
 
-__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "load_engine"]
-
-EXPRESSION_MODES = ("auto", "compiled", "interpreted")
+__all__ = ["EXPRESSION_MODES", "compiled_text", "engine_source", "vm_module", "LOADED_KEPT", "load_engine"]
 
 
 def compiled_text(scenario) -> bool:
-    """Whether the expressions are compiled into the loop as text (else read by :mod:`dobtsmc.expr.vm`): those with
-    the structure of a built-in scenario's (:attr:`Scenario.builtin_expressions`), unless
-    ``$DOBTSMC_EXPRESSIONS`` says otherwise."""
+    """Whether the expressions are compiled into the loop as text (else read by :mod:`dobtsmc.expr.vm`):
+    ``$DOBTSMC_EXPRESSIONS`` when set to ``compiled`` or ``interpreted``, else the scenario's ``sim.expressions``;
+    ``auto``: those with the structure of a built-in scenario's (:attr:`Scenario.builtin_expressions`)."""
     mode = os.environ.get("DOBTSMC_EXPRESSIONS", "auto")
     if mode not in EXPRESSION_MODES:
         raise ConfigError("DOBTSMC_EXPRESSIONS", mode, f"must be one of {', '.join(EXPRESSION_MODES)}")
+    if mode == "auto":
+        sections = getattr(scenario, "sections", None)
+        mode = sections.sim.expressions if sections is not None else "auto"
     if mode != "auto":
         return mode == "compiled"
     return scenario.builtin_expressions
@@ -57,6 +60,7 @@ def engine_source(kernel_module: str, plant, body: str | None, tracking: bool = 
     time_only = body is not None and "xc[" not in body and "xp[" not in body
     rec = f"N_P = {plant.nphys}\nN_D = {len(plant.input_names)}\nHAS_REF = {tracking}\nD_TIME_ONLY = {time_only}\n"
     rec += f"REF_TABLE = {table}\n"
+    rec += f"TRUE_D = {plant.derived}\n"
     rec += "".join(f"{k} = {v}\n" for k, v in record_constants(plant).items())
     block = f"from {kernel_module} import *  # noqa: F403\n{rec}\n" + (
         disturbances_source(body)
@@ -77,9 +81,35 @@ def vm_module() -> str:
     return load_generated("exprvm", source, dependency_fingerprint(source)).__name__
 
 
+_LOADED: dict = {}  # (plant, layout, expressions, reference, mode, functions) -> (plant, module, dc)
+LOADED_KEPT = 32
+
+
 def load_engine(scenario, layout) -> tuple:
     """``(engine module, dc)``: the compiled loop for a scenario's plant and expressions and a kernel
-    structure, and the expressions' numeric constants."""
+    structure, and the expressions' numeric constants.  Kept per plant object, kernel structure, expression texts,
+    plant file content and function table (a study's runs share them: the sources are read and hashed once)."""
+    plant = scenario.plant
+    key = (
+        id(plant),
+        layout,  # (a frozen dataclass: the structure, by value)
+        plant.digest(),
+        tuple(sorted(scenario.expressions.items())),
+        tuple(scenario.reference),
+        compiled_text(scenario),
+        tuple((name, fn.numba) for name, fn in vm.table.FUNCTIONS.items()),  # (a function added at run time)
+    )
+    found = _LOADED.get(key)
+    if found is not None and found[0] is plant:
+        return found[1], found[2]
+    module, dc = _load_engine(scenario, layout)
+    if len(_LOADED) >= LOADED_KEPT:
+        _LOADED.pop(next(iter(_LOADED)))
+    _LOADED[key] = (plant, module, dc)
+    return module, dc
+
+
+def _load_engine(scenario, layout) -> tuple:
     plant = scenario.plant
     kernel = load_kernel(layout, plant)
     code = loop_code(plant, scenario.expressions, scenario.reference)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 import tomli_w
 
 from ...errors import ConfigError
-from ...scenario import read_sections
+from ...scenario import load_scenario, read_sections
 from ..metrics import step_columns
 from .keys import get_dotted, label
 
@@ -178,13 +179,19 @@ class Study:
     def n_runs(self) -> int:
         return self.n_points * self.samples
 
-    @property
+    @functools.cached_property
     def n_steps(self) -> int:
         """The most steps a run's ``reference.steps`` has (the base's, or a grid's values; 0: no steps
         reference): the per-step metric ``steps`` gets columns for that many (the rest of a shorter run null)."""
         counts = [len(read_sections(self.scenario).reference.steps)]
         counts += [len(v) for a in self.grid if a.key == "reference.steps" and a.index is None for v in a.values]
         return max(counts)
+
+    @functools.cached_property
+    def base_scenario(self) -> object:
+        """The resolved base scenario (:class:`~dobtsmc.scenario.Scenario`), resolved and checked once: a run
+        applies its values to it (:meth:`~dobtsmc.scenario.Scenario.with_values`)."""
+        return load_scenario(self.scenario)
 
     @property
     def param_labels(self) -> tuple:
@@ -250,11 +257,25 @@ class Study:
         return d
 
     def to_toml(self) -> str:
-        """The resolved study as TOML, including the full resolved base scenario."""
+        """The resolved study as TOML, including the full resolved base scenario (written once per study)."""
+        return self._toml
+
+    @functools.cached_property
+    def _toml(self) -> str:
         d = self.to_dict()
         if not d["random"]:
             del d["random"]  # TOML has no empty array of tables
         return tomli_w.dumps(d)
+
+    def with_design(self, sets) -> "Study":
+        """This study over its base scenario with the dotted-key values ``sets`` (``[(key, value), ...]``: a tuning
+        trial's design) applied by :meth:`~dobtsmc.scenario.Scenario.with_values` (checked; a
+        :class:`~dobtsmc.errors.ConfigError` names a value the scenario refuses): the same study as one loaded
+        with ``scenario = load_scenario(self.scenario, sets).data``, its base scenario already resolved."""
+        sc = self.base_scenario.with_values(dict(sets))
+        study = dataclasses.replace(self, scenario=sc.data)
+        study.__dict__["base_scenario"] = sc  # (the cached property's value: resolved here once)
+        return study
 
     def prepared(self) -> "Study":
         """Probe the base scenario (short runs of every controller) to fix the metric columns.
