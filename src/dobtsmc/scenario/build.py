@@ -288,7 +288,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     else:
         x0, p, pn, plant_sec = prev.x0, prev.p, prev.pn, old.plant
     dist = read_disturbance(plant, data["disturbance"]) if redo("disturbance") else old.disturbance
-    ref = read_reference(plant, data.get("reference", {}), sim.dt) if redo("reference") else old.reference
+    ref = read_reference(plant, data.get("reference", {}), sim.dt, sim.t_end) if redo("reference") else old.reference
     if full and not keep.get("reference_checked"):
         check_reference(plant, data.get("reference", {}), ref, sim.t_end)
     noise = read_noise(plant, data["noise"]) if redo("noise") else old.noise

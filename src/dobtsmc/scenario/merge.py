@@ -113,6 +113,7 @@ def context(model, user_plant: dict) -> rows.Context:
         state_units=pm.state_units or ("1",) * pm.nphys,
         input_unit=pm.input_unit,
         mismatched=pm.mismatched,
+        input_name=pm.input_name,
     )
 
 
@@ -143,7 +144,8 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
     own = {q.name: base.get(q.name, q) for q in ctx.params}
     pl["variance"] = {k: pl.get("variance", {}).get(k, q.variance) for k, q in own.items()}
     pl["param_units"] = {k: pl.get("param_units", {}).get(k, q.unit) for k, q in own.items()}
-    for key in ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit"):
+    keys = ("variation", "variation_signs", "variation_seed", "state_names", "state_units", "input_unit", "input_name")
+    for key in keys:
         if not (ctx.physical and f"plant.{key}" in rows.PHYSICAL_REFUSED):
             pl.setdefault(key, rows.default_of(f"plant.{key}", ctx))
 
