@@ -158,6 +158,7 @@ NOT_SCENARIO = {  # dicts keyed by the same words that are not a scenario's
     ("sim/result.py", "attrs"),  # a result file's attributes
     ("analysis/study/summary.py", "row"),  # a summary row
     ("analysis/study/loading.py", "raw"),  # a study file
+    ("analysis/study/worker.py", "payload"),  # what a worker receives (its "design": a tuning trial's values)
     ("analysis/study/loading.py", "plots"),  # a study's [plots]
     ("analysis/study/checks.py", "study.plots"),
     ("plotting/study.py", "study.plots"),
