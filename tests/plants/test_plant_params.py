@@ -284,7 +284,9 @@ def test_c_export_and_fmu_bake_in_the_nominal_values_and_replay_bit_for_bit(tmp_
     assert np.array_equal(c["x1"], ref["x1"]) and np.array_equal(c["u"], ref["u"])
     fmpy = pytest.importorskip("fmpy")
     rows = np.loadtxt(os.path.join(out, "dobtsmc_vectors.csv"), delimiter=",", skiprows=1, ndmin=2)
-    names = list(sc.plant.state_names)
+    from dobtsmc.export.names import plant_signals
+
+    names = [s.name for s in plant_signals(sc.plant)[0]]  # the FMU's inputs: the plant's signal names (its labels)
     signals = np.zeros(len(rows), dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
     signals["time"] = rows[:, 0]
     for j, n in enumerate(names):

@@ -27,6 +27,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+import where  # tests/where.py: the tests folder and the repository
+
 from dobtsmc import load_scenario, simulate
 from dobtsmc.cli import main
 from dobtsmc.controllers.spec import alpha_eq37
@@ -321,7 +323,7 @@ def test_the_eha_written_as_physics_gives_the_same_claims(report, tmp_path):
     every claim's verdict in the three modes is the built-in's, and every ratio behind a factor-2 verdict agrees to
     1e-9 relative (the two plant modules differ only in the order of their floating-point operations; measured:
     6e-13)."""
-    physical = os.path.join(os.path.dirname(__file__), "..", "docs", "examples", "eha_physical.toml")
+    physical = os.path.join(where.ROOT, "docs", "examples", "eha_physical.toml")
     rep = reproduce_eha(str(tmp_path / "physical"), workers=2, scenario=physical)
     built = {c["id"]: c for c in report["claims"]}
     assert sorted(c["id"] for c in rep["claims"]) == sorted(built)
