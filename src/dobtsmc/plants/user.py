@@ -13,6 +13,8 @@ from ..errors import ConfigError
 from .base import Param, PlantModel, load_user_module
 
 __all__ = [
+    "exception_text",
+    "where_in_file",
     "declared_params",
     "user_module",
     "check_user_functions",
@@ -104,7 +106,9 @@ def _import_user(file):
     except BaseException as exc:  # the user's own code: report, do not crash
         if isinstance(exc, KeyboardInterrupt):
             raise
-        raise ConfigError("plant.file", _where(file, exc), f"could not be imported ({_exc_text(exc)})") from None
+        raise ConfigError(
+            "plant.file", where_in_file(file, exc), f"could not be imported ({exception_text(exc)})"
+        ) from None
     _USER_MODULES.clear()
     _USER_MODULES[key] = mod
     return mod
@@ -113,12 +117,13 @@ def _import_user(file):
 _USER_MODULES = {}
 
 
-def _exc_text(exc):
+def exception_text(exc) -> str:
+    """``Type: first line of the message`` of an exception raised by a user's file."""
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
-def _where(file, exc):
+def where_in_file(file, exc) -> str:
     """``file:line`` of the deepest traceback frame in ``file`` (else just the file)."""
     import traceback
 
@@ -196,8 +201,8 @@ def _call_once(pm, k, name, fn, x0, kw, which):
     except Exception as exc:
         raise ConfigError(
             f"plant.{k}",
-            _where(pm.file, exc),
-            f"{name}(x, t) raised {_exc_text(exc)} when called with x = plant.x0 "
+            where_in_file(pm.file, exc),
+            f"{name}(x, t) raised {exception_text(exc)} when called with x = plant.x0 "
             f"({pm.n} states, x[0] .. x[{pm.n - 1}]), t = 0{params}",
         ) from None
     _check_value(pm, k, name, fn, value, params)
@@ -268,7 +273,7 @@ def explain_runtime_error(exc: BaseException, pm: PlantModel, k, xp, scenario, n
     failing sample's state ``xp`` and its RK4 stage times, with the true and the nominal
     parameters, to find it.
     """
-    what = _exc_text(exc)
+    what = exception_text(exc)
     if k is None:
         return ConfigError("plant.file", pm.file, f"the plant raised {what} during the run")
     dt = scenario.dt
@@ -286,8 +291,8 @@ def explain_runtime_error(exc: BaseException, pm: PlantModel, k, xp, scenario, n
                 except Exception as err:
                     return ConfigError(
                         "plant.file",
-                        _where(pm.file, err),
-                        f"{name}(x, t) raised {_exc_text(err)} at t = {t:.6g} s during the run "
+                        where_in_file(pm.file, err),
+                        f"{name}(x, t) raised {exception_text(err)} at t = {t:.6g} s during the run "
                         f"(x = {[float(v) for v in xp]})",
                     )
     return ConfigError(

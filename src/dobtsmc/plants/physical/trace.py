@@ -19,12 +19,13 @@ import ast
 import hashlib
 import math
 import os
-import traceback
 import types
 from dataclasses import dataclass, field
 
 import sympy
 from sympy.codegen.cfunctions import expm1, log1p
+
+from ..user import exception_text, where_in_file  # one rule for where in a user's file an error is
 
 from ...errors import ConfigError
 from ..base import Param, load_user_module
@@ -178,7 +179,7 @@ def _import(path, digest):
     except BaseException as exc:  # the user's own code: report, do not crash
         if isinstance(exc, KeyboardInterrupt):
             raise
-        raise ConfigError(KEY, _where(path, exc), f"could not be imported ({_exc_text(exc)})") from None
+        raise ConfigError(KEY, where_in_file(path, exc), f"could not be imported ({exception_text(exc)})") from None
 
 
 def load_plain(file: str) -> types.ModuleType:
@@ -403,7 +404,7 @@ def _call(fn, args, kwargs, path, what):
 
 
 def _trace_error(exc, path, what) -> ConfigError:
-    where = _where(path, exc)
+    where = where_in_file(path, exc)
     line = _source_line(path, where)
     text = str(exc)
     if isinstance(exc, TypeError) and "truth value" in text:
@@ -417,7 +418,7 @@ def _trace_error(exc, path, what) -> ConfigError:
     elif isinstance(exc, TypeError) and ("float" in text or "ufunc" in text):
         why = f"{what} turns a symbolic value into a number ({line}: {text}): use math functions and plain arithmetic"
     else:
-        why = f"{what} could not be traced symbolically ({line}: {_exc_text(exc)})"
+        why = f"{what} could not be traced symbolically ({line}: {exception_text(exc)})"
     return ConfigError(KEY, where, why)
 
 
@@ -466,16 +467,6 @@ def _integral_exponents(e):
     return e.xreplace(whole) if whole else e  # 1.0 * a is a: the same number, one multiplication less
 
 
-def _where(file, exc) -> str:
-    line = None
-    for fr in traceback.extract_tb(exc.__traceback__):
-        if os.path.abspath(fr.filename) == os.path.abspath(file):
-            line = fr.lineno
-    if line is None and isinstance(exc, SyntaxError) and exc.lineno:
-        line = exc.lineno
-    return f"{file}:{line}" if line else file
-
-
 def _source_line(path, where) -> str:
     try:
         line = int(where.rsplit(":", 1)[1])
@@ -483,8 +474,3 @@ def _source_line(path, where) -> str:
             return "`" + fh.read().splitlines()[line - 1].strip() + "`"
     except (ValueError, IndexError, OSError):
         return "its code"
-
-
-def _exc_text(exc) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
