@@ -10,7 +10,7 @@ import sys
 
 from .errors import ConfigError, SimulationDiverged, SimulationSingular
 
-__all__ = ["KINDS", "WHERE", "builtins", "build_parser", "main", "REDELIVER_S", "entry", "COMMANDS"]
+__all__ = ["KINDS", "WHERE", "builtins", "build_parser", "main", "REDELIVER_S", "entry", "COMMANDS", "QUIET_RESOURCE_TRACKER"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -507,6 +507,15 @@ def _unraisable(unraisable) -> None:
 
 _PREVIOUS_HOOK = sys.unraisablehook
 
+# A Ctrl-C while a pool starts or stops can leave a semaphore that the parent had unlinked but whose
+# unregistering never reached multiprocessing's resource tracker; at exit the tracker then prints "leaked
+# semaphore objects" and "No such file or directory" warnings (2-4 lines after the one line of the
+# interrupt; about 1 in 1000 interrupted sweeps).  The tracker cleans up anyway: its warnings are
+# stdlib noise, so the command line (not the library) silences that one module's UserWarnings.  The
+# resource tracker, the fork server and the workers take their -W options from sys.warnoptions when
+# they are started (subprocess._args_from_interpreter_flags).
+QUIET_RESOURCE_TRACKER = "ignore::UserWarning:multiprocessing.resource_tracker"
+
 
 def entry() -> None:
     """Console-script entry point.
@@ -522,6 +531,7 @@ def entry() -> None:
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:  # a parent that chose otherwise keeps its choice
         signal.signal(signal.SIGTERM, _terminate)
     sys.unraisablehook = _unraisable
+    sys.warnoptions.append(QUIET_RESOURCE_TRACKER)
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()

@@ -412,6 +412,30 @@ FORKSERVER_RACE = ("multiprocessing/forkserver.py", "SemLock._rebuild", "FileNot
 NUMBA_SWALLOWED = ("Exception ignored on calling ctypes callback", "KeyboardInterrupt")
 
 
+LEAK = """
+import os, sys
+from dobtsmc.cli import QUIET_RESOURCE_TRACKER
+from dobtsmc.analysis.study.executors import mp_context
+if sys.argv[1] == "quiet":
+    sys.warnoptions.append(QUIET_RESOURCE_TRACKER)  # what the console entry point does
+lock = mp_context().Lock()  # a semaphore registered with the resource tracker, never unregistered
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("mode", ["loud", "quiet"])
+def test_the_command_line_silences_the_resource_trackers_leak_warning(mode):
+    # the CI failure this guards: a Ctrl-C in a sweep's pool start left a semaphore that the tracker
+    # reported at exit in 4 lines of UserWarning after the one line of the interrupt
+    # run() reads stderr to its end: the tracker holds it open until it has exited (and warned)
+    out = subprocess.run([sys.executable, "-c", LEAK, mode], capture_output=True, text=True, timeout=120)
+    err = out.stderr
+    if mode == "loud":  # the test can fail: without the filter the tracker does warn
+        assert "leaked semaphore" in err, err
+    else:
+        assert err.strip() == "", err
+
+
 @pytest.mark.parametrize("after", [0.3, 0.8])
 def test_ctrl_c_in_the_first_second_of_a_sweep(after, tmp_path):
     rc, err = _interrupt(["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--workers", "2"], after)
