@@ -10,7 +10,17 @@ import sys
 
 from .errors import ConfigError, SimulationDiverged, SimulationSingular
 
-__all__ = ["KINDS", "WHERE", "builtins", "build_parser", "main", "REDELIVER_S", "entry", "COMMANDS", "QUIET_RESOURCE_TRACKER"]
+__all__ = [
+    "KINDS",
+    "WHERE",
+    "builtins",
+    "build_parser",
+    "main",
+    "REDELIVER_S",
+    "entry",
+    "COMMANDS",
+    "QUIET_RESOURCE_TRACKER",
+]
 
 
 class _Parser(argparse.ArgumentParser):
