@@ -17,7 +17,7 @@ import test_imports  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {  # module prefix -> layer (docs/architecture.md, "Layers")
     "dobtsmc.errors": 1, "dobtsmc.validate": 1, "dobtsmc._io": 1, "dobtsmc._math": 1, "dobtsmc.expr": 1,
-    "dobtsmc._version": 1, "dobtsmc.outdir": 1, "dobtsmc.linalg": 1,
+    "dobtsmc._version": 1, "dobtsmc.outdir": 1, "dobtsmc.linalg": 1, "dobtsmc.status": 1,
     "dobtsmc.plants": 2, "dobtsmc.observers": 2, "dobtsmc.controllers": 2, "dobtsmc.sensors": 2,
     "dobtsmc.scenario": 3, "dobtsmc.scenarios": 3,
     "dobtsmc.sim": 4,

@@ -106,7 +106,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune, _add_list):
+    for add in (
+        _add_simulate,
+        _add_show,
+        _add_reproduce,
+        _add_sweep,
+        _add_export,
+        _add_check,
+        _add_design,
+        _add_tune,
+        _add_list,
+    ):
         add(sub)
     return p
 
@@ -240,6 +250,16 @@ def _add_check(sub) -> None:
     _add_set_flags(k)
 
 
+def _add_design(sub) -> None:
+    d = sub.add_parser(
+        "design", help="propose a design for a plant and verify it by runs (writes DIR/design.toml, DIR/design.md)"
+    )
+    d.add_argument("scenario", help="a TOML file of a user or physical plant (or a built-in name)")
+    d.add_argument("--out", required=True, metavar="DIR", help="output folder, new or empty")
+    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    _add_set_flags(d)
+
+
 def _add_tune(sub) -> None:
     t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
     t.add_argument("recipe", nargs="?", help="built-in recipe name (dobtsmc list) or a TOML file")
@@ -255,8 +275,8 @@ def _add_tune(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 5 a run reached a
-    singular chain form (a physical plant at g = 0), 130 Ctrl-C."""
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 4 a run lost
+    tracking, 5 a run reached a singular chain form (:mod:`dobtsmc.status`: the worst run's), 130 Ctrl-C."""
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
@@ -270,12 +290,9 @@ def main(argv=None) -> int:
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
         print(f"dobtsmc: error: {_os_error(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
-    except SimulationSingular as exc:  # before SimulationDiverged, of which it is a kind
+    except SimulationDiverged as exc:  # (a singular one is a kind of it: exit code 5) a command that stops at one
         print(f"dobtsmc: {exc}", file=sys.stderr)
-        return 5
-    except SimulationDiverged as exc:
-        print(f"dobtsmc: {exc}", file=sys.stderr)
-        return 3
+        return 5 if isinstance(exc, SimulationSingular) else 3
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 143 if _TERMINATED else 130
@@ -290,8 +307,9 @@ def main(argv=None) -> int:
 
 def _simulate(args) -> int:
     from .runner import simulate_to_folder
+    from .status import exit_code
 
-    simulate_to_folder(
+    metrics = simulate_to_folder(
         args.scenario,
         controllers=args.controller,
         sets=args.set,
@@ -302,7 +320,10 @@ def _simulate(args) -> int:
         log=lambda msg: print(msg, flush=True),
         report=False if args.no_report else "full" if args.report_full_rate else True,
     )
-    return 0
+    for name, m in metrics.items():  # every run that is not ok: one line on stderr (its record is written)
+        if m["status"] != "ok":
+            print(f"dobtsmc: {name}: {m['status']}: {m.get('status_reason', '')}", file=sys.stderr)
+    return exit_code(m["status"] for m in metrics.values())  # 0 all ok, else the worst run's (dobtsmc.status)
 
 
 def _show(args) -> int:
@@ -380,6 +401,27 @@ def _check(args) -> int:
     rep = check_design(args.scenario, args.set, args.controller)
     sys.stdout.write(json.dumps(rep.to_dict(), indent=2) + "\n" if args.json else format_table(rep))
     return 0 if rep.ok else 1
+
+
+def _design(args) -> int:
+    """``dobtsmc design SCENARIO --out DIR [--set K=V ...]``: 0 every verification run is ok and sliding, else the
+    worst run's status code (4 when every run finished but one does not slide: dobtsmc.status)."""
+    from .analysis.design import design_scenario
+    from .status import LOST, exit_code
+
+    log = None if args.quiet else (lambda msg: print(msg, flush=True))
+    res = design_scenario(args.scenario, args.set, args.out, log=log)
+    c = res.candidate
+    print(
+        f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
+        f"{sum(r.status == 'ok' for r in res.rows)} of {len(res.rows)} verification runs ok; wrote {res.out} "
+        f"(design.toml, design.md) in {res.seconds:.0f} s"
+    )
+    for r in res.rows:
+        if r.status != "ok":
+            print(f"dobtsmc: {r.controller} on {r.plant}: {r.status}: {r.reason}", file=sys.stderr)
+    code = exit_code(r.status for r in res.rows)
+    return code if code or res.ok else exit_code([LOST])
 
 
 def _tune(args) -> int:
@@ -471,7 +513,8 @@ def _sweep(args) -> int:
         f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s"
     )
     if res.n_failed:
-        msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
+        ended = ", ".join(f"{n} {s}" for s, n in (res.statuses or {}).items() if n and s != "ok")
+        msg += f"; {res.n_failed} rows not ok: {ended} (status/reason in results.parquet)"
     print(msg + f"\nwrote {res.out}")
     return 0
 
@@ -555,6 +598,7 @@ COMMANDS = {
     "sweep": _sweep,
     "export": _export,
     "check": _check,
+    "design": _design,
     "tune": _tune,
     "list": _list,
 }

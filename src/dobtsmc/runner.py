@@ -15,6 +15,7 @@ from .outdir import OutputFolder
 from .scenario import check_memory, load_scenario, portable_data, suggest
 from .scenario import overrides  # noqa: F401 (the written scenario's differences: importable here too)
 from .sim.engine import simulate
+from .sim.result import SimulationResult  # noqa: F401 (the annotation of run_or_partial)
 
 __all__ = [
     "FORMATS",
@@ -50,6 +51,17 @@ def engine_is_cached(scenario, controller: str | None = None) -> "bool | None":
         return None
 
 
+def run_or_partial(scenario, name, cancel=None) -> "SimulationResult":
+    """One controller's run as a result whatever its status (:mod:`dobtsmc.status`): a run that diverged (or
+    became singular) is its partial record, ``result.status`` says which; every other error propagates."""
+    try:
+        return _simulate(scenario, name, cancel)
+    except SimulationDiverged as exc:
+        if getattr(exc, "result", None) is None:  # (a divergence outside the engine's loop: nothing recorded)
+            raise
+        return exc.result
+
+
 def _first_run(scenario, name, log):
     """The first simulation of a scenario's controller structure (it may compile the engine): announced."""
     timer = None
@@ -68,7 +80,7 @@ def _first_run(scenario, name, log):
             timer.daemon = True
             timer.start()
     try:
-        return _simulate(scenario, name)  # a compile error is one ConfigError (sim.engine.simulate)
+        return run_or_partial(scenario, name)  # a compile error is one ConfigError (sim.engine.simulate)
     finally:
         if timer is not None:
             timer.cancel()
@@ -83,9 +95,14 @@ def _simulate(scenario, name, cancel=None):
         cause = None if "caused by" in exc.signal else infinite_disturbance(scenario, exc.t)
         if cause is None:  # the engine names a disturbance that made a NaN itself
             raise
-        raise SimulationDiverged(
+        named = SimulationDiverged(
             exc.controller, exc.t, f"{exc.signal}, caused by {cause}", value=exc.value, bound=exc.bound
-        ) from None
+        )
+        partial = getattr(exc, "result", None)
+        if partial is not None:  # the record up to where it stopped, its reason the named one
+            partial.meta["status_reason"] = str(named)
+            named.result = partial
+        raise named from None
     except ZeroDivisionError:
         where = {f"disturbance.{k}": v for k, v in scenario.expressions.items() if "/" in v or "%" in v or "**" in v}
         if scenario.plant.file:
@@ -120,8 +137,9 @@ def infinite_disturbance(scenario, t: float) -> "str | None":
 def run_controllers(scenario, controllers=None, *, threads: int = 3, log=None) -> dict:
     """Simulate several controllers of one scenario (threads: the compiled loop releases the GIL).
 
-    Returns a dict ``{controller: SimulationResult}`` in the requested order.  ``log``
-    (e.g. ``print``) is told when the first run compiles.
+    Returns a dict ``{controller: SimulationResult}`` in the requested order, whatever each run's status
+    (``result.status``, :mod:`dobtsmc.status`): a controller that diverged is its partial record and the others
+    run on.  ``log`` (e.g. ``print``) is told when the first run compiles.
     """
     names = list(controllers or scenario.controllers)
     for c in names:
@@ -142,12 +160,12 @@ def run_controllers(scenario, controllers=None, *, threads: int = 3, log=None) -
         cancel = threading.Event()  # Ctrl-C reaches the main thread only: it stops the others
         with ThreadPoolExecutor(min(threads, len(rest))) as ex:
             try:
-                results = list(ex.map(lambda c: _simulate(scenario, c, cancel), rest))
+                results = list(ex.map(lambda c: run_or_partial(scenario, c, cancel), rest))
             except BaseException:
                 cancel.set()
                 raise
     else:
-        results = [_simulate(scenario, c) for c in rest]
+        results = [run_or_partial(scenario, c) for c in rest]
     done.update(zip(rest, results))
     return {c: done[c] for c in names}
 
@@ -203,15 +221,27 @@ def run_metrics(res) -> dict:
     run), ``notes``, ``units`` (from the metric table, :mod:`dobtsmc.analysis.metric_table`) and ``signals``."""
     from .analysis.metric_table import context_of, json_units
 
-    m = compute_metrics(res)
-    events = event_metrics(res)
+    head = {"status": res.status} | ({"status_reason": res.status_reason} if res.status_reason else {})
+    try:
+        m = compute_metrics(res)
+        events = event_metrics(res)
+    except (ValueError, IndexError, ArithmeticError) as exc:  # a partial record too short for a metric
+        if res.status == "ok":
+            raise
+        return head | {"notes": [f"no metrics: the record stops at t = {_end(res)} s ({type(exc).__name__})"]}
     if events:
         m["events"] = events
     m["notes"] = explain_metrics(res, m)
+    if res.status != "ok":  # a partial record: its metrics cover the run up to where it stopped
+        m["notes"].insert(0, f"{res.status}: {res.status_reason}")
     units, labels = res.units, res.labels
     m["units"] = json_units(m, context_of(res))
     m["signals"] = {k: {"name": labels[k], "unit": units[k]} for k in res.names if k[:1] == "x" or k == "u"}
-    return m
+    return head | m
+
+
+def _end(res) -> str:
+    return f"{float(res.t[-1]):.6g}" if res.t.size else "0 (nothing recorded)"
 
 
 def _preload_parquet():
@@ -303,6 +333,11 @@ def _unit_text(unit, dimensionless=""):
 def _log_summary(log, metrics: dict, out: str, files: list) -> None:
     """One line per controller (and its notes), then what was written."""
     for name, m in metrics.items():
+        if "u_tv_per_s" not in m:  # a run that stopped before any metric could be computed
+            log(f"{name:8s} {m['status'].upper()}: {m.get('status_reason', '')}")
+            for note in m["notes"]:
+                log(f"  note ({name}): {note}")
+            continue
         u = m.get("units", {})
         x1 = m.get("signals", {}).get("x1", {}).get("name", "x1")
         x1 = "x1" if x1 == "x1" else f"x1 ({x1})"
@@ -311,6 +346,7 @@ def _log_summary(log, metrics: dict, out: str, files: list) -> None:
         log(
             f"{name:8s} settle {m[settle]:.4g} s  {sig} in [{band[0]:.3g}, {band[1]:.3g}]"
             f"{_unit_text(u.get('x1_band', '1'))}  u_tv {m['u_tv_per_s']:.3g}{_unit_text(u.get('u_tv_per_s', 's-1'), '/s')}"
+            + ("" if m["status"] == "ok" else f"  {m['status'].upper()}")
         )
         for note in m["notes"]:
             log(f"  note ({name}): {note}")

@@ -25,7 +25,10 @@ channel DOB fed the estimates sees almost none of it; tests/observers/test_folde
 ``observer.kalman.keep`` says which stays: ``"mismatched"`` (channel order) or ``"matched"``;
 ``"auto"`` (choice, measured on the numerical example, position only): ``"mismatched"`` with
 noisy sensors (Fig. 6 noise, median band 0.215 against 0.461 keeping d2), ``"matched"`` with
-noise-free ones (max abs x1 over [10, 20] s 4.7e-10 against 1.1e-5 keeping d1).  A sensor set
+noise-free ones (max abs x1 over [10, 20] s 4.7e-10 against 1.1e-5 keeping d1).  A sensor with a
+resolution (``noise.quantum > 0``) is noisy: its quantisation error is noise of variance ``q^2 / 12``
+(:func:`sensor_std`; a 12-bit encoder on a DC motor designed as noise-free, keeping the matched ``d_n``,
+lost the loop).  A sensor set
 that leaves a state of the chain itself unobservable is refused, naming the states.
 """
 
@@ -43,6 +46,12 @@ from .observers.kalman import chain_model, design, unobservable
 __all__ = ["KEY", "AUTO_BANDWIDTH", "suggest", "SensorSet", "jacobian", "resolve", "Estimator", "kalman", "default_q"]
 
 KEY = "sensors.measured"
+# the noise the Kalman design gives a sensor with neither noise.level nor noise.quantum, as a fraction of the
+# signal's scale (with one sensor the gain does not depend on it: the default q scales with R)
+NOISE_FREE = 1e-3
+# the smallest noise the design gives any sensor, as a fraction of its scale: a declared 1e-15 is a 1e-9 of the
+# scale, not a 1e-30 variance (far below every declared noise of the built-in scenarios: their designs keep their bits)
+REL_FLOOR = 1e-9
 # choice: the default disturbance bandwidth with noisy sensors (rad/s): the EHA's position-only sweep (discrete loop,
 # seeds 0-9, worst x1) is flat from 16 to 20 (0.150 .. 0.169 mm), the numerical example's Fig. 6 noise from 5 to 20
 AUTO_BANDWIDTH = 20.0
@@ -180,19 +189,44 @@ def _scale(plant, x0: np.ndarray) -> np.ndarray:
     return np.maximum(1.0, np.abs(np.asarray(x0, dtype=np.float64)))
 
 
+def sensor_std(plant, std: np.ndarray, quantum: "np.ndarray | None", x0: np.ndarray) -> np.ndarray:
+    """The noise (a standard deviation) the Kalman design gives each physical signal.
+
+    A sensor's declared noise ``std`` (``noise.level``) and its resolution ``quantum`` (``noise.quantum``, a
+    quantisation error uniform over one step: variance ``q^2 / 12``) add as variances:
+    ``sqrt(std^2 + q^2 / 12)``; never below :data:`REL_FLOOR` times the signal's scale (``plant.scale``, else
+    ``max(1, |x0|)``: a declared 1e-15 is not designed as a 1e-30 variance).  A sensor with neither noise nor
+    resolution is designed as :data:`NOISE_FREE` times its scale.
+    """
+    scale = _scale(plant, x0)
+    q = np.zeros_like(std) if quantum is None else np.asarray(quantum, dtype=np.float64)
+    sd = np.sqrt(std * std + q * q / 12.0)
+    exact = (std > 0) & (q == 0)  # a noisy sensor without a resolution: its own std, bit for bit
+    sd = np.where(exact, std, sd)
+    sd = np.maximum(sd, REL_FLOOR * scale)
+    return np.where((std > 0) | (q > 0), sd, NOISE_FREE * scale)
+
+
 def kalman(
-    plant, spec_like, sensors: SensorSet, std: np.ndarray, x0: np.ndarray, pn: np.ndarray, model, q
+    plant,
+    spec_like,
+    sensors: SensorSet,
+    std: np.ndarray,
+    x0: np.ndarray,
+    pn: np.ndarray,
+    model,
+    q,
+    quantum: "np.ndarray | None" = None,
 ) -> Estimator:
-    """Design the Kalman estimator for ``sensors`` (``spec_like``: ``n``, ``Ts``, ``channels``, ``kalman_r``).
+    """Design the Kalman estimator for ``sensors`` (``spec_like``: ``n``, ``Ts``, ``channels``).
 
     ``q``: the process noise per channel ``d_1..d_n`` (``observer.kalman.q``).  The noise
-    of the measured canonical states is the sensors' (``std``, per physical signal, a
-    noise-free one at ``kalman_r`` times its scale) through the canonical map's Jacobian.
+    of the measured canonical states is the sensors' (:func:`sensor_std`: ``std`` and the resolution
+    ``quantum`` per physical signal) through the canonical map's Jacobian.
     """
     n, Ts = plant.n, spec_like.Ts
     J = map_jacobian(model, x0, n, pn)
-    floor = spec_like.kalman_r * _scale(plant, x0)
-    sd = np.where(std > 0, std, floor)
+    sd = sensor_std(plant, std, quantum, x0)
     Jm = J[list(sensors.canonical)][:, list(sensors.physical)]
     R = la.matmul(la.matmul(Jm, np.diag(sd[list(sensors.physical)] ** 2)), Jm.T)  # fixed order: no BLAS
     zero = set_point(model, n, pn, x0)
@@ -209,7 +243,10 @@ def kalman(
             [plant.state_names[j] for j in sensors.physical],
             f"leaves {', '.join(lost)} of the chain (eq. 33) unobservable: measure more signals",
         )
-    noisy = bool(np.any(std[list(sensors.physical)] > 0))
+    qm = np.zeros_like(std) if quantum is None else np.asarray(quantum, dtype=np.float64)
+    noisy = bool(
+        np.any(std[list(sensors.physical)] > 0) or np.any(qm[list(sensors.physical)] > 0)
+    )  # noise or a quantum
     keep = spec_like.kalman_keep if spec_like.kalman_keep != "auto" else ("mismatched" if noisy else "matched")
     order = sorted(set(spec_like.channels) | {n - 1})
     if keep == "matched":

@@ -133,9 +133,10 @@ def test_bad_input_exits_2(argv, capsys):
 
 
 def test_eha_default_fails_assumption2_only():
-    rep = check_design("eha")
+    # on its own plant (no robustness set): only Assumption 2 fails
+    rep = check_design("eha", ["design.robust_samples=0"], verify=False)
     st = {i.name: i.status for i in rep.items}
-    assert st["hurwitz"] == st["alpha"] == st["switching_gain"] == "pass"
+    assert st["hurwitz"] == st["alpha"] == st["switching_gain"] == st["run"] == "pass"
     # Ts x the fastest |root| of p^3 + 270 p^2 + 500 p + 315.6 lies in (0.1, 1]: a warning
     fastest = np.abs(np.roots([1.0, 270.0, 500.0, 315.6])).max()
     assert st["sampling"] == "warn" and 0.1 < 1e-3 * fastest <= 1.0

@@ -175,7 +175,7 @@ def test_sigkill_then_resume_runs_every_index_exactly_once(tmp_path):
     assert run_study(str(study), out, workers=1, resume=True, progress=False).n_ran == 0
 
 
-def test_diverging_run_is_recorded_as_failed(tmp_path):
+def test_diverging_run_is_recorded_with_its_status(tmp_path):
     raw = {
         "name": "div",
         "base": "numerical",
@@ -191,12 +191,13 @@ def test_diverging_run_is_recorded_as_failed(tmp_path):
     assert status == {
         (0, "tsmc"): "ok",
         (0, "dobtsmc"): "ok",
-        (1, "tsmc"): "failed",
-        (1, "dobtsmc"): "failed",
+        (1, "tsmc"): "diverged",
+        (1, "dobtsmc"): "diverged",
         (2, "tsmc"): "ok",
         (2, "dobtsmc"): "ok",
     }
-    reasons = [r for r, s in zip(t["reason"], t["status"]) if s == "failed"]
+    assert res.statuses["diverged"] == 2 and res.n_failed == 2
+    reasons = [r for r, s in zip(t["reason"], t["status"]) if s == "diverged"]
     assert all("diverged" in r for r in reasons)
     assert all(v is None for v, s in zip(t["x1_band_lo"], t["status"]) if s == "failed")
     assert res.n_failed == 2

@@ -9,6 +9,7 @@ import pytest
 
 from dobtsmc import ConfigError, SimulationDiverged, load_scenario, simulate
 from dobtsmc.cli import main
+from dobtsmc.sim.result import SimulationResult
 
 BAD_SETS = [
     ("controller.c=[5, -1]", "controller.c"),
@@ -135,7 +136,12 @@ def test_divergence_cli(tmp_path, capsys):
     rc, err, out = run_cli(
         tmp_path, capsys, "simulate", "numerical", "--set", "disturbance.d2=exp(200*t)", "--set", "sim.t_end=5"
     )
-    assert rc == 3 and "diverged at t = " in err and not out.exists()
+    assert rc == 3 and "diverged at t = " in err
+    m = json.loads((out / "metrics.json").read_text())  # each controller's partial record, with its status
+    assert {k: v["status"] for k, v in m.items()} == dict.fromkeys(("tsmc", "esosmc", "dobtsmc"), "diverged")
+    assert all("diverged at t = " in v["status_reason"] for v in m.values())
+    res = SimulationResult.from_parquet(str(out / "dobtsmc.parquet"))
+    assert res.status == "diverged" and 0 < res.t[-1] < 5.0
 
 
 def test_simulate_writes_everything(tmp_path, capsys):

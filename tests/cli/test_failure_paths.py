@@ -13,6 +13,7 @@ import where  # tests/where.py: the tests folder and the repository
 import contextlib
 import io
 import math
+import json
 import os
 import signal
 import subprocess
@@ -106,7 +107,11 @@ def test_simulate_failure_is_one_line(case, tmp_path):
     rc, err = run_main(*args)
     assert rc == code, err[-2000:]
     assert_one_line(err, *words)
-    assert not out.exists()  # nothing written
+    if code == 2:  # bad input: nothing written
+        assert not out.exists()
+    else:  # a run that diverged: its partial record and metrics, with the status (dobtsmc.status)
+        m = json.loads((out / "metrics.json").read_text())
+        assert {k: v["status"] for k, v in m.items()} == {"dobtsmc": "diverged"}
 
 
 def test_a_state_at_its_physical_limit_is_a_result(tmp_path):

@@ -3,6 +3,7 @@
 import where  # tests/where.py: the tests folder and the repository
 import contextlib
 import io
+import json
 import os
 import textwrap
 import time
@@ -637,7 +638,9 @@ def test_divergence_from_an_infinite_disturbance_names_it(tmp_path):
         str(tmp_path / "o"),
     )
     assert rc == 3 and one_line(err), err
-    assert "caused by disturbance.d2 = '1e300*exp(t)'" in err and not (tmp_path / "o").exists()
+    assert "caused by disturbance.d2 = '1e300*exp(t)'" in err
+    # the run's partial record and metrics are written with its status (dobtsmc.status)
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["tsmc"]["status"] == "diverged"
     from dobtsmc.expr import value_at
 
     assert value_at("1 + 0.3*cos(2*t) - sin(t)", 0.0) == 1.3 and value_at("x1 + t", 1.0) is None

@@ -40,7 +40,7 @@ def _same(a, b):
 # the rows every controller reads: the loop around the law (written out here, not derived)
 LOOP = {
     "Ts", "obs_substeps", "u_limit", "feedback", "out_L", "out_lambda", "out_mu", "measured", "estimator",
-    "kalman_q", "kalman_bw", "kalman_keep", "kalman_r", "reference", "ref_bandwidth",
+    "kalman_q", "kalman_bw", "kalman_keep", "reference", "ref_bandwidth",
 }  # fmt: skip
 
 

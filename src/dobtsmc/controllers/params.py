@@ -273,14 +273,12 @@ PARAMS = (
           "auto: 20 rad/s with a noisy sensor, pi / (10 Ts) with noise-free ones"),
     Param("kalman_keep", "observer.kalman.keep", lambda key, x, n: v.choice(key, x, KEEPS), "auto", annotation="str",
           doc="the disturbance the estimator keeps as a state when the sensors cannot tell a mismatched d_i from "
-          "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy sensors, matched with noise-free ones)"),
+          "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy or quantised sensors, matched with "
+          "noise-free ones)"),
     Param("kalman_dob", "observer.kalman.replace_dob", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
           slot="KF_DOB", size=lambda L: 1 if L.kalman else 0, kernel=lambda s: float(s.kalman_dob),
           doc="DOBTSMC takes the estimator's d_i, d_i' of a modelled mismatched channel in place of its DOB's "
           "(an option to measure; default: its own DOB, fed the estimates)"),
-    Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
-          doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
-          "sensor is designed as this noisy)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
           "(r = 0), 'expression' (reference.r), 'steps' (reference.steps through the prefilter) or 'table' "

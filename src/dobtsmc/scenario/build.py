@@ -30,6 +30,7 @@ from .sections import (
     Sections,
     initial_state,
     read_controller,
+    read_design,
     read_disturbance,
     read_metrics,
     read_noise,
@@ -294,7 +295,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     ctl = read_controller(data) if redo("controller") else old.controller
     specs = keep.get("specs")
     if full and specs is None:
-        sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64))
+        sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64), np.array(noise.quantum, dtype=np.float64))
         specs = controller_specs(data, plant, sim.dt, plant_sec.channels, (ref.kind, ref.bandwidth), sensing)
     metrics = read_metrics(data["metrics"], sim) if redo("metrics") else old.metrics
     sections = Sections(
@@ -308,6 +309,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
         sim=sim,
         controller=ctl,
         metrics=metrics,
+        design=read_design(data["design"]),
     )
     return {"plant": plant, "x0": x0, "p": p, "pn": pn, "specs": specs, "sections": sections}
 

@@ -25,6 +25,7 @@ _TITLES = {
     "observer": "`[observer]` (controllers/params.py)",
     "sensors": "`[sensors]` (controllers/params.py)",
     "metrics": "`[metrics]`",
+    "design": "`[design]` (the design defaults of a user or physical plant: controllers/bandwidth.py; `dobtsmc design`)",
 }
 
 

@@ -130,9 +130,10 @@ def adapt_defaults(data: dict, ctx: rows.Context) -> None:
         pl.update({"model": registry.USER, "file": "", "n": n, "f": "f", "g": "g"})
         pl["x0"] = [0.0] * n
         pl["mismatched_channels"] = list(range(1, n))
+        data["disturbance"] = {}  # not the base's (the numerical example's d1, d2): none unless the file gives one
         for name in ctx.input_names:
-            data["disturbance"].setdefault(name, "0")
-            data["disturbance"].setdefault(f"{name}_on", 0.0)
+            data["disturbance"][name] = "0"
+            data["disturbance"][f"{name}_on"] = 0.0
         if n != 2:
             data["noise"]["level"] = [0.0] * n
             data["noise"]["quantum"] = [0.0] * n
@@ -355,6 +356,30 @@ def override(data: dict, sets, ctx) -> dict:
     return out
 
 
+# keys that existed once: in stored data (a result's scenario) they are dropped, in a file or --set refused with why
+RETIRED = {
+    "observer.kalman.r_floor": "was removed: it had no effect with the default process noise (q scales with R); "
+    "the Kalman design takes each sensor's noise.level and noise.quantum (q^2 / 12) as its noise (docs/sensing.md)",
+}
+
+
+def _retire(user: dict, where: str, sets) -> None:
+    """Drop a :data:`RETIRED` key from stored data (``where == "scenario"``: a resolved dict), refuse it elsewhere."""
+    for key, why in RETIRED.items():
+        node = user
+        for part in key.split(".")[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        last = key.rsplit(".", 1)[1]
+        if isinstance(node, dict) and last in node:
+            if where != "scenario":
+                raise ConfigError(key, node[last], why)
+            del node[last]
+    for item in sets:
+        k, v = parse_set(item) if isinstance(item, str) else item
+        if k in RETIRED:
+            raise ConfigError(k, v, RETIRED[k])
+
+
 def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
@@ -367,6 +392,7 @@ def resolve(source, sets=()) -> dict:
         Dotted-key overrides applied last, in order; ``(key, UNSET)`` removes a key (``--unset``).
     """
     user, where = user_data(source)
+    _retire(user, where, sets)
     base_name = user.pop("base", None)
     if base_name is None:
         model = user.get("plant", {}).get("model", "numerical-v1")
@@ -395,6 +421,9 @@ def resolve(source, sets=()) -> dict:
                 key, value, f"is the scenario's base ({base_name!r}); choose another in the file, not with --set"
             )
         set_dotted(data, key, value, schema, ctx)
+    from .defaults import fill_design_defaults, given_keys  # (it reads the plant: after every key is in place)
+
+    fill_design_defaults(data, given_keys(user, sets))  # a user or physical plant's design keys it leaves out
     if where != "scenario" and "name" not in user:
         data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
     return data

@@ -261,6 +261,20 @@ SCENARIO_ROWS = (
         "switch-on after 0, else the end of the run", "[] or > 0", "metrics"),
     Key("metrics.step_settle_fraction", "float", 0.0, "1", "a steps reference's per-step settle band as a "
         "fraction of the step's size; 0 = metrics.settle_band", ">= 0", "metrics"),
+    Key("metrics.tracking_bound", "float", 0.0, "x1's (e1's with a reference)", "the run status's tracking bound "
+        "on |e1| (|x1| without a reference); 0 = 10 x max(|e1(0)|, the reference's span, metrics.settle_band)",
+        ">= 0", "metrics"),
+    # [design] (dobtsmc.controllers.bandwidth: the defaults of a user or physical plant; dobtsmc design; check)
+    Key("design.bandwidth", "float", 0.0, "rad/s", "the closed-loop bandwidth w the design defaults of a user or "
+        "physical plant scale with (c = (p + w)^n, ...), read when its file is resolved; 0 = from the plant's time "
+        "scale and the sampling (docs/design.md)", ">= 0 (0: auto); at most design.settle_time or this", "text"),
+    Key("design.settle_time", "float", 0.0, "s", "instead of design.bandwidth: the wished settle time t_s "
+        "(w = 6.3 / t_s for n = 3, docs/design.md); 0 = not given", ">= 0; not with design.bandwidth > 0", "text"),
+    Key("design.robust_samples", "int | str", "auto", "-", "random plants over plant.variance beside the "
+        "scenario's own in the robustness set of dobtsmc check and dobtsmc design; 'auto' = 8 when a variance "
+        "is declared, else 0", "an integer in [0, 1000] or 'auto'", "text"),
+    Key("design.robust_seed", "int", 0, "-", "the seed of those random plants (plant.variation_seed = seed + k)",
+        "an integer >= 0", "text"),
 )
 # fmt: on
 
@@ -271,7 +285,6 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "controller.sign_lag": "samples",
     "observer.substeps": "-",
     "observer.kalman.bandwidth": "rad/s",
-    "observer.kalman.r_floor": "1",
     "plant.u_limit": "plant.input_unit",
 }
 
@@ -285,7 +298,9 @@ def _controller_row(p) -> Key:
 
 
 CONTROLLER_ROWS = tuple(_controller_row(p) for p in PARAMS if p.scenario)
-_ORDER = ("", "plant", "disturbance", "reference", "noise", "sim", "controller", "observer", "sensors", "metrics")
+_ORDER = (
+    "", "plant", "disturbance", "reference", "noise", "sim", "controller", "observer", "sensors", "metrics", "design",
+)  # fmt: skip
 
 
 def _ordered(rows) -> tuple:

@@ -180,6 +180,19 @@ class MetricsSection:
     settle_dwell: float
     settle_until: "float | None"
     step_settle_fraction: float = 0.0
+    tracking_bound: float = 0.0  # 0: the run status's own (dobtsmc.status.tracking_bound)
+
+
+@dataclass(frozen=True)
+class DesignSection:
+    """``[design]``: the design bandwidth (0: auto) or settle time (0: none) the defaults of a user or physical
+    plant scale with, and the robustness set of ``dobtsmc check`` and ``dobtsmc design`` (``robust_samples``
+    random plants over ``plant.variance``: ``None`` = auto, from ``robust_seed``)."""
+
+    bandwidth: float = 0.0
+    settle_time: float = 0.0
+    robust_samples: "int | None" = None
+    robust_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -196,6 +209,7 @@ class Sections:
     sim: SimSection
     controller: ControllerSection
     metrics: MetricsSection
+    design: DesignSection = DesignSection()
 
 
 # ----------------------------------------------------------------------------- readers
@@ -398,7 +412,23 @@ def read_metrics(met: dict, sim: SimSection) -> MetricsSection:
     if met["settle_until"] != []:
         until = number("metrics.settle_until", met["settle_until"], positive=True)
     frac = number("metrics.step_settle_fraction", met["step_settle_fraction"], nonneg=True)
-    return MetricsSection(tuple(w), band, dwell, until, frac)
+    bound = number("metrics.tracking_bound", met["tracking_bound"], nonneg=True)
+    return MetricsSection(tuple(w), band, dwell, until, frac, bound)
+
+
+def read_design(des: dict) -> DesignSection:
+    """``[design]``: a bandwidth or a settle time (not both), the robustness set's size and seed."""
+    bw = number("design.bandwidth", des["bandwidth"], nonneg=True)
+    ts = number("design.settle_time", des["settle_time"], nonneg=True)
+    if bw > 0 and ts > 0:
+        raise ConfigError("design.settle_time", ts, f"must be 0 when design.bandwidth is given ({bw:g}): give one wish")
+    n = des["robust_samples"]
+    if n != "auto":
+        n = number("design.robust_samples", n, nonneg=True, integer=True)
+        if n > 1000:
+            raise ConfigError("design.robust_samples", n, "must be an integer in [0, 1000] or 'auto'")
+    seed = number("design.robust_seed", des["robust_seed"], nonneg=True, integer=True)
+    return DesignSection(bw, ts, None if n == "auto" else int(n), int(seed))
 
 
 def _check_window(given, w, dt, nsteps, every):

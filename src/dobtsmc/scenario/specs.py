@@ -18,7 +18,7 @@ __all__ = ["controller_specs", "controller_spec", "z0_list"]
 
 def controller_specs(data: dict, plant, dt: float, channels, reference, sensing) -> dict:
     """``{kind: ControllerSpec}`` for every controller; ``reference = (kind, bandwidth)``, ``sensing = (plant, x0,
-    pn, std)``."""
+    pn, std, quantum)``."""
     return {
         kind: controller_spec(data, kind, plant.n, dt, channels, plant.nphys, reference, sensing)
         for kind in CONTROLLERS
@@ -28,7 +28,7 @@ def controller_specs(data: dict, plant, dt: float, channels, reference, sensing)
 def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0), sensing=None) -> ControllerSpec:
     """The :class:`ControllerSpec` of ``kind``: one value per row of ``controllers/params.py``
     (``controller.<kind>.<name>`` wins over ``controller.<name>``, :func:`~dobtsmc.controllers.params.lookup`);
-    the spec checks every value once, under the key it came from.  ``sensing = (plant, x0, pn, std)``: the
+    the spec checks every value once, under the key it came from.  ``sensing = (plant, x0, pn, std, quantum)``: the
     sensor set (:mod:`dobtsmc.sensors`) and, when it leaves states out, the estimator's design."""
     obs = data["observer"]
     values, keys = {}, {}
@@ -62,7 +62,8 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
         if estimator == "kalman":
             raise ConfigError("observer.estimator", estimator, "needs sensors.measured to leave a state out")
         return {}
-    plant, x0, pn, std = sensing
+    plant, x0, pn, std, *rest = sensing
+    quantum = np.asarray(rest[0], dtype=np.float64) if rest else None
     if values["feedback"] == "output" and not names:  # today's output feedback: the Levant chain, nothing to design
         if estimator == "kalman":
             raise ConfigError(
@@ -82,11 +83,17 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
         n=n,
         Ts=dt,
         channels=channels,
-        kalman_r=values["kalman_r"],
         kalman_bw=values["kalman_bw"],
         kalman_keep=choice("observer.kalman.keep", values["kalman_keep"], KEEPS),
     )
-    est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq)
+    try:
+        est = sensors.kalman(plant, like, sset, np.asarray(std, dtype=np.float64), x0, pn, model, kq, quantum)
+    except np.linalg.LinAlgError as exc:  # the Riccati equation has no stabilising solution at these numbers
+        raise ConfigError(
+            "observer.kalman.bandwidth",
+            values["kalman_bw"],
+            f"gives no Kalman design at sim.dt = {dt:g} ({exc}): a lower bandwidth or an explicit observer.kalman.q",
+        ) from None
     return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..controllers.signals import record_signals
 from ..errors import ConfigError, SimulationDiverged, SimulationSingular
+from ..status import of_error, tracking_bound, tracking_status
 from ..expr import value_at
 from ..plants.user import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
@@ -154,16 +155,7 @@ def _explained(scenario, call):
 
 def run(plan: RunPlan, noise: np.ndarray | None = None, cancel=None) -> SimulationResult:
     """One run of a :class:`~dobtsmc.sim.plan.RunPlan` (what :func:`simulate` does after planning)."""
-    record = _loop(plan, noise, cancel, plan.rows, None)
-    fill_post_columns(record, plan.names)
-    return SimulationResult(
-        record,
-        plan.names,
-        plan.controller,
-        plan.data,
-        meta={"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt},
-        sections=plan.sections,
-    )
+    return finished(plan, _loop(plan, noise, cancel, plan.rows, None))
 
 
 def run_reduced(plan: RunPlan, reduction: tuple, noise: np.ndarray | None = None, cancel=None) -> np.ndarray:
@@ -228,20 +220,64 @@ def _loop(plan: RunPlan, noise, cancel, rows: int, pieces) -> np.ndarray:
             watch=watch,
             pieces=pieces,
         )
-    except SimulationDiverged:  # a plant state beyond its bound (divergence.Watch)
-        singular(plan, eng, record[0], watch.row)
-        raise
+    except SimulationDiverged as exc:  # a plant state beyond its bound (divergence.Watch)
+        stop_if_singular(plan, eng, record[0], watch.row)
+        raise with_partial(exc, plan, record[0], watch.row) from None
     except Exception as exc:  # a user plant failing inside the compiled loop: one line naming its file, line and t
         full = (np.empty((plan.rows, record[0].shape[1])), *record[1:])  # the replay records every sample
         plant_failure(exc, eng, plan, s0, (*args[:-1], full))
         raise
     if status != 0:
-        singular(plan, eng, record[0], watch.row)
+        stop_if_singular(plan, eng, record[0], watch.row)
         rec = record[0]
         x = rec[watch.row - 1, 1 : 1 + plan.plant.n] if watch.row else plan.x0[: plan.plant.n]
-        raise nonfinite(plan, plan.spec, plan.controller, k, which, x)
-    singular(plan, eng, record[0], watch.row)  # a physical plant that went through g = 0 and came out finite
+        raise with_partial(nonfinite(plan, plan.spec, plan.controller, k, which, x), plan, rec, watch.row)
+    stop_if_singular(plan, eng, record[0], watch.row)  # a physical plant that went through g = 0, came out finite
     return record[0]
+
+
+def stop_if_singular(plan, eng, rec: np.ndarray, rows: int) -> None:
+    """:func:`singular`'s :class:`SimulationSingular` with the partial record (``exc.result``, status singular)."""
+    try:
+        singular(plan, eng, rec, rows)
+    except SimulationSingular as exc:
+        raise with_partial(exc, plan, rec, rows) from None
+
+
+def _result(plan: RunPlan, rec: np.ndarray, status: str, reason: str) -> SimulationResult:
+    meta = {"observer": plan.observer, "substeps": plan.substeps, "dt": plan.dt, "status": status}
+    if reason:
+        meta["status_reason"] = reason
+    return SimulationResult(rec, plan.names, plan.controller, plan.data, meta=meta, sections=plan.sections)
+
+
+def finished(plan: RunPlan, rec: np.ndarray) -> SimulationResult:
+    """The result of a run that finished: status ``ok`` or ``lost tracking`` (:func:`dobtsmc.status.tracking_status`
+    of ``|e1|``, ``x1`` without a reference, against the plan's tracking bound)."""
+    fill_post_columns(rec, plan.names)
+    col = {name: j + 1 for j, name in enumerate(plan.names)}
+    e1 = rec[:, col["e1" if "e1" in col else "x1"]]
+    bound = run_tracking_bound(plan, rec, col)
+    state, reason = tracking_status(rec[:, 0], e1, bound)
+    return _result(plan, rec, state, reason)
+
+
+def run_tracking_bound(plan: RunPlan, rec: np.ndarray, col: dict) -> float:
+    """The tracking bound of a run (:func:`dobtsmc.status.tracking_bound`): from ``|e1(0)|``, the recorded
+    reference's span and ``metrics.settle_band`` (or ``metrics.tracking_bound`` when it is > 0)."""
+    e0 = rec[0, col["e1" if "e1" in col else "x1"]] if rec.shape[0] else 0.0
+    span = float(np.ptp(rec[:, col["r"]])) if "r" in col and rec.shape[0] else 0.0
+    m = plan.sections.metrics
+    return tracking_bound(e0, span, m.settle_band, m.tracking_bound)
+
+
+def with_partial(exc: SimulationDiverged, plan: RunPlan, rec: np.ndarray, rows: int) -> SimulationDiverged:
+    """``exc`` with ``exc.result``: the record up to where the run stopped (its ``rows`` rows), status
+    ``diverged`` (or ``singular``): what ``dobtsmc simulate`` writes for a run that did not finish."""
+    part = rec[:rows].copy()
+    fill_post_columns(part, plan.names)
+    exc.result = _result(plan, part, of_error(exc), str(exc))
+    return exc
 
 
 def singular(plan, eng, rec: np.ndarray, rows: int) -> None:

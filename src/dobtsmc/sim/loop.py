@@ -150,17 +150,15 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
-    actuator applies; ``noisy``: the measurement is not the truth.  ``TRUE_D`` (a physical plant file): ``d_n`` on
-    the true state always (the nominal map of the true physical state, not the controller's measured or estimated
-    one).  ``ws = (w, wr)``: the controller's scratch and the copy of it the estimates are read from (at run-time
-    slots: see :func:`run`).
+    actuator applies.  Every lumped disturbance is computed on the true state ``xc`` with the nominal model
+    ``pn``, whatever the sensors and the estimator.  ``ws = (w, wr)``: the controller's scratch and the copy of
+    it the estimates are read from (at run-time slots: see :func:`run`).
     """
     rec, _, slots, hats = record
     w, wr = ws
-    if noisy or TRUE_D:  # the matched d_n as the model sees it, at the true state
-        dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
-    else:  # without noise the measured state is the true one: f and g of the control law
-        dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
+    # the matched d_n as the nominal model sees it, at the TRUE state (never the measured or estimated one, which
+    # differs with noise, a quantum or an estimator); ``noisy`` is no longer read
+    dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     rec[row, 0] = t
     for j in range(N_X):
         rec[row, R_X + j] = xc[j]

@@ -54,6 +54,17 @@ class SimulationResult:
     def t(self) -> np.ndarray:
         return self.data[:, 0]
 
+    @property
+    def status(self) -> str:
+        """The run's status (:data:`dobtsmc.status.STATUSES`: ``"ok"``, ``"lost tracking"``, ``"diverged"``,
+        ``"singular"``); a result stored before runs had a status reads ``"ok"``."""
+        return str(self.meta.get("status", "ok"))
+
+    @property
+    def status_reason(self) -> str:
+        """Why the status is not ``ok`` (one line; ``""`` when it is)."""
+        return str(self.meta.get("status_reason", ""))
+
     def __getitem__(self, name):
         if name == "t":
             return self.t

@@ -46,8 +46,8 @@ from .conditions import ALPHA_TOL, alpha_item, controller_keys, hurwitz_item
 from .info import estimator_item, model_item
 from .internal import held_output, internal_item
 from .report import FAIL, INFO, NOTE, PASS, SKIP, WARN, CheckItem, CheckReport
-from .runs import check_design, run_checks
-from .sampling import SAMPLING_FAIL, SAMPLING_PASS, sampling_item
+from .runs import SIGN_FLOOR, check_design, run_checks, run_item, verify_suggestions
+from .sampling import RK4_EDGE, SAMPLING_FAIL, SAMPLING_PASS, design_rates, integration_item, sampling_item
 from .settle import settle_item
 from .suggestions import SUGGEST_MARGIN, pole_c
 from .text import format_table
@@ -60,7 +60,9 @@ __all__ = [
     "NOTE",
     "PASS",
     "REF_HELD",
+    "RK4_EDGE",
     "SAMPLING_FAIL",
+    "SIGN_FLOOR",
     "SAMPLING_PASS",
     "SKIP",
     "SUGGEST_MARGIN",
@@ -88,5 +90,9 @@ __all__ = [
     "reference_derivative",
     "run_checks",
     "sampling_item",
+    "design_rates",
+    "integration_item",
+    "run_item",
+    "verify_suggestions",
     "settle_item",
 ]

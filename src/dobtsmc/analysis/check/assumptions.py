@@ -9,7 +9,7 @@ from . import suggestions as suggest
 from .bounds import REF_HELD, fd_derivative, sup
 from .report import FAIL, INFO, PASS, WARN, CheckItem
 
-__all__ = ["COARSE", "assumption1_item", "assumption2_item", "gain_item"]
+__all__ = ["COARSE", "assumption1_item", "assumption2_item", "gain_item", "required_gain"]
 
 COARSE = 10  # choice: the derivative is also measured at 10x the recorded spacing (smoothness test)
 
@@ -55,30 +55,57 @@ def assumption2_item(result, scenario, spec) -> CheckItem:
         meas,
         worst,
         suggest.dob_L(need),
+        [("observer.dob.L", suggest.round_up(suggest.SUGGEST_MARGIN * need))],
     )
 
 
-def gain_item(bounds: dict, scenario, spec) -> CheckItem:
-    """Eq. (7) / (23): ``gain = rho_n + k_T + eta`` with ``k_T >= T phi_n``, ``eta > 0``."""
+def required_gain(bounds: dict, scenario, T: float) -> tuple:
+    """``(rho + T phi, phi, rho)`` of eq. (7) / (23) from measured ``bounds`` (:func:`.bounds.measured_bounds`): the
+    matched true-state ``d_n`` plus a reference's held ``r^(n)``; what the switching gain must exceed."""
     lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
     held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})  # a reference's held r^(n) (reference_bounds)
     phi, rho = bounds[lab]["phi"] + held["phi"], bounds[lab]["rho"] + held["rho"]
+    return rho + T * phi, phi, rho
+
+
+def gain_item(bounds: dict, scenario, spec, robust=()) -> CheckItem:
+    """Eq. (7) / (23): ``gain = rho_n + k_T + eta`` with ``k_T >= T phi_n``, ``eta > 0``, over the robustness
+    set: the bound of this run and ``robust``'s ``(label, rho + T phi[, status])`` of the random plants."""
+    lab = scenario.plant.disturbance_labels()[-1]  # the matched disturbance d_n
+    held = bounds.get(REF_HELD, {"phi": 0.0, "rho": 0.0})
+    need, phi, rho = required_gain(bounds, scenario, spec.T)
+    own = need
     n = scenario.plant.n
     if REF_HELD in bounds:  # u_eq carries r^(n) (sup |r^(n)| = r_n); held over a sample it leaves the rest
         lab += f" + the held r^({n}) of the reference (|r^({n})| <= {held['r_n']:.4g} in u_eq)"
-    need = rho + spec.T * phi
+    failed = [r for r in robust if len(r) > 2 or not math.isfinite(r[1])]
+    finite = [(r[0], r[1]) for r in robust if r not in failed]
+    where = "the scenario's plant"
+    for label, v in finite:
+        if v > need:
+            need, where = v, label
     margin = spec.gain / need - 1.0 if need > 0 else math.inf
-    meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab}
+    meas = {"gain": spec.gain, "T": spec.T, "phi": phi, "rho": rho, "required": need, "matched": lab,
+            "scenario_required": own, "robust": [list(r) for r in robust]}  # fmt: skip
     if REF_HELD in bounds:
         meas["reference"] = dict(held)
     txt = (
         f"controller gain = {spec.gain:.4g} against rho + T phi = {rho:.4g} + {spec.T:.4g} x {phi:.4g} = "
-        f"{need:.4g} of {lab} (eq. 7 / 23; margin gain/required - 1 = {margin:.3g})"
+        f"{own:.4g} of {lab} (eq. 7 / 23)"
     )
+    if robust:
+        txt += f"; over the robustness set (this plant and {len(robust)} random ones) at most {need:.4g} ({where})"
+    txt += f" (margin gain/required - 1 = {margin:.3g})"
+    key = dict(spec.keys).get("gain", "controller.gain")  # the key the gain came from (a controller's own table)
+    sets = [(key, suggest.round_up(suggest.SUGGEST_MARGIN * need))]
+    if failed:
+        names = ", ".join(f"{r[0]} ({r[2] if len(r) > 2 else 'no bound'})" for r in failed)
+        return CheckItem("switching_gain", FAIL, txt + f"; the runs of {names} failed", meas, margin,
+                         suggest.gain(need, key), sets)  # fmt: skip
     if margin > 0:
         return CheckItem("switching_gain", PASS, txt, meas, margin)
     paper = bounds[scenario.plant.disturbance_labels()[-1]]  # d_n alone: the paper's condition
-    if REF_HELD in bounds and spec.gain > paper["rho"] + spec.T * paper["phi"]:  # (a choice: warn, not fail)
+    if not finite and REF_HELD in bounds and spec.gain > paper["rho"] + spec.T * paper["phi"]:  # (a choice: warn)
         return CheckItem(
             "switching_gain",
             WARN,
@@ -89,6 +116,7 @@ def gain_item(bounds: dict, scenario, spec) -> CheckItem:
             meas,
             margin,
             suggest.gain_or_reference(need),
+            sets,
         )
     return CheckItem(
         "switching_gain",
@@ -96,5 +124,6 @@ def gain_item(bounds: dict, scenario, spec) -> CheckItem:
         txt + ": eta = gain - rho - k_T would not be > 0",
         meas,
         margin,
-        suggest.gain(need),
+        suggest.gain(need, key),
+        sets,
     )

@@ -27,6 +27,7 @@ class CheckItem:
     measured: dict = field(default_factory=dict)
     margin: float | None = None
     suggestion: str = ""
+    sets: list = field(default_factory=list)  # the (key, value) pairs the suggestion sets (verified by a run)
 
 
 @dataclass

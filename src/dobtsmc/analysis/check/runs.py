@@ -1,24 +1,35 @@
-"""The whole check of one scenario and controller: the static conditions, then one run and the
-checks on it (:func:`check_design`)."""
+"""The whole check of one scenario and controller: the static conditions, then the runs (the scenario's own
+and the robustness set's) and the checks on them (:func:`check_design`), and every suggestion verified by
+checking again with it applied (:func:`verify_suggestions`)."""
 
 from __future__ import annotations
 
+import math
+
 from ...controllers import registry as controllers
-from ...errors import SimulationDiverged, SimulationSingular
+from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario, plant_of, resolve
-from .assumptions import assumption1_item, assumption2_item, gain_item
+from ...status import OK, of_error
+from .assumptions import assumption1_item, assumption2_item, gain_item, required_gain
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
 from .info import estimator_item, model_item
 from .internal import internal_item
-from .report import FAIL, SKIP, CheckItem, CheckReport
-from .sampling import sampling_item
+from .report import FAIL, PASS, SKIP, WARN, CheckItem, CheckReport
+from .sampling import integration_item, sampling_item
 from .settle import settle_item
 
-__all__ = ["check_design", "run_checks"]
+__all__ = ["SIGN_FLOOR", "check_design", "robust_needs", "run_checks", "run_item", "verify_suggestions"]
+
+# choice: a sign_agreement below this never slides (the sign the law uses is wrong 70 % of the time); a loop
+# chattering in its sliding mode agrees about half the time (measured 0.50-0.76: a DC motor, a buck converter)
+SIGN_FLOOR = 0.3
+VERIFY_ROUNDS = 3  # a suggested gain is raised to its own run's bound at most this many times
 
 
-def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
+def check_design(
+    source, sets=(), controller: str = "dobtsmc", *, verify: bool = True, robust: bool = True
+) -> CheckReport:
     """Check a scenario's design against the paper's conditions (see :mod:`dobtsmc.analysis.check`).
 
     Parameters
@@ -29,6 +40,10 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         ``"KEY=VALUE"`` overrides.
     controller : str
         A controller of :data:`dobtsmc.controllers.registry.NAMES`.
+    verify : bool
+        Check again with each suggestion applied and print only those that make their check pass.
+    robust : bool
+        Judge the switching gain over the robustness set (``design.robust_samples``), not this run alone.
 
     Returns
     -------
@@ -61,12 +76,52 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
         ]
         return CheckReport(name, controller, items)
     sc = load_scenario(data)
-    items += run_checks(sc, controller, c)
+    items += run_checks(sc, controller, c, robust=robust)
+    if verify:
+        verify_suggestions(source, sets, controller, items, keys)
     return CheckReport(name, controller, items)
 
 
-def run_checks(sc, controller: str, c: list) -> list:
-    """The checks that need a run: one simulation of ``controller`` on the loaded scenario ``sc``."""
+def run_item(res, sc, metrics: dict) -> CheckItem:
+    """The run itself: FAIL when it lost tracking (``|e1|`` beyond the tracking bound, :mod:`dobtsmc.status`) or
+    never slides (``sign_agreement`` below :data:`SIGN_FLOOR`), else PASS."""
+    if res.status != OK:
+        return CheckItem("run", FAIL, f"the run {res.status}: {res.status_reason}", {"status": res.status})
+    sign = metrics.get("sign_agreement")
+    if sign is not None and sign < SIGN_FLOOR:
+        return CheckItem(
+            "run",
+            FAIL,
+            f"the run never slides: sign_agreement = {sign:.4g} < {SIGN_FLOOR} (the sign the law uses is wrong "
+            f"{100 * (1 - SIGN_FLOOR):.0f} % of the window or more)",
+            {"status": res.status, "sign_agreement": sign},
+        )
+    txt = "the run is ok (every state inside its divergence bound, |e1| inside the tracking bound)"
+    if sign is not None:
+        txt += f"; sign_agreement = {sign:.3g} (>= {SIGN_FLOOR})"
+    return CheckItem("run", PASS, txt, {"status": res.status, "sign_agreement": sign})
+
+
+def robust_needs(sc, controller: str) -> list:
+    """``[(label, rho + T phi)]`` of the true-state matched bound (eq. 7 / 23) on the robustness set's random
+    plants (:func:`dobtsmc.analysis.design.robust_plants`, beside the scenario's own); NaN for a run that fails."""
+    from ...sim.engine import simulate
+    from ..design.runs import robust_plants
+
+    out = []
+    for label, plant_sets in robust_plants(sc.sections)[1:]:
+        try:
+            sck = load_scenario(sc.data, plant_sets)
+            res = simulate(sck, controller)
+            out.append((label, float(required_gain(measured_bounds(res, sck), sck, sck.spec(controller).T)[0])))
+        except (SimulationDiverged, ConfigError) as exc:
+            out.append((label, math.nan, of_error(exc)))
+    return out
+
+
+def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
+    """The checks that need runs: one simulation of ``controller`` on the loaded scenario ``sc`` (and, for the
+    switching gain, one per random plant of the robustness set)."""
     from ...sim.engine import simulate
     from ..metrics import compute_metrics
 
@@ -75,18 +130,88 @@ def run_checks(sc, controller: str, c: list) -> list:
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        run = CheckItem(
-            "run", FAIL, f"the run {'stopped' if isinstance(exc, SimulationSingular) else 'diverged'}: {exc}"
-        )
-        return [model_item(sc), *internal, run, sampling_item(sc, spec, c)]
+        part = getattr(exc, "result", None)
+        states = _states(part, sc.plant.n) if part is not None else None
+        run = CheckItem("run", FAIL, f"the run {of_error(exc)}: {exc}", {"status": of_error(exc)})
+        return [model_item(sc), *internal, run, sampling_item(sc, spec, c), integration_item(sc, states)]
+    metrics = compute_metrics(res)
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc), *internal] + ([estimator_item(sc, spec)] if spec.kalman else [])
-    items.append(assumption1_item(bounds))
+    items = [model_item(sc), *internal, run_item(res, sc, metrics)]
+    items += ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
-    items.append(gain_item(bounds, sc, spec))
+    items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller) if robust else ()))
     items.append(sampling_item(sc, spec, c))
-    items.append(settle_item(res, sc, compute_metrics(res)))
+    items.append(integration_item(sc, _states(res, sc.plant.n)))
+    items.append(settle_item(res, sc, metrics))
     return items
+
+
+def _shown(v) -> str:
+    from .text import fmt_list
+
+    return fmt_list(v) if isinstance(v, (list, tuple)) else f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def _states(res, n: int):
+    import numpy as np
+
+    if res is None or not len(res.t):
+        return None
+    return np.column_stack([res[f"x{i + 1}"] for i in range(n)])
+
+
+def verify_suggestions(source, sets, controller: str, items: list, keys: dict) -> None:
+    """Check again with each suggestion's ``(key, value)`` applied, one suggestion at a time (a suggested gain,
+    and the gain with a failed run's fix, raised to its own runs' bound up to :data:`VERIFY_ROUNDS` times); a
+    suggestion is kept (marked verified) when its own check then passes, else replaced by what was tried.
+    Applied as the user would: ``source`` with ``sets`` and the suggestion (a user plant's design defaults follow
+    a suggested ``sim.dt``).  ``items`` are changed in place."""
+    from ...scenario import parse_set
+
+    sets = [parse_set(s) if isinstance(s, str) else tuple(s) for s in sets]
+    data = resolve(source, sets)
+    from .suggestions import failing_run
+
+    run = next((i for i in items if i.name == "run" and i.status == FAIL), None)
+    if run is not None and not run.sets:
+        failing_run(run, data, controller, keys)
+    for item in [i for i in items if i.status in (FAIL, WARN) and i.sets]:
+        _verify_one(source, sets, controller, item, run)
+
+
+def _verify_one(source, sets: list, controller: str, item: CheckItem, run) -> None:
+    gainlike = item.name in ("run", "switching_gain")
+    applied = dict(run.sets) if gainlike and run is not None and run.sets else {}
+    applied.update(item.sets if item.name != "switching_gain" or not applied else [])
+    again = {}
+    for _ in range(VERIFY_ROUNDS + 1):
+        try:
+            rep = check_design(source, sets + list(applied.items()), controller, verify=False, robust=gainlike)
+        except (ConfigError, SimulationDiverged) as exc:
+            again = {"error": CheckItem("error", FAIL, str(exc))}
+            break
+        again = {i.name: i for i in rep.items}
+        gain = again.get("switching_gain")
+        own = again.get(item.name)
+        if own is not None and own.status == PASS and (not gainlike or gain is None or gain.status != FAIL):
+            break
+        if not gainlike or gain is None or gain.status != FAIL or not gain.sets:
+            break
+        applied.update(gain.sets)
+    chk = again.get(item.name)
+    shown = ", ".join(f"{k} = {_shown(v)}" for k, v in applied.items())
+    gain = again.get("switching_gain")
+    if chk is not None and chk.status == PASS and (not gainlike or gain is None or gain.status != FAIL):
+        others = [i.name for i in again.values() if i.status == FAIL]
+        tail = f"; {', '.join(others)} still fail(s) with it" if others else ", every check passes"
+        item.suggestion = f"{shown}  (verified: checked again with it applied, this check passes{tail})"
+        item.sets = list(applied.items())
+    else:
+        why = chk.summary if chk is not None else next(iter(again.values())).summary if again else "?"
+        item.suggestion = (
+            f"no verified suggestion: with {shown} applied this check still fails ({why}); try dobtsmc design"
+        )
+        item.sets = []

@@ -13,6 +13,7 @@ from .text import fmt_list
 __all__ = [
     "SUGGEST_MARGIN",
     "alpha_in_range",
+    "failing_run",
     "alpha_rule",
     "dob_L",
     "gain",
@@ -67,9 +68,9 @@ def dob_L(need: float) -> str:
     )
 
 
-def gain(need: float) -> str:
+def gain(need: float, key: str = "controller.gain") -> str:
     """A switching gain above ``rho + T phi``, with :data:`SUGGEST_MARGIN`."""
-    return f"controller.gain = {round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)"
+    return f"{key} = {round_up(SUGGEST_MARGIN * need)}  (eta = {SUGGEST_MARGIN - 1:.2f} x required)"
 
 
 def gain_or_reference(need: float) -> str:
@@ -96,3 +97,23 @@ def settle_outside() -> str:
         "move the switch-on later, widen metrics.settle_band or set metrics.settle_until; "
         "or make the surface faster (larger c)"
     )
+
+
+def failing_run(item, data: dict, controller: str, keys: dict) -> None:
+    """A run that lost tracking or diverged: eq. (37)'s exponents from the sampled loop's ``alpha_n``
+    (:func:`dobtsmc.controllers.bandwidth.alpha_rule` at the surface's bandwidth ``c_1^(1/n)``) when it is
+    closer to 1 than the scenario's, as ``item``'s suggestion and sets (verified by the caller)."""
+    from ...controllers import bandwidth as bw
+    from ...scenario import read_sections
+
+    c, alpha = list(keys["c"][1]), list(keys["alpha"][1])
+    n = len(c)
+    w = abs(float(c[0])) ** (1.0 / n)
+    want = bw.alpha_rule(w, float(read_sections(data).sim.dt), n)
+    if want <= float(alpha[-1]) + 1e-9:
+        item.suggestion = "no suggestion of its own: dobtsmc design proposes a design verified by runs"
+        return
+    key = keys["alpha"][0]
+    vals = [round(float(a), 6) for a in alpha_eq37(want, n)]
+    item.sets = [(key, vals)]
+    item.suggestion = f"{key} = {fmt_list(vals)}  (eq. 37 from alpha_n = {want:.3g}, the sampled loop's rule)"

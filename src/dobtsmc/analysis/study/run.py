@@ -18,6 +18,7 @@ from . import executors
 from .loading import load_study
 from .model import MAX_CHUNK, Study
 from .storage import combine, has_parts, prepare_folder, table_schema, write_parquet
+from ...status import OK, counts
 from .summary import summarize, write_summary
 from .worker import write_series
 
@@ -94,7 +95,9 @@ class SweepResult:
     summary : list of dict
         ``summary.csv`` rows (group, metric, n_ok, n_failed, n_nan, median, worst).
     n_runs, n_ran, n_failed : int
-        Study points in total, points computed by this call, failed rows.
+        Study points in total, points computed by this call, rows whose status is not ``ok``.
+    statuses : dict
+        ``{status: rows}`` of every run status (:func:`dobtsmc.status.counts`).
     elapsed_s, busy_s : float
         Wall time of this call and the summed worker time of its chunks.
     """
@@ -108,6 +111,7 @@ class SweepResult:
     elapsed_s: float
     busy_s: float
     study: Study = None
+    statuses: dict = None
 
     def to_pandas(self) -> "pandas.DataFrame":
         """The table as a pandas DataFrame (pandas is not a dependency: ``pip install pandas``); polars,
@@ -249,8 +253,10 @@ def _run_in_folder(study, out, mapper, dask, n_workers, resume, progress, t_star
         study_report(table, study, summary, out, warn=progress.warn)
     outputs = ["results.parquet", "summary.csv", "summary.md", *plots, "report.html"]  # (report.html if written)
     record_outputs(out, outputs)  # a --resume rewrites them
-    n_failed = int(sum(s != "ok" for s in table.column("status").to_pylist()))
+    statuses = counts(table.column("status").to_pylist())
+    n_failed = sum(n for s, n in statuses.items() if s != OK)
     return SweepResult(
+        statuses=statuses,
         out=out,
         table=table,
         summary=summary,

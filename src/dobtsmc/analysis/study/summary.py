@@ -12,6 +12,7 @@ import numpy as np
 
 from ..._io import atomic_write_text
 from ...plotting.order import display_key
+from ...status import counts
 from .model import Study
 
 __all__ = ["not_counted", "summarize", "summary_markdown", "write_summary"]
@@ -61,7 +62,8 @@ def summarize(table, study: Study) -> list:
     for g in sorted(groups, key=lambda g: (corder.get(g[0], 99),) + tuple(display_key(x) for x in g[1:])):
         idx = np.array(groups[g])
         ok = idx[status[idx] == "ok"]
-        n_failed = int(len(idx) - len(ok))
+        n_failed = int(len(idx) - len(ok))  # every run whose status is not ok (dobtsmc.status)
+        statuses = counts(status[idx])
         for m in study.metric_columns:
             vals = [cols[m][i] for i in ok]
             v = np.array([x for x in vals if x is not None], dtype=np.float64)
@@ -79,6 +81,7 @@ def summarize(table, study: Study) -> list:
                 median=None if na else float(np.median(fin)),
                 worst=None if na else _worst(m, fin),
                 na=na,
+                statuses=statuses,
             )
             out.append(row)
     return out
@@ -102,10 +105,10 @@ def summary_markdown(summary: list, study: Study) -> str:
         if g != current:
             current = g
             head = row["controller"] + "".join(f", {k} = {row[k]}" for k in study.summary_by)
+            lines += ["", f"## {head}", ""]
+            if row.get("statuses"):  # how the group's runs ended (dobtsmc.status)
+                lines += ["runs: " + ", ".join(f"{n} {s}" for s, n in row["statuses"].items() if n), ""]
             lines += [
-                "",
-                f"## {head}",
-                "",
                 "| metric | unit | median | worst | n | NaN | failed |",
                 "|---|---|---:|---:|---:|---:|---:|",
             ]
@@ -124,7 +127,7 @@ def write_summary(summary: list, study: Study, out: str) -> None:
         + ["metric", "unit", "n_ok", "n_failed", "n_nan", "median", "worst", "na"]
     )
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n", extrasaction="ignore")
     w.writeheader()
     for row in summary:
         w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in row.items()})

@@ -12,6 +12,7 @@ import tomllib
 
 from ...errors import ConfigError, SimulationDiverged
 from ...sim.engine import simulate
+from ...status import FAILED, of_error
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
 from ..reduced import reducible, run_metrics
@@ -77,14 +78,15 @@ def _flat_metrics(keep, values, n_steps=0):
     return out
 
 
-def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = True) -> tuple:
+def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = False) -> tuple:
     """Run one study point with every controller: the table rows (and series if asked).
 
-    Failures (:class:`SimulationDiverged`, an invalid draw's :class:`ConfigError`, a
-    metric that cannot be computed) become rows with ``status = "failed"`` and the reason.
-    A study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`) computes
-    just those, in one compiled pass over the record (``reduce=False``: every metric from the full series,
-    :func:`~dobtsmc.analysis.metrics.compute_metrics`, the path the reductions are tested against).
+    Each row's ``status`` is the run's (:mod:`dobtsmc.status`): ``ok``, ``lost tracking`` (the run finished:
+    its metrics are in the row), ``diverged`` or ``singular`` (:class:`SimulationDiverged`: no metrics), or
+    ``failed`` (an invalid draw's :class:`ConfigError`, a metric that cannot be computed); ``reason`` says why.
+    With ``reduce`` a study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`)
+    computes just those, in one compiled pass over the record; off by default: a run's status (lost tracking)
+    reads its whole record, which is not a reduction yet, and a study must never pass a run that lost tracking.
     """
     values, sets = study.run_values(index)
     base = {"run": int(index)}
@@ -94,7 +96,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         sc = study.base_scenario.with_values(dict(sets))  # the base resolved once, the run's values over it
     except ConfigError as exc:
         return [
-            dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
+            dict(base, controller=c, status=FAILED, reason=f"invalid draw: {exc}") for c in study.controllers
         ], series
     if study.plant_param_names:
         dev = sc.p / sc.pn - 1.0
@@ -103,7 +105,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
     reduced = reduce and not study.save_series and not need_est and reducible(study.keep, sc.sections)
     for c in study.controllers:
-        row = dict(base, controller=c)
+        row, res = dict(base, controller=c), None
         try:
             m = run_metrics(sc, c, study.keep) if reduced else None  # (None: output feedback, not reductions)
             if m is None:
@@ -111,14 +113,17 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
                 m = compute_metrics(res) if need_std else {}
             if need_est:
                 m.update(estimation_error_metrics(res, **study.estimation))
-        except SimulationDiverged as exc:
-            rows.append(dict(row, status="failed", reason=str(exc)))
+        except SimulationDiverged as exc:  # diverged or singular (dobtsmc.status): the run stopped
+            rows.append(dict(row, status=of_error(exc), reason=str(exc)))
             continue
         except (ConfigError, ValueError, ArithmeticError) as exc:
-            rows.append(dict(row, status="failed", reason=f"{type(exc).__name__}: {exc}"))
+            rows.append(dict(row, status=FAILED, reason=f"{type(exc).__name__}: {exc}"))
             continue
         row.update(_flat_metrics(study.keep, m, study.n_steps))
-        rows.append(dict(row, status="ok", reason=""))
+        if res is None:  # the reduced path (reduce=True): finished, its tracking not judged
+            rows.append(dict(row, status="ok", reason="reductions: tracking not judged"))
+        else:  # ok, or lost tracking (its metrics)
+            rows.append(dict(row, status=res.status, reason=res.status_reason))
         if study.save_series:
             fname = f"run{int(index):07d}-{c}.{SERIES_SUFFIX[study.series_format]}"
             if series_dir is not None:

@@ -12,8 +12,11 @@ import numpy as np
 
 from ..._io import atomic_write, atomic_write_text
 from ...scenario import load_scenario, read_sections
+from ...status import STATUSES
 from .score import score, selected, statistic
 from .recipe import Term, budget_warning, get_key
+
+STATUS_NAMES = tuple(st.name for st in STATUSES)
 
 __all__ = [
     "TIMING_COLUMNS",
@@ -30,6 +33,7 @@ __all__ = [
     "report_markdown",
     "BOUND_NEAR",
     "near_bound",
+    "STATUS_NAMES",
 ]
 
 if TYPE_CHECKING:  # imported lazily at run time
@@ -48,6 +52,8 @@ def trial_rows(recipe, study) -> list:
         ua = dict(t.user_attrs.get("score") or {}, recovered_from=t.user_attrs.get("recovered_from"))
         row["feasible"] = ua.get("feasible")
         row["n_failed"] = ua.get("n_failed")
+        for name in STATUS_NAMES:  # the runs of the trial by status (dobtsmc.status): a column each
+            row[f"runs {name}"] = (ua.get("statuses") or {}).get(name, 0) if ua.get("n_runs") else None
         for k, v in (ua.get("terms") or {}).items():
             row[k] = v
         for k, v in (ua.get("constraints") or {}).items():

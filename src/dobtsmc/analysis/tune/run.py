@@ -278,6 +278,7 @@ def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
         "feasible": sc["feasible"],
         "n_runs": sc["n_runs"],
         "n_failed": sc["n_failed"],
+        "statuses": sc.get("statuses", {}),
         "eval_s": tc - tb,
         "busy_s": busy,
         "invalid": sc.get("invalid", ""),
@@ -292,8 +293,14 @@ def _one_trial(recipe, study, out, runner, base_vals, timing, say, count):
     timing["trials"] += 1
     say(
         f"trial {trial.number} ({k + 1}/{n_req}): value {sc['value']:.5g}{'' if sc['feasible'] else ' (infeasible)'}"
-        f", {sc['n_failed']} failed runs, {tc - tb:.2f} s"
+        f", {sc['n_failed']} runs not ok{_ended(sc)}, {tc - tb:.2f} s"
     )
+
+
+def _ended(sc: dict) -> str:
+    """`` (2 lost tracking, 1 diverged)``: how a trial's runs that are not ok ended (:mod:`dobtsmc.status`)."""
+    bad = {k: v for k, v in sc.get("statuses", {}).items() if k != "ok"}
+    return f" ({', '.join(f'{v} {k}' for k, v in bad.items())})" if bad else ""
 
 
 def _finite(d):

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...status import counts
 from .objective import metric_names
 
 if TYPE_CHECKING:
@@ -41,6 +42,7 @@ def run_values(table, controller: str) -> dict:
     out["_params"] = {k: [cols[k][i] for i in idx] for k in names}  # every column, for Term.where
     out["_n"] = len(idx)
     out["_failed"] = sum(not g for g in ok)
+    out["_statuses"] = {k: v for k, v in counts(cols["status"][i] for i in idx).items() if v}
     return out
 
 
@@ -93,4 +95,5 @@ def score(recipe: Recipe, values: dict, base_values: dict | None = None) -> dict
         "constraints": cons,
         "n_runs": values["_n"],
         "n_failed": values["_failed"],
+        "statuses": values.get("_statuses", {}),
     }

@@ -1,0 +1,90 @@
+"""``dobtsmc design SCENARIO --out DIR``: from the plant and one wish, a complete design verified by runs.
+
+From the plant (its nominal model, ``plant.variance``, the disturbance expressions, the sensors, ``sim.dt``,
+the input limit) and one wish (``design.bandwidth`` or ``design.settle_time``; by default the plant's own time
+scale and the sampling, :func:`dobtsmc.controllers.bandwidth.default_bandwidth`), :mod:`.propose` tries
+candidate designs (the bandwidth, ``alpha_n``, ``T``; every other key from the formulas of
+:mod:`dobtsmc.controllers.bandwidth`), raises each one's switching gain to its own true-state bound, and
+verifies the best by runs of all three controllers over the robustness set (:mod:`.runs`: the scenario's
+plant and ``design.robust_samples`` random plants over ``plant.variance``).  :mod:`.write` gives
+``design.toml`` and ``design.md``.  A ``--set`` of a design key pins it (the search leaves it as given).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+from .propose import Candidate, propose
+from .runs import Row, acceptable, robust_plants
+
+__all__ = ["Candidate", "DesignResult", "Row", "acceptable", "design_scenario", "limits_of", "robust_plants"]
+
+
+@dataclass
+class DesignResult:
+    """What :func:`design_scenario` found: the chosen :class:`.propose.Candidate`, its verification ``rows``,
+    whether every one is acceptable (``ok``), the folder written and the seconds it took."""
+
+    candidate: Candidate
+    rows: list
+    ok: bool
+    out: str
+    seconds: float
+
+
+def design_scenario(source, sets=(), out: str = "design", log=None) -> DesignResult:
+    """Propose and verify a design for scenario ``source`` (a TOML file), write ``out/design.toml`` and
+    ``out/design.md`` (:mod:`dobtsmc.outdir`'s rule: a new or empty folder)."""
+    from ...outdir import OutputFolder
+    from ...scenario import load_scenario, parse_set, resolve
+    from ...scenario.defaults import design_inputs
+    from .write import design_markdown, design_toml
+
+    start = time.perf_counter()
+    sets = [parse_set(s) if isinstance(s, str) else tuple(s) for s in sets]
+    data = resolve(source, sets)
+    sc0 = load_scenario(data)
+    inp = design_inputs(data)
+    wished = sc0.sections.design.bandwidth > 0 or sc0.sections.design.settle_time > 0
+    plants = robust_plants(sc0.sections)
+    with OutputFolder(out, "design") as folder:
+        cand, rows, tried = propose(source, sets, data, inp, plants, wished, log)
+        from .propose import load
+
+        sc = load(source, sets, cand.values)
+        secs = time.perf_counter() - start
+        with open(folder.path("design.toml"), "w") as fh:
+            fh.write(design_toml(sc.data, folder.out, str(source)))
+        with open(folder.path("design.md"), "w") as fh:
+            fh.write(design_markdown(str(source), inp, cand, rows, tried, limits_of(sc, rows, cand), secs))
+    ok = bool(rows) and all(acceptable(r) for r in rows)
+    return DesignResult(cand, rows, ok, os.fspath(folder.out), time.perf_counter() - start)
+
+
+def limits_of(sc, rows: list, cand: Candidate) -> list:
+    """What limits the result, one line each: the sensors' resolution against the window error, the input
+    limit against the control's peak, the bandwidth against the sampling."""
+    from ...controllers import bandwidth as bw
+
+    out = []
+    err = min((r.window for r in rows if r.controller == "dobtsmc"), default=float("nan"))
+    q = float(sc.quantum[0]) if len(sc.quantum) else 0.0
+    if q > 0:
+        out.append(
+            f"sensor resolution: x1's quantum {q:.4g} against the DOBTSMC window error {err:.4g} ({err / q:.2g} quanta)"
+        )
+    lim = float(sc.spec("dobtsmc").u_limit)
+    out.append(f"actuator: plant.u_limit = {lim:.4g}" if lim > 0 else "actuator: no input limit declared")
+    gain = float(cand.values["controller.gain"])
+    short = [r.plant for r in rows if r.controller == "dobtsmc" and r.need > gain]
+    if short:
+        out.append(
+            f"switching gain: {gain:.4g} is below the true-state rho + T phi on {len(short)} of "
+            f"{sum(r.controller == 'dobtsmc' for r in rows)} plants ({', '.join(short)}): raising it to cover them "
+            "made the worst window error larger (the sampled bound grows with the gain on a plant off its model)"
+        )
+    ws = bw.sampling_limit(sc.dt)
+    out.append(f"sampling: w = {cand.omega:.4g} rad/s against 0.1 / Ts = {ws:.4g} rad/s ({cand.omega / ws:.2g})")
+    return out
