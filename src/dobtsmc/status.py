@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "SIGN_FLOOR",
     "DIVERGED",
     "FAILED",
     "LOST",
@@ -48,6 +49,9 @@ __all__ = [
     "worst",
 ]
 
+# choice: a sign_agreement below this never slides (the sign the law uses is wrong 70 % of the time); a loop
+# chattering in its sliding mode agrees about half the time (measured 0.50-0.76: a DC motor, a buck converter)
+SIGN_FLOOR = 0.3
 TRACKING_FACTOR = 10.0  # choice: |e1| beyond 10 x the larger of |e1(0)|, the reference's span and the band
 
 

@@ -101,7 +101,7 @@ STUDY = {
 
 def test_a_study_table_is_the_full_series_paths(monkeypatch):
     study = load_study(STUDY).prepared()
-    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]
     full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
     assert len(fast) == len(full) == 3 * study.n_runs
     for a, b in zip(fast, full):
@@ -110,7 +110,9 @@ def test_a_study_table_is_the_full_series_paths(monkeypatch):
             _same(k.rsplit("_", 1)[0] if k.endswith(("_lo", "_hi")) else k, a.get(k), b.get(k))
     # the reduced path computes only the kept metrics: compute_metrics is never called
     monkeypatch.setattr(worker, "compute_metrics", lambda res: pytest.fail("the full-series metrics were computed"))
-    assert repr([r for i in range(study.n_runs) for r in run_one(study, i)[0]]) == repr(fast)  # (NaN: its text)
+    assert repr([r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]) == repr(
+        fast
+    )  # (NaN: its text)
 
 
 def test_what_is_not_a_reduction_takes_the_full_series_path():
@@ -132,7 +134,7 @@ def test_failed_rows_stay_what_they_are():
         "metrics": {"keep": ["x1_band", "u_peak"]},
     }
     study = load_study(raw).prepared()
-    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]
     full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
-    assert sum(r["status"] == "failed" for r in fast) >= 2  # a NaN (exp(800)) and a bound (gain 1e308)
+    assert sum(r["status"] in ("failed", "diverged") for r in fast) >= 2  # a NaN (exp(800)) and a bound (gain 1e308)
     assert repr(fast) == repr(full)

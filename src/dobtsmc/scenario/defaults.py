@@ -25,14 +25,12 @@ import numpy as np
 from ..controllers import bandwidth as bw
 from ..errors import ConfigError
 from ..plants import registry
-from .merge import UNSET, parse_set
 
 __all__ = [
     "DESIGN_KEYS",
     "design_inputs",
     "design_defaults",
     "fill_design_defaults",
-    "given_keys",
     "is_designed",
     "jacobian_rates",
 ]
@@ -60,25 +58,6 @@ GRID = 2000  # points of the run on which a disturbance expression's bounds are 
 def is_designed(plant_section: dict) -> bool:
     """A plant whose design keys default to :func:`design_defaults`: a user's or a physical plant file."""
     return plant_section.get("model") in (registry.USER, "physical")
-
-
-def given_keys(user: dict, sets=()) -> set:
-    """The dotted keys the user's data and ``sets`` give (a ``--unset`` gives none)."""
-    out: set = set()
-
-    def walk(node, prefix):
-        for k, v in node.items():
-            if isinstance(v, dict):
-                walk(v, f"{prefix}{k}.")
-            else:
-                out.add(f"{prefix}{k}")
-
-    walk(user, "")
-    for item in sets:
-        key, value = parse_set(item) if isinstance(item, str) else item
-        if value is not UNSET:
-            out.add(key)
-    return out
 
 
 def fill_design_defaults(data: dict, given: set) -> None:

@@ -380,6 +380,25 @@ def _retire(user: dict, where: str, sets) -> None:
             raise ConfigError(k, v, RETIRED[k])
 
 
+def given_keys(user: dict, sets=()) -> set:
+    """The dotted keys the user's data and ``sets`` give (a ``--unset`` gives none)."""
+    out: set = set()
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            if isinstance(v, dict):
+                walk(v, f"{prefix}{k}.")
+            else:
+                out.add(f"{prefix}{k}")
+
+    walk(user, "")
+    for item in sets:
+        key, value = parse_set(item) if isinstance(item, str) else item
+        if value is not UNSET:
+            out.add(key)
+    return out
+
+
 def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
@@ -421,7 +440,7 @@ def resolve(source, sets=()) -> dict:
                 key, value, f"is the scenario's base ({base_name!r}); choose another in the file, not with --set"
             )
         set_dotted(data, key, value, schema, ctx)
-    from .defaults import fill_design_defaults, given_keys  # (it reads the plant: after every key is in place)
+    from .defaults import fill_design_defaults  # (it reads the plant: after every key is in place)
 
     fill_design_defaults(data, given_keys(user, sets))  # a user or physical plant's design keys it leaves out
     if where != "scenario" and "name" not in user:

@@ -17,13 +17,11 @@ from .info import estimator_item, model_item
 from .internal import internal_item
 from .report import FAIL, PASS, SKIP, WARN, CheckItem, CheckReport
 from .sampling import integration_item, sampling_item
+from ...status import SIGN_FLOOR  # (one threshold for check and design)
 from .settle import settle_item
 
 __all__ = ["SIGN_FLOOR", "check_design", "robust_needs", "run_checks", "run_item", "verify_suggestions"]
 
-# choice: a sign_agreement below this never slides (the sign the law uses is wrong 70 % of the time); a loop
-# chattering in its sliding mode agrees about half the time (measured 0.50-0.76: a DC motor, a buck converter)
-SIGN_FLOOR = 0.3
 VERIFY_ROUNDS = 3  # a suggested gain is raised to its own run's bound at most this many times
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..check.runs import SIGN_FLOOR  # a sign_agreement below it never slides (one threshold for check and design)
+from ...status import SIGN_FLOOR  # a sign_agreement below it never slides (one threshold for check and design)
 
 __all__ = ["AUTO_SAMPLES", "SIGN_FLOOR", "Row", "acceptable", "robust_plants", "run_row", "window_error"]
 

@@ -121,7 +121,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
             continue
         row.update(_flat_metrics(study.keep, m, study.n_steps))
         if res is None:  # the reduced path (reduce=True): finished, its tracking not judged
-            rows.append(dict(row, status="ok", reason="reductions: tracking not judged"))
+            rows.append(dict(row, status="ok", reason=""))
         else:  # ok, or lost tracking (its metrics)
             rows.append(dict(row, status=res.status, reason=res.status_reason))
         if study.save_series:

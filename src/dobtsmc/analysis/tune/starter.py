@@ -33,30 +33,9 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
     import tomli_w
 
     sc = load_scenario(scenario, sets)
-    d, n = sc.data, sc.plant.n
-    L = sc.sections.controller.value("observer.dob.L")  # the shared DOB's, as written
-    # the controller's own keys and values: a per-controller table (eha's [controller.dobtsmc] gain) wins
-    law = controller_keys(d, controller)
-    (c_key, c), (t_key, T), (g_key, gain) = law["c"], law["T"], law["gain"]
-    omega = abs(float(c[0])) ** (1.0 / n)
+    space = _space(sc, controller)
     # relative to the current folder, where the printed recipe is saved (base is relative to the recipe)
     src = _relative(str(scenario)) if os.path.isfile(str(scenario)) else str(scenario)
-    space = [
-        {"key": g_key, "low": gain / 10, "high": gain * 10, "log": True},
-        {"key": t_key, "low": T / 10, "high": T * 10, "log": True},
-        {"key": c_key, "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
-    ]
-    if "alpha" in registry.reads(controller):  # a terminal surface: its exponents by eq. (37)
-        space.append({"key": law["alpha"][0], "kind": "alpha", "low": 0.5, "high": 0.99})
-    if registry.kind(controller).observer == "dob":  # its DOB's L and lambda too
-        space += [
-            {"key": "observer.dob.L", "low": L / 10, "high": L * 10, "log": True},
-            {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},
-        ]
-    spec = sc.spec(controller)
-    if spec.kf_gain is not None and float(spec.kalman_bw) > 0:
-        kb = float(spec.kalman_bw)
-        space.append({"key": "observer.kalman.bandwidth", "low": kb / 4, "high": kb * 1.5, "log": True})
     rnd, fixed, samples = _robustness(sc)
     band = "e1_band_abs" if sc.sections.reference.kind != "none" else "x1_band_abs"  # tracking: the error e1 = x1 - r
     rec = {
@@ -80,6 +59,33 @@ def init_recipe(scenario, sets=(), controller: str = "dobtsmc") -> str:
         "# base is relative to this recipe's folder: save it in the current folder, or edit base.\n"
     )
     return head + text
+
+
+def _space(sc, controller: str) -> list:
+    """The search space of :func:`init_recipe` around the scenario's own values (its docstring says the ranges)."""
+    d, n = sc.data, sc.plant.n
+    L = sc.sections.controller.value("observer.dob.L")  # the shared DOB's, as written
+    # the controller's own keys and values: a per-controller table (eha's [controller.dobtsmc] gain) wins
+    law = controller_keys(d, controller)
+    (c_key, c), (t_key, T), (g_key, gain) = law["c"], law["T"], law["gain"]
+    omega = abs(float(c[0])) ** (1.0 / n)
+    space = [
+        {"key": g_key, "low": gain / 10, "high": gain * 10, "log": True},
+        {"key": t_key, "low": T / 10, "high": T * 10, "log": True},
+        {"key": c_key, "kind": "pole", "low": omega / 5, "high": omega * 5, "log": True},
+    ]
+    if "alpha" in registry.reads(controller):  # a terminal surface: its exponents by eq. (37)
+        space.append({"key": law["alpha"][0], "kind": "alpha", "low": 0.5, "high": 0.99})
+    if registry.kind(controller).observer == "dob":  # its DOB's L and lambda too
+        space += [
+            {"key": "observer.dob.L", "low": L / 10, "high": L * 10, "log": True},
+            {"key": "observer.dob.lambda", "kind": "scale", "low": 0.5, "high": 2.0, "log": True},
+        ]
+    spec = sc.spec(controller)
+    if spec.kf_gain is not None and float(spec.kalman_bw) > 0:
+        kb = float(spec.kalman_bw)
+        space.append({"key": "observer.kalman.bandwidth", "low": kb / 4, "high": kb * 1.5, "log": True})
+    return space
 
 
 def _robustness(sc) -> tuple:
