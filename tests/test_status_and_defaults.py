@@ -31,7 +31,8 @@ def test_the_tracking_bound():
     t = np.linspace(0, 1, 11)
     assert tracking_status(t, 0.1 * t, 1.0) == (OK, "")
     st, why = tracking_status(t, 30 * t, 20.0)
-    assert st == LOST and "first at t = 0.7 s" in why
+    assert st == LOST and "max |e1| = 30 at t = 1 s" in why  # the largest |e1| and when it is first reached
+    assert tracking_status(t, np.minimum(30 * t, 25.0), 20.0)[1].startswith("max |e1| = 25 at t = 0.9 s")
     assert tracking_status(t, np.full(11, np.nan), 1.0)[0] == LOST  # a NaN is beyond every bound
 
 

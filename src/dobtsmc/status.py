@@ -43,6 +43,7 @@ __all__ = [
     "counts",
     "exit_code",
     "of_error",
+    "peak_status",
     "status",
     "tracking_bound",
     "tracking_status",
@@ -122,14 +123,22 @@ def tracking_bound(e0: float, r_span: float, band: float, given: float = 0.0) ->
 
 def tracking_status(t: np.ndarray, e1: np.ndarray, bound: float) -> tuple:
     """``(status, reason)`` of a finished run's tracking error ``e1`` at times ``t`` against ``bound``:
-    ``("ok", "")`` or ``("lost tracking", "|e1| = ... > bound ... first at t = ... s")``."""
+    :func:`peak_status` of ``max |e1|`` (NaN if any sample is NaN) and its first time."""
     a = np.abs(np.asarray(e1, dtype=np.float64))
-    bad = ~(a <= bound)  # a NaN is beyond every bound
-    if not bad.any():
+    if a.size == 0:
         return OK, ""
-    k = int(np.flatnonzero(bad)[0])
-    worst_k = int(np.nanargmax(a)) if np.isfinite(a).any() else k
-    return LOST, (
-        f"|e1| = {a[k]:.4g} beyond the tracking bound {bound:.4g} first at t = {float(t[k]):.6g} s "
-        f"(max |e1| = {a[worst_k]:.4g} at t = {float(t[worst_k]):.6g} s)"
-    )
+    if np.isnan(a).any():
+        return peak_status(float("nan"), float("nan"), bound)
+    k = int(np.argmax(a))  # the first sample of the largest |e1|
+    return peak_status(float(a[k]), float(t[k]), bound)
+
+
+def peak_status(peak: float, t_peak: float, bound: float) -> tuple:
+    """``(status, reason)`` of a finished run whose ``max |e1|`` is ``peak`` (NaN: a NaN sample), first reached at
+    ``t_peak``: ``("ok", "")`` or ``("lost tracking", "max |e1| = ... at t = ... s beyond the tracking bound ...")``.
+    What the full record (:func:`tracking_status`) and a study's reductions of it both give."""
+    if peak <= bound:
+        return OK, ""
+    if peak != peak:
+        return LOST, f"|e1| is NaN: beyond the tracking bound {bound:.4g}"
+    return LOST, f"max |e1| = {peak:.4g} at t = {t_peak:.6g} s beyond the tracking bound {bound:.4g}"

@@ -55,6 +55,7 @@ def test_the_reductions_are_the_full_series_metrics(name, sets):
         assert set(got) == set(keep)  # only what is kept, and every kept metric
         for k in keep:
             _same(k, got[k], full[k])
+        assert reduced.reduced_status(keep, res) == (res.status, res.status_reason)  # e1(0), max |e1|, r's span
 
 
 @pytest.mark.parametrize("name,sets", CASES[:3])
@@ -101,7 +102,7 @@ STUDY = {
 
 def test_a_study_table_is_the_full_series_paths(monkeypatch):
     study = load_study(STUDY).prepared()
-    fast = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
     full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
     assert len(fast) == len(full) == 3 * study.n_runs
     for a, b in zip(fast, full):
@@ -110,9 +111,7 @@ def test_a_study_table_is_the_full_series_paths(monkeypatch):
             _same(k.rsplit("_", 1)[0] if k.endswith(("_lo", "_hi")) else k, a.get(k), b.get(k))
     # the reduced path computes only the kept metrics: compute_metrics is never called
     monkeypatch.setattr(worker, "compute_metrics", lambda res: pytest.fail("the full-series metrics were computed"))
-    assert repr([r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]) == repr(
-        fast
-    )  # (NaN: its text)
+    assert repr([r for i in range(study.n_runs) for r in run_one(study, i)[0]]) == repr(fast)  # (NaN: its text)
 
 
 def test_what_is_not_a_reduction_takes_the_full_series_path():
@@ -121,7 +120,7 @@ def test_what_is_not_a_reduction_takes_the_full_series_path():
     assert not reduced.reducible(("x1_band", "x1_iae"), sec)
     assert not reduced.reducible(("x1_band",), load_scenario("eha-steps").sections)  # per-step metrics come along
     assert not reduced.reducible((), sec)
-    np.testing.assert_array_equal(reduced._plan(("x1_band",), ("x1", "u"))[0][:, 0], [3, 0])  # the window count
+    np.testing.assert_array_equal(reduced._plan(("x1_band",), ("x1", "u"))[0][:, 0], [3, 0, 6, 1])  # + e1(0), max |e1|
 
 
 def test_failed_rows_stay_what_they_are():
@@ -134,7 +133,27 @@ def test_failed_rows_stay_what_they_are():
         "metrics": {"keep": ["x1_band", "u_peak"]},
     }
     study = load_study(raw).prepared()
-    fast = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=True)[0]]
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
     full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
     assert sum(r["status"] in ("failed", "diverged") for r in fast) >= 2  # a NaN (exp(800)) and a bound (gain 1e308)
     assert repr(fast) == repr(full)
+
+
+def test_a_run_that_lost_tracking_has_that_status_on_both_paths():
+    # a drift (no switching gain to speak of, c = 0.01: |x1| from 0.1 to 1.27 in 2 s, beyond 10 x |e1(0)|, far below
+    # the divergence bound) beside the example's c, with the default tracking bound and a given one
+    raw = {
+        "name": "drift",
+        "base": "numerical",
+        "controllers": ["tsmc", "dobtsmc"],
+        "set": {"sim.t_end": 2.0, "controller.gain": 1e-6, "plant.x0": [0.1, 0.0]},
+        "grid": {"controller.c": [[5.0, 5.0], [0.01, 0.01]], "metrics.tracking_bound": [0.0, 1.2]},
+        "metrics": {"keep": ["x1_band", "u_peak"]},
+    }
+    study = load_study(raw).prepared()
+    fast = [r for i in range(study.n_runs) for r in run_one(study, i)[0]]
+    full = [r for i in range(study.n_runs) for r in run_one(study, i, reduce=False)[0]]
+    assert [r["status"] for r in fast] == [r["status"] for r in full]
+    assert [r["reason"] for r in fast] == [r["reason"] for r in full]
+    assert {r["status"] for r in fast} == {"ok", "lost tracking"}
+    assert sum(r["status"] == "lost tracking" for r in fast) == 4  # c = 0.01 under both bounds, both controllers

@@ -20,9 +20,21 @@ import math
 import numpy as np
 
 from ..sim import reduce as R
+from ..status import peak_status, tracking_bound
 from .metrics import default_window, matched_label, settle_dwell, settle_until
 
-__all__ = ["BANDS", "REDUCIBLE", "reducible", "reduced_metrics", "run_metrics", "reduction", "finish"]
+__all__ = [
+    "BANDS",
+    "REDUCIBLE",
+    "reducible",
+    "reduced_metrics",
+    "reduced_status",
+    "run_metrics",
+    "run_reduction",
+    "reduction",
+    "finish",
+    "finish_status",
+]
 
 BANDS = {"x1_band": "x1", "x2_band": "x2", "sigma_band": "sigma", "u_band": "u"}
 REDUCIBLE = (*BANDS, "d1_error_band", "dn_error_band", "x1_peak", "u_peak", "u_tv_per_s", "settle_time_s")
@@ -43,8 +55,10 @@ def reducible(keep, sections) -> bool:
 
 @functools.lru_cache(maxsize=64)
 def _plan(keep: tuple, names: tuple) -> tuple:
-    """``(ops, kinds, metrics)``: the operations of the kept metrics on a record of columns ``t, *names`` and, per
-    metric, ``(key, operation index)`` (``None``: the metric is ``None`` for this run; absent: not computed)."""
+    """``(ops, metrics, track)``: the operations of the kept metrics on a record of columns ``t, *names``; per
+    metric, ``(key, operation index)`` (``None``: the metric is ``None`` for this run; absent: not computed); and
+    the operations of the run's status (:func:`finish_status`): ``e1(0)``, ``max |e1|`` over the run and the
+    reference's range (``None`` without one), ``e1`` as the full record's (``x1 - r``, ``x1`` without ``e1``)."""
     if "Dhat" in names:
         raise ValueError("an output-feedback run's metrics are not reductions")
     col = {n: 1 + i for i, n in enumerate(names)}
@@ -81,7 +95,10 @@ def _plan(keep: tuple, names: tuple) -> tuple:
             metrics.append((k, op(R.MINMAX, f"plant_{k[:-6]}", rows=R.RUN)))
         elif k == "window_s":
             metrics.append((k, -1))
-    return np.array(ops, dtype=np.int64), tuple(metrics)
+    e1 = ("x1", "r") if "e1" in names else ("x1", None)
+    rng = op(R.MINMAX, "r", rows=R.RUN) if "r" in names else None
+    track = (op(R.FIRST, *e1, rows=R.RUN), op(R.ABSMAX, *e1, rows=R.RUN), rng)
+    return np.array(ops, dtype=np.int64), tuple(metrics), track
 
 
 def reduced_metrics(keep, result) -> dict:
@@ -93,10 +110,26 @@ def reduced_metrics(keep, result) -> dict:
     return finish(keep, result.names, sec, float(rec[-1, 0]), red[3])
 
 
+def reduced_status(keep, result) -> tuple:
+    """``(status, reason)`` of ``result``'s run from one pass of :func:`reduction` over its record: what
+    :func:`~dobtsmc.simulate` gave it (``result.status``, ``result.status_reason``) for a run that finished."""
+    red = reduction(keep, result.names, result.sections, float(result.data[-1, 0]))
+    R.reduce_rows(result.data, 0, result.data.shape[0], *red)
+    return finish_status(keep, result.names, result.sections, red[3])
+
+
 def run_metrics(scenario, controller: str, keep) -> "dict | None":
-    """The kept metrics of one run that records no series: the loop's record reduced piece by piece as the run
-    goes (:func:`dobtsmc.sim.engine.run_reduced`); ``None`` for a run whose metrics are not reductions (output
-    feedback).  The same numbers as :func:`reduced_metrics` of :func:`~dobtsmc.simulate`'s result."""
+    """The kept metrics of one run that records no series (:func:`run_reduction`'s first item); ``None`` for a
+    run whose metrics are not reductions (output feedback).  The same numbers as :func:`reduced_metrics` of
+    :func:`~dobtsmc.simulate`'s result."""
+    out = run_reduction(scenario, controller, keep)
+    return None if out is None else out[0]
+
+
+def run_reduction(scenario, controller: str, keep) -> "tuple | None":
+    """``(metrics, (status, reason))`` of one run that records no series: the loop's record reduced piece by piece
+    as the run goes (:func:`dobtsmc.sim.engine.run_reduced`), the status the full record would give it
+    (:func:`finish_status`); ``None`` for a run whose metrics are not reductions (output feedback)."""
     from ..sim.engine import simulate_reduced
 
     done = {}
@@ -108,13 +141,16 @@ def run_metrics(scenario, controller: str, keep) -> "dict | None":
         return reduction(keep, plan.names, plan.sections, done["t_end"])
 
     acc = simulate_reduced(scenario, controller, plan_reduction)
-    return None if acc is None else finish(keep, done["names"], scenario.sections, done["t_end"], acc)
+    if acc is None:
+        return None
+    names, sec = done["names"], scenario.sections
+    return finish(keep, names, sec, done["t_end"], acc), finish_status(keep, names, sec, acc)
 
 
 def reduction(keep, names, sec, t_end: float) -> tuple:
     """``(ops, opf, prm, acc)`` of :func:`dobtsmc.sim.reduce.reduce_rows` for the kept metrics of a run whose record
     has the columns ``t, *names`` and ends at ``t_end``, ``sec`` its scenario's sections."""
-    ops, _ = _plan(tuple(keep), tuple(names))
+    ops, _, _ = _plan(tuple(keep), tuple(names))
     win = default_window(sec, t_end)
     prm = np.array([win[0], win[1], settle_until(sec, t_end)])
     return ops, np.full(ops.shape[0], float(sec.metrics.settle_band)), prm, R.new_accumulators(ops)
@@ -122,7 +158,7 @@ def reduction(keep, names, sec, t_end: float) -> tuple:
 
 def finish(keep, names, sec, t_end: float, acc: np.ndarray) -> dict:
     """The metrics from the accumulators of :func:`reduction` after every row (the rules of :mod:`.metrics`)."""
-    ops, metrics = _plan(tuple(keep), tuple(names))
+    ops, metrics, _ = _plan(tuple(keep), tuple(names))
     win = default_window(sec, t_end)
     if acc[1] == 0:  # compute_metrics' own check, in its words
         raise ValueError(f"metrics.window = {win} holds no sample of the run [0, {t_end}]")
@@ -131,6 +167,22 @@ def finish(keep, names, sec, t_end: float, acc: np.ndarray) -> dict:
     for key, i in metrics:
         out[key] = win if i == -1 else (None if i is None else _value(int(ops[i, 0]), acc, int(ops[i, 3]), dwell))
     return out
+
+
+def finish_status(keep, names, sec, acc: np.ndarray) -> tuple:
+    """``(status, reason)`` of a finished run from the accumulators of :func:`reduction`: the tracking bound of
+    ``|e1(0)|``, the reference's span and the settle band (:func:`dobtsmc.status.tracking_bound`) against
+    ``max |e1|`` (:func:`dobtsmc.status.peak_status`): what :func:`dobtsmc.sim.engine.finished` reads."""
+    ops, _, (first, peak, rng) = _plan(tuple(keep), tuple(names))
+    e0 = float(acc[int(ops[first, 3])]) if acc[int(ops[first, 3]) + 1] else 0.0
+    span = 0.0
+    if rng is not None:
+        s = int(ops[rng, 3])
+        span = math.nan if acc[s + 2] else (float(acc[s + 1] - acc[s]) if acc[s + 1] >= acc[s] else 0.0)
+    m = sec.metrics
+    bound = tracking_bound(e0, span, m.settle_band, m.tracking_bound)
+    s = int(ops[peak, 3])
+    return peak_status(math.nan if acc[s + 1] else float(acc[s]), float(acc[s + 2]), bound)
 
 
 def _value(kind: int, acc: np.ndarray, s: int, dwell: float) -> object:

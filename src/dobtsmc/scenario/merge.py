@@ -399,6 +399,21 @@ def given_keys(user: dict, sets=()) -> set:
     return out
 
 
+def _base_design_keys(base: dict, adapted: dict) -> set:
+    """The keys of built-in ``base`` that stay as they are once it is adapted to the scenario's plant
+    (``adapted``), when the base is a plant's own design (not the numerical example's plant, whose values a
+    user's plant would otherwise inherit): e.g. a physical EHA on the built-in ``eha`` keeps the EHA's gains."""
+    if base.get("plant", {}).get("model") == builtin_file("numerical").get("plant", {}).get("model"):
+        return set()
+
+    def value(tree, key):
+        for part in key.split("."):
+            tree = tree.get(part, rows.ABSENT) if isinstance(tree, dict) else rows.ABSENT
+        return tree
+
+    return {k for k in given_keys(base) if value(adapted, k) == value(base, k)}
+
+
 def resolve(source, sets=()) -> dict:
     """Resolved scenario data (nested dict) from a built-in name or a TOML file.
 
@@ -428,7 +443,9 @@ def resolve(source, sets=()) -> dict:
     ctx = context(model, plant)
     if ctx.physical:
         _refuse_physical(user.get("plant", {}).items(), "plant.")
+    before = copy.deepcopy(data)
     adapt_defaults(data, ctx)
+    named = _base_design_keys(before, data)  # a reproduction's own design values (the EHA as physics): kept
     fill_defaults(data, ctx)
     schema = rows.key_tree(ctx)
     merge(data, user, schema)
@@ -442,7 +459,7 @@ def resolve(source, sets=()) -> dict:
         set_dotted(data, key, value, schema, ctx)
     from .defaults import fill_design_defaults  # (it reads the plant: after every key is in place)
 
-    fill_design_defaults(data, given_keys(user, sets))  # a user or physical plant's design keys it leaves out
+    fill_design_defaults(data, given_keys(user, sets) | named)  # the design keys neither the user nor the base gives
     if where != "scenario" and "name" not in user:
         data["name"] = os.path.splitext(os.path.basename(where))[0] if os.path.isfile(where) else where
     return data

@@ -7,7 +7,7 @@ accumulators outlives them.  Each operation reads one column, or the difference 
 metrics window ``[w0, w1]`` or up to the settle check's end ``until`` (``prm = (w0, w1, until)``):
 
 * :data:`MINMAX` -- ``[min, max]`` (a band, a range): ``acc[s:s + 3] = min, max, NaN seen``;
-* :data:`ABSMAX` -- ``max |v|`` (a peak): ``acc[s:s + 2] = max, NaN seen``;
+* :data:`ABSMAX` -- ``max |v|`` (a peak): ``acc[s:s + 3] = max, NaN seen, the first time of the max``;
 * :data:`TV` -- the total variation ``sum |v_k - v_(k-1)|`` over consecutive rows, with the first and last
   time: ``acc[s:s + 5] = sum, previous, count, t_first, t_last``;
 * :data:`SUMSQ` -- ``sum v^2`` and the count (a root mean square): ``acc[s:s + 2]``;
@@ -15,7 +15,9 @@ metrics window ``[w0, w1]`` or up to the settle check's end ``until`` (``prm = (
   after the last sample outside (NaN: none yet), a sample outside seen, waiting for the next sample, the last
   time up to until, the first time``;
 * :data:`AGREE` -- how many rows have ``rec[r, a] == sign(rec[r, b])`` (the sign used against the exact sigma),
-  and the count: ``acc[s:s + 2]``.
+  and the count: ``acc[s:s + 2]``;
+* :data:`FIRST` -- the first row's value (``|e1(0)|`` of the run status's tracking bound): ``acc[s:s + 2] = value,
+  seen``.
 
 Minima, maxima and counts are exact; the sums run in row order (numpy's pairwise order differs in the last
 bits: a relative 1e-15 or so).  :mod:`dobtsmc.analysis.reduced` turns the accumulators into metrics.
@@ -35,6 +37,7 @@ __all__ = [
     "SUMSQ",
     "SETTLE",
     "AGREE",
+    "FIRST",
     "RUN",
     "WINDOW",
     "UNTIL",
@@ -43,9 +46,9 @@ __all__ = [
     "reduce_rows",
 ]
 
-MINMAX, ABSMAX, TV, SUMSQ, SETTLE, AGREE = range(6)
+MINMAX, ABSMAX, TV, SUMSQ, SETTLE, AGREE, FIRST = range(7)
 RUN, WINDOW, UNTIL = range(3)  # which rows an operation reads
-WIDTH = {MINMAX: 3, ABSMAX: 2, TV: 5, SUMSQ: 2, SETTLE: 5, AGREE: 2}  # accumulator slots per operation
+WIDTH = {MINMAX: 3, ABSMAX: 3, TV: 5, SUMSQ: 2, SETTLE: 5, AGREE: 2, FIRST: 2}  # accumulator slots per operation
 
 
 def new_accumulators(ops: np.ndarray) -> np.ndarray:
@@ -86,6 +89,7 @@ def reduce_rows(rec, r0, r1, ops, opf, prm, acc) -> None:
                     acc[s + 1] = 1.0
                 if abs(v) > acc[s]:
                     acc[s] = abs(v)
+                    acc[s + 2] = t
             elif kind == 2:  # TV
                 if acc[s + 2] > 0.0:
                     acc[s] += abs(v - acc[s + 1])
@@ -108,6 +112,10 @@ def reduce_rows(rec, r0, r1, ops, opf, prm, acc) -> None:
                     acc[s] = t
                     acc[s + 2] = 0.0
                 acc[s + 3] = t
+            elif kind == 6:  # FIRST
+                if acc[s + 1] == 0.0:
+                    acc[s] = v
+                    acc[s + 1] = 1.0
             else:  # AGREE
                 c = rec[r, b]
                 sg = 1.0 if c > 0.0 else (-1.0 if c < 0.0 else (0.0 if c == 0.0 else math.nan))

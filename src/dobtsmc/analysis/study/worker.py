@@ -15,7 +15,7 @@ from ...sim.engine import simulate
 from ...status import FAILED, of_error
 from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
-from ..reduced import reducible, run_metrics
+from ..reduced import reducible, run_reduction
 from .model import SERIES_SUFFIX, Study
 
 __all__ = ["DESIGNS_KEPT", "study_from_payload", "run_one", "write_series", "run_chunk", "worker_init"]
@@ -78,15 +78,16 @@ def _flat_metrics(keep, values, n_steps=0):
     return out
 
 
-def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = False) -> tuple:
+def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = True) -> tuple:
     """Run one study point with every controller: the table rows (and series if asked).
 
     Each row's ``status`` is the run's (:mod:`dobtsmc.status`): ``ok``, ``lost tracking`` (the run finished:
     its metrics are in the row), ``diverged`` or ``singular`` (:class:`SimulationDiverged`: no metrics), or
     ``failed`` (an invalid draw's :class:`ConfigError`, a metric that cannot be computed); ``reason`` says why.
-    With ``reduce`` a study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`)
-    computes just those, in one compiled pass over the record; off by default: a run's status (lost tracking)
-    reads its whole record, which is not a reduction yet, and a study must never pass a run that lost tracking.
+    A study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`) computes just
+    those and the quantities of the run's status (``|e1(0)|``, ``max |e1|``, the reference's range), in one
+    compiled pass over the record: the status the full record gives (``reduce=False``: every metric from the
+    full series, :func:`~dobtsmc.analysis.metrics.compute_metrics`, the path the reductions are tested against).
     """
     values, sets = study.run_values(index)
     base = {"run": int(index)}
@@ -105,9 +106,10 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
     reduced = reduce and not study.save_series and not need_est and reducible(study.keep, sc.sections)
     for c in study.controllers:
-        row, res = dict(base, controller=c), None
+        row, res, fast = dict(base, controller=c), None, None
         try:
-            m = run_metrics(sc, c, study.keep) if reduced else None  # (None: output feedback, not reductions)
+            fast = run_reduction(sc, c, study.keep) if reduced else None  # (None: output feedback, not reductions)
+            m = None if fast is None else fast[0]
             if m is None:
                 res = simulate(sc, c)
                 m = compute_metrics(res) if need_std else {}
@@ -120,10 +122,8 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
             rows.append(dict(row, status=FAILED, reason=f"{type(exc).__name__}: {exc}"))
             continue
         row.update(_flat_metrics(study.keep, m, study.n_steps))
-        if res is None:  # the reduced path (reduce=True): finished, its tracking not judged
-            rows.append(dict(row, status="ok", reason=""))
-        else:  # ok, or lost tracking (its metrics)
-            rows.append(dict(row, status=res.status, reason=res.status_reason))
+        state, why = fast[1] if res is None else (res.status, res.status_reason)  # ok, or lost tracking
+        rows.append(dict(row, status=state, reason=why))
         if study.save_series:
             fname = f"run{int(index):07d}-{c}.{SERIES_SUFFIX[study.series_format]}"
             if series_dir is not None:
