@@ -46,15 +46,19 @@ def _refused(capsys, tmp_path, argv, *words):
 
 
 def test_defaults_are_sized_by_the_derived_relative_degree():
-    """The DC motor (r = 3) on the numerical base (n = 2 gains): c of (p + 1)(p + 2)(p + 3), eq. (37)'s alphas from
-    3/5, the DOB's four lambdas and mus; the base's n = 2 disturbances d1, d2 are not keys of this plant."""
+    """The DC motor (r = 3) on the numerical base (n = 2 gains): its design defaults (not the base's) of order 3 --
+    c with every root of p^3 + c3 p^2 + c2 p + c1 at one bandwidth inside the sampling limit 0.1 / Ts, eq. (37)'s
+    alphas, the DOB's four lambdas and mus; the base's n = 2 disturbances d1, d2 are not keys of this plant."""
     data = {"plant": {"model": "physical", "file": os.path.join(EXAMPLES, "dc_motor.py"), "x0": [0.5, 0.0, 0.0]}}
     sc = load_scenario(data)
     assert sc.plant.n == 3 and sc.plant.state_names == ("theta", "omega", "i")
-    assert sc.data["controller"]["c"] == [6.0, 11.0, 6.0]
-    assert sc.data["controller"]["alpha"] == pytest.approx([float(a) for a in alpha_eq37(0.6, 3)], rel=1e-15)
-    assert sc.data["observer"]["dob"]["lambda"] == [6.0, 11.0, 6.0, 3.0]
-    assert sc.data["observer"]["dob"]["mu"] == [18.0, 6.0, 2.0, 1.0]
+    c = sc.data["controller"]["c"]
+    w = c[0] ** (1.0 / 3.0)
+    np.testing.assert_allclose(np.roots([1.0, *reversed(c)]).real, -w, rtol=1e-4)  # (p + w)^3
+    assert 0.0 < w <= 0.1 / sc.sections.sim.dt
+    alpha = sc.data["controller"]["alpha"]
+    assert alpha == pytest.approx([float(a) for a in alpha_eq37(alpha[-1], 3)], rel=1e-15)
+    assert len(sc.data["observer"]["dob"]["lambda"]) == len(sc.data["observer"]["dob"]["mu"]) == 4
     assert set(sc.data["disturbance"]) == {"tau_load", "tau_load_on", "v_off", "v_off_on"}
     assert sc.data["plant"]["mismatched_channels"] == [2]  # tau_load enters x2' = x3 + d2
     for key in ("n", "f", "g", "state_names", "state_units"):
@@ -147,7 +151,9 @@ def test_a_run_that_reaches_g_0_exits_5(capsys, tmp_path):
     argv += [w for s in sets for w in ("--set", s)] + ["--no-plots", "--format", "none"]
     assert main(argv) == 5
     err = capsys.readouterr().err
-    assert "chain form became singular" in err and not (tmp_path / "o").exists()
+    assert "chain form became singular" in err
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())  # the partial run is written with its status
+    assert m["tsmc"]["status"] == "singular"
 
 
 # ------------------------------------------------------------------ show and check
