@@ -4,8 +4,8 @@
 
 * **step**: the EHA of Sec. 4.2 built in (``eha``, plants/eha.py) against the same plant written as physics
   (docs/examples/eha_physical.toml: its chain form derived, its module generated), the paper's 30 s run,
-  each controller, warm caches, interleaved A, B, A, B, ...; prints the median time per step of each and the
-  median of the per-pair ratios B/A.  First as shipped (eha_physical.toml compiles its friction and leakage
+  each controller, warm caches, interleaved A, B, A, B, ...; prints the median CPU time per step of each and
+  the median of the per-pair ratios B/A.  First as shipped (eha_physical.toml compiles its friction and leakage
   expressions into the loop, ``sim.expressions = "compiled"``, as the built-in's plant code is), then, as a
   second figure, the physical plant with ``sim.expressions = "auto"`` (its expressions read by the
   expression machine, as any plant file's by default).
@@ -63,7 +63,11 @@ print(json.dumps({"wall": time.perf_counter() - t0, "origin": origin}))
 """
 
 
-def _step_times(pairs: int, physical_sets: list) -> dict:
+def _step_times(pairs: int, physical_sets: list, short_s: float = 3.0) -> dict:
+    """Median CPU time per step of each plant and the median per-pair ratio physical / built-in, two ways:
+    ``*_us_per_step`` divides a whole 30 s run by its steps (the per-call cost of building the record
+    included); ``marginal_*`` is (30 s run - ``short_s`` run) / (the steps between): the loop's own cost
+    per step, the fixed cost of a call taken out."""
     os.environ.pop("DOBTSMC_EXPRESSIONS", None)
     from dobtsmc import load_scenario, simulate
 
@@ -71,21 +75,32 @@ def _step_times(pairs: int, physical_sets: list) -> dict:
         "built-in": load_scenario("eha"),
         "physical": load_scenario(os.path.join(EXAMPLES, "eha_physical.toml"), physical_sets),
     }
+    shorts = {k: sc.with_values({"sim.t_end": short_s}) for k, sc in scenarios.items()}
     out = {}
     for c in CONTROLLERS:
-        for sc in scenarios.values():
-            simulate(sc, c)  # warm: compiled and loaded
-        times = {k: [] for k in scenarios}
+        for k in scenarios:
+            simulate(scenarios[k], c)  # warm: compiled and loaded
+            simulate(shorts[k], c)
+        whole = {k: [] for k in scenarios}
+        marginal = {k: [] for k in scenarios}
         for _ in range(pairs):
             for k, sc in scenarios.items():
-                t0 = time.perf_counter()
+                t0 = time.process_time()  # CPU time: on a shared machine wall time counts the others' load
                 simulate(sc, c)
-                times[k].append((time.perf_counter() - t0) / sc.nsteps)
-        ratio = statistics.median(b / a for a, b in zip(times["built-in"], times["physical"]))
+                t1 = time.process_time()
+                simulate(shorts[k], c)
+                t2 = time.process_time()
+                whole[k].append((t1 - t0) / sc.nsteps)
+                marginal[k].append(((t1 - t0) - (t2 - t1)) / (sc.nsteps - shorts[k].nsteps))
         out[c] = {
-            "builtin_us_per_step": round(1e6 * statistics.median(times["built-in"]), 3),
-            "physical_us_per_step": round(1e6 * statistics.median(times["physical"]), 3),
-            "median_ratio": round(ratio, 3),
+            "builtin_us_per_step": round(1e6 * statistics.median(whole["built-in"]), 3),
+            "physical_us_per_step": round(1e6 * statistics.median(whole["physical"]), 3),
+            "median_ratio": round(statistics.median(b / a for a, b in zip(whole["built-in"], whole["physical"])), 3),
+            "marginal_builtin_us_per_step": round(1e6 * statistics.median(marginal["built-in"]), 3),
+            "marginal_physical_us_per_step": round(1e6 * statistics.median(marginal["physical"]), 3),
+            "marginal_median_ratio": round(
+                statistics.median(b / a for a, b in zip(marginal["built-in"], marginal["physical"])), 3
+            ),
         }
     return out
 
