@@ -80,3 +80,18 @@ def test_every_module_declares_what_it_exports():
         if missing and not lazy:
             bad[rel] = f"lists names it does not bind: {missing}"
     assert not bad, bad
+
+
+COMPILER_RUN = re.compile(r"\bsubprocess\b|\bshutil\.which\b")
+
+
+def test_the_c_compiler_is_called_from_one_module():
+    # the C in the loop, the FMU binary and its header probe compile through export/compiler.py (one set of
+    # flags); another module that runs a tool or looks one up on PATH would be a second copy of it
+    found = sorted(
+        str(p.relative_to(SRC))
+        for p in (SRC / "export").rglob("*.py")
+        if p.name != "compiler.py" and COMPILER_RUN.search(p.read_text())
+    )
+    assert not found, f"modules under export/ that run a tool themselves (use export/compiler.py): {found}"
+    assert COMPILER_RUN.search((SRC / "export" / "compiler.py").read_text())  # the rule finds what it looks for

@@ -28,7 +28,6 @@ import ctypes
 import os
 import re
 import shutil
-import subprocess
 import tempfile
 
 import numpy as np
@@ -37,6 +36,7 @@ from ..errors import ConfigError, SimulationDiverged
 from ..sim.codegen import load_engine
 from ..sim.divergence import check_state, state_bounds
 from ..sim.engine import commands, reference_at, sensor_arrays, switch_on_times
+from .compiler import compile_shared, find_compiler
 
 __all__ = ["REAL_TYPES", "read_header", "load_library", "run_c_in_loop"]
 
@@ -77,15 +77,12 @@ def read_header(export_dir: str, prefix: str = "dobtsmc") -> dict:
 
 
 def load_library(export_dir: str, prefix: str, work: str, cc: str = "gcc") -> ctypes.CDLL:
-    """``DIR/P.c`` compiled into ``work`` as a shared library and loaded."""
-    src = os.path.join(export_dir, f"{prefix}.c")
-    lib = os.path.join(work, f"lib{prefix}.so")
-    if shutil.which(cc) is None:
+    """``DIR/P.c`` compiled into ``work`` as a shared library (:func:`~dobtsmc.export.compiler.compile_shared`)
+    and loaded."""
+    if find_compiler(cc) is None:
         raise ConfigError("cc", cc, "a C compiler is needed to run the exported C in the loop")
-    cmd = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-I", export_dir, "-o", lib, src, "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
+    src = os.path.join(export_dir, f"{prefix}.c")
+    lib = compile_shared(cc, [src], os.path.join(work, f"lib{prefix}.so"), export_dir, f"compiling {prefix}.c")
     return ctypes.CDLL(lib)
 
 

@@ -13,7 +13,7 @@
   reference ``NY + 2``), given to ``P_set_command`` before each ``P_step``;
 - ``sources/``: ``P.c``, ``P.h``, the generated wrapper ``P_fmi2.c`` and the FMI 2 headers
   (taken from the installed FMPy), so the FMU can be rebuilt for another platform;
-- ``binaries/linux64/P.so``: compiled here with ``gcc -std=c99 -O2 -fPIC -shared``.
+- ``binaries/linux64/P.so``: compiled here with ``gcc -std=c99 -O2 -fPIC -shared`` (export/compiler.py).
 
 Sampling convention
 -------------------
@@ -48,13 +48,12 @@ import hashlib
 import importlib.resources
 import os
 import platform
-import shutil
-import subprocess
 import tempfile
 import zipfile
 
 from .._io import atomic_write
 from ..errors import ConfigError
+from .compiler import HIDDEN, SHARED_FLAGS, compile_program, compile_shared, find_compiler, run_tool
 from .fmu_xml import description_xml, plain_interface
 from .prefix import check_prefix
 
@@ -70,7 +69,7 @@ __all__ = [
 ]
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
+CFLAGS = SHARED_FLAGS + HIDDEN  # as every shared object (export/compiler.py), the FMI functions alone exported
 RESERVED = ("u", "Ts")
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
@@ -123,17 +122,10 @@ def _check_args(
 
 
 def _cc(cc: str) -> str:
-    path = shutil.which(cc)
+    path = find_compiler(cc)
     if path is None:
         raise FmuBuildError(f"C compiler {cc!r} not found: building the FMU binary needs gcc")
     return path
-
-
-def _run(cmd: list[str], what: str) -> str:
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise FmuBuildError(f"{what} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-    return proc.stdout
 
 
 def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple:
@@ -151,8 +143,8 @@ def _probe(cc: str, src_dir: str, prefix: str, work: str) -> tuple:
             f"(int)({prefix}_HAS_PARAMS)); return 0; }}\n"
         )
     exe = os.path.join(work, "probe")
-    _run([cc, "-std=c99", "-I", src_dir, "-o", exe, probe], f"compiling a probe of {prefix}.h")
-    ny, ts, size, cmd, nref, params = _run([exe], "running the probe").split()
+    compile_program(cc, probe, exe, src_dir, f"compiling a probe of {prefix}.h", FmuBuildError)
+    ny, ts, size, cmd, nref, params = run_tool([exe], "running the probe", FmuBuildError).split()
     return int(ny), float(ts), int(size), int(cmd), int(nref), int(params)
 
 
@@ -287,17 +279,8 @@ def _compile_so(gcc: str, work: str, prefix: str, src: dict) -> bytes:
         with open(os.path.join(work, name), "wb") as fh:
             fh.write(data)
     so = os.path.join(work, f"{prefix}.so")
-    args = [
-        gcc,
-        *CFLAGS,
-        "-I",
-        work,
-        "-o",
-        so,
-        os.path.join(work, f"{prefix}.c"),
-        os.path.join(work, f"{prefix}_fmi2.c"),
-    ]
-    _run([*args, "-lm"], f"compiling {prefix}.so")
+    sources = [os.path.join(work, f"{prefix}.c"), os.path.join(work, f"{prefix}_fmi2.c")]
+    compile_shared(gcc, sources, so, work, f"compiling {prefix}.so", FmuBuildError, HIDDEN)
     with open(so, "rb") as fh:
         return fh.read()
 
