@@ -106,17 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (
-        _add_simulate,
-        _add_show,
-        _add_reproduce,
-        _add_sweep,
-        _add_export,
-        _add_check,
-        _add_design,
-        _add_tune,
-        _add_list,
-    ):
+    adders = (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_design)
+    for add in (*adders, _add_tune, _add_list):
         add(sub)
     return p
 
