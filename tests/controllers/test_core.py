@@ -13,6 +13,7 @@ from dobtsmc.controllers.discrete import DiscreteController
 from dobtsmc.controllers.spec import alpha_eq37, hurwitz_ok
 from dobtsmc.observers import differentiate
 
+from numerical_keys import numerical_design
 from reference_n2 import simulate_reference
 
 
@@ -83,11 +84,12 @@ def test_step_api_equals_engine_discrete_mode():
 
 
 def test_user_plant_file_compiles_like_the_builtin():
-    # tests/data/myplant.py is eq. (38) written as a user would: same numbers as the built-in.
+    # tests/data/myplant.py is eq. (38) written as a user would: with the built-in's design keys and disturbances
+    # (a user plant's own default from its bandwidth and to none), the same numbers as the built-in.
     import os
 
     here = where.TESTS
-    user = load_scenario(os.path.join(here, "data", "myplant.toml"))
+    user = load_scenario(os.path.join(here, "data", "myplant.toml"), numerical_design())
     builtin = load_scenario("numerical", ["sim.t_end=6"])
     a = simulate(user, "dobtsmc")
     b = simulate(builtin, "dobtsmc")

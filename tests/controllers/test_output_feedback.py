@@ -26,6 +26,7 @@ from dobtsmc import load_scenario, simulate
 from dobtsmc.cli import main
 from dobtsmc.controllers.discrete import DiscreteController
 from dobtsmc.observers.dob import chain_deriv
+from numerical_keys import numerical_design
 
 DATA = os.path.join(where.TESTS, "data")
 OUT = ["controller.feedback=output"]
@@ -109,23 +110,8 @@ def test_step_api_equals_engine_discrete_mode_with_output_feedback():
         assert np.array_equal(u, res["u"]), kind
 
 
-def _numerical_design() -> list:
-    """The numerical example's design keys and disturbances (a user plant's default from its own bandwidth, and
-    to no disturbance, instead)."""
-    from dobtsmc.scenario import resolve
-    from dobtsmc.scenario.defaults import DESIGN_KEYS
-
-    data, out = resolve("numerical"), []
-    for key in (*DESIGN_KEYS, "disturbance.d1", "disturbance.d2", "disturbance.d1_on", "disturbance.d2_on"):
-        node = data
-        for part in key.split("."):
-            node = node[part]
-        out.append((key, node))
-    return out
-
-
 def test_user_plant_position_only_like_the_builtin():
-    user = simulate(load_scenario(os.path.join(DATA, "myplant.toml"), [*OUT, *_numerical_design()]), "dobtsmc")
+    user = simulate(load_scenario(os.path.join(DATA, "myplant.toml"), [*OUT, *numerical_design()]), "dobtsmc")
     builtin = simulate(load_scenario("numerical", OUT + ["sim.t_end=6"]), "dobtsmc")
     assert np.array_equal(user.data, builtin.data)
     third = simulate(load_scenario(os.path.join(DATA, "plant3.toml"), OUT + ["sim.t_end=20"]), "dobtsmc")
