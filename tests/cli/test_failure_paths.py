@@ -436,6 +436,32 @@ def test_the_command_line_silences_the_resource_trackers_leak_warning(mode):
         assert err.strip() == "", err
 
 
+FORKSERVER_START = """
+import os, signal, sys, time
+from multiprocessing import forkserver
+from dobtsmc.analysis.study.executors import mp_context, start_forkserver
+real = forkserver.ensure_running
+def ensure_running():
+    os.kill(os.getpid(), signal.SIGINT)  # a Ctrl-C while the fork server starts
+    real()
+forkserver.ensure_running = ensure_running
+try:
+    start_forkserver(mp_context())
+    time.sleep(0.5)
+    print("lost")
+except KeyboardInterrupt:
+    print("raised")
+"""
+
+
+def test_a_ctrl_c_while_the_fork_server_starts_is_not_lost():
+    # the CI failure this guards: Ctrl-C at 0.8 s into a sweep landed while the fork server started with
+    # SIGINT ignored; it was dropped and the sweep ran to its end (exit 0).  One thread, as in the CLI.
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", FORKSERVER_START], capture_output=True, text=True, env=env, timeout=120)
+    assert out.stdout.strip() == "raised", out.stdout + out.stderr
+
+
 @pytest.mark.parametrize("after", [0.3, 0.8])
 def test_ctrl_c_in_the_first_second_of_a_sweep(after, tmp_path):
     rc, err = _interrupt(["sweep", "fig6", "--out", str(tmp_path / "sw"), "--no-progress", "--workers", "2"], after)

@@ -133,20 +133,30 @@ def run_pool(payload: dict, make_chunks, n: int) -> Iterator[dict]:
 def start_forkserver(ctx) -> None:
     """Start ``ctx``'s fork server with Ctrl-C ignored: it and every process it forks (the pool's
     workers, Dask's) inherit that, so a Ctrl-C never prints the traceback of a worker that is
-    still importing; the parent alone handles it.  Ignored in the parent for a few
-    milliseconds only (the fork server's start does not wait for its imports)."""
+    still importing; the parent alone handles it.  Held in the parent for a few milliseconds only (the
+    fork server's start does not wait for its imports): a Ctrl-C in that window arrives when it ends."""
     import signal
     import threading
 
     if ctx.get_start_method() != "forkserver" or threading.current_thread() is not threading.main_thread():
         return
-    from multiprocessing import forkserver
+    from multiprocessing import forkserver, resource_tracker
 
+    # Blocked as well as ignored: Linux never discards a blocked signal (an ignored, unblocked one is dropped),
+    # so a Ctrl-C in this window stays pending and is delivered to the restored handler on unblocking;
+    # ignored alone, it was lost and the sweep ran to its end (exit 0) under the user's Ctrl-C.  The fork
+    # server inherits the ignoring (it and its workers never see a Ctrl-C; the pool stops them).  The
+    # resource tracker is started first, outside the window: its own start unblocks SIGINT when it ends.
+    # A process-directed signal goes to a thread that does not block it: with other threads running (the
+    # command line has none here: one OpenBLAS thread, no progress bar yet) the window can still drop one.
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         forkserver.ensure_running()
     finally:
         signal.signal(signal.SIGINT, old)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _result(future) -> dict:
