@@ -245,6 +245,13 @@ def _add_tune(sub) -> None:
     t.add_argument("recipe", nargs="?", help="built-in recipe name (dobtsmc list) or a TOML file")
     t.add_argument("--out", metavar="DIR", help="output folder, new or empty (SQLite storage, best.toml, report.md)")
     t.add_argument("--trials", type=int, default=None, metavar="N", help="total trials (default: the recipe's)")
+    t.add_argument(
+        "--validate",
+        type=int,
+        default=None,
+        metavar="N",
+        help="samples per grid value of the recipe's validation of base and best (default: the recipe's; 0: none)",
+    )
     t.add_argument("--workers", type=int, default=None, metavar="N", help="local processes per trial's runs")
     t.add_argument("--dask", default=None, metavar="local|ADDRESS", help="run the trials' runs on Dask")
     t.add_argument("--resume", action="store_true", help="continue a tuning in DIR (only a folder tune started)")
@@ -383,7 +390,7 @@ def _check(args) -> int:
 
 
 def _tune(args) -> int:
-    """``dobtsmc tune RECIPE --out DIR [--trials N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
+    """``dobtsmc tune RECIPE --out DIR [--trials N] [--validate N] [--workers N | --dask ADDRESS] [--resume] [--seed S]``;
     ``dobtsmc tune --init SCENARIO`` prints a starting recipe."""
     if args.init is not None:
         from .analysis.tune import init_recipe
@@ -408,6 +415,7 @@ def _tune(args) -> int:
         seed=args.seed,
         progress=None if args.no_progress else (lambda msg: print(msg, file=sys.stderr, flush=True)),
         report=not args.no_report,
+        validate=args.validate,
     )
     with open(os.path.join(res.out, "report.md"), encoding="utf-8") as fh:
         sys.stdout.write(fh.read())

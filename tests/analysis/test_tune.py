@@ -481,3 +481,30 @@ def test_real_sigint_counts_complete_trials(tmp_path):
     done = sum(t.state.name == "COMPLETE" for t in stored_trials(out))
     assert err.strip().splitlines()[-1].startswith(f"dobtsmc: interrupted with {done} of 20 trials complete"), err
     assert "--resume" in err and 2 <= done < 20
+
+
+def test_validate_sets_the_validations_samples_and_a_resume_may_change_it(tmp_path):
+    # --validate N: N samples per grid value in place of the recipe's [validate] samples (2 here); a resume
+    # with another N is the same tuning (like --trials it sets how long the tuning runs)
+    p = tmp_path / "v.toml"
+    p.write_text(open(SMALL).read() + "\n[validate]\nseed = 9\nsamples = 2\n")
+    out = str(tmp_path / "v")
+    run_tune(str(p), out, trials=1, workers=1, validate=4)
+    assert pq.read_table(os.path.join(out, "validate", "base", "results.parquet")).num_rows == 4
+    run_tune(str(p), out, trials=2, workers=1, resume=True, validate=0)  # accepted: no validation this time
+    assert pq.read_table(os.path.join(out, "validate", "base", "results.parquet")).num_rows == 4
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--validate", "-1"], ["--validate", "-1", "integer >= 0"]),
+        (["--validate", "5"], ["--validate", "5", "[validate]"]),  # SMALL has no [validate] table
+    ],
+)
+def test_a_bad_validate_is_one_line_and_writes_nothing(args, words, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["tune", SMALL, "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and all(w in err for w in words), err
+    assert not out.exists()

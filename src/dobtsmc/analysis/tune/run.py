@@ -54,19 +54,34 @@ class TuneResult:
     validation: dict
 
 
+RUN_LENGTH = ("trials", "validate")  # how long a tuning runs, not what it tunes: a resume may change them
+
+
+def _with_validation(recipe, samples) -> Recipe:
+    """``recipe`` with ``samples`` per grid value in its validation (0: none; ``--validate``)."""
+    n = v.integer("--validate", samples, minimum=0, strict=True)
+    if n == 0:
+        return dataclasses.replace(recipe, validate={})
+    if not recipe.validate:
+        raise ConfigError("--validate", samples, "applies to a recipe with a [validate] table (this one has none)")
+    return dataclasses.replace(recipe, validate={**recipe.validate, "samples": n})
+
+
 def _prepare_out(recipe, out):
     """Check the opened tuning folder ``out`` against ``recipe``; write its ``recipe.toml``."""
     rpath = os.path.join(out, "recipe.toml")
     import tomli_w
 
     mine = recipe.to_dict()
-    mine.pop("trials")
+    for length in RUN_LENGTH:
+        mine.pop(length, None)
     db = os.path.join(out, "tune.db")
     if os.path.isfile(db):
         check_database(db)
     if os.path.isfile(rpath):
         saved = _saved_recipe(rpath)
-        saved.pop("trials", None)
+        for length in RUN_LENGTH:
+            saved.pop(length, None)
         if saved != tomllib.loads(tomli_w.dumps(mine)):
             diff = [k for k in mine if saved.get(k) != tomllib.loads(tomli_w.dumps(mine)).get(k)]
             raise ConfigError("--resume", out, f"holds a tuning of another recipe (differs in: {', '.join(diff)})")
@@ -99,6 +114,7 @@ def run_tune(
     seed: int | None = None,
     progress=None,
     report: bool = True,
+    validate: int | None = None,
 ) -> TuneResult:
     """Tune ``recipe`` into ``out`` until ``trials`` COMPLETE trials exist.
 
@@ -121,6 +137,10 @@ def run_tune(
         Called with one line of text per trial.
     report : bool
         Write ``report.html`` (:mod:`dobtsmc.plotting.html.tune`; without Bokeh ``progress`` is told).
+    validate : int, optional
+        Samples per grid value of the recipe's ``[validate]`` set (base and best on a fresh robustness set),
+        in place of the recipe's ``validate.samples``; 0 skips the validation.  Like ``trials`` it sets how
+        long the tuning runs, not what it tunes: a resume may change it.
     """
     recipe = (
         recipe
@@ -130,6 +150,8 @@ def run_tune(
     n_req = int(trials) if trials is not None else recipe.trials
     if n_req < 1:
         raise ConfigError("--trials", trials, "must be an integer >= 1")
+    if validate is not None:
+        recipe = _with_validation(recipe, validate)
     if workers is not None:
         v.integer("--workers", workers, minimum=1, strict=True)
     runner = open_executor(workers, dask)  # checked before anything is written; its workers start at the first run
