@@ -1,6 +1,7 @@
 """Run by tests/sim/test_cpu_independence.py in a subprocess: print, as JSON, hashes of what a run computes.
 
-    python tests/cpu_probe.py records    # one short DOBTSMC run of every case: the record, the kernel parameters
+    python tests/cpu_probe.py records [CASE ...]  # one short DOBTSMC run of every case (or those named): the
+                                                  # record, the kernel parameters
     python tests/cpu_probe.py designs    # the Kalman designs of tests/data/kalman_reference.json, prefilters,
                                          # and the linear algebra of dobtsmc.linalg (no engine is compiled)
 
@@ -51,11 +52,13 @@ def witness() -> dict:
     }
 
 
-def records() -> dict:
+def records(names=()) -> dict:
+    """The hashes of the cases ``names`` (default every case)."""
     from dobtsmc import load_scenario, simulate
 
     out = {}
-    for name, (source, sets) in CASES.items():
+    for name in names or CASES:
+        source, sets = CASES[name]
         sc = load_scenario(source, sets)
         res = simulate(sc, "dobtsmc")
         out[name] = {"record": _h(res.data), "params": _h(sc.spec("dobtsmc").params())}
@@ -91,8 +94,8 @@ def designs() -> dict:
 
 
 def main() -> None:
-    mode = sys.argv[1]
-    body = {"records": records, "designs": designs}[mode]()
+    mode, names = sys.argv[1], sys.argv[2:]  # records: the cases to run, by name (default every one)
+    body = records(names) if mode == "records" else designs()
     print(json.dumps({"witness": witness(), mode: body}))
 
 

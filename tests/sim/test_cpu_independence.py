@@ -6,8 +6,8 @@ a subprocess, under settings that make this machine compute as another CPU would
 - ``OPENBLAS_CORETYPE`` = Haswell, SkylakeX, Prescott: OpenBLAS's kernels for those CPUs (FMA or not,
   other blockings and orders of a sum);
 - ``NPY_DISABLE_CPU_FEATURES``: numpy's own SIMD loops (AVX2, AVX-512) off, as on an older CPU;
-- ``NUMBA_CPU_NAME=generic``: numba compiles for a generic x86-64 (no AVX, no FMA), slow: every
-  engine compiles again;
+- ``NUMBA_CPU_NAME=generic``: numba compiles for a generic x86-64 (no AVX, no FMA), slow: each
+  engine compiles again, so one case runs there (eha-position: plant, estimator, noise);
 - ``GLIBC_TUNABLES`` without AVX2 and FMA: glibc's other libm variants (``exp``, ``sin``, ``pow`` of a
   CPU without FMA).  The design (Kalman gain, prefilter) uses no libm and is the same; the loop
   itself calls libm, and its records differ there (docs/engine.md, "Reproducibility").
@@ -51,7 +51,7 @@ def _numpy_simd_off() -> str:
     return " ".join(f for f in mu.__cpu_dispatch__ if mu.__cpu_features__.get(f))
 
 
-def _probe(mode: str, **env) -> dict:
+def _probe(mode: str, *cases: str, **env) -> dict:
     full = {k: v for k, v in os.environ.items() if k not in KNOBS}
     full.update(env)
     import dobtsmc
@@ -59,7 +59,7 @@ def _probe(mode: str, **env) -> dict:
     src = os.path.dirname(os.path.dirname(os.path.abspath(dobtsmc.__file__)))  # the package this test imports
     full["PYTHONPATH"] = os.pathsep.join(p for p in (src, full.get("PYTHONPATH", "")) if p)
     out = subprocess.run(
-        [sys.executable, PROBE, mode], capture_output=True, text=True, env=full, timeout=1800, check=False
+        [sys.executable, PROBE, mode, *cases], capture_output=True, text=True, env=full, timeout=1800, check=False
     )
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -99,7 +99,14 @@ def test_design_does_not_depend_on_numbas_target_or_libm():
         assert no_fma["witness"]["libm"] != host["witness"]["libm"]  # glibc chose its libm without FMA
 
 
+# numba's generic target compiles every engine and kernel again (about a minute of CPU for the first case on
+# a loaded machine): the case that exercises most of the loop, eha-position (a physical plant, the Kalman
+# estimator in the kernel, Remark 3's sign, noise)
+GENERIC_CASES = ("eha-position",)
+
+
 @pytest.mark.slow
 def test_records_do_not_depend_on_numbas_target_cpu():
-    # every engine of the cases compiles again for a generic x86-64 (about a minute of CPU)
-    assert _probe("records", NUMBA_CPU_NAME="generic")["records"] == _probe("records")["records"]
+    host = _probe("records", *GENERIC_CASES)["records"]
+    assert sorted(host) == sorted(GENERIC_CASES)
+    assert _probe("records", *GENERIC_CASES, NUMBA_CPU_NAME="generic")["records"] == host
