@@ -403,23 +403,14 @@ def _check(args) -> int:
 
 def _design(args) -> int:
     """``dobtsmc design SCENARIO --out DIR [--set K=V ...]``: 0 every verification run is ok and sliding, else the
-    worst run's status code (4 when every run finished but one does not slide: dobtsmc.status)."""
+    worst run's status code (:meth:`~dobtsmc.analysis.design.DesignResult.exit_code`)."""
     from .analysis.design import design_scenario
-    from .status import LOST, exit_code
 
-    log = None if args.quiet else (lambda msg: print(msg, flush=True))
-    res = design_scenario(args.scenario, args.set, args.out, log=log)
-    c = res.candidate
-    print(
-        f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
-        f"{sum(r.status == 'ok' for r in res.rows)} of {len(res.rows)} verification runs ok; wrote {res.out} "
-        f"(design.toml, design.md) in {res.seconds:.0f} s"
-    )
-    for r in res.rows:
-        if r.status != "ok":
-            print(f"dobtsmc: {r.controller} on {r.plant}: {r.status}: {r.reason}", file=sys.stderr)
-    code = exit_code(r.status for r in res.rows)
-    return code if code or res.ok else exit_code([LOST])
+    res = design_scenario(args.scenario, args.set, args.out, log=None if args.quiet else lambda m: print(m, flush=True))
+    print(res.summary())
+    for line in res.problems():
+        print(line, file=sys.stderr)
+    return res.exit_code()
 
 
 def _tune(args) -> int:

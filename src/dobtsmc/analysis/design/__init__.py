@@ -33,6 +33,27 @@ class DesignResult:
     out: str
     seconds: float
 
+    def summary(self) -> str:
+        """The one line ``dobtsmc design`` prints: the design, how many verification runs are ok, where it went."""
+        c = self.candidate
+        return (
+            f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
+            f"{sum(r.status == 'ok' for r in self.rows)} of {len(self.rows)} verification runs ok; wrote {self.out} "
+            f"(design.toml, design.md) in {self.seconds:.0f} s"
+        )
+
+    def problems(self) -> list:
+        """One line per verification run that is not ok (what ``dobtsmc design`` prints on stderr)."""
+        return [f"dobtsmc: {r.controller} on {r.plant}: {r.status}: {r.reason}" for r in self.rows if r.status != "ok"]
+
+    def exit_code(self) -> int:
+        """0 when every verification run is ok and slides, else the worst run's status code (4 when every run
+        finished but one does not slide: :mod:`dobtsmc.status`)."""
+        from ...status import LOST, exit_code
+
+        code = exit_code(r.status for r in self.rows)
+        return code if code or self.ok else exit_code([LOST])
+
 
 def design_scenario(source, sets=(), out: str = "design", log=None) -> DesignResult:
     """Propose and verify a design for scenario ``source`` (a TOML file), write ``out/design.toml`` and
