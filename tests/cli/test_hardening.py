@@ -645,3 +645,11 @@ def test_divergence_from_an_infinite_disturbance_names_it(tmp_path):
 
     assert value_at("1 + 0.3*cos(2*t) - sin(t)", 0.0) == 1.3 and value_at("x1 + t", 1.0) is None
     assert value_at("exp(1000*t)", 1.0) == float("inf")
+
+
+@pytest.mark.parametrize("value", ["[]", "{a = 1}", "3"])
+def test_a_plant_model_that_is_not_a_name_is_one_line(value, capsys):
+    # found by the fuzz test above: a list was hashed while the plant's keys were looked up (a TypeError)
+    assert main(["show", "numerical", "--set", f"plant.model={value}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("dobtsmc: error: plant.model = ") and "must be one of" in err

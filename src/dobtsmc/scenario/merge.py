@@ -75,6 +75,8 @@ def parse_set(item) -> tuple:
 def context(model, user_plant: dict) -> rows.Context:
     """What the keys depend on for plant ``model`` (a user plant: its ``n`` and the parameters its file declares; a
     physical plant file: what its file declares and its derived relative degree)."""
+    if not isinstance(model, str):  # (a list or a table: refused as registry.plant_model refuses it, not hashed)
+        registry.plant_model({"model": model})
     if model == registry.PHYSICAL:
         from ..plants.physical.model import context as physical_context  # SymPy: a physical plant only
 
