@@ -23,6 +23,13 @@ def sgn(s):
 
 
 @njit(cache=True, forceinline=True)
+def clip(a, lo, hi):
+    """``min(max(a, lo), hi)`` as Python's ``min`` and ``max`` compute it (the expression language's ``clip``)."""
+    y = lo if lo > a else a
+    return hi if hi < y else y
+
+
+@njit(cache=True, forceinline=True)
 def spow(s, a):
     """Signed power ``|s|**a * sgn(s)``, the paper's ``|*|^a sign(*)``.
 

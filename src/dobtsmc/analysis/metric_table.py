@@ -14,7 +14,7 @@ guessed from a metric's spelling:
 
 ``kind`` says how a value is held: ``"value"`` a number, ``"band"`` ``[lo, hi]`` (a study's ``<name>_lo`` and
 ``<name>_hi`` columns; a tuning's ``<name>_width`` and ``<name>_abs`` derive from them), ``"steps"`` /
-``"events"`` a list of rows of :data:`STEP_FIELDS` / :data:`EVENT_FIELDS`.  A new metric is a row here and a
+``"segments"`` / ``"events"`` a list of rows of :data:`STEP_FIELDS` / :data:`SEGMENT_FIELDS` / :data:`EVENT_FIELDS`.  A new metric is a row here and a
 function in :mod:`.metrics`; ``tests/test_metrics_table.py`` fails on a metric that has no row.
 """
 
@@ -71,6 +71,8 @@ METRICS = (
     Metric("e1_ise", ("sq_int", "e1"), "value", "ISE: integral of e1^2 dt over the run"),
     Metric("e1_itae", ("abs_int", "e1", 1), "value", "ITAE: integral of t |e1| dt over the run"),
     Metric("steps", ("1",), "steps", "per step of a steps reference, up to the next event (STEP_FIELDS)"),
+    Metric("segments", ("1",), "segments", "per segment of a profile reference (reference.profile), up to the next "
+           "event (SEGMENT_FIELDS)"),
     Metric("events", ("1",), "events", "per disturbance switch-on after t = 0, up to the next event (EVENT_FIELDS)"),
     Metric("est_conv_time_s", ("s",), "value", "time until the estimation error first enters its band"),
     Metric("est_peak", ("observed",), "value", "max |estimation error| in the transient window"),
@@ -97,6 +99,29 @@ STEP_FIELDS = (
     Metric("u_energy", ("sq_int", "u"), "value", f"integral of u^2 dt {_STEP}"),
 )  # fmt: skip
 
+_SEG = "of the segment, from its point t up to the next event (the next point or a disturbance switch-on)"
+SEGMENT_FIELDS = (
+    Metric("t", ("s",), "value", "the segment's first point's time"),
+    Metric("start", ("of", "x1"), "value", "the profile's value at t"),
+    Metric("value", ("of", "x1"), "value", "the profile's value at the segment's end (a hold: the start)"),
+    Metric("kind", ("text",), "value", "'ramp' (the profile changes over the segment) or 'hold'"),
+    Metric("t_end", ("s",), "value", "where its metrics end: the next event, or the end of the run"),
+    Metric("overshoot", ("of", "x1"), "value", "how far x1 goes past the value in the direction of the segment's "
+           f"change (a hold: of the segment before it), {_SEG}"),
+    Metric("overshoot_pct", ("%",), "value", "overshoot in % of that change (None for a change of 0)"),
+    Metric("rise_time_s", ("s",), "value", "x1 from 10 % to 90 % of the way from where the segment finds it to "
+           "the value (NaN if not reached, or no change)"),
+    Metric("settle_time_s", ("s",), "value", "from t, e1 = x1 - r (the prefiltered reference) into the band "
+           "(metrics.settle_band, or metrics.step_settle_fraction of the change), reach and stay"),
+    Metric("settle_command_s", ("s",), "value", "the same of x1 - c (c: the profile itself)"),
+    Metric("iae", ("abs_int", "x1", 0), "value", f"integral of |x1 - c| dt {_SEG}"),
+    Metric("ise", ("sq_int", "x1"), "value", f"integral of (x1 - c)^2 dt {_SEG}"),
+    Metric("itae", ("abs_int", "x1", 1), "value", f"integral of (t - t_point) |x1 - c| dt {_SEG}"),
+    Metric("u_energy", ("sq_int", "u"), "value", f"integral of u^2 dt {_SEG}"),
+    Metric("track_max", ("of", "x1"), "value", f"max |x1 - c| {_SEG}: a ramp's tracking error over the ramp"),
+    Metric("track_rms", ("of", "x1"), "value", f"root mean square of x1 - c {_SEG}"),
+)  # fmt: skip
+
 _EV = "from the switch-on up to the next event"
 EVENT_FIELDS = (
     Metric("t", ("s",), "value", "the switch-on time (disturbance.<input>_on)"),
@@ -112,6 +137,8 @@ EVENT_FIELDS = (
 
 _BY_NAME = {m.name: m for m in METRICS}
 _STEP_BY_NAME = {m.name: m for m in STEP_FIELDS}
+_SEGMENT_BY_NAME = {m.name: m for m in SEGMENT_FIELDS}
+_BLOCKS = {"steps": STEP_FIELDS, "segments": SEGMENT_FIELDS, "events": EVENT_FIELDS}  # a row per list entry
 _EVENT_BY_NAME = {m.name: m for m in EVENT_FIELDS}
 
 
@@ -237,7 +264,7 @@ def metric_unit(name: str, ctx: UnitContext) -> str:
 
 def field_units(kind: str, ctx: UnitContext) -> dict:
     """``{field: unit}`` of a row of ``steps`` or ``events``."""
-    fields = STEP_FIELDS if kind == "steps" else EVENT_FIELDS
+    fields = _BLOCKS[kind]
     return {m.name: _resolve(m.unit, ctx) for m in fields}
 
 
@@ -248,19 +275,20 @@ def json_units(metrics: dict, ctx: UnitContext) -> dict:
         if key in ("notes", "units", "signals"):
             continue
         r = row(key)
-        out[key] = field_units(r.kind, ctx) if r.kind in ("steps", "events") else metric_unit(key, ctx)
+        out[key] = field_units(r.kind, ctx) if r.kind in _BLOCKS else metric_unit(key, ctx)
     return out
 
 
-_STEP_COLUMN = re.compile(r"steps_(\d+)_(.+)")
+_STEP_COLUMN = re.compile(r"(steps|segments)_(\d+)_(.+)")
 
 
 def column_metric(column: str) -> tuple:
     """``(row, field row or None, state)`` of a study or tune column: ``x1_band_lo`` / ``_hi`` / ``_width`` /
     ``_abs`` (a band), ``<name>_<i>`` (an element of a longer list), ``steps_<i>_<field>``, or a metric."""
     m = _STEP_COLUMN.fullmatch(column)
-    if m and m.group(2) in _STEP_BY_NAME:
-        return _BY_NAME["steps"], _STEP_BY_NAME[m.group(2)], ""
+    by_name = _STEP_BY_NAME if m and m.group(1) == "steps" else _SEGMENT_BY_NAME
+    if m and m.group(3) in by_name:
+        return _BY_NAME[m.group(1)], by_name[m.group(3)], ""
     try:
         return row(column), None, _state(column)
     except KeyError:

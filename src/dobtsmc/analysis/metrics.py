@@ -213,21 +213,76 @@ STEP_FIELDS = (
     "itae",
     "u_energy",
 )
+# per segment of a profile: the step's fields and the tracking error of x1 against the profile itself
+SEGMENT_FIELDS = STEP_FIELDS + ("track_max", "track_rms")
+BLOCK_FIELDS = {"steps": STEP_FIELDS, "segments": SEGMENT_FIELDS}  # the per-block metrics a study flattens
 
 
-def step_columns(count: int) -> tuple:
-    """The flat names of :func:`step_metrics` for ``count`` steps: ``steps_<i>_<field>`` (``i`` the index
-    in ``reference.steps``, from 0; ``field`` one of :data:`STEP_FIELDS`), as a study's table holds them."""
-    return tuple(f"steps_{i}_{f}" for i in range(count) for f in STEP_FIELDS)
+def segment_metrics(result, points: list) -> list:
+    """Per segment of a profile reference ``[[t_0, r_0], ...]``: segment ``i`` runs from ``t_i`` up to the next
+    event (the next point or a disturbance switch-on), the last to the end, and goes from ``r_i`` (``start``)
+    to ``r_(i+1)`` (``value``; the last: ``r_i``, a hold).  ``kind``: ``"ramp"`` or ``"hold"``; the fields of
+    :func:`step_metrics` with the command ``c(t)`` the profile itself (``settle_command_s``, ``iae``, ``ise``,
+    ``itae`` of ``x1 - c``) and the segment's size ``value - start`` (a hold: the change of the segment
+    before it, whose overshoot and settling it shows); ``track_max`` and ``track_rms``: max and RMS of
+    ``|x1 - c|`` over the segment (a ramp's tracking error over the ramp)."""
+    from ..controllers.prefilter import profile_at
+
+    sec, t = result.sections, result.t
+    dwell = settle_dwell(sec)
+    x1, e1, u = result["x1"], result["e1"], result["u"]
+    err_all = x1 - profile_at(points, t)
+    t_run = float(t[-1])
+    events = response.event_times(sec, t_run)
+    out = []
+    for i, (t0, v0) in enumerate(points):
+        t0, v0 = float(t0), float(v0)
+        t1 = response.next_event(events, t0)
+        m = (t >= t0) & (t < t1)
+        if not m.any():
+            break
+        value = float(points[i + 1][1]) if i + 1 < len(points) else v0
+        size = value - v0 if value != v0 else v0 - (float(points[i - 1][1]) if i else v0)
+        over = response.overshoot(x1[m], value, size)
+        band_ = step_band(sec, size)
+        tr, err = t[m], err_all[m]
+        out.append(
+            {
+                "t": t0,
+                "start": v0,
+                "value": value,
+                "kind": "ramp" if value != v0 else "hold",
+                "t_end": min(float(t1), t_run),
+                "overshoot": over,
+                "overshoot_pct": 100.0 * over / abs(size) if size else None,
+                "rise_time_s": response.rise_time(tr, x1[m], float(x1[m][0]), value),
+                "settle_time_s": settle_time(tr - t0, e1[m], band_, None, dwell),
+                "settle_command_s": settle_time(tr - t0, err, band_, None, dwell),
+                "iae": response.iae(tr, err),
+                "ise": response.ise(tr, err),
+                "itae": response.itae(tr, err, t0),
+                "u_energy": response.control_energy(tr, u[m], min(float(t1), t_run)),
+                "track_max": float(np.max(np.abs(err))),
+                "track_rms": float(np.sqrt(np.mean(err * err))),
+            }
+        )
+    return out
 
 
-def flat_steps(steps: list, count: int) -> dict:
-    """:func:`step_metrics`' list as :func:`step_columns` (``None`` for a step the run did not reach, and
-    for ``overshoot_pct`` of a step of size 0)."""
-    out = dict.fromkeys(step_columns(count))
+def step_columns(count: int, block: str = "steps") -> tuple:
+    """The flat names of :func:`step_metrics` (``block`` ``"segments"``: :func:`segment_metrics`) for ``count``
+    steps: ``<block>_<i>_<field>`` (``i`` the index in ``reference.steps`` / ``.profile``, from 0; ``field``
+    one of :data:`BLOCK_FIELDS` ``[block]``), as a study's table holds them."""
+    return tuple(f"{block}_{i}_{f}" for i in range(count) for f in BLOCK_FIELDS[block])
+
+
+def flat_steps(steps: list, count: int, block: str = "steps") -> dict:
+    """:func:`step_metrics`' (or :func:`segment_metrics`') list as :func:`step_columns` (``None`` for a step
+    the run did not reach, and for ``overshoot_pct`` of a step of size 0)."""
+    out = dict.fromkeys(step_columns(count, block))
     for i, s in enumerate(steps[:count]):
-        for f in STEP_FIELDS:
-            out[f"steps_{i}_{f}"] = None if s.get(f) is None else float(s[f])
+        for f in BLOCK_FIELDS[block]:
+            out[f"{block}_{i}_{f}"] = None if s.get(f) is None else float(s[f])
     return out
 
 
@@ -295,7 +350,8 @@ def run_response_metrics(result) -> dict:
 def tracking_metrics(result, mask) -> dict:
     """With a reference: ``e1_band`` (``[lo, hi]`` of ``e1 = x1 - r`` over the window ``mask``, as ``x1_band``
     is of ``x1``), ``e1_rms`` (its root mean square there), ``e1_settle_time_s`` (the rule of
-    ``settle_time_s`` on ``e1``) and with a steps reference ``steps`` (:func:`step_metrics`)."""
+    ``settle_time_s`` on ``e1``), with a steps reference ``steps`` (:func:`step_metrics`), with a profile
+    ``segments`` (:func:`segment_metrics`)."""
     sec, e1 = result.sections, result["e1"]
     e, t_end = e1[mask], float(result.t[-1])
     band_ = float(sec.metrics.settle_band)
@@ -307,6 +363,8 @@ def tracking_metrics(result, mask) -> dict:
     steps = sec.reference.steps
     if steps:
         out["steps"] = step_metrics(result, steps)
+    if sec.reference.profile:
+        out["segments"] = segment_metrics(result, sec.reference.profile)
     return out
 
 

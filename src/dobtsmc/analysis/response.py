@@ -104,9 +104,10 @@ def _is_zero(expr) -> bool:
 
 
 def event_times(sec, t_end: float) -> list:
-    """Every time a response starts: the steps of a steps reference and the disturbance switch-ons."""
-    steps = sec.reference.steps
-    return sorted({float(s[0]) for s in steps} | {t for t, _ in switch_ons(sec, t_end)})
+    """Every time a response starts: the steps of a steps reference, the points of a profile and the
+    disturbance switch-ons."""
+    points = tuple(sec.reference.steps) + tuple(sec.reference.profile)
+    return sorted({float(s[0]) for s in points} | {t for t, _ in switch_ons(sec, t_end)})
 
 
 def next_event(times: list, t0: float) -> float:

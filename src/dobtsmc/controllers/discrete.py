@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import ConfigError, shown
 from ..expr import value_at
 from .kernel import load_kernel
-from .prefilter import command_at
+from .prefilter import commands_at
 
 NONFINITE = ("raise", "hold")
 _REAL = "fiu"  # numpy kinds of a real number (float, signed, unsigned)
@@ -99,7 +99,7 @@ class DiscreteController:
         self._shape = (self.layout.ny,) if self._meas is None else None
         self._u_last = 0.0
         self._reference = scenario.reference  # r..r^(n) texts of an expression reference
-        self._steps = scenario.sections.reference.steps if self.spec.prefilter else None
+        self._steps = scenario.sections.reference if self.spec.prefilter else None  # its command rule
         self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
         self._cmd = c["W_CMD"]
 
@@ -148,13 +148,18 @@ class DiscreteController:
             raise ConfigError(
                 "r",
                 r,
-                "this controller takes a command only with a steps reference (reference.steps); "
+                "this controller takes a command only with a prefiltered reference (reference.steps, "
+                "reference.profile, or reference.r with reference.bandwidth); "
                 + ("its expression reference is computed from t" if self._reference else "it has no reference"),
             )
         if self._reference:
             self._set_reference(t)
         elif self._steps is not None:
-            c = command_at(self._steps, t) if r is None else _time("r", r, "the command must be a finite real number")
+            c = (
+                float(commands_at(self._steps, np.array([t]))[0])
+                if r is None
+                else _time("r", r, "the command must be a finite real number")
+            )
             self._w[self._cmd] = c
 
     def step(self, t: float, y, r: float | None = None) -> float:

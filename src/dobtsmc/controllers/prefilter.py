@@ -1,7 +1,10 @@
-"""The command prefilter of a step reference: a smooth ``r`` with its ``n`` derivatives.
+"""The command prefilter of a step, profile or filtered reference: a smooth ``r`` with its ``n`` derivatives.
 
 Tracking in error coordinates (not in the paper) needs ``r, r', ..., r^(n)`` bounded; a
-piecewise-constant command ``c`` (``reference.steps``) has none.  It is shaped by a
+piecewise-constant command ``c`` (``reference.steps``) has none, a piecewise-linear profile
+(``reference.profile``) has no second derivative at its points, and an expression with ``min``,
+``max`` or ``clip`` (``reference.r`` with ``reference.bandwidth``) none at its corners.  The
+command, sampled at each ``t_k`` (:func:`commands_at`), is shaped by a
 critically damped low-pass filter of order ``N = n + 1`` and bandwidth ``w`` (rad/s):
 
     R(s) / C(s) = w^N / (s + w)^N
@@ -56,6 +59,60 @@ def check_steps(steps: object, key: str = "reference.steps") -> list:
     if times[0] < 0 or any(b <= a for a, b in zip(times, times[1:])):
         raise ConfigError(key, steps, "the step times must be >= 0 and strictly increasing")
     return [list(r) for r in rows]
+
+
+def check_profile(points: object, key: str = "reference.profile") -> list:
+    """``[[t0, r0], [t1, r1], ...]``: at least two points, finite, strictly increasing times >= 0."""
+    rows = check_steps(points, key)
+    if len(rows) < 2:
+        raise ConfigError(key, points, "must hold at least two [time_s, value] points (a soft start is two)")
+    return rows
+
+
+def profile_at(points, t) -> np.ndarray:
+    """The piecewise-linear profile through ``points`` at the times ``t`` (an array): linear between two
+    points, the first point's value before it, the last's after it."""
+    times = np.array([float(p[0]) for p in points], dtype=np.float64)
+    values = np.array([float(p[1]) for p in points], dtype=np.float64)
+    return np.interp(np.asarray(t, dtype=np.float64), times, values)
+
+
+def steps_at(steps, t) -> np.ndarray:
+    """The piecewise-constant command of ``steps`` at the times ``t`` (an array; 0 before the first step)."""
+    times = np.array([float(row[0]) for row in steps], dtype=np.float64)
+    values = np.array([0.0] + [float(row[1]) for row in steps])
+    return values[np.searchsorted(times, np.asarray(t, dtype=np.float64), side="right")]
+
+
+def commands_at(ref, t) -> np.ndarray:
+    """The prefilter's command at the times ``t`` (an array) for the reference section ``ref``
+    (:class:`~dobtsmc.scenario.sections.ReferenceSection` of kind ``"steps"``, ``"profile"`` or
+    ``"filtered"``): the one rule the simulation, the step API and the exports' golden vectors read."""
+    if ref.kind == "steps":
+        return steps_at(ref.steps, t)
+    if ref.kind == "profile":
+        return profile_at(ref.profile, t)
+    if ref.kind == "filtered":
+        from ..expr import on_grid
+
+        return np.asarray(on_grid(ref.r, np.asarray(t, dtype=np.float64)), dtype=np.float64).copy()
+    raise ValueError(f"reference kind {ref.kind!r} has no prefilter command")
+
+
+def response(n: int, bandwidth: float, Ts: float, commands: np.ndarray) -> np.ndarray:
+    """``(len(commands), n + 2)``: ``r, r', ..., r^(n+1)`` of the prefilter at each sample, the command
+    ``commands[k]`` held from ``t_k`` (``r^(n+1)`` its value just after ``t_k``); the filter at rest at 0.
+    What the kernel's prefilter holds (``z <- Ad z + Bd c``), computed here for the check's bounds."""
+    Ad, Bd = design(n, bandwidth, Ts)
+    A, B = continuous(n, bandwidth)
+    c = np.asarray(commands, dtype=np.float64)
+    z = np.zeros(n + 1)
+    out = np.empty((c.size, n + 2))
+    for k in range(c.size):
+        out[k, : n + 1] = z
+        out[k, n + 1] = A[n] @ z + B[n] * c[k]
+        z = Ad @ z + Bd * c[k]
+    return out
 
 
 def command_at(steps: list, t: float) -> float:

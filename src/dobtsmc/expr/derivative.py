@@ -7,9 +7,9 @@ differentiated here, by the chain rule over the derivative rules of the function
 checked compiler as every other expression, so nothing is evaluated as text and the C
 translation sees ordinary expressions.
 
-A function without a derivative rule (``abs``, ``sign``, ``min``, ``max``, ``floor``,
-``ceil``) and ``%`` are refused with one line naming the key: a piecewise command belongs
-in ``reference.steps`` (shaped by the prefilter).
+A function without a derivative rule (``abs``, ``sign``, ``min``, ``max``, ``clip``, ``floor``,
+``ceil``) and ``%`` are refused with one line naming the key: a piecewise command is shaped by the
+prefilter (``reference.bandwidth`` with this expression, ``reference.steps`` or ``reference.profile``).
 """
 
 from __future__ import annotations
@@ -36,8 +36,9 @@ class _Derivative:
         return ConfigError(
             self.key,
             self.text,
-            f"{what} has no derivative everywhere; for a piecewise command use reference.steps "
-            f"(a prefiltered step sequence); allowed here: {allowed()}",
+            f"{what} has no derivative everywhere; set reference.bandwidth (rad/s) to run this expression "
+            f"through the prefilter, which supplies the derivatives (or use reference.profile / reference.steps); "
+            f"allowed without it: {allowed()}",
         )
 
     def d(self, node):

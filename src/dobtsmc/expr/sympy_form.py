@@ -14,6 +14,13 @@ from . import table
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
 
+def clip(a, lo, hi) -> object:
+    """The SymPy form of the expression language's ``clip(a, lo, hi)``: ``Min(Max(a, lo), hi)``."""
+    import sympy
+
+    return sympy.Min(sympy.Max(a, lo), hi)
+
+
 def sympy_function(path: str) -> object:
     """The SymPy object of a row's form: ``"sin"`` is ``sympy.sin``, ``"a.b.c"`` is ``c`` of module ``a.b``."""
     import sympy

@@ -112,6 +112,22 @@ _MAX_C = """static {real} {name}(const {real} a, const {real} b)
 }}
 """
 
+_CLIP_C = """static {real} {name}(const {real} a, const {real} lo, const {real} hi)
+{{
+    const {real} y = lo > a ? lo : a;
+    return hi < y ? hi : y;
+}}
+"""
+
+
+def _clip(a: float, lo: float, hi: float) -> float:  # min(max(a, lo), hi), as Python's min and max
+    return min(max(a, lo), hi)
+
+
+def _clip_np(a, lo, hi):
+    return _pick(np.less)(_pick(np.greater)(a, lo), hi)
+
+
 _ROWS = [
     # name, arity, python, numba, C, sympy, derivative, math name, numpy
     Function("sin", (1, 1), math.sin, "math.sin", "sin{f}", "sin", chain(lambda u: call("cos", u)), "sin", np.sin),
@@ -161,10 +177,15 @@ _ROWS = [
         "hypot", (2, 2), math.hypot, "math.hypot", "hypot{f}", "sympy.codegen.cfunctions.hypot", _hypot, "hypot",
         np.hypot,
     ),
-    # no derivative everywhere: refused in reference.r (a piecewise command is reference.steps)
+    # no derivative everywhere: refused in reference.r unless reference.bandwidth is set (the prefilter then
+    # supplies the derivatives of the sampled command)
     Function("abs", (1, 1), abs, "abs", "fabs{f}", "Abs", None, "fabs", np.abs),
     Function("min", (2, None), min, "min", "min", "Min", None, None, _pick(np.less), c_helper=_MIN_C),
     Function("max", (2, None), max, "max", "max", "Max", None, None, _pick(np.greater), c_helper=_MAX_C),
+    Function(
+        "clip", (3, 3), _clip, "clip", "clip", "dobtsmc.expr.sympy_form.clip", None, None, _clip_np,
+        numba_import="dobtsmc._math", c_helper=_CLIP_C,
+    ),
     Function("sign", (1, 1), _sign, "sgn", "sgn", "sign", None, None, numba_import="dobtsmc._math", c_helper=_SIGN_C),
     Function("floor", (1, 1), _floor, "np.floor", "floor{f}", "floor", None, "floor", np.floor),
     Function("ceil", (1, 1), _ceil, "np.ceil", "ceil{f}", "ceiling", None, "ceil", np.ceil),

@@ -237,7 +237,7 @@ def _parts(data: dict, keep: dict, *, full: bool) -> dict:
     specs = keep.get("specs")
     if full and specs is None:
         sensing = (plant, x0, pn, np.array(noise.std, dtype=np.float64))
-        specs = controller_specs(data, plant, sim.dt, plant_sec.channels, (ref.kind, ref.bandwidth), sensing)
+        specs = controller_specs(data, plant, sim.dt, plant_sec.channels, (ref.mode, ref.bandwidth), sensing)
     metrics = read_metrics(data["metrics"], sim)
     sections = Sections(
         name=str(data.get("name", "scenario")),

@@ -39,7 +39,7 @@ ABSENT = _Absent()
 OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
 NOISE_KINDS = ("std", "variance")
-REFERENCE_KEYS = ("r", "steps", "bandwidth")
+REFERENCE_KEYS = ("r", "steps", "profile", "bandwidth")
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
 PATTERNS = {  # a pattern part -> what fills it in
     "<param>": "each parameter the plant declares (PlantModel.params; a user plant: its f and g keywords)",
@@ -166,14 +166,19 @@ SCENARIO_ROWS = (
     Key("disturbance.<input>_on", "float", 0.0, "s", "switch-on time; 0 before (the first after 0 ends the settle "
         "check)", "a finite number", "disturbance"),
     # [reference]
-    Key("reference.r", "expression", ABSENT, "x1's", "a reference for x1, an expression of t alone; absent with "
-        "reference.steps: regulation (r = 0)", "finite at t = 0 with its n derivatives, within a limit of x1",
-        "reference"),
+    Key("reference.r", "expression", ABSENT, "x1's", "a reference for x1, an expression of t alone (absent with "
+        "reference.steps / .profile; none: regulation, r = 0); with reference.bandwidth the expression, sampled, "
+        "is the prefilter's command (min, max, clip allowed)", "finite at t = 0 with its n derivatives (with "
+        "reference.bandwidth: finite at t = 0), within a limit of x1", "reference"),
     Key("reference.steps", "list[[float, float]]", ABSENT, "[s, x1's]",
         "instead of reference.r: steps [[t0, v0], ...] through the prefilter (0 before the first)",
         "times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
+    Key("reference.profile", "list[[float, float]]", ABSENT, "[s, x1's]",
+        "instead of reference.r: a piecewise-linear profile [[t0, r0], [t1, r1], ...] through the prefilter "
+        "(r0 before t0, the last value after the last point; a soft start is two points)",
+        "at least two points, times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
     Key("reference.bandwidth", "float", ABSENT, "rad/s", "the prefilter's w: w^(n+1) / (s + w)^(n+1) (with "
-        "reference.steps)", "0 < w < pi / sim.dt, given with reference.steps only", "reference"),
+        "reference.steps, reference.profile, or reference.r to filter)", "0 < w < pi / sim.dt", "reference"),
     # [noise]
     Key("noise.level", "list[float]", Derived("0 per state", _zeros), _PER_STATE,
         "measurement noise per measured physical state", "one number >= 0 per state", "noise"),

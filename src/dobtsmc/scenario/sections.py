@@ -21,10 +21,10 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from ..controllers.params import PARAMS
-from ..controllers.prefilter import check_bandwidth, check_steps
+from ..controllers.prefilter import check_bandwidth, check_profile, check_steps
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
-from ..expr import compile_expression, derivatives, value_at
+from ..expr import compile_expression, derivatives, time_names, value_at
 from ..validate import channels as channel_list, choice, number, number_list
 from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES
 
@@ -92,13 +92,30 @@ class DisturbanceSection:
 @dataclass(frozen=True)
 class ReferenceSection:
     """``[reference]``: ``kind`` ``"none"`` (regulation), ``"expression"`` (``r`` and the texts of
-    ``r, r', ..., r^(n)``) or ``"steps"`` (``steps`` as ``(t, v)`` pairs through the prefilter of ``bandwidth``)."""
+    ``r, r', ..., r^(n)``), or a command through the prefilter of ``bandwidth``: ``"steps"`` (``steps`` as
+    ``(t, v)`` pairs), ``"profile"`` (``profile``'s points, piecewise linear) or ``"filtered"`` (the
+    expression ``r`` sampled, no derivative texts)."""
 
     kind: str = "none"
     r: "str | None" = None
     texts: tuple = ()
     steps: tuple = ()
     bandwidth: float = 0.0
+    profile: tuple = ()
+
+    @property
+    def prefiltered(self) -> bool:
+        """The command runs through the kernel's prefilter (steps, a profile, a filtered expression)."""
+        return self.kind in PREFILTERED
+
+    @property
+    def mode(self) -> str:
+        """The controllers' reference mode (``ControllerSpec.reference``): ``"steps"`` for every prefiltered
+        command (the kernel holds the prefilter and reads the command per sample), else ``kind``."""
+        return "steps" if self.prefiltered else self.kind
+
+
+PREFILTERED = ("steps", "profile", "filtered")  # the reference kinds whose command runs through the prefilter
 
 
 @dataclass(frozen=True)
@@ -278,16 +295,21 @@ def read_disturbance(plant, dist: dict) -> DisturbanceSection:
 
 
 def read_reference(plant, ref: dict, dt: float) -> ReferenceSection:
-    """``[reference]``.  ``reference.r``: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`), each
-    checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.steps`` with ``reference.bandwidth``
+    """``[reference]``.  ``reference.r`` alone: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`),
+    each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.r`` with ``reference.bandwidth``: the
+    expression sampled as the prefilter's command (any function of the table, ``min``, ``max``, ``clip`` too: the
+    filter supplies the derivatives); ``reference.steps`` or ``reference.profile`` with ``reference.bandwidth``
     (``0 < w < pi / dt``): the prefilter's command.  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
     if not ref:
         return ReferenceSection()
-    if ("r" in ref) == ("steps" in ref):
-        raise ConfigError("reference", ref, "must set exactly one of reference.r (an expression) and reference.steps")
-    if "r" in ref:
-        if "bandwidth" in ref:
-            raise ConfigError("reference.bandwidth", ref["bandwidth"], "is for reference.steps (the prefilter) only")
+    given = [k for k in ("r", "steps", "profile") if k in ref]
+    if len(given) != 1:
+        raise ConfigError(
+            "reference",
+            ref,
+            "must set exactly one of reference.r (an expression), reference.steps and reference.profile",
+        )
+    if given == ["r"] and "bandwidth" not in ref:
         texts = tuple(derivatives("reference.r", ref["r"], plant.n))
         for k, text in enumerate(texts):
             compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
@@ -295,10 +317,21 @@ def read_reference(plant, ref: dict, dt: float) -> ReferenceSection:
             if value is None or not math.isfinite(value):
                 raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}))")
         return ReferenceSection("expression", str(ref["r"]), texts)
-    steps = check_steps(ref["steps"])
     if "bandwidth" not in ref:
-        raise ConfigError("reference.bandwidth", None, "must be given with reference.steps (rad/s, the prefilter's)")
+        raise ConfigError(
+            "reference.bandwidth", None, f"must be given with reference.{given[0]} (rad/s, the prefilter's)"
+        )
     bandwidth = check_bandwidth(ref["bandwidth"], dt)
+    if given == ["r"]:
+        compile_expression("reference.r", ref["r"], names=time_names())  # validates (t only: a command of time)
+        value = value_at(str(ref["r"]), 0.0)
+        if value is None or not math.isfinite(value):
+            raise ConfigError("reference.r", ref["r"], "must be finite at t = 0 (the prefilter's command)")
+        return ReferenceSection("filtered", str(ref["r"]), bandwidth=bandwidth)
+    if given == ["profile"]:
+        points = check_profile(ref["profile"])
+        return ReferenceSection("profile", profile=tuple((float(t), float(v)) for t, v in points), bandwidth=bandwidth)
+    steps = check_steps(ref["steps"])
     return ReferenceSection("steps", steps=tuple((float(t), float(v)) for t, v in steps), bandwidth=bandwidth)
 
 

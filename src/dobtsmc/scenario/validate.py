@@ -31,12 +31,15 @@ def stroke_of(plant) -> "float | None":
 
 def check_reference(plant, ref: dict, section, t_end: float) -> None:
     """A reference for ``x1`` within the plant's limit on it (none: any).  The prefilter has no overshoot
-    (every pole at ``-w``), so a step reference stays within its commands and 0.  ``ref``: the
+    (every pole at ``-w``: its impulse response is >= 0, its output a weighted mean of its past commands and
+    its rest at 0), so a prefiltered reference stays within the range of its commands and 0.  ``ref``: the
     ``[reference]`` table as written (quoted in the message); ``section``: it read."""
     if x1_limit(plant) is None or section.kind == "none":
         return
-    if section.kind == "expression":
-        _within(plant, "reference.r", ref["r"], sampled(section.texts[0], t_end))
+    if section.kind in ("expression", "filtered"):  # (the prefilter's output stays within its command's range)
+        _within(plant, "reference.r", ref["r"], sampled(section.r, t_end))
+    elif section.kind == "profile":  # linear between the points: within them
+        _within(plant, "reference.profile", ref["profile"], [v for _, v in section.profile])
     else:
         _within(plant, "reference.steps", ref["steps"], [v for _, v in section.steps])
 

@@ -263,10 +263,10 @@ def checked_noise(scenario, noise) -> np.ndarray:
 
 
 def commands(scenario, spec) -> np.ndarray:
-    """The step command at each sample ``t_k = k Ts`` (a steps reference: the last step at or before ``t_k``;
-    else one 0): the input of the controller's prefilter (:func:`dobtsmc.sim.plan.step_commands`)."""
-    steps = scenario.sections.reference.steps if spec.prefilter else None
-    return step_commands(steps, scenario.nsteps, scenario.dt)
+    """The prefilter's command at each sample ``t_k = k Ts`` (steps, a profile, a filtered expression; else
+    one 0): the input of the controller's prefilter (:func:`dobtsmc.sim.plan.step_commands`)."""
+    ref = scenario.sections.reference if spec.prefilter else None
+    return step_commands(ref, scenario.nsteps, scenario.dt)
 
 
 def switch_on_times(scenario) -> np.ndarray:

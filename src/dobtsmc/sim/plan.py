@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controllers.prefilter import commands_at
 from ..controllers.signals import record_signals
 from ..errors import ConfigError
 from .divergence import state_bounds
@@ -108,7 +109,7 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
         noise_std=scenario.noise_std,
         noise_seed=sec.noise.seed,
         quantum=scenario.quantum,
-        commands=step_commands(sec.reference.steps if spec.prefilter else None, scenario.nsteps, scenario.dt),
+        commands=step_commands(sec.reference if spec.prefilter else None, scenario.nsteps, scenario.dt),
         names=names,
         slots=slots,
         hats=hats,
@@ -117,12 +118,9 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
     )
 
 
-def step_commands(steps, nsteps: int, dt: float) -> np.ndarray:
-    """The step command at each sample ``t_k = k Ts`` (the last step at or before ``t_k``; ``steps`` ``None``:
-    one 0): the input of the controller's prefilter."""
-    if steps is None:
+def step_commands(ref, nsteps: int, dt: float) -> np.ndarray:
+    """The prefilter's command at each sample ``t_k = k Ts`` of the reference section ``ref`` (steps, a profile
+    or a filtered expression: :func:`dobtsmc.controllers.prefilter.commands_at`; ``None``: one 0)."""
+    if ref is None:
         return np.zeros(1)
-    t = np.arange(nsteps + 1) * dt
-    times = np.array([row[0] for row in steps], dtype=np.float64)
-    values = np.array([0.0] + [float(row[1]) for row in steps])
-    return values[np.searchsorted(times, t, side="right")]
+    return commands_at(ref, np.arange(nsteps + 1) * dt)

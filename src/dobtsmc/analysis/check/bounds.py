@@ -96,6 +96,13 @@ def reference_derivative(result, scenario, k: int) -> np.ndarray:
     ref = scenario.sections.reference
     if ref.steps:
         return prefilter_derivative(ref.steps, float(ref.bandwidth), scenario.plant.n, scenario.dt, result.t, k)
+    if ref.prefiltered:  # a profile or a filtered expression: the sampled prefilter (exact ZOH) at the samples
+        from ...controllers.prefilter import commands_at, response
+
+        samples = np.arange(scenario.nsteps + 1) * scenario.dt
+        z = response(scenario.plant.n, float(ref.bandwidth), scenario.dt, commands_at(ref, samples))
+        idx = np.clip(np.rint(np.asarray(result.t) / scenario.dt).astype(np.int64), 0, scenario.nsteps)
+        return z[idx, k]
     return expression_on_grid(derivatives("reference.r", ref.r, k)[k], result.t)
 
 

@@ -11,7 +11,7 @@ import tomli_w
 
 from ...errors import ConfigError
 from ...scenario import read_sections
-from ..metrics import step_columns
+from ..metrics import BLOCK_FIELDS, step_columns
 from .keys import get_dotted, label
 
 STUDY_KEYS = (
@@ -171,6 +171,18 @@ class Study:
         return max(counts)
 
     @property
+    def n_segments(self) -> int:
+        """The most points a run's ``reference.profile`` has (as :attr:`n_steps`): ``segments``' column count."""
+        counts = [len(read_sections(self.scenario).reference.profile)]
+        counts += [len(v) for a in self.grid if a.key == "reference.profile" and a.index is None for v in a.values]
+        return max(counts)
+
+    @property
+    def block_counts(self) -> dict:
+        """``{block: count}`` of the per-block metrics (:data:`~dobtsmc.analysis.metrics.BLOCK_FIELDS`)."""
+        return {"steps": self.n_steps, "segments": self.n_segments}
+
+    @property
     def param_labels(self) -> tuple:
         """Column names of the varied parameters, grid axes first."""
         return tuple(a.label for a in self.grid) + tuple(a.label for a in self.random)
@@ -252,9 +264,10 @@ class Study:
         if self.metric_columns:
             return self
         names, widths = probe_metrics(self)
-        if self.n_steps:  # the probe's short run may end before the first step: the count is the study's
-            names += [] if "steps" in names else ["steps"]
-            widths["steps"] = self.n_steps
+        for block, count in self.block_counts.items():  # the probe's short run may end before the first step
+            if count:  # (the count is the study's)
+                names += [] if block in names else [block]
+                widths[block] = count
         keep = self.keep or tuple(n for n in names if n != "window_s" and n not in ESTIMATION_KEYS)
         known = tuple(names) + ESTIMATION_KEYS
         for k in keep:
@@ -274,8 +287,8 @@ def metric_columns(keep, widths: dict) -> tuple:
     """Table columns of the kept metrics: a list-valued metric of width 2 gives ``_lo``/``_hi``."""
     cols = []
     for k in keep:
-        if k == "steps":  # the per-step metric of a steps reference: steps_<i>_<field>
-            cols += step_columns(widths.get(k, 0))
+        if k in BLOCK_FIELDS:  # per step / segment of a steps / profile reference: <block>_<i>_<field>
+            cols += step_columns(widths.get(k, 0), k)
             continue
         w = widths.get(k, 2 if k.endswith(("_band", "_range")) or k == "window_s" else 1)
         cols += [k] if w == 1 else ([f"{k}_lo", f"{k}_hi"] if w == 2 else [f"{k}_{i}" for i in range(w)])

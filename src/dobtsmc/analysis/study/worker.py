@@ -13,7 +13,7 @@ import tomllib
 from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario
 from ...sim.engine import simulate
-from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
+from ..metrics import BLOCK_FIELDS, ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .loading import load_study
 from .model import SERIES_SUFFIX, Study
 
@@ -41,14 +41,14 @@ def _table_value(v):
     return json.dumps(v) if isinstance(v, (list, dict)) else v
 
 
-def _flat_metrics(keep, values, n_steps=0):
+def _flat_metrics(keep, values, counts=None):
     out = {}
     for k in keep:
         v = values.get(k)
         if v is None:
             continue
-        if k == "steps":  # per step of a steps reference: steps_<i>_<field> (metrics.step_columns)
-            out.update(flat_steps(v, n_steps))
+        if k in BLOCK_FIELDS:  # per step / segment: <block>_<i>_<field> (metrics.step_columns)
+            out.update(flat_steps(v, (counts or {}).get(k, 0), k))
             continue
         if isinstance(v, list):
             sfx = ("_lo", "_hi") if len(v) == 2 else [f"_{i}" for i in range(len(v))]
@@ -93,7 +93,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         except (ConfigError, ValueError, ArithmeticError) as exc:
             rows.append(dict(row, status="failed", reason=f"{type(exc).__name__}: {exc}"))
             continue
-        row.update(_flat_metrics(study.keep, m, study.n_steps))
+        row.update(_flat_metrics(study.keep, m, study.block_counts))
         rows.append(dict(row, status="ok", reason=""))
         if study.save_series:
             fname = f"run{int(index):07d}-{c}.{SERIES_SUFFIX[study.series_format]}"

@@ -259,6 +259,14 @@ def _tables(metrics: dict) -> list:
             "step or a disturbance switch-on, t_end).</p>",
             steps,
         ]
+    segments = _rows_table(metrics, "segments")
+    if segments:
+        parts += [
+            "<h3>Profile segments</h3><p class='note'>Each segment's metrics run from its point up to the next "
+            "event (the next point or a disturbance switch-on, t_end); track_max / track_rms: x1 against the "
+            "profile itself.</p>",
+            segments,
+        ]
     if events:
         parts += ["<h3>Disturbance responses</h3><p class='note'>From each switch-on up to the next event.</p>", events]
     return parts
