@@ -32,6 +32,7 @@ from test_export import CC, build_and_replay  # noqa: E402
 ARGS = {
     1: [(v,) for v in np.linspace(-0.95, 0.95, 41).tolist()],
     2: [(a, b) for a in (-1.5, 0.3, 2.0) for b in (-0.7, 0.4, 3.0)],
+    3: [(a, lo, hi) for a in (-1.5, 0.3, 2.0, math.nan) for lo in (-0.7, 0.4) for hi in (0.2, 3.0, math.nan)],
 }
 
 

@@ -183,7 +183,7 @@ def test_a_steps_reference_is_followed_and_its_steps_are_measured():
         (["reference.steps=[[1.0, 0.1]]", "reference.bandwidth=40000"], "reference.bandwidth"),  # pi/1e-4 = 31416
         (["reference.steps=[[1.0, 0.1]]"], "reference.bandwidth"),
         (['reference.r="t"', "reference.steps=[[1.0, 0.1]]", "reference.bandwidth=4.0"], "reference"),
-        (['reference.r="t"', "reference.bandwidth=4.0"], "reference.bandwidth"),
+        (['reference.r="t"', "reference.bandwidth=0"], "reference.bandwidth"),
     ],
 )
 def test_bad_step_references_are_one_line(sets, key):
@@ -257,7 +257,7 @@ def test_the_step_api_takes_a_command_only_with_a_steps_reference():
         t = k * sc.dt
         assert a.step(t, y) == b.step(t, y, r=0.4 if t >= 0.1 else 0.0)
     for name in ("numerical", "numerical-tracking"):
-        with pytest.raises(ValueError, match="steps reference"):
+        with pytest.raises(ValueError, match="prefiltered reference"):
             DiscreteController(load_scenario(name), "dobtsmc").step(0.0, y, r=0.1)
 
 

@@ -38,7 +38,7 @@ class _Derivative:
             self.text,
             f"{what} has no derivative everywhere; set reference.bandwidth (rad/s) to run this expression "
             f"through the prefilter, which supplies the derivatives (or use reference.profile / reference.steps); "
-            f"allowed without it: {allowed()}",
+            f"without it allowed here: {allowed()}",
         )
 
     def d(self, node):

@@ -110,6 +110,7 @@ def dispatch_source() -> str:
 # the block below is generated from the table, byte for byte: not formatted
 # fmt: off
 # <functions>
+from dobtsmc._math import clip  # noqa: E402, F401
 from dobtsmc._math import sgn  # noqa: E402, F401
 
 
@@ -147,11 +148,11 @@ def _call1(op, a):
         return math.expm1(a)
     if op == 49:
         return abs(a)
-    if op == 52:
-        return sgn(a)
     if op == 53:
-        return np.floor(a)
+        return sgn(a)
     if op == 54:
+        return np.floor(a)
+    if op == 55:
         return np.ceil(a)
     return math.nan
 
@@ -171,6 +172,8 @@ def _call2(op, a, b):
 
 @njit(cache=True, forceinline=True)
 def _call3(op, a, b, c):
+    if op == 52:
+        return clip(a, b, c)
     return math.nan
 # </functions>
 # fmt: on

@@ -28,7 +28,7 @@ from ..controllers.params import OVERRIDES as OVERRIDE_KEYS  # the keys of a con
 from .load import NESTED, builtin_names, parse_toml_text, read_builtin, suggest
 from .memory import available_memory, check_memory, memory_limits, run_bytes
 from .merge import UNSET, parse_set, parse_value, resolve
-from .portable import overrides, portable_data
+from .portable import overrides, portable_data, relative_files
 from .build import Scenario, builtin_bodies, load_scenario, plant_of, read_sections
 from .rows import INTEGRALS, NOISE_KINDS, OBSERVER_MODES, REFERENCE_KEYS, ROWS
 from .sections import MAX_STEPS, Sections
@@ -60,6 +60,7 @@ __all__ = [
     "parse_value",
     "plant_of",
     "portable_data",
+    "relative_files",
     "read_builtin",
     "read_sections",
     "resolve",

@@ -103,7 +103,7 @@ def _read_file(path: str) -> dict:
     user = parse_toml_text(text, str(path))
     pf = user.get("plant", {}).get("file") if isinstance(user.get("plant"), dict) else None
     if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
-        user["plant"]["file"] = os.path.join(os.path.dirname(os.path.abspath(path)), pf)
+        user["plant"]["file"] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), pf))
     return user
 
 

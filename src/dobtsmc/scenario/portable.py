@@ -36,18 +36,27 @@ def overrides(data: dict) -> list:
     return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
 
 
-def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
-    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
-    differs from the built-in base appended to it."""
+def relative_files(data: dict, out: str) -> dict:
+    """A copy of scenario ``data`` as written into the folder ``out``: ``plant.file`` relative to ``out`` (a
+    scenario file's relative ``plant.file`` is read relative to the file: move the two together and it still
+    loads); on another drive (Windows) it stays absolute."""
     data = copy.deepcopy(data)
-    plant = data["plant"]
+    plant = data.get("plant") if isinstance(data.get("plant"), dict) else {}
     pf = plant.get("file")
     if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
         try:
             plant["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
         except ValueError:  # another drive (Windows): keep it absolute
             plant["file"] = os.path.abspath(pf)
+    return data
+
+
+def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
+    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
+    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
+    differs from the built-in base appended to it."""
+    data = relative_files(data, out)
+    plant = data["plant"]
     diff = overrides(data) if diff else []
     desc = str(data.get("description", "")).split(DIFF_MARK)[0]
     base = read_builtin(data["base"])

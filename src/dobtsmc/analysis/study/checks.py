@@ -55,6 +55,26 @@ def plant_param_names(scenario_data: dict) -> tuple:
     return tuple(read_sections(scenario_data).plant.nominal)
 
 
+def plant_param_columns(scenario_data: dict) -> tuple:
+    """The study's columns of the drawn plant, one per parameter: ``plant_dev.<name>`` (``true / nominal - 1``)
+    or, for a parameter whose base nominal is 0 (no relative deviation), ``plant_abs.<name>`` (``true -
+    nominal``, in the parameter's unit)."""
+    nominal = read_sections(scenario_data).plant.nominal
+    return tuple(f"plant_abs.{n}" if float(v) == 0.0 else f"plant_dev.{n}" for n, v in nominal.items())
+
+
+def plant_deviations(columns: tuple, p, pn) -> dict:
+    """``{column: value}`` of :func:`plant_param_columns` for the true ``p`` and nominal ``pn`` (in declared
+    order): a relative deviation with a nominal of 0 in this run is ``None`` (never ``inf``)."""
+    out = {}
+    for col, true, nom in zip(columns, p, pn):
+        if col.startswith("plant_abs."):
+            out[col] = float(true - nom)
+        else:
+            out[col] = float(true / nom - 1.0) if nom != 0 else None
+    return out
+
+
 def _probe_variants(study) -> list:
     """The probe's extra sets: one per disturbance expression of a grid (each compiles its engine once), each
     with the first value of every ``[grid]`` axis over a ``reference.*`` key (a base without ``[reference]``

@@ -258,7 +258,7 @@ class Study:
         Also compiles/loads the engine once in this process, so worker processes find it in
         the on-disk cache instead of all compiling at once.  Returns a new :class:`Study`.
         """
-        from .checks import check_plot_names, plant_param_names, probe_metrics
+        from .checks import check_plot_names, plant_param_columns, probe_metrics
         from ..metrics import ESTIMATION_KEYS
 
         if self.metric_columns:
@@ -275,7 +275,7 @@ class Study:
                 raise ConfigError("metrics.keep", k, f"must be one of {', '.join(known)}")
         pnames = ()
         if self.record_plant_params:
-            pnames = tuple(f"plant_dev.{n}" for n in plant_param_names(self.scenario))
+            pnames = plant_param_columns(self.scenario)
         study = dataclasses.replace(
             self, keep=tuple(keep), metric_columns=metric_columns(keep, widths), plant_param_names=pnames
         )

@@ -14,6 +14,7 @@ from ...errors import ConfigError, SimulationDiverged
 from ...scenario import load_scenario
 from ...sim.engine import simulate
 from ..metrics import BLOCK_FIELDS, ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
+from .checks import plant_deviations
 from .loading import load_study
 from .model import SERIES_SUFFIX, Study
 
@@ -76,8 +77,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
             dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
         ], series
     if study.plant_param_names:
-        dev = sc.p / sc.pn - 1.0
-        base.update({n: float(x) for n, x in zip(study.plant_param_names, dev)})
+        base.update(plant_deviations(study.plant_param_names, sc.p, sc.pn))
     need_std = any(k not in ESTIMATION_KEYS for k in study.keep)
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
     for c in study.controllers:

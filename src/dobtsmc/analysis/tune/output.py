@@ -9,9 +9,10 @@ import os
 from typing import TYPE_CHECKING
 
 import numpy as np
+import tomli_w
 
 from ..._io import atomic_write, atomic_write_text
-from ...scenario import load_scenario, read_sections
+from ...scenario import load_scenario, read_sections, relative_files
 from .score import score, selected, statistic
 from .recipe import Term, budget_warning, get_key
 
@@ -58,10 +59,12 @@ def write_trials(rows: list, path: str) -> "pyarrow.Table":
     return table
 
 
-def best_scenario_text(recipe, params: dict | None) -> str:
+def best_scenario_text(recipe, params: dict | None, out: "str | None" = None) -> str:
     """The tuned scenario (base + recipe [set] + best parameters) as TOML for ``dobtsmc simulate``.
 
-    ``params=None``: no trial beat the base design, and the text is the base design itself.
+    ``params=None``: no trial beat the base design, and the text is the base design itself.  ``out``: the
+    folder the text is written into; a user plant's ``plant.file`` is written relative to it (move the
+    folder with the plant file and it still runs; :func:`dobtsmc.scenario.relative_files`).
     """
     if params is None:
         sc = load_scenario(recipe.scenario, [])
@@ -74,7 +77,8 @@ def best_scenario_text(recipe, params: dict | None) -> str:
         head = f"# Tuned by `dobtsmc tune` (recipe {recipe.name}); the parameters searched:\n" + "".join(
             f"#   {k} = {v!r}\n" for k, v in params.items()
         )
-    return head + "# Run as is: dobtsmc simulate best.toml --out results\n" + sc.to_toml()
+    data = sc.data if out is None else relative_files(sc.data, out)
+    return head + "# Run as is: dobtsmc simulate best.toml --out results\n" + tomli_w.dumps(data)
 
 
 def plot_history(rows: list, path: str) -> None:
@@ -288,7 +292,7 @@ def write_outputs(recipe, study, out: str, base_vals: dict, timing: dict, valida
     best_vals = run_values(best_tab, recipe.controller)
     best, base = score(recipe, best_vals, base_vals), score(recipe, base_vals, base_vals)
     best["base_wins"] = base["base_wins"] = not best["value"] < base["value"]
-    toml = best_scenario_text(recipe, None if best["base_wins"] else best_t.params)
+    toml = best_scenario_text(recipe, None if best["base_wins"] else best_t.params, out)
     atomic_write_text(os.path.join(out, "best.toml"), toml)
     text = report_markdown(recipe, best_t, best, base, best_vals, base_vals, timing, validation, method, imp, rows)
     atomic_write_text(os.path.join(out, "report.md"), text)

@@ -177,7 +177,11 @@ def write_study_report(table_, study, summary: list, out: str, path: str) -> int
     metrics = [m for m in (study.plots["metrics"] or list(study.metric_columns)) if m in cols]
     units = study_units(study)  # the metric table's, as the PNG plots' (plotting.study)
     groups = _groups(cols, n, study)
-    params = [p for p in study.param_labels + tuple(c for c in cols if c.startswith("plant_dev.")) if p in cols]
+    params = [
+        p
+        for p in study.param_labels + tuple(c for c in cols if c.startswith(("plant_dev.", "plant_abs.")))
+        if p in cols
+    ]
     params = [p for p in dict.fromkeys(params) if _numeric(cols, p)]
     drawn = [m for m in metrics if _numeric(cols, m)]
     dists = [_distribution(cols, groups, m, units.get(m)) for m in drawn]
