@@ -73,29 +73,30 @@ P_SIGN = 5
 P_LAG = 6
 P_COMP = 7
 P_ULIM = 8
-P_T = 9
-P_GAIN = 10
-P_TS = 11
-P_FA = 12
-P_FB = 13
-P_OBS_SUB = 14
-P_OBS_H = 15
-P_ESO_A1 = 16
-P_ESO_A2 = 17
-P_ESO_B = 18
-P_DOB_K = 19
-P_DOB_MU = 22
-P_DOB2_K = 25
-P_DOB2_MU = 28
-P_OUT_K = 31
-P_OUT_MU = 31
-P_Z0_SET = 31
-P_Z0 = 32
-P_PRE_AD = 35
-P_PRE_BD = 35
-P_KF_M = 35
-P_KF_DOB = 35
-P_SIZE = 35
+P_USTEP = 11
+P_T = 12
+P_GAIN = 13
+P_TS = 14
+P_FA = 15
+P_FB = 16
+P_OBS_SUB = 17
+P_OBS_H = 18
+P_ESO_A1 = 19
+P_ESO_A2 = 20
+P_ESO_B = 21
+P_DOB_K = 22
+P_DOB_MU = 25
+P_DOB2_K = 28
+P_DOB2_MU = 31
+P_OUT_K = 34
+P_OUT_MU = 34
+P_Z0_SET = 34
+P_Z0 = 35
+P_PRE_AD = 38
+P_PRE_BD = 38
+P_KF_M = 38
+P_KF_DOB = 38
+P_SIZE = 38
 S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
@@ -110,20 +111,25 @@ S_HIDX = 11
 S_PRE = 12
 S_KFU = 12
 S_KFN = 12
-S_HBUF = 12
+S_ULAST = 12
+S_USTART = 13
+S_HBUF = 14
 W_EST = 0
 W_Q = 2
 W_F = 3
 W_G = 4
 W_U = 5
-W_DZ = 6
-W_REF = 6
-W_CMD = 9
-W_KFX = 9
-W_KFK = 9
-W_KFT = 9
-W_KFI = 9
-W_SIZE = 9
+W_UON = 6
+W_ULO = 7
+W_UHI = 8
+W_DZ = 9
+W_REF = 9
+W_CMD = 12
+W_KFX = 12
+W_KFK = 12
+W_KFT = 12
+W_KFI = 12
+W_SIZE = 12
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
@@ -344,8 +350,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
-    subtracted (Remark 3's "reducing the switching gain"); with ``ULIM`` the output is
-    clipped to the actuator's range.  With output feedback ``chi`` of eq. (36) and the
+    subtracted (Remark 3's "reducing the switching gain"); :func:`actuator` clamps the output to
+    the actuator's range and slew.  With output feedback ``chi`` of eq. (36) and the
     matched ``d_n`` are both in the output chain's lumped ``D``: its estimate ``z_{n+1}``
     is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
@@ -366,16 +372,40 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
-    u = (ueq + s[S_UN]) / w[W_G]
-    lim = pc[P_ULIM]
-    if lim > 0.0:
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
+    u = actuator(pc, s, w, (ueq + s[S_UN]) / w[W_G])
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
+    return u
+
+
+@njit(cache=True, forceinline=True)
+def actuator(pc, s, w, u) -> float:
+    """The one clamp of the input: ``u`` within ``plant.u_limit`` (``P_ULIM``: on, ``u_min``, ``u_max``) and, with
+    ``plant.u_rate_limit``, within ``P_USTEP = u_rate_limit Ts`` of the last applied ``u`` (from the second
+    sample).  The range at this sample goes to ``w[W_UON]`` (1: a limit applies), ``w[W_ULO]``, ``w[W_UHI]``:
+    where the anti-windup of the law (the switching filter, the PID's integral) reads whether ``u`` sits at a
+    limit.  Neither limit set: ``u`` passes unchanged."""
+    on = pc[P_ULIM]
+    lo = pc[P_ULIM + 1]
+    hi = pc[P_ULIM + 2]
+    step = pc[P_USTEP]
+    if step > 0.0 and s[S_USTART] == 1.0:
+        down = s[S_ULAST] - step
+        up = s[S_ULAST] + step
+        if on == 0.0 or down > lo:
+            lo = down
+        if on == 0.0 or up < hi:
+            hi = up
+        on = 1.0
+    w[W_UON] = on
+    w[W_ULO] = lo
+    w[W_UHI] = hi
+    if on == 1.0:
+        if u > hi:
+            u = hi
+        elif u < lo:
+            u = lo
     return u
 
 
@@ -422,12 +452,13 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
     """
     sg = sign_estimate(pc, s, xm, w, sigma_exact)
     v = -pc[P_GAIN] * sg  # eq. (7) / (23)
-    lim = pc[P_ULIM]
     drive = v * w[W_G]  # the direction v moves u in
-    if not (lim > 0.0 and ((w[W_U] >= lim and drive > 0.0) or (w[W_U] <= -lim and drive < 0.0))):
+    if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and drive > 0.0) or (w[W_U] <= w[W_ULO] and drive < 0.0))):
         s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
     s[S_V] = v
     s[S_SGN] = sg
+    s[S_ULAST] = w[W_U]  # the slew limit's last u (the one applied)
+    s[S_USTART] = 1.0
     if PREFILTER:
         prefilter_update(pc, s, w)
     return v

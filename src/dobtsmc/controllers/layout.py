@@ -82,6 +82,9 @@ MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX"
     # (then 1: the next sample predicts first)
     Block("KFU", lambda L: 1 if L.kalman else 0),
     Block("KFN", lambda L: 1 if L.kalman else 0),
+    # the actuator: the u applied at the last sample and 0 before the first (then 1), for the slew limit
+    Block("ULAST", _one),
+    Block("USTART", _one),
     Block("HBUF", lambda L: L.lag),
 )
 # scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
@@ -90,6 +93,9 @@ MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX"
 SCRATCH = (
     Block("EST", lambda L: L.nch * L.n),
     *(Block(name, _one) for name in ("Q", "F", "G", "U")),
+    # the actuator at this sample: 1 if a limit applies, and its range (plant.u_limit within the slew limit of
+    # the last u): what the anti-windup reads
+    *(Block(name, _one) for name in ("UON", "ULO", "UHI")),
     Block("DZ", lambda L: L.n_out),
     Block("REF", lambda L: L.n + 1),
     Block("CMD", lambda L: 1 if L.prefilter else 0),  # the step command c_k (a steps reference only)

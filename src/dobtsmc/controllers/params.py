@@ -221,8 +221,13 @@ PARAMS = (
     Param("compensate", "controller.compensate_matched", lambda key, x, n: v.boolean(key, x), False, override=True,
           annotation="bool", slot="COMP", kernel=lambda s: float(s.compensate),
           doc="subtract eq. (32)'s estimate of d_n in u_eq"),
-    Param("u_limit", "plant.u_limit", lambda key, x, n: v.number(key, x, nonneg=True), 0.0, slot="ULIM",
-          kernel=lambda s: float(s.u_limit), doc="actuator limit abs(u) <= u_limit (0: none); the filter does not wind up"),
+    Param("u_limit", "plant.u_limit", lambda key, x, n: check_u_limit(key, x), 0.0, slot="ULIM", size=lambda L: 3,
+          kernel=lambda s: np.array(input_range(s.u_limit)), annotation="float | tuple",
+          doc="actuator range: a number u_limit (abs(u) <= u_limit; 0: none) or [u_min, u_max]; the kernel clamps "
+          "there once, and the law's filter (the PID's integral) does not wind up"),
+    Param("u_rate_limit", "plant.u_rate_limit", lambda key, x, n: v.number(key, x, nonneg=True), 0.0, slot="USTEP",
+          kernel=lambda s: s.u_rate_limit * s.Ts,
+          doc="actuator slew limit abs(u_k - u_(k-1)) <= u_rate_limit Ts (input units per second; 0: none)"),
     *_observer("dob2", "observer.dob2", 5.0, (6.0, 11.0, 6.0), (18.0, 6.0, 2.0), "eq. (32)'s matched observer",
                lambda n: N_OBS2),
     Param("feedback", "controller.feedback", lambda key, x, n: v.choice(key, x, FEEDBACKS), "state", override=True,
@@ -257,6 +262,26 @@ PARAMS = (
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
 # fmt: on
+
+
+def check_u_limit(key: str, x: object) -> "float | tuple":
+    """``plant.u_limit``: a number >= 0 (symmetric, 0: none) or a pair ``[u_min, u_max]`` with ``u_min < u_max``."""
+    if isinstance(x, (list, tuple)):
+        pair = v.number_list(key, list(x), 2)
+        if not pair[0] < pair[1]:
+            raise ConfigError(key, list(x), "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max")
+        return (float(pair[0]), float(pair[1]))
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
+        raise ConfigError(key, x, "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max")
+    return float(x)
+
+
+def input_range(u_limit: "float | tuple") -> tuple:
+    """``(on, u_min, u_max)`` of a checked ``plant.u_limit`` as the kernel reads it (``P_ULIM``): ``on`` 1 or 0."""
+    if isinstance(u_limit, tuple):
+        return (1.0, float(u_limit[0]), float(u_limit[1]))
+    lim = float(u_limit)
+    return (1.0, -lim, lim) if lim > 0 else (0.0, 0.0, 0.0)
 
 
 def kalman_q(key: str, x: object, n: int) -> tuple:
@@ -325,7 +350,7 @@ def _field(name: str) -> Callable:
 # The kernel's vector p, in this order (the offsets P_* and the exported C follow it); a new slot is
 # appended, or put beside its kin: a new order only renames offsets (no number changes).
 # fmt: off
-KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
+KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "USTEP", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
                 "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB")
 # fmt: on

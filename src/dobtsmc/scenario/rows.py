@@ -236,6 +236,7 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "observer.kalman.bandwidth": "rad/s",
     "observer.kalman.r_floor": "1",
     "plant.u_limit": "plant.input_unit",
+    "plant.u_rate_limit": "plant.input_unit/s",
 }
 
 
