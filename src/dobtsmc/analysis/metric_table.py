@@ -48,6 +48,9 @@ METRICS = (
     Metric("u_tv_per_s", ("rate", "u"), "value", f"total variation of u per second {_W}: the chattering index"),
     Metric("x1_peak", ("of", "x1"), "value", f"max |x1| {_W}"),
     Metric("u_peak", ("of", "u"), "value", "max |u| over the run"),
+    Metric("u_at_limit_s", ("s",), "value", "time u sits at u_min or u_max of plant.u_limit over the run (set only)"),
+    Metric("u_at_rate_limit_s", ("s",), "value", "time u changes by the slew limit plant.u_rate_limit from the sample "
+           "before (with record_every > 1: over the recorded spacing)"),
     Metric("window_s", ("s",), "band", "the metrics window [t0, t1]"),
     Metric("x1_iae", ("abs_int", "x1", 0), "value", "IAE: integral of |x1| dt over the run"),
     Metric("x1_ise", ("sq_int", "x1"), "value", "ISE: integral of x1^2 dt over the run"),

@@ -269,7 +269,9 @@ def check_u_limit(key: str, x: object) -> "float | tuple":
     if isinstance(x, (list, tuple)):
         pair = v.number_list(key, list(x), 2)
         if not pair[0] < pair[1]:
-            raise ConfigError(key, list(x), "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max")
+            raise ConfigError(
+                key, list(x), "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max"
+            )
         return (float(pair[0]), float(pair[1]))
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
         raise ConfigError(key, x, "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max")

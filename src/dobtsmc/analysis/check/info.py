@@ -5,7 +5,21 @@ from __future__ import annotations
 
 from .report import INFO, CheckItem
 
-__all__ = ["estimator_item", "model_item"]
+__all__ = ["actuator_item", "estimator_item", "model_item"]
+
+
+def actuator_item(metrics: dict, t_run: float) -> "CheckItem | None":
+    """INFO with ``plant.u_limit`` / ``plant.u_rate_limit`` set: the time the run's input spent at a limit (where
+    the law's guarantees assume an unsaturated input); ``None`` without a limit."""
+    parts, data = [], {}
+    for key, what in (("u_at_limit_s", "at u_min or u_max (plant.u_limit)"), ("u_at_rate_limit_s", "at the slew "
+                      "limit (plant.u_rate_limit)")):  # fmt: skip
+        if key in metrics:
+            parts.append(f"{metrics[key]:.6g} s ({100 * metrics[key] / t_run:.3g} % of the run) {what}")
+            data[key] = metrics[key]
+    if not parts:
+        return None
+    return CheckItem("actuator", INFO, "the input spent " + "; ".join(parts), data)
 
 
 def model_item(sc) -> CheckItem:

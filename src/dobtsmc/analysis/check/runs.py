@@ -9,7 +9,7 @@ from ...scenario import load_scenario, plant_of, resolve
 from .assumptions import assumption1_item, assumption2_item, gain_item
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
-from .info import estimator_item, model_item
+from .info import actuator_item, estimator_item, model_item
 from .report import FAIL, SKIP, CheckItem, CheckReport
 from .sampling import sampling_item
 from .settle import settle_item
@@ -82,5 +82,7 @@ def run_checks(sc, controller: str, c: list) -> list:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
     items.append(gain_item(bounds, sc, spec))
     items.append(sampling_item(sc, spec, c))
-    items.append(settle_item(res, sc, compute_metrics(res)))
-    return items
+    metrics = compute_metrics(res)
+    items.append(settle_item(res, sc, metrics))
+    act = actuator_item(metrics, float(res.t[-1]))
+    return items + ([act] if act is not None else [])
