@@ -19,6 +19,9 @@ One full-order terminal sliding surface serves all three controllers of the pape
 * ESOSMC (eq. 40 and the law ``u = g^-1(-f - c2 (x2 + Z2) - c1 x1 - Z2' + u_n)``): the
   same with all ``alpha_k = 1`` (a linear surface) and ESO estimates (eq. 39).
 
+* PID (not in the paper; the field's baseline, :mod:`dobtsmc.controllers.pid`): ``P_MODE = MODE_PID``
+  runs :func:`pid_output` / :func:`pid_update` in place of the sliding-mode law, the observers at rest.
+
 Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1 = x_1 - r``,
 ``e_i = x_i - r^{(i-1)}`` obey ``e_i' = e_{i+1} + d_i``, ``e_n' = f + g u + d_n - r^{(n)}``: the
 chain of eq. (33) with the same ``d_i``.  So the observers are unchanged (they estimate
@@ -96,7 +99,9 @@ P_PRE_AD = 38
 P_PRE_BD = 38
 P_KF_M = 38
 P_KF_DOB = 38
-P_SIZE = 38
+P_PID = 38
+P_PID_FF = 42
+P_SIZE = 43
 S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
@@ -113,7 +118,8 @@ S_KFU = 12
 S_KFN = 12
 S_ULAST = 12
 S_USTART = 13
-S_HBUF = 14
+S_PID = 14
+S_HBUF = 17
 W_EST = 0
 W_Q = 2
 W_F = 3
@@ -122,17 +128,21 @@ W_U = 5
 W_UON = 6
 W_ULO = 7
 W_UHI = 8
-W_DZ = 9
-W_REF = 9
-W_CMD = 12
-W_KFX = 12
-W_KFK = 12
-W_KFT = 12
-W_KFI = 12
-W_SIZE = 12
+W_PIDE = 9
+W_PIDD = 10
+W_XR = 11
+W_DZ = 13
+W_REF = 13
+W_CMD = 16
+W_KFX = 16
+W_KFK = 16
+W_KFT = 16
+W_KFI = 16
+W_SIZE = 16
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
+MODE_PID = 3
 N_OBS2 = 3
 SIGN_EXACT = 0
 SIGN_REMARK3 = 1
@@ -311,7 +321,7 @@ def matched_deriv(pc, s, xm, w, ds) -> None:
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if (pc[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or pc[P_COMP] == 1.0:
+    if pc[P_MODE] != MODE_PID and ((pc[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or pc[P_COMP] == 1.0):
         dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), pc, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):
@@ -342,7 +352,10 @@ def integral_rate(pc, s, xm, w) -> float:
 def deriv(pc, s, xm, w, ds) -> None:
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observers_deriv(pc, s, xm, w, ds)
-    ds[S_INT] = integral_rate(pc, s, xm, w)  # d/dt int q dt  (eq. 31)
+    if pc[P_MODE] == MODE_PID:  # no surface: Remark 3's integral at rest
+        ds[S_INT] = 0.0
+    else:
+        ds[S_INT] = integral_rate(pc, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, forceinline=True)
@@ -362,6 +375,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     if PREFILTER:  # a steps reference: r..r^(n) is the prefilter's state at the sample
         for j in range(N_X + 1):
             w[W_REF + j] = s[S_PRE + j]
+    if pc[P_MODE] == MODE_PID:
+        return pid_output(pc, pn, s, t, xm, w)
     estimates(pc, s, xm, w)
     q = surface_q(pc, xm, w)
     w[W_Q] = q
@@ -377,6 +392,47 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
     return u
+
+
+@njit(cache=True, forceinline=True)
+def pid_output(pc, pn, s, t, xm, w) -> float:
+    """The PID baseline's control at a sample (:mod:`dobtsmc.controllers.pid`, not in the paper):
+    ``u = -(K_p e_1 + I + D) + u_ff`` on ``e_1 = x_1 - r``, with ``D`` the filtered derivative (backward
+    difference ``D_k = a D_(k-1) + b (e_k - e_(k-1))``), ``I`` the integral term (:func:`pid_update`) and,
+    with ``PID_FF``, ``u_ff = (r^(n) - f(r..)) / g(r..)`` of the nominal model; clamped by :func:`actuator`.
+    ``f``, ``g`` at the measured state go to ``w`` as for the other laws (``q`` is 0: no surface)."""
+    e = xm[0] - w[W_REF]
+    d = pc[P_PID + 2] * s[S_PID + 1] + pc[P_PID + 3] * (e - s[S_PID + 2])
+    w[W_PIDE] = e
+    w[W_PIDD] = d
+    w[W_Q] = 0.0
+    w[W_F] = plant_f(xm, t, pn)
+    w[W_G] = plant_g(xm, t, pn)
+    u = -(pc[P_PID] * e + s[S_PID] + d)
+    if pc[P_PID_FF] == 1.0:  # the nominal model at the reference: xm holds r, r', .. for the call
+        for j in range(N_X):
+            w[W_XR + j] = xm[j]
+            xm[j] = w[W_REF + j]
+        u += (w[W_REF + N_X] - plant_f(xm, t, pn)) / plant_g(xm, t, pn)
+        for j in range(N_X):
+            xm[j] = w[W_XR + j]
+    u = actuator(pc, s, w, u)
+    w[W_U] = u
+    if KALMAN:
+        s[S_KFU] = u
+    return u
+
+
+@njit(cache=True, forceinline=True)
+def pid_update(pc, s, w) -> None:
+    """The PID's memory over one sample: the integral term ``I += K_i Ts e_1`` unless ``u`` sits at an input
+    limit and the step would push it further (conditional integration: no wind-up), the derivative term and
+    the error for the next difference."""
+    inc = pc[P_PID + 1] * w[W_PIDE]  # K_i Ts e_1: it moves u by -inc
+    if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and inc < 0.0) or (w[W_U] <= w[W_ULO] and inc > 0.0))):
+        s[S_PID] += inc
+    s[S_PID + 1] = w[W_PIDD]
+    s[S_PID + 2] = w[W_PIDE]
 
 
 @njit(cache=True, forceinline=True)
@@ -450,13 +506,17 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
     actuator limit the filter holds where ``v`` would push further into it (no wind-up).
     Returns ``v``.
     """
-    sg = sign_estimate(pc, s, xm, w, sigma_exact)
-    v = -pc[P_GAIN] * sg  # eq. (7) / (23)
-    drive = v * w[W_G]  # the direction v moves u in
-    if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and drive > 0.0) or (w[W_U] <= w[W_ULO] and drive < 0.0))):
-        s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
-    s[S_V] = v
-    s[S_SGN] = sg
+    v = 0.0
+    if pc[P_MODE] == MODE_PID:
+        pid_update(pc, s, w)
+    else:
+        sg = sign_estimate(pc, s, xm, w, sigma_exact)
+        v = -pc[P_GAIN] * sg  # eq. (7) / (23)
+        drive = v * w[W_G]  # the direction v moves u in
+        if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and drive > 0.0) or (w[W_U] <= w[W_ULO] and drive < 0.0))):
+            s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
+        s[S_V] = v
+        s[S_SGN] = sg
     s[S_ULAST] = w[W_U]  # the slew limit's last u (the one applied)
     s[S_USTART] = 1.0
     if PREFILTER:
@@ -528,5 +588,6 @@ def init(pc, pn, s, y0, xm, w) -> None:
     s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
     if OUTPUT_FB:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
+    s[S_PID + 2] = xm[0] - w[W_REF]  # the PID's last error: the first sample's, so no derivative kick
     for j in range(int(pc[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)

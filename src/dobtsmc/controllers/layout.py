@@ -33,6 +33,7 @@ from .params import (  # noqa: F401 (the kernel's codes: imported from here by t
     MODE_DOB,
     MODE_ESO,
     MODE_NONE,
+    MODE_PID,
     N_OBS2,
     SIGN_EXACT,
     SIGN_OBSERVER,
@@ -85,6 +86,8 @@ MEMORY = tuple(Block(name, _one) for name in ("UN", "V", "SGN", "SIGEST", "HIDX"
     # the actuator: the u applied at the last sample and 0 before the first (then 1), for the slew limit
     Block("ULAST", _one),
     Block("USTART", _one),
+    # the PID baseline: its integral term (in u's units), its filtered derivative term and the last error e1
+    Block("PID", lambda L: 3),
     Block("HBUF", lambda L: L.lag),
 )
 # scratch w: the estimates d_i^(j) (n per observed channel), q (everything in sigma but x_n'), f, g, the
@@ -96,6 +99,10 @@ SCRATCH = (
     # the actuator at this sample: 1 if a limit applies, and its range (plant.u_limit within the slew limit of
     # the last u): what the anti-windup reads
     *(Block(name, _one) for name in ("UON", "ULO", "UHI")),
+    # the PID at this sample: e1, the new derivative term, and scratch for the reference's feedforward
+    Block("PIDE", _one),
+    Block("PIDD", _one),
+    Block("XR", lambda L: L.n),
     Block("DZ", lambda L: L.n_out),
     Block("REF", lambda L: L.n + 1),
     Block("CMD", lambda L: 1 if L.prefilter else 0),  # the step command c_k (a steps reference only)
@@ -194,6 +201,7 @@ class Layout:
             MODE_NONE=MODE_NONE,
             MODE_DOB=MODE_DOB,
             MODE_ESO=MODE_ESO,
+            MODE_PID=MODE_PID,
             N_OBS2=N_OBS2,
             SIGN_EXACT=SIGN_EXACT,
             SIGN_REMARK3=SIGN_REMARK3,

@@ -32,7 +32,7 @@ import numpy as np
 from .. import validate as v
 from ..errors import ConfigError
 
-MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2  # the controller kind as the kernel reads it (P_MODE)
+MODE_NONE, MODE_DOB, MODE_ESO, MODE_PID = 0, 1, 2, 3  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
@@ -255,6 +255,25 @@ PARAMS = (
     Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
           doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
           "sensor is designed as this noisy)"),
+    # the PID baseline (controllers/pid.py): its gains ("auto": the design rule), filter, rule and feedforward
+    Param("kp", "controller.kp", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's proportional gain K_p (input units per x1 unit); 'auto': the design rule (docs/pid.md)"),
+    Param("ki", "controller.ki", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's integral gain K_i (per second); 'auto': the design rule"),
+    Param("kd", "controller.kd", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's derivative gain K_d (seconds); 'auto': the design rule"),
+    Param("pid_filter", "controller.pid_filter", _positive, 10.0,
+          doc="the derivative filter N of gains given by hand: T_f = K_d / (N K_p) (the rule sets T_f = Ts / pi)"),
+    Param("pid_crossover", "controller.pid_crossover", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
+          doc="the design rule's crossover (rad/s); 0: a tenth of the sampling rate, 2 pi / (10 sim.dt)"),
+    Param("pid_margin", "controller.pid_margin", lambda key, x, n: _margin(key, x), 60.0,
+          doc="the design rule's phase margin (degrees, in (0, 90))"),
+    Param("feedforward", "controller.feedforward", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
+          slot="PID_FF", kernel=lambda s: float(s.feedforward),
+          doc="the PID adds (r^(n) - f(r..)) / g(r..) of the nominal model (the reference's feedforward)"),
+    Param("pid_gains", "controller.pid_gains", lambda key, x, n: tuple(float(g) for g in x), (0.0, 0.0, 0.0, 0.0),
+          annotation="tuple", scenario=False, slot="PID", size=lambda L: 4, kernel=lambda s: _pid_slots(s),
+          doc="the PID's (K_p, K_i, K_d, T_f) as used (the rule's for 'auto'; the scenario's specs fill it in)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
           "(r = 0), 'expression' (reference.r) or 'steps' (reference.steps through the prefilter)"),
@@ -262,6 +281,29 @@ PARAMS = (
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
 # fmt: on
+
+
+def _pid_gain(key, x, n):
+    from .pid import check_gain
+
+    return check_gain(key, x, n)
+
+
+def _margin(key, x):
+    m = v.number(key, x, positive=True)
+    if not m < 90:
+        raise ConfigError(key, x, "must be a phase margin in (0, 90) degrees")
+    return m
+
+
+def _pid_slots(s) -> np.ndarray:
+    """``P_PID``: ``K_p``, ``K_i Ts`` (the integral's step per unit error), and the derivative filter's
+    backward-difference coefficients (:func:`dobtsmc.controllers.pid.filter_coefficients`)."""
+    from .pid import filter_coefficients
+
+    kp, ki, kd, tf = s.pid_gains
+    fa, fb = filter_coefficients(kd, tf, s.Ts)
+    return np.array([kp, ki * s.Ts, fa, fb])
 
 
 def check_u_limit(key: str, x: object) -> "float | tuple":
@@ -354,7 +396,7 @@ def _field(name: str) -> Callable:
 # fmt: off
 KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "USTEP", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
-                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB")
+                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB", "PID", "PID_FF")
 # fmt: on
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ConfigError
-from .params import MODE_DOB, MODE_ESO, MODE_NONE, PARAMS
+from .params import MODE_DOB, MODE_ESO, MODE_NONE, MODE_PID, PARAMS
 
 __all__ = [
     "DOB",
@@ -26,10 +26,12 @@ __all__ = [
     "KINDS",
     "NAMES",
     "OBSERVERS",
+    "PID",
     "SMC",
     "TERMINAL",
     "ControllerKind",
     "common",
+    "default_run",
     "kind",
     "reads",
 ]
@@ -45,6 +47,8 @@ SMC = ("c", "T", "gain", "sign", "sign_lag", "compensate", "dob2_L", "dob2_lambd
 TERMINAL = ("alpha",)  # the terminal surface's exponents (eqs. 8, 37); a linear surface has alpha = 1
 DOB = ("channels", "dob_L", "dob_lambda", "dob_mu", "kalman_dob")  # the channel DOB (eqs. 15, 34-35)
 ESO = ("channels", "eso_a1", "eso_a2", "eso_b")  # the channel ESO (eq. 39)
+# the PID baseline (not in the paper; controllers/pid.py): its gains, the design rule's choices, the feedforward
+PID = ("kp", "ki", "kd", "pid_filter", "pid_crossover", "pid_margin", "feedforward", "pid_gains")
 
 
 @dataclass(frozen=True)
@@ -53,7 +57,8 @@ class ControllerKind:
 
     ``reads`` are the fields of :data:`~dobtsmc.controllers.params.PARAMS` it reads beyond
     :func:`common` (the groups above, or a new kind's own rows); ``surface`` says in words which
-    surface its law slides on (``dobtsmc check``).
+    surface its law slides on (``dobtsmc check``); ``default`` whether ``controller.run`` runs it when a
+    scenario leaves the key out (the paper's three; a baseline is asked for).
     """
 
     name: str
@@ -63,6 +68,7 @@ class ControllerKind:
     surface: str
     reads: tuple
     doc: str = ""
+    default: bool = True
 
 
 KINDS = (
@@ -93,6 +99,17 @@ KINDS = (
         SMC + TERMINAL + DOB,
         "the paper's design: a finite-time DOB per mismatched channel and the terminal surface (eqs. 19-23, 34-37)",
     ),
+    ControllerKind(
+        "pid",
+        "PID",
+        MODE_PID,
+        "none",
+        "no sliding surface (a PID on e1 = x1 - r)",
+        PID,
+        "the field's baseline: a PID on the chain's output with conditional integration at the input limits, a "
+        "filtered derivative and a standard default design (controllers/pid.py, docs/pid.md); not in the paper",
+        default=False,
+    ),
 )
 NAMES = tuple(k.name for k in KINDS)  # in this order everywhere (tables, figures, the scenario's specs)
 _BY_NAME = {k.name: k for k in KINDS}
@@ -103,6 +120,11 @@ def kind(name: object, key: str = "controller") -> ControllerKind:
     if not isinstance(name, str) or name not in _BY_NAME:
         raise ConfigError(key, name, f"must be one of {', '.join(NAMES)}")
     return _BY_NAME[name]
+
+
+def default_run() -> tuple:
+    """The controllers ``controller.run`` runs when a scenario leaves it out (:attr:`ControllerKind.default`)."""
+    return tuple(k.name for k in KINDS if k.default)
 
 
 def common() -> tuple:

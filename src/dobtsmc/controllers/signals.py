@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..plants.base import per_second
-from .params import MODE_DOB, MODE_ESO, N_OBS2
+from .params import MODE_DOB, MODE_ESO, MODE_PID, N_OBS2
 
 S, W, LOOP, POST = "s", "w", "loop", "post"  # where a value lives: the controller's state, its scratch,
 # the loop itself, or the record after the run (computed from its other columns)
@@ -61,7 +61,11 @@ def _state_rows(layout, k: dict) -> list:
     chain = [f"yhat_d{j}" for j in range(n)] + ["Dhat", "Dhat_d1"] if out else []
     for j, name in enumerate(chain):  # the output chain: y^(j), then D ~ y^(n) and D'
         rows.append((Signal(name, ("x", 0, j), S, k["S_OUT"] + j), lambda mode, obs2: True))
-    rows.append((Signal("h_integral", ("x", n - 1, 0), S, k["S_INT"]), lambda mode, obs2: True))  # int q dt (eq. 31)
+    rows.append(  # Remark 3's int q dt (eq. 31); at rest in the PID (no surface)
+        (Signal("h_integral", ("x", n - 1, 0), S, k["S_INT"]), lambda mode, obs2: mode != MODE_PID)
+    )
+    for j, name in enumerate(("pid_integral", "pid_derivative")):  # the PID's terms, in u's units
+        rows.append((Signal(name, ("u", 0), S, k["S_PID"] + j), lambda mode, obs2: mode == MODE_PID))
     if layout.kalman:  # the Kalman estimator's xhat_k|k (observers/kalman.py): x1..xn, then d_i, d_i' per channel
         kf = [(f"kf_x{j + 1}", ("x", j, 0)) for j in range(n)]
         for i in layout.kf_chan:
@@ -77,6 +81,8 @@ def _state_rows(layout, k: dict) -> list:
     memory = [("un", xn1), ("v", ("x", n - 1, 2)), ("sgn", ("1",)), ("sigest", xn1), ("hidx", ("1",))]
     for name, unit in memory:  # the filter memory, the sign used and the sigma behind it, the ring buffer of h
         rows.append((Signal(name, unit, S, k[f"S_{name.upper()}"]), None))
+    rows += [(Signal("u_last", ("u", 0), S, k["S_ULAST"]), None), (Signal("u_started", ("1",), S, k["S_USTART"]), None)]
+    rows.append((Signal("pid_error_last", ("x", 0, 0), S, k["S_PID"] + 2), None))
     for j in range(layout.lag):
         rows.append((Signal(f"h_buffer{j}", ("x", n - 1, 0), S, k["S_HBUF"] + j), None))
     return rows

@@ -74,7 +74,8 @@ class ControllerSpec:
     Parameters
     ----------
     kind : str
-        A controller of :data:`~dobtsmc.controllers.registry.KINDS` (``"tsmc"``, ``"esosmc"``, ``"dobtsmc"``).
+        A controller of :data:`~dobtsmc.controllers.registry.KINDS` (``"tsmc"``, ``"esosmc"``, ``"dobtsmc"``,
+        ``"pid"``).
     n : int
         Plant order (>= 2).
     <params>
@@ -199,7 +200,9 @@ class ControllerSpec:
 
     @property
     def uses_matched_observer(self) -> bool:
-        """Eq. (32)'s observer runs (sign from it, or matched compensation)."""
+        """Eq. (32)'s observer runs (sign from it, or matched compensation; never in a law without them: the PID)."""
+        if "sign" not in registry.reads(self.kind):
+            return False
         return (self.sign == "observer" and not self.output_feedback) or self.compensate
 
     def params(self) -> np.ndarray:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..controllers.params import OVERRIDES, PARAMS, REQUIRED, toml_value
+from ..controllers.registry import default_run
 from ..controllers.spec import CONTROLLERS
 from ..plants.base import VARIATION_MODES
 from ..plants.registry import MODELS
@@ -201,7 +202,8 @@ SCENARIO_ROWS = (
     Key("sim.delay", "int", 0, "samples", "computation delay: u_k reaches the plant at t_(k+delay)",
         "an integer >= 0, less than the run's samples", "sim"),
     # [controller] (the parameters: controllers/params.py)
-    Key("controller.run", "list[str]", list(CONTROLLERS), "-", "the controllers simulate runs by default",
+    Key("controller.run", "list[str]", list(default_run()), "-", "the controllers simulate runs by default (pid: "
+        "when asked for)",
         "a non-empty list of " + ", ".join(CONTROLLERS), "run"),
     Key("controller.<kind>.<key>", "as controller.<key>", ABSENT, "as controller.<key>",
         "controller <kind>'s own value of controller.<key> (absent: the shared one)", "as controller.<key>",
@@ -237,6 +239,8 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "observer.kalman.r_floor": "1",
     "plant.u_limit": "plant.input_unit",
     "plant.u_rate_limit": "plant.input_unit/s",
+    "controller.pid_crossover": "rad/s",
+    "controller.pid_margin": "degree",
 }
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from ..controllers.params import ESTIMATORS, KEEPS, PARAMS, kalman_q, lookup
 from ..controllers.spec import CONTROLLERS, ControllerSpec
 from ..errors import ConfigError
-from ..validate import choice, number_list, str_list
+from ..validate import choice, number, number_list, str_list
 
 
 def controller_specs(data: dict, plant, dt: float, channels, reference, sensing) -> dict:
@@ -34,6 +34,8 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
         if p.scenario:
             keys[p.field], values[p.field] = lookup(data, kind, p)
     values.update(_estimator(values, n, dt, channels, sensing))
+    if kind == "pid":
+        values["pid_gains"] = _pid_gains(data, values, n, dt, channels, sensing)
     return ControllerSpec(
         kind=kind,
         n=n,
@@ -47,6 +49,27 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
         ref_bandwidth=reference[1],
         keys=tuple(keys.items()),
     )
+
+
+def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tuple:
+    """The PID's ``(K_p, K_i, K_d, T_f)``: gains given by hand with ``T_f = K_d / (N K_p)``; ``"auto"`` ones from
+    the design rule of :mod:`dobtsmc.controllers.pid` on the nominal chain (``sensing``'s plant and ``pn``), whose
+    ``T_f`` is kept when every gain is the rule's."""
+    from ..controllers import pid
+
+    given = [values[k] for k in ("kp", "ki", "kd")]
+    N = number("controller.pid_filter", values["pid_filter"], positive=True)
+    rule = (0.0, 0.0, 0.0, 0.0)
+    if any(g == "auto" for g in given) and sensing is not None:
+        plant, _, pn, _ = sensing
+        a, b = pid.nominal_chain(_nominal_model(plant, n, channels), n, pn)
+        crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
+        margin = number("controller.pid_margin", values["pid_margin"], positive=True)
+        delay = int(data["sim"].get("delay", 0))
+        rule = pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
+    kp, ki, kd = (float(r) if g == "auto" else float(g) for g, r in zip(given, rule))
+    tf = rule[3] if all(g == "auto" for g in given) else pid.hand_filter(kp, kd, N)
+    return (kp, ki, kd, tf)
 
 
 def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
