@@ -24,12 +24,30 @@ OTHER = {
     "eso_a1": "observer.eso.a1=25.0",
     "eso_a2": "observer.eso.a2=10.0",
     "eso_b": "observer.eso.b=15.0",
+    "c": "controller.c=[4.0, 6.0]",
+    "T": "controller.T=0.2",
+    "gain": "controller.gain=3.5",
+    "sign": "controller.sign=exact",
+    "sign_lag": "controller.sign_lag=2",
+    "compensate": "controller.compensate_matched=true",
+    "dob2_L": "observer.dob2.L=6.0",
+    "dob2_lambda": "observer.dob2.lambda=[5.0, 10.0, 5.0]",
+    "dob2_mu": "observer.dob2.mu=[15.0, 5.0, 1.5]",
+    "kp": "controller.kp=2.0",
+    "ki": "controller.ki=3.0",
+    "kd": "controller.kd=0.5",
+    "pid_filter": "controller.pid_filter=5.0",
+    "pid_crossover": "controller.pid_crossover=3000.0",
+    "pid_margin": "controller.pid_margin=50.0",
+    "feedforward": "controller.feedforward=true",
 }
+# rows that act only with another setting (a sensor set's estimator, eq. (32)'s observer in use, gains by hand)
+DORMANT = {"kalman_dob", "dob2_L", "dob2_lambda", "dob2_mu", "pid_filter"}
 BASE = ["sim.t_end=5.5"]  # past the mismatched disturbance's switch-on at 5 s
 
 
 def _run(name, extra=()):
-    res = simulate(load_scenario("numerical", BASE + list(extra)), name)
+    res = simulate(load_scenario("numerical", BASE + [f"controller.run=[{name!r}]"] + list(extra)), name)
     return res.names, res.data
 
 
@@ -40,7 +58,7 @@ def _same(a, b):
 # the rows every controller reads: the loop around the law (written out here, not derived)
 LOOP = {
     "Ts", "obs_substeps", "u_limit", "feedback", "out_L", "out_lambda", "out_mu", "measured", "estimator",
-    "kalman_q", "kalman_bw", "kalman_keep", "kalman_r", "reference", "ref_bandwidth",
+    "kalman_q", "kalman_bw", "kalman_keep", "kalman_r", "reference", "ref_bandwidth", "u_rate_limit",
 }  # fmt: skip
 
 
@@ -50,10 +68,12 @@ def test_the_rows_each_controller_reads():
     assert set(registry.reads("tsmc")) == smc | {"alpha"}
     assert set(registry.reads("esosmc")) == smc | {"channels", "eso_a1", "eso_a2", "eso_b"}
     assert set(registry.reads("dobtsmc")) == smc | {"alpha", "channels", "dob_L", "dob_lambda", "dob_mu", "kalman_dob"}
+    pid = {"kp", "ki", "kd", "pid_filter", "pid_crossover", "pid_margin", "feedforward", "pid_gains"}
+    assert set(registry.reads("pid")) == LOOP | pid
     assert sorted({f for k in registry.KINDS for f in registry.reads(k.name)}) == sorted(p.field for p in PARAMS)
     assert set(OTHER) == {p.field for p in PARAMS} - set.intersection(
         *map(set, map(registry.reads, registry.NAMES))
-    ) - {"channels"}
+    ) - {"channels", "pid_gains"}
 
 
 @pytest.mark.parametrize("name", registry.NAMES)
@@ -64,7 +84,7 @@ def test_a_row_a_controller_does_not_read_changes_nothing_in_its_run_and_its_own
         changed = not _same(_run(name, [setting]), base)
         if field not in reads:
             assert not changed, (name, field)
-        elif field != "kalman_dob":  # (it acts only with a sensor set's estimator)
+        elif field not in DORMANT:
             assert changed, (name, field)
 
 
@@ -73,8 +93,8 @@ def test_the_kernel_mode_and_the_names_come_from_the_registry():
     assert tuple(sc.specs) == registry.NAMES
     for k in registry.KINDS:
         assert sc.spec(k.name).mode == k.mode
-    with pytest.raises(ConfigError, match="must be one of tsmc, esosmc, dobtsmc"):
-        registry.kind("pid")
+    with pytest.raises(ConfigError, match="must be one of tsmc, esosmc, dobtsmc, pid"):
+        registry.kind("pi")
     from dobtsmc.analysis.check import check_design
 
     skipped = {i.name: i for i in check_design("numerical", ["sim.t_end=0.1"], "esosmc").items}["alpha"]

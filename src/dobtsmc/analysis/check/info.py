@@ -5,7 +5,37 @@ from __future__ import annotations
 
 from .report import INFO, CheckItem
 
-__all__ = ["actuator_item", "estimator_item", "model_item"]
+__all__ = ["actuator_item", "estimator_item", "model_item", "pid_item"]
+
+
+def pid_item(sc, controller: str) -> CheckItem:
+    """INFO for the PID baseline: its gains as used and, on the nominal chain linearised at the origin with the
+    sampling's lag (the model of its design rule, :mod:`dobtsmc.controllers.pid`), the crossover and the phase
+    margin they give."""
+    import cmath
+    import math
+
+    import numpy as np
+
+    from ...controllers import pid
+    from ...scenario.specs import _nominal_model
+
+    spec = sc.spec(controller)
+    kp, ki, kd, tf = spec.pid_gains
+    a, b = pid.nominal_chain(_nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
+    delay = int(sc.sections.sim.delay)
+    w = np.logspace(-3, math.log10(math.pi / spec.Ts), 4000)
+    L = np.array([pid.pid_response(kp, ki, kd, tf, x) * pid.plant_response(a, b, x, spec.Ts, delay) for x in w])
+    cross = np.nonzero(np.diff(np.sign(np.abs(L) - 1.0)))[0]
+    data = {"kp": kp, "ki": ki, "kd": kd, "tf": tf}
+    txt = f"PID gains K_p = {kp:.6g}, K_i = {ki:.6g}, K_d = {kd:.6g}, T_f = {tf:.6g} s"
+    if cross.size:
+        k = int(cross[-1])
+        pm = 180.0 + math.degrees(cmath.phase(L[k]))
+        pm = (pm + 180.0) % 360.0 - 180.0
+        data.update(crossover=float(w[k]), phase_margin_deg=pm)
+        txt += f"; on the nominal chain: crossover {w[k]:.6g} rad/s, phase margin {pm:.3g} deg"
+    return CheckItem("pid_design", INFO, txt, data)
 
 
 def actuator_item(metrics: dict, t_run: float) -> "CheckItem | None":

@@ -9,7 +9,7 @@ from ...scenario import load_scenario, plant_of, resolve
 from .assumptions import assumption1_item, assumption2_item, gain_item
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
-from .info import actuator_item, estimator_item, model_item
+from .info import actuator_item, estimator_item, model_item, pid_item
 from .report import FAIL, SKIP, CheckItem, CheckReport
 from .sampling import sampling_item
 from .settle import settle_item
@@ -42,6 +42,10 @@ def check_design(source, sets=(), controller: str = "dobtsmc") -> CheckReport:
     """
     data = resolve(source, sets)
     n = plant_of(data).n
+    if "c" not in controllers.reads(controller):  # no sliding surface (the PID): its design, then the run
+        sc = load_scenario(data)
+        return CheckReport(data.get("name", "scenario"), controller, [pid_item(sc, controller)] + run_checks(
+            sc, controller, None))  # fmt: skip
     keys = controller_keys(data, controller)
     c = numbers(keys["c"][0], keys["c"][1], n)
     alpha = numbers(keys["alpha"][0], keys["alpha"][1], n)
@@ -73,15 +77,20 @@ def run_checks(sc, controller: str, c: list) -> list:
     try:
         res = simulate(sc, controller)
     except SimulationDiverged as exc:
-        return [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}"), sampling_item(sc, spec, c)]
+        items = [model_item(sc), CheckItem("run", FAIL, f"the run diverged: {exc}")]
+        return items + ([sampling_item(sc, spec, c)] if c is not None else [])
     bounds = measured_bounds(res, sc)
     items = [model_item(sc)] + ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
-    items.append(gain_item(bounds, sc, spec))
-    items.append(sampling_item(sc, spec, c))
+    if "gain" in controllers.reads(controller):
+        items.append(gain_item(bounds, sc, spec))
+        items.append(sampling_item(sc, spec, c))
+    else:
+        why = f"{controller} has no switching gain or sliding surface (the paper's conditions are its SMC laws')"
+        items += [CheckItem("switching_gain", SKIP, why), CheckItem("sampling", SKIP, why)]
     metrics = compute_metrics(res)
     items.append(settle_item(res, sc, metrics))
     act = actuator_item(metrics, float(res.t[-1]))
