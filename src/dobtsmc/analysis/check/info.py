@@ -9,9 +9,8 @@ __all__ = ["actuator_item", "estimator_item", "model_item", "pid_item"]
 
 
 def pid_item(sc, controller: str) -> CheckItem:
-    """INFO for the PID baseline: its gains as used and, on the nominal chain linearised at the origin with the
-    sampling's lag (the model of its design rule, :mod:`dobtsmc.controllers.pid`), the crossover and the phase
-    margin they give."""
+    """INFO for the PID baseline: its gains as used and, on the sampled nominal chain linearised at the origin
+    (the model of its design rule, :mod:`dobtsmc.controllers.pid`), the crossover and the phase margin they give."""
     import cmath
     import math
 
@@ -25,7 +24,8 @@ def pid_item(sc, controller: str) -> CheckItem:
     a, b = pid.nominal_chain(_nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
     delay = int(sc.sections.sim.delay)
     w = np.logspace(-3, math.log10(math.pi / spec.Ts), 4000)
-    L = np.array([pid.pid_response(kp, ki, kd, tf, x) * pid.plant_response(a, b, x, spec.Ts, delay) for x in w])
+    w = w[w < math.pi / spec.Ts]
+    L = np.array([pid.loop_response((kp, ki, kd, tf), a, b, x, spec.Ts, delay) for x in w])
     cross = np.nonzero(np.diff(np.sign(np.abs(L) - 1.0)))[0]
     data = {"kp": kp, "ki": ki, "kd": kd, "tf": tf}
     txt = f"PID gains K_p = {kp:.6g}, K_i = {ki:.6g}, K_d = {kd:.6g}, T_f = {tf:.6g} s"
