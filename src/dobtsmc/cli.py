@@ -124,7 +124,7 @@ def _add_simulate(sub) -> None:
         "--controller",
         action="append",
         metavar="NAME",
-        help="tsmc, esosmc or dobtsmc (repeatable; default: the scenario's controller.run)",
+        help="tsmc, esosmc, dobtsmc or pid (repeatable; default: the scenario's controller.run)",
     )
     _add_set_flags(s)
     s.add_argument("--out", default="results", metavar="DIR", help="output folder, new or empty (default: results)")
@@ -190,7 +190,9 @@ def _add_sweep(sub) -> None:
 def _add_export(sub) -> None:
     x = sub.add_parser("export", help="export a controller as C99 (and an FMU) with golden vectors")
     x.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
-    x.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
+    x.add_argument(
+        "--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc, dobtsmc or pid (default dobtsmc)"
+    )
     x.add_argument("--out", required=True, metavar="DIR", help="output folder (new or empty)")
     _add_set_flags(x)
     x.add_argument("--prefix", default="dobtsmc", metavar="P", help="C prefix of every name (default dobtsmc)")
@@ -211,7 +213,9 @@ def _add_export(sub) -> None:
 def _add_check(sub) -> None:
     k = sub.add_parser("check", help="check a design against the paper's conditions (exit 1 if one fails)")
     k.add_argument("scenario", help="built-in name (dobtsmc list) or a TOML file")
-    k.add_argument("--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc or dobtsmc (default dobtsmc)")
+    k.add_argument(
+        "--controller", default="dobtsmc", metavar="NAME", help="tsmc, esosmc, dobtsmc or pid (default dobtsmc)"
+    )
     k.add_argument("--json", action="store_true", help="machine-readable output")
     _add_set_flags(k)
 

@@ -20,7 +20,7 @@ the sampled loop that runs, not for a continuous approximation of it):
   (``controller.pid_margin``).  Where the sampled loop cannot have that margin there (a chain near a double
   integrator loses 18 degrees to the hold and about as much to the derivative's filter at a tenth of the
   sampling rate: a PID of this form reaches about 45 degrees), the crossover is lowered by factors of 1.25
-  until it can (the numerical example: 0.064 of the sampling rate); ``controller.pid_crossover`` (rad/s)
+  until it can (the numerical example: 0.033 of the sampling rate); ``controller.pid_crossover`` (rad/s)
   sets it instead, and is refused where the margin cannot be had;
 * the PID is written in its series form ``C(s) = K (1 + s T_z)^2 / (s (1 + s T_f))``: a double zero (the
   PID's two zeros together) and the derivative filter's pole at the Nyquist rate, ``T_f = Ts / pi`` (five
