@@ -49,6 +49,7 @@ def maxdiff(a, b):
         ("dobtsmc", ["sim.t_end=1.2", "sim.substeps=3"]),  # plant_sample's substeps
         ("esosmc", ["sim.t_end=1.2", "controller.dobtsmc.feedback=output"]),  # the plant on esosmc's structure
         ("dobtsmc", ["sim.t_end=1.2", 'sensors.measured=["x1"]']),  # the Kalman estimator
+        ("pid", ["sim.t_end=1.2", 'controller.run=["pid"]']),  # the PID baseline
     ],
 )
 def test_loop_reproduces_simulate_numerical(controller, sets):

@@ -440,13 +440,20 @@ def test_exported_numerical_example_replays_through_its_fmu(tmp_path):
     [
         ("eha-steps", ["sim.t_end=2.5"], ["x", "xdot", "P1", "P2", "r_cmd"]),  # the command input r_cmd
         ("numerical-tracking", ["sim.t_end=1.0"], ["x1", "x2"]),  # the expression reference: computed inside
+        ("numerical-pid", ["sim.t_end=1.0", 'controller.run=["pid"]'], ["x1", "x2"]),  # the PID baseline
+        (  # a profile through the prefilter: its command comes in
+            "numerical",
+            ["sim.t_end=1.0", "reference.profile=[[0.1, 0.0], [0.6, 0.4]]", "reference.bandwidth=8.0"],
+            ["x1", "x2", "r_cmd"],
+        ),
     ],
 )
 def test_an_fmu_with_a_reference_replays_its_vectors(tmp_path, name, sets, inputs):
     from dobtsmc import load_scenario
 
-    sc = load_scenario(name, sets)
-    _export_controller()(sc, "dobtsmc", str(tmp_path), fmu=True)
+    controller = "pid" if name.endswith("-pid") else "dobtsmc"
+    sc = load_scenario(name.replace("-pid", "-tracking"), sets)
+    _export_controller()(sc, controller, str(tmp_path), fmu=True)
     fmu = str(tmp_path / "dobtsmc.fmu")
     assert validate_fmu(fmu) == []
     md = fmpy.read_model_description(fmu)
