@@ -161,15 +161,18 @@ def estimates(pc, s, xm, w) -> None:
     for ch in range(NCH):
         b = S_OBS + ch * N_OBS
         e = W_EST + ch * N_X
-        if mode == MODE_DOB and not OUTPUT_FB:
+        if channel_dob(pc) == 1.0:
             for j in range(N_X):
                 w[e + j] = s[b + 1 + j]  # z_2 = dhat, z_3 = dhat', ... (eq. 34)
-        else:
-            for j in range(N_X):
-                w[e + j] = 0.0
+        else:  # (both branches end writing the same slots, which keeps the optimiser's stores at fixed offsets)
             if mode == MODE_ESO:
                 w[e] = s[b + 1]  # Z2 = dhat (eq. 39)
                 w[e + 1] = eso_rate(s[b], xm[CHAN[ch]], pc[P_ESO_A2], pc[P_ESO_B])  # Z2' (eq. 39)
+            else:
+                w[e] = 0.0
+                w[e + 1] = 0.0
+            for j in range(2, N_X):
+                w[e + j] = 0.0
         if KALMAN and mode == MODE_DOB and pc[P_KF_DOB] == 1.0:  # the estimator's d_i, d_i' in place of the DOB's
             for c in range(N_KC):
                 if KF_CHAN[c] == CHAN[ch]:
@@ -299,19 +302,65 @@ def output_deriv(pc, s, xm, w, ds) -> None:
 
 
 @njit(cache=True, forceinline=True)
+def channel_dob(pc) -> float:
+    """1.0 if the channel DOBs run (eqs. 15, 34): DOBTSMC on state feedback (with output feedback the output
+    chain's observer estimates instead); else 0.0."""
+    if OUTPUT_FB:
+        return 0.0
+    return 1.0 if pc[P_MODE] == MODE_DOB else 0.0
+
+
+@njit(cache=True, forceinline=True)
+def channel_rates(pc) -> int:
+    """How many states of each channel observer block ``s[S_OBS:S_OBS2]`` have a rate (:func:`observer_deriv`):
+    all ``N_OBS`` for the channel DOBs, the first 2 for the ESO (eq. 39), none at rest (TSMC, Remark 4).  The
+    others keep their initial value and are read by nothing."""
+    if channel_dob(pc) == 1.0:
+        return N_OBS
+    return 2 if pc[P_MODE] == MODE_ESO else 0
+
+
+@njit(cache=True, forceinline=True)
+def observers_move(pc) -> float:
+    """1.0 if an observer of the state has a rate (:func:`observers_deriv`): the channel block
+    (:func:`channel_rates`), eq. (32)'s (:func:`matched_observer`) or the output chain; else 0.0 (TSMC on state
+    feedback: every observer at rest, and the Kalman estimate held)."""
+    if OUTPUT_FB:
+        return 1.0
+    if channel_rates(pc) > 0:
+        return 1.0
+    return matched_observer(pc)
+
+
+@njit(cache=True, forceinline=True)
+def matched_observer(pc) -> float:
+    """1.0 if eq. (32)'s observer runs: it gives ``dhat_n`` (``COMP``) or the sign (``SIGN = observer``, state
+    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing (always in the PID)."""
+    if pc[P_MODE] == MODE_PID:
+        return 0.0
+    if pc[P_COMP] == 1.0:
+        return 1.0
+    if OUTPUT_FB:
+        return 0.0
+    return 1.0 if pc[P_SIGN] == SIGN_OBSERVER else 0.0
+
+
+@njit(cache=True, forceinline=True)
 def observer_deriv(pc, s, xm, ds) -> None:
     """Derivative of the observer block ``s[S_OBS:S_INT]`` into ``ds`` (eqs. 15, 34-35, 39)."""
-    mode = pc[P_MODE]
     for ch in range(NCH):
         i = CHAN[ch]
         b = S_OBS + ch * N_OBS
-        if mode == MODE_DOB and not OUTPUT_FB:
+        if channel_dob(pc) == 1.0:
             dob_deriv(s, b, N_OBS, xm[i], xm[i + 1], pc, P_DOB_K, P_DOB_MU, ds)  # eqs. (15), (34)-(35)
-        else:
-            for j in range(N_OBS):
-                ds[b + j] = 0.0  # TSMC: the observer at rest (Remark 4)
-            if mode == MODE_ESO:
+        else:  # (both branches end writing the same slots, which keeps the optimiser's stores at fixed offsets)
+            if pc[P_MODE] == MODE_ESO:
                 eso_deriv(s, b, xm[i], xm[i + 1], pc[P_ESO_A1], pc[P_ESO_A2], pc[P_ESO_B], ds)  # eq. (39)
+            else:
+                ds[b] = 0.0  # TSMC: the observer at rest (Remark 4)
+                ds[b + 1] = 0.0
+            for j in range(2, N_OBS):
+                ds[b + j] = 0.0  # (the ESO has two states)
 
 
 @njit(cache=True, forceinline=True)
@@ -321,7 +370,7 @@ def matched_deriv(pc, s, xm, w, ds) -> None:
     Fed the measured ``x_n`` and ``f + g u`` held over the sample (as ``u`` is), so
     ``z4 -> x_n``, ``z5 -> d_n``, ``z6 -> d_n'``.
     """
-    if pc[P_MODE] != MODE_PID and ((pc[P_SIGN] == SIGN_OBSERVER and not OUTPUT_FB) or pc[P_COMP] == 1.0):
+    if matched_observer(pc) == 1.0:
         dob_deriv(s, S_OBS2, N_OBS2, xm[N_X - 1], held_rate(w), pc, P_DOB2_K, P_DOB2_MU, ds)  # eq. (32)
     else:
         for j in range(N_OBS2):
@@ -344,6 +393,8 @@ def observers_deriv(pc, s, xm, w, ds) -> None:
 @njit(cache=True, forceinline=True)
 def integral_rate(pc, s, xm, w) -> float:
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
+    if pc[P_MODE] == MODE_PID:  # no surface: Remark 3's integral at rest
+        return 0.0
     estimates(pc, s, xm, w)
     return surface_q(pc, xm, w)
 
@@ -352,10 +403,7 @@ def integral_rate(pc, s, xm, w) -> float:
 def deriv(pc, s, xm, w, ds) -> None:
     """Derivative of the continuous states ``s[0:S_NC]`` into ``ds`` (observers, Remark-3 integral)."""
     observers_deriv(pc, s, xm, w, ds)
-    if pc[P_MODE] == MODE_PID:  # no surface: Remark 3's integral at rest
-        ds[S_INT] = 0.0
-    else:
-        ds[S_INT] = integral_rate(pc, s, xm, w)  # d/dt int q dt  (eq. 31)
+    ds[S_INT] = integral_rate(pc, s, xm, w)  # d/dt int q dt  (eq. 31)
 
 
 @njit(cache=True, forceinline=True)

@@ -32,11 +32,11 @@ import math
 import numpy as np
 from numba import njit
 
-from dobtsmc.sim.rawview import rawf, rawi
+from dobtsmc.sim.rawview import copy, local, rawf, rawi
 
 # The loop's own pieces: inlined by LLVM into run(), never called from Python (so numba
 # builds no Python or C wrapper for them: a fifth less compile time)
-inner = njit(cache=True, forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+inner = njit(forceinline=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 # the block below is generated, byte for byte, when a module is built from this file: not formatted
 # fmt: off
@@ -49,6 +49,7 @@ from dobtsmc.plants.canonical import (canonical as plant_canonical, canonical_do
 N_P = 2
 N_D = 2
 HAS_REF = False
+D_TIME_ONLY = True
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -79,14 +80,14 @@ def blocks(*sizes) -> tuple:
     return (*out, o)
 
 
-# The loop's scratch (new_state allocates it; run, hold and _stage take views at these offsets): the
-# canonical state, the measured one, its derivative, a stage's measured one; the measurement, the plant's
-# derivative, the RK4 stages of the plant and its stage state; the observer's derivative and RK4 stages;
-# the controller's scratch and a stage's controller state.  N_P: the plant's physical states.
+# The loop's scratch, local to each call of run() (rawview.local: on its stack, where the optimiser keeps it in
+# registers), at these offsets: the canonical state, the measured one, its derivative, a stage's measured one;
+# the measurement, the plant's derivative, the RK4 stages of the plant and its stage state; the observer's
+# derivative and RK4 stages.  N_P: the plant's physical states; N_W: the disturbances, then r..r^(n).
 BN_XC, BN_XM, BN_CDOT, BN_XMS, BN_SIZE = blocks(N_X, N_X, N_X, N_X)
 BX_YM, BX_DXP, BX_K1, BX_K2, BX_K3, BX_K4, BX_XT, BX_SIZE = blocks(N_P, N_P, N_P, N_P, N_P, N_P, N_P)
 BC_DS, BC_K1, BC_K2, BC_K3, BC_K4, BC_SIZE = blocks(S_NC, S_NC, S_NC, S_NC, S_NC)
-BW_W, BW_CT, BW_SIZE = blocks(W_SIZE, S_NC)
+N_W = max(N_D + (N_X + 1 if HAS_REF else 0), 1)
 
 
 @inner
@@ -122,14 +123,16 @@ def actuator(ubuf, k, delay, u) -> float:
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w) -> None:
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, ws) -> None:
     """One row of the record: the columns ``R_*`` of :func:`dobtsmc.controllers.signals.record_signals`.
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
-    actuator applies; ``noisy``: the measurement is not the truth.
+    actuator applies; ``noisy``: the measurement is not the truth.  ``ws = (w, wr)``: the controller's
+    scratch and the copy of it the estimates are read from (at run-time slots: see :func:`run`).
     """
     rec, _, slots, hats = record
+    w, wr = ws
     if noisy:  # the matched d_n as the model sees it, at the true state
         dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     else:  # without noise the measured state is the true one: f and g of the control law
@@ -149,30 +152,19 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
         rec[row, R_D + j] = cdot[j] - xc[j + 1]  # lumped mismatched d_j as the model sees it
     rec[row, R_D + N_X - 1] = dm  # matched d_n
     for j in range(hats.size):
-        rec[row, R_EST + j] = w[hats[j]]  # d_hat of an observed channel
+        rec[row, R_EST + j] = wr[hats[j]]  # d_hat of an observed channel
     c = R_EST + hats.size
     for j in range(slots.size):
         rec[row, c + j] = s[slots[j]]
 
 
 def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
-    """The loop's state at ``k = 0``: ``(xp, s, wd, bn, bx, bc, bw, ubuf)``, carried from one call of
-    :func:`run` to the next, so that a run in pieces is the run in one piece, bit for bit.
-
-    ``xp`` the true plant state, ``s`` the controller state, ``wd`` the disturbances, the
-    scratch ``bn``, ``bx``, ``bc``, ``bw`` (the blocks ``BN_*``, ``BX_*``, ``BC_*``, ``BW_*``
-    above) and ``ubuf`` the delayed controls.
-    """
-    return (
-        np.array(xp0, dtype=np.float64),
-        np.array(s0, dtype=np.float64),
-        np.zeros(max(ndist, 1)),
-        np.zeros(BN_SIZE),
-        np.zeros(BX_SIZE),
-        np.zeros(BC_SIZE),
-        np.zeros(BW_SIZE),
-        np.zeros(delay + 1),
-    )
+    """The loop's state at ``k = 0``: ``(xp, s, ubuf)``, carried from one call of :func:`run` to the next, so
+    that a run in pieces is the run in one piece, bit for bit: the true plant state, the controller state and
+    the delayed controls.  ``ndist``: the expressions (at most ``N_W``, the loop's room for them)."""
+    if ndist > N_W:
+        raise ValueError(f"ndist = {ndist}: the engine was built for at most {N_W} expressions")
+    return np.array(xp0, dtype=np.float64), np.array(s0, dtype=np.float64), np.zeros(delay + 1)
 
 
 @njit(cache=True, nogil=True)
@@ -186,26 +178,34 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     (discrete: :func:`advance`; continuous: in the RK4 stages below) and the plant over
     ``[t_k, t_k + Ts)`` under the held ``u`` by classical RK4 in ``nsub`` substeps.  With a
     computation delay of ``delay`` samples the plant gets ``u_{k - delay}`` (0 before).
+
+    The parameters, the sensors' resolutions and all scratch are local to the call
+    (:func:`dobtsmc.sim.rawview.local`: on its stack, in registers), the first two copied in.
     """
     Ts, nsteps, nsub, delay = timing
     discrete, int_rk4 = modes
+    pc, quant = local(P_SIZE), local(N_Y)
+    copy(pc, rawf(pc_), P_SIZE)
+    copy(quant, rawf(sensor_[1]), N_Y)
+    w, wr, bn, bx, bc = local(W_SIZE), local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE)
+    ct, wd = local(S_NC), local(N_W)
     # unowned views (see rawview) of the caller's arrays, alive for the whole call
+    xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])
     plant = (rawf(plant_[0]), rawf(plant_[1]), rawf(plant_[2]), rawf(plant_[3]))
-    pn = plant[1]
-    sensor = (rawf(sensor_[0]), rawf(sensor_[1]))
-    pc = rawf(pc_)
+    pn, noise = plant[1], rawf(sensor_[0])
     record = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3]))
-    xp, s, wd = rawf(state[0]), rawf(state[1]), rawf(state[2])
-    bn, bx, bc, bw, ubuf = rawf(state[3]), rawf(state[4]), rawf(state[5]), rawf(state[6]), rawf(state[7])
+    sensor = (noise, quant)
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
-    ym, dxp = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1]
-    w, ct, dcs = bw[BW_W:BW_CT], bw[BW_CT:BW_SIZE], bc[BC_DS:BC_K1]
+    ym, dxp, k1c = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1], bc[BC_K1:BC_K2]
     work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
     model = (plant, sensor, pc)
     cont = not discrete
-    flags = (cont, cont and not int_rk4)  # the observer in the stages; the Remark-3 integral's rate held
-    noisy = sensor[0].shape[0] > 1
-    h = Ts / nsub
+    # the observer in the stages; the Remark-3 integral's rate held; and then, with every observer at rest (TSMC),
+    # no stage measurement: the observers' rates are zeros nobody reads
+    flags = (cont, cont and not int_rk4, cont and not int_rk4 and observers_move(pc) != 1.0)
+    noisy = noise.shape[0] > 1
+    every = record[1]
+    krec = (k0 + every - 1) // every * every  # the next recorded sample
     for k in range(k0, k1):
         t = k * Ts
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
@@ -214,8 +214,11 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if HAS_REF or PREFILTER:
             reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
         un = s[S_UN]
-        u = output(pc, pn, s, t, ym, xm, w)
-        ua = actuator(ubuf, k, delay, u)  # the u the actuator applies
+        if pc[P_MODE] == MODE_ESO:  # (the same calls: with the kind known the ESO's rate is computed once for both)
+            u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
+        else:
+            u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
+        ua = u if delay == 0 else actuator(ubuf, k, delay, u)  # the u the actuator applies
         # --- the truth at the sample: exact sigma and lumped disturbances
         plant_deriv(t, xp, ua, plant, xc, wd, dxp)
         plant_canonical_dot(xp, dxp, pn, cdot)
@@ -223,19 +226,34 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         v = switch(pc, s, xm, w, sigma)
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
-        if k % record[1] == 0:
-            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, w)
+        if k == krec:
+            if record[3].size > 0:  # the record reads w at run-time slots: from a copy, so w itself stays in registers
+                copy(wr, w, W_SIZE)
+            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, (w, wr))
             row += 1
+            krec += every
         if k == nsteps:
             return 0, k + 1, 0, row
         if discrete:  # observer as a discrete block at Ts (the deployed form)
-            advance(pc, s, xm, w, dcs)
+            advance(pc, s, xm, w, bc[BC_DS:BC_K1])
         # --- hold -> plant (and continuous observer) over one sample: classical RK4, nsub substeps
-        hold(t, h, nsub, xp, s, ua, model, kn, work, (bx, bc, ct, xm), flags)
-        bad = first_nonfinite(xp, s)
+        hold(t, Ts / nsub, nsub, xp, s, ua, model, kn, work, (bx, bc, ct), flags)
+        bad = first_nonfinite(xp, s, pc)
         if bad >= 0:
             return 1, k + 1, bad, row
     return 0, k1, 0, row
+
+
+@inner
+def law(pc, pn, s, t, ym, xm, w, k1c, flags) -> float:
+    """The control at the sample (:func:`output`) and, in continuous mode (``flags``: :func:`run`'s), the observers'
+    rate there (the first RK4 stage) into ``k1c``, before anything writes ``s``."""
+    u = output(pc, pn, s, t, ym, xm, w)
+    if flags[0]:
+        if not flags[2]:  # (else their rates are zeros nobody reads)
+            observers_deriv(pc, s, xm, w, k1c)
+        k1c[S_INT] = w[W_Q]  # q of the control law is the integral's rate
+    return u
 
 
 @inner
@@ -255,12 +273,22 @@ def reference(t, xp, plant, c, xc, wd, w) -> None:
 
 
 @inner
-def first_nonfinite(xp, s) -> int:
-    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``N_P + j``), or -1."""
+def first_nonfinite(xp, s, pc) -> int:
+    """Index of the first non-finite plant state ``xp[j]`` (``j``) or controller state ``s[j]`` (``N_P + j``), or -1.
+
+    An observer block at rest (:func:`hold`) keeps its finite initial value: it is not checked."""
     for j in range(N_P):
         if not math.isfinite(xp[j]):
             return j
-    for j in range(S_NC):
+    nmov = channel_rates(pc)
+    for j in range(S_OBS, S_OBS2):
+        if (j - S_OBS) % N_OBS < nmov and not math.isfinite(s[j]):
+            return N_P + j
+    if matched_observer(pc) == 1.0:
+        for j in range(S_OBS2, S_OUT):
+            if not math.isfinite(s[j]):
+                return N_P + j
+    for j in range(S_OUT, S_NC):
         if not math.isfinite(s[j]):
             return N_P + j
     return -1
@@ -271,59 +299,90 @@ def hold(t, h, nsub, xp, s, u, model, kn, work, bufs, flags) -> None:
     """Hold: the plant (and, if ``flags[0]``, the observer) over ``[t, t + nsub h)`` under the held ``u``.
 
     ``model = (plant, sensor, pc)``, ``kn`` the sample's row of the noise, ``work`` the stage's
-    arrays (:func:`_stage`), ``bufs = (bx, bc, ct, xm)``: the RK4 stages of the plant
-    (``BX_*``, the first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of
-    the observer (``BC_*``), the stage controller state and the sample's measured canonical
-    state (the observer's first stage).  Classical RK4 in ``nsub`` substeps of ``h``;
-    :func:`plant_project` after each substep.
+    arrays (:func:`_stage`), ``bufs = (bx, bc, ct)``: the RK4 stages of the plant (``BX_*``, the
+    first of them ``dxp``, the truth already evaluated at ``(t, xp)``) and of the observer
+    (``BC_*``, the first of them, if ``flags[0]``, already evaluated at the sample by
+    :func:`run`) and the stage controller state.  Classical RK4 in ``nsub`` substeps of
+    ``h``; :func:`plant_project` after each substep.
     """
-    bx, bc, ct, xm = bufs
-    pc, w = model[2], work[4]
+    bx, bc, ct = bufs
+    pc = model[2]
     dxp, xt = bx[BX_DXP:BX_K1], bx[BX_XT:BX_SIZE]
     k1x, k2x, k3x, k4x = bx[BX_K1:BX_K2], bx[BX_K2:BX_K3], bx[BX_K3:BX_K4], bx[BX_K4:BX_XT]
     k1c, k2c, k3c, k4c = bc[BC_K1:BC_K2], bc[BC_K2:BC_K3], bc[BC_K3:BC_K4], bc[BC_K4:BC_SIZE]
+    # the continuous controller states that move: a block at rest (its rate 0, read by nothing) is left alone
+    moving = (channel_rates(pc), matched_observer(pc) == 1.0)
+    stage = (xp, s, u, kn, moving, xt)
+    tw = t  # the time of the disturbances in work (the truth at the sample)
     for sub in range(nsub):
         ts = t + sub * h
-        if sub == 0:  # first stage = the truth already evaluated at the sample
+        if sub == 0:  # first stage = the truth already evaluated at the sample (and the observer's rate, k1c)
             for j in range(N_P):
                 k1x[j] = dxp[j]
-            if flags[0]:  # the observer at the sample; q of the control law is the integral's rate
-                observers_deriv(pc, s, xm, w, k1c)
-                k1c[S_INT] = w[W_Q]
         else:
-            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags)
-        for st in range(3):  # stages 2-4 from stages 1-3: one loop, so the stage is compiled once
-            a = h if st == 2 else 0.5 * h
-            kx = bx[BX_K1 + st * N_P : BX_K2 + st * N_P]
-            kc = bc[BC_K1 + st * S_NC : BC_K2 + st * S_NC]
-            for j in range(N_P):
-                xt[j] = xp[j] + a * kx[j]
-            for j in range(S_NC):
-                ct[j] = s[j] + a * kc[j]
-            out_x = bx[BX_K2 + st * N_P : BX_K3 + st * N_P]
-            out_c = bc[BC_K2 + st * S_NC : BC_K3 + st * S_NC]
-            _stage(ts + a, xt, ct, u, model, kn, work, out_x, out_c, flags)
+            _stage(ts, xp, s, u, model, kn, work, k1x, k1c, flags, ts == tw)
+        # stages 2-4 from stages 1-3, written out (constant offsets: the stages' scratch stays in registers)
+        tb = ts + 0.5 * h
+        next_stage(ts, 0.5 * h, ts, (k1x, k1c), (k2x, k2c), stage, model, work, ct, flags)
+        next_stage(ts, 0.5 * h, tb, (k2x, k2c), (k3x, k3c), stage, model, work, ct, flags)
+        next_stage(ts, h, tb, (k3x, k3c), (k4x, k4c), stage, model, work, ct, flags)
+        tw = ts + h
         for j in range(N_P):
             xp[j] += h / 6.0 * (k1x[j] + 2.0 * k2x[j] + 2.0 * k3x[j] + k4x[j])
-        if flags[0]:
-            for j in range(S_NC):
+        if flags[0]:  # block by block: the optimiser keeps each at constant offsets
+            for j in range(S_OBS, S_OBS2):
+                if (j - S_OBS) % N_OBS < moving[0]:
+                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            if moving[1]:
+                for j in range(S_OBS2, S_OUT):
+                    s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
+            for j in range(S_OUT, S_NC):
                 s[j] += h / 6.0 * (k1c[j] + 2.0 * k2c[j] + 2.0 * k3c[j] + k4c[j])
         plant_project(xp, model[0][0])
 
 
 @inner
-def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags):
+def next_stage(ts, a, tw, kin, kout, stage, model, work, ct, flags) -> None:
+    """The RK4 stage at ``ts + a`` from the stage ``kin`` before it, into ``kout`` (plant, controller).
+
+    ``tw``: the time of the disturbances in ``work`` (the stage before's).  ``stage = (xp, s,
+    u, kn, moving, xt)``: only the controller states that move (:func:`hold`) get a stage state.
+    """
+    xp, s, u, kn, moving, xt = stage
+    for j in range(N_P):
+        xt[j] = xp[j] + a * kin[0][j]
+    kc = kin[1]
+    if flags[0]:  # block by block (as in hold)
+        for j in range(S_OBS, S_OBS2):
+            if (j - S_OBS) % N_OBS < moving[0]:
+                ct[j] = s[j] + a * kc[j]
+        if moving[1]:
+            for j in range(S_OBS2, S_OUT):
+                ct[j] = s[j] + a * kc[j]
+        for j in range(S_OUT, S_NC):
+            ct[j] = s[j] + a * kc[j]
+    _stage(ts + a, xt, ct, u, model, kn, work, kout[0], kout[1], flags, ts + a == tw)
+
+
+@inner
+def _stage(t, xp, s, u, model, kn, work, dxp, ds, flags, again):
     """One RK4 stage: the plant, and (``flags[0]``: continuous mode) the observer fed the held-noise measurement.
 
     ``work = (xc, wd, ym, xms, w)``: the stage's canonical state, disturbances,
-    measurement, measured canonical state and the controller's scratch.  With
+    measurement, measured canonical state and the controller's scratch.  ``again``: the
+    stage is at the time of the disturbances ``wd`` still holds (RK4's third stage is at the second's).  With
     ``flags[1]`` the Remark-3 integral's rate is the sample's ``q`` (``w[W_Q]``), as the
     deployed block integrates it; otherwise ``q`` at the stage (a continuous integrator).
     """
     plant, sensor, pc = model
     xc, wd, ym, xms, w = work
-    plant_deriv(t, xp, u, plant, xc, wd, dxp)
-    if flags[0]:
+    if again and D_TIME_ONLY:  # the disturbances at this time: they read no state, and u is held
+        plant_rhs(t, xp, u, plant[0], wd, dxp)
+    else:
+        plant_deriv(t, xp, u, plant, xc, wd, dxp)
+    if flags[2]:  # every observer at rest, the integral's rate held: no measurement needed
+        ds[S_INT] = w[W_Q]
+    elif flags[0]:
         if HAS_REF and not flags[1]:  # a continuous integrator of q: the reference at the stage
             for j in range(N_X + 1):
                 w[W_REF + j] = wd[N_D + j]
@@ -347,8 +406,8 @@ def plant_sample(t, xp, u, p, pn, don, dc, Ts, nsub) -> None:
     work = (np.zeros(N_X), np.zeros(max(don.size, 1)), bx[BX_YM:BX_DXP], none, none)
     plant_deriv(t, xp, u, plant, work[0], work[1], bx[BX_DXP:BX_K1])
     sensor = (np.zeros((1, N_P)), np.zeros(N_P))
-    bufs = (bx, np.zeros(BC_SIZE), none, none)
-    hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False))
+    bufs = (bx, np.zeros(BC_SIZE), none)
+    hold(t, Ts / nsub, nsub, xp, none, u, (plant, sensor, none), 0, work, bufs, (False, False, False))
 
 
 @njit(cache=True)
