@@ -121,3 +121,13 @@ def test_a_line_drop_of_u_and_the_parameters_is_recorded_on_the_true_state():
     scale = np.max(np.abs(g * u)) + np.max(np.abs(f))
     assert np.max(np.abs(drop)) > 1e8  # the drop acts
     assert np.max(np.abs(res["d2"] - want)) <= 1e-9 * scale
+
+
+def test_the_offsets_the_clamp_reads_are_adjacent():
+    """``actuation.clamp_input`` and ``pid_memory`` read blocks after their first offset: the layout keeps them so."""
+    from dobtsmc.controllers.layout import Layout
+
+    for layout in (Layout(2, 2, (0,)), Layout(3, 1, (0, 1), lag=3, prefilter=True)):
+        c = layout.constants()
+        assert c["P_USTEP"] == c["P_ULIM"] + 3 and c["S_USTART"] == c["S_ULAST"] + 1
+        assert (c["W_ULO"], c["W_UHI"]) == (c["W_UON"] + 1, c["W_UON"] + 2)

@@ -20,7 +20,7 @@ One full-order terminal sliding surface serves all three controllers of the pape
   same with all ``alpha_k = 1`` (a linear surface) and ESO estimates (eq. 39).
 
 * PID (not in the paper; the field's baseline, :mod:`dobtsmc.controllers.pid`): ``P_MODE = MODE_PID``
-  runs :func:`pid_output` / :func:`pid_update` in place of the sliding-mode law, the observers at rest.
+  runs :func:`pid_output` / ``actuation.pid_memory`` in place of the sliding-mode law, the observers at rest.
 
 Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1 = x_1 - r``,
 ``e_i = x_i - r^{(i-1)}`` obey ``e_i' = e_{i+1} + d_i``, ``e_n' = f + g u + d_n - r^{(n)}``: the
@@ -51,6 +51,7 @@ import math  # noqa: F401
 from numba import njit
 
 from dobtsmc._math import sgn, spow
+from dobtsmc.controllers.actuation import clamp_input, pid_memory
 from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
@@ -411,8 +412,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
-    subtracted (Remark 3's "reducing the switching gain"); :func:`actuator` clamps the output to
-    the actuator's range and slew.  With output feedback ``chi`` of eq. (36) and the
+    subtracted (Remark 3's "reducing the switching gain"); :func:`~dobtsmc.controllers.actuation.clamp_input`
+    clamps the output to the actuator's range and slew.  With output feedback ``chi`` of eq. (36) and the
     matched ``d_n`` are both in the output chain's lumped ``D``: its estimate ``z_{n+1}``
     is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
@@ -435,7 +436,7 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
-    u = actuator(pc, s, w, (ueq + s[S_UN]) / w[W_G])
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, (ueq + s[S_UN]) / w[W_G])
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
@@ -446,8 +447,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
 def pid_output(pc, pn, s, t, xm, w) -> float:
     """The PID baseline's control at a sample (:mod:`dobtsmc.controllers.pid`, not in the paper):
     ``u = -(K_p e_1 + I + D) + u_ff`` on ``e_1 = x_1 - r``, with ``D`` the filtered derivative (backward
-    difference ``D_k = a D_(k-1) + b (e_k - e_(k-1))``), ``I`` the integral term (:func:`pid_update`) and,
-    with ``PID_FF``, ``u_ff = (r^(n) - f(r..)) / g(r..)`` of the nominal model; clamped by :func:`actuator`.
+    difference ``D_k = a D_(k-1) + b (e_k - e_(k-1))``), ``I`` the integral term (``actuation.pid_memory``) and,
+    with ``PID_FF``, ``u_ff = (r^(n) - f(r..)) / g(r..)`` of the nominal model; clamped by ``clamp_input``.
     ``f``, ``g`` at the measured state go to ``w`` as for the other laws (``q`` is 0: no surface)."""
     e = xm[0] - w[W_REF]
     d = pc[P_PID + 2] * s[S_PID + 1] + pc[P_PID + 3] * (e - s[S_PID + 2])
@@ -464,52 +465,10 @@ def pid_output(pc, pn, s, t, xm, w) -> float:
         u += (w[W_REF + N_X] - plant_f(xm, t, pn)) / plant_g(xm, t, pn)
         for j in range(N_X):
             xm[j] = w[W_XR + j]
-    u = actuator(pc, s, w, u)
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u)
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u
-    return u
-
-
-@njit(cache=True, forceinline=True)
-def pid_update(pc, s, w) -> None:
-    """The PID's memory over one sample: the integral term ``I += K_i Ts e_1`` unless ``u`` sits at an input
-    limit and the step would push it further (conditional integration: no wind-up), the derivative term and
-    the error for the next difference."""
-    inc = pc[P_PID + 1] * w[W_PIDE]  # K_i Ts e_1: it moves u by -inc
-    if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and inc < 0.0) or (w[W_U] <= w[W_ULO] and inc > 0.0))):
-        s[S_PID] += inc
-    s[S_PID + 1] = w[W_PIDD]
-    s[S_PID + 2] = w[W_PIDE]
-
-
-@njit(cache=True, forceinline=True)
-def actuator(pc, s, w, u) -> float:
-    """The one clamp of the input: ``u`` within ``plant.u_limit`` (``P_ULIM``: on, ``u_min``, ``u_max``) and, with
-    ``plant.u_rate_limit``, within ``P_USTEP = u_rate_limit Ts`` of the last applied ``u`` (from the second
-    sample).  The range at this sample goes to ``w[W_UON]`` (1: a limit applies), ``w[W_ULO]``, ``w[W_UHI]``:
-    where the anti-windup of the law (the switching filter, the PID's integral) reads whether ``u`` sits at a
-    limit.  Neither limit set: ``u`` passes unchanged."""
-    on = pc[P_ULIM]
-    lo = pc[P_ULIM + 1]
-    hi = pc[P_ULIM + 2]
-    step = pc[P_USTEP]
-    if step > 0.0 and s[S_USTART] == 1.0:
-        down = s[S_ULAST] - step
-        up = s[S_ULAST] + step
-        if on == 0.0 or down > lo:
-            lo = down
-        if on == 0.0 or up < hi:
-            hi = up
-        on = 1.0
-    w[W_UON] = on
-    w[W_ULO] = lo
-    w[W_UHI] = hi
-    if on == 1.0:
-        if u > hi:
-            u = hi
-        elif u < lo:
-            u = lo
     return u
 
 
@@ -556,7 +515,7 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
     """
     v = 0.0
     if pc[P_MODE] == MODE_PID:
-        pid_update(pc, s, w)
+        pid_memory(pc, P_PID, s, S_PID, w, W_UON, W_U, W_PIDE, W_PIDD)
     else:
         sg = sign_estimate(pc, s, xm, w, sigma_exact)
         v = -pc[P_GAIN] * sg  # eq. (7) / (23)
