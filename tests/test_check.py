@@ -121,7 +121,7 @@ def test_fd_derivative_drops_switch_on_stencils():
 @pytest.mark.parametrize(
     "argv",
     [
-        ["check", "numerical", "--controller", "pid"],
+        ["check", "numerical", "--controller", "pdi"],
         ["check", "numerical", "--set", "controller.c=[1.0]"],
         ["check", "numerical", "--set", "observer.dob.q=1"],
     ],

@@ -85,8 +85,8 @@ def test_bad_files(tmp_path, capsys):
     assert rc == 2 and "no such file" in err and not out.exists()
     rc, err, out = run_cli(tmp_path, capsys, "simulate", "no-such-builtin")
     assert rc == 2 and "no-such-builtin" in err
-    rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--controller", "pid")
-    assert rc == 2 and "pid" in err and not out.exists()
+    rc, err, out = run_cli(tmp_path, capsys, "simulate", "numerical", "--controller", "pdi")
+    assert rc == 2 and "pdi" in err and not out.exists()
 
 
 def test_cli_exit_code_2_without_traceback_in_a_subprocess(tmp_path):

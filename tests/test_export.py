@@ -231,8 +231,8 @@ def _run(argv, capsys):
 
 def test_export_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "x"
-    code, err = _run(["export", "numerical", "--controller", "pid", "--out", str(out)], capsys)
-    assert code == 2 and len(err) == 1 and "pid" in err[0] and not out.exists()
+    code, err = _run(["export", "numerical", "--controller", "pdi", "--out", str(out)], capsys)
+    assert code == 2 and len(err) == 1 and "pdi" in err[0] and not out.exists()
     code, err = _run(["export", "eha", "--set", "controller.sign=exact", "--out", str(out)], capsys)  # idealised
     assert code == 2 and len(err) == 1 and "controller.sign" in err[0] and not out.exists()
     code, err = _run(["export", "numerical", "--out", "/proc/dobtsmc-export", "--set", "sim.t_end=0.01"], capsys)

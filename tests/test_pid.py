@@ -24,11 +24,11 @@ CASES = {
 def _sampled_loop(sc):
     """The loop gain of the kernel's discrete PID and the ZOH-sampled nominal chain (python-control)."""
     control = pytest.importorskip("control")
-    from dobtsmc.scenario.specs import _nominal_model
+    from dobtsmc.scenario.specs import nominal_model
 
     spec = sc.spec("pid")
     kp, ki, kd, tf = spec.pid_gains
-    a, b = pid.nominal_chain(_nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
+    a, b = pid.nominal_chain(nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
     Ts = sc.dt
     den = [1.0] + [-a[k] for k in reversed(range(spec.n))]
     P = control.sample_system(control.tf([b], den), Ts, method="zoh")

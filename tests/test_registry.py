@@ -12,7 +12,7 @@ import pytest
 from dobtsmc import load_scenario, simulate
 from dobtsmc.controllers import registry
 from dobtsmc.controllers.params import PARAMS
-from dobtsmc.errors import ConfigError
+from dobtsmc.errors import ConfigError, SimulationDiverged
 
 # a valid value other than the numerical scenario's, for each row some kinds do not read
 OTHER = {
@@ -37,7 +37,7 @@ OTHER = {
     "ki": "controller.ki=3.0",
     "kd": "controller.kd=0.5",
     "pid_filter": "controller.pid_filter=5.0",
-    "pid_crossover": "controller.pid_crossover=3000.0",
+    "pid_crossover": "controller.pid_crossover=1500.0",
     "pid_margin": "controller.pid_margin=50.0",
     "feedforward": "controller.feedforward=true",
 }
@@ -47,12 +47,17 @@ BASE = ["sim.t_end=5.5"]  # past the mismatched disturbance's switch-on at 5 s
 
 
 def _run(name, extra=()):
-    res = simulate(load_scenario("numerical", BASE + [f"controller.run=[{name!r}]"] + list(extra)), name)
+    try:
+        res = simulate(load_scenario("numerical", BASE + [f"controller.run=[{name!r}]"] + list(extra)), name)
+    except SimulationDiverged as exc:  # (a PID gain given by hand beside the rule's two: a different run)
+        return ("diverged", str(exc)), None
     return res.names, res.data
 
 
 def _same(a, b):
-    return a[0] == b[0] and np.array_equal(a[1], b[1], equal_nan=True)
+    return a[0] == b[0] and (
+        a[1] is b[1] or (a[1] is not None and b[1] is not None and np.array_equal(a[1], b[1], equal_nan=True))
+    )
 
 
 # the rows every controller reads: the loop around the law (written out here, not derived)
@@ -102,7 +107,7 @@ def test_the_kernel_mode_and_the_names_come_from_the_registry():
 
 
 def test_the_registry_refuses_an_unknown_row_and_a_shared_mode(monkeypatch):
-    bad = registry.ControllerKind("pi", "PI", 9, "none", "no surface", ("kp",))
+    bad = registry.ControllerKind("pi", "PI", 9, "none", "no surface", ("kq",))
     monkeypatch.setattr(registry, "KINDS", registry.KINDS + (bad,))
     with pytest.raises(ValueError, match="unknown rows"):
         registry._check_rows()

@@ -45,7 +45,7 @@ def test_state_feedback_c_export_has_no_output_observer_code(controller):
     code = _function_bodies(c)
     for name in ("output_deriv", "OUTPUT_FB", "S_OUT", "W_DZ", "P_OUT_K", "P_OUT_MU", "N_OUT"):
         assert name not in code, name
-    assert not re.search(r"\[\s*0\s*\]\s*[;=]", c), "a zero-length array"
+    assert not re.search(r"\b(?:double|float|int|real_t)\s+\w+\s*\[\s*0\s*\]\s*[;=]", c), "a zero-length array"
     _, co = translate(load_scenario("numerical", ["controller.feedback=output"]), controller)
     assert "output_deriv" in co and "OUTPUT_FB" not in _function_bodies(co)  # decided at export, not at run time
     assert len(co) > len(c)

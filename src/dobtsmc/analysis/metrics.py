@@ -121,7 +121,6 @@ def compute_metrics(result) -> dict:
         "u_peak": float(np.abs(result["u"]).max()),
         "window_s": win,
     }
-    out.update(actuator_metrics(result))
     output = "Dhat" in result.names  # output feedback: the output-chain observer's estimates
     if output:
         out["yhat_error_band"] = band(result["yhat_d0"] - x1, m)
@@ -345,8 +344,8 @@ def event_metrics(result) -> list:
 
 def run_response_metrics(result) -> dict:
     """Over the whole run: IAE, ISE, ITAE of ``x1`` (regulation) or ``e1`` (a reference) and the control
-    energy ``u_energy``; in regulation from ``x1(0) != 0`` the initial response up to the first event:
-    ``x1_rise_time_s`` (from 90 % to 10 % of ``x1(0)``), ``x1_overshoot`` (past 0) and ``x1_overshoot_pct``."""
+    energy ``u_energy``, the time at an input limit (:func:`actuator_metrics`); in regulation from ``x1(0) != 0``
+    the initial response up to the first event: ``x1_rise_time_s`` (from 90 % to 10 % of ``x1(0)``), ``x1_overshoot`` (past 0) and ``x1_overshoot_pct``."""
     t = result.t
     sig = "e1" if "e1" in result.names else "x1"
     e = result[sig]
@@ -355,6 +354,7 @@ def run_response_metrics(result) -> dict:
         f"{sig}_ise": response.ise(t, e),
         f"{sig}_itae": response.itae(t, e, float(t[0])),
         "u_energy": response.control_energy(t, result["u"]),
+        **actuator_metrics(result),
     }
     x0 = float(e[0])
     if sig == "x1" and x0 != 0.0 and np.isfinite(x0):

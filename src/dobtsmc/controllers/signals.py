@@ -64,8 +64,9 @@ def _state_rows(layout, k: dict) -> list:
     rows.append(  # Remark 3's int q dt (eq. 31); at rest in the PID (no surface)
         (Signal("h_integral", ("x", n - 1, 0), S, k["S_INT"]), lambda mode, obs2: mode != MODE_PID)
     )
-    for j, name in enumerate(("pid_integral", "pid_derivative")):  # the PID's terms, in u's units
-        rows.append((Signal(name, ("u", 0), S, k["S_PID"] + j), lambda mode, obs2: mode == MODE_PID))
+    for j, name in enumerate(("pid_integral", "pid_derivative")):  # the PID's terms, in u's units: named in every
+        sig = Signal(name, ("u", 0), S, k["S_PID"] + j)  # kind's state, recorded in the PID's
+        rows += [(sig, None), (sig, lambda mode, obs2: mode == MODE_PID)]
     if layout.kalman:  # the Kalman estimator's xhat_k|k (observers/kalman.py): x1..xn, then d_i, d_i' per channel
         kf = [(f"kf_x{j + 1}", ("x", j, 0)) for j in range(n)]
         for i in layout.kf_chan:

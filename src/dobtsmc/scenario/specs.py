@@ -54,7 +54,8 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
 def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tuple:
     """The PID's ``(K_p, K_i, K_d, T_f)``: gains given by hand with ``T_f = K_d / (N K_p)``; ``"auto"`` ones from
     the design rule of :mod:`dobtsmc.controllers.pid` on the nominal chain (``sensing``'s plant and ``pn``), whose
-    ``T_f`` is kept when every gain is the rule's."""
+    ``T_f`` is kept when every gain is the rule's.  A rule that cannot serve the plant is an error only when
+    ``controller.run`` runs the PID (else its gains are 0: the other controllers' scenario loads as before)."""
     from ..controllers import pid
 
     given = [values[k] for k in ("kp", "ki", "kd")]
@@ -62,11 +63,16 @@ def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tupl
     rule = (0.0, 0.0, 0.0, 0.0)
     if any(g == "auto" for g in given) and sensing is not None:
         plant, _, pn, _ = sensing
-        a, b = pid.nominal_chain(_nominal_model(plant, n, channels), n, pn)
+        a, b = pid.nominal_chain(nominal_model(plant, n, channels), n, pn)
         crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
         margin = number("controller.pid_margin", values["pid_margin"], positive=True)
         delay = int(data["sim"].get("delay", 0))
-        rule = pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
+        try:
+            rule = pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
+        except ConfigError:
+            if "pid" in data["controller"]["run"]:
+                raise
+            rule = (0.0, 0.0, 0.0, 0.0)  # not run: a plant the rule cannot serve still loads for the others
     kp, ki, kd = (float(r) if g == "auto" else float(g) for g, r in zip(given, rule))
     tf = rule[3] if all(g == "auto" for g in given) else pid.hand_filter(kp, kd, N)
     return (kp, ki, kd, tf)
@@ -90,7 +96,7 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
                 "observer.estimator", estimator, "is not for controller.feedback = 'output' (the Levant chain)"
             )
         return {}
-    model = _nominal_model(plant, n, channels)
+    model = nominal_model(plant, n, channels)
     sset = sensors.resolve(plant, names, estimator, values["feedback"], x0, pn, model)
     if sset.estimator == "levant":
         return {"feedback": "output"}
@@ -111,7 +117,7 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
     return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}
 
 
-def _nominal_model(plant, n: int, channels):
+def nominal_model(plant, n: int, channels) -> object:
     """The kernel module of a plain state-feedback structure: its ``plant_canonical``, ``plant_f``, ``plant_g``."""
     from ..controllers.kernel import load_kernel
     from ..controllers.layout import Layout

@@ -17,11 +17,11 @@ def pid_item(sc, controller: str) -> CheckItem:
     import numpy as np
 
     from ...controllers import pid
-    from ...scenario.specs import _nominal_model
+    from ...scenario.specs import nominal_model
 
     spec = sc.spec(controller)
     kp, ki, kd, tf = spec.pid_gains
-    a, b = pid.nominal_chain(_nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
+    a, b = pid.nominal_chain(nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
     delay = int(sc.sections.sim.delay)
     w = np.logspace(-3, math.log10(math.pi / spec.Ts), 4000)
     w = w[w < math.pi / spec.Ts]
