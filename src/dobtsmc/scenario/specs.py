@@ -54,28 +54,34 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
 def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tuple:
     """The PID's ``(K_p, K_i, K_d, T_f)``: gains given by hand with ``T_f = K_d / (N K_p)``; ``"auto"`` ones from
     the design rule of :mod:`dobtsmc.controllers.pid` on the nominal chain (``sensing``'s plant and ``pn``), whose
-    ``T_f`` is kept when every gain is the rule's.  A rule that cannot serve the plant is an error only when
-    ``controller.run`` runs the PID (else its gains are 0: the other controllers' scenario loads as before)."""
+    ``T_f`` is kept when every gain is the rule's.  A rule that fails (a plant numba cannot compile, a crossover
+    the PID cannot have) is an error only when ``controller.run`` runs the PID (else its gains are 0: the others'
+    scenario loads, and reports, as before)."""
     from ..controllers import pid
 
     given = [values[k] for k in ("kp", "ki", "kd")]
     N = number("controller.pid_filter", values["pid_filter"], positive=True)
     rule = (0.0, 0.0, 0.0, 0.0)
     if any(g == "auto" for g in given) and sensing is not None:
-        plant, _, pn, _ = sensing
-        a, b = pid.nominal_chain(nominal_model(plant, n, channels), n, pn)
-        crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
-        margin = number("controller.pid_margin", values["pid_margin"], positive=True)
-        delay = int(data["sim"].get("delay", 0))
         try:
-            rule = pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
-        except ConfigError:
+            rule = _pid_rule(pid, data, values, n, dt, channels, sensing)
+        except Exception:  # noqa: BLE001 (a plant numba cannot compile, a rule that cannot serve it)
             if "pid" in data["controller"]["run"]:
                 raise
-            rule = (0.0, 0.0, 0.0, 0.0)  # not run: a plant the rule cannot serve still loads for the others
+            rule = (0.0, 0.0, 0.0, 0.0)  # not run by default: the others' scenario loads (and reports) as before
     kp, ki, kd = (float(r) if g == "auto" else float(g) for g, r in zip(given, rule))
     tf = rule[3] if all(g == "auto" for g in given) else pid.hand_filter(kp, kd, N)
     return (kp, ki, kd, tf)
+
+
+def _pid_rule(pid, data, values, n, dt, channels, sensing) -> tuple:
+    """The design rule's ``(K_p, K_i, K_d, T_f)`` on the nominal chain of ``sensing``'s plant and ``pn``."""
+    plant, _, pn, _ = sensing
+    a, b = pid.nominal_chain(nominal_model(plant, n, channels), n, pn)
+    crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
+    margin = number("controller.pid_margin", values["pid_margin"], positive=True)
+    delay = int(data["sim"].get("delay", 0))
+    return pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
 
 
 def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
