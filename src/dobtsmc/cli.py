@@ -8,7 +8,9 @@ import argparse
 import os
 import sys
 
-from .errors import ConfigError, SimulationDiverged
+from .errors import ConfigError, SimulationDiverged, SimulationSingular
+
+__all__ = ["KINDS", "WHERE", "builtins", "build_parser", "main", "REDELIVER_S", "entry", "COMMANDS"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -166,6 +168,13 @@ def _add_reproduce(sub) -> None:
         "--overwrite", action="store_true", help="replace DIR if it holds a previous reproduction and nothing else"
     )
     r.add_argument("--quick", action="store_true", help="skip the slow extra studies (fig6 sweep)")
+    r.add_argument(
+        "--scenario",
+        default="eha",
+        metavar="FILE",
+        help="the EHA section's scenario: the built-in eha (default) or a file building on it, e.g. "
+        "docs/examples/eha_physical.toml (the EHA written as physics)",
+    )
     _add_report_flag(r)
 
 
@@ -235,7 +244,8 @@ def _add_tune(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 130 Ctrl-C."""
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 5 a run reached a
+    singular chain form (a physical plant at g = 0), 130 Ctrl-C."""
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
@@ -249,6 +259,9 @@ def main(argv=None) -> int:
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
         print(f"dobtsmc: error: {_os_error(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
+    except SimulationSingular as exc:  # before SimulationDiverged, of which it is a kind
+        print(f"dobtsmc: {exc}", file=sys.stderr)
+        return 5
     except SimulationDiverged as exc:
         print(f"dobtsmc: {exc}", file=sys.stderr)
         return 3
@@ -291,7 +304,12 @@ def _show(args) -> int:
     # the plant's parameters (nominal and simulated values, units) first, as TOML comments
     sc = load_scenario(args.scenario, args.set)
     data = portable_data(sc.data, os.getcwd(), diff=False)
-    sys.stdout.write(sc.parameter_table() + "\n" + tomli_w.dumps(data))
+    chain = ""
+    if sc.plant.derived:  # a physical plant file: its derived chain form, to check against one's own derivation
+        from .plants.physical.model import chain_text
+
+        chain = chain_text(sc.plant) + "\n"
+    sys.stdout.write(sc.parameter_table() + "\n" + chain + tomli_w.dumps(data))
     return 0
 
 
@@ -299,7 +317,13 @@ def _reproduce(args) -> int:
     from .report.reproduce import Progress, reproduce, summary_line
 
     claims = reproduce(
-        args.study, args.out, quick=args.quick, overwrite=args.overwrite, progress=Progress(), report=not args.no_report
+        args.study,
+        args.out,
+        quick=args.quick,
+        overwrite=args.overwrite,
+        progress=Progress(),
+        report=not args.no_report,
+        eha_scenario=args.scenario,
     )
     print(summary_line(claims, args.out))
     return 0

@@ -2,7 +2,7 @@
 (reference steps, disturbance switch-ons) a run's per-step metrics end at.
 
 The primitives take sampled arrays (``t`` increasing) and are checked against closed forms in
-tests/test_response.py (a second-order step's overshoot and rise time, an exponential's integrals).
+tests/analysis/test_response.py (a second-order step's overshoot and rise time, an exponential's integrals).
 The integrals of a state error use the trapezoidal rule (the state is continuous); the control energy
 sums ``u_k^2 (t_(k+1) - t_k)``, exact for the input held over each sample.
 """
@@ -10,6 +10,21 @@ sums ``u_k^2 (t_(k+1) - t_k)``, exact for the input held over each sample.
 from __future__ import annotations
 
 import numpy as np
+
+__all__ = [
+    "RISE_FROM",
+    "RISE_TO",
+    "iae",
+    "ise",
+    "itae",
+    "control_energy",
+    "first_crossing",
+    "rise_time",
+    "overshoot",
+    "switch_ons",
+    "event_times",
+    "next_event",
+]
 
 RISE_FROM, RISE_TO = 0.1, 0.9  # the rise time runs from 10 % to 90 % of the way
 

@@ -13,6 +13,8 @@ import importlib
 from . import table
 from .tree import Bin, Call, Const, Neg, Num, Sym, int_exponent
 
+__all__ = ["sympy_function", "to_sympy", "from_sympy"]
+
 
 def clip(a, lo, hi) -> object:
     """The SymPy form of the expression language's ``clip(a, lo, hi)``: ``Min(Max(a, lo), hi)``."""

@@ -1,6 +1,6 @@
 """The key tables of docs/scenarios.md, written from the rows (:mod:`dobtsmc.scenario.rows`).
 
-tests/test_schema.py fails when the file's block differs from :func:`key_tables`; after adding or
+tests/controllers/test_schema.py fails when the file's block differs from :func:`key_tables`; after adding or
 changing a row, rewrite it with ``python -c "from dobtsmc.scenario.docs import write_docs;
 write_docs('docs/scenarios.md')"``.
 """
@@ -10,6 +10,8 @@ from __future__ import annotations
 import re
 
 from .rows import ABSENT, PATTERNS, REQUIRED, ROWS, SECTIONS, Derived
+
+__all__ = ["BEGIN", "END", "toml_text", "key_tables", "replace_block", "write_docs"]
 
 BEGIN, END = "<!-- keys: begin -->", "<!-- keys: end -->"
 _TITLES = {

@@ -7,6 +7,8 @@ from ..controllers.params import OVERRIDES, PARAMS
 from ..controllers.spec import CONTROLLERS
 from .rows import REFERENCE_KEYS
 
+__all__ = ["effective_data"]
+
 
 def effective_data(data: dict, key: str) -> dict:
     """``data`` itself, or a copy with the value the key ``key`` stands for filled in when the scenario does not

@@ -11,19 +11,24 @@ import time
 import tomllib
 
 from ...errors import ConfigError, SimulationDiverged
-from ...scenario import load_scenario
 from ...sim.engine import simulate
 from ..metrics import BLOCK_FIELDS, ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
 from .checks import plant_deviations
 from .loading import load_study
+from ..reduced import reducible, run_metrics
 from .model import SERIES_SUFFIX, Study
 
+__all__ = ["DESIGNS_KEPT", "study_from_payload", "run_one", "write_series", "run_chunk", "worker_init"]
+
 _STUDY_CACHE = {}
+_DESIGN_CACHE = {}
 _CACHE_LOCK = threading.Lock()
+DESIGNS_KEPT = 4  # a worker keeps the studies of this many designs (a tuning's trials come one after another)
 
 
 def study_from_payload(payload: dict) -> Study:
-    """The prepared study of a chunk's payload (parsed once per worker process)."""
+    """The prepared study of a chunk's payload, parsed once per worker process; with a ``design`` (a tuning
+    trial's values) the study of that design over the parsed one (:meth:`Study.with_design`, once per design)."""
     text = payload["study"]
     with _CACHE_LOCK:
         st = _STUDY_CACHE.get(text)
@@ -34,8 +39,21 @@ def study_from_payload(payload: dict) -> Study:
         )
         with _CACHE_LOCK:
             _STUDY_CACHE.clear()
+            _DESIGN_CACHE.clear()
             _STUDY_CACHE[text] = st
-    return st
+    design = payload.get("design")
+    if not design:
+        return st
+    key = json.dumps(design)
+    with _CACHE_LOCK:
+        found = _DESIGN_CACHE.get(key)
+    if found is None:
+        found = st.with_design(design)
+        with _CACHE_LOCK:
+            while len(_DESIGN_CACHE) >= DESIGNS_KEPT:
+                _DESIGN_CACHE.pop(next(iter(_DESIGN_CACHE)))
+            _DESIGN_CACHE[key] = found
+    return found
 
 
 def _table_value(v):
@@ -60,18 +78,21 @@ def _flat_metrics(keep, values, counts=None):
     return out
 
 
-def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False) -> tuple:
+def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = False, reduce: bool = True) -> tuple:
     """Run one study point with every controller: the table rows (and series if asked).
 
     Failures (:class:`SimulationDiverged`, an invalid draw's :class:`ConfigError`, a
     metric that cannot be computed) become rows with ``status = "failed"`` and the reason.
+    A study that keeps only reductions and no series (:func:`~dobtsmc.analysis.reduced.reducible`) computes
+    just those, in one compiled pass over the record (``reduce=False``: every metric from the full series,
+    :func:`~dobtsmc.analysis.metrics.compute_metrics`, the path the reductions are tested against).
     """
     values, sets = study.run_values(index)
     base = {"run": int(index)}
     base.update({k: _table_value(v) for k, v in values.items()})
     rows, series = [], []
     try:
-        sc = load_scenario(study.scenario, sets)
+        sc = study.base_scenario.with_values(dict(sets))  # the base resolved once, the run's values over it
     except ConfigError as exc:
         return [
             dict(base, controller=c, status="failed", reason=f"invalid draw: {exc}") for c in study.controllers
@@ -80,11 +101,14 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         base.update(plant_deviations(study.plant_param_names, sc.p, sc.pn))
     need_std = any(k not in ESTIMATION_KEYS for k in study.keep)
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
+    reduced = reduce and not study.save_series and not need_est and reducible(study.keep, sc.sections)
     for c in study.controllers:
         row = dict(base, controller=c)
         try:
-            res = simulate(sc, c)
-            m = compute_metrics(res) if need_std else {}
+            m = run_metrics(sc, c, study.keep) if reduced else None  # (None: output feedback, not reductions)
+            if m is None:
+                res = simulate(sc, c)
+                m = compute_metrics(res) if need_std else {}
             if need_est:
                 m.update(estimation_error_metrics(res, **study.estimation))
         except SimulationDiverged as exc:
@@ -103,7 +127,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
                 series.append((fname, res))
         # drop the result before the next simulation allocates its own: holding two big
         # record arrays makes the allocator hand out fresh pages (page faults, ~1 ms each)
-        del res
+        res = None
     return rows, series
 
 

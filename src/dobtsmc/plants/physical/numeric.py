@@ -16,6 +16,8 @@ from collections.abc import Callable
 import numpy as np
 import sympy
 
+__all__ = ["SAMPLES", "REL_ZERO", "evaluator", "values", "sample_points", "ZeroTest"]
+
 SAMPLES = 6
 REL_ZERO = 1e-10  # |value| below this times the magnitude of its terms: round-off of a zero
 
@@ -23,6 +25,20 @@ REL_ZERO = 1e-10  # |value| below this times the magnitude of its terms: round-o
 def evaluator(args, exprs) -> Callable:
     """A Python function of ``args`` (symbols) returning the tuple of ``exprs`` (math module, SymPy's lambdify)."""
     return sympy.lambdify(args, list(exprs), modules="math", dummify=True, cse=True)
+
+
+_EVALUATORS: dict = {}
+
+
+def cached_evaluator(args, exprs) -> Callable:
+    """:func:`evaluator`, built once per ``(args, exprs)`` in this process: for the checks every scenario load runs on
+    the derived chain form (its expressions are the same objects from the chain form's cache; lambdify costs about
+    0.1 s on the EHA's)."""
+    key = (tuple(args), tuple(exprs))
+    fn = _EVALUATORS.get(key)
+    if fn is None:
+        fn = _EVALUATORS[key] = evaluator(args, exprs)
+    return fn
 
 
 def values(fn, point) -> list | None:

@@ -27,6 +27,28 @@ import numpy as np
 from ..._io import atomic_write
 from ..comparison import COLORS, LABELS
 
+__all__ = [
+    "MISSING",
+    "HEX",
+    "CSS",
+    "FIRST_ID",
+    "deterministic_ids",
+    "deterministic",
+    "available",
+    "bokeh_script",
+    "color",
+    "label",
+    "esc",
+    "num",
+    "table",
+    "details",
+    "b64",
+    "data_script",
+    "render",
+    "guarded",
+    "write_page",
+]
+
 MISSING = "report.html skipped: Bokeh is not installed (it is a dependency of dobtsmc: pip install bokeh)"
 HEX = {"tab:green": "#2ca02c", "tab:blue": "#1f77b4", "tab:red": "#d62728"}
 CSS = """
@@ -176,9 +198,17 @@ def data_script(element_id: str, data) -> str:
 
 def render(title: str, parts: list, *, head_js: str = "") -> str:
     """The page: ``parts`` are HTML strings or Bokeh models (placed where they are listed)."""
+    from bokeh.document import Document
     from bokeh.embed import components
 
     models = [p for p in parts if not isinstance(p, str)]
+    if models and all(m.document is None for m in models):
+        # every root added under one freeze: Bokeh recomputes the document's models once, not after each root
+        # (components() adding them one by one costs the square of the roots: 19 plots, half the report)
+        doc = Document()
+        with doc.models.freeze():
+            for m in models:
+                doc.add_root(m)
     script, divs = components(models) if models else ("", [])
     divs = iter(divs)
     body = "\n".join(p if isinstance(p, str) else next(divs) for p in parts)

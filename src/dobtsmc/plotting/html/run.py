@@ -18,6 +18,8 @@ from . import lod
 from .lodjs import LOD_JS, RANGE_CODE, READY_CODE, TOGGLE_JS
 from .page import deterministic, b64, guarded, bokeh_script, color, data_script, details, esc, label, table, write_page
 
+__all__ = ["BUDGET", "PAGE_RESERVE", "trace_store", "write_run_report", "run_report"]
+
 BUDGET = 5_000_000  # bytes for the whole report.html (BokehJS included)
 PAGE_RESERVE = 150_000  # what the tables, the scenario and the Bokeh document take besides the traces
 
@@ -291,8 +293,9 @@ def write_run_report(
     from bokeh.document import Document
 
     doc = Document()
-    for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
-        doc.add_root(fig)
+    with doc.models.freeze():  # the document's models recomputed once, not after each root (the square of them)
+        for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
+            doc.add_root(fig)
     doc.js_on_event("document_ready", ready)
     sc = first.scenario
     what = "tracking error e1" if lead and lead[0][0] == "e1" else "x1"
