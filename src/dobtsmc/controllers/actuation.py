@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from numba import njit
 
+__all__ = ["clamp_input", "pid_memory"]
+
 
 @njit(cache=True, forceinline=True)
 def clamp_input(pc, lim, s, last, w, on, u) -> float:

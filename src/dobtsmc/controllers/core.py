@@ -19,8 +19,7 @@ One full-order terminal sliding surface serves all three controllers of the pape
 * ESOSMC (eq. 40 and the law ``u = g^-1(-f - c2 (x2 + Z2) - c1 x1 - Z2' + u_n)``): the
   same with all ``alpha_k = 1`` (a linear surface) and ESO estimates (eq. 39).
 
-* PID (not in the paper; the field's baseline, :mod:`dobtsmc.controllers.pid`): ``P_MODE = MODE_PID``
-  runs :func:`pid_output` / ``actuation.pid_memory`` in place of the sliding-mode law, the observers at rest.
+* PID (not in the paper; :mod:`dobtsmc.controllers.pid`): ``MODE_PID`` runs :func:`pid_output`, the observers at rest.
 
 Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1 = x_1 - r``,
 ``e_i = x_i - r^{(i-1)}`` obey ``e_i' = e_{i+1} + d_i``, ``e_n' = f + g u + d_n - r^{(n)}``: the
@@ -445,11 +444,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
 
 @njit(cache=True, forceinline=True)
 def pid_output(pc, pn, s, t, xm, w) -> float:
-    """The PID baseline's control at a sample (:mod:`dobtsmc.controllers.pid`, not in the paper):
-    ``u = -(K_p e_1 + I + D) + u_ff`` on ``e_1 = x_1 - r``, with ``D`` the filtered derivative (backward
-    difference ``D_k = a D_(k-1) + b (e_k - e_(k-1))``), ``I`` the integral term (``actuation.pid_memory``) and,
-    with ``PID_FF``, ``u_ff = (r^(n) - f(r..)) / g(r..)`` of the nominal model; clamped by ``clamp_input``.
-    ``f``, ``g`` at the measured state go to ``w`` as for the other laws (``q`` is 0: no surface)."""
+    """The PID's control (docs/pid.md): ``u = -(K_p e_1 + I + D) + u_ff``, ``I`` of ``actuation.pid_memory``,
+    ``D_k = a D_(k-1) + b (e_k - e_(k-1))``, ``u_ff`` the nominal model's; ``q`` is 0, ``f``, ``g`` go to ``w``."""
     e = xm[0] - w[W_REF]
     d = pc[P_PID + 2] * s[S_PID + 1] + pc[P_PID + 3] * (e - s[S_PID + 2])
     w[W_PIDE] = e
@@ -600,6 +596,5 @@ def init(pc, pn, s, y0, xm, w) -> None:
         s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)
 
 
-# every public name, the layout's constants included: each compiled engine star-imports its kernel (built from this
-# file), whose constants differ per build
+# every public name, the layout's constants included (each compiled engine star-imports its kernel, built per build)
 __all__ = [name for name in list(globals()) if not name.startswith("_")]

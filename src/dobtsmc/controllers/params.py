@@ -62,6 +62,8 @@ __all__ = [
     "lookup",
     "toml_value",
     "fill_defaults",
+    "check_u_limit",
+    "input_range",
 ]
 
 MODE_NONE, MODE_DOB, MODE_ESO, MODE_PID = 0, 1, 2, 3  # the controller kind as the kernel reads it (P_MODE)

@@ -46,6 +46,20 @@ import numpy as np
 
 from ..errors import ConfigError
 
+__all__ = [
+    "CROSSOVER_FRACTION",
+    "MARGIN_DEG",
+    "ZERO_SPAN",
+    "plant_response",
+    "pid_response",
+    "loop_response",
+    "design",
+    "nominal_chain",
+    "check_gain",
+    "hand_filter",
+    "filter_coefficients",
+]
+
 CROSSOVER_FRACTION = 0.1  # w_c = this x the sampling rate 2 pi / Ts
 MARGIN_DEG = 60.0
 ZERO_SPAN = 10.0  # the PID's double zero at w_c / 10 or above (T_z <= 10 / w_c)
