@@ -7,6 +7,7 @@ converter; its integral does not wind up at the input limits.
 import where  # tests/where.py: the tests folder and the repository
 import math
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -117,6 +118,8 @@ def test_the_step_api_is_the_simulator(case):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_the_exported_c_replays_bit_for_bit(tmp_path, case):
+    if os.path.join(where.TESTS, "export") not in sys.path:  # the export tests' helpers
+        sys.path.insert(0, os.path.join(where.TESTS, "export"))
     from test_export import CC, build_and_replay
 
     if CC is None:

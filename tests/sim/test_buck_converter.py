@@ -9,6 +9,7 @@ exported C returns the duty itself (its golden vectors in [0, 1]) and replays th
 
 import where  # tests/where.py: the tests folder and the repository
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -88,6 +89,8 @@ def test_the_step_api_returns_the_duty_as_the_simulator_does():
 
 @pytest.mark.parametrize("controller", ["dobtsmc", "tsmc"])
 def test_the_exported_c_returns_the_duty_and_replays_bit_for_bit(tmp_path, controller):
+    if os.path.join(where.TESTS, "export") not in sys.path:  # the export tests' helpers
+        sys.path.insert(0, os.path.join(where.TESTS, "export"))
     from test_export import CC, build_and_replay
 
     if CC is None:

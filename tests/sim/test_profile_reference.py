@@ -6,6 +6,10 @@ discretisation of w^N / (s + w)^N driven by the sampled command), the segments a
 points, and the step API and the exported C against the simulator (bit for bit).
 """
 
+import os
+import sys
+
+import where  # tests/where.py: the tests folder and the repository
 import numpy as np
 import pytest
 
@@ -150,6 +154,8 @@ def test_clip_is_min_of_max_in_every_form():
     ids=["profile", "clip"],
 )
 def test_the_exported_c_takes_the_profile_as_its_command_and_replays_bit_for_bit(tmp_path, sets):
+    if os.path.join(where.TESTS, "export") not in sys.path:  # the export tests' helpers
+        sys.path.insert(0, os.path.join(where.TESTS, "export"))
     from test_export import CC, build_and_replay
 
     if CC is None:
