@@ -96,7 +96,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"dobtsmc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for add in (_add_simulate, _add_show, _add_reproduce, _add_sweep, _add_export, _add_check, _add_tune, _add_list):
+    for add in (
+        _add_simulate,
+        _add_show,
+        _add_reproduce,
+        _add_sweep,
+        _add_export,
+        _add_check,
+        _add_design,
+        _add_tune,
+        _add_list,
+    ):
         add(sub)
     return p
 
@@ -208,6 +218,11 @@ def _add_export(sub) -> None:
     x.add_argument("--precision", choices=("double", "single"), default="double")
     x.add_argument("--fmu", action="store_true", help="also build an FMI 2.0 co-simulation FMU")
     x.add_argument(
+        "--fmu-feedthrough",
+        action="store_true",
+        help="the FMU's u at a communication point from the inputs at that point (default: from the previous point's)",
+    )
+    x.add_argument(
         "--samples",
         type=int,
         default=None,
@@ -229,6 +244,16 @@ def _add_check(sub) -> None:
     _add_set_flags(k)
 
 
+def _add_design(sub) -> None:
+    d = sub.add_parser(
+        "design", help="propose a design for a plant and verify it by runs (writes DIR/design.toml, DIR/design.md)"
+    )
+    d.add_argument("scenario", help="a TOML file of a user or physical plant (or a built-in name)")
+    d.add_argument("--out", required=True, metavar="DIR", help="output folder, new or empty")
+    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    _add_set_flags(d)
+
+
 def _add_tune(sub) -> None:
     t = sub.add_parser("tune", help="tune a design for robustness over a study (Optuna)")
     t.add_argument("recipe", nargs="?", help="built-in recipe name (dobtsmc list) or a TOML file")
@@ -244,8 +269,8 @@ def _add_tune(sub) -> None:
 
 
 def main(argv=None) -> int:
-    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 5 a run reached a
-    singular chain form (a physical plant at g = 0), 130 Ctrl-C."""
+    """Run one command; the exit code: 0 done, 1 a check failed, 2 bad input, 3 a run diverged, 4 a run lost
+    tracking, 5 a run reached a singular chain form (:mod:`dobtsmc.status`: the worst run's), 130 Ctrl-C."""
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
@@ -259,12 +284,9 @@ def main(argv=None) -> int:
     except OSError as exc:  # e.g. a disk that fills up while a sweep writes: one line, no traceback
         print(f"dobtsmc: error: {_os_error(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
-    except SimulationSingular as exc:  # before SimulationDiverged, of which it is a kind
+    except SimulationDiverged as exc:  # (a singular one is a kind of it: exit code 5) a command that stops at one
         print(f"dobtsmc: {exc}", file=sys.stderr)
-        return 5
-    except SimulationDiverged as exc:
-        print(f"dobtsmc: {exc}", file=sys.stderr)
-        return 3
+        return 5 if isinstance(exc, SimulationSingular) else 3
     except KeyboardInterrupt as exc:  # printed once: the library only raises (with a message if it has one)
         print(f"dobtsmc: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 143 if _TERMINATED else 130
@@ -279,8 +301,9 @@ def main(argv=None) -> int:
 
 def _simulate(args) -> int:
     from .runner import simulate_to_folder
+    from .status import exit_code
 
-    simulate_to_folder(
+    metrics = simulate_to_folder(
         args.scenario,
         controllers=args.controller,
         sets=args.set,
@@ -291,7 +314,10 @@ def _simulate(args) -> int:
         log=lambda msg: print(msg, flush=True),
         report=False if args.no_report else "full" if args.report_full_rate else True,
     )
-    return 0
+    for name, m in metrics.items():  # every run that is not ok: one line on stderr (its record is written)
+        if m["status"] != "ok":
+            print(f"dobtsmc: {name}: {m['status']}: {m.get('status_reason', '')}", file=sys.stderr)
+    return exit_code(m["status"] for m in metrics.values())  # 0 all ok, else the worst run's (dobtsmc.status)
 
 
 def _show(args) -> int:
@@ -331,8 +357,8 @@ def _reproduce(args) -> int:
 
 def _export(args) -> int:
     from .export import export_controller
-    from .export.cexport import measured_names
     from .export.fmu import FmuBuildError
+    from .export.names import signals
     from .scenario import load_scenario
 
     try:
@@ -346,17 +372,17 @@ def _export(args) -> int:
             fmu=args.fmu,
             samples=args.samples,
             overwrite=args.overwrite,
+            feedthrough=args.fmu_feedthrough,
         )
     except FmuBuildError as exc:  # a missing tool, not bad input: nothing was written
         print(f"dobtsmc: error: --fmu: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {', '.join(written)} to {os.path.abspath(args.out)}")
-    unit = "" if sc.plant.input_unit in ("", "1") else f" ({sc.plant.input_unit})"
-    signals = [
-        nm if sc.plant.state_unit(nm) == "1" else f"{nm} ({sc.plant.state_unit(nm)})"
-        for nm in measured_names(sc, args.controller)
-    ]
-    print(f"{args.prefix}_step(s, y) takes y = [{', '.join(signals)}] measured at t_k; returns u{unit}")
+    sig = signals(sc, args.controller)
+    shown = lambda xs: ", ".join(x.name if x.unit == "1" else f"{x.name} ({x.unit})" for x in xs)  # noqa: E731
+    ref = f", ref = [{shown(sig.ref)}] at t_k" if sig.ref else ""
+    call = f"{args.prefix}_step(s, y{', ref' if sig.ref else ''})"
+    print(f"{call} takes y = [{shown(sig.y)}] measured at t_k{ref}; returns {shown([sig.u])}")
     return 0
 
 
@@ -369,6 +395,27 @@ def _check(args) -> int:
     rep = check_design(args.scenario, args.set, args.controller)
     sys.stdout.write(json.dumps(rep.to_dict(), indent=2) + "\n" if args.json else format_table(rep))
     return 0 if rep.ok else 1
+
+
+def _design(args) -> int:
+    """``dobtsmc design SCENARIO --out DIR [--set K=V ...]``: 0 every verification run is ok and sliding, else the
+    worst run's status code (4 when every run finished but one does not slide: dobtsmc.status)."""
+    from .analysis.design import design_scenario
+    from .status import LOST, exit_code
+
+    log = None if args.quiet else (lambda msg: print(msg, flush=True))
+    res = design_scenario(args.scenario, args.set, args.out, log=log)
+    c = res.candidate
+    print(
+        f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
+        f"{sum(r.status == 'ok' for r in res.rows)} of {len(res.rows)} verification runs ok; wrote {res.out} "
+        f"(design.toml, design.md) in {res.seconds:.0f} s"
+    )
+    for r in res.rows:
+        if r.status != "ok":
+            print(f"dobtsmc: {r.controller} on {r.plant}: {r.status}: {r.reason}", file=sys.stderr)
+    code = exit_code(r.status for r in res.rows)
+    return code if code or res.ok else exit_code([LOST])
 
 
 def _tune(args) -> int:
@@ -460,7 +507,8 @@ def _sweep(args) -> int:
         f"({res.n_ran} computed now, {res.n_runs - res.n_ran} resumed) in {res.elapsed_s:.1f} s"
     )
     if res.n_failed:
-        msg += f"; {res.n_failed} rows failed (status/reason in results.parquet)"
+        ended = ", ".join(f"{n} {s}" for s, n in (res.statuses or {}).items() if n and s != "ok")
+        msg += f"; {res.n_failed} rows not ok: {ended} (status/reason in results.parquet)"
     print(msg + f"\nwrote {res.out}")
     return 0
 
@@ -534,6 +582,7 @@ COMMANDS = {
     "sweep": _sweep,
     "export": _export,
     "check": _check,
+    "design": _design,
     "tune": _tune,
     "list": _list,
 }

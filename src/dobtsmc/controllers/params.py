@@ -31,6 +31,7 @@ import numpy as np
 
 from .. import validate as v
 from ..errors import ConfigError
+from .tuning import filter_gain, filter_pole
 
 __all__ = [
     "MODE_NONE",
@@ -69,7 +70,7 @@ __all__ = [
 MODE_NONE, MODE_DOB, MODE_ESO, MODE_PID = 0, 1, 2, 3  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
-REFERENCES = ("none", "expression", "steps")  # where r comes from (a steps reference: the prefilter's state)
+REFERENCES = ("none", "expression", "steps", "table")  # where r comes from (steps: the prefilter's state)
 SIGN_SOURCES = {"exact": SIGN_EXACT, "remark3": SIGN_REMARK3, "observer": SIGN_OBSERVER}
 ESTIMATORS = ("auto", "kalman", "levant")  # what gives the states sensors.measured leaves out
 KEEPS = ("auto", "mismatched", "matched")  # observer.kalman.keep (dobtsmc.sensors)
@@ -281,14 +282,12 @@ PARAMS = (
           "auto: 20 rad/s with a noisy sensor, pi / (10 Ts) with noise-free ones"),
     Param("kalman_keep", "observer.kalman.keep", lambda key, x, n: v.choice(key, x, KEEPS), "auto", annotation="str",
           doc="the disturbance the estimator keeps as a state when the sensors cannot tell a mismatched d_i from "
-          "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy sensors, matched with noise-free ones)"),
+          "d_n: 'mismatched', 'matched' or 'auto' (mismatched with noisy or quantised sensors, matched with "
+          "noise-free ones)"),
     Param("kalman_dob", "observer.kalman.replace_dob", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
           slot="KF_DOB", size=lambda L: 1 if L.kalman else 0, kernel=lambda s: float(s.kalman_dob),
           doc="DOBTSMC takes the estimator's d_i, d_i' of a modelled mismatched channel in place of its DOB's "
           "(an option to measure; default: its own DOB, fed the estimates)"),
-    Param("kalman_r", "observer.kalman.r_floor", lambda key, x, n: v.number(key, x, positive=True), 1e-3,
-          doc="the Kalman design's smallest measurement noise, as a fraction of a signal's scale (a noise-free "
-          "sensor is designed as this noisy)"),
     # the PID baseline (controllers/pid.py): its gains ("auto": the design rule), filter, rule and feedforward
     Param("kp", "controller.kp", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
           doc="the PID's proportional gain K_p (input units per x1 unit); 'auto': the design rule (docs/pid.md)"),
@@ -310,7 +309,8 @@ PARAMS = (
           doc="the PID's (K_p, K_i, K_d, T_f) as used (the rule's for 'auto'; the scenario's specs fill it in)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
-          "(r = 0), 'expression' (reference.r) or 'steps' (reference.steps through the prefilter)"),
+          "(r = 0), 'expression' (reference.r), 'steps' (reference.steps through the prefilter) or 'table' "
+          "(reference.table)"),
     Param("ref_bandwidth", "reference.bandwidth", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
@@ -371,7 +371,7 @@ def kalman_q(key: str, x: object, n: int) -> tuple:
 
 
 def _fa(s) -> float:
-    return math.exp(-s.T * s.Ts)
+    return filter_pole(s.T, s.Ts)
 
 
 def _z0(s):
@@ -382,7 +382,7 @@ def _z0(s):
 DERIVED = (
     Slot("MODE", _one, lambda s: s.mode, "0 TSMC (no observer), 1 DOBTSMC (DOB), 2 ESOSMC (ESO)"),
     Slot("FA", _one, _fa, "exp(-T Ts): exact hold discretisation of eq. (6)"),
-    Slot("FB", _one, lambda s: (1.0 - _fa(s)) / s.T, "(1 - exp(-T Ts)) / T"),
+    Slot("FB", _one, lambda s: filter_gain(s.T, s.Ts), "(1 - exp(-T Ts)) / T"),
     Slot("OBS_H", _one, lambda s: s.Ts / s.obs_substeps, "Ts / OBS_SUB"),
     Slot("DOB_K", lambda L: L.N, lambda s: s.observer_gains("dob")[0], "lambda_j L^(1/(N-j+1)) of eq. (35)"),
     Slot("DOB_MU", lambda L: L.N, lambda s: s.observer_gains("dob")[1], "mu_j of eq. (35)"),

@@ -1,7 +1,7 @@
 """The scenario a command writes beside its results (``scenario.toml``): complete and self-contained.
 
 Every key resolved (no ``base`` file left to read: its ``base`` is the built-in the keys come from),
-``plant.file`` relative to the folder (move the two together and it still loads), and the description
+``plant.file`` and ``reference.table`` relative to the folder (move the two together and it still loads), and the description
 ending with what differs from the built-in base."""
 
 from __future__ import annotations
@@ -39,23 +39,24 @@ def overrides(data: dict) -> list:
 
 
 def relative_files(data: dict, out: str) -> dict:
-    """A copy of scenario ``data`` as written into the folder ``out``: ``plant.file`` relative to ``out`` (a
-    scenario file's relative ``plant.file`` is read relative to the file: move the two together and it still
-    loads); on another drive (Windows) it stays absolute."""
+    """A copy of scenario ``data`` as written into the folder ``out``: ``plant.file`` and ``reference.table``
+    relative to ``out`` (a scenario file's relative paths are read relative to the file: move them together and it
+    still loads); on another drive (Windows) they stay absolute."""
     data = copy.deepcopy(data)
-    plant = data.get("plant") if isinstance(data.get("plant"), dict) else {}
-    pf = plant.get("file")
-    if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as the plant was loaded)
-        try:
-            plant["file"] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
-        except ValueError:  # another drive (Windows): keep it absolute
-            plant["file"] = os.path.abspath(pf)
+    for table, key in (("plant", "file"), ("reference", "table")):
+        node = data.get(table)
+        pf = node.get(key) if isinstance(node, dict) else None
+        if isinstance(pf, str) and pf:  # absolute, or relative to the current folder (as it was loaded)
+            try:
+                node[key] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
+            except ValueError:  # another drive (Windows): keep it absolute
+                node[key] = os.path.abspath(pf)
     return data
 
 
 def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
-    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
+    """The scenario as written into the folder ``out``: ``plant.file`` and ``reference.table`` relative to it, the
+    user's own description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
     differs from the built-in base appended to it."""
     data = relative_files(data, out)
     plant = data["plant"]

@@ -64,7 +64,8 @@ OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
 EXPRESSION_MODES = ("auto", "compiled", "interpreted")  # sim.expressions (and $DOBTSMC_EXPRESSIONS)
 NOISE_KINDS = ("std", "variance")
-REFERENCE_KEYS = ("r", "steps", "profile", "bandwidth")
+REFERENCE_KEYS = ("r", "steps", "profile", "bandwidth", "table", "source")
+REFERENCE_SOURCES = ("scenario", "input")  # reference.source: the exports compute r themselves, or take it in
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
 PATTERNS = {  # a pattern part -> what fills it in
     "<param>": "each parameter the plant declares (PlantModel.params; a user plant: its f and g keywords)",
@@ -186,6 +187,9 @@ SCENARIO_ROWS = (
         "model"),
     Key("plant.input_unit", "str", Derived("the model's, else '1'", lambda p: p.input_unit), "-",
         "CF/UDUNITS unit of the control u", "a non-empty string", "model"),
+    Key("plant.input_name", "str", Derived("the model's, else 'u'", lambda p: p.input_name), "-",
+        "the control's name in the exports (C header, golden vectors, FMU output, python-control)",
+        "a non-empty string (made a C identifier by the exports' rule, docs/deploy.md)", "model"),
     # [disturbance]
     Key("disturbance.<input>", "expression", "0", "x_i/s of the channel it enters (a canonical plant's d_i)",
         "the disturbance input as an expression of t and x1..xn (docs below: the language)",
@@ -194,7 +198,7 @@ SCENARIO_ROWS = (
         "check)", "a finite number", "disturbance"),
     # [reference]
     Key("reference.r", "expression", ABSENT, "x1's", "a reference for x1, an expression of t alone (absent with "
-        "reference.steps / .profile; none: regulation, r = 0); with reference.bandwidth the expression, sampled, "
+        "reference.steps / .profile / .table; none: regulation, r = 0); with reference.bandwidth the expression, sampled, "
         "is the prefilter's command (min, max, clip allowed)", "finite at t = 0 with its n derivatives (with "
         "reference.bandwidth: finite at t = 0), within a limit of x1", "reference"),
     Key("reference.steps", "list[[float, float]]", ABSENT, "[s, x1's]",
@@ -205,7 +209,16 @@ SCENARIO_ROWS = (
         "(r0 before t0, the last value after the last point; a soft start is two points)",
         "at least two points, times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
     Key("reference.bandwidth", "float", ABSENT, "rad/s", "the prefilter's w: w^(n+1) / (s + w)^(n+1) (with "
-        "reference.steps, reference.profile, or reference.r to filter)", "0 < w < pi / sim.dt", "reference"),
+        "reference.steps, reference.profile, or reference.r to filter)", "0 < w < pi / sim.dt, not with "
+        "reference.table", "reference"),
+    Key("reference.table", "str", ABSENT, "-", "instead of reference.r: a CSV file (relative to the scenario) of "
+        "columns t, r and optionally r_d1..r_d<n>; a missing derivative from the column below it (docs/tracking.md)",
+        "an existing CSV file, t strictly increasing and covering [0, sim.t_end], finite values within a limit "
+        "of x1", "reference"),
+    Key("reference.source", "str", ABSENT, "-", "where the exported controller gets r..r^(n): 'scenario' (absent: "
+        "computes reference.r itself) or 'input' (P_step(s, y, ref), FMU inputs r, r_d1.., step(t, y, ref=...))",
+        "'scenario' or 'input'; 'input' needs reference.r (without reference.bandwidth) or reference.table",
+        "reference"),
     # [noise]
     Key("noise.level", "list[float]", Derived("0 per state", _zeros), _PER_STATE,
         "measurement noise per measured physical state", "one number >= 0 per state", "noise"),
@@ -257,6 +270,20 @@ SCENARIO_ROWS = (
         "switch-on after 0, else the end of the run", "[] or > 0", "metrics"),
     Key("metrics.step_settle_fraction", "float", 0.0, "1", "a steps reference's per-step settle band as a "
         "fraction of the step's size; 0 = metrics.settle_band", ">= 0", "metrics"),
+    Key("metrics.tracking_bound", "float", 0.0, "x1's (e1's with a reference)", "the run status's tracking bound "
+        "on |e1| (|x1| without a reference); 0 = 10 x max(|e1(0)|, the reference's span, metrics.settle_band)",
+        ">= 0", "metrics"),
+    # [design] (dobtsmc.controllers.bandwidth: the defaults of a user or physical plant; dobtsmc design; check)
+    Key("design.bandwidth", "float", 0.0, "rad/s", "the closed-loop bandwidth w the design defaults of a user or "
+        "physical plant scale with (c = (p + w)^n, ...), read when its file is resolved; 0 = from the plant's time "
+        "scale and the sampling (docs/design.md)", ">= 0 (0: auto); at most design.settle_time or this", "text"),
+    Key("design.settle_time", "float", 0.0, "s", "instead of design.bandwidth: the wished settle time t_s "
+        "(w = 6.3 / t_s for n = 3, docs/design.md); 0 = not given", ">= 0; not with design.bandwidth > 0", "text"),
+    Key("design.robust_samples", "int | str", "auto", "-", "random plants over plant.variance beside the "
+        "scenario's own in the robustness set of dobtsmc check and dobtsmc design; 'auto' = 8 when a variance "
+        "is declared, else 0", "an integer in [0, 1000] or 'auto'", "text"),
+    Key("design.robust_seed", "int", 0, "-", "the seed of those random plants (plant.variation_seed = seed + k)",
+        "an integer >= 0", "text"),
 )
 # fmt: on
 
@@ -267,7 +294,6 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "controller.sign_lag": "samples",
     "observer.substeps": "-",
     "observer.kalman.bandwidth": "rad/s",
-    "observer.kalman.r_floor": "1",
     "plant.u_limit": "plant.input_unit",
     "plant.u_rate_limit": "plant.input_unit/s",
     "controller.pid_crossover": "rad/s",
@@ -284,7 +310,9 @@ def _controller_row(p) -> Key:
 
 
 CONTROLLER_ROWS = tuple(_controller_row(p) for p in PARAMS if p.scenario)
-_ORDER = ("", "plant", "disturbance", "reference", "noise", "sim", "controller", "observer", "sensors", "metrics")
+_ORDER = (
+    "", "plant", "disturbance", "reference", "noise", "sim", "controller", "observer", "sensors", "metrics", "design",
+)  # fmt: skip
 
 
 def _ordered(rows) -> tuple:
@@ -405,6 +433,7 @@ class Context:
     input_unit: str
     mismatched: tuple
     user: bool = False
+    input_name: str = "u"
     physical: bool = False  # a physical plant file (plant.model = "physical")
     n: int = 0  # the order of eq. (33) (a physical plant file's relative degree); 0: the number of states
 

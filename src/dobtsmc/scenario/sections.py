@@ -26,7 +26,8 @@ from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
 from ..expr import compile_expression, derivatives, time_names, value_at
 from ..validate import channels as channel_list, choice, number, number_list
-from .rows import EXPRESSION_MODES, INTEGRALS, NOISE_KINDS, OBSERVER_MODES
+from .reftable import read_table
+from .rows import EXPRESSION_MODES, INTEGRALS, NOISE_KINDS, OBSERVER_MODES, REFERENCE_SOURCES
 
 __all__ = [
     "MAX_STEPS",
@@ -92,6 +93,7 @@ class PlantSection:
     n: "int | None" = None
     f: str = "f"
     g: str = "g"
+    input_name: str = "u"
 
     @property
     def channels(self) -> tuple:
@@ -114,9 +116,11 @@ class DisturbanceSection:
 @dataclass(frozen=True)
 class ReferenceSection:
     """``[reference]``: ``kind`` ``"none"`` (regulation), ``"expression"`` (``r`` and the texts of
-    ``r, r', ..., r^(n)``), or a command through the prefilter of ``bandwidth``: ``"steps"`` (``steps`` as
-    ``(t, v)`` pairs), ``"profile"`` (``profile``'s points, piecewise linear) or ``"filtered"`` (the
-    expression ``r`` sampled, no derivative texts)."""
+    ``r, r', ..., r^(n)``), ``"table"`` (``table`` a CSV file, its values ``table_data``,
+    :mod:`dobtsmc.scenario.reftable`), or a command through the prefilter of ``bandwidth``: ``"steps"`` (``steps``
+    as ``(t, v)`` pairs), ``"profile"`` (``profile``'s points, piecewise linear) or ``"filtered"`` (the expression
+    ``r`` sampled, no derivative texts).  ``source``: where the exported controller gets ``r..r^(n)``:
+    ``"scenario"`` (computed inside) or ``"input"`` (passed in)."""
 
     kind: str = "none"
     r: "str | None" = None
@@ -124,6 +128,14 @@ class ReferenceSection:
     steps: tuple = ()
     bandwidth: float = 0.0
     profile: tuple = ()
+    source: str = "scenario"
+    table: "str | None" = None
+    table_data: object = field(default=None, compare=False, repr=False)
+
+    @property
+    def external(self) -> bool:
+        """``r..r^(n)`` is an input of the exported controller (``reference.source = "input"``)."""
+        return self.source == "input"
 
     @property
     def prefiltered(self) -> bool:
@@ -185,6 +197,19 @@ class MetricsSection:
     settle_dwell: float
     settle_until: "float | None"
     step_settle_fraction: float = 0.0
+    tracking_bound: float = 0.0  # 0: the run status's own (dobtsmc.status.tracking_bound)
+
+
+@dataclass(frozen=True)
+class DesignSection:
+    """``[design]``: the design bandwidth (0: auto) or settle time (0: none) the defaults of a user or physical
+    plant scale with, and the robustness set of ``dobtsmc check`` and ``dobtsmc design`` (``robust_samples``
+    random plants over ``plant.variance``: ``None`` = auto, from ``robust_seed``)."""
+
+    bandwidth: float = 0.0
+    settle_time: float = 0.0
+    robust_samples: "int | None" = None
+    robust_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -201,6 +226,7 @@ class Sections:
     sim: SimSection
     controller: ControllerSection
     metrics: MetricsSection
+    design: DesignSection = DesignSection()
 
 
 # ----------------------------------------------------------------------------- readers
@@ -300,6 +326,7 @@ def read_plant(plant, pl: dict) -> PlantSection:
         state_names=tuple(plant.state_labels or plant.state_names),
         state_units=tuple(plant.state_units),
         input_unit=plant.input_unit,
+        input_name=plant.input_name,
         file=plant.file if user else None,
         n=plant.n if canonical else None,
         f=plant.f,
@@ -318,20 +345,35 @@ def read_disturbance(plant, dist: dict) -> DisturbanceSection:
     return DisturbanceSection(_frozen(expressions), _frozen(on))
 
 
-def read_reference(plant, ref: dict, dt: float) -> ReferenceSection:
+def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> ReferenceSection:
     """``[reference]``.  ``reference.r`` alone: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`),
     each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.r`` with ``reference.bandwidth``: the
     expression sampled as the prefilter's command (any function of the table, ``min``, ``max``, ``clip`` too: the
     filter supplies the derivatives); ``reference.steps`` or ``reference.profile`` with ``reference.bandwidth``
-    (``0 < w < pi / dt``): the prefilter's command.  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
+    (``0 < w < pi / dt``): the prefilter's command; ``reference.table``: a CSV file covering ``[0, t_end]``
+    (:func:`dobtsmc.scenario.reftable.read_table`); ``reference.source``: ``"scenario"`` or ``"input"`` (an
+    unfiltered expression or a table only).  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
     if not ref:
         return ReferenceSection()
-    given = [k for k in ("r", "steps", "profile") if k in ref]
+    source = choice("reference.source", ref.get("source", "scenario"), REFERENCE_SOURCES)
+    given = [k for k in ("r", "steps", "profile", "table") if k in ref]
     if len(given) != 1:
+        if not given and source == "input":
+            raise ConfigError(
+                "reference.source",
+                source,
+                "'input' needs the reference simulate and the golden vectors use: reference.r or reference.table",
+            )
         raise ConfigError(
             "reference",
             ref,
-            "must set exactly one of reference.r (an expression), reference.steps and reference.profile",
+            "must set exactly one of reference.r (an expression), reference.steps, reference.profile, reference.table",
+        )
+    if "bandwidth" in ref and "table" in ref:
+        raise ConfigError(
+            "reference.bandwidth",
+            ref["bandwidth"],
+            "is for the prefilter only (reference.steps, reference.profile or reference.r to filter)",
         )
     if given == ["r"] and "bandwidth" not in ref:
         texts = tuple(derivatives("reference.r", ref["r"], plant.n))
@@ -340,19 +382,33 @@ def read_reference(plant, ref: dict, dt: float) -> ReferenceSection:
             value = value_at(text, 0.0)
             if value is None or not math.isfinite(value):
                 raise ConfigError("reference.r", ref["r"], f"must be finite at t = 0 with its derivatives (r^({k}))")
-        return ReferenceSection("expression", str(ref["r"]), texts)
-    if "bandwidth" not in ref:
+        return ReferenceSection("expression", str(ref["r"]), texts, source=source)
+    if "table" in ref:
+        table = read_table(ref["table"], plant.n, t_end)
+        return ReferenceSection("table", source=source, table=str(ref["table"]), table_data=table)
+    if source == "input":
         raise ConfigError(
-            "reference.bandwidth", None, f"must be given with reference.{given[0]} (rad/s, the prefilter's)"
+            "reference.source",
+            source,
+            f"is for reference.r (unfiltered) or reference.table: reference.{given[0]} with reference.bandwidth is the "
+            "filtered form, whose command is already an input (P_set_command, the FMU's r_cmd)",
         )
+    return _prefiltered(ref, given[0], dt)
+
+
+def _prefiltered(ref: dict, given: str, dt: float) -> ReferenceSection:
+    """The prefiltered ``[reference]``: ``reference.<given>`` (``r``, ``profile`` or ``steps``) as the command of the
+    prefilter of ``reference.bandwidth`` (``0 < w < pi / dt``)."""
+    if "bandwidth" not in ref:
+        raise ConfigError("reference.bandwidth", None, f"must be given with reference.{given} (rad/s, the prefilter's)")
     bandwidth = check_bandwidth(ref["bandwidth"], dt)
-    if given == ["r"]:
+    if given == "r":
         compile_expression("reference.r", ref["r"], names=time_names())  # validates (t only: a command of time)
         value = value_at(str(ref["r"]), 0.0)
         if value is None or not math.isfinite(value):
             raise ConfigError("reference.r", ref["r"], "must be finite at t = 0 (the prefilter's command)")
         return ReferenceSection("filtered", str(ref["r"]), bandwidth=bandwidth)
-    if given == ["profile"]:
+    if given == "profile":
         points = check_profile(ref["profile"])
         return ReferenceSection("profile", profile=tuple((float(t), float(v)) for t, v in points), bandwidth=bandwidth)
     steps = check_steps(ref["steps"])
@@ -396,7 +452,23 @@ def read_metrics(met: dict, sim: SimSection) -> MetricsSection:
     if met["settle_until"] != []:
         until = number("metrics.settle_until", met["settle_until"], positive=True)
     frac = number("metrics.step_settle_fraction", met["step_settle_fraction"], nonneg=True)
-    return MetricsSection(tuple(w), band, dwell, until, frac)
+    bound = number("metrics.tracking_bound", met["tracking_bound"], nonneg=True)
+    return MetricsSection(tuple(w), band, dwell, until, frac, bound)
+
+
+def read_design(des: dict) -> DesignSection:
+    """``[design]``: a bandwidth or a settle time (not both), the robustness set's size and seed."""
+    bw = number("design.bandwidth", des["bandwidth"], nonneg=True)
+    ts = number("design.settle_time", des["settle_time"], nonneg=True)
+    if bw > 0 and ts > 0:
+        raise ConfigError("design.settle_time", ts, f"must be 0 when design.bandwidth is given ({bw:g}): give one wish")
+    n = des["robust_samples"]
+    if n != "auto":
+        n = number("design.robust_samples", n, nonneg=True, integer=True)
+        if n > 1000:
+            raise ConfigError("design.robust_samples", n, "must be an integer in [0, 1000] or 'auto'")
+    seed = number("design.robust_seed", des["robust_seed"], nonneg=True, integer=True)
+    return DesignSection(bw, ts, None if n == "auto" else int(n), int(seed))
 
 
 def _check_window(given, w, dt, nsteps, every):

@@ -42,6 +42,8 @@ def check_reference(plant, ref: dict, section, t_end: float) -> None:
         _within(plant, "reference.r", ref["r"], sampled(section.r, t_end))
     elif section.kind == "profile":  # linear between the points: within them
         _within(plant, "reference.profile", ref["profile"], [v for _, v in section.profile])
+    elif section.kind == "table":
+        _within(plant, "reference.table", ref["table"], [float(v) for v in section.table_data.values[:, 0]])
     else:
         _within(plant, "reference.steps", ref["steps"], [v for _, v in section.steps])
 

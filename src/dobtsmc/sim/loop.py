@@ -13,7 +13,8 @@ unless noted):
   canonical map and the controller's model), the switch-on times and the numeric
   constants of the disturbance expressions;
 * ``sensor = (noise, quant, cmd)``: the measurement noise per sample (one row of zeros for
-  none), the sensor resolution and the step command per sample (a steps reference; else one 0);
+  none), the sensor resolution and the step command per sample (a steps reference; a table reference:
+  ``r..r^(n)`` of each sample, ``N_X + 1`` per sample; else one 0);
 * ``pc``: the observer's and controller's parameters, ``s`` their state
   (:mod:`dobtsmc.controllers.layout`);
 * ``timing = (Ts, nsteps, nsub, delay)`` and ``modes = (discrete, int_rk4)``: the
@@ -70,6 +71,7 @@ N_D = 2
 HAS_REF = False
 TRUE_D = False
 D_TIME_ONLY = True
+REF_TABLE = False
 R_X = 1
 R_PHYS = 3
 R_U = 3
@@ -148,17 +150,15 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
-    actuator applies; ``noisy``: the measurement is not the truth.  ``TRUE_D`` (a physical plant file): ``d_n`` on
-    the true state always (the nominal map of the true physical state, not the controller's measured or estimated
-    one).  ``ws = (w, wr)``: the controller's scratch and the copy of it the estimates are read from (at run-time
-    slots: see :func:`run`).
+    actuator applies.  Every lumped disturbance is computed on the true state ``xc`` with the nominal model
+    ``pn``, whatever the sensors and the estimator.  ``ws = (w, wr)``: the controller's scratch and the copy of
+    it the estimates are read from (at run-time slots: see :func:`run`).
     """
     rec, _, slots, hats = record
     w, wr = ws
-    if noisy or TRUE_D:  # the matched d_n as the model sees it, at the true state
-        dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
-    else:  # without noise the measured state is the true one: f and g of the control law
-        dm = cdot[N_X - 1] - w[W_F] - w[W_G] * ua
+    # the matched d_n as the nominal model sees it, at the TRUE state (never the measured or estimated one, which
+    # differs with noise, a quantum or an estimator); ``noisy`` is no longer read
+    dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     rec[row, 0] = t
     for j in range(N_X):
         rec[row, R_X + j] = xc[j]
@@ -221,8 +221,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         kn = k if noisy else 0  # a noise-free run passes one row of zeros
         # --- plant -> measurement -> observer and controller (u held over [t, t + Ts): zero-order hold)
         measure(xp, sensor, kn, ym)
-        if HAS_REF or PREFILTER:
-            reference(t, xp, plant, sensor_[2][k if PREFILTER else 0], xc, wd, w)  # (sensor's 3rd: the command)
+        if HAS_REF or PREFILTER or REF_TABLE:
+            reference(t, k, xp, plant, sensor_[2], xc, wd, w)  # (sensor's 3rd: the command, or a table's r..)
         un = s[S_UN]
         if pc[P_MODE] == MODE_ESO:  # (the same calls: with the kind known the ESO's rate is computed once for both)
             u = law(pc, pn, s, t, ym, xm, w, k1c, flags)
@@ -273,19 +273,22 @@ def law(pc, pn, s, t, ym, xm, w, k1c, flags) -> float:
 
 
 @inner
-def reference(t, xp, plant, c, xc, wd, w) -> None:
-    """The reference at the sample, for the law in error coordinates: an expression's ``r..r^(n)`` into
+def reference(t, k, xp, plant, cmd, xc, wd, w) -> None:
+    """The reference at sample ``k``, for the law in error coordinates: an expression's ``r..r^(n)`` into
     ``w[W_REF:]`` (the expressions after the ``N_D`` disturbances, evaluated at the true state as
-    :func:`plant_deriv` does), or a steps reference's command ``c`` into ``w[W_CMD]`` (the controller's
-    prefilter makes ``r..r^(n)`` of it).  The disturbances written here are not read (:func:`plant_deriv`
+    :func:`plant_deriv` does), a table's (``cmd``: ``N_X + 1`` per sample), or a steps reference's command
+    ``cmd[k]`` into ``w[W_CMD]`` (the controller's prefilter makes ``r..r^(n)`` of it).  The disturbances written here are not read (:func:`plant_deriv`
     computes them again under the held ``u``, unknown yet: NaN here, so that nothing raises)."""
     if HAS_REF:
         plant_canonical(xp, plant[1], xc)
         disturbances(t, xp, xc, math.nan, plant[0], plant[2], plant[3], wd)
         for j in range(N_X + 1):
             w[W_REF + j] = wd[N_D + j]
+    if REF_TABLE:
+        for j in range(N_X + 1):
+            w[W_REF + j] = cmd[k * (N_X + 1) + j]
     if PREFILTER:
-        w[W_CMD] = c
+        w[W_CMD] = cmd[k]
 
 
 @inner
