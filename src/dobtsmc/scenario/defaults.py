@@ -203,16 +203,24 @@ def jacobian_rates(sc, points) -> list:
 
 
 def _reference_range(ref, t_end: float) -> tuple:
-    """``(r(0), max r - min r)`` over the run (0, 0 for regulation; a steps reference is 0 before its first step)."""
+    """``(r(0), max r - min r)`` over the run (0, 0 for regulation; a steps reference is 0 before its first step,
+    a profile its first value before its first point; a filtered expression or a table sampled as an expression)."""
     if ref.kind == "steps":
         values = [v for _, v in ref.steps]
         start = values[0] if ref.steps[0][0] <= 0 else 0.0
         allv = values + ([] if ref.steps[0][0] <= 0 else [0.0])
         return float(start), float(max(allv) - min(allv))
-    if ref.kind == "expression":
+    if ref.kind == "profile":
+        values = [v for _, v in ref.profile]
+        return float(values[0]), float(max(values) - min(values))
+    if ref.kind in ("expression", "filtered", "table"):
         from ..expr import on_grid
 
-        r = on_grid(ref.texts[0], np.linspace(0.0, t_end, GRID))
+        grid = np.linspace(0.0, t_end, GRID)
+        if ref.kind == "table":
+            r = np.asarray(ref.table_data.at(grid), dtype=np.float64)[:, 0]
+        else:
+            r = on_grid(ref.texts[0] if ref.kind == "expression" else ref.r, grid)
         r = r[np.isfinite(r)]
         return (float(r[0]), float(np.ptp(r))) if r.size else (0.0, 0.0)
     return 0.0, 0.0

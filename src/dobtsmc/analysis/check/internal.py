@@ -11,6 +11,8 @@ warning (``marginal``: an integrator, as the EHA's pressure level with friction 
 
 from __future__ import annotations
 
+import numpy as np
+
 from ...expr import value_at
 from .report import FAIL, INFO, PASS, WARN, CheckItem
 
@@ -20,13 +22,19 @@ _STATUS = {"none": INFO, "ok": PASS, "marginal": WARN, "fail": FAIL, "unresolved
 
 
 def held_output(sc) -> float:
-    """The output the zero dynamics hold: the reference at ``t = 0`` (``r(0)``; a steps reference's command then, 0
-    before its first step; regulation: 0)."""
+    """The output the zero dynamics hold: the reference at ``t = 0`` (``r(0)``; a prefiltered reference's command
+    then, a steps reference's 0 before its first step; a table's r(0); regulation: 0)."""
     ref = sc.sections.reference
     if ref.kind == "expression":
         return float(value_at(sc.reference[0], 0.0))
     if ref.kind == "steps":
         return float(next((v for t, v in ref.steps if t <= 0.0), 0.0))
+    if ref.prefiltered:  # a profile or a filtered expression: its command at t = 0
+        from ...controllers.prefilter import commands_at
+
+        return float(commands_at(ref, np.array([0.0]))[0])
+    if ref.kind == "table":
+        return float(ref.table_data.at(np.array([0.0]))[0][0])
     return 0.0
 
 
