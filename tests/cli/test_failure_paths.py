@@ -13,7 +13,6 @@ import where  # tests/where.py: the tests folder and the repository
 import contextlib
 import io
 import math
-import json
 import os
 import signal
 import subprocess
@@ -107,11 +106,7 @@ def test_simulate_failure_is_one_line(case, tmp_path):
     rc, err = run_main(*args)
     assert rc == code, err[-2000:]
     assert_one_line(err, *words)
-    if code == 2:  # bad input: nothing written
-        assert not out.exists()
-    else:  # a run that diverged: its partial record and metrics, with the status (dobtsmc.status)
-        m = json.loads((out / "metrics.json").read_text())
-        assert {k: v["status"] for k, v in m.items()} == {"dobtsmc": "diverged"}
+    assert not out.exists()  # nothing written
 
 
 def test_a_state_at_its_physical_limit_is_a_result(tmp_path):
@@ -415,6 +410,30 @@ FORKSERVER_RACE = ("multiprocessing/forkserver.py", "SemLock._rebuild", "FileNot
 # callback, which prints "Exception ignored" and swallows it (the sweep then ran on).  The CLI's
 # unraisable hook now sends the signal again once the callback has returned (test below); a guard.
 NUMBA_SWALLOWED = ("Exception ignored on calling ctypes callback", "KeyboardInterrupt")
+
+
+LEAK = """
+import os, sys
+from dobtsmc.cli import QUIET_RESOURCE_TRACKER
+from dobtsmc.analysis.study.executors import mp_context
+if sys.argv[1] == "quiet":
+    sys.warnoptions.append(QUIET_RESOURCE_TRACKER)  # what the console entry point does
+lock = mp_context().Lock()  # a semaphore registered with the resource tracker, never unregistered
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("mode", ["loud", "quiet"])
+def test_the_command_line_silences_the_resource_trackers_leak_warning(mode):
+    # the CI failure this guards: a Ctrl-C in a sweep's pool start left a semaphore that the tracker
+    # reported at exit in 4 lines of UserWarning after the one line of the interrupt
+    # run() reads stderr to its end: the tracker holds it open until it has exited (and warned)
+    out = subprocess.run([sys.executable, "-c", LEAK, mode], capture_output=True, text=True, timeout=120)
+    err = out.stderr
+    if mode == "loud":  # the test can fail: without the filter the tracker does warn
+        assert "leaked semaphore" in err, err
+    else:
+        assert err.strip() == "", err
 
 
 @pytest.mark.parametrize("after", [0.3, 0.8])
