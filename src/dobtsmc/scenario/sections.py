@@ -376,7 +376,7 @@ def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> Refe
         raise ConfigError(
             "reference.source",
             source,
-            f"is for reference.r (unfiltered) or reference.table: reference.{given[0]} with reference.bandwidth is the "
+            f"is for reference.r or reference.table (an unfiltered r): reference.{given[0]} with reference.bandwidth is the "
             "filtered form, whose command is already an input (P_set_command, the FMU's r_cmd)",
         )
     return _prefiltered(ref, given[0], dt)
