@@ -32,9 +32,9 @@ def test_a_parameter_of_nominal_0_gets_an_absolute_column_never_inf(tmp_path):
         "base": base,
         "samples": 3,
         "seed": 4,
-        "controllers": ["dobtsmc"],
+        "controllers": ["dobtsmc", "pid"],  # (the PID baseline in a sweep of the held-out converter too)
         "record_plant_params": True,
-        "set": {"sim.t_end": 0.002, "controller.run": ["dobtsmc"]},
+        "set": {"sim.t_end": 0.002, "controller.run": ["dobtsmc", "pid"], "plant.u_limit": [0.0, 1.0]},
         "random": [
             {"key": "plant.params.dVin", "distribution": "uniform", "low": -4.8, "high": 0.0},
             {"key": "plant.params.C", "distribution": "uniform", "low": 90e-6, "high": 110e-6},
@@ -42,13 +42,15 @@ def test_a_parameter_of_nominal_0_gets_an_absolute_column_never_inf(tmp_path):
     }
     res = run_study(load_study(study), str(tmp_path / "out"), workers=1, progress=False, report=False)
     tab = pq.read_table(os.path.join(res.out, "results.parquet"))
+    assert sorted(tab["controller"].to_pylist()) == ["dobtsmc"] * 3 + ["pid"] * 3
+    assert set(tab["status"].to_pylist()) == {"ok"}
     assert "plant_abs.dVin" in tab.column_names and "plant_dev.dVin" not in tab.column_names
     line = tab["plant_abs.dVin"].to_numpy()
     assert np.all((line >= -4.8) & (line <= 0.0)) and np.unique(line).size == 3  # true - nominal(0), in V
     dev = tab["plant_dev.C"].to_numpy()
     assert np.all(np.abs(dev) <= 0.1 + 1e-12) and np.all(np.isfinite(dev))
     for name in ("L", "R", "Vin"):
-        assert np.array_equal(tab[f"plant_dev.{name}"].to_numpy(), np.zeros(3))
+        assert np.array_equal(tab[f"plant_dev.{name}"].to_numpy(), np.zeros(6))
 
 
 def test_a_relative_deviation_of_a_nominal_0_in_one_run_is_null_not_inf():

@@ -243,7 +243,7 @@ def test_invalid_draw_is_recorded_as_failed(tmp_path):
             "high = 9\n",
             "noise.seed = 4.5: must be an integer",
         ),
-        ('base = "numerical"\ncontrollers = ["pid"]\n', "controllers"),
+        ('base = "numerical"\ncontrollers = ["pdi"]\n', "controllers"),
         ('base = "nosuch"\n', "base"),
         ('base = "numerical"\ngird = {}\n', "gird"),
         ('base = "numerical"\n[metrics]\nkeep = ["x9_band"]\n', "metrics.keep"),

@@ -42,13 +42,14 @@ def _scipy_prefilter(n, w, Ts, cmd):
 
 @pytest.fixture(scope="module")
 def soft_start():
-    sc = load_scenario("numerical", SOFT)
-    return sc, {c: simulate(sc, c) for c in ("tsmc", "esosmc", "dobtsmc")}
+    sc = load_scenario("numerical", [*SOFT, 'controller.run=["tsmc", "esosmc", "dobtsmc", "pid"]'])
+    return sc, {c: simulate(sc, c) for c in ("tsmc", "esosmc", "dobtsmc", "pid")}
 
 
 def test_a_two_point_soft_start_runs_for_every_controller_with_per_segment_metrics(soft_start):
     sc, runs = soft_start
     assert sc.sections.reference.kind == "profile" and sc.spec("dobtsmc").prefilter
+    assert sorted(runs) == ["dobtsmc", "esosmc", "pid", "tsmc"]  # the PID baseline too
     for c, res in runs.items():
         m = compute_metrics(res)
         seg = m["segments"]

@@ -74,7 +74,10 @@ def parse_set(item) -> tuple:
 # ----------------------------------------------------------------------------- the plant's keys
 def context(model, user_plant: dict) -> rows.Context:
     """What the keys depend on for plant ``model`` (a user plant: its ``n`` and the parameters its file declares; a
-    physical plant file: what its file declares and its derived relative degree)."""
+    physical plant file: what its file declares and its derived relative degree; a ``model`` that is not a string:
+    the numerical example's keys, and the plant's own check names the bad value)."""
+    if not isinstance(model, str):
+        model = None
     if model == registry.PHYSICAL:
         from ..plants.physical.model import context as physical_context  # SymPy: a physical plant only
 
