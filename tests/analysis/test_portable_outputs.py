@@ -34,6 +34,7 @@ def test_a_parameter_of_nominal_0_gets_an_absolute_column_never_inf(tmp_path):
         "seed": 4,
         "controllers": ["dobtsmc", "pid"],  # (the PID baseline in a sweep of the held-out converter too)
         "record_plant_params": True,
+        "plots": {"enabled": False},  # (the table is what is checked; the figures took 29 s of 50)
         "set": {"sim.t_end": 0.002, "controller.run": ["dobtsmc", "pid"], "plant.u_limit": [0.0, 1.0]},
         "random": [
             {"key": "plant.params.dVin", "distribution": "uniform", "low": -4.8, "high": 0.0},

@@ -144,6 +144,7 @@ def test_pid_in_a_sweep(tmp_path):
         "samples": 2,
         "seed": 3,
         "controllers": ["pid", "dobtsmc"],
+        "plots": {"enabled": False},
         "set": {"sim.t_end": 1.0, "controller.run": ["pid", "dobtsmc"]},
         "random": [{"key": "noise.seed", "distribution": "uniform", "low": 0, "high": 100, "integer": True}],
     }
