@@ -99,7 +99,7 @@ high = 1.1e-4
 terms = [{{metric = "e1_rms", stat = "median"}}]
 """
     )
-    res = run_tune(str(recipe), str(folder / "out"), trials=2, workers=1)
+    res = run_tune(str(recipe), str(folder / "out"), trials=2, workers=1, report=False)  # (no report.html)
     return folder, res
 
 
