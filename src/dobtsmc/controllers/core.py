@@ -19,6 +19,8 @@ One full-order terminal sliding surface serves all three controllers of the pape
 * ESOSMC (eq. 40 and the law ``u = g^-1(-f - c2 (x2 + Z2) - c1 x1 - Z2' + u_n)``): the
   same with all ``alpha_k = 1`` (a linear surface) and ESO estimates (eq. 39).
 
+* PID (not in the paper; :mod:`dobtsmc.controllers.pid`): ``MODE_PID`` runs :func:`pid_output`, the observers at rest.
+
 Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1 = x_1 - r``,
 ``e_i = x_i - r^{(i-1)}`` obey ``e_i' = e_{i+1} + d_i``, ``e_n' = f + g u + d_n - r^{(n)}``: the
 chain of eq. (33) with the same ``d_i``.  So the observers are unchanged (they estimate
@@ -48,6 +50,7 @@ import math  # noqa: F401
 from numba import njit
 
 from dobtsmc._math import sgn, spow
+from dobtsmc.controllers.actuation import clamp_input, pid_memory
 from dobtsmc.observers.dob import chain_deriv, dob_deriv, dob_v1
 from dobtsmc.observers.eso import eso_deriv, eso_rate
 
@@ -73,29 +76,32 @@ P_SIGN = 5
 P_LAG = 6
 P_COMP = 7
 P_ULIM = 8
-P_T = 9
-P_GAIN = 10
-P_TS = 11
-P_FA = 12
-P_FB = 13
-P_OBS_SUB = 14
-P_OBS_H = 15
-P_ESO_A1 = 16
-P_ESO_A2 = 17
-P_ESO_B = 18
-P_DOB_K = 19
-P_DOB_MU = 22
-P_DOB2_K = 25
-P_DOB2_MU = 28
-P_OUT_K = 31
-P_OUT_MU = 31
-P_Z0_SET = 31
-P_Z0 = 32
-P_PRE_AD = 35
-P_PRE_BD = 35
-P_KF_M = 35
-P_KF_DOB = 35
-P_SIZE = 35
+P_USTEP = 11
+P_T = 12
+P_GAIN = 13
+P_TS = 14
+P_FA = 15
+P_FB = 16
+P_OBS_SUB = 17
+P_OBS_H = 18
+P_ESO_A1 = 19
+P_ESO_A2 = 20
+P_ESO_B = 21
+P_DOB_K = 22
+P_DOB_MU = 25
+P_DOB2_K = 28
+P_DOB2_MU = 31
+P_OUT_K = 34
+P_OUT_MU = 34
+P_Z0_SET = 34
+P_Z0 = 35
+P_PRE_AD = 38
+P_PRE_BD = 38
+P_KF_M = 38
+P_KF_DOB = 38
+P_PID = 38
+P_PID_FF = 42
+P_SIZE = 43
 S_OBS = 0
 S_OBS2 = 3
 S_OUT = 6
@@ -110,23 +116,33 @@ S_HIDX = 11
 S_PRE = 12
 S_KFU = 12
 S_KFN = 12
-S_HBUF = 12
+S_ULAST = 12
+S_USTART = 13
+S_PID = 14
+S_HBUF = 17
 W_EST = 0
 W_Q = 2
 W_F = 3
 W_G = 4
 W_U = 5
-W_DZ = 6
-W_REF = 6
-W_CMD = 9
-W_KFX = 9
-W_KFK = 9
-W_KFT = 9
-W_KFI = 9
-W_SIZE = 9
+W_UON = 6
+W_ULO = 7
+W_UHI = 8
+W_PIDE = 9
+W_PIDD = 10
+W_XR = 11
+W_DZ = 13
+W_REF = 13
+W_CMD = 16
+W_KFX = 16
+W_KFK = 16
+W_KFT = 16
+W_KFI = 16
+W_SIZE = 16
 MODE_NONE = 0
 MODE_DOB = 1
 MODE_ESO = 2
+MODE_PID = 3
 N_OBS2 = 3
 SIGN_EXACT = 0
 SIGN_REMARK3 = 1
@@ -319,7 +335,9 @@ def observers_move(pc) -> float:
 @njit(cache=True, forceinline=True)
 def matched_observer(pc) -> float:
     """1.0 if eq. (32)'s observer runs: it gives ``dhat_n`` (``COMP``) or the sign (``SIGN = observer``, state
-    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing."""
+    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing (always in the PID)."""
+    if pc[P_MODE] == MODE_PID:
+        return 0.0
     if pc[P_COMP] == 1.0:
         return 1.0
     if OUTPUT_FB:
@@ -375,6 +393,8 @@ def observers_deriv(pc, s, xm, w, ds) -> None:
 @njit(cache=True, forceinline=True)
 def integral_rate(pc, s, xm, w) -> float:
     """``q`` at the state ``s`` and measurement ``xm``: the rate of Remark 3's ``int q dt`` (eq. 31)."""
+    if pc[P_MODE] == MODE_PID:  # no surface: Remark 3's integral at rest
+        return 0.0
     estimates(pc, s, xm, w)
     return surface_q(pc, xm, w)
 
@@ -391,8 +411,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     """Control at a sample from the measured physical ``y``: ``u = g^-1(-f - q + u_n)``.
 
     Eqs. (4)-(5), (20)-(21), (50)-(51); with ``COMP`` eq. (32)'s ``z5 = dhat_n`` is also
-    subtracted (Remark 3's "reducing the switching gain"); with ``ULIM`` the output is
-    clipped to the actuator's range.  With output feedback ``chi`` of eq. (36) and the
+    subtracted (Remark 3's "reducing the switching gain"); :func:`~dobtsmc.controllers.actuation.clamp_input`
+    clamps the output to the actuator's range and slew.  With output feedback ``chi`` of eq. (36) and the
     matched ``d_n`` are both in the output chain's lumped ``D``: its estimate ``z_{n+1}``
     is subtracted instead.  Leaves the canonical state the law used in ``xm``, the
     estimates, ``q``, ``f``, ``g`` and the applied ``u`` in ``w``.
@@ -403,6 +423,8 @@ def output(pc, pn, s, t, y, xm, w) -> float:
     if PREFILTER:  # a steps reference: r..r^(n) is the prefilter's state at the sample
         for j in range(N_X + 1):
             w[W_REF + j] = s[S_PRE + j]
+    if pc[P_MODE] == MODE_PID:
+        return pid_output(pc, pn, s, t, xm, w)
     estimates(pc, s, xm, w)
     q = surface_q(pc, xm, w)
     w[W_Q] = q
@@ -413,16 +435,36 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
-    u = (ueq + s[S_UN]) / w[W_G]
-    lim = pc[P_ULIM]
-    if lim > 0.0:
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, (ueq + s[S_UN]) / w[W_G])
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
+    return u
+
+
+@njit(cache=True, forceinline=True)
+def pid_output(pc, pn, s, t, xm, w) -> float:
+    """The PID's control (docs/pid.md): ``u = -(K_p e_1 + I + D) + u_ff``, ``I`` of ``actuation.pid_memory``,
+    ``D_k = a D_(k-1) + b (e_k - e_(k-1))``, ``u_ff`` the nominal model's; ``q`` is 0, ``f``, ``g`` go to ``w``."""
+    e = xm[0] - w[W_REF]
+    d = pc[P_PID + 2] * s[S_PID + 1] + pc[P_PID + 3] * (e - s[S_PID + 2])
+    w[W_PIDE] = e
+    w[W_PIDD] = d
+    w[W_Q] = 0.0
+    w[W_F] = plant_f(xm, t, pn)
+    w[W_G] = plant_g(xm, t, pn)
+    u = -(pc[P_PID] * e + s[S_PID] + d)
+    if pc[P_PID_FF] == 1.0:  # the nominal model at the reference: xm holds r, r', .. for the call
+        for j in range(N_X):
+            w[W_XR + j] = xm[j]
+            xm[j] = w[W_REF + j]
+        u += (w[W_REF + N_X] - plant_f(xm, t, pn)) / plant_g(xm, t, pn)
+        for j in range(N_X):
+            xm[j] = w[W_XR + j]
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u)
+    w[W_U] = u
+    if KALMAN:
+        s[S_KFU] = u
     return u
 
 
@@ -467,14 +509,19 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
     actuator limit the filter holds where ``v`` would push further into it (no wind-up).
     Returns ``v``.
     """
-    sg = sign_estimate(pc, s, xm, w, sigma_exact)
-    v = -pc[P_GAIN] * sg  # eq. (7) / (23)
-    lim = pc[P_ULIM]
-    drive = v * w[W_G]  # the direction v moves u in
-    if not (lim > 0.0 and ((w[W_U] >= lim and drive > 0.0) or (w[W_U] <= -lim and drive < 0.0))):
-        s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
-    s[S_V] = v
-    s[S_SGN] = sg
+    v = 0.0
+    if pc[P_MODE] == MODE_PID:
+        pid_memory(pc, P_PID, s, S_PID, w, W_UON, W_U, W_PIDE, W_PIDD)
+    else:
+        sg = sign_estimate(pc, s, xm, w, sigma_exact)
+        v = -pc[P_GAIN] * sg  # eq. (7) / (23)
+        drive = v * w[W_G]  # the direction v moves u in
+        if not (w[W_UON] == 1.0 and ((w[W_U] >= w[W_UHI] and drive > 0.0) or (w[W_U] <= w[W_ULO] and drive < 0.0))):
+            s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
+        s[S_V] = v
+        s[S_SGN] = sg
+    s[S_ULAST] = w[W_U]  # the slew limit's last u (the one applied)
+    s[S_USTART] = 1.0
     if PREFILTER:
         prefilter_update(pc, s, w)
     return v
@@ -544,10 +591,10 @@ def init(pc, pn, s, y0, xm, w) -> None:
     s[S_OBS2] = xm[N_X - 1]  # eq. (32)'s observer from Remark 4 as well: z4(t0) = x_n(t0)
     if OUTPUT_FB:
         s[S_OUT] = xm[0]  # the output chain's likewise: z_1(t0) = y(t0), the rest 0
+    s[S_PID + 2] = xm[0] - w[W_REF]  # the PID's last error: the first sample's, so no derivative kick
     for j in range(int(pc[P_LAG])):
         s[S_HBUF + j] = xm[N_X - 1] - w[W_REF + N_X - 1] + s[S_INT]  # h before t0: as at t0 (the first sign is 0)
 
 
-# every public name, the layout's constants included: each compiled engine star-imports its kernel (built from this
-# file), whose constants differ per build
+# every public name, the layout's constants included (each compiled engine star-imports its kernel, built per build)
 __all__ = [name for name in list(globals()) if not name.startswith("_")]

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import ConfigError, shown
 from ..expr import value_at
 from .kernel import load_kernel
-from .prefilter import command_at
+from .prefilter import commands_at
 
 __all__ = ["NONFINITE", "check_deployable", "DiscreteController"]
 
@@ -104,7 +104,7 @@ class DiscreteController:
         ref = scenario.sections.reference
         self._table = ref.table_data if ref.kind == "table" else None  # a table reference (its rule at t)
         self._external = ref.external  # reference.source = "input": step(t, y, ref=...) takes r..r^(n)
-        self._steps = ref.steps if self.spec.prefilter else None
+        self._steps = ref if self.spec.prefilter else None  # its command rule (steps, a profile, an expression)
         self._ref = slice(c["W_REF"], c["W_REF"] + self.layout.n + 1)
         self._cmd = c["W_CMD"]
 
@@ -161,7 +161,8 @@ class DiscreteController:
             raise ConfigError(
                 "r",
                 r,
-                "this controller takes a command only with a steps reference (reference.steps); "
+                "this controller takes a command only with a prefiltered reference (reference.steps, "
+                "reference.profile, or reference.r with reference.bandwidth); "
                 + ("its reference is computed from t" if self._reference or self._table else "it has no reference"),
             )
         if ref is not None:
@@ -169,7 +170,11 @@ class DiscreteController:
         elif self._reference or self._table is not None:
             self._set_reference(t)
         elif self._steps is not None:
-            c = command_at(self._steps, t) if r is None else _time("r", r, "the command must be a finite real number")
+            c = (
+                float(commands_at(self._steps, np.array([t]))[0])
+                if r is None
+                else _time("r", r, "the command must be a finite real number")
+            )
             self._w[self._cmd] = c
 
     def _given(self, ref, name: str) -> np.ndarray:

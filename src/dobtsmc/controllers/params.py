@@ -23,6 +23,7 @@ default to carry a comment (tests/controllers/test_schema.py checks such values 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -36,6 +37,7 @@ __all__ = [
     "MODE_NONE",
     "MODE_DOB",
     "MODE_ESO",
+    "MODE_PID",
     "SIGN_EXACT",
     "SIGN_REMARK3",
     "SIGN_OBSERVER",
@@ -61,9 +63,11 @@ __all__ = [
     "lookup",
     "toml_value",
     "fill_defaults",
+    "check_u_limit",
+    "input_range",
 ]
 
-MODE_NONE, MODE_DOB, MODE_ESO = 0, 1, 2  # the controller kind as the kernel reads it (P_MODE)
+MODE_NONE, MODE_DOB, MODE_ESO, MODE_PID = 0, 1, 2, 3  # the controller kind as the kernel reads it (P_MODE)
 SIGN_EXACT, SIGN_REMARK3, SIGN_OBSERVER = 0, 1, 2  # where sgn(sigma) comes from (P_SIGN)
 N_OBS2 = 3  # states of eq. (32)'s observer on the matched channel (z4, z5, z6)
 REFERENCES = ("none", "expression", "steps", "table")  # where r comes from (steps: the prefilter's state)
@@ -252,8 +256,13 @@ PARAMS = (
     Param("compensate", "controller.compensate_matched", lambda key, x, n: v.boolean(key, x), False, override=True,
           annotation="bool", slot="COMP", kernel=lambda s: float(s.compensate),
           doc="subtract eq. (32)'s estimate of d_n in u_eq"),
-    Param("u_limit", "plant.u_limit", lambda key, x, n: v.number(key, x, nonneg=True), 0.0, slot="ULIM",
-          kernel=lambda s: float(s.u_limit), doc="actuator limit abs(u) <= u_limit (0: none); the filter does not wind up"),
+    Param("u_limit", "plant.u_limit", lambda key, x, n: check_u_limit(key, x), 0.0, slot="ULIM", size=lambda L: 3,
+          kernel=lambda s: np.array(input_range(s.u_limit)), annotation="float | tuple",
+          doc="actuator range: a number u_limit (abs(u) <= u_limit; 0: none) or [u_min, u_max]; the kernel clamps "
+          "there once, and the law's filter (the PID's integral) does not wind up"),
+    Param("u_rate_limit", "plant.u_rate_limit", lambda key, x, n: v.number(key, x, nonneg=True), 0.0, slot="USTEP",
+          kernel=lambda s: s.u_rate_limit * s.Ts,
+          doc="actuator slew limit abs(u_k - u_(k-1)) <= u_rate_limit Ts (input units per second; 0: none)"),
     *_observer("dob2", "observer.dob2", 5.0, (6.0, 11.0, 6.0), (18.0, 6.0, 2.0), "eq. (32)'s matched observer",
                lambda n: N_OBS2),
     Param("feedback", "controller.feedback", lambda key, x, n: v.choice(key, x, FEEDBACKS), "state", override=True,
@@ -279,6 +288,25 @@ PARAMS = (
           slot="KF_DOB", size=lambda L: 1 if L.kalman else 0, kernel=lambda s: float(s.kalman_dob),
           doc="DOBTSMC takes the estimator's d_i, d_i' of a modelled mismatched channel in place of its DOB's "
           "(an option to measure; default: its own DOB, fed the estimates)"),
+    # the PID baseline (controllers/pid.py): its gains ("auto": the design rule), filter, rule and feedforward
+    Param("kp", "controller.kp", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's proportional gain K_p (input units per x1 unit); 'auto': the design rule (docs/pid.md)"),
+    Param("ki", "controller.ki", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's integral gain K_i (per second); 'auto': the design rule"),
+    Param("kd", "controller.kd", lambda key, x, n: _pid_gain(key, x, n), "auto", annotation="float | str",
+          doc="the PID's derivative gain K_d (seconds); 'auto': the design rule"),
+    Param("pid_filter", "controller.pid_filter", _positive, 10.0,
+          doc="the derivative filter N of gains given by hand: T_f = K_d / (N K_p) (the rule sets T_f = Ts / pi)"),
+    Param("pid_crossover", "controller.pid_crossover", lambda key, x, n: v.number(key, x, nonneg=True), 0.0,
+          doc="the design rule's crossover (rad/s); 0: a tenth of the sampling rate, 2 pi / (10 sim.dt)"),
+    Param("pid_margin", "controller.pid_margin", lambda key, x, n: _margin(key, x), 60.0,
+          doc="the design rule's phase margin (degrees, in (0, 90))"),
+    Param("feedforward", "controller.feedforward", lambda key, x, n: v.boolean(key, x), False, annotation="bool",
+          slot="PID_FF", kernel=lambda s: float(s.feedforward),
+          doc="the PID adds (r^(n) - f(r..)) / g(r..) of the nominal model (the reference's feedforward)"),
+    Param("pid_gains", "controller.pid_gains", lambda key, x, n: tuple(float(g) for g in x), (0.0, 0.0, 0.0, 0.0),
+          annotation="tuple", scenario=False, slot="PID", size=lambda L: 4, kernel=lambda s: _pid_slots(s),
+          doc="the PID's (K_p, K_i, K_d, T_f) as used (the rule's for 'auto'; the scenario's specs fill it in)"),
     Param("reference", "reference", lambda key, x, n: v.choice(key, x, REFERENCES), "none", annotation="str",
           scenario=False, doc="the reference r for x1 (the scenario's [reference]; e_i = x_i - r^(i-1)): 'none' "
           "(r = 0), 'expression' (reference.r), 'steps' (reference.steps through the prefilter) or 'table' "
@@ -287,6 +315,51 @@ PARAMS = (
           scenario=False, doc="the command prefilter's bandwidth w (rad/s): w^(n+1) / (s + w)^(n+1)"),
 )
 # fmt: on
+
+
+def _pid_gain(key, x, n):
+    from .pid import check_gain
+
+    return check_gain(key, x, n)
+
+
+def _margin(key, x):
+    m = v.number(key, x, positive=True)
+    if not m < 90:
+        raise ConfigError(key, x, "must be a phase margin in (0, 90) degrees")
+    return m
+
+
+def _pid_slots(s) -> np.ndarray:
+    """``P_PID``: ``K_p``, ``K_i Ts`` (the integral's step per unit error), and the derivative filter's
+    backward-difference coefficients (:func:`dobtsmc.controllers.pid.filter_coefficients`)."""
+    from .pid import filter_coefficients
+
+    kp, ki, kd, tf = s.pid_gains
+    fa, fb = filter_coefficients(kd, tf, s.Ts)
+    return np.array([kp, ki * s.Ts, fa, fb])
+
+
+def check_u_limit(key: str, x: object) -> "float | tuple":
+    """``plant.u_limit``: a number >= 0 (symmetric, 0: none) or a pair ``[u_min, u_max]`` with ``u_min < u_max``."""
+    if isinstance(x, (list, tuple)):
+        pair = v.number_list(key, list(x), 2)
+        if not pair[0] < pair[1]:
+            raise ConfigError(
+                key, list(x), "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max"
+            )
+        return (float(pair[0]), float(pair[1]))
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0:
+        raise ConfigError(key, x, "must be a number >= 0 (|u| <= it; 0: none) or [u_min, u_max], u_min < u_max")
+    return float(x)
+
+
+def input_range(u_limit: "float | tuple") -> tuple:
+    """``(on, u_min, u_max)`` of a checked ``plant.u_limit`` as the kernel reads it (``P_ULIM``): ``on`` 1 or 0."""
+    if isinstance(u_limit, tuple):
+        return (1.0, float(u_limit[0]), float(u_limit[1]))
+    lim = float(u_limit)
+    return (1.0, -lim, lim) if lim > 0 else (0.0, 0.0, 0.0)
 
 
 def kalman_q(key: str, x: object, n: int) -> tuple:
@@ -355,9 +428,9 @@ def _field(name: str) -> Callable:
 # The kernel's vector p, in this order (the offsets P_* and the exported C follow it); a new slot is
 # appended, or put beside its kin: a new order only renames offsets (no number changes).
 # fmt: off
-KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
+KERNEL_ORDER = ("C", "ALPHA", "MODE", "SIGN", "LAG", "COMP", "ULIM", "USTEP", "T", "GAIN", "TS", "FA", "FB", "OBS_SUB",
                 "OBS_H", "ESO_A1", "ESO_A2", "ESO_B", "DOB_K", "DOB_MU", "DOB2_K", "DOB2_MU", "OUT_K", "OUT_MU",
-                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB")
+                "Z0_SET", "Z0", "PRE_AD", "PRE_BD", "KF_M", "KF_DOB", "PID", "PID_FF")
 # fmt: on
 
 

@@ -118,7 +118,7 @@ def _read_file(path: str) -> dict:
     for table, key in (("plant", "file"), ("reference", "table")):
         pf = user.get(table, {}).get(key) if isinstance(user.get(table), dict) else None
         if isinstance(pf, str) and pf and not os.path.isabs(pf):  # relative to the scenario file
-            user[table][key] = os.path.join(os.path.dirname(os.path.abspath(path)), pf)
+            user[table][key] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)), pf))
     return user
 
 

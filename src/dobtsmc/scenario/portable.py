@@ -38,12 +38,11 @@ def overrides(data: dict) -> list:
     return [(k, v) for k, v in mine.items() if k not in skip and theirs.get(k, object()) != v]
 
 
-def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
-    """The scenario as written into the folder ``out``: ``plant.file`` relative to it, the user's own
-    description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
-    differs from the built-in base appended to it."""
+def relative_files(data: dict, out: str) -> dict:
+    """A copy of scenario ``data`` as written into the folder ``out``: ``plant.file`` and ``reference.table``
+    relative to ``out`` (a scenario file's relative paths are read relative to the file: move them together and it
+    still loads); on another drive (Windows) they stay absolute."""
     data = copy.deepcopy(data)
-    plant = data["plant"]
     for table, key in (("plant", "file"), ("reference", "table")):
         node = data.get(table)
         pf = node.get(key) if isinstance(node, dict) else None
@@ -52,6 +51,15 @@ def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
                 node[key] = os.path.relpath(os.path.abspath(pf), os.path.abspath(out))
             except ValueError:  # another drive (Windows): keep it absolute
                 node[key] = os.path.abspath(pf)
+    return data
+
+
+def portable_data(data: dict, out: str, *, diff: bool = True) -> dict:
+    """The scenario as written into the folder ``out``: ``plant.file`` and ``reference.table`` relative to it, the
+    user's own description (a user plant's, if the user wrote none, is not the base's), and with ``diff`` what
+    differs from the built-in base appended to it."""
+    data = relative_files(data, out)
+    plant = data["plant"]
     diff = overrides(data) if diff else []
     desc = str(data.get("description", "")).split(DIFF_MARK)[0]
     base = read_builtin(data["base"])

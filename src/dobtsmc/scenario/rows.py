@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from ..controllers.params import OVERRIDES, PARAMS, REQUIRED, toml_value
+from ..controllers.registry import default_run
 from ..controllers.spec import CONTROLLERS
 from ..plants.base import VARIATION_MODES
 from ..plants.registry import MODELS
@@ -63,7 +64,7 @@ OBSERVER_MODES = ("continuous", "discrete")
 INTEGRALS = ("sample", "rk4")
 EXPRESSION_MODES = ("auto", "compiled", "interpreted")  # sim.expressions (and $DOBTSMC_EXPRESSIONS)
 NOISE_KINDS = ("std", "variance")
-REFERENCE_KEYS = ("r", "steps", "bandwidth", "table", "source")
+REFERENCE_KEYS = ("r", "steps", "profile", "bandwidth", "table", "source")
 REFERENCE_SOURCES = ("scenario", "input")  # reference.source: the exports compute r themselves, or take it in
 PARAM_TABLES = ("nominal", "params", "variance", "param_units")  # [plant] tables keyed by parameter name
 PATTERNS = {  # a pattern part -> what fills it in
@@ -196,21 +197,28 @@ SCENARIO_ROWS = (
     Key("disturbance.<input>_on", "float", 0.0, "s", "switch-on time; 0 before (the first after 0 ends the settle "
         "check)", "a finite number", "disturbance"),
     # [reference]
-    Key("reference.r", "expression", ABSENT, "x1's", "a reference for x1, an expression of t alone; absent with "
-        "reference.steps: regulation (r = 0)", "finite at t = 0 with its n derivatives, within a limit of x1",
-        "reference"),
+    Key("reference.r", "expression", ABSENT, "x1's", "a reference for x1, an expression of t alone (absent with "
+        "reference.steps / .profile / .table; none: regulation, r = 0); with reference.bandwidth the expression, sampled, "
+        "is the prefilter's command (min, max, clip allowed)", "finite at t = 0 with its n derivatives (with "
+        "reference.bandwidth: finite at t = 0), within a limit of x1", "reference"),
     Key("reference.steps", "list[[float, float]]", ABSENT, "[s, x1's]",
         "instead of reference.r: steps [[t0, v0], ...] through the prefilter (0 before the first)",
         "times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
+    Key("reference.profile", "list[[float, float]]", ABSENT, "[s, x1's]",
+        "instead of reference.r: a piecewise-linear profile [[t0, r0], [t1, r1], ...] through the prefilter "
+        "(r0 before t0, the last value after the last point; a soft start is two points)",
+        "at least two points, times >= 0 and strictly increasing, finite values within a limit of x1", "reference"),
     Key("reference.bandwidth", "float", ABSENT, "rad/s", "the prefilter's w: w^(n+1) / (s + w)^(n+1) (with "
-        "reference.steps)", "0 < w < pi / sim.dt, given with reference.steps only", "reference"),
+        "reference.steps, reference.profile, or reference.r to filter)", "0 < w < pi / sim.dt, not with "
+        "reference.table", "reference"),
     Key("reference.table", "str", ABSENT, "-", "instead of reference.r: a CSV file (relative to the scenario) of "
         "columns t, r and optionally r_d1..r_d<n>; a missing derivative from the column below it (docs/tracking.md)",
         "an existing CSV file, t strictly increasing and covering [0, sim.t_end], finite values within a limit "
         "of x1", "reference"),
     Key("reference.source", "str", ABSENT, "-", "where the exported controller gets r..r^(n): 'scenario' (absent: "
         "computes reference.r itself) or 'input' (P_step(s, y, ref), FMU inputs r, r_d1.., step(t, y, ref=...))",
-        "'scenario' or 'input'; 'input' needs reference.r or reference.table", "reference"),
+        "'scenario' or 'input'; 'input' needs reference.r (without reference.bandwidth) or reference.table",
+        "reference"),
     # [noise]
     Key("noise.level", "list[float]", Derived("0 per state", _zeros), _PER_STATE,
         "measurement noise per measured physical state", "one number >= 0 per state", "noise"),
@@ -238,7 +246,8 @@ SCENARIO_ROWS = (
         "step, one compile per new structure); 'interpreted' always the machine; the same numbers bit for bit; "
         "$DOBTSMC_EXPRESSIONS, when set, wins", "'auto', 'compiled' or 'interpreted'", "sim"),
     # [controller] (the parameters: controllers/params.py)
-    Key("controller.run", "list[str]", list(CONTROLLERS), "-", "the controllers simulate runs by default",
+    Key("controller.run", "list[str]", list(default_run()), "-", "the controllers simulate runs by default (pid: "
+        "when asked for)",
         "a non-empty list of " + ", ".join(CONTROLLERS), "run"),
     Key("controller.<kind>.<key>", "as controller.<key>", ABSENT, "as controller.<key>",
         "controller <kind>'s own value of controller.<key> (absent: the shared one)", "as controller.<key>",
@@ -286,6 +295,9 @@ _UNITS = {  # the unit rule of a controller row (units the equations give; "-": 
     "observer.substeps": "-",
     "observer.kalman.bandwidth": "rad/s",
     "plant.u_limit": "plant.input_unit",
+    "plant.u_rate_limit": "plant.input_unit/s",
+    "controller.pid_crossover": "rad/s",
+    "controller.pid_margin": "degree",
 }
 
 

@@ -21,10 +21,10 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from ..controllers.params import PARAMS
-from ..controllers.prefilter import check_bandwidth, check_steps
+from ..controllers.prefilter import check_bandwidth, check_profile, check_steps
 from ..controllers.spec import CONTROLLERS
 from ..errors import ConfigError
-from ..expr import compile_expression, derivatives, value_at
+from ..expr import compile_expression, derivatives, time_names, value_at
 from ..validate import channels as channel_list, choice, number, number_list
 from .reftable import read_table
 from .rows import EXPRESSION_MODES, INTEGRALS, NOISE_KINDS, OBSERVER_MODES, REFERENCE_SOURCES
@@ -116,15 +116,18 @@ class DisturbanceSection:
 @dataclass(frozen=True)
 class ReferenceSection:
     """``[reference]``: ``kind`` ``"none"`` (regulation), ``"expression"`` (``r`` and the texts of
-    ``r, r', ..., r^(n)``), ``"steps"`` (``steps`` as ``(t, v)`` pairs through the prefilter of ``bandwidth``) or
-    ``"table"`` (``table`` a CSV file, its values ``table_data``, :mod:`dobtsmc.scenario.reftable`).  ``source``:
-    where the exported controller gets ``r..r^(n)``: ``"scenario"`` (computed inside) or ``"input"`` (passed in)."""
+    ``r, r', ..., r^(n)``), ``"table"`` (``table`` a CSV file, its values ``table_data``,
+    :mod:`dobtsmc.scenario.reftable`), or a command through the prefilter of ``bandwidth``: ``"steps"`` (``steps``
+    as ``(t, v)`` pairs), ``"profile"`` (``profile``'s points, piecewise linear) or ``"filtered"`` (the expression
+    ``r`` sampled, no derivative texts).  ``source``: where the exported controller gets ``r..r^(n)``:
+    ``"scenario"`` (computed inside) or ``"input"`` (passed in)."""
 
     kind: str = "none"
     r: "str | None" = None
     texts: tuple = ()
     steps: tuple = ()
     bandwidth: float = 0.0
+    profile: tuple = ()
     source: str = "scenario"
     table: "str | None" = None
     table_data: object = field(default=None, compare=False, repr=False)
@@ -133,6 +136,20 @@ class ReferenceSection:
     def external(self) -> bool:
         """``r..r^(n)`` is an input of the exported controller (``reference.source = "input"``)."""
         return self.source == "input"
+
+    @property
+    def prefiltered(self) -> bool:
+        """The command runs through the kernel's prefilter (steps, a profile, a filtered expression)."""
+        return self.kind in PREFILTERED
+
+    @property
+    def mode(self) -> str:
+        """The controllers' reference mode (``ControllerSpec.reference``): ``"steps"`` for every prefiltered
+        command (the kernel holds the prefilter and reads the command per sample), else ``kind``."""
+        return "steps" if self.prefiltered else self.kind
+
+
+PREFILTERED = ("steps", "profile", "filtered")  # the reference kinds whose command runs through the prefilter
 
 
 @dataclass(frozen=True)
@@ -329,15 +346,17 @@ def read_disturbance(plant, dist: dict) -> DisturbanceSection:
 
 
 def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> ReferenceSection:
-    """``[reference]``.  ``reference.r``: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`), each
-    checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.steps`` with ``reference.bandwidth``
+    """``[reference]``.  ``reference.r`` alone: the texts of ``r, r', ..., r^(n)`` (:func:`dobtsmc.expr.derivatives`),
+    each checked by :mod:`dobtsmc.expr` and finite at ``t = 0``; ``reference.r`` with ``reference.bandwidth``: the
+    expression sampled as the prefilter's command (any function of the table, ``min``, ``max``, ``clip`` too: the
+    filter supplies the derivatives); ``reference.steps`` or ``reference.profile`` with ``reference.bandwidth``
     (``0 < w < pi / dt``): the prefilter's command; ``reference.table``: a CSV file covering ``[0, t_end]``
     (:func:`dobtsmc.scenario.reftable.read_table`); ``reference.source``: ``"scenario"`` or ``"input"`` (an
-    expression or a table only).  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
+    unfiltered expression or a table only).  (The plant's limits: :func:`dobtsmc.scenario.validate.check_reference`.)"""
     if not ref:
         return ReferenceSection()
     source = choice("reference.source", ref.get("source", "scenario"), REFERENCE_SOURCES)
-    given = [k for k in ("r", "steps", "table") if k in ref]
+    given = [k for k in ("r", "steps", "profile", "table") if k in ref]
     if len(given) != 1:
         if not given and source == "input":
             raise ConfigError(
@@ -346,11 +365,17 @@ def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> Refe
                 "'input' needs the reference simulate and the golden vectors use: reference.r or reference.table",
             )
         raise ConfigError(
-            "reference", ref, "must set exactly one of reference.r (an expression), reference.steps, reference.table"
+            "reference",
+            ref,
+            "must set exactly one of reference.r (an expression), reference.steps, reference.profile, reference.table",
         )
-    if "bandwidth" in ref and "steps" not in ref:
-        raise ConfigError("reference.bandwidth", ref["bandwidth"], "is for reference.steps (the prefilter) only")
-    if "r" in ref:
+    if "bandwidth" in ref and "table" in ref:
+        raise ConfigError(
+            "reference.bandwidth",
+            ref["bandwidth"],
+            "is for the prefilter only (reference.steps, reference.profile or reference.r to filter)",
+        )
+    if given == ["r"] and "bandwidth" not in ref:
         texts = tuple(derivatives("reference.r", ref["r"], plant.n))
         for k, text in enumerate(texts):
             compile_expression("reference.r", text, plant.n)  # validates (t only: no state in a reference)
@@ -365,13 +390,28 @@ def read_reference(plant, ref: dict, dt: float, t_end: float = math.inf) -> Refe
         raise ConfigError(
             "reference.source",
             source,
-            "is for reference.r or reference.table: reference.steps is the filtered form, whose command is already "
-            "an input (P_set_command, the FMU's r_cmd)",
+            f"is for reference.r or reference.table (an unfiltered r): reference.{given[0]} with reference.bandwidth is the "
+            "filtered form, whose command is already an input (P_set_command, the FMU's r_cmd)",
         )
-    steps = check_steps(ref["steps"])
+    return _prefiltered(ref, given[0], dt)
+
+
+def _prefiltered(ref: dict, given: str, dt: float) -> ReferenceSection:
+    """The prefiltered ``[reference]``: ``reference.<given>`` (``r``, ``profile`` or ``steps``) as the command of the
+    prefilter of ``reference.bandwidth`` (``0 < w < pi / dt``)."""
     if "bandwidth" not in ref:
-        raise ConfigError("reference.bandwidth", None, "must be given with reference.steps (rad/s, the prefilter's)")
+        raise ConfigError("reference.bandwidth", None, f"must be given with reference.{given} (rad/s, the prefilter's)")
     bandwidth = check_bandwidth(ref["bandwidth"], dt)
+    if given == "r":
+        compile_expression("reference.r", ref["r"], names=time_names())  # validates (t only: a command of time)
+        value = value_at(str(ref["r"]), 0.0)
+        if value is None or not math.isfinite(value):
+            raise ConfigError("reference.r", ref["r"], "must be finite at t = 0 (the prefilter's command)")
+        return ReferenceSection("filtered", str(ref["r"]), bandwidth=bandwidth)
+    if given == "profile":
+        points = check_profile(ref["profile"])
+        return ReferenceSection("profile", profile=tuple((float(t), float(v)) for t, v in points), bandwidth=bandwidth)
+    steps = check_steps(ref["steps"])
     return ReferenceSection("steps", steps=tuple((float(t), float(v)) for t, v in steps), bandwidth=bandwidth)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from ..controllers.params import ESTIMATORS, KEEPS, PARAMS, kalman_q, lookup
 from ..controllers.spec import CONTROLLERS, ControllerSpec
 from ..errors import ConfigError
-from ..validate import choice, number_list, str_list
+from ..validate import choice, number, number_list, str_list
 
 __all__ = ["controller_specs", "controller_spec", "z0_list"]
 
@@ -36,6 +36,8 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
         if p.scenario:
             keys[p.field], values[p.field] = lookup(data, kind, p)
     values.update(_estimator(values, n, dt, channels, sensing))
+    if kind == "pid":
+        values["pid_gains"] = _pid_gains(data, values, n, dt, channels, sensing)
     return ControllerSpec(
         kind=kind,
         n=n,
@@ -49,6 +51,39 @@ def controller_spec(data, kind, n, dt, channels, nphys, reference=("none", 0.0),
         ref_bandwidth=reference[1],
         keys=tuple(keys.items()),
     )
+
+
+def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tuple:
+    """The PID's ``(K_p, K_i, K_d, T_f)``: gains given by hand with ``T_f = K_d / (N K_p)``; ``"auto"`` ones from
+    the design rule of :mod:`dobtsmc.controllers.pid` on the nominal chain (``sensing``'s plant and ``pn``), whose
+    ``T_f`` is kept when every gain is the rule's.  A rule that fails (a plant numba cannot compile, a crossover
+    the PID cannot have) is an error only when ``controller.run`` runs the PID (else its gains are 0: the others'
+    scenario loads, and reports, as before)."""
+    from ..controllers import pid
+
+    given = [values[k] for k in ("kp", "ki", "kd")]
+    N = number("controller.pid_filter", values["pid_filter"], positive=True)
+    rule = (0.0, 0.0, 0.0, 0.0)
+    if any(g == "auto" for g in given) and sensing is not None:
+        try:
+            rule = _pid_rule(pid, data, values, n, dt, channels, sensing)
+        except Exception:  # noqa: BLE001 (a plant numba cannot compile, a rule that cannot serve it)
+            if "pid" in data["controller"]["run"]:
+                raise
+            rule = (0.0, 0.0, 0.0, 0.0)  # not run by default: the others' scenario loads (and reports) as before
+    kp, ki, kd = (float(r) if g == "auto" else float(g) for g, r in zip(given, rule))
+    tf = rule[3] if all(g == "auto" for g in given) else pid.hand_filter(kp, kd, N)
+    return (kp, ki, kd, tf)
+
+
+def _pid_rule(pid, data, values, n, dt, channels, sensing) -> tuple:
+    """The design rule's ``(K_p, K_i, K_d, T_f)`` on the nominal chain of ``sensing``'s plant and ``pn``."""
+    plant, _, pn, _ = sensing
+    a, b = pid.nominal_chain(nominal_model(plant, n, channels), n, pn)
+    crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
+    margin = number("controller.pid_margin", values["pid_margin"], positive=True)
+    delay = int(data["sim"].get("delay", 0))
+    return pid.design(a, b, dt, delay=delay, crossover=crossover, margin=margin)
 
 
 def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
@@ -70,7 +105,7 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
                 "observer.estimator", estimator, "is not for controller.feedback = 'output' (the Levant chain)"
             )
         return {}
-    model = _nominal_model(plant, n, channels)
+    model = nominal_model(plant, n, channels)
     sset = sensors.resolve(plant, names, estimator, values["feedback"], x0, pn, model)
     if sset.estimator == "levant":
         return {"feedback": "output"}
@@ -97,7 +132,7 @@ def _estimator(values: dict, n: int, dt: float, channels, sensing) -> dict:
     return {"kf_meas": est.meas, "kf_chan": est.chan, "kf_gain": est.gain}
 
 
-def _nominal_model(plant, n: int, channels):
+def nominal_model(plant, n: int, channels) -> object:
     """The kernel module of a plain state-feedback structure: its ``plant_canonical``, ``plant_f``, ``plant_g``."""
     from ..controllers.kernel import load_kernel
     from ..controllers.layout import Layout

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..controllers.prefilter import commands_at
 from ..controllers.signals import record_signals
 from ..errors import ConfigError
 from .divergence import state_bounds
@@ -121,20 +122,17 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
 
 
 def reference_commands(ref, prefilter: bool, nsteps: int, dt: float) -> np.ndarray:
-    """The loop's per-sample reference input: a steps reference's command per sample (:func:`step_commands`), a
-    table reference's ``r..r^(n)`` at every sample flattened (``n + 1`` per sample, sample after sample: the
+    """The loop's per-sample reference input: a prefiltered reference's command per sample (:func:`step_commands`),
+    a table reference's ``r..r^(n)`` at every sample flattened (``n + 1`` per sample, sample after sample: the
     loop's ``REF_TABLE``), else one 0."""
     if ref.kind == "table":
         return np.ascontiguousarray(ref.table_data.samples(nsteps, dt).ravel())
-    return step_commands(ref.steps if prefilter else None, nsteps, dt)
+    return step_commands(ref if prefilter else None, nsteps, dt)
 
 
-def step_commands(steps, nsteps: int, dt: float) -> np.ndarray:
-    """The step command at each sample ``t_k = k Ts`` (the last step at or before ``t_k``; ``steps`` ``None``:
-    one 0): the input of the controller's prefilter."""
-    if steps is None:
+def step_commands(ref, nsteps: int, dt: float) -> np.ndarray:
+    """The prefilter's command at each sample ``t_k = k Ts`` of the reference section ``ref`` (steps, a profile
+    or a filtered expression: :func:`dobtsmc.controllers.prefilter.commands_at`; ``None``: one 0)."""
+    if ref is None:
         return np.zeros(1)
-    t = np.arange(nsteps + 1) * dt
-    times = np.array([row[0] for row in steps], dtype=np.float64)
-    values = np.array([0.0] + [float(row[1]) for row in steps])
-    return values[np.searchsorted(times, t, side="right")]
+    return commands_at(ref, np.arange(nsteps + 1) * dt)

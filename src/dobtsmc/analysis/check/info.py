@@ -5,7 +5,51 @@ from __future__ import annotations
 
 from .report import INFO, CheckItem
 
-__all__ = ["estimator_item", "model_item"]
+__all__ = ["actuator_item", "estimator_item", "model_item", "pid_item"]
+
+
+def pid_item(sc, controller: str) -> CheckItem:
+    """INFO for the PID baseline: its gains as used and, on the sampled nominal chain linearised at the origin
+    (the model of its design rule, :mod:`dobtsmc.controllers.pid`), the crossover and the phase margin they give."""
+    import cmath
+    import math
+
+    import numpy as np
+
+    from ...controllers import pid
+    from ...scenario.specs import nominal_model
+
+    spec = sc.spec(controller)
+    kp, ki, kd, tf = spec.pid_gains
+    a, b = pid.nominal_chain(nominal_model(sc.plant, spec.n, spec.channels), spec.n, sc.pn)
+    delay = int(sc.sections.sim.delay)
+    w = np.logspace(-3, math.log10(math.pi / spec.Ts), 4000)
+    w = w[w < math.pi / spec.Ts]
+    L = np.array([pid.loop_response((kp, ki, kd, tf), a, b, x, spec.Ts, delay) for x in w])
+    cross = np.nonzero(np.diff(np.sign(np.abs(L) - 1.0)))[0]
+    data = {"kp": kp, "ki": ki, "kd": kd, "tf": tf}
+    txt = f"PID gains K_p = {kp:.6g}, K_i = {ki:.6g}, K_d = {kd:.6g}, T_f = {tf:.6g} s"
+    if cross.size:
+        k = int(cross[-1])
+        pm = 180.0 + math.degrees(cmath.phase(L[k]))
+        pm = (pm + 180.0) % 360.0 - 180.0
+        data.update(crossover=float(w[k]), phase_margin_deg=pm)
+        txt += f"; on the nominal chain: crossover {w[k]:.6g} rad/s, phase margin {pm:.3g} deg"
+    return CheckItem("pid_design", INFO, txt, data)
+
+
+def actuator_item(metrics: dict, t_run: float) -> "CheckItem | None":
+    """INFO with ``plant.u_limit`` / ``plant.u_rate_limit`` set: the time the run's input spent at a limit (where
+    the law's guarantees assume an unsaturated input); ``None`` without a limit."""
+    parts, data = [], {}
+    for key, what in (("u_at_limit_s", "at u_min or u_max (plant.u_limit)"), ("u_at_rate_limit_s", "at the slew "
+                      "limit (plant.u_rate_limit)")):  # fmt: skip
+        if key in metrics:
+            parts.append(f"{metrics[key]:.6g} s ({100 * metrics[key] / t_run:.3g} % of the run) {what}")
+            data[key] = metrics[key]
+    if not parts:
+        return None
+    return CheckItem("actuator", INFO, "the input spent " + "; ".join(parts), data)
 
 
 def model_item(sc) -> CheckItem:

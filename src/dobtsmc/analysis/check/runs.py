@@ -13,7 +13,7 @@ from ...status import OK, of_error
 from .assumptions import assumption1_item, assumption2_item, gain_item, required_gain
 from .bounds import measured_bounds
 from .conditions import alpha_item, controller_keys, hurwitz_item, numbers
-from .info import estimator_item, model_item
+from .info import actuator_item, estimator_item, model_item, pid_item
 from .internal import internal_item
 from .report import FAIL, PASS, SKIP, WARN, CheckItem, CheckReport
 from .sampling import integration_item, sampling_item
@@ -56,6 +56,10 @@ def check_design(
     """
     data = resolve(source, sets)
     n = plant_of(data).n
+    if "c" not in controllers.reads(controller):  # no sliding surface (the PID): its design, then the run
+        sc = load_scenario(data)
+        return CheckReport(data.get("name", "scenario"), controller, [pid_item(sc, controller)] + run_checks(
+            sc, controller, None))  # fmt: skip
     keys = controller_keys(data, controller)
     c = numbers(keys["c"][0], keys["c"][1], n)
     alpha = numbers(keys["alpha"][0], keys["alpha"][1], n)
@@ -131,7 +135,8 @@ def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
         part = getattr(exc, "result", None)
         states = _states(part, sc.plant.n) if part is not None else None
         run = CheckItem("run", FAIL, f"the run {of_error(exc)}: {exc}", {"status": of_error(exc)})
-        return [model_item(sc), *internal, run, sampling_item(sc, spec, c), integration_item(sc, states)]
+        sampling = [sampling_item(sc, spec, c)] if c is not None else []  # (a PID has no surface c)
+        return [model_item(sc), *internal, run, *sampling, integration_item(sc, states)]
     metrics = compute_metrics(res)
     bounds = measured_bounds(res, sc)
     items = [model_item(sc), *internal, run_item(res, sc, metrics)]
@@ -140,11 +145,16 @@ def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
         items.append(assumption2_item(res, sc, spec))
     else:
         items.append(CheckItem("assumption2", SKIP, f"{controller} has no finite-time DOB (Assumption 2 is the DOB's)"))
-    items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller) if robust else ()))
-    items.append(sampling_item(sc, spec, c))
+    if "gain" in controllers.reads(controller):
+        items.append(gain_item(bounds, sc, spec, robust_needs(sc, controller) if robust else ()))
+        items.append(sampling_item(sc, spec, c))
+    else:
+        why = f"{controller} has no switching gain or sliding surface (the paper's conditions are its SMC laws')"
+        items += [CheckItem("switching_gain", SKIP, why), CheckItem("sampling", SKIP, why)]
     items.append(integration_item(sc, _states(res, sc.plant.n)))
     items.append(settle_item(res, sc, metrics))
-    return items
+    act = actuator_item(metrics, float(res.t[-1]))
+    return items + ([act] if act is not None else [])
 
 
 def _shown(v) -> str:

@@ -12,7 +12,7 @@ import tomli_w
 
 from ...errors import ConfigError
 from ...scenario import load_scenario, read_sections
-from ..metrics import step_columns
+from ..metrics import BLOCK_FIELDS, step_columns
 from .keys import get_dotted, label
 
 __all__ = [
@@ -194,6 +194,18 @@ class Study:
         return load_scenario(self.scenario)
 
     @property
+    def n_segments(self) -> int:
+        """The most points a run's ``reference.profile`` has (as :attr:`n_steps`): ``segments``' column count."""
+        counts = [len(read_sections(self.scenario).reference.profile)]
+        counts += [len(v) for a in self.grid if a.key == "reference.profile" and a.index is None for v in a.values]
+        return max(counts)
+
+    @property
+    def block_counts(self) -> dict:
+        """``{block: count}`` of the per-block metrics (:data:`~dobtsmc.analysis.metrics.BLOCK_FIELDS`)."""
+        return {"steps": self.n_steps, "segments": self.n_segments}
+
+    @property
     def param_labels(self) -> tuple:
         """Column names of the varied parameters, grid axes first."""
         return tuple(a.label for a in self.grid) + tuple(a.label for a in self.random)
@@ -283,15 +295,16 @@ class Study:
         Also compiles/loads the engine once in this process, so worker processes find it in
         the on-disk cache instead of all compiling at once.  Returns a new :class:`Study`.
         """
-        from .checks import check_plot_names, plant_param_names, probe_metrics
+        from .checks import check_plot_names, plant_param_columns, probe_metrics
         from ..metrics import ESTIMATION_KEYS
 
         if self.metric_columns:
             return self
         names, widths = probe_metrics(self)
-        if self.n_steps:  # the probe's short run may end before the first step: the count is the study's
-            names += [] if "steps" in names else ["steps"]
-            widths["steps"] = self.n_steps
+        for block, count in self.block_counts.items():  # the probe's short run may end before the first step
+            if count:  # (the count is the study's)
+                names += [] if block in names else [block]
+                widths[block] = count
         keep = self.keep or tuple(n for n in names if n != "window_s" and n not in ESTIMATION_KEYS)
         known = tuple(names) + ESTIMATION_KEYS
         for k in keep:
@@ -299,7 +312,7 @@ class Study:
                 raise ConfigError("metrics.keep", k, f"must be one of {', '.join(known)}")
         pnames = ()
         if self.record_plant_params:
-            pnames = tuple(f"plant_dev.{n}" for n in plant_param_names(self.scenario))
+            pnames = plant_param_columns(self.scenario)
         study = dataclasses.replace(
             self, keep=tuple(keep), metric_columns=metric_columns(keep, widths), plant_param_names=pnames
         )
@@ -311,8 +324,8 @@ def metric_columns(keep, widths: dict) -> tuple:
     """Table columns of the kept metrics: a list-valued metric of width 2 gives ``_lo``/``_hi``."""
     cols = []
     for k in keep:
-        if k == "steps":  # the per-step metric of a steps reference: steps_<i>_<field>
-            cols += step_columns(widths.get(k, 0))
+        if k in BLOCK_FIELDS:  # per step / segment of a steps / profile reference: <block>_<i>_<field>
+            cols += step_columns(widths.get(k, 0), k)
             continue
         w = widths.get(k, 2 if k.endswith(("_band", "_range")) or k == "window_s" else 1)
         cols += [k] if w == 1 else ([f"{k}_lo", f"{k}_hi"] if w == 2 else [f"{k}_{i}" for i in range(w)])

@@ -13,7 +13,8 @@ import tomllib
 from ...errors import ConfigError, SimulationDiverged
 from ...sim.engine import simulate
 from ...status import FAILED, of_error
-from ..metrics import ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
+from ..metrics import BLOCK_FIELDS, ESTIMATION_KEYS, compute_metrics, estimation_error_metrics, flat_steps
+from .checks import plant_deviations
 from .loading import load_study
 from ..reduced import reducible, run_reduction
 from .model import SERIES_SUFFIX, Study
@@ -60,14 +61,14 @@ def _table_value(v):
     return json.dumps(v) if isinstance(v, (list, dict)) else v
 
 
-def _flat_metrics(keep, values, n_steps=0):
+def _flat_metrics(keep, values, counts=None):
     out = {}
     for k in keep:
         v = values.get(k)
         if v is None:
             continue
-        if k == "steps":  # per step of a steps reference: steps_<i>_<field> (metrics.step_columns)
-            out.update(flat_steps(v, n_steps))
+        if k in BLOCK_FIELDS:  # per step / segment: <block>_<i>_<field> (metrics.step_columns)
+            out.update(flat_steps(v, (counts or {}).get(k, 0), k))
             continue
         if isinstance(v, list):
             sfx = ("_lo", "_hi") if len(v) == 2 else [f"_{i}" for i in range(len(v))]
@@ -100,8 +101,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
             dict(base, controller=c, status=FAILED, reason=f"invalid draw: {exc}") for c in study.controllers
         ], series
     if study.plant_param_names:
-        dev = sc.p / sc.pn - 1.0
-        base.update({n: float(x) for n, x in zip(study.plant_param_names, dev)})
+        base.update(plant_deviations(study.plant_param_names, sc.p, sc.pn))
     need_std = any(k not in ESTIMATION_KEYS for k in study.keep)
     need_est = any(k in ESTIMATION_KEYS for k in study.keep)
     reduced = reduce and not study.save_series and not need_est and reducible(study.keep, sc.sections)
@@ -121,7 +121,7 @@ def run_one(study: Study, index: int, *, series_dir=None, return_series: bool = 
         except (ConfigError, ValueError, ArithmeticError) as exc:
             rows.append(dict(row, status=FAILED, reason=f"{type(exc).__name__}: {exc}"))
             continue
-        row.update(_flat_metrics(study.keep, m, study.n_steps))
+        row.update(_flat_metrics(study.keep, m, study.block_counts))
         state, why = fast[1] if res is None else (res.status, res.status_reason)  # ok, or lost tracking
         rows.append(dict(row, status=state, reason=why))
         if study.save_series:
