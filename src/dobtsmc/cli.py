@@ -260,13 +260,8 @@ def _add_tune(sub) -> None:
     t.add_argument("recipe", nargs="?", help="built-in recipe name (dobtsmc list) or a TOML file")
     t.add_argument("--out", metavar="DIR", help="output folder, new or empty (SQLite storage, best.toml, report.md)")
     t.add_argument("--trials", type=int, default=None, metavar="N", help="total trials (default: the recipe's)")
-    t.add_argument(
-        "--validate",
-        type=int,
-        default=None,
-        metavar="N",
-        help="samples per grid value of the recipe's validation of base and best (default: the recipe's; 0: none)",
-    )
+    v_help = "samples per grid value of the recipe's validation of base and best (default: the recipe's; 0: none)"
+    t.add_argument("--validate", type=int, default=None, metavar="N", help=v_help)
     t.add_argument("--workers", type=int, default=None, metavar="N", help="local processes per trial's runs")
     t.add_argument("--dask", default=None, metavar="local|ADDRESS", help="run the trials' runs on Dask")
     t.add_argument("--resume", action="store_true", help="continue a tuning in DIR (only a folder tune started)")

@@ -54,6 +54,23 @@ class TuneResult:
     validation: dict
 
 
+def _checked(recipe, trials, workers, seed, validate) -> tuple:
+    """``(recipe, trials wanted)`` from :func:`run_tune`'s arguments, each checked (nothing written yet)."""
+    recipe = (
+        recipe
+        if isinstance(recipe, Recipe) and seed is None
+        else load_recipe(recipe.to_dict() if isinstance(recipe, Recipe) else recipe, seed=seed)
+    )
+    n_req = int(trials) if trials is not None else recipe.trials
+    if n_req < 1:
+        raise ConfigError("--trials", trials, "must be an integer >= 1")
+    if validate is not None:
+        recipe = _with_validation(recipe, validate)
+    if workers is not None:
+        v.integer("--workers", workers, minimum=1, strict=True)
+    return recipe, n_req
+
+
 RUN_LENGTH = ("trials", "validate")  # how long a tuning runs, not what it tunes: a resume may change them
 
 
@@ -142,18 +159,7 @@ def run_tune(
         in place of the recipe's ``validate.samples``; 0 skips the validation.  Like ``trials`` it sets how
         long the tuning runs, not what it tunes: a resume may change it.
     """
-    recipe = (
-        recipe
-        if isinstance(recipe, Recipe) and seed is None
-        else load_recipe(recipe.to_dict() if isinstance(recipe, Recipe) else recipe, seed=seed)
-    )
-    n_req = int(trials) if trials is not None else recipe.trials
-    if n_req < 1:
-        raise ConfigError("--trials", trials, "must be an integer >= 1")
-    if validate is not None:
-        recipe = _with_validation(recipe, validate)
-    if workers is not None:
-        v.integer("--workers", workers, minimum=1, strict=True)
+    recipe, n_req = _checked(recipe, trials, workers, seed, validate)
     runner = open_executor(workers, dask)  # checked before anything is written; its workers start at the first run
     fresh = written_by(out) is None if os.path.isdir(out) else True  # new or empty (else refused below)
     out, created = open_store(out, "tune", resume=resume)  # the rule of dobtsmc.outdir: a user's folder is refused
