@@ -78,7 +78,7 @@ def _pid_gains(data, values: dict, n: int, dt: float, channels, sensing) -> tupl
 
 def _pid_rule(pid, data, values, n, dt, channels, sensing) -> tuple:
     """The design rule's ``(K_p, K_i, K_d, T_f)`` on the nominal chain of ``sensing``'s plant and ``pn``."""
-    plant, _, pn, _ = sensing
+    plant, _, pn = sensing[:3]  # (plant, x0, pn, noise std, noise quantum)
     a, b = pid.nominal_chain(nominal_model(plant, n, channels), n, pn)
     crossover = number("controller.pid_crossover", values["pid_crossover"], nonneg=True)
     margin = number("controller.pid_margin", values["pid_margin"], positive=True)

@@ -88,7 +88,8 @@ LOADED_KEPT = 32
 def load_engine(scenario, layout) -> tuple:
     """``(engine module, dc)``: the compiled loop for a scenario's plant and expressions and a kernel
     structure, and the expressions' numeric constants.  Kept per plant object, kernel structure, expression texts,
-    plant file content and function table (a study's runs share them: the sources are read and hashed once)."""
+    plant file content and function table (a study's runs share them: the sources are read and hashed once).
+    Each call returns its own copy of ``dc``, which the run writes (the expression machine's stack)."""
     plant = scenario.plant
     key = (
         id(plant),
@@ -101,12 +102,14 @@ def load_engine(scenario, layout) -> tuple:
     )
     found = _LOADED.get(key)
     if found is not None and found[0] is plant:
-        return found[1], found[2]
+        return found[1], found[2].copy()
     module, dc = _load_engine(scenario, layout)
     if len(_LOADED) >= LOADED_KEPT:
         _LOADED.pop(next(iter(_LOADED)))
     _LOADED[key] = (plant, module, dc)
-    return module, dc
+    # a copy per run: the expression machine keeps its stack in dc (expr/vm.py), and the runs of one scenario
+    # go on at once in threads (runner.run_controllers); a shared dc let them overwrite each other's stack
+    return module, dc.copy()
 
 
 def _load_engine(scenario, layout) -> tuple:
