@@ -84,12 +84,13 @@ def check_design(
     return CheckReport(name, controller, items)
 
 
-def run_item(res, sc, metrics: dict) -> CheckItem:
-    """The run itself: FAIL when it lost tracking (``|e1|`` beyond the tracking bound, :mod:`dobtsmc.status`) or
-    never slides (``sign_agreement`` below :data:`SIGN_FLOOR`), else PASS."""
+def run_item(res, sc, metrics: dict, slides: bool = True) -> CheckItem:
+    """The run itself: FAIL when it lost tracking (``|e1|`` beyond the tracking bound, :mod:`dobtsmc.status`) or,
+    for a sliding-mode law (``slides``; a PID has no surface), never slides (``sign_agreement`` below
+    :data:`SIGN_FLOOR`), else PASS."""
     if res.status != OK:
         return CheckItem("run", FAIL, f"the run {res.status}: {res.status_reason}", {"status": res.status})
-    sign = metrics.get("sign_agreement")
+    sign = metrics.get("sign_agreement") if slides else None
     if sign is not None and sign < SIGN_FLOOR:
         return CheckItem(
             "run",
@@ -139,7 +140,7 @@ def run_checks(sc, controller: str, c: list, *, robust: bool = True) -> list:
         return [model_item(sc), *internal, run, *sampling, integration_item(sc, states)]
     metrics = compute_metrics(res)
     bounds = measured_bounds(res, sc)
-    items = [model_item(sc), *internal, run_item(res, sc, metrics)]
+    items = [model_item(sc), *internal, run_item(res, sc, metrics, "gain" in controllers.reads(controller))]
     items += ([estimator_item(sc, spec)] if spec.kalman else []) + [assumption1_item(bounds)]
     if controllers.kind(controller).observer == "dob":
         items.append(assumption2_item(res, sc, spec))
