@@ -43,7 +43,10 @@ def test_numerical_example_passes():
 def test_a_sensor_set_says_which_disturbances_its_estimator_leaves_out():
     """The EHA in position only: the estimator models the matched d2 alone (the mismatched d1 cannot be told
     from x3 by position; docs/sensing.md), and the item says what that does; with the pressures both are states."""
-    item = {i.name: i for i in check_design("eha-position", ["sim.t_end=1"]).items}["estimator"]
+    # the estimator item alone: no robustness runs, no suggestions checked again (verify, robust off)
+    item = {i.name: i for i in check_design("eha-position", ["sim.t_end=1"], verify=False, robust=False).items}[
+        "estimator"
+    ]
     assert item.status == "info" and item.measured == {
         "measured": ["x1"],
         "disturbance_states": ["d2"],
@@ -51,9 +54,10 @@ def test_a_sensor_set_says_which_disturbances_its_estimator_leaves_out():
     }
     assert "a channel DOB fed the estimates sees almost none of it" in item.summary
     sets = ["sim.t_end=1", 'sensors.measured=["x", "P1", "P2"]']
-    item = {i.name: i for i in check_design("eha-position", sets).items}["estimator"]
+    item = {i.name: i for i in check_design("eha-position", sets, verify=False, robust=False).items}["estimator"]
     assert item.measured["disturbance_states"] == ["d1", "d2"] and item.measured["left_out"] == []
-    assert "estimator" not in {i.name for i in check_design("numerical", ["sim.t_end=1"]).items}  # every state measured
+    every = check_design("numerical", ["sim.t_end=1"], verify=False, robust=False)  # every state measured
+    assert "estimator" not in {i.name for i in every.items}
 
 
 def test_fast_mismatched_disturbance_fails_assumption2():
