@@ -65,6 +65,7 @@ NCH = 1
 N_OUT = 0
 OUTPUT_FB = False
 PREFILTER = False
+U_LIMITS = True
 KALMAN = False
 N_KF = 0
 N_KM = 0
@@ -335,9 +336,8 @@ def observers_move(pc) -> float:
 @njit(cache=True, forceinline=True)
 def matched_observer(pc) -> float:
     """1.0 if eq. (32)'s observer runs: it gives ``dhat_n`` (``COMP``) or the sign (``SIGN = observer``, state
-    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing (always in the PID)."""
-    if pc[P_MODE] == MODE_PID:
-        return 0.0
+    feedback); else 0.0, its block ``s[S_OBS2:S_OUT]`` at rest and read by nothing (always in the PID, whose
+    parameters have neither: ``controllers/params.py``'s ``COMP`` and ``SIGN`` rows, no mode test on this path)."""
     if pc[P_COMP] == 1.0:
         return 1.0
     if OUTPUT_FB:
@@ -435,10 +435,20 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
-    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, (ueq + s[S_UN]) / w[W_G])
+    u = limited(pc, s, w, (ueq + s[S_UN]) / w[W_G])
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
+    return u
+
+
+@njit(cache=True, forceinline=True)
+def limited(pc, s, w, u) -> float:
+    """``u`` through the actuator's one clamp (:func:`~dobtsmc.controllers.actuation.clamp_input`) when the
+    structure has a limit (``U_LIMITS``); else ``u`` unchanged, and ``w[W_UON] = 0``: no limit for the anti-windup."""
+    if U_LIMITS:
+        return clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u)
+    w[W_UON] = 0.0
     return u
 
 
@@ -461,7 +471,7 @@ def pid_output(pc, pn, s, t, xm, w) -> float:
         u += (w[W_REF + N_X] - plant_f(xm, t, pn)) / plant_g(xm, t, pn)
         for j in range(N_X):
             xm[j] = w[W_XR + j]
-    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u)
+    u = limited(pc, s, w, u)
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u
@@ -520,8 +530,9 @@ def switch(pc, s, xm, w, sigma_exact) -> float:
             s[S_UN] = pc[P_FA] * s[S_UN] + pc[P_FB] * v  # eq. (6) / (22), exact ZOH discretisation
         s[S_V] = v
         s[S_SGN] = sg
-    s[S_ULAST] = w[W_U]  # the slew limit's last u (the one applied)
-    s[S_USTART] = 1.0
+    if U_LIMITS:  # the slew limit's last u (the one applied); without a limit nothing reads it
+        s[S_ULAST] = w[W_U]
+        s[S_USTART] = 1.0
     if PREFILTER:
         prefilter_update(pc, s, w)
     return v

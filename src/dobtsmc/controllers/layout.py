@@ -154,6 +154,10 @@ class Layout:
     kf_chan : tuple of int
         The 0-based channels whose disturbance ``d_i`` is a state of the estimator (an
         integrated random walk, :mod:`dobtsmc.observers.kalman`).
+    limits : bool
+        The actuator has a limit (``plant.u_limit`` or ``plant.u_rate_limit`` set): the kernel carries the one
+        clamp of the input (:func:`dobtsmc.controllers.actuation.clamp_input`, ``U_LIMITS``); without it ``u``
+        passes unchanged and the clamp is compiled out (it cost 4 % of the ESOSMC loop's instructions).
     """
 
     n: int
@@ -164,6 +168,7 @@ class Layout:
     prefilter: bool = False
     kf_meas: tuple = ()
     kf_chan: tuple = ()
+    limits: bool = True
 
     @property
     def kalman(self) -> bool:
@@ -194,6 +199,7 @@ class Layout:
         n, N, nch = self.n, self.N, self.nch
         c = {"N_X": n, "N_Y": self.ny, "N_OBS": N, "NCH": nch, "N_OUT": self.n_out, "OUTPUT_FB": self.output}
         c["PREFILTER"] = self.prefilter
+        c["U_LIMITS"] = self.limits
         c.update(KALMAN=self.kalman, N_KF=self.n_kf, N_KM=len(self.kf_meas), N_KC=len(self.kf_chan))
         c.update(_offsets(SLOTS, self, "P_"))
         c.update(_offsets(STATE, self, "S_", end="NC"))

@@ -20,6 +20,7 @@ from .params import (  # noqa: F401 (output_observer_defaults, hurwitz_ok, FEEDB
     REQUIRED,
     build_params,
     hurwitz_ok,
+    input_range,
     output_observer_defaults,
 )
 
@@ -153,7 +154,13 @@ class ControllerSpec:
             self.prefilter,
             tuple(self.kf_meas),
             tuple(self.kf_chan),
+            self.limits,
         )
+
+    @property
+    def limits(self) -> bool:
+        """The actuator has a limit: ``plant.u_limit`` (a range) or ``plant.u_rate_limit`` (a slew) is set."""
+        return input_range(self.u_limit)[0] == 1.0 or self.u_rate_limit > 0.0
 
     @property
     def kalman(self) -> bool:

@@ -1,9 +1,9 @@
 """When a run has diverged: a bound per plant state, and the disturbance behind a NaN.
 
-The compiled loop stops at the first NaN or infinity.  A finite blow-up (``1e304``) is
-caught here, in Python, between the loop's pieces (:func:`dobtsmc.sim.engine.run_in_chunks`):
-every recorded sample and the state at the end of each piece are compared with a bound
-per physical plant state,
+The compiled loop stops at the first NaN or infinity, and at a finite blow-up (``1e304``):
+every recorded sample and the state at the end of each piece (:func:`dobtsmc.sim.engine.run_in_chunks`) are
+compared with a bound per physical plant state (in the loop: :func:`dobtsmc.sim.loop.beyond`; :class:`Watch`
+raises the error),
 
     ``bound_i = FACTOR * scale_i``,
 
@@ -54,35 +54,27 @@ def check_state(controller: str, t: float, xp: np.ndarray, bounds: np.ndarray, n
 
 
 class Watch:
-    """Checks the record and the carried state of each piece of a run against the bounds.
+    """Raises :class:`SimulationDiverged` for a piece of a run that the compiled loop stopped beyond a bound.
 
-    ``plan`` is the run's :class:`~dobtsmc.sim.plan.RunPlan` (its ``bounds`` and their record columns
-    ``bound_cols``) and ``rec`` its record.  Raises :class:`SimulationDiverged` at the first recorded sample
-    (or piece end) where a plant state is beyond its bound.  ``row`` is the next row of the record.
+    The loop (:func:`dobtsmc.sim.loop.run`) compares each recorded row's plant state, and the state at the end of
+    each call, with ``plan.bounds`` (the record's ``record[4]``) and stops there: status 2 (the row just recorded)
+    or 3 (the end of the call).  ``plan`` is the run's :class:`~dobtsmc.sim.plan.RunPlan`, ``rec`` its record;
+    ``row`` is the next row of the record (the rows a partial result keeps).
     """
 
     def __init__(self, plan, rec: np.ndarray):
         self.bounds = plan.bounds
-        self.cols = list(plan.bound_cols)
         self.labels = list(plan.plant.state_names)
         self.controller, self.rec, self.row = plan.controller, rec, 0
         self.dt, self.nsteps = plan.dt, plan.nsteps
 
-    def __call__(self, row: int, k: int, xp: np.ndarray, status: int) -> None:
-        """After a piece that recorded rows ``self.row .. row - 1`` and ended at sample ``k``."""
-        first, hit = row, None
-        for j, c in enumerate(self.cols):
-            seg, b = self.rec[self.row : row, c], self.bounds[j]
-            if seg.size and (seg.max() > b or seg.min() < -b):  # two reductions, no temporary array
-                at = self.row + int(np.flatnonzero(np.abs(seg) > b)[0])
-                if at < first:
-                    first, hit = at, j
+    def __call__(self, row: int, k: int, xp: np.ndarray, status: int, which: int = 0) -> None:
+        """After a call of the loop that recorded rows ``self.row .. row - 1`` and ended at sample ``k``."""
         self.row = row
-        if hit is not None:
-            t = float(self.rec[first, 0])
-            self._raise(t, hit, float(self.rec[first, self.cols[hit]]))
-        if status == 0:
-            check_state(self.controller, min(k, self.nsteps) * self.dt, xp, self.bounds, self.labels)
+        if status == 2:  # the last recorded row: its time, the state's value as recorded
+            self._raise(float(self.rec[row - 1, 0]), which, float(xp[which]))
+        if status == 3:
+            self._raise(min(k, self.nsteps) * self.dt, which, float(xp[which]))
 
     def _raise(self, t, j, value):
         raise SimulationDiverged(

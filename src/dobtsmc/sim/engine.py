@@ -24,7 +24,7 @@ from ..status import of_error, tracking_bound, tracking_status
 from ..expr import value_at
 from ..plants.user import explain_compile_error, explain_runtime_error
 from .codegen import load_engine
-from .divergence import Watch, disturbance_cause
+from .divergence import Watch, disturbance_cause, state_bounds
 from .plan import RunPlan, run_plan, step_commands
 from .result import SimulationResult
 
@@ -59,11 +59,12 @@ def signal_names(scenario, spec) -> list:
 
 
 def record_arrays(scenario, spec, rows: int, every: int) -> tuple:
-    """The loop's ``record = (rec, every, slots, hats)``: an empty record of ``rows`` rows, one column per
-    :func:`~dobtsmc.controllers.signals.record_signals` row, and the slots of ``s`` and ``w`` it reads."""
+    """The loop's ``record = (rec, every, slots, hats, bounds)``: an empty record of ``rows`` rows, one column per
+    :func:`~dobtsmc.controllers.signals.record_signals` row, the slots of ``s`` and ``w`` it reads and the
+    divergence bound of each plant state (:func:`dobtsmc.sim.divergence.state_bounds`)."""
     columns = record_signals(scenario.plant, spec)
     slots, hats = (np.array([sig.slot for sig in columns if sig.array == a], dtype=np.int64) for a in ("s", "w"))
-    return np.empty((rows, len(columns))), every, slots, hats
+    return np.empty((rows, len(columns))), every, slots, hats, state_bounds(scenario)
 
 
 def sensor_arrays(scenario, noise: np.ndarray | None = None) -> tuple:
@@ -199,7 +200,7 @@ def _loop(plan: RunPlan, noise, cancel, rows: int, pieces) -> np.ndarray:
     s0 = initial_state(
         eng, plan.pc, plan.pn, layout, y0, reference_at(plan, 0.0)
     )  # Remark 4 from the first measurement
-    record = (np.empty((rows, 1 + len(plan.names))), plan.every, plan.slots, plan.hats)
+    record = (np.empty((rows, 1 + len(plan.names))), plan.every, plan.slots, plan.hats, plan.bounds)
     state = eng.new_state(plan.x0, s0, len(plan.on), plan.delay)
     watch = Watch(plan, record[0])  # a finite blow-up: a bound per plant state
     args = (
@@ -327,7 +328,7 @@ def run_in_chunks(
             state, plant, sensor, pc, timing, modes, record, k, min(k + chunk, nsteps + 1), row
         )
         if watch is not None:
-            watch(row, k, state[0], status)
+            watch(row, k, state[0], status, which)
         if pieces is not None and status == 0:
             row = pieces(record[0], row, watch)
         if status != 0 or k > nsteps:

@@ -47,6 +47,7 @@ __all__ = [
     "measure",
     "actuator",
     "record_row",
+    "beyond",
     "new_state",
     "run",
     "truth",
@@ -145,7 +146,7 @@ def actuator(ubuf, k, delay, u) -> float:
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, ws) -> None:
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, ws) -> None:
     """One row of the record: the columns ``R_*`` of :func:`dobtsmc.controllers.signals.record_signals`.
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
@@ -157,7 +158,7 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, 
     rec, _, slots, hats = record
     w, wr = ws
     # the matched d_n as the nominal model sees it, at the TRUE state (never the measured or estimated one, which
-    # differs with noise, a quantum or an estimator); ``noisy`` is no longer read
+    # differs with noise, a quantum or an estimator)
     dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
     rec[row, 0] = t
     for j in range(N_X):
@@ -192,15 +193,18 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
 @njit(cache=True, nogil=True)
 def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tuple:
     """Samples ``k0 <= k < k1`` of the closed loop; ``(status, k, which, row)``: status 1 = non-finite (``which``
-    -1 the control, else the state's index), ``k`` the next (or failing) sample, ``row`` the record's next row.
+    -1 the control, else the state's index), 2 = the plant state ``which`` of the row just recorded beyond its
+    divergence bound (``record_[4]``: :mod:`dobtsmc.sim.divergence`), 3 = beyond it at the end of the call; ``k``
+    the next (or failing) sample, ``row`` the record's next row.
     Each sample ``t_k = k Ts``: measure, control (:func:`output`), switching term (:func:`switch`, exact sigma from
     the truth), record; then the observer (discrete: :func:`advance`; continuous: in the RK4 stages) and the plant
     over ``[t_k, t_k + Ts)`` under the held ``u`` (RK4, ``nsub`` substeps; with ``delay``, ``u_{k - delay}``).
     Parameters, resolutions and scratch are local to the call (:func:`dobtsmc.sim.rawview.local`: in registers)."""
     (Ts, nsteps, nsub, delay), (discrete, int_rk4) = timing, modes
-    pc, quant = local(P_SIZE), local(N_Y)
+    pc, quant, bound = local(P_SIZE), local(N_Y), local(N_P)
     copy(pc, rawf(pc_), P_SIZE)
     copy(quant, rawf(sensor_[1]), N_Y)
+    copy(bound, rawf(record_[4]), N_P)
     w, wr, bn, bx, bc = local(W_SIZE), local(W_SIZE), local(BN_SIZE), local(BX_SIZE), local(BC_SIZE)
     ct, wd = local(S_NC), local(N_W)
     xp, s, ubuf = rawf(state[0]), rawf(state[1]), rawf(state[2])  # unowned views (rawview), alive for the call
@@ -235,10 +239,14 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
             return 1, k, -1, row
         if k == krec:
             if record[3].size > 0:  # the record reads w at run-time slots: from a copy, so w itself stays in registers
-                copy(wr, w, W_SIZE)
-            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, noisy, (w, wr))
+                copy(wr, w, W_Q)  # what it reads (controllers/signals.py): the estimates, w[:W_Q], and r, w[W_REF]
+                wr[W_REF] = w[W_REF]
+            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, (w, wr))
             row += 1
             krec += every
+            bad = beyond(xp, bound)
+            if bad >= 0:  # a finite blow-up, seen in the row just recorded
+                return 2, k, bad, row
         if k == nsteps:
             return 0, k + 1, 0, row
         if discrete:  # observer as a discrete block at Ts (the deployed form)
@@ -248,7 +256,18 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         bad = first_nonfinite(xp, s, pc)
         if bad >= 0:
             return 1, k + 1, bad, row
-    return 0, k1, 0, row
+    bad = beyond(xp, bound)  # the state the next call starts from (recorded by it, unless between records)
+    return (0, k1, 0, row) if bad < 0 else (3, k1, bad, row)
+
+
+@inner
+def beyond(xp, bound) -> int:
+    """Index of the first plant state ``|xp[j]| > bound[j]`` (its divergence bound), or -1 (a NaN is no breach:
+    :func:`first_nonfinite` stops the loop at it)."""
+    for j in range(N_P):
+        if abs(xp[j]) > bound[j]:
+            return j
+    return -1
 
 
 @inner
