@@ -41,6 +41,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import probe_cases_more
+import probe_cases_new
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -69,6 +70,8 @@ class Case:
     api: "str | None" = None  # Python source of an API case (run in a child): prints a JSON verdict
     family: str = ""
     fsize: "int | None" = None  # RLIMIT_FSIZE of the command (bytes per file): a disk that fills up
+    results: tuple = ()  # exit codes that are a finished result like 0 (design's 3, 4, 5): written, "dobtsmc:" lines
+    cleanup: "Callable[[str], None] | None" = None  # cleanup(case_dir) after the run (a read-only folder made writable)
 
 
 # ----------------------------------------------------------------------------- scenario key families
@@ -1082,7 +1085,11 @@ def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set)
     if "Warning:" in err or "warnings.warn" in err:
         return "a Python warning on stderr: " + [ln for ln in err.splitlines() if "Warning" in ln][0][:200]
     lines = error_lines(err)
-    if rc not in (0, -15, 143) and case.signal_after is None:
+    if rc in case.results:  # a result with verdict lines: each one starts with "dobtsmc", and the files are there
+        bad = [ln for ln in lines if not ln.startswith("dobtsmc")]
+        if bad:
+            return f"exit {rc} (a result) with other lines on stderr: {' | '.join(bad)[:300]}"
+    elif rc not in (0, -15, 143) and case.signal_after is None:
         if len(lines) != 1:
             return f"{len(lines)} lines on stderr: {' | '.join(lines)[:300]}"
         if not lines[0].startswith("dobtsmc"):
@@ -1095,7 +1102,7 @@ def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set)
         if len(mine) != 1 or "interrupted" not in mine[0]:
             return f"after Ctrl-C: {' | '.join(mine)[:300]}"
     o = os.path.join(d, "out")
-    if rc != 0:
+    if rc != 0 and rc not in case.results:
         if case.out_exists:
             if snapshot(o) != before:
                 return "the folder that was there changed"
@@ -1143,6 +1150,8 @@ def run_case(case: Case, root: str) -> dict:
     except Exception as exc:  # the probe's own preparation failed: reported, not hidden
         return {"name": case.name, "clean": False, "why": f"probe error: {type(exc).__name__}: {exc}"[:500]}
     finally:
+        if case.cleanup is not None:
+            case.cleanup(d)
         shutil.rmtree(d, ignore_errors=True)
 
 
@@ -1150,7 +1159,7 @@ def all_cases() -> list:
     cases = []
     for make in ALL:
         cases += make()
-    return cases + probe_cases_more.all_families(Case)
+    return cases + probe_cases_more.all_families(Case) + probe_cases_new.all_families(Case)
 
 
 def main(argv=None) -> int:
