@@ -129,7 +129,14 @@ def compute_metrics(result) -> dict:
     and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`;
     and the whole run's responses, :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial
     response).  Units and meanings: :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
+    A diverged run's record may hold values near the float limit: their squares and products are ``inf``
+    or ``nan`` in the metrics, without a RuntimeWarning on stderr (the run's status says what happened).
     """
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _compute_metrics(result)
+
+
+def _compute_metrics(result) -> dict:
     sec, t = result.sections, result.t
     t_end = float(t[-1])
     win = default_window(sec, t_end)

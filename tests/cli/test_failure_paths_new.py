@@ -1,0 +1,46 @@
+"""Cases of the failure-path probe's newer families (benchmarks/probe_cases_new.py: design, physical plants,
+the PID and the input limits, reference profiles and tables, the exports' reference input) that once gave a
+traceback, a Python warning on stderr or a refusal in more than one line; one representative case per fix.
+"""
+
+from __future__ import annotations
+
+import where  # noqa: F401 (tests/where.py: the tests folder and the repository)
+import contextlib
+import io
+import warnings
+
+import pytest
+
+from dobtsmc.cli import main
+
+FAST = ["--no-plots", "--no-report", "--format", "none"]
+
+
+def run_main(*args):
+    """``main`` in-process: ``(exit code, stderr, the warnings raised)``."""
+    out, err = io.StringIO(), io.StringIO()
+    with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        warnings.simplefilter("always")
+        try:
+            rc = main([str(a) for a in args])
+        except SystemExit as exc:
+            rc = exc.code
+    return rc, err.getvalue(), [w for w in caught if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize(
+    "controller, sets",
+    [
+        ("pid", ["controller.kp=1e300"]),  # u overflows at the first sample
+        ("dobtsmc", ["reference.profile=[[0.0, 0.0], [0.2, 1e300]]", "reference.bandwidth=20.0"]),
+    ],
+)
+def test_a_run_that_diverges_to_the_float_limit_has_its_metrics_without_a_warning(controller, sets, tmp_path):
+    args = ["simulate", "numerical", "--out", tmp_path / "o", *FAST, "--controller", controller]
+    for s in ["sim.t_end=0.05", *sets]:
+        args += ["--set", s]
+    rc, err, warned = run_main(*args)
+    assert rc == 3, err
+    assert not warned, [str(w.message) for w in warned]
+    assert (tmp_path / "o" / "metrics.json").exists()
