@@ -49,7 +49,7 @@ def test_given_columns_are_taken_and_samples_between_rows_interpolated_linearly(
     "header,rows,t_end,message",
     [
         (["t", "r"], [[0, 0], [0.5, 1], [0.9, 2]], 1.0, r"covers t in \[0, 0.9\] s; the run needs \[0, 1\] s"),
-        (["t", "r"], [[0, 0], [0.5, 1], [0.5, 2], [1, 3]], 1.0, "t must be strictly increasing"),
+        (["t", "r"], [[0, 0], [0.5, 1], [0.5, 2], [1, 3]], 1.0, r"t must be strictly increasing \(row 4: 0.5 after 0.5\)"),
         (["t", "r", "r_d3"], [[0, 0, 0], [0.5, 1, 0], [1, 2, 0]], 1.0, "the plant's order n = 2 uses r..r_d2"),
         (["t", "x"], [[0, 0], [0.5, 1], [1, 2]], 1.0, "has a column 'x'"),
         (["t", "r"], [[0, 0], [1, 1]], 1.0, "at least 3"),
@@ -82,3 +82,18 @@ def test_the_naming_rule_of_the_exports_by_its_documented_examples():
     sc = load_scenario("numerical", ['plant.state_names=["2nd", "int"]', "plant.input_name=r"])
     sig = signals(sc, "dobtsmc")
     assert [x.name for x in sig.y] + [sig.u.name] == ["s_2nd", "int_", "r_"]
+
+
+@pytest.mark.parametrize("kind", ["device", "pipe"])
+def test_a_table_that_is_not_a_regular_file_is_refused_not_read_for_ever(tmp_path, kind):
+    import os
+    import subprocess
+    import sys
+
+    path = "/dev/zero" if kind == "device" else str(tmp_path / "fifo")
+    if kind == "pipe":
+        os.mkfifo(path)
+    code = f"from dobtsmc import load_scenario\nload_scenario('numerical', ['reference.table={path}'])"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30)
+    last = proc.stderr.strip().splitlines()[-1]
+    assert "ConfigError: reference.table" in last and "not a regular file" in last, proc.stderr[-500:]

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import os
+import stat
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +73,9 @@ def read_table(path: object, n: int, t_end: float) -> ReferenceTable:
         st = os.stat(path)
     except OSError as exc:
         raise ConfigError(KEY, path, f"cannot be read ({exc.strerror}): give a CSV file of columns t, r") from None
+    if not stat.S_ISREG(st.st_mode):  # a device (/dev/zero) or a pipe would be read for ever
+        what = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a device or a pipe)"
+        raise ConfigError(KEY, path, f"is {what}: give a CSV file of columns t, r")
     key = (os.path.realpath(path), st.st_size, st.st_mtime_ns, n)
     if key not in _CACHE:
         if len(_CACHE) > 16:
@@ -117,7 +121,7 @@ def _parse(path: str, n: int) -> ReferenceTable:
         raise ConfigError(KEY, path, f"has {t.size} rows: at least 3 (a derivative needs three points)")
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0))
-        raise ConfigError(KEY, path, f"t must be strictly increasing (row {i + 3}: {t[i + 1]!r} after {t[i]!r})")
+        raise ConfigError(KEY, path, f"t must be strictly increasing (row {i + 3}: {float(t[i + 1])!r} after {float(t[i])!r})")
     values = np.empty((t.size, n + 1))
     for j, name in enumerate(names):
         values[:, j] = col[name] if name in col else np.gradient(values[:, j - 1], t, edge_order=2)
