@@ -44,3 +44,16 @@ def test_a_run_that_diverges_to_the_float_limit_has_its_metrics_without_a_warnin
     assert rc == 3, err
     assert not warned, [str(w.message) for w in warned]
     assert (tmp_path / "o" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("sets", [["design.bandwidth=1e-300"], ["design.bandwidth=1e-150"],
+                                  ["design.bandwidth=0", "design.settle_time=1e300"]])  # fmt: skip
+def test_a_design_bandwidth_whose_defaults_underflow_is_one_line_naming_it(sets, tmp_path):
+    args = ["design", "numerical", "--out", tmp_path / "d", "--quiet", "--set", "sim.t_end=0.5"]
+    for s in ["design.robust_samples=0", *sets]:
+        args += ["--set", s]
+    rc, err, _ = run_main(*args)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
+    assert lines[0].startswith(f"dobtsmc: error: {sets[-1].split('=')[0]} = "), lines[0]
+    assert not (tmp_path / "d").exists()

@@ -99,17 +99,31 @@ def design_defaults(data: dict, omega: "float | None" = None) -> dict:
     ``omega``: the bandwidth, default the scenario's wish or the plant's own)."""
     inp = design_inputs(data)
     w = omega or inp["omega"]
-    vals = bw.design_values(
-        inp["n"],
-        w,
-        inp["dt"],
-        X=inp["X"],
-        delta=inp["delta"],
-        matched=inp["matched"],
-        observed=inp["observed"],
-        fastest=inp["fastest"],
-    )
-    return {k: _plain(v) for k, v in vals.items()}
+    try:
+        with np.errstate(all="ignore"):
+            vals = bw.design_values(
+                inp["n"],
+                w,
+                inp["dt"],
+                X=inp["X"],
+                delta=inp["delta"],
+                matched=inp["matched"],
+                observed=inp["observed"],
+                fastest=inp["fastest"],
+            )
+        vals = {k: _plain(v) for k, v in vals.items()}
+        bad = next((k for k, v in vals.items() if not all(math.isfinite(x) and x > 0 for x in np.atleast_1d(v))), None)
+    except (ZeroDivisionError, OverflowError):  # a bandwidth far from the float range: w**n under- or overflows
+        bad = "observer.eso.b"
+    if bad is not None:
+        key = inp["omega_source"] if inp["omega_source"].startswith("design.") else "design.bandwidth"
+        raise ConfigError(
+            key,
+            float(data["design"].get(key.split(".")[1], w) or w),
+            f"gives the bandwidth w = {w:g} rad/s, whose design defaults are not finite positive numbers ({bad}): "
+            f"a bandwidth near the plant's time scale and the sampling (at most 0.1 / sim.dt = {0.1 / inp['dt']:g})",
+        )
+    return vals
 
 
 def _plain(v):
