@@ -1078,7 +1078,7 @@ def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set)
     """Why the outcome is not clean (``None``: clean)."""
     if rc is None:
         return "timed out"
-    if rc not in case.codes:
+    if rc not in case.codes and rc not in case.results:
         return f"exit {rc}, expected {case.codes}: {(error_lines(err) or [''])[-1][:200]}"
     if "Traceback" in err:
         return "a traceback on stderr: " + err.strip().splitlines()[-1][:200]
