@@ -57,3 +57,29 @@ def test_a_design_bandwidth_whose_defaults_underflow_is_one_line_naming_it(sets,
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
     assert lines[0].startswith(f"dobtsmc: error: {sets[-1].split('=')[0]} = "), lines[0]
     assert not (tmp_path / "d").exists()
+
+
+PHYSICAL = """STATES = {"pos": "m", "vel": "m/s"}
+INPUT = {"F": "N"}
+DISTURBANCES = {"load": "N"}
+
+
+def dynamics(x, u, w, t, m=1.0, k=2.0):
+    pos, vel = x
+    (load,) = w
+    return [vel, (-k * pos + u + load) / m + BODY]
+
+
+def output(x, t):
+    return x[0]
+"""
+PHYSICAL_TOML = '[plant]\nmodel = "physical"\nfile = "phys.py"\nx0 = [0.5, 0.0]\n\n[sim]\nt_end = 0.2\ndt = 1e-3\n'
+
+
+def test_a_physical_plant_too_deep_for_pythons_parser_is_one_line_naming_the_file(tmp_path):
+    (tmp_path / "phys.py").write_text(PHYSICAL.replace("BODY", " + ".join(f"{k}.0 * pos" for k in range(20000))))
+    (tmp_path / "sc.toml").write_text(PHYSICAL_TOML)
+    rc, err, _ = run_main("show", tmp_path / "sc.toml")
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
+    assert "plant.file" in lines[0] and "phys.py" in lines[0] and "could not be parsed" in lines[0], lines[0]

@@ -160,6 +160,8 @@ def _top_level_lines(path, raw) -> dict:
         tree = ast.parse(raw, filename=path)
     except SyntaxError as exc:
         raise ConfigError(KEY, f"{path}:{exc.lineno}", f"is not valid Python ({exc.msg})") from None
+    except (RecursionError, MemoryError, ValueError) as exc:  # a sum of 20000 terms is too deep for Python's parser
+        raise ConfigError(KEY, path, f"could not be parsed ({exception_text(exc)}): split a huge expression") from None
     lines = {}
     for node in tree.body:
         if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
