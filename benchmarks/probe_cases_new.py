@@ -296,7 +296,7 @@ PHYSICAL = {  # name -> (files, exit codes, words)
     "not affine in w": (_phys("    p, v = x\n    (load,) = w\n    return [v, u - p + load * load]\n"), (2,), ()),
     "input never reaches y": (_phys("    p, v = x\n    return [v, -p]\n"), (2,), ()),
     "relative degree 1": (_phys("    p, v = x\n    return [v + u, -p]\n"), (2,), ()),
-    "singular input map at x0": (_phys("    p, v = x\n    return [v, p * u - p]\n"), (2,), ()),
+    "singular input map at x0": (_phys("    p, v = x\n    return [v, v * u - p]\n"), (2,), ()),
     "singular input map everywhere (0*u)": (_phys("    p, v = x\n    return [v, 0 * u - p]\n"), (2,), ()),
     "huge sum": (_phys(f"    p, v = x\n    return [v, u + {HUGE_SUM}]\n"), (0, 2), ()),
     "deep nesting": (_phys("    p, v = x\n    return [v, u + " + "(" * 150 + "p" + ")" * 150 + "]\n"), (0, 2), ()),
