@@ -83,3 +83,17 @@ def test_a_physical_plant_too_deep_for_pythons_parser_is_one_line_naming_the_fil
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
     assert "plant.file" in lines[0] and "phys.py" in lines[0] and "could not be parsed" in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("command", ["show", "design"])
+@pytest.mark.parametrize("file", ["gone.py", "sub"])
+def test_a_physical_plant_file_missing_is_named_not_the_disturbance_it_would_declare(command, file, tmp_path):
+    (tmp_path / "sub").mkdir()
+    toml = PHYSICAL_TOML.replace("phys.py", file) + '\n[disturbance]\nload = "0.1*sin(t)"\n'
+    (tmp_path / "sc.toml").write_text(toml)
+    args = [command, tmp_path / "sc.toml"] + (["--out", tmp_path / "d"] if command == "design" else [])
+    rc, err, _ = run_main(*args)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1, err[-1500:]
+    assert lines[0].startswith("dobtsmc: error: plant.file = ") and file in lines[0], lines[0]
+    assert not (tmp_path / "d").exists()

@@ -167,8 +167,11 @@ def singular_time(pm, eng, rec: np.ndarray, names, pn) -> "float | None":
 
 def context(file) -> dict:
     """What the scenario's keys of a physical plant depend on (:func:`dobtsmc.scenario.merge.context`): the declared
-    parameters, disturbance inputs, states, units, the default observed channels and ``r`` (``{}``: no file yet)."""
-    if not isinstance(file, str) or not file or not os.path.isfile(file):
+    parameters, disturbance inputs, states, units, the default observed channels and ``r`` (``{}``: no file yet).
+    A file named but missing, a folder or not a string is refused here, naming ``plant.file``: the keys it would
+    declare (its disturbance inputs, parameters) are not known without it, and refusing one of them instead would
+    hide the cause."""
+    if file is None:
         return {}
     pm = declared_model(file)
     return {
