@@ -642,6 +642,95 @@ def _fmu_interface(d, rc, out, err):
     return None
 
 
+FMU_PARAMS = r"""
+import ctypes, json, os, sys, zipfile
+import xml.etree.ElementTree as ET
+fmu, where = sys.argv[1], sys.argv[2]
+with zipfile.ZipFile(fmu) as z:
+    z.extractall(where)
+md = ET.parse(os.path.join(where, "modelDescription.xml")).getroot()
+vr = {v.get("name"): int(v.get("valueReference")) for v in md.iter("ScalarVariable")}
+ident = md.find("CoSimulation").get("modelIdentifier")
+lib = ctypes.CDLL(os.path.join(where, "binaries", "linux64", ident + ".so"))
+LOG = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+ALLOC = ctypes.CFUNCTYPE(ctypes.c_void_p, ctypes.c_size_t, ctypes.c_size_t)
+FREE = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
+libc = ctypes.CDLL(None)
+libc.calloc.restype = ctypes.c_void_p
+libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+libc.free.argtypes = [ctypes.c_void_p]
+logged = []
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOG), ("allocateMemory", ALLOC), ("freeMemory", FREE), ("stepFinished", ctypes.c_void_p),
+                ("componentEnvironment", ctypes.c_void_p)]
+cb = Callbacks(LOG(lambda env, name, status, cat, msg: logged.append(msg.decode(errors="replace"))),
+               ALLOC(lambda n, size: libc.calloc(n, size)), FREE(lambda p: libc.free(p)), None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
+c = lib.fmi2Instantiate(b"probe", 1, md.get("guid").encode(), b"file:///", ctypes.byref(cb), 0, 1)
+out = {}
+def setr(names, values):
+    n = len(names)
+    return lib.fmi2SetReal(ctypes.c_void_p(c), (ctypes.c_uint * n)(*[vr[k] for k in names]), ctypes.c_size_t(n),
+                           (ctypes.c_double * n)(*values))
+def getr(name):
+    v = (ctypes.c_double * 1)()
+    lib.fmi2GetReal(ctypes.c_void_p(c), (ctypes.c_uint * 1)(vr[name]), ctypes.c_size_t(1), v)
+    return v[0]
+lib.fmi2SetupExperiment.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_int,
+                                    ctypes.c_double]
+lib.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+ts = float(next(v.find("Real").get("start") for v in md.iter("ScalarVariable") if v.get("name") == "Ts"))
+gain0 = getr("controller.gain")
+ok = lambda name, cond, *why: out.__setitem__(name, ["clean" if cond else "bad", *map(str, why)])
+ok("setup", lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0)
+ok("enter init", lib.fmi2EnterInitializationMode(ctypes.c_void_p(c)) == 0)
+setr(["x1", "x2", "r", "r_d1", "r_d2"], [1.0, -1.0, 0.0, 0.5, 0.0])
+setr(["controller.gain"], [-1.0])
+st = lib.fmi2ExitInitializationMode(ctypes.c_void_p(c))
+ok("init with gain -1 refused at exit", st == 3, st, logged[-1:] )
+setr(["controller.gain"], [gain0])
+st = lib.fmi2ExitInitializationMode(ctypes.c_void_p(c))
+ok("init again with the gain back", st == 0, st, logged[-1:])
+for name, vals in [("gain nan", {"controller.gain": float("nan")}), ("gain -1", {"controller.gain": -1.0}),
+                   ("gain inf", {"controller.gain": float("inf")}), ("c[0] -1", {"controller.c[0]": -1.0}),
+                   ("T 0", {"controller.T": 0.0}), ("alpha[1] 1", {"controller.alpha[1]": 1.0}),
+                   ("gain 4.5 with T -1 (together)", {"controller.gain": 4.5, "controller.T": -1.0})]:
+    if any(k not in vr for k in vals):
+        ok(name, False, "no such parameter", [k for k in vals if k not in vr])
+        continue
+    st = setr(list(vals), list(vals.values()))
+    ok(f"step-time {name} refused, gain kept", st == 3 and getr("controller.gain") == gain0, st,
+       getr("controller.gain"), logged[-1:])
+st = lib.fmi2DoStep(c, 0.0, ts, 1)
+ok("a step after the refusals", st == 0 and abs(getr("u")) < 1e300, st, getr("u"))
+st = setr(["controller.gain"], [4.5])
+ok("gain 4.5 accepted", st == 0 and getr("controller.gain") == 4.5, st, getr("controller.gain"))
+st = lib.fmi2SetReal(ctypes.c_void_p(c), (ctypes.c_uint * 1)(10 ** 6), ctypes.c_size_t(1), (ctypes.c_double * 1)(1.0))
+ok("an unknown value reference refused", st == 3, st)
+lib.fmi2Terminate(ctypes.c_void_p(c))
+lib.fmi2FreeInstance.restype = None
+lib.fmi2FreeInstance(ctypes.c_void_p(c))
+print(json.dumps(out))
+"""
+
+
+def _fmu_params(d, rc, out, err):
+    """The FMU's tunable parameters through FMI 2.0 itself (ctypes, no FMPy): a refused value returns fmi2Error,
+    names the rule in the log and leaves every parameter as it was."""
+    why = _fmu_interface(d, rc, out, err)
+    if why or rc != 0:
+        return why
+    proc = subprocess.run([sys.executable, "-c", FMU_PARAMS, os.path.join(d, "out", "dobtsmc.fmu"),
+                           os.path.join(d, "fmu")], capture_output=True, text=True, timeout=120)  # fmt: skip
+    if proc.returncode != 0:
+        return "FMU probe crashed: " + proc.stderr.strip()[-400:]
+    verdicts = json.loads(proc.stdout.strip().splitlines()[-1])
+    bad = {k: v for k, v in verdicts.items() if v[0] != "clean"}
+    return "; ".join(f"{k}: {v}" for k, v in bad.items())[:800] or None
+
+
 def export_ref_cases(Case) -> list:
     fam = "export-ref"
     cases = []
@@ -681,8 +770,9 @@ def export_ref_cases(Case) -> list:
         cases.append(Case("export ref C harness: P_set_params bad values", [*EXPORT, "--set",
                                                                            "reference.source='input'"], (0,), (),
                           ("dobtsmc.c", "dobtsmc.h"), family=fam, check=_harness, timeout=300))  # fmt: skip
-        cases.append(Case("export ref FMU interface", [*EXPORT, "--fmu", "--set", "reference.source='input'"], (0,), (),
-                          ("dobtsmc.fmu",), family=fam, check=_fmu_interface, timeout=300))  # fmt: skip
+        cases.append(Case("export ref FMU interface and parameters", [*EXPORT, "--fmu", "--set",
+                                                                      "reference.source='input'"], (0,), (),
+                          ("dobtsmc.fmu",), family=fam, check=_fmu_params, timeout=300))  # fmt: skip
         cases.append(Case("export ref FMU --set gain=-1", [*EXPORT, "--fmu", "--set", "reference.source='input'",
                                                            "--set", "controller.gain=-1"], (2,), ("controller.gain",),
                           family=fam))  # fmt: skip
