@@ -71,6 +71,19 @@ def test_integer_powers_are_numbas_products(tmp_path):
         assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), n
 
 
+def test_a_huge_integer_power_is_math_pow_not_a_hundred_thousand_products():
+    # x**100000 as numba's products is a text of 100000 multiplications whose numba typing did not end (the
+    # failure-path probe's physical plant "huge power" timed out at 300 s); beyond PRODUCT_POWER_MAX: math.pow
+    from dobtsmc.plants.physical.emit import PRODUCT_POWER_MAX
+
+    x = sympy.Symbol("x", real=True)
+    pr = Printer({x: "x"})
+    for e in (x**100000, x**-100000, x ** sympy.Rational(200001, 2), x ** (PRODUCT_POWER_MAX + 1)):
+        text = pr.doprint(e)
+        assert text.startswith("math.pow(x, ") and len(text) < 80, text[:200]
+    assert "pow" not in pr.doprint(x**PRODUCT_POWER_MAX)  # up to it: the products, bit for bit numba's
+
+
 # ------------------------------------------------------------------ C through cgen: compiles strictly, same bits
 
 ARRAYS = {"xp", "dxp", "p", "pn", "w", "xc", "out"}

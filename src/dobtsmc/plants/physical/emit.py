@@ -22,8 +22,9 @@ Parameters are read by index (``p[j]``, ``pn[j]``, the order of ``ChainForm.para
 changed value never compiles.  The one printer writes Python; the C is cgen's translation of it,
 so both evaluate the same operations in the same order: integer powers are products in the order
 numba's own ``x**n`` multiplies (binary powering from the low bit: ``x**3 = x*(x*x)``,
-``x**4 = (x*x)*(x*x)``, ``x**-2 = 1.0/(x*x)``), ``x**(1/2)`` is ``math.sqrt``, a half power
-``x**(3/2)`` is ``x*math.sqrt(x)``, other powers ``math.pow``; numbers are printed exactly
+``x**4 = (x*x)*(x*x)``, ``x**-2 = 1.0/(x*x)``) up to ``|n| = PRODUCT_POWER_MAX`` (beyond, the products'
+text grows as ``n`` and numba's typing of it does not end: ``math.pow``), ``x**(1/2)`` is ``math.sqrt``, a
+half power ``x**(3/2)`` is ``x*math.sqrt(x)``, other powers ``math.pow``; numbers are printed exactly
 (``repr`` of the double).  Subexpressions are shared by ``sympy.cse``, and the non-trivial base
 of a power is given a name first, so a product never repeats its work.
 """
@@ -40,9 +41,10 @@ from sympy.printing.pycode import PythonCodePrinter
 from ...errors import ConfigError
 from .trace import KEY
 
-__all__ = ["DECORATOR", "power_text", "float_text", "Printer", "body", "emit_module"]
+__all__ = ["DECORATOR", "PRODUCT_POWER_MAX", "power_text", "float_text", "Printer", "body", "emit_module"]
 
 DECORATOR = "@njit(cache=True, forceinline=True)"
+PRODUCT_POWER_MAX = 64  # x**n with |n| above this is math.pow: x**100000 as products would be 100000 of them
 
 
 def power_text(base: str, n: int) -> str:
@@ -103,6 +105,8 @@ class Printer(PythonCodePrinter):
     def _print_Pow(self, e, rational=False):
         base = self.parenthesize(e.base, PRECEDENCE["Pow"], strict=False)
         ex = e.exp
+        if ex.is_Rational and abs(ex.p) // ex.q > PRODUCT_POWER_MAX:
+            return f"math.pow({self._print(e.base)}, {self._print(ex)})"
         if ex.is_Integer and ex != 0:
             n = int(ex)
             text = power_text(base, abs(n))
@@ -118,6 +122,8 @@ class Printer(PythonCodePrinter):
 def _splits(e) -> bool:
     """A power the printer writes as a product or a root: its base is worth a name of its own."""
     x = e.exp
+    if x.is_Rational and abs(x.p) // x.q > PRODUCT_POWER_MAX:
+        return False
     return (x.is_Integer and abs(int(x)) >= 2) or (x.is_Rational and x.q == 2 and abs(x.p) >= 3)
 
 
