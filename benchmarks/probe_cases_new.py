@@ -212,6 +212,10 @@ def design_cases(Case) -> list:
                           check=_design_written, timeout=300))  # fmt: skip
     cases.append(Case("design good (fast)", [*DESIGN, *DESIGN_FAST], (0,), (), ("design.toml", "design.md"),
                       family=fam, results=DESIGN_RESULTS, check=_design_written, timeout=300))  # fmt: skip
+    cases.append(Case("design a physical plant (fast)", ["design", "{dir}/sc.toml", "--out", "{out}", "--quiet",
+                                                         *DESIGN_FAST], (0,), (), ("design.toml", "design.md"),
+                      prepare=_files(_phys()), family=fam, results=DESIGN_RESULTS, check=_design_written,
+                      timeout=300))  # fmt: skip
     # output folders: nothing already there is lost
     cases.append(Case("design no --out", ["design", "numerical", *DESIGN_FAST], (2,), ("--out",), family=fam))
     cases.append(Case("design --out a user folder", [*DESIGN, *DESIGN_FAST], (2,), ("out",), prepare=_user_folder,
@@ -239,11 +243,12 @@ def design_cases(Case) -> list:
     for limit in (0, 4096, 200_000):
         cases.append(Case(f"design disk full at {limit} B", [*DESIGN, *DESIGN_FAST], (0, 2), ("--out",),
                           fsize=limit, results=DESIGN_RESULTS, family=fam, timeout=300))  # fmt: skip
-    for after in (0.5, 2.0, 5.0, 9.0, 14.0):
+    for after in (0.3, 0.8, 1.2, 1.6, 2.0, 2.6, 3.5):  # a warm fast design takes 2-5 s
         cases.append(Case(f"design ctrl-c at {after}s", [*DESIGN, *DESIGN_FAST], (130, 0), (), (),
                           signal_after=after, family=fam, check=_interrupt_clean))  # fmt: skip
-    cases.append(Case("design sigterm at 6s", [*DESIGN, *DESIGN_FAST], (-15, 143, 130, 0), (), (), signal_after=6.0,
-                      sig=signal.SIGTERM, family=fam, check=_interrupt_clean))  # fmt: skip
+    for after in (1.0, 2.2):
+        cases.append(Case(f"design sigterm at {after}s", [*DESIGN, *DESIGN_FAST], (-15, 143, 130, 0), (), (),
+                          signal_after=after, sig=signal.SIGTERM, family=fam, check=_interrupt_clean))  # fmt: skip
     return cases
 
 
@@ -322,17 +327,19 @@ PHYSICAL = {  # name -> (files, exit codes, words)
     "no STATES": (_phys(head='INPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,), ("STATES",)),
     "two inputs": (_phys(head='STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N", "G": "N"}\n'
                               'DISTURBANCES = {"load": "N"}'), (2,), ("INPUT",)),
-    "no dynamics": ({"phys.py": 'STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\n', "sc.toml": PHYS_TOML}, (2,),
-                    ("dynamics",)),
+    "no dynamics": ({"phys.py": 'STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}\n',
+                     "sc.toml": PHYS_TOML}, (2,), ("dynamics",)),
     "empty file": ({"phys.py": "", "sc.toml": PHYS_TOML}, (2,), ()),
-    "not utf-8": ({"phys.py": b"# r\xe9glage\n" + PHYS_OK.encode(), "sc.toml": PHYS_TOML}, (0, 2), ()),
+    "not utf-8": ({"phys.py": b"# r\xe9glage\n" + _phys()["phys.py"].encode(), "sc.toml": PHYS_TOML}, (2,),
+                  ("phys.py",)),
     "module raises": ({"phys.py": "raise RuntimeError('at import')\n", "sc.toml": PHYS_TOML}, (2,), ("phys.py",)),
     "module exits": ({"phys.py": "raise SystemExit(0)\n", "sc.toml": PHYS_TOML}, (2,), ("phys.py",)),
     "module interrupts": ({"phys.py": "raise KeyboardInterrupt\n", "sc.toml": PHYS_TOML}, (2, 130), ()),
     "x0 of 3": (_phys(toml=PHYS_TOML.replace("[0.5, 0.0]", "[0.5, 0.0, 1.0]")), (2,), ("plant.x0",)),
     "x0 unknown name": (_phys(toml=PHYS_TOML.replace("[0.5, 0.0]", "{ pos = 0.5, q = 0.0 }")), (2,), ("q",)),
     "plant.n given": (_phys(toml=PHYS_TOML.replace("[plant]\n", "[plant]\nn = 2\n")), (2,), ("plant.n",)),
-    "disturbance of an unknown input": (_phys(toml_extra='\n[disturbance]\nzz = "1"\n'), (2,), ()),
+    "disturbance of an unknown input": (_phys(toml=PHYS_TOML.replace("[disturbance]\n", '[disturbance]\nzz = "1"\n')),
+                                        (2,), ("disturbance.zz",)),
     "disturbance names an unknown symbol": (
         _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "0.1*sin(q)"')), (2,), ("q",)),
     "disturbance names a state and a parameter": (
