@@ -1,4 +1,4 @@
-"""Probe case families for the commands and inputs added after probe_cases_more.py (issue 32, item 5):
+"""Probe case families for the commands and inputs added after probe_cases_more.py:
 ``dobtsmc design`` (bad scenarios, bad and hostile ``--set`` values, existing, read-only and full output
 folders, Ctrl-C), physical plant files (malformed physics, hostile disturbance expressions, missing files),
 the PID baseline and the input limits, ``reference.profile`` / ``reference.table``, and the exports'

@@ -113,30 +113,22 @@ def matched_label(names) -> str:
     return names[names.index("sigma_est") + n]  # lumped d_1..d_n follow sigma_est
 
 
+@np.errstate(over="ignore", invalid="ignore")  # a run diverged to the float limit: inf / nan metrics, no warnings
 def compute_metrics(result) -> dict:
     """Metrics of a :class:`~dobtsmc.SimulationResult` as a JSON-ready dict.
 
-    Keys: ``settle_time_s`` (``|x1|`` within ``metrics.settle_band``, reach and stay,
-    checked up to :func:`settle_until`), ``x1_band``, ``x2_band``, ``d1_error_band``
-    (estimate minus true value of the first observed mismatched disturbance; ``None``
-    for TSMC), ``sigma_band``, ``u_band``, ``u_tv_per_s``, ``x1_peak`` (max ``|x1|`` in
-    the window), ``u_peak`` (max ``|u|`` over the run), ``window_s``, ``sign_agreement``
-    (fraction of window samples where the sign used equals the exact ``sgn(sigma)``),
-    ``dn_error_band`` (eq. 32's estimate of the matched ``d_n`` minus the true one, when
-    that observer runs); with output feedback ``sign_agreement`` is left out (the exact
-    sigma of the output chain needs derivatives of the disturbances) and
-    ``yhat_error_band`` / ``ydot_error_band`` give the output observer's error on ``y = x1``
-    and on ``y' = x2 + d1``; physical plants ``<state>_range`` (whole run); a reference :func:`tracking_metrics`;
-    and the whole run's responses, :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial
-    response).  Units and meanings: :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
-    A diverged run's record may hold values near the float limit: their squares and products are ``inf``
-    or ``nan`` in the metrics, without a RuntimeWarning on stderr (the run's status says what happened).
+    Keys: ``settle_time_s`` (``|x1|`` within ``metrics.settle_band``, reach and stay, checked up to
+    :func:`settle_until`), ``x1_band``, ``x2_band``, ``d1_error_band`` (estimate minus true value of the first
+    observed mismatched disturbance; ``None`` for TSMC), ``sigma_band``, ``u_band``, ``u_tv_per_s``, ``x1_peak``
+    (max ``|x1|`` in the window), ``u_peak`` (max ``|u|`` over the run), ``window_s``, ``sign_agreement`` (fraction
+    of window samples where the sign used equals the exact ``sgn(sigma)``), ``dn_error_band`` (eq. 32's estimate of
+    the matched ``d_n`` minus the true one, when that observer runs); with output feedback ``sign_agreement`` is
+    left out (the exact sigma of the output chain needs derivatives of the disturbances) and ``yhat_error_band`` /
+    ``ydot_error_band`` give the output observer's error on ``y = x1`` and on ``y' = x2 + d1``; physical plants
+    ``<state>_range`` (whole run); a reference :func:`tracking_metrics`; and the whole run's responses,
+    :func:`run_response_metrics` (IAE, ISE, ITAE, control energy, the initial response). Units and meanings:
+    :mod:`.metric_table`; the disturbance responses: :func:`event_metrics`.
     """
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _compute_metrics(result)
-
-
-def _compute_metrics(result) -> dict:
     sec, t = result.sections, result.t
     t_end = float(t[-1])
     win = default_window(sec, t_end)
