@@ -240,10 +240,10 @@ def design_cases(Case) -> list:
                                                           *DESIGN_FAST], (2,), ("ro",),
                           prepare=_read_only("ro", user_file=False), cleanup=_writable_again("ro"),
                           family=fam))  # fmt: skip
-    for limit in (0, 4096, 200_000):
+    for limit in (0, 1000, 2200, 200_000):  # design.toml is about 1.9 kB, design.md 2.5 kB
         cases.append(Case(f"design disk full at {limit} B", [*DESIGN, *DESIGN_FAST], (0, 2), ("--out",),
                           fsize=limit, results=DESIGN_RESULTS, family=fam, timeout=300))  # fmt: skip
-    for after in (0.3, 0.8, 1.2, 1.6, 2.0, 2.6, 3.5):  # a warm fast design takes 2-5 s
+    for after in (0.3, 0.8, 1.2, 1.4, 1.5, 1.6, 1.7, 1.8, 2.0, 2.6, 3.5):  # a warm fast design: 1.5-5 s
         cases.append(Case(f"design ctrl-c at {after}s", [*DESIGN, *DESIGN_FAST], (130, 0), (), (),
                           signal_after=after, family=fam, check=_interrupt_clean))  # fmt: skip
     for after in (1.0, 2.2):
