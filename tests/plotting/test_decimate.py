@@ -79,3 +79,21 @@ def test_the_comparison_png_draws_the_end_of_the_run():
         for _name, ts, _ys in lines:
             assert ts[0] == res.t[0] and ts[-1] == res.t[-1]
             assert np.diff(ts).max() < 0.02  # no straight line over the end of the run (bins of 8 s / 600)
+
+
+def test_a_diverged_trace_near_the_float_limit_is_drawn_without_numpy_warnings():
+    # a run that diverged to 1e300 (simulate's default plots and report.html): float32 levels are inf and the
+    # bins' sums overflow, silently (the warnings were RuntimeWarning lines on the command's stderr)
+    import warnings
+
+    from dobtsmc.plotting.comparison import bin_means, envelope_order
+    from dobtsmc.plotting.html.lod import is_solid, level_values
+
+    t = np.linspace(0.0, 1.0, 20001)
+    y = np.where(t < 0.5, -1.7e308, 1.7e308) * np.sin(40 * t) ** 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.isinf(level_values(t, y, 100)).any()
+        is_solid(t, y)
+        envelope_order(np.full(5, -1.7e308), np.full(5, 1.7e308))
+        bin_means(t, y, 100)

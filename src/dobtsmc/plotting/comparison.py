@@ -124,13 +124,14 @@ def bin_means(t, y, nmax: int) -> "tuple[np.ndarray, np.ndarray]":
     if t.size <= int(nmax) + 2:
         return t.copy(), y.copy()
     idx, starts = _bins(t, int(nmax))
-    sums = np.add.reduceat(np.nan_to_num(y), starts)
-    counts = np.add.reduceat(np.isfinite(y).astype(np.float64), starts)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a diverged run's sums may overflow
+        sums = np.add.reduceat(np.nan_to_num(y), starts)
+        counts = np.add.reduceat(np.isfinite(y).astype(np.float64), starts)
         mean = _spread(sums / counts, idx[starts], int(nmax))
     return np.r_[t[0], bin_centres(float(t[0]), float(t[-1]), int(nmax)), t[-1]], np.r_[y[0], mean, y[-1]]
 
 
+@np.errstate(over="ignore", invalid="ignore")  # extremes near the float limit (a diverged run): no warning
 def envelope_order(y_min: np.ndarray, y_max: np.ndarray) -> np.ndarray:
     """``True`` where a bin of :func:`decimate` is drawn minimum first (the trace rises through it: the next
     bin's middle is above the previous one's), so a line through the bins' extremes follows the trace."""

@@ -54,6 +54,7 @@ def values_per_level(nb: int, n: int, style: str = "line") -> int:
     return 2 * nb + 2 if style in ("line", "band") else nb + 2
 
 
+@np.errstate(over="ignore", invalid="ignore")  # a diverged run near the float limit: inf, no warning
 def level_values(t: np.ndarray, y: np.ndarray, nb: int, style: str = "line") -> np.ndarray:
     """The stored ``float32`` values of the level of ``nb`` bins: the first sample, the bins, the last sample.
 
@@ -93,6 +94,7 @@ def level_points(values: np.ndarray, nb: int, n: int, t0: float, t1: float) -> t
     return x, values
 
 
+@np.errstate(over="ignore", invalid="ignore")  # a diverged run near the float limit: inf, no warning
 def is_solid(t: np.ndarray, y: np.ndarray) -> bool:
     """Whether a line through the extremes of :data:`BASE_BINS` bins fills its plot: the median bin's band
     spans more than :data:`SOLID` of the trace's range (a chattering switching signal)."""
