@@ -429,6 +429,10 @@ def pid_cases(Case) -> list:
         args, codes, words = _pid(sets, (0, 3, 4))
         cases.append(Case(f"pid good {' '.join(sets)}", args, codes, words, ("metrics.json",), family="pid",
                           results=(3, 4)))  # fmt: skip
+    for ctl, s in [("pid", "controller.kp=1e300"), ("dobtsmc", "controller.gain=1e308"), ("pid", "plant.x0=[1e300, 0.0]")]:
+        args = ["simulate", "numerical", "--out", "{out}", "--controller", ctl, "--set", "sim.t_end=0.3", "--set", s]
+        cases.append(Case(f"diverged with plots and report: {ctl} {s}", args, (3,), (), ("metrics.json", "report.html"),
+                          results=(3,), family="pid", timeout=300))  # fmt: skip
     for ctl in ("dobtsmc", "tsmc", "esosmc"):
         for s in ["plant.u_limit=[1.0, -1.0]", "plant.u_rate_limit=-1"]:
             args, codes, words = _pid([s], (2,), (s.split("=")[0],), controller=ctl)

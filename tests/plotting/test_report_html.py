@@ -199,3 +199,20 @@ def test_a_sweep_records_its_report_and_resumes_over_it(tmp_path):
     assert "report.html" in outputs  # recorded as an output a --resume rewrites (not a user's file)
     run_study(study, str(out), workers=1, progress=False, resume=True)  # not refused
     assert (out / "report.html").exists()
+
+
+def test_a_run_that_diverged_at_its_first_sample_has_its_report(tmp_path):
+    # one recorded sample first: the x range was (t0, t0), which Bokeh refuses ("report.html not written: ValueError"),
+    # also when another controller ran the whole run (the range was the first controller's)
+    import warnings
+
+    from dobtsmc import load_scenario
+    from dobtsmc.analysis.metrics import compute_metrics
+    from dobtsmc.plotting.html.run import write_run_report
+    from dobtsmc.runner import run_controllers
+
+    res = run_controllers(load_scenario("numerical", ["sim.t_end=0.05", "controller.kp=1e300"]), ["pid", "dobtsmc"])
+    assert res["pid"].t.size == 1 and res["pid"].status == "diverged"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert write_run_report(res, {c: compute_metrics(r) for c, r in res.items()}, str(tmp_path / "r.html")) > 0

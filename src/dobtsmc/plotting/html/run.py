@@ -105,9 +105,9 @@ def _figures(results: dict, panels: list, store: dict) -> tuple:
     refill the sources."""
     from bokeh.models import ColumnDataSource, CustomJS, Range1d
 
-    first = next(iter(results.values()))
-    n, t0, dt = _grid(first)
-    t1 = float(first.t[-1])
+    longest = max(results.values(), key=lambda r: r.t.size)  # a run that diverged at once has one sample
+    n, t0, dt = _grid(longest)
+    t1 = max(float(longest.t[-1]), t0 + dt)  # Bokeh refuses a range of zero width
     xr = Range1d(t0, t1, bounds=(t0, t1), min_interval=dt)
     srcs, ids, views, rends, ctls, figs = [], [], [], [], [], []
     for j, (s, view) in enumerate(panels):
