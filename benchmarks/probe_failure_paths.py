@@ -1111,7 +1111,7 @@ def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set)
     else:
         for f in case.files:
             if not os.path.exists(os.path.join(o, f)):
-                return f"exit 0 but {f} is missing"
+                return f"exit {rc} but {f} is missing"
     gone = [n for n in beside if not n.startswith(".") and n != "out" and not os.path.lexists(os.path.join(d, n))]
     if gone:
         return f"a file that was there is gone: {gone[:3]}"
