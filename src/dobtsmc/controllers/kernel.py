@@ -209,7 +209,7 @@ def plant_binding(plant) -> str:
     """Source binding ``plant_canonical``, ``plant_f``, ``plant_g`` (and the adapter of a canonical plant, or the
     generated module of a physical plant file, as text: the module's functions are compiled with the kernel)."""
     if getattr(plant, "derived", False):
-        return plant.source + "\n" + PHYSICAL_ALIASES
+        return plant.compiled_source + "\n" + PHYSICAL_ALIASES
     if plant.kind == "physical":
         return (
             f"from {plant.module} import canonical as plant_canonical, f_nom as plant_f, "

@@ -46,6 +46,7 @@ __all__ = [
     "perturb",
     "PlantModel",
     "load_user_module",
+    "load_user_plant",
     "per_second",
     "canonical_plant",
 ]
@@ -203,6 +204,14 @@ class PlantModel:
         return self.kind == "physical" and bool(self.source)
 
     @property
+    def compiled_source(self) -> str:
+        """``source`` without its docstring, which names the file: the code the kernel binds (and
+        :meth:`digest` hashes), so the same file text under another name or folder is the same kernel."""
+        if not self.source.startswith('"""'):
+            return self.source
+        return self.source[self.source.index('"""', 3) + 3 :].lstrip("\n")
+
+    @property
     def source_label(self) -> str:
         """The name a physical plant file's generated module goes by in messages and the exported C (``maglev_chain.py``)."""
         return f"{os.path.splitext(os.path.basename(self.file or 'plant'))[0]}_chain.py"
@@ -256,14 +265,19 @@ class PlantModel:
         position.  A user's functions are compiled with bounds-checked indexing and without
         numba's on-disk cache (which keys on a file's size and time, not its content: the
         generated module, named by the content's hash, is the cache).
+
+        The binding names the file by its content's hash alone, never by its path
+        (:func:`load_user_plant`): the same text in two folders is one kernel and one engine,
+        compiled once (a test's plant file in a fresh temporary folder compiled afresh every
+        run); another text is another hash, so another kernel.
         """
         if self.file is None:
             head = f"from {self.module} import {self.f} as _uf_py, {self.g} as _ug_py\n"
             opts = "forceinline=True"
         else:
             head = (
-                "from dobtsmc.plants.base import load_user_module as _load_user\n"
-                f"_um = _load_user('dobtsmc_userplant_{self.digest()}', {self.file!r})\n"
+                "from dobtsmc.plants.base import load_user_plant as _load_user\n"
+                f"_um = _load_user({_register_user_file(self.file)!r})\n"
                 f"_uf_py = _um.{self.f}\n_ug_py = _um.{self.g}\n"
             )
             opts = "forceinline=True, boundscheck=True"
@@ -282,9 +296,45 @@ class PlantModel:
         if self.file is None:
             return "builtin"
         if self.derived:  # the generated module: the derivation's code and the branch are in it too
-            return hashlib.sha256(self.source.encode()).hexdigest()[:16]
+            return hashlib.sha256(self.compiled_source.encode()).hexdigest()[:16]
         with open(self.file, "rb") as fh:
             return hashlib.sha256(fh.read()).hexdigest()[:16]
+
+
+_USER_FILES: dict = {}  # content digest -> (path, bytes) of the user plant files this process bound into a kernel
+
+
+def _register_user_file(file: str) -> str:
+    """The content digest of the user plant file ``file`` (:meth:`PlantModel.digest`), its text kept under it for
+    :func:`load_user_plant`."""
+    with open(file, "rb") as fh:
+        data = fh.read()
+    digest = hashlib.sha256(data).hexdigest()[:16]
+    _USER_FILES[digest] = (file, data)
+    return digest
+
+
+def load_user_plant(digest: str) -> types.ModuleType:
+    """The user plant file of content ``digest`` as module ``dobtsmc_userplant_<digest>`` (one per text in a
+    process): imported from the text read when its kernel's source was written (:meth:`PlantModel.user_binding`,
+    in this process), so the module is the text its name says even if the file changed since, and its code
+    names the file it was read from (numba's messages)."""
+    name = f"dobtsmc_userplant_{digest}"
+    if name in sys.modules:
+        return sys.modules[name]
+    if digest not in _USER_FILES:
+        raise ImportError(f"{name}: no user plant file with this content was read in this process")
+    file, data = _USER_FILES[digest]
+    loader = _FromText(name, file, data)
+    spec = importlib.util.spec_from_file_location(name, file, loader=loader)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    try:
+        loader.exec_module(mod)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return mod
 
 
 class _SourceOnly(importlib.machinery.SourceFileLoader):
@@ -294,6 +344,17 @@ class _SourceOnly(importlib.machinery.SourceFileLoader):
 
     def get_code(self, fullname):  # noqa: ANN201 (importlib's protocol)
         return self.source_to_code(self.get_data(self.path), self.path)
+
+
+class _FromText(_SourceOnly):
+    """A loader that compiles a text read earlier (under the file's name), never the file as it is now."""
+
+    def __init__(self, fullname, path, data: bytes):
+        super().__init__(fullname, path)
+        self._data = data
+
+    def get_code(self, fullname):  # noqa: ANN201 (importlib's protocol)
+        return self.source_to_code(self._data, self.path)
 
 
 def load_user_module(name: str, file: str, register: bool = True) -> types.ModuleType:
