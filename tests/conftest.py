@@ -4,6 +4,7 @@ import signal
 import pytest
 
 from dobtsmc import load_scenario, simulate
+from documented import DocumentedScripts
 
 HERE = os.path.dirname(__file__)
 
@@ -21,3 +22,13 @@ def numerical_runs():
     """The paper's Section 4.1 setup, all three controllers, simulated once per session."""
     sc = load_scenario("numerical")
     return sc, {c: simulate(sc, c) for c in ("tsmc", "esosmc", "dobtsmc")}
+
+
+@pytest.fixture(scope="session")
+def documented_scripts(tmp_path_factory):
+    """The docs' commands that two tests check (tests/documented.py, :data:`SHARED_COMMANDS`), each run once per
+    session: :class:`DocumentedScripts` in a folder every xdist worker of the session shares."""
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "documented-scripts"
+    root.mkdir(exist_ok=True)
+    return DocumentedScripts(root)

@@ -16,9 +16,15 @@ prints as text with every number taken out, then number by number:
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import os
 import platform
 import re
+import shutil
+import subprocess
+import sys
+from contextlib import contextmanager
+from pathlib import Path
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 LOCK = os.path.join(ROOT, "constraints.txt")
@@ -90,3 +96,66 @@ def differences(printed: str, documented: str, rel: float, exact: "bool | None" 
             if (x != y) if exact else abs(fx - fy) > tol:
                 out.append(f"line {k + 1}: printed {x}, documented {y}" + ("" if exact else f" (tolerance {tol:.3g})"))
     return out
+
+
+# ----------------------------------------------------------------------------- documented scripts, run once
+# The commands of the docs that two tests check: the page's run as written (tests/test_docs.py) and "the documented
+# numbers are what the script prints" (tests/test_docs.py, tests/report/test_sensor_table.py,
+# tests/report/test_eha_sensors.py).  Each is run once per test session, as written, and both tests read its output.
+SHARED_COMMANDS = (
+    "python benchmarks/sensor_table.py --workers 2",  # docs/sensing.md
+    "dobtsmc tune docs/examples/pendulum-tune.toml --out tune-pendulum --workers 2",  # docs/design.md
+    "python docs/examples/eha_sensors_table.py",  # docs/engine.md
+)
+
+
+def clone_folder(work: Path) -> Path:
+    """A fresh folder holding the repository's docs/ and benchmarks/ (as a clone does), where the docs' commands run."""
+    work.mkdir()
+    for d in ("docs", "benchmarks"):
+        os.symlink(os.path.join(os.path.abspath(ROOT), d), work / d)
+    return work
+
+
+def command_env() -> dict:
+    """The environment the docs' commands run in: this Python's scripts (``dobtsmc``, ``python``) first on PATH."""
+    return dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
+
+
+@contextmanager
+def _locked(path: Path):
+    try:
+        import fcntl
+    except ImportError:  # no fcntl: each xdist worker runs the command itself
+        yield
+        return
+    with open(path, "w") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+class DocumentedScripts:
+    """Runs each of :data:`SHARED_COMMANDS` once per session (once for all xdist workers: the first runs it under a
+    file lock, the others read what it printed); ``run(cmd)`` -> ``(returncode, stdout, stderr, folder)``, ``folder``
+    the clone folder it ran in (with what it wrote)."""
+
+    def __init__(self, root: Path):
+        self.root = root
+
+    def run(self, cmd: str) -> tuple:
+        if cmd not in SHARED_COMMANDS:
+            raise KeyError(f"{cmd!r} is not one of SHARED_COMMANDS")
+        folder = self.root / f"cmd{SHARED_COMMANDS.index(cmd)}"
+        done = folder / "ran.json"
+        with _locked(self.root / f"cmd{SHARED_COMMANDS.index(cmd)}.lock"):
+            if not done.is_file():
+                shutil.rmtree(folder, ignore_errors=True)  # a run stopped half-way
+                folder.mkdir(parents=True)
+                work = clone_folder(folder / "clone")
+                out = subprocess.run(["bash", "-c", cmd], cwd=work, env=command_env(), capture_output=True, text=True)
+                done.write_text(json.dumps([out.returncode, out.stdout, out.stderr]))
+        code, stdout, stderr = json.loads(done.read_text())
+        return code, stdout, stderr, folder / "clone"

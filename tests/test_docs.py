@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 
+import documented  # tests/documented.py
 import pytest
 
 MODULES = [
@@ -137,21 +138,24 @@ EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "docs", "examples")
 PENDULUM_REL = 0.02
 
 
+PENDULUM_TUNE = "dobtsmc tune docs/examples/pendulum-tune.toml --out tune-pendulum --workers 2"  # docs/design.md's
+
+
 @pytest.mark.slow
-def test_pendulum_tuning_numbers_are_what_the_script_prints(tmp_path):
+def test_pendulum_tuning_numbers_are_what_the_script_prints(documented_scripts):
     """docs/design.md's pendulum tuning block is what docs/examples/pendulum_tune_table.py prints
     (30 trials of 20 short runs, about 30 s on 2 workers): the same numbers under the lock (tests/documented.py),
-    within the measured spread elsewhere."""
+    within the measured spread elsewhere.  The tuning is docs/design.md's command as written (the script's
+    ``run_tune`` with the same arguments), run once for this test and the page's run (``documented_scripts``)."""
     pytest.importorskip("optuna")
     sys.path.insert(0, EXAMPLES)
-    sys.path.insert(0, os.path.dirname(__file__))
     try:
-        import documented
         import pendulum_tune_table as ptt
     finally:
         sys.path.remove(EXAMPLES)
-        sys.path.remove(os.path.dirname(__file__))
-    diff = documented.differences(ptt.block(str(tmp_path / "tune-pendulum"), workers=2), ptt.documented(), PENDULUM_REL)
+    code, _, stderr, folder = documented_scripts.run(PENDULUM_TUNE)
+    assert code == 0, stderr[-3000:]
+    diff = documented.differences(ptt.table(str(folder / "tune-pendulum")), ptt.documented(), PENDULUM_REL)
     assert diff == [], "\n".join(diff)
 
 
@@ -395,14 +399,15 @@ def test_every_bash_block_is_run_or_says_why_not():
             assert m.group(1), f"{rel}: a 'not run' block says why"
 
 
-def _run_page(rel: str, tmp_path, markers=("", "slow")) -> None:
+def _run_page(rel: str, tmp_path, scripts, markers=("", "slow")) -> None:
     """Run every command of ``rel``'s blocks in order, in a fresh folder that holds the repository's docs/ and
-    benchmarks/ (as a clone does): each must exit 0, or the code its comment states (``# ...: exit 1``)."""
-    work = tmp_path / "clone"
-    work.mkdir()
-    for d in ("docs", "benchmarks"):
-        os.symlink(os.path.join(ROOT, d), work / d)
-    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ["PATH"])
+    benchmarks/ (as a clone does): each must exit 0, or the code its comment states (``# ...: exit 1``).
+
+    A command another test checks the output of (``documented.SHARED_COMMANDS``: a script whose numbers the docs
+    print) is run once per session by ``scripts`` (the ``documented_scripts`` fixture), as written in a clone
+    folder of its own; what it wrote there is linked into this page's folder for the commands after it."""
+    work = documented.clone_folder(tmp_path / "clone")
+    env = documented.command_env()
     for marker, cmds in command_blocks(rel):
         if marker not in markers:
             continue
@@ -411,16 +416,36 @@ def _run_page(rel: str, tmp_path, markers=("", "slow")) -> None:
                 continue
             said = re.search(r"#.*:\s*exit (\d+)\b", cmd)  # "# two checks fail: exit 1"
             want = int(said.group(1)) if said else 0
-            out = subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True)
-            assert out.returncode == want, f"{rel}: {cmd}\n{out.stderr[-3000:]}"
+            bare = _strip_comment(cmd)
+            if bare in documented.SHARED_COMMANDS:
+                code, _, stderr, there = scripts.run(bare)
+                for made in there.iterdir():
+                    if not (work / made.name).exists():
+                        os.symlink(made, work / made.name)
+            else:
+                out = subprocess.run(["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True)
+                code, stderr = out.returncode, out.stderr
+            assert code == want, f"{rel}: {cmd}\n{stderr[-3000:]}"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("rel", _doc_files())
-def test_every_documented_command_runs_as_written(rel, tmp_path):
+def test_every_documented_command_runs_as_written(rel, tmp_path, documented_scripts):
     """Every command of the README's and the docs' bash blocks, run as written from a clone's root (the long
     jobs are written shortened, e.g. ``--trials 2``; a block that cannot run here is marked ``not run``)."""
-    _run_page(rel, tmp_path)
+    _run_page(rel, tmp_path, documented_scripts)
+
+
+def test_the_shared_commands_are_the_docs_as_written():
+    """Each command run once for two tests (documented.SHARED_COMMANDS) is a command of the docs' run blocks."""
+    written = {
+        _strip_comment(cmd)
+        for rel in _doc_files()
+        for marker, cmds in command_blocks(rel)
+        if marker in ("", "slow")
+        for cmd in cmds
+    }
+    assert set(documented.SHARED_COMMANDS) <= written, set(documented.SHARED_COMMANDS) - written
 
 
 def test_the_quick_start_writes_report_html(tmp_path):

@@ -41,19 +41,26 @@ def _stats(values: dict) -> tuple:
 
 def block(out: str, workers: int = 2) -> str:
     """Tune the pendulum into ``out`` and return the Markdown block of docs/design.md."""
+    from dobtsmc.analysis.tune import run_tune
+
+    run_tune(RECIPE, out, workers=workers)  # what `dobtsmc tune docs/examples/pendulum-tune.toml --out OUT` runs
+    return table(out)
+
+
+def table(out: str) -> str:
+    """The Markdown block of docs/design.md from the pendulum's finished tuning folder ``out``."""
     import pyarrow.parquet as pq
 
     from dobtsmc import load_scenario
     from dobtsmc.analysis.check import check_design
-    from dobtsmc.analysis.tune import opened_study, run_tune, run_values
+    from dobtsmc.analysis.tune import load_recipe, n_complete, opened_study, run_values
 
     import optuna
 
-    res = run_tune(RECIPE, out, workers=workers)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     with opened_study(out) as study:
-        best_t = study.best_trial
-    rec = res.recipe
+        best_t, done = study.best_trial, n_complete(study)
+    rec = load_recipe(RECIPE)
     base_sc = load_scenario(rec.scenario)
     best_sc = load_scenario(os.path.join(out, "best.toml"))
     b, t = base_sc.data, best_sc.data
@@ -72,7 +79,7 @@ def block(out: str, workers: int = 2) -> str:
     ]  # fmt: skip
     rep = check_design(os.path.join(out, "best.toml"), [], "dobtsmc")
     lines = [
-        f"Measured ({res.n_complete} trials of {rec.study.n_runs} runs; `tune-pendulum/report.md`;"
+        f"Measured ({done} trials of {rec.study.n_runs} runs; `tune-pendulum/report.md`;"
         " regenerate with `python docs/examples/pendulum_tune_table.py`):",
         "",
         f"| over the {rec.study.n_runs} runs (\\|x1\\| over [5, 10] s, rad) | defaults | best (trial {best_t.number}) |",

@@ -124,9 +124,10 @@ REL = 0.25
 
 
 @pytest.mark.slow
-def test_documented_numbers_are_what_the_script_prints():
+def test_documented_numbers_are_what_the_script_prints(documented_scripts):
     """docs/design.md's eha-sensors block is what docs/examples/eha_sensors_table.py prints (210 runs of 30 s):
-    the same numbers under the lock (tests/documented.py), within the measured spread elsewhere."""
+    the same numbers under the lock (tests/documented.py), within the measured spread elsewhere.  The script is run
+    as docs/engine.md writes it, once for this test and the page's run (tests/test_docs.py; documented_scripts)."""
     sys.path.insert(0, EXAMPLES)
     sys.path.insert(0, HERE)
     try:
@@ -135,5 +136,7 @@ def test_documented_numbers_are_what_the_script_prints():
     finally:
         sys.path.remove(EXAMPLES)
         sys.path.remove(HERE)
-    diff = documented.differences(est.block(), est.documented(), rel=REL)
+    code, stdout, stderr, _ = documented_scripts.run("python docs/examples/eha_sensors_table.py")
+    assert code == 0, stderr[-3000:]
+    diff = documented.differences(stdout, est.documented(), rel=REL)
     assert diff == [], "\n".join(diff)

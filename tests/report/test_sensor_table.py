@@ -125,20 +125,18 @@ REL = 0.10
 
 
 @pytest.mark.slow
-def test_documented_table_is_what_the_script_prints(tmp_path, capsys):
+def test_documented_table_is_what_the_script_prints(documented_scripts):
     # docs/sensing.md "Sensor sets": DEFAULT_ROWS over noise seeds 0-9 (90 runs of 30 s, about a minute on 2 workers),
-    # the same numbers under the lock (tests/documented.py), within REL elsewhere
+    # the same numbers under the lock (tests/documented.py), within REL elsewhere.  The script is run as docs/sensing.md
+    # writes it, once for this test and the page's run (tests/test_docs.py; the documented_scripts fixture)
     import os
-    import sys
+
+    import documented  # tests/documented.py
 
     here = where.TESTS
-    sys.path.insert(0, here)
-    try:
-        import documented
-    finally:
-        sys.path.remove(here)
-    assert main(["--workers", "2", "--out", str(tmp_path / "t")]) == 0
-    printed = "\n".join(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("|"))
+    code, stdout, stderr, _ = documented_scripts.run("python benchmarks/sensor_table.py --workers 2")
+    assert code == 0, stderr[-3000:]
+    printed = "\n".join(ln for ln in stdout.splitlines() if ln.startswith("|"))
     text = open(os.path.join(here, "..", "docs", "sensing.md"), encoding="utf-8").read()
     block = text.split("<!-- sensor-table: begin", 1)[1].split("<!-- sensor-table: end -->", 1)[0]
     doc = "\n".join(ln for ln in block.splitlines() if ln.startswith("|"))
