@@ -45,6 +45,14 @@ class SimulationDiverged(RuntimeError):
         what = f"non-finite {signal}" if bound is None else f"{signal} = {value:.6g}, beyond its bound +-{bound:.3g}"
         super().__init__(f"{controller}: simulation diverged at t = {t:.6g} s ({what})")
 
+    @property
+    def reason(self) -> str:
+        """The message without the controller's name in front: a run's ``status_reason`` (its controller is the
+        record's, and the command line's line names it once)."""
+        text = str(self)
+        head = f"{self.controller}: "
+        return text[len(head) :] if text.startswith(head) else text
+
 
 class SimulationSingular(SimulationDiverged):
     """A run of a physical plant reached a state where its chain form is singular (``g = L_b x_n = 0``: the input no

@@ -100,7 +100,7 @@ def _simulate(scenario, name, cancel=None):
         )
         partial = getattr(exc, "result", None)
         if partial is not None:  # the record up to where it stopped, its reason the named one
-            partial.meta["status_reason"] = str(named)
+            partial.meta["status_reason"] = named.reason
             named.result = partial
         raise named from None
     except ZeroDivisionError:

@@ -140,6 +140,11 @@ def test_divergence_cli(tmp_path, capsys):
     m = json.loads((out / "metrics.json").read_text())  # each controller's partial record, with its status
     assert {k: v["status"] for k, v in m.items()} == dict.fromkeys(("tsmc", "esosmc", "dobtsmc"), "diverged")
     assert all("diverged at t = " in v["status_reason"] for v in m.values())
+    # one line per run, naming its controller once ("dobtsmc: esosmc: diverged: simulation diverged at ..."; the
+    # reason repeated the name: "dobtsmc: esosmc: diverged: esosmc: simulation ...")
+    for c in m:
+        assert f"dobtsmc: {c}: diverged: simulation diverged at t = " in err
+        assert not m[c]["status_reason"].startswith(f"{c}:")
     res = SimulationResult.from_parquet(str(out / "dobtsmc.parquet"))
     assert res.status == "diverged" and 0 < res.t[-1] < 5.0
 

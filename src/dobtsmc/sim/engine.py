@@ -277,7 +277,7 @@ def with_partial(exc: SimulationDiverged, plan: RunPlan, rec: np.ndarray, rows: 
     ``diverged`` (or ``singular``): what ``dobtsmc simulate`` writes for a run that did not finish."""
     part = rec[:rows].copy()
     fill_post_columns(part, plan.names)
-    exc.result = _result(plan, part, of_error(exc), str(exc))
+    exc.result = _result(plan, part, of_error(exc), exc.reason)
     return exc
 
 
