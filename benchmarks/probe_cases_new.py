@@ -253,8 +253,22 @@ def design_cases(Case) -> list:
 
 
 def _previous_simulate(d):
-    proc = subprocess.run([sys.executable, "-m", "dobtsmc.cli", "simulate", "numerical", "--out",
-                           os.path.join(d, "out"), *QUIET, "--set", "sim.t_end=0.5"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dobtsmc.cli",
+            "simulate",
+            "numerical",
+            "--out",
+            os.path.join(d, "out"),
+            *QUIET,
+            "--set",
+            "sim.t_end=0.5",
+        ],
+        capture_output=True,
+        text=True,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"preparation simulate exited {proc.returncode}: {proc.stderr[-800:]}")
 
@@ -272,7 +286,7 @@ def _phys(dyn_body=None, head=None, extra="", toml_extra="", toml=None):
     """A physical plant file: PHYS_OK with its dynamics' body, its head (STATES/INPUT/DISTURBANCES) replaced."""
     text = PHYS_OK
     if head is not None:
-        text = head + text[text.index("\n\n\ndef dynamics"):]
+        text = head + text[text.index("\n\n\ndef dynamics") :]
     if dyn_body is not None:
         start = text.index("    p, v = x")
         end = text.index("\n\n\ndef output")
@@ -287,7 +301,10 @@ PHYSICAL = {  # name -> (files, exit codes, words)
     "syntax error": (_phys("    p, v = x\n    return [v, (u +]\n"), (2,), ("phys.py",)),
     "unknown symbol": (_phys("    p, v = x\n    return [v, (u - q * p)]\n"), (2,), ("phys.py",)),
     "calls __import__ in dynamics": (
-        _phys("    p, v = x\n    __import__('os')\n    return [v, u + p.__class__.__name__]\n"), (2,), ("phys.py",)),
+        _phys("    p, v = x\n    __import__('os')\n    return [v, u + p.__class__.__name__]\n"),
+        (2,),
+        ("phys.py",),
+    ),
     "attribute access in dynamics": (_phys("    p, v = x\n    return [v, u + p.real]\n"), (0, 2), ()),
     "state's attribute call": (_phys("    p, v = x\n    return [v, u + p.conjugate()]\n"), (0, 2), ()),
     "returns a string": (_phys("    p, v = x\n    return [v, 'u']\n"), (2,), ()),
@@ -295,8 +312,11 @@ PHYSICAL = {  # name -> (files, exit codes, words)
     "returns None": (_phys("    p, v = x\n"), (2,), ()),
     "returns nan": (_phys("    p, v = x\n    return [v, u + float('nan')]\n"), (2,), ()),
     "raises": (_phys("    p, v = x\n    raise ValueError('mine')\n"), (2,), ("phys.py",)),
-    "if on a state": (_phys("    p, v = x\n    if p > 0:\n        return [v, u - p]\n    return [v, u]\n"), (2,),
-                      ("phys.py",)),
+    "if on a state": (
+        _phys("    p, v = x\n    if p > 0:\n        return [v, u - p]\n    return [v, u]\n"),
+        (2,),
+        ("phys.py",),
+    ),
     "not affine in u": (_phys("    p, v = x\n    return [v, u * u - p]\n"), (2,), ()),
     "not affine in w": (_phys("    p, v = x\n    (load,) = w\n    return [v, u - p + load * load]\n"), (2,), ()),
     "input never reaches y": (_phys("    p, v = x\n    return [v, -p]\n"), (2,), ()),
@@ -306,50 +326,106 @@ PHYSICAL = {  # name -> (files, exit codes, words)
     "huge sum": (_phys(f"    p, v = x\n    return [v, u + {HUGE_SUM}]\n"), (0, 2), ()),
     "deep nesting": (_phys("    p, v = x\n    return [v, u + " + "(" * 150 + "p" + ")" * 150 + "]\n"), (0, 2), ()),
     "huge power": (_phys("    p, v = x\n    return [v, u + p ** 100000]\n"), (0, 2)),
-    "exp of exp": (_phys("    p, v = x\n    import math\n    return [v, u + " + "math.exp(" * 30 + "p" + ")" * 30
-                         + "]\n"), (0, 2, 3)),
-    "state named t": (_phys(head='STATES = {"t": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-                      (2,), ("t",)),
-    "state named u": (_phys(head='STATES = {"u": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-                      (2,), ("u",)),
-    "state named x1": (_phys(head='STATES = {"x1": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-                       (2,), ("x1",)),
+    "exp of exp": (
+        _phys("    p, v = x\n    import math\n    return [v, u + " + "math.exp(" * 30 + "p" + ")" * 30 + "]\n"),
+        (0, 2, 3),
+    ),
+    "state named t": (
+        _phys(head='STATES = {"t": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("t",),
+    ),
+    "state named u": (
+        _phys(head='STATES = {"u": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("u",),
+    ),
+    "state named x1": (
+        _phys(head='STATES = {"x1": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("x1",),
+    ),
     "state named like the input": (
-        _phys(head='STATES = {"F": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,), ("F",)),
+        _phys(head='STATES = {"F": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("F",),
+    ),
     "state named like a disturbance": (
-        _phys(head='STATES = {"load": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,), ("load",)),
+        _phys(head='STATES = {"load": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("load",),
+    ),
     "state named like a parameter": (
-        _phys(head='STATES = {"m": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,), ("m",)),
+        _phys(head='STATES = {"m": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("m",),
+    ),
     "state name not an identifier": (
-        _phys(head='STATES = {"p os": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (0, 2), ()),
-    "STATES a list": (_phys(head='STATES = ["p", "v"]\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,),
-                      ("STATES",)),
+        _phys(head='STATES = {"p os": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (0, 2),
+        (),
+    ),
+    "STATES a list": (
+        _phys(head='STATES = ["p", "v"]\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("STATES",),
+    ),
     "no STATES": (_phys(head='INPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'), (2,), ("STATES",)),
-    "two inputs": (_phys(head='STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N", "G": "N"}\n'
-                              'DISTURBANCES = {"load": "N"}'), (2,), ("INPUT",)),
-    "no dynamics": ({"phys.py": 'STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}\n',
-                     "sc.toml": PHYS_TOML}, (2,), ("dynamics",)),
+    "two inputs": (
+        _phys(head='STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N", "G": "N"}\nDISTURBANCES = {"load": "N"}'),
+        (2,),
+        ("INPUT",),
+    ),
+    "no dynamics": (
+        {
+            "phys.py": 'STATES = {"pos": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}\n',
+            "sc.toml": PHYS_TOML,
+        },
+        (2,),
+        ("dynamics",),
+    ),
     "empty file": ({"phys.py": "", "sc.toml": PHYS_TOML}, (2,), ()),
-    "not utf-8": ({"phys.py": b"# r\xe9glage\n" + _phys()["phys.py"].encode(), "sc.toml": PHYS_TOML}, (0, 2),
-                  ()),  # compile() of the bytes takes a Latin-1 comment that `python phys.py` refuses
+    "not utf-8": (
+        {"phys.py": b"# r\xe9glage\n" + _phys()["phys.py"].encode(), "sc.toml": PHYS_TOML},
+        (0, 2),
+        (),
+    ),  # compile() of the bytes takes a Latin-1 comment that `python phys.py` refuses
     "module raises": ({"phys.py": "raise RuntimeError('at import')\n", "sc.toml": PHYS_TOML}, (2,), ("phys.py",)),
     "module exits": ({"phys.py": "raise SystemExit(0)\n", "sc.toml": PHYS_TOML}, (2,), ("phys.py",)),
     "module interrupts": ({"phys.py": "raise KeyboardInterrupt\n", "sc.toml": PHYS_TOML}, (2, 130), ()),
     "x0 of 3": (_phys(toml=PHYS_TOML.replace("[0.5, 0.0]", "[0.5, 0.0, 1.0]")), (2,), ("plant.x0",)),
     "x0 unknown name": (_phys(toml=PHYS_TOML.replace("[0.5, 0.0]", "{ pos = 0.5, q = 0.0 }")), (2,), ("q",)),
     "plant.n given": (_phys(toml=PHYS_TOML.replace("[plant]\n", "[plant]\nn = 2\n")), (2,), ("plant.n",)),
-    "disturbance of an unknown input": (_phys(toml=PHYS_TOML.replace("[disturbance]\n", '[disturbance]\nzz = "1"\n')),
-                                        (2,), ("disturbance.zz",)),
+    "disturbance of an unknown input": (
+        _phys(toml=PHYS_TOML.replace("[disturbance]\n", '[disturbance]\nzz = "1"\n')),
+        (2,),
+        ("disturbance.zz",),
+    ),
     "disturbance names an unknown symbol": (
-        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "0.1*sin(q)"')), (2,), ("q",)),
+        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "0.1*sin(q)"')),
+        (2,),
+        ("q",),
+    ),
     "disturbance names a state and a parameter": (
-        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "0.1*pos*k"')), (0,), ()),
+        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "0.1*pos*k"')),
+        (0,),
+        (),
+    ),
     "disturbance __import__": (
-        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', f'load = "__import__(\'os\').system(\'touch {CANARY}\')"')),
-        (2,), ("load",)),
-    "disturbance attribute": (_phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "pos.__class__"')), (2,), ("load",)),
-    "disturbance huge": (_phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "' + "+".join(["pos"] * 20000) + '"')),
-                         (0, 2), ()),
+        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', f"load = \"__import__('os').system('touch {CANARY}')\"")),
+        (2,),
+        ("load",),
+    ),
+    "disturbance attribute": (
+        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "pos.__class__"')),
+        (2,),
+        ("load",),
+    ),
+    "disturbance huge": (
+        _phys(toml=PHYS_TOML.replace('load = "0.1*sin(t)"', 'load = "' + "+".join(["pos"] * 20000) + '"')),
+        (0, 2),
+        (),
+    ),
     "file missing": ({"sc.toml": PHYS_TOML}, (2,), ("plant.file",)),
     "file a folder": ({"sc.toml": PHYS_TOML.replace("phys.py", "sub"), "sub/x.py": PHYS_OK}, (2,), ("plant.file",)),
     "file /dev/zero": ({"sc.toml": PHYS_TOML.replace("phys.py", "/dev/zero")}, (2,), ("plant.file",)),
@@ -388,8 +464,18 @@ PID_BAD = {
     "controller.feedforward": ["'yes'", "1", "[]"],
     "controller.pid.kp": ["-1", "'x'"],
     "controller.pid_gains": ["[1.0, 2.0, 3.0, 4.0]"],
-    "plant.u_limit": ["[1.0, -1.0]", "[0.0, 0.0]", "[nan, 1.0]", "[-inf, 1.0]", "[1.0, 2.0, 3.0]", "[1.0]", "[]",
-                      "-1", "'x'", "['a', 'b']"],
+    "plant.u_limit": [
+        "[1.0, -1.0]",
+        "[0.0, 0.0]",
+        "[nan, 1.0]",
+        "[-inf, 1.0]",
+        "[1.0, 2.0, 3.0]",
+        "[1.0]",
+        "[]",
+        "-1",
+        "'x'",
+        "['a', 'b']",
+    ],
     "plant.u_rate_limit": ["-1", "-1e-300", "nan", "inf", "'x'", "[1.0]", "true"],
 }
 PID_GOOD = [
@@ -429,7 +515,11 @@ def pid_cases(Case) -> list:
         args, codes, words = _pid(sets, (0, 3, 4))
         cases.append(Case(f"pid good {' '.join(sets)}", args, codes, words, ("metrics.json",), family="pid",
                           results=(3, 4)))  # fmt: skip
-    for ctl, s in [("pid", "controller.kp=1e300"), ("dobtsmc", "controller.gain=1e308"), ("pid", "plant.x0=[1e300, 0.0]")]:
+    for ctl, s in [
+        ("pid", "controller.kp=1e300"),
+        ("dobtsmc", "controller.gain=1e308"),
+        ("pid", "plant.x0=[1e300, 0.0]"),
+    ]:
         args = ["simulate", "numerical", "--out", "{out}", "--controller", ctl, "--set", "sim.t_end=0.3", "--set", s]
         cases.append(Case(f"diverged with plots and report: {ctl} {s}", args, (3,), (), ("metrics.json", "report.html"),
                           results=(3,), family="pid", timeout=300))  # fmt: skip
@@ -749,8 +839,17 @@ def export_ref_cases(Case) -> list:
         cases.append(Case(f"export reference.source={v[:20]}", [*EXPORT, "--set", f"reference.source={v}"], (2,),
                           ("reference.source",), family=fam))  # fmt: skip
     for sets, codes, words in [
-        (["reference.source='input'", "reference.steps=[[0.1, 0.5]]", "reference.bandwidth=5.0", "--unset",
-          "reference.r"], (0, 2), ()),
+        (
+            [
+                "reference.source='input'",
+                "reference.steps=[[0.1, 0.5]]",
+                "reference.bandwidth=5.0",
+                "--unset",
+                "reference.r",
+            ],
+            (0, 2),
+            (),
+        ),
         (["reference.source='input'", "--unset", "reference.r"], (2,), ("reference",)),
         (["reference.source='input'", "controller.gain=-1"], (2,), ("controller.gain",)),
         (["reference.source='input'", "controller.gain=nan"], (2,), ("controller.gain",)),

@@ -20,7 +20,11 @@ FAST = ["--no-plots", "--no-report", "--format", "none"]
 def run_main(*args):
     """``main`` in-process: ``(exit code, stderr, the warnings raised)``."""
     out, err = io.StringIO(), io.StringIO()
-    with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    with (
+        warnings.catch_warnings(record=True) as caught,
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+    ):
         warnings.simplefilter("always")
         try:
             rc = main([str(a) for a in args])

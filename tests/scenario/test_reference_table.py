@@ -49,7 +49,12 @@ def test_given_columns_are_taken_and_samples_between_rows_interpolated_linearly(
     "header,rows,t_end,message",
     [
         (["t", "r"], [[0, 0], [0.5, 1], [0.9, 2]], 1.0, r"covers t in \[0, 0.9\] s; the run needs \[0, 1\] s"),
-        (["t", "r"], [[0, 0], [0.5, 1], [0.5, 2], [1, 3]], 1.0, r"t must be strictly increasing \(row 4: 0.5 after 0.5\)"),
+        (
+            ["t", "r"],
+            [[0, 0], [0.5, 1], [0.5, 2], [1, 3]],
+            1.0,
+            r"t must be strictly increasing \(row 4: 0.5 after 0.5\)",
+        ),
         (["t", "r", "r_d3"], [[0, 0, 0], [0.5, 1, 0], [1, 2, 0]], 1.0, "the plant's order n = 2 uses r..r_d2"),
         (["t", "x"], [[0, 0], [0.5, 1], [1, 2]], 1.0, "has a column 'x'"),
         (["t", "r"], [[0, 0], [1, 1]], 1.0, "at least 3"),

@@ -121,7 +121,9 @@ def _parse(path: str, n: int) -> ReferenceTable:
         raise ConfigError(KEY, path, f"has {t.size} rows: at least 3 (a derivative needs three points)")
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0))
-        raise ConfigError(KEY, path, f"t must be strictly increasing (row {i + 3}: {float(t[i + 1])!r} after {float(t[i])!r})")
+        raise ConfigError(
+            KEY, path, f"t must be strictly increasing (row {i + 3}: {float(t[i + 1])!r} after {float(t[i])!r})"
+        )
     values = np.empty((t.size, n + 1))
     for j, name in enumerate(names):
         values[:, j] = col[name] if name in col else np.gradient(values[:, j - 1], t, edge_order=2)
