@@ -14,12 +14,17 @@ __all__ = ["clamp_input", "pid_memory"]
 
 
 @njit(cache=True, forceinline=True)
-def clamp_input(pc, lim, s, last, w, on, u) -> float:
+def clamp_input(pc, lim, s, last, w, on, u, limits) -> float:
     """The one clamp of the input: ``u`` within ``plant.u_limit`` (``pc[lim:]``: on, ``u_min``, ``u_max``) and,
     with ``plant.u_rate_limit``, within ``pc[lim + 3] = u_rate_limit Ts`` of the last applied ``u`` (``s[last]``,
     from the second sample: ``s[last + 1] = 1``).  The range at this sample goes to ``w[on]`` (1: a limit
     applies), ``w[on + 1]``, ``w[on + 2]``: where the anti-windup of the law (the switching filter, the PID's
-    integral) reads whether ``u`` sits at a limit.  Neither limit set: ``u`` passes unchanged."""
+    integral) reads whether ``u`` sits at a limit.  Neither limit set: ``u`` passes unchanged.  ``limits``: the
+    structure has a limit (the kernel's compile-time ``U_LIMITS``, ``Layout.limits``); without one the clamp is
+    compiled out, ``w[on] = 0``."""
+    if not limits:
+        w[on] = 0.0
+        return u
     flag = pc[lim]
     lo = pc[lim + 1]
     hi = pc[lim + 2]

@@ -18,7 +18,6 @@ One full-order terminal sliding surface serves all three controllers of the pape
   observer at rest *is* TSMC, so it is the same code).
 * ESOSMC (eq. 40 and the law ``u = g^-1(-f - c2 (x2 + Z2) - c1 x1 - Z2' + u_n)``): the
   same with all ``alpha_k = 1`` (a linear surface) and ESO estimates (eq. 39).
-
 * PID (not in the paper; :mod:`dobtsmc.controllers.pid`): ``MODE_PID`` runs :func:`pid_output`, the observers at rest.
 
 Tracking (not in the paper): with a reference ``r`` for ``x_1`` the errors ``e_1 = x_1 - r``,
@@ -435,20 +434,10 @@ def output(pc, pn, s, t, y, xm, w) -> float:
         ueq -= s[S_OBS2 + 1]  # - dhat_n (eq. 32, z5)
     if OUTPUT_FB and pc[P_MODE] == MODE_DOB:
         ueq -= s[S_OUT + N_X]  # - Dhat: the output chain's lumped disturbance (z_{n+1})
-    u = limited(pc, s, w, (ueq + s[S_UN]) / w[W_G])
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, (ueq + s[S_UN]) / w[W_G], U_LIMITS)
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u  # the estimator's predictor runs under the u applied
-    return u
-
-
-@njit(cache=True, forceinline=True)
-def limited(pc, s, w, u) -> float:
-    """``u`` through the actuator's one clamp (:func:`~dobtsmc.controllers.actuation.clamp_input`) when the
-    structure has a limit (``U_LIMITS``); else ``u`` unchanged, and ``w[W_UON] = 0``: no limit for the anti-windup."""
-    if U_LIMITS:
-        return clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u)
-    w[W_UON] = 0.0
     return u
 
 
@@ -471,7 +460,7 @@ def pid_output(pc, pn, s, t, xm, w) -> float:
         u += (w[W_REF + N_X] - plant_f(xm, t, pn)) / plant_g(xm, t, pn)
         for j in range(N_X):
             xm[j] = w[W_XR + j]
-    u = limited(pc, s, w, u)
+    u = clamp_input(pc, P_ULIM, s, S_ULAST, w, W_UON, u, U_LIMITS)
     w[W_U] = u
     if KALMAN:
         s[S_KFU] = u

@@ -146,17 +146,21 @@ def actuator(ubuf, k, delay, u) -> float:
 
 
 @inner
-def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, ws) -> None:
+def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, ws) -> int:
     """One row of the record: the columns ``R_*`` of :func:`dobtsmc.controllers.signals.record_signals`.
 
     t, x, the physical state, u, u_n, v, sigma, the sgn used and its sigma, the lumped d; then the
     estimates ``w[hats[j]]`` and the controller states ``s[slots[j]]``.  ``ua`` is the control the
     actuator applies.  Every lumped disturbance is computed on the true state ``xc`` with the nominal model
-    ``pn``, whatever the sensors and the estimator.  ``ws = (w, wr)``: the controller's scratch and the copy of
-    it the estimates are read from (at run-time slots: see :func:`run`).
+    ``pn``, whatever the sensors and the estimator.  ``ws = (w, wr, bound)``: the controller's scratch, the copy of
+    it the estimates are read from (at run-time slots: from a copy, so ``w`` itself stays in registers) and the
+    divergence bounds.  Returns :func:`beyond` of the recorded plant state.
     """
     rec, _, slots, hats = record
-    w, wr = ws
+    w, wr, bound = ws
+    if hats.size > 0:  # what the record reads of w (controllers/signals.py): the estimates, w[:W_Q], and r, w[W_REF]
+        copy(wr, w, W_Q)
+        wr[W_REF] = w[W_REF]
     # the matched d_n as the nominal model sees it, at the TRUE state (never the measured or estimated one, which
     # differs with noise, a quantum or an estimator)
     dm = cdot[N_X - 1] - plant_f(xc, t, pn) - plant_g(xc, t, pn) * ua
@@ -179,6 +183,7 @@ def record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, ws) -> 
     c = R_EST + hats.size
     for j in range(slots.size):
         rec[row, c + j] = s[slots[j]]
+    return beyond(xp, bound)
 
 
 def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
@@ -193,12 +198,11 @@ def new_state(xp0: np.ndarray, s0: np.ndarray, ndist: int, delay: int) -> tuple:
 @njit(cache=True, nogil=True)
 def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tuple:
     """Samples ``k0 <= k < k1`` of the closed loop; ``(status, k, which, row)``: status 1 = non-finite (``which``
-    -1 the control, else the state's index), 2 = the plant state ``which`` of the row just recorded beyond its
-    divergence bound (``record_[4]``: :mod:`dobtsmc.sim.divergence`), 3 = beyond it at the end of the call; ``k``
-    the next (or failing) sample, ``row`` the record's next row.
-    Each sample ``t_k = k Ts``: measure, control (:func:`output`), switching term (:func:`switch`, exact sigma from
-    the truth), record; then the observer (discrete: :func:`advance`; continuous: in the RK4 stages) and the plant
-    over ``[t_k, t_k + Ts)`` under the held ``u`` (RK4, ``nsub`` substeps; with ``delay``, ``u_{k - delay}``).
+    -1 the control, else the state's index), 2 / 3 = plant state ``which`` beyond its bound (``record_[4]``,
+    sim/divergence.py) in the row just recorded / at the call's end; ``k`` the next (or failing) sample, ``row`` the
+    record's next row.  Each sample ``t_k = k Ts``: measure, control (:func:`output`), switching term (:func:`switch`,
+    exact sigma from the truth), record; then the observer (discrete: :func:`advance`; else in the RK4 stages) and
+    the plant over ``[t_k, t_k + Ts)`` under the held ``u`` (RK4, ``nsub`` substeps; ``delay``: ``u_{k - delay}``).
     Parameters, resolutions and scratch are local to the call (:func:`dobtsmc.sim.rawview.local`: in registers)."""
     (Ts, nsteps, nsub, delay), (discrete, int_rk4) = timing, modes
     pc, quant, bound = local(P_SIZE), local(N_Y), local(N_P)
@@ -213,8 +217,7 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
     record, sensor = (rawf(record_[0]), record_[1], rawi(record_[2]), rawi(record_[3])), (noise, quant)
     xc, xm, cdot = bn[BN_XC:BN_XM], bn[BN_XM:BN_CDOT], bn[BN_CDOT:BN_XMS]  # canonical, measured, its derivative
     ym, dxp, k1c = bx[BX_YM:BX_DXP], bx[BX_DXP:BX_K1], bc[BC_K1:BC_K2]
-    work = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w)
-    model = (plant, sensor, pc)
+    work, model = (xc, wd, ym, bn[BN_XMS:BN_SIZE], w), (plant, sensor, pc)
     cont = not discrete
     # observer in the stages; Remark 3's integral's rate held; every observer at rest (TSMC): no stage measurement
     flags = (cont, cont and not int_rk4, cont and not int_rk4 and observers_move(pc) != 1.0)
@@ -238,13 +241,8 @@ def run(state, plant_, sensor_, pc_, timing, modes, record_, k0, k1, row) -> tup
         if not math.isfinite(u):  # states are checked after each step (x0 is validated finite)
             return 1, k, -1, row
         if k == krec:
-            if record[3].size > 0:  # the record reads w at run-time slots: from a copy, so w itself stays in registers
-                copy(wr, w, W_Q)  # what it reads (controllers/signals.py): the estimates, w[:W_Q], and r, w[W_REF]
-                wr[W_REF] = w[W_REF]
-            record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, (w, wr))
-            row += 1
-            krec += every
-            bad = beyond(xp, bound)
+            bad = record_row(record, row, t, xc, xp, u, ua, s, sigma, un, v, cdot, pn, (w, wr, bound))
+            row, krec = row + 1, krec + every
             if bad >= 0:  # a finite blow-up, seen in the row just recorded
                 return 2, k, bad, row
         if k == nsteps:
