@@ -160,6 +160,8 @@ def value_cases() -> list:
             cases.append(_sim(f"value {key}={v}", [f"{key}={v}"], (2,), [key.split(".")[-1]]))
     for key in SCALARS:
         for v in BAD_NUMBER:
+            if key == "plant.u_limit" and v == "[1, 2]":
+                continue  # a range [u_min, u_max]: valid (the pid family probes the bad ranges)
             cases.append(_sim(f"value {key}={v}", [f"{key}={v}"], (2,), [key.split(".")[-1]]))
     for key in INTEGERS:
         for v in BAD_INTEGER:
@@ -1074,8 +1076,15 @@ def run_cli(case: Case, d: str) -> tuple:
     return proc.returncode, so.decode(errors="replace"), se.decode(errors="replace")
 
 
+def run_results(case: Case) -> tuple:
+    """The exit codes that are a written result for ``case``: its own, and for ``simulate`` the run statuses'
+    3, 4, 5 (diverged, lost tracking, singular: each controller's record and metrics are written: dobtsmc.status)."""
+    return case.results or ((3, 4, 5) if case.args[:1] == ["simulate"] else ())
+
+
 def judge(case: Case, d: str, rc, out: str, err: str, before: dict, beside: set) -> "str | None":
     """Why the outcome is not clean (``None``: clean)."""
+    case = dataclasses.replace(case, results=run_results(case))
     if rc is None:
         return "timed out"
     if rc not in case.codes and rc not in case.results:
