@@ -14,14 +14,14 @@ SIM = ["simulate", "{dir}/sc.toml", "--out", "{out}", "--no-plots", "--no-report
 
 
 def _files(files: dict):
-    """prepare(d): write ``files`` (name -> text) into the case's folder."""
+    """prepare(d): write ``files`` (name -> text or bytes) into the case's folder."""
 
     def prepare(d: str) -> None:
         for name, text in files.items():
             path = os.path.join(d, name)
             os.makedirs(os.path.dirname(path), exist_ok=True)
-            with open(path, "w") as fh:
-                fh.write(text)
+            with open(path, "wb") as fh:
+                fh.write(text if isinstance(text, bytes) else text.encode())
 
     return prepare
 

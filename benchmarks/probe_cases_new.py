@@ -18,6 +18,8 @@ import signal
 import subprocess
 import sys
 
+from probe_cases_more import _files  # prepare(d): write name -> text or bytes into the case's folder
+
 CANARY = "PROBE_CANARY"
 QUIET = ["--no-plots", "--no-report", "--format", "none"]
 SIM = ["simulate", "{dir}/sc.toml", "--out", "{out}", *QUIET, "--controller", "dobtsmc"]
@@ -34,19 +36,6 @@ def _fast_without(key: str) -> list:
         if not DESIGN_FAST[i + 1].startswith(key + "="):
             out += DESIGN_FAST[i : i + 2]
     return out  # a design written whose verification found runs not ok (docs/design.md)
-
-
-def _files(files: dict):
-    """prepare(d): write ``files`` (name -> text or bytes) into the case's folder."""
-
-    def prepare(d: str) -> None:
-        for name, text in files.items():
-            path = os.path.join(d, name)
-            os.makedirs(os.path.dirname(path), exist_ok=True)
-            with open(path, "wb") as fh:
-                fh.write(text if isinstance(text, bytes) else text.encode())
-
-    return prepare
 
 
 def _then(*preps):
