@@ -175,6 +175,11 @@ def test_design_beats_a_hand_search_and_every_controller_stays_ok(motor, tmp_pat
         if row.status == OK:
             best = min(best, row.window)
     assert dob <= best, (dob, best)
+    # the issue's figure: the best hand design, after 25 runs, had 3.4 mrad max |e1| over the last 2 s
+    assert dob <= 3.4e-3, dob
+    # the design passes its own check: dobtsmc check fails nothing on design.toml (eq. 32's L within the sampling)
+    rep = check_design(tmp_path / "d" / "design.toml", [])
+    assert rep.ok, [(i.name, i.summary) for i in rep.items if i.status == "fail"]
     text = (tmp_path / "d" / "design.md").read_text()
     assert "## Verification" in text and "What limits the result" in text
 
@@ -260,3 +265,15 @@ def test_design_runs_on_a_physical_plant_file(tmp_path):
     res = design_scenario(path, [], tmp_path / "d")
     assert res.ok and {r.controller for r in res.rows} == {"dobtsmc", "tsmc", "esosmc"}
     assert run_row(load_scenario(tmp_path / "d" / "design.toml"), "dobtsmc").status == OK
+
+
+def test_the_matched_observers_default_l_stays_within_the_sampling():
+    from dobtsmc.analysis.check.sampling import SAMPLING_PASS
+    from dobtsmc.controllers import bandwidth as bw
+
+    # a matched disturbance whose second derivative alone asks for L = 1.25e9 at 1 kHz
+    vals = bw.design_values(3, 20.0, 1e-3, X=1.0, delta=0.2, matched=(1e4, 1e6, 1e9), observed={}, fastest=1e3)
+    rate = vals["observer.dob2.lambda"][0] * vals["observer.dob2.L"] ** (1.0 / 3.0)  # eq. (32)'s j = 1 rate
+    assert rate * 1e-3 == pytest.approx(SAMPLING_PASS, rel=1e-12)  # capped at the sampling check's pass line
+    small = bw.design_values(3, 20.0, 1e-3, X=1.0, delta=0.0, matched=(1.0, 1.0, 1.0), observed={}, fastest=1e3)
+    assert small["observer.dob2.L"] < vals["observer.dob2.L"]  # below the cap the formula is kept

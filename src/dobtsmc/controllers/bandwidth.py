@@ -42,6 +42,7 @@ __all__ = [
     "binomial_mu",
     "default_bandwidth",
     "design_values",
+    "dob2_cap",
     "gain_floor",
     "observer_bandwidth",
     "plant_rates",
@@ -151,6 +152,14 @@ def substeps_for(rate: float, Ts: float, target: float = SUBSTEP_TARGET) -> int:
     return max(1, math.ceil(rate * Ts / target - 1e-12))
 
 
+def dob2_cap(Ts: float) -> float:
+    """Eq. (32)'s largest default ``L``: where its rate ``lambda_1 L^(1/3)`` meets the sampling limit ``0.1 / Ts``
+    (the sampling check's pass line). A choice: above it the sampled observer's nonlinear term, not the matched
+    disturbance, sets its rate (the motor of docs/design.md: L = 2e7 gave Ts x rate = 1.6), and on the motor a
+    capped L gave a 2.0-2.2 mrad window against 1.5 mrad uncapped, at half the switching gain."""
+    return float((sampling_limit(Ts) / levant_lambda(3)[0]) ** 3)
+
+
 def design_values(n: int, omega: float, Ts: float, *, X: float, delta: float, matched: tuple, observed: dict,
                   fastest: float) -> dict:  # fmt: skip
     """Every design default by scenario key, for order ``n``, bandwidth ``omega`` and sampling ``Ts``.
@@ -168,7 +177,7 @@ def design_values(n: int, omega: float, Ts: float, *, X: float, delta: float, ma
     gain = max(GAIN_MARGIN * (rho + T * phi + GAIN_MODEL * delta * X * omega ** (n + 1)), gain_floor(X, omega, n))
     scale = X * omega**n  # the size of the matched channel's signals (x1 / s^n)
     L = max([GAIN_MARGIN * v[1] for v in observed.values()] + [1e-6 * X * omega ** (N + 1)])
-    L2 = max(GAIN_MARGIN * dd + delta * scale * wo * wo, 1e-6 * scale * wo * wo)
+    L2 = min(max(GAIN_MARGIN * dd + delta * scale * wo * wo, 1e-6 * scale * wo * wo), dob2_cap(Ts))
     ch = min(observed) if observed else 0
     rate = max([GAIN_MARGIN * v[0] for v in observed.values()] + [X * omega ** (ch + 1) * wo])  # ESO a2
     return {

@@ -3,7 +3,8 @@
 From the plant (its nominal model, ``plant.variance``, the disturbance expressions, the sensors, ``sim.dt``,
 the input limit) and one wish (``design.bandwidth`` or ``design.settle_time``; by default the plant's own time
 scale and the sampling, :func:`dobtsmc.controllers.bandwidth.default_bandwidth`), :mod:`.propose` tries
-candidate designs (the bandwidth, ``alpha_n``, ``T``; every other key from the formulas of
+candidate designs (the bandwidth, ``alpha_n``, ``T``, the Kalman estimator's bandwidth, eq. (32)'s matched
+compensation; every other key from the formulas of
 :mod:`dobtsmc.controllers.bandwidth`), raises each one's switching gain to its own true-state bound, and
 verifies the best by runs of all three controllers over the robustness set (:mod:`.runs`: the scenario's
 plant and ``design.robust_samples`` random plants over ``plant.variance``).  :mod:`.write` gives
@@ -12,11 +13,12 @@ plant and ``design.robust_samples`` random plants over ``plant.variance``).  :mo
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass
 
-from .propose import Candidate, propose
+from .propose import Candidate, propose, variants
 from .runs import Row, acceptable, robust_plants
 
 __all__ = ["Candidate", "DesignResult", "Row", "acceptable", "design_scenario", "limits_of", "robust_plants"]
@@ -35,9 +37,11 @@ class DesignResult:
 
     def summary(self) -> str:
         """The one line ``dobtsmc design`` prints: the design, how many verification runs are ok, where it went."""
+        from .propose import describe
+
         c = self.candidate
         return (
-            f"design: w = {c.omega:.4g} rad/s, alpha_n = {c.alpha_n:.3g}, gain = {c.values['controller.gain']:.4g}; "
+            f"design: {describe(c)}, gain = {c.values['controller.gain']:.4g}; "
             f"{sum(r.status == 'ok' for r in self.rows)} of {len(self.rows)} verification runs ok; wrote {self.out} "
             f"(design.toml, design.md) in {self.seconds:.0f} s"
         )
@@ -71,7 +75,7 @@ def design_scenario(source, sets=(), out: str = "design", log=None) -> DesignRes
     wished = sc0.sections.design.bandwidth > 0 or sc0.sections.design.settle_time > 0
     plants = robust_plants(sc0.sections)
     with OutputFolder(out, "design") as folder:
-        cand, rows, tried = propose(source, sets, data, inp, plants, wished, log)
+        cand, rows, tried = propose(source, sets, data, inp, plants, wished, log, variants(sc0, sets))
         from .propose import load
 
         sc = load(source, sets, cand.values)
@@ -90,11 +94,15 @@ def limits_of(sc, rows: list, cand: Candidate) -> list:
     from ...controllers import bandwidth as bw
 
     out = []
-    err = min((r.window for r in rows if r.controller == "dobtsmc"), default=float("nan"))
+    dob = [r.window for r in rows if r.controller == "dobtsmc"]
+    err = next(
+        (r.window for r in rows if r.controller == "dobtsmc" and r.plant == "scenario"), min(dob, default=math.nan)
+    )
     q = float(sc.quantum[0]) if len(sc.quantum) else 0.0
     if q > 0:
         out.append(
-            f"sensor resolution: x1's quantum {q:.4g} against the DOBTSMC window error {err:.4g} ({err / q:.2g} quanta)"
+            f"sensor resolution: x1's quantum {q:.4g} against the DOBTSMC window error {err:.4g} on the scenario's plant "
+            f"({err / q:.2g} quanta)"
         )
     lim = float(sc.spec("dobtsmc").u_limit)
     out.append(f"actuator: plant.u_limit = {lim:.4g}" if lim > 0 else "actuator: no input limit declared")

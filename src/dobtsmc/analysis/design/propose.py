@@ -13,20 +13,38 @@ from ...controllers import bandwidth as bw
 from ...errors import ConfigError
 from .runs import Row
 
-__all__ = ["ALPHAS", "BANDWIDTH_FACTORS", "GAIN_ITERATIONS", "T_FACTORS", "Candidate", "candidates", "propose"]
+__all__ = [
+    "ALPHAS",
+    "BANDWIDTH_FACTORS",
+    "COMPENSATE_KEYS",
+    "GAIN_ITERATIONS",
+    "GAIN_TOLERANCE",
+    "KALMAN_FACTORS",
+    "T_FACTORS",
+    "Candidate",
+    "candidates",
+    "propose",
+    "variants",
+]
 
 BANDWIDTH_FACTORS = (0.5, 0.7, 1.0, 1.4)  # choice: w0 x these, when no bandwidth or settle time is wished
-ALPHAS = (0.8, 0.9)  # choice: alpha_n tried beside the sampling rule's (bandwidth.alpha_rule)
-T_FACTORS = (0.01, 0.1)  # choice: T = w x these (eq. 22's filter; bandwidth.design_values takes 0.01)
+# choice: alpha_n tried beside the sampling rule's (0.8 lost tracking on the motor: docs/design.md)
+ALPHAS = (0.83, 0.9)
+# choice: T = w x these (eq. 22's filter); the first for every candidate, the others for the best
+T_FACTORS = (0.01, 0.1)
+KALMAN_FACTORS = (0.5, 0.25)  # choice: the Kalman estimator's bandwidth = w x these (design_values: w / 2)
+COMPENSATE_KEYS = ("controller.compensate_matched", "controller.dobtsmc.compensate_matched")
 GAIN_ITERATIONS = 3  # gain <- GAIN_MARGIN x (rho + T phi) of its own run, from the formula's gain
+GAIN_TOLERANCE = 0.05  # the fixed point is reached when the gain moves less than this (relative)
 ROBUST_TRIED = 4  # the best candidates on the scenario's plant judged over the robustness set
 CONTROLLERS = ("dobtsmc", "tsmc", "esosmc")
 
 
 @dataclass
 class Candidate:
-    """One design: its bandwidth ``omega``, ``alpha_n``, ``T`` over ``omega``, its scenario keys ``values``, the
-    DOBTSMC window error on the scenario's plant ``score`` (inf when a run is not acceptable), its ``rows``."""
+    """One design: its bandwidth ``omega``, ``alpha_n``, ``T`` over ``omega``, the estimator's bandwidth over
+    ``omega`` and eq. (32)'s matched compensation, its scenario keys ``values``, the DOBTSMC window error on the
+    scenario's plant ``score`` (inf when a run is not acceptable), its ``rows``."""
 
     omega: float
     alpha_n: float
@@ -37,31 +55,55 @@ class Candidate:
     rows: list = field(default_factory=list)
     why: str = ""
     robust: float = math.inf  # the worst DOBTSMC window over the robustness set (when judged)
+    kalman_factor: float = KALMAN_FACTORS[0]  # the Kalman estimator's bandwidth over omega
+    compensate: bool = False  # DOBTSMC subtracts eq. (32)'s estimate of d_n (controller.dobtsmc.compensate_matched)
 
 
-def candidates(inp: dict, wished: bool) -> list:
-    """``[(omega, alpha_n, T factor)]``: the wished bandwidth alone or :data:`BANDWIDTH_FACTORS` around the
-    plant's (at most the sampling limit), each with the rule's ``alpha_n`` and :data:`ALPHAS`, and
-    :data:`T_FACTORS`."""
+def candidates(inp: dict, wished: bool, kinds=((KALMAN_FACTORS[0], False),), t_factors=T_FACTORS[:1]) -> list:
+    """``[(omega, alpha_n, T factor, Kalman factor, compensate)]``: the wished bandwidth alone or
+    :data:`BANDWIDTH_FACTORS` around the plant's (at most the sampling limit), each with the rule's ``alpha_n`` and
+    :data:`ALPHAS`, each ``t_factors`` and each of the estimator ``kinds`` (:func:`variants`)."""
     n, Ts, w0 = inp["n"], inp["dt"], inp["omega"]
     ws = [w0] if wished else sorted({min(w0 * f, bw.sampling_limit(Ts)) for f in BANDWIDTH_FACTORS})
     out = []
     for w in ws:
         for a in sorted({round(bw.alpha_rule(w, Ts, n), 6), *ALPHAS}):
-            for tf in T_FACTORS:
-                out.append((float(w), float(a), float(tf)))
+            for tf in t_factors:
+                out += [(float(w), float(a), float(tf), float(kf), bool(comp)) for kf, comp in kinds]
     return out
 
 
-def values_of(data: dict, omega: float, alpha_n: float, t_factor: float) -> dict:
+def variants(sc, sets) -> list:
+    """``[(Kalman factor, compensate)]`` a design tries: the Kalman estimator's bandwidth at w x each of
+    :data:`KALMAN_FACTORS` (when the scenario runs the estimator) and DOBTSMC with and without eq. (32)'s matched
+    compensation (a state-feedback DOBTSMC); a key the user pins (``--set``) is not varied."""
+    pinned = {k for k, _ in sets}
+    spec = sc.spec("dobtsmc") if "dobtsmc" in sc.controllers else None
+    kfs = (
+        KALMAN_FACTORS
+        if spec is not None and spec.kalman and "observer.kalman.bandwidth" not in pinned
+        else (KALMAN_FACTORS[:1])
+    )
+    free = spec is not None and not spec.output_feedback and not pinned.intersection(COMPENSATE_KEYS)
+    comps = (False, True) if free else (False,)
+    return [(kf, comp) for comp in comps for kf in kfs]
+
+
+def values_of(
+    data: dict, omega: float, alpha_n: float, t_factor: float, kalman_factor: float = 0.5, compensate: bool = False
+) -> dict:
     """The design keys of one candidate: :func:`~dobtsmc.scenario.defaults.design_defaults` at ``omega`` with
-    eq. (37)'s exponents from ``alpha_n`` and ``T = t_factor omega``."""
+    eq. (37)'s exponents from ``alpha_n``, ``T = t_factor omega``, the Kalman estimator's bandwidth
+    ``kalman_factor omega`` and, with ``compensate``, DOBTSMC's eq. (32) matched compensation."""
     from ...controllers.spec import alpha_eq37
     from ...scenario.defaults import design_defaults
 
     vals = design_defaults(data, omega)
     vals["controller.alpha"] = [float(a) for a in alpha_eq37(alpha_n, len(vals["controller.c"]))]
     vals["controller.T"] = float(t_factor * omega)
+    vals["observer.kalman.bandwidth"] = float(kalman_factor * omega)
+    if compensate:
+        vals["controller.dobtsmc.compensate_matched"] = True
     return vals
 
 
@@ -95,7 +137,10 @@ def _fix_gain(source, sets, cand: Candidate) -> Candidate:
             return cand
         if "controller.gain" in {k for k, _ in sets}:
             break
-        cand.values["controller.gain"] = max(float(bw.GAIN_MARGIN * row.need), cand.floor)
+        old, new = cand.values["controller.gain"], max(float(bw.GAIN_MARGIN * row.need), cand.floor)
+        cand.values["controller.gain"] = new
+        if abs(new - old) <= GAIN_TOLERANCE * old:
+            break
     sc = load(source, sets, cand.values)
     row = run_row(sc, "dobtsmc")
     cand.rows = [row]
@@ -144,17 +189,38 @@ def robust_gain(source, sets, cand: Candidate, plants: list) -> tuple:
     return (trial, rows2) if worst_window(rows2) <= worst_window(rows) else (cand, rows)
 
 
-def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log=None) -> tuple:
-    """``(chosen Candidate, its verification rows, every candidate tried)``: the candidates by their DOBTSMC
-    window error on the scenario's plant; the best :data:`ROBUST_TRIED` of them judged by their worst DOBTSMC
-    window over the robustness set (:func:`robust_gain`), the best of those verified for all three controllers."""
-    tried = []
-    for omega, a, tf in candidates(inp, wished):
-        vals = values_of(data, omega, a, tf)
-        cand = Candidate(omega, a, tf, vals, bw.gain_floor(inp["X"], omega, inp["n"]))
-        tried.append(fix_gain(source, sets, cand))
+def _try(source, sets, data: dict, inp: dict, grid: list, log=None) -> list:
+    out = []
+    for omega, a, tf, kf, comp in grid:
+        vals = values_of(data, omega, a, tf, kf, comp)
+        cand = Candidate(
+            omega, a, tf, vals, bw.gain_floor(inp["X"], omega, inp["n"]), kalman_factor=kf, compensate=comp
+        )
+        out.append(fix_gain(source, sets, cand))
         if log:
-            log(f"  w = {omega:.4g} rad/s, alpha_n = {a:.3g}, T = {tf:g} w: window max |e1| = {cand.score:.4g}")
+            log(f"  {describe(cand)}: window max |e1| = {cand.score:.4g}")
+    return out
+
+
+def describe(cand: Candidate) -> str:
+    """One candidate in words (the log's and design.md's)."""
+    return (
+        f"w = {cand.omega:.4g} rad/s, alpha_n = {cand.alpha_n:.3g}, T = {cand.t_factor:g} w, Kalman "
+        f"{cand.kalman_factor:g} w{', eq. (32) compensation' if cand.compensate else ''}"
+    )
+
+
+def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log=None, kinds=None) -> tuple:
+    """``(chosen Candidate, its verification rows, every candidate tried)``: the candidates (every bandwidth,
+    exponent and estimator kind at the first of :data:`T_FACTORS`, the best :data:`ROBUST_TRIED` again at the
+    others) by their DOBTSMC window error on the scenario's plant; the best :data:`ROBUST_TRIED` judged by their
+    worst DOBTSMC window over the robustness set (:func:`robust_gain`), the best of those verified for all three
+    controllers."""
+    kinds = kinds or ((KALMAN_FACTORS[0], False),)
+    tried = _try(source, sets, data, inp, candidates(inp, wished, kinds), log)
+    best = [c for c in sorted(tried, key=lambda c: c.score) if math.isfinite(c.score)][:ROBUST_TRIED]
+    again = [(c.omega, c.alpha_n, tf, c.kalman_factor, c.compensate) for c in best for tf in T_FACTORS[1:]]
+    tried += _try(source, sets, data, inp, again, log)
     order = sorted(tried, key=lambda c: c.score)
     finalists = [c for c in order if math.isfinite(c.score)][:ROBUST_TRIED] or order[:1]
     judged = []
@@ -163,8 +229,6 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
         cand.robust = worst_window(rows) if rows else cand.score
         judged.append((cand.robust, chosen))
         if log and len(plants) > 1:
-            log(
-                f"  robustness set of w = {cand.omega:.4g}, alpha_n = {cand.alpha_n:.3g}: worst window {cand.robust:.4g}"
-            )
+            log(f"  robustness set of {describe(cand)}: worst window {cand.robust:.4g}")
     best = min(judged, key=lambda jc: jc[0])[1]
     return best, verify(source, sets, best, plants), tried

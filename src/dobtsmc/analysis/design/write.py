@@ -7,6 +7,7 @@ import math
 
 from ...controllers import bandwidth as bw
 from ...status import counts
+from .propose import describe
 
 __all__ = ["design_markdown", "design_toml", "REASONS"]
 
@@ -24,7 +25,9 @@ REASONS = {  # why each key has its value (docs/design.md, "The formulas")
     "observer.eso.a1": "the ESO (eq. 39) linearised: p^2 + a1 p + a2 b = (p + w_o)^2",
     "observer.eso.a2": "the ESO's rate scale: the observed disturbance's sup |d'| or X w w_o",
     "observer.eso.b": "w_o^2 / a2 (the same linearisation)",
-    "observer.kalman.bandwidth": "w / 2 (the estimator's disturbance model)",
+    "observer.kalman.bandwidth": "w x the chosen candidate's factor, w / 2 or w / 4 (the estimator's disturbance model)",
+    "controller.dobtsmc.compensate_matched": "the chosen candidate subtracts eq. (32)'s estimate of d_n in DOBTSMC's "
+    "u_eq (Remark 3's second DOB; TSMC and ESOSMC keep their own laws)",
     "sim.substeps": "|lambda|max Ts / substeps <= 0.5: one RK4 step accurate on the plant's fastest pole",
 }
 
@@ -59,8 +62,7 @@ def design_markdown(source: str, inp: dict, cand, rows: list, tried: list, limit
         "",
         f"Bandwidth wish: w0 = {inp['omega']:.4g} rad/s ({inp['omega_source']}); sampling limit 0.1 / Ts = "
         f"{bw.sampling_limit(inp['dt']):.4g} rad/s; plant rates at x0: {_v(list(inp['rates']))} 1/s.",
-        f"Chosen: w = {cand.omega:.4g} rad/s, alpha_n = {cand.alpha_n:.3g}, T = {cand.t_factor:g} w "
-        f"({len(tried)} candidates, {seconds:.0f} s).",
+        f"Chosen: {describe(cand)} ({len(tried)} candidates, {seconds:.0f} s).",
         "",
         "## Each number and why",
         "",
@@ -79,10 +81,14 @@ def design_markdown(source: str, inp: dict, cand, rows: list, tried: list, limit
         lines.append(f"| {r.plant} | {r.controller} | {r.status} | {r.window:.4g} | {r.need:.4g} | {r.sign:.3g} |")
     c = counts(r.status for r in rows)
     lines += ["", "Statuses: " + ", ".join(f"{k} {v}" for k, v in c.items() if v), ""]
-    lines += ["## Candidates tried (DOBTSMC on the scenario's plant)", "", "| w | alpha_n | T / w | window | note |"]
-    lines.append("|---|---|---|---|---|")
+    lines += ["## Candidates tried (DOBTSMC on the scenario's plant)", ""]
+    lines += ["| w | alpha_n | T / w | Kalman bandwidth / w | eq. (32) compensation | window | note |"]
+    lines.append("|---|---|---|---|---|---|---|")
     for t in tried:
         score = f"{t.score:.4g}" if math.isfinite(t.score) else "not acceptable"
-        lines.append(f"| {t.omega:.4g} | {t.alpha_n:.3g} | {t.t_factor:g} | {score} | {_cell(t.why)} |")
+        comp = "yes" if t.compensate else "no"
+        lines.append(
+            f"| {t.omega:.4g} | {t.alpha_n:.3g} | {t.t_factor:g} | {t.kalman_factor:g} | {comp} | {score} | {_cell(t.why)} |"
+        )
     lines += ["", "## What limits the result", ""] + [f"- {x}" for x in limits]
     return "\n".join(lines) + "\n"
