@@ -101,3 +101,17 @@ def test_a_physical_plant_file_missing_is_named_not_the_disturbance_it_would_dec
     assert rc == 2 and len(lines) == 1, err[-1500:]
     assert lines[0].startswith("dobtsmc: error: plant.file = ") and file in lines[0], lines[0]
     assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("sets", [["design.bandwidth=1e12"], ["design.bandwidth=0", "design.settle_time=1e-9"]])
+def test_a_design_wish_beyond_the_sampling_is_refused_naming_it(sets, tmp_path):
+    # numerical samples at 1e-4 s: a wish above 1 / Ts = 1e4 rad/s has no sampled design
+    args = ["design", "numerical", "--out", tmp_path / "d", "--quiet", "--set", "sim.t_end=0.5"]
+    for s in ["design.robust_samples=0", *sets]:
+        args += ["--set", s]
+    rc, err, _ = run_main(*args)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
+    assert lines[0].startswith(f"dobtsmc: error: {sets[-1].split('=')[0]} = "), lines[0]
+    assert "sim.dt" in lines[0]
+    assert not (tmp_path / "d").exists()

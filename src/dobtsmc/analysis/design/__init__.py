@@ -73,6 +73,8 @@ def design_scenario(source, sets=(), out: str = "design", log=None) -> DesignRes
     sc0 = load_scenario(data)
     inp = design_inputs(data)
     wished = sc0.sections.design.bandwidth > 0 or sc0.sections.design.settle_time > 0
+    if wished:
+        _within_sampling(sc0.sections.design, inp)
     plants = robust_plants(sc0.sections)
     with OutputFolder(out, "design") as folder:
         cand, rows, tried = propose(source, sets, data, inp, plants, wished, log, variants(sc0, sets))
@@ -86,6 +88,24 @@ def design_scenario(source, sets=(), out: str = "design", log=None) -> DesignRes
             fh.write(design_markdown(str(source), inp, cand, rows, tried, limits_of(sc, rows, cand), secs))
     ok = bool(rows) and all(acceptable(r) for r in rows)
     return DesignResult(cand, rows, ok, os.fspath(folder.out), time.perf_counter() - start)
+
+
+def _within_sampling(design, inp: dict) -> None:
+    """Refuse a wish whose bandwidth w has w Ts beyond the sampling check's fail line (no sampled design there)."""
+    from ...controllers import bandwidth as bw
+    from ...errors import ConfigError
+    from ..check.sampling import SAMPLING_FAIL
+
+    top = SAMPLING_FAIL / inp["dt"]
+    if inp["omega"] > top:
+        key = inp["omega_source"]
+        raise ConfigError(
+            key,
+            design.bandwidth if key == "design.bandwidth" else design.settle_time,
+            f"gives the bandwidth w = {inp['omega']:.4g} rad/s, above {SAMPLING_FAIL:g} / sim.dt = {top:.4g} rad/s "
+            f"(the sampling check's fail line: no sampled design there; the design's own candidates stay within "
+            f"0.1 / sim.dt = {bw.sampling_limit(inp['dt']):.4g} rad/s)",
+        )
 
 
 def limits_of(sc, rows: list, cand: Candidate) -> list:
