@@ -172,3 +172,12 @@ def test_the_exported_c_takes_the_profile_as_its_command_and_replays_bit_for_bit
     want = np.interp(t, [0.5, 1.5], [0.0, 0.5]) if "profile" in str(sets) else 0.5 * np.clip(t / 1.5, 0, 1)
     assert np.max(np.abs(vec[:, -2] - want)) <= 1e-15  # the command column is the profile / the clip
     assert np.array_equal(u_c, vec[:, -1]) and summary["twin_mismatch"] == 0
+
+
+def test_an_unsorted_profile_is_refused_in_its_own_words():
+    sets = [("reference.profile", [[0.0, 0.0], [2.0, 1.0], [1.0, 0.5]]), ("reference.bandwidth", 10.0)]
+    with pytest.raises(ConfigError, match="the point times must be >= 0 and strictly increasing") as err:
+        load_scenario("numerical", sets)
+    assert err.value.key == "reference.profile"
+    with pytest.raises(ConfigError, match="the step times must be"):
+        load_scenario("numerical", [("reference.steps", [[1.0, 0.0], [0.5, 1.0]]), ("reference.bandwidth", 10.0)])

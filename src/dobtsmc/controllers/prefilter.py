@@ -59,7 +59,8 @@ def check_steps(steps: object, key: str = "reference.steps") -> list:
         raise ConfigError(key, steps, "must be a non-empty list of [time_s, value] pairs of finite numbers")
     times = [t for t, _ in rows]
     if times[0] < 0 or any(b <= a for a, b in zip(times, times[1:])):
-        raise ConfigError(key, steps, "the step times must be >= 0 and strictly increasing")
+        what = "point" if key.endswith("profile") else "step"
+        raise ConfigError(key, steps, f"the {what} times must be >= 0 and strictly increasing")
     return [list(r) for r in rows]
 
 
