@@ -177,6 +177,8 @@ def test_design_beats_a_hand_search_and_every_controller_stays_ok(motor, tmp_pat
     assert dob <= best, (dob, best)
     # the issue's figure: the best hand design, after 25 runs, had 3.4 mrad max |e1| over the last 2 s
     assert dob <= 3.4e-3, dob
+    # and it is not a lucky point: with its gain or the estimator's bandwidth 10 % off either way it still holds
+    assert res.candidate.robust <= 3.4e-3 and res.candidate.neighbours <= 3.4e-3, res.candidate
     # the design passes its own check: dobtsmc check fails nothing on design.toml (eq. 32's L within the sampling)
     rep = check_design(tmp_path / "d" / "design.toml", [])
     assert rep.ok, [(i.name, i.summary) for i in rep.items if i.status == "fail"]

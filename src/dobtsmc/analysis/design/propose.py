@@ -20,6 +20,7 @@ __all__ = [
     "GAIN_ITERATIONS",
     "GAIN_TOLERANCE",
     "KALMAN_FACTORS",
+    "NEIGHBOUR",
     "T_FACTORS",
     "Candidate",
     "candidates",
@@ -36,6 +37,9 @@ KALMAN_FACTORS = (0.5, 0.25)  # choice: the Kalman estimator's bandwidth = w x t
 COMPENSATE_KEYS = ("controller.compensate_matched", "controller.dobtsmc.compensate_matched")
 GAIN_ITERATIONS = 3  # gain <- GAIN_MARGIN x (rho + T phi) of its own run, from the formula's gain
 GAIN_TOLERANCE = 0.05  # the fixed point is reached when the gain moves less than this (relative)
+# choice: a finalist is judged also with its gain and the Kalman estimator's bandwidth this much off either way (on
+# the motor the window error moved 1.8 -> 8.7 mrad with the estimator's bandwidth 20 % lower: a rough optimum)
+NEIGHBOUR = 0.1
 ROBUST_TRIED = 4  # the best candidates on the scenario's plant judged over the robustness set
 CONTROLLERS = ("dobtsmc", "tsmc", "esosmc")
 
@@ -54,7 +58,8 @@ class Candidate:
     score: float = math.inf
     rows: list = field(default_factory=list)
     why: str = ""
-    robust: float = math.inf  # the worst DOBTSMC window over the robustness set (when judged)
+    robust: float = math.inf  # the worst DOBTSMC window over the robustness set and the neighbours (when judged)
+    neighbours: float = math.nan  # the worst DOBTSMC window with its gain or estimator NEIGHBOUR off (when judged)
     kalman_factor: float = KALMAN_FACTORS[0]  # the Kalman estimator's bandwidth over omega
     compensate: bool = False  # DOBTSMC subtracts eq. (32)'s estimate of d_n (controller.dobtsmc.compensate_matched)
 
@@ -189,6 +194,29 @@ def robust_gain(source, sets, cand: Candidate, plants: list) -> tuple:
     return (trial, rows2) if worst_window(rows2) <= worst_window(rows) else (cand, rows)
 
 
+def neighbours_worst(source, sets, cand: Candidate) -> float:
+    """The worst DOBTSMC window error on the scenario's plant with ``cand``'s gain, and its Kalman estimator's
+    bandwidth when one runs, :data:`NEIGHBOUR` off either way (a key the user pins stays): inf when one of those
+    runs is not acceptable."""
+    from .runs import acceptable, run_row
+
+    pinned = {k for k, _ in sets}
+    spec = load(source, sets, cand.values).spec("dobtsmc")
+    keys = [k for k in ("controller.gain", "observer.kalman.bandwidth") if k not in pinned]
+    keys = [k for k in keys if k != "observer.kalman.bandwidth" or spec.kalman]
+    worst = 0.0
+    for key in keys:
+        for f in (1.0 - NEIGHBOUR, 1.0 + NEIGHBOUR):
+            vals = dict(cand.values)
+            vals[key] = float(vals[key]) * f
+            try:
+                row = run_row(load(source, sets, vals), "dobtsmc")
+            except (ConfigError, np.linalg.LinAlgError):
+                return math.inf
+            worst = max(worst, row.window if acceptable(row) else math.inf)
+    return worst
+
+
 def _try(source, sets, data: dict, inp: dict, grid: list, log=None) -> list:
     out = []
     for omega, a, tf, kf, comp in grid:
@@ -214,8 +242,8 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
     """``(chosen Candidate, its verification rows, every candidate tried)``: the candidates (every bandwidth,
     exponent and estimator kind at the first of :data:`T_FACTORS`, the best :data:`ROBUST_TRIED` again at the
     others) by their DOBTSMC window error on the scenario's plant; the best :data:`ROBUST_TRIED` judged by their
-    worst DOBTSMC window over the robustness set (:func:`robust_gain`), the best of those verified for all three
-    controllers."""
+    worst DOBTSMC window over the robustness set (:func:`robust_gain`) and their neighbours
+    (:func:`neighbours_worst`), the best of those verified for all three controllers."""
     kinds = kinds or ((KALMAN_FACTORS[0], False),)
     tried = _try(source, sets, data, inp, candidates(inp, wished, kinds), log)
     best = [c for c in sorted(tried, key=lambda c: c.score) if math.isfinite(c.score)][:ROBUST_TRIED]
@@ -226,9 +254,13 @@ def propose(source, sets, data: dict, inp: dict, plants: list, wished: bool, log
     judged = []
     for cand in finalists:
         chosen, rows = robust_gain(source, sets, cand, plants) if len(plants) > 1 else (cand, [])
-        cand.robust = worst_window(rows) if rows else cand.score
+        cand.neighbours = chosen.neighbours = neighbours_worst(source, sets, chosen)
+        cand.robust = chosen.robust = max(worst_window(rows) if rows else cand.score, cand.neighbours)
         judged.append((cand.robust, chosen))
-        if log and len(plants) > 1:
-            log(f"  robustness set of {describe(cand)}: worst window {cand.robust:.4g}")
+        if log:
+            log(
+                f"  judged {describe(cand)}: worst window {cand.robust:.4g} (robustness set and the gain or "
+                f"estimator {NEIGHBOUR:.0%} off: {cand.neighbours:.4g})"
+            )
     best = min(judged, key=lambda jc: jc[0])[1]
     return best, verify(source, sets, best, plants), tried

@@ -7,7 +7,7 @@ import math
 
 from ...controllers import bandwidth as bw
 from ...status import counts
-from .propose import describe
+from .propose import NEIGHBOUR, describe
 
 __all__ = ["design_markdown", "design_toml", "REASONS"]
 
@@ -82,13 +82,20 @@ def design_markdown(source: str, inp: dict, cand, rows: list, tried: list, limit
     c = counts(r.status for r in rows)
     lines += ["", "Statuses: " + ", ".join(f"{k} {v}" for k, v in c.items() if v), ""]
     lines += ["## Candidates tried (DOBTSMC on the scenario's plant)", ""]
-    lines += ["| w | alpha_n | T / w | Kalman bandwidth / w | eq. (32) compensation | window | note |"]
-    lines.append("|---|---|---|---|---|---|---|")
+    lines += ["| w | alpha_n | T / w | Kalman bandwidth / w | eq. (32) compensation | window | judged | note |"]
+    lines.append("|---|---|---|---|---|---|---|---|")
     for t in tried:
         score = f"{t.score:.4g}" if math.isfinite(t.score) else "not acceptable"
         comp = "yes" if t.compensate else "no"
+        judged = "" if math.isnan(t.neighbours) else f"{t.robust:.4g}"
         lines.append(
-            f"| {t.omega:.4g} | {t.alpha_n:.3g} | {t.t_factor:g} | {t.kalman_factor:g} | {comp} | {score} | {_cell(t.why)} |"
+            f"| {t.omega:.4g} | {t.alpha_n:.3g} | {t.t_factor:g} | {t.kalman_factor:g} | {comp} | {score} | {judged} "
+            f"| {_cell(t.why)} |"
         )
+    lines += [
+        "",
+        "judged: the worst DOBTSMC window of a finalist over the robustness set and with its gain, and the Kalman "
+        f"estimator's bandwidth, {NEIGHBOUR:.0%} off either way (the smallest is chosen).",
+    ]
     lines += ["", "## What limits the result", ""] + [f"- {x}" for x in limits]
     return "\n".join(lines) + "\n"
