@@ -24,6 +24,8 @@ __all__ = [
     "T_FACTORS",
     "Candidate",
     "candidates",
+    "describe",
+    "neighbours_worst",
     "propose",
     "variants",
 ]
