@@ -101,12 +101,12 @@ def test_a_chattering_signal_is_drawn_as_its_band_and_a_sign_lane_as_its_density
     assert v.size == 1002 and np.allclose(v[1:-1], 0.0, atol=0.01)  # the mean sign per bin: 0 when it alternates
 
 
-def _short_results(t_end=0.3):
+def _short_results(t_end=0.3, sets=()):
     from dobtsmc import load_scenario
     from dobtsmc.analysis.metrics import compute_metrics, explain_metrics
     from dobtsmc.runner import run_controllers
 
-    res = run_controllers(load_scenario("numerical", [f"sim.t_end={t_end}", f"metrics.window=[0, {t_end}]"]))
+    res = run_controllers(load_scenario("numerical", [f"sim.t_end={t_end}", f"metrics.window=[0, {t_end}]", *sets]))
     met = {c: dict(compute_metrics(r), notes=explain_metrics(r, compute_metrics(r))) for c, r in res.items()}
     return res, met
 
@@ -216,3 +216,25 @@ def test_a_run_that_diverged_at_its_first_sample_has_its_report(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         assert write_run_report(res, {c: compute_metrics(r) for c, r in res.items()}, str(tmp_path / "r.html")) > 0
+
+
+def test_the_kept_bokeh_part_writes_the_bytes_of_a_direct_build(tmp_path, monkeypatch):
+    """plotting/html/frozen.py: a page built with stand-ins and kept, then one of the same structure but
+    other data (another x0) read back from the cache, are the bytes Bokeh writes for each directly."""
+    from dobtsmc.plotting.html import frozen
+    from dobtsmc.plotting.html.run import write_run_report
+
+    monkeypatch.setattr(frozen, "_folder", lambda: str(tmp_path / "cache"))
+    runs = {"first": _short_results(), "other": _short_results(sets=["plant.x0=[0.5, -0.25]"])}
+    runs["again"] = runs["first"]
+    pages = {}
+    for name in ("first", "again", "other"):
+        write_run_report(*runs[name], str(tmp_path / f"{name}.html"))
+        pages[name] = (tmp_path / f"{name}.html").read_bytes()
+    kept = os.listdir(tmp_path / "cache")
+    assert sum(f.startswith("components-") for f in kept) == 1  # one structure: one kept document
+    monkeypatch.setattr(frozen, "_cachable", lambda arrays: False)  # Bokeh builds every page
+    for name in ("first", "other"):
+        write_run_report(*runs[name], str(tmp_path / f"{name}-direct.html"))
+        assert (tmp_path / f"{name}-direct.html").read_bytes() == pages[name]
+    assert pages["again"] == pages["first"] != pages["other"]

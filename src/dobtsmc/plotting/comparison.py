@@ -17,6 +17,7 @@ __all__ = [
     "COLORS",
     "LABELS",
     "pyplot",
+    "agg_figure",
     "decimate",
     "bin_centres",
     "bin_means",
@@ -36,6 +37,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # matplotlib is imported lazily (pyplot()), in the process that draws
+    import matplotlib.figure
     import matplotlib.legend
 
 COLORS = {"tsmc": "tab:green", "esosmc": "tab:blue", "dobtsmc": "tab:red"}
@@ -50,6 +52,18 @@ def pyplot() -> ModuleType:  # matplotlib.pyplot
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def agg_figure(**kw) -> "matplotlib.figure.Figure":
+    """A figure on the Agg canvas, made without pyplot (its import, the backend machinery and the figure
+    manager cost the helper process about 0.2 s; nothing here is shown): nothing to close, it is freed with
+    its last reference."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _bin_index(t: np.ndarray, nbins: int) -> np.ndarray:
@@ -222,11 +236,10 @@ def comparison_figure(layout) -> tuple:
     :func:`panel_layout` (a lane is 0.55 of a panel's height)."""
     layout = (1,) * layout if isinstance(layout, int) else tuple(layout)
     ratios = [1.0 if k == 1 else 0.55 for k in layout for _ in range(k)]
-    fig, axes = pyplot().subplots(
+    fig = agg_figure(figsize=(8, 2.0 * sum(ratios) + 0.4), dpi=90)
+    axes = fig.subplots(
         len(ratios),
         1,
-        figsize=(8, 2.0 * sum(ratios) + 0.4),
-        dpi=90,
         sharex=True,
         squeeze=False,
         gridspec_kw={"height_ratios": ratios},
@@ -261,12 +274,10 @@ def draw_comparison(panels: list, path: str, figure: "tuple | None" = None) -> s
     ``figure``: a ``(fig, axes)`` made beforehand by :func:`comparison_figure` (used if its
     layout matches).
     """
-    plt = pyplot()
     from matplotlib.ticker import MaxNLocator
 
     layout = panel_layout(panels)
     if figure is not None and getattr(figure[0], "dobtsmc_layout", None) != layout:
-        plt.close(figure[0])
         figure = None
     fig, axes = figure or comparison_figure(layout)
     i = 0
@@ -288,7 +299,6 @@ def draw_comparison(panels: list, path: str, figure: "tuple | None" = None) -> s
     top = 1.0 - 0.35 / fig.get_figheight()
     fig.subplots_adjust(left=0.11, right=0.98, bottom=0.62 / fig.get_figheight(), top=top, hspace=0.12)
     fig.savefig(path, pil_kwargs={"compress_level": 1})  # fast PNG compression (the file is ~1.4x larger)
-    plt.close(fig)
     return path
 
 

@@ -107,12 +107,15 @@ def deterministic_ids(seed: str) -> "Iterator[None]":
                 ser._simple_id = max(before, ser._simple_id)
 
 
-def deterministic(write: "Callable") -> "Callable":
-    """A report writer that makes its Bokeh models inside :func:`deterministic_ids` (seeded by its name)."""
+def deterministic(write: "Callable | None" = None, *, seed: str = "") -> "Callable":
+    """A report writer that makes its Bokeh models inside :func:`deterministic_ids` (seeded by its name, or
+    by ``seed``: ``@deterministic(seed="write_run_report")``)."""
+    if write is None:
+        return functools.partial(deterministic, seed=seed)
 
     @functools.wraps(write)
     def wrapper(*args, **kw):
-        with deterministic_ids(f"dobtsmc.{write.__name__}"):
+        with deterministic_ids(f"dobtsmc.{seed or write.__name__}"):
             return write(*args, **kw)
 
     return wrapper
@@ -130,6 +133,12 @@ def available() -> bool:
 @functools.lru_cache(maxsize=1)
 def bokeh_script() -> str:
     """BokehJS (the core bundle only: no widgets, tables or MathJax), as ``<script>`` elements."""
+    from .frozen import kept_text
+
+    return kept_text("bokehjs", _render_bokeh_js)
+
+
+def _render_bokeh_js() -> str:
     from bokeh.resources import Resources
 
     return Resources(mode="inline", components=["bokeh"]).render_js()
@@ -196,12 +205,13 @@ def data_script(element_id: str, data) -> str:
     return f'<script type="application/json" id="{esc(element_id)}">{text}</script>'
 
 
-def render(title: str, parts: list, *, head_js: str = "") -> str:
-    """The page: ``parts`` are HTML strings or Bokeh models (placed where they are listed)."""
-    from bokeh.document import Document
-    from bokeh.embed import components
-
+def render(title: str, parts: list, *, head_js: str = "", script: str = "") -> str:
+    """The page: ``parts`` are HTML strings or Bokeh models (placed where they are listed); ``script``: the
+    Bokeh script of parts already serialised (their divs among ``parts``), if there are no models."""
     models = [p for p in parts if not isinstance(p, str)]
+    if models:
+        from bokeh.document import Document
+        from bokeh.embed import components
     if models and all(m.document is None for m in models):
         # every root added under one freeze: Bokeh recomputes the document's models once, not after each root
         # (components() adding them one by one costs the square of the roots: 19 plots, half the report)
@@ -209,7 +219,7 @@ def render(title: str, parts: list, *, head_js: str = "") -> str:
         with doc.models.freeze():
             for m in models:
                 doc.add_root(m)
-    script, divs = components(models) if models else ("", [])
+    script, divs = components(models) if models else (script, [])
     divs = iter(divs)
     body = "\n".join(p if isinstance(p, str) else next(divs) for p in parts)
     return (
@@ -237,9 +247,9 @@ def guarded(write, log, *args, **kw) -> "int | None":
         return None
 
 
-def write_page(path: str, title: str, parts: list, *, head_js: str = "") -> int:
-    """Write the page to ``path`` atomically (UTF-8); returns its size in bytes."""
-    text = render(title, parts, head_js=head_js).encode("utf-8")
+def write_page(path: str, title: str, parts: list, *, head_js: str = "", script: str = "") -> int:
+    """Write the page to ``path`` atomically (UTF-8); returns its size in bytes (``script``: :func:`render`)."""
+    text = render(title, parts, head_js=head_js, script=script).encode("utf-8")
 
     def write(tmp):
         with open(tmp, "wb") as fh:

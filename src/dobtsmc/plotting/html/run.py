@@ -15,6 +15,7 @@ import numpy as np
 
 from ..comparison import axis_label
 from . import lod
+from .frozen import components_of
 from .lodjs import LOD_JS, RANGE_CODE, READY_CODE, TOGGLE_JS
 from .page import deterministic, b64, guarded, bokeh_script, color, data_script, details, esc, label, table, write_page
 
@@ -99,29 +100,64 @@ def _figure(s: str, unit: str, view: str, xr, last: bool):
     return fig
 
 
-def _figures(results: dict, panels: list, store: dict) -> tuple:
-    """``(figures, ready callback)``: one Bokeh figure per ``(signal, view)`` of ``panels`` (``"y"``: linear,
+def _x_range(results: dict) -> tuple:
+    """``(t0, t1, dt)`` of the linked time axes: the longest run's (a run that diverged at once has one sample)."""
+    longest = max(results.values(), key=lambda r: r.t.size)
+    n, t0, dt = _grid(longest)
+    return t0, max(float(longest.t[-1]), t0 + dt), dt  # Bokeh refuses a range of zero width
+
+
+def _plan(results: dict, panels: list, store: dict) -> tuple:
+    """``(spec, ys)``: what :func:`_figures` draws, as JSON data (``[signal, view, unit, [[controller,
+    glyph], ...]]`` per panel and the time axis), and each source's first and last sample (``ys``, in
+    the order of the sources), shown until the page fills in the levels (no empty range)."""
+    spec, ys = [], []
+    for s, view in panels:
+        unit = next(r.units[s] for r in results.values() if s in r)  # SimulationResult.units: the signal table
+        glyphs = []
+        for ctl, res in results.items():
+            if s not in res:
+                continue
+            y = res[s][[0, -1]]
+            y = np.abs(y) if view == "abs" else y
+            ys.append(np.where(np.isfinite(y) & ((y > 0) | (view != "abs")), y, np.nan if view == "abs" else 0.0))
+            band = view == "y" and store["traces"][f"{ctl}/{s}"]["style"] == "band"
+            glyphs.append([ctl, "varea" if band else "line"])
+        spec.append([s, view, unit, glyphs])
+    return {"panels": spec, "x": list(_x_range(results))}, ys
+
+
+@deterministic(seed="write_run_report")  # the ids of the pages written before the cache
+def _components(spec: dict, ys: list) -> tuple:
+    """``(script, divs)``: the figures of :func:`_figures`, one document root each, serialised."""
+    from bokeh.document import Document
+    from bokeh.embed import components
+
+    figs, ready = _figures(spec, ys)
+    doc = Document()
+    with doc.models.freeze():  # the document's models recomputed once, not after each root (the square of them)
+        for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
+            doc.add_root(fig)
+    doc.js_on_event("document_ready", ready)
+    return components(figs)
+
+
+def _figures(spec: dict, ys: list) -> tuple:
+    """``(figures, ready callback)``: one Bokeh figure per panel of ``spec`` (:func:`_plan`; ``"y"``: linear,
     ``"abs"``: ``|y|`` on a log axis), x ranges linked (zoom down to one sample); the JS callbacks fill and
     refill the sources."""
     from bokeh.models import ColumnDataSource, CustomJS, Range1d
 
-    longest = max(results.values(), key=lambda r: r.t.size)  # a run that diverged at once has one sample
-    n, t0, dt = _grid(longest)
-    t1 = max(float(longest.t[-1]), t0 + dt)  # Bokeh refuses a range of zero width
+    t0, t1, dt = spec["x"]
     xr = Range1d(t0, t1, bounds=(t0, t1), min_interval=dt)
     srcs, ids, views, rends, ctls, figs = [], [], [], [], [], []
-    for j, (s, view) in enumerate(panels):
-        unit = next(r.units[s] for r in results.values() if s in r)  # SimulationResult.units: the signal table
-        fig = _figure(s, unit, view, xr, j == len(panels) - 1)
-        for ctl, res in results.items():
-            if s not in res:
-                continue
+    y_of = iter(ys)
+    for j, (s, view, unit, glyphs) in enumerate(spec["panels"]):
+        fig = _figure(s, unit, view, xr, j == len(spec["panels"]) - 1)
+        for ctl, glyph in glyphs:
             ident = f"{ctl}/{s}"
-            y = res[s][[0, -1]]  # the first and last sample until the page fills in the levels (no empty range)
-            y = np.abs(y) if view == "abs" else y
-            y = np.where(np.isfinite(y) & ((y > 0) | (view != "abs")), y, np.nan if view == "abs" else 0.0)
-            x = np.array([t0, t1])
-            if view == "y" and store["traces"][ident]["style"] == "band":
+            y, x = next(y_of), np.array([t0, t1])
+            if glyph == "varea":
                 src = ColumnDataSource({"x": x, "y1": y, "y2": y}, name=ident)
                 g = fig.varea("x", "y1", "y2", source=src, fill_color=color(ctl), fill_alpha=0.35)
             else:
@@ -274,7 +310,6 @@ def _tables(metrics: dict) -> list:
     return parts
 
 
-@deterministic
 def write_run_report(
     results: dict, metrics: dict, path: str, *, budget: float = BUDGET, full_rate: bool = False
 ) -> int:
@@ -289,14 +324,8 @@ def write_run_report(
     store = trace_store(results, budget=budget, full_rate=full_rate)
     lead = [(s, view) for s in _answer(names) for view in ("y", "abs")]
     rest = [(s, "y") for s in names if s not in _answer(names)]
-    figs, ready = _figures(results, lead + rest, store)
-    from bokeh.document import Document
-
-    doc = Document()
-    with doc.models.freeze():  # the document's models recomputed once, not after each root (the square of them)
-        for fig in figs:  # one root each: laid out one by one (a column of 20+ plots is slow to lay out)
-            doc.add_root(fig)
-    doc.js_on_event("document_ready", ready)
+    spec, ys = _plan(results, lead + rest, store)
+    script, figs = components_of(spec, ys, lambda arrays: _components(spec, arrays))  # kept by its structure
     sc = first.scenario
     what = "tracking error e1" if lead and lead[0][0] == "e1" else "x1"
     parts = [
@@ -317,7 +346,11 @@ def write_run_report(
     ]
     del store["plan"]
     return write_page(
-        path, f"dobtsmc: {sc.get('name', 'run')}", parts, head_js=LOD_JS + TOGGLE_JS + data_script("dobtsmc-lod", store)
+        path,
+        f"dobtsmc: {sc.get('name', 'run')}",
+        parts,
+        head_js=LOD_JS + TOGGLE_JS + data_script("dobtsmc-lod", store),
+        script=script,
     )
 
 
