@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-from .comparison import COLORS, LABELS, axis_label, pyplot
+from .comparison import COLORS, LABELS, agg_figure, axis_label
 from .order import display_key
 
 __all__ = ["study_units", "plot_study"]
@@ -42,7 +42,6 @@ def plot_study(table, study, out: str) -> list:
     and the non-integer random axes.  ``study``: a :class:`~dobtsmc.analysis.study.Study`.
     Returns the paths written.
     """
-    plt = pyplot()
     cols = table.to_pydict()
     metrics = study.plots["metrics"] or list(study.metric_columns)
     params = study.plots["params"] or (
@@ -52,12 +51,12 @@ def plot_study(table, study, out: str) -> list:
     written = []
     units = study_units(study)
     for m in metrics:
-        path = _distribution_plot(plt, cols, table.num_rows, study, m, out, units)
+        path = _distribution_plot(cols, table.num_rows, study, m, out, units)
         if path:
             written.append(path)
     for p in params:
         if p in cols:
-            written.append(_parameter_plot(plt, cols, study, metrics, p, out, units))
+            written.append(_parameter_plot(cols, study, metrics, p, out, units))
     return written
 
 
@@ -92,13 +91,14 @@ def _box_groups(cols, n_rows, study, m):
     return groups, labels, colors
 
 
-def _distribution_plot(plt, cols, n_rows, study, m, out, units):
+def _distribution_plot(cols, n_rows, study, m, out, units):
     """``dist_<m>.png``: a box per controller (x summary.by group); ``None`` if no group has a finite value in at
     least half of its runs."""
     groups, labels, colors = _box_groups(cols, n_rows, study, m)
     if not groups:
         return None
-    fig, ax = plt.subplots(figsize=(max(4.0, 0.9 * len(groups) + 1.5), 3.4), dpi=100)
+    fig = agg_figure(figsize=(max(4.0, 0.9 * len(groups) + 1.5), 3.4), dpi=100)  # no pyplot: its import
+    ax = fig.subplots()
     bp = ax.boxplot(groups, patch_artist=True, widths=0.6)
     ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
     for patch, col in zip(bp["boxes"], colors):
@@ -112,7 +112,6 @@ def _distribution_plot(plt, cols, n_rows, study, m, out, units):
     fig.tight_layout()
     path = os.path.join(out, f"dist_{_safe(m)}.png")
     fig.savefig(path)
-    plt.close(fig)
     return path
 
 
@@ -136,14 +135,15 @@ def _parameter_panel(ax, cols, study, pv, m, is_grid):
             ax.plot([], [], ".", color=col, label=LABELS.get(c, c))
 
 
-def _parameter_plot(plt, cols, study, metrics, p, out, units):
+def _parameter_plot(cols, study, metrics, p, out, units):
     """``vs_<p>.png``: one panel per metric."""
     pv = np.array([np.nan if x is None else x for x in cols[p]], dtype=float)
     is_grid = p in {a.label for a in study.grid}
     nm = len(metrics)
     ncol = min(3, nm)
     nrow = math.ceil(nm / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow), dpi=90, squeeze=False)
+    fig = agg_figure(figsize=(3.6 * ncol, 2.6 * nrow), dpi=90)
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax, m in zip(axes.ravel(), metrics):
         _parameter_panel(ax, cols, study, pv, m, is_grid)
         ax.set_title(m, fontsize=8)
@@ -160,5 +160,4 @@ def _parameter_plot(plt, cols, study, metrics, p, out, units):
     fig.tight_layout(rect=(0, 0.06 if handles else 0, 1, 1))
     path = os.path.join(out, f"vs_{_safe(p)}.png")
     fig.savefig(path)
-    plt.close(fig)
     return path
