@@ -152,3 +152,12 @@ def test_pid_in_a_sweep(tmp_path):
     tab = pq.read_table(os.path.join(res.out, "results.parquet")).to_pylist()
     assert sorted(r["controller"] for r in tab) == ["dobtsmc", "dobtsmc", "pid", "pid"]
     assert all(r["status"] == "ok" for r in tab)
+
+
+def test_the_kept_rule_gives_what_the_rule_computes_for_those_inputs_only():
+    a, b, Ts = [0.0, -1.5], 2.0, 1e-3  # x2' = -1.5 x2 + 2 u: a made-up chain, not a scenario's
+    first = pid.design(a, b, Ts)
+    assert pid.design(np.array(a), b, Ts) == first == pid._design(a, b, Ts, delay=0, crossover=0.0, margin=60.0)
+    other = pid.design(a, b, Ts, margin=45.0)  # another input is computed, not the kept answer
+    assert other == pid._design(a, b, Ts, delay=0, crossover=0.0, margin=45.0) and other != first
+    assert pid.design(a, -b, Ts) == tuple(-g for g in first[:3]) + (first[3],)  # the sign of b turns the gains

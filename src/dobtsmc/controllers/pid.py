@@ -118,8 +118,22 @@ def _series(k: float, tz: float, tf: float) -> tuple:
     return (k * (2 * tz - tf), k, k * (tz - tf) ** 2, tf)
 
 
+_DESIGNS: dict = {}  # the rule's gains by its inputs: a pure function, and every load of a scenario asks for it
+
+
 def design(a, b: float, Ts: float, *, delay: int = 0, crossover: float = 0.0, margin: float = MARGIN_DEG) -> tuple:
-    """``(K_p, K_i, K_d, T_f)`` by the rule of the module for the nominal chain ``(a, b)`` sampled at ``Ts``."""
+    """``(K_p, K_i, K_d, T_f)`` by the rule of the module for the nominal chain ``(a, b)`` sampled at ``Ts`` (kept
+    per process by its inputs: a study loads the same plant for every run)."""
+    key = (tuple(np.asarray(a, dtype=np.float64).ravel().tolist()), float(b), float(Ts), int(delay))
+    key += (float(crossover), float(margin))
+    if key not in _DESIGNS:
+        if len(_DESIGNS) >= 256:
+            _DESIGNS.clear()
+        _DESIGNS[key] = _design(a, b, Ts, delay=delay, crossover=crossover, margin=margin)
+    return _DESIGNS[key]
+
+
+def _design(a, b: float, Ts: float, *, delay: int, crossover: float, margin: float) -> tuple:
     tf = Ts / math.pi  # the derivative filter's pole at the Nyquist rate
     if crossover > 0:
         if not crossover < math.pi / Ts:

@@ -193,7 +193,7 @@ class Study:
         applies its values to it (:meth:`~dobtsmc.scenario.Scenario.with_values`)."""
         return load_scenario(self.scenario)
 
-    @property
+    @functools.cached_property
     def n_segments(self) -> int:
         """The most points a run's ``reference.profile`` has (as :attr:`n_steps`): ``segments``' column count."""
         counts = [len(read_sections(self.scenario).reference.profile)]
