@@ -53,6 +53,11 @@ def test_a_run_that_diverges_to_the_float_limit_has_its_metrics_without_a_warnin
 @pytest.mark.parametrize("sets", [["design.bandwidth=1e-300"], ["design.bandwidth=1e-150"],
                                   ["design.bandwidth=0", "design.settle_time=1e300"]])  # fmt: skip
 def test_a_design_bandwidth_whose_defaults_underflow_is_one_line_naming_it(sets, tmp_path):
+    _design_refused(sets, tmp_path)
+
+
+def _design_refused(sets: list, tmp_path) -> str:
+    """``dobtsmc design numerical`` with ``sets``: one line naming the last set's key, exit 2, nothing written."""
     args = ["design", "numerical", "--out", tmp_path / "d", "--quiet", "--set", "sim.t_end=0.5"]
     for s in ["design.robust_samples=0", *sets]:
         args += ["--set", s]
@@ -61,6 +66,7 @@ def test_a_design_bandwidth_whose_defaults_underflow_is_one_line_naming_it(sets,
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
     assert lines[0].startswith(f"dobtsmc: error: {sets[-1].split('=')[0]} = "), lines[0]
     assert not (tmp_path / "d").exists()
+    return lines[0]
 
 
 PHYSICAL = """STATES = {"pos": "m", "vel": "m/s"}
@@ -106,12 +112,4 @@ def test_a_physical_plant_file_missing_is_named_not_the_disturbance_it_would_dec
 @pytest.mark.parametrize("sets", [["design.bandwidth=1e12"], ["design.bandwidth=0", "design.settle_time=1e-9"]])
 def test_a_design_wish_beyond_the_sampling_is_refused_naming_it(sets, tmp_path):
     # numerical samples at 1e-4 s: a wish above 1 / Ts = 1e4 rad/s has no sampled design
-    args = ["design", "numerical", "--out", tmp_path / "d", "--quiet", "--set", "sim.t_end=0.5"]
-    for s in ["design.robust_samples=0", *sets]:
-        args += ["--set", s]
-    rc, err, _ = run_main(*args)
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err[-1500:]
-    assert lines[0].startswith(f"dobtsmc: error: {sets[-1].split('=')[0]} = "), lines[0]
-    assert "sim.dt" in lines[0]
-    assert not (tmp_path / "d").exists()
+    assert "1 / sim.dt = 1e+04 rad/s" in _design_refused(sets, tmp_path)
