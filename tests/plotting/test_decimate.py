@@ -97,3 +97,20 @@ def test_a_diverged_trace_near_the_float_limit_is_drawn_without_numpy_warnings()
         is_solid(t, y)
         envelope_order(np.full(5, -1.7e308), np.full(5, 1.7e308))
         bin_means(t, y, 100)
+
+
+def test_shared_bins_give_the_levels_each_trace_computes_alone():
+    from dobtsmc.plotting.html import lod
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 20001)
+    cache = {}
+    for y in (np.sin(40 * t), np.sign(np.sin(900 * t)), rng.standard_normal(t.size)):  # line, density, band
+        style = "density" if lod.is_sign(y) else ("band" if lod.is_solid(t, y) else "line")
+        assert lod.is_solid(t, y, cache) == lod.is_solid(t, y)
+        shared = lod.trace_levels(t, y, [1000, 4000, 16000, t.size], style, cache)
+        alone = lod.trace_levels(t, y, [1000, 4000, 16000, t.size], style)
+        assert [nb for nb, _ in shared] == [nb for nb, _ in alone]
+        for (_, a), (_, b) in zip(shared, alone):
+            np.testing.assert_array_equal(a, b)
+    assert sorted(cache) == [1000, 4000, 16000]  # one set of bins per count for the three traces

@@ -19,6 +19,7 @@ __all__ = [
     "pyplot",
     "agg_figure",
     "decimate",
+    "sample_bins",
     "bin_centres",
     "bin_means",
     "envelope_order",
@@ -76,7 +77,7 @@ def _bin_index(t: np.ndarray, nbins: int) -> np.ndarray:
     return np.clip(idx, 0, nbins - 1)
 
 
-def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
+def decimate(t, y, nmax: int, *, keep_empty: bool = False, bins=None) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
     """The min/max decimation of a trace to at most ``nmax + 2`` points: ``(t_out, y_min, y_max)``.
 
     ``t_out[0] = t[0]`` and ``t_out[-1] = t[-1]`` are the first and the last samples themselves
@@ -86,6 +87,7 @@ def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray,
     as NaN, so that bin ``i`` is point ``i + 1``).  Every sample is in
     one bin, the last one included, so no extreme is dropped anywhere in the run.  A trace of at most
     ``nmax + 2`` samples is returned as it is (``y_min = y_max = y``).  ``t`` must be non-decreasing.
+    ``bins``: :func:`sample_bins` of this ``t`` and ``nmax`` (traces of one time axis share it), else computed.
 
     >>> t = np.linspace(0.0, 8.0, 8001); y = np.zeros_like(t); y[-2] = 5.0
     >>> tt, lo, hi = decimate(t, y, 3000)
@@ -101,7 +103,7 @@ def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray,
         raise ValueError(f"nmax must be at least 1 (got {nmax})")
     if t.size <= nmax + 2:
         return t.copy(), y.copy(), y.copy()
-    idx, starts = _bins(t, nmax)
+    idx, starts = sample_bins(t, nmax) if bins is None else bins
     with np.errstate(invalid="ignore"):
         lo = np.fmin.reduceat(y, starts)
         hi = np.fmax.reduceat(y, starts)
@@ -113,7 +115,7 @@ def decimate(t, y, nmax: int, *, keep_empty: bool = False) -> "tuple[np.ndarray,
     return np.r_[t[0], centre, t[-1]], np.r_[y[0], lo, y[-1]], np.r_[y[0], hi, y[-1]]
 
 
-def _bins(t: np.ndarray, nbins: int) -> tuple:
+def sample_bins(t: np.ndarray, nbins: int) -> tuple:
     """``(bin of each sample, first sample of each non-empty bin)`` of :func:`_bin_index`."""
     idx = _bin_index(t, nbins)
     return idx, np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])
@@ -130,14 +132,14 @@ def bin_centres(t0: float, t1: float, nbins: int) -> np.ndarray:
     return t0 + (np.arange(nbins) + 0.5) * ((t1 - t0) / nbins)
 
 
-def bin_means(t, y, nmax: int) -> "tuple[np.ndarray, np.ndarray]":
+def bin_means(t, y, nmax: int, bins=None) -> "tuple[np.ndarray, np.ndarray]":
     """``(t_out, y_mean)`` over the bins of :func:`decimate` (same points, every bin kept, NaN where empty):
-    the step density of a sign lane (the mean of ``sgn`` per bin, -1 to +1)."""
+    the step density of a sign lane (the mean of ``sgn`` per bin, -1 to +1); ``bins`` as :func:`decimate`'s."""
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     if t.size <= int(nmax) + 2:
         return t.copy(), y.copy()
-    idx, starts = _bins(t, int(nmax))
+    idx, starts = sample_bins(t, int(nmax)) if bins is None else bins
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a diverged run's sums may overflow
         sums = np.add.reduceat(np.nan_to_num(y), starts)
         counts = np.add.reduceat(np.isfinite(y).astype(np.float64), starts)

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..comparison import bin_centres, bin_means, decimate, envelope_order
+from ..comparison import bin_centres, bin_means, decimate, envelope_order, sample_bins
 
 __all__ = [
+    "shared_bins",
     "BASE_BINS",
     "FACTOR",
     "VISIBLE_BINS",
@@ -55,11 +56,12 @@ def values_per_level(nb: int, n: int, style: str = "line") -> int:
 
 
 @np.errstate(over="ignore", invalid="ignore")  # a diverged run near the float limit: inf, no warning
-def level_values(t: np.ndarray, y: np.ndarray, nb: int, style: str = "line") -> np.ndarray:
+def level_values(t: np.ndarray, y: np.ndarray, nb: int, style: str = "line", bins: "dict | None" = None) -> np.ndarray:
     """The stored ``float32`` values of the level of ``nb`` bins: the first sample, the bins, the last sample.
 
     ``line`` / ``band``: two per bin, its extremes in the order a line draws them; ``density``: the mean
     per bin; ``absmax``: the largest ``|y|`` per bin.  ``nb == len(y)``: the samples (``|y|`` for ``absmax``).
+    ``bins``: a cache of ``t``'s bins by their count (:func:`shared_bins`), for the traces of one time axis.
     """
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -72,8 +74,8 @@ def level_values(t: np.ndarray, y: np.ndarray, nb: int, style: str = "line") -> 
     if nb == y.size:
         return y.astype(np.float32)
     if style == "density":
-        return bin_means(t, y, nb)[1].astype(np.float32)
-    _, lo, hi = decimate(t, y, nb, keep_empty=True)
+        return bin_means(t, y, nb, shared_bins(t, nb, bins))[1].astype(np.float32)
+    _, lo, hi = decimate(t, y, nb, keep_empty=True, bins=shared_bins(t, nb, bins))
     if style == "absmax":
         return hi.astype(np.float32)
     first = envelope_order(lo[1:-1], hi[1:-1])
@@ -95,7 +97,7 @@ def level_points(values: np.ndarray, nb: int, n: int, t0: float, t1: float) -> t
 
 
 @np.errstate(over="ignore", invalid="ignore")  # a diverged run near the float limit: inf, no warning
-def is_solid(t: np.ndarray, y: np.ndarray) -> bool:
+def is_solid(t: np.ndarray, y: np.ndarray, bins: "dict | None" = None) -> bool:
     """Whether a line through the extremes of :data:`BASE_BINS` bins fills its plot: the median bin's band
     spans more than :data:`SOLID` of the trace's range (a chattering switching signal)."""
     y = np.asarray(y, dtype=np.float64)
@@ -105,7 +107,7 @@ def is_solid(t: np.ndarray, y: np.ndarray) -> bool:
     span = float(fin.max() - fin.min())
     if not span > 0:
         return False
-    _, lo, hi = decimate(t, y, BASE_BINS)
+    _, lo, hi = decimate(t, y, BASE_BINS, bins=shared_bins(t, BASE_BINS, bins))
     with np.errstate(invalid="ignore"):
         width = np.nanmedian(hi[1:-1] - lo[1:-1])
     return bool(width > SOLID * span)
@@ -141,6 +143,16 @@ def plan_levels(n: int, n_traces: int, data_budget: float, full_rate: bool = Fal
     return levels
 
 
-def trace_levels(t: np.ndarray, y: np.ndarray, levels: list, style: str = "line") -> list:
+def trace_levels(t: np.ndarray, y: np.ndarray, levels: list, style: str = "line", bins: "dict | None" = None) -> list:
     """``[(nb, values)]`` of :func:`level_values` for every bin count in ``levels`` (coarse to fine)."""
-    return [(nb, level_values(t, y, nb, style)) for nb in levels]
+    return [(nb, level_values(t, y, nb, style, bins)) for nb in levels]
+
+
+def shared_bins(t: np.ndarray, nb: int, cache: "dict | None") -> "tuple | None":
+    """``t``'s bins of ``nb`` (:func:`~dobtsmc.plotting.comparison.sample_bins`), kept in ``cache`` by ``nb`` (the
+    traces of one time axis share them); ``None`` (computed by the caller) without a cache or for a short ``t``."""
+    if cache is None or t.size <= nb + 2:
+        return None
+    if nb not in cache:
+        cache[nb] = sample_bins(np.asarray(t, dtype=np.float64), nb)
+    return cache[nb]

@@ -41,10 +41,10 @@ def _signals(results: dict) -> list:
     return names
 
 
-def _style(res, s: str) -> str:
+def _style(res, s: str, bins: "dict | None" = None) -> str:
     """How trace ``s`` of ``res`` is drawn (:data:`.lod.STYLES`): a sign lane that fills its plot as its step
-    density, another signal that does as its band, the rest as a line."""
-    if not lod.is_solid(res.t, res[s]):
+    density, another signal that does as its band, the rest as a line (``bins``: :func:`.lod.shared_bins`')."""
+    if not lod.is_solid(res.t, res[s], bins):
         return "line"
     return "density" if lod.is_sign(res[s]) else "band"
 
@@ -61,10 +61,11 @@ def trace_store(results: dict, *, budget: float = BUDGET, full_rate: bool = Fals
         n, t0, dt = _grid(res)
         levels = lod.plan_levels(n, n_traces, data_budget, full_rate)
         plan[ctl] = levels
+        bins = {}  # the run's bins by their count: its traces share one time axis
         for s in names:
             if s in res:
-                style = _style(res, s)
-                lv = lod.trace_levels(res.t, res[s], levels, style)
+                style = _style(res, s, bins)
+                lv = lod.trace_levels(res.t, res[s], levels, style, bins)
                 traces[f"{ctl}/{s}"] = {
                     "n": n,
                     "t0": t0,
