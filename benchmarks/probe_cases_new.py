@@ -285,6 +285,7 @@ def _phys(dyn_body=None, head=None, extra="", toml_extra="", toml=None):
 
 
 HUGE_SUM = " + ".join(f"{k}.0 * p" for k in range(20000))
+_STATES_HEAD = 'STATES = {{"{}": "m", "vel": "m/s"}}\nINPUT = {{"F": "N"}}\nDISTURBANCES = {{"load": "N"}}'
 PHYSICAL = {  # name -> (files, exit codes, words)
     "good": (_phys(), (0,), ()),
     "syntax error": (_phys("    p, v = x\n    return [v, (u +]\n"), (2,), ("phys.py",)),
@@ -319,36 +320,17 @@ PHYSICAL = {  # name -> (files, exit codes, words)
         _phys("    p, v = x\n    import math\n    return [v, u + " + "math.exp(" * 30 + "p" + ")" * 30 + "]\n"),
         (0, 2, 3),
     ),
-    "state named t": (
-        _phys(head='STATES = {"t": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("t",),
-    ),
-    "state named u": (
-        _phys(head='STATES = {"u": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("u",),
-    ),
-    "state named x1": (
-        _phys(head='STATES = {"x1": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("x1",),
-    ),
-    "state named like the input": (
-        _phys(head='STATES = {"F": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("F",),
-    ),
-    "state named like a disturbance": (
-        _phys(head='STATES = {"load": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("load",),
-    ),
-    "state named like a parameter": (
-        _phys(head='STATES = {"m": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
-        (2,),
-        ("m",),
-    ),
+    **{  # a state named like t, u, a chain state, the input, a disturbance or a parameter: refused naming it
+        f"state named {what}": (_phys(head=_STATES_HEAD.format(name)), (2,), (name,))
+        for what, name in [
+            ("t", "t"),
+            ("u", "u"),
+            ("x1", "x1"),
+            ("like the input", "F"),
+            ("like a disturbance", "load"),
+            ("like a parameter", "m"),
+        ]
+    },
     "state name not an identifier": (
         _phys(head='STATES = {"p os": "m", "vel": "m/s"}\nINPUT = {"F": "N"}\nDISTURBANCES = {"load": "N"}'),
         (0, 2),

@@ -38,7 +38,7 @@ def test_the_run_reads_the_plan_alone():
     assert "scenario" not in inspect.getsource(engine.run)
     plan = run_plan(load_scenario("eha-steps", ["sim.t_end=2"]), "dobtsmc")
     assert plan.commands.shape == (plan.nsteps + 1,) and plan.commands[-1] == 0.05  # the step at t = 1 s
-    assert plan.bound_cols == tuple(1 + plan.names.index(f"plant_{s}") for s in plan.plant.state_names)
+    assert plan.bounds.shape == (len(plan.plant.state_names),)  # one per physical state: the loop's beyond() reads N_P
     with pytest.raises(ConfigError, match="sim.observer"):
         run_plan(load_scenario("numerical"), "dobtsmc", observer="hybrid")
 

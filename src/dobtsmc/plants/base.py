@@ -325,16 +325,7 @@ def load_user_plant(digest: str) -> types.ModuleType:
     if digest not in _USER_FILES:
         raise ImportError(f"{name}: no user plant file with this content was read in this process")
     file, data = _USER_FILES[digest]
-    loader = _FromText(name, file, data)
-    spec = importlib.util.spec_from_file_location(name, file, loader=loader)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    try:
-        loader.exec_module(mod)
-    except BaseException:
-        sys.modules.pop(name, None)
-        raise
-    return mod
+    return load_user_module(name, file, data=data)
 
 
 class _SourceOnly(importlib.machinery.SourceFileLoader):
@@ -357,12 +348,13 @@ class _FromText(_SourceOnly):
         return self.source_to_code(self._data, self.path)
 
 
-def load_user_module(name: str, file: str, register: bool = True) -> types.ModuleType:
-    """The user's plant file ``file`` imported as module ``name`` from its source text
-    (``register``: kept in ``sys.modules``, so every generated module shares one)."""
+def load_user_module(name: str, file: str, register: bool = True, data: "bytes | None" = None) -> types.ModuleType:
+    """The user's plant file ``file`` imported as module ``name`` from its source text (``data``: a text read
+    earlier, not the file as it is now; ``register``: kept in ``sys.modules``, so every generated module shares
+    one)."""
     if register and name in sys.modules:
         return sys.modules[name]
-    loader = _SourceOnly(name, file)
+    loader = _SourceOnly(name, file) if data is None else _FromText(name, file, data)
     spec = importlib.util.spec_from_file_location(name, file, loader=loader)
     mod = importlib.util.module_from_spec(spec)
     if register:

@@ -31,7 +31,7 @@ class RunPlan:
     ``r..r^(n)``; ``commands``: the steps reference's command per sample (one 0 without one; a table
     reference: ``r..r^(n)`` of every sample, ``n + 1`` per sample, :func:`reference_commands`); ``slots``,
     ``hats``: the slots of ``s`` and ``w`` the record reads, ``names`` its columns after ``t``;
-    ``bounds``: the divergence bound per physical state, ``bound_cols`` their columns in the record.
+    ``bounds``: the divergence bound per physical state (the compiled loop checks it: :func:`dobtsmc.sim.loop.beyond`).
     """
 
     controller: str
@@ -63,7 +63,6 @@ class RunPlan:
     slots: np.ndarray
     hats: np.ndarray
     bounds: np.ndarray
-    bound_cols: tuple
 
     @property
     def rows(self) -> int:
@@ -86,7 +85,6 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
     slots, hats = (np.array([sig.slot for sig in columns if sig.array == a], dtype=np.int64) for a in ("s", "w"))
     names = tuple(sig.name for sig in columns[1:])
     plant = scenario.plant
-    prefix = "plant_" if plant.kind == "physical" else ""
     return RunPlan(
         controller=controller,
         data=scenario.data,
@@ -117,7 +115,6 @@ def run_plan(scenario, controller: str, observer: "str | None" = None) -> RunPla
         slots=slots,
         hats=hats,
         bounds=state_bounds(scenario),
-        bound_cols=tuple(1 + names.index(prefix + s) for s in plant.state_names),
     )
 
 

@@ -86,11 +86,8 @@ def variants(sc, sets) -> list:
     compensation (a state-feedback DOBTSMC); a key the user pins (``--set``) is not varied."""
     pinned = {k for k, _ in sets}
     spec = sc.spec("dobtsmc") if "dobtsmc" in sc.controllers else None
-    kfs = (
-        KALMAN_FACTORS
-        if spec is not None and spec.kalman and "observer.kalman.bandwidth" not in pinned
-        else (KALMAN_FACTORS[:1])
-    )
+    varied = spec is not None and spec.kalman and "observer.kalman.bandwidth" not in pinned
+    kfs = KALMAN_FACTORS if varied else KALMAN_FACTORS[:1]
     free = spec is not None and not spec.output_feedback and not pinned.intersection(COMPENSATE_KEYS)
     comps = (False, True) if free else (False,)
     return [(kf, comp) for comp in comps for kf in kfs]
@@ -204,8 +201,8 @@ def neighbours_worst(source, sets, cand: Candidate) -> float:
 
     pinned = {k for k, _ in sets}
     spec = load(source, sets, cand.values).spec("dobtsmc")
-    keys = [k for k in ("controller.gain", "observer.kalman.bandwidth") if k not in pinned]
-    keys = [k for k in keys if k != "observer.kalman.bandwidth" or spec.kalman]
+    keys = ["controller.gain"] + (["observer.kalman.bandwidth"] if spec.kalman else [])
+    keys = [k for k in keys if k not in pinned]
     worst = 0.0
     for key in keys:
         for f in (1.0 - NEIGHBOUR, 1.0 + NEIGHBOUR):
